@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.20)
+project(lapmesh VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(LAPMESH_SANITIZE "Build everything with AddressSanitizer and UBSan" OFF)
+option(LAPMESH_BENCHMARKS "Build the Google Benchmark executables" ON)
+set(LAPMESH_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
+    "The read-only shared/ folder (test meshes and reference values)")
+get_filename_component(LAPMESH_SHARED_DIR "${LAPMESH_SHARED_DIR}" ABSOLUTE)
+
+add_compile_options(-Wall -Wextra)
+if(LAPMESH_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(spectra REQUIRED)
+find_package(TinyGLTF REQUIRED)
+find_package(draco REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(OpenMP REQUIRED)
+
+# SuiteSparse 5 ships no CMake package: CHOLMOD is found by hand.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+add_library(cholmod_external INTERFACE)
+target_include_directories(cholmod_external SYSTEM INTERFACE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(cholmod_external INTERFACE ${CHOLMOD_LIBRARY})
+
+find_path(HTTPLIB_INCLUDE_DIR httplib.h REQUIRED)
+find_library(HTTPLIB_LIBRARY cpp-httplib REQUIRED)
+
+enable_testing()
+add_subdirectory(core)
+add_subdirectory(server)
+add_subdirectory(tests)
+if(LAPMESH_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

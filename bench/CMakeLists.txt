@@ -1,0 +1,8 @@
+find_package(benchmark REQUIRED)
+file(GLOB LAPMESH_BENCH_SOURCES CONFIGURE_DEPENDS bench_*.cpp)
+foreach(source ${LAPMESH_BENCH_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE lapmesh_server benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE LAPMESH_SHARED_DIR="${LAPMESH_SHARED_DIR}")
+endforeach()

@@ -1,0 +1,26 @@
+#include "core/io/write_mesh.h"
+
+#include <fstream>
+
+#include "core/error.h"
+#include "core/io/formats_internal.h"
+
+namespace lapmesh {
+
+std::string write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& /*options*/) {
+  switch (format) {
+    case MeshFormat::obj: return io::write_obj(mesh);
+    default:
+      throw ParameterError(std::string("writing ") + to_string(format) + " is not supported yet");
+  }
+}
+
+void write_mesh_file(const Mesh& mesh, const std::string& path, const WriteOptions& options) {
+  const std::string bytes = write_mesh(mesh, format_from_extension(path), options);
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw ParameterError("cannot write '" + path + "'");
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (!out) throw ParameterError("failed writing '" + path + "'");
+}
+
+}  // namespace lapmesh

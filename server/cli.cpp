@@ -1,0 +1,112 @@
+#include "server/cli.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+
+#include "core/clean.h"
+#include "core/error.h"
+#include "core/io/read_mesh.h"
+
+namespace lapmesh::cli {
+
+Args::Args(std::vector<std::string> tokens)
+    : tokens_(std::move(tokens)), used_(tokens_.size(), 0) {}
+
+bool Args::flag(std::string_view name) {
+  for (size_t i = 0; i < tokens_.size(); ++i)
+    if (!used_[i] && tokens_[i] == name) {
+      used_[i] = 1;
+      return true;
+    }
+  return false;
+}
+
+std::optional<std::string> Args::option(std::string_view name) {
+  std::vector<std::string> values = repeated_option(name);
+  if (values.size() > 1) throw ParameterError(std::string(name) + " given more than once");
+  if (values.empty()) return std::nullopt;
+  return values.front();
+}
+
+std::vector<std::string> Args::repeated_option(std::string_view name) {
+  std::vector<std::string> values;
+  const std::string with_equals = std::string(name) + "=";
+  for (size_t i = 0; i < tokens_.size(); ++i) {
+    if (used_[i]) continue;
+    if (tokens_[i] == name) {
+      if (i + 1 >= tokens_.size()) throw ParameterError(std::string(name) + " needs a value");
+      used_[i] = used_[i + 1] = 1;
+      values.push_back(tokens_[i + 1]);
+      ++i;
+    } else if (tokens_[i].rfind(with_equals, 0) == 0) {
+      used_[i] = 1;
+      values.push_back(tokens_[i].substr(with_equals.size()));
+    }
+  }
+  return values;
+}
+
+std::optional<int> Args::int_option(std::string_view name) {
+  auto value = option(name);
+  if (!value) return std::nullopt;
+  return parse_int(*value, name);
+}
+
+std::optional<double> Args::double_option(std::string_view name) {
+  auto value = option(name);
+  if (!value) return std::nullopt;
+  return parse_double(*value, name);
+}
+
+std::vector<std::string> Args::positionals(const std::vector<std::string>& names) {
+  std::vector<std::string> values;
+  for (size_t i = 0; i < tokens_.size(); ++i) {
+    if (used_[i]) continue;
+    if (tokens_[i].size() > 2 && tokens_[i].rfind("--", 0) == 0)
+      throw ParameterError("unknown option " + tokens_[i]);
+    values.push_back(tokens_[i]);
+    used_[i] = 1;
+  }
+  if (values.size() != names.size()) {
+    std::string expected;
+    for (const std::string& name : names) expected += " " + name;
+    throw ParameterError("expected" + (expected.empty() ? std::string(" no arguments") : expected) +
+                         ", got " + std::to_string(values.size()) + " argument(s)");
+  }
+  return values;
+}
+
+int parse_int(std::string_view text, std::string_view what) {
+  int value = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size())
+    throw ParameterError(std::string(what) + ": expected an integer, got '" + std::string(text) +
+                         "'");
+  return value;
+}
+
+double parse_double(std::string_view text, std::string_view what) {
+  double value = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size() ||
+      !std::isfinite(value))
+    throw ParameterError(std::string(what) + ": expected a finite number, got '" +
+                         std::string(text) + "'");
+  return value;
+}
+
+LoadedMesh load_mesh(const std::string& path) {
+  Mesh raw = read_mesh_file(path);
+  CleaningStats stats;
+  LoadedMesh loaded;
+  loaded.mesh = clean_mesh(raw, &stats);
+  loaded.report = mesh_report(loaded.mesh, stats);
+  return loaded;
+}
+
+void print_progress(const char* what, double fraction) {
+  std::fprintf(stderr, "%s: %3.0f%%\n", what, 100.0 * fraction);
+}
+
+}  // namespace lapmesh::cli

@@ -1,0 +1,19 @@
+#include <cstdio>
+
+#include "core/io/write_mesh.h"
+#include "server/commands.h"
+
+namespace lapmesh::commands {
+
+int convert(cli::Args& args) {
+  WriteOptions options;
+  options.draco = args.flag("--draco");
+  const auto paths = args.positionals({"IN", "OUT"});
+  const Mesh mesh = cli::load_mesh(paths[0]).mesh;
+  write_mesh_file(mesh, paths[1], options);
+  std::fprintf(stderr, "wrote %s (%d vertices, %d faces)\n", paths[1].c_str(),
+               mesh.vertex_count(), mesh.face_count());
+  return 0;
+}
+
+}  // namespace lapmesh::commands

@@ -1,0 +1,12 @@
+#pragma once
+// The lapmesh subcommands; main.cpp maps names to these. Each returns the exit status and throws
+// InputError / ParameterError for bad input (exit status 2).
+#include "server/cli.h"
+
+namespace lapmesh::commands {
+
+int info(cli::Args& args);
+int operators(cli::Args& args);
+int convert(cli::Args& args);
+
+}  // namespace lapmesh::commands

@@ -1,0 +1,67 @@
+// lapmesh: one executable for the service and for offline, scriptable work.
+#include <cstdio>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "core/error.h"
+#include "server/commands.h"
+
+namespace {
+
+struct Command {
+  const char* name;
+  const char* usage;
+  int (*run)(lapmesh::cli::Args&);
+};
+
+constexpr Command kCommands[] = {
+    {"info", "info MESH [--json]", lapmesh::commands::info},
+    {"operators",
+     "operators MESH --laplacian graph|cotan [--mass voronoi|barycentric] --out DIR",
+     lapmesh::commands::operators},
+    {"convert", "convert IN OUT [--draco]", lapmesh::commands::convert},
+};
+
+void print_usage(std::FILE* to) {
+  std::fprintf(to, "usage: lapmesh COMMAND ...\n\ncommands:\n");
+  for (const Command& command : kCommands) std::fprintf(to, "  lapmesh %s\n", command.usage);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    print_usage(stderr);
+    return 2;
+  }
+  const std::string name = argv[1];
+  if (name == "--help" || name == "-h" || name == "help") {
+    print_usage(stdout);
+    return 0;
+  }
+  for (const Command& command : kCommands) {
+    if (name != command.name) continue;
+    try {
+      lapmesh::cli::Args args(std::vector<std::string>(argv + 2, argv + argc));
+      return command.run(args);
+    } catch (const lapmesh::InputError& e) {
+      std::fprintf(stderr, "lapmesh %s: error: %s\n", command.name, e.what());
+    } catch (const lapmesh::ParameterError& e) {
+      std::fprintf(stderr, "lapmesh %s: error: %s\nusage: lapmesh %s\n", command.name, e.what(),
+                   command.usage);
+    } catch (const lapmesh::Cancelled& e) {
+      std::fprintf(stderr, "lapmesh %s: cancelled\n", command.name);
+    } catch (const std::bad_alloc&) {
+      std::fprintf(stderr, "lapmesh %s: error: out of memory\n", command.name);
+      return 1;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "lapmesh %s: internal error: %s\n", command.name, e.what());
+      return 1;
+    }
+    return 2;
+  }
+  std::fprintf(stderr, "lapmesh: unknown command '%s'\n", name.c_str());
+  print_usage(stderr);
+  return 2;
+}

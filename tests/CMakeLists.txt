@@ -1,0 +1,20 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_library(lapmesh_test_support INTERFACE)
+target_include_directories(lapmesh_test_support INTERFACE ${CMAKE_SOURCE_DIR})
+target_compile_definitions(lapmesh_test_support INTERFACE
+  LAPMESH_SHARED_DIR="${LAPMESH_SHARED_DIR}"
+  LAPMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  LAPMESH_BINARY="$<TARGET_FILE:lapmesh>")
+target_link_libraries(lapmesh_test_support INTERFACE lapmesh_server GTest::gtest_main)
+
+# One executable per tests/test_*.cpp; every TEST becomes its own CTest entry.
+file(GLOB LAPMESH_TEST_SOURCES CONFIGURE_DEPENDS test_*.cpp)
+foreach(source ${LAPMESH_TEST_SOURCES})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE lapmesh_test_support)
+  add_dependencies(${name} lapmesh)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endforeach()

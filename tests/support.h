@@ -1,0 +1,67 @@
+#pragma once
+// Paths and small helpers shared by the tests.
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "core/io/read_mesh.h"
+
+namespace lapmesh::test {
+
+inline std::string shared_mesh(const std::string& name) {
+  return std::string(LAPMESH_SHARED_DIR) + "/meshes/" + name;
+}
+
+inline std::string reference_file(const std::string& name) {
+  return std::string(LAPMESH_SHARED_DIR) + "/reference/" + name;
+}
+
+inline const nlohmann::json& reference_json() {
+  static const nlohmann::json json =
+      nlohmann::json::parse(read_file_bytes(reference_file("reference.json")));
+  return json;
+}
+
+// A fresh empty directory under the system temp dir, removed when the object dies.
+class TempDir {
+ public:
+  TempDir() {
+    std::string pattern = (std::filesystem::temp_directory_path() / "lapmesh-test-XXXXXX").string();
+    path_ = mkdtemp(pattern.data());
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::filesystem::path& path() const { return path_; }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+struct CommandResult {
+  int status;
+  std::string output;  // stdout and stderr together
+};
+
+// Runs the lapmesh binary with the given arguments (a shell-quoted string).
+inline CommandResult run_lapmesh(const std::string& arguments) {
+  const std::string command = std::string(LAPMESH_BINARY) + " " + arguments + " 2>&1";
+  CommandResult result{-1, {}};
+  FILE* pipe = popen(command.c_str(), "r");
+  if (!pipe) return result;
+  std::array<char, 4096> buffer;
+  size_t got;
+  while ((got = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), got);
+  const int status = pclose(pipe);
+  result.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  return result;
+}
+
+}  // namespace lapmesh::test

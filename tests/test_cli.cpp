@@ -1,0 +1,60 @@
+#include <gtest/gtest.h>
+
+#include "core/io/matrix_market.h"
+#include "support.h"
+
+namespace lapmesh {
+namespace {
+
+TEST(Cli, InfoJsonHasTheDocumentedKeys) {
+  const auto result = test::run_lapmesh("info --json " + test::shared_mesh("stanford-bunny.obj") + " 2>/dev/null");
+  ASSERT_EQ(result.status, 0) << result.output;
+  const auto json = nlohmann::json::parse(result.output);
+  for (const char* key : {"vertices", "faces", "components", "boundary_loops", "non_manifold_edges",
+                          "non_manifold_vertices", "degenerate_faces", "removed_unreferenced_vertices",
+                          "bbox", "area", "warnings"})
+    EXPECT_TRUE(json.contains(key)) << key;
+  EXPECT_EQ(json["vertices"], 34834);
+  EXPECT_EQ(json["removed_unreferenced_vertices"], 1113);
+  EXPECT_EQ(json["boundary_loops"], 5);
+}
+
+TEST(Cli, OperatorsWritesTheReferenceMatrices) {
+  test::TempDir dir;
+  const auto result = test::run_lapmesh("operators " + test::shared_mesh("hand_lowres.obj") +
+                                        " --laplacian cotan --mass barycentric --out " + dir.path().string());
+  ASSERT_EQ(result.status, 0) << result.output;
+  const auto L = read_matrix_market(read_file_bytes(dir / "laplacian.mtx"));
+  const auto M = read_matrix_market(read_file_bytes(dir / "mass.mtx"));
+  const auto L_ref = read_matrix_market(read_file_bytes(test::reference_file("hand_lowres.cotan.laplacian.mtx")));
+  const auto M_ref = read_matrix_market(read_file_bytes(test::reference_file("hand_lowres.barycentric.mass.mtx")));
+  EXPECT_LT(Eigen::MatrixXd(L - L_ref).cwiseAbs().maxCoeff(), 1e-10);
+  EXPECT_LT(Eigen::MatrixXd(M - M_ref).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_NE(read_file_bytes(dir / "laplacian.mtx").find("general"), std::string::npos);
+}
+
+TEST(Cli, BadInputExitsWithStatus2AndAMessage) {
+  test::TempDir dir;
+  {
+    std::ofstream(dir / "bad.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n";
+  }
+  auto result = test::run_lapmesh("info " + (dir / "bad.obj"));
+  EXPECT_EQ(result.status, 2);
+  EXPECT_NE(result.output.find("OBJ line 4: face index 7 out of range (3 vertices)"), std::string::npos)
+      << result.output;
+  result = test::run_lapmesh("info " + (dir / "missing.obj"));
+  EXPECT_EQ(result.status, 2);
+  EXPECT_NE(result.output.find("cannot open"), std::string::npos) << result.output;
+  result = test::run_lapmesh("operators " + test::shared_mesh("hand_lowres.obj") + " --laplacian fancy --out " +
+                             (dir / "o"));
+  EXPECT_EQ(result.status, 2);
+  EXPECT_NE(result.output.find("unknown Laplacian 'fancy'"), std::string::npos) << result.output;
+  result = test::run_lapmesh("info " + test::shared_mesh("hand_lowres.obj") + " --jsn");
+  EXPECT_EQ(result.status, 2);
+  EXPECT_NE(result.output.find("unknown option --jsn"), std::string::npos) << result.output;
+  result = test::run_lapmesh("frobnicate");
+  EXPECT_EQ(result.status, 2);
+}
+
+}  // namespace
+}  // namespace lapmesh
