@@ -1,0 +1,127 @@
+#include "core/smoothing.h"
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include <Eigen/CholmodSupport>
+#include <Eigen/SparseCore>
+
+#include "core/error.h"
+#include "core/laplacian.h"
+
+namespace lapmesh {
+namespace {
+
+constexpr int kMaxIterations = 10000;
+
+std::string number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", value);
+  return text;
+}
+
+void check_iterations(const char* what, int iterations) {
+  if (iterations < 1 || iterations > kMaxIterations)
+    throw ParameterError(std::string(what) + ": iterations must be between 1 and " +
+                         std::to_string(kMaxIterations) + ", got " + std::to_string(iterations));
+}
+
+void check_lambda(const char* what, double lambda) {
+  if (!(lambda > 0.0 && lambda <= 1.0))
+    throw ParameterError(std::string(what) + ": lambda must be in (0, 1], got " + number(lambda));
+}
+
+Eigen::SparseMatrix<double> smoothing_laplacian(const Mesh& mesh, SmoothingWeights weights) {
+  return laplacian(weights == SmoothingWeights::uniform ? LaplacianKind::graph
+                                                        : LaplacianKind::cotan,
+                   mesh.positions, mesh.triangles);
+}
+
+// D^-1 L in row-major storage, whose product with the three coordinate columns Eigen runs in
+// parallel. A row with no positive weight (all faces degenerate) is left empty: the vertex is
+// fixed.
+Eigen::SparseMatrix<double, Eigen::RowMajor> normalized_laplacian(const Mesh& mesh,
+                                                                  SmoothingWeights weights) {
+  const Eigen::SparseMatrix<double> L = smoothing_laplacian(mesh, weights);
+  const Eigen::VectorXd diagonal = L.diagonal();
+  const Eigen::VectorXd inverse =
+      diagonal.unaryExpr([](double d) { return d > 0.0 ? 1.0 / d : 0.0; });
+  return Eigen::SparseMatrix<double, Eigen::RowMajor>(inverse.asDiagonal() * L);
+}
+
+void explicit_step(const Eigen::SparseMatrix<double, Eigen::RowMajor>& normalized, double step,
+                   Eigen::MatrixX3d& positions) {
+  const Eigen::MatrixX3d laplacian_of_positions = normalized * positions;
+  positions -= step * laplacian_of_positions;
+}
+
+}  // namespace
+
+SmoothingWeights parse_smoothing_weights(std::string_view name) {
+  if (name == "uniform") return SmoothingWeights::uniform;
+  if (name == "cotan") return SmoothingWeights::cotan;
+  throw ParameterError("unknown smoothing weights '" + std::string(name) +
+                       "' (expected uniform or cotan)");
+}
+
+const char* to_string(SmoothingWeights weights) {
+  return weights == SmoothingWeights::uniform ? "uniform" : "cotan";
+}
+
+Eigen::MatrixX3d explicit_smoothing(const Mesh& mesh, SmoothingWeights weights, double lambda,
+                                    int iterations) {
+  check_lambda("explicit smoothing", lambda);
+  check_iterations("explicit smoothing", iterations);
+  const auto normalized = normalized_laplacian(mesh, weights);
+  Eigen::MatrixX3d positions = mesh.positions;
+  for (int i = 0; i < iterations; ++i) explicit_step(normalized, lambda, positions);
+  return positions;
+}
+
+Eigen::MatrixX3d taubin_smoothing(const Mesh& mesh, SmoothingWeights weights, double lambda,
+                                  double mu, int iterations) {
+  check_lambda("Taubin smoothing", lambda);
+  if (!(mu >= -1.0 && mu < -lambda))
+    throw ParameterError("Taubin smoothing: mu must be negative with |mu| > lambda and >= -1 "
+                         "(-1 <= mu < -" + number(lambda) + "), got " + number(mu));
+  check_iterations("Taubin smoothing", iterations);
+  const auto normalized = normalized_laplacian(mesh, weights);
+  Eigen::MatrixX3d positions = mesh.positions;
+  for (int i = 0; i < iterations; ++i) {
+    explicit_step(normalized, lambda, positions);
+    explicit_step(normalized, mu, positions);
+  }
+  return positions;
+}
+
+Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, double t,
+                                    int iterations, MassKind mass) {
+  if (!(t >= 0.0) || !std::isfinite(t))
+    throw ParameterError("implicit smoothing: t must be a finite number >= 0, got " + number(t));
+  check_iterations("implicit smoothing", iterations);
+  const int n = mesh.vertex_count();
+  Eigen::VectorXd masses = Eigen::VectorXd::Ones(n);
+  if (weights == SmoothingWeights::cotan) {
+    // A zero-area vertex (all its faces degenerate) has an empty row in L as well; mass 1 keeps
+    // M + t L definite and the vertex where it is.
+    masses = vertex_areas(mass, mesh.positions, mesh.triangles)
+                 .unaryExpr([](double area) { return area > 0.0 ? area : 1.0; });
+  }
+  Eigen::SparseMatrix<double> system = t * smoothing_laplacian(mesh, weights);
+  system.diagonal() += masses;
+
+  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>> cholesky;
+  cholesky.compute(system);
+  if (cholesky.info() != Eigen::Success)
+    throw InputError("implicit smoothing: M + t L could not be factorised (not positive "
+                     "definite)");
+  Eigen::MatrixX3d positions = mesh.positions;
+  for (int i = 0; i < iterations; ++i) {
+    const Eigen::MatrixX3d weighted = masses.asDiagonal() * positions;
+    positions = cholesky.solve(weighted);
+  }
+  return positions;
+}
+
+}  // namespace lapmesh
