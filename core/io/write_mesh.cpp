@@ -7,9 +7,14 @@
 
 namespace lapmesh {
 
-std::string write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& /*options*/) {
+std::string write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& options) {
+  if (options.draco && format != MeshFormat::glb)
+    throw ParameterError(std::string("Draco compression applies to GLB output only, not ") +
+                         to_string(format));
   switch (format) {
     case MeshFormat::obj: return io::write_obj(mesh);
+    case MeshFormat::glb: return io::write_glb(mesh, options);
+    case MeshFormat::drc: return io::encode_draco(mesh, mesh.normals, options.position_bits, nullptr);
     default:
       throw ParameterError(std::string("writing ") + to_string(format) + " is not supported yet");
   }
