@@ -1,0 +1,270 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <random>
+
+#include <Eigen/Dense>
+
+#include "core/clean.h"
+#include "core/editing.h"
+#include "core/error.h"
+#include "core/laplacian.h"
+#include "core/mass.h"
+#include "core/primitives.h"
+#include "support.h"
+
+namespace lapmesh {
+namespace {
+
+Mesh shared_mesh(const std::string& name) { return clean_mesh(read_mesh_file(test::shared_mesh(name))); }
+
+double max_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
+  return (a - b).rowwise().norm().maxCoeff();
+}
+
+Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
+  Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
+  for (size_t i = 0; i < ids.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
+  return out;
+}
+
+std::vector<int> all_vertices(const Mesh& mesh) {
+  std::vector<int> ids(mesh.vertex_count());
+  for (int v = 0; v < mesh.vertex_count(); ++v) ids[v] = v;
+  return ids;
+}
+
+// The stated energy, computed here from the operators alone: sum over ROI of
+// |(L x)_i - (L x0)_i|^2 / M_ii (M = I for the graph Laplacian).
+double editing_energy(const Mesh& mesh, LaplacianKind kind, const std::vector<int>& roi,
+                      const Eigen::MatrixX3d& x) {
+  const Eigen::SparseMatrix<double> L = laplacian(kind, mesh.positions, mesh.triangles);
+  const Eigen::VectorXd area = kind == LaplacianKind::cotan
+                                   ? vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles)
+                                   : Eigen::VectorXd::Ones(mesh.vertex_count());
+  const Eigen::MatrixX3d residual = L * (x - mesh.positions);
+  double energy = 0;
+  for (int i : roi) energy += residual.row(i).squaredNorm() / area[i];
+  return energy;
+}
+
+// A patch on a small sphere: ROI around vertex 0, two anchors and two handles inside it.
+struct SphereCase {
+  Mesh mesh = icosphere(2);
+  EditRegion region;
+  Eigen::MatrixX3d targets;
+  SphereCase() {
+    region.roi = vertices_within_distance(mesh, 0, 1.0);
+    region.handles = {0, region.roi[region.roi.size() / 2]};
+    region.anchors = {region.roi[1], region.roi[region.roi.size() - 2]};
+    targets = rows_of(mesh.positions, region.handles);
+    targets.row(0) += Eigen::RowVector3d(0.1, 0.3, -0.2);
+    targets.row(1) += Eigen::RowVector3d(-0.2, 0.05, 0.1);
+  }
+};
+
+TEST(Editing, ZeroHandleDisplacementReturnsTheOriginal) {
+  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  EditRegion region;
+  region.roi = vertices_within_distance(mesh, 261, 0.4);
+  region.handles = {261};
+  for (LaplacianKind kind : {LaplacianKind::cotan, LaplacianKind::graph}) {
+    const LaplacianEditor editor(mesh, kind, region);
+    EXPECT_LT(max_distance(editor.solve(rows_of(mesh.positions, {261})), mesh.positions), 1e-10);
+  }
+}
+
+TEST(Editing, ConstraintsAreMetExactlyAndTheOutsideNeverMoves) {
+  const SphereCase c;
+  for (LaplacianKind kind : {LaplacianKind::cotan, LaplacianKind::graph}) {
+    const Eigen::MatrixX3d x = LaplacianEditor(c.mesh, kind, c.region).solve(c.targets);
+    EXPECT_EQ(rows_of(x, c.region.handles), c.targets);
+    EXPECT_EQ(rows_of(x, c.region.anchors), rows_of(c.mesh.positions, c.region.anchors));
+    int moved = 0;
+    for (int v = 0; v < c.mesh.vertex_count(); ++v) {
+      const bool in_roi = std::binary_search(c.region.roi.begin(), c.region.roi.end(), v);
+      if (!in_roi) {
+        EXPECT_EQ(x.row(v), c.mesh.positions.row(v)) << v;
+      }
+      if (in_roi && (x.row(v) - c.mesh.positions.row(v)).norm() > 1e-3) ++moved;
+    }
+    EXPECT_GT(moved, 10);  // the free vertices did follow the handles
+  }
+}
+
+// Anchors are held at rest by definition, so "moving the anchors too" means making them
+// handles: with the ROI the whole mesh, every constrained vertex is a handle here.
+TEST(Editing, TranslatingEveryConstraintTranslatesTheRoi) {
+  const Mesh mesh = planar_grid(12, 12, 0.3);
+  EditRegion region;
+  region.roi = all_vertices(mesh);
+  region.handles = {0, 20, 77, 150};
+  const Eigen::RowVector3d shift(0.3, -0.7, 0.25);
+  const Eigen::MatrixX3d targets = rows_of(mesh.positions, region.handles).rowwise() + shift;
+  for (LaplacianKind kind : {LaplacianKind::cotan, LaplacianKind::graph}) {
+    const Eigen::MatrixX3d x = LaplacianEditor(mesh, kind, region).solve(targets);
+    EXPECT_LT(max_distance(x, mesh.positions.rowwise() + shift), 1e-10);
+  }
+}
+
+TEST(Editing, LinearResultIsTheMinimiserOfTheStatedEnergy) {
+  const SphereCase c;
+  std::vector<int> free;
+  for (int v : c.region.roi)
+    if (std::find(c.region.anchors.begin(), c.region.anchors.end(), v) == c.region.anchors.end() &&
+        std::find(c.region.handles.begin(), c.region.handles.end(), v) == c.region.handles.end())
+      free.push_back(v);
+  for (LaplacianKind kind : {LaplacianKind::cotan, LaplacianKind::graph}) {
+    const Eigen::MatrixX3d x = LaplacianEditor(c.mesh, kind, c.region).solve(c.targets);
+
+    // Dense least squares of the same energy in absolute coordinates, by QR.
+    const Eigen::MatrixXd L = Eigen::MatrixXd(laplacian(kind, c.mesh.positions, c.mesh.triangles));
+    const Eigen::VectorXd area = kind == LaplacianKind::cotan
+                                     ? vertex_areas(MassKind::voronoi, c.mesh.positions, c.mesh.triangles)
+                                     : Eigen::VectorXd::Ones(c.mesh.vertex_count());
+    Eigen::MatrixX3d fixed = c.mesh.positions;
+    for (size_t i = 0; i < c.region.handles.size(); ++i)
+      fixed.row(c.region.handles[i]) = c.targets.row(static_cast<Eigen::Index>(i));
+    for (int v : free) fixed.row(v).setZero();
+    const Eigen::MatrixX3d delta = L * c.mesh.positions;
+    const Eigen::MatrixX3d fixed_part = L * fixed;
+    Eigen::MatrixXd A(c.region.roi.size(), free.size());
+    Eigen::MatrixXd b(c.region.roi.size(), 3);
+    for (size_t r = 0; r < c.region.roi.size(); ++r) {
+      const int i = c.region.roi[r];
+      const double s = 1.0 / std::sqrt(area[i]);
+      for (size_t f = 0; f < free.size(); ++f) A(r, f) = s * L(i, free[f]);
+      b.row(r) = s * (delta.row(i) - fixed_part.row(i));
+    }
+    const Eigen::MatrixXd dense = A.colPivHouseholderQr().solve(b);
+    EXPECT_LT(max_distance(rows_of(x, free), dense), 1e-9) << to_string(kind);
+
+    const double energy = editing_energy(c.mesh, kind, c.region.roi, x);
+    EXPECT_GT(energy, 1e-4);
+    std::mt19937 random(7);
+    std::normal_distribution<double> normal(0.0, 1e-3);
+    for (int trial = 0; trial < 20; ++trial) {
+      Eigen::MatrixX3d y = x;
+      for (int v : free)
+        for (int k = 0; k < 3; ++k) y(v, k) += normal(random);
+      EXPECT_GT(editing_energy(c.mesh, kind, c.region.roi, y), energy);
+    }
+  }
+}
+
+TEST(Editing, LinearResultMatchesTheSharedReference) {
+  const nlohmann::json& reference = test::reference_json()["editing.spot_low_resolution"];
+  ASSERT_EQ(reference["laplacian"], "cotan");
+  ASSERT_EQ(reference["mass"], "voronoi");
+  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  EditRegion region;
+  region.roi = reference["roi"].get<std::vector<int>>();
+  region.handles = {reference["handle"].get<int>()};
+  const auto target = reference["target"].get<std::vector<double>>();
+  const auto expected = reference["result_positions"].get<std::vector<std::vector<double>>>();
+  ASSERT_EQ(expected.size(), static_cast<size_t>(mesh.vertex_count()));
+
+  const Eigen::MatrixX3d x = LaplacianEditor(mesh, LaplacianKind::cotan, region)
+                                 .solve(Eigen::RowVector3d(target[0], target[1], target[2]));
+  double deviation = 0, edit = 0;
+  for (int v = 0; v < mesh.vertex_count(); ++v) {
+    const Eigen::RowVector3d e(expected[v][0], expected[v][1], expected[v][2]);
+    deviation = std::max(deviation, (x.row(v) - e).norm());
+    edit = std::max(edit, (e - mesh.positions.row(v)).norm());
+  }
+  EXPECT_GT(edit, 0.1);  // the reference case is a real edit
+  EXPECT_LT(deviation, 1e-9);
+}
+
+TEST(Editing, GeodesicRoiFollowsEdgePaths) {
+  const Mesh mesh = planar_grid(10, 10);  // spacing 0.1
+  const int center = 5 * 11 + 5;
+  EXPECT_EQ(vertices_within_distance(mesh, center, 0.0), std::vector<int>{center});
+  // Along edges, the 4 axis neighbours are 0.1 away and the diagonal ones sqrt(2) * 0.1.
+  EXPECT_EQ(vertices_within_distance(mesh, center, 0.1).size(), 5u);
+  const std::vector<int> roi = vertices_within_distance(mesh, center, 0.25);
+  for (int v : roi) EXPECT_LE((mesh.positions.row(v) - mesh.positions.row(center)).norm(), 0.25 + 1e-12);
+  EXPECT_TRUE(std::find(roi.begin(), roi.end(), center + 2) != roi.end());
+  EXPECT_TRUE(std::find(roi.begin(), roi.end(), center + 3) == roi.end());
+  EXPECT_EQ(vertices_within_distance(mesh, center, 10.0).size(), 121u);
+}
+
+TEST(Editing, StretchPresetMovesTheHighestVertexByRateTimesExtent) {
+  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const StretchSetup setup = stretch_setup(mesh, 1, 0.5);
+  const double low = mesh.positions.col(1).minCoeff(), high = mesh.positions.col(1).maxCoeff();
+  ASSERT_EQ(setup.region.handles.size(), 1u);
+  EXPECT_EQ(mesh.positions(setup.region.anchors[0], 1), low);
+  EXPECT_EQ(mesh.positions(setup.region.handles[0], 1), high);
+  EXPECT_DOUBLE_EQ(setup.handle_targets(0, 1), high + 0.5 * (high - low));
+  EXPECT_EQ(setup.region.roi.size(), static_cast<size_t>(mesh.vertex_count()));
+  const Eigen::MatrixX3d x =
+      LaplacianEditor(mesh, LaplacianKind::cotan, setup.region).solve(setup.handle_targets);
+  EXPECT_GT(x.col(1).maxCoeff() - x.col(1).minCoeff(), 1.4 * (high - low));
+}
+
+void expect_parameter_error(const std::function<void()>& run, const std::string& message) {
+  try {
+    run();
+    ADD_FAILURE() << "no error; expected: " << message;
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+  }
+}
+
+TEST(Editing, BadInputIsAClearParameterError) {
+  const SphereCase c;
+  auto editor_with = [&](EditRegion region) {
+    return [&c, region] { LaplacianEditor(c.mesh, LaplacianKind::cotan, region); };
+  };
+  EditRegion r = c.region;
+  Eigen::Index antipode;
+  const Eigen::VectorXd along_vertex_0 = c.mesh.positions * c.mesh.positions.row(0).transpose();
+  along_vertex_0.minCoeff(&antipode);
+  r.handles.push_back(static_cast<int>(antipode));
+  expect_parameter_error(editor_with(r), "is outside the ROI");
+  r = c.region;
+  r.roi.clear();
+  expect_parameter_error(editor_with(r), "the ROI is empty");
+  r = c.region;
+  r.roi.push_back(100000);
+  expect_parameter_error(editor_with(r), "ROI vertex 100000 does not exist (the mesh has 162 vertices)");
+  r = c.region;
+  r.anchors.push_back(-1);
+  expect_parameter_error(editor_with(r), "anchor vertex -1 does not exist");
+  r = c.region;
+  r.anchors.push_back(r.handles[0]);
+  expect_parameter_error(editor_with(r), "is both a handle and an anchor");
+  r = c.region;
+  r.handles.push_back(r.handles[0]);
+  expect_parameter_error(editor_with(r), "is given twice");
+  r = c.region;
+  r.handles.clear();
+  expect_parameter_error(editor_with(r), "at least one handle");
+
+  const LaplacianEditor editor(c.mesh, LaplacianKind::cotan, c.region);
+  Eigen::MatrixX3d targets = c.targets;
+  targets(1, 2) = std::numeric_limits<double>::quiet_NaN();
+  expect_parameter_error([&] { editor.solve(targets); }, "handle target 1 is not a finite position");
+  expect_parameter_error([&] { editor.solve(c.targets.topRows(1)); }, "expected 2 handle target(s), got 1");
+
+  // Two spheres, the ROI covering all of the second with no constraint there: it could float.
+  Mesh two = c.mesh;
+  two.positions.conservativeResize(2 * c.mesh.vertex_count(), 3);
+  two.positions.bottomRows(c.mesh.vertex_count()) = c.mesh.positions.rowwise() + Eigen::RowVector3d(3, 0, 0);
+  two.triangles.conservativeResize(2 * c.mesh.face_count(), 3);
+  two.triangles.bottomRows(c.mesh.face_count()) = c.mesh.triangles.array() + c.mesh.vertex_count();
+  EditRegion floating = c.region;
+  floating.roi = all_vertices(two);
+  expect_parameter_error([&] { LaplacianEditor(two, LaplacianKind::cotan, floating); },
+                         "containing vertex 162 lies entirely in the ROI with no anchor or handle");
+
+  expect_parameter_error([&] { vertices_within_distance(c.mesh, 0, -1.0); }, "ROI radius");
+  expect_parameter_error([&] { vertices_within_distance(c.mesh, 162, 1.0); }, "ROI center vertex 162");
+  expect_parameter_error([&] { stretch_setup(planar_grid(2, 2), 2, 1.0); }, "flat along the stretch axis");
+}
+
+}  // namespace
+}  // namespace lapmesh
