@@ -21,6 +21,10 @@ constexpr Command kCommands[] = {
      "operators MESH --laplacian graph|cotan [--mass voronoi|barycentric] --out DIR",
      lapmesh::commands::operators},
     {"convert", "convert IN OUT [--draco]", lapmesh::commands::convert},
+    {"filter",
+     "filter MESH --smooth explicit|implicit|taubin --iterations N [--weights uniform|cotan] "
+     "[--lambda L] [--mu M] [--t T] [--mass voronoi|barycentric] --out OUT",
+     lapmesh::commands::filter},
 };
 
 void print_usage(std::FILE* to) {
