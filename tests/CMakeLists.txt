@@ -18,3 +18,13 @@ foreach(source ${LAPMESH_TEST_SOURCES})
   add_dependencies(${name} lapmesh)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
+
+# HTTP API tests: Node's test runner drives the real `lapmesh serve` binary, one CTest entry per
+# tests/server/*.test.mjs.
+file(GLOB LAPMESH_SERVER_TESTS CONFIGURE_DEPENDS server/*.test.mjs)
+foreach(script ${LAPMESH_SERVER_TESTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME server_${name} COMMAND node --test --test-reporter=spec ${script})
+  set_tests_properties(server_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
+    "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_SHARED_DIR=${LAPMESH_SHARED_DIR}")
+endforeach()

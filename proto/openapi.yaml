@@ -1,0 +1,596 @@
+openapi: 3.1.0
+info:
+  title: lapmesh HTTP API
+  version: "1"
+  description: |
+    Upload triangle meshes, get their Laplace operators and low-frequency eigenbases, filter and
+    edit them. Positions and vertex ids in every request and answer follow the cleaned mesh's
+    vertex order (the upload order with unreferenced vertices dropped), as in the CLI.
+    Errors are always `{"error": {"code", "message"}}`: 400 malformed request, 401 missing or
+    wrong token, 404 unknown id, 409 state conflict, 413 too large, 422 invalid parameter,
+    501 not available in this build, 503 overloaded.
+    When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`.
+servers:
+  - url: http://127.0.0.1:8080
+security:
+  - bearer: []
+paths:
+  /api:
+    get:
+      summary: The route table (every method and path this server answers).
+      responses:
+        "200":
+          description: The routes.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/RouteIndex"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+  /api/health:
+    get:
+      summary: Liveness and version.
+      responses:
+        "200":
+          description: The server is up.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Health"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+  /api/openapi.yaml:
+    get:
+      summary: This document.
+      responses:
+        "200":
+          description: OpenAPI 3.1 in YAML.
+          content:
+            application/yaml:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+  /api/meshes:
+    post:
+      summary: Upload a mesh (OBJ, OFF, PLY, STL, glTF/GLB or Draco; detected from the content).
+      description: |
+        The body is the raw file, or a multipart form with a `file` field. The id is derived from
+        the bytes (SHA-256), so the same upload twice gives the same id: `201` the first time,
+        `200` after that.
+      parameters:
+        - name: name
+          in: query
+          description: Display name (also breaks format-detection ties by its extension).
+          schema: {type: string, maxLength: 200}
+      requestBody:
+        required: true
+        content:
+          application/octet-stream:
+            schema: {type: string, format: binary}
+          multipart/form-data:
+            schema:
+              type: object
+              properties:
+                file: {type: string, format: binary}
+              required: [file]
+      responses:
+        "201":
+          description: Stored.
+          headers:
+            Location: {schema: {type: string}}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Mesh"}
+        "200":
+          description: The same bytes were stored before.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Mesh"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "413": {$ref: "#/components/responses/TooLarge"}
+        "422": {$ref: "#/components/responses/Invalid"}
+    get:
+      summary: Every stored mesh, in upload order.
+      responses:
+        "200":
+          description: The meshes.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/MeshList"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+  /api/meshes/{id}:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+    get:
+      summary: One mesh's report.
+      responses:
+        "200":
+          description: The mesh.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Mesh"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      summary: Delete a mesh, its spectra and everything cached for it (running jobs are cancelled).
+      responses:
+        "204": {description: Deleted.}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/meshes/{id}/mesh.glb:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+      - $ref: "#/components/parameters/Draco"
+      - $ref: "#/components/parameters/QuantisationBits"
+    get:
+      summary: The cleaned mesh as binary glTF (POSITION, NORMAL, COLOR_0 when coloured, indices).
+      responses:
+        "200":
+          description: GLB.
+          content:
+            model/gltf-binary:
+              schema: {type: string, format: binary}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /api/meshes/{id}/mesh.obj:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+    get:
+      summary: The cleaned mesh as Wavefront OBJ.
+      responses:
+        "200":
+          description: OBJ text.
+          content:
+            model/obj:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/meshes/{id}/operators/{laplacian}/laplacian.mtx:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+      - $ref: "#/components/parameters/Laplacian"
+      - $ref: "#/components/parameters/Mass"
+    get:
+      summary: The Laplacian L (positive semi-definite, L = D - W) in Matrix Market format.
+      responses:
+        "200":
+          description: Matrix Market coordinate real general, 1-based, every entry, %.17g.
+          content:
+            text/plain:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /api/meshes/{id}/operators/{laplacian}/mass.mtx:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+      - $ref: "#/components/parameters/Laplacian"
+      - $ref: "#/components/parameters/Mass"
+    get:
+      summary: The lumped mass matrix M (the identity for the graph Laplacian) in Matrix Market format.
+      responses:
+        "200":
+          description: Matrix Market coordinate real general.
+          content:
+            text/plain:
+              schema: {type: string}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /api/meshes/{id}/spectra:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+    post:
+      summary: Compute (or fetch) the k lowest eigenpairs of L phi = lambda M phi.
+      description: |
+        `200` with the spectrum when one with at least k pairs is already computed (a larger cached
+        k serves a smaller request; the answer has the cached k), else `202` with a job. Identical
+        concurrent requests share one job. Computed spectra are saved in the data dir and reloaded
+        after a restart.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/SpectrumRequest"}
+      responses:
+        "200":
+          description: Already computed.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Spectrum"}
+        "202":
+          description: A job computes it.
+          headers:
+            Location: {schema: {type: string}}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/JobAccepted"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Overloaded"}
+  /api/meshes/{id}/spectra/{laplacian}:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+      - $ref: "#/components/parameters/Laplacian"
+      - $ref: "#/components/parameters/Mass"
+    get:
+      summary: The computed eigenvalues (404 while none is computed).
+      responses:
+        "200":
+          description: The spectrum.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Spectrum"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+      - $ref: "#/components/parameters/Laplacian"
+      - $ref: "#/components/parameters/Mass"
+      - $ref: "#/components/parameters/EigenIndex"
+    get:
+      summary: Eigenvector phi_i, one value per vertex (M-orthonormal).
+      responses:
+        "200":
+          description: JSON by default; `Accept application/octet-stream` gives little-endian float32.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Eigenvector"}
+            application/octet-stream:
+              schema: {type: string, format: binary}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+  /api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}.glb:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+      - $ref: "#/components/parameters/Laplacian"
+      - $ref: "#/components/parameters/Mass"
+      - $ref: "#/components/parameters/EigenIndex"
+      - $ref: "#/components/parameters/Draco"
+      - $ref: "#/components/parameters/QuantisationBits"
+    get:
+      summary: The mesh coloured by phi_i with a diverging colour map (COLOR_0).
+      responses:
+        "200":
+          description: GLB.
+          content:
+            model/gltf-binary:
+              schema: {type: string, format: binary}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "501": {$ref: "#/components/responses/NotImplemented"}
+  /api/jobs/{id}:
+    parameters:
+      - name: id
+        in: path
+        required: true
+        schema: {type: string, pattern: "^[0-9a-f]{32}$"}
+    get:
+      summary: A job's state and progress.
+      responses:
+        "200":
+          description: The job.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+    delete:
+      summary: Cancel a job (a queued job at once, a running one at its next progress check).
+      responses:
+        "200":
+          description: The job after the request.
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Job"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /api/meshes/{id}/filter:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+      - $ref: "#/components/parameters/Draco"
+      - $ref: "#/components/parameters/QuantisationBits"
+    post:
+      summary: Filter the mesh's positions (spectral filters need a computed spectrum; 409 if absent).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/FilterRequest"}
+      responses:
+        "200": {$ref: "#/components/responses/Positions"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "501": {$ref: "#/components/responses/NotImplemented"}
+  /api/meshes/{id}/edit:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+      - $ref: "#/components/parameters/Draco"
+      - $ref: "#/components/parameters/QuantisationBits"
+    post:
+      summary: Laplacian or ARAP surface editing; repeated edits with the same ROI and constrained vertices reuse the factorisation.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/EditRequest"}
+      responses:
+        "200": {$ref: "#/components/responses/Positions"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
+        "501": {$ref: "#/components/responses/NotImplemented"}
+  /metrics:
+    get:
+      summary: Prometheus text metrics (requests by route and status, latency histograms, cache bytes and hit rate, jobs by state).
+      security: []
+      responses:
+        "200":
+          description: Prometheus text format 0.0.4.
+          content:
+            text/plain:
+              schema: {type: string}
+components:
+  securitySchemes:
+    bearer: {type: http, scheme: bearer}
+  parameters:
+    MeshId:
+      name: id
+      in: path
+      required: true
+      description: 32 lowercase hex digits, from POST /api/meshes.
+      schema: {type: string, pattern: "^[0-9a-f]{32}$"}
+    Laplacian:
+      name: laplacian
+      in: path
+      required: true
+      schema: {type: string, enum: [graph, cotan]}
+    Mass:
+      name: mass
+      in: query
+      description: Mass matrix for the cotan Laplacian (ignored for graph, whose M is the identity).
+      schema: {type: string, enum: [voronoi, barycentric], default: voronoi}
+    EigenIndex:
+      name: i
+      in: path
+      required: true
+      description: 0-based, below the computed k.
+      schema: {type: integer, minimum: 0}
+    Draco:
+      name: draco
+      in: query
+      description: 1 for KHR_draco_mesh_compression.
+      schema: {type: integer, enum: [0, 1], default: 0}
+    QuantisationBits:
+      name: qp
+      in: query
+      description: Draco position quantisation bits.
+      schema: {type: integer, minimum: 8, maximum: 30, default: 14}
+  responses:
+    Positions:
+      description: The new positions (cleaned vertex order), by Accept.
+      content:
+        model/gltf-binary:
+          schema: {type: string, format: binary}
+        application/json:
+          schema: {$ref: "#/components/schemas/Positions"}
+        application/octet-stream:
+          schema: {type: string, format: binary, description: "float32 little-endian x, y, z per vertex"}
+    BadRequest:
+      description: Malformed request (unreadable body, invalid JSON, not a mesh).
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Unauthorized:
+      description: Missing or wrong bearer token.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    NotFound:
+      description: Unknown id, or nothing computed yet.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Conflict:
+      description: The request needs state that does not exist yet (for example a spectrum).
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    TooLarge:
+      description: Over --max-upload-mb or --max-vertices.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Invalid:
+      description: A parameter is out of range or of the wrong type.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    NotImplemented:
+      description: This build lacks the capability.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Overloaded:
+      description: Too many queued jobs (--max-queued-jobs); retry later.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+  schemas:
+    Error:
+      type: object
+      additionalProperties: false
+      required: [error]
+      properties:
+        error:
+          type: object
+          additionalProperties: false
+          required: [code, message]
+          properties:
+            code: {type: string, description: "stable machine-readable code, e.g. not_found, invalid_parameter"}
+            message: {type: string, description: "what went wrong and what to do about it"}
+    RouteIndex:
+      type: object
+      additionalProperties: false
+      required: [routes]
+      properties:
+        routes:
+          type: array
+          items:
+            type: object
+            additionalProperties: false
+            required: [method, path]
+            properties:
+              method: {type: string}
+              path: {type: string}
+    Health:
+      type: object
+      additionalProperties: false
+      required: [status, version]
+      properties:
+        status: {type: string, enum: [ok]}
+        version: {type: string}
+    Vector3:
+      type: array
+      items: {type: number}
+      minItems: 3
+      maxItems: 3
+    Mesh:
+      type: object
+      additionalProperties: false
+      required: [id, name, format, bytes, url, vertices, faces, components, boundary_loops,
+                 non_manifold_edges, non_manifold_vertices, degenerate_faces,
+                 removed_unreferenced_vertices, removed_repeated_index_faces, bbox, area, warnings]
+      properties:
+        id: {type: string, pattern: "^[0-9a-f]{32}$"}
+        name: {type: string}
+        format: {type: string, enum: [obj, off, ply, stl, gltf, glb, drc]}
+        bytes: {type: integer, description: size of the uploaded file}
+        url: {type: string}
+        vertices: {type: integer}
+        faces: {type: integer}
+        components: {type: integer}
+        boundary_loops: {type: integer}
+        non_manifold_edges: {type: integer}
+        non_manifold_vertices: {type: integer}
+        degenerate_faces: {type: integer}
+        removed_unreferenced_vertices: {type: integer}
+        removed_repeated_index_faces: {type: integer}
+        bbox:
+          type: object
+          additionalProperties: false
+          required: [min, max]
+          properties:
+            min: {$ref: "#/components/schemas/Vector3"}
+            max: {$ref: "#/components/schemas/Vector3"}
+        area: {type: number}
+        warnings: {type: array, items: {type: string}}
+    MeshList:
+      type: object
+      additionalProperties: false
+      required: [meshes]
+      properties:
+        meshes:
+          type: array
+          items: {$ref: "#/components/schemas/Mesh"}
+    SpectrumRequest:
+      type: object
+      additionalProperties: false
+      properties:
+        laplacian: {type: string, enum: [graph, cotan], default: cotan}
+        mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+        k: {type: integer, minimum: 1, default: 100, description: "at most vertices - 1 and --max-k"}
+    Spectrum:
+      type: object
+      additionalProperties: false
+      required: [laplacian, mass, k, eigenvalues, computed_seconds]
+      properties:
+        laplacian: {type: string, enum: [graph, cotan]}
+        mass: {type: string, enum: [voronoi, barycentric, none]}
+        k: {type: integer}
+        eigenvalues: {type: array, items: {type: number}, description: ascending}
+        computed_seconds: {type: number}
+    Eigenvector:
+      type: object
+      additionalProperties: false
+      required: [values]
+      properties:
+        values: {type: array, items: {type: number}}
+    Job:
+      type: object
+      additionalProperties: false
+      required: [id, state, progress, message, result_url, url]
+      properties:
+        id: {type: string}
+        state: {type: string, enum: [queued, running, done, failed, cancelled]}
+        progress: {type: number, minimum: 0, maximum: 1}
+        message: {type: string}
+        result_url: {type: string, description: where the result is once the job is done}
+        url: {type: string}
+    JobAccepted:
+      type: object
+      additionalProperties: false
+      required: [job]
+      properties:
+        job: {$ref: "#/components/schemas/Job"}
+    Positions:
+      type: object
+      additionalProperties: false
+      required: [positions]
+      properties:
+        positions:
+          type: array
+          items: {$ref: "#/components/schemas/Vector3"}
+    FilterRequest:
+      type: object
+      additionalProperties: false
+      required: [type]
+      properties:
+        type:
+          type: string
+          enum: [lowpass, bandreject, transfer, heat, laplacian_explicit, laplacian_implicit, taubin]
+        laplacian: {type: string, enum: [graph, cotan], default: cotan}
+        mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+        k: {type: integer, minimum: 1, description: "lowpass: keep the k lowest frequencies"}
+        frequencies: {type: array, items: {type: integer, minimum: 0}, description: "bandreject: eigenvalue indices removed"}
+        gains: {type: array, items: {type: number}, description: "transfer: gain per eigenvalue index; missing = 1"}
+        t: {type: number, minimum: 0, description: "heat: diffusion time"}
+        iterations: {type: integer, minimum: 1}
+        lambda: {type: number}
+        mu: {type: number}
+    EditRequest:
+      type: object
+      additionalProperties: false
+      required: [method]
+      properties:
+        method: {type: string, enum: [laplacian, arap, stretch]}
+        laplacian: {type: string, enum: [graph, cotan], default: cotan}
+        roi:
+          oneOf:
+            - type: array
+              items: {type: integer, minimum: 0}
+            - type: object
+              additionalProperties: false
+              required: [center, radius]
+              properties:
+                center: {type: integer, minimum: 0}
+                radius: {type: number, exclusiveMinimum: 0}
+        anchors: {type: array, items: {type: integer, minimum: 0}}
+        handles:
+          type: array
+          items:
+            type: object
+            additionalProperties: false
+            required: [vertex, position]
+            properties:
+              vertex: {type: integer, minimum: 0}
+              position: {$ref: "#/components/schemas/Vector3"}
+        axis: {type: string, enum: [x, y, z], description: "stretch"}
+        rate: {type: number, description: "stretch"}

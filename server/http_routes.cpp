@@ -1,0 +1,445 @@
+#include "server/http_routes.h"
+
+#include <bit>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <cmath>
+#include <cstring>
+#include <regex>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "core/colormap.h"
+#include "core/error.h"
+#include "core/io/matrix_market.h"
+#include "core/io/write_mesh.h"
+#include "core/normals.h"
+#include "server/api_error.h"
+#include "server/processing.h"
+#include "server/request_fields.h"
+
+namespace lapmesh::server {
+namespace {
+
+using nlohmann::json;
+using Request = httplib::Request;
+using Response = httplib::Response;
+
+// ---- encoding helpers -----------------------------------------------------------------------
+
+void send_json(Response& res, int status, const json& body) {
+  res.status = status;
+  res.set_content(body.dump(), "application/json");
+}
+
+void send_error(Response& res, int status, const std::string& code, const std::string& message) {
+  send_json(res, status, {{"error", {{"code", code}, {"message", message}}}});
+}
+
+json mesh_json(const StoredMesh& mesh) {
+  json body = mesh.report;
+  body["id"] = mesh.id;
+  body["name"] = mesh.name;
+  body["format"] = mesh.format;
+  body["bytes"] = mesh.bytes;
+  body["url"] = "/api/meshes/" + mesh.id;
+  return body;
+}
+
+json job_json(const JobSnapshot& job) {
+  return {{"id", job.id},
+          {"state", to_string(job.state)},
+          {"progress", job.progress},
+          {"message", job.message},
+          {"result_url", job.result_url},
+          {"url", "/api/jobs/" + job.id}};
+}
+
+json spectrum_json(const Spectrum& spectrum) {
+  const Eigenbasis& basis = spectrum.basis;
+  json body = {{"laplacian", to_string(basis.laplacian)},
+               {"k", basis.size()},
+               {"eigenvalues", std::vector<double>(basis.eigenvalues.data(),
+                                                   basis.eigenvalues.data() + basis.size())},
+               {"computed_seconds", spectrum.computed_seconds}};
+  body["mass"] = basis.laplacian == LaplacianKind::graph ? "none" : to_string(basis.mass_kind);
+  return body;
+}
+
+bool accepts(const Request& req, const char* type) {
+  return req.get_header_value("Accept").find(type) != std::string::npos;
+}
+
+void send_float32(Response& res, const Eigen::MatrixXd& values) {
+  // Row-major float32, little-endian (the only byte order this server is built for).
+  static_assert(std::endian::native == std::endian::little);
+  std::string bytes(sizeof(float) * values.size(), '\0');
+  float* out = reinterpret_cast<float*>(bytes.data());
+  for (Eigen::Index i = 0; i < values.rows(); ++i)
+    for (Eigen::Index j = 0; j < values.cols(); ++j) *out++ = static_cast<float>(values(i, j));
+  res.set_content(bytes, "application/octet-stream");
+}
+
+int query_int(const Request& req, const char* name, int fallback, int lo, int hi) {
+  if (!req.has_param(name)) return fallback;
+  const std::string text = req.get_param_value(name);
+  int value = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size() || value < lo ||
+      value > hi)
+    throw ApiError(422, "invalid_parameter",
+                   std::string("query parameter ") + name + " must be an integer in [" +
+                       std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + text + "'");
+  return value;
+}
+
+bool query_flag(const Request& req, const char* name) {
+  return query_int(req, name, 0, 0, 1) == 1;
+}
+
+// The mesh as GLB with normals of its current geometry, Draco-compressed when ?draco=1
+// (positions quantised to ?qp= bits, default 14).
+void send_glb(const Request& req, Response& res, Mesh mesh) {
+  mesh.normals = vertex_normals(mesh.positions, mesh.triangles);
+  WriteOptions options;
+  options.draco = query_flag(req, "draco");
+  options.position_bits = query_int(req, "qp", options.position_bits, 8, 30);
+  res.set_content(write_mesh(mesh, MeshFormat::glb, options), "model/gltf-binary");
+}
+
+// Positions in the answer format the client asked for: JSON, raw float32, or GLB (default).
+void send_positions(const Request& req, Response& res, const Mesh& base,
+                    const Eigen::MatrixX3d& positions) {
+  if (accepts(req, "application/json")) {
+    json rows = json::array();
+    for (Eigen::Index i = 0; i < positions.rows(); ++i)
+      rows.push_back({positions(i, 0), positions(i, 1), positions(i, 2)});
+    send_json(res, 200, {{"positions", rows}});
+  } else if (accepts(req, "application/octet-stream")) {
+    send_float32(res, positions);
+  } else {
+    Mesh moved = base;
+    moved.positions = positions;
+    send_glb(req, res, std::move(moved));
+  }
+}
+
+// ---- request parsing ------------------------------------------------------------------------
+
+json body_object(const Request& req) { return parse_body_object(req.body); }
+
+// ---- routing --------------------------------------------------------------------------------
+
+struct Route {
+  std::string method, path;  // path as written in proto/openapi.yaml
+};
+
+using Handler = std::function<void(const Request&, Response&)>;
+
+// Reads the body into req.body, or a multipart form's fields into req.files.
+void read_body(Request& req, Response& res, const httplib::ContentReader& content_reader) {
+  bool complete;
+  if (req.is_multipart_form_data()) {
+    httplib::MultipartFormDataItems fields;
+    complete = content_reader(
+        [&](const httplib::MultipartFormData& field) {
+          fields.push_back(field);
+          return true;
+        },
+        [&](const char* data, std::size_t length) {
+          fields.back().content.append(data, length);
+          return true;
+        });
+    for (auto& field : fields) req.files.emplace(field.name, std::move(field));
+  } else {
+    complete = content_reader([&](const char* data, std::size_t length) {
+      req.body.append(data, length);
+      return true;
+    });
+  }
+  if (complete) return;
+  if (res.status == 413)
+    throw ApiError(413, "too_large", "the request body is over the limit (--max-upload-mb)");
+  throw ApiError(400, "invalid_request", "the request body could not be read");
+}
+
+class Router {
+ public:
+  Router(httplib::Server& http, Metrics& metrics) : http_(http), metrics_(metrics) {}
+
+  // "{name}" in the path matches one path segment without dots, passed in req.matches.
+  void add(const std::string& method, const std::string& path, Handler handler) {
+    routes_.push_back({method, path});
+    const std::string pattern =
+        std::regex_replace(std::regex_replace(path, std::regex("\\."), "\\."),
+                           std::regex("\\{[a-z_]+\\}"), "([^/.]+)");
+    auto timed = [this, method, path](const Request& req, Response& res, const Handler& handler) {
+      const auto start = std::chrono::steady_clock::now();
+      run(handler, req, res);
+      if (res.status == -1) res.status = 200;
+      metrics_.record(method, path, res.status,
+                      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    };
+    if (method == "GET") {
+      http_.Get(pattern, [timed, handler](const Request& req, Response& res) { timed(req, res, handler); });
+    } else if (method == "DELETE") {
+      http_.Delete(pattern, [timed, handler](const Request& req, Response& res) { timed(req, res, handler); });
+    } else if (method == "POST") {
+      // Bodies are read here rather than by httplib, which caps form-encoded bodies (curl's
+      // default for --data-binary) at 8 KiB and parses them as a query string.
+      http_.Post(pattern, [timed, handler](const Request& req, Response& res,
+                                           const httplib::ContentReader& content_reader) {
+        Request with_body = req;
+        timed(with_body, res, [&](const Request&, Response& r) {
+          read_body(with_body, r, content_reader);
+          handler(with_body, r);
+        });
+      });
+    } else {
+      throw std::logic_error("unsupported method " + method);
+    }
+  }
+  const std::vector<Route>& routes() const { return routes_; }
+
+ private:
+  static void run(const Handler& handler, const Request& req, Response& res) {
+    try {
+      handler(req, res);
+    } catch (const ApiError& e) {
+      send_error(res, e.status(), e.code(), e.what());
+    } catch (const InputError& e) {
+      send_error(res, 400, "invalid_input", e.what());
+    } catch (const ParameterError& e) {
+      send_error(res, 422, "invalid_parameter", e.what());
+    } catch (const json::exception& e) {
+      send_error(res, 422, "invalid_parameter", e.what());
+    } catch (const std::bad_alloc&) {
+      send_error(res, 503, "out_of_memory", "the server ran out of memory for this request");
+    } catch (const std::exception& e) {
+      send_error(res, 500, "internal", e.what());
+    }
+  }
+
+  httplib::Server& http_;
+  Metrics& metrics_;
+  std::vector<Route> routes_;
+};
+
+bool token_matches(const std::string& given, const std::string& token) {
+  // Constant time in the token's length, so the comparison leaks nothing about it.
+  unsigned char diff = given.size() != token.size();
+  for (std::size_t i = 0; i < token.size(); ++i)
+    diff |= static_cast<unsigned char>(token[i] ^ (i < given.size() ? given[i] : 0));
+  return diff == 0;
+}
+
+}  // namespace
+
+void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
+                    const HttpOptions& options) {
+  auto router = std::make_shared<Router>(http, metrics);
+  Router& r = *router;
+
+  r.add("GET", "/api", [router](const Request&, Response& res) {
+    json routes = json::array();
+    for (const Route& route : router->routes())
+      routes.push_back({{"method", route.method}, {"path", route.path}});
+    send_json(res, 200, {{"routes", routes}});
+  });
+
+  r.add("GET", "/api/health", [](const Request&, Response& res) {
+    send_json(res, 200, {{"status", "ok"}, {"version", LAPMESH_VERSION}});
+  });
+
+  r.add("GET", "/api/openapi.yaml", [](const Request&, Response& res) {
+    res.set_content(openapi_yaml(), "application/yaml");
+  });
+
+  // ---- meshes ----
+  r.add("POST", "/api/meshes", [&service](const Request& req, Response& res) {
+    std::string name = req.get_param_value("name");
+    std::string_view bytes = req.body;
+    if (req.is_multipart_form_data()) {
+      if (!req.has_file("file"))
+        throw ApiError(400, "invalid_request", "the multipart form has no \"file\" field");
+      const auto& files = req.files;
+      const auto& file = files.find("file")->second;
+      bytes = file.content;
+      if (name.empty()) name = file.filename;
+    }
+    if (bytes.empty()) throw ApiError(400, "invalid_mesh", "the upload is empty");
+    if (name.size() > 200) throw ApiError(422, "invalid_parameter", "name is longer than 200 bytes");
+    const Service::Upload upload = service.upload(bytes, name);
+    res.set_header("Location", "/api/meshes/" + upload.mesh.id);
+    send_json(res, upload.created ? 201 : 200, mesh_json(upload.mesh));
+  });
+
+  r.add("GET", "/api/meshes", [&service](const Request&, Response& res) {
+    json meshes = json::array();
+    for (const StoredMesh& mesh : service.list()) meshes.push_back(mesh_json(mesh));
+    send_json(res, 200, {{"meshes", meshes}});
+  });
+
+  r.add("GET", "/api/meshes/{id}", [&service](const Request& req, Response& res) {
+    send_json(res, 200, mesh_json(service.info(req.matches[1])));
+  });
+
+  r.add("DELETE", "/api/meshes/{id}", [&service](const Request& req, Response& res) {
+    service.remove(req.matches[1]);
+    res.status = 204;
+  });
+
+  r.add("GET", "/api/meshes/{id}/mesh.glb", [&service](const Request& req, Response& res) {
+    send_glb(req, res, *service.mesh(req.matches[1]));
+  });
+
+  r.add("GET", "/api/meshes/{id}/mesh.obj", [&service](const Request& req, Response& res) {
+    res.set_content(write_mesh(*service.mesh(req.matches[1]), MeshFormat::obj), "model/obj");
+  });
+
+  // ---- operators ----
+  auto operator_matrix = [&service](bool mass) {
+    return [&service, mass](const Request& req, Response& res) {
+      const std::string id = req.matches[1];
+      service.info(id);
+      const LaplacianKind laplacian = laplacian_kind(req.matches[2]);
+      const MassKind kind = mass_kind(req.has_param("mass") ? req.get_param_value("mass") : "voronoi");
+      auto ops = service.operators(id, laplacian, kind);
+      res.set_content(write_matrix_market(mass ? ops->mass : ops->laplacian), "text/plain");
+    };
+  };
+  r.add("GET", "/api/meshes/{id}/operators/{laplacian}/laplacian.mtx", operator_matrix(false));
+  r.add("GET", "/api/meshes/{id}/operators/{laplacian}/mass.mtx", operator_matrix(true));
+
+  // ---- spectra and jobs ----
+  r.add("POST", "/api/meshes/{id}/spectra", [&service](const Request& req, Response& res) {
+    const std::string id = req.matches[1];
+    service.info(id);
+    const json body = body_object(req);
+    const LaplacianKind laplacian = laplacian_kind(string_field(body, "laplacian", "cotan"));
+    const MassKind mass = mass_kind(string_field(body, "mass", "voronoi"));
+    const int k = int_field(body, "k").value_or(100);
+    auto outcome = service.request_spectrum(id, laplacian, mass, k);
+    if (auto* cached = std::get_if<std::shared_ptr<const Spectrum>>(&outcome)) {
+      send_json(res, 200, spectrum_json(**cached));
+      return;
+    }
+    const JobSnapshot& job = std::get<JobSnapshot>(outcome);
+    res.set_header("Location", "/api/jobs/" + job.id);
+    send_json(res, 202, {{"job", job_json(job)}});
+  });
+
+  auto find_spectrum = [&service](const Request& req) {
+    const std::string id = req.matches[1];
+    service.info(id);
+    const LaplacianKind laplacian = laplacian_kind(req.matches[2]);
+    const MassKind mass = mass_kind(req.has_param("mass") ? req.get_param_value("mass") : "voronoi");
+    auto spectrum = service.spectrum(id, laplacian, mass);
+    if (!spectrum)
+      throw ApiError(404, "not_computed",
+                     "no " + operator_name(laplacian, mass) + " spectrum is computed for mesh " +
+                         id + "; POST /api/meshes/" + id + "/spectra to start one");
+    return spectrum;
+  };
+  auto eigenvector_index = [](const Request& req, const Spectrum& spectrum) {
+    const std::string text = req.matches[3];
+    int i = -1;
+    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), i);
+    if (ec != std::errc() || end != text.data() + text.size() || i < 0)
+      throw ApiError(422, "invalid_parameter", "eigenvector index must be a non-negative integer");
+    if (i >= spectrum.basis.size())
+      throw ApiError(404, "not_found",
+                     "eigenvector " + text + " is beyond the computed k = " +
+                         std::to_string(spectrum.basis.size()));
+    return i;
+  };
+
+  r.add("GET", "/api/meshes/{id}/spectra/{laplacian}", [find_spectrum](const Request& req, Response& res) {
+    send_json(res, 200, spectrum_json(*find_spectrum(req)));
+  });
+
+  r.add("GET", "/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}",
+        [find_spectrum, eigenvector_index](const Request& req, Response& res) {
+          auto spectrum = find_spectrum(req);
+          const Eigen::VectorXd values = spectrum->basis.vectors.col(eigenvector_index(req, *spectrum));
+          if (accepts(req, "application/octet-stream")) {
+            send_float32(res, values);
+            return;
+          }
+          send_json(res, 200, {{"values", std::vector<double>(values.data(), values.data() + values.size())}});
+        });
+
+  r.add("GET", "/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}.glb",
+        [&service, find_spectrum, eigenvector_index](const Request& req, Response& res) {
+          auto spectrum = find_spectrum(req);
+          Mesh coloured = *service.mesh(req.matches[1]);
+          coloured.colors = eigenvector_colors(spectrum->basis, eigenvector_index(req, *spectrum)).colors;
+          send_glb(req, res, std::move(coloured));
+        });
+
+  r.add("GET", "/api/jobs/{id}", [&service](const Request& req, Response& res) {
+    auto job = service.jobs().find(req.matches[1]);
+    if (!job) throw ApiError(404, "not_found", "no job with id '" + req.matches[1].str() + "'");
+    send_json(res, 200, job_json(*job));
+  });
+
+  r.add("DELETE", "/api/jobs/{id}", [&service](const Request& req, Response& res) {
+    if (!service.jobs().cancel(req.matches[1]))
+      throw ApiError(404, "not_found", "no job with id '" + req.matches[1].str() + "'");
+    send_json(res, 200, job_json(*service.jobs().find(req.matches[1])));
+  });
+
+  // ---- processing ----
+  r.add("POST", "/api/meshes/{id}/filter", [&service](const Request& req, Response& res) {
+    const std::string id = req.matches[1];
+    service.info(id);
+    const Eigen::MatrixX3d positions = filter_positions(service, id, body_object(req));
+    send_positions(req, res, *service.mesh(id), positions);
+  });
+
+  r.add("POST", "/api/meshes/{id}/edit", [&service](const Request& req, Response&) {
+    service.info(req.matches[1]);
+    body_object(req);
+    throw ApiError(501, "not_implemented", "surface editing is not available in this build yet");
+  });
+
+  r.add("GET", "/metrics", [&service, &metrics](const Request&, Response& res) {
+    res.set_content(metrics.render(service.cache().stats(), service.jobs().counts()),
+                    "text/plain; version=0.0.4");
+  });
+
+  // ---- around the routes ----
+  http.set_pre_routing_handler([token = options.token, &metrics](const Request& req, Response& res) {
+    if (token.empty() || req.path.rfind("/api", 0) != 0) return httplib::Server::HandlerResponse::Unhandled;
+    const std::string header = req.get_header_value("Authorization");
+    const std::string prefix = "Bearer ";
+    if (header.rfind(prefix, 0) == 0 && token_matches(header.substr(prefix.size()), token))
+      return httplib::Server::HandlerResponse::Unhandled;
+    res.set_header("WWW-Authenticate", "Bearer");
+    send_error(res, 401, "unauthorized", "this server needs \"Authorization: Bearer <token>\"");
+    metrics.record(req.method, "(unauthorized)", 401, 0.0);
+    return httplib::Server::HandlerResponse::Handled;
+  });
+
+  // What httplib answers by itself (no route, body over the limit, unreadable request) gets
+  // the same JSON error shape as everything else.
+  http.set_error_handler(httplib::Server::HandlerWithResponse([&metrics](const Request& req, Response& res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    switch (res.status) {
+      case 404: send_error(res, 404, "not_found", "no route for " + req.method + " " + req.path); break;
+      case 413: send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)"); break;
+      case 405: send_error(res, 405, "method_not_allowed", "method not allowed"); break;
+      default: send_error(res, res.status, "invalid_request", "the request could not be read");
+    }
+    metrics.record(req.method, "(unmatched)", res.status, 0.0);
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+
+  if (!options.web_dir.empty() && !http.set_mount_point("/", options.web_dir.string()))
+    std::fprintf(stderr, "lapmesh serve: warning: no static files: '%s' is not a folder\n",
+                 options.web_dir.c_str());
+}
+
+}  // namespace lapmesh::server

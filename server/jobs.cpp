@@ -1,0 +1,170 @@
+#include "server/jobs.h"
+
+#include <algorithm>
+#include <random>
+
+#include "core/error.h"
+#include "server/api_error.h"
+
+namespace lapmesh::server {
+namespace {
+
+// Finished jobs stay visible to pollers, up to this many.
+constexpr std::size_t kFinishedJobsKept = 1000;
+
+bool is_live(JobState state) { return state == JobState::queued || state == JobState::running; }
+
+std::string random_job_id() {
+  static std::mutex mutex;
+  static std::mt19937_64 engine{std::random_device{}()};
+  std::lock_guard lock(mutex);
+  static const char hex[] = "0123456789abcdef";
+  std::string id;
+  for (int part = 0; part < 2; ++part) {
+    std::uint64_t bits = engine();
+    for (int i = 0; i < 16; ++i, bits >>= 4) id += hex[bits & 15];
+  }
+  return id;
+}
+
+}  // namespace
+
+const char* to_string(JobState state) {
+  switch (state) {
+    case JobState::queued: return "queued";
+    case JobState::running: return "running";
+    case JobState::done: return "done";
+    case JobState::failed: return "failed";
+    case JobState::cancelled: return "cancelled";
+  }
+  return "unknown";
+}
+
+void JobControl::progress(double fraction) {
+  progress_ = std::clamp(fraction, 0.0, 1.0);
+  if (cancel_) throw Cancelled();
+}
+
+JobQueue::JobQueue(int workers, std::size_t max_queued) : max_queued_(max_queued) {
+  for (int i = 0; i < workers; ++i) workers_.emplace_back([this] { run_worker(); });
+}
+
+JobQueue::~JobQueue() {
+  {
+    std::lock_guard lock(mutex_);
+    stopping_ = true;
+    for (auto& [id, job] : jobs_) job->control.cancel_ = true;
+  }
+  wake_.notify_all();
+  for (std::thread& worker : workers_) worker.join();
+}
+
+JobSnapshot JobQueue::snapshot(const Job& job) const {
+  const double progress = job.state == JobState::done ? 1.0 : job.control.progress_.load();
+  return {job.id, job.state, progress, job.message, job.result_url};
+}
+
+JobSnapshot JobQueue::submit(const std::string& key, const std::string& result_url,
+                             std::function<void(JobControl&)> work) {
+  std::lock_guard lock(mutex_);
+  for (const auto& [id, job] : jobs_)
+    if (job->key == key && is_live(job->state) && !job->control.cancel_) return snapshot(*job);
+  if (queue_.size() >= max_queued_)
+    throw ApiError(503, "overloaded",
+                   std::to_string(queue_.size()) + " jobs are already queued (--max-queued-jobs); "
+                   "retry later");
+  auto job = std::make_shared<Job>();
+  job->id = random_job_id();
+  job->key = key;
+  job->result_url = result_url;
+  job->work = std::move(work);
+  jobs_[job->id] = job;
+  queue_.push_back(job);
+  wake_.notify_one();
+  return snapshot(*job);
+}
+
+std::optional<JobSnapshot> JobQueue::find(const std::string& id) const {
+  std::lock_guard lock(mutex_);
+  auto it = jobs_.find(id);
+  if (it == jobs_.end()) return std::nullopt;
+  return snapshot(*it->second);
+}
+
+bool JobQueue::cancel(const std::string& id) {
+  std::lock_guard lock(mutex_);
+  auto it = jobs_.find(id);
+  if (it == jobs_.end()) return false;
+  Job& job = *it->second;
+  job.control.cancel_ = true;
+  if (job.state == JobState::queued) {
+    job.state = JobState::cancelled;
+    job.message = "cancelled before it started";
+    std::erase(queue_, it->second);
+    finished_order_.push_back(job.id);
+  }
+  return true;
+}
+
+void JobQueue::cancel_prefix(const std::string& key_prefix) {
+  std::vector<std::string> ids;
+  {
+    std::lock_guard lock(mutex_);
+    for (const auto& [id, job] : jobs_)
+      if (is_live(job->state) && job->key.rfind(key_prefix, 0) == 0) ids.push_back(id);
+  }
+  for (const std::string& id : ids) cancel(id);
+}
+
+std::map<JobState, int> JobQueue::counts() const {
+  std::lock_guard lock(mutex_);
+  std::map<JobState, int> counts;
+  for (JobState state : {JobState::queued, JobState::running, JobState::done, JobState::failed,
+                         JobState::cancelled})
+    counts[state] = 0;
+  for (const auto& [id, job] : jobs_) ++counts[job->state];
+  return counts;
+}
+
+void JobQueue::forget_old_jobs() {
+  while (finished_order_.size() > kFinishedJobsKept) {
+    jobs_.erase(finished_order_.front());
+    finished_order_.pop_front();
+  }
+}
+
+void JobQueue::run_worker() {
+  for (;;) {
+    std::shared_ptr<Job> job;
+    {
+      std::unique_lock lock(mutex_);
+      wake_.wait(lock, [&] { return stopping_ || !queue_.empty(); });
+      if (stopping_) return;
+      job = queue_.front();
+      queue_.pop_front();
+      job->state = JobState::running;
+    }
+    JobState outcome = JobState::done;
+    std::string message;
+    try {
+      job->work(job->control);
+    } catch (const Cancelled&) {
+      outcome = JobState::cancelled;
+      message = "cancelled";
+    } catch (const std::bad_alloc&) {
+      outcome = JobState::failed;
+      message = "out of memory";
+    } catch (const std::exception& e) {
+      outcome = JobState::failed;
+      message = e.what();
+    }
+    std::lock_guard lock(mutex_);
+    job->state = outcome;
+    job->message = message;
+    job->work = nullptr;  // release what the work captured
+    finished_order_.push_back(job->id);
+    forget_old_jobs();
+  }
+}
+
+}  // namespace lapmesh::server

@@ -1,0 +1,82 @@
+#pragma once
+// Background jobs (eigensolves) on a worker pool of their own, so long work never occupies the
+// HTTP threads. Submitting work under a key that a queued or running job already has returns
+// that job: identical concurrent requests share one computation.
+#include <atomic>
+#include <condition_variable>
+#include <cstddef>
+#include <deque>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace lapmesh::server {
+
+enum class JobState { queued, running, done, failed, cancelled };
+const char* to_string(JobState state);
+
+struct JobSnapshot {
+  std::string id;
+  JobState state = JobState::queued;
+  double progress = 0.0;
+  std::string message;
+  std::string result_url;
+};
+
+// What a running job sees: report progress, poll for cancellation (or hand `cancel` to core).
+class JobControl {
+ public:
+  void progress(double fraction);
+  const std::atomic<bool>& cancel_flag() const { return cancel_; }
+
+ private:
+  friend class JobQueue;
+  std::atomic<bool> cancel_{false};
+  std::atomic<double> progress_{0.0};
+};
+
+class JobQueue {
+ public:
+  JobQueue(int workers, std::size_t max_queued);
+  ~JobQueue();  // cancels what is left and joins the workers
+  JobQueue(const JobQueue&) = delete;
+  JobQueue& operator=(const JobQueue&) = delete;
+
+  // The work throws Cancelled when it sees the flag; any other exception fails the job with its
+  // message. Throws ApiError 503 when max_queued jobs are already waiting.
+  JobSnapshot submit(const std::string& key, const std::string& result_url,
+                     std::function<void(JobControl&)> work);
+  std::optional<JobSnapshot> find(const std::string& id) const;
+  // Asks the job to stop (a queued one is cancelled at once); false for an unknown id.
+  bool cancel(const std::string& id);
+  // Cancels every live job whose key starts with the prefix (a deleted mesh's jobs).
+  void cancel_prefix(const std::string& key_prefix);
+  std::map<JobState, int> counts() const;
+
+ private:
+  struct Job {
+    std::string id, key, result_url, message;
+    JobState state = JobState::queued;
+    std::function<void(JobControl&)> work;
+    JobControl control;
+  };
+  JobSnapshot snapshot(const Job& job) const;
+  void run_worker();
+  void forget_old_jobs();
+
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  bool stopping_ = false;
+  std::size_t max_queued_;
+  std::deque<std::shared_ptr<Job>> queue_;
+  std::map<std::string, std::shared_ptr<Job>> jobs_;  // by id, finished ones kept for a while
+  std::deque<std::string> finished_order_;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace lapmesh::server

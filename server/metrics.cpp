@@ -1,0 +1,84 @@
+#include "server/metrics.h"
+
+#include <cstdio>
+
+namespace lapmesh::server {
+namespace {
+
+std::string labels(const std::pair<std::string, std::string>& route) {
+  return "method=\"" + route.first + "\",route=\"" + route.second + "\"";
+}
+
+std::string number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.9g", value);
+  return text;
+}
+
+}  // namespace
+
+void Metrics::record(const std::string& method, const std::string& route, int status,
+                     double seconds) {
+  std::lock_guard lock(mutex_);
+  const auto key = std::make_pair(method, route);
+  ++requests_[key][status];
+  Histogram& histogram = latency_[key];
+  for (std::size_t i = 0; i < kBuckets.size(); ++i)
+    if (seconds <= kBuckets[i]) ++histogram.counts[i];
+  ++histogram.count;
+  histogram.sum += seconds;
+}
+
+std::string Metrics::render(const CacheStats& cache, const std::map<JobState, int>& jobs) const {
+  std::string out;
+  {
+    std::lock_guard lock(mutex_);
+    out += "# HELP lapmesh_http_requests_total HTTP requests by route and status.\n"
+           "# TYPE lapmesh_http_requests_total counter\n";
+    for (const auto& [route, by_status] : requests_)
+      for (const auto& [status, count] : by_status)
+        out += "lapmesh_http_requests_total{" + labels(route) + ",status=\"" +
+               std::to_string(status) + "\"} " + std::to_string(count) + "\n";
+    out += "# HELP lapmesh_http_request_duration_seconds Time from routing to response.\n"
+           "# TYPE lapmesh_http_request_duration_seconds histogram\n";
+    for (const auto& [route, histogram] : latency_) {
+      const std::string name = "lapmesh_http_request_duration_seconds";
+      for (std::size_t i = 0; i < kBuckets.size(); ++i)
+        out += name + "_bucket{" + labels(route) + ",le=\"" + number(kBuckets[i]) + "\"} " +
+               std::to_string(histogram.counts[i]) + "\n";
+      out += name + "_bucket{" + labels(route) + ",le=\"+Inf\"} " +
+             std::to_string(histogram.count) + "\n";
+      out += name + "_sum{" + labels(route) + "} " + number(histogram.sum) + "\n";
+      out += name + "_count{" + labels(route) + "} " + std::to_string(histogram.count) + "\n";
+    }
+  }
+  const double lookups = static_cast<double>(cache.hits + cache.misses);
+  out += "# HELP lapmesh_cache_bytes Bytes held by the in-memory cache.\n"
+         "# TYPE lapmesh_cache_bytes gauge\n"
+         "lapmesh_cache_bytes " + std::to_string(cache.bytes) + "\n" +
+         "# HELP lapmesh_cache_budget_bytes The cache's byte budget (--cache-mb).\n"
+         "# TYPE lapmesh_cache_budget_bytes gauge\n"
+         "lapmesh_cache_budget_bytes " + std::to_string(cache.budget) + "\n" +
+         "# HELP lapmesh_cache_entries Entries in the cache.\n"
+         "# TYPE lapmesh_cache_entries gauge\n"
+         "lapmesh_cache_entries " + std::to_string(cache.entries) + "\n" +
+         "# HELP lapmesh_cache_hits_total Cache lookups that found their entry.\n"
+         "# TYPE lapmesh_cache_hits_total counter\n"
+         "lapmesh_cache_hits_total " + std::to_string(cache.hits) + "\n" +
+         "# HELP lapmesh_cache_misses_total Cache lookups that did not.\n"
+         "# TYPE lapmesh_cache_misses_total counter\n"
+         "lapmesh_cache_misses_total " + std::to_string(cache.misses) + "\n" +
+         "# HELP lapmesh_cache_evictions_total Entries evicted to stay within the budget.\n"
+         "# TYPE lapmesh_cache_evictions_total counter\n"
+         "lapmesh_cache_evictions_total " + std::to_string(cache.evictions) + "\n" +
+         "# HELP lapmesh_cache_hit_ratio Hits over lookups since start.\n"
+         "# TYPE lapmesh_cache_hit_ratio gauge\n"
+         "lapmesh_cache_hit_ratio " + number(lookups > 0 ? cache.hits / lookups : 0.0) + "\n";
+  out += "# HELP lapmesh_jobs Jobs known to the server by state.\n# TYPE lapmesh_jobs gauge\n";
+  for (const auto& [state, count] : jobs)
+    out += std::string("lapmesh_jobs{state=\"") + to_string(state) + "\"} " +
+           std::to_string(count) + "\n";
+  return out;
+}
+
+}  // namespace lapmesh::server

@@ -1,0 +1,36 @@
+#pragma once
+// Request counters and latency histograms, rendered with the cache and job gauges in the
+// Prometheus text format for GET /metrics.
+#include <array>
+#include <cstdint>
+#include <map>
+#include <mutex>
+#include <string>
+#include <utility>
+
+#include "server/cache.h"
+#include "server/jobs.h"
+
+namespace lapmesh::server {
+
+class Metrics {
+ public:
+  // `route` is the route's template ("/api/meshes/{id}"), never the raw path, so the label set
+  // stays small whatever clients send.
+  void record(const std::string& method, const std::string& route, int status, double seconds);
+  std::string render(const CacheStats& cache, const std::map<JobState, int>& jobs) const;
+
+ private:
+  static constexpr std::array<double, 12> kBuckets = {0.001, 0.0025, 0.005, 0.01, 0.025, 0.05,
+                                                      0.1,   0.25,   0.5,   1.0,  2.5,   10.0};
+  struct Histogram {
+    std::array<std::uint64_t, kBuckets.size()> counts{};
+    std::uint64_t count = 0;
+    double sum = 0.0;
+  };
+  mutable std::mutex mutex_;
+  std::map<std::pair<std::string, std::string>, std::map<int, std::uint64_t>> requests_;
+  std::map<std::pair<std::string, std::string>, Histogram> latency_;
+};
+
+}  // namespace lapmesh::server

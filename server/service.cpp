@@ -1,0 +1,144 @@
+#include "server/service.h"
+
+#include <cctype>
+
+#include "core/clean.h"
+#include "core/error.h"
+#include "core/io/format.h"
+#include "core/io/read_mesh.h"
+#include "core/report.h"
+#include "server/api_error.h"
+#include "server/json_encode.h"
+
+namespace lapmesh::server {
+namespace {
+
+std::size_t mesh_bytes(const Mesh& mesh) {
+  return sizeof(double) * 3 * (mesh.positions.rows() + mesh.colors.rows() + mesh.normals.rows()) +
+         sizeof(int) * 3 * mesh.triangles.rows();
+}
+
+std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
+  return (sizeof(double) + sizeof(int)) * matrix.nonZeros() + sizeof(int) * (matrix.outerSize() + 1);
+}
+
+[[noreturn]] void no_mesh(const std::string& id) {
+  throw ApiError(404, "not_found", "no mesh with id '" + id + "'");
+}
+
+}  // namespace
+
+std::string operator_name(LaplacianKind laplacian, MassKind mass) {
+  if (laplacian == LaplacianKind::graph) return "graph";
+  return std::string(to_string(laplacian)) + "." + to_string(mass);
+}
+
+Service::Service(ServiceOptions options)
+    : options_(std::move(options)),
+      store_(options_.data_dir),
+      cache_(options_.cache_bytes),
+      jobs_(options_.workers, options_.max_queued_jobs) {}
+
+Service::Upload Service::upload(std::string_view bytes, std::string name) {
+  const std::string id = content_id(bytes);
+  if (auto stored = store_.find(id)) return {*stored, false};
+  Mesh raw;
+  MeshFormat format;
+  try {
+    format = detect_format(bytes, name);
+    raw = read_mesh(bytes, name);
+  } catch (const InputError& e) {
+    throw ApiError(400, "invalid_mesh", e.what());
+  }
+  CleaningStats stats;
+  auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats));
+  if (cleaned->vertex_count() > options_.max_vertices)
+    throw ApiError(413, "too_large",
+                   "the mesh has " + std::to_string(cleaned->vertex_count()) +
+                       " vertices; this server accepts at most " +
+                       std::to_string(options_.max_vertices) + " (--max-vertices)");
+  std::string format_name = to_string(format);  // "OBJ": the API names formats by extension
+  for (char& c : format_name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  StoredMesh meta{id, name, format_name, bytes.size(), to_json(mesh_report(*cleaned, stats))};
+  const bool created = store_.put(meta, bytes);
+  cache_.put<Mesh>("mesh/" + id, cleaned, mesh_bytes(*cleaned));
+  return {created ? meta : *store_.find(id), created};
+}
+
+StoredMesh Service::info(const std::string& id) const {
+  if (!is_valid_id(id)) no_mesh(id);
+  auto stored = store_.find(id);
+  if (!stored) no_mesh(id);
+  return *stored;
+}
+
+void Service::remove(const std::string& id) {
+  if (!is_valid_id(id) || !store_.remove(id)) no_mesh(id);
+  jobs_.cancel_prefix("spectrum/" + id + "/");
+  // "/" ends the id in every key, so no other mesh's entries share the prefix.
+  for (const char* kind : {"mesh/", "ops/", "spectrum/", "edit/"})
+    cache_.erase_prefix(std::string(kind) + id);
+}
+
+std::shared_ptr<const Mesh> Service::mesh(const std::string& id) {
+  info(id);
+  const std::string key = "mesh/" + id;
+  if (auto cached = cache_.get<Mesh>(key)) return cached;
+  // Stored bytes were validated on upload; failing now means the data dir was tampered with.
+  auto cleaned = std::make_shared<const Mesh>(clean_mesh(read_mesh(store_.read_bytes(id))));
+  cache_.put<Mesh>(key, cleaned, mesh_bytes(*cleaned));
+  return cleaned;
+}
+
+std::shared_ptr<const Operators> Service::operators(const std::string& id,
+                                                    LaplacianKind laplacian, MassKind mass) {
+  const std::string key = "ops/" + id + "/" + operator_name(laplacian, mass);
+  if (auto cached = cache_.get<Operators>(key)) return cached;
+  auto shape = mesh(id);
+  auto ops = std::make_shared<Operators>();
+  ops->laplacian = lapmesh::laplacian(laplacian, shape->positions, shape->triangles);
+  if (laplacian == LaplacianKind::graph) {
+    ops->mass.resize(shape->vertex_count(), shape->vertex_count());
+    ops->mass.setIdentity();
+  } else {
+    ops->mass = mass_matrix(mass, shape->positions, shape->triangles);
+  }
+  cache_.put<Operators>(key, ops, sparse_bytes(ops->laplacian) + sparse_bytes(ops->mass));
+  return ops;
+}
+
+std::shared_ptr<const Spectrum> Service::spectrum(const std::string& id, LaplacianKind laplacian,
+                                                  MassKind mass) {
+  info(id);
+  return cache_.get<Spectrum>("spectrum/" + id + "/" + operator_name(laplacian, mass));
+}
+
+std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spectrum(
+    const std::string& id, LaplacianKind laplacian, MassKind mass, int k) {
+  const StoredMesh stored = info(id);
+  const int vertices = stored.report.at("vertices");
+  const int largest = std::min(options_.max_k, vertices - 1);
+  if (k < 1 || k > largest)
+    throw ApiError(422, "invalid_parameter",
+                   "k must be between 1 and " + std::to_string(largest) +
+                       " (at most vertices - 1 and --max-k " + std::to_string(options_.max_k) +
+                       "), got " + std::to_string(k));
+  if (auto cached = spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
+    return cached;
+  const std::string name = operator_name(laplacian, mass);
+  const std::string key = "spectrum/" + id + "/" + name + "/" + std::to_string(k);
+  const std::string result_url = "/api/meshes/" + id + "/spectra/" + to_string(laplacian) +
+                                 (laplacian == LaplacianKind::cotan
+                                      ? std::string("?mass=") + to_string(mass)
+                                      : std::string());
+  return jobs_.submit(key, result_url, [this, id, laplacian, mass, k](JobControl& control) {
+    compute_spectrum(id, laplacian, mass, k, control);
+  });
+}
+
+void Service::compute_spectrum(const std::string&, LaplacianKind, MassKind, int, JobControl&) {
+  throw std::runtime_error(
+      "the eigensolver is not available in this build yet (core/spectrum.h compute_eigenbasis)");
+}
+
+}  // namespace lapmesh::server

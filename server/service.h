@@ -1,0 +1,91 @@
+#pragma once
+// The server's state behind the HTTP handlers: the mesh store, the cache of everything derived
+// from a mesh, and the job queue. Handlers parse and encode; this owns what lives across requests.
+// Every method throws ApiError for a request that cannot be served (unknown id, limit exceeded).
+#include <cstddef>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include <Eigen/SparseCore>
+
+#include "core/laplacian.h"
+#include "core/mass.h"
+#include "core/mesh.h"
+#include "core/spectrum.h"
+#include "server/cache.h"
+#include "server/jobs.h"
+#include "server/store.h"
+
+namespace lapmesh::server {
+
+struct ServiceOptions {
+  std::filesystem::path data_dir = "var";
+  std::size_t cache_bytes = std::size_t{1024} << 20;
+  int workers = 1;
+  std::size_t max_upload_bytes = std::size_t{256} << 20;
+  int max_vertices = 2'000'000;
+  int max_k = 500;
+  std::size_t max_queued_jobs = 16;
+};
+
+struct Operators {
+  Eigen::SparseMatrix<double> laplacian;
+  Eigen::SparseMatrix<double> mass;  // identity for the graph Laplacian
+};
+
+struct Spectrum {
+  Eigenbasis basis;
+  Eigen::MatrixX3d coefficients;  // spectral_coefficients of the mesh's positions (filters.h)
+  double computed_seconds = 0.0;
+};
+
+class Service {
+ public:
+  explicit Service(ServiceOptions options);
+  const ServiceOptions& options() const { return options_; }
+
+  struct Upload {
+    StoredMesh mesh;
+    bool created;  // false when the same bytes were stored before
+  };
+  // Parses, validates and stores an upload (400 malformed, 413 over --max-vertices).
+  Upload upload(std::string_view bytes, std::string name);
+  std::vector<StoredMesh> list() const { return store_.list(); }
+  StoredMesh info(const std::string& id) const;
+  void remove(const std::string& id);
+
+  // The cleaned mesh, from the cache or the store.
+  std::shared_ptr<const Mesh> mesh(const std::string& id);
+  std::shared_ptr<const Operators> operators(const std::string& id, LaplacianKind laplacian,
+                                             MassKind mass);
+
+  // The largest eigenbasis computed for this mesh and operator (memory, then disk), or null.
+  std::shared_ptr<const Spectrum> spectrum(const std::string& id, LaplacianKind laplacian,
+                                           MassKind mass);
+  // A cached spectrum with at least k pairs, or the job computing one (shared with any
+  // identical request in flight). 422 for k out of range, 503 when the queue is full.
+  std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> request_spectrum(
+      const std::string& id, LaplacianKind laplacian, MassKind mass, int k);
+
+  Cache& cache() { return cache_; }
+  JobQueue& jobs() { return jobs_; }
+
+ private:
+  void compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
+                        JobControl& control);
+
+  ServiceOptions options_;
+  MeshStore store_;
+  Cache cache_;
+  JobQueue jobs_;
+};
+
+// "cotan.voronoi", "graph.none": how operators and spectra are named in keys and file names.
+std::string operator_name(LaplacianKind laplacian, MassKind mass);
+
+}  // namespace lapmesh::server

@@ -1,0 +1,71 @@
+#pragma once
+// The content-addressed, crash-safe store under --data-dir:
+//   meshes/<id>.json   what the listing needs (name, format, size, report), written first
+//   meshes/<id>.mesh   the uploaded bytes; a mesh exists exactly when this file does
+//   spectra/<id>.<laplacian>.<mass>.basis (+ .json)  computed eigenbases
+// Every file is written to a temporary name, fsynced, renamed into place and its directory
+// fsynced, so an acknowledged write survives kill -9 and a half-written one never appears.
+// Ids come from content hashes and are validated before they become file names: nothing a
+// request sends reaches the file system as a path.
+#include <cstdint>
+#include <filesystem>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace lapmesh::server {
+
+// 32 lowercase hex digits: the first 128 bits of the SHA-256 of the uploaded bytes.
+std::string content_id(std::string_view bytes);
+bool is_valid_id(std::string_view id);
+
+struct StoredMesh {
+  std::string id;
+  std::string name;
+  std::string format;
+  std::uint64_t bytes = 0;
+  nlohmann::json report;  // to_json(MeshReport)
+};
+
+class MeshStore {
+ public:
+  // Creates the folders, removes temporary files left by a crash and indexes what is stored.
+  explicit MeshStore(std::filesystem::path data_dir);
+
+  // Stores the mesh unless present; returns false when it was already stored.
+  bool put(const StoredMesh& meta, std::string_view bytes);
+  std::optional<StoredMesh> find(const std::string& id) const;
+  std::vector<StoredMesh> list() const;
+  std::string read_bytes(const std::string& id) const;
+  // Removes the mesh and everything computed from it; false if it was not stored.
+  bool remove(const std::string& id);
+
+  // Eigenbasis files; `kind` is "<laplacian>.<mass>" (validated words, never request text).
+  std::filesystem::path basis_path(const std::string& id, const std::string& kind) const;
+  // Writes `write(tmp_path)`'s output atomically to `final_path`.
+  template <class Writer>
+  void write_file(const std::filesystem::path& final_path, Writer write) {
+    const std::filesystem::path tmp = temporary_name(final_path);
+    write(tmp);
+    commit(tmp, final_path);
+  }
+  void write_bytes(const std::filesystem::path& final_path, std::string_view bytes);
+
+  const std::filesystem::path& data_dir() const { return data_dir_; }
+
+ private:
+  std::filesystem::path mesh_path(const std::string& id, const char* extension) const;
+  std::filesystem::path temporary_name(const std::filesystem::path& final_path);
+  void commit(const std::filesystem::path& tmp, const std::filesystem::path& final_path);
+
+  std::filesystem::path data_dir_, meshes_dir_, spectra_dir_;
+  mutable std::mutex mutex_;
+  std::vector<StoredMesh> index_;  // upload order
+  std::uint64_t temp_counter_ = 0;
+};
+
+}  // namespace lapmesh::server

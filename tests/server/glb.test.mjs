@@ -1,0 +1,115 @@
+// GLB answers pass glTF-Validator; Draco answers decode back (lapmesh convert) to the same
+// positions within the quantisation error.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { validateGlb } from '../tools/validate_gltf.mjs';
+import { binary, startServer, client, json, upload, tempDir } from './harness.mjs';
+
+let server;
+let api;
+let mesh;
+const scratch = tempDir();
+before(async () => {
+  server = await startServer();
+  api = client(server);
+  mesh = await upload(api, 'spot_low_resolution.obj');
+});
+after(async () => {
+  await server.stop();
+  fs.rmSync(scratch, { recursive: true });
+});
+
+function gltfJson(bytes) {
+  assert.equal(bytes.readUInt32LE(0), 0x46546c67, 'GLB magic');
+  const length = bytes.readUInt32LE(12);
+  assert.equal(bytes.readUInt32LE(16), 0x4e4f534a, 'first chunk is JSON');
+  return JSON.parse(bytes.subarray(20, 20 + length).toString('utf8'));
+}
+
+async function fetchGlb(url, init) {
+  const response = await api(url, init);
+  assert.equal(response.status, 200, await response.clone().text());
+  assert.equal(response.headers.get('content-type'), 'model/gltf-binary');
+  return Buffer.from(await response.arrayBuffer());
+}
+
+export async function expectValid(bytes, { colours = false } = {}) {
+  const report = await validateGlb(bytes);
+  assert.equal(report.issues.numErrors, 0, JSON.stringify(report.issues.messages));
+  const gltf = gltfJson(bytes);
+  const primitive = gltf.meshes[0].primitives[0];
+  assert.ok('POSITION' in primitive.attributes);
+  assert.ok('NORMAL' in primitive.attributes);
+  assert.equal('COLOR_0' in primitive.attributes, colours);
+  assert.ok(primitive.indices !== undefined);
+  return gltf;
+}
+
+// Positions of a GLB, read back through the C++ reader (which decodes Draco).
+function decodedPositions(bytes, name) {
+  const glb = path.join(scratch, `${name}.glb`);
+  const obj = path.join(scratch, `${name}.obj`);
+  fs.writeFileSync(glb, bytes);
+  execFileSync(binary, ['convert', glb, obj]);
+  return fs.readFileSync(obj, 'utf8').split('\n').filter((l) => l.startsWith('v '))
+    .map((l) => l.split(' ').slice(1, 4).map(Number));
+}
+
+function maxDifference(a, b) {
+  assert.equal(a.length, b.length);
+  let worst = 0;
+  a.forEach((p, i) => p.forEach((x, c) => { worst = Math.max(worst, Math.abs(x - b[i][c])); }));
+  return worst;
+}
+
+// Draco quantises each coordinate to `bits` over the largest bounding-box extent.
+const quantum = (positions, bits) => {
+  const extent = Math.max(...[0, 1, 2].map((c) => {
+    const values = positions.map((p) => p[c]);
+    return Math.max(...values) - Math.min(...values);
+  }));
+  return extent / ((1 << bits) - 1);
+};
+
+test('mesh.glb passes glTF-Validator and carries the cleaned positions', async () => {
+  const bytes = await fetchGlb(`/api/meshes/${mesh.id}/mesh.glb`);
+  const gltf = await expectValid(bytes);
+  const position = gltf.accessors[gltf.meshes[0].primitives[0].attributes.POSITION];
+  assert.equal(position.count, mesh.vertices);
+  const obj = await (await api(`/api/meshes/${mesh.id}/mesh.obj`)).text();
+  const exact = obj.split('\n').filter((l) => l.startsWith('v ')).map((l) => l.split(' ').slice(1).map(Number));
+  // GLB stores float32.
+  assert.ok(maxDifference(decodedPositions(bytes, 'plain'), exact) < 1e-6);
+});
+
+test('Draco answers decode to the positions within the quantisation error', async () => {
+  const exact = decodedPositions(await fetchGlb(`/api/meshes/${mesh.id}/mesh.glb`), 'reference');
+  for (const bits of [14, 11, 20]) {
+    const query = bits === 14 ? 'draco=1' : `draco=1&qp=${bits}`;
+    const bytes = await fetchGlb(`/api/meshes/${mesh.id}/mesh.glb?${query}`);
+    const gltf = gltfJson(bytes);
+    assert.ok(gltf.extensionsUsed.includes('KHR_draco_mesh_compression'));
+    const report = await validateGlb(bytes);
+    assert.equal(report.issues.numErrors, 0, JSON.stringify(report.issues.messages));
+    const error = maxDifference(decodedPositions(bytes, `draco${bits}`), exact);
+    const q = quantum(exact, bits);
+    assert.ok(error <= q * 1.01 + 1e-7, `qp=${bits}: error ${error} > quantum ${q}`);
+    if (bits === 14) assert.ok(error > 0, 'Draco answers are quantised');
+  }
+});
+
+test('filter answers as GLB and Draco GLB', async () => {
+  const body = JSON.stringify({ type: 'taubin', iterations: 4 });
+  const expected = (await json(await api(`/api/meshes/${mesh.id}/filter`,
+    { method: 'POST', body, headers: { Accept: 'application/json' } }), 200)).positions;
+  const plain = await fetchGlb(`/api/meshes/${mesh.id}/filter`, { method: 'POST', body });
+  await expectValid(plain);
+  assert.ok(maxDifference(decodedPositions(plain, 'filter'), expected) < 1e-6);
+  const draco = await fetchGlb(`/api/meshes/${mesh.id}/filter?draco=1`,
+    { method: 'POST', body, headers: { Accept: 'model/gltf-binary' } });
+  assert.ok(maxDifference(decodedPositions(draco, 'filter-draco'), expected) <= quantum(expected, 14) * 1.01 + 1e-7);
+  assert.ok(draco.length < plain.length);
+});

@@ -1,0 +1,92 @@
+// Starts the real `lapmesh serve` binary on an ephemeral loopback port with a temporary data dir.
+// Environment (set by tests/CMakeLists.txt): LAPMESH_BINARY, LAPMESH_SOURCE_DIR, LAPMESH_SHARED_DIR.
+import { spawn } from 'node:child_process';
+import fs from 'node:fs';
+import os from 'node:os';
+import path from 'node:path';
+import assert from 'node:assert/strict';
+
+export const binary = process.env.LAPMESH_BINARY;
+export const sourceDir = process.env.LAPMESH_SOURCE_DIR;
+export const sharedDir = process.env.LAPMESH_SHARED_DIR;
+if (!binary || !sourceDir || !sharedDir) {
+  throw new Error('set LAPMESH_BINARY, LAPMESH_SOURCE_DIR and LAPMESH_SHARED_DIR');
+}
+
+export const meshBytes = (name) => fs.readFileSync(path.join(sharedDir, 'meshes', name));
+export const tempDir = () => fs.mkdtempSync(path.join(os.tmpdir(), 'lapmesh-server-test-'));
+
+// Starts a server; resolves once it prints the URL it listens on.
+export async function startServer({ dataDir = tempDir(), args = [] } = {}) {
+  const child = spawn(binary, ['serve', '--port', '0', '--data-dir', dataDir, ...args], {
+    stdio: ['ignore', 'pipe', 'pipe'],
+  });
+  let stderr = '';
+  child.stderr.on('data', (chunk) => { stderr += chunk; });
+  const url = await new Promise((resolve, reject) => {
+    let stdout = '';
+    const timer = setTimeout(() => reject(new Error(`server did not start: ${stderr}`)), 30000);
+    child.stdout.on('data', (chunk) => {
+      stdout += chunk;
+      const match = stdout.match(/listening on (http:\/\/\S+?)\/?\n/);
+      if (match) { clearTimeout(timer); resolve(match[1]); }
+    });
+    child.on('exit', (code) => { clearTimeout(timer); reject(new Error(`server exited ${code}: ${stderr}`)); });
+  });
+  const exited = new Promise((resolve) => child.on('exit', (code, signal) => resolve({ code, signal })));
+  return {
+    url,
+    dataDir,
+    child,
+    stderr: () => stderr,
+    // Clean stop: SIGTERM, and the server must exit 0 (under ASan that also checks for leaks).
+    async stop() {
+      child.kill('SIGTERM');
+      const { code, signal } = await exited;
+      assert.equal(code, 0, `server exit ${code} ${signal}: ${stderr}`);
+    },
+    async kill9() {
+      child.kill('SIGKILL');
+      await exited;
+    },
+  };
+}
+
+// fetch with the server's URL prefix; returns the Response.
+export function client(server, { token } = {}) {
+  return (route, init = {}) => {
+    const headers = { ...(init.headers ?? {}) };
+    if (token) headers.Authorization = `Bearer ${token}`;
+    return fetch(server.url + route, { ...init, headers });
+  };
+}
+
+export async function json(response, status) {
+  const text = await response.text();
+  assert.equal(response.status, status, `expected ${status}, got ${response.status}: ${text}`);
+  return JSON.parse(text);
+}
+
+// Asserts the response is an error with this status, in the {"error": {"code", "message"}} shape.
+export async function expectError(response, status, code) {
+  const body = await json(response, status);
+  assert.deepEqual(Object.keys(body), ['error']);
+  assert.equal(typeof body.error.message, 'string');
+  assert.ok(body.error.message.length > 0);
+  if (code) assert.equal(body.error.code, code, body.error.message);
+  return body.error;
+}
+
+export async function upload(api, name, bytes = meshBytes(name)) {
+  return json(await api(`/api/meshes?name=${encodeURIComponent(name)}`, { method: 'POST', body: bytes }), 201);
+}
+
+export async function waitForJob(api, jobUrl, timeoutMs = 120000) {
+  const start = Date.now();
+  for (;;) {
+    const job = await json(await api(jobUrl), 200);
+    if (!['queued', 'running'].includes(job.state)) return job;
+    if (Date.now() - start > timeoutMs) throw new Error(`job still ${job.state} after ${timeoutMs} ms`);
+    await new Promise((r) => setTimeout(r, 50));
+  }
+}
