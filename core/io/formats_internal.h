@@ -11,6 +11,17 @@ namespace lapmesh::io {
 Mesh read_obj(std::string_view bytes);
 std::string write_obj(const Mesh& mesh);
 
+Mesh read_off(std::string_view bytes);
+std::string write_off(const Mesh& mesh);
+
+// ASCII or binary of either byte order; written binary little-endian with double coordinates.
+Mesh read_ply(std::string_view bytes);
+std::string write_ply(const Mesh& mesh);
+
+// ASCII or binary; corners at identical positions are welded. Written binary.
+Mesh read_stl(std::string_view bytes);
+std::string write_stl(const Mesh& mesh);
+
 // glTF 2.0 as JSON (binary = false; buffers must be embedded as data: URIs) or GLB.
 Mesh read_gltf(std::string_view bytes, bool binary);
 std::string write_glb(const Mesh& mesh, const WriteOptions& options);

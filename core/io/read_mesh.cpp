@@ -40,11 +40,12 @@ Mesh read_mesh(std::string_view bytes, std::string_view file_name) {
   Mesh mesh;
   switch (format) {
     case MeshFormat::obj: mesh = io::read_obj(bytes); break;
+    case MeshFormat::off: mesh = io::read_off(bytes); break;
+    case MeshFormat::ply: mesh = io::read_ply(bytes); break;
+    case MeshFormat::stl: mesh = io::read_stl(bytes); break;
     case MeshFormat::gltf: mesh = io::read_gltf(bytes, false); break;
     case MeshFormat::glb: mesh = io::read_gltf(bytes, true); break;
     case MeshFormat::drc: mesh = io::decode_draco(bytes); break;
-    default:
-      throw InputError(std::string(to_string(format)) + " files are not supported yet");
   }
   validate(mesh, format);
   return mesh;

@@ -13,11 +13,15 @@ std::string write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& 
                          to_string(format));
   switch (format) {
     case MeshFormat::obj: return io::write_obj(mesh);
+    case MeshFormat::off: return io::write_off(mesh);
+    case MeshFormat::ply: return io::write_ply(mesh);
+    case MeshFormat::stl: return io::write_stl(mesh);
     case MeshFormat::glb: return io::write_glb(mesh, options);
     case MeshFormat::drc: return io::encode_draco(mesh, mesh.normals, options.position_bits, nullptr);
-    default:
-      throw ParameterError(std::string("writing ") + to_string(format) + " is not supported yet");
+    case MeshFormat::gltf:
+      throw ParameterError("writing glTF JSON is not supported: write .glb (binary glTF) instead");
   }
+  throw ParameterError("unknown output format");
 }
 
 void write_mesh_file(const Mesh& mesh, const std::string& path, const WriteOptions& options) {
