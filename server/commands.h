@@ -9,5 +9,6 @@ int info(cli::Args& args);
 int operators(cli::Args& args);
 int convert(cli::Args& args);
 int serve(cli::Args& args);
+int edit(cli::Args& args);
 
 }  // namespace lapmesh::commands

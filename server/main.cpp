@@ -26,6 +26,11 @@ constexpr Command kCommands[] = {
      "[--workers 1] [--token T] [--max-upload-mb 256] [--max-vertices 2000000] [--max-k 500] "
      "[--max-queued-jobs 16] [--web-dir DIR] [--preload MESH]",
      lapmesh::commands::serve},
+    {"edit",
+     "edit MESH [--method laplacian|arap] [--laplacian cotan|graph] (--roi-center V --roi-radius R | "
+     "--roi-file IDS.txt) [--anchors-file IDS.txt] --handle V:X,Y,Z [--handle ...] [--iterations N] "
+     "--out OUT\n     or: lapmesh edit MESH --stretch AXIS:RATE [--method laplacian|arap] --out OUT",
+     lapmesh::commands::edit},
 };
 
 void print_usage(std::FILE* to) {

@@ -1,12 +1,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <functional>
 #include <limits>
 #include <random>
 
 #include <Eigen/Dense>
 
+#include "core/arap.h"
 #include "core/clean.h"
 #include "core/editing.h"
 #include "core/error.h"
@@ -264,6 +267,201 @@ TEST(Editing, BadInputIsAClearParameterError) {
   expect_parameter_error([&] { vertices_within_distance(c.mesh, 0, -1.0); }, "ROI radius");
   expect_parameter_error([&] { vertices_within_distance(c.mesh, 162, 1.0); }, "ROI center vertex 162");
   expect_parameter_error([&] { stretch_setup(planar_grid(2, 2), 2, 1.0); }, "flat along the stretch axis");
+}
+
+TEST(Arap, ZeroHandleDisplacementReturnsTheOriginal) {
+  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  EditRegion region;
+  region.roi = vertices_within_distance(mesh, 261, 0.4);
+  region.handles = {261};
+  ArapEditor editor(mesh, region);
+  const ArapResult result = editor.solve(rows_of(mesh.positions, {261}));
+  EXPECT_LT(max_distance(result.positions, mesh.positions), 1e-10);
+  EXPECT_TRUE(result.converged);
+  EXPECT_LT(result.energies.front(), 1e-20);
+}
+
+TEST(Arap, ConstraintsAreMetExactlyAndTheOutsideNeverMoves) {
+  const SphereCase c;
+  ArapEditor editor(c.mesh, c.region);
+  const Eigen::MatrixX3d x = editor.solve(c.targets).positions;
+  EXPECT_EQ(rows_of(x, c.region.handles), c.targets);
+  EXPECT_EQ(rows_of(x, c.region.anchors), rows_of(c.mesh.positions, c.region.anchors));
+  int moved = 0;
+  for (int v = 0; v < c.mesh.vertex_count(); ++v) {
+    const bool in_roi = std::binary_search(c.region.roi.begin(), c.region.roi.end(), v);
+    if (!in_roi) {
+      EXPECT_EQ(x.row(v), c.mesh.positions.row(v)) << v;
+    }
+    if (in_roi && (x.row(v) - c.mesh.positions.row(v)).norm() > 1e-3) ++moved;
+  }
+  EXPECT_GT(moved, 10);
+}
+
+TEST(Arap, TranslatingEveryConstraintTranslatesTheRoi) {
+  const Mesh mesh = planar_grid(12, 12, 0.3);
+  EditRegion region;
+  region.roi = all_vertices(mesh);
+  region.handles = {0, 20, 77, 150};
+  const Eigen::RowVector3d shift(0.3, -0.7, 0.25);
+  ArapEditor editor(mesh, region);
+  const ArapResult result = editor.solve(rows_of(mesh.positions, region.handles).rowwise() + shift);
+  EXPECT_LT(max_distance(result.positions, mesh.positions.rowwise() + shift), 1e-10);
+  EXPECT_TRUE(result.converged);
+}
+
+// Both ends of spot held by handles and rotated rigidly by 60 degrees: the exact answer is the
+// rotated mesh. Linear editing keeps the unrotated Laplacian coordinates and so shears the
+// middle (its known failure); ARAP recovers the rotation.
+TEST(Arap, RigidlyRotatedConstraintsGiveTheRotatedShapeUnlikeLinearEditing) {
+  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const double low = mesh.positions.col(1).minCoeff(), high = mesh.positions.col(1).maxCoeff();
+  EditRegion region;
+  region.roi = all_vertices(mesh);
+  for (int v = 0; v < mesh.vertex_count(); ++v)
+    if (mesh.positions(v, 1) < low + 0.2 * (high - low) || mesh.positions(v, 1) > high - 0.2 * (high - low))
+      region.handles.push_back(v);
+  const Eigen::Matrix3d rotation = Eigen::AngleAxisd(M_PI / 3, Eigen::Vector3d(1, 0.5, 0.2).normalized()).toRotationMatrix();
+  const Eigen::MatrixX3d rotated = mesh.positions * rotation.transpose();
+  const Eigen::MatrixX3d targets = rows_of(rotated, region.handles);
+  const double diagonal = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
+
+  const double linear_error =
+      max_distance(LaplacianEditor(mesh, LaplacianKind::cotan, region).solve(targets), rotated) / diagonal;
+  ArapEditor arap(mesh, region);
+  const ArapResult result = arap.solve(targets, {200, 1e-7});
+  const double arap_error = max_distance(result.positions, rotated) / diagonal;
+  EXPECT_GT(linear_error, 0.05);
+  EXPECT_LT(arap_error, 1e-5);
+  EXPECT_LT(result.energies.back(), 1e-6 * result.energies.front());
+}
+
+TEST(Arap, EnergyDecreasesMonotonicallyAndTheWarmStartContinues) {
+  const SphereCase c;
+  ArapEditor editor(c.mesh, c.region);
+  const ArapResult first = editor.solve(c.targets, {25, 0.0});
+  ASSERT_EQ(first.energies.size(), 25u);
+  for (size_t k = 1; k < first.energies.size(); ++k)
+    EXPECT_LE(first.energies[k], first.energies[k - 1] * (1 + 1e-12)) << k;
+  EXPECT_LT(first.energies.back(), 0.97 * first.energies.front());
+  // The next frame with the same targets starts where the last one stopped.
+  const ArapResult second = editor.solve(c.targets, {5, 0.0});
+  EXPECT_LE(second.energies.front(), first.energies.back() * (1 + 1e-12));
+  for (size_t k = 1; k < second.energies.size(); ++k)
+    EXPECT_LE(second.energies[k], second.energies[k - 1] * (1 + 1e-12)) << k;
+}
+
+TEST(Arap, BadInputIsAClearParameterError) {
+  const SphereCase c;
+  EditRegion r = c.region;
+  r.anchors.push_back(r.handles[1]);
+  expect_parameter_error([&] { ArapEditor(c.mesh, r); }, "is both a handle and an anchor");
+  r = c.region;
+  r.roi.clear();
+  expect_parameter_error([&] { ArapEditor(c.mesh, r); }, "the ROI is empty");
+  ArapEditor editor(c.mesh, c.region);
+  Eigen::MatrixX3d targets = c.targets;
+  targets(0, 0) = std::numeric_limits<double>::infinity();
+  expect_parameter_error([&] { editor.solve(targets); }, "handle target 0 is not a finite position");
+  expect_parameter_error([&] { editor.solve(c.targets, {0, 1e-4}); }, "at least 1 iteration");
+  expect_parameter_error([&] { editor.solve(c.targets, {5, std::nan("")}); }, "tolerance");
+}
+
+// ---- lapmesh edit
+
+std::string write_ids(const test::TempDir& dir, const std::string& name, const std::vector<int>& ids) {
+  std::ofstream out(dir / name);
+  for (int v : ids) out << v << (v % 7 ? ' ' : '\n');
+  return dir / name;
+}
+
+TEST(EditCli, LaplacianWithRoiFileReproducesTheSharedReference) {
+  const nlohmann::json& reference = test::reference_json()["editing.spot_low_resolution"];
+  const auto target = reference["target"].get<std::vector<double>>();
+  const auto expected = reference["result_positions"].get<std::vector<std::vector<double>>>();
+  test::TempDir dir;
+  const std::string roi = write_ids(dir, "roi.txt", reference["roi"].get<std::vector<int>>());
+  char handle[128];
+  std::snprintf(handle, sizeof handle, "%d:%.17g,%.17g,%.17g", reference["handle"].get<int>(), target[0],
+                target[1], target[2]);
+  const auto result = test::run_lapmesh("edit " + test::shared_mesh("spot_low_resolution.obj") +
+                                        " --method laplacian --roi-file " + roi + " --handle " + handle +
+                                        " --out " + (dir / "out.obj"));
+  ASSERT_EQ(result.status, 0) << result.output;
+  const Mesh out = read_mesh_file(dir / "out.obj");
+  ASSERT_EQ(out.vertex_count(), static_cast<int>(expected.size()));
+  double deviation = 0;
+  for (int v = 0; v < out.vertex_count(); ++v)
+    deviation = std::max(deviation, (out.positions.row(v) -
+                                     Eigen::RowVector3d(expected[v][0], expected[v][1], expected[v][2])).norm());
+  EXPECT_LT(deviation, 1e-9);
+}
+
+TEST(EditCli, ArapWithGeodesicRoiAndAnchorsMeetsTheConstraints) {
+  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  test::TempDir dir;
+  const std::vector<int> roi = vertices_within_distance(mesh, 261, 0.5);
+  const int anchor = roi[roi.size() / 2] == 261 ? roi[1] : roi[roi.size() / 2];
+  const std::string anchors = write_ids(dir, "anchors.txt", {anchor});
+  const Eigen::RowVector3d target = mesh.positions.row(261) + Eigen::RowVector3d(0, 0.2, 0);
+  char handle[128];
+  std::snprintf(handle, sizeof handle, "261:%.17g,%.17g,%.17g", target[0], target[1], target[2]);
+  const auto result = test::run_lapmesh("edit " + test::shared_mesh("spot_low_resolution.obj") +
+                                        " --method arap --roi-center 261 --roi-radius 0.5 --anchors-file " +
+                                        anchors + " --handle " + handle + " --iterations 5 --out " + (dir / "out.obj"));
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("5 iteration(s)"), std::string::npos) << result.output;
+  const Mesh out = read_mesh_file(dir / "out.obj");
+  ASSERT_EQ(out.vertex_count(), mesh.vertex_count());
+  EXPECT_LT((out.positions.row(261) - target).norm(), 1e-12);
+  EXPECT_LT((out.positions.row(anchor) - mesh.positions.row(anchor)).norm(), 1e-12);
+  EXPECT_GT(max_distance(out.positions, mesh.positions), 0.1);
+}
+
+TEST(EditCli, StretchMovesTheTopByRateTimesExtent) {
+  test::TempDir dir;
+  const auto result = test::run_lapmesh("edit " + test::shared_mesh("spot_low_resolution.obj") +
+                                        " --stretch y:0.5 --out " + (dir / "out.obj"));
+  ASSERT_EQ(result.status, 0) << result.output;
+  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const Mesh out = read_mesh_file(dir / "out.obj");
+  const double extent = mesh.positions.col(1).maxCoeff() - mesh.positions.col(1).minCoeff();
+  EXPECT_NEAR(out.positions.col(1).maxCoeff(), mesh.positions.col(1).maxCoeff() + 0.5 * extent, 1e-12);
+  EXPECT_EQ(out.positions.col(1).minCoeff(), mesh.positions.col(1).minCoeff());
+}
+
+TEST(EditCli, BadInputExitsWithStatus2AndAMessage) {
+  test::TempDir dir;
+  const std::string mesh = test::shared_mesh("spot_low_resolution.obj") + " ";
+  const std::string out = " --out " + (dir / "out.obj");
+  const std::string roi = write_ids(dir, "roi.txt", {1, 2, 3});
+  {
+    std::ofstream(dir / "bad.txt") << "1 2 x3\n";
+  }
+  const std::pair<std::string, std::string> cases[] = {
+      {"--roi-file " + roi + " --handle 500:0,0,0", "handle vertex 500 is outside the ROI"},
+      {"--roi-file " + roi + " --handle 1:0,nan,0", "--handle Y: expected a finite number, got 'nan'"},
+      {"--roi-file " + roi + " --handle 1:0,0", "--handle: expected V:X,Y,Z, got '1:0,0'"},
+      {"--roi-file " + (dir / "bad.txt") + " --handle 1:0,0,0", "vertex id: expected an integer, got 'x3'"},
+      {"--roi-file " + (dir / "missing.txt") + " --handle 1:0,0,0", "cannot open"},
+      {"--roi-center 5000 --roi-radius 0.1 --handle 1:0,0,0", "ROI center vertex 5000 does not exist"},
+      {"--roi-center 1 --roi-radius 0.1 --handle 1:0,0,0 --anchors-file " + roi, "is both a handle and an anchor"},
+      {"--roi-file " + roi, "at least one --handle"},
+      {"--handle 1:0,0,0", "the ROI is needed"},
+      {"--method arap --laplacian graph --roi-file " + roi + " --handle 1:0,0,0", "cotangent weights"},
+      {"--method fancy --roi-file " + roi + " --handle 1:0,0,0", "unknown --method 'fancy'"},
+      {"--stretch w:0.5", "--stretch: expected AXIS:RATE"},
+      {"--stretch x:0.5 --handle 1:0,0,0", "--stretch chooses the ROI"},
+      {"--iterations 3 --stretch x:0.5", "--iterations applies to --method arap only"},
+  };
+  for (const auto& [arguments, message] : cases) {
+    const auto result = test::run_lapmesh("edit " + mesh + arguments + out);
+    EXPECT_EQ(result.status, 2) << arguments << "\n" << result.output;
+    EXPECT_NE(result.output.find(message), std::string::npos) << arguments << "\n" << result.output;
+  }
+  const auto result = test::run_lapmesh("edit " + mesh + "--stretch x:0.5");
+  EXPECT_EQ(result.status, 2);
+  EXPECT_NE(result.output.find("--out OUT is required"), std::string::npos) << result.output;
 }
 
 }  // namespace

@@ -1,0 +1,111 @@
+// Surface editing: the cost of one handle move with the session's factorisation cached, the
+// one-off factorisation, and (for comparison) a fresh factorisation per move.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <string>
+
+#include "core/arap.h"
+#include "core/clean.h"
+#include "core/editing.h"
+#include "core/io/read_mesh.h"
+#include "core/primitives.h"
+
+namespace lapmesh {
+namespace {
+
+Mesh load(const std::string& name) {
+  return clean_mesh(read_mesh_file(std::string(LAPMESH_SHARED_DIR) + "/meshes/" + name));
+}
+
+// The geodesic disc around vertex 0 holding about `size` vertices (radius by bisection).
+struct EditCase {
+  Mesh mesh;
+  EditRegion region;
+  Eigen::RowVector3d handle_rest;
+  double step;  // handle displacement per move
+};
+
+EditCase make_case(Mesh mesh, int size) {
+  EditCase c;
+  c.mesh = std::move(mesh);
+  const double diagonal = (c.mesh.positions.colwise().maxCoeff() - c.mesh.positions.colwise().minCoeff()).norm();
+  double low = 0, high = 2 * diagonal;
+  for (int i = 0; i < 30; ++i) {
+    const double mid = 0.5 * (low + high);
+    (static_cast<int>(vertices_within_distance(c.mesh, 0, mid).size()) < size ? low : high) = mid;
+  }
+  c.region.roi = vertices_within_distance(c.mesh, 0, high);
+  c.region.handles = {0};
+  c.handle_rest = c.mesh.positions.row(0);
+  c.step = 0.01 * diagonal;
+  return c;
+}
+
+const EditCase& linear_case() {  // nefertiti subdivided once: ~200k vertices, ROI 100k
+  static const EditCase c = make_case(subdivide_midpoint(load("nefertiti.obj")), 100000);
+  return c;
+}
+
+const EditCase& arap_case() {  // stanford-bunny: 34,834 vertices, ROI 30k
+  static const EditCase c = make_case(load("stanford-bunny.obj"), 30000);
+  return c;
+}
+
+// The handle goes round a small circle, one step per move.
+Eigen::MatrixX3d target(const EditCase& c, int move) {
+  const double angle = 0.3 * move;
+  return c.handle_rest + c.step * Eigen::RowVector3d(std::cos(angle), std::sin(angle), 1.0);
+}
+
+void label(benchmark::State& state, const EditCase& c) {
+  state.SetLabel(std::to_string(c.mesh.vertex_count()) + " vertices, ROI " +
+                 std::to_string(c.region.roi.size()));
+}
+
+void BM_LinearFactorise(benchmark::State& state) {
+  const EditCase& c = linear_case();
+  for (auto _ : state) benchmark::DoNotOptimize(LaplacianEditor(c.mesh, LaplacianKind::cotan, c.region));
+  label(state, c);
+}
+
+void BM_LinearMoveCached(benchmark::State& state) {
+  const EditCase& c = linear_case();
+  const LaplacianEditor editor(c.mesh, LaplacianKind::cotan, c.region);
+  int move = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(editor.solve(target(c, ++move)));
+  label(state, c);
+}
+
+void BM_LinearMoveRefactorised(benchmark::State& state) {
+  const EditCase& c = linear_case();
+  int move = 0;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(LaplacianEditor(c.mesh, LaplacianKind::cotan, c.region).solve(target(c, ++move)));
+  label(state, c);
+}
+
+void BM_ArapFactorise(benchmark::State& state) {
+  const EditCase& c = arap_case();
+  for (auto _ : state) benchmark::DoNotOptimize(ArapEditor(c.mesh, c.region));
+  label(state, c);
+}
+
+void BM_ArapMoveCached5Iterations(benchmark::State& state) {
+  const EditCase& c = arap_case();
+  ArapEditor editor(c.mesh, c.region);
+  int move = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(editor.solve(target(c, ++move), {5, 0.0}));
+  label(state, c);
+}
+
+BENCHMARK(BM_LinearFactorise)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_LinearMoveCached)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_LinearMoveRefactorised)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_ArapFactorise)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ArapMoveCached5Iterations)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace lapmesh
+
+BENCHMARK_MAIN();

@@ -1,0 +1,210 @@
+#include "core/arap.h"
+
+#include <cmath>
+#include <mutex>
+#include <string>
+
+#include <Eigen/SVD>
+
+#include "core/editing_internal.h"
+#include "core/error.h"
+#include "core/laplacian.h"
+
+namespace lapmesh {
+namespace {
+
+Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
+  Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
+  for (size_t i = 0; i < ids.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
+  return out;
+}
+
+}  // namespace
+
+// The active cells are the ROI and its one-ring: the only cells whose edges can deform. Each
+// keeps its neighbours, weights and rest edge vectors contiguously for the local step.
+// Unknowns of the global step are displacements from rest (as in editing.cpp):
+//   L_FF d_F = sum_j w_ij ((R_i + R_j) / 2 - I)(p_i - p_j)  -  L_FH d_H.
+struct ArapEditor::Impl {
+  Eigen::MatrixX3d rest;
+  detail::VertexRoles roles;
+  double scale = 1;  // bounding-box diagonal, for the tolerance
+
+  std::vector<int> cells;       // active vertex ids
+  std::vector<int> cell_index;  // per mesh vertex: position in cells, or -1
+  std::vector<int> first;       // cells.size() + 1 offsets into the arrays below
+  std::vector<int> neighbour;
+  std::vector<double> weight;
+  std::vector<Eigen::Vector3d> rest_edge;  // p_i - p_j
+
+  Eigen::SparseMatrix<double> handle_coupling;  // L_FH
+  std::unique_ptr<detail::SparseCholesky> factor;
+
+  // The warm start: the last solve's rotations (identity before the first), and its free
+  // vertices' positions, only to measure the first iteration's move.
+  std::mutex mutex;
+  std::vector<Eigen::Matrix3d> rotations;  // per cell
+  Eigen::MatrixX3d warm_free;
+
+  // Best rotations for `x` and the energy they give.
+  double local_step(const Eigen::MatrixX3d& x, std::vector<Eigen::Matrix3d>& rotations) const;
+};
+
+ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region) : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.rest = mesh.positions;
+  s.roles = detail::vertex_roles(mesh, region);
+  const int n = mesh.vertex_count();
+  s.scale = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
+
+  // Weights from the cotangent Laplacian's off-diagonal (w_ij = -L_ij), floored.
+  Eigen::SparseMatrix<double> W = cotan_laplacian(mesh.positions, mesh.triangles);
+  double total = 0;
+  long count = 0;
+  for (int k = 0; k < W.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, k); it; ++it)
+      if (it.row() != it.col()) total += std::abs(it.value()), ++count;
+  const double floor = count ? 1e-4 * total / static_cast<double>(count) : 0.0;
+  for (int k = 0; k < W.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, k); it; ++it)
+      if (it.row() != it.col()) it.valueRef() = std::max(-it.value(), floor);
+
+  s.cell_index.assign(n, -1);
+  auto add_cell = [&](int v) {
+    if (s.cell_index[v] >= 0) return;
+    s.cell_index[v] = static_cast<int>(s.cells.size());
+    s.cells.push_back(v);
+  };
+  for (int v : s.roles.roi) {
+    add_cell(v);
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, v); it; ++it) add_cell(static_cast<int>(it.row()));
+  }
+  s.first.push_back(0);
+  for (int v : s.cells) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, v); it; ++it) {
+      const int j = static_cast<int>(it.row());
+      if (j == v) continue;
+      s.neighbour.push_back(j);
+      s.weight.push_back(it.value());
+      s.rest_edge.emplace_back((mesh.positions.row(v) - mesh.positions.row(j)).transpose());
+    }
+    s.first.push_back(static_cast<int>(s.neighbour.size()));
+  }
+  s.rotations.assign(s.cells.size(), Eigen::Matrix3d::Identity());
+  s.warm_free = rows_of(s.rest, s.roles.free);
+  if (s.roles.free.empty()) return;
+
+  // L_w restricted: -w_ij off the diagonal, sum of w_ij on it (the floored weights, so the
+  // original diagonal is rebuilt rather than reused).
+  const std::vector<int>& free = s.roles.free;
+  std::vector<Eigen::Triplet<double>> system, coupling;
+  for (size_t f = 0; f < free.size(); ++f) {
+    const int c = s.cell_index[free[f]];
+    double diagonal = 0;
+    for (int e = s.first[c]; e < s.first[c + 1]; ++e) {
+      const int j = s.neighbour[e];
+      diagonal += s.weight[e];
+      if (s.roles.free_index[j] >= 0)
+        system.emplace_back(static_cast<int>(f), s.roles.free_index[j], -s.weight[e]);
+      else if (s.roles.handle_index[j] >= 0)
+        coupling.emplace_back(static_cast<int>(f), s.roles.handle_index[j], -s.weight[e]);
+    }
+    system.emplace_back(static_cast<int>(f), static_cast<int>(f), diagonal);
+  }
+  const auto F = static_cast<Eigen::Index>(free.size());
+  Eigen::SparseMatrix<double> K(F, F);
+  K.setFromTriplets(system.begin(), system.end());
+  s.handle_coupling.resize(F, static_cast<Eigen::Index>(s.roles.handles.size()));
+  s.handle_coupling.setFromTriplets(coupling.begin(), coupling.end());
+  s.factor = std::make_unique<detail::SparseCholesky>(K, "ARAP system");
+}
+
+ArapEditor::~ArapEditor() = default;
+ArapEditor::ArapEditor(ArapEditor&&) noexcept = default;
+ArapEditor& ArapEditor::operator=(ArapEditor&&) noexcept = default;
+
+double ArapEditor::Impl::local_step(const Eigen::MatrixX3d& x,
+                                    std::vector<Eigen::Matrix3d>& rotations) const {
+  const int cell_count = static_cast<int>(cells.size());
+  double energy = 0;
+#pragma omp parallel for schedule(static) reduction(+ : energy) if (cell_count > 2000)
+  for (int c = 0; c < cell_count; ++c) {
+    const int i = cells[c];
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (int e = first[c]; e < first[c + 1]; ++e)
+      covariance += weight[e] * rest_edge[e] * (x.row(i) - x.row(neighbour[e]));
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d U = svd.matrixU();
+    Eigen::Matrix3d R = svd.matrixV() * U.transpose();
+    if (R.determinant() < 0) {
+      U.col(2) = -U.col(2);  // singular values come sorted: column 2 is the smallest
+      R = svd.matrixV() * U.transpose();
+    }
+    rotations[c] = R;
+    double cell_energy = 0;
+    for (int e = first[c]; e < first[c + 1]; ++e)
+      cell_energy += weight[e] * ((x.row(i) - x.row(neighbour[e])).transpose() - R * rest_edge[e]).squaredNorm();
+    energy += cell_energy;
+  }
+  return energy;
+}
+
+ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options) {
+  Impl& s = *impl_;
+  const detail::VertexRoles& roles = s.roles;
+  detail::check_handle_targets(handle_targets, roles.handles.size());
+  if (options.max_iterations < 1)
+    throw ParameterError("ARAP needs at least 1 iteration, got " + std::to_string(options.max_iterations));
+  if (!(options.tolerance >= 0) || !std::isfinite(options.tolerance))
+    throw ParameterError("the ARAP tolerance must be a finite number >= 0");
+  std::lock_guard<std::mutex> lock(s.mutex);
+
+  ArapResult result;
+  result.positions = s.rest;
+  Eigen::MatrixX3d handle_displacement(handle_targets.rows(), 3);
+  for (size_t i = 0; i < roles.handles.size(); ++i) {
+    const Eigen::Index row = static_cast<Eigen::Index>(i);
+    handle_displacement.row(row) = handle_targets.row(row) - s.rest.row(roles.handles[i]);
+    result.positions.row(roles.handles[i]) = handle_targets.row(row);
+  }
+  const int free_count = static_cast<int>(roles.free.size());
+  if (free_count == 0) {
+    result.energies.push_back(s.local_step(result.positions, s.rotations));
+    result.converged = true;
+    return result;
+  }
+  for (int f = 0; f < free_count; ++f) result.positions.row(roles.free[f]) = s.warm_free.row(f);
+  const Eigen::MatrixXd handle_term = s.handle_coupling * handle_displacement;
+  Eigen::MatrixXd rhs(free_count, 3);
+  while (!result.converged && result.iterations < options.max_iterations) {
+#pragma omp parallel for schedule(static) if (free_count > 2000)
+    for (int f = 0; f < free_count; ++f) {
+      const int c = s.cell_index[roles.free[f]];
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      for (int e = s.first[c]; e < s.first[c + 1]; ++e) {
+        const Eigen::Matrix3d mean_rotation = 0.5 * (s.rotations[c] + s.rotations[s.cell_index[s.neighbour[e]]]);
+        b += s.weight[e] * (mean_rotation * s.rest_edge[e] - s.rest_edge[e]);
+      }
+      rhs.row(f) = b.transpose() - handle_term.row(f);
+    }
+    const Eigen::MatrixXd displacement = s.factor->solve(rhs);
+    double largest_move = 0;
+    for (int f = 0; f < free_count; ++f) {
+      const int v = roles.free[f];
+      const Eigen::RowVector3d next = s.rest.row(v) + displacement.row(f);
+      largest_move = std::max(largest_move, (next - result.positions.row(v)).norm());
+      result.positions.row(v) = next;
+    }
+    result.energies.push_back(s.local_step(result.positions, s.rotations));
+    ++result.iterations;
+    result.converged = largest_move <= options.tolerance * s.scale;
+  }
+  for (int f = 0; f < free_count; ++f) s.warm_free.row(f) = result.positions.row(roles.free[f]);
+  return result;
+}
+
+const std::vector<int>& ArapEditor::handles() const { return impl_->roles.handles; }
+
+int ArapEditor::free_vertex_count() const { return static_cast<int>(impl_->roles.free.size()); }
+
+}  // namespace lapmesh

@@ -1,0 +1,72 @@
+#pragma once
+// As-rigid-as-possible surface editing (Sorkine & Alexa 2007), with the vertex roles of
+// editing.h (ROI, anchors, handles; everything outside the ROI held at rest).
+//
+// Energy. With rest positions p, deformed positions x, one rotation R_i per vertex (its cell:
+// the vertex and its one-ring) and edge weights w_ij,
+//   E(x) = sum over all vertices i, sum over neighbours j of i, of
+//          w_ij |(x_i - x_j) - R_i (p_i - p_j)|^2,   each R_i the best rotation for x.
+// Only cells touching the ROI can be deformed, so the sum is evaluated over those.
+// Weights: w_ij = max(c_ij, 1e-4 * mean |c|) where c_ij = (cot a_ij + cot b_ij) / 2 is the
+// cotangent weight (laplacian.h; one term on a boundary edge). Obtuse triangles make c_ij
+// negative, which would let a term reward stretching; the floor keeps every term a penalty
+// (E >= 0, E = 0 exactly for rigid motions) and the global matrix positive definite even on
+// edges whose triangles are all degenerate.
+// Iteration (one "iteration" = one global and one local step):
+//   global: x_free from L_w x = b(R) with the anchors, the handles and the outside held, where
+//          L_w is the weighted Laplacian restricted to the free vertices, factorised once;
+//   local: R_i = the rotation closest to the cell's covariance, by 3x3 SVD, with the factor of
+//          the smallest singular value negated when the SVD would give a reflection.
+// Both steps minimise E exactly over their variables, so E never increases. The rotations are
+// the warm start: each solve begins with a global step using the previous solve's rotations
+// (identity for the first, so a first solve begins with the cotangent-weighted harmonic
+// interpolation of the handle displacements).
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/editing.h"
+#include "core/mesh.h"
+
+namespace lapmesh {
+
+struct ArapOptions {
+  int max_iterations = 10;  // >= 1
+  // Stop once no vertex moved more than tolerance * (bounding-box diagonal) in an iteration.
+  double tolerance = 1e-4;
+};
+
+struct ArapResult {
+  Eigen::MatrixX3d positions;    // n x 3, the mesh's vertex order
+  std::vector<double> energies;  // energies[k]: E after iteration k; back() is E of positions
+  int iterations = 0;            // iterations run
+  bool converged = false;        // stopped by the tolerance rather than max_iterations
+};
+
+// An ARAP editing session. The constructor validates the region exactly as LaplacianEditor does
+// (same ParameterErrors) and factorises the global matrix once; each solve() runs iterations
+// warm-started from the previous solve's rotations, so a drag keeps converging over successive
+// frames.
+class ArapEditor {
+ public:
+  ArapEditor(const Mesh& mesh, const EditRegion& region);
+  ~ArapEditor();
+  ArapEditor(ArapEditor&&) noexcept;
+  ArapEditor& operator=(ArapEditor&&) noexcept;
+
+  // Input: one target per handle (rows in the order of region.handles), iteration options.
+  // Throws ParameterError for a wrong row count, a non-finite target, max_iterations < 1 or a
+  // negative tolerance. Not const (it updates the warm start) but thread-safe: concurrent calls
+  // are serialised internally.
+  ArapResult solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options = {});
+
+  const std::vector<int>& handles() const;
+  int free_vertex_count() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lapmesh
