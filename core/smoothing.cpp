@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
@@ -38,9 +39,8 @@ Eigen::SparseMatrix<double> smoothing_laplacian(const Mesh& mesh, SmoothingWeigh
                    mesh.positions, mesh.triangles);
 }
 
-// D^-1 L in row-major storage, whose product with the three coordinate columns Eigen runs in
-// parallel. A row with no positive weight (all faces degenerate) is left empty: the vertex is
-// fixed.
+// D^-1 L in row-major storage, so a step is one pass over the rows. A row with no positive
+// weight (all faces degenerate) is left empty: the vertex is fixed.
 Eigen::SparseMatrix<double, Eigen::RowMajor> normalized_laplacian(const Mesh& mesh,
                                                                   SmoothingWeights weights) {
   const Eigen::SparseMatrix<double> L = smoothing_laplacian(mesh, weights);
@@ -50,10 +50,36 @@ Eigen::SparseMatrix<double, Eigen::RowMajor> normalized_laplacian(const Mesh& me
   return Eigen::SparseMatrix<double, Eigen::RowMajor>(inverse.asDiagonal() * L);
 }
 
+// Below this many vertices a step takes well under a millisecond and the threads' start-up and
+// barrier cost more than they save (much more on a busy machine, where a barrier waits for a
+// descheduled thread).
+constexpr Eigen::Index kParallelRows = 100000;
+
+// x <- x - step K x, all three coordinates in one pass over K (Eigen's product makes one pass per
+// column).
 void explicit_step(const Eigen::SparseMatrix<double, Eigen::RowMajor>& normalized, double step,
-                   Eigen::MatrixX3d& positions) {
-  const Eigen::MatrixX3d laplacian_of_positions = normalized * positions;
-  positions -= step * laplacian_of_positions;
+                   const Eigen::MatrixX3d& positions, Eigen::MatrixX3d& next) {
+  const Eigen::Index n = normalized.rows();
+#pragma omp parallel for schedule(static) if (n >= kParallelRows)
+  for (Eigen::Index i = 0; i < n; ++i) {
+    Eigen::RowVector3d laplacian_of_position = Eigen::RowVector3d::Zero();
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(normalized, i); it; ++it)
+      laplacian_of_position += it.value() * positions.row(it.index());
+    next.row(i) = positions.row(i) - step * laplacian_of_position;
+  }
+}
+
+// Runs the steps, alternating between two buffers.
+Eigen::MatrixX3d explicit_steps(const Mesh& mesh, SmoothingWeights weights,
+                                const std::vector<double>& steps, int iterations) {
+  const auto normalized = normalized_laplacian(mesh, weights);
+  Eigen::MatrixX3d positions = mesh.positions, next(mesh.positions.rows(), 3);
+  for (int i = 0; i < iterations; ++i)
+    for (double step : steps) {
+      explicit_step(normalized, step, positions, next);
+      positions.swap(next);
+    }
+  return positions;
 }
 
 }  // namespace
@@ -73,10 +99,7 @@ Eigen::MatrixX3d explicit_smoothing(const Mesh& mesh, SmoothingWeights weights, 
                                     int iterations) {
   check_lambda("explicit smoothing", lambda);
   check_iterations("explicit smoothing", iterations);
-  const auto normalized = normalized_laplacian(mesh, weights);
-  Eigen::MatrixX3d positions = mesh.positions;
-  for (int i = 0; i < iterations; ++i) explicit_step(normalized, lambda, positions);
-  return positions;
+  return explicit_steps(mesh, weights, {lambda}, iterations);
 }
 
 Eigen::MatrixX3d taubin_smoothing(const Mesh& mesh, SmoothingWeights weights, double lambda,
@@ -86,13 +109,7 @@ Eigen::MatrixX3d taubin_smoothing(const Mesh& mesh, SmoothingWeights weights, do
     throw ParameterError("Taubin smoothing: mu must be negative with |mu| > lambda and >= -1 "
                          "(-1 <= mu < -" + number(lambda) + "), got " + number(mu));
   check_iterations("Taubin smoothing", iterations);
-  const auto normalized = normalized_laplacian(mesh, weights);
-  Eigen::MatrixX3d positions = mesh.positions;
-  for (int i = 0; i < iterations; ++i) {
-    explicit_step(normalized, lambda, positions);
-    explicit_step(normalized, mu, positions);
-  }
-  return positions;
+  return explicit_steps(mesh, weights, {lambda, mu}, iterations);
 }
 
 Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, double t,
