@@ -321,7 +321,19 @@ paths:
           application/json:
             schema: {$ref: "#/components/schemas/EditRequest"}
       responses:
-        "200": {$ref: "#/components/responses/Positions"}
+        "200":
+          description: The edited positions (cleaned vertex order), by Accept.
+          headers:
+            X-Factorization:
+              description: "`reused` when a cached factorisation served the request, else `computed`."
+              schema: {type: string, enum: [reused, computed]}
+          content:
+            model/gltf-binary:
+              schema: {type: string, format: binary}
+            application/json:
+              schema: {$ref: "#/components/schemas/Positions"}
+            application/octet-stream:
+              schema: {type: string, format: binary}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}

@@ -399,10 +399,12 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     send_positions(req, res, *service.mesh(id), positions);
   });
 
-  r.add("POST", "/api/meshes/{id}/edit", [&service](const Request& req, Response&) {
-    service.info(req.matches[1]);
-    body_object(req);
-    throw ApiError(501, "not_implemented", "surface editing is not available in this build yet");
+  r.add("POST", "/api/meshes/{id}/edit", [&service](const Request& req, Response& res) {
+    const std::string id = req.matches[1];
+    service.info(id);
+    const EditResult edit = edit_positions(service, id, body_object(req));
+    res.set_header("X-Factorization", edit.reused_factorization ? "reused" : "computed");
+    send_positions(req, res, *service.mesh(id), edit.positions);
   });
 
   r.add("GET", "/metrics", [&service, &metrics](const Request&, Response& res) {

@@ -1,11 +1,14 @@
 #include "server/processing.h"
 
+#include <algorithm>
 #include <set>
 
+#include "core/editing.h"
 #include "core/filters.h"
 #include "core/smoothing.h"
 #include "server/api_error.h"
 #include "server/request_fields.h"
+#include "server/store.h"
 
 namespace lapmesh::server {
 namespace {
@@ -85,6 +88,105 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id, const
     gains = heat_gains(basis.eigenvalues, required(number_field(body, "t"), type, "t"));
   }
   return transfer_filter(basis, mesh->positions, spectrum->coefficients, gains);
+}
+
+namespace {
+
+// The ROI as a list of ids or {"center": v, "radius": r} (distance along edges).
+std::vector<int> roi_field(const Mesh& mesh, const json& body) {
+  if (!body.contains("roi")) throw ApiError(422, "invalid_parameter", "an edit needs \"roi\"");
+  const json& roi = body["roi"];
+  if (roi.is_object()) {
+    reject_unknown_fields(roi, {"center", "radius"});
+    const auto center = int_field(roi, "center");
+    const auto radius = number_field(roi, "radius");
+    if (!center || !radius)
+      throw ApiError(422, "invalid_parameter", "\"roi\" as an object needs \"center\" and \"radius\"");
+    return vertices_within_distance(mesh, *center, *radius);
+  }
+  return *int_array_field(body, "roi");
+}
+
+struct Handles {
+  std::vector<int> vertices;
+  Eigen::MatrixX3d targets;
+};
+
+Handles handles_field(const json& body) {
+  if (!body.contains("handles") || !body["handles"].is_array())
+    throw ApiError(422, "invalid_parameter",
+                   "an edit needs \"handles\": [{\"vertex\": i, \"position\": [x, y, z]}, ...]");
+  const json& items = body["handles"];
+  Handles handles;
+  handles.targets.resize(static_cast<Eigen::Index>(items.size()), 3);
+  for (std::size_t i = 0; i < items.size(); ++i) {
+    const json& item = items[i];
+    if (!item.is_object()) throw ApiError(422, "invalid_parameter", "each handle must be an object");
+    reject_unknown_fields(item, {"vertex", "position"});
+    const auto vertex = int_field(item, "vertex");
+    const auto position = number_array_field(item, "position");
+    if (!vertex || !position || position->size() != 3)
+      throw ApiError(422, "invalid_parameter",
+                     "each handle needs \"vertex\" (an id) and \"position\" ([x, y, z])");
+    handles.vertices.push_back(*vertex);
+    for (int c = 0; c < 3; ++c) handles.targets(static_cast<Eigen::Index>(i), c) = (*position)[c];
+  }
+  return handles;
+}
+
+int axis_field(const json& body) {
+  const std::string axis = string_field(body, "axis", "y");
+  if (axis == "x") return 0;
+  if (axis == "y") return 1;
+  if (axis == "z") return 2;
+  throw ApiError(422, "invalid_parameter", "\"axis\" must be x, y or z, got \"" + axis + "\"");
+}
+
+// The key names the session by what its factorisation depends on, hashed to stay short.
+std::string editor_key(const std::string& id, LaplacianKind laplacian, const EditRegion& region) {
+  std::vector<int> roi = region.roi, anchors = region.anchors;
+  std::sort(roi.begin(), roi.end());
+  roi.erase(std::unique(roi.begin(), roi.end()), roi.end());
+  std::sort(anchors.begin(), anchors.end());
+  const json description = {{"roi", roi}, {"anchors", anchors}, {"handles", region.handles}};
+  return "edit/" + id + "/" + to_string(laplacian) + "/" + content_id(description.dump());
+}
+
+}  // namespace
+
+EditResult edit_positions(Service& service, const std::string& id, const json& body) {
+  reject_unknown_fields(body, {"method", "laplacian", "roi", "anchors", "handles", "axis", "rate"});
+  const std::string method = string_field(body, "method", "laplacian");
+  const LaplacianKind laplacian = laplacian_kind(string_field(body, "laplacian", "cotan"));
+  auto mesh = service.mesh(id);
+  EditRegion region;
+  Eigen::MatrixX3d targets;
+  if (method == "stretch") {
+    StretchSetup setup = stretch_setup(*mesh, axis_field(body), number_field(body, "rate").value_or(0.3));
+    region = std::move(setup.region);
+    targets = setup.handle_targets;
+  } else if (method == "laplacian") {
+    region.roi = roi_field(*mesh, body);
+    region.anchors = int_array_field(body, "anchors").value_or(std::vector<int>{});
+    Handles handles = handles_field(body);
+    region.handles = std::move(handles.vertices);
+    targets = std::move(handles.targets);
+  } else if (method == "arap") {
+    throw ApiError(501, "not_implemented", "ARAP editing is not available in this build yet");
+  } else {
+    throw ApiError(422, "invalid_parameter",
+                   "\"method\" must be laplacian, arap or stretch; got \"" + method + "\"");
+  }
+  const std::string key = editor_key(id, laplacian, region);
+  auto editor = service.cache().get<LaplacianEditor>(key);
+  const bool reused = editor != nullptr;
+  if (!editor) {
+    editor = std::make_shared<const LaplacianEditor>(*mesh, laplacian, region);
+    // An estimate: the Cholesky factor of a mesh Laplacian holds a few dozen entries per row.
+    service.cache().put<LaplacianEditor>(key, editor,
+                                         std::size_t{48} * 12 * (editor->free_vertex_count() + 1));
+  }
+  return {editor->solve(targets), reused};
 }
 
 }  // namespace lapmesh::server

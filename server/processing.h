@@ -14,4 +14,12 @@ namespace lapmesh::server {
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                                   const nlohmann::json& body);
 
+// New positions for POST /api/meshes/{id}/edit. The editing session (its factorisation) is cached
+// per mesh, Laplacian, ROI, anchors and handle vertices, so dragging a handle costs one solve.
+struct EditResult {
+  Eigen::MatrixX3d positions;
+  bool reused_factorization = false;
+};
+EditResult edit_positions(Service& service, const std::string& id, const nlohmann::json& body);
+
 }  // namespace lapmesh::server

@@ -70,9 +70,9 @@ int serve(cli::Args& args) {
   httplib::Server http;
   http.new_task_queue = [] { return new httplib::ThreadPool(kHttpThreads); };
   http.set_payload_max_length(options.max_upload_bytes);
-  // Short idle keep-alive (threads are not held by idle browsers), many requests per connection
-  // (a slider or a benchmark keeps one busy).
-  http.set_keep_alive_timeout(1);
+  // Many requests per connection (a slider or a benchmark keeps one busy). The idle timeout stays
+  // above what clients assume (undici and browsers reuse idle sockets for up to ~4 s).
+  http.set_keep_alive_timeout(5);
   http.set_keep_alive_max_count(10000);
   server::install_routes(http, service, metrics, http_options);
 

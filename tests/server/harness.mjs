@@ -52,10 +52,11 @@ export async function startServer({ dataDir = tempDir(), args = [] } = {}) {
   };
 }
 
-// fetch with the server's URL prefix; returns the Response.
-export function client(server, { token } = {}) {
+// fetch with the server's URL prefix; returns the Response. Connections close after each answer
+// unless keepAlive: the server's stop waits for idle keep-alive connections (up to 5 s).
+export function client(server, { token, keepAlive = false } = {}) {
   return (route, init = {}) => {
-    const headers = { ...(init.headers ?? {}) };
+    const headers = { ...(keepAlive ? {} : { Connection: 'close' }), ...(init.headers ?? {}) };
     if (token) headers.Authorization = `Bearer ${token}`;
     return fetch(server.url + route, { ...init, headers });
   };

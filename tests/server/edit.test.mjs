@@ -1,0 +1,88 @@
+// POST /api/meshes/{id}/edit: Laplacian editing and the stretch preset, cached factorisations.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { validateGlb } from '../tools/validate_gltf.mjs';
+import { startServer, client, json, expectError, upload } from './harness.mjs';
+
+let server;
+let api;
+let mesh;
+let rest;  // cleaned positions
+before(async () => {
+  server = await startServer();
+  api = client(server);
+  mesh = await upload(api, 'hand_lowres.obj');
+  rest = (await (await api(`/api/meshes/${mesh.id}/mesh.obj`)).text()).split('\n')
+    .filter((l) => l.startsWith('v ')).map((l) => l.split(' ').slice(1).map(Number));
+});
+after(async () => { await server.stop(); });
+
+const edit = (body, accept = 'application/json', query = '') => api(`/api/meshes/${mesh.id}/edit${query}`, {
+  method: 'POST', body: JSON.stringify(body), headers: { Accept: accept },
+});
+
+test('stretch preset moves the highest vertex by rate times the extent and keeps the lowest', async () => {
+  const ys = rest.map((p) => p[1]);
+  const low = ys.indexOf(Math.min(...ys));
+  const high = ys.indexOf(Math.max(...ys));
+  const extent = ys[high] - ys[low];
+  const first = await edit({ method: 'stretch', axis: 'y', rate: 0.25, laplacian: 'graph' });
+  assert.equal(first.headers.get('x-factorization'), 'computed');
+  const { positions } = await json(first, 200);
+  assert.equal(positions.length, mesh.vertices);
+  assert.ok(Math.abs(positions[high][1] - (ys[high] + 0.25 * extent)) < 1e-9);
+  assert.deepEqual(positions[low], rest[low]);
+  // Same vertex roles, another rate: the factorisation is reused.
+  const second = await edit({ method: 'stretch', axis: 'y', rate: 0.5, laplacian: 'graph' });
+  assert.equal(second.headers.get('x-factorization'), 'reused');
+  const moved = (await json(second, 200)).positions;
+  assert.ok(Math.abs(moved[high][1] - (ys[high] + 0.5 * extent)) < 1e-9);
+});
+
+test('laplacian edit: handles reach their targets, vertices outside the ROI stay', async () => {
+  const roi = { center: 100, radius: 0.05 };
+  const handle = 100;
+  const target = rest[handle].map((x, c) => x + (c === 2 ? 0.01 : 0));
+  let reuse = null;
+  for (const shift of [0.01, 0.02]) {
+    const position = rest[handle].map((x, c) => x + (c === 2 ? shift : 0));
+    const response = await edit({ method: 'laplacian', roi, handles: [{ vertex: handle, position }] });
+    reuse = response.headers.get('x-factorization');
+    const { positions } = await json(response, 200);
+    positions[handle].forEach((x, c) => assert.ok(Math.abs(x - position[c]) < 1e-9));
+    let moved = 0;
+    let outsideMoved = 0;
+    positions.forEach((p, i) => {
+      const d = Math.hypot(...p.map((x, c) => x - rest[i][c]));
+      if (d > 0) moved++;
+      const distance = Math.hypot(...rest[i].map((x, c) => x - rest[handle][c]));
+      if (distance > 0.2 && d > 0) outsideMoved++;  // far beyond the edge-distance ROI
+    });
+    assert.ok(moved > 1, 'free ROI vertices follow the handle');
+    assert.equal(outsideMoved, 0);
+  }
+  assert.equal(reuse, 'reused');
+  // Explicit ROI list and anchors, GLB answer.
+  const ring = [100, ...Array.from({ length: 20 }, (_, i) => i + 101)];
+  const glb = await edit({ method: 'laplacian', roi: ring, anchors: [101], handles: [{ vertex: 100, position: target }] },
+    'model/gltf-binary');
+  assert.equal(glb.status, 200, await glb.clone().text());
+  const report = await validateGlb(Buffer.from(await glb.arrayBuffer()));
+  assert.equal(report.issues.numErrors, 0);
+});
+
+test('edit errors are 422 (or 501 for what this build lacks)', async () => {
+  const position = [0, 0, 0];
+  await expectError(await edit({ method: 'twist' }), 422, 'invalid_parameter');
+  await expectError(await edit({ method: 'laplacian', roi: [1, 2, 3] }), 422, 'invalid_parameter');
+  await expectError(await edit({ method: 'laplacian', roi: [1, 2, 3], handles: [{ vertex: 9, position }] }), 422);
+  await expectError(await edit({ method: 'laplacian', roi: [1, 2], handles: [{ vertex: 1e6, position }] }), 422);
+  await expectError(await edit({ method: 'laplacian', roi: [1, 2], handles: [{ vertex: 1, position: [0, 0] }] }), 422);
+  await expectError(await edit({ method: 'laplacian', roi: { center: 1 }, handles: [{ vertex: 1, position }] }), 422);
+  await expectError(await edit({ method: 'laplacian', roi: 'all', handles: [{ vertex: 1, position }] }), 422);
+  await expectError(await edit({ method: 'stretch', axis: 'w' }), 422, 'invalid_parameter');
+  await expectError(await edit({ method: 'stretch', rate: 'lots' }), 422, 'invalid_parameter');
+  await expectError(await edit({ method: 'stretch', handels: [] }), 422, 'invalid_parameter');
+  await expectError(await api(`/api/meshes/${mesh.id}/edit`, { method: 'POST', body: '{' }), 400, 'invalid_json');
+  await expectError(await api(`/api/meshes/${'b'.repeat(32)}/edit`, { method: 'POST', body: '{}' }), 404);
+});

@@ -1,0 +1,85 @@
+// The data dir across restarts and kill -9: acknowledged uploads survive, interrupted ones leave
+// nothing behind, and the server starts cleanly on what remains.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { startServer, client, json, upload, meshBytes, tempDir } from './harness.mjs';
+
+const leftovers = (dataDir) => ['meshes', 'spectra']
+  .flatMap((d) => fs.readdirSync(path.join(dataDir, d)))
+  .filter((f) => f.endsWith('.tmp'));
+
+test('meshes survive a clean restart; the same upload is then a 200', async () => {
+  const dataDir = tempDir();
+  let server = await startServer({ dataDir });
+  const first = await upload(client(server), 'spot_low_resolution.obj');
+  const second = await upload(client(server), 'hand_lowres.obj');
+  await server.stop();
+  server = await startServer({ dataDir });
+  const api = client(server);
+  const { meshes } = await json(await api('/api/meshes'), 200);
+  assert.deepEqual(meshes.map((m) => m.id), [first.id, second.id]);
+  assert.deepEqual(await json(await api(`/api/meshes/${first.id}`), 200), first);
+  const again = await json(await api('/api/meshes', { method: 'POST', body: meshBytes('hand_lowres.obj') }), 200);
+  assert.equal(again.id, second.id);
+  assert.equal((await api(`/api/meshes/${first.id}/mesh.obj`)).status, 200);
+  await server.stop();
+  fs.rmSync(dataDir, { recursive: true });
+});
+
+test('an upload acknowledged just before kill -9 is there after the restart', async () => {
+  const dataDir = tempDir();
+  let server = await startServer({ dataDir });
+  const stored = await upload(client(server), 'fandisk.obj');
+  await server.kill9();
+  server = await startServer({ dataDir });
+  const api = client(server);
+  assert.deepEqual(await json(await api(`/api/meshes/${stored.id}`), 200), stored);
+  assert.equal((await api(`/api/meshes/${stored.id}/operators/cotan/laplacian.mtx`)).status, 200);
+  await server.stop();
+  fs.rmSync(dataDir, { recursive: true });
+});
+
+test('kill -9 in the middle of an upload leaves no trace', async () => {
+  const dataDir = tempDir();
+  let server = await startServer({ dataDir });
+  const kept = await upload(client(server), 'spot_low_resolution.obj');
+  const bytes = meshBytes('stanford-bunny.obj');
+  const half = bytes.subarray(0, bytes.length >> 1);
+  const body = new ReadableStream({
+    start(controller) { controller.enqueue(half); },  // and never the rest
+  });
+  const pending = fetch(`${server.url}/api/meshes`, {
+    method: 'POST', body, duplex: 'half', headers: { 'Content-Length': String(bytes.length) },
+  }).then(() => 'answered', () => 'failed');
+  await new Promise((r) => setTimeout(r, 500));
+  await server.kill9();
+  assert.equal(await pending, 'failed');
+  server = await startServer({ dataDir });
+  const api = client(server);
+  const { meshes } = await json(await api('/api/meshes'), 200);
+  assert.deepEqual(meshes.map((m) => m.id), [kept.id]);
+  assert.deepEqual(leftovers(dataDir), []);
+  // The interrupted mesh uploads normally now.
+  await upload(api, 'stanford-bunny.obj');
+  await server.stop();
+  fs.rmSync(dataDir, { recursive: true });
+});
+
+test('temporary and orphaned files from a crash are cleaned at start', async () => {
+  const dataDir = tempDir();
+  let server = await startServer({ dataDir });
+  const kept = await upload(client(server), 'hand_lowres.obj');
+  await server.stop();
+  // What a crash between the steps of a write leaves: a temp file, and a sidecar whose mesh
+  // file never got renamed into place.
+  fs.writeFileSync(path.join(dataDir, 'meshes', `${'a'.repeat(32)}.mesh.123-1.tmp`), 'partial');
+  fs.writeFileSync(path.join(dataDir, 'meshes', `${'b'.repeat(32)}.json`), '{"name": "x"}');
+  server = await startServer({ dataDir });
+  const api = client(server);
+  assert.deepEqual((await json(await api('/api/meshes'), 200)).meshes.map((m) => m.id), [kept.id]);
+  assert.deepEqual(fs.readdirSync(path.join(dataDir, 'meshes')).sort(), [`${kept.id}.json`, `${kept.id}.mesh`]);
+  await server.stop();
+  fs.rmSync(dataDir, { recursive: true });
+});
