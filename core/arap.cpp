@@ -4,6 +4,7 @@
 #include <mutex>
 #include <string>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
 #include "core/editing_internal.h"
@@ -17,6 +18,30 @@ Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<in
   Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
   for (size_t i = 0; i < ids.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
   return out;
+}
+
+// The rotation R maximising trace(R S), i.e. V U^T for S = U Sigma V^T with the sign of the
+// smallest singular pair flipped when that would be a reflection. The SVD is read off the
+// closed-form eigen-decomposition of S^T S (several times faster than an iterative 3x3 SVD):
+// v1, v2 = the two leading right singular vectors, u_k = S v_k normalised (u2 made orthogonal
+// to u1), and the third pair by cross products, which makes both frames proper rotations. A
+// cell whose covariance has rank < 2 (collinear or no neighbours) falls back to JacobiSVD.
+Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& covariance) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(covariance.transpose() * covariance);  // eigenvalues ascending
+  const Eigen::Vector3d v1 = eigen.eigenvectors().col(2), v2 = eigen.eigenvectors().col(1);
+  const Eigen::Vector3d u1 = covariance * v1;
+  Eigen::Vector3d u2 = covariance * v2;
+  const double s1 = u1.norm();
+  u2 -= u2.dot(u1) / (s1 * s1) * u1;
+  if (!(u2.norm() > 1e-3 * s1)) {
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d U = svd.matrixU();
+    if ((svd.matrixV() * U.transpose()).determinant() < 0) U.col(2) = -U.col(2);
+    return svd.matrixV() * U.transpose();
+  }
+  const Eigen::Vector3d a = u1 / s1, b = u2.normalized();
+  return v1 * a.transpose() + v2 * b.transpose() + v1.cross(v2) * a.cross(b).transpose();
 }
 
 }  // namespace
@@ -133,13 +158,7 @@ double ArapEditor::Impl::local_step(const Eigen::MatrixX3d& x,
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
     for (int e = first[c]; e < first[c + 1]; ++e)
       covariance += weight[e] * rest_edge[e] * (x.row(i) - x.row(neighbour[e]));
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
-    Eigen::Matrix3d U = svd.matrixU();
-    Eigen::Matrix3d R = svd.matrixV() * U.transpose();
-    if (R.determinant() < 0) {
-      U.col(2) = -U.col(2);  // singular values come sorted: column 2 is the smallest
-      R = svd.matrixV() * U.transpose();
-    }
+    const Eigen::Matrix3d R = closest_rotation(covariance);
     rotations[c] = R;
     double cell_energy = 0;
     for (int e = first[c]; e < first[c + 1]; ++e)

@@ -15,8 +15,9 @@
 // Iteration (one "iteration" = one global and one local step):
 //   global: x_free from L_w x = b(R) with the anchors, the handles and the outside held, where
 //          L_w is the weighted Laplacian restricted to the free vertices, factorised once;
-//   local: R_i = the rotation closest to the cell's covariance, by 3x3 SVD, with the factor of
-//          the smallest singular value negated when the SVD would give a reflection.
+//   local: R_i = the rotation closest to the cell's covariance, by its 3x3 SVD (read off the
+//          closed-form eigen-decomposition of S^T S; iterative SVD for a rank < 2 covariance),
+//          with the smallest singular pair's sign flipped when the SVD would give a reflection.
 // Both steps minimise E exactly over their variables, so E never increases. The rotations are
 // the warm start: each solve begins with a global step using the previous solve's rotations
 // (identity for the first, so a first solve begins with the cotangent-weighted harmonic
