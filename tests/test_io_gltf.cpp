@@ -120,6 +120,30 @@ TEST(GltfReader, AppliesNodeTransformsFromAnEmbeddedBuffer) {
   EXPECT_EQ(mesh.triangles, triangles);
 }
 
+std::string triangle_gltf(const std::string& nodes) {
+  return R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[)" + nodes +
+         R"(],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}],
+    "bufferViews":[{"buffer":0,"byteLength":36}],
+    "buffers":[{"byteLength":36,"uri":"data:application/octet-stream;base64,)" +
+         test::base64(kTriangle) + R"("}]})";
+}
+
+TEST(GltfReader, DeepHierarchiesAndCycles) {
+  // A chain of 20000 nodes, each moving x by 1: no recursion limit, every transform applied.
+  std::string chain;
+  const int depth = 20000;
+  for (int i = 0; i < depth; ++i)
+    chain += (i ? "," : "") + std::string(R"({"translation":[1,0,0],)") +
+             (i + 1 < depth ? "\"children\":[" + std::to_string(i + 1) + "]}" : "\"mesh\":0}");
+  const Mesh mesh = read_mesh(triangle_gltf(chain));
+  EXPECT_EQ(mesh.positions(0, 0), depth);
+  EXPECT_EQ(test::read_error(triangle_gltf(R"({"mesh":0,"children":[1]},{"children":[0]})")),
+            "glTF: node 0 has more than one parent");
+  EXPECT_EQ(test::read_error(triangle_gltf(R"({"mesh":0,"children":[7]})")),
+            "glTF: node index 7 out of range (1 nodes)");
+}
+
 std::string one_primitive_glb(const std::string& primitive, const std::string& accessors,
                               const std::string& views, const std::string& bin) {
   return test::make_glb(R"({"asset":{"version":"2.0"},"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],

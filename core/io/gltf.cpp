@@ -103,8 +103,7 @@ class GltfReader {
       if (scene >= static_cast<int>(model_.scenes.size()))
         fail("the default scene " + std::to_string(scene) + " does not exist");
       std::vector<char> visited(model_.nodes.size(), 0);
-      for (int node : model_.scenes[scene].nodes)
-        add_node(node, Eigen::Matrix4d::Identity(), visited);
+      for (int node : model_.scenes[scene].nodes) add_node(node, visited);
     }
     if (triangles_.empty())
       fail("no triangle primitives in the default scene (" + std::to_string(primitives_seen_) +
@@ -144,17 +143,25 @@ class GltfReader {
     return trs.matrix();
   }
 
-  void add_node(int index, const Eigen::Matrix4d& parent, std::vector<char>& visited) {
-    if (index < 0 || index >= static_cast<int>(model_.nodes.size()))
-      fail("node index " + std::to_string(index) + " out of range (" +
-           std::to_string(model_.nodes.size()) + " nodes)");
-    // glTF node hierarchies are trees; a second visit means a cycle or a shared child.
-    if (visited[index]) fail("node " + std::to_string(index) + " has more than one parent");
-    visited[index] = 1;
-    const tinygltf::Node& node = model_.nodes[index];
-    const Eigen::Matrix4d transform = parent * local_transform(node);
-    if (node.mesh >= 0) add_mesh(node.mesh, transform);
-    for (int child : node.children) add_node(child, transform, visited);
+  // Walks the node tree from a root with an explicit stack: a deep hierarchy in a hostile file
+  // must not overflow the call stack.
+  void add_node(int root, std::vector<char>& visited) {
+    std::vector<std::pair<int, Eigen::Matrix4d>> pending{{root, Eigen::Matrix4d::Identity()}};
+    while (!pending.empty()) {
+      const auto [index, parent] = pending.back();
+      pending.pop_back();
+      if (index < 0 || index >= static_cast<int>(model_.nodes.size()))
+        fail("node index " + std::to_string(index) + " out of range (" +
+             std::to_string(model_.nodes.size()) + " nodes)");
+      // glTF node hierarchies are trees; a second visit means a cycle or a shared child.
+      if (visited[index]) fail("node " + std::to_string(index) + " has more than one parent");
+      visited[index] = 1;
+      const tinygltf::Node& node = model_.nodes[index];
+      const Eigen::Matrix4d transform = parent * local_transform(node);
+      if (node.mesh >= 0) add_mesh(node.mesh, transform);
+      for (auto child = node.children.rbegin(); child != node.children.rend(); ++child)
+        pending.emplace_back(*child, transform);
+    }
   }
 
   void add_mesh(int index, const Eigen::Matrix4d& transform) {
@@ -508,6 +515,8 @@ Mesh read_gltf(std::string_view bytes, bool binary) {
 }
 
 std::string write_glb(const Mesh& mesh, const WriteOptions& options) {
+  if (mesh.vertex_count() == 0 || mesh.face_count() == 0)
+    throw ParameterError("GLB: cannot write a mesh without vertices or faces");
   for (Eigen::Index v = 0; v < mesh.positions.rows(); ++v)
     for (int k = 0; k < 3; ++k)
       if (!(std::abs(mesh.positions(v, k)) <= FLT_MAX))
