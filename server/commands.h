@@ -8,6 +8,7 @@ namespace lapmesh::commands {
 int info(cli::Args& args);
 int operators(cli::Args& args);
 int convert(cli::Args& args);
+int filter(cli::Args& args);
 int serve(cli::Args& args);
 int edit(cli::Args& args);
 

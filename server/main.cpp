@@ -21,6 +21,10 @@ constexpr Command kCommands[] = {
      "operators MESH --laplacian graph|cotan [--mass voronoi|barycentric] --out DIR",
      lapmesh::commands::operators},
     {"convert", "convert IN OUT [--draco]", lapmesh::commands::convert},
+    {"filter",
+     "filter MESH --smooth explicit|implicit|taubin --iterations N [--weights uniform|cotan] "
+     "[--lambda L] [--mu M] [--t T] [--mass voronoi|barycentric] --out OUT",
+     lapmesh::commands::filter},
     {"serve",
      "serve [--host 127.0.0.1] [--port 8080 (0: any)] [--data-dir ./var] [--cache-mb 1024] "
      "[--workers 1] [--token T] [--max-upload-mb 256] [--max-vertices 2000000] [--max-k 500] "
