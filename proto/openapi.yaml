@@ -10,6 +10,7 @@ info:
     wrong token, 404 unknown id, 409 state conflict, 413 too large, 422 invalid parameter,
     501 not available in this build, 503 overloaded.
     When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`.
+    Every answer carries `Server-Timing: handler;dur=<milliseconds>`, the time spent in the server.
 servers:
   - url: http://127.0.0.1:8080
 security:
@@ -583,7 +584,7 @@ components:
       required: [method]
       properties:
         method: {type: string, enum: [laplacian, arap, stretch]}
-        laplacian: {type: string, enum: [graph, cotan], default: cotan}
+        laplacian: {type: string, enum: [graph, cotan], default: cotan, description: "laplacian and stretch (ARAP uses cotangent weights)"}
         roi:
           oneOf:
             - type: array
@@ -604,5 +605,6 @@ components:
             properties:
               vertex: {type: integer, minimum: 0}
               position: {$ref: "#/components/schemas/Vector3"}
+        iterations: {type: integer, minimum: 1, default: 10, description: "arap: most local/global iterations per request (warm-started from the previous request's rotations)"}
         axis: {type: string, enum: [x, y, z], description: "stretch"}
         rate: {type: number, description: "stretch"}

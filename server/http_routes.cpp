@@ -179,8 +179,12 @@ class Router {
       const auto start = std::chrono::steady_clock::now();
       run(handler, req, res);
       if (res.status == -1) res.status = 200;
-      metrics_.record(method, path, res.status,
-                      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      char timing[64];
+      std::snprintf(timing, sizeof timing, "handler;dur=%.3f", 1000.0 * seconds);
+      res.set_header("Server-Timing", timing);
+      metrics_.record(method, path, res.status, seconds);
     };
     if (method == "GET") {
       http_.Get(pattern, [timed, handler](const Request& req, Response& res) { timed(req, res, handler); });

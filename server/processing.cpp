@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <set>
 
+#include "core/arap.h"
 #include "core/editing.h"
 #include "core/filters.h"
 #include "core/smoothing.h"
@@ -134,6 +135,12 @@ Handles handles_field(const json& body) {
   return handles;
 }
 
+// ArapEditor::solve updates the session's warm start (thread-safe inside), hence mutable in a
+// cache that hands out const values.
+struct ArapSession {
+  mutable ArapEditor editor;
+};
+
 int axis_field(const json& body) {
   const std::string axis = string_field(body, "axis", "y");
   if (axis == "x") return 0;
@@ -143,19 +150,20 @@ int axis_field(const json& body) {
 }
 
 // The key names the session by what its factorisation depends on, hashed to stay short.
-std::string editor_key(const std::string& id, LaplacianKind laplacian, const EditRegion& region) {
+std::string editor_key(const std::string& id, const std::string& solver, const EditRegion& region) {
   std::vector<int> roi = region.roi, anchors = region.anchors;
   std::sort(roi.begin(), roi.end());
   roi.erase(std::unique(roi.begin(), roi.end()), roi.end());
   std::sort(anchors.begin(), anchors.end());
   const json description = {{"roi", roi}, {"anchors", anchors}, {"handles", region.handles}};
-  return "edit/" + id + "/" + to_string(laplacian) + "/" + content_id(description.dump());
+  return "edit/" + id + "/" + solver + "/" + content_id(description.dump());
 }
 
 }  // namespace
 
 EditResult edit_positions(Service& service, const std::string& id, const json& body) {
-  reject_unknown_fields(body, {"method", "laplacian", "roi", "anchors", "handles", "axis", "rate"});
+  reject_unknown_fields(body, {"method", "laplacian", "roi", "anchors", "handles", "axis", "rate",
+                               "iterations"});
   const std::string method = string_field(body, "method", "laplacian");
   const LaplacianKind laplacian = laplacian_kind(string_field(body, "laplacian", "cotan"));
   auto mesh = service.mesh(id);
@@ -165,26 +173,36 @@ EditResult edit_positions(Service& service, const std::string& id, const json& b
     StretchSetup setup = stretch_setup(*mesh, axis_field(body), number_field(body, "rate").value_or(0.3));
     region = std::move(setup.region);
     targets = setup.handle_targets;
-  } else if (method == "laplacian") {
+  } else if (method == "laplacian" || method == "arap") {
     region.roi = roi_field(*mesh, body);
     region.anchors = int_array_field(body, "anchors").value_or(std::vector<int>{});
     Handles handles = handles_field(body);
     region.handles = std::move(handles.vertices);
     targets = std::move(handles.targets);
-  } else if (method == "arap") {
-    throw ApiError(501, "not_implemented", "ARAP editing is not available in this build yet");
   } else {
     throw ApiError(422, "invalid_parameter",
                    "\"method\" must be laplacian, arap or stretch; got \"" + method + "\"");
   }
-  const std::string key = editor_key(id, laplacian, region);
+  // An estimate: the Cholesky factor of a mesh Laplacian holds a few dozen entries per row.
+  auto factor_bytes = [](int free_vertices) { return std::size_t{48} * 12 * (free_vertices + 1); };
+  if (method == "arap") {
+    ArapOptions options;
+    options.max_iterations = int_field(body, "iterations").value_or(options.max_iterations);
+    const std::string key = editor_key(id, "arap", region);
+    auto session = service.cache().get<ArapSession>(key);
+    const bool reused = session != nullptr;
+    if (!session) {
+      session = std::make_shared<const ArapSession>(ArapSession{ArapEditor(*mesh, region)});
+      service.cache().put<ArapSession>(key, session, factor_bytes(session->editor.free_vertex_count()));
+    }
+    return {session->editor.solve(targets, options).positions, reused};
+  }
+  const std::string key = editor_key(id, to_string(laplacian), region);
   auto editor = service.cache().get<LaplacianEditor>(key);
   const bool reused = editor != nullptr;
   if (!editor) {
     editor = std::make_shared<const LaplacianEditor>(*mesh, laplacian, region);
-    // An estimate: the Cholesky factor of a mesh Laplacian holds a few dozen entries per row.
-    service.cache().put<LaplacianEditor>(key, editor,
-                                         std::size_t{48} * 12 * (editor->free_vertex_count() + 1));
+    service.cache().put<LaplacianEditor>(key, editor, factor_bytes(editor->free_vertex_count()));
   }
   return {editor->solve(targets), reused};
 }

@@ -71,7 +71,27 @@ test('laplacian edit: handles reach their targets, vertices outside the ROI stay
   assert.equal(report.issues.numErrors, 0);
 });
 
-test('edit errors are 422 (or 501 for what this build lacks)', async () => {
+test('ARAP edit: handles reach their targets, the factorisation is reused, rigid motion is exact', async () => {
+  const roi = { center: 200, radius: 0.08 };
+  const handle = 200;
+  const responses = [];
+  for (const shift of [0.01, 0.015]) {
+    const position = rest[handle].map((x, c) => x + (c === 0 ? shift : 0));
+    const response = await edit({ method: 'arap', roi, handles: [{ vertex: handle, position }], iterations: 5 });
+    responses.push(response.headers.get('x-factorization'));
+    const { positions } = await json(response, 200);
+    positions[handle].forEach((x, c) => assert.ok(Math.abs(x - position[c]) < 1e-9));
+    assert.ok(positions.every((p) => p.every(Number.isFinite)));
+  }
+  assert.deepEqual(responses, ['computed', 'reused']);
+  // A new session (identity rotations) with its handle at rest: nothing moves.
+  const still = { center: 300, radius: 0.08 };
+  const { positions } = await json(await edit({ method: 'arap', roi: still, handles: [{ vertex: 300, position: rest[300] }] }), 200);
+  positions.forEach((p, i) => p.forEach((x, c) => assert.ok(Math.abs(x - rest[i][c]) < 1e-9)));
+  await expectError(await edit({ method: 'arap', roi, handles: [{ vertex: handle, position: rest[handle] }], iterations: 0 }), 422);
+});
+
+test('edit errors are 422', async () => {
   const position = [0, 0, 0];
   await expectError(await edit({ method: 'twist' }), 422, 'invalid_parameter');
   await expectError(await edit({ method: 'laplacian', roi: [1, 2, 3] }), 422, 'invalid_parameter');
