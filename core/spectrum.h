@@ -1,7 +1,6 @@
 #pragma once
 // The low-frequency eigenbasis ("manifold harmonics") of a mesh Laplacian:
 // the k smallest eigenpairs of L phi = lambda M phi with a lumped (diagonal) M.
-// (Contract written ahead of the implementation: see issue 3.)
 #include <atomic>
 #include <functional>
 
@@ -10,6 +9,7 @@
 
 #include "core/laplacian.h"
 #include "core/mass.h"
+#include "core/mesh.h"
 
 namespace lapmesh {
 
@@ -23,5 +23,42 @@ struct Eigenbasis {
   int vertex_count() const { return static_cast<int>(vectors.rows()); }
   int size() const { return static_cast<int>(eigenvalues.size()); }
 };
+
+// How the eigenpairs are found (see spectrum.cpp for the method and the crossover).
+enum class SpectrumMethod {
+  automatic,  // dense for tiny meshes, otherwise block shift-invert Krylov with locking
+  dense,      // full dense eigendecomposition: n <= 4000 only (O(n^3))
+  lanczos,    // one Spectra shift-invert Lanczos run (for comparison; slow at large k)
+  block,      // block shift-invert Krylov, eigenpairs locked band by band
+};
+
+struct SpectrumOptions {
+  int k = 50;
+  std::function<void(double)> progress;      // fraction done in [0, 1]; may be empty
+  const std::atomic<bool>* cancel = nullptr;  // checked between bands/restarts; throws Cancelled
+  SpectrumMethod method = SpectrumMethod::automatic;
+  // Block method only: eigenpairs locked per band (0 = chosen from k). Smaller bands keep the
+  // Krylov spaces small; the result does not depend on it beyond the tolerance.
+  int band_size = 0;
+};
+
+struct SpectrumTimings {
+  double assembly_seconds = 0, factorization_seconds = 0, iteration_seconds = 0;
+};
+
+// Builds L (and M; M = I for graph) of the mesh and returns its k smallest eigenpairs.
+// Every returned pair is converged to 1e-8 relative in the shift-inverted operator (eigenvalues
+// to ~1e-14 relative) and checked: ||L phi - lambda M phi||_{M^-1} below 1e-6 of max(lambda,
+// the spectrum's scale) (typically 1e-8), Phi^T M Phi = I to 1e-10. A cluster of equal
+// eigenvalues that k cuts is computed in full first, so no member is ever skipped.
+// Throws ParameterError when k < 1 or k is too large for n vertices (k > n/2 on meshes too big
+// for the dense solve), InputError when a vertex has no area, Cancelled when *cancel is set.
+Eigenbasis compute_eigenbasis(const Mesh& mesh, LaplacianKind laplacian, MassKind mass,
+                              const SpectrumOptions& options, SpectrumTimings* timings = nullptr);
+
+// The same on given operators: L (n x n, symmetric positive semi-definite) and the diagonal of M
+// (n positive entries). Returns eigenvalues, vectors and mass; the kinds are left at defaults.
+Eigenbasis compute_eigenbasis(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass,
+                              const SpectrumOptions& options, SpectrumTimings* timings = nullptr);
 
 }  // namespace lapmesh

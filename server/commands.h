@@ -11,5 +11,6 @@ int convert(cli::Args& args);
 int filter(cli::Args& args);
 int serve(cli::Args& args);
 int edit(cli::Args& args);
+int spectrum(cli::Args& args);
 
 }  // namespace lapmesh::commands

@@ -35,6 +35,9 @@ constexpr Command kCommands[] = {
      "--roi-file IDS.txt) [--anchors-file IDS.txt] --handle V:X,Y,Z [--handle ...] [--iterations N] "
      "--out OUT\n     or: lapmesh edit MESH --stretch AXIS:RATE [--method laplacian|arap] --out OUT",
      lapmesh::commands::edit},
+    {"spectrum",
+     "spectrum MESH --laplacian cotan|graph [--mass voronoi|barycentric] --k K [--json OUT.json] [--basis OUT.bin] [--method auto|block|lanczos|dense]",
+     lapmesh::commands::spectrum},
 };
 
 void print_usage(std::FILE* to) {
