@@ -22,8 +22,10 @@ constexpr Command kCommands[] = {
      lapmesh::commands::operators},
     {"convert", "convert IN OUT [--draco]", lapmesh::commands::convert},
     {"filter",
-     "filter MESH --smooth explicit|implicit|taubin --iterations N [--weights uniform|cotan] "
-     "[--lambda L] [--mu M] [--t T] [--mass voronoi|barycentric] --out OUT",
+     "filter MESH (--lowpass K | --bandreject I,J,... | --heat T | --gains G0,G1,...) "
+     "[--laplacian cotan|graph] [--mass voronoi|barycentric] [--k K] [--basis IN.bin] --out OUT\n"
+     "     or: lapmesh filter MESH --smooth explicit|implicit|taubin --iterations N "
+     "[--weights uniform|cotan] [--lambda L] [--mu M] [--t T] [--mass voronoi|barycentric] --out OUT",
      lapmesh::commands::filter},
     {"serve",
      "serve [--host 127.0.0.1] [--port 8080 (0: any)] [--data-dir ./var] [--cache-mb 1024] "
