@@ -40,10 +40,7 @@ const char* to_string(JobState state) {
   return "unknown";
 }
 
-void JobControl::progress(double fraction) {
-  progress_ = std::clamp(fraction, 0.0, 1.0);
-  if (cancel_) throw Cancelled();
-}
+void JobControl::progress(double fraction) { progress_ = std::clamp(fraction, 0.0, 1.0); }
 
 JobQueue::JobQueue(int workers, std::size_t max_queued) : max_queued_(max_queued) {
   for (int i = 0; i < workers; ++i) workers_.emplace_back([this] { run_worker(); });

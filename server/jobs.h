@@ -28,7 +28,8 @@ struct JobSnapshot {
   std::string result_url;
 };
 
-// What a running job sees: report progress, poll for cancellation (or hand `cancel` to core).
+// What a running job sees: it reports progress and hands the cancel flag to core, which throws
+// Cancelled when it sees the flag set.
 class JobControl {
  public:
   void progress(double fraction);

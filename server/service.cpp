@@ -1,8 +1,13 @@
 #include "server/service.h"
 
 #include <cctype>
+#include <chrono>
+#include <cstdio>
 
 #include "core/clean.h"
+#include "core/filters.h"
+#include "core/io/basis_file.h"
+#include "core/mesh_hash.h"
 #include "core/error.h"
 #include "core/io/format.h"
 #include "core/io/read_mesh.h"
@@ -110,7 +115,26 @@ std::shared_ptr<const Operators> Service::operators(const std::string& id,
 std::shared_ptr<const Spectrum> Service::spectrum(const std::string& id, LaplacianKind laplacian,
                                                   MassKind mass) {
   info(id);
-  return cache_.get<Spectrum>("spectrum/" + id + "/" + operator_name(laplacian, mass));
+  const std::string name = operator_name(laplacian, mass);
+  if (auto cached = cache_.get<Spectrum>("spectrum/" + id + "/" + name)) return cached;
+  // Saved by an earlier run (or evicted from the cache): reload rather than recompute.
+  const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
+  if (!std::filesystem::exists(path)) return nullptr;
+  try {
+    std::uint64_t saved_hash = 0;
+    Eigenbasis basis = read_basis_file(read_file_bytes(path.string()), &saved_hash);
+    if (saved_hash != mesh_content_hash(*mesh(id)) || basis.laplacian != laplacian ||
+        (laplacian == LaplacianKind::cotan && basis.mass_kind != mass))
+      throw InputError("it belongs to another mesh or operator");
+    double seconds = 0.0;
+    const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
+    if (std::filesystem::exists(sidecar))
+      seconds = nlohmann::json::parse(read_file_bytes(sidecar.string())).value("computed_seconds", 0.0);
+    return remember_spectrum(id, std::move(basis), seconds);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", path.c_str(), e.what());
+    return nullptr;
+  }
 }
 
 std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spectrum(
@@ -136,9 +160,42 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
   });
 }
 
-void Service::compute_spectrum(const std::string&, LaplacianKind, MassKind, int, JobControl&) {
-  throw std::runtime_error(
-      "the eigensolver is not available in this build yet (core/spectrum.h compute_eigenbasis)");
+std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id, Eigenbasis basis,
+                                                           double computed_seconds) {
+  auto shape = mesh(id);
+  auto spectrum = std::make_shared<Spectrum>();
+  spectrum->coefficients = spectral_coefficients(basis, shape->positions);
+  spectrum->basis = std::move(basis);
+  spectrum->computed_seconds = computed_seconds;
+  const Eigenbasis& b = spectrum->basis;
+  cache_.put<Spectrum>("spectrum/" + id + "/" + operator_name(b.laplacian, b.mass_kind), spectrum,
+                       sizeof(double) * (b.vectors.size() + b.mass.size() + b.eigenvalues.size() +
+                                         spectrum->coefficients.size()));
+  return spectrum;
+}
+
+void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
+                               int k, JobControl& control) {
+  auto shape = mesh(id);
+  SpectrumOptions options;
+  options.k = k;
+  options.progress = [&control](double fraction) { control.progress(fraction); };
+  options.cancel = &control.cancel_flag();
+  const auto start = std::chrono::steady_clock::now();
+  Eigenbasis basis = compute_eigenbasis(*shape, laplacian, mass, options);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (auto cached = spectrum(id, laplacian, mass); cached && cached->basis.size() >= k) return;
+  const std::string name = operator_name(laplacian, mass);
+  // The seconds sidecar first: the basis file's appearance is the commit point.
+  store_.write_bytes(store_.spectrum_path(id, name, ".json"),
+                     nlohmann::json({{"computed_seconds", seconds}}).dump());
+  store_.write_bytes(store_.spectrum_path(id, name, ".basis"), write_basis_file(basis, mesh_content_hash(*shape)));
+  if (!store_.find(id)) {  // deleted while the job ran: leave nothing behind
+    store_.remove_spectra(id);
+    return;
+  }
+  remember_spectrum(id, std::move(basis), seconds);
 }
 
 }  // namespace lapmesh::server

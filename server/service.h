@@ -78,6 +78,8 @@ class Service {
  private:
   void compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
                         JobControl& control);
+  std::shared_ptr<const Spectrum> remember_spectrum(const std::string& id, Eigenbasis basis,
+                                                    double computed_seconds);
 
   ServiceOptions options_;
   MeshStore store_;

@@ -95,9 +95,16 @@ fs::path MeshStore::mesh_path(const std::string& id, const char* extension) cons
   return meshes_dir_ / (id + extension);
 }
 
-fs::path MeshStore::basis_path(const std::string& id, const std::string& kind) const {
+fs::path MeshStore::spectrum_path(const std::string& id, const std::string& kind,
+                                  const char* extension) const {
   if (!is_valid_id(id)) throw std::logic_error("unvalidated mesh id reached the store");
-  return spectra_dir_ / (id + "." + kind + ".basis");
+  return spectra_dir_ / (id + "." + kind + extension);
+}
+
+void MeshStore::remove_spectra(const std::string& id) {
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(spectra_dir_, ec))
+    if (entry.path().filename().string().rfind(id + ".", 0) == 0) fs::remove(entry.path(), ec);
 }
 
 fs::path MeshStore::temporary_name(const fs::path& final_path) {
@@ -171,8 +178,7 @@ bool MeshStore::remove(const std::string& id) {
   // The .mesh file goes first: once it is gone the mesh no longer exists, whatever else remains.
   fs::remove(mesh_path(id, ".mesh"), ec);
   fs::remove(mesh_path(id, ".json"), ec);
-  for (const auto& entry : fs::directory_iterator(spectra_dir_, ec))
-    if (entry.path().filename().string().rfind(id + ".", 0) == 0) fs::remove(entry.path(), ec);
+  remove_spectra(id);
   fsync_path(meshes_dir_, O_RDONLY | O_DIRECTORY);
   return true;
 }

@@ -2,7 +2,7 @@
 // The content-addressed, crash-safe store under --data-dir:
 //   meshes/<id>.json   what the listing needs (name, format, size, report), written first
 //   meshes/<id>.mesh   the uploaded bytes; a mesh exists exactly when this file does
-//   spectra/<id>.<laplacian>.<mass>.basis (+ .json)  computed eigenbases
+//   spectra/<id>.<kind>.json, spectra/<id>.<kind>.basis  computed eigenbases (basis last)
 // Every file is written to a temporary name, fsynced, renamed into place and its directory
 // fsynced, so an acknowledged write survives kill -9 and a half-written one never appears.
 // Ids come from content hashes and are validated before they become file names: nothing a
@@ -44,8 +44,11 @@ class MeshStore {
   // Removes the mesh and everything computed from it; false if it was not stored.
   bool remove(const std::string& id);
 
-  // Eigenbasis files; `kind` is "<laplacian>.<mass>" (validated words, never request text).
-  std::filesystem::path basis_path(const std::string& id, const std::string& kind) const;
+  // Eigenbasis files: `kind` is "cotan.voronoi", "graph", ... (never request text), `extension`
+  // ".basis" (basis_file.h) or ".json" (what else is known about it).
+  std::filesystem::path spectrum_path(const std::string& id, const std::string& kind,
+                                      const char* extension) const;
+  void remove_spectra(const std::string& id);
   // Writes `write(tmp_path)`'s output atomically to `final_path`.
   template <class Writer>
   void write_file(const std::filesystem::path& final_path, Writer write) {
