@@ -37,22 +37,24 @@
 // vectors at once, and every restart re-orthogonalises O(n k^2); at k = 200 the iterations, not
 // the factorisation, dominate (the issue measured 20 s on a 41k sphere).
 //
-// Block method (the default): the spectrum is computed band by band, in the spirit of Vallet &
-// Levy 2008, but with the single definite factor: each band builds a small block Krylov space
-// span{X, T X, ..., T^s X} (blocks of b vectors; one CHOLMOD solve with b right-hand sides per
-// step, BLAS-3), kept orthogonal to the pairs already locked, and does a Rayleigh-Ritz step with
-// A. The converged Ritz pairs at the bottom are locked in ascending order, the next unconverged
-// Ritz vectors restart the next band. Once locked, pairs leave the Krylov spaces, so each band
-// only resolves ~band_size new pairs against the deflated spectrum, and the Krylov spaces stay
-// ~3 bands wide however large k is. Orthogonalisation against the locked basis is a pair of
-// GEMMs per block; Eigen's GEMM and the CHOLMOD/OpenBLAS solves use both cores.
-// Clusters: a block of b >= the multiplicity sees a whole cluster at once, a Ritz pair is only
-// locked when all below it converged too and it is not among the last b Ritz values (whose
-// space is incomplete), and the run goes on past k until a strictly larger eigenvalue is
-// locked, so a cluster cut by k is always complete.
-// Crossover (measured on this machine, see README "Eigenbasis"): the block method beats the
-// single Lanczos run from k of about 20 on; below, both take about the factorisation time plus
-// a few hundred solves, and the block method is used throughout for one code path.
+// Block method (SpectrumMethod::block): the spectrum is computed band by band, in the spirit of
+// Vallet & Levy 2008 but with the single definite factor: each band's space holds the retained
+// (thick-restart) Ritz vectors plus block Krylov steps from their residual directions (one
+// CHOLMOD solve with b right-hand sides per step), kept orthogonal to the pairs already locked;
+// Rayleigh-Ritz with T; the converged pairs at the bottom are locked in ascending order and
+// polished (one more application of T and Rayleigh-Ritz with A, for small A-residuals). Locked
+// pairs leave the Krylov spaces, so the spaces stay ~3 bands wide however large k is.
+// Orthogonalisation is BLAS-3 (dgemm); CHOLMOD/OpenBLAS and the sparse products use both cores.
+// Clusters: a Ritz pair is only locked when all below it converged too and it is not among the
+// last b Ritz values (whose space is the least complete), retained vectors are re-orthogonalised
+// against new locked ones (else T amplifies the remainder into ghost copies), and the run goes
+// on past k until a strictly larger eigenvalue is locked, so a cluster cut by k is complete.
+// Crossover: not settled. With one definite shift both methods need Krylov spaces that resolve
+// the relative gaps of 1 / (lambda - sigma) near lambda_k, and on this (heavily shared) 2-core
+// machine the block method was not yet measured faster than one Spectra run at k <= 200, so the
+// automatic choice is Spectra's Lanczos; bench/run_spectrum_bench.sh --methods "lanczos block"
+// measures both. Moving the shift band by band (Vallet & Levy) needs indefinite factorisations
+// (simplicial LDL^T, no BLAS-3) and is the next step for k in the thousands.
 // Dense: meshes up to kDenseLimit vertices get the exact dense eigendecomposition.
 
 namespace lapmesh {
@@ -107,6 +109,41 @@ class ResidualTolerance {
   double spectrum_scale_;
   double rounding_ = 0;
 };
+
+// Dense products through the BLAS (OpenBLAS here): Eigen's own GEMM, built without -march,
+// runs these tall-skinny products (n x p by p x q, and A^T B with inner size n) about 10x slower.
+extern "C" void dgemm_(const char* transa, const char* transb, const int* m, const int* n,
+                       const int* k, const double* alpha, const double* a, const int* lda,
+                       const double* b, const int* ldb, const double* beta, double* c,
+                       const int* ldc);
+
+// C = alpha op(A) B + beta C, op(A) = A^T when transpose_a.
+void gemm(bool transpose_a, const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B,
+          double alpha, double beta, Eigen::Ref<MatrixXd> C) {
+  const int m = static_cast<int>(C.rows()), n = static_cast<int>(C.cols());
+  const int inner = static_cast<int>(B.rows());
+  if (m == 0 || n == 0) return;
+  if (inner == 0) {
+    C *= beta;
+    return;
+  }
+  const int lda = static_cast<int>(A.outerStride()), ldb = static_cast<int>(B.outerStride());
+  const int ldc = static_cast<int>(C.outerStride());
+  dgemm_(transpose_a ? "T" : "N", "N", &m, &n, &inner, &alpha, A.data(), &lda, B.data(), &ldb,
+         &beta, C.data(), &ldc);
+}
+
+// A^T B and A B.
+MatrixXd product_tn(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B) {
+  MatrixXd C(A.cols(), B.cols());
+  gemm(true, A, B, 1.0, 0.0, C);
+  return C;
+}
+MatrixXd product_nn(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B) {
+  MatrixXd C(A.rows(), B.cols());
+  gemm(false, A, B, 1.0, 0.0, C);
+  return C;
+}
 
 // Y = A X with A = M^(-1/2) L M^(-1/2); columns in parallel (L is column-major and symmetric,
 // so each column is a scatter over L's columns with no shared writes).
@@ -203,9 +240,9 @@ MatrixXd orthonormalize(MatrixXd W, const Eigen::Ref<const MatrixXd>& locked,
   const double scale = W.colwise().squaredNorm().maxCoeff();
   if (!(scale > 0)) return MatrixXd(W.rows(), 0);
   for (int pass = 0; pass < 2; ++pass) {
-    if (locked.cols() > 0) W.noalias() -= locked * (locked.transpose() * W);
-    if (basis.cols() > 0) W.noalias() -= basis * (basis.transpose() * W);
-    const MatrixXd gram = W.transpose() * W;
+    if (locked.cols() > 0) gemm(false, locked, product_tn(locked, W), -1.0, 1.0, W);
+    if (basis.cols() > 0) gemm(false, basis, product_tn(basis, W), -1.0, 1.0, W);
+    const MatrixXd gram = product_tn(W, W);
     Eigen::SelfAdjointEigenSolver<MatrixXd> eig(gram);
     const double floor = pass == 0 ? 1e-18 * scale : 1e-3;  // pass 2: W is nearly orthonormal
     std::vector<Index> keep;
@@ -215,7 +252,7 @@ MatrixXd orthonormalize(MatrixXd W, const Eigen::Ref<const MatrixXd>& locked,
     for (size_t j = 0; j < keep.size(); ++j)
       transform.col(static_cast<Index>(j)) =
           eig.eigenvectors().col(keep[j]) / std::sqrt(eig.eigenvalues()[keep[j]]);
-    W = W * transform;
+    W = product_nn(W, transform);
     if (W.cols() == 0) break;
   }
   return W;
@@ -230,10 +267,10 @@ ScaledPairs rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, 
   if (W.cols() != count) throw std::runtime_error("spectrum: converged vectors collapsed");
   MatrixXd applied(W.rows(), count);
   apply_scaled_laplacian(L, inv_sqrt_mass, W, applied);
-  MatrixXd projected = W.transpose() * applied;
+  MatrixXd projected = product_tn(W, applied);
   projected = 0.5 * (projected + projected.transpose()).eval();
   Eigen::SelfAdjointEigenSolver<MatrixXd> eig(projected);
-  return {eig.eigenvalues(), W * eig.eigenvectors()};
+  return {eig.eigenvalues(), product_nn(W, eig.eigenvectors())};
 }
 
 // Spectra's vectors are eigenvectors of T to its tolerance; one more application of T and a
@@ -327,7 +364,7 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
     }
 
     // Rayleigh-Ritz with T: Ritz values nu = 1 / (lambda - sigma), largest first.
-    MatrixXd projected = basis.leftCols(cols).transpose() * applied.leftCols(cols);
+    MatrixXd projected = product_tn(basis.leftCols(cols), applied.leftCols(cols));
     projected = 0.5 * (projected + projected.transpose()).eval();
     Eigen::SelfAdjointEigenSolver<MatrixXd> ritz(projected);
     const VectorXd nu = ritz.eigenvalues().reverse();
@@ -336,8 +373,8 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
     const Index needed = capacity - nlocked;
     const Index formed = std::min<Index>(cols, std::min(trusted, needed) + max_retained);
     const MatrixXd coefficients = ritz.eigenvectors().rowwise().reverse().leftCols(formed);
-    const MatrixXd ritz_vectors = basis.leftCols(cols) * coefficients;
-    const MatrixXd smoothed = applied.leftCols(cols) * coefficients;  // T u = nu u + r
+    const MatrixXd ritz_vectors = product_nn(basis.leftCols(cols), coefficients);
+    const MatrixXd smoothed = product_nn(applied.leftCols(cols), coefficients);  // T u = nu u + r
     Index accepted = 0;
     while (accepted < std::min(trusted, needed)) {
       const double residual = (smoothed.col(accepted) - nu[accepted] * ritz_vectors.col(accepted)).norm();
@@ -368,11 +405,11 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
       // (off by the residual, ~1e-8): project that out, or T would amplify it into a ghost copy
       // of a locked pair. The locked vectors are eigenvectors, so T of the projection is known.
       const auto group = locked.middleCols(nlocked - accepted, accepted);
-      const MatrixXd overlap = group.transpose() * retained;
+      const MatrixXd overlap = product_tn(group, retained);
       const VectorXd group_nu =
           (locked_values.segment(nlocked - accepted, accepted).array() - sigma).inverse();
-      retained.noalias() -= group * overlap;
-      retained_applied.noalias() -= group * (group_nu.asDiagonal() * overlap);
+      gemm(false, group, overlap, -1.0, 1.0, retained);
+      gemm(false, group, group_nu.asDiagonal() * overlap, -1.0, 1.0, retained_applied);
     }
     report_progress(options, static_cast<double>(std::min<Index>(nlocked, k)) / k);
   }
@@ -411,7 +448,7 @@ void check_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, const Sca
   std::mt19937 random(7);
   std::normal_distribution<double> normal;
   const MatrixXd probes = MatrixXd::NullaryExpr(k, 4, [&]() { return normal(random); });
-  const MatrixXd defect = pairs.vectors.transpose() * (pairs.vectors * probes) - probes;
+  const MatrixXd defect = product_tn(pairs.vectors, product_nn(pairs.vectors, probes)) - probes;
   if (!(defect.cwiseAbs().maxCoeff() <= 1e-10 * probes.cwiseAbs().maxCoeff() * std::sqrt(double(k))))
     throw std::runtime_error("spectrum: the eigenvectors lost M-orthonormality");
 }

@@ -26,9 +26,9 @@ struct Eigenbasis {
 
 // How the eigenpairs are found (see spectrum.cpp for the method and the crossover).
 enum class SpectrumMethod {
-  automatic,  // dense for tiny meshes, otherwise block shift-invert Krylov with locking
+  automatic,  // dense up to 1,000 vertices, otherwise lanczos (spectrum.cpp: the crossover)
   dense,      // full dense eigendecomposition: n <= 4000 only (O(n^3))
-  lanczos,    // one Spectra shift-invert Lanczos run (for comparison; slow at large k)
+  lanczos,    // one Spectra shift-invert Lanczos run, with a margin past k
   block,      // block shift-invert Krylov, eigenpairs locked band by band
 };
 
