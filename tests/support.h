@@ -6,7 +6,10 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "core/io/read_mesh.h"
@@ -62,6 +65,16 @@ inline CommandResult run_lapmesh(const std::string& arguments) {
   const int status = pclose(pipe);
   result.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   return result;
+}
+
+// For each (options, message): `lapmesh COMMAND OPTIONS` must exit 2 and print the message.
+inline void expect_cli_errors(const std::string& command,
+                              const std::vector<std::pair<std::string, std::string>>& cases) {
+  for (const auto& [options, message] : cases) {
+    const auto result = run_lapmesh(command + " " + options);
+    EXPECT_EQ(result.status, 2) << options;
+    EXPECT_NE(result.output.find(message), std::string::npos) << options << ": " << result.output;
+  }
 }
 
 }  // namespace lapmesh::test

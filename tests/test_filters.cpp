@@ -317,7 +317,7 @@ TEST(FilterCli, BasisFileIsUsedAndChecked) {
 TEST(FilterCli, BadSpectralOptionsExitWithStatus2AndAMessage) {
   test::TempDir dir;
   const std::string mesh = test::shared_mesh("hand_lowres.obj") + " --out " + (dir / "out.obj");
-  const std::pair<std::string, std::string> cases[] = {
+  test::expect_cli_errors("filter " + mesh, {
       {"--lowpass 0", "--lowpass: the number of frequencies kept must be at least 1, got 0"},
       {"--lowpass many", "--lowpass: expected an integer, got 'many'"},
       {"--bandreject 3,,4", "--bandreject: expected a comma-separated list, got '3,,4'"},
@@ -328,12 +328,7 @@ TEST(FilterCli, BadSpectralOptionsExitWithStatus2AndAMessage) {
       {"--lowpass 5 --k 3", "--k 3 is smaller than the 5 frequencies --lowpass needs"},
       {"--laplacian cotan", "choose a filter"},
       {"--lowpass 5 --laplacian fancy", "unknown Laplacian 'fancy'"},
-  };
-  for (const auto& [options, message] : cases) {
-    const auto result = test::run_lapmesh("filter " + mesh + " " + options);
-    EXPECT_EQ(result.status, 2) << options;
-    EXPECT_NE(result.output.find(message), std::string::npos) << options << ": " << result.output;
-  }
+  });
   EXPECT_FALSE(std::filesystem::exists(dir / "out.obj"));
 }
 

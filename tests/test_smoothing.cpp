@@ -200,7 +200,7 @@ TEST(FilterCli, SmoothWritesTheSmoothedMeshInTheCleanedOrder) {
 TEST(FilterCli, BadSmoothingOptionsExitWithStatus2AndAMessage) {
   test::TempDir dir;
   const std::string mesh = test::shared_mesh("hand_lowres.obj") + " --out " + (dir / "out.obj");
-  const std::pair<std::string, std::string> cases[] = {
+  test::expect_cli_errors("filter " + mesh, {
       {"--smooth gaussian --iterations 3", "unknown smoothing 'gaussian'"},
       {"--smooth explicit", "--smooth needs --iterations N"},
       {"--smooth explicit --iterations 0", "iterations must be between 1 and 10000, got 0"},
@@ -210,12 +210,7 @@ TEST(FilterCli, BadSmoothingOptionsExitWithStatus2AndAMessage) {
       {"--smooth implicit --iterations 2 --t -1", "t must be a finite number >= 0, got -1"},
       {"--smooth implicit --iterations 2 --weights fancy", "unknown smoothing weights 'fancy'"},
       {"--iterations 2", "choose a filter"},
-  };
-  for (const auto& [options, message] : cases) {
-    const auto result = test::run_lapmesh("filter " + mesh + " " + options);
-    EXPECT_EQ(result.status, 2) << options;
-    EXPECT_NE(result.output.find(message), std::string::npos) << options << ": " << result.output;
-  }
+  });
   EXPECT_FALSE(std::filesystem::exists(dir / "out.obj"));
 }
 
