@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <string>
 #include <utility>
 #include <vector>
@@ -12,7 +13,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "core/error.h"
 #include "core/io/read_mesh.h"
+#include "core/primitives.h"
 
 namespace lapmesh::test {
 
@@ -65,6 +68,26 @@ inline CommandResult run_lapmesh(const std::string& arguments) {
   const int status = pclose(pipe);
   result.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   return result;
+}
+
+// The message of the ParameterError that call() throws, or "(no ParameterError)".
+template <class Call>
+std::string parameter_error_of(Call call) {
+  try {
+    call();
+  } catch (const ParameterError& e) {
+    return e.what();
+  }
+  return "(no ParameterError)";
+}
+
+// A closed, irregular test surface: icosphere(2) with each vertex's radius scaled by 1 +- 5 %.
+inline Mesh bumpy_sphere(unsigned seed) {
+  Mesh mesh = icosphere(2);
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> noise(-0.05, 0.05);
+  for (int v = 0; v < mesh.vertex_count(); ++v) mesh.positions.row(v) *= 1.0 + noise(random);
+  return mesh;
 }
 
 // For each (options, message): `lapmesh COMMAND OPTIONS` must exit 2 and print the message.

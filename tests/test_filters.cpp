@@ -22,13 +22,7 @@ namespace {
 
 // A sphere with radial noise: no symmetry, so no repeated eigenvalues at the cut of a partial
 // basis, and coordinates with energy in every frequency.
-Mesh bumpy_sphere() {
-  Mesh mesh = icosphere(2);
-  std::mt19937 random(7);
-  std::uniform_real_distribution<double> noise(-0.05, 0.05);
-  for (int v = 0; v < mesh.vertex_count(); ++v) mesh.positions.row(v) *= 1.0 + noise(random);
-  return mesh;
-}
+Mesh bumpy_sphere() { return test::bumpy_sphere(7); }
 
 // The first k eigenpairs by a dense generalised solve, independent of the sparse eigensolver.
 Eigenbasis dense_eigenbasis(const Mesh& mesh, LaplacianKind kind, int k) {
@@ -160,46 +154,36 @@ TEST(SpectralFilters, HeatFilterMatchesTheHeatFlow) {
   EXPECT_LT(max_abs(by_function - heat_gains(partial.eigenvalues, t)), 1e-15);
 }
 
-template <class Call>
-std::string error_of(Call call) {
-  try {
-    call();
-  } catch (const ParameterError& e) {
-    return e.what();
-  }
-  return "(no ParameterError)";
-}
-
 TEST(SpectralFilters, BadParametersAreClearErrors) {
   const Mesh mesh = bumpy_sphere();
   const Eigenbasis basis = dense_eigenbasis(mesh, LaplacianKind::cotan, 10);
   const Eigen::MatrixX3d& x = mesh.positions;
   const Eigen::MatrixX3d c = spectral_coefficients(basis, x);
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(error_of([&] { lowpass_filter(basis, c, 11); }),
+  EXPECT_EQ(test::parameter_error_of([&] { lowpass_filter(basis, c, 11); }),
             "low-pass: the number of frequencies kept must be between 1 and the basis size 10, "
             "got 11");
-  EXPECT_NE(error_of([&] { lowpass_filter(basis, c, -2); }).find("got -2"), std::string::npos);
-  EXPECT_NE(error_of([&] { lowpass_filter(basis, c, 0); }).find("got 0"), std::string::npos);
-  EXPECT_EQ(error_of([&] { bandreject_gains(10, {2, 10}); }),
+  EXPECT_NE(test::parameter_error_of([&] { lowpass_filter(basis, c, -2); }).find("got -2"), std::string::npos);
+  EXPECT_NE(test::parameter_error_of([&] { lowpass_filter(basis, c, 0); }).find("got 0"), std::string::npos);
+  EXPECT_EQ(test::parameter_error_of([&] { bandreject_gains(10, {2, 10}); }),
             "band-reject: frequency 10 is out of range; the eigenbasis has 10 (0 to 9)");
-  EXPECT_NE(error_of([&] { bandreject_gains(10, {-1}); }).find("frequency -1"), std::string::npos);
+  EXPECT_NE(test::parameter_error_of([&] { bandreject_gains(10, {-1}); }).find("frequency -1"), std::string::npos);
   Eigen::VectorXd gains = Eigen::VectorXd::Ones(5);
   gains[4] = nan;
-  EXPECT_EQ(error_of([&] { transfer_filter(basis, x, c, gains); }),
+  EXPECT_EQ(test::parameter_error_of([&] { transfer_filter(basis, x, c, gains); }),
             "transfer filter: gain 4 is not a finite number");
-  EXPECT_EQ(error_of([&] { transfer_filter(basis, x, c, Eigen::VectorXd::Ones(11)); }),
+  EXPECT_EQ(test::parameter_error_of([&] { transfer_filter(basis, x, c, Eigen::VectorXd::Ones(11)); }),
             "transfer filter: 11 gains given but the eigenbasis has only 10 frequencies");
-  EXPECT_EQ(error_of([&] { heat_gains(basis.eigenvalues, -1.0); }),
+  EXPECT_EQ(test::parameter_error_of([&] { heat_gains(basis.eigenvalues, -1.0); }),
             "heat filter: the time t must be a finite number >= 0, got -1");
-  EXPECT_NE(error_of([&] { heat_gains(basis.eigenvalues, nan); }).find("got nan"),
+  EXPECT_NE(test::parameter_error_of([&] { heat_gains(basis.eigenvalues, nan); }).find("got nan"),
             std::string::npos);
-  EXPECT_NE(error_of([&] { gains_of_eigenvalues(basis.eigenvalues, [](double) { return 1.0 / 0.0; }); })
+  EXPECT_NE(test::parameter_error_of([&] { gains_of_eigenvalues(basis.eigenvalues, [](double) { return 1.0 / 0.0; }); })
                 .find("is not a finite number"),
             std::string::npos);
-  EXPECT_EQ(error_of([&] { spectral_coefficients(basis, x.topRows(100)); }),
+  EXPECT_EQ(test::parameter_error_of([&] { spectral_coefficients(basis, x.topRows(100)); }),
             "the mesh has 100 vertices but the eigenbasis was computed for 162");
-  EXPECT_EQ(error_of([&] { transfer_filter(basis, x, c.topRows(9), gains.head(2)); }),
+  EXPECT_EQ(test::parameter_error_of([&] { transfer_filter(basis, x, c.topRows(9), gains.head(2)); }),
             "expected 10 spectral coefficients (one per basis vector), got 9");
 }
 
@@ -248,9 +232,9 @@ TEST(EigenvectorColors, ZeroFieldIsWhiteAndBadIndexIsAnError) {
   EXPECT_EQ(white.scale, 0.0);
   const Mesh mesh = bumpy_sphere();
   const Eigenbasis basis = dense_eigenbasis(mesh, LaplacianKind::graph, 6);
-  EXPECT_EQ(error_of([&] { eigenvector_colors(basis, 6); }),
+  EXPECT_EQ(test::parameter_error_of([&] { eigenvector_colors(basis, 6); }),
             "eigenvector 6 is out of range; the eigenbasis has 6 (0 to 5)");
-  EXPECT_NE(error_of([&] { eigenvector_colors(basis, -1); }).find("eigenvector -1"),
+  EXPECT_NE(test::parameter_error_of([&] { eigenvector_colors(basis, -1); }).find("eigenvector -1"),
             std::string::npos);
 }
 

@@ -17,13 +17,7 @@
 namespace lapmesh {
 namespace {
 
-Mesh bumpy_sphere() {
-  Mesh mesh = icosphere(2);
-  std::mt19937 random(11);
-  std::uniform_real_distribution<double> noise(-0.05, 0.05);
-  for (int v = 0; v < mesh.vertex_count(); ++v) mesh.positions.row(v) *= 1.0 + noise(random);
-  return mesh;
-}
+Mesh bumpy_sphere() { return test::bumpy_sphere(11); }
 
 // Volume enclosed by a closed, consistently oriented mesh (divergence theorem).
 double enclosed_volume(const Eigen::MatrixX3d& positions, const Eigen::MatrixX3i& triangles) {
@@ -133,40 +127,30 @@ TEST(Smoothing, TaubinShrinksSpotFarLessThanExplicit) {
   EXPECT_NEAR(taubin_ratio, 1.0, 0.01);
 }
 
-template <class Call>
-std::string error_of(Call call) {
-  try {
-    call();
-  } catch (const ParameterError& e) {
-    return e.what();
-  }
-  return "(no ParameterError)";
-}
-
 TEST(Smoothing, BadParametersAreClearErrors) {
   const Mesh mesh = bumpy_sphere();
   const auto uniform = SmoothingWeights::uniform;
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_EQ(error_of([&] { explicit_smoothing(mesh, uniform, 0.0, 1); }),
+  EXPECT_EQ(test::parameter_error_of([&] { explicit_smoothing(mesh, uniform, 0.0, 1); }),
             "explicit smoothing: lambda must be in (0, 1], got 0");
-  EXPECT_EQ(error_of([&] { explicit_smoothing(mesh, uniform, 1.5, 1); }),
+  EXPECT_EQ(test::parameter_error_of([&] { explicit_smoothing(mesh, uniform, 1.5, 1); }),
             "explicit smoothing: lambda must be in (0, 1], got 1.5");
-  EXPECT_NE(error_of([&] { explicit_smoothing(mesh, uniform, nan, 1); }).find("got nan"),
+  EXPECT_NE(test::parameter_error_of([&] { explicit_smoothing(mesh, uniform, nan, 1); }).find("got nan"),
             std::string::npos);
-  EXPECT_EQ(error_of([&] { explicit_smoothing(mesh, uniform, 0.5, 0); }),
+  EXPECT_EQ(test::parameter_error_of([&] { explicit_smoothing(mesh, uniform, 0.5, 0); }),
             "explicit smoothing: iterations must be between 1 and 10000, got 0");
-  EXPECT_EQ(error_of([&] { taubin_smoothing(mesh, uniform, 0.5, 10001, 1); }).substr(0, 28),
+  EXPECT_EQ(test::parameter_error_of([&] { taubin_smoothing(mesh, uniform, 0.5, 10001, 1); }).substr(0, 28),
             "Taubin smoothing: mu must be");
-  EXPECT_EQ(error_of([&] { taubin_smoothing(mesh, uniform, 0.5, -0.4, 1); }),
+  EXPECT_EQ(test::parameter_error_of([&] { taubin_smoothing(mesh, uniform, 0.5, -0.4, 1); }),
             "Taubin smoothing: mu must be negative with |mu| > lambda and >= -1 "
             "(-1 <= mu < -0.5), got -0.4");
-  EXPECT_EQ(error_of([&] { taubin_smoothing(mesh, uniform, 0.5, -0.53, 10001); }),
+  EXPECT_EQ(test::parameter_error_of([&] { taubin_smoothing(mesh, uniform, 0.5, -0.53, 10001); }),
             "Taubin smoothing: iterations must be between 1 and 10000, got 10001");
-  EXPECT_EQ(error_of([&] { implicit_smoothing(mesh, uniform, -1.0, 1); }),
+  EXPECT_EQ(test::parameter_error_of([&] { implicit_smoothing(mesh, uniform, -1.0, 1); }),
             "implicit smoothing: t must be a finite number >= 0, got -1");
-  EXPECT_NE(error_of([&] { implicit_smoothing(mesh, uniform, INFINITY, 1); }).find("got inf"),
+  EXPECT_NE(test::parameter_error_of([&] { implicit_smoothing(mesh, uniform, INFINITY, 1); }).find("got inf"),
             std::string::npos);
-  EXPECT_EQ(error_of([] { parse_smoothing_weights("fancy"); }),
+  EXPECT_EQ(test::parameter_error_of([] { parse_smoothing_weights("fancy"); }),
             "unknown smoothing weights 'fancy' (expected uniform or cotan)");
 }
 
