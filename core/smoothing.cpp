@@ -141,4 +141,9 @@ Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, 
   return positions;
 }
 
+double default_implicit_time_step(const Mesh& mesh, SmoothingWeights weights) {
+  return weights == SmoothingWeights::uniform ? 1.0
+                                              : 1e-3 * surface_area(mesh.positions, mesh.triangles);
+}
+
 }  // namespace lapmesh

@@ -45,4 +45,9 @@ Eigen::MatrixX3d taubin_smoothing(const Mesh& mesh, SmoothingWeights weights, do
 Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, double t,
                                     int iterations, MassKind mass = MassKind::voronoi);
 
+// The time step implicit smoothing uses when none is given (the CLI and the HTTP API alike): 1 for
+// uniform weights; 0.001 x the surface area for cotan weights, where t is an area, so the default
+// smooths a mesh the same at any scale.
+double default_implicit_time_step(const Mesh& mesh, SmoothingWeights weights);
+
 }  // namespace lapmesh

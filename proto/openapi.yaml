@@ -562,22 +562,73 @@ components:
           type: array
           items: {$ref: "#/components/schemas/Vector3"}
     FilterRequest:
-      type: object
-      additionalProperties: false
-      required: [type]
-      properties:
-        type:
-          type: string
-          enum: [lowpass, bandreject, transfer, heat, laplacian_explicit, laplacian_implicit, taubin]
-        laplacian: {type: string, enum: [graph, cotan], default: cotan}
-        mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
-        k: {type: integer, minimum: 1, description: "lowpass: keep the k lowest frequencies"}
-        frequencies: {type: array, items: {type: integer, minimum: 0}, description: "bandreject: eigenvalue indices removed"}
-        gains: {type: array, items: {type: number}, description: "transfer: gain per eigenvalue index; missing = 1"}
-        t: {type: number, minimum: 0, description: "heat: diffusion time"}
-        iterations: {type: integer, minimum: 1}
-        lambda: {type: number}
-        mu: {type: number}
+      description: >-
+        One filter: `type` and that type's fields, nothing else (any other field is a 422). The
+        spectral filters run on the stored spectrum that `laplacian` and `mass` name (409 if it is
+        not computed); the classical smoothing filters take the options of `lapmesh filter
+        --smooth explicit|implicit|taubin` and need no spectrum.
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [type, k]
+          properties:
+            type: {type: string, enum: [lowpass]}
+            laplacian: {type: string, enum: [graph, cotan], default: cotan}
+            mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+            k: {type: integer, minimum: 1, description: keep the k lowest frequencies}
+        - type: object
+          additionalProperties: false
+          required: [type, frequencies]
+          properties:
+            type: {type: string, enum: [bandreject]}
+            laplacian: {type: string, enum: [graph, cotan], default: cotan}
+            mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+            frequencies: {type: array, items: {type: integer, minimum: 0}, description: eigenvalue indices removed}
+        - type: object
+          additionalProperties: false
+          required: [type, gains]
+          properties:
+            type: {type: string, enum: [transfer]}
+            laplacian: {type: string, enum: [graph, cotan], default: cotan}
+            mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+            gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1"}
+        - type: object
+          additionalProperties: false
+          required: [type, t]
+          properties:
+            type: {type: string, enum: [heat]}
+            laplacian: {type: string, enum: [graph, cotan], default: cotan}
+            mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+            t: {type: number, minimum: 0, description: "diffusion time: gains e^(-t λ_i)"}
+        - type: object
+          additionalProperties: false
+          required: [type]
+          description: "x ← x − λ D⁻¹ L x per iteration (`--smooth explicit`)"
+          properties:
+            type: {type: string, enum: [laplacian_explicit]}
+            weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
+            iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
+            lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+        - type: object
+          additionalProperties: false
+          required: [type]
+          description: "(M + t L) x' = M x per iteration (`--smooth implicit`); M = I for uniform weights, the lumped mass for cotan"
+          properties:
+            type: {type: string, enum: [laplacian_implicit]}
+            weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
+            iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
+            t: {type: number, minimum: 0, description: "time step; default 1 for uniform weights (dimensionless), 0.001 × surface area for cotan (an area)"}
+            mass: {type: string, enum: [voronoi, barycentric], default: voronoi, description: M for cotan weights}
+        - type: object
+          additionalProperties: false
+          required: [type]
+          description: "a λ step then a μ step per iteration (`--smooth taubin`)"
+          properties:
+            type: {type: string, enum: [taubin]}
+            weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
+            iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
+            lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
+            mu: {type: number, minimum: -1, default: -0.53, description: "−1 ≤ μ < −λ"}
     EditRequest:
       type: object
       additionalProperties: false

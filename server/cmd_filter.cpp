@@ -63,15 +63,10 @@ Eigen::MatrixX3d smooth(const Mesh& mesh, const SmoothingRequest& request) {
     case SmoothingMethod::taubin:
       return taubin_smoothing(mesh, request.weights, request.lambda, request.mu,
                               request.iterations);
-    case SmoothingMethod::implicit_solves: {
-      // t is dimensionless with uniform weights but an area with cotan weights (M is the
-      // lumped mass), so the cotan default scales with the surface.
-      const double t = request.t.value_or(
-          request.weights == SmoothingWeights::uniform
-              ? 1.0
-              : 1e-3 * surface_area(mesh.positions, mesh.triangles));
-      return implicit_smoothing(mesh, request.weights, t, request.iterations, request.mass);
-    }
+    case SmoothingMethod::implicit_solves:
+      return implicit_smoothing(mesh, request.weights,
+                                request.t.value_or(default_implicit_time_step(mesh, request.weights)),
+                                request.iterations, request.mass);
   }
   throw ParameterError("unknown smoothing method");
 }

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "core/arap.h"
 #include "core/editing.h"
@@ -22,6 +24,68 @@ void reject_unknown_fields(const json& body, const std::set<std::string>& known)
       throw ApiError(422, "invalid_parameter", "unknown field \"" + key + "\"");
 }
 
+// What each filter type takes besides "type". Any other field is a 422 that lists these, so a
+// misspelt or misplaced parameter (say "lambda" for the implicit time step "t") is never ignored.
+struct FilterType {
+  std::string name;
+  bool smoothing;  // classical smoothing (the options of `lapmesh filter --smooth`), no spectrum
+  std::set<std::string> fields;
+};
+
+const std::vector<FilterType>& filter_types() {
+  static const std::vector<FilterType> types = {
+      {"lowpass", false, {"laplacian", "mass", "k"}},
+      {"bandreject", false, {"laplacian", "mass", "frequencies"}},
+      {"transfer", false, {"laplacian", "mass", "gains"}},
+      {"heat", false, {"laplacian", "mass", "t"}},
+      {"laplacian_explicit", true, {"weights", "iterations", "lambda"}},
+      {"laplacian_implicit", true, {"weights", "iterations", "t", "mass"}},
+      {"taubin", true, {"weights", "iterations", "lambda", "mu"}},
+  };
+  return types;
+}
+
+// The request's filter type, with its fields checked against what that type takes.
+const FilterType& checked_filter_type(const json& body) {
+  const std::string name = string_field(body, "type", "");
+  const auto& types = filter_types();
+  const auto type =
+      std::find_if(types.begin(), types.end(), [&](const FilterType& t) { return t.name == name; });
+  if (type == types.end()) {
+    std::string names;
+    for (const FilterType& t : types) names += (names.empty() ? "" : ", ") + t.name;
+    throw ApiError(422, "invalid_parameter",
+                   "\"type\" must be one of " + names + "; got \"" + name + "\"");
+  }
+  for (const auto& [key, value] : body.items()) {
+    if (key == "type" || type->fields.count(key)) continue;
+    std::string fields;
+    for (const std::string& field : type->fields)
+      fields += (fields.empty() ? "\"" : ", \"") + field + "\"";
+    throw ApiError(422, "invalid_parameter",
+                   "unknown field \"" + key + "\" for a " + name + " filter (it takes " + fields + ")");
+  }
+  return *type;
+}
+
+// Classical smoothing with the CLI's names and defaults (server/cmd_filter.cpp), but 10
+// iterations unless told.
+Eigen::MatrixX3d smoothed_positions(const Mesh& mesh, const std::string& type, const json& body) {
+  const SmoothingWeights weights =
+      parse_smoothing_weights(string_field(body, "weights", "uniform"));
+  const int iterations = int_field(body, "iterations").value_or(10);
+  if (type == "laplacian_implicit") {
+    const double t = number_field(body, "t").value_or(default_implicit_time_step(mesh, weights));
+    return implicit_smoothing(mesh, weights, t, iterations,
+                              mass_kind(string_field(body, "mass", "voronoi")));
+  }
+  const double lambda = number_field(body, "lambda").value_or(0.5);
+  if (type == "taubin")
+    return taubin_smoothing(mesh, weights, lambda, number_field(body, "mu").value_or(-0.53),
+                            iterations);
+  return explicit_smoothing(mesh, weights, lambda, iterations);
+}
+
 template <class T>
 T required(const std::optional<T>& value, const std::string& type, const char* name) {
   if (!value)
@@ -33,30 +97,13 @@ T required(const std::optional<T>& value, const std::string& type, const char* n
 }  // namespace
 
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id, const json& body) {
-  reject_unknown_fields(body, {"type", "laplacian", "mass", "k", "frequencies", "gains", "t",
-                               "iterations", "lambda", "mu"});
-  const std::string type = string_field(body, "type", "");
+  const FilterType& filter = checked_filter_type(body);
+  const std::string& type = filter.name;
+  auto mesh = service.mesh(id);
+  if (filter.smoothing) return smoothed_positions(*mesh, type, body);
+
   const LaplacianKind laplacian = laplacian_kind(string_field(body, "laplacian", "cotan"));
   const MassKind mass = mass_kind(string_field(body, "mass", "voronoi"));
-  auto mesh = service.mesh(id);
-
-  if (type == "laplacian_explicit" || type == "laplacian_implicit" || type == "taubin") {
-    const SmoothingWeights weights =
-        laplacian == LaplacianKind::graph ? SmoothingWeights::uniform : SmoothingWeights::cotan;
-    const int iterations = int_field(body, "iterations").value_or(10);
-    const double lambda = number_field(body, "lambda").value_or(0.5);
-    if (type == "laplacian_explicit") return explicit_smoothing(*mesh, weights, lambda, iterations);
-    if (type == "taubin")
-      return taubin_smoothing(*mesh, weights, lambda, number_field(body, "mu").value_or(-0.53),
-                              iterations);
-    // For the implicit filter lambda is the time step t of (M + t L) x' = M x.
-    return implicit_smoothing(*mesh, weights, lambda, iterations, mass);
-  }
-  if (type != "lowpass" && type != "bandreject" && type != "transfer" && type != "heat")
-    throw ApiError(422, "invalid_parameter",
-                   "\"type\" must be one of lowpass, bandreject, transfer, heat, "
-                   "laplacian_explicit, laplacian_implicit, taubin; got \"" + type + "\"");
-
   auto spectrum = service.spectrum(id, laplacian, mass);
   const std::string spectra_url = "/api/meshes/" + id + "/spectra";
   if (!spectrum)

@@ -174,8 +174,8 @@ test('classical smoothing filters answer JSON and float32', async () => {
     method: 'POST', body: JSON.stringify(body), headers: { Accept: accept },
   });
   for (const type of ['laplacian_explicit', 'laplacian_implicit', 'taubin']) {
-    for (const laplacian of ['graph', 'cotan']) {
-      const body = { type, laplacian, iterations: 3, lambda: type === 'laplacian_implicit' ? 1e-3 : 0.5 };
+    for (const weights of ['uniform', 'cotan']) {
+      const body = { type, weights, iterations: 3, ...(type === 'laplacian_implicit' ? { t: 1e-3 } : { lambda: 0.5 }) };
       const { positions } = await json(await filter(body, 'application/json'), 200);
       assert.equal(positions.length, spot.vertices);
       assert.ok(positions.every((p) => p.length === 3 && p.every(Number.isFinite)));
@@ -197,6 +197,51 @@ test('classical smoothing filters answer JSON and float32', async () => {
   assert.ok(shift / moved.length > 1e-4);
 });
 
+test('implicit smoothing takes the CLI options (t, weights, mass) and gives the CLI result', async () => {
+  const filter = (body) => api(`/api/meshes/${spot.id}/filter`, {
+    method: 'POST', body: JSON.stringify(body), headers: { Accept: 'application/json' },
+  });
+  const dir = tempDir();
+  const cli = (options) => {
+    const out = path.join(dir, 'smoothed.obj');
+    execFileSync(binary, ['filter', path.join(sharedDir, 'meshes', 'spot_low_resolution.obj'),
+      '--smooth', 'implicit', ...options, '--out', out]);
+    return fs.readFileSync(out, 'utf8').split('\n').filter((l) => l.startsWith('v '))
+      .map((l) => l.split(' ').slice(1, 4).map(Number));
+  };
+  for (const [body, options] of [
+    [{ type: 'laplacian_implicit', weights: 'cotan', t: 2e-4, mass: 'barycentric', iterations: 2 },
+      ['--weights', 'cotan', '--t', '2e-4', '--mass', 'barycentric', '--iterations', '2']],
+    // The defaults are the CLI's: uniform weights with t = 1, cotan with t = 0.001 x area.
+    [{ type: 'laplacian_implicit', iterations: 3 }, ['--iterations', '3']],
+    [{ type: 'laplacian_implicit', weights: 'cotan', iterations: 3 }, ['--weights', 'cotan', '--iterations', '3']],
+  ]) {
+    const { positions } = await json(await filter(body), 200);
+    const expected = cli(options);
+    assert.equal(positions.length, expected.length);
+    const worst = Math.max(...positions.map((p, i) => Math.max(...p.map((x, c) => Math.abs(x - expected[i][c])))));
+    assert.ok(worst < 1e-12, `${JSON.stringify(body)}: differs from the CLI by ${worst}`);
+  }
+  fs.rmSync(dir, { recursive: true, force: true });
+
+  // The old names are errors that point to the new ones, not silently ignored.
+  const oldStep = await expectError(await filter({ type: 'laplacian_implicit', lambda: 1e-3 }), 422, 'invalid_parameter');
+  assert.match(oldStep.message, /unknown field "lambda" for a laplacian_implicit filter \(it takes .*"t"/);
+  const oldWeights = await expectError(await filter({ type: 'laplacian_implicit', laplacian: 'cotan' }), 422, 'invalid_parameter');
+  assert.match(oldWeights.message, /unknown field "laplacian".*"weights"/);
+  for (const [body, message] of [
+    [{ t: -1 }, /t must be a finite number >= 0, got -1/],
+    [{ t: 'long' }, /"t" must be a finite number/],
+    [{ weights: 'umbrella' }, /expected uniform or cotan/],
+    [{ mass: 'lumpy' }, /lumpy/],
+    [{ iterations: 0 }, /iterations must be between 1 and 10000/],
+    [{ mu: -0.6 }, /unknown field "mu"/],
+  ]) {
+    const error = await expectError(await filter({ type: 'laplacian_implicit', ...body }), 422, 'invalid_parameter');
+    assert.match(error.message, message, JSON.stringify(body));
+  }
+});
+
 test('filter errors: 400 malformed, 409 without a spectrum, 422 invalid', async () => {
   const filter = (body) => api(`/api/meshes/${spot.id}/filter`, {
     method: 'POST', body: typeof body === 'string' ? body : JSON.stringify(body),
@@ -213,7 +258,9 @@ test('filter errors: 400 malformed, 409 without a spectrum, 422 invalid', async 
   await expectError(await filter({ type: 'taubin', lambda: -3 }), 422, 'invalid_parameter');
   await expectError(await filter({ type: 'taubin', iterations: 'many' }), 422, 'invalid_parameter');
   await expectError(await filter({ type: 'laplacian_explicit', iterations: 0 }), 422, 'invalid_parameter');
-  await expectError(await filter({ type: 'taubin', laplacian: 'umbrella' }), 422, 'invalid_parameter');
+  await expectError(await filter({ type: 'taubin', weights: 'umbrella' }), 422, 'invalid_parameter');
+  await expectError(await filter({ type: 'lowpass', k: 3, laplacian: 'umbrella' }), 422, 'invalid_parameter');
+  await expectError(await filter({ type: 'lowpass', k: 3, iterations: 2 }), 422, 'invalid_parameter');
   await expectError(await api(`/api/meshes/${'a'.repeat(32)}/filter`, { method: 'POST', body: '{"type":"taubin"}' }), 404);
 });
 

@@ -77,6 +77,14 @@ async function conforms(method, specPath, response) {
   }
 }
 
+// A JSON request the server accepted must fit the spec's request schema: the spec names every
+// field the server takes.
+function requestConforms(method, specPath, init, response) {
+  const body = resolve(spec.paths[specPath][method.toLowerCase()].requestBody)?.content?.['application/json'];
+  if (!body || response.status >= 300) return;
+  check(JSON.parse(init.body), body.schema, `${method} ${specPath} request`);
+}
+
 let server;
 let api;
 let mesh;
@@ -144,6 +152,8 @@ test('every answer matches the spec: status, content type and fields', async () 
       [`/api/meshes/${id}/filter`, { ...post({ type: 'taubin' }), headers: { Accept: 'application/octet-stream' } }],
       [`/api/meshes/${id}/filter`, jsonAccept({ type: 'lowpass', k: 4, laplacian: 'graph' })],
       [`/api/meshes/${id}/filter`, jsonAccept({ type: 'heat', t: 1, mass: 'barycentric' })],
+      [`/api/meshes/${id}/filter`, jsonAccept({ type: 'laplacian_implicit', weights: 'cotan', t: 1e-3, iterations: 2 })],
+      [`/api/meshes/${id}/filter`, jsonAccept({ type: 'laplacian_implicit', lambda: 1e-3 })],
       [`/api/meshes/${id}/filter`, post({ type: 'nope' })], [`/api/meshes/${id}/filter`, post('[')]],
     'POST /api/meshes/{id}/edit': [
       [`/api/meshes/${id}/edit`, jsonAccept({ method: 'stretch', axis: 'y', rate: 0.2 })],
@@ -158,6 +168,7 @@ test('every answer matches the spec: status, content type and fields', async () 
         const response = await api(url, init);
         assert.ok(response.status < 500 || response.status === 501 || response.status === 503,
           `${key} ${url}: ${response.status}`);
+        requestConforms(method.toUpperCase(), specPath, init, response);
         await conforms(method.toUpperCase(), specPath, response);
       }
     }
