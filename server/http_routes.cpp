@@ -6,7 +6,8 @@
 #include <cstdio>
 #include <cmath>
 #include <cstring>
-#include <regex>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -165,6 +166,26 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
   throw ApiError(400, "invalid_request", "the request body could not be read");
 }
 
+// httplib's regular expression for a route as the spec writes it: each "{name}" becomes a group
+// of one path segment without dots, "." is literal. Written out by hand because building it with
+// std::regex instantiates libstdc++'s regex compiler here, which GCC 12 warns about
+// (-Wmaybe-uninitialized) in the sanitizer build.
+std::string route_pattern(const std::string& path) {
+  std::string pattern;
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    if (path[i] == '{') {
+      const std::size_t close = path.find('}', i);
+      if (close == std::string::npos) throw std::logic_error("route " + path + ": no closing }");
+      pattern += "([^/.]+)";
+      i = close;
+    } else {
+      if (path[i] == '.') pattern += '\\';
+      pattern += path[i];
+    }
+  }
+  return pattern;
+}
+
 class Router {
  public:
   Router(httplib::Server& http, Metrics& metrics) : http_(http), metrics_(metrics) {}
@@ -172,9 +193,7 @@ class Router {
   // "{name}" in the path matches one path segment without dots, passed in req.matches.
   void add(const std::string& method, const std::string& path, Handler handler) {
     routes_.push_back({method, path});
-    const std::string pattern =
-        std::regex_replace(std::regex_replace(path, std::regex("\\."), "\\."),
-                           std::regex("\\{[a-z_]+\\}"), "([^/.]+)");
+    const std::string pattern = route_pattern(path);
     auto timed = [this, method, path](const Request& req, Response& res, const Handler& handler) {
       const auto start = std::chrono::steady_clock::now();
       run(handler, req, res);
