@@ -33,28 +33,29 @@
 // sigma = -1e-8 gave eigenvalues off by 1e-2; a shift on the spectrum's own scale keeps the
 // factor well conditioned whatever the units.
 //
-// Single Lanczos run (Spectra, SpectrumMethod::lanczos): its Krylov space must hold all k wanted
-// vectors at once, and every restart re-orthogonalises O(n k^2); at k = 200 the iterations, not
-// the factorisation, dominate (the issue measured 20 s on a 41k sphere).
-//
-// Block method (SpectrumMethod::block): the spectrum is computed band by band, in the spirit of
-// Vallet & Levy 2008 but with the single definite factor: each band's space holds the retained
-// (thick-restart) Ritz vectors plus block Krylov steps from their residual directions (one
-// CHOLMOD solve with b right-hand sides per step), kept orthogonal to the pairs already locked;
-// Rayleigh-Ritz with T; the converged pairs at the bottom are locked in ascending order and
-// polished (one more application of T and Rayleigh-Ritz with A, for small A-residuals). Locked
-// pairs leave the Krylov spaces, so the spaces stay ~3 bands wide however large k is.
-// Orthogonalisation is BLAS-3 (dgemm); CHOLMOD/OpenBLAS and the sparse products use both cores.
-// Clusters: a Ritz pair is only locked when all below it converged too and it is not among the
-// last b Ritz values (whose space is the least complete), retained vectors are re-orthogonalised
-// against new locked ones (else T amplifies the remainder into ghost copies), and the run goes
-// on past k until a strictly larger eigenvalue is locked, so a cluster cut by k is complete.
-// Crossover: not settled. With one definite shift both methods need Krylov spaces that resolve
-// the relative gaps of 1 / (lambda - sigma) near lambda_k, and on this (heavily shared) 2-core
-// machine the block method was not yet measured faster than one Spectra run at k <= 200, so the
-// automatic choice is Spectra's Lanczos; bench/run_spectrum_bench.sh --methods "lanczos block"
-// measures both. Moving the shift band by band (Vallet & Levy) needs indefinite factorisations
-// (simplicial LDL^T, no BLAS-3) and is the next step for k in the thousands.
+// Block Krylov-Schur (SpectrumMethod::block, the default past the dense limit): thick-restart
+// block Lanczos on T with locking. The basis V (m columns) grows by blocks of b vectors, each one
+// CHOLMOD solve with b right-hand sides, and keeps the Krylov relation T V = V H + V_next E, so
+// every Ritz residual is ||E y|| and costs no vector operation. At a restart the best half of the
+// Ritz vectors is kept (H becomes diagonal), and the converged ones at the top are locked: they
+// leave V, so V stays m wide however large k is, and the new blocks are kept orthogonal to them.
+// A locked vector is T u rather than u (one more smoothing step, read off the Krylov relation:
+// no solve), whose residual is smaller by about the ratio of nu's; its leftover residual leaks
+// into the later Ritz values, so groups end at a gap, never inside a close pair.
+// Orthogonalisation is BLAS-3 (OpenBLAS dgemm) and is what the time goes into: per block, one
+// pass against the locked vectors and the previous block (Lanczos' large terms), then a full
+// pass against V. b = 4 for k <= 100 and 8 above, m ~ 1.25 k (64..256): on nefertiti.obj
+// (50k vertices) these were the fastest of b in 4..16 and m in 48..320 by 10-40 %. Bigger b makes
+// the solves cheaper per vector but the Krylov space converges more slowly per solve.
+// Clusters: a Ritz pair is only locked when all above it (in nu) converged too and it is not
+// among the last b (whose space is the least complete), and the run goes on past k until a
+// strictly larger eigenvalue is locked, so a cluster cut by k is complete.
+// Against one Spectra run (SpectrumMethod::lanczos, kept for comparison): its Krylov space must
+// hold all k wanted vectors at once, and each Lanczos step re-orthogonalises against it one vector
+// at a time (BLAS-2, bound by memory): on nefertiti.obj at k = 200 that took 25 s, the block
+// method 4 s. Both use the one definite shift; moving the shift band by band (Vallet & Levy)
+// would need indefinite factorisations of L - sigma M (simplicial LDL^T, no BLAS-3) and pays off
+// only once the orthogonalisation against thousands of locked vectors dominates.
 // Dense: meshes up to kDenseLimit vertices get the exact dense eigendecomposition.
 
 namespace lapmesh {
@@ -69,6 +70,11 @@ using SparseMatrix = Eigen::SparseMatrix<double>;
 constexpr int kDenseLimit = 1000;         // automatic dense solve up to this many vertices
 constexpr int kDenseMax = 4000;           // beyond this, even a requested dense solve is refused
 constexpr double kResidualTolerance = 1e-8;   // convergence: ||T u - nu u|| / nu
+// The block method also allows ||T u - nu u|| up to kSolveNoise ||T||: the solves carry errors of
+// about cond(L - sigma M) eps relative to ||T||, which on nefertiti.obj stalled the residuals of
+// pairs past the 100th at ~1.5e-8 nu (nu is ~200 times below ||T|| there). The A-residuals stay
+// well inside kCheckTolerance: ~(1e-8 + 1e-10 ||T|| / nu), 1e-7 at the 1000th pair.
+constexpr double kSolveNoise = 1e-10;
 constexpr double kCheckTolerance = 1e-6;      // the final check on every returned pair (A-residual)
 constexpr double kClusterTolerance = 1e-6;    // relative gap below which eigenvalues are "equal"
 
@@ -258,14 +264,11 @@ MatrixXd orthonormalize(MatrixXd W, const Eigen::Ref<const MatrixXd>& locked,
   return W;
 }
 
-// Rayleigh-Ritz with A on span(W) (W orthonormalised first, against `locked` too), for W close
-// to an invariant subspace: gives the pairs ascending, rotated within clusters as A wants.
-ScaledPairs rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, MatrixXd W,
-                          const Eigen::Ref<const MatrixXd>& locked) {
-  const Index count = W.cols();
-  W = orthonormalize(std::move(W), locked, MatrixXd(W.rows(), 0));
-  if (W.cols() != count) throw std::runtime_error("spectrum: converged vectors collapsed");
-  MatrixXd applied(W.rows(), count);
+// Rayleigh-Ritz with A on span(W), W orthonormal and close to an invariant subspace: the pairs
+// ascending, rotated within clusters as A wants.
+ScaledPairs rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
+                          const Eigen::Ref<const MatrixXd>& W) {
+  MatrixXd applied(W.rows(), W.cols());
   apply_scaled_laplacian(L, inv_sqrt_mass, W, applied);
   MatrixXd projected = product_tn(W, applied);
   projected = 0.5 * (projected + projected.transpose()).eval();
@@ -287,31 +290,62 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
                  Spectra::SortRule::SmallestAlge);
   if (solver.info() != Spectra::CompInfo::Successful)
     throw std::runtime_error("spectrum: Lanczos did not converge");
-  return rayleigh_ritz(L, inv_sqrt_mass, op.apply(solver.eigenvectors()), MatrixXd(op.size(), 0));
+  const MatrixXd smoothed = op.apply(solver.eigenvectors());
+  const MatrixXd W = orthonormalize(smoothed, MatrixXd(op.size(), 0), MatrixXd(op.size(), 0));
+  if (W.cols() != smoothed.cols()) throw std::runtime_error("spectrum: converged vectors collapsed");
+  return rayleigh_ritz(L, inv_sqrt_mass, W);
 }
 
-struct BlockShape {
-  int block;  // b: vectors per Krylov block (and per solve)
-  int steps;  // s: solves per band
+struct KrylovShape {
+  Index block;  // b: vectors per Krylov block, solved together
+  Index basis;  // m: columns of the Krylov basis at a restart (a multiple of b)
+  Index kept;   // Ritz vectors kept at a thick restart
 };
 
-BlockShape block_shape(int wanted, int band_size, Index n) {
-  const int band = band_size > 0 ? band_size : std::clamp(wanted / 3, 16, 120);
-  BlockShape shape;
-  shape.block = std::clamp(band / 2, 8, 64);
-  shape.steps = std::max(2, (3 * band + shape.block - 1) / shape.block - 1);
-  const Index room = n / 2;  // the Krylov space must stay well inside the space
-  while (shape.steps > 2 && static_cast<Index>(shape.block) * (shape.steps + 1) > room) --shape.steps;
-  while (shape.block > 1 && static_cast<Index>(shape.block) * (shape.steps + 1) > room) --shape.block;
+KrylovShape krylov_shape(int k, int basis_size, Index n) {
+  KrylovShape shape;
+  shape.block = k <= 100 ? 4 : 8;
+  Index m = basis_size > 0 ? basis_size : std::clamp<Index>(k + k / 4, 64, 256);
+  // The basis, the next block and the locked pairs (k and a cluster past it) must fit in R^n.
+  m = std::min(m, n - k - 3 * shape.block);
+  while (shape.block > 1 && m < 3 * shape.block) shape.block /= 2;
+  shape.basis = std::max<Index>(3 * shape.block, m / shape.block * shape.block);
+  shape.kept = shape.basis / 2;
   return shape;
 }
 
+// Orthonormal basis of the range of W through the eigendecomposition of its Gram matrix,
+// dropping directions whose squared size is below `floor`: W = Q R up to them. Q goes to W's
+// leading columns (the rest is left unspecified); returns its column count, the rank.
+Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R) {
+  const MatrixXd gram = product_tn(W, W);
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(gram);
+  std::vector<Index> keep;
+  for (Index i = gram.rows() - 1; i >= 0; --i)
+    if (eig.eigenvalues()[i] > floor) keep.push_back(i);
+  const Index rank = static_cast<Index>(keep.size());
+  MatrixXd transform(W.cols(), rank);
+  R.resize(rank, W.cols());
+  for (Index j = 0; j < rank; ++j) {
+    const Index column = keep[static_cast<size_t>(j)];
+    const double root = std::sqrt(eig.eigenvalues()[column]);
+    transform.col(j) = eig.eigenvectors().col(column) / root;
+    R.row(j) = root * eig.eigenvectors().col(column).transpose();
+  }
+  if (rank > 0) W.leftCols(rank) = product_nn(W, transform);
+  return rank;
+}
+
+// Block Krylov-Schur (thick-restart block Lanczos) on T with locking; see the method notes at the
+// top. Invariant of the iteration: T V = V H + V_next E, with V = basis.leftCols(j) orthonormal
+// and orthogonal to the locked pairs, H = V^T T V, and the next block V_next = the b columns after
+// V; E couples V_next to V's last block only (a new block) or to all of V (after a restart).
 ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
                         const ShiftInvert& op, double sigma, const ResidualTolerance& tolerance,
                         int k, const SpectrumOptions& options) {
   const Index n = op.size();
-  const BlockShape shape = block_shape(k, options.band_size, n);
-  const Index b = shape.block;
+  const KrylovShape shape = krylov_shape(k, options.basis_size, n);
+  const Index b = shape.block, m = shape.basis;
   const Index capacity = std::min<Index>(n, k + 2 * b);  // locked pairs: k, the cluster past k
   MatrixXd locked(n, capacity);
   VectorXd locked_values(capacity);
@@ -319,10 +353,63 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
 
   std::mt19937 random(12345);
   std::normal_distribution<double> normal;
-  // Every direction entering a Krylov space has been through T at least once: a raw random
-  // vector's rough part would dominate the A-residuals of the Ritz vectors built from it.
-  auto smooth_random = [&](Index count) {
-    return op.apply(MatrixXd::NullaryExpr(n, count, [&]() { return normal(random); }));
+  MatrixXd basis(n, m + b), block(n, b);
+  MatrixXd restarted_buffer(n, m);  // reused: fresh pages cost a fault each on first touch
+  MatrixXd H = MatrixXd::Zero(m + b, m + b);
+  MatrixXd R;
+
+  // Orthonormalises block's leading `count` columns against the locked pairs and the first `cols`
+  // basis vectors and stores them as basis columns from `cols` on; returns how many it stored
+  // and R, with block_in = V coefficients + basis_new R (the Krylov relation's new entries).
+  // Classical Gram-Schmidt (BLAS-3) in two passes, each followed by an orthonormalisation. The
+  // first pass may be restricted to the columns from `first` on, where a Lanczos step's large
+  // components lie (older blocks only carry rounding errors, which the second, full pass
+  // removes): half the flops of two full passes, as accurate. The locked pairs are eigenvectors:
+  // T v for v orthogonal to them has only residual-sized components along them, no
+  // cancellation, so one pass suffices for them. A direction that loses all but 1e-10 of its
+  // size to the projection is in the space already and is dropped.
+  auto orthonormalize_into_basis = [&](Index cols, Index count, MatrixXd& coefficients, Index first) {
+    auto target = block.leftCols(count);
+    const double scale = target.colwise().squaredNorm().maxCoeff();
+    coefficients = MatrixXd::Zero(cols, count);
+    MatrixXd total_R = MatrixXd::Identity(count, count);
+    Index rank = count;
+    for (int pass = 0; pass < 2 && rank > 0; ++pass) {
+      auto current = block.leftCols(rank);
+      if (nlocked > 0 && pass == 0)
+        gemm(false, locked.leftCols(nlocked), product_tn(locked.leftCols(nlocked), current), -1.0, 1.0, current);
+      const Index from = pass == 0 ? first : 0;
+      if (cols > from) {
+        const auto against = basis.middleCols(from, cols - from);
+        const MatrixXd c = product_tn(against, current);
+        gemm(false, against, c, -1.0, 1.0, current);
+        coefficients.bottomRows(cols - from) += c * total_R;
+      }
+      MatrixXd R;
+      rank = orthonormal_range(current, pass == 0 ? 1e-20 * scale : 1e-4, R);
+      total_R = (R * total_R).eval();
+    }
+    basis.middleCols(cols, rank) = block.leftCols(rank);
+    return std::pair<Index, MatrixXd>(rank, total_R);
+  };
+  // Makes basis columns [cols, cols + b) the next block from block's leading `count` columns,
+  // filling up with fresh random directions where they fall short (an invariant subspace was
+  // found). Fresh directions have been through T twice: a raw random vector's rough part would
+  // spoil the A-residuals of the Ritz vectors built from it, which are locked as they are.
+  // Returns R: block = V C + V_next R.
+  auto set_next_block = [&](Index cols, Index count, MatrixXd& coefficients, Index first) {
+    auto [rank, R] = orthonormalize_into_basis(cols, count, coefficients, first);
+    MatrixXd coupling = MatrixXd::Zero(b, count);
+    coupling.topRows(rank) = R;
+    for (int attempt = 0; rank < b; ++attempt) {
+      if (attempt > 3) throw std::runtime_error("spectrum: no directions left to extend the Krylov space");
+      const Index missing = b - rank;
+      block.leftCols(missing) =
+          op.apply(op.apply(MatrixXd::NullaryExpr(n, missing, [&]() { return normal(random); })));
+      MatrixXd unused;
+      rank += orthonormalize_into_basis(cols + rank, missing, unused, 0).first;
+    }
+    return coupling;
   };
 
   const double scale_floor = tolerance.spectrum_scale();
@@ -333,85 +420,99 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
            kClusterTolerance * std::max(std::abs(last), scale_floor);
   };
 
-  const Index max_dim = b * (shape.steps + 1);
-  const Index max_retained = max_dim - 2 * b;
-  MatrixXd basis(n, max_dim), applied(n, max_dim);  // V and T V
-  MatrixXd retained, retained_applied;  // thick restart: unconverged Ritz vectors u and T u
-  int stalled_bands = 0;
+  const double nu_max = 1.0 / -sigma;  // ||T||: the eigenvalues lambda are >= 0
+  Index cols = 0;  // basis columns in V; the next block follows them
+  MatrixXd coefficients;
+  set_next_block(0, 0, coefficients, 0);
+  Index restart_columns = 0;  // kept Ritz vectors: the first new block couples to all of them
+  int stalled_cycles = 0;
   while (!done()) {
-    // The band's space: the retained Ritz vectors, then block Krylov steps from the residual
-    // directions of the best b of them (T u orthogonalised against the space is the residual),
-    // all kept orthogonal to the locked pairs.
-    Index cols = retained.cols();
-    basis.leftCols(cols) = retained;
-    applied.leftCols(cols) = retained_applied;
-    MatrixXd block = cols >= b ? MatrixXd(retained_applied.leftCols(b)) : smooth_random(b);
-    while (cols < max_dim) {
+    // Extend V block by block: W = T V_next, projected on V and V_next gives H's new columns, the
+    // remainder is the new next block.
+    while (cols + b <= m) {
       check_cancel(options);
-      block = orthonormalize(std::move(block), locked.leftCols(nlocked), basis.leftCols(cols));
-      if (block.cols() < b) {
-        // Converged directions fall out of the block; fresh ones keep the space growing.
-        MatrixXd grown(n, b);
-        grown << block, smooth_random(b - block.cols());
-        block = orthonormalize(std::move(grown), locked.leftCols(nlocked), basis.leftCols(cols));
-      }
-      const Index add = std::min<Index>(block.cols(), max_dim - cols);
-      if (add == 0) break;
-      basis.middleCols(cols, add) = block.leftCols(add);
-      applied.middleCols(cols, add) = op.apply(block.leftCols(add));
-      block = applied.middleCols(cols, add);
-      cols += add;
+      block = op.apply(basis.middleCols(cols, b));
+      const MatrixXd coupling =
+          set_next_block(cols + b, b, coefficients, cols == restart_columns ? 0 : cols - b);
+      H.block(0, cols, cols + b, b) = coefficients;
+      H.block(cols, 0, b, cols + b) = coefficients.transpose();
+      H.block(cols, cols, b, b) = 0.5 * (coefficients.bottomRows(b) + coefficients.bottomRows(b).transpose());
+      H.block(cols + b, cols, b, b) = coupling;
+      cols += b;
     }
 
-    // Rayleigh-Ritz with T: Ritz values nu = 1 / (lambda - sigma), largest first.
-    MatrixXd projected = product_tn(basis.leftCols(cols), applied.leftCols(cols));
-    projected = 0.5 * (projected + projected.transpose()).eval();
-    Eigen::SelfAdjointEigenSolver<MatrixXd> ritz(projected);
+    // Rayleigh-Ritz with T: Ritz values nu = 1 / (lambda - sigma), largest first. The residual of
+    // the Ritz pair (nu, V y) is V_next E y: its norm is ||E y|| and costs no vector operation.
+    Eigen::SelfAdjointEigenSolver<MatrixXd> ritz(H.topLeftCorner(cols, cols));
     const VectorXd nu = ritz.eigenvalues().reverse();
+    const MatrixXd Y = ritz.eigenvectors().rowwise().reverse();
+    const MatrixXd coupling = H.block(cols, 0, b, cols) * Y;  // E Y
     // Ritz values of the last block are unreliable (their space is the least complete).
-    const Index trusted = std::max<Index>(0, cols - b);
-    const Index needed = capacity - nlocked;
-    const Index formed = std::min<Index>(cols, std::min(trusted, needed) + max_retained);
-    const MatrixXd coefficients = ritz.eigenvectors().rowwise().reverse().leftCols(formed);
-    const MatrixXd ritz_vectors = product_nn(basis.leftCols(cols), coefficients);
-    const MatrixXd smoothed = product_nn(applied.leftCols(cols), coefficients);  // T u = nu u + r
+    const Index trusted = cols - b, needed = capacity - nlocked;
     Index accepted = 0;
-    while (accepted < std::min(trusted, needed)) {
-      const double residual = (smoothed.col(accepted) - nu[accepted] * ritz_vectors.col(accepted)).norm();
-      if (!(residual <= kResidualTolerance * nu[accepted])) break;
+    while (accepted < std::min(trusted, needed) &&
+           coupling.col(accepted).norm() <= kResidualTolerance * nu[accepted] + kSolveNoise * nu_max)
       ++accepted;
+    // A locked vector's residual lies mostly along its nearest neighbours in the spectrum, and it
+    // caps how small a neighbour's residual can get once the neighbour must stay orthogonal to
+    // it: splitting a close pair stalls the one left behind at the tolerance. So the group ends
+    // at the widest relative gap among its last quarter.
+    if (accepted > 1 && accepted < cols) {
+      Index best = accepted;
+      double widest = (nu[accepted - 1] - nu[accepted]) / nu[accepted - 1];
+      for (Index end = accepted - 1; end >= std::max<Index>(1, accepted - (accepted + 3) / 4); --end) {
+        const double gap = (nu[end - 1] - nu[end]) / nu[end - 1];
+        if (gap > widest) widest = gap, best = end;
+      }
+      accepted = best;
+    }
+    const Index keep = std::min(shape.kept, m - b - accepted);
+
+    // One product with [V V_next] gives the kept Ritz vectors V y and the accepted ones smoothed
+    // once more, T u = nu u + V_next E y (Krylov relation: no solve). T u has far smaller
+    // residuals than u, which matters: each locked pair's residual leaks into the later, smaller
+    // Ritz values, amplified by the ratio of their nu.
+    auto restarted = restarted_buffer.leftCols(accepted + keep);
+    {
+      MatrixXd coefficients = MatrixXd::Zero(cols + b, accepted + keep);
+      coefficients.topLeftCorner(cols, accepted) = Y.leftCols(accepted) * nu.head(accepted).asDiagonal();
+      coefficients.bottomLeftCorner(b, accepted) = coupling.leftCols(accepted);
+      coefficients.block(0, accepted, cols, keep) = Y.middleCols(accepted, keep);
+      gemm(false, basis.leftCols(cols + b), coefficients, 1.0, 0.0, restarted);
     }
     if (accepted > 0) {
-      // Lock T u rather than u (one more smoothing step: small A-residuals), re-orthonormalised
-      // and rotated by a Rayleigh-Ritz step with A within the group.
-      const ScaledPairs group = rayleigh_ritz(L, inv_sqrt_mass, smoothed.leftCols(accepted),
-                                              locked.leftCols(nlocked));
-      locked.middleCols(nlocked, accepted) = group.vectors;
-      locked_values.segment(nlocked, accepted) = group.values;
+      // T u is orthogonal to the locked pairs and the kept vectors already (so are u and V_next);
+      // orthonormalised within the group and rotated by a Rayleigh-Ritz step with A, it is locked.
+      MatrixXd unused;
+      auto group = restarted.leftCols(accepted);
+      if (orthonormal_range(group, 1e-4 * nu[accepted - 1] * nu[accepted - 1], unused) != accepted)
+        throw std::runtime_error("spectrum: converged vectors collapsed");
+      const ScaledPairs pairs = rayleigh_ritz(L, inv_sqrt_mass, group);
+      locked.middleCols(nlocked, accepted) = pairs.vectors;
+      locked_values.segment(nlocked, accepted) = pairs.values;
       nlocked += accepted;
-      stalled_bands = 0;
-    } else if (++stalled_bands > 50) {
+      stalled_cycles = 0;
+    } else if (++stalled_cycles > 100) {
       throw std::runtime_error("spectrum: block Krylov iteration did not converge");
     }
     if (nlocked == capacity && !done())
       throw ParameterError("spectrum: a cluster of equal eigenvalues extends more than " +
                            std::to_string(2 * b) + " past k = " + std::to_string(k) +
                            "; ask for a larger k");
-    const Index keep = std::min<Index>(formed - accepted, max_retained);
-    retained = ritz_vectors.middleCols(accepted, keep);
-    retained_applied = smoothed.middleCols(accepted, keep);
-    if (accepted > 0) {
-      // The retained u are orthogonal to the locked group's u but not quite to its rotated T u
-      // (off by the residual, ~1e-8): project that out, or T would amplify it into a ghost copy
-      // of a locked pair. The locked vectors are eigenvectors, so T of the projection is known.
-      const auto group = locked.middleCols(nlocked - accepted, accepted);
-      const MatrixXd overlap = product_tn(group, retained);
-      const VectorXd group_nu =
-          (locked_values.segment(nlocked - accepted, accepted).array() - sigma).inverse();
-      gemm(false, group, overlap, -1.0, 1.0, retained);
-      gemm(false, group, group_nu.asDiagonal() * overlap, -1.0, 1.0, retained_applied);
-    }
     report_progress(options, static_cast<double>(std::min<Index>(nlocked, k)) / k);
+    if (done()) break;
+
+    // Thick restart: V = the kept Ritz vectors (H = diag(nu)), V_next as it was but orthogonal to
+    // the new locked T u (it is off by their residual, ~1e-8), so E becomes R E Y.
+    block = basis.middleCols(cols, b);
+    basis.leftCols(keep) = restarted.rightCols(keep);
+    cols = keep;
+    restart_columns = keep;
+    const MatrixXd R = set_next_block(cols, b, coefficients, 0);
+    H.setZero();
+    H.topLeftCorner(keep, keep) = nu.segment(accepted, keep).asDiagonal();
+    H.block(keep, 0, b, keep) = R * coupling.middleCols(accepted, keep);
+    H.block(0, keep, keep, b) = H.block(keep, 0, b, keep).transpose();
   }
   // Groups are locked in ascending order, but a group's Rayleigh-Ritz values may interleave with
   // the next group's within the tolerance: sort to be exact.
@@ -470,7 +571,7 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
   if (k < 1) throw ParameterError("spectrum: k must be at least 1 (got " + std::to_string(k) + ")");
   SpectrumMethod method = options.method;
   if (method == SpectrumMethod::automatic)
-    method = n <= kDenseLimit ? SpectrumMethod::dense : SpectrumMethod::lanczos;
+    method = n <= kDenseLimit ? SpectrumMethod::dense : SpectrumMethod::block;
   if (method == SpectrumMethod::dense) {
     if (k > n)
       throw ParameterError("spectrum: k = " + std::to_string(k) + " exceeds the " +
@@ -518,7 +619,8 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
 
   Eigenbasis basis;
   basis.eigenvalues = std::move(pairs.values);
-  basis.vectors = inv_sqrt_mass.asDiagonal() * pairs.vectors;
+  pairs.vectors = inv_sqrt_mass.asDiagonal() * pairs.vectors;  // in place: no fresh n x k pages
+  basis.vectors = std::move(pairs.vectors);
   basis.mass = mass;
   if (timings) {
     timings->factorization_seconds = local.factorization_seconds;

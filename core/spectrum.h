@@ -26,10 +26,10 @@ struct Eigenbasis {
 
 // How the eigenpairs are found (see spectrum.cpp for the method and the crossover).
 enum class SpectrumMethod {
-  automatic,  // dense up to 1,000 vertices, otherwise lanczos (spectrum.cpp: the crossover)
+  automatic,  // dense up to 1,000 vertices, otherwise block (spectrum.cpp: the crossover)
   dense,      // full dense eigendecomposition: n <= 4000 only (O(n^3))
   lanczos,    // one Spectra shift-invert Lanczos run, with a margin past k
-  block,      // block shift-invert Krylov, eigenpairs locked band by band
+  block,      // block shift-invert Krylov-Schur, converged pairs locked as they come
 };
 
 struct SpectrumOptions {
@@ -37,9 +37,10 @@ struct SpectrumOptions {
   std::function<void(double)> progress;      // fraction done in [0, 1]; may be empty
   const std::atomic<bool>* cancel = nullptr;  // checked between bands/restarts; throws Cancelled
   SpectrumMethod method = SpectrumMethod::automatic;
-  // Block method only: eigenpairs locked per band (0 = chosen from k). Smaller bands keep the
-  // Krylov spaces small; the result does not depend on it beyond the tolerance.
-  int band_size = 0;
+  // Block method only: columns of the Krylov basis between restarts (0 = chosen from k). Smaller
+  // bases cost less per cycle and need more cycles; the result does not depend on it beyond
+  // the tolerance.
+  int basis_size = 0;
 };
 
 struct SpectrumTimings {

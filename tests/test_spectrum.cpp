@@ -193,7 +193,7 @@ TEST(Spectrum, BandByBandEqualsSingleRun) {
   const Eigen::VectorXd mass = vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
   const Eigenbasis single = compute_eigenbasis(L, mass, with(80, SpectrumMethod::lanczos));
   SpectrumOptions bands = with(80, SpectrumMethod::block);
-  bands.band_size = 16;  // five bands and more
+  bands.basis_size = 48;  // many restarts and locked groups
   const Eigenbasis banded = compute_eigenbasis(L, mass, bands);
   for (int i = 0; i < 80; ++i)
     EXPECT_NEAR(banded.eigenvalues[i], single.eigenvalues[i], 1e-9 * std::max(1.0, single.eigenvalues[i])) << i;
