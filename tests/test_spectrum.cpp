@@ -1,7 +1,11 @@
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cmath>
+#include <filesystem>
+#include <ostream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -116,39 +120,66 @@ TEST(Spectrum, ClusterCutByKIsReturnedCorrectly) {
   }
 }
 
-TEST(Spectrum, SmallMeshesMatchReferenceInAllKinds) {
-  for (const std::string name : {"hand_lowres.obj", "spot_low_resolution.obj"}) {
-    const Mesh mesh = load_clean(name);
-    for (const SpectrumMethod method : {SpectrumMethod::automatic, SpectrumMethod::block}) {
-      expect_reference(compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(50, method)),
-                       reference_eigenvalues(name, "cotan.voronoi"), name + " cotan.voronoi");
-      expect_reference(compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::barycentric, with(50, method)),
-                       reference_eigenvalues(name, "cotan.barycentric"), name + " cotan.barycentric");
-      expect_reference(compute_eigenbasis(mesh, LaplacianKind::graph, MassKind::voronoi, with(50, method)),
-                       reference_eigenvalues(name, "graph.identity"), name + " graph.identity");
-    }
-  }
+// Every mesh of the shared reference in every kind it lists, through the public API.
+struct ReferenceMesh {
+  const char* file;
+  SpectrumMethod method;
+};
+
+struct ReferenceKind {
+  const char* key;  // reference.json: "eigenvalues.<key>"
+  LaplacianKind laplacian;
+  MassKind mass;  // unused by the graph Laplacian (M = I)
+};
+
+const ReferenceMesh kReferenceMeshes[] = {
+    {"hand_lowres.obj", SpectrumMethod::automatic},  // open: Neumann boundary
+    {"hand_lowres.obj", SpectrumMethod::block},
+    {"spot_low_resolution.obj", SpectrumMethod::automatic},
+    {"spot_low_resolution.obj", SpectrumMethod::block},
+    {"fandisk.obj", SpectrumMethod::automatic},
+    {"spot.obj", SpectrumMethod::automatic},
+    // Area 0.057: a fixed tiny shift makes L - sigma M nearly singular here (see spectrum.cpp).
+    {"stanford-bunny.obj", SpectrumMethod::automatic},
+    // 19 needles (an angle under 1 degree) and 4 caps (over 179 degrees).
+    {"nefertiti.obj", SpectrumMethod::automatic},
+};
+
+const ReferenceKind kReferenceKinds[] = {
+    {"cotan.voronoi", LaplacianKind::cotan, MassKind::voronoi},
+    {"cotan.barycentric", LaplacianKind::cotan, MassKind::barycentric},
+    {"graph.identity", LaplacianKind::graph, MassKind::voronoi},
+};
+
+void PrintTo(const ReferenceMesh& mesh, std::ostream* out) { *out << mesh.file << (mesh.method == SpectrumMethod::block ? " block" : ""); }
+void PrintTo(const ReferenceKind& kind, std::ostream* out) { *out << kind.key; }
+
+class SpectrumReference : public testing::TestWithParam<std::tuple<ReferenceMesh, ReferenceKind>> {};
+
+TEST_P(SpectrumReference, EigenvaluesMatch) {
+  const auto& [reference_mesh, kind] = GetParam();
+  const std::string what = std::string(reference_mesh.file) + " " + kind.key;
+  const Mesh mesh = load_clean(reference_mesh.file);
+  ASSERT_EQ(mesh.vertex_count(), test::reference_json()[reference_mesh.file]["vertices_after_cleaning"].get<int>());
+  const std::vector<double> reference = reference_eigenvalues(reference_mesh.file, kind.key);
+  const int k = static_cast<int>(reference.size());
+  const Eigenbasis basis = compute_eigenbasis(mesh, kind.laplacian, kind.mass, with(k, reference_mesh.method));
+  ASSERT_EQ(basis.size(), k) << what;
+  expect_reference(basis, reference, what);
+  EXPECT_LT(worst_residual(laplacian(kind.laplacian, mesh.positions, mesh.triangles), basis), 1e-6) << what;
 }
 
-TEST(Spectrum, MediumMeshesMatchReferenceInAllKinds) {
-  for (const std::string name : {"fandisk.obj", "spot.obj"}) {
-    const Mesh mesh = load_clean(name);
-    expect_reference(compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(50)),
-                     reference_eigenvalues(name, "cotan.voronoi"), name + " cotan.voronoi");
-    expect_reference(compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::barycentric, with(50)),
-                     reference_eigenvalues(name, "cotan.barycentric"), name + " cotan.barycentric");
-    expect_reference(compute_eigenbasis(mesh, LaplacianKind::graph, MassKind::voronoi, with(50)),
-                     reference_eigenvalues(name, "graph.identity"), name + " graph.identity");
-  }
+std::string reference_case_name(const testing::TestParamInfo<SpectrumReference::ParamType>& info) {
+  const auto& [reference_mesh, kind] = info.param;
+  std::string name = std::filesystem::path(reference_mesh.file).stem().string() + "_" + kind.key;
+  if (reference_mesh.method == SpectrumMethod::block) name += "_block";
+  std::replace_if(name.begin(), name.end(), [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); }, '_');
+  return name;
 }
 
-TEST(Spectrum, BunnySmallAreaNeedsAScaledShift) {
-  // Area 0.057: a fixed tiny shift makes L - sigma M nearly singular here (see spectrum.cpp).
-  const Mesh mesh = load_clean("stanford-bunny.obj");
-  const Eigenbasis basis = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(20));
-  expect_reference(basis, reference_eigenvalues("stanford-bunny.obj", "cotan.voronoi"), "bunny");
-  EXPECT_LT(worst_residual(cotan_laplacian(mesh.positions, mesh.triangles), basis), 1e-6);
-}
+INSTANTIATE_TEST_SUITE_P(SharedMeshes, SpectrumReference,
+                         testing::Combine(testing::ValuesIn(kReferenceMeshes), testing::ValuesIn(kReferenceKinds)),
+                         reference_case_name);
 
 TEST(Spectrum, EigenvectorsSpanTheDenseSolutionsEigenspaces) {
   const Mesh mesh = load_clean("spot_low_resolution.obj");
