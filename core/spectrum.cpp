@@ -337,7 +337,7 @@ Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R) {
 }
 
 // Block Krylov-Schur (thick-restart block Lanczos) on T with locking; see the method notes at the
-// top. Invariant of the iteration: T V = V H + V_next E, with V = basis.leftCols(j) orthonormal
+// top. Invariant of the iteration: T V = V H + V_next E, with V = basis.leftCols(cols) orthonormal
 // and orthogonal to the locked pairs, H = V^T T V, and the next block V_next = the b columns after
 // V; E couples V_next to V's last block only (a new block) or to all of V (after a restart).
 ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
@@ -356,7 +356,6 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   MatrixXd basis(n, m + b), block(n, b);
   MatrixXd restarted_buffer(n, m);  // reused: fresh pages cost a fault each on first touch
   MatrixXd H = MatrixXd::Zero(m + b, m + b);
-  MatrixXd R;
 
   // Orthonormalises block's leading `count` columns against the locked pairs and the first `cols`
   // basis vectors and stores them as basis columns from `cols` on; returns how many it stored
@@ -515,17 +514,31 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
     H.block(0, keep, keep, b) = H.block(keep, 0, b, keep).transpose();
   }
   // Groups are locked in ascending order, but a group's Rayleigh-Ritz values may interleave with
-  // the next group's within the tolerance: sort to be exact.
+  // the next group's within the tolerance: sort to be exact, in place (following the cycles of
+  // the permutation), so the basis is never held twice.
   std::vector<Index> order(static_cast<size_t>(nlocked));
   for (Index i = 0; i < nlocked; ++i) order[static_cast<size_t>(i)] = i;
   std::stable_sort(order.begin(), order.end(),
                    [&](Index a, Index c) { return locked_values[a] < locked_values[c]; });
-  ScaledPairs pairs{VectorXd(k), MatrixXd(n, k)};
-  for (Index i = 0; i < k; ++i) {
-    pairs.values[i] = locked_values[order[static_cast<size_t>(i)]];
-    pairs.vectors.col(i) = locked.col(order[static_cast<size_t>(i)]);
+  std::vector<bool> placed(static_cast<size_t>(nlocked), false);
+  VectorXd carried;
+  for (Index start = 0; start < nlocked; ++start) {
+    if (placed[static_cast<size_t>(start)]) continue;
+    carried = locked.col(start);
+    const double carried_value = locked_values[start];
+    Index target = start;
+    for (Index source = order[static_cast<size_t>(target)]; source != start;
+         target = source, source = order[static_cast<size_t>(target)]) {
+      locked.col(target) = locked.col(source);
+      locked_values[target] = locked_values[source];
+      placed[static_cast<size_t>(target)] = true;
+    }
+    locked.col(target) = carried;
+    locked_values[target] = carried_value;
+    placed[static_cast<size_t>(target)] = true;
   }
-  return pairs;
+  locked.conservativeResize(Eigen::NoChange, k);
+  return {locked_values.head(k), std::move(locked)};
 }
 
 // The checks every returned basis passes: residuals of all pairs, and orthonormality probed
@@ -533,17 +546,21 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
 void check_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, const ScaledPairs& pairs,
                  const ResidualTolerance& tolerance) {
   const Index n = pairs.vectors.rows(), k = pairs.vectors.cols();
-  MatrixXd applied(n, k);
-  apply_scaled_laplacian(L, inv_sqrt_mass, pairs.vectors, applied);
-  for (Index i = 0; i < k; ++i) {
-    const double lambda = pairs.values[i];
-    const double residual = (applied.col(i) - lambda * pairs.vectors.col(i)).norm();
-    if (!(residual <= tolerance(lambda, kCheckTolerance))) {
-      char message[160];
-      std::snprintf(message, sizeof message,
-                    "spectrum: eigenpair %ld (lambda %.6g) has residual %.3g, above %.3g",
-                    static_cast<long>(i), lambda, residual, tolerance(lambda, kCheckTolerance));
-      throw std::runtime_error(message);
+  constexpr Index kChunk = 64;  // columns at a time: the check needs no second n x k matrix
+  MatrixXd applied(n, std::min(k, kChunk));
+  for (Index first = 0; first < k; first += kChunk) {
+    const Index count = std::min(kChunk, k - first);
+    apply_scaled_laplacian(L, inv_sqrt_mass, pairs.vectors.middleCols(first, count), applied.leftCols(count));
+    for (Index i = first; i < first + count; ++i) {
+      const double lambda = pairs.values[i];
+      const double residual = (applied.col(i - first) - lambda * pairs.vectors.col(i)).norm();
+      if (!(residual <= tolerance(lambda, kCheckTolerance))) {
+        char message[160];
+        std::snprintf(message, sizeof message,
+                      "spectrum: eigenpair %ld (lambda %.6g) has residual %.3g, above %.3g",
+                      static_cast<long>(i), lambda, residual, tolerance(lambda, kCheckTolerance));
+        throw std::runtime_error(message);
+      }
     }
   }
   std::mt19937 random(7);
