@@ -57,6 +57,10 @@
 // would need indefinite factorisations of L - sigma M (simplicial LDL^T, no BLAS-3) and pays off
 // only once the orthogonalisation against thousands of locked vectors dominates.
 // Dense: meshes up to kDenseLimit vertices get the exact dense eigendecomposition.
+// Crossovers: dense below 1,000 vertices (O(n^3), under a second there), block above it at every
+// k; the block method beat one Spectra run at every k measured (50-200 on 50k vertices: 2-6x), so
+// Spectra is never chosen automatically. Bands with moving shifts would be the next method past
+// k ~ 1000 (k = 1000 on 100k vertices took 73 s, within its 120 s target, with one shift).
 
 namespace lapmesh {
 namespace {
@@ -238,30 +242,26 @@ class SpectraShiftInvertOp {
   mutable double applications_ = 0;
 };
 
-// Makes W orthonormal and orthogonal to the columns of `locked` and `basis` (both orthonormal),
-// dropping the directions W adds nothing in (relative size below 1e-9). Classical Gram-Schmidt
-// in blocks, twice, for orthogonality to working precision.
-MatrixXd orthonormalize(MatrixXd W, const Eigen::Ref<const MatrixXd>& locked,
-                        const Eigen::Ref<const MatrixXd>& basis) {
-  const double scale = W.colwise().squaredNorm().maxCoeff();
-  if (!(scale > 0)) return MatrixXd(W.rows(), 0);
-  for (int pass = 0; pass < 2; ++pass) {
-    if (locked.cols() > 0) gemm(false, locked, product_tn(locked, W), -1.0, 1.0, W);
-    if (basis.cols() > 0) gemm(false, basis, product_tn(basis, W), -1.0, 1.0, W);
-    const MatrixXd gram = product_tn(W, W);
-    Eigen::SelfAdjointEigenSolver<MatrixXd> eig(gram);
-    const double floor = pass == 0 ? 1e-18 * scale : 1e-3;  // pass 2: W is nearly orthonormal
-    std::vector<Index> keep;
-    for (Index i = 0; i < gram.rows(); ++i)
-      if (eig.eigenvalues()[i] > floor) keep.push_back(i);
-    MatrixXd transform(gram.rows(), static_cast<Index>(keep.size()));
-    for (size_t j = 0; j < keep.size(); ++j)
-      transform.col(static_cast<Index>(j)) =
-          eig.eigenvectors().col(keep[j]) / std::sqrt(eig.eigenvalues()[keep[j]]);
-    W = product_nn(W, transform);
-    if (W.cols() == 0) break;
+// Orthonormal basis of the range of W through the eigendecomposition of its Gram matrix,
+// dropping directions whose squared size is below `floor`: W = Q R up to them. Q goes to W's
+// leading columns (the rest is left unspecified); returns its column count, the rank.
+Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R) {
+  const MatrixXd gram = product_tn(W, W);
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(gram);
+  std::vector<Index> keep;
+  for (Index i = gram.rows() - 1; i >= 0; --i)
+    if (eig.eigenvalues()[i] > floor) keep.push_back(i);
+  const Index rank = static_cast<Index>(keep.size());
+  MatrixXd transform(W.cols(), rank);
+  R.resize(rank, W.cols());
+  for (Index j = 0; j < rank; ++j) {
+    const Index column = keep[static_cast<size_t>(j)];
+    const double root = std::sqrt(eig.eigenvalues()[column]);
+    transform.col(j) = eig.eigenvectors().col(column) / root;
+    R.row(j) = root * eig.eigenvectors().col(column).transpose();
   }
-  return W;
+  if (rank > 0) W.leftCols(rank) = product_nn(W, transform);
+  return rank;
 }
 
 // Rayleigh-Ritz with A on span(W), W orthonormal and close to an invariant subspace: the pairs
@@ -290,9 +290,14 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
                  Spectra::SortRule::SmallestAlge);
   if (solver.info() != Spectra::CompInfo::Successful)
     throw std::runtime_error("spectrum: Lanczos did not converge");
-  const MatrixXd smoothed = op.apply(solver.eigenvectors());
-  const MatrixXd W = orthonormalize(smoothed, MatrixXd(op.size(), 0), MatrixXd(op.size(), 0));
-  if (W.cols() != smoothed.cols()) throw std::runtime_error("spectrum: converged vectors collapsed");
+  MatrixXd W = op.apply(solver.eigenvectors());
+  // Twice: the Gram-matrix route leaves errors of cond(W)^2 eps, which a second pass on the
+  // nearly orthonormal result removes.
+  const Index count = W.cols();
+  const double scale = W.colwise().squaredNorm().maxCoeff();
+  MatrixXd unused;
+  if (orthonormal_range(W, 1e-18 * scale, unused) != count || orthonormal_range(W, 1e-3, unused) != count)
+    throw std::runtime_error("spectrum: converged vectors collapsed");
   return rayleigh_ritz(L, inv_sqrt_mass, W);
 }
 
@@ -312,28 +317,6 @@ KrylovShape krylov_shape(int k, int basis_size, Index n) {
   shape.basis = std::max<Index>(3 * shape.block, m / shape.block * shape.block);
   shape.kept = shape.basis / 2;
   return shape;
-}
-
-// Orthonormal basis of the range of W through the eigendecomposition of its Gram matrix,
-// dropping directions whose squared size is below `floor`: W = Q R up to them. Q goes to W's
-// leading columns (the rest is left unspecified); returns its column count, the rank.
-Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R) {
-  const MatrixXd gram = product_tn(W, W);
-  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(gram);
-  std::vector<Index> keep;
-  for (Index i = gram.rows() - 1; i >= 0; --i)
-    if (eig.eigenvalues()[i] > floor) keep.push_back(i);
-  const Index rank = static_cast<Index>(keep.size());
-  MatrixXd transform(W.cols(), rank);
-  R.resize(rank, W.cols());
-  for (Index j = 0; j < rank; ++j) {
-    const Index column = keep[static_cast<size_t>(j)];
-    const double root = std::sqrt(eig.eigenvalues()[column]);
-    transform.col(j) = eig.eigenvectors().col(column) / root;
-    R.row(j) = root * eig.eigenvectors().col(column).transpose();
-  }
-  if (rank > 0) W.leftCols(rank) = product_nn(W, transform);
-  return rank;
 }
 
 // Block Krylov-Schur (thick-restart block Lanczos) on T with locking; see the method notes at the
