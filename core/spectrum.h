@@ -35,7 +35,7 @@ enum class SpectrumMethod {
 struct SpectrumOptions {
   int k = 50;
   std::function<void(double)> progress;      // fraction done in [0, 1]; may be empty
-  const std::atomic<bool>* cancel = nullptr;  // checked between bands/restarts; throws Cancelled
+  const std::atomic<bool>* cancel = nullptr;  // checked between Krylov blocks; throws Cancelled
   SpectrumMethod method = SpectrumMethod::automatic;
   // Block method only: columns of the Krylov basis between restarts (0 = chosen from k). Smaller
   // bases cost less per cycle and need more cycles; the result does not depend on it beyond

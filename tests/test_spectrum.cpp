@@ -218,16 +218,16 @@ TEST(Spectrum, BasisIsMassOrthonormalWithSmallResiduals) {
   }
 }
 
-TEST(Spectrum, BandByBandEqualsSingleRun) {
+TEST(Spectrum, BlockKrylovWithManyRestartsEqualsOneLanczosRun) {
   const Mesh mesh = load_clean("fandisk.obj");
   const Eigen::SparseMatrix<double> L = cotan_laplacian(mesh.positions, mesh.triangles);
   const Eigen::VectorXd mass = vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
   const Eigenbasis single = compute_eigenbasis(L, mass, with(80, SpectrumMethod::lanczos));
-  SpectrumOptions bands = with(80, SpectrumMethod::block);
-  bands.basis_size = 48;  // many restarts and locked groups
-  const Eigenbasis banded = compute_eigenbasis(L, mass, bands);
+  SpectrumOptions narrow = with(80, SpectrumMethod::block);
+  narrow.basis_size = 48;  // many restarts and locked groups
+  const Eigenbasis blocked = compute_eigenbasis(L, mass, narrow);
   for (int i = 0; i < 80; ++i)
-    EXPECT_NEAR(banded.eigenvalues[i], single.eigenvalues[i], 1e-9 * std::max(1.0, single.eigenvalues[i])) << i;
+    EXPECT_NEAR(blocked.eigenvalues[i], single.eigenvalues[i], 1e-9 * std::max(1.0, single.eigenvalues[i])) << i;
   // And no eigenvalue was skipped: the inertia below the widest late gap matches.
   int gap = 70;
   for (int i = 70; i < 79; ++i)
