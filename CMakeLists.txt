@@ -29,12 +29,14 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenMP REQUIRED)
 
-# SuiteSparse 5 ships no CMake package: CHOLMOD is found by hand.
+# SuiteSparse 5 ships no CMake package: CHOLMOD (and SuiteSparse_config, whose allocator hooks
+# core sets) are found by hand.
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
 add_library(cholmod_external INTERFACE)
 target_include_directories(cholmod_external SYSTEM INTERFACE ${CHOLMOD_INCLUDE_DIR})
-target_link_libraries(cholmod_external INTERFACE ${CHOLMOD_LIBRARY})
+target_link_libraries(cholmod_external INTERFACE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
 
 find_path(HTTPLIB_INCLUDE_DIR httplib.h REQUIRED)
 find_library(HTTPLIB_LIBRARY cpp-httplib REQUIRED)

@@ -5,7 +5,9 @@
 #
 #   bench/run_spectrum_bench.sh [--meshes "spot nefertiti fandisk-x16"] [--ks "50 200"]
 #                               [--methods "auto lanczos block"] [--laplacian cotan|graph]
-#                               [--no-scipy]
+#                               [--no-scipy] [--repeat N]
+# --repeat N runs each side N times, alternating, and reports each side's median run (this VM's
+# timings drift by 10-20 % between runs).
 # Mesh names: the shared meshes without .obj, or NAME-x4 / NAME-x16 for one / two midpoint
 # subdivisions (fandisk-x16: 103,594 vertices; nefertiti-x4: 199,876). The default set is quick;
 # the full comparison is
@@ -18,6 +20,7 @@ ks="50 200"
 methods=auto
 laplacian=cotan
 scipy=1
+repeat=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --meshes) meshes=$2; shift 2 ;;
@@ -25,6 +28,7 @@ while [ $# -gt 0 ]; do
     --methods) methods=$2; shift 2 ;;
     --laplacian) laplacian=$2; shift 2 ;;
     --no-scipy) scipy=0; shift ;;
+    --repeat) repeat=$2; shift 2 ;;
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 done
@@ -48,20 +52,27 @@ for name in $meshes; do
   esac
   run "$lapmesh" operators "$obj" --laplacian "$laplacian" --out "$work/$name" 2>/dev/null
   for k in $ks; do
-    if [ "$scipy" = 1 ]; then
-      run "$python" bench/scipy_eigsh.py "$work/$name" "$k" > "$work/scipy.json"
-    else
-      echo '{"eigenvalues": [], "seconds": {"factorization": null, "eigsh": null}, "peak_memory_mb": null}' > "$work/scipy.json"
-    fi
     for method in $methods; do
-      run "$lapmesh" spectrum "$obj" --laplacian "$laplacian" --k "$k" --method "$method" \
-        --json "$work/ours.json" 2>/dev/null
-      python3 - "$name" "$k" "$method" "$work/ours.json" "$work/scipy.json" <<'PY'
+      for run_index in $(seq "$repeat"); do
+        if [ "$scipy" = 1 ]; then
+          run "$python" bench/scipy_eigsh.py "$work/$name" "$k" > "$work/scipy.$run_index.json"
+        else
+          echo '{"eigenvalues": [], "seconds": {"factorization": null, "eigsh": null}, "peak_memory_mb": null}' > "$work/scipy.$run_index.json"
+        fi
+        run "$lapmesh" spectrum "$obj" --laplacian "$laplacian" --k "$k" --method "$method" \
+          --json "$work/ours.$run_index.json" 2>/dev/null
+      done
+      python3 - "$name" "$k" "$method" "$work" "$repeat" <<'PY'
 import json, sys
-name, k, method = sys.argv[1:4]
-ours, theirs = json.load(open(sys.argv[4])), json.load(open(sys.argv[5]))
+name, k, method, work, repeat = sys.argv[1:6]
+total_of = lambda run: run["seconds"]["assembly"] + run["seconds"]["factorization"] + run["seconds"]["iterations"]
+def median_run(prefix, key):
+    runs = sorted((json.load(open(f"{work}/{prefix}.{i}.json")) for i in range(1, int(repeat) + 1)), key=key)
+    return runs[len(runs) // 2]
+ours = median_run("ours", total_of)
+theirs = median_run("scipy", lambda run: run["seconds"]["eigsh"] or 0)
 s = ours["seconds"]
-total = s["assembly"] + s["factorization"] + s["iterations"]
+total = total_of(ours)
 fmt = lambda x, spec: "–" if x is None else format(x, spec)
 sc = theirs["seconds"]
 ratio = None if sc["eigsh"] is None else sc["eigsh"] / total

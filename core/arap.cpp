@@ -63,7 +63,7 @@ struct ArapEditor::Impl {
   std::vector<Eigen::Vector3d> rest_edge;  // p_i - p_j
 
   Eigen::SparseMatrix<double> handle_coupling;  // L_FH
-  std::unique_ptr<detail::SparseCholesky> factor;
+  std::unique_ptr<SparseCholesky> factor;
 
   // The warm start: the last solve's rotations (identity before the first), and its free
   // vertices' positions, only to measure the first iteration's move.
@@ -141,7 +141,7 @@ ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region) : impl_(std::
   K.setFromTriplets(system.begin(), system.end());
   s.handle_coupling.resize(F, static_cast<Eigen::Index>(s.roles.handles.size()));
   s.handle_coupling.setFromTriplets(coupling.begin(), coupling.end());
-  s.factor = std::make_unique<detail::SparseCholesky>(K, "ARAP system");
+  s.factor = detail::factorise_system(K, "ARAP system", CholeskySolves::parallel_columns);
 }
 
 ArapEditor::~ArapEditor() = default;

@@ -98,18 +98,15 @@ void check_handle_targets(const Eigen::MatrixX3d& targets, size_t handle_count) 
       throw ParameterError("handle target " + std::to_string(i) + " is not a finite position");
 }
 
-SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, const char* what) {
-  factor_.cholmod().print = 0;  // failures become the exception below
-  factor_.compute(matrix);
-  if (factor_.info() != Eigen::Success)
+std::unique_ptr<SparseCholesky> factorise_system(const Eigen::SparseMatrix<double>& matrix,
+                                                 const char* what, CholeskySolves solves) {
+  try {
+    return std::make_unique<SparseCholesky>(matrix, solves);
+  } catch (const NotPositiveDefinite&) {
     throw ParameterError(std::string("the ") + what +
                          " is singular or not positive definite (degenerate triangles in or "
                          "around the ROI?)");
-}
-
-Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& rhs) const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return factor_.solve(rhs);
+  }
 }
 
 }  // namespace detail
@@ -178,7 +175,7 @@ struct LaplacianEditor::Impl {
   Eigen::MatrixX3d rest;
   detail::VertexRoles roles;
   Eigen::SparseMatrix<double> handle_coupling;  // L_RF^T W L_RH, |F| x |H|
-  std::unique_ptr<detail::SparseCholesky> factor;
+  std::unique_ptr<SparseCholesky> factor;
 };
 
 LaplacianEditor::LaplacianEditor(const Mesh& mesh, LaplacianKind kind, const EditRegion& region)
@@ -217,7 +214,8 @@ LaplacianEditor::LaplacianEditor(const Mesh& mesh, LaplacianKind kind, const Edi
   const Eigen::SparseMatrix<double> weighted_L_RF = row_weight.asDiagonal() * L_RF;
   const Eigen::SparseMatrix<double> normal = L_RF.transpose() * weighted_L_RF;
   impl_->handle_coupling = weighted_L_RF.transpose() * roi_rows_of_columns(roles.handles);
-  impl_->factor = std::make_unique<detail::SparseCholesky>(normal, "Laplacian editing system");
+  impl_->factor =
+      detail::factorise_system(normal, "Laplacian editing system", CholeskySolves::supernodal);
 }
 
 LaplacianEditor::~LaplacianEditor() = default;

@@ -1,14 +1,14 @@
 #pragma once
 // Shared by editing.cpp and arap.cpp (not part of the public API): vertex roles and a
 // factorised SPD system.
-#include <mutex>
+#include <memory>
 #include <vector>
 
-#include <Eigen/CholmodSupport>
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
 #include "core/editing.h"
+#include "core/sparse_cholesky.h"
 
 namespace lapmesh::detail {
 
@@ -28,17 +28,9 @@ VertexRoles vertex_roles(const Mesh& mesh, const EditRegion& region);
 // Throws ParameterError unless `targets` has one finite row per handle.
 void check_handle_targets(const Eigen::MatrixX3d& targets, size_t handle_count);
 
-// Sparse Cholesky (CHOLMOD) of a symmetric positive definite matrix, factorised once.
-class SparseCholesky {
- public:
-  // Throws ParameterError naming `what` when the matrix is not positive definite.
-  SparseCholesky(const Eigen::SparseMatrix<double>& matrix, const char* what);
-  // A^-1 rhs. Serialised: CHOLMOD's workspace is shared between calls.
-  Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
-
- private:
-  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>, Eigen::Lower> factor_;
-  mutable std::mutex mutex_;
-};
+// Factorises an editing system; throws ParameterError naming `what` when it is singular or not
+// positive definite.
+std::unique_ptr<SparseCholesky> factorise_system(const Eigen::SparseMatrix<double>& matrix,
+                                                 const char* what, CholeskySolves solves);
 
 }  // namespace lapmesh::detail

@@ -2,14 +2,15 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
 
-#include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
 
 #include "core/error.h"
 #include "core/laplacian.h"
+#include "core/sparse_cholesky.h"
 
 namespace lapmesh {
 namespace {
@@ -128,15 +129,17 @@ Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, 
   Eigen::SparseMatrix<double> system = t * smoothing_laplacian(mesh, weights);
   system.diagonal() += masses;
 
-  Eigen::CholmodDecomposition<Eigen::SparseMatrix<double>> cholesky;
-  cholesky.compute(system);
-  if (cholesky.info() != Eigen::Success)
+  std::unique_ptr<SparseCholesky> cholesky;
+  try {
+    cholesky = std::make_unique<SparseCholesky>(system);
+  } catch (const NotPositiveDefinite&) {
     throw InputError("implicit smoothing: M + t L could not be factorised (not positive "
                      "definite)");
-  Eigen::MatrixX3d positions = mesh.positions;
+  }
+  Eigen::MatrixXd positions = mesh.positions;
   for (int i = 0; i < iterations; ++i) {
-    const Eigen::MatrixX3d weighted = masses.asDiagonal() * positions;
-    positions = cholesky.solve(weighted);
+    positions = masses.asDiagonal() * positions;
+    cholesky->solve_in_place(positions);
   }
   return positions;
 }

@@ -11,12 +11,14 @@
 #include <stdexcept>
 #include <string>
 
-#include <Eigen/CholmodSupport>
 #include <Eigen/Eigenvalues>
 #include <Eigen/SparseCholesky>
 #include <Spectra/SymEigsShiftSolver.h>
 
+#include "core/blas.h"
 #include "core/error.h"
+#include "core/memory.h"
+#include "core/sparse_cholesky.h"
 
 // Method.
 // Everything runs in mass-scaled coordinates psi = M^(1/2) phi, where the generalised problem
@@ -120,41 +122,6 @@ class ResidualTolerance {
   double rounding_ = 0;
 };
 
-// Dense products through the BLAS (OpenBLAS here): Eigen's own GEMM, built without -march,
-// runs these tall-skinny products (n x p by p x q, and A^T B with inner size n) about 10x slower.
-extern "C" void dgemm_(const char* transa, const char* transb, const int* m, const int* n,
-                       const int* k, const double* alpha, const double* a, const int* lda,
-                       const double* b, const int* ldb, const double* beta, double* c,
-                       const int* ldc);
-
-// C = alpha op(A) B + beta C, op(A) = A^T when transpose_a.
-void gemm(bool transpose_a, const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B,
-          double alpha, double beta, Eigen::Ref<MatrixXd> C) {
-  const int m = static_cast<int>(C.rows()), n = static_cast<int>(C.cols());
-  const int inner = static_cast<int>(B.rows());
-  if (m == 0 || n == 0) return;
-  if (inner == 0) {
-    C *= beta;
-    return;
-  }
-  const int lda = static_cast<int>(A.outerStride()), ldb = static_cast<int>(B.outerStride());
-  const int ldc = static_cast<int>(C.outerStride());
-  dgemm_(transpose_a ? "T" : "N", "N", &m, &n, &inner, &alpha, A.data(), &lda, B.data(), &ldb,
-         &beta, C.data(), &ldc);
-}
-
-// A^T B and A B.
-MatrixXd product_tn(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B) {
-  MatrixXd C(A.cols(), B.cols());
-  gemm(true, A, B, 1.0, 0.0, C);
-  return C;
-}
-MatrixXd product_nn(const Eigen::Ref<const MatrixXd>& A, const Eigen::Ref<const MatrixXd>& B) {
-  MatrixXd C(A.rows(), B.cols());
-  gemm(false, A, B, 1.0, 0.0, C);
-  return C;
-}
-
 // Y = A X with A = M^(-1/2) L M^(-1/2); columns in parallel (L is column-major and symmetric,
 // so each column is a scatter over L's columns with no shared writes).
 void apply_scaled_laplacian(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
@@ -181,27 +148,37 @@ class ShiftInvert {
     SparseMatrix shifted = L;
     for (Index i = 0; i < L.rows(); ++i) shifted.coeffRef(i, i) -= sigma * mass[i];
     shifted.makeCompressed();
-    cholmod_.compute(shifted);
-    if (cholmod_.info() == Eigen::Success) return;
-    use_cholmod_ = false;
-    ldlt_.compute(shifted);
-    if (ldlt_.info() != Eigen::Success)
-      throw std::runtime_error("spectrum: factorising L - sigma M failed");
+    try {
+      cholesky_ = std::make_unique<SparseCholesky>(shifted);
+    } catch (const NotPositiveDefinite&) {
+      // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.
+      ldlt_.compute(shifted);
+      if (ldlt_.info() != Eigen::Success)
+        throw std::runtime_error("spectrum: factorising L - sigma M failed");
+    }
   }
   ShiftInvert(const ShiftInvert&) = delete;
   ShiftInvert& operator=(const ShiftInvert&) = delete;
 
+  // Y = T X (Y may not alias X).
+  void apply(const Eigen::Ref<const MatrixXd>& X, Eigen::Ref<MatrixXd> Y) const {
+    Y = sqrt_mass_.asDiagonal() * X;
+    if (cholesky_)
+      cholesky_->solve_in_place(Y);
+    else
+      Y = ldlt_.solve(MatrixXd(Y));
+    Y = sqrt_mass_.asDiagonal() * Y;
+  }
   MatrixXd apply(const Eigen::Ref<const MatrixXd>& X) const {
-    const MatrixXd scaled = sqrt_mass_.asDiagonal() * X;
-    MatrixXd solved = use_cholmod_ ? MatrixXd(cholmod_.solve(scaled)) : MatrixXd(ldlt_.solve(scaled));
-    return sqrt_mass_.asDiagonal() * solved;
+    MatrixXd Y(X.rows(), X.cols());
+    apply(X, Y);
+    return Y;
   }
   Index size() const { return sqrt_mass_.size(); }
 
  private:
   VectorXd sqrt_mass_;
-  bool use_cholmod_ = true;
-  Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholmod_;
+  std::unique_ptr<SparseCholesky> cholesky_;
   Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower> ldlt_;
 };
 
@@ -244,8 +221,9 @@ class SpectraShiftInvertOp {
 
 // Orthonormal basis of the range of W through the eigendecomposition of its Gram matrix,
 // dropping directions whose squared size is below `floor`: W = Q R up to them. Q goes to W's
-// leading columns (the rest is left unspecified); returns its column count, the rank.
-Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R) {
+// leading columns (the rest is left unspecified); returns its column count, the rank. `scratch`
+// (as large as W, not aliasing it) takes the product before it is copied back.
+Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R, Eigen::Ref<MatrixXd> scratch) {
   const MatrixXd gram = product_tn(W, W);
   Eigen::SelfAdjointEigenSolver<MatrixXd> eig(gram);
   std::vector<Index> keep;
@@ -260,20 +238,25 @@ Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R) {
     transform.col(j) = eig.eigenvectors().col(column) / root;
     R.row(j) = root * eig.eigenvectors().col(column).transpose();
   }
-  if (rank > 0) W.leftCols(rank) = product_nn(W, transform);
+  if (rank > 0) {
+    gemm(false, W, transform, 1.0, 0.0, scratch.leftCols(rank));
+    W.leftCols(rank) = scratch.leftCols(rank);
+  }
   return rank;
 }
 
-// Rayleigh-Ritz with A on span(W), W orthonormal and close to an invariant subspace: the pairs
-// ascending, rotated within clusters as A wants.
-ScaledPairs rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
-                          const Eigen::Ref<const MatrixXd>& W) {
-  MatrixXd applied(W.rows(), W.cols());
-  apply_scaled_laplacian(L, inv_sqrt_mass, W, applied);
-  MatrixXd projected = product_tn(W, applied);
+// Rayleigh-Ritz with A on span(W), W orthonormal and close to an invariant subspace: the Ritz
+// values ascending, and the Ritz vectors (rotated within clusters as A wants) in `vectors`.
+// `scratch` is as large as W; neither may alias W.
+VectorXd rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
+                       const Eigen::Ref<const MatrixXd>& W, Eigen::Ref<MatrixXd> scratch,
+                       Eigen::Ref<MatrixXd> vectors) {
+  apply_scaled_laplacian(L, inv_sqrt_mass, W, scratch);
+  MatrixXd projected = product_tn(W, scratch);
   projected = 0.5 * (projected + projected.transpose()).eval();
   Eigen::SelfAdjointEigenSolver<MatrixXd> eig(projected);
-  return {eig.eigenvalues(), product_nn(W, eig.eigenvectors())};
+  gemm(false, W, eig.eigenvectors(), 1.0, 0.0, vectors);
+  return eig.eigenvalues();
 }
 
 // Spectra's vectors are eigenvectors of T to its tolerance; one more application of T and a
@@ -295,10 +278,14 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   // nearly orthonormal result removes.
   const Index count = W.cols();
   const double scale = W.colwise().squaredNorm().maxCoeff();
-  MatrixXd unused;
-  if (orthonormal_range(W, 1e-18 * scale, unused) != count || orthonormal_range(W, 1e-3, unused) != count)
+  MatrixXd unused, scratch(W.rows(), count);
+  if (orthonormal_range(W, 1e-18 * scale, unused, scratch) != count ||
+      orthonormal_range(W, 1e-3, unused, scratch) != count)
     throw std::runtime_error("spectrum: converged vectors collapsed");
-  return rayleigh_ritz(L, inv_sqrt_mass, W);
+  ScaledPairs pairs;
+  pairs.vectors.resize(W.rows(), count);
+  pairs.values = rayleigh_ritz(L, inv_sqrt_mass, W, scratch, pairs.vectors);
+  return pairs;
 }
 
 struct KrylovShape {
@@ -331,13 +318,16 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   const Index b = shape.block, m = shape.basis;
   const Index capacity = std::min<Index>(n, k + 2 * b);  // locked pairs: k, the cluster past k
   MatrixXd locked(n, capacity);
+  advise_huge_pages(locked);
   VectorXd locked_values(capacity);
   Index nlocked = 0;
 
   std::mt19937 random(12345);
   std::normal_distribution<double> normal;
-  MatrixXd basis(n, m + b), block(n, b);
-  MatrixXd restarted_buffer(n, m);  // reused: fresh pages cost a fault each on first touch
+  MatrixXd basis(n, m + b), block(n, b), block_scratch(n, b);
+  MatrixXd restarted_buffer(n, m);  // reused: fresh memory is slow (see advise_huge_pages)
+  advise_huge_pages(basis);
+  advise_huge_pages(restarted_buffer);
   MatrixXd H = MatrixXd::Zero(m + b, m + b);
 
   // Orthonormalises block's leading `count` columns against the locked pairs and the first `cols`
@@ -368,7 +358,7 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
         coefficients.bottomRows(cols - from) += c * total_R;
       }
       MatrixXd R;
-      rank = orthonormal_range(current, pass == 0 ? 1e-20 * scale : 1e-4, R);
+      rank = orthonormal_range(current, pass == 0 ? 1e-20 * scale : 1e-4, R, block_scratch.leftCols(rank));
       total_R = (R * total_R).eval();
     }
     basis.middleCols(cols, rank) = block.leftCols(rank);
@@ -413,7 +403,7 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
     // remainder is the new next block.
     while (cols + b <= m) {
       check_cancel(options);
-      block = op.apply(basis.middleCols(cols, b));
+      op.apply(basis.middleCols(cols, b), block);
       const MatrixXd coupling =
           set_next_block(cols + b, b, coefficients, cols == restart_columns ? 0 : cols - b);
       H.block(0, cols, cols + b, b) = coefficients;
@@ -465,13 +455,14 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
     if (accepted > 0) {
       // T u is orthogonal to the locked pairs and the kept vectors already (so are u and V_next);
       // orthonormalised within the group and rotated by a Rayleigh-Ritz step with A, it is locked.
+      // V's columns are free now (the restart reads `restarted` and V_next only): scratch.
       MatrixXd unused;
       auto group = restarted.leftCols(accepted);
-      if (orthonormal_range(group, 1e-4 * nu[accepted - 1] * nu[accepted - 1], unused) != accepted)
+      auto scratch = basis.leftCols(accepted);
+      if (orthonormal_range(group, 1e-4 * nu[accepted - 1] * nu[accepted - 1], unused, scratch) != accepted)
         throw std::runtime_error("spectrum: converged vectors collapsed");
-      const ScaledPairs pairs = rayleigh_ritz(L, inv_sqrt_mass, group);
-      locked.middleCols(nlocked, accepted) = pairs.vectors;
-      locked_values.segment(nlocked, accepted) = pairs.values;
+      locked_values.segment(nlocked, accepted) =
+          rayleigh_ritz(L, inv_sqrt_mass, group, scratch, locked.middleCols(nlocked, accepted));
       nlocked += accepted;
       stalled_cycles = 0;
     } else if (++stalled_cycles > 100) {
@@ -594,12 +585,11 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
   report_progress(options, 0.0);
   check_cancel(options);
   ScaledPairs pairs;
+  // "iterations" is everything after the factorisation, the final checks included.
+  auto start = Clock::now();
   if (method == SpectrumMethod::dense) {
-    const auto start = Clock::now();
     pairs = dense_pairs(L, inv_sqrt_mass, k);
-    local.iteration_seconds = seconds_since(start);
   } else {
-    auto start = Clock::now();
     const ShiftInvert op(L, mass, sigma);
     local.factorization_seconds = seconds_since(start);
     check_cancel(options);
@@ -613,7 +603,6 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
     } else {
       pairs = block_pairs(L, inv_sqrt_mass, op, sigma, tolerance, k, options);
     }
-    local.iteration_seconds = seconds_since(start);
   }
   check_pairs(L, inv_sqrt_mass, pairs, tolerance);
 
@@ -621,6 +610,7 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
   basis.eigenvalues = std::move(pairs.values);
   pairs.vectors = inv_sqrt_mass.asDiagonal() * pairs.vectors;  // in place: no fresh n x k pages
   basis.vectors = std::move(pairs.vectors);
+  local.iteration_seconds = seconds_since(start);
   basis.mass = mass;
   if (timings) {
     timings->factorization_seconds = local.factorization_seconds;
