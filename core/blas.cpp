@@ -16,8 +16,9 @@ extern "C" void dgemm_(const char* transa, const char* transb, const int* m, con
 namespace lapmesh {
 namespace {
 
-// Below this many rows one call is cheaper than a parallel region.
-constexpr Eigen::Index kSplitRows = 8192;
+// Below twice this many rows one call is cheaper than a parallel region (at 11k rows the split
+// already saved a quarter of spot.obj's eigenbasis time).
+constexpr Eigen::Index kSplitRows = 2048;
 
 void call_gemm(bool transpose_a, int m, int n, int k, double alpha, const double* a, int lda,
                const double* b, int ldb, double beta, double* c, int ldc) {

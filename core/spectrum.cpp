@@ -44,11 +44,13 @@
 // A locked vector is T u rather than u (one more smoothing step, read off the Krylov relation:
 // no solve), whose residual is smaller by about the ratio of nu's; its leftover residual leaks
 // into the later Ritz values, so groups end at a gap, never inside a close pair.
-// Orthogonalisation is BLAS-3 (OpenBLAS dgemm) and is what the time goes into: per block, one
-// pass against the locked vectors and the previous block (Lanczos' large terms), then a full
-// pass against V. b = 4 for k <= 100 and 8 above, m ~ 1.25 k (64..256): on nefertiti.obj
-// (50k vertices) these were the fastest of b in 4..16 and m in 48..320 by 10-40 %. Bigger b makes
-// the solves cheaper per vector but the Krylov space converges more slowly per solve.
+// Orthogonalisation is BLAS-3 (core/blas.h) and takes as long as the solves (nefertiti.obj,
+// k = 100: 0.33 s against 0.40 s): per block, one pass against the locked vectors and the
+// previous block (Lanczos' large terms), then a full pass against V. b = 4 for k <= 100 and 8
+// above, m ~ 1.25 k (64..256): on nefertiti.obj (50k vertices) these were the fastest of b in
+// 4..16 and m in 48..320 by 10-40 %, and still were (or tied) once the solves ran two column
+// groups in parallel. Bigger b makes the solves cheaper per vector but the Krylov space
+// converges more slowly per solve.
 // Clusters: a Ritz pair is only locked when all above it (in nu) converged too and it is not
 // among the last b (whose space is the least complete), and the run goes on past k until a
 // strictly larger eigenvalue is locked, so a cluster cut by k is complete.
