@@ -31,8 +31,14 @@ void use_single_threaded_blas() {
   static std::once_flag once;
   std::call_once(once, [] {
     using SetThreads = void (*)(int);
+    using Shutdown = int (*)();
     if (auto set = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
       set(1);
+    // The pthreads build starts its workers when it is loaded, and they spin for ~128 ms
+    // before they sleep: on 2 cores that is a core taken from every short run. One thread
+    // needs no workers, so they are stopped.
+    if (auto shutdown = reinterpret_cast<Shutdown>(dlsym(RTLD_DEFAULT, "blas_thread_shutdown_")))
+      shutdown();
   });
 }
 

@@ -22,8 +22,10 @@ Eigen::MatrixXd product_tn(const Eigen::Ref<const Eigen::MatrixXd>& A,
 Eigen::MatrixXd product_nn(const Eigen::Ref<const Eigen::MatrixXd>& A,
                            const Eigen::Ref<const Eigen::MatrixXd>& B);
 
-// Switches OpenBLAS (when it is the BLAS) to one thread; idempotent. lapmesh parallelises
-// around its BLAS calls instead (see above).
+// Switches OpenBLAS (when it is the BLAS) to one thread and stops its worker threads;
+// idempotent. lapmesh parallelises around its BLAS calls instead (see above). The first call
+// must come before other threads use the BLAS: lapmesh's main makes it first thing, and the
+// products and factorisations here make it too for programs that link core alone.
 void use_single_threaded_blas();
 
 }  // namespace lapmesh

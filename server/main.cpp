@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "core/blas.h"
 #include "core/error.h"
 #include "server/commands.h"
 
@@ -50,6 +51,7 @@ void print_usage(std::FILE* to) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  lapmesh::use_single_threaded_blas();  // before any thread exists: see core/blas.h
   if (argc < 2) {
     print_usage(stderr);
     return 2;
