@@ -34,8 +34,8 @@ struct SolveWorkspace {
   SolveWorkspace& operator=(const SolveWorkspace&) = delete;
 };
 
-// CHOLMOD's large blocks (the factor, its workspaces) on huge pages: first-touch faults were
-// 0.3 s of a 0.77 s factorisation at 100k vertices (see core/memory.h).
+// CHOLMOD's large blocks (the factor, its workspaces) on huge pages (see core/memory.h): the
+// shifted Laplacian's factorisation at 100k vertices went from 0.77 s to 0.55 s.
 void use_huge_page_allocator() {
   static std::once_flag once;
   std::call_once(once, [] {
