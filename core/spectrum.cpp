@@ -64,7 +64,7 @@
 // Crossovers: dense below 1,000 vertices (O(n^3), under a second there), block above it at every
 // k; the block method beat one Spectra run at every k measured (50-200 on 50k vertices: 2-6x), so
 // Spectra is never chosen automatically. Bands with moving shifts would be the next method past
-// k ~ 1000 (k = 1000 on 100k vertices took 73 s, within its 120 s target, with one shift).
+// k ~ 1000 (k = 1000 on 100k vertices took 47 s, within its 120 s target, with one shift).
 
 namespace lapmesh {
 namespace {
