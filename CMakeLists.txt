@@ -11,9 +11,8 @@ endif()
 
 option(LAPMESH_SANITIZE "Build everything with AddressSanitizer and UBSan" OFF)
 option(LAPMESH_BENCHMARKS "Build the Google Benchmark executables" ON)
-set(LAPMESH_SHARED_DIR "${CMAKE_SOURCE_DIR}/../shared" CACHE PATH
-    "The read-only shared/ folder (test meshes and reference values)")
-get_filename_component(LAPMESH_SHARED_DIR "${LAPMESH_SHARED_DIR}" ABSOLUTE)
+# Test meshes and independent reference values live in the repository (tests/data/README.md).
+set(LAPMESH_TEST_DATA_DIR "${CMAKE_SOURCE_DIR}/tests/data")
 
 add_compile_options(-Wall -Wextra)
 if(LAPMESH_SANITIZE)

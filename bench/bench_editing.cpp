@@ -15,7 +15,7 @@ namespace lapmesh {
 namespace {
 
 Mesh load(const std::string& name) {
-  return clean_mesh(read_mesh_file(std::string(LAPMESH_SHARED_DIR) + "/meshes/" + name));
+  return clean_mesh(read_mesh_file(std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name));
 }
 
 // The geodesic disc around vertex 0 holding about `size` vertices (radius by bisection).

@@ -1,5 +1,5 @@
 // Spectral filters on a cached 100k x 200 basis (the slider path) and classical smoothing on the
-// shared meshes.
+// test meshes (tests/data/meshes).
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -87,7 +87,7 @@ const lapmesh::Mesh& mesh_named(const std::string& name) {
   auto it = cache.find(name);
   if (it == cache.end())
     it = cache.emplace(name, lapmesh::clean_mesh(lapmesh::read_mesh_file(
-                                 std::string(LAPMESH_SHARED_DIR) + "/meshes/" + name + ".obj")))
+                                 std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name + ".obj")))
              .first;
   return it->second;
 }

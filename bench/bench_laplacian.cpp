@@ -1,4 +1,4 @@
-// Assembly of the Laplacians and mass matrices on the shared meshes and a 1.3M-face icosphere.
+// Assembly of the Laplacians and mass matrices on the test meshes (tests/data/meshes) and a 1.3M-face icosphere.
 #include <benchmark/benchmark.h>
 
 #include <map>
@@ -18,7 +18,7 @@ const lapmesh::Mesh& mesh_named(const std::string& name) {
     lapmesh::Mesh mesh = name == "icosphere8"
                              ? lapmesh::icosphere(8)
                              : lapmesh::clean_mesh(lapmesh::read_mesh_file(
-                                   std::string(LAPMESH_SHARED_DIR) + "/meshes/" + name + ".obj"));
+                                   std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name + ".obj"));
     it = cache.emplace(name, std::move(mesh)).first;
   }
   return it->second;

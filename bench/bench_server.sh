@@ -2,12 +2,12 @@
 # HTTP service benchmark (not a test): server-side latency of filter and edit answers on a cached
 # 100k-class eigenbasis, and wrk throughput of filter requests on a 10k-vertex mesh.
 # Latency is the server's own Server-Timing header (parse, compute, encode; no network).
-#   bench/bench_server.sh            (needs build/ and the shared meshes; takes a few minutes)
+#   bench/bench_server.sh            (needs build/ and the test meshes in tests/data; takes a few minutes)
 #   LAPMESH_BENCH_K=200 LAPMESH_BENCH_REPEATS=30 LAPMESH_BENCH_WRK_SECONDS=10
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin=build/server/lapmesh
-shared=${LAPMESH_SHARED_DIR:-../shared}
+test_data=$(cd "$(dirname "$0")/.." && pwd)/tests/data
 k=${LAPMESH_BENCH_K:-200}
 repeats=${LAPMESH_BENCH_REPEATS:-30}
 wrk_seconds=${LAPMESH_BENCH_WRK_SECONDS:-10}
@@ -20,7 +20,7 @@ cleanup() {
 trap cleanup EXIT
 
 # The 100k-class mesh: the Stanford bunny with each triangle split in four at its edge midpoints.
-python3 - "$shared/meshes/stanford-bunny.obj" "$work/bunny-subdivided.obj" <<'PY'
+python3 - "$test_data/meshes/stanford-bunny.obj" "$work/bunny-subdivided.obj" <<'PY'
 import sys
 vertices, faces = [], []
 for line in open(sys.argv[1]):
@@ -80,7 +80,7 @@ curl -fs -o /dev/null -d "$edit" "$url/api/meshes/$big/edit"  # factorises once
 timed "edit, cached factorisation, GLB" "/api/meshes/$big/edit" "$edit" $glb
 timed "edit, cached factorisation, float32" "/api/meshes/$big/edit" "$edit" application/octet-stream
 
-small=$(upload "$shared/meshes/spot.obj")
+small=$(upload "$test_data/meshes/spot.obj")
 echo "mesh: spot, 11533 vertices; eigenbasis k = $k ($(spectrum "$small" "$k") s)"
 cat > "$work/lowpass.lua" <<'LUA'
 wrk.method = "POST"

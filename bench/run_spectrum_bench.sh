@@ -8,7 +8,7 @@
 #                               [--no-scipy] [--repeat N]
 # --repeat N runs each side N times, alternating, and reports each side's median run (this VM's
 # timings drift by 10-20 % between runs).
-# Mesh names: the shared meshes without .obj, or NAME-x4 / NAME-x16 for one / two midpoint
+# Mesh names: the meshes in tests/data/meshes without .obj, or NAME-x4 / NAME-x16 for one / two midpoint
 # subdivisions (fandisk-x16: 103,594 vertices; nefertiti-x4: 199,876). The default set is quick;
 # the full comparison is
 #   --meshes "fandisk spot stanford-bunny nefertiti fandisk-x16 nefertiti-x4" --ks "50 200 1000"
@@ -34,7 +34,7 @@ while [ $# -gt 0 ]; do
 done
 lapmesh=build/server/lapmesh
 [ -x "$lapmesh" ] || { echo "build lapmesh first (scripts/setup.sh)" >&2; exit 2; }
-shared=${LAPMESH_SHARED_DIR:-../shared}
+test_data=$(cd "$(dirname "$0")/.." && pwd)/tests/data
 work=$(mktemp -d /tmp/lapmesh-bench-XXXXXX)
 trap 'rm -rf "$work"' EXIT
 # Debian's python3 has python3-numpy/python3-scipy (a pyenv python on PATH may not).
@@ -45,7 +45,7 @@ echo "| mesh | vertices | k | method | lapmesh factorisation s | lapmesh total s
 echo "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"
 for name in $meshes; do
   base=${name%-x*}
-  obj=$shared/meshes/$base.obj
+  obj=$test_data/meshes/$base.obj
   case "$name" in
     *-x4) "$python" bench/subdivide_obj.py "$obj" "$work/$name.obj" 1; obj=$work/$name.obj ;;
     *-x16) "$python" bench/subdivide_obj.py "$obj" "$work/$name.obj" 2; obj=$work/$name.obj ;;

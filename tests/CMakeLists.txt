@@ -4,7 +4,7 @@ include(GoogleTest)
 add_library(lapmesh_test_support INTERFACE)
 target_include_directories(lapmesh_test_support INTERFACE ${CMAKE_SOURCE_DIR})
 target_compile_definitions(lapmesh_test_support INTERFACE
-  LAPMESH_SHARED_DIR="${LAPMESH_SHARED_DIR}"
+  LAPMESH_TEST_DATA_DIR="${LAPMESH_TEST_DATA_DIR}"
   LAPMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   LAPMESH_BINARY="$<TARGET_FILE:lapmesh>")
 target_link_libraries(lapmesh_test_support INTERFACE lapmesh_server GTest::gtest_main)
@@ -26,5 +26,5 @@ foreach(script ${LAPMESH_SERVER_TESTS})
   get_filename_component(name ${script} NAME_WE)
   add_test(NAME server_${name} COMMAND node --test --test-reporter=spec ${script})
   set_tests_properties(server_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
-    "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_SHARED_DIR=${LAPMESH_SHARED_DIR}")
+    "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_TEST_DATA_DIR=${LAPMESH_TEST_DATA_DIR}")
 endforeach()

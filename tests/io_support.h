@@ -26,7 +26,7 @@ inline bool contains(const std::string& text, const std::string& part) {
 
 // A small real mesh with smooth per-vertex colours derived from the positions.
 inline Mesh colored_sample() {
-  Mesh mesh = read_mesh_file(shared_mesh("spot_low_resolution.obj"));
+  Mesh mesh = read_mesh_file(test_mesh("spot_low_resolution.obj"));
   const Eigen::RowVector3d lo = mesh.positions.colwise().minCoeff();
   const Eigen::RowVector3d span = mesh.positions.colwise().maxCoeff() - lo;
   mesh.colors.resize(mesh.vertex_count(), 3);

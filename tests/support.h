@@ -19,12 +19,12 @@
 
 namespace lapmesh::test {
 
-inline std::string shared_mesh(const std::string& name) {
-  return std::string(LAPMESH_SHARED_DIR) + "/meshes/" + name;
+inline std::string test_mesh(const std::string& name) {
+  return std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name;
 }
 
 inline std::string reference_file(const std::string& name) {
-  return std::string(LAPMESH_SHARED_DIR) + "/reference/" + name;
+  return std::string(LAPMESH_TEST_DATA_DIR) + "/reference/" + name;
 }
 
 inline const nlohmann::json& reference_json() {

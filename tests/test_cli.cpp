@@ -7,7 +7,7 @@ namespace lapmesh {
 namespace {
 
 TEST(Cli, InfoJsonHasTheDocumentedKeys) {
-  const auto result = test::run_lapmesh("info --json " + test::shared_mesh("stanford-bunny.obj") + " 2>/dev/null");
+  const auto result = test::run_lapmesh("info --json " + test::test_mesh("stanford-bunny.obj") + " 2>/dev/null");
   ASSERT_EQ(result.status, 0) << result.output;
   const auto json = nlohmann::json::parse(result.output);
   for (const char* key : {"vertices", "faces", "components", "boundary_loops", "non_manifold_edges",
@@ -21,7 +21,7 @@ TEST(Cli, InfoJsonHasTheDocumentedKeys) {
 
 TEST(Cli, OperatorsWritesTheReferenceMatrices) {
   test::TempDir dir;
-  const auto result = test::run_lapmesh("operators " + test::shared_mesh("hand_lowres.obj") +
+  const auto result = test::run_lapmesh("operators " + test::test_mesh("hand_lowres.obj") +
                                         " --laplacian cotan --mass barycentric --out " + dir.path().string());
   ASSERT_EQ(result.status, 0) << result.output;
   const auto L = read_matrix_market(read_file_bytes(dir / "laplacian.mtx"));
@@ -45,11 +45,11 @@ TEST(Cli, BadInputExitsWithStatus2AndAMessage) {
   result = test::run_lapmesh("info " + (dir / "missing.obj"));
   EXPECT_EQ(result.status, 2);
   EXPECT_NE(result.output.find("cannot open"), std::string::npos) << result.output;
-  result = test::run_lapmesh("operators " + test::shared_mesh("hand_lowres.obj") + " --laplacian fancy --out " +
+  result = test::run_lapmesh("operators " + test::test_mesh("hand_lowres.obj") + " --laplacian fancy --out " +
                              (dir / "o"));
   EXPECT_EQ(result.status, 2);
   EXPECT_NE(result.output.find("unknown Laplacian 'fancy'"), std::string::npos) << result.output;
-  result = test::run_lapmesh("info " + test::shared_mesh("hand_lowres.obj") + " --jsn");
+  result = test::run_lapmesh("info " + test::test_mesh("hand_lowres.obj") + " --jsn");
   EXPECT_EQ(result.status, 2);
   EXPECT_NE(result.output.find("unknown option --jsn"), std::string::npos) << result.output;
   result = test::run_lapmesh("frobnicate");

@@ -21,7 +21,7 @@
 namespace lapmesh {
 namespace {
 
-Mesh shared_mesh(const std::string& name) { return clean_mesh(read_mesh_file(test::shared_mesh(name))); }
+Mesh test_mesh(const std::string& name) { return clean_mesh(read_mesh_file(test::test_mesh(name))); }
 
 double max_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
   return (a - b).rowwise().norm().maxCoeff();
@@ -69,7 +69,7 @@ struct SphereCase {
 };
 
 TEST(Editing, ZeroHandleDisplacementReturnsTheOriginal) {
-  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test_mesh("spot_low_resolution.obj");
   EditRegion region;
   region.roi = vertices_within_distance(mesh, 261, 0.4);
   region.handles = {261};
@@ -161,7 +161,7 @@ TEST(Editing, LinearResultMatchesTheSharedReference) {
   const nlohmann::json& reference = test::reference_json()["editing.spot_low_resolution"];
   ASSERT_EQ(reference["laplacian"], "cotan");
   ASSERT_EQ(reference["mass"], "voronoi");
-  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test_mesh("spot_low_resolution.obj");
   EditRegion region;
   region.roi = reference["roi"].get<std::vector<int>>();
   region.handles = {reference["handle"].get<int>()};
@@ -195,7 +195,7 @@ TEST(Editing, GeodesicRoiFollowsEdgePaths) {
 }
 
 TEST(Editing, StretchPresetMovesTheHighestVertexByRateTimesExtent) {
-  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test_mesh("spot_low_resolution.obj");
   const StretchSetup setup = stretch_setup(mesh, 1, 0.5);
   const double low = mesh.positions.col(1).minCoeff(), high = mesh.positions.col(1).maxCoeff();
   ASSERT_EQ(setup.region.handles.size(), 1u);
@@ -270,7 +270,7 @@ TEST(Editing, BadInputIsAClearParameterError) {
 }
 
 TEST(Arap, ZeroHandleDisplacementReturnsTheOriginal) {
-  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test_mesh("spot_low_resolution.obj");
   EditRegion region;
   region.roi = vertices_within_distance(mesh, 261, 0.4);
   region.handles = {261};
@@ -314,7 +314,7 @@ TEST(Arap, TranslatingEveryConstraintTranslatesTheRoi) {
 // rotated mesh. Linear editing keeps the unrotated Laplacian coordinates and so shears the
 // middle (its known failure); ARAP recovers the rotation.
 TEST(Arap, RigidlyRotatedConstraintsGiveTheRotatedShapeUnlikeLinearEditing) {
-  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test_mesh("spot_low_resolution.obj");
   const double low = mesh.positions.col(1).minCoeff(), high = mesh.positions.col(1).maxCoeff();
   EditRegion region;
   region.roi = all_vertices(mesh);
@@ -384,7 +384,7 @@ TEST(EditCli, LaplacianWithRoiFileReproducesTheSharedReference) {
   char handle[128];
   std::snprintf(handle, sizeof handle, "%d:%.17g,%.17g,%.17g", reference["handle"].get<int>(), target[0],
                 target[1], target[2]);
-  const auto result = test::run_lapmesh("edit " + test::shared_mesh("spot_low_resolution.obj") +
+  const auto result = test::run_lapmesh("edit " + test::test_mesh("spot_low_resolution.obj") +
                                         " --method laplacian --roi-file " + roi + " --handle " + handle +
                                         " --out " + (dir / "out.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
@@ -398,7 +398,7 @@ TEST(EditCli, LaplacianWithRoiFileReproducesTheSharedReference) {
 }
 
 TEST(EditCli, ArapWithGeodesicRoiAndAnchorsMeetsTheConstraints) {
-  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test_mesh("spot_low_resolution.obj");
   test::TempDir dir;
   const std::vector<int> roi = vertices_within_distance(mesh, 261, 0.5);
   const int anchor = roi[roi.size() / 2] == 261 ? roi[1] : roi[roi.size() / 2];
@@ -406,7 +406,7 @@ TEST(EditCli, ArapWithGeodesicRoiAndAnchorsMeetsTheConstraints) {
   const Eigen::RowVector3d target = mesh.positions.row(261) + Eigen::RowVector3d(0, 0.2, 0);
   char handle[128];
   std::snprintf(handle, sizeof handle, "261:%.17g,%.17g,%.17g", target[0], target[1], target[2]);
-  const auto result = test::run_lapmesh("edit " + test::shared_mesh("spot_low_resolution.obj") +
+  const auto result = test::run_lapmesh("edit " + test::test_mesh("spot_low_resolution.obj") +
                                         " --method arap --roi-center 261 --roi-radius 0.5 --anchors-file " +
                                         anchors + " --handle " + handle + " --iterations 5 --out " + (dir / "out.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
@@ -420,10 +420,10 @@ TEST(EditCli, ArapWithGeodesicRoiAndAnchorsMeetsTheConstraints) {
 
 TEST(EditCli, StretchMovesTheTopByRateTimesExtent) {
   test::TempDir dir;
-  const auto result = test::run_lapmesh("edit " + test::shared_mesh("spot_low_resolution.obj") +
+  const auto result = test::run_lapmesh("edit " + test::test_mesh("spot_low_resolution.obj") +
                                         " --stretch y:0.5 --out " + (dir / "out.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
-  const Mesh mesh = shared_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test_mesh("spot_low_resolution.obj");
   const Mesh out = read_mesh_file(dir / "out.obj");
   const double extent = mesh.positions.col(1).maxCoeff() - mesh.positions.col(1).minCoeff();
   EXPECT_NEAR(out.positions.col(1).maxCoeff(), mesh.positions.col(1).maxCoeff() + 0.5 * extent, 1e-12);
@@ -432,7 +432,7 @@ TEST(EditCli, StretchMovesTheTopByRateTimesExtent) {
 
 TEST(EditCli, BadInputExitsWithStatus2AndAMessage) {
   test::TempDir dir;
-  const std::string mesh = test::shared_mesh("spot_low_resolution.obj") + " ";
+  const std::string mesh = test::test_mesh("spot_low_resolution.obj") + " ";
   const std::string out = " --out " + (dir / "out.obj");
   const std::string roi = write_ids(dir, "roi.txt", {1, 2, 3});
   {

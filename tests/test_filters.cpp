@@ -242,7 +242,7 @@ TEST(EigenvectorColors, ZeroFieldIsWhiteAndBadIndexIsAnError) {
 // Against the dense basis: the CLI computes its own with the sparse eigensolver.
 TEST(FilterCli, LowpassMatchesADenseBasis) {
   test::TempDir dir;
-  const std::string input = test::shared_mesh("spot_low_resolution.obj");
+  const std::string input = test::test_mesh("spot_low_resolution.obj");
   const Mesh mesh = clean_mesh(read_mesh_file(input));
   const auto result = test::run_lapmesh("filter " + input + " --laplacian cotan --lowpass 30 --out " +
                                         (dir / "lowpass.obj"));
@@ -258,7 +258,7 @@ TEST(FilterCli, LowpassMatchesADenseBasis) {
 
 TEST(FilterCli, BasisFileIsUsedAndChecked) {
   test::TempDir dir;
-  const std::string input = test::shared_mesh("hand_lowres.obj");
+  const std::string input = test::test_mesh("hand_lowres.obj");
   const Mesh mesh = clean_mesh(read_mesh_file(input));
   const Eigenbasis basis = dense_eigenbasis(mesh, LaplacianKind::graph, 40);
   {
@@ -286,7 +286,7 @@ TEST(FilterCli, BasisFileIsUsedAndChecked) {
   const std::pair<std::string, std::string> failures[] = {
       {input + " --lowpass 41", "the basis has 40 eigenpairs but --lowpass needs 41"},
       {input + " --lowpass 4 --laplacian cotan", "--laplacian cotan but the basis in"},
-      {test::shared_mesh("spot_low_resolution.obj") + " --lowpass 4", "was computed for another mesh"},
+      {test::test_mesh("spot_low_resolution.obj") + " --lowpass 4", "was computed for another mesh"},
   };
   for (const auto& [arguments, message] : failures) {
     result = test::run_lapmesh("filter " + arguments + with_basis);
@@ -300,7 +300,7 @@ TEST(FilterCli, BasisFileIsUsedAndChecked) {
 
 TEST(FilterCli, BadSpectralOptionsExitWithStatus2AndAMessage) {
   test::TempDir dir;
-  const std::string mesh = test::shared_mesh("hand_lowres.obj") + " --out " + (dir / "out.obj");
+  const std::string mesh = test::test_mesh("hand_lowres.obj") + " --out " + (dir / "out.obj");
   test::expect_cli_errors("filter " + mesh, {
       {"--lowpass 0", "--lowpass: the number of frequencies kept must be at least 1, got 0"},
       {"--lowpass many", "--lowpass: expected an integer, got 'many'"},

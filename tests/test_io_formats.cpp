@@ -55,7 +55,7 @@ TEST(FormatRoundTrip, DracoFileWithinQuantisation) {
 }
 
 TEST(FormatRoundTrip, SharedMeshesThroughEveryWritableFormat) {
-  const Mesh mesh = read_mesh_file(test::shared_mesh("fandisk.obj"));
+  const Mesh mesh = read_mesh_file(test::test_mesh("fandisk.obj"));
   for (MeshFormat format : {MeshFormat::obj, MeshFormat::ply, MeshFormat::off, MeshFormat::stl,
                             MeshFormat::glb, MeshFormat::drc}) {
     const Mesh back = read_mesh(write_mesh(mesh, format));
@@ -203,7 +203,7 @@ TEST(StlReader, AsciiWeldsSharedCorners) {
 }
 
 TEST(StlReader, TruncatedBinaryIsReported) {
-  const Mesh mesh = read_mesh_file(test::shared_mesh("hand_lowres.obj"));
+  const Mesh mesh = read_mesh_file(test::test_mesh("hand_lowres.obj"));
   std::string stl = write_mesh(mesh, MeshFormat::stl);
   stl.resize(stl.size() - 20);
   EXPECT_EQ(read_error(stl, "hand.stl"),
@@ -229,7 +229,7 @@ TEST(FormatDetection, ContentWinsOverTheName) {
 
 TEST(CliConvert, EveryReadableToEveryWritableFormat) {
   test::TempDir dir;
-  const std::string source = test::shared_mesh("hand_lowres.obj");
+  const std::string source = test::test_mesh("hand_lowres.obj");
   for (const char* from : {"obj", "ply", "off", "stl", "glb", "drc"}) {
     const std::string in = dir / (std::string("in.") + from);
     ASSERT_EQ(test::run_lapmesh("convert " + source + " " + in).status, 0) << from;

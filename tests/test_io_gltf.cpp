@@ -56,7 +56,7 @@ TEST(GlbWriter, DracoRoundTripKeepsOrderWithinQuantisation) {
 }
 
 TEST(GlbWriter, DracoIsSmallerThanPlainGlb) {
-  const Mesh mesh = read_mesh_file(test::shared_mesh("spot.obj"));
+  const Mesh mesh = read_mesh_file(test::test_mesh("spot.obj"));
   const size_t plain = write_mesh(mesh, MeshFormat::glb).size();
   const size_t draco = write_mesh(mesh, MeshFormat::glb, WriteOptions{true, 14}).size();
   EXPECT_LT(draco * 2, plain);
@@ -72,7 +72,7 @@ TEST(GlbWriter, PassesTheKhronosValidator) {
     files += " " + path;
   };
   for (const char* name : {"hand_lowres.obj", "fandisk.obj"}) {
-    const Mesh mesh = read_mesh_file(test::shared_mesh(name));
+    const Mesh mesh = read_mesh_file(test::test_mesh(name));
     add(mesh, false);
     add(mesh, true);
   }

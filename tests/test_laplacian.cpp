@@ -12,7 +12,7 @@
 namespace lapmesh {
 namespace {
 
-Mesh load_clean(const std::string& name) { return clean_mesh(read_mesh_file(test::shared_mesh(name))); }
+Mesh load_clean(const std::string& name) { return clean_mesh(read_mesh_file(test::test_mesh(name))); }
 
 double max_abs_difference(const Eigen::SparseMatrix<double>& a, const Eigen::SparseMatrix<double>& b) {
   Eigen::SparseMatrix<double> d = a - b;

@@ -60,7 +60,7 @@ TEST(MassMatrix, MixedVoronoiOnAcuteScaleneTriangleIsCircumcentreRegion) {
 TEST(MassMatrix, BothKindsSumToSurfaceAreaAndMatchReference) {
   const auto& reference = test::reference_json();
   for (const std::string name : {"hand_lowres", "spot_low_resolution", "fandisk", "stanford-bunny"}) {
-    const Mesh mesh = clean_mesh(read_mesh_file(test::shared_mesh(name + ".obj")));
+    const Mesh mesh = clean_mesh(read_mesh_file(test::test_mesh(name + ".obj")));
     const double area = surface_area(mesh.positions, mesh.triangles);
     for (MassKind kind : {MassKind::voronoi, MassKind::barycentric}) {
       const Eigen::VectorXd a = vertex_areas(kind, mesh.positions, mesh.triangles);
@@ -74,7 +74,7 @@ TEST(MassMatrix, BothKindsSumToSurfaceAreaAndMatchReference) {
 
 TEST(MassMatrix, MatchesReferenceMatrices) {
   for (const std::string name : {"hand_lowres", "spot_low_resolution"}) {
-    const Mesh mesh = clean_mesh(read_mesh_file(test::shared_mesh(name + ".obj")));
+    const Mesh mesh = clean_mesh(read_mesh_file(test::test_mesh(name + ".obj")));
     for (MassKind kind : {MassKind::voronoi, MassKind::barycentric}) {
       const auto reference = read_matrix_market(
           read_file_bytes(test::reference_file(name + "." + to_string(kind) + ".mass.mtx")));

@@ -18,10 +18,10 @@ std::string error_of(const std::string& bytes, const std::string& name = "input.
 }
 
 TEST(ObjReader, ReadsSharedMeshes) {
-  const Mesh spot = read_mesh_file(test::shared_mesh("spot.obj"));  // f v//vn
+  const Mesh spot = read_mesh_file(test::test_mesh("spot.obj"));  // f v//vn
   EXPECT_EQ(spot.vertex_count(), 11533);
   EXPECT_EQ(spot.face_count(), 23062);
-  const Mesh fandisk = read_mesh_file(test::shared_mesh("fandisk.obj"));  // 1e-06 coordinates
+  const Mesh fandisk = read_mesh_file(test::test_mesh("fandisk.obj"));  // 1e-06 coordinates
   EXPECT_EQ(fandisk.vertex_count(), 6475);
 }
 
@@ -53,7 +53,7 @@ TEST(ObjReader, BadInputNamesTheProblemAndTheLine) {
 }
 
 TEST(ObjWriter, RoundTripIsBitExact) {
-  Mesh mesh = read_mesh_file(test::shared_mesh("spot_low_resolution.obj"));
+  Mesh mesh = read_mesh_file(test::test_mesh("spot_low_resolution.obj"));
   mesh.positions *= 1.0 / 3.0;  // digits that need all 17 significant figures
   const Mesh back = read_mesh(write_mesh(mesh, MeshFormat::obj));
   EXPECT_EQ(back.positions, mesh.positions);

@@ -9,7 +9,7 @@ namespace {
 
 MeshReport report_of_file(const std::string& name) {
   CleaningStats stats;
-  const Mesh mesh = clean_mesh(read_mesh_file(test::shared_mesh(name)), &stats);
+  const Mesh mesh = clean_mesh(read_mesh_file(test::test_mesh(name)), &stats);
   return mesh_report(mesh, stats);
 }
 

@@ -110,7 +110,7 @@ TEST(Smoothing, ImplicitWithVanishingTIsTheIdentity) {
 // The reason Taubin smoothing exists: at equal iterations it keeps the volume that explicit
 // Laplacian smoothing shrinks away.
 TEST(Smoothing, TaubinShrinksSpotFarLessThanExplicit) {
-  const Mesh spot = clean_mesh(read_mesh_file(test::shared_mesh("spot.obj")));
+  const Mesh spot = clean_mesh(read_mesh_file(test::test_mesh("spot.obj")));
   const double volume = enclosed_volume(spot.positions, spot.triangles);
   ASSERT_GT(volume, 0.0);
   const int iterations = 50;
@@ -156,7 +156,7 @@ TEST(Smoothing, BadParametersAreClearErrors) {
 
 TEST(FilterCli, SmoothWritesTheSmoothedMeshInTheCleanedOrder) {
   test::TempDir dir;
-  const std::string input = test::shared_mesh("hand_lowres.obj");
+  const std::string input = test::test_mesh("hand_lowres.obj");
   const Mesh mesh = clean_mesh(read_mesh_file(input));
   auto result = test::run_lapmesh("filter " + input + " --smooth taubin --iterations 4 --lambda 0.4 " +
                                   "--mu -0.45 --weights cotan --out " + (dir / "taubin.obj"));
@@ -183,7 +183,7 @@ TEST(FilterCli, SmoothWritesTheSmoothedMeshInTheCleanedOrder) {
 
 TEST(FilterCli, BadSmoothingOptionsExitWithStatus2AndAMessage) {
   test::TempDir dir;
-  const std::string mesh = test::shared_mesh("hand_lowres.obj") + " --out " + (dir / "out.obj");
+  const std::string mesh = test::test_mesh("hand_lowres.obj") + " --out " + (dir / "out.obj");
   test::expect_cli_errors("filter " + mesh, {
       {"--smooth gaussian --iterations 3", "unknown smoothing 'gaussian'"},
       {"--smooth explicit", "--smooth needs --iterations N"},

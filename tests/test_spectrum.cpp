@@ -21,7 +21,7 @@
 namespace lapmesh {
 namespace {
 
-Mesh load_clean(const std::string& name) { return clean_mesh(read_mesh_file(test::shared_mesh(name))); }
+Mesh load_clean(const std::string& name) { return clean_mesh(read_mesh_file(test::test_mesh(name))); }
 
 SpectrumOptions with(int k, SpectrumMethod method = SpectrumMethod::automatic) {
   SpectrumOptions options;

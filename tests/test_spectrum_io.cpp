@@ -84,7 +84,7 @@ TEST(MeshHash, DependsOnGeometryAndConnectivityOnly) {
 
 TEST(SpectrumCli, PrintsEigenvaluesAndWritesABasis) {
   test::TempDir dir;
-  const std::string mesh = test::shared_mesh("spot_low_resolution.obj");
+  const std::string mesh = test::test_mesh("spot_low_resolution.obj");
   const auto result = test::run_lapmesh("spectrum " + mesh + " --laplacian cotan --k 10 --json " +
                                         dir / "out.json" + " --basis " + dir / "basis.bin");
   ASSERT_EQ(result.status, 0) << result.output;
@@ -104,7 +104,7 @@ TEST(SpectrumCli, PrintsEigenvaluesAndWritesABasis) {
 }
 
 TEST(SpectrumCli, BadKIsExitStatusTwoWithAMessage) {
-  const std::string mesh = test::shared_mesh("spot_low_resolution.obj");
+  const std::string mesh = test::test_mesh("spot_low_resolution.obj");
   const auto too_large = test::run_lapmesh("spectrum " + mesh + " --laplacian graph --k 5000");
   EXPECT_EQ(too_large.status, 2);
   EXPECT_NE(too_large.output.find("exceeds"), std::string::npos) << too_large.output;

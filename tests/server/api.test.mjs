@@ -5,7 +5,7 @@ import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 import {
-  binary, sharedDir, startServer, client, json, expectError, upload, meshBytes, tempDir, waitForJob,
+  binary, testDataDir, startServer, client, json, expectError, upload, meshBytes, tempDir, waitForJob,
 } from './harness.mjs';
 
 let server;
@@ -22,7 +22,7 @@ before(async () => {
 after(async () => { await server.stop(); });
 
 const cliReport = (name) =>
-  JSON.parse(execFileSync(binary, ['info', path.join(sharedDir, 'meshes', name), '--json']));
+  JSON.parse(execFileSync(binary, ['info', path.join(testDataDir, 'meshes', name), '--json']));
 
 test('health, route index, spec and static page', async () => {
   const health = await json(await api('/api/health'), 200);
@@ -127,7 +127,7 @@ test('mesh.obj is the cleaned mesh', async () => {
 test('operators are the CLI operators, byte for byte', async () => {
   const dir = tempDir();
   for (const [laplacian, mass] of [['cotan', 'voronoi'], ['cotan', 'barycentric'], ['graph', 'voronoi']]) {
-    execFileSync(binary, ['operators', path.join(sharedDir, 'meshes', 'spot_low_resolution.obj'),
+    execFileSync(binary, ['operators', path.join(testDataDir, 'meshes', 'spot_low_resolution.obj'),
       '--laplacian', laplacian, '--mass', mass, '--out', dir]);
     const L = await api(`/api/meshes/${spot.id}/operators/${laplacian}/laplacian.mtx?mass=${mass}`);
     assert.equal(L.status, 200);
@@ -204,7 +204,7 @@ test('implicit smoothing takes the CLI options (t, weights, mass) and gives the 
   const dir = tempDir();
   const cli = (options) => {
     const out = path.join(dir, 'smoothed.obj');
-    execFileSync(binary, ['filter', path.join(sharedDir, 'meshes', 'spot_low_resolution.obj'),
+    execFileSync(binary, ['filter', path.join(testDataDir, 'meshes', 'spot_low_resolution.obj'),
       '--smooth', 'implicit', ...options, '--out', out]);
     return fs.readFileSync(out, 'utf8').split('\n').filter((l) => l.startsWith('v '))
       .map((l) => l.split(' ').slice(1, 4).map(Number));

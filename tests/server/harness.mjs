@@ -1,5 +1,5 @@
 // Starts the real `lapmesh serve` binary on an ephemeral loopback port with a temporary data dir.
-// Environment (set by tests/CMakeLists.txt): LAPMESH_BINARY, LAPMESH_SOURCE_DIR, LAPMESH_SHARED_DIR.
+// Environment (set by tests/CMakeLists.txt): LAPMESH_BINARY, LAPMESH_SOURCE_DIR, LAPMESH_TEST_DATA_DIR.
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -8,12 +8,12 @@ import assert from 'node:assert/strict';
 
 export const binary = process.env.LAPMESH_BINARY;
 export const sourceDir = process.env.LAPMESH_SOURCE_DIR;
-export const sharedDir = process.env.LAPMESH_SHARED_DIR;
-if (!binary || !sourceDir || !sharedDir) {
-  throw new Error('set LAPMESH_BINARY, LAPMESH_SOURCE_DIR and LAPMESH_SHARED_DIR');
+export const testDataDir = process.env.LAPMESH_TEST_DATA_DIR;
+if (!binary || !sourceDir || !testDataDir) {
+  throw new Error('set LAPMESH_BINARY, LAPMESH_SOURCE_DIR and LAPMESH_TEST_DATA_DIR');
 }
 
-export const meshBytes = (name) => fs.readFileSync(path.join(sharedDir, 'meshes', name));
+export const meshBytes = (name) => fs.readFileSync(path.join(testDataDir, 'meshes', name));
 export const tempDir = () => fs.mkdtempSync(path.join(os.tmpdir(), 'lapmesh-server-test-'));
 
 // Starts a server; resolves once it prints the URL it listens on.

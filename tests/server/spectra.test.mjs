@@ -7,10 +7,10 @@ import fs from 'node:fs';
 import path from 'node:path';
 import { validateGlb } from '../tools/validate_gltf.mjs';
 import {
-  sharedDir, startServer, client, json, expectError, upload, waitForJob, tempDir,
+  testDataDir, startServer, client, json, expectError, upload, waitForJob, tempDir,
 } from './harness.mjs';
 
-const reference = JSON.parse(fs.readFileSync(path.join(sharedDir, 'reference', 'reference.json'), 'utf8'));
+const reference = JSON.parse(fs.readFileSync(path.join(testDataDir, 'reference', 'reference.json'), 'utf8'));
 const post = (body) => ({ method: 'POST', body: JSON.stringify(body) });
 const leftovers = (dataDir) => fs.readdirSync(path.join(dataDir, 'spectra')).filter((f) => f.endsWith('.tmp'));
 
