@@ -1,26 +1,58 @@
 #pragma once
-// Typed errors: the CLI turns them into exit status 2, the server into 4xx answers.
+// Every error core throws, in one header. Each kind is mapped once to a CLI exit status
+// (server/main.cpp) and an HTTP status (server/http_routes.cpp):
+//   InputError      2 / 400  the input file or bytes are not a usable triangle mesh
+//   ParameterError  2 / 422  a parameter is out of its valid range
+//   SolverError     1 / 422  a numerical method failed on this input (no factorisation, no
+//                            convergence); the message says which and why
+//   IoError         1 / 500  a file could not be read or written (disk full, permissions)
+//   Cancelled       1 / -    long work was stopped on request
 #include <stdexcept>
 #include <string>
 
 namespace lapmesh {
 
-// The input (a file, its bytes) is malformed or unusable as a triangle mesh.
-class InputError : public std::runtime_error {
+// The base of every lapmesh error.
+class Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
+};
+
+// The input (a file, its bytes) is malformed or unusable as a triangle mesh.
+class InputError : public Error {
+ public:
+  using Error::Error;
 };
 
 // A parameter is out of its valid range (k too large, unknown vertex id, NaN target, ...).
-class ParameterError : public std::runtime_error {
+class ParameterError : public Error {
  public:
-  using std::runtime_error::runtime_error;
+  using Error::Error;
+};
+
+// A numerical method failed: a factorisation that does not exist or ran out of memory, an
+// iteration that did not converge.
+class SolverError : public Error {
+ public:
+  using Error::Error;
+};
+
+// The matrix to factorise is not (numerically) positive definite.
+class NotPositiveDefinite : public SolverError {
+ public:
+  using SolverError::SolverError;
+};
+
+// A file could not be opened, read or written.
+class IoError : public Error {
+ public:
+  using Error::Error;
 };
 
 // Long work was stopped on request (a cancelled job).
-class Cancelled : public std::runtime_error {
+class Cancelled : public Error {
  public:
-  Cancelled() : std::runtime_error("cancelled") {}
+  Cancelled() : Error("cancelled") {}
 };
 
 }  // namespace lapmesh

@@ -92,16 +92,16 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
   cholmod_common& common = state_->common;
   common.supernodal = CHOLMOD_SUPERNODAL;
   state_->factor = cholmod_analyze(&view, &common);
-  if (!state_->factor) throw std::runtime_error("sparse Cholesky: analysis failed (out of memory?)");
+  if (!state_->factor) throw SolverError("sparse Cholesky: analysis failed (out of memory?)");
   cholmod_factorize(&view, state_->factor, &common);
   if (common.status == CHOLMOD_NOT_POSDEF || state_->factor->minor < state_->factor->n)
     throw NotPositiveDefinite("sparse Cholesky: the matrix is not positive definite");
-  if (common.status != CHOLMOD_OK) throw std::runtime_error("sparse Cholesky: factorisation failed");
+  if (common.status != CHOLMOD_OK) throw SolverError("sparse Cholesky: factorisation failed");
   int solvers = 1;
   if (solves == CholeskySolves::parallel_columns) {
     if (!cholmod_change_factor(CHOLMOD_REAL, /*to_ll=*/1, /*to_super=*/0, /*to_packed=*/1,
                                /*to_monotonic=*/1, state_->factor, &common))
-      throw std::runtime_error("sparse Cholesky: converting the factor failed (out of memory?)");
+      throw SolverError("sparse Cholesky: converting the factor failed (out of memory?)");
     solvers = std::max(1, omp_get_max_threads());
   }
   for (int t = 0; t < solvers; ++t) state_->workspaces.push_back(std::make_unique<SolveWorkspace>());
@@ -141,7 +141,7 @@ void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B) const {
       std::copy_n(solved + (c - begin) * static_cast<Eigen::Index>(workspace.x->d), size_,
                   B.col(c).data());
   }
-  if (failed) throw std::runtime_error("sparse Cholesky: solve failed (out of memory?)");
+  if (failed) throw SolverError("sparse Cholesky: solve failed (out of memory?)");
 }
 
 Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& rhs) const {

@@ -3,18 +3,13 @@
 // solved many times with blocks of right-hand sides.
 #include <memory>
 #include <mutex>
-#include <stdexcept>
 
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
-namespace lapmesh {
+#include "core/error.h"
 
-// Thrown when the matrix is not (numerically) positive definite.
-class NotPositiveDefinite : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+namespace lapmesh {
 
 // How the solves run. The factor is always computed supernodal (BLAS-3, the fast way to
 // factorise).

@@ -156,7 +156,7 @@ class ShiftInvert {
       // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.
       ldlt_.compute(shifted);
       if (ldlt_.info() != Eigen::Success)
-        throw std::runtime_error("spectrum: factorising L - sigma M failed");
+        throw SolverError("spectrum: factorising L - sigma M failed");
     }
   }
   ShiftInvert(const ShiftInvert&) = delete;
@@ -193,7 +193,7 @@ struct ScaledPairs {
 ScaledPairs dense_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, int k) {
   const MatrixXd A = inv_sqrt_mass.asDiagonal() * MatrixXd(L) * inv_sqrt_mass.asDiagonal();
   Eigen::SelfAdjointEigenSolver<MatrixXd> solver(A);
-  if (solver.info() != Eigen::Success) throw std::runtime_error("spectrum: dense solve failed");
+  if (solver.info() != Eigen::Success) throw SolverError("spectrum: dense solve failed");
   return {solver.eigenvalues().head(k), solver.eigenvectors().leftCols(k)};
 }
 
@@ -274,7 +274,7 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   solver.compute(Spectra::SortRule::LargestMagn, 1000, kResidualTolerance,
                  Spectra::SortRule::SmallestAlge);
   if (solver.info() != Spectra::CompInfo::Successful)
-    throw std::runtime_error("spectrum: Lanczos did not converge");
+    throw SolverError("spectrum: Lanczos did not converge");
   MatrixXd W = op.apply(solver.eigenvectors());
   // Twice: the Gram-matrix route leaves errors of cond(W)^2 eps, which a second pass on the
   // nearly orthonormal result removes.
@@ -283,7 +283,7 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   MatrixXd unused, scratch(W.rows(), count);
   if (orthonormal_range(W, 1e-18 * scale, unused, scratch) != count ||
       orthonormal_range(W, 1e-3, unused, scratch) != count)
-    throw std::runtime_error("spectrum: converged vectors collapsed");
+    throw SolverError("spectrum: converged vectors collapsed");
   ScaledPairs pairs;
   pairs.vectors.resize(W.rows(), count);
   pairs.values = rayleigh_ritz(L, inv_sqrt_mass, W, scratch, pairs.vectors);
@@ -376,7 +376,7 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
     MatrixXd coupling = MatrixXd::Zero(b, count);
     coupling.topRows(rank) = R;
     for (int attempt = 0; rank < b; ++attempt) {
-      if (attempt > 3) throw std::runtime_error("spectrum: no directions left to extend the Krylov space");
+      if (attempt > 3) throw SolverError("spectrum: no directions left to extend the Krylov space");
       const Index missing = b - rank;
       block.leftCols(missing) =
           op.apply(op.apply(MatrixXd::NullaryExpr(n, missing, [&]() { return normal(random); })));
@@ -462,13 +462,13 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
       auto group = restarted.leftCols(accepted);
       auto scratch = basis.leftCols(accepted);
       if (orthonormal_range(group, 1e-4 * nu[accepted - 1] * nu[accepted - 1], unused, scratch) != accepted)
-        throw std::runtime_error("spectrum: converged vectors collapsed");
+        throw SolverError("spectrum: converged vectors collapsed");
       locked_values.segment(nlocked, accepted) =
           rayleigh_ritz(L, inv_sqrt_mass, group, scratch, locked.middleCols(nlocked, accepted));
       nlocked += accepted;
       stalled_cycles = 0;
     } else if (++stalled_cycles > 100) {
-      throw std::runtime_error("spectrum: block Krylov iteration did not converge");
+      throw SolverError("spectrum: block Krylov iteration did not converge");
     }
     if (nlocked == capacity && !done())
       throw ParameterError("spectrum: a cluster of equal eigenvalues extends more than " +
@@ -535,7 +535,7 @@ void check_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, const Sca
         std::snprintf(message, sizeof message,
                       "spectrum: eigenpair %ld (lambda %.6g) has residual %.3g, above %.3g",
                       static_cast<long>(i), lambda, residual, tolerance(lambda, kCheckTolerance));
-        throw std::runtime_error(message);
+        throw SolverError(message);
       }
     }
   }
@@ -544,7 +544,7 @@ void check_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, const Sca
   const MatrixXd probes = MatrixXd::NullaryExpr(k, 4, [&]() { return normal(random); });
   const MatrixXd defect = product_tn(pairs.vectors, product_nn(pairs.vectors, probes)) - probes;
   if (!(defect.cwiseAbs().maxCoeff() <= 1e-10 * probes.cwiseAbs().maxCoeff() * std::sqrt(double(k))))
-    throw std::runtime_error("spectrum: the eigenvectors lost M-orthonormality");
+    throw SolverError("spectrum: the eigenvectors lost M-orthonormality");
 }
 
 }  // namespace

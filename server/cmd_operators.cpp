@@ -1,23 +1,14 @@
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 
 #include "core/error.h"
 #include "core/io/matrix_market.h"
+#include "core/io/write_mesh.h"
 #include "core/laplacian.h"
 #include "core/mass.h"
 #include "server/commands.h"
 
 namespace lapmesh::commands {
-namespace {
-
-void write_text(const std::filesystem::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(text.data(), static_cast<std::streamsize>(text.size()));
-  if (!out) throw ParameterError("cannot write '" + path.string() + "'");
-}
-
-}  // namespace
 
 int operators(cli::Args& args) {
   const LaplacianKind kind = parse_laplacian_kind(args.option("--laplacian").value_or("cotan"));
@@ -30,10 +21,10 @@ int operators(cli::Args& args) {
   std::error_code ec;
   std::filesystem::create_directories(*out, ec);
   if (ec) throw ParameterError("cannot create '" + *out + "': " + ec.message());
-  write_text(std::filesystem::path(*out) / "laplacian.mtx",
-             write_matrix_market(laplacian(kind, mesh.positions, mesh.triangles)));
-  write_text(std::filesystem::path(*out) / "mass.mtx",
-             write_matrix_market(mass_matrix(mass, mesh.positions, mesh.triangles)));
+  write_file_bytes((std::filesystem::path(*out) / "laplacian.mtx").string(),
+                   write_matrix_market(laplacian(kind, mesh.positions, mesh.triangles)));
+  write_file_bytes((std::filesystem::path(*out) / "mass.mtx").string(),
+                   write_matrix_market(mass_matrix(mass, mesh.positions, mesh.triangles)));
   std::fprintf(stderr, "wrote %s/laplacian.mtx (%s) and %s/mass.mtx (%s), %d vertices\n",
                out->c_str(), to_string(kind), out->c_str(), to_string(mass),
                mesh.vertex_count());

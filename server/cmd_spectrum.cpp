@@ -1,12 +1,12 @@
 #include <sys/resource.h>
 
 #include <cstdio>
-#include <fstream>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/io/basis_file.h"
+#include "core/io/write_mesh.h"
 #include "core/mesh_hash.h"
 #include "core/spectrum.h"
 #include "server/commands.h"
@@ -20,12 +20,6 @@ SpectrumMethod parse_method(const std::string& name) {
   if (name == "lanczos") return SpectrumMethod::lanczos;
   if (name == "dense") return SpectrumMethod::dense;
   throw ParameterError("--method must be auto, block, lanczos or dense (got '" + name + "')");
-}
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream out(path, std::ios::binary);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) throw ParameterError("cannot write '" + path + "'");
 }
 
 }  // namespace
@@ -66,10 +60,10 @@ int spectrum(cli::Args& args) {
                      {"factorization", timings.factorization_seconds},
                      {"iterations", timings.iteration_seconds}};
   json["peak_memory_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
-  if (basis_path) write_bytes(*basis_path, write_basis_file(basis, mesh_content_hash(mesh)));
+  if (basis_path) write_file_bytes(*basis_path, write_basis_file(basis, mesh_content_hash(mesh)));
   const std::string text = json.dump(2) + "\n";
   if (json_path)
-    write_bytes(*json_path, text);
+    write_file_bytes(*json_path, text);
   else
     std::fwrite(text.data(), 1, text.size(), stdout);
   return 0;

@@ -236,6 +236,11 @@ class Router {
       send_error(res, 400, "invalid_input", e.what());
     } catch (const ParameterError& e) {
       send_error(res, 422, "invalid_parameter", e.what());
+    } catch (const SolverError& e) {
+      send_error(res, 422, "solver_failed", e.what());
+    } catch (const IoError& e) {
+      std::fprintf(stderr, "lapmesh serve: %s %s: %s\n", req.method.c_str(), req.path.c_str(), e.what());
+      send_error(res, 500, "storage_error", "the server could not read or write its data");
     } catch (const json::exception& e) {
       send_error(res, 422, "invalid_parameter", e.what());
     } catch (const std::bad_alloc&) {

@@ -73,6 +73,13 @@ int main(int argc, char** argv) {
                    command.usage);
     } catch (const lapmesh::Cancelled& e) {
       std::fprintf(stderr, "lapmesh %s: cancelled\n", command.name);
+      return 1;
+    } catch (const lapmesh::SolverError& e) {
+      std::fprintf(stderr, "lapmesh %s: error: %s\n", command.name, e.what());
+      return 1;
+    } catch (const lapmesh::IoError& e) {
+      std::fprintf(stderr, "lapmesh %s: error: %s\n", command.name, e.what());
+      return 1;
     } catch (const std::bad_alloc&) {
       std::fprintf(stderr, "lapmesh %s: error: out of memory\n", command.name);
       return 1;

@@ -17,9 +17,10 @@ namespace lapmesh::server {
 namespace fs = std::filesystem;
 namespace {
 
-// Any failure to persist is the server's problem, not the client's: a plain runtime_error (500).
+// Any failure to persist is the server's problem, not the client's: an IoError (500, logged with
+// the path, answered without it).
 [[noreturn]] void fail(const std::string& what, const fs::path& path) {
-  throw std::runtime_error(what + " '" + path.string() + "'");
+  throw IoError(what + " '" + path.string() + "'");
 }
 
 void fsync_path(const fs::path& path, int flags) {

@@ -56,5 +56,16 @@ TEST(Cli, BadInputExitsWithStatus2AndAMessage) {
   EXPECT_EQ(result.status, 2);
 }
 
+TEST(Cli, AFailedWriteIsAnIoErrorWithStatus1NotTheUsage) {
+  // /dev/full accepts the open and fails the write with ENOSPC, as a full disk does.
+  test::TempDir dir;
+  std::filesystem::create_symlink("/dev/full", dir / "out.obj");
+  const auto result =
+      test::run_lapmesh("convert " + test::test_mesh("hand_lowres.obj") + " " + (dir / "out.obj"));
+  EXPECT_EQ(result.status, 1) << result.output;
+  EXPECT_NE(result.output.find("error: failed writing"), std::string::npos) << result.output;
+  EXPECT_EQ(result.output.find("usage:"), std::string::npos) << result.output;
+}
+
 }  // namespace
 }  // namespace lapmesh

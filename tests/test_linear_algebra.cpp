@@ -66,6 +66,7 @@ TEST_P(CholeskySolveTest, RefusesAnIndefiniteMatrix) {
   Eigen::SparseMatrix<double> A = shifted_laplacian();
   A.coeffRef(17, 17) = -1.0;
   EXPECT_THROW(SparseCholesky(A, GetParam()), NotPositiveDefinite);
+  EXPECT_THROW(SparseCholesky(A, GetParam()), SolverError);  // one error kind for every solver failure
 }
 
 TEST_P(CholeskySolveTest, RefusesARightHandSideOfTheWrongSize) {

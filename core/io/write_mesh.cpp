@@ -24,12 +24,16 @@ std::string write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& 
   throw ParameterError("unknown output format");
 }
 
-void write_mesh_file(const Mesh& mesh, const std::string& path, const WriteOptions& options) {
-  const std::string bytes = write_mesh(mesh, format_from_extension(path), options);
+void write_file_bytes(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary);
-  if (!out) throw ParameterError("cannot write '" + path + "'");
+  if (!out) throw IoError("cannot open '" + path + "' for writing");
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out) throw ParameterError("failed writing '" + path + "'");
+  out.close();  // a full disk often shows only when the buffer is flushed
+  if (!out) throw IoError("failed writing '" + path + "'");
+}
+
+void write_mesh_file(const Mesh& mesh, const std::string& path, const WriteOptions& options) {
+  write_file_bytes(path, write_mesh(mesh, format_from_extension(path), options));
 }
 
 }  // namespace lapmesh

@@ -16,7 +16,10 @@ struct WriteOptions {
 // Throws ParameterError for a format that cannot be written.
 std::string write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& options = {});
 
-// write_mesh to a file, format from the file name's extension.
+// Writes bytes to a file (replacing it). Throws IoError when it cannot be opened or written.
+void write_file_bytes(const std::string& path, const std::string& bytes);
+
+// write_mesh to a file, format from the file name's extension. Throws IoError as above.
 void write_mesh_file(const Mesh& mesh, const std::string& path, const WriteOptions& options = {});
 
 }  // namespace lapmesh
