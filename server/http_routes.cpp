@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cmath>
 #include <cstring>
+#include <exception>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -18,6 +19,7 @@
 #include "core/io/write_mesh.h"
 #include "core/normals.h"
 #include "server/api_error.h"
+#include "server/json_encode.h"
 #include "server/processing.h"
 #include "server/request_fields.h"
 
@@ -32,11 +34,54 @@ using Response = httplib::Response;
 
 void send_json(Response& res, int status, const json& body) {
   res.status = status;
-  res.set_content(body.dump(), "application/json");
+  // Strings are meant to be UTF-8 already (send_error escapes messages); replacing whatever is
+  // not keeps a stray byte from turning an answer into an exception.
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
 }
 
+// Messages quote what the client sent (ids, parameters, tokens of an uploaded file): escaped,
+// they stay readable and are always valid JSON.
 void send_error(Response& res, int status, const std::string& code, const std::string& message) {
-  send_json(res, status, {{"error", {{"code", code}, {"message", message}}}});
+  send_json(res, status, {{"error", {{"code", code}, {"message", printable_utf8(message)}}}});
+}
+
+// The answer for an exception out of a handler, or out of httplib's routing. Anything not
+// classified is a 500 that names no internals (messages of unexpected errors may hold paths);
+// the message goes to stderr with the request. Never throws: it is the last net.
+void send_exception(const Request& req, Response& res, std::exception_ptr error) noexcept {
+  const auto internal = [&](const char* what) {
+    std::fprintf(stderr, "lapmesh serve: internal error in %s %s: %s\n",
+                 printable_utf8(req.method).c_str(), printable_utf8(req.path).c_str(),
+                 printable_utf8(what).c_str());
+    send_error(res, 500, "internal", "internal server error (the server's log has the details)");
+  };
+  try {
+    try {
+      std::rethrow_exception(error);
+    } catch (const ApiError& e) {
+      send_error(res, e.status(), e.code(), e.what());
+    } catch (const InputError& e) {
+      send_error(res, 400, "invalid_input", e.what());
+    } catch (const ParameterError& e) {
+      send_error(res, 422, "invalid_parameter", e.what());
+    } catch (const json::exception& e) {
+      send_error(res, 422, "invalid_parameter", e.what());
+    } catch (const std::bad_alloc&) {
+      send_error(res, 503, "out_of_memory", "the server ran out of memory for this request");
+    } catch (const std::exception& e) {
+      internal(e.what());
+    } catch (...) {
+      internal("an exception of unknown type");
+    }
+  } catch (...) {
+    // Encoding the answer itself failed (out of memory): a fixed body, or none.
+    res.status = 500;
+    try {
+      res.set_content(R"({"error":{"code":"internal","message":"internal server error"}})",
+                      "application/json");
+    } catch (...) {
+    }
+  }
 }
 
 json mesh_json(const StoredMesh& mesh) {
@@ -230,18 +275,8 @@ class Router {
   static void run(const Handler& handler, const Request& req, Response& res) {
     try {
       handler(req, res);
-    } catch (const ApiError& e) {
-      send_error(res, e.status(), e.code(), e.what());
-    } catch (const InputError& e) {
-      send_error(res, 400, "invalid_input", e.what());
-    } catch (const ParameterError& e) {
-      send_error(res, 422, "invalid_parameter", e.what());
-    } catch (const json::exception& e) {
-      send_error(res, 422, "invalid_parameter", e.what());
-    } catch (const std::bad_alloc&) {
-      send_error(res, 503, "out_of_memory", "the server ran out of memory for this request");
-    } catch (const std::exception& e) {
-      send_error(res, 500, "internal", e.what());
+    } catch (...) {
+      send_exception(req, res, std::current_exception());
     }
   }
 
@@ -450,17 +485,26 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
 
   // What httplib answers by itself (no route, body over the limit, unreadable request) gets
   // the same JSON error shape as everything else.
+  // httplib calls it outside its own try block: it must not throw.
   http.set_error_handler(httplib::Server::HandlerWithResponse([&metrics](const Request& req, Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-    switch (res.status) {
-      case 404: send_error(res, 404, "not_found", "no route for " + req.method + " " + req.path); break;
-      case 413: send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)"); break;
-      case 405: send_error(res, 405, "method_not_allowed", "method not allowed"); break;
-      default: send_error(res, res.status, "invalid_request", "the request could not be read");
+    try {
+      switch (res.status) {
+        case 404: send_error(res, 404, "not_found", "no route for " + req.method + " " + req.path); break;
+        case 413: send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)"); break;
+        case 405: send_error(res, 405, "method_not_allowed", "method not allowed"); break;
+        default: send_error(res, res.status, "invalid_request", "the request could not be read");
+      }
+      metrics.record(req.method, "(unmatched)", res.status, 0.0);
+    } catch (...) {
+      send_exception(req, res, std::current_exception());
     }
-    metrics.record(req.method, "(unmatched)", res.status, 0.0);
     return httplib::Server::HandlerResponse::Handled;
   }));
+  // What escapes httplib's routing (the pre-routing handler, the wrappers around handlers).
+  http.set_exception_handler([](const Request& req, Response& res, std::exception_ptr error) {
+    send_exception(req, res, error);
+  });
 
   if (!options.web_dir.empty() && !http.set_mount_point("/", options.web_dir.string()))
     std::fprintf(stderr, "lapmesh serve: warning: no static files: '%s' is not a folder\n",

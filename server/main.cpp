@@ -7,6 +7,7 @@
 #include "core/blas.h"
 #include "core/error.h"
 #include "server/commands.h"
+#include "server/json_encode.h"
 
 namespace {
 
@@ -43,6 +44,9 @@ constexpr Command kCommands[] = {
      lapmesh::commands::spectrum},
 };
 
+// Messages quote arguments and file contents: escaped, they cannot drive the terminal.
+std::string printable(const std::exception& e) { return lapmesh::printable_utf8(e.what()); }
+
 void print_usage(std::FILE* to) {
   std::fprintf(to, "usage: lapmesh COMMAND ...\n\ncommands:\n");
   for (const Command& command : kCommands) std::fprintf(to, "  lapmesh %s\n", command.usage);
@@ -67,22 +71,22 @@ int main(int argc, char** argv) {
       lapmesh::cli::Args args(std::vector<std::string>(argv + 2, argv + argc));
       return command.run(args);
     } catch (const lapmesh::InputError& e) {
-      std::fprintf(stderr, "lapmesh %s: error: %s\n", command.name, e.what());
+      std::fprintf(stderr, "lapmesh %s: error: %s\n", command.name, printable(e).c_str());
     } catch (const lapmesh::ParameterError& e) {
-      std::fprintf(stderr, "lapmesh %s: error: %s\nusage: lapmesh %s\n", command.name, e.what(),
-                   command.usage);
+      std::fprintf(stderr, "lapmesh %s: error: %s\nusage: lapmesh %s\n", command.name,
+                   printable(e).c_str(), command.usage);
     } catch (const lapmesh::Cancelled& e) {
       std::fprintf(stderr, "lapmesh %s: cancelled\n", command.name);
     } catch (const std::bad_alloc&) {
       std::fprintf(stderr, "lapmesh %s: error: out of memory\n", command.name);
       return 1;
     } catch (const std::exception& e) {
-      std::fprintf(stderr, "lapmesh %s: internal error: %s\n", command.name, e.what());
+      std::fprintf(stderr, "lapmesh %s: internal error: %s\n", command.name, printable(e).c_str());
       return 1;
     }
     return 2;
   }
-  std::fprintf(stderr, "lapmesh: unknown command '%s'\n", name.c_str());
+  std::fprintf(stderr, "lapmesh: unknown command '%s'\n", lapmesh::printable_utf8(name).c_str());
   print_usage(stderr);
   return 2;
 }

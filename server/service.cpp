@@ -45,6 +45,7 @@ Service::Service(ServiceOptions options)
       jobs_(options_.workers, options_.max_queued_jobs) {}
 
 Service::Upload Service::upload(std::string_view bytes, std::string name) {
+  name = printable_utf8(name);  // a label: stored and answered as JSON text
   const std::string id = content_id(bytes);
   if (auto stored = store_.find(id)) return {*stored, false};
   Mesh raw;

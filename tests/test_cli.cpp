@@ -56,5 +56,21 @@ TEST(Cli, BadInputExitsWithStatus2AndAMessage) {
   EXPECT_EQ(result.status, 2);
 }
 
+TEST(Cli, ErrorMessagesEscapeInvalidAndControlBytes) {
+  // The reader quotes the token it could not read; raw, it would reach the terminal.
+  test::TempDir dir;
+  {
+    std::ofstream(dir / "bad.obj", std::ios::binary) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \x8d\x8e\x1b[2J\n";
+  }
+  const auto result = test::run_lapmesh("info " + (dir / "bad.obj"));
+  EXPECT_EQ(result.status, 2);
+  EXPECT_NE(result.output.find("malformed face index '\\x8d\\x8e\\x1b[2J'"), std::string::npos)
+      << result.output;
+  for (char c : result.output) {
+    const auto byte = static_cast<unsigned char>(c);
+    EXPECT_TRUE(byte == '\n' || (byte >= 0x20 && byte < 0x7f)) << "raw byte " << int(byte);
+  }
+}
+
 }  // namespace
 }  // namespace lapmesh

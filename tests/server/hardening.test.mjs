@@ -1,0 +1,71 @@
+// Hostile and careless clients (issue 11): every request gets a well-formed answer, nothing
+// takes the server down or offline.
+import { test, beforeEach, afterEach } from 'node:test';
+import assert from 'node:assert/strict';
+import { startServer, client, json, upload } from './harness.mjs';
+
+// A server of its own for each test, so one that kills the server fails alone.
+let server;
+let api;
+beforeEach(async () => {
+  server = await startServer();
+  api = client(server);
+});
+afterEach(async () => { await server.stop(); });
+
+async function assertAlive() {
+  assert.equal(server.child.exitCode, null, `server exited: ${server.stderr()}`);
+  assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
+}
+
+// The answer is a 4xx JSON error whose message holds no raw invalid byte.
+async function expectClientError(response, what) {
+  const bytes = Buffer.from(await response.arrayBuffer());
+  assert.ok(response.status >= 400 && response.status < 500, `${what}: ${response.status} ${bytes}`);
+  assert.equal(response.headers.get('content-type'), 'application/json', what);
+  // Strict UTF-8 decoding: throws on any invalid sequence.
+  const text = new TextDecoder('utf-8', { fatal: true }).decode(bytes);
+  const body = JSON.parse(text);
+  assert.deepEqual(Object.keys(body), ['error'], what);
+  assert.equal(typeof body.error.message, 'string', what);
+  assert.doesNotMatch(body.error.message, /[\u0000-\u001f\u007f-\u009f\ufffd]/, what);
+  return body.error;
+}
+
+test('invalid UTF-8 in a path, query or body is a 4xx with valid JSON', async () => {
+  const mesh = await upload(api, 'hand_lowres.obj');
+  const cases = [
+    ['/%FF'],  // no route, no token needed: used to kill the process
+    ['/%FF%00%1b[2J'],
+    ['/api/meshes/%FF'],
+    ['/api/jobs/%FF'],
+    ['/api/meshes/%FF%FE/mesh.obj'],
+    [`/api/meshes/${mesh.id}/operators/cotan/laplacian.mtx?mass=%FF`],
+    [`/api/meshes/${mesh.id}/spectra/cotan?mass=%C0%AF`],
+    [`/api/meshes/${mesh.id}/mesh.glb?qp=%FF`],
+    [`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: Buffer.from('{"type":"\xff"}', 'latin1') }],
+    [`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: Buffer.from('{"type":"lowpass\x1b[31m"}', 'latin1') }],
+    [`/api/meshes/${mesh.id}/edit`, { method: 'POST', body: Buffer.from('{"method":"\xed\xa0\x80"}', 'latin1') }],
+    [`/api/meshes/${mesh.id}/spectra`, { method: 'POST', body: Buffer.from('\xff\xfe', 'latin1') }],
+  ];
+  for (const [route, init] of cases) {
+    const error = await expectClientError(await api(route, init), `${init?.method ?? 'GET'} ${route}`);
+    if (route.startsWith('/%FF')) assert.match(error.message, /\\xff/);
+    await assertAlive();
+  }
+});
+
+test('an upload whose reader quotes invalid bytes is a 400 with the bytes escaped', async () => {
+  const obj = Buffer.concat([Buffer.from('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 '), Buffer.from([0x8d, 0x8e]),
+    Buffer.from('\n')]);
+  const error = await expectClientError(
+    await api('/api/meshes?name=bad.obj', { method: 'POST', body: obj }), 'OBJ upload');
+  assert.match(error.message, /\\x8d\\x8e/);
+  // A name that is not UTF-8 is stored escaped, never answered raw.
+  const named = await api('/api/meshes?name=%FFsmall.obj', { method: 'POST', body: Buffer.from('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n') });
+  const text = new TextDecoder('utf-8', { fatal: true }).decode(Buffer.from(await named.arrayBuffer()));
+  assert.equal(named.status, 201, text);
+  assert.equal(JSON.parse(text).name, '\\xffsmall.obj');
+  await json(await api('/api/meshes'), 200);
+  await assertAlive();
+});
