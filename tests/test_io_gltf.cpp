@@ -178,6 +178,34 @@ TEST(GltfReader, ReadsNonIndexedStripAndFanPrimitives) {
                      "GLB: no triangle primitives"));
 }
 
+// A one-triangle document whose "extras" nests `depth` arrays (and a string of brackets,
+// which must not count).
+std::string nested_extras(int depth, bool glb) {
+  std::string json = R"({"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],
+    "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
+    "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}],
+    "bufferViews":[{"buffer":0,"byteLength":36}],"buffers":[{"byteLength":36)";
+  if (!glb) json += R"(,"uri":"data:application/octet-stream;base64,)" + test::base64(kTriangle) + "\"";
+  json += R"(}],"asset":{"version":"2.0","extras":{"note":"[[[[\"[[[["}},"extras":)" +
+          std::string(depth, '[') + std::string(depth, ']') + "}";
+  return glb ? test::make_glb(json, kTriangle) : json;
+}
+
+TEST(GltfReader, RefusesDeepJsonNestingBeforeParsing) {
+  // 20000 levels overflowed the stack inside tinygltf (issue 11); the limit is 64.
+  for (bool glb : {false, true}) {
+    const char* what = glb ? "GLB" : "glTF";
+    EXPECT_EQ(test::read_error(nested_extras(20000, glb), glb ? "deep.glb" : "deep.gltf"),
+              std::string(what) + ": the JSON nests deeper than 64 levels");
+    EXPECT_EQ(test::read_error(nested_extras(64, glb), glb ? "deep.glb" : "deep.gltf"),
+              std::string(what) + ": the JSON nests deeper than 64 levels");
+    // The root object and 63 arrays: exactly at the limit, a valid mesh.
+    const Mesh mesh = read_mesh(nested_extras(63, glb), glb ? "ok.glb" : "ok.gltf");
+    EXPECT_EQ(mesh.vertex_count(), 3) << what;
+    EXPECT_EQ(mesh.face_count(), 1) << what;
+  }
+}
+
 TEST(GltfReader, BadInputNamesTheProblem) {
   const std::string external =
       R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":36,"uri":"mesh.bin"}]})";

@@ -48,6 +48,43 @@ bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, in
   return true;
 }
 
+// tinygltf parses JSON recursively (and copies parsed values recursively): a document nested
+// thousands of levels deep overflows the stack. glTF's own structure needs fewer than ten levels;
+// extras and extensions get room up to this depth.
+constexpr int kMaxJsonDepth = 64;
+
+// Refuses JSON text whose arrays and objects nest deeper than kMaxJsonDepth. Only the nesting is
+// checked here; the parser still judges everything else.
+void check_json_depth(std::string_view json, const char* what) {
+  int depth = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < json.size(); ++i) {
+    const char c = json[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth)
+        throw InputError(std::string(what) + ": the JSON nests deeper than " +
+                         std::to_string(kMaxJsonDepth) + " levels");
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+}
+
+// The JSON text of a glTF file: all of it, or a GLB's JSON chunk (as far as the header's length
+// lies within the bytes; tinygltf judges the header).
+std::string_view json_text(std::string_view bytes, bool binary) {
+  if (!binary) return bytes;
+  if (bytes.size() < 20) return {};
+  uint32_t json_length = 0;
+  std::memcpy(&json_length, bytes.data() + 12, 4);
+  return bytes.substr(20, json_length);
+}
+
 // tinygltf 2.7 rejects an indices accessor without a bufferView, which is exactly how
 // KHR_draco_mesh_compression primitives are written (the indices come from the Draco payload).
 // Such primitives are decoded from the payload alone, so their "indices" are dropped before
@@ -497,6 +534,7 @@ Mesh read_gltf(std::string_view bytes, bool binary) {
   loader.SetImageLoader(skip_image, nullptr);
   tinygltf::Model model;
   std::string error, warning;
+  check_json_depth(json_text(bytes, binary), what);
   const std::string parsed = without_draco_indices(bytes, binary);
   const bool ok =
       binary ? loader.LoadBinaryFromMemory(&model, &error, &warning,
