@@ -66,9 +66,9 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
   std::string format_name = to_string(format);  // "OBJ": the API names formats by extension
   for (char& c : format_name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   StoredMesh meta{id, name, format_name, bytes.size(), to_json(mesh_report(*cleaned, stats))};
-  const bool created = store_.put(meta, bytes);
+  auto [stored, created] = store_.put(meta, bytes);
   cache_.put<Mesh>("mesh/" + id, cleaned, mesh_bytes(*cleaned));
-  return {created ? meta : *store_.find(id), created};
+  return {std::move(stored), created};
 }
 
 StoredMesh Service::info(const std::string& id) const {
@@ -90,8 +90,10 @@ std::shared_ptr<const Mesh> Service::mesh(const std::string& id) {
   info(id);
   const std::string key = "mesh/" + id;
   if (auto cached = cache_.get<Mesh>(key)) return cached;
+  const std::optional<std::string> bytes = store_.read_bytes(id);
+  if (!bytes) no_mesh(id);  // deleted since info()
   // Stored bytes were validated on upload; failing now means the data dir was tampered with.
-  auto cleaned = std::make_shared<const Mesh>(clean_mesh(read_mesh(store_.read_bytes(id))));
+  auto cleaned = std::make_shared<const Mesh>(clean_mesh(read_mesh(*bytes)));
   cache_.put<Mesh>(key, cleaned, mesh_bytes(*cleaned));
   return cleaned;
 }

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 
 #include <openssl/evp.h>
 
@@ -133,11 +134,11 @@ void MeshStore::write_bytes(const fs::path& final_path, std::string_view bytes) 
   });
 }
 
-bool MeshStore::put(const StoredMesh& meta, std::string_view bytes) {
-  // One upload at a time keeps "exists" and "written" in step; uploads are rare next to reads.
-  static std::mutex writing;
-  std::lock_guard write_lock(writing);
-  if (find(meta.id)) return false;
+std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_view bytes) {
+  // One upload or delete at a time keeps "exists" and "written" in step; they are rare next to
+  // reads, which take no part in this lock.
+  std::lock_guard change_lock(changing_);
+  if (auto stored = find(meta.id)) return {std::move(*stored), false};
   const double created =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
   const nlohmann::json sidecar = {{"name", meta.name},     {"format", meta.format},
@@ -148,7 +149,7 @@ bool MeshStore::put(const StoredMesh& meta, std::string_view bytes) {
   write_bytes(mesh_path(meta.id, ".mesh"), bytes);
   std::lock_guard lock(mutex_);
   index_.push_back(meta);
-  return true;
+  return {meta, true};
 }
 
 std::optional<StoredMesh> MeshStore::find(const std::string& id) const {
@@ -163,11 +164,26 @@ std::vector<StoredMesh> MeshStore::list() const {
   return index_;
 }
 
-std::string MeshStore::read_bytes(const std::string& id) const {
-  return read_file_bytes(mesh_path(id, ".mesh").string());
+std::optional<std::string> MeshStore::read_bytes(const std::string& id) const {
+  // Unlocked on the usual path: a file being deleted stays readable once open. One that cannot
+  // be opened is looked at again with uploads and deletes held off: deleted (no longer indexed),
+  // re-uploaded meanwhile, or the server's problem.
+  const fs::path path = mesh_path(id, ".mesh");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    std::lock_guard change_lock(changing_);
+    if (!find(id)) return std::nullopt;
+    in.open(path, std::ios::binary);
+    if (!in) fail("cannot open the stored mesh", path);
+  }
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  if (in.bad()) fail("cannot read the stored mesh", path);
+  return std::move(bytes).str();
 }
 
 bool MeshStore::remove(const std::string& id) {
+  std::lock_guard change_lock(changing_);
   {
     std::lock_guard lock(mutex_);
     auto it = std::find_if(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; });

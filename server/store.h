@@ -13,6 +13,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -36,11 +37,13 @@ class MeshStore {
   // Creates the folders, removes temporary files left by a crash and indexes what is stored.
   explicit MeshStore(std::filesystem::path data_dir);
 
-  // Stores the mesh unless present; returns false when it was already stored.
-  bool put(const StoredMesh& meta, std::string_view bytes);
+  // Stores the mesh unless present. Returns what is stored under the id (an earlier upload's
+  // entry when the same bytes were stored before) and whether this call stored it.
+  std::pair<StoredMesh, bool> put(const StoredMesh& meta, std::string_view bytes);
   std::optional<StoredMesh> find(const std::string& id) const;
   std::vector<StoredMesh> list() const;
-  std::string read_bytes(const std::string& id) const;
+  // The uploaded bytes; nullopt when the mesh is not stored (or was deleted meanwhile).
+  std::optional<std::string> read_bytes(const std::string& id) const;
   // Removes the mesh and everything computed from it; false if it was not stored.
   bool remove(const std::string& id);
 
@@ -66,7 +69,10 @@ class MeshStore {
   void commit(const std::filesystem::path& tmp, const std::filesystem::path& final_path);
 
   std::filesystem::path data_dir_, meshes_dir_, spectra_dir_;
-  mutable std::mutex mutex_;
+  // Held by put and remove from the index check to the last file operation, so an upload and a
+  // delete of one id never interleave (a delete must not remove the files a new upload wrote).
+  mutable std::mutex changing_;
+  mutable std::mutex mutex_;       // index_ and temp_counter_
   std::vector<StoredMesh> index_;  // upload order
   std::uint64_t temp_counter_ = 0;
 };

@@ -2,7 +2,7 @@
 // takes the server down or offline.
 import { test, beforeEach, afterEach } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, client, json, upload } from './harness.mjs';
+import { startServer, client, json, upload, meshBytes } from './harness.mjs';
 
 // A server of its own for each test, so one that kills the server fails alone.
 let server;
@@ -68,4 +68,51 @@ test('an upload whose reader quotes invalid bytes is a 400 with the bytes escape
   assert.equal(JSON.parse(text).name, '\\xffsmall.obj');
   await json(await api('/api/meshes'), 200);
   await assertAlive();
+});
+
+test('uploads, deletes and reads of one mesh from many clients at once', async () => {
+  // Service::upload used to dereference a lookup that a concurrent delete had emptied (SIGSEGV),
+  // and a delete could remove the files a concurrent upload had just written.
+  const bytes = meshBytes('hand_lowres.obj');
+  const first = await api('/api/meshes?name=hand.obj', { method: 'POST', body: bytes });
+  assert.ok([200, 201].includes(first.status));
+  const { id } = await first.json();
+  const allowed = {
+    upload: [200, 201], delete: [204, 404], info: [200, 404], obj: [200, 404], filter: [200, 404],
+  };
+  const request = {
+    upload: () => api('/api/meshes?name=hand.obj', { method: 'POST', body: bytes }),
+    delete: () => api(`/api/meshes/${id}`, { method: 'DELETE' }),
+    info: () => api(`/api/meshes/${id}`),
+    obj: () => api(`/api/meshes/${id}/mesh.obj`),
+    filter: () => api(`/api/meshes/${id}/filter`, {
+      method: 'POST', body: JSON.stringify({ type: 'taubin', iterations: 1 }), headers: { Accept: 'application/octet-stream' },
+    }),
+  };
+  const kinds = ['upload', 'upload', 'upload', 'delete', 'delete', 'info', 'obj', 'filter'];
+  const deadline = Date.now() + 3000;
+  const seen = {};
+  const clients = Array.from({ length: 16 }, async (_, c) => {
+    const kind = kinds[c % kinds.length];
+    while (Date.now() < deadline) {
+      const response = await request[kind]();
+      const text = await response.text();
+      assert.ok(allowed[kind].includes(response.status), `${kind}: ${response.status} ${text}`);
+      seen[`${kind} ${response.status}`] = (seen[`${kind} ${response.status}`] ?? 0) + 1;
+    }
+  });
+  try {
+    await Promise.all(clients);
+  } catch (error) {
+    throw new Error(`${error.message}; server alive: ${server.child.exitCode === null}; stderr: ${server.stderr()}`);
+  }
+  // Both outcomes happened, so the race was exercised.
+  assert.ok(seen['delete 204'] > 0 && seen['upload 201'] > 1, JSON.stringify(seen));
+  await assertAlive();
+  // Whatever the last operation was, the store agrees with itself.
+  const info = await api(`/api/meshes/${id}`);
+  await info.arrayBuffer();
+  const obj = await api(`/api/meshes/${id}/mesh.obj`);
+  await obj.arrayBuffer();
+  assert.equal(obj.status, info.status);
 });
