@@ -9,6 +9,7 @@
 #include "core/io/read_mesh.h"
 #include "server/commands.h"
 #include "server/http_routes.h"  // includes httplib.h after Eigen
+#include "server/http_server.h"
 
 namespace lapmesh::commands {
 namespace {
@@ -25,9 +26,6 @@ int positive(cli::Args& args, const char* name, int fallback) {
   if (value < 1) throw ParameterError(std::string(name) + " must be at least 1");
   return value;
 }
-
-// HTTP threads: enough for a handful of browsers plus scripts, each holding a keep-alive connection.
-constexpr int kHttpThreads = 16;
 
 int stop_pipe[2] = {-1, -1};
 
@@ -67,13 +65,9 @@ int serve(cli::Args& args) {
     std::printf("preloaded %s as /api/meshes/%s\n", preload->c_str(), upload.mesh.id.c_str());
   }
   server::Metrics metrics;
-  httplib::Server http;
-  http.new_task_queue = [] { return new httplib::ThreadPool(kHttpThreads); };
+  const server::ConnectionLimits limits;
+  server::HttpServer http(limits);
   http.set_payload_max_length(options.max_upload_bytes);
-  // Many requests per connection (a slider or a benchmark keeps one busy). The idle timeout stays
-  // above what clients assume (undici and browsers reuse idle sockets for up to ~4 s).
-  http.set_keep_alive_timeout(5);
-  http.set_keep_alive_max_count(10000);
   server::install_routes(http, service, metrics, http_options);
 
   const int bound = port == 0 ? http.bind_to_any_port(host) : (http.bind_to_port(host, port) ? port : -1);
@@ -81,6 +75,8 @@ int serve(cli::Args& args) {
     std::fprintf(stderr, "lapmesh serve: error: cannot listen on %s:%d\n", host.c_str(), port);
     return 2;
   }
+  if (!http.set_backlog(limits.backlog))
+    std::fprintf(stderr, "lapmesh serve: warning: the listen queue stays at httplib's 5\n");
   std::printf("lapmesh serve: listening on http://%s:%d/\n", host.c_str(), bound);
   std::fflush(stdout);
 

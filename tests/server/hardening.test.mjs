@@ -2,6 +2,9 @@
 // takes the server down or offline.
 import { test, beforeEach, afterEach } from 'node:test';
 import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import http from 'node:http';
+import net from 'node:net';
 import { startServer, client, json, upload, meshBytes } from './harness.mjs';
 
 // A server of its own for each test, so one that kills the server fails alone.
@@ -116,3 +119,114 @@ test('uploads, deletes and reads of one mesh from many clients at once', async (
   await obj.arrayBuffer();
   assert.equal(obj.status, info.status);
 });
+
+// GET on a keep-alive agent; resolves with the status and whether the socket was reused.
+function agentGet(agent, url) {
+  return new Promise((resolve, reject) => {
+    const request = http.get(url, { agent }, (response) => {
+      response.resume();
+      response.on('end', () => resolve({ status: response.statusCode, reused: request.reusedSocket }));
+    });
+    request.on('error', reject);
+  });
+}
+
+test('small answers over keep-alive are not held back by Nagle and delayed ACKs', async () => {
+  // Without TCP_NODELAY every answer waited ~40 ms for the client's delayed ACK.
+  const agent = new http.Agent({ keepAlive: true, maxSockets: 1 });
+  try {
+    await agentGet(agent, `${server.url}/api/health`);
+    const start = performance.now();
+    for (let i = 0; i < 20; ++i) {
+      const { status, reused } = await agentGet(agent, `${server.url}/api/health`);
+      assert.equal(status, 200);
+      assert.ok(reused, 'the connection was kept');
+    }
+    const ms = performance.now() - start;
+    assert.ok(ms < 400, `20 keep-alive requests took ${ms.toFixed(0)} ms`);
+  } finally {
+    agent.destroy();
+  }
+});
+
+// Opens a loopback connection; resolves once connected.
+function connect(url) {
+  const { hostname, port } = new URL(url);
+  return new Promise((resolve, reject) => {
+    const socket = net.connect({ host: hostname, port: Number(port) }, () => resolve(socket));
+    socket.on('error', reject);
+  });
+}
+
+// GET /api/health on a new connection; resolves with the time to the answer, in ms.
+async function probe(url) {
+  const start = performance.now();
+  const response = await fetch(`${url}/api/health`, { headers: { Connection: 'close' }, signal: AbortSignal.timeout(10000) });
+  assert.equal(response.status, 200);
+  await response.arrayBuffer();
+  return performance.now() - start;
+}
+
+test('idle and slowly-sent connections do not take the server offline', async () => {
+  // 16 slowloris connections or 160 idle ones used to hold every HTTP thread.
+  const sockets = [];
+  try {
+    for (let i = 0; i < 40; ++i) sockets.push(await connect(server.url));  // idle: send nothing
+    const slow = [];
+    for (let i = 0; i < 20; ++i) {
+      const socket = await connect(server.url);
+      socket.on('error', () => {});
+      socket.write(i % 2 ? 'GET /api/health HTTP/1.1\r\nHost: x\r\n'
+        : 'POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 100000000\r\n\r\n');
+      slow.push(socket);
+      sockets.push(socket);
+    }
+    for (const socket of sockets) socket.on('error', () => {});
+    const trickle = setInterval(() => {
+      for (const [i, socket] of slow.entries()) if (!socket.destroyed) socket.write(i % 2 ? 'X-a: b\r\n' : 'a');
+    }, 500);
+    try {
+      const times = [];
+      const until = Date.now() + 4000;
+      while (Date.now() < until) {
+        times.push(await probe(server.url));
+        await new Promise((r) => setTimeout(r, 250));
+      }
+      assert.ok(Math.max(...times) < 1000, `health probes took ${times.map((t) => t.toFixed(0)).join(', ')} ms`);
+    } finally {
+      clearInterval(trickle);
+    }
+  } finally {
+    for (const socket of sockets) socket.destroy();
+  }
+  assert.ok(await probe(server.url) < 1000);
+  await assertAlive();
+});
+
+test('an idle connection is closed after the idle timeout', async () => {
+  const socket = await connect(server.url);
+  const start = performance.now();
+  const closed = new Promise((resolve) => socket.on('close', resolve));
+  const timeout = new Promise((resolve) => setTimeout(() => resolve('still open'), 8000));
+  const outcome = await Promise.race([closed.then(() => 'closed'), timeout]);
+  socket.destroy();
+  const seconds = (performance.now() - start) / 1000;
+  assert.equal(outcome, 'closed', 'the server keeps idle connections open');
+  assert.ok(seconds < 5, `closed after ${seconds.toFixed(1)} s`);
+});
+
+test('the listen queue is deeper than httplib\'s 5', { skip: !hasSs() && 'no ss(8) here' }, () => {
+  const port = new URL(server.url).port;
+  const line = execFileSync('ss', ['-ltnH', `sport = :${port}`], { encoding: 'utf8' }).trim();
+  const backlog = Number(line.split(/\s+/)[2]);  // Send-Q of a listening socket: its backlog
+  assert.ok(backlog >= 512, line);
+});
+
+function hasSs() {
+  try {
+    execFileSync('ss', ['-V'], { stdio: 'ignore' });
+    return true;
+  } catch {
+    return false;
+  }
+}
