@@ -394,6 +394,35 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
            kClusterTolerance * std::max(std::abs(last), scale_floor);
   };
 
+  // Hands the pairs locked so far to options.locked_pairs (throttled, see spectrum.h): sorted
+  // (a group's values may interleave with the previous group's within the tolerance) and
+  // unscaled, phi = M^(-1/2) psi, into fresh memory: the solver's own buffers are not shared.
+  Index published = 0;
+  auto last_published = Clock::now();
+  double publish_seconds = 0;
+  auto publish_locked = [&]() {
+    const Index count = std::min<Index>(nlocked, k);
+    if (!options.locked_pairs || count <= published) return;
+    const double since = seconds_since(last_published);
+    if (since < options.locked_pairs_interval || since < 10 * publish_seconds) return;
+    const auto start = Clock::now();
+    std::vector<Index> order(static_cast<size_t>(nlocked));
+    for (Index i = 0; i < nlocked; ++i) order[static_cast<size_t>(i)] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](Index a, Index c) { return locked_values[a] < locked_values[c]; });
+    VectorXd values(count);
+    MatrixXd vectors(n, count);
+    for (Index j = 0; j < count; ++j) {
+      const Index source = order[static_cast<size_t>(j)];
+      values[j] = locked_values[source];
+      vectors.col(j) = inv_sqrt_mass.cwiseProduct(locked.col(source));
+    }
+    options.locked_pairs(std::move(values), std::move(vectors));
+    published = count;
+    last_published = Clock::now();
+    publish_seconds = seconds_since(start);
+  };
+
   const double nu_max = 1.0 / -sigma;  // ||T||: the eigenvalues lambda are >= 0
   Index cols = 0;  // basis columns in V; the next block follows them
   MatrixXd coefficients;
@@ -476,6 +505,7 @@ ScaledPairs block_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
                            "; ask for a larger k");
     report_progress(options, static_cast<double>(std::min<Index>(nlocked, k)) / k);
     if (done()) break;
+    publish_locked();
 
     // Thick restart: V = the kept Ritz vectors (H = diag(nu)), V_next as it was but orthogonal to
     // the new locked T u (it is off by their residual, ~1e-8), so E becomes R E Y.

@@ -41,6 +41,16 @@ struct SpectrumOptions {
   // bases cost less per cycle and need more cycles; the result does not depend on it beyond
   // the tolerance.
   int basis_size = 0;
+  // Block method only (the others have nothing final before the end): the pairs locked so far,
+  // so a caller can use the low frequencies while the rest is computed. Called on the solving
+  // thread with at most k pairs, eigenvalues ascending, vectors in the original coordinates and
+  // M-orthonormal (as in Eigenbasis), which are the first pairs of the final answer to the
+  // solver's tolerance. Called only when more pairs are locked than at the last call, no sooner
+  // than `locked_pairs_interval` seconds after it, and no sooner than 10 times as long as the
+  // last call took (copying the pairs and whatever the caller does stays ~10 % of the run). May
+  // be empty; an exception it throws ends the computation.
+  std::function<void(Eigen::VectorXd eigenvalues, Eigen::MatrixXd vectors)> locked_pairs;
+  double locked_pairs_interval = 0.3;
 };
 
 struct SpectrumTimings {

@@ -214,10 +214,20 @@ paths:
       - $ref: "#/components/parameters/Laplacian"
       - $ref: "#/components/parameters/Mass"
     get:
-      summary: The computed eigenvalues (404 while none is computed).
+      summary: The computed eigenvalues, or those a running job has found so far (404 while none is).
+      description: |
+        Progressive: while a job computes this spectrum with the block method (every mesh over
+        1,000 vertices), the pairs it has locked so far are readable here with `"complete": false`,
+        `k` the pairs available and `requested_k` the job's k; they are the first pairs of the
+        final answer (eigenvalues to ~1e-14 relative, the same vectors), and the eigenvector and
+        filter routes use them like a complete basis of k pairs. They are refreshed as more are
+        locked (at most every 0.3 s) and replaced by the complete spectrum (`"complete": true`)
+        when the job is done; a failed or cancelled job leaves nothing. Smaller meshes (dense
+        solve) have nothing partial. A stored complete spectrum with at least as many pairs is
+        answered in preference to a partial one.
       responses:
         "200":
-          description: The spectrum.
+          description: The spectrum (complete, or the pairs locked so far).
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Spectrum"}
@@ -523,13 +533,15 @@ components:
     Spectrum:
       type: object
       additionalProperties: false
-      required: [laplacian, mass, k, eigenvalues, computed_seconds]
+      required: [laplacian, mass, k, eigenvalues, computed_seconds, complete, requested_k]
       properties:
         laplacian: {type: string, enum: [graph, cotan]}
         mass: {type: string, enum: [voronoi, barycentric, none]}
-        k: {type: integer}
+        k: {type: integer, description: the eigenpairs available now}
         eigenvalues: {type: array, items: {type: number}, description: ascending}
-        computed_seconds: {type: number}
+        computed_seconds: {type: number, description: "the job's run time; for a partial spectrum, its time so far"}
+        complete: {type: boolean, description: "false for the pairs a running job has locked so far"}
+        requested_k: {type: integer, description: "the k the running job computes (partial); k when complete"}
     Eigenvector:
       type: object
       additionalProperties: false
@@ -539,11 +551,12 @@ components:
     Job:
       type: object
       additionalProperties: false
-      required: [id, state, progress, message, result_url, url]
+      required: [id, state, progress, pairs, message, result_url, url]
       properties:
         id: {type: string}
         state: {type: string, enum: [queued, running, done, failed, cancelled]}
         progress: {type: number, minimum: 0, maximum: 1}
+        pairs: {type: integer, minimum: 0, description: "eigenpairs readable at result_url now: those locked so far while it runs (block method), k once done, 0 if it failed or was cancelled"}
         message: {type: string}
         result_url: {type: string, description: where the result is once the job is done}
         url: {type: string}

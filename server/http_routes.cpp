@@ -53,6 +53,7 @@ json job_json(const JobSnapshot& job) {
   return {{"id", job.id},
           {"state", to_string(job.state)},
           {"progress", job.progress},
+          {"pairs", job.pairs},
           {"message", job.message},
           {"result_url", job.result_url},
           {"url", "/api/jobs/" + job.id}};
@@ -64,7 +65,9 @@ json spectrum_json(const Spectrum& spectrum) {
                {"k", basis.size()},
                {"eigenvalues", std::vector<double>(basis.eigenvalues.data(),
                                                    basis.eigenvalues.data() + basis.size())},
-               {"computed_seconds", spectrum.computed_seconds}};
+               {"computed_seconds", spectrum.computed_seconds},
+               {"complete", spectrum.complete},
+               {"requested_k", spectrum.requested_k}};
   body["mass"] = basis.laplacian == LaplacianKind::graph ? "none" : to_string(basis.mass_kind);
   return body;
 }

@@ -58,7 +58,7 @@ JobQueue::~JobQueue() {
 
 JobSnapshot JobQueue::snapshot(const Job& job) const {
   const double progress = job.state == JobState::done ? 1.0 : job.control.progress_.load();
-  return {job.id, job.state, progress, job.message, job.result_url};
+  return {job.id, job.state, progress, job.control.pairs_.load(), job.message, job.result_url};
 }
 
 JobSnapshot JobQueue::submit(const std::string& key, const std::string& result_url,
@@ -156,6 +156,7 @@ void JobQueue::run_worker() {
       message = e.what();
     }
     std::lock_guard lock(mutex_);
+    if (outcome != JobState::done) job->control.pairs_ = 0;  // its partial result is gone
     job->state = outcome;
     job->message = message;
     job->work = nullptr;  // release what the work captured

@@ -24,6 +24,7 @@ struct JobSnapshot {
   std::string id;
   JobState state = JobState::queued;
   double progress = 0.0;
+  int pairs = 0;  // eigenpairs readable at result_url now (partial while running, 0 if it failed)
   std::string message;
   std::string result_url;
 };
@@ -33,12 +34,15 @@ struct JobSnapshot {
 class JobControl {
  public:
   void progress(double fraction);
+  // How many eigenpairs of the result can be read already (spectrum jobs; 0 for other work).
+  void pairs(int count) { pairs_ = count; }
   const std::atomic<bool>& cancel_flag() const { return cancel_; }
 
  private:
   friend class JobQueue;
   std::atomic<bool> cancel_{false};
   std::atomic<double> progress_{0.0};
+  std::atomic<int> pairs_{0};
 };
 
 class JobQueue {

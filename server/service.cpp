@@ -114,6 +114,35 @@ std::shared_ptr<const Operators> Service::operators(const std::string& id,
 
 std::shared_ptr<const Spectrum> Service::spectrum(const std::string& id, LaplacianKind laplacian,
                                                   MassKind mass) {
+  auto complete = complete_spectrum(id, laplacian, mass);
+  auto partial = partial_spectrum(id + "/" + operator_name(laplacian, mass));
+  if (partial && (!complete || partial->basis.size() > complete->basis.size())) return partial;
+  return complete;
+}
+
+std::shared_ptr<const Spectrum> Service::partial_spectrum(const std::string& key) const {
+  std::lock_guard lock(partial_mutex_);
+  auto it = partial_.find(key);
+  return it == partial_.end() ? nullptr : it->second.spectrum;
+}
+
+void Service::publish_partial(const std::string& key, const JobControl& owner,
+                              std::shared_ptr<const Spectrum> spectrum) {
+  std::lock_guard lock(partial_mutex_);
+  Partial& slot = partial_[key];
+  if (slot.spectrum && slot.owner != &owner && slot.spectrum->basis.size() >= spectrum->basis.size())
+    return;
+  slot = {&owner, std::move(spectrum)};
+}
+
+void Service::drop_partial(const std::string& key, const JobControl& owner) {
+  std::lock_guard lock(partial_mutex_);
+  auto it = partial_.find(key);
+  if (it != partial_.end() && it->second.owner == &owner) partial_.erase(it);
+}
+
+std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id,
+                                                           LaplacianKind laplacian, MassKind mass) {
   info(id);
   const std::string name = operator_name(laplacian, mass);
   if (auto cached = cache_.get<Spectrum>("spectrum/" + id + "/" + name)) return cached;
@@ -147,7 +176,7 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
                    "k must be between 1 and " + std::to_string(largest) +
                        " (at most vertices - 1 and --max-k " + std::to_string(options_.max_k) +
                        "), got " + std::to_string(k));
-  if (auto cached = spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
+  if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
     return cached;
   const std::string name = operator_name(laplacian, mass);
   const std::string key = "spectrum/" + id + "/" + name + "/" + std::to_string(k);
@@ -167,6 +196,7 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
   spectrum->coefficients = spectral_coefficients(basis, shape->positions);
   spectrum->basis = std::move(basis);
   spectrum->computed_seconds = computed_seconds;
+  spectrum->requested_k = spectrum->basis.size();
   const Eigenbasis& b = spectrum->basis;
   cache_.put<Spectrum>("spectrum/" + id + "/" + operator_name(b.laplacian, b.mass_kind), spectrum,
                        sizeof(double) * (b.vectors.size() + b.mass.size() + b.eigenvalues.size() +
@@ -177,16 +207,50 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
 void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
                                int k, JobControl& control) {
   auto shape = mesh(id);
+  const std::string name = operator_name(laplacian, mass);
   SpectrumOptions options;
   options.k = k;
   options.progress = [&control](double fraction) { control.progress(fraction); };
   options.cancel = &control.cancel_flag();
   const auto start = std::chrono::steady_clock::now();
+  auto elapsed = [&start] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
+  // The pairs locked so far (block method) are readable while the job runs, as a partial
+  // spectrum with its own coefficients; the core throttles the calls. It goes away when the job
+  // ends, however it ends, after the complete spectrum (if any) has been remembered.
+  const std::string partial_key = id + "/" + name;
+  struct DropPartial {
+    Service& service;
+    const std::string& key;
+    const JobControl& owner;
+    ~DropPartial() { service.drop_partial(key, owner); }
+  } drop{*this, partial_key, control};
+  const Eigen::VectorXd mass_diagonal =
+      laplacian == LaplacianKind::graph
+          ? Eigen::VectorXd::Ones(shape->vertex_count())
+          : vertex_areas(mass, shape->positions, shape->triangles);
+  options.locked_pairs = [&](Eigen::VectorXd eigenvalues, Eigen::MatrixXd vectors) {
+    auto partial = std::make_shared<Spectrum>();
+    partial->basis.laplacian = laplacian;
+    partial->basis.mass_kind = mass;
+    partial->basis.eigenvalues = std::move(eigenvalues);
+    partial->basis.vectors = std::move(vectors);
+    partial->basis.mass = mass_diagonal;
+    partial->coefficients = spectral_coefficients(partial->basis, shape->positions);
+    partial->computed_seconds = elapsed();
+    partial->complete = false;
+    partial->requested_k = k;
+    const int pairs = partial->basis.size();
+    publish_partial(partial_key, control, std::move(partial));
+    control.pairs(pairs);
+  };
   Eigenbasis basis = compute_eigenbasis(*shape, laplacian, mass, options);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  if (auto cached = spectrum(id, laplacian, mass); cached && cached->basis.size() >= k) return;
-  const std::string name = operator_name(laplacian, mass);
+  const double seconds = elapsed();
+  if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k) {
+    control.pairs(k);
+    return;
+  }
   // The seconds sidecar first: the basis file's appearance is the commit point.
   store_.write_bytes(store_.spectrum_path(id, name, ".json"),
                      nlohmann::json({{"computed_seconds", seconds}}).dump());
@@ -196,6 +260,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     return;
   }
   remember_spectrum(id, std::move(basis), seconds);
+  control.pairs(k);
 }
 
 }  // namespace lapmesh::server

@@ -4,7 +4,9 @@
 // Every method throws ApiError for a request that cannot be served (unknown id, limit exceeded).
 #include <cstddef>
 #include <filesystem>
+#include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -41,7 +43,11 @@ struct Operators {
 struct Spectrum {
   Eigenbasis basis;
   Eigen::MatrixX3d coefficients;  // spectral_coefficients of the mesh's positions (filters.h)
-  double computed_seconds = 0.0;
+  double computed_seconds = 0.0;  // for a partial one: since its job started
+  // False for the pairs a running job has locked so far (the first of the requested_k it will
+  // have); a partial basis is as usable as a complete one of its size.
+  bool complete = true;
+  int requested_k = 0;  // the job's k for a partial spectrum, else the basis size
 };
 
 class Service {
@@ -64,9 +70,13 @@ class Service {
   std::shared_ptr<const Operators> operators(const std::string& id, LaplacianKind laplacian,
                                              MassKind mass);
 
-  // The largest eigenbasis computed for this mesh and operator (memory, then disk), or null.
+  // What can be read now for this mesh and operator: the largest complete eigenbasis (memory,
+  // then disk), or the pairs a running job has locked when those are more; null if neither.
   std::shared_ptr<const Spectrum> spectrum(const std::string& id, LaplacianKind laplacian,
                                            MassKind mass);
+  // Only the largest complete eigenbasis, or null.
+  std::shared_ptr<const Spectrum> complete_spectrum(const std::string& id, LaplacianKind laplacian,
+                                                    MassKind mass);
   // A cached spectrum with at least k pairs, or the job computing one (shared with any
   // identical request in flight). 422 for k out of range, 503 when the queue is full.
   std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> request_spectrum(
@@ -80,11 +90,23 @@ class Service {
                         JobControl& control);
   std::shared_ptr<const Spectrum> remember_spectrum(const std::string& id, Eigenbasis basis,
                                                     double computed_seconds);
+  // The newest partial spectrum per "id/operator", with the job that publishes it: a job only
+  // replaces its own or a smaller one and removes only its own when it ends.
+  struct Partial {
+    const JobControl* owner = nullptr;
+    std::shared_ptr<const Spectrum> spectrum;
+  };
+  void publish_partial(const std::string& key, const JobControl& owner,
+                       std::shared_ptr<const Spectrum> spectrum);
+  void drop_partial(const std::string& key, const JobControl& owner);
+  std::shared_ptr<const Spectrum> partial_spectrum(const std::string& key) const;
 
   ServiceOptions options_;
   MeshStore store_;
   Cache cache_;
-  JobQueue jobs_;
+  mutable std::mutex partial_mutex_;
+  std::map<std::string, Partial> partial_;
+  JobQueue jobs_;  // last: its destructor joins the workers, which use the members above
 };
 
 // "cotan.voronoi", "graph.none": how operators and spectra are named in keys and file names.

@@ -302,5 +302,68 @@ TEST(Spectrum, ProgressRisesToOne) {
   EXPECT_EQ(seen.back(), 1.0);
 }
 
+// The block method hands out the pairs it has locked while it runs: each time more of them, each
+// set the first pairs of the final answer (same eigenvalues, same vectors up to sign) and
+// M-orthonormal. The other methods have nothing final before the end and never call.
+TEST(Spectrum, BlockMethodPublishesTheFirstPairsWhileItRuns) {
+  const Mesh mesh = load_clean("spot.obj");
+  struct Partial {
+    Eigen::VectorXd values;
+    Eigen::MatrixXd vectors;
+  };
+  std::vector<Partial> seen;
+  SpectrumOptions options = with(120, SpectrumMethod::block);
+  options.locked_pairs_interval = 0;  // every new group, so this small mesh gives several
+  options.locked_pairs = [&](Eigen::VectorXd values, Eigen::MatrixXd vectors) {
+    seen.push_back({std::move(values), std::move(vectors)});
+  };
+  const Eigenbasis basis = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options);
+  ASSERT_GE(seen.size(), 2u);
+  for (size_t s = 0; s < seen.size(); ++s) {
+    const Partial& partial = seen[s];
+    const Eigen::Index count = partial.values.size();
+    ASSERT_GT(count, 0);
+    ASSERT_LT(count, basis.size());
+    ASSERT_EQ(partial.vectors.rows(), mesh.vertex_count());
+    ASSERT_EQ(partial.vectors.cols(), count);
+    if (s > 0) {
+      EXPECT_GT(count, seen[s - 1].values.size());
+    }
+    EXPECT_TRUE(std::is_sorted(partial.values.data(), partial.values.data() + count));
+    const Eigen::MatrixXd gram = partial.vectors.transpose() * basis.mass.asDiagonal() * partial.vectors;
+    EXPECT_LT((gram - Eigen::MatrixXd::Identity(count, count)).cwiseAbs().maxCoeff(), 1e-10);
+    for (Eigen::Index i = 0; i < count; ++i) {
+      EXPECT_NEAR(partial.values[i], basis.eigenvalues[i], 1e-10 * std::max(1.0, basis.eigenvalues[i])) << i;
+      // Same vector up to sign, unless lambda_i is one of a close pair (then only the span is fixed).
+      const double overlap = std::abs(partial.vectors.col(i).dot(basis.mass.asDiagonal() * basis.vectors.col(i)));
+      const bool close = (i > 0 && basis.eigenvalues[i] - basis.eigenvalues[i - 1] < 1e-6 * basis.eigenvalues[i]) ||
+                         basis.eigenvalues[i + 1] - basis.eigenvalues[i] < 1e-6 * basis.eigenvalues[i];
+      if (!close) {
+        EXPECT_NEAR(overlap, 1.0, 1e-9) << i;
+      }
+    }
+  }
+  for (const SpectrumMethod method : {SpectrumMethod::lanczos, SpectrumMethod::dense}) {
+    const Mesh small = load_clean("spot_low_resolution.obj");
+    int calls = 0;
+    SpectrumOptions other = with(30, method);
+    other.locked_pairs_interval = 0;
+    other.locked_pairs = [&](Eigen::VectorXd, Eigen::MatrixXd) { ++calls; };
+    compute_eigenbasis(small, LaplacianKind::cotan, MassKind::voronoi, other);
+    EXPECT_EQ(calls, 0);
+  }
+}
+
+// The callback is throttled: with an interval longer than the run it is never called.
+TEST(Spectrum, PublishingLockedPairsIsThrottled) {
+  const Mesh mesh = load_clean("fandisk.obj");
+  int calls = 0;
+  SpectrumOptions options = with(60, SpectrumMethod::block);
+  options.locked_pairs_interval = 3600;
+  options.locked_pairs = [&](Eigen::VectorXd, Eigen::MatrixXd) { ++calls; };
+  compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options);
+  EXPECT_EQ(calls, 0);
+}
+
 }  // namespace
 }  // namespace lapmesh
