@@ -65,11 +65,9 @@ struct ArapEditor::Impl {
   Eigen::SparseMatrix<double> handle_coupling;  // L_FH
   std::unique_ptr<SparseCholesky> factor;
 
-  // The warm start: the last solve's rotations (identity before the first), and its free
-  // vertices' positions, only to measure the first iteration's move.
+  // The session's own warm start (the two-argument solve), under its mutex.
   std::mutex mutex;
-  std::vector<Eigen::Matrix3d> rotations;  // per cell
-  Eigen::MatrixX3d warm_free;
+  ArapWarmStart own;
 
   // Best rotations for `x` and the energy they give.
   double local_step(const Eigen::MatrixX3d& x, std::vector<Eigen::Matrix3d>& rotations) const;
@@ -115,8 +113,6 @@ ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region) : impl_(std::
     }
     s.first.push_back(static_cast<int>(s.neighbour.size()));
   }
-  s.rotations.assign(s.cells.size(), Eigen::Matrix3d::Identity());
-  s.warm_free = rows_of(s.rest, s.roles.free);
   if (s.roles.free.empty()) return;
 
   // L_w restricted: -w_ij off the diagonal, sum of w_ij on it (the floored weights, so the
@@ -169,14 +165,25 @@ double ArapEditor::Impl::local_step(const Eigen::MatrixX3d& x,
 }
 
 ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options) {
-  Impl& s = *impl_;
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return solve(handle_targets, options, &impl_->own);
+}
+
+ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options,
+                             ArapWarmStart* warm) const {
+  const Impl& s = *impl_;
   const detail::VertexRoles& roles = s.roles;
   detail::check_handle_targets(handle_targets, roles.handles.size());
   if (options.max_iterations < 1)
     throw ParameterError("ARAP needs at least 1 iteration, got " + std::to_string(options.max_iterations));
   if (!(options.tolerance >= 0) || !std::isfinite(options.tolerance))
     throw ParameterError("the ARAP tolerance must be a finite number >= 0");
-  std::lock_guard<std::mutex> lock(s.mutex);
+  const bool warm_given = warm && !warm->empty();
+  if (warm_given && (warm->rotations.size() != s.cells.size() ||
+                     warm->free_positions.rows() != static_cast<Eigen::Index>(roles.free.size())))
+    throw ParameterError("the ARAP warm start belongs to another editing session");
+  std::vector<Eigen::Matrix3d> rotations =
+      warm_given ? warm->rotations : std::vector<Eigen::Matrix3d>(s.cells.size(), Eigen::Matrix3d::Identity());
 
   ArapResult result;
   result.positions = s.rest;
@@ -187,12 +194,20 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
     result.positions.row(roles.handles[i]) = handle_targets.row(row);
   }
   const int free_count = static_cast<int>(roles.free.size());
+  // The warm start's free positions only serve to measure the first iteration's move.
+  auto keep_state = [&] {
+    if (!warm) return;
+    warm->rotations = std::move(rotations);
+    warm->free_positions = rows_of(result.positions, roles.free);
+  };
   if (free_count == 0) {
-    result.energies.push_back(s.local_step(result.positions, s.rotations));
+    result.energies.push_back(s.local_step(result.positions, rotations));
     result.converged = true;
+    keep_state();
     return result;
   }
-  for (int f = 0; f < free_count; ++f) result.positions.row(roles.free[f]) = s.warm_free.row(f);
+  if (warm_given)
+    for (int f = 0; f < free_count; ++f) result.positions.row(roles.free[f]) = warm->free_positions.row(f);
   const Eigen::MatrixXd handle_term = s.handle_coupling * handle_displacement;
   Eigen::MatrixXd rhs(free_count, 3);
   while (!result.converged && result.iterations < options.max_iterations) {
@@ -201,7 +216,7 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
       const int c = s.cell_index[roles.free[f]];
       Eigen::Vector3d b = Eigen::Vector3d::Zero();
       for (int e = s.first[c]; e < s.first[c + 1]; ++e) {
-        const Eigen::Matrix3d mean_rotation = 0.5 * (s.rotations[c] + s.rotations[s.cell_index[s.neighbour[e]]]);
+        const Eigen::Matrix3d mean_rotation = 0.5 * (rotations[c] + rotations[s.cell_index[s.neighbour[e]]]);
         b += s.weight[e] * (mean_rotation * s.rest_edge[e] - s.rest_edge[e]);
       }
       rhs.row(f) = b.transpose() - handle_term.row(f);
@@ -214,11 +229,11 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
       largest_move = std::max(largest_move, (next - result.positions.row(v)).norm());
       result.positions.row(v) = next;
     }
-    result.energies.push_back(s.local_step(result.positions, s.rotations));
+    result.energies.push_back(s.local_step(result.positions, rotations));
     ++result.iterations;
     result.converged = largest_move <= options.tolerance * s.scale;
   }
-  for (int f = 0; f < free_count; ++f) s.warm_free.row(f) = result.positions.row(roles.free[f]);
+  keep_state();
   return result;
 }
 

@@ -19,9 +19,10 @@
 //          closed-form eigen-decomposition of S^T S; iterative SVD for a rank < 2 covariance),
 //          with the smallest singular pair's sign flipped when the SVD would give a reflection.
 // Both steps minimise E exactly over their variables, so E never increases. The rotations are
-// the warm start: each solve begins with a global step using the previous solve's rotations
-// (identity for the first, so a first solve begins with the cotangent-weighted harmonic
-// interpolation of the handle displacements).
+// the warm start: a solve begins with a global step using the rotations it is given (identity
+// from the rest state, so such a solve begins with the cotangent-weighted harmonic
+// interpolation of the handle displacements), and a drag passes each frame the state the last
+// one left (ArapWarmStart).
 #include <memory>
 #include <vector>
 
@@ -45,10 +46,17 @@ struct ArapResult {
   bool converged = false;        // stopped by the tolerance rather than max_iterations
 };
 
+// Where a solve starts and what it leaves for the next frame of a drag: the rotation of every
+// active cell and the free vertices' positions. Default-constructed (empty) = the rest state.
+struct ArapWarmStart {
+  std::vector<Eigen::Matrix3d> rotations;
+  Eigen::MatrixX3d free_positions;
+  bool empty() const { return rotations.empty(); }
+};
+
 // An ARAP editing session. The constructor validates the region exactly as LaplacianEditor does
 // (same ParameterErrors) and factorises the global matrix once; each solve() runs iterations
-// warm-started from the previous solve's rotations, so a drag keeps converging over successive
-// frames.
+// from a warm start, so a drag keeps converging over successive frames.
 class ArapEditor {
  public:
   ArapEditor(const Mesh& mesh, const EditRegion& region);
@@ -56,10 +64,16 @@ class ArapEditor {
   ArapEditor(ArapEditor&&) noexcept;
   ArapEditor& operator=(ArapEditor&&) noexcept;
 
-  // Input: one target per handle (rows in the order of region.handles), iteration options.
-  // Throws ParameterError for a wrong row count, a non-finite target, max_iterations < 1 or a
-  // negative tolerance. Not const (it updates the warm start) but thread-safe: concurrent calls
-  // are serialised internally.
+  // Input: one target per handle (rows in the order of region.handles), iteration options, and
+  // the warm start: null or empty for the rest state (the answer then depends on the targets and
+  // options alone); when given, the solve starts from it and leaves its own final state there.
+  // Throws ParameterError for a wrong row count, a non-finite target, max_iterations < 1, a
+  // negative tolerance or a warm start of another session's size. Thread-safe (the factor's
+  // solves are serialised inside it); concurrent calls must not share one warm start.
+  ArapResult solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options,
+                   ArapWarmStart* warm) const;
+  // The same with the session's own warm start: each call continues from the previous call's
+  // state (one drag per session; concurrent calls are serialised).
   ArapResult solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options = {});
 
   const std::vector<int>& handles() const;

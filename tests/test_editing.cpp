@@ -351,6 +351,34 @@ TEST(Arap, EnergyDecreasesMonotonicallyAndTheWarmStartContinues) {
     EXPECT_LE(second.energies[k], second.energies[k - 1] * (1 + 1e-12)) << k;
 }
 
+// A solve from the rest state depends on its request only, whatever the session solved before;
+// an explicit warm start carries a drag from frame to frame like the session's own one.
+TEST(Arap, SolvesFromRestAreIndependentOfEarlierSolves) {
+  const SphereCase c;
+  const ArapEditor editor(c.mesh, c.region);
+  const ArapOptions options{4, 0.0};
+  Eigen::MatrixX3d other = c.targets;
+  other.row(0) += Eigen::RowVector3d(0.3, -0.2, 0.1);
+  const ArapResult first = editor.solve(c.targets, options, nullptr);
+  ArapWarmStart elsewhere;
+  editor.solve(other, options, &elsewhere);
+  editor.solve(other, options, &elsewhere);
+  const ArapResult again = editor.solve(c.targets, options, nullptr);
+  EXPECT_EQ(again.positions, first.positions);
+  ArapWarmStart fresh;
+  EXPECT_EQ(editor.solve(c.targets, options, &fresh).positions, first.positions);
+
+  // Continuing from the state left behind goes on lowering the energy, as one longer solve does.
+  const ArapResult next = editor.solve(c.targets, options, &fresh);
+  EXPECT_LE(next.energies.front(), first.energies.back() * (1 + 1e-12));
+  const ArapResult longer = editor.solve(c.targets, {8, 0.0}, nullptr);
+  EXPECT_LT(max_distance(next.positions, longer.positions), 1e-9);
+
+  ArapWarmStart wrong;
+  wrong.rotations.resize(3, Eigen::Matrix3d::Identity());
+  expect_parameter_error([&] { editor.solve(c.targets, options, &wrong); }, "another editing session");
+}
+
 TEST(Arap, BadInputIsAClearParameterError) {
   const SphereCase c;
   EditRegion r = c.region;
