@@ -319,6 +319,36 @@ paths:
         "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
         "501": {$ref: "#/components/responses/NotImplemented"}
+  /api/meshes/{id}/roi:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+    post:
+      summary: "The region of interest an edit with `\"roi\": {\"center\", \"radius\"}` moves."
+      description: |
+        The vertices whose distance from `center` along mesh edges (Dijkstra over edge lengths) is
+        at most `radius`, ascending: the same set, in the same order, as an edit's
+        `"answer": "roi"` rows.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/RoiRequest"}
+      responses:
+        "200":
+          description: JSON by default; `Accept application/octet-stream` gives the ids as little-endian uint32.
+          headers:
+            X-ROI-Count:
+              description: The number of vertices in the ROI.
+              schema: {type: integer}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Roi"}
+            application/octet-stream:
+              schema: {type: string, format: binary, description: "uint32 little-endian vertex ids, ascending"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
   /api/meshes/{id}/edit:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -326,6 +356,13 @@ paths:
       - $ref: "#/components/parameters/QuantisationBits"
     post:
       summary: Laplacian or ARAP surface editing; repeated edits with the same ROI and constrained vertices reuse the factorisation.
+      description: |
+        With `"answer": "roi"` only the ROI's positions come back, in ascending vertex-id order (the
+        order of `POST .../roi`), as JSON `{"vertices", "positions"}` or float32 rows (a GLB holds
+        the whole mesh, so `"roi"` needs `Accept: application/json` or `application/octet-stream`;
+        anything else is a 422). ARAP solves start from the rest state, so an answer depends on
+        its request only; a request naming a `drag` continues from that drag's previous frame
+        (same ROI, anchors and handle vertices), which converges further over a drag's frames.
       requestBody:
         required: true
         content:
@@ -338,13 +375,19 @@ paths:
             X-Factorization:
               description: "`reused` when a cached factorisation served the request, else `computed`."
               schema: {type: string, enum: [reused, computed]}
+            X-ROI-Count:
+              description: "The number of vertices in the edit's ROI (the rows of an `answer: roi`)."
+              schema: {type: integer}
           content:
             model/gltf-binary:
               schema: {type: string, format: binary}
             application/json:
-              schema: {$ref: "#/components/schemas/Positions"}
+              schema:
+                oneOf:
+                  - {$ref: "#/components/schemas/Positions"}
+                  - {$ref: "#/components/schemas/RoiPositions"}
             application/octet-stream:
-              schema: {type: string, format: binary}
+              schema: {type: string, format: binary, description: "float32 little-endian x, y, z per vertex (every vertex, or the ROI's in ascending id order)"}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -574,6 +617,30 @@ components:
         positions:
           type: array
           items: {$ref: "#/components/schemas/Vector3"}
+    RoiPositions:
+      type: object
+      additionalProperties: false
+      required: [vertices, positions]
+      properties:
+        vertices: {type: array, items: {type: integer, minimum: 0}, description: "the ROI, ascending ids"}
+        positions:
+          type: array
+          items: {$ref: "#/components/schemas/Vector3"}
+          description: one row per entry of vertices
+    RoiRequest:
+      type: object
+      additionalProperties: false
+      required: [center, radius]
+      properties:
+        center: {type: integer, minimum: 0, description: a vertex id}
+        radius: {type: number, minimum: 0, description: "distance along edges, in the mesh's units"}
+    Roi:
+      type: object
+      additionalProperties: false
+      required: [vertices, count]
+      properties:
+        vertices: {type: array, items: {type: integer, minimum: 0}, description: ascending ids}
+        count: {type: integer}
     FilterRequest:
       description: >-
         One filter: `type` and that type's fields, nothing else (any other field is a 422). The
@@ -669,6 +736,8 @@ components:
             properties:
               vertex: {type: integer, minimum: 0}
               position: {$ref: "#/components/schemas/Vector3"}
-        iterations: {type: integer, minimum: 1, default: 10, description: "arap: most local/global iterations per request (warm-started from the previous request's rotations)"}
+        iterations: {type: integer, minimum: 1, default: 10, description: "arap: most local/global iterations per request"}
+        answer: {type: string, enum: [all, roi], default: all, description: "roi: only the ROI's rows (JSON or float32 answers only)"}
+        drag: {type: string, minLength: 1, maxLength: 64, pattern: "^[ -~]+$", description: "arap: a client's name for one drag; frames with the same drag and the same ROI, anchors and handle vertices continue from the previous frame instead of the rest state (ignored by the other methods)"}
         axis: {type: string, enum: [x, y, z], description: "stretch"}
         rate: {type: number, description: "stretch"}

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <stdexcept>
 #include <string>
@@ -428,9 +429,48 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   r.add("POST", "/api/meshes/{id}/edit", [&service](const Request& req, Response& res) {
     const std::string id = req.matches[1];
     service.info(id);
-    const EditResult edit = edit_positions(service, id, body_object(req));
+    const bool wants_rows = accepts(req, "application/json") || accepts(req, "application/octet-stream");
+    const json body = body_object(req);
+    if (body.contains("answer") && body["answer"] == "roi" && !wants_rows)
+      throw ApiError(422, "invalid_parameter",
+                     "\"answer\": \"roi\" gives positions only: send Accept: application/json or "
+                     "application/octet-stream (a GLB holds the whole mesh)");
+    const EditResult edit = edit_positions(service, id, body);
     res.set_header("X-Factorization", edit.reused_factorization ? "reused" : "computed");
-    send_positions(req, res, *service.mesh(id), edit.positions);
+    res.set_header("X-ROI-Count", std::to_string(edit.roi.size()));
+    if (!edit.roi_answer) {
+      send_positions(req, res, *service.mesh(id), edit.positions);
+      return;
+    }
+    // Only the ROI's rows, in ascending id order: what a drag needs to update its copy.
+    Eigen::MatrixX3d rows(static_cast<Eigen::Index>(edit.roi.size()), 3);
+    for (std::size_t i = 0; i < edit.roi.size(); ++i)
+      rows.row(static_cast<Eigen::Index>(i)) = edit.positions.row(edit.roi[i]);
+    if (accepts(req, "application/json")) {
+      json positions = json::array();
+      for (Eigen::Index i = 0; i < rows.rows(); ++i) positions.push_back({rows(i, 0), rows(i, 1), rows(i, 2)});
+      send_json(res, 200, {{"vertices", edit.roi}, {"positions", positions}});
+    } else {
+      send_float32(res, rows);
+    }
+  });
+
+  r.add("POST", "/api/meshes/{id}/roi", [&service](const Request& req, Response& res) {
+    const std::string id = req.matches[1];
+    service.info(id);
+    const std::vector<int> roi = roi_vertices(service, id, body_object(req));
+    res.set_header("X-ROI-Count", std::to_string(roi.size()));
+    if (accepts(req, "application/octet-stream")) {
+      static_assert(std::endian::native == std::endian::little);
+      std::string bytes(sizeof(std::uint32_t) * roi.size(), '\0');
+      for (std::size_t i = 0; i < roi.size(); ++i) {
+        const auto v = static_cast<std::uint32_t>(roi[i]);
+        std::memcpy(bytes.data() + sizeof v * i, &v, sizeof v);
+      }
+      res.set_content(bytes, "application/octet-stream");
+      return;
+    }
+    send_json(res, 200, {{"vertices", roi}, {"count", roi.size()}});
   });
 
   r.add("GET", "/metrics", [&service, &metrics](const Request&, Response& res) {

@@ -1,6 +1,8 @@
 #include "server/processing.h"
 
 #include <algorithm>
+#include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -140,18 +142,21 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id, const
 
 namespace {
 
+// {"center": v, "radius": r}: the vertices within r of v along edges, ascending.
+std::vector<int> roi_ball(const Mesh& mesh, const json& ball, const char* what) {
+  reject_unknown_fields(ball, {"center", "radius"});
+  const auto center = int_field(ball, "center");
+  const auto radius = number_field(ball, "radius");
+  if (!center || !radius)
+    throw ApiError(422, "invalid_parameter", std::string(what) + " needs \"center\" and \"radius\"");
+  return vertices_within_distance(mesh, *center, *radius);
+}
+
 // The ROI as a list of ids or {"center": v, "radius": r} (distance along edges).
 std::vector<int> roi_field(const Mesh& mesh, const json& body) {
   if (!body.contains("roi")) throw ApiError(422, "invalid_parameter", "an edit needs \"roi\"");
   const json& roi = body["roi"];
-  if (roi.is_object()) {
-    reject_unknown_fields(roi, {"center", "radius"});
-    const auto center = int_field(roi, "center");
-    const auto radius = number_field(roi, "radius");
-    if (!center || !radius)
-      throw ApiError(422, "invalid_parameter", "\"roi\" as an object needs \"center\" and \"radius\"");
-    return vertices_within_distance(mesh, *center, *radius);
-  }
+  if (roi.is_object()) return roi_ball(mesh, roi, "\"roi\" as an object");
   return *int_array_field(body, "roi");
 }
 
@@ -182,11 +187,39 @@ Handles handles_field(const json& body) {
   return handles;
 }
 
-// ArapEditor::solve updates the session's warm start (thread-safe inside), hence mutable in a
-// cache that hands out const values.
 struct ArapSession {
-  mutable ArapEditor editor;
+  ArapEditor editor;
 };
+
+// One drag's warm start (the state its last frame left), cached beside its session; frames of one
+// drag are serialised by its mutex. Mutable in a cache that hands out const values.
+struct ArapDrag {
+  mutable std::mutex mutex;
+  mutable ArapWarmStart warm;
+};
+
+// "drag": a client's name for one drag, up to 64 printable ASCII characters.
+std::optional<std::string> drag_field(const json& body) {
+  if (!body.contains("drag")) return std::nullopt;
+  const json& value = body["drag"];
+  const bool valid = value.is_string() && !value.get_ref<const std::string&>().empty() &&
+                     value.get_ref<const std::string&>().size() <= 64 &&
+                     std::all_of(value.get_ref<const std::string&>().begin(),
+                                 value.get_ref<const std::string&>().end(),
+                                 [](char c) { return c >= 0x20 && c <= 0x7e; });
+  if (!valid)
+    throw ApiError(422, "invalid_parameter",
+                   "\"drag\" must be a string of 1 to 64 printable ASCII characters");
+  return value.get<std::string>();
+}
+
+// "answer": "all" (every vertex, the default) or "roi" (only the ROI's rows).
+bool roi_answer_field(const json& body) {
+  const std::string answer = string_field(body, "answer", "all");
+  if (answer != "all" && answer != "roi")
+    throw ApiError(422, "invalid_parameter", "\"answer\" must be all or roi, got \"" + answer + "\"");
+  return answer == "roi";
+}
 
 int axis_field(const json& body) {
   const std::string axis = string_field(body, "axis", "y");
@@ -210,8 +243,10 @@ std::string editor_key(const std::string& id, const std::string& solver, const E
 
 EditResult edit_positions(Service& service, const std::string& id, const json& body) {
   reject_unknown_fields(body, {"method", "laplacian", "roi", "anchors", "handles", "axis", "rate",
-                               "iterations"});
+                               "iterations", "answer", "drag"});
   const std::string method = string_field(body, "method", "laplacian");
+  const bool roi_answer = roi_answer_field(body);
+  const std::optional<std::string> drag = drag_field(body);
   const LaplacianKind laplacian = laplacian_kind(string_field(body, "laplacian", "cotan"));
   auto mesh = service.mesh(id);
   EditRegion region;
@@ -230,6 +265,11 @@ EditResult edit_positions(Service& service, const std::string& id, const json& b
     throw ApiError(422, "invalid_parameter",
                    "\"method\" must be laplacian, arap or stretch; got \"" + method + "\"");
   }
+  EditResult result;
+  result.roi_answer = roi_answer;
+  result.roi = region.roi;
+  std::sort(result.roi.begin(), result.roi.end());
+  result.roi.erase(std::unique(result.roi.begin(), result.roi.end()), result.roi.end());
   // An estimate: the Cholesky factor of a mesh Laplacian holds a few dozen entries per row.
   auto factor_bytes = [](int free_vertices) { return std::size_t{48} * 12 * (free_vertices + 1); };
   if (method == "arap") {
@@ -237,21 +277,43 @@ EditResult edit_positions(Service& service, const std::string& id, const json& b
     options.max_iterations = int_field(body, "iterations").value_or(options.max_iterations);
     const std::string key = editor_key(id, "arap", region);
     auto session = service.cache().get<ArapSession>(key);
-    const bool reused = session != nullptr;
+    result.reused_factorization = session != nullptr;
     if (!session) {
       session = std::make_shared<const ArapSession>(ArapSession{ArapEditor(*mesh, region)});
       service.cache().put<ArapSession>(key, session, factor_bytes(session->editor.free_vertex_count()));
     }
-    return {session->editor.solve(targets, options).positions, reused};
+    if (!drag) {
+      result.positions = session->editor.solve(targets, options, nullptr).positions;
+      return result;
+    }
+    // The drag's state lives in the cache under the session's key (so a deleted mesh takes it
+    // along); evicted, the next frame starts from rest again.
+    const std::string drag_key = key + "/drag/" + content_id(*drag);
+    auto state = service.cache().get<ArapDrag>(drag_key);
+    if (!state) {
+      state = std::make_shared<const ArapDrag>();
+      const std::size_t cells = session->editor.free_vertex_count() + result.roi.size();
+      service.cache().put<ArapDrag>(drag_key, state, sizeof(Eigen::Matrix3d) * cells +
+                                                         3 * sizeof(double) * cells);
+    }
+    std::lock_guard lock(state->mutex);
+    result.positions = session->editor.solve(targets, options, &state->warm).positions;
+    return result;
   }
   const std::string key = editor_key(id, to_string(laplacian), region);
   auto editor = service.cache().get<LaplacianEditor>(key);
-  const bool reused = editor != nullptr;
+  result.reused_factorization = editor != nullptr;
   if (!editor) {
     editor = std::make_shared<const LaplacianEditor>(*mesh, laplacian, region);
     service.cache().put<LaplacianEditor>(key, editor, factor_bytes(editor->free_vertex_count()));
   }
-  return {editor->solve(targets), reused};
+  result.positions = editor->solve(targets);
+  return result;
+}
+
+std::vector<int> roi_vertices(Service& service, const std::string& id, const json& body) {
+  auto mesh = service.mesh(id);
+  return roi_ball(*mesh, body, "an ROI request");
 }
 
 }  // namespace lapmesh::server

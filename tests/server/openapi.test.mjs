@@ -108,6 +108,7 @@ test('every answer matches the spec: status, content type and fields', async () 
   const missing = '0'.repeat(32);
   const post = (body) => ({ method: 'POST', body: typeof body === 'string' ? body : JSON.stringify(body) });
   const jsonAccept = (body) => ({ ...post(body), headers: { Accept: 'application/json' } });
+  const dragOf = (vertex) => ({ method: 'laplacian', roi: { center: vertex, radius: 0.3 }, handles: [{ vertex, position: [0, 0, 0] }] });
   // Each spec route with the requests that exercise its answers; the test fails if a spec route
   // has none, so a new route cannot skip this check.
   const spectrum = await (await api(`/api/meshes/${id}/spectra`, post({ laplacian: 'graph', k: 8 }))).json();
@@ -157,7 +158,17 @@ test('every answer matches the spec: status, content type and fields', async () 
       [`/api/meshes/${id}/filter`, post({ type: 'nope' })], [`/api/meshes/${id}/filter`, post('[')]],
     'POST /api/meshes/{id}/edit': [
       [`/api/meshes/${id}/edit`, jsonAccept({ method: 'stretch', axis: 'y', rate: 0.2 })],
+      [`/api/meshes/${id}/edit`, jsonAccept({ ...dragOf(1), answer: 'roi' })],
+      [`/api/meshes/${id}/edit`, { ...post({ ...dragOf(1), answer: 'roi' }), headers: { Accept: 'application/octet-stream' } }],
+      [`/api/meshes/${id}/edit`, jsonAccept({ ...dragOf(1), method: 'arap', iterations: 2, drag: 'frame-1' })],
+      [`/api/meshes/${id}/edit`, post({ ...dragOf(1), answer: 'roi' })],
+      [`/api/meshes/${id}/edit`, jsonAccept({ ...dragOf(1), drag: '' })],
       [`/api/meshes/${id}/edit`, post({ method: 'twist' })]],
+    'POST /api/meshes/{id}/roi': [
+      [`/api/meshes/${id}/roi`, post({ center: 1, radius: 0.3 })],
+      [`/api/meshes/${id}/roi`, { ...post({ center: 1, radius: 0.3 }), headers: { Accept: 'application/octet-stream' } }],
+      [`/api/meshes/${id}/roi`, post({ center: 1 })], [`/api/meshes/${id}/roi`, post('[')],
+      [`/api/meshes/${missing}/roi`, post({ center: 1, radius: 0.3 })]],
     'GET /metrics': [['/metrics']],
   };
   for (const [specPath, item] of Object.entries(spec.paths)) {

@@ -1,4 +1,6 @@
-// What the web page needs beyond the basic API: spectra readable while their job runs.
+// What the web page needs beyond the basic API: spectra readable while their job runs, the ROI
+// route, edit answers with only the ROI's rows, and ARAP answers that depend on the request only
+// (warm starts per named drag).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { startServer, client, json, expectError, meshBytes, waitForJob } from './harness.mjs';
@@ -135,4 +137,129 @@ test('a dense solve (small mesh) has nothing partial: 404 until it is complete',
     }
     await sleep(5);
   }
+});
+
+// Dijkstra over edge lengths from `center`, the server's ROI definition, computed here.
+function within(mesh, center, radius) {
+  const n = mesh.vertices.length;
+  const neighbours = Array.from({ length: n }, () => new Set());
+  for (const f of mesh.faces) {
+    for (let c = 0; c < 3; c++) {
+      neighbours[f[c]].add(f[(c + 1) % 3]);
+      neighbours[f[(c + 1) % 3]].add(f[c]);
+    }
+  }
+  const distance = new Array(n).fill(Infinity);
+  const done = new Array(n).fill(false);
+  distance[center] = 0;
+  for (;;) {
+    let best = -1;
+    for (let v = 0; v < n; v++) if (!done[v] && distance[v] <= radius && (best < 0 || distance[v] < distance[best])) best = v;
+    if (best < 0) break;
+    done[best] = true;
+    for (const w of neighbours[best]) {
+      const d = distance[best] + Math.hypot(...mesh.vertices[best].map((x, c) => x - mesh.vertices[w][c]));
+      if (d < distance[w]) distance[w] = d;
+    }
+  }
+  return distance.map((d, v) => [d, v]).filter(([d]) => d <= radius).map(([, v]) => v);
+}
+
+test('ROI route: the vertices within the radius along edges, as JSON or uint32', async () => {
+  const mesh = await upload(api, 'spot_low_resolution.obj');
+  const geometry = await objOf(mesh.id);
+  const roiUrl = `/api/meshes/${mesh.id}/roi`;
+  const answer = await api(roiUrl, post({ center: 261, radius: 0.4 }));
+  assert.equal(answer.headers.get('content-type'), 'application/json');
+  const body = await json(answer, 200);
+  assert.deepEqual(Object.keys(body).sort(), ['count', 'vertices']);
+  assert.equal(body.count, body.vertices.length);
+  assert.equal(answer.headers.get('x-roi-count'), String(body.count));
+  assert.ok(body.count > 10 && body.count < mesh.vertices);
+  assert.deepEqual(body.vertices, within(geometry, 261, 0.4));
+  const raw = await api(roiUrl, post({ center: 261, radius: 0.4 }, 'application/octet-stream'));
+  assert.equal(raw.headers.get('content-type'), 'application/octet-stream');
+  assert.deepEqual(Array.from(new Uint32Array(await raw.arrayBuffer())), body.vertices);
+  assert.deepEqual((await json(await api(roiUrl, post({ center: 5, radius: 0 })), 200)).vertices, [5]);
+
+  for (const bad of [{ center: 261 }, { radius: 0.4 }, { center: 261, radius: -1 }, { center: 261, radius: 'far' },
+    { center: mesh.vertices, radius: 0.1 }, { center: -1, radius: 0.1 }, { center: 1.5, radius: 0.1 },
+    { center: 261, radius: 0.4, anchors: [] }]) {
+    await expectError(await api(roiUrl, post(bad)), 422, 'invalid_parameter');
+  }
+  await expectError(await api(roiUrl, post('[1]')), 400, 'invalid_json');
+  await expectError(await api(`/api/meshes/${'c'.repeat(32)}/roi`, post({ center: 1, radius: 1 })), 404, 'not_found');
+});
+
+test('edits can answer only the ROI rows, in the ROI route\'s order, as float32 or JSON', async () => {
+  const mesh = await upload(api, 'spot_low_resolution.obj');
+  const geometry = await objOf(mesh.id);
+  const edit = (body, accept) => api(`/api/meshes/${mesh.id}/edit`, post(body, accept));
+  const ball = { center: 261, radius: 0.4 };
+  const { vertices: roi } = await json(await api(`/api/meshes/${mesh.id}/roi`, post(ball)), 200);
+  const target = geometry.vertices[261].map((x, c) => x + (c === 1 ? 0.1 : 0));
+  for (const method of ['laplacian', 'arap']) {
+    const request = { method, roi: ball, handles: [{ vertex: 261, position: target }], iterations: method === 'arap' ? 3 : undefined };
+    const full = await edit(request, 'application/json');
+    assert.equal(full.headers.get('x-roi-count'), String(roi.length));
+    const all = (await json(full, 200)).positions;
+    const answer = await edit({ ...request, answer: 'roi' }, 'application/json');
+    assert.equal(answer.headers.get('x-roi-count'), String(roi.length));
+    const rows = await json(answer, 200);
+    assert.deepEqual(Object.keys(rows).sort(), ['positions', 'vertices']);
+    assert.deepEqual(rows.vertices, roi);
+    assert.deepEqual(rows.positions, roi.map((v) => all[v]), method);
+    const raw = await float32(await edit({ ...request, answer: 'roi' }, 'application/octet-stream'));
+    assert.equal(raw.length, 3 * roi.length);
+    roi.forEach((v, i) => all[v].forEach((x, c) => assert.equal(raw[3 * i + c], Math.fround(x))));
+    // "all" is the default and answers every vertex.
+    assert.equal((await float32(await edit({ ...request, answer: 'all' }, 'application/octet-stream'))).length, 3 * mesh.vertices);
+    await expectError(await edit({ ...request, answer: 'roi' }, 'model/gltf-binary'), 422, 'invalid_parameter');
+    await expectError(await edit({ ...request, answer: 'roi' }), 422, 'invalid_parameter');
+    await expectError(await edit({ ...request, answer: 'some' }, 'application/json'), 422, 'invalid_parameter');
+    await expectError(await edit({ ...request, answer: 1 }, 'application/json'), 422, 'invalid_parameter');
+  }
+  // An explicit ROI list, unsorted with repeats: the answer's ids are ascending and unique.
+  const list = [265, 261, 262, 263, 261, 264];
+  const rows = await json(await edit({ method: 'laplacian', roi: list, handles: [{ vertex: 261, position: target }], answer: 'roi' },
+    'application/json'), 200);
+  assert.deepEqual(rows.vertices, [261, 262, 263, 264, 265]);
+});
+
+test('ARAP answers depend only on the request; a named drag continues from its last frame', async () => {
+  const mesh = await upload(api, 'hand_lowres.obj');
+  const geometry = await objOf(mesh.id);
+  const edit = async (body) => (await json(await api(`/api/meshes/${mesh.id}/edit`, post(body, 'application/json')), 200)).positions;
+  const handle = 200;
+  const moved = (dx, dy) => geometry.vertices[handle].map((x, c) => x + [dx, dy, 0][c]);
+  const request = (position, extra = {}) => ({
+    method: 'arap', roi: { center: handle, radius: 0.1 }, handles: [{ vertex: handle, position }], iterations: 2, ...extra,
+  });
+  const A = moved(0.03, 0.02);
+  const B = moved(-0.04, 0.01);
+  const first = await edit(request(A));
+  await edit(request(B));
+  await edit(request(B));
+  const again = await edit(request(A));
+  assert.deepEqual(again, first, 'the same request gives the same answer whatever came before');
+
+  // A drag: frame 2 starts where frame 1 stopped, so two 2-iteration frames equal one
+  // 4-iteration solve from rest; another drag in between changes nothing.
+  const frame1 = await edit(request(A, { drag: 'drag-1' }));
+  assert.deepEqual(frame1, first, 'a new drag starts from rest');
+  await edit(request(B, { drag: 'drag-2' }));
+  await edit(request(B));
+  const frame2 = await edit(request(A, { drag: 'drag-1' }));
+  const longer = await edit(request(A, { iterations: 4 }));
+  assert.notDeepEqual(frame2, frame1);
+  const gap = Math.max(...frame2.map((p, i) => Math.hypot(...p.map((x, c) => x - longer[i][c]))));
+  assert.ok(gap <= 1e-12, `drag frame 2 vs 4 iterations from rest: ${gap}`);
+
+  for (const drag of ['', 'x'.repeat(65), 'tab\there', 'é', 7, null]) {
+    await expectError(await api(`/api/meshes/${mesh.id}/edit`, post(request(A, { drag }), 'application/json')), 422, 'invalid_parameter');
+  }
+  assert.equal((await edit(request(A, { drag: 'x'.repeat(64) }))).length, mesh.vertices);
+  // The Laplacian method has no warm start; a drag name is accepted and changes nothing.
+  const linear = { method: 'laplacian', roi: { center: handle, radius: 0.1 }, handles: [{ vertex: handle, position: A }] };
+  assert.deepEqual(await edit({ ...linear, drag: 'drag-1' }), await edit(linear));
 });
