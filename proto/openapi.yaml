@@ -7,10 +7,11 @@ info:
     edit them. Positions and vertex ids in every request and answer follow the cleaned mesh's
     vertex order (the upload order with unreferenced vertices dropped), as in the CLI.
     Errors are always `{"error": {"code", "message"}}`: 400 malformed request, 401 missing or
-    wrong token, 404 unknown id, 409 state conflict, 413 too large, 422 invalid parameter,
-    500 internal error (any operation; the message names no internals, the server's log has the
-    details), 501 not available in this build, 503 overloaded. Messages quote what the request
-    sent with every byte that is not printable UTF-8 written as `\xNN`.
+    wrong token, 404 unknown id, 408 a request body arriving too slowly (under 8 KiB/s after
+    5 s), 409 state conflict, 413 too large, 422 invalid parameter, 500 internal error (any
+    operation; the message names no internals, the server's log has the details), 501 not
+    available in this build, 503 overloaded. Messages quote what the request sent with every
+    byte that is not printable UTF-8 written as `\xNN`.
     When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`.
     Every answer carries `Server-Timing: handler;dur=<milliseconds>`, the time spent in the server.
 servers:

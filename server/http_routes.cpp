@@ -19,6 +19,7 @@
 #include "core/io/write_mesh.h"
 #include "core/normals.h"
 #include "server/api_error.h"
+#include "server/http_server.h"
 #include "server/json_encode.h"
 #include "server/processing.h"
 #include "server/request_fields.h"
@@ -184,8 +185,24 @@ struct Route {
 
 using Handler = std::function<void(const Request&, Response&)>;
 
+// A body must keep coming: after kBodyGraceSeconds it must average kMinBodyRate bytes/s. httplib
+// bounds each read (3 s) but not the whole body, so without this a client sending a byte a second
+// held its connection slot for as long as its Content-Length promised.
+constexpr double kBodyGraceSeconds = 5.0;
+constexpr double kMinBodyRate = 8 * 1024.0;
+
 // Reads the body into req.body, or a multipart form's fields into req.files.
 void read_body(Request& req, Response& res, const httplib::ContentReader& content_reader) {
+  const auto start = std::chrono::steady_clock::now();
+  std::size_t received = 0;
+  bool too_slow = false;
+  const auto keeps_coming = [&](std::size_t length) {
+    received += length;
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    too_slow = seconds > kBodyGraceSeconds && received < kMinBodyRate * seconds;
+    return !too_slow;
+  };
   bool complete;
   if (req.is_multipart_form_data()) {
     httplib::MultipartFormDataItems fields;
@@ -196,18 +213,22 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
         },
         [&](const char* data, std::size_t length) {
           fields.back().content.append(data, length);
-          return true;
+          return keeps_coming(length);
         });
     for (auto& field : fields) req.files.emplace(field.name, std::move(field));
   } else {
     complete = content_reader([&](const char* data, std::size_t length) {
       req.body.append(data, length);
-      return true;
+      return keeps_coming(length);
     });
   }
   if (complete) return;
   if (res.status == 413)
     throw ApiError(413, "too_large", "the request body is over the limit (--max-upload-mb)");
+  if (too_slow) {
+    ConnectionThreads::deactivate();  // the rest of this connection is not a request
+    throw ApiError(408, "request_timeout", "the request body arrived too slowly");
+  }
   throw ApiError(400, "invalid_request", "the request body could not be read");
 }
 
@@ -472,6 +493,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
 
   // ---- around the routes ----
   http.set_pre_routing_handler([token = options.token, &metrics](const Request& req, Response& res) {
+    ConnectionThreads::activate();  // a complete request header: from here the connection counts
     if (token.empty() || req.path.rfind("/api", 0) != 0) return httplib::Server::HandlerResponse::Unhandled;
     const std::string header = req.get_header_value("Authorization");
     const std::string prefix = "Bearer ";
@@ -479,6 +501,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       return httplib::Server::HandlerResponse::Unhandled;
     res.set_header("WWW-Authenticate", "Bearer");
     send_error(res, 401, "unauthorized", "this server needs \"Authorization: Bearer <token>\"");
+    ConnectionThreads::deactivate();  // an unread body may follow: no slot for it
     metrics.record(req.method, "(unauthorized)", 401, 0.0);
     return httplib::Server::HandlerResponse::Handled;
   });

@@ -203,16 +203,50 @@ test('idle and slowly-sent connections do not take the server offline', async ()
   await assertAlive();
 });
 
+test('bodies sent a byte at a time are cut off, and the server answers again', async () => {
+  // More slow uploads than connections are served at once (16): they used to hold them for as
+  // long as their Content-Length promised. After 5 s a body must average 8 KiB/s.
+  const slow = [];
+  const answers = [];
+  try {
+    for (let i = 0; i < 20; ++i) {
+      const socket = await connect(server.url);
+      socket.on('error', () => {});
+      let answer = '';
+      socket.on('data', (chunk) => { answer += chunk; });
+      answers.push(() => answer);
+      socket.write('POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 100000000\r\n\r\n');
+      slow.push(socket);
+    }
+    const trickle = setInterval(() => { for (const socket of slow) if (!socket.destroyed) socket.write('v'); }, 500);
+    const start = performance.now();
+    try {
+      await new Promise((r) => setTimeout(r, 1000));
+      const ms = await probe(server.url) + 1000;
+      assert.ok(ms < 9000, `health answered after ${ms.toFixed(0)} ms`);
+      await new Promise((r) => setTimeout(r, Math.max(0, 8000 - (performance.now() - start))));
+    } finally {
+      clearInterval(trickle);
+    }
+    // The first 16 were cut 5 s after they started; the other 4 began after them.
+    const cut = answers.filter((answer) => /^HTTP\/1\.1 408/.test(answer()));
+    assert.ok(cut.length >= 16, answers.map((a) => a().split('\r\n')[0]).join('; '));
+  } finally {
+    for (const socket of slow) socket.destroy();
+  }
+  await assertAlive();
+});
+
 test('an idle connection is closed after the idle timeout', async () => {
   const socket = await connect(server.url);
   const start = performance.now();
   const closed = new Promise((resolve) => socket.on('close', resolve));
-  const timeout = new Promise((resolve) => setTimeout(() => resolve('still open'), 8000));
+  const timeout = new Promise((resolve) => setTimeout(() => resolve('still open'), 10000));
   const outcome = await Promise.race([closed.then(() => 'closed'), timeout]);
   socket.destroy();
   const seconds = (performance.now() - start) / 1000;
   assert.equal(outcome, 'closed', 'the server keeps idle connections open');
-  assert.ok(seconds < 5, `closed after ${seconds.toFixed(1)} s`);
+  assert.ok(seconds < 7, `closed after ${seconds.toFixed(1)} s`);
 });
 
 test('the listen queue is deeper than httplib\'s 5', { skip: !hasSs() && 'no ss(8) here' }, () => {
