@@ -27,6 +27,14 @@ std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
   return (sizeof(double) + sizeof(int)) * matrix.nonZeros() + sizeof(int) * (matrix.outerSize() + 1);
 }
 
+constexpr double kMaxUploadCoordinate = 1e15;
+
+std::string compact_number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.3g", value);
+  return text;
+}
+
 [[noreturn]] void no_mesh(const std::string& id) {
   throw ApiError(404, "not_found", "no mesh with id '" + id + "'");
 }
@@ -63,9 +71,25 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
                    "the mesh has " + std::to_string(cleaned->vertex_count()) +
                        " vertices; this server accepts at most " +
                        std::to_string(options_.max_vertices) + " (--max-vertices)");
+  // Operators, spectra and filters square coordinates and divide by areas: far beyond any real
+  // scale, or without one triangle of non-zero area, they fail long after the upload (NaN
+  // answers, "k must be between 1 and -1").
+  for (int v = 0; v < cleaned->vertex_count(); ++v)
+    if (cleaned->positions.row(v).cwiseAbs().maxCoeff() > kMaxUploadCoordinate)
+      throw ApiError(400, "invalid_mesh",
+                     "vertex " + std::to_string(v) + " has a coordinate beyond ±1e15 (" +
+                         compact_number(cleaned->positions.row(v).cwiseAbs().maxCoeff()) +
+                         "); scale the mesh down");
+  const MeshReport report = mesh_report(*cleaned, stats);
+  if (report.faces == report.degenerate_faces)
+    throw ApiError(400, "invalid_mesh",
+                   "the mesh has no usable triangle: none of its " +
+                       std::to_string(report.faces) + " faces has a non-zero area (and " +
+                       std::to_string(stats.removed_repeated_index_faces) +
+                       " were dropped for repeating a vertex)");
   std::string format_name = to_string(format);  // "OBJ": the API names formats by extension
   for (char& c : format_name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  StoredMesh meta{id, name, format_name, bytes.size(), to_json(mesh_report(*cleaned, stats))};
+  StoredMesh meta{id, name, format_name, bytes.size(), to_json(report)};
   auto [stored, created] = store_.put(meta, bytes);
   cache_.put<Mesh>("mesh/" + id, cleaned, mesh_bytes(*cleaned));
   return {std::move(stored), created};

@@ -120,6 +120,25 @@ test('uploads, deletes and reads of one mesh from many clients at once', async (
   assert.equal(obj.status, info.status);
 });
 
+test('a mesh without a usable triangle or with absurd coordinates is refused at upload', async () => {
+  const refuse = async (obj, pattern) => {
+    const error = await expectClientError(
+      await api('/api/meshes?name=m.obj', { method: 'POST', body: obj }), obj);
+    assert.equal(error.code, 'invalid_mesh');
+    assert.match(error.message, pattern);
+  };
+  // Used to be a 201 with 0 vertices, then 500s and "k must be between 1 and -1".
+  await refuse('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 1 2\n', /no usable triangle: none of its 0 faces/);
+  await refuse('v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n', /no usable triangle: none of its 1 faces/);
+  // Used to be accepted, then answered NaN positions with status 200.
+  await refuse('v 0 0 0\nv 1e200 0 0\nv 0 1 0\nf 1 2 3\n', /vertex 1 has a coordinate beyond ±1e15 \(1e\+200\)/);
+  await refuse('v 0 0 0\nv 1 0 0\nv 0 -2e15 0\nf 1 2 3\n', /vertex 2 has a coordinate beyond ±1e15/);
+  assert.deepEqual((await json(await api('/api/meshes'), 200)).meshes, []);
+  // Large but sane coordinates stay accepted.
+  const big = await api('/api/meshes?name=big.obj', { method: 'POST', body: 'v 0 0 0\nv 1e12 0 0\nv 0 1e12 0\nf 1 2 3\n' });
+  assert.equal(big.status, 201, await big.text());
+});
+
 // GET on a keep-alive agent; resolves with the status and whether the socket was reused.
 function agentGet(agent, url) {
   return new Promise((resolve, reject) => {
