@@ -159,6 +159,12 @@ void send_glb(const Request& req, Response& res, Mesh mesh) {
 // Positions in the answer format the client asked for: JSON, raw float32, or GLB (default).
 void send_positions(const Request& req, Response& res, const Mesh& base,
                     const Eigen::MatrixX3d& positions) {
+  // In-range parameters can still overflow (a stretch rate of 1e308, a handle at 1e308): no
+  // answer carries NaN or infinity, whatever the format.
+  if (!positions.allFinite())
+    throw ApiError(422, "invalid_parameter",
+                   "the result is not finite: the parameters move vertices beyond the range of "
+                   "double precision; use smaller values");
   if (accepts(req, "application/json")) {
     json rows = json::array();
     for (Eigen::Index i = 0; i < positions.rows(); ++i)

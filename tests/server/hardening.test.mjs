@@ -139,6 +139,27 @@ test('a mesh without a usable triangle or with absurd coordinates is refused at 
   assert.equal(big.status, 201, await big.text());
 });
 
+test('results that overflow are a 422 in every answer format, never NaN with 200', async () => {
+  const mesh = await upload(api, 'hand_lowres.obj');
+  const requests = [
+    ['edit', { method: 'stretch', axis: 'y', rate: 1e308 }],
+    ['filter', { type: 'laplacian_implicit', weights: 'cotan', t: 1e308, iterations: 1 }],
+    ['edit', { method: 'laplacian', roi: { center: 0, radius: 10 }, handles: [{ vertex: 0, position: [1e308, 1e308, 1e308] }] }],
+  ];
+  for (const [route, body] of requests) {
+    for (const accept of ['application/json', 'application/octet-stream', 'model/gltf-binary']) {
+      const response = await api(`/api/meshes/${mesh.id}/${route}`, {
+        method: 'POST', body: JSON.stringify(body), headers: { Accept: accept },
+      });
+      const what = `${route} ${JSON.stringify(body)} as ${accept}`;
+      const error = await expectClientError(response, what);
+      assert.equal(response.status, 422, what);
+      assert.match(error.message, /not finite/, what);
+    }
+  }
+  await assertAlive();
+});
+
 // GET on a keep-alive agent; resolves with the status and whether the socket was reused.
 function agentGet(agent, url) {
   return new Promise((resolve, reject) => {
