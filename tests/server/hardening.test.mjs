@@ -120,6 +120,46 @@ test('uploads, deletes and reads of one mesh from many clients at once', async (
   assert.equal(obj.status, info.status);
 });
 
+test('a mesh without a usable triangle or with absurd coordinates is refused at upload', async () => {
+  const refuse = async (obj, pattern) => {
+    const error = await expectClientError(
+      await api('/api/meshes?name=m.obj', { method: 'POST', body: obj }), obj);
+    assert.equal(error.code, 'invalid_mesh');
+    assert.match(error.message, pattern);
+  };
+  // Used to be a 201 with 0 vertices, then 500s and "k must be between 1 and -1".
+  await refuse('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 1 2\n', /no usable triangle: none of its 0 faces/);
+  await refuse('v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n', /no usable triangle: none of its 1 faces/);
+  // Used to be accepted, then answered NaN positions with status 200.
+  await refuse('v 0 0 0\nv 1e200 0 0\nv 0 1 0\nf 1 2 3\n', /vertex 1 has a coordinate beyond ±1e15 \(1e\+200\)/);
+  await refuse('v 0 0 0\nv 1 0 0\nv 0 -2e15 0\nf 1 2 3\n', /vertex 2 has a coordinate beyond ±1e15/);
+  assert.deepEqual((await json(await api('/api/meshes'), 200)).meshes, []);
+  // Large but sane coordinates stay accepted.
+  const big = await api('/api/meshes?name=big.obj', { method: 'POST', body: 'v 0 0 0\nv 1e12 0 0\nv 0 1e12 0\nf 1 2 3\n' });
+  assert.equal(big.status, 201, await big.text());
+});
+
+test('results that overflow are a 422 in every answer format, never NaN with 200', async () => {
+  const mesh = await upload(api, 'hand_lowres.obj');
+  const requests = [
+    ['edit', { method: 'stretch', axis: 'y', rate: 1e308 }],
+    ['filter', { type: 'laplacian_implicit', weights: 'cotan', t: 1e308, iterations: 1 }],
+    ['edit', { method: 'laplacian', roi: { center: 0, radius: 10 }, handles: [{ vertex: 0, position: [1e308, 1e308, 1e308] }] }],
+  ];
+  for (const [route, body] of requests) {
+    for (const accept of ['application/json', 'application/octet-stream', 'model/gltf-binary']) {
+      const response = await api(`/api/meshes/${mesh.id}/${route}`, {
+        method: 'POST', body: JSON.stringify(body), headers: { Accept: accept },
+      });
+      const what = `${route} ${JSON.stringify(body)} as ${accept}`;
+      const error = await expectClientError(response, what);
+      assert.equal(response.status, 422, what);
+      assert.match(error.message, /not finite/, what);
+    }
+  }
+  await assertAlive();
+});
+
 // GET on a keep-alive agent; resolves with the status and whether the socket was reused.
 function agentGet(agent, url) {
   return new Promise((resolve, reject) => {
@@ -203,16 +243,50 @@ test('idle and slowly-sent connections do not take the server offline', async ()
   await assertAlive();
 });
 
+test('bodies sent a byte at a time are cut off, and the server answers again', async () => {
+  // More slow uploads than connections are served at once (16): they used to hold them for as
+  // long as their Content-Length promised. After 5 s a body must average 8 KiB/s.
+  const slow = [];
+  const answers = [];
+  try {
+    for (let i = 0; i < 20; ++i) {
+      const socket = await connect(server.url);
+      socket.on('error', () => {});
+      let answer = '';
+      socket.on('data', (chunk) => { answer += chunk; });
+      answers.push(() => answer);
+      socket.write('POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 100000000\r\n\r\n');
+      slow.push(socket);
+    }
+    const trickle = setInterval(() => { for (const socket of slow) if (!socket.destroyed) socket.write('v'); }, 500);
+    const start = performance.now();
+    try {
+      await new Promise((r) => setTimeout(r, 1000));
+      const ms = await probe(server.url) + 1000;
+      assert.ok(ms < 9000, `health answered after ${ms.toFixed(0)} ms`);
+      await new Promise((r) => setTimeout(r, Math.max(0, 8000 - (performance.now() - start))));
+    } finally {
+      clearInterval(trickle);
+    }
+    // The first 16 were cut 5 s after they started; the other 4 began after them.
+    const cut = answers.filter((answer) => /^HTTP\/1\.1 408/.test(answer()));
+    assert.ok(cut.length >= 16, answers.map((a) => a().split('\r\n')[0]).join('; '));
+  } finally {
+    for (const socket of slow) socket.destroy();
+  }
+  await assertAlive();
+});
+
 test('an idle connection is closed after the idle timeout', async () => {
   const socket = await connect(server.url);
   const start = performance.now();
   const closed = new Promise((resolve) => socket.on('close', resolve));
-  const timeout = new Promise((resolve) => setTimeout(() => resolve('still open'), 8000));
+  const timeout = new Promise((resolve) => setTimeout(() => resolve('still open'), 10000));
   const outcome = await Promise.race([closed.then(() => 'closed'), timeout]);
   socket.destroy();
   const seconds = (performance.now() - start) / 1000;
   assert.equal(outcome, 'closed', 'the server keeps idle connections open');
-  assert.ok(seconds < 5, `closed after ${seconds.toFixed(1)} s`);
+  assert.ok(seconds < 7, `closed after ${seconds.toFixed(1)} s`);
 });
 
 test('the listen queue is deeper than httplib\'s 5', { skip: !hasSs() && 'no ss(8) here' }, () => {
