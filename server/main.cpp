@@ -1,4 +1,5 @@
 // lapmesh: one executable for the service and for offline, scriptable work.
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 #include <string>
@@ -65,10 +66,21 @@ int main(int argc, char** argv) {
     print_usage(stdout);
     return 0;
   }
+  if (name == "--version") {
+    std::printf("lapmesh %s\n", LAPMESH_VERSION);
+    return 0;
+  }
   for (const Command& command : kCommands) {
     if (name != command.name) continue;
+    const std::vector<std::string> arguments(argv + 2, argv + argc);
+    if (std::find_if(arguments.begin(), arguments.end(), [](const std::string& a) {
+          return a == "--help" || a == "-h";
+        }) != arguments.end()) {
+      std::printf("usage: lapmesh %s\n", command.usage);
+      return 0;
+    }
     try {
-      lapmesh::cli::Args args(std::vector<std::string>(argv + 2, argv + argc));
+      lapmesh::cli::Args args(arguments);
       return command.run(args);
     } catch (const lapmesh::InputError& e) {
       std::fprintf(stderr, "lapmesh %s: error: %s\n", command.name, printable(e).c_str());

@@ -56,6 +56,27 @@ TEST(Cli, BadInputExitsWithStatus2AndAMessage) {
   EXPECT_EQ(result.status, 2);
 }
 
+TEST(Cli, HelpAndVersionPrintOnStdoutAndExit0) {
+  // run_lapmesh captures stdout and stderr; with stdout discarded nothing may be left.
+  for (const char* arguments : {"--version", "--help", "serve --help", "edit -h"}) {
+    const auto quiet = test::run_lapmesh(std::string(arguments) + " >/dev/null");
+    EXPECT_EQ(quiet.status, 0) << arguments;
+    EXPECT_EQ(quiet.output, "") << arguments;
+  }
+  auto result = test::run_lapmesh("--version");
+  EXPECT_EQ(result.status, 0);
+  EXPECT_EQ(result.output, std::string("lapmesh ") + LAPMESH_VERSION + "\n");
+  result = test::run_lapmesh("--help");
+  EXPECT_EQ(result.status, 0);
+  for (const char* command : {"info", "operators", "convert", "filter", "serve", "edit", "spectrum"})
+    EXPECT_NE(result.output.find(std::string("lapmesh ") + command + " "), std::string::npos) << command;
+  for (const char* command : {"info", "serve", "filter", "spectrum"}) {
+    result = test::run_lapmesh(std::string(command) + " --help");
+    EXPECT_EQ(result.status, 0) << command;
+    EXPECT_EQ(result.output.rfind(std::string("usage: lapmesh ") + command + " ", 0), 0u) << result.output;
+  }
+}
+
 TEST(Cli, AFailedWriteIsAnIoErrorWithStatus1NotTheUsage) {
   // /dev/full accepts the open and fails the write with ENOSPC, as a full disk does.
   test::TempDir dir;
