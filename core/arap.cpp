@@ -1,6 +1,7 @@
 #include "core/arap.h"
 
 #include <cmath>
+#include <limits>
 #include <mutex>
 #include <string>
 
@@ -206,11 +207,29 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
     keep_state();
     return result;
   }
+  // u: the free vertices' displacements from rest, `rotations` their cells' rotations (the local
+  // step's for u, except before the first iteration) and `energy` the energy of the two.
+  Eigen::MatrixXd u = Eigen::MatrixXd::Zero(free_count, 3);
   if (warm_given)
-    for (int f = 0; f < free_count; ++f) result.positions.row(roles.free[f]) = warm->free_positions.row(f);
+    for (int f = 0; f < free_count; ++f) u.row(f) = warm->free_positions.row(f) - s.rest.row(roles.free[f]);
+  auto place = [&](const Eigen::MatrixXd& d) {
+    for (int f = 0; f < free_count; ++f) result.positions.row(roles.free[f]) = s.rest.row(roles.free[f]) + d.row(f);
+  };
   const Eigen::MatrixXd handle_term = s.handle_coupling * handle_displacement;
   Eigen::MatrixXd rhs(free_count, 3);
-  while (!result.converged && result.iterations < options.max_iterations) {
+  // The local-global map G (global step with the rotations of u) as a fixed-point iteration
+  // u <- G(u), accelerated by Anderson's method (Peng et al. 2018): the next iterate combines the
+  // last few G values so as to cancel the residuals f = G(u) - u seen so far. The local-global
+  // step alone contracts slowly on large motions (a rigid 34 degree turn of all of spot left
+  // 3.6e-2 of the diagonal after 10 steps). An accelerated iterate is kept only if its energy
+  // (after its local step) is below the current one; otherwise the plain step G(u) is taken and
+  // the history cleared, so the energy never increases either way.
+  const int history = std::max(0, options.anderson_history);
+  std::vector<Eigen::MatrixXd> delta_f, delta_g;
+  Eigen::MatrixXd previous_f, previous_g;
+  std::vector<Eigen::Matrix3d> candidate_rotations;
+  double energy = std::numeric_limits<double>::infinity();
+  while (result.iterations < options.max_iterations) {
 #pragma omp parallel for schedule(static) if (free_count > 2000)
     for (int f = 0; f < free_count; ++f) {
       const int c = s.cell_index[roles.free[f]];
@@ -221,17 +240,48 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
       }
       rhs.row(f) = b.transpose() - handle_term.row(f);
     }
-    const Eigen::MatrixXd displacement = s.factor->solve(rhs);
-    double largest_move = 0;
-    for (int f = 0; f < free_count; ++f) {
-      const int v = roles.free[f];
-      const Eigen::RowVector3d next = s.rest.row(v) + displacement.row(f);
-      largest_move = std::max(largest_move, (next - result.positions.row(v)).norm());
-      result.positions.row(v) = next;
-    }
-    result.energies.push_back(s.local_step(result.positions, rotations));
+    const Eigen::MatrixXd g = s.factor->solve(rhs);
+    const Eigen::MatrixXd f = g - u;
     ++result.iterations;
-    result.converged = largest_move <= options.tolerance * s.scale;
+    // Converged when a local-global step would move no vertex more than the tolerance: the
+    // fixed-point residual, which the acceleration keeps close to the distance from the solution.
+    result.converged = f.rowwise().norm().maxCoeff() <= options.tolerance * s.scale;
+    bool accelerated = false;
+    if (history > 0 && previous_f.size() > 0 && !result.converged) {
+      delta_f.push_back(f - previous_f);
+      delta_g.push_back(g - previous_g);
+      if (static_cast<int>(delta_f.size()) > history) {
+        delta_f.erase(delta_f.begin());
+        delta_g.erase(delta_g.begin());
+      }
+      const Eigen::Index m = static_cast<Eigen::Index>(delta_f.size()), size = f.size();
+      Eigen::MatrixXd F(size, m);
+      for (Eigen::Index j = 0; j < m; ++j) F.col(j) = delta_f[j].reshaped();
+      const Eigen::VectorXd theta = F.completeOrthogonalDecomposition().solve(f.reshaped().eval());
+      Eigen::MatrixXd candidate = g;
+      for (Eigen::Index j = 0; j < m; ++j) candidate -= theta[j] * delta_g[j];
+      place(candidate);
+      candidate_rotations.resize(rotations.size());
+      const double candidate_energy = s.local_step(result.positions, candidate_rotations);
+      if (candidate_energy < energy && theta.allFinite()) {
+        u = std::move(candidate);
+        rotations.swap(candidate_rotations);
+        energy = candidate_energy;
+        accelerated = true;
+      } else {
+        delta_f.clear();
+        delta_g.clear();
+      }
+    }
+    previous_f = f;
+    previous_g = g;
+    if (!accelerated) {
+      u = g;
+      place(u);
+      energy = s.local_step(result.positions, rotations);
+    }
+    result.energies.push_back(energy);
+    if (result.converged) break;
   }
   keep_state();
   return result;

@@ -18,7 +18,8 @@
 //   local: R_i = the rotation closest to the cell's covariance, by its 3x3 SVD (read off the
 //          closed-form eigen-decomposition of S^T S; iterative SVD for a rank < 2 covariance),
 //          with the smallest singular pair's sign flipped when the SVD would give a reflection.
-// Both steps minimise E exactly over their variables, so E never increases. The rotations are
+// The iteration is Anderson-accelerated (arap.cpp); an accelerated iterate is only kept when it
+// lowers E. Both steps minimise E exactly over their variables, so E never increases. The rotations are
 // the warm start: a solve begins with a global step using the rotations it is given (identity
 // from the rest state, so such a solve begins with the cotangent-weighted harmonic
 // interpolation of the handle displacements), and a drag passes each frame the state the last
@@ -34,9 +35,16 @@
 namespace lapmesh {
 
 struct ArapOptions {
-  int max_iterations = 10;  // >= 1
-  // Stop once no vertex moved more than tolerance * (bounding-box diagonal) in an iteration.
-  double tolerance = 1e-4;
+  // >= 1. The default lets a one-shot edit converge (it usually stops on the tolerance well
+  // before); a drag's frames, warm-started, can take a few each.
+  int max_iterations = 100;
+  // Stop once a local-global step would move no vertex more than tolerance * (bounding-box
+  // diagonal): the fixed-point residual, checked before each step is taken. It is smaller than
+  // the distance from the solution by the iteration's slow contraction, hence the small default.
+  double tolerance = 1e-5;
+  // Anderson acceleration of the local-global iteration: how many past steps it combines
+  // (0 = plain local-global steps).
+  int anderson_history = 5;
 };
 
 struct ArapResult {

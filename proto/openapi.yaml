@@ -736,7 +736,7 @@ components:
             properties:
               vertex: {type: integer, minimum: 0}
               position: {$ref: "#/components/schemas/Vector3"}
-        iterations: {type: integer, minimum: 1, default: 10, description: "arap: most local/global iterations per request"}
+        iterations: {type: integer, minimum: 1, default: 100, description: "arap: most local/global iterations per request (it stops earlier once converged); a drag frame should ask for a few"}
         answer: {type: string, enum: [all, roi], default: all, description: "roi: only the ROI's rows (JSON or float32 answers only)"}
         drag: {type: string, minLength: 1, maxLength: 64, pattern: "^[ -~]+$", description: "arap: a client's name for one drag; frames with the same drag and the same ROI, anchors and handle vertices continue from the previous frame instead of the rest state (ignored by the other methods)"}
         axis: {type: string, enum: [x, y, z], description: "stretch"}

@@ -368,15 +368,59 @@ TEST(Arap, SolvesFromRestAreIndependentOfEarlierSolves) {
   ArapWarmStart fresh;
   EXPECT_EQ(editor.solve(c.targets, options, &fresh).positions, first.positions);
 
-  // Continuing from the state left behind goes on lowering the energy, as one longer solve does.
+  // Continuing from the state left behind goes on lowering the energy; with plain local-global
+  // steps (no acceleration history to lose between frames) exactly as one longer solve does.
   const ArapResult next = editor.solve(c.targets, options, &fresh);
   EXPECT_LE(next.energies.front(), first.energies.back() * (1 + 1e-12));
-  const ArapResult longer = editor.solve(c.targets, {8, 0.0}, nullptr);
-  EXPECT_LT(max_distance(next.positions, longer.positions), 1e-9);
+  const ArapOptions plain{4, 0.0, 0};
+  ArapWarmStart frames;
+  editor.solve(c.targets, plain, &frames);
+  const ArapResult continued = editor.solve(c.targets, plain, &frames);
+  const ArapResult longer = editor.solve(c.targets, {8, 0.0, 0}, nullptr);
+  EXPECT_LT(max_distance(continued.positions, longer.positions), 1e-9);
 
   ArapWarmStart wrong;
   wrong.rotations.resize(3, Eigen::Matrix3d::Identity());
   expect_parameter_error([&] { editor.solve(c.targets, options, &wrong); }, "another editing session");
+}
+
+// Issue 11 item 15: the whole of spot (11.5k vertices) as ROI, 12 spread-out handles (farthest
+// point samples) moved by one rigid rotation of 34 degrees. That motion has zero ARAP energy, so
+// the exact answer is the rotated mesh, and the default options must get there to 1e-3 of the
+// bounding-box diagonal in one solve from rest.
+TEST(Arap, DefaultOptionsConvergeToARigidRotationOfTheWholeMesh) {
+  const Mesh mesh = test_mesh("spot.obj");
+  EditRegion region;
+  region.roi = all_vertices(mesh);
+  std::vector<double> nearest(mesh.vertex_count(), std::numeric_limits<double>::infinity());
+  int next = 0;
+  for (int h = 0; h < 12; ++h) {
+    region.handles.push_back(next);
+    for (int v = 0; v < mesh.vertex_count(); ++v)
+      nearest[v] = std::min(nearest[v], (mesh.positions.row(v) - mesh.positions.row(next)).norm());
+    next = static_cast<int>(std::max_element(nearest.begin(), nearest.end()) - nearest.begin());
+  }
+  const Eigen::Matrix3d rotation =
+      Eigen::AngleAxisd(34.0 * M_PI / 180, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+  const Eigen::RowVector3d centre = mesh.positions.colwise().mean();
+  const Eigen::MatrixX3d rotated =
+      ((mesh.positions.rowwise() - centre) * rotation.transpose()).rowwise() + centre;
+  const double diagonal = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
+
+  const ArapEditor editor(mesh, region);
+  const ArapResult result = editor.solve(rows_of(rotated, region.handles), ArapOptions{}, nullptr);
+  const double error = max_distance(result.positions, rotated) / diagonal;
+  std::printf("rigid rotation: %d iterations, error %.3g of the diagonal, energy %.3g -> %.3g\n",
+              result.iterations, error, result.energies.front(), result.energies.back());
+  EXPECT_LT(error, 1e-3);
+  EXPECT_TRUE(result.converged);
+  // Without the acceleration, as many plain local-global steps stay far off.
+  ArapOptions plain;
+  plain.anderson_history = 0;
+  plain.tolerance = 0;
+  plain.max_iterations = result.iterations;
+  EXPECT_GT(max_distance(editor.solve(rows_of(rotated, region.handles), plain, nullptr).positions, rotated) / diagonal,
+            10 * error);
 }
 
 TEST(Arap, BadInputIsAClearParameterError) {

@@ -243,17 +243,21 @@ test('ARAP answers depend only on the request; a named drag continues from its l
   const again = await edit(request(A));
   assert.deepEqual(again, first, 'the same request gives the same answer whatever came before');
 
-  // A drag: frame 2 starts where frame 1 stopped, so two 2-iteration frames equal one
-  // 4-iteration solve from rest; another drag in between changes nothing.
+  // A drag: frame 2 starts where frame 1 stopped, so it gets closer to the converged answer than
+  // frame 1 did, and another drag in between changes nothing.
   const frame1 = await edit(request(A, { drag: 'drag-1' }));
   assert.deepEqual(frame1, first, 'a new drag starts from rest');
   await edit(request(B, { drag: 'drag-2' }));
   await edit(request(B));
   const frame2 = await edit(request(A, { drag: 'drag-1' }));
-  const longer = await edit(request(A, { iterations: 4 }));
-  assert.notDeepEqual(frame2, frame1);
-  const gap = Math.max(...frame2.map((p, i) => Math.hypot(...p.map((x, c) => x - longer[i][c]))));
-  assert.ok(gap <= 1e-12, `drag frame 2 vs 4 iterations from rest: ${gap}`);
+  const converged = await edit(request(A, { iterations: 200 }));
+  const distance = (x) => Math.max(...x.map((p, i) => Math.hypot(...p.map((v, c) => v - converged[i][c]))));
+  assert.ok(distance(frame2) < 0.5 * distance(frame1), `frame 1 ${distance(frame1)}, frame 2 ${distance(frame2)} from converged`);
+  // Replayed from rest, the same two frames give the same answers.
+  const replay1 = await edit(request(A, { drag: 'drag-3' }));
+  const replay2 = await edit(request(A, { drag: 'drag-3' }));
+  assert.deepEqual(replay1, frame1);
+  assert.deepEqual(replay2, frame2);
 
   for (const drag of ['', 'x'.repeat(65), 'tab\there', 'é', 7, null]) {
     await expectError(await api(`/api/meshes/${mesh.id}/edit`, post(request(A, { drag }), 'application/json')), 422, 'invalid_parameter');
