@@ -202,15 +202,12 @@ struct ArapDrag {
 std::optional<std::string> drag_field(const json& body) {
   if (!body.contains("drag")) return std::nullopt;
   const json& value = body["drag"];
-  const bool valid = value.is_string() && !value.get_ref<const std::string&>().empty() &&
-                     value.get_ref<const std::string&>().size() <= 64 &&
-                     std::all_of(value.get_ref<const std::string&>().begin(),
-                                 value.get_ref<const std::string&>().end(),
-                                 [](char c) { return c >= 0x20 && c <= 0x7e; });
-  if (!valid)
+  const std::string* name = value.is_string() ? &value.get_ref<const std::string&>() : nullptr;
+  if (!name || name->empty() || name->size() > 64 ||
+      !std::all_of(name->begin(), name->end(), [](char c) { return c >= 0x20 && c <= 0x7e; }))
     throw ApiError(422, "invalid_parameter",
                    "\"drag\" must be a string of 1 to 64 printable ASCII characters");
-  return value.get<std::string>();
+  return *name;
 }
 
 // "answer": "all" (every vertex, the default) or "roi" (only the ROI's rows).
