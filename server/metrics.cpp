@@ -1,12 +1,38 @@
 #include "server/metrics.h"
 
+#include <array>
 #include <cstdio>
+#include <string_view>
 
 namespace lapmesh::server {
 namespace {
 
+// The request line's method is whatever the client wrote: each new one would be a new label set
+// (and text in the exposition). Methods beyond HTTP's own are counted as one.
+std::string method_label(const std::string& method) {
+  static constexpr std::array<std::string_view, 9> kKnown = {
+      "GET", "HEAD", "POST", "PUT", "DELETE", "CONNECT", "OPTIONS", "TRACE", "PATCH"};
+  for (std::string_view known : kKnown)
+    if (method == known) return method;
+  return "other";
+}
+
+// A label value in the exposition format: backslash, quote and newline escaped.
+std::string escaped(const std::string& value) {
+  std::string out;
+  for (char c : value) {
+    if (c == '\\' || c == '"') out += '\\';
+    if (c == '\n') {
+      out += "\\n";
+      continue;
+    }
+    out += c;
+  }
+  return out;
+}
+
 std::string labels(const std::pair<std::string, std::string>& route) {
-  return "method=\"" + route.first + "\",route=\"" + route.second + "\"";
+  return "method=\"" + escaped(route.first) + "\",route=\"" + escaped(route.second) + "\"";
 }
 
 std::string number(double value) {
@@ -20,7 +46,7 @@ std::string number(double value) {
 void Metrics::record(const std::string& method, const std::string& route, int status,
                      double seconds) {
   std::lock_guard lock(mutex_);
-  const auto key = std::make_pair(method, route);
+  const auto key = std::make_pair(method_label(method), route);
   ++requests_[key][status];
   Histogram& histogram = latency_[key];
   for (std::size_t i = 0; i < kBuckets.size(); ++i)

@@ -304,3 +304,29 @@ function hasSs() {
     return false;
   }
 }
+
+// Sends raw bytes on a new connection; resolves with everything the server answered.
+async function rawRequest(url, text) {
+  const socket = await connect(url);
+  let answer = '';
+  socket.on('data', (chunk) => { answer += chunk; });
+  socket.on('error', () => {});
+  const closed = new Promise((resolve) => socket.on('close', resolve));
+  socket.end(text);
+  await Promise.race([closed, new Promise((r) => setTimeout(r, 3000))]);
+  socket.destroy();
+  return answer;
+}
+
+test('/metrics: client-chosen methods cannot forge or grow label sets', async () => {
+  await rawRequest(server.url, 'X"} 1\nlapmesh_fake{a="b /x HTTP/1.1\r\nHost: x\r\n\r\n');
+  await rawRequest(server.url, 'X"} /x HTTP/1.1\r\nHost: x\r\n\r\n');
+  for (let i = 0; i < 50; ++i) await rawRequest(server.url, `M${i}ETHOD /api/health HTTP/1.1\r\nHost: x\r\n\r\n`);
+  const text = await (await api('/metrics')).text();
+  const sample = /^[a-z_]+(\{[a-z_]+="(?:[^"\\\n]|\\.)*"(?:,[a-z_]+="(?:[^"\\\n]|\\.)*")*\})? [-+0-9.eInf]+$/;
+  for (const line of text.split('\n').filter((l) => l && !l.startsWith('#'))) assert.match(line, sample);
+  assert.doesNotMatch(text, /lapmesh_fake/);
+  const methods = new Set([...text.matchAll(/method="([^"]*)"/g)].map((m) => m[1]));
+  assert.ok(methods.size <= 4, [...methods].join(' '));
+  await assertAlive();
+});
