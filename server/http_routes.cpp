@@ -181,7 +181,15 @@ void send_positions(const Request& req, Response& res, const Mesh& base,
 
 // ---- request parsing ------------------------------------------------------------------------
 
-json body_object(const Request& req) { return parse_body_object(req.body); }
+// JSON bodies are parameters, not data: parsed, they take ~10x their size (a 157 MB array of
+// gains peaked at 3.5 GB before its 422).
+constexpr std::size_t kMaxJsonBody = std::size_t{16} << 20;
+
+json body_object(const Request& req) {
+  if (req.body.size() > kMaxJsonBody)
+    throw ApiError(413, "too_large", "a JSON body may have at most 16 MiB");
+  return parse_body_object(req.body);
+}
 
 // ---- routing --------------------------------------------------------------------------------
 
@@ -197,13 +205,20 @@ using Handler = std::function<void(const Request&, Response&)>;
 constexpr double kBodyGraceSeconds = 5.0;
 constexpr double kMinBodyRate = 8 * 1024.0;
 
-// Reads the body into req.body, or a multipart form's fields into req.files.
-void read_body(Request& req, Response& res, const httplib::ContentReader& content_reader) {
+// Reads the body into req.body, or a multipart form's fields into req.files. `max_bytes` bounds
+// the body as decoded: httplib applies its own limit to Content-Length only, not to chunked or
+// gzip-encoded bodies (a 1 MB gzip bomb inflated to 1 GiB).
+void read_body(Request& req, Response& res, const httplib::ContentReader& content_reader,
+               std::size_t max_bytes) {
   const auto start = std::chrono::steady_clock::now();
   std::size_t received = 0;
-  bool too_slow = false;
+  bool too_slow = false, too_large = false;
   const auto keeps_coming = [&](std::size_t length) {
     received += length;
+    if (received > max_bytes) {
+      too_large = true;
+      return false;
+    }
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     too_slow = seconds > kBodyGraceSeconds && received < kMinBodyRate * seconds;
@@ -229,8 +244,10 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
     });
   }
   if (complete) return;
-  if (res.status == 413)
+  if (res.status == 413 || too_large) {
+    ConnectionThreads::deactivate();  // the rest of the body is not read
     throw ApiError(413, "too_large", "the request body is over the limit (--max-upload-mb)");
+  }
   if (too_slow) {
     ConnectionThreads::deactivate();  // the rest of this connection is not a request
     throw ApiError(408, "request_timeout", "the request body arrived too slowly");
@@ -260,7 +277,8 @@ std::string route_pattern(const std::string& path) {
 
 class Router {
  public:
-  Router(httplib::Server& http, Metrics& metrics) : http_(http), metrics_(metrics) {}
+  Router(httplib::Server& http, Metrics& metrics, std::size_t max_body)
+      : http_(http), metrics_(metrics), max_body_(max_body) {}
 
   // "{name}" in the path matches one path segment without dots, passed in req.matches.
   void add(const std::string& method, const std::string& path, Handler handler) {
@@ -284,11 +302,12 @@ class Router {
     } else if (method == "POST") {
       // Bodies are read here rather than by httplib, which caps form-encoded bodies (curl's
       // default for --data-binary) at 8 KiB and parses them as a query string.
-      http_.Post(pattern, [timed, handler](const Request& req, Response& res,
-                                           const httplib::ContentReader& content_reader) {
+      http_.Post(pattern, [timed, handler, max_body = max_body_](
+                              const Request& req, Response& res,
+                              const httplib::ContentReader& content_reader) {
         Request with_body = req;
         timed(with_body, res, [&](const Request&, Response& r) {
-          read_body(with_body, r, content_reader);
+          read_body(with_body, r, content_reader, max_body);
           handler(with_body, r);
         });
       });
@@ -309,6 +328,7 @@ class Router {
 
   httplib::Server& http_;
   Metrics& metrics_;
+  std::size_t max_body_;
   std::vector<Route> routes_;
 };
 
@@ -324,7 +344,7 @@ bool token_matches(const std::string& given, const std::string& token) {
 
 void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
                     const HttpOptions& options) {
-  auto router = std::make_shared<Router>(http, metrics);
+  auto router = std::make_shared<Router>(http, metrics, service.options().max_upload_bytes);
   Router& r = *router;
 
   r.add("GET", "/api", [router](const Request&, Response& res) {
@@ -500,6 +520,14 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   // ---- around the routes ----
   http.set_pre_routing_handler([token = options.token, &metrics](const Request& req, Response& res) {
     ConnectionThreads::activate();  // a complete request header: from here the connection counts
+    // A multi-range answer holds a copy of the body per range (1,500 ranges made a 1 MB answer
+    // 1.57 GB): such requests get the whole body, as HTTP allows (RFC 9110, 14.2). The request
+    // is httplib's own, handed over as const.
+    if (req.ranges.size() > 1) {
+      auto& request = const_cast<Request&>(req);
+      request.ranges.clear();
+      request.headers.erase("Range");
+    }
     if (token.empty() || req.path.rfind("/api", 0) != 0) return httplib::Server::HandlerResponse::Unhandled;
     const std::string header = req.get_header_value("Authorization");
     const std::string prefix = "Bearer ";

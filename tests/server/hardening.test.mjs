@@ -5,6 +5,7 @@ import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
 import http from 'node:http';
 import net from 'node:net';
+import zlib from 'node:zlib';
 import { startServer, client, json, upload, meshBytes } from './harness.mjs';
 
 // A server of its own for each test, so one that kills the server fails alone.
@@ -328,5 +329,41 @@ test('/metrics: client-chosen methods cannot forge or grow label sets', async ()
   assert.doesNotMatch(text, /lapmesh_fake/);
   const methods = new Set([...text.matchAll(/method="([^"]*)"/g)].map((m) => m[1]));
   assert.ok(methods.size <= 4, [...methods].join(' '));
+  await assertAlive();
+});
+
+test('limits: multi-range requests, chunked and gzip bodies, JSON bodies', async () => {
+  const mesh = await upload(api, 'hand_lowres.obj');
+  const whole = await (await api(`/api/meshes/${mesh.id}/mesh.obj`)).arrayBuffer();
+  // 1,500 ranges used to turn a 1 MB answer into 1.57 GB held in memory: now the whole body.
+  const ranges = `bytes=${Array.from({ length: 1500 }, () => '0-0').join(',')}`;
+  const multi = await api(`/api/meshes/${mesh.id}/mesh.obj`, { headers: { Range: ranges } });
+  assert.equal(multi.status, 200);
+  assert.equal((await multi.arrayBuffer()).byteLength, whole.byteLength);
+  const one = await api(`/api/meshes/${mesh.id}/mesh.obj`, { headers: { Range: 'bytes=0-99' } });
+  assert.equal((await one.arrayBuffer()).byteLength, 100);
+  // A JSON body is parameters: 16 MiB at most, refused before it is parsed.
+  const gains = `{"type":"transfer","gains":[${'1,'.repeat(9 << 20)}1]}`;
+  await expectClientError(await api(`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: gains }), 'huge JSON');
+
+  // --max-upload-mb bounds the body as decoded, however it is sent.
+  const small = await startServer({ args: ['--max-upload-mb', '1'] });
+  try {
+    const smallApi = client(small);
+    const bytes = Buffer.alloc(3 << 20, 'v 0 0 0\n');
+    let chunks = '';
+    for (let i = 0; i < bytes.length; i += 65536) chunks += `10000\r\n${bytes.subarray(i, i + 65536)}\r\n`;
+    const chunked = await rawRequest(small.url,
+      `POST /api/meshes?name=c.obj HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n${chunks}0\r\n\r\n`);
+    assert.match(chunked, /^HTTP\/1\.1 413 [^]*"too_large"/, chunked.slice(0, 300));
+    const gzip = await smallApi('/api/meshes?name=g.obj', {
+      method: 'POST', body: zlib.gzipSync(bytes), headers: { 'Content-Encoding': 'gzip' },
+    });
+    const error = await expectClientError(gzip, 'gzip body over the limit');
+    assert.equal(gzip.status, 413, error.message);
+    assert.deepEqual((await json(await smallApi('/api/meshes'), 200)).meshes, []);
+  } finally {
+    await small.stop();
+  }
   await assertAlive();
 });
