@@ -16,10 +16,15 @@ if (!binary || !sourceDir || !testDataDir) {
 export const meshBytes = (name) => fs.readFileSync(path.join(testDataDir, 'meshes', name));
 export const tempDir = () => fs.mkdtempSync(path.join(os.tmpdir(), 'lapmesh-server-test-'));
 
+// `lapmesh serve` also reads its options from LAPMESH_* variables: a test's server gets only the
+// options the test gives, whatever the developer's shell has set.
+export const serverEnv = Object.fromEntries(
+  Object.entries(process.env).filter(([name]) => !name.startsWith('LAPMESH_')));
+
 // Starts a server; resolves once it prints the URL it listens on.
 export async function startServer({ dataDir = tempDir(), args = [] } = {}) {
   const child = spawn(binary, ['serve', '--port', '0', '--data-dir', dataDir, ...args], {
-    stdio: ['ignore', 'pipe', 'pipe'],
+    stdio: ['ignore', 'pipe', 'pipe'], env: serverEnv,
   });
   let stderr = '';
   child.stderr.on('data', (chunk) => { stderr += chunk; });
