@@ -1,5 +1,7 @@
 #include "server/service.h"
 
+#include <sys/stat.h>
+
 #include <cctype>
 #include <chrono>
 #include <cstdio>
@@ -32,6 +34,13 @@ std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
 }
 
 }  // namespace
+
+FileStamp file_stamp(const std::filesystem::path& path) {
+  struct stat status {};
+  if (::stat(path.c_str(), &status) != 0) return {};
+  return {std::int64_t{status.st_mtim.tv_sec} * 1'000'000'000 + status.st_mtim.tv_nsec,
+          static_cast<std::int64_t>(status.st_size)};
+}
 
 std::string operator_name(LaplacianKind laplacian, MassKind mass) {
   if (laplacian == LaplacianKind::graph) return "graph";
@@ -116,10 +125,16 @@ std::shared_ptr<const Spectrum> Service::spectrum(const std::string& id, Laplaci
                                                   MassKind mass) {
   info(id);
   const std::string name = operator_name(laplacian, mass);
-  if (auto cached = cache_.get<Spectrum>("spectrum/" + id + "/" + name)) return cached;
-  // Saved by an earlier run (or evicted from the cache): reload rather than recompute.
+  const std::string key = "spectrum/" + id + "/" + name;
   const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
-  if (!std::filesystem::exists(path)) return nullptr;
+  const FileStamp file = file_stamp(path);
+  if (auto cached = cache_.get<Spectrum>(key); cached && cached->file == file) return cached;
+  if (file.size < 0) {  // never computed, or deleted by another process with its mesh
+    cache_.erase_prefix(key);
+    return nullptr;
+  }
+  // Saved by an earlier run or another process (or evicted from the cache): reload rather than
+  // recompute.
   try {
     std::uint64_t saved_hash = 0;
     Eigenbasis basis = read_basis_file(read_file_bytes(path.string()), &saved_hash);
@@ -130,7 +145,7 @@ std::shared_ptr<const Spectrum> Service::spectrum(const std::string& id, Laplaci
     const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
     if (std::filesystem::exists(sidecar))
       seconds = nlohmann::json::parse(read_file_bytes(sidecar.string())).value("computed_seconds", 0.0);
-    return remember_spectrum(id, std::move(basis), seconds);
+    return remember_spectrum(id, std::move(basis), seconds, file);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", path.c_str(), e.what());
     return nullptr;
@@ -161,12 +176,13 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
 }
 
 std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id, Eigenbasis basis,
-                                                           double computed_seconds) {
+                                                           double computed_seconds, FileStamp file) {
   auto shape = mesh(id);
   auto spectrum = std::make_shared<Spectrum>();
   spectrum->coefficients = spectral_coefficients(basis, shape->positions);
   spectrum->basis = std::move(basis);
   spectrum->computed_seconds = computed_seconds;
+  spectrum->file = file;
   const Eigenbasis& b = spectrum->basis;
   cache_.put<Spectrum>("spectrum/" + id + "/" + operator_name(b.laplacian, b.mass_kind), spectrum,
                        sizeof(double) * (b.vectors.size() + b.mass.size() + b.eigenvalues.size() +
@@ -190,12 +206,14 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   // The seconds sidecar first: the basis file's appearance is the commit point.
   store_.write_bytes(store_.spectrum_path(id, name, ".json"),
                      nlohmann::json({{"computed_seconds", seconds}}).dump());
-  store_.write_bytes(store_.spectrum_path(id, name, ".basis"), write_basis_file(basis, mesh_content_hash(*shape)));
+  const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
+  store_.write_bytes(path, write_basis_file(basis, mesh_content_hash(*shape)));
+  const FileStamp file = file_stamp(path);
   if (!store_.find(id)) {  // deleted while the job ran: leave nothing behind
     store_.remove_spectra(id);
     return;
   }
-  remember_spectrum(id, std::move(basis), seconds);
+  remember_spectrum(id, std::move(basis), seconds, file);
 }
 
 }  // namespace lapmesh::server

@@ -3,6 +3,7 @@
 // from a mesh, and the job queue. Handlers parse and encode; this owns what lives across requests.
 // Every method throws ApiError for a request that cannot be served (unknown id, limit exceeded).
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -38,10 +39,22 @@ struct Operators {
   Eigen::SparseMatrix<double> mass;  // identity for the graph Laplacian
 };
 
+// A file's modification time and size; equal stamps mean the file was not replaced.
+struct FileStamp {
+  std::int64_t modified_ns = -1;  // -1: no such file
+  std::int64_t size = -1;
+  bool operator==(const FileStamp&) const = default;
+};
+FileStamp file_stamp(const std::filesystem::path& path);
+
 struct Spectrum {
   Eigenbasis basis;
   Eigen::MatrixX3d coefficients;  // spectral_coefficients of the mesh's positions (filters.h)
   double computed_seconds = 0.0;
+  // The basis file it was read from or saved to. Another process sharing the data dir may
+  // replace that file (a larger k) or delete it (with its mesh): a cached spectrum is served only
+  // while the file is unchanged.
+  FileStamp file;
 };
 
 class Service {
@@ -79,7 +92,7 @@ class Service {
   void compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
                         JobControl& control);
   std::shared_ptr<const Spectrum> remember_spectrum(const std::string& id, Eigenbasis basis,
-                                                    double computed_seconds);
+                                                    double computed_seconds, FileStamp file);
 
   ServiceOptions options_;
   MeshStore store_;

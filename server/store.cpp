@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <random>
 
 #include <openssl/evp.h>
 
@@ -31,6 +32,27 @@ void fsync_path(const fs::path& path, int flags) {
 }
 
 const char kTempSuffix[] = ".tmp";
+
+// What a crash left behind, rather than another process's write in progress: a temporary file or
+// a sidecar without its mesh file, untouched for this long.
+constexpr auto kStaleAfter = std::chrono::minutes(15);
+
+bool is_stale(const fs::path& path) {
+  std::error_code ec;
+  const auto written = fs::last_write_time(path, ec);
+  return !ec && fs::file_time_type::clock::now() - written > kStaleAfter;
+}
+
+std::optional<std::pair<double, StoredMesh>> read_sidecar(const std::string& id, const fs::path& path) {
+  try {
+    const nlohmann::json meta = nlohmann::json::parse(read_file_bytes(path.string()));
+    return std::pair{meta.value("created", 0.0),
+                     StoredMesh{id, meta.at("name"), meta.at("format"), meta.at("bytes"), meta.at("report")}};
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lapmesh serve: skipping %s: %s\n", path.c_str(), e.what());
+    return std::nullopt;
+  }
+}
 
 }  // namespace
 
@@ -57,6 +79,8 @@ MeshStore::MeshStore(fs::path data_dir)
     : data_dir_(std::move(data_dir)),
       meshes_dir_(data_dir_ / "meshes"),
       spectra_dir_(data_dir_ / "spectra") {
+  // Replicas in containers all run as pid 1: the pid alone would not keep temporary names apart.
+  temp_tag_ = std::to_string(::getpid()) + "-" + std::to_string(std::random_device{}()) + "-";
   std::error_code ec;
   for (const fs::path& dir : {meshes_dir_, spectra_dir_}) {
     fs::create_directories(dir, ec);
@@ -66,7 +90,8 @@ MeshStore::MeshStore(fs::path data_dir)
   for (const fs::path& dir : {meshes_dir_, spectra_dir_}) {
     for (const auto& entry : fs::directory_iterator(dir)) {
       const fs::path& path = entry.path();
-      if (path.extension() == kTempSuffix) fs::remove(path, ec);  // a write cut short by a crash
+      // A write cut short by a crash (a younger one may be another process's, still writing).
+      if (path.extension() == kTempSuffix && is_stale(path)) fs::remove(path, ec);
     }
   }
   for (const auto& entry : fs::directory_iterator(meshes_dir_)) {
@@ -75,19 +100,17 @@ MeshStore::MeshStore(fs::path data_dir)
     const std::string id = path.stem().string();
     if (!is_valid_id(id)) continue;
     if (!fs::exists(mesh_path(id, ".mesh"))) {
-      fs::remove(path, ec);  // the upload died between its two files: never acknowledged
+      // The upload died between its two files: never acknowledged (or another process's, when young).
+      if (is_stale(path)) fs::remove(path, ec);
       continue;
     }
-    try {
-      const nlohmann::json meta = nlohmann::json::parse(read_file_bytes(path.string()));
-      StoredMesh mesh{id, meta.at("name"), meta.at("format"), meta.at("bytes"), meta.at("report")};
-      found.emplace_back(meta.value("created", 0.0), std::move(mesh));
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "lapmesh serve: skipping %s: %s\n", path.c_str(), e.what());
-    }
+    if (auto mesh = read_sidecar(id, path)) found.push_back(std::move(*mesh));
   }
   std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (auto& [created, mesh] : found) index_.push_back(std::move(mesh));
+  for (auto& [created, mesh] : found) {
+    created_[mesh.id] = created;
+    index_.push_back(std::move(mesh));
+  }
 }
 
 fs::path MeshStore::mesh_path(const std::string& id, const char* extension) const {
@@ -109,8 +132,7 @@ void MeshStore::remove_spectra(const std::string& id) {
 
 fs::path MeshStore::temporary_name(const fs::path& final_path) {
   std::lock_guard lock(mutex_);
-  return fs::path(final_path.string() + "." + std::to_string(::getpid()) + "-" +
-                  std::to_string(++temp_counter_) + kTempSuffix);
+  return fs::path(final_path.string() + "." + temp_tag_ + std::to_string(++temp_counter_) + kTempSuffix);
 }
 
 void MeshStore::commit(const fs::path& tmp, const fs::path& final_path) {
@@ -147,20 +169,74 @@ bool MeshStore::put(const StoredMesh& meta, std::string_view bytes) {
   write_bytes(mesh_path(meta.id, ".json"), sidecar.dump());
   write_bytes(mesh_path(meta.id, ".mesh"), bytes);
   std::lock_guard lock(mutex_);
-  index_.push_back(meta);
+  // Unless a find() meanwhile indexed it from the disk.
+  if (std::none_of(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == meta.id; }))
+    index_.push_back(meta);
+  return true;
+}
+
+bool MeshStore::index_from_disk(const std::string& id) const {
+  auto found = read_sidecar(id, mesh_path(id, ".json"));
+  if (!found) return false;
+  std::lock_guard lock(mutex_);
+  if (std::none_of(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; })) {
+    created_[id] = found->first;
+    index_.push_back(std::move(found->second));
+  }
   return true;
 }
 
 std::optional<StoredMesh> MeshStore::find(const std::string& id) const {
-  std::lock_guard lock(mutex_);
-  for (const StoredMesh& mesh : index_)
-    if (mesh.id == id) return mesh;
+  if (!is_valid_id(id)) return std::nullopt;
+  // The .mesh file is the commit point, for this process and every other sharing the folder.
+  std::error_code ec;
+  const bool stored = fs::exists(mesh_path(id, ".mesh"), ec);
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    {
+      std::lock_guard lock(mutex_);
+      auto it = std::find_if(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; });
+      if (it != index_.end() && stored) return *it;
+      if (it != index_.end()) {  // deleted by another process
+        index_.erase(it);
+        created_.erase(id);
+      }
+      if (!stored) return std::nullopt;
+    }
+    if (attempt == 0 && !index_from_disk(id)) return std::nullopt;  // stored by another process
+  }
   return std::nullopt;
 }
 
 std::vector<StoredMesh> MeshStore::list() const {
+  // Another process may have stored or deleted meshes: the folder says which exist.
+  std::vector<std::string> on_disk;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(meshes_dir_, ec)) {
+    const fs::path& path = entry.path();
+    if (path.extension() == ".mesh" && is_valid_id(path.stem().string())) on_disk.push_back(path.stem().string());
+  }
+  std::sort(on_disk.begin(), on_disk.end());
+  std::vector<std::string> unknown;
+  {
+    std::lock_guard lock(mutex_);
+    const auto gone = [&](const std::string& id) { return !std::binary_search(on_disk.begin(), on_disk.end(), id); };
+    std::erase_if(index_, [&](const StoredMesh& m) { return gone(m.id); });
+    std::erase_if(created_, [&](const auto& entry) { return gone(entry.first); });
+    for (const std::string& id : on_disk)
+      if (std::none_of(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; }))
+        unknown.push_back(id);
+  }
+  for (const std::string& id : unknown) index_from_disk(id);
   std::lock_guard lock(mutex_);
-  return index_;
+  std::vector<StoredMesh> meshes = index_;
+  for (const StoredMesh& mesh : meshes)  // uploaded by this process: its sidecar has the time
+    if (!created_.count(mesh.id))
+      if (auto found = read_sidecar(mesh.id, mesh_path(mesh.id, ".json"))) created_[mesh.id] = found->first;
+  // Upload order, the same in every process.
+  std::stable_sort(meshes.begin(), meshes.end(), [&](const StoredMesh& a, const StoredMesh& b) {
+    return std::pair(created_[a.id], a.id) < std::pair(created_[b.id], b.id);
+  });
+  return meshes;
 }
 
 std::string MeshStore::read_bytes(const std::string& id) const {
@@ -168,11 +244,13 @@ std::string MeshStore::read_bytes(const std::string& id) const {
 }
 
 bool MeshStore::remove(const std::string& id) {
+  find(id);  // indexes a mesh another process stored
   {
     std::lock_guard lock(mutex_);
     auto it = std::find_if(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; });
     if (it == index_.end()) return false;
     index_.erase(it);
+    created_.erase(id);
   }
   std::error_code ec;
   // The .mesh file goes first: once it is gone the mesh no longer exists, whatever else remains.

@@ -7,8 +7,15 @@
 // fsynced, so an acknowledged write survives kill -9 and a half-written one never appears.
 // Ids come from content hashes and are validated before they become file names: nothing a
 // request sends reaches the file system as a path.
+//
+// Several processes may share one data dir (replicas over one volume): the files are the truth
+// and the in-memory index only remembers the sidecars read. find() checks that the .mesh file
+// exists and reads the sidecar of a mesh another process stored; list() rescans the folder. So
+// an upload acknowledged by one process is found by every other, and a mesh deleted by one is
+// gone for all at their next request.
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -65,10 +72,15 @@ class MeshStore {
   std::filesystem::path temporary_name(const std::filesystem::path& final_path);
   void commit(const std::filesystem::path& tmp, const std::filesystem::path& final_path);
 
+  // Adds a mesh another process stored (its sidecar) to the index; false if it has none.
+  bool index_from_disk(const std::string& id) const;
+
   std::filesystem::path data_dir_, meshes_dir_, spectra_dir_;
   mutable std::mutex mutex_;
-  std::vector<StoredMesh> index_;  // upload order
+  mutable std::vector<StoredMesh> index_;  // upload order
+  mutable std::map<std::string, double> created_;  // sidecar "created", the order of list()
   std::uint64_t temp_counter_ = 0;
+  std::string temp_tag_;  // pid and a random number: unique among processes on one volume
 };
 
 }  // namespace lapmesh::server

@@ -74,8 +74,13 @@ test('temporary and orphaned files from a crash are cleaned at start', async () 
   await server.stop();
   // What a crash between the steps of a write leaves: a temp file, and a sidecar whose mesh
   // file never got renamed into place.
-  fs.writeFileSync(path.join(dataDir, 'meshes', `${'a'.repeat(32)}.mesh.123-1.tmp`), 'partial');
-  fs.writeFileSync(path.join(dataDir, 'meshes', `${'b'.repeat(32)}.json`), '{"name": "x"}');
+  // Both from a crash an hour ago: younger ones may be another server's writes in progress
+  // (several processes can share a data dir) and are left alone.
+  const anHourAgo = new Date(Date.now() - 3600e3);
+  for (const name of [`${'a'.repeat(32)}.mesh.123-1.tmp`, `${'b'.repeat(32)}.json`]) {
+    fs.writeFileSync(path.join(dataDir, 'meshes', name), name.endsWith('.tmp') ? 'partial' : '{"name": "x"}');
+    fs.utimesSync(path.join(dataDir, 'meshes', name), anHourAgo, anHourAgo);
+  }
   server = await startServer({ dataDir });
   const api = client(server);
   assert.deepEqual((await json(await api('/api/meshes'), 200)).meshes.map((m) => m.id), [kept.id]);
