@@ -11,6 +11,7 @@ endif()
 
 option(LAPMESH_SANITIZE "Build everything with AddressSanitizer and UBSan" OFF)
 option(LAPMESH_BENCHMARKS "Build the Google Benchmark executables" ON)
+option(LAPMESH_TESTS "Build the tests (GoogleTest) and register the CTest entries" ON)
 # Test meshes and independent reference values live in the repository (tests/data/README.md).
 set(LAPMESH_TEST_DATA_DIR "${CMAKE_SOURCE_DIR}/tests/data")
 
@@ -40,10 +41,12 @@ target_link_libraries(cholmod_external INTERFACE ${CHOLMOD_LIBRARY} ${SUITESPARS
 find_path(HTTPLIB_INCLUDE_DIR httplib.h REQUIRED)
 find_library(HTTPLIB_LIBRARY cpp-httplib REQUIRED)
 
-enable_testing()
 add_subdirectory(core)
 add_subdirectory(server)
-add_subdirectory(tests)
+if(LAPMESH_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
 if(LAPMESH_BENCHMARKS)
   add_subdirectory(bench)
 endif()
