@@ -12,6 +12,7 @@ packages=(
   libopenmesh-dev libtinygltf-dev libdraco-dev
   libcpp-httplib-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
   python3
+  chromium fonts-liberation
 )
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || packages+=(npm)

@@ -31,7 +31,7 @@ constexpr Command kCommands[] = {
     {"serve",
      "serve [--host 127.0.0.1] [--port 8080 (0: any)] [--data-dir ./var] [--cache-mb 1024] "
      "[--workers 1] [--token T] [--max-upload-mb 256] [--max-vertices 2000000] [--max-k 500] "
-     "[--max-queued-jobs 16] [--web-dir DIR] [--preload MESH]",
+     "[--max-queued-jobs 16] [--web-dir DIR] [--samples-dir DIR] [--vendor-dir DIR] [--preload MESH]",
      lapmesh::commands::serve},
     {"edit",
      "edit MESH [--method laplacian|arap] [--laplacian cotan|graph] (--roi-center V --roi-radius R | "

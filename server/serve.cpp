@@ -48,6 +48,8 @@ int serve(cli::Args& args) {
   server::HttpOptions http_options;
   http_options.token = args.option("--token").value_or("");
   http_options.web_dir = args.option("--web-dir").value_or(LAPMESH_SOURCE_ROOT "/web");
+  http_options.samples_dir = args.option("--samples-dir").value_or(LAPMESH_SOURCE_ROOT "/data");
+  http_options.vendor_dir = args.option("--vendor-dir").value_or(LAPMESH_SOURCE_ROOT "/node_modules");
   const auto preload = args.option("--preload");
   args.positionals({});
 

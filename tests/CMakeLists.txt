@@ -28,3 +28,14 @@ foreach(script ${LAPMESH_SERVER_TESTS})
   set_tests_properties(server_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
     "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_TEST_DATA_DIR=${LAPMESH_TEST_DATA_DIR}")
 endforeach()
+
+# Browser tests: playwright-core drives Debian's chromium (headless, SwiftShader) on the page
+# served by the real `lapmesh serve`, one CTest entry per tests/web/*.test.mjs. Screenshots of
+# each state go to <build>/web-test-output/.
+file(GLOB LAPMESH_WEB_TESTS CONFIGURE_DEPENDS web/*.test.mjs)
+foreach(script ${LAPMESH_WEB_TESTS})
+  get_filename_component(name ${script} NAME_WE)
+  add_test(NAME web_${name} COMMAND node --test --test-reporter=spec ${script})
+  set_tests_properties(web_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
+    "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_TEST_DATA_DIR=${LAPMESH_TEST_DATA_DIR};LAPMESH_WEB_TEST_OUTPUT=${CMAKE_BINARY_DIR}/web-test-output")
+endforeach()

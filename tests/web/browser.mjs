@@ -1,0 +1,98 @@
+// Browser-test helpers: the real `lapmesh serve` (tests/server/harness.mjs) and Debian's chromium
+// driven by playwright-core, headless on SwiftShader. Screenshots go to LAPMESH_WEB_TEST_OUTPUT
+// (tests/CMakeLists.txt: <build>/web-test-output).
+import fs from 'node:fs';
+import path from 'node:path';
+import assert from 'node:assert/strict';
+import { chromium } from 'playwright-core';
+import { startServer, sourceDir } from '../server/harness.mjs';
+
+export const outputDir = process.env.LAPMESH_WEB_TEST_OUTPUT ?? path.join(sourceDir, 'build', 'web-test-output');
+fs.mkdirSync(outputDir, { recursive: true });
+
+const executablePath = process.env.LAPMESH_CHROMIUM ?? '/usr/bin/chromium';
+
+// Starts a server and a browser page at 1280×800 (or `viewport`); answers {server, browser, page, close}.
+export async function openPage({ args = [], viewport = { width: 1280, height: 800 }, hash = '' } = {}) {
+  const server = await startServer({ args });
+  const browser = await chromium.launch({
+    executablePath,
+    headless: true,
+    args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-sandbox'],
+  });
+  const page = await browser.newPage({ viewport });
+  const problems = [];
+  page.on('pageerror', (error) => problems.push(`page error: ${error.message}`));
+  page.on('console', (message) => { if (message.type() === 'error') problems.push(`console: ${message.text()}`); });
+  await page.goto(`${server.url}/${hash}`);
+  return {
+    server,
+    browser,
+    page,
+    problems,
+    async close() {
+      await browser.close();
+      await server.stop();
+    },
+  };
+}
+
+export const state = (page) => page.evaluate(() => window.lapmesh.state());
+
+// Polls the page's state until predicate(state) holds (bounded); answers that state.
+export async function waitForState(page, predicate, { timeoutMs = 60000, what = 'state' } = {}) {
+  const start = Date.now();
+  let last;
+  for (;;) {
+    last = await page.evaluate(() => (window.lapmesh?.ready ? window.lapmesh.state() : null));
+    if (last && predicate(last)) return last;
+    if (Date.now() - start > timeoutMs) {
+      const { positions, ...rest } = last ?? {};
+      throw new Error(`timed out waiting for ${what}: ${JSON.stringify(rest).slice(0, 1500)}`);
+    }
+    await new Promise((r) => setTimeout(r, 50));
+  }
+}
+
+// Waits until no request of the page is in flight or waiting.
+export const settled = (page, what = 'the page to settle') => waitForState(page, (s) => !s.busy, { what });
+
+export async function screenshot(page, name) {
+  const file = path.join(outputDir, `${name}.png`);
+  await page.screenshot({ path: file });
+  return file;
+}
+
+// RGBA pixels of a PNG screenshot of the 3D view (every second pixel each way), decoded by the
+// browser.
+export async function viewPixels(page) {
+  const box = await page.locator('#view').boundingBox();
+  const png = await page.screenshot({ clip: box });
+  const { width, height, base64 } = await page.evaluate(async (encoded) => {
+    const bytes = Uint8Array.from(atob(encoded), (c) => c.charCodeAt(0));
+    const bitmap = await createImageBitmap(new Blob([bytes], { type: 'image/png' }));
+    const canvas = new OffscreenCanvas(bitmap.width, bitmap.height);
+    const g = canvas.getContext('2d');
+    g.drawImage(bitmap, 0, 0);
+    const all = g.getImageData(0, 0, bitmap.width, bitmap.height).data;
+    const w = Math.floor(bitmap.width / 2), h = Math.floor(bitmap.height / 2);
+    const out = new Uint8Array(w * h * 4);
+    for (let y = 0; y < h; ++y) for (let x = 0; x < w; ++x) out.set(all.subarray(((2 * y) * bitmap.width + 2 * x) * 4, ((2 * y) * bitmap.width + 2 * x) * 4 + 4), (y * w + x) * 4);
+    let text = '';
+    for (let i = 0; i < out.length; i += 8192) text += String.fromCharCode(...out.subarray(i, i + 8192));
+    return { width: w, height: h, base64: btoa(text) };
+  }, png.toString('base64'));
+  return { width, height, data: new Uint8Array(Buffer.from(base64, 'base64')) };
+}
+
+export async function uploadThroughInput(page, file) {
+  await page.locator('#file-input').setInputFiles(file);
+}
+
+export function assertNoProblems(problems) {
+  assert.deepEqual(problems.filter((p) => !/Failed to load resource/.test(p)), []);
+}
+
+export function closeTo(actual, expected, tolerance, message) {
+  assert.ok(Math.abs(actual - expected) <= tolerance, `${message}: ${actual} vs ${expected} (± ${tolerance})`);
+}

@@ -1,0 +1,124 @@
+// Editing with the mouse: a click picks the vertex the test computes by projecting it with the
+// page's camera, a drag moves it to the point the test computes on the camera-facing plane, the
+// surface equals the API's edit for that target, and undo restores the original.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { meshBytes } from '../server/harness.mjs';
+import { openPage, state, waitForState, settled, screenshot, assertNoProblems, closeTo } from './browser.mjs';
+
+let ctx, id;
+const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+
+// 4×4 column-major matrix times (x, y, z, w).
+const apply = (m, [x, y, z, w]) => [0, 1, 2, 3].map((r) => m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r] * w);
+const sub = (a, b) => a.map((v, i) => v - b[i]);
+const dot = (a, b) => a.reduce((s, v, i) => s + v * b[i], 0);
+const norm = (a) => Math.sqrt(dot(a, a));
+
+// Page (CSS pixel) position of a world point.
+function project(camera, p) {
+  const view = apply(camera.matrixWorldInverse, [...p, 1]);
+  const clip = apply(camera.projectionMatrix, view);
+  const [x, y] = [clip[0] / clip[3], clip[1] / clip[3]];
+  return { x: camera.rect.left + (x + 1) / 2 * camera.rect.width, y: camera.rect.top + (1 - y) / 2 * camera.rect.height, depth: -view[2] };
+}
+
+// Where the ray through page pixel (x, y) meets the camera-facing plane through `point`.
+function onViewPlane(camera, x, y, point) {
+  const ndc = [(x - camera.rect.left) / camera.rect.width * 2 - 1, -((y - camera.rect.top) / camera.rect.height) * 2 + 1];
+  const v = apply(camera.projectionMatrixInverse, [ndc[0], ndc[1], 0.5, 1]);
+  const world = apply(camera.matrixWorld, [v[0] / v[3], v[1] / v[3], v[2] / v[3], 1]).slice(0, 3);
+  const origin = camera.position;
+  const direction = sub(world, origin).map((c, _, d) => c / norm(sub(world, origin)));
+  const m = camera.matrixWorld;
+  const normal = [-m[8], -m[9], -m[10]];
+  const t = dot(normal, sub(point, origin)) / dot(normal, direction);
+  return origin.map((o, i) => o + t * direction[i]);
+}
+
+before(async () => {
+  ctx = await openPage();
+  const answer = await api('/api/meshes?name=spot_low_resolution.obj', { method: 'POST', body: meshBytes('spot_low_resolution.obj') });
+  id = (await answer.json()).id;
+  await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=edit`);
+  await waitForState(ctx.page, (s) => s.meshId === id, { what: 'the mesh' });
+  await ctx.page.waitForTimeout(200);
+});
+after(async () => { await ctx?.close(); });
+
+test('pick, drag, the API\'s edit for the same drag, undo', async () => {
+  const { page } = ctx;
+  const s0 = await state(page);
+  const original = s0.positions;
+  const camera = s0.camera;
+  // The vertex nearest the camera: nothing hides it.
+  let best = -1, bestDepth = Infinity;
+  for (let v = 0; v < s0.vertexCount; ++v) {
+    const p = project(camera, original.slice(3 * v, 3 * v + 3));
+    if (p.depth < bestDepth) { bestDepth = p.depth; best = v; }
+  }
+  const vertex = original.slice(3 * best, 3 * best + 3);
+  const at = project(camera, vertex);
+  await page.mouse.click(at.x, at.y);
+  let s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0, { what: 'the handle' });
+  assert.equal(s.handle, best);
+  await page.waitForTimeout(100);
+  await screenshot(page, 'edit-handle-roi');
+
+  // Drag with mouse events: press on the handle, move in steps, release.
+  const to = { x: at.x + 70, y: at.y - 50 };
+  await page.mouse.move(at.x, at.y);
+  await page.mouse.down();
+  await page.mouse.move(at.x + 35, at.y - 25, { steps: 4 });
+  await settled(page, 'the first half of the drag');
+  await page.waitForTimeout(100);
+  await screenshot(page, 'edit-drag-in-progress');
+  await page.mouse.move(to.x, to.y, { steps: 4 });
+  await page.mouse.up();
+  s = await waitForState(page, (s) => !s.busy && s.history.length === 2, { what: 'the edit to finish' });
+
+  const target = onViewPlane(camera, to.x, to.y, vertex);
+  s.handleTarget.forEach((c, i) => closeTo(c, target[i], 1e-9, `handle target ${i}`));
+  // The handle vertex is where the drag put it (float32 answer).
+  s.positions.slice(3 * best, 3 * best + 3).forEach((c, i) => closeTo(c, target[i], 1e-5, `handle vertex ${i}`));
+  // The same edit from the API.
+  const body = { method: 'laplacian', laplacian: 'cotan', roi: s.lastEdit.roi, anchors: [], handles: [{ vertex: best, position: target }] };
+  assert.equal(s.lastEdit.roi.center, best);
+  const answer = await api(`/api/meshes/${id}/edit`, { method: 'POST', body: JSON.stringify(body),
+    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
+  assert.equal(answer.status, 200);
+  const expected = new Float32Array(await answer.arrayBuffer());
+  let worst = 0, moved = 0;
+  for (let j = 0; j < expected.length; ++j) {
+    worst = Math.max(worst, Math.abs(s.positions[j] - expected[j]));
+    moved = Math.max(moved, Math.abs(s.positions[j] - original[j]));
+  }
+  assert.ok(worst < 1e-5, `page vs API: ${worst}`);
+  assert.ok(moved > 0.01, `the surface moved: ${moved}`);
+  await screenshot(page, 'edit-after-drag');
+
+  // Undo restores the original; redo the edit.
+  await page.locator('#undo').click();
+  s = await waitForState(page, (s) => s.history.index === 0, { what: 'undo' });
+  assert.deepEqual(s.positions, original);
+  await page.keyboard.press('Control+y');
+  s = await waitForState(page, (s) => s.history.index === 1, { what: 'redo' });
+  assert.ok(Math.abs(s.positions[3 * best] - expected[3 * best]) < 1e-6);
+  await page.keyboard.press('Control+z');
+  s = await waitForState(page, (s) => s.history.index === 0, { what: 'undo by key' });
+  assert.deepEqual(s.positions, original);
+  assertNoProblems(ctx.problems);
+});
+
+test('stretch preset is one button and undoable', async () => {
+  const { page } = ctx;
+  const before = (await state(page)).positions;
+  await page.locator('#stretch').click();
+  const s = await waitForState(page, (s) => s.resultKind === 'edit' && s.history.index >= 1 && !s.busy, { what: 'the stretch' });
+  const answer = await api(`/api/meshes/${id}/edit`, { method: 'POST', body: JSON.stringify({ method: 'stretch', axis: 'y', rate: 0.3, laplacian: 'cotan' }),
+    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
+  assert.deepEqual(s.positions, Array.from(new Float32Array(await answer.arrayBuffer())));
+  await page.locator('#undo').click();
+  const undone = await waitForState(page, (s) => s.history.index === s.history.length - 2, { what: 'undo' });
+  assert.deepEqual(undone.positions, before);
+});

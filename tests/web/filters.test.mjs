@@ -1,0 +1,85 @@
+// Low-pass slider and band-reject by clicking spectrum bars: the positions the page holds equal
+// the API's answer, and the request names exactly the clicked frequencies.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { meshBytes, waitForJob } from '../server/harness.mjs';
+import { openPage, waitForState, settled, screenshot, assertNoProblems } from './browser.mjs';
+
+const K = 30;
+let ctx, id, originalPositions;
+const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+
+async function apiFilter(body) {
+  const answer = await api(`/api/meshes/${id}/filter`, { method: 'POST', body: JSON.stringify(body),
+    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
+  assert.equal(answer.status, 200);
+  return Array.from(new Float32Array(await answer.arrayBuffer()));
+}
+
+function assertSamePositions(actual, expected, what) {
+  assert.equal(actual.length, expected.length, what);
+  let worst = 0;
+  for (let j = 0; j < actual.length; ++j) worst = Math.max(worst, Math.abs(actual[j] - expected[j]));
+  assert.ok(worst === 0, `${what}: largest difference ${worst}`);
+}
+
+before(async () => {
+  ctx = await openPage();
+  const answer = await api('/api/meshes?name=spot_low_resolution.obj', { method: 'POST', body: meshBytes('spot_low_resolution.obj') });
+  id = (await answer.json()).id;
+  const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: K }),
+    headers: { 'Content-Type': 'application/json' } })).json();
+  if (job.job) await waitForJob((route) => api(route), job.job.url);
+  await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=filter`);
+  originalPositions = (await waitForState(ctx.page, (s) => s.meshId === id && s.spectrum?.count === K,
+    { what: 'the mesh and its spectrum' })).positions;
+});
+after(async () => { await ctx?.close(); });
+
+test('low-pass slider: the page holds the API\'s low-pass positions', async () => {
+  const { page } = ctx;
+  const requests = [];
+  page.on('request', (r) => { if (r.url().endsWith('/filter')) requests.push(JSON.parse(r.postData())); });
+  // Several steps in a row: the newest value wins, no backlog.
+  for (const k of [20, 12, 8, 5]) await page.locator('#lowpass-slider').fill(String(k));
+  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 5, { what: 'low-pass 5' });
+  assert.deepEqual(s.filter, { type: 'lowpass', k: 5, laplacian: 'cotan', mass: 'voronoi' });
+  assertSamePositions(s.positions, await apiFilter({ type: 'lowpass', k: 5 }), 'low-pass k = 5');
+  assert.ok(requests.length <= 4 && requests.at(-1).k === 5, JSON.stringify(requests));
+  await screenshot(page, 'filters-lowpass-5');
+});
+
+test('band-reject: clicking two bars sends exactly those frequencies', async () => {
+  const { page } = ctx;
+  await page.locator('#reset-original').click();
+  await settled(page);
+  const requests = [];
+  page.on('request', (r) => { if (r.url().endsWith('/filter')) requests.push(JSON.parse(r.postData())); });
+  let s = await waitForState(page, (s) => s.plotBars.length === K, { what: 'the bars' });
+  for (const i of [3, 7]) {
+    const bar = s.plotBars.find((b) => b.i === i);
+    await page.mouse.click(bar.x, bar.y);
+  }
+  s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'bandreject' && s.appliedFilter.frequencies.length === 2,
+    { what: 'band-reject' });
+  assert.deepEqual(requests.at(-1).frequencies, [3, 7]);
+  assert.equal(requests.at(-1).type, 'bandreject');
+  assert.deepEqual(s.rejected, [3, 7]);
+  assert.equal(await page.locator('#reject-text').inputValue(), '3, 7');
+  assertSamePositions(s.positions, await apiFilter({ type: 'bandreject', frequencies: [3, 7] }), 'band-reject [3, 7]');
+  await screenshot(page, 'filters-bandreject-3-7');
+});
+
+test('classical smoothing and reset to original', async () => {
+  const { page } = ctx;
+  await page.locator('#smooth-type').selectOption('taubin');
+  await page.locator('#smooth-iterations').fill('5');
+  await page.locator('#smooth-apply').click();
+  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'taubin', { what: 'Taubin' });
+  assertSamePositions(s.positions, await apiFilter(s.appliedFilter), 'Taubin');
+  await page.locator('#reset-original').click();
+  const reset = await waitForState(page, (s) => s.resultKind === 'original', { what: 'the original' });
+  assert.equal(reset.filter, null);
+  assertSamePositions(reset.positions, originalPositions, 'reset to original');
+  assertNoProblems(ctx.problems);
+});

@@ -1,0 +1,98 @@
+// Computing the spectrum from the page (progress to 100 %, k bars) and colouring by φ_i: the
+// canvas changes and the colour bar's ends are φ_i's min and max from the API.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { meshBytes } from '../server/harness.mjs';
+import { openPage, state, waitForState, settled, screenshot, viewPixels, assertNoProblems, closeTo } from './browser.mjs';
+
+const K = 24;
+let ctx, id;
+const get = (route, headers = {}) => fetch(ctx.server.url + route, { headers: { Connection: 'close', ...headers } });
+
+before(async () => {
+  ctx = await openPage();
+  const answer = await fetch(`${ctx.server.url}/api/meshes?name=spot_low_resolution.obj`, {
+    method: 'POST', body: meshBytes('spot_low_resolution.obj'), headers: { Connection: 'close' } });
+  id = (await answer.json()).id;
+  await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=spectrum`);
+  await waitForState(ctx.page, (s) => s.meshId === id, { what: 'the mesh' });
+});
+after(async () => { await ctx?.close(); });
+
+test('compute: the progress bar reaches 100 % and the plot shows k bars', async () => {
+  const { page } = ctx;
+  await page.locator('#k').fill(String(K));
+  await page.locator('#compute').click();
+  const s = await waitForState(page, (s) => s.spectrum?.count === K && s.job === null, { what: 'the spectrum' });
+  assert.equal(s.progress, 1);
+  assert.equal(s.progressMax, 1);
+  assert.equal(s.plotBars.length, K);
+  assert.deepEqual(s.plotBars.map((b) => b.i), [...Array(K).keys()]);
+  const api = await (await get(`/api/meshes/${id}/spectra/cotan`)).json();
+  assert.deepEqual(s.spectrum.eigenvalues, api.eigenvalues);
+  assert.match(await page.locator('#job-text').textContent(), /100 %/);
+  await screenshot(page, 'spectrum-computed');
+});
+
+// Fraction of pixels whose colour differs between two screenshots of the view.
+function changedFraction(a, b) {
+  let changed = 0;
+  for (let p = 0; p < a.data.length; p += 4) {
+    const d = Math.abs(a.data[p] - b.data[p]) + Math.abs(a.data[p + 1] - b.data[p + 1]) + Math.abs(a.data[p + 2] - b.data[p + 2]);
+    if (d > 30) ++changed;
+  }
+  return changed / (a.data.length / 4);
+}
+
+// Pixels that are clearly red or clearly blue (the diverging map's ends).
+function redBlue(pixels) {
+  let red = 0, blue = 0;
+  for (let p = 0; p < pixels.data.length; p += 4) {
+    const [r, g, b] = [pixels.data[p], pixels.data[p + 1], pixels.data[p + 2]];
+    if (r > b + 60 && r > g + 40) ++red;
+    if (b > r + 60 && b > g + 20) ++blue;
+  }
+  return { red, blue };
+}
+
+async function phi(i) {
+  const values = (await (await get(`/api/meshes/${id}/spectra/cotan/eigenvectors/${i}`)).json()).values;
+  return { min: Math.min(...values), max: Math.max(...values) };
+}
+
+test('eigenvector slider: the colours change and the colour bar shows min/max of φ_i', async () => {
+  const { page } = ctx;
+  await page.locator('#panel-eigen summary').click();
+  const plain = await viewPixels(page);
+  await page.locator('#eig-on').check();
+  await page.locator('#eig-slider').fill('1');
+  let s = await waitForState(page, (s) => s.eig.i === 1 && s.colorbar !== null && !s.busy, { what: 'φ_1' });
+  await page.waitForTimeout(100);
+  const first = await viewPixels(page);
+  const expected1 = await phi(1);
+  closeTo(s.colorbar.min, expected1.min, 1e-6 * Math.abs(expected1.min), 'colour bar min of φ_1');
+  closeTo(s.colorbar.max, expected1.max, 1e-6 * Math.abs(expected1.max), 'colour bar max of φ_1');
+  assert.ok(changedFraction(plain, first) > 0.05, 'colouring by φ_1 changes the view');
+  const rb = redBlue(first);
+  assert.ok(rb.red > 150 && rb.blue > 150, `red and blue regions: ${JSON.stringify(rb)}`);
+  await screenshot(page, 'spectrum-eigenvector-1');
+
+  await page.locator('#eig-slider').fill('6');
+  s = await waitForState(page, (s) => s.eig.i === 6 && s.colorbar !== null && !s.busy && s.eig.min !== null, { what: 'φ_6' });
+  await page.waitForTimeout(100);
+  const sixth = await viewPixels(page);
+  const expected6 = await phi(6);
+  closeTo(s.colorbar.min, expected6.min, 1e-6 * Math.abs(expected6.min), 'colour bar min of φ_6');
+  closeTo(s.colorbar.max, expected6.max, 1e-6 * Math.abs(expected6.max), 'colour bar max of φ_6');
+  assert.equal(await page.locator('#colorbar-min').textContent(), s.colorbar.minText);
+  assert.ok(changedFraction(first, sixth) > 0.03, 'φ_6 colours differ from φ_1');
+  await screenshot(page, 'spectrum-eigenvector-6');
+  assertNoProblems(ctx.problems);
+});
+
+test('a stored spectrum is used at once when the page opens the mesh again', async () => {
+  const { page } = ctx;
+  await page.reload();
+  const s = await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === K, { what: 'the stored spectrum' });
+  assert.equal(s.plotBars.length, K);
+});

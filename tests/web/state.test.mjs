@@ -1,0 +1,87 @@
+// The URL hash restores the same view after a reload; with --token the page asks for the token,
+// keeps it for the session and asks again after a 401.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import { meshBytes, waitForJob } from '../server/harness.mjs';
+import { openPage, state, waitForState, settled, screenshot, assertNoProblems } from './browser.mjs';
+
+test('reload with the URL hash: the same mesh, operator, panel, eigenvector and filter', async () => {
+  const ctx = await openPage();
+  try {
+    const { page, server } = ctx;
+    const api = (route, init = {}) => fetch(server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+    const id = (await (await api('/api/meshes?name=hand_lowres.obj', { method: 'POST', body: meshBytes('hand_lowres.obj') })).json()).id;
+    const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'graph', k: 16 }),
+      headers: { 'Content-Type': 'application/json' } })).json();
+    if (job.job) await waitForJob((route) => api(route), job.job.url);
+    // Choose everything through the page's controls.
+    await page.locator('#stored-select').selectOption(id);
+    await waitForState(page, (s) => s.meshId === id, { what: 'the mesh' });
+    await page.locator('#panel-spectrum summary').click();
+    await page.locator('#laplacian').selectOption('graph');
+    await waitForState(page, (s) => s.spectrum?.count === 16, { what: 'the graph spectrum' });
+    await page.locator('#panel-filter summary').click();
+    await page.locator('#lowpass-slider').fill('6');
+    await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 6, { what: 'low-pass 6' });
+    await page.locator('#panel-eigen summary').click();
+    await page.locator('#eig-on').check();
+    await page.locator('#eig-slider').fill('4');
+    const before = await waitForState(page, (s) => !s.busy && s.eig.i === 4 && s.colorbar !== null, { what: 'φ_4' });
+    const url = page.url();
+    assert.match(url, new RegExp(`mesh=${id}`));
+    await page.waitForTimeout(100);
+    await screenshot(page, 'state-before-reload');
+
+    // A fresh tab on that URL shows the same thing.
+    const other = await ctx.browser.newPage({ viewport: { width: 1280, height: 800 } });
+    await other.goto(url);
+    const after = await waitForState(other, (s) => s.meshId === id && s.spectrum?.count === 16 && s.colorbar !== null
+      && s.appliedFilter?.k === 6 && !s.busy, { what: 'the restored view' });
+    assert.equal(after.laplacian, 'graph');
+    assert.equal(after.panel, 'eigen');
+    assert.deepEqual(after.eig, before.eig);
+    assert.deepEqual(after.filter, before.filter);
+    assert.deepEqual(after.positions, before.positions);
+    assert.equal(await other.locator('#panel-eigen').getAttribute('open'), '');
+    await other.waitForTimeout(100);
+    await screenshot(other, 'state-after-reload');
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
+
+test('--token: the page asks for the token, keeps it, and asks again after a 401', async () => {
+  const token = 'secret-token-for-the-page';
+  const ctx = await openPage({ args: ['--token', token] });
+  try {
+    const { page } = ctx;
+    // The first API request answers 401: the dialog asks.
+    await page.locator('#token-dialog').waitFor({ state: 'visible' });
+    await screenshot(page, 'state-token-prompt');
+    await page.locator('#token-input').fill('wrong');
+    await page.locator('#token-submit').click();
+    // Wrong token: asked again.
+    await page.waitForFunction(() => document.querySelector('#token-reason').textContent.includes('not accepted'));
+    await page.locator('#token-input').fill(token);
+    await page.locator('#token-submit').click();
+    await waitForState(page, (s) => s.tokenPrompts === 2, { what: 'the page to start' });
+    assert.equal(await page.evaluate(() => sessionStorage.getItem('lapmesh-token')), token);
+    // An upload with the stored token works; a reload does not ask again.
+    await page.locator('#file-input').setInputFiles({ name: 'hand.obj', mimeType: 'text/plain', buffer: meshBytes('hand_lowres.obj') });
+    const s = await waitForState(page, (s) => s.meshId !== null, { what: 'the upload' });
+    await page.reload();
+    const reloaded = await waitForState(page, (r) => r.meshId === s.meshId, { what: 'the reload' });
+    assert.equal(reloaded.tokenPrompts, 0);
+    // The token goes stale (another value in the session): the page asks again on the 401.
+    await page.evaluate(() => sessionStorage.setItem('lapmesh-token', 'stale'));
+    await page.reload();
+    await page.locator('#token-dialog').waitFor({ state: 'visible' });
+    await page.locator('#token-input').fill(token);
+    await page.locator('#token-submit').click();
+    const again = await waitForState(page, (r) => r.meshId === s.meshId, { what: 'the page after the new token' });
+    assert.equal(again.tokenPrompts, 1);
+  } finally {
+    await ctx.close();
+  }
+});

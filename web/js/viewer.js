@@ -1,0 +1,267 @@
+// The 3D view: one mesh whose BufferGeometry attributes are updated in place, a wireframe overlay
+// sharing that geometry, handle/anchor markers, picking through three-mesh-bvh.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
+import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
+import { OBJExporter } from 'three/addons/exporters/OBJExporter.js';
+import { computeBoundsTree, disposeBoundsTree, acceleratedRaycast } from 'three-mesh-bvh';
+
+THREE.BufferGeometry.prototype.computeBoundsTree = computeBoundsTree;
+THREE.BufferGeometry.prototype.disposeBoundsTree = disposeBoundsTree;
+THREE.Mesh.prototype.raycast = acceleratedRaycast;
+
+// The surface's own colour (sRGB), for vertices not coloured by a map.
+export const BASE_COLOR = new THREE.Color().setRGB(0.86, 0.84, 0.80, THREE.SRGBColorSpace);
+
+export class Viewer {
+  constructor(canvas, { beforeControls } = {}) {
+    this.canvas = canvas;
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, alpha: true });
+    this.renderer.setClearColor(0x000000, 0);
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+    this.renderer.outputColorSpace = THREE.SRGBColorSpace;
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(35, 1, 0.01, 100);
+    // Key light from the viewer's upper left (it follows the camera), a sky/ground fill.
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8d8a80, 1.3));
+    const key = new THREE.DirectionalLight(0xffffff, 1.8);
+    key.position.set(-1, 1.5, 2);
+    this.camera.add(key);
+    this.scene.add(this.camera);
+    if (beforeControls) beforeControls(canvas); // listeners that must run before OrbitControls'
+    this.controls = new OrbitControls(this.camera, canvas);
+    this.controls.enableDamping = false;
+    this.controls.addEventListener('change', () => this.requestRender());
+    this.material = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.65, metalness: 0.0,
+      polygonOffset: true, polygonOffsetFactor: 1, polygonOffsetUnits: 1, side: THREE.DoubleSide });
+    this.wireMaterial = new THREE.MeshBasicMaterial({ color: 0x202020, wireframe: true, transparent: true, opacity: 0.25 });
+    this.markers = new THREE.Group();
+    this.scene.add(this.markers);
+    this.mesh = null;
+    this.raycaster = new THREE.Raycaster();
+    this.raycaster.firstHitOnly = true;
+    this.frames = 0;
+    this.renderPending = false;
+    this.gltfLoader = new GLTFLoader();
+    const draco = new DRACOLoader();
+    draco.setDecoderPath('/vendor/three/examples/jsm/libs/draco/');
+    this.gltfLoader.setDRACOLoader(draco);
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+  }
+
+  resize() {
+    const width = this.canvas.clientWidth || 1;
+    const height = this.canvas.clientHeight || 1;
+    this.renderer.setSize(width, height, false);
+    this.camera.aspect = width / height;
+    this.camera.updateProjectionMatrix();
+    this.requestRender();
+  }
+
+  requestRender() {
+    if (this.renderPending) return;
+    this.renderPending = true;
+    requestAnimationFrame(() => { this.renderPending = false; this.render(); });
+  }
+
+  render() {
+    this.renderer.render(this.scene, this.camera);
+    ++this.frames;
+  }
+
+  // Parses a GLB (the server's mesh.glb) into the view; answers the vertex count.
+  async loadGlb(arrayBuffer) {
+    const gltf = await this.gltfLoader.parseAsync(arrayBuffer, '');
+    let source = null;
+    gltf.scene.traverse((object) => { if (!source && object.isMesh) source = object.geometry; });
+    if (!source) throw new Error('the GLB holds no mesh');
+    this.setGeometry(new Float32Array(source.getAttribute('position').array), source.index ? source.index.array : null);
+    return this.vertexCount;
+  }
+
+  setGeometry(positions, index) {
+    if (this.mesh) {
+      this.scene.remove(this.mesh);
+      this.scene.remove(this.wire);
+      this.mesh.geometry.disposeBoundsTree();
+      this.mesh.geometry.dispose();
+    }
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
+    const n = positions.length / 3;
+    const colors = new Float32Array(n * 3);
+    geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
+    if (index) geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(index), 1));
+    geometry.computeVertexNormals();
+    geometry.computeBoundingBox();
+    geometry.computeBoundingSphere();
+    geometry.computeBoundsTree();
+    this.vertexCount = n;
+    this.mesh = new THREE.Mesh(geometry, this.material);
+    this.wire = new THREE.Mesh(geometry, this.wireMaterial);
+    this.wire.visible = this.wireVisible ?? false;
+    this.wire.raycast = () => {};
+    this.scene.add(this.mesh);
+    this.scene.add(this.wire);
+    this.fillColor(BASE_COLOR);
+    this.resetView();
+  }
+
+  get positions() { return this.mesh.geometry.getAttribute('position').array; }
+
+  // Writes new positions into the existing attribute (no re-creation), then normals and BVH.
+  setPositions(positions) {
+    const geometry = this.mesh.geometry;
+    const attribute = geometry.getAttribute('position');
+    attribute.array.set(positions);
+    this.positionsChanged();
+  }
+
+  positionsChanged() {
+    const geometry = this.mesh.geometry;
+    geometry.getAttribute('position').needsUpdate = true;
+    geometry.computeVertexNormals();
+    geometry.boundsTree.refit();
+    geometry.computeBoundingSphere();
+    this.requestRender();
+  }
+
+  fillColor(color) {
+    const colors = this.mesh.geometry.getAttribute('color');
+    for (let i = 0; i < colors.count; ++i) colors.setXYZ(i, color.r, color.g, color.b);
+    colors.needsUpdate = true;
+    this.requestRender();
+  }
+
+  // colors: Float32Array of linear RGB per vertex.
+  setColors(colors) {
+    const attribute = this.mesh.geometry.getAttribute('color');
+    attribute.array.set(colors);
+    attribute.needsUpdate = true;
+    this.requestRender();
+  }
+
+  resetView() {
+    if (!this.mesh) return;
+    const sphere = this.mesh.geometry.boundingSphere;
+    this.center = sphere.center.clone();
+    this.radius = sphere.radius || 1;
+    const distance = this.radius / Math.sin(THREE.MathUtils.degToRad(this.camera.fov / 2)) * 1.05;
+    this.camera.near = distance / 100;
+    this.camera.far = distance * 10;
+    this.camera.position.copy(this.center).add(new THREE.Vector3(-0.9, 0.35, -1).normalize().multiplyScalar(distance));
+    this.camera.up.set(0, 1, 0);
+    this.camera.updateProjectionMatrix();
+    this.controls.target.copy(this.center);
+    this.controls.update();
+    this.requestRender();
+  }
+
+  setWireframe(on) { this.wireVisible = on; if (this.wire) this.wire.visible = on; this.requestRender(); }
+
+  setFlat(on) { this.material.flatShading = on; this.material.needsUpdate = true; this.requestRender(); }
+
+  // Normalised device coordinates of a pointer event.
+  ndc(event) {
+    const rect = this.canvas.getBoundingClientRect();
+    return new THREE.Vector2(((event.clientX - rect.left) / rect.width) * 2 - 1,
+      -((event.clientY - rect.top) / rect.height) * 2 + 1);
+  }
+
+  // The vertex nearest to the first surface hit under the pointer, or null.
+  pick(event) {
+    if (!this.mesh) return null;
+    this.raycaster.setFromCamera(this.ndc(event), this.camera);
+    const hits = this.raycaster.intersectObject(this.mesh, false);
+    if (!hits.length) return null;
+    const hit = hits[0];
+    const p = this.positions;
+    let best = -1;
+    let bestDistance = Infinity;
+    for (const v of [hit.face.a, hit.face.b, hit.face.c]) {
+      const d = hit.point.distanceToSquared(new THREE.Vector3(p[3 * v], p[3 * v + 1], p[3 * v + 2]));
+      if (d < bestDistance) { bestDistance = d; best = v; }
+    }
+    return { vertex: best, point: hit.point.clone() };
+  }
+
+  // Screen position (CSS pixels, relative to the canvas) of a world point.
+  toScreen(point) {
+    const v = point.clone().project(this.camera);
+    const rect = this.canvas.getBoundingClientRect();
+    return { x: (v.x + 1) / 2 * rect.width, y: (1 - v.y) / 2 * rect.height };
+  }
+
+  // Where the pointer's ray meets the camera-facing plane through `point`.
+  onViewPlane(event, point) {
+    const normal = new THREE.Vector3();
+    this.camera.getWorldDirection(normal);
+    const plane = new THREE.Plane().setFromNormalAndCoplanarPoint(normal, point);
+    this.raycaster.setFromCamera(this.ndc(event), this.camera);
+    const target = new THREE.Vector3();
+    return this.raycaster.ray.intersectPlane(plane, target) ? target : null;
+  }
+
+  // Markers: the handle (yellow) and the anchors (blue), sized from the mesh.
+  setMarkers(handle, anchors) {
+    this.markers.clear();
+    if (!this.mesh) return;
+    const size = this.radius * 0.025;
+    const sphere = new THREE.SphereGeometry(size, 16, 12);
+    const p = this.positions;
+    const at = (v) => new THREE.Vector3(p[3 * v], p[3 * v + 1], p[3 * v + 2]);
+    for (const v of anchors) {
+      const marker = new THREE.Mesh(sphere, new THREE.MeshStandardMaterial({ color: 0x2f6db5 }));
+      marker.position.copy(at(v));
+      this.markers.add(marker);
+    }
+    this.handleMarker = null;
+    if (handle !== null) {
+      this.handleMarker = new THREE.Mesh(new THREE.SphereGeometry(size * 1.4, 20, 14),
+        new THREE.MeshStandardMaterial({ color: 0xffc400, emissive: 0x553300 }));
+      this.handleMarker.position.copy(at(handle));
+      this.markers.add(this.handleMarker);
+    }
+    this.requestRender();
+  }
+
+  moveHandleMarker(position) {
+    if (this.handleMarker) { this.handleMarker.position.copy(position); this.requestRender(); }
+  }
+
+  screenshot() {
+    this.render();
+    return this.canvas.toDataURL('image/png');
+  }
+
+  exportMesh() {
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute('position', this.mesh.geometry.getAttribute('position').clone());
+    geometry.setAttribute('normal', this.mesh.geometry.getAttribute('normal').clone());
+    geometry.setIndex(this.mesh.geometry.index.clone());
+    return new THREE.Mesh(geometry, new THREE.MeshStandardMaterial({ color: 0xdddddd }));
+  }
+
+  async glb() {
+    return new GLTFExporter().parseAsync(this.exportMesh(), { binary: true });
+  }
+
+  obj() { return new OBJExporter().parse(this.exportMesh()); }
+
+  // Camera state for the test hook.
+  cameraState() {
+    this.camera.updateMatrixWorld();
+    const rect = this.canvas.getBoundingClientRect();
+    return {
+      projectionMatrix: [...this.camera.projectionMatrix.elements],
+      projectionMatrixInverse: [...this.camera.projectionMatrixInverse.elements],
+      matrixWorld: [...this.camera.matrixWorld.elements],
+      matrixWorldInverse: [...this.camera.matrixWorldInverse.elements],
+      position: this.camera.position.toArray(),
+      rect: { left: rect.left, top: rect.top, width: rect.width, height: rect.height },
+    };
+  }
+}
