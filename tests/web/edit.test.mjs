@@ -78,7 +78,8 @@ test('pick, drag, the API\'s edit for the same drag, undo', async () => {
   s = await waitForState(page, (s) => !s.busy && s.history.length === 2, { what: 'the edit to finish' });
 
   const target = onViewPlane(camera, to.x, to.y, vertex);
-  s.handleTarget.forEach((c, i) => closeTo(c, target[i], 1e-9, `handle target ${i}`));
+  // Chromium keeps pointer coordinates in float32: a few 1e-5 pixels.
+  s.handleTarget.forEach((c, i) => closeTo(c, target[i], 1e-6, `handle target ${i}`));
   // The handle vertex is where the drag put it (float32 answer).
   s.positions.slice(3 * best, 3 * best + 3).forEach((c, i) => closeTo(c, target[i], 1e-5, `handle vertex ${i}`));
   // The same edit from the API.

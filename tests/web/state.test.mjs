@@ -14,7 +14,8 @@ test('reload with the URL hash: the same mesh, operator, panel, eigenvector and 
     const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'graph', k: 16 }),
       headers: { 'Content-Type': 'application/json' } })).json();
     if (job.job) await waitForJob((route) => api(route), job.job.url);
-    // Choose everything through the page's controls.
+    // Choose everything through the page's controls (a reload lists the new mesh).
+    await page.reload();
     await page.locator('#stored-select').selectOption(id);
     await waitForState(page, (s) => s.meshId === id, { what: 'the mesh' });
     await page.locator('#panel-spectrum summary').click();
@@ -70,6 +71,7 @@ test('--token: the page asks for the token, keeps it, and asks again after a 401
     // An upload with the stored token works; a reload does not ask again.
     await page.locator('#file-input').setInputFiles({ name: 'hand.obj', mimeType: 'text/plain', buffer: meshBytes('hand_lowres.obj') });
     const s = await waitForState(page, (s) => s.meshId !== null, { what: 'the upload' });
+    await page.waitForURL(new RegExp(`mesh=${s.meshId}`));
     await page.reload();
     const reloaded = await waitForState(page, (r) => r.meshId === s.meshId, { what: 'the reload' });
     assert.equal(reloaded.tokenPrompts, 0);

@@ -181,6 +181,7 @@ async function openMesh(id, restore = null) {
     state.showOriginal = false;
     renderReport(report);
     updateRoiLabel();
+    writeHash();
     $('k').max = Math.min(500, report.vertices - 1);
     if (restore) {
       state.laplacian = restore.laplacian ?? state.laplacian;
@@ -243,6 +244,7 @@ $('sample-select').addEventListener('change', async (event) => {
     await uploadFile(await response.blob(), name);
   } catch (error) { showError(error.message); }
 });
+$('stored-select').addEventListener('focus', () => refreshStored(state.mesh?.id));
 $('stored-select').addEventListener('change', (event) => { if (event.target.value) openMesh(event.target.value); });
 const viewport = $('viewport');
 viewport.addEventListener('dragover', (event) => { event.preventDefault(); viewport.classList.add('drop'); });
