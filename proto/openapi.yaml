@@ -8,7 +8,9 @@ info:
     vertex order (the upload order with unreferenced vertices dropped), as in the CLI.
     Errors are always `{"error": {"code", "message"}}`: 400 malformed request, 401 missing or
     wrong token, 404 unknown id, 409 state conflict, 413 too large, 422 invalid parameter,
-    501 not available in this build, 503 overloaded.
+    500 internal error (any operation; the message names no internals, the server's log has the
+    details), 501 not available in this build, 503 overloaded. Messages quote what the request
+    sent with every byte that is not printable UTF-8 written as `\xNN`.
     When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`.
     Every answer carries `Server-Timing: handler;dur=<milliseconds>`, the time spent in the server.
 servers:
@@ -214,10 +216,20 @@ paths:
       - $ref: "#/components/parameters/Laplacian"
       - $ref: "#/components/parameters/Mass"
     get:
-      summary: The computed eigenvalues (404 while none is computed).
+      summary: The computed eigenvalues, or those a running job has found so far (404 while none is).
+      description: |
+        Progressive: while a job computes this spectrum with the block method (every mesh over
+        1,000 vertices), the pairs it has locked so far are readable here with `"complete": false`,
+        `k` the pairs available and `requested_k` the job's k; they are the first pairs of the
+        final answer (eigenvalues to ~1e-14 relative, the same vectors), and the eigenvector and
+        filter routes use them like a complete basis of k pairs. They are refreshed as more are
+        locked (at most every 0.3 s) and replaced by the complete spectrum (`"complete": true`)
+        when the job is done; a failed or cancelled job leaves nothing. Smaller meshes (dense
+        solve) have nothing partial. A stored complete spectrum with at least as many pairs is
+        answered in preference to a partial one.
       responses:
         "200":
-          description: The spectrum.
+          description: The spectrum (complete, or the pairs locked so far).
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Spectrum"}
@@ -309,6 +321,36 @@ paths:
         "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
         "501": {$ref: "#/components/responses/NotImplemented"}
+  /api/meshes/{id}/roi:
+    parameters:
+      - $ref: "#/components/parameters/MeshId"
+    post:
+      summary: "The region of interest an edit with `\"roi\": {\"center\", \"radius\"}` moves."
+      description: |
+        The vertices whose distance from `center` along mesh edges (Dijkstra over edge lengths) is
+        at most `radius`, ascending: the same set, in the same order, as an edit's
+        `"answer": "roi"` rows.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema: {$ref: "#/components/schemas/RoiRequest"}
+      responses:
+        "200":
+          description: JSON by default; `Accept application/octet-stream` gives the ids as little-endian uint32.
+          headers:
+            X-ROI-Count:
+              description: The number of vertices in the ROI.
+              schema: {type: integer}
+          content:
+            application/json:
+              schema: {$ref: "#/components/schemas/Roi"}
+            application/octet-stream:
+              schema: {type: string, format: binary, description: "uint32 little-endian vertex ids, ascending"}
+        "400": {$ref: "#/components/responses/BadRequest"}
+        "401": {$ref: "#/components/responses/Unauthorized"}
+        "404": {$ref: "#/components/responses/NotFound"}
+        "422": {$ref: "#/components/responses/Invalid"}
   /api/meshes/{id}/edit:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -316,6 +358,13 @@ paths:
       - $ref: "#/components/parameters/QuantisationBits"
     post:
       summary: Laplacian or ARAP surface editing; repeated edits with the same ROI and constrained vertices reuse the factorisation.
+      description: |
+        With `"answer": "roi"` only the ROI's positions come back, in ascending vertex-id order (the
+        order of `POST .../roi`), as JSON `{"vertices", "positions"}` or float32 rows (a GLB holds
+        the whole mesh, so `"roi"` needs `Accept: application/json` or `application/octet-stream`;
+        anything else is a 422). ARAP solves start from the rest state, so an answer depends on
+        its request only; a request naming a `drag` continues from that drag's previous frame
+        (same ROI, anchors and handle vertices), which converges further over a drag's frames.
       requestBody:
         required: true
         content:
@@ -328,13 +377,19 @@ paths:
             X-Factorization:
               description: "`reused` when a cached factorisation served the request, else `computed`."
               schema: {type: string, enum: [reused, computed]}
+            X-ROI-Count:
+              description: "The number of vertices in the edit's ROI (the rows of an `answer: roi`)."
+              schema: {type: integer}
           content:
             model/gltf-binary:
               schema: {type: string, format: binary}
             application/json:
-              schema: {$ref: "#/components/schemas/Positions"}
+              schema:
+                oneOf:
+                  - {$ref: "#/components/schemas/Positions"}
+                  - {$ref: "#/components/schemas/RoiPositions"}
             application/octet-stream:
-              schema: {type: string, format: binary}
+              schema: {type: string, format: binary, description: "float32 little-endian x, y, z per vertex (every vertex, or the ROI's in ascending id order)"}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -523,13 +578,15 @@ components:
     Spectrum:
       type: object
       additionalProperties: false
-      required: [laplacian, mass, k, eigenvalues, computed_seconds]
+      required: [laplacian, mass, k, eigenvalues, computed_seconds, complete, requested_k]
       properties:
         laplacian: {type: string, enum: [graph, cotan]}
         mass: {type: string, enum: [voronoi, barycentric, none]}
-        k: {type: integer}
+        k: {type: integer, description: the eigenpairs available now}
         eigenvalues: {type: array, items: {type: number}, description: ascending}
-        computed_seconds: {type: number}
+        computed_seconds: {type: number, description: "the job's run time; for a partial spectrum, its time so far"}
+        complete: {type: boolean, description: "false for the pairs a running job has locked so far"}
+        requested_k: {type: integer, description: "the k the running job computes (partial); k when complete"}
     Eigenvector:
       type: object
       additionalProperties: false
@@ -539,11 +596,12 @@ components:
     Job:
       type: object
       additionalProperties: false
-      required: [id, state, progress, message, result_url, url]
+      required: [id, state, progress, pairs, message, result_url, url]
       properties:
         id: {type: string}
         state: {type: string, enum: [queued, running, done, failed, cancelled]}
         progress: {type: number, minimum: 0, maximum: 1}
+        pairs: {type: integer, minimum: 0, description: "eigenpairs readable at result_url now: those locked so far while it runs (block method), k once done, 0 if it failed or was cancelled"}
         message: {type: string}
         result_url: {type: string, description: where the result is once the job is done}
         url: {type: string}
@@ -561,6 +619,30 @@ components:
         positions:
           type: array
           items: {$ref: "#/components/schemas/Vector3"}
+    RoiPositions:
+      type: object
+      additionalProperties: false
+      required: [vertices, positions]
+      properties:
+        vertices: {type: array, items: {type: integer, minimum: 0}, description: "the ROI, ascending ids"}
+        positions:
+          type: array
+          items: {$ref: "#/components/schemas/Vector3"}
+          description: one row per entry of vertices
+    RoiRequest:
+      type: object
+      additionalProperties: false
+      required: [center, radius]
+      properties:
+        center: {type: integer, minimum: 0, description: a vertex id}
+        radius: {type: number, minimum: 0, description: "distance along edges, in the mesh's units"}
+    Roi:
+      type: object
+      additionalProperties: false
+      required: [vertices, count]
+      properties:
+        vertices: {type: array, items: {type: integer, minimum: 0}, description: ascending ids}
+        count: {type: integer}
     FilterRequest:
       description: >-
         One filter: `type` and that type's fields, nothing else (any other field is a 422). The
@@ -656,6 +738,8 @@ components:
             properties:
               vertex: {type: integer, minimum: 0}
               position: {$ref: "#/components/schemas/Vector3"}
-        iterations: {type: integer, minimum: 1, default: 10, description: "arap: most local/global iterations per request (warm-started from the previous request's rotations)"}
+        iterations: {type: integer, minimum: 1, default: 10, description: "arap: most local/global iterations per request"}
+        answer: {type: string, enum: [all, roi], default: all, description: "roi: only the ROI's rows (JSON or float32 answers only)"}
+        drag: {type: string, minLength: 1, maxLength: 64, pattern: "^[ -~]+$", description: "arap: a client's name for one drag; frames with the same drag and the same ROI, anchors and handle vertices continue from the previous frame instead of the rest state (ignored by the other methods)"}
         axis: {type: string, enum: [x, y, z], description: "stretch"}
         rate: {type: number, description: "stretch"}

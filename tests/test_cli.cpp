@@ -56,5 +56,32 @@ TEST(Cli, BadInputExitsWithStatus2AndAMessage) {
   EXPECT_EQ(result.status, 2);
 }
 
+TEST(Cli, AFailedWriteIsAnIoErrorWithStatus1NotTheUsage) {
+  // /dev/full accepts the open and fails the write with ENOSPC, as a full disk does.
+  test::TempDir dir;
+  std::filesystem::create_symlink("/dev/full", dir / "out.obj");
+  const auto result =
+      test::run_lapmesh("convert " + test::test_mesh("hand_lowres.obj") + " " + (dir / "out.obj"));
+  EXPECT_EQ(result.status, 1) << result.output;
+  EXPECT_NE(result.output.find("error: failed writing"), std::string::npos) << result.output;
+  EXPECT_EQ(result.output.find("usage:"), std::string::npos) << result.output;
+}
+
+TEST(Cli, ErrorMessagesEscapeInvalidAndControlBytes) {
+  // The reader quotes the token it could not read; raw, it would reach the terminal.
+  test::TempDir dir;
+  {
+    std::ofstream(dir / "bad.obj", std::ios::binary) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 \x8d\x8e\x1b[2J\n";
+  }
+  const auto result = test::run_lapmesh("info " + (dir / "bad.obj"));
+  EXPECT_EQ(result.status, 2);
+  EXPECT_NE(result.output.find("malformed face index '\\x8d\\x8e\\x1b[2J'"), std::string::npos)
+      << result.output;
+  for (char c : result.output) {
+    const auto byte = static_cast<unsigned char>(c);
+    EXPECT_TRUE(byte == '\n' || (byte >= 0x20 && byte < 0x7f)) << "raw byte " << int(byte);
+  }
+}
+
 }  // namespace
 }  // namespace lapmesh

@@ -1,0 +1,232 @@
+// Hostile and careless clients (issue 11): every request gets a well-formed answer, nothing
+// takes the server down or offline.
+import { test, beforeEach, afterEach } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import http from 'node:http';
+import net from 'node:net';
+import { startServer, client, json, upload, meshBytes } from './harness.mjs';
+
+// A server of its own for each test, so one that kills the server fails alone.
+let server;
+let api;
+beforeEach(async () => {
+  server = await startServer();
+  api = client(server);
+});
+afterEach(async () => { await server.stop(); });
+
+async function assertAlive() {
+  assert.equal(server.child.exitCode, null, `server exited: ${server.stderr()}`);
+  assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
+}
+
+// The answer is a 4xx JSON error whose message holds no raw invalid byte.
+async function expectClientError(response, what) {
+  const bytes = Buffer.from(await response.arrayBuffer());
+  assert.ok(response.status >= 400 && response.status < 500, `${what}: ${response.status} ${bytes}`);
+  assert.equal(response.headers.get('content-type'), 'application/json', what);
+  // Strict UTF-8 decoding: throws on any invalid sequence.
+  const text = new TextDecoder('utf-8', { fatal: true }).decode(bytes);
+  const body = JSON.parse(text);
+  assert.deepEqual(Object.keys(body), ['error'], what);
+  assert.equal(typeof body.error.message, 'string', what);
+  assert.doesNotMatch(body.error.message, /[\u0000-\u001f\u007f-\u009f\ufffd]/, what);
+  return body.error;
+}
+
+test('invalid UTF-8 in a path, query or body is a 4xx with valid JSON', async () => {
+  const mesh = await upload(api, 'hand_lowres.obj');
+  const cases = [
+    ['/%FF'],  // no route, no token needed: used to kill the process
+    ['/%FF%00%1b[2J'],
+    ['/api/meshes/%FF'],
+    ['/api/jobs/%FF'],
+    ['/api/meshes/%FF%FE/mesh.obj'],
+    [`/api/meshes/${mesh.id}/operators/cotan/laplacian.mtx?mass=%FF`],
+    [`/api/meshes/${mesh.id}/spectra/cotan?mass=%C0%AF`],
+    [`/api/meshes/${mesh.id}/mesh.glb?qp=%FF`],
+    [`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: Buffer.from('{"type":"\xff"}', 'latin1') }],
+    [`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: Buffer.from('{"type":"lowpass\x1b[31m"}', 'latin1') }],
+    [`/api/meshes/${mesh.id}/edit`, { method: 'POST', body: Buffer.from('{"method":"\xed\xa0\x80"}', 'latin1') }],
+    [`/api/meshes/${mesh.id}/spectra`, { method: 'POST', body: Buffer.from('\xff\xfe', 'latin1') }],
+  ];
+  for (const [route, init] of cases) {
+    const error = await expectClientError(await api(route, init), `${init?.method ?? 'GET'} ${route}`);
+    if (route.startsWith('/%FF')) assert.match(error.message, /\\xff/);
+    await assertAlive();
+  }
+});
+
+test('an upload whose reader quotes invalid bytes is a 400 with the bytes escaped', async () => {
+  const obj = Buffer.concat([Buffer.from('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 '), Buffer.from([0x8d, 0x8e]),
+    Buffer.from('\n')]);
+  const error = await expectClientError(
+    await api('/api/meshes?name=bad.obj', { method: 'POST', body: obj }), 'OBJ upload');
+  assert.match(error.message, /\\x8d\\x8e/);
+  // A name that is not UTF-8 is stored escaped, never answered raw.
+  const named = await api('/api/meshes?name=%FFsmall.obj', { method: 'POST', body: Buffer.from('v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n') });
+  const text = new TextDecoder('utf-8', { fatal: true }).decode(Buffer.from(await named.arrayBuffer()));
+  assert.equal(named.status, 201, text);
+  assert.equal(JSON.parse(text).name, '\\xffsmall.obj');
+  await json(await api('/api/meshes'), 200);
+  await assertAlive();
+});
+
+test('uploads, deletes and reads of one mesh from many clients at once', async () => {
+  // Service::upload used to dereference a lookup that a concurrent delete had emptied (SIGSEGV),
+  // and a delete could remove the files a concurrent upload had just written.
+  const bytes = meshBytes('hand_lowres.obj');
+  const first = await api('/api/meshes?name=hand.obj', { method: 'POST', body: bytes });
+  assert.ok([200, 201].includes(first.status));
+  const { id } = await first.json();
+  const allowed = {
+    upload: [200, 201], delete: [204, 404], info: [200, 404], obj: [200, 404], filter: [200, 404],
+  };
+  const request = {
+    upload: () => api('/api/meshes?name=hand.obj', { method: 'POST', body: bytes }),
+    delete: () => api(`/api/meshes/${id}`, { method: 'DELETE' }),
+    info: () => api(`/api/meshes/${id}`),
+    obj: () => api(`/api/meshes/${id}/mesh.obj`),
+    filter: () => api(`/api/meshes/${id}/filter`, {
+      method: 'POST', body: JSON.stringify({ type: 'taubin', iterations: 1 }), headers: { Accept: 'application/octet-stream' },
+    }),
+  };
+  const kinds = ['upload', 'upload', 'upload', 'delete', 'delete', 'info', 'obj', 'filter'];
+  const deadline = Date.now() + 3000;
+  const seen = {};
+  const clients = Array.from({ length: 16 }, async (_, c) => {
+    const kind = kinds[c % kinds.length];
+    while (Date.now() < deadline) {
+      const response = await request[kind]();
+      const text = await response.text();
+      assert.ok(allowed[kind].includes(response.status), `${kind}: ${response.status} ${text}`);
+      seen[`${kind} ${response.status}`] = (seen[`${kind} ${response.status}`] ?? 0) + 1;
+    }
+  });
+  try {
+    await Promise.all(clients);
+  } catch (error) {
+    throw new Error(`${error.message}; server alive: ${server.child.exitCode === null}; stderr: ${server.stderr()}`);
+  }
+  // Both outcomes happened, so the race was exercised.
+  assert.ok(seen['delete 204'] > 0 && seen['upload 201'] > 1, JSON.stringify(seen));
+  await assertAlive();
+  // Whatever the last operation was, the store agrees with itself.
+  const info = await api(`/api/meshes/${id}`);
+  await info.arrayBuffer();
+  const obj = await api(`/api/meshes/${id}/mesh.obj`);
+  await obj.arrayBuffer();
+  assert.equal(obj.status, info.status);
+});
+
+// GET on a keep-alive agent; resolves with the status and whether the socket was reused.
+function agentGet(agent, url) {
+  return new Promise((resolve, reject) => {
+    const request = http.get(url, { agent }, (response) => {
+      response.resume();
+      response.on('end', () => resolve({ status: response.statusCode, reused: request.reusedSocket }));
+    });
+    request.on('error', reject);
+  });
+}
+
+test('small answers over keep-alive are not held back by Nagle and delayed ACKs', async () => {
+  // Without TCP_NODELAY every answer waited ~40 ms for the client's delayed ACK.
+  const agent = new http.Agent({ keepAlive: true, maxSockets: 1 });
+  try {
+    await agentGet(agent, `${server.url}/api/health`);
+    const start = performance.now();
+    for (let i = 0; i < 20; ++i) {
+      const { status, reused } = await agentGet(agent, `${server.url}/api/health`);
+      assert.equal(status, 200);
+      assert.ok(reused, 'the connection was kept');
+    }
+    const ms = performance.now() - start;
+    assert.ok(ms < 400, `20 keep-alive requests took ${ms.toFixed(0)} ms`);
+  } finally {
+    agent.destroy();
+  }
+});
+
+// Opens a loopback connection; resolves once connected.
+function connect(url) {
+  const { hostname, port } = new URL(url);
+  return new Promise((resolve, reject) => {
+    const socket = net.connect({ host: hostname, port: Number(port) }, () => resolve(socket));
+    socket.on('error', reject);
+  });
+}
+
+// GET /api/health on a new connection; resolves with the time to the answer, in ms.
+async function probe(url) {
+  const start = performance.now();
+  const response = await fetch(`${url}/api/health`, { headers: { Connection: 'close' }, signal: AbortSignal.timeout(10000) });
+  assert.equal(response.status, 200);
+  await response.arrayBuffer();
+  return performance.now() - start;
+}
+
+test('idle and slowly-sent connections do not take the server offline', async () => {
+  // 16 slowloris connections or 160 idle ones used to hold every HTTP thread.
+  const sockets = [];
+  try {
+    for (let i = 0; i < 40; ++i) sockets.push(await connect(server.url));  // idle: send nothing
+    const slow = [];
+    for (let i = 0; i < 20; ++i) {
+      const socket = await connect(server.url);
+      socket.on('error', () => {});
+      socket.write(i % 2 ? 'GET /api/health HTTP/1.1\r\nHost: x\r\n'
+        : 'POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 100000000\r\n\r\n');
+      slow.push(socket);
+      sockets.push(socket);
+    }
+    for (const socket of sockets) socket.on('error', () => {});
+    const trickle = setInterval(() => {
+      for (const [i, socket] of slow.entries()) if (!socket.destroyed) socket.write(i % 2 ? 'X-a: b\r\n' : 'a');
+    }, 500);
+    try {
+      const times = [];
+      const until = Date.now() + 4000;
+      while (Date.now() < until) {
+        times.push(await probe(server.url));
+        await new Promise((r) => setTimeout(r, 250));
+      }
+      assert.ok(Math.max(...times) < 1000, `health probes took ${times.map((t) => t.toFixed(0)).join(', ')} ms`);
+    } finally {
+      clearInterval(trickle);
+    }
+  } finally {
+    for (const socket of sockets) socket.destroy();
+  }
+  assert.ok(await probe(server.url) < 1000);
+  await assertAlive();
+});
+
+test('an idle connection is closed after the idle timeout', async () => {
+  const socket = await connect(server.url);
+  const start = performance.now();
+  const closed = new Promise((resolve) => socket.on('close', resolve));
+  const timeout = new Promise((resolve) => setTimeout(() => resolve('still open'), 8000));
+  const outcome = await Promise.race([closed.then(() => 'closed'), timeout]);
+  socket.destroy();
+  const seconds = (performance.now() - start) / 1000;
+  assert.equal(outcome, 'closed', 'the server keeps idle connections open');
+  assert.ok(seconds < 5, `closed after ${seconds.toFixed(1)} s`);
+});
+
+test('the listen queue is deeper than httplib\'s 5', { skip: !hasSs() && 'no ss(8) here' }, () => {
+  const port = new URL(server.url).port;
+  const line = execFileSync('ss', ['-ltnH', `sport = :${port}`], { encoding: 'utf8' }).trim();
+  const backlog = Number(line.split(/\s+/)[2]);  // Send-Q of a listening socket: its backlog
+  assert.ok(backlog >= 512, line);
+});
+
+function hasSs() {
+  try {
+    execFileSync('ss', ['-V'], { stdio: 'ignore' });
+    return true;
+  } catch {
+    return false;
+  }
+}
