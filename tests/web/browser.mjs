@@ -24,7 +24,7 @@ export async function openPage({ args = [], viewport = { width: 1280, height: 80
   const problems = [];
   page.on('pageerror', (error) => problems.push(`page error: ${error.message}`));
   page.on('console', (message) => { if (message.type() === 'error') problems.push(`console: ${message.text()}`); });
-  await page.goto(`${server.url}/${hash}`);
+  await page.goto(`${server.url}/${hash}`, { timeout: 120000 });
   return {
     server,
     browser,

@@ -95,6 +95,11 @@ test('pick, drag, the API\'s edit for the same drag, undo', async () => {
     moved = Math.max(moved, Math.abs(s.positions[j] - original[j]));
   }
   assert.ok(worst < 1e-5, `page vs API: ${worst}`);
+  // During the drag the page asked for the ROI's rows only (a named drag) and scattered them.
+  assert.equal(s.features.roi, true);
+  assert.equal(s.lastEditAnswer, 'roi');
+  assert.equal(s.lastEdit.answer, 'roi');
+  assert.equal(typeof s.lastEdit.drag, 'string');
   assert.ok(moved > 0.01, `the surface moved: ${moved}`);
   await screenshot(page, 'edit-after-drag');
 
@@ -109,6 +114,40 @@ test('pick, drag, the API\'s edit for the same drag, undo', async () => {
   s = await waitForState(page, (s) => s.history.index === 0, { what: 'undo by key' });
   assert.deepEqual(s.positions, original);
   assertNoProblems(ctx.problems);
+});
+
+test('anchors by shift-click, an ARAP drag', async () => {
+  const { page } = ctx;
+  await page.locator('#clear-edit').click();
+  await page.locator('#edit-method').selectOption('arap');
+  const s0 = await state(page);
+  const camera = s0.camera;
+  const order = [...Array(s0.vertexCount).keys()].map((v) => ({ v, p: project(camera, s0.positions.slice(3 * v, 3 * v + 3)) }))
+    .sort((a, b) => a.p.depth - b.p.depth);
+  const handle = order[0];
+  // An anchor: a front vertex 40-80 px away on the screen (inside the ROI, not the handle).
+  const anchor = order.find((o) => Math.hypot(o.p.x - handle.p.x, o.p.y - handle.p.y) > 40 && Math.hypot(o.p.x - handle.p.x, o.p.y - handle.p.y) < 80);
+  await page.mouse.click(handle.p.x, handle.p.y);
+  await waitForState(page, (s) => s.handle === handle.v && s.roiCount > 0, { what: 'the handle' });
+  await page.keyboard.down('Shift');
+  await page.mouse.click(anchor.p.x, anchor.p.y);
+  await page.keyboard.up('Shift');
+  let s = await waitForState(page, (s) => s.anchors.length === 1, { what: 'the anchor' });
+  assert.equal(s.handle, handle.v);
+  assert.equal(s.anchors[0], anchor.v);
+  await page.mouse.move(handle.p.x, handle.p.y);
+  await page.mouse.down();
+  await page.mouse.move(handle.p.x - 40, handle.p.y - 30, { steps: 5 });
+  await page.mouse.up();
+  s = await waitForState(page, (s) => !s.busy && s.lastEdit?.method === 'arap' && s.history.index >= 1, { what: 'the ARAP drag' });
+  assert.equal(s.banner, null);
+  assert.deepEqual(s.lastEdit.anchors, [anchor.v]);
+  // Anchored and dragged vertices are where they were told to be.
+  s.positions.slice(3 * anchor.v, 3 * anchor.v + 3).forEach((c, i) => closeTo(c, s0.positions[3 * anchor.v + i], 1e-5, `anchor ${i}`));
+  s.positions.slice(3 * handle.v, 3 * handle.v + 3).forEach((c, i) => closeTo(c, s.handleTarget[i], 1e-5, `handle ${i}`));
+  await page.waitForTimeout(100);
+  await screenshot(page, 'edit-arap-anchor');
+  await page.locator('#edit-method').selectOption('laplacian');
 });
 
 test('stretch preset is one button and undoable', async () => {

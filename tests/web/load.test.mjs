@@ -91,3 +91,19 @@ test('a narrow window keeps the view and the panels usable', async () => {
   await screenshot(page, 'load-narrow');
   await page.setViewportSize({ width: 1280, height: 800 });
 });
+
+test('keyboard: ? shows the shortcuts, w and f toggle wireframe and flat shading', async () => {
+  const { page } = ctx;
+  await page.locator('#view').click({ position: { x: 5, y: 5 } });
+  await page.keyboard.press('?');
+  assert.equal(await page.locator('#help-dialog').isVisible(), true);
+  await screenshot(page, 'load-shortcuts');
+  await page.keyboard.press('Escape');
+  assert.equal(await page.locator('#help-dialog').isVisible(), false);
+  await page.keyboard.press('w');
+  await page.keyboard.press('f');
+  assert.equal(await page.locator('#wireframe').isChecked(), true);
+  assert.equal(await page.locator('#flat').isChecked(), true);
+  await page.waitForTimeout(100);
+  await screenshot(page, 'load-wireframe-flat');
+});

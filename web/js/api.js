@@ -141,10 +141,12 @@ export class Channel {
     this.inflight = false;
     this.scheduled = false;
     this.waiters = [];
+    this.latencies = []; // submit (input event) to applied, per applied answer, for bench/bench_page.mjs
   }
 
   // job: {run: async () => result, apply: (result) => void, fail: (error) => void}
   submit(job) {
+    job.t0 = performance.now();
     this.pending = job;
     this.schedule();
   }
@@ -166,6 +168,8 @@ export class Channel {
       if (seq > this.gate.applied) {
         this.gate.applied = seq;
         job.apply(result);
+        this.latencies.push(performance.now() - job.t0);
+        if (this.latencies.length > 1000) this.latencies.shift();
       }
     } catch (error) {
       if (job.fail) job.fail(error);

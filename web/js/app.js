@@ -12,10 +12,13 @@ const $ = (id) => document.getElementById(id);
 
 const logList = $('log');
 let logCount = 0;
-function log({ method, path, status, serverMs, totalMs, bytes, error }) {
+const serverMs = { filter: [], edit: [], eig: [] };
+function log({ method, path, status, serverMs: server, totalMs, bytes, error }) {
+  const kind = path.includes('/filter') ? 'filter' : path.includes('/edit') ? 'edit' : path.includes('/eigenvectors/') ? 'eig' : null;
+  if (kind && server !== undefined && serverMs[kind].length < 1000) serverMs[kind].push(server);
   const li = document.createElement('li');
   const parts = [`${method} ${path.replace(/[0-9a-f]{32}/, (id) => id.slice(0, 6) + '…')}`, String(status)];
-  if (serverMs !== undefined) parts.push(`server ${serverMs.toFixed(1)} ms`);
+  if (server !== undefined) parts.push(`server ${server.toFixed(1)} ms`);
   if (totalMs !== undefined) parts.push(`total ${totalMs.toFixed(1)} ms`);
   if (bytes) parts.push(bytes > 10240 ? `${(bytes / 1024).toFixed(0)} kB` : `${bytes} B`);
   if (error) { parts.push(error); li.className = 'error'; }
@@ -156,11 +159,19 @@ async function openMesh(id, restore = null) {
   eigChannel.cancel();
   stopJob();
   try {
+    const t0 = performance.now();
     const { body: report } = await api.request('GET', `/api/meshes/${id}`);
+    const t1 = performance.now();
     const { body: glb } = await api.request('GET', `/api/meshes/${id}/mesh.glb`, { as: 'arraybuffer' });
+    const t2 = performance.now();
     if (seq !== openSeq) return;
     state.mesh = report;
     const count = await viewer.loadGlb(glb);
+    const t3 = performance.now();
+    viewer.render(); // the first frame uploads the geometry to the GPU
+    state.openTimings = { reportMs: t1 - t0, glbMs: t2 - t1, glbBytes: glb.byteLength, parseAndBvhMs: t3 - t2,
+      firstRenderMs: performance.now() - t3 };
+    state.framesAtOpen = viewer.frames;
     if (count !== report.vertices) note(`warning: the GLB has ${count} vertices, the report ${report.vertices}`, true);
     state.original = new Float32Array(viewer.positions);
     state.result = null;
@@ -272,6 +283,7 @@ async function loadStoredSpectrum() {
 function setSpectrum(body) {
   state.spectrum = { eigenvalues: body.eigenvalues, k: body.eigenvalues.length, complete: body.complete !== false,
     requested: body.requested_k ?? body.k };
+  if (!state.spectrum.complete) state.partialSeen = Math.max(state.partialSeen ?? 0, body.eigenvalues.length);
   updateSpectrumUi();
 }
 
@@ -417,6 +429,7 @@ function setEigen(i, { on = true } = {}) {
       if (state.mesh?.id !== meshId || state.eig.i !== i) return;
       state.eig.values = values;
       updateColors();
+      state.eigApplied = i;
     },
     fail: (error) => showError(`eigenvector ${i}: ${error.message}`),
   });
@@ -967,6 +980,35 @@ window.addEventListener('hashchange', () => {
 
 const busy = () => filterChannel.busy || editChannel.busy || eigChannel.busy || state.job !== null;
 window.lapmesh = {
+  // What bench/bench_page.mjs polls: no positions copy.
+  light() {
+    return {
+      meshId: state.mesh?.id ?? null,
+      vertexCount: state.mesh ? viewer.vertexCount : 0,
+      framesSinceOpen: state.mesh ? viewer.frames - (state.framesAtOpen ?? 0) : 0,
+      openTimings: state.openTimings ?? null,
+      spectrumCount: state.spectrum ? state.spectrum.eigenvalues.length : 0,
+      appliedFilter: state.appliedFilter ?? null,
+      eigApplied: state.eigApplied ?? null,
+      roiCount: state.roiIds.length,
+      handleScreen: viewer.handleMarker ? viewer.toScreen(viewer.handleMarker.position) : null,
+      busy: busy(),
+      serverMs,
+      latency: { filter: filterChannel.latencies, edit: editChannel.latencies, eig: eigChannel.latencies },
+    };
+  },
+  // Times n picks at points spread over the view (the raycast alone).
+  benchPick(n) {
+    const rect = viewer.canvas.getBoundingClientRect();
+    const times = [];
+    for (let j = 0; j < n; ++j) {
+      const event = { clientX: rect.left + rect.width * (0.3 + 0.4 * ((j * 0.618) % 1)), clientY: rect.top + rect.height * (0.3 + 0.4 * ((j * 0.382) % 1)) };
+      const t0 = performance.now();
+      viewer.pick(event);
+      times.push(performance.now() - t0);
+    }
+    return times;
+  },
   state() {
     const plotRect = $('plot').getBoundingClientRect();
     return {
@@ -982,6 +1024,7 @@ window.lapmesh = {
       job: state.job ? { ...state.job } : null,
       progress: Number($('job-progress').value),
       progressMax: state.progressMax,
+      partialSeen: state.partialSeen ?? 0,
       plotBars: plot.bars.map((b) => ({ i: b.i, x: plotRect.left + b.x + b.w / 2, y: plotRect.top + b.y + b.h / 2 })),
       eig: { on: state.eig.on, i: state.eig.i, min: state.eig.min, max: state.eig.max },
       colorbar: $('colorbar').hidden ? null : { min: state.eig.min, max: state.eig.max,
