@@ -21,10 +21,12 @@ export async function openPage({ args = [], viewport = { width: 1280, height: 80
     args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-sandbox'],
   });
   const page = await browser.newPage({ viewport });
+  // Page loads on a busy 2-core machine (and under the ASan server) can take a while.
+  page.setDefaultNavigationTimeout(120000);
   const problems = [];
   page.on('pageerror', (error) => problems.push(`page error: ${error.message}`));
   page.on('console', (message) => { if (message.type() === 'error') problems.push(`console: ${message.text()}`); });
-  await page.goto(`${server.url}/${hash}`, { timeout: 120000 });
+  await page.goto(`${server.url}/${hash}`);
   return {
     server,
     browser,

@@ -152,9 +152,10 @@ test('anchors by shift-click, an ARAP drag', async () => {
 
 test('stretch preset is one button and undoable', async () => {
   const { page } = ctx;
-  const before = (await state(page)).positions;
+  const s0 = await state(page);
+  const before = s0.positions;
   await page.locator('#stretch').click();
-  const s = await waitForState(page, (s) => s.resultKind === 'edit' && s.history.index >= 1 && !s.busy, { what: 'the stretch' });
+  const s = await waitForState(page, (s) => s.history.length === s0.history.length + 1 && !s.busy, { what: 'the stretch' });
   const answer = await api(`/api/meshes/${id}/edit`, { method: 'POST', body: JSON.stringify({ method: 'stretch', axis: 'y', rate: 0.3, laplacian: 'cotan' }),
     headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
   assert.deepEqual(s.positions, Array.from(new Float32Array(await answer.arrayBuffer())));

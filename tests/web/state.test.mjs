@@ -35,6 +35,7 @@ test('reload with the URL hash: the same mesh, operator, panel, eigenvector and 
 
     // A fresh tab on that URL shows the same thing.
     const other = await ctx.browser.newPage({ viewport: { width: 1280, height: 800 } });
+    other.setDefaultNavigationTimeout(120000);
     await other.goto(url);
     const after = await waitForState(other, (s) => s.meshId === id && s.spectrum?.count === 16 && s.colorbar !== null
       && s.appliedFilter?.k === 6 && !s.busy, { what: 'the restored view' });

@@ -131,7 +131,7 @@ async function errorMessage(response) {
 }
 
 // At most one request in flight per control; the newest value wins. submit() replaces what is
-// waiting; the waiting job is sent on the next animation frame once the previous answer is in.
+// waiting; the waiting job is sent as soon as the previous answer is in.
 // `gate` (shared between controls that write the same thing) drops answers older than one
 // already applied.
 export class Channel {
@@ -154,7 +154,9 @@ export class Channel {
   schedule() {
     if (this.scheduled || this.inflight || !this.pending) return;
     this.scheduled = true;
-    requestAnimationFrame(() => { this.scheduled = false; this.flush(); });
+    // At once (after the current event handler): waiting for an animation frame costs a whole
+    // frame, which on a software-rendered or busy machine is longer than the request.
+    queueMicrotask(() => { this.scheduled = false; this.flush(); });
   }
 
   async flush() {
