@@ -29,6 +29,7 @@ curl -fs -H 'Content-Type: application/json' -d "{\"laplacian\": \"cotan\", \"k\
   "$url/api/meshes/$id/spectra" >/dev/null || echo "run.sh: could not start the spectrum job" >&2
 echo
 echo "lapmesh is serving $mesh at $url/"
+echo "  page:      $url/#mesh=$id (open it in a browser)"
 echo "  mesh:      $url/api/meshes/$id"
 echo "  spectrum:  $url/api/meshes/$id/spectra/cotan (computing, k = $k)"
 echo "  API:       $url/api/openapi.yaml"

@@ -277,6 +277,11 @@ async function loadStoredSpectrum() {
     const { response, body } = await api.request('GET', spectrumPath(), { allowStatus: [404] });
     if (response.status === 404) return;
     setSpectrum(body);
+    // A job is still computing it (progressive spectra): join that job to follow its progress.
+    if (body.complete === false && !state.job) {
+      $('k').value = body.requested_k ?? body.k;
+      await computeSpectrum();
+    }
   } catch (error) { showError(error.message); }
 }
 
@@ -1067,6 +1072,9 @@ updateEditInfo();
   $('mass').value = state.mass;
   if (restore.panel) openPanel(restore.panel);
   await refreshStored(restore.mesh);
+  // A newcomer's first visit (scripts/run.sh stores one mesh): open it.
+  const stored = [...$('stored-select').options].filter((o) => o.value);
+  if (!restore.mesh && stored.length === 1) restore.mesh = stored[0].value;
   if (restore.mesh) await openMesh(restore.mesh, restore);
   updateRoiLabel();
   window.lapmesh.ready = true;
