@@ -168,6 +168,8 @@ int serve(cli::Args& args) {
   server::HttpOptions http_options;
   http_options.token = token_setting(args);
   http_options.web_dir = string_setting(args, "--web-dir", LAPMESH_SOURCE_ROOT "/web");
+  http_options.samples_dir = string_setting(args, "--samples-dir", LAPMESH_SOURCE_ROOT "/data");
+  http_options.vendor_dir = string_setting(args, "--vendor-dir", LAPMESH_SOURCE_ROOT "/node_modules");
   const auto preload = setting(args, "--preload");
   args.positionals({});
 
