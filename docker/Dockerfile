@@ -57,6 +57,7 @@ COPY --from=build /opt/lapmesh/build/server/lapmesh /usr/local/bin/lapmesh
 COPY --from=build /opt/lapmesh/web /opt/lapmesh/web
 COPY --from=build /opt/lapmesh/node_modules /opt/lapmesh/node_modules
 COPY docker/healthcheck.sh /usr/local/bin/lapmesh-healthcheck
+COPY scripts/batch_item.sh /usr/local/bin/lapmesh-batch-item
 
 # Inside the container the server listens on every interface, for -p to reach it.
 ENV LAPMESH_HOST=0.0.0.0 LAPMESH_PORT=8080 LAPMESH_DATA_DIR=/data

@@ -72,8 +72,10 @@ async function stopped(server, { code = 0, withinMs = 8000 } = {}) {
 // Starting must fail with status 2 and a message matching `message`.
 async function refused(args, env, message) {
   const server = serve(args, env);
-  const { code } = await server.exited;
-  assert.equal(code, 2, `expected exit 2: ${server.stderr()}`);
+  const result = await Promise.race([server.exited, sleep(10000).then(() => null)]);
+  if (!result) server.child.kill('SIGKILL');
+  assert.ok(result, `still running after 10 s instead of refusing: ${server.stderr()}`);
+  assert.equal(result.code, 2, `expected exit 2: ${server.stderr()}`);
   assert.match(server.stderr(), message);
 }
 
