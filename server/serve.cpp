@@ -134,8 +134,13 @@ void install_stop_signals() {
   struct sigaction action {};
   action.sa_handler = on_stop_signal;
   sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  // A SIGINT that whoever started us ignores stays ignored: a script running the server in the
+  // background (scripts/run.sh) gets the terminal's Ctrl-C itself and sends SIGTERM, which must
+  // not count as a second signal.
+  struct sigaction inherited {};
+  sigaction(SIGINT, nullptr, &inherited);
+  if (inherited.sa_handler != SIG_IGN) sigaction(SIGINT, &action, nullptr);
   signal(SIGPIPE, SIG_IGN);
 }
 
