@@ -227,7 +227,10 @@ int serve(cli::Args& args) {
     std::fprintf(stderr,
                  "lapmesh serve: stopping: no new connections, jobs cancelled, waiting up to %d s "
                  "for the requests in flight\n", shutdown_seconds);
-    service->jobs().cancel_prefix("");
+    {
+      std::lock_guard lock(mutex);
+      if (service) service->jobs().cancel_prefix("");
+    }
     // stop() does nothing before listen_after_bind has begun: wait for that (or for its failure).
     while (!http.is_running() && !listen_returned) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     http.stop();
@@ -243,7 +246,12 @@ int serve(cli::Args& args) {
   if (stop_signals == 0) {
     [[maybe_unused]] auto ignored = ::write(stop_pipe[1], "x", 1);  // wakes the stopper
   }
-  service.reset();  // joins the job workers
+  std::unique_ptr<server::Service> finishing;
+  {
+    std::lock_guard lock(mutex);  // not while the stopper cancels its jobs
+    finishing = std::move(service);
+  }
+  finishing.reset();  // joins the job workers
   {
     std::lock_guard lock(mutex);
     finished = true;
