@@ -99,6 +99,10 @@ function cleanup() {
   fs.rmSync(work, { recursive: true, force: true });
 }
 let composeEnv = {};
+// A signal or an emptied event loop must not end the test silently or leave containers behind.
+for (const signal of ['SIGINT', 'SIGTERM', 'SIGHUP'])
+  process.on(signal, () => { console.error(`container test: ${signal}`); cleanup(); process.exit(1); });
+process.on('exit', (code) => { if (code !== 0) console.error(`container test: exit ${code}`); });
 
 try {
   const src = path.join(work, 'src');

@@ -49,5 +49,10 @@ if ! $sudo "$docker" info >/dev/null 2>&1; then
 fi
 
 start=$(date +%s)
-$sudo env DOCKER="$docker" ${LAPMESH_CA_CERTS+LAPMESH_CA_CERTS="$LAPMESH_CA_CERTS"} node tests/docker/container_test.mjs
+status=0
+$sudo env DOCKER="$docker" ${LAPMESH_CA_CERTS+LAPMESH_CA_CERTS="$LAPMESH_CA_CERTS"} node tests/docker/container_test.mjs || status=$?
+if [ "$status" -ne 0 ]; then
+  echo "container test: failed (status $status) after $(( $(date +%s) - start )) s" >&2
+  exit "$status"
+fi
 echo "container test: passed in $(( $(date +%s) - start )) s"
