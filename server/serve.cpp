@@ -132,8 +132,13 @@ void install_stop_signals() {
   struct sigaction action {};
   action.sa_handler = on_stop_signal;
   sigemptyset(&action.sa_mask);
-  sigaction(SIGINT, &action, nullptr);
   sigaction(SIGTERM, &action, nullptr);
+  // A SIGINT that whoever started us ignores stays ignored: a script running the server in the
+  // background (scripts/run.sh) gets the terminal's Ctrl-C itself and sends SIGTERM, which must
+  // not count as a second signal.
+  struct sigaction inherited {};
+  sigaction(SIGINT, nullptr, &inherited);
+  if (inherited.sa_handler != SIG_IGN) sigaction(SIGINT, &action, nullptr);
   signal(SIGPIPE, SIG_IGN);
 }
 
@@ -220,7 +225,10 @@ int serve(cli::Args& args) {
     std::fprintf(stderr,
                  "lapmesh serve: stopping: no new connections, jobs cancelled, waiting up to %d s "
                  "for the requests in flight\n", shutdown_seconds);
-    service->jobs().cancel_prefix("");
+    {
+      std::lock_guard lock(mutex);
+      if (service) service->jobs().cancel_prefix("");
+    }
     // stop() does nothing before listen_after_bind has begun: wait for that (or for its failure).
     while (!http.is_running() && !listen_returned) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     http.stop();
@@ -236,7 +244,12 @@ int serve(cli::Args& args) {
   if (stop_signals == 0) {
     [[maybe_unused]] auto ignored = ::write(stop_pipe[1], "x", 1);  // wakes the stopper
   }
-  service.reset();  // joins the job workers
+  std::unique_ptr<server::Service> finishing;
+  {
+    std::lock_guard lock(mutex);  // not while the stopper cancels its jobs
+    finishing = std::move(service);
+  }
+  finishing.reset();  // joins the job workers
   {
     std::lock_guard lock(mutex);
     finished = true;
