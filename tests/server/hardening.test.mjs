@@ -3,6 +3,8 @@
 import { test, beforeEach, afterEach } from 'node:test';
 import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
 import http from 'node:http';
 import net from 'node:net';
 import zlib from 'node:zlib';
@@ -71,6 +73,18 @@ test('an upload whose reader quotes invalid bytes is a 400 with the bytes escape
   assert.equal(named.status, 201, text);
   assert.equal(JSON.parse(text).name, '\\xffsmall.obj');
   await json(await api('/api/meshes'), 200);
+  await assertAlive();
+});
+
+test('an unexpected failure is a 500 that names no internals, logged with the request', async () => {
+  // The store cannot write: its meshes folder has become a file.
+  fs.rmSync(path.join(server.dataDir, 'meshes'), { recursive: true });
+  fs.writeFileSync(path.join(server.dataDir, 'meshes'), '');
+  const response = await api('/api/meshes?name=hand.obj', { method: 'POST', body: meshBytes('hand_lowres.obj') });
+  const body = await json(response, 500);
+  assert.deepEqual(body, { error: { code: 'internal', message: "internal server error (the server's log has the details)" } });
+  assert.equal(response.headers.get('exception_what'), null);
+  assert.match(server.stderr(), /internal error in POST \/api\/meshes: .*meshes/);
   await assertAlive();
 });
 
