@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "core/io/matrix_market.h"
+#include "server/json_encode.h"
 #include "support.h"
 
 namespace lapmesh {
@@ -54,6 +55,23 @@ TEST(Cli, BadInputExitsWithStatus2AndAMessage) {
   EXPECT_NE(result.output.find("unknown option --jsn"), std::string::npos) << result.output;
   result = test::run_lapmesh("frobnicate");
   EXPECT_EQ(result.status, 2);
+}
+
+TEST(PrintableUtf8, KeepsTextAndEscapesEverythingElse) {
+  EXPECT_EQ(printable_utf8("plain, \"quoted\" \\ text"), "plain, \"quoted\" \\ text");
+  EXPECT_EQ(printable_utf8("caf\xc3\xa9 \xe6\x97\xa5 \xf0\x9f\x99\x82"), "caf\xc3\xa9 \xe6\x97\xa5 \xf0\x9f\x99\x82");
+  EXPECT_EQ(printable_utf8("\xff"), "\\xff");
+  EXPECT_EQ(printable_utf8("\xc0\xaf"), "\\xc0\\xaf");                  // overlong "/"
+  EXPECT_EQ(printable_utf8("\xe0\x80\xaf"), "\\xe0\\x80\\xaf");          // overlong, 3 bytes
+  EXPECT_EQ(printable_utf8("\xed\xa0\x80"), "\\xed\\xa0\\x80");          // a surrogate
+  EXPECT_EQ(printable_utf8("\xf4\x90\x80\x80"), "\\xf4\\x90\\x80\\x80");  // beyond U+10FFFF
+  EXPECT_EQ(printable_utf8("\xe6\x97"), "\\xe6\\x97");                  // cut short
+  EXPECT_EQ(printable_utf8("\xc2\x9b"), "\\xc2\\x9b");                  // C1 control (CSI)
+  EXPECT_EQ(printable_utf8(std::string("a\0b\x1b[2J\x7f\n", 9)), "a\\x00b\\x1b[2J\\x7f\\x0a");
+  // Whatever the input, the output is valid JSON text.
+  std::string all;
+  for (int c = 0; c < 256; ++c) all += static_cast<char>(c);
+  EXPECT_NO_THROW(nlohmann::json(printable_utf8(all)).dump());
 }
 
 TEST(Cli, ErrorMessagesEscapeInvalidAndControlBytes) {
