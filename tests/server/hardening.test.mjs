@@ -216,7 +216,12 @@ function connect(url) {
 // GET /api/health on a new connection; resolves with the time to the answer, in ms.
 async function probe(url) {
   const start = performance.now();
-  const response = await fetch(`${url}/api/health`, { headers: { Connection: 'close' }, signal: AbortSignal.timeout(10000) });
+  let response;
+  try {
+    response = await fetch(`${url}/api/health`, { headers: { Connection: 'close' }, signal: AbortSignal.timeout(10000) });
+  } catch (error) {
+    throw new Error(`health probe after ${(performance.now() - start).toFixed(0)} ms: ${error} ${error.cause}`);
+  }
   assert.equal(response.status, 200);
   await response.arrayBuffer();
   return performance.now() - start;
