@@ -56,6 +56,8 @@ RUN apt-get update -qq \
 COPY --from=build /opt/lapmesh/build/server/lapmesh /usr/local/bin/lapmesh
 COPY --from=build /opt/lapmesh/web /opt/lapmesh/web
 COPY --from=build /opt/lapmesh/node_modules /opt/lapmesh/node_modules
+# The sample meshes of the page's Sample menu (--samples-dir's default).
+COPY --from=build /opt/lapmesh/data /opt/lapmesh/data
 COPY docker/healthcheck.sh /usr/local/bin/lapmesh-healthcheck
 COPY scripts/batch_item.sh /usr/local/bin/lapmesh-batch-item
 
