@@ -2,7 +2,6 @@
 
 #include <sys/stat.h>
 
-#include <cctype>
 #include <chrono>
 #include <cstdio>
 
@@ -96,9 +95,9 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
                        std::to_string(report.faces) + " faces has a non-zero area (and " +
                        std::to_string(stats.removed_repeated_index_faces) +
                        " were dropped for repeating a vertex)");
-  std::string format_name = to_string(format);  // "OBJ": the API names formats by extension
-  for (char& c : format_name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  StoredMesh meta{id, name, format_name, bytes.size(), to_json(report)};
+  // The API names formats by extension; the stored one also decides how the bytes are read back
+  // (an OBJ that only its ".obj" name told apart from other text must stay readable).
+  StoredMesh meta{id, name, extension(format), bytes.size(), to_json(report)};
   auto [stored, created] = store_.put(meta, bytes);
   cache_.put<Mesh>("mesh/" + id, cleaned, mesh_bytes(*cleaned));
   return {std::move(stored), created};
@@ -120,13 +119,32 @@ void Service::remove(const std::string& id) {
 }
 
 std::shared_ptr<const Mesh> Service::mesh(const std::string& id) {
-  info(id);
+  const StoredMesh stored = info(id);
   const std::string key = "mesh/" + id;
   if (auto cached = cache_.get<Mesh>(key)) return cached;
   const std::optional<std::string> bytes = store_.read_bytes(id);
   if (!bytes) no_mesh(id);  // deleted since info()
-  // Stored bytes were validated on upload; failing now means the data dir was tampered with.
-  auto cleaned = std::make_shared<const Mesh>(clean_mesh(read_mesh(*bytes)));
+  // The id is the bytes' hash and they were validated on upload: anything else means the data dir
+  // was damaged or tampered with. That is the server's problem, and the file must not be served.
+  std::shared_ptr<const Mesh> cleaned;
+  std::string damage;
+  if (content_id(*bytes) != id) {
+    damage = "its bytes do not match their content hash";
+  } else {
+    try {
+      cleaned = std::make_shared<const Mesh>(
+          clean_mesh(read_mesh(*bytes, "stored." + stored.format)));
+    } catch (const InputError& e) {
+      damage = printable_utf8(e.what());
+    }
+  }
+  if (!cleaned) {
+    store_.quarantine(id);
+    std::fprintf(stderr, "lapmesh serve: stored mesh %s is damaged (%s); moved to meshes/%s.corrupt\n",
+                 id.c_str(), damage.c_str(), id.c_str());
+    throw ApiError(500, "storage_error",
+                   "the stored mesh " + id + " is damaged and was taken out of the store; upload it again");
+  }
   cache_.put<Mesh>(key, cleaned, mesh_bytes(*cleaned));
   return cleaned;
 }
@@ -199,8 +217,12 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
       throw InputError("it belongs to another mesh or operator");
     double seconds = 0.0;
     const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
-    if (std::filesystem::exists(sidecar))
-      seconds = nlohmann::json::parse(read_file_bytes(sidecar.string())).value("computed_seconds", 0.0);
+    try {  // a garbled sidecar loses only the time the basis took, never the basis
+      if (std::filesystem::exists(sidecar))
+        seconds = nlohmann::json::parse(read_file_bytes(sidecar.string())).value("computed_seconds", 0.0);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", sidecar.c_str(), e.what());
+    }
     return remember_spectrum(id, std::move(basis), seconds, file);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", path.c_str(), e.what());

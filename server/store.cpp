@@ -259,6 +259,19 @@ std::optional<std::string> MeshStore::read_bytes(const std::string& id) const {
   return std::move(bytes).str();
 }
 
+void MeshStore::quarantine(const std::string& id) {
+  std::lock_guard change_lock(changing_);
+  {
+    std::lock_guard lock(mutex_);
+    std::erase_if(index_, [&](const StoredMesh& m) { return m.id == id; });
+    created_.erase(id);
+  }
+  std::error_code ec;
+  fs::rename(mesh_path(id, ".mesh"), mesh_path(id, ".corrupt"), ec);
+  fs::remove(mesh_path(id, ".json"), ec);
+  remove_spectra(id);
+}
+
 bool MeshStore::remove(const std::string& id) {
   std::lock_guard change_lock(changing_);
   find(id);  // indexes a mesh another process stored

@@ -53,6 +53,9 @@ class MeshStore {
   std::optional<std::string> read_bytes(const std::string& id) const;
   // Removes the mesh and everything computed from it; false if it was not stored.
   bool remove(const std::string& id);
+  // Moves a stored mesh whose bytes are not what was stored out of the way (meshes/<id>.corrupt,
+  // kept for inspection) and forgets it: from then on it is unknown, like a deleted one.
+  void quarantine(const std::string& id);
 
   // Eigenbasis files: `kind` is "cotan.voronoi", "graph", ... (never request text), `extension`
   // ".basis" (basis_file.h) or ".json" (what else is known about it).

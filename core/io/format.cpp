@@ -82,6 +82,19 @@ MeshFormat format_from_extension(std::string_view file_name) {
                        "' (expected .obj, .off, .ply, .stl, .gltf, .glb or .drc)");
 }
 
+const char* extension(MeshFormat format) {
+  switch (format) {
+    case MeshFormat::obj: return "obj";
+    case MeshFormat::off: return "off";
+    case MeshFormat::ply: return "ply";
+    case MeshFormat::stl: return "stl";
+    case MeshFormat::gltf: return "gltf";
+    case MeshFormat::glb: return "glb";
+    case MeshFormat::drc: return "drc";
+  }
+  return "";
+}
+
 const char* to_string(MeshFormat format) {
   switch (format) {
     case MeshFormat::obj: return "OBJ";

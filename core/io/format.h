@@ -14,6 +14,9 @@ MeshFormat detect_format(std::string_view bytes, std::string_view file_name = {}
 // The format a file name's extension asks for (for writing); throws ParameterError if unknown.
 MeshFormat format_from_extension(std::string_view file_name);
 
+// The format's file extension, without the dot: "obj", ..., "glb", "drc".
+const char* extension(MeshFormat format);
+
 const char* to_string(MeshFormat format);
 
 }  // namespace lapmesh

@@ -76,15 +76,15 @@ test('an upload whose reader quotes invalid bytes is a 400 with the bytes escape
   await assertAlive();
 });
 
-test('an unexpected failure is a 500 that names no internals, logged with the request', async () => {
+test('a failure to store is a 500 that names no path, logged with the request', async () => {
   // The store cannot write: its meshes folder has become a file.
   fs.rmSync(path.join(server.dataDir, 'meshes'), { recursive: true });
   fs.writeFileSync(path.join(server.dataDir, 'meshes'), '');
   const response = await api('/api/meshes?name=hand.obj', { method: 'POST', body: meshBytes('hand_lowres.obj') });
   const body = await json(response, 500);
-  assert.deepEqual(body, { error: { code: 'internal', message: "internal server error (the server's log has the details)" } });
+  assert.deepEqual(body, { error: { code: 'storage_error', message: 'the server could not read or write its data' } });
   assert.equal(response.headers.get('exception_what'), null);
-  assert.match(server.stderr(), /internal error in POST \/api\/meshes: .*meshes/);
+  assert.match(server.stderr(), /POST \/api\/meshes: .*meshes/);
   await assertAlive();
 });
 

@@ -4,7 +4,7 @@ import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
-import { startServer, client, json, upload, meshBytes, tempDir } from './harness.mjs';
+import { startServer, client, json, expectError, upload, meshBytes, tempDir, waitForJob } from './harness.mjs';
 
 const leftovers = (dataDir) => ['meshes', 'spectra']
   .flatMap((d) => fs.readdirSync(path.join(dataDir, d)))
@@ -85,6 +85,57 @@ test('temporary and orphaned files from a crash are cleaned at start', async () 
   const api = client(server);
   assert.deepEqual((await json(await api('/api/meshes'), 200)).meshes.map((m) => m.id), [kept.id]);
   assert.deepEqual(fs.readdirSync(path.join(dataDir, 'meshes')).sort(), [`${kept.id}.json`, `${kept.id}.mesh`]);
+  await server.stop();
+  fs.rmSync(dataDir, { recursive: true });
+});
+
+test('every upload reads back after a restart the way it was read at upload', async () => {
+  // Only the ".obj" name tells these bytes from other text (an OBJ whose first statement is "l").
+  const obj = 'l 1 2\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n';
+  const dataDir = tempDir();
+  let server = await startServer({ dataDir });
+  const stored = await json(await client(server)('/api/meshes?name=line-first.obj', { method: 'POST', body: obj }), 201);
+  assert.equal(stored.format, 'obj');
+  await server.stop();
+  server = await startServer({ dataDir });  // nothing cached: the bytes are read again
+  const answer = await client(server)(`/api/meshes/${stored.id}/mesh.obj`);
+  assert.equal(answer.status, 200, await answer.text());
+  await server.stop();
+  fs.rmSync(dataDir, { recursive: true });
+});
+
+test('a damaged store is a server error, the damaged mesh is quarantined, a garbled sidecar keeps its basis', async () => {
+  const dataDir = tempDir();
+  let server = await startServer({ dataDir });
+  let api = client(server);
+  const truncated = await upload(api, 'spot_low_resolution.obj');
+  const swapped = await upload(api, 'hand_lowres.obj');
+  const kept = await upload(api, 'fandisk.obj');
+  const started = await json(await api(`/api/meshes/${kept.id}/spectra`, {
+    method: 'POST', body: JSON.stringify({ laplacian: 'graph', k: 8 }) }), 202);
+  assert.equal((await waitForJob(api, started.job.url)).state, 'done');
+  const computed = await json(await api(`/api/meshes/${kept.id}/spectra/graph`), 200);
+  await server.stop();
+
+  const meshFile = (id) => path.join(dataDir, 'meshes', `${id}.mesh`);
+  fs.truncateSync(meshFile(truncated.id), 100);
+  fs.copyFileSync(meshFile(kept.id), meshFile(swapped.id));  // valid, but another mesh's bytes
+  for (const f of fs.readdirSync(path.join(dataDir, 'spectra')))
+    if (f.endsWith('.json')) fs.writeFileSync(path.join(dataDir, 'spectra', f), '{garbled');
+
+  server = await startServer({ dataDir });
+  api = client(server);
+  for (const damaged of [truncated, swapped]) {
+    await expectError(await api(`/api/meshes/${damaged.id}/mesh.obj`), 500, 'storage_error');
+    await expectError(await api(`/api/meshes/${damaged.id}`), 404, 'not_found');
+    assert.ok(fs.existsSync(path.join(dataDir, 'meshes', `${damaged.id}.corrupt`)));
+  }
+  assert.match(server.stderr(), /is damaged/);
+  const { meshes } = await json(await api('/api/meshes'), 200);
+  assert.deepEqual(meshes.map((m) => m.id), [kept.id]);
+  const reloaded = await json(await api(`/api/meshes/${kept.id}/spectra/graph`), 200);
+  assert.deepEqual(reloaded.eigenvalues, computed.eigenvalues);
+  assert.equal(reloaded.computed_seconds, 0);  // the time was in the garbled sidecar
   await server.stop();
   fs.rmSync(dataDir, { recursive: true });
 });
