@@ -230,6 +230,7 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
   std::vector<Eigen::Matrix3d> candidate_rotations;
   double energy = std::numeric_limits<double>::infinity();
   while (result.iterations < options.max_iterations) {
+    if (options.cancel && *options.cancel) throw Cancelled();
 #pragma omp parallel for schedule(static) if (free_count > 2000)
     for (int f = 0; f < free_count; ++f) {
       const int c = s.cell_index[roles.free[f]];

@@ -24,6 +24,7 @@
 // from the rest state, so such a solve begins with the cotangent-weighted harmonic
 // interpolation of the handle displacements), and a drag passes each frame the state the last
 // one left (ArapWarmStart).
+#include <atomic>
 #include <memory>
 #include <vector>
 
@@ -45,6 +46,8 @@ struct ArapOptions {
   // Anderson acceleration of the local-global iteration: how many past steps it combines
   // (0 = plain local-global steps).
   int anderson_history = 5;
+  // When given, checked before every iteration: once set, the solve throws Cancelled.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 struct ArapResult {

@@ -71,15 +71,22 @@ void explicit_step(const Eigen::SparseMatrix<double, Eigen::RowMajor>& normalize
 }
 
 // Runs the steps, alternating between two buffers.
+void check_cancel(const std::atomic<bool>* cancel) {
+  if (cancel && *cancel) throw Cancelled();
+}
+
 Eigen::MatrixX3d explicit_steps(const Mesh& mesh, SmoothingWeights weights,
-                                const std::vector<double>& steps, int iterations) {
+                                const std::vector<double>& steps, int iterations,
+                                const std::atomic<bool>* cancel) {
   const auto normalized = normalized_laplacian(mesh, weights);
   Eigen::MatrixX3d positions = mesh.positions, next(mesh.positions.rows(), 3);
-  for (int i = 0; i < iterations; ++i)
+  for (int i = 0; i < iterations; ++i) {
+    check_cancel(cancel);
     for (double step : steps) {
       explicit_step(normalized, step, positions, next);
       positions.swap(next);
     }
+  }
   return positions;
 }
 
@@ -97,24 +104,25 @@ const char* to_string(SmoothingWeights weights) {
 }
 
 Eigen::MatrixX3d explicit_smoothing(const Mesh& mesh, SmoothingWeights weights, double lambda,
-                                    int iterations) {
+                                    int iterations, const std::atomic<bool>* cancel) {
   check_lambda("explicit smoothing", lambda);
   check_iterations("explicit smoothing", iterations);
-  return explicit_steps(mesh, weights, {lambda}, iterations);
+  return explicit_steps(mesh, weights, {lambda}, iterations, cancel);
 }
 
 Eigen::MatrixX3d taubin_smoothing(const Mesh& mesh, SmoothingWeights weights, double lambda,
-                                  double mu, int iterations) {
+                                  double mu, int iterations, const std::atomic<bool>* cancel) {
   check_lambda("Taubin smoothing", lambda);
   if (!(mu >= -1.0 && mu < -lambda))
     throw ParameterError("Taubin smoothing: mu must be negative with |mu| > lambda and >= -1 "
                          "(-1 <= mu < -" + number(lambda) + "), got " + number(mu));
   check_iterations("Taubin smoothing", iterations);
-  return explicit_steps(mesh, weights, {lambda, mu}, iterations);
+  return explicit_steps(mesh, weights, {lambda, mu}, iterations, cancel);
 }
 
 Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, double t,
-                                    int iterations, MassKind mass) {
+                                    int iterations, MassKind mass,
+                                    const std::atomic<bool>* cancel) {
   if (!(t >= 0.0) || !std::isfinite(t))
     throw ParameterError("implicit smoothing: t must be a finite number >= 0, got " + number(t));
   check_iterations("implicit smoothing", iterations);
@@ -138,6 +146,7 @@ Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, 
   }
   Eigen::MatrixXd positions = mesh.positions;
   for (int i = 0; i < iterations; ++i) {
+    check_cancel(cancel);
     positions = masses.asDiagonal() * positions;
     cholesky->solve_in_place(positions);
   }

@@ -1,6 +1,8 @@
 #include "server/processing.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cstdio>
 #include <mutex>
 #include <optional>
 #include <set>
@@ -9,6 +11,7 @@
 
 #include "core/arap.h"
 #include "core/editing.h"
+#include "core/error.h"
 #include "core/filters.h"
 #include "core/smoothing.h"
 #include "server/api_error.h"
@@ -70,22 +73,40 @@ const FilterType& checked_filter_type(const json& body) {
   return *type;
 }
 
+// Runs iterative work under the service's time limit for one request: past it (or once the
+// server shuts down) core throws Cancelled, which becomes a 503 that says what to ask for instead.
+template <class Work>
+auto within_work_limit(Service& service, Work&& work) {
+  WorkLimit::Budget budget(service.work_limit());
+  try {
+    return work(budget.flag());
+  } catch (const Cancelled&) {
+    char limit[32];
+    std::snprintf(limit, sizeof limit, "%g", service.work_limit().max_seconds());
+    throw ApiError(503, "over_time_limit",
+                   std::string("the request needs more than the ") + limit +
+                       " s of computation one request may take (--max-request-seconds), or the "
+                       "server is shutting down; ask for fewer iterations");
+  }
+}
+
 // Classical smoothing with the CLI's names and defaults (server/cmd_filter.cpp), but 10
 // iterations unless told.
-Eigen::MatrixX3d smoothed_positions(const Mesh& mesh, const std::string& type, const json& body) {
+Eigen::MatrixX3d smoothed_positions(const Mesh& mesh, const std::string& type, const json& body,
+                                    const std::atomic<bool>* cancel) {
   const SmoothingWeights weights =
       parse_smoothing_weights(string_field(body, "weights", "uniform"));
   const int iterations = int_field(body, "iterations").value_or(10);
   if (type == "laplacian_implicit") {
     const double t = number_field(body, "t").value_or(default_implicit_time_step(mesh, weights));
     return implicit_smoothing(mesh, weights, t, iterations,
-                              mass_kind(string_field(body, "mass", "voronoi")));
+                              mass_kind(string_field(body, "mass", "voronoi")), cancel);
   }
   const double lambda = number_field(body, "lambda").value_or(0.5);
   if (type == "taubin")
     return taubin_smoothing(mesh, weights, lambda, number_field(body, "mu").value_or(-0.53),
-                            iterations);
-  return explicit_smoothing(mesh, weights, lambda, iterations);
+                            iterations, cancel);
+  return explicit_smoothing(mesh, weights, lambda, iterations, cancel);
 }
 
 template <class T>
@@ -102,7 +123,10 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id, const
   const FilterType& filter = checked_filter_type(body);
   const std::string& type = filter.name;
   auto mesh = service.mesh(id);
-  if (filter.smoothing) return smoothed_positions(*mesh, type, body);
+  if (filter.smoothing)
+    return within_work_limit(service, [&](const std::atomic<bool>* cancel) {
+      return smoothed_positions(*mesh, type, body, cancel);
+    });
 
   const LaplacianKind laplacian = laplacian_kind(string_field(body, "laplacian", "cotan"));
   const MassKind mass = mass_kind(string_field(body, "mass", "voronoi"));
@@ -280,7 +304,10 @@ EditResult edit_positions(Service& service, const std::string& id, const json& b
       service.cache().put<ArapSession>(key, session, factor_bytes(session->editor.free_vertex_count()));
     }
     if (!drag) {
-      result.positions = session->editor.solve(targets, options, nullptr).positions;
+      result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
+        options.cancel = cancel;
+        return session->editor.solve(targets, options, nullptr).positions;
+      });
       return result;
     }
     // The drag's state lives in the cache under the session's key (so a deleted mesh takes it
@@ -294,7 +321,10 @@ EditResult edit_positions(Service& service, const std::string& id, const json& b
                                                          3 * sizeof(double) * cells);
     }
     std::lock_guard lock(state->mutex);
-    result.positions = session->editor.solve(targets, options, &state->warm).positions;
+    result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
+      options.cancel = cancel;
+      return session->editor.solve(targets, options, &state->warm).positions;
+    });
     return result;
   }
   const std::string key = editor_key(id, to_string(laplacian), region);

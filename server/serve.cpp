@@ -169,6 +169,7 @@ int serve(cli::Args& args) {
   options.max_k = int_setting(args, "--max-k", options.max_k, 1);
   options.max_queued_jobs =
       int_setting(args, "--max-queued-jobs", static_cast<int>(options.max_queued_jobs), 1);
+  options.max_request_seconds = int_setting(args, "--max-request-seconds", 30, 1);
   const int shutdown_seconds = int_setting(args, "--shutdown-seconds", 8, 1);
   server::HttpOptions http_options;
   http_options.token = token_setting(args);
@@ -227,7 +228,10 @@ int serve(cli::Args& args) {
                  "for the requests in flight\n", shutdown_seconds);
     {
       std::lock_guard lock(mutex);
-      if (service) service->jobs().cancel_prefix("");
+      if (service) {
+        service->jobs().cancel_prefix("");
+        service->work_limit().stop_all();  // requests computing now stop at their next iteration
+      }
     }
     // stop() does nothing before listen_after_bind has begun: wait for that (or for its failure).
     while (!http.is_running() && !listen_returned) std::this_thread::sleep_for(std::chrono::milliseconds(1));

@@ -58,6 +58,7 @@ Service::Service(ServiceOptions options)
     : options_(std::move(options)),
       store_(options_.data_dir),
       cache_(options_.cache_bytes),
+      work_limit_(options_.max_request_seconds),
       jobs_(options_.workers, options_.max_queued_jobs) {}
 
 Service::Upload Service::upload(std::string_view bytes, std::string name) {

@@ -23,6 +23,7 @@
 #include "server/cache.h"
 #include "server/jobs.h"
 #include "server/store.h"
+#include "server/work_limit.h"
 
 namespace lapmesh::server {
 
@@ -34,6 +35,7 @@ struct ServiceOptions {
   int max_vertices = 2'000'000;
   int max_k = 500;
   std::size_t max_queued_jobs = 16;
+  double max_request_seconds = 30;  // compute time of one synchronous request (work_limit.h)
 };
 
 struct Operators {
@@ -97,6 +99,7 @@ class Service {
 
   Cache& cache() { return cache_; }
   JobQueue& jobs() { return jobs_; }
+  WorkLimit& work_limit() { return work_limit_; }
 
  private:
   void compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
@@ -117,6 +120,7 @@ class Service {
   ServiceOptions options_;
   MeshStore store_;
   Cache cache_;
+  WorkLimit work_limit_;
   mutable std::mutex partial_mutex_;
   std::map<std::string, Partial> partial_;
   JobQueue jobs_;  // last: its destructor joins the workers, which use the members above

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -279,6 +280,17 @@ TEST(Arap, ZeroHandleDisplacementReturnsTheOriginal) {
   EXPECT_LT(max_distance(result.positions, mesh.positions), 1e-10);
   EXPECT_TRUE(result.converged);
   EXPECT_LT(result.energies.front(), 1e-20);
+}
+
+TEST(Arap, ARaisedCancelFlagStopsTheSolve) {
+  const SphereCase c;
+  ArapEditor editor(c.mesh, c.region);
+  std::atomic<bool> cancel{true};
+  ArapOptions options;
+  options.cancel = &cancel;
+  EXPECT_THROW(editor.solve(c.targets, options), Cancelled);
+  cancel = false;
+  EXPECT_GT(editor.solve(c.targets, options).iterations, 0);
 }
 
 TEST(Arap, ConstraintsAreMetExactlyAndTheOutsideNeverMoves) {

@@ -1,3 +1,4 @@
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -5,6 +6,8 @@
 
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
+
+#include <atomic>
 
 #include "core/clean.h"
 #include "core/error.h"
@@ -96,6 +99,17 @@ TEST(Smoothing, ImplicitMatchesADenseSolve) {
       implicit_smoothing(mesh, SmoothingWeights::cotan, t, 2, MassKind::barycentric);
   EXPECT_LT(max_abs(smoothed - twice), 1e-12);
   EXPECT_GT(max_abs(smoothed - mesh.positions), 1e-2);
+}
+
+TEST(Smoothing, ARaisedCancelFlagStopsEverySmoother) {
+  const Mesh mesh = bumpy_sphere();
+  std::atomic<bool> cancel{true};
+  const auto w = SmoothingWeights::uniform;
+  EXPECT_THROW(explicit_smoothing(mesh, w, 0.5, 3, &cancel), Cancelled);
+  EXPECT_THROW(taubin_smoothing(mesh, w, 0.5, -0.53, 3, &cancel), Cancelled);
+  EXPECT_THROW(implicit_smoothing(mesh, w, 1.0, 3, MassKind::voronoi, &cancel), Cancelled);
+  cancel = false;
+  EXPECT_EQ(explicit_smoothing(mesh, w, 0.5, 3, &cancel), explicit_smoothing(mesh, w, 0.5, 3));
 }
 
 TEST(Smoothing, ImplicitWithVanishingTIsTheIdentity) {

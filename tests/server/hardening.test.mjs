@@ -386,3 +386,35 @@ test('limits: multi-range requests, chunked and gzip bodies, JSON bodies', async
   }
   await assertAlive();
 });
+
+test('synchronous work has a time limit, and shutdown stops work in progress', async () => {
+  // 10,000 implicit iterations on a 50k-vertex mesh would compute for over a minute.
+  const long = { type: 'laplacian_implicit', weights: 'cotan', iterations: 10000 };
+  const post = (target, id) => client(target)(`/api/meshes/${id}/filter`, {
+    method: 'POST', body: JSON.stringify(long), headers: { Accept: 'application/octet-stream' } });
+  const limited = await startServer({ args: ['--max-request-seconds', '1'] });
+  try {
+    const { id } = await upload(client(limited), 'nefertiti.obj');
+    const start = Date.now();
+    const body = await json(await post(limited, id), 503);
+    assert.equal(body.error.code, 'over_time_limit');
+    assert.match(body.error.message, /1 s .*--max-request-seconds/);
+    assert.ok(Date.now() - start < 15000, `answered after ${Date.now() - start} ms`);
+    const small = await client(limited)(`/api/meshes/${id}/filter`, {
+      method: 'POST', body: JSON.stringify({ ...long, iterations: 1 }), headers: { Accept: 'application/octet-stream' } });
+    assert.equal(small.status, 200);
+  } finally {
+    await limited.stop();
+  }
+  // SIGTERM while such a request computes: it stops at its next iteration and the server exits 0
+  // well before the 8 s shutdown deadline (which would make it exit 1).
+  const { id } = await upload(api, 'nefertiti.obj');
+  const answer = post(server, id).then((r) => r.status, () => 'closed');
+  await new Promise((r) => setTimeout(r, 1500));
+  const start = Date.now();
+  await server.stop();  // asserts exit code 0
+  assert.ok(Date.now() - start < 6000, `stopped after ${Date.now() - start} ms`);
+  assert.ok([503, 'closed'].includes(await answer), String(await answer));
+  server = await startServer();  // for afterEach
+  api = client(server);
+});

@@ -88,3 +88,23 @@ test('--token: the page asks for the token, keeps it, and asks again after a 401
     await ctx.close();
   }
 });
+
+test('a link to a mesh the page opened before its spectrum existed shows the spectrum', async () => {
+  const ctx = await openPage();
+  try {
+    const { page, server } = ctx;
+    const api = (route, init = {}) => fetch(server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+    const id = (await (await api('/api/meshes?name=hand_lowres.obj', { method: 'POST', body: meshBytes('hand_lowres.obj') })).json()).id;
+    await page.reload();  // the only stored mesh opens by itself, without a spectrum
+    await waitForState(page, (s) => s.meshId === id && !s.busy, { what: 'the mesh, opened by itself' });
+    assert.equal((await state(page)).spectrum, null);
+    const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: 12 }),
+      headers: { 'Content-Type': 'application/json' } })).json();
+    if (job.job) await waitForJob((route) => api(route), job.job.url);
+    await page.goto(`${server.url}/#mesh=${id}&panel=filter`);  // the same mesh: a hash change only
+    await waitForState(page, (s) => s.spectrum?.count === 12, { what: 'the spectrum computed meanwhile' });
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});

@@ -976,6 +976,10 @@ window.addEventListener('hashchange', () => {
       state.laplacian = restore.laplacian; state.mass = restore.mass;
       $('laplacian').value = state.laplacian; $('mass').value = state.mass;
       afterOperatorChange().then(() => applyRestore(restore));
+    } else if (!state.spectrum && !state.job) {
+      // Opened before its spectrum existed (say, the only stored mesh opened on the first visit
+      // while a script computed it): look again before restoring spectrum-based settings.
+      loadStoredSpectrum().then(() => applyRestore(restore));
     } else applyRestore(restore);
   }
 });
