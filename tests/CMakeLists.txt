@@ -19,23 +19,20 @@ foreach(source ${LAPMESH_TEST_SOURCES})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
 
-# HTTP API tests: Node's test runner drives the real `lapmesh serve` binary, one CTest entry per
-# tests/server/*.test.mjs.
-file(GLOB LAPMESH_SERVER_TESTS CONFIGURE_DEPENDS server/*.test.mjs)
-foreach(script ${LAPMESH_SERVER_TESTS})
-  get_filename_component(name ${script} NAME_WE)
-  add_test(NAME server_${name} COMMAND node --test --test-reporter=spec ${script})
-  set_tests_properties(server_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
-    "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_TEST_DATA_DIR=${LAPMESH_TEST_DATA_DIR}")
-endforeach()
+# Node's test runner on the real `lapmesh serve` binary: one CTest entry PREFIX_NAME per
+# FOLDER/NAME.test.mjs, with the paths the tests read in the environment (plus EXTRA_ENV).
+function(lapmesh_node_tests prefix folder extra_env)
+  file(GLOB scripts CONFIGURE_DEPENDS ${folder}/*.test.mjs)
+  foreach(script ${scripts})
+    get_filename_component(name ${script} NAME_WE)
+    add_test(NAME ${prefix}_${name} COMMAND node --test --test-reporter=spec ${script})
+    set_tests_properties(${prefix}_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
+      "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_TEST_DATA_DIR=${LAPMESH_TEST_DATA_DIR}${extra_env}")
+  endforeach()
+endfunction()
 
-# Browser tests: playwright-core drives Debian's chromium (headless, SwiftShader) on the page
-# served by the real `lapmesh serve`, one CTest entry per tests/web/*.test.mjs. Screenshots of
-# each state go to <build>/web-test-output/.
-file(GLOB LAPMESH_WEB_TESTS CONFIGURE_DEPENDS web/*.test.mjs)
-foreach(script ${LAPMESH_WEB_TESTS})
-  get_filename_component(name ${script} NAME_WE)
-  add_test(NAME web_${name} COMMAND node --test --test-reporter=spec ${script})
-  set_tests_properties(web_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
-    "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_TEST_DATA_DIR=${LAPMESH_TEST_DATA_DIR};LAPMESH_WEB_TEST_OUTPUT=${CMAKE_BINARY_DIR}/web-test-output")
-endforeach()
+# HTTP API tests.
+lapmesh_node_tests(server server "")
+# Browser tests: playwright-core drives Debian's chromium (headless, SwiftShader) on the page;
+# screenshots of each state go to <build>/web-test-output/.
+lapmesh_node_tests(web web ";LAPMESH_WEB_TEST_OUTPUT=${CMAKE_BINARY_DIR}/web-test-output")
