@@ -433,6 +433,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     const std::string id = req.matches[1];
     service.info(id);
     const json body = body_object(req);
+    reject_unknown_fields(body, {"laplacian", "mass", "k"});
     const LaplacianKind laplacian = laplacian_kind(string_field(body, "laplacian", "cotan"));
     const MassKind mass = mass_kind(string_field(body, "mass", "voronoi"));
     const int k = int_field(body, "k").value_or(100);

@@ -23,12 +23,6 @@ namespace {
 
 using nlohmann::json;
 
-void reject_unknown_fields(const json& body, const std::set<std::string>& known) {
-  for (const auto& [key, value] : body.items())
-    if (!known.count(key))
-      throw ApiError(422, "invalid_parameter", "unknown field \"" + key + "\"");
-}
-
 // What each filter type takes besides "type". Any other field is a 422 that lists these, so a
 // misspelt or misplaced parameter (say "lambda" for the implicit time step "t") is never ignored.
 struct FilterType {

@@ -20,6 +20,12 @@ bool is_finite_number(const json& value) {
 
 }  // namespace
 
+void reject_unknown_fields(const json& object, const std::set<std::string>& known) {
+  for (const auto& [key, value] : object.items())
+    if (!known.count(key))
+      throw ApiError(422, "invalid_parameter", "unknown field \"" + key + "\"");
+}
+
 json parse_body_object(const std::string& body) {
   json parsed;
   try {

@@ -109,6 +109,9 @@ test('identical concurrent requests share one job; cancel; queue limit is 503', 
   try {
     const big = await upload(api, 'nefertiti.obj');
     const small = await upload(api, 'hand_lowres.obj');
+    // A misspelt field is refused, not ignored (it would start a job with the defaults).
+    const misspelt = await expectError(await api(`/api/meshes/${big.id}/spectra`, post({ k: 20, laplacain: 'graph' })), 422, 'invalid_parameter');
+    assert.match(misspelt.message, /unknown field "laplacain"/);
     const [a, b] = await Promise.all([0, 1].map(() => api(`/api/meshes/${big.id}/spectra`, post({ k: 200 }))));
     const jobA = (await json(a, 202)).job;
     const jobB = (await json(b, 202)).job;
