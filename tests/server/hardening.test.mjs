@@ -400,9 +400,11 @@ test('synchronous work has a time limit, and shutdown stops work in progress', a
     assert.equal(body.error.code, 'over_time_limit');
     assert.match(body.error.message, /1 s .*--max-request-seconds/);
     assert.ok(Date.now() - start < 15000, `answered after ${Date.now() - start} ms`);
-    const small = await client(limited)(`/api/meshes/${id}/filter`, {
+    // The server goes on serving; a small mesh's request fits in the second (under ASan too).
+    const hand = await upload(client(limited), 'hand_lowres.obj');
+    const small = await client(limited)(`/api/meshes/${hand.id}/filter`, {
       method: 'POST', body: JSON.stringify({ ...long, iterations: 1 }), headers: { Accept: 'application/octet-stream' } });
-    assert.equal(small.status, 200);
+    assert.equal(small.status, 200, await small.text());
   } finally {
     await limited.stop();
   }
