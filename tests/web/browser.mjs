@@ -27,6 +27,10 @@ export async function openPage({ args = [], viewport = { width: 1280, height: 80
   page.on('pageerror', (error) => problems.push(`page error: ${error.message}`));
   page.on('console', (message) => { if (message.type() === 'error') problems.push(`console: ${message.text()}`); });
   await page.goto(`${server.url}/${hash}`);
+  // Until the page has listed the stored meshes it may still open "the only stored mesh" by
+  // itself: wait, so that what a test uploads next is opened only when the test says so. (With
+  // --token the page first waits for the token the test types.)
+  if (!args.includes('--token')) await page.waitForFunction(() => window.lapmesh?.ready === true, null, { timeout: 120000 });
   return {
     server,
     browser,
