@@ -116,12 +116,22 @@ std::vector<int> vertices_within_distance(const Mesh& mesh, int center, double r
   detail::check_vertex_id(center, n, "ROI center");
   if (!std::isfinite(radius) || radius < 0)
     throw ParameterError("the ROI radius must be a finite number >= 0, got " + std::to_string(radius));
-  std::vector<std::vector<int>> neighbours(n);
+  // Neighbours in one flat array (CSR, per vertex in face order): a vector per vertex cost more
+  // allocations than a drag frame's whole solve.
+  std::vector<int> first(static_cast<std::size_t>(n) + 1, 0);
+  for (int f = 0; f < mesh.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      ++first[mesh.triangles(f, k) + 1];
+      ++first[mesh.triangles(f, (k + 1) % 3) + 1];
+    }
+  for (int v = 0; v < n; ++v) first[v + 1] += first[v];
+  std::vector<int> fill(first.begin(), first.end() - 1);
+  std::vector<int> neighbours(static_cast<std::size_t>(first[n]));
   for (int f = 0; f < mesh.face_count(); ++f)
     for (int k = 0; k < 3; ++k) {
       const int a = mesh.triangles(f, k), b = mesh.triangles(f, (k + 1) % 3);
-      neighbours[a].push_back(b);
-      neighbours[b].push_back(a);
+      neighbours[fill[a]++] = b;
+      neighbours[fill[b]++] = a;
     }
   std::vector<double> distance(n, std::numeric_limits<double>::infinity());
   using Entry = std::pair<double, int>;
@@ -134,7 +144,8 @@ std::vector<int> vertices_within_distance(const Mesh& mesh, int center, double r
     queue.pop();
     if (d > distance[v]) continue;  // a stale entry
     within.push_back(v);
-    for (int w : neighbours[v]) {
+    for (int j = first[v]; j < first[v + 1]; ++j) {
+      const int w = neighbours[j];
       const double through_v = d + (mesh.positions.row(v) - mesh.positions.row(w)).norm();
       if (through_v <= radius && through_v < distance[w]) {
         distance[w] = through_v;
