@@ -1,23 +1,27 @@
 // The page's speed in headless Chromium (SwiftShader) against the real `lapmesh serve`:
 // first view of a freshly uploaded mesh, low-pass and eigenvector slider steps (input event to
-// new positions/colours in the geometry), pick, and drag frames with a ~10k-vertex ROI (linear).
+// new positions/colours in the geometry), pick, and drag frames with a ~10k-vertex ROI (linear),
+// with where the time goes (server, request, client update).
 //
 //   LAPMESH_BINARY=build/server/lapmesh LAPMESH_SOURCE_DIR=$PWD LAPMESH_TEST_DATA_DIR=$PWD/tests/data \
-//     node bench/bench_page.mjs [MESH.obj]
+//     node bench/bench_page.mjs [MESH.obj | bunny]
 //
-// Without MESH, stanford-bunny.obj subdivided once at edge midpoints (139k vertices, as in the
-// README's HTTP figures) is made in a temporary folder.
+// Without MESH, fandisk.obj subdivided twice at edge midpoints (103,570 vertices, the targets'
+// 100k) is made in a temporary folder; `bunny` makes stanford-bunny.obj subdivided once (139k).
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { openPage, waitForState } from '../tests/web/browser.mjs';
+import { openPage, waitForState, project } from '../tests/web/browser.mjs';
 import { testDataDir, waitForJob } from '../tests/server/harness.mjs';
 
 let mesh = process.argv[2];
-if (!mesh) {
-  mesh = path.join(os.tmpdir(), 'lapmesh-bench-bunny-x4.obj');
+if (!mesh || mesh === 'bunny') {
+  const [source, times] = mesh === 'bunny' ? ['stanford-bunny.obj', 1] : ['fandisk.obj', 2];
+  mesh = path.join(os.tmpdir(), `lapmesh-bench-${path.basename(source, '.obj')}-x${4 ** times}.obj`);
   if (!fs.existsSync(mesh)) {
-    fs.writeFileSync(mesh, subdivide(fs.readFileSync(path.join(testDataDir, 'meshes/stanford-bunny.obj'), 'utf8')));
+    let text = fs.readFileSync(path.join(testDataDir, 'meshes', source), 'utf8');
+    for (let t = 0; t < times; ++t) text = subdivide(text);
+    fs.writeFileSync(mesh, text);
   }
 }
 // Every triangle into four at its edge midpoints (bench/subdivide_obj.py's rule); OBJ text.
@@ -43,6 +47,7 @@ function subdivide(text) {
 }
 
 const K = 50;
+const ROI = 10000;
 const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s[Math.floor(s.length / 2)]; };
 const p90 = (xs) => { const s = [...xs].sort((a, b) => a - b); return s[Math.min(s.length - 1, Math.floor(s.length * 0.9))]; };
 const fmt = (xs) => `median ${median(xs).toFixed(1)} ms, p90 ${p90(xs).toFixed(1)} ms (n = ${xs.length})`;
@@ -59,7 +64,7 @@ try {
   await page.waitForFunction(() => window.lapmesh.light().meshId && window.lapmesh.light().framesSinceOpen > 0, null, { timeout: 120000, polling: 'raf' });
   const firstView = Date.now() - start;
   const info = await light();
-  console.log(`mesh: ${path.basename(mesh)}, ${info.vertexCount} vertices`);
+  console.log(`mesh: ${path.basename(mesh)}, ${info.vertexCount} vertices; software rasteriser: ${info.software} (no multisampling)`);
   console.log(`first view (file input to first frame): ${firstView} ms; ${JSON.stringify(info.openTimings)}`);
 
   const id = info.meshId;
@@ -89,7 +94,11 @@ try {
   const lowpass = [];
   for (let r = 0; r < 20; ++r) lowpass.push(await step('#lowpass-slider', String(10 + ((r * 7) % 40)), 'filter'));
   console.log(`low-pass step, input to positions in the geometry: ${fmt(lowpass.map((x) => x.applied))}; to the next frame: ${fmt(lowpass.map((x) => x.drawn))}`);
-  console.log(`  server time of the filter requests: ${fmt((await light()).serverMs.filter)}`);
+  const f = await light();
+  console.log(`  server (Server-Timing): ${fmt(f.serverMs.filter)}`);
+  console.log(`  request (server + transfer + decode): ${fmt(f.phases.filter.map((x) => x.request))}`);
+  console.log(`  client update: ${fmt(f.phases.filter.map((x) => x.apply))}; of which copy ${fmt(f.updates.map((x) => x.copy))}, normals ${fmt(f.updates.map((x) => x.normals))}, bounds ${fmt(f.updates.map((x) => x.bounds))}`);
+  console.log(`  BVH refit (deferred to idle time, once the positions stop changing): ${f.lastRefitMs?.toFixed(1)} ms`);
 
   await page.locator('#panel-eigen summary').click();
   await page.locator('#eig-on').check();
@@ -101,28 +110,74 @@ try {
   const picks = await page.evaluate(() => window.lapmesh.benchPick(200));
   console.log(`pick (three-mesh-bvh raycast, firstHitOnly): ${fmt(picks)}`);
 
-  // Drag: a handle in the middle of the view, the ROI grown to ~10k vertices, 30 pointer moves.
+    // Drag: the handle on the vertex nearest the camera (clicked where it projects, as
+  // tests/web/edit.test.mjs does), the ROI radius chosen for ~10k vertices, linear.
   await page.locator('#panel-edit summary').click();
-  const box = await page.locator('#view').boundingBox();
-  let cx = box.x + box.width / 2, cy = box.y + box.height / 2;
-  await page.mouse.click(cx, cy);
-  await page.waitForFunction(() => window.lapmesh.light().roiCount > 0);
-  for (const fraction of [0.1, 0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6]) {
-    await page.locator('#roi-slider').fill(String(fraction));
-    await page.waitForTimeout(300);
-    if ((await light()).roiCount >= 10000) break;
+  const view = await page.evaluate(() => { const s = window.lapmesh.state(); return { camera: s.camera, positions: s.positions }; });
+  let handle = -1, depth = Infinity;
+  for (let v = 0; 3 * v < view.positions.length; ++v) {
+    const p = project(view.camera, view.positions.slice(3 * v, 3 * v + 3));
+    if (p.depth < depth) { depth = p.depth; handle = v; }
   }
-  const handle = (await light()).handleScreen;
-  cx = box.x + handle.x; cy = box.y + handle.y;
-  console.log(`drag ROI: ${(await light()).roiCount} vertices`);
-  await page.mouse.move(cx, cy);
+  const at = project(view.camera, view.positions.slice(3 * handle, 3 * handle + 3));
+  await page.mouse.click(at.x, at.y);
+  await page.waitForFunction(() => window.lapmesh.light().roiCount > 0, null, { timeout: 60000 });
+  console.log(`drag handle: vertex ${(await light()).handle} (the vertex nearest the camera: ${handle})`);
+  // The ROI grows with the slider's fraction of the mesh's radius: bisect for ~10k vertices.
+  const roiAt = async (fraction) => {
+    const before = (await light()).roiUpdates;
+    await page.locator('#roi-slider').fill(fraction.toFixed(2));
+    await page.waitForFunction((n) => window.lapmesh.light().roiUpdates > n, before, { timeout: 60000 });
+    return (await light()).roiCount;
+  };
+  let lo = 2, hi = 100; // slider steps of 0.01
+  while (hi - lo > 1) { const mid = (lo + hi) >> 1; if (await roiAt(mid / 100) < ROI) lo = mid; else hi = mid; }
+  const roiCount = await roiAt(hi / 100);
+  const screen = (await light()).handleScreen;
+  const box = await page.locator('#view').boundingBox();
+  const hx = box.x + screen.x, hy = box.y + screen.y;
+  console.log(`drag ROI: ${roiCount} vertices (radius ${hi / 100} of the mesh's)`);
+  // The page has the server factorise the ROI's system once the ROI is chosen (not timed here).
+  await page.waitForFunction(() => !window.lapmesh.light().busy, null, { timeout: 60000 });
+
+  // One pointer move at a time, each waited for: pointer move to positions in the geometry, and
+  // to the frame that draws them.
+  const frame = () => page.evaluate(async () => {
+    const done = window.lapmesh.light().phases.edit.length;
+    for (let i = 0; i < 6000 && window.lapmesh.light().phases.edit.length === done; ++i) await new Promise((r) => setTimeout(r, 0));
+    await new Promise(requestAnimationFrame);
+    return performance.now() - window.lapmesh.light().phases.edit.at(-1).t0;
+  });
+  await page.mouse.move(hx, hy);
   await page.mouse.down();
-  for (let m = 1; m <= 30; ++m) { await page.mouse.move(cx + m, cy - m); await page.waitForTimeout(30); }
+  const drawn = [];
+  for (let m = 1; m <= 21; ++m) {
+    const waiting = frame();
+    await page.mouse.move(hx + 2 * m, hy - 2 * m);
+    drawn.push(await waiting);
+  }
   await page.mouse.up();
   await page.waitForFunction(() => !window.lapmesh.light().busy, null, { timeout: 60000 });
-  const drag = await light();
-  console.log(`drag frame (pointer move to positions in the geometry, linear): ${fmt(drag.latency.edit.slice(1))}; first (factorisation): ${drag.latency.edit[0]?.toFixed(1)} ms`);
-  console.log(`  server time of the edit requests: ${fmt(drag.serverMs.edit.slice(1))}; answers applied ${drag.latency.edit.length} for 30 moves`);
+  let d = await light();
+  const phases = d.phases.edit.slice(-21), updates = d.updates.slice(-21);
+  console.log(`drag frame (pointer move to positions in the geometry, linear): ${fmt(d.latency.edit.slice(-20))}; to the next frame: ${fmt(drawn.slice(1))}`);
+  const prepare = d.serverMs.edit.at(-22);
+  console.log(`  the ROI's factorisation, asked for when the ROI was chosen: server ${prepare?.toFixed(1)} ms; the first move: ${d.latency.edit.at(-21).toFixed(1)} ms, server ${d.serverMs.edit.at(-21).toFixed(1)} ms`);
+  console.log(`  server (Server-Timing): ${fmt(d.serverMs.edit.slice(-20))}`);
+  console.log(`  request (server + transfer + decode): ${fmt(phases.slice(1).map((x) => x.request))}`);
+  console.log(`  client update: ${fmt(phases.slice(1).map((x) => x.apply))}; of which rows ${fmt(updates.slice(1).map((x) => x.copy))}, normals ${fmt(updates.slice(1).map((x) => x.normals))}, bounds ${fmt(updates.slice(1).map((x) => x.bounds))}`);
+
+  // A free-running drag (moves every 16 ms, as a pointer sends them): how many answers arrive.
+  const applied0 = d.latency.edit.length;
+  const hs = (await light()).handleScreen;
+  await page.mouse.move(box.x + hs.x, box.y + hs.y);
+  await page.mouse.down();
+  for (let m = 1; m <= 30; ++m) { await page.mouse.move(box.x + hs.x - m, box.y + hs.y + m); await page.waitForTimeout(16); }
+  await page.mouse.up();
+  await page.waitForFunction(() => !window.lapmesh.light().busy, null, { timeout: 60000 });
+  d = await light();
+  const free = d.latency.edit.slice(applied0);
+  console.log(`free-running drag, 30 moves 16 ms apart: ${free.length} answers applied, ${fmt(free.slice(1))}`);
 } finally {
   await ctx.close();
 }

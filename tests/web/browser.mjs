@@ -102,3 +102,14 @@ export function assertNoProblems(problems) {
 export function closeTo(actual, expected, tolerance, message) {
   assert.ok(Math.abs(actual - expected) <= tolerance, `${message}: ${actual} vs ${expected} (± ${tolerance})`);
 }
+
+// 4×4 column-major matrix times (x, y, z, w).
+export const applyMatrix = (m, [x, y, z, w]) => [0, 1, 2, 3].map((r) => m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r] * w);
+
+// Page (CSS pixel) position and depth of a world point, with the page's camera (state().camera).
+export function project(camera, p) {
+  const view = applyMatrix(camera.matrixWorldInverse, [...p, 1]);
+  const clip = applyMatrix(camera.projectionMatrix, view);
+  const [x, y] = [clip[0] / clip[3], clip[1] / clip[3]];
+  return { x: camera.rect.left + (x + 1) / 2 * camera.rect.width, y: camera.rect.top + (1 - y) / 2 * camera.rect.height, depth: -view[2] };
+}

@@ -4,24 +4,14 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes } from '../server/harness.mjs';
-import { openPage, state, waitForState, settled, screenshot, assertNoProblems, closeTo } from './browser.mjs';
+import { openPage, state, waitForState, settled, screenshot, assertNoProblems, closeTo, project, applyMatrix as apply } from './browser.mjs';
 
 let ctx, id;
 const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
 
-// 4×4 column-major matrix times (x, y, z, w).
-const apply = (m, [x, y, z, w]) => [0, 1, 2, 3].map((r) => m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r] * w);
 const sub = (a, b) => a.map((v, i) => v - b[i]);
 const dot = (a, b) => a.reduce((s, v, i) => s + v * b[i], 0);
 const norm = (a) => Math.sqrt(dot(a, a));
-
-// Page (CSS pixel) position of a world point.
-function project(camera, p) {
-  const view = apply(camera.matrixWorldInverse, [...p, 1]);
-  const clip = apply(camera.projectionMatrix, view);
-  const [x, y] = [clip[0] / clip[3], clip[1] / clip[3]];
-  return { x: camera.rect.left + (x + 1) / 2 * camera.rect.width, y: camera.rect.top + (1 - y) / 2 * camera.rect.height, depth: -view[2] };
-}
 
 // Where the ray through page pixel (x, y) meets the camera-facing plane through `point`.
 function onViewPlane(camera, x, y, point) {
@@ -101,6 +91,9 @@ test('pick, drag, the API\'s edit for the same drag, undo', async () => {
   assert.equal(s.lastEdit.answer, 'roi');
   assert.equal(typeof s.lastEdit.drag, 'string');
   assert.ok(moved > 0.01, `the surface moved: ${moved}`);
+  // The frames after the first updated only the ROI's rows and the normals around them: the
+  // same normals as a pass over the whole mesh.
+  assert.equal(await page.evaluate(() => window.lapmesh.normalsDeviation()), 0);
   await screenshot(page, 'edit-after-drag');
 
   // Undo restores the original; redo the edit.

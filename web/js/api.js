@@ -141,7 +141,10 @@ export class Channel {
     this.inflight = false;
     this.scheduled = false;
     this.waiters = [];
-    this.latencies = []; // submit (input event) to applied, per applied answer, for bench/bench_page.mjs
+    // Per applied answer, for bench/bench_page.mjs: submit (input event) to applied, and its
+    // parts: waiting for the previous answer, the request (server, transfer, decode), apply.
+    this.latencies = [];
+    this.phases = [];
   }
 
   // job: {run: async () => result, apply: (result) => void, fail: (error) => void}
@@ -166,12 +169,16 @@ export class Channel {
     const seq = ++this.gate.next;
     this.inflight = true;
     try {
+      const sent = performance.now();
       const result = await job.run();
       if (seq > this.gate.applied) {
         this.gate.applied = seq;
+        const answered = performance.now();
         job.apply(result);
-        this.latencies.push(performance.now() - job.t0);
-        if (this.latencies.length > 1000) this.latencies.shift();
+        const applied = performance.now();
+        this.latencies.push(applied - job.t0);
+        this.phases.push({ t0: job.t0, wait: sent - job.t0, request: answered - sent, apply: applied - answered });
+        if (this.latencies.length > 1000) { this.latencies.shift(); this.phases.shift(); }
       }
     } catch (error) {
       if (job.fail) job.fail(error);

@@ -89,6 +89,7 @@ const state = {
   lastEdit: null,             // the last edit request body
   lastEditAnswer: null,       // 'roi' or 'full'
   roiIds: [],
+  roiUpdates: 0,              // ROIs applied, for bench/bench_page.mjs
   handleTarget: null,
   dragging: null,
   restoring: false,
@@ -695,9 +696,32 @@ async function refreshRoi() {
   } catch (error) { showError(error.message); return; }
   if (seq !== roiSeq) return;
   state.roiIds = [...union].sort((a, b) => a - b);
+  ++state.roiUpdates;
   updateColors();
   updateEditInfo();
+  prepareEdit();
 }
+
+// A linear edit's factorisation depends on its ROI, anchors and handle vertices, not on the
+// targets: once those are chosen, one edit to the current targets (answer unused) has the server
+// factorise, so that a drag's first frame is a solve like the others. The drag's first request
+// waits for it rather than factorising the same system beside it.
+let prepareTimer = null;
+let preparing = Promise.resolve();
+let preparesOut = 0;
+function prepareEdit() {
+  clearTimeout(prepareTimer);
+  if (state.edit.handle === null || !state.features.roi || !state.roiIds.length || $('edit-method').value !== 'laplacian') return;
+  prepareTimer = setTimeout(() => {
+    prepareTimer = null;
+    const body = { ...editRequest(), answer: 'roi' };
+    ++preparesOut;
+    preparing = api.request('POST', meshPath('/edit'), { body, accept: 'application/octet-stream', as: 'arraybuffer' })
+      .then(() => {}, () => {}) // a failure shows on the drag's own request
+      .finally(() => { --preparesOut; });
+  }, 150);
+}
+$('edit-method').addEventListener('change', prepareEdit);
 
 function updateEditInfo() {
   const e = state.edit;
@@ -741,6 +765,7 @@ function editRequest() {
 }
 
 let dragCount = 0;
+let editRows = { base: null, roi: null, positions: null };
 function submitEdit() {
   const body = editRequest();
   const useRoi = state.features.roi && state.roiIds.length > 0;
@@ -749,25 +774,35 @@ function submitEdit() {
   const base = currentEntry().positions;
   const roi = state.roiIds;
   const meshId = state.mesh.id;
+  // A drag starting before its factorisation was asked for factorises itself.
+  if (prepareTimer) { clearTimeout(prepareTimer); prepareTimer = null; }
   editChannel.submit({
     run: async () => {
+      await preparing;
       const { body: buffer } = await api.request('POST', meshPath('/edit'), { body, accept: 'application/octet-stream', as: 'arraybuffer' });
       return new Float32Array(buffer);
     },
     apply: (answer) => {
       if (state.mesh?.id !== meshId) return;
-      let positions;
       if (useRoi && answer.length === roi.length * 3) {
-        positions = new Float32Array(base);
-        roi.forEach((v, j) => { positions[3 * v] = answer[3 * j]; positions[3 * v + 1] = answer[3 * j + 1]; positions[3 * v + 2] = answer[3 * j + 2]; });
+        // Outside the ROI the rows are base's: one copy of base per base and ROI, whose ROI rows
+        // each answer overwrites (and only those reach the geometry).
+        if (editRows.base !== base || editRows.roi !== roi) editRows = { base, roi, positions: new Float32Array(base) };
+        const positions = editRows.positions;
+        for (let j = 0; j < roi.length; ++j) {
+          const v = 3 * roi[j];
+          positions[v] = answer[3 * j]; positions[v + 1] = answer[3 * j + 1]; positions[v + 2] = answer[3 * j + 2];
+        }
+        const fresh = state.result !== positions;
+        state.result = positions;
         state.lastEditAnswer = 'roi';
+        if (!state.showOriginal) { if (fresh) viewer.setPositions(positions); else viewer.setRows(roi, answer); }
       } else {
-        positions = answer;
+        state.result = answer;
         state.lastEditAnswer = 'full';
+        if (!state.showOriginal) viewer.setPositions(answer);
       }
-      state.result = positions;
       state.resultKind = 'edit';
-      if (!state.showOriginal) viewer.setPositions(positions);
       if (!state.dragging) viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
     },
     fail: (error) => showError(`edit: ${error.message}`),
@@ -987,7 +1022,8 @@ window.addEventListener('hashchange', () => {
 // ---------------------------------------------------------------------------------------------
 // Test hook
 
-const busy = () => filterChannel.busy || editChannel.busy || eigChannel.busy || state.job !== null;
+const busy = () => filterChannel.busy || editChannel.busy || eigChannel.busy || state.job !== null
+  || prepareTimer !== null || preparesOut > 0;
 window.lapmesh = {
   // What bench/bench_page.mjs polls: no positions copy.
   light() {
@@ -1000,12 +1036,20 @@ window.lapmesh = {
       appliedFilter: state.appliedFilter ?? null,
       eigApplied: state.eigApplied ?? null,
       roiCount: state.roiIds.length,
+      roiUpdates: state.roiUpdates,
+      handle: state.edit.handle,
+      camera: viewer.cameraState(),
       handleScreen: viewer.handleMarker ? viewer.toScreen(viewer.handleMarker.position) : null,
       busy: busy(),
       serverMs,
       latency: { filter: filterChannel.latencies, edit: editChannel.latencies, eig: eigChannel.latencies },
+      phases: { filter: filterChannel.phases, edit: editChannel.phases, eig: eigChannel.phases },
+      updates: viewer.updateTimings,
+      lastRefitMs: viewer.lastRefitMs ?? null,
+      software: viewer.software,
     };
   },
+  normalsDeviation: () => viewer.normalsDeviation(),
   // Times n picks at points spread over the view (the raycast alone).
   benchPick(n) {
     const rect = viewer.canvas.getBoundingClientRect();

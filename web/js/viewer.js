@@ -15,10 +15,23 @@ THREE.Mesh.prototype.raycast = acceleratedRaycast;
 // The surface's own colour (sRGB), for vertices not coloured by a map.
 export const BASE_COLOR = new THREE.Color().setRGB(0.86, 0.84, 0.80, THREE.SRGBColorSpace);
 
+// Whether WebGL is rendered on the CPU, from the renderer's name (a throwaway context).
+function softwareRenderer() {
+  const gl = document.createElement('canvas').getContext('webgl2');
+  if (!gl) return false;
+  const info = gl.getExtension('WEBGL_debug_renderer_info');
+  const name = String(gl.getParameter(info ? info.UNMASKED_RENDERER_WEBGL : gl.RENDERER));
+  gl.getExtension('WEBGL_lose_context')?.loseContext();
+  return /SwiftShader|llvmpipe|softpipe|Software Rasterizer|Basic Render/i.test(name);
+}
+
 export class Viewer {
   constructor(canvas, { beforeControls } = {}) {
     this.canvas = canvas;
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, alpha: true });
+    // Multisampling on a software rasteriser (SwiftShader, llvmpipe: no GPU, or a blocked one)
+    // makes every frame several times slower, and the CPU it takes slows everything else.
+    this.software = softwareRenderer();
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !this.software, alpha: true });
     this.renderer.setClearColor(0x000000, 0);
     this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
     this.renderer.outputColorSpace = THREE.SRGBColorSpace;
@@ -43,6 +56,7 @@ export class Viewer {
     this.raycaster = new THREE.Raycaster();
     this.raycaster.firstHitOnly = true;
     this.frames = 0;
+    this.updateTimings = [];
     this.renderPending = false;
     this.gltfLoader = new GLTFLoader();
     const draco = new DRACOLoader();
@@ -95,12 +109,17 @@ export class Viewer {
     const colors = new Float32Array(n * 3);
     geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
     if (index) geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(index), 1));
-    geometry.computeVertexNormals();
+    geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(n * 3), 3));
     geometry.computeBoundingBox();
     geometry.computeBoundingSphere();
     geometry.computeBoundsTree();
     this.vertexCount = n;
     this.mesh = new THREE.Mesh(geometry, this.material);
+    this.incidence = null;
+    this.around = null;
+    this.normalSums = null;
+    this.bvhStale = false;
+    this.computeNormals(null);
     this.wire = new THREE.Mesh(geometry, this.wireMaterial);
     this.wire.visible = this.wireVisible ?? false;
     this.wire.raycast = () => {};
@@ -112,21 +131,143 @@ export class Viewer {
 
   get positions() { return this.mesh.geometry.getAttribute('position').array; }
 
-  // Writes new positions into the existing attribute (no re-creation), then normals and BVH.
+  // Writes new positions (every vertex) into the existing attribute (no re-creation).
   setPositions(positions) {
-    const geometry = this.mesh.geometry;
-    const attribute = geometry.getAttribute('position');
-    attribute.array.set(positions);
-    this.positionsChanged();
+    const t0 = performance.now();
+    this.mesh.geometry.getAttribute('position').array.set(positions);
+    const t1 = performance.now();
+    this.computeNormals(null);
+    const t2 = performance.now();
+    this.mesh.geometry.computeBoundingSphere();
+    this.positionsChanged({ copy: t1 - t0, normals: t2 - t1, bounds: performance.now() - t2 });
   }
 
-  positionsChanged() {
+  // Writes the rows of some vertices (ids ascending, rows: 3 floats per id), as a drag's ROI-only
+  // answer: normals change only around them, and the bounding sphere only grows.
+  setRows(ids, rows) {
+    const t0 = performance.now();
+    const p = this.positions;
+    for (let j = 0; j < ids.length; ++j) {
+      const v = 3 * ids[j];
+      p[v] = rows[3 * j]; p[v + 1] = rows[3 * j + 1]; p[v + 2] = rows[3 * j + 2];
+    }
+    const t1 = performance.now();
+    this.computeNormals(ids);
+    const t2 = performance.now();
+    const sphere = this.mesh.geometry.boundingSphere;
+    const point = new THREE.Vector3();
+    for (const v of ids) sphere.expandByPoint(point.fromArray(p, 3 * v));
+    this.positionsChanged({ copy: t1 - t0, normals: t2 - t1, bounds: performance.now() - t2 });
+  }
+
+  // The BVH is refitted when a pick needs it, or once the positions have stopped changing: a
+  // refit walks the whole mesh, more than a drag frame's own update.
+  positionsChanged(timings) {
     const geometry = this.mesh.geometry;
     geometry.getAttribute('position').needsUpdate = true;
-    geometry.computeVertexNormals();
-    geometry.boundsTree.refit();
-    geometry.computeBoundingSphere();
+    geometry.getAttribute('normal').needsUpdate = true;
+    this.bvhStale = true;
+    clearTimeout(this.refitTimer);
+    this.refitTimer = setTimeout(() => requestIdleCallback(() => this.refitBvh(), { timeout: 1000 }), 250);
+    // For bench/bench_page.mjs: where a positions update spends its time.
+    this.updateTimings.push(timings);
+    if (this.updateTimings.length > 1000) this.updateTimings.shift();
     this.requestRender();
+  }
+
+  refitBvh() {
+    if (!this.bvhStale || !this.mesh) return;
+    const t0 = performance.now();
+    this.mesh.geometry.boundsTree.refit();
+    this.bvhStale = false;
+    this.lastRefitMs = performance.now() - t0;
+  }
+
+  // Area-weighted vertex normals from the position and index arrays (a typed-array loop, without
+  // three's per-vertex Vector3 reads). With `ids`, only the vertices of the faces around them, each
+  // summing its faces in face order as the whole-mesh pass does, so both give the same normals.
+  computeNormals(ids) {
+    const geometry = this.mesh.geometry;
+    const p = this.positions;
+    const index = geometry.index.array;
+    const normals = geometry.getAttribute('normal').array;
+    const faceNormal = (f, out) => {
+      const a = 3 * index[f], b = 3 * index[f + 1], c = 3 * index[f + 2];
+      const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2];
+      const wx = p[c] - p[a], wy = p[c + 1] - p[a + 1], wz = p[c + 2] - p[a + 2];
+      out[0] = uy * wz - uz * wy; out[1] = uz * wx - ux * wz; out[2] = ux * wy - uy * wx;
+    };
+    const write = (v, x, y, z) => {
+      const length = Math.sqrt(x * x + y * y + z * z) || 1;
+      normals[3 * v] = x / length; normals[3 * v + 1] = y / length; normals[3 * v + 2] = z / length;
+    };
+    const cross = [0, 0, 0];
+    if (!ids) {
+      const sum = this.normalSums ??= new Float64Array(p.length);
+      sum.fill(0);
+      for (let f = 0; f < index.length; f += 3) {
+        faceNormal(f, cross);
+        for (let k = 0; k < 3; ++k) {
+          const v = 3 * index[f + k];
+          sum[v] += cross[0]; sum[v + 1] += cross[1]; sum[v + 2] += cross[2];
+        }
+      }
+      for (let v = 0; 3 * v < p.length; ++v) write(v, sum[3 * v], sum[3 * v + 1], sum[3 * v + 2]);
+      return;
+    }
+    const { first, faces } = this.vertexFaces();
+    for (const v of this.aroundVertices(ids)) {
+      let x = 0, y = 0, z = 0;
+      for (let j = first[v]; j < first[v + 1]; ++j) {
+        faceNormal(3 * faces[j], cross);
+        x += cross[0]; y += cross[1]; z += cross[2];
+      }
+      write(v, x, y, z);
+    }
+  }
+
+  // For the tests: the largest difference between the normals held and a whole-mesh pass (which
+  // then replaces them).
+  normalsDeviation() {
+    const held = new Float32Array(this.mesh.geometry.getAttribute('normal').array);
+    this.computeNormals(null);
+    const fresh = this.mesh.geometry.getAttribute('normal').array;
+    let worst = 0;
+    for (let j = 0; j < held.length; ++j) worst = Math.max(worst, Math.abs(held[j] - fresh[j]));
+    return worst;
+  }
+
+  // Each vertex's faces in ascending order (CSR), built once per mesh.
+  vertexFaces() {
+    if (this.incidence) return this.incidence;
+    const index = this.mesh.geometry.index.array;
+    const first = new Uint32Array(this.vertexCount + 1);
+    for (let j = 0; j < index.length; ++j) ++first[index[j] + 1];
+    for (let v = 0; v < this.vertexCount; ++v) first[v + 1] += first[v];
+    const fill = first.slice(0, this.vertexCount);
+    const faces = new Uint32Array(index.length);
+    for (let j = 0; j < index.length; ++j) faces[fill[index[j]]++] = (j / 3) | 0;
+    this.incidence = { first, faces };
+    return this.incidence;
+  }
+
+  // The vertices whose normals depend on `ids`' positions: those of the faces around them. Kept
+  // for the last `ids` array (a drag's frames share their ROI).
+  aroundVertices(ids) {
+    if (this.around?.ids === ids) return this.around.vertices;
+    const index = this.mesh.geometry.index.array;
+    const { first, faces } = this.vertexFaces();
+    const mark = new Uint8Array(this.vertexCount);
+    for (const v of ids) {
+      for (let j = first[v]; j < first[v + 1]; ++j) {
+        const f = 3 * faces[j];
+        mark[index[f]] = mark[index[f + 1]] = mark[index[f + 2]] = 1;
+      }
+    }
+    const vertices = [];
+    for (let v = 0; v < this.vertexCount; ++v) if (mark[v]) vertices.push(v);
+    this.around = { ids, vertices: Uint32Array.from(vertices) };
+    return this.around.vertices;
   }
 
   fillColor(color) {
@@ -174,6 +315,7 @@ export class Viewer {
   // The vertex nearest to the first surface hit under the pointer, or null.
   pick(event) {
     if (!this.mesh) return null;
+    this.refitBvh();
     this.raycaster.setFromCamera(this.ndc(event), this.camera);
     const hits = this.raycaster.intersectObject(this.mesh, false);
     if (!hits.length) return null;
