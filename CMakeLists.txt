@@ -29,18 +29,15 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenMP REQUIRED)
 
-# SuiteSparse 5 ships no CMake package: CHOLMOD (and SuiteSparse_config, whose allocator hooks
-# core sets) are found by hand.
+# SuiteSparse 5 ships no CMake package: CHOLMOD and SuiteSparse_config are found by hand.
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_library(SUITESPARSE_CONFIG_LIBRARY suitesparseconfig REQUIRED)
-add_library(cholmod_external INTERFACE)
-target_include_directories(cholmod_external SYSTEM INTERFACE ${CHOLMOD_INCLUDE_DIR})
-target_link_libraries(cholmod_external INTERFACE ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY})
 
 find_path(HTTPLIB_INCLUDE_DIR httplib.h REQUIRED)
 find_library(HTTPLIB_LIBRARY cpp-httplib REQUIRED)
 
+include(GNUInstallDirs)
 add_subdirectory(core)
 add_subdirectory(server)
 if(LAPMESH_TESTS)
@@ -50,3 +47,19 @@ endif()
 if(LAPMESH_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+# `cmake --install` puts the lapmesh binary, lapmesh::core (library, public headers) and a
+# package config in the prefix, so another CMake project can find_package(lapmesh).
+include(CMakePackageConfigHelpers)
+install(TARGETS lapmesh RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS lapmesh_core EXPORT lapmeshTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY core/include/lapmesh DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(LAPMESH_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/lapmesh)
+install(EXPORT lapmeshTargets NAMESPACE lapmesh:: DESTINATION ${LAPMESH_CMAKE_DIR})
+configure_package_config_file(cmake/lapmeshConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/lapmeshConfig.cmake INSTALL_DESTINATION ${LAPMESH_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/lapmeshConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/lapmeshConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/lapmeshConfigVersion.cmake
+        DESTINATION ${LAPMESH_CMAKE_DIR})

@@ -5,11 +5,12 @@
 #include <cmath>
 #include <string>
 
-#include "core/arap.h"
-#include "core/clean.h"
-#include "core/editing.h"
-#include "core/io/read_mesh.h"
-#include "core/primitives.h"
+#include "lapmesh/tuning.h"
+#include "lapmesh/arap.h"
+#include "lapmesh/clean.h"
+#include "lapmesh/editing.h"
+#include "lapmesh/io/read_mesh.h"
+#include "lapmesh/primitives.h"
 
 namespace lapmesh {
 namespace {
@@ -108,4 +109,9 @@ BENCHMARK(BM_ArapMoveCached5Iterations)->Unit(benchmark::kMillisecond);
 }  // namespace
 }  // namespace lapmesh
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  lapmesh::tune_process();  // as lapmesh's own main does
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+}

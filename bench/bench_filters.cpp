@@ -8,11 +8,12 @@
 
 #include <Eigen/QR>
 
-#include "core/clean.h"
-#include "core/filters.h"
-#include "core/io/read_mesh.h"
-#include "core/mass.h"
-#include "core/smoothing.h"
+#include "lapmesh/tuning.h"
+#include "lapmesh/clean.h"
+#include "lapmesh/filters.h"
+#include "lapmesh/io/read_mesh.h"
+#include "lapmesh/mass.h"
+#include "lapmesh/smoothing.h"
 
 namespace {
 
@@ -146,6 +147,7 @@ void register_all() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  lapmesh::tune_process();  // as lapmesh's own main does
   register_all();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();

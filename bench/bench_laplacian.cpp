@@ -3,11 +3,12 @@
 
 #include <map>
 
-#include "core/clean.h"
-#include "core/io/read_mesh.h"
-#include "core/laplacian.h"
-#include "core/mass.h"
-#include "core/primitives.h"
+#include "lapmesh/tuning.h"
+#include "lapmesh/clean.h"
+#include "lapmesh/io/read_mesh.h"
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
+#include "lapmesh/primitives.h"
 
 namespace {
 
@@ -64,6 +65,7 @@ void register_all() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  lapmesh::tune_process();  // as lapmesh's own main does
   register_all();
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();

@@ -4,9 +4,9 @@
 #include <cmath>
 #include <cstdio>
 
-#include "core/clean.h"
-#include "core/error.h"
-#include "core/io/read_mesh.h"
+#include "lapmesh/clean.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/read_mesh.h"
 
 namespace lapmesh::cli {
 

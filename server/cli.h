@@ -5,8 +5,8 @@
 #include <string_view>
 #include <vector>
 
-#include "core/mesh.h"
-#include "core/report.h"
+#include "lapmesh/mesh.h"
+#include "lapmesh/report.h"
 
 namespace lapmesh::cli {
 

@@ -1,6 +1,6 @@
 #include <cstdio>
 
-#include "core/io/write_mesh.h"
+#include "lapmesh/io/write_mesh.h"
 #include "server/commands.h"
 
 namespace lapmesh::commands {

@@ -3,11 +3,11 @@
 #include <string>
 #include <vector>
 
-#include "core/arap.h"
-#include "core/editing.h"
-#include "core/error.h"
-#include "core/io/read_mesh.h"
-#include "core/io/write_mesh.h"
+#include "lapmesh/arap.h"
+#include "lapmesh/editing.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/read_mesh.h"
+#include "lapmesh/io/write_mesh.h"
 #include "server/commands.h"
 
 namespace lapmesh::commands {

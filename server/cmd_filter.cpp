@@ -5,15 +5,15 @@
 #include <string>
 #include <vector>
 
-#include "core/error.h"
-#include "core/filters.h"
-#include "core/io/basis_file.h"
-#include "core/io/read_mesh.h"
-#include "core/io/write_mesh.h"
-#include "core/mass.h"
-#include "core/mesh_hash.h"
-#include "core/smoothing.h"
-#include "core/spectrum.h"
+#include "lapmesh/error.h"
+#include "lapmesh/filters.h"
+#include "lapmesh/io/basis_file.h"
+#include "lapmesh/io/read_mesh.h"
+#include "lapmesh/io/write_mesh.h"
+#include "lapmesh/mass.h"
+#include "lapmesh/mesh_hash.h"
+#include "lapmesh/smoothing.h"
+#include "lapmesh/spectrum.h"
 #include "server/commands.h"
 
 namespace lapmesh::commands {

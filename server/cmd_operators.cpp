@@ -1,11 +1,11 @@
 #include <cstdio>
 #include <filesystem>
 
-#include "core/error.h"
-#include "core/io/matrix_market.h"
-#include "core/io/write_mesh.h"
-#include "core/laplacian.h"
-#include "core/mass.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/matrix_market.h"
+#include "lapmesh/io/write_mesh.h"
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
 #include "server/commands.h"
 
 namespace lapmesh::commands {

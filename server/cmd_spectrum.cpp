@@ -4,11 +4,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/error.h"
-#include "core/io/basis_file.h"
-#include "core/io/write_mesh.h"
-#include "core/mesh_hash.h"
-#include "core/spectrum.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/basis_file.h"
+#include "lapmesh/io/write_mesh.h"
+#include "lapmesh/mesh_hash.h"
+#include "lapmesh/spectrum.h"
 #include "server/commands.h"
 
 namespace lapmesh::commands {

@@ -14,11 +14,11 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/colormap.h"
-#include "core/error.h"
-#include "core/io/matrix_market.h"
-#include "core/io/write_mesh.h"
-#include "core/normals.h"
+#include "lapmesh/colormap.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/matrix_market.h"
+#include "lapmesh/io/write_mesh.h"
+#include "lapmesh/normals.h"
 #include "server/api_error.h"
 #include "server/http_server.h"
 #include "server/json_encode.h"

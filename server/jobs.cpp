@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <random>
 
-#include "core/error.h"
+#include "lapmesh/error.h"
 #include "server/api_error.h"
 
 namespace lapmesh::server {

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "core/blas.h"
-#include "core/error.h"
+#include "lapmesh/tuning.h"
+#include "lapmesh/error.h"
 #include "server/commands.h"
 #include "server/json_encode.h"
 
@@ -58,7 +58,7 @@ void print_usage(std::FILE* to) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  lapmesh::use_single_threaded_blas();  // before any thread exists: see core/blas.h
+  lapmesh::tune_process();  // before any thread exists: see lapmesh/tuning.h
   if (argc < 2) {
     print_usage(stderr);
     return 2;

@@ -9,11 +9,11 @@
 #include <string>
 #include <vector>
 
-#include "core/arap.h"
-#include "core/editing.h"
-#include "core/error.h"
-#include "core/filters.h"
-#include "core/smoothing.h"
+#include "lapmesh/arap.h"
+#include "lapmesh/editing.h"
+#include "lapmesh/error.h"
+#include "lapmesh/filters.h"
+#include "lapmesh/smoothing.h"
 #include "server/api_error.h"
 #include "server/request_fields.h"
 #include "server/store.h"

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "core/error.h"
+#include "lapmesh/error.h"
 #include "server/api_error.h"
 
 namespace lapmesh::server {

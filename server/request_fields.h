@@ -8,8 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "core/laplacian.h"
-#include "core/mass.h"
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
 
 namespace lapmesh::server {
 

@@ -26,8 +26,8 @@
 #include <mutex>
 #include <thread>
 
-#include "core/error.h"
-#include "core/io/read_mesh.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/read_mesh.h"
 #include "server/commands.h"
 #include "server/http_routes.h"  // includes httplib.h after Eigen
 #include "server/http_server.h"

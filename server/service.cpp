@@ -5,14 +5,14 @@
 #include <chrono>
 #include <cstdio>
 
-#include "core/clean.h"
-#include "core/filters.h"
-#include "core/io/basis_file.h"
-#include "core/mesh_hash.h"
-#include "core/error.h"
-#include "core/io/format.h"
-#include "core/io/read_mesh.h"
-#include "core/report.h"
+#include "lapmesh/clean.h"
+#include "lapmesh/filters.h"
+#include "lapmesh/io/basis_file.h"
+#include "lapmesh/mesh_hash.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/format.h"
+#include "lapmesh/io/read_mesh.h"
+#include "lapmesh/report.h"
 #include "server/api_error.h"
 #include "server/json_encode.h"
 

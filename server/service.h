@@ -16,10 +16,10 @@
 
 #include <Eigen/SparseCore>
 
-#include "core/laplacian.h"
-#include "core/mass.h"
-#include "core/mesh.h"
-#include "core/spectrum.h"
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
+#include "lapmesh/mesh.h"
+#include "lapmesh/spectrum.h"
 #include "server/cache.h"
 #include "server/jobs.h"
 #include "server/store.h"

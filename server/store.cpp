@@ -12,8 +12,8 @@
 
 #include <openssl/evp.h>
 
-#include "core/error.h"
-#include "core/io/read_mesh.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/read_mesh.h"
 
 namespace lapmesh::server {
 namespace fs = std::filesystem;

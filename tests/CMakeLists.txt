@@ -1,23 +1,43 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Test data paths and shared helpers (support.h); tests link what they test and nothing more.
 add_library(lapmesh_test_support INTERFACE)
-target_include_directories(lapmesh_test_support INTERFACE ${CMAKE_SOURCE_DIR})
+target_include_directories(lapmesh_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(lapmesh_test_support INTERFACE
   LAPMESH_TEST_DATA_DIR="${LAPMESH_TEST_DATA_DIR}"
-  LAPMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  LAPMESH_BINARY="$<TARGET_FILE:lapmesh>")
-target_link_libraries(lapmesh_test_support INTERFACE lapmesh_server GTest::gtest_main)
+  LAPMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_link_libraries(lapmesh_test_support INTERFACE nlohmann_json::nlohmann_json GTest::gtest)
+add_library(lapmesh_test_main STATIC test_main.cpp)
+target_link_libraries(lapmesh_test_main PUBLIC lapmesh::core GTest::gtest)
 
-# One executable per tests/test_*.cpp; every TEST becomes its own CTest entry.
-file(GLOB LAPMESH_TEST_SOURCES CONFIGURE_DEPENDS test_*.cpp)
-foreach(source ${LAPMESH_TEST_SOURCES})
-  get_filename_component(name ${source} NAME_WE)
-  add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE lapmesh_test_support)
+# One executable per FOLDER/test_*.cpp linked with the given libraries; every TEST becomes its
+# own CTest entry.
+function(lapmesh_gtests folder)
+  file(GLOB sources CONFIGURE_DEPENDS ${folder}/test_*.cpp)
+  foreach(source ${sources})
+    get_filename_component(name ${source} NAME_WE)
+    add_executable(${name} ${source})
+    target_link_libraries(${name} PRIVATE lapmesh_test_main lapmesh_test_support ${ARGN})
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+    list(APPEND LAPMESH_GTESTS ${name})
+  endforeach()
+  set(LAPMESH_GTESTS ${LAPMESH_GTESTS} PARENT_SCOPE)
+endfunction()
+
+lapmesh_gtests(core lapmesh::core)
+lapmesh_gtests(io lapmesh::core)
+lapmesh_gtests(server lapmesh_server)
+set(LAPMESH_GTESTS "")
+lapmesh_gtests(cli lapmesh_server)
+foreach(name ${LAPMESH_GTESTS})  # these run the binary
   add_dependencies(${name} lapmesh)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  target_include_directories(${name} PRIVATE cli)
+  target_compile_definitions(${name} PRIVATE LAPMESH_BINARY="$<TARGET_FILE:lapmesh>")
 endforeach()
+# White-box tests of core's internals (the BLAS split, the Cholesky solves, the format readers).
+target_include_directories(test_linear_algebra PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
+target_include_directories(test_io_fuzz PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # Node's test runner on the real `lapmesh serve` binary: one CTest entry PREFIX_NAME per
 # FOLDER/NAME.test.mjs, with the paths the tests read in the environment (plus EXTRA_ENV).
@@ -36,3 +56,14 @@ lapmesh_node_tests(server server "")
 # Browser tests: playwright-core drives Debian's chromium (headless, SwiftShader) on the page;
 # screenshots of each state go to <build>/web-test-output/.
 lapmesh_node_tests(web web ";LAPMESH_WEB_TEST_OUTPUT=${CMAKE_BINARY_DIR}/web-test-output")
+
+# Another CMake project builds against the installed lapmesh::core (find_package(lapmesh)).
+set(LAPMESH_CONSUMER_FLAGS "")
+if(LAPMESH_SANITIZE)
+  set(LAPMESH_CONSUMER_FLAGS "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined"
+                             "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined")
+endif()
+add_test(NAME install_consumer
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.sh ${CMAKE_BINARY_DIR}
+                 -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER} ${LAPMESH_CONSUMER_FLAGS})
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)

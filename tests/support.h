@@ -1,5 +1,7 @@
 #pragma once
 // Paths and small helpers shared by the tests.
+#include <sys/wait.h>
+
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -13,9 +15,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "core/error.h"
-#include "core/io/read_mesh.h"
-#include "core/primitives.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/read_mesh.h"
+#include "lapmesh/primitives.h"
 
 namespace lapmesh::test {
 
@@ -56,9 +58,9 @@ struct CommandResult {
   std::string output;  // stdout and stderr together
 };
 
-// Runs the lapmesh binary with the given arguments (a shell-quoted string).
-inline CommandResult run_lapmesh(const std::string& arguments) {
-  const std::string command = std::string(LAPMESH_BINARY) + " " + arguments + " 2>&1";
+// Runs a shell command line; returns its exit status (128 + signal when killed) and output.
+inline CommandResult run_command(const std::string& command_line) {
+  const std::string command = command_line + " 2>&1";
   CommandResult result{-1, {}};
   FILE* pipe = popen(command.c_str(), "r");
   if (!pipe) return result;
@@ -88,16 +90,6 @@ inline Mesh bumpy_sphere(unsigned seed) {
   std::uniform_real_distribution<double> noise(-0.05, 0.05);
   for (int v = 0; v < mesh.vertex_count(); ++v) mesh.positions.row(v) *= 1.0 + noise(random);
   return mesh;
-}
-
-// For each (options, message): `lapmesh COMMAND OPTIONS` must exit 2 and print the message.
-inline void expect_cli_errors(const std::string& command,
-                              const std::vector<std::pair<std::string, std::string>>& cases) {
-  for (const auto& [options, message] : cases) {
-    const auto result = run_lapmesh(command + " " + options);
-    EXPECT_EQ(result.status, 2) << options;
-    EXPECT_NE(result.output.find(message), std::string::npos) << options << ": " << result.output;
-  }
 }
 
 }  // namespace lapmesh::test

@@ -1,0 +1,75 @@
+#pragma once
+// The low-frequency eigenbasis ("manifold harmonics") of a mesh Laplacian:
+// the k smallest eigenpairs of L phi = lambda M phi with a lumped (diagonal) M.
+#include <atomic>
+#include <functional>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
+#include "lapmesh/mesh.h"
+
+namespace lapmesh {
+
+struct Eigenbasis {
+  LaplacianKind laplacian = LaplacianKind::cotan;
+  MassKind mass_kind = MassKind::voronoi;  // meaningless for the graph Laplacian (M = I)
+  Eigen::VectorXd eigenvalues;             // k, ascending
+  Eigen::MatrixXd vectors;                 // n x k; columns M-orthonormal: Phi^T M Phi = I
+  Eigen::VectorXd mass;                    // n, the diagonal of M (all ones for graph)
+
+  int vertex_count() const { return static_cast<int>(vectors.rows()); }
+  int size() const { return static_cast<int>(eigenvalues.size()); }
+};
+
+// How the eigenpairs are found (see spectrum.cpp for the method and the crossover).
+enum class SpectrumMethod {
+  automatic,  // dense up to 1,000 vertices, otherwise block (spectrum.cpp: the crossover)
+  dense,      // full dense eigendecomposition: n <= 4000 only (O(n^3))
+  lanczos,    // one Spectra shift-invert Lanczos run, with a margin past k
+  block,      // block shift-invert Krylov-Schur, converged pairs locked as they come
+};
+
+struct SpectrumOptions {
+  int k = 50;
+  std::function<void(double)> progress;      // fraction done in [0, 1]; may be empty
+  const std::atomic<bool>* cancel = nullptr;  // checked between Krylov blocks; throws Cancelled
+  SpectrumMethod method = SpectrumMethod::automatic;
+  // Block method only: columns of the Krylov basis between restarts (0 = chosen from k). Smaller
+  // bases cost less per cycle and need more cycles; the result does not depend on it beyond
+  // the tolerance.
+  int basis_size = 0;
+  // Block method only (the others have nothing final before the end): the pairs locked so far,
+  // so a caller can use the low frequencies while the rest is computed. Called on the solving
+  // thread with at most k pairs, eigenvalues ascending, vectors in the original coordinates and
+  // M-orthonormal (as in Eigenbasis), which are the first pairs of the final answer to the
+  // solver's tolerance. Called only when more pairs are locked than at the last call, no sooner
+  // than `locked_pairs_interval` seconds after it, and no sooner than 10 times as long as the
+  // last call took (copying the pairs and whatever the caller does stays ~10 % of the run). May
+  // be empty; an exception it throws ends the computation.
+  std::function<void(Eigen::VectorXd eigenvalues, Eigen::MatrixXd vectors)> locked_pairs;
+  double locked_pairs_interval = 0.3;
+};
+
+struct SpectrumTimings {
+  double assembly_seconds = 0, factorization_seconds = 0, iteration_seconds = 0;
+};
+
+// Builds L (and M; M = I for graph) of the mesh and returns its k smallest eigenpairs.
+// Every returned pair is converged to 1e-8 relative in the shift-inverted operator (eigenvalues
+// to ~1e-14 relative) and checked: ||L phi - lambda M phi||_{M^-1} below 1e-6 of max(lambda,
+// the spectrum's scale) (typically 1e-8), Phi^T M Phi = I to 1e-10. A cluster of equal
+// eigenvalues that k cuts is computed in full first, so no member is ever skipped.
+// Throws ParameterError when k < 1 or k is too large for n vertices (k > n/2 on meshes too big
+// for the dense solve), InputError when a vertex has no area, Cancelled when *cancel is set.
+Eigenbasis compute_eigenbasis(const Mesh& mesh, LaplacianKind laplacian, MassKind mass,
+                              const SpectrumOptions& options, SpectrumTimings* timings = nullptr);
+
+// The same on given operators: L (n x n, symmetric positive semi-definite) and the diagonal of M
+// (n positive entries). Returns eigenvalues, vectors and mass; the kinds are left at defaults.
+Eigenbasis compute_eigenbasis(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass,
+                              const SpectrumOptions& options, SpectrumTimings* timings = nullptr);
+
+}  // namespace lapmesh

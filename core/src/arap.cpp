@@ -1,0 +1,295 @@
+#include "lapmesh/arap.h"
+
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+
+#include "editing_internal.h"
+#include "lapmesh/error.h"
+#include "lapmesh/laplacian.h"
+
+namespace lapmesh {
+namespace {
+
+Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
+  Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
+  for (size_t i = 0; i < ids.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
+  return out;
+}
+
+// The rotation R maximising trace(R S), i.e. V U^T for S = U Sigma V^T with the sign of the
+// smallest singular pair flipped when that would be a reflection. The SVD is read off the
+// closed-form eigen-decomposition of S^T S (several times faster than an iterative 3x3 SVD):
+// v1, v2 = the two leading right singular vectors, u_k = S v_k normalised (u2 made orthogonal
+// to u1), and the third pair by cross products, which makes both frames proper rotations. A
+// cell whose covariance has rank < 2 (collinear or no neighbours) falls back to JacobiSVD.
+Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& covariance) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
+  eigen.computeDirect(covariance.transpose() * covariance);  // eigenvalues ascending
+  const Eigen::Vector3d v1 = eigen.eigenvectors().col(2), v2 = eigen.eigenvectors().col(1);
+  const Eigen::Vector3d u1 = covariance * v1;
+  Eigen::Vector3d u2 = covariance * v2;
+  const double s1 = u1.norm();
+  u2 -= u2.dot(u1) / (s1 * s1) * u1;
+  if (!(u2.norm() > 1e-3 * s1)) {
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d U = svd.matrixU();
+    if ((svd.matrixV() * U.transpose()).determinant() < 0) U.col(2) = -U.col(2);
+    return svd.matrixV() * U.transpose();
+  }
+  const Eigen::Vector3d a = u1 / s1, b = u2.normalized();
+  return v1 * a.transpose() + v2 * b.transpose() + v1.cross(v2) * a.cross(b).transpose();
+}
+
+}  // namespace
+
+// The active cells are the ROI and its one-ring: the only cells whose edges can deform. Each
+// keeps its neighbours, weights and rest edge vectors contiguously for the local step.
+// Unknowns of the global step are displacements from rest (as in editing.cpp):
+//   L_FF d_F = sum_j w_ij ((R_i + R_j) / 2 - I)(p_i - p_j)  -  L_FH d_H.
+struct ArapEditor::Impl {
+  Eigen::MatrixX3d rest;
+  detail::VertexRoles roles;
+  double scale = 1;  // bounding-box diagonal, for the tolerance
+
+  std::vector<int> cells;       // active vertex ids
+  std::vector<int> cell_index;  // per mesh vertex: position in cells, or -1
+  std::vector<int> first;       // cells.size() + 1 offsets into the arrays below
+  std::vector<int> neighbour;
+  std::vector<double> weight;
+  std::vector<Eigen::Vector3d> rest_edge;  // p_i - p_j
+
+  Eigen::SparseMatrix<double> handle_coupling;  // L_FH
+  std::unique_ptr<SparseCholesky> factor;
+
+  // The session's own warm start (the two-argument solve), under its mutex.
+  std::mutex mutex;
+  ArapWarmStart own;
+
+  // Best rotations for `x` and the energy they give.
+  double local_step(const Eigen::MatrixX3d& x, std::vector<Eigen::Matrix3d>& rotations) const;
+};
+
+ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region) : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.rest = mesh.positions;
+  s.roles = detail::vertex_roles(mesh, region);
+  const int n = mesh.vertex_count();
+  s.scale = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
+
+  // Weights from the cotangent Laplacian's off-diagonal (w_ij = -L_ij), floored.
+  Eigen::SparseMatrix<double> W = cotan_laplacian(mesh.positions, mesh.triangles);
+  double total = 0;
+  long count = 0;
+  for (int k = 0; k < W.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, k); it; ++it)
+      if (it.row() != it.col()) total += std::abs(it.value()), ++count;
+  const double floor = count ? 1e-4 * total / static_cast<double>(count) : 0.0;
+  for (int k = 0; k < W.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, k); it; ++it)
+      if (it.row() != it.col()) it.valueRef() = std::max(-it.value(), floor);
+
+  s.cell_index.assign(n, -1);
+  auto add_cell = [&](int v) {
+    if (s.cell_index[v] >= 0) return;
+    s.cell_index[v] = static_cast<int>(s.cells.size());
+    s.cells.push_back(v);
+  };
+  for (int v : s.roles.roi) {
+    add_cell(v);
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, v); it; ++it) add_cell(static_cast<int>(it.row()));
+  }
+  s.first.push_back(0);
+  for (int v : s.cells) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, v); it; ++it) {
+      const int j = static_cast<int>(it.row());
+      if (j == v) continue;
+      s.neighbour.push_back(j);
+      s.weight.push_back(it.value());
+      s.rest_edge.emplace_back((mesh.positions.row(v) - mesh.positions.row(j)).transpose());
+    }
+    s.first.push_back(static_cast<int>(s.neighbour.size()));
+  }
+  if (s.roles.free.empty()) return;
+
+  // L_w restricted: -w_ij off the diagonal, sum of w_ij on it (the floored weights, so the
+  // original diagonal is rebuilt rather than reused).
+  const std::vector<int>& free = s.roles.free;
+  std::vector<Eigen::Triplet<double>> system, coupling;
+  for (size_t f = 0; f < free.size(); ++f) {
+    const int c = s.cell_index[free[f]];
+    double diagonal = 0;
+    for (int e = s.first[c]; e < s.first[c + 1]; ++e) {
+      const int j = s.neighbour[e];
+      diagonal += s.weight[e];
+      if (s.roles.free_index[j] >= 0)
+        system.emplace_back(static_cast<int>(f), s.roles.free_index[j], -s.weight[e]);
+      else if (s.roles.handle_index[j] >= 0)
+        coupling.emplace_back(static_cast<int>(f), s.roles.handle_index[j], -s.weight[e]);
+    }
+    system.emplace_back(static_cast<int>(f), static_cast<int>(f), diagonal);
+  }
+  const auto F = static_cast<Eigen::Index>(free.size());
+  Eigen::SparseMatrix<double> K(F, F);
+  K.setFromTriplets(system.begin(), system.end());
+  s.handle_coupling.resize(F, static_cast<Eigen::Index>(s.roles.handles.size()));
+  s.handle_coupling.setFromTriplets(coupling.begin(), coupling.end());
+  s.factor = detail::factorise_system(K, "ARAP system", CholeskySolves::parallel_columns);
+}
+
+ArapEditor::~ArapEditor() = default;
+ArapEditor::ArapEditor(ArapEditor&&) noexcept = default;
+ArapEditor& ArapEditor::operator=(ArapEditor&&) noexcept = default;
+
+double ArapEditor::Impl::local_step(const Eigen::MatrixX3d& x,
+                                    std::vector<Eigen::Matrix3d>& rotations) const {
+  const int cell_count = static_cast<int>(cells.size());
+  double energy = 0;
+#pragma omp parallel for schedule(static) reduction(+ : energy) if (cell_count > 2000)
+  for (int c = 0; c < cell_count; ++c) {
+    const int i = cells[c];
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (int e = first[c]; e < first[c + 1]; ++e)
+      covariance += weight[e] * rest_edge[e] * (x.row(i) - x.row(neighbour[e]));
+    const Eigen::Matrix3d R = closest_rotation(covariance);
+    rotations[c] = R;
+    double cell_energy = 0;
+    for (int e = first[c]; e < first[c + 1]; ++e)
+      cell_energy += weight[e] * ((x.row(i) - x.row(neighbour[e])).transpose() - R * rest_edge[e]).squaredNorm();
+    energy += cell_energy;
+  }
+  return energy;
+}
+
+ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options) {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return solve(handle_targets, options, &impl_->own);
+}
+
+ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options,
+                             ArapWarmStart* warm) const {
+  const Impl& s = *impl_;
+  const detail::VertexRoles& roles = s.roles;
+  detail::check_handle_targets(handle_targets, roles.handles.size());
+  if (options.max_iterations < 1)
+    throw ParameterError("ARAP needs at least 1 iteration, got " + std::to_string(options.max_iterations));
+  if (!(options.tolerance >= 0) || !std::isfinite(options.tolerance))
+    throw ParameterError("the ARAP tolerance must be a finite number >= 0");
+  const bool warm_given = warm && !warm->empty();
+  if (warm_given && (warm->rotations.size() != s.cells.size() ||
+                     warm->free_positions.rows() != static_cast<Eigen::Index>(roles.free.size())))
+    throw ParameterError("the ARAP warm start belongs to another editing session");
+  std::vector<Eigen::Matrix3d> rotations =
+      warm_given ? warm->rotations : std::vector<Eigen::Matrix3d>(s.cells.size(), Eigen::Matrix3d::Identity());
+
+  ArapResult result;
+  result.positions = s.rest;
+  Eigen::MatrixX3d handle_displacement(handle_targets.rows(), 3);
+  for (size_t i = 0; i < roles.handles.size(); ++i) {
+    const Eigen::Index row = static_cast<Eigen::Index>(i);
+    handle_displacement.row(row) = handle_targets.row(row) - s.rest.row(roles.handles[i]);
+    result.positions.row(roles.handles[i]) = handle_targets.row(row);
+  }
+  const int free_count = static_cast<int>(roles.free.size());
+  // The warm start's free positions only serve to measure the first iteration's move.
+  auto keep_state = [&] {
+    if (!warm) return;
+    warm->rotations = std::move(rotations);
+    warm->free_positions = rows_of(result.positions, roles.free);
+  };
+  if (free_count == 0) {
+    result.energies.push_back(s.local_step(result.positions, rotations));
+    result.converged = true;
+    keep_state();
+    return result;
+  }
+  // u: the free vertices' displacements from rest, `rotations` their cells' rotations (the local
+  // step's for u, except before the first iteration) and `energy` the energy of the two.
+  Eigen::MatrixXd u = Eigen::MatrixXd::Zero(free_count, 3);
+  if (warm_given)
+    for (int f = 0; f < free_count; ++f) u.row(f) = warm->free_positions.row(f) - s.rest.row(roles.free[f]);
+  auto place = [&](const Eigen::MatrixXd& d) {
+    for (int f = 0; f < free_count; ++f) result.positions.row(roles.free[f]) = s.rest.row(roles.free[f]) + d.row(f);
+  };
+  const Eigen::MatrixXd handle_term = s.handle_coupling * handle_displacement;
+  Eigen::MatrixXd rhs(free_count, 3);
+  // The local-global map G (global step with the rotations of u) as a fixed-point iteration
+  // u <- G(u), accelerated by Anderson's method (Peng et al. 2018): the next iterate combines the
+  // last few G values so as to cancel the residuals f = G(u) - u seen so far. The local-global
+  // step alone contracts slowly on large motions (a rigid 34 degree turn of all of spot left
+  // 3.6e-2 of the diagonal after 10 steps). An accelerated iterate is kept only if its energy
+  // (after its local step) is below the current one; otherwise the plain step G(u) is taken and
+  // the history cleared, so the energy never increases either way.
+  const int history = std::max(0, options.anderson_history);
+  std::vector<Eigen::MatrixXd> delta_f, delta_g;
+  Eigen::MatrixXd previous_f, previous_g;
+  std::vector<Eigen::Matrix3d> candidate_rotations;
+  double energy = std::numeric_limits<double>::infinity();
+  while (result.iterations < options.max_iterations) {
+    if (options.cancel && *options.cancel) throw Cancelled();
+#pragma omp parallel for schedule(static) if (free_count > 2000)
+    for (int f = 0; f < free_count; ++f) {
+      const int c = s.cell_index[roles.free[f]];
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      for (int e = s.first[c]; e < s.first[c + 1]; ++e) {
+        const Eigen::Matrix3d mean_rotation = 0.5 * (rotations[c] + rotations[s.cell_index[s.neighbour[e]]]);
+        b += s.weight[e] * (mean_rotation * s.rest_edge[e] - s.rest_edge[e]);
+      }
+      rhs.row(f) = b.transpose() - handle_term.row(f);
+    }
+    const Eigen::MatrixXd g = s.factor->solve(rhs);
+    const Eigen::MatrixXd f = g - u;
+    ++result.iterations;
+    // Converged when a local-global step would move no vertex more than the tolerance: the
+    // fixed-point residual, which the acceleration keeps close to the distance from the solution.
+    result.converged = f.rowwise().norm().maxCoeff() <= options.tolerance * s.scale;
+    bool accelerated = false;
+    if (history > 0 && previous_f.size() > 0 && !result.converged) {
+      delta_f.push_back(f - previous_f);
+      delta_g.push_back(g - previous_g);
+      if (static_cast<int>(delta_f.size()) > history) {
+        delta_f.erase(delta_f.begin());
+        delta_g.erase(delta_g.begin());
+      }
+      const Eigen::Index m = static_cast<Eigen::Index>(delta_f.size()), size = f.size();
+      Eigen::MatrixXd F(size, m);
+      for (Eigen::Index j = 0; j < m; ++j) F.col(j) = delta_f[j].reshaped();
+      const Eigen::VectorXd theta = F.completeOrthogonalDecomposition().solve(f.reshaped().eval());
+      Eigen::MatrixXd candidate = g;
+      for (Eigen::Index j = 0; j < m; ++j) candidate -= theta[j] * delta_g[j];
+      place(candidate);
+      candidate_rotations.resize(rotations.size());
+      const double candidate_energy = s.local_step(result.positions, candidate_rotations);
+      if (candidate_energy < energy && theta.allFinite()) {
+        u = std::move(candidate);
+        rotations.swap(candidate_rotations);
+        energy = candidate_energy;
+        accelerated = true;
+      } else {
+        delta_f.clear();
+        delta_g.clear();
+      }
+    }
+    previous_f = f;
+    previous_g = g;
+    if (!accelerated) {
+      u = g;
+      place(u);
+      energy = s.local_step(result.positions, rotations);
+    }
+    result.energies.push_back(energy);
+    if (result.converged) break;
+  }
+  keep_state();
+  return result;
+}
+
+const std::vector<int>& ArapEditor::handles() const { return impl_->roles.handles; }
+
+int ArapEditor::free_vertex_count() const { return static_cast<int>(impl_->roles.free.size()); }
+
+}  // namespace lapmesh

@@ -1,0 +1,92 @@
+#include "blas.h"
+
+#include <algorithm>
+#include <vector>
+
+#include <omp.h>
+
+extern "C" void dgemm_(const char* transa, const char* transb, const int* m, const int* n,
+                       const int* k, const double* alpha, const double* a, const int* lda,
+                       const double* b, const int* ldb, const double* beta, double* c,
+                       const int* ldc);
+
+namespace lapmesh {
+namespace {
+
+// Below twice this many rows one call is cheaper than a parallel region (at 11k rows the split
+// already saved a quarter of spot.obj's eigenbasis time).
+constexpr Eigen::Index kSplitRows = 2048;
+
+void call_gemm(bool transpose_a, int m, int n, int k, double alpha, const double* a, int lda,
+               const double* b, int ldb, double beta, double* c, int ldc) {
+  dgemm_(transpose_a ? "T" : "N", "N", &m, &n, &k, &alpha, a, &lda, b, &ldb, &beta, c, &ldc);
+}
+
+}  // namespace
+
+void gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
+          const Eigen::Ref<const Eigen::MatrixXd>& B, double alpha, double beta,
+          Eigen::Ref<Eigen::MatrixXd> C) {
+  const int m = static_cast<int>(C.rows()), n = static_cast<int>(C.cols());
+  const Eigen::Index inner = B.rows();
+  if (m == 0 || n == 0) return;
+  if (inner == 0) {
+    C *= beta;
+    return;
+  }
+  const int lda = static_cast<int>(A.outerStride()), ldb = static_cast<int>(B.outerStride());
+  const int ldc = static_cast<int>(C.outerStride());
+  const Eigen::Index long_side = transpose_a ? inner : m;  // the dimension split over threads
+  const int threads = static_cast<int>(
+      std::clamp<Eigen::Index>(long_side / kSplitRows, 1, std::max(1, omp_get_max_threads())));
+  if (threads == 1) {
+    call_gemm(transpose_a, m, n, static_cast<int>(inner), alpha, A.data(), lda, B.data(), ldb,
+              beta, C.data(), ldc);
+    return;
+  }
+  if (!transpose_a) {
+    // Row blocks of A and C are independent products.
+#pragma omp parallel num_threads(threads)
+    {
+      const int t = omp_get_thread_num();
+      const int begin = static_cast<int>(m * static_cast<Eigen::Index>(t) / threads);
+      const int end = static_cast<int>(m * static_cast<Eigen::Index>(t + 1) / threads);
+      call_gemm(false, end - begin, n, static_cast<int>(inner), alpha, A.data() + begin, lda,
+                B.data(), ldb, beta, C.data() + begin, ldc);
+    }
+    return;
+  }
+  // A^T B: each thread takes a block of the inner dimension; the partial sums are added.
+  std::vector<Eigen::MatrixXd> partial(static_cast<size_t>(threads - 1));
+#pragma omp parallel num_threads(threads)
+  {
+    const int t = omp_get_thread_num();
+    const Eigen::Index begin = inner * t / threads, end = inner * (t + 1) / threads;
+    const int length = static_cast<int>(end - begin);
+    if (t == 0) {
+      call_gemm(true, m, n, length, alpha, A.data(), lda, B.data(), ldb, beta, C.data(), ldc);
+    } else {
+      Eigen::MatrixXd& sum = partial[static_cast<size_t>(t - 1)];
+      sum.resize(m, n);
+      call_gemm(true, m, n, length, alpha, A.col(0).data() + begin, lda, B.data() + begin, ldb,
+                0.0, sum.data(), m);
+    }
+  }
+  for (const Eigen::MatrixXd& sum : partial) C += sum;
+}
+
+Eigen::MatrixXd product_tn(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                           const Eigen::Ref<const Eigen::MatrixXd>& B) {
+  Eigen::MatrixXd C(A.cols(), B.cols());
+  gemm(true, A, B, 1.0, 0.0, C);
+  return C;
+}
+
+Eigen::MatrixXd product_nn(const Eigen::Ref<const Eigen::MatrixXd>& A,
+                           const Eigen::Ref<const Eigen::MatrixXd>& B) {
+  Eigen::MatrixXd C(A.rows(), B.cols());
+  gemm(false, A, B, 1.0, 0.0, C);
+  return C;
+}
+
+}  // namespace lapmesh

@@ -1,0 +1,247 @@
+#include "lapmesh/editing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <queue>
+#include <string>
+
+#include "editing_internal.h"
+#include "lapmesh/error.h"
+#include "lapmesh/mass.h"
+
+namespace lapmesh {
+namespace detail {
+namespace {
+
+void check_vertex_id(int v, int vertex_count, const char* role) {
+  if (v < 0 || v >= vertex_count)
+    throw ParameterError(std::string(role) + " vertex " + std::to_string(v) +
+                         " does not exist (the mesh has " + std::to_string(vertex_count) +
+                         " vertices)");
+}
+
+int find_root(std::vector<int>& parent, int v) {
+  while (parent[v] != v) v = parent[v] = parent[parent[v]];
+  return v;
+}
+
+// A linear system on the free vertices is singular exactly when some connected part of the
+// mesh holds free vertices but no constrained one: that part could translate freely.
+void check_every_part_is_held(const Mesh& mesh, const std::vector<int>& free_index) {
+  const int n = mesh.vertex_count();
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  for (int f = 0; f < mesh.face_count(); ++f)
+    for (int k = 1; k < 3; ++k) {
+      const int a = find_root(parent, mesh.triangles(f, 0)), b = find_root(parent, mesh.triangles(f, k));
+      if (a != b) parent[a] = b;
+    }
+  std::vector<char> held(n, 0);
+  for (int v = 0; v < n; ++v)
+    if (free_index[v] < 0) held[find_root(parent, v)] = 1;
+  for (int v = 0; v < n; ++v)
+    if (free_index[v] >= 0 && !held[find_root(parent, v)])
+      throw ParameterError("the connected part of the mesh containing vertex " + std::to_string(v) +
+                           " lies entirely in the ROI with no anchor or handle, so its position is "
+                           "undetermined: add an anchor or a handle there, or shrink the ROI");
+}
+
+}  // namespace
+
+VertexRoles vertex_roles(const Mesh& mesh, const EditRegion& region) {
+  const int n = mesh.vertex_count();
+  VertexRoles roles;
+  roles.roi_index.assign(n, -1);
+  roles.free_index.assign(n, -1);
+  roles.handle_index.assign(n, -1);
+  for (int v : region.roi) check_vertex_id(v, n, "ROI");
+  for (int v : region.anchors) check_vertex_id(v, n, "anchor");
+  for (int v : region.handles) check_vertex_id(v, n, "handle");
+  if (region.roi.empty()) throw ParameterError("the ROI is empty");
+  if (region.handles.empty()) throw ParameterError("at least one handle is needed");
+
+  roles.roi = region.roi;
+  std::sort(roles.roi.begin(), roles.roi.end());
+  roles.roi.erase(std::unique(roles.roi.begin(), roles.roi.end()), roles.roi.end());
+  for (size_t i = 0; i < roles.roi.size(); ++i) roles.roi_index[roles.roi[i]] = static_cast<int>(i);
+
+  std::vector<char> anchored(n, 0);
+  for (int v : region.anchors) anchored[v] = 1;
+  roles.handles = region.handles;
+  for (size_t i = 0; i < roles.handles.size(); ++i) {
+    const int h = roles.handles[i];
+    if (roles.handle_index[h] >= 0)
+      throw ParameterError("handle vertex " + std::to_string(h) + " is given twice");
+    if (roles.roi_index[h] < 0)
+      throw ParameterError("handle vertex " + std::to_string(h) + " is outside the ROI");
+    if (anchored[h])
+      throw ParameterError("vertex " + std::to_string(h) + " is both a handle and an anchor");
+    roles.handle_index[h] = static_cast<int>(i);
+  }
+  for (int v : roles.roi)
+    if (!anchored[v] && roles.handle_index[v] < 0) {
+      roles.free_index[v] = static_cast<int>(roles.free.size());
+      roles.free.push_back(v);
+    }
+  check_every_part_is_held(mesh, roles.free_index);
+  return roles;
+}
+
+void check_handle_targets(const Eigen::MatrixX3d& targets, size_t handle_count) {
+  if (static_cast<size_t>(targets.rows()) != handle_count)
+    throw ParameterError("expected " + std::to_string(handle_count) + " handle target(s), got " +
+                         std::to_string(targets.rows()));
+  for (Eigen::Index i = 0; i < targets.rows(); ++i)
+    if (!targets.row(i).allFinite())
+      throw ParameterError("handle target " + std::to_string(i) + " is not a finite position");
+}
+
+std::unique_ptr<SparseCholesky> factorise_system(const Eigen::SparseMatrix<double>& matrix,
+                                                 const char* what, CholeskySolves solves) {
+  try {
+    return std::make_unique<SparseCholesky>(matrix, solves);
+  } catch (const NotPositiveDefinite&) {
+    throw ParameterError(std::string("the ") + what +
+                         " is singular or not positive definite (degenerate triangles in or "
+                         "around the ROI?)");
+  }
+}
+
+}  // namespace detail
+
+std::vector<int> vertices_within_distance(const Mesh& mesh, int center, double radius) {
+  const int n = mesh.vertex_count();
+  detail::check_vertex_id(center, n, "ROI center");
+  if (!std::isfinite(radius) || radius < 0)
+    throw ParameterError("the ROI radius must be a finite number >= 0, got " + std::to_string(radius));
+  std::vector<std::vector<int>> neighbours(n);
+  for (int f = 0; f < mesh.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = mesh.triangles(f, k), b = mesh.triangles(f, (k + 1) % 3);
+      neighbours[a].push_back(b);
+      neighbours[b].push_back(a);
+    }
+  std::vector<double> distance(n, std::numeric_limits<double>::infinity());
+  using Entry = std::pair<double, int>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<>> queue;
+  distance[center] = 0;
+  queue.emplace(0.0, center);
+  std::vector<int> within;
+  while (!queue.empty()) {
+    const auto [d, v] = queue.top();
+    queue.pop();
+    if (d > distance[v]) continue;  // a stale entry
+    within.push_back(v);
+    for (int w : neighbours[v]) {
+      const double through_v = d + (mesh.positions.row(v) - mesh.positions.row(w)).norm();
+      if (through_v <= radius && through_v < distance[w]) {
+        distance[w] = through_v;
+        queue.emplace(through_v, w);
+      }
+    }
+  }
+  std::sort(within.begin(), within.end());
+  return within;
+}
+
+StretchSetup stretch_setup(const Mesh& mesh, int axis, double rate) {
+  if (axis < 0 || axis > 2) throw ParameterError("the stretch axis must be x, y or z");
+  if (!std::isfinite(rate)) throw ParameterError("the stretch rate must be a finite number");
+  if (mesh.vertex_count() == 0) throw ParameterError("the mesh has no vertices");
+  Eigen::Index lowest, highest;
+  const double low = mesh.positions.col(axis).minCoeff(&lowest);
+  const double high = mesh.positions.col(axis).maxCoeff(&highest);
+  if (!(high > low)) throw ParameterError("the mesh is flat along the stretch axis");
+  StretchSetup setup;
+  setup.region.roi.resize(mesh.vertex_count());
+  std::iota(setup.region.roi.begin(), setup.region.roi.end(), 0);
+  setup.region.anchors = {static_cast<int>(lowest)};
+  setup.region.handles = {static_cast<int>(highest)};
+  setup.handle_targets = mesh.positions.row(highest);
+  setup.handle_targets(0, axis) += rate * (high - low);
+  return setup;
+}
+
+// Unknowns are the free vertices' displacements d = x - x0, so that the right-hand side is
+// exactly zero when no handle moves and round-off scales with the edit, not with the
+// coordinates. With R = ROI rows, F = free and H = handle columns of L, W = M^-1 on R:
+//   (L_RF^T W L_RF) d_F = -(L_RF^T W L_RH) d_H.
+// L_FF is positive definite when every free vertex is connected to a constrained one (checked),
+// and L_RF contains it, so the normal matrix is positive definite. Its condition number is the
+// square of L's; displacement unknowns keep that harmless for interactive edits.
+struct LaplacianEditor::Impl {
+  Eigen::MatrixX3d rest;
+  detail::VertexRoles roles;
+  Eigen::SparseMatrix<double> handle_coupling;  // L_RF^T W L_RH, |F| x |H|
+  std::unique_ptr<SparseCholesky> factor;
+};
+
+LaplacianEditor::LaplacianEditor(const Mesh& mesh, LaplacianKind kind, const EditRegion& region)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->rest = mesh.positions;
+  impl_->roles = detail::vertex_roles(mesh, region);
+  const detail::VertexRoles& roles = impl_->roles;
+  if (roles.free.empty()) return;
+
+  const Eigen::SparseMatrix<double> L = laplacian(kind, mesh.positions, mesh.triangles);
+  Eigen::VectorXd row_weight = Eigen::VectorXd::Ones(static_cast<Eigen::Index>(roles.roi.size()));
+  if (kind == LaplacianKind::cotan) {
+    const Eigen::VectorXd area = vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
+    for (size_t i = 0; i < roles.roi.size(); ++i) {
+      if (!(area[roles.roi[i]] > 0))
+        throw ParameterError("ROI vertex " + std::to_string(roles.roi[i]) +
+                             " has zero area (only degenerate triangles around it): the cotangent "
+                             "editing energy is undefined there; use the graph Laplacian");
+      row_weight[static_cast<Eigen::Index>(i)] = 1.0 / area[roles.roi[i]];
+    }
+  }
+
+  // L is symmetric, so column v holds row v: L_RF and L_RH come from the columns of F and H.
+  auto roi_rows_of_columns = [&](const std::vector<int>& columns) {
+    std::vector<Eigen::Triplet<double>> entries;
+    for (size_t c = 0; c < columns.size(); ++c)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(L, columns[c]); it; ++it)
+        if (roles.roi_index[it.row()] >= 0)
+          entries.emplace_back(roles.roi_index[it.row()], static_cast<int>(c), it.value());
+    Eigen::SparseMatrix<double> block(static_cast<Eigen::Index>(roles.roi.size()),
+                                      static_cast<Eigen::Index>(columns.size()));
+    block.setFromTriplets(entries.begin(), entries.end());
+    return block;
+  };
+  const Eigen::SparseMatrix<double> L_RF = roi_rows_of_columns(roles.free);
+  const Eigen::SparseMatrix<double> weighted_L_RF = row_weight.asDiagonal() * L_RF;
+  const Eigen::SparseMatrix<double> normal = L_RF.transpose() * weighted_L_RF;
+  impl_->handle_coupling = weighted_L_RF.transpose() * roi_rows_of_columns(roles.handles);
+  impl_->factor =
+      detail::factorise_system(normal, "Laplacian editing system", CholeskySolves::supernodal);
+}
+
+LaplacianEditor::~LaplacianEditor() = default;
+LaplacianEditor::LaplacianEditor(LaplacianEditor&&) noexcept = default;
+LaplacianEditor& LaplacianEditor::operator=(LaplacianEditor&&) noexcept = default;
+
+Eigen::MatrixX3d LaplacianEditor::solve(const Eigen::MatrixX3d& handle_targets) const {
+  const detail::VertexRoles& roles = impl_->roles;
+  detail::check_handle_targets(handle_targets, roles.handles.size());
+  Eigen::MatrixX3d positions = impl_->rest;
+  Eigen::MatrixX3d handle_displacement(handle_targets.rows(), 3);
+  for (size_t i = 0; i < roles.handles.size(); ++i) {
+    const Eigen::Index row = static_cast<Eigen::Index>(i);
+    handle_displacement.row(row) = handle_targets.row(row) - impl_->rest.row(roles.handles[i]);
+    positions.row(roles.handles[i]) = handle_targets.row(row);
+  }
+  if (roles.free.empty()) return positions;
+  const Eigen::MatrixXd free_displacement =
+      impl_->factor->solve(-(impl_->handle_coupling * handle_displacement));
+  for (size_t i = 0; i < roles.free.size(); ++i)
+    positions.row(roles.free[i]) += free_displacement.row(static_cast<Eigen::Index>(i));
+  return positions;
+}
+
+const std::vector<int>& LaplacianEditor::handles() const { return impl_->roles.handles; }
+
+int LaplacianEditor::free_vertex_count() const { return static_cast<int>(impl_->roles.free.size()); }
+
+}  // namespace lapmesh

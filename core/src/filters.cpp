@@ -1,0 +1,170 @@
+#include "lapmesh/filters.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "lapmesh/error.h"
+
+namespace lapmesh {
+namespace {
+
+// Products with Phi have only three right-hand columns, which Eigen's own GEMM threading does not
+// split (it splits result columns), and they are bound by reading Phi from memory. So the rows
+// are cut into fixed blocks, one GEMM each, run in parallel: every thread streams its own part of
+// Phi and writes its own rows. Fixed-size blocks (not one per thread) keep the summation order,
+// and so the result, independent of the thread count.
+constexpr Eigen::Index kRowBlock = 8192;
+
+template <class BlockWork>
+void for_each_row_block(Eigen::Index rows, BlockWork work) {
+  const Eigen::Index blocks = (rows + kRowBlock - 1) / kRowBlock;
+#pragma omp parallel for schedule(static)
+  for (Eigen::Index b = 0; b < blocks; ++b) {
+    const Eigen::Index first = b * kRowBlock;
+    work(b, first, std::min(kRowBlock, rows - first));
+  }
+}
+
+void check_basis(const Eigenbasis& basis) {
+  if (basis.size() < 1 || basis.vectors.cols() != basis.size() ||
+      basis.mass.size() != basis.vectors.rows())
+    throw ParameterError("the eigenbasis is empty or inconsistent (" +
+                         std::to_string(basis.vectors.rows()) + " x " +
+                         std::to_string(basis.vectors.cols()) + " vectors, " +
+                         std::to_string(basis.size()) + " eigenvalues, " +
+                         std::to_string(basis.mass.size()) + " masses)");
+}
+
+void check_positions(const Eigenbasis& basis, const Eigen::MatrixX3d& positions) {
+  if (positions.rows() != basis.vertex_count())
+    throw ParameterError("the mesh has " + std::to_string(positions.rows()) +
+                         " vertices but the eigenbasis was computed for " +
+                         std::to_string(basis.vertex_count()));
+}
+
+void check_coefficients(const Eigenbasis& basis, const Eigen::MatrixX3d& coefficients) {
+  if (coefficients.rows() != basis.size())
+    throw ParameterError("expected " + std::to_string(basis.size()) +
+                         " spectral coefficients (one per basis vector), got " +
+                         std::to_string(coefficients.rows()));
+}
+
+std::string number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g", value);
+  return text;
+}
+
+}  // namespace
+
+Eigen::MatrixX3d spectral_coefficients(const Eigenbasis& basis,
+                                       const Eigen::MatrixX3d& positions) {
+  check_basis(basis);
+  check_positions(basis, positions);
+  const Eigen::Index n = positions.rows(), k = basis.size();
+  const Eigen::Index blocks = (n + kRowBlock - 1) / kRowBlock;
+  std::vector<Eigen::MatrixX3d> partial(static_cast<size_t>(blocks));
+  for_each_row_block(n, [&](Eigen::Index b, Eigen::Index first, Eigen::Index rows) {
+    const Eigen::MatrixX3d weighted =
+        basis.mass.segment(first, rows).asDiagonal() * positions.middleRows(first, rows);
+    partial[b].noalias() = basis.vectors.middleRows(first, rows).transpose() * weighted;
+  });
+  Eigen::MatrixX3d coefficients = Eigen::MatrixX3d::Zero(k, 3);
+  for (const Eigen::MatrixX3d& part : partial) coefficients += part;
+  return coefficients;
+}
+
+Eigen::MatrixX3d lowpass_filter(const Eigenbasis& basis, const Eigen::MatrixX3d& coefficients,
+                                int keep) {
+  check_basis(basis);
+  check_coefficients(basis, coefficients);
+  if (keep < 1 || keep > basis.size())
+    throw ParameterError("low-pass: the number of frequencies kept must be between 1 and the "
+                         "basis size " + std::to_string(basis.size()) + ", got " +
+                         std::to_string(keep));
+  Eigen::MatrixX3d filtered(basis.vertex_count(), 3);
+  for_each_row_block(filtered.rows(), [&](Eigen::Index, Eigen::Index first, Eigen::Index rows) {
+    filtered.middleRows(first, rows).noalias() =
+        basis.vectors.block(first, 0, rows, keep) * coefficients.topRows(keep);
+  });
+  return filtered;
+}
+
+Eigen::MatrixX3d transfer_filter(const Eigenbasis& basis, const Eigen::MatrixX3d& positions,
+                                 const Eigen::MatrixX3d& coefficients,
+                                 const Eigen::VectorXd& gains) {
+  check_basis(basis);
+  check_positions(basis, positions);
+  check_coefficients(basis, coefficients);
+  if (gains.size() > basis.size())
+    throw ParameterError("transfer filter: " + std::to_string(gains.size()) +
+                         " gains given but the eigenbasis has only " +
+                         std::to_string(basis.size()) + " frequencies");
+  for (Eigen::Index i = 0; i < gains.size(); ++i)
+    if (!std::isfinite(gains[i]))
+      throw ParameterError("transfer filter: gain " + std::to_string(i) +
+                           " is not a finite number");
+
+  // The change (g - 1) c, applied run by run over the frequencies whose gain is not 1, so a
+  // band-reject of a few frequencies reads only those few columns of Phi.
+  const Eigen::MatrixX3d change =
+      (gains.array() - 1.0).matrix().asDiagonal() * coefficients.topRows(gains.size());
+  struct Run {
+    Eigen::Index first, count;
+  };
+  std::vector<Run> runs;
+  for (Eigen::Index i = 0; i < gains.size(); ++i) {
+    if (gains[i] == 1.0) continue;
+    if (!runs.empty() && runs.back().first + runs.back().count == i)
+      ++runs.back().count;
+    else
+      runs.push_back({i, 1});
+  }
+
+  Eigen::MatrixX3d filtered = positions;
+  if (runs.empty()) return filtered;
+  for_each_row_block(filtered.rows(), [&](Eigen::Index, Eigen::Index first, Eigen::Index rows) {
+    for (const Run& run : runs)
+      filtered.middleRows(first, rows).noalias() +=
+          basis.vectors.block(first, run.first, rows, run.count) *
+          change.middleRows(run.first, run.count);
+  });
+  return filtered;
+}
+
+Eigen::VectorXd bandreject_gains(int basis_size, const std::vector<int>& frequencies) {
+  Eigen::VectorXd gains = Eigen::VectorXd::Ones(std::max(basis_size, 0));
+  for (int i : frequencies) {
+    if (i < 0 || i >= basis_size)
+      throw ParameterError("band-reject: frequency " + std::to_string(i) +
+                           " is out of range; the eigenbasis has " +
+                           std::to_string(basis_size) + " (0 to " +
+                           std::to_string(basis_size - 1) + ")");
+    gains[i] = 0.0;
+  }
+  return gains;
+}
+
+Eigen::VectorXd heat_gains(const Eigen::VectorXd& eigenvalues, double t) {
+  if (!(t >= 0.0) || !std::isfinite(t))
+    throw ParameterError("heat filter: the time t must be a finite number >= 0, got " +
+                         number(t));
+  return (-t * eigenvalues.array()).exp().matrix();
+}
+
+Eigen::VectorXd gains_of_eigenvalues(const Eigen::VectorXd& eigenvalues,
+                                     const std::function<double(double)>& gain) {
+  Eigen::VectorXd gains(eigenvalues.size());
+  for (Eigen::Index i = 0; i < eigenvalues.size(); ++i) {
+    gains[i] = gain(eigenvalues[i]);
+    if (!std::isfinite(gains[i]))
+      throw ParameterError("transfer function: the gain at eigenvalue " + number(eigenvalues[i]) +
+                           " (frequency " + std::to_string(i) + ") is not a finite number");
+  }
+  return gains;
+}
+
+}  // namespace lapmesh

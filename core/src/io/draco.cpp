@@ -1,0 +1,124 @@
+// Draco compression: .drc files and the payload of GLB's KHR_draco_mesh_compression.
+#include <draco/compression/decode.h>
+#include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
+
+#include <string>
+
+#include "lapmesh/error.h"
+#include "io/formats_internal.h"
+
+namespace lapmesh::io {
+namespace {
+
+int add_float_attribute(draco::Mesh& target, draco::GeometryAttribute::Type type,
+                        const Eigen::MatrixX3d& values) {
+  draco::GeometryAttribute attribute;
+  attribute.Init(type, nullptr, 3, draco::DT_FLOAT32, false, sizeof(float) * 3, 0);
+  const int id = target.AddAttribute(attribute, true, static_cast<unsigned>(values.rows()));
+  draco::PointAttribute* stored = target.attribute(id);
+  for (Eigen::Index v = 0; v < values.rows(); ++v) {
+    const float value[3] = {static_cast<float>(values(v, 0)), static_cast<float>(values(v, 1)),
+                            static_cast<float>(values(v, 2))};
+    stored->SetAttributeValue(draco::AttributeValueIndex(static_cast<unsigned>(v)), value);
+  }
+  return static_cast<int>(stored->unique_id());
+}
+
+// Values of one attribute per point, as doubles; integer colours not flagged as normalised are
+// scaled to [0, 1] by their type's range, as glTF and PLY mean them.
+Eigen::MatrixX3d read_attribute(const draco::Mesh& source, const draco::PointAttribute& attribute,
+                                const char* what) {
+  if (attribute.num_components() < 3)
+    throw InputError(std::string("Draco: the ") + what + " attribute has " +
+                     std::to_string(attribute.num_components()) + " components, expected 3");
+  double scale = 1.0;
+  if (attribute.attribute_type() == draco::GeometryAttribute::COLOR && !attribute.normalized()) {
+    if (attribute.data_type() == draco::DT_UINT8) scale = 1.0 / 255.0;
+    if (attribute.data_type() == draco::DT_UINT16) scale = 1.0 / 65535.0;
+  }
+  Eigen::MatrixX3d values(source.num_points(), 3);
+  double value[3];
+  for (draco::PointIndex p(0); p < source.num_points(); ++p) {
+    if (!attribute.ConvertValue<double>(attribute.mapped_index(p), 3, value))
+      throw InputError(std::string("Draco: cannot read the ") + what + " attribute");
+    for (int k = 0; k < 3; ++k) values(p.value(), k) = value[k] * scale;
+  }
+  return values;
+}
+
+const draco::PointAttribute* find_attribute(const draco::Mesh& source, int unique_id,
+                                            draco::GeometryAttribute::Type type) {
+  return unique_id >= 0 ? source.GetAttributeByUniqueId(static_cast<uint32_t>(unique_id))
+                        : source.GetNamedAttribute(type);
+}
+
+}  // namespace
+
+std::string encode_draco(const Mesh& mesh, const Eigen::MatrixX3d& normals, int position_bits,
+                         DracoAttributeIds* ids) {
+  if (position_bits < 1 || position_bits > 30)
+    throw ParameterError("Draco position quantisation must be 1..30 bits, got " +
+                         std::to_string(position_bits));
+  draco::Mesh target;
+  target.set_num_points(static_cast<unsigned>(mesh.vertex_count()));
+  DracoAttributeIds written;
+  written.position =
+      add_float_attribute(target, draco::GeometryAttribute::POSITION, mesh.positions);
+  if (normals.rows() == mesh.vertex_count())
+    written.normal = add_float_attribute(target, draco::GeometryAttribute::NORMAL, normals);
+  if (mesh.colors.rows() == mesh.vertex_count())
+    written.color = add_float_attribute(target, draco::GeometryAttribute::COLOR, mesh.colors);
+  target.SetNumFaces(static_cast<size_t>(mesh.face_count()));
+  for (int f = 0; f < mesh.face_count(); ++f)
+    target.SetFace(draco::FaceIndex(static_cast<unsigned>(f)),
+                   {draco::PointIndex(static_cast<unsigned>(mesh.triangles(f, 0))),
+                    draco::PointIndex(static_cast<unsigned>(mesh.triangles(f, 1))),
+                    draco::PointIndex(static_cast<unsigned>(mesh.triangles(f, 2)))});
+
+  draco::Encoder encoder;
+  // Sequential connectivity keeps vertex and face order, so vertex ids in a Draco answer are the
+  // same as in the uncompressed mesh (edgebreaker would renumber them).
+  encoder.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);
+  encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION, position_bits);
+  encoder.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, 10);
+  encoder.SetAttributeQuantization(draco::GeometryAttribute::COLOR, 8);
+  draco::EncoderBuffer buffer;
+  const draco::Status status = encoder.EncodeMeshToBuffer(target, &buffer);
+  if (!status.ok())
+    throw ParameterError(std::string("Draco encoding failed: ") + status.error_msg());
+  if (ids) *ids = written;
+  return std::string(buffer.data(), buffer.size());
+}
+
+Mesh decode_draco(std::string_view bytes, const DracoAttributeIds& ids) {
+  draco::DecoderBuffer buffer;
+  buffer.Init(bytes.data(), bytes.size());
+  draco::Decoder decoder;
+  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+  if (!decoded.ok())
+    throw InputError(std::string("Draco: cannot decode: ") + decoded.status().error_msg());
+  const draco::Mesh& source = *decoded.value();
+  const draco::PointAttribute* position =
+      find_attribute(source, ids.position, draco::GeometryAttribute::POSITION);
+  if (!position) throw InputError("Draco: the mesh has no position attribute");
+  Mesh mesh;
+  mesh.positions = read_attribute(source, *position, "position");
+  if (const auto* color = find_attribute(source, ids.color, draco::GeometryAttribute::COLOR))
+    mesh.colors = read_attribute(source, *color, "colour");
+  if (const auto* normal = find_attribute(source, ids.normal, draco::GeometryAttribute::NORMAL))
+    mesh.normals = read_attribute(source, *normal, "normal");
+  mesh.triangles.resize(source.num_faces(), 3);
+  for (draco::FaceIndex f(0); f < source.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const unsigned point = source.face(f)[k].value();
+      if (point >= source.num_points())
+        throw InputError("Draco: face " + std::to_string(f.value()) + " has point index " +
+                         std::to_string(point) + " out of range (" +
+                         std::to_string(source.num_points()) + " points)");
+      mesh.triangles(f.value(), k) = static_cast<int>(point);
+    }
+  return mesh;
+}
+
+}  // namespace lapmesh::io

@@ -1,0 +1,81 @@
+#include "lapmesh/mass.h"
+
+#include "lapmesh/error.h"
+#include "lapmesh/laplacian.h"
+
+namespace lapmesh {
+
+MassKind parse_mass_kind(std::string_view name) {
+  if (name == "voronoi") return MassKind::voronoi;
+  if (name == "barycentric") return MassKind::barycentric;
+  throw ParameterError("unknown mass '" + std::string(name) +
+                       "' (expected voronoi or barycentric)");
+}
+
+const char* to_string(MassKind kind) {
+  return kind == MassKind::voronoi ? "voronoi" : "barycentric";
+}
+
+Eigen::VectorXd vertex_areas(MassKind kind, const Eigen::MatrixX3d& positions,
+                             const Eigen::MatrixX3i& triangles) {
+  Eigen::VectorXd areas = Eigen::VectorXd::Zero(positions.rows());
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    const Eigen::Vector3d p[3] = {positions.row(triangles(f, 0)), positions.row(triangles(f, 1)),
+                                  positions.row(triangles(f, 2))};
+    if (is_degenerate_triangle(p[0], p[1], p[2])) continue;
+    const double doubled_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
+    const double area = 0.5 * doubled_area;
+    double share[3];
+    if (kind == MassKind::barycentric) {
+      share[0] = share[1] = share[2] = area / 3.0;
+    } else {
+      int obtuse = -1;
+      for (int k = 0; k < 3; ++k)
+        if ((p[(k + 1) % 3] - p[k]).dot(p[(k + 2) % 3] - p[k]) < 0) obtuse = k;
+      if (obtuse >= 0) {
+        for (int k = 0; k < 3; ++k) share[k] = k == obtuse ? area / 2.0 : area / 4.0;
+      } else {
+        double cot[3];
+        for (int k = 0; k < 3; ++k) {
+          const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], w = p[(k + 2) % 3] - p[k];
+          cot[k] = u.dot(w) / doubled_area;
+        }
+        // Corner k's Voronoi region: the edges at k weighted by the cotangent of the far angle.
+        for (int k = 0; k < 3; ++k) {
+          const int j = (k + 1) % 3, l = (k + 2) % 3;
+          share[k] = ((p[j] - p[k]).squaredNorm() * cot[l] +
+                      (p[l] - p[k]).squaredNorm() * cot[j]) / 8.0;
+        }
+      }
+    }
+    for (int k = 0; k < 3; ++k) areas[triangles(f, k)] += share[k];
+  }
+  return areas;
+}
+
+Eigen::SparseMatrix<double> mass_matrix(MassKind kind, const Eigen::MatrixX3d& positions,
+                                        const Eigen::MatrixX3i& triangles) {
+  const Eigen::VectorXd areas = vertex_areas(kind, positions, triangles);
+  const int n = static_cast<int>(areas.size());
+  Eigen::SparseMatrix<double> M(n, n);
+  M.resizeNonZeros(n);
+  for (int v = 0; v < n; ++v) {
+    M.outerIndexPtr()[v] = v;
+    M.innerIndexPtr()[v] = v;
+    M.valuePtr()[v] = areas[v];
+  }
+  M.outerIndexPtr()[n] = n;
+  return M;
+}
+
+double surface_area(const Eigen::MatrixX3d& positions, const Eigen::MatrixX3i& triangles) {
+  double area = 0.0;
+  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+    const Eigen::Vector3d a = positions.row(triangles(f, 0)), b = positions.row(triangles(f, 1)),
+                          c = positions.row(triangles(f, 2));
+    if (!is_degenerate_triangle(a, b, c)) area += 0.5 * (b - a).cross(c - a).norm();
+  }
+  return area;
+}
+
+}  // namespace lapmesh

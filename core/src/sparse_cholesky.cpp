@@ -1,0 +1,135 @@
+#include "sparse_cholesky.h"
+
+#include <algorithm>
+#include <mutex>
+#include <vector>
+
+#include <omp.h>
+
+#include "blas.h"
+
+#include <cholmod.h>
+
+namespace lapmesh {
+
+// One per thread that solves: CHOLMOD's solve workspace lives in its cholmod_common and in the
+// dense buffers it keeps between calls (reused, so no fresh pages per solve).
+struct SolveWorkspace {
+  cholmod_common common;
+  cholmod_dense* x = nullptr;
+  cholmod_dense* y = nullptr;
+  cholmod_dense* e = nullptr;
+  SolveWorkspace() {
+    cholmod_start(&common);
+    common.print = 0;
+  }
+  ~SolveWorkspace() {
+    cholmod_free_dense(&x, &common);
+    cholmod_free_dense(&y, &common);
+    cholmod_free_dense(&e, &common);
+    cholmod_finish(&common);
+  }
+  SolveWorkspace(const SolveWorkspace&) = delete;
+  SolveWorkspace& operator=(const SolveWorkspace&) = delete;
+};
+
+struct SparseCholesky::State {
+  cholmod_common common;
+  cholmod_factor* factor = nullptr;
+  std::vector<std::unique_ptr<SolveWorkspace>> workspaces;
+  State() {
+    cholmod_start(&common);
+    common.print = 0;  // failures become exceptions
+  }
+  ~State() {
+    cholmod_free_factor(&factor, &common);
+    cholmod_finish(&common);
+  }
+};
+
+SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, CholeskySolves solves)
+    : state_(std::make_unique<State>()), size_(matrix.rows()) {
+  Eigen::SparseMatrix<double> compressed;
+  const Eigen::SparseMatrix<double>* source = &matrix;
+  if (!matrix.isCompressed()) {
+    compressed = matrix;
+    compressed.makeCompressed();
+    source = &compressed;
+  }
+  // A read-only view (CHOLMOD's API is not const-correct); stype -1: the lower triangle is read.
+  cholmod_sparse view{};
+  view.nrow = static_cast<size_t>(source->rows());
+  view.ncol = static_cast<size_t>(source->cols());
+  view.nzmax = static_cast<size_t>(source->nonZeros());
+  view.p = const_cast<int*>(source->outerIndexPtr());
+  view.i = const_cast<int*>(source->innerIndexPtr());
+  view.x = const_cast<double*>(source->valuePtr());
+  view.stype = -1;
+  view.itype = CHOLMOD_INT;
+  view.xtype = CHOLMOD_REAL;
+  view.dtype = CHOLMOD_DOUBLE;
+  view.sorted = 1;
+  view.packed = 1;
+
+  cholmod_common& common = state_->common;
+  common.supernodal = CHOLMOD_SUPERNODAL;
+  state_->factor = cholmod_analyze(&view, &common);
+  if (!state_->factor) throw SolverError("sparse Cholesky: analysis failed (out of memory?)");
+  cholmod_factorize(&view, state_->factor, &common);
+  if (common.status == CHOLMOD_NOT_POSDEF || state_->factor->minor < state_->factor->n)
+    throw NotPositiveDefinite("sparse Cholesky: the matrix is not positive definite");
+  if (common.status != CHOLMOD_OK) throw SolverError("sparse Cholesky: factorisation failed");
+  int solvers = 1;
+  if (solves == CholeskySolves::parallel_columns) {
+    if (!cholmod_change_factor(CHOLMOD_REAL, /*to_ll=*/1, /*to_super=*/0, /*to_packed=*/1,
+                               /*to_monotonic=*/1, state_->factor, &common))
+      throw SolverError("sparse Cholesky: converting the factor failed (out of memory?)");
+    solvers = std::max(1, omp_get_max_threads());
+  }
+  for (int t = 0; t < solvers; ++t) state_->workspaces.push_back(std::make_unique<SolveWorkspace>());
+}
+
+SparseCholesky::~SparseCholesky() = default;
+
+void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B) const {
+  if (B.rows() != size_)
+    throw std::invalid_argument("sparse Cholesky: right-hand side has the wrong size");
+  std::lock_guard<std::mutex> lock(mutex_);
+  const Eigen::Index columns = B.cols();
+  const int groups = static_cast<int>(
+      std::min<Eigen::Index>(columns, static_cast<Eigen::Index>(state_->workspaces.size())));
+  if (groups == 0) return;
+  bool failed = false;
+#pragma omp parallel for num_threads(groups) schedule(static, 1)
+  for (int group = 0; group < groups; ++group) {
+    const Eigen::Index begin = columns * group / groups, end = columns * (group + 1) / groups;
+    SolveWorkspace& workspace = *state_->workspaces[static_cast<size_t>(group)];
+    cholmod_dense rhs{};
+    rhs.nrow = static_cast<size_t>(size_);
+    rhs.ncol = static_cast<size_t>(end - begin);
+    rhs.d = static_cast<size_t>(B.outerStride());
+    rhs.nzmax = rhs.d * rhs.ncol;
+    rhs.x = B.col(begin).data();
+    rhs.xtype = CHOLMOD_REAL;
+    rhs.dtype = CHOLMOD_DOUBLE;
+    if (!cholmod_solve2(CHOLMOD_A, state_->factor, &rhs, nullptr, &workspace.x, nullptr,
+                        &workspace.y, &workspace.e, &workspace.common)) {
+#pragma omp atomic write
+      failed = true;
+      continue;
+    }
+    const auto* solved = static_cast<const double*>(workspace.x->x);
+    for (Eigen::Index c = begin; c < end; ++c)
+      std::copy_n(solved + (c - begin) * static_cast<Eigen::Index>(workspace.x->d), size_,
+                  B.col(c).data());
+  }
+  if (failed) throw SolverError("sparse Cholesky: solve failed (out of memory?)");
+}
+
+Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& rhs) const {
+  Eigen::MatrixXd result = rhs;
+  solve_in_place(result);
+  return result;
+}
+
+}  // namespace lapmesh

@@ -1,0 +1,118 @@
+// The filters tests that run the lapmesh binary.
+#include <cmath>
+#include <limits>
+#include <random>
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+#include <unsupported/Eigen/MatrixFunctions>
+#include "lapmesh/clean.h"
+#include "lapmesh/colormap.h"
+#include "lapmesh/error.h"
+#include "lapmesh/filters.h"
+#include "lapmesh/io/basis_file.h"
+#include "lapmesh/mesh_hash.h"
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
+#include "lapmesh/primitives.h"
+#include "cli_support.h"
+
+namespace lapmesh {
+namespace {
+
+// The first k eigenpairs by a dense generalised solve, independent of the sparse eigensolver.
+Eigenbasis dense_eigenbasis(const Mesh& mesh, LaplacianKind kind, int k) {
+  Eigenbasis basis;
+  basis.laplacian = kind;
+  basis.mass_kind = MassKind::voronoi;
+  basis.mass = kind == LaplacianKind::graph
+                   ? Eigen::VectorXd::Ones(mesh.vertex_count())
+                   : vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
+  const Eigen::MatrixXd L(laplacian(kind, mesh.positions, mesh.triangles));
+  const Eigen::MatrixXd M(basis.mass.asDiagonal());
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(L, M);
+  basis.eigenvalues = solver.eigenvalues().head(k);
+  basis.vectors = solver.eigenvectors().leftCols(k);
+  return basis;
+}
+
+double max_abs(const Eigen::MatrixXd& m) { return m.cwiseAbs().maxCoeff(); }
+
+// Against the dense basis: the CLI computes its own with the sparse eigensolver.
+TEST(FilterCli, LowpassMatchesADenseBasis) {
+  test::TempDir dir;
+  const std::string input = test::test_mesh("spot_low_resolution.obj");
+  const Mesh mesh = clean_mesh(read_mesh_file(input));
+  const auto result = test::run_lapmesh("filter " + input + " --laplacian cotan --lowpass 30 --out " +
+                                        (dir / "lowpass.obj"));
+  ASSERT_EQ(result.status, 0) << result.output;
+  const Mesh written = read_mesh_file(dir / "lowpass.obj");
+  EXPECT_EQ(written.triangles, mesh.triangles);
+  const Eigenbasis basis = dense_eigenbasis(mesh, LaplacianKind::cotan, 30);
+  const Eigen::MatrixX3d expected =
+      lowpass_filter(basis, spectral_coefficients(basis, mesh.positions), 30);
+  EXPECT_LT(max_abs(written.positions - expected), 1e-7);
+  EXPECT_GT(max_abs(written.positions - mesh.positions), 1e-3);
+}
+
+TEST(FilterCli, BasisFileIsUsedAndChecked) {
+  test::TempDir dir;
+  const std::string input = test::test_mesh("hand_lowres.obj");
+  const Mesh mesh = clean_mesh(read_mesh_file(input));
+  const Eigenbasis basis = dense_eigenbasis(mesh, LaplacianKind::graph, 40);
+  {
+    std::ofstream(dir / "basis.bin", std::ios::binary) << write_basis_file(basis, mesh_content_hash(mesh));
+  }
+  const std::string with_basis = " --basis " + (dir / "basis.bin") + " --out " + (dir / "out.obj");
+  const Eigen::MatrixX3d c = spectral_coefficients(basis, mesh.positions);
+
+  auto result = test::run_lapmesh("filter " + input + " --bandreject 2,5" + with_basis);
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_LT(max_abs(read_mesh_file(dir / "out.obj").positions -
+                    transfer_filter(basis, mesh.positions, c, bandreject_gains(40, {2, 5}))),
+            1e-12);
+
+  result = test::run_lapmesh("filter " + input + " --heat 0.5 --k 20" + with_basis);
+  ASSERT_EQ(result.status, 0) << result.output;
+  Eigenbasis first20 = basis;
+  first20.eigenvalues.conservativeResize(20);
+  first20.vectors.conservativeResize(Eigen::NoChange, 20);
+  EXPECT_LT(max_abs(read_mesh_file(dir / "out.obj").positions -
+                    transfer_filter(first20, mesh.positions, c.topRows(20),
+                                    heat_gains(first20.eigenvalues, 0.5))),
+            1e-12);
+
+  const std::pair<std::string, std::string> failures[] = {
+      {input + " --lowpass 41", "the basis has 40 eigenpairs but --lowpass needs 41"},
+      {input + " --lowpass 4 --laplacian cotan", "--laplacian cotan but the basis in"},
+      {test::test_mesh("spot_low_resolution.obj") + " --lowpass 4", "was computed for another mesh"},
+  };
+  for (const auto& [arguments, message] : failures) {
+    result = test::run_lapmesh("filter " + arguments + with_basis);
+    EXPECT_EQ(result.status, 2) << arguments;
+    EXPECT_NE(result.output.find(message), std::string::npos) << arguments << ": " << result.output;
+  }
+  std::ofstream(dir / "basis.bin", std::ios::binary | std::ios::app) << "x";
+  result = test::run_lapmesh("filter " + input + " --lowpass 4" + with_basis);
+  EXPECT_EQ(result.status, 2) << result.output;
+}
+
+TEST(FilterCli, BadSpectralOptionsExitWithStatus2AndAMessage) {
+  test::TempDir dir;
+  const std::string mesh = test::test_mesh("hand_lowres.obj") + " --out " + (dir / "out.obj");
+  test::expect_cli_errors("filter " + mesh, {
+      {"--lowpass 0", "--lowpass: the number of frequencies kept must be at least 1, got 0"},
+      {"--lowpass many", "--lowpass: expected an integer, got 'many'"},
+      {"--bandreject 3,,4", "--bandreject: expected a comma-separated list, got '3,,4'"},
+      {"--bandreject 3,-1", "--bandreject: frequency -1 is negative"},
+      {"--heat -1", "heat filter: the time t must be a finite number >= 0, got -1"},
+      {"--gains 1,nan", "--gains: expected a finite number, got 'nan'"},
+      {"--lowpass 5 --heat 1", "choose one filter: --lowpass and --heat were both given"},
+      {"--lowpass 5 --k 3", "--k 3 is smaller than the 5 frequencies --lowpass needs"},
+      {"--laplacian cotan", "choose a filter"},
+      {"--lowpass 5 --laplacian fancy", "unknown Laplacian 'fancy'"},
+  });
+  EXPECT_FALSE(std::filesystem::exists(dir / "out.obj"));
+}
+
+}  // namespace
+}  // namespace lapmesh

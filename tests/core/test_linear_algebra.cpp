@@ -1,0 +1,123 @@
+// The dense and sparse kernels under the eigensolver and the editors: the threaded sparse
+// Cholesky solves and the row-split BLAS products, against plain Eigen arithmetic.
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "blas.h"
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
+#include "memory.h"
+#include "lapmesh/primitives.h"
+#include "sparse_cholesky.h"
+
+namespace lapmesh {
+namespace {
+
+Eigen::MatrixXd random_matrix(Eigen::Index rows, Eigen::Index cols, unsigned seed) {
+  std::mt19937 random(seed);
+  std::normal_distribution<double> normal;
+  return Eigen::MatrixXd::NullaryExpr(rows, cols, [&]() { return normal(random); });
+}
+
+// The shifted Laplacian L + M of a 10k-vertex sphere: the eigensolver's kind of matrix.
+Eigen::SparseMatrix<double> shifted_laplacian() {
+  const Mesh sphere = icosphere(5);
+  Eigen::SparseMatrix<double> A = cotan_laplacian(sphere.positions, sphere.triangles);
+  A.diagonal() += vertex_areas(MassKind::voronoi, sphere.positions, sphere.triangles);
+  return A;
+}
+
+class CholeskySolveTest : public ::testing::TestWithParam<CholeskySolves> {};
+
+TEST_P(CholeskySolveTest, SolvesEveryColumnCountAsSingleColumnSolvesDo) {
+  const Eigen::SparseMatrix<double> A = shifted_laplacian();
+  const SparseCholesky cholesky(A, GetParam());
+  for (const int columns : {1, 2, 3, 5, 8}) {
+    const Eigen::MatrixXd rhs = random_matrix(A.rows(), columns, 10u + static_cast<unsigned>(columns));
+    const Eigen::MatrixXd solved = cholesky.solve(rhs);
+    const double residual = (A * solved - rhs).norm() / rhs.norm();
+    EXPECT_LT(residual, 1e-10) << columns << " columns";
+    // Column groups go to different threads: each column must come out as it does alone (up to
+    // the rounding of CHOLMOD's multi-column kernels).
+    for (int c = 0; c < columns; ++c) {
+      const Eigen::MatrixXd alone = cholesky.solve(rhs.col(c));
+      EXPECT_LT((solved.col(c) - alone).cwiseAbs().maxCoeff(), 1e-12 * alone.cwiseAbs().maxCoeff())
+          << "column " << c << " of " << columns;
+    }
+  }
+}
+
+TEST_P(CholeskySolveTest, SolvesInPlaceThroughABlockOfALargerMatrix) {
+  const Eigen::SparseMatrix<double> A = shifted_laplacian();
+  const SparseCholesky cholesky(A, GetParam());
+  Eigen::MatrixXd storage = random_matrix(A.rows() + 7, 6, 3);
+  const Eigen::MatrixXd before = storage;
+  auto block = storage.block(0, 1, A.rows(), 4);  // outer stride n + 7
+  const Eigen::MatrixXd rhs = block;
+  cholesky.solve_in_place(block);
+  EXPECT_LT((A * Eigen::MatrixXd(block) - rhs).norm() / rhs.norm(), 1e-10);
+  EXPECT_EQ(storage.col(0), before.col(0));
+  EXPECT_EQ(storage.col(5), before.col(5));
+  EXPECT_EQ(storage.bottomRows(7).middleCols(1, 4), before.bottomRows(7).middleCols(1, 4));
+}
+
+TEST_P(CholeskySolveTest, RefusesAnIndefiniteMatrix) {
+  Eigen::SparseMatrix<double> A = shifted_laplacian();
+  A.coeffRef(17, 17) = -1.0;
+  EXPECT_THROW(SparseCholesky(A, GetParam()), NotPositiveDefinite);
+  EXPECT_THROW(SparseCholesky(A, GetParam()), SolverError);  // one error kind for every solver failure
+}
+
+TEST_P(CholeskySolveTest, RefusesARightHandSideOfTheWrongSize) {
+  const SparseCholesky cholesky(shifted_laplacian(), GetParam());
+  EXPECT_THROW(cholesky.solve(Eigen::MatrixXd::Ones(5, 1)), std::invalid_argument);
+}
+
+INSTANTIATE_TEST_SUITE_P(BothLayouts, CholeskySolveTest,
+                         ::testing::Values(CholeskySolves::parallel_columns, CholeskySolves::supernodal),
+                         [](const auto& info) {
+                           return info.param == CholeskySolves::supernodal ? "supernodal" : "parallel_columns";
+                         });
+
+// Tall enough to be split over the threads, through blocks with outer strides, with beta != 0.
+TEST(RowSplitGemm, MatchesEigenForBothShapes) {
+  const Eigen::Index n = 40001;
+  const Eigen::MatrixXd A_storage = random_matrix(n + 3, 12, 1), B_storage = random_matrix(n + 5, 6, 2);
+  const auto A = A_storage.block(2, 1, n, 9);
+  const auto B = B_storage.block(1, 0, n, 5);
+
+  Eigen::MatrixXd C_storage = random_matrix(11, 7, 3);
+  const Eigen::MatrixXd C_before = C_storage;
+  auto C = C_storage.block(1, 1, 9, 5);
+  gemm(true, A, B, 0.5, -2.0, C);
+  const Eigen::MatrixXd expected_tn = 0.5 * A.transpose() * B - 2.0 * C_before.block(1, 1, 9, 5);
+  EXPECT_LT((Eigen::MatrixXd(C) - expected_tn).cwiseAbs().maxCoeff(), 1e-9 * expected_tn.cwiseAbs().maxCoeff());
+  EXPECT_EQ(C_storage.col(0), C_before.col(0));  // outside the block: untouched
+  EXPECT_EQ(C_storage.row(10), C_before.row(10));
+
+  const Eigen::MatrixXd small = random_matrix(9, 4, 4);
+  Eigen::MatrixXd D_storage = random_matrix(n + 4, 6, 5);
+  const Eigen::MatrixXd D_before = D_storage;
+  auto D = D_storage.block(3, 2, n, 4);
+  gemm(false, A, small, -1.0, 1.0, D);
+  const Eigen::MatrixXd expected_nn = D_before.block(3, 2, n, 4) - A * small;
+  EXPECT_LT((Eigen::MatrixXd(D) - expected_nn).cwiseAbs().maxCoeff(), 1e-12 * expected_nn.cwiseAbs().maxCoeff());
+  EXPECT_EQ(D_storage.topRows(3), D_before.topRows(3));
+  EXPECT_EQ(D_storage.col(1), D_before.col(1));
+
+  EXPECT_LT((product_tn(A, B) - A.transpose() * B).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((product_nn(A, small) - A * small).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+TEST(HugePages, AdviceLeavesTheContents) {
+  Eigen::MatrixXd matrix = random_matrix(300000, 3, 6);
+  const Eigen::MatrixXd copy = matrix;
+  advise_huge_pages(matrix);
+  EXPECT_EQ(matrix, copy);
+  matrix.setConstant(2.0);
+  EXPECT_EQ(matrix.sum(), 2.0 * 900000);
+}
+
+}  // namespace
+}  // namespace lapmesh

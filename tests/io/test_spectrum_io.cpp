@@ -1,0 +1,86 @@
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "lapmesh/clean.h"
+#include "lapmesh/error.h"
+#include "lapmesh/io/basis_file.h"
+#include "lapmesh/mesh_hash.h"
+#include "lapmesh/primitives.h"
+#include "lapmesh/spectrum.h"
+#include "support.h"
+
+namespace lapmesh {
+namespace {
+
+Eigenbasis small_basis() {
+  SpectrumOptions options;
+  options.k = 12;
+  return compute_eigenbasis(icosphere(2), LaplacianKind::cotan, MassKind::barycentric, options);
+}
+
+bool bit_equal(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         std::memcmp(a.data(), b.data(), sizeof(double) * a.size()) == 0;
+}
+
+TEST(BasisFile, RoundTripIsBitExact) {
+  const Eigenbasis basis = small_basis();
+  const std::uint64_t hash = mesh_content_hash(icosphere(2));
+  std::uint64_t read_hash = 0;
+  const Eigenbasis back = read_basis_file(write_basis_file(basis, hash), &read_hash);
+  EXPECT_EQ(read_hash, hash);
+  EXPECT_EQ(back.laplacian, LaplacianKind::cotan);
+  EXPECT_EQ(back.mass_kind, MassKind::barycentric);
+  EXPECT_TRUE(bit_equal(back.eigenvalues, basis.eigenvalues));
+  EXPECT_TRUE(bit_equal(back.vectors, basis.vectors));
+  EXPECT_TRUE(bit_equal(back.mass, basis.mass));
+}
+
+TEST(BasisFile, CorruptionIsRejectedByTheChecksum) {
+  const std::string bytes = write_basis_file(small_basis(), 42);
+  for (const size_t offset : {size_t{60}, bytes.size() / 2, bytes.size() - 9}) {
+    std::string damaged = bytes;
+    damaged[offset] = static_cast<char>(damaged[offset] ^ 0x10);
+    try {
+      read_basis_file(damaged);
+      FAIL() << "flipped bit at " << offset << " not detected";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("checksum"), std::string::npos) << e.what();
+    }
+  }
+}
+
+TEST(BasisFile, TruncatedOrForeignBytesAreInputErrors) {
+  const std::string bytes = write_basis_file(small_basis(), 42);
+  EXPECT_THROW(read_basis_file(bytes.substr(0, bytes.size() - 8)), InputError);
+  EXPECT_THROW(read_basis_file(bytes.substr(0, 20)), InputError);
+  EXPECT_THROW(read_basis_file(bytes + "x"), InputError);
+  EXPECT_THROW(read_basis_file("v 0 0 0\nf 1 2 3\n"), InputError);
+  std::string future = bytes;
+  future[8] = 2;  // version 2
+  EXPECT_THROW(read_basis_file(future), InputError);
+  std::string huge = bytes;
+  std::memset(huge.data() + 24, 0xff, 8);  // n = 2^64 - 1 must not overflow the size check
+  EXPECT_THROW(read_basis_file(huge), InputError);
+}
+
+TEST(MeshHash, DependsOnGeometryAndConnectivityOnly) {
+  const Mesh a = icosphere(2);
+  Mesh moved = a;
+  moved.positions(5, 1) = std::nextafter(moved.positions(5, 1), 2.0);
+  Mesh flipped = a;
+  std::swap(flipped.triangles(3, 1), flipped.triangles(3, 2));
+  Mesh coloured = a;
+  coloured.colors = Eigen::MatrixX3d::Ones(a.vertex_count(), 3);
+  EXPECT_EQ(mesh_content_hash(a), mesh_content_hash(icosphere(2)));
+  EXPECT_NE(mesh_content_hash(a), mesh_content_hash(moved));
+  EXPECT_NE(mesh_content_hash(a), mesh_content_hash(flipped));
+  EXPECT_EQ(mesh_content_hash(a), mesh_content_hash(coloured));
+}
+
+}  // namespace
+}  // namespace lapmesh
