@@ -19,13 +19,13 @@ packages=(
   libeigen3-dev libspectra-dev libsuitesparse-dev libopenblas-dev
   libopenmesh-dev libtinygltf-dev libdraco-dev
   libcpp-httplib-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
-  python3
+  python3 clang-format
   chromium fonts-liberation
 )
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || packages+=(npm)
 # Needed only by the tests, benchmarks and their tools.
-test_only=" libgtest-dev libgmock-dev libbenchmark-dev python3 chromium "
+test_only=" libgtest-dev libgmock-dev libbenchmark-dev python3 clang-format chromium "
 [ "${LAPMESH_DOCKER:-0}" = 1 ] && packages+=(docker.io docker-compose debootstrap)
 
 missing=()
