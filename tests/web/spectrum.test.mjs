@@ -96,3 +96,40 @@ test('a stored spectrum is used at once when the page opens the mesh again', asy
   const s = await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === K, { what: 'the stored spectrum' });
   assert.equal(s.plotBars.length, K);
 });
+
+test('a long job: its first pairs are shown while it runs (complete: false), Cancel ends it and the page stays usable', async () => {
+  const { page } = ctx;
+  // spot (11.5k vertices) with k = 200 runs for seconds, and its pairs lock in a few batches.
+  const spot = (await (await fetch(`${ctx.server.url}/api/meshes?name=spot.obj`, {
+    method: 'POST', body: meshBytes('spot.obj'), headers: { Connection: 'close' } })).json()).id;
+  await page.goto(`${ctx.server.url}/#mesh=${spot}&panel=spectrum`);
+  await waitForState(page, (s) => s.meshId === spot && !s.busy, { what: 'spot' });
+  await page.locator('#k').fill('200');
+  await page.locator('#compute').click();
+  const partial = await waitForState(page, (s) => s.job !== null && s.spectrum?.complete === false && s.spectrum.count > 0,
+    { what: 'a partial spectrum', timeoutMs: 120000 });
+  const info = await page.locator('#eig-info').textContent();
+  // At once, while the job is still running (a screenshot here would take long enough under
+  // SwiftShader for the job to finish on a quiet machine).
+  await page.locator('#cancel').click();
+  assert.ok(partial.spectrum.count < 200, `${partial.spectrum.count} pairs of 200`);
+  assert.equal(partial.plotBars.length, partial.spectrum.count);
+  assert.match(info, /\(\d+ of 200, computing/);
+  const cancelled = await waitForState(page, (s) => s.job === null, { what: 'the job to end', timeoutMs: 60000 });
+  assert.equal((await (await get(`/api/jobs/${partial.job.id}`)).json()).state, 'cancelled');
+  assert.match(await page.locator('#job-text').textContent(), /cancelled/);
+  // Its pairs went with it: the page shows none, as the server has none.
+  assert.equal(cancelled.spectrum, null);
+  assert.equal((await get(`/api/meshes/${spot}/spectra/cotan`)).status, 404);
+  assert.equal(await page.locator('#cancel').isDisabled(), true);
+  await screenshot(page, 'spectrum-cancelled');
+
+  // Compute works again.
+  await page.locator('#k').fill('12');
+  await page.locator('#compute').click();
+  const s = await waitForState(page, (s) => s.job === null && s.spectrum?.count === 12 && s.spectrum.complete,
+    { what: 'the spectrum after the cancel', timeoutMs: 120000 });
+  assert.equal(s.progress, 1);
+  assert.equal(s.banner, null);
+  assertNoProblems(ctx.problems);
+});

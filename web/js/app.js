@@ -368,7 +368,8 @@ async function pollJob(job, meshId) {
       stopJob();
       setJobProgress(body.progress, body.state);
       if (body.state === 'failed') showError(`spectrum: ${body.message}`);
-      updateSpectrumUi();
+      // The pairs shown while it ran are gone with the job: show what the server has now.
+      await loadStoredSpectrum();
       return;
     }
     setJobProgress(body.progress, `${body.state}${body.message ? ` — ${body.message}` : ''}`);
