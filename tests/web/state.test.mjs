@@ -5,15 +5,29 @@ import assert from 'node:assert/strict';
 import { meshBytes, waitForJob } from '../server/harness.mjs';
 import { openPage, state, waitForState, settled, screenshot, assertNoProblems } from './browser.mjs';
 
-test('reload with the URL hash: the same mesh, operator, panel, eigenvector and filter', async () => {
+// A page on a fresh server with hand_lowres.obj stored (uploaded through the API); answers the
+// page's context with `api` (loopback fetch, no keep-alive), `id` and `spectrum(laplacian, k)`
+// (computes one through the API and waits for it).
+async function pageWithHand() {
   const ctx = await openPage();
+  const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+  let id;
   try {
-    const { page, server } = ctx;
-    const api = (route, init = {}) => fetch(server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
-    const id = (await (await api('/api/meshes?name=hand_lowres.obj', { method: 'POST', body: meshBytes('hand_lowres.obj') })).json()).id;
-    const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'graph', k: 16 }),
+    id = (await (await api('/api/meshes?name=hand_lowres.obj', { method: 'POST', body: meshBytes('hand_lowres.obj') })).json()).id;
+  } catch (error) { await ctx.close(); throw error; }
+  const spectrum = async (laplacian, k) => {
+    const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian, k }),
       headers: { 'Content-Type': 'application/json' } })).json();
     if (job.job) await waitForJob((route) => api(route), job.job.url);
+  };
+  return { ...ctx, close: () => ctx.close(), api, id, spectrum };
+}
+
+test('reload with the URL hash: the same mesh, operator, panel, eigenvector and filter', async () => {
+  const ctx = await pageWithHand();
+  try {
+    const { page, id } = ctx;
+    await ctx.spectrum('graph', 16);
     // Choose everything through the page's controls (a reload lists the new mesh).
     await page.reload();
     await page.locator('#stored-select').selectOption(id);
@@ -90,17 +104,13 @@ test('--token: the page asks for the token, keeps it, and asks again after a 401
 });
 
 test('a link to a mesh the page opened before its spectrum existed shows the spectrum', async () => {
-  const ctx = await openPage();
+  const ctx = await pageWithHand();
   try {
-    const { page, server } = ctx;
-    const api = (route, init = {}) => fetch(server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
-    const id = (await (await api('/api/meshes?name=hand_lowres.obj', { method: 'POST', body: meshBytes('hand_lowres.obj') })).json()).id;
+    const { page, server, id } = ctx;
     await page.reload();  // the only stored mesh opens by itself, without a spectrum
     await waitForState(page, (s) => s.meshId === id && !s.busy, { what: 'the mesh, opened by itself' });
     assert.equal((await state(page)).spectrum, null);
-    const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: 12 }),
-      headers: { 'Content-Type': 'application/json' } })).json();
-    if (job.job) await waitForJob((route) => api(route), job.job.url);
+    await ctx.spectrum('cotan', 12);
     await page.goto(`${server.url}/#mesh=${id}&panel=filter`);  // the same mesh: a hash change only
     await waitForState(page, (s) => s.spectrum?.count === 12, { what: 'the spectrum computed meanwhile' });
     assertNoProblems(ctx.problems);

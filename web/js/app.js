@@ -110,6 +110,11 @@ const viewer = new Viewer($('view'), { beforeControls: installPointerHandlers })
 const plot = new SpectrumPlot($('plot'), { onClick: toggleReject });
 
 const meshPath = (suffix = '') => `/api/meshes/${state.mesh.id}${suffix}`;
+// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows).
+async function postFloat32(path, body) {
+  const { body: buffer } = await api.request('POST', path, { body, accept: 'application/octet-stream', as: 'arraybuffer' });
+  return new Float32Array(buffer);
+}
 const spectrumPath = (suffix = '') => `${meshPath(`/spectra/${state.laplacian}`)}${suffix}?mass=${state.mass}`;
 
 // ---------------------------------------------------------------------------------------------
@@ -511,10 +516,7 @@ function submitFilter(filter) {
   drawPlot();
   const meshId = state.mesh.id;
   filterChannel.submit({
-    run: async () => {
-      const { body: buffer } = await api.request('POST', meshPath('/filter'), { body, accept: 'application/octet-stream', as: 'arraybuffer' });
-      return new Float32Array(buffer);
-    },
+    run: () => postFloat32(meshPath('/filter'), body),
     apply: (positions) => {
       if (state.mesh?.id !== meshId) return;
       state.appliedFilter = body;
@@ -717,7 +719,7 @@ function prepareEdit() {
     prepareTimer = null;
     const body = { ...editRequest(), answer: 'roi' };
     ++preparesOut;
-    preparing = api.request('POST', meshPath('/edit'), { body, accept: 'application/octet-stream', as: 'arraybuffer' })
+    preparing = postFloat32(meshPath('/edit'), body)
       .then(() => {}, () => {}) // a failure shows on the drag's own request
       .finally(() => { --preparesOut; });
   }, 150);
@@ -780,8 +782,7 @@ function submitEdit() {
   editChannel.submit({
     run: async () => {
       await preparing;
-      const { body: buffer } = await api.request('POST', meshPath('/edit'), { body, accept: 'application/octet-stream', as: 'arraybuffer' });
-      return new Float32Array(buffer);
+      return postFloat32(meshPath('/edit'), body);
     },
     apply: (answer) => {
       if (state.mesh?.id !== meshId) return;
@@ -851,11 +852,11 @@ $('stretch').addEventListener('click', async () => {
   if (!state.mesh) return;
   const body = { method: 'stretch', axis: $('stretch-axis').value, rate: Number($('stretch-rate').value), laplacian: state.laplacian };
   try {
-    const { body: buffer } = await api.request('POST', meshPath('/edit'), { body, accept: 'application/octet-stream', as: 'arraybuffer' });
+    const positions = await postFloat32(meshPath('/edit'), body);
     state.edit = freshEdit();
     state.roiIds = [];
     viewer.setMarkers(null, []);
-    state.result = new Float32Array(buffer);
+    state.result = positions;
     state.resultKind = 'edit';
     viewer.setPositions(state.result);
     pushHistory(state.result);
