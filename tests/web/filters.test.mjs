@@ -83,3 +83,45 @@ test('classical smoothing and reset to original', async () => {
   assertSamePositions(reset.positions, originalPositions, 'reset to original');
   assertNoProblems(ctx.problems);
 });
+
+// The two halves of the view's canvas (its own pixels, without the page's overlays): the fraction
+// of pixels that differ between them, and the left half's bytes.
+const halves = (page) => page.evaluate(async () => {
+  const bitmap = await createImageBitmap(await (await fetch(window.lapmesh.canvasPng())).blob());
+  const canvas = new OffscreenCanvas(bitmap.width, bitmap.height);
+  const g = canvas.getContext('2d');
+  g.drawImage(bitmap, 0, 0);
+  const half = Math.floor(bitmap.width / 2);
+  const left = g.getImageData(0, 0, half, bitmap.height).data, right = g.getImageData(half, 0, half, bitmap.height).data;
+  let differing = 0, covered = 0;
+  for (let p = 0; p < left.length; p += 4) {
+    if (left[p + 3] || right[p + 3]) ++covered;
+    if (Math.abs(left[p] - right[p]) + Math.abs(left[p + 1] - right[p + 1]) + Math.abs(left[p + 2] - right[p + 2]) + Math.abs(left[p + 3] - right[p + 3]) > 30) ++differing;
+  }
+  let leftSum = 0;
+  for (let p = 0; p < left.length; ++p) leftSum = (leftSum * 31 + left[p]) >>> 0;
+  return { differing: differing / covered, covered: covered / (left.length / 4), leftSum };
+});
+
+test('side by side: the original on the left, the result on the right, one camera', async () => {
+  const { page } = ctx;
+  await page.locator('#reset-original').click();
+  await settled(page);
+  await page.locator('#compare').check();
+  await waitForState(page, (s) => s.comparing, { what: 'side by side' });
+  const same = await halves(page);
+  assert.ok(same.covered > 0.05, `the mesh covers the halves: ${same.covered}`);
+  assert.equal(same.differing, 0, 'the original beside itself: two equal halves');
+  await page.locator('#lowpass-slider').fill('3');
+  await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 3, { what: 'low-pass 3' });
+  const filtered = await halves(page);
+  assert.ok(filtered.differing > 0.05, `the result differs from the original: ${filtered.differing}`);
+  assert.equal(filtered.leftSum, same.leftSum, 'the left half still shows the original');
+  assert.equal(await page.locator('#compare-labels').isVisible(), true);
+  await page.waitForTimeout(100);
+  await screenshot(page, 'filters-side-by-side');
+  await page.keyboard.press('c');
+  await waitForState(page, (s) => !s.comparing, { what: 'one view again' });
+  assert.equal(await page.locator('#compare-labels').isVisible(), false);
+  assertNoProblems(ctx.problems);
+});

@@ -180,6 +180,7 @@ async function openMesh(id, restore = null) {
     state.framesAtOpen = viewer.frames;
     if (count !== report.vertices) note(`warning: the GLB has ${count} vertices, the report ${report.vertices}`, true);
     state.original = new Float32Array(viewer.positions);
+    updateCompare();
     state.result = null;
     state.resultKind = 'original';
     state.filter = null;
@@ -926,6 +927,12 @@ $('show-original').addEventListener('change', () => {
   viewer.setPositions(state.showOriginal ? state.original : currentPositions());
 });
 $('reset-view').addEventListener('click', () => viewer.resetView());
+function updateCompare() {
+  const on = $('compare').checked && state.mesh !== null;
+  viewer.setCompare(on ? state.original : null);
+  $('compare-labels').hidden = !on;
+}
+$('compare').addEventListener('change', updateCompare);
 
 function download(name, blob) {
   const a = Object.assign(document.createElement('a'), { href: URL.createObjectURL(blob), download: name });
@@ -960,6 +967,7 @@ document.addEventListener('keydown', (event) => {
   else if (key === 'w') toggle('wireframe');
   else if (key === 'f') toggle('flat');
   else if (key === 'o') toggle('show-original');
+  else if (key === 'c') toggle('compare');
   else if (key === 'r') viewer.resetView();
   else if (key === '[') setEigen(state.eig.i - 1);
   else if (key === ']') setEigen(state.eig.i + 1);
@@ -1052,6 +1060,8 @@ window.lapmesh = {
     };
   },
   normalsDeviation: () => viewer.normalsDeviation(),
+  // The view's own pixels (no overlays) as a PNG data URL.
+  canvasPng: () => viewer.screenshot(),
   // Times n picks at points spread over the view (the raycast alone).
   benchPick(n) {
     const rect = viewer.canvas.getBoundingClientRect();
@@ -1101,6 +1111,7 @@ window.lapmesh = {
       logCount,
       busy: busy() || filterChannel.busy,
       frames: viewer.frames,
+      comparing: viewer.comparing,
       camera: viewer.cameraState(),
       handleScreen: viewer.handleMarker ? viewer.toScreen(viewer.handleMarker.position) : null,
     };

@@ -15,6 +15,26 @@ THREE.Mesh.prototype.raycast = acceleratedRaycast;
 // The surface's own colour (sRGB), for vertices not coloured by a map.
 export const BASE_COLOR = new THREE.Color().setRGB(0.86, 0.84, 0.80, THREE.SRGBColorSpace);
 
+// Area-weighted vertex normals of a whole mesh into `normals`; `sum` is a Float64Array scratch of
+// the positions' length.
+function wholeMeshNormals(p, index, normals, sum) {
+  sum.fill(0);
+  for (let f = 0; f < index.length; f += 3) {
+    const a = 3 * index[f], b = 3 * index[f + 1], c = 3 * index[f + 2];
+    const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2];
+    const wx = p[c] - p[a], wy = p[c + 1] - p[a + 1], wz = p[c + 2] - p[a + 2];
+    const x = uy * wz - uz * wy, y = uz * wx - ux * wz, z = ux * wy - uy * wx;
+    sum[a] += x; sum[a + 1] += y; sum[a + 2] += z;
+    sum[b] += x; sum[b + 1] += y; sum[b + 2] += z;
+    sum[c] += x; sum[c + 1] += y; sum[c + 2] += z;
+  }
+  for (let v = 0; v < p.length; v += 3) {
+    const x = sum[v], y = sum[v + 1], z = sum[v + 2];
+    const length = Math.sqrt(x * x + y * y + z * z) || 1;
+    normals[v] = x / length; normals[v + 1] = y / length; normals[v + 2] = z / length;
+  }
+}
+
 // Whether WebGL is rendered on the CPU, from the renderer's name (a throwaway context).
 function softwareRenderer() {
   const gl = document.createElement('canvas').getContext('webgl2');
@@ -56,6 +76,7 @@ export class Viewer {
     this.raycaster = new THREE.Raycaster();
     this.raycaster.firstHitOnly = true;
     this.frames = 0;
+    this.comparing = false;
     this.updateTimings = [];
     this.renderPending = false;
     this.gltfLoader = new GLTFLoader();
@@ -70,7 +91,7 @@ export class Viewer {
     const width = this.canvas.clientWidth || 1;
     const height = this.canvas.clientHeight || 1;
     this.renderer.setSize(width, height, false);
-    this.camera.aspect = width / height;
+    this.camera.aspect = (this.comparing ? width / 2 : width) / height;
     this.camera.updateProjectionMatrix();
     this.requestRender();
   }
@@ -82,8 +103,62 @@ export class Viewer {
   }
 
   render() {
-    this.renderer.render(this.scene, this.camera);
+    if (!this.comparing) {
+      this.renderer.render(this.scene, this.camera);
+      ++this.frames;
+      return;
+    }
+    // Side by side, one camera: the original in the left half, the current positions (and the
+    // markers) in the right one.
+    const size = this.renderer.getSize(new THREE.Vector2());
+    const half = Math.floor(size.x / 2);
+    const halves = [[0, half, true], [half, size.x - half, false]];
+    this.renderer.setScissorTest(true);
+    for (const [x, width, original] of halves) {
+      this.renderer.setViewport(x, 0, width, size.y);
+      this.renderer.setScissor(x, 0, width, size.y);
+      this.compareMesh.visible = original;
+      this.compareWire.visible = original && this.wire.visible;
+      this.mesh.visible = this.markers.visible = !original;
+      const wire = this.wire.visible;
+      if (original) this.wire.visible = false;
+      this.renderer.render(this.scene, this.camera);
+      this.wire.visible = wire;
+    }
+    this.renderer.setScissorTest(false);
+    this.renderer.setViewport(0, 0, size.x, size.y);
+    this.compareMesh.visible = this.compareWire.visible = false;
     ++this.frames;
+  }
+
+  // Side by side with `original` (positions of every vertex, fixed per mesh), or back to one view
+  // (null). The left mesh, built once per mesh, shares the index and the colours; its normals are
+  // its own.
+  setCompare(original) {
+    const was = this.comparing;
+    this.comparing = Boolean(original && this.mesh);
+    if (this.comparing && !this.compareMesh) {
+      const source = this.mesh.geometry;
+      const geometry = new THREE.BufferGeometry();
+      geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(original), 3));
+      geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(original.length), 3));
+      geometry.setAttribute('color', source.getAttribute('color'));
+      geometry.setIndex(source.index);
+      wholeMeshNormals(original, source.index.array, geometry.getAttribute('normal').array, new Float64Array(original.length));
+      geometry.boundingSphere = source.boundingSphere.clone();
+      this.compareMesh = new THREE.Mesh(geometry, this.material);
+      this.compareWire = new THREE.Mesh(geometry, this.wireMaterial);
+      this.compareWire.raycast = this.compareMesh.raycast = () => {};
+      this.compareMesh.visible = this.compareWire.visible = false;
+      this.scene.add(this.compareMesh, this.compareWire);
+    }
+    if (was === this.comparing) return;
+    // Half the width each: move the camera along its line of sight so that what fitted still fits.
+    const before = this.fitDistance();
+    this.resize();
+    const offset = this.camera.position.clone().sub(this.controls.target).multiplyScalar(this.fitDistance() / before);
+    this.camera.position.copy(this.controls.target).add(offset);
+    this.controls.update();
   }
 
   // Parses a GLB (the server's mesh.glb) into the view; answers the vertex count.
@@ -103,6 +178,13 @@ export class Viewer {
       this.mesh.geometry.disposeBoundsTree();
       this.mesh.geometry.dispose();
     }
+    if (this.compareMesh) {
+      // After the mesh it shares the index and colours with: their buffers go with either.
+      this.scene.remove(this.compareMesh, this.compareWire);
+      this.compareMesh.geometry.dispose();
+      this.compareMesh = this.compareWire = null;
+    }
+    if (this.comparing) { this.comparing = false; this.resize(); }
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
     const n = positions.length / 3;
@@ -138,7 +220,7 @@ export class Viewer {
     const t1 = performance.now();
     this.computeNormals(null);
     const t2 = performance.now();
-    this.mesh.geometry.computeBoundingSphere();
+    this.computeBoundingSphere();
     this.positionsChanged({ copy: t1 - t0, normals: t2 - t1, bounds: performance.now() - t2 });
   }
 
@@ -183,47 +265,57 @@ export class Viewer {
     this.lastRefitMs = performance.now() - t0;
   }
 
-  // Area-weighted vertex normals from the position and index arrays (a typed-array loop, without
-  // three's per-vertex Vector3 reads). With `ids`, only the vertices of the faces around them, each
-  // summing its faces in face order as the whole-mesh pass does, so both give the same normals.
+  // Area-weighted vertex normals from the position and index arrays (typed-array loops, written
+  // out: three's computeVertexNormals, or a helper per face, is several times slower). With
+  // `ids`, only the vertices of the faces around them, each summing its faces in face order with
+  // the same arithmetic as the whole-mesh pass, so both give the same normals.
   computeNormals(ids) {
     const geometry = this.mesh.geometry;
     const p = this.positions;
     const index = geometry.index.array;
     const normals = geometry.getAttribute('normal').array;
-    const faceNormal = (f, out) => {
-      const a = 3 * index[f], b = 3 * index[f + 1], c = 3 * index[f + 2];
-      const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2];
-      const wx = p[c] - p[a], wy = p[c + 1] - p[a + 1], wz = p[c + 2] - p[a + 2];
-      out[0] = uy * wz - uz * wy; out[1] = uz * wx - ux * wz; out[2] = ux * wy - uy * wx;
-    };
-    const write = (v, x, y, z) => {
-      const length = Math.sqrt(x * x + y * y + z * z) || 1;
-      normals[3 * v] = x / length; normals[3 * v + 1] = y / length; normals[3 * v + 2] = z / length;
-    };
-    const cross = [0, 0, 0];
     if (!ids) {
-      const sum = this.normalSums ??= new Float64Array(p.length);
-      sum.fill(0);
-      for (let f = 0; f < index.length; f += 3) {
-        faceNormal(f, cross);
-        for (let k = 0; k < 3; ++k) {
-          const v = 3 * index[f + k];
-          sum[v] += cross[0]; sum[v + 1] += cross[1]; sum[v + 2] += cross[2];
-        }
-      }
-      for (let v = 0; 3 * v < p.length; ++v) write(v, sum[3 * v], sum[3 * v + 1], sum[3 * v + 2]);
+      wholeMeshNormals(p, index, normals, this.normalSums ??= new Float64Array(p.length));
       return;
     }
     const { first, faces } = this.vertexFaces();
-    for (const v of this.aroundVertices(ids)) {
+    for (const vertex of this.aroundVertices(ids)) {
       let x = 0, y = 0, z = 0;
-      for (let j = first[v]; j < first[v + 1]; ++j) {
-        faceNormal(3 * faces[j], cross);
-        x += cross[0]; y += cross[1]; z += cross[2];
+      for (let j = first[vertex]; j < first[vertex + 1]; ++j) {
+        const f = 3 * faces[j];
+        const a = 3 * index[f], b = 3 * index[f + 1], c = 3 * index[f + 2];
+        const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2];
+        const wx = p[c] - p[a], wy = p[c + 1] - p[a + 1], wz = p[c + 2] - p[a + 2];
+        x += uy * wz - uz * wy; y += uz * wx - ux * wz; z += ux * wy - uy * wx;
       }
-      write(v, x, y, z);
+      const v = 3 * vertex;
+      const length = Math.sqrt(x * x + y * y + z * z) || 1;
+      normals[v] = x / length; normals[v + 1] = y / length; normals[v + 2] = z / length;
     }
+  }
+
+  // The bounding sphere three would compute (centre of the box, radius to the farthest vertex),
+  // in two plain passes.
+  computeBoundingSphere() {
+    const geometry = this.mesh.geometry;
+    const p = this.positions;
+    let x0 = Infinity, y0 = Infinity, z0 = Infinity, x1 = -Infinity, y1 = -Infinity, z1 = -Infinity;
+    for (let v = 0; v < p.length; v += 3) {
+      const x = p[v], y = p[v + 1], z = p[v + 2];
+      if (x < x0) x0 = x; if (x > x1) x1 = x;
+      if (y < y0) y0 = y; if (y > y1) y1 = y;
+      if (z < z0) z0 = z; if (z > z1) z1 = z;
+    }
+    const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2, cz = (z0 + z1) / 2;
+    let r2 = 0;
+    for (let v = 0; v < p.length; v += 3) {
+      const dx = p[v] - cx, dy = p[v + 1] - cy, dz = p[v + 2] - cz;
+      const d2 = dx * dx + dy * dy + dz * dz;
+      if (d2 > r2) r2 = d2;
+    }
+    geometry.boundingSphere ??= new THREE.Sphere();
+    geometry.boundingSphere.center.set(cx, cy, cz);
+    geometry.boundingSphere.radius = Math.sqrt(r2);
   }
 
   // For the tests: the largest difference between the normals held and a whole-mesh pass (which
@@ -285,12 +377,19 @@ export class Viewer {
     this.requestRender();
   }
 
+  // The camera distance at which the mesh's bounding sphere fits the view both ways.
+  fitDistance() {
+    const vertical = THREE.MathUtils.degToRad(this.camera.fov / 2);
+    const horizontal = Math.atan(Math.tan(vertical) * this.camera.aspect);
+    return this.radius / Math.sin(Math.min(vertical, horizontal)) * 1.05;
+  }
+
   resetView() {
     if (!this.mesh) return;
     const sphere = this.mesh.geometry.boundingSphere;
     this.center = sphere.center.clone();
     this.radius = sphere.radius || 1;
-    const distance = this.radius / Math.sin(THREE.MathUtils.degToRad(this.camera.fov / 2)) * 1.05;
+    const distance = this.fitDistance();
     this.camera.near = distance / 100;
     this.camera.far = distance * 10;
     this.camera.position.copy(this.center).add(new THREE.Vector3(-0.9, 0.35, -1).normalize().multiplyScalar(distance));
@@ -305,9 +404,18 @@ export class Viewer {
 
   setFlat(on) { this.material.flatShading = on; this.material.needsUpdate = true; this.requestRender(); }
 
+  // The part of the canvas (CSS pixels, page coordinates) showing the current positions: the right
+  // half when side by side.
+  resultRect() {
+    const rect = this.canvas.getBoundingClientRect();
+    if (!this.comparing) return rect;
+    const half = rect.width / 2;
+    return { left: rect.left + half, top: rect.top, width: rect.width - half, height: rect.height };
+  }
+
   // Normalised device coordinates of a pointer event.
   ndc(event) {
-    const rect = this.canvas.getBoundingClientRect();
+    const rect = this.resultRect();
     return new THREE.Vector2(((event.clientX - rect.left) / rect.width) * 2 - 1,
       -((event.clientY - rect.top) / rect.height) * 2 + 1);
   }
@@ -333,8 +441,9 @@ export class Viewer {
   // Screen position (CSS pixels, relative to the canvas) of a world point.
   toScreen(point) {
     const v = point.clone().project(this.camera);
-    const rect = this.canvas.getBoundingClientRect();
-    return { x: (v.x + 1) / 2 * rect.width, y: (1 - v.y) / 2 * rect.height };
+    const rect = this.resultRect();
+    const offset = rect.left - this.canvas.getBoundingClientRect().left;
+    return { x: offset + (v.x + 1) / 2 * rect.width, y: (1 - v.y) / 2 * rect.height };
   }
 
   // Where the pointer's ray meets the camera-facing plane through `point`.
@@ -396,7 +505,7 @@ export class Viewer {
   // Camera state for the test hook.
   cameraState() {
     this.camera.updateMatrixWorld();
-    const rect = this.canvas.getBoundingClientRect();
+    const rect = this.resultRect();
     return {
       projectionMatrix: [...this.camera.projectionMatrix.elements],
       projectionMatrixInverse: [...this.camera.projectionMatrixInverse.elements],
