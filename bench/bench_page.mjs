@@ -2,7 +2,7 @@
 // first view of a freshly uploaded mesh, low-pass and eigenvector slider steps (input event to
 // new positions/colours in the geometry), pick, and drag frames with a ~10k-vertex ROI (linear).
 //
-//   LAPMESH_BINARY=build/server/lapmesh LAPMESH_SOURCE_DIR=$PWD LAPMESH_TEST_DATA_DIR=$PWD/tests/data \
+//   LAPMESH_BINARY=build/cli/lapmesh LAPMESH_SOURCE_DIR=$PWD LAPMESH_TEST_DATA_DIR=$PWD/tests/data \
 //     node bench/bench_page.mjs [MESH.obj]
 //
 // Without MESH, stanford-bunny.obj subdivided once at edge midpoints (139k vertices, as in the

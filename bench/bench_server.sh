@@ -6,7 +6,7 @@
 #   LAPMESH_BENCH_K=200 LAPMESH_BENCH_REPEATS=30 LAPMESH_BENCH_WRK_SECONDS=10
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=build/server/lapmesh
+bin=build/cli/lapmesh
 test_data=$(cd "$(dirname "$0")/.." && pwd)/tests/data
 k=${LAPMESH_BENCH_K:-200}
 repeats=${LAPMESH_BENCH_REPEATS:-30}

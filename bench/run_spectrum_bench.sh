@@ -32,7 +32,7 @@ while [ $# -gt 0 ]; do
     *) echo "unknown option $1" >&2; exit 2 ;;
   esac
 done
-lapmesh=build/server/lapmesh
+lapmesh=build/cli/lapmesh
 [ -x "$lapmesh" ] || { echo "build lapmesh first (scripts/setup.sh)" >&2; exit 2; }
 test_data=$(cd "$(dirname "$0")/.." && pwd)/tests/data
 work=$(mktemp -d /tmp/lapmesh-bench-XXXXXX)

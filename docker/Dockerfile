@@ -28,10 +28,10 @@ RUN --mount=type=secret,id=ca_certs \
 COPY . .
 RUN --mount=type=cache,target=/root/.cache/ccache \
     LAPMESH_CMAKE_ARGS="-DCMAKE_CXX_COMPILER_LAUNCHER=ccache" scripts/setup.sh build \
-    && strip build/server/lapmesh \
-    && build/server/lapmesh --help >/dev/null
+    && strip build/cli/lapmesh \
+    && build/cli/lapmesh --help >/dev/null
 # The Debian packages of every shared library the binary loads: the runtime stage installs these.
-RUN for lib in $(ldd build/server/lapmesh | awk '$2 == "=>" {print $3}'); do \
+RUN for lib in $(ldd build/cli/lapmesh | awk '$2 == "=>" {print $3}'); do \
       real=$(readlink -f "$lib"); found=; \
       for path in "$lib" "$real" "/usr$lib" "${real#/usr}"; do \
         found=$(dpkg -S "$path" 2>/dev/null | head -n1 | cut -d: -f1) && [ -n "$found" ] && break; \
@@ -53,7 +53,7 @@ RUN apt-get update -qq \
     && rm -rf /var/lib/apt/lists/* /tmp/runtime-packages.txt \
     && useradd --system --uid 10001 --user-group --home-dir /data --shell /usr/sbin/nologin lapmesh \
     && mkdir -p /data && chown lapmesh:lapmesh /data
-COPY --from=build /opt/lapmesh/build/server/lapmesh /usr/local/bin/lapmesh
+COPY --from=build /opt/lapmesh/build/cli/lapmesh /usr/local/bin/lapmesh
 COPY --from=build /opt/lapmesh/web /opt/lapmesh/web
 COPY --from=build /opt/lapmesh/node_modules /opt/lapmesh/node_modules
 # The sample meshes of the page's Sample menu (--samples-dir's default).

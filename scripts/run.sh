@@ -11,9 +11,9 @@ mesh=${1:-data/spot.obj}
 host=${LAPMESH_HOST:-127.0.0.1}
 port=${LAPMESH_PORT:-8080}
 k=${LAPMESH_K:-100}
-build/server/lapmesh info "$mesh"
+build/cli/lapmesh info "$mesh"
 
-build/server/lapmesh serve --host "$host" --port "$port" --data-dir "${LAPMESH_DATA_DIR:-var}" \
+build/cli/lapmesh serve --host "$host" --port "$port" --data-dir "${LAPMESH_DATA_DIR:-var}" \
   --preload "$mesh" &
 server=$!
 trap 'kill "$server" 2>/dev/null || true' INT TERM

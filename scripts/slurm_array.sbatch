@@ -10,5 +10,5 @@
 #SBATCH --output=logs/lapmesh-%A_%a.out
 set -euo pipefail
 export OMP_NUM_THREADS=${SLURM_CPUS_PER_TASK:-1}
-export LAPMESH=${LAPMESH:-$SLURM_SUBMIT_DIR/build/server/lapmesh}
+export LAPMESH=${LAPMESH:-$SLURM_SUBMIT_DIR/build/cli/lapmesh}
 exec "$SLURM_SUBMIT_DIR/scripts/batch_item.sh" "$SLURM_ARRAY_TASK_ID" "$1" "$2"

@@ -1,6 +1,6 @@
 #pragma once
 // Every error core throws, in one header. Each kind is mapped once to a CLI exit status
-// (server/main.cpp) and an HTTP status (server/http_routes.cpp):
+// (cli/main.cpp) and an HTTP status (server/http_routes.cpp):
 //   InputError      2 / 400  the input file or bytes are not a usable triangle mesh
 //   ParameterError  2 / 422  a parameter is out of its valid range
 //   SolverError     1 / 422  a numerical method failed on this input (no factorisation, no

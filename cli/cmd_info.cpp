@@ -1,6 +1,6 @@
 #include <cstdio>
 
-#include "server/commands.h"
+#include "cli/commands.h"
 #include "server/json_encode.h"
 
 namespace lapmesh::commands {

@@ -1,7 +1,7 @@
 #pragma once
 // The lapmesh subcommands; main.cpp maps names to these. Each returns the exit status and throws
 // InputError / ParameterError for bad input (exit status 2).
-#include "server/cli.h"
+#include "cli/cli.h"
 
 namespace lapmesh::commands {
 

@@ -8,7 +8,7 @@
 #include "lapmesh/error.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/io/write_mesh.h"
-#include "server/commands.h"
+#include "cli/commands.h"
 
 namespace lapmesh::commands {
 namespace {

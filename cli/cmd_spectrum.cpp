@@ -9,7 +9,7 @@
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/spectrum.h"
-#include "server/commands.h"
+#include "cli/commands.h"
 
 namespace lapmesh::commands {
 namespace {

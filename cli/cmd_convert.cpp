@@ -1,7 +1,7 @@
 #include <cstdio>
 
 #include "lapmesh/io/write_mesh.h"
-#include "server/commands.h"
+#include "cli/commands.h"
 
 namespace lapmesh::commands {
 

@@ -14,7 +14,7 @@
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/smoothing.h"
 #include "lapmesh/spectrum.h"
-#include "server/commands.h"
+#include "cli/commands.h"
 
 namespace lapmesh::commands {
 namespace {

@@ -7,7 +7,7 @@
 
 #include "lapmesh/tuning.h"
 #include "lapmesh/error.h"
-#include "server/commands.h"
+#include "cli/commands.h"
 #include "server/json_encode.h"
 
 namespace {

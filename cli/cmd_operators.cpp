@@ -6,7 +6,7 @@
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
-#include "server/commands.h"
+#include "cli/commands.h"
 
 namespace lapmesh::commands {
 
