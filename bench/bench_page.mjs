@@ -3,7 +3,7 @@
 // new positions/colours in the geometry), pick, and drag frames with a ~10k-vertex ROI (linear),
 // with where the time goes (server, request, client update).
 //
-//   LAPMESH_BINARY=build/server/lapmesh LAPMESH_SOURCE_DIR=$PWD LAPMESH_TEST_DATA_DIR=$PWD/tests/data \
+//   LAPMESH_BINARY=build/cli/lapmesh LAPMESH_SOURCE_DIR=$PWD LAPMESH_TEST_DATA_DIR=$PWD/tests/data \
 //     node bench/bench_page.mjs [MESH.obj | bunny]
 //
 // Without MESH, fandisk.obj subdivided twice at edge midpoints (103,570 vertices, the targets'
