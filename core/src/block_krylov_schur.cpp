@@ -1,0 +1,345 @@
+#include "block_krylov_schur.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+
+#include "blas.h"
+#include "lapmesh/error.h"
+#include "memory.h"
+#include "permutation.h"
+
+namespace lapmesh {
+namespace {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+
+// Block sizes: kSmallBlock vectors per solve up to k = kSmallBlockMaxK, kLargeBlock above. A
+// bigger block makes the solves cheaper per vector (the factor is streamed once per block) but
+// the Krylov space converges more slowly per solve; these were the fastest in a sweep of b over
+// 4..16 on the test meshes (docs/eigenbasis.md), also once the solves ran in parallel.
+constexpr Index kSmallBlock = 4, kLargeBlock = 8;
+constexpr int kSmallBlockMaxK = 100;
+// The basis: m = k + k / 4 columns, within [kMinBasis, kMaxBasis]. A smaller basis costs less
+// per cycle and needs more cycles; a quarter more than k was the fastest in a sweep of m over
+// 48..320 (docs/eigenbasis.md). The cap keeps a cycle's dense work bounded at large k: the
+// locked pairs leave the basis, so it need not hold all k at once.
+constexpr Index kMinBasis = 64, kMaxBasis = 256;
+// The basis holds at least this many blocks: the last one is not trusted (its space is the
+// least complete), and a restart keeps about half.
+constexpr Index kMinBlocksInBasis = 3;
+// Room for locked pairs past k, in blocks: a cluster of equal eigenvalues cut by k is completed
+// before the run ends, and a longer cluster is a ParameterError (ask for a larger k).
+constexpr Index kClusterBlocks = 2;
+// Cycles in a row that lock nothing before the iteration is declared stuck. A healthy run locks
+// something every few cycles; this only ends runs that cannot converge.
+constexpr int kMaxStalledCycles = 100;
+// Times fresh random directions are tried when an extension falls short of a full block (an
+// invariant subspace was found); each try orthogonalises against everything, so one nearly
+// always suffices.
+constexpr int kMaxFillAttempts = 4;
+// Orthonormalisation of a new block (squared sizes). First pass: relative to the block's
+// largest squared column norm, a direction that keeps only 1e-10 of its size after the
+// projection is in the space already and is dropped. Second pass, on unit columns: one that
+// loses all but 1e-2 of its length again was (the first pass left only rounding errors).
+constexpr double kFirstPassDrop = 1e-20;
+constexpr double kSecondPassDrop = 1e-4;
+// A group to lock, T u with |T u| ~ nu: a direction below 1e-2 nu (squared 1e-4 nu^2) means the
+// group's vectors were not independent, which the converged Ritz vectors of distinct nu always
+// are.
+constexpr double kLockDrop = 1e-4;
+// The block method also allows ||T u - nu u|| up to kSolveNoise ||T||: the solves carry errors of
+// about cond(L - sigma M) eps relative to ||T||, which on nefertiti.obj stalled the residuals of
+// pairs past the 100th at ~1.5e-8 nu (nu is ~200 times below ||T|| there). The A-residuals stay
+// well inside the final check: ~(1e-8 + 1e-10 ||T|| / nu), 1e-7 at the 1000th pair.
+constexpr double kSolveNoise = 1e-10;
+// Relative gap below which eigenvalues count as equal (one cluster) when deciding that the
+// locked pairs go strictly past the k-th eigenvalue.
+constexpr double kClusterTolerance = 1e-6;
+// A group ends at the widest relative gap among its last 1 / kGapWindow (see choose_group).
+constexpr Index kGapWindow = 4;
+// Publishing the locked pairs (a copy of n x count and the caller's work) waits at least this
+// many times as long as the last publication took, so it stays a small fraction of the run.
+constexpr double kPublishCostFactor = 10;
+// The random start: fixed, so a run is reproducible.
+constexpr unsigned kRandomSeed = 12345;
+
+}  // namespace
+
+KrylovShape krylov_shape(int k, int basis_size, Index n) {
+  KrylovShape shape;
+  shape.block = k <= kSmallBlockMaxK ? kSmallBlock : kLargeBlock;
+  Index m = basis_size > 0 ? basis_size : std::clamp<Index>(k + k / 4, kMinBasis, kMaxBasis);
+  // The basis, the next block and the locked pairs (k and a cluster past it) must fit in R^n.
+  m = std::min(m, n - k - (kClusterBlocks + 1) * shape.block);
+  while (shape.block > 1 && m < kMinBlocksInBasis * shape.block) shape.block /= 2;
+  shape.basis = std::max<Index>(kMinBlocksInBasis * shape.block, m / shape.block * shape.block);
+  shape.kept = shape.basis / 2;
+  return shape;
+}
+
+BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const VectorXd& inv_sqrt_mass,
+                                   const ShiftInvert& op, double sigma,
+                                   const ResidualTolerance& tolerance, int k,
+                                   const SpectrumOptions& options)
+    : L_(L),
+      inv_sqrt_mass_(inv_sqrt_mass),
+      op_(op),
+      options_(options),
+      k_(k),
+      n_(op.size()),
+      shape_(krylov_shape(k, options.basis_size, n_)),
+      b_(shape_.block),
+      m_(shape_.basis),
+      capacity_(std::min<Index>(n_, k + kClusterBlocks * b_)),
+      nu_max_(1.0 / -sigma),
+      scale_floor_(tolerance.spectrum_scale()),
+      locked_(n_, capacity_),
+      locked_values_(capacity_),
+      random_(kRandomSeed) {
+  advise_huge_pages(locked_);
+  basis_.resize(n_, m_ + b_);
+  block_.resize(n_, b_);
+  block_scratch_.resize(n_, b_);
+  restarted_.resize(n_, m_);
+  advise_huge_pages(basis_);
+  advise_huge_pages(restarted_);
+  H_ = MatrixXd::Zero(m_ + b_, m_ + b_);
+}
+
+// Orthonormalises block_'s leading `count` columns against the locked pairs and the first `cols`
+// basis vectors and stores them as basis columns from `cols` on; returns how many it stored
+// and R, with block_in = V coefficients + basis_new R (the Krylov relation's new entries).
+// Classical Gram-Schmidt (BLAS-3) in two passes, each followed by an orthonormalisation. The
+// first pass may be restricted to the columns from `first` on, where a Lanczos step's large
+// components lie (older blocks only carry rounding errors, which the second, full pass
+// removes): half the flops of two full passes, as accurate. The locked pairs are eigenvectors:
+// T v for v orthogonal to them has only residual-sized components along them, no
+// cancellation, so one pass suffices for them.
+std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index cols, Index count,
+                                                                       MatrixXd& coefficients,
+                                                                       Index first) {
+  auto target = block_.leftCols(count);
+  const double scale = target.colwise().squaredNorm().maxCoeff();
+  coefficients = MatrixXd::Zero(cols, count);
+  MatrixXd total_R = MatrixXd::Identity(count, count);
+  Index rank = count;
+  for (int pass = 0; pass < 2 && rank > 0; ++pass) {
+    auto current = block_.leftCols(rank);
+    if (nlocked_ > 0 && pass == 0)
+      gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
+           1.0, current);
+    const Index from = pass == 0 ? first : 0;
+    if (cols > from) {
+      const auto against = basis_.middleCols(from, cols - from);
+      const MatrixXd c = product_tn(against, current);
+      gemm(false, against, c, -1.0, 1.0, current);
+      coefficients.bottomRows(cols - from) += c * total_R;
+    }
+    MatrixXd R;
+    rank = orthonormal_range(current, pass == 0 ? kFirstPassDrop * scale : kSecondPassDrop, R,
+                             block_scratch_.leftCols(rank));
+    total_R = (R * total_R).eval();
+  }
+  basis_.middleCols(cols, rank) = block_.leftCols(rank);
+  return {rank, total_R};
+}
+
+// Makes basis columns [cols, cols + b) the next block from block_'s leading `count` columns,
+// filling up with fresh random directions where they fall short (an invariant subspace was
+// found). Fresh directions have been through T twice: a raw random vector's rough part would
+// spoil the A-residuals of the Ritz vectors built from it, which are locked as they are.
+// Returns R: block_ = V C + V_next R.
+MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coefficients,
+                                          Index first) {
+  auto [rank, R] = orthonormalize_into_basis(cols, count, coefficients, first);
+  MatrixXd coupling = MatrixXd::Zero(b_, count);
+  coupling.topRows(rank) = R;
+  for (int attempt = 0; rank < b_; ++attempt) {
+    if (attempt >= kMaxFillAttempts)
+      throw SolverError("spectrum: no directions left to extend the Krylov space");
+    const Index missing = b_ - rank;
+    block_.leftCols(missing) =
+        op_.apply(op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
+    MatrixXd unused;
+    rank += orthonormalize_into_basis(cols + rank, missing, unused, 0).first;
+  }
+  return coupling;
+}
+
+// Extends V block by block up to m columns: W = T V_next, projected on V and V_next, gives H's
+// new columns; the remainder is the new next block. A new block couples only to the previous
+// one (Lanczos), except the first after a restart, which couples to all kept vectors.
+void BlockKrylovSchur::extend() {
+  while (cols_ + b_ <= m_) {
+    check_cancel(options_);
+    op_.apply(basis_.middleCols(cols_, b_), block_);
+    const MatrixXd coupling = set_next_block(cols_ + b_, b_, coefficients_,
+                                             cols_ == restart_columns_ ? 0 : cols_ - b_);
+    H_.block(0, cols_, cols_ + b_, b_) = coefficients_;
+    H_.block(cols_, 0, b_, cols_ + b_) = coefficients_.transpose();
+    H_.block(cols_, cols_, b_, b_) =
+        0.5 * (coefficients_.bottomRows(b_) + coefficients_.bottomRows(b_).transpose());
+    H_.block(cols_ + b_, cols_, b_, b_) = coupling;
+    cols_ += b_;
+  }
+}
+
+// Rayleigh-Ritz with T: Ritz values nu = 1 / (lambda - sigma), largest first. The residual of
+// the Ritz pair (nu, V y) is V_next E y: its norm is ||E y|| and costs no vector operation.
+BlockKrylovSchur::RitzPairs BlockKrylovSchur::ritz() const {
+  Eigen::SelfAdjointEigenSolver<MatrixXd> eig(H_.topLeftCorner(cols_, cols_));
+  RitzPairs ritz;
+  ritz.nu = eig.eigenvalues().reverse();
+  ritz.Y = eig.eigenvectors().rowwise().reverse();
+  ritz.coupling = H_.block(cols_, 0, b_, cols_) * ritz.Y;  // E Y
+  return ritz;
+}
+
+// The converged group to lock: the leading Ritz pairs (largest nu) whose residuals are within
+// the tolerance, stopping at the first that is not (so a pair is only locked when all above it
+// converged too), never among the last block (whose space is the least complete) and never
+// more than the locked pairs' capacity leaves room for.
+Index BlockKrylovSchur::choose_group(const RitzPairs& ritz) const {
+  const VectorXd& nu = ritz.nu;
+  const Index trusted = cols_ - b_, needed = capacity_ - nlocked_;
+  Index accepted = 0;
+  while (accepted < std::min(trusted, needed) &&
+         ritz.coupling.col(accepted).norm() <=
+             kResidualTolerance * nu[accepted] + kSolveNoise * nu_max_)
+    ++accepted;
+  // A locked vector's residual lies mostly along its nearest neighbours in the spectrum, and it
+  // caps how small a neighbour's residual can get once the neighbour must stay orthogonal to
+  // it: splitting a close pair stalls the one left behind at the tolerance. So the group ends
+  // at the widest relative gap among its last quarter.
+  if (accepted > 1 && accepted < cols_) {
+    Index best = accepted;
+    double widest = (nu[accepted - 1] - nu[accepted]) / nu[accepted - 1];
+    const Index lowest_end = std::max<Index>(1, accepted - (accepted + kGapWindow - 1) / kGapWindow);
+    for (Index end = accepted - 1; end >= lowest_end; --end) {
+      const double gap = (nu[end - 1] - nu[end]) / nu[end - 1];
+      if (gap > widest) widest = gap, best = end;
+    }
+    accepted = best;
+  }
+  return accepted;
+}
+
+// One product with [V V_next] gives, in restarted_, the group smoothed once more, T u = nu u +
+// V_next E y (Krylov relation: no solve), followed by the kept Ritz vectors V y. T u has far
+// smaller residuals than u, which matters: each locked pair's residual leaks into the later,
+// smaller Ritz values, amplified by the ratio of their nu.
+void BlockKrylovSchur::restart_vectors(const RitzPairs& ritz, Index accepted, Index keep) {
+  MatrixXd coefficients = MatrixXd::Zero(cols_ + b_, accepted + keep);
+  coefficients.topLeftCorner(cols_, accepted) =
+      ritz.Y.leftCols(accepted) * ritz.nu.head(accepted).asDiagonal();
+  coefficients.bottomLeftCorner(b_, accepted) = ritz.coupling.leftCols(accepted);
+  coefficients.block(0, accepted, cols_, keep) = ritz.Y.middleCols(accepted, keep);
+  gemm(false, basis_.leftCols(cols_ + b_), coefficients, 1.0, 0.0, restarted_.leftCols(accepted + keep));
+}
+
+// Locks the group restarted_.leftCols(accepted). T u is orthogonal to the locked pairs and the
+// kept vectors already (so are u and V_next); orthonormalised within the group and rotated by a
+// Rayleigh-Ritz step with A, it is locked. V's columns are free now (restart() reads restarted_
+// and V_next only): scratch.
+void BlockKrylovSchur::lock(const RitzPairs& ritz, Index accepted) {
+  const VectorXd& nu = ritz.nu;
+  MatrixXd unused;
+  auto group = restarted_.leftCols(accepted);
+  auto scratch = basis_.leftCols(accepted);
+  if (orthonormal_range(group, kLockDrop * nu[accepted - 1] * nu[accepted - 1], unused, scratch) !=
+      accepted)
+    throw SolverError("spectrum: converged vectors collapsed");
+  locked_values_.segment(nlocked_, accepted) =
+      rayleigh_ritz(L_, inv_sqrt_mass_, group, scratch, locked_.middleCols(nlocked_, accepted));
+  nlocked_ += accepted;
+}
+
+// Thick restart: V = the kept Ritz vectors (H = diag(nu)), V_next as it was but orthogonal to
+// the new locked T u (it is off by their residual, ~1e-8), so E becomes R E Y.
+void BlockKrylovSchur::restart(const RitzPairs& ritz, Index accepted, Index keep) {
+  block_ = basis_.middleCols(cols_, b_);
+  basis_.leftCols(keep) = restarted_.middleCols(accepted, keep);
+  cols_ = keep;
+  restart_columns_ = keep;
+  const MatrixXd R = set_next_block(cols_, b_, coefficients_, 0);
+  H_.setZero();
+  H_.topLeftCorner(keep, keep) = ritz.nu.segment(accepted, keep).asDiagonal();
+  H_.block(keep, 0, b_, keep) = R * ritz.coupling.middleCols(accepted, keep);
+  H_.block(0, keep, keep, b_) = H_.block(keep, 0, b_, keep).transpose();
+}
+
+// Whether the locked pairs hold k and go strictly past the k-th eigenvalue (so a cluster cut
+// by k is complete).
+bool BlockKrylovSchur::done() const {
+  if (nlocked_ <= k_) return false;
+  const double last = locked_values_[k_ - 1];
+  return locked_values_[nlocked_ - 1] - last > kClusterTolerance * std::max(std::abs(last), scale_floor_);
+}
+
+// Hands the pairs locked so far to options.locked_pairs (throttled, see spectrum.h): sorted
+// (a group's values may interleave with the previous group's within the tolerance) and
+// unscaled, phi = M^(-1/2) psi, into fresh memory: the solver's own buffers are not shared.
+void BlockKrylovSchur::publish_locked() {
+  const Index count = std::min<Index>(nlocked_, k_);
+  if (!options_.locked_pairs || count <= published_) return;
+  const double since = seconds_since(last_published_);
+  if (since < options_.locked_pairs_interval || since < kPublishCostFactor * publish_seconds_) return;
+  const auto start = SpectrumClock::now();
+  const std::vector<Index> order = ascending_order(locked_values_, nlocked_);
+  VectorXd values(count);
+  MatrixXd vectors(n_, count);
+  for (Index j = 0; j < count; ++j) {
+    const Index source = order[static_cast<size_t>(j)];
+    values[j] = locked_values_[source];
+    vectors.col(j) = inv_sqrt_mass_.cwiseProduct(locked_.col(source));
+  }
+  options_.locked_pairs(std::move(values), std::move(vectors));
+  published_ = count;
+  last_published_ = SpectrumClock::now();
+  publish_seconds_ = seconds_since(start);
+}
+
+// Groups are locked in ascending order, but a group's Rayleigh-Ritz values may interleave with
+// the next group's within the tolerance: sorted to be exact, in place, so the basis is never
+// held twice.
+ScaledPairs BlockKrylovSchur::sorted_result() {
+  permute_in_place(ascending_order(locked_values_, nlocked_), locked_values_.head(nlocked_),
+                   locked_.leftCols(nlocked_));
+  locked_.conservativeResize(Eigen::NoChange, k_);
+  return {locked_values_.head(k_), std::move(locked_)};
+}
+
+ScaledPairs BlockKrylovSchur::run() {
+  last_published_ = SpectrumClock::now();
+  set_next_block(0, 0, coefficients_, 0);
+  while (!done()) {
+    extend();
+    const RitzPairs pairs = ritz();
+    const Index accepted = choose_group(pairs);
+    const Index keep = std::min(shape_.kept, m_ - b_ - accepted);
+    restart_vectors(pairs, accepted, keep);
+    if (accepted > 0) {
+      lock(pairs, accepted);
+      stalled_cycles_ = 0;
+    } else if (++stalled_cycles_ > kMaxStalledCycles) {
+      throw SolverError("spectrum: block Krylov iteration did not converge");
+    }
+    if (nlocked_ == capacity_ && !done())
+      throw ParameterError("spectrum: a cluster of equal eigenvalues extends more than " +
+                           std::to_string(kClusterBlocks * b_) + " past k = " + std::to_string(k_) +
+                           "; ask for a larger k");
+    report_progress(options_, static_cast<double>(std::min<Index>(nlocked_, k_)) / k_);
+    if (done()) break;
+    publish_locked();
+    restart(pairs, accepted, keep);
+  }
+  return sorted_result();
+}
+
+}  // namespace lapmesh
