@@ -35,8 +35,10 @@ foreach(name ${LAPMESH_GTESTS})  # these run the binary
   target_include_directories(${name} PRIVATE cli)
   target_compile_definitions(${name} PRIVATE LAPMESH_BINARY="$<TARGET_FILE:lapmesh>")
 endforeach()
-# White-box tests of core's internals (the BLAS split, the Cholesky solves, the format readers).
+# White-box tests of core's internals (the BLAS split, the Cholesky solves, the eigensolver's
+# in-place sort, the format readers).
 target_include_directories(test_linear_algebra PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
+target_include_directories(test_permutation PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_io_fuzz PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # Node's test runner on the real `lapmesh serve` binary: one CTest entry PREFIX_NAME per
