@@ -13,8 +13,8 @@ extern "C" void dgemm_(const char* transa, const char* transb, const int* m, con
 namespace lapmesh {
 namespace {
 
-// Below twice this many rows one call is cheaper than a parallel region (at 11k rows the split
-// already saved a quarter of spot.obj's eigenbasis time).
+// Below twice this many rows one call is cheaper than a parallel region; well above it the split
+// pays (it already does on an 11k-vertex mesh's eigenbasis: docs/performance.md).
 constexpr Eigen::Index kSplitRows = 2048;
 
 void call_gemm(bool transpose_a, int m, int n, int k, double alpha, const double* a, int lda,

@@ -1,7 +1,7 @@
 #pragma once
 // Dense products of tall-skinny matrices (n x p with n >> p) through the BLAS, split over the
-// OpenMP threads by rows. (Eigen's own GEMM, built without -march, runs these shapes about 10x
-// slower than OpenBLAS.)
+// OpenMP threads by rows. (Eigen's own GEMM, built without -march, runs these shapes far slower
+// than OpenBLAS: docs/performance.md.)
 // With OpenBLAS these run fastest on one BLAS thread each (lapmesh/tuning.h).
 #include <Eigen/Core>
 

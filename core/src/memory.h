@@ -7,10 +7,10 @@
 namespace lapmesh {
 
 // Asks for transparent huge pages under a large, not yet touched buffer (madvise MADV_HUGEPAGE):
-// on the VMs lapmesh runs on, the first touch of each 4 KiB page costs ~10 us (a hypervisor
-// round trip, 40 times the cost of writing the page; nefertiti.obj's k = 100 eigenbasis spent
-// 0.2-0.3 s of 2.2 s so), and a 2 MiB page costs one. Contents are unchanged; advice only,
-// ignored for buffers under 4 MiB.
+// on the VMs lapmesh runs on, the first touch of each 4 KiB page is a hypervisor round trip,
+// many times the cost of writing the page, and a 2 MiB page costs one such trip instead of 512
+// (the measurements are in docs/performance.md). Contents are unchanged; advice only, ignored
+// for buffers under 4 MiB.
 void advise_huge_pages(void* data, std::size_t bytes);
 inline void advise_huge_pages(Eigen::MatrixXd& matrix) {
   advise_huge_pages(matrix.data(), static_cast<std::size_t>(matrix.size()) * sizeof(double));

@@ -16,12 +16,11 @@ namespace lapmesh {
 //  - parallel_columns: the factor is then converted to simplicial form, whose solve calls no
 //    BLAS, so groups of right-hand-side columns are solved on separate threads at once.
 //    Supernodal solves cannot be run so: their many small BLAS calls serialise inside OpenBLAS
-//    (two concurrent 1-column solves took 4.7x as long as one). On nefertiti.obj (50k vertices,
-//    the shifted Laplacian) a 4-column solve takes 8.8 ms supernodal, 4.0 ms as two concurrent
-//    simplicial 2-column solves.
+//    (two concurrent solves take several times as long as one). For the eigensolver's shifted
+//    Laplacian, two concurrent simplicial solves of half the columns each are much faster than
+//    one supernodal solve of the whole block (docs/performance.md).
 //  - supernodal: one solve through the BLAS, for denser factors, where streaming the factor once
-//    beats streaming it per thread: the bi-Laplacian editing system's 3-column move took 29 ms
-//    this way and 36 ms split over 2 threads (100k free vertices).
+//    beats streaming it per thread, as for the bi-Laplacian editing system (docs/performance.md).
 enum class CholeskySolves { parallel_columns, supernodal };
 
 class SparseCholesky {

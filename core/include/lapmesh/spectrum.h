@@ -47,8 +47,8 @@ struct SpectrumOptions {
   // M-orthonormal (as in Eigenbasis), which are the first pairs of the final answer to the
   // solver's tolerance. Called only when more pairs are locked than at the last call, no sooner
   // than `locked_pairs_interval` seconds after it, and no sooner than 10 times as long as the
-  // last call took (copying the pairs and whatever the caller does stays ~10 % of the run). May
-  // be empty; an exception it throws ends the computation.
+  // last call took (so copying the pairs and whatever the caller does stays a small fraction of
+  // the run). May be empty; an exception it throws ends the computation.
   std::function<void(Eigen::VectorXd eigenvalues, Eigen::MatrixXd vectors)> locked_pairs;
   double locked_pairs_interval = 0.3;
 };
