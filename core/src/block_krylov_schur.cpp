@@ -83,9 +83,9 @@ KrylovShape krylov_shape(int k, int basis_size, Index n) {
   return shape;
 }
 
-BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const VectorXd& inv_sqrt_mass,
-                                   const ShiftInvert& op, double sigma,
-                                   const ResidualTolerance& tolerance, int k,
+BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L,
+                                   const VectorXd& inv_sqrt_mass, const ShiftInvert& op,
+                                   double sigma, const ResidualTolerance& tolerance, int k,
                                    const SpectrumOptions& options)
     : L_(L),
       inv_sqrt_mass_(inv_sqrt_mass),
@@ -164,8 +164,8 @@ MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coe
     if (attempt >= kMaxFillAttempts)
       throw SolverError("spectrum: no directions left to extend the Krylov space");
     const Index missing = b_ - rank;
-    block_.leftCols(missing) =
-        op_.apply(op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
+    block_.leftCols(missing) = op_.apply(
+        op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
     MatrixXd unused;
     rank += orthonormalize_into_basis(cols + rank, missing, unused, 0).first;
   }
@@ -179,8 +179,8 @@ void BlockKrylovSchur::extend() {
   while (cols_ + b_ <= m_) {
     check_cancel(options_);
     op_.apply(basis_.middleCols(cols_, b_), block_);
-    const MatrixXd coupling = set_next_block(cols_ + b_, b_, coefficients_,
-                                             cols_ == restart_columns_ ? 0 : cols_ - b_);
+    const MatrixXd coupling =
+        set_next_block(cols_ + b_, b_, coefficients_, cols_ == restart_columns_ ? 0 : cols_ - b_);
     H_.block(0, cols_, cols_ + b_, b_) = coefficients_;
     H_.block(cols_, 0, b_, cols_ + b_) = coefficients_.transpose();
     H_.block(cols_, cols_, b_, b_) =
@@ -220,7 +220,8 @@ Index BlockKrylovSchur::choose_group(const RitzPairs& ritz) const {
   if (accepted > 1 && accepted < cols_) {
     Index best = accepted;
     double widest = (nu[accepted - 1] - nu[accepted]) / nu[accepted - 1];
-    const Index lowest_end = std::max<Index>(1, accepted - (accepted + kGapWindow - 1) / kGapWindow);
+    const Index lowest_end =
+        std::max<Index>(1, accepted - (accepted + kGapWindow - 1) / kGapWindow);
     for (Index end = accepted - 1; end >= lowest_end; --end) {
       const double gap = (nu[end - 1] - nu[end]) / nu[end - 1];
       if (gap > widest) widest = gap, best = end;
@@ -240,7 +241,8 @@ void BlockKrylovSchur::restart_vectors(const RitzPairs& ritz, Index accepted, In
       ritz.Y.leftCols(accepted) * ritz.nu.head(accepted).asDiagonal();
   coefficients.bottomLeftCorner(b_, accepted) = ritz.coupling.leftCols(accepted);
   coefficients.block(0, accepted, cols_, keep) = ritz.Y.middleCols(accepted, keep);
-  gemm(false, basis_.leftCols(cols_ + b_), coefficients, 1.0, 0.0, restarted_.leftCols(accepted + keep));
+  gemm(false, basis_.leftCols(cols_ + b_), coefficients, 1.0, 0.0,
+       restarted_.leftCols(accepted + keep));
 }
 
 // Locks the group restarted_.leftCols(accepted). T u is orthogonal to the locked pairs and the
@@ -279,7 +281,8 @@ void BlockKrylovSchur::restart(const RitzPairs& ritz, Index accepted, Index keep
 bool BlockKrylovSchur::done() const {
   if (nlocked_ <= k_) return false;
   const double last = locked_values_[k_ - 1];
-  return locked_values_[nlocked_ - 1] - last > kClusterTolerance * std::max(std::abs(last), scale_floor_);
+  return locked_values_[nlocked_ - 1] - last >
+         kClusterTolerance * std::max(std::abs(last), scale_floor_);
 }
 
 // Hands the pairs locked so far to options.locked_pairs (throttled, see spectrum.h): sorted
@@ -289,7 +292,8 @@ void BlockKrylovSchur::publish_locked() {
   const Index count = std::min<Index>(nlocked_, k_);
   if (!options_.locked_pairs || count <= published_) return;
   const double since = seconds_since(last_published_);
-  if (since < options_.locked_pairs_interval || since < kPublishCostFactor * publish_seconds_) return;
+  if (since < options_.locked_pairs_interval || since < kPublishCostFactor * publish_seconds_)
+    return;
   const auto start = SpectrumClock::now();
   const std::vector<Index> order = ascending_order(locked_values_, nlocked_);
   VectorXd values(count);

@@ -58,11 +58,12 @@ class BlockKrylovSchur {
     Eigen::MatrixXd coupling;
   };
 
-  std::pair<Eigen::Index, Eigen::MatrixXd> orthonormalize_into_basis(Eigen::Index cols, Eigen::Index count,
+  std::pair<Eigen::Index, Eigen::MatrixXd> orthonormalize_into_basis(Eigen::Index cols,
+                                                                     Eigen::Index count,
                                                                      Eigen::MatrixXd& coefficients,
                                                                      Eigen::Index first);
-  Eigen::MatrixXd set_next_block(Eigen::Index cols, Eigen::Index count, Eigen::MatrixXd& coefficients,
-                                 Eigen::Index first);
+  Eigen::MatrixXd set_next_block(Eigen::Index cols, Eigen::Index count,
+                                 Eigen::MatrixXd& coefficients, Eigen::Index first);
   void extend();
   RitzPairs ritz() const;
   Eigen::Index choose_group(const RitzPairs& ritz) const;
@@ -91,12 +92,12 @@ class BlockKrylovSchur {
 
   std::mt19937 random_;
   std::normal_distribution<double> normal_;
-  Eigen::MatrixXd basis_;  // n x (m + b): V and V_next
+  Eigen::MatrixXd basis_;                  // n x (m + b): V and V_next
   Eigen::MatrixXd block_, block_scratch_;  // n x b: the block being orthonormalised, its scratch
-  Eigen::MatrixXd restarted_;  // n x m, reused: fresh memory is slow (see advise_huge_pages)
-  Eigen::MatrixXd H_;          // (m + b) x (m + b): H and E
-  Eigen::MatrixXd coefficients_;  // V coefficients of the last block orthonormalised
-  Eigen::Index cols_ = 0;         // basis columns in V; the next block follows them
+  Eigen::MatrixXd restarted_;         // n x m, reused: fresh memory is slow (see advise_huge_pages)
+  Eigen::MatrixXd H_;                 // (m + b) x (m + b): H and E
+  Eigen::MatrixXd coefficients_;      // V coefficients of the last block orthonormalised
+  Eigen::Index cols_ = 0;             // basis columns in V; the next block follows them
   Eigen::Index restart_columns_ = 0;  // kept Ritz vectors: the first new block couples to all
   int stalled_cycles_ = 0;
 

@@ -22,7 +22,8 @@ constexpr double kRoundingMargin = 1e3;
 
 }  // namespace
 
-ResidualTolerance::ResidualTolerance(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, double sigma)
+ResidualTolerance::ResidualTolerance(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
+                                     double sigma)
     : spectrum_scale_(std::abs(sigma)) {
   double gershgorin = 0;
   for (Index j = 0; j < L.outerSize(); ++j) {
@@ -62,7 +63,8 @@ ShiftInvert::ShiftInvert(const SparseMatrix& L, const VectorXd& mass, double sig
   } catch (const NotPositiveDefinite&) {
     // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.
     ldlt_.compute(shifted);
-    if (ldlt_.info() != Eigen::Success) throw SolverError("spectrum: factorising L - sigma M failed");
+    if (ldlt_.info() != Eigen::Success)
+      throw SolverError("spectrum: factorising L - sigma M failed");
   }
 }
 
@@ -75,7 +77,8 @@ void ShiftInvert::apply(const Eigen::Ref<const MatrixXd>& X, Eigen::Ref<MatrixXd
   Y = sqrt_mass_.asDiagonal() * Y;
 }
 
-Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R, Eigen::Ref<MatrixXd> scratch) {
+Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R,
+                        Eigen::Ref<MatrixXd> scratch) {
   const MatrixXd gram = product_tn(W, W);
   Eigen::SelfAdjointEigenSolver<MatrixXd> eig(gram);
   std::vector<Index> keep;

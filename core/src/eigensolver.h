@@ -53,8 +53,10 @@ class ResidualTolerance {
 };
 
 // Y = A X with A = M^(-1/2) L M^(-1/2); columns in parallel.
-void apply_scaled_laplacian(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& inv_sqrt_mass,
-                            const Eigen::Ref<const Eigen::MatrixXd>& X, Eigen::Ref<Eigen::MatrixXd> Y);
+void apply_scaled_laplacian(const Eigen::SparseMatrix<double>& L,
+                            const Eigen::VectorXd& inv_sqrt_mass,
+                            const Eigen::Ref<const Eigen::MatrixXd>& X,
+                            Eigen::Ref<Eigen::MatrixXd> Y);
 
 // T = M^(1/2) (L - sigma M)^(-1) M^(1/2), factorised once (CHOLMOD LL^T; Eigen's SimplicialLDLT
 // when CHOLMOD finds a pivot <= 0). Throws SolverError when neither factorises.
@@ -95,8 +97,10 @@ Eigen::Index orthonormal_range(Eigen::Ref<Eigen::MatrixXd> W, double floor, Eige
 // Rayleigh-Ritz with A on span(W), W orthonormal and close to an invariant subspace: the Ritz
 // values ascending, and the Ritz vectors (rotated within clusters as A wants) in `vectors`.
 // `scratch` is as large as W; neither may alias W.
-Eigen::VectorXd rayleigh_ritz(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& inv_sqrt_mass,
-                              const Eigen::Ref<const Eigen::MatrixXd>& W, Eigen::Ref<Eigen::MatrixXd> scratch,
+Eigen::VectorXd rayleigh_ritz(const Eigen::SparseMatrix<double>& L,
+                              const Eigen::VectorXd& inv_sqrt_mass,
+                              const Eigen::Ref<const Eigen::MatrixXd>& W,
+                              Eigen::Ref<Eigen::MatrixXd> scratch,
                               Eigen::Ref<Eigen::MatrixXd> vectors);
 
 }  // namespace lapmesh

@@ -26,7 +26,8 @@ inline std::vector<Eigen::Index> ascending_order(const Eigen::Ref<const Eigen::V
 // extra memory is one column and order.size() flags however wide `columns` is. order must be a
 // permutation of 0 .. values.size() - 1 (as ascending_order gives); columns has as many columns
 // as values has entries. Throws std::invalid_argument otherwise (a programming error).
-inline void permute_in_place(const std::vector<Eigen::Index>& order, Eigen::Ref<Eigen::VectorXd> values,
+inline void permute_in_place(const std::vector<Eigen::Index>& order,
+                             Eigen::Ref<Eigen::VectorXd> values,
                              Eigen::Ref<Eigen::MatrixXd> columns) {
   const Eigen::Index count = values.size();
   if (static_cast<Eigen::Index>(order.size()) != count || columns.cols() != count)

@@ -7,8 +7,8 @@
 #include <random>
 #include <string>
 
-#include <Eigen/Eigenvalues>
 #include <Spectra/SymEigsShiftSolver.h>
+#include <Eigen/Eigenvalues>
 
 #include "blas.h"
 #include "block_krylov_schur.h"
@@ -135,7 +135,8 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
                           const SpectrumOptions& options) {
   const Index n = op.size();
   const Index ncv = std::min<Index>(n, std::max<Index>(2 * wanted + 1, wanted + kLanczosMinExtra));
-  SpectraShiftInvertOp spectra_op(op, options, kLanczosApplicationsPerColumn * static_cast<double>(ncv));
+  SpectraShiftInvertOp spectra_op(op, options,
+                                  kLanczosApplicationsPerColumn * static_cast<double>(ncv));
   Spectra::SymEigsShiftSolver<SpectraShiftInvertOp> solver(spectra_op, wanted, ncv, sigma);
   solver.init();
   solver.compute(Spectra::SortRule::LargestMagn, kLanczosMaxRestarts, kResidualTolerance,
@@ -166,7 +167,8 @@ void check_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, const Sca
   MatrixXd applied(n, std::min(k, kChunk));
   for (Index first = 0; first < k; first += kChunk) {
     const Index count = std::min(kChunk, k - first);
-    apply_scaled_laplacian(L, inv_sqrt_mass, pairs.vectors.middleCols(first, count), applied.leftCols(count));
+    apply_scaled_laplacian(L, inv_sqrt_mass, pairs.vectors.middleCols(first, count),
+                           applied.leftCols(count));
     for (Index i = first; i < first + count; ++i) {
       const double lambda = pairs.values[i];
       const double residual = (applied.col(i - first) - lambda * pairs.vectors.col(i)).norm();
@@ -181,9 +183,11 @@ void check_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, const Sca
   }
   std::mt19937 random(kProbeSeed);
   std::normal_distribution<double> normal;
-  const MatrixXd probes = MatrixXd::NullaryExpr(k, kOrthonormalityProbes, [&]() { return normal(random); });
+  const MatrixXd probes =
+      MatrixXd::NullaryExpr(k, kOrthonormalityProbes, [&]() { return normal(random); });
   const MatrixXd defect = product_tn(pairs.vectors, product_nn(pairs.vectors, probes)) - probes;
-  if (!(defect.cwiseAbs().maxCoeff() <= kOrthonormalityTolerance * probes.cwiseAbs().maxCoeff() * std::sqrt(double(k))))
+  if (!(defect.cwiseAbs().maxCoeff() <=
+        kOrthonormalityTolerance * probes.cwiseAbs().maxCoeff() * std::sqrt(double(k))))
     throw SolverError("spectrum: the eigenvectors lost M-orthonormality");
 }
 

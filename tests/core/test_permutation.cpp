@@ -6,8 +6,8 @@
 #include <stdexcept>
 #include <vector>
 
-#include <Eigen/Core>
 #include <gtest/gtest.h>
+#include <Eigen/Core>
 
 #include "permutation.h"
 
@@ -20,14 +20,16 @@ using Eigen::Index;
 Eigen::MatrixXd labelled_columns(Index rows, Index cols) {
   Eigen::MatrixXd columns(rows, cols);
   for (Index j = 0; j < cols; ++j)
-    for (Index i = 0; i < rows; ++i) columns(i, j) = 1000.0 * static_cast<double>(j) + static_cast<double>(i);
+    for (Index i = 0; i < rows; ++i)
+      columns(i, j) = 1000.0 * static_cast<double>(j) + static_cast<double>(i);
   return columns;
 }
 
 // The reference: values[j] <- values[order[j]], columns likewise, into new storage.
 void expect_gather(const std::vector<Index>& order, const char* what) {
   const Index count = static_cast<Index>(order.size());
-  Eigen::VectorXd values = Eigen::VectorXd::LinSpaced(count, 0.5, 0.5 + static_cast<double>(count) - 1);
+  Eigen::VectorXd values =
+      Eigen::VectorXd::LinSpaced(count, 0.5, 0.5 + static_cast<double>(count) - 1);
   Eigen::MatrixXd columns = labelled_columns(5, count);
   Eigen::VectorXd expected_values(count);
   Eigen::MatrixXd expected_columns(5, count);
@@ -93,12 +95,14 @@ TEST(Permutation, SortsEigenpairsInPlaceInsideAWiderBuffer) {
 TEST(Permutation, RejectsWhatIsNotAPermutationOfTheColumns) {
   Eigen::VectorXd values = Eigen::VectorXd::Zero(3);
   Eigen::MatrixXd columns = Eigen::MatrixXd::Zero(2, 3);
-  EXPECT_THROW(permute_in_place({0, 1}, values, columns), std::invalid_argument);      // too short
-  EXPECT_THROW(permute_in_place({0, 1, 1}, values, columns), std::invalid_argument);   // repeated
-  EXPECT_THROW(permute_in_place({0, 1, 3}, values, columns), std::invalid_argument);   // out of range
+  EXPECT_THROW(permute_in_place({0, 1}, values, columns), std::invalid_argument);     // too short
+  EXPECT_THROW(permute_in_place({0, 1, 1}, values, columns), std::invalid_argument);  // repeated
+  EXPECT_THROW(permute_in_place({0, 1, 3}, values, columns),
+               std::invalid_argument);  // out of range
   EXPECT_THROW(permute_in_place({0, -1, 2}, values, columns), std::invalid_argument);  // negative
   Eigen::MatrixXd narrow = Eigen::MatrixXd::Zero(2, 2);
-  EXPECT_THROW(permute_in_place({0, 1, 2}, values, narrow), std::invalid_argument);  // columns differ
+  EXPECT_THROW(permute_in_place({0, 1, 2}, values, narrow),
+               std::invalid_argument);  // columns differ
 }
 
 }  // namespace
