@@ -22,12 +22,12 @@ using Eigen::VectorXd;
 // Block sizes: kSmallBlock vectors per solve up to k = kSmallBlockMaxK, kLargeBlock above. A
 // bigger block makes the solves cheaper per vector (the factor is streamed once per block) but
 // the Krylov space converges more slowly per solve; these were the fastest in a sweep of b over
-// 4..16 on the test meshes (docs/eigenbasis.md), also once the solves ran in parallel.
+// 4..16 on a 50k-vertex test mesh (docs/performance.md), also once the solves ran in parallel.
 constexpr Index kSmallBlock = 4, kLargeBlock = 8;
 constexpr int kSmallBlockMaxK = 100;
 // The basis: m = k + k / 4 columns, within [kMinBasis, kMaxBasis]. A smaller basis costs less
 // per cycle and needs more cycles; a quarter more than k was the fastest in a sweep of m over
-// 48..320 (docs/eigenbasis.md). The cap keeps a cycle's dense work bounded at large k: the
+// 48..320 (docs/performance.md). The cap keeps a cycle's dense work bounded at large k: the
 // locked pairs leave the basis, so it need not hold all k at once.
 constexpr Index kMinBasis = 64, kMaxBasis = 256;
 // The basis holds at least this many blocks: the last one is not trusted (its space is the
@@ -36,12 +36,12 @@ constexpr Index kMinBlocksInBasis = 3;
 // Room for locked pairs past k, in blocks: a cluster of equal eigenvalues cut by k is completed
 // before the run ends, and a longer cluster is a ParameterError (ask for a larger k).
 constexpr Index kClusterBlocks = 2;
-// Cycles in a row that lock nothing before the iteration is declared stuck. A healthy run locks
-// something every few cycles; this only ends runs that cannot converge.
+// Cycles in a row that lock nothing before the iteration is declared stuck: a generous bound
+// that only ends runs which have stopped making progress.
 constexpr int kMaxStalledCycles = 100;
 // Times fresh random directions are tried when an extension falls short of a full block (an
-// invariant subspace was found); each try orthogonalises against everything, so one nearly
-// always suffices.
+// invariant subspace was found); each try orthogonalises against everything, so one normally
+// suffices.
 constexpr int kMaxFillAttempts = 4;
 // Orthonormalisation of a new block (squared sizes). First pass: relative to the block's
 // largest squared column norm, a direction that keeps only 1e-10 of its size after the
@@ -49,9 +49,9 @@ constexpr int kMaxFillAttempts = 4;
 // loses all but 1e-2 of its length again was (the first pass left only rounding errors).
 constexpr double kFirstPassDrop = 1e-20;
 constexpr double kSecondPassDrop = 1e-4;
-// A group to lock, T u with |T u| ~ nu: a direction below 1e-2 nu (squared 1e-4 nu^2) means the
-// group's vectors were not independent, which the converged Ritz vectors of distinct nu always
-// are.
+// A group to lock is T u ~ nu u for orthonormal Ritz vectors u, so its Gram matrix has
+// eigenvalues ~ nu^2 >= nu_min^2 (nu_min the group's smallest): one below kLockDrop nu_min^2 (a
+// direction under 1e-2 nu_min) means the group collapsed.
 constexpr double kLockDrop = 1e-4;
 // The block method also allows ||T u - nu u|| up to kSolveNoise ||T||: the solves carry errors of
 // about cond(L - sigma M) eps relative to ||T||, which on nefertiti.obj stalled the residuals of
