@@ -39,6 +39,7 @@ find_library(HTTPLIB_LIBRARY cpp-httplib REQUIRED)
 
 include(GNUInstallDirs)
 add_subdirectory(core)
+add_subdirectory(requests)
 add_subdirectory(server)
 add_subdirectory(cli)
 if(LAPMESH_TESTS)

@@ -1,7 +1,5 @@
 #include "cli/cli.h"
 
-#include <charconv>
-#include <cmath>
 #include <cstdio>
 
 #include "lapmesh/clean.h"
@@ -47,6 +45,13 @@ std::vector<std::string> Args::repeated_option(std::string_view name) {
   return values;
 }
 
+bool Args::given(std::string_view name) const {
+  const std::string with_equals = std::string(name) + "=";
+  for (size_t i = 0; i < tokens_.size(); ++i)
+    if (!used_[i] && (tokens_[i] == name || tokens_[i].rfind(with_equals, 0) == 0)) return true;
+  return false;
+}
+
 std::optional<int> Args::int_option(std::string_view name) {
   auto value = option(name);
   if (!value) return std::nullopt;
@@ -75,25 +80,6 @@ std::vector<std::string> Args::positionals(const std::vector<std::string>& names
                          ", got " + std::to_string(values.size()) + " argument(s)");
   }
   return values;
-}
-
-int parse_int(std::string_view text, std::string_view what) {
-  int value = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || ec != std::errc() || end != text.data() + text.size())
-    throw ParameterError(std::string(what) + ": expected an integer, got '" + std::string(text) +
-                         "'");
-  return value;
-}
-
-double parse_double(std::string_view text, std::string_view what) {
-  double value = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || ec != std::errc() || end != text.data() + text.size() ||
-      !std::isfinite(value))
-    throw ParameterError(std::string(what) + ": expected a finite number, got '" +
-                         std::string(text) + "'");
-  return value;
 }
 
 LoadedMesh load_mesh(const std::string& path) {

@@ -7,18 +7,21 @@
 
 #include "lapmesh/mesh.h"
 #include "lapmesh/report.h"
+#include "requests/fields.h"
 
 namespace lapmesh::cli {
 
 // Arguments after the subcommand name. Options are "--name value" or "--name=value"; every
-// token must be used by the command, so a typo is an error rather than silently ignored.
-class Args {
+// token must be used by the command, so a typo is an error rather than silently ignored. A
+// request's options are read through requests::OptionFields (the request layer's names).
+class Args : public requests::Options {
  public:
   explicit Args(std::vector<std::string> tokens);
 
   bool flag(std::string_view name);
-  std::optional<std::string> option(std::string_view name);
-  std::vector<std::string> repeated_option(std::string_view name);
+  std::optional<std::string> option(std::string_view name) override;
+  std::vector<std::string> repeated_option(std::string_view name) override;
+  bool given(std::string_view name) const override;
   // Typed options; malformed values are ParameterErrors naming the option.
   std::optional<int> int_option(std::string_view name);
   std::optional<double> double_option(std::string_view name);
@@ -30,8 +33,8 @@ class Args {
   std::vector<char> used_;
 };
 
-int parse_int(std::string_view text, std::string_view what);
-double parse_double(std::string_view text, std::string_view what);
+using requests::parse_double;
+using requests::parse_int;
 
 struct LoadedMesh {
   Mesh mesh;  // cleaned

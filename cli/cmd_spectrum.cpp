@@ -1,6 +1,8 @@
 #include <sys/resource.h>
 
 #include <cstdio>
+#include <optional>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -10,6 +12,7 @@
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/spectrum.h"
 #include "cli/commands.h"
+#include "requests/requests.h"
 
 namespace lapmesh::commands {
 namespace {
@@ -22,20 +25,38 @@ SpectrumMethod parse_method(const std::string& name) {
   throw ParameterError("--method must be auto, block, lanczos or dense (got '" + name + "')");
 }
 
+// The spectrum request's fields (requests.h) and the CLI's own options, read from a copy of the
+// arguments so that they can be read once without limits (every option checked before the mesh is
+// read) and once with the mesh's.
+struct SpectrumCommand {
+  requests::SpectrumSpec spec;
+  SpectrumMethod method;
+  std::optional<std::string> json_path, basis_path;
+  std::string mesh_path;
+};
+
+SpectrumCommand parse_command(cli::Args args, const requests::Limits& limits) {
+  requests::OptionFields fields(args);
+  SpectrumCommand command;
+  command.spec = requests::parse_spectrum(fields, limits);
+  command.method = parse_method(args.option("--method").value_or("auto"));
+  command.json_path = args.option("--json");
+  command.basis_path = args.option("--basis");
+  command.mesh_path = args.positionals({"MESH"})[0];
+  return command;
+}
+
 }  // namespace
 
 int spectrum(cli::Args& args) {
-  const LaplacianKind kind = parse_laplacian_kind(args.option("--laplacian").value_or("cotan"));
-  const MassKind mass = parse_mass_kind(args.option("--mass").value_or("voronoi"));
-  const auto k = args.int_option("--k");
-  if (!k) throw ParameterError("--k K is required");
+  const Mesh mesh = cli::load_mesh(parse_command(args, {}).mesh_path).mesh;
+  const SpectrumCommand command = parse_command(args, {.vertices = mesh.vertex_count()});
+  const LaplacianKind kind = command.spec.laplacian;
   SpectrumOptions options;
-  options.k = *k;
-  options.method = parse_method(args.option("--method").value_or("auto"));
-  const auto json_path = args.option("--json");
-  const auto basis_path = args.option("--basis");
-  const std::string path = args.positionals({"MESH"})[0];
-  const Mesh mesh = cli::load_mesh(path).mesh;
+  options.k = command.spec.k;
+  options.method = command.method;
+  const auto& json_path = command.json_path;
+  const auto& basis_path = command.basis_path;
 
   int last_percent = -1;
   options.progress = [&](double fraction) {
@@ -45,14 +66,14 @@ int spectrum(cli::Args& args) {
     cli::print_progress("spectrum", fraction);
   };
   SpectrumTimings timings;
-  const Eigenbasis basis = compute_eigenbasis(mesh, kind, mass, options, &timings);
+  const Eigenbasis basis = compute_eigenbasis(mesh, kind, command.spec.mass, options, &timings);
 
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   nlohmann::json json;
   json["vertices"] = mesh.vertex_count();
   json["laplacian"] = to_string(kind);
-  json["mass"] = kind == LaplacianKind::graph ? "identity" : to_string(mass);
+  json["mass"] = kind == LaplacianKind::graph ? "identity" : to_string(command.spec.mass);
   json["k"] = basis.size();
   json["eigenvalues"] = std::vector<double>(basis.eigenvalues.data(),
                                             basis.eigenvalues.data() + basis.eigenvalues.size());

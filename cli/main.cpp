@@ -21,14 +21,17 @@ struct Command {
 constexpr Command kCommands[] = {
     {"info", "info MESH [--json]", lapmesh::commands::info},
     {"operators",
-     "operators MESH --laplacian graph|cotan [--mass voronoi|barycentric] --out DIR",
+     "operators MESH [--laplacian cotan|graph] [--mass voronoi|barycentric] --out DIR",
      lapmesh::commands::operators},
     {"convert", "convert IN OUT [--draco]", lapmesh::commands::convert},
     {"filter",
-     "filter MESH (--lowpass K | --bandreject I,J,... | --heat T | --gains G0,G1,...) "
-     "[--laplacian cotan|graph] [--mass voronoi|barycentric] [--k K] [--basis IN.bin] --out OUT\n"
-     "     or: lapmesh filter MESH --smooth explicit|implicit|taubin --iterations N "
-     "[--weights uniform|cotan] [--lambda L] [--mu M] [--t T] [--mass voronoi|barycentric] --out OUT",
+     "filter MESH --type lowpass|bandreject|transfer|heat|laplacian_explicit|laplacian_implicit|taubin "
+     "[the type's options] --out OUT\n"
+     "       lowpass --k K | bandreject --frequencies I,J,... | transfer --gains G0,G1,... | heat --t T,\n"
+     "         each [--laplacian cotan|graph] [--mass voronoi|barycentric] [--basis IN.bin] [--basis-k K]\n"
+     "       laplacian_explicit [--lambda 0.5] | laplacian_implicit [--t T] [--mass voronoi|barycentric] |\n"
+     "         taubin [--lambda 0.5] [--mu -0.53], each [--weights uniform|cotan] [--iterations 10]\n"
+     "       lists are comma-separated or @FILE (whitespace-separated values)",
      lapmesh::commands::filter},
     {"serve",
      "serve [--host 127.0.0.1] [--port 8080 (0: any)] [--data-dir ./var] [--cache-mb 1024] "
@@ -38,12 +41,15 @@ constexpr Command kCommands[] = {
      "     every option also from the environment: --cache-mb from LAPMESH_CACHE_MB, ...",
      lapmesh::commands::serve},
     {"edit",
-     "edit MESH [--method laplacian|arap] [--laplacian cotan|graph] (--roi-center V --roi-radius R | "
-     "--roi-file IDS.txt) [--anchors-file IDS.txt] --handle V:X,Y,Z [--handle ...] [--iterations N] "
-     "--out OUT\n     or: lapmesh edit MESH --stretch AXIS:RATE [--method laplacian|arap] --out OUT",
+     "edit MESH [--method laplacian|arap] [--laplacian cotan|graph] (--roi I,J,...|@IDS.txt | "
+     "--roi-center V --roi-radius R) [--anchors I,J,...|@IDS.txt] --handle V:X,Y,Z [--handle ...] "
+     "[--iterations 100 (arap)] --out OUT\n"
+     "     or: lapmesh edit MESH --method stretch [--axis x|y|z (y)] [--rate 0.3] "
+     "[--laplacian cotan|graph] --out OUT",
      lapmesh::commands::edit},
     {"spectrum",
-     "spectrum MESH --laplacian cotan|graph [--mass voronoi|barycentric] --k K [--json OUT.json] [--basis OUT.bin] [--method auto|block|lanczos|dense]",
+     "spectrum MESH [--laplacian cotan|graph] [--mass voronoi|barycentric] [--k 100] [--json OUT.json] "
+     "[--basis OUT.bin] [--method auto|block|lanczos|dense]",
      lapmesh::commands::spectrum},
 };
 

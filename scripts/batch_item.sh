@@ -39,7 +39,7 @@ tmp="$out/.tmp-$name-$$"
 trap 'rm -f "$tmp".*' EXIT
 echo "batch_item $index: $mesh (k = $k, $laplacian)"
 "$lapmesh" spectrum "$mesh" --laplacian "$laplacian" --k "$k" --json "$tmp.json" --basis "$tmp.basis"
-"$lapmesh" filter "$mesh" --lowpass "$lowpass" --laplacian "$laplacian" --basis "$tmp.basis" --out "$tmp.obj"
+"$lapmesh" filter "$mesh" --type lowpass --k "$lowpass" --laplacian "$laplacian" --basis "$tmp.basis" --out "$tmp.obj"
 # The spectrum last: its presence says the task finished.
 mv "$tmp.basis" "$basis"
 mv "$tmp.obj" "$filtered"

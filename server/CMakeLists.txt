@@ -9,6 +9,6 @@ find_package(OpenSSL REQUIRED)  # SHA-256 for content ids; cpp-httplib's package
 # A library, so tests can drive the server code in-process too.
 add_library(lapmesh_server STATIC ${LAPMESH_SERVER_SOURCES} ${CMAKE_CURRENT_BINARY_DIR}/openapi_spec.cpp)
 target_include_directories(lapmesh_server PUBLIC ${CMAKE_SOURCE_DIR} SYSTEM PRIVATE ${HTTPLIB_INCLUDE_DIR})
-target_link_libraries(lapmesh_server PUBLIC lapmesh::core nlohmann_json::nlohmann_json Threads::Threads
+target_link_libraries(lapmesh_server PUBLIC lapmesh_requests Threads::Threads
                       PRIVATE ${HTTPLIB_LIBRARY} OpenSSL::Crypto)
 target_compile_definitions(lapmesh_server PUBLIC LAPMESH_VERSION="${PROJECT_VERSION}")

@@ -24,6 +24,8 @@
 #include "server/json_encode.h"
 #include "server/processing.h"
 #include "server/request_fields.h"
+#include "requests/fields.h"
+#include "requests/requests.h"
 
 namespace lapmesh::server {
 namespace {
@@ -431,13 +433,10 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   // ---- spectra and jobs ----
   r.add("POST", "/api/meshes/{id}/spectra", [&service](const Request& req, Response& res) {
     const std::string id = req.matches[1];
-    service.info(id);
     const json body = body_object(req);
-    reject_unknown_fields(body, {"laplacian", "mass", "k"});
-    const LaplacianKind laplacian = laplacian_kind(string_field(body, "laplacian", "cotan"));
-    const MassKind mass = mass_kind(string_field(body, "mass", "voronoi"));
-    const int k = int_field(body, "k").value_or(100);
-    auto outcome = service.request_spectrum(id, laplacian, mass, k);
+    requests::JsonFields fields(body);
+    const requests::SpectrumSpec spec = requests::parse_spectrum(fields, request_limits(service, id));
+    auto outcome = service.request_spectrum(id, spec.laplacian, spec.mass, spec.k);
     if (auto* cached = std::get_if<std::shared_ptr<const Spectrum>>(&outcome)) {
       send_json(res, 200, spectrum_json(**cached));
       return;
@@ -508,26 +507,31 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   });
 
   // ---- processing ----
+  // Each parses its spec (requests/requests.h), applies it and encodes the answer.
   r.add("POST", "/api/meshes/{id}/filter", [&service](const Request& req, Response& res) {
     const std::string id = req.matches[1];
-    service.info(id);
-    const Eigen::MatrixX3d positions = filter_positions(service, id, body_object(req));
-    send_positions(req, res, *service.mesh(id), positions);
+    const requests::Limits limits = request_limits(service, id);
+    const json body = body_object(req);
+    requests::JsonFields fields(body);
+    const requests::FilterSpec spec = requests::parse_filter(fields, limits);
+    send_positions(req, res, *service.mesh(id), filter_positions(service, id, spec));
   });
 
   r.add("POST", "/api/meshes/{id}/edit", [&service](const Request& req, Response& res) {
     const std::string id = req.matches[1];
-    service.info(id);
-    const bool wants_rows = accepts(req, "application/json") || accepts(req, "application/octet-stream");
+    const requests::Limits limits = request_limits(service, id);
     const json body = body_object(req);
-    if (body.contains("answer") && body["answer"] == "roi" && !wants_rows)
+    requests::JsonFields fields(body);
+    const requests::EditSpec spec = requests::parse_edit(fields, limits);
+    const bool wants_rows = accepts(req, "application/json") || accepts(req, "application/octet-stream");
+    if (spec.roi_answer && !wants_rows)
       throw ApiError(422, "invalid_parameter",
                      "\"answer\": \"roi\" gives positions only: send Accept: application/json or "
                      "application/octet-stream (a GLB holds the whole mesh)");
-    const EditResult edit = edit_positions(service, id, body);
+    const EditResult edit = edit_positions(service, id, spec);
     res.set_header("X-Factorization", edit.reused_factorization ? "reused" : "computed");
     res.set_header("X-ROI-Count", std::to_string(edit.roi.size()));
-    if (!edit.roi_answer) {
+    if (!spec.roi_answer) {
       send_positions(req, res, *service.mesh(id), edit.positions);
       return;
     }
@@ -546,8 +550,10 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
 
   r.add("POST", "/api/meshes/{id}/roi", [&service](const Request& req, Response& res) {
     const std::string id = req.matches[1];
-    service.info(id);
-    const std::vector<int> roi = roi_vertices(service, id, body_object(req));
+    const requests::Limits limits = request_limits(service, id);
+    const json body = body_object(req);
+    requests::JsonFields fields(body);
+    const std::vector<int> roi = requests::apply_roi(requests::parse_roi(fields, limits), *service.mesh(id));
     res.set_header("X-ROI-Count", std::to_string(roi.size()));
     if (accepts(req, "application/octet-stream")) {
       static_assert(std::endian::native == std::endian::little);

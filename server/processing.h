@@ -1,19 +1,25 @@
 #pragma once
-// The filter and edit requests: read the JSON body, fetch what the service caches, call core.
+// The filter and edit requests on the service's state: a parsed spec (requests/requests.h) applied
+// to the stored mesh with what the service caches (spectra, editing sessions).
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
-#include <nlohmann/json.hpp>
 
+#include "requests/requests.h"
 #include "server/service.h"
 
 namespace lapmesh::server {
 
+// The bounds a request for mesh `id` is parsed against (its vertex count, --max-k); 404 for an
+// unknown id.
+requests::Limits request_limits(Service& service, const std::string& id);
+
 // New positions (cleaned vertex order) for POST /api/meshes/{id}/filter. Spectral filters need a
-// computed spectrum with enough eigenpairs (409 otherwise); classical smoothing does not.
+// computed spectrum with enough eigenpairs (409 otherwise); classical smoothing does not, and
+// runs under the service's time limit (503).
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
-                                  const nlohmann::json& body);
+                                  const requests::FilterSpec& spec);
 
 // New positions for POST /api/meshes/{id}/edit. The editing session (its factorisation) is cached
 // per mesh, Laplacian, ROI, anchors and handle vertices, so dragging a handle costs one solve.
@@ -23,13 +29,8 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
 struct EditResult {
   Eigen::MatrixX3d positions;   // every vertex
   std::vector<int> roi;         // the edit's ROI, ascending ids without repeats
-  bool roi_answer = false;      // "answer": "roi": the client wants only the ROI's rows
   bool reused_factorization = false;
 };
-EditResult edit_positions(Service& service, const std::string& id, const nlohmann::json& body);
-
-// The ROI of POST /api/meshes/{id}/roi, {"center": v, "radius": r}: the same vertices an edit
-// with that "roi" moves (vertices_within_distance), ascending.
-std::vector<int> roi_vertices(Service& service, const std::string& id, const nlohmann::json& body);
+EditResult edit_positions(Service& service, const std::string& id, const requests::EditSpec& spec);
 
 }  // namespace lapmesh::server

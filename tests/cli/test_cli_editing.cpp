@@ -42,7 +42,7 @@ TEST(EditCli, LaplacianWithRoiFileReproducesTheSharedReference) {
   std::snprintf(handle, sizeof handle, "%d:%.17g,%.17g,%.17g", reference["handle"].get<int>(), target[0],
                 target[1], target[2]);
   const auto result = test::run_lapmesh("edit " + test::test_mesh("spot_low_resolution.obj") +
-                                        " --method laplacian --roi-file " + roi + " --handle " + handle +
+                                        " --method laplacian --roi @" + roi + " --handle " + handle +
                                         " --out " + (dir / "out.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
   const Mesh out = read_mesh_file(dir / "out.obj");
@@ -64,7 +64,7 @@ TEST(EditCli, ArapWithGeodesicRoiAndAnchorsMeetsTheConstraints) {
   char handle[128];
   std::snprintf(handle, sizeof handle, "261:%.17g,%.17g,%.17g", target[0], target[1], target[2]);
   const auto result = test::run_lapmesh("edit " + test::test_mesh("spot_low_resolution.obj") +
-                                        " --method arap --roi-center 261 --roi-radius 0.5 --anchors-file " +
+                                        " --method arap --roi-center 261 --roi-radius 0.5 --anchors @" +
                                         anchors + " --handle " + handle + " --iterations 5 --out " + (dir / "out.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_NE(result.output.find("5 iteration(s)"), std::string::npos) << result.output;
@@ -78,7 +78,7 @@ TEST(EditCli, ArapWithGeodesicRoiAndAnchorsMeetsTheConstraints) {
 TEST(EditCli, StretchMovesTheTopByRateTimesExtent) {
   test::TempDir dir;
   const auto result = test::run_lapmesh("edit " + test::test_mesh("spot_low_resolution.obj") +
-                                        " --stretch y:0.5 --out " + (dir / "out.obj"));
+                                        " --method stretch --axis y --rate 0.5 --out " + (dir / "out.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
   const Mesh mesh = test_mesh("spot_low_resolution.obj");
   const Mesh out = read_mesh_file(dir / "out.obj");
@@ -95,28 +95,37 @@ TEST(EditCli, BadInputExitsWithStatus2AndAMessage) {
   {
     std::ofstream(dir / "bad.txt") << "1 2 x3\n";
   }
+  const std::string ids = " --roi @" + roi;
   const std::pair<std::string, std::string> cases[] = {
-      {"--roi-file " + roi + " --handle 500:0,0,0", "handle vertex 500 is outside the ROI"},
-      {"--roi-file " + roi + " --handle 1:0,nan,0", "--handle Y: expected a finite number, got 'nan'"},
-      {"--roi-file " + roi + " --handle 1:0,0", "--handle: expected V:X,Y,Z, got '1:0,0'"},
-      {"--roi-file " + (dir / "bad.txt") + " --handle 1:0,0,0", "vertex id: expected an integer, got 'x3'"},
-      {"--roi-file " + (dir / "missing.txt") + " --handle 1:0,0,0", "cannot open"},
-      {"--roi-center 5000 --roi-radius 0.1 --handle 1:0,0,0", "ROI center vertex 5000 does not exist"},
-      {"--roi-center 1 --roi-radius 0.1 --handle 1:0,0,0 --anchors-file " + roi, "is both a handle and an anchor"},
-      {"--roi-file " + roi, "at least one --handle"},
-      {"--handle 1:0,0,0", "the ROI is needed"},
-      {"--method arap --laplacian graph --roi-file " + roi + " --handle 1:0,0,0", "cotangent weights"},
-      {"--method fancy --roi-file " + roi + " --handle 1:0,0,0", "unknown --method 'fancy'"},
-      {"--stretch w:0.5", "--stretch: expected AXIS:RATE"},
-      {"--stretch x:0.5 --handle 1:0,0,0", "--stretch chooses the ROI"},
-      {"--iterations 3 --stretch x:0.5", "--iterations applies to --method arap only"},
+      {ids + " --handle 500:0,0,0", "handle vertex 500 is outside the ROI"},
+      {ids + " --handle 1:0,nan,0", "--handle Y: expected a finite number, got 'nan'"},
+      {ids + " --handle 1:0,0", "--handle: expected V:X,Y,Z, got '1:0,0'"},
+      {"--roi @" + (dir / "bad.txt") + " --handle 1:0,0,0", "--roi: expected an integer, got 'x3'"},
+      {"--roi @" + (dir / "missing.txt") + " --handle 1:0,0,0", "cannot open"},
+      {"--roi 1,2,9999 --handle 1:0,0,0", "--roi: vertex 9999 does not exist (the mesh has 829 vertices)"},
+      {"--roi-center 5000 --roi-radius 0.1 --handle 1:0,0,0", "--roi-center must be a vertex id in [0, 829), got 5000"},
+      {"--roi-center 1 --handle 1:0,0,0", "an ROI needs --roi-center and --roi-radius"},
+      {"--roi 1,2 --roi-center 1 --roi-radius 0.1 --handle 1:0,0,0", "give --roi or --roi-center with --roi-radius, not both"},
+      {"--roi-center 1 --roi-radius 0.1 --handle 1:0,0,0 --anchors @" + roi, "is both a handle and an anchor"},
+      {ids, "a laplacian edit needs at least one handle: --handle V:X,Y,Z"},
+      {"--handle 1:0,0,0", "a laplacian edit needs --roi"},
+      {"--method arap --laplacian graph" + ids + " --handle 1:0,0,0", "ARAP uses cotangent weights"},
+      {"--method fancy" + ids + " --handle 1:0,0,0", "--method must be one of laplacian, arap, stretch; got 'fancy'"},
+      {"--method stretch --axis w", "--axis must be one of x, y, z; got 'w'"},
+      {"--method stretch --handle 1:0,0,0", "unknown option --handle"},
+      {"--iterations 3 --method stretch", "unknown option --iterations"},
+      {"--iterations 3" + ids + " --handle 1:0,0,0", "unknown option --iterations"},
+      {"--method arap --iterations 0" + ids + " --handle 1:0,0,0", "--iterations must be at least 1, got 0"},
+      // The old spellings are unknown options.
+      {"--method stretch --stretch x:0.5", "unknown option --stretch"},
+      {ids + " --roi-file " + roi + " --handle 1:0,0,0", "unknown option --roi-file"},
   };
   for (const auto& [arguments, message] : cases) {
     const auto result = test::run_lapmesh("edit " + mesh + arguments + out);
     EXPECT_EQ(result.status, 2) << arguments << "\n" << result.output;
     EXPECT_NE(result.output.find(message), std::string::npos) << arguments << "\n" << result.output;
   }
-  const auto result = test::run_lapmesh("edit " + mesh + "--stretch x:0.5");
+  const auto result = test::run_lapmesh("edit " + mesh + "--method stretch --axis x");
   EXPECT_EQ(result.status, 2);
   EXPECT_NE(result.output.find("--out OUT is required"), std::string::npos) << result.output;
 }

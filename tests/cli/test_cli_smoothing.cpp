@@ -24,14 +24,14 @@ TEST(FilterCli, SmoothWritesTheSmoothedMeshInTheCleanedOrder) {
   test::TempDir dir;
   const std::string input = test::test_mesh("hand_lowres.obj");
   const Mesh mesh = clean_mesh(read_mesh_file(input));
-  auto result = test::run_lapmesh("filter " + input + " --smooth taubin --iterations 4 --lambda 0.4 " +
+  auto result = test::run_lapmesh("filter " + input + " --type taubin --iterations 4 --lambda 0.4 " +
                                   "--mu -0.45 --weights cotan --out " + (dir / "taubin.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
   Mesh written = read_mesh_file(dir / "taubin.obj");
   EXPECT_EQ(written.triangles, mesh.triangles);
   EXPECT_EQ(written.positions, taubin_smoothing(mesh, SmoothingWeights::cotan, 0.4, -0.45, 4));
 
-  result = test::run_lapmesh("filter " + input + " --smooth implicit --iterations 2 --weights cotan " +
+  result = test::run_lapmesh("filter " + input + " --type laplacian_implicit --iterations 2 --weights cotan " +
                              "--mass barycentric --out " + (dir / "implicit.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
   written = read_mesh_file(dir / "implicit.obj");
@@ -40,26 +40,32 @@ TEST(FilterCli, SmoothWritesTheSmoothedMeshInTheCleanedOrder) {
                                                            MassKind::barycentric)),
             1e-12);
 
-  result = test::run_lapmesh("filter " + input + " --smooth explicit --iterations 3 --out " +
+  result = test::run_lapmesh("filter " + input + " --type laplacian_explicit --iterations 3 --out " +
                              (dir / "explicit.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_EQ(read_mesh_file(dir / "explicit.obj").positions,
             explicit_smoothing(mesh, SmoothingWeights::uniform, 0.5, 3));
+
+  // The defaults are the HTTP API's: 10 iterations, uniform weights, lambda 0.5.
+  result = test::run_lapmesh("filter " + input + " --type laplacian_explicit --out " + (dir / "default.obj"));
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_EQ(read_mesh_file(dir / "default.obj").positions,
+            explicit_smoothing(mesh, SmoothingWeights::uniform, 0.5, 10));
 }
 
 TEST(FilterCli, BadSmoothingOptionsExitWithStatus2AndAMessage) {
   test::TempDir dir;
   const std::string mesh = test::test_mesh("hand_lowres.obj") + " --out " + (dir / "out.obj");
   test::expect_cli_errors("filter " + mesh, {
-      {"--smooth gaussian --iterations 3", "unknown smoothing 'gaussian'"},
-      {"--smooth explicit", "--smooth needs --iterations N"},
-      {"--smooth explicit --iterations 0", "iterations must be between 1 and 10000, got 0"},
-      {"--smooth explicit --iterations 2 --lambda 2", "lambda must be in (0, 1], got 2"},
-      {"--smooth explicit --iterations 2 --mu -0.6", "unknown option --mu"},
-      {"--smooth taubin --iterations 2 --mu 0.3", "mu must be negative"},
-      {"--smooth implicit --iterations 2 --t -1", "t must be a finite number >= 0, got -1"},
-      {"--smooth implicit --iterations 2 --weights fancy", "unknown smoothing weights 'fancy'"},
-      {"--iterations 2", "choose a filter"},
+      {"--type gaussian --iterations 3", "--type must be one of lowpass, bandreject, transfer, heat, laplacian_explicit, laplacian_implicit, taubin; got 'gaussian'"},
+      {"--type laplacian_explicit --iterations 0", "--iterations must be between 1 and 10000, got 0"},
+      {"--type laplacian_explicit --iterations 2 --lambda 2", "--lambda must be in (0, 1], got 2"},
+      {"--type laplacian_explicit --iterations 2 --mu -0.6", "unknown option --mu"},
+      {"--type laplacian_explicit --mass barycentric", "unknown option --mass"},
+      {"--type taubin --iterations 2 --mu 0.3", "--mu must be in [-1, -lambda) = [-1, -0.5), got 0.3"},
+      {"--type laplacian_implicit --iterations 2 --t -1", "--t must be a finite number >= 0, got -1"},
+      {"--type laplacian_implicit --iterations 2 --weights fancy", "--weights: unknown smoothing weights 'fancy'"},
+      {"--iterations 2", "a filter needs --type"},
   });
   EXPECT_FALSE(std::filesystem::exists(dir / "out.obj"));
 }

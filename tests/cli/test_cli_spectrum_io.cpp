@@ -36,14 +36,19 @@ TEST(SpectrumCli, PrintsEigenvaluesAndWritesABasis) {
   EXPECT_EQ(basis.eigenvalues[5], json["eigenvalues"][5].get<double>());
 }
 
-TEST(SpectrumCli, BadKIsExitStatusTwoWithAMessage) {
+TEST(SpectrumCli, KDefaultsTo100AndItsRangeIsNamed) {
+  test::TempDir dir;
   const std::string mesh = test::test_mesh("spot_low_resolution.obj");
-  const auto too_large = test::run_lapmesh("spectrum " + mesh + " --laplacian graph --k 5000");
-  EXPECT_EQ(too_large.status, 2);
-  EXPECT_NE(too_large.output.find("exceeds"), std::string::npos) << too_large.output;
-  const auto missing = test::run_lapmesh("spectrum " + mesh + " --laplacian graph");
-  EXPECT_EQ(missing.status, 2);
-  EXPECT_NE(missing.output.find("--k"), std::string::npos) << missing.output;
+  // The default is the HTTP API's (POST .../spectra without "k").
+  const auto plain = test::run_lapmesh("spectrum " + mesh + " --laplacian graph --json " + dir / "out.json");
+  ASSERT_EQ(plain.status, 0) << plain.output;
+  EXPECT_EQ(nlohmann::json::parse(read_file_bytes(dir / "out.json"))["eigenvalues"].size(), 100u);
+  test::expect_cli_errors("spectrum " + mesh, {
+      {"--k 5000", "--k must be between 1 and 828 (at most vertices - 1), got 5000"},
+      {"--k 0", "--k must be at least 1, got 0"},
+      {"--k ten", "--k: expected an integer, got 'ten'"},
+      {"--mass lumpy", "--mass: unknown mass 'lumpy'"},
+  });
 }
 
 }  // namespace

@@ -205,7 +205,7 @@ test('implicit smoothing takes the CLI options (t, weights, mass) and gives the 
   const cli = (options) => {
     const out = path.join(dir, 'smoothed.obj');
     execFileSync(binary, ['filter', path.join(testDataDir, 'meshes', 'spot_low_resolution.obj'),
-      '--smooth', 'implicit', ...options, '--out', out]);
+      '--type', 'laplacian_implicit', ...options, '--out', out]);
     return fs.readFileSync(out, 'utf8').split('\n').filter((l) => l.startsWith('v '))
       .map((l) => l.split(' ').slice(1, 4).map(Number));
   };
@@ -230,11 +230,11 @@ test('implicit smoothing takes the CLI options (t, weights, mass) and gives the 
   const oldWeights = await expectError(await filter({ type: 'laplacian_implicit', laplacian: 'cotan' }), 422, 'invalid_parameter');
   assert.match(oldWeights.message, /unknown field "laplacian".*"weights"/);
   for (const [body, message] of [
-    [{ t: -1 }, /t must be a finite number >= 0, got -1/],
+    [{ t: -1 }, /"t" must be a finite number >= 0, got -1/],
     [{ t: 'long' }, /"t" must be a finite number/],
-    [{ weights: 'umbrella' }, /expected uniform or cotan/],
+    [{ weights: 'umbrella' }, /"weights": .*expected uniform or cotan/],
     [{ mass: 'lumpy' }, /lumpy/],
-    [{ iterations: 0 }, /iterations must be between 1 and 10000/],
+    [{ iterations: 0 }, /"iterations" must be between 1 and 10000, got 0/],
     [{ mu: -0.6 }, /unknown field "mu"/],
   ]) {
     const error = await expectError(await filter({ type: 'laplacian_implicit', ...body }), 422, 'invalid_parameter');

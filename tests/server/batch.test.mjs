@@ -36,7 +36,7 @@ test('the per-index command of the job array, for indices 0-2, then repeated, th
     assert.ok(spectrum.eigenvalues.every((value, i) => i === 0 || value >= spectrum.eigenvalues[i - 1]));
     // The filtered mesh is what `lapmesh filter` makes from the saved basis.
     const expected = path.join(dir, `${name}.expected.obj`);
-    const direct = spawnSync(binary, ['filter', path.join(meshes, `${name}.obj`), '--lowpass', '8',
+    const direct = spawnSync(binary, ['filter', path.join(meshes, `${name}.obj`), '--type', 'lowpass', '--k', '8',
       '--basis', path.join(out, `${name}.basis`), '--out', expected], { encoding: 'utf8' });
     assert.equal(direct.status, 0, direct.stderr);
     const filtered = fs.readFileSync(path.join(out, `${name}.lowpass.obj`), 'utf8');

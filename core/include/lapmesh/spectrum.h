@@ -33,7 +33,7 @@ enum class SpectrumMethod {
 };
 
 struct SpectrumOptions {
-  int k = 50;
+  int k = 100;  // the default of both front ends (requests::SpectrumSpec)
   std::function<void(double)> progress;      // fraction done in [0, 1]; may be empty
   const std::atomic<bool>* cancel = nullptr;  // checked between Krylov blocks; throws Cancelled
   SpectrumMethod method = SpectrumMethod::automatic;

@@ -1,0 +1,268 @@
+#include "requests/fields.h"
+
+#include <charconv>
+#include <cmath>
+#include <sstream>
+
+#include "lapmesh/error.h"
+#include "lapmesh/io/read_mesh.h"
+
+namespace lapmesh::requests {
+namespace {
+
+using nlohmann::json;
+
+[[noreturn]] void invalid(const std::string& label, const char* expected) {
+  throw ParameterError(label + " must be " + expected);
+}
+
+bool is_finite_number(const json& value) {
+  return value.is_number() && std::isfinite(value.get<double>());
+}
+
+bool is_int(const json& value) {
+  return value.is_number_integer() && value.get<long long>() == value.get<int>();
+}
+
+void check_count(const std::string& label, std::size_t count, int max_count) {
+  if (count > static_cast<std::size_t>(std::max(max_count, 0)))
+    throw ParameterError(label + " has " + std::to_string(count) + " items, more than the " +
+                         std::to_string(std::max(max_count, 0)) + " it may have");
+}
+
+}  // namespace
+
+// ---- JSON ---------------------------------------------------------------------------------------
+
+JsonFields::JsonFields(const json& object, std::string prefix)
+    : object_(object), prefix_(std::move(prefix)) {}
+
+std::string JsonFields::label(std::string_view name) const {
+  return "\"" + prefix_ + std::string(name) + "\"";
+}
+
+const json* JsonFields::value(std::string_view name) const {
+  const auto found = object_.find(name);
+  return found == object_.end() ? nullptr : &*found;
+}
+
+bool JsonFields::has(std::string_view name) const { return value(name) != nullptr; }
+
+bool JsonFields::is_object(std::string_view name) const {
+  const json* v = value(name);
+  return v && v->is_object();
+}
+
+std::optional<std::string> JsonFields::text(std::string_view name) {
+  const json* v = value(name);
+  if (!v) return std::nullopt;
+  if (!v->is_string()) invalid(label(name), "a string");
+  return v->get<std::string>();
+}
+
+std::optional<int> JsonFields::integer(std::string_view name) {
+  const json* v = value(name);
+  if (!v) return std::nullopt;
+  if (!is_int(*v)) invalid(label(name), "an integer");
+  return v->get<int>();
+}
+
+std::optional<double> JsonFields::number(std::string_view name) {
+  const json* v = value(name);
+  if (!v) return std::nullopt;
+  if (!is_finite_number(*v)) invalid(label(name), "a finite number");
+  return v->get<double>();
+}
+
+std::optional<std::vector<int>> JsonFields::integers(std::string_view name, int max_count) {
+  const json* v = value(name);
+  if (!v) return std::nullopt;
+  if (!v->is_array()) invalid(label(name), "an array of integers");
+  check_count(label(name), v->size(), max_count);
+  std::vector<int> out;
+  out.reserve(v->size());
+  for (const json& item : *v) {
+    if (!is_int(item)) invalid(label(name), "an array of integers");
+    out.push_back(item.get<int>());
+  }
+  return out;
+}
+
+std::optional<std::vector<double>> JsonFields::numbers(std::string_view name, int max_count) {
+  const json* v = value(name);
+  if (!v) return std::nullopt;
+  if (!v->is_array()) invalid(label(name), "an array of numbers");
+  check_count(label(name), v->size(), max_count);
+  std::vector<double> out;
+  out.reserve(v->size());
+  for (const json& item : *v) {
+    if (!is_finite_number(item)) invalid(label(name), "an array of finite numbers");
+    out.push_back(item.get<double>());
+  }
+  return out;
+}
+
+std::optional<std::vector<Handle>> JsonFields::handles(std::string_view name, int max_count) {
+  const json* v = value(name);
+  if (!v) return std::nullopt;
+  if (!v->is_array())
+    invalid(label(name), "an array of {\"vertex\": i, \"position\": [x, y, z]}");
+  check_count(label(name), v->size(), max_count);
+  std::vector<Handle> out;
+  for (const json& item : *v) {
+    if (!item.is_object()) throw ParameterError("each handle must be an object");
+    JsonFields handle(item, prefix_ + std::string(name) + "[].");
+    handle.only({"vertex", "position"}, "a handle");
+    const auto vertex = handle.integer("vertex");
+    const auto position = handle.numbers("position", 3);
+    if (!vertex || !position || position->size() != 3)
+      throw ParameterError("each handle needs \"vertex\" (an id) and \"position\" ([x, y, z])");
+    out.push_back({*vertex, Eigen::RowVector3d((*position)[0], (*position)[1], (*position)[2])});
+  }
+  return out;
+}
+
+std::unique_ptr<Fields> JsonFields::object(std::string_view name) {
+  const json* v = value(name);
+  if (!v) return nullptr;
+  if (!v->is_object()) invalid(label(name), "an object");
+  return std::make_unique<JsonFields>(*v, prefix_ + std::string(name) + ".");
+}
+
+void JsonFields::only(const std::set<std::string>& takes, const std::string& what) const {
+  for (const auto& [key, value] : object_.items()) {
+    if (takes.count(key)) continue;
+    std::string fields;
+    for (const std::string& field : takes) fields += (fields.empty() ? "\"" : ", \"") + field + "\"";
+    throw ParameterError("unknown field " + label(key) + " for " + what + " (it takes " + fields +
+                         ")");
+  }
+}
+
+// ---- command line -------------------------------------------------------------------------------
+
+OptionFields::OptionFields(Options& options, std::string prefix)
+    : options_(options), prefix_(std::move(prefix)) {}
+
+std::string OptionFields::label(std::string_view name) const {
+  std::string label = prefix_ + std::string(name);
+  for (char& c : label)
+    if (c == '_') c = '-';
+  return label;
+}
+
+bool OptionFields::has(std::string_view name) const { return options_.given(label(name)); }
+
+bool OptionFields::is_object(std::string_view name) const {
+  const std::string inner = label(name) + "-";
+  // The only object field is the ROI ball; its fields are the ones to look for.
+  return options_.given(inner + "center") || options_.given(inner + "radius");
+}
+
+std::optional<std::string> OptionFields::text(std::string_view name) {
+  return options_.option(label(name));
+}
+
+std::optional<int> OptionFields::integer(std::string_view name) {
+  const auto value = text(name);
+  if (!value) return std::nullopt;
+  return parse_int(*value, label(name));
+}
+
+std::optional<double> OptionFields::number(std::string_view name) {
+  const auto value = text(name);
+  if (!value) return std::nullopt;
+  return parse_double(*value, label(name));
+}
+
+std::optional<std::vector<std::string>> OptionFields::items(std::string_view name, int max_count) {
+  const auto value = text(name);
+  if (!value) return std::nullopt;
+  std::vector<std::string> items;
+  if (!value->empty() && value->front() == '@') {
+    std::istringstream in(read_file_bytes(value->substr(1)));
+    for (std::string token; in >> token;) {
+      items.push_back(std::move(token));
+      check_count(label(name), items.size(), max_count);
+    }
+    return items;
+  }
+  for (std::size_t start = 0;;) {
+    const std::size_t comma = value->find(',', start);
+    items.push_back(value->substr(start, comma == std::string::npos ? comma : comma - start));
+    if (items.back().empty())
+      throw ParameterError(label(name) + ": expected a comma-separated list or @FILE, got '" +
+                           *value + "'");
+    check_count(label(name), items.size(), max_count);
+    if (comma == std::string::npos) return items;
+    start = comma + 1;
+  }
+}
+
+std::optional<std::vector<int>> OptionFields::integers(std::string_view name, int max_count) {
+  const auto given = items(name, max_count);
+  if (!given) return std::nullopt;
+  std::vector<int> out;
+  for (const std::string& item : *given) out.push_back(parse_int(item, label(name)));
+  return out;
+}
+
+std::optional<std::vector<double>> OptionFields::numbers(std::string_view name, int max_count) {
+  const auto given = items(name, max_count);
+  if (!given) return std::nullopt;
+  std::vector<double> out;
+  for (const std::string& item : *given) out.push_back(parse_double(item, label(name)));
+  return out;
+}
+
+// One `--handle V:X,Y,Z` per handle.
+std::optional<std::vector<Handle>> OptionFields::handles(std::string_view, int max_count) {
+  const std::string option = prefix_ + "handle";
+  const std::vector<std::string> texts = options_.repeated_option(option);
+  if (texts.empty()) return std::nullopt;
+  check_count(option, texts.size(), max_count);
+  std::vector<Handle> out;
+  for (const std::string& text : texts) {
+    const std::size_t colon = text.find(':');
+    const std::size_t comma1 = text.find(',', colon + 1);
+    const std::size_t comma2 = comma1 == std::string::npos ? comma1 : text.find(',', comma1 + 1);
+    if (colon == std::string::npos || comma2 == std::string::npos ||
+        text.find(',', comma2 + 1) != std::string::npos)
+      throw ParameterError(option + ": expected V:X,Y,Z, got '" + text + "'");
+    Handle handle;
+    handle.vertex = parse_int(text.substr(0, colon), option + " vertex id");
+    handle.position = {parse_double(text.substr(colon + 1, comma1 - colon - 1), option + " X"),
+                       parse_double(text.substr(comma1 + 1, comma2 - comma1 - 1), option + " Y"),
+                       parse_double(text.substr(comma2 + 1), option + " Z")};
+    out.push_back(handle);
+  }
+  return out;
+}
+
+std::unique_ptr<Fields> OptionFields::object(std::string_view name) {
+  if (!is_object(name)) return nullptr;
+  return std::make_unique<OptionFields>(options_, label(name) + "-");
+}
+
+// ---- numbers ------------------------------------------------------------------------------------
+
+int parse_int(std::string_view text, std::string_view what) {
+  int value = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size())
+    throw ParameterError(std::string(what) + ": expected an integer, got '" + std::string(text) +
+                         "'");
+  return value;
+}
+
+double parse_double(std::string_view text, std::string_view what) {
+  double value = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size() ||
+      !std::isfinite(value))
+    throw ParameterError(std::string(what) + ": expected a finite number, got '" +
+                         std::string(text) + "'");
+  return value;
+}
+
+}  // namespace lapmesh::requests

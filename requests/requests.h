@@ -1,0 +1,122 @@
+#pragma once
+// The requests both front ends serve, each a typed spec parsed in one step from its fields (a
+// JSON body or command-line options, fields.h) with every default and range checked there, and
+// applied to core by one function. The HTTP routes and the CLI commands only parse, apply and
+// encode; proto/openapi.yaml and docs/http-api.md document the fields, `lapmesh CMD --help` the
+// same names as options. Every error is a ParameterError naming the field and its range.
+#include <atomic>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "lapmesh/editing.h"
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
+#include "lapmesh/mesh.h"
+#include "lapmesh/smoothing.h"
+#include "lapmesh/spectrum.h"
+#include "requests/fields.h"
+
+namespace lapmesh::requests {
+
+// ---- spectrum: {"laplacian", "mass", "k"} -------------------------------------------------------
+
+struct SpectrumSpec {
+  LaplacianKind laplacian = LaplacianKind::cotan;
+  MassKind mass = MassKind::voronoi;  // ignored for graph, whose M is the identity
+  int k = SpectrumOptions{}.k;        // 1 <= k <= limits.largest_k()
+};
+SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits);
+
+// ---- filter: {"type", ...}, spectral or classical smoothing -------------------------------------
+
+enum class FilterType { lowpass, bandreject, transfer, heat, laplacian_explicit, laplacian_implicit, taubin };
+const char* to_string(FilterType type);
+
+struct FilterSpec {
+  FilterType type = FilterType::lowpass;
+  // Spectral filters: the eigenbasis they run on.
+  LaplacianKind laplacian = LaplacianKind::cotan;
+  MassKind mass = MassKind::voronoi;  // also implicit smoothing's M for cotan weights
+  int k = 0;                          // lowpass: frequencies kept, >= 1
+  std::vector<int> frequencies;       // bandreject: indices >= 0, at most largest_k of them
+  std::vector<double> gains;          // transfer: at most largest_k (the basis may have fewer)
+  // heat: diffusion time >= 0; laplacian_implicit: time step >= 0, default
+  // default_implicit_time_step (unset here, since it depends on the mesh).
+  std::optional<double> t;
+  // Classical smoothing.
+  SmoothingWeights weights = SmoothingWeights::uniform;
+  int iterations = 10;  // 1..10000
+  double lambda = 0.5;  // (0, 1]
+  double mu = -0.53;    // taubin: [-1, -lambda)
+};
+bool is_spectral(FilterType type);
+FilterSpec parse_filter(Fields& fields, const Limits& limits);
+
+// The eigenpairs a spectral filter reads: k, the largest frequency + 1, the number of gains;
+// 0 for heat, which reads every pair of the basis it is given.
+int pairs_needed(const FilterSpec& spec);
+
+// Applies a spectral filter. Inputs: basis (n x k) with at least pairs_needed pairs,
+// coefficients = spectral_coefficients(basis, positions). Output: n x 3.
+Eigen::MatrixX3d apply_spectral_filter(const FilterSpec& spec, const Eigenbasis& basis,
+                                       const Eigen::MatrixX3d& coefficients,
+                                       const Eigen::MatrixX3d& positions);
+
+// Applies a classical smoothing filter; `cancel` as in smoothing.h. Output: n x 3.
+Eigen::MatrixX3d apply_smoothing(const FilterSpec& spec, const Mesh& mesh,
+                                 const std::atomic<bool>* cancel = nullptr);
+
+// ---- roi: {"center", "radius"} ------------------------------------------------------------------
+
+struct RoiBall {
+  int center = 0;
+  double radius = 0;  // along edges, >= 0
+};
+RoiBall parse_roi(Fields& fields, const Limits& limits);
+std::vector<int> apply_roi(const RoiBall& ball, const Mesh& mesh);  // ascending ids
+
+// ---- edit: {"method", ...} ----------------------------------------------------------------------
+
+enum class EditMethod { laplacian, arap, stretch };
+const char* to_string(EditMethod method);
+
+struct EditSpec {
+  EditMethod method = EditMethod::laplacian;
+  LaplacianKind laplacian = LaplacianKind::cotan;  // laplacian and stretch; ARAP is cotan
+  // laplacian, arap: the ROI as ids or a ball, anchors, handles.
+  std::vector<int> roi;
+  std::optional<RoiBall> roi_ball;
+  std::vector<int> anchors;
+  std::vector<Handle> handles;
+  int iterations = 100;  // arap: at most this many local/global iterations, >= 1
+  // stretch: the axis (0, 1, 2 for x, y, z) and the rate.
+  int axis = 1;
+  double rate = 0.3;
+  // HTTP only: only the ROI's rows in the answer, and the name of the drag a frame belongs to.
+  bool roi_answer = false;
+  std::optional<std::string> drag;
+};
+EditSpec parse_edit(Fields& fields, const Limits& limits);
+
+// What an edit solves for: its region and its handles' targets (the ROI ball and the stretch
+// preset resolved on the mesh).
+struct EditProblem {
+  EditRegion region;
+  Eigen::MatrixX3d targets;  // one row per handle
+};
+EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh);
+
+// Solves an edit once, without a cached session (the CLI; the HTTP API caches the sessions).
+struct EditOutcome {
+  Eigen::MatrixX3d positions;
+  int free_vertices = 0;
+  int iterations = 0;  // ARAP
+  bool converged = false;
+  std::vector<double> energies;
+};
+EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh);
+
+}  // namespace lapmesh::requests
