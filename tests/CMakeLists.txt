@@ -28,6 +28,7 @@ endfunction()
 lapmesh_gtests(core lapmesh::core)
 lapmesh_gtests(io lapmesh::core)
 lapmesh_gtests(server lapmesh_server)
+lapmesh_gtests(requests lapmesh_requests lapmesh_cli)
 set(LAPMESH_GTESTS "")
 lapmesh_gtests(cli lapmesh_server)
 foreach(name ${LAPMESH_GTESTS})  # these run the binary
