@@ -648,8 +648,8 @@ components:
       description: >-
         One filter: `type` and that type's fields, nothing else (any other field is a 422). The
         spectral filters run on the stored spectrum that `laplacian` and `mass` name (409 if it is
-        not computed); the classical smoothing filters take the options of `lapmesh filter
-        --smooth explicit|implicit|taubin` and need no spectrum.
+        not computed); the classical smoothing filters need no spectrum. `lapmesh filter --type TYPE`
+        takes the same fields under the same names, defaults and ranges (`--k 30`).
       oneOf:
         - type: object
           additionalProperties: false
@@ -658,7 +658,7 @@ components:
             type: {type: string, enum: [lowpass]}
             laplacian: {type: string, enum: [graph, cotan], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
-            k: {type: integer, minimum: 1, description: keep the k lowest frequencies}
+            k: {type: integer, minimum: 1, description: "keep the k lowest frequencies (409 when the spectrum has fewer pairs)"}
         - type: object
           additionalProperties: false
           required: [type, frequencies]
@@ -666,7 +666,7 @@ components:
             type: {type: string, enum: [bandreject]}
             laplacian: {type: string, enum: [graph, cotan], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
-            frequencies: {type: array, items: {type: integer, minimum: 0}, description: eigenvalue indices removed}
+            frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k; at most vertices - 1 (and --max-k) of them"}
         - type: object
           additionalProperties: false
           required: [type, gains]
@@ -674,7 +674,7 @@ components:
             type: {type: string, enum: [transfer]}
             laplacian: {type: string, enum: [graph, cotan], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
-            gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1"}
+            gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1; at most the spectrum's k of them"}
         - type: object
           additionalProperties: false
           required: [type, t]
@@ -686,7 +686,7 @@ components:
         - type: object
           additionalProperties: false
           required: [type]
-          description: "x ← x − λ D⁻¹ L x per iteration (`--smooth explicit`)"
+          description: "x ← x − λ D⁻¹ L x per iteration"
           properties:
             type: {type: string, enum: [laplacian_explicit]}
             weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
@@ -695,7 +695,7 @@ components:
         - type: object
           additionalProperties: false
           required: [type]
-          description: "(M + t L) x' = M x per iteration (`--smooth implicit`); M = I for uniform weights, the lumped mass for cotan"
+          description: "(M + t L) x' = M x per iteration; M = I for uniform weights, the lumped mass for cotan"
           properties:
             type: {type: string, enum: [laplacian_implicit]}
             weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
@@ -705,7 +705,7 @@ components:
         - type: object
           additionalProperties: false
           required: [type]
-          description: "a λ step then a μ step per iteration (`--smooth taubin`)"
+          description: "a λ step then a μ step per iteration"
           properties:
             type: {type: string, enum: [taubin]}
             weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
@@ -713,12 +713,17 @@ components:
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
             mu: {type: number, minimum: -1, default: -0.53, description: "−1 ≤ μ < −λ"}
     EditRequest:
+      description: >-
+        Each method takes its own fields only (any other is a 422): laplacian `roi`, `anchors`,
+        `handles`; arap those and `iterations`; stretch `axis` and `rate`; every method `laplacian`,
+        `answer` and `drag`. `lapmesh edit` takes the same fields under the same names
+        (`--roi I,J,...|@FILE`, `--roi-center`, `--roi-radius`, `--anchors`, one `--handle V:X,Y,Z`
+        per handle; `answer` and `drag` are HTTP only).
       type: object
       additionalProperties: false
-      required: [method]
       properties:
-        method: {type: string, enum: [laplacian, arap, stretch]}
-        laplacian: {type: string, enum: [graph, cotan], default: cotan, description: "laplacian and stretch (ARAP uses cotangent weights)"}
+        method: {type: string, enum: [laplacian, arap, stretch], default: laplacian}
+        laplacian: {type: string, enum: [graph, cotan], default: cotan, description: "laplacian and stretch (arap uses cotangent weights: graph is a 422)"}
         roi:
           oneOf:
             - type: array
@@ -728,8 +733,8 @@ components:
               required: [center, radius]
               properties:
                 center: {type: integer, minimum: 0}
-                radius: {type: number, exclusiveMinimum: 0}
-        anchors: {type: array, items: {type: integer, minimum: 0}}
+                radius: {type: number, minimum: 0}
+        anchors: {type: array, items: {type: integer, minimum: 0}, description: "at most vertices ids"}
         handles:
           type: array
           items:
@@ -739,8 +744,8 @@ components:
             properties:
               vertex: {type: integer, minimum: 0}
               position: {$ref: "#/components/schemas/Vector3"}
-        iterations: {type: integer, minimum: 1, default: 100, description: "arap: most local/global iterations per request (it stops earlier once converged); a drag frame should ask for a few"}
+        iterations: {type: integer, minimum: 1, default: 100, description: "arap only: most local/global iterations per request (it stops earlier once converged); a drag frame should ask for a few"}
         answer: {type: string, enum: [all, roi], default: all, description: "roi: only the ROI's rows (JSON or float32 answers only)"}
         drag: {type: string, minLength: 1, maxLength: 64, pattern: "^[ -~]+$", description: "arap: a client's name for one drag; frames with the same drag and the same ROI, anchors and handle vertices continue from the previous frame instead of the rest state (ignored by the other methods)"}
-        axis: {type: string, enum: [x, y, z], description: "stretch"}
-        rate: {type: number, description: "stretch"}
+        axis: {type: string, enum: [x, y, z], default: y, description: "stretch only"}
+        rate: {type: number, default: 0.3, description: "stretch only: the highest vertex moves by rate × the extent along the axis"}
