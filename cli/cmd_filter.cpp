@@ -56,7 +56,8 @@ Eigenbasis load_basis(const FilterCommand& command, const Mesh& mesh) {
   std::uint64_t hash = 0;
   Eigenbasis basis = read_basis_file(read_file_bytes(path), &hash);
   if (hash != mesh_content_hash(mesh) || basis.vertex_count() != mesh.vertex_count())
-    throw InputError("the basis in '" + path + "' was computed for another mesh (its mesh hash "
+    throw InputError("the basis in '" + path +
+                     "' was computed for another mesh (its mesh hash "
                      "does not match this mesh's)");
   if (command.named_laplacian && command.spec.laplacian != basis.laplacian)
     throw ParameterError(std::string("--laplacian ") + to_string(command.spec.laplacian) +
@@ -65,8 +66,8 @@ Eigenbasis load_basis(const FilterCommand& command, const Mesh& mesh) {
   if (command.named_mass && basis.laplacian == LaplacianKind::cotan &&
       command.spec.mass != basis.mass_kind)
     throw ParameterError(std::string("--mass ") + to_string(command.spec.mass) +
-                         " but the basis in '" + path + "' uses the " +
-                         to_string(basis.mass_kind) + " mass");
+                         " but the basis in '" + path + "' uses the " + to_string(basis.mass_kind) +
+                         " mass");
   return basis;
 }
 

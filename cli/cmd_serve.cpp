@@ -86,7 +86,8 @@ std::string token_setting(cli::Args& args) {
       throw ParameterError(source + ": " + e.what());
     }
     // `echo T > file` ends the token with a newline that is not part of it.
-    while (!token->empty() && std::isspace(static_cast<unsigned char>(token->back()))) token->pop_back();
+    while (!token->empty() && std::isspace(static_cast<unsigned char>(token->back())))
+      token->pop_back();
   }
   if (token->empty())
     throw ParameterError(source + " is empty (without a token the server serves without auth)");
@@ -127,4 +128,3 @@ int serve(cli::Args& args) {
 }
 
 }  // namespace lapmesh::commands
-

@@ -6,12 +6,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "cli/commands.h"
 #include "lapmesh/error.h"
 #include "lapmesh/io/basis_file.h"
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/spectrum.h"
-#include "cli/commands.h"
 #include "requests/requests.h"
 
 namespace lapmesh::commands {

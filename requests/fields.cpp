@@ -105,8 +105,7 @@ std::optional<std::vector<double>> JsonFields::numbers(std::string_view name, in
 std::optional<std::vector<Handle>> JsonFields::handles(std::string_view name, int max_count) {
   const json* v = value(name);
   if (!v) return std::nullopt;
-  if (!v->is_array())
-    invalid(label(name), "an array of {\"vertex\": i, \"position\": [x, y, z]}");
+  if (!v->is_array()) invalid(label(name), "an array of {\"vertex\": i, \"position\": [x, y, z]}");
   check_count(label(name), v->size(), max_count);
   std::vector<Handle> out;
   for (const json& item : *v) {
@@ -133,7 +132,8 @@ void JsonFields::only(const std::set<std::string>& takes, const std::string& wha
   for (const auto& [key, value] : object_.items()) {
     if (takes.count(key)) continue;
     std::string fields;
-    for (const std::string& field : takes) fields += (fields.empty() ? "\"" : ", \"") + field + "\"";
+    for (const std::string& field : takes)
+      fields += (fields.empty() ? "\"" : ", \"") + field + "\"";
     throw ParameterError("unknown field " + label(key) + " for " + what + " (it takes " + fields +
                          ")");
   }

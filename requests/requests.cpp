@@ -34,7 +34,8 @@ auto named(Fields& fields, const char* name, const char* fallback, Parse parse) 
 }
 
 LaplacianKind laplacian_field(Fields& fields) {
-  return named(fields, "laplacian", "cotan", [](const std::string& v) { return parse_laplacian_kind(v); });
+  return named(fields, "laplacian", "cotan",
+               [](const std::string& v) { return parse_laplacian_kind(v); });
 }
 
 MassKind mass_field(Fields& fields) {
@@ -65,7 +66,8 @@ int choice(Fields& fields, const char* name, const std::optional<std::string>& f
 }
 
 // Vertex ids must name vertices of the mesh.
-void check_ids(const Fields& fields, const char* name, const std::vector<int>& ids, const Limits& limits) {
+void check_ids(const Fields& fields, const char* name, const std::vector<int>& ids,
+               const Limits& limits) {
   for (int v : ids)
     if (v < 0 || v >= limits.vertices)
       throw ParameterError(fields.label(name) + ": vertex " + std::to_string(v) +
@@ -73,8 +75,9 @@ void check_ids(const Fields& fields, const char* name, const std::vector<int>& i
                            " vertices)");
 }
 
-const std::vector<std::string> kFilterTypes = {"lowpass", "bandreject", "transfer", "heat",
-                                               "laplacian_explicit", "laplacian_implicit", "taubin"};
+const std::vector<std::string> kFilterTypes = {
+    "lowpass", "bandreject", "transfer", "heat", "laplacian_explicit", "laplacian_implicit",
+    "taubin"};
 
 // What each filter type takes besides "type".
 const std::set<std::string>& filter_fields(FilterType type) {
@@ -106,12 +109,12 @@ SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits) {
     throw ParameterError(fields.label("k") + " must be at least 1, got " + std::to_string(spec.k));
   const int largest = limits.largest_k();
   if (spec.k < 1 || spec.k > largest)
-    throw ParameterError(
-        fields.label("k") + " must be between 1 and " + std::to_string(largest) +
-        " (at most vertices - 1" +
-        (limits.max_k == Limits{}.max_k ? std::string()
-                                         : " and --max-k " + std::to_string(limits.max_k)) +
-        "), got " + std::to_string(spec.k));
+    throw ParameterError(fields.label("k") + " must be between 1 and " + std::to_string(largest) +
+                         " (at most vertices - 1" +
+                         (limits.max_k == Limits{}.max_k
+                              ? std::string()
+                              : " and --max-k " + std::to_string(limits.max_k)) +
+                         "), got " + std::to_string(spec.k));
   return spec;
 }
 
@@ -126,13 +129,16 @@ bool is_spectral(FilterType type) {
 
 FilterSpec parse_filter(Fields& fields, const Limits& limits) {
   FilterSpec spec;
-  spec.type = static_cast<FilterType>(choice(fields, "type", std::nullopt, kFilterTypes, "a filter"));
+  spec.type =
+      static_cast<FilterType>(choice(fields, "type", std::nullopt, kFilterTypes, "a filter"));
   const std::string what = std::string("a ") + to_string(spec.type) + " filter";
-  fields.only([&] {
-    std::set<std::string> takes = filter_fields(spec.type);
-    takes.insert("type");
-    return takes;
-  }(), what);
+  fields.only(
+      [&] {
+        std::set<std::string> takes = filter_fields(spec.type);
+        takes.insert("type");
+        return takes;
+      }(),
+      what);
   const int largest = std::max(limits.largest_k(), 0);
   if (is_spectral(spec.type)) {
     spec.laplacian = laplacian_field(fields);
@@ -142,11 +148,13 @@ FilterSpec parse_filter(Fields& fields, const Limits& limits) {
     case FilterType::lowpass:
       spec.k = required(fields.integer("k"), fields, what, "k");
       if (spec.k < 1)
-        throw ParameterError(fields.label("k") + " (the frequencies kept) must be at least 1, got " +
+        throw ParameterError(fields.label("k") +
+                             " (the frequencies kept) must be at least 1, got " +
                              std::to_string(spec.k));
       break;
     case FilterType::bandreject:
-      spec.frequencies = required(fields.integers("frequencies", largest), fields, what, "frequencies");
+      spec.frequencies =
+          required(fields.integers("frequencies", largest), fields, what, "frequencies");
       for (int i : spec.frequencies)
         if (i < 0)
           throw ParameterError(fields.label("frequencies") + ": frequency " + std::to_string(i) +
@@ -158,7 +166,8 @@ FilterSpec parse_filter(Fields& fields, const Limits& limits) {
     case FilterType::heat:
       spec.t = required(fields.number("t"), fields, what, "t");
       if (*spec.t < 0)
-        throw ParameterError(fields.label("t") + " must be a finite number >= 0, got " + number(*spec.t));
+        throw ParameterError(fields.label("t") + " must be a finite number >= 0, got " +
+                             number(*spec.t));
       break;
     case FilterType::laplacian_explicit:
     case FilterType::laplacian_implicit:
@@ -172,13 +181,15 @@ FilterSpec parse_filter(Fields& fields, const Limits& limits) {
       if (spec.type == FilterType::laplacian_implicit) {
         spec.t = fields.number("t");
         if (spec.t && *spec.t < 0)
-          throw ParameterError(fields.label("t") + " must be a finite number >= 0, got " + number(*spec.t));
+          throw ParameterError(fields.label("t") + " must be a finite number >= 0, got " +
+                               number(*spec.t));
         spec.mass = mass_field(fields);
         break;
       }
       spec.lambda = fields.number("lambda").value_or(spec.lambda);
       if (!(spec.lambda > 0 && spec.lambda <= 1))
-        throw ParameterError(fields.label("lambda") + " must be in (0, 1], got " + number(spec.lambda));
+        throw ParameterError(fields.label("lambda") + " must be in (0, 1], got " +
+                             number(spec.lambda));
       if (spec.type == FilterType::taubin) {
         spec.mu = fields.number("mu").value_or(spec.mu);
         if (!(spec.mu >= -1 && spec.mu < -spec.lambda))
@@ -193,13 +204,16 @@ FilterSpec parse_filter(Fields& fields, const Limits& limits) {
 
 int pairs_needed(const FilterSpec& spec) {
   switch (spec.type) {
-    case FilterType::lowpass: return spec.k;
+    case FilterType::lowpass:
+      return spec.k;
     case FilterType::bandreject:
       return spec.frequencies.empty()
                  ? 1
                  : *std::max_element(spec.frequencies.begin(), spec.frequencies.end()) + 1;
-    case FilterType::transfer: return std::max(static_cast<int>(spec.gains.size()), 1);
-    default: return 0;
+    case FilterType::transfer:
+      return std::max(static_cast<int>(spec.gains.size()), 1);
+    default:
+      return 0;
   }
 }
 
@@ -212,14 +226,20 @@ Eigen::MatrixX3d apply_spectral_filter(const FilterSpec& spec, const Eigenbasis&
                          std::to_string(pairs_needed(spec)));
   Eigen::VectorXd gains;
   switch (spec.type) {
-    case FilterType::lowpass: return lowpass_filter(basis, coefficients, spec.k);
-    case FilterType::bandreject: gains = bandreject_gains(basis.size(), spec.frequencies); break;
+    case FilterType::lowpass:
+      return lowpass_filter(basis, coefficients, spec.k);
+    case FilterType::bandreject:
+      gains = bandreject_gains(basis.size(), spec.frequencies);
+      break;
     case FilterType::transfer:
       gains = Eigen::Map<const Eigen::VectorXd>(spec.gains.data(),
                                                 static_cast<Eigen::Index>(spec.gains.size()));
       break;
-    case FilterType::heat: gains = heat_gains(basis.eigenvalues, spec.t.value_or(0.0)); break;
-    default: throw ParameterError(std::string(to_string(spec.type)) + " is not a spectral filter");
+    case FilterType::heat:
+      gains = heat_gains(basis.eigenvalues, spec.t.value_or(0.0));
+      break;
+    default:
+      throw ParameterError(std::string(to_string(spec.type)) + " is not a spectral filter");
   }
   return transfer_filter(basis, positions, coefficients, gains);
 }
@@ -235,7 +255,8 @@ Eigen::MatrixX3d apply_smoothing(const FilterSpec& spec, const Mesh& mesh,
       return implicit_smoothing(mesh, spec.weights,
                                 spec.t.value_or(default_implicit_time_step(mesh, spec.weights)),
                                 spec.iterations, spec.mass, cancel);
-    default: throw ParameterError(std::string(to_string(spec.type)) + " is not a smoothing filter");
+    default:
+      throw ParameterError(std::string(to_string(spec.type)) + " is not a smoothing filter");
   }
 }
 
@@ -246,12 +267,14 @@ RoiBall parse_roi(Fields& fields, const Limits& limits) {
   const auto center = fields.integer("center");
   const auto radius = fields.number("radius");
   if (!center || !radius)
-    throw ParameterError("an ROI needs " + fields.label("center") + " and " + fields.label("radius"));
+    throw ParameterError("an ROI needs " + fields.label("center") + " and " +
+                         fields.label("radius"));
   if (*center < 0 || *center >= limits.vertices)
     throw ParameterError(fields.label("center") + " must be a vertex id in [0, " +
                          std::to_string(limits.vertices) + "), got " + std::to_string(*center));
   if (*radius < 0)
-    throw ParameterError(fields.label("radius") + " must be a finite number >= 0, got " + number(*radius));
+    throw ParameterError(fields.label("radius") + " must be a finite number >= 0, got " +
+                         number(*radius));
   return {*center, *radius};
 }
 
@@ -265,8 +288,10 @@ const char* to_string(EditMethod method) { return kEditMethods[static_cast<int>(
 
 EditSpec parse_edit(Fields& fields, const Limits& limits) {
   EditSpec spec;
-  spec.method = static_cast<EditMethod>(choice(fields, "method", "laplacian", kEditMethods, "an edit"));
-  const std::string what = std::string("a ") + to_string(spec.method) + " edit";
+  spec.method =
+      static_cast<EditMethod>(choice(fields, "method", "laplacian", kEditMethods, "an edit"));
+  const std::string what = std::string(spec.method == EditMethod::arap ? "an " : "a ") +
+                           to_string(spec.method) + " edit";
   std::set<std::string> takes = {"method", "laplacian"};
   if (spec.method == EditMethod::stretch)
     takes.insert({"axis", "rate"});
@@ -303,8 +328,8 @@ EditSpec parse_edit(Fields& fields, const Limits& limits) {
   }
   const bool ball = fields.is_object("roi");
   if (!fields.is_json() && ball && fields.has("roi"))  // the command line can say both
-    throw ParameterError("give " + fields.label("roi") + " or " + fields.label("roi") + "-center with " +
-                         fields.label("roi") + "-radius, not both");
+    throw ParameterError("give " + fields.label("roi") + " or " + fields.label("roi") +
+                         "-center with " + fields.label("roi") + "-radius, not both");
   if (ball) {
     spec.roi_ball = parse_roi(*fields.object("roi"), limits);
   } else if (auto ids = fields.integers("roi", limits.vertices)) {
@@ -312,16 +337,18 @@ EditSpec parse_edit(Fields& fields, const Limits& limits) {
     check_ids(fields, "roi", spec.roi, limits);
   } else {
     throw ParameterError(what + " needs " + fields.label("roi") +
-                         (fields.is_json() ? " (ids, or {\"center\", \"radius\"})"
-                                           : " (I,J,... or @FILE, or --roi-center V --roi-radius R)"));
+                         (fields.is_json()
+                              ? " (ids, or {\"center\", \"radius\"})"
+                              : " (I,J,... or @FILE, or --roi-center V --roi-radius R)"));
   }
   spec.anchors = fields.integers("anchors", limits.vertices).value_or(std::vector<int>{});
   check_ids(fields, "anchors", spec.anchors, limits);
   auto handles = fields.handles("handles", limits.vertices);
   if (!handles || handles->empty())
     throw ParameterError(what + " needs at least one handle: " +
-                         (fields.is_json() ? "\"handles\": [{\"vertex\": i, \"position\": [x, y, z]}, ...]"
-                                           : "--handle V:X,Y,Z"));
+                         (fields.is_json()
+                              ? "\"handles\": [{\"vertex\": i, \"position\": [x, y, z]}, ...]"
+                              : "--handle V:X,Y,Z"));
   spec.handles = std::move(*handles);
   return spec;
 }

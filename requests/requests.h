@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "lapmesh/arap.h"
 #include "lapmesh/editing.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
@@ -32,7 +33,15 @@ SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits);
 
 // ---- filter: {"type", ...}, spectral or classical smoothing -------------------------------------
 
-enum class FilterType { lowpass, bandreject, transfer, heat, laplacian_explicit, laplacian_implicit, taubin };
+enum class FilterType {
+  lowpass,
+  bandreject,
+  transfer,
+  heat,
+  laplacian_explicit,
+  laplacian_implicit,
+  taubin
+};
 const char* to_string(FilterType type);
 
 struct FilterSpec {
@@ -91,7 +100,7 @@ struct EditSpec {
   std::optional<RoiBall> roi_ball;
   std::vector<int> anchors;
   std::vector<Handle> handles;
-  int iterations = 100;  // arap: at most this many local/global iterations, >= 1
+  int iterations = ArapOptions{}.max_iterations;  // arap: at most this many, >= 1
   // stretch: the axis (0, 1, 2 for x, y, z) and the rate.
   int axis = 1;
   double rate = 0.3;

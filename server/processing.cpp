@@ -113,7 +113,8 @@ EditResult edit_positions(Service& service, const std::string& id, const request
     result.reused_factorization = session != nullptr;
     if (!session) {
       session = std::make_shared<const ArapSession>(ArapSession{ArapEditor(*mesh, region)});
-      service.cache().put<ArapSession>(key, session, factor_bytes(session->editor.free_vertex_count()));
+      service.cache().put<ArapSession>(key, session,
+                                       factor_bytes(session->editor.free_vertex_count()));
     }
     if (!spec.drag) {
       result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
@@ -129,8 +130,8 @@ EditResult edit_positions(Service& service, const std::string& id, const request
     if (!state) {
       state = std::make_shared<const ArapDrag>();
       const std::size_t cells = session->editor.free_vertex_count() + result.roi.size();
-      service.cache().put<ArapDrag>(drag_key, state, sizeof(Eigen::Matrix3d) * cells +
-                                                         3 * sizeof(double) * cells);
+      service.cache().put<ArapDrag>(drag_key, state,
+                                    sizeof(Eigen::Matrix3d) * cells + 3 * sizeof(double) * cells);
     }
     std::lock_guard lock(state->mutex);
     result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {

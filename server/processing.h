@@ -27,8 +27,8 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
 // from that drag's previous frame (same session), so an answer depends only on its request and
 // the drag's own earlier frames, never on other clients.
 struct EditResult {
-  Eigen::MatrixX3d positions;   // every vertex
-  std::vector<int> roi;         // the edit's ROI, ascending ids without repeats
+  Eigen::MatrixX3d positions;  // every vertex
+  std::vector<int> roi;        // the edit's ROI, ascending ids without repeats
   bool reused_factorization = false;
 };
 EditResult edit_positions(Service& service, const std::string& id, const requests::EditSpec& spec);

@@ -75,7 +75,8 @@ int run(const ServeOptions& options) {
   auto service = std::make_unique<Service>(options.service);
   if (options.preload && stop_signals == 0) {
     const auto upload = service->upload(read_file_bytes(*options.preload), *options.preload);
-    std::printf("preloaded %s as /api/meshes/%s\n", options.preload->c_str(), upload.mesh.id.c_str());
+    std::printf("preloaded %s as /api/meshes/%s\n", options.preload->c_str(),
+                upload.mesh.id.c_str());
   }
   Metrics metrics;
   const ConnectionLimits limits;
@@ -95,8 +96,9 @@ int run(const ServeOptions& options) {
   install_routes(http, *service, metrics, http_options);
 
   errno = 0;
-  const int bound = options.port == 0 ? http.bind_to_any_port(options.host)
-                    : (http.bind_to_port(options.host, options.port) ? options.port : -1);
+  const int bound = options.port == 0
+                        ? http.bind_to_any_port(options.host)
+                        : (http.bind_to_port(options.host, options.port) ? options.port : -1);
   if (bound < 0) {
     const int error = errno;
     std::fprintf(stderr, "lapmesh serve: error: cannot listen on %s:%d: %s\n", options.host.c_str(),
@@ -124,7 +126,8 @@ int run(const ServeOptions& options) {
     if (stop_signals == 0) return;  // the server stopped by itself
     std::fprintf(stderr,
                  "lapmesh serve: stopping: no new connections, jobs cancelled, waiting up to %d s "
-                 "for the requests in flight\n", options.shutdown_seconds);
+                 "for the requests in flight\n",
+                 options.shutdown_seconds);
     {
       std::lock_guard lock(mutex);
       if (service) {
@@ -133,10 +136,12 @@ int run(const ServeOptions& options) {
       }
     }
     // stop() does nothing before listen_after_bind has begun: wait for that (or for its failure).
-    while (!http.is_running() && !listen_returned) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    while (!http.is_running() && !listen_returned)
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
     http.stop();
     std::unique_lock lock(mutex);
-    if (!finished_changed.wait_for(lock, std::chrono::seconds(options.shutdown_seconds), [&] { return finished; })) {
+    if (!finished_changed.wait_for(lock, std::chrono::seconds(options.shutdown_seconds),
+                                   [&] { return finished; })) {
       std::fprintf(stderr, "lapmesh serve: still busy after %d s (--shutdown-seconds): exiting\n",
                    options.shutdown_seconds);
       ::_exit(1);

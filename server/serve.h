@@ -17,7 +17,7 @@ struct ServeOptions {
   std::string token;  // when set, every /api request needs "Authorization: Bearer <token>"
   std::filesystem::path web_dir, samples_dir, vendor_dir;  // see HttpOptions
   std::optional<std::string> preload;                      // a mesh file uploaded at start
-  int shutdown_seconds = 8;  // the graceful shutdown's deadline
+  int shutdown_seconds = 8;                                // the graceful shutdown's deadline
 };
 
 // SIGTERM and SIGINT start the graceful shutdown, a second one exits at once (128 + signal).

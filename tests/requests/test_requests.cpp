@@ -75,9 +75,9 @@ void expect_same(const requests::EditSpec& a, const requests::EditSpec& b) {
 }
 
 TEST(Requests, SpectrumFromJsonAndFromFlagsIsTheSame) {
-  const auto [a, b] = both<requests::SpectrumSpec>(requests::parse_spectrum,
-                                                   {{"laplacian", "graph"}, {"mass", "barycentric"}, {"k", 20}},
-                                                   "--laplacian graph --mass barycentric --k 20");
+  const auto [a, b] = both<requests::SpectrumSpec>(
+      requests::parse_spectrum, {{"laplacian", "graph"}, {"mass", "barycentric"}, {"k", 20}},
+      "--laplacian graph --mass barycentric --k 20");
   EXPECT_EQ(a.laplacian, LaplacianKind::graph);
   EXPECT_EQ(a.mass, MassKind::barycentric);
   EXPECT_EQ(a.k, 20);
@@ -88,20 +88,27 @@ TEST(Requests, SpectrumFromJsonAndFromFlagsIsTheSame) {
 
 TEST(Requests, EveryFilterFromJsonAndFromFlagsIsTheSame) {
   test::TempDir dir;
-  {
-    std::ofstream(dir / "frequencies.txt") << "3\n4 9\n";
-  }
+  { std::ofstream(dir / "frequencies.txt") << "3\n4 9\n"; }
   const std::pair<json, std::string> cases[] = {
-      {{{"type", "lowpass"}, {"k", 30}, {"laplacian", "graph"}}, "--type lowpass --k 30 --laplacian graph"},
-      {{{"type", "bandreject"}, {"frequencies", {3, 4, 9}}}, "--type bandreject --frequencies 3,4,9"},
-      {{{"type", "bandreject"}, {"frequencies", {3, 4, 9}}}, "--type bandreject --frequencies @" + (dir / "frequencies.txt")},
-      {{{"type", "transfer"}, {"gains", {1, 0.5, 2}}, {"mass", "barycentric"}}, "--type transfer --gains 1,0.5,2 --mass barycentric"},
+      {{{"type", "lowpass"}, {"k", 30}, {"laplacian", "graph"}},
+       "--type lowpass --k 30 --laplacian graph"},
+      {{{"type", "bandreject"}, {"frequencies", {3, 4, 9}}},
+       "--type bandreject --frequencies 3,4,9"},
+      {{{"type", "bandreject"}, {"frequencies", {3, 4, 9}}},
+       "--type bandreject --frequencies @" + (dir / "frequencies.txt")},
+      {{{"type", "transfer"}, {"gains", {1, 0.5, 2}}, {"mass", "barycentric"}},
+       "--type transfer --gains 1,0.5,2 --mass barycentric"},
       {{{"type", "heat"}, {"t", 0.25}}, "--type heat --t 0.25"},
-      {{{"type", "laplacian_explicit"}, {"lambda", 0.3}, {"iterations", 7}}, "--type laplacian_explicit --lambda 0.3 --iterations 7"},
+      {{{"type", "laplacian_explicit"}, {"lambda", 0.3}, {"iterations", 7}},
+       "--type laplacian_explicit --lambda 0.3 --iterations 7"},
       {{{"type", "laplacian_implicit"}, {"weights", "cotan"}, {"t", 1e-4}, {"mass", "barycentric"}},
        "--type laplacian_implicit --weights cotan --t 1e-4 --mass barycentric"},
       {{{"type", "laplacian_implicit"}}, "--type laplacian_implicit"},
-      {{{"type", "taubin"}, {"lambda", 0.4}, {"mu", -0.45}, {"weights", "cotan"}, {"iterations", 3}},
+      {{{"type", "taubin"},
+        {"lambda", 0.4},
+        {"mu", -0.45},
+        {"weights", "cotan"},
+        {"iterations", 3}},
        "--type taubin --lambda 0.4 --mu -0.45 --weights cotan --iterations 3"},
   };
   for (const auto& [body, flags] : cases) {
@@ -113,19 +120,24 @@ TEST(Requests, EveryFilterFromJsonAndFromFlagsIsTheSame) {
 
 TEST(Requests, EveryEditFromJsonAndFromFlagsIsTheSame) {
   test::TempDir dir;
-  {
-    std::ofstream(dir / "roi.txt") << "1 2 3\n4\n";
-  }
+  { std::ofstream(dir / "roi.txt") << "1 2 3\n4\n"; }
   const Limits limits{.vertices = 100};
-  const json handles = json::array({{{"vertex", 2}, {"position", {0.5, 1, -2}}}, {{"vertex", 3}, {"position", {0, 0, 1e-3}}}});
+  const json handles = json::array(
+      {{{"vertex", 2}, {"position", {0.5, 1, -2}}}, {{"vertex", 3}, {"position", {0, 0, 1e-3}}}});
   const std::pair<json, std::string> cases[] = {
       {{{"roi", {1, 2, 3, 4}}, {"anchors", {1}}, {"handles", handles}, {"laplacian", "graph"}},
        "--roi 1,2,3,4 --anchors 1 --handle 2:0.5,1,-2 --handle 3:0,0,1e-3 --laplacian graph"},
       {{{"method", "laplacian"}, {"roi", {1, 2, 3, 4}}, {"handles", handles}},
-       "--method laplacian --roi @" + (dir / "roi.txt") + " --handle 2:0.5,1,-2 --handle 3:0,0,1e-3"},
-      {{{"method", "arap"}, {"roi", {{"center", 2}, {"radius", 0.5}}}, {"handles", handles}, {"iterations", 4}},
-       "--method arap --roi-center 2 --roi-radius 0.5 --handle 2:0.5,1,-2 --handle 3:0,0,1e-3 --iterations 4"},
-      {{{"method", "stretch"}, {"axis", "z"}, {"rate", -0.2}}, "--method stretch --axis z --rate -0.2"},
+       "--method laplacian --roi @" + (dir / "roi.txt") +
+           " --handle 2:0.5,1,-2 --handle 3:0,0,1e-3"},
+      {{{"method", "arap"},
+        {"roi", {{"center", 2}, {"radius", 0.5}}},
+        {"handles", handles},
+        {"iterations", 4}},
+       "--method arap --roi-center 2 --roi-radius 0.5 --handle 2:0.5,1,-2 --handle 3:0,0,1e-3 "
+       "--iterations 4"},
+      {{{"method", "stretch"}, {"axis", "z"}, {"rate", -0.2}},
+       "--method stretch --axis z --rate -0.2"},
   };
   for (const auto& [body, flags] : cases) {
     SCOPED_TRACE(flags);
@@ -142,27 +154,29 @@ TEST(Requests, DefaultsAreTheSameForBothFrontEnds) {
     EXPECT_EQ(spec.k, 100);
   }
   EXPECT_EQ(SpectrumOptions{}.k, 100);  // core's default is the same
-  const auto taubin = both<requests::FilterSpec>(requests::parse_filter, {{"type", "taubin"}}, "--type taubin");
+  const auto taubin =
+      both<requests::FilterSpec>(requests::parse_filter, {{"type", "taubin"}}, "--type taubin");
   for (const auto& spec : {taubin.first, taubin.second}) {
     EXPECT_EQ(spec.weights, SmoothingWeights::uniform);
     EXPECT_EQ(spec.iterations, 10);
     EXPECT_EQ(spec.lambda, 0.5);
     EXPECT_EQ(spec.mu, -0.53);
   }
-  const auto implicit =
-      both<requests::FilterSpec>(requests::parse_filter, {{"type", "laplacian_implicit"}}, "--type laplacian_implicit");
+  const auto implicit = both<requests::FilterSpec>(
+      requests::parse_filter, {{"type", "laplacian_implicit"}}, "--type laplacian_implicit");
   EXPECT_FALSE(implicit.first.t.has_value());  // default_implicit_time_step, from the mesh
   EXPECT_EQ(implicit.second.mass, MassKind::voronoi);
-  const auto stretch = both<requests::EditSpec>(requests::parse_edit, {{"method", "stretch"}}, "--method stretch");
+  const auto stretch =
+      both<requests::EditSpec>(requests::parse_edit, {{"method", "stretch"}}, "--method stretch");
   for (const auto& spec : {stretch.first, stretch.second}) {
     EXPECT_EQ(spec.axis, 1);
     EXPECT_EQ(spec.rate, 0.3);
     EXPECT_EQ(spec.laplacian, LaplacianKind::cotan);
   }
   const json handle = {{{"vertex", 1}, {"position", {0, 0, 0}}}};
-  const auto arap = both<requests::EditSpec>(requests::parse_edit,
-                                             {{"method", "arap"}, {"roi", {1, 2}}, {"handles", handle}},
-                                             "--method arap --roi 1,2 --handle 1:0,0,0", Limits{.vertices = 10});
+  const auto arap = both<requests::EditSpec>(
+      requests::parse_edit, {{"method", "arap"}, {"roi", {1, 2}}, {"handles", handle}},
+      "--method arap --roi 1,2 --handle 1:0,0,0", Limits{.vertices = 10});
   EXPECT_EQ(arap.first.iterations, 100);
   EXPECT_EQ(arap.second.iterations, 100);
   EXPECT_FALSE(arap.first.roi_answer);
@@ -194,79 +208,116 @@ void expect_errors(std::function<void(requests::Fields&, const Limits&)> parse, 
 
 TEST(Requests, EveryRangeErrorNamesItsFieldAndRange) {
   const auto filter = [](requests::Fields& f, const Limits& l) { requests::parse_filter(f, l); };
-  const auto spectrum = [](requests::Fields& f, const Limits& l) { requests::parse_spectrum(f, l); };
+  const auto spectrum = [](requests::Fields& f, const Limits& l) {
+    requests::parse_spectrum(f, l);
+  };
   const auto edit = [](requests::Fields& f, const Limits& l) { requests::parse_edit(f, l); };
   const auto roi = [](requests::Fields& f, const Limits& l) { requests::parse_roi(f, l); };
   const Limits small{.vertices = 5, .max_k = 500};  // k at most 4
 
-  expect_errors(spectrum, {{"k", 5}}, "\"k\" must be between 1 and 4 (at most vertices - 1 and --max-k 500), got 5",
+  expect_errors(spectrum, {{"k", 5}},
+                "\"k\" must be between 1 and 4 (at most vertices - 1 and --max-k 500), got 5",
                 "--k 5", "--k must be between 1 and 4", small);
-  expect_errors(spectrum, {{"k", 0}}, "\"k\" must be at least 1, got 0", "--k 0", "--k must be at least 1, got 0");
-  expect_errors(spectrum, {{"laplacian", "umbrella"}}, "\"laplacian\": unknown Laplacian 'umbrella'",
-                "--laplacian umbrella", "--laplacian: unknown Laplacian 'umbrella'");
-  expect_errors(spectrum, {{"laplacain", "graph"}}, "unknown field \"laplacain\" for a spectrum request", "", "");
+  expect_errors(spectrum, {{"k", 0}}, "\"k\" must be at least 1, got 0", "--k 0",
+                "--k must be at least 1, got 0");
+  expect_errors(spectrum, {{"laplacian", "umbrella"}},
+                "\"laplacian\": unknown Laplacian 'umbrella'", "--laplacian umbrella",
+                "--laplacian: unknown Laplacian 'umbrella'");
+  expect_errors(spectrum, {{"laplacain", "graph"}},
+                "unknown field \"laplacain\" for a spectrum request", "", "");
 
-  expect_errors(filter, {{"type", "sharpen"}}, "\"type\" must be one of lowpass, bandreject, transfer, heat, "
-                "laplacian_explicit, laplacian_implicit, taubin; got \"sharpen\"", "--type sharpen",
-                "--type must be one of lowpass");
+  expect_errors(filter, {{"type", "sharpen"}},
+                "\"type\" must be one of lowpass, bandreject, transfer, heat, "
+                "laplacian_explicit, laplacian_implicit, taubin; got \"sharpen\"",
+                "--type sharpen", "--type must be one of lowpass");
   expect_errors(filter, json::object(), "a filter needs \"type\": one of", "", "");
-  expect_errors(filter, {{"type", "lowpass"}, {"k", 0}}, "\"k\" (the frequencies kept) must be at least 1, got 0",
-                "--type lowpass --k 0", "--k (the frequencies kept) must be at least 1, got 0");
-  expect_errors(filter, {{"type", "lowpass"}}, "a lowpass filter needs \"k\"", "--type lowpass", "a lowpass filter needs --k");
-  expect_errors(filter, {{"type", "bandreject"}, {"frequencies", {1, -1}}}, "\"frequencies\": frequency -1 is negative",
-                "--type bandreject --frequencies 1,-1", "--frequencies: frequency -1 is negative");
+  expect_errors(filter, {{"type", "lowpass"}, {"k", 0}},
+                "\"k\" (the frequencies kept) must be at least 1, got 0", "--type lowpass --k 0",
+                "--k (the frequencies kept) must be at least 1, got 0");
+  expect_errors(filter, {{"type", "lowpass"}}, "a lowpass filter needs \"k\"", "--type lowpass",
+                "a lowpass filter needs --k");
+  expect_errors(filter, {{"type", "bandreject"}, {"frequencies", {1, -1}}},
+                "\"frequencies\": frequency -1 is negative", "--type bandreject --frequencies 1,-1",
+                "--frequencies: frequency -1 is negative");
   expect_errors(filter, {{"type", "heat"}, {"t", -1}}, "\"t\" must be a finite number >= 0, got -1",
                 "--type heat --t -1", "--t must be a finite number >= 0, got -1");
-  expect_errors(filter, {{"type", "taubin"}, {"iterations", 10001}}, "\"iterations\" must be between 1 and 10000, got 10001",
-                "--type taubin --iterations 10001", "--iterations must be between 1 and 10000, got 10001");
-  expect_errors(filter, {{"type", "laplacian_explicit"}, {"lambda", 0}}, "\"lambda\" must be in (0, 1], got 0",
-                "--type laplacian_explicit --lambda 0", "--lambda must be in (0, 1], got 0");
-  expect_errors(filter, {{"type", "taubin"}, {"mu", -0.4}}, "\"mu\" must be in [-1, -lambda) = [-1, -0.5), got -0.4",
-                "--type taubin --mu -0.4", "--mu must be in [-1, -lambda) = [-1, -0.5), got -0.4");
-  expect_errors(filter, {{"type", "laplacian_implicit"}, {"t", -2}}, "\"t\" must be a finite number >= 0, got -2",
-                "--type laplacian_implicit --t -2", "--t must be a finite number >= 0, got -2");
-  expect_errors(filter, {{"type", "taubin"}, {"weights", "umbrella"}}, "\"weights\": unknown smoothing weights 'umbrella'",
-                "--type taubin --weights umbrella", "--weights: unknown smoothing weights 'umbrella'");
+  expect_errors(filter, {{"type", "taubin"}, {"iterations", 10001}},
+                "\"iterations\" must be between 1 and 10000, got 10001",
+                "--type taubin --iterations 10001",
+                "--iterations must be between 1 and 10000, got 10001");
+  expect_errors(filter, {{"type", "laplacian_explicit"}, {"lambda", 0}},
+                "\"lambda\" must be in (0, 1], got 0", "--type laplacian_explicit --lambda 0",
+                "--lambda must be in (0, 1], got 0");
+  expect_errors(filter, {{"type", "taubin"}, {"mu", -0.4}},
+                "\"mu\" must be in [-1, -lambda) = [-1, -0.5), got -0.4", "--type taubin --mu -0.4",
+                "--mu must be in [-1, -lambda) = [-1, -0.5), got -0.4");
+  expect_errors(filter, {{"type", "laplacian_implicit"}, {"t", -2}},
+                "\"t\" must be a finite number >= 0, got -2", "--type laplacian_implicit --t -2",
+                "--t must be a finite number >= 0, got -2");
+  expect_errors(filter, {{"type", "taubin"}, {"weights", "umbrella"}},
+                "\"weights\": unknown smoothing weights 'umbrella'",
+                "--type taubin --weights umbrella",
+                "--weights: unknown smoothing weights 'umbrella'");
   expect_errors(filter, {{"type", "laplacian_implicit"}, {"lambda", 1}},
-                "unknown field \"lambda\" for a laplacian_implicit filter (it takes \"iterations\", \"mass\", \"t\", \"type\", \"weights\")",
+                "unknown field \"lambda\" for a laplacian_implicit filter (it takes "
+                "\"iterations\", \"mass\", \"t\", \"type\", \"weights\")",
                 "", "");
   // List caps, checked before the list is built: gains and frequencies at most largest_k.
-  expect_errors(filter, {{"type", "transfer"}, {"gains", {1, 1, 1, 1, 1}}}, "\"gains\" has 5 items, more than the 4 it may have",
-                "--type transfer --gains 1,1,1,1,1", "--gains has 5 items, more than the 4 it may have", small);
-  expect_errors(filter, {{"type", "bandreject"}, {"frequencies", {0, 1, 2, 3, 0}}}, "\"frequencies\" has 5 items",
-                "--type bandreject --frequencies 0,1,2,3,0", "--frequencies has 5 items", small);
-  expect_errors(filter, {{"type", "transfer"}, {"gains", {1, "x"}}}, "\"gains\" must be an array of finite numbers",
-                "--type transfer --gains 1,x", "--gains: expected a finite number, got 'x'");
+  expect_errors(filter, {{"type", "transfer"}, {"gains", {1, 1, 1, 1, 1}}},
+                "\"gains\" has 5 items, more than the 4 it may have",
+                "--type transfer --gains 1,1,1,1,1",
+                "--gains has 5 items, more than the 4 it may have", small);
+  expect_errors(filter, {{"type", "bandreject"}, {"frequencies", {0, 1, 2, 3, 0}}},
+                "\"frequencies\" has 5 items", "--type bandreject --frequencies 0,1,2,3,0",
+                "--frequencies has 5 items", small);
+  expect_errors(filter, {{"type", "transfer"}, {"gains", {1, "x"}}},
+                "\"gains\" must be an array of finite numbers", "--type transfer --gains 1,x",
+                "--gains: expected a finite number, got 'x'");
 
   const json handle = {{{"vertex", 1}, {"position", {0, 0, 0}}}};
-  expect_errors(edit, {{"method", "twist"}}, "\"method\" must be one of laplacian, arap, stretch; got \"twist\"",
+  expect_errors(edit, {{"method", "twist"}},
+                "\"method\" must be one of laplacian, arap, stretch; got \"twist\"",
                 "--method twist", "--method must be one of laplacian, arap, stretch; got 'twist'");
-  expect_errors(edit, {{"roi", {1, 2}}, {"handles", handle}, {"anchors", {7}}}, "\"anchors\": vertex 7 does not exist (the mesh has 5 vertices)",
-                "--roi 1,2 --handle 1:0,0,0 --anchors 7", "--anchors: vertex 7 does not exist", small);
-  expect_errors(edit, {{"roi", {1, 2, 3, 4, 0, 1}}, {"handles", handle}}, "\"roi\" has 6 items, more than the 5 it may have",
+  expect_errors(edit, {{"roi", {1, 2}}, {"handles", handle}, {"anchors", {7}}},
+                "\"anchors\": vertex 7 does not exist (the mesh has 5 vertices)",
+                "--roi 1,2 --handle 1:0,0,0 --anchors 7", "--anchors: vertex 7 does not exist",
+                small);
+  expect_errors(edit, {{"roi", {1, 2, 3, 4, 0, 1}}, {"handles", handle}},
+                "\"roi\" has 6 items, more than the 5 it may have",
                 "--roi 1,2,3,4,0,1 --handle 1:0,0,0", "--roi has 6 items, more than the 5", small);
-  expect_errors(edit, {{"roi", {1}}, {"handles", json::array({handle[0], handle[0], handle[0], handle[0], handle[0], handle[0]})}},
-                "\"handles\" has 6 items", "--roi 1 --handle 1:0,0,0 --handle 1:0,0,0 --handle 1:0,0,0 "
-                "--handle 1:0,0,0 --handle 1:0,0,0 --handle 1:0,0,0", "--handle has 6 items", small);
+  expect_errors(edit,
+                {{"roi", {1}},
+                 {"handles",
+                  json::array({handle[0], handle[0], handle[0], handle[0], handle[0], handle[0]})}},
+                "\"handles\" has 6 items",
+                "--roi 1 --handle 1:0,0,0 --handle 1:0,0,0 --handle 1:0,0,0 "
+                "--handle 1:0,0,0 --handle 1:0,0,0 --handle 1:0,0,0",
+                "--handle has 6 items", small);
   expect_errors(edit, {{"roi", {{"center", 9}, {"radius", 1}}}, {"handles", handle}},
-                "\"roi.center\" must be a vertex id in [0, 5), got 9", "--roi-center 9 --roi-radius 1 --handle 1:0,0,0",
+                "\"roi.center\" must be a vertex id in [0, 5), got 9",
+                "--roi-center 9 --roi-radius 1 --handle 1:0,0,0",
                 "--roi-center must be a vertex id in [0, 5), got 9", small);
   expect_errors(edit, {{"method", "arap"}, {"roi", {1}}, {"handles", handle}, {"iterations", 0}},
-                "\"iterations\" must be at least 1, got 0", "--method arap --roi 1 --handle 1:0,0,0 --iterations 0",
+                "\"iterations\" must be at least 1, got 0",
+                "--method arap --roi 1 --handle 1:0,0,0 --iterations 0",
                 "--iterations must be at least 1, got 0", small);
-  expect_errors(edit, {{"method", "arap"}, {"laplacian", "graph"}}, "ARAP uses cotangent weights", "--method arap --laplacian graph",
-                "ARAP uses cotangent weights");
-  expect_errors(edit, {{"method", "stretch"}, {"axis", "w"}}, "\"axis\" must be one of x, y, z; got \"w\"",
-                "--method stretch --axis w", "--axis must be one of x, y, z; got 'w'");
-  expect_errors(edit, {{"method", "stretch"}, {"roi", {1}}}, "unknown field \"roi\" for a stretch edit", "", "");
-  expect_errors(edit, {{"method", "laplacian"}, {"iterations", 3}}, "unknown field \"iterations\" for a laplacian edit", "", "");
-  expect_errors(edit, {{"roi", {1}}, {"handles", handle}, {"drag", ""}}, "\"drag\" must be a string of 1 to 64 printable ASCII",
-                "", "", small);
-  expect_errors(edit, {{"roi", {1}}, {"handles", handle}, {"answer", "some"}}, "\"answer\" must be one of all, roi; got \"some\"",
-                "", "", small);
+  expect_errors(edit, {{"method", "arap"}, {"laplacian", "graph"}}, "ARAP uses cotangent weights",
+                "--method arap --laplacian graph", "ARAP uses cotangent weights");
+  expect_errors(edit, {{"method", "stretch"}, {"axis", "w"}},
+                "\"axis\" must be one of x, y, z; got \"w\"", "--method stretch --axis w",
+                "--axis must be one of x, y, z; got 'w'");
+  expect_errors(edit, {{"method", "stretch"}, {"roi", {1}}},
+                "unknown field \"roi\" for a stretch edit", "", "");
+  expect_errors(edit, {{"method", "laplacian"}, {"iterations", 3}},
+                "unknown field \"iterations\" for a laplacian edit", "", "");
+  expect_errors(edit, {{"roi", {1}}, {"handles", handle}, {"drag", ""}},
+                "\"drag\" must be a string of 1 to 64 printable ASCII", "", "", small);
+  expect_errors(edit, {{"roi", {1}}, {"handles", handle}, {"answer", "some"}},
+                "\"answer\" must be one of all, roi; got \"some\"", "", "", small);
 
   expect_errors(roi, {{"center", 1}}, "an ROI needs \"center\" and \"radius\"", "", "");
-  expect_errors(roi, {{"center", 1}, {"radius", -1}}, "\"radius\" must be a finite number >= 0, got -1", "", "", small);
+  expect_errors(roi, {{"center", 1}, {"radius", -1}},
+                "\"radius\" must be a finite number >= 0, got -1", "", "", small);
 }
 
 }  // namespace

@@ -106,3 +106,36 @@ test('edit errors are 422', async () => {
   await expectError(await api(`/api/meshes/${mesh.id}/edit`, { method: 'POST', body: '{' }), 400, 'invalid_json');
   await expectError(await api(`/api/meshes/${'b'.repeat(32)}/edit`, { method: 'POST', body: '{}' }), 404);
 });
+
+test('each edit method takes its own fields only, and lists are capped at the vertex count', async () => {
+  const position = [0, 0, 0];
+  const handles = [{ vertex: 1, position }];
+  for (const [body, message] of [
+    [{ method: 'laplacian', roi: [1, 2], handles, iterations: 3 }, /unknown field "iterations" for a laplacian edit/],
+    [{ method: 'stretch', roi: [1, 2] }, /unknown field "roi" for a stretch edit \(it takes .*"axis"/],
+    [{ method: 'arap', roi: [1, 2], handles, axis: 'x' }, /unknown field "axis" for an arap edit/],
+    [{ method: 'arap', roi: [1, 2], handles, laplacian: 'graph' }, /ARAP uses cotangent weights/],
+    [{ method: 'arap', roi: [1, 2], handles, iterations: 0 }, /"iterations" must be at least 1, got 0/],
+    [{ roi: [1, 2], handles, anchors: [mesh.vertices] }, new RegExp(`"anchors": vertex ${mesh.vertices} does not exist`)],
+    [{ roi: new Array(mesh.vertices + 1).fill(1), handles }, new RegExp(`"roi" has ${mesh.vertices + 1} items, more than the ${mesh.vertices}`)],
+    [{ roi: { center: mesh.vertices, radius: 0.1 }, handles }, new RegExp(`"roi.center" must be a vertex id in \\[0, ${mesh.vertices}\\)`)],
+  ]) {
+    const error = await expectError(await edit(body), 422, 'invalid_parameter');
+    assert.match(error.message, message, JSON.stringify(body).slice(0, 80));
+  }
+  // The web page's bodies: method defaulting to laplacian, drag and answer with any method.
+  const { positions } = await json(await edit({ roi: [1, 2, 3], handles, drag: 'd1' }), 200);
+  assert.equal(positions.length, mesh.vertices);
+});
+
+test('filter lists are capped before they are built: gains and frequencies at most the largest k', async () => {
+  const filter = (body) => api(`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: JSON.stringify(body) });
+  const over = Math.min(mesh.vertices - 1, 500) + 1;  // past the largest k a spectrum may have (--max-k 500)
+  for (const [body, message] of [
+    [{ type: 'transfer', gains: new Array(over).fill(1) }, new RegExp(`"gains" has ${over} items, more than the ${over - 1}`)],
+    [{ type: 'bandreject', frequencies: new Array(over).fill(0) }, new RegExp(`"frequencies" has ${over} items`)],
+  ]) {
+    const error = await expectError(await filter(body), 422, 'invalid_parameter');
+    assert.match(error.message, message);
+  }
+});
