@@ -6,8 +6,10 @@ info:
     Upload triangle meshes, get their Laplace operators and low-frequency eigenbases, filter and
     edit them. Positions and vertex ids in every request and answer follow the cleaned mesh's
     vertex order (the upload order with unreferenced vertices dropped), as in the CLI.
-    Errors are always `{"error": {"code", "message"}}`: 400 malformed request, 401 missing or
-    wrong token, 404 unknown id, 408 a request body arriving too slowly (under 8 KiB/s after
+    Errors are always `{"error": {"code", "message"}}`: 400 malformed request (also one with
+    both Content-Length and Transfer-Encoding, after which the connection is closed), 401
+    missing or wrong token, 404 unknown id or route, 405 a method the path does not have (with
+    `Allow`; not listed per route below), 408 a request body arriving too slowly (under 8 KiB/s after
     5 s), 409 state conflict, 413 too large, 422 invalid parameter, 500 internal error (any
     operation; the message names no internals, the server's log has the details), 501 not
     available in this build, 503 overloaded. Messages quote what the request sent with every
@@ -90,14 +92,24 @@ paths:
         "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
     get:
-      summary: Every stored mesh, in upload order.
+      summary: The stored meshes, in upload order, a page at a time.
+      parameters:
+        - name: limit
+          in: query
+          description: Meshes per page.
+          schema: {type: integer, minimum: 1, maximum: 1000, default: 100}
+        - name: cursor
+          in: query
+          description: The `next_cursor` of the previous page (opaque); none for the first page.
+          schema: {type: string}
       responses:
         "200":
-          description: The meshes.
+          description: A page of meshes.
           content:
             application/json:
               schema: {$ref: "#/components/schemas/MeshList"}
         "401": {$ref: "#/components/responses/Unauthorized"}
+        "422": {$ref: "#/components/responses/Invalid"}
   /api/meshes/{id}:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -564,11 +576,15 @@ components:
     MeshList:
       type: object
       additionalProperties: false
-      required: [meshes]
+      required: [meshes, next_cursor]
       properties:
         meshes:
           type: array
+          maxItems: 1000
           items: {$ref: "#/components/schemas/Mesh"}
+        next_cursor:
+          type: [string, "null"]
+          description: Pass as `cursor` for the next page; null on the last page.
     SpectrumRequest:
       type: object
       additionalProperties: false

@@ -1,5 +1,6 @@
 #include "server/http_routes.h"
 
+#include <algorithm>
 #include <bit>
 #include <charconv>
 #include <chrono>
@@ -102,6 +103,34 @@ json mesh_json(const StoredMesh& mesh) {
   return body;
 }
 
+// GET /api/meshes pages: `limit` meshes (default 100, at most 1000) after `cursor`, which is
+// opaque to clients: the last mesh's upload time (the bits of the double) and id, in hex. A
+// position rather than an index, so pages stay consistent while meshes come and go.
+constexpr int kDefaultPage = 100, kMaxPage = 1000;
+
+std::string list_cursor(const StoredMesh& mesh) {
+  char bits[17];
+  std::snprintf(bits, sizeof bits, "%016llx",
+                static_cast<unsigned long long>(std::bit_cast<std::uint64_t>(mesh.created)));
+  return bits + mesh.id;
+}
+
+// The meshes after the cursor's position in listing order (all of them without one).
+std::vector<StoredMesh>::const_iterator after_cursor(const std::vector<StoredMesh>& meshes,
+                                                     const std::string& cursor) {
+  if (cursor.empty()) return meshes.begin();
+  unsigned long long bits = 0;
+  auto [end, ec] = std::from_chars(cursor.data(), cursor.data() + std::min<std::size_t>(16, cursor.size()), bits, 16);
+  if (cursor.size() != 48 || ec != std::errc() || end != cursor.data() + 16 ||
+      !is_valid_id(std::string_view(cursor).substr(16)))
+    throw ApiError(422, "invalid_parameter",
+                   "cursor must be a next_cursor of an earlier answer, got '" + cursor + "'");
+  const auto position = std::pair(std::bit_cast<double>(static_cast<std::uint64_t>(bits)), cursor.substr(16));
+  return std::find_if(meshes.begin(), meshes.end(), [&](const StoredMesh& m) {
+    return std::pair(m.created, m.id) > position;
+  });
+}
+
 json job_json(const JobSnapshot& job) {
   return {{"id", job.id},
           {"state", to_string(job.state)},
@@ -187,6 +216,21 @@ void send_positions(const Request& req, Response& res, const Mesh& base,
     moved.positions = positions;
     send_glb(req, res, std::move(moved));
   }
+}
+
+// When the pre-routing handler began with this thread's current request: the Server-Timing of
+// answers made outside a route (401, 404, 405, and 400 for a request refused before routing).
+thread_local std::chrono::steady_clock::time_point routing_started;
+
+void set_server_timing(Response& res, double seconds) {
+  char timing[64];
+  std::snprintf(timing, sizeof timing, "handler;dur=%.3f", 1000.0 * seconds);
+  res.set_header("Server-Timing", timing);
+}
+
+void set_server_timing(Response& res) {
+  set_server_timing(res, std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                       routing_started).count());
 }
 
 // ---- request parsing ------------------------------------------------------------------------
@@ -285,6 +329,23 @@ std::string route_pattern(const std::string& path) {
   return pattern;
 }
 
+// Whether `path` matches the route as route_pattern's expression does: "{name}" is one or more
+// characters other than '/' and '.', the rest literal.
+bool route_matches(std::string_view route, std::string_view path) {
+  std::size_t j = 0;
+  for (std::size_t i = 0; i < route.size(); ++i) {
+    if (route[i] == '{') {
+      const std::size_t start = j;
+      while (j < path.size() && path[j] != '/' && path[j] != '.') ++j;
+      if (j == start) return false;
+      i = route.find('}', i);
+    } else if (j >= path.size() || path[j++] != route[i]) {
+      return false;
+    }
+  }
+  return j == path.size();
+}
+
 class Router {
  public:
   Router(httplib::Server& http, Metrics& metrics, std::size_t max_body)
@@ -300,9 +361,7 @@ class Router {
       if (res.status == -1) res.status = 200;
       const double seconds =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      char timing[64];
-      std::snprintf(timing, sizeof timing, "handler;dur=%.3f", 1000.0 * seconds);
-      res.set_header("Server-Timing", timing);
+      set_server_timing(res, seconds);
       metrics_.record(method, path, res.status, seconds);
     };
     if (method == "GET") {
@@ -326,6 +385,16 @@ class Router {
     }
   }
   const std::vector<Route>& routes() const { return routes_; }
+  // The methods of the routes whose path matches (for a 405's Allow), HEAD with GET.
+  std::string allowed_methods(const std::string& path) const {
+    std::string allow;
+    for (const Route& route : routes_) {
+      if (!route_matches(route.path, path) || allow.find(route.method) != std::string::npos) continue;
+      allow += (allow.empty() ? "" : ", ") + route.method;
+      if (route.method == "GET") allow += ", HEAD";
+    }
+    return allow;
+  }
 
  private:
   static void run(const Handler& handler, const Request& req, Response& res) {
@@ -391,10 +460,18 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     send_json(res, upload.created ? 201 : 200, mesh_json(upload.mesh));
   });
 
-  r.add("GET", "/api/meshes", [&service](const Request&, Response& res) {
-    json meshes = json::array();
-    for (const StoredMesh& mesh : service.list()) meshes.push_back(mesh_json(mesh));
-    send_json(res, 200, {{"meshes", meshes}});
+  r.add("GET", "/api/meshes", [&service](const Request& req, Response& res) {
+    const int limit = query_int(req, "limit", kDefaultPage, 1, kMaxPage);
+    const std::vector<StoredMesh> all = service.list();
+    json meshes = json::array(), next = nullptr;
+    for (auto it = after_cursor(all, req.get_param_value("cursor")); it != all.end(); ++it) {
+      if (static_cast<int>(meshes.size()) == limit) {
+        next = list_cursor(*std::prev(it));
+        break;
+      }
+      meshes.push_back(mesh_json(*it));
+    }
+    send_json(res, 200, {{"meshes", meshes}, {"next_cursor", next}});
   });
 
   r.add("GET", "/api/meshes/{id}", [&service](const Request& req, Response& res) {
@@ -569,7 +646,25 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
 
   // ---- around the routes ----
   http.set_pre_routing_handler([token = options.token, &metrics](const Request& req, Response& res) {
+    HttpServer::header_complete();
+    routing_started = std::chrono::steady_clock::now();
     ConnectionThreads::activate();  // a complete request header: from here the connection counts
+    // Both framings at once is how requests are smuggled past a proxy that reads the other one
+    // (RFC 9112, 6.3): refused, and the connection closed, since where this body ends is unknown.
+    if (req.has_header("Content-Length") && req.has_header("Transfer-Encoding")) {
+      send_error(res, 400, "invalid_request",
+                 "a request may not have both Content-Length and Transfer-Encoding");
+      res.set_header("Connection", "close");
+      set_server_timing(res);
+      HttpServer::close_after_answer();
+      ConnectionThreads::deactivate();
+      metrics.record(req.method, "(unmatched)", 400, 0.0);
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    // A request with neither framing header has no body (RFC 9112, 6.3); httplib would read one
+    // until the connection closes or its read times out.
+    if (!req.has_header("Content-Length") && !req.has_header("Transfer-Encoding"))
+      const_cast<Request&>(req).set_header("Content-Length", "0");
     // A multi-range answer holds a copy of the body per range (1,500 ranges made a 1 MB answer
     // 1.57 GB): such requests get the whole body, as HTTP allows (RFC 9110, 14.2). The request
     // is httplib's own, handed over as const.
@@ -585,6 +680,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       return httplib::Server::HandlerResponse::Unhandled;
     res.set_header("WWW-Authenticate", "Bearer");
     send_error(res, 401, "unauthorized", "this server needs \"Authorization: Bearer <token>\"");
+    set_server_timing(res);
     ConnectionThreads::deactivate();  // an unread body may follow: no slot for it
     metrics.record(req.method, "(unauthorized)", 401, 0.0);
     return httplib::Server::HandlerResponse::Handled;
@@ -593,14 +689,31 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   // What httplib answers by itself (no route, body over the limit, unreadable request) gets
   // the same JSON error shape as everything else.
   // httplib calls it outside its own try block: it must not throw.
-  http.set_error_handler(httplib::Server::HandlerWithResponse([&metrics](const Request& req, Response& res) {
+  http.set_error_handler(httplib::Server::HandlerWithResponse([&metrics, router](const Request& req, Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     try {
+      set_server_timing(res);
+      // httplib knows routes per method: a known path with another method is a 405.
+      if (res.status == 404)
+        if (const std::string allow = router->allowed_methods(req.path); !allow.empty()) {
+          res.status = 405;
+          res.set_header("Allow", allow);
+        }
       switch (res.status) {
         case 404: send_error(res, 404, "not_found", "no route for " + req.method + " " + req.path); break;
         case 413: send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)"); break;
-        case 405: send_error(res, 405, "method_not_allowed", "method not allowed"); break;
+        case 405:
+          send_error(res, 405, "method_not_allowed",
+                     req.method + " is not a method of " + req.path + " (allowed: " +
+                         res.get_header_value("Allow") + ")");
+          break;
         default: send_error(res, res.status, "invalid_request", "the request could not be read");
+      }
+      // A request that could not be read (or whose body was not): what follows on the
+      // connection cannot be trusted to start a request.
+      if (res.status != 404 && res.status != 405) {
+        res.set_header("Connection", "close");
+        HttpServer::close_after_answer();
       }
       metrics.record(req.method, "(unmatched)", res.status, 0.0);
     } catch (...) {

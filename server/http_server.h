@@ -4,6 +4,7 @@
 // bounds the clients served at once, and a client that holds a connection without finishing a
 // request holds a thread. The settings here keep that cheap: TCP_NODELAY, short read and idle
 // deadlines, threads started as connections arrive, a deep listen queue.
+#include <chrono>
 #include <condition_variable>
 #include <cstddef>
 #include <deque>
@@ -22,16 +23,32 @@ struct ConnectionLimits {
   int read_timeout_seconds = 3;    // longest wait for the next bytes of a request
   int write_timeout_seconds = 5;   // longest wait for the client to take more of an answer
   int idle_seconds = 5;            // an idle connection (new or between requests) is closed
+  int header_seconds = 10;         // a request line and headers must be complete within this
   int backlog = 1024;              // connections the kernel queues before accept()
 };
 
 // httplib's server with these limits and the listen queue settable (its own is fixed at 5).
+// It serves each connection with a loop of its own around httplib's process_request: httplib's
+// loop makes a new stream, with an empty read buffer, for every request, so the bytes of
+// pipelined requests read along with the first were lost (no answer), and it bounds each read
+// but not a whole header (a header line every 2 s held a thread for ever).
 class HttpServer : public httplib::Server {
  public:
   explicit HttpServer(const ConnectionLimits& limits = {});
   // Call after bind_to_port / bind_to_any_port. Linux applies a second listen() to the bound
   // socket as a new queue length.
   bool set_backlog(int backlog);
+
+  // From a handler (or the pre-routing handler) of this thread's connection: the request's
+  // header is complete, the header deadline no longer applies.
+  static void header_complete();
+  // The connection closes after this answer (a request whose body cannot be framed safely).
+  static void close_after_answer();
+
+ private:
+  bool process_and_close_socket(socket_t sock) override;
+
+  ConnectionLimits limits_;
 };
 
 // A thread per connection, started when a connection finds no idle thread, up to a maximum;

@@ -235,12 +235,15 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
     const std::string& id, LaplacianKind laplacian, MassKind mass, int k) {
   const StoredMesh stored = info(id);
   const int vertices = stored.report.at("vertices");
-  const int largest = std::min(options_.max_k, vertices - 1);
+  // What this mesh can have (the eigensolver's own bound), checked here rather than in the job.
+  const int for_mesh = std::min(vertices - 1, max_eigenpairs(vertices));
+  const int largest = std::min(options_.max_k, for_mesh);
   if (k < 1 || k > largest)
     throw ApiError(422, "invalid_parameter",
-                   "k must be between 1 and " + std::to_string(largest) +
-                       " (at most vertices - 1 and --max-k " + std::to_string(options_.max_k) +
-                       "), got " + std::to_string(k));
+                   "k must be between 1 and " + std::to_string(largest) + ", got " +
+                       std::to_string(k) + " (this mesh's " + std::to_string(vertices) +
+                       " vertices allow at most " + std::to_string(for_mesh) +
+                       " eigenpairs; --max-k is " + std::to_string(options_.max_k) + ")");
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
     return cached;
   const std::string name = operator_name(laplacian, mass);

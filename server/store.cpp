@@ -235,8 +235,9 @@ std::vector<StoredMesh> MeshStore::list() const {
     if (!created_.count(mesh.id))
       if (auto found = read_sidecar(mesh.id, mesh_path(mesh.id, ".json"))) created_[mesh.id] = found->first;
   // Upload order, the same in every process.
-  std::stable_sort(meshes.begin(), meshes.end(), [&](const StoredMesh& a, const StoredMesh& b) {
-    return std::pair(created_[a.id], a.id) < std::pair(created_[b.id], b.id);
+  for (StoredMesh& mesh : meshes) mesh.created = created_[mesh.id];
+  std::stable_sort(meshes.begin(), meshes.end(), [](const StoredMesh& a, const StoredMesh& b) {
+    return std::pair(a.created, a.id) < std::pair(b.created, b.id);
   });
   return meshes;
 }

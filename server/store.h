@@ -37,6 +37,7 @@ struct StoredMesh {
   std::string format;
   std::uint64_t bytes = 0;
   nlohmann::json report;  // to_json(MeshReport)
+  double created = 0;     // upload time (list() only): with the id, the listing's order
 };
 
 class MeshStore {

@@ -579,6 +579,8 @@ void check_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, const Sca
 
 }  // namespace
 
+int max_eigenpairs(int vertices) { return vertices <= kDenseLimit ? vertices : vertices / 2; }
+
 Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
                               const SpectrumOptions& options, SpectrumTimings* timings) {
   const Index n = L.rows();

@@ -124,7 +124,7 @@ async function detectFeatures() {
 
 async function refreshStored(selectId) {
   try {
-    const { body } = await api.request('GET', '/api/meshes');
+    const { body } = await api.request('GET', '/api/meshes?limit=1000');  // the largest page
     const select = $('stored-select');
     select.replaceChildren(new Option('—', ''));
     for (const mesh of body.meshes) select.add(new Option(`${mesh.name} (${mesh.vertices.toLocaleString('en')} v)`, mesh.id));

@@ -67,6 +67,10 @@ struct SpectrumTimings {
 Eigenbasis compute_eigenbasis(const Mesh& mesh, LaplacianKind laplacian, MassKind mass,
                               const SpectrumOptions& options, SpectrumTimings* timings = nullptr);
 
+// The largest k that compute_eigenbasis accepts for a mesh of n vertices with the automatic
+// method: n for the meshes it solves densely, n / 2 above.
+int max_eigenpairs(int vertices);
+
 // The same on given operators: L (n x n, symmetric positive semi-definite) and the diagonal of M
 // (n positive entries). Returns eigenvalues, vectors and mass; the kinds are left at defaults.
 Eigenbasis compute_eigenbasis(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass,
