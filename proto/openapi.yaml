@@ -12,7 +12,7 @@ info:
     `Allow`; not listed per route below), 408 a request body arriving too slowly (under 8 KiB/s after
     5 s), 409 state conflict, 413 too large, 422 invalid parameter, 500 internal error (any
     operation; the message names no internals, the server's log has the details), 501 not
-    available in this build, 503 overloaded. Messages quote what the request sent with every
+    available in this build, 503 overloaded, 507 the server's disk is full. Messages quote what the request sent with every
     byte that is not printable UTF-8 written as `\xNN`.
     When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`.
     Every answer carries `Server-Timing: handler;dur=<milliseconds>`, the time spent in the server.
@@ -91,6 +91,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "507": {$ref: "#/components/responses/InsufficientStorage"}
     get:
       summary: The stored meshes, in upload order, a page at a time.
       parameters:
@@ -499,6 +500,11 @@ components:
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
+    InsufficientStorage:
+      description: The data dir's disk (or quota) is full; nothing was stored and nothing is left behind.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
     Overloaded:
       description: Too many queued jobs (--max-queued-jobs); retry later.
       content:
@@ -595,7 +601,7 @@ components:
     Spectrum:
       type: object
       additionalProperties: false
-      required: [laplacian, mass, k, eigenvalues, computed_seconds, complete, requested_k]
+      required: [laplacian, mass, k, eigenvalues, computed_seconds, complete, requested_k, persisted]
       properties:
         laplacian: {type: string, enum: [graph, cotan]}
         mass: {type: string, enum: [voronoi, barycentric, none]}
@@ -604,6 +610,7 @@ components:
         computed_seconds: {type: number, description: "the job's run time; for a partial spectrum, its time so far"}
         complete: {type: boolean, description: "false for the pairs a running job has locked so far"}
         requested_k: {type: integer, description: "the k the running job computes (partial); k when complete"}
+        persisted: {type: boolean, description: "false for a partial spectrum, and for one whose basis file could not be written (a full disk): served from memory until evicted or restart"}
     Eigenvector:
       type: object
       additionalProperties: false

@@ -69,6 +69,11 @@ void send_exception(const Request& req, Response& res, std::exception_ptr error)
       send_error(res, 422, "invalid_parameter", e.what());
     } catch (const SolverError& e) {
       send_error(res, 422, "solver_failed", e.what());
+    } catch (const StorageFull& e) {
+      std::fprintf(stderr, "lapmesh serve: %s %s: %s\n", printable_utf8(req.method).c_str(),
+                   printable_utf8(req.path).c_str(), printable_utf8(e.what()).c_str());
+      send_error(res, 507, "insufficient_storage",
+                 "the server's disk is full: nothing was stored; try again when space is freed");
     } catch (const IoError& e) {
       std::fprintf(stderr, "lapmesh serve: %s %s: %s\n", printable_utf8(req.method).c_str(),
                    printable_utf8(req.path).c_str(), printable_utf8(e.what()).c_str());
@@ -149,6 +154,7 @@ json spectrum_json(const Spectrum& spectrum) {
                                                    basis.eigenvalues.data() + basis.size())},
                {"computed_seconds", spectrum.computed_seconds},
                {"complete", spectrum.complete},
+               {"persisted", spectrum.persisted},
                {"requested_k", spectrum.requested_k}};
   body["mass"] = basis.laplacian == LaplacianKind::graph ? "none" : to_string(basis.mass_kind);
   return body;

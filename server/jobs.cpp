@@ -145,6 +145,7 @@ void JobQueue::run_worker() {
     std::string message;
     try {
       job->work(job->control);
+      message = std::move(job->control.note_);
     } catch (const Cancelled&) {
       outcome = JobState::cancelled;
       message = "cancelled";

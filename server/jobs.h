@@ -37,9 +37,12 @@ class JobControl {
   // How many eigenpairs of the result can be read already (spectrum jobs; 0 for other work).
   void pairs(int count) { pairs_ = count; }
   const std::atomic<bool>& cancel_flag() const { return cancel_; }
+  // The job's message when it ends well: what its client should know about the result.
+  void note(std::string message) { note_ = std::move(message); }
 
  private:
   friend class JobQueue;
+  std::string note_;  // touched by the job's worker thread only
   std::atomic<bool> cancel_{false};
   std::atomic<double> progress_{0.0};
   std::atomic<int> pairs_{0};

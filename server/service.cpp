@@ -241,9 +241,9 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
   if (k < 1 || k > largest)
     throw ApiError(422, "invalid_parameter",
                    "k must be between 1 and " + std::to_string(largest) + ", got " +
-                       std::to_string(k) + " (this mesh's " + std::to_string(vertices) +
-                       " vertices allow at most " + std::to_string(for_mesh) +
-                       " eigenpairs; --max-k is " + std::to_string(options_.max_k) + ")");
+                       std::to_string(k) + " (--max-k " + std::to_string(options_.max_k) +
+                       "; this mesh's " + std::to_string(vertices) + " vertices allow at most " +
+                       std::to_string(for_mesh) + " eigenpairs)");
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
     return cached;
   const std::string name = operator_name(laplacian, mass);
@@ -258,7 +258,8 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
 }
 
 std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id, Eigenbasis basis,
-                                                           double computed_seconds, FileStamp file) {
+                                                           double computed_seconds, FileStamp file,
+                                                           bool persisted) {
   auto shape = mesh(id);
   auto spectrum = std::make_shared<Spectrum>();
   spectrum->coefficients = spectral_coefficients(basis, shape->positions);
@@ -266,6 +267,7 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
   spectrum->computed_seconds = computed_seconds;
   spectrum->requested_k = spectrum->basis.size();
   spectrum->file = file;
+  spectrum->persisted = persisted;
   const Eigenbasis& b = spectrum->basis;
   cache_.put<Spectrum>("spectrum/" + id + "/" + operator_name(b.laplacian, b.mass_kind), spectrum,
                        sizeof(double) * (b.vectors.size() + b.mass.size() + b.eigenvalues.size() +
@@ -309,6 +311,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     partial->coefficients = spectral_coefficients(partial->basis, shape->positions);
     partial->computed_seconds = elapsed();
     partial->complete = false;
+    partial->persisted = false;
     partial->requested_k = k;
     const int pairs = partial->basis.size();
     publish_partial(partial_key, control, std::move(partial));
@@ -321,10 +324,25 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     return;
   }
   // The seconds sidecar first: the basis file's appearance is the commit point.
-  store_.write_bytes(store_.spectrum_path(id, name, ".json"),
-                     nlohmann::json({{"computed_seconds", seconds}}).dump());
+  const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
   const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
-  store_.write_bytes(path, write_basis_file(basis, mesh_content_hash(*shape)));
+  try {
+    store_.write_bytes(sidecar, nlohmann::json({{"computed_seconds", seconds}}).dump());
+    store_.write_bytes(path, write_basis_file(basis, mesh_content_hash(*shape)));
+  } catch (const StorageFull& e) {
+    // Minutes of work are not thrown away for want of disk: served from memory (not persisted:
+    // gone when evicted or at restart, and then computed again on request).
+    std::error_code ec;
+    std::filesystem::remove(sidecar, ec);
+    std::fprintf(stderr, "lapmesh serve: spectrum %s/%s kept in memory only: %s\n", id.c_str(),
+                 name.c_str(), e.what());
+    if (!store_.find(id)) return;
+    remember_spectrum(id, std::move(basis), seconds, FileStamp{}, false);
+    control.note("computed, but not saved: the server's disk is full; it is served from memory "
+                 "until evicted or the server restarts");
+    control.pairs(k);
+    return;
+  }
   const FileStamp file = file_stamp(path);
   if (!store_.find(id)) {  // deleted while the job ran: leave nothing behind
     store_.remove_spectra(id);

@@ -59,6 +59,9 @@ struct Spectrum {
   // have); a partial basis is as usable as a complete one of its size.
   bool complete = true;
   int requested_k = 0;  // the job's k for a partial spectrum, else the basis size
+  // False when its basis file could not be written (a full disk): it lives in the cache only,
+  // until evicted or the server stops.
+  bool persisted = true;
   // The basis file it was read from or saved to (none for a partial one). Another process
   // sharing the data dir may replace that file (a larger k) or delete it (with its mesh): a cached
   // spectrum is served only while the file is unchanged.
@@ -105,7 +108,8 @@ class Service {
   void compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
                         JobControl& control);
   std::shared_ptr<const Spectrum> remember_spectrum(const std::string& id, Eigenbasis basis,
-                                                    double computed_seconds, FileStamp file);
+                                                    double computed_seconds, FileStamp file,
+                                                    bool persisted = true);
   // The newest partial spectrum per "id/operator", with the job that publishes it: a job only
   // replaces its own or a smaller one and removes only its own when it ends.
   struct Partial {

@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <cstdio>
 #include <fstream>
 #include <random>
@@ -21,16 +23,36 @@ namespace {
 
 // Any failure to persist is the server's problem, not the client's: an IoError (500, logged with
 // the path, answered without it).
-[[noreturn]] void fail(const std::string& what, const fs::path& path) {
-  throw IoError(what + " '" + path.string() + "'");
+[[noreturn]] void fail(const std::string& what, const fs::path& path, int error = 0) {
+  const std::string message = what + " '" + path.string() + "'" +
+                              (error != 0 ? std::string(": ") + std::strerror(error) : "");
+  if (error == ENOSPC || error == EDQUOT) throw StorageFull(message);
+  throw IoError(message);
 }
 
 void fsync_path(const fs::path& path, int flags) {
   const int fd = ::open(path.c_str(), flags);
-  if (fd < 0) fail("cannot open for fsync", path);
+  if (fd < 0) fail("cannot open for fsync", path, errno);
   const int status = ::fsync(fd);
+  const int error = errno;
   ::close(fd);
-  if (status != 0) fail("fsync failed for", path);
+  if (status != 0) fail("fsync failed for", path, error);
+}
+
+// The bytes into a new file, flushed to the disk. With the system calls rather than a stream:
+// the error number is what tells a full disk apart.
+void write_new_file(const fs::path& path, std::string_view bytes) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) fail("cannot create", path, errno);
+  int error = 0;
+  for (std::size_t written = 0; written < bytes.size() && error == 0;) {
+    const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
+    if (n > 0) written += static_cast<std::size_t>(n);
+    else if (n < 0 && errno != EINTR) error = errno;
+  }
+  if (error == 0 && ::fsync(fd) != 0) error = errno;
+  if (::close(fd) != 0 && error == 0) error = errno;  // NFS reports a full disk here
+  if (error != 0) fail("cannot write", path, error);
 }
 
 const char kTempSuffix[] = ".tmp";
@@ -137,24 +159,22 @@ fs::path MeshStore::temporary_name(const fs::path& final_path) {
   return fs::path(final_path.string() + "." + temp_tag_ + std::to_string(++temp_counter_) + kTempSuffix);
 }
 
-void MeshStore::commit(const fs::path& tmp, const fs::path& final_path) {
-  fsync_path(tmp, O_RDONLY);
+void MeshStore::write_bytes(const fs::path& final_path, std::string_view bytes) {
+  const fs::path tmp = temporary_name(final_path);
   std::error_code ec;
+  try {
+    write_new_file(tmp, bytes);
+  } catch (const IoError&) {
+    fs::remove(tmp, ec);  // a full disk must not stay full of what failed
+    throw;
+  }
   fs::rename(tmp, final_path, ec);
   if (ec) {
+    const int error = ec.value();
     fs::remove(tmp, ec);
-    fail("cannot rename into", final_path);
+    fail("cannot rename into", final_path, error);
   }
   fsync_path(final_path.parent_path(), O_RDONLY | O_DIRECTORY);
-}
-
-void MeshStore::write_bytes(const fs::path& final_path, std::string_view bytes) {
-  write_file(final_path, [&](const fs::path& tmp) {
-    std::ofstream out(tmp, std::ios::binary);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.close();
-    if (!out) fail("cannot write", tmp);
-  });
 }
 
 std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_view bytes) {
@@ -169,7 +189,13 @@ std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_v
                                   {"created", created}};
   // Sidecar first: the .mesh file's appearance is the commit point.
   write_bytes(mesh_path(meta.id, ".json"), sidecar.dump());
-  write_bytes(mesh_path(meta.id, ".mesh"), bytes);
+  try {
+    write_bytes(mesh_path(meta.id, ".mesh"), bytes);
+  } catch (const IoError&) {
+    std::error_code ec;
+    fs::remove(mesh_path(meta.id, ".json"), ec);  // a sidecar without its mesh is no upload
+    throw;
+  }
   std::lock_guard lock(mutex_);
   // Unless a find() meanwhile indexed it from the disk.
   if (std::none_of(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == meta.id; }))

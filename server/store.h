@@ -25,7 +25,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "lapmesh/error.h"
+
 namespace lapmesh::server {
+
+// A write failed for lack of space (ENOSPC, EDQUOT): answered 507, its temporary file removed.
+class StorageFull : public IoError {
+ public:
+  using IoError::IoError;
+};
 
 // 32 lowercase hex digits: the first 128 bits of the SHA-256 of the uploaded bytes.
 std::string content_id(std::string_view bytes);
@@ -63,13 +71,9 @@ class MeshStore {
   std::filesystem::path spectrum_path(const std::string& id, const std::string& kind,
                                       const char* extension) const;
   void remove_spectra(const std::string& id);
-  // Writes `write(tmp_path)`'s output atomically to `final_path`.
-  template <class Writer>
-  void write_file(const std::filesystem::path& final_path, Writer write) {
-    const std::filesystem::path tmp = temporary_name(final_path);
-    write(tmp);
-    commit(tmp, final_path);
-  }
+  // Writes the bytes atomically to `final_path`. A failed write leaves nothing behind (its
+  // temporary file is removed at once, not at the next start) and throws IoError, StorageFull
+  // when the disk or quota is full.
   void write_bytes(const std::filesystem::path& final_path, std::string_view bytes);
 
   const std::filesystem::path& data_dir() const { return data_dir_; }
@@ -77,7 +81,6 @@ class MeshStore {
  private:
   std::filesystem::path mesh_path(const std::string& id, const char* extension) const;
   std::filesystem::path temporary_name(const std::filesystem::path& final_path);
-  void commit(const std::filesystem::path& tmp, const std::filesystem::path& final_path);
 
   // Adds a mesh another process stored (its sidecar) to the index; false if it has none.
   bool index_from_disk(const std::string& id) const;

@@ -138,7 +138,7 @@ test('a k the mesh cannot have is refused when posted, naming its limit', async 
   const error = await expectError(await api(`/api/meshes/${mesh.id}/spectra`, {
     method: 'POST', body: JSON.stringify({ laplacian: 'graph', k: limit + 1 }) }), 422, 'invalid_parameter');
   assert.match(error.message, new RegExp(`at most ${limit} eigenpairs`));
-  assert.match(error.message, /--max-k is 5000/);
+  assert.match(error.message, /--max-k 5000/);
   const small = await upload(api, 'hand_lowres.obj');  // solved densely: up to vertices - 1
   const dense = await expectError(await api(`/api/meshes/${small.id}/spectra`, {
     method: 'POST', body: JSON.stringify({ k: small.vertices }) }), 422, 'invalid_parameter');
