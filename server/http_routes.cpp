@@ -646,7 +646,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   });
 
   r.add("GET", "/metrics", [&service, &metrics](const Request&, Response& res) {
-    res.set_content(metrics.render(service.cache().stats(), service.jobs().counts()),
+    res.set_content(metrics.render(service.cache().stats(), service.jobs().counts(),
+                                   {service.job_memory_reserved(), service.options().job_memory_bytes}),
                     "text/plain; version=0.0.4");
   });
 

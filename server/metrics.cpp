@@ -1,5 +1,7 @@
 #include "server/metrics.h"
 
+#include <unistd.h>
+
 #include <array>
 #include <cstdio>
 #include <string_view>
@@ -55,7 +57,22 @@ void Metrics::record(const std::string& method, const std::string& route, int st
   histogram.sum += seconds;
 }
 
-std::string Metrics::render(const CacheStats& cache, const std::map<JobState, int>& jobs) const {
+namespace {
+
+// VmRSS: the second field of /proc/self/statm, in pages. 0 where there is no /proc.
+std::size_t resident_bytes() {
+  std::FILE* statm = std::fopen("/proc/self/statm", "r");
+  if (!statm) return 0;
+  unsigned long long size = 0, resident = 0;
+  const bool read = std::fscanf(statm, "%llu %llu", &size, &resident) == 2;
+  std::fclose(statm);
+  return read ? static_cast<std::size_t>(resident) * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE)) : 0;
+}
+
+}  // namespace
+
+std::string Metrics::render(const CacheStats& cache, const std::map<JobState, int>& jobs,
+                            const MemoryGauges& memory) const {
   std::string out;
   {
     std::lock_guard lock(mutex_);
@@ -100,6 +117,15 @@ std::string Metrics::render(const CacheStats& cache, const std::map<JobState, in
          "# HELP lapmesh_cache_hit_ratio Hits over lookups since start.\n"
          "# TYPE lapmesh_cache_hit_ratio gauge\n"
          "lapmesh_cache_hit_ratio " + number(lookups > 0 ? cache.hits / lookups : 0.0) + "\n";
+  out += "# HELP lapmesh_process_resident_bytes The server's resident memory (VmRSS).\n"
+         "# TYPE lapmesh_process_resident_bytes gauge\n"
+         "lapmesh_process_resident_bytes " + std::to_string(resident_bytes()) + "\n" +
+         "# HELP lapmesh_job_memory_reserved_bytes Working memory reserved by running spectrum jobs.\n"
+         "# TYPE lapmesh_job_memory_reserved_bytes gauge\n"
+         "lapmesh_job_memory_reserved_bytes " + std::to_string(memory.job_reserved_bytes) + "\n" +
+         "# HELP lapmesh_job_memory_limit_bytes The limit on it (--job-memory-mb).\n"
+         "# TYPE lapmesh_job_memory_limit_bytes gauge\n"
+         "lapmesh_job_memory_limit_bytes " + std::to_string(memory.job_limit_bytes) + "\n";
   out += "# HELP lapmesh_jobs Jobs known to the server by state.\n# TYPE lapmesh_jobs gauge\n";
   for (const auto& [state, count] : jobs)
     out += std::string("lapmesh_jobs{state=\"") + to_string(state) + "\"} " +

@@ -13,12 +13,18 @@
 
 namespace lapmesh::server {
 
+// Memory gauges beside the cache's: the process's resident set, the jobs' reserved memory.
+struct MemoryGauges {
+  std::size_t job_reserved_bytes = 0, job_limit_bytes = 0;
+};
+
 class Metrics {
  public:
   // `route` is the route's template ("/api/meshes/{id}"), never the raw path, so the label set
   // stays small whatever clients send.
   void record(const std::string& method, const std::string& route, int status, double seconds);
-  std::string render(const CacheStats& cache, const std::map<JobState, int>& jobs) const;
+  std::string render(const CacheStats& cache, const std::map<JobState, int>& jobs,
+                     const MemoryGauges& memory = {}) const;
 
  private:
   static constexpr std::array<double, 12> kBuckets = {0.001, 0.0025, 0.005, 0.01, 0.025, 0.05,

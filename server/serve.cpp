@@ -7,6 +7,7 @@
 #include "server/serve.h"
 
 #include <fcntl.h>
+#include <malloc.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <unistd.h>
@@ -15,7 +16,9 @@
 #include <cerrno>
 #include <chrono>
 #include <condition_variable>
+#include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <memory>
 #include <mutex>
@@ -69,10 +72,61 @@ void install_stop_signals() {
   signal(SIGPIPE, SIG_IGN);
 }
 
+namespace {
+
+// glibc gives a thread that finds the heap locked an arena of its own (up to 8 per core), and
+// what one arena frees only that arena reuses: with a thread per connection the heap grew far
+// past --cache-mb as different threads built and freed the same kinds of factorisations
+// (docs/deploy.md has the figures). Two arenas keep most of the parallelism. MALLOC_ARENA_MAX or
+// GLIBC_TUNABLES set by the operator win. Called before the service starts its threads.
+void limit_malloc_arenas() {
+  if (!std::getenv("MALLOC_ARENA_MAX") && !std::getenv("GLIBC_TUNABLES")) ::mallopt(M_ARENA_MAX, 2);
+}
+
+// Gives freed memory back to the system at most once a second, after the cache was used (it may
+// have evicted) or a job ended: glibc returns only the top of a heap by itself, so the pages of
+// an evicted factorisation in the middle of one stayed resident.
+class MemoryTrimmer {
+ public:
+  explicit MemoryTrimmer(Service& service) : thread_([this, &service] { run(service); }) {}
+  ~MemoryTrimmer() {
+    {
+      std::lock_guard lock(mutex_);
+      stopping_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
+  }
+
+ private:
+  void run(Service& service) {
+    std::uint64_t seen = 0;
+    std::unique_lock lock(mutex_);
+    while (!wake_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; })) {
+      const CacheStats cache = service.cache().stats();
+      std::uint64_t activity = cache.hits + cache.misses + cache.evictions;
+      for (const auto& [state, count] : service.jobs().counts())
+        if (state != JobState::queued && state != JobState::running) activity += static_cast<std::uint64_t>(count);
+      if (activity == seen) continue;
+      seen = activity;
+      ::malloc_trim(0);
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  bool stopping_ = false;
+  std::thread thread_;  // last: it uses the members above
+};
+
+}  // namespace
+
 int run(const ServeOptions& options) {
   install_stop_signals();
+  limit_malloc_arenas();
   // Indexing the store and the preload can take a while; a signal meanwhile ends startup there.
   auto service = std::make_unique<Service>(options.service);
+  auto trimmer = std::make_unique<MemoryTrimmer>(*service);
   if (options.preload && stop_signals == 0) {
     const auto upload = service->upload(read_file_bytes(*options.preload), *options.preload);
     std::printf("preloaded %s as /api/meshes/%s\n", options.preload->c_str(), upload.mesh.id.c_str());
@@ -147,6 +201,7 @@ int run(const ServeOptions& options) {
   if (stop_signals == 0) {
     [[maybe_unused]] auto ignored = ::write(stop_pipe[1], "x", 1);  // wakes the stopper
   }
+  trimmer.reset();
   std::unique_ptr<Service> finishing;
   {
     std::lock_guard lock(mutex);  // not while the stopper cancels its jobs

@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -41,6 +42,23 @@ std::string compact_number(double value) {
 }
 
 }  // namespace
+
+std::size_t spectrum_job_bytes(int vertices, int k) {
+  const auto n = static_cast<std::size_t>(vertices);
+  if (vertices <= 1000) return sizeof(double) * n * (4 * n + 2 * static_cast<std::size_t>(k));
+  const std::size_t pairs = static_cast<std::size_t>(k);
+  const std::size_t block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
+  const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
+  // locked pairs (k + 2b), Krylov basis (m + b), restart buffer (m), two blocks (2b), the partial
+  // spectrum's copy (k), and 64 columns' worth for L, M and the factorisation.
+  const std::size_t columns = (pairs + 2 * block) + (basis + block) + basis + 2 * block + pairs + 64;
+  return sizeof(double) * n * columns;
+}
+
+std::size_t Service::job_memory_reserved() const {
+  std::lock_guard lock(job_memory_mutex_);
+  return job_memory_reserved_;
+}
 
 FileStamp file_stamp(const std::filesystem::path& path) {
   struct stat status {};
@@ -246,6 +264,21 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
                        std::to_string(for_mesh) + " eigenpairs)");
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
     return cached;
+  if (const std::size_t need = spectrum_job_bytes(vertices, k); need > options_.job_memory_bytes) {
+    int fits = 0;  // the largest k that would
+    for (int lo = 1, hi = k - 1; lo <= hi;) {
+      const int mid = lo + (hi - lo) / 2;
+      if (spectrum_job_bytes(vertices, mid) <= options_.job_memory_bytes) fits = mid, lo = mid + 1;
+      else hi = mid - 1;
+    }
+    const auto mb = [](std::size_t bytes) { return std::to_string((bytes + (1 << 20) - 1) >> 20); };
+    throw ApiError(422, "invalid_parameter",
+                   "k = " + std::to_string(k) + " on " + std::to_string(vertices) +
+                       " vertices needs about " + mb(need) + " MB of working memory; a job may have " +
+                       mb(options_.job_memory_bytes) + " MB (--job-memory-mb): " +
+                       (fits > 0 ? "ask for at most k = " + std::to_string(fits)
+                                 : std::string("this mesh is too large for any k here")));
+  }
   const std::string name = operator_name(laplacian, mass);
   const std::string key = "spectrum/" + id + "/" + name + "/" + std::to_string(k);
   const std::string result_url = "/api/meshes/" + id + "/spectra/" + to_string(laplacian) +
@@ -278,6 +311,28 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
 void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
                                int k, JobControl& control) {
   auto shape = mesh(id);
+  // The job's working memory, reserved while it runs: it waits (cancellable) until the running
+  // jobs leave room. One alone always runs: a job larger than the limit was refused at POST.
+  const std::size_t need = spectrum_job_bytes(shape->vertex_count(), k);
+  {
+    std::unique_lock lock(job_memory_mutex_);
+    while (job_memory_reserved_ > 0 && job_memory_reserved_ + need > options_.job_memory_bytes) {
+      if (control.cancel_flag()) throw Cancelled();
+      job_memory_freed_.wait_for(lock, std::chrono::milliseconds(100));
+    }
+    job_memory_reserved_ += need;
+  }
+  struct Release {
+    Service& service;
+    std::size_t bytes;
+    ~Release() {
+      {
+        std::lock_guard lock(service.job_memory_mutex_);
+        service.job_memory_reserved_ -= bytes;
+      }
+      service.job_memory_freed_.notify_all();
+    }
+  } release{*this, need};
   const std::string name = operator_name(laplacian, mass);
   SpectrumOptions options;
   options.k = k;

@@ -2,6 +2,7 @@
 // The server's state behind the HTTP handlers: the mesh store, the cache of everything derived
 // from a mesh, and the job queue. Handlers parse and encode; this owns what lives across requests.
 // Every method throws ApiError for a request that cannot be served (unknown id, limit exceeded).
+#include <condition_variable>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -36,7 +37,16 @@ struct ServiceOptions {
   int max_k = 500;
   std::size_t max_queued_jobs = 16;
   double max_request_seconds = 30;  // compute time of one synchronous request (work_limit.h)
+  // Working memory of the running spectrum jobs together (spectrum_job_bytes each): a job that
+  // alone needs more is refused (422), one that does not fit beside the running ones waits.
+  std::size_t job_memory_bytes = std::size_t{8192} << 20;
 };
+
+// An estimate of a spectrum job's peak working memory for n vertices and k pairs, from the
+// solver's shapes: n doubles for each of the block method's locked pairs and Krylov workspace
+// (spectrum.cpp, krylov_shape), the partial spectrum's copy of the locked pairs, and the
+// operators and factorisation; n x n matrices for the dense solve of small meshes.
+std::size_t spectrum_job_bytes(int vertices, int k);
 
 struct Operators {
   Eigen::SparseMatrix<double> laplacian;
@@ -103,6 +113,8 @@ class Service {
   Cache& cache() { return cache_; }
   JobQueue& jobs() { return jobs_; }
   WorkLimit& work_limit() { return work_limit_; }
+  // Bytes reserved by the running spectrum jobs (spectrum_job_bytes each).
+  std::size_t job_memory_reserved() const;
 
  private:
   void compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
@@ -125,6 +137,9 @@ class Service {
   MeshStore store_;
   Cache cache_;
   WorkLimit work_limit_;
+  mutable std::mutex job_memory_mutex_;
+  std::condition_variable job_memory_freed_;
+  std::size_t job_memory_reserved_ = 0;
   mutable std::mutex partial_mutex_;
   std::map<std::string, Partial> partial_;
   JobQueue jobs_;  // last: its destructor joins the workers, which use the members above
