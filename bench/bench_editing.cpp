@@ -92,11 +92,38 @@ void BM_ArapFactorise(benchmark::State& state) {
   label(state, c);
 }
 
-void BM_ArapMoveCached5Iterations(benchmark::State& state) {
+// A drag frame as the server runs one for a named `drag`: the cached factorisation, the drag's
+// warm start (the previous frame's rotations and positions), state.range(0) iterations at most
+// with the default tolerance and Anderson acceleration.
+void BM_ArapDragFrame(benchmark::State& state) {
   const EditCase& c = arap_case();
-  ArapEditor editor(c.mesh, c.region);
+  const ArapEditor editor(c.mesh, c.region);
+  ArapWarmStart drag;
+  ArapOptions options;
+  options.max_iterations = static_cast<int>(state.range(0));
   int move = 0;
-  for (auto _ : state) benchmark::DoNotOptimize(editor.solve(target(c, ++move), {5, 0.0}));
+  int iterations = 0;
+  for (auto _ : state) {
+    const ArapResult result = editor.solve(target(c, ++move), options, &drag);
+    iterations += result.iterations;
+    benchmark::DoNotOptimize(result.positions.data());
+  }
+  state.counters["iterations"] = benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
+  label(state, c);
+}
+
+// A one-shot edit from the rest state with the default options (converging, at most 100).
+void BM_ArapOneShot(benchmark::State& state) {
+  const EditCase& c = arap_case();
+  const ArapEditor editor(c.mesh, c.region);
+  int move = 0;
+  int iterations = 0;
+  for (auto _ : state) {
+    const ArapResult result = editor.solve(target(c, ++move), ArapOptions{}, nullptr);
+    iterations += result.iterations;
+    benchmark::DoNotOptimize(result.positions.data());
+  }
+  state.counters["iterations"] = benchmark::Counter(iterations, benchmark::Counter::kAvgIterations);
   label(state, c);
 }
 
@@ -104,7 +131,8 @@ BENCHMARK(BM_LinearFactorise)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_LinearMoveCached)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LinearMoveRefactorised)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ArapFactorise)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_ArapMoveCached5Iterations)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ArapDragFrame)->Unit(benchmark::kMillisecond)->Arg(3)->Arg(5)->Arg(10);
+BENCHMARK(BM_ArapOneShot)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
 }  // namespace lapmesh

@@ -298,6 +298,15 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
         });
     for (auto& field : fields) req.files.emplace(field.name, std::move(field));
   } else {
+    // The whole body at once: grown by doubling, a 100 MB upload held its old and new buffers
+    // together (up to 3x its size) while the last megabytes came in.
+    if (req.has_header("Content-Length") && !req.has_header("Content-Encoding")) {
+      const std::string length = req.get_header_value("Content-Length");
+      std::size_t expected = 0;
+      auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), expected);
+      if (ec == std::errc() && end == length.data() + length.size())
+        req.body.reserve(std::min(expected, max_bytes));
+    }
     complete = content_reader([&](const char* data, std::size_t length) {
       req.body.append(data, length);
       return keeps_coming(length);

@@ -93,6 +93,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
   }
   CleaningStats stats;
   auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats));
+  raw = Mesh{};  // the parsed copy is not needed past cleaning: large uploads peak lower
   if (cleaned->vertex_count() > options_.max_vertices)
     throw ApiError(413, "too_large",
                    "the mesh has " + std::to_string(cleaned->vertex_count()) +

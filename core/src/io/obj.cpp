@@ -47,8 +47,20 @@ Mesh read_obj(std::string_view bytes) {
   std::vector<double> positions, colors;
   std::vector<int> triangles;
   std::vector<long> polygon;
+  // Sized by a counting pass (cheap next to parsing): grown by doubling, the vectors held up to
+  // twice their final size, and the bytes are in memory too.
+  std::size_t vertex_lines = 0, face_lines = 0;
+  for (std::size_t at = 0; at < bytes.size();) {
+    const std::string_view start = bytes.substr(at, 2);
+    if (start == "v " || start == "v\t") ++vertex_lines;
+    if (start == "f " || start == "f\t") ++face_lines;
+    const std::size_t next = bytes.find('\n', at);
+    at = next == std::string_view::npos ? bytes.size() : next + 1;
+  }
+  positions.reserve(3 * vertex_lines);
+  triangles.reserve(3 * face_lines);
   size_t line_number = 0;
-  bool any_color = false;
+  bool any_color = false;  // colours are kept only once one appears (white before it)
   while (!bytes.empty()) {
     ++line_number;
     size_t end = bytes.find('\n');
@@ -60,12 +72,13 @@ Mesh read_obj(std::string_view bytes) {
       for (const char* axis : {"x", "y", "z"}) positions.push_back(cursor.next_double(axis));
       // Optional per-vertex colour "v x y z r g b" (a common extension).
       if (!cursor.next_token().empty()) {
+        if (!any_color) colors.assign(positions.size() - 3, 1.0);
         cursor = LineCursor(line, line_number);
         for (int i = 0; i < 4; ++i) cursor.next_token();
         for (const char* channel : {"red", "green", "blue"})
           colors.push_back(cursor.next_double(channel));
         any_color = true;
-      } else {
+      } else if (any_color) {
         colors.insert(colors.end(), {1.0, 1.0, 1.0});
       }
     } else if (keyword == "f") {
