@@ -235,8 +235,9 @@ void set_server_timing(Response& res, double seconds) {
 }
 
 void set_server_timing(Response& res) {
-  set_server_timing(res, std::chrono::duration<double>(std::chrono::steady_clock::now() -
-                                                       routing_started).count());
+  // A request refused before routing (an unreadable header) never set routing_started.
+  const auto start = std::max(routing_started, HttpServer::request_started());
+  set_server_timing(res, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
 }
 
 // ---- request parsing ------------------------------------------------------------------------

@@ -23,7 +23,7 @@ thread_local bool holds_slot = false;
 // What handlers may change about the connection this thread serves.
 struct ConnectionState {
   bool in_header = false;  // reading a request line and header, before header_deadline
-  Clock::time_point header_deadline;
+  Clock::time_point started, header_deadline;
   bool close = false;      // close after this answer
 };
 thread_local ConnectionState* current_connection = nullptr;
@@ -153,6 +153,10 @@ void HttpServer::close_after_answer() {
   if (current_connection) current_connection->close = true;
 }
 
+Clock::time_point HttpServer::request_started() {
+  return current_connection ? current_connection->started : Clock::now();
+}
+
 bool HttpServer::process_and_close_socket(socket_t sock) {
   ConnectionState state;
   current_connection = &state;
@@ -172,7 +176,8 @@ bool HttpServer::process_and_close_socket(socket_t sock) {
   bool ok = false;
   for (std::size_t left = keep_alive_max_count_; left > 0 && next_request(); --left) {
     state.in_header = true;
-    state.header_deadline = Clock::now() + std::chrono::seconds(limits_.header_seconds);
+    state.started = Clock::now();
+    state.header_deadline = state.started + std::chrono::seconds(limits_.header_seconds);
     bool connection_closed = false;
     ok = process_request(stream, left == 1, connection_closed, nullptr);
     state.in_header = false;

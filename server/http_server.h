@@ -44,6 +44,8 @@ class HttpServer : public httplib::Server {
   static void header_complete();
   // The connection closes after this answer (a request whose body cannot be framed safely).
   static void close_after_answer();
+  // When this thread's current request began to arrive (now outside a connection).
+  static std::chrono::steady_clock::time_point request_started();
 
  private:
   bool process_and_close_socket(socket_t sock) override;
