@@ -314,6 +314,7 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
     });
   }
   if (complete) return;
+  HttpServer::close_after_answer();  // the rest of the body is not a request
   if (res.status == 413 || too_large) {
     ConnectionThreads::deactivate();  // the rest of the body is not read
     throw ApiError(413, "too_large", "the request body is over the limit (--max-upload-mb)");
@@ -662,7 +663,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   });
 
   // ---- around the routes ----
-  http.set_pre_routing_handler([token = options.token, &metrics](const Request& req, Response& res) {
+  http.set_pre_routing_handler([token = options.token, &metrics,
+                                max_body = service.options().max_upload_bytes](const Request& req, Response& res) {
     HttpServer::header_complete();
     routing_started = std::chrono::steady_clock::now();
     ConnectionThreads::activate();  // a complete request header: from here the connection counts
@@ -677,6 +679,21 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       ConnectionThreads::deactivate();
       metrics.record(req.method, "(unmatched)", 400, 0.0);
       return httplib::Server::HandlerResponse::Handled;
+    }
+    // A body announced over the limit is refused before it is read: httplib would read and drop
+    // all of it first, at whatever pace the client sends it, holding the connection's slot.
+    if (const std::string length = req.get_header_value("Content-Length"); !length.empty()) {
+      std::size_t announced = 0;
+      auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), announced);
+      if (ec == std::errc::result_out_of_range || (ec == std::errc() && announced > max_body)) {
+        send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)");
+        res.set_header("Connection", "close");
+        set_server_timing(res);
+        HttpServer::close_after_answer();
+        ConnectionThreads::deactivate();
+        metrics.record(req.method, "(unmatched)", 413, 0.0);
+        return httplib::Server::HandlerResponse::Handled;
+      }
     }
     // A request with neither framing header has no body (RFC 9112, 6.3); httplib would read one
     // until the connection closes or its read times out.

@@ -184,7 +184,19 @@ bool HttpServer::process_and_close_socket(socket_t sock) {
     if (!ok || connection_closed || state.close) break;
   }
   current_connection = nullptr;
-  ::shutdown(sock, SHUT_RDWR);
+  // A lingering close: the answer is sent and the sending side shut, then what the client still
+  // sends (the rest of a refused body) is read and dropped until it closes too, for at most 2 s.
+  // Closed with unread bytes, the socket would be reset and the client, still sending, would
+  // lose the answer.
+  ::shutdown(sock, SHUT_WR);
+  const auto linger_until = Clock::now() + std::chrono::seconds(2);
+  std::array<char, 16384> sink;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(linger_until - Clock::now());
+    if (left.count() <= 0 || wait_for(sock, POLLIN, static_cast<int>(left.count())) <= 0) break;
+    const ssize_t n = ::recv(sock, sink.data(), sink.size(), 0);
+    if (n == 0 || (n < 0 && errno != EINTR)) break;
+  }
   ::close(sock);
   return ok;
 }

@@ -170,3 +170,14 @@ test('a request header must be complete within 10 s, however slowly it trickles'
   assert.match(answer, /^HTTP\/1\.1 400 /);
   assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
 });
+
+test('a body announced over --max-upload-mb is refused before it is read', async () => {
+  // httplib read and dropped all of it first, at the client's pace, holding a connection slot.
+  const start = Date.now();
+  const { answer, closed } = await raw(
+    `POST /api/meshes HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: ${300 << 20}\r\n\r\nv 0 0 0\n`);
+  assert.ok(closed);
+  assert.deepEqual(statuses(answer), [413], answer);
+  assert.match(answer, /"too_large"/);
+  assert.ok(Date.now() - start < 3000, `answered after ${Date.now() - start} ms`);
+});
