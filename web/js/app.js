@@ -110,6 +110,11 @@ const viewer = new Viewer($('view'), { beforeControls: installPointerHandlers })
 const plot = new SpectrumPlot($('plot'), { onClick: toggleReject });
 
 const meshPath = (suffix = '') => `/api/meshes/${state.mesh.id}${suffix}`;
+// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows).
+async function postFloat32(path, body) {
+  const { body: buffer } = await api.request('POST', path, { body, accept: 'application/octet-stream', as: 'arraybuffer' });
+  return new Float32Array(buffer);
+}
 const spectrumPath = (suffix = '') => `${meshPath(`/spectra/${state.laplacian}`)}${suffix}?mass=${state.mass}`;
 
 // ---------------------------------------------------------------------------------------------
@@ -175,6 +180,7 @@ async function openMesh(id, restore = null) {
     state.framesAtOpen = viewer.frames;
     if (count !== report.vertices) note(`warning: the GLB has ${count} vertices, the report ${report.vertices}`, true);
     state.original = new Float32Array(viewer.positions);
+    updateCompare();
     state.result = null;
     state.resultKind = 'original';
     state.filter = null;
@@ -368,7 +374,8 @@ async function pollJob(job, meshId) {
       stopJob();
       setJobProgress(body.progress, body.state);
       if (body.state === 'failed') showError(`spectrum: ${body.message}`);
-      updateSpectrumUi();
+      // The pairs shown while it ran are gone with the job: show what the server has now.
+      await loadStoredSpectrum();
       return;
     }
     setJobProgress(body.progress, `${body.state}${body.message ? ` — ${body.message}` : ''}`);
@@ -510,10 +517,7 @@ function submitFilter(filter) {
   drawPlot();
   const meshId = state.mesh.id;
   filterChannel.submit({
-    run: async () => {
-      const { body: buffer } = await api.request('POST', meshPath('/filter'), { body, accept: 'application/octet-stream', as: 'arraybuffer' });
-      return new Float32Array(buffer);
-    },
+    run: () => postFloat32(meshPath('/filter'), body),
     apply: (positions) => {
       if (state.mesh?.id !== meshId) return;
       state.appliedFilter = body;
@@ -716,7 +720,7 @@ function prepareEdit() {
     prepareTimer = null;
     const body = { ...editRequest(), answer: 'roi' };
     ++preparesOut;
-    preparing = api.request('POST', meshPath('/edit'), { body, accept: 'application/octet-stream', as: 'arraybuffer' })
+    preparing = postFloat32(meshPath('/edit'), body)
       .then(() => {}, () => {}) // a failure shows on the drag's own request
       .finally(() => { --preparesOut; });
   }, 150);
@@ -779,8 +783,7 @@ function submitEdit() {
   editChannel.submit({
     run: async () => {
       await preparing;
-      const { body: buffer } = await api.request('POST', meshPath('/edit'), { body, accept: 'application/octet-stream', as: 'arraybuffer' });
-      return new Float32Array(buffer);
+      return postFloat32(meshPath('/edit'), body);
     },
     apply: (answer) => {
       if (state.mesh?.id !== meshId) return;
@@ -850,11 +853,11 @@ $('stretch').addEventListener('click', async () => {
   if (!state.mesh) return;
   const body = { method: 'stretch', axis: $('stretch-axis').value, rate: Number($('stretch-rate').value), laplacian: state.laplacian };
   try {
-    const { body: buffer } = await api.request('POST', meshPath('/edit'), { body, accept: 'application/octet-stream', as: 'arraybuffer' });
+    const positions = await postFloat32(meshPath('/edit'), body);
     state.edit = freshEdit();
     state.roiIds = [];
     viewer.setMarkers(null, []);
-    state.result = new Float32Array(buffer);
+    state.result = positions;
     state.resultKind = 'edit';
     viewer.setPositions(state.result);
     pushHistory(state.result);
@@ -924,6 +927,12 @@ $('show-original').addEventListener('change', () => {
   viewer.setPositions(state.showOriginal ? state.original : currentPositions());
 });
 $('reset-view').addEventListener('click', () => viewer.resetView());
+function updateCompare() {
+  const on = $('compare').checked && state.mesh !== null;
+  viewer.setCompare(on ? state.original : null);
+  $('compare-labels').hidden = !on;
+}
+$('compare').addEventListener('change', updateCompare);
 
 function download(name, blob) {
   const a = Object.assign(document.createElement('a'), { href: URL.createObjectURL(blob), download: name });
@@ -958,6 +967,7 @@ document.addEventListener('keydown', (event) => {
   else if (key === 'w') toggle('wireframe');
   else if (key === 'f') toggle('flat');
   else if (key === 'o') toggle('show-original');
+  else if (key === 'c') toggle('compare');
   else if (key === 'r') viewer.resetView();
   else if (key === '[') setEigen(state.eig.i - 1);
   else if (key === ']') setEigen(state.eig.i + 1);
@@ -1050,6 +1060,8 @@ window.lapmesh = {
     };
   },
   normalsDeviation: () => viewer.normalsDeviation(),
+  // The view's own pixels (no overlays) as a PNG data URL.
+  canvasPng: () => viewer.screenshot(),
   // Times n picks at points spread over the view (the raycast alone).
   benchPick(n) {
     const rect = viewer.canvas.getBoundingClientRect();
@@ -1099,6 +1111,7 @@ window.lapmesh = {
       logCount,
       busy: busy() || filterChannel.busy,
       frames: viewer.frames,
+      comparing: viewer.comparing,
       camera: viewer.cameraState(),
       handleScreen: viewer.handleMarker ? viewer.toScreen(viewer.handleMarker.position) : null,
     };
