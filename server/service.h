@@ -44,7 +44,7 @@ struct ServiceOptions {
 
 // An estimate of a spectrum job's peak working memory for n vertices and k pairs, from the
 // solver's shapes: n doubles for each of the block method's locked pairs and Krylov workspace
-// (spectrum.cpp, krylov_shape), the partial spectrum's copy of the locked pairs, and the
+// (block_krylov_schur.cpp, krylov_shape), the partial spectrum's copy of the locked pairs, and the
 // operators and factorisation; n x n matrices for the dense solve of small meshes.
 std::size_t spectrum_job_bytes(int vertices, int k);
 
