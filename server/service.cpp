@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -42,6 +43,23 @@ std::string compact_number(double value) {
 
 }  // namespace
 
+std::size_t spectrum_job_bytes(int vertices, int k) {
+  const auto n = static_cast<std::size_t>(vertices);
+  if (vertices <= 1000) return sizeof(double) * n * (4 * n + 2 * static_cast<std::size_t>(k));
+  const std::size_t pairs = static_cast<std::size_t>(k);
+  const std::size_t block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
+  const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
+  // locked pairs (k + 2b), Krylov basis (m + b), restart buffer (m), two blocks (2b), the partial
+  // spectrum's copy (k), and 64 columns' worth for L, M and the factorisation.
+  const std::size_t columns = (pairs + 2 * block) + (basis + block) + basis + 2 * block + pairs + 64;
+  return sizeof(double) * n * columns;
+}
+
+std::size_t Service::job_memory_reserved() const {
+  std::lock_guard lock(job_memory_mutex_);
+  return job_memory_reserved_;
+}
+
 FileStamp file_stamp(const std::filesystem::path& path) {
   struct stat status {};
   if (::stat(path.c_str(), &status) != 0) return {};
@@ -75,6 +93,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
   }
   CleaningStats stats;
   auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats));
+  raw = Mesh{};  // the parsed copy is not needed past cleaning: large uploads peak lower
   if (cleaned->vertex_count() > options_.max_vertices)
     throw ApiError(413, "too_large",
                    "the mesh has " + std::to_string(cleaned->vertex_count()) +
@@ -235,14 +254,32 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
     const std::string& id, LaplacianKind laplacian, MassKind mass, int k) {
   const StoredMesh stored = info(id);
   const int vertices = stored.report.at("vertices");
-  const int largest = std::min(options_.max_k, vertices - 1);
+  // What this mesh can have (the eigensolver's own bound), checked here rather than in the job.
+  const int for_mesh = std::min(vertices - 1, max_eigenpairs(vertices));
+  const int largest = std::min(options_.max_k, for_mesh);
   if (k < 1 || k > largest)
     throw ApiError(422, "invalid_parameter",
-                   "k must be between 1 and " + std::to_string(largest) +
-                       " (at most vertices - 1 and --max-k " + std::to_string(options_.max_k) +
-                       "), got " + std::to_string(k));
+                   "k must be between 1 and " + std::to_string(largest) + ", got " +
+                       std::to_string(k) + " (--max-k " + std::to_string(options_.max_k) +
+                       "; this mesh's " + std::to_string(vertices) + " vertices allow at most " +
+                       std::to_string(for_mesh) + " eigenpairs)");
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
     return cached;
+  if (const std::size_t need = spectrum_job_bytes(vertices, k); need > options_.job_memory_bytes) {
+    int fits = 0;  // the largest k that would
+    for (int lo = 1, hi = k - 1; lo <= hi;) {
+      const int mid = lo + (hi - lo) / 2;
+      if (spectrum_job_bytes(vertices, mid) <= options_.job_memory_bytes) fits = mid, lo = mid + 1;
+      else hi = mid - 1;
+    }
+    const auto mb = [](std::size_t bytes) { return std::to_string((bytes + (1 << 20) - 1) >> 20); };
+    throw ApiError(422, "invalid_parameter",
+                   "k = " + std::to_string(k) + " on " + std::to_string(vertices) +
+                       " vertices needs about " + mb(need) + " MB of working memory; a job may have " +
+                       mb(options_.job_memory_bytes) + " MB (--job-memory-mb): " +
+                       (fits > 0 ? "ask for at most k = " + std::to_string(fits)
+                                 : std::string("this mesh is too large for any k here")));
+  }
   const std::string name = operator_name(laplacian, mass);
   const std::string key = "spectrum/" + id + "/" + name + "/" + std::to_string(k);
   const std::string result_url = "/api/meshes/" + id + "/spectra/" + to_string(laplacian) +
@@ -255,7 +292,8 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
 }
 
 std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id, Eigenbasis basis,
-                                                           double computed_seconds, FileStamp file) {
+                                                           double computed_seconds, FileStamp file,
+                                                           bool persisted) {
   auto shape = mesh(id);
   auto spectrum = std::make_shared<Spectrum>();
   spectrum->coefficients = spectral_coefficients(basis, shape->positions);
@@ -263,6 +301,7 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
   spectrum->computed_seconds = computed_seconds;
   spectrum->requested_k = spectrum->basis.size();
   spectrum->file = file;
+  spectrum->persisted = persisted;
   const Eigenbasis& b = spectrum->basis;
   cache_.put<Spectrum>("spectrum/" + id + "/" + operator_name(b.laplacian, b.mass_kind), spectrum,
                        sizeof(double) * (b.vectors.size() + b.mass.size() + b.eigenvalues.size() +
@@ -273,6 +312,28 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
 void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
                                int k, JobControl& control) {
   auto shape = mesh(id);
+  // The job's working memory, reserved while it runs: it waits (cancellable) until the running
+  // jobs leave room. One alone always runs: a job larger than the limit was refused at POST.
+  const std::size_t need = spectrum_job_bytes(shape->vertex_count(), k);
+  {
+    std::unique_lock lock(job_memory_mutex_);
+    while (job_memory_reserved_ > 0 && job_memory_reserved_ + need > options_.job_memory_bytes) {
+      if (control.cancel_flag()) throw Cancelled();
+      job_memory_freed_.wait_for(lock, std::chrono::milliseconds(100));
+    }
+    job_memory_reserved_ += need;
+  }
+  struct Release {
+    Service& service;
+    std::size_t bytes;
+    ~Release() {
+      {
+        std::lock_guard lock(service.job_memory_mutex_);
+        service.job_memory_reserved_ -= bytes;
+      }
+      service.job_memory_freed_.notify_all();
+    }
+  } release{*this, need};
   const std::string name = operator_name(laplacian, mass);
   SpectrumOptions options;
   options.k = k;
@@ -306,6 +367,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     partial->coefficients = spectral_coefficients(partial->basis, shape->positions);
     partial->computed_seconds = elapsed();
     partial->complete = false;
+    partial->persisted = false;
     partial->requested_k = k;
     const int pairs = partial->basis.size();
     publish_partial(partial_key, control, std::move(partial));
@@ -318,10 +380,25 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     return;
   }
   // The seconds sidecar first: the basis file's appearance is the commit point.
-  store_.write_bytes(store_.spectrum_path(id, name, ".json"),
-                     nlohmann::json({{"computed_seconds", seconds}}).dump());
+  const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
   const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
-  store_.write_bytes(path, write_basis_file(basis, mesh_content_hash(*shape)));
+  try {
+    store_.write_bytes(sidecar, nlohmann::json({{"computed_seconds", seconds}}).dump());
+    store_.write_bytes(path, write_basis_file(basis, mesh_content_hash(*shape)));
+  } catch (const StorageFull& e) {
+    // Minutes of work are not thrown away for want of disk: served from memory (not persisted:
+    // gone when evicted or at restart, and then computed again on request).
+    std::error_code ec;
+    std::filesystem::remove(sidecar, ec);
+    std::fprintf(stderr, "lapmesh serve: spectrum %s/%s kept in memory only: %s\n", id.c_str(),
+                 name.c_str(), e.what());
+    if (!store_.find(id)) return;
+    remember_spectrum(id, std::move(basis), seconds, FileStamp{}, false);
+    control.note("computed, but not saved: the server's disk is full; it is served from memory "
+                 "until evicted or the server restarts");
+    control.pairs(k);
+    return;
+  }
   const FileStamp file = file_stamp(path);
   if (!store_.find(id)) {  // deleted while the job ran: leave nothing behind
     store_.remove_spectra(id);
