@@ -5,12 +5,12 @@
 #include <cmath>
 #include <string>
 
-#include "lapmesh/tuning.h"
 #include "lapmesh/arap.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/editing.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/primitives.h"
+#include "lapmesh/tuning.h"
 
 namespace lapmesh {
 namespace {
@@ -30,7 +30,8 @@ struct EditCase {
 EditCase make_case(Mesh mesh, int size) {
   EditCase c;
   c.mesh = std::move(mesh);
-  const double diagonal = (c.mesh.positions.colwise().maxCoeff() - c.mesh.positions.colwise().minCoeff()).norm();
+  const double diagonal =
+      (c.mesh.positions.colwise().maxCoeff() - c.mesh.positions.colwise().minCoeff()).norm();
   double low = 0, high = 2 * diagonal;
   for (int i = 0; i < 30; ++i) {
     const double mid = 0.5 * (low + high);
@@ -66,7 +67,8 @@ void label(benchmark::State& state, const EditCase& c) {
 
 void BM_LinearFactorise(benchmark::State& state) {
   const EditCase& c = linear_case();
-  for (auto _ : state) benchmark::DoNotOptimize(LaplacianEditor(c.mesh, LaplacianKind::cotan, c.region));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(LaplacianEditor(c.mesh, LaplacianKind::cotan, c.region));
   label(state, c);
 }
 
@@ -82,7 +84,8 @@ void BM_LinearMoveRefactorised(benchmark::State& state) {
   const EditCase& c = linear_case();
   int move = 0;
   for (auto _ : state)
-    benchmark::DoNotOptimize(LaplacianEditor(c.mesh, LaplacianKind::cotan, c.region).solve(target(c, ++move)));
+    benchmark::DoNotOptimize(
+        LaplacianEditor(c.mesh, LaplacianKind::cotan, c.region).solve(target(c, ++move)));
   label(state, c);
 }
 

@@ -8,12 +8,12 @@
 
 #include <Eigen/QR>
 
-#include "lapmesh/tuning.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/filters.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/smoothing.h"
+#include "lapmesh/tuning.h"
 
 namespace {
 
@@ -32,7 +32,8 @@ const CachedBasis& cached_basis() {
     std::mt19937 random(1);
     std::uniform_real_distribution<double> uniform(-1.0, 1.0);
     CachedBasis c;
-    c.basis.mass = Eigen::VectorXd::NullaryExpr(kVertices, [&] { return 1e-5 * (1.5 + uniform(random)); });
+    c.basis.mass =
+        Eigen::VectorXd::NullaryExpr(kVertices, [&] { return 1e-5 * (1.5 + uniform(random)); });
     c.basis.eigenvalues = Eigen::VectorXd::LinSpaced(kBasisSize, 0.0, 4000.0);
     const Eigen::MatrixXd random_vectors =
         Eigen::MatrixXd::NullaryExpr(kVertices, kBasisSize, [&] { return uniform(random); });
@@ -55,14 +56,16 @@ void label_basis(benchmark::State& state) {
 
 void BM_SpectralCoefficients(benchmark::State& state) {
   const CachedBasis& c = cached_basis();
-  for (auto _ : state) benchmark::DoNotOptimize(lapmesh::spectral_coefficients(c.basis, c.positions));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(lapmesh::spectral_coefficients(c.basis, c.positions));
   label_basis(state);
 }
 
 void BM_Lowpass(benchmark::State& state) {
   const CachedBasis& c = cached_basis();
   const int keep = static_cast<int>(state.range(0));
-  for (auto _ : state) benchmark::DoNotOptimize(lapmesh::lowpass_filter(c.basis, c.coefficients, keep));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(lapmesh::lowpass_filter(c.basis, c.coefficients, keep));
   label_basis(state);
 }
 
@@ -77,9 +80,8 @@ void BM_Bandreject(benchmark::State& state) {
 void BM_Heat(benchmark::State& state) {
   const CachedBasis& c = cached_basis();
   for (auto _ : state)
-    benchmark::DoNotOptimize(
-        lapmesh::transfer_filter(c.basis, c.positions, c.coefficients,
-                                 lapmesh::heat_gains(c.basis.eigenvalues, 1e-3)));
+    benchmark::DoNotOptimize(lapmesh::transfer_filter(
+        c.basis, c.positions, c.coefficients, lapmesh::heat_gains(c.basis.eigenvalues, 1e-3)));
   label_basis(state);
 }
 
@@ -87,8 +89,9 @@ const lapmesh::Mesh& mesh_named(const std::string& name) {
   static std::map<std::string, lapmesh::Mesh> cache;
   auto it = cache.find(name);
   if (it == cache.end())
-    it = cache.emplace(name, lapmesh::clean_mesh(lapmesh::read_mesh_file(
-                                 std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name + ".obj")))
+    it = cache
+             .emplace(name, lapmesh::clean_mesh(lapmesh::read_mesh_file(
+                                std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name + ".obj")))
              .first;
   return it->second;
 }
@@ -102,10 +105,12 @@ void BM_Smoothing(benchmark::State& state, std::string name, Smoother smoother) 
   for (auto _ : state) {
     switch (smoother) {
       case Smoother::explicit_uniform:
-        benchmark::DoNotOptimize(lapmesh::explicit_smoothing(mesh, SmoothingWeights::uniform, 0.5, iterations));
+        benchmark::DoNotOptimize(
+            lapmesh::explicit_smoothing(mesh, SmoothingWeights::uniform, 0.5, iterations));
         break;
       case Smoother::explicit_cotan:
-        benchmark::DoNotOptimize(lapmesh::explicit_smoothing(mesh, SmoothingWeights::cotan, 0.5, iterations));
+        benchmark::DoNotOptimize(
+            lapmesh::explicit_smoothing(mesh, SmoothingWeights::cotan, 0.5, iterations));
         break;
       case Smoother::taubin:
         benchmark::DoNotOptimize(
@@ -113,8 +118,8 @@ void BM_Smoothing(benchmark::State& state, std::string name, Smoother smoother) 
         break;
       case Smoother::implicit_cotan:
         benchmark::DoNotOptimize(lapmesh::implicit_smoothing(
-            mesh, SmoothingWeights::cotan, 1e-3 * lapmesh::surface_area(mesh.positions, mesh.triangles),
-            iterations));
+            mesh, SmoothingWeights::cotan,
+            1e-3 * lapmesh::surface_area(mesh.positions, mesh.triangles), iterations));
         break;
     }
   }
@@ -125,18 +130,21 @@ void BM_Smoothing(benchmark::State& state, std::string name, Smoother smoother) 
 // what to read on a busy machine.
 void register_all() {
   // The coefficients are computed once per (basis, positions): the price of the first request.
-  for (auto* b : {benchmark::RegisterBenchmark("spectral_coefficients/100k x 200", BM_SpectralCoefficients),
-                  benchmark::RegisterBenchmark("lowpass/100k x 200", BM_Lowpass)->Arg(50)->Arg(200),
-                  benchmark::RegisterBenchmark("bandreject_3/100k x 200", BM_Bandreject),
-                  benchmark::RegisterBenchmark("heat/100k x 200", BM_Heat)})
+  for (auto* b :
+       {benchmark::RegisterBenchmark("spectral_coefficients/100k x 200", BM_SpectralCoefficients),
+        benchmark::RegisterBenchmark("lowpass/100k x 200", BM_Lowpass)->Arg(50)->Arg(200),
+        benchmark::RegisterBenchmark("bandreject_3/100k x 200", BM_Bandreject),
+        benchmark::RegisterBenchmark("heat/100k x 200", BM_Heat)})
     b->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
-  const std::pair<const char*, Smoother> smoothers[] = {{"explicit_uniform", Smoother::explicit_uniform},
-                                                        {"explicit_cotan", Smoother::explicit_cotan},
-                                                        {"taubin", Smoother::taubin},
-                                                        {"implicit_cotan", Smoother::implicit_cotan}};
+  const std::pair<const char*, Smoother> smoothers[] = {
+      {"explicit_uniform", Smoother::explicit_uniform},
+      {"explicit_cotan", Smoother::explicit_cotan},
+      {"taubin", Smoother::taubin},
+      {"implicit_cotan", Smoother::implicit_cotan}};
   for (const char* name : {"spot", "nefertiti"})
     for (const auto& [label, smoother] : smoothers)
-      benchmark::RegisterBenchmark((label + std::string("/") + name).c_str(), BM_Smoothing, name, smoother)
+      benchmark::RegisterBenchmark((label + std::string("/") + name).c_str(), BM_Smoothing, name,
+                                   smoother)
           ->Arg(1)
           ->Arg(10)
           ->Unit(benchmark::kMillisecond)

@@ -1,14 +1,15 @@
-// Assembly of the Laplacians and mass matrices on the test meshes (tests/data/meshes) and a 1.3M-face icosphere.
+// Assembly of the Laplacians and mass matrices on the test meshes (tests/data/meshes) and
+// a 1.3M-face icosphere.
 #include <benchmark/benchmark.h>
 
 #include <map>
 
-#include "lapmesh/tuning.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/primitives.h"
+#include "lapmesh/tuning.h"
 
 namespace {
 
@@ -16,10 +17,11 @@ const lapmesh::Mesh& mesh_named(const std::string& name) {
   static std::map<std::string, lapmesh::Mesh> cache;
   auto it = cache.find(name);
   if (it == cache.end()) {
-    lapmesh::Mesh mesh = name == "icosphere8"
-                             ? lapmesh::icosphere(8)
-                             : lapmesh::clean_mesh(lapmesh::read_mesh_file(
-                                   std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name + ".obj"));
+    lapmesh::Mesh mesh =
+        name == "icosphere8"
+            ? lapmesh::icosphere(8)
+            : lapmesh::clean_mesh(lapmesh::read_mesh_file(std::string(LAPMESH_TEST_DATA_DIR) +
+                                                          "/meshes/" + name + ".obj"));
     it = cache.emplace(name, std::move(mesh)).first;
   }
   return it->second;
@@ -32,7 +34,8 @@ void label(benchmark::State& state, const lapmesh::Mesh& mesh) {
 
 void BM_CotanLaplacian(benchmark::State& state, std::string name) {
   const lapmesh::Mesh& mesh = mesh_named(name);
-  for (auto _ : state) benchmark::DoNotOptimize(lapmesh::cotan_laplacian(mesh.positions, mesh.triangles));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(lapmesh::cotan_laplacian(mesh.positions, mesh.triangles));
   label(state, mesh);
 }
 
@@ -53,11 +56,14 @@ void BM_VoronoiMass(benchmark::State& state, std::string name) {
 
 void register_all() {
   for (const char* name : {"spot", "stanford-bunny", "nefertiti", "icosphere8"}) {
-    benchmark::RegisterBenchmark((std::string("cotan_laplacian/") + name).c_str(), BM_CotanLaplacian, name)
+    benchmark::RegisterBenchmark((std::string("cotan_laplacian/") + name).c_str(),
+                                 BM_CotanLaplacian, name)
         ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark((std::string("graph_laplacian/") + name).c_str(), BM_GraphLaplacian, name)
+    benchmark::RegisterBenchmark((std::string("graph_laplacian/") + name).c_str(),
+                                 BM_GraphLaplacian, name)
         ->Unit(benchmark::kMillisecond);
-    benchmark::RegisterBenchmark((std::string("voronoi_mass/") + name).c_str(), BM_VoronoiMass, name)
+    benchmark::RegisterBenchmark((std::string("voronoi_mass/") + name).c_str(), BM_VoronoiMass,
+                                 name)
         ->Unit(benchmark::kMillisecond);
   }
 }

@@ -1,7 +1,7 @@
 #include <cstdio>
 
-#include "lapmesh/io/write_mesh.h"
 #include "cli/commands.h"
+#include "lapmesh/io/write_mesh.h"
 
 namespace lapmesh::commands {
 
@@ -11,8 +11,8 @@ int convert(cli::Args& args) {
   const auto paths = args.positionals({"IN", "OUT"});
   const Mesh mesh = cli::load_mesh(paths[0]).mesh;
   write_mesh_file(mesh, paths[1], options);
-  std::fprintf(stderr, "wrote %s (%d vertices, %d faces)\n", paths[1].c_str(),
-               mesh.vertex_count(), mesh.face_count());
+  std::fprintf(stderr, "wrote %s (%d vertices, %d faces)\n", paths[1].c_str(), mesh.vertex_count(),
+               mesh.face_count());
   return 0;
 }
 

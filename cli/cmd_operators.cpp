@@ -1,12 +1,12 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "cli/commands.h"
 #include "lapmesh/error.h"
 #include "lapmesh/io/matrix_market.h"
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
-#include "cli/commands.h"
 
 namespace lapmesh::commands {
 
@@ -26,8 +26,7 @@ int operators(cli::Args& args) {
   write_file_bytes((std::filesystem::path(*out) / "mass.mtx").string(),
                    write_matrix_market(mass_matrix(mass, mesh.positions, mesh.triangles)));
   std::fprintf(stderr, "wrote %s/laplacian.mtx (%s) and %s/mass.mtx (%s), %d vertices\n",
-               out->c_str(), to_string(kind), out->c_str(), to_string(mass),
-               mesh.vertex_count());
+               out->c_str(), to_string(kind), out->c_str(), to_string(mass), mesh.vertex_count());
   return 0;
 }
 

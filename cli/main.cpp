@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "lapmesh/tuning.h"
-#include "lapmesh/error.h"
 #include "cli/commands.h"
+#include "lapmesh/error.h"
+#include "lapmesh/tuning.h"
 #include "server/json_encode.h"
 
 namespace {
@@ -20,23 +20,28 @@ struct Command {
 
 constexpr Command kCommands[] = {
     {"info", "info MESH [--json]", lapmesh::commands::info},
-    {"operators",
-     "operators MESH [--laplacian cotan|graph] [--mass voronoi|barycentric] --out DIR",
+    {"operators", "operators MESH [--laplacian cotan|graph] [--mass voronoi|barycentric] --out DIR",
      lapmesh::commands::operators},
     {"convert", "convert IN OUT [--draco]", lapmesh::commands::convert},
     {"filter",
-     "filter MESH --type lowpass|bandreject|transfer|heat|laplacian_explicit|laplacian_implicit|taubin "
+     "filter MESH --type "
+     "lowpass|bandreject|transfer|heat|laplacian_explicit|laplacian_implicit|taubin "
      "[the type's options] --out OUT\n"
-     "       lowpass --k K | bandreject --frequencies I,J,... | transfer --gains G0,G1,... | heat --t T,\n"
-     "         each [--laplacian cotan|graph] [--mass voronoi|barycentric] [--basis IN.bin] [--basis-k K]\n"
-     "       laplacian_explicit [--lambda 0.5] | laplacian_implicit [--t T] [--mass voronoi|barycentric] |\n"
-     "         taubin [--lambda 0.5] [--mu -0.53], each [--weights uniform|cotan] [--iterations 10]\n"
+     "       lowpass --k K | bandreject --frequencies I,J,... | transfer --gains G0,G1,... | heat "
+     "--t T,\n"
+     "         each [--laplacian cotan|graph] [--mass voronoi|barycentric] [--basis IN.bin] "
+     "[--basis-k K]\n"
+     "       laplacian_explicit [--lambda 0.5] | laplacian_implicit [--t T] [--mass "
+     "voronoi|barycentric] |\n"
+     "         taubin [--lambda 0.5] [--mu -0.53], each [--weights uniform|cotan] [--iterations "
+     "10]\n"
      "       lists are comma-separated or @FILE (whitespace-separated values)",
      lapmesh::commands::filter},
     {"serve",
      "serve [--host 127.0.0.1] [--port 8080 (0: any)] [--data-dir ./var] [--cache-mb 1024] "
      "[--workers 1] [--token T | --token-file FILE] [--max-upload-mb 256] [--max-vertices 2000000] "
-     "[--max-k 500] [--job-memory-mb 8192] [--max-queued-jobs 16] [--web-dir DIR] [--samples-dir DIR] [--vendor-dir DIR] "
+     "[--max-k 500] [--job-memory-mb 8192] [--max-queued-jobs 16] [--web-dir DIR] [--samples-dir "
+     "DIR] [--vendor-dir DIR] "
      "[--preload MESH] [--max-request-seconds 30] [--shutdown-seconds 8]\n"
      "     every option also from the environment: --cache-mb from LAPMESH_CACHE_MB, ...",
      lapmesh::commands::serve},
@@ -48,7 +53,8 @@ constexpr Command kCommands[] = {
      "[--laplacian cotan|graph] --out OUT",
      lapmesh::commands::edit},
     {"spectrum",
-     "spectrum MESH [--laplacian cotan|graph] [--mass voronoi|barycentric] [--k 100] [--json OUT.json] "
+     "spectrum MESH [--laplacian cotan|graph] [--mass voronoi|barycentric] [--k 100] [--json "
+     "OUT.json] "
      "[--basis OUT.bin] [--method auto|block|lanczos|dense]",
      lapmesh::commands::spectrum},
 };

@@ -597,7 +597,7 @@ components:
       properties:
         laplacian: {type: string, enum: [graph, cotan], default: cotan}
         mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
-        k: {type: integer, minimum: 1, default: 100, description: "at most vertices - 1 and --max-k"}
+        k: {type: integer, minimum: 1, default: 100, description: "at most the eigenpairs the mesh can have (vertices - 1 up to 1,000 vertices, vertices / 2 above) and --max-k"}
     Spectrum:
       type: object
       additionalProperties: false
@@ -689,7 +689,7 @@ components:
             type: {type: string, enum: [bandreject]}
             laplacian: {type: string, enum: [graph, cotan], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
-            frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k; at most vertices - 1 (and --max-k) of them"}
+            frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k; at most the largest k the mesh may have (see the spectra request) of them"}
         - type: object
           additionalProperties: false
           required: [type, gains]

@@ -18,14 +18,18 @@
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
+#include "lapmesh/spectrum.h"
+
 namespace lapmesh::requests {
 
 // Upper bounds the lists of a request are checked against before they are built.
 struct Limits {
   int vertices = std::numeric_limits<int>::max();  // of the mesh the request is for
   int max_k = std::numeric_limits<int>::max();     // eigenpairs a spectrum may have (--max-k)
-  // The largest k a spectrum of this mesh may have: below the vertex count and max_k.
-  int largest_k() const { return std::min(max_k, vertices - 1); }
+  // The eigenpairs this mesh can have (below the vertex count, and the eigensolver's own bound).
+  int eigenpairs_for_mesh() const { return std::min(vertices - 1, max_eigenpairs(vertices)); }
+  // The largest k a spectrum of this mesh may have: what the mesh can have and max_k.
+  int largest_k() const { return std::min(max_k, eigenpairs_for_mesh()); }
 };
 
 // One handle of an edit: a vertex and where it goes.

@@ -109,12 +109,13 @@ SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits) {
     throw ParameterError(fields.label("k") + " must be at least 1, got " + std::to_string(spec.k));
   const int largest = limits.largest_k();
   if (spec.k < 1 || spec.k > largest)
-    throw ParameterError(fields.label("k") + " must be between 1 and " + std::to_string(largest) +
-                         " (at most vertices - 1" +
-                         (limits.max_k == Limits{}.max_k
-                              ? std::string()
-                              : " and --max-k " + std::to_string(limits.max_k)) +
-                         "), got " + std::to_string(spec.k));
+    throw ParameterError(
+        fields.label("k") + " must be between 1 and " + std::to_string(largest) + " (this mesh's " +
+        std::to_string(limits.vertices) + " vertices allow at most " +
+        std::to_string(limits.eigenpairs_for_mesh()) + " eigenpairs" +
+        (limits.max_k == Limits{}.max_k ? std::string()
+                                        : "; --max-k " + std::to_string(limits.max_k)) +
+        "), got " + std::to_string(spec.k));
   return spec;
 }
 

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
-# Sets up and runs every test: the Release build's CTest suite (unit, CLI, server and browser
-# tests), then the same tests built with AddressSanitizer + UBSan, then the container test
-# (tests/docker: the image built from a clean checkout, run and driven, and the compose replicas).
+# Sets up and runs every test: the C++ format check (.clang-format), the Release build's CTest
+# suite (unit, CLI, server and browser tests), then the same tests built with AddressSanitizer +
+# UBSan, then the container test (tests/docker: the image built from a clean checkout, run and
+# driven, and the compose replicas).
 #   LAPMESH_SANITIZE=0     skip the sanitizer build (for quick local loops)
 #   LAPMESH_DOCKER_TESTS=0 skip the container test; =1 fail when Docker cannot run; by default it
 #                          runs when it can (root or sudo: it installs Docker and starts dockerd)
@@ -9,6 +10,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 scripts/setup.sh
+echo "== format"
+scripts/format.sh --check
 echo "== tests (Release)"
 ctest --test-dir build -j "$(nproc)" --output-on-failure
 

@@ -4,9 +4,9 @@
 #include <bit>
 #include <charconv>
 #include <chrono>
-#include <cstdio>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstring>
 #include <exception>
 #include <stdexcept>
@@ -20,13 +20,13 @@
 #include "lapmesh/io/matrix_market.h"
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/normals.h"
+#include "requests/fields.h"
+#include "requests/requests.h"
 #include "server/api_error.h"
 #include "server/http_server.h"
 #include "server/json_encode.h"
 #include "server/processing.h"
 #include "server/request_fields.h"
-#include "requests/fields.h"
-#include "requests/requests.h"
 
 namespace lapmesh::server {
 namespace {
@@ -127,15 +127,16 @@ std::vector<StoredMesh>::const_iterator after_cursor(const std::vector<StoredMes
                                                      const std::string& cursor) {
   if (cursor.empty()) return meshes.begin();
   unsigned long long bits = 0;
-  auto [end, ec] = std::from_chars(cursor.data(), cursor.data() + std::min<std::size_t>(16, cursor.size()), bits, 16);
+  auto [end, ec] = std::from_chars(
+      cursor.data(), cursor.data() + std::min<std::size_t>(16, cursor.size()), bits, 16);
   if (cursor.size() != 48 || ec != std::errc() || end != cursor.data() + 16 ||
       !is_valid_id(std::string_view(cursor).substr(16)))
     throw ApiError(422, "invalid_parameter",
                    "cursor must be a next_cursor of an earlier answer, got '" + cursor + "'");
-  const auto position = std::pair(std::bit_cast<double>(static_cast<std::uint64_t>(bits)), cursor.substr(16));
-  return std::find_if(meshes.begin(), meshes.end(), [&](const StoredMesh& m) {
-    return std::pair(m.created, m.id) > position;
-  });
+  const auto position =
+      std::pair(std::bit_cast<double>(static_cast<std::uint64_t>(bits)), cursor.substr(16));
+  return std::find_if(meshes.begin(), meshes.end(),
+                      [&](const StoredMesh& m) { return std::pair(m.created, m.id) > position; });
 }
 
 json job_json(const JobSnapshot& job) {
@@ -189,9 +190,7 @@ int query_int(const Request& req, const char* name, int fallback, int lo, int hi
   return value;
 }
 
-bool query_flag(const Request& req, const char* name) {
-  return query_int(req, name, 0, 0, 1) == 1;
-}
+bool query_flag(const Request& req, const char* name) { return query_int(req, name, 0, 0, 1) == 1; }
 
 // The mesh as GLB with normals of its current geometry, Draco-compressed when ?draco=1
 // (positions quantised to ?qp= bits, default 14).
@@ -239,7 +238,8 @@ void set_server_timing(Response& res, double seconds) {
 void set_server_timing(Response& res) {
   // A request refused before routing (an unreadable header) never set routing_started.
   const auto start = std::max(routing_started, HttpServer::request_started());
-  set_server_timing(res, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+  set_server_timing(
+      res, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
 }
 
 // ---- request parsing ------------------------------------------------------------------------
@@ -384,9 +384,12 @@ class Router {
       metrics_.record(method, path, res.status, seconds);
     };
     if (method == "GET") {
-      http_.Get(pattern, [timed, handler](const Request& req, Response& res) { timed(req, res, handler); });
+      http_.Get(pattern,
+                [timed, handler](const Request& req, Response& res) { timed(req, res, handler); });
     } else if (method == "DELETE") {
-      http_.Delete(pattern, [timed, handler](const Request& req, Response& res) { timed(req, res, handler); });
+      http_.Delete(pattern, [timed, handler](const Request& req, Response& res) {
+        timed(req, res, handler);
+      });
     } else if (method == "POST") {
       // Bodies are read here rather than by httplib, which caps form-encoded bodies (curl's
       // default for --data-binary) at 8 KiB and parses them as a query string.
@@ -408,7 +411,8 @@ class Router {
   std::string allowed_methods(const std::string& path) const {
     std::string allow;
     for (const Route& route : routes_) {
-      if (!route_matches(route.path, path) || allow.find(route.method) != std::string::npos) continue;
+      if (!route_matches(route.path, path) || allow.find(route.method) != std::string::npos)
+        continue;
       allow += (allow.empty() ? "" : ", ") + route.method;
       if (route.method == "GET") allow += ", HEAD";
     }
@@ -456,9 +460,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     send_json(res, 200, {{"status", "ok"}, {"version", LAPMESH_VERSION}});
   });
 
-  r.add("GET", "/api/openapi.yaml", [](const Request&, Response& res) {
-    res.set_content(openapi_yaml(), "application/yaml");
-  });
+  r.add("GET", "/api/openapi.yaml",
+        [](const Request&, Response& res) { res.set_content(openapi_yaml(), "application/yaml"); });
 
   // ---- meshes ----
   r.add("POST", "/api/meshes", [&service](const Request& req, Response& res) {
@@ -473,7 +476,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       if (name.empty()) name = file.filename;
     }
     if (bytes.empty()) throw ApiError(400, "invalid_mesh", "the upload is empty");
-    if (name.size() > 200) throw ApiError(422, "invalid_parameter", "name is longer than 200 bytes");
+    if (name.size() > 200)
+      throw ApiError(422, "invalid_parameter", "name is longer than 200 bytes");
     const Service::Upload upload = service.upload(bytes, name);
     res.set_header("Location", "/api/meshes/" + upload.mesh.id);
     send_json(res, upload.created ? 201 : 200, mesh_json(upload.mesh));
@@ -516,7 +520,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       const std::string id = req.matches[1];
       service.info(id);
       const LaplacianKind laplacian = laplacian_kind(req.matches[2]);
-      const MassKind kind = mass_kind(req.has_param("mass") ? req.get_param_value("mass") : "voronoi");
+      const MassKind kind =
+          mass_kind(req.has_param("mass") ? req.get_param_value("mass") : "voronoi");
       auto ops = service.operators(id, laplacian, kind);
       res.set_content(write_matrix_market(mass ? ops->mass : ops->laplacian), "text/plain");
     };
@@ -529,7 +534,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     const std::string id = req.matches[1];
     const json body = body_object(req);
     requests::JsonFields fields(body);
-    const requests::SpectrumSpec spec = requests::parse_spectrum(fields, request_limits(service, id));
+    const requests::SpectrumSpec spec =
+        requests::parse_spectrum(fields, request_limits(service, id));
     auto outcome = service.request_spectrum(id, spec.laplacian, spec.mass, spec.k);
     if (auto* cached = std::get_if<std::shared_ptr<const Spectrum>>(&outcome)) {
       send_json(res, 200, spectrum_json(**cached));
@@ -544,7 +550,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     const std::string id = req.matches[1];
     service.info(id);
     const LaplacianKind laplacian = laplacian_kind(req.matches[2]);
-    const MassKind mass = mass_kind(req.has_param("mass") ? req.get_param_value("mass") : "voronoi");
+    const MassKind mass =
+        mass_kind(req.has_param("mass") ? req.get_param_value("mass") : "voronoi");
     auto spectrum = service.spectrum(id, laplacian, mass);
     if (!spectrum)
       throw ApiError(404, "not_computed",
@@ -560,31 +567,36 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       throw ApiError(422, "invalid_parameter", "eigenvector index must be a non-negative integer");
     if (i >= spectrum.basis.size())
       throw ApiError(404, "not_found",
-                     "eigenvector " + text + " is beyond the computed k = " +
-                         std::to_string(spectrum.basis.size()));
+                     "eigenvector " + text +
+                         " is beyond the computed k = " + std::to_string(spectrum.basis.size()));
     return i;
   };
 
-  r.add("GET", "/api/meshes/{id}/spectra/{laplacian}", [find_spectrum](const Request& req, Response& res) {
-    send_json(res, 200, spectrum_json(*find_spectrum(req)));
-  });
+  r.add("GET", "/api/meshes/{id}/spectra/{laplacian}",
+        [find_spectrum](const Request& req, Response& res) {
+          send_json(res, 200, spectrum_json(*find_spectrum(req)));
+        });
 
   r.add("GET", "/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}",
         [find_spectrum, eigenvector_index](const Request& req, Response& res) {
           auto spectrum = find_spectrum(req);
-          const Eigen::VectorXd values = spectrum->basis.vectors.col(eigenvector_index(req, *spectrum));
+          const Eigen::VectorXd values =
+              spectrum->basis.vectors.col(eigenvector_index(req, *spectrum));
           if (accepts(req, "application/octet-stream")) {
             send_float32(res, values);
             return;
           }
-          send_json(res, 200, {{"values", std::vector<double>(values.data(), values.data() + values.size())}});
+          send_json(
+              res, 200,
+              {{"values", std::vector<double>(values.data(), values.data() + values.size())}});
         });
 
   r.add("GET", "/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}.glb",
         [&service, find_spectrum, eigenvector_index](const Request& req, Response& res) {
           auto spectrum = find_spectrum(req);
           Mesh coloured = *service.mesh(req.matches[1]);
-          coloured.colors = eigenvector_colors(spectrum->basis, eigenvector_index(req, *spectrum)).colors;
+          coloured.colors =
+              eigenvector_colors(spectrum->basis, eigenvector_index(req, *spectrum)).colors;
           send_glb(req, res, std::move(coloured));
         });
 
@@ -617,7 +629,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     const json body = body_object(req);
     requests::JsonFields fields(body);
     const requests::EditSpec spec = requests::parse_edit(fields, limits);
-    const bool wants_rows = accepts(req, "application/json") || accepts(req, "application/octet-stream");
+    const bool wants_rows =
+        accepts(req, "application/json") || accepts(req, "application/octet-stream");
     if (spec.roi_answer && !wants_rows)
       throw ApiError(422, "invalid_parameter",
                      "\"answer\": \"roi\" gives positions only: send Accept: application/json or "
@@ -635,7 +648,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       rows.row(static_cast<Eigen::Index>(i)) = edit.positions.row(edit.roi[i]);
     if (accepts(req, "application/json")) {
       json positions = json::array();
-      for (Eigen::Index i = 0; i < rows.rows(); ++i) positions.push_back({rows(i, 0), rows(i, 1), rows(i, 2)});
+      for (Eigen::Index i = 0; i < rows.rows(); ++i)
+        positions.push_back({rows(i, 0), rows(i, 1), rows(i, 2)});
       send_json(res, 200, {{"vertices", edit.roi}, {"positions", positions}});
     } else {
       send_float32(res, rows);
@@ -647,7 +661,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     const requests::Limits limits = request_limits(service, id);
     const json body = body_object(req);
     requests::JsonFields fields(body);
-    const std::vector<int> roi = requests::apply_roi(requests::parse_roi(fields, limits), *service.mesh(id));
+    const std::vector<int> roi =
+        requests::apply_roi(requests::parse_roi(fields, limits), *service.mesh(id));
     res.set_header("X-ROI-Count", std::to_string(roi.size()));
     if (accepts(req, "application/octet-stream")) {
       static_assert(std::endian::native == std::endian::little);
@@ -663,14 +678,16 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   });
 
   r.add("GET", "/metrics", [&service, &metrics](const Request&, Response& res) {
-    res.set_content(metrics.render(service.cache().stats(), service.jobs().counts(),
-                                   {service.job_memory_reserved(), service.options().job_memory_bytes}),
-                    "text/plain; version=0.0.4");
+    res.set_content(
+        metrics.render(service.cache().stats(), service.jobs().counts(),
+                       {service.job_memory_reserved(), service.options().job_memory_bytes}),
+        "text/plain; version=0.0.4");
   });
 
   // ---- around the routes ----
   http.set_pre_routing_handler([token = options.token, &metrics,
-                                max_body = service.options().max_upload_bytes](const Request& req, Response& res) {
+                                max_body = service.options().max_upload_bytes](const Request& req,
+                                                                               Response& res) {
     HttpServer::header_complete();
     routing_started = std::chrono::steady_clock::now();
     ConnectionThreads::activate();  // a complete request header: from here the connection counts
@@ -713,7 +730,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       request.ranges.clear();
       request.headers.erase("Range");
     }
-    if (token.empty() || req.path.rfind("/api", 0) != 0) return httplib::Server::HandlerResponse::Unhandled;
+    if (token.empty() || req.path.rfind("/api", 0) != 0)
+      return httplib::Server::HandlerResponse::Unhandled;
     const std::string header = req.get_header_value("Authorization");
     const std::string prefix = "Bearer ";
     if (header.rfind(prefix, 0) == 0 && token_matches(header.substr(prefix.size()), token))
@@ -729,7 +747,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   // What httplib answers by itself (no route, body over the limit, unreadable request) gets
   // the same JSON error shape as everything else.
   // httplib calls it outside its own try block: it must not throw.
-  http.set_error_handler(httplib::Server::HandlerWithResponse([&metrics, router](const Request& req, Response& res) {
+  http.set_error_handler(httplib::Server::HandlerWithResponse([&metrics, router](const Request& req,
+                                                                                 Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     try {
       set_server_timing(res);
@@ -740,14 +759,19 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
           res.set_header("Allow", allow);
         }
       switch (res.status) {
-        case 404: send_error(res, 404, "not_found", "no route for " + req.method + " " + req.path); break;
-        case 413: send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)"); break;
+        case 404:
+          send_error(res, 404, "not_found", "no route for " + req.method + " " + req.path);
+          break;
+        case 413:
+          send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)");
+          break;
         case 405:
           send_error(res, 405, "method_not_allowed",
-                     req.method + " is not a method of " + req.path + " (allowed: " +
-                         res.get_header_value("Allow") + ")");
+                     req.method + " is not a method of " + req.path +
+                         " (allowed: " + res.get_header_value("Allow") + ")");
           break;
-        default: send_error(res, res.status, "invalid_request", "the request could not be read");
+        default:
+          send_error(res, res.status, "invalid_request", "the request could not be read");
       }
       // A request that could not be read (or whose body was not): what follows on the
       // connection cannot be trusted to start a request.
@@ -785,7 +809,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       // Versioned package files: a reload need not fetch (and gzip) them again.
       if (!http.set_mount_point(std::string("/vendor/") + package + "/", dir.string(),
                                 {{"Cache-Control", "max-age=3600"}}))
-        std::fprintf(stderr, "lapmesh serve: warning: '%s' is not a folder (run npm ci)\n", dir.c_str());
+        std::fprintf(stderr, "lapmesh serve: warning: '%s' is not a folder (run npm ci)\n",
+                     dir.c_str());
     }
 }
 

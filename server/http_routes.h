@@ -12,10 +12,11 @@
 namespace lapmesh::server {
 
 struct HttpOptions {
-  std::string token;               // when set, every /api request needs "Authorization: Bearer <token>"
-  std::filesystem::path web_dir;   // static files served at /
-  std::filesystem::path samples_dir; // the bundled sample meshes, served at /samples/
-  std::filesystem::path vendor_dir;  // node_modules: the page's npm packages served at /vendor/<name>/
+  std::string token;  // when set, every /api request needs "Authorization: Bearer <token>"
+  std::filesystem::path web_dir;      // static files served at /
+  std::filesystem::path samples_dir;  // the bundled sample meshes, served at /samples/
+  std::filesystem::path
+      vendor_dir;  // node_modules: the page's npm packages served at /vendor/<name>/
 };
 
 // Registers every route, the auth check, JSON errors for everything httplib rejects itself, and

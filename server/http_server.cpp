@@ -24,7 +24,7 @@ thread_local bool holds_slot = false;
 struct ConnectionState {
   bool in_header = false;  // reading a request line and header, before header_deadline
   Clock::time_point started, header_deadline;
-  bool close = false;      // close after this answer
+  bool close = false;  // close after this answer
 };
 thread_local ConnectionState* current_connection = nullptr;
 
@@ -167,9 +167,11 @@ bool HttpServer::process_and_close_socket(socket_t sock) {
     const auto idle_until = Clock::now() + std::chrono::seconds(limits_.idle_seconds);
     while (!stream.has_buffered()) {
       if (svr_sock_ == INVALID_SOCKET) return false;
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(idle_until - Clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(idle_until - Clock::now());
       if (left.count() <= 0) return false;
-      if (wait_for(sock, POLLIN, static_cast<int>(std::min<long long>(left.count(), 100))) > 0) return true;
+      if (wait_for(sock, POLLIN, static_cast<int>(std::min<long long>(left.count(), 100))) > 0)
+        return true;
     }
     return svr_sock_ != INVALID_SOCKET;
   };
@@ -192,7 +194,8 @@ bool HttpServer::process_and_close_socket(socket_t sock) {
   const auto linger_until = Clock::now() + std::chrono::seconds(2);
   std::array<char, 16384> sink;
   for (;;) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(linger_until - Clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(linger_until - Clock::now());
     if (left.count() <= 0 || wait_for(sock, POLLIN, static_cast<int>(left.count())) <= 0) break;
     const ssize_t n = ::recv(sock, sink.data(), sink.size(), 0);
     if (n == 0 || (n < 0 && errno != EINTR)) break;
@@ -230,7 +233,8 @@ void ConnectionThreads::activate() {
   ConnectionThreads* pool = current_pool;
   if (!pool || holds_slot) return;
   std::unique_lock lock(pool->mutex_);
-  pool->slot_free_.wait(lock, [pool] { return pool->active_ < pool->max_active_ || pool->stopping_; });
+  pool->slot_free_.wait(lock,
+                        [pool] { return pool->active_ < pool->max_active_ || pool->stopping_; });
   ++pool->active_;
   holds_slot = true;
 }

@@ -18,13 +18,13 @@
 namespace lapmesh::server {
 
 struct ConnectionLimits {
-  std::size_t max_threads = 256;   // connections served at once; more wait for a thread
+  std::size_t max_threads = 256;            // connections served at once; more wait for a thread
   std::size_t max_active_connections = 16;  // connections past their first request; more wait
-  int read_timeout_seconds = 3;    // longest wait for the next bytes of a request
-  int write_timeout_seconds = 5;   // longest wait for the client to take more of an answer
-  int idle_seconds = 5;            // an idle connection (new or between requests) is closed
-  int header_seconds = 10;         // a request line and headers must be complete within this
-  int backlog = 1024;              // connections the kernel queues before accept()
+  int read_timeout_seconds = 3;             // longest wait for the next bytes of a request
+  int write_timeout_seconds = 5;            // longest wait for the client to take more of an answer
+  int idle_seconds = 5;     // an idle connection (new or between requests) is closed
+  int header_seconds = 10;  // a request line and headers must be complete within this
+  int backlog = 1024;       // connections the kernel queues before accept()
 };
 
 // httplib's server with these limits and the listen queue settable (its own is fixed at 5).
@@ -82,8 +82,8 @@ class ConnectionThreads : public httplib::TaskQueue {
   std::condition_variable ready_, slot_free_;
   std::deque<std::function<void()>> tasks_;
   std::vector<std::thread> threads_;
-  std::size_t idle_ = 0;      // threads waiting for a task, counted from their start
-  std::size_t active_ = 0;    // active connections
+  std::size_t idle_ = 0;    // threads waiting for a task, counted from their start
+  std::size_t active_ = 0;  // active connections
   bool stopping_ = false;
 };
 

@@ -31,11 +31,16 @@ std::string random_job_id() {
 
 const char* to_string(JobState state) {
   switch (state) {
-    case JobState::queued: return "queued";
-    case JobState::running: return "running";
-    case JobState::done: return "done";
-    case JobState::failed: return "failed";
-    case JobState::cancelled: return "cancelled";
+    case JobState::queued:
+      return "queued";
+    case JobState::running:
+      return "running";
+    case JobState::done:
+      return "done";
+    case JobState::failed:
+      return "failed";
+    case JobState::cancelled:
+      return "cancelled";
   }
   return "unknown";
 }
@@ -68,8 +73,9 @@ JobSnapshot JobQueue::submit(const std::string& key, const std::string& result_u
     if (job->key == key && is_live(job->state) && !job->control.cancel_) return snapshot(*job);
   if (queue_.size() >= max_queued_)
     throw ApiError(503, "overloaded",
-                   std::to_string(queue_.size()) + " jobs are already queued (--max-queued-jobs); "
-                   "retry later");
+                   std::to_string(queue_.size()) +
+                       " jobs are already queued (--max-queued-jobs); "
+                       "retry later");
   auto job = std::make_shared<Job>();
   job->id = random_job_id();
   job->key = key;
@@ -116,8 +122,8 @@ void JobQueue::cancel_prefix(const std::string& key_prefix) {
 std::map<JobState, int> JobQueue::counts() const {
   std::lock_guard lock(mutex_);
   std::map<JobState, int> counts;
-  for (JobState state : {JobState::queued, JobState::running, JobState::done, JobState::failed,
-                         JobState::cancelled})
+  for (JobState state :
+       {JobState::queued, JobState::running, JobState::done, JobState::failed, JobState::cancelled})
     counts[state] = 0;
   for (const auto& [id, job] : jobs_) ++counts[job->state];
   return counts;

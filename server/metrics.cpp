@@ -43,6 +43,12 @@ std::string number(double value) {
   return text;
 }
 
+// A metric family with one unlabelled sample: its HELP and TYPE lines and the sample.
+std::string family(const char* name, const char* type, const char* help, const std::string& value) {
+  return std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" +
+         name + " " + value + "\n";
+}
+
 }  // namespace
 
 void Metrics::record(const std::string& method, const std::string& route, int status,
@@ -66,7 +72,9 @@ std::size_t resident_bytes() {
   unsigned long long size = 0, resident = 0;
   const bool read = std::fscanf(statm, "%llu %llu", &size, &resident) == 2;
   std::fclose(statm);
-  return read ? static_cast<std::size_t>(resident) * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE)) : 0;
+  return read ? static_cast<std::size_t>(resident) *
+                    static_cast<std::size_t>(::sysconf(_SC_PAGESIZE))
+              : 0;
 }
 
 }  // namespace
@@ -76,14 +84,16 @@ std::string Metrics::render(const CacheStats& cache, const std::map<JobState, in
   std::string out;
   {
     std::lock_guard lock(mutex_);
-    out += "# HELP lapmesh_http_requests_total HTTP requests by route and status.\n"
-           "# TYPE lapmesh_http_requests_total counter\n";
+    out +=
+        "# HELP lapmesh_http_requests_total HTTP requests by route and status.\n"
+        "# TYPE lapmesh_http_requests_total counter\n";
     for (const auto& [route, by_status] : requests_)
       for (const auto& [status, count] : by_status)
         out += "lapmesh_http_requests_total{" + labels(route) + ",status=\"" +
                std::to_string(status) + "\"} " + std::to_string(count) + "\n";
-    out += "# HELP lapmesh_http_request_duration_seconds Time from routing to response.\n"
-           "# TYPE lapmesh_http_request_duration_seconds histogram\n";
+    out +=
+        "# HELP lapmesh_http_request_duration_seconds Time from routing to response.\n"
+        "# TYPE lapmesh_http_request_duration_seconds histogram\n";
     for (const auto& [route, histogram] : latency_) {
       const std::string name = "lapmesh_http_request_duration_seconds";
       for (std::size_t i = 0; i < kBuckets.size(); ++i)
@@ -96,36 +106,27 @@ std::string Metrics::render(const CacheStats& cache, const std::map<JobState, in
     }
   }
   const double lookups = static_cast<double>(cache.hits + cache.misses);
-  out += "# HELP lapmesh_cache_bytes Bytes held by the in-memory cache.\n"
-         "# TYPE lapmesh_cache_bytes gauge\n"
-         "lapmesh_cache_bytes " + std::to_string(cache.bytes) + "\n" +
-         "# HELP lapmesh_cache_budget_bytes The cache's byte budget (--cache-mb).\n"
-         "# TYPE lapmesh_cache_budget_bytes gauge\n"
-         "lapmesh_cache_budget_bytes " + std::to_string(cache.budget) + "\n" +
-         "# HELP lapmesh_cache_entries Entries in the cache.\n"
-         "# TYPE lapmesh_cache_entries gauge\n"
-         "lapmesh_cache_entries " + std::to_string(cache.entries) + "\n" +
-         "# HELP lapmesh_cache_hits_total Cache lookups that found their entry.\n"
-         "# TYPE lapmesh_cache_hits_total counter\n"
-         "lapmesh_cache_hits_total " + std::to_string(cache.hits) + "\n" +
-         "# HELP lapmesh_cache_misses_total Cache lookups that did not.\n"
-         "# TYPE lapmesh_cache_misses_total counter\n"
-         "lapmesh_cache_misses_total " + std::to_string(cache.misses) + "\n" +
-         "# HELP lapmesh_cache_evictions_total Entries evicted to stay within the budget.\n"
-         "# TYPE lapmesh_cache_evictions_total counter\n"
-         "lapmesh_cache_evictions_total " + std::to_string(cache.evictions) + "\n" +
-         "# HELP lapmesh_cache_hit_ratio Hits over lookups since start.\n"
-         "# TYPE lapmesh_cache_hit_ratio gauge\n"
-         "lapmesh_cache_hit_ratio " + number(lookups > 0 ? cache.hits / lookups : 0.0) + "\n";
-  out += "# HELP lapmesh_process_resident_bytes The server's resident memory (VmRSS).\n"
-         "# TYPE lapmesh_process_resident_bytes gauge\n"
-         "lapmesh_process_resident_bytes " + std::to_string(resident_bytes()) + "\n" +
-         "# HELP lapmesh_job_memory_reserved_bytes Working memory reserved by running spectrum jobs.\n"
-         "# TYPE lapmesh_job_memory_reserved_bytes gauge\n"
-         "lapmesh_job_memory_reserved_bytes " + std::to_string(memory.job_reserved_bytes) + "\n" +
-         "# HELP lapmesh_job_memory_limit_bytes The limit on it (--job-memory-mb).\n"
-         "# TYPE lapmesh_job_memory_limit_bytes gauge\n"
-         "lapmesh_job_memory_limit_bytes " + std::to_string(memory.job_limit_bytes) + "\n";
+  out += family("lapmesh_cache_bytes", "gauge", "Bytes held by the in-memory cache.",
+                std::to_string(cache.bytes));
+  out += family("lapmesh_cache_budget_bytes", "gauge", "The cache's byte budget (--cache-mb).",
+                std::to_string(cache.budget));
+  out += family("lapmesh_cache_entries", "gauge", "Entries in the cache.",
+                std::to_string(cache.entries));
+  out += family("lapmesh_cache_hits_total", "counter", "Cache lookups that found their entry.",
+                std::to_string(cache.hits));
+  out += family("lapmesh_cache_misses_total", "counter", "Cache lookups that did not.",
+                std::to_string(cache.misses));
+  out += family("lapmesh_cache_evictions_total", "counter",
+                "Entries evicted to stay within the budget.", std::to_string(cache.evictions));
+  out += family("lapmesh_cache_hit_ratio", "gauge", "Hits over lookups since start.",
+                number(lookups > 0 ? cache.hits / lookups : 0.0));
+  out += family("lapmesh_process_resident_bytes", "gauge", "The server's resident memory (VmRSS).",
+                std::to_string(resident_bytes()));
+  out += family("lapmesh_job_memory_reserved_bytes", "gauge",
+                "Working memory reserved by running spectrum jobs.",
+                std::to_string(memory.job_reserved_bytes));
+  out += family("lapmesh_job_memory_limit_bytes", "gauge", "The limit on it (--job-memory-mb).",
+                std::to_string(memory.job_limit_bytes));
   out += "# HELP lapmesh_jobs Jobs known to the server by state.\n# TYPE lapmesh_jobs gauge\n";
   for (const auto& [state, count] : jobs)
     out += std::string("lapmesh_jobs{state=\"") + to_string(state) + "\"} " +

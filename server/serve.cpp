@@ -106,7 +106,8 @@ class MemoryTrimmer {
       const CacheStats cache = service.cache().stats();
       std::uint64_t activity = cache.hits + cache.misses + cache.evictions;
       for (const auto& [state, count] : service.jobs().counts())
-        if (state != JobState::queued && state != JobState::running) activity += static_cast<std::uint64_t>(count);
+        if (state != JobState::queued && state != JobState::running)
+          activity += static_cast<std::uint64_t>(count);
       if (activity == seen) continue;
       seen = activity;
       ::malloc_trim(0);

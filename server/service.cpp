@@ -7,12 +7,12 @@
 #include <cstdio>
 
 #include "lapmesh/clean.h"
+#include "lapmesh/error.h"
 #include "lapmesh/filters.h"
 #include "lapmesh/io/basis_file.h"
-#include "lapmesh/mesh_hash.h"
-#include "lapmesh/error.h"
 #include "lapmesh/io/format.h"
 #include "lapmesh/io/read_mesh.h"
+#include "lapmesh/mesh_hash.h"
 #include "lapmesh/report.h"
 #include "server/api_error.h"
 #include "server/json_encode.h"
@@ -26,7 +26,8 @@ std::size_t mesh_bytes(const Mesh& mesh) {
 }
 
 std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
-  return (sizeof(double) + sizeof(int)) * matrix.nonZeros() + sizeof(int) * (matrix.outerSize() + 1);
+  return (sizeof(double) + sizeof(int)) * matrix.nonZeros() +
+         sizeof(int) * (matrix.outerSize() + 1);
 }
 
 constexpr double kMaxUploadCoordinate = 1e15;
@@ -51,7 +52,8 @@ std::size_t spectrum_job_bytes(int vertices, int k) {
   const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
   // locked pairs (k + 2b), Krylov basis (m + b), restart buffer (m), two blocks (2b), the partial
   // spectrum's copy (k), and 64 columns' worth for L, M and the factorisation.
-  const std::size_t columns = (pairs + 2 * block) + (basis + block) + basis + 2 * block + pairs + 64;
+  const std::size_t columns =
+      (pairs + 2 * block) + (basis + block) + basis + 2 * block + pairs + 64;
   return sizeof(double) * n * columns;
 }
 
@@ -111,8 +113,8 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
   const MeshReport report = mesh_report(*cleaned, stats);
   if (report.faces == report.degenerate_faces)
     throw ApiError(400, "invalid_mesh",
-                   "the mesh has no usable triangle: none of its " +
-                       std::to_string(report.faces) + " faces has a non-zero area (and " +
+                   "the mesh has no usable triangle: none of its " + std::to_string(report.faces) +
+                       " faces has a non-zero area (and " +
                        std::to_string(stats.removed_repeated_index_faces) +
                        " were dropped for repeating a vertex)");
   // The API names formats by extension; the stored one also decides how the bytes are read back
@@ -152,25 +154,27 @@ std::shared_ptr<const Mesh> Service::mesh(const std::string& id) {
     damage = "its bytes do not match their content hash";
   } else {
     try {
-      cleaned = std::make_shared<const Mesh>(
-          clean_mesh(read_mesh(*bytes, "stored." + stored.format)));
+      cleaned =
+          std::make_shared<const Mesh>(clean_mesh(read_mesh(*bytes, "stored." + stored.format)));
     } catch (const InputError& e) {
       damage = printable_utf8(e.what());
     }
   }
   if (!cleaned) {
     store_.quarantine(id);
-    std::fprintf(stderr, "lapmesh serve: stored mesh %s is damaged (%s); moved to meshes/%s.corrupt\n",
+    std::fprintf(stderr,
+                 "lapmesh serve: stored mesh %s is damaged (%s); moved to meshes/%s.corrupt\n",
                  id.c_str(), damage.c_str(), id.c_str());
-    throw ApiError(500, "storage_error",
-                   "the stored mesh " + id + " is damaged and was taken out of the store; upload it again");
+    throw ApiError(
+        500, "storage_error",
+        "the stored mesh " + id + " is damaged and was taken out of the store; upload it again");
   }
   cache_.put<Mesh>(key, cleaned, mesh_bytes(*cleaned));
   return cleaned;
 }
 
-std::shared_ptr<const Operators> Service::operators(const std::string& id,
-                                                    LaplacianKind laplacian, MassKind mass) {
+std::shared_ptr<const Operators> Service::operators(const std::string& id, LaplacianKind laplacian,
+                                                    MassKind mass) {
   const std::string key = "ops/" + id + "/" + operator_name(laplacian, mass);
   if (auto cached = cache_.get<Operators>(key)) return cached;
   auto shape = mesh(id);
@@ -204,7 +208,8 @@ void Service::publish_partial(const std::string& key, const JobControl& owner,
                               std::shared_ptr<const Spectrum> spectrum) {
   std::lock_guard lock(partial_mutex_);
   Partial& slot = partial_[key];
-  if (slot.spectrum && slot.owner != &owner && slot.spectrum->basis.size() >= spectrum->basis.size())
+  if (slot.spectrum && slot.owner != &owner &&
+      slot.spectrum->basis.size() >= spectrum->basis.size())
     return;
   slot = {&owner, std::move(spectrum)};
 }
@@ -239,7 +244,8 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
     const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
     try {  // a garbled sidecar loses only the time the basis took, never the basis
       if (std::filesystem::exists(sidecar))
-        seconds = nlohmann::json::parse(read_file_bytes(sidecar.string())).value("computed_seconds", 0.0);
+        seconds =
+            nlohmann::json::parse(read_file_bytes(sidecar.string())).value("computed_seconds", 0.0);
     } catch (const std::exception& e) {
       std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", sidecar.c_str(), e.what());
     }
@@ -254,38 +260,32 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
     const std::string& id, LaplacianKind laplacian, MassKind mass, int k) {
   const StoredMesh stored = info(id);
   const int vertices = stored.report.at("vertices");
-  // What this mesh can have (the eigensolver's own bound), checked here rather than in the job.
-  const int for_mesh = std::min(vertices - 1, max_eigenpairs(vertices));
-  const int largest = std::min(options_.max_k, for_mesh);
-  if (k < 1 || k > largest)
-    throw ApiError(422, "invalid_parameter",
-                   "k must be between 1 and " + std::to_string(largest) + ", got " +
-                       std::to_string(k) + " (--max-k " + std::to_string(options_.max_k) +
-                       "; this mesh's " + std::to_string(vertices) + " vertices allow at most " +
-                       std::to_string(for_mesh) + " eigenpairs)");
+  // k was checked against this mesh and --max-k when the request was parsed (requests/).
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
     return cached;
   if (const std::size_t need = spectrum_job_bytes(vertices, k); need > options_.job_memory_bytes) {
     int fits = 0;  // the largest k that would
     for (int lo = 1, hi = k - 1; lo <= hi;) {
       const int mid = lo + (hi - lo) / 2;
-      if (spectrum_job_bytes(vertices, mid) <= options_.job_memory_bytes) fits = mid, lo = mid + 1;
-      else hi = mid - 1;
+      if (spectrum_job_bytes(vertices, mid) <= options_.job_memory_bytes)
+        fits = mid, lo = mid + 1;
+      else
+        hi = mid - 1;
     }
     const auto mb = [](std::size_t bytes) { return std::to_string((bytes + (1 << 20) - 1) >> 20); };
     throw ApiError(422, "invalid_parameter",
                    "k = " + std::to_string(k) + " on " + std::to_string(vertices) +
-                       " vertices needs about " + mb(need) + " MB of working memory; a job may have " +
-                       mb(options_.job_memory_bytes) + " MB (--job-memory-mb): " +
+                       " vertices needs about " + mb(need) +
+                       " MB of working memory; a job may have " + mb(options_.job_memory_bytes) +
+                       " MB (--job-memory-mb): " +
                        (fits > 0 ? "ask for at most k = " + std::to_string(fits)
                                  : std::string("this mesh is too large for any k here")));
   }
   const std::string name = operator_name(laplacian, mass);
   const std::string key = "spectrum/" + id + "/" + name + "/" + std::to_string(k);
-  const std::string result_url = "/api/meshes/" + id + "/spectra/" + to_string(laplacian) +
-                                 (laplacian == LaplacianKind::cotan
-                                      ? std::string("?mass=") + to_string(mass)
-                                      : std::string());
+  const std::string result_url =
+      "/api/meshes/" + id + "/spectra/" + to_string(laplacian) +
+      (laplacian == LaplacianKind::cotan ? std::string("?mass=") + to_string(mass) : std::string());
   return jobs_.submit(key, result_url, [this, id, laplacian, mass, k](JobControl& control) {
     compute_spectrum(id, laplacian, mass, k, control);
   });
@@ -309,8 +309,8 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
   return spectrum;
 }
 
-void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
-                               int k, JobControl& control) {
+void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
+                               JobControl& control) {
   auto shape = mesh(id);
   // The job's working memory, reserved while it runs: it waits (cancellable) until the running
   // jobs leave room. One alone always runs: a job larger than the limit was refused at POST.
@@ -354,9 +354,8 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     ~DropPartial() { service.drop_partial(key, owner); }
   } drop{*this, partial_key, control};
   const Eigen::VectorXd mass_diagonal =
-      laplacian == LaplacianKind::graph
-          ? Eigen::VectorXd::Ones(shape->vertex_count())
-          : vertex_areas(mass, shape->positions, shape->triangles);
+      laplacian == LaplacianKind::graph ? Eigen::VectorXd::Ones(shape->vertex_count())
+                                        : vertex_areas(mass, shape->positions, shape->triangles);
   options.locked_pairs = [&](Eigen::VectorXd eigenvalues, Eigen::MatrixXd vectors) {
     auto partial = std::make_shared<Spectrum>();
     partial->basis.laplacian = laplacian;
@@ -394,8 +393,9 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
                  name.c_str(), e.what());
     if (!store_.find(id)) return;
     remember_spectrum(id, std::move(basis), seconds, FileStamp{}, false);
-    control.note("computed, but not saved: the server's disk is full; it is served from memory "
-                 "until evicted or the server restarts");
+    control.note(
+        "computed, but not saved: the server's disk is full; it is served from memory "
+        "until evicted or the server restarts");
     control.pairs(k);
     return;
   }

@@ -6,8 +6,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -47,8 +47,10 @@ void write_new_file(const fs::path& path, std::string_view bytes) {
   int error = 0;
   for (std::size_t written = 0; written < bytes.size() && error == 0;) {
     const ssize_t n = ::write(fd, bytes.data() + written, bytes.size() - written);
-    if (n > 0) written += static_cast<std::size_t>(n);
-    else if (n < 0 && errno != EINTR) error = errno;
+    if (n > 0)
+      written += static_cast<std::size_t>(n);
+    else if (n < 0 && errno != EINTR)
+      error = errno;
   }
   if (error == 0 && ::fsync(fd) != 0) error = errno;
   if (::close(fd) != 0 && error == 0) error = errno;  // NFS reports a full disk here
@@ -67,11 +69,12 @@ bool is_stale(const fs::path& path) {
   return !ec && fs::file_time_type::clock::now() - written > kStaleAfter;
 }
 
-std::optional<std::pair<double, StoredMesh>> read_sidecar(const std::string& id, const fs::path& path) {
+std::optional<std::pair<double, StoredMesh>> read_sidecar(const std::string& id,
+                                                          const fs::path& path) {
   try {
     const nlohmann::json meta = nlohmann::json::parse(read_file_bytes(path.string()));
-    return std::pair{meta.value("created", 0.0),
-                     StoredMesh{id, meta.at("name"), meta.at("format"), meta.at("bytes"), meta.at("report")}};
+    return std::pair{meta.value("created", 0.0), StoredMesh{id, meta.at("name"), meta.at("format"),
+                                                            meta.at("bytes"), meta.at("report")}};
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lapmesh serve: skipping %s: %s\n", path.c_str(), e.what());
     return std::nullopt;
@@ -95,8 +98,9 @@ std::string content_id(std::string_view bytes) {
 }
 
 bool is_valid_id(std::string_view id) {
-  return id.size() == 32 &&
-         std::all_of(id.begin(), id.end(), [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
+  return id.size() == 32 && std::all_of(id.begin(), id.end(), [](char c) {
+           return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+         });
 }
 
 MeshStore::MeshStore(fs::path data_dir)
@@ -124,13 +128,15 @@ MeshStore::MeshStore(fs::path data_dir)
     const std::string id = path.stem().string();
     if (!is_valid_id(id)) continue;
     if (!fs::exists(mesh_path(id, ".mesh"))) {
-      // The upload died between its two files: never acknowledged (or another process's, when young).
+      // The upload died between its two files: never acknowledged (or another process's, when
+      // young).
       if (is_stale(path)) fs::remove(path, ec);
       continue;
     }
     if (auto mesh = read_sidecar(id, path)) found.push_back(std::move(*mesh));
   }
-  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::sort(found.begin(), found.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
   for (auto& [created, mesh] : found) {
     created_[mesh.id] = created;
     index_.push_back(std::move(mesh));
@@ -156,7 +162,8 @@ void MeshStore::remove_spectra(const std::string& id) {
 
 fs::path MeshStore::temporary_name(const fs::path& final_path) {
   std::lock_guard lock(mutex_);
-  return fs::path(final_path.string() + "." + temp_tag_ + std::to_string(++temp_counter_) + kTempSuffix);
+  return fs::path(final_path.string() + "." + temp_tag_ + std::to_string(++temp_counter_) +
+                  kTempSuffix);
 }
 
 void MeshStore::write_bytes(const fs::path& final_path, std::string_view bytes) {
@@ -184,8 +191,10 @@ std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_v
   if (auto stored = find(meta.id)) return {std::move(*stored), false};
   const double created =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  const nlohmann::json sidecar = {{"name", meta.name},     {"format", meta.format},
-                                  {"bytes", meta.bytes},   {"report", meta.report},
+  const nlohmann::json sidecar = {{"name", meta.name},
+                                  {"format", meta.format},
+                                  {"bytes", meta.bytes},
+                                  {"report", meta.report},
                                   {"created", created}};
   // Sidecar first: the .mesh file's appearance is the commit point.
   write_bytes(mesh_path(meta.id, ".json"), sidecar.dump());
@@ -198,7 +207,8 @@ std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_v
   }
   std::lock_guard lock(mutex_);
   // Unless a find() meanwhile indexed it from the disk.
-  if (std::none_of(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == meta.id; }))
+  if (std::none_of(index_.begin(), index_.end(),
+                   [&](const StoredMesh& m) { return m.id == meta.id; }))
     index_.push_back(meta);
   return {meta, true};
 }
@@ -222,7 +232,8 @@ std::optional<StoredMesh> MeshStore::find(const std::string& id) const {
   for (int attempt = 0; attempt < 2; ++attempt) {
     {
       std::lock_guard lock(mutex_);
-      auto it = std::find_if(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; });
+      auto it = std::find_if(index_.begin(), index_.end(),
+                             [&](const StoredMesh& m) { return m.id == id; });
       if (it != index_.end() && stored) return *it;
       if (it != index_.end()) {  // deleted by another process
         index_.erase(it);
@@ -241,17 +252,21 @@ std::vector<StoredMesh> MeshStore::list() const {
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(meshes_dir_, ec)) {
     const fs::path& path = entry.path();
-    if (path.extension() == ".mesh" && is_valid_id(path.stem().string())) on_disk.push_back(path.stem().string());
+    if (path.extension() == ".mesh" && is_valid_id(path.stem().string()))
+      on_disk.push_back(path.stem().string());
   }
   std::sort(on_disk.begin(), on_disk.end());
   std::vector<std::string> unknown;
   {
     std::lock_guard lock(mutex_);
-    const auto gone = [&](const std::string& id) { return !std::binary_search(on_disk.begin(), on_disk.end(), id); };
+    const auto gone = [&](const std::string& id) {
+      return !std::binary_search(on_disk.begin(), on_disk.end(), id);
+    };
     std::erase_if(index_, [&](const StoredMesh& m) { return gone(m.id); });
     std::erase_if(created_, [&](const auto& entry) { return gone(entry.first); });
     for (const std::string& id : on_disk)
-      if (std::none_of(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; }))
+      if (std::none_of(index_.begin(), index_.end(),
+                       [&](const StoredMesh& m) { return m.id == id; }))
         unknown.push_back(id);
   }
   for (const std::string& id : unknown) index_from_disk(id);
@@ -259,7 +274,8 @@ std::vector<StoredMesh> MeshStore::list() const {
   std::vector<StoredMesh> meshes = index_;
   for (const StoredMesh& mesh : meshes)  // uploaded by this process: its sidecar has the time
     if (!created_.count(mesh.id))
-      if (auto found = read_sidecar(mesh.id, mesh_path(mesh.id, ".json"))) created_[mesh.id] = found->first;
+      if (auto found = read_sidecar(mesh.id, mesh_path(mesh.id, ".json")))
+        created_[mesh.id] = found->first;
   // Upload order, the same in every process.
   for (StoredMesh& mesh : meshes) mesh.created = created_[mesh.id];
   std::stable_sort(meshes.begin(), meshes.end(), [](const StoredMesh& a, const StoredMesh& b) {
@@ -304,7 +320,8 @@ bool MeshStore::remove(const std::string& id) {
   find(id);  // indexes a mesh another process stored
   {
     std::lock_guard lock(mutex_);
-    auto it = std::find_if(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; });
+    auto it =
+        std::find_if(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; });
     if (it == index_.end()) return false;
     index_.erase(it);
     created_.erase(id);

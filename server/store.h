@@ -89,7 +89,7 @@ class MeshStore {
   // Held by put and remove from the index check to the last file operation, so an upload and a
   // delete of one id never interleave (a delete must not remove the files a new upload wrote).
   mutable std::mutex changing_;
-  mutable std::mutex mutex_;  // index_, created_ and temp_counter_
+  mutable std::mutex mutex_;                       // index_, created_ and temp_counter_
   mutable std::vector<StoredMesh> index_;          // upload order
   mutable std::map<std::string, double> created_;  // sidecar "created", the order of list()
   std::uint64_t temp_counter_ = 0;

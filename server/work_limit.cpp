@@ -4,7 +4,8 @@
 
 namespace lapmesh::server {
 
-WorkLimit::WorkLimit(double max_seconds) : max_seconds_(max_seconds), watchdog_([this] { watch(); }) {}
+WorkLimit::WorkLimit(double max_seconds)
+    : max_seconds_(max_seconds), watchdog_([this] { watch(); }) {}
 
 WorkLimit::~WorkLimit() {
   {
@@ -42,8 +43,10 @@ void WorkLimit::watch() {
     const auto now = std::chrono::steady_clock::now();
     auto next = now + std::chrono::hours(1);
     for (Budget::Entry& entry : entries_) {
-      if (entry.deadline <= now) entry.flag = true;
-      else next = std::min(next, entry.deadline);
+      if (entry.deadline <= now)
+        entry.flag = true;
+      else
+        next = std::min(next, entry.deadline);
     }
     // Woken by a new budget (it may end first) or at the earliest deadline.
     wake_.wait_until(lock, next);

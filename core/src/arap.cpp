@@ -17,7 +17,8 @@ namespace {
 
 Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
   Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
-  for (size_t i = 0; i < ids.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
+  for (size_t i = 0; i < ids.size(); ++i)
+    out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
   return out;
 }
 
@@ -36,7 +37,8 @@ Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& covariance) {
   const double s1 = u1.norm();
   u2 -= u2.dot(u1) / (s1 * s1) * u1;
   if (!(u2.norm() > 1e-3 * s1)) {
-    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance, Eigen::ComputeFullU | Eigen::ComputeFullV);
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance,
+                                                Eigen::ComputeFullU | Eigen::ComputeFullV);
     Eigen::Matrix3d U = svd.matrixU();
     if ((svd.matrixV() * U.transpose()).determinant() < 0) U.col(2) = -U.col(2);
     return svd.matrixV() * U.transpose();
@@ -74,7 +76,8 @@ struct ArapEditor::Impl {
   double local_step(const Eigen::MatrixX3d& x, std::vector<Eigen::Matrix3d>& rotations) const;
 };
 
-ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region) : impl_(std::make_unique<Impl>()) {
+ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
+    : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.rest = mesh.positions;
   s.roles = detail::vertex_roles(mesh, region);
@@ -101,7 +104,8 @@ ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region) : impl_(std::
   };
   for (int v : s.roles.roi) {
     add_cell(v);
-    for (Eigen::SparseMatrix<double>::InnerIterator it(W, v); it; ++it) add_cell(static_cast<int>(it.row()));
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, v); it; ++it)
+      add_cell(static_cast<int>(it.row()));
   }
   s.first.push_back(0);
   for (int v : s.cells) {
@@ -159,7 +163,9 @@ double ArapEditor::Impl::local_step(const Eigen::MatrixX3d& x,
     rotations[c] = R;
     double cell_energy = 0;
     for (int e = first[c]; e < first[c + 1]; ++e)
-      cell_energy += weight[e] * ((x.row(i) - x.row(neighbour[e])).transpose() - R * rest_edge[e]).squaredNorm();
+      cell_energy +=
+          weight[e] *
+          ((x.row(i) - x.row(neighbour[e])).transpose() - R * rest_edge[e]).squaredNorm();
     energy += cell_energy;
   }
   return energy;
@@ -176,7 +182,8 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
   const detail::VertexRoles& roles = s.roles;
   detail::check_handle_targets(handle_targets, roles.handles.size());
   if (options.max_iterations < 1)
-    throw ParameterError("ARAP needs at least 1 iteration, got " + std::to_string(options.max_iterations));
+    throw ParameterError("ARAP needs at least 1 iteration, got " +
+                         std::to_string(options.max_iterations));
   if (!(options.tolerance >= 0) || !std::isfinite(options.tolerance))
     throw ParameterError("the ARAP tolerance must be a finite number >= 0");
   const bool warm_given = warm && !warm->empty();
@@ -184,7 +191,8 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
                      warm->free_positions.rows() != static_cast<Eigen::Index>(roles.free.size())))
     throw ParameterError("the ARAP warm start belongs to another editing session");
   std::vector<Eigen::Matrix3d> rotations =
-      warm_given ? warm->rotations : std::vector<Eigen::Matrix3d>(s.cells.size(), Eigen::Matrix3d::Identity());
+      warm_given ? warm->rotations
+                 : std::vector<Eigen::Matrix3d>(s.cells.size(), Eigen::Matrix3d::Identity());
 
   ArapResult result;
   result.positions = s.rest;
@@ -211,9 +219,11 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
   // step's for u, except before the first iteration) and `energy` the energy of the two.
   Eigen::MatrixXd u = Eigen::MatrixXd::Zero(free_count, 3);
   if (warm_given)
-    for (int f = 0; f < free_count; ++f) u.row(f) = warm->free_positions.row(f) - s.rest.row(roles.free[f]);
+    for (int f = 0; f < free_count; ++f)
+      u.row(f) = warm->free_positions.row(f) - s.rest.row(roles.free[f]);
   auto place = [&](const Eigen::MatrixXd& d) {
-    for (int f = 0; f < free_count; ++f) result.positions.row(roles.free[f]) = s.rest.row(roles.free[f]) + d.row(f);
+    for (int f = 0; f < free_count; ++f)
+      result.positions.row(roles.free[f]) = s.rest.row(roles.free[f]) + d.row(f);
   };
   const Eigen::MatrixXd handle_term = s.handle_coupling * handle_displacement;
   Eigen::MatrixXd rhs(free_count, 3);
@@ -236,7 +246,8 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
       const int c = s.cell_index[roles.free[f]];
       Eigen::Vector3d b = Eigen::Vector3d::Zero();
       for (int e = s.first[c]; e < s.first[c + 1]; ++e) {
-        const Eigen::Matrix3d mean_rotation = 0.5 * (rotations[c] + rotations[s.cell_index[s.neighbour[e]]]);
+        const Eigen::Matrix3d mean_rotation =
+            0.5 * (rotations[c] + rotations[s.cell_index[s.neighbour[e]]]);
         b += s.weight[e] * (mean_rotation * s.rest_edge[e] - s.rest_edge[e]);
       }
       rhs.row(f) = b.transpose() - handle_term.row(f);

@@ -40,8 +40,8 @@ void gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
   const int threads = static_cast<int>(
       std::clamp<Eigen::Index>(long_side / kSplitRows, 1, std::max(1, omp_get_max_threads())));
   if (threads == 1) {
-    call_gemm(transpose_a, m, n, static_cast<int>(inner), alpha, A.data(), lda, B.data(), ldb,
-              beta, C.data(), ldc);
+    call_gemm(transpose_a, m, n, static_cast<int>(inner), alpha, A.data(), lda, B.data(), ldb, beta,
+              C.data(), ldc);
     return;
   }
   if (!transpose_a) {
@@ -68,8 +68,8 @@ void gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
     } else {
       Eigen::MatrixXd& sum = partial[static_cast<size_t>(t - 1)];
       sum.resize(m, n);
-      call_gemm(true, m, n, length, alpha, A.col(0).data() + begin, lda, B.data() + begin, ldb,
-                0.0, sum.data(), m);
+      call_gemm(true, m, n, length, alpha, A.col(0).data() + begin, lda, B.data() + begin, ldb, 0.0,
+                sum.data(), m);
     }
   }
   for (const Eigen::MatrixXd& sum : partial) C += sum;

@@ -17,8 +17,7 @@ Eigen::Vector3d diverging_color(double s) {
 }
 
 ScalarColors diverging_colors(const Eigen::VectorXd& values) {
-  if (!values.allFinite())
-    throw ParameterError("cannot colour a field with non-finite values");
+  if (!values.allFinite()) throw ParameterError("cannot colour a field with non-finite values");
   ScalarColors result;
   result.colors.resize(values.size(), 3);
   if (values.size() == 0) return result;

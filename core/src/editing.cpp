@@ -35,7 +35,8 @@ void check_every_part_is_held(const Mesh& mesh, const std::vector<int>& free_ind
   std::iota(parent.begin(), parent.end(), 0);
   for (int f = 0; f < mesh.face_count(); ++f)
     for (int k = 1; k < 3; ++k) {
-      const int a = find_root(parent, mesh.triangles(f, 0)), b = find_root(parent, mesh.triangles(f, k));
+      const int a = find_root(parent, mesh.triangles(f, 0)),
+                b = find_root(parent, mesh.triangles(f, k));
       if (a != b) parent[a] = b;
     }
   std::vector<char> held(n, 0);
@@ -115,7 +116,8 @@ std::vector<int> vertices_within_distance(const Mesh& mesh, int center, double r
   const int n = mesh.vertex_count();
   detail::check_vertex_id(center, n, "ROI center");
   if (!std::isfinite(radius) || radius < 0)
-    throw ParameterError("the ROI radius must be a finite number >= 0, got " + std::to_string(radius));
+    throw ParameterError("the ROI radius must be a finite number >= 0, got " +
+                         std::to_string(radius));
   // Neighbours in one flat array (CSR, per vertex in face order): a vector per vertex cost more
   // allocations than a drag frame's whole solve.
   std::vector<int> first(static_cast<std::size_t>(n) + 1, 0);
@@ -253,6 +255,8 @@ Eigen::MatrixX3d LaplacianEditor::solve(const Eigen::MatrixX3d& handle_targets) 
 
 const std::vector<int>& LaplacianEditor::handles() const { return impl_->roles.handles; }
 
-int LaplacianEditor::free_vertex_count() const { return static_cast<int>(impl_->roles.free.size()); }
+int LaplacianEditor::free_vertex_count() const {
+  return static_cast<int>(impl_->roles.free.size());
+}
 
 }  // namespace lapmesh

@@ -31,11 +31,10 @@ void for_each_row_block(Eigen::Index rows, BlockWork work) {
 void check_basis(const Eigenbasis& basis) {
   if (basis.size() < 1 || basis.vectors.cols() != basis.size() ||
       basis.mass.size() != basis.vectors.rows())
-    throw ParameterError("the eigenbasis is empty or inconsistent (" +
-                         std::to_string(basis.vectors.rows()) + " x " +
-                         std::to_string(basis.vectors.cols()) + " vectors, " +
-                         std::to_string(basis.size()) + " eigenvalues, " +
-                         std::to_string(basis.mass.size()) + " masses)");
+    throw ParameterError(
+        "the eigenbasis is empty or inconsistent (" + std::to_string(basis.vectors.rows()) + " x " +
+        std::to_string(basis.vectors.cols()) + " vectors, " + std::to_string(basis.size()) +
+        " eigenvalues, " + std::to_string(basis.mass.size()) + " masses)");
 }
 
 void check_positions(const Eigenbasis& basis, const Eigen::MatrixX3d& positions) {
@@ -60,8 +59,7 @@ std::string number(double value) {
 
 }  // namespace
 
-Eigen::MatrixX3d spectral_coefficients(const Eigenbasis& basis,
-                                       const Eigen::MatrixX3d& positions) {
+Eigen::MatrixX3d spectral_coefficients(const Eigenbasis& basis, const Eigen::MatrixX3d& positions) {
   check_basis(basis);
   check_positions(basis, positions);
   const Eigen::Index n = positions.rows(), k = basis.size();
@@ -82,9 +80,10 @@ Eigen::MatrixX3d lowpass_filter(const Eigenbasis& basis, const Eigen::MatrixX3d&
   check_basis(basis);
   check_coefficients(basis, coefficients);
   if (keep < 1 || keep > basis.size())
-    throw ParameterError("low-pass: the number of frequencies kept must be between 1 and the "
-                         "basis size " + std::to_string(basis.size()) + ", got " +
-                         std::to_string(keep));
+    throw ParameterError(
+        "low-pass: the number of frequencies kept must be between 1 and the "
+        "basis size " +
+        std::to_string(basis.size()) + ", got " + std::to_string(keep));
   Eigen::MatrixX3d filtered(basis.vertex_count(), 3);
   for_each_row_block(filtered.rows(), [&](Eigen::Index, Eigen::Index first, Eigen::Index rows) {
     filtered.middleRows(first, rows).noalias() =
@@ -140,9 +139,8 @@ Eigen::VectorXd bandreject_gains(int basis_size, const std::vector<int>& frequen
   for (int i : frequencies) {
     if (i < 0 || i >= basis_size)
       throw ParameterError("band-reject: frequency " + std::to_string(i) +
-                           " is out of range; the eigenbasis has " +
-                           std::to_string(basis_size) + " (0 to " +
-                           std::to_string(basis_size - 1) + ")");
+                           " is out of range; the eigenbasis has " + std::to_string(basis_size) +
+                           " (0 to " + std::to_string(basis_size - 1) + ")");
     gains[i] = 0.0;
   }
   return gains;
@@ -150,8 +148,7 @@ Eigen::VectorXd bandreject_gains(int basis_size, const std::vector<int>& frequen
 
 Eigen::VectorXd heat_gains(const Eigen::VectorXd& eigenvalues, double t) {
   if (!(t >= 0.0) || !std::isfinite(t))
-    throw ParameterError("heat filter: the time t must be a finite number >= 0, got " +
-                         number(t));
+    throw ParameterError("heat filter: the time t must be a finite number >= 0, got " + number(t));
   return (-t * eigenvalues.array()).exp().matrix();
 }
 

@@ -97,13 +97,14 @@ const char* to_string(LaplacianKind kind) {
 
 bool is_degenerate_triangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                             const Eigen::Vector3d& c) {
-  const double longest = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(),
-                                   (a - c).squaredNorm()});
+  const double longest =
+      std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
   return (b - a).cross(c - a).norm() <= kDegenerateSine * longest;
 }
 
 Eigen::SparseMatrix<double> graph_laplacian(const Eigen::MatrixX3i& triangles, int vertex_count) {
-  return assemble(triangles, vertex_count, [](Eigen::Index, int) { return 1.0; }, true);
+  return assemble(
+      triangles, vertex_count, [](Eigen::Index, int) { return 1.0; }, true);
 }
 
 Eigen::SparseMatrix<double> cotan_laplacian(const Eigen::MatrixX3d& positions,
@@ -125,8 +126,9 @@ Eigen::SparseMatrix<double> cotan_laplacian(const Eigen::MatrixX3d& positions,
       half_cot(f, k) = 0.5 * u.dot(w) / doubled_area;
     }
   }
-  return assemble(triangles, static_cast<int>(positions.rows()),
-                  [&](Eigen::Index f, int k) { return half_cot(f, k); }, false);
+  return assemble(
+      triangles, static_cast<int>(positions.rows()),
+      [&](Eigen::Index f, int k) { return half_cot(f, k); }, false);
 }
 
 Eigen::SparseMatrix<double> laplacian(LaplacianKind kind, const Eigen::MatrixX3d& positions,

@@ -43,8 +43,8 @@ Eigen::VectorXd vertex_areas(MassKind kind, const Eigen::MatrixX3d& positions,
         // Corner k's Voronoi region: the edges at k weighted by the cotangent of the far angle.
         for (int k = 0; k < 3; ++k) {
           const int j = (k + 1) % 3, l = (k + 2) % 3;
-          share[k] = ((p[j] - p[k]).squaredNorm() * cot[l] +
-                      (p[l] - p[k]).squaredNorm() * cot[j]) / 8.0;
+          share[k] =
+              ((p[j] - p[k]).squaredNorm() * cot[l] + (p[l] - p[k]).squaredNorm() * cot[j]) / 8.0;
         }
       }
     }

@@ -38,8 +38,9 @@ std::uint64_t mesh_content_hash(const Mesh& mesh) {
   for (Eigen::Index f = 0; f < mesh.triangles.rows(); ++f)
     for (int c = 0; c < 3; ++c) {
       const auto id = static_cast<std::uint32_t>(mesh.triangles(f, c));
-      const unsigned char bytes[4] = {static_cast<unsigned char>(id), static_cast<unsigned char>(id >> 8),
-                                      static_cast<unsigned char>(id >> 16), static_cast<unsigned char>(id >> 24)};
+      const unsigned char bytes[4] = {
+          static_cast<unsigned char>(id), static_cast<unsigned char>(id >> 8),
+          static_cast<unsigned char>(id >> 16), static_cast<unsigned char>(id >> 24)};
       hash.add(bytes, 4);
     }
   return hash.value();

@@ -114,7 +114,8 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
     }
 
   if (r.removed_unreferenced_vertices > 0)
-    r.warnings.push_back("removed " + plural(r.removed_unreferenced_vertices, "vertex", "vertices") +
+    r.warnings.push_back("removed " +
+                         plural(r.removed_unreferenced_vertices, "vertex", "vertices") +
                          " that no face uses; vertex ids are those of the cleaned mesh");
   if (r.removed_repeated_index_faces > 0)
     r.warnings.push_back("removed " + plural(r.removed_repeated_index_faces, "face", "faces") +
@@ -123,8 +124,8 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
     r.warnings.push_back(plural(r.components, "connected component", "connected components") +
                          ": the spectrum starts with as many zero eigenvalues");
   if (r.non_manifold_edges > 0 || r.non_manifold_vertices > 0)
-    r.warnings.push_back("non-manifold mesh (" + plural(r.non_manifold_edges, "edge", "edges") + ", " +
-                         plural(r.non_manifold_vertices, "vertex", "vertices") +
+    r.warnings.push_back("non-manifold mesh (" + plural(r.non_manifold_edges, "edge", "edges") +
+                         ", " + plural(r.non_manifold_vertices, "vertex", "vertices") +
                          "): the cotangent Laplacian is still defined but less meaningful");
   if (r.degenerate_faces > 0)
     r.warnings.push_back(plural(r.degenerate_faces, "zero-area face", "zero-area faces") +

@@ -35,9 +35,9 @@ void check_lambda(const char* what, double lambda) {
 }
 
 Eigen::SparseMatrix<double> smoothing_laplacian(const Mesh& mesh, SmoothingWeights weights) {
-  return laplacian(weights == SmoothingWeights::uniform ? LaplacianKind::graph
-                                                        : LaplacianKind::cotan,
-                   mesh.positions, mesh.triangles);
+  return laplacian(
+      weights == SmoothingWeights::uniform ? LaplacianKind::graph : LaplacianKind::cotan,
+      mesh.positions, mesh.triangles);
 }
 
 // D^-1 L in row-major storage, so a step is one pass over the rows. A row with no positive
@@ -114,8 +114,10 @@ Eigen::MatrixX3d taubin_smoothing(const Mesh& mesh, SmoothingWeights weights, do
                                   double mu, int iterations, const std::atomic<bool>* cancel) {
   check_lambda("Taubin smoothing", lambda);
   if (!(mu >= -1.0 && mu < -lambda))
-    throw ParameterError("Taubin smoothing: mu must be negative with |mu| > lambda and >= -1 "
-                         "(-1 <= mu < -" + number(lambda) + "), got " + number(mu));
+    throw ParameterError(
+        "Taubin smoothing: mu must be negative with |mu| > lambda and >= -1 "
+        "(-1 <= mu < -" +
+        number(lambda) + "), got " + number(mu));
   check_iterations("Taubin smoothing", iterations);
   return explicit_steps(mesh, weights, {lambda, mu}, iterations, cancel);
 }
@@ -131,8 +133,9 @@ Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, 
   if (weights == SmoothingWeights::cotan) {
     // A zero-area vertex (all its faces degenerate) has an empty row in L as well; mass 1 keeps
     // M + t L definite and the vertex where it is.
-    masses = vertex_areas(mass, mesh.positions, mesh.triangles)
-                 .unaryExpr([](double area) { return area > 0.0 ? area : 1.0; });
+    masses = vertex_areas(mass, mesh.positions, mesh.triangles).unaryExpr([](double area) {
+      return area > 0.0 ? area : 1.0;
+    });
   }
   Eigen::SparseMatrix<double> system = t * smoothing_laplacian(mesh, weights);
   system.diagonal() += masses;
@@ -141,8 +144,9 @@ Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, 
   try {
     cholesky = std::make_unique<SparseCholesky>(system);
   } catch (const NotPositiveDefinite&) {
-    throw InputError("implicit smoothing: M + t L could not be factorised (not positive "
-                     "definite)");
+    throw InputError(
+        "implicit smoothing: M + t L could not be factorised (not positive "
+        "definite)");
   }
   Eigen::MatrixXd positions = mesh.positions;
   for (int i = 0; i < iterations; ++i) {

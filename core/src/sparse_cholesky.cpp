@@ -86,7 +86,8 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
       throw SolverError("sparse Cholesky: converting the factor failed (out of memory?)");
     solvers = std::max(1, omp_get_max_threads());
   }
-  for (int t = 0; t < solvers; ++t) state_->workspaces.push_back(std::make_unique<SolveWorkspace>());
+  for (int t = 0; t < solvers; ++t)
+    state_->workspaces.push_back(std::make_unique<SolveWorkspace>());
 }
 
 SparseCholesky::~SparseCholesky() = default;

@@ -1,8 +1,8 @@
 // The io_formats tests that run the lapmesh binary.
 #include <gtest/gtest.h>
-#include "lapmesh/io/write_mesh.h"
 #include "cli_support.h"
 #include "io/io_support.h"
+#include "lapmesh/io/write_mesh.h"
 
 namespace lapmesh {
 namespace {

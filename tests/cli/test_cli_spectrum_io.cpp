@@ -1,16 +1,16 @@
 // The spectrum_io tests that run the lapmesh binary.
+#include <gtest/gtest.h>
 #include <cstring>
 #include <fstream>
-#include <string>
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <string>
+#include "cli_support.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/error.h"
 #include "lapmesh/io/basis_file.h"
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/primitives.h"
 #include "lapmesh/spectrum.h"
-#include "cli_support.h"
 
 namespace lapmesh {
 namespace {
@@ -25,7 +25,8 @@ TEST(SpectrumCli, PrintsEigenvaluesAndWritesABasis) {
   const nlohmann::json json = nlohmann::json::parse(read_file_bytes(dir / "out.json"));
   ASSERT_EQ(json["eigenvalues"].size(), 10u);
   const auto reference =
-      test::reference_json()["spot_low_resolution.obj"]["eigenvalues.cotan.voronoi"].get<std::vector<double>>();
+      test::reference_json()["spot_low_resolution.obj"]["eigenvalues.cotan.voronoi"]
+          .get<std::vector<double>>();
   EXPECT_NEAR(json["eigenvalues"][5].get<double>(), reference[5], 1e-6 * reference[5]);
   for (const char* phase : {"assembly", "factorization", "iterations"})
     EXPECT_GE(json["seconds"][phase].get<double>(), 0.0) << phase;
@@ -40,15 +41,19 @@ TEST(SpectrumCli, KDefaultsTo100AndItsRangeIsNamed) {
   test::TempDir dir;
   const std::string mesh = test::test_mesh("spot_low_resolution.obj");
   // The default is the HTTP API's (POST .../spectra without "k").
-  const auto plain = test::run_lapmesh("spectrum " + mesh + " --laplacian graph --json " + dir / "out.json");
+  const auto plain =
+      test::run_lapmesh("spectrum " + mesh + " --laplacian graph --json " + dir / "out.json");
   ASSERT_EQ(plain.status, 0) << plain.output;
   EXPECT_EQ(nlohmann::json::parse(read_file_bytes(dir / "out.json"))["eigenvalues"].size(), 100u);
-  test::expect_cli_errors("spectrum " + mesh, {
-      {"--k 5000", "--k must be between 1 and 828 (at most vertices - 1), got 5000"},
-      {"--k 0", "--k must be at least 1, got 0"},
-      {"--k ten", "--k: expected an integer, got 'ten'"},
-      {"--mass lumpy", "--mass: unknown mass 'lumpy'"},
-  });
+  test::expect_cli_errors("spectrum " + mesh,
+                          {
+                              {"--k 5000",
+                               "--k must be between 1 and 828 (this mesh's 829 vertices allow at "
+                               "most 828 eigenpairs), got 5000"},
+                              {"--k 0", "--k must be at least 1, got 0"},
+                              {"--k ten", "--k: expected an integer, got 'ten'"},
+                              {"--mass lumpy", "--mass: unknown mass 'lumpy'"},
+                          });
 }
 
 }  // namespace

@@ -19,7 +19,8 @@ int main() {
     int failures = 0;
     for (int i = 0; i < 9; ++i) {
       const double got = basis.eigenvalues[i];
-      const bool ok = i == 0 ? std::abs(got) < 1e-8 : std::abs(got - expected[i]) < 0.02 * expected[i];
+      const bool ok =
+          i == 0 ? std::abs(got) < 1e-8 : std::abs(got - expected[i]) < 0.02 * expected[i];
       std::printf("lambda_%d = %.6f (sphere: %g)%s\n", i, got, expected[i], ok ? "" : "  FAIL");
       failures += ok ? 0 : 1;
     }

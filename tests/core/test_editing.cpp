@@ -22,7 +22,9 @@
 namespace lapmesh {
 namespace {
 
-Mesh test_mesh(const std::string& name) { return clean_mesh(read_mesh_file(test::test_mesh(name))); }
+Mesh test_mesh(const std::string& name) {
+  return clean_mesh(read_mesh_file(test::test_mesh(name)));
+}
 
 double max_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
   return (a - b).rowwise().norm().maxCoeff();
@@ -30,7 +32,8 @@ double max_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
 
 Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
   Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
-  for (size_t i = 0; i < ids.size(); ++i) out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
+  for (size_t i = 0; i < ids.size(); ++i)
+    out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
   return out;
 }
 
@@ -125,9 +128,10 @@ TEST(Editing, LinearResultIsTheMinimiserOfTheStatedEnergy) {
 
     // Dense least squares of the same energy in absolute coordinates, by QR.
     const Eigen::MatrixXd L = Eigen::MatrixXd(laplacian(kind, c.mesh.positions, c.mesh.triangles));
-    const Eigen::VectorXd area = kind == LaplacianKind::cotan
-                                     ? vertex_areas(MassKind::voronoi, c.mesh.positions, c.mesh.triangles)
-                                     : Eigen::VectorXd::Ones(c.mesh.vertex_count());
+    const Eigen::VectorXd area =
+        kind == LaplacianKind::cotan
+            ? vertex_areas(MassKind::voronoi, c.mesh.positions, c.mesh.triangles)
+            : Eigen::VectorXd::Ones(c.mesh.vertex_count());
     Eigen::MatrixX3d fixed = c.mesh.positions;
     for (size_t i = 0; i < c.region.handles.size(); ++i)
       fixed.row(c.region.handles[i]) = c.targets.row(static_cast<Eigen::Index>(i));
@@ -189,7 +193,8 @@ TEST(Editing, GeodesicRoiFollowsEdgePaths) {
   // Along edges, the 4 axis neighbours are 0.1 away and the diagonal ones sqrt(2) * 0.1.
   EXPECT_EQ(vertices_within_distance(mesh, center, 0.1).size(), 5u);
   const std::vector<int> roi = vertices_within_distance(mesh, center, 0.25);
-  for (int v : roi) EXPECT_LE((mesh.positions.row(v) - mesh.positions.row(center)).norm(), 0.25 + 1e-12);
+  for (int v : roi)
+    EXPECT_LE((mesh.positions.row(v) - mesh.positions.row(center)).norm(), 0.25 + 1e-12);
   EXPECT_TRUE(std::find(roi.begin(), roi.end(), center + 2) != roi.end());
   EXPECT_TRUE(std::find(roi.begin(), roi.end(), center + 3) == roi.end());
   EXPECT_EQ(vertices_within_distance(mesh, center, 10.0).size(), 121u);
@@ -234,7 +239,8 @@ TEST(Editing, BadInputIsAClearParameterError) {
   expect_parameter_error(editor_with(r), "the ROI is empty");
   r = c.region;
   r.roi.push_back(100000);
-  expect_parameter_error(editor_with(r), "ROI vertex 100000 does not exist (the mesh has 162 vertices)");
+  expect_parameter_error(editor_with(r),
+                         "ROI vertex 100000 does not exist (the mesh has 162 vertices)");
   r = c.region;
   r.anchors.push_back(-1);
   expect_parameter_error(editor_with(r), "anchor vertex -1 does not exist");
@@ -251,13 +257,16 @@ TEST(Editing, BadInputIsAClearParameterError) {
   const LaplacianEditor editor(c.mesh, LaplacianKind::cotan, c.region);
   Eigen::MatrixX3d targets = c.targets;
   targets(1, 2) = std::numeric_limits<double>::quiet_NaN();
-  expect_parameter_error([&] { editor.solve(targets); }, "handle target 1 is not a finite position");
-  expect_parameter_error([&] { editor.solve(c.targets.topRows(1)); }, "expected 2 handle target(s), got 1");
+  expect_parameter_error([&] { editor.solve(targets); },
+                         "handle target 1 is not a finite position");
+  expect_parameter_error([&] { editor.solve(c.targets.topRows(1)); },
+                         "expected 2 handle target(s), got 1");
 
   // Two spheres, the ROI covering all of the second with no constraint there: it could float.
   Mesh two = c.mesh;
   two.positions.conservativeResize(2 * c.mesh.vertex_count(), 3);
-  two.positions.bottomRows(c.mesh.vertex_count()) = c.mesh.positions.rowwise() + Eigen::RowVector3d(3, 0, 0);
+  two.positions.bottomRows(c.mesh.vertex_count()) =
+      c.mesh.positions.rowwise() + Eigen::RowVector3d(3, 0, 0);
   two.triangles.conservativeResize(2 * c.mesh.face_count(), 3);
   two.triangles.bottomRows(c.mesh.face_count()) = c.mesh.triangles.array() + c.mesh.vertex_count();
   EditRegion floating = c.region;
@@ -266,8 +275,10 @@ TEST(Editing, BadInputIsAClearParameterError) {
                          "containing vertex 162 lies entirely in the ROI with no anchor or handle");
 
   expect_parameter_error([&] { vertices_within_distance(c.mesh, 0, -1.0); }, "ROI radius");
-  expect_parameter_error([&] { vertices_within_distance(c.mesh, 162, 1.0); }, "ROI center vertex 162");
-  expect_parameter_error([&] { stretch_setup(planar_grid(2, 2), 2, 1.0); }, "flat along the stretch axis");
+  expect_parameter_error([&] { vertices_within_distance(c.mesh, 162, 1.0); },
+                         "ROI center vertex 162");
+  expect_parameter_error([&] { stretch_setup(planar_grid(2, 2), 2, 1.0); },
+                         "flat along the stretch axis");
 }
 
 TEST(Arap, ZeroHandleDisplacementReturnsTheOriginal) {
@@ -331,15 +342,19 @@ TEST(Arap, RigidlyRotatedConstraintsGiveTheRotatedShapeUnlikeLinearEditing) {
   EditRegion region;
   region.roi = all_vertices(mesh);
   for (int v = 0; v < mesh.vertex_count(); ++v)
-    if (mesh.positions(v, 1) < low + 0.2 * (high - low) || mesh.positions(v, 1) > high - 0.2 * (high - low))
+    if (mesh.positions(v, 1) < low + 0.2 * (high - low) ||
+        mesh.positions(v, 1) > high - 0.2 * (high - low))
       region.handles.push_back(v);
-  const Eigen::Matrix3d rotation = Eigen::AngleAxisd(M_PI / 3, Eigen::Vector3d(1, 0.5, 0.2).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d rotation =
+      Eigen::AngleAxisd(M_PI / 3, Eigen::Vector3d(1, 0.5, 0.2).normalized()).toRotationMatrix();
   const Eigen::MatrixX3d rotated = mesh.positions * rotation.transpose();
   const Eigen::MatrixX3d targets = rows_of(rotated, region.handles);
-  const double diagonal = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
+  const double diagonal =
+      (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
 
   const double linear_error =
-      max_distance(LaplacianEditor(mesh, LaplacianKind::cotan, region).solve(targets), rotated) / diagonal;
+      max_distance(LaplacianEditor(mesh, LaplacianKind::cotan, region).solve(targets), rotated) /
+      diagonal;
   ArapEditor arap(mesh, region);
   const ArapResult result = arap.solve(targets, {200, 1e-7});
   const double arap_error = max_distance(result.positions, rotated) / diagonal;
@@ -393,7 +408,8 @@ TEST(Arap, SolvesFromRestAreIndependentOfEarlierSolves) {
 
   ArapWarmStart wrong;
   wrong.rotations.resize(3, Eigen::Matrix3d::Identity());
-  expect_parameter_error([&] { editor.solve(c.targets, options, &wrong); }, "another editing session");
+  expect_parameter_error([&] { editor.solve(c.targets, options, &wrong); },
+                         "another editing session");
 }
 
 // Issue 11 item 15: the whole of spot (11.5k vertices) as ROI, 12 spread-out handles (farthest
@@ -413,11 +429,13 @@ TEST(Arap, DefaultOptionsConvergeToARigidRotationOfTheWholeMesh) {
     next = static_cast<int>(std::max_element(nearest.begin(), nearest.end()) - nearest.begin());
   }
   const Eigen::Matrix3d rotation =
-      Eigen::AngleAxisd(34.0 * M_PI / 180, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+      Eigen::AngleAxisd(34.0 * M_PI / 180, Eigen::Vector3d(0.3, 1, 0.2).normalized())
+          .toRotationMatrix();
   const Eigen::RowVector3d centre = mesh.positions.colwise().mean();
   const Eigen::MatrixX3d rotated =
       ((mesh.positions.rowwise() - centre) * rotation.transpose()).rowwise() + centre;
-  const double diagonal = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
+  const double diagonal =
+      (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
 
   const ArapEditor editor(mesh, region);
   const ArapResult result = editor.solve(rows_of(rotated, region.handles), ArapOptions{}, nullptr);
@@ -431,7 +449,9 @@ TEST(Arap, DefaultOptionsConvergeToARigidRotationOfTheWholeMesh) {
   plain.anderson_history = 0;
   plain.tolerance = 0;
   plain.max_iterations = result.iterations;
-  EXPECT_GT(max_distance(editor.solve(rows_of(rotated, region.handles), plain, nullptr).positions, rotated) / diagonal,
+  EXPECT_GT(max_distance(editor.solve(rows_of(rotated, region.handles), plain, nullptr).positions,
+                         rotated) /
+                diagonal,
             10 * error);
 }
 
@@ -446,7 +466,8 @@ TEST(Arap, BadInputIsAClearParameterError) {
   ArapEditor editor(c.mesh, c.region);
   Eigen::MatrixX3d targets = c.targets;
   targets(0, 0) = std::numeric_limits<double>::infinity();
-  expect_parameter_error([&] { editor.solve(targets); }, "handle target 0 is not a finite position");
+  expect_parameter_error([&] { editor.solve(targets); },
+                         "handle target 0 is not a finite position");
   expect_parameter_error([&] { editor.solve(c.targets, {0, 1e-4}); }, "at least 1 iteration");
   expect_parameter_error([&] { editor.solve(c.targets, {5, std::nan("")}); }, "tolerance");
 }

@@ -2,8 +2,8 @@
 #include <limits>
 #include <random>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "lapmesh/clean.h"
@@ -11,9 +11,9 @@
 #include "lapmesh/error.h"
 #include "lapmesh/filters.h"
 #include "lapmesh/io/basis_file.h"
-#include "lapmesh/mesh_hash.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
+#include "lapmesh/mesh_hash.h"
 #include "lapmesh/primitives.h"
 #include "support.h"
 
@@ -134,9 +134,9 @@ TEST(SpectralFilters, HeatFilterMatchesTheHeatFlow) {
   const Eigen::MatrixXd L(cotan_laplacian(mesh.positions, mesh.triangles));
   const Eigen::MatrixXd flow = (-t * full.mass.cwiseInverse().asDiagonal() * L).exp();
   const Eigen::MatrixX3d expected = flow * mesh.positions;
-  EXPECT_LT(max_abs(transfer_filter(full, mesh.positions, c, heat_gains(full.eigenvalues, t)) -
-                    expected),
-            1e-9);
+  EXPECT_LT(
+      max_abs(transfer_filter(full, mesh.positions, c, heat_gains(full.eigenvalues, t)) - expected),
+      1e-9);
   EXPECT_GT(max_abs(expected - mesh.positions), 1e-3);
 
   Eigenbasis partial = full;
@@ -163,28 +163,36 @@ TEST(SpectralFilters, BadParametersAreClearErrors) {
   EXPECT_EQ(test::parameter_error_of([&] { lowpass_filter(basis, c, 11); }),
             "low-pass: the number of frequencies kept must be between 1 and the basis size 10, "
             "got 11");
-  EXPECT_NE(test::parameter_error_of([&] { lowpass_filter(basis, c, -2); }).find("got -2"), std::string::npos);
-  EXPECT_NE(test::parameter_error_of([&] { lowpass_filter(basis, c, 0); }).find("got 0"), std::string::npos);
-  EXPECT_EQ(test::parameter_error_of([&] { bandreject_gains(10, {2, 10}); }),
+  EXPECT_NE(test::parameter_error_of([&] { lowpass_filter(basis, c, -2); }).find("got -2"),
+            std::string::npos);
+  EXPECT_NE(test::parameter_error_of([&] { lowpass_filter(basis, c, 0); }).find("got 0"),
+            std::string::npos);
+  EXPECT_EQ(test::parameter_error_of([&] {
+              bandreject_gains(10, {2, 10});
+            }),
             "band-reject: frequency 10 is out of range; the eigenbasis has 10 (0 to 9)");
-  EXPECT_NE(test::parameter_error_of([&] { bandreject_gains(10, {-1}); }).find("frequency -1"), std::string::npos);
+  EXPECT_NE(test::parameter_error_of([&] { bandreject_gains(10, {-1}); }).find("frequency -1"),
+            std::string::npos);
   Eigen::VectorXd gains = Eigen::VectorXd::Ones(5);
   gains[4] = nan;
   EXPECT_EQ(test::parameter_error_of([&] { transfer_filter(basis, x, c, gains); }),
             "transfer filter: gain 4 is not a finite number");
-  EXPECT_EQ(test::parameter_error_of([&] { transfer_filter(basis, x, c, Eigen::VectorXd::Ones(11)); }),
-            "transfer filter: 11 gains given but the eigenbasis has only 10 frequencies");
+  EXPECT_EQ(
+      test::parameter_error_of([&] { transfer_filter(basis, x, c, Eigen::VectorXd::Ones(11)); }),
+      "transfer filter: 11 gains given but the eigenbasis has only 10 frequencies");
   EXPECT_EQ(test::parameter_error_of([&] { heat_gains(basis.eigenvalues, -1.0); }),
             "heat filter: the time t must be a finite number >= 0, got -1");
   EXPECT_NE(test::parameter_error_of([&] { heat_gains(basis.eigenvalues, nan); }).find("got nan"),
             std::string::npos);
-  EXPECT_NE(test::parameter_error_of([&] { gains_of_eigenvalues(basis.eigenvalues, [](double) { return 1.0 / 0.0; }); })
-                .find("is not a finite number"),
+  EXPECT_NE(test::parameter_error_of([&] {
+              gains_of_eigenvalues(basis.eigenvalues, [](double) { return 1.0 / 0.0; });
+            }).find("is not a finite number"),
             std::string::npos);
   EXPECT_EQ(test::parameter_error_of([&] { spectral_coefficients(basis, x.topRows(100)); }),
             "the mesh has 100 vertices but the eigenbasis was computed for 162");
-  EXPECT_EQ(test::parameter_error_of([&] { transfer_filter(basis, x, c.topRows(9), gains.head(2)); }),
-            "expected 10 spectral coefficients (one per basis vector), got 9");
+  EXPECT_EQ(
+      test::parameter_error_of([&] { transfer_filter(basis, x, c.topRows(9), gains.head(2)); }),
+      "expected 10 spectral coefficients (one per basis vector), got 9");
 }
 
 TEST(EigenvectorColors, MapIsSymmetricAboutZero) {
@@ -223,7 +231,8 @@ TEST(EigenvectorColors, NegatingTheVectorSwapsRedAndBlue) {
   // The vertex of largest magnitude is fully saturated.
   Eigen::Index extreme;
   phi.cwiseAbs().maxCoeff(&extreme);
-  EXPECT_EQ(Eigen::Vector3d(colors.colors.row(extreme)), diverging_color(phi[extreme] > 0 ? 1.0 : -1.0));
+  EXPECT_EQ(Eigen::Vector3d(colors.colors.row(extreme)),
+            diverging_color(phi[extreme] > 0 ? 1.0 : -1.0));
 }
 
 TEST(EigenvectorColors, ZeroFieldIsWhiteAndBadIndexIsAnError) {
@@ -237,7 +246,6 @@ TEST(EigenvectorColors, ZeroFieldIsWhiteAndBadIndexIsAnError) {
   EXPECT_NE(test::parameter_error_of([&] { eigenvector_colors(basis, -1); }).find("eigenvector -1"),
             std::string::npos);
 }
-
 
 }  // namespace
 }  // namespace lapmesh

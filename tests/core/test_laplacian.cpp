@@ -1,7 +1,7 @@
 #include <cmath>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "lapmesh/clean.h"
 #include "lapmesh/io/matrix_market.h"
@@ -12,9 +12,12 @@
 namespace lapmesh {
 namespace {
 
-Mesh load_clean(const std::string& name) { return clean_mesh(read_mesh_file(test::test_mesh(name))); }
+Mesh load_clean(const std::string& name) {
+  return clean_mesh(read_mesh_file(test::test_mesh(name)));
+}
 
-double max_abs_difference(const Eigen::SparseMatrix<double>& a, const Eigen::SparseMatrix<double>& b) {
+double max_abs_difference(const Eigen::SparseMatrix<double>& a,
+                          const Eigen::SparseMatrix<double>& b) {
   Eigen::SparseMatrix<double> d = a - b;
   double worst = 0.0;
   for (int k = 0; k < d.outerSize(); ++k)
@@ -29,10 +32,10 @@ TEST(GraphLaplacian, EqualsDegreeMinusAdjacencyOnHandCheckedMesh) {
   Eigen::MatrixX3i triangles(3, 3);
   triangles << 0, 1, 2, 0, 2, 3, 1, 4, 2;
   Eigen::MatrixXd expected(5, 5);
-  expected << 3, -1, -1, -1, 0,   //
-      -1, 3, -1, 0, -1,           //
-      -1, -1, 4, -1, -1,          //
-      -1, 0, -1, 2, 0,            //
+  expected << 3, -1, -1, -1, 0,  //
+      -1, 3, -1, 0, -1,          //
+      -1, -1, 4, -1, -1,         //
+      -1, 0, -1, 2, 0,           //
       0, -1, -1, 0, 2;
   const Eigen::MatrixXd L = Eigen::MatrixXd(graph_laplacian(triangles, 5));
   EXPECT_EQ(L, expected);
@@ -43,7 +46,8 @@ TEST(GraphLaplacian, MatchesReferenceMatrices) {
     const Mesh mesh = load_clean(name + ".obj");
     const auto reference =
         read_matrix_market(read_file_bytes(test::reference_file(name + ".graph.laplacian.mtx")));
-    EXPECT_EQ(max_abs_difference(graph_laplacian(mesh.triangles, mesh.vertex_count()), reference), 0.0)
+    EXPECT_EQ(max_abs_difference(graph_laplacian(mesh.triangles, mesh.vertex_count()), reference),
+              0.0)
         << name;
   }
 }
@@ -79,8 +83,8 @@ TEST(CotanLaplacian, SymmetricRowsSumToZeroAndPositiveSemiDefinite) {
 TEST(CotanLaplacian, LinearPrecisionOnJitteredPlanarMesh) {
   const Mesh grid = planar_grid(24, 17, 0.3, 7);
   const auto L = cotan_laplacian(grid.positions, grid.triangles);
-  const Eigen::VectorXd linear =
-      2.5 * grid.positions.col(0) - 1.25 * grid.positions.col(1) + Eigen::VectorXd::Constant(grid.vertex_count(), 0.75);
+  const Eigen::VectorXd linear = 2.5 * grid.positions.col(0) - 1.25 * grid.positions.col(1) +
+                                 Eigen::VectorXd::Constant(grid.vertex_count(), 0.75);
   const Eigen::VectorXd image = L * linear;
   int interior = 0;
   for (int v = 0; v < grid.vertex_count(); ++v) {
@@ -108,7 +112,8 @@ TEST(CotanLaplacian, DegenerateTrianglesContributeNothingAndNeedlesStayFinite) {
   EXPECT_TRUE(L.allFinite());
   EXPECT_EQ(L.row(3).cwiseAbs().sum(), 0.0);  // only in the flat triangle
   // Edge 0-1 is opposite the 45-degree corner 2 of triangle 0 and the needle's tip 4.
-  const Eigen::Vector3d u = positions.row(0) - positions.row(4), w = positions.row(1) - positions.row(4);
+  const Eigen::Vector3d u = positions.row(0) - positions.row(4),
+                        w = positions.row(1) - positions.row(4);
   const double needle_cot = u.dot(w) / u.cross(w).norm();
   EXPECT_GT(needle_cot, 999.0);
   EXPECT_NEAR(L(0, 1), -(1.0 + needle_cot) / 2.0, 1e-12 * needle_cot);

@@ -7,8 +7,8 @@
 #include "blas.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
-#include "memory.h"
 #include "lapmesh/primitives.h"
+#include "memory.h"
 #include "sparse_cholesky.h"
 
 namespace lapmesh {
@@ -34,7 +34,8 @@ TEST_P(CholeskySolveTest, SolvesEveryColumnCountAsSingleColumnSolvesDo) {
   const Eigen::SparseMatrix<double> A = shifted_laplacian();
   const SparseCholesky cholesky(A, GetParam());
   for (const int columns : {1, 2, 3, 5, 8}) {
-    const Eigen::MatrixXd rhs = random_matrix(A.rows(), columns, 10u + static_cast<unsigned>(columns));
+    const Eigen::MatrixXd rhs =
+        random_matrix(A.rows(), columns, 10u + static_cast<unsigned>(columns));
     const Eigen::MatrixXd solved = cholesky.solve(rhs);
     const double residual = (A * solved - rhs).norm() / rhs.norm();
     EXPECT_LT(residual, 1e-10) << columns << " columns";
@@ -66,7 +67,8 @@ TEST_P(CholeskySolveTest, RefusesAnIndefiniteMatrix) {
   Eigen::SparseMatrix<double> A = shifted_laplacian();
   A.coeffRef(17, 17) = -1.0;
   EXPECT_THROW(SparseCholesky(A, GetParam()), NotPositiveDefinite);
-  EXPECT_THROW(SparseCholesky(A, GetParam()), SolverError);  // one error kind for every solver failure
+  EXPECT_THROW(SparseCholesky(A, GetParam()),
+               SolverError);  // one error kind for every solver failure
 }
 
 TEST_P(CholeskySolveTest, RefusesARightHandSideOfTheWrongSize) {
@@ -75,15 +77,18 @@ TEST_P(CholeskySolveTest, RefusesARightHandSideOfTheWrongSize) {
 }
 
 INSTANTIATE_TEST_SUITE_P(BothLayouts, CholeskySolveTest,
-                         ::testing::Values(CholeskySolves::parallel_columns, CholeskySolves::supernodal),
+                         ::testing::Values(CholeskySolves::parallel_columns,
+                                           CholeskySolves::supernodal),
                          [](const auto& info) {
-                           return info.param == CholeskySolves::supernodal ? "supernodal" : "parallel_columns";
+                           return info.param == CholeskySolves::supernodal ? "supernodal"
+                                                                           : "parallel_columns";
                          });
 
 // Tall enough to be split over the threads, through blocks with outer strides, with beta != 0.
 TEST(RowSplitGemm, MatchesEigenForBothShapes) {
   const Eigen::Index n = 40001;
-  const Eigen::MatrixXd A_storage = random_matrix(n + 3, 12, 1), B_storage = random_matrix(n + 5, 6, 2);
+  const Eigen::MatrixXd A_storage = random_matrix(n + 3, 12, 1),
+                        B_storage = random_matrix(n + 5, 6, 2);
   const auto A = A_storage.block(2, 1, n, 9);
   const auto B = B_storage.block(1, 0, n, 5);
 
@@ -92,7 +97,8 @@ TEST(RowSplitGemm, MatchesEigenForBothShapes) {
   auto C = C_storage.block(1, 1, 9, 5);
   gemm(true, A, B, 0.5, -2.0, C);
   const Eigen::MatrixXd expected_tn = 0.5 * A.transpose() * B - 2.0 * C_before.block(1, 1, 9, 5);
-  EXPECT_LT((Eigen::MatrixXd(C) - expected_tn).cwiseAbs().maxCoeff(), 1e-9 * expected_tn.cwiseAbs().maxCoeff());
+  EXPECT_LT((Eigen::MatrixXd(C) - expected_tn).cwiseAbs().maxCoeff(),
+            1e-9 * expected_tn.cwiseAbs().maxCoeff());
   EXPECT_EQ(C_storage.col(0), C_before.col(0));  // outside the block: untouched
   EXPECT_EQ(C_storage.row(10), C_before.row(10));
 
@@ -102,7 +108,8 @@ TEST(RowSplitGemm, MatchesEigenForBothShapes) {
   auto D = D_storage.block(3, 2, n, 4);
   gemm(false, A, small, -1.0, 1.0, D);
   const Eigen::MatrixXd expected_nn = D_before.block(3, 2, n, 4) - A * small;
-  EXPECT_LT((Eigen::MatrixXd(D) - expected_nn).cwiseAbs().maxCoeff(), 1e-12 * expected_nn.cwiseAbs().maxCoeff());
+  EXPECT_LT((Eigen::MatrixXd(D) - expected_nn).cwiseAbs().maxCoeff(),
+            1e-12 * expected_nn.cwiseAbs().maxCoeff());
   EXPECT_EQ(D_storage.topRows(3), D_before.topRows(3));
   EXPECT_EQ(D_storage.col(1), D_before.col(1));
 

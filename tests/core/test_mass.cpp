@@ -40,11 +40,15 @@ TEST(MassMatrix, MixedVoronoiOnAcuteScaleneTriangleIsCircumcentreRegion) {
   Eigen::Matrix3d corners;
   corners << 0, 0, 0, 2, 0, 0, 0.8, 1.5, 0;
   const Eigen::Vector2d p0(0, 0), p1(2, 0), p2(0.8, 1.5);
-  const double d = 2 * (p0.x() * (p1.y() - p2.y()) + p1.x() * (p2.y() - p0.y()) + p2.x() * (p0.y() - p1.y()));
-  const Eigen::Vector2d c((p0.squaredNorm() * (p1.y() - p2.y()) + p1.squaredNorm() * (p2.y() - p0.y()) +
-                           p2.squaredNorm() * (p0.y() - p1.y())) / d,
-                          (p0.squaredNorm() * (p2.x() - p1.x()) + p1.squaredNorm() * (p0.x() - p2.x()) +
-                           p2.squaredNorm() * (p1.x() - p0.x())) / d);
+  const double d =
+      2 * (p0.x() * (p1.y() - p2.y()) + p1.x() * (p2.y() - p0.y()) + p2.x() * (p0.y() - p1.y()));
+  const Eigen::Vector2d c(
+      (p0.squaredNorm() * (p1.y() - p2.y()) + p1.squaredNorm() * (p2.y() - p0.y()) +
+       p2.squaredNorm() * (p0.y() - p1.y())) /
+          d,
+      (p0.squaredNorm() * (p2.x() - p1.x()) + p1.squaredNorm() * (p0.x() - p2.x()) +
+       p2.squaredNorm() * (p1.x() - p0.x())) /
+          d);
   auto tri = [](Eigen::Vector2d a, Eigen::Vector2d b, Eigen::Vector2d e) {
     return 0.5 * std::abs((b - a).x() * (e - a).y() - (b - a).y() * (e - a).x());
   };
@@ -59,14 +63,16 @@ TEST(MassMatrix, MixedVoronoiOnAcuteScaleneTriangleIsCircumcentreRegion) {
 
 TEST(MassMatrix, BothKindsSumToSurfaceAreaAndMatchReference) {
   const auto& reference = test::reference_json();
-  for (const std::string name : {"hand_lowres", "spot_low_resolution", "fandisk", "stanford-bunny"}) {
+  for (const std::string name :
+       {"hand_lowres", "spot_low_resolution", "fandisk", "stanford-bunny"}) {
     const Mesh mesh = clean_mesh(read_mesh_file(test::test_mesh(name + ".obj")));
     const double area = surface_area(mesh.positions, mesh.triangles);
     for (MassKind kind : {MassKind::voronoi, MassKind::barycentric}) {
       const Eigen::VectorXd a = vertex_areas(kind, mesh.positions, mesh.triangles);
       EXPECT_NEAR(a.sum(), area, 1e-12 * area) << name << " " << to_string(kind);
       EXPECT_GE(a.minCoeff(), 0.0);
-      const double expected = reference.at(name + ".obj").at(std::string("area.") + to_string(kind));
+      const double expected =
+          reference.at(name + ".obj").at(std::string("area.") + to_string(kind));
       EXPECT_NEAR(a.sum(), expected, 1e-12 * expected) << name << " " << to_string(kind);
     }
   }

@@ -38,11 +38,13 @@ TEST(MeshReport, SharedMeshesMatchTheirDocumentedFacts) {
     EXPECT_EQ(r.non_manifold_edges, 0) << e.name;
     EXPECT_EQ(r.non_manifold_vertices, 0) << e.name;
     EXPECT_EQ(r.degenerate_faces, 0) << e.name;
-    EXPECT_EQ(r.vertices, test::reference_json().at(e.name).at("vertices_after_cleaning").get<int>());
+    EXPECT_EQ(r.vertices,
+              test::reference_json().at(e.name).at("vertices_after_cleaning").get<int>());
   }
   const MeshReport bunny = report_of_file("stanford-bunny.obj");
   ASSERT_FALSE(bunny.warnings.empty());
-  EXPECT_NE(bunny.warnings[0].find("removed 1113 vertices"), std::string::npos) << bunny.warnings[0];
+  EXPECT_NE(bunny.warnings[0].find("removed 1113 vertices"), std::string::npos)
+      << bunny.warnings[0];
 }
 
 TEST(MeshReport, CountsComponentsNonManifoldEdgesAndVertices) {

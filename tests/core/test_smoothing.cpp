@@ -4,8 +4,8 @@
 #include <random>
 #include <set>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include <atomic>
 
@@ -91,7 +91,8 @@ TEST(Smoothing, ImplicitMatchesADenseSolve) {
   const double t = 0.02;
   const Eigen::VectorXd m = vertex_areas(MassKind::barycentric, mesh.positions, mesh.triangles);
   const Eigen::MatrixXd system =
-      Eigen::MatrixXd(m.asDiagonal()) + t * Eigen::MatrixXd(cotan_laplacian(mesh.positions, mesh.triangles));
+      Eigen::MatrixXd(m.asDiagonal()) +
+      t * Eigen::MatrixXd(cotan_laplacian(mesh.positions, mesh.triangles));
   const Eigen::LDLT<Eigen::MatrixXd> dense(system);
   const Eigen::MatrixX3d once = dense.solve(m.asDiagonal() * mesh.positions);
   const Eigen::MatrixX3d twice = dense.solve(m.asDiagonal() * once);
@@ -130,10 +131,12 @@ TEST(Smoothing, TaubinShrinksSpotFarLessThanExplicit) {
   const int iterations = 50;
   const double explicit_ratio =
       enclosed_volume(explicit_smoothing(spot, SmoothingWeights::uniform, 0.5, iterations),
-                      spot.triangles) / volume;
+                      spot.triangles) /
+      volume;
   const double taubin_ratio =
       enclosed_volume(taubin_smoothing(spot, SmoothingWeights::uniform, 0.5, -0.53, iterations),
-                      spot.triangles) / volume;
+                      spot.triangles) /
+      volume;
   std::printf("volume kept after %d iterations: explicit %.4f, Taubin %.4f\n", iterations,
               explicit_ratio, taubin_ratio);
   // Measured: explicit 0.895, Taubin 1.007.
@@ -149,11 +152,14 @@ TEST(Smoothing, BadParametersAreClearErrors) {
             "explicit smoothing: lambda must be in (0, 1], got 0");
   EXPECT_EQ(test::parameter_error_of([&] { explicit_smoothing(mesh, uniform, 1.5, 1); }),
             "explicit smoothing: lambda must be in (0, 1], got 1.5");
-  EXPECT_NE(test::parameter_error_of([&] { explicit_smoothing(mesh, uniform, nan, 1); }).find("got nan"),
-            std::string::npos);
+  EXPECT_NE(
+      test::parameter_error_of([&] { explicit_smoothing(mesh, uniform, nan, 1); }).find("got nan"),
+      std::string::npos);
   EXPECT_EQ(test::parameter_error_of([&] { explicit_smoothing(mesh, uniform, 0.5, 0); }),
             "explicit smoothing: iterations must be between 1 and 10000, got 0");
-  EXPECT_EQ(test::parameter_error_of([&] { taubin_smoothing(mesh, uniform, 0.5, 10001, 1); }).substr(0, 28),
+  EXPECT_EQ(test::parameter_error_of([&] {
+              taubin_smoothing(mesh, uniform, 0.5, 10001, 1);
+            }).substr(0, 28),
             "Taubin smoothing: mu must be");
   EXPECT_EQ(test::parameter_error_of([&] { taubin_smoothing(mesh, uniform, 0.5, -0.4, 1); }),
             "Taubin smoothing: mu must be negative with |mu| > lambda and >= -1 "
@@ -162,7 +168,9 @@ TEST(Smoothing, BadParametersAreClearErrors) {
             "Taubin smoothing: iterations must be between 1 and 10000, got 10001");
   EXPECT_EQ(test::parameter_error_of([&] { implicit_smoothing(mesh, uniform, -1.0, 1); }),
             "implicit smoothing: t must be a finite number >= 0, got -1");
-  EXPECT_NE(test::parameter_error_of([&] { implicit_smoothing(mesh, uniform, INFINITY, 1); }).find("got inf"),
+  EXPECT_NE(test::parameter_error_of([&] {
+              implicit_smoothing(mesh, uniform, INFINITY, 1);
+            }).find("got inf"),
             std::string::npos);
   EXPECT_EQ(test::parameter_error_of([] { parse_smoothing_weights("fancy"); }),
             "unknown smoothing weights 'fancy' (expected uniform or cotan)");

@@ -8,9 +8,9 @@
 #include <tuple>
 #include <vector>
 
+#include <gtest/gtest.h>
 #include <Eigen/Dense>
 #include <Eigen/SparseCholesky>
-#include <gtest/gtest.h>
 
 #include "lapmesh/clean.h"
 #include "lapmesh/error.h"
@@ -21,7 +21,9 @@
 namespace lapmesh {
 namespace {
 
-Mesh load_clean(const std::string& name) { return clean_mesh(read_mesh_file(test::test_mesh(name))); }
+Mesh load_clean(const std::string& name) {
+  return clean_mesh(read_mesh_file(test::test_mesh(name)));
+}
 
 SpectrumOptions with(int k, SpectrumMethod method = SpectrumMethod::automatic) {
   SpectrumOptions options;
@@ -36,7 +38,8 @@ std::vector<double> reference_eigenvalues(const std::string& mesh, const std::st
 
 // Eigenvalues against the independent reference: 1e-6 relative, and zeros to 1e-6 of the
 // spectrum's scale (the second reference eigenvalue).
-void expect_reference(const Eigenbasis& basis, const std::vector<double>& reference, const std::string& what) {
+void expect_reference(const Eigenbasis& basis, const std::vector<double>& reference,
+                      const std::string& what) {
   ASSERT_LE(static_cast<size_t>(basis.size()), reference.size()) << what;
   for (int i = 0; i < basis.size(); ++i) {
     const double tolerance = 1e-6 * std::max(std::abs(reference[i]), reference[1]);
@@ -51,8 +54,8 @@ double orthonormality_defect(const Eigenbasis& basis) {
 
 // max_i ||L phi_i - lambda_i M phi_i||_{M^-1} / max(lambda_i, lambda_1): relative residuals.
 double worst_residual(const Eigen::SparseMatrix<double>& L, const Eigenbasis& basis) {
-  const Eigen::MatrixXd residual = L * basis.vectors - basis.mass.asDiagonal() * basis.vectors *
-                                                           basis.eigenvalues.asDiagonal();
+  const Eigen::MatrixXd residual =
+      L * basis.vectors - basis.mass.asDiagonal() * basis.vectors * basis.eigenvalues.asDiagonal();
   double worst = 0;
   const double floor = basis.eigenvalues[std::min(1, basis.size() - 1)];
   for (int i = 0; i < basis.size(); ++i) {
@@ -64,7 +67,8 @@ double worst_residual(const Eigen::SparseMatrix<double>& L, const Eigenbasis& ba
 
 // Number of eigenvalues of L phi = lambda M phi below mu (Sylvester's law of inertia on the
 // LDL^T factorisation of L - mu M): proves that no eigenvalue was skipped.
-int eigenvalues_below(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass, double mu) {
+int eigenvalues_below(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass,
+                      double mu) {
   Eigen::SparseMatrix<double> shifted = L;
   for (int i = 0; i < L.rows(); ++i) shifted.coeffRef(i, i) -= mu * mass[i];
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(shifted);
@@ -86,14 +90,16 @@ Mesh two_spheres() {
 TEST(Spectrum, UnitSphereHasSphericalHarmonicEigenvalues) {
   const Mesh sphere = icosphere(6);
   ASSERT_GE(sphere.vertex_count(), 40000);
-  const Eigenbasis basis = compute_eigenbasis(sphere, LaplacianKind::cotan, MassKind::voronoi, with(25));
+  const Eigenbasis basis =
+      compute_eigenbasis(sphere, LaplacianKind::cotan, MassKind::voronoi, with(25));
   ASSERT_EQ(basis.size(), 25);
   // l(l+1) with multiplicity 2l+1, l = 0..4.
   int index = 0;
   for (int l = 0; l <= 4; ++l)
     for (int copy = 0; copy < 2 * l + 1; ++copy, ++index) {
       const double expected = l * (l + 1.0);
-      EXPECT_NEAR(basis.eigenvalues[index], expected, l == 0 ? 1e-8 : 0.01 * expected) << "index " << index;
+      EXPECT_NEAR(basis.eigenvalues[index], expected, l == 0 ? 1e-8 : 0.01 * expected)
+          << "index " << index;
     }
   EXPECT_LT(orthonormality_defect(basis), 1e-8);
 }
@@ -151,40 +157,49 @@ const ReferenceKind kReferenceKinds[] = {
     {"graph.identity", LaplacianKind::graph, MassKind::voronoi},
 };
 
-void PrintTo(const ReferenceMesh& mesh, std::ostream* out) { *out << mesh.file << (mesh.method == SpectrumMethod::block ? " block" : ""); }
+void PrintTo(const ReferenceMesh& mesh, std::ostream* out) {
+  *out << mesh.file << (mesh.method == SpectrumMethod::block ? " block" : "");
+}
 void PrintTo(const ReferenceKind& kind, std::ostream* out) { *out << kind.key; }
 
-class SpectrumReference : public testing::TestWithParam<std::tuple<ReferenceMesh, ReferenceKind>> {};
+class SpectrumReference : public testing::TestWithParam<std::tuple<ReferenceMesh, ReferenceKind>> {
+};
 
 TEST_P(SpectrumReference, EigenvaluesMatch) {
   const auto& [reference_mesh, kind] = GetParam();
   const std::string what = std::string(reference_mesh.file) + " " + kind.key;
   const Mesh mesh = load_clean(reference_mesh.file);
-  ASSERT_EQ(mesh.vertex_count(), test::reference_json()[reference_mesh.file]["vertices_after_cleaning"].get<int>());
+  ASSERT_EQ(mesh.vertex_count(),
+            test::reference_json()[reference_mesh.file]["vertices_after_cleaning"].get<int>());
   const std::vector<double> reference = reference_eigenvalues(reference_mesh.file, kind.key);
   const int k = static_cast<int>(reference.size());
-  const Eigenbasis basis = compute_eigenbasis(mesh, kind.laplacian, kind.mass, with(k, reference_mesh.method));
+  const Eigenbasis basis =
+      compute_eigenbasis(mesh, kind.laplacian, kind.mass, with(k, reference_mesh.method));
   ASSERT_EQ(basis.size(), k) << what;
   expect_reference(basis, reference, what);
-  EXPECT_LT(worst_residual(laplacian(kind.laplacian, mesh.positions, mesh.triangles), basis), 1e-6) << what;
+  EXPECT_LT(worst_residual(laplacian(kind.laplacian, mesh.positions, mesh.triangles), basis), 1e-6)
+      << what;
 }
 
 std::string reference_case_name(const testing::TestParamInfo<SpectrumReference::ParamType>& info) {
   const auto& [reference_mesh, kind] = info.param;
   std::string name = std::filesystem::path(reference_mesh.file).stem().string() + "_" + kind.key;
   if (reference_mesh.method == SpectrumMethod::block) name += "_block";
-  std::replace_if(name.begin(), name.end(), [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); }, '_');
+  std::replace_if(
+      name.begin(), name.end(), [](char c) { return !std::isalnum(static_cast<unsigned char>(c)); },
+      '_');
   return name;
 }
 
 INSTANTIATE_TEST_SUITE_P(SharedMeshes, SpectrumReference,
-                         testing::Combine(testing::ValuesIn(kReferenceMeshes), testing::ValuesIn(kReferenceKinds)),
+                         testing::Combine(testing::ValuesIn(kReferenceMeshes),
+                                          testing::ValuesIn(kReferenceKinds)),
                          reference_case_name);
 
 TEST(Spectrum, EigenvectorsSpanTheDenseSolutionsEigenspaces) {
   const Mesh mesh = load_clean("spot_low_resolution.obj");
-  const Eigenbasis dense =
-      compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(40, SpectrumMethod::dense));
+  const Eigenbasis dense = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi,
+                                              with(40, SpectrumMethod::dense));
   for (const SpectrumMethod method : {SpectrumMethod::lanczos, SpectrumMethod::block}) {
     const Eigenbasis sparse =
         compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(40, method));
@@ -199,8 +214,12 @@ TEST(Spectrum, EigenvectorsSpanTheDenseSolutionsEigenspaces) {
       if (end == 40) break;
       const int size = end - start;
       const Eigen::MatrixXd overlap = sparse.vectors.middleCols(start, size).transpose() *
-                                      dense.mass.asDiagonal() * dense.vectors.middleCols(start, size);
-      EXPECT_LT((overlap.transpose() * overlap - Eigen::MatrixXd::Identity(size, size)).cwiseAbs().maxCoeff(), 1e-8)
+                                      dense.mass.asDiagonal() *
+                                      dense.vectors.middleCols(start, size);
+      EXPECT_LT((overlap.transpose() * overlap - Eigen::MatrixXd::Identity(size, size))
+                    .cwiseAbs()
+                    .maxCoeff(),
+                1e-8)
           << "eigenspace " << start << ".." << end - 1;
       start = end;
     }
@@ -211,7 +230,8 @@ TEST(Spectrum, BasisIsMassOrthonormalWithSmallResiduals) {
   const Mesh mesh = load_clean("spot.obj");
   const Eigen::SparseMatrix<double> L = cotan_laplacian(mesh.positions, mesh.triangles);
   for (const SpectrumMethod method : {SpectrumMethod::lanczos, SpectrumMethod::block}) {
-    const Eigenbasis basis = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(60, method));
+    const Eigenbasis basis =
+        compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(60, method));
     EXPECT_LT(orthonormality_defect(basis), 1e-8);
     EXPECT_LT(worst_residual(L, basis), 1e-6);
     EXPECT_TRUE(std::is_sorted(basis.eigenvalues.data(), basis.eigenvalues.data() + basis.size()));
@@ -227,18 +247,26 @@ TEST(Spectrum, BlockKrylovWithManyRestartsEqualsOneLanczosRun) {
   narrow.basis_size = 48;  // many restarts and locked groups
   const Eigenbasis blocked = compute_eigenbasis(L, mass, narrow);
   for (int i = 0; i < 80; ++i)
-    EXPECT_NEAR(blocked.eigenvalues[i], single.eigenvalues[i], 1e-9 * std::max(1.0, single.eigenvalues[i])) << i;
+    EXPECT_NEAR(blocked.eigenvalues[i], single.eigenvalues[i],
+                1e-9 * std::max(1.0, single.eigenvalues[i]))
+        << i;
   // And no eigenvalue was skipped: the inertia below the widest late gap matches.
   int gap = 70;
   for (int i = 70; i < 79; ++i)
-    if (single.eigenvalues[i + 1] - single.eigenvalues[i] > single.eigenvalues[gap + 1] - single.eigenvalues[gap]) gap = i;
-  EXPECT_EQ(eigenvalues_below(L, mass, 0.5 * (single.eigenvalues[gap] + single.eigenvalues[gap + 1])), gap + 1);
+    if (single.eigenvalues[i + 1] - single.eigenvalues[i] >
+        single.eigenvalues[gap + 1] - single.eigenvalues[gap])
+      gap = i;
+  EXPECT_EQ(
+      eigenvalues_below(L, mass, 0.5 * (single.eigenvalues[gap] + single.eigenvalues[gap + 1])),
+      gap + 1);
 }
 
 TEST(Spectrum, TwoComponentsHaveTwoZeroEigenvalues) {
   const Mesh mesh = two_spheres();
-  for (const SpectrumMethod method : {SpectrumMethod::automatic, SpectrumMethod::lanczos, SpectrumMethod::block}) {
-    const Eigenbasis basis = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(8, method));
+  for (const SpectrumMethod method :
+       {SpectrumMethod::automatic, SpectrumMethod::lanczos, SpectrumMethod::block}) {
+    const Eigenbasis basis =
+        compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(8, method));
     EXPECT_NEAR(basis.eigenvalues[0], 0.0, 1e-9);
     EXPECT_NEAR(basis.eigenvalues[1], 0.0, 1e-9);
     EXPECT_NEAR(basis.eigenvalues[2], 2.0, 0.05);  // the l = 1 harmonics of both spheres
@@ -250,8 +278,8 @@ TEST(Spectrum, OpenMeshGetsNeumannSpectrum) {
   // hand_lowres has a boundary loop: the natural boundary condition keeps a constant
   // eigenvector with eigenvalue 0 (Dirichlet would not).
   const Mesh mesh = load_clean("hand_lowres.obj");
-  const Eigenbasis basis =
-      compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(10, SpectrumMethod::block));
+  const Eigenbasis basis = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi,
+                                              with(10, SpectrumMethod::block));
   EXPECT_NEAR(basis.eigenvalues[0], 0.0, 1e-9);
   const Eigen::VectorXd first = basis.vectors.col(0);
   EXPECT_LT((first.array() - first.mean()).abs().maxCoeff(), 1e-8 * first.cwiseAbs().maxCoeff());
@@ -260,14 +288,18 @@ TEST(Spectrum, OpenMeshGetsNeumannSpectrum) {
 
 TEST(Spectrum, TooLargeKIsAClearError) {
   const Mesh hand = load_clean("hand_lowres.obj");
-  EXPECT_THROW(compute_eigenbasis(hand, LaplacianKind::cotan, MassKind::voronoi, with(811)), ParameterError);
-  EXPECT_THROW(compute_eigenbasis(hand, LaplacianKind::cotan, MassKind::voronoi, with(0)), ParameterError);
+  EXPECT_THROW(compute_eigenbasis(hand, LaplacianKind::cotan, MassKind::voronoi, with(811)),
+               ParameterError);
+  EXPECT_THROW(compute_eigenbasis(hand, LaplacianKind::cotan, MassKind::voronoi, with(0)),
+               ParameterError);
   // k = n on a tiny mesh is the full dense solve.
-  const Eigenbasis all = compute_eigenbasis(hand, LaplacianKind::graph, MassKind::voronoi, with(810));
+  const Eigenbasis all =
+      compute_eigenbasis(hand, LaplacianKind::graph, MassKind::voronoi, with(810));
   EXPECT_EQ(all.size(), 810);
   const Mesh fandisk = load_clean("fandisk.obj");
   try {
-    compute_eigenbasis(fandisk, LaplacianKind::cotan, MassKind::voronoi, with(fandisk.vertex_count() - 1));
+    compute_eigenbasis(fandisk, LaplacianKind::cotan, MassKind::voronoi,
+                       with(fandisk.vertex_count() - 1));
     FAIL() << "no error for k = n - 1";
   } catch (const ParameterError& e) {
     EXPECT_NE(std::string(e.what()).find("too large"), std::string::npos) << e.what();
@@ -285,7 +317,8 @@ TEST(Spectrum, CancellationStopsTheComputation) {
       last = fraction;
       if (fraction > 0) cancel = true;
     };
-    EXPECT_THROW(compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options), Cancelled);
+    EXPECT_THROW(compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options),
+                 Cancelled);
     EXPECT_LT(last, 1.0);
   }
 }
@@ -317,7 +350,8 @@ TEST(Spectrum, BlockMethodPublishesTheFirstPairsWhileItRuns) {
   options.locked_pairs = [&](Eigen::VectorXd values, Eigen::MatrixXd vectors) {
     seen.push_back({std::move(values), std::move(vectors)});
   };
-  const Eigenbasis basis = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options);
+  const Eigenbasis basis =
+      compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options);
   ASSERT_GE(seen.size(), 2u);
   for (size_t s = 0; s < seen.size(); ++s) {
     const Partial& partial = seen[s];
@@ -330,14 +364,21 @@ TEST(Spectrum, BlockMethodPublishesTheFirstPairsWhileItRuns) {
       EXPECT_GT(count, seen[s - 1].values.size());
     }
     EXPECT_TRUE(std::is_sorted(partial.values.data(), partial.values.data() + count));
-    const Eigen::MatrixXd gram = partial.vectors.transpose() * basis.mass.asDiagonal() * partial.vectors;
+    const Eigen::MatrixXd gram =
+        partial.vectors.transpose() * basis.mass.asDiagonal() * partial.vectors;
     EXPECT_LT((gram - Eigen::MatrixXd::Identity(count, count)).cwiseAbs().maxCoeff(), 1e-10);
     for (Eigen::Index i = 0; i < count; ++i) {
-      EXPECT_NEAR(partial.values[i], basis.eigenvalues[i], 1e-10 * std::max(1.0, basis.eigenvalues[i])) << i;
-      // Same vector up to sign, unless lambda_i is one of a close pair (then only the span is fixed).
-      const double overlap = std::abs(partial.vectors.col(i).dot(basis.mass.asDiagonal() * basis.vectors.col(i)));
-      const bool close = (i > 0 && basis.eigenvalues[i] - basis.eigenvalues[i - 1] < 1e-6 * basis.eigenvalues[i]) ||
-                         basis.eigenvalues[i + 1] - basis.eigenvalues[i] < 1e-6 * basis.eigenvalues[i];
+      EXPECT_NEAR(partial.values[i], basis.eigenvalues[i],
+                  1e-10 * std::max(1.0, basis.eigenvalues[i]))
+          << i;
+      // Same vector up to sign, unless lambda_i is one of a close pair (then only the span is
+      // fixed).
+      const double overlap =
+          std::abs(partial.vectors.col(i).dot(basis.mass.asDiagonal() * basis.vectors.col(i)));
+      const bool close =
+          (i > 0 &&
+           basis.eigenvalues[i] - basis.eigenvalues[i - 1] < 1e-6 * basis.eigenvalues[i]) ||
+          basis.eigenvalues[i + 1] - basis.eigenvalues[i] < 1e-6 * basis.eigenvalues[i];
       if (!close) {
         EXPECT_NEAR(overlap, 1.0, 1e-9) << i;
       }

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
-#include "lapmesh/io/write_mesh.h"
 #include "io_support.h"
+#include "lapmesh/io/write_mesh.h"
 
 namespace lapmesh {
 namespace {

@@ -6,9 +6,9 @@
 #include <random>
 
 #include "io/formats_internal.h"
+#include "io_support.h"
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/primitives.h"
-#include "io_support.h"
 
 namespace lapmesh {
 namespace {

@@ -2,8 +2,8 @@
 
 #include <fstream>
 
-#include "lapmesh/io/write_mesh.h"
 #include "io_support.h"
+#include "lapmesh/io/write_mesh.h"
 
 namespace lapmesh {
 namespace {
@@ -185,7 +185,8 @@ std::string nested_extras(int depth, bool glb) {
     "meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],
     "accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3"}],
     "bufferViews":[{"buffer":0,"byteLength":36}],"buffers":[{"byteLength":36)";
-  if (!glb) json += R"(,"uri":"data:application/octet-stream;base64,)" + test::base64(kTriangle) + "\"";
+  if (!glb)
+    json += R"(,"uri":"data:application/octet-stream;base64,)" + test::base64(kTriangle) + "\"";
   json += R"(}],"asset":{"version":"2.0","extras":{"note":"[[[[\"[[[["}},"extras":)" +
           std::string(depth, '[') + std::string(depth, ']') + "}";
   return glb ? test::make_glb(json, kTriangle) : json;

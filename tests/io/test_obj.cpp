@@ -39,15 +39,15 @@ TEST(ObjReader, BadInputNamesTheProblemAndTheLine) {
             "OBJ line 4: face index 9001 out of range (3 vertices)");
   EXPECT_EQ(error_of("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n"),
             "OBJ line 4: face index -4 out of range (3 vertices)");
-  EXPECT_EQ(error_of("v 0 0 0\nv 1 zero 0\n"),
-            "OBJ line 2: expected a number for y, found 'zero'");
+  EXPECT_EQ(error_of("v 0 0 0\nv 1 zero 0\n"), "OBJ line 2: expected a number for y, found 'zero'");
   EXPECT_EQ(error_of("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n"),
             "OBJ line 4: a face needs at least 3 vertices, found 2");
   EXPECT_EQ(error_of("v 0 0 0\nv 1 0 0\n"),
             "OBJ: the file contains no faces (2 vertices but no triangles)");
   EXPECT_NE(error_of("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n").find("vertex 1 has a non-finite"),
             std::string::npos);
-  EXPECT_NE(error_of("v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n").find("non-finite"), std::string::npos);
+  EXPECT_NE(error_of("v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n").find("non-finite"),
+            std::string::npos);
   EXPECT_EQ(error_of("\x01\x02garbage", "upload"),
             "unrecognised mesh format: expected OBJ, OFF, PLY, STL, glTF, GLB or Draco content");
 }

@@ -216,7 +216,8 @@ TEST(Requests, EveryRangeErrorNamesItsFieldAndRange) {
   const Limits small{.vertices = 5, .max_k = 500};  // k at most 4
 
   expect_errors(spectrum, {{"k", 5}},
-                "\"k\" must be between 1 and 4 (at most vertices - 1 and --max-k 500), got 5",
+                "\"k\" must be between 1 and 4 (this mesh's 5 vertices allow at most 4 eigenpairs; "
+                "--max-k 500), got 5",
                 "--k 5", "--k must be between 1 and 4", small);
   expect_errors(spectrum, {{"k", 0}}, "\"k\" must be at least 1, got 0", "--k 0",
                 "--k must be at least 1, got 0");

@@ -105,7 +105,8 @@ TEST(JobQueue, ReportsProgressFailureAndSuccess) {
     while (!release) std::this_thread::sleep_for(1ms);
     control.progress(2.0);  // clamped to 1
   });
-  const JobSnapshot mid = wait_for(jobs, working.id, [](const JobSnapshot& j) { return j.pairs == 7; });
+  const JobSnapshot mid =
+      wait_for(jobs, working.id, [](const JobSnapshot& j) { return j.pairs == 7; });
   EXPECT_EQ(mid.state, JobState::running);
   EXPECT_DOUBLE_EQ(mid.progress, 0.25);
   release = true;
@@ -113,11 +114,10 @@ TEST(JobQueue, ReportsProgressFailureAndSuccess) {
   EXPECT_DOUBLE_EQ(done.progress, 1.0);
   EXPECT_EQ(done.pairs, 7);
 
-  const JobSnapshot failing =
-      jobs.submit("fail", "", [](JobControl& control) {
-        control.pairs(3);
-        throw SolverError("the factorisation failed");
-      });
+  const JobSnapshot failing = jobs.submit("fail", "", [](JobControl& control) {
+    control.pairs(3);
+    throw SolverError("the factorisation failed");
+  });
   const JobSnapshot failed = wait_for_state(jobs, failing.id, JobState::failed);
   EXPECT_EQ(failed.message, "the factorisation failed");
   EXPECT_EQ(failed.pairs, 0);  // a failed job's partial result is gone

@@ -19,8 +19,8 @@
 //          closed-form eigen-decomposition of S^T S; iterative SVD for a rank < 2 covariance),
 //          with the smallest singular pair's sign flipped when the SVD would give a reflection.
 // The iteration is Anderson-accelerated (arap.cpp); an accelerated iterate is only kept when it
-// lowers E. Both steps minimise E exactly over their variables, so E never increases. The rotations are
-// the warm start: a solve begins with a global step using the rotations it is given (identity
+// lowers E. Both steps minimise E exactly over their variables, so E never increases. The rotations
+// are the warm start: a solve begins with a global step using the rotations it is given (identity
 // from the rest state, so such a solve begins with the cotangent-weighted harmonic
 // interpolation of the handle displacements), and a drag passes each frame the state the last
 // one left (ArapWarmStart).

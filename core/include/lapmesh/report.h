@@ -13,8 +13,8 @@ namespace lapmesh {
 struct MeshReport {
   int vertices = 0;
   int faces = 0;
-  int components = 0;      // faces connected through shared vertices
-  int boundary_loops = 0;  // connected pieces of the graph of edges used by one face
+  int components = 0;             // faces connected through shared vertices
+  int boundary_loops = 0;         // connected pieces of the graph of edges used by one face
   int non_manifold_edges = 0;     // edges used by more than two faces
   int non_manifold_vertices = 0;  // vertices whose faces form more than one edge-connected fan
   int degenerate_faces = 0;       // zero-area faces (laplacian.h's rule)

@@ -33,8 +33,8 @@ enum class SpectrumMethod {
 };
 
 struct SpectrumOptions {
-  int k = 100;  // the default of both front ends (requests::SpectrumSpec)
-  std::function<void(double)> progress;      // fraction done in [0, 1]; may be empty
+  int k = 100;                           // the default of both front ends (requests::SpectrumSpec)
+  std::function<void(double)> progress;  // fraction done in [0, 1]; may be empty
   const std::atomic<bool>* cancel = nullptr;  // checked between Krylov blocks; throws Cancelled
   SpectrumMethod method = SpectrumMethod::automatic;
   // Block method only: columns of the Krylov basis between restarts (0 = chosen from k). Smaller

@@ -75,15 +75,17 @@ Eigenbasis read_basis_file(std::string_view bytes, std::uint64_t* mesh_hash) {
     throw InputError("not a lapmesh basis file (no LAPBASIS header)");
   const auto version = get<std::uint32_t>(bytes, 8);
   if (version != kVersion)
-    throw InputError("basis file version " + std::to_string(version) + " is not supported (this lapmesh reads version " +
-                     std::to_string(kVersion) + ")");
+    throw InputError("basis file version " + std::to_string(version) +
+                     " is not supported (this lapmesh reads version " + std::to_string(kVersion) +
+                     ")");
   const auto laplacian = get<std::uint32_t>(bytes, 12), mass = get<std::uint32_t>(bytes, 16);
   const auto n = get<std::uint64_t>(bytes, 24), k = get<std::uint64_t>(bytes, 32);
   if (laplacian > 1 || mass > 1) throw InputError("basis file: unknown Laplacian or mass kind");
   // Sizes from a damaged header must not overflow the expected length.
   constexpr std::uint64_t kLimit = 1ULL << 40;
   if (n == 0 || k == 0 || n > kLimit || k > kLimit || n * k > kLimit)
-    throw InputError("basis file: implausible size n = " + std::to_string(n) + ", k = " + std::to_string(k));
+    throw InputError("basis file: implausible size n = " + std::to_string(n) +
+                     ", k = " + std::to_string(k));
   const std::uint64_t expected = kHeaderBytes + (k + n * k + n + 1) * 8;
   if (bytes.size() != expected)
     throw InputError("basis file is " + std::to_string(bytes.size()) + " bytes, expected " +

@@ -5,8 +5,8 @@
 
 #include <string>
 
-#include "lapmesh/error.h"
 #include "io/formats_internal.h"
+#include "lapmesh/error.h"
 
 namespace lapmesh::io {
 namespace {

@@ -22,7 +22,8 @@ std::string lower_extension(std::string_view file_name) {
 
 bool starts_with_word(std::string_view text, std::string_view word) {
   return text.size() >= word.size() && text.substr(0, word.size()) == word &&
-         (text.size() == word.size() || std::isspace(static_cast<unsigned char>(text[word.size()])));
+         (text.size() == word.size() ||
+          std::isspace(static_cast<unsigned char>(text[word.size()])));
 }
 
 std::string_view skip_space(std::string_view text) {
@@ -58,8 +59,8 @@ MeshFormat detect_format(std::string_view bytes, std::string_view file_name) {
   const std::string ext = lower_extension(file_name);
   if (ext == "stl") return MeshFormat::stl;
   // OBJ has no magic: accept text whose first statement is an OBJ keyword or a comment.
-  static constexpr std::string_view kObjStarts[] = {"#", "v", "vn", "vt", "f", "o", "g",
-                                                    "s", "mtllib", "usemtl"};
+  static constexpr std::string_view kObjStarts[] = {"#", "v", "vn", "vt",     "f",
+                                                    "o", "g", "s",  "mtllib", "usemtl"};
   for (std::string_view start : kObjStarts)
     if (starts_with_word(text, start) || (start == "#" && !text.empty() && text[0] == '#'))
       return MeshFormat::obj;
@@ -77,33 +78,46 @@ MeshFormat format_from_extension(std::string_view file_name) {
   if (ext == "gltf") return MeshFormat::gltf;
   if (ext == "glb") return MeshFormat::glb;
   if (ext == "drc") return MeshFormat::drc;
-  throw ParameterError("unknown mesh file extension '." + ext + "' in '" +
-                       std::string(file_name) +
+  throw ParameterError("unknown mesh file extension '." + ext + "' in '" + std::string(file_name) +
                        "' (expected .obj, .off, .ply, .stl, .gltf, .glb or .drc)");
 }
 
 const char* extension(MeshFormat format) {
   switch (format) {
-    case MeshFormat::obj: return "obj";
-    case MeshFormat::off: return "off";
-    case MeshFormat::ply: return "ply";
-    case MeshFormat::stl: return "stl";
-    case MeshFormat::gltf: return "gltf";
-    case MeshFormat::glb: return "glb";
-    case MeshFormat::drc: return "drc";
+    case MeshFormat::obj:
+      return "obj";
+    case MeshFormat::off:
+      return "off";
+    case MeshFormat::ply:
+      return "ply";
+    case MeshFormat::stl:
+      return "stl";
+    case MeshFormat::gltf:
+      return "gltf";
+    case MeshFormat::glb:
+      return "glb";
+    case MeshFormat::drc:
+      return "drc";
   }
   return "";
 }
 
 const char* to_string(MeshFormat format) {
   switch (format) {
-    case MeshFormat::obj: return "OBJ";
-    case MeshFormat::off: return "OFF";
-    case MeshFormat::ply: return "PLY";
-    case MeshFormat::stl: return "STL";
-    case MeshFormat::gltf: return "glTF";
-    case MeshFormat::glb: return "GLB";
-    case MeshFormat::drc: return "Draco";
+    case MeshFormat::obj:
+      return "OBJ";
+    case MeshFormat::off:
+      return "OFF";
+    case MeshFormat::ply:
+      return "PLY";
+    case MeshFormat::stl:
+      return "STL";
+    case MeshFormat::gltf:
+      return "glTF";
+    case MeshFormat::glb:
+      return "GLB";
+    case MeshFormat::drc:
+      return "Draco";
   }
   return "unknown";
 }

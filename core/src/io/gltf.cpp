@@ -9,8 +9,8 @@
 #include <sstream>
 #include <vector>
 
-#include "lapmesh/error.h"
 #include "io/formats_internal.h"
+#include "lapmesh/error.h"
 #include "lapmesh/normals.h"
 
 namespace lapmesh::io {
@@ -61,8 +61,10 @@ void check_json_depth(std::string_view json, const char* what) {
   for (std::size_t i = 0; i < json.size(); ++i) {
     const char c = json[i];
     if (in_string) {
-      if (c == '\\') ++i;
-      else if (c == '"') in_string = false;
+      if (c == '\\')
+        ++i;
+      else if (c == '"')
+        in_string = false;
     } else if (c == '"') {
       in_string = true;
     } else if (c == '[' || c == '{') {

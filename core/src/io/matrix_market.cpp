@@ -12,10 +12,9 @@ namespace lapmesh {
 std::string write_matrix_market(const Eigen::SparseMatrix<double>& matrix) {
   std::string out = "%%MatrixMarket matrix coordinate real general\n";
   char buffer[96];
-  int len = std::snprintf(buffer, sizeof buffer, "%lld %lld %lld\n",
-                          static_cast<long long>(matrix.rows()),
-                          static_cast<long long>(matrix.cols()),
-                          static_cast<long long>(matrix.nonZeros()));
+  int len = std::snprintf(
+      buffer, sizeof buffer, "%lld %lld %lld\n", static_cast<long long>(matrix.rows()),
+      static_cast<long long>(matrix.cols()), static_cast<long long>(matrix.nonZeros()));
   out.append(buffer, static_cast<size_t>(len));
   out.reserve(out.size() + static_cast<size_t>(matrix.nonZeros()) * 40);
   for (int col = 0; col < matrix.outerSize(); ++col)

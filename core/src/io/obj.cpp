@@ -3,8 +3,8 @@
 #include <string>
 #include <vector>
 
-#include "lapmesh/error.h"
 #include "io/formats_internal.h"
+#include "lapmesh/error.h"
 
 namespace lapmesh::io {
 namespace {
@@ -103,22 +103,22 @@ Mesh read_obj(std::string_view bytes) {
       if (polygon.size() < 3)
         cursor.fail("a face needs at least 3 vertices, found " + std::to_string(polygon.size()));
       for (size_t k = 1; k + 1 < polygon.size(); ++k)
-        triangles.insert(triangles.end(), {static_cast<int>(polygon[0]),
-                                           static_cast<int>(polygon[k]),
-                                           static_cast<int>(polygon[k + 1])});
+        triangles.insert(triangles.end(),
+                         {static_cast<int>(polygon[0]), static_cast<int>(polygon[k]),
+                          static_cast<int>(polygon[k + 1])});
     }
     // Other statements (vn, vt, g, o, s, usemtl, mtllib, comments) carry nothing we use.
   }
 
   Mesh mesh;
   const Eigen::Index n = static_cast<Eigen::Index>(positions.size() / 3);
-  mesh.positions = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-      positions.data(), n, 3);
+  mesh.positions =
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(positions.data(), n, 3);
   mesh.triangles = Eigen::Map<Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>>(
       triangles.data(), static_cast<Eigen::Index>(triangles.size() / 3), 3);
   if (any_color)
-    mesh.colors = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-        colors.data(), n, 3);
+    mesh.colors =
+        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(colors.data(), n, 3);
   return mesh;
 }
 
@@ -128,13 +128,12 @@ std::string write_obj(const Mesh& mesh) {
   char buffer[160];
   const bool colored = mesh.colors.rows() == mesh.vertex_count();
   for (int v = 0; v < mesh.vertex_count(); ++v) {
-    int len = colored ? std::snprintf(buffer, sizeof buffer, "v %.17g %.17g %.17g %.9g %.9g %.9g\n",
-                                      mesh.positions(v, 0), mesh.positions(v, 1),
-                                      mesh.positions(v, 2), mesh.colors(v, 0), mesh.colors(v, 1),
-                                      mesh.colors(v, 2))
-                      : std::snprintf(buffer, sizeof buffer, "v %.17g %.17g %.17g\n",
-                                      mesh.positions(v, 0), mesh.positions(v, 1),
-                                      mesh.positions(v, 2));
+    int len = colored
+                  ? std::snprintf(buffer, sizeof buffer, "v %.17g %.17g %.17g %.9g %.9g %.9g\n",
+                                  mesh.positions(v, 0), mesh.positions(v, 1), mesh.positions(v, 2),
+                                  mesh.colors(v, 0), mesh.colors(v, 1), mesh.colors(v, 2))
+                  : std::snprintf(buffer, sizeof buffer, "v %.17g %.17g %.17g\n",
+                                  mesh.positions(v, 0), mesh.positions(v, 1), mesh.positions(v, 2));
     out.append(buffer, static_cast<size_t>(len));
   }
   for (int f = 0; f < mesh.face_count(); ++f) {

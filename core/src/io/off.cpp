@@ -3,9 +3,9 @@
 #include <string>
 #include <vector>
 
-#include "lapmesh/error.h"
 #include "io/formats_internal.h"
 #include "io/text_tokens.h"
+#include "lapmesh/error.h"
 
 namespace lapmesh::io {
 

@@ -4,8 +4,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "lapmesh/error.h"
 #include "io/formats_internal.h"
+#include "lapmesh/error.h"
 
 namespace lapmesh {
 namespace {
@@ -15,14 +15,13 @@ void validate(const Mesh& mesh, MeshFormat format) {
   const std::string what = to_string(format);
   if (mesh.vertex_count() == 0) throw InputError(what + ": the file contains no vertices");
   if (mesh.face_count() == 0)
-    throw InputError(what + ": the file contains no faces (" +
-                     std::to_string(mesh.vertex_count()) + " vertices but no triangles)");
+    throw InputError(what + ": the file contains no faces (" + std::to_string(mesh.vertex_count()) +
+                     " vertices but no triangles)");
   for (int v = 0; v < mesh.vertex_count(); ++v)
     for (int k = 0; k < 3; ++k)
       if (!std::isfinite(mesh.positions(v, k)))
-        throw InputError(what + ": vertex " + std::to_string(v) +
-                         " has a non-finite coordinate (" + std::to_string(mesh.positions(v, k)) +
-                         ")");
+        throw InputError(what + ": vertex " + std::to_string(v) + " has a non-finite coordinate (" +
+                         std::to_string(mesh.positions(v, k)) + ")");
   for (int f = 0; f < mesh.face_count(); ++f)
     for (int k = 0; k < 3; ++k) {
       const int index = mesh.triangles(f, k);
@@ -39,13 +38,27 @@ Mesh read_mesh(std::string_view bytes, std::string_view file_name) {
   const MeshFormat format = detect_format(bytes, file_name);
   Mesh mesh;
   switch (format) {
-    case MeshFormat::obj: mesh = io::read_obj(bytes); break;
-    case MeshFormat::off: mesh = io::read_off(bytes); break;
-    case MeshFormat::ply: mesh = io::read_ply(bytes); break;
-    case MeshFormat::stl: mesh = io::read_stl(bytes); break;
-    case MeshFormat::gltf: mesh = io::read_gltf(bytes, false); break;
-    case MeshFormat::glb: mesh = io::read_gltf(bytes, true); break;
-    case MeshFormat::drc: mesh = io::decode_draco(bytes); break;
+    case MeshFormat::obj:
+      mesh = io::read_obj(bytes);
+      break;
+    case MeshFormat::off:
+      mesh = io::read_off(bytes);
+      break;
+    case MeshFormat::ply:
+      mesh = io::read_ply(bytes);
+      break;
+    case MeshFormat::stl:
+      mesh = io::read_stl(bytes);
+      break;
+    case MeshFormat::gltf:
+      mesh = io::read_gltf(bytes, false);
+      break;
+    case MeshFormat::glb:
+      mesh = io::read_gltf(bytes, true);
+      break;
+    case MeshFormat::drc:
+      mesh = io::decode_draco(bytes);
+      break;
   }
   validate(mesh, format);
   return mesh;

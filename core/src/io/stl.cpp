@@ -6,9 +6,9 @@
 #include <unordered_map>
 #include <vector>
 
-#include "lapmesh/error.h"
 #include "io/formats_internal.h"
 #include "io/text_tokens.h"
+#include "lapmesh/error.h"
 
 namespace lapmesh::io {
 namespace {

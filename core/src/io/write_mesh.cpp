@@ -2,8 +2,8 @@
 
 #include <fstream>
 
-#include "lapmesh/error.h"
 #include "io/formats_internal.h"
+#include "lapmesh/error.h"
 
 namespace lapmesh {
 
@@ -12,12 +12,18 @@ std::string write_mesh(const Mesh& mesh, MeshFormat format, const WriteOptions& 
     throw ParameterError(std::string("Draco compression applies to GLB output only, not ") +
                          to_string(format));
   switch (format) {
-    case MeshFormat::obj: return io::write_obj(mesh);
-    case MeshFormat::off: return io::write_off(mesh);
-    case MeshFormat::ply: return io::write_ply(mesh);
-    case MeshFormat::stl: return io::write_stl(mesh);
-    case MeshFormat::glb: return io::write_glb(mesh, options);
-    case MeshFormat::drc: return io::encode_draco(mesh, mesh.normals, options.position_bits, nullptr);
+    case MeshFormat::obj:
+      return io::write_obj(mesh);
+    case MeshFormat::off:
+      return io::write_off(mesh);
+    case MeshFormat::ply:
+      return io::write_ply(mesh);
+    case MeshFormat::stl:
+      return io::write_stl(mesh);
+    case MeshFormat::glb:
+      return io::write_glb(mesh, options);
+    case MeshFormat::drc:
+      return io::encode_draco(mesh, mesh.normals, options.position_bits, nullptr);
     case MeshFormat::gltf:
       throw ParameterError("writing glTF JSON is not supported: write .glb (binary glTF) instead");
   }
