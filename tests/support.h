@@ -15,14 +15,48 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <Eigen/Dense>
+
+#include "lapmesh/clean.h"
 #include "lapmesh/error.h"
 #include "lapmesh/io/read_mesh.h"
+#include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
 #include "lapmesh/primitives.h"
+#include "lapmesh/spectrum.h"
 
 namespace lapmesh::test {
 
 inline std::string test_mesh(const std::string& name) {
   return std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name;
+}
+
+// A test mesh read and cleaned (the vertex ids the service and the CLI work in).
+inline Mesh clean_test_mesh(const std::string& name) {
+  return clean_mesh(read_mesh_file(test_mesh(name)));
+}
+
+inline double max_abs(const Eigen::MatrixXd& m) { return m.cwiseAbs().maxCoeff(); }
+
+// The largest distance between corresponding rows.
+inline double max_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
+  return (a - b).rowwise().norm().maxCoeff();
+}
+
+// The first k eigenpairs by a dense generalised solve, independent of the sparse eigensolver.
+inline Eigenbasis dense_eigenbasis(const Mesh& mesh, LaplacianKind kind, int k) {
+  Eigenbasis basis;
+  basis.laplacian = kind;
+  basis.mass_kind = MassKind::voronoi;
+  basis.mass = kind == LaplacianKind::graph
+                   ? Eigen::VectorXd::Ones(mesh.vertex_count())
+                   : vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
+  const Eigen::MatrixXd L(laplacian(kind, mesh.positions, mesh.triangles));
+  const Eigen::MatrixXd M(basis.mass.asDiagonal());
+  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(L, M);
+  basis.eigenvalues = solver.eigenvalues().head(k);
+  basis.vectors = solver.eigenvectors().leftCols(k);
+  return basis;
 }
 
 inline std::string reference_file(const std::string& name) {

@@ -20,13 +20,7 @@
 namespace lapmesh {
 namespace {
 
-Mesh test_mesh(const std::string& name) {
-  return clean_mesh(read_mesh_file(test::test_mesh(name)));
-}
-
-double max_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
-  return (a - b).rowwise().norm().maxCoeff();
-}
+using test::max_distance;
 
 std::string write_ids(const test::TempDir& dir, const std::string& name,
                       const std::vector<int>& ids) {
@@ -60,7 +54,7 @@ TEST(EditCli, LaplacianWithRoiFileReproducesTheSharedReference) {
 }
 
 TEST(EditCli, ArapWithGeodesicRoiAndAnchorsMeetsTheConstraints) {
-  const Mesh mesh = test_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test::clean_test_mesh("spot_low_resolution.obj");
   test::TempDir dir;
   const std::vector<int> roi = vertices_within_distance(mesh, 261, 0.5);
   const int anchor = roi[roi.size() / 2] == 261 ? roi[1] : roi[roi.size() / 2];
@@ -87,7 +81,7 @@ TEST(EditCli, StretchMovesTheTopByRateTimesExtent) {
       test::run_lapmesh("edit " + test::test_mesh("spot_low_resolution.obj") +
                         " --method stretch --axis y --rate 0.5 --out " + (dir / "out.obj"));
   ASSERT_EQ(result.status, 0) << result.output;
-  const Mesh mesh = test_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test::clean_test_mesh("spot_low_resolution.obj");
   const Mesh out = read_mesh_file(dir / "out.obj");
   const double extent = mesh.positions.col(1).maxCoeff() - mesh.positions.col(1).minCoeff();
   EXPECT_NEAR(out.positions.col(1).maxCoeff(), mesh.positions.col(1).maxCoeff() + 0.5 * extent,

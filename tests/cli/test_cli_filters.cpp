@@ -19,23 +19,8 @@
 namespace lapmesh {
 namespace {
 
-// The first k eigenpairs by a dense generalised solve, independent of the sparse eigensolver.
-Eigenbasis dense_eigenbasis(const Mesh& mesh, LaplacianKind kind, int k) {
-  Eigenbasis basis;
-  basis.laplacian = kind;
-  basis.mass_kind = MassKind::voronoi;
-  basis.mass = kind == LaplacianKind::graph
-                   ? Eigen::VectorXd::Ones(mesh.vertex_count())
-                   : vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
-  const Eigen::MatrixXd L(laplacian(kind, mesh.positions, mesh.triangles));
-  const Eigen::MatrixXd M(basis.mass.asDiagonal());
-  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(L, M);
-  basis.eigenvalues = solver.eigenvalues().head(k);
-  basis.vectors = solver.eigenvectors().leftCols(k);
-  return basis;
-}
-
-double max_abs(const Eigen::MatrixXd& m) { return m.cwiseAbs().maxCoeff(); }
+using test::dense_eigenbasis;
+using test::max_abs;
 
 // Against the dense basis: the CLI computes its own with the sparse eigensolver.
 TEST(FilterCli, LowpassMatchesADenseBasis) {

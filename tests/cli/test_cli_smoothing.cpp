@@ -17,7 +17,7 @@
 namespace lapmesh {
 namespace {
 
-double max_abs(const Eigen::MatrixXd& m) { return m.cwiseAbs().maxCoeff(); }
+using test::max_abs;
 
 TEST(FilterCli, SmoothWritesTheSmoothedMeshInTheCleanedOrder) {
   test::TempDir dir;

@@ -22,13 +22,7 @@
 namespace lapmesh {
 namespace {
 
-Mesh test_mesh(const std::string& name) {
-  return clean_mesh(read_mesh_file(test::test_mesh(name)));
-}
-
-double max_distance(const Eigen::MatrixX3d& a, const Eigen::MatrixX3d& b) {
-  return (a - b).rowwise().norm().maxCoeff();
-}
+using test::max_distance;
 
 Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
   Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
@@ -73,7 +67,7 @@ struct SphereCase {
 };
 
 TEST(Editing, ZeroHandleDisplacementReturnsTheOriginal) {
-  const Mesh mesh = test_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test::clean_test_mesh("spot_low_resolution.obj");
   EditRegion region;
   region.roi = vertices_within_distance(mesh, 261, 0.4);
   region.handles = {261};
@@ -166,7 +160,7 @@ TEST(Editing, LinearResultMatchesTheSharedReference) {
   const nlohmann::json& reference = test::reference_json()["editing.spot_low_resolution"];
   ASSERT_EQ(reference["laplacian"], "cotan");
   ASSERT_EQ(reference["mass"], "voronoi");
-  const Mesh mesh = test_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test::clean_test_mesh("spot_low_resolution.obj");
   EditRegion region;
   region.roi = reference["roi"].get<std::vector<int>>();
   region.handles = {reference["handle"].get<int>()};
@@ -201,7 +195,7 @@ TEST(Editing, GeodesicRoiFollowsEdgePaths) {
 }
 
 TEST(Editing, StretchPresetMovesTheHighestVertexByRateTimesExtent) {
-  const Mesh mesh = test_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test::clean_test_mesh("spot_low_resolution.obj");
   const StretchSetup setup = stretch_setup(mesh, 1, 0.5);
   const double low = mesh.positions.col(1).minCoeff(), high = mesh.positions.col(1).maxCoeff();
   ASSERT_EQ(setup.region.handles.size(), 1u);
@@ -282,7 +276,7 @@ TEST(Editing, BadInputIsAClearParameterError) {
 }
 
 TEST(Arap, ZeroHandleDisplacementReturnsTheOriginal) {
-  const Mesh mesh = test_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test::clean_test_mesh("spot_low_resolution.obj");
   EditRegion region;
   region.roi = vertices_within_distance(mesh, 261, 0.4);
   region.handles = {261};
@@ -337,7 +331,7 @@ TEST(Arap, TranslatingEveryConstraintTranslatesTheRoi) {
 // rotated mesh. Linear editing keeps the unrotated Laplacian coordinates and so shears the
 // middle (its known failure); ARAP recovers the rotation.
 TEST(Arap, RigidlyRotatedConstraintsGiveTheRotatedShapeUnlikeLinearEditing) {
-  const Mesh mesh = test_mesh("spot_low_resolution.obj");
+  const Mesh mesh = test::clean_test_mesh("spot_low_resolution.obj");
   const double low = mesh.positions.col(1).minCoeff(), high = mesh.positions.col(1).maxCoeff();
   EditRegion region;
   region.roi = all_vertices(mesh);
@@ -417,7 +411,7 @@ TEST(Arap, SolvesFromRestAreIndependentOfEarlierSolves) {
 // the exact answer is the rotated mesh, and the default options must get there to 1e-3 of the
 // bounding-box diagonal in one solve from rest.
 TEST(Arap, DefaultOptionsConvergeToARigidRotationOfTheWholeMesh) {
-  const Mesh mesh = test_mesh("spot.obj");
+  const Mesh mesh = test::clean_test_mesh("spot.obj");
   EditRegion region;
   region.roi = all_vertices(mesh);
   std::vector<double> nearest(mesh.vertex_count(), std::numeric_limits<double>::infinity());

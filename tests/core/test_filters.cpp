@@ -20,27 +20,12 @@
 namespace lapmesh {
 namespace {
 
+using test::dense_eigenbasis;
+using test::max_abs;
+
 // A sphere with radial noise: no symmetry, so no repeated eigenvalues at the cut of a partial
 // basis, and coordinates with energy in every frequency.
 Mesh bumpy_sphere() { return test::bumpy_sphere(7); }
-
-// The first k eigenpairs by a dense generalised solve, independent of the sparse eigensolver.
-Eigenbasis dense_eigenbasis(const Mesh& mesh, LaplacianKind kind, int k) {
-  Eigenbasis basis;
-  basis.laplacian = kind;
-  basis.mass_kind = MassKind::voronoi;
-  basis.mass = kind == LaplacianKind::graph
-                   ? Eigen::VectorXd::Ones(mesh.vertex_count())
-                   : vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
-  const Eigen::MatrixXd L(laplacian(kind, mesh.positions, mesh.triangles));
-  const Eigen::MatrixXd M(basis.mass.asDiagonal());
-  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(L, M);
-  basis.eigenvalues = solver.eigenvalues().head(k);
-  basis.vectors = solver.eigenvectors().leftCols(k);
-  return basis;
-}
-
-double max_abs(const Eigen::MatrixXd& m) { return m.cwiseAbs().maxCoeff(); }
 
 TEST(SpectralFilters, LowpassWithTheFullBasisReturnsTheMesh) {
   const Mesh mesh = bumpy_sphere();

@@ -20,6 +20,8 @@
 namespace lapmesh {
 namespace {
 
+using test::max_abs;
+
 Mesh bumpy_sphere() { return test::bumpy_sphere(11); }
 
 // Volume enclosed by a closed, consistently oriented mesh (divergence theorem).
@@ -50,8 +52,6 @@ double bending_energy(const Mesh& mesh, const Eigen::MatrixX3d& x) {
   const Eigen::VectorXd m = vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
   return Lz.cwiseAbs2().cwiseQuotient(m).sum();
 }
-
-double max_abs(const Eigen::MatrixXd& m) { return m.cwiseAbs().maxCoeff(); }
 
 TEST(Smoothing, ExplicitUniformStepMovesTowardTheNeighbourMean) {
   const Mesh mesh = bumpy_sphere();
