@@ -15,13 +15,6 @@
 namespace lapmesh {
 namespace {
 
-Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
-  Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
-  for (size_t i = 0; i < ids.size(); ++i)
-    out.row(static_cast<Eigen::Index>(i)) = positions.row(ids[i]);
-  return out;
-}
-
 // The rotation R maximising trace(R S), i.e. V U^T for S = U Sigma V^T with the sign of the
 // smallest singular pair flipped when that would be a reflection. The SVD is read off the
 // closed-form eigen-decomposition of S^T S (several times faster than an iterative 3x3 SVD):
@@ -52,9 +45,12 @@ Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& covariance) {
 // The active cells are the ROI and its one-ring: the only cells whose edges can deform. Each
 // keeps its neighbours, weights and rest edge vectors contiguously for the local step.
 // Unknowns of the global step are displacements from rest (as in editing.cpp):
-//   L_FF d_F = sum_j w_ij ((R_i + R_j) / 2 - I)(p_i - p_j)  -  L_FH d_H.
+//   L_FF d_F = sum_j w_ij ((R_i + R_j) / 2 - I)(p_i - p_j)  -  L_FH d_H
+//            = (R_i a_i + sum_j R_j w_ij (p_i - p_j)) / 2  -  a_i  -  L_FH d_H,
+// with a_i = sum_j w_ij (p_i - p_j) computed once.
 struct ArapEditor::Impl {
   Eigen::MatrixX3d rest;
+  Eigen::Matrix3Xd rest_columns;  // the same, one column per vertex (the loops read vertices)
   detail::VertexRoles roles;
   double scale = 1;  // bounding-box diagonal, for the tolerance
 
@@ -62,9 +58,12 @@ struct ArapEditor::Impl {
   std::vector<int> cell_index;  // per mesh vertex: position in cells, or -1
   std::vector<int> first;       // cells.size() + 1 offsets into the arrays below
   std::vector<int> neighbour;
+  std::vector<int> neighbour_cell;  // cell_index[neighbour]
   std::vector<double> weight;
   std::vector<Eigen::Vector3d> rest_edge;  // p_i - p_j
 
+  std::vector<int> free_cell;                   // per free vertex: its cell
+  std::vector<Eigen::Vector3d> edge_sum;        // per free vertex: a_i
   Eigen::SparseMatrix<double> handle_coupling;  // L_FH
   std::unique_ptr<SparseCholesky> factor;
 
@@ -72,14 +71,21 @@ struct ArapEditor::Impl {
   std::mutex mutex;
   ArapWarmStart own;
 
-  // Best rotations for `x` and the energy they give.
-  double local_step(const Eigen::MatrixX3d& x, std::vector<Eigen::Matrix3d>& rotations) const;
+  // Best rotations for `x` (one column per vertex) and the energy they give; `cell_energy` is
+  // scratch (summed in cell order, so the energy does not depend on the thread count).
+  double local_step(const Eigen::Matrix3Xd& x, std::vector<Eigen::Matrix3d>& rotations,
+                    std::vector<double>& cell_energy) const;
+  // The global step's right-hand side for `rotations` into `rhs` (free vertices x 3);
+  // `constant` = a + L_FH d_H.
+  void global_rhs(const std::vector<Eigen::Matrix3d>& rotations, const Eigen::MatrixXd& constant,
+                  Eigen::MatrixXd& rhs) const;
 };
 
 ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
     : impl_(std::make_unique<Impl>()) {
   Impl& s = *impl_;
   s.rest = mesh.positions;
+  s.rest_columns = mesh.positions.transpose();
   s.roles = detail::vertex_roles(mesh, region);
   const int n = mesh.vertex_count();
   s.scale = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
@@ -113,6 +119,7 @@ ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
       const int j = static_cast<int>(it.row());
       if (j == v) continue;
       s.neighbour.push_back(j);
+      s.neighbour_cell.push_back(s.cell_index[j]);
       s.weight.push_back(it.value());
       s.rest_edge.emplace_back((mesh.positions.row(v) - mesh.positions.row(j)).transpose());
     }
@@ -126,16 +133,20 @@ ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
   std::vector<Eigen::Triplet<double>> system, coupling;
   for (size_t f = 0; f < free.size(); ++f) {
     const int c = s.cell_index[free[f]];
+    s.free_cell.push_back(c);
     double diagonal = 0;
+    Eigen::Vector3d edge_sum = Eigen::Vector3d::Zero();
     for (int e = s.first[c]; e < s.first[c + 1]; ++e) {
       const int j = s.neighbour[e];
       diagonal += s.weight[e];
+      edge_sum += s.weight[e] * s.rest_edge[e];
       if (s.roles.free_index[j] >= 0)
         system.emplace_back(static_cast<int>(f), s.roles.free_index[j], -s.weight[e]);
       else if (s.roles.handle_index[j] >= 0)
         coupling.emplace_back(static_cast<int>(f), s.roles.handle_index[j], -s.weight[e]);
     }
     system.emplace_back(static_cast<int>(f), static_cast<int>(f), diagonal);
+    s.edge_sum.push_back(edge_sum);
   }
   const auto F = static_cast<Eigen::Index>(free.size());
   Eigen::SparseMatrix<double> K(F, F);
@@ -149,26 +160,40 @@ ArapEditor::~ArapEditor() = default;
 ArapEditor::ArapEditor(ArapEditor&&) noexcept = default;
 ArapEditor& ArapEditor::operator=(ArapEditor&&) noexcept = default;
 
-double ArapEditor::Impl::local_step(const Eigen::MatrixX3d& x,
-                                    std::vector<Eigen::Matrix3d>& rotations) const {
+double ArapEditor::Impl::local_step(const Eigen::Matrix3Xd& x,
+                                    std::vector<Eigen::Matrix3d>& rotations,
+                                    std::vector<double>& cell_energy) const {
   const int cell_count = static_cast<int>(cells.size());
-  double energy = 0;
-#pragma omp parallel for schedule(static) reduction(+ : energy) if (cell_count > 2000)
+  cell_energy.resize(cells.size());
+#pragma omp parallel for schedule(static) if (cell_count > 2000)
   for (int c = 0; c < cell_count; ++c) {
-    const int i = cells[c];
+    const Eigen::Vector3d xi = x.col(cells[c]);
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
     for (int e = first[c]; e < first[c + 1]; ++e)
-      covariance += weight[e] * rest_edge[e] * (x.row(i) - x.row(neighbour[e]));
+      covariance.noalias() += (weight[e] * rest_edge[e]) * (xi - x.col(neighbour[e])).transpose();
     const Eigen::Matrix3d R = closest_rotation(covariance);
     rotations[c] = R;
-    double cell_energy = 0;
+    double energy = 0;
     for (int e = first[c]; e < first[c + 1]; ++e)
-      cell_energy +=
-          weight[e] *
-          ((x.row(i) - x.row(neighbour[e])).transpose() - R * rest_edge[e]).squaredNorm();
-    energy += cell_energy;
+      energy += weight[e] * (xi - x.col(neighbour[e]) - R * rest_edge[e]).squaredNorm();
+    cell_energy[c] = energy;
   }
+  double energy = 0;
+  for (double e : cell_energy) energy += e;
   return energy;
+}
+
+void ArapEditor::Impl::global_rhs(const std::vector<Eigen::Matrix3d>& rotations,
+                                  const Eigen::MatrixXd& constant, Eigen::MatrixXd& rhs) const {
+  const int free_count = static_cast<int>(free_cell.size());
+#pragma omp parallel for schedule(static) if (free_count > 2000)
+  for (int f = 0; f < free_count; ++f) {
+    const int c = free_cell[f];
+    Eigen::Vector3d b = rotations[c] * edge_sum[f];
+    for (int e = first[c]; e < first[c + 1]; ++e)
+      b.noalias() += rotations[neighbour_cell[e]] * (weight[e] * rest_edge[e]);
+    rhs.row(f) = 0.5 * b.transpose() - constant.row(f);
+  }
 }
 
 ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapOptions& options) {
@@ -193,26 +218,30 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
   std::vector<Eigen::Matrix3d> rotations =
       warm_given ? warm->rotations
                  : std::vector<Eigen::Matrix3d>(s.cells.size(), Eigen::Matrix3d::Identity());
+  std::vector<double> cell_energy;
 
   ArapResult result;
-  result.positions = s.rest;
+  // x: the current positions, one column per vertex (the free ones placed from u below).
+  Eigen::Matrix3Xd x = s.rest_columns;
   Eigen::MatrixX3d handle_displacement(handle_targets.rows(), 3);
   for (size_t i = 0; i < roles.handles.size(); ++i) {
     const Eigen::Index row = static_cast<Eigen::Index>(i);
     handle_displacement.row(row) = handle_targets.row(row) - s.rest.row(roles.handles[i]);
-    result.positions.row(roles.handles[i]) = handle_targets.row(row);
+    x.col(roles.handles[i]) = handle_targets.row(row).transpose();
   }
   const int free_count = static_cast<int>(roles.free.size());
   // The warm start's free positions only serve to measure the first iteration's move.
-  auto keep_state = [&] {
+  auto finish = [&] {
+    result.positions = x.transpose();
     if (!warm) return;
     warm->rotations = std::move(rotations);
-    warm->free_positions = rows_of(result.positions, roles.free);
+    warm->free_positions.resize(free_count, 3);
+    for (int f = 0; f < free_count; ++f) warm->free_positions.row(f) = x.col(roles.free[f]);
   };
   if (free_count == 0) {
-    result.energies.push_back(s.local_step(result.positions, rotations));
+    result.energies.push_back(s.local_step(x, rotations, cell_energy));
     result.converged = true;
-    keep_state();
+    finish();
     return result;
   }
   // u: the free vertices' displacements from rest, `rotations` their cells' rotations (the local
@@ -223,79 +252,87 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
       u.row(f) = warm->free_positions.row(f) - s.rest.row(roles.free[f]);
   auto place = [&](const Eigen::MatrixXd& d) {
     for (int f = 0; f < free_count; ++f)
-      result.positions.row(roles.free[f]) = s.rest.row(roles.free[f]) + d.row(f);
+      x.col(roles.free[f]) = s.rest_columns.col(roles.free[f]) + d.row(f).transpose();
   };
-  const Eigen::MatrixXd handle_term = s.handle_coupling * handle_displacement;
-  Eigen::MatrixXd rhs(free_count, 3);
+  Eigen::MatrixXd constant = s.handle_coupling * handle_displacement;
+  for (int f = 0; f < free_count; ++f) constant.row(f) += s.edge_sum[f].transpose();
   // The local-global map G (global step with the rotations of u) as a fixed-point iteration
   // u <- G(u), accelerated by Anderson's method (Peng et al. 2018): the next iterate combines the
   // last few G values so as to cancel the residuals f = G(u) - u seen so far. The local-global
   // step alone contracts slowly on large motions (a rigid 34 degree turn of all of spot left
   // 3.6e-2 of the diagonal after 10 steps). An accelerated iterate is kept only if its energy
   // (after its local step) is below the current one; otherwise the plain step G(u) is taken and
-  // the history cleared, so the energy never increases either way.
+  // the history cleared, so the energy never increases either way. Either way one local step
+  // gives both the energy of the new iterate and the rotations of the next global step.
+  //
+  // The history as in Peng et al.'s implementation: the last m differences of residuals (dF)
+  // and of G values (dG) as columns, each pair scaled so that its dF column has unit norm, and
+  // the Gram matrix dF^T dF, updated by one row and column per step; the least squares
+  // min |f - dF theta| is then solved through the m x m normal equations.
   const int history = std::max(0, options.anderson_history);
-  std::vector<Eigen::MatrixXd> delta_f, delta_g;
-  Eigen::MatrixXd previous_f, previous_g;
+  const Eigen::Index size = static_cast<Eigen::Index>(free_count) * 3;
+  Eigen::MatrixXd dF, dG, gram;
+  if (history > 0) {
+    dF.resize(size, history);
+    dG.resize(size, history);
+    gram.resize(history, history);
+  }
+  int stored = 0, next = 0;
+  Eigen::MatrixXd g(free_count, 3), f(free_count, 3), previous_f, previous_g, candidate;
   std::vector<Eigen::Matrix3d> candidate_rotations;
   double energy = std::numeric_limits<double>::infinity();
   while (result.iterations < options.max_iterations) {
     if (options.cancel && *options.cancel) throw Cancelled();
-#pragma omp parallel for schedule(static) if (free_count > 2000)
-    for (int f = 0; f < free_count; ++f) {
-      const int c = s.cell_index[roles.free[f]];
-      Eigen::Vector3d b = Eigen::Vector3d::Zero();
-      for (int e = s.first[c]; e < s.first[c + 1]; ++e) {
-        const Eigen::Matrix3d mean_rotation =
-            0.5 * (rotations[c] + rotations[s.cell_index[s.neighbour[e]]]);
-        b += s.weight[e] * (mean_rotation * s.rest_edge[e] - s.rest_edge[e]);
-      }
-      rhs.row(f) = b.transpose() - handle_term.row(f);
-    }
-    const Eigen::MatrixXd g = s.factor->solve(rhs);
-    const Eigen::MatrixXd f = g - u;
+    s.global_rhs(rotations, constant, g);
+    s.factor->solve_in_place(g);
+    f.noalias() = g - u;
     ++result.iterations;
     // Converged when a local-global step would move no vertex more than the tolerance: the
     // fixed-point residual, which the acceleration keeps close to the distance from the solution.
     result.converged = f.rowwise().norm().maxCoeff() <= options.tolerance * s.scale;
     bool accelerated = false;
     if (history > 0 && previous_f.size() > 0 && !result.converged) {
-      delta_f.push_back(f - previous_f);
-      delta_g.push_back(g - previous_g);
-      if (static_cast<int>(delta_f.size()) > history) {
-        delta_f.erase(delta_f.begin());
-        delta_g.erase(delta_g.begin());
+      const double norm = (f - previous_f).norm();
+      if (norm > 0) {
+        dF.col(next) = (f - previous_f).reshaped() / norm;
+        dG.col(next) = (g - previous_g).reshaped() / norm;
+        stored = std::min(stored + 1, history);
+        for (int j = 0; j < stored; ++j)
+          gram(next, j) = gram(j, next) = dF.col(next).dot(dF.col(j));
+        next = (next + 1) % history;
       }
-      const Eigen::Index m = static_cast<Eigen::Index>(delta_f.size()), size = f.size();
-      Eigen::MatrixXd F(size, m);
-      for (Eigen::Index j = 0; j < m; ++j) F.col(j) = delta_f[j].reshaped();
-      const Eigen::VectorXd theta = F.completeOrthogonalDecomposition().solve(f.reshaped().eval());
-      Eigen::MatrixXd candidate = g;
-      for (Eigen::Index j = 0; j < m; ++j) candidate -= theta[j] * delta_g[j];
+    }
+    if (stored > 0 && !result.converged) {
+      const Eigen::VectorXd theta =
+          gram.topLeftCorner(stored, stored)
+              .completeOrthogonalDecomposition()
+              .solve((dF.leftCols(stored).transpose() * f.reshaped()).eval());
+      candidate = g;
+      candidate.reshaped() -= dG.leftCols(stored) * theta;
       place(candidate);
       candidate_rotations.resize(rotations.size());
-      const double candidate_energy = s.local_step(result.positions, candidate_rotations);
+      const double candidate_energy = s.local_step(x, candidate_rotations, cell_energy);
       if (candidate_energy < energy && theta.allFinite()) {
-        u = std::move(candidate);
+        u.swap(candidate);
         rotations.swap(candidate_rotations);
         energy = candidate_energy;
         accelerated = true;
       } else {
-        delta_f.clear();
-        delta_g.clear();
+        stored = next = 0;
       }
     }
-    previous_f = f;
-    previous_g = g;
     if (!accelerated) {
       u = g;
       place(u);
-      energy = s.local_step(result.positions, rotations);
+      energy = s.local_step(x, rotations, cell_energy);
     }
+    previous_f.swap(f);
+    previous_g.swap(g);
+    if (f.size() == 0) f.resize(free_count, 3), g.resize(free_count, 3);
     result.energies.push_back(energy);
     if (result.converged) break;
   }
-  keep_state();
+  finish();
   return result;
 }
 

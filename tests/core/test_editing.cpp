@@ -372,6 +372,76 @@ TEST(Arap, EnergyDecreasesMonotonicallyAndTheWarmStartContinues) {
     EXPECT_LE(second.energies[k], second.energies[k - 1] * (1 + 1e-12)) << k;
 }
 
+// The ARAP energy of `x` computed here from its definition (arap.h): floored cotangent weights,
+// each cell's best rotation from a full SVD, every vertex's cell.
+double arap_energy(const Mesh& mesh, const Eigen::MatrixX3d& x) {
+  Eigen::SparseMatrix<double> W = cotan_laplacian(mesh.positions, mesh.triangles);
+  double total = 0;
+  long count = 0;
+  for (int k = 0; k < W.outerSize(); ++k)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, k); it; ++it)
+      if (it.row() != it.col()) total += std::abs(it.value()), ++count;
+  const double floor = 1e-4 * total / static_cast<double>(count);
+  double energy = 0;
+  for (int i = 0; i < W.outerSize(); ++i) {
+    std::vector<std::pair<double, int>> edges;
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (Eigen::SparseMatrix<double>::InnerIterator it(W, i); it; ++it) {
+      const int j = static_cast<int>(it.row());
+      if (j == i) continue;
+      edges.emplace_back(std::max(-it.value(), floor), j);
+      covariance += edges.back().first *
+                    (mesh.positions.row(i) - mesh.positions.row(j)).transpose() *
+                    (x.row(i) - x.row(j));
+    }
+    const Eigen::JacobiSVD<Eigen::Matrix3d> svd(covariance,
+                                                Eigen::ComputeFullU | Eigen::ComputeFullV);
+    Eigen::Matrix3d U = svd.matrixU();
+    if ((svd.matrixV() * U.transpose()).determinant() < 0) U.col(2) = -U.col(2);
+    const Eigen::Matrix3d R = svd.matrixV() * U.transpose();
+    for (const auto& [w, j] : edges)
+      energy += w * ((x.row(i) - x.row(j)).transpose() -
+                     R * (mesh.positions.row(i) - mesh.positions.row(j)).transpose())
+                        .squaredNorm();
+  }
+  return energy;
+}
+
+// Each iteration's reported energy is the energy of the positions it leaves, accelerated or not
+// (the solver reads it off the one local step it runs per iteration).
+TEST(Arap, EachReportedEnergyIsTheEnergyOfThePositionsReturned) {
+  const Mesh mesh = test::clean_test_mesh("spot_low_resolution.obj");
+  const double low = mesh.positions.col(1).minCoeff(), high = mesh.positions.col(1).maxCoeff();
+  EditRegion region;
+  region.roi = all_vertices(mesh);
+  std::vector<int> top;
+  for (int v = 0; v < mesh.vertex_count(); ++v)
+    if (mesh.positions(v, 1) < low + 0.15 * (high - low))
+      region.anchors.push_back(v);
+    else if (mesh.positions(v, 1) > high - 0.15 * (high - low))
+      top.push_back(v);
+  region.handles = top;
+  // The top turned by 50 degrees about the vertical axis and pushed sideways: a twist and a bend.
+  const Eigen::Matrix3d turn =
+      Eigen::AngleAxisd(50.0 * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  const Eigen::RowVector3d centre = rows_of(mesh.positions, top).colwise().mean();
+  const Eigen::RowVector3d moved_centre = centre + Eigen::RowVector3d(0.1 * (high - low), 0, 0);
+  const Eigen::MatrixX3d targets =
+      ((rows_of(mesh.positions, top).rowwise() - centre) * turn.transpose()).rowwise() +
+      moved_centre;
+  const ArapEditor editor(mesh, region);
+  for (int k = 1; k <= 8; ++k) {
+    const ArapResult result = editor.solve(targets, {k, 0.0}, nullptr);
+    ASSERT_EQ(result.iterations, k);
+    const double expected = arap_energy(mesh, result.positions);
+    EXPECT_NEAR(result.energies.back(), expected, 1e-10 * expected) << k;
+  }
+  // The acceleration took part: plain steps end elsewhere.
+  EXPECT_GT(max_distance(editor.solve(targets, {8, 0.0}, nullptr).positions,
+                         editor.solve(targets, {8, 0.0, 0}, nullptr).positions),
+            1e-4 * (high - low));
+}
+
 // A solve from the rest state depends on its request only, whatever the session solved before;
 // an explicit warm start carries a drag from frame to frame like the session's own one.
 TEST(Arap, SolvesFromRestAreIndependentOfEarlierSolves) {
