@@ -17,11 +17,11 @@ namespace {
 
 // The rotation R maximising trace(R S), i.e. V U^T for S = U Sigma V^T with the sign of the
 // smallest singular pair flipped when that would be a reflection. The SVD is read off the
-// closed-form eigen-decomposition of S^T S (several times faster than an iterative 3x3 SVD):
-// v1, v2 = the two leading right singular vectors, u_k = S v_k normalised (u2 made orthogonal
-// to u1), and the third pair by cross products, which makes both frames proper rotations. A
-// cell whose covariance has rank < 2 (collinear or no neighbours) falls back to JacobiSVD.
-Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& covariance) {
+// closed-form eigen-decomposition of S^T S: v1, v2 = the two leading right singular vectors,
+// u_k = S v_k normalised (u2 made orthogonal to u1), and the third pair by cross products, which
+// makes both frames proper rotations. A cell whose covariance has rank < 2 (collinear or no
+// neighbours) falls back to JacobiSVD.
+Eigen::Matrix3d closest_rotation_by_svd(const Eigen::Matrix3d& covariance) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen;
   eigen.computeDirect(covariance.transpose() * covariance);  // eigenvalues ascending
   const Eigen::Vector3d v1 = eigen.eigenvectors().col(2), v2 = eigen.eigenvectors().col(1);
@@ -38,6 +38,77 @@ Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& covariance) {
   }
   const Eigen::Vector3d a = u1 / s1, b = u2.normalized();
   return v1 * a.transpose() + v2 * b.transpose() + v1.cross(v2) * a.cross(b).transpose();
+}
+
+// The same rotation by Horn's quaternion method, as in QCP (Theobald 2005, Liu et al. 2010):
+// for S = sum_j w_j e_j d_j^T, the unit quaternion of the R maximising trace(R S) is the
+// eigenvector of the largest eigenvalue of the symmetric 4x4 matrix N(S) below, and that
+// eigenvalue is max trace(R S). It is found by Newton's method on N's characteristic polynomial
+//   l^4 - 2 |S|_F^2 l^2 - 8 det(S) l + det(N),
+// started from `bound` >= the largest root (every root is real, so Newton from above decreases
+// monotonically to it; (sum w |e|^2 + sum w |d|^2) / 2 is such a bound, and a tight one for a
+// nearly rigid cell), and the eigenvector is the adjugate of N - l I (rank one, v v^T times the
+// product of the other eigenvalue gaps): its column of largest diagonal entry. Reflections need
+// no special case: a quaternion is always a rotation. No transcendental function, a few Newton
+// steps, and accurate to rounding unless the top eigenvalue is (nearly) double, i.e. the cell is
+// (nearly) collinear; then the SVD above is used.
+Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& S, double bound) {
+  const double xx = S(0, 0), xy = S(0, 1), xz = S(0, 2), yx = S(1, 0), yy = S(1, 1), yz = S(1, 2),
+               zx = S(2, 0), zy = S(2, 1), zz = S(2, 2);
+  Eigen::Matrix4d N;
+  N << xx + yy + zz, yz - zy, zx - xz, xy - yx,  //
+      yz - zy, xx - yy - zz, xy + yx, zx + xz,   //
+      zx - xz, xy + yx, -xx + yy - zz, yz + zy,  //
+      xy - yx, zx + xz, yz + zy, -xx - yy + zz;
+  const double c2 = -2 * S.squaredNorm(), c1 = -8 * S.determinant(), c0 = N.determinant();
+  double l = bound;
+  for (int k = 0; k < 50; ++k) {
+    const double l2 = l * l, b = (l2 + c2) * l, a = b + c1;
+    const double step = (a * l + c0) / (2 * l2 * l + b + a);
+    l -= step;
+    if (!(step > 1e-15 * std::abs(l))) break;
+  }
+  // Adjugate of A = N - l I (symmetric) from the 2x2 minors of its first and last two rows.
+  const double a00 = N(0, 0) - l, a01 = N(0, 1), a02 = N(0, 2), a03 = N(0, 3);
+  const double a11 = N(1, 1) - l, a12 = N(1, 2), a13 = N(1, 3);
+  const double a22 = N(2, 2) - l, a23 = N(2, 3), a33 = N(3, 3) - l;
+  const double s0 = a00 * a11 - a01 * a01, s1 = a00 * a12 - a01 * a02, s2 = a00 * a13 - a01 * a03;
+  const double s3 = a01 * a12 - a11 * a02, s4 = a01 * a13 - a11 * a03, s5 = a02 * a13 - a12 * a03;
+  const double k5 = a22 * a33 - a23 * a23, k4 = a12 * a33 - a13 * a23, k3 = a12 * a23 - a13 * a22;
+  const double k2 = a02 * a33 - a03 * a23, k1 = a02 * a23 - a03 * a22, k0 = a02 * a13 - a03 * a12;
+  const double d0 = a11 * k5 - a12 * k4 + a13 * k3, d1 = a00 * k5 - a02 * k2 + a03 * k1;
+  const double d2 = a03 * s4 - a13 * s2 + a33 * s0, d3 = a02 * s3 - a12 * s1 + a22 * s0;
+  int best = 0;
+  double top = std::abs(d0);
+  if (std::abs(d1) > top) top = std::abs(d1), best = 1;
+  if (std::abs(d2) > top) top = std::abs(d2), best = 2;
+  if (std::abs(d3) > top) top = std::abs(d3), best = 3;
+  if (!(top > 1e-6 * bound * bound * bound)) return closest_rotation_by_svd(S);
+  Eigen::Vector4d q;
+  switch (best) {
+    case 0:
+      q << d0, -a01 * k5 + a12 * k2 - a13 * k1, a01 * k4 - a11 * k2 + a13 * k0,
+          -a01 * k3 + a11 * k1 - a12 * k0;
+      break;
+    case 1:
+      q << -a01 * k5 + a02 * k4 - a03 * k3, d1, -a00 * k4 + a01 * k2 - a03 * k0,
+          a00 * k3 - a01 * k1 + a02 * k0;
+      break;
+    case 2:
+      q << a13 * s5 - a23 * s4 + a33 * s3, -a03 * s5 + a23 * s2 - a33 * s1, d2,
+          -a03 * s3 + a13 * s1 - a23 * s0;
+      break;
+    default:
+      q << -a12 * s5 + a22 * s4 - a23 * s3, a02 * s5 - a22 * s2 + a23 * s1,
+          -a02 * s4 + a12 * s2 - a23 * s0, d3;
+  }
+  q.normalize();
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  Eigen::Matrix3d R;
+  R << w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y),  //
+      2 * (x * y + w * z), w * w - x * x + y * y - z * z, 2 * (y * z - w * x),   //
+      2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z;
+  return R;
 }
 
 }  // namespace
@@ -61,6 +132,7 @@ struct ArapEditor::Impl {
   std::vector<int> neighbour_cell;  // cell_index[neighbour]
   std::vector<double> weight;
   std::vector<Eigen::Vector3d> rest_edge;  // p_i - p_j
+  std::vector<double> rest_norm;           // per cell: sum_j w_ij |p_i - p_j|^2
 
   std::vector<int> free_cell;                   // per free vertex: its cell
   std::vector<Eigen::Vector3d> edge_sum;        // per free vertex: a_i
@@ -124,6 +196,10 @@ ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
       s.rest_edge.emplace_back((mesh.positions.row(v) - mesh.positions.row(j)).transpose());
     }
     s.first.push_back(static_cast<int>(s.neighbour.size()));
+    double rest_norm = 0;
+    for (int e = s.first[s.first.size() - 2]; e < s.first.back(); ++e)
+      rest_norm += s.weight[e] * s.rest_edge[e].squaredNorm();
+    s.rest_norm.push_back(rest_norm);
   }
   if (s.roles.free.empty()) return;
 
@@ -169,9 +245,13 @@ double ArapEditor::Impl::local_step(const Eigen::Matrix3Xd& x,
   for (int c = 0; c < cell_count; ++c) {
     const Eigen::Vector3d xi = x.col(cells[c]);
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (int e = first[c]; e < first[c + 1]; ++e)
-      covariance.noalias() += (weight[e] * rest_edge[e]) * (xi - x.col(neighbour[e])).transpose();
-    const Eigen::Matrix3d R = closest_rotation(covariance);
+    double deformed_norm = 0;  // sum w |d|^2
+    for (int e = first[c]; e < first[c + 1]; ++e) {
+      const Eigen::Vector3d d = xi - x.col(neighbour[e]);
+      covariance.noalias() += (weight[e] * rest_edge[e]) * d.transpose();
+      deformed_norm += weight[e] * d.squaredNorm();
+    }
+    const Eigen::Matrix3d R = closest_rotation(covariance, 0.5 * (rest_norm[c] + deformed_norm));
     rotations[c] = R;
     double energy = 0;
     for (int e = first[c]; e < first[c + 1]; ++e)
