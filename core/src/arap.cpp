@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <optional>
 #include <string>
 
 #include <Eigen/Eigenvalues>
@@ -110,6 +111,101 @@ Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& S, double bound) {
       2 * (x * z - w * y), 2 * (y * z + w * x), w * w - x * x - y * y + z * z;
   return R;
 }
+
+// Anderson acceleration's history as in Peng et al.'s implementation: the last m differences of
+// residuals (dF) and of G values (dG) as columns, and the Gram matrix of the dF columns scaled to
+// unit norm, updated by one row and column per step, so that the least squares
+// min |f - dF theta| is solved through the m x m normal equations. The vectors are long (3 x the
+// free vertices): an update is one pass over them and the extrapolation another, both in fixed
+// chunks (cache-sized, split over the threads) whose partial sums are added in chunk order, so
+// the result does not depend on the thread count.
+class AndersonHistory {
+ public:
+  AndersonHistory(Eigen::Index size, int capacity)
+      : capacity_(capacity),
+        dF_(size, capacity),
+        dG_(size, capacity),
+        gram_(capacity, capacity),
+        norm_(capacity) {}
+
+  // Records the step from (previous_f, previous_g) to (f, g) and writes the extrapolated iterate
+  // g - dG theta into `candidate`; false (and the history cleared) when there is none.
+  bool extrapolate(const Eigen::MatrixXd& f, const Eigen::MatrixXd& previous_f,
+                   const Eigen::MatrixXd& g, const Eigen::MatrixXd& previous_g,
+                   Eigen::MatrixXd& candidate) {
+    using Vector = Eigen::Map<const Eigen::VectorXd>;
+    const Eigen::Index size = f.size();
+    const Vector f_(f.data(), size), pf(previous_f.data(), size), g_(g.data(), size),
+        pg(previous_g.data(), size);
+    const int slot = next_;
+    std::vector<int> others;  // the columns kept, each dotted with the new one and with f
+    for (int j = 0; j < stored_; ++j)
+      if (j != slot) others.push_back(j);
+    const int kept = static_cast<int>(others.size());
+    const int chunks = static_cast<int>((size + chunk - 1) / chunk);
+    Eigen::MatrixXd partial(chunks, 2 + 2 * kept);
+#pragma omp parallel for schedule(static) if (size > 4 * chunk)
+    for (int c = 0; c < chunks; ++c) {
+      const Eigen::Index begin = c * chunk, length = std::min(chunk, size - begin);
+      auto df = dF_.col(slot).segment(begin, length);
+      df = f_.segment(begin, length) - pf.segment(begin, length);
+      dG_.col(slot).segment(begin, length) = g_.segment(begin, length) - pg.segment(begin, length);
+      const auto fc = f_.segment(begin, length);
+      partial(c, 0) = df.squaredNorm();
+      partial(c, 1) = df.dot(fc);
+      for (int k = 0; k < kept; ++k) {
+        const auto column = dF_.col(others[k]).segment(begin, length);
+        partial(c, 2 + 2 * k) = column.dot(df);
+        partial(c, 3 + 2 * k) = column.dot(fc);
+      }
+    }
+    Eigen::VectorXd sums(partial.cols());
+    for (Eigen::Index k = 0; k < partial.cols(); ++k) {
+      sums[k] = 0;
+      for (int c = 0; c < chunks; ++c) sums[k] += partial(c, k);
+    }
+    const double norm = std::sqrt(sums[0]);
+    if (!(norm > 0) || !std::isfinite(norm)) {
+      clear();  // the new column replaced an old one and cannot be scaled
+      return false;
+    }
+    norm_[slot] = norm;
+    gram_(slot, slot) = 1;
+    stored_ = std::min(stored_ + 1, capacity_);
+    next_ = (next_ + 1) % capacity_;
+    Eigen::VectorXd projection(stored_);  // dF^T f, scaled columns
+    projection[slot] = sums[1] / norm;
+    for (int k = 0; k < kept; ++k) {
+      const int j = others[k];
+      gram_(slot, j) = gram_(j, slot) = sums[2 + 2 * k] / (norm * norm_[j]);
+      projection[j] = sums[3 + 2 * k] / norm_[j];
+    }
+    const Eigen::VectorXd theta =
+        gram_.topLeftCorner(stored_, stored_).completeOrthogonalDecomposition().solve(projection);
+    if (!theta.allFinite()) {
+      clear();
+      return false;
+    }
+    const Eigen::VectorXd coefficient = theta.cwiseQuotient(norm_.head(stored_));
+    candidate.resize(f.rows(), f.cols());
+    Eigen::Map<Eigen::VectorXd> out(candidate.data(), size);
+#pragma omp parallel for schedule(static) if (size > 4 * chunk)
+    for (int c = 0; c < chunks; ++c) {
+      const Eigen::Index begin = c * chunk, length = std::min(chunk, size - begin);
+      out.segment(begin, length).noalias() =
+          g_.segment(begin, length) - dG_.block(begin, 0, length, stored_) * coefficient;
+    }
+    return true;
+  }
+
+  void clear() { stored_ = next_ = 0; }
+
+ private:
+  static constexpr Eigen::Index chunk = 4096;
+  int capacity_, stored_ = 0, next_ = 0;
+  Eigen::MatrixXd dF_, dG_, gram_;
+  Eigen::VectorXd norm_;  // the dF columns' norms (the columns are stored unscaled)
+};
 
 }  // namespace
 
@@ -344,20 +440,9 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
   // (after its local step) is below the current one; otherwise the plain step G(u) is taken and
   // the history cleared, so the energy never increases either way. Either way one local step
   // gives both the energy of the new iterate and the rotations of the next global step.
-  //
-  // The history as in Peng et al.'s implementation: the last m differences of residuals (dF)
-  // and of G values (dG) as columns, each pair scaled so that its dF column has unit norm, and
-  // the Gram matrix dF^T dF, updated by one row and column per step; the least squares
-  // min |f - dF theta| is then solved through the m x m normal equations.
   const int history = std::max(0, options.anderson_history);
-  const Eigen::Index size = static_cast<Eigen::Index>(free_count) * 3;
-  Eigen::MatrixXd dF, dG, gram;
-  if (history > 0) {
-    dF.resize(size, history);
-    dG.resize(size, history);
-    gram.resize(history, history);
-  }
-  int stored = 0, next = 0;
+  std::optional<AndersonHistory> anderson;
+  if (history > 0) anderson.emplace(static_cast<Eigen::Index>(free_count) * 3, history);
   Eigen::MatrixXd g(free_count, 3), f(free_count, 3), previous_f, previous_g, candidate;
   std::vector<Eigen::Matrix3d> candidate_rotations;
   double energy = std::numeric_limits<double>::infinity();
@@ -371,34 +456,18 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
     // fixed-point residual, which the acceleration keeps close to the distance from the solution.
     result.converged = f.rowwise().norm().maxCoeff() <= options.tolerance * s.scale;
     bool accelerated = false;
-    if (history > 0 && previous_f.size() > 0 && !result.converged) {
-      const double norm = (f - previous_f).norm();
-      if (norm > 0) {
-        dF.col(next) = (f - previous_f).reshaped() / norm;
-        dG.col(next) = (g - previous_g).reshaped() / norm;
-        stored = std::min(stored + 1, history);
-        for (int j = 0; j < stored; ++j)
-          gram(next, j) = gram(j, next) = dF.col(next).dot(dF.col(j));
-        next = (next + 1) % history;
-      }
-    }
-    if (stored > 0 && !result.converged) {
-      const Eigen::VectorXd theta =
-          gram.topLeftCorner(stored, stored)
-              .completeOrthogonalDecomposition()
-              .solve((dF.leftCols(stored).transpose() * f.reshaped()).eval());
-      candidate = g;
-      candidate.reshaped() -= dG.leftCols(stored) * theta;
+    if (anderson && previous_f.size() > 0 && !result.converged &&
+        anderson->extrapolate(f, previous_f, g, previous_g, candidate)) {
       place(candidate);
       candidate_rotations.resize(rotations.size());
       const double candidate_energy = s.local_step(x, candidate_rotations, cell_energy);
-      if (candidate_energy < energy && theta.allFinite()) {
+      if (candidate_energy < energy) {
         u.swap(candidate);
         rotations.swap(candidate_rotations);
         energy = candidate_energy;
         accelerated = true;
       } else {
-        stored = next = 0;
+        anderson->clear();
       }
     }
     if (!accelerated) {

@@ -24,6 +24,11 @@ namespace {
 
 using test::max_distance;
 
+// libgomp comes with core (which links OpenMP); its thread-count setting without its header.
+extern "C" void omp_set_num_threads(int);
+extern "C" int omp_get_max_threads();
+const int default_threads = omp_get_max_threads();
+
 Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
   Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
   for (size_t i = 0; i < ids.size(); ++i)
@@ -440,6 +445,34 @@ TEST(Arap, EachReportedEnergyIsTheEnergyOfThePositionsReturned) {
   EXPECT_GT(max_distance(editor.solve(targets, {8, 0.0}, nullptr).positions,
                          editor.solve(targets, {8, 0.0, 0}, nullptr).positions),
             1e-4 * (high - low));
+}
+
+// The local step, the right-hand side and the acceleration's long vectors are split over OpenMP
+// threads; every sum over them is taken in a fixed order, so the answer is the same bit for bit
+// for any thread count.
+TEST(Arap, TheAnswerDoesNotDependOnTheThreadCount) {
+  const Mesh mesh = test::clean_test_mesh("spot.obj");  // large enough for the parallel loops
+  const double low = mesh.positions.col(1).minCoeff(), high = mesh.positions.col(1).maxCoeff();
+  EditRegion region;
+  region.roi = all_vertices(mesh);
+  for (int v = 0; v < mesh.vertex_count(); ++v)
+    if (mesh.positions(v, 1) < low + 0.1 * (high - low))
+      region.anchors.push_back(v);
+    else if (mesh.positions(v, 1) > high - 0.1 * (high - low))
+      region.handles.push_back(v);
+  const Eigen::MatrixX3d targets = rows_of(mesh.positions, region.handles).rowwise() +
+                                   Eigen::RowVector3d(0.2 * (high - low), 0, 0);
+  const ArapEditor editor(mesh, region);
+  std::vector<ArapResult> results;
+  for (int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    results.push_back(editor.solve(targets, {6, 0.0}, nullptr));
+  }
+  omp_set_num_threads(default_threads);
+  for (size_t k = 1; k < results.size(); ++k) {
+    EXPECT_EQ(results[k].energies, results[0].energies) << k;
+    EXPECT_EQ(results[k].positions, results[0].positions) << k;
+  }
 }
 
 // A solve from the rest state depends on its request only, whatever the session solved before;
