@@ -115,6 +115,20 @@ void BM_ArapDragFrame(benchmark::State& state) {
   label(state, c);
 }
 
+// Two drags at once, as a server runs two clients' frames: each thread its own session (the
+// factorisation is outside the timing) and warm start, 5 iterations a frame.
+void BM_ArapDragFrameConcurrent(benchmark::State& state) {
+  const EditCase& c = arap_case();
+  const ArapEditor editor(c.mesh, c.region);
+  ArapWarmStart drag;
+  ArapOptions options;
+  options.max_iterations = 5;
+  int move = 0;
+  for (auto _ : state)
+    benchmark::DoNotOptimize(editor.solve(target(c, ++move), options, &drag).positions.data());
+  label(state, c);
+}
+
 // A one-shot edit from the rest state with the default options (converging, at most 100).
 void BM_ArapOneShot(benchmark::State& state) {
   const EditCase& c = arap_case();
@@ -135,6 +149,7 @@ BENCHMARK(BM_LinearMoveCached)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LinearMoveRefactorised)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ArapFactorise)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ArapDragFrame)->Unit(benchmark::kMillisecond)->Arg(3)->Arg(5)->Arg(10);
+BENCHMARK(BM_ArapDragFrameConcurrent)->Unit(benchmark::kMillisecond)->Threads(2)->UseRealTime();
 BENCHMARK(BM_ArapOneShot)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 }  // namespace
