@@ -10,7 +10,7 @@ import net from 'node:net';
 import path from 'node:path';
 import { Worker } from 'node:worker_threads';
 import {
-  binary, serverEnv, testDataDir, tempDir, meshBytes, json, expectError,
+  binary, serverEnv, testDataDir, tempDir, meshBytes, json, expectError, waitForJob,
 } from './harness.mjs';
 
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -150,7 +150,10 @@ test('a flag on the command line wins over its variable', async () => {
   const id = (await json(await server.api('/api/meshes', { ...auth, method: 'POST', body: meshBytes('spot_low_resolution.obj') }), 201)).id;
   const k10 = await server.api(`/api/meshes/${id}/spectra`, spectrumRequest({ laplacian: 'graph', k: 10 }, 'flag-token'));
   assert.match((await expectError(k10, 422)).message, /--max-k 9/);
-  await json(await server.api(`/api/meshes/${id}/spectra`, spectrumRequest({ laplacian: 'graph', k: 9 }, 'flag-token')), 202);
+  const { job } = await json(await server.api(`/api/meshes/${id}/spectra`, spectrumRequest({ laplacian: 'graph', k: 9 }, 'flag-token')), 202);
+  // The 829-vertex mesh takes the dense solve, which cannot stop midway: a stop signal would
+  // wait for it (seconds in the sanitizer build), so the test lets it finish first.
+  assert.equal((await waitForJob((route) => server.api(route, auth), job.url)).state, 'done');
   await stopped(server);
 });
 
