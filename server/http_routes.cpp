@@ -688,9 +688,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   http.set_pre_routing_handler([token = options.token, &metrics,
                                 max_body = service.options().max_upload_bytes](const Request& req,
                                                                                Response& res) {
-    HttpServer::header_complete();
     routing_started = std::chrono::steady_clock::now();
-    ConnectionThreads::activate();  // a complete request header: from here the connection counts
+    ConnectionThreads::activate();  // a complete request header: from here the request counts
     // Both framings at once is how requests are smuggled past a proxy that reads the other one
     // (RFC 9112, 6.3): refused, and the connection closed, since where this body ends is unknown.
     if (req.has_header("Content-Length") && req.has_header("Transfer-Encoding")) {

@@ -2,6 +2,8 @@
 
 #include <netdb.h>
 #include <poll.h>
+#include <sys/epoll.h>
+#include <sys/eventfd.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -9,24 +11,19 @@
 #include <array>
 #include <cerrno>
 #include <cstring>
+#include <string>
+#include <string_view>
 #include <system_error>
+#include <unordered_map>
 
 namespace lapmesh::server {
-namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The pool this thread works for (null outside one), and whether its connection holds a slot.
-thread_local ConnectionThreads* current_pool = nullptr;
-thread_local bool holds_slot = false;
+namespace {
 
-// What handlers may change about the connection this thread serves.
-struct ConnectionState {
-  bool in_header = false;  // reading a request line and header, before header_deadline
-  Clock::time_point started, header_deadline;
-  bool close = false;  // close after this answer
-};
-thread_local ConnectionState* current_connection = nullptr;
+constexpr std::size_t kReadChunk = 16384;
+constexpr std::string_view kHeaderEnd = "\r\n\r\n";
 
 // poll() for one event, up to `milliseconds`: > 0 ready (or closed, or an error: the read or
 // write that follows says which), 0 timed out.
@@ -53,100 +50,430 @@ void address_of(int fd, bool peer, std::string& ip, int& port) {
   port = std::atoi(service.data());
 }
 
-// One connection's byte stream for httplib's request parser, kept for the connection's life so
-// that bytes read past one request (pipelining) start the next. Reads wait at most the read
-// timeout, and while a header is read, no longer than its deadline.
+}  // namespace
+
+// One client connection. The poller owns it and alone creates and destroys it; a worker has it
+// between the poller's dispatch and give_back, and the fields marked so are the worker's then.
+struct Connection {
+  explicit Connection(int socket) : fd(socket) {}
+
+  const int fd;
+  // Received, not yet parsed: buffer[begin, end). The poller fills it while a header arrives;
+  // the worker's stream reads from it first.
+  std::vector<char> buffer = std::vector<char>(kReadChunk);
+  std::size_t begin = 0, end = 0;
+  Clock::time_point started;  // the first byte of the request arriving now
+
+  // The poller's.
+  enum class Phase { waiting, busy, closing } phase = Phase::waiting;
+  Clock::time_point deadline;  // waiting: the idle or header deadline; closing: end of the drain
+  std::size_t scanned = 0;     // bytes past begin known not to start the header's end
+  bool peer_closed = false;    // the client shut its side before its request was taken up
+
+  // The worker's while busy.
+  std::size_t requests = 0;
+  bool close = false;  // close after this answer
+
+  // Shared by the poller and a DisconnectWatch of the worker.
+  std::mutex watch_mutex;
+  std::atomic<bool>* watch_flag = nullptr;
+  bool client_left = false;
+
+  std::size_t buffered() const { return end - begin; }
+  bool header_complete() {
+    const std::string_view unread(buffer.data() + begin, buffered());
+    const std::size_t from = scanned >= kHeaderEnd.size() ? scanned - kHeaderEnd.size() + 1 : 0;
+    if (unread.find(kHeaderEnd, from) != std::string_view::npos) return true;
+    scanned = unread.size();
+    return false;
+  }
+  // Room for more bytes at the end, the unread ones moved to the front first.
+  void make_room(std::size_t at_least) {
+    if (begin > 0) {
+      std::memmove(buffer.data(), buffer.data() + begin, buffered());
+      end -= begin;
+      begin = 0;
+    }
+    if (buffer.size() - end < at_least) buffer.resize(end + at_least);
+  }
+};
+
+namespace {
+
+thread_local Connection* current_connection = nullptr;
+
+// A connection's byte stream for httplib's request parser: the bytes the poller or an earlier
+// read buffered first, then the socket. Reads wait at most the read timeout.
 class ConnectionStream final : public httplib::Stream {
  public:
-  ConnectionStream(int fd, const ConnectionLimits& limits, const ConnectionState& state)
-      : fd_(fd), limits_(limits), state_(state) {}
-
-  bool has_buffered() const { return begin_ < end_; }
+  ConnectionStream(Connection& connection, const ConnectionLimits& limits)
+      : connection_(connection), limits_(limits) {}
 
   bool is_readable() const override {
-    return has_buffered() || wait_for(fd_, POLLIN, read_wait_milliseconds()) > 0;
+    return connection_.buffered() > 0 ||
+           wait_for(connection_.fd, POLLIN, 1000 * limits_.read_timeout_seconds) > 0;
   }
   bool is_writable() const override {
-    return wait_for(fd_, POLLOUT, 1000 * limits_.write_timeout_seconds) > 0;
+    return wait_for(connection_.fd, POLLOUT, 1000 * limits_.write_timeout_seconds) > 0;
   }
   ssize_t read(char* ptr, size_t size) override {
-    if (!has_buffered()) {
+    Connection& c = connection_;
+    if (c.buffered() == 0) {
       if (!is_readable()) return -1;
-      if (size >= buffer_.size()) return receive(ptr, size);  // a large read needs no copy
-      const ssize_t received = receive(buffer_.data(), buffer_.size());
+      c.begin = c.end = 0;
+      if (size >= c.buffer.size()) return receive(ptr, size);  // a large read needs no copy
+      const ssize_t received = receive(c.buffer.data(), c.buffer.size());
       if (received <= 0) return received;
-      begin_ = 0;
-      end_ = static_cast<std::size_t>(received);
+      c.end = static_cast<std::size_t>(received);
     }
-    const std::size_t n = std::min(size, end_ - begin_);
-    std::memcpy(ptr, buffer_.data() + begin_, n);
-    begin_ += n;
+    const std::size_t n = std::min(size, c.buffered());
+    std::memcpy(ptr, c.buffer.data() + c.begin, n);
+    c.begin += n;
     return static_cast<ssize_t>(n);
   }
   ssize_t write(const char* ptr, size_t size) override {
     if (!is_writable()) return -1;
     ssize_t sent;
-    do sent = ::send(fd_, ptr, size, MSG_NOSIGNAL);
+    do sent = ::send(connection_.fd, ptr, size, MSG_NOSIGNAL);
     while (sent < 0 && errno == EINTR);
     return sent;
   }
   void get_remote_ip_and_port(std::string& ip, int& port) const override {
-    address_of(fd_, true, ip, port);
+    address_of(connection_.fd, true, ip, port);
   }
   void get_local_ip_and_port(std::string& ip, int& port) const override {
-    address_of(fd_, false, ip, port);
+    address_of(connection_.fd, false, ip, port);
   }
-  socket_t socket() const override { return fd_; }
+  socket_t socket() const override { return connection_.fd; }
 
  private:
-  int read_wait_milliseconds() const {
-    int wait = 1000 * limits_.read_timeout_seconds;
-    if (state_.in_header) {
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-          state_.header_deadline - Clock::now());
-      wait = std::min<int>(wait, static_cast<int>(std::max<long long>(left.count(), 0)));
-    }
-    return wait;
-  }
   ssize_t receive(char* into, std::size_t size) {
     ssize_t received;
-    do received = ::recv(fd_, into, size, 0);
+    do received = ::recv(connection_.fd, into, size, 0);
     while (received < 0 && errno == EINTR);
     return received;
   }
 
-  const int fd_;
+  Connection& connection_;
   const ConnectionLimits& limits_;
-  const ConnectionState& state_;
-  std::array<char, 4096> buffer_;
-  std::size_t begin_ = 0, end_ = 0;
 };
 
 }  // namespace
 
-HttpServer::HttpServer(const ConnectionLimits& limits) : limits_(limits) {
-  new_task_queue = [limits] {
-    return new ConnectionThreads(limits.max_threads, limits.max_active_connections);
+// The thread that holds every connection no worker is answering (see http_server.h). It alone
+// creates, reads while waiting, and destroys connections; workers hand them back through a queue.
+// Level-triggered epoll: a waiting connection is watched for input, a busy one (one-shot) for the
+// client closing, a closing one for what it still sends.
+class ConnectionPoller {
+ public:
+  ConnectionPoller(const ConnectionLimits& limits, std::function<void(Connection&)> serve)
+      : limits_(limits), serve_(std::move(serve)) {
+    epoll_ = ::epoll_create1(EPOLL_CLOEXEC);
+    wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
+    if (epoll_ < 0 || wake_fd_ < 0)
+      throw std::system_error(errno, std::generic_category(), "lapmesh serve: epoll");
+    epoll_event event{};
+    event.events = EPOLLIN;
+    event.data.ptr = nullptr;  // the wake-up
+    ::epoll_ctl(epoll_, EPOLL_CTL_ADD, wake_fd_, &event);
+    thread_ = std::thread([this] { run(); });
+  }
+  // Closes every connection left; no worker may hold one (the pool has shut down).
+  ~ConnectionPoller() {
+    {
+      std::lock_guard lock(mutex_);
+      exiting_ = true;
+    }
+    wake();
+    thread_.join();
+    for (const int fd : adopted_) ::close(fd);
+    for (auto& [key, connection] : connections_) ::close(connection->fd);
+    ::close(wake_fd_);
+    ::close(epoll_);
+  }
+
+  // From any thread: a new connection.
+  void adopt(int fd) {
+    {
+      std::lock_guard lock(mutex_);
+      adopted_.push_back(fd);
+    }
+    wake();
+  }
+  // From the worker that answered it.
+  void give_back(Connection& connection) {
+    {
+      std::lock_guard lock(mutex_);
+      returned_.push_back(&connection);
+    }
+    wake();
+  }
+  // The pool requests are dispatched to, from its creation until it begins to shut down. Once
+  // detached, nothing is dispatched: the server is stopping, and connections close.
+  void attach(ConnectionThreads* pool) {
+    std::lock_guard lock(mutex_);
+    pool_ = pool;
+  }
+  void detach() {
+    {
+      std::lock_guard lock(mutex_);
+      pool_ = nullptr;
+      stopping_ = true;
+    }
+    wake();
+  }
+
+ private:
+  void wake() {
+    const std::uint64_t one = 1;
+    [[maybe_unused]] auto ignored = ::write(wake_fd_, &one, sizeof one);
+  }
+
+  void run() {
+    std::array<epoll_event, 256> events;
+    for (;;) {
+      int ready = ::epoll_wait(epoll_, events.data(), static_cast<int>(events.size()), 100);
+      if (ready < 0) ready = 0;  // EINTR
+      for (int i = 0; i < ready; ++i) {
+        if (events[i].data.ptr == nullptr) {
+          std::uint64_t count;
+          [[maybe_unused]] auto ignored = ::read(wake_fd_, &count, sizeof count);
+          continue;
+        }
+        on_event(*static_cast<Connection*>(events[i].data.ptr), events[i].events);
+      }
+      std::vector<int> adopted;
+      std::vector<Connection*> returned;
+      bool stopping, exiting;
+      {
+        std::lock_guard lock(mutex_);
+        adopted.swap(adopted_);
+        returned.swap(returned_);
+        stopping = stopping_;
+        exiting = exiting_;
+      }
+      for (Connection* connection : returned) after_answer(*connection, stopping);
+      for (const int fd : adopted) add(fd, stopping);
+      expire(Clock::now(), stopping);
+      if (exiting) return;
+    }
+  }
+
+  void watch(Connection& c, std::uint32_t events, int operation = EPOLL_CTL_MOD) {
+    epoll_event event{};
+    event.events = events;
+    event.data.ptr = &c;
+    ::epoll_ctl(epoll_, operation, c.fd, &event);
+  }
+
+  void add(int fd, bool stopping) {
+    if (stopping) {
+      ::close(fd);
+      return;
+    }
+    if (connections_.size() >= limits_.max_connections && !evict_oldest_idle()) {
+      ::close(fd);  // every connection held is being answered or sending a request
+      return;
+    }
+    auto owned = std::make_unique<Connection>(fd);
+    Connection& c = *owned;
+    c.deadline = Clock::now() + std::chrono::seconds(limits_.idle_seconds);
+    connections_.emplace(&c, std::move(owned));
+    watch(c, EPOLLIN | EPOLLRDHUP, EPOLL_CTL_ADD);
+  }
+
+  // At the connection limit, the idle connection that would time out first makes room.
+  bool evict_oldest_idle() {
+    Connection* oldest = nullptr;
+    for (auto& [key, c] : connections_)
+      if (c->phase == Connection::Phase::waiting && c->buffered() == 0 &&
+          (!oldest || c->deadline < oldest->deadline))
+        oldest = c.get();
+    if (oldest) destroy(*oldest);
+    return oldest != nullptr;
+  }
+
+  void on_event(Connection& c, std::uint32_t events) {
+    switch (c.phase) {
+      case Connection::Phase::busy:
+        if (events & (EPOLLRDHUP | EPOLLHUP | EPOLLERR)) {
+          std::lock_guard lock(c.watch_mutex);
+          c.client_left = true;
+          if (c.watch_flag) c.watch_flag->store(true);
+        }
+        return;  // one-shot: re-armed when the worker gives it back
+      case Connection::Phase::closing: {
+        std::array<char, kReadChunk> sink;
+        for (;;) {
+          const ssize_t n = ::recv(c.fd, sink.data(), sink.size(), MSG_DONTWAIT);
+          if (n > 0) continue;
+          if (n < 0 && errno == EINTR) continue;
+          if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) return;
+          destroy(c);  // the client closed too, or the socket failed
+          return;
+        }
+      }
+      case Connection::Phase::waiting:
+        receive_header(c);
+        return;
+    }
+  }
+
+  // Reads what a waiting connection has sent; dispatches it once its request header is whole.
+  void receive_header(Connection& c) {
+    bool ended = false;
+    for (;;) {
+      c.make_room(kReadChunk);
+      const ssize_t n =
+          ::recv(c.fd, c.buffer.data() + c.end, c.buffer.size() - c.end, MSG_DONTWAIT);
+      if (n > 0) {
+        if (c.buffered() == 0) {
+          c.started = Clock::now();
+          c.deadline = c.started + std::chrono::seconds(limits_.header_seconds);
+        }
+        c.end += static_cast<std::size_t>(n);
+        if (c.header_complete() || c.buffered() > limits_.max_header_bytes) break;
+        continue;
+      }
+      if (n < 0 && errno == EINTR) continue;
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) break;
+      ended = true;  // FIN (n == 0) or an error
+      c.peer_closed = true;
+      break;
+    }
+    if (c.header_complete())
+      dispatch(c);  // also after a FIN: a client may shut its side once its request is sent
+    else if (ended)
+      destroy(c);
+    else if (c.buffered() > limits_.max_header_bytes)
+      answer_and_close(c, "431 Request Header Fields Too Large", "header_too_large",
+                       "the request header is over the limit of " +
+                           std::to_string(limits_.max_header_bytes / 1024) + " KiB");
+  }
+
+  void dispatch(Connection& c) {
+    std::lock_guard lock(mutex_);
+    if (!pool_) {
+      destroy(c);
+      return;
+    }
+    c.phase = Connection::Phase::busy;
+    {
+      std::lock_guard watch_lock(c.watch_mutex);
+      c.client_left = false;
+    }
+    // After a FIN before the request, only a reset (HUP, ERR) means the client has gone.
+    watch(c, (c.peer_closed ? 0u : std::uint32_t{EPOLLRDHUP}) | EPOLLONESHOT);
+    pool_->enqueue([this, &c] { serve_(c); });
+  }
+
+  void after_answer(Connection& c, bool stopping) {
+    if (c.close || c.peer_closed || stopping) {
+      close_gracefully(c);
+      return;
+    }
+    c.phase = Connection::Phase::waiting;
+    c.scanned = 0;
+    const auto now = Clock::now();
+    if (c.buffered() > 0) {  // the start of a pipelined request
+      c.started = now;
+      c.deadline = now + std::chrono::seconds(limits_.header_seconds);
+    } else {
+      c.deadline =
+          now + std::chrono::seconds(limits_.idle_seconds + limits_.keep_alive_grace_seconds);
+    }
+    watch(c, EPOLLIN | EPOLLRDHUP);
+  }
+
+  // A lingering close: the sending side is shut, then what the client still sends (the rest of a
+  // refused body) is read and dropped until it closes too, for at most the linger time. Closed
+  // with unread bytes, the socket would be reset and a client still sending would lose the answer.
+  void close_gracefully(Connection& c) {
+    ::shutdown(c.fd, SHUT_WR);
+    c.phase = Connection::Phase::closing;
+    c.deadline = Clock::now() + std::chrono::seconds(limits_.linger_seconds);
+    watch(c, EPOLLIN | EPOLLRDHUP);
+  }
+
+  // For a request refused before any worker saw it: the answer is small and sent without waiting
+  // (what the socket does not take at once is dropped), then the connection closes.
+  void answer_and_close(Connection& c, const std::string& status, const std::string& code,
+                        const std::string& message) {
+    const std::string body =
+        "{\"error\":{\"code\":\"" + code + "\",\"message\":\"" + message + "\"}}";
+    const std::string answer =
+        "HTTP/1.1 " + status +
+        "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
+        "\r\nConnection: close\r\n\r\n" + body;
+    [[maybe_unused]] auto sent =
+        ::send(c.fd, answer.data(), answer.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
+    close_gracefully(c);
+  }
+
+  void destroy(Connection& c) {
+    ::epoll_ctl(epoll_, EPOLL_CTL_DEL, c.fd, nullptr);
+    ::close(c.fd);
+    connections_.erase(&c);
+  }
+
+  // Deadlines, checked on every turn: an idle connection closes, a header still incomplete is a
+  // 408, a lingering close ends. Once stopping, idle connections close at once.
+  void expire(Clock::time_point now, bool stopping) {
+    std::vector<Connection*> due;
+    for (auto& [key, c] : connections_)
+      if (c->phase != Connection::Phase::busy &&
+          (c->deadline <= now || (stopping && c->phase == Connection::Phase::waiting)))
+        due.push_back(c.get());
+    for (Connection* c : due) {
+      if (c->phase == Connection::Phase::waiting && c->buffered() > 0 && !stopping)
+        answer_and_close(*c, "408 Request Timeout", "request_timeout",
+                         "the request header was not complete within " +
+                             std::to_string(limits_.header_seconds) + " s");
+      else
+        destroy(*c);
+    }
+  }
+
+  const ConnectionLimits limits_;
+  const std::function<void(Connection&)> serve_;
+  int epoll_ = -1, wake_fd_ = -1;
+  // The poller thread's alone.
+  std::unordered_map<Connection*, std::unique_ptr<Connection>> connections_;
+
+  std::mutex mutex_;  // guards what follows
+  std::vector<int> adopted_;
+  std::vector<Connection*> returned_;
+  ConnectionThreads* pool_ = nullptr;
+  bool stopping_ = false, exiting_ = false;
+
+  std::thread thread_;  // last: it uses the members above
+};
+
+HttpServer::HttpServer(const ConnectionLimits& limits)
+    : limits_(limits),
+      poller_(std::make_unique<ConnectionPoller>(
+          limits_, [this](Connection& connection) { serve(connection); })) {
+  new_task_queue = [this] {
+    auto* pool = new ConnectionThreads(limits_.max_threads, limits_.max_active_connections,
+                                       [this] { poller_->detach(); });
+    poller_->attach(pool);
+    return pool;
   };
   // Small answers go out at once: with Nagle's algorithm and the client's delayed ACK every
   // keep-alive answer waited for the ACK timer.
   set_tcp_nodelay(true);
   set_read_timeout(limits.read_timeout_seconds);
   set_write_timeout(limits.write_timeout_seconds);
-  // Idle sockets give their threads back after this. Clients reuse an idle socket for less than
-  // the Keep-Alive timeout they are told (undici: 2 s less); the margin must also cover a busy
-  // client's delay in reading an answer, so it stays at 5 s.
+  // Only what httplib tells clients in Keep-Alive: timeout=; the poller keeps the deadlines.
   set_keep_alive_timeout(limits.idle_seconds);
   set_keep_alive_max_count(10000);  // a slider or a benchmark keeps one connection busy
 }
 
+HttpServer::~HttpServer() = default;
+
 bool HttpServer::set_backlog(int backlog) {
   const int socket = svr_sock_;
   return socket >= 0 && ::listen(socket, backlog) == 0;
-}
-
-void HttpServer::header_complete() {
-  if (current_connection) current_connection->in_header = false;
 }
 
 void HttpServer::close_after_answer() {
@@ -157,51 +484,47 @@ Clock::time_point HttpServer::request_started() {
   return current_connection ? current_connection->started : Clock::now();
 }
 
+DisconnectWatch::DisconnectWatch(std::atomic<bool>* flag) : connection_(current_connection) {
+  if (!connection_) return;
+  std::lock_guard lock(connection_->watch_mutex);
+  connection_->watch_flag = flag;
+  if (connection_->client_left) flag->store(true);
+}
+
+DisconnectWatch::~DisconnectWatch() {
+  if (!connection_) return;
+  std::lock_guard lock(connection_->watch_mutex);
+  connection_->watch_flag = nullptr;
+}
+
+bool DisconnectWatch::client_left() const {
+  if (!connection_) return false;
+  std::lock_guard lock(connection_->watch_mutex);
+  return connection_->client_left;
+}
+
+// httplib's accept loop hands each new socket here, on a pool thread: the poller takes it.
 bool HttpServer::process_and_close_socket(socket_t sock) {
-  ConnectionState state;
-  current_connection = &state;
-  ConnectionStream stream(sock, limits_, state);
-  // Waits for the next request's first byte, up to the idle timeout; an idle connection also
-  // ends when the server stops.
-  const auto next_request = [&] {
-    const auto idle_until = Clock::now() + std::chrono::seconds(limits_.idle_seconds);
-    while (!stream.has_buffered()) {
-      if (svr_sock_ == INVALID_SOCKET) return false;
-      const auto left =
-          std::chrono::duration_cast<std::chrono::milliseconds>(idle_until - Clock::now());
-      if (left.count() <= 0) return false;
-      if (wait_for(sock, POLLIN, static_cast<int>(std::min<long long>(left.count(), 100))) > 0)
-        return true;
-    }
-    return svr_sock_ != INVALID_SOCKET;
-  };
-  bool ok = false;
-  for (std::size_t left = keep_alive_max_count_; left > 0 && next_request(); --left) {
-    state.in_header = true;
-    state.started = Clock::now();
-    state.header_deadline = state.started + std::chrono::seconds(limits_.header_seconds);
+  poller_->adopt(sock);
+  return true;
+}
+
+void HttpServer::serve(Connection& connection) {
+  current_connection = &connection;
+  ConnectionStream stream(connection, limits_);
+  for (;;) {
+    const bool last = ++connection.requests >= keep_alive_max_count_ || svr_sock_ == INVALID_SOCKET;
     bool connection_closed = false;
-    ok = process_request(stream, left == 1, connection_closed, nullptr);
-    state.in_header = false;
-    if (!ok || connection_closed || state.close) break;
+    const bool ok = process_request(stream, last, connection_closed, nullptr);
+    ConnectionThreads::deactivate();
+    if (!ok || connection_closed || last) connection.close = true;
+    if (connection.close) break;
+    connection.scanned = 0;
+    if (!connection.header_complete()) break;  // the poller waits for the rest
+    connection.started = Clock::now();         // pipelined: answered at once
   }
   current_connection = nullptr;
-  // A lingering close: the answer is sent and the sending side shut, then what the client still
-  // sends (the rest of a refused body) is read and dropped until it closes too, for at most 2 s.
-  // Closed with unread bytes, the socket would be reset and the client, still sending, would
-  // lose the answer.
-  ::shutdown(sock, SHUT_WR);
-  const auto linger_until = Clock::now() + std::chrono::seconds(2);
-  std::array<char, 16384> sink;
-  for (;;) {
-    const auto left =
-        std::chrono::duration_cast<std::chrono::milliseconds>(linger_until - Clock::now());
-    if (left.count() <= 0 || wait_for(sock, POLLIN, static_cast<int>(left.count())) <= 0) break;
-    const ssize_t n = ::recv(sock, sink.data(), sink.size(), 0);
-    if (n == 0 || (n < 0 && errno != EINTR)) break;
-  }
-  ::close(sock);
-  return ok;
+  poller_->give_back(connection);
 }
 
 void ConnectionThreads::enqueue(std::function<void()> task) {
@@ -219,15 +542,23 @@ void ConnectionThreads::enqueue(std::function<void()> task) {
 }
 
 void ConnectionThreads::shutdown() {
+  if (before_shutdown_) before_shutdown_();  // nothing more is dispatched to this pool
   {
     std::lock_guard lock(mutex_);
     stopping_ = true;
   }
   ready_.notify_all();
   slot_free_.notify_all();
-  // httplib enqueues nothing after calling shutdown: threads_ no longer changes.
+  // httplib enqueues nothing after calling shutdown, nor the poller once detached: threads_ no
+  // longer changes.
   for (std::thread& thread : threads_) thread.join();
 }
+
+namespace {
+// The pool this thread works for (null outside one), and whether its request holds a slot.
+thread_local ConnectionThreads* current_pool = nullptr;
+thread_local bool holds_slot = false;
+}  // namespace
 
 void ConnectionThreads::activate() {
   ConnectionThreads* pool = current_pool;

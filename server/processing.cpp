@@ -15,6 +15,7 @@
 #include "lapmesh/error.h"
 #include "lapmesh/filters.h"
 #include "server/api_error.h"
+#include "server/client_watch.h"
 #include "server/store.h"
 
 namespace lapmesh::server {
@@ -23,13 +24,18 @@ namespace {
 using nlohmann::json;
 
 // Runs iterative work under the service's time limit for one request: past it (or once the
-// server shuts down) core throws Cancelled, which becomes a 503 that says what to ask for instead.
+// server shuts down) core throws Cancelled, which becomes a 503 that says what to ask for instead;
+// the client closing its connection stops the work too.
 template <class Work>
 auto within_work_limit(Service& service, Work&& work) {
   WorkLimit::Budget budget(service.work_limit());
+  const DisconnectWatch watch(budget.flag());
   try {
     return work(budget.flag());
   } catch (const Cancelled&) {
+    // Nobody reads this answer: the status is for the log and /metrics (nginx's "client closed").
+    if (watch.client_left())
+      throw ApiError(499, "client_closed", "the client closed the connection before the answer");
     char limit[32];
     std::snprintf(limit, sizeof limit, "%g", service.work_limit().max_seconds());
     throw ApiError(503, "over_time_limit",

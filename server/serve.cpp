@@ -9,9 +9,11 @@
 #include <fcntl.h>
 #include <malloc.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -83,6 +85,23 @@ void limit_malloc_arenas() {
   if (!std::getenv("MALLOC_ARENA_MAX") && !std::getenv("GLIBC_TUNABLES")) ::mallopt(M_ARENA_MAX, 2);
 }
 
+// Each connection is a descriptor: the soft limit (often 1,024) is raised to the hard one, and
+// the connections held stay under it with room for the store's files and the pipes.
+std::size_t open_connection_limit(std::size_t wanted) {
+  constexpr rlim_t kOtherDescriptors = 128;
+  rlimit limit{};
+  if (::getrlimit(RLIMIT_NOFILE, &limit) != 0) return wanted;
+  if (limit.rlim_cur < limit.rlim_max) {
+    rlimit raised = limit;
+    raised.rlim_cur = limit.rlim_max;
+    if (::setrlimit(RLIMIT_NOFILE, &raised) == 0) limit = raised;
+  }
+  if (limit.rlim_cur == RLIM_INFINITY) return wanted;
+  const rlim_t usable = limit.rlim_cur > 2 * kOtherDescriptors ? limit.rlim_cur - kOtherDescriptors
+                                                               : limit.rlim_cur / 2;
+  return std::min<std::size_t>(wanted, usable);
+}
+
 // Gives freed memory back to the system at most once a second, after the cache was used (it may
 // have evicted) or a job ended: glibc returns only the top of a heap by itself, so the pages of
 // an evicted factorisation in the middle of one stayed resident.
@@ -134,7 +153,8 @@ int run(const ServeOptions& options) {
                 upload.mesh.id.c_str());
   }
   Metrics metrics;
-  const ConnectionLimits limits;
+  ConnectionLimits limits;
+  limits.max_connections = open_connection_limit(limits.max_connections);
   HttpServer http(limits);
   http.set_payload_max_length(options.service.max_upload_bytes);
   // SO_REUSEADDR only: httplib's default also sets SO_REUSEPORT, with which a second server on a

@@ -26,7 +26,8 @@ class WorkLimit {
     ~Budget();
     Budget(const Budget&) = delete;
     Budget& operator=(const Budget&) = delete;
-    const std::atomic<bool>* flag() const { return &entry_->flag; }
+    // Raised once the request must stop; others may raise it too (the client leaving).
+    std::atomic<bool>* flag() const { return &entry_->flag; }
 
    private:
     struct Entry {

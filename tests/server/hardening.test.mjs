@@ -228,22 +228,25 @@ async function probe(url) {
 }
 
 test('idle and slowly-sent connections do not take the server offline', async () => {
-  // 16 slowloris connections or 160 idle ones used to hold every HTTP thread.
+  // 16 slowloris connections or 160 idle ones used to hold every HTTP thread; later, with a
+  // thread per connection up to 256, 256 headers trickling in held them all for 10 s. Headers
+  // now arrive in the poller, which holds no thread for them: 300 tricklers, 100 idle
+  // connections and 10 bodies trickling in (those hold a thread each) leave the server answering.
   const sockets = [];
   try {
-    for (let i = 0; i < 40; ++i) sockets.push(await connect(server.url));  // idle: send nothing
+    for (let i = 0; i < 100; ++i) sockets.push(await connect(server.url));  // idle: send nothing
     const slow = [];
-    for (let i = 0; i < 20; ++i) {
+    for (let i = 0; i < 310; ++i) {
       const socket = await connect(server.url);
       socket.on('error', () => {});
-      socket.write(i % 2 ? 'GET /api/health HTTP/1.1\r\nHost: x\r\n'
+      socket.write(i < 300 ? 'GET /api/health HTTP/1.1\r\nHost: x\r\n'
         : 'POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 100000000\r\n\r\n');
       slow.push(socket);
       sockets.push(socket);
     }
     for (const socket of sockets) socket.on('error', () => {});
     const trickle = setInterval(() => {
-      for (const [i, socket] of slow.entries()) if (!socket.destroyed) socket.write(i % 2 ? 'X-a: b\r\n' : 'a');
+      for (const [i, socket] of slow.entries()) if (!socket.destroyed) socket.write(i < 300 ? 'X-a: b\r\n' : 'a');
     }, 500);
     try {
       const times = [];
@@ -294,6 +297,69 @@ test('bodies sent a byte at a time are cut off, and the server answers again', a
   } finally {
     for (const socket of slow) socket.destroy();
   }
+  await assertAlive();
+});
+
+test('keep-alive connections between requests hold no slot: a new client is answered at once', async () => {
+  // A connection used to count against the 16 requests served at once from its first request
+  // until it closed, so 16 idle keep-alive clients (a page each) made the 17th wait 5 s.
+  const sockets = [];
+  // One request on a kept-open socket; its answer within 3 s, or the reason there was none.
+  const ask = (socket) => new Promise((resolve, reject) => {
+    let answer = '';
+    const done = (result) => {
+      clearTimeout(timer);
+      socket.off('data', onData);
+      socket.off('close', onClose);
+      result instanceof Error ? reject(result) : resolve(result);
+    };
+    const onData = (chunk) => {
+      answer += chunk;
+      if (/\r\n\r\n[\s\S]*\}/.test(answer)) done(answer);
+    };
+    const onClose = () => done(new Error('the server closed the connection'));
+    const timer = setTimeout(() => done(new Error('no answer within 3 s')), 3000);
+    socket.on('data', onData);
+    socket.on('close', onClose);
+    socket.on('error', () => {});
+    socket.write('GET /api/health HTTP/1.1\r\nHost: x\r\n\r\n');
+  });
+  try {
+    for (let i = 0; i < 24; ++i) {
+      const socket = await connect(server.url);
+      sockets.push(socket);
+      assert.match(await ask(socket), /^HTTP\/1\.1 200 /);
+    }
+    assert.ok(await probe(server.url) < 1000);
+    // And each is still open for its next request.
+    for (const socket of sockets) assert.match(await ask(socket), /^HTTP\/1\.1 200 /);
+  } finally {
+    for (const socket of sockets) socket.destroy();
+  }
+});
+
+test('a client that goes away stops the work of its request', async () => {
+  // The work used to go on until --max-request-seconds (30 s): 10,000 implicit iterations on a
+  // 50k-vertex mesh compute for over a minute. Now the poller sees the connection close and the
+  // work stops at its next iteration, recorded as 499 (nginx's "client closed request").
+  const { id } = await upload(api, 'nefertiti.obj');
+  const controller = new AbortController();
+  const answer = api(`/api/meshes/${id}/filter`, {
+    method: 'POST', signal: controller.signal, headers: { Accept: 'application/octet-stream' },
+    body: JSON.stringify({ type: 'laplacian_implicit', weights: 'cotan', iterations: 10000 }),
+  }).then((r) => r.status, (error) => error.name);
+  await new Promise((r) => setTimeout(r, 1500));
+  controller.abort();
+  assert.equal(await answer, 'AbortError');
+  const start = Date.now();
+  let metrics = '';
+  while (Date.now() - start < 5000) {
+    metrics = await (await api('/metrics')).text();
+    if (/route="\/api\/meshes\/\{id\}\/filter",status="499"/.test(metrics)) break;
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  assert.match(metrics, /route="\/api\/meshes\/\{id\}\/filter",status="499"/,
+    'the work did not stop within 5 s of the client leaving');
   await assertAlive();
 });
 

@@ -149,6 +149,7 @@ test('a k the mesh cannot have is refused when posted, naming its limit', async 
 
 test('a request header must be complete within 10 s, however slowly it trickles', async () => {
   // httplib bounds each read (3 s) but not the header: a line every 2 s held a thread for ever.
+  // The header now arrives in the poller, which holds no thread for it and answers 408.
   const { hostname, port } = new URL(server.url);
   const socket = net.connect({ host: hostname, port: Number(port) });
   socket.on('error', () => {});
@@ -167,7 +168,8 @@ test('a request header must be complete within 10 s, however slowly it trickles'
   }
   const seconds = (Date.now() - start) / 1000;
   assert.ok(seconds >= 9 && seconds < 13, `closed after ${seconds.toFixed(1)} s`);
-  assert.match(answer, /^HTTP\/1\.1 400 /);
+  assert.match(answer, /^HTTP\/1\.1 408 /);
+  assert.match(answer, /"request_timeout"/);
   assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
 });
 

@@ -1,0 +1,27 @@
+#pragma once
+// Stops work nobody will read: while a DisconnectWatch lives on the thread answering a request,
+// its flag is raised if that request's client closes the connection (a FIN or a reset after
+// the request was taken up; http_server.cpp watches the socket). Outside a request it does
+// nothing. Like nginx, it takes a client that shuts only its sending side while waiting for
+// the answer for gone: HTTP clients keep it open until they have the answer.
+#include <atomic>
+
+namespace lapmesh::server {
+
+struct Connection;
+
+class DisconnectWatch {
+ public:
+  // `flag` must outlive the watch.
+  explicit DisconnectWatch(std::atomic<bool>* flag);
+  ~DisconnectWatch();
+  DisconnectWatch(const DisconnectWatch&) = delete;
+  DisconnectWatch& operator=(const DisconnectWatch&) = delete;
+  // The client left while the watch lived (or before).
+  bool client_left() const;
+
+ private:
+  Connection* connection_;
+};
+
+}  // namespace lapmesh::server
