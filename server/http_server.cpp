@@ -80,13 +80,17 @@ struct Connection {
   bool client_left = false;
 
   std::size_t buffered() const { return end - begin; }
-  bool header_complete() {
+  // The length of the request header at the front of the unread bytes, its blank line
+  // included; 0 while it is incomplete.
+  std::size_t header_length() {
     const std::string_view unread(buffer.data() + begin, buffered());
     const std::size_t from = scanned >= kHeaderEnd.size() ? scanned - kHeaderEnd.size() + 1 : 0;
-    if (unread.find(kHeaderEnd, from) != std::string_view::npos) return true;
+    const std::size_t at = unread.find(kHeaderEnd, from);
+    if (at != std::string_view::npos) return at + kHeaderEnd.size();
     scanned = unread.size();
-    return false;
+    return 0;
   }
+  bool header_complete() { return header_length() > 0; }
   // Room for more bytes at the end, the unread ones moved to the front first.
   void make_room(std::size_t at_least) {
     if (begin > 0) {
@@ -341,14 +345,16 @@ class ConnectionPoller {
       c.peer_closed = true;
       break;
     }
-    if (c.header_complete())
-      dispatch(c);  // also after a FIN: a client may shut its side once its request is sent
-    else if (ended)
-      destroy(c);
-    else if (c.buffered() > limits_.max_header_bytes)
+    const std::size_t header = c.header_length();
+    if (header > limits_.max_header_bytes ||
+        (header == 0 && c.buffered() > limits_.max_header_bytes))
       answer_and_close(c, "431 Request Header Fields Too Large", "header_too_large",
                        "the request header is over the limit of " +
                            std::to_string(limits_.max_header_bytes / 1024) + " KiB");
+    else if (header > 0)
+      dispatch(c);  // also after a FIN: a client may shut its side once its request is sent
+    else if (ended)
+      destroy(c);
   }
 
   void dispatch(Connection& c) {
@@ -404,7 +410,7 @@ class ConnectionPoller {
     const std::string answer =
         "HTTP/1.1 " + status +
         "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
-        "\r\nConnection: close\r\n\r\n" + body;
+        "\r\nServer-Timing: handler;dur=0\r\nConnection: close\r\n\r\n" + body;
     [[maybe_unused]] auto sent =
         ::send(c.fd, answer.data(), answer.size(), MSG_DONTWAIT | MSG_NOSIGNAL);
     close_gracefully(c);

@@ -173,6 +173,16 @@ test('a request header must be complete within 10 s, however slowly it trickles'
   assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
 });
 
+test('a request header over 64 KiB is a 431, and the connection closes', async () => {
+  // The poller buffers a header until it is whole: the buffer, not the client, sets the bound.
+  const { answer, closed } = await raw(`GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: ${'a'.repeat(70000)}\r\n\r\n`);
+  assert.ok(closed);
+  assert.deepEqual(statuses(answer), [431], answer);
+  assert.match(answer, /"header_too_large"/);
+  assert.match(answer, /\r\nServer-Timing: handler;dur=0\r\n/);
+  assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
+});
+
 test('a body announced over --max-upload-mb is refused before it is read', async () => {
   // httplib read and dropped all of it first, at the client's pace, holding a connection slot.
   const start = Date.now();
