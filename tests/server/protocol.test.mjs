@@ -149,6 +149,7 @@ test('a k the mesh cannot have is refused when posted, naming its limit', async 
 
 test('a request header must be complete within 10 s, however slowly it trickles', async () => {
   // httplib bounds each read (3 s) but not the header: a line every 2 s held a thread for ever.
+  // The header now arrives in the poller, which holds no thread for it and answers 408.
   const { hostname, port } = new URL(server.url);
   const socket = net.connect({ host: hostname, port: Number(port) });
   socket.on('error', () => {});
@@ -167,7 +168,18 @@ test('a request header must be complete within 10 s, however slowly it trickles'
   }
   const seconds = (Date.now() - start) / 1000;
   assert.ok(seconds >= 9 && seconds < 13, `closed after ${seconds.toFixed(1)} s`);
-  assert.match(answer, /^HTTP\/1\.1 400 /);
+  assert.match(answer, /^HTTP\/1\.1 408 /);
+  assert.match(answer, /"request_timeout"/);
+  assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
+});
+
+test('a request header over 64 KiB is a 431, and the connection closes', async () => {
+  // The poller buffers a header until it is whole: the buffer, not the client, sets the bound.
+  const { answer, closed } = await raw(`GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: ${'a'.repeat(70000)}\r\n\r\n`);
+  assert.ok(closed);
+  assert.deepEqual(statuses(answer), [431], answer);
+  assert.match(answer, /"header_too_large"/);
+  assert.match(answer, /\r\nServer-Timing: handler;dur=0\r\n/);
   assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
 });
 
