@@ -15,9 +15,10 @@
 // Iteration (one "iteration" = one global and one local step):
 //   global: x_free from L_w x = b(R) with the anchors, the handles and the outside held, where
 //          L_w is the weighted Laplacian restricted to the free vertices, factorised once;
-//   local: R_i = the rotation closest to the cell's covariance, by its 3x3 SVD (read off the
-//          closed-form eigen-decomposition of S^T S; iterative SVD for a rank < 2 covariance),
-//          with the smallest singular pair's sign flipped when the SVD would give a reflection.
+//   local: R_i = the rotation maximising trace(R_i S_i) for the cell's covariance S_i, the
+//          rotation of the SVD with the smallest singular pair's sign flipped when it would be a
+//          reflection; computed by Horn's quaternion method (the leading eigenvector of a 4x4
+//          symmetric matrix, as in QCP), by the SVD for a nearly collinear cell.
 // The iteration is Anderson-accelerated (arap.cpp); an accelerated iterate is only kept when it
 // lowers E. Both steps minimise E exactly over their variables, so E never increases. The rotations
 // are the warm start: a solve begins with a global step using the rotations it is given (identity
