@@ -97,13 +97,15 @@ void BM_ArapFactorise(benchmark::State& state) {
 
 // A drag frame as the server runs one for a named `drag`: the cached factorisation, the drag's
 // warm start (the previous frame's rotations and positions), state.range(0) iterations at most
-// with the default tolerance and Anderson acceleration.
+// with the default tolerance and Anderson acceleration; state.range(1) threads (the default 1;
+// 0 = OpenMP's default, OMP_NUM_THREADS).
 void BM_ArapDragFrame(benchmark::State& state) {
   const EditCase& c = arap_case();
   const ArapEditor editor(c.mesh, c.region);
   ArapWarmStart drag;
   ArapOptions options;
   options.max_iterations = static_cast<int>(state.range(0));
+  options.threads = static_cast<int>(state.range(1));
   int move = 0;
   int iterations = 0;
   for (auto _ : state) {
@@ -148,7 +150,10 @@ BENCHMARK(BM_LinearFactorise)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_LinearMoveCached)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LinearMoveRefactorised)->Unit(benchmark::kMillisecond)->Iterations(3);
 BENCHMARK(BM_ArapFactorise)->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_ArapDragFrame)->Unit(benchmark::kMillisecond)->Arg(3)->Arg(5)->Arg(10);
+BENCHMARK(BM_ArapDragFrame)
+    ->Unit(benchmark::kMillisecond)
+    ->ArgNames({"iterations", "threads"})
+    ->ArgsProduct({{3, 5, 10}, {1, 0}});
 BENCHMARK(BM_ArapDragFrameConcurrent)->Unit(benchmark::kMillisecond)->Threads(2)->UseRealTime();
 BENCHMARK(BM_ArapOneShot)->Unit(benchmark::kMillisecond)->Iterations(3);
 

@@ -6,6 +6,8 @@
 #include <optional>
 #include <string>
 
+#include <omp.h>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
@@ -121,8 +123,9 @@ Eigen::Matrix3d closest_rotation(const Eigen::Matrix3d& S, double bound) {
 // the result does not depend on the thread count.
 class AndersonHistory {
  public:
-  AndersonHistory(Eigen::Index size, int capacity)
+  AndersonHistory(Eigen::Index size, int capacity, int threads)
       : capacity_(capacity),
+        threads_(threads),
         dF_(size, capacity),
         dG_(size, capacity),
         gram_(capacity, capacity),
@@ -144,7 +147,8 @@ class AndersonHistory {
     const int kept = static_cast<int>(others.size());
     const int chunks = static_cast<int>((size + chunk - 1) / chunk);
     Eigen::MatrixXd partial(chunks, 2 + 2 * kept);
-#pragma omp parallel for schedule(static) if (size > 4 * chunk)
+#pragma omp parallel for schedule(static) \
+    num_threads(threads_) if (threads_ > 1 && size > 4 * chunk)
     for (int c = 0; c < chunks; ++c) {
       const Eigen::Index begin = c * chunk, length = std::min(chunk, size - begin);
       auto df = dF_.col(slot).segment(begin, length);
@@ -189,7 +193,8 @@ class AndersonHistory {
     const Eigen::VectorXd coefficient = theta.cwiseQuotient(norm_.head(stored_));
     candidate.resize(f.rows(), f.cols());
     Eigen::Map<Eigen::VectorXd> out(candidate.data(), size);
-#pragma omp parallel for schedule(static) if (size > 4 * chunk)
+#pragma omp parallel for schedule(static) \
+    num_threads(threads_) if (threads_ > 1 && size > 4 * chunk)
     for (int c = 0; c < chunks; ++c) {
       const Eigen::Index begin = c * chunk, length = std::min(chunk, size - begin);
       out.segment(begin, length).noalias() =
@@ -202,7 +207,7 @@ class AndersonHistory {
 
  private:
   static constexpr Eigen::Index chunk = 4096;
-  int capacity_, stored_ = 0, next_ = 0;
+  int capacity_, threads_, stored_ = 0, next_ = 0;
   Eigen::MatrixXd dF_, dG_, gram_;
   Eigen::VectorXd norm_;  // the dF columns' norms (the columns are stored unscaled)
 };
@@ -242,11 +247,11 @@ struct ArapEditor::Impl {
   // Best rotations for `x` (one column per vertex) and the energy they give; `cell_energy` is
   // scratch (summed in cell order, so the energy does not depend on the thread count).
   double local_step(const Eigen::Matrix3Xd& x, std::vector<Eigen::Matrix3d>& rotations,
-                    std::vector<double>& cell_energy) const;
+                    std::vector<double>& cell_energy, int threads) const;
   // The global step's right-hand side for `rotations` into `rhs` (free vertices x 3);
   // `constant` = a + L_FH d_H.
   void global_rhs(const std::vector<Eigen::Matrix3d>& rotations, const Eigen::MatrixXd& constant,
-                  Eigen::MatrixXd& rhs) const;
+                  Eigen::MatrixXd& rhs, int threads) const;
 };
 
 ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
@@ -334,10 +339,10 @@ ArapEditor& ArapEditor::operator=(ArapEditor&&) noexcept = default;
 
 double ArapEditor::Impl::local_step(const Eigen::Matrix3Xd& x,
                                     std::vector<Eigen::Matrix3d>& rotations,
-                                    std::vector<double>& cell_energy) const {
+                                    std::vector<double>& cell_energy, int threads) const {
   const int cell_count = static_cast<int>(cells.size());
   cell_energy.resize(cells.size());
-#pragma omp parallel for schedule(static) if (cell_count > 2000)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && cell_count > 2000)
   for (int c = 0; c < cell_count; ++c) {
     const Eigen::Vector3d xi = x.col(cells[c]);
     Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
@@ -360,9 +365,10 @@ double ArapEditor::Impl::local_step(const Eigen::Matrix3Xd& x,
 }
 
 void ArapEditor::Impl::global_rhs(const std::vector<Eigen::Matrix3d>& rotations,
-                                  const Eigen::MatrixXd& constant, Eigen::MatrixXd& rhs) const {
+                                  const Eigen::MatrixXd& constant, Eigen::MatrixXd& rhs,
+                                  int threads) const {
   const int free_count = static_cast<int>(free_cell.size());
-#pragma omp parallel for schedule(static) if (free_count > 2000)
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1 && free_count > 2000)
   for (int f = 0; f < free_count; ++f) {
     const int c = free_cell[f];
     Eigen::Vector3d b = rotations[c] * edge_sum[f];
@@ -387,6 +393,10 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
                          std::to_string(options.max_iterations));
   if (!(options.tolerance >= 0) || !std::isfinite(options.tolerance))
     throw ParameterError("the ARAP tolerance must be a finite number >= 0");
+  if (options.threads < 0)
+    throw ParameterError("the ARAP thread count must be >= 0, got " +
+                         std::to_string(options.threads));
+  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
   const bool warm_given = warm && !warm->empty();
   if (warm_given && (warm->rotations.size() != s.cells.size() ||
                      warm->free_positions.rows() != static_cast<Eigen::Index>(roles.free.size())))
@@ -415,7 +425,7 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
     for (int f = 0; f < free_count; ++f) warm->free_positions.row(f) = x.col(roles.free[f]);
   };
   if (free_count == 0) {
-    result.energies.push_back(s.local_step(x, rotations, cell_energy));
+    result.energies.push_back(s.local_step(x, rotations, cell_energy, threads));
     result.converged = true;
     finish();
     return result;
@@ -442,14 +452,14 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
   // gives both the energy of the new iterate and the rotations of the next global step.
   const int history = std::max(0, options.anderson_history);
   std::optional<AndersonHistory> anderson;
-  if (history > 0) anderson.emplace(static_cast<Eigen::Index>(free_count) * 3, history);
+  if (history > 0) anderson.emplace(static_cast<Eigen::Index>(free_count) * 3, history, threads);
   Eigen::MatrixXd g(free_count, 3), f(free_count, 3), previous_f, previous_g, candidate;
   std::vector<Eigen::Matrix3d> candidate_rotations;
   double energy = std::numeric_limits<double>::infinity();
   while (result.iterations < options.max_iterations) {
     if (options.cancel && *options.cancel) throw Cancelled();
-    s.global_rhs(rotations, constant, g);
-    s.factor->solve_in_place(g);
+    s.global_rhs(rotations, constant, g, threads);
+    s.factor->solve_in_place(g, threads);
     f.noalias() = g - u;
     ++result.iterations;
     // Converged when a local-global step would move no vertex more than the tolerance: the
@@ -460,7 +470,7 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
         anderson->extrapolate(f, previous_f, g, previous_g, candidate)) {
       place(candidate);
       candidate_rotations.resize(rotations.size());
-      const double candidate_energy = s.local_step(x, candidate_rotations, cell_energy);
+      const double candidate_energy = s.local_step(x, candidate_rotations, cell_energy, threads);
       if (candidate_energy < energy) {
         u.swap(candidate);
         rotations.swap(candidate_rotations);
@@ -473,7 +483,7 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
     if (!accelerated) {
       u = g;
       place(u);
-      energy = s.local_step(x, rotations, cell_energy);
+      energy = s.local_step(x, rotations, cell_energy, threads);
     }
     previous_f.swap(f);
     previous_g.swap(g);

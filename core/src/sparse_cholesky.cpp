@@ -92,13 +92,14 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
 
 SparseCholesky::~SparseCholesky() = default;
 
-void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B) const {
+void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threads) const {
   if (B.rows() != size_)
     throw std::invalid_argument("sparse Cholesky: right-hand side has the wrong size");
   std::lock_guard<std::mutex> lock(mutex_);
   const Eigen::Index columns = B.cols();
-  const int groups = static_cast<int>(
-      std::min<Eigen::Index>(columns, static_cast<Eigen::Index>(state_->workspaces.size())));
+  Eigen::Index solvers = static_cast<Eigen::Index>(state_->workspaces.size());
+  if (max_threads > 0) solvers = std::min<Eigen::Index>(solvers, max_threads);
+  const int groups = static_cast<int>(std::min<Eigen::Index>(columns, solvers));
   if (groups == 0) return;
   bool failed = false;
 #pragma omp parallel for num_threads(groups) schedule(static, 1)

@@ -32,8 +32,9 @@ class SparseCholesky {
   SparseCholesky(const SparseCholesky&) = delete;
   SparseCholesky& operator=(const SparseCholesky&) = delete;
 
-  // B <- A^-1 B. Calls are serialised (the solve workspaces are the factor's own).
-  void solve_in_place(Eigen::Ref<Eigen::MatrixXd> B) const;
+  // B <- A^-1 B. Calls are serialised (the solve workspaces are the factor's own). With
+  // parallel_columns, at most `max_threads` threads (0 = as many as there are workspaces).
+  void solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threads = 0) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
   Eigen::Index size() const { return size_; }
 

@@ -24,11 +24,6 @@ namespace {
 
 using test::max_distance;
 
-// libgomp comes with core (which links OpenMP); its thread-count setting without its header.
-extern "C" void omp_set_num_threads(int);
-extern "C" int omp_get_max_threads();
-const int default_threads = omp_get_max_threads();
-
 Eigen::MatrixX3d rows_of(const Eigen::MatrixX3d& positions, const std::vector<int>& ids) {
   Eigen::MatrixX3d out(static_cast<Eigen::Index>(ids.size()), 3);
   for (size_t i = 0; i < ids.size(); ++i)
@@ -464,11 +459,11 @@ TEST(Arap, TheAnswerDoesNotDependOnTheThreadCount) {
                                    Eigen::RowVector3d(0.2 * (high - low), 0, 0);
   const ArapEditor editor(mesh, region);
   std::vector<ArapResult> results;
-  for (int threads : {1, 2, 3}) {
-    omp_set_num_threads(threads);
-    results.push_back(editor.solve(targets, {6, 0.0}, nullptr));
+  for (int threads : {1, 2, 3, 0}) {
+    ArapOptions options{6, 0.0};
+    options.threads = threads;
+    results.push_back(editor.solve(targets, options, nullptr));
   }
-  omp_set_num_threads(default_threads);
   for (size_t k = 1; k < results.size(); ++k) {
     EXPECT_EQ(results[k].energies, results[0].energies) << k;
     EXPECT_EQ(results[k].positions, results[0].positions) << k;
@@ -567,6 +562,9 @@ TEST(Arap, BadInputIsAClearParameterError) {
                          "handle target 0 is not a finite position");
   expect_parameter_error([&] { editor.solve(c.targets, {0, 1e-4}); }, "at least 1 iteration");
   expect_parameter_error([&] { editor.solve(c.targets, {5, std::nan("")}); }, "tolerance");
+  ArapOptions negative;
+  negative.threads = -1;
+  expect_parameter_error([&] { editor.solve(c.targets, negative); }, "thread count");
 }
 
 }  // namespace
