@@ -738,7 +738,12 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     res.set_header("WWW-Authenticate", "Bearer");
     send_error(res, 401, "unauthorized", "this server needs \"Authorization: Bearer <token>\"");
     set_server_timing(res);
-    ConnectionThreads::deactivate();  // an unread body may follow: no slot for it
+    // Its body is not read: what follows on the connection is not a request. The lingering close
+    // drops the body, and the client gets the 401 rather than a 400 for its body's bytes.
+    if (req.get_header_value("Content-Length") != "0") {
+      res.set_header("Connection", "close");
+      HttpServer::close_after_answer();
+    }
     metrics.record(req.method, "(unauthorized)", 401, 0.0);
     return httplib::Server::HandlerResponse::Handled;
   });

@@ -173,6 +173,20 @@ test('a request header must be complete within 10 s, however slowly it trickles'
   assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
 });
 
+test('a 401 to a request with a body closes the connection instead of reading the body as a request', async () => {
+  // The unread body used to be parsed as the next request: a 400 followed the 401.
+  const body = '{"type": "lowpass", "k": 3}';
+  const { answer, closed } = await raw(`POST /api/meshes/0123456789abcdef0123456789abcdef/filter HTTP/1.1\r\nHost: x\r\n`
+    + `Authorization: Bearer wrong\r\nContent-Length: ${body.length}\r\n\r\n${body}`);
+  assert.ok(closed);
+  assert.deepEqual(statuses(answer), [401], answer);
+  assert.match(answer, /\r\nConnection: close\r\n/i);
+  // Without a body the connection stays open for the next request.
+  const { answer: two } = await raw('GET /api/meshes HTTP/1.1\r\nHost: x\r\n\r\n'
+    + `GET /api/health HTTP/1.1\r\nHost: x\r\n${auth}Connection: close\r\n\r\n`);
+  assert.deepEqual(statuses(two), [401, 200], two);
+});
+
 test('a request header over 64 KiB is a 431, and the connection closes', async () => {
   // The poller buffers a header until it is whole: the buffer, not the client, sets the bound.
   const { answer, closed } = await raw(`GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: ${'a'.repeat(70000)}\r\n\r\n`);
