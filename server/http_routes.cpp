@@ -267,12 +267,21 @@ using Handler = std::function<void(const Request&, Response&)>;
 // held its connection slot for as long as its Content-Length promised.
 constexpr double kBodyGraceSeconds = 5.0;
 constexpr double kMinBodyRate = 8 * 1024.0;
+// A body up to this is read without a large-body slot (http_server.h): the page's requests.
+constexpr std::size_t kSmallBodyBytes = 64 * 1024;
 
 // Reads the body into req.body, or a multipart form's fields into req.files. `max_bytes` bounds
 // the body as decoded: httplib applies its own limit to Content-Length only, not to chunked or
 // gzip-encoded bodies (a 1 MB gzip bomb inflated to 1 GiB).
 void read_body(Request& req, Response& res, const httplib::ContentReader& content_reader,
                std::size_t max_bytes) {
+  // A body that may be large (announced so, chunked, or encoded) waits for a slot of its own.
+  std::size_t announced = 0;
+  const std::string length = req.get_header_value("Content-Length");
+  const auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), announced);
+  if (ec != std::errc() || end != length.data() + length.size() || announced > kSmallBodyBytes ||
+      req.has_header("Transfer-Encoding") || req.has_header("Content-Encoding"))
+    ConnectionThreads::acquire(ConnectionThreads::Slot::large_body);
   const auto start = std::chrono::steady_clock::now();
   std::size_t received = 0;
   bool too_slow = false, too_large = false;
@@ -315,16 +324,12 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
       return keeps_coming(length);
     });
   }
+  ConnectionThreads::release(ConnectionThreads::Slot::large_body);
   if (complete) return;
   HttpServer::close_after_answer();  // the rest of the body is not a request
-  if (res.status == 413 || too_large) {
-    ConnectionThreads::deactivate();  // the rest of the body is not read
+  if (res.status == 413 || too_large)
     throw ApiError(413, "too_large", "the request body is over the limit (--max-upload-mb)");
-  }
-  if (too_slow) {
-    ConnectionThreads::deactivate();  // the rest of this connection is not a request
-    throw ApiError(408, "request_timeout", "the request body arrived too slowly");
-  }
+  if (too_slow) throw ApiError(408, "request_timeout", "the request body arrived too slowly");
   throw ApiError(400, "invalid_request", "the request body could not be read");
 }
 
@@ -383,23 +388,28 @@ class Router {
       set_server_timing(res, seconds);
       metrics_.record(method, path, res.status, seconds);
     };
+    // The handler computes with a work slot (http_server.h), taken once the body is read.
+    const Handler working = [handler](const Request& req, Response& res) {
+      ConnectionThreads::acquire(ConnectionThreads::Slot::work);
+      handler(req, res);
+    };
     if (method == "GET") {
       http_.Get(pattern,
-                [timed, handler](const Request& req, Response& res) { timed(req, res, handler); });
+                [timed, working](const Request& req, Response& res) { timed(req, res, working); });
     } else if (method == "DELETE") {
-      http_.Delete(pattern, [timed, handler](const Request& req, Response& res) {
-        timed(req, res, handler);
+      http_.Delete(pattern, [timed, working](const Request& req, Response& res) {
+        timed(req, res, working);
       });
     } else if (method == "POST") {
       // Bodies are read here rather than by httplib, which caps form-encoded bodies (curl's
       // default for --data-binary) at 8 KiB and parses them as a query string.
-      http_.Post(pattern, [timed, handler, max_body = max_body_](
+      http_.Post(pattern, [timed, working, max_body = max_body_](
                               const Request& req, Response& res,
                               const httplib::ContentReader& content_reader) {
         Request with_body = req;
         timed(with_body, res, [&](const Request&, Response& r) {
           read_body(with_body, r, content_reader, max_body);
-          handler(with_body, r);
+          working(with_body, r);
         });
       });
     } else {
@@ -689,7 +699,6 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
                                 max_body = service.options().max_upload_bytes](const Request& req,
                                                                                Response& res) {
     routing_started = std::chrono::steady_clock::now();
-    ConnectionThreads::activate();  // a complete request header: from here the request counts
     // Both framings at once is how requests are smuggled past a proxy that reads the other one
     // (RFC 9112, 6.3): refused, and the connection closed, since where this body ends is unknown.
     if (req.has_header("Content-Length") && req.has_header("Transfer-Encoding")) {
@@ -698,7 +707,6 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       res.set_header("Connection", "close");
       set_server_timing(res);
       HttpServer::close_after_answer();
-      ConnectionThreads::deactivate();
       metrics.record(req.method, "(unmatched)", 400, 0.0);
       return httplib::Server::HandlerResponse::Handled;
     }
@@ -712,7 +720,6 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
         res.set_header("Connection", "close");
         set_server_timing(res);
         HttpServer::close_after_answer();
-        ConnectionThreads::deactivate();
         metrics.record(req.method, "(unmatched)", 413, 0.0);
         return httplib::Server::HandlerResponse::Handled;
       }

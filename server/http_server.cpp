@@ -386,7 +386,7 @@ class ConnectionPoller {
       c.deadline = now + std::chrono::seconds(limits_.header_seconds);
     } else {
       c.deadline =
-          now + std::chrono::seconds(limits_.idle_seconds + limits_.keep_alive_grace_seconds);
+          now + std::chrono::seconds(limits_.keep_alive_seconds + limits_.keep_alive_grace_seconds);
     }
     watch(c, EPOLLIN | EPOLLRDHUP);
   }
@@ -460,8 +460,8 @@ HttpServer::HttpServer(const ConnectionLimits& limits)
       poller_(std::make_unique<ConnectionPoller>(
           limits_, [this](Connection& connection) { serve(connection); })) {
   new_task_queue = [this] {
-    auto* pool = new ConnectionThreads(limits_.max_threads, limits_.max_active_connections,
-                                       [this] { poller_->detach(); });
+    auto* pool = new ConnectionThreads(limits_.max_threads, limits_.max_working,
+                                       limits_.max_large_bodies, [this] { poller_->detach(); });
     poller_->attach(pool);
     return pool;
   };
@@ -471,7 +471,7 @@ HttpServer::HttpServer(const ConnectionLimits& limits)
   set_read_timeout(limits.read_timeout_seconds);
   set_write_timeout(limits.write_timeout_seconds);
   // Only what httplib tells clients in Keep-Alive: timeout=; the poller keeps the deadlines.
-  set_keep_alive_timeout(limits.idle_seconds);
+  set_keep_alive_timeout(limits.keep_alive_seconds);
   set_keep_alive_max_count(10000);  // a slider or a benchmark keeps one connection busy
 }
 
@@ -522,7 +522,7 @@ void HttpServer::serve(Connection& connection) {
     const bool last = ++connection.requests >= keep_alive_max_count_ || svr_sock_ == INVALID_SOCKET;
     bool connection_closed = false;
     const bool ok = process_request(stream, last, connection_closed, nullptr);
-    ConnectionThreads::deactivate();
+    ConnectionThreads::release_all();
     if (!ok || connection_closed || last) connection.close = true;
     if (connection.close) break;
     connection.scanned = 0;
@@ -561,30 +561,37 @@ void ConnectionThreads::shutdown() {
 }
 
 namespace {
-// The pool this thread works for (null outside one), and whether its request holds a slot.
+// The pool this thread works for (null outside one), and the slots its request holds.
 thread_local ConnectionThreads* current_pool = nullptr;
-thread_local bool holds_slot = false;
+thread_local bool holds[2] = {false, false};
 }  // namespace
 
-void ConnectionThreads::activate() {
+void ConnectionThreads::acquire(Slot slot) {
   ConnectionThreads* pool = current_pool;
-  if (!pool || holds_slot) return;
+  const auto kind = static_cast<std::size_t>(slot);
+  if (!pool || holds[kind]) return;
   std::unique_lock lock(pool->mutex_);
-  pool->slot_free_.wait(lock,
-                        [pool] { return pool->active_ < pool->max_active_ || pool->stopping_; });
-  ++pool->active_;
-  holds_slot = true;
+  pool->slot_free_.wait(
+      lock, [pool, kind] { return pool->active_[kind] < pool->max_[kind] || pool->stopping_; });
+  ++pool->active_[kind];
+  holds[kind] = true;
 }
 
-void ConnectionThreads::deactivate() {
+void ConnectionThreads::release(Slot slot) {
   ConnectionThreads* pool = current_pool;
-  if (!pool || !holds_slot) return;
+  const auto kind = static_cast<std::size_t>(slot);
+  if (!pool || !holds[kind]) return;
   {
     std::lock_guard lock(pool->mutex_);
-    --pool->active_;
+    --pool->active_[kind];
   }
-  holds_slot = false;
-  pool->slot_free_.notify_one();
+  holds[kind] = false;
+  pool->slot_free_.notify_all();  // waiters of both kinds share the condition
+}
+
+void ConnectionThreads::release_all() {
+  release(Slot::large_body);
+  release(Slot::work);
 }
 
 void ConnectionThreads::work() {
@@ -598,7 +605,7 @@ void ConnectionThreads::work() {
     --idle_;
     lock.unlock();
     task();
-    deactivate();
+    release_all();
     lock.lock();
     ++idle_;
   }

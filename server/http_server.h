@@ -24,17 +24,21 @@
 namespace lapmesh::server {
 
 struct ConnectionLimits {
-  std::size_t max_connections = 4096;       // open connections held (the oldest idle one yields)
-  std::size_t max_threads = 256;            // requests worked on at once, waiting ones included
-  std::size_t max_active_connections = 16;  // requests past their header at once; more wait
-  int read_timeout_seconds = 3;             // longest wait for the next bytes of a request's body
-  int write_timeout_seconds = 5;            // longest wait for the client to take more of an answer
-  int idle_seconds = 5;  // an idle connection is closed (the Keep-Alive timeout told)
-  // Between requests, a connection stays open this much past the Keep-Alive timeout it was
-  // told: clients reuse an idle socket until shortly before that timeout (undici: 1 s), counted
-  // from when they read the answer, and a client late in reading one (a busy page, a loaded
-  // test) would otherwise send its next request into a socket the server is closing.
-  int keep_alive_grace_seconds = 3;
+  std::size_t max_connections = 4096;  // open connections held (the oldest idle one yields)
+  std::size_t max_threads = 256;       // requests being handled at once, waiting ones included
+  std::size_t max_working = 16;        // requests computing their answer at once; more wait
+  std::size_t max_large_bodies = 16;   // bodies over 64 KiB read at once (http_routes.cpp)
+  int read_timeout_seconds = 3;        // longest wait for the next bytes of a request's body
+  int write_timeout_seconds = 5;       // longest wait for the client to take more of an answer
+  int idle_seconds = 5;                // a new connection that sends nothing is closed after this
+  // Between requests: clients are told Keep-Alive: timeout=keep_alive_seconds, and the server
+  // keeps the connection keep_alive_grace_seconds longer. Clients reuse an idle socket until
+  // shortly before the timeout they were told (undici: 1 s), counted from when they read the
+  // answer; a client late in reading one (a busy page, a loaded test) would otherwise send its
+  // next request into a socket the server is closing. Idle connections cost no thread, and at
+  // max_connections the oldest idle one is closed for a new one, so they may stay long.
+  int keep_alive_seconds = 15;
+  int keep_alive_grace_seconds = 15;
   int header_seconds = 10;  // a request line and headers must be complete within this
   std::size_t max_header_bytes = 64 * 1024;  // a longer request header is a 431
   int linger_seconds = 2;  // after a closing answer, what the client still sends is drained
@@ -68,38 +72,44 @@ class HttpServer : public httplib::Server {
   std::unique_ptr<ConnectionPoller> poller_;
 };
 
-// A thread per request being worked on, started when a request finds no idle thread, up to a
+// A thread per request being handled, started when a request finds no idle thread, up to a
 // maximum; threads stay for the next requests. Beyond the maximum, requests wait in the queue.
-// Active requests are counted apart: a request becomes active with its complete header (the
-// pre-routing handler calls activate()) and stays so until its answer is sent, and at most
-// `max_active` are; the others wait before they are handled.
+// Two kinds of slot bound what the threads do at once, so that neither waits for the other:
+// `work`, taken once a request's body is read, for computing its answer (CPU, memory), and
+// `large_body`, for reading a body over 64 KiB (memory; a body
+// trickling in holds one until it is cut off). Small requests, the page's, never wait behind
+// uploads. A thread gives back what it holds after each request.
 class ConnectionThreads : public httplib::TaskQueue {
  public:
-  ConnectionThreads(std::size_t max_threads, std::size_t max_active,
+  enum class Slot { large_body, work };
+
+  ConnectionThreads(std::size_t max_threads, std::size_t max_working, std::size_t max_large_bodies,
                     std::function<void()> before_shutdown)
       : max_threads_(max_threads),
-        max_active_(max_active),
+        max_{max_large_bodies, max_working},
         before_shutdown_(std::move(before_shutdown)) {}
   void enqueue(std::function<void()> task) override;
   void shutdown() override;
 
-  // This thread's request has a complete header: makes it active, waiting for a slot.
-  static void activate();
-  // Gives the slot back: when the answer is sent, or when a request is cut off for arriving too
-  // slowly (what follows it will not be handled).
-  static void deactivate();
+  // Takes a slot of this kind for this thread's request, waiting for one (no-op if held or
+  // outside a pool).
+  static void acquire(Slot slot);
+  // Gives it back (no-op if not held).
+  static void release(Slot slot);
+  static void release_all();
 
  private:
   void work();
 
-  const std::size_t max_threads_, max_active_;
+  const std::size_t max_threads_;
+  const std::size_t max_[2];
   const std::function<void()> before_shutdown_;
   std::mutex mutex_;
   std::condition_variable ready_, slot_free_;
   std::deque<std::function<void()>> tasks_;
   std::vector<std::thread> threads_;
-  std::size_t idle_ = 0;    // threads waiting for a task, counted from their start
-  std::size_t active_ = 0;  // active requests
+  std::size_t idle_ = 0;            // threads waiting for a task, counted from their start
+  std::size_t active_[2] = {0, 0};  // slots held, per kind
   bool stopping_ = false;
 };
 

@@ -230,13 +230,14 @@ async function probe(url) {
 test('idle and slowly-sent connections do not take the server offline', async () => {
   // 16 slowloris connections or 160 idle ones used to hold every HTTP thread; later, with a
   // thread per connection up to 256, 256 headers trickling in held them all for 10 s. Headers
-  // now arrive in the poller, which holds no thread for them: 300 tricklers, 100 idle
-  // connections and 10 bodies trickling in (those hold a thread each) leave the server answering.
+  // now arrive in the poller, which holds no thread for them: 300 tricklers and 100 idle
+  // connections leave the server answering. Bodies trickling in hold a thread and one of the 16
+  // large-body slots each; 40 of them once held every slot requests compute in as well.
   const sockets = [];
   try {
     for (let i = 0; i < 100; ++i) sockets.push(await connect(server.url));  // idle: send nothing
     const slow = [];
-    for (let i = 0; i < 310; ++i) {
+    for (let i = 0; i < 340; ++i) {
       const socket = await connect(server.url);
       socket.on('error', () => {});
       socket.write(i < 300 ? 'GET /api/health HTTP/1.1\r\nHost: x\r\n'

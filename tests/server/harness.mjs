@@ -58,7 +58,7 @@ export async function startServer({ dataDir = tempDir(), args = [] } = {}) {
 }
 
 // fetch with the server's URL prefix; returns the Response. Connections close after each answer
-// unless keepAlive: the server's stop waits for idle keep-alive connections (up to 5 s).
+// unless keepAlive (the server closes idle keep-alive connections when it stops).
 export function client(server, { token, keepAlive = false } = {}) {
   return (route, init = {}) => {
     const headers = { ...(keepAlive ? {} : { Connection: 'close' }), ...(init.headers ?? {}) };
