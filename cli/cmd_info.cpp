@@ -1,7 +1,7 @@
 #include <cstdio>
 
 #include "cli/commands.h"
-#include "server/json_encode.h"
+#include "requests/json_encode.h"
 
 namespace lapmesh::commands {
 

@@ -8,7 +8,7 @@
 #include "cli/commands.h"
 #include "lapmesh/error.h"
 #include "lapmesh/tuning.h"
-#include "server/json_encode.h"
+#include "requests/json_encode.h"
 
 namespace {
 

@@ -1,5 +1,6 @@
 # lapmesh_requests: the requests both front ends serve (spectrum, filter, ROI, edit), each parsed in
-# one step from a JSON body or command-line options and applied to core. No HTTP, no CLI.
-add_library(lapmesh_requests STATIC fields.cpp requests.cpp)
+# one step from a JSON body or command-line options and applied to core, and the JSON shapes both
+# print (the mesh report, printable messages). No HTTP, no CLI.
+add_library(lapmesh_requests STATIC fields.cpp json_encode.cpp requests.cpp)
 target_include_directories(lapmesh_requests PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(lapmesh_requests PUBLIC lapmesh::core nlohmann_json::nlohmann_json)

@@ -21,10 +21,10 @@
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/normals.h"
 #include "requests/fields.h"
+#include "requests/json_encode.h"
 #include "requests/requests.h"
 #include "server/api_error.h"
 #include "server/http_server.h"
-#include "server/json_encode.h"
 #include "server/processing.h"
 #include "server/request_fields.h"
 

@@ -14,8 +14,8 @@
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/report.h"
+#include "requests/json_encode.h"
 #include "server/api_error.h"
-#include "server/json_encode.h"
 
 namespace lapmesh::server {
 namespace {

@@ -2,7 +2,7 @@
 
 #include "cli_support.h"
 #include "lapmesh/io/matrix_market.h"
-#include "server/json_encode.h"
+#include "requests/json_encode.h"
 
 namespace lapmesh {
 namespace {

@@ -1,4 +1,4 @@
-#include "server/json_encode.h"
+#include "requests/json_encode.h"
 
 namespace lapmesh {
 
