@@ -16,6 +16,8 @@
 #include <system_error>
 #include <unordered_map>
 
+#include <nlohmann/json.hpp>
+
 namespace lapmesh::server {
 
 using Clock = std::chrono::steady_clock;
@@ -105,6 +107,16 @@ struct Connection {
 namespace {
 
 thread_local Connection* current_connection = nullptr;
+
+// The one rule for a request header in the buffer, for the poller and for a worker's next
+// pipelined request alike.
+enum class HeaderState { incomplete, complete, too_large };
+HeaderState header_state(Connection& c, const ConnectionLimits& limits) {
+  const std::size_t length = c.header_length();
+  if (length > limits.max_header_bytes || (length == 0 && c.buffered() > limits.max_header_bytes))
+    return HeaderState::too_large;
+  return length > 0 ? HeaderState::complete : HeaderState::incomplete;
+}
 
 // A connection's byte stream for httplib's request parser: the bytes the poller or an earlier
 // read buffered first, then the socket. Reads wait at most the read timeout.
@@ -345,16 +357,25 @@ class ConnectionPoller {
       c.peer_closed = true;
       break;
     }
-    const std::size_t header = c.header_length();
-    if (header > limits_.max_header_bytes ||
-        (header == 0 && c.buffered() > limits_.max_header_bytes))
-      answer_and_close(c, "431 Request Header Fields Too Large", "header_too_large",
-                       "the request header is over the limit of " +
-                           std::to_string(limits_.max_header_bytes / 1024) + " KiB");
-    else if (header > 0)
-      dispatch(c);  // also after a FIN: a client may shut its side once its request is sent
-    else if (ended)
-      destroy(c);
+    if (!take_up(c) && ended) destroy(c);
+  }
+
+  // What the buffered bytes of a waiting connection call for: a whole header is dispatched, one
+  // over the limit (whole or not) is a 431. False while the header is incomplete and in bounds.
+  bool take_up(Connection& c) {
+    switch (header_state(c, limits_)) {
+      case HeaderState::too_large:
+        answer_and_close(c, "431 Request Header Fields Too Large", "header_too_large",
+                         "the request header is over the limit of " +
+                             std::to_string(limits_.max_header_bytes / 1024) + " KiB");
+        return true;
+      case HeaderState::complete:
+        dispatch(c);  // also after a FIN: a client may shut its side once its request is sent
+        return true;
+      case HeaderState::incomplete:
+        return false;
+    }
+    return false;
   }
 
   void dispatch(Connection& c) {
@@ -381,9 +402,10 @@ class ConnectionPoller {
     c.phase = Connection::Phase::waiting;
     c.scanned = 0;
     const auto now = Clock::now();
-    if (c.buffered() > 0) {  // the start of a pipelined request
+    if (c.buffered() > 0) {  // the start of a pipelined request the worker left (too large?)
       c.started = now;
       c.deadline = now + std::chrono::seconds(limits_.header_seconds);
+      if (take_up(c)) return;
     } else {
       c.deadline =
           now + std::chrono::seconds(limits_.keep_alive_seconds + limits_.keep_alive_grace_seconds);
@@ -406,7 +428,7 @@ class ConnectionPoller {
   void answer_and_close(Connection& c, const std::string& status, const std::string& code,
                         const std::string& message) {
     const std::string body =
-        "{\"error\":{\"code\":\"" + code + "\",\"message\":\"" + message + "\"}}";
+        nlohmann::json{{"error", {{"code", code}, {"message", message}}}}.dump();
     const std::string answer =
         "HTTP/1.1 " + status +
         "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
@@ -526,8 +548,9 @@ void HttpServer::serve(Connection& connection) {
     if (!ok || connection_closed || last) connection.close = true;
     if (connection.close) break;
     connection.scanned = 0;
-    if (!connection.header_complete()) break;  // the poller waits for the rest
-    connection.started = Clock::now();         // pipelined: answered at once
+    // Not whole, or too large: the poller waits for the rest, or answers 431.
+    if (header_state(connection, limits_) != HeaderState::complete) break;
+    connection.started = Clock::now();  // pipelined: answered at once
   }
   current_connection = nullptr;
   poller_->give_back(connection);
@@ -604,8 +627,7 @@ void ConnectionThreads::work() {
     tasks_.pop_front();
     --idle_;
     lock.unlock();
-    task();
-    release_all();
+    task();  // serve() gives back the slots after each request
     lock.lock();
     ++idle_;
   }

@@ -194,6 +194,10 @@ test('a request header over 64 KiB is a 431, and the connection closes', async (
   assert.deepEqual(statuses(answer), [431], answer);
   assert.match(answer, /"header_too_large"/);
   assert.match(answer, /\r\nServer-Timing: handler;dur=0\r\n/);
+  // The same rule for a request pipelined behind another one.
+  const { answer: two } = await raw(`GET /api/health HTTP/1.1\r\nHost: x\r\n${auth}\r\n`
+    + `GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: ${'a'.repeat(70000)}\r\n\r\n`);
+  assert.deepEqual(statuses(two), [200, 431], two);
   assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
 });
 
