@@ -98,7 +98,9 @@ try {
   console.log(`  server (Server-Timing): ${fmt(f.serverMs.filter)}`);
   console.log(`  request (server + transfer + decode): ${fmt(f.phases.filter.map((x) => x.request))}`);
   console.log(`  client update: ${fmt(f.phases.filter.map((x) => x.apply))}; of which copy ${fmt(f.updates.map((x) => x.copy))}, normals ${fmt(f.updates.map((x) => x.normals))}, bounds ${fmt(f.updates.map((x) => x.bounds))}`);
-  console.log(`  BVH refit (deferred to idle time, once the positions stop changing): ${f.lastRefitMs?.toFixed(1)} ms`);
+  // The refit runs 250 ms after the last change, when the page is idle: wait for it.
+  await page.waitForFunction(() => window.lapmesh.light().lastRefitMs !== null, null, { timeout: 5000 });
+  console.log(`  BVH refit (deferred to idle time, once the positions stop changing): ${(await light()).lastRefitMs.toFixed(1)} ms`);
 
   await page.locator('#panel-eigen summary').click();
   await page.locator('#eig-on').check();

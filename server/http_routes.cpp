@@ -671,20 +671,19 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     const requests::Limits limits = request_limits(service, id);
     const json body = body_object(req);
     requests::JsonFields fields(body);
-    const std::vector<int> roi =
-        requests::apply_roi(requests::parse_roi(fields, limits), *service.mesh(id));
-    res.set_header("X-ROI-Count", std::to_string(roi.size()));
+    const auto roi = roi_vertices(service, id, requests::parse_roi(fields, limits));
+    res.set_header("X-ROI-Count", std::to_string(roi->size()));
     if (accepts(req, "application/octet-stream")) {
       static_assert(std::endian::native == std::endian::little);
-      std::string bytes(sizeof(std::uint32_t) * roi.size(), '\0');
-      for (std::size_t i = 0; i < roi.size(); ++i) {
-        const auto v = static_cast<std::uint32_t>(roi[i]);
+      std::string bytes(sizeof(std::uint32_t) * roi->size(), '\0');
+      for (std::size_t i = 0; i < roi->size(); ++i) {
+        const auto v = static_cast<std::uint32_t>((*roi)[i]);
         std::memcpy(bytes.data() + sizeof v * i, &v, sizeof v);
       }
       res.set_content(bytes, "application/octet-stream");
       return;
     }
-    send_json(res, 200, {{"vertices", roi}, {"count", roi.size()}});
+    send_json(res, 200, {{"vertices", *roi}, {"count", roi->size()}});
   });
 
   r.add("GET", "/metrics", [&service, &metrics](const Request&, Response& res) {

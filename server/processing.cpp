@@ -6,6 +6,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -56,17 +57,58 @@ struct ArapDrag {
   mutable ArapWarmStart warm;
 };
 
+// An edit's ROI as ascending ids without repeats, with a digest for the session's key.
+struct RoiIds {
+  std::vector<int> ids;
+  std::string digest;
+};
+
+RoiIds roi_ids(std::vector<int> ids) {
+  if (!std::is_sorted(ids.begin(), ids.end())) std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  const std::string_view bytes(reinterpret_cast<const char*>(ids.data()), sizeof(int) * ids.size());
+  std::string digest = content_id(bytes);
+  return {std::move(ids), std::move(digest)};
+}
+
+// The cached ball's entry: its ids and their digest, so a drag frame neither walks the mesh nor
+// hashes the ROI again.
+struct CachedRoi {
+  RoiIds roi;
+};
+
+std::string ball_key(const std::string& id, const requests::RoiBall& ball) {
+  char radius[40];
+  std::snprintf(radius, sizeof radius, "%a", ball.radius);  // exact, unlike a decimal
+  return "edit/" + id + "/roi/" + std::to_string(ball.center) + "/" + radius;
+}
+
+std::shared_ptr<const CachedRoi> cached_roi(Service& service, const std::string& id,
+                                            const requests::RoiBall& ball) {
+  const std::string key = ball_key(id, ball);
+  if (auto hit = service.cache().get<CachedRoi>(key)) return hit;
+  auto roi = std::make_shared<const CachedRoi>(
+      CachedRoi{roi_ids(requests::apply_roi(ball, *service.mesh(id)))});
+  service.cache().put<CachedRoi>(key, roi, sizeof(int) * roi->roi.ids.size() + key.size());
+  return roi;
+}
+
 // The key names the session by what its factorisation depends on, hashed to stay short.
-std::string editor_key(const std::string& id, const std::string& solver, const EditRegion& region) {
-  std::vector<int> roi = region.roi, anchors = region.anchors;
-  std::sort(roi.begin(), roi.end());
-  roi.erase(std::unique(roi.begin(), roi.end()), roi.end());
+std::string editor_key(const std::string& id, const std::string& solver, const RoiIds& roi,
+                       const EditRegion& region) {
+  std::vector<int> anchors = region.anchors;
   std::sort(anchors.begin(), anchors.end());
-  const json description = {{"roi", roi}, {"anchors", anchors}, {"handles", region.handles}};
+  const json description = {{"roi", roi.digest}, {"anchors", anchors}, {"handles", region.handles}};
   return "edit/" + id + "/" + solver + "/" + content_id(description.dump());
 }
 
 }  // namespace
+
+std::shared_ptr<const std::vector<int>> roi_vertices(Service& service, const std::string& id,
+                                                     const requests::RoiBall& ball) {
+  auto roi = cached_roi(service, id, ball);
+  return {roi, &roi->roi.ids};  // shares the cache entry's ownership
+}
 
 requests::Limits request_limits(Service& service, const std::string& id) {
   requests::Limits limits;
@@ -102,19 +144,28 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
 
 EditResult edit_positions(Service& service, const std::string& id, const requests::EditSpec& spec) {
   auto mesh = service.mesh(id);
-  requests::EditProblem problem = requests::edit_problem(spec, *mesh);
+  std::shared_ptr<const CachedRoi> ball;
+  requests::EditProblem problem;
+  if (spec.roi_ball) {
+    ball = cached_roi(service, id, *spec.roi_ball);
+    requests::EditSpec with_ids = spec;
+    with_ids.roi_ball.reset();
+    with_ids.roi = ball->roi.ids;
+    problem = requests::edit_problem(with_ids, *mesh);
+  } else {
+    problem = requests::edit_problem(spec, *mesh);
+  }
   EditRegion& region = problem.region;
   const Eigen::MatrixX3d& targets = problem.targets;
+  const RoiIds roi = ball ? ball->roi : roi_ids(region.roi);
   EditResult result;
-  result.roi = region.roi;
-  std::sort(result.roi.begin(), result.roi.end());
-  result.roi.erase(std::unique(result.roi.begin(), result.roi.end()), result.roi.end());
+  result.roi = roi.ids;
   // An estimate: the Cholesky factor of a mesh Laplacian holds a few dozen entries per row.
   auto factor_bytes = [](int free_vertices) { return std::size_t{48} * 12 * (free_vertices + 1); };
   if (spec.method == requests::EditMethod::arap) {
     ArapOptions options;
     options.max_iterations = spec.iterations;
-    const std::string key = editor_key(id, "arap", region);
+    const std::string key = editor_key(id, "arap", roi, region);
     auto session = service.cache().get<ArapSession>(key);
     result.reused_factorization = session != nullptr;
     if (!session) {
@@ -146,7 +197,7 @@ EditResult edit_positions(Service& service, const std::string& id, const request
     });
     return result;
   }
-  const std::string key = editor_key(id, to_string(spec.laplacian), region);
+  const std::string key = editor_key(id, to_string(spec.laplacian), roi, region);
   auto editor = service.cache().get<LaplacianEditor>(key);
   result.reused_factorization = editor != nullptr;
   if (!editor) {

@@ -1,6 +1,7 @@
 #pragma once
 // The filter and edit requests on the service's state: a parsed spec (requests/requests.h) applied
 // to the stored mesh with what the service caches (spectra, editing sessions).
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,12 @@ namespace lapmesh::server {
 // The bounds a request for mesh `id` is parsed against (its vertex count, --max-k); 404 for an
 // unknown id.
 requests::Limits request_limits(Service& service, const std::string& id);
+
+// The vertices of an ROI ball, ascending (POST /api/meshes/{id}/roi and a ball-shaped edit ROI).
+// Cached per mesh, centre and radius: a drag sends the same ball with every frame, and finding it
+// walks the whole mesh.
+std::shared_ptr<const std::vector<int>> roi_vertices(Service& service, const std::string& id,
+                                                     const requests::RoiBall& ball);
 
 // New positions (cleaned vertex order) for POST /api/meshes/{id}/filter. Spectral filters need a
 // computed spectrum with enough eigenpairs (409 otherwise); classical smoothing does not, and
