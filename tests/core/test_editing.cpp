@@ -64,6 +64,22 @@ struct SphereCase {
     targets.row(0) += Eigen::RowVector3d(0.1, 0.3, -0.2);
     targets.row(1) += Eigen::RowVector3d(-0.2, 0.05, 0.1);
   }
+
+  // Handles at their targets and anchors at rest, exactly; nothing outside the ROI moves; and the
+  // free vertices did follow the handles.
+  void expect_constraints_met(const Eigen::MatrixX3d& x) const {
+    EXPECT_EQ(rows_of(x, region.handles), targets);
+    EXPECT_EQ(rows_of(x, region.anchors), rows_of(mesh.positions, region.anchors));
+    int moved = 0;
+    for (int v = 0; v < mesh.vertex_count(); ++v) {
+      const bool in_roi = std::binary_search(region.roi.begin(), region.roi.end(), v);
+      if (!in_roi) {
+        EXPECT_EQ(x.row(v), mesh.positions.row(v)) << v;
+      }
+      if (in_roi && (x.row(v) - mesh.positions.row(v)).norm() > 1e-3) ++moved;
+    }
+    EXPECT_GT(moved, 10);
+  }
 };
 
 TEST(Editing, ZeroHandleDisplacementReturnsTheOriginal) {
@@ -79,20 +95,8 @@ TEST(Editing, ZeroHandleDisplacementReturnsTheOriginal) {
 
 TEST(Editing, ConstraintsAreMetExactlyAndTheOutsideNeverMoves) {
   const SphereCase c;
-  for (LaplacianKind kind : {LaplacianKind::cotan, LaplacianKind::graph}) {
-    const Eigen::MatrixX3d x = LaplacianEditor(c.mesh, kind, c.region).solve(c.targets);
-    EXPECT_EQ(rows_of(x, c.region.handles), c.targets);
-    EXPECT_EQ(rows_of(x, c.region.anchors), rows_of(c.mesh.positions, c.region.anchors));
-    int moved = 0;
-    for (int v = 0; v < c.mesh.vertex_count(); ++v) {
-      const bool in_roi = std::binary_search(c.region.roi.begin(), c.region.roi.end(), v);
-      if (!in_roi) {
-        EXPECT_EQ(x.row(v), c.mesh.positions.row(v)) << v;
-      }
-      if (in_roi && (x.row(v) - c.mesh.positions.row(v)).norm() > 1e-3) ++moved;
-    }
-    EXPECT_GT(moved, 10);  // the free vertices did follow the handles
-  }
+  for (LaplacianKind kind : {LaplacianKind::cotan, LaplacianKind::graph})
+    c.expect_constraints_met(LaplacianEditor(c.mesh, kind, c.region).solve(c.targets));
 }
 
 // Anchors are held at rest by definition, so "moving the anchors too" means making them
@@ -300,19 +304,7 @@ TEST(Arap, ARaisedCancelFlagStopsTheSolve) {
 
 TEST(Arap, ConstraintsAreMetExactlyAndTheOutsideNeverMoves) {
   const SphereCase c;
-  ArapEditor editor(c.mesh, c.region);
-  const Eigen::MatrixX3d x = editor.solve(c.targets).positions;
-  EXPECT_EQ(rows_of(x, c.region.handles), c.targets);
-  EXPECT_EQ(rows_of(x, c.region.anchors), rows_of(c.mesh.positions, c.region.anchors));
-  int moved = 0;
-  for (int v = 0; v < c.mesh.vertex_count(); ++v) {
-    const bool in_roi = std::binary_search(c.region.roi.begin(), c.region.roi.end(), v);
-    if (!in_roi) {
-      EXPECT_EQ(x.row(v), c.mesh.positions.row(v)) << v;
-    }
-    if (in_roi && (x.row(v) - c.mesh.positions.row(v)).norm() > 1e-3) ++moved;
-  }
-  EXPECT_GT(moved, 10);
+  c.expect_constraints_met(ArapEditor(c.mesh, c.region).solve(c.targets).positions);
 }
 
 TEST(Arap, TranslatingEveryConstraintTranslatesTheRoi) {
