@@ -143,6 +143,33 @@ test('anchors by shift-click, an ARAP drag', async () => {
   await page.locator('#edit-method').selectOption('laplacian');
 });
 
+test('side by side, a click on the right half picks on the result', async () => {
+  const { page } = ctx;
+  await page.locator('#clear-edit').click();
+  await page.locator('#compare').check();
+  const s0 = await waitForState(page, (s) => s.comparing, { what: 'side by side' });
+  const camera = s0.camera;
+  const full = await page.locator('#view').boundingBox();
+  assert.ok(camera.rect.left > full.x + full.width / 3, `the result is the right half: ${JSON.stringify(camera.rect)}`);
+  let best = -1, bestDepth = Infinity;
+  for (let v = 0; v < s0.vertexCount; ++v) {
+    const p = project(camera, s0.positions.slice(3 * v, 3 * v + 3));
+    if (p.depth < bestDepth) { bestDepth = p.depth; best = v; }
+  }
+  const at = project(camera, s0.positions.slice(3 * best, 3 * best + 3));
+  // The same vertex drawn on the original's (left) half: a click there hits no result.
+  await page.mouse.click(at.x - camera.rect.width, at.y);
+  await page.waitForTimeout(200);
+  assert.equal((await state(page)).handle, null, 'a click on the original picks nothing');
+  await page.mouse.click(at.x, at.y);
+  const s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0, { what: 'the handle' });
+  assert.equal(s.handle, best);
+  await page.locator('#compare').uncheck();
+  await waitForState(page, (s) => !s.comparing, { what: 'one view again' });
+  await page.locator('#clear-edit').click();
+  assertNoProblems(ctx.problems);
+});
+
 test('stretch preset is one button and undoable', async () => {
   const { page } = ctx;
   const s0 = await state(page);
