@@ -125,7 +125,8 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
                                                                        MatrixXd& coefficients,
                                                                        Index first) {
   auto target = block_.leftCols(count);
-  const double scale = target.colwise().squaredNorm().maxCoeff();
+  // No columns (the first block is all fresh directions): nothing to scale by.
+  const double scale = count > 0 ? target.colwise().squaredNorm().maxCoeff() : 0.0;
   coefficients = MatrixXd::Zero(cols, count);
   MatrixXd total_R = MatrixXd::Identity(count, count);
   Index rank = count;
