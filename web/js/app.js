@@ -1032,6 +1032,11 @@ window.addEventListener('hashchange', () => {
 // ---------------------------------------------------------------------------------------------
 // Test hook
 
+// The log's last entries (newest first) and the line each wrote, for the tests.
+const logEntries = [];
+const writeLog = api.log;
+api.log = (entry) => { writeLog(entry); logEntries.unshift({ ...entry, line: logList.firstChild.textContent }); logEntries.splice(50); };
+
 const busy = () => filterChannel.busy || editChannel.busy || eigChannel.busy || state.job !== null
   || prepareTimer !== null || preparesOut > 0;
 window.lapmesh = {
@@ -1109,6 +1114,7 @@ window.lapmesh = {
       banner: $('banner').hidden ? null : $('banner-text').textContent,
       tokenPrompts,
       logCount,
+      log: logEntries.map((entry) => ({ ...entry })),
       busy: busy() || filterChannel.busy,
       frames: viewer.frames,
       comparing: viewer.comparing,
