@@ -52,12 +52,14 @@ test('upload through the file input: the report shows the right counts', async (
   const report = await (await fetch(`${ctx.server.url}/api/meshes/${s.meshId}`, { headers: { Connection: 'close' } })).json();
   assert.equal(report.vertices, 829);
   assert.equal(s.vertexCount, report.vertices);
+  // The report the page holds (the test hook) has the server's counts.
+  for (const field of ['vertices', 'faces', 'components', 'boundary_loops', 'non_manifold_edges', 'non_manifold_vertices']) {
+    assert.equal(s.report[field], report[field], field);
+  }
+  // And the table shows them.
   const cell = (field) => page.locator(`#report td[data-field="${field}"]`).textContent();
-  assert.equal(await cell('vertices'), report.vertices.toLocaleString('en'));
-  assert.equal(await cell('faces'), report.faces.toLocaleString('en'));
-  assert.equal(await cell('components'), String(report.components));
-  assert.equal(await cell('boundary loops'), String(report.boundary_loops));
-  assert.equal(await cell('non-manifold edges'), String(report.non_manifold_edges));
+  assert.deepEqual(await Promise.all(['vertices', 'faces', 'components', 'boundary loops', 'non-manifold edges'].map(cell)),
+    [report.vertices, report.faces, report.components, report.boundary_loops, report.non_manifold_edges].map((n) => n.toLocaleString('en')));
   // The view shows the mesh: some pixels differ from the background.
   await page.waitForTimeout(200);
   await screenshot(page, 'load-report');

@@ -55,6 +55,15 @@ function redBlue(pixels) {
   return { red, blue };
 }
 
+// The colour bar's end text (fixed or exponential notation) is `value` to its last digit shown.
+async function assertShows(page, selector, value, what) {
+  const text = await page.locator(selector).textContent();
+  const [mantissa, exponent = '0'] = text.split('e');
+  const decimals = (mantissa.split('.')[1] ?? '').length;
+  assert.ok(decimals >= 2, `${what}: ${text} shows at least two decimals`);
+  closeTo(Number(text), value, 0.5 * 10 ** (Number(exponent) - decimals) * 1.001, `${what} (shown ${text})`);
+}
+
 async function phi(i) {
   const values = (await (await get(`/api/meshes/${id}/spectra/cotan/eigenvectors/${i}`)).json()).values;
   return { min: Math.min(...values), max: Math.max(...values) };
@@ -72,6 +81,8 @@ test('eigenvector slider: the colours change and the colour bar shows min/max of
   const expected1 = await phi(1);
   closeTo(s.colorbar.min, expected1.min, 1e-6 * Math.abs(expected1.min), 'colour bar min of φ_1');
   closeTo(s.colorbar.max, expected1.max, 1e-6 * Math.abs(expected1.max), 'colour bar max of φ_1');
+  await assertShows(page, '#colorbar-min', expected1.min, 'the colour bar\'s min of φ_1');
+  await assertShows(page, '#colorbar-max', expected1.max, 'the colour bar\'s max of φ_1');
   assert.ok(changedFraction(plain, first) > 0.05, 'colouring by φ_1 changes the view');
   const rb = redBlue(first);
   assert.ok(rb.red > 150 && rb.blue > 150, `red and blue regions: ${JSON.stringify(rb)}`);
@@ -84,7 +95,8 @@ test('eigenvector slider: the colours change and the colour bar shows min/max of
   const expected6 = await phi(6);
   closeTo(s.colorbar.min, expected6.min, 1e-6 * Math.abs(expected6.min), 'colour bar min of φ_6');
   closeTo(s.colorbar.max, expected6.max, 1e-6 * Math.abs(expected6.max), 'colour bar max of φ_6');
-  assert.equal(await page.locator('#colorbar-min').textContent(), s.colorbar.minText);
+  await assertShows(page, '#colorbar-min', expected6.min, 'the colour bar\'s min of φ_6');
+  await assertShows(page, '#colorbar-max', expected6.max, 'the colour bar\'s max of φ_6');
   assert.ok(changedFraction(first, sixth) > 0.03, 'φ_6 colours differ from φ_1');
   await screenshot(page, 'spectrum-eigenvector-6');
   assertNoProblems(ctx.problems);
