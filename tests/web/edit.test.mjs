@@ -183,3 +183,51 @@ test('stretch preset is one button and undoable', async () => {
   const undone = await waitForState(page, (s) => s.history.index === s.history.length - 2, { what: 'undo' });
   assert.deepEqual(undone.positions, before);
 });
+
+test('an edit after the stretch starts from the original shape: no tear at the ROI\'s border', async () => {
+  const { page } = ctx;
+  await page.locator('#clear-edit').click();
+  const s0 = await waitForState(page, (s) => s.handle === null && !s.busy, { what: 'a clear edit' });
+  const original = s0.positions;
+  await page.locator('#stretch').click();
+  const stretched = await waitForState(page, (s) => s.history.length === s0.history.length + 1 && !s.busy, { what: 'the stretch' });
+  assert.equal(stretched.resultKind, 'stretch');
+  const camera = stretched.camera;
+  let best = -1, bestDepth = Infinity;
+  for (let v = 0; v < stretched.vertexCount; ++v) {
+    const p = project(camera, stretched.positions.slice(3 * v, 3 * v + 3));
+    if (p.depth < bestDepth) { bestDepth = p.depth; best = v; }
+  }
+  const at = project(camera, stretched.positions.slice(3 * best, 3 * best + 3));
+  await page.mouse.click(at.x, at.y);
+  let s = await waitForState(page, (s) => s.handle === best && s.roiCount > 0, { what: 'the handle' });
+  // The stretched surface gave way to the one edits change, and the log says so.
+  assert.equal(s.resultKind, 'original');
+  assert.deepEqual(s.positions, original);
+  assert.match(await page.locator('#log').textContent(), /Editing the original shape/);
+  const from = project(camera, original.slice(3 * best, 3 * best + 3));
+  await page.mouse.move(from.x, from.y);
+  await page.mouse.down();
+  await page.mouse.move(from.x + 30, from.y - 40, { steps: 4 });
+  await page.mouse.up();
+  s = await waitForState(page, (s) => !s.busy && s.history.length === stretched.history.length + 1, { what: 'the drag' });
+  // Everywhere, inside the ROI and out, the page holds the API's edit of the same request.
+  const { answer: _answer, drag: _drag, ...body } = s.lastEdit;
+  const answer = await api(`/api/meshes/${id}/edit`, { method: 'POST', body: JSON.stringify(body),
+    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
+  assert.equal(answer.status, 200);
+  const expected = new Float32Array(await answer.arrayBuffer());
+  let worst = 0, moved = 0;
+  for (let j = 0; j < expected.length; ++j) {
+    worst = Math.max(worst, Math.abs(s.positions[j] - expected[j]));
+    moved = Math.max(moved, Math.abs(s.positions[j] - original[j]));
+  }
+  assert.ok(worst < 1e-5, `page vs API: ${worst}`);
+  assert.ok(moved > 0.01, `the surface moved: ${moved}`);
+  // Undo brings the stretch back.
+  await page.locator('#undo').click();
+  s = await waitForState(page, (s) => s.history.index === stretched.history.index, { what: 'undo' });
+  assert.equal(s.resultKind, 'stretch');
+  assert.deepEqual(s.positions, stretched.positions);
+  assertNoProblems(ctx.problems);
+});

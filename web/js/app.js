@@ -743,11 +743,12 @@ function pickVertex(event) {
   if (!hit) return;
   const v = hit.vertex;
   const e = state.edit;
+  showEditBase();
   if (event.shiftKey) {
     if (e.anchors.has(v)) e.anchors.delete(v); else e.anchors.add(v);
   } else {
     e.handle = v;
-    if (!e.handles.has(v)) e.handles.set(v, vertexPosition(currentEntry().positions, v));
+    if (!e.handles.has(v)) e.handles.set(v, vertexPosition(editBase(), v));
     if (!e.rois.has(v)) e.rois.set(v, roiRadius());
     state.handleTarget = e.handles.get(v);
   }
@@ -756,6 +757,27 @@ function pickVertex(event) {
 }
 
 const currentEntry = () => state.history[state.historyIndex];
+// A filter's or the stretch's result on the screen gives way to what edits change before the
+// first pick, so that the handle starts where it is shown and the answers fit the surface around.
+function showEditBase() {
+  if (state.resultKind === 'original' || state.resultKind === 'edit') return;
+  const base = editBase();
+  const fromOriginal = base === state.original;
+  note(`Editing ${fromOriginal ? 'the original shape' : 'the last edit'}: the ${state.resultKind} result gives way (${
+    state.resultKind === 'stretch' ? 'undo brings it back' : 'apply the filter again after editing'}).`);
+  filterChannel.cancel();
+  state.filter = null;
+  state.appliedFilter = null;
+  $('filter-info').textContent = '';
+  state.result = fromOriginal ? null : new Float32Array(base);
+  state.resultKind = fromOriginal ? 'original' : 'edit';
+  if (!state.showOriginal) viewer.setPositions(base);
+  writeHash();
+}
+// What an edit changes: the server edits the stored (rest) mesh, so an edit's answer fits the
+// original or an earlier edit of it, not a preset's result (the stretch is an edit of its own,
+// with every vertex in its ROI): after a preset, edits start from the original shape again.
+const editBase = () => (currentEntry().preset ? state.original : currentEntry().positions);
 
 function editRequest() {
   const e = state.edit;
@@ -775,7 +797,7 @@ function submitEdit() {
   const useRoi = state.features.roi && state.roiIds.length > 0;
   if (useRoi) { body.answer = 'roi'; body.drag = state.dragging?.id ?? 'none'; }
   state.lastEdit = body;
-  const base = currentEntry().positions;
+  const base = editBase();
   const roi = state.roiIds;
   const meshId = state.mesh.id;
   // A drag starting before its factorisation was asked for factorises itself.
@@ -812,9 +834,9 @@ function submitEdit() {
   });
 }
 
-function pushHistory(positions) {
+function pushHistory(positions, { preset = false } = {}) {
   state.history.splice(state.historyIndex + 1);
-  state.history.push({ positions: new Float32Array(positions), edit: cloneEdit(state.edit) });
+  state.history.push({ positions: new Float32Array(positions), edit: cloneEdit(state.edit), preset });
   if (state.history.length > 50) state.history.shift();
   state.historyIndex = state.history.length - 1;
   updateEditInfo();
@@ -827,7 +849,7 @@ function restoreHistory(index) {
   const entry = state.history[index];
   state.edit = cloneEdit(entry.edit);
   state.result = index === 0 ? null : new Float32Array(entry.positions);
-  state.resultKind = index === 0 ? 'original' : 'edit';
+  state.resultKind = index === 0 ? 'original' : entry.preset ? 'stretch' : 'edit';
   viewer.setPositions(entry.positions);
   viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
   state.handleTarget = state.edit.handle !== null ? state.edit.handles.get(state.edit.handle) : null;
@@ -858,9 +880,9 @@ $('stretch').addEventListener('click', async () => {
     state.roiIds = [];
     viewer.setMarkers(null, []);
     state.result = positions;
-    state.resultKind = 'edit';
+    state.resultKind = 'stretch';
     viewer.setPositions(state.result);
-    pushHistory(state.result);
+    pushHistory(state.result, { preset: true });
     updateColors();
   } catch (error) { showError(`stretch: ${error.message}`); }
 });
