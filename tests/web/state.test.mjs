@@ -67,6 +67,48 @@ test('reload with the URL hash: the same mesh, operator, panel, eigenvector and 
   }
 });
 
+test('reload with the URL hash: the heat and smoothing controls come back with their values', async () => {
+  const ctx = await pageWithHand();
+  try {
+    const { page, id } = ctx;
+    await ctx.spectrum('cotan', 16);
+    await page.goto(`${ctx.server.url}/#mesh=${id}&panel=filter`);
+    await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === 16, { what: 'the mesh and its spectrum' });
+    const reopen = async (what) => {
+      const other = await ctx.browser.newPage({ viewport: { width: 1280, height: 800 } });
+      other.setDefaultNavigationTimeout(120000);
+      await other.goto(page.url());
+      await waitForState(other, (s) => s.meshId === id && s.appliedFilter?.type === what && !s.busy, { what: `the restored ${what}` });
+      return other;
+    };
+    const values = (p, ids) => Promise.all(ids.map((i) => p.locator(`#${i}`).inputValue()));
+
+    await page.locator('#heat-slider').fill('-2.5');
+    const heat = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'heat', { what: 'the heat filter' });
+    let other = await reopen('heat');
+    assert.equal(await other.locator('#heat-slider').inputValue(), '-2.5');
+    assert.equal(await other.locator('#heat-value').textContent(), await page.locator('#heat-value').textContent());
+    assert.deepEqual((await state(other)).positions, heat.positions);
+    await other.close();
+
+    const smoothing = ['smooth-type', 'smooth-weights', 'smooth-iterations', 'smooth-lambda', 'smooth-mu'];
+    await page.locator('#smooth-type').selectOption('taubin');
+    await page.locator('#smooth-weights').selectOption('cotan');
+    await page.locator('#smooth-iterations').fill('7');
+    await page.locator('#smooth-lambda').fill('0.4');
+    await page.locator('#smooth-mu').fill('-0.45');
+    await page.locator('#smooth-apply').click();
+    const taubin = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'taubin', { what: 'Taubin smoothing' });
+    other = await reopen('taubin');
+    assert.deepEqual(await values(other, smoothing), ['taubin', 'cotan', '7', '0.4', '-0.45']);
+    assert.deepEqual((await state(other)).positions, taubin.positions);
+    await other.close();
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
+
 test('--token: the page asks for the token, keeps it, and asks again after a 401', async () => {
   const token = 'secret-token-for-the-page';
   const ctx = await openPage({ args: ['--token', token] });

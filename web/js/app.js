@@ -623,6 +623,41 @@ function submitGains(count) {
   submitFilter({ type: 'transfer', gains });
 }
 
+// Sets the controls to a filter request's values (a restored link): what the page shows is what
+// it asks for.
+function showFilterControls(filter) {
+  const set = (id, value) => { if (value !== undefined) $(id).value = value; };
+  switch (filter.type) {
+    case 'lowpass': set('lowpass-slider', filter.k); set('lowpass-number', filter.k); break;
+    case 'bandreject':
+      state.rejected = new Set(filter.frequencies);
+      $('reject-text').value = [...state.rejected].sort((a, b) => a - b).join(', ');
+      break;
+    case 'heat':
+      set('heat-slider', Math.log10(filter.t));
+      $('heat-value').textContent = Number(filter.t).toExponential(1);
+      break;
+    case 'transfer': {
+      const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
+      buildGains(count);
+      for (let b = 0; b < BANDS && count; ++b) {
+        const gain = filter.gains?.[Math.floor((b * count) / BANDS)];
+        if (gain === undefined || !$(`gain-${b}`)) continue;
+        $(`gain-${b}`).value = gain;
+        $(`gain-${b}`).nextElementSibling.textContent = Number(gain).toFixed(2);
+      }
+      break;
+    }
+    default:
+      set('smooth-type', filter.type);
+      set('smooth-weights', filter.weights);
+      set('smooth-iterations', filter.iterations);
+      set('smooth-lambda', filter.lambda);
+      set('smooth-mu', filter.mu);
+      $('smooth-t').value = filter.t ?? '';
+  }
+}
+
 function smoothingRequest() {
   const type = $('smooth-type').value;
   const body = { type, weights: $('smooth-weights').value, iterations: Number($('smooth-iterations').value) };
@@ -1025,8 +1060,7 @@ async function applyRestore(restore) {
     if (restore.panel) openPanel(restore.panel);
     if (restore.eig !== null && state.spectrum) setEigen(restore.eig);
     if (restore.filter?.type) {
-      if (restore.filter.type === 'bandreject') state.rejected = new Set(restore.filter.frequencies);
-      if (restore.filter.type === 'lowpass') { $('lowpass-slider').value = restore.filter.k; $('lowpass-number').value = restore.filter.k; }
+      showFilterControls(restore.filter);
       const { laplacian, mass, ...filter } = restore.filter;
       state.restoring = false;
       submitFilter(filter);
