@@ -85,10 +85,16 @@ test('a partial spectrum: colouring and low-pass with the pairs locked so far eq
   const count = partial.spectrum.count;
   assert.ok(count < 300);
   const jobRunning = async () => (await json(`/api/jobs/${partial.job.id}`)).state === 'running';
+  // A slider's range is the pairs available (more may lock between two reads).
+  const assertRange = async (selector, offset) => {
+    const max = Number(await page.locator(selector).getAttribute('max'));
+    const now = (await state(page)).spectrum.count;
+    assert.ok(max >= count + offset && max <= now + offset, `${selector} max ${max}: ${count} to ${now} pairs`);
+  };
 
   // The eigenvector slider reaches the last pair available.
   await page.locator('#panel-eigen summary').click();
-  assert.equal(await page.locator('#eig-slider').getAttribute('max'), String(count - 1));
+  await assertRange('#eig-slider', -1);
   await page.locator('#eig-on').check();
   const i = count - 1;
   await page.locator('#eig-slider').fill(String(i));
@@ -100,7 +106,7 @@ test('a partial spectrum: colouring and low-pass with the pairs locked so far eq
 
   // The low-pass slider keeps all the pairs available.
   await page.locator('#panel-filter summary').click();
-  assert.equal(await page.locator('#lowpass-slider').getAttribute('max'), String(s.spectrum.count));
+  await assertRange('#lowpass-slider', 0);
   await page.locator('#lowpass-slider').fill(String(count));
   s = await waitForState(page, (s) => s.appliedFilter?.type === 'lowpass' && s.appliedFilter.k === count, { what: `low-pass ${count}` });
   assert.ok(await jobRunning(), 'the job is still running (else this machine is too fast for the test: raise k)');
