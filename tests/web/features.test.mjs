@@ -98,7 +98,11 @@ test('a partial spectrum: colouring and low-pass with the pairs locked so far eq
   await page.locator('#eig-on').check();
   const i = count - 1;
   await page.locator('#eig-slider').fill(String(i));
-  let s = await waitForState(page, (s) => s.eig.i === i && s.colorbar !== null && s.eig.min !== null, { what: `φ_${i}` });
+  // The job keeps the page busy: wait for φ_i's answer itself (until then the colour bar may
+  // still show φ_0's, from the check box).
+  await page.waitForFunction((i) => window.lapmesh.light().eigApplied === i, i, { timeout: 60000 });
+  let s = await state(page);
+  assert.equal(s.eig.i, i);
   assert.ok(await jobRunning(), 'the job is still running (else this machine is too fast for the test: raise k)');
   const [min, max] = await phi(spot, i);
   closeTo(s.colorbar.min, min, 1e-6 * Math.abs(min), `colour bar min of φ_${i}`);
