@@ -183,8 +183,20 @@ test('the report\'s warnings: the page shows the API\'s warnings for a mesh with
   assert.ok(report.warnings.length >= 3, JSON.stringify(report.warnings));
   await assertReport(page, s, report);
   assert.deepEqual(await page.locator('#report p.warning').allTextContents(), report.warnings.map((w) => `⚠ ${w}`));
+  await page.locator('#panel-mesh summary').click();
   await screenshot(page, 'features-warnings');
   assertNoProblems(ctx.problems);
+});
+
+test('opening another mesh clears the previous mesh\'s filter from the Filters panel', {
+  todo: 'openMesh() resets state.filter but not #filter-info: on the flawed mesh the panel still says "shown: low-pass, first N frequencies" of the partial-spectrum test on spot',
+}, async () => {
+  const { page } = ctx;
+  const s = await state(page);
+  assert.equal(s.report.name, 'flawed.obj');
+  assert.equal(s.filter, null);
+  assert.equal(s.resultKind, 'original');
+  assert.equal(await page.locator('#filter-info').textContent(), '');
 });
 
 // ---------------------------------------------------------------------------------------------
