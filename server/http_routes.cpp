@@ -244,8 +244,8 @@ void set_server_timing(Response& res) {
 
 // ---- request parsing ------------------------------------------------------------------------
 
-// JSON bodies are parameters, not data: parsed, they take ~10x their size (a 157 MB array of
-// gains peaked at 3.5 GB before its 422).
+// JSON bodies are parameters, not data: parsed, they take many times their size in memory
+// (docs/http-api.md, "Options and limits", has the figure), hence their own, smaller cap.
 constexpr std::size_t kMaxJsonBody = std::size_t{16} << 20;
 
 json body_object(const Request& req) {
@@ -272,7 +272,7 @@ constexpr std::size_t kSmallBodyBytes = 64 * 1024;
 
 // Reads the body into req.body, or a multipart form's fields into req.files. `max_bytes` bounds
 // the body as decoded: httplib applies its own limit to Content-Length only, not to chunked or
-// gzip-encoded bodies (a 1 MB gzip bomb inflated to 1 GiB).
+// gzip-encoded bodies (deflate packs up to about 1,000:1, so a 1 MB body may inflate to 1 GB).
 void read_body(Request& req, Response& res, const httplib::ContentReader& content_reader,
                std::size_t max_bytes) {
   // A body that may be large (announced so, chunked, or encoded) waits for a slot of its own.
@@ -310,8 +310,8 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
         });
     for (auto& field : fields) req.files.emplace(field.name, std::move(field));
   } else {
-    // The whole body at once: grown by doubling, a 100 MB upload held its old and new buffers
-    // together (up to 3x its size) while the last megabytes came in.
+    // The whole body at once: grown by doubling, a large upload holds its old and new buffers
+    // together (up to 3x its size) while the last megabytes come in.
     if (req.has_header("Content-Length") && !req.has_header("Content-Encoding")) {
       const std::string length = req.get_header_value("Content-Length");
       std::size_t expected = 0;
@@ -727,8 +727,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     // until the connection closes or its read times out.
     if (!req.has_header("Content-Length") && !req.has_header("Transfer-Encoding"))
       const_cast<Request&>(req).set_header("Content-Length", "0");
-    // A multi-range answer holds a copy of the body per range (1,500 ranges made a 1 MB answer
-    // 1.57 GB): such requests get the whole body, as HTTP allows (RFC 9110, 14.2). The request
+    // A multi-range answer holds a copy of the body per range (1,500 ranges of a 1 MB file are
+    // 1.5 GB): such requests get the whole body, as HTTP allows (RFC 9110, 14.2). The request
     // is httplib's own, handed over as const.
     if (req.ranges.size() > 1) {
       auto& request = const_cast<Request&>(req);
@@ -806,9 +806,9 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   // The page's libraries, from the installed npm packages (no CDN): only these packages, so
   // the rest of node_modules stays private. Module scripts need a JavaScript type and
   // WebAssembly.instantiateStreaming needs application/wasm. httplib gzips text/* and a bare
-  // "application/javascript" on every request (no cache): for three.js that is seconds of CPU
-  // on a busy 2-core machine, far more than it saves on loopback or a LAN, so the scripts go
-  // out as they are.
+  // "application/javascript" on every request (no cache): for three.js that costs far more CPU
+  // than it saves on loopback or a LAN (docs/web.md has the figure), so the scripts go out as
+  // they are.
   http.set_file_extension_and_mimetype_mapping("js", "application/javascript; charset=utf-8");
   http.set_file_extension_and_mimetype_mapping("mjs", "application/javascript; charset=utf-8");
   http.set_file_extension_and_mimetype_mapping("wasm", "application/wasm");

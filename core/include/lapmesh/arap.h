@@ -48,9 +48,9 @@ struct ArapOptions {
   // (0 = plain local-global steps).
   int anderson_history = 5;
   // Threads for the solve's loops and back-substitutions (0 = OpenMP's default). The answer is
-  // the same for any count. One by default: on a quiet 2-core machine two threads take about a
-  // third off a drag frame, but when other work holds the cores a team waits at every barrier
-  // for a preempted thread and a frame takes two to three times as long (docs/editing.md).
+  // the same for any count. One by default: on a quiet machine more threads shorten a drag
+  // frame, but when other work holds the cores a team waits at every barrier for a preempted
+  // thread and a frame takes far longer (docs/editing.md, "Threads", has the figures).
   int threads = 1;
   // When given, checked before every iteration: once set, the solve throws Cancelled.
   const std::atomic<bool>* cancel = nullptr;
