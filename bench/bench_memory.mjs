@@ -2,7 +2,7 @@
 // item 8): each session is a new ROI (a new factorisation, evicting older ones) with a few ARAP
 // drag frames, from several clients at once, so the HTTP threads allocate in parallel.
 // usage: node bench/bench_memory.mjs BINARY MESH [SESSIONS=60] [CACHE_MB=64] [CLIENTS=4]
-//   e.g. env MALLOC_ARENA_MAX=1 node bench/bench_memory.mjs build/server/lapmesh tests/data/meshes/nefertiti.obj
+//   e.g. env MALLOC_ARENA_MAX=1 node bench/bench_memory.mjs build/cli/lapmesh tests/data/meshes/nefertiti.obj
 // Prints VmRSS every 10 sessions and at the end, with /metrics' cache bytes.
 import { spawn } from 'node:child_process';
 import fs from 'node:fs';

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Midpoint subdivision of an OBJ (every triangle into four, no smoothing), as
-core/primitives.h's subdivide_midpoint does, to make large benchmark meshes from real ones.
+core/include/lapmesh/primitives.h's subdivide_midpoint does, to make large benchmark meshes
+from real ones.
 
 usage: subdivide_obj.py IN.obj OUT.obj [TIMES]
 """

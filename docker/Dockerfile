@@ -1,7 +1,7 @@
 # lapmesh HTTP service on Debian 12, in two stages: `build` installs the toolchain with
-# scripts/setup.sh (the README's one list of packages) and builds Release without tests or
+# scripts/setup.sh (the one list of packages) and builds Release without tests or
 # benchmarks; the runtime image holds the binary, the web page with its npm packages and only the
-# shared libraries the binary loads. From the repository root (see README "Deploy"):
+# shared libraries the binary loads. From the repository root (see docs/deploy.md):
 #   docker/make-base-image.sh         # debian:bookworm: pulled, or made with debootstrap
 #   DOCKER_BUILDKIT=1 docker build -f docker/Dockerfile -t lapmesh .
 #       [--secret id=ca_certs,src=/etc/ssl/certs/ca-certificates.crt]   # TLS-intercepting proxy

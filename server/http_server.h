@@ -1,5 +1,5 @@
 #pragma once
-// How `lapmesh serve` treats connections (README "Reliability"). cpp-httplib serves each
+// How `lapmesh serve` treats connections (docs/http-api.md, "Reliability"). cpp-httplib serves each
 // connection on one thread from accept to close, keep-alive included, so a client holding a
 // connection without finishing a request held a thread, and enough of them (slowloris, idle
 // keep-alive sockets) took every thread. Here one poller thread holds every connection that is
