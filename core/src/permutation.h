@@ -25,7 +25,8 @@ inline std::vector<Eigen::Index> ascending_order(const Eigen::Ref<const Eigen::V
 // place: each cycle of the permutation is followed once, holding one column aside, so the
 // extra memory is one column and order.size() flags however wide `columns` is. order must be a
 // permutation of 0 .. values.size() - 1 (as ascending_order gives); columns has as many columns
-// as values has entries. Throws std::invalid_argument otherwise (a programming error).
+// as values has entries. Throws std::invalid_argument otherwise: a programming error (the
+// eigensolver passes ascending_order's result; no input reaches this), not a lapmesh::Error.
 inline void permute_in_place(const std::vector<Eigen::Index>& order,
                              Eigen::Ref<Eigen::VectorXd> values,
                              Eigen::Ref<Eigen::MatrixXd> columns) {

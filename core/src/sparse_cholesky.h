@@ -34,6 +34,8 @@ class SparseCholesky {
 
   // B <- A^-1 B. Calls are serialised (the solve workspaces are the factor's own). With
   // parallel_columns, at most `max_threads` threads (0 = as many as there are workspaces).
+  // B must have size() rows: std::invalid_argument otherwise, a programming error (every caller
+  // sizes B from the matrix it factorised; no input reaches this unchecked), not a lapmesh::Error.
   void solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threads = 0) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
   Eigen::Index size() const { return size_; }

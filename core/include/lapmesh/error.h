@@ -1,11 +1,16 @@
 #pragma once
 // Every error core throws, in one header. Each kind is mapped once to a CLI exit status
 // (cli/main.cpp) and an HTTP status (server/http_routes.cpp):
-//   InputError      2 / 400  the input file or bytes are not a usable triangle mesh
+//   InputError      2 / 400  the input is not usable: bytes that are not a triangle mesh, or a
+//                            file given as input (a mesh, an @FILE list) that cannot be opened
+//                            or read (read_file_bytes): the caller's mistake, as a bad file is
 //   ParameterError  2 / 422  a parameter is out of its valid range
 //   SolverError     1 / 422  a numerical method failed on this input (no factorisation, no
 //                            convergence); the message says which and why
-//   IoError         1 / 500  a file could not be read or written (disk full, permissions)
+//   IoError         1 / 500  a file lapmesh writes (an output, the server's data dir) could not
+//                            be written, or its own stored data read back (permissions, a
+//                            broken disk); answered without the path
+//   StorageFull     - / 507  an IoError for a full disk or quota (server/store.h; server only)
 //   Cancelled       1 / -    long work was stopped on request
 #include <stdexcept>
 #include <string>
@@ -43,7 +48,8 @@ class NotPositiveDefinite : public SolverError {
   using SolverError::SolverError;
 };
 
-// A file could not be opened, read or written.
+// A file lapmesh writes could not be opened or written, or data it stored could not be read
+// back. (An input file that cannot be opened is an InputError: see the table above.)
 class IoError : public Error {
  public:
   using Error::Error;
