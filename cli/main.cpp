@@ -9,6 +9,7 @@
 #include "lapmesh/error.h"
 #include "lapmesh/tuning.h"
 #include "requests/json_encode.h"
+#include "requests/version.h"
 
 namespace {
 
@@ -81,7 +82,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   if (name == "--version") {
-    std::printf("lapmesh %s\n", LAPMESH_VERSION);
+    std::printf("lapmesh %s\n", lapmesh::kVersion);
     return 0;
   }
   for (const Command& command : kCommands) {

@@ -11,4 +11,3 @@ add_library(lapmesh_server STATIC ${LAPMESH_SERVER_SOURCES} ${CMAKE_CURRENT_BINA
 target_include_directories(lapmesh_server PUBLIC ${CMAKE_SOURCE_DIR} SYSTEM PRIVATE ${HTTPLIB_INCLUDE_DIR})
 target_link_libraries(lapmesh_server PUBLIC lapmesh_requests Threads::Threads
                       PRIVATE ${HTTPLIB_LIBRARY} OpenSSL::Crypto)
-target_compile_definitions(lapmesh_server PUBLIC LAPMESH_VERSION="${PROJECT_VERSION}")

@@ -23,6 +23,7 @@
 #include "requests/fields.h"
 #include "requests/json_encode.h"
 #include "requests/requests.h"
+#include "requests/version.h"
 #include "server/api_error.h"
 #include "server/http_server.h"
 #include "server/processing.h"
@@ -467,7 +468,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   });
 
   r.add("GET", "/api/health", [](const Request&, Response& res) {
-    send_json(res, 200, {{"status", "ok"}, {"version", LAPMESH_VERSION}});
+    send_json(res, 200, {{"status", "ok"}, {"version", kVersion}});
   });
 
   r.add("GET", "/api/openapi.yaml",

@@ -3,6 +3,7 @@
 #include "cli_support.h"
 #include "lapmesh/io/matrix_market.h"
 #include "requests/json_encode.h"
+#include "requests/version.h"
 
 namespace lapmesh {
 namespace {
@@ -69,7 +70,7 @@ TEST(Cli, HelpAndVersionPrintOnStdoutAndExit0) {
   }
   auto result = test::run_lapmesh("--version");
   EXPECT_EQ(result.status, 0);
-  EXPECT_EQ(result.output, std::string("lapmesh ") + LAPMESH_VERSION + "\n");
+  EXPECT_EQ(result.output, std::string("lapmesh ") + lapmesh::kVersion + "\n");
   result = test::run_lapmesh("--help");
   EXPECT_EQ(result.status, 0);
   for (const char* command :

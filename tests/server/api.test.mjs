@@ -5,7 +5,7 @@ import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
 import {
-  binary, testDataDir, startServer, client, json, expectError, upload, meshBytes, tempDir, waitForJob,
+  binary, sourceDir, testDataDir, startServer, client, json, expectError, upload, meshBytes, tempDir, waitForJob,
 } from './harness.mjs';
 
 let server;
@@ -28,6 +28,10 @@ test('health, route index, spec and static page', async () => {
   const health = await json(await api('/api/health'), 200);
   assert.equal(health.status, 'ok');
   assert.match(health.version, /^\d+\.\d+\.\d+$/);
+  // One version: CMake's project(VERSION), which the CLI prints too.
+  const cmake = fs.readFileSync(path.join(sourceDir, 'CMakeLists.txt'), 'utf8');
+  assert.equal(health.version, cmake.match(/project\(lapmesh VERSION (\S+)/)[1]);
+  assert.equal(execFileSync(binary, ['--version'], { encoding: 'utf8' }), `lapmesh ${health.version}\n`);
   const index = await json(await api('/api'), 200);
   assert.ok(index.routes.some((r) => r.method === 'POST' && r.path === '/api/meshes'));
   const spec = await api('/api/openapi.yaml');
