@@ -53,7 +53,6 @@ int spectrum(cli::Args& args) {
   const SpectrumCommand command = parse_command(args, {.vertices = mesh.vertex_count()});
   const LaplacianKind kind = command.spec.laplacian;
   SpectrumOptions options;
-  options.k = command.spec.k;
   options.method = command.method;
   const auto& json_path = command.json_path;
   const auto& basis_path = command.basis_path;
@@ -66,7 +65,7 @@ int spectrum(cli::Args& args) {
     cli::print_progress("spectrum", fraction);
   };
   SpectrumTimings timings;
-  const Eigenbasis basis = compute_eigenbasis(mesh, kind, command.spec.mass, options, &timings);
+  const Eigenbasis basis = requests::apply_spectrum(command.spec, mesh, options, &timings);
 
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);

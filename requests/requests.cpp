@@ -372,25 +372,49 @@ EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh) {
   return problem;
 }
 
-EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh) {
-  const EditProblem problem = edit_problem(spec, mesh);
+namespace {
+std::variant<LaplacianEditor, ArapEditor> make_editor(const EditSpec& spec, const Mesh& mesh,
+                                                      const EditRegion& region) {
+  if (spec.method == EditMethod::arap) return ArapEditor(mesh, region);
+  return LaplacianEditor(mesh, spec.laplacian, region);
+}
+}  // namespace
+
+EditSession::EditSession(const EditSpec& spec, const Mesh& mesh, const EditRegion& region)
+    : editor_(make_editor(spec, mesh, region)) {}
+
+EditOutcome EditSession::solve(const EditSpec& spec, const Eigen::MatrixX3d& targets,
+                               const std::atomic<bool>* cancel, ArapWarmStart* warm) const {
   EditOutcome outcome;
-  if (spec.method != EditMethod::arap) {
-    const LaplacianEditor editor(mesh, spec.laplacian, problem.region);
-    outcome.positions = editor.solve(problem.targets);
-    outcome.free_vertices = editor.free_vertex_count();
+  outcome.free_vertices = free_vertex_count();
+  if (const auto* linear = std::get_if<LaplacianEditor>(&editor_)) {
+    outcome.positions = linear->solve(targets);
     return outcome;
   }
-  ArapEditor editor(mesh, problem.region);
   ArapOptions options;
   options.max_iterations = spec.iterations;
-  ArapResult result = editor.solve(problem.targets, options);
+  options.cancel = cancel;
+  ArapResult result = std::get<ArapEditor>(editor_).solve(targets, options, warm);
   outcome.positions = std::move(result.positions);
-  outcome.free_vertices = editor.free_vertex_count();
   outcome.iterations = result.iterations;
   outcome.converged = result.converged;
   outcome.energies = std::move(result.energies);
   return outcome;
+}
+
+int EditSession::free_vertex_count() const {
+  return std::visit([](const auto& editor) { return editor.free_vertex_count(); }, editor_);
+}
+
+EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh) {
+  const EditProblem problem = edit_problem(spec, mesh);
+  return EditSession(spec, mesh, problem.region).solve(spec, problem.targets);
+}
+
+Eigenbasis apply_spectrum(const SpectrumSpec& spec, const Mesh& mesh, SpectrumOptions options,
+                          SpectrumTimings* timings) {
+  options.k = spec.k;
+  return compute_eigenbasis(mesh, spec.laplacian, spec.mass, options, timings);
 }
 
 }  // namespace lapmesh::requests

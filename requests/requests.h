@@ -7,6 +7,7 @@
 #include <atomic>
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include <Eigen/Core>
@@ -118,14 +119,42 @@ struct EditProblem {
 };
 EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh);
 
-// Solves an edit once, without a cached session (the CLI; the HTTP API caches the sessions).
+// What an edit's solve gives.
 struct EditOutcome {
-  Eigen::MatrixX3d positions;
+  Eigen::MatrixX3d positions;  // every vertex
   int free_vertices = 0;
   int iterations = 0;  // ARAP
   bool converged = false;
   std::vector<double> energies;
 };
+
+// The editor an edit spec asks for on its problem's region (the Laplacian editor of the spec's
+// Laplacian for laplacian and stretch, ARAP for arap), with its factorisation: built once, then
+// solved per set of targets. The CLI solves once (apply_edit); the HTTP API caches sessions, so
+// that a drag costs one solve per frame. Throws what the editor's constructor throws.
+class EditSession {
+ public:
+  EditSession(const EditSpec& spec, const Mesh& mesh, const EditRegion& region);
+  // Positions for the handle targets of a spec of the same session (its per-solve fields: ARAP's
+  // iterations). ARAP stops once `cancel` is set (Cancelled) and continues from `warm` when given
+  // (a drag); the Laplacian editor ignores both. Thread-safe as the editors are.
+  EditOutcome solve(const EditSpec& spec, const Eigen::MatrixX3d& targets,
+                    const std::atomic<bool>* cancel = nullptr, ArapWarmStart* warm = nullptr) const;
+  int free_vertex_count() const;
+
+ private:
+  std::variant<LaplacianEditor, ArapEditor> editor_;
+};
+
+// Solves an edit once, without a cached session.
 EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh);
+
+// ---- spectrum, applied ----------------------------------------------------------------------
+
+// The spectrum a spec asks for: core's compute_eigenbasis on the spec's operator with its k.
+// `options` carries what the front end adds (method, progress, cancel, locked pairs); its k is
+// the spec's.
+Eigenbasis apply_spectrum(const SpectrumSpec& spec, const Mesh& mesh, SpectrumOptions options = {},
+                          SpectrumTimings* timings = nullptr);
 
 }  // namespace lapmesh::requests

@@ -46,10 +46,6 @@ auto within_work_limit(Service& service, Work&& work) {
   }
 }
 
-struct ArapSession {
-  ArapEditor editor;
-};
-
 // One drag's warm start (the state its last frame left), cached beside its session; frames of one
 // drag are serialised by its mutex. Mutable in a cache that hands out const values.
 struct ArapDrag {
@@ -162,49 +158,35 @@ EditResult edit_positions(Service& service, const std::string& id, const request
   result.roi = roi.ids;
   // An estimate: the Cholesky factor of a mesh Laplacian holds a few dozen entries per row.
   auto factor_bytes = [](int free_vertices) { return std::size_t{48} * 12 * (free_vertices + 1); };
-  if (spec.method == requests::EditMethod::arap) {
-    ArapOptions options;
-    options.max_iterations = spec.iterations;
-    const std::string key = editor_key(id, "arap", roi, region);
-    auto session = service.cache().get<ArapSession>(key);
-    result.reused_factorization = session != nullptr;
-    if (!session) {
-      session = std::make_shared<const ArapSession>(ArapSession{ArapEditor(*mesh, region)});
-      service.cache().put<ArapSession>(key, session,
-                                       factor_bytes(session->editor.free_vertex_count()));
-    }
-    if (!spec.drag) {
-      result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
-        options.cancel = cancel;
-        return session->editor.solve(targets, options, nullptr).positions;
-      });
-      return result;
-    }
-    // The drag's state lives in the cache under the session's key (so a deleted mesh takes it
-    // along); evicted, the next frame starts from rest again.
-    const std::string drag_key = key + "/drag/" + content_id(*spec.drag);
-    auto state = service.cache().get<ArapDrag>(drag_key);
-    if (!state) {
-      state = std::make_shared<const ArapDrag>();
-      const std::size_t cells = session->editor.free_vertex_count() + result.roi.size();
-      service.cache().put<ArapDrag>(drag_key, state,
-                                    sizeof(Eigen::Matrix3d) * cells + 3 * sizeof(double) * cells);
-    }
-    std::lock_guard lock(state->mutex);
+  const bool arap = spec.method == requests::EditMethod::arap;
+  const std::string key = editor_key(id, arap ? "arap" : to_string(spec.laplacian), roi, region);
+  auto session = service.cache().get<requests::EditSession>(key);
+  result.reused_factorization = session != nullptr;
+  if (!session) {
+    session = std::make_shared<const requests::EditSession>(spec, *mesh, region);
+    service.cache().put<requests::EditSession>(key, session,
+                                               factor_bytes(session->free_vertex_count()));
+  }
+  if (!arap || !spec.drag) {
     result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
-      options.cancel = cancel;
-      return session->editor.solve(targets, options, &state->warm).positions;
+      return session->solve(spec, targets, cancel).positions;
     });
     return result;
   }
-  const std::string key = editor_key(id, to_string(spec.laplacian), roi, region);
-  auto editor = service.cache().get<LaplacianEditor>(key);
-  result.reused_factorization = editor != nullptr;
-  if (!editor) {
-    editor = std::make_shared<const LaplacianEditor>(*mesh, spec.laplacian, region);
-    service.cache().put<LaplacianEditor>(key, editor, factor_bytes(editor->free_vertex_count()));
+  // An ARAP drag's state lives in the cache under the session's key (so a deleted mesh takes it
+  // along); evicted, the next frame starts from rest again.
+  const std::string drag_key = key + "/drag/" + content_id(*spec.drag);
+  auto state = service.cache().get<ArapDrag>(drag_key);
+  if (!state) {
+    state = std::make_shared<const ArapDrag>();
+    const std::size_t cells = session->free_vertex_count() + result.roi.size();
+    service.cache().put<ArapDrag>(drag_key, state,
+                                  sizeof(Eigen::Matrix3d) * cells + 3 * sizeof(double) * cells);
   }
-  result.positions = editor->solve(targets);
+  std::lock_guard lock(state->mutex);
+  result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
+    return session->solve(spec, targets, cancel, &state->warm).positions;
+  });
   return result;
 }
 

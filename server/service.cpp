@@ -15,6 +15,7 @@
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/report.h"
 #include "requests/json_encode.h"
+#include "requests/requests.h"
 #include "server/api_error.h"
 
 namespace lapmesh::server {
@@ -336,7 +337,6 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   } release{*this, need};
   const std::string name = operator_name(laplacian, mass);
   SpectrumOptions options;
-  options.k = k;
   options.progress = [&control](double fraction) { control.progress(fraction); };
   options.cancel = &control.cancel_flag();
   const auto start = std::chrono::steady_clock::now();
@@ -372,7 +372,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     publish_partial(partial_key, control, std::move(partial));
     control.pairs(pairs);
   };
-  Eigenbasis basis = compute_eigenbasis(*shape, laplacian, mass, options);
+  Eigenbasis basis = requests::apply_spectrum({laplacian, mass, k}, *shape, std::move(options));
   const double seconds = elapsed();
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k) {
     control.pairs(k);
