@@ -422,6 +422,53 @@ paths:
           content:
             text/plain:
               schema: {type: string}
+  # The static files (x-static: not routes of GET /api): the page, its libraries and the samples.
+  # They need no token, so that the page can load and ask for one.
+  /{path}:
+    get:
+      summary: The web page (`--web-dir`, default the source tree's web/); `/` is index.html.
+      x-static: true
+      security: []
+      parameters:
+        - {name: path, in: path, required: true, description: "a file under the page's folder, may contain /", schema: {type: string}}
+      responses:
+        "200":
+          description: The file.
+          content:
+            text/html: {schema: {type: string}}
+            text/css: {schema: {type: string}}
+            application/javascript: {schema: {type: string}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /vendor/{package}/{path}:
+    get:
+      summary: The page's libraries from the installed npm packages (`--vendor-dir`, default node_modules), no CDN; only these two packages.
+      description: Scripts are application/javascript (module scripts need a JavaScript type), the Draco decoder application/wasm (for WebAssembly.instantiateStreaming); `Cache-Control max-age=3600`.
+      x-static: true
+      security: []
+      parameters:
+        - {name: package, in: path, required: true, schema: {type: string, enum: [three, three-mesh-bvh]}}
+        - {name: path, in: path, required: true, description: "a file of the package, may contain /", schema: {type: string}}
+      responses:
+        "200":
+          description: The file.
+          content:
+            application/javascript: {schema: {type: string}}
+            application/wasm: {schema: {type: string, format: binary}}
+        "404": {$ref: "#/components/responses/NotFound"}
+  /samples/{file}:
+    get:
+      summary: The bundled sample meshes (`--samples-dir`, default the source tree's data/), for the page's Sample menu.
+      x-static: true
+      security: []
+      parameters:
+        - {name: file, in: path, required: true, schema: {type: string}}
+      responses:
+        "200":
+          description: The mesh file as stored.
+          content:
+            text/plain: {schema: {type: string}}
+            application/octet-stream: {schema: {type: string, format: binary}}
+        "404": {$ref: "#/components/responses/NotFound"}
 components:
   securitySchemes:
     bearer: {type: http, scheme: bearer}
@@ -479,7 +526,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     NotFound:
-      description: Unknown id, or nothing computed yet.
+      description: Unknown id, nothing computed yet, or no such file.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

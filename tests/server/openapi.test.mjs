@@ -97,6 +97,7 @@ after(async () => { await server.stop(); });
 
 test('the server answers exactly the routes the spec describes', async () => {
   const specRoutes = Object.entries(spec.paths)
+    .filter(([, item]) => !item.get?.['x-static'])
     .flatMap(([p, item]) => methods.filter((m) => item[m]).map((m) => `${m.toUpperCase()} ${p}`)).sort();
   const { routes } = await json(await api('/api'), 200);
   const serverRoutes = routes.map((r) => `${r.method} ${r.path}`).sort();
@@ -170,6 +171,13 @@ test('every answer matches the spec: status, content type and fields', async () 
       [`/api/meshes/${id}/roi`, post({ center: 1 })], [`/api/meshes/${id}/roi`, post('[')],
       [`/api/meshes/${missing}/roi`, post({ center: 1, radius: 0.3 })]],
     'GET /metrics': [['/metrics']],
+    // The static files: the page, the two allowlisted packages (nothing else of node_modules),
+    // the samples.
+    'GET /{path}': [['/'], ['/js/app.js'], ['/style.css'], ['/nope.html']],
+    'GET /vendor/{package}/{path}': [['/vendor/three/build/three.module.js'],
+      ['/vendor/three/examples/jsm/libs/draco/draco_decoder.wasm'], ['/vendor/three-mesh-bvh/build/index.module.js'],
+      ['/vendor/yaml/package.json'], ['/vendor/three/nope.js']],
+    'GET /samples/{file}': [['/samples/spot_low_resolution.obj'], ['/samples/nope.obj']],
   };
   for (const [specPath, item] of Object.entries(spec.paths)) {
     for (const method of methods.filter((m) => item[m])) {
