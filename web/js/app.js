@@ -623,6 +623,41 @@ function submitGains(count) {
   submitFilter({ type: 'transfer', gains });
 }
 
+// Sets the controls to a filter request's values (a restored link): what the page shows is what
+// it asks for.
+function showFilterControls(filter) {
+  const set = (id, value) => { if (value !== undefined) $(id).value = value; };
+  switch (filter.type) {
+    case 'lowpass': set('lowpass-slider', filter.k); set('lowpass-number', filter.k); break;
+    case 'bandreject':
+      state.rejected = new Set(filter.frequencies);
+      $('reject-text').value = [...state.rejected].sort((a, b) => a - b).join(', ');
+      break;
+    case 'heat':
+      set('heat-slider', Math.log10(filter.t));
+      $('heat-value').textContent = Number(filter.t).toExponential(1);
+      break;
+    case 'transfer': {
+      const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
+      buildGains(count);
+      for (let b = 0; b < BANDS && count; ++b) {
+        const gain = filter.gains?.[Math.floor((b * count) / BANDS)];
+        if (gain === undefined || !$(`gain-${b}`)) continue;
+        $(`gain-${b}`).value = gain;
+        $(`gain-${b}`).nextElementSibling.textContent = Number(gain).toFixed(2);
+      }
+      break;
+    }
+    default:
+      set('smooth-type', filter.type);
+      set('smooth-weights', filter.weights);
+      set('smooth-iterations', filter.iterations);
+      set('smooth-lambda', filter.lambda);
+      set('smooth-mu', filter.mu);
+      $('smooth-t').value = filter.t ?? '';
+  }
+}
+
 function smoothingRequest() {
   const type = $('smooth-type').value;
   const body = { type, weights: $('smooth-weights').value, iterations: Number($('smooth-iterations').value) };
@@ -743,11 +778,12 @@ function pickVertex(event) {
   if (!hit) return;
   const v = hit.vertex;
   const e = state.edit;
+  showEditBase();
   if (event.shiftKey) {
     if (e.anchors.has(v)) e.anchors.delete(v); else e.anchors.add(v);
   } else {
     e.handle = v;
-    if (!e.handles.has(v)) e.handles.set(v, vertexPosition(currentEntry().positions, v));
+    if (!e.handles.has(v)) e.handles.set(v, vertexPosition(editBase(), v));
     if (!e.rois.has(v)) e.rois.set(v, roiRadius());
     state.handleTarget = e.handles.get(v);
   }
@@ -756,6 +792,27 @@ function pickVertex(event) {
 }
 
 const currentEntry = () => state.history[state.historyIndex];
+// A filter's or the stretch's result on the screen gives way to what edits change before the
+// first pick, so that the handle starts where it is shown and the answers fit the surface around.
+function showEditBase() {
+  if (state.resultKind === 'original' || state.resultKind === 'edit') return;
+  const base = editBase();
+  const fromOriginal = base === state.original;
+  note(`Editing ${fromOriginal ? 'the original shape' : 'the last edit'}: the ${state.resultKind} result gives way (${
+    state.resultKind === 'stretch' ? 'undo brings it back' : 'apply the filter again after editing'}).`);
+  filterChannel.cancel();
+  state.filter = null;
+  state.appliedFilter = null;
+  $('filter-info').textContent = '';
+  state.result = fromOriginal ? null : new Float32Array(base);
+  state.resultKind = fromOriginal ? 'original' : 'edit';
+  if (!state.showOriginal) viewer.setPositions(base);
+  writeHash();
+}
+// What an edit changes: the server edits the stored (rest) mesh, so an edit's answer fits the
+// original or an earlier edit of it, not a preset's result (the stretch is an edit of its own,
+// with every vertex in its ROI): after a preset, edits start from the original shape again.
+const editBase = () => (currentEntry().preset ? state.original : currentEntry().positions);
 
 function editRequest() {
   const e = state.edit;
@@ -775,7 +832,7 @@ function submitEdit() {
   const useRoi = state.features.roi && state.roiIds.length > 0;
   if (useRoi) { body.answer = 'roi'; body.drag = state.dragging?.id ?? 'none'; }
   state.lastEdit = body;
-  const base = currentEntry().positions;
+  const base = editBase();
   const roi = state.roiIds;
   const meshId = state.mesh.id;
   // A drag starting before its factorisation was asked for factorises itself.
@@ -812,9 +869,9 @@ function submitEdit() {
   });
 }
 
-function pushHistory(positions) {
+function pushHistory(positions, { preset = false } = {}) {
   state.history.splice(state.historyIndex + 1);
-  state.history.push({ positions: new Float32Array(positions), edit: cloneEdit(state.edit) });
+  state.history.push({ positions: new Float32Array(positions), edit: cloneEdit(state.edit), preset });
   if (state.history.length > 50) state.history.shift();
   state.historyIndex = state.history.length - 1;
   updateEditInfo();
@@ -827,7 +884,7 @@ function restoreHistory(index) {
   const entry = state.history[index];
   state.edit = cloneEdit(entry.edit);
   state.result = index === 0 ? null : new Float32Array(entry.positions);
-  state.resultKind = index === 0 ? 'original' : 'edit';
+  state.resultKind = index === 0 ? 'original' : entry.preset ? 'stretch' : 'edit';
   viewer.setPositions(entry.positions);
   viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
   state.handleTarget = state.edit.handle !== null ? state.edit.handles.get(state.edit.handle) : null;
@@ -858,9 +915,9 @@ $('stretch').addEventListener('click', async () => {
     state.roiIds = [];
     viewer.setMarkers(null, []);
     state.result = positions;
-    state.resultKind = 'edit';
+    state.resultKind = 'stretch';
     viewer.setPositions(state.result);
-    pushHistory(state.result);
+    pushHistory(state.result, { preset: true });
     updateColors();
   } catch (error) { showError(`stretch: ${error.message}`); }
 });
@@ -1003,8 +1060,7 @@ async function applyRestore(restore) {
     if (restore.panel) openPanel(restore.panel);
     if (restore.eig !== null && state.spectrum) setEigen(restore.eig);
     if (restore.filter?.type) {
-      if (restore.filter.type === 'bandreject') state.rejected = new Set(restore.filter.frequencies);
-      if (restore.filter.type === 'lowpass') { $('lowpass-slider').value = restore.filter.k; $('lowpass-number').value = restore.filter.k; }
+      showFilterControls(restore.filter);
       const { laplacian, mass, ...filter } = restore.filter;
       state.restoring = false;
       submitFilter(filter);
