@@ -287,7 +287,7 @@ class ConnectionPoller {
       ::close(fd);
       return;
     }
-    if (connections_.size() >= limits_.max_connections && !evict_oldest_idle()) {
+    if (connections_.size() >= limits_.max_connections && !evict_first_to_time_out()) {
       ::close(fd);  // every connection held is being answered or sending a request
       return;
     }
@@ -299,14 +299,14 @@ class ConnectionPoller {
   }
 
   // At the connection limit, the idle connection that would time out first makes room.
-  bool evict_oldest_idle() {
-    Connection* oldest = nullptr;
+  bool evict_first_to_time_out() {
+    Connection* first = nullptr;
     for (auto& [key, c] : connections_)
       if (c->phase == Connection::Phase::waiting && c->buffered() == 0 &&
-          (!oldest || c->deadline < oldest->deadline))
-        oldest = c.get();
-    if (oldest) destroy(*oldest);
-    return oldest != nullptr;
+          (!first || c->deadline < first->deadline))
+        first = c.get();
+    if (first) destroy(*first);
+    return first != nullptr;
   }
 
   void on_event(Connection& c, std::uint32_t events) {

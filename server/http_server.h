@@ -24,7 +24,7 @@
 namespace lapmesh::server {
 
 struct ConnectionLimits {
-  std::size_t max_connections = 4096;  // open connections held (the oldest idle one yields)
+  std::size_t max_connections = 4096;  // open connections held (the idle one closest to its timeout yields)
   std::size_t max_threads = 256;       // requests being handled at once, waiting ones included
   std::size_t max_working = 16;        // requests computing their answer at once; more wait
   std::size_t max_large_bodies = 16;   // bodies over 64 KiB read at once (http_routes.cpp)
