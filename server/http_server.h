@@ -1,5 +1,5 @@
 #pragma once
-// How `lapmesh serve` treats connections (README "Reliability"). cpp-httplib serves each
+// How `lapmesh serve` treats connections (docs/http-api.md, "Reliability"). cpp-httplib serves each
 // connection on one thread from accept to close, keep-alive included, so a client holding a
 // connection without finishing a request held a thread, and enough of them (slowloris, idle
 // keep-alive sockets) took every thread. Here one poller thread holds every connection that is
@@ -24,7 +24,7 @@
 namespace lapmesh::server {
 
 struct ConnectionLimits {
-  std::size_t max_connections = 4096;  // open connections held (the oldest idle one yields)
+  std::size_t max_connections = 4096;  // open connections held (the idle one closest to its timeout yields)
   std::size_t max_threads = 256;       // requests being handled at once, waiting ones included
   std::size_t max_working = 16;        // requests computing their answer at once; more wait
   std::size_t max_large_bodies = 16;   // bodies over 64 KiB read at once (http_routes.cpp)
