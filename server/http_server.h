@@ -24,13 +24,14 @@
 namespace lapmesh::server {
 
 struct ConnectionLimits {
-  std::size_t max_connections = 4096;  // open connections held (the idle one closest to its timeout yields)
-  std::size_t max_threads = 256;       // requests being handled at once, waiting ones included
-  std::size_t max_working = 16;        // requests computing their answer at once; more wait
-  std::size_t max_large_bodies = 16;   // bodies over 64 KiB read at once (http_routes.cpp)
-  int read_timeout_seconds = 3;        // longest wait for the next bytes of a request's body
-  int write_timeout_seconds = 5;       // longest wait for the client to take more of an answer
-  int idle_seconds = 5;                // a new connection that sends nothing is closed after this
+  std::size_t max_connections =
+      4096;  // open connections held (the idle one closest to its timeout yields)
+  std::size_t max_threads = 256;      // requests being handled at once, waiting ones included
+  std::size_t max_working = 16;       // requests computing their answer at once; more wait
+  std::size_t max_large_bodies = 16;  // bodies over 64 KiB read at once (http_routes.cpp)
+  int read_timeout_seconds = 3;       // longest wait for the next bytes of a request's body
+  int write_timeout_seconds = 5;      // longest wait for the client to take more of an answer
+  int idle_seconds = 5;               // a new connection that sends nothing is closed after this
   // Between requests: clients are told Keep-Alive: timeout=keep_alive_seconds, and the server
   // keeps the connection keep_alive_grace_seconds longer. Clients reuse an idle socket until
   // shortly before the timeout they were told (undici: 1 s), counted from when they read the
