@@ -18,7 +18,8 @@ export async function openPage({ args = [], viewport = { width: 1280, height: 80
   const browser = await chromium.launch({
     executablePath,
     headless: true,
-    args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--no-sandbox'],
+    // Chromium's sandbox cannot start as root (CI, containers); elsewhere it stays on.
+    args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', ...(process.getuid?.() === 0 ? ['--no-sandbox'] : [])],
   });
   const page = await browser.newPage({ viewport });
   // Page loads on a busy 2-core machine (and under the ASan server) can take a while.
