@@ -188,9 +188,7 @@ test('the report\'s warnings: the page shows the API\'s warnings for a mesh with
   assertNoProblems(ctx.problems);
 });
 
-test('opening another mesh clears the previous mesh\'s filter from the Filters panel', {
-  todo: 'openMesh() resets state.filter but not #filter-info: on the flawed mesh the panel still says "shown: low-pass, first N frequencies" of the partial-spectrum test on spot',
-}, async () => {
+test('opening another mesh clears the previous mesh\'s filter from the Filters panel', async () => {
   const { page } = ctx;
   const s = await state(page);
   assert.equal(s.report.name, 'flawed.obj');
