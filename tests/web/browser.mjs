@@ -114,3 +114,20 @@ export function project(camera, p) {
   const [x, y] = [clip[0] / clip[3], clip[1] / clip[3]];
   return { x: camera.rect.left + (x + 1) / 2 * camera.rect.width, y: camera.rect.top + (1 - y) / 2 * camera.rect.height, depth: -view[2] };
 }
+
+// POSTs a JSON body to the page's server and answers the float32 positions it sends back
+// (Accept: application/octet-stream); asserts a 200.
+export async function postFloat32(server, route, body) {
+  const answer = await fetch(server.url + route, { method: 'POST', body: JSON.stringify(body),
+    headers: { Connection: 'close', 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
+  assert.equal(answer.status, 200, `${route} ${JSON.stringify(body)}`);
+  return Array.from(new Float32Array(await answer.arrayBuffer()));
+}
+
+// The page's positions equal the expected ones exactly (the same float32 values).
+export function assertSamePositions(actual, expected, what) {
+  assert.equal(actual.length, expected.length, what);
+  let worst = 0;
+  for (let j = 0; j < actual.length; ++j) worst = Math.max(worst, Math.abs(actual[j] - expected[j]));
+  assert.ok(worst === 0, `${what}: largest difference ${worst}`);
+}

@@ -4,7 +4,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes } from '../server/harness.mjs';
-import { openPage, state, waitForState, settled, screenshot, assertNoProblems, closeTo, project, applyMatrix as apply } from './browser.mjs';
+import { openPage, state, waitForState, settled, screenshot, assertNoProblems, closeTo, project, applyMatrix as apply, postFloat32 } from './browser.mjs';
 
 let ctx, id;
 const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
@@ -24,6 +24,20 @@ function onViewPlane(camera, x, y, point) {
   const normal = [-m[8], -m[9], -m[10]];
   const t = dot(normal, sub(point, origin)) / dot(normal, direction);
   return origin.map((o, i) => o + t * direction[i]);
+}
+
+// The page's positions equal the API's edit for the same request (float32 answers: to 1e-5) and
+// moved away from `original`; answers the API's positions.
+async function expectApiEdit(positions, body, original) {
+  const expected = await postFloat32(ctx.server, `/api/meshes/${id}/edit`, body);
+  let worst = 0, moved = 0;
+  for (let j = 0; j < expected.length; ++j) {
+    worst = Math.max(worst, Math.abs(positions[j] - expected[j]));
+    moved = Math.max(moved, Math.abs(positions[j] - original[j]));
+  }
+  assert.ok(worst < 1e-5, `page vs API: ${worst}`);
+  assert.ok(moved > 0.01, `the surface moved: ${moved}`);
+  return expected;
 }
 
 before(async () => {
@@ -75,22 +89,12 @@ test('pick, drag, the API\'s edit for the same drag, undo', async () => {
   // The same edit from the API.
   const body = { method: 'laplacian', laplacian: 'cotan', roi: s.lastEdit.roi, anchors: [], handles: [{ vertex: best, position: target }] };
   assert.equal(s.lastEdit.roi.center, best);
-  const answer = await api(`/api/meshes/${id}/edit`, { method: 'POST', body: JSON.stringify(body),
-    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
-  assert.equal(answer.status, 200);
-  const expected = new Float32Array(await answer.arrayBuffer());
-  let worst = 0, moved = 0;
-  for (let j = 0; j < expected.length; ++j) {
-    worst = Math.max(worst, Math.abs(s.positions[j] - expected[j]));
-    moved = Math.max(moved, Math.abs(s.positions[j] - original[j]));
-  }
-  assert.ok(worst < 1e-5, `page vs API: ${worst}`);
+  const expected = await expectApiEdit(s.positions, body, original);
   // During the drag the page asked for the ROI's rows only (a named drag) and scattered them.
   assert.equal(s.features.roi, true);
   assert.equal(s.lastEditAnswer, 'roi');
   assert.equal(s.lastEdit.answer, 'roi');
   assert.equal(typeof s.lastEdit.drag, 'string');
-  assert.ok(moved > 0.01, `the surface moved: ${moved}`);
   // The frames after the first updated only the ROI's rows and the normals around them: the
   // same normals as a pass over the whole mesh.
   assert.equal(await page.evaluate(() => window.lapmesh.normalsDeviation()), 0);
@@ -213,17 +217,7 @@ test('an edit after the stretch starts from the original shape: no tear at the R
   s = await waitForState(page, (s) => !s.busy && s.history.length === stretched.history.length + 1, { what: 'the drag' });
   // Everywhere, inside the ROI and out, the page holds the API's edit of the same request.
   const { answer: _answer, drag: _drag, ...body } = s.lastEdit;
-  const answer = await api(`/api/meshes/${id}/edit`, { method: 'POST', body: JSON.stringify(body),
-    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
-  assert.equal(answer.status, 200);
-  const expected = new Float32Array(await answer.arrayBuffer());
-  let worst = 0, moved = 0;
-  for (let j = 0; j < expected.length; ++j) {
-    worst = Math.max(worst, Math.abs(s.positions[j] - expected[j]));
-    moved = Math.max(moved, Math.abs(s.positions[j] - original[j]));
-  }
-  assert.ok(worst < 1e-5, `page vs API: ${worst}`);
-  assert.ok(moved > 0.01, `the surface moved: ${moved}`);
+  await expectApiEdit(s.positions, body, original);
   // Undo brings the stretch back.
   await page.locator('#undo').click();
   s = await waitForState(page, (s) => s.history.index === stretched.history.index, { what: 'undo' });

@@ -8,7 +8,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import { meshBytes, sourceDir, waitForJob } from '../server/harness.mjs';
-import { openPage, state, waitForState, settled, screenshot, uploadThroughInput, assertNoProblems, closeTo } from './browser.mjs';
+import { openPage, state, waitForState, settled, screenshot, uploadThroughInput, assertNoProblems, closeTo, postFloat32, assertSamePositions } from './browser.mjs';
 
 const K = 30;
 let ctx, id, originalPositions;
@@ -20,19 +20,7 @@ const json = async (route, init) => {
 };
 const upload = (name, bytes) => json(`/api/meshes?name=${encodeURIComponent(name)}`, { method: 'POST', body: bytes });
 
-async function apiFilter(body) {
-  const answer = await api(`/api/meshes/${id}/filter`, { method: 'POST', body: JSON.stringify(body),
-    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
-  assert.equal(answer.status, 200, JSON.stringify(body));
-  return Array.from(new Float32Array(await answer.arrayBuffer()));
-}
-
-function assertSamePositions(actual, expected, what) {
-  assert.equal(actual.length, expected.length, what);
-  let worst = 0;
-  for (let j = 0; j < actual.length; ++j) worst = Math.max(worst, Math.abs(actual[j] - expected[j]));
-  assert.ok(worst === 0, `${what}: largest difference ${worst}`);
-}
+const apiFilter = (body) => postFloat32(ctx.server, `/api/meshes/${id}/filter`, body);
 
 const minMax = (values) => values.reduce(([lo, hi], v) => [Math.min(lo, v), Math.max(hi, v)], [Infinity, -Infinity]);
 const phi = async (mesh, i) => minMax((await json(`/api/meshes/${mesh}/spectra/cotan/eigenvectors/${i}`)).values);

@@ -3,25 +3,13 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes, waitForJob } from '../server/harness.mjs';
-import { openPage, waitForState, settled, screenshot, assertNoProblems } from './browser.mjs';
+import { openPage, waitForState, settled, screenshot, assertNoProblems, postFloat32, assertSamePositions } from './browser.mjs';
 
 const K = 30;
 let ctx, id, originalPositions;
 const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
 
-async function apiFilter(body) {
-  const answer = await api(`/api/meshes/${id}/filter`, { method: 'POST', body: JSON.stringify(body),
-    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
-  assert.equal(answer.status, 200);
-  return Array.from(new Float32Array(await answer.arrayBuffer()));
-}
-
-function assertSamePositions(actual, expected, what) {
-  assert.equal(actual.length, expected.length, what);
-  let worst = 0;
-  for (let j = 0; j < actual.length; ++j) worst = Math.max(worst, Math.abs(actual[j] - expected[j]));
-  assert.ok(worst === 0, `${what}: largest difference ${worst}`);
-}
+const apiFilter = (body) => postFloat32(ctx.server, `/api/meshes/${id}/filter`, body);
 
 before(async () => {
   ctx = await openPage();
