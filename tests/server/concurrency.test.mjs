@@ -32,13 +32,15 @@ test('concurrent uploads, reads and filters on several meshes', async () => {
     try {
       response = await api(url, init);
     } catch (error) {
-      throw new Error(`${init?.method ?? 'GET'} ${url}: ${error} ${error.cause}`);
+      throw new Error(`${init?.method ?? 'GET'} ${url}: ${error} ${error.cause}`, { cause: error });
     }
     let bytes;
     try {
       bytes = Buffer.from(await response.arrayBuffer());
     } catch (error) {
-      throw new Error(`reading ${init?.method ?? 'GET'} ${url}: ${error} ${error.cause}`);
+      throw new Error(`reading ${init?.method ?? 'GET'} ${url}: ${error} ${error.cause}`, {
+        cause: error,
+      });
     }
     assert.ok(response.status < 500, `${url}: ${response.status} ${bytes}`);
     assert.equal(response.status, 200, `${url}: ${bytes}`);
@@ -59,7 +61,7 @@ test('concurrent uploads, reads and filters on several meshes', async () => {
   try {
     await Promise.all(clients);
   } catch (error) {
-    throw new Error(`${error}; server alive: ${server.child.exitCode === null}; stderr: ${server.stderr()}`);
+    throw new Error(`${error}; server alive: ${server.child.exitCode === null}; stderr: ${server.stderr()}`, { cause: error });
   }
   const metrics = await (await api('/metrics')).text();
   assert.doesNotMatch(metrics, /status="5\d\d"/);

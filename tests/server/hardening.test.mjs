@@ -34,6 +34,7 @@ async function expectClientError(response, what) {
   const body = JSON.parse(text);
   assert.deepEqual(Object.keys(body), ['error'], what);
   assert.equal(typeof body.error.message, 'string', what);
+  // eslint-disable-next-line no-control-regex -- control characters are what it looks for
   assert.doesNotMatch(body.error.message, /[\u0000-\u001f\u007f-\u009f\ufffd]/, what);
   return body.error;
 }
@@ -122,7 +123,7 @@ test('uploads, deletes and reads of one mesh from many clients at once', async (
   try {
     await Promise.all(clients);
   } catch (error) {
-    throw new Error(`${error.message}; server alive: ${server.child.exitCode === null}; stderr: ${server.stderr()}`);
+    throw new Error(`${error.message}; server alive: ${server.child.exitCode === null}; stderr: ${server.stderr()}`, { cause: error });
   }
   // Both outcomes happened, so the race was exercised.
   assert.ok(seen['delete 204'] > 0 && seen['upload 201'] > 1, JSON.stringify(seen));
@@ -220,7 +221,7 @@ async function probe(url) {
   try {
     response = await fetch(`${url}/api/health`, { headers: { Connection: 'close' }, signal: AbortSignal.timeout(10000) });
   } catch (error) {
-    throw new Error(`health probe after ${(performance.now() - start).toFixed(0)} ms: ${error} ${error.cause}`);
+    throw new Error(`health probe after ${(performance.now() - start).toFixed(0)} ms: ${error} ${error.cause}`, { cause: error });
   }
   assert.equal(response.status, 200);
   await response.arrayBuffer();

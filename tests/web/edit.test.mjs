@@ -19,7 +19,7 @@ function onViewPlane(camera, x, y, point) {
   const v = apply(camera.projectionMatrixInverse, [ndc[0], ndc[1], 0.5, 1]);
   const world = apply(camera.matrixWorld, [v[0] / v[3], v[1] / v[3], v[2] / v[3], 1]).slice(0, 3);
   const origin = camera.position;
-  const direction = sub(world, origin).map((c, _, d) => c / norm(sub(world, origin)));
+  const direction = sub(world, origin).map((c) => c / norm(sub(world, origin)));
   const m = camera.matrixWorld;
   const normal = [-m[8], -m[9], -m[10]];
   const t = dot(normal, sub(point, origin)) / dot(normal, direction);

@@ -8,7 +8,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import { meshBytes, sourceDir, waitForJob } from '../server/harness.mjs';
-import { openPage, state, waitForState, settled, screenshot, uploadThroughInput, assertNoProblems, closeTo, postFloat32, assertSamePositions } from './browser.mjs';
+import { openPage, state, waitForState, screenshot, uploadThroughInput, assertNoProblems, closeTo, postFloat32, assertSamePositions } from './browser.mjs';
 
 const K = 30;
 let ctx, id, originalPositions;

@@ -5,7 +5,7 @@ import assert from 'node:assert/strict';
 import path from 'node:path';
 import fs from 'node:fs';
 import { testDataDir } from '../server/harness.mjs';
-import { openPage, state, waitForState, screenshot, uploadThroughInput, assertNoProblems, outputDir } from './browser.mjs';
+import { openPage, waitForState, screenshot, uploadThroughInput, assertNoProblems, outputDir } from './browser.mjs';
 
 let ctx;
 before(async () => { ctx = await openPage(); });

@@ -3,7 +3,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes } from '../server/harness.mjs';
-import { openPage, state, waitForState, settled, screenshot, viewPixels, assertNoProblems, closeTo } from './browser.mjs';
+import { openPage, waitForState, screenshot, viewPixels, assertNoProblems, closeTo } from './browser.mjs';
 
 const K = 24;
 let ctx, id;

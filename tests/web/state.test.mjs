@@ -3,7 +3,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes, waitForJob } from '../server/harness.mjs';
-import { openPage, state, waitForState, settled, screenshot, assertNoProblems } from './browser.mjs';
+import { openPage, state, waitForState, screenshot, assertNoProblems } from './browser.mjs';
 
 // A page on a fresh server with hand_lowres.obj stored (uploaded through the API); answers the
 // page's context with `api` (loopback fetch, no keep-alive), `id` and `spectrum(laplacian, k)`

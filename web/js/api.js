@@ -60,7 +60,7 @@ export class Api {
       }
       const ok = response.ok || allowStatus.includes(response.status);
       let result;
-      let bytes = 0;
+      let bytes;
       if (!ok) {
         const message = await errorMessage(response);
         this.log({ method, path, status: response.status, totalMs: performance.now() - start,
