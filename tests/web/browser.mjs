@@ -12,9 +12,10 @@ fs.mkdirSync(outputDir, { recursive: true });
 
 const executablePath = process.env.LAPMESH_CHROMIUM ?? '/usr/bin/chromium';
 
-// Starts a server and a browser page at 1280×800 (or `viewport`); answers {server, browser, page, close}.
+// Starts a server (serving this source tree's web/) and a browser page at 1280×800 (or
+// `viewport`); answers {server, browser, page, close}.
 export async function openPage({ args = [], viewport = { width: 1280, height: 800 }, hash = '' } = {}) {
-  const server = await startServer({ args });
+  const server = await startServer({ args: ['--web-dir', path.join(sourceDir, 'web'), ...args] });
   const browser = await chromium.launch({
     executablePath,
     headless: true,
