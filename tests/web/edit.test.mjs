@@ -91,7 +91,6 @@ test('pick, drag, the API\'s edit for the same drag, undo', async () => {
   assert.equal(s.lastEdit.roi.center, best);
   const expected = await expectApiEdit(s.positions, body, original);
   // During the drag the page asked for the ROI's rows only (a named drag) and scattered them.
-  assert.equal(s.features.roi, true);
   assert.equal(s.lastEditAnswer, 'roi');
   assert.equal(s.lastEdit.answer, 'roi');
   assert.equal(typeof s.lastEdit.drag, 'string');

@@ -67,7 +67,6 @@ const api = new Api({ log, askToken });
 // State
 
 const state = {
-  features: { roi: false },   // what this server offers beyond the base API (GET /api)
   mesh: null,                 // the mesh report
   original: null,             // Float32Array, the mesh's own positions
   result: null,               // Float32Array, the last filter/edit answer (null: the original)
@@ -119,14 +118,6 @@ const spectrumPath = (suffix = '') => `${meshPath(`/spectra/${state.laplacian}`)
 
 // ---------------------------------------------------------------------------------------------
 // Loading
-
-async function detectFeatures() {
-  try {
-    const { body } = await api.request('GET', '/api');
-    const paths = new Set(body.routes.map((r) => r.path));
-    state.features.roi = paths.has('/api/meshes/{id}/roi');
-  } catch (error) { showError(error.message); }
-}
 
 async function refreshStored(selectId) {
   try {
@@ -195,7 +186,6 @@ async function openMesh(id, restore = null) {
     state.handleTarget = null;
     state.history = [{ positions: state.original, edit: freshEdit() }];
     state.historyIndex = 0;
-    state.adjacency = null;
     eigCache.clear();
     $('drop-hint').hidden = true;
     $('show-original').checked = false;
@@ -682,46 +672,10 @@ $('roi-slider').addEventListener('input', () => {
   if (state.edit.handle !== null) { state.edit.rois.set(state.edit.handle, roiRadius()); refreshRoi(); }
 });
 
-function adjacency() {
-  if (state.adjacency) return state.adjacency;
-  const index = viewer.mesh.geometry.index.array;
-  const n = viewer.vertexCount;
-  const lists = Array.from({ length: n }, () => new Set());
-  for (let f = 0; f < index.length; f += 3) {
-    const [a, b, c] = [index[f], index[f + 1], index[f + 2]];
-    lists[a].add(b); lists[a].add(c); lists[b].add(a); lists[b].add(c); lists[c].add(a); lists[c].add(b);
-  }
-  state.adjacency = lists.map((s) => [...s]);
-  return state.adjacency;
-}
-
-// Vertices within `radius` along edges of `center` (the server's ROI definition), on the
-// original positions; a binary-heap Dijkstra.
-function roiAround(center, radius) {
-  const p = state.original;
-  const adj = adjacency();
-  const dist = new Map([[center, 0]]);
-  const heap = [[0, center]];
-  const push = (item) => { heap.push(item); let i = heap.length - 1; while (i > 0) { const up = (i - 1) >> 1; if (heap[up][0] <= heap[i][0]) break; [heap[up], heap[i]] = [heap[i], heap[up]]; i = up; } };
-  const pop = () => { const top = heap[0]; const last = heap.pop(); if (heap.length) { heap[0] = last; let i = 0; for (;;) { const l = 2 * i + 1, r = l + 1; let m = i; if (l < heap.length && heap[l][0] < heap[m][0]) m = l; if (r < heap.length && heap[r][0] < heap[m][0]) m = r; if (m === i) break; [heap[m], heap[i]] = [heap[i], heap[m]]; i = m; } } return top; };
-  const done = new Set();
-  while (heap.length) {
-    const [d, v] = pop();
-    if (done.has(v)) continue;
-    done.add(v);
-    for (const w of adj[v]) {
-      const dx = p[3 * w] - p[3 * v], dy = p[3 * w + 1] - p[3 * v + 1], dz = p[3 * w + 2] - p[3 * v + 2];
-      const nd = d + Math.hypot(dx, dy, dz);
-      if (nd <= radius && nd < (dist.get(w) ?? Infinity)) { dist.set(w, nd); push([nd, w]); }
-    }
-  }
-  return [...done];
-}
-
+// The vertices an edit with {center, radius} moves, as the server finds them (once per ball).
 const serverRois = new Map();
 async function roiIds(center, radius) {
-  if (!state.features.roi) return roiAround(center, radius);
-  const key = `${center}/${radius}`;
+  const key = `${state.mesh.id}/${center}/${radius}`;
   if (!serverRois.has(key)) {
     const { body } = await api.request('POST', meshPath('/roi'), { body: { center, radius } });
     serverRois.set(key, body.vertices);
@@ -753,7 +707,7 @@ let preparing = Promise.resolve();
 let preparesOut = 0;
 function prepareEdit() {
   clearTimeout(prepareTimer);
-  if (state.edit.handle === null || !state.features.roi || !state.roiIds.length || $('edit-method').value !== 'laplacian') return;
+  if (state.edit.handle === null || !state.roiIds.length || $('edit-method').value !== 'laplacian') return;
   prepareTimer = setTimeout(() => {
     prepareTimer = null;
     const body = { ...editRequest(), answer: 'roi' };
@@ -832,7 +786,7 @@ let dragCount = 0;
 let editRows = { base: null, roi: null, positions: null };
 function submitEdit() {
   const body = editRequest();
-  const useRoi = state.features.roi && state.roiIds.length > 0;
+  const useRoi = state.roiIds.length > 0;
   if (useRoi) { body.answer = 'roi'; body.drag = state.dragging?.id ?? 'none'; }
   state.lastEdit = body;
   const base = editBase();
@@ -1141,7 +1095,6 @@ window.lapmesh = {
   state() {
     const plotRect = $('plot').getBoundingClientRect();
     return {
-      features: { ...state.features },
       meshId: state.mesh?.id ?? null,
       report: state.mesh,
       vertexCount: state.mesh ? viewer.vertexCount : 0,
@@ -1190,7 +1143,6 @@ updateRoiLabel();
 updateSpectrumUi();
 updateEditInfo();
 (async () => {
-  await detectFeatures();
   const restore = readHash();
   state.laplacian = restore.laplacian;
   state.mass = restore.mass;
