@@ -12,8 +12,13 @@ fs.mkdirSync(outputDir, { recursive: true });
 
 const executablePath = process.env.LAPMESH_CHROMIUM ?? '/usr/bin/chromium';
 
+// The page loads its test hook (web/js/test-hook.js: window.lapmesh, what the tests read) only
+// when this is set before its scripts run.
+const loadTestHook = () => { window.lapmeshTestHook = true; };
+
 // Starts a server (serving this source tree's web/) and a browser page at 1280×800 (or
-// `viewport`); answers {server, browser, page, close}.
+// `viewport`) with the page's test hook; answers {server, browser, page, close}. Pages from
+// browser.newPage() get the test hook too.
 export async function openPage({ args = [], viewport = { width: 1280, height: 800 }, hash = '' } = {}) {
   const server = await startServer({ args: ['--web-dir', path.join(sourceDir, 'web'), ...args] });
   const browser = await chromium.launch({
@@ -22,6 +27,12 @@ export async function openPage({ args = [], viewport = { width: 1280, height: 80
     // Chromium's sandbox cannot start as root (CI, containers); elsewhere it stays on.
     args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', ...(process.getuid?.() === 0 ? ['--no-sandbox'] : [])],
   });
+  const newPage = browser.newPage.bind(browser);
+  browser.newPage = async (options) => {
+    const page = await newPage(options);
+    await page.addInitScript(loadTestHook);
+    return page;
+  };
   const page = await browser.newPage({ viewport });
   // Page loads on a busy 2-core machine (and under the ASan server) can take a while.
   page.setDefaultNavigationTimeout(120000);

@@ -43,6 +43,27 @@ test('the page refers to no other host', () => {
   }
 });
 
+test('the page as served loads no test hook: window.lapmesh and test-hook.js are for the tests only', async () => {
+  // A context of its own: the pages openPage makes load the hook.
+  const context = await ctx.browser.newContext();
+  try {
+    const page = await context.newPage();
+    const problems = [];
+    page.on('pageerror', (error) => problems.push(`page error: ${error.message}`));
+    const scripts = [];
+    page.on('request', (request) => { if (request.url().includes('/js/')) scripts.push(new URL(request.url()).pathname); });
+    await page.goto(`${ctx.server.url}/`, { waitUntil: 'networkidle' });
+    // The page started (main.js wrote the Eigenvectors panel's hint) without the hook.
+    assert.equal(await page.locator('#eig-info').textContent(), 'Compute the spectrum first.');
+    assert.ok(scripts.includes('/js/main.js'), scripts.join(' '));
+    assert.ok(!scripts.some((s) => s.includes('test-hook')), scripts.join(' '));
+    assert.equal(await page.evaluate(() => typeof window.lapmesh), 'undefined');
+    assertNoProblems(problems);
+  } finally {
+    await context.close();
+  }
+});
+
 test('upload through the file input: the report shows the right counts', async () => {
   const { page } = ctx;
   await waitForState(page, () => true, { what: 'the page to start' });

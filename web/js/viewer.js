@@ -46,7 +46,7 @@ function softwareRenderer() {
 }
 
 export class Viewer {
-  constructor(canvas, { beforeControls } = {}) {
+  constructor(canvas) {
     this.canvas = canvas;
     // Multisampling on a software rasteriser (SwiftShader, llvmpipe: no GPU, or a blocked one)
     // makes every frame several times slower, and the CPU it takes slows everything else.
@@ -63,7 +63,6 @@ export class Viewer {
     key.position.set(-1, 1.5, 2);
     this.camera.add(key);
     this.scene.add(this.camera);
-    if (beforeControls) beforeControls(canvas); // listeners that must run before OrbitControls'
     this.controls = new OrbitControls(this.camera, canvas);
     this.controls.enableDamping = false;
     this.controls.addEventListener('change', () => this.requestRender());

@@ -1,0 +1,67 @@
+// The surface's colours: the ROI tint while editing, else φ_i (with its colour bar), else the
+// base colour.
+import * as THREE from 'three';
+import { BASE_COLOR } from './viewer.js';
+import { diverging, colorPosition, srgbToLinear } from './plot.js';
+import { viewer } from './services.js';
+import { state } from './state.js';
+import { $ } from './dom.js';
+
+const ROI_TINT = new THREE.Color().setRGB(1.0, 0.62, 0.25, THREE.SRGBColorSpace);
+
+export function updateColors() {
+  if (!state.mesh) return;
+  const n = viewer.vertexCount;
+  if (state.panel === 'edit' && state.roiIds.length) {
+    const colors = new Float32Array(n * 3);
+    for (let j = 0; j < n; ++j) colors.set([BASE_COLOR.r, BASE_COLOR.g, BASE_COLOR.b], 3 * j);
+    for (const v of state.roiIds) colors.set([ROI_TINT.r, ROI_TINT.g, ROI_TINT.b], 3 * v);
+    viewer.setColors(colors);
+    $('colorbar').hidden = true;
+    return;
+  }
+  if (state.eig.on && state.eig.values && state.eig.values.length === n) {
+    viewer.setColors(colorsForEigen(state.eig.values));
+    drawColorbar(state.eig.min, state.eig.max);
+    return;
+  }
+  viewer.fillColor(BASE_COLOR);
+  $('colorbar').hidden = true;
+}
+
+// Vertex colours of an eigenvector's values; sets state.eig's min and max.
+function colorsForEigen(values) {
+  let min = Infinity,
+    max = -Infinity;
+  for (const v of values) {
+    if (v < min) min = v;
+    if (v > max) max = v;
+  }
+  state.eig.min = min;
+  state.eig.max = max;
+  const colors = new Float32Array(values.length * 3);
+  for (let j = 0; j < values.length; ++j) {
+    const c = diverging(colorPosition(values[j], min, max));
+    // The map is defined in sRGB; vertex colours are in three.js's linear working space.
+    colors[3 * j] = srgbToLinear(c[0]);
+    colors[3 * j + 1] = srgbToLinear(c[1]);
+    colors[3 * j + 2] = srgbToLinear(c[2]);
+  }
+  return colors;
+}
+
+function drawColorbar(min, max) {
+  const canvas = $('colorbar-canvas');
+  const g = canvas.getContext('2d');
+  for (let x = 0; x < canvas.width; ++x) {
+    const c = diverging(x / (canvas.width - 1));
+    g.fillStyle = `rgb(${c.map((v) => Math.round(v * 255)).join(',')})`;
+    g.fillRect(x, 0, 1, canvas.height);
+  }
+  $('colorbar-min').textContent = formatValue(min);
+  $('colorbar-max').textContent = formatValue(max);
+  $('colorbar-label').textContent = `φ${state.eig.i}`;
+  $('colorbar').hidden = false;
+}
+const formatValue = (v) =>
+  Math.abs(v) >= 0.01 && Math.abs(v) < 1000 ? v.toFixed(3) : v.toExponential(2);

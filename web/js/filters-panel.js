@@ -1,0 +1,245 @@
+// The Filters panel: low-pass, band-reject (typed or clicked on the plot), heat kernel, band
+// gains, classical smoothing, reset to the original. One request in flight (filterChannel).
+import { viewer, filterChannel, editChannel, meshPath, postFloat32 } from './services.js';
+import { drawPlot, updateSpectrumUi } from './spectrum-panel.js';
+import { showError } from './log.js';
+import { writeHash } from './url-hash.js';
+import { signals } from './signals.js';
+import { state } from './state.js';
+import { $ } from './dom.js';
+
+export function submitFilter(filter) {
+  if (!state.mesh) return;
+  const spectral = ['lowpass', 'bandreject', 'transfer', 'heat'].includes(filter.type);
+  const body = spectral ? { ...filter, laplacian: state.laplacian, mass: state.mass } : filter;
+  state.filter = body;
+  writeHash();
+  drawPlot();
+  const meshId = state.mesh.id;
+  filterChannel.submit({
+    run: () => postFloat32(meshPath('/filter'), body),
+    apply: (positions) => {
+      if (state.mesh?.id !== meshId) return;
+      state.appliedFilter = body;
+      showResult(positions, 'filter');
+      $('filter-info').textContent = `shown: ${describeFilter(body)}`;
+    },
+    fail: (error) => showError(`${filter.type}: ${error.message}`),
+  });
+}
+
+function describeFilter(f) {
+  switch (f.type) {
+    case 'lowpass':
+      return `low-pass, first ${f.k} frequencies`;
+    case 'bandreject':
+      return `band-reject ${f.frequencies.join(', ')}`;
+    case 'heat':
+      return `heat kernel t = ${f.t.toExponential(2)}`;
+    case 'transfer':
+      return 'band gains';
+    default:
+      return `${f.type}, ${f.iterations} iterations`;
+  }
+}
+
+function showResult(positions, kind) {
+  state.result = positions;
+  state.resultKind = kind;
+  if (!state.showOriginal) viewer.setPositions(positions);
+  if (state.edit.handle !== null || state.edit.anchors.size)
+    viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
+}
+
+// Forgets the filter and its controls' request (another mesh opened, or an edit starts from the
+// original).
+export function forgetFilter() {
+  filterChannel.cancel();
+  state.filter = null;
+  state.appliedFilter = null;
+  $('filter-info').textContent = '';
+}
+
+function resetToOriginal() {
+  forgetFilter();
+  editChannel.cancel();
+  state.rejected = new Set();
+  $('reject-text').value = '';
+  state.result = null;
+  state.resultKind = 'original';
+  viewer.setPositions(state.original);
+  updateSpectrumUi();
+  writeHash();
+}
+$('reset-original').addEventListener('click', resetToOriginal);
+
+// ---------------------------------------------------------------------------------------------
+// Low-pass, band-reject, heat kernel
+
+const lowpass = (k) => {
+  $('lowpass-slider').value = k;
+  $('lowpass-number').value = k;
+  submitFilter({ type: 'lowpass', k: Number(k) });
+};
+$('lowpass-slider').addEventListener('input', () => lowpass($('lowpass-slider').value));
+$('lowpass-number').addEventListener('change', () => lowpass($('lowpass-number').value));
+
+signals.frequencyClicked.add((i) => {
+  if (!state.spectrum) return;
+  if (state.rejected.has(i)) state.rejected.delete(i);
+  else state.rejected.add(i);
+  applyReject();
+});
+function applyReject() {
+  const frequencies = [...state.rejected].sort((a, b) => a - b);
+  $('reject-text').value = frequencies.join(', ');
+  if (!frequencies.length) {
+    resetToOriginal();
+    return;
+  }
+  submitFilter({ type: 'bandreject', frequencies });
+}
+function rejectFromText() {
+  const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
+  const ids = $('reject-text')
+    .value.split(/[\s,;]+/)
+    .filter(Boolean)
+    .map(Number);
+  const bad = ids.filter((i) => !Number.isInteger(i) || i < 0 || i >= count);
+  if (bad.length) {
+    showError(`frequencies must be integers in [0, ${count - 1}]: ${bad.join(', ')}`);
+    return;
+  }
+  state.rejected = new Set(ids);
+  applyReject();
+}
+$('reject-apply').addEventListener('click', rejectFromText);
+$('reject-text').addEventListener('keydown', (event) => {
+  if (event.key === 'Enter') rejectFromText();
+});
+$('reject-clear').addEventListener('click', () => {
+  state.rejected = new Set();
+  applyReject();
+});
+
+const heatT = () => Math.pow(10, Number($('heat-slider').value));
+$('heat-slider').addEventListener('input', () => {
+  $('heat-value').textContent = heatT().toExponential(1);
+  submitFilter({ type: 'heat', t: heatT() });
+});
+$('heat-value').textContent = heatT().toExponential(1);
+
+// ---------------------------------------------------------------------------------------------
+// Band gains: four sliders over equal parts of the spectrum
+
+const BANDS = 4;
+let gainsBuiltFor = -1;
+function buildGains(count) {
+  if (count === gainsBuiltFor) return;
+  gainsBuiltFor = count;
+  const box = $('gains');
+  box.replaceChildren();
+  if (!count) return;
+  for (let b = 0; b < BANDS; ++b) {
+    const from = Math.floor((b * count) / BANDS),
+      to = Math.floor(((b + 1) * count) / BANDS) - 1;
+    const label = document.createElement('label');
+    label.textContent = `${from}–${to}`;
+    label.htmlFor = `gain-${b}`;
+    const input = Object.assign(document.createElement('input'), {
+      type: 'range',
+      id: `gain-${b}`,
+      min: 0,
+      max: 3,
+      step: 0.05,
+      value: 1,
+    });
+    const out = document.createElement('output');
+    out.textContent = '1.00';
+    input.addEventListener('input', () => {
+      out.textContent = Number(input.value).toFixed(2);
+      submitGains(count);
+    });
+    box.append(label, input, out);
+  }
+}
+function submitGains(count) {
+  const gains = [];
+  for (let b = 0; b < BANDS; ++b) {
+    const from = Math.floor((b * count) / BANDS),
+      to = Math.floor(((b + 1) * count) / BANDS);
+    for (let i = from; i < to; ++i) gains[i] = Number($(`gain-${b}`).value);
+  }
+  submitFilter({ type: 'transfer', gains });
+}
+
+// The low-pass range and the gains follow the pairs shown.
+signals.spectrumShown.add((count) => {
+  for (const id of ['lowpass-slider', 'lowpass-number']) {
+    $(id).max = Math.max(1, count);
+    $(id).disabled = count === 0;
+  }
+  if (count && !state.filter) {
+    $('lowpass-slider').value = count;
+    $('lowpass-number').value = count;
+  }
+  buildGains(count);
+});
+
+// ---------------------------------------------------------------------------------------------
+// Classical smoothing
+
+function smoothingRequest() {
+  const type = $('smooth-type').value;
+  const body = {
+    type,
+    weights: $('smooth-weights').value,
+    iterations: Number($('smooth-iterations').value),
+  };
+  if (type !== 'laplacian_implicit') body.lambda = Number($('smooth-lambda').value);
+  if (type === 'taubin') body.mu = Number($('smooth-mu').value);
+  if (type === 'laplacian_implicit' && $('smooth-t').value !== '')
+    body.t = Number($('smooth-t').value);
+  return body;
+}
+$('smooth-apply').addEventListener('click', () => submitFilter(smoothingRequest()));
+
+// Sets the controls to a filter request's values (a restored link): what the page shows is what
+// it asks for.
+export function showFilterControls(filter) {
+  const set = (id, value) => {
+    if (value !== undefined) $(id).value = value;
+  };
+  switch (filter.type) {
+    case 'lowpass':
+      set('lowpass-slider', filter.k);
+      set('lowpass-number', filter.k);
+      break;
+    case 'bandreject':
+      state.rejected = new Set(filter.frequencies);
+      $('reject-text').value = [...state.rejected].sort((a, b) => a - b).join(', ');
+      break;
+    case 'heat':
+      set('heat-slider', Math.log10(filter.t));
+      $('heat-value').textContent = Number(filter.t).toExponential(1);
+      break;
+    case 'transfer': {
+      const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
+      buildGains(count);
+      for (let b = 0; b < BANDS && count; ++b) {
+        const gain = filter.gains?.[Math.floor((b * count) / BANDS)];
+        if (gain === undefined || !$(`gain-${b}`)) continue;
+        $(`gain-${b}`).value = gain;
+        $(`gain-${b}`).nextElementSibling.textContent = Number(gain).toFixed(2);
+      }
+      break;
+    }
+    default:
+      set('smooth-type', filter.type);
+      set('smooth-weights', filter.weights);
+      set('smooth-iterations', filter.iterations);
+      set('smooth-lambda', filter.lambda);
+      set('smooth-mu', filter.mu);
+      $('smooth-t').value = filter.t ?? '';
+  }
+}

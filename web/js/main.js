@@ -1,0 +1,80 @@
+// The lapmesh page: loads the panels (each module registers its own controls), restores the
+// view the URL hash names and opens the first mesh. The modules, lowest first:
+//   dom, state (history), log, signals → services (api, viewer, plot, channels) → colors,
+//   url-hash → spectrum-panel → filters-panel → edit-panel (edit-drag) → view-controls →
+//   mesh-panel → main; test-hook only under the browser tests.
+import { state } from './state.js';
+import {
+  setEigen,
+  loadStoredSpectrum,
+  afterOperatorChange,
+  updateSpectrumUi,
+} from './spectrum-panel.js';
+import { submitFilter, showFilterControls } from './filters-panel.js';
+import { updateRoiLabel, updateEditInfo } from './edit-panel.js';
+import './edit-drag.js';
+import { openPanel } from './view-controls.js';
+import { openMesh, refreshStored } from './mesh-panel.js';
+import { readHash, writeHash } from './url-hash.js';
+import { $ } from './dom.js';
+
+const testHook = window.lapmeshTestHook ? await import('./test-hook.js') : null;
+
+// Sets what a URL hash names beyond the mesh and operator: panel, eigenvector, filter.
+async function applyRestore(restore) {
+  state.restoring = true;
+  try {
+    if (restore.panel) openPanel(restore.panel);
+    if (restore.eig !== null && state.spectrum) setEigen(restore.eig);
+    if (restore.filter?.type) {
+      showFilterControls(restore.filter);
+      const { laplacian, mass, ...filter } = restore.filter;
+      state.restoring = false;
+      submitFilter(filter);
+    }
+  } finally {
+    state.restoring = false;
+  }
+}
+
+async function openAndRestore(id, restore) {
+  if (!(await openMesh(id, restore))) return;
+  await applyRestore(restore);
+  writeHash();
+}
+
+// A pasted or edited link on an open page (replaceState fires no hashchange).
+window.addEventListener('hashchange', () => {
+  const restore = readHash();
+  if (restore.mesh && restore.mesh !== state.mesh?.id) openAndRestore(restore.mesh, restore);
+  else if (state.mesh) {
+    if (restore.laplacian !== state.laplacian || restore.mass !== state.mass) {
+      state.laplacian = restore.laplacian;
+      state.mass = restore.mass;
+      $('laplacian').value = state.laplacian;
+      $('mass').value = state.mass;
+      afterOperatorChange().then(() => applyRestore(restore));
+    } else if (!state.spectrum && !state.job) {
+      // Opened before its spectrum existed (say, the only stored mesh opened on the first visit
+      // while a script computed it): look again before restoring spectrum-based settings.
+      loadStoredSpectrum().then(() => applyRestore(restore));
+    } else applyRestore(restore);
+  }
+});
+
+updateRoiLabel();
+updateSpectrumUi();
+updateEditInfo();
+const restore = readHash();
+state.laplacian = restore.laplacian;
+state.mass = restore.mass;
+$('laplacian').value = state.laplacian;
+$('mass').value = state.mass;
+if (restore.panel) openPanel(restore.panel);
+await refreshStored(restore.mesh);
+// A newcomer's first visit (scripts/run.sh stores one mesh): open it.
+const stored = [...$('stored-select').options].filter((o) => o.value);
+if (!restore.mesh && stored.length === 1) restore.mesh = stored[0].value;
+if (restore.mesh) await openAndRestore(restore.mesh, restore);
+updateRoiLabel();
+if (testHook) window.lapmesh.ready = true;

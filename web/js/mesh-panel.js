@@ -1,0 +1,189 @@
+// The Mesh panel and the header: upload (file picker, drop, samples), the stored meshes, opening
+// a mesh (its report, GLB and stored spectrum) with every panel reset for it.
+import { api, viewer, filterChannel, editChannel, eigChannel } from './services.js';
+import { loadStoredSpectrum, stopJob, clearEigenvectors } from './spectrum-panel.js';
+import { updateRoiLabel, updateEditInfo } from './edit-panel.js';
+import { updateCompare } from './view-controls.js';
+import { note, showError, clearError } from './log.js';
+import { updateColors } from './colors.js';
+import { writeHash } from './url-hash.js';
+import { state, freshEdit } from './state.js';
+import { $ } from './dom.js';
+
+// Lists the stored meshes in the Stored menu, `selectId` selected.
+export async function refreshStored(selectId) {
+  try {
+    const { body } = await api.request('GET', '/api/meshes?limit=1000'); // the largest page
+    const select = $('stored-select');
+    select.replaceChildren(new Option('—', ''));
+    for (const mesh of body.meshes)
+      select.add(new Option(`${mesh.name} (${mesh.vertices.toLocaleString('en')} v)`, mesh.id));
+    if (selectId) select.value = selectId;
+  } catch (error) {
+    showError(error.message);
+  }
+}
+
+async function uploadFile(file, name = file.name) {
+  clearError();
+  const progress = $('upload-progress');
+  progress.hidden = false;
+  progress.value = 0;
+  try {
+    const report = await api.upload(file, name, (fraction) => {
+      progress.value = fraction;
+    });
+    progress.value = 1;
+    note(`uploaded ${name}: ${report.vertices} vertices`);
+    await openMesh(report.id);
+    refreshStored(report.id);
+  } catch (error) {
+    showError(`${name}: ${error.message}`);
+  } finally {
+    progress.hidden = true;
+  }
+}
+
+// Opens a stored mesh, with the operator of `restore` (a URL hash) if given. Answers whether it
+// is the mesh shown now (not replaced by a later open, no error), its spectrum looked up.
+let openSeq = 0;
+export async function openMesh(id, restore = null) {
+  const seq = ++openSeq;
+  clearError();
+  filterChannel.cancel();
+  editChannel.cancel();
+  eigChannel.cancel();
+  stopJob();
+  try {
+    const t0 = performance.now();
+    const { body: report } = await api.request('GET', `/api/meshes/${id}`);
+    const t1 = performance.now();
+    const { body: glb } = await api.request('GET', `/api/meshes/${id}/mesh.glb`, {
+      as: 'arraybuffer',
+    });
+    const t2 = performance.now();
+    if (seq !== openSeq) return false;
+    state.mesh = report;
+    const count = await viewer.loadGlb(glb);
+    const t3 = performance.now();
+    viewer.render(); // the first frame uploads the geometry to the GPU
+    state.openTimings = {
+      reportMs: t1 - t0,
+      glbMs: t2 - t1,
+      glbBytes: glb.byteLength,
+      parseAndBvhMs: t3 - t2,
+      firstRenderMs: performance.now() - t3,
+    };
+    state.framesAtOpen = viewer.frames;
+    if (count !== report.vertices)
+      note(`warning: the GLB has ${count} vertices, the report ${report.vertices}`, true);
+    state.original = new Float32Array(viewer.positions);
+    updateCompare();
+    state.result = null;
+    state.resultKind = 'original';
+    state.filter = null;
+    state.appliedFilter = null;
+    state.rejected = new Set();
+    $('filter-info').textContent = '';
+    $('reject-text').value = '';
+    state.spectrum = null;
+    state.eig = { on: false, i: 0, min: null, max: null, values: null };
+    state.edit = freshEdit();
+    state.roiIds = [];
+    state.handleTarget = null;
+    state.history.reset(state.original, state.edit);
+    clearEigenvectors();
+    $('drop-hint').hidden = true;
+    $('show-original').checked = false;
+    state.showOriginal = false;
+    renderReport(report);
+    updateRoiLabel();
+    writeHash();
+    $('k').max = Math.min(500, report.vertices - 1);
+    if (restore) {
+      state.laplacian = restore.laplacian ?? state.laplacian;
+      state.mass = restore.mass ?? state.mass;
+      $('laplacian').value = state.laplacian;
+      $('mass').value = state.mass;
+    }
+    if (![...$('stored-select').options].some((o) => o.value === id)) await refreshStored(id);
+    $('stored-select').value = id;
+    viewer.setMarkers(null, []);
+    updateColors();
+    updateEditInfo();
+    await loadStoredSpectrum();
+    writeHash();
+    return true;
+  } catch (error) {
+    showError(error.message);
+    return false;
+  }
+}
+
+function renderReport(report) {
+  const bbox = (corner) => corner.map((x) => x.toFixed(3)).join(', ');
+  const rows = [
+    ['name', report.name],
+    ['format', report.format],
+    ['vertices', report.vertices],
+    ['faces', report.faces],
+    ['components', report.components],
+    ['boundary loops', report.boundary_loops],
+    ['non-manifold edges', report.non_manifold_edges],
+    ['non-manifold vertices', report.non_manifold_vertices],
+    ['degenerate faces', report.degenerate_faces],
+    ['unreferenced vertices removed', report.removed_unreferenced_vertices],
+    ['area', report.area.toPrecision(5)],
+    ['bbox', `${bbox(report.bbox.min)} → ${bbox(report.bbox.max)}`],
+  ];
+  const table = document.createElement('table');
+  for (const [label, value] of rows) {
+    const tr = table.insertRow();
+    tr.insertCell().textContent = label;
+    const cell = tr.insertCell();
+    cell.textContent = typeof value === 'number' ? value.toLocaleString('en') : value;
+    cell.dataset.field = label;
+  }
+  const box = $('report');
+  box.replaceChildren(table);
+  for (const warning of report.warnings) {
+    const p = document.createElement('p');
+    p.className = 'warning small';
+    p.textContent = `⚠ ${warning}`;
+    box.append(p);
+  }
+}
+
+$('file-input').addEventListener('change', (event) => {
+  const file = event.target.files[0];
+  if (file) uploadFile(file);
+  event.target.value = '';
+});
+$('sample-select').addEventListener('change', async (event) => {
+  const name = event.target.value;
+  if (!name) return;
+  event.target.value = '';
+  try {
+    const response = await fetch(`/samples/${name}`);
+    if (!response.ok) throw new Error(`the sample ${name} is not served (${response.status})`);
+    await uploadFile(await response.blob(), name);
+  } catch (error) {
+    showError(error.message);
+  }
+});
+$('stored-select').addEventListener('focus', () => refreshStored(state.mesh?.id));
+$('stored-select').addEventListener('change', (event) => {
+  if (event.target.value) openMesh(event.target.value);
+});
+const viewport = $('viewport');
+viewport.addEventListener('dragover', (event) => {
+  event.preventDefault();
+  viewport.classList.add('drop');
+});
+viewport.addEventListener('dragleave', () => viewport.classList.remove('drop'));
+viewport.addEventListener('drop', (event) => {
+  event.preventDefault();
+  viewport.classList.remove('drop');
+  const file = event.dataTransfer.files[0];
+  if (file) uploadFile(file);
+});

@@ -1,0 +1,36 @@
+// What every panel shares: the HTTP client, the 3D view, the eigenvalue plot, one request
+// channel per control and the mesh's routes.
+import { Api, Channel } from './api.js';
+import { log, askToken } from './log.js';
+import { Viewer } from './viewer.js';
+import { SpectrumPlot } from './plot.js';
+import { signals } from './signals.js';
+import { state } from './state.js';
+import { $ } from './dom.js';
+
+export const api = new Api({ log, askToken });
+
+// Filter and edit answers both write the positions: one gate drops the older of the two.
+const positionsGate = { applied: 0, next: 0 };
+export const filterChannel = new Channel(positionsGate);
+export const editChannel = new Channel(positionsGate);
+export const eigChannel = new Channel();
+
+export const viewer = new Viewer($('view'));
+export const plot = new SpectrumPlot($('plot'), {
+  onClick: (i) => signals.frequencyClicked.dispatch(i),
+});
+
+export const meshPath = (suffix = '') => `/api/meshes/${state.mesh.id}${suffix}`;
+export const spectrumPath = (suffix = '') =>
+  `${meshPath(`/spectra/${state.laplacian}`)}${suffix}?mass=${state.mass}`;
+
+// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows).
+export async function postFloat32(path, body) {
+  const { body: buffer } = await api.request('POST', path, {
+    body,
+    accept: 'application/octet-stream',
+    as: 'arraybuffer',
+  });
+  return new Float32Array(buffer);
+}

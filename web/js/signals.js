@@ -1,0 +1,21 @@
+// Notifications from a module to the ones above it (the three.js editor's signals, reduced to
+// what the page needs), so that imports run one way: the module that changes something
+// dispatches, the modules that must follow add a listener.
+class Signal {
+  constructor() {
+    this.listeners = [];
+  }
+  add(listener) {
+    this.listeners.push(listener);
+  }
+  dispatch(...args) {
+    for (const listener of this.listeners) listener(...args);
+  }
+}
+
+export const signals = {
+  // (count) the eigenvalues shown changed (a new spectrum, more pairs of a running job, none).
+  spectrumShown: new Signal(),
+  // (i) a bar of the eigenvalue plot was clicked.
+  frequencyClicked: new Signal(),
+};

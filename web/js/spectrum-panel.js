@@ -1,0 +1,232 @@
+// The Spectrum panel (operator, k, the job with its progress, partial pairs while it runs), the
+// eigenvalue plot and the Eigenvectors panel (φ_i fetched as float32 and coloured here).
+import { api, eigChannel, plot, meshPath, spectrumPath } from './services.js';
+import { showError, clearError } from './log.js';
+import { updateColors } from './colors.js';
+import { writeHash } from './url-hash.js';
+import { signals } from './signals.js';
+import { state } from './state.js';
+import { $ } from './dom.js';
+
+// The stored spectrum of the open mesh and operator, if any; joins the job still computing it.
+export async function loadStoredSpectrum() {
+  state.spectrum = null;
+  updateSpectrumUi();
+  try {
+    const { response, body } = await api.request('GET', spectrumPath(), { allowStatus: [404] });
+    if (response.status === 404) return;
+    setSpectrum(body);
+    // A job is still computing it (progressive spectra): join that job to follow its progress.
+    if (body.complete === false && !state.job) {
+      $('k').value = body.requested_k ?? body.k;
+      await computeSpectrum();
+    }
+  } catch (error) {
+    showError(error.message);
+  }
+}
+
+function setSpectrum(body) {
+  state.spectrum = {
+    eigenvalues: body.eigenvalues,
+    k: body.eigenvalues.length,
+    complete: body.complete !== false,
+    requested: body.requested_k ?? body.k,
+  };
+  if (!state.spectrum.complete)
+    state.partialSeen = Math.max(state.partialSeen, body.eigenvalues.length);
+  updateSpectrumUi();
+}
+
+export function updateSpectrumUi() {
+  const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
+  const requested = state.job ? state.requestedK : count;
+  const max = Math.max(0, count - 1);
+  $('eig-slider').max = max;
+  $('eig-number').max = max;
+  $('eig-slider').disabled = $('eig-number').disabled = count === 0;
+  $('eig-info').textContent = count
+    ? `λ_${state.eig.i} = ${state.spectrum.eigenvalues[state.eig.i]?.toPrecision(6) ?? '…'}` +
+      ` (${count}${state.spectrum.complete ? '' : ` of ${state.spectrum.requested}, computing`} pairs)`
+    : 'Compute the spectrum first.';
+  signals.spectrumShown.dispatch(count);
+  drawPlot(requested);
+}
+
+export function drawPlot(requested) {
+  const lowpass = state.filter?.type === 'lowpass' ? state.filter.k : null;
+  plot.set({
+    eigenvalues: state.spectrum ? state.spectrum.eigenvalues : [],
+    rejected: state.rejected,
+    lowpass,
+    current: state.eig.on ? state.eig.i : null,
+    requested: requested ?? (state.job ? state.requestedK : 0),
+  });
+}
+
+// ---------------------------------------------------------------------------------------------
+// The job
+
+let jobTimer = null;
+export function stopJob() {
+  if (jobTimer) clearTimeout(jobTimer);
+  jobTimer = null;
+  state.job = null;
+  $('cancel').disabled = true;
+}
+
+async function computeSpectrum() {
+  if (!state.mesh) return;
+  clearError();
+  const k = Number($('k').value);
+  state.requestedK = k;
+  try {
+    const { response, body } = await api.request('POST', meshPath('/spectra'), {
+      body: { laplacian: state.laplacian, mass: state.mass, k },
+    });
+    if (response.status === 200) {
+      setJobProgress(1, 'stored');
+      setSpectrum(body);
+      return;
+    }
+    state.job = {
+      id: body.job.id,
+      url: body.job.url,
+      state: body.job.state,
+      progress: body.job.progress,
+      pairs: 0,
+    };
+    state.progressMax = 0;
+    $('cancel').disabled = false;
+    setJobProgress(body.job.progress, body.job.state);
+    updateSpectrumUi();
+    pollJob(state.job, state.mesh.id);
+  } catch (error) {
+    showError(error.message);
+  }
+}
+
+function setJobProgress(progress, text) {
+  state.progressMax = Math.max(state.progressMax, progress);
+  $('job-progress').value = progress;
+  $('job-text').textContent = `${Math.round(progress * 100)} % ${text ?? ''}`;
+}
+
+async function pollJob(job, meshId) {
+  if (state.job !== job || state.mesh?.id !== meshId) return;
+  try {
+    const { body } = await api.request('GET', job.url ?? `/api/jobs/${job.id}`);
+    if (state.job !== job) return;
+    job.state = body.state;
+    job.progress = body.progress;
+    if (body.state === 'done') {
+      stopJob();
+      setJobProgress(1, 'done');
+      await loadStoredSpectrum();
+      return;
+    }
+    if (body.state === 'failed' || body.state === 'cancelled') {
+      stopJob();
+      setJobProgress(body.progress, body.state);
+      if (body.state === 'failed') showError(`spectrum: ${body.message}`);
+      // The pairs shown while it ran are gone with the job: show what the server has now.
+      await loadStoredSpectrum();
+      return;
+    }
+    setJobProgress(body.progress, `${body.state}${body.message ? ` — ${body.message}` : ''}`);
+    // Progressive spectra: the pairs locked so far are readable while the job runs.
+    if (typeof body.pairs === 'number' && body.pairs > job.pairs) {
+      job.pairs = body.pairs;
+      const { response, body: partial } = await api.request('GET', spectrumPath(), {
+        allowStatus: [404],
+      });
+      if (response.status === 200 && state.job === job) setSpectrum(partial);
+    }
+  } catch (error) {
+    showError(error.message);
+    stopJob();
+    return;
+  }
+  jobTimer = setTimeout(() => pollJob(job, meshId), 200);
+}
+
+$('compute').addEventListener('click', computeSpectrum);
+$('cancel').addEventListener('click', async () => {
+  if (!state.job) return;
+  try {
+    await api.request('DELETE', `/api/jobs/${state.job.id}`);
+  } catch (error) {
+    showError(error.message);
+  }
+});
+$('laplacian').addEventListener('change', () => {
+  state.laplacian = $('laplacian').value;
+  afterOperatorChange();
+});
+$('mass').addEventListener('change', () => {
+  state.mass = $('mass').value;
+  afterOperatorChange();
+});
+
+// Shows the operator's stored spectrum (state.laplacian and state.mass are the new ones).
+export async function afterOperatorChange() {
+  stopJob();
+  eigCache.clear();
+  state.eig.on = false;
+  $('eig-on').checked = false;
+  updateColors();
+  writeHash();
+  if (state.mesh) await loadStoredSpectrum();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Eigenvectors
+
+const eigCache = new Map();
+// Forgets the eigenvectors fetched (another mesh).
+export const clearEigenvectors = () => eigCache.clear();
+
+async function fetchEigenvector(i) {
+  const key = `${state.laplacian}/${state.mass}/${i}`;
+  if (eigCache.has(key)) return eigCache.get(key);
+  const { body } = await api.request('GET', spectrumPath(`/eigenvectors/${i}`), {
+    accept: 'application/octet-stream',
+    as: 'arraybuffer',
+  });
+  const values = new Float32Array(body);
+  eigCache.set(key, values);
+  if (eigCache.size > 32) eigCache.delete(eigCache.keys().next().value);
+  return values;
+}
+
+// Shows φ_i (clamped to the pairs there are), or only selects it with on = false.
+export function setEigen(i, { on = true } = {}) {
+  if (!state.spectrum) return;
+  i = Math.max(0, Math.min(state.spectrum.eigenvalues.length - 1, Math.round(i)));
+  state.eig.i = i;
+  state.eig.on = on;
+  $('eig-on').checked = on;
+  $('eig-slider').value = i;
+  $('eig-number').value = i;
+  updateSpectrumUi();
+  writeHash();
+  if (!on) {
+    updateColors();
+    return;
+  }
+  const meshId = state.mesh.id;
+  eigChannel.submit({
+    run: () => fetchEigenvector(i),
+    apply: (values) => {
+      if (state.mesh?.id !== meshId || state.eig.i !== i) return;
+      state.eig.values = values;
+      updateColors();
+      state.eigApplied = i;
+    },
+    fail: (error) => showError(`eigenvector ${i}: ${error.message}`),
+  });
+}
+
+$('eig-slider').addEventListener('input', () => setEigen(Number($('eig-slider').value)));
+$('eig-number').addEventListener('change', () => setEigen(Number($('eig-number').value)));
+$('eig-on').addEventListener('change', () => setEigen(state.eig.i, { on: $('eig-on').checked }));

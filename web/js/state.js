@@ -1,0 +1,50 @@
+// What the page shows and works on, in one object that every panel reads and writes. Each field
+// is declared here, set when a mesh opens (mesh-panel.js) and changed by the panel named.
+import { History } from './history.js';
+
+// An edit under way: the handle picked last, the anchors, each handle's target position and
+// each handle's ROI radius (the ROI is the union of the balls).
+export const freshEdit = () => ({
+  handle: null, // vertex id, or null before the first pick
+  anchors: new Set(), // vertex ids held in place
+  handles: new Map(), // vertex id → [x, y, z] target
+  rois: new Map(), // vertex id → radius along edges
+});
+
+export const state = {
+  // Mesh panel
+  mesh: null, // the server's report of the open mesh, or null
+  original: null, // Float32Array, the mesh's own positions
+  openTimings: null, // {reportMs, glbMs, glbBytes, parseAndBvhMs, firstRenderMs}, for bench/bench_page.mjs
+  framesAtOpen: 0, // the viewer's frame count when the mesh opened
+  // What the view shows
+  result: null, // Float32Array, the last filter/edit answer (null: the original)
+  resultKind: 'original', // 'original', 'filter', 'edit' or 'stretch'
+  showOriginal: false, // the Original toggle: the original shape shown instead of the result
+  panel: 'mesh', // the open panel (data-panel of index.html's <details>)
+  restoring: false, // applying a URL hash: the hash is not rewritten meanwhile
+  // Spectrum panel
+  laplacian: 'cotan',
+  mass: 'voronoi',
+  requestedK: 50, // k of the job under way
+  spectrum: null, // {eigenvalues, k, complete, requested}
+  partialSeen: 0, // the most pairs seen of a spectrum still computing
+  job: null, // {id, url, state, progress, pairs}: the spectrum job followed
+  progressMax: 0, // the highest progress shown for that job
+  // Eigenvectors panel: φ_i on, its values and their range
+  eig: { on: false, i: 0, min: null, max: null, values: null },
+  eigApplied: null, // the index whose colours are on the surface
+  // Filters panel
+  filter: null, // the last filter request body
+  appliedFilter: null, // the request whose answer is shown
+  rejected: new Set(), // band-reject frequencies
+  // Edit panel
+  edit: freshEdit(),
+  history: new History(), // undo/redo snapshots of edits
+  lastEdit: null, // the last edit request body
+  lastEditAnswer: null, // 'roi' (the ROI's rows) or 'full'
+  roiIds: [], // the ROI's vertices, ascending (the server's POST .../roi)
+  roiUpdates: 0, // ROIs applied, for bench/bench_page.mjs
+  handleTarget: null, // [x, y, z] where the handle is asked to go
+  dragging: null, // {id, pointerId, point, moved}: the handle drag under way
+};

@@ -1,0 +1,134 @@
+// window.lapmesh: what the browser tests (tests/web/) and bench/bench_page.mjs read of the page.
+// Loaded by main.js only when the page is opened by them (window.lapmeshTestHook, set by
+// tests/web/browser.mjs before the page's scripts run): the page itself never needs it.
+import { api, viewer, plot, filterChannel, editChannel, eigChannel } from './services.js';
+import { logStats, lastLine } from './log.js';
+import { preparingEdit } from './edit-panel.js';
+import { state } from './state.js';
+import { $ } from './dom.js';
+
+// The log's last entries (newest first) and the line each wrote.
+const logEntries = [];
+const writeLog = api.log;
+api.log = (entry) => {
+  writeLog(entry);
+  logEntries.unshift({ ...entry, line: lastLine() });
+  logEntries.splice(50);
+};
+
+const busy = () =>
+  filterChannel.busy ||
+  editChannel.busy ||
+  eigChannel.busy ||
+  state.job !== null ||
+  preparingEdit();
+const handleScreen = () =>
+  viewer.handleMarker ? viewer.toScreen(viewer.handleMarker.position) : null;
+
+window.lapmesh = {
+  ready: false, // set once the page has opened what its URL names (main.js)
+  // What bench/bench_page.mjs polls: no positions copy.
+  light() {
+    return {
+      meshId: state.mesh?.id ?? null,
+      vertexCount: state.mesh ? viewer.vertexCount : 0,
+      framesSinceOpen: state.mesh ? viewer.frames - state.framesAtOpen : 0,
+      openTimings: state.openTimings,
+      spectrumCount: state.spectrum ? state.spectrum.eigenvalues.length : 0,
+      appliedFilter: state.appliedFilter,
+      eigApplied: state.eigApplied,
+      roiCount: state.roiIds.length,
+      roiUpdates: state.roiUpdates,
+      handle: state.edit.handle,
+      camera: viewer.cameraState(),
+      handleScreen: handleScreen(),
+      busy: busy(),
+      serverMs: logStats.serverMs,
+      latency: {
+        filter: filterChannel.latencies,
+        edit: editChannel.latencies,
+        eig: eigChannel.latencies,
+      },
+      phases: { filter: filterChannel.phases, edit: editChannel.phases, eig: eigChannel.phases },
+      updates: viewer.updateTimings,
+      lastRefitMs: viewer.lastRefitMs ?? null,
+      software: viewer.software,
+    };
+  },
+  normalsDeviation: () => viewer.normalsDeviation(),
+  // The view's own pixels (no overlays) as a PNG data URL.
+  canvasPng: () => viewer.screenshot(),
+  // Times n picks at points spread over the view (the raycast alone).
+  benchPick(n) {
+    const rect = viewer.canvas.getBoundingClientRect();
+    const times = [];
+    for (let j = 0; j < n; ++j) {
+      const event = {
+        clientX: rect.left + rect.width * (0.3 + 0.4 * ((j * 0.618) % 1)),
+        clientY: rect.top + rect.height * (0.3 + 0.4 * ((j * 0.382) % 1)),
+      };
+      const t0 = performance.now();
+      viewer.pick(event);
+      times.push(performance.now() - t0);
+    }
+    return times;
+  },
+  state() {
+    const plotRect = $('plot').getBoundingClientRect();
+    const { spectrum, eig, edit } = state;
+    return {
+      meshId: state.mesh?.id ?? null,
+      report: state.mesh,
+      vertexCount: state.mesh ? viewer.vertexCount : 0,
+      laplacian: state.laplacian,
+      mass: state.mass,
+      panel: state.panel,
+      spectrum: spectrum
+        ? {
+            count: spectrum.eigenvalues.length,
+            complete: spectrum.complete,
+            eigenvalues: [...spectrum.eigenvalues],
+          }
+        : null,
+      job: state.job ? { ...state.job } : null,
+      progress: Number($('job-progress').value),
+      progressMax: state.progressMax,
+      partialSeen: state.partialSeen,
+      plotBars: plot.bars.map((b) => ({
+        i: b.i,
+        x: plotRect.left + b.x + b.w / 2,
+        y: plotRect.top + b.y + b.h / 2,
+      })),
+      eig: { on: eig.on, i: eig.i, min: eig.min, max: eig.max },
+      colorbar: $('colorbar').hidden
+        ? null
+        : {
+            min: eig.min,
+            max: eig.max,
+            minText: $('colorbar-min').textContent,
+            maxText: $('colorbar-max').textContent,
+          },
+      filter: state.filter,
+      appliedFilter: state.appliedFilter,
+      rejected: [...state.rejected].sort((a, b) => a - b),
+      resultKind: state.resultKind,
+      positions: state.mesh ? Array.from(viewer.positions) : [],
+      handle: edit.handle,
+      anchors: [...edit.anchors],
+      handleTarget: state.handleTarget,
+      roiCount: state.roiIds.length,
+      lastEdit: state.lastEdit,
+      lastEditAnswer: state.lastEditAnswer,
+      history: { index: state.history.index, length: state.history.length },
+      banner: $('banner').hidden ? null : $('banner-text').textContent,
+      tokenPrompts: logStats.tokenPrompts,
+      logCount: logStats.count,
+      log: logEntries.map((entry) => ({ ...entry })),
+      busy: busy(),
+      frames: viewer.frames,
+      comparing: viewer.comparing,
+      camera: viewer.cameraState(),
+      handleScreen: handleScreen(),
+    };
+  },
+};

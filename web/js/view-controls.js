@@ -1,0 +1,98 @@
+// The view's toolbar (wireframe, flat, original, side by side, downloads), the panels' opening
+// and the keyboard shortcuts (index.html's help dialog lists them).
+import { viewer } from './services.js';
+import { setEigen } from './spectrum-panel.js';
+import { undo, redo, currentPositions } from './edit-panel.js';
+import { updateColors } from './colors.js';
+import { writeHash } from './url-hash.js';
+import { state } from './state.js';
+import { $ } from './dom.js';
+
+const toggle = (id, value) => {
+  $(id).checked = value ?? !$(id).checked;
+  $(id).dispatchEvent(new Event('change'));
+};
+$('wireframe').addEventListener('change', () => viewer.setWireframe($('wireframe').checked));
+$('flat').addEventListener('change', () => viewer.setFlat($('flat').checked));
+$('show-original').addEventListener('change', () => {
+  state.showOriginal = $('show-original').checked;
+  if (!state.mesh) return;
+  viewer.setPositions(state.showOriginal ? state.original : currentPositions());
+});
+$('reset-view').addEventListener('click', () => viewer.resetView());
+
+// Side by side: the original left of the result.
+export function updateCompare() {
+  const on = $('compare').checked && state.mesh !== null;
+  viewer.setCompare(on ? state.original : null);
+  $('compare-labels').hidden = !on;
+}
+$('compare').addEventListener('change', updateCompare);
+
+function download(name, blob) {
+  const a = Object.assign(document.createElement('a'), {
+    href: URL.createObjectURL(blob),
+    download: name,
+  });
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+}
+const baseName = () =>
+  (state.mesh ? state.mesh.name.replace(/\.[^.]+$/, '') : 'mesh') +
+  (state.resultKind === 'original' ? '' : `-${state.resultKind}`);
+$('screenshot').addEventListener('click', async () =>
+  download(`${baseName()}.png`, await (await fetch(viewer.screenshot())).blob()),
+);
+$('download-glb').addEventListener('click', async () => {
+  if (state.mesh)
+    download(`${baseName()}.glb`, new Blob([await viewer.glb()], { type: 'model/gltf-binary' }));
+});
+$('download-obj').addEventListener('click', () => {
+  if (state.mesh) download(`${baseName()}.obj`, new Blob([viewer.obj()], { type: 'text/plain' }));
+});
+
+for (const details of document.querySelectorAll('#panels details')) {
+  details.addEventListener('toggle', () => {
+    if (details.open) {
+      state.panel = details.dataset.panel;
+      writeHash();
+      updateColors();
+    }
+  });
+}
+export function openPanel(name) {
+  const details = document.querySelector(`#panels details[data-panel="${name}"]`);
+  if (details) {
+    details.open = true;
+    state.panel = name;
+  }
+}
+
+$('help-button').addEventListener('click', () => $('help-dialog').showModal());
+document.addEventListener('keydown', (event) => {
+  const target = event.target;
+  if (target instanceof HTMLInputElement && !['checkbox', 'range'].includes(target.type)) return;
+  if (target instanceof HTMLSelectElement || document.querySelector('dialog[open]#token-dialog'))
+    return;
+  const key = event.key;
+  if ((event.ctrlKey || event.metaKey) && key.toLowerCase() === 'z') {
+    event.preventDefault();
+    if (event.shiftKey) redo();
+    else undo();
+    return;
+  }
+  if ((event.ctrlKey || event.metaKey) && key.toLowerCase() === 'y') {
+    event.preventDefault();
+    redo();
+    return;
+  }
+  if (event.ctrlKey || event.metaKey || event.altKey) return;
+  if (key === '?') $('help-dialog').showModal();
+  else if (key === 'w') toggle('wireframe');
+  else if (key === 'f') toggle('flat');
+  else if (key === 'o') toggle('show-original');
+  else if (key === 'c') toggle('compare');
+  else if (key === 'r') viewer.resetView();
+  else if (key === '[') setEigen(state.eig.i - 1);
+  else if (key === ']') setEigen(state.eig.i + 1);
+});
