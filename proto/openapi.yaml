@@ -541,7 +541,10 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     Invalid:
-      description: A parameter is out of range or of the wrong type.
+      description: >-
+        A parameter is out of range or of the wrong type, or a filter's or edit's result has a
+        coordinate that is not finite or beyond ±1e15 (what an upload may hold; float32 and GLB
+        hold no more): the same 422 in every answer format.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

@@ -203,15 +203,29 @@ void send_glb(const Request& req, Response& res, Mesh mesh) {
   res.set_content(write_mesh(mesh, MeshFormat::glb, options), "model/gltf-binary");
 }
 
-// Positions in the answer format the client asked for: JSON, raw float32, or GLB (default).
-void send_positions(const Request& req, Response& res, const Mesh& base,
-                    const Eigen::MatrixX3d& positions) {
-  // In-range parameters can still overflow (a stretch rate of 1e308, a handle at 1e308): no
-  // answer carries NaN or infinity, whatever the format.
+// The one answer rule for positions, whatever the format: in-range parameters can still overflow
+// (a stretch rate of 1e300, a handle at 1e308), and a result beyond what an upload may hold is
+// beyond float32 and GLB too (or would be a 200 with infinities there): a 422, never a 200.
+void check_answer_range(const Eigen::MatrixX3d& positions) {
   if (!positions.allFinite())
     throw ApiError(422, "invalid_parameter",
                    "the result is not finite: the parameters move vertices beyond the range of "
                    "double precision; use smaller values");
+  const double largest = positions.size() > 0 ? positions.cwiseAbs().maxCoeff() : 0.0;
+  if (largest > kMaxCoordinate) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.6g", largest);
+    throw ApiError(422, "invalid_parameter",
+                   std::string("the result has a coordinate of ") + text +
+                       ", beyond ±1e15 (the range an upload may have): the parameters move "
+                       "vertices too far; use smaller values");
+  }
+}
+
+// Positions in the answer format the client asked for: JSON, raw float32, or GLB (default).
+void send_positions(const Request& req, Response& res, const Mesh& base,
+                    const Eigen::MatrixX3d& positions) {
+  check_answer_range(positions);
   if (accepts(req, "application/json")) {
     json rows = json::array();
     for (Eigen::Index i = 0; i < positions.rows(); ++i)
@@ -657,6 +671,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     Eigen::MatrixX3d rows(static_cast<Eigen::Index>(edit.roi.size()), 3);
     for (std::size_t i = 0; i < edit.roi.size(); ++i)
       rows.row(static_cast<Eigen::Index>(i)) = edit.positions.row(edit.roi[i]);
+    check_answer_range(rows);
     if (accepts(req, "application/json")) {
       json positions = json::array();
       for (Eigen::Index i = 0; i < rows.rows(); ++i)

@@ -31,8 +31,6 @@ std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
          sizeof(int) * (matrix.outerSize() + 1);
 }
 
-constexpr double kMaxUploadCoordinate = 1e15;
-
 std::string compact_number(double value) {
   char text[32];
   std::snprintf(text, sizeof text, "%.3g", value);
@@ -106,7 +104,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
   // scale, or without one triangle of non-zero area, they fail long after the upload (NaN
   // answers, "k must be between 1 and -1").
   for (int v = 0; v < cleaned->vertex_count(); ++v)
-    if (cleaned->positions.row(v).cwiseAbs().maxCoeff() > kMaxUploadCoordinate)
+    if (cleaned->positions.row(v).cwiseAbs().maxCoeff() > kMaxCoordinate)
       throw ApiError(400, "invalid_mesh",
                      "vertex " + std::to_string(v) + " has a coordinate beyond ±1e15 (" +
                          compact_number(cleaned->positions.row(v).cwiseAbs().maxCoeff()) +

@@ -42,6 +42,10 @@ struct ServiceOptions {
   std::size_t job_memory_bytes = std::size_t{8192} << 20;
 };
 
+// The largest |coordinate| an upload may have, and an answer's positions: beyond any real scale
+// operators and filters fail (areas and squares overflow), and float32 and GLB cannot hold it.
+constexpr double kMaxCoordinate = 1e15;
+
 // An estimate of a spectrum job's peak working memory for n vertices and k pairs, from the
 // solver's shapes: n doubles for each of the block method's locked pairs and Krylov workspace
 // (block_krylov_schur.cpp, krylov_shape), the partial spectrum's copy of the locked pairs, and the
