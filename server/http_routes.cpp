@@ -403,9 +403,13 @@ class Router {
       set_server_timing(res, seconds);
       metrics_.record(method, path, res.status, seconds);
     };
-    // The handler computes with a work slot (http_server.h), taken once the body is read.
+    // The handler computes with a work slot (http_server.h), taken once the body is read and
+    // given back once the answer is made: sending it, at the client's pace, needs none.
     const Handler working = [handler](const Request& req, Response& res) {
       ConnectionThreads::acquire(ConnectionThreads::Slot::work);
+      struct Release {
+        ~Release() { ConnectionThreads::release(ConnectionThreads::Slot::work); }
+      } release;
       handler(req, res);
     };
     if (method == "GET") {

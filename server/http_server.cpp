@@ -1,9 +1,11 @@
 #include "server/http_server.h"
 
+#include <linux/sockios.h>
 #include <netdb.h>
 #include <poll.h>
 #include <sys/epoll.h>
 #include <sys/eventfd.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -11,6 +13,7 @@
 #include <array>
 #include <cerrno>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -130,7 +133,10 @@ class ConnectionStream final : public httplib::Stream {
            wait_for(connection_.fd, POLLIN, 1000 * limits_.read_timeout_seconds) > 0;
   }
   bool is_writable() const override {
-    return wait_for(connection_.fd, POLLOUT, 1000 * limits_.write_timeout_seconds) > 0;
+    for (;;) {
+      if (wait_for(connection_.fd, POLLOUT, 1000) > 0) return true;
+      if (!client_keeps_taking()) return false;
+    }
   }
   ssize_t read(char* ptr, size_t size) override {
     Connection& c = connection_;
@@ -148,11 +154,16 @@ class ConnectionStream final : public httplib::Stream {
     return static_cast<ssize_t>(n);
   }
   ssize_t write(const char* ptr, size_t size) override {
-    if (!is_writable()) return -1;
-    ssize_t sent;
-    do sent = ::send(connection_.fd, ptr, size, MSG_NOSIGNAL);
-    while (sent < 0 && errno == EINTR);
-    return sent;
+    if (unsent() == 0) window_start_.reset();  // the client has taken everything: caught up
+    for (;;) {
+      if (!is_writable()) return -1;
+      // What fits now: a blocking send would wait for the whole of a large answer.
+      ssize_t sent;
+      do sent = ::send(connection_.fd, ptr, size, MSG_NOSIGNAL | MSG_DONTWAIT);
+      while (sent < 0 && errno == EINTR);
+      if (sent > 0) sent_ += static_cast<std::size_t>(sent);
+      if (sent >= 0 || (errno != EAGAIN && errno != EWOULDBLOCK)) return sent;
+    }
   }
   void get_remote_ip_and_port(std::string& ip, int& port) const override {
     address_of(connection_.fd, true, ip, port);
@@ -170,8 +181,38 @@ class ConnectionStream final : public httplib::Stream {
     return received;
   }
 
+  // Bytes sent that the client has not acknowledged yet (SIOCOUTQ); 0 when unknown.
+  std::size_t unsent() const {
+    int queued = 0;
+    return ::ioctl(connection_.fd, SIOCOUTQ, &queued) == 0 && queued > 0
+               ? static_cast<std::size_t>(queued)
+               : 0;
+  }
+  // The minimum rate of ConnectionLimits: false once the client has taken less than
+  // min_send_rate bytes/s over a whole window while bytes were waiting for it.
+  bool client_keeps_taking() const {
+    const std::size_t queued = unsent();
+    const std::size_t taken = sent_ > queued ? sent_ - queued : 0;
+    const auto now = Clock::now();
+    if (!window_start_) {
+      window_start_ = now;
+      window_taken_ = taken;
+      return true;
+    }
+    const auto window = std::chrono::seconds(limits_.send_window_seconds);
+    if (now - *window_start_ < window) return true;
+    if (taken - window_taken_ < limits_.min_send_rate * limits_.send_window_seconds) return false;
+    window_start_ = now;
+    window_taken_ = taken;
+    return true;
+  }
+
   Connection& connection_;
   const ConnectionLimits& limits_;
+  std::size_t sent_ = 0;  // bytes this stream sent
+  // Where the current window of the minimum send rate began, and the bytes taken by then.
+  mutable std::optional<Clock::time_point> window_start_;
+  mutable std::size_t window_taken_ = 0;
 };
 
 }  // namespace
@@ -491,7 +532,9 @@ HttpServer::HttpServer(const ConnectionLimits& limits)
   // keep-alive answer waited for the ACK timer.
   set_tcp_nodelay(true);
   set_read_timeout(limits.read_timeout_seconds);
-  set_write_timeout(limits.write_timeout_seconds);
+  // httplib's socket timeout for sends (SO_SNDTIMEO): the stream sends without blocking and
+  // applies the minimum rate itself.
+  set_write_timeout(limits.send_window_seconds);
   // Only what httplib tells clients in Keep-Alive: timeout=; the poller keeps the deadlines.
   set_keep_alive_timeout(limits.keep_alive_seconds);
   set_keep_alive_max_count(10000);  // a slider or a benchmark keeps one connection busy

@@ -30,8 +30,13 @@ struct ConnectionLimits {
   std::size_t max_working = 16;       // requests computing their answer at once; more wait
   std::size_t max_large_bodies = 16;  // bodies over 64 KiB read at once (http_routes.cpp)
   int read_timeout_seconds = 3;       // longest wait for the next bytes of a request's body
-  int write_timeout_seconds = 5;      // longest wait for the client to take more of an answer
-  int idle_seconds = 5;               // a new connection that sends nothing is closed after this
+  // An answer is sent as long as the client takes it at a minimum rate: at least
+  // min_send_rate bytes/s over every send_window_seconds it has bytes waiting. Not a fixed time
+  // per write: Linux reports a socket writable only once a third of its send buffer (MBs) has
+  // drained, which a slow but steady reader takes longer than any short deadline to do.
+  std::size_t min_send_rate = 16 * 1024;
+  int send_window_seconds = 30;
+  int idle_seconds = 5;  // a new connection that sends nothing is closed after this
   // Between requests: clients are told Keep-Alive: timeout=keep_alive_seconds, and the server
   // keeps the connection keep_alive_grace_seconds longer. Clients reuse an idle socket until
   // shortly before the timeout they were told (undici: 1 s), counted from when they read the

@@ -2,6 +2,7 @@
 // readers served whole, replicas that lose no upload, strict framing, bounded tables and slots.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
+import net from 'node:net';
 import { startServer, client, json, upload } from './harness.mjs';
 
 // A server for this test, stopped when it ends, passed or failed.
@@ -47,4 +48,55 @@ test('a result beyond ±1e15 is a 422 in every answer format, its number printed
     method: 'POST', body: JSON.stringify({ method: 'stretch', axis: 'y', rate: 1e6 }), headers: { Accept: 'application/json' },
   });
   assert.equal(fine.status, 200);
+});
+
+// GETs `route` on a raw socket, reading at `rate` bytes/s for `slowMs` (8 KiB reads, paused in
+// between, so the kernel's receive window stays what a slow reader's is), then as fast as it
+// can; resolves with the head, the announced Content-Length and the body bytes received.
+function throttledGet(server, route, rate, slowMs) {
+  const { hostname, port } = new URL(server.url);
+  return new Promise((resolve, reject) => {
+    const chunks = [];
+    let received = 0;
+    const start = Date.now();
+    const socket = net.connect({
+      port: Number(port),
+      host: hostname,
+      onread: {
+        buffer: Buffer.alloc(8192),
+        callback: (length, buffer) => {
+          chunks.push(Buffer.from(buffer.subarray(0, length)));
+          received += length;
+          const elapsed = Date.now() - start;
+          const due = (1000 * received) / rate;  // when these bytes were due at the rate
+          if (elapsed < slowMs && due > elapsed) {
+            socket.pause();
+            setTimeout(() => socket.resume(), Math.min(due, slowMs) - elapsed);
+          }
+        },
+      },
+    });
+    socket.on('connect', () => socket.write(`GET ${route} HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n`));
+    socket.on('error', reject);
+    socket.on('close', () => {
+      const all = Buffer.concat(chunks);
+      const headerEnd = all.indexOf('\r\n\r\n');
+      const head = all.subarray(0, headerEnd).toString();
+      const length = Number(/content-length: *(\d+)/i.exec(head)?.[1]);
+      resolve({ head, length, body: all.length - headerEnd - 4 });
+    });
+  });
+}
+
+test('a slow but steady reader (64 KB/s) gets the whole of a multi-MB answer', async (t) => {
+  const server = await serverFor(t);
+  const api = client(server);
+  const mesh = await upload(api, 'nefertiti.obj');
+  // 14 s at 64 KB/s: past the 5 s write deadline that cut such readers off (a send buffer of MBs
+  // drains a third before the socket is writable again), then the rest at full speed.
+  const { head, length, body } = await throttledGet(server, `/api/meshes/${mesh.id}/mesh.obj`, 64 * 1024, 14000);
+  assert.match(head, /^HTTP\/1.1 200/);
+  assert.ok(length > 4e6, `a multi-MB answer: ${length}`);
+  assert.equal(body, length, 'every byte the Content-Length announced');
+  assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
 });
