@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <optional>
+#include <tuple>
 
 #include "lapmesh/clean.h"
 #include "lapmesh/error.h"
@@ -39,6 +41,18 @@ std::string compact_number(double value) {
 
 [[noreturn]] void no_mesh(const std::string& id) {
   throw ApiError(404, "not_found", "no mesh with id '" + id + "'");
+}
+
+// The pairs of the basis file at `path` if it is one of the mesh with this content hash, else 0.
+int stored_pairs(const std::filesystem::path& path, std::uint64_t mesh_hash) {
+  if (file_stamp(path).size < 0) return 0;
+  try {
+    std::uint64_t saved_hash = 0;
+    const Eigenbasis basis = read_basis_file(read_file_bytes(path.string()), &saved_hash);
+    return saved_hash == mesh_hash ? basis.size() : 0;
+  } catch (const std::exception&) {
+    return 0;  // unreadable: replaced
+  }
 }
 
 }  // namespace
@@ -234,21 +248,36 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
   // Saved by an earlier run or another process (or evicted from the cache): reload rather than
   // recompute.
   try {
-    std::uint64_t saved_hash = 0;
-    Eigenbasis basis = read_basis_file(read_file_bytes(path.string()), &saved_hash);
-    if (saved_hash != mesh_content_hash(*mesh(id)) || basis.laplacian != laplacian ||
-        (laplacian == LaplacianKind::cotan && basis.mass_kind != mass))
-      throw InputError("it belongs to another mesh or operator");
-    double seconds = 0.0;
+    const std::uint64_t hash = mesh_content_hash(*mesh(id));
     const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
-    try {  // a garbled sidecar loses only the time the basis took, never the basis
-      if (std::filesystem::exists(sidecar))
-        seconds =
-            nlohmann::json::parse(read_file_bytes(sidecar.string())).value("computed_seconds", 0.0);
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", sidecar.c_str(), e.what());
+    // The basis, then its sidecar: a publish by another process in between gives a sidecar of
+    // another k, and both are read again with publishes held off (compute_spectrum).
+    const auto read_published = [&](FileStamp& stamp) {
+      stamp = file_stamp(path);
+      std::uint64_t saved_hash = 0;
+      Eigenbasis basis = read_basis_file(read_file_bytes(path.string()), &saved_hash);
+      if (saved_hash != hash || basis.laplacian != laplacian ||
+          (laplacian == LaplacianKind::cotan && basis.mass_kind != mass))
+        throw InputError("it belongs to another mesh or operator");
+      std::optional<nlohmann::json> meta;
+      try {  // a garbled sidecar loses only the time the basis took, never the basis
+        if (std::filesystem::exists(sidecar))
+          meta = nlohmann::json::parse(read_file_bytes(sidecar.string()));
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", sidecar.c_str(), e.what());
+      }
+      // Sidecars of older versions name no k.
+      const bool matches = !meta || !meta->contains("k") || meta->value("k", -1) == basis.size();
+      const double seconds = meta && matches ? meta->value("computed_seconds", 0.0) : 0.0;
+      return std::tuple(std::move(basis), seconds, matches);
+    };
+    FileStamp stamp = file;
+    auto [basis, seconds, matches] = read_published(stamp);
+    if (!matches) {
+      const MeshLock lock(store_, id);
+      std::tie(basis, seconds, matches) = read_published(stamp);
     }
-    return remember_spectrum(id, std::move(basis), seconds, file);
+    return remember_spectrum(id, std::move(basis), seconds, stamp);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", path.c_str(), e.what());
     return nullptr;
@@ -372,16 +401,26 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   };
   Eigenbasis basis = requests::apply_spectrum({laplacian, mass, k}, *shape, std::move(options));
   const double seconds = elapsed();
-  if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k) {
-    control.pairs(k);
-    return;
-  }
-  // The seconds sidecar first: the basis file's appearance is the commit point.
+  // Published as one step for every process on the data dir: under the mesh's lock, only while
+  // the mesh is stored, and not over a basis of as many pairs (another server's larger k stays).
+  // The sidecar goes first and names the k of the basis it describes, so a reader that reads the
+  // old basis and the new sidecar in between sees that they differ (complete_spectrum); the basis
+  // file's appearance is the commit point.
   const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
   const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
+  const std::uint64_t hash = mesh_content_hash(*shape);
+  FileStamp file;
   try {
-    store_.write_bytes(sidecar, nlohmann::json({{"computed_seconds", seconds}}).dump());
-    store_.write_bytes(path, write_basis_file(basis, mesh_content_hash(*shape)));
+    const MeshLock lock(store_, id);
+    if (!store_.find(id)) return;  // deleted while the job ran: nothing is written
+    if (stored_pairs(path, hash) >= k) {
+      control.pairs(k);  // loaded from the file on request
+      return;
+    }
+    store_.write_bytes(sidecar,
+                       nlohmann::json({{"computed_seconds", seconds}, {"k", basis.size()}}).dump());
+    store_.write_bytes(path, write_basis_file(basis, hash));
+    file = file_stamp(path);
   } catch (const StorageFull& e) {
     // Minutes of work are not thrown away for want of disk: served from memory (not persisted:
     // gone when evicted or at restart, and then computed again on request).
@@ -395,11 +434,6 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
         "computed, but not saved: the server's disk is full; it is served from memory "
         "until evicted or the server restarts");
     control.pairs(k);
-    return;
-  }
-  const FileStamp file = file_stamp(path);
-  if (!store_.find(id)) {  // deleted while the job ran: leave nothing behind
-    store_.remove_spectra(id);
     return;
   }
   remember_spectrum(id, std::move(basis), seconds, file);

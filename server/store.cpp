@@ -1,6 +1,7 @@
 #include "server/store.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -103,14 +104,32 @@ bool is_valid_id(std::string_view id) {
          });
 }
 
+MeshLock::MeshLock(const MeshStore& store, const std::string& id) : thread_lock_(store.changing_) {
+  if (!is_valid_id(id)) throw std::logic_error("unvalidated mesh id reached the store");
+  const fs::path path = store.locks_dir_ / (id.substr(0, 2) + ".lock");
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) fail("cannot open the lock file", path, errno);
+  int status;
+  do status = ::flock(fd_, LOCK_EX);
+  while (status != 0 && errno == EINTR);
+  if (status != 0) {
+    const int error = errno;
+    ::close(fd_);
+    fail("cannot lock", path, error);
+  }
+}
+
+MeshLock::~MeshLock() { ::close(fd_); }  // closing the descriptor releases its flock
+
 MeshStore::MeshStore(fs::path data_dir)
     : data_dir_(std::move(data_dir)),
       meshes_dir_(data_dir_ / "meshes"),
-      spectra_dir_(data_dir_ / "spectra") {
+      spectra_dir_(data_dir_ / "spectra"),
+      locks_dir_(data_dir_ / "locks") {
   // Replicas in containers all run as pid 1: the pid alone would not keep temporary names apart.
   temp_tag_ = std::to_string(::getpid()) + "-" + std::to_string(std::random_device{}()) + "-";
   std::error_code ec;
-  for (const fs::path& dir : {meshes_dir_, spectra_dir_}) {
+  for (const fs::path& dir : {meshes_dir_, spectra_dir_, locks_dir_}) {
     fs::create_directories(dir, ec);
     if (ec) fail("cannot create data folder", dir);
   }
@@ -156,8 +175,13 @@ fs::path MeshStore::spectrum_path(const std::string& id, const std::string& kind
 
 void MeshStore::remove_spectra(const std::string& id) {
   std::error_code ec;
+  std::vector<fs::path> files;
   for (const auto& entry : fs::directory_iterator(spectra_dir_, ec))
-    if (entry.path().filename().string().rfind(id + ".", 0) == 0) fs::remove(entry.path(), ec);
+    if (entry.path().filename().string().rfind(id + ".", 0) == 0) files.push_back(entry.path());
+  // A basis file is what makes a spectrum exist: it goes before its sidecar.
+  std::stable_partition(files.begin(), files.end(),
+                        [](const fs::path& path) { return path.extension() == ".basis"; });
+  for (const fs::path& path : files) fs::remove(path, ec);
 }
 
 fs::path MeshStore::temporary_name(const fs::path& final_path) {
@@ -185,9 +209,9 @@ void MeshStore::write_bytes(const fs::path& final_path, std::string_view bytes) 
 }
 
 std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_view bytes) {
-  // One upload or delete at a time keeps "exists" and "written" in step; they are rare next to
-  // reads, which take no part in this lock.
-  std::lock_guard change_lock(changing_);
+  // One upload or delete of a mesh at a time, in every process, keeps "exists" and "written" in
+  // step; they are rare next to reads, which take no part in this lock.
+  const MeshLock mesh_lock(*this, meta.id);
   if (auto stored = find(meta.id)) return {std::move(*stored), false};
   const double created =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
@@ -291,7 +315,7 @@ std::optional<std::string> MeshStore::read_bytes(const std::string& id) const {
   const fs::path path = mesh_path(id, ".mesh");
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    std::lock_guard change_lock(changing_);
+    const MeshLock mesh_lock(*this, id);
     if (!find(id)) return std::nullopt;
     in.open(path, std::ios::binary);
     if (!in) fail("cannot open the stored mesh", path);
@@ -303,7 +327,7 @@ std::optional<std::string> MeshStore::read_bytes(const std::string& id) const {
 }
 
 void MeshStore::quarantine(const std::string& id) {
-  std::lock_guard change_lock(changing_);
+  const MeshLock mesh_lock(*this, id);
   {
     std::lock_guard lock(mutex_);
     std::erase_if(index_, [&](const StoredMesh& m) { return m.id == id; });
@@ -316,7 +340,7 @@ void MeshStore::quarantine(const std::string& id) {
 }
 
 bool MeshStore::remove(const std::string& id) {
-  std::lock_guard change_lock(changing_);
+  const MeshLock mesh_lock(*this, id);
   find(id);  // indexes a mesh another process stored
   {
     std::lock_guard lock(mutex_);

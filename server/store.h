@@ -12,7 +12,9 @@
 // and the in-memory index only remembers the sidecars read. find() checks that the .mesh file
 // exists and reads the sidecar of a mesh another process stored; list() rescans the folder. So
 // an upload acknowledged by one process is found by every other, and a mesh deleted by one is
-// gone for all at their next request.
+// gone for all at their next request. Uploads, deletes and spectrum publishes of one mesh are
+// ordered across processes by a lock file (MeshLock): no interleaving of two servers leaves a
+// .mesh file without its sidecar, nor removes what an acknowledged upload wrote.
 #include <cstdint>
 #include <filesystem>
 #include <map>
@@ -48,6 +50,24 @@ struct StoredMesh {
   double created = 0;     // upload time (list() only): with the id, the listing's order
 };
 
+class MeshStore;
+
+// Holds the changes of one mesh (upload, delete, quarantine, spectrum publish) against this
+// process's threads (a mutex) and every other process on the data dir (flock on
+// locks/<first two hex digits of the id>.lock: 256 files, never removed, so no lock is lost to a
+// file deleted under it). Not reentrant.
+class MeshLock {
+ public:
+  MeshLock(const MeshStore& store, const std::string& id);
+  ~MeshLock();
+  MeshLock(const MeshLock&) = delete;
+  MeshLock& operator=(const MeshLock&) = delete;
+
+ private:
+  std::unique_lock<std::mutex> thread_lock_;
+  int fd_ = -1;
+};
+
 class MeshStore {
  public:
   // Creates the folders, removes temporary files left by a crash and indexes what is stored.
@@ -70,6 +90,8 @@ class MeshStore {
   // ".basis" (basis_file.h) or ".json" (what else is known about it).
   std::filesystem::path spectrum_path(const std::string& id, const std::string& kind,
                                       const char* extension) const;
+  // Removes every spectrum file of the mesh, basis files first: a sidecar never outlives its
+  // basis for a reader. The caller holds the mesh's MeshLock.
   void remove_spectra(const std::string& id);
   // Writes the bytes atomically to `final_path`. A failed write leaves nothing behind (its
   // temporary file is removed at once, not at the next start) and throws IoError, StorageFull
@@ -82,12 +104,14 @@ class MeshStore {
   std::filesystem::path mesh_path(const std::string& id, const char* extension) const;
   std::filesystem::path temporary_name(const std::filesystem::path& final_path);
 
+  friend class MeshLock;
+
   // Adds a mesh another process stored (its sidecar) to the index; false if it has none.
   bool index_from_disk(const std::string& id) const;
 
-  std::filesystem::path data_dir_, meshes_dir_, spectra_dir_;
-  // Held by put and remove from the index check to the last file operation, so an upload and a
-  // delete of one id never interleave (a delete must not remove the files a new upload wrote).
+  std::filesystem::path data_dir_, meshes_dir_, spectra_dir_, locks_dir_;
+  // MeshLock's in-process part: flock excludes other processes, and on NFS (where flock is a
+  // per-process fcntl lock) not this process's other threads.
   mutable std::mutex changing_;
   mutable std::mutex mutex_;                       // index_, created_ and temp_counter_
   mutable std::vector<StoredMesh> index_;          // upload order

@@ -2,8 +2,10 @@
 // readers served whole, replicas that lose no upload, strict framing, bounded tables and slots.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
+import fs from 'node:fs';
 import net from 'node:net';
-import { startServer, client, json, upload } from './harness.mjs';
+import path from 'node:path';
+import { startServer, client, json, upload, meshBytes, tempDir, waitForJob } from './harness.mjs';
 
 // A server for this test, stopped when it ends, passed or failed.
 async function serverFor(t, options) {
@@ -99,4 +101,106 @@ test('a slow but steady reader (64 KB/s) gets the whole of a multi-MB answer', a
   assert.ok(length > 4e6, `a multi-MB answer: ${length}`);
   assert.equal(body, length, 'every byte the Content-Length announced');
   assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
+});
+
+test('two servers on one data dir: uploads on A racing deletes on B leave no half state, lose no acknowledged upload', async (t) => {
+  const dataDir = tempDir();
+  const a = await serverFor(t, { dataDir });
+  const b = await serverFor(t, { dataDir });
+  const apiA = client(a, { keepAlive: true });
+  const apiB = client(b, { keepAlive: true });
+  const bytes = Buffer.concat([meshBytes('spot_low_resolution.obj'), Buffer.from('# race\n')]);
+  const { id } = await upload(apiA, 'race.obj', bytes);
+  const statuses = [];
+  let racing;
+  const loop = async (request) => {
+    while (racing) {
+      const response = await request();
+      await response.arrayBuffer();
+      statuses.push(response.status);
+    }
+  };
+  const up = () => loop(() => apiA('/api/meshes?name=race.obj', { method: 'POST', body: bytes }));
+  const rm = () => loop(() => apiB(`/api/meshes/${id}`, { method: 'DELETE' }));
+  const rd = (api) => loop(() => api(`/api/meshes/${id}/mesh.obj`));
+  // At rest: the mesh exists on disk exactly when its sidecar does, and both servers say so.
+  const state = async (first = apiA) => ({
+    mesh: fs.existsSync(path.join(dataDir, 'meshes', `${id}.mesh`)),
+    sidecar: fs.existsSync(path.join(dataDir, 'meshes', `${id}.json`)),
+    a: (await first(`/api/meshes/${id}`)).status,
+    b: (await apiB(`/api/meshes/${id}`)).status,
+  });
+  const consistent = (s) => s.mesh === s.sidecar && s.a === s.b && (s.a === 200) === s.mesh;
+  // Rounds of racing, each left at rest: a half state, once made, lasts until the next upload.
+  for (let round = 0; round < 8; ++round) {
+    racing = true;
+    const race = Promise.all([up(), up(), up(), up(), rm(), rm(), rm(), rm(), rd(apiA), rd(apiB)]);
+    await new Promise((r) => setTimeout(r, 500));
+    racing = false;
+    await race;
+    const atRest = await state();
+    assert.ok(consistent(atRest), `at rest after round ${round}: ${JSON.stringify(atRest)}`);
+  }
+  assert.ok(statuses.every((s) => [200, 201, 204, 404].includes(s)), `statuses: ${[...new Set(statuses)]}`);
+  const count = (status) => statuses.filter((s) => s === status).length;
+  assert.ok(count(204) >= 3 && count(201) >= 3, `a race: ${count(201)} uploads stored, ${count(204)} deletes`);
+  // An upload acknowledged now is kept by both, and by a restarted A.
+  assert.ok([200, 201].includes((await apiA('/api/meshes?name=race.obj', { method: 'POST', body: bytes })).status));
+  await a.stop();
+  const again = await startServer({ dataDir });
+  t.after(() => again.stop());
+  assert.deepEqual(await state(client(again)), { mesh: true, sidecar: true, a: 200, b: 200 });
+});
+
+test('a spectrum two servers publish at once is never seen half done by a third', async (t) => {
+  const dataDir = tempDir();
+  const [a, b, c] = await Promise.all([0, 1, 2].map(() => serverFor(t, { dataDir })));
+  const [apiA, apiB, apiC] = [a, b, c].map((s) => client(s, { keepAlive: true }));
+  const post = (body) => ({ method: 'POST', body: JSON.stringify(body), headers: { 'Content-Type': 'application/json' } });
+  const computed = async (api, id, k) => {
+    const response = await api(`/api/meshes/${id}/spectra`, post({ laplacian: 'cotan', k }));
+    if (response.status === 200) return json(response, 200);
+    const done = await waitForJob(api, (await json(response, 202)).job.url);
+    assert.equal(done.state, 'done', done.message);
+    return json(await api(done.result_url), 200);
+  };
+  for (let round = 0; round < 3; ++round) {
+    const bytes = Buffer.concat([meshBytes('spot_low_resolution.obj'), Buffer.from(`# round ${round}\n`)]);
+    const { id } = await upload(apiA, 'spot.obj', bytes);
+    const seen = [];
+    let writing = true;
+    const reader = (async () => {
+      while (writing) {
+        const response = await apiC(`/api/meshes/${id}/spectra/cotan`);
+        const body = await response.json();
+        seen.push(response.status === 200 ? body : response.status);
+      }
+    })();
+    const small = 20 + 10 * round;
+    const answers = await Promise.all([computed(apiA, id, small), computed(apiB, id, 50)]);
+    writing = false;
+    await reader;
+    // Every answer of the third is "not computed" until the first spectrum, then a whole one:
+    // its eigenvalues, its k and the seconds its writer measured, and never fewer pairs later.
+    const seconds = new Map(answers.map((s) => [s.k, s.computed_seconds]));
+    let last = 0;
+    for (const s of seen) {
+      if (s === 404) {
+        assert.equal(last, 0, `round ${round}: a 404 after a spectrum of k = ${last}`);
+        continue;
+      }
+      assert.equal(typeof s, 'object', `round ${round}: answered ${s}`);
+      assert.equal(s.eigenvalues.length, s.k);
+      assert.ok(s.k >= last, `round ${round}: k = ${s.k} after k = ${last}`);
+      if (seconds.has(s.k)) assert.equal(s.computed_seconds, seconds.get(s.k), `round ${round}: k = ${s.k}'s sidecar`);
+      last = s.k;
+    }
+    // At rest all three serve the larger one, as stored.
+    const final = await Promise.all([apiA, apiB, apiC].map(async (api) => json(await api(`/api/meshes/${id}/spectra/cotan`), 200)));
+    for (const s of final) {
+      assert.equal(s.k, 50, `round ${round}: ${final.map((f) => f.k)}`);
+      assert.deepEqual(s.eigenvalues, final[2].eigenvalues);
+      assert.equal(s.computed_seconds, final[2].computed_seconds);
+    }
+  }
 });
