@@ -6,8 +6,11 @@ info:
     Upload triangle meshes, get their Laplace operators and low-frequency eigenbases, filter and
     edit them. Positions and vertex ids in every request and answer follow the cleaned mesh's
     vertex order (the upload order with unreferenced vertices dropped), as in the CLI.
-    Errors are always `{"error": {"code", "message"}}`: 400 malformed request (also one with
-    both Content-Length and Transfer-Encoding, after which the connection is closed), 401
+    Errors are always `{"error": {"code", "message"}}`: 400 malformed request (also framing
+    RFC 9112 forbids: a Content-Length that is not one decimal number or two different ones,
+    Transfer-Encoding other than exactly `chunked` or beside Content-Length, whitespace before
+    a header's colon, obs-fold, bare-LF lines, HTTP/1.1 without one Host; answered at once,
+    after which the connection is closed), 401
     missing or wrong token, 404 unknown id or route, 405 a method the path does not have (with
     `Allow`; not listed per route below), 408 a request header not complete within 10 s or a
     request body arriving too slowly (under 8 KiB/s after 5 s), 409 state conflict, 413 too

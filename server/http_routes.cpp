@@ -718,17 +718,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
                                 max_body = service.options().max_upload_bytes](const Request& req,
                                                                                Response& res) {
     routing_started = std::chrono::steady_clock::now();
-    // Both framings at once is how requests are smuggled past a proxy that reads the other one
-    // (RFC 9112, 6.3): refused, and the connection closed, since where this body ends is unknown.
-    if (req.has_header("Content-Length") && req.has_header("Transfer-Encoding")) {
-      send_error(res, 400, "invalid_request",
-                 "a request may not have both Content-Length and Transfer-Encoding");
-      res.set_header("Connection", "close");
-      set_server_timing(res);
-      HttpServer::close_after_answer();
-      metrics.record(req.method, "(unmatched)", 400, 0.0);
-      return httplib::Server::HandlerResponse::Handled;
-    }
+    // Framing that a proxy could read otherwise (two Content-Lengths, one beside
+    // Transfer-Encoding, ...) never gets here: the poller answers it 400 (http_server.cpp).
     // A body announced over the limit is refused before it is read: httplib would read and drop
     // all of it first, at whatever pace the client sends it, holding the connection's slot.
     if (const std::string length = req.get_header_value("Content-Length"); !length.empty()) {

@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
 #include <optional>
@@ -73,7 +74,8 @@ struct Connection {
   enum class Phase { waiting, busy, closing } phase = Phase::waiting;
   Clock::time_point deadline;  // waiting: the idle or header deadline; closing: end of the drain
   std::size_t scanned = 0;     // bytes past begin known not to start the header's end
-  bool peer_closed = false;    // the client shut its side before its request was taken up
+  std::size_t line_ends_checked = 0;  // bytes past begin known to end no line with a bare CR/LF
+  bool peer_closed = false;           // the client shut its side before its request was taken up
 
   // The worker's while busy.
   std::size_t requests = 0;
@@ -96,6 +98,24 @@ struct Connection {
     return 0;
   }
   bool header_complete() { return header_length() > 0; }
+  // Whether a line of the header arriving ends in a bare LF or CR (checked once per byte, however
+  // slowly it trickles in).
+  bool bare_line_end() {
+    const std::string_view unread(buffer.data() + begin, buffered());
+    for (std::size_t i = line_ends_checked; i < unread.size(); ++i) {
+      if (unread[i] == '\n' && (i == 0 || unread[i - 1] != '\r')) return true;
+      if (unread[i] != '\r') continue;
+      if (i + 1 == unread.size()) {
+        line_ends_checked = i;  // its LF may come next
+        return false;
+      }
+      if (unread[i + 1] != '\n') return true;
+    }
+    line_ends_checked = unread.size();
+    return false;
+  }
+  // The next bytes start a new request.
+  void next_request() { scanned = line_ends_checked = 0; }
   // Room for more bytes at the end, the unread ones moved to the front first.
   void make_room(std::size_t at_least) {
     if (begin > 0) {
@@ -111,14 +131,97 @@ namespace {
 
 thread_local Connection* current_connection = nullptr;
 
+bool equals_ignoring_case(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
+std::string_view trim_whitespace(std::string_view text) {
+  while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
+  while (!text.empty() && (text.back() == ' ' || text.back() == '\t')) text.remove_suffix(1);
+  return text;
+}
+
+// A token character of a field name (RFC 9110, 5.6.2).
+bool is_token_char(char c) {
+  return std::isalnum(static_cast<unsigned char>(c)) ||
+         std::string_view("!#$%&'*+-.^_`|~").find(c) != std::string_view::npos;
+}
+
+// What makes a (possibly partial) request header unsafe to frame (RFC 9112), empty if nothing:
+// a reader framing it otherwise than this server (a proxy in front) would take part of it, or of
+// its body, for another request. `header`: the whole header, its blank line included.
+constexpr std::string_view kBareLineEnd = "the request's lines must end with CRLF";
+std::string framing_problem(std::string_view header) {
+  for (std::size_t i = 0; i < header.size(); ++i)
+    if ((header[i] == '\n' && (i == 0 || header[i - 1] != '\r')) ||
+        (header[i] == '\r' && i + 1 < header.size() && header[i + 1] != '\n'))
+      return std::string(kBareLineEnd);
+  header.remove_suffix(kHeaderEnd.size() - 2);  // the blank line; the last field's CRLF stays
+  const std::size_t line_end = header.find("\r\n");
+  const std::string_view request_line = header.substr(0, line_end);
+  const std::string_view version = request_line.substr(
+      std::min(request_line.size(), request_line.rfind(' ') == std::string_view::npos
+                                        ? request_line.size()
+                                        : request_line.rfind(' ') + 1));
+  std::optional<std::string_view> length;
+  std::string coding;  // Transfer-Encoding, every field's value joined
+  bool has_coding = false;
+  int hosts = 0;
+  for (std::size_t at = line_end; at != std::string_view::npos && at + 2 <= header.size();) {
+    const std::size_t next = header.find("\r\n", at + 2);
+    const std::string_view line = header.substr(at + 2, next - (at + 2));
+    at = next;
+    if (line.empty()) continue;
+    if (line.front() == ' ' || line.front() == '\t')
+      return "a header line continues the one before it (obs-fold), which HTTP/1.1 no longer "
+             "allows";
+    const std::size_t colon = line.find(':');
+    if (colon == std::string_view::npos) return "a header line has no colon";
+    const std::string_view name = line.substr(0, colon);
+    if (name.empty() || !std::all_of(name.begin(), name.end(), is_token_char))
+      return "the header name '" + std::string(name.substr(0, 64)) +
+             "' is not a token (no whitespace may come before the colon)";
+    const std::string_view value = trim_whitespace(line.substr(colon + 1));
+    if (std::any_of(value.begin(), value.end(), [](char c) {
+          return (static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f;
+        }))
+      return "the value of header " + std::string(name) + " has a control character";
+    if (equals_ignoring_case(name, "Content-Length")) {
+      if (value.empty() ||
+          !std::all_of(value.begin(), value.end(), [](char c) { return c >= '0' && c <= '9'; }))
+        return "Content-Length must be a decimal number, got '" + std::string(value.substr(0, 64)) +
+               "'";
+      if (length && *length != value) return "the request has two different Content-Lengths";
+      length = value;
+    } else if (equals_ignoring_case(name, "Transfer-Encoding")) {
+      coding += (has_coding ? "," : "") + std::string(value);
+      has_coding = true;
+    } else if (equals_ignoring_case(name, "Host")) {
+      ++hosts;
+    }
+  }
+  if (has_coding && length)
+    return "a request may not have both Content-Length and Transfer-Encoding";
+  if (has_coding && !equals_ignoring_case(trim_whitespace(coding), "chunked"))
+    return "Transfer-Encoding must be exactly chunked, got '" + coding.substr(0, 64) + "'";
+  if (hosts > 1) return "the request has more than one Host header";
+  if (hosts == 0 && version == "HTTP/1.1") return "an HTTP/1.1 request needs a Host header";
+  return {};
+}
+
 // The one rule for a request header in the buffer, for the poller and for a worker's next
 // pipelined request alike.
-enum class HeaderState { incomplete, complete, too_large };
+enum class HeaderState { incomplete, complete, too_large, malformed };
 HeaderState header_state(Connection& c, const ConnectionLimits& limits) {
   const std::size_t length = c.header_length();
   if (length > limits.max_header_bytes || (length == 0 && c.buffered() > limits.max_header_bytes))
     return HeaderState::too_large;
-  return length > 0 ? HeaderState::complete : HeaderState::incomplete;
+  if (length == 0) return c.bare_line_end() ? HeaderState::malformed : HeaderState::incomplete;
+  const bool framed = framing_problem(std::string_view(c.buffer.data() + c.begin, length)).empty();
+  return framed ? HeaderState::complete : HeaderState::malformed;
 }
 
 // A connection's byte stream for httplib's request parser: the bytes the poller or an earlier
@@ -410,6 +513,14 @@ class ConnectionPoller {
                          "the request header is over the limit of " +
                              std::to_string(limits_.max_header_bytes / 1024) + " KiB");
         return true;
+      case HeaderState::malformed: {
+        const std::size_t length = c.header_length();
+        answer_and_close(c, "400 Bad Request", "invalid_request",
+                         length > 0
+                             ? framing_problem(std::string_view(c.buffer.data() + c.begin, length))
+                             : std::string(kBareLineEnd));
+        return true;
+      }
       case HeaderState::complete:
         dispatch(c);  // also after a FIN: a client may shut its side once its request is sent
         return true;
@@ -441,7 +552,7 @@ class ConnectionPoller {
       return;
     }
     c.phase = Connection::Phase::waiting;
-    c.scanned = 0;
+    c.next_request();
     const auto now = Clock::now();
     if (c.buffered() > 0) {  // the start of a pipelined request the worker left (too large?)
       c.started = now;
@@ -590,7 +701,7 @@ void HttpServer::serve(Connection& connection) {
     ConnectionThreads::release_all();
     if (!ok || connection_closed || last) connection.close = true;
     if (connection.close) break;
-    connection.scanned = 0;
+    connection.next_request();
     // Not whole, or too large: the poller waits for the rest, or answers 431.
     if (header_state(connection, limits_) != HeaderState::complete) break;
     connection.started = Clock::now();  // pipelined: answered at once

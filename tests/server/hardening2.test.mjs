@@ -204,3 +204,51 @@ test('a spectrum two servers publish at once is never seen half done by a third'
     }
   }
 });
+
+// Writes `text` on a new connection; resolves with what the server answered before it closed
+// the connection (or `waitMs` passed).
+function raw(server, text, waitMs = 4000) {
+  const { hostname, port } = new URL(server.url);
+  return new Promise((resolve, reject) => {
+    let answer = '';
+    const start = Date.now();
+    const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(text));
+    const timer = setTimeout(() => { socket.destroy(); resolve({ answer, closed: false, ms: Date.now() - start }); }, waitMs);
+    socket.on('data', (chunk) => { answer += chunk; });
+    socket.on('error', reject);
+    socket.on('close', () => { clearTimeout(timer); resolve({ answer, closed: true, ms: Date.now() - start }); });
+  });
+}
+
+test('framing RFC 9112 forbids is a 400 at once that closes the connection, and nothing hidden runs', async (t) => {
+  const server = await serverFor(t);
+  const api = client(server);
+  const { id } = await upload(api, 'spot_low_resolution.obj');
+  // What a proxy framing the request the other way would take for a second request.
+  const hidden = `DELETE /api/meshes/${id} HTTP/1.1\r\nHost: x\r\n\r\n`;
+  const roi = `POST /api/meshes/${id}/roi HTTP/1.1\r\nHost: x\r\n`;
+  const cases = [
+    ['two different Content-Lengths', `${roi}Content-Length: 2\r\nContent-Length: ${2 + hidden.length}\r\n\r\n{}${hidden}`],
+    ['Content-Length "2, 2"', `${roi}Content-Length: 2, 2\r\n\r\n{}`],
+    ['Content-Length: +2', `${roi}Content-Length: +2\r\n\r\n{}${hidden}`],
+    ['Content-Length: -1', `POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\nabc`],
+    ['Transfer-Encoding with a space before the colon', `${roi}Transfer-Encoding : chunked\r\nContent-Length: 2\r\n\r\n{}`],
+    ['Transfer-Encoding "gzip, chunked"', `${roi}Transfer-Encoding: gzip, chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n`],
+    ['obs-fold', `GET /api/health HTTP/1.1\r\nHost: x\r\nX-A: a\r\n b\r\n\r\n`],
+    ['HTTP/1.1 without Host', 'GET /api/health HTTP/1.1\r\n\r\n'],
+    ['two Hosts', 'GET /api/health HTTP/1.1\r\nHost: x\r\nHost: y\r\n\r\n'],
+    ['bare-LF lines', 'GET /api/health HTTP/1.1\nHost: x\n\n'],
+  ];
+  for (const [what, text] of cases) {
+    const { answer, closed, ms } = await raw(server, text);
+    const statuses = [...answer.matchAll(/HTTP\/1\.1 (\d{3}) /g)].map((m) => Number(m[1]));
+    assert.deepEqual(statuses, [400], `${what}: ${answer}`);
+    assert.match(answer, /"invalid_request"/, what);
+    assert.ok(closed && ms < 2000, `${what}: closed ${closed} after ${ms} ms`);
+  }
+  assert.equal((await api(`/api/meshes/${id}`)).status, 200, 'no hidden DELETE ran');
+  // HTTP/1.0 needs no Host; identical Content-Lengths frame alike for everyone.
+  assert.match((await raw(server, 'GET /api/health HTTP/1.0\r\n\r\n')).answer, /^HTTP\/1\.1 200 /);
+  const same = await raw(server, `${roi}Content-Length: 28\r\nContent-Length: 28\r\nConnection: close\r\n\r\n{"center": 0, "radius": 1.0}`);
+  assert.match(same.answer, /^HTTP\/1\.1 200 /);
+});
