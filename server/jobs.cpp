@@ -105,6 +105,7 @@ bool JobQueue::cancel(const std::string& id) {
     job.message = "cancelled before it started";
     std::erase(queue_, it->second);
     finished_order_.push_back(job.id);
+    forget_old_jobs();  // no worker ends this one: the bound holds here too
   }
   return true;
 }

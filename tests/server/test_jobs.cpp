@@ -6,7 +6,9 @@
 #include <chrono>
 #include <functional>
 #include <stdexcept>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "lapmesh/error.h"
 #include "server/api_error.h"
@@ -152,6 +154,25 @@ TEST(JobQueue, DestructionCancelsRunningWorkAndJoinsTheWorkers) {
     wait_for_state(jobs, job.id, JobState::running);
   }  // would hang here if the running work were not told to stop
   EXPECT_TRUE(saw_cancel);
+}
+
+TEST(JobQueue, KeepsAtMostAThousandFinishedJobsWhileOneRunsOldestFirst) {
+  // Jobs cancelled while queued finish without a worker: they too count against the bound.
+  JobQueue jobs(1, 4);
+  const JobSnapshot running = jobs.submit("long", "/r", until_cancelled);
+  wait_for_state(jobs, running.id, JobState::running);
+  std::vector<std::string> ids;
+  for (int i = 0; i < 1500; ++i) {
+    ids.push_back(jobs.submit("queued/" + std::to_string(i), "/r", until_cancelled).id);
+    ASSERT_TRUE(jobs.cancel(ids.back()));
+    ASSERT_LE(jobs.counts().at(JobState::cancelled), 1000) << "after " << i + 1 << " cycles";
+  }
+  EXPECT_FALSE(jobs.find(ids.front()));  // the oldest went first
+  EXPECT_FALSE(jobs.find(ids[499]));
+  EXPECT_TRUE(jobs.find(ids[500]));
+  EXPECT_TRUE(jobs.find(ids.back()));
+  EXPECT_EQ(jobs.find(running.id)->state, JobState::running);  // live jobs are never forgotten
+  jobs.cancel(running.id);
 }
 
 }  // namespace
