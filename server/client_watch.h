@@ -4,6 +4,7 @@
 // the request was taken up; http_server.cpp watches the socket). Outside a request it does
 // nothing. Like nginx, it takes a client that shuts only its sending side while waiting for
 // the answer for gone: HTTP clients keep it open until they have the answer.
+// (What processing.cpp sees of the connection answering its request.)
 #include <atomic>
 
 namespace lapmesh::server {
@@ -22,6 +23,21 @@ class DisconnectWatch {
 
  private:
   Connection* connection_;
+};
+
+// While one lives on the thread answering a request, that request holds no work slot
+// (http_server.h); it takes one again when it ends. For a request waiting for another (a frame of
+// an ARAP drag for the frame before it), which must not keep a slot from requests that compute.
+// Outside a request, or without a slot held, it does nothing.
+class WorkSlotYield {
+ public:
+  WorkSlotYield();
+  ~WorkSlotYield();
+  WorkSlotYield(const WorkSlotYield&) = delete;
+  WorkSlotYield& operator=(const WorkSlotYield&) = delete;
+
+ private:
+  bool yielded_;
 };
 
 }  // namespace lapmesh::server

@@ -391,7 +391,11 @@ class Router {
       : http_(http), metrics_(metrics), max_body_(max_body) {}
 
   // "{name}" in the path matches one path segment without dots, passed in req.matches.
-  void add(const std::string& method, const std::string& path, Handler handler) {
+  // `computes`: the handler takes a work slot (http_server.h); the cheap answers (health,
+  // metrics, the route list and the spec) take none, so they are answered while every slot is
+  // busy.
+  void add(const std::string& method, const std::string& path, Handler handler,
+           bool computes = true) {
     routes_.push_back({method, path});
     const std::string pattern = route_pattern(path);
     auto timed = [this, method, path](const Request& req, Response& res, const Handler& handler) {
@@ -405,8 +409,8 @@ class Router {
     };
     // The handler computes with a work slot (http_server.h), taken once the body is read and
     // given back once the answer is made: sending it, at the client's pace, needs none.
-    const Handler working = [handler](const Request& req, Response& res) {
-      ConnectionThreads::acquire(ConnectionThreads::Slot::work);
+    const Handler working = [handler, computes](const Request& req, Response& res) {
+      if (computes) ConnectionThreads::acquire(ConnectionThreads::Slot::work);
       struct Release {
         ~Release() { ConnectionThreads::release(ConnectionThreads::Slot::work); }
       } release;
@@ -478,19 +482,28 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   auto router = std::make_shared<Router>(http, metrics, service.options().max_upload_bytes);
   Router& r = *router;
 
-  r.add("GET", "/api", [router](const Request&, Response& res) {
-    json routes = json::array();
-    for (const Route& route : router->routes())
-      routes.push_back({{"method", route.method}, {"path", route.path}});
-    send_json(res, 200, {{"routes", routes}});
-  });
+  constexpr bool kCheap = false;  // needs no work slot (Router::add)
+  r.add(
+      "GET", "/api",
+      [router](const Request&, Response& res) {
+        json routes = json::array();
+        for (const Route& route : router->routes())
+          routes.push_back({{"method", route.method}, {"path", route.path}});
+        send_json(res, 200, {{"routes", routes}});
+      },
+      kCheap);
 
-  r.add("GET", "/api/health", [](const Request&, Response& res) {
-    send_json(res, 200, {{"status", "ok"}, {"version", kVersion}});
-  });
+  r.add(
+      "GET", "/api/health",
+      [](const Request&, Response& res) {
+        send_json(res, 200, {{"status", "ok"}, {"version", kVersion}});
+      },
+      kCheap);
 
-  r.add("GET", "/api/openapi.yaml",
-        [](const Request&, Response& res) { res.set_content(openapi_yaml(), "application/yaml"); });
+  r.add(
+      "GET", "/api/openapi.yaml",
+      [](const Request&, Response& res) { res.set_content(openapi_yaml(), "application/yaml"); },
+      kCheap);
 
   // ---- meshes ----
   r.add("POST", "/api/meshes", [&service](const Request& req, Response& res) {
@@ -706,12 +719,15 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     send_json(res, 200, {{"vertices", *roi}, {"count", roi->size()}});
   });
 
-  r.add("GET", "/metrics", [&service, &metrics](const Request&, Response& res) {
-    res.set_content(
-        metrics.render(service.cache().stats(), service.jobs().counts(),
-                       {service.job_memory_reserved(), service.options().job_memory_bytes}),
-        "text/plain; version=0.0.4");
-  });
+  r.add(
+      "GET", "/metrics",
+      [&service, &metrics](const Request&, Response& res) {
+        res.set_content(
+            metrics.render(service.cache().stats(), service.jobs().counts(),
+                           {service.job_memory_reserved(), service.options().job_memory_bytes}),
+            "text/plain; version=0.0.4");
+      },
+      kCheap);
 
   // ---- around the routes ----
   http.set_pre_routing_handler([token = options.token, &metrics,

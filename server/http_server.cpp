@@ -740,30 +740,40 @@ void ConnectionThreads::shutdown() {
 namespace {
 // The pool this thread works for (null outside one), and the slots its request holds.
 thread_local ConnectionThreads* current_pool = nullptr;
-thread_local bool holds[2] = {false, false};
+thread_local bool holds_slot[2] = {false, false};
 }  // namespace
 
 void ConnectionThreads::acquire(Slot slot) {
   ConnectionThreads* pool = current_pool;
   const auto kind = static_cast<std::size_t>(slot);
-  if (!pool || holds[kind]) return;
+  if (!pool || holds_slot[kind]) return;
   std::unique_lock lock(pool->mutex_);
   pool->slot_free_.wait(
       lock, [pool, kind] { return pool->active_[kind] < pool->max_[kind] || pool->stopping_; });
   ++pool->active_[kind];
-  holds[kind] = true;
+  holds_slot[kind] = true;
 }
 
 void ConnectionThreads::release(Slot slot) {
   ConnectionThreads* pool = current_pool;
   const auto kind = static_cast<std::size_t>(slot);
-  if (!pool || !holds[kind]) return;
+  if (!pool || !holds_slot[kind]) return;
   {
     std::lock_guard lock(pool->mutex_);
     --pool->active_[kind];
   }
-  holds[kind] = false;
+  holds_slot[kind] = false;
   pool->slot_free_.notify_all();  // waiters of both kinds share the condition
+}
+
+bool ConnectionThreads::holds(Slot slot) { return holds_slot[static_cast<std::size_t>(slot)]; }
+
+WorkSlotYield::WorkSlotYield() : yielded_(ConnectionThreads::holds(ConnectionThreads::Slot::work)) {
+  if (yielded_) ConnectionThreads::release(ConnectionThreads::Slot::work);
+}
+
+WorkSlotYield::~WorkSlotYield() {
+  if (yielded_) ConnectionThreads::acquire(ConnectionThreads::Slot::work);
 }
 
 void ConnectionThreads::release_all() {

@@ -103,6 +103,8 @@ class ConnectionThreads : public httplib::TaskQueue {
   // Gives it back (no-op if not held).
   static void release(Slot slot);
   static void release_all();
+  // Whether this thread's request holds a slot of this kind.
+  static bool holds(Slot slot);
 
  private:
   void work();

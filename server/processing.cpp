@@ -183,7 +183,13 @@ EditResult edit_positions(Service& service, const std::string& id, const request
     service.cache().put<ArapDrag>(drag_key, state,
                                   sizeof(Eigen::Matrix3d) * cells + 3 * sizeof(double) * cells);
   }
-  std::lock_guard lock(state->mutex);
+  std::unique_lock lock(state->mutex, std::try_to_lock);
+  if (!lock.owns_lock()) {
+    // Frames of one drag run one at a time; one waiting for the frame before it holds no work
+    // slot, so a drag's frames sent at once cannot take every slot while they wait.
+    const WorkSlotYield yield;
+    lock.lock();
+  }
   result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
     return session->solve(spec, targets, cancel, &state->warm).positions;
   });

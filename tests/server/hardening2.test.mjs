@@ -252,3 +252,58 @@ test('framing RFC 9112 forbids is a 400 at once that closes the connection, and 
   const same = await raw(server, `${roi}Content-Length: 28\r\nContent-Length: 28\r\nConnection: close\r\n\r\n{"center": 0, "radius": 1.0}`);
   assert.match(same.answer, /^HTTP\/1\.1 200 /);
 });
+
+// Sends a JSON POST on a connection of its own and leaves it open; close() ends it (and, the
+// client gone, the work it started).
+function openPost(server, route, body, headers = '') {
+  const { hostname, port } = new URL(server.url);
+  const text = JSON.stringify(body);
+  const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(
+    `POST ${route} HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n${headers}Content-Length: ${text.length}\r\n\r\n${text}`));
+  socket.on('error', () => {});
+  socket.resume();
+  return { close: () => socket.destroy() };
+}
+
+async function timed(request) {
+  const start = Date.now();
+  const response = await request();
+  await response.arrayBuffer();
+  return { status: response.status, ms: Date.now() - start };
+}
+
+test('health and metrics need no work slot; frames waiting for their drag hold none', async (t) => {
+  const server = await serverFor(t, { args: ['--max-request-seconds', '3'] });
+  const api = client(server);
+  const bunny = await upload(api, 'stanford-bunny.obj');
+  const small = await upload(api, 'hand_lowres.obj');
+  const quickFilter = () => api(`/api/meshes/${small.id}/filter`, {
+    method: 'POST', body: JSON.stringify({ type: 'laplacian_explicit', iterations: 1 }), headers: { Accept: 'application/octet-stream' },
+  });
+  // Every one of the 16 work slots computing (each until the 3 s limit): health and metrics
+  // are still answered at once.
+  const smoothings = Array.from({ length: 16 }, () => openPost(server, `/api/meshes/${bunny.id}/filter`,
+    { type: 'laplacian_implicit', weights: 'cotan', iterations: 10000 }));
+  await new Promise((r) => setTimeout(r, 500));
+  for (const route of ['/api/health', '/metrics']) {
+    const { status, ms } = await timed(() => api(route));
+    assert.equal(status, 200, route);
+    assert.ok(ms < 1500, `${route} answered after ${ms} ms with every work slot busy`);
+  }
+  for (const s of smoothings) s.close();
+  await new Promise((r) => setTimeout(r, 500));
+  // 20 frames of one ARAP drag at once: one computes, the others wait for it without a slot,
+  // so a request that computes briefly still gets one.
+  const frame = { method: 'arap', roi: { center: 0, radius: 1e9 }, anchors: [1000],
+    handles: [{ vertex: 0, position: [0.3, 0.2, 0.9] }], iterations: 1000000, drag: 'd', answer: 'roi' };
+  assert.equal((await timed(() => api(`/api/meshes/${bunny.id}/edit`, {
+    method: 'POST', body: JSON.stringify({ ...frame, iterations: 1 }), headers: { Accept: 'application/octet-stream' },
+  }))).status, 200);
+  const frames = Array.from({ length: 20 }, () => openPost(server, `/api/meshes/${bunny.id}/edit`, frame,
+    'Accept: application/octet-stream\r\n'));
+  await new Promise((r) => setTimeout(r, 500));
+  const { status, ms } = await timed(quickFilter);
+  assert.equal(status, 200);
+  assert.ok(ms < 1500, `a short filter answered after ${ms} ms while a drag's frames waited`);
+  for (const f of frames) f.close();
+});
