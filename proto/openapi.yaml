@@ -14,13 +14,14 @@ info:
     missing or wrong token, 404 unknown id or route, 405 a method the path does not have (with
     `Allow`; not listed per route below), 408 a request header not complete within 10 s or a
     request body arriving too slowly (under 8 KiB/s after 5 s), 409 state conflict, 413 too
-    large, 422 invalid parameter, 431 a request header over 64 KiB, 500 internal error (any
+    large (also a body sent to a route that reads none, refused unread), 422 invalid parameter, 431 a request header over 64 KiB, 500 internal error (any
     operation; the message names no internals, the server's log has the details), 501 not
     available in this build, 503 overloaded, 507 the server's disk is full. Messages quote what the request sent with every
     byte that is not printable UTF-8 written as `\xNN`. A smoothing or ARAP request whose
     client closes the connection before the answer stops computing; the server records it as
     499 `client_closed` (no one receives that answer).
-    When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`.
+    When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`
+    (the scheme in any case).
     Every answer carries `Server-Timing: handler;dur=<milliseconds>`, the time spent in the server.
 servers:
   - url: http://127.0.0.1:8080

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -440,6 +441,12 @@ class Router {
     }
   }
   const std::vector<Route>& routes() const { return routes_; }
+  // Whether a route reads a body for this method and path (POST routes alone do).
+  bool takes_body(const std::string& method, const std::string& path) const {
+    return std::any_of(routes_.begin(), routes_.end(), [&](const Route& route) {
+      return route.method == method && method == "POST" && route_matches(route.path, path);
+    });
+  }
   // The methods of the routes whose path matches (for a 405's Allow), HEAD with GET.
   std::string allowed_methods(const std::string& path) const {
     std::string allow;
@@ -467,12 +474,48 @@ class Router {
   std::vector<Route> routes_;
 };
 
+// A request answered without its body being read: what follows on the connection is not a
+// request, so it closes (the lingering close drops the body, and the client gets this answer
+// rather than a reset or a 400 for its body's bytes).
+void refuse_unread(const Request& req, Response& res, Metrics& metrics, int status,
+                   const std::string& code, const std::string& message, const char* label) {
+  send_error(res, status, code, message);
+  res.set_header("Connection", "close");
+  set_server_timing(res);
+  HttpServer::close_after_answer();
+  metrics.record(req.method, label, status, 0.0);
+}
+
+std::string no_route(const Request& req) { return "no route for " + req.method + " " + req.path; }
+std::string not_a_method(const Request& req, const std::string& allow) {
+  return req.method + " is not a method of " + req.path + " (allowed: " + allow + ")";
+}
+
+bool is_allowed(const std::string& allow, const std::string& method) {
+  for (std::size_t at = 0; at < allow.size();) {
+    const std::size_t end = std::min(allow.find(", ", at), allow.size());
+    if (allow.compare(at, end - at, method) == 0) return true;
+    at = end + 2;
+  }
+  return false;
+}
+
 bool token_matches(const std::string& given, const std::string& token) {
   // Constant time in the token's length, so the comparison leaks nothing about it.
   unsigned char diff = given.size() != token.size();
   for (std::size_t i = 0; i < token.size(); ++i)
     diff |= static_cast<unsigned char>(token[i] ^ (i < given.size() ? given[i] : 0));
   return diff == 0;
+}
+
+// "Authorization: Bearer <token>", the scheme in any case (RFC 9110, 11.1).
+bool authorized(const Request& req, const std::string& token) {
+  const std::string header = req.get_header_value("Authorization");
+  constexpr std::string_view scheme = "bearer ";
+  if (header.size() < scheme.size()) return false;
+  for (std::size_t i = 0; i < scheme.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(header[i])) != scheme[i]) return false;
+  return token_matches(header.substr(scheme.size()), token);
 }
 
 }  // namespace
@@ -730,7 +773,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       kCheap);
 
   // ---- around the routes ----
-  http.set_pre_routing_handler([token = options.token, &metrics,
+  http.set_pre_routing_handler([token = options.token, &metrics, router,
                                 max_body = service.options().max_upload_bytes](const Request& req,
                                                                                Response& res) {
     routing_started = std::chrono::steady_clock::now();
@@ -742,11 +785,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       std::size_t announced = 0;
       auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), announced);
       if (ec == std::errc::result_out_of_range || (ec == std::errc() && announced > max_body)) {
-        send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)");
-        res.set_header("Connection", "close");
-        set_server_timing(res);
-        HttpServer::close_after_answer();
-        metrics.record(req.method, "(unmatched)", 413, 0.0);
+        refuse_unread(req, res, metrics, 413, "too_large",
+                      "the request body is over the limit (--max-upload-mb)", "(unmatched)");
         return httplib::Server::HandlerResponse::Handled;
       }
     }
@@ -762,23 +802,36 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       request.ranges.clear();
       request.headers.erase("Range");
     }
-    if (token.empty() || req.path.rfind("/api", 0) != 0)
-      return httplib::Server::HandlerResponse::Unhandled;
-    const std::string header = req.get_header_value("Authorization");
-    const std::string prefix = "Bearer ";
-    if (header.rfind(prefix, 0) == 0 && token_matches(header.substr(prefix.size()), token))
-      return httplib::Server::HandlerResponse::Unhandled;
-    res.set_header("WWW-Authenticate", "Bearer");
-    send_error(res, 401, "unauthorized", "this server needs \"Authorization: Bearer <token>\"");
-    set_server_timing(res);
-    // Its body is not read: what follows on the connection is not a request. The lingering close
-    // drops the body, and the client gets the 401 rather than a 400 for its body's bytes.
-    if (req.get_header_value("Content-Length") != "0") {
-      res.set_header("Connection", "close");
-      HttpServer::close_after_answer();
+    const bool has_body =
+        req.has_header("Transfer-Encoding") || req.get_header_value("Content-Length") != "0";
+    if (!token.empty() && req.path.rfind("/api", 0) == 0 && !authorized(req, token)) {
+      res.set_header("WWW-Authenticate", "Bearer");
+      if (has_body) {
+        refuse_unread(req, res, metrics, 401, "unauthorized",
+                      "this server needs \"Authorization: Bearer <token>\"", "(unauthorized)");
+      } else {
+        send_error(res, 401, "unauthorized", "this server needs \"Authorization: Bearer <token>\"");
+        set_server_timing(res);
+        metrics.record(req.method, "(unauthorized)", 401, 0.0);
+      }
+      return httplib::Server::HandlerResponse::Handled;
     }
-    metrics.record(req.method, "(unauthorized)", 401, 0.0);
-    return httplib::Server::HandlerResponse::Handled;
+    // A body sent where no route reads one is refused before it is read (after auth): a 413, or a
+    // 405 for a known path. httplib would read all of it (inflating a gzip body, past every limit
+    // a body route applies) only to answer 404.
+    if (has_body && !router->takes_body(req.method, req.path)) {
+      const std::string allow = router->allowed_methods(req.path);
+      if (!allow.empty() && !is_allowed(allow, req.method)) {
+        res.set_header("Allow", allow);
+        refuse_unread(req, res, metrics, 405, "method_not_allowed", not_a_method(req, allow),
+                      "(unmatched)");
+      } else {
+        refuse_unread(req, res, metrics, 413, "too_large",
+                      req.method + " " + req.path + " takes no request body", "(unmatched)");
+      }
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
   });
 
   // What httplib answers by itself (no route, body over the limit, unreadable request) gets
@@ -797,15 +850,14 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
         }
       switch (res.status) {
         case 404:
-          send_error(res, 404, "not_found", "no route for " + req.method + " " + req.path);
+          send_error(res, 404, "not_found", no_route(req));
           break;
         case 413:
           send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)");
           break;
         case 405:
           send_error(res, 405, "method_not_allowed",
-                     req.method + " is not a method of " + req.path +
-                         " (allowed: " + res.get_header_value("Allow") + ")");
+                     not_a_method(req, res.get_header_value("Allow")));
           break;
         default:
           send_error(res, res.status, "invalid_request", "the request could not be read");

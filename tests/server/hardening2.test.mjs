@@ -307,3 +307,33 @@ test('health and metrics need no work slot; frames waiting for their drag hold n
   assert.ok(ms < 1500, `a short filter answered after ${ms} ms while a drag's frames waited`);
   for (const f of frames) f.close();
 });
+
+test('a body sent where no route reads one is refused before it is read, after auth', async (t) => {
+  const token = 'round2-token';
+  const server = await serverFor(t, { args: ['--token', token, '--max-upload-mb', '1'] });
+  const auth = `Authorization: Bearer ${token}\r\n`;
+  // Headers announcing a body, and no body: an answer that comes at once was made unread.
+  const cases = [
+    ['POST /nothing', `POST /nothing HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 413],
+    ['PATCH /index.html, chunked', `PATCH /index.html HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n`, 413],
+    ['PUT /metrics, gzip', `PUT /metrics HTTP/1.1\r\nHost: x\r\nContent-Encoding: gzip\r\nContent-Length: 500000\r\n\r\n`, 405],
+    ['GET /api/health with a body, no token', `GET /api/health HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 401],
+    ['GET /api/health with a body', `GET /api/health HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 900000\r\n\r\n`, 413],
+    ['DELETE /api/meshes/{id} with a body', `DELETE /api/meshes/0123456789abcdef0123456789abcdef HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 100\r\n\r\n`, 413],
+  ];
+  for (const [what, text, status] of cases) {
+    const { answer, closed, ms } = await raw(server, text);
+    const statuses = [...answer.matchAll(/HTTP\/1\.1 (\d{3}) /g)].map((m) => Number(m[1]));
+    assert.deepEqual(statuses, [status], `${what}: ${answer}`);
+    assert.ok(closed && ms < 1500, `${what}: closed ${closed} after ${ms} ms`);
+  }
+});
+
+test('the Bearer scheme is accepted in any case (RFC 9110, 11.1)', async (t) => {
+  const token = 'round2-token';
+  const server = await serverFor(t, { args: ['--token', token] });
+  for (const scheme of ['Bearer', 'bearer', 'BEARER']) {
+    const response = await fetch(`${server.url}/api/health`, { headers: { Authorization: `${scheme} ${token}` } });
+    assert.equal(response.status, 200, scheme);
+  }
+});
