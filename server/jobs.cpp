@@ -63,7 +63,13 @@ JobQueue::~JobQueue() {
 
 JobSnapshot JobQueue::snapshot(const Job& job) const {
   const double progress = job.state == JobState::done ? 1.0 : job.control.progress_.load();
-  return {job.id, job.state, progress, job.control.pairs_.load(), job.message, job.result_url};
+  const bool waiting = job.state == JobState::running && job.control.waiting_;
+  return {job.id,
+          waiting ? JobState::queued : job.state,
+          progress,
+          job.control.pairs_.load(),
+          waiting ? std::string("waiting for job memory (--job-memory-mb)") : job.message,
+          job.result_url};
 }
 
 JobSnapshot JobQueue::submit(const std::string& key, const std::string& result_url,
@@ -126,7 +132,7 @@ std::map<JobState, int> JobQueue::counts() const {
   for (JobState state :
        {JobState::queued, JobState::running, JobState::done, JobState::failed, JobState::cancelled})
     counts[state] = 0;
-  for (const auto& [id, job] : jobs_) ++counts[job->state];
+  for (const auto& [id, job] : jobs_) ++counts[snapshot(*job).state];
   return counts;
 }
 

@@ -39,6 +39,9 @@ class JobControl {
   const std::atomic<bool>& cancel_flag() const { return cancel_; }
   // The job's message when it ends well: what its client should know about the result.
   void note(std::string message) { note_ = std::move(message); }
+  // While true, the job has a worker but waits to start (for job memory): it reports `queued`
+  // with `message` saying what it waits for.
+  void waiting(bool waiting) { waiting_ = waiting; }
 
  private:
   friend class JobQueue;
@@ -46,6 +49,7 @@ class JobControl {
   std::atomic<bool> cancel_{false};
   std::atomic<double> progress_{0.0};
   std::atomic<int> pairs_{0};
+  std::atomic<bool> waiting_{false};
 };
 
 class JobQueue {

@@ -346,10 +346,12 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   {
     std::unique_lock lock(job_memory_mutex_);
     while (job_memory_reserved_ > 0 && job_memory_reserved_ + need > options_.job_memory_bytes) {
+      control.waiting(true);  // reported queued, not running
       if (control.cancel_flag()) throw Cancelled();
       job_memory_freed_.wait_for(lock, std::chrono::milliseconds(100));
     }
     job_memory_reserved_ += need;
+    control.waiting(false);
   }
   struct Release {
     Service& service;

@@ -337,3 +337,28 @@ test('the Bearer scheme is accepted in any case (RFC 9110, 11.1)', async (t) => 
     assert.equal(response.status, 200, scheme);
   }
 });
+
+test('a job waiting for job memory reports queued, not running', async (t) => {
+  // k = 100 on the bunny needs about 150 MB: one fits in 200 MB, two do not.
+  const server = await serverFor(t, { args: ['--workers', '2', '--job-memory-mb', '200'] });
+  const api = client(server);
+  const { id } = await upload(api, 'stanford-bunny.obj');
+  const start = async (laplacian) => (await json(await api(`/api/meshes/${id}/spectra`, {
+    method: 'POST', body: JSON.stringify({ laplacian, k: 100 }), headers: { 'Content-Type': 'application/json' },
+  }), 202)).job;
+  const first = await start('cotan');
+  const second = await start('graph');
+  let seen;
+  for (let i = 0; i < 100; ++i) {
+    const [a, b] = await Promise.all([first, second].map(async (job) => json(await api(job.url), 200)));
+    seen = { first: a.state, second: b.state, message: b.message };
+    if (a.state === 'running') break;
+    await new Promise((r) => setTimeout(r, 20));
+  }
+  assert.equal(seen.first, 'running');
+  await new Promise((r) => setTimeout(r, 300));  // the second has a worker by now
+  const waiting = await json(await api(second.url), 200);
+  assert.equal(waiting.state, 'queued', JSON.stringify(waiting));
+  assert.match(waiting.message, /waiting for job memory/);
+  for (const job of [second, first]) assert.equal((await api(job.url, { method: 'DELETE' })).status, 200);
+});
