@@ -150,9 +150,9 @@ bool is_token_char(char c) {
          std::string_view("!#$%&'*+-.^_`|~").find(c) != std::string_view::npos;
 }
 
-// What makes a (possibly partial) request header unsafe to frame (RFC 9112), empty if nothing:
-// a reader framing it otherwise than this server (a proxy in front) would take part of it, or of
-// its body, for another request. `header`: the whole header, its blank line included.
+// What makes a whole request header (its blank line included) unsafe to frame (RFC 9112), empty
+// if nothing: a reader framing it otherwise than this server (a proxy in front) would take part
+// of it, or of its body, for another request.
 constexpr std::string_view kBareLineEnd = "the request's lines must end with CRLF";
 std::string framing_problem(std::string_view header) {
   for (std::size_t i = 0; i < header.size(); ++i)
@@ -162,10 +162,10 @@ std::string framing_problem(std::string_view header) {
   header.remove_suffix(kHeaderEnd.size() - 2);  // the blank line; the last field's CRLF stays
   const std::size_t line_end = header.find("\r\n");
   const std::string_view request_line = header.substr(0, line_end);
-  const std::string_view version = request_line.substr(
-      std::min(request_line.size(), request_line.rfind(' ') == std::string_view::npos
-                                        ? request_line.size()
-                                        : request_line.rfind(' ') + 1));
+  const std::size_t last_space = request_line.rfind(' ');
+  const std::string_view version = last_space == std::string_view::npos
+                                       ? std::string_view()
+                                       : request_line.substr(last_space + 1);
   std::optional<std::string_view> length;
   std::string coding;  // Transfer-Encoding, every field's value joined
   bool has_coding = false;
@@ -702,7 +702,7 @@ void HttpServer::serve(Connection& connection) {
     if (!ok || connection_closed || last) connection.close = true;
     if (connection.close) break;
     connection.next_request();
-    // Not whole, or too large: the poller waits for the rest, or answers 431.
+    // Not whole, too large or malformed: the poller waits for the rest, or answers 431 or 400.
     if (header_state(connection, limits_) != HeaderState::complete) break;
     connection.started = Clock::now();  // pipelined: answered at once
   }
