@@ -6,18 +6,22 @@ info:
     Upload triangle meshes, get their Laplace operators and low-frequency eigenbases, filter and
     edit them. Positions and vertex ids in every request and answer follow the cleaned mesh's
     vertex order (the upload order with unreferenced vertices dropped), as in the CLI.
-    Errors are always `{"error": {"code", "message"}}`: 400 malformed request (also one with
-    both Content-Length and Transfer-Encoding, after which the connection is closed), 401
+    Errors are always `{"error": {"code", "message"}}`: 400 malformed request (also framing
+    RFC 9112 forbids: a Content-Length that is not one decimal number or two different ones,
+    Transfer-Encoding other than exactly `chunked` or beside Content-Length, whitespace before
+    a header's colon, obs-fold, bare-LF lines, HTTP/1.1 without one Host; answered at once,
+    after which the connection is closed), 401
     missing or wrong token, 404 unknown id or route, 405 a method the path does not have (with
     `Allow`; not listed per route below), 408 a request header not complete within 10 s or a
     request body arriving too slowly (under 8 KiB/s after 5 s), 409 state conflict, 413 too
-    large, 422 invalid parameter, 431 a request header over 64 KiB, 500 internal error (any
+    large (also a body sent to a route that reads none, refused unread), 422 invalid parameter, 431 a request header over 64 KiB, 500 internal error (any
     operation; the message names no internals, the server's log has the details), 501 not
     available in this build, 503 overloaded, 507 the server's disk is full. Messages quote what the request sent with every
     byte that is not printable UTF-8 written as `\xNN`. A smoothing or ARAP request whose
     client closes the connection before the answer stops computing; the server records it as
     499 `client_closed` (no one receives that answer).
-    When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`.
+    When the server runs with `--token`, every `/api` request needs `Authorization: Bearer <token>`
+    (the scheme in any case).
     Every answer carries `Server-Timing: handler;dur=<milliseconds>`, the time spent in the server.
 servers:
   - url: http://127.0.0.1:8080
@@ -541,7 +545,10 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     Invalid:
-      description: A parameter is out of range or of the wrong type.
+      description: >-
+        A parameter is out of range or of the wrong type, or a filter's or edit's result has a
+        coordinate that is not finite or beyond ±1e15 (what an upload may hold; float32 and GLB
+        hold no more): the same 422 in every answer format.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

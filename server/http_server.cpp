@@ -1,16 +1,20 @@
 #include "server/http_server.h"
 
+#include <linux/sockios.h>
 #include <netdb.h>
 #include <poll.h>
 #include <sys/epoll.h>
 #include <sys/eventfd.h>
+#include <sys/ioctl.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cerrno>
 #include <cstring>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -70,7 +74,8 @@ struct Connection {
   enum class Phase { waiting, busy, closing } phase = Phase::waiting;
   Clock::time_point deadline;  // waiting: the idle or header deadline; closing: end of the drain
   std::size_t scanned = 0;     // bytes past begin known not to start the header's end
-  bool peer_closed = false;    // the client shut its side before its request was taken up
+  std::size_t line_ends_checked = 0;  // bytes past begin known to end no line with a bare CR/LF
+  bool peer_closed = false;           // the client shut its side before its request was taken up
 
   // The worker's while busy.
   std::size_t requests = 0;
@@ -93,6 +98,24 @@ struct Connection {
     return 0;
   }
   bool header_complete() { return header_length() > 0; }
+  // Whether a line of the header arriving ends in a bare LF or CR (checked once per byte, however
+  // slowly it trickles in).
+  bool bare_line_end() {
+    const std::string_view unread(buffer.data() + begin, buffered());
+    for (std::size_t i = line_ends_checked; i < unread.size(); ++i) {
+      if (unread[i] == '\n' && (i == 0 || unread[i - 1] != '\r')) return true;
+      if (unread[i] != '\r') continue;
+      if (i + 1 == unread.size()) {
+        line_ends_checked = i;  // its LF may come next
+        return false;
+      }
+      if (unread[i + 1] != '\n') return true;
+    }
+    line_ends_checked = unread.size();
+    return false;
+  }
+  // The next bytes start a new request.
+  void next_request() { scanned = line_ends_checked = 0; }
   // Room for more bytes at the end, the unread ones moved to the front first.
   void make_room(std::size_t at_least) {
     if (begin > 0) {
@@ -108,14 +131,97 @@ namespace {
 
 thread_local Connection* current_connection = nullptr;
 
+bool equals_ignoring_case(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
+}
+
+std::string_view trim_whitespace(std::string_view text) {
+  while (!text.empty() && (text.front() == ' ' || text.front() == '\t')) text.remove_prefix(1);
+  while (!text.empty() && (text.back() == ' ' || text.back() == '\t')) text.remove_suffix(1);
+  return text;
+}
+
+// A token character of a field name (RFC 9110, 5.6.2).
+bool is_token_char(char c) {
+  return std::isalnum(static_cast<unsigned char>(c)) ||
+         std::string_view("!#$%&'*+-.^_`|~").find(c) != std::string_view::npos;
+}
+
+// What makes a whole request header (its blank line included) unsafe to frame (RFC 9112), empty
+// if nothing: a reader framing it otherwise than this server (a proxy in front) would take part
+// of it, or of its body, for another request.
+constexpr std::string_view kBareLineEnd = "the request's lines must end with CRLF";
+std::string framing_problem(std::string_view header) {
+  for (std::size_t i = 0; i < header.size(); ++i)
+    if ((header[i] == '\n' && (i == 0 || header[i - 1] != '\r')) ||
+        (header[i] == '\r' && i + 1 < header.size() && header[i + 1] != '\n'))
+      return std::string(kBareLineEnd);
+  header.remove_suffix(kHeaderEnd.size() - 2);  // the blank line; the last field's CRLF stays
+  const std::size_t line_end = header.find("\r\n");
+  const std::string_view request_line = header.substr(0, line_end);
+  const std::size_t last_space = request_line.rfind(' ');
+  const std::string_view version = last_space == std::string_view::npos
+                                       ? std::string_view()
+                                       : request_line.substr(last_space + 1);
+  std::optional<std::string_view> length;
+  std::string coding;  // Transfer-Encoding, every field's value joined
+  bool has_coding = false;
+  int hosts = 0;
+  for (std::size_t at = line_end; at != std::string_view::npos && at + 2 <= header.size();) {
+    const std::size_t next = header.find("\r\n", at + 2);
+    const std::string_view line = header.substr(at + 2, next - (at + 2));
+    at = next;
+    if (line.empty()) continue;
+    if (line.front() == ' ' || line.front() == '\t')
+      return "a header line continues the one before it (obs-fold), which HTTP/1.1 no longer "
+             "allows";
+    const std::size_t colon = line.find(':');
+    if (colon == std::string_view::npos) return "a header line has no colon";
+    const std::string_view name = line.substr(0, colon);
+    if (name.empty() || !std::all_of(name.begin(), name.end(), is_token_char))
+      return "the header name '" + std::string(name.substr(0, 64)) +
+             "' is not a token (no whitespace may come before the colon)";
+    const std::string_view value = trim_whitespace(line.substr(colon + 1));
+    if (std::any_of(value.begin(), value.end(), [](char c) {
+          return (static_cast<unsigned char>(c) < 0x20 && c != '\t') || c == 0x7f;
+        }))
+      return "the value of header " + std::string(name) + " has a control character";
+    if (equals_ignoring_case(name, "Content-Length")) {
+      if (value.empty() ||
+          !std::all_of(value.begin(), value.end(), [](char c) { return c >= '0' && c <= '9'; }))
+        return "Content-Length must be a decimal number, got '" + std::string(value.substr(0, 64)) +
+               "'";
+      if (length && *length != value) return "the request has two different Content-Lengths";
+      length = value;
+    } else if (equals_ignoring_case(name, "Transfer-Encoding")) {
+      coding += (has_coding ? "," : "") + std::string(value);
+      has_coding = true;
+    } else if (equals_ignoring_case(name, "Host")) {
+      ++hosts;
+    }
+  }
+  if (has_coding && length)
+    return "a request may not have both Content-Length and Transfer-Encoding";
+  if (has_coding && !equals_ignoring_case(trim_whitespace(coding), "chunked"))
+    return "Transfer-Encoding must be exactly chunked, got '" + coding.substr(0, 64) + "'";
+  if (hosts > 1) return "the request has more than one Host header";
+  if (hosts == 0 && version == "HTTP/1.1") return "an HTTP/1.1 request needs a Host header";
+  return {};
+}
+
 // The one rule for a request header in the buffer, for the poller and for a worker's next
 // pipelined request alike.
-enum class HeaderState { incomplete, complete, too_large };
+enum class HeaderState { incomplete, complete, too_large, malformed };
 HeaderState header_state(Connection& c, const ConnectionLimits& limits) {
   const std::size_t length = c.header_length();
   if (length > limits.max_header_bytes || (length == 0 && c.buffered() > limits.max_header_bytes))
     return HeaderState::too_large;
-  return length > 0 ? HeaderState::complete : HeaderState::incomplete;
+  if (length == 0) return c.bare_line_end() ? HeaderState::malformed : HeaderState::incomplete;
+  const bool framed = framing_problem(std::string_view(c.buffer.data() + c.begin, length)).empty();
+  return framed ? HeaderState::complete : HeaderState::malformed;
 }
 
 // A connection's byte stream for httplib's request parser: the bytes the poller or an earlier
@@ -130,7 +236,10 @@ class ConnectionStream final : public httplib::Stream {
            wait_for(connection_.fd, POLLIN, 1000 * limits_.read_timeout_seconds) > 0;
   }
   bool is_writable() const override {
-    return wait_for(connection_.fd, POLLOUT, 1000 * limits_.write_timeout_seconds) > 0;
+    for (;;) {
+      if (wait_for(connection_.fd, POLLOUT, 1000) > 0) return true;
+      if (!client_keeps_taking()) return false;
+    }
   }
   ssize_t read(char* ptr, size_t size) override {
     Connection& c = connection_;
@@ -148,11 +257,16 @@ class ConnectionStream final : public httplib::Stream {
     return static_cast<ssize_t>(n);
   }
   ssize_t write(const char* ptr, size_t size) override {
-    if (!is_writable()) return -1;
-    ssize_t sent;
-    do sent = ::send(connection_.fd, ptr, size, MSG_NOSIGNAL);
-    while (sent < 0 && errno == EINTR);
-    return sent;
+    if (unsent() == 0) window_start_.reset();  // the client has taken everything: caught up
+    for (;;) {
+      if (!is_writable()) return -1;
+      // What fits now: a blocking send would wait for the whole of a large answer.
+      ssize_t sent;
+      do sent = ::send(connection_.fd, ptr, size, MSG_NOSIGNAL | MSG_DONTWAIT);
+      while (sent < 0 && errno == EINTR);
+      if (sent > 0) sent_ += static_cast<std::size_t>(sent);
+      if (sent >= 0 || (errno != EAGAIN && errno != EWOULDBLOCK)) return sent;
+    }
   }
   void get_remote_ip_and_port(std::string& ip, int& port) const override {
     address_of(connection_.fd, true, ip, port);
@@ -170,8 +284,38 @@ class ConnectionStream final : public httplib::Stream {
     return received;
   }
 
+  // Bytes sent that the client has not acknowledged yet (SIOCOUTQ); 0 when unknown.
+  std::size_t unsent() const {
+    int queued = 0;
+    return ::ioctl(connection_.fd, SIOCOUTQ, &queued) == 0 && queued > 0
+               ? static_cast<std::size_t>(queued)
+               : 0;
+  }
+  // The minimum rate of ConnectionLimits: false once the client has taken less than
+  // min_send_rate bytes/s over a whole window while bytes were waiting for it.
+  bool client_keeps_taking() const {
+    const std::size_t queued = unsent();
+    const std::size_t taken = sent_ > queued ? sent_ - queued : 0;
+    const auto now = Clock::now();
+    if (!window_start_) {
+      window_start_ = now;
+      window_taken_ = taken;
+      return true;
+    }
+    const auto window = std::chrono::seconds(limits_.send_window_seconds);
+    if (now - *window_start_ < window) return true;
+    if (taken - window_taken_ < limits_.min_send_rate * limits_.send_window_seconds) return false;
+    window_start_ = now;
+    window_taken_ = taken;
+    return true;
+  }
+
   Connection& connection_;
   const ConnectionLimits& limits_;
+  std::size_t sent_ = 0;  // bytes this stream sent
+  // Where the current window of the minimum send rate began, and the bytes taken by then.
+  mutable std::optional<Clock::time_point> window_start_;
+  mutable std::size_t window_taken_ = 0;
 };
 
 }  // namespace
@@ -369,6 +513,14 @@ class ConnectionPoller {
                          "the request header is over the limit of " +
                              std::to_string(limits_.max_header_bytes / 1024) + " KiB");
         return true;
+      case HeaderState::malformed: {
+        const std::size_t length = c.header_length();
+        answer_and_close(c, "400 Bad Request", "invalid_request",
+                         length > 0
+                             ? framing_problem(std::string_view(c.buffer.data() + c.begin, length))
+                             : std::string(kBareLineEnd));
+        return true;
+      }
       case HeaderState::complete:
         dispatch(c);  // also after a FIN: a client may shut its side once its request is sent
         return true;
@@ -400,7 +552,7 @@ class ConnectionPoller {
       return;
     }
     c.phase = Connection::Phase::waiting;
-    c.scanned = 0;
+    c.next_request();
     const auto now = Clock::now();
     if (c.buffered() > 0) {  // the start of a pipelined request the worker left (too large?)
       c.started = now;
@@ -491,7 +643,9 @@ HttpServer::HttpServer(const ConnectionLimits& limits)
   // keep-alive answer waited for the ACK timer.
   set_tcp_nodelay(true);
   set_read_timeout(limits.read_timeout_seconds);
-  set_write_timeout(limits.write_timeout_seconds);
+  // httplib's socket timeout for sends (SO_SNDTIMEO): the stream sends without blocking and
+  // applies the minimum rate itself.
+  set_write_timeout(limits.send_window_seconds);
   // Only what httplib tells clients in Keep-Alive: timeout=; the poller keeps the deadlines.
   set_keep_alive_timeout(limits.keep_alive_seconds);
   set_keep_alive_max_count(10000);  // a slider or a benchmark keeps one connection busy
@@ -547,8 +701,8 @@ void HttpServer::serve(Connection& connection) {
     ConnectionThreads::release_all();
     if (!ok || connection_closed || last) connection.close = true;
     if (connection.close) break;
-    connection.scanned = 0;
-    // Not whole, or too large: the poller waits for the rest, or answers 431.
+    connection.next_request();
+    // Not whole, too large or malformed: the poller waits for the rest, or answers 431 or 400.
     if (header_state(connection, limits_) != HeaderState::complete) break;
     connection.started = Clock::now();  // pipelined: answered at once
   }
@@ -586,30 +740,40 @@ void ConnectionThreads::shutdown() {
 namespace {
 // The pool this thread works for (null outside one), and the slots its request holds.
 thread_local ConnectionThreads* current_pool = nullptr;
-thread_local bool holds[2] = {false, false};
+thread_local bool holds_slot[2] = {false, false};
 }  // namespace
 
 void ConnectionThreads::acquire(Slot slot) {
   ConnectionThreads* pool = current_pool;
   const auto kind = static_cast<std::size_t>(slot);
-  if (!pool || holds[kind]) return;
+  if (!pool || holds_slot[kind]) return;
   std::unique_lock lock(pool->mutex_);
   pool->slot_free_.wait(
       lock, [pool, kind] { return pool->active_[kind] < pool->max_[kind] || pool->stopping_; });
   ++pool->active_[kind];
-  holds[kind] = true;
+  holds_slot[kind] = true;
 }
 
 void ConnectionThreads::release(Slot slot) {
   ConnectionThreads* pool = current_pool;
   const auto kind = static_cast<std::size_t>(slot);
-  if (!pool || !holds[kind]) return;
+  if (!pool || !holds_slot[kind]) return;
   {
     std::lock_guard lock(pool->mutex_);
     --pool->active_[kind];
   }
-  holds[kind] = false;
+  holds_slot[kind] = false;
   pool->slot_free_.notify_all();  // waiters of both kinds share the condition
+}
+
+bool ConnectionThreads::holds(Slot slot) { return holds_slot[static_cast<std::size_t>(slot)]; }
+
+WorkSlotYield::WorkSlotYield() : yielded_(ConnectionThreads::holds(ConnectionThreads::Slot::work)) {
+  if (yielded_) ConnectionThreads::release(ConnectionThreads::Slot::work);
+}
+
+WorkSlotYield::~WorkSlotYield() {
+  if (yielded_) ConnectionThreads::acquire(ConnectionThreads::Slot::work);
 }
 
 void ConnectionThreads::release_all() {
