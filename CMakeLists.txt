@@ -12,6 +12,7 @@ endif()
 option(LAPMESH_SANITIZE "Build everything with AddressSanitizer and UBSan" OFF)
 option(LAPMESH_BENCHMARKS "Build the Google Benchmark executables" ON)
 option(LAPMESH_TESTS "Build the tests (GoogleTest) and register the CTest entries" ON)
+option(LAPMESH_PYTHON "Build the Python package (python/, docs/python.md)" ON)
 # Test meshes and independent reference values live in the repository (tests/data/README.md).
 set(LAPMESH_TEST_DATA_DIR "${CMAKE_SOURCE_DIR}/tests/data")
 
@@ -48,6 +49,11 @@ if(LAPMESH_TESTS)
 endif()
 if(LAPMESH_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+# An extension built with -fsanitize cannot be loaded into an uninstrumented python, so the
+# sanitizer build leaves the Python package out (its tests run in the Release build).
+if(LAPMESH_PYTHON AND NOT LAPMESH_SANITIZE)
+  add_subdirectory(python)
 endif()
 
 # `cmake --install` puts the lapmesh binary, lapmesh::core (library, public headers) and a
