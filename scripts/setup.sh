@@ -6,7 +6,8 @@
 #   LAPMESH_BUILD_DIR  build directory (default build)
 #   LAPMESH_CMAKE_ARGS extra arguments for the first configure
 #   LAPMESH_TESTS=0    only what runs the service (the container's build stage): no test-only
-#                      packages, `npm ci --omit=dev`, configured without tests and benchmarks
+#                      packages, no Python package (python/), `npm ci --omit=dev`, configured
+#                      without tests, benchmarks and the Python package
 #   LAPMESH_DOCKER=1   also Docker and what the container test needs (docker.io, docker-compose,
 #                      debootstrap)
 set -euo pipefail
@@ -21,11 +22,14 @@ packages=(
   libcpp-httplib-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
   python3 clang-format
   chromium fonts-liberation
+  pybind11-dev python3-dev python3-numpy python3-scipy python3-pytest python3-matplotlib
 )
 command -v node >/dev/null 2>&1 || packages+=(nodejs)
 command -v npm >/dev/null 2>&1 || packages+=(npm)
-# Needed only by the tests, benchmarks and their tools.
-test_only=" libgtest-dev libgmock-dev libbenchmark-dev python3 clang-format chromium "
+# Needed only by the tests, benchmarks and their tools, and (the python3-* and pybind11 ones) by
+# the Python package, which the service does not need.
+test_only=" libgtest-dev libgmock-dev libbenchmark-dev python3 clang-format chromium 
+  pybind11-dev python3-dev python3-numpy python3-scipy python3-pytest python3-matplotlib "
 [ "${LAPMESH_DOCKER:-0}" = 1 ] && packages+=(docker.io docker-compose debootstrap)
 
 missing=()
@@ -53,7 +57,7 @@ if [[ $steps == *" build "* ]]; then
   build_dir=${LAPMESH_BUILD_DIR:-build}
   if [ ! -f "$build_dir/CMakeCache.txt" ]; then
     cmake_args=()
-    [ "$tests" = 0 ] && cmake_args+=(-DLAPMESH_TESTS=OFF -DLAPMESH_BENCHMARKS=OFF)
+    [ "$tests" = 0 ] && cmake_args+=(-DLAPMESH_TESTS=OFF -DLAPMESH_BENCHMARKS=OFF -DLAPMESH_PYTHON=OFF)
     # shellcheck disable=SC2086
     cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release "${cmake_args[@]}" ${LAPMESH_CMAKE_ARGS:-}
   fi

@@ -118,6 +118,7 @@ def test_a_server_restarted_mid_job(start_server, tmp_path):
     client = lapmesh.Client(first.url)
     mesh = client.upload(mesh_path("fandisk.obj"))
     job = mesh.spectrum(k=150, wait=False)
+    lost = job.id
     while job.refresh()["state"] == "queued":
         time.sleep(0.01)
     first.kill()  # mid-job: kill -9, nothing of it is stored
@@ -128,7 +129,7 @@ def test_a_server_restarted_mid_job(start_server, tmp_path):
     spectrum = job.wait(progress=False)  # connections refused, retried; the job posted again
     timer.join()
     assert restarted and spectrum["k"] == 150 and spectrum["complete"]
-    assert job.id != job.info["id"] or job.info["state"] == "done"
+    assert job.id != lost  # the new server's job
 
 
 def test_a_job_followed_across_two_replicas(start_server, tmp_path):
@@ -137,15 +138,16 @@ def test_a_job_followed_across_two_replicas(start_server, tmp_path):
     client = lapmesh.Client([a.url, b.url])
     mesh = client.upload(mesh_path("fandisk.obj"))
     job = mesh.spectrum(k=60, wait=False)  # on a
+    first = job.id
     client.http.current = 1  # the next requests reach b, which does not know the job
     spectrum = job.wait(progress=False)
-    assert spectrum["k"] == 60
+    assert spectrum["k"] == 60 and job.id == first  # followed to a, not posted again
     # b serves what a computed (from the shared data dir), and carries on once a is gone.
     job = mesh.spectrum(k=120, wait=False)
-    running_on = client.http.current
+    first, running_on = job.id, client.http.current
     [a, b][running_on].kill()
     spectrum = job.wait(progress=False)
-    assert spectrum["k"] == 120 and client.http.current != running_on
+    assert spectrum["k"] == 120 and client.http.current != running_on and job.id != first
     assert np.array_equal(mesh.eigenvalues()[:60], np.asarray(spectrum["eigenvalues"][:60]))
 
 
@@ -154,13 +156,13 @@ def test_a_full_queue_is_retried(start_server):
     client = lapmesh.Client(server.url, retries=60)
     meshes = [client.upload(mesh_path(name)) for name in
               ("fandisk.obj", "hand_lowres.obj", "spot_low_resolution.obj")]
-    running = meshes[0].spectrum(k=60, wait=False)
+    running = meshes[0].spectrum(k=40, wait=False)
     queued = meshes[1].spectrum(k=10, wait=False)
     with pytest.raises(lapmesh.ApiError) as error:
         lapmesh.Client(server.url, retries=0).mesh(meshes[2].id).spectrum(k=10, wait=False)
     assert (error.value.status, error.value.code) == (503, "overloaded")
     assert meshes[2].spectrum(k=10, progress=False)["k"] == 10  # retried until the queue moved
-    assert running.wait(progress=False)["k"] == 60 and queued.wait(progress=False)["k"] == 10
+    assert running.wait(progress=False)["k"] == 40 and queued.wait(progress=False)["k"] == 10
 
 
 def test_the_text_progress_bar():

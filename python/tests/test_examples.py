@@ -29,14 +29,16 @@ def test_the_walk_through_runs_as_printed(server, tmp_path):
     script = "\n".join(blocks)
     assert script.count('url = "http://127.0.0.1:8080"') == 1
     script = script.replace('url = "http://127.0.0.1:8080"', f"url = {server.url!r}")
-    (tmp_path / "walk.py").write_text(script)
-    os.symlink(SOURCE_DIR / "data", tmp_path / "data")  # run from the repository's root
-    out = run(["walk.py"], tmp_path)
+    work = tmp_path / "work"
+    work.mkdir()
+    (work / "walk.py").write_text(script)
+    os.symlink(SOURCE_DIR / "data", work / "data")  # as if run from the repository's root
+    out = run(["walk.py"], work)
     assert out.startswith("11533 vertices, 23062 faces")
-    png = (tmp_path / "spot_phi10.png").read_bytes()
+    png = (work / "spot_phi10.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10000
     for name in ("spot_lowpass.obj", "spot_drag.obj", "spot.glb"):
-        assert (tmp_path / name).stat().st_size > 0
+        assert (work / name).stat().st_size > 0
     assert "409 spectrum_required" in out or "422" in out  # the error the example shows
 
 
