@@ -406,9 +406,9 @@ int EditSession::free_vertex_count() const {
   return std::visit([](const auto& editor) { return editor.free_vertex_count(); }, editor_);
 }
 
-EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh) {
+EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh, const std::atomic<bool>* cancel) {
   const EditProblem problem = edit_problem(spec, mesh);
-  return EditSession(spec, mesh, problem.region).solve(spec, problem.targets);
+  return EditSession(spec, mesh, problem.region).solve(spec, problem.targets, cancel);
 }
 
 Eigenbasis apply_spectrum(const SpectrumSpec& spec, const Mesh& mesh, SpectrumOptions options,

@@ -146,8 +146,9 @@ class EditSession {
   std::variant<LaplacianEditor, ArapEditor> editor_;
 };
 
-// Solves an edit once, without a cached session.
-EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh);
+// Solves an edit once, without a cached session; `cancel` as in EditSession::solve.
+EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh,
+                       const std::atomic<bool>* cancel = nullptr);
 
 // ---- spectrum, applied ----------------------------------------------------------------------
 

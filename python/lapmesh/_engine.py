@@ -210,7 +210,8 @@ class Editor:
 
 
 def tune_process():
-    """lapmesh's process-wide solver settings (lapmesh/tuning.h: OpenBLAS on one thread, since
-    lapmesh splits its dense products itself; huge-page advice for SuiteSparse). Call once, early:
-    they apply to the whole process, NumPy's use of OpenBLAS included."""
+    """All of lapmesh's process-wide solver settings (lapmesh/tuning.h), as the CLI sets them:
+    OpenBLAS on one thread with its workers stopped for the whole process, NumPy's products
+    included. Without it lapmesh sets OpenBLAS to one thread only during its own calls (and
+    SuiteSparse's huge-page allocation at import), which gives the same results."""
     _lapmesh.tune_process()

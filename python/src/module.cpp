@@ -343,8 +343,7 @@ py::dict edit(const RowPositions& V, const RowTriangles& F, const std::string& f
   requests::JsonFields parsed(body);
   const requests::EditSpec spec = requests::parse_edit(parsed, limits_of(mesh));
   return outcome_dict(run_released([&](const std::atomic<bool>* cancel, auto) {
-    const requests::EditProblem problem = requests::edit_problem(spec, mesh);
-    return requests::EditSession(spec, mesh, problem.region).solve(spec, problem.targets, cancel);
+    return requests::apply_edit(spec, mesh, cancel);
   }));
 }
 
@@ -429,6 +428,10 @@ void register_errors() {
 PYBIND11_MODULE(_lapmesh, m) {
   m.doc() = "lapmesh's core on NumPy arrays; use the package lapmesh (docs/python.md)";
   register_errors();
+  // SuiteSparse's allocations with huge-page advice, as in the CLI (lapmesh/tuning.h): it changes
+  // only how CHOLMOD allocates, for any user of it in the process, and frees with free() still.
+  // OpenBLAS's threads are set per call instead (SingleThreadedBlas), since NumPy shares them.
+  tune_process({.single_threaded_blas = false, .huge_page_allocator = true});
   m.def("read", &read_arrays, py::arg("path"));
   m.def("write", &write_arrays, py::arg("path"), py::arg("V"), py::arg("F"));
   m.def("laplacian_csr", &laplacian_csr, py::arg("V"), py::arg("F"), py::arg("kind"));
