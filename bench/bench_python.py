@@ -7,7 +7,7 @@
    same request from Node (fetch, keep-alive), alternating batches.
 
 usage: PYTHONPATH=build/python bench/bench_python.py [--mesh fandisk-x16] [--k 50] [--repeat 3]
-                                                    [--requests 30]
+                                                    [--requests 60]
 Run it with OPENBLAS_CORETYPE and OPENBLAS_L2_SIZE unset (both sides pick their own kernels, as
 for users): env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE ...
 """
@@ -34,13 +34,13 @@ NODE_ROUND_TRIPS = r"""
 const [url, id, count] = process.argv.slice(1);
 const body = JSON.stringify({type: 'lowpass', k: 50});
 const times = [];
-for (let i = 0; i < Number(count); ++i) {
+for (let i = 0; i <= Number(count); ++i) {  // the first (connection, warm-up) is not counted
   const start = performance.now();
   const response = await fetch(`${url}/api/meshes/${id}/filter`, {method: 'POST', body,
     headers: {'Content-Type': 'application/json', Accept: 'application/octet-stream'}});
   const bytes = await response.arrayBuffer();
   if (response.status !== 200 || bytes.byteLength === 0) throw new Error(`status ${response.status}`);
-  times.push(performance.now() - start);
+  if (i > 0) times.push(performance.now() - start);
 }
 console.log(JSON.stringify(times));
 """
@@ -82,7 +82,7 @@ def main():
     parser.add_argument("--mesh", default="fandisk-x16")
     parser.add_argument("--k", type=int, default=50)
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--requests", type=int, default=30)
+    parser.add_argument("--requests", type=int, default=60)
     parser.add_argument("--no-scipy", action="store_true")
     args = parser.parse_args()
     for name in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE"):
@@ -113,8 +113,11 @@ def main():
         for label, values in rows:
             print(f"| {label} | {statistics.median(values):.2f} | "
                   f"{', '.join(f'{v:.2f}' for v in values)} |")
-        print(f"lapmesh.eigs / lapmesh spectrum: "
-              f"{statistics.median(ours) / statistics.median(cli_solve):.3f}\n", flush=True)
+        # Each pair ran back to back, so its ratio is less exposed to the machine's other load.
+        ratios = [a / b for a, b in zip(ours, cli_solve)]
+        print(f"lapmesh.eigs / lapmesh spectrum: medians {statistics.median(ours) / statistics.median(cli_solve):.3f}, "
+              f"median of the pairs' ratios {statistics.median(ratios):.3f} "
+              f"({', '.join(f'{r:.3f}' for r in ratios)})\n", flush=True)
 
         server = subprocess.Popen([BINARY, "serve", "--port", "0", "--data-dir", f"{work}/data"],
                                   stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
@@ -130,6 +133,7 @@ def main():
             python_ms, node_ms = [], []
             batches = 3
             for _ in range(batches):
+                mesh.filter("lowpass", k=50)  # as Node's first request, not counted
                 for _ in range(args.requests // batches):
                     start = time.perf_counter()
                     mesh.filter("lowpass", k=50)
