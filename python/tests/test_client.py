@@ -156,13 +156,13 @@ def test_a_full_queue_is_retried(start_server):
     client = lapmesh.Client(server.url, retries=60)
     meshes = [client.upload(mesh_path(name)) for name in
               ("fandisk.obj", "hand_lowres.obj", "spot_low_resolution.obj")]
-    running = meshes[0].spectrum(k=40, wait=False)
+    running = meshes[0].spectrum(k=150, wait=False)  # long enough for the queue to stay full
     queued = meshes[1].spectrum(k=10, wait=False)
     with pytest.raises(lapmesh.ApiError) as error:
         lapmesh.Client(server.url, retries=0).mesh(meshes[2].id).spectrum(k=10, wait=False)
     assert (error.value.status, error.value.code) == (503, "overloaded")
     assert meshes[2].spectrum(k=10, progress=False)["k"] == 10  # retried until the queue moved
-    assert running.wait(progress=False)["k"] == 40 and queued.wait(progress=False)["k"] == 10
+    assert running.wait(progress=False)["k"] == 150 and queued.wait(progress=False)["k"] == 10
 
 
 def test_the_text_progress_bar():

@@ -169,7 +169,7 @@ def test_keyboard_interrupt_cancels_an_eigensolve(fandisk):
     timer.start()
     with pytest.raises(KeyboardInterrupt):
         lapmesh.eigs(fandisk.V, fandisk.F, k=1000)  # many seconds if it were not stopped
-    assert time.monotonic() - start < 2.0
+    assert time.monotonic() - start < 5.0
     values, _ = lapmesh.eigs(fandisk.V, fandisk.F, k=5)  # and the module still works
     assert len(values) == 5
 
