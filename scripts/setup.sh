@@ -16,7 +16,7 @@ steps=" ${*:-packages npm build} "
 tests=${LAPMESH_TESTS:-1}
 
 packages=(
-  cmake g++ make pkg-config git ca-certificates
+  cmake g++ make pkg-config git ca-certificates ccache
   libeigen3-dev libspectra-dev libsuitesparse-dev libopenblas-dev
   libopenmesh-dev libtinygltf-dev libdraco-dev
   libcpp-httplib-dev nlohmann-json3-dev libgtest-dev libgmock-dev libbenchmark-dev
@@ -58,8 +58,11 @@ if [[ $steps == *" build "* ]]; then
   if [ ! -f "$build_dir/CMakeCache.txt" ]; then
     cmake_args=()
     [ "$tests" = 0 ] && cmake_args+=(-DLAPMESH_TESTS=OFF -DLAPMESH_BENCHMARKS=OFF -DLAPMESH_PYTHON=OFF)
+    # ccache, where installed, makes a rebuild in another clone of the same sources quick.
+    command -v ccache >/dev/null 2>&1 && cmake_args+=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache)
     # shellcheck disable=SC2086
     cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release "${cmake_args[@]}" ${LAPMESH_CMAKE_ARGS:-}
   fi
-  cmake --build "$build_dir" -j "$(nproc)"
+  # Paths under the checkout are hashed relative to it, so clones in other folders share the cache.
+  CCACHE_BASEDIR=${CCACHE_BASEDIR:-$PWD} cmake --build "$build_dir" -j "$(nproc)"
 fi
