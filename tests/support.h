@@ -22,6 +22,7 @@
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
+#include "lapmesh/operators.h"
 #include "lapmesh/primitives.h"
 #include "lapmesh/spectrum.h"
 
@@ -48,10 +49,10 @@ inline Eigenbasis dense_eigenbasis(const Mesh& mesh, LaplacianKind kind, int k) 
   Eigenbasis basis;
   basis.laplacian = kind;
   basis.mass_kind = MassKind::voronoi;
-  basis.mass = kind == LaplacianKind::graph
-                   ? Eigen::VectorXd::Ones(mesh.vertex_count())
-                   : vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
-  const Eigen::MatrixXd L(laplacian(kind, mesh.positions, mesh.triangles));
+  const LaplaceOperators ops =
+      laplace_operators(kind, MassKind::voronoi, mesh.positions, mesh.triangles);
+  basis.mass = ops.mass;
+  const Eigen::MatrixXd L(ops.laplacian);
   const Eigen::MatrixXd M(basis.mass.asDiagonal());
   Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::MatrixXd> solver(L, M);
   basis.eigenvalues = solver.eigenvalues().head(k);

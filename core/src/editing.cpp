@@ -10,6 +10,7 @@
 #include "editing_internal.h"
 #include "lapmesh/error.h"
 #include "lapmesh/mass.h"
+#include "lapmesh/operators.h"
 
 namespace lapmesh {
 namespace detail {
@@ -198,15 +199,19 @@ LaplacianEditor::LaplacianEditor(const Mesh& mesh, LaplacianKind kind, const Edi
   const detail::VertexRoles& roles = impl_->roles;
   if (roles.free.empty()) return;
 
-  const Eigen::SparseMatrix<double> L = laplacian(kind, mesh.positions, mesh.triangles);
+  // The robust Laplacian's L and areas come from one intrinsic triangulation, built once.
+  const LaplaceOperators ops =
+      laplace_operators(kind, MassKind::voronoi, mesh.positions, mesh.triangles);
+  const Eigen::SparseMatrix<double>& L = ops.laplacian;
   Eigen::VectorXd row_weight = Eigen::VectorXd::Ones(static_cast<Eigen::Index>(roles.roi.size()));
-  if (kind == LaplacianKind::cotan) {
-    const Eigen::VectorXd area = vertex_areas(MassKind::voronoi, mesh.positions, mesh.triangles);
+  if (kind != LaplacianKind::graph) {
+    const Eigen::VectorXd& area = ops.mass;
     for (size_t i = 0; i < roles.roi.size(); ++i) {
       if (!(area[roles.roi[i]] > 0))
         throw ParameterError("ROI vertex " + std::to_string(roles.roi[i]) +
                              " has zero area (only degenerate triangles around it): the cotangent "
-                             "editing energy is undefined there; use the graph Laplacian");
+                             "editing energy is undefined there; use the robust Laplacian "
+                             "(laplacian \"robust\"), which gives every vertex an area");
       row_weight[static_cast<Eigen::Index>(i)] = 1.0 / area[roles.roi[i]];
     }
   }

@@ -2,6 +2,7 @@
 
 #include "lapmesh/error.h"
 #include "lapmesh/laplacian.h"
+#include "lapmesh/operators.h"
 
 namespace lapmesh {
 
@@ -55,17 +56,7 @@ Eigen::VectorXd vertex_areas(MassKind kind, const Eigen::MatrixX3d& positions,
 
 Eigen::SparseMatrix<double> mass_matrix(MassKind kind, const Eigen::MatrixX3d& positions,
                                         const Eigen::MatrixX3i& triangles) {
-  const Eigen::VectorXd areas = vertex_areas(kind, positions, triangles);
-  const int n = static_cast<int>(areas.size());
-  Eigen::SparseMatrix<double> M(n, n);
-  M.resizeNonZeros(n);
-  for (int v = 0; v < n; ++v) {
-    M.outerIndexPtr()[v] = v;
-    M.innerIndexPtr()[v] = v;
-    M.valuePtr()[v] = areas[v];
-  }
-  M.outerIndexPtr()[n] = n;
-  return M;
+  return diagonal_matrix(vertex_areas(kind, positions, triangles));
 }
 
 double surface_area(const Eigen::MatrixX3d& positions, const Eigen::MatrixX3i& triangles) {

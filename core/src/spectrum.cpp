@@ -205,7 +205,8 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
   for (Index i = 0; i < n; ++i)
     if (!(mass[i] > 0) || !std::isfinite(mass[i]))
       throw InputError("spectrum: vertex " + std::to_string(i) +
-                       " has no area (every triangle around it is degenerate)");
+                       " has no area (every triangle around it is degenerate); the robust "
+                       "Laplacian (laplacian \"robust\") gives every vertex an area");
   const int k = options.k;
   if (k < 1) throw ParameterError("spectrum: k must be at least 1 (got " + std::to_string(k) + ")");
   SpectrumMethod method = options.method;
@@ -269,17 +270,22 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
   return basis;
 }
 
+Eigenbasis compute_eigenbasis(const LaplaceOperators& operators, LaplacianKind laplacian_kind,
+                              MassKind mass_kind, const SpectrumOptions& options,
+                              SpectrumTimings* timings) {
+  Eigenbasis basis = compute_eigenbasis(operators.laplacian, operators.mass, options, timings);
+  basis.laplacian = laplacian_kind;
+  basis.mass_kind = mass_kind_used(laplacian_kind, mass_kind);
+  return basis;
+}
+
 Eigenbasis compute_eigenbasis(const Mesh& mesh, LaplacianKind laplacian_kind, MassKind mass_kind,
                               const SpectrumOptions& options, SpectrumTimings* timings) {
   const auto start = Clock::now();
-  const SparseMatrix L = laplacian(laplacian_kind, mesh.positions, mesh.triangles);
-  const VectorXd mass = laplacian_kind == LaplacianKind::graph
-                            ? VectorXd::Ones(mesh.vertex_count())
-                            : vertex_areas(mass_kind, mesh.positions, mesh.triangles);
+  const LaplaceOperators ops =
+      laplace_operators(laplacian_kind, mass_kind, mesh.positions, mesh.triangles);
   const double assembly = seconds_since(start);
-  Eigenbasis basis = compute_eigenbasis(L, mass, options, timings);
-  basis.laplacian = laplacian_kind;
-  basis.mass_kind = mass_kind;
+  Eigenbasis basis = compute_eigenbasis(ops, laplacian_kind, mass_kind, options, timings);
   if (timings) timings->assembly_seconds = assembly;
   return basis;
 }

@@ -50,7 +50,8 @@ StretchSetup stretch_setup(const Mesh& mesh, int axis, double rate);
 // The constructor throws ParameterError for an unknown vertex id, an empty ROI, no handle, a
 // handle outside the ROI, a handle repeated or also an anchor, a connected part of the ROI
 // with no constrained vertex (it could float), or a singular system (an ROI vertex with zero
-// area, e.g. surrounded by degenerate triangles: use the graph Laplacian).
+// area, e.g. surrounded by degenerate triangles: use the robust Laplacian). Rows are weighted
+// by 1 / area (voronoi for cotan, the intrinsic areas for robust; none for graph).
 class LaplacianEditor {
  public:
   LaplacianEditor(const Mesh& mesh, LaplacianKind kind, const EditRegion& region);

@@ -9,9 +9,12 @@
 
 namespace lapmesh {
 
-enum class LaplacianKind { graph, cotan };
+// graph: L = D - A; cotan: the cotangent Laplacian; robust: the cotangent Laplacian of the
+// intrinsic Delaunay triangulation of the tufted cover (robust_laplacian.h), for non-manifold,
+// degenerate and badly shaped triangles.
+enum class LaplacianKind { graph, cotan, robust };
 
-// "graph" or "cotan"; anything else throws ParameterError.
+// "graph", "cotan" or "robust"; anything else throws ParameterError.
 LaplacianKind parse_laplacian_kind(std::string_view name);
 const char* to_string(LaplacianKind kind);
 
@@ -30,7 +33,9 @@ Eigen::SparseMatrix<double> graph_laplacian(const Eigen::MatrixX3i& triangles, i
 Eigen::SparseMatrix<double> cotan_laplacian(const Eigen::MatrixX3d& positions,
                                             const Eigen::MatrixX3i& triangles);
 
-// The chosen operator: graph_laplacian or cotan_laplacian.
+// The chosen operator: graph_laplacian, cotan_laplacian or robust_laplacian's L. The robust
+// Laplacian's mass comes from the same intrinsic triangulation: to have both without building it
+// twice, use laplace_operators (operators.h).
 Eigen::SparseMatrix<double> laplacian(LaplacianKind kind, const Eigen::MatrixX3d& positions,
                                       const Eigen::MatrixX3i& triangles);
 

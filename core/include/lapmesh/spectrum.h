@@ -10,6 +10,7 @@
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/mesh.h"
+#include "lapmesh/operators.h"
 
 namespace lapmesh {
 
@@ -66,6 +67,13 @@ struct SpectrumTimings {
 // for the dense solve), InputError when a vertex has no area, Cancelled when *cancel is set.
 Eigenbasis compute_eigenbasis(const Mesh& mesh, LaplacianKind laplacian, MassKind mass,
                               const SpectrumOptions& options, SpectrumTimings* timings = nullptr);
+
+// The same on operators already built (laplace_operators of this kind and mass), so that a
+// caller that also keeps them builds them once. The basis is labelled with the kinds (the mass
+// kind as mass_kind_used names it).
+Eigenbasis compute_eigenbasis(const LaplaceOperators& operators, LaplacianKind laplacian,
+                              MassKind mass, const SpectrumOptions& options,
+                              SpectrumTimings* timings = nullptr);
 
 // The largest k that compute_eigenbasis accepts for a mesh of n vertices with the automatic
 // method: n for the meshes it solves densely, n / 2 above.

@@ -1,7 +1,9 @@
 #include "lapmesh/io/basis_file.h"
 
+#include <algorithm>
 #include <bit>
 #include <cstring>
+#include <iterator>
 
 #include "lapmesh/error.h"
 
@@ -45,6 +47,15 @@ T get(std::string_view bytes, size_t offset) {
   return value;
 }
 
+// The header's Laplacian field: 0 graph, 1 cotan, 2 robust.
+constexpr LaplacianKind kLaplacianCodes[] = {LaplacianKind::graph, LaplacianKind::cotan,
+                                             LaplacianKind::robust};
+std::uint32_t laplacian_code(LaplacianKind kind) {
+  return static_cast<std::uint32_t>(
+      std::find(std::begin(kLaplacianCodes), std::end(kLaplacianCodes), kind) -
+      std::begin(kLaplacianCodes));
+}
+
 }  // namespace
 
 std::string write_basis_file(const Eigenbasis& basis, std::uint64_t mesh_hash) {
@@ -57,7 +68,7 @@ std::string write_basis_file(const Eigenbasis& basis, std::uint64_t mesh_hash) {
   std::memcpy(out.data(), kMagic, sizeof kMagic);
   offset += sizeof kMagic;
   put<std::uint32_t>(out, offset, kVersion);
-  put<std::uint32_t>(out, offset, basis.laplacian == LaplacianKind::graph ? 0 : 1);
+  put<std::uint32_t>(out, offset, laplacian_code(basis.laplacian));
   put<std::uint32_t>(out, offset, basis.mass_kind == MassKind::voronoi ? 0 : 1);
   put<std::uint32_t>(out, offset, 0);
   put<std::uint64_t>(out, offset, n);
@@ -80,7 +91,8 @@ Eigenbasis read_basis_file(std::string_view bytes, std::uint64_t* mesh_hash) {
                      ")");
   const auto laplacian = get<std::uint32_t>(bytes, 12), mass = get<std::uint32_t>(bytes, 16);
   const auto n = get<std::uint64_t>(bytes, 24), k = get<std::uint64_t>(bytes, 32);
-  if (laplacian > 1 || mass > 1) throw InputError("basis file: unknown Laplacian or mass kind");
+  if (laplacian >= std::size(kLaplacianCodes) || mass > 1)
+    throw InputError("basis file: unknown Laplacian or mass kind");
   // Sizes from a damaged header must not overflow the expected length.
   constexpr std::uint64_t kLimit = 1ULL << 40;
   if (n == 0 || k == 0 || n > kLimit || k > kLimit || n * k > kLimit)
@@ -96,7 +108,7 @@ Eigenbasis read_basis_file(std::string_view bytes, std::uint64_t* mesh_hash) {
     throw InputError("basis file checksum mismatch: the file is corrupted");
 
   Eigenbasis basis;
-  basis.laplacian = laplacian == 0 ? LaplacianKind::graph : LaplacianKind::cotan;
+  basis.laplacian = kLaplacianCodes[laplacian];
   basis.mass_kind = mass == 0 ? MassKind::voronoi : MassKind::barycentric;
   basis.eigenvalues.resize(static_cast<Eigen::Index>(k));
   basis.vectors.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(k));

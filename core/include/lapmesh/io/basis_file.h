@@ -4,7 +4,7 @@
 // Layout (all little-endian):
 //   offset 0   8 bytes  magic "LAPBASIS"
 //          8   u32      version (1)
-//         12   u32      Laplacian kind (0 graph, 1 cotan)
+//         12   u32      Laplacian kind (0 graph, 1 cotan, 2 robust)
 //         16   u32      mass kind (0 voronoi, 1 barycentric)
 //         20   u32      reserved, 0
 //         24   u64      n (vertices)
