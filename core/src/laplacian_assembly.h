@@ -7,36 +7,47 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
+#include "memory.h"
+
 namespace lapmesh::detail {
 
-// Assembles L = D - W directly in compressed column form. setFromTriplets would need 12 triplets
-// per face and a global sort; here each column is a short list (one entry per incident face edge)
-// sorted and merged locally, which is several times faster and parallel over columns.
-// edge_weight(f, k) is the weight face f gives its edge opposite corner k; with unit_weights
-// every edge gets weight 1 however many faces share it.
-template <class EdgeWeight>
-Eigen::SparseMatrix<double> assemble_laplacian(const Eigen::MatrixX3i& triangles, int n,
-                                     EdgeWeight edge_weight, bool unit_weights) {
-  const Eigen::Index m = triangles.rows();
+using lapmesh::ScratchVector;
+
+// An edge of the assembly: endpoints and weight.
+struct WeightedEdge {
+  int i, j;
+  double weight;
+};
+
+// Assembles L = D - W directly in compressed column form from edge_count edges, edge(e) giving
+// edge e (a WeightedEdge; called twice per edge). setFromTriplets would need 4 triplets per edge
+// and a global sort; here each column is a short list (one entry per incident edge) sorted and
+// merged locally, which is several times faster and parallel over columns. Edges joining the
+// same pair add up (with unit_weights the pair gets weight 1 however many edges join it); an
+// edge from a vertex to itself cancels (it adds w to the diagonal and -w to the same entry).
+template <class Edge>
+Eigen::SparseMatrix<double> assemble_edges(Eigen::Index edge_count, int n, Edge edge,
+                                           bool unit_weights) {
   std::vector<Eigen::Index> start(static_cast<size_t>(n) + 1, 0);
-  for (Eigen::Index f = 0; f < m; ++f)
-    for (int k = 0; k < 3; ++k) start[triangles(f, k) + 1] += 2;
+  for (Eigen::Index e = 0; e < edge_count; ++e) {
+    const WeightedEdge ij = edge(e);
+    ++start[ij.i + 1];
+    ++start[ij.j + 1];
+  }
   for (int v = 0; v < n; ++v) start[v + 1] += start[v] + 1;  // +1: the diagonal entry
 
   struct Entry {
     int row;
     double weight;
   };
-  std::vector<Entry> entries(static_cast<size_t>(start[n]));
+  ScratchVector<Entry> entries(static_cast<size_t>(start[n]));  // every entry written below
   std::vector<Eigen::Index> cursor(start.begin(), start.end() - 1);
   for (int v = 0; v < n; ++v) entries[cursor[v]++] = {v, 0.0};
-  for (Eigen::Index f = 0; f < m; ++f) {
-    for (int k = 0; k < 3; ++k) {
-      const int i = triangles(f, (k + 1) % 3), j = triangles(f, (k + 2) % 3);
-      const double w = unit_weights ? 1.0 : edge_weight(f, k);
-      entries[cursor[i]++] = {j, w};
-      entries[cursor[j]++] = {i, w};
-    }
+  for (Eigen::Index e = 0; e < edge_count; ++e) {
+    const WeightedEdge ij = edge(e);
+    const double w = unit_weights ? 1.0 : ij.weight;
+    entries[cursor[ij.i]++] = {ij.j, w};
+    entries[cursor[ij.j]++] = {ij.i, w};
   }
 
   // Sort and merge each column in place; remember how many distinct rows it keeps.
@@ -80,6 +91,22 @@ Eigen::SparseMatrix<double> assemble_laplacian(const Eigen::MatrixX3i& triangles
   }
   L.outerIndexPtr()[n] = static_cast<int>(offset);
   return L;
+}
+
+// The same over the three edges of each triangle: edge_weight(f, k) is the weight face f gives
+// its edge opposite corner k.
+template <class EdgeWeight>
+Eigen::SparseMatrix<double> assemble_laplacian(const Eigen::MatrixX3i& triangles, int n,
+                                               EdgeWeight edge_weight, bool unit_weights) {
+  return assemble_edges(
+      3 * triangles.rows(), n,
+      [&](Eigen::Index e) {
+        const Eigen::Index f = e / 3;
+        const int k = static_cast<int>(e % 3);
+        return WeightedEdge{triangles(f, (k + 1) % 3), triangles(f, (k + 2) % 3),
+                            unit_weights ? 1.0 : edge_weight(f, k)};
+      },
+      unit_weights);
 }
 
 }  // namespace lapmesh::detail

@@ -1,6 +1,10 @@
 #pragma once
 // Memory for large, long-lived buffers.
 #include <cstddef>
+#include <cstdlib>
+#include <new>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -20,5 +24,35 @@ inline void advise_huge_pages(Eigen::MatrixXd& matrix) {
 // the blocks are freed and reallocated with the C library's free and realloc.
 void* huge_page_malloc(std::size_t bytes);
 void* huge_page_calloc(std::size_t count, std::size_t size);
+
+// A std::vector allocator for large scratch arrays that are written before they are read: blocks
+// come from huge_page_malloc, and resize() leaves new elements uninitialised (no zeroing pass;
+// value-initialise explicitly, assign(n, value), where zeros are needed).
+template <class T>
+struct ScratchAllocator {
+  using value_type = T;
+  ScratchAllocator() = default;
+  template <class U>
+  ScratchAllocator(const ScratchAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) {
+    if (void* block = huge_page_malloc(n * sizeof(T))) return static_cast<T*>(block);
+    throw std::bad_alloc();
+  }
+  void deallocate(T* block, std::size_t) noexcept { std::free(block); }
+  template <class U>
+  void construct(U* place) noexcept {
+    ::new (static_cast<void*>(place)) U;  // default-initialised: no zeroing
+  }
+  template <class U, class... Args>
+  void construct(U* place, Args&&... args) {
+    ::new (static_cast<void*>(place)) U(std::forward<Args>(args)...);
+  }
+  template <class U>
+  bool operator==(const ScratchAllocator<U>&) const noexcept {
+    return true;
+  }
+};
+template <class T>
+using ScratchVector = std::vector<T, ScratchAllocator<T>>;
 
 }  // namespace lapmesh

@@ -9,8 +9,9 @@
 
 #include <Eigen/Geometry>
 
-#include "lapmesh/error.h"
 #include "laplacian_assembly.h"
+#include "lapmesh/error.h"
+#include "memory.h"
 
 // The intrinsic triangulation is a halfedge structure over edge lengths only (positions are
 // read once, for the lengths and for ordering faces around non-manifold edges). Halfedges of
@@ -38,9 +39,9 @@ double triangle_area(double a, double b, double c) {
 }
 
 struct Triangulation {
-  std::vector<Index> next, tail, twin, edge;  // per halfedge
-  std::vector<Index> edge_halfedge;           // per edge: one of its two halfedges
-  std::vector<double> length;                 // per edge
+  ScratchVector<Index> next, tail, twin, edge;  // per halfedge
+  ScratchVector<Index> edge_halfedge;           // per edge: one of its two halfedges
+  ScratchVector<double> length;                 // per edge
 
   double len(Index h) const { return length[static_cast<size_t>(edge[h])]; }
   double area_of(Index h) const {
@@ -59,79 +60,87 @@ struct Triangulation {
   }
 };
 
-// Mean edge length over the input's distinct edges, and each front halfedge's edge id; edges are
-// numbered in order of first use (face by face), and `first_halfedge` lists them in that order.
+// The input's distinct edges, numbered in order of first use (face by face): each front
+// halfedge's edge, and each edge's front halfedges (a run of `sorted`).
 struct InputEdges {
-  std::vector<Index> of_halfedge;     // 3m
-  std::vector<Index> first_halfedge;  // per edge, its first front halfedge
-  std::vector<Index> offsets, halfedges;  // per edge, its front halfedges (CSR, ascending)
+  ScratchVector<Index> of_halfedge;  // 3m
+  ScratchVector<Index> sorted;       // the front halfedges, each edge's together, ascending
+  std::vector<Index> run_start;      // per run (in `sorted` order), its start; one past the end
+  std::vector<Index> edge_run;       // per edge, its run
+  Index count() const { return static_cast<Index>(edge_run.size()); }
+  const Index* begin(Index e) const { return sorted.data() + run_start[edge_run[e]]; }
+  const Index* end(Index e) const { return sorted.data() + run_start[edge_run[e] + 1]; }
 };
 
-InputEdges input_edges(const Eigen::MatrixX3i& triangles, int n) {
-  const Index m = static_cast<Index>(triangles.rows());
-  const size_t hcount = static_cast<size_t>(m) * 3;
-  auto low = [&](Index h) {
-    const Index f = h / 3, k = h % 3;
-    return std::min(triangles(f, k), triangles(f, (k + 1) % 3));
-  };
-  auto high = [&](Index h) {
-    const Index f = h / 3, k = h % 3;
-    return std::max(triangles(f, k), triangles(f, (k + 1) % 3));
-  };
+InputEdges input_edges(const ScratchVector<Index>& tail, const ScratchVector<Index>& next,
+                       Index front_halfedges, int n) {
+  const size_t hcount = static_cast<size_t>(front_halfedges);
+  ScratchVector<Index> low(hcount), high(hcount);
+#pragma omp parallel for schedule(static, 16384)
+  for (Index h = 0; h < front_halfedges; ++h) {
+    const Index a = tail[h], b = tail[next[h]];
+    low[h] = std::min(a, b);
+    high[h] = std::max(a, b);
+  }
   // Bucket the halfedges by their lower vertex (counting sort), then sort each short bucket by
   // the higher vertex: O(m) and no global sort.
-  std::vector<Index> bucket_start(static_cast<size_t>(n) + 1, 0);
-  for (size_t h = 0; h < hcount; ++h) ++bucket_start[static_cast<size_t>(low(Index(h))) + 1];
-  for (int v = 0; v < n; ++v) bucket_start[v + 1] += bucket_start[v];
-  std::vector<Index> sorted(hcount), cursor(bucket_start.begin(), bucket_start.end() - 1);
-  for (size_t h = 0; h < hcount; ++h) sorted[static_cast<size_t>(cursor[low(Index(h))]++)] = Index(h);
+  std::vector<Index> bucket(static_cast<size_t>(n) + 1, 0);
+  for (size_t h = 0; h < hcount; ++h) ++bucket[static_cast<size_t>(low[h]) + 1];
+  for (int v = 0; v < n; ++v) bucket[v + 1] += bucket[v];
+  InputEdges edges;
+  edges.sorted.resize(hcount);
+  {
+    std::vector<Index> cursor(bucket.begin(), bucket.end() - 1);
+    for (size_t h = 0; h < hcount; ++h) edges.sorted[cursor[low[h]]++] = Index(h);
+  }
 #pragma omp parallel for schedule(static, 4096)
   for (int v = 0; v < n; ++v)
-    std::sort(sorted.begin() + bucket_start[v], sorted.begin() + bucket_start[v + 1],
-              [&](Index a, Index b) { return high(a) != high(b) ? high(a) < high(b) : a < b; });
+    std::sort(edges.sorted.begin() + bucket[v], edges.sorted.begin() + bucket[v + 1],
+              [&](Index a, Index b) { return high[a] != high[b] ? high[a] < high[b] : a < b; });
 
-  // A run of equal (low, high) is one edge; its first halfedge is the smallest in the run.
-  std::vector<Index> run_of(hcount, -1);  // at a run's smallest halfedge: the run's start
-  for (size_t i = 0; i < hcount;) {
-    size_t j = i + 1;
-    while (j < hcount && low(sorted[j]) == low(sorted[i]) && high(sorted[j]) == high(sorted[i])) ++j;
-    run_of[static_cast<size_t>(sorted[i])] = Index(i);
-    i = j;
-  }
-  InputEdges edges;
-  edges.of_halfedge.assign(hcount, -1);
-  edges.offsets.push_back(0);
-  for (size_t h = 0; h < hcount; ++h) {
-    if (run_of[h] < 0) continue;
-    const Index e = static_cast<Index>(edges.first_halfedge.size());
-    edges.first_halfedge.push_back(Index(h));
-    size_t i = static_cast<size_t>(run_of[h]);
-    const Index a = low(sorted[i]), b = high(sorted[i]);
-    for (; i < hcount && low(sorted[i]) == a && high(sorted[i]) == b; ++i) {
-      edges.of_halfedge[static_cast<size_t>(sorted[i])] = e;
-      edges.halfedges.push_back(sorted[i]);
+  // A run of equal (low, high) is one edge; its smallest halfedge comes first in the run, so
+  // numbering runs by their first halfedge numbers edges in order of first use.
+  ScratchVector<Index> run_at;
+  run_at.assign(hcount, -1);  // at a run's first halfedge: the run's index
+  for (size_t i = 0; i < hcount; ++i) {
+    const Index h = edges.sorted[i];
+    if (i == 0 || low[h] != low[edges.sorted[i - 1]] || high[h] != high[edges.sorted[i - 1]]) {
+      run_at[h] = static_cast<Index>(edges.run_start.size());
+      edges.run_start.push_back(Index(i));
     }
-    edges.offsets.push_back(static_cast<Index>(edges.halfedges.size()));
   }
+  const Index runs = static_cast<Index>(edges.run_start.size());
+  edges.run_start.push_back(static_cast<Index>(hcount));
+  std::vector<Index> run_edge(static_cast<size_t>(runs));
+  edges.edge_run.reserve(static_cast<size_t>(runs));
+  for (size_t h = 0; h < hcount; ++h)
+    if (run_at[h] >= 0) {
+      run_edge[run_at[h]] = static_cast<Index>(edges.edge_run.size());
+      edges.edge_run.push_back(run_at[h]);
+    }
+  edges.of_halfedge.resize(hcount);
+#pragma omp parallel for schedule(static, 4096)
+  for (Index r = 0; r < runs; ++r)
+    for (Index i = edges.run_start[r]; i < edges.run_start[r + 1]; ++i)
+      edges.of_halfedge[edges.sorted[i]] = run_edge[r];
   return edges;
 }
 
 // The front halfedges of one edge sorted by the angle of their face about the edge (descending,
 // about the axis from the reference halfedge's tail to its tip), as geometry-central orders
 // them; any consistent cyclic order gives the same gluing.
-void sort_around_edge(std::vector<Index>& fan, Index reference, const Eigen::MatrixX3d& positions,
-                      const Eigen::MatrixX3i& triangles) {
-  auto vertex = [&](Index h, int offset) { return triangles(h / 3, (h % 3 + offset) % 3); };
-  const Eigen::Vector3d tail = positions.row(vertex(reference, 0));
-  const Eigen::Vector3d axis = (Eigen::Vector3d(positions.row(vertex(reference, 1))) - tail).normalized();
+void sort_around_edge(std::vector<Index>& fan, Index reference, const Triangulation& t,
+                      const Eigen::MatrixX3d& positions) {
+  auto at = [&](Index v) { return Eigen::Vector3d(positions.row(v)); };
+  const Eigen::Vector3d tail = at(t.tail[reference]);
+  const Eigen::Vector3d axis = (at(t.tail[t.next[reference]]) - tail).normalized();
   Eigen::Vector3d test(1, 0, 0);
   if (std::abs(test.dot(axis)) > 0.9) test = Eigen::Vector3d(0, 1, 0);
   const Eigen::Vector3d x = test.cross(axis).normalized();
   const Eigen::Vector3d y = axis.cross(x).normalized();
   std::vector<std::pair<double, Index>> keyed;
   for (Index h : fan) {
-    const Eigen::Vector3d out =
-        (Eigen::Vector3d(positions.row(vertex(h, 2))) - tail).normalized();
+    const Eigen::Vector3d out = (at(t.tail[t.next[t.next[h]]]) - tail).normalized();
     keyed.emplace_back(std::atan2(y.dot(out), x.dot(out)), h);
   }
   std::stable_sort(keyed.begin(), keyed.end(),
@@ -143,51 +152,50 @@ void sort_around_edge(std::vector<Index>& fan, Index reference, const Eigen::Mat
 Triangulation tufted_cover(const Eigen::MatrixX3d& positions, const Eigen::MatrixX3i& triangles,
                            double mollify_factor, double* mollification) {
   const Index m = static_cast<Index>(triangles.rows());
-  const InputEdges input = input_edges(triangles, static_cast<int>(positions.rows()));
-  const size_t input_edge_count = input.first_halfedge.size();
-  auto vertex = [&](Index h, int offset) { return triangles(h / 3, (h % 3 + offset) % 3); };
-
-  std::vector<double> length(input_edge_count);
-  double sum = 0.0;
-  for (size_t e = 0; e < input_edge_count; ++e) {
-    const Index h = input.first_halfedge[e];
-    length[e] = (positions.row(vertex(h, 0)) - positions.row(vertex(h, 1))).norm();
-    sum += length[e];
-  }
-  const double delta = input_edge_count ? mollify_factor * sum / double(input_edge_count) : 0.0;
-  double epsilon = 0.0;
-  for (Index h = 0; h < 3 * m; ++h) {
-    const Index f = h / 3, k = h % 3;
-    const double a = length[input.of_halfedge[h]];
-    const double b = length[input.of_halfedge[3 * f + (k + 1) % 3]];
-    const double c = length[input.of_halfedge[3 * f + (k + 2) % 3]];
-    epsilon = std::max(epsilon, c - a - b + delta);
-  }
-  for (double& l : length) l += epsilon;
-  *mollification = epsilon;
-
   // Front face f: halfedges 3f + k from corner k to k + 1. Back face m + f: corners (0, 2, 1),
   // so its halfedge 2 - k runs along front halfedge k, the other way.
+  const Index back = 3 * m;
   const size_t hcount = static_cast<size_t>(m) * 6;
   Triangulation t;
   t.next.resize(hcount);
   t.tail.resize(hcount);
-  t.twin.assign(hcount, -1);
-  t.edge.assign(hcount, -1);
-  const Index back = 3 * m;
+  t.twin.resize(hcount);
+  t.edge.resize(hcount);
+#pragma omp parallel for schedule(static, 16384)
+  for (Index f = 0; f < m; ++f) {
+    static constexpr int kBackCorner[3] = {0, 2, 1};
+    for (int k = 0; k < 3; ++k) {
+      t.next[3 * f + k] = 3 * f + (k + 1) % 3;
+      t.tail[3 * f + k] = triangles(f, k);
+      t.next[back + 3 * f + k] = back + 3 * f + (k + 1) % 3;
+      t.tail[back + 3 * f + k] = triangles(f, kBackCorner[k]);
+    }
+  }
   auto other_sheet = [&](Index h) {
     return h < back ? back + 3 * (h / 3) + (2 - h % 3) : 3 * ((h - back) / 3) + (2 - h % 3);
   };
-  for (Index f = 0; f < m; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const Index h = 3 * f + k;
-      t.next[static_cast<size_t>(h)] = 3 * f + (k + 1) % 3;
-      t.tail[static_cast<size_t>(h)] = triangles(f, k);
-      const Index b = back + 3 * f + k;
-      t.next[static_cast<size_t>(b)] = back + 3 * f + (k + 1) % 3;
-      static constexpr int kBackCorner[3] = {0, 2, 1};
-      t.tail[static_cast<size_t>(b)] = triangles(f, kBackCorner[k]);
-    }
+
+  const InputEdges input = input_edges(t.tail, t.next, back, static_cast<int>(positions.rows()));
+  const Index input_edge_count = input.count();
+  ScratchVector<double> length(static_cast<size_t>(input_edge_count));
+  double sum = 0.0;
+#pragma omp parallel for schedule(static, 16384) reduction(+ : sum)
+  for (Index e = 0; e < input_edge_count; ++e) {
+    const Index h = *input.begin(e);
+    length[e] = (positions.row(t.tail[h]) - positions.row(t.tail[t.next[h]])).norm();
+    sum += length[e];
+  }
+  const double delta = input_edge_count ? mollify_factor * sum / double(input_edge_count) : 0.0;
+  double epsilon = 0.0;
+#pragma omp parallel for schedule(static, 16384) reduction(max : epsilon)
+  for (Index h = 0; h < back; ++h) {
+    const Index h1 = t.next[h], h2 = t.next[h1];
+    const double a = length[input.of_halfedge[h]], b = length[input.of_halfedge[h1]],
+                 c = length[input.of_halfedge[h2]];
+    epsilon = std::max(epsilon, c - a - b + delta);
+  }
+  for (double& l : length) l += epsilon;
+  *mollification = epsilon;
 
   // Glue around each input edge: with the front halfedges h_0..h_{j-1} in cyclic order, the
   // copy of h_i running along the reference direction meets the copy of h_{i+1} running against
@@ -195,24 +203,23 @@ Triangulation tufted_cover(const Eigen::MatrixX3d& positions, const Eigen::Matri
   // numbering, which fixes the order the flips start in).
   t.length.resize(hcount / 2);
   t.edge_halfedge.resize(hcount / 2);
-  Index next_edge = static_cast<Index>(input_edge_count);
+  Index next_edge = input_edge_count;
   std::vector<Index> fan;
-  for (size_t e = 0; e < input_edge_count; ++e) {
-    fan.assign(input.halfedges.begin() + input.offsets[e],
-               input.halfedges.begin() + input.offsets[e + 1]);
-    const Index reference = input.first_halfedge[e];
-    if (fan.size() > 2) sort_around_edge(fan, reference, positions, triangles);
-    const Index ref_tail = vertex(reference, 0);
-    auto along = [&](Index h) { return vertex(h, 0) == ref_tail ? h : other_sheet(h); };
+  for (Index e = 0; e < input_edge_count; ++e) {
+    const Index reference = *input.begin(e);  // the edge's first halfedge
+    fan.assign(input.begin(e), input.end(e));
+    if (fan.size() > 2) sort_around_edge(fan, reference, t, positions);
+    const Index ref_tail = t.tail[reference];
+    auto along = [&](Index h) { return t.tail[h] == ref_tail ? h : other_sheet(h); };
     const size_t j = fan.size();
     for (size_t i = 0; i < j; ++i) {
       const Index a = along(fan[i]), b = other_sheet(along(fan[(i + 1) % j]));
-      const Index id = i + 1 == j ? static_cast<Index>(e) : next_edge++;
-      t.twin[static_cast<size_t>(a)] = b;
-      t.twin[static_cast<size_t>(b)] = a;
-      t.edge[static_cast<size_t>(a)] = t.edge[static_cast<size_t>(b)] = id;
-      t.edge_halfedge[static_cast<size_t>(id)] = a;
-      t.length[static_cast<size_t>(id)] = length[e];
+      const Index id = i + 1 == j ? e : next_edge++;
+      t.twin[a] = b;
+      t.twin[b] = a;
+      t.edge[a] = t.edge[b] = id;
+      t.edge_halfedge[id] = a;
+      t.length[id] = length[e];
     }
   }
   return t;
@@ -279,32 +286,21 @@ RobustLaplacian robust_laplacian(const Eigen::MatrixX3d& positions,
   Triangulation t = tufted_cover(positions, triangles, mollify_factor, &result.mollification);
   result.flips = flip_to_delaunay(t);
 
-  // Step 4: the faces of the final triangulation, each with its corners' weights and area.
-  const size_t hcount = t.next.size();
-  const Eigen::Index faces = static_cast<Eigen::Index>(hcount / 3);
-  Eigen::MatrixX3i corners(faces, 3);
-  Eigen::MatrixX3d weight(faces, 3);
-  Eigen::VectorXd area(faces);
-  std::vector<char> seen(hcount, 0);
-  Eigen::Index f = 0;
-  for (size_t h = 0; h < hcount; ++h) {
-    if (seen[h]) continue;
-    const Index h0 = static_cast<Index>(h), h1 = t.next[h0], h2 = t.next[h1];
-    seen[h] = seen[static_cast<size_t>(h1)] = seen[static_cast<size_t>(h2)] = 1;
-    const Index hs[3] = {h0, h1, h2};
-    for (int k = 0; k < 3; ++k) {
-      corners(f, k) = t.tail[hs[k]];
-      // Corner k is opposite the halfedge from corner k + 1 to k + 2; halved for the cover.
-      weight(f, k) = 0.5 * t.half_cot(hs[(k + 1) % 3]);
-    }
-    area[f] = t.area_of(h0);
-    ++f;
+  // Step 4: each edge's weight (its two halfedges' half-cotangents), and each face's area a
+  // third to each corner, both halved for the cover (each face is reached from its three
+  // halfedges: a sixth of its area from each, to the halfedge's tail).
+  const Index edge_count = static_cast<Index>(t.length.size());
+  ScratchVector<detail::WeightedEdge> edges(static_cast<size_t>(edge_count));
+#pragma omp parallel for schedule(static, 16384)
+  for (Index e = 0; e < edge_count; ++e) {
+    const Index h = t.edge_halfedge[e];
+    edges[e] = {t.tail[h], t.tail[t.twin[h]], 0.5 * t.cotan_weight(e)};
   }
-  result.laplacian = detail::assemble_laplacian(
-      corners, n, [&](Eigen::Index face, int k) { return weight(face, k); }, false);
+  result.laplacian = detail::assemble_edges(
+      edge_count, n, [&](Eigen::Index e) { return edges[static_cast<size_t>(e)]; }, false);
   result.mass = Eigen::VectorXd::Zero(n);
-  for (Eigen::Index g = 0; g < faces; ++g)
-    for (int k = 0; k < 3; ++k) result.mass[corners(g, k)] += area[g] / 6.0;  // a third, halved
+  const Index hcount = static_cast<Index>(t.next.size());
+  for (Index h = 0; h < hcount; ++h) result.mass[t.tail[h]] += t.area_of(h) / 6.0;
   return result;
 }
 
