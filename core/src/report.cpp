@@ -23,6 +23,10 @@ class UnionFind {
   std::vector<size_t> parent_;
 };
 
+// A weight counts as negative below this (weights are dimensionless; rounding of a right angle's
+// zero cotangent stays far above it).
+constexpr double kNegativeWeight = 1e-12;
+
 std::string plural(int count, const std::string& one, const std::string& many) {
   return std::to_string(count) + " " + (count == 1 ? one : many);
 }
@@ -51,6 +55,12 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
                                mesh.positions.row(mesh.triangles(f, 2))))
       ++r.degenerate_faces;
   }
+  // L_ij = -w_ij: a negative weight is a positive off-diagonal entry (each edge counted once).
+  const Eigen::SparseMatrix<double> L = cotan_laplacian(mesh.positions, mesh.triangles);
+  for (int c = 0; c < L.outerSize(); ++c)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(L, c); it; ++it)
+      if (it.row() < it.col() && it.value() > kNegativeWeight) ++r.negative_cotan_weights;
+
   std::vector<char> is_root(n, 0);
   for (int v = 0; v < n; ++v) is_root[vertex_sets.find(v)] = 1;
   r.components = static_cast<int>(std::count(is_root.begin(), is_root.end(), 1));
@@ -127,6 +137,10 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
     r.warnings.push_back("non-manifold mesh (" + plural(r.non_manifold_edges, "edge", "edges") +
                          ", " + plural(r.non_manifold_vertices, "vertex", "vertices") +
                          "): the cotangent Laplacian is still defined but less meaningful");
+  if (r.negative_cotan_weights > 0)
+    r.warnings.push_back(plural(r.negative_cotan_weights, "edge has", "edges have") +
+                         " a negative cotangent weight (obtuse angles): the robust Laplacian "
+                         "(laplacian \"robust\") has none");
   if (r.degenerate_faces > 0)
     r.warnings.push_back(plural(r.degenerate_faces, "zero-area face", "zero-area faces") +
                          " contribute nothing to the Laplacian and mass");

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "lapmesh/clean.h"
+#include "lapmesh/primitives.h"
 #include "lapmesh/report.h"
 #include "support.h"
 
@@ -96,6 +97,26 @@ TEST(MeshReport, ZeroAreaFacesAreCountedAndAreaExcludesThem) {
   EXPECT_EQ(r.degenerate_faces, 1);
   EXPECT_DOUBLE_EQ(r.area, 2.0);
   EXPECT_EQ(r.bbox_max, Eigen::Vector3d(2, 2, 0));
+}
+
+TEST(MeshReport, CountsNegativeCotanWeightsAndSuggestsTheRobustLaplacian) {
+  // Two flat triangles on edge 0-1 with apexes close to it: the angles opposite that edge are
+  // ~157 degrees, so its weight (cot a + cot b) / 2 is negative; the four boundary edges' are not.
+  Eigen::MatrixX3d p(4, 3);
+  p << 0, 0, 0, 1, 0, 0, 0.5, 0.1, 0, 0.5, -0.1, 0;
+  Eigen::MatrixX3i t(2, 3);
+  t << 0, 1, 2, 1, 0, 3;
+  const MeshReport r = report_of(p, t);
+  EXPECT_EQ(r.negative_cotan_weights, 1);
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.back().find("robust"), std::string::npos) << r.warnings.back();
+  // Apexes far from the edge (right angles at most): no negative weight, no warning.
+  p.row(2) << 0.5, 0.5, 0;
+  p.row(3) << 0.5, -0.5, 0;
+  const MeshReport square = report_of(p, t);
+  EXPECT_EQ(square.negative_cotan_weights, 0);
+  EXPECT_TRUE(square.warnings.empty());
+  EXPECT_EQ(report_of(icosphere(3).positions, icosphere(3).triangles).negative_cotan_weights, 0);
 }
 
 }  // namespace

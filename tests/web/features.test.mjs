@@ -27,7 +27,8 @@ const phi = async (mesh, i) => minMax((await json(`/api/meshes/${mesh}/spectra/c
 
 // The report fields the page's table shows as counts.
 const COUNTS = { vertices: 'vertices', faces: 'faces', components: 'components', boundary_loops: 'boundary loops',
-  non_manifold_edges: 'non-manifold edges', non_manifold_vertices: 'non-manifold vertices' };
+  non_manifold_edges: 'non-manifold edges', non_manifold_vertices: 'non-manifold vertices',
+  negative_cotan_weights: 'negative cotan weights' };
 async function assertReport(page, s, report) {
   for (const field of Object.keys(COUNTS)) assert.equal(s.report[field], report[field], field);
   assert.deepEqual(s.report.warnings, report.warnings);

@@ -18,6 +18,10 @@ struct MeshReport {
   int non_manifold_edges = 0;     // edges used by more than two faces
   int non_manifold_vertices = 0;  // vertices whose faces form more than one edge-connected fan
   int degenerate_faces = 0;       // zero-area faces (laplacian.h's rule)
+  // Edges whose cotangent weight (cot a + cot b) / 2 is negative (below -1e-12, past rounding):
+  // obtuse angles opposite them. The cotangent Laplacian is then not a positive-weight
+  // operator (no maximum principle); the robust Laplacian (robust_laplacian.h) has none.
+  int negative_cotan_weights = 0;
   int removed_unreferenced_vertices = 0;
   int removed_repeated_index_faces = 0;
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero();
