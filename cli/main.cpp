@@ -21,7 +21,8 @@ struct Command {
 
 constexpr Command kCommands[] = {
     {"info", "info MESH [--json]", lapmesh::commands::info},
-    {"operators", "operators MESH [--laplacian cotan|graph] [--mass voronoi|barycentric] --out DIR",
+    {"operators",
+     "operators MESH [--laplacian cotan|graph|robust] [--mass voronoi|barycentric] --out DIR",
      lapmesh::commands::operators},
     {"convert", "convert IN OUT [--draco]", lapmesh::commands::convert},
     {"filter",
@@ -30,7 +31,7 @@ constexpr Command kCommands[] = {
      "[the type's options] --out OUT\n"
      "       lowpass --k K | bandreject --frequencies I,J,... | transfer --gains G0,G1,... | heat "
      "--t T,\n"
-     "         each [--laplacian cotan|graph] [--mass voronoi|barycentric] [--basis IN.bin] "
+     "         each [--laplacian cotan|graph|robust] [--mass voronoi|barycentric] [--basis IN.bin] "
      "[--basis-k K]\n"
      "       laplacian_explicit [--lambda 0.5] | laplacian_implicit [--t T] [--mass "
      "voronoi|barycentric] |\n"
@@ -47,14 +48,16 @@ constexpr Command kCommands[] = {
      "     every option also from the environment: --cache-mb from LAPMESH_CACHE_MB, ...",
      lapmesh::commands::serve},
     {"edit",
-     "edit MESH [--method laplacian|arap] [--laplacian cotan|graph] (--roi I,J,...|@IDS.txt | "
+     "edit MESH [--method laplacian|arap] [--laplacian cotan|graph|robust] (--roi I,J,...|@IDS.txt "
+     "| "
      "--roi-center V --roi-radius R) [--anchors I,J,...|@IDS.txt] --handle V:X,Y,Z [--handle ...] "
      "[--iterations 100 (arap)] --out OUT\n"
      "     or: lapmesh edit MESH --method stretch [--axis x|y|z (y)] [--rate 0.3] "
-     "[--laplacian cotan|graph] --out OUT",
+     "[--laplacian cotan|graph|robust] --out OUT",
      lapmesh::commands::edit},
     {"spectrum",
-     "spectrum MESH [--laplacian cotan|graph] [--mass voronoi|barycentric] [--k 100] [--json "
+     "spectrum MESH [--laplacian cotan|graph|robust] [--mass voronoi|barycentric] [--k 100] "
+     "[--json "
      "OUT.json] "
      "[--basis OUT.bin] [--method auto|block|lanczos|dense]",
      lapmesh::commands::spectrum},

@@ -483,11 +483,11 @@ components:
       name: laplacian
       in: path
       required: true
-      schema: {type: string, enum: [graph, cotan]}
+      schema: {type: string, enum: [graph, cotan, robust]}
     Mass:
       name: mass
       in: query
-      description: Mass matrix for the cotan Laplacian (ignored for graph, whose M is the identity).
+      description: "Mass matrix for the cotan Laplacian (ignored for graph, whose M is the identity; for robust both names mean its one mass, the barycentric areas of its intrinsic triangulation)."
       schema: {type: string, enum: [voronoi, barycentric], default: voronoi}
     EigenIndex:
       name: i
@@ -618,6 +618,7 @@ components:
         non_manifold_edges: {type: integer}
         non_manifold_vertices: {type: integer}
         degenerate_faces: {type: integer}
+        negative_cotan_weights: {type: integer, description: "edges whose cotangent weight is negative (obtuse angles opposite); when non-zero the robust Laplacian is worth choosing. Absent in reports stored by earlier versions"}
         removed_unreferenced_vertices: {type: integer}
         removed_repeated_index_faces: {type: integer}
         bbox:
@@ -645,15 +646,15 @@ components:
       type: object
       additionalProperties: false
       properties:
-        laplacian: {type: string, enum: [graph, cotan], default: cotan}
-        mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+        laplacian: {type: string, enum: [graph, cotan, robust], default: cotan, description: "robust: the cotangent Laplacian of the intrinsic Delaunay triangulation of the tufted cover (Sharp and Crane 2020), for non-manifold, degenerate and obtuse triangles"}
+        mass: {type: string, enum: [voronoi, barycentric], default: voronoi, description: "ignored for graph; for robust either name is its barycentric intrinsic mass, answered as barycentric"}
         k: {type: integer, minimum: 1, default: 100, description: "at most the eigenpairs the mesh can have (vertices - 1 up to 1,000 vertices, vertices / 2 above) and --max-k"}
     Spectrum:
       type: object
       additionalProperties: false
       required: [laplacian, mass, k, eigenvalues, computed_seconds, complete, requested_k, persisted]
       properties:
-        laplacian: {type: string, enum: [graph, cotan]}
+        laplacian: {type: string, enum: [graph, cotan, robust]}
         mass: {type: string, enum: [voronoi, barycentric, none]}
         k: {type: integer, description: the eigenpairs available now}
         eigenvalues: {type: array, items: {type: number}, description: ascending}
@@ -729,7 +730,7 @@ components:
           required: [type, k]
           properties:
             type: {type: string, enum: [lowpass]}
-            laplacian: {type: string, enum: [graph, cotan], default: cotan}
+            laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             k: {type: integer, minimum: 1, description: "keep the k lowest frequencies (409 when the spectrum has fewer pairs)"}
         - type: object
@@ -737,7 +738,7 @@ components:
           required: [type, frequencies]
           properties:
             type: {type: string, enum: [bandreject]}
-            laplacian: {type: string, enum: [graph, cotan], default: cotan}
+            laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k; at most the largest k the mesh may have (see the spectra request) of them"}
         - type: object
@@ -745,7 +746,7 @@ components:
           required: [type, gains]
           properties:
             type: {type: string, enum: [transfer]}
-            laplacian: {type: string, enum: [graph, cotan], default: cotan}
+            laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1; at most the spectrum's k of them"}
         - type: object
@@ -753,7 +754,7 @@ components:
           required: [type, t]
           properties:
             type: {type: string, enum: [heat]}
-            laplacian: {type: string, enum: [graph, cotan], default: cotan}
+            laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             t: {type: number, minimum: 0, description: "diffusion time: gains e^(-t λ_i)"}
         - type: object
@@ -796,7 +797,7 @@ components:
       additionalProperties: false
       properties:
         method: {type: string, enum: [laplacian, arap, stretch], default: laplacian}
-        laplacian: {type: string, enum: [graph, cotan], default: cotan, description: "laplacian and stretch (arap uses cotangent weights: graph is a 422)"}
+        laplacian: {type: string, enum: [graph, cotan, robust], default: cotan, description: "laplacian and stretch (arap uses cotangent weights: graph and robust are a 422)"}
         roi:
           oneOf:
             - type: array

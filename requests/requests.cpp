@@ -8,6 +8,7 @@
 #include "lapmesh/arap.h"
 #include "lapmesh/error.h"
 #include "lapmesh/filters.h"
+#include "lapmesh/operators.h"
 
 namespace lapmesh::requests {
 namespace {
@@ -38,8 +39,10 @@ LaplacianKind laplacian_field(Fields& fields) {
                [](const std::string& v) { return parse_laplacian_kind(v); });
 }
 
-MassKind mass_field(Fields& fields) {
-  return named(fields, "mass", "voronoi", [](const std::string& v) { return parse_mass_kind(v); });
+// The mass a request names, as its Laplacian uses it (robust: barycentric for either name).
+MassKind mass_field(Fields& fields, LaplacianKind laplacian = LaplacianKind::cotan) {
+  return mass_kind_used(laplacian, named(fields, "mass", "voronoi",
+                                         [](const std::string& v) { return parse_mass_kind(v); }));
 }
 
 template <class T>
@@ -103,7 +106,7 @@ SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits) {
   fields.only({"laplacian", "mass", "k"}, "a spectrum request");
   SpectrumSpec spec;
   spec.laplacian = laplacian_field(fields);
-  spec.mass = mass_field(fields);
+  spec.mass = mass_field(fields, spec.laplacian);
   spec.k = fields.integer("k").value_or(spec.k);
   if (spec.k < 1 && limits.largest_k() == Limits{}.largest_k())  // no mesh to bound it yet
     throw ParameterError(fields.label("k") + " must be at least 1, got " + std::to_string(spec.k));
@@ -143,7 +146,7 @@ FilterSpec parse_filter(Fields& fields, const Limits& limits) {
   const int largest = std::max(limits.largest_k(), 0);
   if (is_spectral(spec.type)) {
     spec.laplacian = laplacian_field(fields);
-    spec.mass = mass_field(fields);
+    spec.mass = mass_field(fields, spec.laplacian);
   }
   switch (spec.type) {
     case FilterType::lowpass:
@@ -304,8 +307,8 @@ EditSpec parse_edit(Fields& fields, const Limits& limits) {
 
   spec.laplacian = laplacian_field(fields);
   if (spec.method == EditMethod::arap && spec.laplacian != LaplacianKind::cotan)
-    throw ParameterError("ARAP uses cotangent weights: " + fields.label("laplacian") +
-                         " graph is for the laplacian method");
+    throw ParameterError("ARAP uses cotangent weights: " + fields.label("laplacian") + " " +
+                         to_string(spec.laplacian) + " is for the laplacian method");
   if (fields.is_json()) {
     spec.roi_answer = choice(fields, "answer", "all", {"all", "roi"}, what) == 1;
     if (const auto drag = fields.text("drag")) {
@@ -415,6 +418,12 @@ Eigenbasis apply_spectrum(const SpectrumSpec& spec, const Mesh& mesh, SpectrumOp
                           SpectrumTimings* timings) {
   options.k = spec.k;
   return compute_eigenbasis(mesh, spec.laplacian, spec.mass, options, timings);
+}
+
+Eigenbasis apply_spectrum(const SpectrumSpec& spec, const LaplaceOperators& operators,
+                          SpectrumOptions options, SpectrumTimings* timings) {
+  options.k = spec.k;
+  return compute_eigenbasis(operators, spec.laplacian, spec.mass, options, timings);
 }
 
 }  // namespace lapmesh::requests

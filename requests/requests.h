@@ -17,6 +17,7 @@
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/mesh.h"
+#include "lapmesh/operators.h"
 #include "lapmesh/smoothing.h"
 #include "lapmesh/spectrum.h"
 #include "requests/fields.h"
@@ -27,8 +28,9 @@ namespace lapmesh::requests {
 
 struct SpectrumSpec {
   LaplacianKind laplacian = LaplacianKind::cotan;
-  MassKind mass = MassKind::voronoi;  // ignored for graph, whose M is the identity
-  int k = SpectrumOptions{}.k;        // 1 <= k <= limits.largest_k()
+  // Ignored for graph, whose M is the identity; always barycentric for robust (mass_kind_used).
+  MassKind mass = MassKind::voronoi;
+  int k = SpectrumOptions{}.k;  // 1 <= k <= limits.largest_k()
 };
 SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits);
 
@@ -49,7 +51,7 @@ struct FilterSpec {
   FilterType type = FilterType::lowpass;
   // Spectral filters: the eigenbasis they run on.
   LaplacianKind laplacian = LaplacianKind::cotan;
-  MassKind mass = MassKind::voronoi;  // also implicit smoothing's M for cotan weights
+  MassKind mass = MassKind::voronoi;  // as SpectrumSpec's; also implicit smoothing's M
   int k = 0;                          // lowpass: frequencies kept, >= 1
   std::vector<int> frequencies;       // bandreject: indices >= 0, at most largest_k of them
   std::vector<double> gains;          // transfer: at most largest_k (the basis may have fewer)
@@ -156,5 +158,9 @@ EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh);
 // the spec's.
 Eigenbasis apply_spectrum(const SpectrumSpec& spec, const Mesh& mesh, SpectrumOptions options = {},
                           SpectrumTimings* timings = nullptr);
+// The same on the spec's operators built beforehand (laplace_operators of its kinds), for a
+// front end that keeps them (the HTTP API's cache): the robust Laplacian is built once.
+Eigenbasis apply_spectrum(const SpectrumSpec& spec, const LaplaceOperators& operators,
+                          SpectrumOptions options = {}, SpectrumTimings* timings = nullptr);
 
 }  // namespace lapmesh::requests

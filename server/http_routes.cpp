@@ -534,7 +534,8 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       const MassKind kind =
           mass_kind(req.has_param("mass") ? req.get_param_value("mass") : "voronoi");
       auto ops = service.operators(id, laplacian, kind);
-      res.set_content(write_matrix_market(mass ? ops->mass : ops->laplacian), "text/plain");
+      res.set_content(write_matrix_market(mass ? diagonal_matrix(ops->mass) : ops->laplacian),
+                      "text/plain");
     };
   };
   r.add("GET", "/api/meshes/{id}/operators/{laplacian}/laplacian.mtx", operator_matrix(false));

@@ -72,7 +72,7 @@ FileStamp file_stamp(const std::filesystem::path& path) {
 
 std::string operator_name(LaplacianKind laplacian, MassKind mass) {
   if (laplacian == LaplacianKind::graph) return "graph";
-  return std::string(to_string(laplacian)) + "." + to_string(mass);
+  return std::string(to_string(laplacian)) + "." + to_string(mass_kind_used(laplacian, mass));
 }
 
 Service::Service(ServiceOptions options)
@@ -179,15 +179,9 @@ std::shared_ptr<const Operators> Service::operators(const std::string& id, Lapla
   const std::string key = "ops/" + id + "/" + operator_name(laplacian, mass);
   if (auto cached = cache_.get<Operators>(key)) return cached;
   auto shape = mesh(id);
-  auto ops = std::make_shared<Operators>();
-  ops->laplacian = lapmesh::laplacian(laplacian, shape->positions, shape->triangles);
-  if (laplacian == LaplacianKind::graph) {
-    ops->mass.resize(shape->vertex_count(), shape->vertex_count());
-    ops->mass.setIdentity();
-  } else {
-    ops->mass = mass_matrix(mass, shape->positions, shape->triangles);
-  }
-  cache_.put<Operators>(key, ops, sparse_bytes(ops->laplacian) + sparse_bytes(ops->mass));
+  auto ops = std::make_shared<Operators>(
+      laplace_operators(laplacian, mass, shape->positions, shape->triangles));
+  cache_.put<Operators>(key, ops, sparse_bytes(ops->laplacian) + sizeof(double) * ops->mass.size());
   return ops;
 }
 
@@ -353,13 +347,13 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     const JobControl& owner;
     ~DropPartial() { service.drop_partial(key, owner); }
   } drop{*this, partial_key, control};
-  const Eigen::VectorXd mass_diagonal =
-      laplacian == LaplacianKind::graph ? Eigen::VectorXd::Ones(shape->vertex_count())
-                                        : vertex_areas(mass, shape->positions, shape->triangles);
+  // L and M from the operators cache (built once, also for the operators routes).
+  const std::shared_ptr<const Operators> ops = operators(id, laplacian, mass);
+  const Eigen::VectorXd& mass_diagonal = ops->mass;
   options.locked_pairs = [&](Eigen::VectorXd eigenvalues, Eigen::MatrixXd vectors) {
     auto partial = std::make_shared<Spectrum>();
     partial->basis.laplacian = laplacian;
-    partial->basis.mass_kind = mass;
+    partial->basis.mass_kind = mass_kind_used(laplacian, mass);
     partial->basis.eigenvalues = std::move(eigenvalues);
     partial->basis.vectors = std::move(vectors);
     partial->basis.mass = mass_diagonal;
@@ -372,7 +366,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     publish_partial(partial_key, control, std::move(partial));
     control.pairs(pairs);
   };
-  Eigenbasis basis = requests::apply_spectrum({laplacian, mass, k}, *shape, std::move(options));
+  Eigenbasis basis = requests::apply_spectrum({laplacian, mass, k}, *ops, std::move(options));
   const double seconds = elapsed();
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k) {
     control.pairs(k);

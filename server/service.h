@@ -20,6 +20,7 @@
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/mesh.h"
+#include "lapmesh/operators.h"
 #include "lapmesh/spectrum.h"
 #include "server/cache.h"
 #include "server/jobs.h"
@@ -48,10 +49,9 @@ struct ServiceOptions {
 // operators and factorisation; n x n matrices for the dense solve of small meshes.
 std::size_t spectrum_job_bytes(int vertices, int k);
 
-struct Operators {
-  Eigen::SparseMatrix<double> laplacian;
-  Eigen::SparseMatrix<double> mass;  // identity for the graph Laplacian
-};
+// A mesh's L and the diagonal of M (ones for the graph Laplacian), cached together: the spectrum
+// jobs and the operators routes share them, and the robust Laplacian is built once for both.
+using Operators = LaplaceOperators;
 
 // A file's modification time and size; equal stamps mean the file was not replaced.
 struct FileStamp {
@@ -145,7 +145,8 @@ class Service {
   JobQueue jobs_;  // last: its destructor joins the workers, which use the members above
 };
 
-// "cotan.voronoi", "graph.none": how operators and spectra are named in keys and file names.
+// "cotan.voronoi", "graph", "robust.barycentric" (either mass: mass_kind_used): how operators
+// and spectra are named in keys and file names.
 std::string operator_name(LaplacianKind laplacian, MassKind mass);
 
 }  // namespace lapmesh::server

@@ -14,7 +14,7 @@ TEST(Cli, InfoJsonHasTheDocumentedKeys) {
   ASSERT_EQ(result.status, 0) << result.output;
   const auto json = nlohmann::json::parse(result.output);
   for (const char* key : {"vertices", "faces", "components", "boundary_loops", "non_manifold_edges",
-                          "non_manifold_vertices", "degenerate_faces",
+                          "non_manifold_vertices", "degenerate_faces", "negative_cotan_weights",
                           "removed_unreferenced_vertices", "bbox", "area", "warnings"})
     EXPECT_TRUE(json.contains(key)) << key;
   EXPECT_EQ(json["vertices"], 34834);
@@ -37,6 +37,24 @@ TEST(Cli, OperatorsWritesTheReferenceMatrices) {
   EXPECT_LT(Eigen::MatrixXd(L - L_ref).cwiseAbs().maxCoeff(), 1e-10);
   EXPECT_LT(Eigen::MatrixXd(M - M_ref).cwiseAbs().maxCoeff(), 1e-14);
   EXPECT_NE(read_file_bytes(dir / "laplacian.mtx").find("general"), std::string::npos);
+}
+
+TEST(Cli, OperatorsRobustWritesGeometryCentralsMatrices) {
+  test::TempDir dir;
+  const auto result = test::run_lapmesh("operators " + test::test_mesh("spot_low_resolution.obj") +
+                                        " --laplacian robust --out " + dir.path().string());
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("(robust)"), std::string::npos) << result.output;
+  EXPECT_NE(result.output.find("(barycentric)"), std::string::npos) << result.output;
+  const auto L = read_matrix_market(read_file_bytes(dir / "laplacian.mtx"));
+  const auto M = read_matrix_market(read_file_bytes(dir / "mass.mtx"));
+  const auto L_ref = read_matrix_market(
+      read_file_bytes(test::reference_file("robust/spot_low_resolution.robust.laplacian.mtx")));
+  const auto M_ref = read_matrix_market(
+      read_file_bytes(test::reference_file("robust/spot_low_resolution.robust.mass.mtx")));
+  // Cotangent weights are dimensionless: 1e-6 of max(1, |entry|) (test_robust_laplacian.cpp).
+  EXPECT_LT(Eigen::MatrixXd(L - L_ref).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_LT(Eigen::MatrixXd(M - M_ref).cwiseAbs().maxCoeff(), 1e-12 * M_ref.coeffs().maxCoeff());
 }
 
 TEST(Cli, BadInputExitsWithStatus2AndAMessage) {

@@ -8,8 +8,10 @@
 #include <Eigen/Dense>
 
 #include "lapmesh/clean.h"
+#include "lapmesh/editing.h"
 #include "lapmesh/io/matrix_market.h"
 #include "lapmesh/laplacian.h"
+#include "lapmesh/mass.h"
 #include "lapmesh/operators.h"
 #include "lapmesh/primitives.h"
 #include "lapmesh/robust_laplacian.h"
@@ -30,8 +32,8 @@ const nlohmann::json& robust_json() {
 // The meshes as the reference read them: cleaned (unreferenced vertices dropped), not welded.
 Mesh reference_mesh(const std::string& name) {
   const std::string bundled = test::test_mesh(name + ".obj");
-  return clean_mesh(read_mesh_file(std::filesystem::exists(bundled) ? bundled
-                                                                    : robust_file(name + ".obj")));
+  return clean_mesh(
+      read_mesh_file(std::filesystem::exists(bundled) ? bundled : robust_file(name + ".obj")));
 }
 
 double off_diagonal_max(const Eigen::SparseMatrix<double>& L) {
@@ -194,6 +196,28 @@ TEST(RobustLaplacian, WorksWhereTheCotanSpectrumHasAVertexWithoutArea) {
   const Eigenbasis basis =
       compute_eigenbasis(fan, LaplacianKind::robust, MassKind::barycentric, options);
   EXPECT_EQ(basis.size(), 5);
+}
+
+TEST(RobustLaplacian, EditsWhereTheCotanEditorHasAVertexWithoutArea) {
+  const Mesh fan = reference_mesh("spot_low_fan");
+  const Eigen::VectorXd area = vertex_areas(MassKind::voronoi, fan.positions, fan.triangles);
+  int bare = 0;
+  while (area[bare] > 0) ++bare;
+  EditRegion region;
+  region.roi = vertices_within_distance(fan, bare, 0.05);
+  region.handles = {bare};
+  try {
+    LaplacianEditor(fan, LaplacianKind::cotan, region);
+    FAIL() << "vertex " << bare << " has no area for the cotan editor";
+  } catch (const ParameterError& e) {
+    EXPECT_NE(std::string(e.what()).find("robust"), std::string::npos) << e.what();
+  }
+  const LaplacianEditor editor(fan, LaplacianKind::robust, region);
+  Eigen::MatrixX3d target = fan.positions.row(bare);
+  target(0, 1) += 0.01;
+  const Eigen::MatrixX3d moved = editor.solve(target);
+  EXPECT_TRUE(moved.allFinite());
+  EXPECT_EQ(Eigen::Vector3d(moved.row(bare)), Eigen::Vector3d(target.row(0)));
 }
 
 TEST(RobustLaplacian, OperatorsBuildLAndMFromOneTriangulationForEitherMass) {

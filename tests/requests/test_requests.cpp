@@ -86,6 +86,21 @@ TEST(Requests, SpectrumFromJsonAndFromFlagsIsTheSame) {
   EXPECT_EQ(b.k, a.k);
 }
 
+TEST(Requests, RobustHasOneMassWhicheverIsNamed) {
+  for (const char* mass : {"voronoi", "barycentric"}) {
+    const auto [a, b] = both<requests::SpectrumSpec>(
+        requests::parse_spectrum, {{"laplacian", "robust"}, {"mass", mass}},
+        std::string("--laplacian robust --mass ") + mass);
+    EXPECT_EQ(a.laplacian, LaplacianKind::robust);
+    EXPECT_EQ(a.mass, MassKind::barycentric) << mass;
+    EXPECT_EQ(b.mass, MassKind::barycentric) << mass;
+  }
+  const auto [a, b] = both<requests::SpectrumSpec>(requests::parse_spectrum,
+                                                   {{"laplacian", "robust"}}, "--laplacian robust");
+  EXPECT_EQ(a.mass, MassKind::barycentric);
+  EXPECT_EQ(b.mass, MassKind::barycentric);
+}
+
 TEST(Requests, EveryFilterFromJsonAndFromFlagsIsTheSame) {
   test::TempDir dir;
   { std::ofstream(dir / "frequencies.txt") << "3\n4 9\n"; }

@@ -172,3 +172,41 @@ test('computed spectra persist across a restart; kill -9 during a job leaves the
     fs.rmSync(dataDir, { recursive: true });
   }
 });
+
+test('laplacian "robust": the spectrum and operators match geometry-central; either mass names one spectrum', async () => {
+  const robust = JSON.parse(fs.readFileSync(path.join(testDataDir, 'reference', 'robust', 'robust.json'), 'utf8'));
+  const server = await startServer();
+  const api = client(server);
+  try {
+    const mesh = await upload(api, 'fins.obj', fs.readFileSync(path.join(testDataDir, 'reference', 'robust', 'fins.obj')));
+    assert.equal(mesh.non_manifold_edges, 1);
+    assert.ok(mesh.negative_cotan_weights >= 0);
+    const spectrum = await computeSpectrum(api, mesh.id, { laplacian: 'robust', mass: 'voronoi', k: 6 });
+    assert.equal(spectrum.laplacian, 'robust');
+    assert.equal(spectrum.mass, 'barycentric', 'robust has one mass, named barycentric');
+    const expected = robust.fins.eigenvalues;
+    spectrum.eigenvalues.forEach((value, i) =>
+      assert.ok(Math.abs(value - expected[i]) <= 1e-6 * Math.max(Math.abs(expected[i]), expected[1]), `λ${i}: ${value} vs ${expected[i]}`));
+    // Both mass names find it; the cotan spectrum is another one.
+    for (const query of ['', '?mass=voronoi', '?mass=barycentric'])
+      assert.deepEqual((await json(await api(`/api/meshes/${mesh.id}/spectra/robust${query}`), 200)).eigenvalues, spectrum.eigenvalues);
+    await expectError(await api(`/api/meshes/${mesh.id}/spectra/cotan`), 404, 'not_computed');
+    // The operators are the reference's (L entries within 1e-6 of max(1, |entry|), M to 1e-12).
+    const entries = (text) => new Map(text.trim().split('\n').filter((l) => !l.startsWith('%')).slice(1)
+      .map((l) => l.split(' ')).map(([i, j, v]) => [`${i},${j}`, Number(v)]));
+    for (const [file, tolerance] of [['laplacian', 1e-6], ['mass', 1e-12]]) {
+      const ours = entries(await (await api(`/api/meshes/${mesh.id}/operators/robust/${file}.mtx`)).text());
+      const theirs = entries(fs.readFileSync(path.join(testDataDir, 'reference', 'robust', `fins.robust.${file}.mtx`), 'utf8'));
+      for (const key of new Set([...ours.keys(), ...theirs.keys()])) {
+        const [a, b] = [ours.get(key) ?? 0, theirs.get(key) ?? 0];
+        assert.ok(Math.abs(a - b) <= tolerance * Math.max(1, Math.abs(b)), `${file} ${key}: ${a} vs ${b}`);
+      }
+    }
+    // A spectral filter on the robust spectrum.
+    const response = await api(`/api/meshes/${mesh.id}/filter`,
+      { ...post({ type: 'lowpass', k: 3, laplacian: 'robust' }), headers: { Accept: 'application/json' } });
+    assert.equal((await json(response, 200)).positions.length, mesh.vertices);
+  } finally {
+    await server.stop();
+  }
+});
