@@ -162,8 +162,9 @@ test('upload progress: the bar rises to 100 % while a large file goes up', async
 
 test('the report\'s warnings: the page shows the API\'s warnings for a mesh with flaws', async () => {
   const { page } = ctx;
-  // Three faces on the edge 1–2 (non-manifold), a second component and a vertex no face uses.
-  const obj = 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 0 -1 0\nv 5 5 5\nv 3 0 0\nv 4 0 0\nv 3 1 0\n'
+  // Three faces on the edge 1–2 (non-manifold), a second component (an obtuse triangle: one
+  // negative cotangent weight) and a vertex no face uses.
+  const obj = 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 0 -1 0\nv 5 5 5\nv 3 0 0\nv 4 0 0\nv 3.5 0.1 0\n'
     + 'f 1 2 3\nf 1 2 4\nf 1 2 5\nf 7 8 9\n';
   await page.locator('#file-input').setInputFiles({ name: 'flawed.obj', mimeType: 'text/plain', buffer: Buffer.from(obj) });
   const s = await waitForState(page, (s) => s.report?.name === 'flawed.obj' && !s.busy, { what: 'the flawed mesh' });
@@ -172,6 +173,9 @@ test('the report\'s warnings: the page shows the API\'s warnings for a mesh with
   assert.ok(report.warnings.length >= 3, JSON.stringify(report.warnings));
   await assertReport(page, s, report);
   assert.deepEqual(await page.locator('#report p.warning').allTextContents(), report.warnings.map((w) => `⚠ ${w}`));
+  // The negative weight: the page suggests the robust Laplacian.
+  assert.equal(report.negative_cotan_weights, 1);
+  assert.equal(await page.locator('#report p.warning', { hasText: 'robust' }).count(), 1);
   await page.locator('#panel-mesh summary').click();
   await screenshot(page, 'features-warnings');
   assertNoProblems(ctx.problems);
