@@ -67,6 +67,27 @@ test('reload with the URL hash: the same mesh, operator, panel, eigenvector and 
   }
 });
 
+test('the Laplacian menu: robust computes the robust spectrum, and the hash keeps it', async () => {
+  const ctx = await pageWithHand();
+  try {
+    const { page, id } = ctx;
+    await page.goto(`${ctx.server.url}/#mesh=${id}&panel=spectrum`);
+    await waitForState(page, (s) => s.meshId === id && !s.busy, { what: 'the mesh' });
+    await page.locator('#laplacian').selectOption('robust');
+    await page.locator('#k').fill('12');
+    await page.locator('#compute').click();
+    const s = await waitForState(page, (s) => s.laplacian === 'robust' && s.spectrum?.complete && s.spectrum.count === 12,
+      { what: 'the robust spectrum' });
+    const answer = await (await ctx.api(`/api/meshes/${id}/spectra/robust`)).json();
+    assert.equal(answer.laplacian, 'robust');
+    assert.deepEqual(s.spectrum.eigenvalues, answer.eigenvalues);
+    assert.match(page.url(), /L=robust/);
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
+
 test('reload with the URL hash: the heat and smoothing controls come back with their values', async () => {
   const ctx = await pageWithHand();
   try {
