@@ -35,7 +35,8 @@ constexpr Command kCommands[] = {
      "[--basis-k K]\n"
      "       laplacian_explicit [--lambda 0.5] | laplacian_implicit [--t T] [--mass "
      "voronoi|barycentric] |\n"
-     "         taubin [--lambda 0.5] [--mu -0.53], each [--weights uniform|cotan] [--iterations "
+     "         taubin [--lambda 0.5] [--mu -0.53], each [--weights uniform|cotan|robust] "
+     "[--iterations "
      "10]\n"
      "       lists are comma-separated or @FILE (whitespace-separated values)",
      lapmesh::commands::filter},

@@ -763,26 +763,26 @@ components:
           description: "x ← x − λ D⁻¹ L x per iteration"
           properties:
             type: {type: string, enum: [laplacian_explicit]}
-            weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
+            weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
         - type: object
           additionalProperties: false
           required: [type]
-          description: "(M + t L) x' = M x per iteration; M = I for uniform weights, the lumped mass for cotan"
+          description: "(M + t L) x' = M x per iteration; M = I for uniform weights, the lumped mass for cotan, the robust Laplacian's own for robust"
           properties:
             type: {type: string, enum: [laplacian_implicit]}
-            weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
+            weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             t: {type: number, minimum: 0, description: "time step; default 1 for uniform weights (dimensionless), 0.001 × surface area for cotan (an area)"}
-            mass: {type: string, enum: [voronoi, barycentric], default: voronoi, description: M for cotan weights}
+            mass: {type: string, enum: [voronoi, barycentric], default: voronoi, description: "M for cotan weights (robust weights have their one mass)"}
         - type: object
           additionalProperties: false
           required: [type]
           description: "a λ step then a μ step per iteration"
           properties:
             type: {type: string, enum: [taubin]}
-            weights: {type: string, enum: [uniform, cotan], default: uniform, description: the graph or the cotangent Laplacian}
+            weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
             mu: {type: number, minimum: -1, default: -0.53, description: "−1 ≤ μ < −λ"}

@@ -10,6 +10,7 @@
 
 #include "lapmesh/error.h"
 #include "lapmesh/laplacian.h"
+#include "lapmesh/operators.h"
 #include "sparse_cholesky.h"
 
 namespace lapmesh {
@@ -34,17 +35,20 @@ void check_lambda(const char* what, double lambda) {
     throw ParameterError(std::string(what) + ": lambda must be in (0, 1], got " + number(lambda));
 }
 
-Eigen::SparseMatrix<double> smoothing_laplacian(const Mesh& mesh, SmoothingWeights weights) {
-  return laplacian(
-      weights == SmoothingWeights::uniform ? LaplacianKind::graph : LaplacianKind::cotan,
-      mesh.positions, mesh.triangles);
+// The weights' Laplacian and mass (ones for uniform weights), built together: the robust
+// Laplacian's come from one intrinsic triangulation.
+LaplaceOperators smoothing_operators(const Mesh& mesh, SmoothingWeights weights, MassKind mass) {
+  static constexpr LaplacianKind kKind[] = {LaplacianKind::graph, LaplacianKind::cotan,  // in order
+                                            LaplacianKind::robust};
+  return laplace_operators(kKind[static_cast<int>(weights)], mass, mesh.positions, mesh.triangles);
 }
 
 // D^-1 L in row-major storage, so a step is one pass over the rows. A row with no positive
 // weight (all faces degenerate) is left empty: the vertex is fixed.
 Eigen::SparseMatrix<double, Eigen::RowMajor> normalized_laplacian(const Mesh& mesh,
                                                                   SmoothingWeights weights) {
-  const Eigen::SparseMatrix<double> L = smoothing_laplacian(mesh, weights);
+  const Eigen::SparseMatrix<double> L =
+      smoothing_operators(mesh, weights, MassKind::voronoi).laplacian;
   const Eigen::VectorXd diagonal = L.diagonal();
   const Eigen::VectorXd inverse =
       diagonal.unaryExpr([](double d) { return d > 0.0 ? 1.0 / d : 0.0; });
@@ -95,12 +99,14 @@ Eigen::MatrixX3d explicit_steps(const Mesh& mesh, SmoothingWeights weights,
 SmoothingWeights parse_smoothing_weights(std::string_view name) {
   if (name == "uniform") return SmoothingWeights::uniform;
   if (name == "cotan") return SmoothingWeights::cotan;
+  if (name == "robust") return SmoothingWeights::robust;
   throw ParameterError("unknown smoothing weights '" + std::string(name) +
-                       "' (expected uniform or cotan)");
+                       "' (expected uniform, cotan or robust)");
 }
 
 const char* to_string(SmoothingWeights weights) {
-  return weights == SmoothingWeights::uniform ? "uniform" : "cotan";
+  static constexpr const char* kNames[] = {"uniform", "cotan", "robust"};
+  return kNames[static_cast<int>(weights)];
 }
 
 Eigen::MatrixX3d explicit_smoothing(const Mesh& mesh, SmoothingWeights weights, double lambda,
@@ -128,16 +134,12 @@ Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, 
   if (!(t >= 0.0) || !std::isfinite(t))
     throw ParameterError("implicit smoothing: t must be a finite number >= 0, got " + number(t));
   check_iterations("implicit smoothing", iterations);
-  const int n = mesh.vertex_count();
-  Eigen::VectorXd masses = Eigen::VectorXd::Ones(n);
-  if (weights == SmoothingWeights::cotan) {
-    // A zero-area vertex (all its faces degenerate) has an empty row in L as well; mass 1 keeps
-    // M + t L definite and the vertex where it is.
-    masses = vertex_areas(mass, mesh.positions, mesh.triangles).unaryExpr([](double area) {
-      return area > 0.0 ? area : 1.0;
-    });
-  }
-  Eigen::SparseMatrix<double> system = t * smoothing_laplacian(mesh, weights);
+  const LaplaceOperators ops = smoothing_operators(mesh, weights, mass);
+  // A zero-area vertex (all its faces degenerate; cotan only) has an empty row in L as well;
+  // mass 1 keeps M + t L definite and the vertex where it is.
+  const Eigen::VectorXd masses =
+      ops.mass.unaryExpr([](double area) { return area > 0.0 ? area : 1.0; });
+  Eigen::SparseMatrix<double> system = t * ops.laplacian;
   system.diagonal() += masses;
 
   std::unique_ptr<SparseCholesky> cholesky;

@@ -15,6 +15,7 @@
 #include "lapmesh/operators.h"
 #include "lapmesh/primitives.h"
 #include "lapmesh/robust_laplacian.h"
+#include "lapmesh/smoothing.h"
 #include "lapmesh/spectrum.h"
 #include "support.h"
 
@@ -218,6 +219,26 @@ TEST(RobustLaplacian, EditsWhereTheCotanEditorHasAVertexWithoutArea) {
   const Eigen::MatrixX3d moved = editor.solve(target);
   EXPECT_TRUE(moved.allFinite());
   EXPECT_EQ(Eigen::Vector3d(moved.row(bare)), Eigen::Vector3d(target.row(0)));
+}
+
+TEST(RobustLaplacian, SmoothingWithRobustWeights) {
+  EXPECT_EQ(parse_smoothing_weights("robust"), SmoothingWeights::robust);
+  EXPECT_STREQ(to_string(SmoothingWeights::robust), "robust");
+  // On an icosphere the robust Laplacian is the cotan one: the same smoothing.
+  const Mesh sphere = icosphere(3);
+  EXPECT_LE(test::max_distance(explicit_smoothing(sphere, SmoothingWeights::robust, 0.5, 5),
+                               explicit_smoothing(sphere, SmoothingWeights::cotan, 0.5, 5)),
+            1e-12);
+  EXPECT_LE(test::max_distance(implicit_smoothing(sphere, SmoothingWeights::robust, 1e-3, 3),
+                               implicit_smoothing(sphere, SmoothingWeights::cotan, 1e-3, 3,
+                                                  MassKind::barycentric)),
+            1e-12);
+  // Where cotan weights are negative and areas zero, robust smoothing moves every vertex finitely.
+  const Mesh fan = reference_mesh("spot_low_fan");
+  const Eigen::MatrixX3d smoothed = implicit_smoothing(
+      fan, SmoothingWeights::robust, default_implicit_time_step(fan, SmoothingWeights::robust), 2);
+  EXPECT_TRUE(smoothed.allFinite());
+  EXPECT_GT(test::max_distance(smoothed, fan.positions), 0.0);
 }
 
 TEST(RobustLaplacian, OperatorsBuildLAndMFromOneTriangulationForEitherMass) {

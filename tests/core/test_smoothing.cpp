@@ -173,7 +173,7 @@ TEST(Smoothing, BadParametersAreClearErrors) {
             }).find("got inf"),
             std::string::npos);
   EXPECT_EQ(test::parameter_error_of([] { parse_smoothing_weights("fancy"); }),
-            "unknown smoothing weights 'fancy' (expected uniform or cotan)");
+            "unknown smoothing weights 'fancy' (expected uniform, cotan or robust)");
 }
 
 }  // namespace

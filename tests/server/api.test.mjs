@@ -236,7 +236,7 @@ test('implicit smoothing takes the CLI options (t, weights, mass) and gives the 
   for (const [body, message] of [
     [{ t: -1 }, /"t" must be a finite number >= 0, got -1/],
     [{ t: 'long' }, /"t" must be a finite number/],
-    [{ weights: 'umbrella' }, /"weights": .*expected uniform or cotan/],
+    [{ weights: 'umbrella' }, /"weights": .*expected uniform, cotan or robust/],
     [{ mass: 'lumpy' }, /lumpy/],
     [{ iterations: 0 }, /"iterations" must be between 1 and 10000, got 0/],
     [{ mu: -0.6 }, /unknown field "mu"/],

@@ -14,11 +14,12 @@
 namespace lapmesh {
 
 // Edge weights of the smoothing operator: uniform (every neighbour counts the same, the graph
-// Laplacian) or cotan (the cotangent Laplacian, which moves vertices along the surface normal
-// rather than along the mesh's sampling).
-enum class SmoothingWeights { uniform, cotan };
+// Laplacian), cotan (the cotangent Laplacian, which moves vertices along the surface normal
+// rather than along the mesh's sampling) or robust (robust_laplacian.h: no negative weights on
+// obtuse, degenerate or non-manifold triangles; its mass is its intrinsic barycentric one).
+enum class SmoothingWeights { uniform, cotan, robust };
 
-// "uniform" or "cotan"; anything else throws ParameterError.
+// "uniform", "cotan" or "robust"; anything else throws ParameterError.
 SmoothingWeights parse_smoothing_weights(std::string_view name);
 const char* to_string(SmoothingWeights weights);
 
@@ -41,8 +42,9 @@ Eigen::MatrixX3d taubin_smoothing(const Mesh& mesh, SmoothingWeights weights, do
                                   const std::atomic<bool>* cancel = nullptr);
 
 // Implicit smoothing (Desbrun et al. 1999, backward Euler on the heat equation): each iteration
-// solves (M + t L) x' = M x, with M the identity for uniform weights and the lumped mass (`mass`)
-// for cotan weights, so t is dimensionless for uniform weights and an area for cotan weights.
+// solves (M + t L) x' = M x, with M the identity for uniform weights and the lumped mass (`mass`;
+// robust weights have their own, operators.h) otherwise, so t is dimensionless for uniform
+// weights and an area for the others.
 // M + t L is factorised once (sparse Cholesky) and every iteration reuses the factor. Unlike
 // explicit smoothing it is stable for any t.
 // Inputs: mesh, t >= 0 (finite), 1 <= iterations <= 10000. Output: n x 3 positions.
@@ -51,8 +53,8 @@ Eigen::MatrixX3d implicit_smoothing(const Mesh& mesh, SmoothingWeights weights, 
                                     const std::atomic<bool>* cancel = nullptr);
 
 // The time step implicit smoothing uses when none is given (the CLI and the HTTP API alike): 1 for
-// uniform weights; 0.001 x the surface area for cotan weights, where t is an area, so the default
-// smooths a mesh the same at any scale.
+// uniform weights; 0.001 x the surface area for cotan and robust weights, where t is an area, so
+// the default smooths a mesh the same at any scale.
 double default_implicit_time_step(const Mesh& mesh, SmoothingWeights weights);
 
 }  // namespace lapmesh
