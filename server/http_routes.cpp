@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cctype>
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -203,15 +204,29 @@ void send_glb(const Request& req, Response& res, Mesh mesh) {
   res.set_content(write_mesh(mesh, MeshFormat::glb, options), "model/gltf-binary");
 }
 
-// Positions in the answer format the client asked for: JSON, raw float32, or GLB (default).
-void send_positions(const Request& req, Response& res, const Mesh& base,
-                    const Eigen::MatrixX3d& positions) {
-  // In-range parameters can still overflow (a stretch rate of 1e308, a handle at 1e308): no
-  // answer carries NaN or infinity, whatever the format.
+// The one answer rule for positions, whatever the format: in-range parameters can still overflow
+// (a stretch rate of 1e300, a handle at 1e308), and a result beyond what an upload may hold is
+// beyond float32 and GLB too (or would be a 200 with infinities there): a 422, never a 200.
+void check_answer_range(const Eigen::MatrixX3d& positions) {
   if (!positions.allFinite())
     throw ApiError(422, "invalid_parameter",
                    "the result is not finite: the parameters move vertices beyond the range of "
                    "double precision; use smaller values");
+  const double largest = positions.size() > 0 ? positions.cwiseAbs().maxCoeff() : 0.0;
+  if (largest > kMaxCoordinate) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.6g", largest);
+    throw ApiError(422, "invalid_parameter",
+                   std::string("the result has a coordinate of ") + text +
+                       ", beyond ±1e15 (the range an upload may have): the parameters move "
+                       "vertices too far; use smaller values");
+  }
+}
+
+// Positions in the answer format the client asked for: JSON, raw float32, or GLB (default).
+void send_positions(const Request& req, Response& res, const Mesh& base,
+                    const Eigen::MatrixX3d& positions) {
+  check_answer_range(positions);
   if (accepts(req, "application/json")) {
     json rows = json::array();
     for (Eigen::Index i = 0; i < positions.rows(); ++i)
@@ -377,7 +392,11 @@ class Router {
       : http_(http), metrics_(metrics), max_body_(max_body) {}
 
   // "{name}" in the path matches one path segment without dots, passed in req.matches.
-  void add(const std::string& method, const std::string& path, Handler handler) {
+  // `computes`: the handler takes a work slot (http_server.h); the cheap answers (health,
+  // metrics, the route list and the spec) take none, so they are answered while every slot is
+  // busy.
+  void add(const std::string& method, const std::string& path, Handler handler,
+           bool computes = true) {
     routes_.push_back({method, path});
     const std::string pattern = route_pattern(path);
     auto timed = [this, method, path](const Request& req, Response& res, const Handler& handler) {
@@ -389,9 +408,13 @@ class Router {
       set_server_timing(res, seconds);
       metrics_.record(method, path, res.status, seconds);
     };
-    // The handler computes with a work slot (http_server.h), taken once the body is read.
-    const Handler working = [handler](const Request& req, Response& res) {
-      ConnectionThreads::acquire(ConnectionThreads::Slot::work);
+    // The handler computes with a work slot (http_server.h), taken once the body is read and
+    // given back once the answer is made: sending it, at the client's pace, needs none.
+    const Handler working = [handler, computes](const Request& req, Response& res) {
+      if (computes) ConnectionThreads::acquire(ConnectionThreads::Slot::work);
+      struct Release {
+        ~Release() { ConnectionThreads::release(ConnectionThreads::Slot::work); }
+      } release;
       handler(req, res);
     };
     if (method == "GET") {
@@ -418,6 +441,12 @@ class Router {
     }
   }
   const std::vector<Route>& routes() const { return routes_; }
+  // Whether a route reads a body for this method and path (POST routes alone do).
+  bool takes_body(const std::string& method, const std::string& path) const {
+    return std::any_of(routes_.begin(), routes_.end(), [&](const Route& route) {
+      return route.method == method && method == "POST" && route_matches(route.path, path);
+    });
+  }
   // The methods of the routes whose path matches (for a 405's Allow), HEAD with GET.
   std::string allowed_methods(const std::string& path) const {
     std::string allow;
@@ -445,12 +474,48 @@ class Router {
   std::vector<Route> routes_;
 };
 
+// A request answered without its body being read: what follows on the connection is not a
+// request, so it closes (the lingering close drops the body, and the client gets this answer
+// rather than a reset or a 400 for its body's bytes).
+void refuse_unread(const Request& req, Response& res, Metrics& metrics, int status,
+                   const std::string& code, const std::string& message, const char* label) {
+  send_error(res, status, code, message);
+  res.set_header("Connection", "close");
+  set_server_timing(res);
+  HttpServer::close_after_answer();
+  metrics.record(req.method, label, status, 0.0);
+}
+
+std::string no_route(const Request& req) { return "no route for " + req.method + " " + req.path; }
+std::string not_a_method(const Request& req, const std::string& allow) {
+  return req.method + " is not a method of " + req.path + " (allowed: " + allow + ")";
+}
+
+bool is_allowed(const std::string& allow, const std::string& method) {
+  for (std::size_t at = 0; at < allow.size();) {
+    const std::size_t end = std::min(allow.find(", ", at), allow.size());
+    if (allow.compare(at, end - at, method) == 0) return true;
+    at = end + 2;
+  }
+  return false;
+}
+
 bool token_matches(const std::string& given, const std::string& token) {
   // Constant time in the token's length, so the comparison leaks nothing about it.
   unsigned char diff = given.size() != token.size();
   for (std::size_t i = 0; i < token.size(); ++i)
     diff |= static_cast<unsigned char>(token[i] ^ (i < given.size() ? given[i] : 0));
   return diff == 0;
+}
+
+// "Authorization: Bearer <token>", the scheme in any case (RFC 9110, 11.1).
+bool authorized(const Request& req, const std::string& token) {
+  const std::string header = req.get_header_value("Authorization");
+  constexpr std::string_view scheme = "bearer ";
+  if (header.size() < scheme.size()) return false;
+  for (std::size_t i = 0; i < scheme.size(); ++i)
+    if (std::tolower(static_cast<unsigned char>(header[i])) != scheme[i]) return false;
+  return token_matches(header.substr(scheme.size()), token);
 }
 
 }  // namespace
@@ -460,19 +525,28 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   auto router = std::make_shared<Router>(http, metrics, service.options().max_upload_bytes);
   Router& r = *router;
 
-  r.add("GET", "/api", [router](const Request&, Response& res) {
-    json routes = json::array();
-    for (const Route& route : router->routes())
-      routes.push_back({{"method", route.method}, {"path", route.path}});
-    send_json(res, 200, {{"routes", routes}});
-  });
+  constexpr bool kCheap = false;  // needs no work slot (Router::add)
+  r.add(
+      "GET", "/api",
+      [router](const Request&, Response& res) {
+        json routes = json::array();
+        for (const Route& route : router->routes())
+          routes.push_back({{"method", route.method}, {"path", route.path}});
+        send_json(res, 200, {{"routes", routes}});
+      },
+      kCheap);
 
-  r.add("GET", "/api/health", [](const Request&, Response& res) {
-    send_json(res, 200, {{"status", "ok"}, {"version", kVersion}});
-  });
+  r.add(
+      "GET", "/api/health",
+      [](const Request&, Response& res) {
+        send_json(res, 200, {{"status", "ok"}, {"version", kVersion}});
+      },
+      kCheap);
 
-  r.add("GET", "/api/openapi.yaml",
-        [](const Request&, Response& res) { res.set_content(openapi_yaml(), "application/yaml"); });
+  r.add(
+      "GET", "/api/openapi.yaml",
+      [](const Request&, Response& res) { res.set_content(openapi_yaml(), "application/yaml"); },
+      kCheap);
 
   // ---- meshes ----
   r.add("POST", "/api/meshes", [&service](const Request& req, Response& res) {
@@ -658,6 +732,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     Eigen::MatrixX3d rows(static_cast<Eigen::Index>(edit.roi.size()), 3);
     for (std::size_t i = 0; i < edit.roi.size(); ++i)
       rows.row(static_cast<Eigen::Index>(i)) = edit.positions.row(edit.roi[i]);
+    check_answer_range(rows);
     if (accepts(req, "application/json")) {
       json positions = json::array();
       for (Eigen::Index i = 0; i < rows.rows(); ++i)
@@ -688,40 +763,31 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     send_json(res, 200, {{"vertices", *roi}, {"count", roi->size()}});
   });
 
-  r.add("GET", "/metrics", [&service, &metrics](const Request&, Response& res) {
-    res.set_content(
-        metrics.render(service.cache().stats(), service.jobs().counts(),
-                       {service.job_memory_reserved(), service.options().job_memory_bytes}),
-        "text/plain; version=0.0.4");
-  });
+  r.add(
+      "GET", "/metrics",
+      [&service, &metrics](const Request&, Response& res) {
+        res.set_content(
+            metrics.render(service.cache().stats(), service.jobs().counts(),
+                           {service.job_memory_reserved(), service.options().job_memory_bytes}),
+            "text/plain; version=0.0.4");
+      },
+      kCheap);
 
   // ---- around the routes ----
-  http.set_pre_routing_handler([token = options.token, &metrics,
+  http.set_pre_routing_handler([token = options.token, &metrics, router,
                                 max_body = service.options().max_upload_bytes](const Request& req,
                                                                                Response& res) {
     routing_started = std::chrono::steady_clock::now();
-    // Both framings at once is how requests are smuggled past a proxy that reads the other one
-    // (RFC 9112, 6.3): refused, and the connection closed, since where this body ends is unknown.
-    if (req.has_header("Content-Length") && req.has_header("Transfer-Encoding")) {
-      send_error(res, 400, "invalid_request",
-                 "a request may not have both Content-Length and Transfer-Encoding");
-      res.set_header("Connection", "close");
-      set_server_timing(res);
-      HttpServer::close_after_answer();
-      metrics.record(req.method, "(unmatched)", 400, 0.0);
-      return httplib::Server::HandlerResponse::Handled;
-    }
+    // Framing that a proxy could read otherwise (two Content-Lengths, one beside
+    // Transfer-Encoding, ...) never gets here: the poller answers it 400 (http_server.cpp).
     // A body announced over the limit is refused before it is read: httplib would read and drop
     // all of it first, at whatever pace the client sends it, holding the connection's slot.
     if (const std::string length = req.get_header_value("Content-Length"); !length.empty()) {
       std::size_t announced = 0;
       auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), announced);
       if (ec == std::errc::result_out_of_range || (ec == std::errc() && announced > max_body)) {
-        send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)");
-        res.set_header("Connection", "close");
-        set_server_timing(res);
-        HttpServer::close_after_answer();
-        metrics.record(req.method, "(unmatched)", 413, 0.0);
+        refuse_unread(req, res, metrics, 413, "too_large",
+                      "the request body is over the limit (--max-upload-mb)", "(unmatched)");
         return httplib::Server::HandlerResponse::Handled;
       }
     }
@@ -737,23 +803,36 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       request.ranges.clear();
       request.headers.erase("Range");
     }
-    if (token.empty() || req.path.rfind("/api", 0) != 0)
-      return httplib::Server::HandlerResponse::Unhandled;
-    const std::string header = req.get_header_value("Authorization");
-    const std::string prefix = "Bearer ";
-    if (header.rfind(prefix, 0) == 0 && token_matches(header.substr(prefix.size()), token))
-      return httplib::Server::HandlerResponse::Unhandled;
-    res.set_header("WWW-Authenticate", "Bearer");
-    send_error(res, 401, "unauthorized", "this server needs \"Authorization: Bearer <token>\"");
-    set_server_timing(res);
-    // Its body is not read: what follows on the connection is not a request. The lingering close
-    // drops the body, and the client gets the 401 rather than a 400 for its body's bytes.
-    if (req.get_header_value("Content-Length") != "0") {
-      res.set_header("Connection", "close");
-      HttpServer::close_after_answer();
+    const bool has_body =
+        req.has_header("Transfer-Encoding") || req.get_header_value("Content-Length") != "0";
+    if (!token.empty() && req.path.rfind("/api", 0) == 0 && !authorized(req, token)) {
+      res.set_header("WWW-Authenticate", "Bearer");
+      if (has_body) {
+        refuse_unread(req, res, metrics, 401, "unauthorized",
+                      "this server needs \"Authorization: Bearer <token>\"", "(unauthorized)");
+      } else {
+        send_error(res, 401, "unauthorized", "this server needs \"Authorization: Bearer <token>\"");
+        set_server_timing(res);
+        metrics.record(req.method, "(unauthorized)", 401, 0.0);
+      }
+      return httplib::Server::HandlerResponse::Handled;
     }
-    metrics.record(req.method, "(unauthorized)", 401, 0.0);
-    return httplib::Server::HandlerResponse::Handled;
+    // A body sent where no route reads one is refused before it is read (after auth): a 413, or a
+    // 405 for a known path. httplib would read all of it (inflating a gzip body, past every limit
+    // a body route applies) only to answer 404.
+    if (has_body && !router->takes_body(req.method, req.path)) {
+      const std::string allow = router->allowed_methods(req.path);
+      if (!allow.empty() && !is_allowed(allow, req.method)) {
+        res.set_header("Allow", allow);
+        refuse_unread(req, res, metrics, 405, "method_not_allowed", not_a_method(req, allow),
+                      "(unmatched)");
+      } else {
+        refuse_unread(req, res, metrics, 413, "too_large",
+                      req.method + " " + req.path + " takes no request body", "(unmatched)");
+      }
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
   });
 
   // What httplib answers by itself (no route, body over the limit, unreadable request) gets
@@ -772,15 +851,14 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
         }
       switch (res.status) {
         case 404:
-          send_error(res, 404, "not_found", "no route for " + req.method + " " + req.path);
+          send_error(res, 404, "not_found", no_route(req));
           break;
         case 413:
           send_error(res, 413, "too_large", "the request body is over the limit (--max-upload-mb)");
           break;
         case 405:
           send_error(res, 405, "method_not_allowed",
-                     req.method + " is not a method of " + req.path +
-                         " (allowed: " + res.get_header_value("Allow") + ")");
+                     not_a_method(req, res.get_header_value("Allow")));
           break;
         default:
           send_error(res, res.status, "invalid_request", "the request could not be read");

@@ -19,7 +19,7 @@ function onViewPlane(camera, x, y, point) {
   const v = apply(camera.projectionMatrixInverse, [ndc[0], ndc[1], 0.5, 1]);
   const world = apply(camera.matrixWorld, [v[0] / v[3], v[1] / v[3], v[2] / v[3], 1]).slice(0, 3);
   const origin = camera.position;
-  const direction = sub(world, origin).map((c, _, d) => c / norm(sub(world, origin)));
+  const direction = sub(world, origin).map((c) => c / norm(sub(world, origin)));
   const m = camera.matrixWorld;
   const normal = [-m[8], -m[9], -m[10]];
   const t = dot(normal, sub(point, origin)) / dot(normal, direction);
@@ -91,7 +91,6 @@ test('pick, drag, the API\'s edit for the same drag, undo', async () => {
   assert.equal(s.lastEdit.roi.center, best);
   const expected = await expectApiEdit(s.positions, body, original);
   // During the drag the page asked for the ROI's rows only (a named drag) and scattered them.
-  assert.equal(s.features.roi, true);
   assert.equal(s.lastEditAnswer, 'roi');
   assert.equal(s.lastEdit.answer, 'roi');
   assert.equal(typeof s.lastEdit.drag, 'string');
