@@ -14,7 +14,7 @@ PathLike = Union[str, os.PathLike]
 Progress = Union[None, bool, Callable[[float], Any]]
 Handles = Union[Mapping[int, Sequence[float]], Sequence[Tuple[int, Sequence[float]]]]
 Roi = Union[Sequence[int], npt.NDArray[np.integer], Mapping[str, float]]
-LaplacianName = Literal["cotan", "graph"] | str
+LaplacianName = Literal["cotan", "graph", "robust"] | str
 MassName = Literal["voronoi", "barycentric"] | str
 
 class Error(Exception): ...
@@ -53,7 +53,7 @@ def filter(V: npt.ArrayLike, F: npt.ArrayLike,
            progress: Progress = None) -> npt.NDArray[np.float64]: ...
 def smooth(V: npt.ArrayLike, F: npt.ArrayLike,
            type: Literal["laplacian_explicit", "laplacian_implicit", "taubin"], *,
-           iterations: Optional[int] = None, weights: Optional[Literal["uniform", "cotan"]] = None,
+           iterations: Optional[int] = None, weights: Optional[Literal["uniform", "cotan", "robust"]] = None,
            lambda_: Optional[float] = None, mu: Optional[float] = None,
            t: Optional[float] = None, mass: Optional[MassName] = None) -> npt.NDArray[np.float64]: ...
 def roi(V: npt.ArrayLike, F: npt.ArrayLike, center: int,

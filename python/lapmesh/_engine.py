@@ -67,7 +67,7 @@ def write(path, V, F):
 
 def laplacian(V, F, kind="cotan"):
     """The Laplacian L (n x n, positive semi-definite: L = D - W) as scipy.sparse.csr_matrix;
-    kind "cotan" or "graph" (and what core's parser accepts)."""
+    kind "cotan", "graph" or "robust" (and what core's parser accepts)."""
     V, F = _arrays(V, F)
     data, indices, indptr = _lapmesh.laplacian_csr(V, F, str(kind))
     return scipy.sparse.csr_matrix((data, indices, indptr), shape=(len(V), len(V)))

@@ -31,6 +31,7 @@
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
+#include "lapmesh/operators.h"
 #include "lapmesh/spectrum.h"
 #include "lapmesh/tuning.h"
 #include "requests/fields.h"
@@ -294,9 +295,8 @@ py::array_t<double> filter(const RowPositions& V, const RowTriangles& F, const s
     basis.mass_kind = spec.mass;
     basis.eigenvalues = std::move(*eigenvalues);
     basis.vectors = std::move(*vectors);
-    basis.mass = spec.laplacian == LaplacianKind::graph
-                     ? Eigen::VectorXd::Ones(mesh.vertex_count())
-                     : vertex_areas(spec.mass, mesh.positions, mesh.triangles);
+    // The mass the basis is orthonormal in (the robust Laplacian's is its own).
+    basis.mass = laplace_operators(spec.laplacian, spec.mass, mesh.positions, mesh.triangles).mass;
   }
   return positions_array(run_released(
       [&](const std::atomic<bool>* cancel, std::atomic<double>* fraction) {

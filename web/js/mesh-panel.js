@@ -132,6 +132,7 @@ function renderReport(report) {
     ['non-manifold edges', report.non_manifold_edges],
     ['non-manifold vertices', report.non_manifold_vertices],
     ['degenerate faces', report.degenerate_faces],
+    ['negative cotan weights', report.negative_cotan_weights ?? '–'],
     ['unreferenced vertices removed', report.removed_unreferenced_vertices],
     ['area', report.area.toPrecision(5)],
     ['bbox', `${bbox(report.bbox.min)} → ${bbox(report.bbox.max)}`],
