@@ -34,7 +34,7 @@ constexpr Index kMinBasis = 64, kMaxBasis = 256;
 // least complete), and a restart keeps about half.
 constexpr Index kMinBlocksInBasis = 3;
 // Room for locked pairs past k, in blocks: a cluster of equal eigenvalues cut by k is completed
-// before the run ends, and a longer cluster is a ParameterError (ask for a larger k).
+// before the run ends; a longer cluster grows the room by as much again.
 constexpr Index kClusterBlocks = 2;
 // Cycles in a row that lock nothing before the iteration is declared stuck: a generous bound
 // that only ends runs which have stopped making progress.
@@ -58,9 +58,6 @@ constexpr double kLockDrop = 1e-4;
 // pairs past the 100th at ~1.5e-8 nu (nu is ~200 times below ||T|| there). The A-residuals stay
 // well inside the final check: ~(1e-8 + 1e-10 ||T|| / nu), 1e-7 at the 1000th pair.
 constexpr double kSolveNoise = 1e-10;
-// Relative gap below which eigenvalues count as equal (one cluster) when deciding that the
-// locked pairs go strictly past the k-th eigenvalue.
-constexpr double kClusterTolerance = 1e-6;
 // A group ends at the widest relative gap among its last 1 / kGapWindow (see choose_group).
 constexpr Index kGapWindow = 4;
 // Publishing the locked pairs (a copy of n x count and the caller's work) waits at least this
@@ -86,11 +83,12 @@ KrylovShape krylov_shape(int k, int basis_size, Index n) {
 BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L,
                                    const VectorXd& inv_sqrt_mass, const ShiftInvert& op,
                                    double sigma, const ResidualTolerance& tolerance, int k,
-                                   const SpectrumOptions& options)
+                                   const NullSpace& null, const SpectrumOptions& options)
     : L_(L),
       inv_sqrt_mass_(inv_sqrt_mass),
       op_(op),
       options_(options),
+      null_(null),
       k_(k),
       n_(op.size()),
       shape_(krylov_shape(k, options.basis_size, n_)),
@@ -110,6 +108,24 @@ BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L,
   advise_huge_pages(basis_);
   advise_huge_pages(restarted_);
   H_ = MatrixXd::Zero(m_ + b_, m_ + b_);
+  // The null space is known: locked from the start, the Krylov space is kept orthogonal to it.
+  nlocked_ = std::min<Index>(null.count(), capacity_);
+  null.write(locked_.leftCols(nlocked_));
+  locked_values_.head(nlocked_).setZero();
+}
+
+// Room for a cluster longer than kClusterBlocks blocks: as much again, while the locked pairs,
+// the basis and the next block fit in R^n.
+void BlockKrylovSchur::grow_capacity() {
+  const Index grown = capacity_ + kClusterBlocks * b_;
+  if (grown + m_ + b_ > n_)
+    throw SolverError("spectrum: a cluster of equal eigenvalues at k = " + std::to_string(k_) +
+                      " leaves no room for the Krylov space on " + std::to_string(n_) +
+                      " vertices");
+  locked_.conservativeResize(Eigen::NoChange, grown);
+  locked_values_.conservativeResize(grown);
+  advise_huge_pages(locked_);
+  capacity_ = grown;
 }
 
 // Orthonormalises block_'s leading `count` columns against the locked pairs and the first `cols`
@@ -135,6 +151,9 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
     if (nlocked_ > 0 && pass == 0)
       gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
            1.0, current);
+    // The null space is T's top (nu = 1 / -sigma): what rounding leaves along it after the first
+    // pass grows most when a later pass shrinks the block, so it goes in both (O(n) a column).
+    if (pass == 1) null_.project_out(current);
     const Index from = pass == 0 ? first : 0;
     if (cols > from) {
       const auto against = basis_.middleCols(from, cols - from);
@@ -281,9 +300,7 @@ void BlockKrylovSchur::restart(const RitzPairs& ritz, Index accepted, Index keep
 // by k is complete).
 bool BlockKrylovSchur::done() const {
   if (nlocked_ <= k_) return false;
-  const double last = locked_values_[k_ - 1];
-  return locked_values_[nlocked_ - 1] - last >
-         kClusterTolerance * std::max(std::abs(last), scale_floor_);
+  return cluster_end(locked_values_, k_, nlocked_, scale_floor_) < nlocked_;
 }
 
 // Hands the pairs locked so far to options.locked_pairs (throttled, see spectrum.h): sorted
@@ -312,12 +329,13 @@ void BlockKrylovSchur::publish_locked() {
 
 // Groups are locked in ascending order, but a group's Rayleigh-Ritz values may interleave with
 // the next group's within the tolerance: sorted to be exact, in place, so the basis is never
-// held twice.
+// held twice. The k pairs and the rest of the k-th's cluster.
 ScaledPairs BlockKrylovSchur::sorted_result() {
   permute_in_place(ascending_order(locked_values_, nlocked_), locked_values_.head(nlocked_),
                    locked_.leftCols(nlocked_));
-  locked_.conservativeResize(Eigen::NoChange, k_);
-  return {locked_values_.head(k_), std::move(locked_)};
+  const Index count = cluster_end(locked_values_, k_, nlocked_, scale_floor_);
+  locked_.conservativeResize(Eigen::NoChange, count);
+  return {locked_values_.head(count), std::move(locked_)};
 }
 
 ScaledPairs BlockKrylovSchur::run() {
@@ -335,10 +353,7 @@ ScaledPairs BlockKrylovSchur::run() {
     } else if (++stalled_cycles_ > kMaxStalledCycles) {
       throw SolverError("spectrum: block Krylov iteration did not converge");
     }
-    if (nlocked_ == capacity_ && !done())
-      throw ParameterError("spectrum: a cluster of equal eigenvalues extends more than " +
-                           std::to_string(kClusterBlocks * b_) + " past k = " + std::to_string(k_) +
-                           "; ask for a larger k");
+    if (nlocked_ == capacity_ && !done()) grow_capacity();
     report_progress(options_, static_cast<double>(std::min<Index>(nlocked_, k_)) / k_);
     if (done()) break;
     publish_locked();

@@ -40,13 +40,14 @@ class BlockKrylovSchur {
  public:
   BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& inv_sqrt_mass,
                    const ShiftInvert& op, double sigma, const ResidualTolerance& tolerance, int k,
-                   const SpectrumOptions& options);
+                   const NullSpace& null, const SpectrumOptions& options);
   BlockKrylovSchur(const BlockKrylovSchur&) = delete;
   BlockKrylovSchur& operator=(const BlockKrylovSchur&) = delete;
 
-  // The k pairs, ascending. Throws SolverError (no convergence, collapsed vectors),
-  // ParameterError (a cluster of equal eigenvalues reaching past the locked pairs' capacity),
-  // Cancelled, or what options.locked_pairs throws.
+  // The k pairs, ascending, and the rest of the k-th's cluster of equal eigenvalues; the first
+  // null.count() are the null space's (eigenvalue 0, NullSpace's vectors), never iterated for.
+  // Throws SolverError (no convergence, collapsed vectors, a cluster filling R^n), Cancelled, or
+  // what options.locked_pairs throws.
   ScaledPairs run();
 
  private:
@@ -71,6 +72,7 @@ class BlockKrylovSchur {
   void lock(const RitzPairs& ritz, Eigen::Index accepted);
   void restart(const RitzPairs& ritz, Eigen::Index accepted, Eigen::Index keep);
   bool done() const;
+  void grow_capacity();
   void publish_locked();
   ScaledPairs sorted_result();
 
@@ -78,13 +80,14 @@ class BlockKrylovSchur {
   const Eigen::VectorXd& inv_sqrt_mass_;
   const ShiftInvert& op_;
   const SpectrumOptions& options_;
+  const NullSpace& null_;  // its vectors are the first locked pairs
   const int k_;
   const Eigen::Index n_;
   const KrylovShape shape_;
   const Eigen::Index b_, m_;
-  const Eigen::Index capacity_;  // columns for locked pairs: k and a cluster past it
-  const double nu_max_;          // ||T||: the eigenvalues lambda are >= 0
-  const double scale_floor_;     // the spectrum's scale, for telling equal eigenvalues apart
+  Eigen::Index capacity_;     // columns for locked pairs: k and a cluster past it
+  const double nu_max_;       // ||T||: the eigenvalues lambda are >= 0
+  const double scale_floor_;  // the spectrum's scale, for telling equal eigenvalues apart
 
   Eigen::MatrixXd locked_;  // n x capacity; the first nlocked_ columns are locked pairs
   Eigen::VectorXd locked_values_;

@@ -77,6 +77,52 @@ void ShiftInvert::apply(const Eigen::Ref<const MatrixXd>& X, Eigen::Ref<MatrixXd
   Y = sqrt_mass_.asDiagonal() * Y;
 }
 
+NullSpace::NullSpace(const SparseMatrix& L, const VectorXd& mass) {
+  const Index n = L.rows();
+  std::vector<int> parent(static_cast<size_t>(n));
+  for (Index v = 0; v < n; ++v) parent[v] = static_cast<int>(v);
+  auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (Index j = 0; j < L.outerSize(); ++j)
+    for (SparseMatrix::InnerIterator it(L, j); it; ++it)
+      if (it.row() != j && it.value() != 0) {
+        const int a = find(static_cast<int>(it.row())), b = find(static_cast<int>(j));
+        parent[std::max(a, b)] = std::min(a, b);  // the lowest vertex stays the root
+      }
+  component_.resize(static_cast<size_t>(n));
+  std::vector<int> number(static_cast<size_t>(n), -1);
+  std::vector<double> area;
+  for (Index v = 0; v < n; ++v) {
+    const int root = find(static_cast<int>(v));
+    if (number[root] < 0) {
+      number[root] = static_cast<int>(area.size());
+      area.push_back(0.0);
+    }
+    component_[v] = number[root];
+    area[number[root]] += mass[v];
+  }
+  count_ = static_cast<Index>(area.size());
+  value_.resize(n);
+  for (Index v = 0; v < n; ++v) value_[v] = std::sqrt(mass[v] / area[component_[v]]);
+}
+
+void NullSpace::write(Eigen::Ref<MatrixXd> out) const {
+  out.setZero();
+  for (Index v = 0; v < value_.size(); ++v)
+    if (component_[v] < out.cols()) out(v, component_[v]) = value_[v];
+}
+
+void NullSpace::project_out(Eigen::Ref<MatrixXd> X) const {
+#pragma omp parallel for schedule(static)
+  for (Index c = 0; c < X.cols(); ++c) {
+    std::vector<double> dot(static_cast<size_t>(count_), 0.0);
+    for (Index v = 0; v < X.rows(); ++v) dot[component_[v]] += value_[v] * X(v, c);
+    for (Index v = 0; v < X.rows(); ++v) X(v, c) -= value_[v] * dot[component_[v]];
+  }
+}
+
 Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R,
                         Eigen::Ref<MatrixXd> scratch) {
   const MatrixXd gram = product_tn(W, W);

@@ -6,7 +6,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <memory>
+#include <vector>
 
 #include <Eigen/Core>
 #include <Eigen/SparseCholesky>
@@ -80,6 +82,43 @@ class ShiftInvert {
   std::unique_ptr<SparseCholesky> cholesky_;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt_;
 };
+
+// The null space of L, known in closed form: L 1_c = 0 for the indicator 1_c of each connected
+// component c of L's graph (its non-zero off-diagonal entries), so a mesh of C components has C
+// zero eigenvalues. In scaled coordinates the M-normalised indicators are psi_c = M^(1/2) 1_c /
+// sqrt(area_c), orthonormal (disjoint supports). Components are numbered by their lowest vertex,
+// so the basis is the same for the same L.
+class NullSpace {
+ public:
+  NullSpace(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass);
+  Eigen::Index count() const { return count_; }
+  // The first out.cols() vectors psi_c (scaled coordinates) into `out` (n rows).
+  void write(Eigen::Ref<Eigen::MatrixXd> out) const;
+  // X -= Psi (Psi^T X) for all C vectors at once, O(n) per column whatever C is.
+  void project_out(Eigen::Ref<Eigen::MatrixXd> X) const;
+
+ private:
+  Eigen::Index count_ = 0;
+  std::vector<int> component_;  // per vertex
+  Eigen::VectorXd value_;       // per vertex: psi_c's entry there, sqrt(m_v / area_c)
+};
+
+// Relative gap below which eigenvalues count as equal (one cluster): a cluster that k cuts is
+// returned whole.
+constexpr double kClusterTolerance = 1e-6;
+
+// The end of the cluster of values[k - 1] (ascending values, `available` of them): the first
+// index from k on whose value is more than kClusterTolerance x max(|values[k - 1]|, scale)
+// above it, or `available`.
+inline Eigen::Index cluster_end(const Eigen::VectorXd& values, Eigen::Index k,
+                                Eigen::Index available, double scale) {
+  const double last = values[k - 1];
+  Eigen::Index end = k;
+  while (end < available &&
+         values[end] - last <= kClusterTolerance * std::max(std::abs(last), scale))
+    ++end;
+  return end;
+}
 
 // Eigenpairs in scaled coordinates, ascending.
 struct ScaledPairs {

@@ -97,11 +97,34 @@ constexpr double kLanczosApplicationsPerColumn = 3.0;
 // column norm first, then on the nearly orthonormal result (see lanczos_pairs).
 constexpr double kLanczosFirstDrop = 1e-18, kLanczosSecondDrop = 1e-3;
 
-ScaledPairs dense_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, int k) {
-  const MatrixXd A = inv_sqrt_mass.asDiagonal() * MatrixXd(L) * inv_sqrt_mass.asDiagonal();
+// On the complement of the null space (A projected, P A P: the null space's eigenvalues become 0
+// exactly and its vectors are replaced by NullSpace's), so the zero pairs are the same whatever
+// the method. k pairs and the rest of the k-th's cluster.
+ScaledPairs dense_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, int k,
+                        const NullSpace& null, double scale) {
+  MatrixXd A = inv_sqrt_mass.asDiagonal() * MatrixXd(L) * inv_sqrt_mass.asDiagonal();
+  null.project_out(A);
+  A.transposeInPlace();
+  null.project_out(A);
+  A = 0.5 * (A + A.transpose()).eval();
   Eigen::SelfAdjointEigenSolver<MatrixXd> solver(A);
   if (solver.info() != Eigen::Success) throw SolverError("spectrum: dense solve failed");
-  return {solver.eigenvalues().head(k), solver.eigenvectors().leftCols(k)};
+  // The projected A has C exact null directions (up to rounding) and the rest: the C smallest
+  // are those, replaced by NullSpace's exact vectors.
+  const Index zeros = null.count(), n = A.rows();
+  VectorXd values = solver.eigenvalues();
+  values.head(zeros).setZero();
+  const Index count = cluster_end(values, k, n, scale);
+  ScaledPairs pairs{values.head(count), solver.eigenvectors().leftCols(count)};
+  null.write(pairs.vectors.leftCols(std::min<Index>(zeros, count)));
+  return pairs;
+}
+
+// The first k of the null space's pairs (k <= its dimension): no solve at all.
+ScaledPairs null_pairs(const NullSpace& null, Index n, int k) {
+  ScaledPairs pairs{VectorXd::Zero(k), MatrixXd(n, k)};
+  null.write(pairs.vectors);
+  return pairs;
 }
 
 // Spectra's operator interface over ShiftInvert, counting applications for progress and
@@ -109,20 +132,26 @@ ScaledPairs dense_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, in
 class SpectraShiftInvertOp {
  public:
   using Scalar = double;
-  SpectraShiftInvertOp(const ShiftInvert& op, const SpectrumOptions& options, double expected)
-      : op_(op), options_(options), expected_(expected) {}
+  SpectraShiftInvertOp(const ShiftInvert& op, const NullSpace& null, const SpectrumOptions& options,
+                       double expected)
+      : op_(op), null_(null), options_(options), expected_(expected) {}
   Index rows() const { return op_.size(); }
   Index cols() const { return op_.size(); }
   void set_shift(double) {}  // the factor is built for the solver's sigma beforehand
   void perform_op(const double* x_in, double* y_out) const {
     check_cancel(options_);
-    Eigen::Map<const VectorXd> x(x_in, rows());
-    Eigen::Map<VectorXd>(y_out, rows()) = op_.apply(x);
+    // P T P: the null space's nu become 0, so Lanczos finds only the non-zero eigenvalues.
+    VectorXd x = Eigen::Map<const VectorXd>(x_in, rows());
+    null_.project_out(x);
+    Eigen::Map<VectorXd> y(y_out, rows());
+    y = op_.apply(x);
+    null_.project_out(y);
     report_progress(options_, ++applications_ / expected_);
   }
 
  private:
   const ShiftInvert& op_;
+  const NullSpace& null_;
   const SpectrumOptions& options_;
   double expected_;
   mutable double applications_ = 0;
@@ -130,12 +159,15 @@ class SpectraShiftInvertOp {
 
 // Spectra's vectors are eigenvectors of T to its tolerance; one more application of T and a
 // Rayleigh-Ritz step give them small A-residuals too.
+// The null space is projected out (SpectraShiftInvertOp) and its pairs put first: `wanted`
+// non-zero pairs follow the null space's.
 ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
-                          const ShiftInvert& op, double sigma, int wanted,
+                          const ShiftInvert& op, double sigma, int wanted, const NullSpace& null,
                           const SpectrumOptions& options) {
   const Index n = op.size();
-  const Index ncv = std::min<Index>(n, std::max<Index>(2 * wanted + 1, wanted + kLanczosMinExtra));
-  SpectraShiftInvertOp spectra_op(op, options,
+  const Index ncv =
+      std::min<Index>(n - null.count(), std::max<Index>(2 * wanted + 1, wanted + kLanczosMinExtra));
+  SpectraShiftInvertOp spectra_op(op, null, options,
                                   kLanczosApplicationsPerColumn * static_cast<double>(ncv));
   Spectra::SymEigsShiftSolver<SpectraShiftInvertOp> solver(spectra_op, wanted, ncv, sigma);
   solver.init();
@@ -144,6 +176,7 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   if (solver.info() != Spectra::CompInfo::Successful)
     throw SolverError("spectrum: Lanczos did not converge");
   MatrixXd W = op.apply(solver.eigenvectors());
+  null.project_out(W);
   // Twice: the Gram-matrix route leaves errors of cond(W)^2 eps, which a second pass on the
   // nearly orthonormal result removes.
   const Index count = W.cols();
@@ -152,9 +185,14 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   if (orthonormal_range(W, kLanczosFirstDrop * scale, unused, scratch) != count ||
       orthonormal_range(W, kLanczosSecondDrop, unused, scratch) != count)
     throw SolverError("spectrum: converged vectors collapsed");
+  const Index zeros = null.count();
   ScaledPairs pairs;
-  pairs.vectors.resize(W.rows(), count);
-  pairs.values = rayleigh_ritz(L, inv_sqrt_mass, W, scratch, pairs.vectors);
+  pairs.vectors.resize(W.rows(), zeros + count);
+  null.write(pairs.vectors.leftCols(zeros));
+  pairs.values.resize(zeros + count);
+  pairs.values.head(zeros).setZero();
+  pairs.values.tail(count) =
+      rayleigh_ritz(L, inv_sqrt_mass, W, scratch, pairs.vectors.rightCols(count));
   return pairs;
 }
 
@@ -235,22 +273,29 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
   ScaledPairs pairs;
   // "iterations" is everything after the factorisation, the final checks included.
   auto start = Clock::now();
-  if (method == SpectrumMethod::dense) {
-    pairs = dense_pairs(L, inv_sqrt_mass, k);
+  const NullSpace null(L, mass);
+  if (k <= null.count()) {
+    pairs = null_pairs(null, n, k);
+  } else if (method == SpectrumMethod::dense) {
+    pairs = dense_pairs(L, inv_sqrt_mass, k, null, tolerance.spectrum_scale());
   } else {
     const ShiftInvert op(L, mass, sigma);
     local.factorization_seconds = seconds_since(start);
     check_cancel(options);
     start = Clock::now();
     if (method == SpectrumMethod::lanczos) {
-      // A margin past k, so that a cluster cut by k is complete in the answer.
-      const int wanted = std::min<int>(static_cast<int>(n / 2),
-                                       k + std::max(kLanczosMinMargin, k / kLanczosMarginDivisor));
-      pairs = lanczos_pairs(L, inv_sqrt_mass, op, sigma, wanted, options);
-      pairs.values.conservativeResize(k);
-      pairs.vectors.conservativeResize(Eigen::NoChange, k);
+      // A margin past k, so that a cluster cut by k is complete in the answer (within it).
+      const int nonzero = k - static_cast<int>(null.count());
+      const int wanted =
+          std::min<int>(static_cast<int>(n / 2),
+                        nonzero + std::max(kLanczosMinMargin, nonzero / kLanczosMarginDivisor));
+      pairs = lanczos_pairs(L, inv_sqrt_mass, op, sigma, wanted, null, options);
+      const Index count =
+          cluster_end(pairs.values, k, pairs.values.size() - 1, tolerance.spectrum_scale());
+      pairs.values.conservativeResize(count);
+      pairs.vectors.conservativeResize(Eigen::NoChange, count);
     } else {
-      pairs = BlockKrylovSchur(L, inv_sqrt_mass, op, sigma, tolerance, k, options).run();
+      pairs = BlockKrylovSchur(L, inv_sqrt_mass, op, sigma, tolerance, k, null, options).run();
     }
   }
   check_pairs(L, inv_sqrt_mass, pairs, tolerance);

@@ -52,12 +52,15 @@ double orthonormality_defect(const Eigenbasis& basis) {
   return (gram - Eigen::MatrixXd::Identity(basis.size(), basis.size())).cwiseAbs().maxCoeff();
 }
 
-// max_i ||L phi_i - lambda_i M phi_i||_{M^-1} / max(lambda_i, lambda_1): relative residuals.
+// max_i ||L phi_i - lambda_i M phi_i||_{M^-1} / max(lambda_i, the first non-zero lambda):
+// relative residuals.
 double worst_residual(const Eigen::SparseMatrix<double>& L, const Eigenbasis& basis) {
   const Eigen::MatrixXd residual =
       L * basis.vectors - basis.mass.asDiagonal() * basis.vectors * basis.eigenvalues.asDiagonal();
   double worst = 0;
-  const double floor = basis.eigenvalues[std::min(1, basis.size() - 1)];
+  int first = std::min(1, basis.size() - 1);
+  while (first + 1 < basis.size() && basis.eigenvalues[first] == 0) ++first;
+  const double floor = basis.eigenvalues[first];
   for (int i = 0; i < basis.size(); ++i) {
     const double norm = std::sqrt(residual.col(i).cwiseAbs2().cwiseQuotient(basis.mass).sum());
     worst = std::max(worst, norm / std::max(std::abs(basis.eigenvalues[i]), floor));
@@ -271,6 +274,88 @@ TEST(Spectrum, TwoComponentsHaveTwoZeroEigenvalues) {
     EXPECT_NEAR(basis.eigenvalues[1], 0.0, 1e-9);
     EXPECT_NEAR(basis.eigenvalues[2], 2.0, 0.05);  // the l = 1 harmonics of both spheres
     EXPECT_NEAR(basis.eigenvalues[7], 2.0, 0.05);
+  }
+}
+
+// `copies` icospheres(1) of radius 1 + 0.1 i placed apart: as many components, each with its
+// own spectrum (the unit one's divided by the radius squared), l = 1 a triple in each.
+Mesh scattered_spheres(int copies) {
+  const Mesh a = icosphere(1);
+  const int n = a.vertex_count(), m = a.face_count();
+  Mesh mesh;
+  mesh.positions.resize(copies * n, 3);
+  mesh.triangles.resize(copies * m, 3);
+  for (int i = 0; i < copies; ++i) {
+    mesh.positions.middleRows(i * n, n) =
+        (a.positions * (1 + 0.1 * i)).rowwise() + Eigen::RowVector3d(10.0 * i, 0, 0);
+    mesh.triangles.middleRows(i * m, m) = (a.triangles.array() + i * n).matrix();
+  }
+  return mesh;
+}
+
+TEST(Spectrum, ManyComponentsGiveTheirIndicatorsAsZeroPairs) {
+  const Mesh mesh = scattered_spheres(44);  // 1,848 vertices: the block method
+  const Eigen::SparseMatrix<double> L = cotan_laplacian(mesh.positions, mesh.triangles);
+  const int n = mesh.vertex_count(), per = icosphere(1).vertex_count();
+  // k = 20 < 44 zero eigenvalues: refused before ("a cluster of equal eigenvalues extends more
+  // than 8 past k"), now the first 20 indicators, no solve.
+  const Eigenbasis zeros =
+      compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(20));
+  ASSERT_EQ(zeros.size(), 20);
+  EXPECT_EQ(zeros.eigenvalues, Eigen::VectorXd::Zero(20));
+  EXPECT_LT(orthonormality_defect(zeros), 1e-12);
+  for (int c = 0; c < 20; ++c) {
+    const double area = zeros.mass.segment(c * per, per).sum();
+    for (int v = 0; v < n; ++v)
+      ASSERT_NEAR(zeros.vectors(v, c), v / per == c ? 1 / std::sqrt(area) : 0.0, 1e-12);
+  }
+  // k = 48: the 44 zeros, then 4 of the two largest spheres' l = 1 triples: the second triple is
+  // cut, so it is returned whole (50 pairs). (The dense solve's extension: the next test.)
+  for (const SpectrumMethod method : {SpectrumMethod::block, SpectrumMethod::lanczos}) {
+    const Eigenbasis basis =
+        compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, with(48, method));
+    ASSERT_EQ(basis.size(), 50);
+    EXPECT_EQ(basis.eigenvalues.head(44), Eigen::VectorXd::Zero(44));
+    // Independently: each component alone by a dense generalised solve, all values merged.
+    std::vector<double> expected;
+    const Mesh one = icosphere(1);
+    for (int i = 0; i < 44; ++i) {
+      Mesh scaled = one;
+      scaled.positions *= 1 + 0.1 * i;
+      const Eigenbasis alone = test::dense_eigenbasis(scaled, LaplacianKind::cotan, 4);
+      for (int j = 0; j < 4; ++j) expected.push_back(j == 0 ? 0.0 : alone.eigenvalues[j]);
+    }
+    std::sort(expected.begin(), expected.end());
+    for (int i = 44; i < 50; ++i)
+      EXPECT_NEAR(basis.eigenvalues[i], expected[i], 1e-9 * expected[i]) << i;
+    EXPECT_LT(orthonormality_defect(basis), 1e-10);
+    EXPECT_LT(worst_residual(L, basis), 1e-6);
+    EXPECT_EQ(eigenvalues_below(L, basis.mass, 0.5 * (expected[49] + expected[50])), 50);
+  }
+  // The same request gives the same bytes.
+  const Eigenbasis first = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi,
+                                              with(48, SpectrumMethod::block));
+  const Eigenbasis again = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi,
+                                              with(48, SpectrumMethod::block));
+  EXPECT_EQ(first.eigenvalues, again.eigenvalues);
+  EXPECT_EQ(first.vectors, again.vectors);
+}
+
+TEST(Spectrum, SphereClustersCutByKAreExtended) {
+  // l(l+1) has multiplicity 2l+1 on the sphere; the icosahedral symmetry keeps l = 1 (3) and
+  // l = 2 (5) exact clusters on an icosphere.
+  const Mesh small = icosphere(2), large = icosphere(4);  // 162 (dense), 2,562 vertices
+  for (const auto& [mesh, method] :
+       {std::pair{&small, SpectrumMethod::automatic}, std::pair{&large, SpectrumMethod::block},
+        std::pair{&large, SpectrumMethod::lanczos}}) {
+    for (const auto& [k, returned] : {std::pair{2, 4}, std::pair{4, 4}, std::pair{6, 9}}) {
+      const Eigenbasis basis =
+          compute_eigenbasis(*mesh, LaplacianKind::cotan, MassKind::voronoi, with(k, method));
+      EXPECT_EQ(basis.size(), returned) << "k " << k << ", " << mesh->vertex_count();
+      EXPECT_EQ(basis.eigenvalues[0], 0.0);
+      EXPECT_NEAR(basis.eigenvalues[returned - 1], returned == 4 ? 2.0 : 6.0, 0.2);
+      EXPECT_LT(orthonormality_defect(basis), 1e-10);
+    }
   }
 }
 

@@ -58,10 +58,16 @@ struct SpectrumTimings {
 };
 
 // Builds L (and M; M = I for graph) of the mesh and returns its k smallest eigenpairs.
+// The zero eigenvalues are known: a mesh whose L has C connected components has C of them, with
+// the components' indicator functions (M-normalised, components ordered by their lowest vertex)
+// as eigenvectors; they come first, exactly 0, and only the rest is solved for (in their
+// M-orthogonal complement). When k <= C the answer is the first k of them, with no solve.
+// A cluster of equal non-zero eigenvalues (relative gap 1e-6) that k cuts is returned whole:
+// the basis may have more than k pairs (size() says how many).
 // Every returned pair is converged to 1e-8 relative in the shift-inverted operator (eigenvalues
 // to ~1e-14 relative) and checked: ||L phi - lambda M phi||_{M^-1} below 1e-6 of max(lambda,
-// the spectrum's scale) (typically 1e-8), Phi^T M Phi = I to 1e-10. A cluster of equal
-// eigenvalues that k cuts is computed in full first, so no member is ever skipped.
+// the spectrum's scale) (typically 1e-8), Phi^T M Phi = I to 1e-10. The same input gives the
+// same bytes (fixed random start, no thread-count-dependent sums).
 // Throws ParameterError when k < 1 or k is too large for n vertices (k > n/2 on meshes too big
 // for the dense solve), InputError when a vertex has no area, Cancelled when *cancel is set.
 Eigenbasis compute_eigenbasis(const Mesh& mesh, LaplacianKind laplacian, MassKind mass,
