@@ -5,6 +5,7 @@
 #include "lapmesh/clean.h"
 #include "lapmesh/error.h"
 #include "lapmesh/io/read_mesh.h"
+#include "requests/requests.h"
 
 namespace lapmesh::cli {
 
@@ -82,13 +83,17 @@ std::vector<std::string> Args::positionals(const std::vector<std::string>& names
   return values;
 }
 
-LoadedMesh load_mesh(const std::string& path) {
+LoadedMesh load_mesh(const std::string& path, const WeldOptions& weld) {
   Mesh raw = read_mesh_file(path);
   CleaningStats stats;
   LoadedMesh loaded;
-  loaded.mesh = clean_mesh(raw, &stats);
+  loaded.mesh = clean_mesh(raw, &stats, weld);
   loaded.report = mesh_report(loaded.mesh, stats);
   return loaded;
+}
+
+WeldOptions weld_option(Args& args) {
+  return requests::parse_weld(args.option("--weld").value_or("exact"), "--weld");
 }
 
 void print_progress(const char* what, double fraction) {

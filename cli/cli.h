@@ -5,6 +5,7 @@
 #include <string_view>
 #include <vector>
 
+#include "lapmesh/clean.h"
 #include "lapmesh/mesh.h"
 #include "lapmesh/report.h"
 #include "requests/fields.h"
@@ -37,11 +38,13 @@ using requests::parse_double;
 using requests::parse_int;
 
 struct LoadedMesh {
-  Mesh mesh;  // cleaned
+  Mesh mesh;  // welded and cleaned
   MeshReport report;
 };
-// Reads, validates and cleans a mesh file.
-LoadedMesh load_mesh(const std::string& path);
+// Reads, validates, welds and cleans a mesh file.
+LoadedMesh load_mesh(const std::string& path, const WeldOptions& weld);
+// Every command that reads a mesh takes --weld exact|off|TOLERANCE (requests::parse_weld).
+WeldOptions weld_option(Args& args);
 
 // Progress lines on stderr ("spectrum: 40%"), for long commands.
 void print_progress(const char* what, double fraction);

@@ -15,6 +15,7 @@ namespace {
 struct EditCommand {
   requests::EditSpec spec;
   std::string out, mesh_path;
+  WeldOptions weld;
 };
 
 EditCommand parse_command(cli::Args args, const requests::Limits& limits) {
@@ -24,6 +25,7 @@ EditCommand parse_command(cli::Args args, const requests::Limits& limits) {
   const auto out = args.option("--out");
   if (!out) throw ParameterError("--out OUT is required");
   command.out = *out;
+  command.weld = cli::weld_option(args);
   command.mesh_path = args.positionals({"MESH"})[0];
   return command;
 }
@@ -31,7 +33,8 @@ EditCommand parse_command(cli::Args args, const requests::Limits& limits) {
 }  // namespace
 
 int edit(cli::Args& args) {
-  Mesh mesh = cli::load_mesh(parse_command(args, {}).mesh_path).mesh;
+  const auto first = parse_command(args, {});
+  Mesh mesh = cli::load_mesh(first.mesh_path, first.weld).mesh;
   const EditCommand command = parse_command(args, {.vertices = mesh.vertex_count()});
   const requests::EditOutcome outcome = requests::apply_edit(command.spec, mesh);
   if (command.spec.method != requests::EditMethod::arap)

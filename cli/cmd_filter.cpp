@@ -26,6 +26,7 @@ struct FilterCommand {
   std::optional<std::string> basis_path;
   std::optional<int> basis_k;
   std::string out, mesh_path;
+  WeldOptions weld;
 };
 
 FilterCommand parse_command(cli::Args args, const requests::Limits& limits) {
@@ -41,6 +42,7 @@ FilterCommand parse_command(cli::Args args, const requests::Limits& limits) {
   const auto out = args.option("--out");
   if (!out) throw ParameterError("--out OUT is required");
   command.out = *out;
+  command.weld = cli::weld_option(args);
   command.mesh_path = args.positionals({"MESH"})[0];
   // Parameter errors first, before any eigenpair is computed.
   const int needed = requests::pairs_needed(command.spec);
@@ -101,7 +103,8 @@ Eigen::MatrixX3d spectral_filter(const Mesh& mesh, const FilterCommand& command)
 }  // namespace
 
 int filter(cli::Args& args) {
-  Mesh mesh = cli::load_mesh(parse_command(args, {}).mesh_path).mesh;
+  const auto first = parse_command(args, {});
+  Mesh mesh = cli::load_mesh(first.mesh_path, first.weld).mesh;
   const FilterCommand command = parse_command(args, {.vertices = mesh.vertex_count()});
   mesh.positions = requests::is_spectral(command.spec.type)
                        ? spectral_filter(mesh, command)

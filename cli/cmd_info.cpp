@@ -7,8 +7,9 @@ namespace lapmesh::commands {
 
 int info(cli::Args& args) {
   const bool json = args.flag("--json");
+  const WeldOptions weld = cli::weld_option(args);
   const std::string path = args.positionals({"MESH"})[0];
-  const MeshReport r = cli::load_mesh(path).report;
+  const MeshReport r = cli::load_mesh(path, weld).report;
   if (json) {
     std::printf("%s\n", to_json(r).dump(2).c_str());
     return 0;
@@ -19,8 +20,9 @@ int info(cli::Args& args) {
               r.boundary_loops);
   std::printf("  non-manifold edges      %d\n  non-manifold vertices   %d\n", r.non_manifold_edges,
               r.non_manifold_vertices);
-  std::printf("  degenerate faces        %d\n  unreferenced (removed)  %d\n", r.degenerate_faces,
-              r.removed_unreferenced_vertices);
+  std::printf("  degenerate faces        %d\n  welded vertices         %d\n", r.degenerate_faces,
+              r.welded_vertices);
+  std::printf("  unreferenced (removed)  %d\n", r.removed_unreferenced_vertices);
   std::printf("  bbox                    [%g %g %g] - [%g %g %g]\n", r.bbox_min.x(), r.bbox_min.y(),
               r.bbox_min.z(), r.bbox_max.x(), r.bbox_max.y(), r.bbox_max.z());
   std::printf("  area                    %.9g\n", r.area);

@@ -15,8 +15,9 @@ int operators(cli::Args& args) {
   const MassKind mass = parse_mass_kind(args.option("--mass").value_or("voronoi"));
   const auto out = args.option("--out");
   if (!out) throw ParameterError("--out DIR is required");
+  const WeldOptions weld = cli::weld_option(args);
   const std::string path = args.positionals({"MESH"})[0];
-  const Mesh mesh = cli::load_mesh(path).mesh;
+  const Mesh mesh = cli::load_mesh(path, weld).mesh;
 
   std::error_code ec;
   std::filesystem::create_directories(*out, ec);

@@ -33,6 +33,7 @@ struct SpectrumCommand {
   SpectrumMethod method;
   std::optional<std::string> json_path, basis_path;
   std::string mesh_path;
+  WeldOptions weld;
 };
 
 SpectrumCommand parse_command(cli::Args args, const requests::Limits& limits) {
@@ -42,6 +43,7 @@ SpectrumCommand parse_command(cli::Args args, const requests::Limits& limits) {
   command.method = parse_method(args.option("--method").value_or("auto"));
   command.json_path = args.option("--json");
   command.basis_path = args.option("--basis");
+  command.weld = cli::weld_option(args);
   command.mesh_path = args.positionals({"MESH"})[0];
   return command;
 }
@@ -49,7 +51,8 @@ SpectrumCommand parse_command(cli::Args args, const requests::Limits& limits) {
 }  // namespace
 
 int spectrum(cli::Args& args) {
-  const Mesh mesh = cli::load_mesh(parse_command(args, {}).mesh_path).mesh;
+  const auto first = parse_command(args, {});
+  const Mesh mesh = cli::load_mesh(first.mesh_path, first.weld).mesh;
   const SpectrumCommand command = parse_command(args, {.vertices = mesh.vertex_count()});
   const LaplacianKind kind = command.spec.laplacian;
   SpectrumOptions options;
@@ -73,7 +76,11 @@ int spectrum(cli::Args& args) {
   json["vertices"] = mesh.vertex_count();
   json["laplacian"] = to_string(kind);
   json["mass"] = kind == LaplacianKind::graph ? "identity" : to_string(command.spec.mass);
-  json["k"] = basis.size();
+  json["k"] = basis.size();  // more than asked when k cut a cluster, which is returned whole
+  json["requested_k"] = command.spec.k;
+  if (basis.size() > command.spec.k)
+    std::fprintf(stderr, "spectrum: %s\n",
+                 requests::cluster_note(command.spec.k, basis.size()).c_str());
   json["eigenvalues"] = std::vector<double>(basis.eigenvalues.data(),
                                             basis.eigenvalues.data() + basis.eigenvalues.size());
   json["seconds"] = {{"assembly", timings.assembly_seconds},

@@ -66,6 +66,10 @@ std::string printable(const std::exception& e) { return lapmesh::printable_utf8(
 void print_usage(std::FILE* to) {
   std::fprintf(to, "usage: lapmesh COMMAND ...\n\ncommands:\n");
   for (const Command& command : kCommands) std::fprintf(to, "  lapmesh %s\n", command.usage);
+  std::fprintf(to,
+               "\nevery command that reads a mesh also takes --weld exact|off|TOLERANCE (default "
+               "exact: vertices at identical positions are one; TOLERANCE relative to the "
+               "bounding-box diagonal)\n");
 }
 
 }  // namespace

@@ -59,13 +59,25 @@ paths:
       summary: Upload a mesh (OBJ, OFF, PLY, STL, glTF/GLB or Draco; detected from the content).
       description: |
         The body is the raw file, or a multipart form with a `file` field. The id is derived from
-        the bytes (SHA-256), so the same upload twice gives the same id: `201` the first time,
-        `200` after that.
+        the bytes (SHA-256) and, unless `weld` is `exact`, the weld, so the same upload twice gives
+        the same id: `201` the first time, `200` after that. Vertices at identical positions are
+        welded into one by default (every format); vertex ids everywhere are those of the welded,
+        cleaned mesh.
       parameters:
         - name: name
           in: query
           description: Display name (also breaks format-detection ties by its extension).
           schema: {type: string, maxLength: 200}
+        - name: weld
+          in: query
+          description: >-
+            `exact` (default): vertices at bit-identical positions become one vertex; `off`: every
+            vertex of the file stays one; a number from 0 to 0.01: vertices within that fraction of
+            the bounding-box diagonal become one (transitively). Also accepted as a multipart field.
+          schema:
+            oneOf:
+              - {type: string, enum: [exact, "off"]}
+              - {type: number, minimum: 0, maximum: 0.01}
       requestBody:
         required: true
         content:
@@ -76,6 +88,7 @@ paths:
               type: object
               properties:
                 file: {type: string, format: binary}
+                weld: {type: string, description: "as the weld query parameter (which wins)"}
               required: [file]
       responses:
         "201":
@@ -603,14 +616,16 @@ components:
       type: object
       additionalProperties: false
       required: [id, name, format, bytes, url, vertices, faces, components, boundary_loops,
-                 non_manifold_edges, non_manifold_vertices, degenerate_faces,
-                 removed_unreferenced_vertices, removed_repeated_index_faces, bbox, area, warnings]
+                 non_manifold_edges, non_manifold_vertices, degenerate_faces, welded_vertices,
+                 removed_unreferenced_vertices, removed_repeated_index_faces, bbox, area, warnings,
+                 weld]
       properties:
         id: {type: string, pattern: "^[0-9a-f]{32}$"}
         name: {type: string}
         format: {type: string, enum: [obj, off, ply, stl, gltf, glb, drc]}
         bytes: {type: integer, description: size of the uploaded file}
         url: {type: string}
+        weld: {type: string, description: "how it was welded: exact, off or the tolerance"}
         vertices: {type: integer}
         faces: {type: integer}
         components: {type: integer}
@@ -618,8 +633,9 @@ components:
         non_manifold_edges: {type: integer}
         non_manifold_vertices: {type: integer}
         degenerate_faces: {type: integer}
+        welded_vertices: {type: integer, description: "vertices of the file merged into another at (nearly) its position"}
         removed_unreferenced_vertices: {type: integer}
-        removed_repeated_index_faces: {type: integer}
+        removed_repeated_index_faces: {type: integer, description: "faces with a repeated vertex id, also those made so by welding"}
         bbox:
           type: object
           additionalProperties: false
@@ -655,11 +671,11 @@ components:
       properties:
         laplacian: {type: string, enum: [graph, cotan]}
         mass: {type: string, enum: [voronoi, barycentric, none]}
-        k: {type: integer, description: the eigenpairs available now}
+        k: {type: integer, description: "the eigenpairs available now; when complete, more than requested_k if k cut a cluster of equal eigenvalues (returned whole)"}
         eigenvalues: {type: array, items: {type: number}, description: ascending}
         computed_seconds: {type: number, description: "the job's run time; for a partial spectrum, its time so far"}
         complete: {type: boolean, description: "false for the pairs a running job has locked so far"}
-        requested_k: {type: integer, description: "the k the running job computes (partial); k when complete"}
+        requested_k: {type: integer, description: "the k asked for: the running job's (partial), or the one the basis was computed for"}
         persisted: {type: boolean, description: "false for a partial spectrum, and for one whose basis file could not be written (a full disk): served from memory until evicted or restart"}
     Eigenvector:
       type: object

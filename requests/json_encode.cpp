@@ -11,6 +11,7 @@ nlohmann::json to_json(const MeshReport& r) {
       {"non_manifold_edges", r.non_manifold_edges},
       {"non_manifold_vertices", r.non_manifold_vertices},
       {"degenerate_faces", r.degenerate_faces},
+      {"welded_vertices", r.welded_vertices},
       {"removed_unreferenced_vertices", r.removed_unreferenced_vertices},
       {"removed_repeated_index_faces", r.removed_repeated_index_faces},
       {"bbox",

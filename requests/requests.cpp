@@ -1,6 +1,7 @@
 #include "requests/requests.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cstdio>
 #include <map>
 #include <set>
@@ -99,6 +100,41 @@ const std::vector<std::string> kEditMethods = {"laplacian", "arap", "stretch"};
 
 // ---- spectrum -----------------------------------------------------------------------------------
 
+// ---- weld ---------------------------------------------------------------------------------------
+
+WeldOptions parse_weld(std::string_view text, std::string_view what) {
+  if (text == "exact") return {};
+  if (text == "off") return {WeldOptions::Mode::off, 0.0};
+  double tolerance = 0;
+  try {
+    tolerance = parse_double(text, what);
+  } catch (const ParameterError&) {
+    throw ParameterError(std::string(what) +
+                         " must be \"exact\", \"off\" or a tolerance relative to the bounding-box "
+                         "diagonal (a number from 0 to 0.01), got '" +
+                         std::string(text.substr(0, 40)) + "'");
+  }
+  if (tolerance < 0 || tolerance > kMaxWeldTolerance)
+    throw ParameterError(std::string(what) + " must be a tolerance from 0 to 0.01 of the " +
+                         "bounding-box diagonal, got " + std::string(text.substr(0, 40)));
+  if (tolerance == 0) return {};
+  return {WeldOptions::Mode::tolerance, tolerance};
+}
+
+std::string weld_text(const WeldOptions& weld) {
+  switch (weld.mode) {
+    case WeldOptions::Mode::off:
+      return "off";
+    case WeldOptions::Mode::exact:
+      return "exact";
+    case WeldOptions::Mode::tolerance:
+      break;
+  }
+  char text[32];  // the shortest text that reads back as the same double
+  const auto end = std::to_chars(text, text + sizeof text, weld.tolerance).ptr;
+  return std::string(text, end);
+}
+
 SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits) {
   fields.only({"laplacian", "mass", "k"}, "a spectrum request");
   SpectrumSpec spec;
@@ -117,6 +153,11 @@ SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits) {
                                         : "; --max-k " + std::to_string(limits.max_k)) +
         "), got " + std::to_string(spec.k));
   return spec;
+}
+
+std::string cluster_note(int k, int pairs) {
+  return "k = " + std::to_string(k) +
+         " cut a cluster of equal eigenvalues: " + std::to_string(pairs) + " pairs returned";
 }
 
 // ---- filter -------------------------------------------------------------------------------------

@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "lapmesh/arap.h"
+#include "lapmesh/clean.h"
 #include "lapmesh/editing.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
@@ -23,6 +24,18 @@
 
 namespace lapmesh::requests {
 
+// ---- weld: how a mesh read is welded (an upload's `weld`, every CLI command's --weld) ---------
+
+// "exact" (the default), "off", or a tolerance relative to the bounding-box diagonal, a number in
+// [0, kMaxWeldTolerance] (0 is "exact"). `what` names the field in errors.
+WeldOptions parse_weld(std::string_view text, std::string_view what);
+// The canonical text of a weld: "exact", "off" or the tolerance's shortest round-trip text
+// (parse_weld reads it back).
+std::string weld_text(const WeldOptions& weld);
+// Beyond a hundredth of the diagonal a weld no longer closes seams but collapses features, and
+// the grid's cells hold so many points that welding costs more than reading.
+constexpr double kMaxWeldTolerance = 0.01;
+
 // ---- spectrum: {"laplacian", "mass", "k"} -------------------------------------------------------
 
 struct SpectrumSpec {
@@ -31,6 +44,9 @@ struct SpectrumSpec {
   int k = SpectrumOptions{}.k;        // 1 <= k <= limits.largest_k()
 };
 SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits);
+// What the answer says when k cut a cluster of equal eigenvalues (compute_eigenbasis returns it
+// whole): "k = 20 cut a cluster of equal eigenvalues: 22 pairs returned".
+std::string cluster_note(int k, int pairs);
 
 // ---- filter: {"type", ...}, spectral or classical smoothing -------------------------------------
 

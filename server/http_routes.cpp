@@ -107,6 +107,8 @@ json mesh_json(const StoredMesh& mesh) {
   body["name"] = mesh.name;
   body["format"] = mesh.format;
   body["bytes"] = mesh.bytes;
+  body["weld"] = mesh.weld;
+  if (!body.contains("welded_vertices")) body["welded_vertices"] = 0;  // stored before welding
   body["url"] = "/api/meshes/" + mesh.id;
   return body;
 }
@@ -477,6 +479,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   // ---- meshes ----
   r.add("POST", "/api/meshes", [&service](const Request& req, Response& res) {
     std::string name = req.get_param_value("name");
+    std::string weld = req.has_param("weld") ? req.get_param_value("weld") : "exact";
     std::string_view bytes = req.body;
     if (req.is_multipart_form_data()) {
       if (!req.has_file("file"))
@@ -485,11 +488,12 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
       const auto& file = files.find("file")->second;
       bytes = file.content;
       if (name.empty()) name = file.filename;
+      if (req.has_file("weld") && !req.has_param("weld")) weld = files.find("weld")->second.content;
     }
     if (bytes.empty()) throw ApiError(400, "invalid_mesh", "the upload is empty");
     if (name.size() > 200)
       throw ApiError(422, "invalid_parameter", "name is longer than 200 bytes");
-    const Service::Upload upload = service.upload(bytes, name);
+    const Service::Upload upload = service.upload(bytes, name, requests::parse_weld(weld, "weld"));
     res.set_header("Location", "/api/meshes/" + upload.mesh.id);
     send_json(res, upload.created ? 201 : 200, mesh_json(upload.mesh));
   });

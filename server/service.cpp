@@ -23,7 +23,7 @@ namespace {
 
 std::size_t mesh_bytes(const Mesh& mesh) {
   return sizeof(double) * 3 * (mesh.positions.rows() + mesh.colors.rows() + mesh.normals.rows()) +
-         sizeof(int) * 3 * mesh.triangles.rows();
+         sizeof(int) * (3 * mesh.triangles.rows() + mesh.input_vertex_ids.rows());
 }
 
 std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
@@ -82,9 +82,10 @@ Service::Service(ServiceOptions options)
       work_limit_(options_.max_request_seconds),
       jobs_(options_.workers, options_.max_queued_jobs) {}
 
-Service::Upload Service::upload(std::string_view bytes, std::string name) {
+Service::Upload Service::upload(std::string_view bytes, std::string name, const WeldOptions& weld) {
   name = printable_utf8(name);  // a label: stored and answered as JSON text
-  const std::string id = content_id(bytes);
+  const std::string weld_name = requests::weld_text(weld);
+  const std::string id = mesh_id(bytes, weld_name);
   if (auto stored = store_.find(id)) return {*stored, false};
   Mesh raw;
   MeshFormat format;
@@ -95,7 +96,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
     throw ApiError(400, "invalid_mesh", e.what());
   }
   CleaningStats stats;
-  auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats));
+  auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats, weld));
   raw = Mesh{};  // the parsed copy is not needed past cleaning: large uploads peak lower
   if (cleaned->vertex_count() > options_.max_vertices)
     throw ApiError(413, "too_large",
@@ -121,6 +122,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
   // The API names formats by extension; the stored one also decides how the bytes are read back
   // (an OBJ that only its ".obj" name told apart from other text must stay readable).
   StoredMesh meta{id, name, extension(format), bytes.size(), to_json(report)};
+  meta.weld = weld_name;
   auto [stored, created] = store_.put(meta, bytes);
   cache_.put<Mesh>("mesh/" + id, cleaned, mesh_bytes(*cleaned));
   return {std::move(stored), created};
@@ -151,13 +153,14 @@ std::shared_ptr<const Mesh> Service::mesh(const std::string& id) {
   // was damaged or tampered with. That is the server's problem, and the file must not be served.
   std::shared_ptr<const Mesh> cleaned;
   std::string damage;
-  if (content_id(*bytes) != id) {
+  if (mesh_id(*bytes, stored.weld) != id) {
     damage = "its bytes do not match their content hash";
   } else {
     try {
-      cleaned =
-          std::make_shared<const Mesh>(clean_mesh(read_mesh(*bytes, "stored." + stored.format)));
-    } catch (const InputError& e) {
+      cleaned = std::make_shared<const Mesh>(
+          clean_mesh(read_mesh(*bytes, "stored." + stored.format), nullptr,
+                     requests::parse_weld(stored.weld, "weld")));
+    } catch (const Error& e) {  // unreadable bytes, or a sidecar's weld no upload could give
       damage = printable_utf8(e.what());
     }
   }
@@ -242,15 +245,18 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
         (laplacian == LaplacianKind::cotan && basis.mass_kind != mass))
       throw InputError("it belongs to another mesh or operator");
     double seconds = 0.0;
+    int requested_k = basis.size();
     const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
-    try {  // a garbled sidecar loses only the time the basis took, never the basis
-      if (std::filesystem::exists(sidecar))
-        seconds =
-            nlohmann::json::parse(read_file_bytes(sidecar.string())).value("computed_seconds", 0.0);
+    try {  // a garbled sidecar loses only the time the basis took and its k, never the basis
+      if (std::filesystem::exists(sidecar)) {
+        const auto meta = nlohmann::json::parse(read_file_bytes(sidecar.string()));
+        seconds = meta.value("computed_seconds", 0.0);
+        requested_k = std::clamp(meta.value("requested_k", requested_k), 1, basis.size());
+      }
     } catch (const std::exception& e) {
       std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", sidecar.c_str(), e.what());
     }
-    return remember_spectrum(id, std::move(basis), seconds, file);
+    return remember_spectrum(id, std::move(basis), seconds, file, true, requested_k);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lapmesh serve: ignoring %s: %s\n", path.c_str(), e.what());
     return nullptr;
@@ -294,13 +300,13 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
 
 std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id, Eigenbasis basis,
                                                            double computed_seconds, FileStamp file,
-                                                           bool persisted) {
+                                                           bool persisted, int requested_k) {
   auto shape = mesh(id);
   auto spectrum = std::make_shared<Spectrum>();
   spectrum->coefficients = spectral_coefficients(basis, shape->positions);
   spectrum->basis = std::move(basis);
   spectrum->computed_seconds = computed_seconds;
-  spectrum->requested_k = spectrum->basis.size();
+  spectrum->requested_k = requested_k > 0 ? requested_k : spectrum->basis.size();
   spectrum->file = file;
   spectrum->persisted = persisted;
   const Eigenbasis& b = spectrum->basis;
@@ -374,6 +380,8 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   };
   Eigenbasis basis = requests::apply_spectrum({laplacian, mass, k}, *shape, std::move(options));
   const double seconds = elapsed();
+  const int pairs = basis.size();
+  if (pairs > k) control.note(requests::cluster_note(k, pairs));
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k) {
     control.pairs(k);
     return;
@@ -382,7 +390,8 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   const std::filesystem::path sidecar = store_.spectrum_path(id, name, ".json");
   const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
   try {
-    store_.write_bytes(sidecar, nlohmann::json({{"computed_seconds", seconds}}).dump());
+    store_.write_bytes(sidecar,
+                       nlohmann::json({{"computed_seconds", seconds}, {"requested_k", k}}).dump());
     store_.write_bytes(path, write_basis_file(basis, mesh_content_hash(*shape)));
   } catch (const StorageFull& e) {
     // Minutes of work are not thrown away for want of disk: served from memory (not persisted:
@@ -392,11 +401,11 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     std::fprintf(stderr, "lapmesh serve: spectrum %s/%s kept in memory only: %s\n", id.c_str(),
                  name.c_str(), e.what());
     if (!store_.find(id)) return;
-    remember_spectrum(id, std::move(basis), seconds, FileStamp{}, false);
+    remember_spectrum(id, std::move(basis), seconds, FileStamp{}, false, k);
     control.note(
         "computed, but not saved: the server's disk is full; it is served from memory "
         "until evicted or the server restarts");
-    control.pairs(k);
+    control.pairs(pairs);
     return;
   }
   const FileStamp file = file_stamp(path);
@@ -404,8 +413,8 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     store_.remove_spectra(id);
     return;
   }
-  remember_spectrum(id, std::move(basis), seconds, file);
-  control.pairs(k);
+  remember_spectrum(id, std::move(basis), seconds, file, true, k);
+  control.pairs(pairs);
 }
 
 }  // namespace lapmesh::server

@@ -17,6 +17,7 @@
 
 #include <Eigen/SparseCore>
 
+#include "lapmesh/clean.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/mesh.h"
@@ -68,7 +69,9 @@ struct Spectrum {
   // False for the pairs a running job has locked so far (the first of the requested_k it will
   // have); a partial basis is as usable as a complete one of its size.
   bool complete = true;
-  int requested_k = 0;  // the job's k for a partial spectrum, else the basis size
+  // The k asked for (the job's, or the one the basis file was computed for): the basis has more
+  // pairs when k cut a cluster of equal eigenvalues, which is returned whole.
+  int requested_k = 0;
   // False when its basis file could not be written (a full disk): it lives in the cache only,
   // until evicted or the server stops.
   bool persisted = true;
@@ -87,8 +90,9 @@ class Service {
     StoredMesh mesh;
     bool created;  // false when the same bytes were stored before
   };
-  // Parses, validates and stores an upload (400 malformed, 413 over --max-vertices).
-  Upload upload(std::string_view bytes, std::string name);
+  // Parses, welds, validates and stores an upload (400 malformed, 413 over --max-vertices). The
+  // weld is stored with it: the mesh is read back welded the same way (the same vertex ids).
+  Upload upload(std::string_view bytes, std::string name, const WeldOptions& weld = {});
   std::vector<StoredMesh> list() const { return store_.list(); }
   StoredMesh info(const std::string& id) const;
   void remove(const std::string& id);
@@ -121,7 +125,7 @@ class Service {
                         JobControl& control);
   std::shared_ptr<const Spectrum> remember_spectrum(const std::string& id, Eigenbasis basis,
                                                     double computed_seconds, FileStamp file,
-                                                    bool persisted = true);
+                                                    bool persisted = true, int requested_k = 0);
   // The newest partial spectrum per "id/operator", with the job that publishes it: a job only
   // replaces its own or a smaller one and removes only its own when it ends.
   struct Partial {

@@ -73,12 +73,24 @@ std::optional<std::pair<double, StoredMesh>> read_sidecar(const std::string& id,
                                                           const fs::path& path) {
   try {
     const nlohmann::json meta = nlohmann::json::parse(read_file_bytes(path.string()));
-    return std::pair{meta.value("created", 0.0), StoredMesh{id, meta.at("name"), meta.at("format"),
-                                                            meta.at("bytes"), meta.at("report")}};
+    StoredMesh mesh{id, meta.at("name"), meta.at("format"), meta.at("bytes"), meta.at("report")};
+    mesh.weld = meta.value("weld", "exact");  // sidecars written before welding was chosen
+    return std::pair{meta.value("created", 0.0), std::move(mesh)};
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lapmesh serve: skipping %s: %s\n", path.c_str(), e.what());
     return std::nullopt;
   }
+}
+
+// The first 16 bytes of a digest in hex.
+std::string hex_id(const unsigned char* digest) {
+  static const char hex[] = "0123456789abcdef";
+  std::string id;
+  for (int i = 0; i < 16; ++i) {
+    id += hex[digest[i] >> 4];
+    id += hex[digest[i] & 15];
+  }
+  return id;
 }
 
 }  // namespace
@@ -88,13 +100,22 @@ std::string content_id(std::string_view bytes) {
   unsigned int length = 0;
   if (EVP_Digest(bytes.data(), bytes.size(), digest, &length, EVP_sha256(), nullptr) != 1)
     throw std::runtime_error("SHA-256 failed");
-  static const char hex[] = "0123456789abcdef";
-  std::string id;
-  for (int i = 0; i < 16; ++i) {
-    id += hex[digest[i] >> 4];
-    id += hex[digest[i] & 15];
-  }
-  return id;
+  return hex_id(digest);
+}
+
+std::string mesh_id(std::string_view bytes, const std::string& weld) {
+  if (weld == "exact") return content_id(bytes);
+  EVP_MD_CTX* context = EVP_MD_CTX_new();
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  const std::string suffix = std::string("\0lapmesh weld=", 14) + weld;
+  const bool ok = context && EVP_DigestInit_ex(context, EVP_sha256(), nullptr) == 1 &&
+                  EVP_DigestUpdate(context, bytes.data(), bytes.size()) == 1 &&
+                  EVP_DigestUpdate(context, suffix.data(), suffix.size()) == 1 &&
+                  EVP_DigestFinal_ex(context, digest, &length) == 1;
+  EVP_MD_CTX_free(context);
+  if (!ok) throw std::runtime_error("SHA-256 failed");
+  return hex_id(digest);
 }
 
 bool is_valid_id(std::string_view id) {
@@ -191,11 +212,9 @@ std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_v
   if (auto stored = find(meta.id)) return {std::move(*stored), false};
   const double created =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  const nlohmann::json sidecar = {{"name", meta.name},
-                                  {"format", meta.format},
-                                  {"bytes", meta.bytes},
-                                  {"report", meta.report},
-                                  {"created", created}};
+  const nlohmann::json sidecar = {{"name", meta.name},   {"format", meta.format},
+                                  {"bytes", meta.bytes}, {"report", meta.report},
+                                  {"weld", meta.weld},   {"created", created}};
   // Sidecar first: the .mesh file's appearance is the commit point.
   write_bytes(mesh_path(meta.id, ".json"), sidecar.dump());
   try {

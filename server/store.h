@@ -37,6 +37,9 @@ class StorageFull : public IoError {
 
 // 32 lowercase hex digits: the first 128 bits of the SHA-256 of the uploaded bytes.
 std::string content_id(std::string_view bytes);
+// A stored mesh's id: content_id of its bytes when welded "exact" (the default), else of the bytes
+// followed by the weld's text, so that one file stored with two welds is two meshes.
+std::string mesh_id(std::string_view bytes, const std::string& weld);
 bool is_valid_id(std::string_view id);
 
 struct StoredMesh {
@@ -44,8 +47,9 @@ struct StoredMesh {
   std::string name;
   std::string format;
   std::uint64_t bytes = 0;
-  nlohmann::json report;  // to_json(MeshReport)
-  double created = 0;     // upload time (list() only): with the id, the listing's order
+  nlohmann::json report;       // to_json(MeshReport)
+  double created = 0;          // upload time (list() only): with the id, the listing's order
+  std::string weld = "exact";  // how it is welded when read (requests::weld_text)
 };
 
 class MeshStore {

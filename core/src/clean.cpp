@@ -1,16 +1,176 @@
 #include "lapmesh/clean.h"
 
+#include <algorithm>
+#include <array>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <numeric>
 #include <vector>
 
-namespace lapmesh {
+#include "lapmesh/error.h"
 
-Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats) {
+namespace lapmesh {
+namespace {
+
+uint64_t bits(double value) {
+  value += 0.0;  // -0 becomes +0
+  uint64_t out;
+  std::memcpy(&out, &value, sizeof out);
+  return out;
+}
+
+uint64_t mix(uint64_t h) {  // the splitmix64 finaliser
+  h ^= h >> 30;
+  h *= 0xBF58476D1CE4E5B9ull;
+  h ^= h >> 27;
+  h *= 0x94D049BB133111EBull;
+  return h ^ (h >> 31);
+}
+
+std::vector<char> used_vertices(const Mesh& mesh) {
+  std::vector<char> used(mesh.vertex_count(), 0);
+  for (Eigen::Index f = 0; f < mesh.triangles.rows(); ++f)
+    for (int k = 0; k < 3; ++k) used[mesh.triangles(f, k)] = 1;
+  return used;
+}
+
+// Open addressing on a power-of-two table of (hash tag, vertex) slots, at most half full: about
+// one probe per vertex, and positions compared only when the tags agree (a weld, or one in 2^32
+// collisions). std::unordered_map's node per entry would cost several times the reading of a
+// binary mesh.
+void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi& target) {
+  const Eigen::Index n = mesh.positions.rows();
+  const double *x = mesh.positions.col(0).data(), *y = mesh.positions.col(1).data(),
+               *z = mesh.positions.col(2).data();
+  const size_t size = std::bit_ceil(static_cast<size_t>(2 * n + 16));
+  const size_t mask = size - 1;
+  struct Slot {
+    uint32_t tag;
+    int32_t vertex;  // -1: empty
+  };
+  std::vector<Slot> table(size, Slot{0, -1});
+  for (Eigen::Index v = 0; v < n; ++v) {
+    if (!used[v]) continue;
+    const uint64_t bx = bits(x[v]), by = bits(y[v]), bz = bits(z[v]);
+    const uint64_t h = mix(bx ^ mix(by ^ mix(bz)));
+    const auto tag = static_cast<uint32_t>(h >> 32);
+    for (size_t i = h & mask;; i = (i + 1) & mask) {
+      Slot& slot = table[i];
+      if (slot.vertex < 0) {
+        slot = {tag, static_cast<int32_t>(v)};
+        break;
+      }
+      const int32_t u = slot.vertex;
+      if (slot.tag == tag && bits(x[u]) == bx && bits(y[u]) == by && bits(z[u]) == bz) {
+        target[v] = u;
+        break;
+      }
+    }
+  }
+}
+
+int find(std::vector<int>& parent, int x) {
+  while (parent[x] != x) x = parent[x] = parent[parent[x]];
+  return x;
+}
+
+// The grid's cells are the tolerance wide, so points that close are in the same or adjacent
+// cells. Cells are runs of the vertices sorted by cell; a hash of cell -> run finds neighbours.
+void weld_near(const Mesh& mesh, const std::vector<char>& used, double relative,
+               Eigen::VectorXi& target) {
   const int n = mesh.vertex_count();
+  std::vector<int> vertices;
+  for (int v = 0; v < n; ++v)
+    if (used[v]) vertices.push_back(v);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
+  for (int v : vertices) {
+    lo = lo.cwiseMin(mesh.positions.row(v).transpose());
+    hi = hi.cwiseMax(mesh.positions.row(v).transpose());
+  }
+  const double tolerance = relative * (hi - lo).norm();
+  if (!(tolerance > 0)) {  // a single point, or no extent at all: only exact duplicates merge
+    weld_exact(mesh, used, target);
+    return;
+  }
+  using Cell = std::array<int64_t, 3>;
+  auto cell_of = [&](int v) {
+    Cell c;
+    for (int k = 0; k < 3; ++k)
+      c[k] = static_cast<int64_t>(std::floor((mesh.positions(v, k) - lo[k]) / tolerance));
+    return c;
+  };
+  auto cell_hash = [](const Cell& c) {
+    return mix(static_cast<uint64_t>(c[0]) ^
+               mix(static_cast<uint64_t>(c[1]) ^ mix(static_cast<uint64_t>(c[2]))));
+  };
+  std::vector<Cell> cells(n);
+  for (int v : vertices) cells[v] = cell_of(v);
+  std::sort(vertices.begin(), vertices.end(),
+            [&](int a, int b) { return cells[a] != cells[b] ? cells[a] < cells[b] : a < b; });
+  // Run starts in an open-addressing table keyed by cell.
+  const size_t size = std::bit_ceil(2 * vertices.size() + 16), mask = size - 1;
+  std::vector<int> run_table(size, -1);  // index into `vertices` of a run's first vertex
+  for (size_t i = 0; i < vertices.size(); ++i) {
+    if (i > 0 && cells[vertices[i]] == cells[vertices[i - 1]]) continue;
+    size_t slot = cell_hash(cells[vertices[i]]) & mask;
+    while (run_table[slot] >= 0) slot = (slot + 1) & mask;
+    run_table[slot] = static_cast<int>(i);
+  }
+  auto run_of = [&](const Cell& c) -> int {
+    for (size_t slot = cell_hash(c) & mask; run_table[slot] >= 0; slot = (slot + 1) & mask)
+      if (cells[vertices[run_table[slot]]] == c) return run_table[slot];
+    return -1;
+  };
+  std::vector<int> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  const double squared = tolerance * tolerance;
+  for (int v : vertices) {
+    const Cell c = cells[v];
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const Cell neighbour{c[0] + dx, c[1] + dy, c[2] + dz};
+          int i = run_of(neighbour);
+          if (i < 0) continue;
+          for (; i < static_cast<int>(vertices.size()) && cells[vertices[i]] == neighbour; ++i) {
+            const int u = vertices[i];
+            if (u >= v || (mesh.positions.row(u) - mesh.positions.row(v)).squaredNorm() > squared)
+              continue;
+            const int a = find(parent, u), b = find(parent, v);
+            parent[std::max(a, b)] = std::min(a, b);  // the lowest id stays the root
+          }
+        }
+  }
+  for (int v = 0; v < n; ++v) target[v] = find(parent, v);
+}
+
+}  // namespace
+
+Eigen::VectorXi weld_targets(const Mesh& mesh, const WeldOptions& weld) {
+  const int n = mesh.vertex_count();
+  Eigen::VectorXi target = Eigen::VectorXi::LinSpaced(n, 0, n - 1);
+  if (weld.mode == WeldOptions::Mode::tolerance && !(weld.tolerance >= 0))
+    throw ParameterError("the weld tolerance must be a number >= 0");
+  if (weld.mode == WeldOptions::Mode::off || n == 0) return target;
+  const std::vector<char> used = used_vertices(mesh);
+  if (weld.mode == WeldOptions::Mode::exact || weld.tolerance == 0)
+    weld_exact(mesh, used, target);
+  else
+    weld_near(mesh, used, weld.tolerance, target);
+  return target;
+}
+
+Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld) {
+  const int n = mesh.vertex_count();
+  const Eigen::VectorXi target = weld_targets(mesh, weld);
   std::vector<int> kept_faces;
   kept_faces.reserve(mesh.face_count());
   std::vector<char> used(n, 0);
   for (int f = 0; f < mesh.face_count(); ++f) {
-    const int a = mesh.triangles(f, 0), b = mesh.triangles(f, 1), c = mesh.triangles(f, 2);
+    const int a = target[mesh.triangles(f, 0)], b = target[mesh.triangles(f, 1)],
+              c = target[mesh.triangles(f, 2)];
     if (a == b || b == c || a == c) continue;
     kept_faces.push_back(f);
     used[a] = used[b] = used[c] = 1;
@@ -32,10 +192,18 @@ Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats) {
   }
   out.triangles.resize(static_cast<Eigen::Index>(kept_faces.size()), 3);
   for (size_t i = 0; i < kept_faces.size(); ++i)
-    for (int k = 0; k < 3; ++k) out.triangles(i, k) = new_id[mesh.triangles(kept_faces[i], k)];
+    for (int k = 0; k < 3; ++k)
+      out.triangles(i, k) = new_id[target[mesh.triangles(kept_faces[i], k)]];
+  out.input_vertex_ids.resize(n);
+  int welded = 0;
+  for (int v = 0; v < n; ++v) {
+    out.input_vertex_ids[v] = new_id[target[v]];
+    if (target[v] != v) ++welded;
+  }
 
   if (stats) {
-    stats->removed_unreferenced_vertices = n - next;
+    stats->welded_vertices = welded;
+    stats->removed_unreferenced_vertices = n - welded - next;
     stats->removed_repeated_index_faces = mesh.face_count() - static_cast<int>(kept_faces.size());
   }
   return out;

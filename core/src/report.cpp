@@ -34,6 +34,7 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
   const int n = mesh.vertex_count(), m = mesh.face_count();
   r.vertices = n;
   r.faces = m;
+  r.welded_vertices = cleaning.welded_vertices;
   r.removed_unreferenced_vertices = cleaning.removed_unreferenced_vertices;
   r.removed_repeated_index_faces = cleaning.removed_repeated_index_faces;
   if (n > 0) {

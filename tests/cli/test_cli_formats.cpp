@@ -35,5 +35,61 @@ TEST(CliConvert, EveryReadableToEveryWritableFormat) {
   EXPECT_TRUE(contains(unknown.output, "unknown mesh file extension")) << unknown.output;
 }
 
+// A flat-shaded hand_lowres (every triangle its own three vertices) is welded by every command
+// that reads a mesh, unless --weld says otherwise.
+TEST(CliWeld, EveryCommandWeldsUnlessTold) {
+  test::TempDir dir;
+  const Mesh hand = test::clean_test_mesh("hand_lowres.obj");
+  Mesh split;
+  split.positions.resize(3 * hand.face_count(), 3);
+  split.triangles.resize(hand.face_count(), 3);
+  for (int f = 0; f < hand.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      split.positions.row(3 * f + k) = hand.positions.row(hand.triangles(f, k));
+      split.triangles(f, k) = 3 * f + k;
+    }
+  const std::string in = dir / "split.obj";
+  write_mesh_file(split, in);
+  auto info = [&](const std::string& options) {
+    const auto result = test::run_lapmesh("info " + in + " --json " + options);
+    EXPECT_EQ(result.status, 0) << result.output;
+    return nlohmann::json::parse(result.output);
+  };
+  const auto welded = info("");
+  EXPECT_EQ(welded["vertices"], 810);
+  EXPECT_EQ(welded["welded_vertices"], 3 * 1602 - 810);
+  EXPECT_EQ(welded["components"], 1);
+  EXPECT_EQ(info("--weld exact")["vertices"], 810);
+  const auto kept = info("--weld off");
+  EXPECT_EQ(kept["vertices"], 3 * 1602);
+  EXPECT_EQ(kept["welded_vertices"], 0);
+  EXPECT_EQ(kept["components"], 1602);
+  EXPECT_EQ(info("--weld=1e-6")["vertices"], 810);
+  // convert writes what it read: welded by default, split with --weld off.
+  ASSERT_EQ(test::run_lapmesh("convert " + in + " " + (dir / "w.ply")).status, 0);
+  EXPECT_EQ(read_mesh_file(dir / "w.ply").vertex_count(), 810);
+  ASSERT_EQ(test::run_lapmesh("convert " + in + " " + (dir / "s.ply") + " --weld off").status, 0);
+  EXPECT_EQ(read_mesh_file(dir / "s.ply").vertex_count(), 3 * 1602);
+  // spectrum, operators, filter and edit take it too.
+  const auto spectrum =
+      test::run_lapmesh("spectrum " + in + " --k 5 --weld off --json " + (dir / "s.json"));
+  ASSERT_EQ(spectrum.status, 0) << spectrum.output;
+  const auto values = nlohmann::json::parse(std::ifstream(dir / "s.json"));
+  EXPECT_EQ(values["vertices"], 3 * 1602);
+  EXPECT_EQ(values["eigenvalues"], std::vector<double>(5, 0.0));  // one zero per triangle
+  ASSERT_EQ(test::run_lapmesh("operators " + in + " --weld off --out " + (dir / "ops")).status, 0);
+  const auto filtered =
+      test::run_lapmesh("filter " + in + " --type taubin --weld exact --out " + (dir / "f.obj"));
+  EXPECT_EQ(filtered.status, 0) << filtered.output;
+  EXPECT_EQ(read_mesh_file(dir / "f.obj").vertex_count(), 810);
+  const auto edited =
+      test::run_lapmesh("edit " + in + " --method stretch --weld 0 --out " + (dir / "e.obj"));
+  EXPECT_EQ(edited.status, 0) << edited.output;
+  test::expect_cli_errors(
+      "info " + in,
+      {{"--weld 0.5", "--weld must be a tolerance from 0 to 0.01 of the bounding-box diagonal"},
+       {"--weld fuzzy", "--weld must be \"exact\", \"off\" or a tolerance"}});
+}
+
 }  // namespace
 }  // namespace lapmesh

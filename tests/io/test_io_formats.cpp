@@ -39,8 +39,10 @@ TEST(FormatRoundTrip, ObjPlyOffAreBitExact) {
 
 TEST(FormatRoundTrip, StlKeepsFloat32GeometryAndWeldsCorners) {
   const Mesh mesh = thirds_sample();
-  const Mesh back = read_mesh(write_mesh(mesh, MeshFormat::stl));
-  EXPECT_EQ(back.vertex_count(), mesh.vertex_count());  // every corner welded back together
+  const Mesh corners_read = read_mesh(write_mesh(mesh, MeshFormat::stl));
+  EXPECT_EQ(corners_read.vertex_count(), 3 * mesh.face_count());  // every corner its own vertex
+  const Mesh back = clean_mesh(corners_read);
+  EXPECT_EQ(back.vertex_count(), mesh.vertex_count());  // cleaning welds them back together
   EXPECT_EQ(corners(back), corners(mesh).cast<float>().cast<double>());
 }
 
@@ -58,7 +60,7 @@ TEST(FormatRoundTrip, SharedMeshesThroughEveryWritableFormat) {
   const Mesh mesh = read_mesh_file(test::test_mesh("fandisk.obj"));
   for (MeshFormat format : {MeshFormat::obj, MeshFormat::ply, MeshFormat::off, MeshFormat::stl,
                             MeshFormat::glb, MeshFormat::drc}) {
-    const Mesh back = read_mesh(write_mesh(mesh, format));
+    const Mesh back = clean_mesh(read_mesh(write_mesh(mesh, format)));  // STL: welded here
     EXPECT_EQ(back.face_count(), mesh.face_count()) << to_string(format);
     EXPECT_EQ(back.vertex_count(), mesh.vertex_count()) << to_string(format);
   }
@@ -190,7 +192,8 @@ TEST(StlReader, AsciiWeldsSharedCorners) {
       "solid square\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n"
       "   vertex 1 1 0\n  endloop\n endfacet\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n"
       "   vertex 1 1 0\n   vertex -0 1 0\n  endloop\n endfacet\nendsolid square\n";
-  const Mesh mesh = read_mesh(stl);
+  EXPECT_EQ(read_mesh(stl).vertex_count(), 6);  // each corner, until cleaning welds them
+  const Mesh mesh = clean_mesh(read_mesh(stl));
   EXPECT_EQ(mesh.vertex_count(), 4);
   Eigen::MatrixX3i expected(2, 3);
   expected << 0, 1, 2, 0, 2, 3;

@@ -321,5 +321,21 @@ TEST(Requests, EveryRangeErrorNamesItsFieldAndRange) {
                 "\"radius\" must be a finite number >= 0, got -1", "", "", small);
 }
 
+TEST(Requests, WeldIsExactOffOrABoundedTolerance) {
+  using Mode = WeldOptions::Mode;
+  EXPECT_EQ(requests::parse_weld("exact", "weld").mode, Mode::exact);
+  EXPECT_EQ(requests::parse_weld("off", "weld").mode, Mode::off);
+  EXPECT_EQ(requests::parse_weld("0", "weld").mode, Mode::exact);
+  const WeldOptions near = requests::parse_weld("1e-4", "weld");
+  EXPECT_EQ(near.mode, Mode::tolerance);
+  EXPECT_EQ(near.tolerance, 1e-4);
+  EXPECT_EQ(requests::weld_text(near), "1e-04");
+  EXPECT_EQ(requests::parse_weld(requests::weld_text(near), "weld").tolerance, 1e-4);
+  EXPECT_EQ(requests::weld_text({}), "exact");
+  EXPECT_EQ(requests::weld_text({Mode::off, 0}), "off");
+  for (const char* bad : {"0.02", "-1e-9", "inf", "nan", "Exact", ""})
+    EXPECT_THROW(requests::parse_weld(bad, "--weld"), ParameterError) << bad;
+}
+
 }  // namespace
 }  // namespace lapmesh

@@ -18,6 +18,7 @@ struct MeshReport {
   int non_manifold_edges = 0;     // edges used by more than two faces
   int non_manifold_vertices = 0;  // vertices whose faces form more than one edge-connected fan
   int degenerate_faces = 0;       // zero-area faces (laplacian.h's rule)
+  int welded_vertices = 0;        // input vertices merged into another (clean.h)
   int removed_unreferenced_vertices = 0;
   int removed_repeated_index_faces = 0;
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero();

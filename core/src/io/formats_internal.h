@@ -18,7 +18,7 @@ std::string write_off(const Mesh& mesh);
 Mesh read_ply(std::string_view bytes);
 std::string write_ply(const Mesh& mesh);
 
-// ASCII or binary; corners at identical positions are welded. Written binary.
+// ASCII or binary; every corner read as a vertex of its own (cleaning welds). Written binary.
 Mesh read_stl(std::string_view bytes);
 std::string write_stl(const Mesh& mesh);
 

@@ -1,9 +1,8 @@
-// STL, ASCII and binary. STL stores each triangle's corners separately; corners at exactly the
-// same position are welded into one vertex so the mesh has connectivity.
+// STL, ASCII and binary. STL stores each triangle's corners separately: they are read as separate
+// vertices, and cleaning's welding (clean.h) gives the mesh its connectivity.
 #include <cstdint>
 #include <cstring>
 #include <string>
-#include <unordered_map>
 #include <vector>
 
 #include "io/formats_internal.h"
@@ -13,17 +12,14 @@
 namespace lapmesh::io {
 namespace {
 
-// Assigns one vertex id per distinct position (bit-exact, with -0 and +0 the same).
-class Welder {
+// Each corner is a vertex of its own here; cleaning welds them (clean.h), as for every format.
+class Corners {
  public:
-  // A closed triangle mesh has about half as many vertices as faces.
-  explicit Welder(size_t expected_faces = 0) { ids_.reserve(expected_faces / 2 + 16); }
+  explicit Corners(size_t expected_faces = 0) { positions_.reserve(expected_faces * 9); }
 
   int add(double x, double y, double z) {
-    const Key key{bits(x), bits(y), bits(z)};
-    auto [it, inserted] = ids_.try_emplace(key, static_cast<int>(positions_.size() / 3));
-    if (inserted) positions_.insert(positions_.end(), {x, y, z});
-    return it->second;
+    positions_.insert(positions_.end(), {x, y, z});
+    return static_cast<int>(positions_.size() / 3) - 1;
   }
 
   Mesh finish(std::vector<int>& triangles) {
@@ -36,27 +32,7 @@ class Welder {
   }
 
  private:
-  struct Key {
-    uint64_t x, y, z;
-    bool operator==(const Key&) const = default;
-  };
-  struct KeyHash {
-    size_t operator()(const Key& k) const {
-      uint64_t h = k.x * 0x9E3779B97F4A7C15ull;
-      h ^= (k.y + 0x632BE59BD9B4E019ull + (h << 6) + (h >> 2)) * 0xC2B2AE3D27D4EB4Full;
-      h ^= (k.z + 0x165667B19E3779F9ull + (h << 6) + (h >> 2)) * 0x9E3779B97F4A7C15ull;
-      return static_cast<size_t>(h ^ (h >> 29));
-    }
-  };
-  static uint64_t bits(double value) {
-    value += 0.0;  // -0 becomes +0
-    uint64_t out;
-    std::memcpy(&out, &value, sizeof out);
-    return out;
-  }
-
   std::vector<double> positions_;
-  std::unordered_map<Key, int, KeyHash> ids_;
 };
 
 bool is_binary_stl(std::string_view bytes) {
@@ -69,7 +45,7 @@ bool is_binary_stl(std::string_view bytes) {
 Mesh read_binary_stl(std::string_view bytes) {
   uint32_t count;
   std::memcpy(&count, bytes.data() + 80, 4);
-  Welder welder(count);
+  Corners corners(count);
   std::vector<int> triangles;
   triangles.reserve(static_cast<size_t>(count) * 3);
   for (uint32_t f = 0; f < count; ++f) {
@@ -77,15 +53,15 @@ Mesh read_binary_stl(std::string_view bytes) {
     for (int corner = 0; corner < 3; ++corner) {
       float xyz[3];
       std::memcpy(xyz, facet + 12 + 12 * corner, 12);  // after the facet normal
-      triangles.push_back(welder.add(xyz[0], xyz[1], xyz[2]));
+      triangles.push_back(corners.add(xyz[0], xyz[1], xyz[2]));
     }
   }
-  return welder.finish(triangles);
+  return corners.finish(triangles);
 }
 
 Mesh read_ascii_stl(std::string_view bytes) {
   TextTokens tokens(bytes, "STL");
-  Welder welder;
+  Corners corners;
   std::vector<int> triangles, polygon;
   tokens.expect("solid");
   tokens.skip_line();  // the solid's name
@@ -111,7 +87,7 @@ Mesh read_ascii_stl(std::string_view bytes) {
         tokens.fail("expected 'vertex' or 'endloop', found '" + std::string(word.substr(0, 40)) +
                     "'");
       const double x = tokens.number("x"), y = tokens.number("y"), z = tokens.number("z");
-      polygon.push_back(welder.add(x, y, z));
+      polygon.push_back(corners.add(x, y, z));
     }
     if (polygon.size() < 3)
       tokens.fail("a facet needs at least 3 vertices, found " + std::to_string(polygon.size()));
@@ -119,7 +95,7 @@ Mesh read_ascii_stl(std::string_view bytes) {
       triangles.insert(triangles.end(), {polygon[0], polygon[k], polygon[k + 1]});
     tokens.expect("endfacet");
   }
-  return welder.finish(triangles);
+  return corners.finish(triangles);
 }
 
 }  // namespace

@@ -1,0 +1,174 @@
+// Welding on read (clean.h): every format, exact by default, off, or within a tolerance.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <random>
+#include <tuple>
+
+#include "io_support.h"
+#include "lapmesh/io/write_mesh.h"
+#include "lapmesh/report.h"
+
+namespace lapmesh {
+namespace {
+
+// A flat-shaded export: every triangle its own three vertices, in face order.
+Mesh split(const Mesh& mesh) {
+  Mesh out;
+  out.positions.resize(3 * mesh.face_count(), 3);
+  out.triangles.resize(mesh.face_count(), 3);
+  for (int f = 0; f < mesh.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      out.positions.row(3 * f + k) = mesh.positions.row(mesh.triangles(f, k));
+      out.triangles(f, k) = 3 * f + k;
+    }
+  return out;
+}
+
+// `welded`'s faces in `reference`'s vertex ids, matched by exact position.
+Eigen::MatrixX3i faces_in_ids_of(const Mesh& welded, const Mesh& reference) {
+  std::map<std::tuple<double, double, double>, int> id;
+  for (int v = 0; v < reference.vertex_count(); ++v)
+    id[{reference.positions(v, 0), reference.positions(v, 1), reference.positions(v, 2)}] = v;
+  Eigen::MatrixX3i out(welded.face_count(), 3);
+  for (int f = 0; f < welded.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const auto p = welded.positions.row(welded.triangles(f, k));
+      const auto it = id.find({p(0), p(1), p(2)});
+      out(f, k) = it == id.end() ? -1 : it->second;
+    }
+  return out;
+}
+
+Eigen::VectorXd eigenvalues(const Mesh& mesh, int k) {
+  SpectrumOptions options;
+  options.k = k;
+  return compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options).eigenvalues;
+}
+
+class WeldSplitSpot : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    spot_ = new Mesh(test::clean_test_mesh("spot.obj"));
+    spot_values_ = new Eigen::VectorXd(eigenvalues(*spot_, 10));
+  }
+  static void TearDownTestSuite() {
+    delete spot_;
+    delete spot_values_;
+  }
+  static Mesh* spot_;
+  static Eigen::VectorXd* spot_values_;
+};
+Mesh* WeldSplitSpot::spot_ = nullptr;
+Eigen::VectorXd* WeldSplitSpot::spot_values_ = nullptr;
+
+TEST_F(WeldSplitSpot, ObjReadsAsSpotWithItsSpectrum) {
+  const Mesh& spot = *spot_;
+  const Mesh raw = read_mesh(write_mesh(split(spot), MeshFormat::obj), "split.obj");
+  ASSERT_EQ(raw.vertex_count(), 3 * spot.face_count());  // 69,186: the split export
+  CleaningStats stats;
+  const Mesh welded = clean_mesh(raw, &stats);
+  EXPECT_EQ(welded.vertex_count(), spot.vertex_count());
+  EXPECT_EQ(stats.welded_vertices, 3 * spot.face_count() - spot.vertex_count());
+  EXPECT_EQ(stats.removed_unreferenced_vertices, 0);
+  EXPECT_EQ(stats.removed_repeated_index_faces, 0);
+  EXPECT_EQ(mesh_report(welded, stats).components, 1);
+  EXPECT_EQ(faces_in_ids_of(welded, spot), spot.triangles);
+  // The input layout's map: corner k of face f was input vertex 3 f + k.
+  ASSERT_EQ(welded.input_vertex_ids.size(), raw.vertex_count());
+  for (int f = 0; f < welded.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(welded.input_vertex_ids[3 * f + k], welded.triangles(f, k));
+  const Eigen::VectorXd values = eigenvalues(welded, 10);
+  ASSERT_EQ(values.size(), spot_values_->size());
+  EXPECT_LE(((values - *spot_values_).cwiseAbs().array() /
+             spot_values_->cwiseAbs().array().max(1e-300))
+                .tail(9)
+                .maxCoeff(),
+            1e-10);
+  EXPECT_LE(std::abs(values[0]), 1e-10);
+}
+
+TEST_F(WeldSplitSpot, GlbReadsAsSpotWithItsSpectrum) {
+  // GLB stores float32: the reference is spot through GLB unsplit.
+  const Mesh spot = clean_mesh(read_mesh(write_mesh(*spot_, MeshFormat::glb)));
+  const Mesh welded = clean_mesh(read_mesh(write_mesh(split(*spot_), MeshFormat::glb)));
+  EXPECT_EQ(welded.vertex_count(), spot.vertex_count());
+  EXPECT_EQ(faces_in_ids_of(welded, spot), spot.triangles);
+  const Eigen::VectorXd expected = eigenvalues(spot, 10), values = eigenvalues(welded, 10);
+  EXPECT_LE(((values - expected).cwiseAbs().array() / expected.cwiseAbs().array().max(1e-300))
+                .tail(9)
+                .maxCoeff(),
+            1e-10);
+}
+
+TEST_F(WeldSplitSpot, OffKeepsTheSplit) {
+  const Mesh raw = read_mesh(write_mesh(split(*spot_), MeshFormat::obj));
+  CleaningStats stats;
+  const Mesh kept = clean_mesh(raw, &stats, {WeldOptions::Mode::off, 0});
+  EXPECT_EQ(kept.vertex_count(), 3 * spot_->face_count());
+  EXPECT_EQ(stats.welded_vertices, 0);
+  EXPECT_EQ(mesh_report(kept, stats).components, spot_->face_count());
+}
+
+TEST_F(WeldSplitSpot, ToleranceMergesNearlyCoincidentCopies) {
+  Mesh jittered = split(*spot_);
+  const double diagonal = (spot_->positions.colwise().maxCoeff() -
+                           spot_->positions.colwise().minCoeff())
+                              .norm();
+  std::mt19937 random(3);
+  std::uniform_real_distribution<double> offset(-1e-9 * diagonal, 1e-9 * diagonal);
+  for (int v = 0; v < jittered.vertex_count(); ++v)
+    for (int k = 0; k < 3; ++k) jittered.positions(v, k) += offset(random);
+  // Exactly, hardly any copy meets another.
+  EXPECT_GT(clean_mesh(jittered).vertex_count(), 2 * spot_->vertex_count());
+  CleaningStats stats;
+  const Mesh welded = clean_mesh(jittered, &stats, {WeldOptions::Mode::tolerance, 1e-7});
+  EXPECT_EQ(welded.vertex_count(), spot_->vertex_count());
+  EXPECT_EQ(welded.face_count(), spot_->face_count());
+  EXPECT_EQ(stats.welded_vertices, jittered.vertex_count() - spot_->vertex_count());
+  EXPECT_EQ(mesh_report(welded, stats).components, 1);
+  // Each welded vertex is its group's first copy: within the jitter of spot's vertex.
+  for (int f = 0; f < welded.face_count(); ++f)
+    for (int k = 0; k < 3; ++k)
+      ASSERT_LE((welded.positions.row(welded.triangles(f, k)) -
+                 spot_->positions.row(spot_->triangles(f, k)))
+                    .norm(),
+                2e-9 * diagonal);
+  // Deterministic: the same input gives the same bytes.
+  const Mesh again = clean_mesh(jittered, nullptr, {WeldOptions::Mode::tolerance, 1e-7});
+  EXPECT_EQ(again.positions, welded.positions);
+  EXPECT_EQ(again.triangles, welded.triangles);
+}
+
+TEST(Weld, FacesMadeDegenerateAreDroppedAndCounted) {
+  Mesh mesh;
+  mesh.positions.resize(5, 3);
+  mesh.positions << 0, 0, 0, 1, 0, 0, -0.0, 0, 0, 0, 1, 0, 7, 7, 7;  // 2 is 0; 4 is unused
+  mesh.triangles.resize(2, 3);
+  mesh.triangles << 0, 1, 2, 2, 1, 3;
+  CleaningStats stats;
+  const Mesh out = clean_mesh(mesh, &stats);
+  EXPECT_EQ(out.vertex_count(), 3);
+  ASSERT_EQ(out.face_count(), 1);
+  EXPECT_EQ(out.triangles.row(0), Eigen::RowVector3i(0, 1, 2));  // vertex 3 is now 2
+  EXPECT_EQ(stats.welded_vertices, 1);
+  EXPECT_EQ(stats.removed_repeated_index_faces, 1);
+  EXPECT_EQ(stats.removed_unreferenced_vertices, 1);
+  EXPECT_EQ(out.input_vertex_ids, Eigen::VectorXi((Eigen::VectorXi(5) << 0, 1, 0, 2, -1).finished()));
+  const Mesh off = clean_mesh(mesh, &stats, {WeldOptions::Mode::off, 0});
+  EXPECT_EQ(off.vertex_count(), 4);
+  EXPECT_EQ(off.face_count(), 2);
+}
+
+TEST(Weld, EveryReadableFormatIsWelded) {
+  const Mesh hand = test::clean_test_mesh("hand_lowres.obj");
+  for (MeshFormat format : {MeshFormat::obj, MeshFormat::ply, MeshFormat::off, MeshFormat::stl,
+                            MeshFormat::glb, MeshFormat::drc}) {
+    const Mesh back = clean_mesh(read_mesh(write_mesh(split(hand), format)));
+    EXPECT_EQ(back.vertex_count(), hand.vertex_count()) << to_string(format);
+    EXPECT_EQ(back.face_count(), hand.face_count()) << to_string(format);
+  }
+}
+
+}  // namespace
+}  // namespace lapmesh
