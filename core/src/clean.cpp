@@ -51,10 +51,14 @@ void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi
     int32_t vertex;  // -1: empty
   };
   std::vector<Slot> table(size, Slot{0, -1});
+  auto hash = [&](Eigen::Index v) { return mix(bits(x[v]) ^ mix(bits(y[v]) ^ mix(bits(z[v])))); };
+  // The table is far larger than the cache: a vertex's slot is fetched a few vertices ahead, so
+  // the misses overlap instead of following one another.
+  constexpr Eigen::Index kAhead = 16;
   for (Eigen::Index v = 0; v < n; ++v) {
+    if (v + kAhead < n) __builtin_prefetch(&table[hash(v + kAhead) & mask]);
     if (!used[v]) continue;
-    const uint64_t bx = bits(x[v]), by = bits(y[v]), bz = bits(z[v]);
-    const uint64_t h = mix(bx ^ mix(by ^ mix(bz)));
+    const uint64_t bx = bits(x[v]), by = bits(y[v]), bz = bits(z[v]), h = hash(v);
     const auto tag = static_cast<uint32_t>(h >> 32);
     for (size_t i = h & mask;; i = (i + 1) & mask) {
       Slot& slot = table[i];

@@ -46,8 +46,9 @@ test('health, route index, spec and static page', async () => {
 
 test('upload report equals the CLI report, with id and name', async () => {
   for (const [name, report] of [['spot_low_resolution.obj', spot], ['stanford-bunny.obj', bunny]]) {
-    const { id, name: stored, format, bytes, url, ...rest } = report;
+    const { id, name: stored, format, bytes, url, weld, ...rest } = report;
     assert.match(id, /^[0-9a-f]{32}$/);
+    assert.equal(weld, 'exact');
     assert.equal(stored, name);
     assert.equal(format, 'obj');
     assert.equal(bytes, meshBytes(name).length);
