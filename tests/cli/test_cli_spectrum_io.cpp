@@ -8,12 +8,29 @@
 #include "lapmesh/clean.h"
 #include "lapmesh/error.h"
 #include "lapmesh/io/basis_file.h"
+#include "lapmesh/io/write_mesh.h"
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/primitives.h"
 #include "lapmesh/spectrum.h"
 
 namespace lapmesh {
 namespace {
+
+// k = 2 cuts the icosphere's l = 1 triple: the answer is the whole cluster, and says so.
+TEST(SpectrumCli, ClusterCutByKIsReturnedWholeAndSaidSo) {
+  test::TempDir dir;
+  write_mesh_file(icosphere(2), dir / "sphere.obj");
+  const auto result = test::run_lapmesh("spectrum " + (dir / "sphere.obj") + " --k 2 --json " +
+                                        (dir / "out.json"));
+  ASSERT_EQ(result.status, 0) << result.output;
+  EXPECT_NE(result.output.find("k = 2 cut a cluster of equal eigenvalues: 4 pairs returned"),
+            std::string::npos)
+      << result.output;
+  const nlohmann::json json = nlohmann::json::parse(read_file_bytes(dir / "out.json"));
+  EXPECT_EQ(json["k"], 4);
+  EXPECT_EQ(json["requested_k"], 2);
+  EXPECT_EQ(json["eigenvalues"].size(), 4u);
+}
 
 TEST(SpectrumCli, PrintsEigenvaluesAndWritesABasis) {
   test::TempDir dir;
