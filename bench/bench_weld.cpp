@@ -33,10 +33,10 @@ Mesh split(const Mesh& mesh) {
 Mesh source(const std::string& name) {
   const bool split_it = name.ends_with("_split");
   const std::string base = split_it ? name.substr(0, name.size() - 6) : name;
-  Mesh mesh = base == "icosphere8" ? lapmesh::icosphere(8)
-                                   : lapmesh::clean_mesh(lapmesh::read_mesh_file(
-                                         std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + base +
-                                         ".obj"));
+  Mesh mesh = base == "icosphere8"
+                  ? lapmesh::icosphere(8)
+                  : lapmesh::clean_mesh(lapmesh::read_mesh_file(std::string(LAPMESH_TEST_DATA_DIR) +
+                                                                "/meshes/" + base + ".obj"));
   return split_it ? split(mesh) : mesh;
 }
 
@@ -56,9 +56,9 @@ void BM_Read(benchmark::State& state, std::string name, MeshFormat format) {
 
 void BM_Weld(benchmark::State& state, std::string name, MeshFormat format, double tolerance) {
   const Mesh raw = lapmesh::read_mesh(file_bytes(name, format));
-  const lapmesh::WeldOptions weld{tolerance > 0 ? lapmesh::WeldOptions::Mode::tolerance
-                                                : lapmesh::WeldOptions::Mode::exact,
-                                  tolerance};
+  const lapmesh::WeldOptions weld{
+      tolerance > 0 ? lapmesh::WeldOptions::Mode::tolerance : lapmesh::WeldOptions::Mode::exact,
+      tolerance};
   for (auto _ : state) benchmark::DoNotOptimize(lapmesh::weld_targets(raw, weld));
   state.counters["vertices"] = raw.vertex_count();
 }

@@ -20,8 +20,8 @@ namespace {
 TEST(SpectrumCli, ClusterCutByKIsReturnedWholeAndSaidSo) {
   test::TempDir dir;
   write_mesh_file(icosphere(2), dir / "sphere.obj");
-  const auto result = test::run_lapmesh("spectrum " + (dir / "sphere.obj") + " --k 2 --json " +
-                                        (dir / "out.json"));
+  const auto result =
+      test::run_lapmesh("spectrum " + (dir / "sphere.obj") + " --k 2 --json " + (dir / "out.json"));
   ASSERT_EQ(result.status, 0) << result.output;
   EXPECT_NE(result.output.find("k = 2 cut a cluster of equal eigenvalues: 4 pairs returned"),
             std::string::npos)

@@ -77,14 +77,15 @@ TEST_F(WeldSplitSpot, ObjReadsAsSpotWithItsSpectrum) {
   // The input layout's map: corner k of face f was input vertex 3 f + k.
   ASSERT_EQ(welded.input_vertex_ids.size(), raw.vertex_count());
   for (int f = 0; f < welded.face_count(); ++f)
-    for (int k = 0; k < 3; ++k) ASSERT_EQ(welded.input_vertex_ids[3 * f + k], welded.triangles(f, k));
+    for (int k = 0; k < 3; ++k)
+      ASSERT_EQ(welded.input_vertex_ids[3 * f + k], welded.triangles(f, k));
   const Eigen::VectorXd values = eigenvalues(welded, 10);
   ASSERT_EQ(values.size(), spot_values_->size());
-  EXPECT_LE(((values - *spot_values_).cwiseAbs().array() /
-             spot_values_->cwiseAbs().array().max(1e-300))
-                .tail(9)
-                .maxCoeff(),
-            1e-10);
+  EXPECT_LE(
+      ((values - *spot_values_).cwiseAbs().array() / spot_values_->cwiseAbs().array().max(1e-300))
+          .tail(9)
+          .maxCoeff(),
+      1e-10);
   EXPECT_LE(std::abs(values[0]), 1e-10);
 }
 
@@ -112,9 +113,8 @@ TEST_F(WeldSplitSpot, OffKeepsTheSplit) {
 
 TEST_F(WeldSplitSpot, ToleranceMergesNearlyCoincidentCopies) {
   Mesh jittered = split(*spot_);
-  const double diagonal = (spot_->positions.colwise().maxCoeff() -
-                           spot_->positions.colwise().minCoeff())
-                              .norm();
+  const double diagonal =
+      (spot_->positions.colwise().maxCoeff() - spot_->positions.colwise().minCoeff()).norm();
   std::mt19937 random(3);
   std::uniform_real_distribution<double> offset(-1e-9 * diagonal, 1e-9 * diagonal);
   for (int v = 0; v < jittered.vertex_count(); ++v)
@@ -154,7 +154,8 @@ TEST(Weld, FacesMadeDegenerateAreDroppedAndCounted) {
   EXPECT_EQ(stats.welded_vertices, 1);
   EXPECT_EQ(stats.removed_repeated_index_faces, 1);
   EXPECT_EQ(stats.removed_unreferenced_vertices, 1);
-  EXPECT_EQ(out.input_vertex_ids, Eigen::VectorXi((Eigen::VectorXi(5) << 0, 1, 0, 2, -1).finished()));
+  EXPECT_EQ(out.input_vertex_ids,
+            Eigen::VectorXi((Eigen::VectorXi(5) << 0, 1, 0, 2, -1).finished()));
   const Mesh off = clean_mesh(mesh, &stats, {WeldOptions::Mode::off, 0});
   EXPECT_EQ(off.vertex_count(), 4);
   EXPECT_EQ(off.face_count(), 2);
