@@ -228,7 +228,8 @@ function renderReport(report) {
     ['name', report.name], ['format', report.format], ['vertices', report.vertices], ['faces', report.faces],
     ['components', report.components], ['boundary loops', report.boundary_loops],
     ['non-manifold edges', report.non_manifold_edges], ['non-manifold vertices', report.non_manifold_vertices],
-    ['degenerate faces', report.degenerate_faces], ['unreferenced vertices removed', report.removed_unreferenced_vertices],
+    ['degenerate faces', report.degenerate_faces], ['welded vertices', report.welded_vertices],
+    ['unreferenced vertices removed', report.removed_unreferenced_vertices],
     ['area', report.area.toPrecision(5)],
     ['bbox', `${report.bbox.min.map((x) => x.toFixed(3)).join(', ')} → ${report.bbox.max.map((x) => x.toFixed(3)).join(', ')}`],
   ];
