@@ -80,8 +80,8 @@ int find(std::vector<int>& parent, int x) {
   return x;
 }
 
-// The grid's cells are the tolerance wide, so points that close are in the same or adjacent
-// cells. Cells are runs of the vertices sorted by cell; a hash of cell -> run finds neighbours.
+// A grid hash: cells are runs of the vertices sorted by cell, and a hash of cell -> run finds a
+// point's neighbouring cells.
 void weld_near(const Mesh& mesh, const std::vector<char>& used, double relative,
                Eigen::VectorXi& target) {
   const int n = mesh.vertex_count();
@@ -98,12 +98,19 @@ void weld_near(const Mesh& mesh, const std::vector<char>& used, double relative,
     weld_exact(mesh, used, target);
     return;
   }
+  // Cells twice the tolerance wide: along each axis a point within the tolerance of p lies in
+  // p's cell or in the neighbour on the side of the cell p is nearer to, so 8 cells are probed
+  // rather than 27.
+  const double width = 2 * tolerance;
   using Cell = std::array<int64_t, 3>;
   auto cell_of = [&](int v) {
     Cell c;
     for (int k = 0; k < 3; ++k)
-      c[k] = static_cast<int64_t>(std::floor((mesh.positions(v, k) - lo[k]) / tolerance));
+      c[k] = static_cast<int64_t>(std::floor((mesh.positions(v, k) - lo[k]) / width));
     return c;
+  };
+  auto near_side = [&](int v, int k, const Cell& c) -> int64_t {
+    return (mesh.positions(v, k) - lo[k]) / width - static_cast<double>(c[k]) < 0.5 ? -1 : 1;
   };
   auto cell_hash = [](const Cell& c) {
     return mix(static_cast<uint64_t>(c[0]) ^
@@ -132,10 +139,11 @@ void weld_near(const Mesh& mesh, const std::vector<char>& used, double relative,
   const double squared = tolerance * tolerance;
   for (int v : vertices) {
     const Cell c = cells[v];
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz) {
-          const Cell neighbour{c[0] + dx, c[1] + dy, c[2] + dz};
+    const Cell side{near_side(v, 0, c), near_side(v, 1, c), near_side(v, 2, c)};
+    for (int dx = 0; dx <= 1; ++dx)
+      for (int dy = 0; dy <= 1; ++dy)
+        for (int dz = 0; dz <= 1; ++dz) {
+          const Cell neighbour{c[0] + dx * side[0], c[1] + dy * side[1], c[2] + dz * side[2]};
           int i = run_of(neighbour);
           if (i < 0) continue;
           for (; i < static_cast<int>(vertices.size()) && cells[vertices[i]] == neighbour; ++i) {

@@ -25,8 +25,8 @@ struct CleaningStats {
 // For each input vertex that a face uses, the input vertex it is welded to: the lowest input id
 // of its group (itself when it is welded to none), so the result depends on the input only.
 // Unused vertices map to themselves. Exact welding hashes positions (O(n)); tolerance welding
-// hashes them into a grid of the tolerance's size and unites every pair of used vertices at most
-// that far apart, transitively (a chain of near points is one vertex).
+// hashes them into a grid of cells twice the tolerance wide and unites every pair of used
+// vertices at most the tolerance apart, transitively (a chain of near points is one vertex).
 // Input: mesh with valid indices. Output: n ids.
 Eigen::VectorXi weld_targets(const Mesh& mesh, const WeldOptions& weld);
 
