@@ -161,6 +161,44 @@ TEST(Weld, FacesMadeDegenerateAreDroppedAndCounted) {
   EXPECT_EQ(off.face_count(), 2);
 }
 
+// The grid hash against every pair: groups of near points, chained transitively, each mapped to
+// its lowest id.
+TEST(Weld, ToleranceEqualsTheBruteForceUnionOfNearPairs) {
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> unit(0, 1), jitter(-1e-3, 1e-3);
+  Mesh mesh;
+  mesh.positions.resize(1500, 3);
+  for (int v = 0; v < 1500; ++v)
+    for (int k = 0; k < 3; ++k)
+      mesh.positions(v, k) = v % 3 == 0 ? unit(random) : mesh.positions(v - 1, k) + jitter(random);
+  mesh.triangles.resize(500, 3);
+  for (int f = 0; f < 500; ++f) mesh.triangles.row(f) << 3 * f, 3 * f + 1, 3 * f + 2;
+  const double diagonal =
+      (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
+  for (const double relative : {1e-3, 3e-3, 1e-2}) {
+    const double tolerance = relative * diagonal;
+    std::vector<int> root(1500);
+    for (int v = 0; v < 1500; ++v) root[v] = v;
+    for (bool changed = true; changed;) {  // propagate the lowest id along near pairs
+      changed = false;
+      for (int u = 0; u < 1500; ++u)
+        for (int v = u + 1; v < 1500; ++v)
+          if ((mesh.positions.row(u) - mesh.positions.row(v)).norm() <= tolerance &&
+              root[u] != root[v]) {
+            root[u] = root[v] = std::min(root[u], root[v]);
+            changed = true;
+          }
+    }
+    const Eigen::VectorXi target = weld_targets(mesh, {WeldOptions::Mode::tolerance, relative});
+    int merged = 0;
+    for (int v = 0; v < 1500; ++v) {
+      ASSERT_EQ(target[v], root[v]) << "vertex " << v << ", tolerance " << relative;
+      merged += target[v] != v;
+    }
+    EXPECT_GT(merged, 100) << relative;  // the test welds something
+  }
+}
+
 TEST(Weld, EveryReadableFormatIsWelded) {
   const Mesh hand = test::clean_test_mesh("hand_lowres.obj");
   for (MeshFormat format : {MeshFormat::obj, MeshFormat::ply, MeshFormat::off, MeshFormat::stl,
