@@ -1,2 +1,14 @@
 // The page's elements by id (index.html).
 export const $ = (id) => document.getElementById(id);
+
+// Sets the inputs and selects inside `container` back to the values index.html gives them.
+export function resetControls(container) {
+  for (const input of container.querySelectorAll('input')) {
+    if (input.type === 'checkbox') input.checked = input.defaultChecked;
+    else input.value = input.defaultValue;
+  }
+  for (const select of container.querySelectorAll('select')) {
+    const chosen = [...select.options].find((o) => o.defaultSelected) ?? select.options[0];
+    select.value = chosen?.value ?? '';
+  }
+}

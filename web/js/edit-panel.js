@@ -6,9 +6,9 @@ import { forgetFilter } from './filters-panel.js';
 import { showError, note } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
-import { state, freshEdit } from './state.js';
+import { state, freshEdit, onReset } from './state.js';
 import { cloneEdit } from './history.js';
-import { $ } from './dom.js';
+import { $, resetControls } from './dom.js';
 
 const roiRadius = () => Number($('roi-slider').value) * (viewer.radius || 1);
 export function updateRoiLabel() {
@@ -81,6 +81,18 @@ function prepareEdit() {
   }, 150);
 }
 $('edit-method').addEventListener('change', prepareEdit);
+
+// Another mesh: no handle, anchors or markers, no ROI or factorisation under way, the controls as
+// the page starts with them.
+onReset(() => {
+  editChannel.cancel();
+  ++roiSeq;
+  clearTimeout(prepareTimer);
+  prepareTimer = null;
+  editRows = { base: null, roi: null, positions: null };
+  resetControls($('panel-edit'));
+  viewer.setMarkers(null, []);
+});
 
 export function updateEditInfo() {
   const e = state.edit;

@@ -5,8 +5,8 @@ import { drawPlot, updateSpectrumUi } from './spectrum-panel.js';
 import { showError } from './log.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
-import { state } from './state.js';
-import { $ } from './dom.js';
+import { state, onReset } from './state.js';
+import { $, resetControls } from './dom.js';
 
 export function submitFilter(filter) {
   if (!state.mesh) return;
@@ -72,6 +72,15 @@ function resetToOriginal() {
   writeHash();
 }
 $('reset-original').addEventListener('click', resetToOriginal);
+
+// Another mesh: every control as the page starts with it, the gains rebuilt for its spectrum.
+onReset(() => {
+  resetControls($('panel-filter'));
+  $('filter-info').textContent = '';
+  $('heat-value').textContent = heatT().toExponential(1);
+  gainsBuiltFor = -1;
+  buildGains(0);
+});
 
 // ---------------------------------------------------------------------------------------------
 // Low-pass, band-reject, heat kernel

@@ -1,13 +1,13 @@
 // The Mesh panel and the header: upload (file picker, drop, samples), the stored meshes, opening
-// a mesh (its report, GLB and stored spectrum) with every panel reset for it.
+// a mesh (its report, GLB and stored spectrum) with every panel reset for it (resetState).
 import { api, viewer, filterChannel, editChannel, eigChannel } from './services.js';
-import { loadStoredSpectrum, stopJob, clearEigenvectors } from './spectrum-panel.js';
+import { loadStoredSpectrum, stopJob } from './spectrum-panel.js';
 import { updateRoiLabel, updateEditInfo } from './edit-panel.js';
 import { updateCompare } from './view-controls.js';
 import { note, showError, clearError } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
-import { state, freshEdit } from './state.js';
+import { state, resetState } from './state.js';
 import { $ } from './dom.js';
 
 // Lists the stored meshes in the Stored menu, `selectId` selected.
@@ -63,6 +63,7 @@ export async function openMesh(id, restore = null) {
     });
     const t2 = performance.now();
     if (seq !== openSeq) return false;
+    resetState(); // every panel's controls too (their onReset)
     state.mesh = report;
     const count = await viewer.loadGlb(glb);
     const t3 = performance.now();
@@ -78,24 +79,9 @@ export async function openMesh(id, restore = null) {
     if (count !== report.vertices)
       note(`warning: the GLB has ${count} vertices, the report ${report.vertices}`, true);
     state.original = new Float32Array(viewer.positions);
-    updateCompare();
-    state.result = null;
-    state.resultKind = 'original';
-    state.filter = null;
-    state.appliedFilter = null;
-    state.rejected = new Set();
-    $('filter-info').textContent = '';
-    $('reject-text').value = '';
-    state.spectrum = null;
-    state.eig = { on: false, i: 0, min: null, max: null, values: null };
-    state.edit = freshEdit();
-    state.roiIds = [];
-    state.handleTarget = null;
     state.history.reset(state.original, state.edit);
-    clearEigenvectors();
+    updateCompare();
     $('drop-hint').hidden = true;
-    $('show-original').checked = false;
-    state.showOriginal = false;
     renderReport(report);
     updateRoiLabel();
     writeHash();
@@ -108,7 +94,6 @@ export async function openMesh(id, restore = null) {
     }
     if (![...$('stored-select').options].some((o) => o.value === id)) await refreshStored(id);
     $('stored-select').value = id;
-    viewer.setMarkers(null, []);
     updateColors();
     updateEditInfo();
     await loadStoredSpectrum();

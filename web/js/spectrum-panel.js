@@ -5,8 +5,8 @@ import { showError, clearError } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
-import { state } from './state.js';
-import { $ } from './dom.js';
+import { state, onReset } from './state.js';
+import { $, resetControls } from './dom.js';
 
 // The stored spectrum of the open mesh and operator, if any; joins the job still computing it.
 export async function loadStoredSpectrum() {
@@ -183,8 +183,16 @@ export async function afterOperatorChange() {
 // Eigenvectors
 
 const eigCache = new Map();
-// Forgets the eigenvectors fetched (another mesh).
-export const clearEigenvectors = () => eigCache.clear();
+
+// Another mesh: no job, no progress, the operator, k and i as the page starts with them.
+onReset(() => {
+  stopJob();
+  eigCache.clear();
+  resetControls($('panel-spectrum'));
+  resetControls($('panel-eigen'));
+  setJobProgress(0, '');
+  $('job-text').textContent = '';
+});
 
 async function fetchEigenvector(i) {
   const key = `${state.laplacian}/${state.mass}/${i}`;

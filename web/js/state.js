@@ -1,5 +1,6 @@
 // What the page shows and works on, in one object that every panel reads and writes. Each field
-// is declared here, set when a mesh opens (mesh-panel.js) and changed by the panel named.
+// is declared here, set back by resetState() when a mesh opens (mesh-panel.js) and changed by
+// the panel named.
 import { History } from './history.js';
 
 // An edit under way: the handle picked last, the anchors, each handle's target position and
@@ -11,7 +12,8 @@ export const freshEdit = () => ({
   rois: new Map(), // vertex id → radius along edges
 });
 
-export const state = {
+// What belongs to the open mesh: every field as a fresh start has it.
+const freshMeshState = () => ({
   // Mesh panel
   mesh: null, // the server's report of the open mesh, or null
   original: null, // Float32Array, the mesh's own positions
@@ -21,8 +23,6 @@ export const state = {
   result: null, // Float32Array, the last filter/edit answer (null: the original)
   resultKind: 'original', // 'original', 'filter', 'edit' or 'stretch'
   showOriginal: false, // the Original toggle: the original shape shown instead of the result
-  panel: 'mesh', // the open panel (data-panel of index.html's <details>)
-  restoring: false, // applying a URL hash: the hash is not rewritten meanwhile
   // Spectrum panel
   laplacian: 'cotan',
   mass: 'voronoi',
@@ -44,7 +44,24 @@ export const state = {
   lastEdit: null, // the last edit request body
   lastEditAnswer: null, // 'roi' (the ROI's rows) or 'full'
   roiIds: [], // the ROI's vertices, ascending (the server's POST .../roi)
-  roiUpdates: 0, // ROIs applied, for bench/bench_page.mjs
   handleTarget: null, // [x, y, z] where the handle is asked to go
   dragging: null, // {id, pointerId, point, moved}: the handle drag under way
+});
+
+export const state = {
+  ...freshMeshState(),
+  // The page's own, kept from mesh to mesh
+  panel: 'mesh', // the panel opened last (data-panel of index.html's <details>)
+  restoring: false, // applying a URL hash: the hash is not rewritten meanwhile
+  roiUpdates: 0, // ROIs applied, for bench/bench_page.mjs
 };
+
+// The panels' own resets (their controls back to the page's defaults), run by resetState().
+const resets = [];
+export const onReset = (reset) => resets.push(reset);
+
+// A fresh start for the next mesh: nothing of the previous one's state or controls survives.
+export function resetState() {
+  Object.assign(state, freshMeshState());
+  for (const reset of resets) reset();
+}

@@ -5,7 +5,7 @@ import { setEigen } from './spectrum-panel.js';
 import { undo, redo, currentPositions } from './edit-panel.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
-import { state } from './state.js';
+import { state, onReset } from './state.js';
 import { $ } from './dom.js';
 
 const toggle = (id, value) => {
@@ -18,6 +18,10 @@ $('show-original').addEventListener('change', () => {
   state.showOriginal = $('show-original').checked;
   if (!state.mesh) return;
   viewer.setPositions(state.showOriginal ? state.original : currentPositions());
+});
+// Another mesh opens with its own shape shown, not the original of the last one's result.
+onReset(() => {
+  $('show-original').checked = false;
 });
 $('reset-view').addEventListener('click', () => viewer.resetView());
 
