@@ -53,7 +53,7 @@ export class Api {
         throw new ApiError(0, 'network', `cannot reach the server (${error.message})`);
       }
       if (response.status === 401) {
-        const message = await errorMessage(response);
+        const { message } = await errorOf(response);
         this.log({ method, path, status: 401, totalMs: performance.now() - start, error: message });
         await this.setToken(this.token ? 'The token was not accepted; try again.' : 'This server needs an access token.');
         continue;
@@ -62,10 +62,10 @@ export class Api {
       let result;
       let bytes;
       if (!ok) {
-        const message = await errorMessage(response);
+        const { message, code } = await errorOf(response);
         this.log({ method, path, status: response.status, totalMs: performance.now() - start,
           serverMs: serverTiming(response), error: message });
-        throw new ApiError(response.status, 'http', message);
+        throw new ApiError(response.status, code, message);
       }
       if (as === 'arraybuffer') { result = await response.arrayBuffer(); bytes = result.byteLength; }
       else if (as === 'text') { result = await response.text(); bytes = result.length; }
@@ -121,13 +121,15 @@ function serverTiming(response) {
   return match ? Number(match[1]) : undefined;
 }
 
-async function errorMessage(response) {
+// {message, code} of an error answer: the server's own (code: its error.code, say
+// 'spectrum_required'), or the status and the start of the body.
+async function errorOf(response) {
   const text = await response.text();
   try {
     const body = JSON.parse(text);
-    if (body?.error?.message) return body.error.message;
+    if (body?.error?.message) return { message: body.error.message, code: body.error.code || 'http' };
   } catch { /* not JSON */ }
-  return `HTTP ${response.status}${text ? `: ${text.slice(0, 200)}` : ''}`;
+  return { message: `HTTP ${response.status}${text ? `: ${text.slice(0, 200)}` : ''}`, code: 'http' };
 }
 
 // At most one request in flight per control; the newest value wins. submit() replaces what is

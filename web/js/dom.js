@@ -12,3 +12,11 @@ export function resetControls(container) {
     select.value = chosen?.value ?? '';
   }
 }
+
+// Enables `el` or disables it with the reason in its tooltip (after what the control does, the
+// title index.html gives it).
+export function enable(el, on, reason) {
+  el.dataset.help ??= el.title;
+  el.disabled = !on;
+  el.title = on || !reason ? el.dataset.help : `${el.dataset.help} — ${reason}`.replace(/^ — /, '');
+}

@@ -3,7 +3,7 @@
 // stretch preset.
 import { api, viewer, editChannel, meshPath, postFloat32 } from './services.js';
 import { forgetFilter } from './filters-panel.js';
-import { showError, note } from './log.js';
+import { showError, note, plain } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { state, freshEdit, onReset } from './state.js';
@@ -226,7 +226,7 @@ export function submitEdit() {
       state.resultKind = 'edit';
       if (!state.dragging) viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
     },
-    fail: (error) => showError(`edit: ${error.message}`),
+    fail: (error) => showError(`The edit failed: ${plain(error.message)}`),
   });
 }
 
@@ -288,6 +288,6 @@ $('stretch').addEventListener('click', async () => {
     pushHistory(state.result, { preset: true });
     updateColors();
   } catch (error) {
-    showError(`stretch: ${error.message}`);
+    showError(`The stretch failed: ${plain(error.message)}`);
   }
 });

@@ -1,12 +1,12 @@
 // The Filters panel: low-pass, band-reject (typed or clicked on the plot), heat kernel, band
 // gains, classical smoothing, reset to the original. One request in flight (filterChannel).
 import { viewer, filterChannel, editChannel, meshPath, postFloat32 } from './services.js';
-import { drawPlot, updateSpectrumUi } from './spectrum-panel.js';
-import { showError } from './log.js';
+import { drawPlot, updateSpectrumUi, spectrumNeeded } from './spectrum-panel.js';
+import { showError, plain } from './log.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, onReset } from './state.js';
-import { $, resetControls } from './dom.js';
+import { $, resetControls, enable } from './dom.js';
 
 export function submitFilter(filter) {
   if (!state.mesh) return;
@@ -24,9 +24,27 @@ export function submitFilter(filter) {
       showResult(positions, 'filter');
       $('filter-info').textContent = `shown: ${describeFilter(body)}`;
     },
-    fail: (error) => showError(`${filter.type}: ${error.message}`),
+    fail: (error) =>
+      showError(
+        `The ${filterName(body)} failed: ${
+          error.code === 'spectrum_required'
+            ? 'it needs the spectrum of this mesh — press Compute in the Spectrum panel, then try again'
+            : plain(error.message)
+        }`,
+      ),
   });
 }
+
+const filterName = (f) =>
+  ({
+    lowpass: 'low-pass filter',
+    bandreject: 'band-reject filter',
+    heat: 'heat kernel',
+    transfer: 'band gains',
+    laplacian_explicit: 'explicit smoothing',
+    laplacian_implicit: 'implicit smoothing',
+    taubin: 'Taubin smoothing',
+  })[f.type] ?? f.type;
 
 function describeFilter(f) {
   switch (f.type) {
@@ -110,13 +128,13 @@ function applyReject() {
 }
 function rejectFromText() {
   const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
-  const ids = $('reject-text')
-    .value.split(/[\s,;]+/)
-    .filter(Boolean)
-    .map(Number);
-  const bad = ids.filter((i) => !Number.isInteger(i) || i < 0 || i >= count);
+  const typed = $('reject-text').value.split(/[\s,;]+/).filter(Boolean);
+  const ids = typed.map(Number);
+  const bad = typed.filter((_, j) => !Number.isInteger(ids[j]) || ids[j] < 0 || ids[j] >= count);
   if (bad.length) {
-    showError(`frequencies must be integers in [0, ${count - 1}]: ${bad.join(', ')}`);
+    showError(
+      `Band-reject: ${bad.map((t) => `“${t}”`).join(', ')} ${bad.length > 1 ? 'are not frequencies' : 'is not a frequency'} of this spectrum; type whole numbers from 0 to ${count - 1}, e.g. 3, 4, 10.`,
+    );
     return;
   }
   state.rejected = new Set(ids);
@@ -148,7 +166,12 @@ function buildGains(count) {
   gainsBuiltFor = count;
   const box = $('gains');
   box.replaceChildren();
-  if (!count) return;
+  if (!count) {
+    const p = Object.assign(document.createElement('p'), { className: 'muted small' });
+    p.textContent = `The gains appear with the spectrum: ${spectrumNeeded()}.`;
+    box.append(p);
+    return;
+  }
   for (let b = 0; b < BANDS; ++b) {
     const from = Math.floor((b * count) / BANDS),
       to = Math.floor(((b + 1) * count) / BANDS) - 1;
@@ -162,6 +185,7 @@ function buildGains(count) {
       max: 3,
       step: 0.05,
       value: 1,
+      title: `Gain of the frequencies ${from}–${to}: 0 removes them, 1 keeps them, above 1 exaggerates`,
     });
     const out = document.createElement('output');
     out.textContent = '1.00';
@@ -182,12 +206,20 @@ function submitGains(count) {
   submitFilter({ type: 'transfer', gains });
 }
 
-// The low-pass range and the gains follow the pairs shown.
+// The controls of the spectral filters, disabled until there is a spectrum (the gains are built
+// only then).
+const SPECTRAL_CONTROLS = [
+  'lowpass-slider',
+  'lowpass-number',
+  'reject-text',
+  'reject-apply',
+  'reject-clear',
+  'heat-slider',
+];
+// The low-pass range, the spectral filters' controls and the gains follow the pairs shown.
 signals.spectrumShown.add((count) => {
-  for (const id of ['lowpass-slider', 'lowpass-number']) {
-    $(id).max = Math.max(1, count);
-    $(id).disabled = count === 0;
-  }
+  for (const id of ['lowpass-slider', 'lowpass-number']) $(id).max = Math.max(1, count);
+  for (const id of SPECTRAL_CONTROLS) enable($(id), count > 0, spectrumNeeded());
   if (count && !state.filter) {
     $('lowpass-slider').value = count;
     $('lowpass-number').value = count;

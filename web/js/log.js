@@ -46,7 +46,15 @@ export function note(text, isError = false) {
   logList.prepend(li);
 }
 
+// A server's message for a person: without the prefixes naming the part of the server that
+// wrote it ("spectrum: …"), since the page says what failed itself.
+export const plain = (message) => String(message).replace(/^(?:[a-z_]+: )+/i, '');
+
 export function showError(message) {
+  // Whatever a server message still carries: no routes, no prefix said twice.
+  message = String(message)
+    .replace(/:? ?(?:GET|POST|PUT|DELETE) \/api\/\S*/g, '')
+    .replace(/\b([\w ]+: )\1+/g, '$1');
   $('banner-text').textContent = message;
   $('banner').hidden = false;
   note(message, true);

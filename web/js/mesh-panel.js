@@ -8,7 +8,24 @@ import { note, showError, clearError } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { state, resetState } from './state.js';
-import { $ } from './dom.js';
+import { $, enable } from './dom.js';
+
+// The actions that need an open mesh, disabled (the reason in their tooltip) until there is one.
+const MESH_ACTIONS = [
+  'compute',
+  'smooth-apply',
+  'reset-original',
+  'clear-edit',
+  'stretch',
+  'screenshot',
+  'download-glb',
+  'download-obj',
+];
+const updateMeshActions = () => {
+  for (const id of MESH_ACTIONS)
+    enable($(id), state.mesh !== null, 'open a mesh first (Open mesh…, Sample or Stored, above)');
+};
+updateMeshActions();
 
 // Lists the stored meshes in the Stored menu, `selectId` selected.
 export async function refreshStored(selectId) {
@@ -65,6 +82,7 @@ export async function openMesh(id, restore = null) {
     if (seq !== openSeq) return false;
     resetState(); // every panel's controls too (their onReset)
     state.mesh = report;
+    updateMeshActions();
     const count = await viewer.loadGlb(glb);
     const t3 = performance.now();
     viewer.render(); // the first frame uploads the geometry to the GPU

@@ -1,12 +1,12 @@
 // The Spectrum panel (operator, k, the job with its progress, partial pairs while it runs), the
 // eigenvalue plot and the Eigenvectors panel (φ_i fetched as float32 and coloured here).
 import { api, eigChannel, plot, meshPath, spectrumPath } from './services.js';
-import { showError, clearError } from './log.js';
+import { showError, clearError, plain } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, onReset } from './state.js';
-import { $, resetControls } from './dom.js';
+import { $, resetControls, enable } from './dom.js';
 
 // The stored spectrum of the open mesh and operator, if any; joins the job still computing it.
 export async function loadStoredSpectrum() {
@@ -44,14 +44,23 @@ export function updateSpectrumUi() {
   const max = Math.max(0, count - 1);
   $('eig-slider').max = max;
   $('eig-number').max = max;
-  $('eig-slider').disabled = $('eig-number').disabled = count === 0;
+  for (const id of ['eig-on', 'eig-slider', 'eig-number'])
+    enable($(id), count > 0, spectrumNeeded());
   $('eig-info').textContent = count
     ? `λ_${state.eig.i} = ${state.spectrum.eigenvalues[state.eig.i]?.toPrecision(6) ?? '…'}` +
       ` (${count}${state.spectrum.complete ? '' : ` of ${state.spectrum.requested}, computing`} pairs)`
-    : 'Compute the spectrum first.';
+    : `No spectrum yet: ${spectrumNeeded()}.`;
   signals.spectrumShown.dispatch(count);
   drawPlot(requested);
 }
+
+// Why a control that needs the spectrum is disabled, and what to do.
+export const spectrumNeeded = () =>
+  !state.mesh
+    ? 'open a mesh first'
+    : state.job
+      ? 'waiting for the first eigenvectors of the spectrum being computed'
+      : 'compute the spectrum first (Compute, in the Spectrum panel)';
 
 export function drawPlot(requested) {
   const lowpass = state.filter?.type === 'lowpass' ? state.filter.k : null;
@@ -109,8 +118,18 @@ async function computeSpectrum() {
 function setJobProgress(progress, text) {
   state.progressMax = Math.max(state.progressMax, progress);
   $('job-progress').value = progress;
+  $('job-progress').hidden = false;
+  $('job-text').classList.remove('error');
   $('job-text').textContent = `${Math.round(progress * 100)} % ${text ?? ''}`;
 }
+// A job that ended without its spectrum: said in words (red if it failed), no progress bar.
+function setJobEnded(text, failed) {
+  $('job-progress').value = 0;
+  $('job-progress').hidden = true;
+  $('job-text').classList.toggle('error', failed);
+  $('job-text').textContent = text;
+}
+const JOB_ADVICE = 'try a larger k, or the other Laplacian';
 
 async function pollJob(job, meshId) {
   if (state.job !== job || state.mesh?.id !== meshId) return;
@@ -127,8 +146,11 @@ async function pollJob(job, meshId) {
     }
     if (body.state === 'failed' || body.state === 'cancelled') {
       stopJob();
-      setJobProgress(body.progress, body.state);
-      if (body.state === 'failed') showError(`spectrum: ${body.message}`);
+      if (body.state === 'failed') {
+        const reason = plain(body.message) || 'the solver gave up';
+        setJobEnded(`failed: ${reason} — ${JOB_ADVICE}`, true);
+        showError(`Computing the spectrum failed: ${reason} — ${JOB_ADVICE}.`);
+      } else setJobEnded('cancelled — press Compute to start again', false);
       // The pairs shown while it ran are gone with the job: show what the server has now.
       await loadStoredSpectrum();
       return;
@@ -190,8 +212,8 @@ onReset(() => {
   eigCache.clear();
   resetControls($('panel-spectrum'));
   resetControls($('panel-eigen'));
-  setJobProgress(0, '');
-  $('job-text').textContent = '';
+  setJobEnded('', false);
+  $('job-progress').hidden = false;
 });
 
 async function fetchEigenvector(i) {
@@ -231,7 +253,7 @@ export function setEigen(i, { on = true } = {}) {
       updateColors();
       state.eigApplied = i;
     },
-    fail: (error) => showError(`eigenvector ${i}: ${error.message}`),
+    fail: (error) => showError(`Eigenvector ${i} could not be shown: ${plain(error.message)}`),
   });
 }
 
