@@ -12,7 +12,7 @@ const ROI_TINT = new THREE.Color().setRGB(1.0, 0.62, 0.25, THREE.SRGBColorSpace)
 export function updateColors() {
   if (!state.mesh) return;
   const n = viewer.vertexCount;
-  if (state.panel === 'edit' && state.roiIds.length) {
+  if ($('panel-edit').open && state.roiIds.length) {
     const colors = new Float32Array(n * 3);
     for (let j = 0; j < n; ++j) colors.set([BASE_COLOR.r, BASE_COLOR.g, BASE_COLOR.b], 3 * j);
     for (const v of state.roiIds) colors.set([ROI_TINT.r, ROI_TINT.g, ROI_TINT.b], 3 * v);

@@ -20,3 +20,10 @@ export function enable(el, on, reason) {
   el.disabled = !on;
   el.title = on || !reason ? el.dataset.help : `${el.dataset.help} — ${reason}`.replace(/^ — /, '');
 }
+
+// Shows only the fields of `type` inside `container`: each element with data-types (a
+// space-separated list) is hidden unless `type` is one of them.
+export function showFieldsFor(container, type) {
+  for (const el of container.querySelectorAll('[data-types]'))
+    el.hidden = !el.dataset.types.split(' ').includes(type);
+}

@@ -3,6 +3,7 @@
 import { viewer, editChannel } from './services.js';
 import { pickVertex, submitEdit, pushHistory, currentPositions } from './edit-panel.js';
 import { state } from './state.js';
+import { $ } from './dom.js';
 
 const canvas = viewer.canvas;
 let down = null; // where a press that may be a click started
@@ -14,7 +15,7 @@ const capture = { capture: true };
 canvas.addEventListener(
   'pointerdown',
   (event) => {
-    if (event.button !== 0 || !state.mesh || state.panel !== 'edit') return;
+    if (event.button !== 0 || !state.mesh || !$('panel-edit').open) return;
     const e = state.edit;
     if (e.handle !== null && viewer.handleMarker) {
       const screen = viewer.toScreen(viewer.handleMarker.position);

@@ -8,7 +8,7 @@ import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { state, freshEdit, onReset } from './state.js';
 import { cloneEdit } from './history.js';
-import { $, resetControls } from './dom.js';
+import { $, resetControls, showFieldsFor } from './dom.js';
 
 const roiRadius = () => Number($('roi-slider').value) * (viewer.radius || 1);
 export function updateRoiLabel() {
@@ -80,7 +80,13 @@ function prepareEdit() {
       });
   }, 150);
 }
-$('edit-method').addEventListener('change', prepareEdit);
+// Only the fields the chosen method reads (ARAP's iterations).
+const showMethodFields = () => showFieldsFor($('panel-edit'), $('edit-method').value);
+$('edit-method').addEventListener('change', () => {
+  showMethodFields();
+  prepareEdit();
+});
+showMethodFields();
 
 // Another mesh: no handle, anchors or markers, no ROI or factorisation under way, the controls as
 // the page starts with them.
@@ -91,6 +97,7 @@ onReset(() => {
   prepareTimer = null;
   editRows = { base: null, roi: null, positions: null };
   resetControls($('panel-edit'));
+  showMethodFields();
   viewer.setMarkers(null, []);
 });
 

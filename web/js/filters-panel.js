@@ -6,7 +6,7 @@ import { showError, plain } from './log.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, onReset } from './state.js';
-import { $, resetControls, enable } from './dom.js';
+import { $, resetControls, enable, showFieldsFor } from './dom.js';
 
 export function submitFilter(filter) {
   if (!state.mesh) return;
@@ -94,6 +94,7 @@ $('reset-original').addEventListener('click', resetToOriginal);
 // Another mesh: every control as the page starts with it, the gains rebuilt for its spectrum.
 onReset(() => {
   resetControls($('panel-filter'));
+  showSmoothingFields();
   $('filter-info').textContent = '';
   $('heat-value').textContent = heatT().toExponential(1);
   gainsBuiltFor = -1;
@@ -244,6 +245,10 @@ function smoothingRequest() {
   return body;
 }
 $('smooth-apply').addEventListener('click', () => submitFilter(smoothingRequest()));
+// Only the fields the chosen smoothing reads.
+const showSmoothingFields = () => showFieldsFor($('panel-filter'), $('smooth-type').value);
+$('smooth-type').addEventListener('change', showSmoothingFields);
+showSmoothingFields();
 
 // Sets the controls to a filter request's values (a restored link): what the page shows is what
 // it asks for.
@@ -282,5 +287,6 @@ export function showFilterControls(filter) {
       set('smooth-lambda', filter.lambda);
       set('smooth-mu', filter.mu);
       $('smooth-t').value = filter.t ?? '';
+      showSmoothingFields();
   }
 }

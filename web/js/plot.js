@@ -37,7 +37,7 @@ export class SpectrumPlot {
     if (!count) {
       g.fillStyle = '#888';
       g.font = '12px sans-serif';
-      g.fillText('No spectrum yet: press Compute.', 8, height / 2);
+      g.fillText('No spectrum yet.', 8, height / 2);
       return;
     }
     const left = 40, right = 6, top = 8, bottom = 18;

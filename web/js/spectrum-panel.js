@@ -50,6 +50,8 @@ export function updateSpectrumUi() {
     ? `λ_${state.eig.i} = ${state.spectrum.eigenvalues[state.eig.i]?.toPrecision(6) ?? '…'}` +
       ` (${count}${state.spectrum.complete ? '' : ` of ${state.spectrum.requested}, computing`} pairs)`
     : `No spectrum yet: ${spectrumNeeded()}.`;
+  // The primary action in view: the plot, always visible, carries its own Compute.
+  $('no-spectrum').hidden = !state.mesh || count > 0 || state.job !== null;
   signals.spectrumShown.dispatch(count);
   drawPlot(requested);
 }
@@ -173,6 +175,10 @@ async function pollJob(job, meshId) {
 }
 
 $('compute').addEventListener('click', computeSpectrum);
+$('compute-now').addEventListener('click', () => {
+  $('panel-spectrum').open = true; // its progress bar and Cancel
+  computeSpectrum();
+});
 $('cancel').addEventListener('click', async () => {
   if (!state.job) return;
   try {

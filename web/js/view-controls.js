@@ -55,13 +55,17 @@ $('download-obj').addEventListener('click', () => {
   if (state.mesh) download(`${baseName()}.obj`, new Blob([viewer.obj()], { type: 'text/plain' }));
 });
 
+// Panels open and close independently; state.panel is the one opened last (the URL hash keeps
+// it); the Edit panel picks and tints while it is open.
 for (const details of document.querySelectorAll('#panels details')) {
   details.addEventListener('toggle', () => {
-    if (details.open) {
-      state.panel = details.dataset.panel;
-      writeHash();
-      updateColors();
-    }
+    if (details.open) state.panel = details.dataset.panel;
+    else if (state.panel === details.dataset.panel) {
+      const open = [...document.querySelectorAll('#panels details[open]')];
+      state.panel = open.length ? open[open.length - 1].dataset.panel : 'mesh';
+    } else return;
+    writeHash();
+    updateColors();
   });
 }
 export function openPanel(name) {
