@@ -65,3 +65,33 @@ function drawColorbar(min, max) {
 }
 const formatValue = (v) =>
   Math.abs(v) >= 0.01 && Math.abs(v) < 1000 ? v.toFixed(3) : v.toExponential(2);
+
+// Draws the colour bar shown (label, min, the map, max) into the bottom-left corner of a 2D
+// context `scale` device pixels per CSS pixel, as the view shows it; answers whether one is shown.
+export function drawLegend(g, scale) {
+  if ($('colorbar').hidden) return false;
+  const [pad, gap, barW, barH] = [8, 6, 200, 12].map((v) => v * scale);
+  g.font = `${12 * scale}px "Liberation Sans", sans-serif`;
+  g.textBaseline = 'middle';
+  const texts = ['colorbar-label', 'colorbar-min', 'colorbar-max'].map((id) => $(id).textContent);
+  const widths = texts.map((t) => g.measureText(t).width);
+  const width = pad * 2 + widths[0] + widths[1] + widths[2] + barW + gap * 3;
+  const height = pad + 16 * scale;
+  const [x, y] = [12 * scale, g.canvas.height - 12 * scale - height];
+  g.fillStyle = 'rgba(255, 255, 255, 0.9)';
+  g.fillRect(x, y, width, height);
+  const mid = y + height / 2;
+  g.fillStyle = '#1d1d1f';
+  let at = x + pad;
+  g.fillText(texts[0], at, mid);
+  at += widths[0] + gap;
+  g.fillText(texts[1], at, mid);
+  at += widths[1] + gap;
+  g.drawImage($('colorbar-canvas'), at, mid - barH / 2, barW, barH);
+  g.strokeStyle = '#999';
+  g.lineWidth = scale;
+  g.strokeRect(at, mid - barH / 2, barW, barH);
+  at += barW + gap;
+  g.fillText(texts[2], at, mid);
+  return true;
+}

@@ -3,7 +3,7 @@
 import { viewer } from './services.js';
 import { setEigen } from './spectrum-panel.js';
 import { undo, redo, currentPositions } from './edit-panel.js';
-import { updateColors } from './colors.js';
+import { updateColors, drawLegend } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { state, onReset } from './state.js';
 import { $ } from './dom.js';
@@ -44,9 +44,12 @@ function download(name, blob) {
 const baseName = () =>
   (state.mesh ? state.mesh.name.replace(/\.[^.]+$/, '') : 'mesh') +
   (state.resultKind === 'original' ? '' : `-${state.resultKind}`);
-$('screenshot').addEventListener('click', async () =>
-  download(`${baseName()}.png`, await (await fetch(viewer.screenshot())).blob()),
-);
+// The PNG: opaque, with the colour legend drawn in, the handle and anchor markers if asked.
+$('screenshot').addEventListener('click', () => {
+  const picture = viewer.picture({ markers: $('png-markers').checked });
+  drawLegend(picture.getContext('2d'), picture.width / viewer.canvas.clientWidth);
+  picture.toBlob((blob) => download(`${baseName()}.png`, blob), 'image/png');
+});
 $('download-glb').addEventListener('click', async () => {
   if (state.mesh)
     download(`${baseName()}.glb`, new Blob([await viewer.glb()], { type: 'model/gltf-binary' }));

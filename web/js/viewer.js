@@ -487,6 +487,28 @@ export class Viewer {
     return this.canvas.toDataURL('image/png');
   }
 
+  // The view as a picture (a 2D canvas of the canvas's size): opaque, the page's background
+  // behind the mesh (the WebGL canvas is transparent), the markers only if asked.
+  picture({ markers = false } = {}) {
+    if (!markers) this.scene.remove(this.markers);
+    this.render();
+    const out = document.createElement('canvas');
+    out.width = this.canvas.width;
+    out.height = this.canvas.height;
+    const g = out.getContext('2d');
+    const background = g.createLinearGradient(0, 0, 0, out.height);
+    background.addColorStop(0, '#fbfbfa'); // style.css's #viewport
+    background.addColorStop(1, '#dcdad5');
+    g.fillStyle = background;
+    g.fillRect(0, 0, out.width, out.height);
+    g.drawImage(this.canvas, 0, 0); // in the task that rendered it, before it is composited
+    if (!markers) {
+      this.scene.add(this.markers);
+      this.requestRender();
+    }
+    return out;
+  }
+
   exportMesh() {
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute('position', this.mesh.geometry.getAttribute('position').clone());
