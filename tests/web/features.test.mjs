@@ -235,7 +235,7 @@ test('band-reject typed in the text field: Apply and Enter send those frequencie
   await page.locator('#reject-text').fill('3, 30');
   await page.locator('#reject-apply').click();
   const refused = await waitForState(page, (s) => s.banner !== null, { what: 'the banner' });
-  assert.match(refused.banner, /\[0, 29\]: 30$/);
+  assert.match(refused.banner, /“30” is not a frequency .* from 0 to 29/);
   assert.deepEqual(refused.appliedFilter.frequencies, [4, 12]);
   assertSamePositions(refused.positions, s.positions, 'nothing sent');
   await page.locator('#banner-close').click();

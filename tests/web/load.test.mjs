@@ -54,7 +54,7 @@ test('the page as served loads no test hook: window.lapmesh and test-hook.js are
     page.on('request', (request) => { if (request.url().includes('/js/')) scripts.push(new URL(request.url()).pathname); });
     await page.goto(`${ctx.server.url}/`, { waitUntil: 'networkidle' });
     // The page started (main.js wrote the Eigenvectors panel's hint) without the hook.
-    assert.equal(await page.locator('#eig-info').textContent(), 'Compute the spectrum first.');
+    assert.equal(await page.locator('#eig-info').textContent(), 'No spectrum yet: open a mesh first.');
     assert.ok(scripts.includes('/js/main.js'), scripts.join(' '));
     assert.ok(!scripts.some((s) => s.includes('test-hook')), scripts.join(' '));
     assert.equal(await page.evaluate(() => typeof window.lapmesh), 'undefined');

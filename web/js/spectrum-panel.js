@@ -50,8 +50,11 @@ export function updateSpectrumUi() {
     ? `λ_${state.eig.i} = ${state.spectrum.eigenvalues[state.eig.i]?.toPrecision(6) ?? '…'}` +
       ` (${count}${state.spectrum.complete ? '' : ` of ${state.spectrum.requested}, computing`} pairs)`
     : `No spectrum yet: ${spectrumNeeded()}.`;
-  // The primary action in view: the plot, always visible, carries its own Compute.
-  $('no-spectrum').hidden = !state.mesh || count > 0 || state.job !== null;
+  // The primary action in view: without a spectrum (nor a job), the plot gives way to a Compute
+  // of its own.
+  const compute = state.mesh !== null && count === 0 && state.job === null;
+  $('no-spectrum').hidden = !compute;
+  $('plot').hidden = $('plot-caption').hidden = compute;
   signals.spectrumShown.dispatch(count);
   drawPlot(requested);
 }
