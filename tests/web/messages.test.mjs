@@ -87,7 +87,7 @@ test('messages: disabled with a reason, a failed job in red, no API routes or Na
     await waitForState(page, (s) => s.spectrum?.count === 12 && s.job === null, {
       what: 'the spectrum',
     });
-    await page.locator('#panel-filter summary').click();
+    // The Filters panel is still open from the link (panels open together).
     assert.ok(await page.locator('#heat-slider').isEnabled(), 'the heat slider with a spectrum');
     await page.locator('#reject-text').fill('a, 99, 3');
     await page.locator('#reject-apply').click();

@@ -129,7 +129,9 @@ function applyReject() {
 }
 function rejectFromText() {
   const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
-  const typed = $('reject-text').value.split(/[\s,;]+/).filter(Boolean);
+  const typed = $('reject-text')
+    .value.split(/[\s,;]+/)
+    .filter(Boolean);
   const ids = typed.map(Number);
   const bad = typed.filter((_, j) => !Number.isInteger(ids[j]) || ids[j] < 0 || ids[j] >= count);
   if (bad.length) {
