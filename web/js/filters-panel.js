@@ -171,7 +171,7 @@ function buildGains(count) {
   box.replaceChildren();
   if (!count) {
     const p = Object.assign(document.createElement('p'), { className: 'muted small' });
-    p.textContent = `The gains appear with the spectrum: ${spectrumNeeded()}.`;
+    p.textContent = 'The gains appear with the spectrum (Compute, in the Spectrum panel).';
     box.append(p);
     return;
   }

@@ -66,7 +66,7 @@ for (const details of document.querySelectorAll('#panels details')) {
     else if (state.panel === details.dataset.panel) {
       const open = [...document.querySelectorAll('#panels details[open]')];
       state.panel = open.length ? open[open.length - 1].dataset.panel : 'mesh';
-    } else return;
+    }
     writeHash();
     updateColors();
   });
