@@ -3,12 +3,12 @@
 // stretch preset.
 import { api, viewer, editChannel, meshPath, postFloat32 } from './services.js';
 import { forgetFilter } from './filters-panel.js';
-import { showError, note } from './log.js';
+import { showError, note, plain } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
-import { state, freshEdit } from './state.js';
+import { state, freshEdit, onReset } from './state.js';
 import { cloneEdit } from './history.js';
-import { $ } from './dom.js';
+import { $, resetControls, showFieldsFor } from './dom.js';
 
 const roiRadius = () => Number($('roi-slider').value) * (viewer.radius || 1);
 export function updateRoiLabel() {
@@ -80,7 +80,26 @@ function prepareEdit() {
       });
   }, 150);
 }
-$('edit-method').addEventListener('change', prepareEdit);
+// Only the fields the chosen method reads (ARAP's iterations).
+const showMethodFields = () => showFieldsFor($('panel-edit'), $('edit-method').value);
+$('edit-method').addEventListener('change', () => {
+  showMethodFields();
+  prepareEdit();
+});
+showMethodFields();
+
+// Another mesh: no handle, anchors or markers, no ROI or factorisation under way, the controls as
+// the page starts with them.
+onReset(() => {
+  editChannel.cancel();
+  ++roiSeq;
+  clearTimeout(prepareTimer);
+  prepareTimer = null;
+  editRows = { base: null, roi: null, positions: null };
+  resetControls($('panel-edit'));
+  showMethodFields();
+  viewer.setMarkers(null, []);
+});
 
 export function updateEditInfo() {
   const e = state.edit;
@@ -214,7 +233,7 @@ export function submitEdit() {
       state.resultKind = 'edit';
       if (!state.dragging) viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
     },
-    fail: (error) => showError(`edit: ${error.message}`),
+    fail: (error) => showError(`The edit failed: ${plain(error.message)}`),
   });
 }
 
@@ -276,6 +295,6 @@ $('stretch').addEventListener('click', async () => {
     pushHistory(state.result, { preset: true });
     updateColors();
   } catch (error) {
-    showError(`stretch: ${error.message}`);
+    showError(`The stretch failed: ${plain(error.message)}`);
   }
 });

@@ -3,9 +3,9 @@
 import { viewer } from './services.js';
 import { setEigen } from './spectrum-panel.js';
 import { undo, redo, currentPositions } from './edit-panel.js';
-import { updateColors } from './colors.js';
+import { updateColors, drawLegend } from './colors.js';
 import { writeHash } from './url-hash.js';
-import { state } from './state.js';
+import { state, onReset } from './state.js';
 import { $ } from './dom.js';
 
 const toggle = (id, value) => {
@@ -18,6 +18,10 @@ $('show-original').addEventListener('change', () => {
   state.showOriginal = $('show-original').checked;
   if (!state.mesh) return;
   viewer.setPositions(state.showOriginal ? state.original : currentPositions());
+});
+// Another mesh opens with its own shape shown, not the original of the last one's result.
+onReset(() => {
+  $('show-original').checked = false;
 });
 $('reset-view').addEventListener('click', () => viewer.resetView());
 
@@ -40,9 +44,12 @@ function download(name, blob) {
 const baseName = () =>
   (state.mesh ? state.mesh.name.replace(/\.[^.]+$/, '') : 'mesh') +
   (state.resultKind === 'original' ? '' : `-${state.resultKind}`);
-$('screenshot').addEventListener('click', async () =>
-  download(`${baseName()}.png`, await (await fetch(viewer.screenshot())).blob()),
-);
+// The PNG: opaque, with the colour legend drawn in, the handle and anchor markers if asked.
+$('screenshot').addEventListener('click', () => {
+  const picture = viewer.picture({ markers: $('png-markers').checked });
+  drawLegend(picture.getContext('2d'), picture.width / viewer.canvas.clientWidth);
+  picture.toBlob((blob) => download(`${baseName()}.png`, blob), 'image/png');
+});
 $('download-glb').addEventListener('click', async () => {
   if (state.mesh)
     download(`${baseName()}.glb`, new Blob([await viewer.glb()], { type: 'model/gltf-binary' }));
@@ -51,13 +58,17 @@ $('download-obj').addEventListener('click', () => {
   if (state.mesh) download(`${baseName()}.obj`, new Blob([viewer.obj()], { type: 'text/plain' }));
 });
 
+// Panels open and close independently; state.panel is the one opened last (the URL hash keeps
+// it); the Edit panel picks and tints while it is open.
 for (const details of document.querySelectorAll('#panels details')) {
   details.addEventListener('toggle', () => {
-    if (details.open) {
-      state.panel = details.dataset.panel;
-      writeHash();
-      updateColors();
+    if (details.open) state.panel = details.dataset.panel;
+    else if (state.panel === details.dataset.panel) {
+      const open = [...document.querySelectorAll('#panels details[open]')];
+      state.panel = open.length ? open[open.length - 1].dataset.panel : 'mesh';
     }
+    writeHash();
+    updateColors();
   });
 }
 export function openPanel(name) {
