@@ -51,12 +51,15 @@ def _arrays(V, F):
     return V, np.ascontiguousarray(F, dtype=np.int32)
 
 
-def read(path):
-    """Reads a mesh file (any format lapmesh reads) and cleans it as the CLI does: returns
-    Mesh(V, F, report), vertex ids those of the cleaned mesh."""
+def read(path, weld="exact"):
+    """Reads a mesh file (any format lapmesh reads), welds and cleans it as the CLI does: returns
+    Mesh(V, F, report), vertex ids those of the welded, cleaned mesh. weld is the CLI's --weld:
+    "exact" (vertices at bit-identical positions are one vertex), "off", or a tolerance relative
+    to the bounding-box diagonal (a number, at most 0.01)."""
     import json
 
-    V, F, report = _lapmesh.read(str(path))
+    weld = weld if isinstance(weld, str) else repr(float(weld))
+    V, F, report = _lapmesh.read(str(path), weld)
     return Mesh(V, F, json.loads(report))
 
 

@@ -217,8 +217,9 @@ auto run_released(Work work, const py::object& progress = py::none()) {
 
 // ---- the functions ------------------------------------------------------------------------------
 
-py::tuple read_arrays(const std::string& path) {
-  cli::LoadedMesh loaded = run_released([&](auto, auto) { return cli::load_mesh(path); });
+py::tuple read_arrays(const std::string& path, const std::string& weld_text) {
+  const WeldOptions weld = requests::parse_weld(weld_text, "weld");
+  cli::LoadedMesh loaded = run_released([&](auto, auto) { return cli::load_mesh(path, weld); });
   const Mesh& mesh = loaded.mesh;
   RowTriangles F({static_cast<py::ssize_t>(mesh.face_count()), py::ssize_t{3}});
   Eigen::Map<Eigen::Matrix<std::int32_t, Eigen::Dynamic, 3, Eigen::RowMajor>>(
@@ -432,7 +433,7 @@ PYBIND11_MODULE(_lapmesh, m) {
   // only how CHOLMOD allocates, for any user of it in the process, and frees with free() still.
   // OpenBLAS's threads are set per call instead (SingleThreadedBlas), since NumPy shares them.
   tune_process({.single_threaded_blas = false, .huge_page_allocator = true});
-  m.def("read", &read_arrays, py::arg("path"));
+  m.def("read", &read_arrays, py::arg("path"), py::arg("weld"));
   m.def("write", &write_arrays, py::arg("path"), py::arg("V"), py::arg("F"));
   m.def("laplacian_csr", &laplacian_csr, py::arg("V"), py::arg("F"), py::arg("kind"));
   m.def("mass_diagonal", &mass_diagonal, py::arg("V"), py::arg("F"), py::arg("kind"));

@@ -58,6 +58,22 @@ def test_write_then_read_round_trips(tmp_path, hand):
     assert np.array_equal(again.V, hand.V) and np.array_equal(again.F, hand.F)
 
 
+def test_read_welds_a_split_export_unless_told_not_to(tmp_path, hand):
+    # Every triangle its own three vertices, as a flat-shaded export writes it.
+    split_V = hand.V[hand.F.reshape(-1)]
+    split_F = np.arange(len(split_V), dtype=np.int32).reshape(-1, 3)
+    lapmesh.write(tmp_path / "split.obj", split_V, split_F)
+    welded = lapmesh.read(tmp_path / "split.obj")
+    assert welded.V.shape == hand.V.shape and welded.F.shape == hand.F.shape
+    assert welded.report["welded_vertices"] == len(split_V) - len(hand.V)
+    assert np.array_equal(welded.V[welded.F], hand.V[hand.F])  # the same triangles
+    unwelded = lapmesh.read(tmp_path / "split.obj", weld="off")
+    assert unwelded.V.shape == split_V.shape and unwelded.report["welded_vertices"] == 0
+    assert lapmesh.read(tmp_path / "split.obj", weld=1e-9).V.shape == hand.V.shape
+    with pytest.raises(lapmesh.ParameterError, match="weld"):
+        lapmesh.read(tmp_path / "split.obj", weld="sometimes")
+
+
 @pytest.mark.parametrize("name", ["hand_lowres", "spot_low_resolution"])
 def test_operators_equal_the_independent_reference(name):
     mesh = lapmesh.read(mesh_path(f"{name}.obj"))
