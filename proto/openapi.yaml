@@ -40,14 +40,14 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
   /api/health:
     get:
-      summary: Liveness and version.
+      summary: Liveness and version; needs no token, so that load balancers and Docker healthchecks can probe a server started with --token.
+      security: []
       responses:
         "200":
           description: The server is up.
           content:
             application/json:
               schema: {$ref: "#/components/schemas/Health"}
-        "401": {$ref: "#/components/responses/Unauthorized"}
   /api/openapi.yaml:
     get:
       summary: This document.

@@ -804,7 +804,10 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     }
     const bool has_body =
         req.has_header("Transfer-Encoding") || req.get_header_value("Content-Length") != "0";
-    if (!token.empty() && req.path.rfind("/api", 0) == 0 && !authorized(req, token)) {
+    // The liveness probe (load balancers, Docker's HEALTHCHECK) needs no token: it tells only
+    // that the server answers and its version.
+    const bool probe = req.path == "/api/health" && (req.method == "GET" || req.method == "HEAD");
+    if (!token.empty() && !probe && req.path.rfind("/api", 0) == 0 && !authorized(req, token)) {
       res.set_header("WWW-Authenticate", "Bearer");
       if (has_body) {
         refuse_unread(req, res, metrics, 401, "unauthorized",

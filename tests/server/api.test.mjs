@@ -333,7 +333,7 @@ test('auth: with --token every /api request needs the bearer token', async () =>
   const locked = await startServer({ args: ['--token', 's3cret'] });
   try {
     const anonymous = client(locked);
-    await expectError(await anonymous('/api/health'), 401, 'unauthorized');
+    await expectError(await anonymous('/api'), 401, 'unauthorized');
     await expectError(await anonymous('/api/meshes', { method: 'POST', body: meshBytes('hand_lowres.obj') }), 401);
     await expectError(await anonymous('/api/meshes', { headers: { Authorization: 'Bearer s3cre' } }), 401);
     await expectError(await anonymous('/api/meshes', { headers: { Authorization: 's3cret' } }), 401);

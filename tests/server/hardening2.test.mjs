@@ -317,8 +317,10 @@ test('a body sent where no route reads one is refused before it is read, after a
     ['POST /nothing', `POST /nothing HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 413],
     ['PATCH /index.html, chunked', `PATCH /index.html HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n`, 413],
     ['PUT /metrics, gzip', `PUT /metrics HTTP/1.1\r\nHost: x\r\nContent-Encoding: gzip\r\nContent-Length: 500000\r\n\r\n`, 405],
-    ['GET /api/health with a body, no token', `GET /api/health HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 401],
-    ['GET /api/health with a body', `GET /api/health HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 900000\r\n\r\n`, 413],
+    ['GET /api with a body, no token', `GET /api HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 401],
+    ['GET /api with a body', `GET /api HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 900000\r\n\r\n`, 413],
+    // The liveness probe needs no token, and takes no body either.
+    ['GET /api/health with a body, no token', `GET /api/health HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 413],
     ['DELETE /api/meshes/{id} with a body', `DELETE /api/meshes/0123456789abcdef0123456789abcdef HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 100\r\n\r\n`, 413],
   ];
   for (const [what, text, status] of cases) {
@@ -333,7 +335,7 @@ test('the Bearer scheme is accepted in any case (RFC 9110, 11.1)', async (t) => 
   const token = 'round2-token';
   const server = await serverFor(t, { args: ['--token', token] });
   for (const scheme of ['Bearer', 'bearer', 'BEARER']) {
-    const response = await fetch(`${server.url}/api/health`, { headers: { Authorization: `${scheme} ${token}` } });
+    const response = await fetch(`${server.url}/api/meshes`, { headers: { Authorization: `${scheme} ${token}` } });
     assert.equal(response.status, 200, scheme);
   }
 });
