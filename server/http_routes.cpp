@@ -285,6 +285,79 @@ constexpr double kBodyGraceSeconds = 5.0;
 constexpr double kMinBodyRate = 8 * 1024.0;
 // A body up to this is read without a large-body slot (http_server.h): the page's requests.
 constexpr std::size_t kSmallBodyBytes = 64 * 1024;
+// A form's parts beyond what an upload needs (its "file" and a few fields) are refused: each is
+// a field kept in memory however small its content.
+constexpr std::size_t kMaxFormParts = 64;
+
+// A parameter of a header value ("name" of `form-data; name="file"`), its quotes removed.
+std::string header_parameter(std::string_view value, std::string_view name) {
+  for (std::size_t at = value.find(';'); at != std::string_view::npos;) {
+    const std::size_t next = value.find(';', at + 1);
+    std::string_view parameter = trim_whitespace(value.substr(at + 1, next - (at + 1)));
+    at = next;
+    const std::size_t equals = parameter.find('=');
+    if (equals == std::string_view::npos ||
+        !equals_ignoring_case(trim_whitespace(parameter.substr(0, equals)), name))
+      continue;
+    std::string_view text = trim_whitespace(parameter.substr(equals + 1));
+    if (text.size() >= 2 && text.front() == '"' && text.back() == '"')
+      text = text.substr(1, text.size() - 2);
+    return std::string(text);
+  }
+  return {};
+}
+
+// The parts of the multipart/form-data body in req.body (RFC 7578) into req.files; the body is
+// emptied. A 400 for a form that cannot be read, a 413 past kMaxFormParts parts.
+void read_multipart_form(Request& req) {
+  const std::string boundary = header_parameter(req.get_header_value("Content-Type"), "boundary");
+  const auto malformed = [](const std::string& why) {
+    return ApiError(400, "invalid_request", "the multipart form could not be read: " + why);
+  };
+  if (boundary.empty()) throw malformed("its Content-Type names no boundary");
+  const std::string delimiter = "--" + boundary, separator = "\r\n" + delimiter;
+  const std::string_view body = req.body;
+  std::size_t at = body.substr(0, delimiter.size()) == delimiter ? 0 : body.find(separator);
+  if (at == std::string_view::npos) throw malformed("it has no part");
+  at = body.find(delimiter, at) + delimiter.size();
+  httplib::MultipartFormDataMap parts;
+  for (;;) {
+    if (body.substr(at, 2) == "--") break;  // the closing delimiter
+    if (body.substr(at, 2) != "\r\n") throw malformed("a boundary line has text after it");
+    at += 2;
+    if (parts.size() == kMaxFormParts)
+      throw ApiError(
+          413, "too_large",
+          "a multipart form may have at most " + std::to_string(kMaxFormParts) + " parts");
+    httplib::MultipartFormData part;
+    // Header lines up to a blank one.
+    for (;;) {
+      const std::size_t line_end = body.find("\r\n", at);
+      if (line_end == std::string_view::npos) throw malformed("a part's header does not end");
+      const std::string_view line = body.substr(at, line_end - at);
+      at = line_end + 2;
+      if (line.empty()) break;
+      const std::size_t colon = line.find(':');
+      if (colon == std::string_view::npos) throw malformed("a part's header line has no colon");
+      const std::string_view name = trim_whitespace(line.substr(0, colon));
+      const std::string_view value = trim_whitespace(line.substr(colon + 1));
+      if (equals_ignoring_case(name, "Content-Disposition")) {
+        part.name = header_parameter(value, "name");
+        part.filename = header_parameter(value, "filename");
+      } else if (equals_ignoring_case(name, "Content-Type")) {
+        part.content_type = std::string(value);
+      }
+    }
+    const std::size_t content_end = body.find(separator, at);
+    if (content_end == std::string_view::npos) throw malformed("a part does not end");
+    part.content = std::string(body.substr(at, content_end - at));
+    at = content_end + separator.size();
+    std::string name = part.name;
+    parts.emplace(std::move(name), std::move(part));
+  }
+  req.files = std::move(parts);
+  std::string().swap(req.body);
+}
 
 // Reads the body into req.body, or a multipart form's fields into req.files. `max_bytes` bounds
 // the body as decoded: httplib applies its own limit to Content-Length only, not to chunked or
@@ -312,36 +385,21 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
     too_slow = seconds > kBodyGraceSeconds && received < kMinBodyRate * seconds;
     return !too_slow;
   };
-  bool complete;
-  if (req.is_multipart_form_data()) {
-    httplib::MultipartFormDataItems fields;
-    complete = content_reader(
-        [&](const httplib::MultipartFormData& field) {
-          fields.push_back(field);
-          return true;
-        },
-        [&](const char* data, std::size_t length) {
-          fields.back().content.append(data, length);
-          return keeps_coming(length);
-        });
-    for (auto& field : fields) req.files.emplace(field.name, std::move(field));
-  } else {
-    // The whole body at once: grown by doubling, a large upload holds its old and new buffers
-    // together (up to 3x its size) while the last megabytes come in.
-    if (req.has_header("Content-Length") && !req.has_header("Content-Encoding")) {
-      const std::string length = req.get_header_value("Content-Length");
-      std::size_t expected = 0;
-      auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), expected);
-      if (ec == std::errc() && end == length.data() + length.size())
-        req.body.reserve(std::min(expected, max_bytes));
-    }
-    complete = content_reader([&](const char* data, std::size_t length) {
-      req.body.append(data, length);
-      return keeps_coming(length);
-    });
-  }
+  // The whole body at once, a multipart form's boundaries and part headers included, so that
+  // the limit counts every byte it decodes to (httplib's form parser counted only the parts'
+  // contents: a body of empty parts escaped every limit). Grown by doubling, a large upload holds
+  // its old and new buffers together (up to 3x its size) while the last megabytes come in.
+  if (req.has_header("Content-Length") && !req.has_header("Content-Encoding"))
+    req.body.reserve(std::min(announced, max_bytes));
+  const bool complete = content_reader([&](const char* data, std::size_t length) {
+    req.body.append(data, length);
+    return keeps_coming(length);
+  });
   ConnectionThreads::release(ConnectionThreads::Slot::large_body);
-  if (complete) return;
+  if (complete) {
+    if (req.is_multipart_form_data()) read_multipart_form(req);
+    return;
+  }
   HttpServer::close_after_answer();  // the rest of the body is not a request
   if (res.status == 413 || too_large)
     throw ApiError(413, "too_large", "the request body is over the limit (--max-upload-mb)");
@@ -431,6 +489,9 @@ class Router {
                               const Request& req, Response& res,
                               const httplib::ContentReader& content_reader) {
         Request with_body = req;
+        // httplib reads the body as it arrives, unparsed (read_body parses a form itself, once
+        // it knows the whole body is within the limit).
+        if (req.is_multipart_form_data()) const_cast<Request&>(req).headers.erase("Content-Type");
         timed(with_body, res, [&](const Request&, Response& r) {
           read_body(with_body, r, content_reader, max_body);
           working(with_body, r);

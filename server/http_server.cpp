@@ -127,10 +127,6 @@ struct Connection {
   }
 };
 
-namespace {
-
-thread_local Connection* current_connection = nullptr;
-
 bool equals_ignoring_case(std::string_view a, std::string_view b) {
   return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
            return std::tolower(static_cast<unsigned char>(x)) ==
@@ -143,6 +139,10 @@ std::string_view trim_whitespace(std::string_view text) {
   while (!text.empty() && (text.back() == ' ' || text.back() == '\t')) text.remove_suffix(1);
   return text;
 }
+
+namespace {
+
+thread_local Connection* current_connection = nullptr;
 
 // A token character of a field name (RFC 9110, 5.6.2).
 bool is_token_char(char c) {

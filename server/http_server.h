@@ -15,6 +15,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -22,6 +23,11 @@
 #include "server/http_routes.h"  // includes httplib.h after Eigen
 
 namespace lapmesh::server {
+
+// Whether two header names (or tokens) are equal, ignoring ASCII case.
+bool equals_ignoring_case(std::string_view a, std::string_view b);
+// `text` without the spaces and tabs around it (a header value's optional whitespace).
+std::string_view trim_whitespace(std::string_view text);
 
 struct ConnectionLimits {
   std::size_t max_connections =
