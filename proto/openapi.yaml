@@ -98,6 +98,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Busy"}
         "507": {$ref: "#/components/responses/InsufficientStorage"}
     get:
       summary: The stored meshes, in upload order, a page at a time.
@@ -559,6 +560,15 @@ components:
           schema: {$ref: "#/components/schemas/Error"}
     InsufficientStorage:
       description: The data dir's disk (or quota) is full; nothing was stored and nothing is left behind.
+      content:
+        application/json:
+          schema: {$ref: "#/components/schemas/Error"}
+    Busy:
+      description: >-
+        No slot came free in time: every large-body slot (bodies over 64 KiB) stayed busy 10 s, or
+        every work slot 30 s (any route that computes may answer it); retry after Retry-After.
+      headers:
+        Retry-After: {description: Seconds to wait before retrying., schema: {type: integer}}
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

@@ -281,10 +281,27 @@ using Handler = std::function<void(const Request&, Response&)>;
 // A body must keep coming: after kBodyGraceSeconds it must average kMinBodyRate bytes/s. httplib
 // bounds each read (3 s) but not the whole body, so without this a client sending a byte a second
 // held its connection slot for as long as its Content-Length promised.
+// The rate is also what keeps a large-body slot (http_server.h) held: 16 slow uploads just over
+// a lower minimum (8 KiB/s) held all 16 for as long as their Content-Length promised.
 constexpr double kBodyGraceSeconds = 5.0;
-constexpr double kMinBodyRate = 8 * 1024.0;
+constexpr double kMinBodyRate = 16 * 1024.0;
 // A body up to this is read without a large-body slot (http_server.h): the page's requests.
 constexpr std::size_t kSmallBodyBytes = 64 * 1024;
+// How long a request waits for a slot before it is a 503 (with Retry-After): waiting, it holds a
+// thread, and requests that only send their header would otherwise pile up until every thread
+// waits. A work slot is held at most --max-request-seconds (30 s by default) per request.
+constexpr auto kBodySlotPatience = std::chrono::seconds(10);
+constexpr auto kWorkSlotPatience = std::chrono::seconds(30);
+constexpr const char* kRetryAfterSeconds = "5";
+
+// The 503 for a request that found no slot of this kind in time.
+ApiError server_busy(Response& res, const char* what) {
+  res.set_header("Retry-After", kRetryAfterSeconds);
+  return ApiError(503, "busy",
+                  std::string("the server is busy: no slot for ") + what +
+                      " came free in time; try again in " + kRetryAfterSeconds + " s");
+}
+
 // A form's parts beyond what an upload needs (its "file" and a few fields) are refused: each is
 // a field kept in memory however small its content.
 constexpr std::size_t kMaxFormParts = 64;
@@ -370,7 +387,10 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
   const auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), announced);
   if (ec != std::errc() || end != length.data() + length.size() || announced > kSmallBodyBytes ||
       req.has_header("Transfer-Encoding") || req.has_header("Content-Encoding"))
-    ConnectionThreads::acquire(ConnectionThreads::Slot::large_body);
+    if (!ConnectionThreads::acquire(ConnectionThreads::Slot::large_body, kBodySlotPatience)) {
+      HttpServer::close_after_answer();  // the body is not read
+      throw server_busy(res, "reading a large request body");
+    }
   const auto start = std::chrono::steady_clock::now();
   std::size_t received = 0;
   bool too_slow = false, too_large = false;
@@ -469,7 +489,8 @@ class Router {
     // The handler computes with a work slot (http_server.h), taken once the body is read and
     // given back once the answer is made: sending it, at the client's pace, needs none.
     const Handler working = [handler, computes](const Request& req, Response& res) {
-      if (computes) ConnectionThreads::acquire(ConnectionThreads::Slot::work);
+      if (computes && !ConnectionThreads::acquire(ConnectionThreads::Slot::work, kWorkSlotPatience))
+        throw server_busy(res, "computing an answer");
       struct Release {
         ~Release() { ConnectionThreads::release(ConnectionThreads::Slot::work); }
       } release;

@@ -743,15 +743,21 @@ thread_local ConnectionThreads* current_pool = nullptr;
 thread_local bool holds_slot[2] = {false, false};
 }  // namespace
 
-void ConnectionThreads::acquire(Slot slot) {
+bool ConnectionThreads::acquire(Slot slot, Clock::duration patience) {
   ConnectionThreads* pool = current_pool;
   const auto kind = static_cast<std::size_t>(slot);
-  if (!pool || holds_slot[kind]) return;
+  if (!pool || holds_slot[kind]) return true;
   std::unique_lock lock(pool->mutex_);
-  pool->slot_free_.wait(
-      lock, [pool, kind] { return pool->active_[kind] < pool->max_[kind] || pool->stopping_; });
+  const auto free = [pool, kind] {
+    return pool->active_[kind] < pool->max_[kind] || pool->stopping_;
+  };
+  if (patience == Clock::duration::max())
+    pool->slot_free_.wait(lock, free);
+  else if (!pool->slot_free_.wait_for(lock, patience, free))
+    return false;
   ++pool->active_[kind];
   holds_slot[kind] = true;
+  return true;
 }
 
 void ConnectionThreads::release(Slot slot) {

@@ -90,7 +90,9 @@ class HttpServer : public httplib::Server {
 // `work`, taken once a request's body is read, for computing its answer (CPU, memory), and
 // `large_body`, for reading a body over 64 KiB (memory; a body
 // trickling in holds one until it is cut off). Small requests, the page's, never wait behind
-// uploads. A thread gives back what it holds after each request.
+// uploads. A request waits for a slot a bounded time (http_routes.cpp: then a 503 with
+// Retry-After), so that requests piling up behind busy slots give back their threads. A thread
+// gives back what it holds after each request.
 class ConnectionThreads : public httplib::TaskQueue {
  public:
   enum class Slot { large_body, work };
@@ -103,9 +105,10 @@ class ConnectionThreads : public httplib::TaskQueue {
   void enqueue(std::function<void()> task) override;
   void shutdown() override;
 
-  // Takes a slot of this kind for this thread's request, waiting for one (no-op if held or
-  // outside a pool).
-  static void acquire(Slot slot);
+  // Takes a slot of this kind for this thread's request, waiting for one up to `patience`;
+  // false if none came free by then (true at once if held or outside a pool).
+  static bool acquire(Slot slot, std::chrono::steady_clock::duration patience =
+                                     std::chrono::steady_clock::duration::max());
   // Gives it back (no-op if not held).
   static void release(Slot slot);
   static void release_all();

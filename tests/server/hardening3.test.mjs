@@ -3,7 +3,8 @@
 // in O(page), and memory charged for what it holds.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { startServer, client, json, expectError } from './harness.mjs';
+import net from 'node:net';
+import { startServer, client, json, expectError, meshBytes } from './harness.mjs';
 
 // A server for this test, stopped when it ends, passed or failed.
 async function serverFor(t, options) {
@@ -59,3 +60,59 @@ test('a multipart body counts whole against --max-upload-mb, and its parts are b
   assert.match(cut.message, /multipart form/);
 });
 
+// Opens `count` uploads announcing 200 MB and sends each `rate` bytes/s; returns a stop function.
+async function trickleUploads(server, count, rate) {
+  const { hostname, port } = new URL(server.url);
+  const sockets = [];
+  for (let i = 0; i < count; ++i) {
+    const socket = net.connect({ port: Number(port), host: hostname });
+    socket.on('error', () => {});
+    await new Promise((resolve) => socket.once('connect', resolve));
+    socket.write(`POST /api/meshes?name=slow${i}.obj HTTP/1.1\r\nHost: x\r\nContent-Length: 200000000\r\n\r\n`);
+    sockets.push(socket);
+  }
+  const chunk = '#'.repeat(rate / 8);
+  const timer = setInterval(() => { for (const socket of sockets) if (!socket.destroyed) socket.write(chunk); }, 125);
+  return () => { clearInterval(timer); sockets.forEach((socket) => socket.destroy()); };
+}
+
+// Sends a header announcing a body and nothing more; resolves with the answer's head (or '' if
+// none came within `ms`).
+function headerOnly(server, ms) {
+  const { hostname, port } = new URL(server.url);
+  return new Promise((resolve) => {
+    const socket = net.connect({ port: Number(port), host: hostname });
+    let answer = '';
+    const done = () => { clearTimeout(timer); socket.destroy(); resolve(answer); };
+    const timer = setTimeout(done, ms);
+    socket.on('error', done);
+    socket.on('data', (chunk) => { answer += chunk; if (answer.includes('\r\n\r\n')) done(); });
+    socket.write('POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 100000\r\n\r\n');
+  });
+}
+
+test('large-body slots are held only at 16 KiB/s, and a request waiting for one is a 503 in time', async (t) => {
+  const server = await serverFor(t);
+  const api = client(server);
+  const mesh = meshBytes('spot_low_resolution.obj');  // over 64 KiB: it needs a large-body slot
+  // 16 uploads at 12 KB/s each held every slot for as long as their 200 MB would take.
+  const stopSlow = await trickleUploads(server, 16, 12000);
+  t.after(stopSlow);
+  await new Promise((r) => setTimeout(r, 6500));
+  const start = Date.now();
+  await json(await api('/api/meshes?name=probe.obj', { method: 'POST', body: mesh, signal: AbortSignal.timeout(8000) }), 201);
+  assert.ok(Date.now() - start < 8000);
+  stopSlow();
+  // 16 uploads at 24 KB/s keep their slots; a 17th waits 10 s for one, then is told to come back.
+  const stopSteady = await trickleUploads(server, 16, 24000);
+  t.after(stopSteady);
+  await new Promise((r) => setTimeout(r, 300));
+  const waited = Date.now();
+  const answer = await headerOnly(server, 15000);
+  assert.match(answer, /^HTTP\/1\.1 503 /, answer || 'no answer within 15 s');
+  assert.match(answer, /\r\nRetry-After: \d+\r\n/i);
+  assert.ok(Date.now() - waited >= 9000, `503 after ${Date.now() - waited} ms`);
+  // Small requests never wait for a large-body slot.
+  await json(await api('/api/health'), 200);
+  stopSteady();
+});
