@@ -72,8 +72,9 @@ struct Connection {
 
   // The poller's.
   enum class Phase { waiting, busy, closing } phase = Phase::waiting;
-  Clock::time_point deadline;  // waiting: the idle or header deadline; closing: end of the drain
-  std::size_t scanned = 0;     // bytes past begin known not to start the header's end
+  Clock::time_point deadline;    // waiting: the idle or header deadline; closing: end of the drain
+  Clock::time_point idle_since;  // waiting: when it was accepted or its last answer sent
+  std::size_t scanned = 0;       // bytes past begin known not to start the header's end
   std::size_t line_ends_checked = 0;  // bytes past begin known to end no line with a bare CR/LF
   bool peer_closed = false;           // the client shut its side before its request was taken up
 
@@ -87,6 +88,8 @@ struct Connection {
   bool client_left = false;
 
   std::size_t buffered() const { return end - begin; }
+  // Waiting: since when, idle or with its request's first bytes.
+  Clock::time_point waiting_since() const { return buffered() > 0 ? started : idle_since; }
   // The length of the request header at the front of the unread bytes, its blank line
   // included; 0 while it is incomplete.
   std::size_t header_length() {
@@ -431,23 +434,27 @@ class ConnectionPoller {
       ::close(fd);
       return;
     }
-    if (connections_.size() >= limits_.max_connections && !evict_first_to_time_out()) {
+    if (connections_.size() >= limits_.max_connections && !evict_longest_waiting()) {
       ::close(fd);  // every connection held is being answered or sending a request
       return;
     }
     auto owned = std::make_unique<Connection>(fd);
     Connection& c = *owned;
-    c.deadline = Clock::now() + std::chrono::seconds(limits_.idle_seconds);
+    c.idle_since = Clock::now();
+    c.deadline = c.idle_since + std::chrono::seconds(limits_.idle_seconds);
     connections_.emplace(&c, std::move(owned));
     watch(c, EPOLLIN | EPOLLRDHUP, EPOLL_CTL_ADD);
   }
 
-  // At the connection limit, the idle connection that would time out first makes room.
-  bool evict_first_to_time_out() {
+  // At the connection limit, the connection that has waited longest makes room: idle (new, or
+  // between requests) or with half a header. Idle ones alone yielded before, and a flood of
+  // connections that each sent a byte of a request line (reopened before their header deadline)
+  // filled the table; a client sends its header at once, so a new client is the last to yield.
+  bool evict_longest_waiting() {
     Connection* first = nullptr;
     for (auto& [key, c] : connections_)
-      if (c->phase == Connection::Phase::waiting && c->buffered() == 0 &&
-          (!first || c->deadline < first->deadline))
+      if (c->phase == Connection::Phase::waiting &&
+          (!first || c->waiting_since() < first->waiting_since()))
         first = c.get();
     if (first) destroy(*first);
     return first != nullptr;
@@ -554,6 +561,7 @@ class ConnectionPoller {
     c.phase = Connection::Phase::waiting;
     c.next_request();
     const auto now = Clock::now();
+    c.idle_since = now;
     if (c.buffered() > 0) {  // the start of a pipelined request the worker left (too large?)
       c.started = now;
       c.deadline = now + std::chrono::seconds(limits_.header_seconds);

@@ -116,3 +116,29 @@ test('large-body slots are held only at 16 KiB/s, and a request waiting for one 
   await json(await api('/api/health'), 200);
   stopSteady();
 });
+// Opens `count` connections that each send one byte of a request line and hold it.
+async function partialHeaders(server, count) {
+  const { hostname, port } = new URL(server.url);
+  const sockets = [];
+  for (let i = 0; i < count; ++i) {
+    const socket = net.connect({ port: Number(port), host: hostname });
+    socket.on('error', () => {});
+    await new Promise((resolve) => socket.once('connect', resolve).once('close', resolve));
+    socket.write('G');
+    sockets.push(socket);
+  }
+  return sockets;
+}
+
+test('connections holding half a request line make room for new clients', async (t) => {
+  // 400 open files: the server holds 400 - 128 = 272 connections.
+  const server = await serverFor(t, { openFiles: 400 });
+  const sockets = await partialHeaders(server, 300);
+  t.after(() => sockets.forEach((socket) => socket.destroy()));
+  await new Promise((r) => setTimeout(r, 200));
+  for (let probe = 0; probe < 3; ++probe)
+    assert.equal((await json(await client(server)('/api/health'), 200)).status, 'ok');
+  // The oldest half-sent headers were the ones closed.
+  assert.ok(sockets[0].destroyed || sockets[0].readableEnded, 'the oldest partial header is closed');
+});
+

@@ -21,11 +21,15 @@ export const tempDir = () => fs.mkdtempSync(path.join(os.tmpdir(), 'lapmesh-serv
 export const serverEnv = Object.fromEntries(
   Object.entries(process.env).filter(([name]) => !name.startsWith('LAPMESH_')));
 
-// Starts a server; resolves once it prints the URL it listens on.
-export async function startServer({ dataDir = tempDir(), args = [] } = {}) {
-  const child = spawn(binary, ['serve', '--port', '0', '--data-dir', dataDir, ...args], {
-    stdio: ['ignore', 'pipe', 'pipe'], env: serverEnv,
-  });
+// Starts a server; resolves once it prints the URL it listens on. `openFiles`: its open-file
+// limit (soft and hard), which bounds the connections it holds.
+export async function startServer({ dataDir = tempDir(), args = [], openFiles } = {}) {
+  const command = [binary, 'serve', '--port', '0', '--data-dir', dataDir, ...args];
+  const child = openFiles
+    ? spawn('/bin/sh', ['-c', `ulimit -n ${openFiles} && exec "$@"`, 'sh', ...command], {
+      stdio: ['ignore', 'pipe', 'pipe'], env: serverEnv,
+    })
+    : spawn(command[0], command.slice(1), { stdio: ['ignore', 'pipe', 'pipe'], env: serverEnv });
   let stderr = '';
   child.stderr.on('data', (chunk) => { stderr += chunk; });
   const url = await new Promise((resolve, reject) => {
