@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -124,10 +125,9 @@ std::string list_cursor(const StoredMesh& mesh) {
   return bits + mesh.id;
 }
 
-// The meshes after the cursor's position in listing order (all of them without one).
-std::vector<StoredMesh>::const_iterator after_cursor(const std::vector<StoredMesh>& meshes,
-                                                     const std::string& cursor) {
-  if (cursor.empty()) return meshes.begin();
+// The position a cursor names in listing order: (upload time, id); before the first without one.
+std::pair<double, std::string> cursor_position(const std::string& cursor) {
+  if (cursor.empty()) return {-std::numeric_limits<double>::infinity(), std::string()};
   unsigned long long bits = 0;
   auto [end, ec] = std::from_chars(
       cursor.data(), cursor.data() + std::min<std::size_t>(16, cursor.size()), bits, 16);
@@ -135,10 +135,7 @@ std::vector<StoredMesh>::const_iterator after_cursor(const std::vector<StoredMes
       !is_valid_id(std::string_view(cursor).substr(16)))
     throw ApiError(422, "invalid_parameter",
                    "cursor must be a next_cursor of an earlier answer, got '" + cursor + "'");
-  const auto position =
-      std::pair(std::bit_cast<double>(static_cast<std::uint64_t>(bits)), cursor.substr(16));
-  return std::find_if(meshes.begin(), meshes.end(),
-                      [&](const StoredMesh& m) { return std::pair(m.created, m.id) > position; });
+  return {std::bit_cast<double>(static_cast<std::uint64_t>(bits)), cursor.substr(16)};
 }
 
 json job_json(const JobSnapshot& job) {
@@ -652,14 +649,16 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
 
   r.add("GET", "/api/meshes", [&service](const Request& req, Response& res) {
     const int limit = query_int(req, "limit", kDefaultPage, 1, kMaxPage);
-    const std::vector<StoredMesh> all = service.list();
+    // One more than the page: whether a next page exists.
+    const std::vector<StoredMesh> page = service.list(
+        cursor_position(req.get_param_value("cursor")), static_cast<std::size_t>(limit) + 1);
     json meshes = json::array(), next = nullptr;
-    for (auto it = after_cursor(all, req.get_param_value("cursor")); it != all.end(); ++it) {
+    for (const StoredMesh& mesh : page) {
       if (static_cast<int>(meshes.size()) == limit) {
-        next = list_cursor(*std::prev(it));
+        next = list_cursor(page[meshes.size() - 1]);
         break;
       }
-      meshes.push_back(mesh_json(*it));
+      meshes.push_back(mesh_json(mesh));
     }
     send_json(res, 200, {{"meshes", meshes}, {"next_cursor", next}});
   });

@@ -93,7 +93,10 @@ class Service {
   };
   // Parses, validates and stores an upload (400 malformed, 413 over --max-vertices).
   Upload upload(std::string_view bytes, std::string name);
-  std::vector<StoredMesh> list() const { return store_.list(); }
+  std::vector<StoredMesh> list(const std::pair<double, std::string>& after,
+                               std::size_t count) const {
+    return store_.list(after, count);
+  }
   StoredMesh info(const std::string& id) const;
   void remove(const std::string& id);
 

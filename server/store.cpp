@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <sys/file.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -70,12 +71,15 @@ bool is_stale(const fs::path& path) {
   return !ec && fs::file_time_type::clock::now() - written > kStaleAfter;
 }
 
-std::optional<std::pair<double, StoredMesh>> read_sidecar(const std::string& id,
-                                                          const fs::path& path) {
+std::optional<StoredMesh> read_sidecar(const std::string& id, const fs::path& path) {
   try {
     const nlohmann::json meta = nlohmann::json::parse(read_file_bytes(path.string()));
-    return std::pair{meta.value("created", 0.0), StoredMesh{id, meta.at("name"), meta.at("format"),
-                                                            meta.at("bytes"), meta.at("report")}};
+    return StoredMesh{id,
+                      meta.at("name"),
+                      meta.at("format"),
+                      meta.at("bytes"),
+                      meta.at("report"),
+                      meta.value("created", 0.0)};
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lapmesh serve: skipping %s: %s\n", path.c_str(), e.what());
     return std::nullopt;
@@ -133,7 +137,6 @@ MeshStore::MeshStore(fs::path data_dir)
     fs::create_directories(dir, ec);
     if (ec) fail("cannot create data folder", dir);
   }
-  std::vector<std::pair<double, StoredMesh>> found;
   for (const fs::path& dir : {meshes_dir_, spectra_dir_}) {
     for (const auto& entry : fs::directory_iterator(dir)) {
       const fs::path& path = entry.path();
@@ -152,14 +155,22 @@ MeshStore::MeshStore(fs::path data_dir)
       if (is_stale(path)) fs::remove(path, ec);
       continue;
     }
-    if (auto mesh = read_sidecar(id, path)) found.push_back(std::move(*mesh));
+    if (auto mesh = read_sidecar(id, path)) add_to_index(std::move(*mesh));
   }
-  std::sort(found.begin(), found.end(),
-            [](const auto& a, const auto& b) { return a.first < b.first; });
-  for (auto& [created, mesh] : found) {
-    created_[mesh.id] = created;
-    index_.push_back(std::move(mesh));
-  }
+}
+
+void MeshStore::add_to_index(StoredMesh mesh) const {
+  if (by_id_.count(mesh.id)) return;
+  order_.emplace(mesh.created, mesh.id);
+  std::string id = mesh.id;
+  by_id_.emplace(std::move(id), std::move(mesh));
+}
+
+void MeshStore::drop_from_index(const std::string& id) const {
+  const auto it = by_id_.find(id);
+  if (it == by_id_.end()) return;
+  order_.erase({it->second.created, id});
+  by_id_.erase(it);
 }
 
 fs::path MeshStore::mesh_path(const std::string& id, const char* extension) const {
@@ -229,22 +240,18 @@ std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_v
     fs::remove(mesh_path(meta.id, ".json"), ec);  // a sidecar without its mesh is no upload
     throw;
   }
+  StoredMesh stored = meta;
+  stored.created = created;
   std::lock_guard lock(mutex_);
-  // Unless a find() meanwhile indexed it from the disk.
-  if (std::none_of(index_.begin(), index_.end(),
-                   [&](const StoredMesh& m) { return m.id == meta.id; }))
-    index_.push_back(meta);
-  return {meta, true};
+  add_to_index(stored);  // unless a find() meanwhile indexed it from the disk
+  return {stored, true};
 }
 
 bool MeshStore::index_from_disk(const std::string& id) const {
   auto found = read_sidecar(id, mesh_path(id, ".json"));
   if (!found) return false;
   std::lock_guard lock(mutex_);
-  if (std::none_of(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; })) {
-    created_[id] = found->first;
-    index_.push_back(std::move(found->second));
-  }
+  add_to_index(std::move(*found));
   return true;
 }
 
@@ -256,13 +263,9 @@ std::optional<StoredMesh> MeshStore::find(const std::string& id) const {
   for (int attempt = 0; attempt < 2; ++attempt) {
     {
       std::lock_guard lock(mutex_);
-      auto it = std::find_if(index_.begin(), index_.end(),
-                             [&](const StoredMesh& m) { return m.id == id; });
-      if (it != index_.end() && stored) return *it;
-      if (it != index_.end()) {  // deleted by another process
-        index_.erase(it);
-        created_.erase(id);
-      }
+      const auto it = by_id_.find(id);
+      if (it != by_id_.end() && stored) return it->second;
+      drop_from_index(id);  // deleted by another process, if indexed
       if (!stored) return std::nullopt;
     }
     if (attempt == 0 && !index_from_disk(id)) return std::nullopt;  // stored by another process
@@ -270,8 +273,33 @@ std::optional<StoredMesh> MeshStore::find(const std::string& id) const {
   return std::nullopt;
 }
 
-std::vector<StoredMesh> MeshStore::list() const {
-  // Another process may have stored or deleted meshes: the folder says which exist.
+namespace {
+// When the folder last changed (a file created, renamed or removed in it), to the nanosecond.
+std::optional<timespec> changed_at(const fs::path& dir) {
+  struct stat info {};
+  if (::stat(dir.c_str(), &info) != 0) return std::nullopt;
+  return info.st_mtim;
+}
+bool same_time(const timespec& a, const timespec& b) {
+  return a.tv_sec == b.tv_sec && a.tv_nsec == b.tv_nsec;
+}
+}  // namespace
+
+void MeshStore::refresh_index() const {
+  // Another process may have stored or deleted meshes: the folder's modification time says
+  // whether it changed since the index was last made to agree with it. The kernel stamps it from
+  // a coarse clock, so two changes within one tick share a time: a time younger than a second is
+  // not trusted, and the next listing looks at the folder again. An NFS client caches a folder's
+  // attributes for up to a minute: the folder is looked at anyway every kRescanSeconds.
+  constexpr auto kRescanSeconds = std::chrono::seconds(10);
+  const std::optional<timespec> before = changed_at(meshes_dir_);
+  const auto now = std::chrono::steady_clock::now();
+  {
+    std::lock_guard lock(mutex_);
+    if (before && seen_change_ && same_time(*before, *seen_change_) &&
+        now - scanned_at_ < kRescanSeconds)
+      return;
+  }
   std::vector<std::string> on_disk;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(meshes_dir_, ec)) {
@@ -283,28 +311,35 @@ std::vector<StoredMesh> MeshStore::list() const {
   std::vector<std::string> unknown;
   {
     std::lock_guard lock(mutex_);
-    const auto gone = [&](const std::string& id) {
-      return !std::binary_search(on_disk.begin(), on_disk.end(), id);
-    };
-    std::erase_if(index_, [&](const StoredMesh& m) { return gone(m.id); });
-    std::erase_if(created_, [&](const auto& entry) { return gone(entry.first); });
+    std::vector<std::string> gone;
+    for (const auto& [id, mesh] : by_id_)
+      if (!std::binary_search(on_disk.begin(), on_disk.end(), id)) gone.push_back(id);
+    for (const std::string& id : gone) drop_from_index(id);
     for (const std::string& id : on_disk)
-      if (std::none_of(index_.begin(), index_.end(),
-                       [&](const StoredMesh& m) { return m.id == id; }))
-        unknown.push_back(id);
+      if (!by_id_.count(id)) unknown.push_back(id);
   }
   for (const std::string& id : unknown) index_from_disk(id);
+  const timespec settled = {
+      static_cast<std::time_t>(std::chrono::duration_cast<std::chrono::seconds>(
+                                   std::chrono::system_clock::now().time_since_epoch())
+                                   .count() -
+                               1),
+      0};
   std::lock_guard lock(mutex_);
-  std::vector<StoredMesh> meshes = index_;
-  for (const StoredMesh& mesh : meshes)  // uploaded by this process: its sidecar has the time
-    if (!created_.count(mesh.id))
-      if (auto found = read_sidecar(mesh.id, mesh_path(mesh.id, ".json")))
-        created_[mesh.id] = found->first;
-  // Upload order, the same in every process.
-  for (StoredMesh& mesh : meshes) mesh.created = created_[mesh.id];
-  std::stable_sort(meshes.begin(), meshes.end(), [](const StoredMesh& a, const StoredMesh& b) {
-    return std::pair(a.created, a.id) < std::pair(b.created, b.id);
-  });
+  scanned_at_ = now;
+  if (before && before->tv_sec < settled.tv_sec)
+    seen_change_ = before;
+  else
+    seen_change_.reset();
+}
+
+std::vector<StoredMesh> MeshStore::list(const std::pair<double, std::string>& after,
+                                        std::size_t count) const {
+  refresh_index();
+  std::vector<StoredMesh> meshes;
+  std::lock_guard lock(mutex_);
+  for (auto it = order_.upper_bound(after); it != order_.end() && meshes.size() < count; ++it)
+    meshes.push_back(by_id_.at(it->second));
   return meshes;
 }
 
@@ -330,8 +365,7 @@ void MeshStore::quarantine(const std::string& id) {
   const MeshLock mesh_lock(*this, id);
   {
     std::lock_guard lock(mutex_);
-    std::erase_if(index_, [&](const StoredMesh& m) { return m.id == id; });
-    created_.erase(id);
+    drop_from_index(id);
   }
   std::error_code ec;
   fs::rename(mesh_path(id, ".mesh"), mesh_path(id, ".corrupt"), ec);
@@ -344,11 +378,8 @@ bool MeshStore::remove(const std::string& id) {
   find(id);  // indexes a mesh another process stored
   {
     std::lock_guard lock(mutex_);
-    auto it =
-        std::find_if(index_.begin(), index_.end(), [&](const StoredMesh& m) { return m.id == id; });
-    if (it == index_.end()) return false;
-    index_.erase(it);
-    created_.erase(id);
+    if (!by_id_.count(id)) return false;
+    drop_from_index(id);
   }
   std::error_code ec;
   // The .mesh file goes first: once it is gone the mesh no longer exists, whatever else remains.

@@ -10,18 +10,22 @@
 //
 // Several processes may share one data dir (replicas over one volume): the files are the truth
 // and the in-memory index only remembers the sidecars read. find() checks that the .mesh file
-// exists and reads the sidecar of a mesh another process stored; list() rescans the folder. So
+// exists and reads the sidecar of a mesh another process stored; list() rescans the folder when
+// it changed (its modification time). So
 // an upload acknowledged by one process is found by every other, and a mesh deleted by one is
 // gone for all at their next request. Uploads, deletes and spectrum publishes of one mesh are
 // ordered across processes by a lock file (MeshLock): no interleaving of two servers leaves a
 // .mesh file without its sidecar, nor removes what an acknowledged upload wrote.
+#include <chrono>
 #include <cstdint>
+#include <ctime>
 #include <filesystem>
-#include <map>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <utility>
 #include <vector>
 
@@ -47,7 +51,7 @@ struct StoredMesh {
   std::string format;
   std::uint64_t bytes = 0;
   nlohmann::json report;  // to_json(MeshReport)
-  double created = 0;     // upload time (list() only): with the id, the listing's order
+  double created = 0;     // upload time (the sidecar's): with the id, the listing's order
 };
 
 class MeshStore;
@@ -77,7 +81,10 @@ class MeshStore {
   // entry when the same bytes were stored before) and whether this call stored it.
   std::pair<StoredMesh, bool> put(const StoredMesh& meta, std::string_view bytes);
   std::optional<StoredMesh> find(const std::string& id) const;
-  std::vector<StoredMesh> list() const;
+  // Up to `count` meshes after the position (created, id) in upload order ({-inf, ""}: from
+  // the first); O(count) once the index agrees with the folder.
+  std::vector<StoredMesh> list(const std::pair<double, std::string>& after,
+                               std::size_t count) const;
   // The uploaded bytes; nullopt when the mesh is not stored (or was deleted meanwhile).
   std::optional<std::string> read_bytes(const std::string& id) const;
   // Removes the mesh and everything computed from it; false if it was not stored.
@@ -108,14 +115,21 @@ class MeshStore {
 
   // Adds a mesh another process stored (its sidecar) to the index; false if it has none.
   bool index_from_disk(const std::string& id) const;
+  // Makes the index agree with the folder if the folder changed since it last did.
+  void refresh_index() const;
+  // The index's entries (mutex_ held).
+  void add_to_index(StoredMesh mesh) const;
+  void drop_from_index(const std::string& id) const;
 
   std::filesystem::path data_dir_, meshes_dir_, spectra_dir_, locks_dir_;
   // MeshLock's in-process part: flock excludes other processes, and on NFS (where flock is a
   // per-process fcntl lock) not this process's other threads.
   mutable std::mutex changing_;
-  mutable std::mutex mutex_;                       // index_, created_ and temp_counter_
-  mutable std::vector<StoredMesh> index_;          // upload order
-  mutable std::map<std::string, double> created_;  // sidecar "created", the order of list()
+  mutable std::mutex mutex_;  // the index, seen_change_ and temp_counter_
+  mutable std::unordered_map<std::string, StoredMesh> by_id_;
+  mutable std::set<std::pair<double, std::string>> order_;  // (created, id): upload order
+  mutable std::optional<timespec> seen_change_;  // the folder's time the index agrees with
+  mutable std::chrono::steady_clock::time_point scanned_at_;  // when the folder was last read
   std::uint64_t temp_counter_ = 0;
   std::string temp_tag_;  // pid and a random number: unique among processes on one volume
 };

@@ -3,7 +3,10 @@
 // in O(page), and memory charged for what it holds.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
+import crypto from 'node:crypto';
+import fs from 'node:fs';
 import net from 'node:net';
+import path from 'node:path';
 import { startServer, client, json, expectError, meshBytes } from './harness.mjs';
 
 // A server for this test, stopped when it ends, passed or failed.
@@ -142,3 +145,47 @@ test('connections holding half a request line make room for new clients', async 
   assert.ok(sockets[0].destroyed || sockets[0].readableEnded, 'the oldest partial header is closed');
 });
 
+
+test('listing takes O(page) with thousands of meshes, and follows what another server changed', async (t) => {
+  const server = await serverFor(t);
+  const api = client(server, { keepAlive: true });
+  const first = await json(await api('/api/meshes?name=first.obj', { method: 'POST', body: 'v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n' }), 201);
+  const meshes = path.join(server.dataDir, 'meshes');
+  const sidecar = JSON.parse(fs.readFileSync(path.join(meshes, `${first.id}.json`), 'utf8'));
+  // 6,000 tiny meshes stored by "another server" on the same data dir, as it writes them.
+  const count = 6000;
+  const ids = [];
+  for (let i = 0; i < count; ++i) {
+    const bytes = `# ${i}\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n`;
+    const id = crypto.createHash('sha256').update(bytes).digest('hex').slice(0, 32);
+    fs.writeFileSync(path.join(meshes, `${id}.json`), JSON.stringify({ ...sidecar, name: `m${i}.obj`, bytes: bytes.length, created: sidecar.created + 1 + i }));
+    fs.writeFileSync(path.join(meshes, `${id}.mesh`), bytes);
+    ids.push(id);
+  }
+  // Every mesh, once, in upload order, a page at a time.
+  const listed = [];
+  for (let cursor = null; ;) {
+    const page = await json(await api(`/api/meshes?limit=1000${cursor ? `&cursor=${cursor}` : ''}`), 200);
+    listed.push(...page.meshes.map((mesh) => mesh.id));
+    cursor = page.next_cursor;
+    if (cursor === null) break;
+  }
+  assert.deepEqual(listed, [first.id, ...ids]);
+  // At rest (the folder's time settled), a page costs what the page holds: the folder was rescanned
+  // and every file matched against the index linearly (quadratic) on every listing.
+  await new Promise((r) => setTimeout(r, 1500));
+  await json(await api('/api/meshes?limit=1'), 200);
+  const times = [];
+  for (let i = 0; i < 5; ++i) {
+    const start = performance.now();
+    await json(await api('/api/meshes?limit=1'), 200);
+    times.push(performance.now() - start);
+  }
+  times.sort((a, b) => a - b);
+  assert.ok(times[2] < 40, `listing took ${times.map((ms) => ms.toFixed(1)).join(', ')} ms`);
+  // The other server deletes one: gone from the next listing.
+  fs.rmSync(path.join(meshes, `${ids[0]}.mesh`));
+  fs.rmSync(path.join(meshes, `${ids[0]}.json`));
+  const after = await json(await api('/api/meshes?limit=2'), 200);
+  assert.deepEqual(after.meshes.map((mesh) => mesh.id), [first.id, ids[1]]);
+});
