@@ -1,5 +1,6 @@
 #include "server/store.h"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
@@ -288,24 +289,31 @@ bool same_time(const timespec& a, const timespec& b) {
 void MeshStore::refresh_index() const {
   // Another process may have stored or deleted meshes: the folder's modification time says
   // whether it changed since the index was last made to agree with it. The kernel stamps it from
-  // a coarse clock, so two changes within one tick share a time: a time younger than a second is
-  // not trusted, and the next listing looks at the folder again. An NFS client caches a folder's
-  // attributes for up to a minute: the folder is looked at anyway every kRescanSeconds.
-  constexpr auto kRescanSeconds = std::chrono::seconds(10);
+  // a coarse clock (a tick of up to 10 ms), so two changes within one tick share a time: a time
+  // younger than kSettled is not trusted, and the next listing looks at the folder again. An NFS
+  // client caches a folder's attributes for up to a minute: the folder is read anyway every
+  // kRescan.
+  constexpr auto kSettled = std::chrono::milliseconds(100);
+  constexpr auto kRescan = std::chrono::seconds(10);
   const std::optional<timespec> before = changed_at(meshes_dir_);
   const auto now = std::chrono::steady_clock::now();
   {
     std::lock_guard lock(mutex_);
-    if (before && seen_change_ && same_time(*before, *seen_change_) &&
-        now - scanned_at_ < kRescanSeconds)
+    if (before && seen_change_ && same_time(*before, *seen_change_) && now - scanned_at_ < kRescan)
       return;
   }
+  // readdir rather than fs::directory_iterator: a path object per file made a rescan of 64,000
+  // files cost more than the listing it was for.
   std::vector<std::string> on_disk;
-  std::error_code ec;
-  for (const auto& entry : fs::directory_iterator(meshes_dir_, ec)) {
-    const fs::path& path = entry.path();
-    if (path.extension() == ".mesh" && is_valid_id(path.stem().string()))
-      on_disk.push_back(path.stem().string());
+  if (DIR* dir = ::opendir(meshes_dir_.c_str())) {
+    constexpr std::string_view kMesh = ".mesh";
+    while (const dirent* entry = ::readdir(dir)) {
+      const std::string_view name = entry->d_name;
+      if (name.size() == 32 + kMesh.size() && name.substr(32) == kMesh &&
+          is_valid_id(name.substr(0, 32)))
+        on_disk.emplace_back(name.substr(0, 32));
+    }
+    ::closedir(dir);
   }
   std::sort(on_disk.begin(), on_disk.end());
   std::vector<std::string> unknown;
@@ -319,15 +327,13 @@ void MeshStore::refresh_index() const {
       if (!by_id_.count(id)) unknown.push_back(id);
   }
   for (const std::string& id : unknown) index_from_disk(id);
-  const timespec settled = {
-      static_cast<std::time_t>(std::chrono::duration_cast<std::chrono::seconds>(
-                                   std::chrono::system_clock::now().time_since_epoch())
-                                   .count() -
-                               1),
-      0};
+  const auto stamped = std::chrono::system_clock::time_point(
+      std::chrono::duration_cast<std::chrono::system_clock::duration>(
+          std::chrono::seconds(before ? before->tv_sec : 0) +
+          std::chrono::nanoseconds(before ? before->tv_nsec : 0)));
   std::lock_guard lock(mutex_);
   scanned_at_ = now;
-  if (before && before->tv_sec < settled.tv_sec)
+  if (before && std::chrono::system_clock::now() - stamped > kSettled)
     seen_change_ = before;
   else
     seen_change_.reset();
