@@ -402,6 +402,11 @@ EditOutcome EditSession::solve(const EditSpec& spec, const Eigen::MatrixX3d& tar
   return outcome;
 }
 
+std::size_t EditSession::memory_bytes() const {
+  return sizeof(EditSession) +
+         std::visit([](const auto& editor) { return editor.memory_bytes(); }, editor_);
+}
+
 int EditSession::free_vertex_count() const {
   return std::visit([](const auto& editor) { return editor.free_vertex_count(); }, editor_);
 }

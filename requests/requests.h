@@ -141,6 +141,8 @@ class EditSession {
   EditOutcome solve(const EditSpec& spec, const Eigen::MatrixX3d& targets,
                     const std::atomic<bool>* cancel = nullptr, ArapWarmStart* warm = nullptr) const;
   int free_vertex_count() const;
+  // Bytes the session holds (the editor's memory_bytes), what a cache charges for it.
+  std::size_t memory_bytes() const;
 
  private:
   std::variant<LaplacianEditor, ArapEditor> editor_;

@@ -156,16 +156,16 @@ EditResult edit_positions(Service& service, const std::string& id, const request
   const RoiIds roi = ball ? ball->roi : roi_ids(region.roi);
   EditResult result;
   result.roi = roi.ids;
-  // An estimate: the Cholesky factor of a mesh Laplacian holds a few dozen entries per row.
-  auto factor_bytes = [](int free_vertices) { return std::size_t{48} * 12 * (free_vertices + 1); };
   const bool arap = spec.method == requests::EditMethod::arap;
   const std::string key = editor_key(id, arap ? "arap" : to_string(spec.laplacian), roi, region);
   auto session = service.cache().get<requests::EditSession>(key);
   result.reused_factorization = session != nullptr;
   if (!session) {
     session = std::make_shared<const requests::EditSession>(spec, *mesh, region);
-    service.cache().put<requests::EditSession>(key, session,
-                                               factor_bytes(session->free_vertex_count()));
+    // Charged what it holds, measured: an estimate from its free vertices alone (576 bytes
+    // each) missed its copies sized by the whole mesh, and 325 one-vertex edits of a 134k mesh
+    // held 1.5 GB under a 64 MB budget.
+    service.cache().put<requests::EditSession>(key, session, session->memory_bytes() + key.size());
   }
   if (!arap || !spec.drag) {
     result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {

@@ -497,6 +497,21 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
 
 const std::vector<int>& ArapEditor::handles() const { return impl_->roles.handles; }
 
+std::size_t ArapEditor::memory_bytes() const {
+  using detail::bytes_of;
+  const Impl& s = *impl_;
+  std::size_t bytes = sizeof(Impl) + sizeof(double) * static_cast<std::size_t>(
+                                                          s.rest.size() + s.rest_columns.size());
+  bytes += bytes_of(s.roles) + bytes_of(s.cells) + bytes_of(s.cell_index) + bytes_of(s.first) +
+           bytes_of(s.neighbour) + bytes_of(s.neighbour_cell) + bytes_of(s.weight) +
+           bytes_of(s.rest_edge) + bytes_of(s.rest_norm) + bytes_of(s.free_cell) +
+           bytes_of(s.edge_sum) + bytes_of(s.handle_coupling) +
+           (s.factor ? s.factor->memory_bytes() : 0);
+  std::lock_guard lock(impl_->mutex);
+  return bytes + bytes_of(s.own.rotations) +
+         sizeof(double) * static_cast<std::size_t>(s.own.free_positions.size());
+}
+
 int ArapEditor::free_vertex_count() const { return static_cast<int>(impl_->roles.free.size()); }
 
 }  // namespace lapmesh

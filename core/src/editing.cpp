@@ -255,6 +255,23 @@ Eigen::MatrixX3d LaplacianEditor::solve(const Eigen::MatrixX3d& handle_targets) 
 
 const std::vector<int>& LaplacianEditor::handles() const { return impl_->roles.handles; }
 
+namespace detail {
+std::size_t bytes_of(const Eigen::SparseMatrix<double>& matrix) {
+  return static_cast<std::size_t>(matrix.nonZeros()) * (sizeof(double) + sizeof(int)) +
+         static_cast<std::size_t>(matrix.outerSize() + 1) * sizeof(int);
+}
+std::size_t bytes_of(const VertexRoles& roles) {
+  return bytes_of(roles.roi) + bytes_of(roles.free) + bytes_of(roles.handles) +
+         bytes_of(roles.roi_index) + bytes_of(roles.free_index) + bytes_of(roles.handle_index);
+}
+}  // namespace detail
+
+std::size_t LaplacianEditor::memory_bytes() const {
+  return sizeof(Impl) + sizeof(double) * static_cast<std::size_t>(impl_->rest.size()) +
+         detail::bytes_of(impl_->roles) + detail::bytes_of(impl_->handle_coupling) +
+         (impl_->factor ? impl_->factor->memory_bytes() : 0);
+}
+
 int LaplacianEditor::free_vertex_count() const {
   return static_cast<int>(impl_->roles.free.size());
 }

@@ -28,6 +28,14 @@ VertexRoles vertex_roles(const Mesh& mesh, const EditRegion& region);
 // Throws ParameterError unless `targets` has one finite row per handle.
 void check_handle_targets(const Eigen::MatrixX3d& targets, size_t handle_count);
 
+// Bytes held by a container (its capacity), a sparse matrix, an index of vertex roles.
+template <class T>
+std::size_t bytes_of(const std::vector<T>& values) {
+  return values.capacity() * sizeof(T);
+}
+std::size_t bytes_of(const Eigen::SparseMatrix<double>& matrix);
+std::size_t bytes_of(const VertexRoles& roles);
+
 // Factorises an editing system; throws ParameterError naming `what` when it is singular or not
 // positive definite.
 std::unique_ptr<SparseCholesky> factorise_system(const Eigen::SparseMatrix<double>& matrix,

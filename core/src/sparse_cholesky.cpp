@@ -128,6 +128,14 @@ void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threa
   if (failed) throw SolverError("sparse Cholesky: solve failed (out of memory?)");
 }
 
+std::size_t SparseCholesky::memory_bytes() const {
+  std::lock_guard lock(mutex_);
+  std::size_t bytes = sizeof(State) + state_->common.memory_inuse;
+  for (const auto& workspace : state_->workspaces)
+    bytes += sizeof(SolveWorkspace) + workspace->common.memory_inuse;
+  return bytes;
+}
+
 Eigen::MatrixXd SparseCholesky::solve(const Eigen::MatrixXd& rhs) const {
   Eigen::MatrixXd result = rhs;
   solve_in_place(result);

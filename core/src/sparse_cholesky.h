@@ -39,6 +39,8 @@ class SparseCholesky {
   void solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threads = 0) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
   Eigen::Index size() const { return size_; }
+  // Bytes CHOLMOD holds for it now: the factor and the solve workspaces.
+  std::size_t memory_bytes() const;
 
  private:
   struct State;

@@ -189,3 +189,35 @@ test('listing takes O(page) with thousands of meshes, and follows what another s
   const after = await json(await api('/api/meshes?limit=2'), 200);
   assert.deepEqual(after.meshes.map((mesh) => mesh.id), [first.id, ids[1]]);
 });
+
+const gauge = (text, name) => Number(text.match(new RegExp(`^${name} (\\S+)$`, 'm'))[1]);
+
+test('editing sessions are charged what they hold to the cache budget', async (t) => {
+  // Each one-vertex session of nefertiti (50k vertices) holds about 1.8 MB of copies sized by the
+  // whole mesh; they were charged 576 bytes per free vertex, so 60 of them kept 100 MB under a
+  // 16 MB budget.
+  const server = await serverFor(t, { args: ['--cache-mb', '16'] });
+  const api = client(server, { keepAlive: true });
+  const { id } = await json(await api('/api/meshes?name=nefertiti.obj', { method: 'POST', body: meshBytes('nefertiti.obj') }), 201);
+  const edit = (vertex) => api(`/api/meshes/${id}/edit`, {
+    method: 'POST',
+    headers: { Accept: 'application/octet-stream' },
+    body: JSON.stringify({ method: 'laplacian', roi: [vertex], handles: [{ vertex, position: [0, 0, 0] }], answer: 'roi' }),
+  });
+  const metrics = async () => (await api('/metrics')).text();
+  await json(await api('/api/health'), 200);
+  const first = await edit(0);
+  await first.arrayBuffer();
+  assert.equal(first.status, 200);
+  const before = gauge(await metrics(), 'lapmesh_process_resident_bytes');
+  for (let vertex = 1; vertex <= 60; ++vertex) {
+    const response = await edit(vertex * 97);
+    const body = Buffer.from(await response.arrayBuffer());
+    assert.equal(response.status, 200, body.toString());
+  }
+  const text = await metrics();
+  const cached = gauge(text, 'lapmesh_cache_bytes');
+  const grown = gauge(text, 'lapmesh_process_resident_bytes') - before;
+  assert.ok(cached <= 16 * 2 ** 20 + 4 * 2 ** 20, `cache holds ${cached} bytes`);
+  assert.ok(grown < 48 * 2 ** 20, `RSS grew ${(grown / 2 ** 20).toFixed(0)} MB over 60 sessions under a 16 MB budget`);
+});

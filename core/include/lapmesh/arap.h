@@ -95,6 +95,9 @@ class ArapEditor {
 
   const std::vector<int>& handles() const;
   int free_vertex_count() const;
+  // Bytes the session holds (rest positions, the cells' arrays, the factorisation, its own warm
+  // start), for a cache's budget.
+  std::size_t memory_bytes() const;
 
  private:
   struct Impl;

@@ -66,6 +66,9 @@ class LaplacianEditor {
 
   const std::vector<int>& handles() const;
   int free_vertex_count() const;
+  // Bytes the session holds (its copy of the rest positions, the vertex index, the
+  // factorisation), for a cache's budget.
+  std::size_t memory_bytes() const;
 
  private:
   struct Impl;
