@@ -120,15 +120,20 @@ class MemoryTrimmer {
  private:
   void run(Service& service) {
     std::uint64_t seen = 0;
+    int trims = 0;
     std::unique_lock lock(mutex_);
     while (!wake_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; })) {
       const CacheStats cache = service.cache().stats();
-      std::uint64_t activity = cache.hits + cache.misses + cache.evictions;
+      std::uint64_t activity =
+          cache.hits + cache.misses + cache.evictions + service.large_uploads();
       for (const auto& [state, count] : service.jobs().counts())
         if (state != JobState::queued && state != JobState::running)
           activity += static_cast<std::uint64_t>(count);
-      if (activity == seen) continue;
+      // Also the second after: what a request held (an upload's body) is freed once it ends.
+      if (activity != seen) trims = 2;
       seen = activity;
+      if (trims == 0) continue;
+      --trims;
       ::malloc_trim(0);
     }
   }

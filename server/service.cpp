@@ -3,8 +3,10 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <optional>
 #include <tuple>
 
@@ -19,6 +21,7 @@
 #include "requests/json_encode.h"
 #include "requests/requests.h"
 #include "server/api_error.h"
+#include "server/client_watch.h"
 
 namespace lapmesh::server {
 namespace {
@@ -37,6 +40,37 @@ std::string compact_number(double value) {
   char text[32];
   std::snprintf(text, sizeof text, "%.3g", value);
   return text;
+}
+
+// The triangles a binary STL declares in its header, when its size agrees with them (84 bytes of
+// header and count, 50 per triangle); nullopt for anything else.
+std::optional<std::uint64_t> stl_declared_triangles(std::string_view bytes) {
+  if (bytes.size() < 84) return std::nullopt;
+  std::uint32_t count = 0;
+  std::memcpy(&count, bytes.data() + 80, sizeof count);
+  if (84 + 50 * std::uint64_t{count} != bytes.size()) return std::nullopt;
+  return count;
+}
+
+// The face lines of an OBJ ("f ..."), counted without parsing: each is one face or more.
+std::uint64_t obj_face_lines(std::string_view bytes) {
+  std::uint64_t faces = 0;
+  for (std::size_t at = 0; at < bytes.size();) {
+    while (at < bytes.size() && (bytes[at] == ' ' || bytes[at] == '\t')) ++at;
+    if (at + 1 < bytes.size() && bytes[at] == 'f' &&
+        (bytes[at + 1] == ' ' || bytes[at + 1] == '\t'))
+      ++faces;
+    const void* end = std::memchr(bytes.data() + at, '\n', bytes.size() - at);
+    if (!end) break;
+    at = static_cast<std::size_t>(static_cast<const char*>(end) - bytes.data()) + 1;
+  }
+  return faces;
+}
+
+[[noreturn]] void too_many_faces(std::uint64_t faces, std::uint64_t most) {
+  throw ApiError(413, "too_large",
+                 "the mesh has " + std::to_string(faces) + " faces; this server accepts at most " +
+                     std::to_string(most) + " (2 x --max-vertices)");
 }
 
 [[noreturn]] void no_mesh(const std::string& id) {
@@ -98,14 +132,41 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
   name = printable_utf8(name);  // a label: stored and answered as JSON text
   const std::string id = content_id(bytes);
   if (auto stored = store_.find(id)) return {*stored, false};
+  // Given back to the system once the request is over (serve.cpp's MemoryTrimmer), refused or
+  // not: a refused upload's parse left hundreds of MB resident with an idle cache.
+  struct Counted {
+    std::atomic<std::uint64_t>& count;
+    bool large;
+    ~Counted() {
+      if (large) ++count;
+    }
+  } counted{large_uploads_, bytes.size() >= kLargeUpload};
   Mesh raw;
   MeshFormat format;
+  // A triangle mesh has about two faces per vertex: more than twice the vertex limit cannot be
+  // one within it. Declared counts are checked before parsing, which costs many times the body
+  // (a 225 MB binary STL of 4.5M triangles peaked at 1.9 GB before its 413).
+  const std::uint64_t max_faces = 2 * static_cast<std::uint64_t>(options_.max_vertices);
   try {
     format = detect_format(bytes, name);
+    if (const auto declared = format == MeshFormat::stl ? stl_declared_triangles(bytes)
+                              : format == MeshFormat::obj
+                                  ? std::optional<std::uint64_t>(obj_face_lines(bytes))
+                                  : std::nullopt;
+        declared && *declared > max_faces)
+      too_many_faces(*declared, max_faces);
+    // Large uploads parse one at a time: each costs several times its size while it does.
+    std::unique_lock parsing(large_parse_mutex_, std::defer_lock);
+    if (bytes.size() >= kLargeUpload) {
+      const WorkSlotYield yield;  // waiting, it keeps no work slot from other requests
+      parsing.lock();
+    }
     raw = read_mesh(bytes, name);
   } catch (const InputError& e) {
     throw ApiError(400, "invalid_mesh", e.what());
   }
+  if (static_cast<std::uint64_t>(raw.triangles.rows()) > max_faces)
+    too_many_faces(raw.triangles.rows(), max_faces);
   CleaningStats stats;
   auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats));
   raw = Mesh{};  // the parsed copy is not needed past cleaning: large uploads peak lower
@@ -114,6 +175,14 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
                    "the mesh has " + std::to_string(cleaned->vertex_count()) +
                        " vertices; this server accepts at most " +
                        std::to_string(options_.max_vertices) + " (--max-vertices)");
+  // Faces out of proportion to the vertices (10^7 copies of one triangle) are repeats, not a
+  // surface: refused rather than stored at gigabytes.
+  if (cleaned->triangles.rows() > 8 * cleaned->vertex_count() + 1024)
+    throw ApiError(400, "invalid_mesh",
+                   "the mesh has " + std::to_string(cleaned->triangles.rows()) + " faces on " +
+                       std::to_string(cleaned->vertex_count()) +
+                       " vertices: more than 8 per vertex (a surface has about 2), so most repeat "
+                       "others");
   // Operators, spectra and filters square coordinates and divide by areas: far beyond any real
   // scale, or without one triangle of non-zero area, they fail long after the upload (NaN
   // answers, "k must be between 1 and -1").

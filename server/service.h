@@ -2,6 +2,7 @@
 // The server's state behind the HTTP handlers: the mesh store, the cache of everything derived
 // from a mesh, and the job queue. Handlers parse and encode; this owns what lives across requests.
 // Every method throws ApiError for a request that cannot be served (unknown id, limit exceeded).
+#include <atomic>
 #include <condition_variable>
 #include <cstddef>
 #include <cstdint>
@@ -122,6 +123,10 @@ class Service {
   WorkLimit& work_limit() { return work_limit_; }
   // Bytes reserved by the running spectrum jobs (spectrum_job_bytes each).
   std::size_t job_memory_reserved() const;
+  // Uploads of at least kLargeUpload bytes handled so far, stored or refused (the memory trimmer
+  // gives their memory back after them).
+  std::uint64_t large_uploads() const { return large_uploads_; }
+  static constexpr std::size_t kLargeUpload = std::size_t{16} << 20;
 
  private:
   void compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
@@ -149,6 +154,8 @@ class Service {
   std::size_t job_memory_reserved_ = 0;
   mutable std::mutex partial_mutex_;
   std::map<std::string, Partial> partial_;
+  std::mutex large_parse_mutex_;  // one large upload parses at a time
+  std::atomic<std::uint64_t> large_uploads_{0};
   JobQueue jobs_;  // last: its destructor joins the workers, which use the members above
 };
 

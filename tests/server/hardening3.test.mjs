@@ -9,6 +9,9 @@ import net from 'node:net';
 import path from 'node:path';
 import { startServer, client, json, expectError, meshBytes } from './harness.mjs';
 
+// A gauge's value in /metrics' text.
+const gauge = (text, name) => Number(text.match(new RegExp(`^${name} (\\S+)$`, 'm'))[1]);
+
 // A server for this test, stopped when it ends, passed or failed.
 async function serverFor(t, options) {
   const server = await startServer(options);
@@ -190,8 +193,6 @@ test('listing takes O(page) with thousands of meshes, and follows what another s
   assert.deepEqual(after.meshes.map((mesh) => mesh.id), [first.id, ids[1]]);
 });
 
-const gauge = (text, name) => Number(text.match(new RegExp(`^${name} (\\S+)$`, 'm'))[1]);
-
 test('editing sessions are charged what they hold to the cache budget', async (t) => {
   // Each one-vertex session of nefertiti (50k vertices) holds about 1.8 MB of copies sized by the
   // whole mesh; they were charged 576 bytes per free vertex, so 60 of them kept 100 MB under a
@@ -220,4 +221,45 @@ test('editing sessions are charged what they hold to the cache budget', async (t
   const grown = gauge(text, 'lapmesh_process_resident_bytes') - before;
   assert.ok(cached <= 16 * 2 ** 20 + 4 * 2 ** 20, `cache holds ${cached} bytes`);
   assert.ok(grown < 48 * 2 ** 20, `RSS grew ${(grown / 2 ** 20).toFixed(0)} MB over 60 sessions under a 16 MB budget`);
+});
+
+// A binary STL of `count` triangles with distinct corners (no two share a vertex).
+function binaryStl(count) {
+  const bytes = Buffer.alloc(84 + 50 * count);
+  bytes.writeUInt32LE(count, 80);
+  for (let i = 0; i < count; ++i) {
+    const at = 84 + 50 * i + 12;
+    const corners = [i, 0, 0, i, 1, 0, i, 0, 1];
+    corners.forEach((value, k) => bytes.writeFloatLE(value, at + 4 * k));
+  }
+  return bytes;
+}
+
+test('uploads are bounded before they are parsed, and faces out of proportion are refused', async (t) => {
+  const server = await serverFor(t, { args: ['--max-vertices', '1000'] });
+  const api = client(server);
+  // Declared counts over 2 x --max-vertices faces: refused before parsing, naming the limit.
+  const stl = await expectError(await api('/api/meshes?name=big.stl', { method: 'POST', body: binaryStl(2001) }), 413, 'too_large');
+  assert.match(stl.message, /2001 faces; this server accepts at most 2000 \(2 x --max-vertices\)/);
+  const faces = 'v 0 0 0\nv 1 0 0\nv 0 1 0\n' + 'f 1 2 3\n'.repeat(2001);
+  const obj = await expectError(await api('/api/meshes?name=faces.obj', { method: 'POST', body: faces }), 413, 'too_large');
+  assert.match(obj.message, /2001 faces/);
+  // Within the face limit, copies of one triangle are not a surface.
+  const copies = 'v 0 0 0\nv 1 0 0\nv 0 1 0\n' + 'f 1 2 3\n'.repeat(1500);
+  const repeated = await expectError(await api('/api/meshes?name=copies.obj', { method: 'POST', body: copies }), 400, 'invalid_mesh');
+  assert.match(repeated.message, /1500 faces on 3 vertices: more than 8 per vertex/);
+});
+
+test('memory is given back after a large upload is refused', async (t) => {
+  // 600k triangles with distinct corners: 1.8M vertices, over --max-vertices once parsed (the
+  // face count is within 2 x the limit). Its parse held hundreds of MB resident afterwards.
+  const server = await serverFor(t, { args: ['--max-vertices', '1000000', '--cache-mb', '16'] });
+  const api = client(server, { keepAlive: true });
+  const resident = async () => gauge(await (await api('/metrics')).text(), 'lapmesh_process_resident_bytes');
+  const before = await resident();
+  const refused = await expectError(await api('/api/meshes?name=big.stl', { method: 'POST', body: binaryStl(600000) }), 413, 'too_large');
+  assert.match(refused.message, /1800000 vertices/);
+  await new Promise((r) => setTimeout(r, 3000));
+  const held = (await resident()) - before;
+  assert.ok(held < 60 * 2 ** 20, `${(held / 2 ** 20).toFixed(0)} MB still resident 3 s after the refusal`);
 });
