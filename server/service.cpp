@@ -67,10 +67,11 @@ std::uint64_t obj_face_lines(std::string_view bytes) {
   return faces;
 }
 
-[[noreturn]] void too_many_faces(std::uint64_t faces, std::uint64_t most) {
+[[noreturn]] void too_many_faces(std::uint64_t faces, int max_vertices) {
   throw ApiError(413, "too_large",
                  "the mesh has " + std::to_string(faces) + " faces; this server accepts at most " +
-                     std::to_string(most) + " (2 x --max-vertices)");
+                     std::to_string(2 * static_cast<std::uint64_t>(max_vertices)) +
+                     " (2 x --max-vertices " + std::to_string(max_vertices) + ")");
 }
 
 [[noreturn]] void no_mesh(const std::string& id) {
@@ -154,7 +155,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
                                   ? std::optional<std::uint64_t>(obj_face_lines(bytes))
                                   : std::nullopt;
         declared && *declared > max_faces)
-      too_many_faces(*declared, max_faces);
+      too_many_faces(*declared, options_.max_vertices);
     // Large uploads parse one at a time: each costs several times its size while it does.
     std::unique_lock parsing(large_parse_mutex_, std::defer_lock);
     if (bytes.size() >= kLargeUpload) {
@@ -166,7 +167,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name) {
     throw ApiError(400, "invalid_mesh", e.what());
   }
   if (static_cast<std::uint64_t>(raw.triangles.rows()) > max_faces)
-    too_many_faces(raw.triangles.rows(), max_faces);
+    too_many_faces(raw.triangles.rows(), options_.max_vertices);
   CleaningStats stats;
   auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats));
   raw = Mesh{};  // the parsed copy is not needed past cleaning: large uploads peak lower

@@ -240,7 +240,7 @@ test('uploads are bounded before they are parsed, and faces out of proportion ar
   const api = client(server);
   // Declared counts over 2 x --max-vertices faces: refused before parsing, naming the limit.
   const stl = await expectError(await api('/api/meshes?name=big.stl', { method: 'POST', body: binaryStl(2001) }), 413, 'too_large');
-  assert.match(stl.message, /2001 faces; this server accepts at most 2000 \(2 x --max-vertices\)/);
+  assert.match(stl.message, /2001 faces; this server accepts at most 2000 \(2 x --max-vertices 1000\)/);
   const faces = 'v 0 0 0\nv 1 0 0\nv 0 1 0\n' + 'f 1 2 3\n'.repeat(2001);
   const obj = await expectError(await api('/api/meshes?name=faces.obj', { method: 'POST', body: faces }), 413, 'too_large');
   assert.match(obj.message, /2001 faces/);
