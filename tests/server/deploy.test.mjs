@@ -109,7 +109,8 @@ test('every serve option can come from a LAPMESH_* variable', async () => {
   const upload = await server.api('/api/meshes', { ...auth, method: 'POST', body: meshBytes('hand_lowres.obj') });
   assert.equal(upload.status, 201, 'hand_lowres (810 vertices) is under LAPMESH_MAX_VERTICES');
   const over = await server.api('/api/meshes', { ...auth, method: 'POST', body: meshBytes('fandisk.obj') });
-  assert.match((await expectError(over, 413)).message, /at most 3000/);
+  // fandisk's 12,946 faces are over 2 x 3000: refused by its face count before it is parsed.
+  assert.match((await expectError(over, 413)).message, /(at most 3000 \(|--max-vertices 3000\))/);
   const k8 = await server.api(`/api/meshes/${mesh.id}/spectra`, spectrumRequest({ laplacian: 'graph', k: 8 }, token));
   assert.match((await expectError(k8, 422)).message, /--max-k 7/);
   await stopped(server);
