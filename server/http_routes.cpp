@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -126,10 +127,9 @@ std::string list_cursor(const StoredMesh& mesh) {
   return bits + mesh.id;
 }
 
-// The meshes after the cursor's position in listing order (all of them without one).
-std::vector<StoredMesh>::const_iterator after_cursor(const std::vector<StoredMesh>& meshes,
-                                                     const std::string& cursor) {
-  if (cursor.empty()) return meshes.begin();
+// The position a cursor names in listing order: (upload time, id); before the first without one.
+std::pair<double, std::string> cursor_position(const std::string& cursor) {
+  if (cursor.empty()) return {-std::numeric_limits<double>::infinity(), std::string()};
   unsigned long long bits = 0;
   auto [end, ec] = std::from_chars(
       cursor.data(), cursor.data() + std::min<std::size_t>(16, cursor.size()), bits, 16);
@@ -137,10 +137,7 @@ std::vector<StoredMesh>::const_iterator after_cursor(const std::vector<StoredMes
       !is_valid_id(std::string_view(cursor).substr(16)))
     throw ApiError(422, "invalid_parameter",
                    "cursor must be a next_cursor of an earlier answer, got '" + cursor + "'");
-  const auto position =
-      std::pair(std::bit_cast<double>(static_cast<std::uint64_t>(bits)), cursor.substr(16));
-  return std::find_if(meshes.begin(), meshes.end(),
-                      [&](const StoredMesh& m) { return std::pair(m.created, m.id) > position; });
+  return {std::bit_cast<double>(static_cast<std::uint64_t>(bits)), cursor.substr(16)};
 }
 
 json job_json(const JobSnapshot& job) {
@@ -283,10 +280,100 @@ using Handler = std::function<void(const Request&, Response&)>;
 // A body must keep coming: after kBodyGraceSeconds it must average kMinBodyRate bytes/s. httplib
 // bounds each read (3 s) but not the whole body, so without this a client sending a byte a second
 // held its connection slot for as long as its Content-Length promised.
+// The rate is also what keeps a large-body slot (http_server.h) held: 16 slow uploads just over
+// a lower minimum (8 KiB/s) held all 16 for as long as their Content-Length promised.
 constexpr double kBodyGraceSeconds = 5.0;
-constexpr double kMinBodyRate = 8 * 1024.0;
+constexpr double kMinBodyRate = 16 * 1024.0;
 // A body up to this is read without a large-body slot (http_server.h): the page's requests.
 constexpr std::size_t kSmallBodyBytes = 64 * 1024;
+// How long a request waits for a slot before it is a 503 (with Retry-After): waiting, it holds a
+// thread, and requests that only send their header would otherwise pile up until every thread
+// waits. A work slot is held at most --max-request-seconds (30 s by default) per request.
+constexpr auto kBodySlotPatience = std::chrono::seconds(10);
+constexpr auto kWorkSlotPatience = std::chrono::seconds(30);
+constexpr const char* kRetryAfterSeconds = "5";
+
+// The 503 for a request that found no slot of this kind in time.
+ApiError server_busy(Response& res, const char* what) {
+  res.set_header("Retry-After", kRetryAfterSeconds);
+  return ApiError(503, "busy",
+                  std::string("the server is busy: no slot for ") + what +
+                      " came free in time; try again in " + kRetryAfterSeconds + " s");
+}
+
+// A form's parts beyond what an upload needs (its "file" and a few fields) are refused: each is
+// a field kept in memory however small its content.
+constexpr std::size_t kMaxFormParts = 64;
+
+// A parameter of a header value ("name" of `form-data; name="file"`), its quotes removed.
+std::string header_parameter(std::string_view value, std::string_view name) {
+  for (std::size_t at = value.find(';'); at != std::string_view::npos;) {
+    const std::size_t next = value.find(';', at + 1);
+    std::string_view parameter = trim_whitespace(value.substr(at + 1, next - (at + 1)));
+    at = next;
+    const std::size_t equals = parameter.find('=');
+    if (equals == std::string_view::npos ||
+        !equals_ignoring_case(trim_whitespace(parameter.substr(0, equals)), name))
+      continue;
+    std::string_view text = trim_whitespace(parameter.substr(equals + 1));
+    if (text.size() >= 2 && text.front() == '"' && text.back() == '"')
+      text = text.substr(1, text.size() - 2);
+    return std::string(text);
+  }
+  return {};
+}
+
+// The parts of the multipart/form-data body in req.body (RFC 7578) into req.files; the body is
+// emptied. A 400 for a form that cannot be read, a 413 past kMaxFormParts parts.
+void read_multipart_form(Request& req) {
+  const std::string boundary = header_parameter(req.get_header_value("Content-Type"), "boundary");
+  const auto malformed = [](const std::string& why) {
+    return ApiError(400, "invalid_request", "the multipart form could not be read: " + why);
+  };
+  if (boundary.empty()) throw malformed("its Content-Type names no boundary");
+  const std::string delimiter = "--" + boundary, separator = "\r\n" + delimiter;
+  const std::string_view body = req.body;
+  std::size_t at = body.substr(0, delimiter.size()) == delimiter ? 0 : body.find(separator);
+  if (at == std::string_view::npos) throw malformed("it has no part");
+  at = body.find(delimiter, at) + delimiter.size();
+  httplib::MultipartFormDataMap parts;
+  for (;;) {
+    if (body.substr(at, 2) == "--") break;  // the closing delimiter
+    if (body.substr(at, 2) != "\r\n") throw malformed("a boundary line has text after it");
+    at += 2;
+    if (parts.size() == kMaxFormParts)
+      throw ApiError(
+          413, "too_large",
+          "a multipart form may have at most " + std::to_string(kMaxFormParts) + " parts");
+    httplib::MultipartFormData part;
+    // Header lines up to a blank one.
+    for (;;) {
+      const std::size_t line_end = body.find("\r\n", at);
+      if (line_end == std::string_view::npos) throw malformed("a part's header does not end");
+      const std::string_view line = body.substr(at, line_end - at);
+      at = line_end + 2;
+      if (line.empty()) break;
+      const std::size_t colon = line.find(':');
+      if (colon == std::string_view::npos) throw malformed("a part's header line has no colon");
+      const std::string_view name = trim_whitespace(line.substr(0, colon));
+      const std::string_view value = trim_whitespace(line.substr(colon + 1));
+      if (equals_ignoring_case(name, "Content-Disposition")) {
+        part.name = header_parameter(value, "name");
+        part.filename = header_parameter(value, "filename");
+      } else if (equals_ignoring_case(name, "Content-Type")) {
+        part.content_type = std::string(value);
+      }
+    }
+    const std::size_t content_end = body.find(separator, at);
+    if (content_end == std::string_view::npos) throw malformed("a part does not end");
+    part.content = std::string(body.substr(at, content_end - at));
+    at = content_end + separator.size();
+    std::string name = part.name;
+    parts.emplace(std::move(name), std::move(part));
+  }
+  req.files = std::move(parts);
+  std::string().swap(req.body);
+}
 
 // Reads the body into req.body, or a multipart form's fields into req.files. `max_bytes` bounds
 // the body as decoded: httplib applies its own limit to Content-Length only, not to chunked or
@@ -299,7 +386,10 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
   const auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), announced);
   if (ec != std::errc() || end != length.data() + length.size() || announced > kSmallBodyBytes ||
       req.has_header("Transfer-Encoding") || req.has_header("Content-Encoding"))
-    ConnectionThreads::acquire(ConnectionThreads::Slot::large_body);
+    if (!ConnectionThreads::acquire(ConnectionThreads::Slot::large_body, kBodySlotPatience)) {
+      HttpServer::close_after_answer();  // the body is not read
+      throw server_busy(res, "reading a large request body");
+    }
   const auto start = std::chrono::steady_clock::now();
   std::size_t received = 0;
   bool too_slow = false, too_large = false;
@@ -314,36 +404,21 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
     too_slow = seconds > kBodyGraceSeconds && received < kMinBodyRate * seconds;
     return !too_slow;
   };
-  bool complete;
-  if (req.is_multipart_form_data()) {
-    httplib::MultipartFormDataItems fields;
-    complete = content_reader(
-        [&](const httplib::MultipartFormData& field) {
-          fields.push_back(field);
-          return true;
-        },
-        [&](const char* data, std::size_t length) {
-          fields.back().content.append(data, length);
-          return keeps_coming(length);
-        });
-    for (auto& field : fields) req.files.emplace(field.name, std::move(field));
-  } else {
-    // The whole body at once: grown by doubling, a large upload holds its old and new buffers
-    // together (up to 3x its size) while the last megabytes come in.
-    if (req.has_header("Content-Length") && !req.has_header("Content-Encoding")) {
-      const std::string length = req.get_header_value("Content-Length");
-      std::size_t expected = 0;
-      auto [end, ec] = std::from_chars(length.data(), length.data() + length.size(), expected);
-      if (ec == std::errc() && end == length.data() + length.size())
-        req.body.reserve(std::min(expected, max_bytes));
-    }
-    complete = content_reader([&](const char* data, std::size_t length) {
-      req.body.append(data, length);
-      return keeps_coming(length);
-    });
-  }
+  // The whole body at once, a multipart form's boundaries and part headers included, so that
+  // the limit counts every byte it decodes to (httplib's form parser counted only the parts'
+  // contents: a body of empty parts escaped every limit). Grown by doubling, a large upload holds
+  // its old and new buffers together (up to 3x its size) while the last megabytes come in.
+  if (req.has_header("Content-Length") && !req.has_header("Content-Encoding"))
+    req.body.reserve(std::min(announced, max_bytes));
+  const bool complete = content_reader([&](const char* data, std::size_t length) {
+    req.body.append(data, length);
+    return keeps_coming(length);
+  });
   ConnectionThreads::release(ConnectionThreads::Slot::large_body);
-  if (complete) return;
+  if (complete) {
+    if (req.is_multipart_form_data()) read_multipart_form(req);
+    return;
+  }
   HttpServer::close_after_answer();  // the rest of the body is not a request
   if (res.status == 413 || too_large)
     throw ApiError(413, "too_large", "the request body is over the limit (--max-upload-mb)");
@@ -413,7 +488,8 @@ class Router {
     // The handler computes with a work slot (http_server.h), taken once the body is read and
     // given back once the answer is made: sending it, at the client's pace, needs none.
     const Handler working = [handler, computes](const Request& req, Response& res) {
-      if (computes) ConnectionThreads::acquire(ConnectionThreads::Slot::work);
+      if (computes && !ConnectionThreads::acquire(ConnectionThreads::Slot::work, kWorkSlotPatience))
+        throw server_busy(res, "computing an answer");
       struct Release {
         ~Release() { ConnectionThreads::release(ConnectionThreads::Slot::work); }
       } release;
@@ -433,6 +509,9 @@ class Router {
                               const Request& req, Response& res,
                               const httplib::ContentReader& content_reader) {
         Request with_body = req;
+        // httplib reads the body as it arrives, unparsed (read_body parses a form itself, once
+        // it knows the whole body is within the limit).
+        if (req.is_multipart_form_data()) const_cast<Request&>(req).headers.erase("Content-Type");
         timed(with_body, res, [&](const Request&, Response& r) {
           read_body(with_body, r, content_reader, max_body);
           working(with_body, r);
@@ -574,14 +653,16 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
 
   r.add("GET", "/api/meshes", [&service](const Request& req, Response& res) {
     const int limit = query_int(req, "limit", kDefaultPage, 1, kMaxPage);
-    const std::vector<StoredMesh> all = service.list();
+    // One more than the page: whether a next page exists.
+    const std::vector<StoredMesh> page = service.list(
+        cursor_position(req.get_param_value("cursor")), static_cast<std::size_t>(limit) + 1);
     json meshes = json::array(), next = nullptr;
-    for (auto it = after_cursor(all, req.get_param_value("cursor")); it != all.end(); ++it) {
+    for (const StoredMesh& mesh : page) {
       if (static_cast<int>(meshes.size()) == limit) {
-        next = list_cursor(*std::prev(it));
+        next = list_cursor(page[meshes.size() - 1]);
         break;
       }
-      meshes.push_back(mesh_json(*it));
+      meshes.push_back(mesh_json(mesh));
     }
     send_json(res, 200, {{"meshes", meshes}, {"next_cursor", next}});
   });
@@ -809,7 +890,10 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
     }
     const bool has_body =
         req.has_header("Transfer-Encoding") || req.get_header_value("Content-Length") != "0";
-    if (!token.empty() && req.path.rfind("/api", 0) == 0 && !authorized(req, token)) {
+    // The liveness probe (load balancers, Docker's HEALTHCHECK) needs no token: it tells only
+    // that the server answers and its version.
+    const bool probe = req.path == "/api/health" && (req.method == "GET" || req.method == "HEAD");
+    if (!token.empty() && !probe && req.path.rfind("/api", 0) == 0 && !authorized(req, token)) {
       res.set_header("WWW-Authenticate", "Bearer");
       if (has_body) {
         refuse_unread(req, res, metrics, 401, "unauthorized",
