@@ -20,8 +20,9 @@ int info(cli::Args& args) {
               r.boundary_loops);
   std::printf("  non-manifold edges      %d\n  non-manifold vertices   %d\n", r.non_manifold_edges,
               r.non_manifold_vertices);
-  std::printf("  degenerate faces        %d\n  negative cotan weights  %d\n  welded vertices         %d\n",
-              r.degenerate_faces, r.negative_cotan_weights, r.welded_vertices);
+  std::printf(
+      "  degenerate faces        %d\n  negative cotan weights  %d\n  welded vertices         %d\n",
+      r.degenerate_faces, r.negative_cotan_weights, r.welded_vertices);
   std::printf("  unreferenced (removed)  %d\n", r.removed_unreferenced_vertices);
   std::printf("  bbox                    [%g %g %g] - [%g %g %g]\n", r.bbox_min.x(), r.bbox_min.y(),
               r.bbox_min.z(), r.bbox_max.x(), r.bbox_max.y(), r.bbox_max.z());

@@ -493,8 +493,9 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
       control.pairs(pairs);  // loaded from the file on request
       return;
     }
-    store_.write_bytes(sidecar,
-                       nlohmann::json({{"computed_seconds", seconds}, {"k", pairs}, {"requested_k", k}}).dump());
+    store_.write_bytes(
+        sidecar,
+        nlohmann::json({{"computed_seconds", seconds}, {"k", pairs}, {"requested_k", k}}).dump());
     store_.write_bytes(path, write_basis_file(basis, hash));
     file = file_stamp(path);
   } catch (const StorageFull& e) {

@@ -75,7 +75,11 @@ bool is_stale(const fs::path& path) {
 std::optional<StoredMesh> read_sidecar(const std::string& id, const fs::path& path) {
   try {
     const nlohmann::json meta = nlohmann::json::parse(read_file_bytes(path.string()));
-    StoredMesh mesh{id, meta.at("name"), meta.at("format"), meta.at("bytes"), meta.at("report"),
+    StoredMesh mesh{id,
+                    meta.at("name"),
+                    meta.at("format"),
+                    meta.at("bytes"),
+                    meta.at("report"),
                     meta.value("created", 0.0)};
     mesh.weld = meta.value("weld", "exact");  // sidecars written before welding was chosen
     return mesh;

@@ -22,7 +22,7 @@ struct MeshReport {
   // obtuse angles opposite them. The cotangent Laplacian is then not a positive-weight
   // operator (no maximum principle); the robust Laplacian (robust_laplacian.h) has none.
   int negative_cotan_weights = 0;
-  int welded_vertices = 0;        // input vertices merged into another (clean.h)
+  int welded_vertices = 0;  // input vertices merged into another (clean.h)
   int removed_unreferenced_vertices = 0;
   int removed_repeated_index_faces = 0;
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero();
