@@ -18,9 +18,13 @@ function get() {
     const start = process.hrtime.bigint();
     const request = http.get(new URL(route, base), { agent, headers }, (response) => {
       response.resume();
-      response.on('end', () => resolve({
-        ms: Number(process.hrtime.bigint() - start) / 1e6, status: response.statusCode, reused: request.reusedSocket,
-      }));
+      response.on('end', () =>
+        resolve({
+          ms: Number(process.hrtime.bigint() - start) / 1e6,
+          status: response.statusCode,
+          reused: request.reusedSocket,
+        }),
+      );
     });
     request.on('error', reject);
   });
@@ -39,6 +43,8 @@ agent.destroy();
 times.sort((a, b) => a - b);
 const at = (q) => times[Math.min(times.length - 1, Math.floor(q * times.length))];
 const total = times.reduce((a, b) => a + b, 0);
-console.log(`${count} keep-alive GET ${route}: median ${at(0.5).toFixed(3)} ms, p90 ${at(0.9).toFixed(3)} ms, ` +
-  `max ${times[times.length - 1].toFixed(3)} ms, ${(1000 * count / total).toFixed(0)} req/s` +
-  (fresh ? ` (${fresh} on a new connection)` : ''));
+console.log(
+  `${count} keep-alive GET ${route}: median ${at(0.5).toFixed(3)} ms, p90 ${at(0.9).toFixed(3)} ms, ` +
+    `max ${times[times.length - 1].toFixed(3)} ms, ${((1000 * count) / total).toFixed(0)} req/s` +
+    (fresh ? ` (${fresh} on a new connection)` : ''),
+);

@@ -17,7 +17,10 @@ import { testDataDir, waitForJob } from '../tests/server/harness.mjs';
 let mesh = process.argv[2];
 if (!mesh || mesh === 'bunny') {
   const [source, times] = mesh === 'bunny' ? ['stanford-bunny.obj', 1] : ['fandisk.obj', 2];
-  mesh = path.join(os.tmpdir(), `lapmesh-bench-${path.basename(source, '.obj')}-x${4 ** times}.obj`);
+  mesh = path.join(
+    os.tmpdir(),
+    `lapmesh-bench-${path.basename(source, '.obj')}-x${4 ** times}.obj`,
+  );
   if (!fs.existsSync(mesh)) {
     let text = fs.readFileSync(path.join(testDataDir, 'meshes', source), 'utf8');
     for (let t = 0; t < times; ++t) text = subdivide(text);
@@ -26,7 +29,8 @@ if (!mesh || mesh === 'bunny') {
 }
 // Every triangle into four at its edge midpoints (bench/subdivide_obj.py's rule); OBJ text.
 function subdivide(text) {
-  const vertices = [], faces = [];
+  const vertices = [],
+    faces = [];
   for (const line of text.split('\n')) {
     const parts = line.trim().split(/\s+/);
     if (parts[0] === 'v') vertices.push(parts.slice(1, 4).map(Number));
@@ -35,121 +39,195 @@ function subdivide(text) {
   const midpoints = new Map();
   const mid = (a, b) => {
     const key = a < b ? `${a},${b}` : `${b},${a}`;
-    if (!midpoints.has(key)) { vertices.push(vertices[a].map((x, i) => (x + vertices[b][i]) / 2)); midpoints.set(key, vertices.length - 1); }
+    if (!midpoints.has(key)) {
+      vertices.push(vertices[a].map((x, i) => (x + vertices[b][i]) / 2));
+      midpoints.set(key, vertices.length - 1);
+    }
     return midpoints.get(key);
   };
   const out = [];
   for (const [a, b, c] of faces) {
-    const ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+    const ab = mid(a, b),
+      bc = mid(b, c),
+      ca = mid(c, a);
     out.push([a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]);
   }
-  return vertices.map((v) => `v ${v.join(' ')}`).join('\n') + '\n' + out.map((f) => `f ${f.map((i) => i + 1).join(' ')}`).join('\n') + '\n';
+  return (
+    vertices.map((v) => `v ${v.join(' ')}`).join('\n') +
+    '\n' +
+    out.map((f) => `f ${f.map((i) => i + 1).join(' ')}`).join('\n') +
+    '\n'
+  );
 }
 
 const K = 50;
 const ROI = 10000;
-const median = (xs) => { const s = [...xs].sort((a, b) => a - b); return s[Math.floor(s.length / 2)]; };
-const p90 = (xs) => { const s = [...xs].sort((a, b) => a - b); return s[Math.min(s.length - 1, Math.floor(s.length * 0.9))]; };
-const fmt = (xs) => `median ${median(xs).toFixed(1)} ms, p90 ${p90(xs).toFixed(1)} ms (n = ${xs.length})`;
+const median = (xs) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s[Math.floor(s.length / 2)];
+};
+const p90 = (xs) => {
+  const s = [...xs].sort((a, b) => a - b);
+  return s[Math.min(s.length - 1, Math.floor(s.length * 0.9))];
+};
+const fmt = (xs) =>
+  `median ${median(xs).toFixed(1)} ms, p90 ${p90(xs).toFixed(1)} ms (n = ${xs.length})`;
 
 const ctx = await openPage({ viewport: { width: 1280, height: 800 } });
 const { page, server } = ctx;
-const api = (route, init = {}) => fetch(server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+const api = (route, init = {}) =>
+  fetch(server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
 const light = () => page.evaluate(() => window.lapmesh.light());
 try {
   await waitForState(page, () => true);
   // First view: file input to the first frame showing the mesh.
   const start = Date.now();
   await page.locator('#file-input').setInputFiles(mesh);
-  await page.waitForFunction(() => window.lapmesh.light().meshId && window.lapmesh.light().framesSinceOpen > 0, null, { timeout: 120000, polling: 'raf' });
+  await page.waitForFunction(
+    () => window.lapmesh.light().meshId && window.lapmesh.light().framesSinceOpen > 0,
+    null,
+    { timeout: 120000, polling: 'raf' },
+  );
   const firstView = Date.now() - start;
   const info = await light();
-  console.log(`mesh: ${path.basename(mesh)}, ${info.vertexCount} vertices; software rasteriser: ${info.software} (no multisampling)`);
-  console.log(`first view (file input to first frame): ${firstView} ms; ${JSON.stringify(info.openTimings)}`);
+  console.log(
+    `mesh: ${path.basename(mesh)}, ${info.vertexCount} vertices; software rasteriser: ${info.software} (no multisampling)`,
+  );
+  console.log(
+    `first view (file input to first frame): ${firstView} ms; ${JSON.stringify(info.openTimings)}`,
+  );
 
   const id = info.meshId;
-  const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: K }),
-    headers: { 'Content-Type': 'application/json' } })).json();
+  const job = await (
+    await api(`/api/meshes/${id}/spectra`, {
+      method: 'POST',
+      body: JSON.stringify({ laplacian: 'cotan', k: K }),
+      headers: { 'Content-Type': 'application/json' },
+    })
+  ).json();
   if (job.job) await waitForJob((route) => api(route), job.job.url, 600000);
   await page.goto(`${server.url}/#mesh=${id}&panel=filter`);
   await page.reload();
-  await page.waitForFunction((k) => window.lapmesh.light().spectrumCount === k, K, { timeout: 120000 });
+  await page.waitForFunction((k) => window.lapmesh.light().spectrumCount === k, K, {
+    timeout: 120000,
+  });
 
   // One slider step at a time: set the value, wait for its answer to be in the geometry.
-  const step = (selector, value, done) => page.evaluate(async ({ selector, value, done }) => {
-    const t0 = performance.now();
-    const input = document.querySelector(selector);
-    input.value = value;
-    input.dispatchEvent(new Event('input'));
-    for (let i = 0; i < 6000; ++i) {
-      const s = window.lapmesh.light();
-      if (done === 'filter' ? s.appliedFilter?.k === Number(value) : s.eigApplied === Number(value)) break;
-      await new Promise((r) => setTimeout(r, 0));
-    }
-    const applied = performance.now() - t0;
-    await new Promise(requestAnimationFrame); // the frame that draws it
-    return { applied, drawn: performance.now() - t0 };
-  }, { selector, value, done });
+  const step = (selector, value, done) =>
+    page.evaluate(
+      async ({ selector, value, done }) => {
+        const t0 = performance.now();
+        const input = document.querySelector(selector);
+        input.value = value;
+        input.dispatchEvent(new Event('input'));
+        for (let i = 0; i < 6000; ++i) {
+          const s = window.lapmesh.light();
+          if (
+            done === 'filter'
+              ? s.appliedFilter?.k === Number(value)
+              : s.eigApplied === Number(value)
+          )
+            break;
+          await new Promise((r) => setTimeout(r, 0));
+        }
+        const applied = performance.now() - t0;
+        await new Promise(requestAnimationFrame); // the frame that draws it
+        return { applied, drawn: performance.now() - t0 };
+      },
+      { selector, value, done },
+    );
 
   const lowpass = [];
-  for (let r = 0; r < 20; ++r) lowpass.push(await step('#lowpass-slider', String(10 + ((r * 7) % 40)), 'filter'));
-  console.log(`low-pass step, input to positions in the geometry: ${fmt(lowpass.map((x) => x.applied))}; to the next frame: ${fmt(lowpass.map((x) => x.drawn))}`);
+  for (let r = 0; r < 20; ++r)
+    lowpass.push(await step('#lowpass-slider', String(10 + ((r * 7) % 40)), 'filter'));
+  console.log(
+    `low-pass step, input to positions in the geometry: ${fmt(lowpass.map((x) => x.applied))}; to the next frame: ${fmt(lowpass.map((x) => x.drawn))}`,
+  );
   const f = await light();
   console.log(`  server (Server-Timing): ${fmt(f.serverMs.filter)}`);
-  console.log(`  request (server + transfer + decode): ${fmt(f.phases.filter.map((x) => x.request))}`);
-  console.log(`  client update: ${fmt(f.phases.filter.map((x) => x.apply))}; of which copy ${fmt(f.updates.map((x) => x.copy))}, normals ${fmt(f.updates.map((x) => x.normals))}, bounds ${fmt(f.updates.map((x) => x.bounds))}`);
+  console.log(
+    `  request (server + transfer + decode): ${fmt(f.phases.filter.map((x) => x.request))}`,
+  );
+  console.log(
+    `  client update: ${fmt(f.phases.filter.map((x) => x.apply))}; of which copy ${fmt(f.updates.map((x) => x.copy))}, normals ${fmt(f.updates.map((x) => x.normals))}, bounds ${fmt(f.updates.map((x) => x.bounds))}`,
+  );
   // The refit runs 250 ms after the last change, when the page is idle: wait for it.
-  await page.waitForFunction(() => window.lapmesh.light().lastRefitMs !== null, null, { timeout: 5000 });
-  console.log(`  BVH refit (deferred to idle time, once the positions stop changing): ${(await light()).lastRefitMs.toFixed(1)} ms`);
+  await page.waitForFunction(() => window.lapmesh.light().lastRefitMs !== null, null, {
+    timeout: 5000,
+  });
+  console.log(
+    `  BVH refit (deferred to idle time, once the positions stop changing): ${(await light()).lastRefitMs.toFixed(1)} ms`,
+  );
 
   await page.locator('#panel-eigen summary').click();
   await page.locator('#eig-on').check();
   const eig = [];
   for (let r = 1; r <= 20; ++r) eig.push(await step('#eig-slider', String(r), 'eig'));
-  console.log(`eigenvector step, input to colours in the geometry: ${fmt(eig.map((x) => x.applied))}; to the next frame: ${fmt(eig.map((x) => x.drawn))}`);
+  console.log(
+    `eigenvector step, input to colours in the geometry: ${fmt(eig.map((x) => x.applied))}; to the next frame: ${fmt(eig.map((x) => x.drawn))}`,
+  );
 
   // Pick: the raycast alone (BVH built), at points over the view.
   const picks = await page.evaluate(() => window.lapmesh.benchPick(200));
   console.log(`pick (three-mesh-bvh raycast, firstHitOnly): ${fmt(picks)}`);
 
-    // Drag: the handle on the vertex nearest the camera (clicked where it projects, as
+  // Drag: the handle on the vertex nearest the camera (clicked where it projects, as
   // tests/web/edit.test.mjs does), the ROI radius chosen for ~10k vertices, linear.
   await page.locator('#panel-edit summary').click();
-  const view = await page.evaluate(() => { const s = window.lapmesh.state(); return { camera: s.camera, positions: s.positions }; });
-  let handle = -1, depth = Infinity;
+  const view = await page.evaluate(() => {
+    const s = window.lapmesh.state();
+    return { camera: s.camera, positions: s.positions };
+  });
+  let handle = -1,
+    depth = Infinity;
   for (let v = 0; 3 * v < view.positions.length; ++v) {
     const p = project(view.camera, view.positions.slice(3 * v, 3 * v + 3));
-    if (p.depth < depth) { depth = p.depth; handle = v; }
+    if (p.depth < depth) {
+      depth = p.depth;
+      handle = v;
+    }
   }
   const at = project(view.camera, view.positions.slice(3 * handle, 3 * handle + 3));
   await page.mouse.click(at.x, at.y);
   await page.waitForFunction(() => window.lapmesh.light().roiCount > 0, null, { timeout: 60000 });
-  console.log(`drag handle: vertex ${(await light()).handle} (the vertex nearest the camera: ${handle})`);
+  console.log(
+    `drag handle: vertex ${(await light()).handle} (the vertex nearest the camera: ${handle})`,
+  );
   // The ROI grows with the slider's fraction of the mesh's radius: bisect for ~10k vertices.
   const roiAt = async (fraction) => {
     const before = (await light()).roiUpdates;
     await page.locator('#roi-slider').fill(fraction.toFixed(2));
-    await page.waitForFunction((n) => window.lapmesh.light().roiUpdates > n, before, { timeout: 60000 });
+    await page.waitForFunction((n) => window.lapmesh.light().roiUpdates > n, before, {
+      timeout: 60000,
+    });
     return (await light()).roiCount;
   };
-  let lo = 2, hi = 100; // slider steps of 0.01
-  while (hi - lo > 1) { const mid = (lo + hi) >> 1; if (await roiAt(mid / 100) < ROI) lo = mid; else hi = mid; }
+  let lo = 2,
+    hi = 100; // slider steps of 0.01
+  while (hi - lo > 1) {
+    const mid = (lo + hi) >> 1;
+    if ((await roiAt(mid / 100)) < ROI) lo = mid;
+    else hi = mid;
+  }
   const roiCount = await roiAt(hi / 100);
   const screen = (await light()).handleScreen;
   const box = await page.locator('#view').boundingBox();
-  const hx = box.x + screen.x, hy = box.y + screen.y;
+  const hx = box.x + screen.x,
+    hy = box.y + screen.y;
   console.log(`drag ROI: ${roiCount} vertices (radius ${hi / 100} of the mesh's)`);
   // The page has the server factorise the ROI's system once the ROI is chosen (not timed here).
   await page.waitForFunction(() => !window.lapmesh.light().busy, null, { timeout: 60000 });
 
   // One pointer move at a time, each waited for: pointer move to positions in the geometry, and
   // to the frame that draws them.
-  const frame = () => page.evaluate(async () => {
-    const done = window.lapmesh.light().phases.edit.length;
-    for (let i = 0; i < 6000 && window.lapmesh.light().phases.edit.length === done; ++i) await new Promise((r) => setTimeout(r, 0));
-    await new Promise(requestAnimationFrame);
-    return performance.now() - window.lapmesh.light().phases.edit.at(-1).t0;
-  });
+  const frame = () =>
+    page.evaluate(async () => {
+      const done = window.lapmesh.light().phases.edit.length;
+      for (let i = 0; i < 6000 && window.lapmesh.light().phases.edit.length === done; ++i)
+        await new Promise((r) => setTimeout(r, 0));
+      await new Promise(requestAnimationFrame);
+      return performance.now() - window.lapmesh.light().phases.edit.at(-1).t0;
+    });
   await page.mouse.move(hx, hy);
   await page.mouse.down();
   const drawn = [];
@@ -161,25 +239,39 @@ try {
   await page.mouse.up();
   await page.waitForFunction(() => !window.lapmesh.light().busy, null, { timeout: 60000 });
   let d = await light();
-  const phases = d.phases.edit.slice(-21), updates = d.updates.slice(-21);
-  console.log(`drag frame (pointer move to positions in the geometry, linear): ${fmt(d.latency.edit.slice(-20))}; to the next frame: ${fmt(drawn.slice(1))}`);
+  const phases = d.phases.edit.slice(-21),
+    updates = d.updates.slice(-21);
+  console.log(
+    `drag frame (pointer move to positions in the geometry, linear): ${fmt(d.latency.edit.slice(-20))}; to the next frame: ${fmt(drawn.slice(1))}`,
+  );
   const prepare = d.serverMs.edit.at(-22);
-  console.log(`  the ROI's factorisation, asked for when the ROI was chosen: server ${prepare?.toFixed(1)} ms; the first move: ${d.latency.edit.at(-21).toFixed(1)} ms, server ${d.serverMs.edit.at(-21).toFixed(1)} ms`);
+  console.log(
+    `  the ROI's factorisation, asked for when the ROI was chosen: server ${prepare?.toFixed(1)} ms; the first move: ${d.latency.edit.at(-21).toFixed(1)} ms, server ${d.serverMs.edit.at(-21).toFixed(1)} ms`,
+  );
   console.log(`  server (Server-Timing): ${fmt(d.serverMs.edit.slice(-20))}`);
-  console.log(`  request (server + transfer + decode): ${fmt(phases.slice(1).map((x) => x.request))}`);
-  console.log(`  client update: ${fmt(phases.slice(1).map((x) => x.apply))}; of which rows ${fmt(updates.slice(1).map((x) => x.copy))}, normals ${fmt(updates.slice(1).map((x) => x.normals))}, bounds ${fmt(updates.slice(1).map((x) => x.bounds))}`);
+  console.log(
+    `  request (server + transfer + decode): ${fmt(phases.slice(1).map((x) => x.request))}`,
+  );
+  console.log(
+    `  client update: ${fmt(phases.slice(1).map((x) => x.apply))}; of which rows ${fmt(updates.slice(1).map((x) => x.copy))}, normals ${fmt(updates.slice(1).map((x) => x.normals))}, bounds ${fmt(updates.slice(1).map((x) => x.bounds))}`,
+  );
 
   // A free-running drag (moves every 16 ms, as a pointer sends them): how many answers arrive.
   const applied0 = d.latency.edit.length;
   const hs = (await light()).handleScreen;
   await page.mouse.move(box.x + hs.x, box.y + hs.y);
   await page.mouse.down();
-  for (let m = 1; m <= 30; ++m) { await page.mouse.move(box.x + hs.x - m, box.y + hs.y + m); await page.waitForTimeout(16); }
+  for (let m = 1; m <= 30; ++m) {
+    await page.mouse.move(box.x + hs.x - m, box.y + hs.y + m);
+    await page.waitForTimeout(16);
+  }
   await page.mouse.up();
   await page.waitForFunction(() => !window.lapmesh.light().busy, null, { timeout: 60000 });
   d = await light();
   const free = d.latency.edit.slice(applied0);
-  console.log(`free-running drag, 30 moves 16 ms apart: ${free.length} answers applied, ${fmt(free.slice(1))}`);
+  console.log(
+    `free-running drag, 30 moves 16 ms apart: ${free.length} answers applied, ${fmt(free.slice(1))}`,
+  );
 } finally {
   await ctx.close();
 }

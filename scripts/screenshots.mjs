@@ -13,14 +13,32 @@ const images = path.join(sourceDir, 'docs', 'images');
 const ctx = await openPage({ viewport: { width: 1100, height: 640 } });
 try {
   const { page, server } = ctx;
-  const api = (route, init = {}) => fetch(server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
-  const mesh = await (await api('/api/meshes?name=spot.obj', { method: 'POST', body: fs.readFileSync(path.join(sourceDir, 'data', 'spot.obj')) })).json();
-  const job = await (await api(`/api/meshes/${mesh.id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: 40 }),
-    headers: { 'Content-Type': 'application/json' } })).json();
+  const api = (route, init = {}) =>
+    fetch(server.url + route, {
+      ...init,
+      headers: { Connection: 'close', ...(init.headers ?? {}) },
+    });
+  const mesh = await (
+    await api('/api/meshes?name=spot.obj', {
+      method: 'POST',
+      body: fs.readFileSync(path.join(sourceDir, 'data', 'spot.obj')),
+    })
+  ).json();
+  const job = await (
+    await api(`/api/meshes/${mesh.id}/spectra`, {
+      method: 'POST',
+      body: JSON.stringify({ laplacian: 'cotan', k: 40 }),
+      headers: { 'Content-Type': 'application/json' },
+    })
+  ).json();
   if (job.job) await waitForJob((route) => api(route), job.job.url, 600000);
 
   await page.goto(`${server.url}/#mesh=${mesh.id}&L=cotan&panel=eigen&eig=9`);
-  await waitForState(page, (s) => s.meshId === mesh.id && s.eig.i === 9 && s.colorbar !== null && !s.busy, { what: 'φ_9' });
+  await waitForState(
+    page,
+    (s) => s.meshId === mesh.id && s.eig.i === 9 && s.colorbar !== null && !s.busy,
+    { what: 'φ_9' },
+  );
   await page.waitForTimeout(300);
   await page.screenshot({ path: path.join(images, 'eigenvector.png') });
 
@@ -36,8 +54,14 @@ try {
   await page.mouse.move(at.x, at.y);
   await page.mouse.down();
   await page.mouse.move(at.x + 10, at.y - 100, { steps: 8 });
-  await waitForState(page, (s) => s.handleTarget && !s.busy
-    && Math.hypot(...s.handleTarget.map((c, i) => c - s.positions[3 * best + i])) < 1e-4, { what: 'the surface at the handle' });
+  await waitForState(
+    page,
+    (s) =>
+      s.handleTarget &&
+      !s.busy &&
+      Math.hypot(...s.handleTarget.map((c, i) => c - s.positions[3 * best + i])) < 1e-4,
+    { what: 'the surface at the handle' },
+  );
   await page.waitForTimeout(300);
   await page.screenshot({ path: path.join(images, 'edit.png') });
   await page.mouse.up();

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Sets up and runs every test: the C++ format check (.clang-format), the Release build's CTest
+# Sets up and runs every test: the format and lint check (clang-format, Prettier, ESLint), the Release build's CTest
 # suite (unit, CLI, server and browser tests), then the same tests built with AddressSanitizer +
 # UBSan, then the container test (tests/docker: the image built from a clean checkout, run and
 # driven, and the compose replicas).

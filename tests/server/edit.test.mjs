@@ -7,19 +7,26 @@ import { startServer, client, json, expectError, upload } from './harness.mjs';
 let server;
 let api;
 let mesh;
-let rest;  // cleaned positions
+let rest; // cleaned positions
 before(async () => {
   server = await startServer();
   api = client(server);
   mesh = await upload(api, 'hand_lowres.obj');
-  rest = (await (await api(`/api/meshes/${mesh.id}/mesh.obj`)).text()).split('\n')
-    .filter((l) => l.startsWith('v ')).map((l) => l.split(' ').slice(1).map(Number));
+  rest = (await (await api(`/api/meshes/${mesh.id}/mesh.obj`)).text())
+    .split('\n')
+    .filter((l) => l.startsWith('v '))
+    .map((l) => l.split(' ').slice(1).map(Number));
 });
-after(async () => { await server.stop(); });
+after(async () => {
+  await server.stop();
+});
 
-const edit = (body, accept = 'application/json', query = '') => api(`/api/meshes/${mesh.id}/edit${query}`, {
-  method: 'POST', body: JSON.stringify(body), headers: { Accept: accept },
-});
+const edit = (body, accept = 'application/json', query = '') =>
+  api(`/api/meshes/${mesh.id}/edit${query}`, {
+    method: 'POST',
+    body: JSON.stringify(body),
+    headers: { Accept: accept },
+  });
 
 test('stretch preset moves the highest vertex by rate times the extent and keeps the lowest', async () => {
   const ys = rest.map((p) => p[1]);
@@ -46,7 +53,11 @@ test('laplacian edit: handles reach their targets, vertices outside the ROI stay
   let reuse = null;
   for (const shift of [0.01, 0.02]) {
     const position = rest[handle].map((x, c) => x + (c === 2 ? shift : 0));
-    const response = await edit({ method: 'laplacian', roi, handles: [{ vertex: handle, position }] });
+    const response = await edit({
+      method: 'laplacian',
+      roi,
+      handles: [{ vertex: handle, position }],
+    });
     reuse = response.headers.get('x-factorization');
     const { positions } = await json(response, 200);
     positions[handle].forEach((x, c) => assert.ok(Math.abs(x - position[c]) < 1e-9));
@@ -56,7 +67,7 @@ test('laplacian edit: handles reach their targets, vertices outside the ROI stay
       const d = Math.hypot(...p.map((x, c) => x - rest[i][c]));
       if (d > 0) moved++;
       const distance = Math.hypot(...rest[i].map((x, c) => x - rest[handle][c]));
-      if (distance > 0.2 && d > 0) outsideMoved++;  // far beyond the edge-distance ROI
+      if (distance > 0.2 && d > 0) outsideMoved++; // far beyond the edge-distance ROI
     });
     assert.ok(moved > 1, 'free ROI vertices follow the handle');
     assert.equal(outsideMoved, 0);
@@ -64,8 +75,15 @@ test('laplacian edit: handles reach their targets, vertices outside the ROI stay
   assert.equal(reuse, 'reused');
   // Explicit ROI list and anchors, GLB answer.
   const ring = [100, ...Array.from({ length: 20 }, (_, i) => i + 101)];
-  const glb = await edit({ method: 'laplacian', roi: ring, anchors: [101], handles: [{ vertex: 100, position: target }] },
-    'model/gltf-binary');
+  const glb = await edit(
+    {
+      method: 'laplacian',
+      roi: ring,
+      anchors: [101],
+      handles: [{ vertex: 100, position: target }],
+    },
+    'model/gltf-binary',
+  );
   assert.equal(glb.status, 200, await glb.clone().text());
   const report = await validateGlb(Buffer.from(await glb.arrayBuffer()));
   assert.equal(report.issues.numErrors, 0);
@@ -77,7 +95,12 @@ test('ARAP edit: handles reach their targets, the factorisation is reused, rigid
   const responses = [];
   for (const shift of [0.01, 0.015]) {
     const position = rest[handle].map((x, c) => x + (c === 0 ? shift : 0));
-    const response = await edit({ method: 'arap', roi, handles: [{ vertex: handle, position }], iterations: 5 });
+    const response = await edit({
+      method: 'arap',
+      roi,
+      handles: [{ vertex: handle, position }],
+      iterations: 5,
+    });
     responses.push(response.headers.get('x-factorization'));
     const { positions } = await json(response, 200);
     positions[handle].forEach((x, c) => assert.ok(Math.abs(x - position[c]) < 1e-9));
@@ -86,39 +109,90 @@ test('ARAP edit: handles reach their targets, the factorisation is reused, rigid
   assert.deepEqual(responses, ['computed', 'reused']);
   // A new session (identity rotations) with its handle at rest: nothing moves.
   const still = { center: 300, radius: 0.08 };
-  const { positions } = await json(await edit({ method: 'arap', roi: still, handles: [{ vertex: 300, position: rest[300] }] }), 200);
+  const { positions } = await json(
+    await edit({ method: 'arap', roi: still, handles: [{ vertex: 300, position: rest[300] }] }),
+    200,
+  );
   positions.forEach((p, i) => p.forEach((x, c) => assert.ok(Math.abs(x - rest[i][c]) < 1e-9)));
-  await expectError(await edit({ method: 'arap', roi, handles: [{ vertex: handle, position: rest[handle] }], iterations: 0 }), 422);
+  await expectError(
+    await edit({
+      method: 'arap',
+      roi,
+      handles: [{ vertex: handle, position: rest[handle] }],
+      iterations: 0,
+    }),
+    422,
+  );
 });
 
 test('edit errors are 422', async () => {
   const position = [0, 0, 0];
   await expectError(await edit({ method: 'twist' }), 422, 'invalid_parameter');
   await expectError(await edit({ method: 'laplacian', roi: [1, 2, 3] }), 422, 'invalid_parameter');
-  await expectError(await edit({ method: 'laplacian', roi: [1, 2, 3], handles: [{ vertex: 9, position }] }), 422);
-  await expectError(await edit({ method: 'laplacian', roi: [1, 2], handles: [{ vertex: 1e6, position }] }), 422);
-  await expectError(await edit({ method: 'laplacian', roi: [1, 2], handles: [{ vertex: 1, position: [0, 0] }] }), 422);
-  await expectError(await edit({ method: 'laplacian', roi: { center: 1 }, handles: [{ vertex: 1, position }] }), 422);
-  await expectError(await edit({ method: 'laplacian', roi: 'all', handles: [{ vertex: 1, position }] }), 422);
+  await expectError(
+    await edit({ method: 'laplacian', roi: [1, 2, 3], handles: [{ vertex: 9, position }] }),
+    422,
+  );
+  await expectError(
+    await edit({ method: 'laplacian', roi: [1, 2], handles: [{ vertex: 1e6, position }] }),
+    422,
+  );
+  await expectError(
+    await edit({ method: 'laplacian', roi: [1, 2], handles: [{ vertex: 1, position: [0, 0] }] }),
+    422,
+  );
+  await expectError(
+    await edit({ method: 'laplacian', roi: { center: 1 }, handles: [{ vertex: 1, position }] }),
+    422,
+  );
+  await expectError(
+    await edit({ method: 'laplacian', roi: 'all', handles: [{ vertex: 1, position }] }),
+    422,
+  );
   await expectError(await edit({ method: 'stretch', axis: 'w' }), 422, 'invalid_parameter');
   await expectError(await edit({ method: 'stretch', rate: 'lots' }), 422, 'invalid_parameter');
   await expectError(await edit({ method: 'stretch', handels: [] }), 422, 'invalid_parameter');
-  await expectError(await api(`/api/meshes/${mesh.id}/edit`, { method: 'POST', body: '{' }), 400, 'invalid_json');
-  await expectError(await api(`/api/meshes/${'b'.repeat(32)}/edit`, { method: 'POST', body: '{}' }), 404);
+  await expectError(
+    await api(`/api/meshes/${mesh.id}/edit`, { method: 'POST', body: '{' }),
+    400,
+    'invalid_json',
+  );
+  await expectError(
+    await api(`/api/meshes/${'b'.repeat(32)}/edit`, { method: 'POST', body: '{}' }),
+    404,
+  );
 });
 
 test('each edit method takes its own fields only, and lists are capped at the vertex count', async () => {
   const position = [0, 0, 0];
   const handles = [{ vertex: 1, position }];
   for (const [body, message] of [
-    [{ method: 'laplacian', roi: [1, 2], handles, iterations: 3 }, /unknown field "iterations" for a laplacian edit/],
-    [{ method: 'stretch', roi: [1, 2] }, /unknown field "roi" for a stretch edit \(it takes .*"axis"/],
+    [
+      { method: 'laplacian', roi: [1, 2], handles, iterations: 3 },
+      /unknown field "iterations" for a laplacian edit/,
+    ],
+    [
+      { method: 'stretch', roi: [1, 2] },
+      /unknown field "roi" for a stretch edit \(it takes .*"axis"/,
+    ],
     [{ method: 'arap', roi: [1, 2], handles, axis: 'x' }, /unknown field "axis" for an arap edit/],
     [{ method: 'arap', roi: [1, 2], handles, laplacian: 'graph' }, /ARAP uses cotangent weights/],
-    [{ method: 'arap', roi: [1, 2], handles, iterations: 0 }, /"iterations" must be at least 1, got 0/],
-    [{ roi: [1, 2], handles, anchors: [mesh.vertices] }, new RegExp(`"anchors": vertex ${mesh.vertices} does not exist`)],
-    [{ roi: new Array(mesh.vertices + 1).fill(1), handles }, new RegExp(`"roi" has ${mesh.vertices + 1} items, more than the ${mesh.vertices}`)],
-    [{ roi: { center: mesh.vertices, radius: 0.1 }, handles }, new RegExp(`"roi.center" must be a vertex id in \\[0, ${mesh.vertices}\\)`)],
+    [
+      { method: 'arap', roi: [1, 2], handles, iterations: 0 },
+      /"iterations" must be at least 1, got 0/,
+    ],
+    [
+      { roi: [1, 2], handles, anchors: [mesh.vertices] },
+      new RegExp(`"anchors": vertex ${mesh.vertices} does not exist`),
+    ],
+    [
+      { roi: new Array(mesh.vertices + 1).fill(1), handles },
+      new RegExp(`"roi" has ${mesh.vertices + 1} items, more than the ${mesh.vertices}`),
+    ],
+    [
+      { roi: { center: mesh.vertices, radius: 0.1 }, handles },
+      new RegExp(`"roi.center" must be a vertex id in \\[0, ${mesh.vertices}\\)`),
+    ],
   ]) {
     const error = await expectError(await edit(body), 422, 'invalid_parameter');
     assert.match(error.message, message, JSON.stringify(body).slice(0, 80));
@@ -129,11 +203,18 @@ test('each edit method takes its own fields only, and lists are capped at the ve
 });
 
 test('filter lists are capped before they are built: gains and frequencies at most the largest k', async () => {
-  const filter = (body) => api(`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: JSON.stringify(body) });
-  const over = Math.min(mesh.vertices - 1, 500) + 1;  // past the largest k a spectrum may have (--max-k 500)
+  const filter = (body) =>
+    api(`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: JSON.stringify(body) });
+  const over = Math.min(mesh.vertices - 1, 500) + 1; // past the largest k a spectrum may have (--max-k 500)
   for (const [body, message] of [
-    [{ type: 'transfer', gains: new Array(over).fill(1) }, new RegExp(`"gains" has ${over} items, more than the ${over - 1}`)],
-    [{ type: 'bandreject', frequencies: new Array(over).fill(0) }, new RegExp(`"frequencies" has ${over} items`)],
+    [
+      { type: 'transfer', gains: new Array(over).fill(1) },
+      new RegExp(`"gains" has ${over} items, more than the ${over - 1}`),
+    ],
+    [
+      { type: 'bandreject', frequencies: new Array(over).fill(0) },
+      new RegExp(`"frequencies" has ${over} items`),
+    ],
   ]) {
     const error = await expectError(await filter(body), 422, 'invalid_parameter');
     assert.match(error.message, message);

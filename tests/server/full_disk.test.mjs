@@ -6,7 +6,16 @@ import assert from 'node:assert/strict';
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { startServer, client, json, expectError, upload, meshBytes, tempDir, waitForJob } from './harness.mjs';
+import {
+  startServer,
+  client,
+  json,
+  expectError,
+  upload,
+  meshBytes,
+  tempDir,
+  waitForJob,
+} from './harness.mjs';
 
 function mountSmallDisk() {
   const dir = tempDir();
@@ -41,11 +50,15 @@ function fill(dir, free) {
   return filler;
 }
 
-const leftovers = (dir) => ['meshes', 'spectra'].flatMap((sub) => fs.readdirSync(path.join(dir, sub))
-  .filter((name) => name.endsWith('.tmp')));
+const leftovers = (dir) =>
+  ['meshes', 'spectra'].flatMap((sub) =>
+    fs.readdirSync(path.join(dir, sub)).filter((name) => name.endsWith('.tmp')),
+  );
 
-test('a full disk is a 507 that leaves nothing behind, and a computed basis stays served',
-  { skip: !probe && 'cannot mount a tmpfs here (needs root): the full-disk test is skipped' }, async () => {
+test(
+  'a full disk is a 507 that leaves nothing behind, and a computed basis stays served',
+  { skip: !probe && 'cannot mount a tmpfs here (needs root): the full-disk test is skipped' },
+  async () => {
     const dataDir = mountSmallDisk();
     let server;
     try {
@@ -55,17 +68,31 @@ test('a full disk is a 507 that leaves nothing behind, and a computed basis stay
       const filler = fill(dataDir, 48 << 10);
 
       // An upload that does not fit: 507, no path in the message, no temporary file, no sidecar.
-      const response = await api('/api/meshes?name=fandisk.obj', { method: 'POST', body: meshBytes('fandisk.obj') });
+      const response = await api('/api/meshes?name=fandisk.obj', {
+        method: 'POST',
+        body: meshBytes('fandisk.obj'),
+      });
       const error = await expectError(response, 507, 'insufficient_storage');
       assert.doesNotMatch(error.message, /\//);
       assert.deepEqual(leftovers(dataDir), []);
-      assert.deepEqual(fs.readdirSync(path.join(dataDir, 'meshes')).sort(), [`${hand.id}.json`, `${hand.id}.mesh`]);
+      assert.deepEqual(fs.readdirSync(path.join(dataDir, 'meshes')).sort(), [
+        `${hand.id}.json`,
+        `${hand.id}.mesh`,
+      ]);
       assert.match(server.stderr(), /POST \/api\/meshes: .*No space left on device/);
-      assert.deepEqual((await json(await api('/api/meshes'), 200)).meshes.map((m) => m.id), [hand.id]);
+      assert.deepEqual(
+        (await json(await api('/api/meshes'), 200)).meshes.map((m) => m.id),
+        [hand.id],
+      );
 
       // A spectrum whose basis (810 x 60 doubles, 389 KB) does not fit: done, served from memory.
-      const started = await json(await api(`/api/meshes/${hand.id}/spectra`, {
-        method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: 60 }) }), 202);
+      const started = await json(
+        await api(`/api/meshes/${hand.id}/spectra`, {
+          method: 'POST',
+          body: JSON.stringify({ laplacian: 'cotan', k: 60 }),
+        }),
+        202,
+      );
       const job = await waitForJob(api, started.job.url);
       assert.equal(job.state, 'done', job.message);
       assert.match(job.message, /not saved: the server's disk is full/);
@@ -73,22 +100,46 @@ test('a full disk is a 507 that leaves nothing behind, and a computed basis stay
       assert.equal(spectrum.k, 60);
       assert.equal(spectrum.complete, true);
       assert.equal(spectrum.persisted, false);
-      assert.equal((await json(await api(`/api/meshes/${hand.id}/spectra/cotan/eigenvectors/59`), 200)).values.length, 810);
+      assert.equal(
+        (await json(await api(`/api/meshes/${hand.id}/spectra/cotan/eigenvectors/59`), 200)).values
+          .length,
+        810,
+      );
       const lowpass = await api(`/api/meshes/${hand.id}/filter`, {
-        method: 'POST', body: JSON.stringify({ type: 'lowpass', k: 30 }), headers: { Accept: 'application/octet-stream' } });
+        method: 'POST',
+        body: JSON.stringify({ type: 'lowpass', k: 30 }),
+        headers: { Accept: 'application/octet-stream' },
+      });
       assert.equal(lowpass.status, 200);
       assert.deepEqual(leftovers(dataDir), []);
       assert.deepEqual(fs.readdirSync(path.join(dataDir, 'spectra')), []);
       // Asking again answers the kept spectrum rather than computing it again.
-      assert.equal((await json(await api(`/api/meshes/${hand.id}/spectra`, {
-        method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: 40 }) }), 200)).persisted, false);
+      assert.equal(
+        (
+          await json(
+            await api(`/api/meshes/${hand.id}/spectra`, {
+              method: 'POST',
+              body: JSON.stringify({ laplacian: 'cotan', k: 40 }),
+            }),
+            200,
+          )
+        ).persisted,
+        false,
+      );
 
       // Space freed: uploads work again.
       fs.rmSync(filler);
-      await json(await api('/api/meshes?name=fandisk.obj', { method: 'POST', body: meshBytes('fandisk.obj') }), 201);
+      await json(
+        await api('/api/meshes?name=fandisk.obj', {
+          method: 'POST',
+          body: meshBytes('fandisk.obj'),
+        }),
+        201,
+      );
     } finally {
       if (server) await server.stop();
       execFileSync('umount', [dataDir]);
       fs.rmSync(dataDir, { recursive: true, force: true });
     }
-  });
+  },
+);

@@ -54,23 +54,32 @@ function decodedPositions(bytes, name) {
   const obj = path.join(scratch, `${name}.obj`);
   fs.writeFileSync(glb, bytes);
   execFileSync(binary, ['convert', glb, obj]);
-  return fs.readFileSync(obj, 'utf8').split('\n').filter((l) => l.startsWith('v '))
+  return fs
+    .readFileSync(obj, 'utf8')
+    .split('\n')
+    .filter((l) => l.startsWith('v '))
     .map((l) => l.split(' ').slice(1, 4).map(Number));
 }
 
 function maxDifference(a, b) {
   assert.equal(a.length, b.length);
   let worst = 0;
-  a.forEach((p, i) => p.forEach((x, c) => { worst = Math.max(worst, Math.abs(x - b[i][c])); }));
+  a.forEach((p, i) =>
+    p.forEach((x, c) => {
+      worst = Math.max(worst, Math.abs(x - b[i][c]));
+    }),
+  );
   return worst;
 }
 
 // Draco quantises each coordinate to `bits` over the largest bounding-box extent.
 const quantum = (positions, bits) => {
-  const extent = Math.max(...[0, 1, 2].map((c) => {
-    const values = positions.map((p) => p[c]);
-    return Math.max(...values) - Math.min(...values);
-  }));
+  const extent = Math.max(
+    ...[0, 1, 2].map((c) => {
+      const values = positions.map((p) => p[c]);
+      return Math.max(...values) - Math.min(...values);
+    }),
+  );
   return extent / ((1 << bits) - 1);
 };
 
@@ -80,7 +89,10 @@ test('mesh.glb passes glTF-Validator and carries the cleaned positions', async (
   const position = gltf.accessors[gltf.meshes[0].primitives[0].attributes.POSITION];
   assert.equal(position.count, mesh.vertices);
   const obj = await (await api(`/api/meshes/${mesh.id}/mesh.obj`)).text();
-  const exact = obj.split('\n').filter((l) => l.startsWith('v ')).map((l) => l.split(' ').slice(1).map(Number));
+  const exact = obj
+    .split('\n')
+    .filter((l) => l.startsWith('v '))
+    .map((l) => l.split(' ').slice(1).map(Number));
   // GLB stores float32.
   assert.ok(maxDifference(decodedPositions(bytes, 'plain'), exact) < 1e-6);
 });
@@ -103,13 +115,27 @@ test('Draco answers decode to the positions within the quantisation error', asyn
 
 test('filter answers as GLB and Draco GLB', async () => {
   const body = JSON.stringify({ type: 'taubin', iterations: 4 });
-  const expected = (await json(await api(`/api/meshes/${mesh.id}/filter`,
-    { method: 'POST', body, headers: { Accept: 'application/json' } }), 200)).positions;
+  const expected = (
+    await json(
+      await api(`/api/meshes/${mesh.id}/filter`, {
+        method: 'POST',
+        body,
+        headers: { Accept: 'application/json' },
+      }),
+      200,
+    )
+  ).positions;
   const plain = await fetchGlb(`/api/meshes/${mesh.id}/filter`, { method: 'POST', body });
   await expectValid(plain);
   assert.ok(maxDifference(decodedPositions(plain, 'filter'), expected) < 1e-6);
-  const draco = await fetchGlb(`/api/meshes/${mesh.id}/filter?draco=1`,
-    { method: 'POST', body, headers: { Accept: 'model/gltf-binary' } });
-  assert.ok(maxDifference(decodedPositions(draco, 'filter-draco'), expected) <= quantum(expected, 14) * 1.01 + 1e-7);
+  const draco = await fetchGlb(`/api/meshes/${mesh.id}/filter?draco=1`, {
+    method: 'POST',
+    body,
+    headers: { Accept: 'model/gltf-binary' },
+  });
+  assert.ok(
+    maxDifference(decodedPositions(draco, 'filter-draco'), expected) <=
+      quantum(expected, 14) * 1.01 + 1e-7,
+  );
   assert.ok(draco.length < plain.length);
 });

@@ -28,26 +28,39 @@ test('a result beyond ±1e15 is a 422 in every answer format, its number printed
     for (const accept of ['application/json', 'application/octet-stream', 'model/gltf-binary']) {
       const what = `stretch rate ${body.rate} as ${accept}`;
       const response = await api(`/api/meshes/${mesh.id}/edit`, {
-        method: 'POST', body: JSON.stringify(body), headers: { Accept: accept },
+        method: 'POST',
+        body: JSON.stringify(body),
+        headers: { Accept: accept },
       });
       const text = await response.text();
       assert.equal(response.status, 422, `${what}: ${text.slice(0, 200)}`);
       const { error } = JSON.parse(text);
       assert.equal(error.code, 'invalid_parameter', what);
-      assert.match(error.message, /the result has a coordinate of \d\.\d*e\+\d+, beyond ±1e15/, what);
+      assert.match(
+        error.message,
+        /the result has a coordinate of \d\.\d*e\+\d+, beyond ±1e15/,
+        what,
+      );
       assert.ok(error.message.length < 200, `${what}: ${error.message}`);
     }
   }
   // The ROI-only answer of a drag follows the same rule.
   const roi = await api(`/api/meshes/${mesh.id}/edit`, {
     method: 'POST',
-    body: JSON.stringify({ method: 'laplacian', roi: { center: 0, radius: 0.3 }, handles: [{ vertex: 0, position: [1e200, 0, 0] }], answer: 'roi' }),
+    body: JSON.stringify({
+      method: 'laplacian',
+      roi: { center: 0, radius: 0.3 },
+      handles: [{ vertex: 0, position: [1e200, 0, 0] }],
+      answer: 'roi',
+    }),
     headers: { Accept: 'application/octet-stream' },
   });
   assert.equal(roi.status, 422, await roi.text());
   // In range, still answered.
   const fine = await api(`/api/meshes/${mesh.id}/edit`, {
-    method: 'POST', body: JSON.stringify({ method: 'stretch', axis: 'y', rate: 1e6 }), headers: { Accept: 'application/json' },
+    method: 'POST',
+    body: JSON.stringify({ method: 'stretch', axis: 'y', rate: 1e6 }),
+    headers: { Accept: 'application/json' },
   });
   assert.equal(fine.status, 200);
 });
@@ -70,7 +83,7 @@ function throttledGet(server, route, rate, slowMs) {
           chunks.push(Buffer.from(buffer.subarray(0, length)));
           received += length;
           const elapsed = Date.now() - start;
-          const due = (1000 * received) / rate;  // when these bytes were due at the rate
+          const due = (1000 * received) / rate; // when these bytes were due at the rate
           if (elapsed < slowMs && due > elapsed) {
             socket.pause();
             setTimeout(() => socket.resume(), Math.min(due, slowMs) - elapsed);
@@ -78,7 +91,9 @@ function throttledGet(server, route, rate, slowMs) {
         },
       },
     });
-    socket.on('connect', () => socket.write(`GET ${route} HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n`));
+    socket.on('connect', () =>
+      socket.write(`GET ${route} HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n`),
+    );
     socket.on('error', reject);
     socket.on('close', () => {
       const all = Buffer.concat(chunks);
@@ -96,7 +111,12 @@ test('a slow but steady reader (64 KB/s) gets the whole of a multi-MB answer', a
   const mesh = await upload(api, 'nefertiti.obj');
   // 14 s at 64 KB/s: past the 5 s write deadline that cut such readers off (a send buffer of MBs
   // drains a third before the socket is writable again), then the rest at full speed.
-  const { head, length, body } = await throttledGet(server, `/api/meshes/${mesh.id}/mesh.obj`, 64 * 1024, 14000);
+  const { head, length, body } = await throttledGet(
+    server,
+    `/api/meshes/${mesh.id}/mesh.obj`,
+    64 * 1024,
+    14000,
+  );
   assert.match(head, /^HTTP\/1.1 200/);
   assert.ok(length > 4e6, `a multi-MB answer: ${length}`);
   assert.equal(body, length, 'every byte the Content-Length announced');
@@ -141,11 +161,21 @@ test('two servers on one data dir: uploads on A racing deletes on B leave no hal
     const atRest = await state();
     assert.ok(consistent(atRest), `at rest after round ${round}: ${JSON.stringify(atRest)}`);
   }
-  assert.ok(statuses.every((s) => [200, 201, 204, 404].includes(s)), `statuses: ${[...new Set(statuses)]}`);
+  assert.ok(
+    statuses.every((s) => [200, 201, 204, 404].includes(s)),
+    `statuses: ${[...new Set(statuses)]}`,
+  );
   const count = (status) => statuses.filter((s) => s === status).length;
-  assert.ok(count(204) >= 3 && count(201) >= 3, `a race: ${count(201)} uploads stored, ${count(204)} deletes`);
+  assert.ok(
+    count(204) >= 3 && count(201) >= 3,
+    `a race: ${count(201)} uploads stored, ${count(204)} deletes`,
+  );
   // An upload acknowledged now is kept by both, and by a restarted A.
-  assert.ok([200, 201].includes((await apiA('/api/meshes?name=race.obj', { method: 'POST', body: bytes })).status));
+  assert.ok(
+    [200, 201].includes(
+      (await apiA('/api/meshes?name=race.obj', { method: 'POST', body: bytes })).status,
+    ),
+  );
   await a.stop();
   const again = await startServer({ dataDir });
   t.after(() => again.stop());
@@ -156,7 +186,11 @@ test('a spectrum two servers publish at once is never seen half done by a third'
   const dataDir = tempDir();
   const [a, b, c] = await Promise.all([0, 1, 2].map(() => serverFor(t, { dataDir })));
   const [apiA, apiB, apiC] = [a, b, c].map((s) => client(s, { keepAlive: true }));
-  const post = (body) => ({ method: 'POST', body: JSON.stringify(body), headers: { 'Content-Type': 'application/json' } });
+  const post = (body) => ({
+    method: 'POST',
+    body: JSON.stringify(body),
+    headers: { 'Content-Type': 'application/json' },
+  });
   const computed = async (api, id, k) => {
     const response = await api(`/api/meshes/${id}/spectra`, post({ laplacian: 'cotan', k }));
     if (response.status === 200) return json(response, 200);
@@ -165,7 +199,10 @@ test('a spectrum two servers publish at once is never seen half done by a third'
     return json(await api(done.result_url), 200);
   };
   for (let round = 0; round < 3; ++round) {
-    const bytes = Buffer.concat([meshBytes('spot_low_resolution.obj'), Buffer.from(`# round ${round}\n`)]);
+    const bytes = Buffer.concat([
+      meshBytes('spot_low_resolution.obj'),
+      Buffer.from(`# round ${round}\n`),
+    ]);
     const { id } = await upload(apiA, 'spot.obj', bytes);
     const seen = [];
     let writing = true;
@@ -192,11 +229,16 @@ test('a spectrum two servers publish at once is never seen half done by a third'
       assert.equal(typeof s, 'object', `round ${round}: answered ${s}`);
       assert.equal(s.eigenvalues.length, s.k);
       assert.ok(s.k >= last, `round ${round}: k = ${s.k} after k = ${last}`);
-      if (seconds.has(s.k)) assert.equal(s.computed_seconds, seconds.get(s.k), `round ${round}: k = ${s.k}'s sidecar`);
+      if (seconds.has(s.k))
+        assert.equal(s.computed_seconds, seconds.get(s.k), `round ${round}: k = ${s.k}'s sidecar`);
       last = s.k;
     }
     // At rest all three serve the larger one, as stored.
-    const final = await Promise.all([apiA, apiB, apiC].map(async (api) => json(await api(`/api/meshes/${id}/spectra/cotan`), 200)));
+    const final = await Promise.all(
+      [apiA, apiB, apiC].map(async (api) =>
+        json(await api(`/api/meshes/${id}/spectra/cotan`), 200),
+      ),
+    );
     for (const s of final) {
       assert.equal(s.k, 50, `round ${round}: ${final.map((f) => f.k)}`);
       assert.deepEqual(s.eigenvalues, final[2].eigenvalues);
@@ -213,10 +255,18 @@ function raw(server, text, waitMs = 4000) {
     let answer = '';
     const start = Date.now();
     const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(text));
-    const timer = setTimeout(() => { socket.destroy(); resolve({ answer, closed: false, ms: Date.now() - start }); }, waitMs);
-    socket.on('data', (chunk) => { answer += chunk; });
+    const timer = setTimeout(() => {
+      socket.destroy();
+      resolve({ answer, closed: false, ms: Date.now() - start });
+    }, waitMs);
+    socket.on('data', (chunk) => {
+      answer += chunk;
+    });
     socket.on('error', reject);
-    socket.on('close', () => { clearTimeout(timer); resolve({ answer, closed: true, ms: Date.now() - start }); });
+    socket.on('close', () => {
+      clearTimeout(timer);
+      resolve({ answer, closed: true, ms: Date.now() - start });
+    });
   });
 }
 
@@ -228,12 +278,21 @@ test('framing RFC 9112 forbids is a 400 at once that closes the connection, and 
   const hidden = `DELETE /api/meshes/${id} HTTP/1.1\r\nHost: x\r\n\r\n`;
   const roi = `POST /api/meshes/${id}/roi HTTP/1.1\r\nHost: x\r\n`;
   const cases = [
-    ['two different Content-Lengths', `${roi}Content-Length: 2\r\nContent-Length: ${2 + hidden.length}\r\n\r\n{}${hidden}`],
+    [
+      'two different Content-Lengths',
+      `${roi}Content-Length: 2\r\nContent-Length: ${2 + hidden.length}\r\n\r\n{}${hidden}`,
+    ],
     ['Content-Length "2, 2"', `${roi}Content-Length: 2, 2\r\n\r\n{}`],
     ['Content-Length: +2', `${roi}Content-Length: +2\r\n\r\n{}${hidden}`],
     ['Content-Length: -1', `POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: -1\r\n\r\nabc`],
-    ['Transfer-Encoding with a space before the colon', `${roi}Transfer-Encoding : chunked\r\nContent-Length: 2\r\n\r\n{}`],
-    ['Transfer-Encoding "gzip, chunked"', `${roi}Transfer-Encoding: gzip, chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n`],
+    [
+      'Transfer-Encoding with a space before the colon',
+      `${roi}Transfer-Encoding : chunked\r\nContent-Length: 2\r\n\r\n{}`,
+    ],
+    [
+      'Transfer-Encoding "gzip, chunked"',
+      `${roi}Transfer-Encoding: gzip, chunked\r\n\r\n2\r\n{}\r\n0\r\n\r\n`,
+    ],
     ['obs-fold', `GET /api/health HTTP/1.1\r\nHost: x\r\nX-A: a\r\n b\r\n\r\n`],
     ['HTTP/1.1 without Host', 'GET /api/health HTTP/1.1\r\n\r\n'],
     ['two Hosts', 'GET /api/health HTTP/1.1\r\nHost: x\r\nHost: y\r\n\r\n'],
@@ -249,7 +308,10 @@ test('framing RFC 9112 forbids is a 400 at once that closes the connection, and 
   assert.equal((await api(`/api/meshes/${id}`)).status, 200, 'no hidden DELETE ran');
   // HTTP/1.0 needs no Host; identical Content-Lengths frame alike for everyone.
   assert.match((await raw(server, 'GET /api/health HTTP/1.0\r\n\r\n')).answer, /^HTTP\/1\.1 200 /);
-  const same = await raw(server, `${roi}Content-Length: 28\r\nContent-Length: 28\r\nConnection: close\r\n\r\n{"center": 0, "radius": 1.0}`);
+  const same = await raw(
+    server,
+    `${roi}Content-Length: 28\r\nContent-Length: 28\r\nConnection: close\r\n\r\n{"center": 0, "radius": 1.0}`,
+  );
   assert.match(same.answer, /^HTTP\/1\.1 200 /);
 });
 
@@ -258,8 +320,11 @@ test('framing RFC 9112 forbids is a 400 at once that closes the connection, and 
 function openPost(server, route, body, headers = '') {
   const { hostname, port } = new URL(server.url);
   const text = JSON.stringify(body);
-  const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(
-    `POST ${route} HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n${headers}Content-Length: ${text.length}\r\n\r\n${text}`));
+  const socket = net.connect({ host: hostname, port: Number(port) }, () =>
+    socket.write(
+      `POST ${route} HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n${headers}Content-Length: ${text.length}\r\n\r\n${text}`,
+    ),
+  );
   socket.on('error', () => {});
   socket.resume();
   return { close: () => socket.destroy() };
@@ -277,13 +342,21 @@ test('health and metrics need no work slot; frames waiting for their drag hold n
   const api = client(server);
   const bunny = await upload(api, 'stanford-bunny.obj');
   const small = await upload(api, 'hand_lowres.obj');
-  const quickFilter = () => api(`/api/meshes/${small.id}/filter`, {
-    method: 'POST', body: JSON.stringify({ type: 'laplacian_explicit', iterations: 1 }), headers: { Accept: 'application/octet-stream' },
-  });
+  const quickFilter = () =>
+    api(`/api/meshes/${small.id}/filter`, {
+      method: 'POST',
+      body: JSON.stringify({ type: 'laplacian_explicit', iterations: 1 }),
+      headers: { Accept: 'application/octet-stream' },
+    });
   // Every one of the 16 work slots computing (each until the 3 s limit): health and metrics
   // are still answered at once.
-  const smoothings = Array.from({ length: 16 }, () => openPost(server, `/api/meshes/${bunny.id}/filter`,
-    { type: 'laplacian_implicit', weights: 'cotan', iterations: 10000 }));
+  const smoothings = Array.from({ length: 16 }, () =>
+    openPost(server, `/api/meshes/${bunny.id}/filter`, {
+      type: 'laplacian_implicit',
+      weights: 'cotan',
+      iterations: 10000,
+    }),
+  );
   await new Promise((r) => setTimeout(r, 500));
   for (const route of ['/api/health', '/metrics']) {
     const { status, ms } = await timed(() => api(route));
@@ -294,13 +367,30 @@ test('health and metrics need no work slot; frames waiting for their drag hold n
   await new Promise((r) => setTimeout(r, 500));
   // 20 frames of one ARAP drag at once: one computes, the others wait for it without a slot,
   // so a request that computes briefly still gets one.
-  const frame = { method: 'arap', roi: { center: 0, radius: 1e9 }, anchors: [1000],
-    handles: [{ vertex: 0, position: [0.3, 0.2, 0.9] }], iterations: 1000000, drag: 'd', answer: 'roi' };
-  assert.equal((await timed(() => api(`/api/meshes/${bunny.id}/edit`, {
-    method: 'POST', body: JSON.stringify({ ...frame, iterations: 1 }), headers: { Accept: 'application/octet-stream' },
-  }))).status, 200);
-  const frames = Array.from({ length: 20 }, () => openPost(server, `/api/meshes/${bunny.id}/edit`, frame,
-    'Accept: application/octet-stream\r\n'));
+  const frame = {
+    method: 'arap',
+    roi: { center: 0, radius: 1e9 },
+    anchors: [1000],
+    handles: [{ vertex: 0, position: [0.3, 0.2, 0.9] }],
+    iterations: 1000000,
+    drag: 'd',
+    answer: 'roi',
+  };
+  assert.equal(
+    (
+      await timed(() =>
+        api(`/api/meshes/${bunny.id}/edit`, {
+          method: 'POST',
+          body: JSON.stringify({ ...frame, iterations: 1 }),
+          headers: { Accept: 'application/octet-stream' },
+        }),
+      )
+    ).status,
+    200,
+  );
+  const frames = Array.from({ length: 20 }, () =>
+    openPost(server, `/api/meshes/${bunny.id}/edit`, frame, 'Accept: application/octet-stream\r\n'),
+  );
   await new Promise((r) => setTimeout(r, 500));
   const { status, ms } = await timed(quickFilter);
   assert.equal(status, 200);
@@ -315,13 +405,37 @@ test('a body sent where no route reads one is refused before it is read, after a
   // Headers announcing a body, and no body: an answer that comes at once was made unread.
   const cases = [
     ['POST /nothing', `POST /nothing HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 413],
-    ['PATCH /index.html, chunked', `PATCH /index.html HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n`, 413],
-    ['PUT /metrics, gzip', `PUT /metrics HTTP/1.1\r\nHost: x\r\nContent-Encoding: gzip\r\nContent-Length: 500000\r\n\r\n`, 405],
-    ['GET /api with a body, no token', `GET /api HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 401],
-    ['GET /api with a body', `GET /api HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 900000\r\n\r\n`, 413],
+    [
+      'PATCH /index.html, chunked',
+      `PATCH /index.html HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\n`,
+      413,
+    ],
+    [
+      'PUT /metrics, gzip',
+      `PUT /metrics HTTP/1.1\r\nHost: x\r\nContent-Encoding: gzip\r\nContent-Length: 500000\r\n\r\n`,
+      405,
+    ],
+    [
+      'GET /api with a body, no token',
+      `GET /api HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`,
+      401,
+    ],
+    [
+      'GET /api with a body',
+      `GET /api HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 900000\r\n\r\n`,
+      413,
+    ],
     // The liveness probe needs no token, and takes no body either.
-    ['GET /api/health with a body, no token', `GET /api/health HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`, 413],
-    ['DELETE /api/meshes/{id} with a body', `DELETE /api/meshes/0123456789abcdef0123456789abcdef HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 100\r\n\r\n`, 413],
+    [
+      'GET /api/health with a body, no token',
+      `GET /api/health HTTP/1.1\r\nHost: x\r\nContent-Length: 900000\r\n\r\n`,
+      413,
+    ],
+    [
+      'DELETE /api/meshes/{id} with a body',
+      `DELETE /api/meshes/0123456789abcdef0123456789abcdef HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 100\r\n\r\n`,
+      413,
+    ],
   ];
   for (const [what, text, status] of cases) {
     const { answer, closed, ms } = await raw(server, text);
@@ -335,7 +449,9 @@ test('the Bearer scheme is accepted in any case (RFC 9110, 11.1)', async (t) => 
   const token = 'round2-token';
   const server = await serverFor(t, { args: ['--token', token] });
   for (const scheme of ['Bearer', 'bearer', 'BEARER']) {
-    const response = await fetch(`${server.url}/api/meshes`, { headers: { Authorization: `${scheme} ${token}` } });
+    const response = await fetch(`${server.url}/api/meshes`, {
+      headers: { Authorization: `${scheme} ${token}` },
+    });
     assert.equal(response.status, 200, scheme);
   }
 });
@@ -345,22 +461,33 @@ test('a job waiting for job memory reports queued, not running', async (t) => {
   const server = await serverFor(t, { args: ['--workers', '2', '--job-memory-mb', '200'] });
   const api = client(server);
   const { id } = await upload(api, 'stanford-bunny.obj');
-  const start = async (laplacian) => (await json(await api(`/api/meshes/${id}/spectra`, {
-    method: 'POST', body: JSON.stringify({ laplacian, k: 100 }), headers: { 'Content-Type': 'application/json' },
-  }), 202)).job;
+  const start = async (laplacian) =>
+    (
+      await json(
+        await api(`/api/meshes/${id}/spectra`, {
+          method: 'POST',
+          body: JSON.stringify({ laplacian, k: 100 }),
+          headers: { 'Content-Type': 'application/json' },
+        }),
+        202,
+      )
+    ).job;
   const first = await start('cotan');
   const second = await start('graph');
   let seen;
   for (let i = 0; i < 100; ++i) {
-    const [a, b] = await Promise.all([first, second].map(async (job) => json(await api(job.url), 200)));
+    const [a, b] = await Promise.all(
+      [first, second].map(async (job) => json(await api(job.url), 200)),
+    );
     seen = { first: a.state, second: b.state, message: b.message };
     if (a.state === 'running') break;
     await new Promise((r) => setTimeout(r, 20));
   }
   assert.equal(seen.first, 'running');
-  await new Promise((r) => setTimeout(r, 300));  // the second has a worker by now
+  await new Promise((r) => setTimeout(r, 300)); // the second has a worker by now
   const waiting = await json(await api(second.url), 200);
   assert.equal(waiting.state, 'queued', JSON.stringify(waiting));
   assert.match(waiting.message, /waiting for job memory/);
-  for (const job of [second, first]) assert.equal((await api(job.url, { method: 'DELETE' })).status, 200);
+  for (const job of [second, first])
+    assert.equal((await api(job.url, { method: 'DELETE' })).status, 200);
 });

@@ -29,14 +29,19 @@ test('GET /api/health answers without a token under --token, telling only status
   // Everything else under /api still needs it, and a body to health is still refused unread.
   await expectError(await anonymous('/api'), 401, 'unauthorized');
   await expectError(await anonymous('/api/meshes'), 401, 'unauthorized');
-  await expectError(await anonymous('/api/health?x=1', { method: 'POST', body: 'x' }), 401, 'unauthorized');
+  await expectError(
+    await anonymous('/api/health?x=1', { method: 'POST', body: 'x' }),
+    401,
+    'unauthorized',
+  );
 });
 
 // A request body sent chunked (no Content-Length to refuse it by).
 const chunked = (bytes) => ({
   body: new ReadableStream({
     start(controller) {
-      for (let at = 0; at < bytes.length; at += 1 << 16) controller.enqueue(bytes.subarray(at, at + (1 << 16)));
+      for (let at = 0; at < bytes.length; at += 1 << 16)
+        controller.enqueue(bytes.subarray(at, at + (1 << 16)));
       controller.close();
     },
   }),
@@ -51,18 +56,33 @@ test('a multipart body counts whole against --max-upload-mb, and its parts are b
   const file = `--BOUND\r\nContent-Disposition: form-data; name="file"; filename="t.obj"\r\n\r\n${triangle}\r\n--BOUND--\r\n`;
   const empty = '--BOUND\r\nContent-Disposition: form-data; name="a"\r\n\r\n\r\n';
   // 2 MB of empty parts: their contents are nothing, the body twice the limit.
-  const flood = Buffer.from(empty.repeat(Math.ceil(2 * 2 ** 20 / empty.length)) + file);
-  const refused = await expectError(await api('/api/meshes', { method: 'POST', headers, ...chunked(flood) }), 413, 'too_large');
+  const flood = Buffer.from(empty.repeat(Math.ceil((2 * 2 ** 20) / empty.length)) + file);
+  const refused = await expectError(
+    await api('/api/meshes', { method: 'POST', headers, ...chunked(flood) }),
+    413,
+    'too_large',
+  );
   assert.match(refused.message, /--max-upload-mb/);
   // Within the limit but over the parts a form may have.
   const many = Buffer.from(empty.repeat(100) + file);
-  const parts = await expectError(await api('/api/meshes', { method: 'POST', headers, body: many }), 413, 'too_large');
+  const parts = await expectError(
+    await api('/api/meshes', { method: 'POST', headers, body: many }),
+    413,
+    'too_large',
+  );
   assert.match(parts.message, /at most 64 parts/);
   // A form of a few parts is stored, its file found among them.
-  const stored = await json(await api('/api/meshes', { method: 'POST', headers, body: empty.repeat(3) + file }), 201);
+  const stored = await json(
+    await api('/api/meshes', { method: 'POST', headers, body: empty.repeat(3) + file }),
+    201,
+  );
   assert.equal(stored.vertices, 3);
   // A form that does not end is a 400 naming what is wrong.
-  const cut = await expectError(await api('/api/meshes', { method: 'POST', headers, body: file.slice(0, -12) }), 400, 'invalid_request');
+  const cut = await expectError(
+    await api('/api/meshes', { method: 'POST', headers, body: file.slice(0, -12) }),
+    400,
+    'invalid_request',
+  );
   assert.match(cut.message, /multipart form/);
 });
 
@@ -74,12 +94,19 @@ async function trickleUploads(server, count, rate) {
     const socket = net.connect({ port: Number(port), host: hostname });
     socket.on('error', () => {});
     await new Promise((resolve) => socket.once('connect', resolve));
-    socket.write(`POST /api/meshes?name=slow${i}.obj HTTP/1.1\r\nHost: x\r\nContent-Length: 200000000\r\n\r\n`);
+    socket.write(
+      `POST /api/meshes?name=slow${i}.obj HTTP/1.1\r\nHost: x\r\nContent-Length: 200000000\r\n\r\n`,
+    );
     sockets.push(socket);
   }
   const chunk = '#'.repeat(rate / 8);
-  const timer = setInterval(() => { for (const socket of sockets) if (!socket.destroyed) socket.write(chunk); }, 125);
-  return () => { clearInterval(timer); sockets.forEach((socket) => socket.destroy()); };
+  const timer = setInterval(() => {
+    for (const socket of sockets) if (!socket.destroyed) socket.write(chunk);
+  }, 125);
+  return () => {
+    clearInterval(timer);
+    sockets.forEach((socket) => socket.destroy());
+  };
 }
 
 // Sends a header announcing a body and nothing more; resolves with the answer's head (or '' if
@@ -89,10 +116,17 @@ function headerOnly(server, ms) {
   return new Promise((resolve) => {
     const socket = net.connect({ port: Number(port), host: hostname });
     let answer = '';
-    const done = () => { clearTimeout(timer); socket.destroy(); resolve(answer); };
+    const done = () => {
+      clearTimeout(timer);
+      socket.destroy();
+      resolve(answer);
+    };
     const timer = setTimeout(done, ms);
     socket.on('error', done);
-    socket.on('data', (chunk) => { answer += chunk; if (answer.includes('\r\n\r\n')) done(); });
+    socket.on('data', (chunk) => {
+      answer += chunk;
+      if (answer.includes('\r\n\r\n')) done();
+    });
     socket.write('POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 100000\r\n\r\n');
   });
 }
@@ -100,13 +134,20 @@ function headerOnly(server, ms) {
 test('large-body slots are held only at 16 KiB/s, and a request waiting for one is a 503 in time', async (t) => {
   const server = await serverFor(t);
   const api = client(server);
-  const mesh = meshBytes('spot_low_resolution.obj');  // over 64 KiB: it needs a large-body slot
+  const mesh = meshBytes('spot_low_resolution.obj'); // over 64 KiB: it needs a large-body slot
   // 16 uploads at 12 KB/s each held every slot for as long as their 200 MB would take.
   const stopSlow = await trickleUploads(server, 16, 12000);
   t.after(stopSlow);
   await new Promise((r) => setTimeout(r, 6500));
   const start = Date.now();
-  await json(await api('/api/meshes?name=probe.obj', { method: 'POST', body: mesh, signal: AbortSignal.timeout(8000) }), 201);
+  await json(
+    await api('/api/meshes?name=probe.obj', {
+      method: 'POST',
+      body: mesh,
+      signal: AbortSignal.timeout(8000),
+    }),
+    201,
+  );
   assert.ok(Date.now() - start < 8000);
   stopSlow();
   // 16 uploads at 24 KB/s keep their slots; a 17th waits 10 s for one, then is told to come back.
@@ -145,14 +186,22 @@ test('connections holding half a request line make room for new clients', async 
   for (let probe = 0; probe < 3; ++probe)
     assert.equal((await json(await client(server)('/api/health'), 200)).status, 'ok');
   // The oldest half-sent headers were the ones closed.
-  assert.ok(sockets[0].destroyed || sockets[0].readableEnded, 'the oldest partial header is closed');
+  assert.ok(
+    sockets[0].destroyed || sockets[0].readableEnded,
+    'the oldest partial header is closed',
+  );
 });
-
 
 test('listing takes O(page) with thousands of meshes, and follows what another server changed', async (t) => {
   const server = await serverFor(t);
   const api = client(server, { keepAlive: true });
-  const first = await json(await api('/api/meshes?name=first.obj', { method: 'POST', body: 'v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n' }), 201);
+  const first = await json(
+    await api('/api/meshes?name=first.obj', {
+      method: 'POST',
+      body: 'v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n',
+    }),
+    201,
+  );
   const meshes = path.join(server.dataDir, 'meshes');
   const sidecar = JSON.parse(fs.readFileSync(path.join(meshes, `${first.id}.json`), 'utf8'));
   // 6,000 tiny meshes stored by "another server" on the same data dir, as it writes them.
@@ -161,14 +210,25 @@ test('listing takes O(page) with thousands of meshes, and follows what another s
   for (let i = 0; i < count; ++i) {
     const bytes = `# ${i}\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n`;
     const id = crypto.createHash('sha256').update(bytes).digest('hex').slice(0, 32);
-    fs.writeFileSync(path.join(meshes, `${id}.json`), JSON.stringify({ ...sidecar, name: `m${i}.obj`, bytes: bytes.length, created: sidecar.created + 1 + i }));
+    fs.writeFileSync(
+      path.join(meshes, `${id}.json`),
+      JSON.stringify({
+        ...sidecar,
+        name: `m${i}.obj`,
+        bytes: bytes.length,
+        created: sidecar.created + 1 + i,
+      }),
+    );
     fs.writeFileSync(path.join(meshes, `${id}.mesh`), bytes);
     ids.push(id);
   }
   // Every mesh, once, in upload order, a page at a time.
   const listed = [];
   for (let cursor = null; ;) {
-    const page = await json(await api(`/api/meshes?limit=1000${cursor ? `&cursor=${cursor}` : ''}`), 200);
+    const page = await json(
+      await api(`/api/meshes?limit=1000${cursor ? `&cursor=${cursor}` : ''}`),
+      200,
+    );
     listed.push(...page.meshes.map((mesh) => mesh.id));
     cursor = page.next_cursor;
     if (cursor === null) break;
@@ -190,7 +250,10 @@ test('listing takes O(page) with thousands of meshes, and follows what another s
   fs.rmSync(path.join(meshes, `${ids[0]}.mesh`));
   fs.rmSync(path.join(meshes, `${ids[0]}.json`));
   const after = await json(await api('/api/meshes?limit=2'), 200);
-  assert.deepEqual(after.meshes.map((mesh) => mesh.id), [first.id, ids[1]]);
+  assert.deepEqual(
+    after.meshes.map((mesh) => mesh.id),
+    [first.id, ids[1]],
+  );
 });
 
 test('editing sessions are charged what they hold to the cache budget', async (t) => {
@@ -199,12 +262,24 @@ test('editing sessions are charged what they hold to the cache budget', async (t
   // 16 MB budget.
   const server = await serverFor(t, { args: ['--cache-mb', '16'] });
   const api = client(server, { keepAlive: true });
-  const { id } = await json(await api('/api/meshes?name=nefertiti.obj', { method: 'POST', body: meshBytes('nefertiti.obj') }), 201);
-  const edit = (vertex) => api(`/api/meshes/${id}/edit`, {
-    method: 'POST',
-    headers: { Accept: 'application/octet-stream' },
-    body: JSON.stringify({ method: 'laplacian', roi: [vertex], handles: [{ vertex, position: [0, 0, 0] }], answer: 'roi' }),
-  });
+  const { id } = await json(
+    await api('/api/meshes?name=nefertiti.obj', {
+      method: 'POST',
+      body: meshBytes('nefertiti.obj'),
+    }),
+    201,
+  );
+  const edit = (vertex) =>
+    api(`/api/meshes/${id}/edit`, {
+      method: 'POST',
+      headers: { Accept: 'application/octet-stream' },
+      body: JSON.stringify({
+        method: 'laplacian',
+        roi: [vertex],
+        handles: [{ vertex, position: [0, 0, 0] }],
+        answer: 'roi',
+      }),
+    });
   const metrics = async () => (await api('/metrics')).text();
   await json(await api('/api/health'), 200);
   const first = await edit(0);
@@ -220,7 +295,10 @@ test('editing sessions are charged what they hold to the cache budget', async (t
   const cached = gauge(text, 'lapmesh_cache_bytes');
   const grown = gauge(text, 'lapmesh_process_resident_bytes') - before;
   assert.ok(cached <= 16 * 2 ** 20 + 4 * 2 ** 20, `cache holds ${cached} bytes`);
-  assert.ok(grown < 48 * 2 ** 20, `RSS grew ${(grown / 2 ** 20).toFixed(0)} MB over 60 sessions under a 16 MB budget`);
+  assert.ok(
+    grown < 48 * 2 ** 20,
+    `RSS grew ${(grown / 2 ** 20).toFixed(0)} MB over 60 sessions under a 16 MB budget`,
+  );
 });
 
 // A binary STL of `count` triangles with distinct corners (no two share a vertex).
@@ -239,14 +317,29 @@ test('uploads are bounded before they are parsed, and faces out of proportion ar
   const server = await serverFor(t, { args: ['--max-vertices', '1000'] });
   const api = client(server);
   // Declared counts over 2 x --max-vertices faces: refused before parsing, naming the limit.
-  const stl = await expectError(await api('/api/meshes?name=big.stl', { method: 'POST', body: binaryStl(2001) }), 413, 'too_large');
-  assert.match(stl.message, /2001 faces; this server accepts at most 2000 \(2 x --max-vertices 1000\)/);
+  const stl = await expectError(
+    await api('/api/meshes?name=big.stl', { method: 'POST', body: binaryStl(2001) }),
+    413,
+    'too_large',
+  );
+  assert.match(
+    stl.message,
+    /2001 faces; this server accepts at most 2000 \(2 x --max-vertices 1000\)/,
+  );
   const faces = 'v 0 0 0\nv 1 0 0\nv 0 1 0\n' + 'f 1 2 3\n'.repeat(2001);
-  const obj = await expectError(await api('/api/meshes?name=faces.obj', { method: 'POST', body: faces }), 413, 'too_large');
+  const obj = await expectError(
+    await api('/api/meshes?name=faces.obj', { method: 'POST', body: faces }),
+    413,
+    'too_large',
+  );
   assert.match(obj.message, /2001 faces/);
   // Within the face limit, copies of one triangle are not a surface.
   const copies = 'v 0 0 0\nv 1 0 0\nv 0 1 0\n' + 'f 1 2 3\n'.repeat(1500);
-  const repeated = await expectError(await api('/api/meshes?name=copies.obj', { method: 'POST', body: copies }), 400, 'invalid_mesh');
+  const repeated = await expectError(
+    await api('/api/meshes?name=copies.obj', { method: 'POST', body: copies }),
+    400,
+    'invalid_mesh',
+  );
   assert.match(repeated.message, /1500 faces on 3 vertices: more than 8 per vertex/);
 });
 
@@ -255,11 +348,19 @@ test('memory is given back after a large upload is refused', async (t) => {
   // face count is within 2 x the limit). Its parse held hundreds of MB resident afterwards.
   const server = await serverFor(t, { args: ['--max-vertices', '1000000', '--cache-mb', '16'] });
   const api = client(server, { keepAlive: true });
-  const resident = async () => gauge(await (await api('/metrics')).text(), 'lapmesh_process_resident_bytes');
+  const resident = async () =>
+    gauge(await (await api('/metrics')).text(), 'lapmesh_process_resident_bytes');
   const before = await resident();
-  const refused = await expectError(await api('/api/meshes?name=big.stl', { method: 'POST', body: binaryStl(600000) }), 413, 'too_large');
+  const refused = await expectError(
+    await api('/api/meshes?name=big.stl', { method: 'POST', body: binaryStl(600000) }),
+    413,
+    'too_large',
+  );
   assert.match(refused.message, /1800000 vertices/);
   await new Promise((r) => setTimeout(r, 3000));
   const held = (await resident()) - before;
-  assert.ok(held < 60 * 2 ** 20, `${(held / 2 ** 20).toFixed(0)} MB still resident 3 s after the refusal`);
+  assert.ok(
+    held < 60 * 2 ** 20,
+    `${(held / 2 ** 20).toFixed(0)} MB still resident 3 s after the refusal`,
+  );
 });

@@ -19,7 +19,8 @@ export const tempDir = () => fs.mkdtempSync(path.join(os.tmpdir(), 'lapmesh-serv
 // `lapmesh serve` also reads its options from LAPMESH_* variables: a test's server gets only the
 // options the test gives, whatever the developer's shell has set.
 export const serverEnv = Object.fromEntries(
-  Object.entries(process.env).filter(([name]) => !name.startsWith('LAPMESH_')));
+  Object.entries(process.env).filter(([name]) => !name.startsWith('LAPMESH_')),
+);
 
 // Starts a server; resolves once it prints the URL it listens on. `openFiles`: its open-file
 // limit (soft and hard), which bounds the connections it holds.
@@ -27,22 +28,33 @@ export async function startServer({ dataDir = tempDir(), args = [], openFiles } 
   const command = [binary, 'serve', '--port', '0', '--data-dir', dataDir, ...args];
   const child = openFiles
     ? spawn('/bin/sh', ['-c', `ulimit -n ${openFiles} && exec "$@"`, 'sh', ...command], {
-      stdio: ['ignore', 'pipe', 'pipe'], env: serverEnv,
-    })
+        stdio: ['ignore', 'pipe', 'pipe'],
+        env: serverEnv,
+      })
     : spawn(command[0], command.slice(1), { stdio: ['ignore', 'pipe', 'pipe'], env: serverEnv });
   let stderr = '';
-  child.stderr.on('data', (chunk) => { stderr += chunk; });
+  child.stderr.on('data', (chunk) => {
+    stderr += chunk;
+  });
   const url = await new Promise((resolve, reject) => {
     let stdout = '';
     const timer = setTimeout(() => reject(new Error(`server did not start: ${stderr}`)), 30000);
     child.stdout.on('data', (chunk) => {
       stdout += chunk;
       const match = stdout.match(/listening on (http:\/\/\S+?)\/?\n/);
-      if (match) { clearTimeout(timer); resolve(match[1]); }
+      if (match) {
+        clearTimeout(timer);
+        resolve(match[1]);
+      }
     });
-    child.on('exit', (code) => { clearTimeout(timer); reject(new Error(`server exited ${code}: ${stderr}`)); });
+    child.on('exit', (code) => {
+      clearTimeout(timer);
+      reject(new Error(`server exited ${code}: ${stderr}`));
+    });
   });
-  const exited = new Promise((resolve) => child.on('exit', (code, signal) => resolve({ code, signal })));
+  const exited = new Promise((resolve) =>
+    child.on('exit', (code, signal) => resolve({ code, signal })),
+  );
   return {
     url,
     dataDir,
@@ -88,7 +100,10 @@ export async function expectError(response, status, code) {
 }
 
 export async function upload(api, name, bytes = meshBytes(name)) {
-  return json(await api(`/api/meshes?name=${encodeURIComponent(name)}`, { method: 'POST', body: bytes }), 201);
+  return json(
+    await api(`/api/meshes?name=${encodeURIComponent(name)}`, { method: 'POST', body: bytes }),
+    201,
+  );
 }
 
 export async function waitForJob(api, jobUrl, timeoutMs = 120000) {
@@ -96,7 +111,8 @@ export async function waitForJob(api, jobUrl, timeoutMs = 120000) {
   for (;;) {
     const job = await json(await api(jobUrl), 200);
     if (!['queued', 'running'].includes(job.state)) return job;
-    if (Date.now() - start > timeoutMs) throw new Error(`job still ${job.state} after ${timeoutMs} ms`);
+    if (Date.now() - start > timeoutMs)
+      throw new Error(`job still ${job.state} after ${timeoutMs} ms`);
     await new Promise((r) => setTimeout(r, 50));
   }
 }

@@ -33,10 +33,18 @@ test('a spectrum job over --job-memory-mb is refused at POST; jobs that do not f
   const server = await startServer({ args: ['--job-memory-mb', '16', '--workers', '2'] });
   try {
     const api = client(server);
-    const mesh = await upload(api, 'fandisk.obj');  // 6,475 vertices: the block method
-    const post = (body) => api(`/api/meshes/${mesh.id}/spectra`, { method: 'POST', body: JSON.stringify(body) });
-    const error = await expectError(await post({ laplacian: 'cotan', k: 100 }), 422, 'invalid_parameter');
-    assert.match(error.message, /k = 100 on 6475 vertices needs about \d+ MB of working memory; a job may have 16 MB \(--job-memory-mb\): ask for at most k = \d+/);
+    const mesh = await upload(api, 'fandisk.obj'); // 6,475 vertices: the block method
+    const post = (body) =>
+      api(`/api/meshes/${mesh.id}/spectra`, { method: 'POST', body: JSON.stringify(body) });
+    const error = await expectError(
+      await post({ laplacian: 'cotan', k: 100 }),
+      422,
+      'invalid_parameter',
+    );
+    assert.match(
+      error.message,
+      /k = 100 on 6475 vertices needs about \d+ MB of working memory; a job may have 16 MB \(--job-memory-mb\): ask for at most k = \d+/,
+    );
     const fits = Number(error.message.match(/at most k = (\d+)/)[1]);
     assert.ok(fits >= 10 && fits < 100, error.message);
     // Each of these fits alone, two do not: the second waits for the first (workers: 2).
@@ -49,10 +57,15 @@ test('a spectrum job over --job-memory-mb is refused at POST; jobs that do not f
     let seen = 0;
     const watching = (async () => {
       for (let i = 0; i < 2000; ++i) {
-        const reserved = gauge(await (await api('/metrics')).text(), 'lapmesh_job_memory_reserved_bytes');
+        const reserved = gauge(
+          await (await api('/metrics')).text(),
+          'lapmesh_job_memory_reserved_bytes',
+        );
         assert.ok(reserved <= limit, `${reserved} bytes reserved, over the limit`);
         seen = Math.max(seen, reserved);
-        const states = await Promise.all(jobs.map(async (job) => (await json(await api(job.url), 200)).state));
+        const states = await Promise.all(
+          jobs.map(async (job) => (await json(await api(job.url), 200)).state),
+        );
         if (states.every((s) => !['queued', 'running'].includes(s))) return;
         await new Promise((r) => setTimeout(r, 20));
       }
@@ -60,7 +73,10 @@ test('a spectrum job over --job-memory-mb is refused at POST; jobs that do not f
     for (const job of jobs) assert.equal((await waitForJob(api, job.url)).state, 'done');
     await watching;
     assert.ok(seen > 0, 'the running jobs reserved nothing');
-    assert.equal(gauge(await (await api('/metrics')).text(), 'lapmesh_job_memory_reserved_bytes'), 0);
+    assert.equal(
+      gauge(await (await api('/metrics')).text(), 'lapmesh_job_memory_reserved_bytes'),
+      0,
+    );
     assert.equal((await json(await api(`/api/meshes/${mesh.id}/spectra/graph`), 200)).k, k);
   } finally {
     await server.stop();
@@ -79,26 +95,40 @@ test('RSS comes back near the cache budget after many edit sessions from many cl
       t.skip('a sanitizer build has its own allocator');
       return;
     }
-    const rss = async () => 1024 * Number(fs.readFileSync(`/proc/${server.child.pid}/status`, 'utf8').match(/VmRSS:\s+(\d+)/)[1]);
+    const rss = async () =>
+      1024 *
+      Number(
+        fs.readFileSync(`/proc/${server.child.pid}/status`, 'utf8').match(/VmRSS:\s+(\d+)/)[1],
+      );
     const before = await rss();
     const diagonal = Math.hypot(...mesh.bbox.max.map((x, i) => x - mesh.bbox.min[i]));
     let next = 0;
-    await Promise.all(Array.from({ length: 8 }, async () => {
-      while (next < 40) {
-        const s = next++;
-        const center = (s * 7919) % mesh.vertices;
-        const roi = { center, radius: diagonal * (0.3 + 0.04 * (s % 5)) };
-        for (let frame = 1; frame <= 3; ++frame) {
-          const response = await api(`/api/meshes/${mesh.id}/edit`, {
-            method: 'POST', headers: { Accept: 'application/octet-stream' },
-            body: JSON.stringify({ method: 'arap', roi, iterations: 5, drag: `s${s}`,
-              handles: [{ vertex: center, position: [0, 0.001 * frame, 0] }] }) });
-          if (response.status !== 200) assert.fail(`edit: ${response.status} ${await response.text()}`);
-          await response.arrayBuffer();
+    await Promise.all(
+      Array.from({ length: 8 }, async () => {
+        while (next < 40) {
+          const s = next++;
+          const center = (s * 7919) % mesh.vertices;
+          const roi = { center, radius: diagonal * (0.3 + 0.04 * (s % 5)) };
+          for (let frame = 1; frame <= 3; ++frame) {
+            const response = await api(`/api/meshes/${mesh.id}/edit`, {
+              method: 'POST',
+              headers: { Accept: 'application/octet-stream' },
+              body: JSON.stringify({
+                method: 'arap',
+                roi,
+                iterations: 5,
+                drag: `s${s}`,
+                handles: [{ vertex: center, position: [0, 0.001 * frame, 0] }],
+              }),
+            });
+            if (response.status !== 200)
+              assert.fail(`edit: ${response.status} ${await response.text()}`);
+            await response.arrayBuffer();
+          }
         }
-      }
-    }));
-    await new Promise((r) => setTimeout(r, 2500));  // the trimmer runs once a second
+      }),
+    );
+    await new Promise((r) => setTimeout(r, 2500)); // the trimmer runs once a second
     const after = await rss();
     const grown = (after - before) / 2 ** 20;
     assert.ok(grown < 16 + 24, `RSS grew by ${grown.toFixed(0)} MB with a 16 MB cache budget`);

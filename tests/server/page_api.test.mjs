@@ -6,7 +6,8 @@ import assert from 'node:assert/strict';
 import { startServer, client, json, expectError, meshBytes, waitForJob } from './harness.mjs';
 
 const post = (body, accept) => ({
-  method: 'POST', body: typeof body === 'string' ? body : JSON.stringify(body),
+  method: 'POST',
+  body: typeof body === 'string' ? body : JSON.stringify(body),
   headers: accept ? { Accept: accept } : {},
 });
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
@@ -22,12 +23,23 @@ before(async () => {
   server = await startServer();
   api = client(server);
 });
-after(async () => { await server.stop(); });
+after(async () => {
+  await server.stop();
+});
 
 async function objOf(id) {
   const lines = (await (await api(`/api/meshes/${id}/mesh.obj`)).text()).split('\n');
-  const vertices = lines.filter((l) => l.startsWith('v ')).map((l) => l.split(' ').slice(1).map(Number));
-  const faces = lines.filter((l) => l.startsWith('f ')).map((l) => l.split(' ').slice(1).map((t) => Number(t.split('/')[0]) - 1));
+  const vertices = lines
+    .filter((l) => l.startsWith('v '))
+    .map((l) => l.split(' ').slice(1).map(Number));
+  const faces = lines
+    .filter((l) => l.startsWith('f '))
+    .map((l) =>
+      l
+        .split(' ')
+        .slice(1)
+        .map((t) => Number(t.split('/')[0]) - 1),
+    );
   return { vertices, faces };
 }
 
@@ -41,7 +53,10 @@ test('a running block-method job serves the pairs locked so far, and they are th
   // nefertiti (50k vertices) at k = 200 takes seconds, long enough to watch it fill up.
   const mesh = await upload(api, 'nefertiti.obj');
   const spectrumUrl = `/api/meshes/${mesh.id}/spectra/cotan`;
-  const started = await json(await api(`/api/meshes/${mesh.id}/spectra`, post({ laplacian: 'cotan', k: 200 })), 202);
+  const started = await json(
+    await api(`/api/meshes/${mesh.id}/spectra`, post({ laplacian: 'cotan', k: 200 })),
+    202,
+  );
   const jobUrl = started.job.url;
   assert.equal(started.job.pairs, 0);
 
@@ -74,7 +89,9 @@ test('a running block-method job serves the pairs locked so far, and they are th
   const job = await json(await api(jobUrl), 200);
   assert.equal(job.state, 'running');
   assert.ok(job.pairs >= k && job.pairs < 200, `job pairs ${job.pairs}, partial k ${k}`);
-  const phi1 = await float32(await api(`${spectrumUrl}/eigenvectors/1`, { headers: { Accept: 'application/octet-stream' } }));
+  const phi1 = await float32(
+    await api(`${spectrumUrl}/eigenvectors/1`, { headers: { Accept: 'application/octet-stream' } }),
+  );
   assert.equal(phi1.length, mesh.vertices);
   const last = await json(await api(`${spectrumUrl}/eigenvectors/${k - 1}`), 200);
   assert.equal(last.values.length, mesh.vertices);
@@ -82,15 +99,28 @@ test('a running block-method job serves the pairs locked so far, and they are th
   assert.equal(glb.status, 200);
   assert.equal(glb.headers.get('content-type'), 'model/gltf-binary');
   await glb.arrayBuffer();
-  const lowpass = await json(await api(`/api/meshes/${mesh.id}/filter`, post({ type: 'lowpass', k }, 'application/json')), 200);
+  const lowpass = await json(
+    await api(`/api/meshes/${mesh.id}/filter`, post({ type: 'lowpass', k }, 'application/json')),
+    200,
+  );
   assert.equal(lowpass.positions.length, mesh.vertices);
-  const heat = await api(`/api/meshes/${mesh.id}/filter`, post({ type: 'heat', t: 1e-4 }, 'application/octet-stream'));
+  const heat = await api(
+    `/api/meshes/${mesh.id}/filter`,
+    post({ type: 'heat', t: 1e-4 }, 'application/octet-stream'),
+  );
   assert.equal((await float32(heat)).length, 3 * mesh.vertices);
   const beyond = await api(`${spectrumUrl}/eigenvectors/199`);
-  const tooMany = await api(`/api/meshes/${mesh.id}/filter`, post({ type: 'lowpass', k: 200 }, 'application/json'));
+  const tooMany = await api(
+    `/api/meshes/${mesh.id}/filter`,
+    post({ type: 'lowpass', k: 200 }, 'application/json'),
+  );
   // Still partial after these requests, so they were all served by a partial basis.
   const after = await json(await api(spectrumUrl), 200);
-  assert.equal(after.complete, false, 'the job finished during the test; the partial checks prove nothing');
+  assert.equal(
+    after.complete,
+    false,
+    'the job finished during the test; the partial checks prove nothing',
+  );
   assert.ok(after.k >= k);
   await expectError(beyond, 404, 'not_found');
   await expectError(tooMany, 409, 'spectrum_required');
@@ -105,10 +135,15 @@ test('a running block-method job serves the pairs locked so far, and they are th
   const scale = final.eigenvalues[1];
   partial.eigenvalues.forEach((value, i) => {
     const expected = final.eigenvalues[i];
-    assert.ok(Math.abs(value - expected) <= 1e-8 * Math.max(Math.abs(expected), scale), `λ${i}: ${value} vs ${expected}`);
+    assert.ok(
+      Math.abs(value - expected) <= 1e-8 * Math.max(Math.abs(expected), scale),
+      `λ${i}: ${value} vs ${expected}`,
+    );
   });
   // The eigenvector read from the partial basis is the final one.
-  const finalPhi1 = await float32(await api(`${spectrumUrl}/eigenvectors/1`, { headers: { Accept: 'application/octet-stream' } }));
+  const finalPhi1 = await float32(
+    await api(`${spectrumUrl}/eigenvectors/1`, { headers: { Accept: 'application/octet-stream' } }),
+  );
   const size = finalPhi1.reduce((m, v) => Math.max(m, Math.abs(v)), 0);
   const sign = Math.sign(phi1.reduce((s, v, i) => s + v * finalPhi1[i], 0));
   phi1.forEach((v, i) => assert.ok(Math.abs(sign * v - finalPhi1[i]) <= 1e-5 * size, `φ1[${i}]`));
@@ -154,15 +189,20 @@ function within(mesh, center, radius) {
   distance[center] = 0;
   for (;;) {
     let best = -1;
-    for (let v = 0; v < n; v++) if (!done[v] && distance[v] <= radius && (best < 0 || distance[v] < distance[best])) best = v;
+    for (let v = 0; v < n; v++)
+      if (!done[v] && distance[v] <= radius && (best < 0 || distance[v] < distance[best])) best = v;
     if (best < 0) break;
     done[best] = true;
     for (const w of neighbours[best]) {
-      const d = distance[best] + Math.hypot(...mesh.vertices[best].map((x, c) => x - mesh.vertices[w][c]));
+      const d =
+        distance[best] + Math.hypot(...mesh.vertices[best].map((x, c) => x - mesh.vertices[w][c]));
       if (d < distance[w]) distance[w] = d;
     }
   }
-  return distance.map((d, v) => [d, v]).filter(([d]) => d <= radius).map(([, v]) => v);
+  return distance
+    .map((d, v) => [d, v])
+    .filter(([d]) => d <= radius)
+    .map(([, v]) => v);
 }
 
 test('ROI route: the vertices within the radius along edges, as JSON or uint32', async () => {
@@ -180,18 +220,32 @@ test('ROI route: the vertices within the radius along edges, as JSON or uint32',
   const raw = await api(roiUrl, post({ center: 261, radius: 0.4 }, 'application/octet-stream'));
   assert.equal(raw.headers.get('content-type'), 'application/octet-stream');
   assert.deepEqual(Array.from(new Uint32Array(await raw.arrayBuffer())), body.vertices);
-  assert.deepEqual((await json(await api(roiUrl, post({ center: 5, radius: 0 })), 200)).vertices, [5]);
+  assert.deepEqual(
+    (await json(await api(roiUrl, post({ center: 5, radius: 0 })), 200)).vertices,
+    [5],
+  );
 
-  for (const bad of [{ center: 261 }, { radius: 0.4 }, { center: 261, radius: -1 }, { center: 261, radius: 'far' },
-    { center: mesh.vertices, radius: 0.1 }, { center: -1, radius: 0.1 }, { center: 1.5, radius: 0.1 },
-    { center: 261, radius: 0.4, anchors: [] }]) {
+  for (const bad of [
+    { center: 261 },
+    { radius: 0.4 },
+    { center: 261, radius: -1 },
+    { center: 261, radius: 'far' },
+    { center: mesh.vertices, radius: 0.1 },
+    { center: -1, radius: 0.1 },
+    { center: 1.5, radius: 0.1 },
+    { center: 261, radius: 0.4, anchors: [] },
+  ]) {
     await expectError(await api(roiUrl, post(bad)), 422, 'invalid_parameter');
   }
   await expectError(await api(roiUrl, post('[1]')), 400, 'invalid_json');
-  await expectError(await api(`/api/meshes/${'c'.repeat(32)}/roi`, post({ center: 1, radius: 1 })), 404, 'not_found');
+  await expectError(
+    await api(`/api/meshes/${'c'.repeat(32)}/roi`, post({ center: 1, radius: 1 })),
+    404,
+    'not_found',
+  );
 });
 
-test('edits can answer only the ROI rows, in the ROI route\'s order, as float32 or JSON', async () => {
+test("edits can answer only the ROI rows, in the ROI route's order, as float32 or JSON", async () => {
   const mesh = await upload(api, 'spot_low_resolution.obj');
   const geometry = await objOf(mesh.id);
   const edit = (body, accept) => api(`/api/meshes/${mesh.id}/edit`, post(body, accept));
@@ -199,7 +253,12 @@ test('edits can answer only the ROI rows, in the ROI route\'s order, as float32 
   const { vertices: roi } = await json(await api(`/api/meshes/${mesh.id}/roi`, post(ball)), 200);
   const target = geometry.vertices[261].map((x, c) => x + (c === 1 ? 0.1 : 0));
   for (const method of ['laplacian', 'arap']) {
-    const request = { method, roi: ball, handles: [{ vertex: 261, position: target }], iterations: method === 'arap' ? 3 : undefined };
+    const request = {
+      method,
+      roi: ball,
+      handles: [{ vertex: 261, position: target }],
+      iterations: method === 'arap' ? 3 : undefined,
+    };
     const full = await edit(request, 'application/json');
     assert.equal(full.headers.get('x-roi-count'), String(roi.length));
     const all = (await json(full, 200)).positions;
@@ -208,32 +267,69 @@ test('edits can answer only the ROI rows, in the ROI route\'s order, as float32 
     const rows = await json(answer, 200);
     assert.deepEqual(Object.keys(rows).sort(), ['positions', 'vertices']);
     assert.deepEqual(rows.vertices, roi);
-    assert.deepEqual(rows.positions, roi.map((v) => all[v]), method);
-    const raw = await float32(await edit({ ...request, answer: 'roi' }, 'application/octet-stream'));
+    assert.deepEqual(
+      rows.positions,
+      roi.map((v) => all[v]),
+      method,
+    );
+    const raw = await float32(
+      await edit({ ...request, answer: 'roi' }, 'application/octet-stream'),
+    );
     assert.equal(raw.length, 3 * roi.length);
     roi.forEach((v, i) => all[v].forEach((x, c) => assert.equal(raw[3 * i + c], Math.fround(x))));
     // "all" is the default and answers every vertex.
-    assert.equal((await float32(await edit({ ...request, answer: 'all' }, 'application/octet-stream'))).length, 3 * mesh.vertices);
-    await expectError(await edit({ ...request, answer: 'roi' }, 'model/gltf-binary'), 422, 'invalid_parameter');
+    assert.equal(
+      (await float32(await edit({ ...request, answer: 'all' }, 'application/octet-stream'))).length,
+      3 * mesh.vertices,
+    );
+    await expectError(
+      await edit({ ...request, answer: 'roi' }, 'model/gltf-binary'),
+      422,
+      'invalid_parameter',
+    );
     await expectError(await edit({ ...request, answer: 'roi' }), 422, 'invalid_parameter');
-    await expectError(await edit({ ...request, answer: 'some' }, 'application/json'), 422, 'invalid_parameter');
-    await expectError(await edit({ ...request, answer: 1 }, 'application/json'), 422, 'invalid_parameter');
+    await expectError(
+      await edit({ ...request, answer: 'some' }, 'application/json'),
+      422,
+      'invalid_parameter',
+    );
+    await expectError(
+      await edit({ ...request, answer: 1 }, 'application/json'),
+      422,
+      'invalid_parameter',
+    );
   }
   // An explicit ROI list, unsorted with repeats: the answer's ids are ascending and unique.
   const list = [265, 261, 262, 263, 261, 264];
-  const rows = await json(await edit({ method: 'laplacian', roi: list, handles: [{ vertex: 261, position: target }], answer: 'roi' },
-    'application/json'), 200);
+  const rows = await json(
+    await edit(
+      {
+        method: 'laplacian',
+        roi: list,
+        handles: [{ vertex: 261, position: target }],
+        answer: 'roi',
+      },
+      'application/json',
+    ),
+    200,
+  );
   assert.deepEqual(rows.vertices, [261, 262, 263, 264, 265]);
 });
 
 test('ARAP answers depend only on the request; a named drag continues from its last frame', async () => {
   const mesh = await upload(api, 'hand_lowres.obj');
   const geometry = await objOf(mesh.id);
-  const edit = async (body) => (await json(await api(`/api/meshes/${mesh.id}/edit`, post(body, 'application/json')), 200)).positions;
+  const edit = async (body) =>
+    (await json(await api(`/api/meshes/${mesh.id}/edit`, post(body, 'application/json')), 200))
+      .positions;
   const handle = 200;
   const moved = (dx, dy) => geometry.vertices[handle].map((x, c) => x + [dx, dy, 0][c]);
   const request = (position, extra = {}) => ({
-    method: 'arap', roi: { center: handle, radius: 0.1 }, handles: [{ vertex: handle, position }], iterations: 2, ...extra,
+    method: 'arap',
+    roi: { center: handle, radius: 0.1 },
+    handles: [{ vertex: handle, position }],
+    iterations: 2,
+    ...extra,
   });
   const A = moved(0.03, 0.02);
   const B = moved(-0.04, 0.01);
@@ -251,8 +347,12 @@ test('ARAP answers depend only on the request; a named drag continues from its l
   await edit(request(B));
   const frame2 = await edit(request(A, { drag: 'drag-1' }));
   const converged = await edit(request(A, { iterations: 200 }));
-  const distance = (x) => Math.max(...x.map((p, i) => Math.hypot(...p.map((v, c) => v - converged[i][c]))));
-  assert.ok(distance(frame2) < 0.5 * distance(frame1), `frame 1 ${distance(frame1)}, frame 2 ${distance(frame2)} from converged`);
+  const distance = (x) =>
+    Math.max(...x.map((p, i) => Math.hypot(...p.map((v, c) => v - converged[i][c]))));
+  assert.ok(
+    distance(frame2) < 0.5 * distance(frame1),
+    `frame 1 ${distance(frame1)}, frame 2 ${distance(frame2)} from converged`,
+  );
   // Replayed from rest, the same two frames give the same answers.
   const replay1 = await edit(request(A, { drag: 'drag-3' }));
   const replay2 = await edit(request(A, { drag: 'drag-3' }));
@@ -260,10 +360,18 @@ test('ARAP answers depend only on the request; a named drag continues from its l
   assert.deepEqual(replay2, frame2);
 
   for (const drag of ['', 'x'.repeat(65), 'tab\there', 'é', 7, null]) {
-    await expectError(await api(`/api/meshes/${mesh.id}/edit`, post(request(A, { drag }), 'application/json')), 422, 'invalid_parameter');
+    await expectError(
+      await api(`/api/meshes/${mesh.id}/edit`, post(request(A, { drag }), 'application/json')),
+      422,
+      'invalid_parameter',
+    );
   }
   assert.equal((await edit(request(A, { drag: 'x'.repeat(64) }))).length, mesh.vertices);
   // The Laplacian method has no warm start; a drag name is accepted and changes nothing.
-  const linear = { method: 'laplacian', roi: { center: handle, radius: 0.1 }, handles: [{ vertex: handle, position: A }] };
+  const linear = {
+    method: 'laplacian',
+    roi: { center: handle, radius: 0.1 },
+    handles: [{ vertex: handle, position: A }],
+  };
   assert.deepEqual(await edit({ ...linear, drag: 'drag-1' }), await edit(linear));
 });

@@ -12,7 +12,9 @@ before(async () => {
   server = await startServer({ args: ['--token', token, '--max-k', '5000'] });
   api = client(server, { token });
 });
-after(async () => { await server.stop(); });
+after(async () => {
+  await server.stop();
+});
 
 // The server is shared by the tests: an upload may find its bytes stored already.
 const upload = async (api, name, bytes = meshBytes(name)) => {
@@ -28,10 +30,18 @@ function raw(text, waitMs = 5000) {
   return new Promise((resolve, reject) => {
     let answer = '';
     const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(text));
-    const timer = setTimeout(() => { socket.destroy(); resolve({ answer, closed: false }); }, waitMs);
-    socket.on('data', (chunk) => { answer += chunk; });
+    const timer = setTimeout(() => {
+      socket.destroy();
+      resolve({ answer, closed: false });
+    }, waitMs);
+    socket.on('data', (chunk) => {
+      answer += chunk;
+    });
     socket.on('error', reject);
-    socket.on('close', () => { clearTimeout(timer); resolve({ answer, closed: true }); });
+    socket.on('close', () => {
+      clearTimeout(timer);
+      resolve({ answer, closed: true });
+    });
   });
 }
 const statuses = (answer) => [...answer.matchAll(/HTTP\/1\.1 (\d{3}) /g)].map((m) => Number(m[1]));
@@ -70,7 +80,9 @@ test('a wrong method on a known route is a 405 with Allow', async () => {
   // A POST without Content-Length or Transfer-Encoding has no body (it used to be read until the
   // 3 s read timeout).
   const start = Date.now();
-  const { answer } = await raw(`POST /api/meshes HTTP/1.1\r\nHost: x\r\n${auth}Connection: close\r\n\r\n`);
+  const { answer } = await raw(
+    `POST /api/meshes HTTP/1.1\r\nHost: x\r\n${auth}Connection: close\r\n\r\n`,
+  );
   assert.deepEqual(statuses(answer), [400], answer);
   assert.match(answer, /the upload is empty/);
   assert.ok(Date.now() - start < 2000, `answered after ${Date.now() - start} ms`);
@@ -96,7 +108,8 @@ test('a request with both Content-Length and Transfer-Encoding is a 400 and ends
   // The classic smuggling shape: whatever follows must not be answered as a second request.
   const { answer, closed } = await raw(
     `POST /api/meshes HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: 5\r\nTransfer-Encoding: chunked\r\n\r\n` +
-    '0\r\n\r\nGET /api/health HTTP/1.1\r\nHost: x\r\n\r\n');
+      '0\r\n\r\nGET /api/health HTTP/1.1\r\nHost: x\r\n\r\n',
+  );
   assert.ok(closed);
   assert.deepEqual(statuses(answer), [400], answer);
   assert.match(answer, /"invalid_request"/);
@@ -128,20 +141,35 @@ test('GET /api/meshes pages with limit and an opaque cursor', async () => {
   assert.deepEqual(seen, order);
   for (const bad of ['limit=0', 'limit=1001', 'limit=x', 'cursor=abc', `cursor=${'z'.repeat(48)}`])
     await expectError(await api(`/api/meshes?${bad}`), 422, 'invalid_parameter');
-  assert.equal((await json(await api('/api/meshes?limit=1000'), 200)).meshes.length, order.length - 1);
+  assert.equal(
+    (await json(await api('/api/meshes?limit=1000'), 200)).meshes.length,
+    order.length - 1,
+  );
 });
 
 test('a k the mesh cannot have is refused when posted, naming its limit', async () => {
   // With --max-k 5000 a k over half the vertices used to be accepted and fail in the job.
   const mesh = await upload(api, 'fandisk.obj');
   const limit = Math.floor(mesh.vertices / 2);
-  const error = await expectError(await api(`/api/meshes/${mesh.id}/spectra`, {
-    method: 'POST', body: JSON.stringify({ laplacian: 'graph', k: limit + 1 }) }), 422, 'invalid_parameter');
+  const error = await expectError(
+    await api(`/api/meshes/${mesh.id}/spectra`, {
+      method: 'POST',
+      body: JSON.stringify({ laplacian: 'graph', k: limit + 1 }),
+    }),
+    422,
+    'invalid_parameter',
+  );
   assert.match(error.message, new RegExp(`at most ${limit} eigenpairs`));
   assert.match(error.message, /--max-k 5000/);
-  const small = await upload(api, 'hand_lowres.obj');  // solved densely: up to vertices - 1
-  const dense = await expectError(await api(`/api/meshes/${small.id}/spectra`, {
-    method: 'POST', body: JSON.stringify({ k: small.vertices }) }), 422, 'invalid_parameter');
+  const small = await upload(api, 'hand_lowres.obj'); // solved densely: up to vertices - 1
+  const dense = await expectError(
+    await api(`/api/meshes/${small.id}/spectra`, {
+      method: 'POST',
+      body: JSON.stringify({ k: small.vertices }),
+    }),
+    422,
+    'invalid_parameter',
+  );
   assert.match(dense.message, new RegExp(`at most ${small.vertices - 1} eigenpairs`));
   const jobs = (await (await api('/metrics')).text()).match(/^lapmesh_jobs\{.*\} [1-9]/m);
   assert.equal(jobs, null, 'no job was started');
@@ -154,13 +182,20 @@ test('a request header must be complete within 10 s, however slowly it trickles'
   const socket = net.connect({ host: hostname, port: Number(port) });
   socket.on('error', () => {});
   let answer = '';
-  socket.on('data', (chunk) => { answer += chunk; });
+  socket.on('data', (chunk) => {
+    answer += chunk;
+  });
   const closed = new Promise((resolve) => socket.on('close', resolve));
   socket.write('GET /api/health HTTP/1.1\r\nHost: x\r\n');
   const start = Date.now();
-  const trickle = setInterval(() => { if (!socket.destroyed) socket.write('X-Slow: 1\r\n'); }, 1000);
+  const trickle = setInterval(() => {
+    if (!socket.destroyed) socket.write('X-Slow: 1\r\n');
+  }, 1000);
   try {
-    const outcome = await Promise.race([closed.then(() => 'closed'), new Promise((r) => setTimeout(() => r('open'), 16000))]);
+    const outcome = await Promise.race([
+      closed.then(() => 'closed'),
+      new Promise((r) => setTimeout(() => r('open'), 16000)),
+    ]);
     assert.equal(outcome, 'closed', 'the trickling connection is still open');
   } finally {
     clearInterval(trickle);
@@ -176,27 +211,35 @@ test('a request header must be complete within 10 s, however slowly it trickles'
 test('a 401 to a request with a body closes the connection instead of reading the body as a request', async () => {
   // The unread body used to be parsed as the next request: a 400 followed the 401.
   const body = '{"type": "lowpass", "k": 3}';
-  const { answer, closed } = await raw(`POST /api/meshes/0123456789abcdef0123456789abcdef/filter HTTP/1.1\r\nHost: x\r\n`
-    + `Authorization: Bearer wrong\r\nContent-Length: ${body.length}\r\n\r\n${body}`);
+  const { answer, closed } = await raw(
+    `POST /api/meshes/0123456789abcdef0123456789abcdef/filter HTTP/1.1\r\nHost: x\r\n` +
+      `Authorization: Bearer wrong\r\nContent-Length: ${body.length}\r\n\r\n${body}`,
+  );
   assert.ok(closed);
   assert.deepEqual(statuses(answer), [401], answer);
   assert.match(answer, /\r\nConnection: close\r\n/i);
   // Without a body the connection stays open for the next request.
-  const { answer: two } = await raw('GET /api/meshes HTTP/1.1\r\nHost: x\r\n\r\n'
-    + `GET /api/health HTTP/1.1\r\nHost: x\r\n${auth}Connection: close\r\n\r\n`);
+  const { answer: two } = await raw(
+    'GET /api/meshes HTTP/1.1\r\nHost: x\r\n\r\n' +
+      `GET /api/health HTTP/1.1\r\nHost: x\r\n${auth}Connection: close\r\n\r\n`,
+  );
   assert.deepEqual(statuses(two), [401, 200], two);
 });
 
 test('a request header over 64 KiB is a 431, and the connection closes', async () => {
   // The poller buffers a header until it is whole: the buffer, not the client, sets the bound.
-  const { answer, closed } = await raw(`GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: ${'a'.repeat(70000)}\r\n\r\n`);
+  const { answer, closed } = await raw(
+    `GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: ${'a'.repeat(70000)}\r\n\r\n`,
+  );
   assert.ok(closed);
   assert.deepEqual(statuses(answer), [431], answer);
   assert.match(answer, /"header_too_large"/);
   assert.match(answer, /\r\nServer-Timing: handler;dur=0\r\n/);
   // The same rule for a request pipelined behind another one.
-  const { answer: two } = await raw(`GET /api/health HTTP/1.1\r\nHost: x\r\n${auth}\r\n`
-    + `GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: ${'a'.repeat(70000)}\r\n\r\n`);
+  const { answer: two } = await raw(
+    `GET /api/health HTTP/1.1\r\nHost: x\r\n${auth}\r\n` +
+      `GET /api/health HTTP/1.1\r\nHost: x\r\nX-Big: ${'a'.repeat(70000)}\r\n\r\n`,
+  );
   assert.deepEqual(statuses(two), [200, 431], two);
   assert.equal((await json(await api('/api/health'), 200)).status, 'ok');
 });
@@ -205,7 +248,8 @@ test('a body announced over --max-upload-mb is refused before it is read', async
   // httplib read and dropped all of it first, at the client's pace, holding a connection slot.
   const start = Date.now();
   const { answer, closed } = await raw(
-    `POST /api/meshes HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: ${300 << 20}\r\n\r\nv 0 0 0\n`);
+    `POST /api/meshes HTTP/1.1\r\nHost: x\r\n${auth}Content-Length: ${300 << 20}\r\n\r\nv 0 0 0\n`,
+  );
   assert.ok(closed);
   assert.deepEqual(statuses(answer), [413], answer);
   assert.match(answer, /"too_large"/);

@@ -3,11 +3,20 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
-import { startServer, client, json, expectError, meshBytes, tempDir, waitForJob } from './harness.mjs';
+import {
+  startServer,
+  client,
+  json,
+  expectError,
+  meshBytes,
+  tempDir,
+  waitForJob,
+} from './harness.mjs';
 
 // spot_low_resolution.obj (829 vertices, 1,654 triangles) with every corner its own vertex.
 function splitObj(name) {
-  const vertices = [], lines = [];
+  const vertices = [],
+    lines = [];
   let corner = 0;
   for (const line of meshBytes(name).toString().split('\n')) {
     const parts = line.trim().split(/\s+/);
@@ -31,7 +40,8 @@ test('uploads are welded unless weld says otherwise, and read back alike after a
   let server = await startServer({ dataDir });
   let api = client(server);
   const bytes = splitObj('spot_low_resolution.obj');
-  const post = (query, body = bytes) => api(`/api/meshes?name=split.obj${query}`, { method: 'POST', body });
+  const post = (query, body = bytes) =>
+    api(`/api/meshes?name=split.obj${query}`, { method: 'POST', body });
   const welded = await json(await post(''), 201);
   assert.equal(welded.vertices, 829);
   assert.equal(welded.welded_vertices, 3 * 1654 - 829);
@@ -39,7 +49,7 @@ test('uploads are welded unless weld says otherwise, and read back alike after a
   assert.equal(welded.weld, 'exact');
   assert.equal((await json(await post('&weld=exact'), 200)).id, welded.id);
   const kept = await json(await post('&weld=off'), 201);
-  assert.notEqual(kept.id, welded.id);  // one file, two meshes
+  assert.notEqual(kept.id, welded.id); // one file, two meshes
   assert.equal(kept.vertices, 3 * 1654);
   assert.equal(kept.welded_vertices, 0);
   assert.equal(kept.components, 1654);
@@ -67,9 +77,13 @@ test('uploads are welded unless weld says otherwise, and read back alike after a
     assert.equal(await (await api(`/api/meshes/${mesh.id}/mesh.obj`)).text(), before[mesh.id]);
   }
   // The split mesh's 1,654 components: k = 20 is twenty indicator functions, answered at once.
-  const { job } = await json(await api(`/api/meshes/${kept.id}/spectra`, {
-    method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: 20 }),
-  }), 202);
+  const { job } = await json(
+    await api(`/api/meshes/${kept.id}/spectra`, {
+      method: 'POST',
+      body: JSON.stringify({ laplacian: 'cotan', k: 20 }),
+    }),
+    202,
+  );
   assert.equal((await waitForJob(api, job.url, 30000)).state, 'done');
   const spectrum = await json(await api(`/api/meshes/${kept.id}/spectra/cotan`), 200);
   assert.deepEqual(spectrum.eigenvalues, new Array(20).fill(0));

@@ -17,7 +17,10 @@ export async function validateGlb(bytes, uri = 'input.glb') {
 
 function describe(report) {
   return report.issues.messages
-    .map((m) => `  ${['error', 'warning', 'info', 'hint'][m.severity]} ${m.code} ${m.pointer ?? ''}: ${m.message}`)
+    .map(
+      (m) =>
+        `  ${['error', 'warning', 'info', 'hint'][m.severity]} ${m.code} ${m.pointer ?? ''}: ${m.message}`,
+    )
     .join('\n');
 }
 

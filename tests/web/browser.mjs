@@ -7,25 +7,36 @@ import assert from 'node:assert/strict';
 import { chromium } from 'playwright-core';
 import { startServer, sourceDir } from '../server/harness.mjs';
 
-export const outputDir = process.env.LAPMESH_WEB_TEST_OUTPUT ?? path.join(sourceDir, 'build', 'web-test-output');
+export const outputDir =
+  process.env.LAPMESH_WEB_TEST_OUTPUT ?? path.join(sourceDir, 'build', 'web-test-output');
 fs.mkdirSync(outputDir, { recursive: true });
 
 const executablePath = process.env.LAPMESH_CHROMIUM ?? '/usr/bin/chromium';
 
 // The page loads its test hook (web/js/test-hook.js: window.lapmesh, what the tests read) only
 // when this is set before its scripts run.
-const loadTestHook = () => { window.lapmeshTestHook = true; };
+const loadTestHook = () => {
+  window.lapmeshTestHook = true;
+};
 
 // Starts a server (serving this source tree's web/) and a browser page at 1280×800 (or
 // `viewport`) with the page's test hook; answers {server, browser, page, close}. Pages from
 // browser.newPage() get the test hook too.
-export async function openPage({ args = [], viewport = { width: 1280, height: 800 }, hash = '' } = {}) {
+export async function openPage({
+  args = [],
+  viewport = { width: 1280, height: 800 },
+  hash = '',
+} = {}) {
   const server = await startServer({ args: ['--web-dir', path.join(sourceDir, 'web'), ...args] });
   const browser = await chromium.launch({
     executablePath,
     headless: true,
     // Chromium's sandbox cannot start as root (CI, containers); elsewhere it stays on.
-    args: ['--use-angle=swiftshader', '--enable-unsafe-swiftshader', ...(process.getuid?.() === 0 ? ['--no-sandbox'] : [])],
+    args: [
+      '--use-angle=swiftshader',
+      '--enable-unsafe-swiftshader',
+      ...(process.getuid?.() === 0 ? ['--no-sandbox'] : []),
+    ],
   });
   const newPage = browser.newPage.bind(browser);
   browser.newPage = async (options) => {
@@ -38,12 +49,15 @@ export async function openPage({ args = [], viewport = { width: 1280, height: 80
   page.setDefaultNavigationTimeout(120000);
   const problems = [];
   page.on('pageerror', (error) => problems.push(`page error: ${error.message}`));
-  page.on('console', (message) => { if (message.type() === 'error') problems.push(`console: ${message.text()}`); });
+  page.on('console', (message) => {
+    if (message.type() === 'error') problems.push(`console: ${message.text()}`);
+  });
   await page.goto(`${server.url}/${hash}`);
   // Until the page has listed the stored meshes it may still open "the only stored mesh" by
   // itself: wait, so that what a test uploads next is opened only when the test says so. (With
   // --token the page first waits for the token the test types.)
-  if (!args.includes('--token')) await page.waitForFunction(() => window.lapmesh?.ready === true, null, { timeout: 120000 });
+  if (!args.includes('--token'))
+    await page.waitForFunction(() => window.lapmesh?.ready === true, null, { timeout: 120000 });
   return {
     server,
     browser,
@@ -74,7 +88,8 @@ export async function waitForState(page, predicate, { timeoutMs = 60000, what = 
 }
 
 // Waits until no request of the page is in flight or waiting.
-export const settled = (page, what = 'the page to settle') => waitForState(page, (s) => !s.busy, { what });
+export const settled = (page, what = 'the page to settle') =>
+  waitForState(page, (s) => !s.busy, { what });
 
 export async function screenshot(page, name) {
   const file = path.join(outputDir, `${name}.png`);
@@ -94,11 +109,18 @@ export async function viewPixels(page) {
     const g = canvas.getContext('2d');
     g.drawImage(bitmap, 0, 0);
     const all = g.getImageData(0, 0, bitmap.width, bitmap.height).data;
-    const w = Math.floor(bitmap.width / 2), h = Math.floor(bitmap.height / 2);
+    const w = Math.floor(bitmap.width / 2),
+      h = Math.floor(bitmap.height / 2);
     const out = new Uint8Array(w * h * 4);
-    for (let y = 0; y < h; ++y) for (let x = 0; x < w; ++x) out.set(all.subarray(((2 * y) * bitmap.width + 2 * x) * 4, ((2 * y) * bitmap.width + 2 * x) * 4 + 4), (y * w + x) * 4);
+    for (let y = 0; y < h; ++y)
+      for (let x = 0; x < w; ++x)
+        out.set(
+          all.subarray((2 * y * bitmap.width + 2 * x) * 4, (2 * y * bitmap.width + 2 * x) * 4 + 4),
+          (y * w + x) * 4,
+        );
     let text = '';
-    for (let i = 0; i < out.length; i += 8192) text += String.fromCharCode(...out.subarray(i, i + 8192));
+    for (let i = 0; i < out.length; i += 8192)
+      text += String.fromCharCode(...out.subarray(i, i + 8192));
     return { width: w, height: h, base64: btoa(text) };
   }, png.toString('base64'));
   return { width, height, data: new Uint8Array(Buffer.from(base64, 'base64')) };
@@ -109,29 +131,47 @@ export async function uploadThroughInput(page, file) {
 }
 
 export function assertNoProblems(problems) {
-  assert.deepEqual(problems.filter((p) => !/Failed to load resource/.test(p)), []);
+  assert.deepEqual(
+    problems.filter((p) => !/Failed to load resource/.test(p)),
+    [],
+  );
 }
 
 export function closeTo(actual, expected, tolerance, message) {
-  assert.ok(Math.abs(actual - expected) <= tolerance, `${message}: ${actual} vs ${expected} (± ${tolerance})`);
+  assert.ok(
+    Math.abs(actual - expected) <= tolerance,
+    `${message}: ${actual} vs ${expected} (± ${tolerance})`,
+  );
 }
 
 // 4×4 column-major matrix times (x, y, z, w).
-export const applyMatrix = (m, [x, y, z, w]) => [0, 1, 2, 3].map((r) => m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r] * w);
+export const applyMatrix = (m, [x, y, z, w]) =>
+  [0, 1, 2, 3].map((r) => m[r] * x + m[4 + r] * y + m[8 + r] * z + m[12 + r] * w);
 
 // Page (CSS pixel) position and depth of a world point, with the page's camera (state().camera).
 export function project(camera, p) {
   const view = applyMatrix(camera.matrixWorldInverse, [...p, 1]);
   const clip = applyMatrix(camera.projectionMatrix, view);
   const [x, y] = [clip[0] / clip[3], clip[1] / clip[3]];
-  return { x: camera.rect.left + (x + 1) / 2 * camera.rect.width, y: camera.rect.top + (1 - y) / 2 * camera.rect.height, depth: -view[2] };
+  return {
+    x: camera.rect.left + ((x + 1) / 2) * camera.rect.width,
+    y: camera.rect.top + ((1 - y) / 2) * camera.rect.height,
+    depth: -view[2],
+  };
 }
 
 // POSTs a JSON body to the page's server and answers the float32 positions it sends back
 // (Accept: application/octet-stream); asserts a 200.
 export async function postFloat32(server, route, body) {
-  const answer = await fetch(server.url + route, { method: 'POST', body: JSON.stringify(body),
-    headers: { Connection: 'close', 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
+  const answer = await fetch(server.url + route, {
+    method: 'POST',
+    body: JSON.stringify(body),
+    headers: {
+      Connection: 'close',
+      'Content-Type': 'application/json',
+      Accept: 'application/octet-stream',
+    },
+  });
   assert.equal(answer.status, 200, `${route} ${JSON.stringify(body)}`);
   return Array.from(new Float32Array(await answer.arrayBuffer()));
 }
@@ -140,7 +180,8 @@ export async function postFloat32(server, route, body) {
 export function assertSamePositions(actual, expected, what) {
   assert.equal(actual.length, expected.length, what);
   let worst = 0;
-  for (let j = 0; j < actual.length; ++j) worst = Math.max(worst, Math.abs(actual[j] - expected[j]));
+  for (let j = 0; j < actual.length; ++j)
+    worst = Math.max(worst, Math.abs(actual[j] - expected[j]));
   assert.ok(worst === 0, `${what}: largest difference ${worst}`);
 }
 

@@ -4,10 +4,25 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes } from '../server/harness.mjs';
-import { openPage, state, waitForState, settled, screenshot, assertNoProblems, closeTo, project, applyMatrix as apply, postFloat32 } from './browser.mjs';
+import {
+  openPage,
+  state,
+  waitForState,
+  settled,
+  screenshot,
+  assertNoProblems,
+  closeTo,
+  project,
+  applyMatrix as apply,
+  postFloat32,
+} from './browser.mjs';
 
 let ctx, id;
-const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+const api = (route, init = {}) =>
+  fetch(ctx.server.url + route, {
+    ...init,
+    headers: { Connection: 'close', ...(init.headers ?? {}) },
+  });
 
 const sub = (a, b) => a.map((v, i) => v - b[i]);
 const dot = (a, b) => a.reduce((s, v, i) => s + v * b[i], 0);
@@ -15,7 +30,10 @@ const norm = (a) => Math.sqrt(dot(a, a));
 
 // Where the ray through page pixel (x, y) meets the camera-facing plane through `point`.
 function onViewPlane(camera, x, y, point) {
-  const ndc = [(x - camera.rect.left) / camera.rect.width * 2 - 1, -((y - camera.rect.top) / camera.rect.height) * 2 + 1];
+  const ndc = [
+    ((x - camera.rect.left) / camera.rect.width) * 2 - 1,
+    -((y - camera.rect.top) / camera.rect.height) * 2 + 1,
+  ];
   const v = apply(camera.projectionMatrixInverse, [ndc[0], ndc[1], 0.5, 1]);
   const world = apply(camera.matrixWorld, [v[0] / v[3], v[1] / v[3], v[2] / v[3], 1]).slice(0, 3);
   const origin = camera.position;
@@ -30,7 +48,8 @@ function onViewPlane(camera, x, y, point) {
 // moved away from `original`; answers the API's positions.
 async function expectApiEdit(positions, body, original) {
   const expected = await postFloat32(ctx.server, `/api/meshes/${id}/edit`, body);
-  let worst = 0, moved = 0;
+  let worst = 0,
+    moved = 0;
   for (let j = 0; j < expected.length; ++j) {
     worst = Math.max(worst, Math.abs(positions[j] - expected[j]));
     moved = Math.max(moved, Math.abs(positions[j] - original[j]));
@@ -42,29 +61,40 @@ async function expectApiEdit(positions, body, original) {
 
 before(async () => {
   ctx = await openPage();
-  const answer = await api('/api/meshes?name=spot_low_resolution.obj', { method: 'POST', body: meshBytes('spot_low_resolution.obj') });
+  const answer = await api('/api/meshes?name=spot_low_resolution.obj', {
+    method: 'POST',
+    body: meshBytes('spot_low_resolution.obj'),
+  });
   id = (await answer.json()).id;
   await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=edit`);
   await waitForState(ctx.page, (s) => s.meshId === id, { what: 'the mesh' });
   await ctx.page.waitForTimeout(200);
 });
-after(async () => { await ctx?.close(); });
+after(async () => {
+  await ctx?.close();
+});
 
-test('pick, drag, the API\'s edit for the same drag, undo', async () => {
+test("pick, drag, the API's edit for the same drag, undo", async () => {
   const { page } = ctx;
   const s0 = await state(page);
   const original = s0.positions;
   const camera = s0.camera;
   // The vertex nearest the camera: nothing hides it.
-  let best = -1, bestDepth = Infinity;
+  let best = -1,
+    bestDepth = Infinity;
   for (let v = 0; v < s0.vertexCount; ++v) {
     const p = project(camera, original.slice(3 * v, 3 * v + 3));
-    if (p.depth < bestDepth) { bestDepth = p.depth; best = v; }
+    if (p.depth < bestDepth) {
+      bestDepth = p.depth;
+      best = v;
+    }
   }
   const vertex = original.slice(3 * best, 3 * best + 3);
   const at = project(camera, vertex);
   await page.mouse.click(at.x, at.y);
-  let s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0, { what: 'the handle' });
+  let s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0, {
+    what: 'the handle',
+  });
   assert.equal(s.handle, best);
   await page.waitForTimeout(100);
   await screenshot(page, 'edit-handle-roi');
@@ -79,15 +109,25 @@ test('pick, drag, the API\'s edit for the same drag, undo', async () => {
   await screenshot(page, 'edit-drag-in-progress');
   await page.mouse.move(to.x, to.y, { steps: 4 });
   await page.mouse.up();
-  s = await waitForState(page, (s) => !s.busy && s.history.length === 2, { what: 'the edit to finish' });
+  s = await waitForState(page, (s) => !s.busy && s.history.length === 2, {
+    what: 'the edit to finish',
+  });
 
   const target = onViewPlane(camera, to.x, to.y, vertex);
   // Chromium keeps pointer coordinates in float32: a few 1e-5 pixels.
   s.handleTarget.forEach((c, i) => closeTo(c, target[i], 1e-6, `handle target ${i}`));
   // The handle vertex is where the drag put it (float32 answer).
-  s.positions.slice(3 * best, 3 * best + 3).forEach((c, i) => closeTo(c, target[i], 1e-5, `handle vertex ${i}`));
+  s.positions
+    .slice(3 * best, 3 * best + 3)
+    .forEach((c, i) => closeTo(c, target[i], 1e-5, `handle vertex ${i}`));
   // The same edit from the API.
-  const body = { method: 'laplacian', laplacian: 'cotan', roi: s.lastEdit.roi, anchors: [], handles: [{ vertex: best, position: target }] };
+  const body = {
+    method: 'laplacian',
+    laplacian: 'cotan',
+    roi: s.lastEdit.roi,
+    anchors: [],
+    handles: [{ vertex: best, position: target }],
+  };
   assert.equal(s.lastEdit.roi.center, best);
   const expected = await expectApiEdit(s.positions, body, original);
   // During the drag the page asked for the ROI's rows only (a named drag) and scattered them.
@@ -118,11 +158,16 @@ test('anchors by shift-click, an ARAP drag', async () => {
   await page.locator('#edit-method').selectOption('arap');
   const s0 = await state(page);
   const camera = s0.camera;
-  const order = [...Array(s0.vertexCount).keys()].map((v) => ({ v, p: project(camera, s0.positions.slice(3 * v, 3 * v + 3)) }))
+  const order = [...Array(s0.vertexCount).keys()]
+    .map((v) => ({ v, p: project(camera, s0.positions.slice(3 * v, 3 * v + 3)) }))
     .sort((a, b) => a.p.depth - b.p.depth);
   const handle = order[0];
   // An anchor: a front vertex 40-80 px away on the screen (inside the ROI, not the handle).
-  const anchor = order.find((o) => Math.hypot(o.p.x - handle.p.x, o.p.y - handle.p.y) > 40 && Math.hypot(o.p.x - handle.p.x, o.p.y - handle.p.y) < 80);
+  const anchor = order.find(
+    (o) =>
+      Math.hypot(o.p.x - handle.p.x, o.p.y - handle.p.y) > 40 &&
+      Math.hypot(o.p.x - handle.p.x, o.p.y - handle.p.y) < 80,
+  );
   await page.mouse.click(handle.p.x, handle.p.y);
   await waitForState(page, (s) => s.handle === handle.v && s.roiCount > 0, { what: 'the handle' });
   await page.keyboard.down('Shift');
@@ -135,12 +180,20 @@ test('anchors by shift-click, an ARAP drag', async () => {
   await page.mouse.down();
   await page.mouse.move(handle.p.x - 40, handle.p.y - 30, { steps: 5 });
   await page.mouse.up();
-  s = await waitForState(page, (s) => !s.busy && s.lastEdit?.method === 'arap' && s.history.index >= 1, { what: 'the ARAP drag' });
+  s = await waitForState(
+    page,
+    (s) => !s.busy && s.lastEdit?.method === 'arap' && s.history.index >= 1,
+    { what: 'the ARAP drag' },
+  );
   assert.equal(s.banner, null);
   assert.deepEqual(s.lastEdit.anchors, [anchor.v]);
   // Anchored and dragged vertices are where they were told to be.
-  s.positions.slice(3 * anchor.v, 3 * anchor.v + 3).forEach((c, i) => closeTo(c, s0.positions[3 * anchor.v + i], 1e-5, `anchor ${i}`));
-  s.positions.slice(3 * handle.v, 3 * handle.v + 3).forEach((c, i) => closeTo(c, s.handleTarget[i], 1e-5, `handle ${i}`));
+  s.positions
+    .slice(3 * anchor.v, 3 * anchor.v + 3)
+    .forEach((c, i) => closeTo(c, s0.positions[3 * anchor.v + i], 1e-5, `anchor ${i}`));
+  s.positions
+    .slice(3 * handle.v, 3 * handle.v + 3)
+    .forEach((c, i) => closeTo(c, s.handleTarget[i], 1e-5, `handle ${i}`));
   await page.waitForTimeout(100);
   await screenshot(page, 'edit-arap-anchor');
   await page.locator('#edit-method').selectOption('laplacian');
@@ -153,11 +206,18 @@ test('side by side, a click on the right half picks on the result', async () => 
   const s0 = await waitForState(page, (s) => s.comparing, { what: 'side by side' });
   const camera = s0.camera;
   const full = await page.locator('#view').boundingBox();
-  assert.ok(camera.rect.left > full.x + full.width / 3, `the result is the right half: ${JSON.stringify(camera.rect)}`);
-  let best = -1, bestDepth = Infinity;
+  assert.ok(
+    camera.rect.left > full.x + full.width / 3,
+    `the result is the right half: ${JSON.stringify(camera.rect)}`,
+  );
+  let best = -1,
+    bestDepth = Infinity;
   for (let v = 0; v < s0.vertexCount; ++v) {
     const p = project(camera, s0.positions.slice(3 * v, 3 * v + 3));
-    if (p.depth < bestDepth) { bestDepth = p.depth; best = v; }
+    if (p.depth < bestDepth) {
+      bestDepth = p.depth;
+      best = v;
+    }
   }
   const at = project(camera, s0.positions.slice(3 * best, 3 * best + 3));
   // The same vertex drawn on the original's (left) half: a click there hits no result.
@@ -165,7 +225,9 @@ test('side by side, a click on the right half picks on the result', async () => 
   await page.waitForTimeout(200);
   assert.equal((await state(page)).handle, null, 'a click on the original picks nothing');
   await page.mouse.click(at.x, at.y);
-  const s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0, { what: 'the handle' });
+  const s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0, {
+    what: 'the handle',
+  });
   assert.equal(s.handle, best);
   await page.locator('#compare').uncheck();
   await waitForState(page, (s) => !s.comparing, { what: 'one view again' });
@@ -178,32 +240,51 @@ test('stretch preset is one button and undoable', async () => {
   const s0 = await state(page);
   const before = s0.positions;
   await page.locator('#stretch').click();
-  const s = await waitForState(page, (s) => s.history.length === s0.history.length + 1 && !s.busy, { what: 'the stretch' });
-  const answer = await api(`/api/meshes/${id}/edit`, { method: 'POST', body: JSON.stringify({ method: 'stretch', axis: 'y', rate: 0.3, laplacian: 'cotan' }),
-    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
+  const s = await waitForState(page, (s) => s.history.length === s0.history.length + 1 && !s.busy, {
+    what: 'the stretch',
+  });
+  const answer = await api(`/api/meshes/${id}/edit`, {
+    method: 'POST',
+    body: JSON.stringify({ method: 'stretch', axis: 'y', rate: 0.3, laplacian: 'cotan' }),
+    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' },
+  });
   assert.deepEqual(s.positions, Array.from(new Float32Array(await answer.arrayBuffer())));
   await page.locator('#undo').click();
-  const undone = await waitForState(page, (s) => s.history.index === s.history.length - 2, { what: 'undo' });
+  const undone = await waitForState(page, (s) => s.history.index === s.history.length - 2, {
+    what: 'undo',
+  });
   assert.deepEqual(undone.positions, before);
 });
 
-test('an edit after the stretch starts from the original shape: no tear at the ROI\'s border', async () => {
+test("an edit after the stretch starts from the original shape: no tear at the ROI's border", async () => {
   const { page } = ctx;
   await page.locator('#clear-edit').click();
-  const s0 = await waitForState(page, (s) => s.handle === null && !s.busy, { what: 'a clear edit' });
+  const s0 = await waitForState(page, (s) => s.handle === null && !s.busy, {
+    what: 'a clear edit',
+  });
   const original = s0.positions;
   await page.locator('#stretch').click();
-  const stretched = await waitForState(page, (s) => s.history.length === s0.history.length + 1 && !s.busy, { what: 'the stretch' });
+  const stretched = await waitForState(
+    page,
+    (s) => s.history.length === s0.history.length + 1 && !s.busy,
+    { what: 'the stretch' },
+  );
   assert.equal(stretched.resultKind, 'stretch');
   const camera = stretched.camera;
-  let best = -1, bestDepth = Infinity;
+  let best = -1,
+    bestDepth = Infinity;
   for (let v = 0; v < stretched.vertexCount; ++v) {
     const p = project(camera, stretched.positions.slice(3 * v, 3 * v + 3));
-    if (p.depth < bestDepth) { bestDepth = p.depth; best = v; }
+    if (p.depth < bestDepth) {
+      bestDepth = p.depth;
+      best = v;
+    }
   }
   const at = project(camera, stretched.positions.slice(3 * best, 3 * best + 3));
   await page.mouse.click(at.x, at.y);
-  let s = await waitForState(page, (s) => s.handle === best && s.roiCount > 0, { what: 'the handle' });
+  let s = await waitForState(page, (s) => s.handle === best && s.roiCount > 0, {
+    what: 'the handle',
+  });
   // The stretched surface gave way to the one edits change, and the log says so.
   assert.equal(s.resultKind, 'original');
   assert.deepEqual(s.positions, original);
@@ -213,13 +294,19 @@ test('an edit after the stretch starts from the original shape: no tear at the R
   await page.mouse.down();
   await page.mouse.move(from.x + 30, from.y - 40, { steps: 4 });
   await page.mouse.up();
-  s = await waitForState(page, (s) => !s.busy && s.history.length === stretched.history.length + 1, { what: 'the drag' });
+  s = await waitForState(
+    page,
+    (s) => !s.busy && s.history.length === stretched.history.length + 1,
+    { what: 'the drag' },
+  );
   // Everywhere, inside the ROI and out, the page holds the API's edit of the same request.
   const { answer: _answer, drag: _drag, ...body } = s.lastEdit;
   await expectApiEdit(s.positions, body, original);
   // Undo brings the stretch back.
   await page.locator('#undo').click();
-  s = await waitForState(page, (s) => s.history.index === stretched.history.index, { what: 'undo' });
+  s = await waitForState(page, (s) => s.history.index === stretched.history.index, {
+    what: 'undo',
+  });
   assert.equal(s.resultKind, 'stretch');
   assert.deepEqual(s.positions, stretched.positions);
   assertNoProblems(ctx.problems);

@@ -8,69 +8,111 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import { meshBytes, sourceDir, waitForJob } from '../server/harness.mjs';
-import { openPage, state, waitForState, screenshot, uploadThroughInput, assertNoProblems, closeTo, postFloat32, assertSamePositions } from './browser.mjs';
+import {
+  openPage,
+  state,
+  waitForState,
+  screenshot,
+  uploadThroughInput,
+  assertNoProblems,
+  closeTo,
+  postFloat32,
+  assertSamePositions,
+} from './browser.mjs';
 
 const K = 30;
 let ctx, id, originalPositions;
-const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+const api = (route, init = {}) =>
+  fetch(ctx.server.url + route, {
+    ...init,
+    headers: { Connection: 'close', ...(init.headers ?? {}) },
+  });
 const json = async (route, init) => {
   const answer = await api(route, init);
   assert.ok(answer.ok, `${route}: ${answer.status}`);
   return answer.json();
 };
-const upload = (name, bytes) => json(`/api/meshes?name=${encodeURIComponent(name)}`, { method: 'POST', body: bytes });
+const upload = (name, bytes) =>
+  json(`/api/meshes?name=${encodeURIComponent(name)}`, { method: 'POST', body: bytes });
 
 const apiFilter = (body) => postFloat32(ctx.server, `/api/meshes/${id}/filter`, body);
 
-const minMax = (values) => values.reduce(([lo, hi], v) => [Math.min(lo, v), Math.max(hi, v)], [Infinity, -Infinity]);
-const phi = async (mesh, i) => minMax((await json(`/api/meshes/${mesh}/spectra/cotan/eigenvectors/${i}`)).values);
+const minMax = (values) =>
+  values.reduce(([lo, hi], v) => [Math.min(lo, v), Math.max(hi, v)], [Infinity, -Infinity]);
+const phi = async (mesh, i) =>
+  minMax((await json(`/api/meshes/${mesh}/spectra/cotan/eigenvectors/${i}`)).values);
 
 // The report fields the page's table shows as counts.
-const COUNTS = { vertices: 'vertices', faces: 'faces', components: 'components', boundary_loops: 'boundary loops',
-  non_manifold_edges: 'non-manifold edges', non_manifold_vertices: 'non-manifold vertices',
-  negative_cotan_weights: 'negative cotan weights' };
+const COUNTS = {
+  vertices: 'vertices',
+  faces: 'faces',
+  components: 'components',
+  boundary_loops: 'boundary loops',
+  non_manifold_edges: 'non-manifold edges',
+  non_manifold_vertices: 'non-manifold vertices',
+  negative_cotan_weights: 'negative cotan weights',
+};
 async function assertReport(page, s, report) {
   for (const field of Object.keys(COUNTS)) assert.equal(s.report[field], report[field], field);
   assert.deepEqual(s.report.warnings, report.warnings);
   assert.equal(s.vertexCount, report.vertices);
   // The table shows the same numbers.
   for (const [field, label] of Object.entries(COUNTS)) {
-    assert.equal(await page.locator(`#report td[data-field="${label}"]`).textContent(), report[field].toLocaleString('en'), label);
+    assert.equal(
+      await page.locator(`#report td[data-field="${label}"]`).textContent(),
+      report[field].toLocaleString('en'),
+      label,
+    );
   }
 }
 
 before(async () => {
   ctx = await openPage();
   id = (await upload('spot_low_resolution.obj', meshBytes('spot_low_resolution.obj'))).id;
-  const job = await json(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: K }),
-    headers: { 'Content-Type': 'application/json' } });
+  const job = await json(`/api/meshes/${id}/spectra`, {
+    method: 'POST',
+    body: JSON.stringify({ laplacian: 'cotan', k: K }),
+    headers: { 'Content-Type': 'application/json' },
+  });
   if (job.job) await waitForJob((route) => api(route), job.job.url);
 });
-after(async () => { await ctx?.close(); });
+after(async () => {
+  await ctx?.close();
+});
 
 // ---------------------------------------------------------------------------------------------
 // Loading
 
-test('Sample menu: the page uploads the sample\'s bytes and shows the API\'s report', async () => {
+test("Sample menu: the page uploads the sample's bytes and shows the API's report", async () => {
   const { page } = ctx;
   await page.locator('#sample-select').selectOption('spot.obj');
-  const s = await waitForState(page, (s) => s.meshId !== null && s.report?.name === 'spot.obj' && !s.busy, { what: 'the sample' });
+  const s = await waitForState(
+    page,
+    (s) => s.meshId !== null && s.report?.name === 'spot.obj' && !s.busy,
+    { what: 'the sample' },
+  );
   // The same bytes uploaded by the test name the same mesh (ids are content digests).
-  const report = await upload('spot.obj', fs.readFileSync(path.join(sourceDir, 'data', 'spot.obj')));
+  const report = await upload(
+    'spot.obj',
+    fs.readFileSync(path.join(sourceDir, 'data', 'spot.obj')),
+  );
   assert.equal(s.meshId, report.id);
   assert.ok(report.vertices > 10000);
   await assertReport(page, s, report);
 });
 
-test('a partial spectrum: colouring and low-pass with the pairs locked so far equal the API\'s answers', async () => {
+test("a partial spectrum: colouring and low-pass with the pairs locked so far equal the API's answers", async () => {
   const { page } = ctx;
   const spot = (await state(page)).meshId;
   // spot with k = 300 stays partial for seconds (pairs lock in batches of ~55).
   await page.locator('#panel-spectrum summary').click();
   await page.locator('#k').fill('300');
   await page.locator('#compute').click();
-  const partial = await waitForState(page, (s) => s.job !== null && s.spectrum?.complete === false && s.spectrum.count > 1,
-    { what: 'a partial spectrum', timeoutMs: 120000 });
+  const partial = await waitForState(
+    page,
+    (s) => s.job !== null && s.spectrum?.complete === false && s.spectrum.count > 1,
+    { what: 'a partial spectrum', timeoutMs: 120000 },
+  );
   const count = partial.spectrum.count;
   assert.ok(count < 300);
   const jobRunning = async () => (await json(`/api/jobs/${partial.job.id}`)).state === 'running';
@@ -78,7 +120,10 @@ test('a partial spectrum: colouring and low-pass with the pairs locked so far eq
   const assertRange = async (selector, offset) => {
     const max = Number(await page.locator(selector).getAttribute('max'));
     const now = (await state(page)).spectrum.count;
-    assert.ok(max >= count + offset && max <= now + offset, `${selector} max ${max}: ${count} to ${now} pairs`);
+    assert.ok(
+      max >= count + offset && max <= now + offset,
+      `${selector} max ${max}: ${count} to ${now} pairs`,
+    );
   };
 
   // The eigenvector slider reaches the last pair available.
@@ -92,7 +137,10 @@ test('a partial spectrum: colouring and low-pass with the pairs locked so far eq
   await page.waitForFunction((i) => window.lapmesh.light().eigApplied === i, i, { timeout: 60000 });
   let s = await state(page);
   assert.equal(s.eig.i, i);
-  assert.ok(await jobRunning(), 'the job is still running (else this machine is too fast for the test: raise k)');
+  assert.ok(
+    await jobRunning(),
+    'the job is still running (else this machine is too fast for the test: raise k)',
+  );
   const [min, max] = await phi(spot, i);
   closeTo(s.colorbar.min, min, 1e-6 * Math.abs(min), `colour bar min of φ_${i}`);
   closeTo(s.colorbar.max, max, 1e-6 * Math.abs(max), `colour bar max of φ_${i}`);
@@ -101,12 +149,26 @@ test('a partial spectrum: colouring and low-pass with the pairs locked so far eq
   await page.locator('#panel-filter summary').click();
   await assertRange('#lowpass-slider', 0);
   await page.locator('#lowpass-slider').fill(String(count));
-  s = await waitForState(page, (s) => s.appliedFilter?.type === 'lowpass' && s.appliedFilter.k === count, { what: `low-pass ${count}` });
-  assert.ok(await jobRunning(), 'the job is still running (else this machine is too fast for the test: raise k)');
-  const answer = await api(`/api/meshes/${spot}/filter`, { method: 'POST', body: JSON.stringify({ type: 'lowpass', k: count }),
-    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' } });
+  s = await waitForState(
+    page,
+    (s) => s.appliedFilter?.type === 'lowpass' && s.appliedFilter.k === count,
+    { what: `low-pass ${count}` },
+  );
+  assert.ok(
+    await jobRunning(),
+    'the job is still running (else this machine is too fast for the test: raise k)',
+  );
+  const answer = await api(`/api/meshes/${spot}/filter`, {
+    method: 'POST',
+    body: JSON.stringify({ type: 'lowpass', k: count }),
+    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' },
+  });
   assert.equal(answer.status, 200);
-  assertSamePositions(s.positions, Array.from(new Float32Array(await answer.arrayBuffer())), `low-pass ${count} of a partial spectrum`);
+  assertSamePositions(
+    s.positions,
+    Array.from(new Float32Array(await answer.arrayBuffer())),
+    `low-pass ${count} of a partial spectrum`,
+  );
   await api(`/api/jobs/${partial.job.id}`, { method: 'DELETE' });
   await waitForState(page, (s) => s.job === null, { what: 'the job to end' });
   assertNoProblems(ctx.problems);
@@ -115,15 +177,20 @@ test('a partial spectrum: colouring and low-pass with the pairs locked so far eq
 test('drag-and-drop: a file dropped on the view is uploaded and opened', async () => {
   const { page } = ctx;
   const bytes = meshBytes('hand_lowres.obj');
-  const dataTransfer = await page.evaluateHandle(({ base64, name }) => {
-    const transfer = new DataTransfer();
-    transfer.items.add(new File([Uint8Array.from(atob(base64), (c) => c.charCodeAt(0))], name));
-    return transfer;
-  }, { base64: bytes.toString('base64'), name: 'hand_lowres.obj' });
+  const dataTransfer = await page.evaluateHandle(
+    ({ base64, name }) => {
+      const transfer = new DataTransfer();
+      transfer.items.add(new File([Uint8Array.from(atob(base64), (c) => c.charCodeAt(0))], name));
+      return transfer;
+    },
+    { base64: bytes.toString('base64'), name: 'hand_lowres.obj' },
+  );
   await page.dispatchEvent('#viewport', 'dragover', { dataTransfer });
   assert.equal(await page.locator('#viewport').getAttribute('class'), 'drop');
   await page.dispatchEvent('#viewport', 'drop', { dataTransfer });
-  const s = await waitForState(page, (s) => s.report?.name === 'hand_lowres.obj' && !s.busy, { what: 'the dropped mesh' });
+  const s = await waitForState(page, (s) => s.report?.name === 'hand_lowres.obj' && !s.busy, {
+    what: 'the dropped mesh',
+  });
   const report = await upload('hand_lowres.obj', bytes);
   assert.equal(s.meshId, report.id);
   await assertReport(page, s, report);
@@ -136,23 +203,43 @@ test('upload progress: the bar rises to 100 % while a large file goes up', async
   await page.evaluate(() => {
     const bar = document.getElementById('upload-progress');
     window.progressSeen = [];
-    new MutationObserver(() => window.progressSeen.push({ value: bar.value, hidden: bar.hidden }))
-      .observe(bar, { attributes: true, attributeFilter: ['value', 'hidden'] });
+    new MutationObserver(() =>
+      window.progressSeen.push({ value: bar.value, hidden: bar.hidden }),
+    ).observe(bar, { attributes: true, attributeFilter: ['value', 'hidden'] });
   });
   // Throttled uploads, so the upload's progress events come during the upload, not all at its end.
   const cdp = await page.context().newCDPSession(page);
   await cdp.send('Network.enable');
-  await cdp.send('Network.emulateNetworkConditions', { offline: false, latency: 0, downloadThroughput: -1, uploadThroughput: 3e6 });
+  await cdp.send('Network.emulateNetworkConditions', {
+    offline: false,
+    latency: 0,
+    downloadThroughput: -1,
+    uploadThroughput: 3e6,
+  });
   const file = path.join(process.env.LAPMESH_TEST_DATA_DIR, 'meshes', 'stanford-bunny.obj');
   await uploadThroughInput(page, file);
-  const s = await waitForState(page, (s) => s.report?.name === 'stanford-bunny.obj' && !s.busy, { what: 'the bunny' });
-  await cdp.send('Network.emulateNetworkConditions', { offline: false, latency: 0, downloadThroughput: -1, uploadThroughput: -1 });
+  const s = await waitForState(page, (s) => s.report?.name === 'stanford-bunny.obj' && !s.busy, {
+    what: 'the bunny',
+  });
+  await cdp.send('Network.emulateNetworkConditions', {
+    offline: false,
+    latency: 0,
+    downloadThroughput: -1,
+    uploadThroughput: -1,
+  });
   await cdp.detach();
   const seen = await page.evaluate(() => window.progressSeen);
   const values = seen.filter((e) => !e.hidden).map((e) => e.value);
-  assert.ok(values.some((v) => v > 0 && v < 1), `a value between 0 and 1: ${JSON.stringify(values)}`);
+  assert.ok(
+    values.some((v) => v > 0 && v < 1),
+    `a value between 0 and 1: ${JSON.stringify(values)}`,
+  );
   assert.equal(Math.max(...values), 1);
-  for (let j = 1; j < values.length; ++j) assert.ok(values[j] >= values[j - 1] || values[j] === 0, `never goes back: ${JSON.stringify(values)}`);
+  for (let j = 1; j < values.length; ++j)
+    assert.ok(
+      values[j] >= values[j - 1] || values[j] === 0,
+      `never goes back: ${JSON.stringify(values)}`,
+    );
   assert.equal(seen.at(-1).hidden, true, 'hidden once the mesh is open');
   assert.equal(seen.findLast((e) => !e.hidden).value, 1, 'at 100 % when it was last shown');
   const report = await json(`/api/meshes/${s.meshId}`);
@@ -160,19 +247,27 @@ test('upload progress: the bar rises to 100 % while a large file goes up', async
   await assertReport(page, s, report);
 });
 
-test('the report\'s warnings: the page shows the API\'s warnings for a mesh with flaws', async () => {
+test("the report's warnings: the page shows the API's warnings for a mesh with flaws", async () => {
   const { page } = ctx;
   // Three faces on the edge 1–2 (non-manifold), a second component (an obtuse triangle: one
   // negative cotangent weight) and a vertex no face uses.
-  const obj = 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 0 -1 0\nv 5 5 5\nv 3 0 0\nv 4 0 0\nv 3.5 0.1 0\n'
-    + 'f 1 2 3\nf 1 2 4\nf 1 2 5\nf 7 8 9\n';
-  await page.locator('#file-input').setInputFiles({ name: 'flawed.obj', mimeType: 'text/plain', buffer: Buffer.from(obj) });
-  const s = await waitForState(page, (s) => s.report?.name === 'flawed.obj' && !s.busy, { what: 'the flawed mesh' });
+  const obj =
+    'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 0 -1 0\nv 5 5 5\nv 3 0 0\nv 4 0 0\nv 3.5 0.1 0\n' +
+    'f 1 2 3\nf 1 2 4\nf 1 2 5\nf 7 8 9\n';
+  await page
+    .locator('#file-input')
+    .setInputFiles({ name: 'flawed.obj', mimeType: 'text/plain', buffer: Buffer.from(obj) });
+  const s = await waitForState(page, (s) => s.report?.name === 'flawed.obj' && !s.busy, {
+    what: 'the flawed mesh',
+  });
   const report = await upload('flawed.obj', Buffer.from(obj));
   assert.equal(s.meshId, report.id);
   assert.ok(report.warnings.length >= 3, JSON.stringify(report.warnings));
   await assertReport(page, s, report);
-  assert.deepEqual(await page.locator('#report p.warning').allTextContents(), report.warnings.map((w) => `⚠ ${w}`));
+  assert.deepEqual(
+    await page.locator('#report p.warning').allTextContents(),
+    report.warnings.map((w) => `⚠ ${w}`),
+  );
   // The negative weight: the page suggests the robust Laplacian.
   assert.equal(report.negative_cotan_weights, 1);
   assert.equal(await page.locator('#report p.warning', { hasText: 'robust' }).count(), 1);
@@ -181,7 +276,7 @@ test('the report\'s warnings: the page shows the API\'s warnings for a mesh with
   assertNoProblems(ctx.problems);
 });
 
-test('opening another mesh clears the previous mesh\'s filter from the Filters panel', async () => {
+test("opening another mesh clears the previous mesh's filter from the Filters panel", async () => {
   const { page } = ctx;
   const s = await state(page);
   assert.equal(s.report.name, 'flawed.obj');
@@ -193,13 +288,18 @@ test('opening another mesh clears the previous mesh\'s filter from the Filters p
 // ---------------------------------------------------------------------------------------------
 // Filters (spot, low resolution, with its K pairs)
 
-test('heat kernel: the t slider sends e^(−tλ) with t = 10^slider and the page holds the API\'s answer', async () => {
+test("heat kernel: the t slider sends e^(−tλ) with t = 10^slider and the page holds the API's answer", async () => {
   const { page } = ctx;
   await page.goto(`${ctx.server.url}/#mesh=${id}&panel=filter`);
-  originalPositions = (await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === K && !s.busy,
-    { what: 'the mesh and its spectrum' })).positions;
+  originalPositions = (
+    await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === K && !s.busy, {
+      what: 'the mesh and its spectrum',
+    })
+  ).positions;
   await page.locator('#heat-slider').fill('-2.5');
-  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'heat', { what: 'the heat kernel' });
+  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'heat', {
+    what: 'the heat kernel',
+  });
   const { t, ...rest } = s.appliedFilter;
   assert.deepEqual(rest, { type: 'heat', laplacian: 'cotan', mass: 'voronoi' });
   closeTo(t, 10 ** -2.5, 1e-15, 'heat t');
@@ -208,16 +308,29 @@ test('heat kernel: the t slider sends e^(−tλ) with t = 10^slider and the page
   assert.notDeepEqual(s.positions, originalPositions);
 });
 
-test('band gains: each band\'s slider sets the gains of its frequencies', async () => {
+test("band gains: each band's slider sets the gains of its frequencies", async () => {
   const { page } = ctx;
   // K = 30 in four bands: 0–6, 7–14, 15–21, 22–29.
-  assert.deepEqual(await page.locator('#gains label').allTextContents(), ['0–6', '7–14', '15–21', '22–29']);
+  assert.deepEqual(await page.locator('#gains label').allTextContents(), [
+    '0–6',
+    '7–14',
+    '15–21',
+    '22–29',
+  ]);
   await page.locator('#gain-1').fill('2');
   await page.locator('#gain-3').fill('0');
   const gains = [...Array(K).keys()].map((i) => (i >= 7 && i < 15 ? 2 : i >= 22 ? 0 : 1));
-  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'transfer' && s.appliedFilter.gains[29] === 0,
-    { what: 'the band gains' });
-  assert.deepEqual(s.appliedFilter, { type: 'transfer', gains, laplacian: 'cotan', mass: 'voronoi' });
+  const s = await waitForState(
+    page,
+    (s) => !s.busy && s.appliedFilter?.type === 'transfer' && s.appliedFilter.gains[29] === 0,
+    { what: 'the band gains' },
+  );
+  assert.deepEqual(s.appliedFilter, {
+    type: 'transfer',
+    gains,
+    laplacian: 'cotan',
+    mass: 'voronoi',
+  });
   assertSamePositions(s.positions, await apiFilter({ type: 'transfer', gains }), 'band gains');
 });
 
@@ -225,17 +338,29 @@ test('band-reject typed in the text field: Apply and Enter send those frequencie
   const { page } = ctx;
   await page.locator('#reject-text').fill('9 2,5');
   await page.locator('#reject-apply').click();
-  let s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'bandreject', { what: 'band-reject' });
+  let s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'bandreject', {
+    what: 'band-reject',
+  });
   assert.deepEqual(s.appliedFilter.frequencies, [2, 5, 9]);
   assert.deepEqual(s.rejected, [2, 5, 9]);
   assert.equal(await page.locator('#reject-text').inputValue(), '2, 5, 9');
-  assertSamePositions(s.positions, await apiFilter({ type: 'bandreject', frequencies: [2, 5, 9] }), 'band-reject [2, 5, 9]');
+  assertSamePositions(
+    s.positions,
+    await apiFilter({ type: 'bandreject', frequencies: [2, 5, 9] }),
+    'band-reject [2, 5, 9]',
+  );
 
   await page.locator('#reject-text').fill('12; 4');
   await page.locator('#reject-text').press('Enter');
-  s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.frequencies?.length === 2, { what: 'band-reject by Enter' });
+  s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.frequencies?.length === 2, {
+    what: 'band-reject by Enter',
+  });
   assert.deepEqual(s.appliedFilter.frequencies, [4, 12]);
-  assertSamePositions(s.positions, await apiFilter({ type: 'bandreject', frequencies: [4, 12] }), 'band-reject [4, 12]');
+  assertSamePositions(
+    s.positions,
+    await apiFilter({ type: 'bandreject', frequencies: [4, 12] }),
+    'band-reject [4, 12]',
+  );
 
   await page.locator('#reject-text').fill('3, 30');
   await page.locator('#reject-apply').click();
@@ -256,23 +381,36 @@ async function smooth(page, { type, weights, iterations, lambda, t }) {
   return waitForState(page, (s) => !s.busy && s.appliedFilter?.type === type, { what: type });
 }
 
-test('explicit smoothing: the page holds the API\'s answer for its parameters', async () => {
+test("explicit smoothing: the page holds the API's answer for its parameters", async () => {
   const { page } = ctx;
-  const s = await smooth(page, { type: 'laplacian_explicit', weights: 'cotan', iterations: 3, lambda: 0.3 });
+  const s = await smooth(page, {
+    type: 'laplacian_explicit',
+    weights: 'cotan',
+    iterations: 3,
+    lambda: 0.3,
+  });
   const body = { type: 'laplacian_explicit', weights: 'cotan', iterations: 3, lambda: 0.3 };
   assert.deepEqual(s.appliedFilter, body);
   assertSamePositions(s.positions, await apiFilter(body), 'explicit smoothing');
 });
 
-test('implicit smoothing: the page holds the API\'s answer for its parameters', async () => {
+test("implicit smoothing: the page holds the API's answer for its parameters", async () => {
   const { page } = ctx;
-  const s = await smooth(page, { type: 'laplacian_implicit', weights: 'uniform', iterations: 2, t: 0.5 });
+  const s = await smooth(page, {
+    type: 'laplacian_implicit',
+    weights: 'uniform',
+    iterations: 2,
+    t: 0.5,
+  });
   const body = { type: 'laplacian_implicit', weights: 'uniform', iterations: 2, t: 0.5 };
   assert.deepEqual(s.appliedFilter, body);
   const expected = await apiFilter(body);
   assertSamePositions(s.positions, expected, 'implicit smoothing');
   // Not the same as the explicit result before it, nor the original.
-  assert.notDeepEqual(expected, await apiFilter({ type: 'laplacian_explicit', weights: 'cotan', iterations: 3, lambda: 0.3 }));
+  assert.notDeepEqual(
+    expected,
+    await apiFilter({ type: 'laplacian_explicit', weights: 'cotan', iterations: 3, lambda: 0.3 }),
+  );
   assert.notDeepEqual(expected, originalPositions);
   assertNoProblems(ctx.problems);
 });
@@ -280,15 +418,21 @@ test('implicit smoothing: the page holds the API\'s answer for its parameters', 
 // ---------------------------------------------------------------------------------------------
 // Log
 
-test('log: the filter request\'s line holds its status, the Server-Timing time and the total time', async () => {
+test("log: the filter request's line holds its status, the Server-Timing time and the total time", async () => {
   const { page } = ctx;
   const timings = [];
-  const listener = (r) => { if (r.url().endsWith('/filter')) timings.push(r.headers()['server-timing']); };
+  const listener = (r) => {
+    if (r.url().endsWith('/filter')) timings.push(r.headers()['server-timing']);
+  };
   page.on('response', listener);
   const t0 = Date.now();
   await page.locator('#lowpass-number').fill('9');
   await page.locator('#lowpass-number').press('Enter');
-  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'lowpass' && s.appliedFilter.k === 9, { what: 'low-pass 9' });
+  const s = await waitForState(
+    page,
+    (s) => !s.busy && s.appliedFilter?.type === 'lowpass' && s.appliedFilter.k === 9,
+    { what: 'low-pass 9' },
+  );
   const wall = Date.now() - t0;
   page.off('response', listener);
   assertSamePositions(s.positions, await apiFilter({ type: 'lowpass', k: 9 }), 'low-pass 9');
@@ -299,11 +443,20 @@ test('log: the filter request\'s line holds its status, the Server-Timing time a
   assert.equal(entry.path, `/api/meshes/${id}/filter`);
   assert.equal(entry.status, 200);
   assert.equal(entry.serverMs, server);
-  assert.ok(entry.totalMs >= server && entry.totalMs <= wall, `server ${server} ≤ total ${entry.totalMs} ≤ ${wall} ms`);
+  assert.ok(
+    entry.totalMs >= server && entry.totalMs <= wall,
+    `server ${server} ≤ total ${entry.totalMs} ≤ ${wall} ms`,
+  );
   assert.equal(entry.bytes, 829 * 3 * 4);
-  assert.equal(entry.line, `POST /api/meshes/${id.slice(0, 6)}…/filter · 200 · server ${server.toFixed(1)} ms`
-    + ` · total ${entry.totalMs.toFixed(1)} ms · 9948 B`);
-  assert.ok((await page.locator('#log li').allTextContents()).includes(entry.line), 'the log panel shows the line');
+  assert.equal(
+    entry.line,
+    `POST /api/meshes/${id.slice(0, 6)}…/filter · 200 · server ${server.toFixed(1)} ms` +
+      ` · total ${entry.totalMs.toFixed(1)} ms · 9948 B`,
+  );
+  assert.ok(
+    (await page.locator('#log li').allTextContents()).includes(entry.line),
+    'the log panel shows the line',
+  );
 });
 
 // ---------------------------------------------------------------------------------------------
@@ -314,7 +467,7 @@ async function download(page, button) {
   return { name: file.suggestedFilename(), bytes: fs.readFileSync(await file.path()) };
 }
 
-test('downloads: the PNG has the canvas size, the GLB and the OBJ hold the result\'s positions', async () => {
+test("downloads: the PNG has the canvas size, the GLB and the OBJ hold the result's positions", async () => {
   const { page } = ctx;
   const s = await state(page);
   assert.equal(s.resultKind, 'filter');
@@ -326,7 +479,10 @@ test('downloads: the PNG has the canvas size, the GLB and the OBJ hold the resul
   assert.equal(png.bytes.toString('latin1', 12, 16), 'IHDR');
   const box = await page.locator('#view').boundingBox();
   const ratio = await page.evaluate(() => window.devicePixelRatio);
-  assert.deepEqual([png.bytes.readUInt32BE(16), png.bytes.readUInt32BE(20)], [Math.round(box.width * ratio), Math.round(box.height * ratio)]);
+  assert.deepEqual(
+    [png.bytes.readUInt32BE(16), png.bytes.readUInt32BE(20)],
+    [Math.round(box.width * ratio), Math.round(box.height * ratio)],
+  );
 
   const glb = await download(page, '#download-glb');
   assert.equal(glb.name, 'spot_low_resolution-filter.glb');
@@ -344,29 +500,38 @@ test('downloads: the PNG has the canvas size, the GLB and the OBJ hold the resul
   assert.equal(accessor.componentType, 5126);
   const view = gltf.bufferViews[accessor.bufferView];
   const offset = binStart + 8 + (view.byteOffset ?? 0) + (accessor.byteOffset ?? 0);
-  const glbPositions = Array.from(new Float32Array(b.buffer.slice(b.byteOffset + offset, b.byteOffset + offset + accessor.count * 12)));
-  assertSamePositions(glbPositions, expected, 'the GLB\'s positions');
+  const glbPositions = Array.from(
+    new Float32Array(
+      b.buffer.slice(b.byteOffset + offset, b.byteOffset + offset + accessor.count * 12),
+    ),
+  );
+  assertSamePositions(glbPositions, expected, "the GLB's positions");
   assert.equal(gltf.accessors[gltf.meshes[0].primitives[0].indices].count, 3 * s.report.faces);
 
   const obj = await download(page, '#download-obj');
   assert.equal(obj.name, 'spot_low_resolution-filter.obj');
   const lines = obj.bytes.toString('utf8').split('\n');
-  const objPositions = lines.filter((l) => l.startsWith('v ')).flatMap((l) => l.split(/\s+/).slice(1, 4).map(Number));
-  assertSamePositions(objPositions.map(Math.fround), expected, 'the OBJ\'s vertex lines');
-  assertSamePositions(objPositions, s.positions, 'the OBJ\'s vertex lines and the page\'s positions');
+  const objPositions = lines
+    .filter((l) => l.startsWith('v '))
+    .flatMap((l) => l.split(/\s+/).slice(1, 4).map(Number));
+  assertSamePositions(objPositions.map(Math.fround), expected, "the OBJ's vertex lines");
+  assertSamePositions(objPositions, s.positions, "the OBJ's vertex lines and the page's positions");
   assert.equal(lines.filter((l) => l.startsWith('f ')).length, s.report.faces);
 });
 
 // ---------------------------------------------------------------------------------------------
 // View
 
-const canvasDigest = (page) => page.evaluate(async () => {
-  const bitmap = await createImageBitmap(await (await fetch(window.lapmesh.canvasPng())).blob());
-  const canvas = new OffscreenCanvas(bitmap.width, bitmap.height);
-  const g = canvas.getContext('2d');
-  g.drawImage(bitmap, 0, 0);
-  return Array.from(g.getImageData(0, 0, bitmap.width, bitmap.height).data.filter((_, j) => j % 97 === 0));
-});
+const canvasDigest = (page) =>
+  page.evaluate(async () => {
+    const bitmap = await createImageBitmap(await (await fetch(window.lapmesh.canvasPng())).blob());
+    const canvas = new OffscreenCanvas(bitmap.width, bitmap.height);
+    const g = canvas.getContext('2d');
+    g.drawImage(bitmap, 0, 0);
+    return Array.from(
+      g.getImageData(0, 0, bitmap.width, bitmap.height).data.filter((_, j) => j % 97 === 0),
+    );
+  });
 const differingFraction = (a, b) => a.filter((v, j) => Math.abs(v - b[j]) > 10).length / a.length;
 
 test('Original toggle: the original positions and pixels while a result exists, the result again after', async () => {
@@ -374,13 +539,20 @@ test('Original toggle: the original positions and pixels while a result exists, 
   const result = await apiFilter({ type: 'lowpass', k: 9 });
   // The API's own original positions (its OBJ export of the stored mesh).
   const obj = await (await api(`/api/meshes/${id}/mesh.obj`)).text();
-  const apiOriginal = obj.split('\n').filter((l) => l.startsWith('v ')).flatMap((l) => l.split(/\s+/).slice(1, 4).map(Number));
+  const apiOriginal = obj
+    .split('\n')
+    .filter((l) => l.startsWith('v '))
+    .flatMap((l) => l.split(/\s+/).slice(1, 4).map(Number));
   const filteredPixels = await canvasDigest(page);
   await page.locator('#show-original').check();
-  let s = await waitForState(page, (s) => s.positions[0] === originalPositions[0], { what: 'the original shown' });
+  let s = await waitForState(page, (s) => s.positions[0] === originalPositions[0], {
+    what: 'the original shown',
+  });
   assertSamePositions(s.positions, originalPositions, 'the Original toggle');
   assert.equal(s.positions.length, apiOriginal.length);
-  s.positions.forEach((v, j) => closeTo(v, apiOriginal[j], 1e-6, `the API's original, coordinate ${j}`));
+  s.positions.forEach((v, j) =>
+    closeTo(v, apiOriginal[j], 1e-6, `the API's original, coordinate ${j}`),
+  );
   assert.equal(s.resultKind, 'filter', 'the result is kept');
   const originalPixels = await canvasDigest(page);
   assert.ok(differingFraction(filteredPixels, originalPixels) > 0.01, 'the view changes');
@@ -388,7 +560,10 @@ test('Original toggle: the original positions and pixels while a result exists, 
   await page.locator('#show-original').uncheck();
   s = await state(page);
   assertSamePositions(s.positions, result, 'the result again');
-  assert.ok(differingFraction(await canvasDigest(page), filteredPixels) < 0.001, 'the result\'s pixels again');
+  assert.ok(
+    differingFraction(await canvasDigest(page), filteredPixels) < 0.001,
+    "the result's pixels again",
+  );
 });
 
 test('Reset view: after an orbit (a drag on the canvas) the camera the mesh opened with comes back', async () => {
@@ -396,7 +571,11 @@ test('Reset view: after an orbit (a drag on the canvas) the camera the mesh open
   // A fresh page on the original mesh: its camera is the one the mesh opened with.
   await page.goto(`${ctx.server.url}/#mesh=${id}&panel=filter`);
   await page.reload();
-  const initial = (await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === K && !s.busy, { what: 'the mesh again' })).camera;
+  const initial = (
+    await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === K && !s.busy, {
+      what: 'the mesh again',
+    })
+  ).camera;
   const box = await page.locator('#view').boundingBox();
   const [x, y] = [box.x + box.width / 2, box.y + box.height / 2];
   await page.mouse.move(x, y);
@@ -405,10 +584,16 @@ test('Reset view: after an orbit (a drag on the canvas) the camera the mesh open
   await page.mouse.up();
   const orbited = (await state(page)).camera;
   const distance = (a, b) => Math.hypot(...a.map((v, j) => v - b[j]));
-  assert.ok(distance(orbited.position, initial.position) > 0.1 * Math.hypot(...initial.position), 'the drag orbits');
+  assert.ok(
+    distance(orbited.position, initial.position) > 0.1 * Math.hypot(...initial.position),
+    'the drag orbits',
+  );
   await page.locator('#reset-view').click();
   const reset = (await state(page)).camera;
-  assert.ok(distance(reset.position, initial.position) < 1e-9, `${reset.position} vs ${initial.position}`);
+  assert.ok(
+    distance(reset.position, initial.position) < 1e-9,
+    `${reset.position} vs ${initial.position}`,
+  );
   assert.ok(distance(reset.matrixWorld, initial.matrixWorld) < 1e-9, 'the same orientation');
 });
 
@@ -418,7 +603,9 @@ test('eigenvector number field: sets the same index as the slider, colours by th
   await page.locator('#eig-on').check();
   await page.locator('#eig-number').fill('4');
   await page.locator('#eig-number').press('Tab');
-  const s = await waitForState(page, (s) => s.eig.i === 4 && s.colorbar !== null && !s.busy, { what: 'φ_4' });
+  const s = await waitForState(page, (s) => s.eig.i === 4 && s.colorbar !== null && !s.busy, {
+    what: 'φ_4',
+  });
   assert.equal(await page.locator('#eig-slider').inputValue(), '4');
   const [min, max] = await phi(id, 4);
   closeTo(s.colorbar.min, min, 1e-6 * Math.abs(min), 'colour bar min of φ_4');

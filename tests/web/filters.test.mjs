@@ -3,34 +3,63 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes, waitForJob } from '../server/harness.mjs';
-import { openPage, waitForState, settled, screenshot, assertNoProblems, postFloat32, assertSamePositions } from './browser.mjs';
+import {
+  openPage,
+  waitForState,
+  settled,
+  screenshot,
+  assertNoProblems,
+  postFloat32,
+  assertSamePositions,
+} from './browser.mjs';
 
 const K = 30;
 let ctx, id, originalPositions;
-const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+const api = (route, init = {}) =>
+  fetch(ctx.server.url + route, {
+    ...init,
+    headers: { Connection: 'close', ...(init.headers ?? {}) },
+  });
 
 const apiFilter = (body) => postFloat32(ctx.server, `/api/meshes/${id}/filter`, body);
 
 before(async () => {
   ctx = await openPage();
-  const answer = await api('/api/meshes?name=spot_low_resolution.obj', { method: 'POST', body: meshBytes('spot_low_resolution.obj') });
+  const answer = await api('/api/meshes?name=spot_low_resolution.obj', {
+    method: 'POST',
+    body: meshBytes('spot_low_resolution.obj'),
+  });
   id = (await answer.json()).id;
-  const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian: 'cotan', k: K }),
-    headers: { 'Content-Type': 'application/json' } })).json();
+  const job = await (
+    await api(`/api/meshes/${id}/spectra`, {
+      method: 'POST',
+      body: JSON.stringify({ laplacian: 'cotan', k: K }),
+      headers: { 'Content-Type': 'application/json' },
+    })
+  ).json();
   if (job.job) await waitForJob((route) => api(route), job.job.url);
   await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=filter`);
-  originalPositions = (await waitForState(ctx.page, (s) => s.meshId === id && s.spectrum?.count === K,
-    { what: 'the mesh and its spectrum' })).positions;
+  originalPositions = (
+    await waitForState(ctx.page, (s) => s.meshId === id && s.spectrum?.count === K, {
+      what: 'the mesh and its spectrum',
+    })
+  ).positions;
 });
-after(async () => { await ctx?.close(); });
+after(async () => {
+  await ctx?.close();
+});
 
-test('low-pass slider: the page holds the API\'s low-pass positions', async () => {
+test("low-pass slider: the page holds the API's low-pass positions", async () => {
   const { page } = ctx;
   const requests = [];
-  page.on('request', (r) => { if (r.url().endsWith('/filter')) requests.push(JSON.parse(r.postData())); });
+  page.on('request', (r) => {
+    if (r.url().endsWith('/filter')) requests.push(JSON.parse(r.postData()));
+  });
   // Several steps in a row: the newest value wins, no backlog.
   for (const k of [20, 12, 8, 5]) await page.locator('#lowpass-slider').fill(String(k));
-  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 5, { what: 'low-pass 5' });
+  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 5, {
+    what: 'low-pass 5',
+  });
   assert.deepEqual(s.filter, { type: 'lowpass', k: 5, laplacian: 'cotan', mass: 'voronoi' });
   assertSamePositions(s.positions, await apiFilter({ type: 'lowpass', k: 5 }), 'low-pass k = 5');
   assert.ok(requests.length <= 4 && requests.at(-1).k === 5, JSON.stringify(requests));
@@ -42,19 +71,29 @@ test('band-reject: clicking two bars sends exactly those frequencies', async () 
   await page.locator('#reset-original').click();
   await settled(page);
   const requests = [];
-  page.on('request', (r) => { if (r.url().endsWith('/filter')) requests.push(JSON.parse(r.postData())); });
+  page.on('request', (r) => {
+    if (r.url().endsWith('/filter')) requests.push(JSON.parse(r.postData()));
+  });
   let s = await waitForState(page, (s) => s.plotBars.length === K, { what: 'the bars' });
   for (const i of [3, 7]) {
     const bar = s.plotBars.find((b) => b.i === i);
     await page.mouse.click(bar.x, bar.y);
   }
-  s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'bandreject' && s.appliedFilter.frequencies.length === 2,
-    { what: 'band-reject' });
+  s = await waitForState(
+    page,
+    (s) =>
+      !s.busy && s.appliedFilter?.type === 'bandreject' && s.appliedFilter.frequencies.length === 2,
+    { what: 'band-reject' },
+  );
   assert.deepEqual(requests.at(-1).frequencies, [3, 7]);
   assert.equal(requests.at(-1).type, 'bandreject');
   assert.deepEqual(s.rejected, [3, 7]);
   assert.equal(await page.locator('#reject-text').inputValue(), '3, 7');
-  assertSamePositions(s.positions, await apiFilter({ type: 'bandreject', frequencies: [3, 7] }), 'band-reject [3, 7]');
+  assertSamePositions(
+    s.positions,
+    await apiFilter({ type: 'bandreject', frequencies: [3, 7] }),
+    'band-reject [3, 7]',
+  );
   await screenshot(page, 'filters-bandreject-3-7');
 });
 
@@ -63,10 +102,14 @@ test('classical smoothing and reset to original', async () => {
   await page.locator('#smooth-type').selectOption('taubin');
   await page.locator('#smooth-iterations').fill('5');
   await page.locator('#smooth-apply').click();
-  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'taubin', { what: 'Taubin' });
+  const s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'taubin', {
+    what: 'Taubin',
+  });
   assertSamePositions(s.positions, await apiFilter(s.appliedFilter), 'Taubin');
   await page.locator('#reset-original').click();
-  const reset = await waitForState(page, (s) => s.resultKind === 'original', { what: 'the original' });
+  const reset = await waitForState(page, (s) => s.resultKind === 'original', {
+    what: 'the original',
+  });
   assert.equal(reset.filter, null);
   assertSamePositions(reset.positions, originalPositions, 'reset to original');
   assertNoProblems(ctx.problems);
@@ -74,22 +117,32 @@ test('classical smoothing and reset to original', async () => {
 
 // The two halves of the view's canvas (its own pixels, without the page's overlays): the fraction
 // of pixels that differ between them, and the left half's bytes.
-const halves = (page) => page.evaluate(async () => {
-  const bitmap = await createImageBitmap(await (await fetch(window.lapmesh.canvasPng())).blob());
-  const canvas = new OffscreenCanvas(bitmap.width, bitmap.height);
-  const g = canvas.getContext('2d');
-  g.drawImage(bitmap, 0, 0);
-  const half = Math.floor(bitmap.width / 2);
-  const left = g.getImageData(0, 0, half, bitmap.height).data, right = g.getImageData(half, 0, half, bitmap.height).data;
-  let differing = 0, covered = 0;
-  for (let p = 0; p < left.length; p += 4) {
-    if (left[p + 3] || right[p + 3]) ++covered;
-    if (Math.abs(left[p] - right[p]) + Math.abs(left[p + 1] - right[p + 1]) + Math.abs(left[p + 2] - right[p + 2]) + Math.abs(left[p + 3] - right[p + 3]) > 30) ++differing;
-  }
-  let leftSum = 0;
-  for (let p = 0; p < left.length; ++p) leftSum = (leftSum * 31 + left[p]) >>> 0;
-  return { differing: differing / covered, covered: covered / (left.length / 4), leftSum };
-});
+const halves = (page) =>
+  page.evaluate(async () => {
+    const bitmap = await createImageBitmap(await (await fetch(window.lapmesh.canvasPng())).blob());
+    const canvas = new OffscreenCanvas(bitmap.width, bitmap.height);
+    const g = canvas.getContext('2d');
+    g.drawImage(bitmap, 0, 0);
+    const half = Math.floor(bitmap.width / 2);
+    const left = g.getImageData(0, 0, half, bitmap.height).data,
+      right = g.getImageData(half, 0, half, bitmap.height).data;
+    let differing = 0,
+      covered = 0;
+    for (let p = 0; p < left.length; p += 4) {
+      if (left[p + 3] || right[p + 3]) ++covered;
+      if (
+        Math.abs(left[p] - right[p]) +
+          Math.abs(left[p + 1] - right[p + 1]) +
+          Math.abs(left[p + 2] - right[p + 2]) +
+          Math.abs(left[p + 3] - right[p + 3]) >
+        30
+      )
+        ++differing;
+    }
+    let leftSum = 0;
+    for (let p = 0; p < left.length; ++p) leftSum = (leftSum * 31 + left[p]) >>> 0;
+    return { differing: differing / covered, covered: covered / (left.length / 4), leftSum };
+  });
 
 test('side by side: the original on the left, the result on the right, one camera', async () => {
   const { page } = ctx;
@@ -103,7 +156,10 @@ test('side by side: the original on the left, the result on the right, one camer
   await page.locator('#lowpass-slider').fill('3');
   await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 3, { what: 'low-pass 3' });
   const filtered = await halves(page);
-  assert.ok(filtered.differing > 0.05, `the result differs from the original: ${filtered.differing}`);
+  assert.ok(
+    filtered.differing > 0.05,
+    `the result differs from the original: ${filtered.differing}`,
+  );
   assert.equal(filtered.leftSum, same.leftSum, 'the left half still shows the original');
   assert.equal(await page.locator('#compare-labels').isVisible(), true);
   await page.waitForTimeout(100);

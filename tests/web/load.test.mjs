@@ -5,11 +5,22 @@ import assert from 'node:assert/strict';
 import path from 'node:path';
 import fs from 'node:fs';
 import { testDataDir } from '../server/harness.mjs';
-import { openPage, waitForState, screenshot, uploadThroughInput, assertNoProblems, outputDir } from './browser.mjs';
+import {
+  openPage,
+  waitForState,
+  screenshot,
+  uploadThroughInput,
+  assertNoProblems,
+  outputDir,
+} from './browser.mjs';
 
 let ctx;
-before(async () => { ctx = await openPage(); });
-after(async () => { await ctx?.close(); });
+before(async () => {
+  ctx = await openPage();
+});
+after(async () => {
+  await ctx?.close();
+});
 
 test('vendor files: allowlisted npm packages with JavaScript and WebAssembly types, nothing else', async () => {
   const get = (route) => fetch(ctx.server.url + route, { headers: { Connection: 'close' } });
@@ -25,7 +36,11 @@ test('vendor files: allowlisted npm packages with JavaScript and WebAssembly typ
   const bvh = await get('/vendor/three-mesh-bvh/build/index.module.js');
   assert.equal(bvh.status, 200);
   await bvh.arrayBuffer();
-  for (const route of ['/vendor/yaml/package.json', '/vendor/../package.json', '/vendor/three/../../package.json']) {
+  for (const route of [
+    '/vendor/yaml/package.json',
+    '/vendor/../package.json',
+    '/vendor/three/../../package.json',
+  ]) {
     const response = await get(route);
     assert.notEqual(response.status, 200, route);
     await response.arrayBuffer();
@@ -51,10 +66,15 @@ test('the page as served loads no test hook: window.lapmesh and test-hook.js are
     const problems = [];
     page.on('pageerror', (error) => problems.push(`page error: ${error.message}`));
     const scripts = [];
-    page.on('request', (request) => { if (request.url().includes('/js/')) scripts.push(new URL(request.url()).pathname); });
+    page.on('request', (request) => {
+      if (request.url().includes('/js/')) scripts.push(new URL(request.url()).pathname);
+    });
     await page.goto(`${ctx.server.url}/`, { waitUntil: 'networkidle' });
     // The page started (main.js wrote the Eigenvectors panel's hint) without the hook.
-    assert.equal(await page.locator('#eig-info').textContent(), 'No spectrum yet: open a mesh first.');
+    assert.equal(
+      await page.locator('#eig-info').textContent(),
+      'No spectrum yet: open a mesh first.',
+    );
     assert.ok(scripts.includes('/js/main.js'), scripts.join(' '));
     assert.ok(!scripts.some((s) => s.includes('test-hook')), scripts.join(' '));
     assert.equal(await page.evaluate(() => typeof window.lapmesh), 'undefined');
@@ -70,17 +90,36 @@ test('upload through the file input: the report shows the right counts', async (
   await uploadThroughInput(page, path.join(testDataDir, 'meshes', 'spot_low_resolution.obj'));
   const s = await waitForState(page, (s) => s.meshId && s.vertexCount > 0, { what: 'the mesh' });
   // The server's own report for the same bytes.
-  const report = await (await fetch(`${ctx.server.url}/api/meshes/${s.meshId}`, { headers: { Connection: 'close' } })).json();
+  const report = await (
+    await fetch(`${ctx.server.url}/api/meshes/${s.meshId}`, { headers: { Connection: 'close' } })
+  ).json();
   assert.equal(report.vertices, 829);
   assert.equal(s.vertexCount, report.vertices);
   // The report the page holds (the test hook) has the server's counts.
-  for (const field of ['vertices', 'faces', 'components', 'boundary_loops', 'non_manifold_edges', 'non_manifold_vertices']) {
+  for (const field of [
+    'vertices',
+    'faces',
+    'components',
+    'boundary_loops',
+    'non_manifold_edges',
+    'non_manifold_vertices',
+  ]) {
     assert.equal(s.report[field], report[field], field);
   }
   // And the table shows them.
   const cell = (field) => page.locator(`#report td[data-field="${field}"]`).textContent();
-  assert.deepEqual(await Promise.all(['vertices', 'faces', 'components', 'boundary loops', 'non-manifold edges'].map(cell)),
-    [report.vertices, report.faces, report.components, report.boundary_loops, report.non_manifold_edges].map((n) => n.toLocaleString('en')));
+  assert.deepEqual(
+    await Promise.all(
+      ['vertices', 'faces', 'components', 'boundary loops', 'non-manifold edges'].map(cell),
+    ),
+    [
+      report.vertices,
+      report.faces,
+      report.components,
+      report.boundary_loops,
+      report.non_manifold_edges,
+    ].map((n) => n.toLocaleString('en')),
+  );
   // The view shows the mesh: some pixels differ from the background.
   await page.waitForTimeout(200);
   await screenshot(page, 'load-report');
@@ -89,11 +128,15 @@ test('upload through the file input: the report shows the right counts', async (
   assertNoProblems(ctx.problems);
 });
 
-test('a corrupt file: the banner shows the server\'s message', async () => {
+test("a corrupt file: the banner shows the server's message", async () => {
   const { page } = ctx;
   const bad = path.join(outputDir, 'corrupt.obj');
   fs.writeFileSync(bad, 'v 0 0 0\nv 1 0 0\nf 1 2 7\nthis is not a mesh\n');
-  const answer = await fetch(`${ctx.server.url}/api/meshes?name=corrupt.obj`, { method: 'POST', body: fs.readFileSync(bad), headers: { Connection: 'close' } });
+  const answer = await fetch(`${ctx.server.url}/api/meshes?name=corrupt.obj`, {
+    method: 'POST',
+    body: fs.readFileSync(bad),
+    headers: { Connection: 'close' },
+  });
   const expected = (await answer.json()).error.message;
   assert.ok(answer.status >= 400 && answer.status < 500);
   await uploadThroughInput(page, bad);

@@ -3,31 +3,49 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes } from '../server/harness.mjs';
-import { openPage, waitForState, screenshot, viewPixels, assertNoProblems, closeTo } from './browser.mjs';
+import {
+  openPage,
+  waitForState,
+  screenshot,
+  viewPixels,
+  assertNoProblems,
+  closeTo,
+} from './browser.mjs';
 
 const K = 24;
 let ctx, id;
-const get = (route, headers = {}) => fetch(ctx.server.url + route, { headers: { Connection: 'close', ...headers } });
+const get = (route, headers = {}) =>
+  fetch(ctx.server.url + route, { headers: { Connection: 'close', ...headers } });
 
 before(async () => {
   ctx = await openPage();
   const answer = await fetch(`${ctx.server.url}/api/meshes?name=spot_low_resolution.obj`, {
-    method: 'POST', body: meshBytes('spot_low_resolution.obj'), headers: { Connection: 'close' } });
+    method: 'POST',
+    body: meshBytes('spot_low_resolution.obj'),
+    headers: { Connection: 'close' },
+  });
   id = (await answer.json()).id;
   await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=spectrum`);
   await waitForState(ctx.page, (s) => s.meshId === id, { what: 'the mesh' });
 });
-after(async () => { await ctx?.close(); });
+after(async () => {
+  await ctx?.close();
+});
 
 test('compute: the progress bar reaches 100 % and the plot shows k bars', async () => {
   const { page } = ctx;
   await page.locator('#k').fill(String(K));
   await page.locator('#compute').click();
-  const s = await waitForState(page, (s) => s.spectrum?.count === K && s.job === null, { what: 'the spectrum' });
+  const s = await waitForState(page, (s) => s.spectrum?.count === K && s.job === null, {
+    what: 'the spectrum',
+  });
   assert.equal(s.progress, 1);
   assert.equal(s.progressMax, 1);
   assert.equal(s.plotBars.length, K);
-  assert.deepEqual(s.plotBars.map((b) => b.i), [...Array(K).keys()]);
+  assert.deepEqual(
+    s.plotBars.map((b) => b.i),
+    [...Array(K).keys()],
+  );
   const api = await (await get(`/api/meshes/${id}/spectra/cotan`)).json();
   assert.deepEqual(s.spectrum.eigenvalues, api.eigenvalues);
   assert.match(await page.locator('#job-text').textContent(), /100 %/);
@@ -38,7 +56,10 @@ test('compute: the progress bar reaches 100 % and the plot shows k bars', async 
 function changedFraction(a, b) {
   let changed = 0;
   for (let p = 0; p < a.data.length; p += 4) {
-    const d = Math.abs(a.data[p] - b.data[p]) + Math.abs(a.data[p + 1] - b.data[p + 1]) + Math.abs(a.data[p + 2] - b.data[p + 2]);
+    const d =
+      Math.abs(a.data[p] - b.data[p]) +
+      Math.abs(a.data[p + 1] - b.data[p + 1]) +
+      Math.abs(a.data[p + 2] - b.data[p + 2]);
     if (d > 30) ++changed;
   }
   return changed / (a.data.length / 4);
@@ -46,7 +67,8 @@ function changedFraction(a, b) {
 
 // Pixels that are clearly red or clearly blue (the diverging map's ends).
 function redBlue(pixels) {
-  let red = 0, blue = 0;
+  let red = 0,
+    blue = 0;
   for (let p = 0; p < pixels.data.length; p += 4) {
     const [r, g, b] = [pixels.data[p], pixels.data[p + 1], pixels.data[p + 2]];
     if (r > b + 60 && r > g + 40) ++red;
@@ -61,11 +83,17 @@ async function assertShows(page, selector, value, what) {
   const [mantissa, exponent = '0'] = text.split('e');
   const decimals = (mantissa.split('.')[1] ?? '').length;
   assert.ok(decimals >= 2, `${what}: ${text} shows at least two decimals`);
-  closeTo(Number(text), value, 0.5 * 10 ** (Number(exponent) - decimals) * 1.001, `${what} (shown ${text})`);
+  closeTo(
+    Number(text),
+    value,
+    0.5 * 10 ** (Number(exponent) - decimals) * 1.001,
+    `${what} (shown ${text})`,
+  );
 }
 
 async function phi(i) {
-  const values = (await (await get(`/api/meshes/${id}/spectra/cotan/eigenvectors/${i}`)).json()).values;
+  const values = (await (await get(`/api/meshes/${id}/spectra/cotan/eigenvectors/${i}`)).json())
+    .values;
   return { min: Math.min(...values), max: Math.max(...values) };
 }
 
@@ -75,28 +103,34 @@ test('eigenvector slider: the colours change and the colour bar shows min/max of
   const plain = await viewPixels(page);
   await page.locator('#eig-on').check();
   await page.locator('#eig-slider').fill('1');
-  let s = await waitForState(page, (s) => s.eig.i === 1 && s.colorbar !== null && !s.busy, { what: 'φ_1' });
+  let s = await waitForState(page, (s) => s.eig.i === 1 && s.colorbar !== null && !s.busy, {
+    what: 'φ_1',
+  });
   await page.waitForTimeout(100);
   const first = await viewPixels(page);
   const expected1 = await phi(1);
   closeTo(s.colorbar.min, expected1.min, 1e-6 * Math.abs(expected1.min), 'colour bar min of φ_1');
   closeTo(s.colorbar.max, expected1.max, 1e-6 * Math.abs(expected1.max), 'colour bar max of φ_1');
-  await assertShows(page, '#colorbar-min', expected1.min, 'the colour bar\'s min of φ_1');
-  await assertShows(page, '#colorbar-max', expected1.max, 'the colour bar\'s max of φ_1');
+  await assertShows(page, '#colorbar-min', expected1.min, "the colour bar's min of φ_1");
+  await assertShows(page, '#colorbar-max', expected1.max, "the colour bar's max of φ_1");
   assert.ok(changedFraction(plain, first) > 0.05, 'colouring by φ_1 changes the view');
   const rb = redBlue(first);
   assert.ok(rb.red > 150 && rb.blue > 150, `red and blue regions: ${JSON.stringify(rb)}`);
   await screenshot(page, 'spectrum-eigenvector-1');
 
   await page.locator('#eig-slider').fill('6');
-  s = await waitForState(page, (s) => s.eig.i === 6 && s.colorbar !== null && !s.busy && s.eig.min !== null, { what: 'φ_6' });
+  s = await waitForState(
+    page,
+    (s) => s.eig.i === 6 && s.colorbar !== null && !s.busy && s.eig.min !== null,
+    { what: 'φ_6' },
+  );
   await page.waitForTimeout(100);
   const sixth = await viewPixels(page);
   const expected6 = await phi(6);
   closeTo(s.colorbar.min, expected6.min, 1e-6 * Math.abs(expected6.min), 'colour bar min of φ_6');
   closeTo(s.colorbar.max, expected6.max, 1e-6 * Math.abs(expected6.max), 'colour bar max of φ_6');
-  await assertShows(page, '#colorbar-min', expected6.min, 'the colour bar\'s min of φ_6');
-  await assertShows(page, '#colorbar-max', expected6.max, 'the colour bar\'s max of φ_6');
+  await assertShows(page, '#colorbar-min', expected6.min, "the colour bar's min of φ_6");
+  await assertShows(page, '#colorbar-max', expected6.max, "the colour bar's max of φ_6");
   assert.ok(changedFraction(first, sixth) > 0.03, 'φ_6 colours differ from φ_1');
   await screenshot(page, 'spectrum-eigenvector-6');
   assertNoProblems(ctx.problems);
@@ -105,21 +139,33 @@ test('eigenvector slider: the colours change and the colour bar shows min/max of
 test('a stored spectrum is used at once when the page opens the mesh again', async () => {
   const { page } = ctx;
   await page.reload();
-  const s = await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === K, { what: 'the stored spectrum' });
+  const s = await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === K, {
+    what: 'the stored spectrum',
+  });
   assert.equal(s.plotBars.length, K);
 });
 
 test('a long job: its first pairs are shown while it runs (complete: false), Cancel ends it and the page stays usable', async () => {
   const { page } = ctx;
   // spot (11.5k vertices) with k = 200 runs for seconds, and its pairs lock in a few batches.
-  const spot = (await (await fetch(`${ctx.server.url}/api/meshes?name=spot.obj`, {
-    method: 'POST', body: meshBytes('spot.obj'), headers: { Connection: 'close' } })).json()).id;
+  const spot = (
+    await (
+      await fetch(`${ctx.server.url}/api/meshes?name=spot.obj`, {
+        method: 'POST',
+        body: meshBytes('spot.obj'),
+        headers: { Connection: 'close' },
+      })
+    ).json()
+  ).id;
   await page.goto(`${ctx.server.url}/#mesh=${spot}&panel=spectrum`);
   await waitForState(page, (s) => s.meshId === spot && !s.busy, { what: 'spot' });
   await page.locator('#k').fill('200');
   await page.locator('#compute').click();
-  const partial = await waitForState(page, (s) => s.job !== null && s.spectrum?.complete === false && s.spectrum.count > 0,
-    { what: 'a partial spectrum', timeoutMs: 120000 });
+  const partial = await waitForState(
+    page,
+    (s) => s.job !== null && s.spectrum?.complete === false && s.spectrum.count > 0,
+    { what: 'a partial spectrum', timeoutMs: 120000 },
+  );
   const info = await page.locator('#eig-info').textContent();
   // At once, while the job is still running (a screenshot here would take long enough under
   // SwiftShader for the job to finish on a quiet machine).
@@ -127,7 +173,10 @@ test('a long job: its first pairs are shown while it runs (complete: false), Can
   assert.ok(partial.spectrum.count < 200, `${partial.spectrum.count} pairs of 200`);
   assert.equal(partial.plotBars.length, partial.spectrum.count);
   assert.match(info, /\(\d+ of 200, computing/);
-  const cancelled = await waitForState(page, (s) => s.job === null, { what: 'the job to end', timeoutMs: 60000 });
+  const cancelled = await waitForState(page, (s) => s.job === null, {
+    what: 'the job to end',
+    timeoutMs: 60000,
+  });
   assert.equal((await (await get(`/api/jobs/${partial.job.id}`)).json()).state, 'cancelled');
   assert.match(await page.locator('#job-text').textContent(), /cancelled/);
   // Its pairs went with it: the page shows none, as the server has none.
@@ -139,8 +188,11 @@ test('a long job: its first pairs are shown while it runs (complete: false), Can
   // Compute works again.
   await page.locator('#k').fill('12');
   await page.locator('#compute').click();
-  const s = await waitForState(page, (s) => s.job === null && s.spectrum?.count === 12 && s.spectrum.complete,
-    { what: 'the spectrum after the cancel', timeoutMs: 120000 });
+  const s = await waitForState(
+    page,
+    (s) => s.job === null && s.spectrum?.count === 12 && s.spectrum.complete,
+    { what: 'the spectrum after the cancel', timeoutMs: 120000 },
+  );
   assert.equal(s.progress, 1);
   assert.equal(s.banner, null);
   assertNoProblems(ctx.problems);

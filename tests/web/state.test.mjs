@@ -10,14 +10,33 @@ import { openPage, state, waitForState, screenshot, assertNoProblems } from './b
 // (computes one through the API and waits for it).
 async function pageWithHand() {
   const ctx = await openPage();
-  const api = (route, init = {}) => fetch(ctx.server.url + route, { ...init, headers: { Connection: 'close', ...(init.headers ?? {}) } });
+  const api = (route, init = {}) =>
+    fetch(ctx.server.url + route, {
+      ...init,
+      headers: { Connection: 'close', ...(init.headers ?? {}) },
+    });
   let id;
   try {
-    id = (await (await api('/api/meshes?name=hand_lowres.obj', { method: 'POST', body: meshBytes('hand_lowres.obj') })).json()).id;
-  } catch (error) { await ctx.close(); throw error; }
+    id = (
+      await (
+        await api('/api/meshes?name=hand_lowres.obj', {
+          method: 'POST',
+          body: meshBytes('hand_lowres.obj'),
+        })
+      ).json()
+    ).id;
+  } catch (error) {
+    await ctx.close();
+    throw error;
+  }
   const spectrum = async (laplacian, k) => {
-    const job = await (await api(`/api/meshes/${id}/spectra`, { method: 'POST', body: JSON.stringify({ laplacian, k }),
-      headers: { 'Content-Type': 'application/json' } })).json();
+    const job = await (
+      await api(`/api/meshes/${id}/spectra`, {
+        method: 'POST',
+        body: JSON.stringify({ laplacian, k }),
+        headers: { 'Content-Type': 'application/json' },
+      })
+    ).json();
     if (job.job) await waitForJob((route) => api(route), job.job.url);
   };
   return { ...ctx, close: () => ctx.close(), api, id, spectrum };
@@ -41,7 +60,11 @@ test('reload with the URL hash: the same mesh, operator, panel, eigenvector and 
     await page.locator('#panel-eigen summary').click();
     await page.locator('#eig-on').check();
     await page.locator('#eig-slider').fill('4');
-    const before = await waitForState(page, (s) => !s.busy && s.eig.i === 4 && s.colorbar !== null, { what: 'φ_4' });
+    const before = await waitForState(
+      page,
+      (s) => !s.busy && s.eig.i === 4 && s.colorbar !== null,
+      { what: 'φ_4' },
+    );
     const url = page.url();
     assert.match(url, new RegExp(`mesh=${id}`));
     await page.waitForTimeout(100);
@@ -51,8 +74,16 @@ test('reload with the URL hash: the same mesh, operator, panel, eigenvector and 
     const other = await ctx.browser.newPage({ viewport: { width: 1280, height: 800 } });
     other.setDefaultNavigationTimeout(120000);
     await other.goto(url);
-    const after = await waitForState(other, (s) => s.meshId === id && s.spectrum?.count === 16 && s.colorbar !== null
-      && s.appliedFilter?.k === 6 && !s.busy, { what: 'the restored view' });
+    const after = await waitForState(
+      other,
+      (s) =>
+        s.meshId === id &&
+        s.spectrum?.count === 16 &&
+        s.colorbar !== null &&
+        s.appliedFilter?.k === 6 &&
+        !s.busy,
+      { what: 'the restored view' },
+    );
     assert.equal(after.laplacian, 'graph');
     assert.equal(after.panel, 'eigen');
     assert.deepEqual(after.eig, before.eig);
@@ -76,8 +107,11 @@ test('the Laplacian menu: robust computes the robust spectrum, and the hash keep
     await page.locator('#laplacian').selectOption('robust');
     await page.locator('#k').fill('12');
     await page.locator('#compute').click();
-    const s = await waitForState(page, (s) => s.laplacian === 'robust' && s.spectrum?.complete && s.spectrum.count === 12,
-      { what: 'the robust spectrum' });
+    const s = await waitForState(
+      page,
+      (s) => s.laplacian === 'robust' && s.spectrum?.complete && s.spectrum.count === 12,
+      { what: 'the robust spectrum' },
+    );
     const answer = await (await ctx.api(`/api/meshes/${id}/spectra/robust`)).json();
     assert.equal(answer.laplacian, 'robust');
     assert.deepEqual(s.spectrum.eigenvalues, answer.eigenvalues);
@@ -94,32 +128,51 @@ test('reload with the URL hash: the heat and smoothing controls come back with t
     const { page, id } = ctx;
     await ctx.spectrum('cotan', 16);
     await page.goto(`${ctx.server.url}/#mesh=${id}&panel=filter`);
-    await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === 16, { what: 'the mesh and its spectrum' });
+    await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === 16, {
+      what: 'the mesh and its spectrum',
+    });
     const reopen = async (what) => {
       const other = await ctx.browser.newPage({ viewport: { width: 1280, height: 800 } });
       other.setDefaultNavigationTimeout(120000);
       await other.goto(page.url());
-      await waitForState(other, (s) => s.meshId === id && s.appliedFilter?.type === what && !s.busy, { what: `the restored ${what}` });
+      await waitForState(
+        other,
+        (s) => s.meshId === id && s.appliedFilter?.type === what && !s.busy,
+        { what: `the restored ${what}` },
+      );
       return other;
     };
     const values = (p, ids) => Promise.all(ids.map((i) => p.locator(`#${i}`).inputValue()));
 
     await page.locator('#heat-slider').fill('-2.5');
-    const heat = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'heat', { what: 'the heat filter' });
+    const heat = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'heat', {
+      what: 'the heat filter',
+    });
     let other = await reopen('heat');
     assert.equal(await other.locator('#heat-slider').inputValue(), '-2.5');
-    assert.equal(await other.locator('#heat-value').textContent(), await page.locator('#heat-value').textContent());
+    assert.equal(
+      await other.locator('#heat-value').textContent(),
+      await page.locator('#heat-value').textContent(),
+    );
     assert.deepEqual((await state(other)).positions, heat.positions);
     await other.close();
 
-    const smoothing = ['smooth-type', 'smooth-weights', 'smooth-iterations', 'smooth-lambda', 'smooth-mu'];
+    const smoothing = [
+      'smooth-type',
+      'smooth-weights',
+      'smooth-iterations',
+      'smooth-lambda',
+      'smooth-mu',
+    ];
     await page.locator('#smooth-type').selectOption('taubin');
     await page.locator('#smooth-weights').selectOption('cotan');
     await page.locator('#smooth-iterations').fill('7');
     await page.locator('#smooth-lambda').fill('0.4');
     await page.locator('#smooth-mu').fill('-0.45');
     await page.locator('#smooth-apply').click();
-    const taubin = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'taubin', { what: 'Taubin smoothing' });
+    const taubin = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'taubin', {
+      what: 'Taubin smoothing',
+    });
     other = await reopen('taubin');
     assert.deepEqual(await values(other, smoothing), ['taubin', 'cotan', '7', '0.4', '-0.45']);
     assert.deepEqual((await state(other)).positions, taubin.positions);
@@ -141,13 +194,19 @@ test('--token: the page asks for the token, keeps it, and asks again after a 401
     await page.locator('#token-input').fill('wrong');
     await page.locator('#token-submit').click();
     // Wrong token: asked again.
-    await page.waitForFunction(() => document.querySelector('#token-reason').textContent.includes('not accepted'));
+    await page.waitForFunction(() =>
+      document.querySelector('#token-reason').textContent.includes('not accepted'),
+    );
     await page.locator('#token-input').fill(token);
     await page.locator('#token-submit').click();
     await waitForState(page, (s) => s.tokenPrompts === 2, { what: 'the page to start' });
     assert.equal(await page.evaluate(() => sessionStorage.getItem('lapmesh-token')), token);
     // An upload with the stored token works; a reload does not ask again.
-    await page.locator('#file-input').setInputFiles({ name: 'hand.obj', mimeType: 'text/plain', buffer: meshBytes('hand_lowres.obj') });
+    await page.locator('#file-input').setInputFiles({
+      name: 'hand.obj',
+      mimeType: 'text/plain',
+      buffer: meshBytes('hand_lowres.obj'),
+    });
     const s = await waitForState(page, (s) => s.meshId !== null, { what: 'the upload' });
     await page.waitForURL(new RegExp(`mesh=${s.meshId}`));
     await page.reload();
@@ -159,7 +218,9 @@ test('--token: the page asks for the token, keeps it, and asks again after a 401
     await page.locator('#token-dialog').waitFor({ state: 'visible' });
     await page.locator('#token-input').fill(token);
     await page.locator('#token-submit').click();
-    const again = await waitForState(page, (r) => r.meshId === s.meshId, { what: 'the page after the new token' });
+    const again = await waitForState(page, (r) => r.meshId === s.meshId, {
+      what: 'the page after the new token',
+    });
     assert.equal(again.tokenPrompts, 1);
   } finally {
     await ctx.close();
@@ -170,12 +231,16 @@ test('a link to a mesh the page opened before its spectrum existed shows the spe
   const ctx = await pageWithHand();
   try {
     const { page, server, id } = ctx;
-    await page.reload();  // the only stored mesh opens by itself, without a spectrum
-    await waitForState(page, (s) => s.meshId === id && !s.busy, { what: 'the mesh, opened by itself' });
+    await page.reload(); // the only stored mesh opens by itself, without a spectrum
+    await waitForState(page, (s) => s.meshId === id && !s.busy, {
+      what: 'the mesh, opened by itself',
+    });
     assert.equal((await state(page)).spectrum, null);
     await ctx.spectrum('cotan', 12);
-    await page.goto(`${server.url}/#mesh=${id}&panel=filter`);  // the same mesh: a hash change only
-    await waitForState(page, (s) => s.spectrum?.count === 12, { what: 'the spectrum computed meanwhile' });
+    await page.goto(`${server.url}/#mesh=${id}&panel=filter`); // the same mesh: a hash change only
+    await waitForState(page, (s) => s.spectrum?.count === 12, {
+      what: 'the spectrum computed meanwhile',
+    });
     assertNoProblems(ctx.problems);
   } finally {
     await ctx.close();

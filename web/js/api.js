@@ -49,13 +49,23 @@ export class Api {
       try {
         response = await fetch(path, { method, headers, body: payload });
       } catch (error) {
-        this.log({ method, path, status: 0, totalMs: performance.now() - start, error: `network error: ${error.message}` });
+        this.log({
+          method,
+          path,
+          status: 0,
+          totalMs: performance.now() - start,
+          error: `network error: ${error.message}`,
+        });
         throw new ApiError(0, 'network', `cannot reach the server (${error.message})`);
       }
       if (response.status === 401) {
         const { message } = await errorOf(response);
         this.log({ method, path, status: 401, totalMs: performance.now() - start, error: message });
-        await this.setToken(this.token ? 'The token was not accepted; try again.' : 'This server needs an access token.');
+        await this.setToken(
+          this.token
+            ? 'The token was not accepted; try again.'
+            : 'This server needs an access token.',
+        );
         continue;
       }
       const ok = response.ok || allowStatus.includes(response.status);
@@ -63,15 +73,35 @@ export class Api {
       let bytes;
       if (!ok) {
         const { message, code } = await errorOf(response);
-        this.log({ method, path, status: response.status, totalMs: performance.now() - start,
-          serverMs: serverTiming(response), error: message });
+        this.log({
+          method,
+          path,
+          status: response.status,
+          totalMs: performance.now() - start,
+          serverMs: serverTiming(response),
+          error: message,
+        });
         throw new ApiError(response.status, code, message);
       }
-      if (as === 'arraybuffer') { result = await response.arrayBuffer(); bytes = result.byteLength; }
-      else if (as === 'text') { result = await response.text(); bytes = result.length; }
-      else { const text = await response.text(); bytes = text.length; result = text ? JSON.parse(text) : null; }
-      this.log({ method, path, status: response.status, totalMs: performance.now() - start,
-        serverMs: serverTiming(response), bytes });
+      if (as === 'arraybuffer') {
+        result = await response.arrayBuffer();
+        bytes = result.byteLength;
+      } else if (as === 'text') {
+        result = await response.text();
+        bytes = result.length;
+      } else {
+        const text = await response.text();
+        bytes = text.length;
+        result = text ? JSON.parse(text) : null;
+      }
+      this.log({
+        method,
+        path,
+        status: response.status,
+        totalMs: performance.now() - start,
+        serverMs: serverTiming(response),
+        bytes,
+      });
       return { response, body: result };
     }
     throw new ApiError(401, 'unauthorized', 'no valid token');
@@ -80,35 +110,64 @@ export class Api {
   // Uploads a file with progress (fetch has no upload progress, XMLHttpRequest does).
   upload(file, name, onProgress) {
     const path = `/api/meshes?name=${encodeURIComponent(name)}`;
-    const send = () => new Promise((resolve, reject) => {
-      const xhr = new XMLHttpRequest();
-      const start = performance.now();
-      xhr.open('POST', path);
-      if (this.token) xhr.setRequestHeader('Authorization', `Bearer ${this.token}`);
-      xhr.responseType = 'text';
-      xhr.upload.onprogress = (event) => { if (event.lengthComputable) onProgress(event.loaded / event.total); };
-      xhr.onerror = () => {
-        this.log({ method: 'POST', path, status: 0, totalMs: performance.now() - start, error: 'network error' });
-        reject(new ApiError(0, 'network', 'the upload failed (network error)'));
-      };
-      xhr.onload = () => {
-        const timing = /dur=([\d.]+)/.exec(xhr.getResponseHeader('Server-Timing') || '');
-        const entry = { method: 'POST', path, status: xhr.status, totalMs: performance.now() - start,
-          serverMs: timing ? Number(timing[1]) : undefined, bytes: file.size };
-        let body = null;
-        try { body = JSON.parse(xhr.responseText); } catch { /* not JSON */ }
-        if (xhr.status === 200 || xhr.status === 201) { this.log(entry); resolve(body); return; }
-        const message = body?.error?.message || `HTTP ${xhr.status}`;
-        this.log({ ...entry, error: message });
-        reject(new ApiError(xhr.status, body?.error?.code || 'http', message));
-      };
-      xhr.send(file);
-    });
+    const send = () =>
+      new Promise((resolve, reject) => {
+        const xhr = new XMLHttpRequest();
+        const start = performance.now();
+        xhr.open('POST', path);
+        if (this.token) xhr.setRequestHeader('Authorization', `Bearer ${this.token}`);
+        xhr.responseType = 'text';
+        xhr.upload.onprogress = (event) => {
+          if (event.lengthComputable) onProgress(event.loaded / event.total);
+        };
+        xhr.onerror = () => {
+          this.log({
+            method: 'POST',
+            path,
+            status: 0,
+            totalMs: performance.now() - start,
+            error: 'network error',
+          });
+          reject(new ApiError(0, 'network', 'the upload failed (network error)'));
+        };
+        xhr.onload = () => {
+          const timing = /dur=([\d.]+)/.exec(xhr.getResponseHeader('Server-Timing') || '');
+          const entry = {
+            method: 'POST',
+            path,
+            status: xhr.status,
+            totalMs: performance.now() - start,
+            serverMs: timing ? Number(timing[1]) : undefined,
+            bytes: file.size,
+          };
+          let body = null;
+          try {
+            body = JSON.parse(xhr.responseText);
+          } catch {
+            /* not JSON */
+          }
+          if (xhr.status === 200 || xhr.status === 201) {
+            this.log(entry);
+            resolve(body);
+            return;
+          }
+          const message = body?.error?.message || `HTTP ${xhr.status}`;
+          this.log({ ...entry, error: message });
+          reject(new ApiError(xhr.status, body?.error?.code || 'http', message));
+        };
+        xhr.send(file);
+      });
     return (async () => {
       for (let attempt = 0; attempt < 5; ++attempt) {
-        try { return await send(); } catch (error) {
+        try {
+          return await send();
+        } catch (error) {
           if (error.status !== 401) throw error;
-          await this.setToken(this.token ? 'The token was not accepted; try again.' : 'This server needs an access token.');
+          await this.setToken(
+            this.token
+              ? 'The token was not accepted; try again.'
+              : 'This server needs an access token.',
+          );
         }
       }
       throw new ApiError(401, 'unauthorized', 'no valid token');
@@ -127,9 +186,15 @@ async function errorOf(response) {
   const text = await response.text();
   try {
     const body = JSON.parse(text);
-    if (body?.error?.message) return { message: body.error.message, code: body.error.code || 'http' };
-  } catch { /* not JSON */ }
-  return { message: `HTTP ${response.status}${text ? `: ${text.slice(0, 200)}` : ''}`, code: 'http' };
+    if (body?.error?.message)
+      return { message: body.error.message, code: body.error.code || 'http' };
+  } catch {
+    /* not JSON */
+  }
+  return {
+    message: `HTTP ${response.status}${text ? `: ${text.slice(0, 200)}` : ''}`,
+    code: 'http',
+  };
 }
 
 // At most one request in flight per control; the newest value wins. submit() replaces what is
@@ -161,7 +226,10 @@ export class Channel {
     this.scheduled = true;
     // At once (after the current event handler): waiting for an animation frame costs a whole
     // frame, which on a software-rendered or busy machine is longer than the request.
-    queueMicrotask(() => { this.scheduled = false; this.flush(); });
+    queueMicrotask(() => {
+      this.scheduled = false;
+      this.flush();
+    });
   }
 
   async flush() {
@@ -179,8 +247,16 @@ export class Channel {
         job.apply(result);
         const applied = performance.now();
         this.latencies.push(applied - job.t0);
-        this.phases.push({ t0: job.t0, wait: sent - job.t0, request: answered - sent, apply: applied - answered });
-        if (this.latencies.length > 1000) { this.latencies.shift(); this.phases.shift(); }
+        this.phases.push({
+          t0: job.t0,
+          wait: sent - job.t0,
+          request: answered - sent,
+          apply: applied - answered,
+        });
+        if (this.latencies.length > 1000) {
+          this.latencies.shift();
+          this.phases.shift();
+        }
       }
     } catch (error) {
       if (job.fail) job.fail(error);
@@ -191,10 +267,17 @@ export class Channel {
     }
   }
 
-  get busy() { return this.inflight || this.scheduled || this.pending !== null; }
+  get busy() {
+    return this.inflight || this.scheduled || this.pending !== null;
+  }
 
   // Invalidates answers in flight (e.g. after "reset to original").
-  cancel() { this.pending = null; this.gate.applied = ++this.gate.next; }
+  cancel() {
+    this.pending = null;
+    this.gate.applied = ++this.gate.next;
+  }
 
-  idle() { return this.busy ? new Promise((resolve) => this.waiters.push(resolve)) : Promise.resolve(); }
+  idle() {
+    return this.busy ? new Promise((resolve) => this.waiters.push(resolve)) : Promise.resolve();
+  }
 }

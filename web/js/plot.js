@@ -6,9 +6,9 @@ export class SpectrumPlot {
     this.canvas = canvas;
     this.eigenvalues = [];
     this.rejected = new Set();
-    this.lowpass = null;     // bars at or above this index are drawn as removed
-    this.current = null;     // the eigenvector shown
-    this.requested = 0;      // k asked for (bars not computed yet are outlined)
+    this.lowpass = null; // bars at or above this index are drawn as removed
+    this.current = null; // the eigenvector shown
+    this.requested = 0; // k asked for (bars not computed yet are outlined)
     this.bars = [];
     canvas.addEventListener('click', (event) => {
       const rect = canvas.getBoundingClientRect();
@@ -19,7 +19,10 @@ export class SpectrumPlot {
     new ResizeObserver(() => this.draw()).observe(canvas);
   }
 
-  set(values) { Object.assign(this, values); this.draw(); }
+  set(values) {
+    Object.assign(this, values);
+    this.draw();
+  }
 
   draw() {
     const canvas = this.canvas;
@@ -40,12 +43,19 @@ export class SpectrumPlot {
       g.fillText('No spectrum yet.', 8, height / 2);
       return;
     }
-    const left = 40, right = 6, top = 8, bottom = 18;
+    const left = 40,
+      right = 6,
+      top = 8,
+      bottom = 18;
     const max = Math.max(...values, 1e-12);
     const step = (width - left - right) / count;
     const barWidth = Math.max(1, step * 0.8);
     g.strokeStyle = '#bbb';
-    g.beginPath(); g.moveTo(left, top); g.lineTo(left, height - bottom); g.lineTo(width - right, height - bottom); g.stroke();
+    g.beginPath();
+    g.moveTo(left, top);
+    g.lineTo(left, height - bottom);
+    g.lineTo(width - right, height - bottom);
+    g.stroke();
     g.fillStyle = '#555';
     g.font = '10px sans-serif';
     g.textAlign = 'right';
@@ -53,7 +63,8 @@ export class SpectrumPlot {
     g.fillText('0', left - 3, height - bottom);
     g.textAlign = 'center';
     g.fillText('i', width - right - 4, height - 4);
-    for (let i = 0; i < count; i += Math.max(1, Math.ceil(count / 8))) g.fillText(String(i), left + step * (i + 0.5), height - 5);
+    for (let i = 0; i < count; i += Math.max(1, Math.ceil(count / 8)))
+      g.fillText(String(i), left + step * (i + 0.5), height - 5);
     for (let i = 0; i < count; ++i) {
       const x = left + step * i + (step - barWidth) / 2;
       const plotHeight = height - top - bottom;
@@ -77,9 +88,9 @@ export class SpectrumPlot {
 
 // Diverging blue–white–red (sRGB components in [0, 1]), as in the server's coloured GLB.
 const STOPS = [
-  [0.0, [0.230, 0.299, 0.754]],
+  [0.0, [0.23, 0.299, 0.754]],
   [0.5, [0.969, 0.969, 0.969]],
-  [1.0, [0.706, 0.016, 0.150]],
+  [1.0, [0.706, 0.016, 0.15]],
 ];
 
 export function diverging(t) {
@@ -89,7 +100,11 @@ export function diverging(t) {
     const [t0, c0] = STOPS[s - 1];
     if (t <= t1) {
       const u = (t - t0) / (t1 - t0);
-      return [c0[0] + u * (c1[0] - c0[0]), c0[1] + u * (c1[1] - c0[1]), c0[2] + u * (c1[2] - c0[2])];
+      return [
+        c0[0] + u * (c1[0] - c0[0]),
+        c0[1] + u * (c1[1] - c0[1]),
+        c0[2] + u * (c1[2] - c0[2]),
+      ];
     }
   }
   return STOPS[STOPS.length - 1][1];

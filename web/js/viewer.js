@@ -13,25 +13,43 @@ THREE.BufferGeometry.prototype.disposeBoundsTree = disposeBoundsTree;
 THREE.Mesh.prototype.raycast = acceleratedRaycast;
 
 // The surface's own colour (sRGB), for vertices not coloured by a map.
-export const BASE_COLOR = new THREE.Color().setRGB(0.86, 0.84, 0.80, THREE.SRGBColorSpace);
+export const BASE_COLOR = new THREE.Color().setRGB(0.86, 0.84, 0.8, THREE.SRGBColorSpace);
 
 // Area-weighted vertex normals of a whole mesh into `normals`; `sum` is a Float64Array scratch of
 // the positions' length.
 function wholeMeshNormals(p, index, normals, sum) {
   sum.fill(0);
   for (let f = 0; f < index.length; f += 3) {
-    const a = 3 * index[f], b = 3 * index[f + 1], c = 3 * index[f + 2];
-    const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2];
-    const wx = p[c] - p[a], wy = p[c + 1] - p[a + 1], wz = p[c + 2] - p[a + 2];
-    const x = uy * wz - uz * wy, y = uz * wx - ux * wz, z = ux * wy - uy * wx;
-    sum[a] += x; sum[a + 1] += y; sum[a + 2] += z;
-    sum[b] += x; sum[b + 1] += y; sum[b + 2] += z;
-    sum[c] += x; sum[c + 1] += y; sum[c + 2] += z;
+    const a = 3 * index[f],
+      b = 3 * index[f + 1],
+      c = 3 * index[f + 2];
+    const ux = p[b] - p[a],
+      uy = p[b + 1] - p[a + 1],
+      uz = p[b + 2] - p[a + 2];
+    const wx = p[c] - p[a],
+      wy = p[c + 1] - p[a + 1],
+      wz = p[c + 2] - p[a + 2];
+    const x = uy * wz - uz * wy,
+      y = uz * wx - ux * wz,
+      z = ux * wy - uy * wx;
+    sum[a] += x;
+    sum[a + 1] += y;
+    sum[a + 2] += z;
+    sum[b] += x;
+    sum[b + 1] += y;
+    sum[b + 2] += z;
+    sum[c] += x;
+    sum[c + 1] += y;
+    sum[c + 2] += z;
   }
   for (let v = 0; v < p.length; v += 3) {
-    const x = sum[v], y = sum[v + 1], z = sum[v + 2];
+    const x = sum[v],
+      y = sum[v + 1],
+      z = sum[v + 2];
     const length = Math.sqrt(x * x + y * y + z * z) || 1;
-    normals[v] = x / length; normals[v + 1] = y / length; normals[v + 2] = z / length;
+    normals[v] = x / length;
+    normals[v + 1] = y / length;
+    normals[v + 2] = z / length;
   }
 }
 
@@ -66,9 +84,21 @@ export class Viewer {
     this.controls = new OrbitControls(this.camera, canvas);
     this.controls.enableDamping = false;
     this.controls.addEventListener('change', () => this.requestRender());
-    this.material = new THREE.MeshStandardMaterial({ vertexColors: true, roughness: 0.65, metalness: 0.0,
-      polygonOffset: true, polygonOffsetFactor: 1, polygonOffsetUnits: 1, side: THREE.DoubleSide });
-    this.wireMaterial = new THREE.MeshBasicMaterial({ color: 0x202020, wireframe: true, transparent: true, opacity: 0.25 });
+    this.material = new THREE.MeshStandardMaterial({
+      vertexColors: true,
+      roughness: 0.65,
+      metalness: 0.0,
+      polygonOffset: true,
+      polygonOffsetFactor: 1,
+      polygonOffsetUnits: 1,
+      side: THREE.DoubleSide,
+    });
+    this.wireMaterial = new THREE.MeshBasicMaterial({
+      color: 0x202020,
+      wireframe: true,
+      transparent: true,
+      opacity: 0.25,
+    });
     this.markers = new THREE.Group();
     this.scene.add(this.markers);
     this.mesh = null;
@@ -98,7 +128,10 @@ export class Viewer {
   requestRender() {
     if (this.renderPending) return;
     this.renderPending = true;
-    requestAnimationFrame(() => { this.renderPending = false; this.render(); });
+    requestAnimationFrame(() => {
+      this.renderPending = false;
+      this.render();
+    });
   }
 
   render() {
@@ -111,7 +144,10 @@ export class Viewer {
     // markers) in the right one.
     const size = this.renderer.getSize(new THREE.Vector2());
     const half = Math.floor(size.x / 2);
-    const halves = [[0, half, true], [half, size.x - half, false]];
+    const halves = [
+      [0, half, true],
+      [half, size.x - half, false],
+    ];
     this.renderer.setScissorTest(true);
     for (const [x, width, original] of halves) {
       this.renderer.setViewport(x, 0, width, size.y);
@@ -140,10 +176,18 @@ export class Viewer {
       const source = this.mesh.geometry;
       const geometry = new THREE.BufferGeometry();
       geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(original), 3));
-      geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(original.length), 3));
+      geometry.setAttribute(
+        'normal',
+        new THREE.BufferAttribute(new Float32Array(original.length), 3),
+      );
       geometry.setAttribute('color', source.getAttribute('color'));
       geometry.setIndex(source.index);
-      wholeMeshNormals(original, source.index.array, geometry.getAttribute('normal').array, new Float64Array(original.length));
+      wholeMeshNormals(
+        original,
+        source.index.array,
+        geometry.getAttribute('normal').array,
+        new Float64Array(original.length),
+      );
       geometry.boundingSphere = source.boundingSphere.clone();
       this.compareMesh = new THREE.Mesh(geometry, this.material);
       this.compareWire = new THREE.Mesh(geometry, this.wireMaterial);
@@ -155,7 +199,10 @@ export class Viewer {
     // Half the width each: move the camera along its line of sight so that what fitted still fits.
     const before = this.fitDistance();
     this.resize();
-    const offset = this.camera.position.clone().sub(this.controls.target).multiplyScalar(this.fitDistance() / before);
+    const offset = this.camera.position
+      .clone()
+      .sub(this.controls.target)
+      .multiplyScalar(this.fitDistance() / before);
     this.camera.position.copy(this.controls.target).add(offset);
     this.controls.update();
   }
@@ -164,9 +211,14 @@ export class Viewer {
   async loadGlb(arrayBuffer) {
     const gltf = await this.gltfLoader.parseAsync(arrayBuffer, '');
     let source = null;
-    gltf.scene.traverse((object) => { if (!source && object.isMesh) source = object.geometry; });
+    gltf.scene.traverse((object) => {
+      if (!source && object.isMesh) source = object.geometry;
+    });
     if (!source) throw new Error('the GLB holds no mesh');
-    this.setGeometry(new Float32Array(source.getAttribute('position').array), source.index ? source.index.array : null);
+    this.setGeometry(
+      new Float32Array(source.getAttribute('position').array),
+      source.index ? source.index.array : null,
+    );
     return this.vertexCount;
   }
 
@@ -183,7 +235,10 @@ export class Viewer {
       this.compareMesh.geometry.dispose();
       this.compareMesh = this.compareWire = null;
     }
-    if (this.comparing) { this.comparing = false; this.resize(); }
+    if (this.comparing) {
+      this.comparing = false;
+      this.resize();
+    }
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute('position', new THREE.BufferAttribute(positions, 3));
     const n = positions.length / 3;
@@ -210,7 +265,9 @@ export class Viewer {
     this.resetView();
   }
 
-  get positions() { return this.mesh.geometry.getAttribute('position').array; }
+  get positions() {
+    return this.mesh.geometry.getAttribute('position').array;
+  }
 
   // Writes new positions (every vertex) into the existing attribute (no re-creation).
   setPositions(positions) {
@@ -230,7 +287,9 @@ export class Viewer {
     const p = this.positions;
     for (let j = 0; j < ids.length; ++j) {
       const v = 3 * ids[j];
-      p[v] = rows[3 * j]; p[v + 1] = rows[3 * j + 1]; p[v + 2] = rows[3 * j + 2];
+      p[v] = rows[3 * j];
+      p[v + 1] = rows[3 * j + 1];
+      p[v + 2] = rows[3 * j + 2];
     }
     const t1 = performance.now();
     this.computeNormals(ids);
@@ -249,7 +308,10 @@ export class Viewer {
     geometry.getAttribute('normal').needsUpdate = true;
     this.bvhStale = true;
     clearTimeout(this.refitTimer);
-    this.refitTimer = setTimeout(() => requestIdleCallback(() => this.refitBvh(), { timeout: 1000 }), 250);
+    this.refitTimer = setTimeout(
+      () => requestIdleCallback(() => this.refitBvh(), { timeout: 1000 }),
+      250,
+    );
     // For bench/bench_page.mjs: where a positions update spends its time.
     this.updateTimings.push(timings);
     if (this.updateTimings.length > 1000) this.updateTimings.shift();
@@ -274,22 +336,34 @@ export class Viewer {
     const index = geometry.index.array;
     const normals = geometry.getAttribute('normal').array;
     if (!ids) {
-      wholeMeshNormals(p, index, normals, this.normalSums ??= new Float64Array(p.length));
+      wholeMeshNormals(p, index, normals, (this.normalSums ??= new Float64Array(p.length)));
       return;
     }
     const { first, faces } = this.vertexFaces();
     for (const vertex of this.aroundVertices(ids)) {
-      let x = 0, y = 0, z = 0;
+      let x = 0,
+        y = 0,
+        z = 0;
       for (let j = first[vertex]; j < first[vertex + 1]; ++j) {
         const f = 3 * faces[j];
-        const a = 3 * index[f], b = 3 * index[f + 1], c = 3 * index[f + 2];
-        const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2];
-        const wx = p[c] - p[a], wy = p[c + 1] - p[a + 1], wz = p[c + 2] - p[a + 2];
-        x += uy * wz - uz * wy; y += uz * wx - ux * wz; z += ux * wy - uy * wx;
+        const a = 3 * index[f],
+          b = 3 * index[f + 1],
+          c = 3 * index[f + 2];
+        const ux = p[b] - p[a],
+          uy = p[b + 1] - p[a + 1],
+          uz = p[b + 2] - p[a + 2];
+        const wx = p[c] - p[a],
+          wy = p[c + 1] - p[a + 1],
+          wz = p[c + 2] - p[a + 2];
+        x += uy * wz - uz * wy;
+        y += uz * wx - ux * wz;
+        z += ux * wy - uy * wx;
       }
       const v = 3 * vertex;
       const length = Math.sqrt(x * x + y * y + z * z) || 1;
-      normals[v] = x / length; normals[v + 1] = y / length; normals[v + 2] = z / length;
+      normals[v] = x / length;
+      normals[v + 1] = y / length;
+      normals[v + 2] = z / length;
     }
   }
 
@@ -298,17 +372,31 @@ export class Viewer {
   computeBoundingSphere() {
     const geometry = this.mesh.geometry;
     const p = this.positions;
-    let x0 = Infinity, y0 = Infinity, z0 = Infinity, x1 = -Infinity, y1 = -Infinity, z1 = -Infinity;
+    let x0 = Infinity,
+      y0 = Infinity,
+      z0 = Infinity,
+      x1 = -Infinity,
+      y1 = -Infinity,
+      z1 = -Infinity;
     for (let v = 0; v < p.length; v += 3) {
-      const x = p[v], y = p[v + 1], z = p[v + 2];
-      if (x < x0) x0 = x; if (x > x1) x1 = x;
-      if (y < y0) y0 = y; if (y > y1) y1 = y;
-      if (z < z0) z0 = z; if (z > z1) z1 = z;
+      const x = p[v],
+        y = p[v + 1],
+        z = p[v + 2];
+      if (x < x0) x0 = x;
+      if (x > x1) x1 = x;
+      if (y < y0) y0 = y;
+      if (y > y1) y1 = y;
+      if (z < z0) z0 = z;
+      if (z > z1) z1 = z;
     }
-    const cx = (x0 + x1) / 2, cy = (y0 + y1) / 2, cz = (z0 + z1) / 2;
+    const cx = (x0 + x1) / 2,
+      cy = (y0 + y1) / 2,
+      cz = (z0 + z1) / 2;
     let r2 = 0;
     for (let v = 0; v < p.length; v += 3) {
-      const dx = p[v] - cx, dy = p[v + 1] - cy, dz = p[v + 2] - cz;
+      const dx = p[v] - cx,
+        dy = p[v + 1] - cy,
+        dz = p[v + 2] - cz;
       const d2 = dx * dx + dy * dy + dz * dz;
       if (d2 > r2) r2 = d2;
     }
@@ -380,7 +468,7 @@ export class Viewer {
   fitDistance() {
     const vertical = THREE.MathUtils.degToRad(this.camera.fov / 2);
     const horizontal = Math.atan(Math.tan(vertical) * this.camera.aspect);
-    return this.radius / Math.sin(Math.min(vertical, horizontal)) * 1.05;
+    return (this.radius / Math.sin(Math.min(vertical, horizontal))) * 1.05;
   }
 
   resetView() {
@@ -391,7 +479,9 @@ export class Viewer {
     const distance = this.fitDistance();
     this.camera.near = distance / 100;
     this.camera.far = distance * 10;
-    this.camera.position.copy(this.center).add(new THREE.Vector3(-0.9, 0.35, -1).normalize().multiplyScalar(distance));
+    this.camera.position
+      .copy(this.center)
+      .add(new THREE.Vector3(-0.9, 0.35, -1).normalize().multiplyScalar(distance));
     this.camera.up.set(0, 1, 0);
     this.camera.updateProjectionMatrix();
     this.controls.target.copy(this.center);
@@ -399,9 +489,17 @@ export class Viewer {
     this.requestRender();
   }
 
-  setWireframe(on) { this.wireVisible = on; if (this.wire) this.wire.visible = on; this.requestRender(); }
+  setWireframe(on) {
+    this.wireVisible = on;
+    if (this.wire) this.wire.visible = on;
+    this.requestRender();
+  }
 
-  setFlat(on) { this.material.flatShading = on; this.material.needsUpdate = true; this.requestRender(); }
+  setFlat(on) {
+    this.material.flatShading = on;
+    this.material.needsUpdate = true;
+    this.requestRender();
+  }
 
   // The part of the canvas (CSS pixels, page coordinates) showing the current positions: the right
   // half when side by side.
@@ -415,8 +513,10 @@ export class Viewer {
   // Normalised device coordinates of a pointer event.
   ndc(event) {
     const rect = this.resultRect();
-    return new THREE.Vector2(((event.clientX - rect.left) / rect.width) * 2 - 1,
-      -((event.clientY - rect.top) / rect.height) * 2 + 1);
+    return new THREE.Vector2(
+      ((event.clientX - rect.left) / rect.width) * 2 - 1,
+      -((event.clientY - rect.top) / rect.height) * 2 + 1,
+    );
   }
 
   // The vertex nearest to the first surface hit under the pointer, or null.
@@ -431,8 +531,13 @@ export class Viewer {
     let best = -1;
     let bestDistance = Infinity;
     for (const v of [hit.face.a, hit.face.b, hit.face.c]) {
-      const d = hit.point.distanceToSquared(new THREE.Vector3(p[3 * v], p[3 * v + 1], p[3 * v + 2]));
-      if (d < bestDistance) { bestDistance = d; best = v; }
+      const d = hit.point.distanceToSquared(
+        new THREE.Vector3(p[3 * v], p[3 * v + 1], p[3 * v + 2]),
+      );
+      if (d < bestDistance) {
+        bestDistance = d;
+        best = v;
+      }
     }
     return { vertex: best, point: hit.point.clone() };
   }
@@ -442,7 +547,7 @@ export class Viewer {
     const v = point.clone().project(this.camera);
     const rect = this.resultRect();
     const offset = rect.left - this.canvas.getBoundingClientRect().left;
-    return { x: offset + (v.x + 1) / 2 * rect.width, y: (1 - v.y) / 2 * rect.height };
+    return { x: offset + ((v.x + 1) / 2) * rect.width, y: ((1 - v.y) / 2) * rect.height };
   }
 
   // Where the pointer's ray meets the camera-facing plane through `point`.
@@ -470,8 +575,10 @@ export class Viewer {
     }
     this.handleMarker = null;
     if (handle !== null) {
-      this.handleMarker = new THREE.Mesh(new THREE.SphereGeometry(size * 1.4, 20, 14),
-        new THREE.MeshStandardMaterial({ color: 0xffc400, emissive: 0x553300 }));
+      this.handleMarker = new THREE.Mesh(
+        new THREE.SphereGeometry(size * 1.4, 20, 14),
+        new THREE.MeshStandardMaterial({ color: 0xffc400, emissive: 0x553300 }),
+      );
       this.handleMarker.position.copy(at(handle));
       this.markers.add(this.handleMarker);
     }
@@ -479,7 +586,10 @@ export class Viewer {
   }
 
   moveHandleMarker(position) {
-    if (this.handleMarker) { this.handleMarker.position.copy(position); this.requestRender(); }
+    if (this.handleMarker) {
+      this.handleMarker.position.copy(position);
+      this.requestRender();
+    }
   }
 
   screenshot() {
@@ -521,7 +631,9 @@ export class Viewer {
     return new GLTFExporter().parseAsync(this.exportMesh(), { binary: true });
   }
 
-  obj() { return new OBJExporter().parse(this.exportMesh()); }
+  obj() {
+    return new OBJExporter().parse(this.exportMesh());
+  }
 
   // Camera state for the test hook.
   cameraState() {
