@@ -34,7 +34,8 @@ const nlohmann::json& robust_json() {
 Mesh reference_mesh(const std::string& name) {
   const std::string bundled = test::test_mesh(name + ".obj");
   return clean_mesh(
-      read_mesh_file(std::filesystem::exists(bundled) ? bundled : robust_file(name + ".obj")));
+      read_mesh_file(std::filesystem::exists(bundled) ? bundled : robust_file(name + ".obj")),
+      nullptr, {WeldOptions::Mode::off});
 }
 
 double off_diagonal_max(const Eigen::SparseMatrix<double>& L) {
