@@ -15,10 +15,10 @@ import lapmesh
 assert lapmesh.__file__.startswith(sys.argv[1]), lapmesh.__file__
 assert lapmesh.__version__ != "unknown"
 # A regular tetrahedron: 4 vertices, the dense solve; the graph Laplacian of K4 has eigenvalues
-# 0, 4, 4, 4.
+# 0, 4, 4, 4, and k = 3 cuts that cluster, which is returned whole.
 V = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], dtype=float)
 F = np.array([[0, 1, 2], [0, 3, 1], [0, 2, 3], [1, 3, 2]])
 values, vectors = lapmesh.eigs(V, F, k=3, laplacian="graph")
-assert np.allclose(values, [0, 4, 4]), values
+assert np.allclose(values, [0, 4, 4, 4]), values
 print("installed lapmesh", lapmesh.__version__, "in", lapmesh.__file__)
 PY

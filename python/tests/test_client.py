@@ -108,7 +108,9 @@ def test_the_token(start_server):
         lapmesh.Client(server.url).upload(mesh_path("hand_lowres.obj"))
     assert (error.value.status, error.value.code) == (401, "unauthorized")
     with pytest.raises(lapmesh.ApiError):
-        lapmesh.Client(server.url, token="wrong").health()
+        list(lapmesh.Client(server.url, token="wrong").meshes())
+    # The liveness probe needs no token.
+    assert lapmesh.Client(server.url).health()["status"] == "ok"
     client = lapmesh.Client(server.url, token="s3cret")
     assert client.upload(mesh_path("hand_lowres.obj")).vertices == 810
 

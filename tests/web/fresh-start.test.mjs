@@ -53,11 +53,11 @@ test('opening another mesh: nothing of the previous mesh survives', async () => 
     await waitForState(page, (s) => s.meshId === spot && !s.busy, { what: 'spot' });
     const pristine = await controls(page);
 
-    // A failed job on the triangles (graph Laplacian, k = 5).
+    // A failed job on the triangles (cotangent Laplacian, k = 5), the mass chosen barycentric.
     await page.locator('#stored-select').selectOption(tris);
     await waitForState(page, (s) => s.meshId === tris, { what: 'the triangles' });
     await page.locator('#panel-spectrum summary').click();
-    await page.locator('#laplacian').selectOption('graph');
+    await page.locator('#mass').selectOption('barycentric');
     await page.locator('#k').fill('5');
     await page.locator('#compute').click();
     await page.locator('#job-text').filter({ hasText: 'failed' }).waitFor();

@@ -62,9 +62,8 @@ test('messages: disabled with a reason, a failed job in red, no API routes or Na
     assertPlain(await said(page), 'no spectrum');
     await screenshot(page, 'messages-no-spectrum');
 
-    // A job that fails (graph Laplacian of 600 separate triangles, k = 5).
+    // A job that fails (the cotangent Laplacian of triangles one of which is flat, k = 5).
     await page.locator('#panel-spectrum summary').click();
-    await page.locator('#laplacian').selectOption('graph');
     await page.locator('#k').fill('5');
     await page.locator('#compute').click();
     await waitForState(page, (s) => s.job === null && s.banner?.includes('failed'), {
