@@ -7,7 +7,7 @@ import crypto from 'node:crypto';
 import fs from 'node:fs';
 import net from 'node:net';
 import path from 'node:path';
-import { startServer, client, json, expectError, meshBytes } from './harness.mjs';
+import { startServer, client, json, expectError, meshBytes, sanitized } from './harness.mjs';
 
 // A gauge's value in /metrics' text.
 const gauge = (text, name) => Number(text.match(new RegExp(`^${name} (\\S+)$`, 'm'))[1]);
@@ -261,6 +261,10 @@ test('editing sessions are charged what they hold to the cache budget', async (t
   // whole mesh; they were charged 576 bytes per free vertex, so 60 of them kept 100 MB under a
   // 16 MB budget.
   const server = await serverFor(t, { args: ['--cache-mb', '16'] });
+  if (sanitized(server)) {
+    t.skip('a sanitizer build has its own allocator');
+    return;
+  }
   const api = client(server, { keepAlive: true });
   const { id } = await json(
     await api('/api/meshes?name=nefertiti.obj', {
@@ -347,6 +351,10 @@ test('memory is given back after a large upload is refused', async (t) => {
   // 600k triangles with distinct corners: 1.8M vertices, over --max-vertices once parsed (the
   // face count is within 2 x the limit). Its parse held hundreds of MB resident afterwards.
   const server = await serverFor(t, { args: ['--max-vertices', '1000000', '--cache-mb', '16'] });
+  if (sanitized(server)) {
+    t.skip('a sanitizer build has its own allocator');
+    return;
+  }
   const api = client(server, { keepAlive: true });
   const resident = async () =>
     gauge(await (await api('/metrics')).text(), 'lapmesh_process_resident_bytes');

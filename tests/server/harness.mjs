@@ -75,6 +75,12 @@ export async function startServer({ dataDir = tempDir(), args = [], openFiles } 
 
 // fetch with the server's URL prefix; returns the Response. Connections close after each answer
 // unless keepAlive (the server closes idle keep-alive connections when it stops).
+// True when the server runs under AddressSanitizer/UBSan, whose allocator (quarantine, shadow
+// memory) makes resident-memory figures meaningless: memory tests skip there.
+export function sanitized(server) {
+  return /lib[at]san/.test(fs.readFileSync(`/proc/${server.child.pid}/maps`, 'utf8'));
+}
+
 export function client(server, { token, keepAlive = false } = {}) {
   return (route, init = {}) => {
     const headers = { ...(keepAlive ? {} : { Connection: 'close' }), ...(init.headers ?? {}) };

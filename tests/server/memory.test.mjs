@@ -4,7 +4,15 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
-import { startServer, client, json, expectError, upload, waitForJob } from './harness.mjs';
+import {
+  startServer,
+  client,
+  json,
+  expectError,
+  upload,
+  waitForJob,
+  sanitized,
+} from './harness.mjs';
 
 const gauge = (text, name) => {
   const line = text.split('\n').find((l) => l.startsWith(`${name} `));
@@ -90,8 +98,7 @@ test('RSS comes back near the cache budget after many edit sessions from many cl
   try {
     const api = client(server);
     const mesh = await upload(api, 'spot.obj');
-    const maps = fs.readFileSync(`/proc/${server.child.pid}/maps`, 'utf8');
-    if (/lib[at]san/.test(maps)) {
+    if (sanitized(server)) {
       t.skip('a sanitizer build has its own allocator');
       return;
     }
