@@ -103,10 +103,19 @@ test("Sample menu: the page uploads the sample's bytes and shows the API's repor
 
 test("a partial spectrum: colouring and low-pass with the pairs locked so far equal the API's answers", async () => {
   const { page } = ctx;
-  const spot = (await state(page)).meshId;
-  // spot with k = 300 stays partial for seconds (pairs lock in batches of ~55).
+  // nefertiti (50k vertices) with k = 500 stays partial for many seconds on a quiet machine,
+  // while the checks below take a few (spot with k = 300 ended too soon on a quiet 2-core CI).
+  const file = path.join(sourceDir, 'tests', 'data', 'meshes', 'nefertiti.obj');
+  await uploadThroughInput(page, file);
+  const opened = await waitForState(
+    page,
+    (s) => s.meshId !== null && s.report?.name === 'nefertiti.obj' && !s.busy,
+    { what: 'nefertiti', timeoutMs: 60000 },
+  );
+  const mesh = opened.meshId;
+  const K_PARTIAL = 500; // the test server's --max-k
   await page.locator('#panel-spectrum summary').click();
-  await page.locator('#k').fill('300');
+  await page.locator('#k').fill(String(K_PARTIAL));
   await page.locator('#compute').click();
   const partial = await waitForState(
     page,
@@ -114,7 +123,7 @@ test("a partial spectrum: colouring and low-pass with the pairs locked so far eq
     { what: 'a partial spectrum', timeoutMs: 120000 },
   );
   const count = partial.spectrum.count;
-  assert.ok(count < 300);
+  assert.ok(count < K_PARTIAL);
   const jobRunning = async () => (await json(`/api/jobs/${partial.job.id}`)).state === 'running';
   // A slider's range is the pairs available (more may lock between two reads).
   const assertRange = async (selector, offset) => {
@@ -141,7 +150,7 @@ test("a partial spectrum: colouring and low-pass with the pairs locked so far eq
     await jobRunning(),
     'the job is still running (else this machine is too fast for the test: raise k)',
   );
-  const [min, max] = await phi(spot, i);
+  const [min, max] = await phi(mesh, i);
   closeTo(s.colorbar.min, min, 1e-6 * Math.abs(min), `colour bar min of φ_${i}`);
   closeTo(s.colorbar.max, max, 1e-6 * Math.abs(max), `colour bar max of φ_${i}`);
 
@@ -158,7 +167,7 @@ test("a partial spectrum: colouring and low-pass with the pairs locked so far eq
     await jobRunning(),
     'the job is still running (else this machine is too fast for the test: raise k)',
   );
-  const answer = await api(`/api/meshes/${spot}/filter`, {
+  const answer = await api(`/api/meshes/${mesh}/filter`, {
     method: 'POST',
     body: JSON.stringify({ type: 'lowpass', k: count }),
     headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' },
