@@ -1,6 +1,6 @@
 # lapmesh::core: the numerics and mesh I/O. Public headers live under include/lapmesh/; src/
 # holds the sources and the internal headers (BLAS split, Cholesky solves, format readers).
-file(GLOB LAPMESH_CORE_SOURCES CONFIGURE_DEPENDS src/*.cpp src/io/*.cpp)
+file(GLOB_RECURSE LAPMESH_CORE_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 find_package(BLAS REQUIRED)
 add_library(lapmesh_core STATIC ${LAPMESH_CORE_SOURCES})
 add_library(lapmesh::core ALIAS lapmesh_core)

@@ -4,12 +4,12 @@
 
 #include <gtest/gtest.h>
 
-#include "blas.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/primitives.h"
-#include "memory.h"
-#include "sparse_cholesky.h"
+#include "platform/memory.h"
+#include "spectrum/blas.h"
+#include "spectrum/sparse_cholesky.h"
 
 namespace lapmesh {
 namespace {

@@ -1,5 +1,6 @@
-// The in-place sort the block eigensolver applies to its locked pairs (core/src/permutation.h):
-// against a plain gather into fresh memory, on permutations of every cycle structure.
+// The in-place sort the block eigensolver applies to its locked pairs
+// (core/src/spectrum/permutation.h): against a plain gather into fresh memory, on permutations of
+// every cycle structure.
 #include <algorithm>
 #include <numeric>
 #include <random>
@@ -9,7 +10,7 @@
 #include <gtest/gtest.h>
 #include <Eigen/Core>
 
-#include "permutation.h"
+#include "spectrum/permutation.h"
 
 namespace lapmesh {
 namespace {

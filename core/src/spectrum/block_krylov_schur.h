@@ -8,8 +8,8 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
-#include "eigensolver.h"
 #include "lapmesh/spectrum.h"
+#include "spectrum/eigensolver.h"
 
 namespace lapmesh {
 

@@ -7,7 +7,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
-#include "memory.h"
+#include "platform/memory.h"
 
 namespace lapmesh::detail {
 

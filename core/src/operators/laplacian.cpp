@@ -3,9 +3,9 @@
 #include <algorithm>
 #include <vector>
 
-#include "laplacian_assembly.h"
 #include "lapmesh/error.h"
 #include "lapmesh/robust_laplacian.h"
+#include "operators/laplacian_assembly.h"
 
 namespace lapmesh {
 namespace {

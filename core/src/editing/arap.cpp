@@ -11,7 +11,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/SVD>
 
-#include "editing_internal.h"
+#include "editing/editing_internal.h"
 #include "lapmesh/error.h"
 #include "lapmesh/laplacian.h"
 

@@ -11,7 +11,7 @@
 #include "lapmesh/error.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/operators.h"
-#include "sparse_cholesky.h"
+#include "spectrum/sparse_cholesky.h"
 
 namespace lapmesh {
 namespace {

@@ -10,10 +10,10 @@
 #include <Spectra/SymEigsShiftSolver.h>
 #include <Eigen/Eigenvalues>
 
-#include "blas.h"
-#include "block_krylov_schur.h"
-#include "eigensolver.h"
 #include "lapmesh/error.h"
+#include "spectrum/blas.h"
+#include "spectrum/block_krylov_schur.h"
+#include "spectrum/eigensolver.h"
 
 // Method.
 // Everything runs in mass-scaled coordinates psi = M^(1/2) phi, where the generalised problem

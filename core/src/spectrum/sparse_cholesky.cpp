@@ -1,4 +1,4 @@
-#include "sparse_cholesky.h"
+#include "spectrum/sparse_cholesky.h"
 
 #include <algorithm>
 #include <mutex>
@@ -6,7 +6,7 @@
 
 #include <omp.h>
 
-#include "blas.h"
+#include "spectrum/blas.h"
 
 #include <cholmod.h>
 

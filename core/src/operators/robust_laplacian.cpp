@@ -9,9 +9,9 @@
 
 #include <Eigen/Geometry>
 
-#include "laplacian_assembly.h"
 #include "lapmesh/error.h"
-#include "memory.h"
+#include "operators/laplacian_assembly.h"
+#include "platform/memory.h"
 
 // The intrinsic triangulation is a halfedge structure over edge lengths only (positions are
 // read once, for the lengths and for ordering faces around non-manifold edges). Halfedges of

@@ -16,7 +16,7 @@
 
 #include "lapmesh/error.h"
 #include "lapmesh/spectrum.h"
-#include "sparse_cholesky.h"
+#include "spectrum/sparse_cholesky.h"
 
 namespace lapmesh {
 

@@ -1,4 +1,4 @@
-#include "block_krylov_schur.h"
+#include "spectrum/block_krylov_schur.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,10 +7,10 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "blas.h"
 #include "lapmesh/error.h"
-#include "memory.h"
-#include "permutation.h"
+#include "platform/memory.h"
+#include "spectrum/blas.h"
+#include "spectrum/permutation.h"
 
 namespace lapmesh {
 namespace {

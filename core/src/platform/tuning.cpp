@@ -6,7 +6,7 @@
 
 #include <SuiteSparse_config.h>
 
-#include "memory.h"
+#include "platform/memory.h"
 
 namespace lapmesh {
 namespace {

@@ -8,7 +8,7 @@
 #include <Eigen/SparseCore>
 
 #include "lapmesh/editing.h"
-#include "sparse_cholesky.h"
+#include "spectrum/sparse_cholesky.h"
 
 namespace lapmesh::detail {
 

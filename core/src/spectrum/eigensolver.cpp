@@ -1,4 +1,4 @@
-#include "eigensolver.h"
+#include "spectrum/eigensolver.h"
 
 #include <cmath>
 #include <limits>
@@ -6,7 +6,7 @@
 
 #include <Eigen/Eigenvalues>
 
-#include "blas.h"
+#include "spectrum/blas.h"
 
 namespace lapmesh {
 namespace {

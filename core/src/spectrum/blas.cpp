@@ -1,4 +1,4 @@
-#include "blas.h"
+#include "spectrum/blas.h"
 
 #include <algorithm>
 #include <vector>

@@ -7,7 +7,7 @@
 #include <queue>
 #include <string>
 
-#include "editing_internal.h"
+#include "editing/editing_internal.h"
 #include "lapmesh/error.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/operators.h"
