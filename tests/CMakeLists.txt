@@ -70,3 +70,8 @@ add_test(NAME install_consumer
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.sh ${CMAKE_BINARY_DIR}
                  -DCMAKE_CXX_COMPILER=${CMAKE_CXX_COMPILER} ${LAPMESH_CONSUMER_FLAGS})
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
+
+# The documents against the repository (scripts/check_docs.mjs): docs/architecture.md names every
+# folder and only folders that exist, every relative link resolves, README.md links every doc.
+add_test(NAME docs_check COMMAND node ${CMAKE_SOURCE_DIR}/scripts/check_docs.mjs)
+set_tests_properties(docs_check PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
