@@ -488,6 +488,31 @@ paths:
             application/octet-stream: {schema: {type: string, format: binary}}
         "404": {$ref: "#/components/responses/NotFound"}
 components:
+  # Every error code the API answers with, its HTTP status and meaning: the one table of
+  # server/api_error.h, checked against this list by tests/server/test_api_errors.cpp.
+  x-error-codes:
+    - {code: invalid_request, status: 400, meaning: "the request cannot be read or framed safely (httplib's own status for what it refuses itself)"}
+    - {code: invalid_json, status: 400, meaning: "the body is not a JSON object"}
+    - {code: invalid_mesh, status: 400, meaning: "the upload is empty or not a mesh the server reads"}
+    - {code: invalid_input, status: 400, meaning: "the input is not usable as a triangle mesh"}
+    - {code: unauthorized, status: 401, meaning: "the server needs Authorization: Bearer <token>"}
+    - {code: not_found, status: 404, meaning: "no such mesh, job, route or eigenvector"}
+    - {code: not_computed, status: 404, meaning: "the spectrum asked for is not computed yet"}
+    - {code: method_not_allowed, status: 405, meaning: "the path has no such method (Allow lists its own)"}
+    - {code: request_timeout, status: 408, meaning: "the request header or body arrived too slowly"}
+    - {code: spectrum_required, status: 409, meaning: "a spectral filter needs a computed spectrum with enough pairs"}
+    - {code: too_large, status: 413, meaning: "the body is over a limit, or sent to a route that reads none"}
+    - {code: invalid_parameter, status: 422, meaning: "a parameter is out of its range, or the result would be"}
+    - {code: solver_failed, status: 422, meaning: "a numerical method failed on this input"}
+    - {code: header_too_large, status: 431, meaning: "the request header is over 64 KiB"}
+    - {code: client_closed, status: 499, meaning: "the client left before its answer (recorded, never received)"}
+    - {code: internal, status: 500, meaning: "an internal error (the server's log has the details)"}
+    - {code: storage_error, status: 500, meaning: "the data dir cannot be read or written"}
+    - {code: busy, status: 503, meaning: "no slot came free in time (with Retry-After)"}
+    - {code: overloaded, status: 503, meaning: "too many jobs are queued"}
+    - {code: over_time_limit, status: 503, meaning: "the request took longer than --max-request-seconds"}
+    - {code: out_of_memory, status: 503, meaning: "the server ran out of memory for this request"}
+    - {code: insufficient_storage, status: 507, meaning: "the data dir's disk is full; nothing was stored"}
   securitySchemes:
     bearer: {type: http, scheme: bearer}
   parameters:
@@ -601,7 +626,7 @@ components:
           additionalProperties: false
           required: [code, message]
           properties:
-            code: {type: string, description: "stable machine-readable code, e.g. not_found, invalid_parameter"}
+            code: {type: string, description: "stable machine-readable code, one of components.x-error-codes"}
             message: {type: string, description: "what went wrong and what to do about it"}
     RouteIndex:
       type: object

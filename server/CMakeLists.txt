@@ -1,6 +1,7 @@
 # lapmesh_server: the HTTP service (routes, service, store, cache, jobs, metrics); `lapmesh serve`
 # (cli/) calls server::run.
-file(GLOB LAPMESH_SERVER_SOURCES CONFIGURE_DEPENDS *.cpp)
+# net/: the transport (poller, worker threads); http/: the API on it (routes, hooks, encoders).
+file(GLOB LAPMESH_SERVER_SOURCES CONFIGURE_DEPENDS *.cpp net/*.cpp http/*.cpp)
 # The API description is compiled in, so a binary always serves the spec it implements.
 file(READ ${CMAKE_SOURCE_DIR}/proto/openapi.yaml LAPMESH_OPENAPI_YAML)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/proto/openapi.yaml)

@@ -78,10 +78,9 @@ JobSnapshot JobQueue::submit(const std::string& key, const std::string& result_u
   for (const auto& [id, job] : jobs_)
     if (job->key == key && is_live(job->state) && !job->control.cancel_) return snapshot(*job);
   if (queue_.size() >= max_queued_)
-    throw ApiError(503, "overloaded",
-                   std::to_string(queue_.size()) +
-                       " jobs are already queued (--max-queued-jobs); "
-                       "retry later");
+    throw ApiError(api_errors::overloaded, std::to_string(queue_.size()) +
+                                               " jobs are already queued (--max-queued-jobs); "
+                                               "retry later");
   auto job = std::make_shared<Job>();
   job->id = random_job_id();
   job->key = key;

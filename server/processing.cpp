@@ -16,7 +16,7 @@
 #include "lapmesh/error.h"
 #include "lapmesh/filters.h"
 #include "server/api_error.h"
-#include "server/client_watch.h"
+#include "server/net/client_watch.h"
 #include "server/store.h"
 
 namespace lapmesh::server {
@@ -36,10 +36,11 @@ auto within_work_limit(Service& service, Work&& work) {
   } catch (const Cancelled&) {
     // Nobody reads this answer: the status is for the log and /metrics (nginx's "client closed").
     if (watch.client_left())
-      throw ApiError(499, "client_closed", "the client closed the connection before the answer");
+      throw ApiError(api_errors::client_closed,
+                     "the client closed the connection before the answer");
     char limit[32];
     std::snprintf(limit, sizeof limit, "%g", service.work_limit().max_seconds());
-    throw ApiError(503, "over_time_limit",
+    throw ApiError(api_errors::over_time_limit,
                    std::string("the request needs more than the ") + limit +
                        " s of computation one request may take (--max-request-seconds), or the "
                        "server is shutting down; ask for fewer iterations");
@@ -124,13 +125,13 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
   auto spectrum = service.spectrum(id, spec.laplacian, spec.mass);
   const std::string spectra_url = "/api/meshes/" + id + "/spectra";
   if (!spectrum)
-    throw ApiError(409, "spectrum_required",
+    throw ApiError(api_errors::spectrum_required,
                    "a " + type + " filter needs the " + operator_name(spec.laplacian, spec.mass) +
                        " spectrum of this mesh: POST " + spectra_url +
                        " first, then retry when its job is done");
   const int have = spectrum->basis.size();
   if (spec.type == requests::FilterType::lowpass && spec.k > have)
-    throw ApiError(409, "spectrum_required",
+    throw ApiError(api_errors::spectrum_required,
                    "lowpass k = " + std::to_string(spec.k) + " needs " + std::to_string(spec.k) +
                        " eigenpairs but " + std::to_string(have) + " are computed: POST " +
                        spectra_url + " with a larger k");

@@ -28,8 +28,8 @@
 #include <thread>
 
 #include "lapmesh/io/read_mesh.h"
-#include "server/http_routes.h"  // includes httplib.h after Eigen
-#include "server/http_server.h"
+#include "server/http/routes.h"
+#include "server/net/http_server.h"
 
 namespace lapmesh::server {
 namespace {
@@ -158,9 +158,9 @@ int run(const ServeOptions& options) {
                 upload.mesh.id.c_str());
   }
   Metrics metrics;
-  ConnectionLimits limits;
+  net::ConnectionLimits limits;
   limits.max_connections = open_connection_limit(limits.max_connections);
-  HttpServer http(limits);
+  net::HttpServer http(limits);
   http.set_payload_max_length(options.service.max_upload_bytes);
   // SO_REUSEADDR only: httplib's default also sets SO_REUSEPORT, with which a second server on a
   // taken port starts silently and the kernel splits the clients between the two.
@@ -168,12 +168,12 @@ int run(const ServeOptions& options) {
     int yes = 1;
     ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
   });
-  HttpOptions http_options;
+  http::HttpOptions http_options;
   http_options.token = options.token;
   http_options.web_dir = options.web_dir;
   http_options.samples_dir = options.samples_dir;
   http_options.vendor_dir = options.vendor_dir;
-  install_routes(http, *service, metrics, http_options);
+  http::install_routes(http, *service, metrics, http_options);
 
   errno = 0;
   const int bound = options.port == 0

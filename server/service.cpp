@@ -21,7 +21,7 @@
 #include "requests/json_encode.h"
 #include "requests/requests.h"
 #include "server/api_error.h"
-#include "server/client_watch.h"
+#include "server/net/client_watch.h"
 
 namespace lapmesh::server {
 namespace {
@@ -68,14 +68,14 @@ std::uint64_t obj_face_lines(std::string_view bytes) {
 }
 
 [[noreturn]] void too_many_faces(std::uint64_t faces, int max_vertices) {
-  throw ApiError(413, "too_large",
+  throw ApiError(api_errors::too_large,
                  "the mesh has " + std::to_string(faces) + " faces; this server accepts at most " +
                      std::to_string(2 * static_cast<std::uint64_t>(max_vertices)) +
                      " (2 x --max-vertices " + std::to_string(max_vertices) + ")");
 }
 
 [[noreturn]] void no_mesh(const std::string& id) {
-  throw ApiError(404, "not_found", "no mesh with id '" + id + "'");
+  throw ApiError(api_errors::not_found, "no mesh with id '" + id + "'");
 }
 
 // The pairs of the basis file at `path` if it is one of the mesh with this content hash, else 0.
@@ -165,7 +165,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
     }
     raw = read_mesh(bytes, name);
   } catch (const InputError& e) {
-    throw ApiError(400, "invalid_mesh", e.what());
+    throw ApiError(api_errors::invalid_mesh, e.what());
   }
   if (static_cast<std::uint64_t>(raw.triangles.rows()) > max_faces)
     too_many_faces(raw.triangles.rows(), options_.max_vertices);
@@ -173,14 +173,14 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
   auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats, weld));
   raw = Mesh{};  // the parsed copy is not needed past cleaning: large uploads peak lower
   if (cleaned->vertex_count() > options_.max_vertices)
-    throw ApiError(413, "too_large",
+    throw ApiError(api_errors::too_large,
                    "the mesh has " + std::to_string(cleaned->vertex_count()) +
                        " vertices; this server accepts at most " +
                        std::to_string(options_.max_vertices) + " (--max-vertices)");
   // Faces out of proportion to the vertices (10^7 copies of one triangle) are repeats, not a
   // surface: refused rather than stored at gigabytes.
   if (cleaned->triangles.rows() > 8 * cleaned->vertex_count() + 1024)
-    throw ApiError(400, "invalid_mesh",
+    throw ApiError(api_errors::invalid_mesh,
                    "the mesh has " + std::to_string(cleaned->triangles.rows()) + " faces on " +
                        std::to_string(cleaned->vertex_count()) +
                        " vertices: more than 8 per vertex (a surface has about 2), so most repeat "
@@ -190,13 +190,13 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
   // answers, "k must be between 1 and -1").
   for (int v = 0; v < cleaned->vertex_count(); ++v)
     if (cleaned->positions.row(v).cwiseAbs().maxCoeff() > kMaxCoordinate)
-      throw ApiError(400, "invalid_mesh",
+      throw ApiError(api_errors::invalid_mesh,
                      "vertex " + std::to_string(v) + " has a coordinate beyond ±1e15 (" +
                          compact_number(cleaned->positions.row(v).cwiseAbs().maxCoeff()) +
                          "); scale the mesh down");
   const MeshReport report = mesh_report(*cleaned, stats);
   if (report.faces == report.degenerate_faces)
-    throw ApiError(400, "invalid_mesh",
+    throw ApiError(api_errors::invalid_mesh,
                    "the mesh has no usable triangle: none of its " + std::to_string(report.faces) +
                        " faces has a non-zero area (and " +
                        std::to_string(stats.removed_repeated_index_faces) +
@@ -252,7 +252,7 @@ std::shared_ptr<const Mesh> Service::mesh(const std::string& id) {
                  "lapmesh serve: stored mesh %s is damaged (%s); moved to meshes/%s.corrupt\n",
                  id.c_str(), damage.c_str(), id.c_str());
     throw ApiError(
-        500, "storage_error",
+        api_errors::storage_error,
         "the stored mesh " + id + " is damaged and was taken out of the store; upload it again");
   }
   cache_.put<Mesh>(key, cleaned, mesh_bytes(*cleaned));
@@ -373,7 +373,7 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
         hi = mid - 1;
     }
     const auto mb = [](std::size_t bytes) { return std::to_string((bytes + (1 << 20) - 1) >> 20); };
-    throw ApiError(422, "invalid_parameter",
+    throw ApiError(api_errors::invalid_parameter,
                    "k = " + std::to_string(k) + " on " + std::to_string(vertices) +
                        " vertices needs about " + mb(need) +
                        " MB of working memory; a job may have " + mb(options_.job_memory_bytes) +

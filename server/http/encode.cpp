@@ -1,0 +1,132 @@
+#include "server/http/encode.h"
+
+#include <bit>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+
+#include "lapmesh/io/write_mesh.h"
+#include "lapmesh/normals.h"
+#include "server/api_error.h"
+#include "server/http/framing.h"
+
+namespace lapmesh::server::http {
+
+using nlohmann::json;
+
+// Raw answers are little-endian: the only byte order this server is built for.
+static_assert(std::endian::native == std::endian::little);
+
+void send_json(Response& res, int status, const json& body) {
+  res.status = status;
+  // Strings are meant to be UTF-8 already (send_error escapes messages); replacing whatever is
+  // not keeps a stray byte from turning an answer into an exception.
+  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+}
+
+bool accepts(const Request& req, const char* type) {
+  return req.get_header_value("Accept").find(type) != std::string::npos;
+}
+
+void send_float32(Response& res, const Eigen::MatrixXd& values) {
+  std::string bytes(sizeof(float) * values.size(), '\0');
+  float* out = reinterpret_cast<float*>(bytes.data());
+  for (Eigen::Index i = 0; i < values.rows(); ++i)
+    for (Eigen::Index j = 0; j < values.cols(); ++j) *out++ = static_cast<float>(values(i, j));
+  res.set_content(bytes, "application/octet-stream");
+}
+
+void send_uint32(Response& res, const std::vector<int>& ids) {
+  std::string bytes(sizeof(std::uint32_t) * ids.size(), '\0');
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const auto v = static_cast<std::uint32_t>(ids[i]);
+    std::memcpy(bytes.data() + sizeof v * i, &v, sizeof v);
+  }
+  res.set_content(bytes, "application/octet-stream");
+}
+
+void send_glb(const Request& req, Response& res, Mesh mesh) {
+  mesh.normals = vertex_normals(mesh.positions, mesh.triangles);
+  WriteOptions options;
+  options.draco = query_flag(req, "draco");
+  options.position_bits = query_int(req, "qp", options.position_bits, 8, 30);
+  res.set_content(write_mesh(mesh, MeshFormat::glb, options), "model/gltf-binary");
+}
+
+// In-range parameters can still overflow (a stretch rate of 1e300, a handle at 1e308), and a
+// result beyond what an upload may hold is beyond float32 and GLB too (or would be a 200 with
+// infinities there).
+void check_answer_range(const Eigen::MatrixX3d& positions) {
+  if (!positions.allFinite())
+    throw ApiError(api_errors::invalid_parameter,
+                   "the result is not finite: the parameters move vertices beyond the range of "
+                   "double precision; use smaller values");
+  const double largest = positions.size() > 0 ? positions.cwiseAbs().maxCoeff() : 0.0;
+  if (largest > kMaxCoordinate) {
+    char text[32];
+    std::snprintf(text, sizeof text, "%.6g", largest);
+    throw ApiError(api_errors::invalid_parameter,
+                   std::string("the result has a coordinate of ") + text +
+                       ", beyond ±1e15 (the range an upload may have): the parameters move "
+                       "vertices too far; use smaller values");
+  }
+}
+
+json json_rows(const Eigen::MatrixX3d& positions) {
+  json rows = json::array();
+  for (Eigen::Index i = 0; i < positions.rows(); ++i)
+    rows.push_back({positions(i, 0), positions(i, 1), positions(i, 2)});
+  return rows;
+}
+
+void send_positions(const Request& req, Response& res, const Mesh& base,
+                    const Eigen::MatrixX3d& positions) {
+  check_answer_range(positions);
+  if (accepts(req, "application/json")) {
+    send_json(res, 200, {{"positions", json_rows(positions)}});
+  } else if (accepts(req, "application/octet-stream")) {
+    send_float32(res, positions);
+  } else {
+    Mesh moved = base;
+    moved.positions = positions;
+    send_glb(req, res, std::move(moved));
+  }
+}
+
+json mesh_json(const StoredMesh& mesh) {
+  json body = mesh.report;
+  body["id"] = mesh.id;
+  body["name"] = mesh.name;
+  body["format"] = mesh.format;
+  body["bytes"] = mesh.bytes;
+  body["weld"] = mesh.weld;
+  if (!body.contains("welded_vertices")) body["welded_vertices"] = 0;  // stored before welding
+  body["url"] = "/api/meshes/" + mesh.id;
+  return body;
+}
+
+json job_json(const JobSnapshot& job) {
+  return {{"id", job.id},
+          {"state", to_string(job.state)},
+          {"progress", job.progress},
+          {"pairs", job.pairs},
+          {"message", job.message},
+          {"result_url", job.result_url},
+          {"url", "/api/jobs/" + job.id}};
+}
+
+json spectrum_json(const Spectrum& spectrum) {
+  const Eigenbasis& basis = spectrum.basis;
+  json body = {{"laplacian", to_string(basis.laplacian)},
+               {"k", basis.size()},
+               {"eigenvalues", std::vector<double>(basis.eigenvalues.data(),
+                                                   basis.eigenvalues.data() + basis.size())},
+               {"computed_seconds", spectrum.computed_seconds},
+               {"complete", spectrum.complete},
+               {"persisted", spectrum.persisted},
+               {"requested_k", spectrum.requested_k}};
+  body["mass"] = basis.laplacian == LaplacianKind::graph ? "none" : to_string(basis.mass_kind);
+  return body;
+}
+
+}  // namespace lapmesh::server::http

@@ -1,0 +1,50 @@
+#pragma once
+// The answer encoders: JSON bodies (meshes, jobs, spectra), raw little-endian float32 and
+// uint32 rows, GLB, and positions in whichever of them the client accepts under the one answer
+// rule for coordinates.
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "lapmesh/mesh.h"
+#include "server/net/httplib.h"
+#include "server/service.h"
+
+namespace lapmesh::server::http {
+
+using Request = httplib::Request;
+using Response = httplib::Response;
+
+void send_json(Response& res, int status, const nlohmann::json& body);
+
+// Whether the request's Accept names `type`.
+bool accepts(const Request& req, const char* type);
+
+// Row-major float32 (application/octet-stream).
+void send_float32(Response& res, const Eigen::MatrixXd& values);
+// uint32 ids (application/octet-stream).
+void send_uint32(Response& res, const std::vector<int>& ids);
+
+// The mesh as GLB with normals of its current geometry, Draco-compressed when ?draco=1
+// (positions quantised to ?qp= bits, default 14).
+void send_glb(const Request& req, Response& res, Mesh mesh);
+
+// The one answer rule for positions, whatever the format: a result that is not finite or has a
+// coordinate beyond what an upload may hold (±1e15) is a 422, never a 200.
+void check_answer_range(const Eigen::MatrixX3d& positions);
+
+// `positions` (checked) as JSON rows, raw float32, or the mesh `base` moved there as GLB (the
+// default), as the client accepts.
+void send_positions(const Request& req, Response& res, const Mesh& base,
+                    const Eigen::MatrixX3d& positions);
+
+// Rows of three numbers.
+nlohmann::json json_rows(const Eigen::MatrixX3d& positions);
+
+nlohmann::json mesh_json(const StoredMesh& mesh);
+nlohmann::json job_json(const JobSnapshot& job);
+nlohmann::json spectrum_json(const Spectrum& spectrum);
+
+}  // namespace lapmesh::server::http
