@@ -111,7 +111,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "413": {$ref: "#/components/responses/TooLarge"}
         "422": {$ref: "#/components/responses/Invalid"}
-        "503": {$ref: "#/components/responses/Busy"}
+        "503": {$ref: "#/components/responses/Unavailable"}
         "507": {$ref: "#/components/responses/InsufficientStorage"}
     get:
       summary: The stored meshes, in upload order, a page at a time.
@@ -132,6 +132,7 @@ paths:
               schema: {$ref: "#/components/schemas/MeshList"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -145,12 +146,14 @@ paths:
               schema: {$ref: "#/components/schemas/Mesh"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
     delete:
       summary: Delete a mesh, its spectra and everything cached for it (running jobs are cancelled).
       responses:
         "204": {description: Deleted.}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/mesh.glb:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -167,6 +170,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/mesh.obj:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -180,6 +184,7 @@ paths:
               schema: {type: string}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/operators/{laplacian}/laplacian.mtx:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -196,6 +201,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/operators/{laplacian}/mass.mtx:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -212,6 +218,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/spectra:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -244,7 +251,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
-        "503": {$ref: "#/components/responses/Overloaded"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/spectra/{laplacian}:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -271,6 +278,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -290,6 +298,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}.glb:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -310,6 +319,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
         "501": {$ref: "#/components/responses/NotImplemented"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/jobs/{id}:
     parameters:
       - name: id
@@ -326,6 +336,7 @@ paths:
               schema: {$ref: "#/components/schemas/Job"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
     delete:
       summary: Cancel a job (a queued job at once, a running one at its next progress check).
       responses:
@@ -336,6 +347,7 @@ paths:
               schema: {$ref: "#/components/schemas/Job"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/filter:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -356,6 +368,7 @@ paths:
         "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
         "501": {$ref: "#/components/responses/NotImplemented"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/roi:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -386,6 +399,7 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/edit:
     parameters:
       - $ref: "#/components/parameters/MeshId"
@@ -430,6 +444,7 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
         "501": {$ref: "#/components/responses/NotImplemented"}
+        "503": {$ref: "#/components/responses/Unavailable"}
   /metrics:
     get:
       summary: Prometheus text metrics (requests by route and status, latency histograms, cache bytes and hit rate, jobs by state).
@@ -601,17 +616,14 @@ components:
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
-    Busy:
+    Unavailable:
       description: >-
-        No slot came free in time: every large-body slot (bodies over 64 KiB) stayed busy 10 s, or
-        every work slot 30 s (any route that computes may answer it); retry after Retry-After.
+        busy: no slot came free in time (every large-body slot, for bodies over 64 KiB, stayed
+        busy 10 s, or every work slot 30 s: any route that computes may answer it), with
+        Retry-After; overloaded: too many queued jobs (--max-queued-jobs); over_time_limit: the
+        request took longer than --max-request-seconds; out_of_memory. Retry later.
       headers:
         Retry-After: {description: Seconds to wait before retrying., schema: {type: integer}}
-      content:
-        application/json:
-          schema: {$ref: "#/components/schemas/Error"}
-    Overloaded:
-      description: Too many queued jobs (--max-queued-jobs); retry later.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

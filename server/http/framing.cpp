@@ -21,11 +21,12 @@ using nlohmann::json;
 // A body must keep coming: after kBodyGraceSeconds it must average kMinBodyRate bytes/s. httplib
 // bounds each read (3 s) but not the whole body, so without this a client sending a byte a second
 // held its connection slot for as long as its Content-Length promised.
-// The rate is also what keeps a large-body slot (net/connection_threads.h) held: 16 slow uploads just over
-// a lower minimum (8 KiB/s) held all 16 for as long as their Content-Length promised.
+// The rate is also what keeps a large-body slot (net/connection_threads.h) held: 16 slow uploads
+// just over a lower minimum (8 KiB/s) held all 16 for as long as their Content-Length promised.
 constexpr double kBodyGraceSeconds = 5.0;
 constexpr double kMinBodyRate = 16 * 1024.0;
-// A body up to this is read without a large-body slot (net/connection_threads.h): the page's requests.
+// A body up to this is read without a large-body slot (net/connection_threads.h): the page's
+// requests.
 constexpr std::size_t kSmallBodyBytes = 64 * 1024;
 // How long a request waits for a large-body slot before it is a 503 (with Retry-After): waiting,
 // it holds a thread, and requests that only send their header would otherwise pile up until
@@ -72,7 +73,8 @@ void read_multipart_form(Request& req) {
     if (body.substr(at, 2) != "\r\n") throw malformed("a boundary line has text after it");
     at += 2;
     if (parts.size() == kMaxFormParts)
-      throw ApiError(api_errors::too_large, "a multipart form may have at most " + std::to_string(kMaxFormParts) + " parts");
+      throw ApiError(api_errors::too_large, "a multipart form may have at most " +
+                                                std::to_string(kMaxFormParts) + " parts");
     httplib::MultipartFormData part;
     // Header lines up to a blank one.
     for (;;) {
@@ -154,8 +156,7 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
     return;
   }
   context.close_after_answer();  // the rest of the body is not a request
-  if (res.status == 413 || too_large)
-    throw ApiError(api_errors::too_large, kOverUploadLimit);
+  if (res.status == 413 || too_large) throw ApiError(api_errors::too_large, kOverUploadLimit);
   if (too_slow) throw ApiError(api_errors::request_timeout, "the request body arrived too slowly");
   throw ApiError(api_errors::invalid_request, "the request body could not be read");
 }
@@ -186,12 +187,12 @@ int query_int(const Request& req, const char* name, int fallback, int lo, int hi
   auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
   if (text.empty() || ec != std::errc() || end != text.data() + text.size() || value < lo ||
       value > hi)
-    throw ApiError(api_errors::invalid_parameter, std::string("query parameter ") + name + " must be an integer in [" +
+    throw ApiError(api_errors::invalid_parameter,
+                   std::string("query parameter ") + name + " must be an integer in [" +
                        std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + text + "'");
   return value;
 }
 
 bool query_flag(const Request& req, const char* name) { return query_int(req, name, 0, 0, 1) == 1; }
-
 
 }  // namespace lapmesh::server::http

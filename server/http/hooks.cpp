@@ -17,8 +17,8 @@ constexpr const char* kNeedsToken = "this server needs \"Authorization: Bearer <
 // request, so it closes (the lingering close drops the body, and the client gets this answer
 // rather than a reset or a 400 for its body's bytes).
 void refuse_unread(const Request& req, Response& res, Metrics& metrics,
-                   net::RequestContext& context, const ErrorCode& error,
-                   const std::string& message, const char* label) {
+                   net::RequestContext& context, const ErrorCode& error, const std::string& message,
+                   const char* label) {
   send_error(res, error, message);
   res.set_header("Connection", "close");
   set_server_timing(res, context.seconds_since_routing());
@@ -100,7 +100,7 @@ void install_hooks(httplib::Server& http, std::shared_ptr<const Router> router, 
       } else {
         send_error(res, api_errors::unauthorized, kNeedsToken);
         set_server_timing(res, context.seconds_since_routing());
-        metrics.record(req.method, "(unauthorized)", 401, 0.0);
+        metrics.record(req.method, "(unauthorized)", api_errors::unauthorized.status, 0.0);
       }
       return httplib::Server::HandlerResponse::Handled;
     }
@@ -149,8 +149,7 @@ void install_hooks(httplib::Server& http, std::shared_ptr<const Router> router, 
                      not_a_method(req, res.get_header_value("Allow")));
           break;
         default:
-          send_error(res, res.status, api_errors::invalid_request,
-                     "the request could not be read");
+          send_error(res, res.status, api_errors::invalid_request, "the request could not be read");
       }
       // A request that could not be read (or whose body was not): what follows on the
       // connection cannot be trusted to start a request.
@@ -168,7 +167,6 @@ void install_hooks(httplib::Server& http, std::shared_ptr<const Router> router, 
   http.set_exception_handler([](const Request& req, Response& res, std::exception_ptr error) {
     send_exception(req, res, error);
   });
-
 }
 
 }  // namespace lapmesh::server::http

@@ -143,8 +143,7 @@ bool Router::takes_body(const std::string& method, const std::string& path) cons
 std::string Router::allowed_methods(const std::string& path) const {
   std::string allow;
   for (const Route& route : routes_) {
-    if (!route_matches(route.path, path) || allow.find(route.method) != std::string::npos)
-      continue;
+    if (!route_matches(route.path, path) || allow.find(route.method) != std::string::npos) continue;
     allow += (allow.empty() ? "" : ", ") + route.method;
     if (route.method == "GET") allow += ", HEAD";
   }

@@ -85,8 +85,8 @@ std::shared_ptr<const Spectrum> find_spectrum(Service& service, const Request& r
   auto spectrum = service.spectrum(id, laplacian, mass);
   if (!spectrum)
     throw ApiError(api_errors::not_computed,
-                   "no " + operator_name(laplacian, mass) + " spectrum is computed for mesh " +
-                       id + "; POST /api/meshes/" + id + "/spectra to start one");
+                   "no " + operator_name(laplacian, mass) + " spectrum is computed for mesh " + id +
+                       "; POST /api/meshes/" + id + "/spectra to start one");
   return spectrum;
 }
 
@@ -98,9 +98,8 @@ int eigenvector_index(const Request& req, const Spectrum& spectrum) {
     throw ApiError(api_errors::invalid_parameter,
                    "eigenvector index must be a non-negative integer");
   if (i >= spectrum.basis.size())
-    throw ApiError(api_errors::not_found,
-                   "eigenvector " + text +
-                       " is beyond the computed k = " + std::to_string(spectrum.basis.size()));
+    throw ApiError(api_errors::not_found, "eigenvector " + text + " is beyond the computed k = " +
+                                              std::to_string(spectrum.basis.size()));
   return i;
 }
 
@@ -210,9 +209,8 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
     s.remove(req.matches[1]);
     res.status = 204;
   });
-  r.get("/api/meshes/{id}/mesh.glb", [&s](const Request& req, Response& res) {
-    send_glb(req, res, *s.mesh(req.matches[1]));
-  });
+  r.get("/api/meshes/{id}/mesh.glb",
+        [&s](const Request& req, Response& res) { send_glb(req, res, *s.mesh(req.matches[1])); });
   r.get("/api/meshes/{id}/mesh.obj", [&s](const Request& req, Response& res) {
     res.set_content(write_mesh(*s.mesh(req.matches[1]), MeshFormat::obj), "model/obj");
   });
@@ -243,24 +241,21 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
   r.get("/api/meshes/{id}/spectra/{laplacian}", [&s](const Request& req, Response& res) {
     send_json(res, 200, spectrum_json(*find_spectrum(s, req)));
   });
-  r.get("/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}",
-        [&s](const Request& req, Response& res) {
-          const auto spectrum = find_spectrum(s, req);
-          const Eigen::VectorXd values =
-              spectrum->basis.vectors.col(eigenvector_index(req, *spectrum));
-          if (accepts(req, "application/octet-stream")) return send_float32(res, values);
-          send_json(
-              res, 200,
+  r.get("/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}", [&s](const Request& req,
+                                                                      Response& res) {
+    const auto spectrum = find_spectrum(s, req);
+    const Eigen::VectorXd values = spectrum->basis.vectors.col(eigenvector_index(req, *spectrum));
+    if (accepts(req, "application/octet-stream")) return send_float32(res, values);
+    send_json(res, 200,
               {{"values", std::vector<double>(values.data(), values.data() + values.size())}});
-        });
-  r.get("/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}.glb",
-        [&s](const Request& req, Response& res) {
-          const auto spectrum = find_spectrum(s, req);
-          Mesh coloured = *s.mesh(req.matches[1]);
-          coloured.colors =
-              eigenvector_colors(spectrum->basis, eigenvector_index(req, *spectrum)).colors;
-          send_glb(req, res, std::move(coloured));
-        });
+  });
+  r.get("/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}.glb", [&s](const Request& req,
+                                                                          Response& res) {
+    const auto spectrum = find_spectrum(s, req);
+    Mesh coloured = *s.mesh(req.matches[1]);
+    coloured.colors = eigenvector_colors(spectrum->basis, eigenvector_index(req, *spectrum)).colors;
+    send_glb(req, res, std::move(coloured));
+  });
   r.get("/api/jobs/{id}", [&s](const Request& req, Response& res) {
     send_json(res, 200, job_json(find_job(s, req)));
   });

@@ -75,7 +75,6 @@ std::string framing_problem(std::string_view header) {
   return {};
 }
 
-
 HeaderState header_state(Connection& c, const ConnectionLimits& limits) {
   const std::size_t length = c.header_length();
   if (length > limits.max_header_bytes || (length == 0 && c.buffered() > limits.max_header_bytes))

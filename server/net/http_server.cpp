@@ -149,9 +149,8 @@ class ConnectionStream final : public httplib::Stream {
 HttpServer::HttpServer(const ConnectionLimits& limits)
     : limits_(limits),
       poller_(std::make_unique<ConnectionPoller>(
-          limits_, [this](Connection& connection, ConnectionThreads& pool) {
-            serve(connection, pool);
-          })) {
+          limits_,
+          [this](Connection& connection, ConnectionThreads& pool) { serve(connection, pool); })) {
   new_task_queue = [this] {
     auto* pool = new ConnectionThreads(limits_.max_threads, limits_.max_working,
                                        limits_.max_large_bodies, [this] { poller_->detach(); });
@@ -176,7 +175,6 @@ bool HttpServer::set_backlog(int backlog) {
   const int socket = svr_sock_;
   return socket >= 0 && ::listen(socket, backlog) == 0;
 }
-
 
 // httplib's accept loop hands each new socket here, on a pool thread: the poller takes it.
 bool HttpServer::process_and_close_socket(socket_t sock) {

@@ -11,11 +11,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/api_error.h"
 #include "server/net/connection_threads.h"
 
 namespace lapmesh::server::net {
 
-ConnectionPoller::ConnectionPoller(const ConnectionLimits& limits, std::function<void(Connection&, ConnectionThreads&)> serve)
+ConnectionPoller::ConnectionPoller(const ConnectionLimits& limits,
+                                   std::function<void(Connection&, ConnectionThreads&)> serve)
     : limits_(limits), serve_(std::move(serve)) {
   epoll_ = ::epoll_create1(EPOLL_CLOEXEC);
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
@@ -170,8 +172,7 @@ void ConnectionPoller::receive_header(Connection& c) {
   bool ended = false;
   for (;;) {
     c.make_room(kReadChunk);
-    const ssize_t n =
-        ::recv(c.fd, c.buffer.data() + c.end, c.buffer.size() - c.end, MSG_DONTWAIT);
+    const ssize_t n = ::recv(c.fd, c.buffer.data() + c.end, c.buffer.size() - c.end, MSG_DONTWAIT);
     if (n > 0) {
       if (c.buffered() == 0) {
         c.started = Clock::now();
@@ -193,13 +194,13 @@ void ConnectionPoller::receive_header(Connection& c) {
 bool ConnectionPoller::take_up(Connection& c) {
   switch (header_state(c, limits_)) {
     case HeaderState::too_large:
-      answer_and_close(c, "431 Request Header Fields Too Large", "header_too_large",
+      answer_and_close(c, api_errors::header_too_large, "Request Header Fields Too Large",
                        "the request header is over the limit of " +
                            std::to_string(limits_.max_header_bytes / 1024) + " KiB");
       return true;
     case HeaderState::malformed: {
       const std::size_t length = c.header_length();
-      answer_and_close(c, "400 Bad Request", "invalid_request",
+      answer_and_close(c, api_errors::invalid_request, "Bad Request",
                        length > 0
                            ? framing_problem(std::string_view(c.buffer.data() + c.begin, length))
                            : std::string(kBareLineEnd));
@@ -257,11 +258,12 @@ void ConnectionPoller::close_gracefully(Connection& c) {
   watch(c, EPOLLIN | EPOLLRDHUP);
 }
 
-void ConnectionPoller::answer_and_close(Connection& c, const std::string& status, const std::string& code, const std::string& message) {
+void ConnectionPoller::answer_and_close(Connection& c, const ErrorCode& error, const char* reason,
+                                        const std::string& message) {
   const std::string body =
-      nlohmann::json{{"error", {{"code", code}, {"message", message}}}}.dump();
+      nlohmann::json{{"error", {{"code", std::string(error.code)}, {"message", message}}}}.dump();
   const std::string answer =
-      "HTTP/1.1 " + status +
+      "HTTP/1.1 " + std::to_string(error.status) + " " + reason +
       "\r\nContent-Type: application/json\r\nContent-Length: " + std::to_string(body.size()) +
       "\r\nServer-Timing: handler;dur=0\r\nConnection: close\r\n\r\n" + body;
   [[maybe_unused]] auto sent =
@@ -283,7 +285,7 @@ void ConnectionPoller::expire(Clock::time_point now, bool stopping) {
       due.push_back(c.get());
   for (Connection* c : due) {
     if (c->phase == Connection::Phase::waiting && c->buffered() > 0 && !stopping)
-      answer_and_close(*c, "408 Request Timeout", "request_timeout",
+      answer_and_close(*c, api_errors::request_timeout, "Request Timeout",
                        "the request header was not complete within " +
                            std::to_string(limits_.header_seconds) + " s");
     else

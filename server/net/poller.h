@@ -12,6 +12,10 @@
 
 #include "server/net/connection.h"
 
+namespace lapmesh::server {
+struct ErrorCode;
+}
+
 namespace lapmesh::server::net {
 
 class ConnectionThreads;
@@ -22,7 +26,8 @@ class ConnectionThreads;
 // client closing, a closing one for what it still sends.
 class ConnectionPoller {
  public:
-  ConnectionPoller(const ConnectionLimits& limits, std::function<void(Connection&, ConnectionThreads&)> serve);
+  ConnectionPoller(const ConnectionLimits& limits,
+                   std::function<void(Connection&, ConnectionThreads&)> serve);
   // Closes every connection left; no worker may hold one (the pool has shut down).
   ~ConnectionPoller();
 
@@ -70,7 +75,8 @@ class ConnectionPoller {
 
   // For a request refused before any worker saw it: the answer is small and sent without waiting
   // (what the socket does not take at once is dropped), then the connection closes.
-  void answer_and_close(Connection& c, const std::string& status, const std::string& code, const std::string& message);
+  void answer_and_close(Connection& c, const ErrorCode& error, const char* reason,
+                        const std::string& message);
 
   void destroy(Connection& c);
 

@@ -139,6 +139,17 @@ test('the server answers exactly the routes the spec describes', async () => {
   assert.deepEqual(serverRoutes, specRoutes);
 });
 
+test('the spec lists 503 on exactly the routes that wait for a slot', async () => {
+  // The cheap answers take no work slot and read no body (http/routes.cpp, Cost::cheap); every
+  // other route may find no slot in time (busy) or be over a limit (overloaded, over_time_limit).
+  const cheap = ['GET /api', 'GET /api/health', 'GET /api/openapi.yaml', 'GET /metrics'];
+  const { routes } = await json(await api('/api'), 200);
+  for (const { method, path: route } of routes) {
+    const listed = '503' in spec.paths[route][method.toLowerCase()].responses;
+    assert.equal(listed, !cheap.includes(`${method} ${route}`), `${method} ${route}: 503 listed`);
+  }
+});
+
 test('every answer matches the spec: status, content type and fields', async () => {
   const id = mesh.id;
   const missing = '0'.repeat(32);

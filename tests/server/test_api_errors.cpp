@@ -52,8 +52,8 @@ TEST(ApiErrors, OpenApiListsExactlyTheTable) {
     EXPECT_EQ(listed->second.second, error->meaning) << code;
   }
   for (const auto& [code, listed] : spec)
-    EXPECT_TRUE(table.count(code)) << "proto/openapi.yaml lists " << code
-                                   << ", which server/api_error.h does not define";
+    EXPECT_TRUE(table.count(code))
+        << "proto/openapi.yaml lists " << code << ", which server/api_error.h does not define";
 }
 
 TEST(ApiErrors, ErrorCarriesItsTableEntry) {
