@@ -60,7 +60,8 @@ std::string framing_problem(std::string_view header) {
       if (length && *length != value) return "the request has two different Content-Lengths";
       length = value;
     } else if (equals_ignoring_case(name, "Transfer-Encoding")) {
-      coding += (has_coding ? "," : "") + std::string(value);
+      if (has_coding) coding += ',';
+      coding += value;
       has_coding = true;
     } else if (equals_ignoring_case(name, "Host")) {
       ++hosts;
