@@ -16,6 +16,7 @@
 #include "lapmesh/error.h"
 #include "lapmesh/filters.h"
 #include "server/api_error.h"
+#include "server/cache_keys.h"
 #include "server/client_watch.h"
 #include "server/store.h"
 
@@ -73,29 +74,14 @@ struct CachedRoi {
   RoiIds roi;
 };
 
-std::string ball_key(const std::string& id, const requests::RoiBall& ball) {
-  char radius[40];
-  std::snprintf(radius, sizeof radius, "%a", ball.radius);  // exact, unlike a decimal
-  return "edit/" + id + "/roi/" + std::to_string(ball.center) + "/" + radius;
-}
-
 std::shared_ptr<const CachedRoi> cached_roi(Service& service, const std::string& id,
                                             const requests::RoiBall& ball) {
-  const std::string key = ball_key(id, ball);
+  const std::string key = keys::roi_ball(id, ball);
   if (auto hit = service.cache().get<CachedRoi>(key)) return hit;
   auto roi = std::make_shared<const CachedRoi>(
       CachedRoi{roi_ids(requests::apply_roi(ball, *service.mesh(id)))});
   service.cache().put<CachedRoi>(key, roi, sizeof(int) * roi->roi.ids.size() + key.size());
   return roi;
-}
-
-// The key names the session by what its factorisation depends on, hashed to stay short.
-std::string editor_key(const std::string& id, const std::string& solver, const RoiIds& roi,
-                       const EditRegion& region) {
-  std::vector<int> anchors = region.anchors;
-  std::sort(anchors.begin(), anchors.end());
-  const json description = {{"roi", roi.digest}, {"anchors", anchors}, {"handles", region.handles}};
-  return "edit/" + id + "/" + solver + "/" + content_id(description.dump());
 }
 
 }  // namespace
@@ -157,7 +143,8 @@ EditResult edit_positions(Service& service, const std::string& id, const request
   EditResult result;
   result.roi = roi.ids;
   const bool arap = spec.method == requests::EditMethod::arap;
-  const std::string key = editor_key(id, arap ? "arap" : to_string(spec.laplacian), roi, region);
+  const std::string key = keys::edit_session(id, arap ? "arap" : to_string(spec.laplacian),
+                                             roi.digest, region.anchors, region.handles);
   auto session = service.cache().get<requests::EditSession>(key);
   result.reused_factorization = session != nullptr;
   if (!session) {
@@ -175,7 +162,7 @@ EditResult edit_positions(Service& service, const std::string& id, const request
   }
   // An ARAP drag's state lives in the cache under the session's key (so a deleted mesh takes it
   // along); evicted, the next frame starts from rest again.
-  const std::string drag_key = key + "/drag/" + content_id(*spec.drag);
+  const std::string drag_key = keys::drag(key, *spec.drag);
   auto state = service.cache().get<ArapDrag>(drag_key);
   if (!state) {
     state = std::make_shared<const ArapDrag>();

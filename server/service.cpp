@@ -21,6 +21,7 @@
 #include "requests/json_encode.h"
 #include "requests/requests.h"
 #include "server/api_error.h"
+#include "server/cache_keys.h"
 #include "server/client_watch.h"
 
 namespace lapmesh::server {
@@ -206,7 +207,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
   StoredMesh meta{id, name, extension(format), bytes.size(), to_json(report)};
   meta.weld = weld_name;
   auto [stored, created] = store_.put(meta, bytes);
-  cache_.put<Mesh>("mesh/" + id, cleaned, mesh_bytes(*cleaned));
+  cache_.put<Mesh>(keys::mesh(id), cleaned, mesh_bytes(*cleaned));
   return {std::move(stored), created};
 }
 
@@ -219,15 +220,13 @@ StoredMesh Service::info(const std::string& id) const {
 
 void Service::remove(const std::string& id) {
   if (!is_valid_id(id) || !store_.remove(id)) no_mesh(id);
-  jobs_.cancel_prefix("spectrum/" + id + "/");
-  // "/" ends the id in every key, so no other mesh's entries share the prefix.
-  for (const char* kind : {"mesh/", "ops/", "spectrum/", "edit/"})
-    cache_.erase_prefix(std::string(kind) + id);
+  jobs_.cancel_prefix(keys::jobs_prefix(id));
+  for (const std::string& prefix : keys::prefixes_of(id)) cache_.erase_prefix(prefix);
 }
 
 std::shared_ptr<const Mesh> Service::mesh(const std::string& id) {
   const StoredMesh stored = info(id);
-  const std::string key = "mesh/" + id;
+  const std::string key = keys::mesh(id);
   if (auto cached = cache_.get<Mesh>(key)) return cached;
   const std::optional<std::string> bytes = store_.read_bytes(id);
   if (!bytes) no_mesh(id);  // deleted since info()
@@ -261,7 +260,7 @@ std::shared_ptr<const Mesh> Service::mesh(const std::string& id) {
 
 std::shared_ptr<const Operators> Service::operators(const std::string& id, LaplacianKind laplacian,
                                                     MassKind mass) {
-  const std::string key = "ops/" + id + "/" + operator_name(laplacian, mass);
+  const std::string key = keys::operators(id, laplacian, mass);
   if (auto cached = cache_.get<Operators>(key)) return cached;
   auto shape = mesh(id);
   auto ops = std::make_shared<Operators>(
@@ -273,7 +272,7 @@ std::shared_ptr<const Operators> Service::operators(const std::string& id, Lapla
 std::shared_ptr<const Spectrum> Service::spectrum(const std::string& id, LaplacianKind laplacian,
                                                   MassKind mass) {
   auto complete = complete_spectrum(id, laplacian, mass);
-  auto partial = partial_spectrum(id + "/" + operator_name(laplacian, mass));
+  auto partial = partial_spectrum(keys::partial_spectrum(id, laplacian, mass));
   if (partial && (!complete || partial->basis.size() > complete->basis.size())) return partial;
   return complete;
 }
@@ -304,7 +303,7 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
                                                            LaplacianKind laplacian, MassKind mass) {
   info(id);
   const std::string name = operator_name(laplacian, mass);
-  const std::string key = "spectrum/" + id + "/" + name;
+  const std::string key = keys::spectrum(id, laplacian, mass);
   const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
   const FileStamp file = file_stamp(path);
   if (auto cached = cache_.get<Spectrum>(key); cached && cached->file == file) return cached;
@@ -381,8 +380,7 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
                        (fits > 0 ? "ask for at most k = " + std::to_string(fits)
                                  : std::string("this mesh is too large for any k here")));
   }
-  const std::string name = operator_name(laplacian, mass);
-  const std::string key = "spectrum/" + id + "/" + name + "/" + std::to_string(k);
+  const std::string key = keys::spectrum_job(id, laplacian, mass, k);
   const std::string result_url =
       "/api/meshes/" + id + "/spectra/" + to_string(laplacian) +
       (laplacian == LaplacianKind::cotan ? std::string("?mass=") + to_string(mass) : std::string());
@@ -403,7 +401,7 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
   spectrum->file = file;
   spectrum->persisted = persisted;
   const Eigenbasis& b = spectrum->basis;
-  cache_.put<Spectrum>("spectrum/" + id + "/" + operator_name(b.laplacian, b.mass_kind), spectrum,
+  cache_.put<Spectrum>(keys::spectrum(id, b.laplacian, b.mass_kind), spectrum,
                        sizeof(double) * (b.vectors.size() + b.mass.size() + b.eigenvalues.size() +
                                          spectrum->coefficients.size()));
   return spectrum;
@@ -447,7 +445,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   // The pairs locked so far (block method) are readable while the job runs, as a partial
   // spectrum with its own coefficients; the core throttles the calls. It goes away when the job
   // ends, however it ends, after the complete spectrum (if any) has been remembered.
-  const std::string partial_key = id + "/" + name;
+  const std::string partial_key = keys::partial_spectrum(id, laplacian, mass);
   struct DropPartial {
     Service& service;
     const std::string& key;
