@@ -1,8 +1,8 @@
-#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <optional>
 #include <string>
+#include <variant>
 
 #include "cli/commands.h"
 #include "lapmesh/error.h"
@@ -35,7 +35,8 @@ FilterCommand parse_command(cli::Args args, const requests::Limits& limits) {
   command.named_mass = args.given("--mass");
   requests::OptionFields fields(args);
   command.spec = requests::parse_filter(fields, limits);
-  if (requests::is_spectral(command.spec.type)) {
+  const auto* spectral = std::get_if<requests::SpectralFilter>(&command.spec);
+  if (spectral) {
     command.basis_path = args.option("--basis");
     command.basis_k = args.int_option("--basis-k");
   }
@@ -45,15 +46,15 @@ FilterCommand parse_command(cli::Args args, const requests::Limits& limits) {
   command.weld = cli::weld_option(args);
   command.mesh_path = args.positionals({"MESH"})[0];
   // Parameter errors first, before any eigenpair is computed.
-  const int needed = requests::pairs_needed(command.spec);
-  if (command.basis_k && (*command.basis_k < 1 || *command.basis_k < needed))
+  if (command.basis_k && *command.basis_k < requests::pairs_needed(*spectral))
     throw ParameterError("--basis-k " + std::to_string(*command.basis_k) + " is smaller than the " +
-                         std::to_string(std::max(needed, 1)) + " eigenpairs a " +
-                         requests::to_string(command.spec.type) + " filter needs");
+                         std::to_string(requests::pairs_needed(*spectral)) + " eigenpairs a " +
+                         requests::type_name(command.spec) + " filter needs");
   return command;
 }
 
-Eigenbasis load_basis(const FilterCommand& command, const Mesh& mesh) {
+Eigenbasis load_basis(const FilterCommand& command, const requests::SpectralFilter& spec,
+                      const Mesh& mesh) {
   const std::string& path = *command.basis_path;
   std::uint64_t hash = 0;
   Eigenbasis basis = read_basis_file(read_file_bytes(path), &hash);
@@ -61,41 +62,38 @@ Eigenbasis load_basis(const FilterCommand& command, const Mesh& mesh) {
     throw InputError("the basis in '" + path +
                      "' was computed for another mesh (its mesh hash "
                      "does not match this mesh's)");
-  if (command.named_laplacian && command.spec.laplacian != basis.laplacian)
-    throw ParameterError(std::string("--laplacian ") + to_string(command.spec.laplacian) +
+  if (command.named_laplacian && spec.laplacian != basis.laplacian)
+    throw ParameterError(std::string("--laplacian ") + to_string(spec.laplacian) +
                          " but the basis in '" + path + "' is of the " +
                          to_string(basis.laplacian) + " Laplacian");
-  if (command.named_mass && basis.laplacian == LaplacianKind::cotan &&
-      command.spec.mass != basis.mass_kind)
-    throw ParameterError(std::string("--mass ") + to_string(command.spec.mass) +
-                         " but the basis in '" + path + "' uses the " + to_string(basis.mass_kind) +
-                         " mass");
+  if (command.named_mass && basis.laplacian == LaplacianKind::cotan && spec.mass != basis.mass_kind)
+    throw ParameterError(std::string("--mass ") + to_string(spec.mass) + " but the basis in '" +
+                         path + "' uses the " + to_string(basis.mass_kind) + " mass");
   return basis;
 }
 
-// Without --basis the eigenbasis is computed: --basis-k pairs, else those the filter reads (the
-// heat kernel changes every frequency and has no natural cut: the spectrum's default k).
-Eigen::MatrixX3d spectral_filter(const Mesh& mesh, const FilterCommand& command) {
-  const requests::FilterSpec& spec = command.spec;
-  const int needed = requests::pairs_needed(spec);
+// Without --basis the eigenbasis is computed: --basis-k pairs, else requests::spectrum_for's.
+Eigen::MatrixX3d spectral_filter(const Mesh& mesh, const FilterCommand& command,
+                                 const requests::SpectralFilter& spec) {
   Eigenbasis basis;
   if (command.basis_path) {
-    basis = load_basis(command, mesh);
+    basis = load_basis(command, spec, mesh);
   } else {
+    requests::SpectrumSpec spectrum = requests::spectrum_for(spec);
+    spectrum.k = command.basis_k.value_or(spectrum.k);
     SpectrumOptions options;
-    options.k = command.basis_k.value_or(needed > 0 ? needed : options.k);
     options.progress = [](double fraction) { cli::print_progress("spectrum", fraction); };
-    basis = compute_eigenbasis(mesh, spec.laplacian, spec.mass, options);
+    basis = requests::apply_spectrum(spectrum, mesh, options);
   }
-  const int k = command.basis_k.value_or(basis.size());
-  if (k > basis.size() || needed > basis.size())
-    throw ParameterError("the basis has " + std::to_string(basis.size()) + " eigenpairs but a " +
-                         requests::to_string(spec.type) + " filter needs " +
-                         std::to_string(std::max(k, needed)));
-  // --basis-k below the basis size uses its first k pairs; only the heat kernel notices, the
-  // other filters read just the frequencies they change.
-  basis.eigenvalues.conservativeResize(k);
-  basis.vectors.conservativeResize(Eigen::NoChange, k);
+  if (command.basis_k) {
+    if (*command.basis_k > basis.size())
+      throw ParameterError("--basis-k " + std::to_string(*command.basis_k) + " but the basis has " +
+                           std::to_string(basis.size()) + " eigenpairs");
+    // Its first k pairs; only the heat kernel notices, the other filters read just the
+    // frequencies they change.
+    basis.eigenvalues.conservativeResize(*command.basis_k);
+    basis.vectors.conservativeResize(Eigen::NoChange, *command.basis_k);
+  }
   return requests::apply_spectral_filter(spec, basis, spectral_coefficients(basis, mesh.positions),
                                          mesh.positions);
 }
@@ -106,9 +104,10 @@ int filter(cli::Args& args) {
   const auto first = parse_command(args, {});
   Mesh mesh = cli::load_mesh(first.mesh_path, first.weld).mesh;
   const FilterCommand command = parse_command(args, {.vertices = mesh.vertex_count()});
-  mesh.positions = requests::is_spectral(command.spec.type)
-                       ? spectral_filter(mesh, command)
-                       : requests::apply_smoothing(command.spec, mesh);
+  const auto* spectral = std::get_if<requests::SpectralFilter>(&command.spec);
+  mesh.positions =
+      spectral ? spectral_filter(mesh, command, *spectral)
+               : requests::apply_smoothing(std::get<requests::Smoothing>(command.spec), mesh);
   mesh.normals.resize(0, 3);  // the input's normals no longer fit the moved surface
   write_mesh_file(mesh, command.out);
   std::fprintf(stderr, "wrote %s (%d vertices, %d faces)\n", command.out.c_str(),

@@ -755,7 +755,8 @@ components:
       description: >-
         One filter: `type` and that type's fields, nothing else (any other field is a 422). The
         spectral filters run on the stored spectrum that `laplacian` and `mass` name (409 if it is
-        not computed); the classical smoothing filters need no spectrum. `lapmesh filter --type TYPE`
+        not computed, or has fewer pairs than the filter reads); the classical smoothing filters
+        need no spectrum. `lapmesh filter --type TYPE`
         takes the same fields under the same names, defaults and ranges (`--k 30`).
       oneOf:
         - type: object
@@ -773,7 +774,7 @@ components:
             type: {type: string, enum: [bandreject]}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
-            frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k; at most the largest k the mesh may have (see the spectra request) of them"}
+            frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k (409 otherwise); at most the largest k the mesh may have (see the spectra request) of them"}
         - type: object
           additionalProperties: false
           required: [type, gains]
@@ -781,7 +782,7 @@ components:
             type: {type: string, enum: [transfer]}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
-            gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1; at most the spectrum's k of them"}
+            gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1; at most the spectrum's k of them (409 beyond)"}
         - type: object
           additionalProperties: false
           required: [type, t]

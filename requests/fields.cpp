@@ -1,5 +1,6 @@
 #include "requests/fields.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <sstream>
@@ -39,6 +40,22 @@ JsonFields::JsonFields(const json& object, std::string prefix)
 
 std::string JsonFields::label(std::string_view name) const {
   return "\"" + prefix_ + std::string(name) + "\"";
+}
+
+std::string JsonFields::quote(std::string_view value) const {
+  return std::string("\"").append(value).append("\"");
+}
+
+std::string JsonFields::example(std::string_view name, Shape shape) const {
+  switch (shape) {
+    case Shape::ids:
+      return "ids";
+    case Shape::ball:
+      return "{\"center\", \"radius\"}";
+    case Shape::handles:
+      break;
+  }
+  return label(name) + ": [{\"vertex\": i, \"position\": [x, y, z]}, ...]";
 }
 
 const json* JsonFields::value(std::string_view name) const {
@@ -128,7 +145,9 @@ std::unique_ptr<Fields> JsonFields::object(std::string_view name) {
   return std::make_unique<JsonFields>(*v, prefix_ + std::string(name) + ".");
 }
 
-void JsonFields::only(const std::set<std::string>& takes, const std::string& what) const {
+void JsonFields::only(const std::set<std::string>& request_takes, const std::string& what) const {
+  std::set<std::string> takes = request_takes;
+  takes.insert(also_takes_.begin(), also_takes_.end());
   for (const auto& [key, value] : object_.items()) {
     if (takes.count(key)) continue;
     std::string fields;
@@ -151,12 +170,33 @@ std::string OptionFields::label(std::string_view name) const {
   return label;
 }
 
+std::string OptionFields::quote(std::string_view value) const {
+  return std::string("'").append(value).append("'");
+}
+
+std::string OptionFields::example(std::string_view name, Shape shape) const {
+  switch (shape) {
+    case Shape::ids:
+      return "I,J,... or @FILE";
+    case Shape::ball:
+      return label(name) + "-center V " + label(name) + "-radius R";
+    case Shape::handles:
+      break;
+  }
+  return prefix_ + "handle V:X,Y,Z";
+}
+
 bool OptionFields::has(std::string_view name) const { return options_.given(label(name)); }
 
 bool OptionFields::is_object(std::string_view name) const {
   const std::string inner = label(name) + "-";
   // The only object field is the ROI ball; its fields are the ones to look for.
-  return options_.given(inner + "center") || options_.given(inner + "radius");
+  const bool object = options_.given(inner + "center") || options_.given(inner + "radius");
+  // A JSON field is a list or an object; the command line can say both.
+  if (object && has(name))
+    throw ParameterError("give " + label(name) + " or " + inner + "center with " + inner +
+                         "radius, not both");
+  return object;
 }
 
 std::optional<std::string> OptionFields::text(std::string_view name) {
@@ -242,6 +282,23 @@ std::optional<std::vector<Handle>> OptionFields::handles(std::string_view, int m
 std::unique_ptr<Fields> OptionFields::object(std::string_view name) {
   if (!is_object(name)) return nullptr;
   return std::make_unique<OptionFields>(options_, label(name) + "-");
+}
+
+// ---- shared -------------------------------------------------------------------------------------
+
+int choice(Fields& fields, std::string_view name, const std::optional<std::string>& fallback,
+           const std::vector<std::string>& names, const std::string& what) {
+  std::string list;
+  for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+  const auto value = fields.text(name);
+  if (!value && !fallback)
+    throw ParameterError(what + " needs " + fields.label(name) + ": one of " + list);
+  const std::string given = value.value_or(*fallback);
+  const auto found = std::find(names.begin(), names.end(), given);
+  if (found == names.end())
+    throw ParameterError(fields.label(name) + " must be one of " + list + "; got " +
+                         fields.quote(given));
+  return static_cast<int>(found - names.begin());
 }
 
 // ---- numbers ------------------------------------------------------------------------------------

@@ -6,7 +6,9 @@
 // `handles` is one `--handle V:X,Y,Z`. A request kind's parser (requests.h) reads its fields
 // through this interface only, so both front ends share every default, range and message.
 // Every failure is a ParameterError whose message names the field as its source spells it
-// (label()): HTTP answers it 422, the CLI exits with status 2.
+// (label()): HTTP answers it 422, the CLI exits with status 2. A parser never asks which source it
+// reads: what differs between them (how a value or a missing field is written in a message, the
+// command line's two spellings of one field) is the source's to say.
 #include <limits>
 #include <memory>
 #include <optional>
@@ -41,9 +43,16 @@ struct Handle {
 class Fields {
  public:
   virtual ~Fields() = default;
-  virtual bool is_json() const = 0;
   // The field as its source spells it in messages: "\"k\"" or "--k".
   virtual std::string label(std::string_view name) const = 0;
+  // A value as its source writes it in messages: "\"sharpen\"" or "'sharpen'".
+  virtual std::string quote(std::string_view value) const = 0;
+  // How the source writes field `name` of a shape, for a message that says what is missing:
+  // ids "ids" or "I,J,... or @FILE"; a ball "{\"center\", \"radius\"}" or
+  // "--roi-center V --roi-radius R"; handles "\"handles\": [{\"vertex\": i, ...}, ...]" or
+  // "--handle V:X,Y,Z".
+  enum class Shape { ids, ball, handles };
+  virtual std::string example(std::string_view name, Shape shape) const = 0;
   virtual bool has(std::string_view name) const = 0;
   // Each getter: nullopt when the field is absent, ParameterError when it is malformed. A list
   // longer than max_count is refused before it is built.
@@ -55,7 +64,8 @@ class Fields {
   virtual std::optional<std::vector<Handle>> handles(std::string_view name, int max_count) = 0;
   // An object field ({"center", "radius"} / --roi-center, --roi-radius), or null when absent.
   virtual std::unique_ptr<Fields> object(std::string_view name) = 0;
-  // Whether `name` holds an object rather than a list or a value.
+  // Whether `name` holds an object rather than a list or a value; ParameterError when the source
+  // gives it as both (the command line's --roi with --roi-center).
   virtual bool is_object(std::string_view name) const = 0;
   // Refuses a field that is not among `takes` (a misspelt or misplaced parameter is never
   // ignored), naming it and listing `takes`; `what` says for what ("a taubin filter"). The
@@ -67,8 +77,12 @@ class Fields {
 class JsonFields : public Fields {
  public:
   explicit JsonFields(const nlohmann::json& object, std::string prefix = "");
-  bool is_json() const override { return true; }
+  // Fields of the object that its front end reads itself, beside the request's (the HTTP edit's
+  // "answer" and "drag"): only() accepts them and lists them among those taken.
+  void also_takes(std::set<std::string> names) { also_takes_ = std::move(names); }
   std::string label(std::string_view name) const override;
+  std::string quote(std::string_view value) const override;
+  std::string example(std::string_view name, Shape shape) const override;
   bool has(std::string_view name) const override;
   std::optional<std::string> text(std::string_view name) override;
   std::optional<int> integer(std::string_view name) override;
@@ -84,6 +98,7 @@ class JsonFields : public Fields {
   const nlohmann::json* value(std::string_view name) const;
   const nlohmann::json& object_;
   std::string prefix_;  // "roi." inside "roi", for labels
+  std::set<std::string> also_takes_;
 };
 
 // The command line's options, as the CLI's argument parser hands them over (cli::Args).
@@ -102,8 +117,9 @@ class Options {
 class OptionFields : public Fields {
  public:
   explicit OptionFields(Options& options, std::string prefix = "--");
-  bool is_json() const override { return false; }
   std::string label(std::string_view name) const override;
+  std::string quote(std::string_view value) const override;
+  std::string example(std::string_view name, Shape shape) const override;
   bool has(std::string_view name) const override;
   std::optional<std::string> text(std::string_view name) override;
   std::optional<int> integer(std::string_view name) override;
@@ -121,6 +137,11 @@ class OptionFields : public Fields {
   Options& options_;
   std::string prefix_;
 };
+
+// One of `names` as field `name` (listed in the message), `fallback` when absent; without one an
+// absent field is a ParameterError saying that `what` needs it. Returns the index in `names`.
+int choice(Fields& fields, std::string_view name, const std::optional<std::string>& fallback,
+           const std::vector<std::string>& names, const std::string& what);
 
 // Numbers as the command line writes them; malformed is a ParameterError naming `what`.
 int parse_int(std::string_view text, std::string_view what);

@@ -3,8 +3,9 @@
 #include <algorithm>
 #include <charconv>
 #include <cstdio>
-#include <map>
 #include <set>
+#include <utility>
+#include <variant>
 
 #include "lapmesh/arap.h"
 #include "lapmesh/error.h"
@@ -18,10 +19,6 @@ std::string number(double value) {
   char text[32];
   std::snprintf(text, sizeof text, "%g", value);
   return text;
-}
-
-std::string quoted(const Fields& fields, const std::string& value) {
-  return fields.is_json() ? "\"" + value + "\"" : "'" + value + "'";
 }
 
 // An enumeration by name, through core's parser; its message gains the field's name.
@@ -53,22 +50,6 @@ T required(const std::optional<T>& value, const Fields& fields, const std::strin
   return *value;
 }
 
-// One of `names` (listed in the message), or ParameterError.
-int choice(Fields& fields, const char* name, const std::optional<std::string>& fallback,
-           const std::vector<std::string>& names, const std::string& what) {
-  std::string list;
-  for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
-  const auto value = fields.text(name);
-  if (!value && !fallback)
-    throw ParameterError(what + " needs " + fields.label(name) + ": one of " + list);
-  const std::string given = value.value_or(*fallback);
-  const auto found = std::find(names.begin(), names.end(), given);
-  if (found == names.end())
-    throw ParameterError(fields.label(name) + " must be one of " + list + "; got " +
-                         quoted(fields, given));
-  return static_cast<int>(found - names.begin());
-}
-
 // Vertex ids must name vertices of the mesh.
 void check_ids(const Fields& fields, const char* name, const std::vector<int>& ids,
                const Limits& limits) {
@@ -79,22 +60,113 @@ void check_ids(const Fields& fields, const char* name, const std::vector<int>& i
                            " vertices)");
 }
 
-const std::vector<std::string> kFilterTypes = {
-    "lowpass", "bandreject", "transfer", "heat", "laplacian_explicit", "laplacian_implicit",
-    "taubin"};
+// The filter types in the order of the alternatives of SpectralFilter::type, then of
+// Smoothing::type; and what each takes besides "type", in the same order.
+template <class... Types>
+std::vector<std::string> names_of() {
+  return {Types::kName...};
+}
+const std::vector<std::string> kFilterTypes =
+    names_of<Lowpass, Bandreject, Transfer, Heat, LaplacianExplicit, LaplacianImplicit, Taubin>();
+constexpr int kSpectralTypes = std::variant_size_v<decltype(SpectralFilter::type)>;
+const std::set<std::string> kFilterFields[] = {
+    {"laplacian", "mass", "k"},
+    {"laplacian", "mass", "frequencies"},
+    {"laplacian", "mass", "gains"},
+    {"laplacian", "mass", "t"},
+    {"weights", "iterations", "lambda"},
+    {"weights", "iterations", "t", "mass"},
+    {"weights", "iterations", "lambda", "mu"},
+};
 
-// What each filter type takes besides "type".
-const std::set<std::string>& filter_fields(FilterType type) {
-  static const std::map<FilterType, std::set<std::string>> fields = {
-      {FilterType::lowpass, {"laplacian", "mass", "k"}},
-      {FilterType::bandreject, {"laplacian", "mass", "frequencies"}},
-      {FilterType::transfer, {"laplacian", "mass", "gains"}},
-      {FilterType::heat, {"laplacian", "mass", "t"}},
-      {FilterType::laplacian_explicit, {"weights", "iterations", "lambda"}},
-      {FilterType::laplacian_implicit, {"weights", "iterations", "t", "mass"}},
-      {FilterType::taubin, {"weights", "iterations", "lambda", "mu"}},
+// A std::visit over one lambda per alternative.
+template <class... Cases>
+struct Overloaded : Cases... {
+  using Cases::operator()...;
+};
+template <class... Cases>
+Overloaded(Cases...) -> Overloaded<Cases...>;
+
+double time_step(Fields& fields, double t) {
+  if (t < 0)
+    throw ParameterError(fields.label("t") + " must be a finite number >= 0, got " + number(t));
+  return t;
+}
+
+template <class Variant, std::size_t... I>
+Variant alternative(std::size_t index, std::index_sequence<I...>) {
+  const Variant alternatives[] = {Variant(std::in_place_index<I>)...};
+  return alternatives[index];
+}
+// Alternative `index` of a variant, default-constructed.
+template <class Variant>
+Variant alternative(std::size_t index) {
+  return alternative<Variant>(index, std::make_index_sequence<std::variant_size_v<Variant>>{});
+}
+
+SpectralFilter parse_spectral(Fields& fields, int type, const std::string& what, int largest) {
+  SpectralFilter spec;
+  spec.laplacian = laplacian_field(fields);
+  spec.mass = mass_field(fields, spec.laplacian);
+  spec.type = alternative<decltype(spec.type)>(type);
+  std::visit(Overloaded{
+                 [&](Lowpass& f) {
+                   f.k = required(fields.integer("k"), fields, what, "k");
+                   if (f.k < 1)
+                     throw ParameterError(fields.label("k") +
+                                          " (the frequencies kept) must be at least 1, got " +
+                                          std::to_string(f.k));
+                 },
+                 [&](Bandreject& f) {
+                   f.frequencies = required(fields.integers("frequencies", largest), fields, what,
+                                            "frequencies");
+                   for (int i : f.frequencies)
+                     if (i < 0)
+                       throw ParameterError(fields.label("frequencies") + ": frequency " +
+                                            std::to_string(i) + " is negative");
+                 },
+                 [&](Transfer& f) {
+                   f.gains = required(fields.numbers("gains", largest), fields, what, "gains");
+                 },
+                 [&](Heat& f) {
+                   f.t = time_step(fields, required(fields.number("t"), fields, what, "t"));
+                 },
+             },
+             spec.type);
+  return spec;
+}
+
+Smoothing parse_smoothing(Fields& fields, int type) {
+  Smoothing spec;
+  spec.weights = named(fields, "weights", "uniform",
+                       [](const std::string& v) { return parse_smoothing_weights(v); });
+  spec.iterations = fields.integer("iterations").value_or(spec.iterations);
+  if (spec.iterations < 1 || spec.iterations > 10000)
+    throw ParameterError(fields.label("iterations") + " must be between 1 and 10000, got " +
+                         std::to_string(spec.iterations));
+  const auto lambda = [&fields](double fallback) {
+    const double value = fields.number("lambda").value_or(fallback);
+    if (!(value > 0 && value <= 1))
+      throw ParameterError(fields.label("lambda") + " must be in (0, 1], got " + number(value));
+    return value;
   };
-  return fields.at(type);
+  spec.type = alternative<decltype(spec.type)>(type - kSpectralTypes);
+  std::visit(Overloaded{
+                 [&](LaplacianExplicit& f) { f.lambda = lambda(f.lambda); },
+                 [&](LaplacianImplicit& f) {
+                   if (const auto t = fields.number("t")) f.t = time_step(fields, *t);
+                   f.mass = mass_field(fields);
+                 },
+                 [&](Taubin& f) {
+                   f.lambda = lambda(f.lambda);
+                   f.mu = fields.number("mu").value_or(f.mu);
+                   if (!(f.mu >= -1 && f.mu < -f.lambda))
+                     throw ParameterError(fields.label("mu") + " must be in [-1, -lambda) = [-1, " +
+                                          number(-f.lambda) + "), got " + number(f.mu));
+                 },
+             },
+             spec.type);
+  return spec;
 }
 
 const std::vector<std::string> kEditMethods = {"laplacian", "arap", "stretch"};
@@ -165,144 +237,89 @@ std::string cluster_note(int k, int pairs) {
 
 // ---- filter -------------------------------------------------------------------------------------
 
-const char* to_string(FilterType type) { return kFilterTypes[static_cast<int>(type)].c_str(); }
-
-bool is_spectral(FilterType type) {
-  return type == FilterType::lowpass || type == FilterType::bandreject ||
-         type == FilterType::transfer || type == FilterType::heat;
-}
-
 FilterSpec parse_filter(Fields& fields, const Limits& limits) {
-  FilterSpec spec;
-  spec.type =
-      static_cast<FilterType>(choice(fields, "type", std::nullopt, kFilterTypes, "a filter"));
-  const std::string what = std::string("a ") + to_string(spec.type) + " filter";
-  fields.only(
-      [&] {
-        std::set<std::string> takes = filter_fields(spec.type);
-        takes.insert("type");
-        return takes;
-      }(),
-      what);
-  const int largest = std::max(limits.largest_k(), 0);
-  if (is_spectral(spec.type)) {
-    spec.laplacian = laplacian_field(fields);
-    spec.mass = mass_field(fields, spec.laplacian);
-  }
-  switch (spec.type) {
-    case FilterType::lowpass:
-      spec.k = required(fields.integer("k"), fields, what, "k");
-      if (spec.k < 1)
-        throw ParameterError(fields.label("k") +
-                             " (the frequencies kept) must be at least 1, got " +
-                             std::to_string(spec.k));
-      break;
-    case FilterType::bandreject:
-      spec.frequencies =
-          required(fields.integers("frequencies", largest), fields, what, "frequencies");
-      for (int i : spec.frequencies)
-        if (i < 0)
-          throw ParameterError(fields.label("frequencies") + ": frequency " + std::to_string(i) +
-                               " is negative");
-      break;
-    case FilterType::transfer:
-      spec.gains = required(fields.numbers("gains", largest), fields, what, "gains");
-      break;
-    case FilterType::heat:
-      spec.t = required(fields.number("t"), fields, what, "t");
-      if (*spec.t < 0)
-        throw ParameterError(fields.label("t") + " must be a finite number >= 0, got " +
-                             number(*spec.t));
-      break;
-    case FilterType::laplacian_explicit:
-    case FilterType::laplacian_implicit:
-    case FilterType::taubin: {
-      spec.weights = named(fields, "weights", "uniform",
-                           [](const std::string& v) { return parse_smoothing_weights(v); });
-      spec.iterations = fields.integer("iterations").value_or(spec.iterations);
-      if (spec.iterations < 1 || spec.iterations > 10000)
-        throw ParameterError(fields.label("iterations") + " must be between 1 and 10000, got " +
-                             std::to_string(spec.iterations));
-      if (spec.type == FilterType::laplacian_implicit) {
-        spec.t = fields.number("t");
-        if (spec.t && *spec.t < 0)
-          throw ParameterError(fields.label("t") + " must be a finite number >= 0, got " +
-                               number(*spec.t));
-        spec.mass = mass_field(fields);
-        break;
-      }
-      spec.lambda = fields.number("lambda").value_or(spec.lambda);
-      if (!(spec.lambda > 0 && spec.lambda <= 1))
-        throw ParameterError(fields.label("lambda") + " must be in (0, 1], got " +
-                             number(spec.lambda));
-      if (spec.type == FilterType::taubin) {
-        spec.mu = fields.number("mu").value_or(spec.mu);
-        if (!(spec.mu >= -1 && spec.mu < -spec.lambda))
-          throw ParameterError(fields.label("mu") + " must be in [-1, -lambda) = [-1, " +
-                               number(-spec.lambda) + "), got " + number(spec.mu));
-      }
-      break;
-    }
-  }
-  return spec;
+  const int type = choice(fields, "type", std::nullopt, kFilterTypes, "a filter");
+  const std::string what = "a " + kFilterTypes[type] + " filter";
+  std::set<std::string> takes = kFilterFields[type];
+  takes.insert("type");
+  fields.only(takes, what);
+  if (type < kSpectralTypes)
+    return parse_spectral(fields, type, what, std::max(limits.largest_k(), 0));
+  return parse_smoothing(fields, type);
 }
 
-int pairs_needed(const FilterSpec& spec) {
-  switch (spec.type) {
-    case FilterType::lowpass:
-      return spec.k;
-    case FilterType::bandreject:
-      return spec.frequencies.empty()
-                 ? 1
-                 : *std::max_element(spec.frequencies.begin(), spec.frequencies.end()) + 1;
-    case FilterType::transfer:
-      return std::max(static_cast<int>(spec.gains.size()), 1);
-    default:
-      return 0;
-  }
+const char* type_name(const FilterSpec& spec) {
+  return std::visit(
+      [](const auto& group) {
+        return std::visit([](const auto& type) { return type.kName; }, group.type);
+      },
+      spec);
 }
 
-Eigen::MatrixX3d apply_spectral_filter(const FilterSpec& spec, const Eigenbasis& basis,
+int pairs_needed(const SpectralFilter& spec) {
+  return std::visit(
+      Overloaded{
+          [](const Lowpass& f) { return f.k; },
+          [](const Bandreject& f) {
+            return f.frequencies.empty()
+                       ? 1
+                       : *std::max_element(f.frequencies.begin(), f.frequencies.end()) + 1;
+          },
+          [](const Transfer& f) { return std::max(static_cast<int>(f.gains.size()), 1); },
+          [](const Heat&) { return 1; },
+      },
+      spec.type);
+}
+
+SpectrumSpec spectrum_for(const SpectralFilter& spec) {
+  return {spec.laplacian, spec.mass,
+          std::holds_alternative<Heat>(spec.type) ? SpectrumSpec{}.k : pairs_needed(spec)};
+}
+
+TooFewPairs::TooFewPairs(const SpectralFilter& spec, int available)
+    : ParameterError("the basis has " + std::to_string(available) + " eigenpairs but a " +
+                     type_name(spec) + " filter needs " + std::to_string(pairs_needed(spec))),
+      needed(pairs_needed(spec)),
+      available(available) {}
+
+Eigen::MatrixX3d apply_spectral_filter(const SpectralFilter& spec, const Eigenbasis& basis,
                                        const Eigen::MatrixX3d& coefficients,
                                        const Eigen::MatrixX3d& positions) {
-  if (pairs_needed(spec) > basis.size())
-    throw ParameterError(std::string("the basis has ") + std::to_string(basis.size()) +
-                         " eigenpairs but a " + to_string(spec.type) + " filter needs " +
-                         std::to_string(pairs_needed(spec)));
-  Eigen::VectorXd gains;
-  switch (spec.type) {
-    case FilterType::lowpass:
-      return lowpass_filter(basis, coefficients, spec.k);
-    case FilterType::bandreject:
-      gains = bandreject_gains(basis.size(), spec.frequencies);
-      break;
-    case FilterType::transfer:
-      gains = Eigen::Map<const Eigen::VectorXd>(spec.gains.data(),
-                                                static_cast<Eigen::Index>(spec.gains.size()));
-      break;
-    case FilterType::heat:
-      gains = heat_gains(basis.eigenvalues, spec.t.value_or(0.0));
-      break;
-    default:
-      throw ParameterError(std::string(to_string(spec.type)) + " is not a spectral filter");
-  }
-  return transfer_filter(basis, positions, coefficients, gains);
+  if (pairs_needed(spec) > basis.size()) throw TooFewPairs(spec, basis.size());
+  const auto transfer = [&](const Eigen::VectorXd& gains) {
+    return transfer_filter(basis, positions, coefficients, gains);
+  };
+  return std::visit(Overloaded{
+                        [&](const Lowpass& f) { return lowpass_filter(basis, coefficients, f.k); },
+                        [&](const Bandreject& f) {
+                          return transfer(bandreject_gains(basis.size(), f.frequencies));
+                        },
+                        [&](const Transfer& f) {
+                          return transfer(Eigen::Map<const Eigen::VectorXd>(
+                              f.gains.data(), static_cast<Eigen::Index>(f.gains.size())));
+                        },
+                        [&](const Heat& f) { return transfer(heat_gains(basis.eigenvalues, f.t)); },
+                    },
+                    spec.type);
 }
 
-Eigen::MatrixX3d apply_smoothing(const FilterSpec& spec, const Mesh& mesh,
+Eigen::MatrixX3d apply_smoothing(const Smoothing& spec, const Mesh& mesh,
                                  const std::atomic<bool>* cancel) {
-  switch (spec.type) {
-    case FilterType::laplacian_explicit:
-      return explicit_smoothing(mesh, spec.weights, spec.lambda, spec.iterations, cancel);
-    case FilterType::taubin:
-      return taubin_smoothing(mesh, spec.weights, spec.lambda, spec.mu, spec.iterations, cancel);
-    case FilterType::laplacian_implicit:
-      return implicit_smoothing(mesh, spec.weights,
-                                spec.t.value_or(default_implicit_time_step(mesh, spec.weights)),
-                                spec.iterations, spec.mass, cancel);
-    default:
-      throw ParameterError(std::string(to_string(spec.type)) + " is not a smoothing filter");
-  }
+  return std::visit(
+      Overloaded{
+          [&](const LaplacianExplicit& f) {
+            return explicit_smoothing(mesh, spec.weights, f.lambda, spec.iterations, cancel);
+          },
+          [&](const Taubin& f) {
+            return taubin_smoothing(mesh, spec.weights, f.lambda, f.mu, spec.iterations, cancel);
+          },
+          [&](const LaplacianImplicit& f) {
+            return implicit_smoothing(mesh, spec.weights,
+                                      f.t.value_or(default_implicit_time_step(mesh, spec.weights)),
+                                      spec.iterations, f.mass, cancel);
+          },
+      },
+      spec.type);
 }
 
 // ---- roi ----------------------------------------------------------------------------------------
@@ -343,23 +360,12 @@ EditSpec parse_edit(Fields& fields, const Limits& limits) {
   else
     takes.insert({"roi", "anchors", "handles"});
   if (spec.method == EditMethod::arap) takes.insert("iterations");
-  if (fields.is_json()) takes.insert({"answer", "drag"});
   fields.only(takes, what);
 
   spec.laplacian = laplacian_field(fields);
   if (spec.method == EditMethod::arap && spec.laplacian != LaplacianKind::cotan)
     throw ParameterError("ARAP uses cotangent weights: " + fields.label("laplacian") + " " +
                          to_string(spec.laplacian) + " is for the laplacian method");
-  if (fields.is_json()) {
-    spec.roi_answer = choice(fields, "answer", "all", {"all", "roi"}, what) == 1;
-    if (const auto drag = fields.text("drag")) {
-      if (drag->empty() || drag->size() > 64 ||
-          !std::all_of(drag->begin(), drag->end(), [](char c) { return c >= 0x20 && c <= 0x7e; }))
-        throw ParameterError(fields.label("drag") +
-                             " must be a string of 1 to 64 printable ASCII characters");
-      spec.drag = *drag;
-    }
-  }
   if (spec.method == EditMethod::stretch) {
     spec.axis = choice(fields, "axis", "y", {"x", "y", "z"}, what);
     spec.rate = fields.number("rate").value_or(spec.rate);
@@ -371,29 +377,22 @@ EditSpec parse_edit(Fields& fields, const Limits& limits) {
       throw ParameterError(fields.label("iterations") + " must be at least 1, got " +
                            std::to_string(spec.iterations));
   }
-  const bool ball = fields.is_object("roi");
-  if (!fields.is_json() && ball && fields.has("roi"))  // the command line can say both
-    throw ParameterError("give " + fields.label("roi") + " or " + fields.label("roi") +
-                         "-center with " + fields.label("roi") + "-radius, not both");
-  if (ball) {
+  if (fields.is_object("roi")) {
     spec.roi_ball = parse_roi(*fields.object("roi"), limits);
   } else if (auto ids = fields.integers("roi", limits.vertices)) {
     spec.roi = std::move(*ids);
     check_ids(fields, "roi", spec.roi, limits);
   } else {
-    throw ParameterError(what + " needs " + fields.label("roi") +
-                         (fields.is_json()
-                              ? " (ids, or {\"center\", \"radius\"})"
-                              : " (I,J,... or @FILE, or --roi-center V --roi-radius R)"));
+    throw ParameterError(what + " needs " + fields.label("roi") + " (" +
+                         fields.example("roi", Fields::Shape::ids) + ", or " +
+                         fields.example("roi", Fields::Shape::ball) + ")");
   }
   spec.anchors = fields.integers("anchors", limits.vertices).value_or(std::vector<int>{});
   check_ids(fields, "anchors", spec.anchors, limits);
   auto handles = fields.handles("handles", limits.vertices);
   if (!handles || handles->empty())
-    throw ParameterError(what + " needs at least one handle: " +
-                         (fields.is_json()
-                              ? "\"handles\": [{\"vertex\": i, \"position\": [x, y, z]}, ...]"
-                              : "--handle V:X,Y,Z"));
+    throw ParameterError(
+        what + " needs at least one handle: " + fields.example("handles", Fields::Shape::handles));
   spec.handles = std::move(*handles);
   return spec;
 }

@@ -15,6 +15,7 @@
 #include "lapmesh/arap.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/editing.h"
+#include "lapmesh/error.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/mesh.h"
@@ -52,49 +53,91 @@ std::string cluster_note(int k, int pairs);
 
 // ---- filter: {"type", ...}, spectral or classical smoothing -------------------------------------
 
-enum class FilterType {
-  lowpass,
-  bandreject,
-  transfer,
-  heat,
-  laplacian_explicit,
-  laplacian_implicit,
-  taubin
+// Each filter type with the fields it alone takes; `kName` is its "type".
+struct Lowpass {
+  static constexpr const char* kName = "lowpass";
+  int k = 0;  // frequencies kept, >= 1
+  bool operator==(const Lowpass&) const = default;
 };
-const char* to_string(FilterType type);
-
-struct FilterSpec {
-  FilterType type = FilterType::lowpass;
-  // Spectral filters: the eigenbasis they run on.
-  LaplacianKind laplacian = LaplacianKind::cotan;
-  MassKind mass = MassKind::voronoi;  // as SpectrumSpec's; also implicit smoothing's M
-  int k = 0;                          // lowpass: frequencies kept, >= 1
-  std::vector<int> frequencies;       // bandreject: indices >= 0, at most largest_k of them
-  std::vector<double> gains;          // transfer: at most largest_k (the basis may have fewer)
-  // heat: diffusion time >= 0; laplacian_implicit: time step >= 0, default
-  // default_implicit_time_step (unset here, since it depends on the mesh).
+struct Bandreject {
+  static constexpr const char* kName = "bandreject";
+  std::vector<int> frequencies;  // indices >= 0, at most largest_k of them
+  bool operator==(const Bandreject&) const = default;
+};
+struct Transfer {
+  static constexpr const char* kName = "transfer";
+  std::vector<double> gains;  // from frequency 0, 1 past the list; at most largest_k of them
+  bool operator==(const Transfer&) const = default;
+};
+struct Heat {
+  static constexpr const char* kName = "heat";
+  double t = 0;  // diffusion time >= 0
+  bool operator==(const Heat&) const = default;
+};
+struct LaplacianExplicit {
+  static constexpr const char* kName = "laplacian_explicit";
+  double lambda = 0.5;  // (0, 1]
+  bool operator==(const LaplacianExplicit&) const = default;
+};
+struct LaplacianImplicit {
+  static constexpr const char* kName = "laplacian_implicit";
+  // Time step >= 0; unset is default_implicit_time_step, which depends on the mesh.
   std::optional<double> t;
-  // Classical smoothing.
+  MassKind mass = MassKind::voronoi;  // M of the cotan weights
+  bool operator==(const LaplacianImplicit&) const = default;
+};
+struct Taubin {
+  static constexpr const char* kName = "taubin";
+  double lambda = 0.5;  // (0, 1]
+  double mu = -0.53;    // [-1, -lambda)
+  bool operator==(const Taubin&) const = default;
+};
+
+// A spectral filter: the eigenbasis it runs on (named as SpectrumSpec's) and its type.
+struct SpectralFilter {
+  LaplacianKind laplacian = LaplacianKind::cotan;
+  MassKind mass = MassKind::voronoi;
+  std::variant<Lowpass, Bandreject, Transfer, Heat> type;
+  bool operator==(const SpectralFilter&) const = default;
+};
+
+// Classical smoothing: the fields its three types share and its type.
+struct Smoothing {
   SmoothingWeights weights = SmoothingWeights::uniform;
   int iterations = 10;  // 1..10000
-  double lambda = 0.5;  // (0, 1]
-  double mu = -0.53;    // taubin: [-1, -lambda)
+  std::variant<LaplacianExplicit, LaplacianImplicit, Taubin> type;
+  bool operator==(const Smoothing&) const = default;
 };
-bool is_spectral(FilterType type);
+
+using FilterSpec = std::variant<SpectralFilter, Smoothing>;
 FilterSpec parse_filter(Fields& fields, const Limits& limits);
+// The spec's "type" ("lowpass", ..., "taubin").
+const char* type_name(const FilterSpec& spec);
 
-// The eigenpairs a spectral filter reads: k, the largest frequency + 1, the number of gains;
-// 0 for heat, which reads every pair of the basis it is given.
-int pairs_needed(const FilterSpec& spec);
+// The eigenpairs a spectral filter reads: k, the largest frequency + 1, the number of gains; 1
+// for heat, which reads every pair of the basis it is given.
+int pairs_needed(const SpectralFilter& spec);
+// The spectrum a front end computes for a spectral filter it is given no basis for: the pairs
+// the filter needs, or for the heat kernel, which changes every frequency and has no natural
+// cut, the spectrum's default k.
+SpectrumSpec spectrum_for(const SpectralFilter& spec);
 
-// Applies a spectral filter. Inputs: basis (n x k) with at least pairs_needed pairs,
-// coefficients = spectral_coefficients(basis, positions). Output: n x 3.
-Eigen::MatrixX3d apply_spectral_filter(const FilterSpec& spec, const Eigenbasis& basis,
+// A basis with fewer than pairs_needed pairs: a ParameterError (the CLI's exit status 2) that
+// the HTTP API answers 409, since a larger spectrum can be computed.
+class TooFewPairs : public ParameterError {
+ public:
+  TooFewPairs(const SpectralFilter& spec, int available);
+  int needed = 0, available = 0;
+};
+
+// Applies a spectral filter. Inputs: basis (n x k), coefficients =
+// spectral_coefficients(basis, positions). Output: n x 3. Throws TooFewPairs.
+Eigen::MatrixX3d apply_spectral_filter(const SpectralFilter& spec, const Eigenbasis& basis,
                                        const Eigen::MatrixX3d& coefficients,
                                        const Eigen::MatrixX3d& positions);
 
 // Applies a classical smoothing filter; `cancel` as in smoothing.h. Output: n x 3.
-Eigen::MatrixX3d apply_smoothing(const FilterSpec& spec, const Mesh& mesh,
+Eigen::MatrixX3d apply_smoothing(const Smoothing& spec, const Mesh& mesh,
                                  const std::atomic<bool>* cancel = nullptr);
 
 // ---- roi: {"center", "radius"} ------------------------------------------------------------------
@@ -123,9 +166,6 @@ struct EditSpec {
   // stretch: the axis (0, 1, 2 for x, y, z) and the rate.
   int axis = 1;
   double rate = 0.3;
-  // HTTP only: only the ROI's rows in the answer, and the name of the drag a frame belongs to.
-  bool roi_answer = false;
-  std::optional<std::string> drag;
 };
 EditSpec parse_edit(Fields& fields, const Limits& limits);
 

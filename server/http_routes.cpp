@@ -797,9 +797,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
   r.add("POST", "/api/meshes/{id}/edit", [&service](const Request& req, Response& res) {
     const std::string id = req.matches[1];
     const requests::Limits limits = request_limits(service, id);
-    const json body = body_object(req);
-    requests::JsonFields fields(body);
-    const requests::EditSpec spec = requests::parse_edit(fields, limits);
+    const EditRequest spec = parse_edit_request(body_object(req), limits);
     const bool wants_rows =
         accepts(req, "application/json") || accepts(req, "application/octet-stream");
     if (spec.roi_answer && !wants_rows)

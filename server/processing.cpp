@@ -23,8 +23,6 @@
 namespace lapmesh::server {
 namespace {
 
-using nlohmann::json;
-
 // Runs iterative work under the service's time limit for one request: past it (or once the
 // server shuts down) core throws Cancelled, which becomes a 503 that says what to ask for instead;
 // the client closing its connection stops the work too.
@@ -102,29 +100,49 @@ requests::Limits request_limits(Service& service, const std::string& id) {
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                                   const requests::FilterSpec& spec) {
   auto mesh = service.mesh(id);
-  if (!requests::is_spectral(spec.type))
+  const auto* spectral = std::get_if<requests::SpectralFilter>(&spec);
+  if (!spectral)
     return within_work_limit(service, [&](const std::atomic<bool>* cancel) {
-      return requests::apply_smoothing(spec, *mesh, cancel);
+      return requests::apply_smoothing(std::get<requests::Smoothing>(spec), *mesh, cancel);
     });
-  const std::string type = requests::to_string(spec.type);
-  auto spectrum = service.spectrum(id, spec.laplacian, spec.mass);
+  const std::string type = requests::type_name(spec);
+  auto spectrum = service.spectrum(id, spectral->laplacian, spectral->mass);
   const std::string spectra_url = "/api/meshes/" + id + "/spectra";
   if (!spectrum)
     throw ApiError(409, "spectrum_required",
-                   "a " + type + " filter needs the " + operator_name(spec.laplacian, spec.mass) +
+                   "a " + type + " filter needs the " +
+                       operator_name(spectral->laplacian, spectral->mass) +
                        " spectrum of this mesh: POST " + spectra_url +
                        " first, then retry when its job is done");
-  const int have = spectrum->basis.size();
-  if (spec.type == requests::FilterType::lowpass && spec.k > have)
+  try {
+    return requests::apply_spectral_filter(*spectral, spectrum->basis, spectrum->coefficients,
+                                           mesh->positions);
+  } catch (const requests::TooFewPairs& e) {  // a larger spectrum can be computed: state, not input
     throw ApiError(409, "spectrum_required",
-                   "lowpass k = " + std::to_string(spec.k) + " needs " + std::to_string(spec.k) +
-                       " eigenpairs but " + std::to_string(have) + " are computed: POST " +
-                       spectra_url + " with a larger k");
-  return requests::apply_spectral_filter(spec, spectrum->basis, spectrum->coefficients,
-                                         mesh->positions);
+                   "a " + type + " filter needs " + std::to_string(e.needed) + " eigenpairs but " +
+                       std::to_string(e.available) + " are computed: POST " + spectra_url +
+                       " with a larger k");
+  }
 }
 
-EditResult edit_positions(Service& service, const std::string& id, const requests::EditSpec& spec) {
+EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits) {
+  requests::JsonFields fields(body);
+  fields.also_takes({"answer", "drag"});
+  EditRequest request;
+  request.spec = requests::parse_edit(fields, limits);
+  request.roi_answer = requests::choice(fields, "answer", "all", {"all", "roi"}, "an edit") == 1;
+  if (const auto drag = fields.text("drag")) {
+    if (drag->empty() || drag->size() > 64 ||
+        !std::all_of(drag->begin(), drag->end(), [](char c) { return c >= 0x20 && c <= 0x7e; }))
+      throw ParameterError(fields.label("drag") +
+                           " must be a string of 1 to 64 printable ASCII characters");
+    request.drag = *drag;
+  }
+  return request;
+}
+
+EditResult edit_positions(Service& service, const std::string& id, const EditRequest& request) {
+  const requests::EditSpec& spec = request.spec;
   auto mesh = service.mesh(id);
   std::shared_ptr<const CachedRoi> ball;
   requests::EditProblem problem;
@@ -154,7 +172,7 @@ EditResult edit_positions(Service& service, const std::string& id, const request
     // held 1.5 GB under a 64 MB budget.
     service.cache().put<requests::EditSession>(key, session, session->memory_bytes() + key.size());
   }
-  if (!arap || !spec.drag) {
+  if (!arap || !request.drag) {
     result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
       return session->solve(spec, targets, cancel).positions;
     });
@@ -162,7 +180,7 @@ EditResult edit_positions(Service& service, const std::string& id, const request
   }
   // An ARAP drag's state lives in the cache under the session's key (so a deleted mesh takes it
   // along); evicted, the next frame starts from rest again.
-  const std::string drag_key = keys::drag(key, *spec.drag);
+  const std::string drag_key = keys::drag(key, *request.drag);
   auto state = service.cache().get<ArapDrag>(drag_key);
   if (!state) {
     state = std::make_shared<const ArapDrag>();

@@ -2,10 +2,12 @@
 // The filter and edit requests on the service's state: a parsed spec (requests/requests.h) applied
 // to the stored mesh with what the service caches (spectra, editing sessions).
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 #include "requests/requests.h"
 #include "server/service.h"
@@ -23,8 +25,8 @@ std::shared_ptr<const std::vector<int>> roi_vertices(Service& service, const std
                                                      const requests::RoiBall& ball);
 
 // New positions (cleaned vertex order) for POST /api/meshes/{id}/filter. Spectral filters need a
-// computed spectrum with enough eigenpairs (409 otherwise); classical smoothing does not, and
-// runs under the service's time limit (503).
+// computed spectrum with at least requests::pairs_needed pairs (409 otherwise); classical
+// smoothing does not, and runs under the service's time limit (503).
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                                   const requests::FilterSpec& spec);
 
@@ -33,11 +35,21 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
 // ARAP solves start from the rest state unless the request names a "drag": then they continue
 // from that drag's previous frame (same session), so an answer depends only on its request and
 // the drag's own earlier frames, never on other clients.
+struct EditRequest {
+  requests::EditSpec spec;
+  // Fields only the HTTP API has: only the ROI's rows in the answer ("answer": "roi"), and the
+  // name of the drag a frame belongs to.
+  bool roi_answer = false;
+  std::optional<std::string> drag;
+};
+// The edit request in an HTTP body: the request layer's fields and the two above (422 for
+// either malformed).
+EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits);
 struct EditResult {
   Eigen::MatrixX3d positions;  // every vertex
   std::vector<int> roi;        // the edit's ROI, ascending ids without repeats
   bool reused_factorization = false;
 };
-EditResult edit_positions(Service& service, const std::string& id, const requests::EditSpec& spec);
+EditResult edit_positions(Service& service, const std::string& id, const EditRequest& request);
 
 }  // namespace lapmesh::server

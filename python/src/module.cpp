@@ -22,6 +22,7 @@
 #include <string>
 #include <thread>
 #include <utility>
+#include <variant>
 
 #include <nlohmann/json.hpp>
 
@@ -268,8 +269,8 @@ py::tuple eigs(const RowPositions& V, const RowTriangles& F, const std::string& 
 }
 
 // A filter request {"type", ...}: spectral on the given basis (eigenvalues, n x k vectors of the
-// request's Laplacian and mass) or on one computed as `lapmesh filter` computes it (the pairs
-// the filter reads; the heat kernel the spectrum's default k), or classical smoothing.
+// request's Laplacian and mass) or on one computed as `lapmesh filter` computes it
+// (requests::spectrum_for), or classical smoothing.
 // `spectral` says which of the two the caller offers (lapmesh.filter or lapmesh.smooth).
 py::array_t<double> filter(const RowPositions& V, const RowTriangles& F, const std::string& fields,
                            bool spectral, std::optional<Eigen::VectorXd> eigenvalues,
@@ -277,40 +278,42 @@ py::array_t<double> filter(const RowPositions& V, const RowTriangles& F, const s
   const Mesh mesh = mesh_of(V, F);
   const nlohmann::json body = fields_json(fields);
   requests::JsonFields parsed(body);
-  const requests::FilterSpec spec = requests::parse_filter(parsed, limits_of(mesh));
-  if (spectral != requests::is_spectral(spec.type))
-    throw ParameterError(std::string("\"") + requests::to_string(spec.type) + "\" is " +
+  const requests::FilterSpec parsed_spec = requests::parse_filter(parsed, limits_of(mesh));
+  const auto* spec = std::get_if<requests::SpectralFilter>(&parsed_spec);
+  if (spectral != (spec != nullptr))
+    throw ParameterError(std::string("\"") + requests::type_name(parsed_spec) + "\" is " +
                          (spectral ? "classical smoothing: use lapmesh.smooth"
                                    : "a spectral filter: use lapmesh.filter"));
-  if (!spectral)
-    return positions_array(
-        run_released([&](const std::atomic<bool>* cancel,
-                         auto) { return requests::apply_smoothing(spec, mesh, cancel); },
-                     progress));
+  if (!spec)
+    return positions_array(run_released(
+        [&](const std::atomic<bool>* cancel, auto) {
+          return requests::apply_smoothing(std::get<requests::Smoothing>(parsed_spec), mesh,
+                                           cancel);
+        },
+        progress));
   Eigenbasis basis;
   if (vectors) {
     if (!eigenvalues || vectors->rows() != mesh.vertex_count() ||
         vectors->cols() != eigenvalues->size())
       throw ParameterError("basis must be (eigenvalues of length k, an n x k array of vectors)");
-    basis.laplacian = spec.laplacian;
-    basis.mass_kind = spec.mass;
+    basis.laplacian = spec->laplacian;
+    basis.mass_kind = spec->mass;
     basis.eigenvalues = std::move(*eigenvalues);
     basis.vectors = std::move(*vectors);
     // The mass the basis is orthonormal in (the robust Laplacian's is its own).
-    basis.mass = laplace_operators(spec.laplacian, spec.mass, mesh.positions, mesh.triangles).mass;
+    basis.mass =
+        laplace_operators(spec->laplacian, spec->mass, mesh.positions, mesh.triangles).mass;
   }
   return positions_array(run_released(
       [&](const std::atomic<bool>* cancel, std::atomic<double>* fraction) {
         if (!vectors) {
           SpectrumOptions options;
-          const int needed = requests::pairs_needed(spec);
-          options.k = needed > 0 ? needed : options.k;
           options.cancel = cancel;
           options.progress = [fraction](double f) { fraction->store(f); };
-          basis = compute_eigenbasis(mesh, spec.laplacian, spec.mass, options);
+          basis = requests::apply_spectrum(requests::spectrum_for(*spec), mesh, options);
         }
         return requests::apply_spectral_filter(
-            spec, basis, spectral_coefficients(basis, mesh.positions), mesh.positions);
+            *spec, basis, spectral_coefficients(basis, mesh.positions), mesh.positions);
       },
       progress));
 }

@@ -4,6 +4,7 @@
 #include <functional>
 #include <sstream>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 
 #include "cli/cli.h"
 #include "lapmesh/error.h"
+#include "lapmesh/filters.h"
 #include "requests/requests.h"
 #include "support.h"
 
@@ -41,17 +43,8 @@ std::pair<Spec, Spec> both(std::function<Spec(requests::Fields&, const Limits&)>
 }
 
 void expect_same(const requests::FilterSpec& a, const requests::FilterSpec& b) {
-  EXPECT_EQ(a.type, b.type);
-  EXPECT_EQ(a.laplacian, b.laplacian);
-  EXPECT_EQ(a.mass, b.mass);
-  EXPECT_EQ(a.k, b.k);
-  EXPECT_EQ(a.frequencies, b.frequencies);
-  EXPECT_EQ(a.gains, b.gains);
-  EXPECT_EQ(a.t, b.t);
-  EXPECT_EQ(a.weights, b.weights);
-  EXPECT_EQ(a.iterations, b.iterations);
-  EXPECT_EQ(a.lambda, b.lambda);
-  EXPECT_EQ(a.mu, b.mu);
+  EXPECT_STREQ(requests::type_name(a), requests::type_name(b));
+  EXPECT_TRUE(a == b);
 }
 
 void expect_same(const requests::EditSpec& a, const requests::EditSpec& b) {
@@ -129,8 +122,77 @@ TEST(Requests, EveryFilterFromJsonAndFromFlagsIsTheSame) {
   for (const auto& [body, flags] : cases) {
     SCOPED_TRACE(flags);
     const auto [a, b] = both<requests::FilterSpec>(requests::parse_filter, body, flags);
+    EXPECT_EQ(requests::type_name(a), body.at("type").get<std::string>());
     expect_same(a, b);
   }
+  // Each type holds its fields: the first case is lowpass k 30 on the graph basis.
+  requests::JsonFields fields(cases[0].first);
+  const auto lowpass = std::get<requests::SpectralFilter>(requests::parse_filter(fields, {}));
+  EXPECT_EQ(lowpass.laplacian, LaplacianKind::graph);
+  EXPECT_EQ(std::get<requests::Lowpass>(lowpass.type).k, 30);
+}
+
+requests::SpectralFilter spectral(const json& body) {
+  requests::JsonFields fields(body);
+  return std::get<requests::SpectralFilter>(requests::parse_filter(fields, {}));
+}
+
+TEST(Requests, PairsNeededIsWhatEachSpectralFilterReads) {
+  const std::pair<json, int> cases[] = {
+      {{{"type", "lowpass"}, {"k", 12}}, 12},
+      {{{"type", "bandreject"}, {"frequencies", {3, 9, 4}}}, 10},
+      {{{"type", "bandreject"}, {"frequencies", json::array()}}, 1},
+      {{{"type", "transfer"}, {"gains", {1, 0.5, 0}}}, 3},
+      {{{"type", "transfer"}, {"gains", json::array()}}, 1},
+      {{{"type", "heat"}, {"t", 0.5}}, 1},  // any basis: it reads every pair
+  };
+  for (const auto& [body, needed] : cases) {
+    SCOPED_TRACE(body.dump());
+    const requests::SpectralFilter spec = spectral(body);
+    EXPECT_EQ(requests::pairs_needed(spec), needed);
+    // Computed for the filter when no basis is given: what it reads, and for the heat kernel,
+    // which has no natural cut, the spectrum's default k.
+    const requests::SpectrumSpec spectrum = requests::spectrum_for(spec);
+    EXPECT_EQ(spectrum.k, body["type"] == "heat" ? 100 : needed);
+    EXPECT_EQ(spectrum.laplacian, spec.laplacian);
+    EXPECT_EQ(spectrum.mass, spec.mass);
+  }
+  const auto robust = requests::spectrum_for(
+      spectral({{"type", "lowpass"}, {"k", 3}, {"laplacian", "robust"}, {"mass", "voronoi"}}));
+  EXPECT_EQ(robust.laplacian, LaplacianKind::robust);
+  EXPECT_EQ(robust.mass, MassKind::barycentric);
+}
+
+TEST(Requests, ABasisWithTooFewPairsIsTooFewPairs) {
+  const Mesh mesh = test::clean_test_mesh("hand_lowres.obj");
+  SpectrumOptions options;
+  options.k = 6;
+  const Eigenbasis basis =
+      compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options);
+  const Eigen::MatrixX3d c = spectral_coefficients(basis, mesh.positions);
+  const std::pair<json, int> too_many[] = {
+      {{{"type", "lowpass"}, {"k", 7}}, 7},
+      {{{"type", "bandreject"}, {"frequencies", {6}}}, 7},
+      {{{"type", "transfer"}, {"gains", {1, 1, 1, 1, 1, 1, 0}}}, 7},
+  };
+  for (const auto& [body, needed] : too_many) {
+    SCOPED_TRACE(body.dump());
+    try {
+      requests::apply_spectral_filter(spectral(body), basis, c, mesh.positions);
+      ADD_FAILURE() << "applied";
+    } catch (const requests::TooFewPairs& e) {
+      EXPECT_EQ(e.needed, needed);
+      EXPECT_EQ(e.available, 6);
+      EXPECT_EQ(std::string(e.what()), "the basis has 6 eigenpairs but a " +
+                                           body["type"].get<std::string>() + " filter needs " +
+                                           std::to_string(needed));
+    }
+  }
+  // What fits is applied: lowpass 6 of 6 pairs, the heat kernel on all of them.
+  EXPECT_NO_THROW(requests::apply_spectral_filter(spectral({{"type", "lowpass"}, {"k", 6}}), basis,
+                                                  c, mesh.positions));
+  EXPECT_NO_THROW(requests::apply_spectral_filter(spectral({{"type", "heat"}, {"t", 1}}), basis, c,
+                                                  mesh.positions));
 }
 
 TEST(Requests, EveryEditFromJsonAndFromFlagsIsTheSame) {
@@ -172,15 +234,20 @@ TEST(Requests, DefaultsAreTheSameForBothFrontEnds) {
   const auto taubin =
       both<requests::FilterSpec>(requests::parse_filter, {{"type", "taubin"}}, "--type taubin");
   for (const auto& spec : {taubin.first, taubin.second}) {
-    EXPECT_EQ(spec.weights, SmoothingWeights::uniform);
-    EXPECT_EQ(spec.iterations, 10);
-    EXPECT_EQ(spec.lambda, 0.5);
-    EXPECT_EQ(spec.mu, -0.53);
+    const auto& smoothing = std::get<requests::Smoothing>(spec);
+    EXPECT_EQ(smoothing.weights, SmoothingWeights::uniform);
+    EXPECT_EQ(smoothing.iterations, 10);
+    EXPECT_EQ(std::get<requests::Taubin>(smoothing.type).lambda, 0.5);
+    EXPECT_EQ(std::get<requests::Taubin>(smoothing.type).mu, -0.53);
   }
   const auto implicit = both<requests::FilterSpec>(
       requests::parse_filter, {{"type", "laplacian_implicit"}}, "--type laplacian_implicit");
-  EXPECT_FALSE(implicit.first.t.has_value());  // default_implicit_time_step, from the mesh
-  EXPECT_EQ(implicit.second.mass, MassKind::voronoi);
+  for (const auto& spec : {implicit.first, implicit.second}) {
+    const auto& type =
+        std::get<requests::LaplacianImplicit>(std::get<requests::Smoothing>(spec).type);
+    EXPECT_FALSE(type.t.has_value());  // default_implicit_time_step, from the mesh
+    EXPECT_EQ(type.mass, MassKind::voronoi);
+  }
   const auto stretch =
       both<requests::EditSpec>(requests::parse_edit, {{"method", "stretch"}}, "--method stretch");
   for (const auto& spec : {stretch.first, stretch.second}) {
@@ -194,8 +261,6 @@ TEST(Requests, DefaultsAreTheSameForBothFrontEnds) {
       "--method arap --roi 1,2 --handle 1:0,0,0", Limits{.vertices = 10});
   EXPECT_EQ(arap.first.iterations, 100);
   EXPECT_EQ(arap.second.iterations, 100);
-  EXPECT_FALSE(arap.first.roi_answer);
-  EXPECT_FALSE(arap.first.drag.has_value());
 }
 
 // `body` and `flags` must both fail, each message holding its own text.
@@ -326,10 +391,30 @@ TEST(Requests, EveryRangeErrorNamesItsFieldAndRange) {
                 "unknown field \"roi\" for a stretch edit", "", "");
   expect_errors(edit, {{"method", "laplacian"}, {"iterations", 3}},
                 "unknown field \"iterations\" for a laplacian edit", "", "");
-  expect_errors(edit, {{"roi", {1}}, {"handles", handle}, {"drag", ""}},
-                "\"drag\" must be a string of 1 to 64 printable ASCII", "", "", small);
-  expect_errors(edit, {{"roi", {1}}, {"handles", handle}, {"answer", "some"}},
-                "\"answer\" must be one of all, roi; got \"some\"", "", "", small);
+  // The HTTP API's own fields are its own (server/processing.h): unknown to the request layer.
+  expect_errors(edit, {{"roi", {1}}, {"handles", handle}, {"drag", "a"}},
+                "unknown field \"drag\" for a laplacian edit", "", "", small);
+  expect_errors(edit, {{"roi", {1}}, {"handles", handle}, {"answer", "roi"}},
+                "unknown field \"answer\" for a laplacian edit", "", "", small);
+  // What a missing field looks like, each source in its own words.
+  expect_errors(
+      edit, {{"handles", handle}},
+      "a laplacian edit needs \"roi\" (ids, or {\"center\", \"radius\"})", "--handle 1:0,0,0",
+      "a laplacian edit needs --roi (I,J,... or @FILE, or --roi-center V --roi-radius R)", small);
+  expect_errors(edit, {{"roi", {1}}},
+                "needs at least one handle: \"handles\": [{\"vertex\": i, \"position\": [x, y, "
+                "z]}, ...]",
+                "--roi 1", "needs at least one handle: --handle V:X,Y,Z", small);
+  {  // The command line can say a field both ways; JSON cannot.
+    cli::Args args = args_of("--roi 1 --roi-center 1 --roi-radius 2 --handle 1:0,0,0");
+    requests::OptionFields fields(args);
+    try {
+      requests::parse_edit(fields, small);
+      ADD_FAILURE() << "parsed";
+    } catch (const ParameterError& e) {
+      EXPECT_STREQ(e.what(), "give --roi or --roi-center with --roi-radius, not both");
+    }
+  }
 
   expect_errors(roi, {{"center", 1}}, "an ROI needs \"center\" and \"radius\"", "", "");
   expect_errors(roi, {{"center", 1}, {"radius", -1}},

@@ -143,24 +143,25 @@ test('spectra match the reference; cached k serves smaller requests; filters use
       const bytes = Buffer.from(await glb.arrayBuffer());
       assert.equal((await validateGlb(bytes)).issues.numErrors, 0);
     }
-    await expectError(
-      await api(`/api/meshes/${mesh.id}/filter`, post({ type: 'lowpass', k: 31 })),
-      409,
-      'spectrum_required',
-    );
+    // Every spectral filter that reads past the 30 pairs computed is told to compute more (409),
+    // whichever field asks for them.
+    for (const [body, needed] of [
+      [{ type: 'lowpass', k: 31 }, 31],
+      [{ type: 'transfer', gains: Array(31).fill(1) }, 31],
+      [{ type: 'bandreject', frequencies: [2, 30] }, 31],
+    ]) {
+      const error = await expectError(
+        await api(`/api/meshes/${mesh.id}/filter`, post(body)),
+        409,
+        'spectrum_required',
+      );
+      assert.match(
+        error.message,
+        new RegExp(`needs ${needed} eigenpairs but 30 are computed: POST /api/meshes/${mesh.id}/`),
+      );
+    }
     await expectError(
       await api(`/api/meshes/${mesh.id}/filter`, post({ type: 'lowpass', k: 0 })),
-      422,
-    );
-    await expectError(
-      await api(
-        `/api/meshes/${mesh.id}/filter`,
-        post({ type: 'transfer', gains: Array(31).fill(1) }),
-      ),
-      422,
-    );
-    await expectError(
-      await api(`/api/meshes/${mesh.id}/filter`, post({ type: 'bandreject', frequencies: [30] })),
       422,
     );
     await expectError(
