@@ -30,21 +30,21 @@ std::shared_ptr<const std::vector<int>> roi_vertices(Service& service, const std
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                                   const requests::FilterSpec& spec);
 
+// An edit request of the HTTP API: the request layer's edit and what only HTTP has.
+struct EditRequest {
+  requests::EditSpec spec;
+  bool roi_answer = false;          // "answer": "roi": only the ROI's rows in the answer
+  std::optional<std::string> drag;  // "drag": the drag a frame belongs to (ARAP)
+};
+// The edit request in an HTTP body: the request layer's fields and the two above (422 for
+// either malformed).
+EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits);
+
 // New positions for POST /api/meshes/{id}/edit. The editing session (its factorisation) is cached
 // per mesh, Laplacian, ROI, anchors and handle vertices, so dragging a handle costs one solve.
 // ARAP solves start from the rest state unless the request names a "drag": then they continue
 // from that drag's previous frame (same session), so an answer depends only on its request and
 // the drag's own earlier frames, never on other clients.
-struct EditRequest {
-  requests::EditSpec spec;
-  // Fields only the HTTP API has: only the ROI's rows in the answer ("answer": "roi"), and the
-  // name of the drag a frame belongs to.
-  bool roi_answer = false;
-  std::optional<std::string> drag;
-};
-// The edit request in an HTTP body: the request layer's fields and the two above (422 for
-// either malformed).
-EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits);
 struct EditResult {
   Eigen::MatrixX3d positions;  // every vertex
   std::vector<int> roi;        // the edit's ROI, ascending ids without repeats
