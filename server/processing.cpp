@@ -16,13 +16,12 @@
 #include "lapmesh/error.h"
 #include "lapmesh/filters.h"
 #include "server/api_error.h"
+#include "server/cache_keys.h"
 #include "server/net/client_watch.h"
 #include "server/store.h"
 
 namespace lapmesh::server {
 namespace {
-
-using nlohmann::json;
 
 // Runs iterative work under the service's time limit for one request: past it (or once the
 // server shuts down) core throws Cancelled, which becomes a 503 that says what to ask for instead;
@@ -74,29 +73,14 @@ struct CachedRoi {
   RoiIds roi;
 };
 
-std::string ball_key(const std::string& id, const requests::RoiBall& ball) {
-  char radius[40];
-  std::snprintf(radius, sizeof radius, "%a", ball.radius);  // exact, unlike a decimal
-  return "edit/" + id + "/roi/" + std::to_string(ball.center) + "/" + radius;
-}
-
 std::shared_ptr<const CachedRoi> cached_roi(Service& service, const std::string& id,
                                             const requests::RoiBall& ball) {
-  const std::string key = ball_key(id, ball);
+  const std::string key = keys::roi_ball(id, ball);
   if (auto hit = service.cache().get<CachedRoi>(key)) return hit;
   auto roi = std::make_shared<const CachedRoi>(
       CachedRoi{roi_ids(requests::apply_roi(ball, *service.mesh(id)))});
   service.cache().put<CachedRoi>(key, roi, sizeof(int) * roi->roi.ids.size() + key.size());
   return roi;
-}
-
-// The key names the session by what its factorisation depends on, hashed to stay short.
-std::string editor_key(const std::string& id, const std::string& solver, const RoiIds& roi,
-                       const EditRegion& region) {
-  std::vector<int> anchors = region.anchors;
-  std::sort(anchors.begin(), anchors.end());
-  const json description = {{"roi", roi.digest}, {"anchors", anchors}, {"handles", region.handles}};
-  return "edit/" + id + "/" + solver + "/" + content_id(description.dump());
 }
 
 }  // namespace
@@ -117,29 +101,49 @@ requests::Limits request_limits(Service& service, const std::string& id) {
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                                   const requests::FilterSpec& spec) {
   auto mesh = service.mesh(id);
-  if (!requests::is_spectral(spec.type))
+  const auto* spectral = std::get_if<requests::SpectralFilter>(&spec);
+  if (!spectral)
     return within_work_limit(service, [&](const std::atomic<bool>* cancel) {
-      return requests::apply_smoothing(spec, *mesh, cancel);
+      return requests::apply_smoothing(std::get<requests::Smoothing>(spec), *mesh, cancel);
     });
-  const std::string type = requests::to_string(spec.type);
-  auto spectrum = service.spectrum(id, spec.laplacian, spec.mass);
+  const std::string type = requests::type_name(spec);
+  auto spectrum = service.spectrum(id, spectral->laplacian, spectral->mass);
   const std::string spectra_url = "/api/meshes/" + id + "/spectra";
   if (!spectrum)
     throw ApiError(api_errors::spectrum_required,
-                   "a " + type + " filter needs the " + operator_name(spec.laplacian, spec.mass) +
+                   "a " + type + " filter needs the " +
+                       operator_name(spectral->laplacian, spectral->mass) +
                        " spectrum of this mesh: POST " + spectra_url +
                        " first, then retry when its job is done");
-  const int have = spectrum->basis.size();
-  if (spec.type == requests::FilterType::lowpass && spec.k > have)
+  try {
+    return requests::apply_spectral_filter(*spectral, spectrum->basis, spectrum->coefficients,
+                                           mesh->positions);
+  } catch (const requests::TooFewPairs& e) {  // a larger spectrum can be computed: state, not input
     throw ApiError(api_errors::spectrum_required,
-                   "lowpass k = " + std::to_string(spec.k) + " needs " + std::to_string(spec.k) +
-                       " eigenpairs but " + std::to_string(have) + " are computed: POST " +
-                       spectra_url + " with a larger k");
-  return requests::apply_spectral_filter(spec, spectrum->basis, spectrum->coefficients,
-                                         mesh->positions);
+                   "a " + type + " filter needs " + std::to_string(e.needed) + " eigenpairs but " +
+                       std::to_string(e.available) + " are computed: POST " + spectra_url +
+                       " with a larger k");
+  }
 }
 
-EditResult edit_positions(Service& service, const std::string& id, const requests::EditSpec& spec) {
+EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits) {
+  requests::JsonFields fields(body);
+  fields.also_takes({"answer", "drag"});
+  EditRequest request;
+  request.spec = requests::parse_edit(fields, limits);
+  request.roi_answer = requests::choice(fields, "answer", "all", {"all", "roi"}, "an edit") == 1;
+  if (const auto drag = fields.text("drag")) {
+    if (drag->empty() || drag->size() > 64 ||
+        !std::all_of(drag->begin(), drag->end(), [](char c) { return c >= 0x20 && c <= 0x7e; }))
+      throw ParameterError(fields.label("drag") +
+                           " must be a string of 1 to 64 printable ASCII characters");
+    request.drag = *drag;
+  }
+  return request;
+}
+
+EditResult edit_positions(Service& service, const std::string& id, const EditRequest& request) {
+  const requests::EditSpec& spec = request.spec;
   auto mesh = service.mesh(id);
   std::shared_ptr<const CachedRoi> ball;
   requests::EditProblem problem;
@@ -158,7 +162,8 @@ EditResult edit_positions(Service& service, const std::string& id, const request
   EditResult result;
   result.roi = roi.ids;
   const bool arap = spec.method == requests::EditMethod::arap;
-  const std::string key = editor_key(id, arap ? "arap" : to_string(spec.laplacian), roi, region);
+  const std::string key = keys::edit_session(id, arap ? "arap" : to_string(spec.laplacian),
+                                             roi.digest, region.anchors, region.handles);
   auto session = service.cache().get<requests::EditSession>(key);
   result.reused_factorization = session != nullptr;
   if (!session) {
@@ -168,7 +173,7 @@ EditResult edit_positions(Service& service, const std::string& id, const request
     // held 1.5 GB under a 64 MB budget.
     service.cache().put<requests::EditSession>(key, session, session->memory_bytes() + key.size());
   }
-  if (!arap || !spec.drag) {
+  if (!arap || !request.drag) {
     result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
       return session->solve(spec, targets, cancel).positions;
     });
@@ -176,7 +181,7 @@ EditResult edit_positions(Service& service, const std::string& id, const request
   }
   // An ARAP drag's state lives in the cache under the session's key (so a deleted mesh takes it
   // along); evicted, the next frame starts from rest again.
-  const std::string drag_key = key + "/drag/" + content_id(*spec.drag);
+  const std::string drag_key = keys::drag(key, *request.drag);
   auto state = service.cache().get<ArapDrag>(drag_key);
   if (!state) {
     state = std::make_shared<const ArapDrag>();

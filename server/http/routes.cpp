@@ -148,7 +148,8 @@ void list_meshes(Service& service, const Request& req, Response& res) {
 
 void edit(Service& service, const Request& req, Response& res) {
   const std::string id = req.matches[1];
-  const auto spec = parse_spec(service, req, requests::parse_edit);
+  const requests::Limits limits = request_limits(service, id);  // a 404 before the body
+  const EditRequest spec = parse_edit_request(body_object(req), limits);
   const bool wants_rows =
       accepts(req, "application/json") || accepts(req, "application/octet-stream");
   if (spec.roi_answer && !wants_rows)

@@ -1,6 +1,6 @@
 #pragma once
 // Every error core throws, in one header. Each kind is mapped once to a CLI exit status
-// (cli/main.cpp) and an HTTP status (server/http_routes.cpp):
+// (cli/main.cpp) and an HTTP status (server/http/errors.cpp):
 //   InputError      2 / 400  the input is not usable: bytes that are not a triangle mesh, or a
 //                            file given as input (a mesh, an @FILE list) that cannot be opened
 //                            or read (read_file_bytes): the caller's mistake, as a bad file is
