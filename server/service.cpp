@@ -42,31 +42,6 @@ std::string compact_number(double value) {
   return text;
 }
 
-// The triangles a binary STL declares in its header, when its size agrees with them (84 bytes of
-// header and count, 50 per triangle); nullopt for anything else.
-std::optional<std::uint64_t> stl_declared_triangles(std::string_view bytes) {
-  if (bytes.size() < 84) return std::nullopt;
-  std::uint32_t count = 0;
-  std::memcpy(&count, bytes.data() + 80, sizeof count);
-  if (84 + 50 * std::uint64_t{count} != bytes.size()) return std::nullopt;
-  return count;
-}
-
-// The face lines of an OBJ ("f ..."), counted without parsing: each is one face or more.
-std::uint64_t obj_face_lines(std::string_view bytes) {
-  std::uint64_t faces = 0;
-  for (std::size_t at = 0; at < bytes.size();) {
-    while (at < bytes.size() && (bytes[at] == ' ' || bytes[at] == '\t')) ++at;
-    if (at + 1 < bytes.size() && bytes[at] == 'f' &&
-        (bytes[at + 1] == ' ' || bytes[at + 1] == '\t'))
-      ++faces;
-    const void* end = std::memchr(bytes.data() + at, '\n', bytes.size() - at);
-    if (!end) break;
-    at = static_cast<std::size_t>(static_cast<const char*>(end) - bytes.data()) + 1;
-  }
-  return faces;
-}
-
 [[noreturn]] void too_many_faces(std::uint64_t faces, int max_vertices) {
   throw ApiError(413, "too_large",
                  "the mesh has " + std::to_string(faces) + " faces; this server accepts at most " +
@@ -151,11 +126,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
   const std::uint64_t max_faces = 2 * static_cast<std::uint64_t>(options_.max_vertices);
   try {
     format = detect_format(bytes, name);
-    if (const auto declared = format == MeshFormat::stl ? stl_declared_triangles(bytes)
-                              : format == MeshFormat::obj
-                                  ? std::optional<std::uint64_t>(obj_face_lines(bytes))
-                                  : std::nullopt;
-        declared && *declared > max_faces)
+    if (const auto declared = declared_face_count(bytes, format); declared && *declared > max_faces)
       too_many_faces(*declared, options_.max_vertices);
     // Large uploads parse one at a time: each costs several times its size while it does.
     std::unique_lock parsing(large_parse_mutex_, std::defer_lock);

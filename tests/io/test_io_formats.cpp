@@ -37,6 +37,27 @@ TEST(FormatRoundTrip, ObjPlyOffAreBitExact) {
   }
 }
 
+// The declared counts equal the faces each writer wrote (a triangle is one face), and a header
+// is believed without its data: the check runs before the parse.
+TEST(DeclaredFaceCount, EqualsTheFacesWrittenAndReadsHeadersOnly) {
+  const Mesh mesh = thirds_sample();
+  const auto faces = static_cast<std::uint64_t>(mesh.face_count());
+  for (MeshFormat format : {MeshFormat::obj, MeshFormat::ply, MeshFormat::off, MeshFormat::stl})
+    EXPECT_EQ(declared_face_count(write_mesh(mesh, format), format), faces) << to_string(format);
+  EXPECT_EQ(declared_face_count("OFF\n3 2001 0\n0 0 0\n", MeshFormat::off), 2001u);
+  EXPECT_EQ(declared_face_count("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                "element face 7\nproperty list uchar int vertex_indices\n"
+                                "end_header\n",
+                                MeshFormat::ply),
+            7u);
+  // Nothing declared, or a header the reader will refuse with its reason.
+  EXPECT_EQ(declared_face_count(write_mesh(mesh, MeshFormat::glb), MeshFormat::glb), std::nullopt);
+  EXPECT_EQ(declared_face_count("solid t\nendsolid t\n", MeshFormat::stl), std::nullopt);
+  EXPECT_EQ(declared_face_count("OFF\n3 -1 0\n", MeshFormat::off), std::nullopt);
+  EXPECT_EQ(declared_face_count("ply\nformat ascii 1.0\nelement face 3\n", MeshFormat::ply),
+            std::nullopt);
+}
+
 TEST(FormatRoundTrip, StlKeepsFloat32GeometryAndWeldsCorners) {
   const Mesh mesh = thirds_sample();
   const Mesh corners_read = read_mesh(write_mesh(mesh, MeshFormat::stl));

@@ -337,6 +337,36 @@ test('uploads are bounded before they are parsed, and faces out of proportion ar
     'too_large',
   );
   assert.match(obj.message, /2001 faces/);
+  // OFF's and PLY's header counts are read before parsing too: a header over the limit is a 413
+  // even when the data after it is cut short (parsed, it would be a 400 for the truncation).
+  const off = 'OFF\n3 2001 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n';
+  const ply = [
+    'ply',
+    'format ascii 1.0',
+    'element vertex 3',
+    'property float x',
+    'property float y',
+    'property float z',
+    'element face 2001',
+    'property list uchar int vertex_indices',
+    'end_header',
+    '0 0 0',
+    '1 0 0',
+    '0 1 0',
+    '3 0 1 2',
+    '',
+  ].join('\n');
+  for (const [name, body] of [
+    ['short.off', off],
+    ['short.ply', ply],
+  ]) {
+    const refused = await expectError(
+      await api(`/api/meshes?name=${name}`, { method: 'POST', body }),
+      413,
+      'too_large',
+    );
+    assert.match(refused.message, /2001 faces/, name);
+  }
   // Within the face limit, copies of one triangle are not a surface.
   const copies = 'v 0 0 0\nv 1 0 0\nv 0 1 0\n' + 'f 1 2 3\n'.repeat(1500);
   const repeated = await expectError(

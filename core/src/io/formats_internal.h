@@ -1,5 +1,6 @@
 #pragma once
 // One reader and writer per format; read_mesh.cpp and write_mesh.cpp dispatch to them.
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -12,10 +13,14 @@ Mesh read_obj(std::string_view bytes);
 std::string write_obj(const Mesh& mesh);
 
 Mesh read_off(std::string_view bytes);
+// The face count of an OFF header; throws InputError where read_off would.
+std::uint64_t off_declared_faces(std::string_view bytes);
 std::string write_off(const Mesh& mesh);
 
 // ASCII or binary of either byte order; written binary little-endian with double coordinates.
 Mesh read_ply(std::string_view bytes);
+// The count of the header's "face" element (0 without one); throws InputError where read_ply would.
+std::uint64_t ply_declared_faces(std::string_view bytes);
 std::string write_ply(const Mesh& mesh);
 
 // ASCII or binary; every corner read as a vertex of its own (cleaning welds). Written binary.

@@ -9,8 +9,16 @@
 
 namespace lapmesh::io {
 
-Mesh read_off(std::string_view bytes) {
-  TextTokens tokens(bytes, "OFF", '#');
+namespace {
+
+struct OffHeader {
+  bool has_normals = false;
+  bool has_colors = false;
+  long long vertex_count = 0;
+  long long face_count = 0;
+};
+
+OffHeader read_header(TextTokens& tokens) {
   const std::string_view keyword = tokens.next();
   if (keyword.size() < 3 || keyword.substr(keyword.size() - 3) != "OFF")
     tokens.fail("expected the OFF keyword, found '" + std::string(keyword.substr(0, 40)) + "'");
@@ -18,13 +26,27 @@ Mesh read_off(std::string_view bytes) {
   if (variant != "" && variant != "C" && variant != "N" && variant != "NC" && variant != "CN")
     tokens.fail("the OFF variant '" + std::string(keyword) +
                 "' is not supported (OFF, COFF, NOFF, CNOFF)");
-  const bool has_normals = variant.find('N') != std::string_view::npos;
-  const bool has_colors = variant.find('C') != std::string_view::npos;
-
-  const long long vertex_count = tokens.integer("the vertex count");
-  const long long face_count = tokens.integer("the face count");
+  OffHeader header;
+  header.has_normals = variant.find('N') != std::string_view::npos;
+  header.has_colors = variant.find('C') != std::string_view::npos;
+  header.vertex_count = tokens.integer("the vertex count");
+  header.face_count = tokens.integer("the face count");
   tokens.integer("the edge count");
-  if (vertex_count < 0 || face_count < 0) tokens.fail("negative vertex or face count");
+  if (header.vertex_count < 0 || header.face_count < 0)
+    tokens.fail("negative vertex or face count");
+  return header;
+}
+
+}  // namespace
+
+std::uint64_t off_declared_faces(std::string_view bytes) {
+  TextTokens tokens(bytes, "OFF", '#');
+  return static_cast<std::uint64_t>(read_header(tokens).face_count);
+}
+
+Mesh read_off(std::string_view bytes) {
+  TextTokens tokens(bytes, "OFF", '#');
+  const auto [has_normals, has_colors, vertex_count, face_count] = read_header(tokens);
   // Nothing is allocated from the header's counts: storage grows with the data actually read,
   // so a header claiming billions of vertices fails at the end of the bytes, not in malloc.
   std::vector<double> positions, normals, colors;

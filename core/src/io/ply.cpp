@@ -224,6 +224,12 @@ long long to_index(double value, BodyReader& reader, const Element& element, uin
 
 }  // namespace
 
+std::uint64_t ply_declared_faces(std::string_view bytes) {
+  for (const Element& element : parse_header(bytes).elements)
+    if (element.name == "face") return element.count;
+  return 0;
+}
+
 Mesh read_ply(std::string_view bytes) {
   const Header header = parse_header(bytes);
   BodyReader reader(bytes.substr(header.body_offset), header.encoding, header.body_line);

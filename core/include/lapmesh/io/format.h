@@ -1,5 +1,7 @@
 #pragma once
 // Mesh file formats and their detection from content.
+#include <cstdint>
+#include <optional>
 #include <string_view>
 
 namespace lapmesh {
@@ -18,5 +20,13 @@ MeshFormat format_from_extension(std::string_view file_name);
 const char* extension(MeshFormat format);
 
 const char* to_string(MeshFormat format);
+
+// The faces a file declares, read without parsing it, so that a limit can refuse a file before
+// its parse costs many times its size: binary STL's triangle count (when the file's size agrees
+// with it), OBJ's face lines, OFF's and PLY's header counts. Each face is at least one triangle,
+// so this is a lower bound on the triangles read. nullopt where nothing is declared cheaply
+// (ASCII STL, glTF, whose data lies in the file, and Draco) or the header is malformed (the
+// reader then says what is wrong).
+std::optional<std::uint64_t> declared_face_count(std::string_view bytes, MeshFormat format);
 
 }  // namespace lapmesh
