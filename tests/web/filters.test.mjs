@@ -66,7 +66,7 @@ test("low-pass slider: the page holds the API's low-pass positions", async () =>
   await screenshot(page, 'filters-lowpass-5');
 });
 
-test('band-reject: clicking two bars sends exactly those frequencies', async () => {
+test('band-reject: Alt-clicking two bars sends exactly those frequencies', async () => {
   const { page } = ctx;
   await page.locator('#reset-original').click();
   await settled(page);
@@ -77,7 +77,9 @@ test('band-reject: clicking two bars sends exactly those frequencies', async () 
   let s = await waitForState(page, (s) => s.plotBars.length === K, { what: 'the bars' });
   for (const i of [3, 7]) {
     const bar = s.plotBars.find((b) => b.i === i);
+    await page.keyboard.down('Alt');
     await page.mouse.click(bar.x, bar.y);
+    await page.keyboard.up('Alt');
   }
   s = await waitForState(
     page,
@@ -95,6 +97,59 @@ test('band-reject: clicking two bars sends exactly those frequencies', async () 
     'band-reject [3, 7]',
   );
   await screenshot(page, 'filters-bandreject-3-7');
+});
+
+test('the plot as a control: hover names i and λ_i, click shows φ_i, shift-click and drag set the cutoff, the menu makes a click band-reject', async () => {
+  const { page } = ctx;
+  await page.locator('#reset-original').click();
+  await settled(page);
+  let s = await waitForState(page, (s) => s.plotBars.length === K, { what: 'the bars' });
+  const bar = (i) => s.plotBars.find((b) => b.i === i);
+
+  await page.mouse.move(bar(5).x, bar(5).y);
+  await page.waitForFunction(() => document.getElementById('plot-tip').textContent !== '');
+  assert.equal(
+    await page.locator('#plot-tip').textContent(),
+    `i = 5, λ = ${s.spectrum.eigenvalues[5].toPrecision(4)}`,
+  );
+  await screenshot(page, 'filters-plot-hover');
+
+  await page.mouse.click(bar(6).x, bar(6).y);
+  s = await waitForState(page, (s) => !s.busy && s.eig.on && s.eig.i === 6 && s.colorbar, {
+    what: 'φ_6 from a click',
+  });
+  assert.equal(s.resultKind, 'original', 'a plain click filters nothing');
+  await screenshot(page, 'filters-plot-click-phi6');
+
+  await page.keyboard.down('Shift');
+  await page.mouse.click(bar(9).x, bar(9).y);
+  await page.keyboard.up('Shift');
+  s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 10, {
+    what: 'low-pass 10 from a shift-click',
+  });
+  assert.equal(s.appliedFilter.type, 'lowpass');
+  assertSamePositions(s.positions, await apiFilter({ type: 'lowpass', k: 10 }), 'low-pass 10');
+  assert.equal(await page.locator('#lowpass-number').inputValue(), '10');
+
+  await page.mouse.move(bar(4).x, bar(4).y);
+  await page.mouse.down();
+  for (const i of [6, 9, 12]) await page.mouse.move(bar(i).x, bar(i).y, { steps: 3 });
+  await page.mouse.up();
+  s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 13, {
+    what: 'low-pass 13 from a drag',
+  });
+  assertSamePositions(s.positions, await apiFilter({ type: 'lowpass', k: 13 }), 'low-pass 13');
+  await screenshot(page, 'filters-plot-drag-13');
+
+  await page.locator('#plot-mode').selectOption('reject');
+  await page.mouse.click(bar(3).x, bar(3).y);
+  s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'bandreject', {
+    what: 'band-reject from a click in the reject mode',
+  });
+  assert.deepEqual(s.appliedFilter.frequencies, [3]);
+  await page.locator('#plot-mode').selectOption('show');
+  await page.locator('#reset-original').click();
+  await settled(page);
 });
 
 test('classical smoothing and reset to original', async () => {

@@ -9,6 +9,12 @@ import { $ } from './dom.js';
 
 const ROI_TINT = new THREE.Color().setRGB(1.0, 0.62, 0.25, THREE.SRGBColorSpace);
 
+// The φ_i colours shown, for a download (null when the surface is not coloured by φ_i).
+export const eigenColors = () =>
+  state.eig.on && state.eig.values?.length === viewer.vertexCount
+    ? colorsForEigen(state.eig.values)
+    : null;
+
 export function updateColors() {
   if (!state.mesh) return;
   const n = viewer.vertexCount;
@@ -30,7 +36,7 @@ export function updateColors() {
 }
 
 // Vertex colours of an eigenvector's values; sets state.eig's min and max.
-function colorsForEigen(values) {
+export function colorsForEigen(values) {
   let min = Infinity,
     max = -Infinity;
   for (const v of values) {

@@ -112,8 +112,12 @@ const lowpass = (k) => {
 $('lowpass-slider').addEventListener('input', () => lowpass($('lowpass-slider').value));
 $('lowpass-number').addEventListener('change', () => lowpass($('lowpass-number').value));
 
-signals.frequencyClicked.add((i) => {
-  if (!state.spectrum) return;
+signals.plotAction.add((i, action) => {
+  if (!state.spectrum || action === 'show') return;
+  if (action === 'cutoff') {
+    lowpass(i + 1);
+    return;
+  }
   if (state.rejected.has(i)) state.rejected.delete(i);
   else state.rejected.add(i);
   applyReject();

@@ -13,18 +13,22 @@ import {
 import { submitFilter, showFilterControls } from './filters-panel.js';
 import { updateRoiLabel, updateEditInfo } from './edit-panel.js';
 import './edit-drag.js';
-import { openPanel } from './view-controls.js';
+import { openPanel, setUpAxis } from './view-controls.js';
 import { openMesh, refreshStored } from './mesh-panel.js';
 import { readHash, writeHash } from './url-hash.js';
+import { viewer } from './services.js';
 import { $ } from './dom.js';
 
 const testHook = window.lapmeshTestHook ? await import('./test-hook.js') : null;
 
-// Sets what a URL hash names beyond the mesh and operator: panel, eigenvector, filter.
+// Sets what a URL hash names beyond the mesh and operator: panel, up axis, camera, eigenvector,
+// filter.
 async function applyRestore(restore) {
   state.restoring = true;
   try {
     if (restore.panel) openPanel(restore.panel);
+    if (restore.up && restore.up !== state.upAxis) setUpAxis(restore.up);
+    if (restore.camera) viewer.setCameraPose(restore.camera);
     if (restore.eig !== null && state.spectrum) setEigen(restore.eig);
     if (restore.filter?.type) {
       showFilterControls(restore.filter);

@@ -1,22 +1,80 @@
-// The eigenvalue bar plot (hand-written canvas: one bar per λ_i, clickable) and the diverging
-// colour map.
+// The eigenvalue bar plot (hand-written canvas: one bar per λ_i, a control: hover, click, drag)
+// and the colour maps.
+
+// What a click on a bar does: 'show' (φ_i), 'reject' (band-reject it, again to bring it back) or
+// 'cutoff' (the low-pass keeps bars 0..i). Shift-click is always 'cutoff', Alt- or Ctrl-click
+// always 'reject'; a drag across the bars sets the cutoff as it goes.
+export const PLOT_ACTIONS = ['show', 'reject', 'cutoff'];
 
 export class SpectrumPlot {
-  constructor(canvas, { onClick }) {
+  // onAction(i, action) for a click or a drag; onHover(i) with the bar under the pointer (null
+  // when it leaves).
+  constructor(canvas, { onAction, onHover }) {
     this.canvas = canvas;
     this.eigenvalues = [];
     this.rejected = new Set();
     this.lowpass = null; // bars at or above this index are drawn as removed
     this.current = null; // the eigenvector shown
     this.requested = 0; // k asked for (bars not computed yet are outlined)
+    this.hover = null; // the bar under the pointer
+    this.mode = 'show'; // what a plain click does (PLOT_ACTIONS)
     this.bars = [];
-    canvas.addEventListener('click', (event) => {
-      const rect = canvas.getBoundingClientRect();
-      const x = event.clientX - rect.left;
-      const bar = this.bars.find((b) => x >= b.x - 1 && x <= b.x + b.w + 1);
-      if (bar) onClick(bar.i);
-    });
+    this.listen(onAction, onHover);
     new ResizeObserver(() => this.draw()).observe(canvas);
+  }
+
+  // The bar nearest to a pointer event's x (the gaps between bars count), or null.
+  barAt(event) {
+    if (!this.bars.length) return null;
+    const x = event.clientX - this.canvas.getBoundingClientRect().left;
+    let best = this.bars[0];
+    for (const b of this.bars)
+      if (Math.abs(b.x + b.w / 2 - x) < Math.abs(best.x + best.w / 2 - x)) best = b;
+    return best.i;
+  }
+
+  listen(onAction, onHover) {
+    const canvas = this.canvas;
+    let press = null; // {i, x, dragging} while a button is down
+    const hover = (i) => {
+      if (i === this.hover) return;
+      this.hover = i;
+      this.draw();
+      onHover(i);
+    };
+    canvas.addEventListener('pointerdown', (event) => {
+      if (event.button !== 0) return;
+      const i = this.barAt(event);
+      if (i === null) return;
+      canvas.setPointerCapture(event.pointerId);
+      press = { i, x: event.clientX, dragging: false };
+    });
+    canvas.addEventListener('pointermove', (event) => {
+      const i = this.barAt(event);
+      hover(i);
+      if (!press || i === null) return;
+      if (!press.dragging && Math.abs(event.clientX - press.x) < 4) return;
+      press.dragging = true;
+      if (i !== press.last) onAction(i, 'cutoff');
+      press.last = i;
+    });
+    canvas.addEventListener('pointerup', (event) => {
+      const was = press;
+      press = null;
+      if (!was || was.dragging) return;
+      const action = event.shiftKey
+        ? 'cutoff'
+        : event.altKey || event.ctrlKey || event.metaKey
+          ? 'reject'
+          : this.mode;
+      onAction(was.i, action);
+    });
+    canvas.addEventListener('pointercancel', () => {
+      press = null;
+    });
+    canvas.addEventListener('pointerleave', () => {
+      if (!press) hover(null);
+    });
   }
 
   set(values) {
@@ -81,6 +139,12 @@ export class SpectrumPlot {
       if (i === this.current) color = '#f0a000';
       g.fillStyle = color;
       g.fillRect(x, y, barWidth, h);
+      if (i === this.hover) {
+        g.strokeStyle = '#1d1d1f';
+        g.lineWidth = 1.5;
+        g.strokeRect(x - 1, y - 1, barWidth + 2, h + 2);
+        g.lineWidth = 1;
+      }
       this.bars.push({ i, x, y, w: barWidth, h });
     }
   }

@@ -18,7 +18,8 @@ export const eigChannel = new Channel();
 
 export const viewer = new Viewer($('view'));
 export const plot = new SpectrumPlot($('plot'), {
-  onClick: (i) => signals.frequencyClicked.dispatch(i),
+  onAction: (i, action) => signals.plotAction.dispatch(i, action),
+  onHover: (i) => signals.plotHover.dispatch(i),
 });
 
 export const meshPath = (suffix = '') => `/api/meshes/${state.mesh.id}${suffix}`;

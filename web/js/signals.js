@@ -16,6 +16,8 @@ class Signal {
 export const signals = {
   // (count) the eigenvalues shown changed (a new spectrum, more pairs of a running job, none).
   spectrumShown: new Signal(),
-  // (i) a bar of the eigenvalue plot was clicked.
-  frequencyClicked: new Signal(),
+  // (i, action) a bar of the eigenvalue plot was clicked or dragged to (plot.js's PLOT_ACTIONS).
+  plotAction: new Signal(),
+  // (i) the bar under the pointer (null: none).
+  plotHover: new Signal(),
 };

@@ -266,6 +266,20 @@ export function setEigen(i, { on = true } = {}) {
   });
 }
 
+// The plot as a control: a click shows φ_i (filters-panel.js does the cutoff and band-reject),
+// the bar under the pointer is named with its eigenvalue.
+signals.plotAction.add((i, action) => {
+  if (action === 'show') setEigen(i);
+});
+signals.plotHover.add((i) => {
+  const value = i === null ? undefined : state.spectrum?.eigenvalues[i];
+  $('plot-tip').textContent =
+    value === undefined ? '' : `i = ${i}, λ = ${Number(value).toPrecision(4)}`;
+});
+$('plot-mode').addEventListener('change', () => {
+  plot.mode = $('plot-mode').value;
+});
+
 $('eig-slider').addEventListener('input', () => setEigen(Number($('eig-slider').value)));
 $('eig-number').addEventListener('change', () => setEigen(Number($('eig-number').value)));
 $('eig-on').addEventListener('change', () => setEigen(state.eig.i, { on: $('eig-on').checked }));

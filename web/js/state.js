@@ -23,6 +23,7 @@ const freshMeshState = () => ({
   result: null, // Float32Array, the last filter/edit answer (null: the original)
   resultKind: 'original', // 'original', 'filter', 'edit' or 'stretch'
   showOriginal: false, // the Original toggle: the original shape shown instead of the result
+  upAxis: 'auto', // the Up menu: 'auto', '+y', '-z', ...
   // Spectrum panel
   laplacian: 'cotan',
   mass: 'voronoi',

@@ -127,7 +127,8 @@ window.lapmesh = {
       busy: busy(),
       frames: viewer.frames,
       comparing: viewer.comparing,
-      camera: viewer.cameraState(),
+      camera: { ...viewer.cameraState(), target: viewer.controls.target.toArray() },
+      upAxis: viewer.upAxis,
       handleScreen: handleScreen(),
     };
   },

@@ -3,10 +3,11 @@
 import { viewer } from './services.js';
 import { setEigen } from './spectrum-panel.js';
 import { undo, redo, currentPositions } from './edit-panel.js';
-import { updateColors, drawLegend } from './colors.js';
+import { updateColors, drawLegend, eigenColors } from './colors.js';
 import { writeHash } from './url-hash.js';
+import { signals } from './signals.js';
 import { state, onReset } from './state.js';
-import { $ } from './dom.js';
+import { $, enable } from './dom.js';
 
 const toggle = (id, value) => {
   $(id).checked = value ?? !$(id).checked;
@@ -24,6 +25,31 @@ onReset(() => {
   $('show-original').checked = false;
 });
 $('reset-view').addEventListener('click', () => viewer.resetView());
+
+// Orientation: the up axis (per mesh, auto at a fresh start), the view presets, focus on a
+// double-clicked point.
+export function setUpAxis(choice) {
+  state.upAxis = choice;
+  $('up-axis').value = choice;
+  viewer.setUpAxis(choice);
+  viewer.viewFrom('home');
+  writeHash();
+}
+$('up-axis').addEventListener('change', () => setUpAxis($('up-axis').value));
+const viewFrom = (name) => {
+  viewer.viewFrom(name);
+  writeHash();
+};
+$('view-preset').addEventListener('change', () => {
+  if ($('view-preset').value) viewFrom($('view-preset').value);
+  $('view-preset').value = '';
+});
+viewer.canvas.addEventListener('dblclick', (event) => {
+  if (viewer.focusAt(event)) writeHash();
+});
+onReset(() => {
+  $('up-axis').value = 'auto';
+});
 
 // Side by side: the original left of the result.
 export function updateCompare() {
@@ -50,12 +76,54 @@ $('screenshot').addEventListener('click', () => {
   drawLegend(picture.getContext('2d'), picture.width / viewer.canvas.clientWidth);
   picture.toBlob((blob) => download(`${baseName()}.png`, blob), 'image/png');
 });
+// GLB and OBJ downloads, with the φ_i colouring as vertex colours when "colours" is ticked.
+const exportColors = () => ($('export-colors').checked ? eigenColors() : null);
+const colorSuffix = (colors) => (colors ? `-phi${state.eig.i}` : '');
 $('download-glb').addEventListener('click', async () => {
-  if (state.mesh)
-    download(`${baseName()}.glb`, new Blob([await viewer.glb()], { type: 'model/gltf-binary' }));
+  if (!state.mesh) return;
+  const colors = exportColors();
+  download(
+    `${baseName()}${colorSuffix(colors)}.glb`,
+    new Blob([await viewer.glb(colors)], { type: 'model/gltf-binary' }),
+  );
 });
 $('download-obj').addEventListener('click', () => {
-  if (state.mesh) download(`${baseName()}.obj`, new Blob([viewer.obj()], { type: 'text/plain' }));
+  if (!state.mesh) return;
+  const colors = exportColors();
+  download(
+    `${baseName()}${colorSuffix(colors)}.obj`,
+    new Blob([viewer.obj(colors)], { type: 'text/plain' }),
+  );
+});
+// "colours" applies while the surface is coloured by φ_i.
+export const updateExportColors = () =>
+  enable(
+    $('export-colors'),
+    state.eig.on,
+    'colour the surface by φ_i first (the Eigenvectors panel, or a click on the plot)',
+  );
+signals.spectrumShown.add(updateExportColors);
+updateExportColors();
+
+// Copy link: the page's URL with everything the hash keeps (view-controls writes it first, the
+// camera's included).
+$('copy-link').addEventListener('click', async () => {
+  writeHash();
+  const url = location.href;
+  try {
+    await navigator.clipboard.writeText(url);
+  } catch {
+    // No clipboard API (an insecure origin such as a LAN address): the old way.
+    const field = Object.assign(document.createElement('textarea'), { value: url });
+    document.body.append(field);
+    field.select();
+    document.execCommand('copy');
+    field.remove();
+  }
+  $('copy-link').textContent = 'Copied';
+  setTimeout(() => {
+    $('copy-link').textContent = 'Copy link';
+  }, 1500);
 });
 
 // Panels open and close independently; state.panel is the one opened last (the URL hash keeps
@@ -104,6 +172,14 @@ document.addEventListener('keydown', (event) => {
   else if (key === 'o') toggle('show-original');
   else if (key === 'c') toggle('compare');
   else if (key === 'r') viewer.resetView();
+  else if (['1', '3', '7'].includes(event.code.replace(/^(Digit|Numpad)/, '')))
+    viewFrom(
+      {
+        1: event.shiftKey ? 'back' : 'front',
+        3: event.shiftKey ? 'left' : 'right',
+        7: event.shiftKey ? 'bottom' : 'top',
+      }[event.code.replace(/^(Digit|Numpad)/, '')],
+    );
   else if (key === '[') setEigen(state.eig.i - 1);
   else if (key === ']') setEigen(state.eig.i + 1);
 });

@@ -262,6 +262,7 @@ export class Viewer {
     this.scene.add(this.mesh);
     this.scene.add(this.wire);
     this.fillColor(BASE_COLOR);
+    this.up = null;
     this.resetView();
   }
 
@@ -479,14 +480,93 @@ export class Viewer {
     const distance = this.fitDistance();
     this.camera.near = distance / 100;
     this.camera.far = distance * 10;
-    this.camera.position
-      .copy(this.center)
-      .add(new THREE.Vector3(-0.9, 0.35, -1).normalize().multiplyScalar(distance));
-    this.camera.up.set(0, 1, 0);
     this.camera.updateProjectionMatrix();
+    this.viewFrom('home');
+  }
+
+  // ---------------------------------------------------------------------------------------------
+  // Orientation and navigation: the up axis, the view presets, the camera as a link keeps it,
+  // focus on a point.
+
+  // The up axis: '+x', '-x', '+y', ..., or 'auto' (the file's convention, Y up, unless the mesh
+  // is clearly tallest along Z, as scans and CAD models stored Z up are). The front axis is the
+  // one the up axis' convention faces (Z for Y up, Y for Z up), on the side of it where the
+  // vertices lie thickest: a face, a snout, a front side carries more of them than the back.
+  // Answers the axis chosen.
+  setUpAxis(choice = 'auto') {
+    if (!this.mesh) return null;
+    const box = this.mesh.geometry.boundingBox;
+    const size = box.getSize(new THREE.Vector3());
+    let axis = choice;
+    if (axis === 'auto') axis = size.z > 1.2 * Math.max(size.x, size.y) ? '+z' : '+y';
+    const u = 'xyz'.indexOf(axis[1]);
+    const k = u === 2 ? 1 : 2; // the front axis
+    const up = new THREE.Vector3().setComponent(u, axis[0] === '-' ? -1 : 1);
+    const front = new THREE.Vector3().setComponent(k, 1);
+    const centre = box.getCenter(new THREE.Vector3()).getComponent(k);
+    const p = this.positions;
+    let mean = 0;
+    for (let v = k; v < p.length; v += 3) mean += p[v];
+    mean /= p.length / 3;
+    if (mean < centre) front.negate();
+    this.up = up;
+    this.front = front;
+    this.upAxis = axis;
+    // OrbitControls takes the camera's up when it is made: tell it of the new one.
+    this.camera.up.copy(up);
+    this.controls._quat.setFromUnitVectors(up, new THREE.Vector3(0, 1, 0));
+    this.controls._quatInverse = this.controls._quat.clone().invert();
+    return axis;
+  }
+
+  // Looks at the whole mesh from a preset direction: 'home' (the first view, three quarters
+  // from the front), 'front', 'back', 'left', 'right', 'top', 'bottom'.
+  viewFrom(name) {
+    if (!this.mesh) return;
+    if (!this.up) this.setUpAxis('auto');
+    const up = this.up,
+      front = this.front;
+    const right = new THREE.Vector3().crossVectors(up, front); // the mesh's own right
+    const directions = {
+      home: front.clone().add(right.clone().multiplyScalar(0.55)).addScaledVector(up, 0.35),
+      front: front.clone(),
+      back: front.clone().negate(),
+      left: right.clone(),
+      right: right.clone().negate(),
+      top: up.clone().addScaledVector(front, 1e-3),
+      bottom: up.clone().negate().addScaledVector(front, 1e-3),
+    };
+    const direction = (directions[name] ?? directions.home).normalize();
+    this.camera.position.copy(this.center).addScaledVector(direction, this.fitDistance());
     this.controls.target.copy(this.center);
     this.controls.update();
     this.requestRender();
+  }
+
+  // The camera as a link keeps it: position and target.
+  cameraPose() {
+    return { position: this.camera.position.toArray(), target: this.controls.target.toArray() };
+  }
+
+  setCameraPose({ position, target }) {
+    if (!this.mesh) return;
+    this.camera.position.fromArray(position);
+    this.controls.target.fromArray(target);
+    this.controls.update();
+    this.requestRender();
+  }
+
+  // Double-click: the point under the pointer becomes the centre of the view and the pivot of
+  // orbit and zoom, the camera a little closer. Answers the point, or null off the surface.
+  focusAt(event) {
+    const hit = this.pick(event);
+    if (!hit) return null;
+    const offset = this.camera.position.clone().sub(this.controls.target).multiplyScalar(0.6);
+    this.controls.target.copy(hit.point);
+    this.camera.position.copy(hit.point).add(offset);
+    this.controls.update();
+    this.requestRender();
+    return hit.point;
   }
 
   setWireframe(on) {
@@ -619,20 +699,28 @@ export class Viewer {
     return out;
   }
 
-  exportMesh() {
+  // The shape shown as a mesh to export; `colors` (linear RGB per vertex, or null) become its
+  // vertex colours (glTF's COLOR_0, OBJ's "v x y z r g b" in sRGB).
+  exportMesh(colors = null) {
     const geometry = new THREE.BufferGeometry();
     geometry.setAttribute('position', this.mesh.geometry.getAttribute('position').clone());
     geometry.setAttribute('normal', this.mesh.geometry.getAttribute('normal').clone());
+    if (colors) geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
     geometry.setIndex(this.mesh.geometry.index.clone());
-    return new THREE.Mesh(geometry, new THREE.MeshStandardMaterial({ color: 0xdddddd }));
+    return new THREE.Mesh(
+      geometry,
+      colors
+        ? new THREE.MeshStandardMaterial({ vertexColors: true })
+        : new THREE.MeshStandardMaterial({ color: 0xdddddd }),
+    );
   }
 
-  async glb() {
-    return new GLTFExporter().parseAsync(this.exportMesh(), { binary: true });
+  async glb(colors = null) {
+    return new GLTFExporter().parseAsync(this.exportMesh(colors), { binary: true });
   }
 
-  obj() {
-    return new OBJExporter().parse(this.exportMesh());
+  obj(colors = null) {
+    return new OBJExporter().parse(this.exportMesh(colors));
   }
 
   // Camera state for the test hook.
