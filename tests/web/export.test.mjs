@@ -1,10 +1,13 @@
 // The PNG export: opaque (alpha 255 everywhere), the colour legend drawn in at the bottom left,
-// and the handle marker only when "markers" is ticked.
+// and the handle marker only when "markers" is ticked. GLB and OBJ downloads with the φ_i
+// colouring as vertex colours when "colours" is ticked (the GLB checked by the Khronos
+// validator).
 import fs from 'node:fs';
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes, waitForJob } from '../server/harness.mjs';
 import { openPage, waitForState, settled, outputDir, assertNoProblems } from './browser.mjs';
+import { validateGlb } from '../tools/validate_gltf.mjs';
 
 // Downloads the PNG and counts its pixels: transparent ones, and the legend's blue and red ends
 // (bottom-left corner) and the handle's yellow (anywhere).
@@ -97,6 +100,134 @@ test('PNG export: opaque, the colour legend drawn in, markers only when asked', 
     const marked = await downloadPng(page, 'export-png-markers');
     assert.equal(marked.translucent, 0);
     assert.ok(marked.yellow > 20, `the handle marker when asked: ${JSON.stringify(marked)}`);
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
+
+// A GLB's accessor as floats (the JSON chunk names it, the BIN chunk holds it).
+function glbAccessor(bytes, name) {
+  const jsonLength = bytes.readUInt32LE(12);
+  const gltf = JSON.parse(bytes.toString('utf8', 20, 20 + jsonLength));
+  const bin = 20 + jsonLength + 8;
+  const accessor = gltf.accessors[gltf.meshes[0].primitives[0].attributes[name]];
+  const view = gltf.bufferViews[accessor.bufferView];
+  assert.equal(accessor.componentType, 5126, `${name} is float`);
+  const size = { VEC3: 3, VEC4: 4 }[accessor.type];
+  const start = bin + (view.byteOffset ?? 0) + (accessor.byteOffset ?? 0);
+  const stride = view.byteStride ?? 4 * size;
+  return Array.from({ length: accessor.count }, (_, j) =>
+    Array.from({ length: size }, (_, c) => bytes.readFloatLE(start + j * stride + 4 * c)),
+  );
+}
+
+const srgbToLinear = (c) => (c <= 0.04045 ? c / 12.92 : Math.pow((c + 0.055) / 1.055, 2.4));
+
+test('GLB and OBJ downloads carry the φ_i colours as vertex colours when asked, and validate', async () => {
+  const ctx = await openPage();
+  try {
+    const { page, server } = ctx;
+    const api = (route, init = {}) =>
+      fetch(server.url + route, {
+        ...init,
+        headers: { Connection: 'close', ...(init.headers ?? {}) },
+      });
+    const upload = await api('/api/meshes?name=spot_low_resolution.obj', {
+      method: 'POST',
+      body: meshBytes('spot_low_resolution.obj'),
+    });
+    const id = (await upload.json()).id;
+    const job = await (
+      await api(`/api/meshes/${id}/spectra`, {
+        method: 'POST',
+        body: JSON.stringify({ k: 16 }),
+        headers: { 'Content-Type': 'application/json' },
+      })
+    ).json();
+    if (job.job) await waitForJob((route) => api(route), job.job.url);
+    await page.goto(`${server.url}/#mesh=${id}&panel=eigen`);
+    await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === 16 && !s.busy, {
+      what: 'the mesh and its spectrum',
+    });
+    const download = async (button) => {
+      const [file] = await Promise.all([
+        page.waitForEvent('download'),
+        page.locator(button).click(),
+      ]);
+      const bytes = fs.readFileSync(await file.path());
+      fs.writeFileSync(`${outputDir}/${file.suggestedFilename()}`, bytes);
+      return { name: file.suggestedFilename(), bytes };
+    };
+    assert.ok(await page.locator('#export-colors').isDisabled(), 'no colours to write yet');
+    const plainGlb = await download('#download-glb');
+    assert.doesNotMatch(plainGlb.bytes.toString('latin1', 20, 2000), /COLOR_0/);
+
+    await page.locator('#eig-on').check();
+    await page.locator('#eig-number').fill('3');
+    await page.locator('#eig-number').dispatchEvent('change');
+    await waitForState(page, (s) => s.eig.i === 3 && s.colorbar !== null && !s.busy, {
+      what: 'φ_3',
+    });
+    await page.locator('#export-colors').check();
+    const glb = await download('#download-glb');
+    assert.equal(glb.name, 'spot_low_resolution-phi3.glb');
+    const report = await validateGlb(glb.bytes);
+    assert.equal(report.issues.numErrors, 0, JSON.stringify(report.issues.messages));
+    const colors = glbAccessor(glb.bytes, 'COLOR_0');
+
+    // The expected colours, from the API's φ_3 and the map's definition: blue (0.23, 0.299,
+    // 0.754) at the minimum, white 0.969 at zero, red (0.706, 0.016, 0.15) at the maximum,
+    // linear in sRGB between, each half of the bar over its own half of the values.
+    const phi = new Float32Array(
+      await (
+        await api(`/api/meshes/${id}/spectra/cotan/eigenvectors/3`, {
+          headers: { Accept: 'application/octet-stream' },
+        })
+      ).arrayBuffer(),
+    );
+    const min = Math.min(...phi),
+      max = Math.max(...phi);
+    const white = [0.969, 0.969, 0.969];
+    const expected = [...phi].map((v) => {
+      const [end, u] = v < 0 ? [[0.23, 0.299, 0.754], v / min] : [[0.706, 0.016, 0.15], v / max];
+      return white.map((w, c) => w + u * (end[c] - w));
+    });
+    const positions = glbAccessor(glb.bytes, 'POSITION');
+    assert.equal(colors.length, phi.length);
+    assert.equal(positions.length, phi.length);
+    let worst = 0;
+    colors.forEach((c, j) =>
+      c.forEach((x, k) => (worst = Math.max(worst, Math.abs(x - srgbToLinear(expected[j][k]))))),
+    );
+    assert.ok(worst < 1e-5, `COLOR_0 is φ_3's colouring (linear): worst ${worst}`);
+
+    // OBJ: "v x y z r g b", the colours in sRGB.
+    const obj = await download('#download-obj');
+    const rows = obj.bytes
+      .toString()
+      .split('\n')
+      .filter((l) => l.startsWith('v '))
+      .map((l) => l.split(' ').slice(1).map(Number));
+    assert.equal(rows.length, phi.length);
+    let worstObj = 0;
+    rows.forEach((r, j) => {
+      assert.equal(r.length, 6, 'x y z r g b');
+      r.slice(3).forEach((x, k) => (worstObj = Math.max(worstObj, Math.abs(x - expected[j][k]))));
+    });
+    assert.ok(worstObj < 1e-4, `the OBJ's colours are φ_3's (sRGB): worst ${worstObj}`);
+
+    // Unticked, no colours.
+    await page.locator('#export-colors').uncheck();
+    const again = await download('#download-obj');
+    assert.equal(
+      again.bytes
+        .toString()
+        .split('\n')
+        .find((l) => l.startsWith('v '))
+        .split(' ').length,
+      4,
+    );
     assertNoProblems(ctx.problems);
   } finally {
     await ctx.close();

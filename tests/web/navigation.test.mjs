@@ -129,7 +129,9 @@ test('the up axis from the mesh, with a choice; view presets; double-click focus
 const closeRel = (a, b, what) =>
   assert.ok(Math.abs(a - b) <= 1e-4 * Math.abs(b), `${what}: ${a} vs ${b}`);
 const assertSameVector = (a, b, what) =>
-  a.forEach((v, i) => assert.ok(Math.abs(v - b[i]) <= 1e-4 * norm(b) + 1e-9, `${what}: ${a} vs ${b}`));
+  a.forEach((v, i) =>
+    assert.ok(Math.abs(v - b[i]) <= 1e-4 * norm(b) + 1e-9, `${what}: ${a} vs ${b}`),
+  );
 
 test('the link: a readable hash with the camera and up axis, Copy link, the earlier JSON links', async () => {
   const ctx = await openPage();
