@@ -78,7 +78,10 @@ for (const [width, height] of [
       // The view: the full width, most of a screen's height.
       const [view] = await boxes(page, '#view');
       assert.ok(view.right - view.left >= width - 2, `the view's width: ${JSON.stringify(view)}`);
-      assert.ok(view.bottom - view.top >= 0.4 * height, `the view's height: ${JSON.stringify(view)}`);
+      assert.ok(
+        view.bottom - view.top >= 0.4 * height,
+        `the view's height: ${JSON.stringify(view)}`,
+      );
       assert.equal(
         await page.evaluate(() => document.documentElement.scrollWidth),
         width,

@@ -18,7 +18,12 @@ export const eigenColors = () =>
 export function updateColors() {
   if (!state.mesh) return;
   const n = viewer.vertexCount;
-  if ($('panel-edit').open && state.roiIds.length) {
+  const tinting = $('panel-edit').open && state.roiIds.length > 0;
+  // The φ_i colours give way to the ROI's tint while editing: said where the colour bar was.
+  $('color-note').hidden = !(tinting && state.eig.on);
+  $('color-note').textContent =
+    `φ${state.eig.i} colours hidden while the Edit panel tints the ROI (orange); close Edit to see them again.`;
+  if (tinting) {
     const colors = new Float32Array(n * 3);
     for (let j = 0; j < n; ++j) colors.set([BASE_COLOR.r, BASE_COLOR.g, BASE_COLOR.b], 3 * j);
     for (const v of state.roiIds) colors.set([ROI_TINT.r, ROI_TINT.g, ROI_TINT.b], 3 * v);

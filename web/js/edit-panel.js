@@ -10,9 +10,14 @@ import { state, freshEdit, onReset } from './state.js';
 import { cloneEdit } from './history.js';
 import { $, resetControls, showFieldsFor } from './dom.js';
 
-const roiRadius = () => Number($('roi-slider').value) * (viewer.radius || 1);
+// The ROI radius: the slider is a fraction of the mesh's radius as opened (the same on every
+// mesh, whatever its units, and after filters or edits have changed its size).
+const roiRadius = () => Number($('roi-slider').value) * (viewer.meshRadius || 1);
 export function updateRoiLabel() {
-  $('roi-value').textContent = viewer.radius ? roiRadius().toPrecision(3) : '';
+  const percent = Math.round(Number($('roi-slider').value) * 100);
+  $('roi-value').textContent = viewer.meshRadius
+    ? `${percent} % of the mesh's radius (${roiRadius().toPrecision(3)} in its units)`
+    : `${percent} % of the mesh's radius`;
 }
 $('roi-slider').addEventListener('input', () => {
   updateRoiLabel();
@@ -103,10 +108,16 @@ onReset(() => {
 
 export function updateEditInfo() {
   const e = state.edit;
+  const roi = new Set(state.roiIds);
+  const outside = [...e.anchors].filter((v) => !roi.has(v)).length;
   $('edit-info').textContent =
     e.handle === null
       ? 'No handle yet: click the surface.'
       : `handle ${e.handle} · ROI ${state.roiIds.length} vertices · ${e.anchors.size} anchors · ${e.handles.size} handles`;
+  // Anchors outside the ROI hold what holds anyway: say so rather than let them seem to work.
+  $('anchor-note').textContent = outside
+    ? `${outside === 1 ? '1 anchor is' : `${outside} anchors are`} outside the ROI (orange): everything outside it stays where it is anyway, so ${outside === 1 ? 'it changes' : 'they change'} nothing. Anchors hold vertices inside the ROI.`
+    : '';
   $('undo').disabled = !state.history.canUndo;
   $('redo').disabled = !state.history.canRedo;
 }

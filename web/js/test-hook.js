@@ -117,6 +117,7 @@ window.lapmesh = {
       anchors: [...edit.anchors],
       handleTarget: state.handleTarget,
       roiCount: state.roiIds.length,
+      roiRadii: [...edit.rois.values()],
       lastEdit: state.lastEdit,
       lastEditAnswer: state.lastEditAnswer,
       history: { index: state.history.index, length: state.history.length },

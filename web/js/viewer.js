@@ -263,6 +263,8 @@ export class Viewer {
     this.scene.add(this.wire);
     this.fillColor(BASE_COLOR);
     this.up = null;
+    // The mesh's size as opened (its bounding sphere's radius), which edits and filters leave be.
+    this.meshRadius = geometry.boundingSphere.radius || 1;
     this.resetView();
   }
 
