@@ -6,7 +6,14 @@ import fs from 'node:fs';
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes, waitForJob } from '../server/harness.mjs';
-import { openPage, waitForState, settled, outputDir, assertNoProblems } from './browser.mjs';
+import {
+  openPage,
+  waitForState,
+  settled,
+  screenshot,
+  outputDir,
+  assertNoProblems,
+} from './browser.mjs';
 import { validateGlb } from '../tools/validate_gltf.mjs';
 
 // Downloads the PNG and counts its pixels: transparent ones, and the legend's blue and red ends
@@ -216,6 +223,25 @@ test('GLB and OBJ downloads carry the φ_i colours as vertex colours when asked,
       r.slice(3).forEach((x, k) => (worstObj = Math.max(worstObj, Math.abs(x - expected[j][k]))));
     });
     assert.ok(worstObj < 1e-4, `the OBJ's colours are φ_3's (sRGB): worst ${worstObj}`);
+
+    // Viridis: from its dark violet at φ_3's minimum to its yellow at the maximum.
+    await page.locator('#color-map').selectOption('viridis');
+    await page.waitForTimeout(100);
+    await screenshot(page, 'export-viridis');
+    const viridis = (await download('#download-obj')).bytes
+      .toString()
+      .split('\n')
+      .filter((l) => l.startsWith('v '))
+      .map((l) => l.split(' ').slice(4).map(Number));
+    const argmin = phi.indexOf(min),
+      argmax = phi.indexOf(max);
+    const near = (a, b, what) =>
+      assert.ok(
+        a.every((x, k) => Math.abs(x - b[k]) < 1e-3),
+        `${what}: ${a} vs ${b}`,
+      );
+    near(viridis[argmin], [0.267, 0.005, 0.329], 'viridis at the minimum');
+    near(viridis[argmax], [0.993, 0.906, 0.144], 'viridis at the maximum');
 
     // Unticked, no colours.
     await page.locator('#export-colors').uncheck();

@@ -1,6 +1,6 @@
-// Narrow windows (a tablet at 700 px, a phone at 390 px): the view, its toolbar, the colour bar,
-// the plot and the panels do not overlap; every toolbar control and panel header is on top where
-// it is drawn (a click reaches it); nothing runs off to the side.
+// Narrow windows (a tablet at 700 px, a phone at 390 px) and a desktop one: the view, its
+// toolbar, the colour bar, the plot and the panels do not overlap; every toolbar control and
+// panel header is on top where it is drawn (a click reaches it); nothing runs off to the side.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes, waitForJob } from '../server/harness.mjs';
@@ -42,10 +42,14 @@ const onTop = (page, selector) =>
       });
   }, selector);
 
+// (At 1280 px the panels are beside the view and its toolbar over its bottom, under the colour
+// bar however many lines the toolbar takes.)
 for (const [width, height] of [
   [390, 844],
   [700, 800],
+  [1280, 800],
 ]) {
+  const narrow = width <= 800;
   test(`layout at ${width} × ${height}: the view and every control usable, nothing overlapping`, async () => {
     const ctx = await openPage({ viewport: { width, height } });
     try {
@@ -77,7 +81,10 @@ for (const [width, height] of [
 
       // The view: the full width, most of a screen's height.
       const [view] = await boxes(page, '#view');
-      assert.ok(view.right - view.left >= width - 2, `the view's width: ${JSON.stringify(view)}`);
+      assert.ok(
+        view.right - view.left >= (narrow ? width - 2 : 0.6 * width),
+        `the view's width: ${JSON.stringify(view)}`,
+      );
       assert.ok(
         view.bottom - view.top >= 0.4 * height,
         `the view's height: ${JSON.stringify(view)}`,
@@ -101,7 +108,7 @@ for (const [width, height] of [
       // The toolbar and the colour bar are over the canvas only where the canvas is not needed:
       // the toolbar not at all, the colour bar inside the view.
       const [toolbar] = await boxes(page, '#view-toolbar');
-      assert.ok(!overlap(toolbar, view), 'the toolbar under the view, not over it');
+      if (narrow) assert.ok(!overlap(toolbar, view), 'the toolbar under the view, not over it');
 
       // A click reaches every control of the toolbar, every panel header, the open panel's
       // controls and the plot.

@@ -55,7 +55,18 @@ test('the up axis from the mesh, with a choice; view presets; double-click focus
     let s = await waitForState(page, (s) => s.meshId === yUp && !s.busy, { what: 'the Y-up hand' });
     assert.equal(s.upAxis, '+y');
     assert.ok(cameraUp(s)[1] > 0.9, `Y up on the screen: ${cameraUp(s)}`);
+    // The stats overlay (s): the counts and the last frame's time.
+    assert.ok(await page.locator('#stats').isHidden());
+    await page.keyboard.press('s');
+    await page.mouse.move(10, 400); // any frame updates it
+    await page.locator('#view-preset').selectOption('front');
+    await page.waitForFunction(() => document.getElementById('stats').textContent !== '');
+    assert.match(
+      await page.locator('#stats').textContent(),
+      /^810 vertices · 1,602 faces · frame \d+\.\d ms$/,
+    );
     await screenshot(page, 'navigation-y-up');
+    await page.keyboard.press('s');
 
     await page.locator('#stored-select').selectOption(zUp);
     s = await waitForState(page, (s) => s.meshId === zUp && !s.busy, { what: 'the Z-up hand' });

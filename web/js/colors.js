@@ -2,7 +2,7 @@
 // base colour.
 import * as THREE from 'three';
 import { BASE_COLOR } from './viewer.js';
-import { diverging, colorPosition, srgbToLinear } from './plot.js';
+import { mapColor, colorPosition, srgbToLinear } from './plot.js';
 import { viewer } from './services.js';
 import { state } from './state.js';
 import { $ } from './dom.js';
@@ -51,8 +51,9 @@ export function colorsForEigen(values) {
   state.eig.min = min;
   state.eig.max = max;
   const colors = new Float32Array(values.length * 3);
+  const map = state.colorMap;
   for (let j = 0; j < values.length; ++j) {
-    const c = diverging(colorPosition(values[j], min, max));
+    const c = mapColor(map, colorPosition(values[j], min, max, map));
     // The map is defined in sRGB; vertex colours are in three.js's linear working space.
     colors[3 * j] = srgbToLinear(c[0]);
     colors[3 * j + 1] = srgbToLinear(c[1]);
@@ -65,7 +66,7 @@ function drawColorbar(min, max) {
   const canvas = $('colorbar-canvas');
   const g = canvas.getContext('2d');
   for (let x = 0; x < canvas.width; ++x) {
-    const c = diverging(x / (canvas.width - 1));
+    const c = mapColor(state.colorMap, x / (canvas.width - 1));
     g.fillStyle = `rgb(${c.map((v) => Math.round(v * 255)).join(',')})`;
     g.fillRect(x, 0, 1, canvas.height);
   }

@@ -150,14 +150,31 @@ export class SpectrumPlot {
   }
 }
 
-// Diverging blue–white–red (sRGB components in [0, 1]), as in the server's coloured GLB.
-const STOPS = [
-  [0.0, [0.23, 0.299, 0.754]],
-  [0.5, [0.969, 0.969, 0.969]],
-  [1.0, [0.706, 0.016, 0.15]],
-];
+// The colour maps (sRGB components in [0, 1], linear between stops): diverging blue–white–red,
+// as in the server's coloured GLB (white is 0, see colorPosition), and viridis (matplotlib's
+// perceptually uniform map, sampled at nine points), from the minimum to the maximum.
+export const COLOR_MAPS = {
+  diverging: [
+    [0.0, [0.23, 0.299, 0.754]],
+    [0.5, [0.969, 0.969, 0.969]],
+    [1.0, [0.706, 0.016, 0.15]],
+  ],
+  viridis: [
+    [0.0, [0.267, 0.005, 0.329]],
+    [0.125, [0.283, 0.141, 0.458]],
+    [0.25, [0.23, 0.322, 0.546]],
+    [0.375, [0.173, 0.449, 0.558]],
+    [0.5, [0.128, 0.567, 0.551]],
+    [0.625, [0.135, 0.659, 0.518]],
+    [0.75, [0.369, 0.789, 0.383]],
+    [0.875, [0.667, 0.863, 0.196]],
+    [1.0, [0.993, 0.906, 0.144]],
+  ],
+};
 
-export function diverging(t) {
+// The colour of map `name` at t in [0, 1].
+export function mapColor(name, t) {
+  const STOPS = COLOR_MAPS[name];
   t = Math.min(1, Math.max(0, t));
   for (let s = 1; s < STOPS.length; ++s) {
     const [t1, c1] = STOPS[s];
@@ -174,10 +191,11 @@ export function diverging(t) {
   return STOPS[STOPS.length - 1][1];
 }
 
-// Where value v sits on the colour bar: [min, 0] maps to the blue half, [0, max] to the red half,
-// so white is always zero and the bar's ends are the data's min and max.
-export function colorPosition(v, min, max) {
-  if (min < 0 && max > 0) return v < 0 ? 0.5 * (1 - v / min) : 0.5 + 0.5 * (v / max);
+// Where value v sits on the colour bar: for the diverging map [min, 0] maps to the blue half,
+// [0, max] to the red half, so white is always zero; the bar's ends are the data's min and max.
+export function colorPosition(v, min, max, map = 'diverging') {
+  if (map === 'diverging' && min < 0 && max > 0)
+    return v < 0 ? 0.5 * (1 - v / min) : 0.5 + 0.5 * (v / max);
   return max > min ? (v - min) / (max - min) : 0.5;
 }
 

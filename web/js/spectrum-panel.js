@@ -282,4 +282,8 @@ $('plot-mode').addEventListener('change', () => {
 
 $('eig-slider').addEventListener('input', () => setEigen(Number($('eig-slider').value)));
 $('eig-number').addEventListener('change', () => setEigen(Number($('eig-number').value)));
+$('color-map').addEventListener('change', () => {
+  state.colorMap = $('color-map').value;
+  updateColors();
+});
 $('eig-on').addEventListener('change', () => setEigen(state.eig.i, { on: $('eig-on').checked }));

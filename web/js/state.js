@@ -35,6 +35,7 @@ const freshMeshState = () => ({
   // Eigenvectors panel: φ_i on, its values and their range
   eig: { on: false, i: 0, min: null, max: null, values: null },
   eigApplied: null, // the index whose colours are on the surface
+  colorMap: 'diverging', // the colour map (plot.js's COLOR_MAPS)
   // Filters panel
   filter: null, // the last filter request body
   appliedFilter: null, // the request whose answer is shown

@@ -26,6 +26,21 @@ onReset(() => {
 });
 $('reset-view').addEventListener('click', () => viewer.resetView());
 
+// The stats overlay: the mesh's counts and the last frame's time (the draw call as the CPU sees
+// it: on a GPU the drawing itself finishes later).
+const updateStats = (frameMs) => {
+  if ($('stats').hidden) return;
+  const faces = state.mesh?.faces ?? 0;
+  $('stats').textContent = state.mesh
+    ? `${viewer.vertexCount.toLocaleString('en')} vertices · ${faces.toLocaleString('en')} faces · frame ${frameMs.toFixed(1)} ms`
+    : 'no mesh';
+};
+viewer.onFrame = updateStats;
+$('show-stats').addEventListener('change', () => {
+  $('stats').hidden = !$('show-stats').checked;
+  viewer.requestRender();
+});
+
 // Orientation: the up axis (per mesh, auto at a fresh start), the view presets, focus on a
 // double-clicked point.
 export function setUpAxis(choice) {
@@ -168,6 +183,7 @@ document.addEventListener('keydown', (event) => {
   if (event.ctrlKey || event.metaKey || event.altKey) return;
   if (key === '?') $('help-dialog').showModal();
   else if (key === 'w') toggle('wireframe');
+  else if (key === 's') toggle('show-stats');
   else if (key === 'f') toggle('flat');
   else if (key === 'o') toggle('show-original');
   else if (key === 'c') toggle('compare');

@@ -130,7 +130,9 @@ export class Viewer {
     this.renderPending = true;
     requestAnimationFrame(() => {
       this.renderPending = false;
+      const t0 = performance.now();
       this.render();
+      this.onFrame?.(performance.now() - t0);
     });
   }
 
