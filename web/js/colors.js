@@ -2,17 +2,28 @@
 // base colour.
 import * as THREE from 'three';
 import { BASE_COLOR } from './viewer.js';
-import { diverging, colorPosition, srgbToLinear } from './plot.js';
+import { mapColor, colorPosition, srgbToLinear } from './plot.js';
 import { viewer } from './services.js';
 import { state } from './state.js';
 import { $ } from './dom.js';
 
 const ROI_TINT = new THREE.Color().setRGB(1.0, 0.62, 0.25, THREE.SRGBColorSpace);
 
+// The φ_i colours shown, for a download (null when the surface is not coloured by φ_i).
+export const eigenColors = () =>
+  state.eig.on && state.eig.values?.length === viewer.vertexCount
+    ? colorsForEigen(state.eig.values)
+    : null;
+
 export function updateColors() {
   if (!state.mesh) return;
   const n = viewer.vertexCount;
-  if ($('panel-edit').open && state.roiIds.length) {
+  const tinting = $('panel-edit').open && state.roiIds.length > 0;
+  // The φ_i colours give way to the ROI's tint while editing: said where the colour bar was.
+  $('color-note').hidden = !(tinting && state.eig.on);
+  $('color-note').textContent =
+    `φ${state.eig.i} colours hidden while the Edit panel tints the ROI (orange); close Edit to see them again.`;
+  if (tinting) {
     const colors = new Float32Array(n * 3);
     for (let j = 0; j < n; ++j) colors.set([BASE_COLOR.r, BASE_COLOR.g, BASE_COLOR.b], 3 * j);
     for (const v of state.roiIds) colors.set([ROI_TINT.r, ROI_TINT.g, ROI_TINT.b], 3 * v);
@@ -30,7 +41,7 @@ export function updateColors() {
 }
 
 // Vertex colours of an eigenvector's values; sets state.eig's min and max.
-function colorsForEigen(values) {
+export function colorsForEigen(values) {
   let min = Infinity,
     max = -Infinity;
   for (const v of values) {
@@ -40,8 +51,9 @@ function colorsForEigen(values) {
   state.eig.min = min;
   state.eig.max = max;
   const colors = new Float32Array(values.length * 3);
+  const map = state.colorMap;
   for (let j = 0; j < values.length; ++j) {
-    const c = diverging(colorPosition(values[j], min, max));
+    const c = mapColor(map, colorPosition(values[j], min, max, map));
     // The map is defined in sRGB; vertex colours are in three.js's linear working space.
     colors[3 * j] = srgbToLinear(c[0]);
     colors[3 * j + 1] = srgbToLinear(c[1]);
@@ -54,7 +66,7 @@ function drawColorbar(min, max) {
   const canvas = $('colorbar-canvas');
   const g = canvas.getContext('2d');
   for (let x = 0; x < canvas.width; ++x) {
-    const c = diverging(x / (canvas.width - 1));
+    const c = mapColor(state.colorMap, x / (canvas.width - 1));
     g.fillStyle = `rgb(${c.map((v) => Math.round(v * 255)).join(',')})`;
     g.fillRect(x, 0, 1, canvas.height);
   }

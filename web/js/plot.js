@@ -1,22 +1,80 @@
-// The eigenvalue bar plot (hand-written canvas: one bar per λ_i, clickable) and the diverging
-// colour map.
+// The eigenvalue bar plot (hand-written canvas: one bar per λ_i, a control: hover, click, drag)
+// and the colour maps.
+
+// What a click on a bar does: 'show' (φ_i), 'reject' (band-reject it, again to bring it back) or
+// 'cutoff' (the low-pass keeps bars 0..i). Shift-click is always 'cutoff', Alt- or Ctrl-click
+// always 'reject'; a drag across the bars sets the cutoff as it goes.
+export const PLOT_ACTIONS = ['show', 'reject', 'cutoff'];
 
 export class SpectrumPlot {
-  constructor(canvas, { onClick }) {
+  // onAction(i, action) for a click or a drag; onHover(i) with the bar under the pointer (null
+  // when it leaves).
+  constructor(canvas, { onAction, onHover }) {
     this.canvas = canvas;
     this.eigenvalues = [];
     this.rejected = new Set();
     this.lowpass = null; // bars at or above this index are drawn as removed
     this.current = null; // the eigenvector shown
     this.requested = 0; // k asked for (bars not computed yet are outlined)
+    this.hover = null; // the bar under the pointer
+    this.mode = 'show'; // what a plain click does (PLOT_ACTIONS)
     this.bars = [];
-    canvas.addEventListener('click', (event) => {
-      const rect = canvas.getBoundingClientRect();
-      const x = event.clientX - rect.left;
-      const bar = this.bars.find((b) => x >= b.x - 1 && x <= b.x + b.w + 1);
-      if (bar) onClick(bar.i);
-    });
+    this.listen(onAction, onHover);
     new ResizeObserver(() => this.draw()).observe(canvas);
+  }
+
+  // The bar nearest to a pointer event's x (the gaps between bars count), or null.
+  barAt(event) {
+    if (!this.bars.length) return null;
+    const x = event.clientX - this.canvas.getBoundingClientRect().left;
+    let best = this.bars[0];
+    for (const b of this.bars)
+      if (Math.abs(b.x + b.w / 2 - x) < Math.abs(best.x + best.w / 2 - x)) best = b;
+    return best.i;
+  }
+
+  listen(onAction, onHover) {
+    const canvas = this.canvas;
+    let press = null; // {i, x, dragging} while a button is down
+    const hover = (i) => {
+      if (i === this.hover) return;
+      this.hover = i;
+      this.draw();
+      onHover(i);
+    };
+    canvas.addEventListener('pointerdown', (event) => {
+      if (event.button !== 0) return;
+      const i = this.barAt(event);
+      if (i === null) return;
+      canvas.setPointerCapture(event.pointerId);
+      press = { i, x: event.clientX, dragging: false };
+    });
+    canvas.addEventListener('pointermove', (event) => {
+      const i = this.barAt(event);
+      hover(i);
+      if (!press || i === null) return;
+      if (!press.dragging && Math.abs(event.clientX - press.x) < 4) return;
+      press.dragging = true;
+      if (i !== press.last) onAction(i, 'cutoff');
+      press.last = i;
+    });
+    canvas.addEventListener('pointerup', (event) => {
+      const was = press;
+      press = null;
+      if (!was || was.dragging) return;
+      const action = event.shiftKey
+        ? 'cutoff'
+        : event.altKey || event.ctrlKey || event.metaKey
+          ? 'reject'
+          : this.mode;
+      onAction(was.i, action);
+    });
+    canvas.addEventListener('pointercancel', () => {
+      press = null;
+    });
+    canvas.addEventListener('pointerleave', () => {
+      if (!press) hover(null);
+    });
   }
 
   set(values) {
@@ -81,19 +139,42 @@ export class SpectrumPlot {
       if (i === this.current) color = '#f0a000';
       g.fillStyle = color;
       g.fillRect(x, y, barWidth, h);
+      if (i === this.hover) {
+        g.strokeStyle = '#1d1d1f';
+        g.lineWidth = 1.5;
+        g.strokeRect(x - 1, y - 1, barWidth + 2, h + 2);
+        g.lineWidth = 1;
+      }
       this.bars.push({ i, x, y, w: barWidth, h });
     }
   }
 }
 
-// Diverging blue–white–red (sRGB components in [0, 1]), as in the server's coloured GLB.
-const STOPS = [
-  [0.0, [0.23, 0.299, 0.754]],
-  [0.5, [0.969, 0.969, 0.969]],
-  [1.0, [0.706, 0.016, 0.15]],
-];
+// The colour maps (sRGB components in [0, 1], linear between stops): diverging blue–white–red,
+// as in the server's coloured GLB (white is 0, see colorPosition), and viridis (matplotlib's
+// perceptually uniform map, sampled at nine points), from the minimum to the maximum.
+export const COLOR_MAPS = {
+  diverging: [
+    [0.0, [0.23, 0.299, 0.754]],
+    [0.5, [0.969, 0.969, 0.969]],
+    [1.0, [0.706, 0.016, 0.15]],
+  ],
+  viridis: [
+    [0.0, [0.267, 0.005, 0.329]],
+    [0.125, [0.283, 0.141, 0.458]],
+    [0.25, [0.23, 0.322, 0.546]],
+    [0.375, [0.173, 0.449, 0.558]],
+    [0.5, [0.128, 0.567, 0.551]],
+    [0.625, [0.135, 0.659, 0.518]],
+    [0.75, [0.369, 0.789, 0.383]],
+    [0.875, [0.667, 0.863, 0.196]],
+    [1.0, [0.993, 0.906, 0.144]],
+  ],
+};
 
-export function diverging(t) {
+// The colour of map `name` at t in [0, 1].
+export function mapColor(name, t) {
+  const STOPS = COLOR_MAPS[name];
   t = Math.min(1, Math.max(0, t));
   for (let s = 1; s < STOPS.length; ++s) {
     const [t1, c1] = STOPS[s];
@@ -110,10 +191,11 @@ export function diverging(t) {
   return STOPS[STOPS.length - 1][1];
 }
 
-// Where value v sits on the colour bar: [min, 0] maps to the blue half, [0, max] to the red half,
-// so white is always zero and the bar's ends are the data's min and max.
-export function colorPosition(v, min, max) {
-  if (min < 0 && max > 0) return v < 0 ? 0.5 * (1 - v / min) : 0.5 + 0.5 * (v / max);
+// Where value v sits on the colour bar: for the diverging map [min, 0] maps to the blue half,
+// [0, max] to the red half, so white is always zero; the bar's ends are the data's min and max.
+export function colorPosition(v, min, max, map = 'diverging') {
+  if (map === 'diverging' && min < 0 && max > 0)
+    return v < 0 ? 0.5 * (1 - v / min) : 0.5 + 0.5 * (v / max);
   return max > min ? (v - min) / (max - min) : 0.5;
 }
 

@@ -23,6 +23,7 @@ const freshMeshState = () => ({
   result: null, // Float32Array, the last filter/edit answer (null: the original)
   resultKind: 'original', // 'original', 'filter', 'edit' or 'stretch'
   showOriginal: false, // the Original toggle: the original shape shown instead of the result
+  upAxis: 'auto', // the Up menu: 'auto', '+y', '-z', ...
   // Spectrum panel
   laplacian: 'cotan',
   mass: 'voronoi',
@@ -34,6 +35,7 @@ const freshMeshState = () => ({
   // Eigenvectors panel: φ_i on, its values and their range
   eig: { on: false, i: 0, min: null, max: null, values: null },
   eigApplied: null, // the index whose colours are on the surface
+  colorMap: 'diverging', // the colour map (plot.js's COLOR_MAPS)
   // Filters panel
   filter: null, // the last filter request body
   appliedFilter: null, // the request whose answer is shown

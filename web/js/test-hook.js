@@ -117,6 +117,7 @@ window.lapmesh = {
       anchors: [...edit.anchors],
       handleTarget: state.handleTarget,
       roiCount: state.roiIds.length,
+      roiRadii: [...edit.rois.values()],
       lastEdit: state.lastEdit,
       lastEditAnswer: state.lastEditAnswer,
       history: { index: state.history.index, length: state.history.length },
@@ -127,7 +128,8 @@ window.lapmesh = {
       busy: busy(),
       frames: viewer.frames,
       comparing: viewer.comparing,
-      camera: viewer.cameraState(),
+      camera: { ...viewer.cameraState(), target: viewer.controls.target.toArray() },
+      upAxis: viewer.upAxis,
       handleScreen: handleScreen(),
     };
   },
