@@ -147,19 +147,23 @@ test('a stored spectrum is used at once when the page opens the mesh again', asy
 
 test('a long job: its first pairs are shown while it runs (complete: false), Cancel ends it and the page stays usable', async () => {
   const { page } = ctx;
-  // spot (11.5k vertices) with k = 200 runs for seconds, and its pairs lock in a few batches.
-  const spot = (
+  // nefertiti (50k vertices) with k = 500 (the test server's --max-k) runs for many seconds on
+  // a quiet machine, and its pairs lock in batches (spot with k = 200 could end before Cancel).
+  const big = (
     await (
-      await fetch(`${ctx.server.url}/api/meshes?name=spot.obj`, {
+      await fetch(`${ctx.server.url}/api/meshes?name=nefertiti.obj`, {
         method: 'POST',
-        body: meshBytes('spot.obj'),
+        body: meshBytes('nefertiti.obj'),
         headers: { Connection: 'close' },
       })
     ).json()
   ).id;
-  await page.goto(`${ctx.server.url}/#mesh=${spot}&panel=spectrum`);
-  await waitForState(page, (s) => s.meshId === spot && !s.busy, { what: 'spot' });
-  await page.locator('#k').fill('200');
+  await page.goto(`${ctx.server.url}/#mesh=${big}&panel=spectrum`);
+  await waitForState(page, (s) => s.meshId === big && !s.busy, {
+    what: 'nefertiti',
+    timeoutMs: 60000,
+  });
+  await page.locator('#k').fill('500');
   await page.locator('#compute').click();
   const partial = await waitForState(
     page,
@@ -170,9 +174,9 @@ test('a long job: its first pairs are shown while it runs (complete: false), Can
   // At once, while the job is still running (a screenshot here would take long enough under
   // SwiftShader for the job to finish on a quiet machine).
   await page.locator('#cancel').click();
-  assert.ok(partial.spectrum.count < 200, `${partial.spectrum.count} pairs of 200`);
+  assert.ok(partial.spectrum.count < 500, `${partial.spectrum.count} pairs of 500`);
   assert.equal(partial.plotBars.length, partial.spectrum.count);
-  assert.match(info, /\(\d+ of 200, computing/);
+  assert.match(info, /\(\d+ of 500, computing/);
   const cancelled = await waitForState(page, (s) => s.job === null, {
     what: 'the job to end',
     timeoutMs: 60000,
@@ -181,7 +185,7 @@ test('a long job: its first pairs are shown while it runs (complete: false), Can
   assert.match(await page.locator('#job-text').textContent(), /cancelled/);
   // Its pairs went with it: the page shows none, as the server has none.
   assert.equal(cancelled.spectrum, null);
-  assert.equal((await get(`/api/meshes/${spot}/spectra/cotan`)).status, 404);
+  assert.equal((await get(`/api/meshes/${big}/spectra/cotan`)).status, 404);
   assert.equal(await page.locator('#cancel').isDisabled(), true);
   await screenshot(page, 'spectrum-cancelled');
 
