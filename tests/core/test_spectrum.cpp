@@ -241,6 +241,27 @@ TEST(Spectrum, BasisIsMassOrthonormalWithSmallResiduals) {
   }
 }
 
+// k a large fraction of n: the Krylov blocks are orthogonalised against hundreds of locked pairs
+// over many cycles. The basis' rounding-sized components along the locked pairs used to be copied
+// into each new block after the locked pass and grew block by block (fastest when k is a large
+// fraction of n): on hand_lowres at k = 300 the pairs lost orthogonality (7e-9) and the check
+// failed; spot.obj failed the same way at k = 400..1000. Against SciPy's dense eigh.
+TEST(Spectrum, BlockMethodStaysOrthonormalWhenKIsALargeFractionOfN) {
+  const Mesh mesh = load_clean("hand_lowres.obj");
+  const nlohmann::json reference = nlohmann::json::parse(
+      read_file_bytes(test::reference_file("hand_lowres.cotan.voronoi.eigenvalues.json")));
+  const std::vector<double> values = reference["eigenvalues"].get<std::vector<double>>();
+  const Eigenbasis basis = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi,
+                                              with(300, SpectrumMethod::block));
+  ASSERT_GE(basis.size(), 300);
+  ASSERT_LE(static_cast<size_t>(basis.size()), values.size());
+  for (int i = 0; i < basis.size(); ++i)
+    EXPECT_NEAR(basis.eigenvalues[i], values[i], 1e-10 * std::max(std::abs(values[i]), values[1]))
+        << i;
+  EXPECT_LT(orthonormality_defect(basis), 1e-10);
+  EXPECT_LT(worst_residual(cotan_laplacian(mesh.positions, mesh.triangles), basis), 1e-6);
+}
+
 TEST(Spectrum, BlockKrylovWithManyRestartsEqualsOneLanczosRun) {
   const Mesh mesh = load_clean("fandisk.obj");
   const Eigen::SparseMatrix<double> L = cotan_laplacian(mesh.positions, mesh.triangles);

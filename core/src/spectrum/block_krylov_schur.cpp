@@ -136,7 +136,7 @@ void BlockKrylovSchur::grow_capacity() {
 // components lie (older blocks only carry rounding errors, which the second, full pass
 // removes): half the flops of two full passes, as accurate. The locked pairs are eigenvectors:
 // T v for v orthogonal to them has only residual-sized components along them, no
-// cancellation, so one pass suffices for them.
+// cancellation, so one pass suffices for them, provided it comes after the first basis pass.
 std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index cols, Index count,
                                                                        MatrixXd& coefficients,
                                                                        Index first) {
@@ -148,12 +148,6 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
   Index rank = count;
   for (int pass = 0; pass < 2 && rank > 0; ++pass) {
     auto current = block_.leftCols(rank);
-    if (nlocked_ > 0 && pass == 0)
-      gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
-           1.0, current);
-    // The null space is T's top (nu = 1 / -sigma): what rounding leaves along it after the first
-    // pass grows most when a later pass shrinks the block, so it goes in both (O(n) a column).
-    if (pass == 1) null_.project_out(current);
     const Index from = pass == 0 ? first : 0;
     if (cols > from) {
       const auto against = basis_.middleCols(from, cols - from);
@@ -161,6 +155,17 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
       gemm(false, against, c, -1.0, 1.0, current);
       coefficients.bottomRows(cols - from) += c * total_R;
     }
+    // After the basis, never before it: V carries rounding-sized components along the locked
+    // pairs, and subtracting V's large Lanczos terms copies them into the block. With the locked
+    // pass first nothing removed them, and they grew from block to block like a Lanczos
+    // recurrence evaluated at nu = 0 (fastest when k is a large fraction of n) until the locked
+    // pairs lost orthogonality (spot.obj at k = 400).
+    if (nlocked_ > 0 && pass == 0)
+      gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
+           1.0, current);
+    // The null space is T's top (nu = 1 / -sigma): what rounding leaves along it after the first
+    // pass grows most when a later pass shrinks the block, so it goes in both (O(n) a column).
+    if (pass == 1) null_.project_out(current);
     MatrixXd R;
     rank = orthonormal_range(current, pass == 0 ? kFirstPassDrop * scale : kSecondPassDrop, R,
                              block_scratch_.leftCols(rank));
