@@ -9,7 +9,9 @@
 # --repeat N runs each side N times, alternating, and reports each side's median run (this VM's
 # timings drift by 10-20 % between runs).
 # Mesh names: the meshes in tests/data/meshes without .obj, or NAME-x4 / NAME-x16 for one / two midpoint
-# subdivisions (fandisk-x16: 103,594 vertices; nefertiti-x4: 199,876). The default set is quick;
+# subdivisions (fandisk-x16: 103,594 vertices; stanford-bunny-x4: 139,122, the issue's ~134k
+# size; nefertiti-x4: 199,876). Each row ends with the load average before and after it.
+# The split of the block method's iterations: build/bench/bench_spectrum_split (one run). The default set is quick;
 # the full comparison is
 #   --meshes "fandisk spot stanford-bunny nefertiti fandisk-x16 nefertiti-x4" --ks "50 200 1000"
 # (hours with SciPy at k = 1000).
@@ -41,8 +43,11 @@ trap 'rm -rf "$work"' EXIT
 python=${LAPMESH_PYTHON:-/usr/bin/python3}
 run() { env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "$@"; }
 
-echo "| mesh | vertices | k | method | lapmesh factorisation s | lapmesh total s | lapmesh peak MB | SciPy splu s | SciPy eigsh s | SciPy peak MB | SciPy / lapmesh | max rel. eigenvalue diff |"
-echo "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"
+echo "| mesh | vertices | k | method | lapmesh factorisation s | lapmesh total s | lapmesh peak MB | SciPy splu s | SciPy eigsh s | SciPy peak MB | SciPy / lapmesh | max rel. eigenvalue diff | load |"
+echo "|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"
+# The 1-minute load average (/proc/loadavg) before and after a row's runs: the machine has 2
+# cores, so a row measured above ~1 shares them and its times are upper bounds.
+load() { cut -d' ' -f1 /proc/loadavg; }
 for name in $meshes; do
   base=${name%-x*}
   obj=$test_data/meshes/$base.obj
@@ -53,6 +58,7 @@ for name in $meshes; do
   run "$lapmesh" operators "$obj" --laplacian "$laplacian" --out "$work/$name" 2>/dev/null
   for k in $ks; do
     for method in $methods; do
+      load_before=$(load)
       for run_index in $(seq "$repeat"); do
         if [ "$scipy" = 1 ]; then
           run "$python" bench/scipy_eigsh.py "$work/$name" "$k" > "$work/scipy.$run_index.json"
@@ -62,9 +68,9 @@ for name in $meshes; do
         run "$lapmesh" spectrum "$obj" --laplacian "$laplacian" --k "$k" --method "$method" \
           --json "$work/ours.$run_index.json" 2>/dev/null
       done
-      python3 - "$name" "$k" "$method" "$work" "$repeat" <<'PY'
+      python3 - "$name" "$k" "$method" "$work" "$repeat" "$load_before" "$(load)" <<'PY'
 import json, sys
-name, k, method, work, repeat = sys.argv[1:6]
+name, k, method, work, repeat, load_before, load_after = sys.argv[1:8]
 total_of = lambda run: run["seconds"]["assembly"] + run["seconds"]["factorization"] + run["seconds"]["iterations"]
 def median_run(prefix, key):
     runs = sorted((json.load(open(f"{work}/{prefix}.{i}.json")) for i in range(1, int(repeat) + 1)), key=key)
@@ -81,7 +87,7 @@ if theirs["eigenvalues"]:
     diff = max(abs(a - b) / max(abs(b), ours["eigenvalues"][1]) for a, b in zip(ours["eigenvalues"], theirs["eigenvalues"]))
 print(f"| {name} | {ours['vertices']:,} | {k} | {method} | {s['factorization']:.2f} | {total:.2f} | {ours['peak_memory_mb']:.0f} | "
       f"{fmt(sc['factorization'], '.2f')} | {fmt(sc['eigsh'], '.2f')} | {fmt(theirs['peak_memory_mb'], '.0f')} | "
-      f"{fmt(ratio, '.1f')} | {fmt(diff, '.1e')} |")
+      f"{fmt(ratio, '.1f')} | {fmt(diff, '.1e')} | {load_before}–{load_after} |")
 PY
     done
   done

@@ -56,6 +56,12 @@ struct SpectrumOptions {
 
 struct SpectrumTimings {
   double assembly_seconds = 0, factorization_seconds = 0, iteration_seconds = 0;
+  // Where the block method's iterations go (0 for the other methods; the rest of
+  // iteration_seconds is the final checks and the unscaling): the solves with the factor,
+  // orthogonalising new blocks, the Rayleigh-Ritz steps on H, locking (the group's
+  // orthonormalisation and its Rayleigh-Ritz step with A), and forming the restart vectors.
+  double solve_seconds = 0, orthogonalization_seconds = 0, ritz_seconds = 0, lock_seconds = 0,
+         restart_seconds = 0;
 };
 
 // Builds L (and M; M = I for graph) of the mesh and returns its k smallest eigenpairs.

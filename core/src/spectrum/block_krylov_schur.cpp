@@ -66,6 +66,19 @@ constexpr double kPublishCostFactor = 10;
 // The random start: fixed, so a run is reproducible.
 constexpr unsigned kRandomSeed = 12345;
 
+// Adds the seconds from its construction to its destruction to `total`.
+class AddSeconds {
+ public:
+  explicit AddSeconds(double& total) : total_(total), start_(SpectrumClock::now()) {}
+  ~AddSeconds() { total_ += seconds_since(start_); }
+  AddSeconds(const AddSeconds&) = delete;
+  AddSeconds& operator=(const AddSeconds&) = delete;
+
+ private:
+  double& total_;
+  SpectrumClock::time_point start_;
+};
+
 }  // namespace
 
 KrylovShape krylov_shape(int k, int basis_size, Index n) {
@@ -140,6 +153,7 @@ void BlockKrylovSchur::grow_capacity() {
 std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index cols, Index count,
                                                                        MatrixXd& coefficients,
                                                                        Index first) {
+  const AddSeconds timer(split_.orthogonalization_seconds);
   auto target = block_.leftCols(count);
   // No columns (the first block is all fresh directions): nothing to scale by.
   const double scale = count > 0 ? target.colwise().squaredNorm().maxCoeff() : 0.0;
@@ -189,8 +203,11 @@ MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coe
     if (attempt >= kMaxFillAttempts)
       throw SolverError("spectrum: no directions left to extend the Krylov space");
     const Index missing = b_ - rank;
-    block_.leftCols(missing) = op_.apply(
-        op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
+    {
+      const AddSeconds timer(split_.solve_seconds);
+      block_.leftCols(missing) = op_.apply(
+          op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
+    }
     MatrixXd unused;
     rank += orthonormalize_into_basis(cols + rank, missing, unused, 0).first;
   }
@@ -203,7 +220,10 @@ MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coe
 void BlockKrylovSchur::extend() {
   while (cols_ + b_ <= m_) {
     check_cancel(options_);
-    op_.apply(basis_.middleCols(cols_, b_), block_);
+    {
+      const AddSeconds timer(split_.solve_seconds);
+      op_.apply(basis_.middleCols(cols_, b_), block_);
+    }
     const MatrixXd coupling =
         set_next_block(cols_ + b_, b_, coefficients_, cols_ == restart_columns_ ? 0 : cols_ - b_);
     H_.block(0, cols_, cols_ + b_, b_) = coefficients_;
@@ -348,11 +368,17 @@ ScaledPairs BlockKrylovSchur::run() {
   set_next_block(0, 0, coefficients_, 0);
   while (!done()) {
     extend();
+    const auto ritz_start = SpectrumClock::now();
     const RitzPairs pairs = ritz();
     const Index accepted = choose_group(pairs);
+    split_.ritz_seconds += seconds_since(ritz_start);
     const Index keep = std::min(shape_.kept, m_ - b_ - accepted);
-    restart_vectors(pairs, accepted, keep);
+    {
+      const AddSeconds timer(split_.restart_seconds);
+      restart_vectors(pairs, accepted, keep);
+    }
     if (accepted > 0) {
+      const AddSeconds timer(split_.lock_seconds);
       lock(pairs, accepted);
       stalled_cycles_ = 0;
     } else if (++stalled_cycles_ > kMaxStalledCycles) {
@@ -362,7 +388,12 @@ ScaledPairs BlockKrylovSchur::run() {
     report_progress(options_, static_cast<double>(std::min<Index>(nlocked_, k_)) / k_);
     if (done()) break;
     publish_locked();
+    // restart() orthogonalises V_next again: that part counts as orthogonalisation.
+    const double orthogonalization_before = split_.orthogonalization_seconds;
+    const auto restart_start = SpectrumClock::now();
     restart(pairs, accepted, keep);
+    split_.restart_seconds += seconds_since(restart_start) -
+                              (split_.orthogonalization_seconds - orthogonalization_before);
   }
   return sorted_result();
 }

@@ -49,6 +49,8 @@ class BlockKrylovSchur {
   // Throws SolverError (no convergence, collapsed vectors, a cluster filling R^n), Cancelled, or
   // what options.locked_pairs throws.
   ScaledPairs run();
+  // The split of run()'s time (SpectrumTimings' solve_seconds .. restart_seconds).
+  const SpectrumTimings& split() const { return split_; }
 
  private:
   // The Rayleigh-Ritz step on H: Ritz values of T largest first, their coefficient vectors Y
@@ -103,6 +105,7 @@ class BlockKrylovSchur {
   Eigen::Index cols_ = 0;             // basis columns in V; the next block follows them
   Eigen::Index restart_columns_ = 0;  // kept Ritz vectors: the first new block couples to all
   int stalled_cycles_ = 0;
+  SpectrumTimings split_;
 
   // publish_locked's throttle (see SpectrumOptions::locked_pairs).
   Eigen::Index published_ = 0;

@@ -296,7 +296,14 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
       pairs.values.conservativeResize(count);
       pairs.vectors.conservativeResize(Eigen::NoChange, count);
     } else {
-      pairs = BlockKrylovSchur(L, inv_sqrt_mass, op, sigma, tolerance, k, null, options).run();
+      BlockKrylovSchur solver(L, inv_sqrt_mass, op, sigma, tolerance, k, null, options);
+      pairs = solver.run();
+      const SpectrumTimings& split = solver.split();
+      local.solve_seconds = split.solve_seconds;
+      local.orthogonalization_seconds = split.orthogonalization_seconds;
+      local.ritz_seconds = split.ritz_seconds;
+      local.lock_seconds = split.lock_seconds;
+      local.restart_seconds = split.restart_seconds;
     }
   }
   check_pairs(L, inv_sqrt_mass, pairs, tolerance);
@@ -308,8 +315,9 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
   local.iteration_seconds = seconds_since(start);
   basis.mass = mass;
   if (timings) {
-    timings->factorization_seconds = local.factorization_seconds;
-    timings->iteration_seconds = local.iteration_seconds;
+    const double assembly = timings->assembly_seconds;
+    *timings = local;
+    timings->assembly_seconds = assembly;
   }
   report_progress(options, 1.0);
   return basis;
