@@ -66,6 +66,19 @@ constexpr double kPublishCostFactor = 10;
 // The random start: fixed, so a run is reproducible.
 constexpr unsigned kRandomSeed = 12345;
 
+// Adds the seconds from its construction to its destruction to `total`.
+class AddSeconds {
+ public:
+  explicit AddSeconds(double& total) : total_(total), start_(SpectrumClock::now()) {}
+  ~AddSeconds() { total_ += seconds_since(start_); }
+  AddSeconds(const AddSeconds&) = delete;
+  AddSeconds& operator=(const AddSeconds&) = delete;
+
+ private:
+  double& total_;
+  SpectrumClock::time_point start_;
+};
+
 }  // namespace
 
 KrylovShape krylov_shape(int k, int basis_size, Index n) {
@@ -136,10 +149,11 @@ void BlockKrylovSchur::grow_capacity() {
 // components lie (older blocks only carry rounding errors, which the second, full pass
 // removes): half the flops of two full passes, as accurate. The locked pairs are eigenvectors:
 // T v for v orthogonal to them has only residual-sized components along them, no
-// cancellation, so one pass suffices for them.
+// cancellation, so one pass suffices for them, provided it comes after the first basis pass.
 std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index cols, Index count,
                                                                        MatrixXd& coefficients,
                                                                        Index first) {
+  const AddSeconds timer(split_.orthogonalization_seconds);
   auto target = block_.leftCols(count);
   // No columns (the first block is all fresh directions): nothing to scale by.
   const double scale = count > 0 ? target.colwise().squaredNorm().maxCoeff() : 0.0;
@@ -148,12 +162,6 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
   Index rank = count;
   for (int pass = 0; pass < 2 && rank > 0; ++pass) {
     auto current = block_.leftCols(rank);
-    if (nlocked_ > 0 && pass == 0)
-      gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
-           1.0, current);
-    // The null space is T's top (nu = 1 / -sigma): what rounding leaves along it after the first
-    // pass grows most when a later pass shrinks the block, so it goes in both (O(n) a column).
-    if (pass == 1) null_.project_out(current);
     const Index from = pass == 0 ? first : 0;
     if (cols > from) {
       const auto against = basis_.middleCols(from, cols - from);
@@ -161,6 +169,17 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
       gemm(false, against, c, -1.0, 1.0, current);
       coefficients.bottomRows(cols - from) += c * total_R;
     }
+    // After the basis, never before it: V carries rounding-sized components along the locked
+    // pairs, and subtracting V's large Lanczos terms copies them into the block. With the locked
+    // pass first nothing removed them, and they grew from block to block like a Lanczos
+    // recurrence evaluated at nu = 0 (fastest when k is a large fraction of n) until the locked
+    // pairs lost orthogonality (spot.obj at k = 400).
+    if (nlocked_ > 0 && pass == 0)
+      gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
+           1.0, current);
+    // The null space is T's top (nu = 1 / -sigma): what rounding leaves along it after the first
+    // pass grows most when a later pass shrinks the block, so it goes in both (O(n) a column).
+    if (pass == 1) null_.project_out(current);
     MatrixXd R;
     rank = orthonormal_range(current, pass == 0 ? kFirstPassDrop * scale : kSecondPassDrop, R,
                              block_scratch_.leftCols(rank));
@@ -184,8 +203,11 @@ MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coe
     if (attempt >= kMaxFillAttempts)
       throw SolverError("spectrum: no directions left to extend the Krylov space");
     const Index missing = b_ - rank;
-    block_.leftCols(missing) = op_.apply(
-        op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
+    {
+      const AddSeconds timer(split_.solve_seconds);
+      block_.leftCols(missing) = op_.apply(
+          op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
+    }
     MatrixXd unused;
     rank += orthonormalize_into_basis(cols + rank, missing, unused, 0).first;
   }
@@ -198,7 +220,10 @@ MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coe
 void BlockKrylovSchur::extend() {
   while (cols_ + b_ <= m_) {
     check_cancel(options_);
-    op_.apply(basis_.middleCols(cols_, b_), block_);
+    {
+      const AddSeconds timer(split_.solve_seconds);
+      op_.apply(basis_.middleCols(cols_, b_), block_);
+    }
     const MatrixXd coupling =
         set_next_block(cols_ + b_, b_, coefficients_, cols_ == restart_columns_ ? 0 : cols_ - b_);
     H_.block(0, cols_, cols_ + b_, b_) = coefficients_;
@@ -343,11 +368,17 @@ ScaledPairs BlockKrylovSchur::run() {
   set_next_block(0, 0, coefficients_, 0);
   while (!done()) {
     extend();
+    const auto ritz_start = SpectrumClock::now();
     const RitzPairs pairs = ritz();
     const Index accepted = choose_group(pairs);
+    split_.ritz_seconds += seconds_since(ritz_start);
     const Index keep = std::min(shape_.kept, m_ - b_ - accepted);
-    restart_vectors(pairs, accepted, keep);
+    {
+      const AddSeconds timer(split_.restart_seconds);
+      restart_vectors(pairs, accepted, keep);
+    }
     if (accepted > 0) {
+      const AddSeconds timer(split_.lock_seconds);
       lock(pairs, accepted);
       stalled_cycles_ = 0;
     } else if (++stalled_cycles_ > kMaxStalledCycles) {
@@ -357,7 +388,12 @@ ScaledPairs BlockKrylovSchur::run() {
     report_progress(options_, static_cast<double>(std::min<Index>(nlocked_, k_)) / k_);
     if (done()) break;
     publish_locked();
+    // restart() orthogonalises V_next again: that part counts as orthogonalisation.
+    const double orthogonalization_before = split_.orthogonalization_seconds;
+    const auto restart_start = SpectrumClock::now();
     restart(pairs, accepted, keep);
+    split_.restart_seconds += seconds_since(restart_start) -
+                              (split_.orthogonalization_seconds - orthogonalization_before);
   }
   return sorted_result();
 }
