@@ -766,6 +766,7 @@ void install_routes(httplib::Server& http, Service& service, Metrics& metrics,
         [&service, find_spectrum, eigenvector_index](const Request& req, Response& res) {
           auto spectrum = find_spectrum(req);
           Mesh coloured = *service.mesh(req.matches[1]);
+          coloured.layout = nullptr;  // the eigenvector's colours, not the input's attributes
           coloured.colors =
               eigenvector_colors(spectrum->basis, eigenvector_index(req, *spectrum)).colors;
           send_glb(req, res, std::move(coloured));

@@ -15,6 +15,7 @@
 #include "lapmesh/filters.h"
 #include "lapmesh/io/basis_file.h"
 #include "lapmesh/io/format.h"
+#include "lapmesh/io/layout.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/report.h"
@@ -26,9 +27,17 @@
 namespace lapmesh::server {
 namespace {
 
+// What a mesh's kept input layout holds in memory (lapmesh/io/layout.h).
+std::size_t layout_bytes(const SourceLayout* layout) {
+  if (!layout) return 0;
+  return layout->glb.size() + sizeof(double) * layout->texcoords.size() +
+         sizeof(int) * (layout->corners.size() + layout->corner_texcoords.size());
+}
+
 std::size_t mesh_bytes(const Mesh& mesh) {
   return sizeof(double) * 3 * (mesh.positions.rows() + mesh.colors.rows() + mesh.normals.rows()) +
-         sizeof(int) * (3 * mesh.triangles.rows() + mesh.input_vertex_ids.rows());
+         sizeof(int) * (3 * mesh.triangles.rows() + mesh.input_vertex_ids.rows()) +
+         layout_bytes(mesh.layout.get());
 }
 
 std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {

@@ -139,3 +139,77 @@ test('filter answers as GLB and Draco GLB', async () => {
   );
   assert.ok(draco.length < plain.length);
 });
+
+// The float values of a (tightly packed, float) accessor of a GLB.
+function accessorFloats(bytes, gltf, index) {
+  const accessor = gltf.accessors[index];
+  const view = gltf.bufferViews[accessor.bufferView];
+  const bin = 20 + bytes.readUInt32LE(12) + 8;
+  const width = { SCALAR: 1, VEC2: 2, VEC3: 3 }[accessor.type];
+  const start = bin + (view.byteOffset ?? 0) + (accessor.byteOffset ?? 0);
+  return Array.from({ length: accessor.count * width }, (_, i) => bytes.readFloatLE(start + 4 * i));
+}
+
+test('a textured GLB keeps its layout, UVs, material and image: mesh.glb and filter answers', async () => {
+  const input = fs.readFileSync(
+    new URL('../data/textured/icosphere_textured.glb', import.meta.url),
+  );
+  const textured = await upload(api, 'icosphere_textured.glb', input);
+  assert.equal(textured.vertices, 42); // welded: 240 split corners
+  const source = gltfJson(input);
+  const sourceUv = accessorFloats(
+    input,
+    source,
+    source.meshes[0].primitives[0].attributes.TEXCOORD_0,
+  );
+  const body = JSON.stringify({ type: 'taubin', iterations: 4 });
+  const expected = (
+    await json(
+      await api(`/api/meshes/${textured.id}/filter`, {
+        method: 'POST',
+        body,
+        headers: { Accept: 'application/json' },
+      }),
+      200,
+    )
+  ).positions;
+  for (const [url, init] of [
+    [`/api/meshes/${textured.id}/mesh.glb`, undefined],
+    [`/api/meshes/${textured.id}/filter`, { method: 'POST', body }],
+  ]) {
+    const bytes = await fetchGlb(url, init);
+    const report = await validateGlb(bytes);
+    assert.equal(report.issues.numErrors, 0, JSON.stringify(report.issues.messages));
+    assert.equal(report.issues.numWarnings, 0, JSON.stringify(report.issues.messages));
+    const gltf = gltfJson(bytes);
+    const primitive = gltf.meshes[0].primitives[0];
+    assert.equal(primitive.material, 0);
+    assert.equal(gltf.materials[0].pbrMetallicRoughness.baseColorTexture.index, 0);
+    assert.equal(gltf.images[0].mimeType, 'image/png');
+    const image = gltf.bufferViews[gltf.images[0].bufferView];
+    const sourceImage = source.bufferViews[source.images[0].bufferView];
+    const bin = (b) => 20 + b.readUInt32LE(12) + 8;
+    assert.deepEqual(
+      bytes.subarray(
+        bin(bytes) + image.byteOffset,
+        bin(bytes) + image.byteOffset + image.byteLength,
+      ),
+      input.subarray(
+        bin(input) + sourceImage.byteOffset,
+        bin(input) + sourceImage.byteOffset + sourceImage.byteLength,
+      ),
+    );
+    assert.deepEqual(accessorFloats(bytes, gltf, primitive.attributes.TEXCOORD_0), sourceUv);
+    // Every split copy of a welded vertex has that vertex's position (the filter's, at float32).
+    const positions = accessorFloats(bytes, gltf, primitive.attributes.POSITION);
+    const welded = accessorFloats(bytes, gltf, primitive.attributes._WELDED_ID);
+    assert.equal(welded.length, 240);
+    assert.equal(new Set(welded).size, 42);
+    if (url.endsWith('filter'))
+      welded.forEach((id, v) =>
+        [0, 1, 2].forEach((c) =>
+          assert.ok(Math.abs(positions[3 * v + c] - expected[id][c]) < 1e-6, `vertex ${v}`),
+        ),
+      );
+  }
+});

@@ -58,6 +58,22 @@ window.lapmesh = {
   normalsDeviation: () => viewer.normalsDeviation(),
   // The view's own pixels (no overlays) as a PNG data URL.
   canvasPng: () => viewer.screenshot(),
+  // A textured input's skins (viewer.setSkins): how many layout vertices they draw, whether they
+  // show, and the largest distance of a layout vertex from its welded vertex (0: no tearing).
+  skins() {
+    if (!viewer.skins) return null;
+    const p = viewer.positions;
+    let vertices = 0,
+      gap = 0;
+    for (const { mesh, ids } of viewer.skins) {
+      const q = mesh.geometry.getAttribute('position').array;
+      vertices += ids.length;
+      ids.forEach((id, v) => {
+        for (let k = 0; k < 3; ++k) gap = Math.max(gap, Math.abs(q[3 * v + k] - p[3 * id + k]));
+      });
+    }
+    return { count: viewer.skins.length, vertices, gap, visible: viewer.skins[0].mesh.visible };
+  },
   // Times n picks at points spread over the view (the raycast alone).
   benchPick(n) {
     const rect = viewer.canvas.getBoundingClientRect();

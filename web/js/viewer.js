@@ -15,6 +15,29 @@ THREE.Mesh.prototype.raycast = acceleratedRaycast;
 // The surface's own colour (sRGB), for vertices not coloured by a map.
 export const BASE_COLOR = new THREE.Color().setRGB(0.86, 0.84, 0.8, THREE.SRGBColorSpace);
 
+// The welded mesh of a GLB written in its input's layout: every layout vertex of `meshes` names
+// its welded vertex in _WELDED_ID (float); answers that mesh's positions and index.
+function weldedFromLayout(meshes) {
+  let count = 0;
+  for (const { geometry } of meshes)
+    for (const id of geometry.getAttribute('_welded_id').array) count = Math.max(count, id + 1);
+  const positions = new Float32Array(3 * count);
+  const index = [];
+  for (const { geometry } of meshes) {
+    const ids = geometry.getAttribute('_welded_id').array;
+    const p = geometry.getAttribute('position').array;
+    ids.forEach((id, v) => id >= 0 && positions.set(p.subarray(3 * v, 3 * v + 3), 3 * id));
+    const corners = geometry.index ? geometry.index.array : ids.map((_, v) => v);
+    for (let f = 0; f + 2 < corners.length; f += 3) {
+      const a = ids[corners[f]],
+        b = ids[corners[f + 1]],
+        c = ids[corners[f + 2]];
+      if (a >= 0 && b >= 0 && c >= 0 && a !== b && b !== c && a !== c) index.push(a, b, c);
+    }
+  }
+  return { positions, index: Uint32Array.from(index) };
+}
+
 // Area-weighted vertex normals of a whole mesh into `normals`; `sum` is a Float64Array scratch of
 // the positions' length.
 function wholeMeshNormals(p, index, normals, sum) {
@@ -210,11 +233,18 @@ export class Viewer {
   // Parses a GLB (the server's mesh.glb) into the view; answers the vertex count.
   async loadGlb(arrayBuffer) {
     const gltf = await this.gltfLoader.parseAsync(arrayBuffer, '');
-    let source = null;
+    const meshes = [];
     gltf.scene.traverse((object) => {
-      if (!source && object.isMesh) source = object.geometry;
+      if (object.isMesh) meshes.push(object);
     });
-    if (!source) throw new Error('the GLB holds no mesh');
+    if (!meshes.length) throw new Error('the GLB holds no mesh');
+    if (meshes[0].geometry.getAttribute('_welded_id')) {
+      const welded = weldedFromLayout(meshes);
+      this.setGeometry(welded.positions, welded.index);
+      this.setSkins(meshes);
+      return this.vertexCount;
+    }
+    const source = meshes[0].geometry;
     this.setGeometry(
       new Float32Array(source.getAttribute('position').array),
       source.index ? source.index.array : null,
@@ -222,7 +252,61 @@ export class Viewer {
     return this.vertexCount;
   }
 
+  // A textured input arrives in its own layout (split vertices, UVs, materials; see
+  // docs/formats.md): the view keeps one vertex per welded vertex for everything else (results,
+  // picking, colours) and draws these skins in its place, their positions put from the welded
+  // ones through each layout vertex's _WELDED_ID.
+  setSkins(meshes) {
+    this.skins = meshes.map((skin) => {
+      const ids = Int32Array.from(skin.geometry.getAttribute('_welded_id').array);
+      skin.geometry.deleteAttribute('_welded_id');
+      skin.matrixAutoUpdate = false;
+      skin.matrix.identity(); // the layout is in scene coordinates already
+      skin.raycast = () => {};
+      this.scene.add(skin);
+      return { mesh: skin, ids };
+    });
+    this.mesh.visible = false; // still picked: the raycaster ignores visibility
+    this.updateSkins();
+  }
+
+  clearSkins() {
+    for (const { mesh } of this.skins ?? []) {
+      this.scene.remove(mesh);
+      mesh.geometry.dispose();
+    }
+    this.skins = null;
+  }
+
+  // The skins' positions and normals from the welded positions.
+  updateSkins() {
+    if (!this.skins) return;
+    const p = this.positions;
+    for (const { mesh, ids } of this.skins) {
+      const position = mesh.geometry.getAttribute('position');
+      const q = position.array;
+      for (let v = 0; v < ids.length; ++v) {
+        if (ids[v] < 0) continue; // a vertex cleaning dropped keeps its place
+        const w = 3 * ids[v];
+        q[3 * v] = p[w];
+        q[3 * v + 1] = p[w + 1];
+        q[3 * v + 2] = p[w + 2];
+      }
+      position.needsUpdate = true;
+      mesh.geometry.computeVertexNormals();
+      mesh.geometry.computeBoundingSphere();
+    }
+  }
+
+  // Colours of results show on the welded mesh; the base colour shows the skins' own materials.
+  showSkins(visible) {
+    if (!this.skins) return;
+    for (const { mesh } of this.skins) mesh.visible = visible;
+    this.mesh.visible = !visible;
+  }
+
   setGeometry(positions, index) {
+    this.clearSkins();
     if (this.mesh) {
       this.scene.remove(this.mesh);
       this.scene.remove(this.wire);
@@ -312,6 +396,7 @@ export class Viewer {
       () => requestIdleCallback(() => this.refitBvh(), { timeout: 1000 }),
       250,
     );
+    this.updateSkins();
     // For bench/bench_page.mjs: where a positions update spends its time.
     this.updateTimings.push(timings);
     if (this.updateTimings.length > 1000) this.updateTimings.shift();
@@ -450,6 +535,7 @@ export class Viewer {
   }
 
   fillColor(color) {
+    this.showSkins(color === BASE_COLOR);
     const colors = this.mesh.geometry.getAttribute('color');
     for (let i = 0; i < colors.count; ++i) colors.setXYZ(i, color.r, color.g, color.b);
     colors.needsUpdate = true;
@@ -458,6 +544,7 @@ export class Viewer {
 
   // colors: Float32Array of linear RGB per vertex.
   setColors(colors) {
+    this.showSkins(false);
     const attribute = this.mesh.geometry.getAttribute('color');
     attribute.array.set(colors);
     attribute.needsUpdate = true;

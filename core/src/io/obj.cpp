@@ -5,6 +5,7 @@
 
 #include "io/formats_internal.h"
 #include "lapmesh/error.h"
+#include "lapmesh/io/layout.h"
 
 namespace lapmesh::io {
 namespace {
@@ -44,9 +45,9 @@ class LineCursor {
 }  // namespace
 
 Mesh read_obj(std::string_view bytes) {
-  std::vector<double> positions, colors;
-  std::vector<int> triangles;
-  std::vector<long> polygon;
+  std::vector<double> positions, colors, texcoords;
+  std::vector<int> triangles, corner_texcoords;
+  std::vector<long> polygon, polygon_texcoords;
   // Sized by a counting pass (cheap next to parsing): grown by doubling, the vectors held up to
   // twice their final size, and the bytes are in memory too.
   std::size_t vertex_lines = 0, face_lines = 0;
@@ -81,9 +82,21 @@ Mesh read_obj(std::string_view bytes) {
       } else if (any_color) {
         colors.insert(colors.end(), {1.0, 1.0, 1.0});
       }
+    } else if (keyword == "vt") {
+      texcoords.push_back(cursor.next_double("u"));
+      const std::string_view v = cursor.next_token();
+      double value = 0.0;
+      if (!v.empty()) {
+        auto [stop, ec] = std::from_chars(v.data(), v.data() + v.size(), value);
+        if (ec != std::errc() || stop != v.data() + v.size())
+          cursor.fail("expected a number for v, found '" + std::string(v) + "'");
+      }
+      texcoords.push_back(value);
     } else if (keyword == "f") {
       polygon.clear();
+      polygon_texcoords.clear();
       const long vertex_count = static_cast<long>(positions.size() / 3);
+      const long texcoord_count = static_cast<long>(texcoords.size() / 2);
       for (std::string_view token = cursor.next_token(); !token.empty();
            token = cursor.next_token()) {
         std::string_view index_text = token.substr(0, token.find('/'));
@@ -99,6 +112,23 @@ Mesh read_obj(std::string_view bytes) {
           cursor.fail("face index " + std::to_string(index) + " out of range (" +
                       std::to_string(vertex_count) + " vertices)");
         polygon.push_back(resolved);
+        // v/vt, v/vt/vn: the vt index, resolved like the vertex index; -1 when absent.
+        long texcoord = -1;
+        const size_t slash = token.find('/');
+        if (slash != std::string_view::npos) {
+          std::string_view vt = token.substr(slash + 1);
+          vt = vt.substr(0, vt.find('/'));
+          if (!vt.empty()) {
+            long value = 0;
+            auto [vt_stop, vt_ec] = std::from_chars(vt.data(), vt.data() + vt.size(), value);
+            texcoord = value > 0 ? value - 1 : texcoord_count + value;
+            if (vt_ec != std::errc() || vt_stop != vt.data() + vt.size() || value == 0 ||
+                texcoord < 0 || texcoord >= texcoord_count)
+              cursor.fail("texture coordinate index '" + std::string(vt) + "' out of range (" +
+                          std::to_string(texcoord_count) + " vt lines)");
+          }
+        }
+        polygon_texcoords.push_back(texcoord);
       }
       if (polygon.size() < 3)
         cursor.fail("a face needs at least 3 vertices, found " + std::to_string(polygon.size()));
@@ -106,8 +136,14 @@ Mesh read_obj(std::string_view bytes) {
         triangles.insert(triangles.end(),
                          {static_cast<int>(polygon[0]), static_cast<int>(polygon[k]),
                           static_cast<int>(polygon[k + 1])});
+      for (size_t k = 1; k + 1 < polygon.size(); ++k)
+        corner_texcoords.insert(
+            corner_texcoords.end(),
+            {static_cast<int>(polygon_texcoords[0]), static_cast<int>(polygon_texcoords[k]),
+             static_cast<int>(polygon_texcoords[k + 1])});
     }
-    // Other statements (vn, vt, g, o, s, usemtl, mtllib, comments) carry nothing we use.
+    // Other statements (vn, g, o, s, usemtl, mtllib, comments) carry nothing we use: normals
+    // of results are recomputed by whoever draws them.
   }
 
   Mesh mesh;
@@ -119,6 +155,16 @@ Mesh read_obj(std::string_view bytes) {
   if (any_color)
     mesh.colors =
         Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(colors.data(), n, 3);
+  if (!texcoords.empty()) {
+    auto layout = std::make_shared<SourceLayout>();
+    layout->vertex_count = mesh.vertex_count();
+    layout->texcoords = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(
+        texcoords.data(), static_cast<Eigen::Index>(texcoords.size() / 2), 2);
+    layout->corners = mesh.triangles;
+    layout->corner_texcoords = Eigen::Map<Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>>(
+        corner_texcoords.data(), mesh.face_count(), 3);
+    mesh.layout = std::move(layout);
+  }
   return mesh;
 }
 
@@ -136,10 +182,37 @@ std::string write_obj(const Mesh& mesh) {
                                   mesh.positions(v, 0), mesh.positions(v, 1), mesh.positions(v, 2));
     out.append(buffer, static_cast<size_t>(len));
   }
-  for (int f = 0; f < mesh.face_count(); ++f) {
-    int len = std::snprintf(buffer, sizeof buffer, "f %d %d %d\n", mesh.triangles(f, 0) + 1,
-                            mesh.triangles(f, 1) + 1, mesh.triangles(f, 2) + 1);
+  const Eigen::VectorXi ids = mesh.layout && mesh.layout->texcoords.rows() > 0
+                                  ? layout_vertex_ids(mesh)
+                                  : Eigen::VectorXi();
+  if (ids.size() == 0) {
+    for (int f = 0; f < mesh.face_count(); ++f) {
+      int len = std::snprintf(buffer, sizeof buffer, "f %d %d %d\n", mesh.triangles(f, 0) + 1,
+                              mesh.triangles(f, 1) + 1, mesh.triangles(f, 2) + 1);
+      out.append(buffer, static_cast<size_t>(len));
+    }
+    return out;
+  }
+  // The input's vt and its faces' corners, on the mesh's vertices: a face that welding or
+  // cleaning collapsed is left out, as the mesh leaves it out.
+  const SourceLayout& layout = *mesh.layout;
+  for (Eigen::Index t = 0; t < layout.texcoords.rows(); ++t) {
+    int len = std::snprintf(buffer, sizeof buffer, "vt %.17g %.17g\n", layout.texcoords(t, 0),
+                            layout.texcoords(t, 1));
     out.append(buffer, static_cast<size_t>(len));
+  }
+  for (Eigen::Index f = 0; f < layout.corners.rows(); ++f) {
+    int v[3];
+    for (int k = 0; k < 3; ++k) v[k] = ids[layout.corners(f, k)];
+    if (v[0] < 0 || v[1] < 0 || v[2] < 0 || v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) continue;
+    out += 'f';
+    for (int k = 0; k < 3; ++k) {
+      const int t = layout.corner_texcoords(f, k);
+      int len = t >= 0 ? std::snprintf(buffer, sizeof buffer, " %d/%d", v[k] + 1, t + 1)
+                       : std::snprintf(buffer, sizeof buffer, " %d", v[k] + 1);
+      out.append(buffer, static_cast<size_t>(len));
+    }
+    out += '\n';
   }
   return out;
 }

@@ -207,6 +207,7 @@ Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld)
     for (int k = 0; k < 3; ++k)
       out.triangles(i, k) = new_id[target[mesh.triangles(kept_faces[i], k)]];
   out.input_vertex_ids.resize(n);
+  out.layout = mesh.layout;
   int welded = 0;
   for (int v = 0; v < n; ++v) {
     out.input_vertex_ids[v] = new_id[target[v]];

@@ -1,25 +1,19 @@
-// glTF 2.0 (JSON and GLB) through tinygltf; KHR_draco_mesh_compression through Draco.
-#include <tiny_gltf.h>
-
-#include <cfloat>
+// glTF 2.0 (JSON and GLB) reading through tinygltf; KHR_draco_mesh_compression through Draco.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
-#include <nlohmann/json.hpp>
-#include <sstream>
+#include <memory>
 #include <vector>
 
 #include "io/formats_internal.h"
+#include "io/glb_container.h"
+#include "io/gltf_internal.h"
 #include "lapmesh/error.h"
-#include "lapmesh/normals.h"
+#include "lapmesh/io/layout.h"
 
 namespace lapmesh::io {
 namespace {
-
-constexpr const char* kDracoExtension = "KHR_draco_mesh_compression";
-
-// ---------------------------------------------------------------------------------------------
-// Reading
 
 // Uploads must be self-contained: no glTF may make the reader open files on this machine. The
 // callbacks refuse every file and remember the first name asked for, for the error message.
@@ -42,9 +36,15 @@ bool refuse_read(std::vector<unsigned char>*, std::string* err, const std::strin
 bool refuse_write(std::string*, const std::string&, const std::vector<unsigned char>&, void*) {
   return false;
 }
-// Images are irrelevant to the geometry: skip decoding them.
-bool skip_image(tinygltf::Image*, const int, std::string*, std::string*, int, int,
-                const unsigned char*, int, void*) {
+// Images are not decoded (the page's browser decodes them): their encoded bytes are kept for the
+// layout. Called for images in bufferViews and in data: URIs alike.
+bool keep_image_bytes(tinygltf::Image*, const int index, std::string*, std::string*, int, int,
+                      const unsigned char* bytes, int size, void* user) {
+  auto* images = static_cast<std::vector<std::string>*>(user);
+  if (index < 0) return true;
+  if (images->size() <= static_cast<size_t>(index)) images->resize(static_cast<size_t>(index) + 1);
+  (*images)[static_cast<size_t>(index)].assign(reinterpret_cast<const char*>(bytes),
+                                               static_cast<size_t>(size));
   return true;
 }
 
@@ -77,60 +77,10 @@ void check_json_depth(std::string_view json, const char* what) {
   }
 }
 
-// The JSON text of a glTF file: all of it, or a GLB's JSON chunk (as far as the header's length
-// lies within the bytes; tinygltf judges the header).
-std::string_view json_text(std::string_view bytes, bool binary) {
-  if (!binary) return bytes;
-  if (bytes.size() < 20) return {};
-  uint32_t json_length = 0;
-  std::memcpy(&json_length, bytes.data() + 12, 4);
-  return bytes.substr(20, json_length);
-}
-
-// tinygltf 2.7 rejects an indices accessor without a bufferView, which is exactly how
-// KHR_draco_mesh_compression primitives are written (the indices come from the Draco payload).
-// Such primitives are decoded from the payload alone, so their "indices" are dropped before
-// tinygltf parses the JSON. Returns the bytes to parse: the input itself when nothing changes.
-std::string without_draco_indices(std::string_view bytes, bool binary) {
-  std::string_view json = bytes;
-  uint32_t json_length = 0;
-  if (binary) {
-    if (bytes.size() < 20) return std::string(bytes);
-    std::memcpy(&json_length, bytes.data() + 12, 4);
-    if (json_length > bytes.size() - 20) return std::string(bytes);
-    json = bytes.substr(20, json_length);
-  }
-  if (json.find(kDracoExtension) == std::string_view::npos) return std::string(bytes);
-  nlohmann::json document = nlohmann::json::parse(json, nullptr, false);
-  if (document.is_discarded() || !document.is_object() || !document.contains("meshes") ||
-      !document["meshes"].is_array())
-    return std::string(bytes);  // let tinygltf report the problem
-  for (auto& mesh : document["meshes"]) {
-    if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array())
-      continue;
-    for (auto& primitive : mesh["primitives"])
-      if (primitive.is_object() && primitive.contains("extensions") &&
-          primitive["extensions"].is_object() && primitive["extensions"].contains(kDracoExtension))
-        primitive.erase("indices");
-  }
-  std::string patched = document.dump();
-  if (!binary) return patched;
-  patched.resize((patched.size() + 3) / 4 * 4, ' ');
-  std::string out(bytes.substr(0, 12));
-  const uint32_t chunk_length = static_cast<uint32_t>(patched.size());
-  out.append(reinterpret_cast<const char*>(&chunk_length), 4);
-  out.append(bytes.substr(16, 4));  // chunk type "JSON"
-  out += patched;
-  const size_t rest = 20 + ((static_cast<size_t>(json_length) + 3) / 4 * 4);
-  if (rest < bytes.size()) out.append(bytes.substr(rest));
-  const uint32_t total = static_cast<uint32_t>(out.size());
-  std::memcpy(out.data() + 8, &total, 4);
-  return out;
-}
-
 class GltfReader {
  public:
-  GltfReader(const tinygltf::Model& model, const char* what) : model_(model), what_(what) {}
+  GltfReader(const tinygltf::Model& model, const std::vector<std::string>& images, const char* what)
+      : model_(model), images_(images), what_(what) {}
 
   Mesh read() {
     if (model_.scenes.empty()) {
@@ -156,6 +106,12 @@ class GltfReader {
     if (any_color_)
       mesh.colors = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(
           colors_.data(), n, 3);
+    if (worth_a_layout_) {
+      auto layout = std::make_shared<SourceLayout>();
+      layout->glb = layout_glb();
+      layout->vertex_count = mesh.vertex_count();
+      mesh.layout = std::move(layout);
+    }
     return mesh;
   }
 
@@ -373,6 +329,7 @@ class GltfReader {
       colors_.insert(colors_.end(), static_cast<size_t>(part.positions.rows()) * 3, 1.0);
     }
 
+    const size_t first_index = triangles_.size();
     // A mirroring transform turns counter-clockwise faces clockwise: swap two corners back.
     const bool mirrored = transform.topLeftCorner<3, 3>().determinant() < 0;
     auto add_triangle = [&](uint64_t a, uint64_t b, uint64_t c) {
@@ -393,6 +350,18 @@ class GltfReader {
       for (size_t i = 1; i + 1 < indices.size(); ++i)
         add_triangle(indices[0], indices[i], indices[i + 1]);
     }
+    LayoutPrimitive kept{primitive.material,
+                         base,
+                         static_cast<int>(vertex_count),
+                         first_index,
+                         triangles_.size() - first_index,
+                         {}};
+    if (draco == primitive.extensions.end())
+      for (const auto& [name, accessor] : primitive.attributes)
+        if (name.rfind("TEXCOORD_", 0) == 0 || name.rfind("COLOR_", 0) == 0)
+          kept.attributes.emplace_back(name, accessor);
+    if (kept.material >= 0 || !kept.attributes.empty()) worth_a_layout_ = true;
+    layout_.push_back(std::move(kept));
   }
 
   Mesh draco_part(const tinygltf::Value& extension) const {
@@ -431,112 +400,182 @@ class GltfReader {
     }
   }
 
+  // ---- the layout: the input flattened into one GLB (lapmesh/io/layout.h) ----
+
+  // One triangle primitive as read: its material, its vertices [base, base + vertex_count) and
+  // triangles (index_count ints of triangles_ from first_index), its TEXCOORD_n and COLOR_n.
+  struct LayoutPrimitive {
+    int material;
+    int base;
+    int vertex_count;
+    size_t first_index;
+    size_t index_count;
+    std::vector<std::pair<std::string, int>> attributes;
+  };
+
+  // An attribute of a layout primitive as float32 values (components per vertex), checked.
+  std::vector<float> attribute_values(const LayoutPrimitive& primitive, const std::string& name,
+                                      int accessor, int& components) const {
+    const View view = accessor_view(accessor, name.c_str());
+    const bool color = name.rfind("COLOR_", 0) == 0;
+    if (view.count != static_cast<size_t>(primitive.vertex_count) ||
+        (color ? view.components != 3 && view.components != 4 : view.components != 2))
+      fail(name + " must be " + (color ? "VEC3 or VEC4" : "VEC2") + " with one entry per vertex");
+    components = view.components;
+    std::vector<float> values(view.count * static_cast<size_t>(components));
+    for (size_t v = 0; v < view.count; ++v)
+      for (int k = 0; k < components; ++k) {
+        double value = component(view, v, k);
+        if (!std::isfinite(value))
+          fail(name + " has a non-finite value at vertex " + std::to_string(v));
+        if (color) value = std::clamp(value, 0.0, 1.0);
+        values[v * components + k] = static_cast<float>(value);
+      }
+    return values;
+  }
+
+  void check_index(int index, size_t count, const std::string& what) const {
+    if (index < -1 || index >= static_cast<int>(count))
+      fail(what + " " + std::to_string(index) + " out of range (" + std::to_string(count) + ")");
+  }
+
+  // Materials refer to textures, textures to images and samplers: every reference is checked
+  // here, so that the layout never holds one a viewer would follow out of range.
+  void check_references() const {
+    for (const tinygltf::Material& material : model_.materials) {
+      const auto& pbr = material.pbrMetallicRoughness;
+      for (int texture : {pbr.baseColorTexture.index, pbr.metallicRoughnessTexture.index,
+                          material.normalTexture.index, material.occlusionTexture.index,
+                          material.emissiveTexture.index})
+        check_index(texture, model_.textures.size(), "a material's texture");
+    }
+    for (const tinygltf::Texture& texture : model_.textures) {
+      check_index(texture.source, model_.images.size(), "a texture's image");
+      check_index(texture.sampler, model_.samplers.size(), "a texture's sampler");
+    }
+  }
+
+  std::string layout_glb() const {
+    check_references();
+    GlbBuilder glb;
+    tinygltf::Model& out = glb.model();
+    out.materials = model_.materials;
+    out.textures = model_.textures;
+    out.samplers = model_.samplers;
+    for (const std::string& name : model_.extensionsUsed)
+      if (name != kDracoExtension) out.extensionsUsed.push_back(name);
+    for (const std::string& name : model_.extensionsRequired)
+      if (name != kDracoExtension) out.extensionsRequired.push_back(name);
+    for (size_t i = 0; i < model_.images.size(); ++i) {
+      const std::string bytes = i < images_.size() ? images_[i] : std::string();
+      tinygltf::Image image;
+      image.name = model_.images[i].name;
+      image.mimeType = image_type(bytes, i);
+      image.bufferView = glb.add_view(bytes.data(), bytes.size(), 0);
+      out.images.push_back(std::move(image));
+    }
+    std::vector<tinygltf::Primitive> primitives;
+    for (const LayoutPrimitive& kept : layout_) {
+      tinygltf::Primitive primitive;
+      check_index(kept.material, model_.materials.size(), "a primitive's material");
+      primitive.material = kept.material;
+      const size_t n = static_cast<size_t>(kept.vertex_count);
+      std::vector<float> positions(3 * n);
+      std::vector<double> min(3, std::numeric_limits<double>::infinity());
+      std::vector<double> max(3, -std::numeric_limits<double>::infinity());
+      for (size_t i = 0; i < 3 * n; ++i) {
+        positions[i] = static_cast<float>(positions_[3 * static_cast<size_t>(kept.base) + i]);
+        min[i % 3] = std::min(min[i % 3], static_cast<double>(positions[i]));
+        max[i % 3] = std::max(max[i % 3], static_cast<double>(positions[i]));
+      }
+      primitive.attributes["POSITION"] = glb.add_accessor(
+          glb.add_view(positions.data(), positions.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
+          TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n, min, max);
+      for (const auto& [name, accessor] : kept.attributes) {
+        int components = 0;
+        const std::vector<float> values = attribute_values(kept, name, accessor, components);
+        primitive.attributes[name] = glb.add_accessor(
+            glb.add_view(values.data(), values.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
+            TINYGLTF_COMPONENT_TYPE_FLOAT,
+            components == 2   ? TINYGLTF_TYPE_VEC2
+            : components == 3 ? TINYGLTF_TYPE_VEC3
+                              : TINYGLTF_TYPE_VEC4,
+            n);
+      }
+      std::vector<uint32_t> indices(kept.index_count);
+      for (size_t i = 0; i < kept.index_count; ++i)
+        indices[i] = static_cast<uint32_t>(triangles_[kept.first_index + i] - kept.base);
+      if (indices.empty()) continue;  // a strip or fan of fewer than three indices
+      primitive.indices = glb.add_accessor(
+          glb.add_view(indices.data(), indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
+          TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, indices.size());
+      primitives.push_back(std::move(primitive));
+    }
+    return glb.finish(std::move(primitives));
+  }
+
+  // The MIME type of image i, PNG or JPEG (what glTF 2.0 allows without extensions), from its
+  // bytes; refuses other data and images larger than a viewer should be asked to decode.
+  std::string image_type(const std::string& bytes, size_t i) const {
+    const std::string name = "image " + std::to_string(i);
+    auto u8 = [&](size_t at) {
+      return static_cast<unsigned>(static_cast<unsigned char>(bytes[at]));
+    };
+    auto check_size = [&](unsigned width, unsigned height) {
+      if (width == 0 || height == 0 || width > kMaxImageSide || height > kMaxImageSide)
+        fail(name + " is " + std::to_string(width) + " x " + std::to_string(height) +
+             " pixels; images may have at most " + std::to_string(kMaxImageSide) +
+             " pixels a side");
+    };
+    if (bytes.size() >= 24 && bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0) {
+      check_size(u8(16) << 24 | u8(17) << 16 | u8(18) << 8 | u8(19),
+                 u8(20) << 24 | u8(21) << 16 | u8(22) << 8 | u8(23));
+      return "image/png";
+    }
+    if (bytes.size() >= 4 && u8(0) == 0xFF && u8(1) == 0xD8) {
+      // The frame header (SOFn, n != 4, 8, 12) holds the size; segments before it are skipped.
+      for (size_t at = 2; at + 9 < bytes.size();) {
+        if (u8(at) != 0xFF) break;
+        const unsigned marker = u8(at + 1);
+        const size_t length = u8(at + 2) << 8 | u8(at + 3);
+        if (marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
+            marker != 0xCC) {
+          check_size(u8(at + 7) << 8 | u8(at + 8), u8(at + 5) << 8 | u8(at + 6));
+          return "image/jpeg";
+        }
+        at += 2 + length;
+      }
+      fail(name + " is a JPEG without a frame header");
+    }
+    fail(name + (bytes.empty() ? " has no data" : " is neither PNG nor JPEG"));
+  }
+
+  static constexpr unsigned kMaxImageSide = 16384;
+
   const tinygltf::Model& model_;
+  const std::vector<std::string>& images_;
   const char* what_;
+  std::vector<LayoutPrimitive> layout_;
+  bool worth_a_layout_ = false;
   std::vector<double> positions_, colors_;
   std::vector<int> triangles_;
   bool any_color_ = false;
   int primitives_seen_ = 0;
 };
 
-// ---------------------------------------------------------------------------------------------
-// Writing
-
-class GlbBuilder {
- public:
-  GlbBuilder() {
-    model_.asset.version = "2.0";
-    model_.asset.generator = "lapmesh";
-    model_.buffers.emplace_back();
-  }
-
-  // Appends bytes as a new bufferView (4-byte aligned, as accessors require); returns its index.
-  int add_view(const void* data, size_t size, int target) {
-    std::vector<unsigned char>& bytes = model_.buffers[0].data;
-    bytes.resize((bytes.size() + 3) / 4 * 4, 0);
-    tinygltf::BufferView view;
-    view.buffer = 0;
-    view.byteOffset = bytes.size();
-    view.byteLength = size;
-    view.target = target;
-    const auto* begin = static_cast<const unsigned char*>(data);
-    bytes.insert(bytes.end(), begin, begin + size);
-    model_.bufferViews.push_back(view);
-    return static_cast<int>(model_.bufferViews.size() - 1);
-  }
-
-  int add_accessor(int view, int component_type, int type, size_t count,
-                   std::vector<double> min = {}, std::vector<double> max = {}) {
-    tinygltf::Accessor accessor;
-    accessor.bufferView = view;
-    accessor.componentType = component_type;
-    accessor.type = type;
-    accessor.count = count;
-    accessor.minValues = std::move(min);
-    accessor.maxValues = std::move(max);
-    model_.accessors.push_back(accessor);
-    return static_cast<int>(model_.accessors.size() - 1);
-  }
-
-  std::string finish(tinygltf::Primitive primitive) {
-    primitive.mode = TINYGLTF_MODE_TRIANGLES;
-    tinygltf::Mesh mesh;
-    mesh.primitives.push_back(std::move(primitive));
-    model_.meshes.push_back(std::move(mesh));
-    tinygltf::Node node;
-    node.mesh = 0;
-    model_.nodes.push_back(node);
-    tinygltf::Scene scene;
-    scene.nodes.push_back(0);
-    model_.scenes.push_back(scene);
-    model_.defaultScene = 0;
-    model_.buffers[0].data.resize((model_.buffers[0].data.size() + 3) / 4 * 4, 0);
-    std::ostringstream out;
-    tinygltf::TinyGLTF writer;
-    if (!writer.WriteGltfSceneToStream(&model_, out, false, true))
-      throw ParameterError("GLB: writing failed");
-    return std::move(out).str();
-  }
-
-  tinygltf::Model& model() { return model_; }
-
- private:
-  tinygltf::Model model_;
-};
-
-std::vector<float> to_float(const Eigen::MatrixX3d& values) {
-  std::vector<float> out(static_cast<size_t>(values.size()));
-  for (Eigen::Index v = 0; v < values.rows(); ++v)
-    for (int k = 0; k < 3; ++k)
-      out[static_cast<size_t>(v) * 3 + k] = static_cast<float>(values(v, k));
-  return out;
-}
-
-// The mesh's own normals where they are usable unit vectors, computed ones elsewhere; rounded
-// to float32 and renormalised so that viewers and the validator see unit length.
-Eigen::MatrixX3d normals_to_write(const Mesh& mesh) {
-  Eigen::MatrixX3d normals = vertex_normals(mesh.positions, mesh.triangles);
-  if (mesh.normals.rows() == mesh.vertex_count())
-    for (int v = 0; v < mesh.vertex_count(); ++v) {
-      const double length = mesh.normals.row(v).norm();
-      if (std::isfinite(length) && length > 1e-12) normals.row(v) = mesh.normals.row(v) / length;
-    }
-  return normals;
-}
-
 }  // namespace
 
-Mesh read_gltf(std::string_view bytes, bool binary) {
-  const char* what = binary ? "GLB" : "glTF";
+void load_gltf_model(std::string_view bytes, bool binary, const char* what, tinygltf::Model& model,
+                     std::vector<std::string>& images) {
   if (bytes.size() > std::numeric_limits<unsigned int>::max())
     throw InputError(std::string(what) + ": file too large");
   tinygltf::TinyGLTF loader;
   ExternalFiles external;
   loader.SetFsCallbacks({refuse_file_exists, keep_path, refuse_read, refuse_write, &external});
-  loader.SetImageLoader(skip_image, nullptr);
-  tinygltf::Model model;
+  images.clear();
+  loader.SetImageLoader(keep_image_bytes, &images);
   std::string error, warning;
-  check_json_depth(json_text(bytes, binary), what);
+  check_json_depth(binary ? split_glb(bytes).json : bytes, what);
   const std::string parsed = without_draco_indices(bytes, binary);
   const bool ok =
       binary ? loader.LoadBinaryFromMemory(&model, &error, &warning,
@@ -551,95 +590,14 @@ Mesh read_gltf(std::string_view bytes, bool binary) {
     while (!error.empty() && (error.back() == '\n' || error.back() == ' ')) error.pop_back();
     throw InputError(std::string(what) + ": " + (error.empty() ? "cannot parse the file" : error));
   }
-  return GltfReader(model, what).read();
 }
 
-std::string write_glb(const Mesh& mesh, const WriteOptions& options) {
-  if (mesh.vertex_count() == 0 || mesh.face_count() == 0)
-    throw ParameterError("GLB: cannot write a mesh without vertices or faces");
-  for (Eigen::Index v = 0; v < mesh.positions.rows(); ++v)
-    for (int k = 0; k < 3; ++k)
-      if (!(std::abs(mesh.positions(v, k)) <= FLT_MAX))
-        throw ParameterError("GLB: vertex " + std::to_string(v) + " has coordinate " +
-                             std::to_string(mesh.positions(v, k)) + " outside float32's range");
-  const Eigen::MatrixX3d normals = normals_to_write(mesh);
-  const bool colored = mesh.colors.rows() == mesh.vertex_count();
-  Eigen::MatrixX3d colors;
-  if (colored) colors = mesh.colors.cwiseMax(0.0).cwiseMin(1.0);
-
-  GlbBuilder glb;
-  const size_t n = static_cast<size_t>(mesh.vertex_count());
-  const std::vector<float> positions = to_float(mesh.positions);
-  std::vector<double> min(3, std::numeric_limits<double>::infinity());
-  std::vector<double> max(3, -std::numeric_limits<double>::infinity());
-  tinygltf::Primitive primitive;
-
-  if (options.draco) {
-    DracoAttributeIds ids;
-    Mesh quantised_source = mesh;
-    quantised_source.colors = colors;
-    const std::string payload =
-        encode_draco(quantised_source, normals, options.position_bits, &ids);
-    // min/max must describe the decoded (quantised) positions.
-    const Mesh decoded = decode_draco(payload, ids);
-    for (Eigen::Index v = 0; v < decoded.positions.rows(); ++v)
-      for (int k = 0; k < 3; ++k) {
-        const double value = static_cast<float>(decoded.positions(v, k));
-        min[k] = std::min(min[k], value);
-        max[k] = std::max(max[k], value);
-      }
-    const int view = glb.add_view(payload.data(), payload.size(), 0);
-    const size_t points = static_cast<size_t>(decoded.positions.rows());
-    tinygltf::Value::Object attribute_ids;
-    primitive.attributes["POSITION"] =
-        glb.add_accessor(-1, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, points, min, max);
-    attribute_ids["POSITION"] = tinygltf::Value(ids.position);
-    primitive.attributes["NORMAL"] =
-        glb.add_accessor(-1, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, points);
-    attribute_ids["NORMAL"] = tinygltf::Value(ids.normal);
-    if (colored) {
-      primitive.attributes["COLOR_0"] =
-          glb.add_accessor(-1, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, points);
-      attribute_ids["COLOR_0"] = tinygltf::Value(ids.color);
-    }
-    primitive.indices =
-        glb.add_accessor(-1, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
-                         static_cast<size_t>(decoded.triangles.size()));
-    tinygltf::Value::Object extension;
-    extension["bufferView"] = tinygltf::Value(view);
-    extension["attributes"] = tinygltf::Value(attribute_ids);
-    primitive.extensions[kDracoExtension] = tinygltf::Value(extension);
-    glb.model().extensionsUsed.push_back(kDracoExtension);
-    glb.model().extensionsRequired.push_back(kDracoExtension);
-    return glb.finish(std::move(primitive));
-  }
-
-  for (size_t v = 0; v < n; ++v)
-    for (int k = 0; k < 3; ++k) {
-      min[k] = std::min(min[k], static_cast<double>(positions[v * 3 + k]));
-      max[k] = std::max(max[k], static_cast<double>(positions[v * 3 + k]));
-    }
-  const std::vector<float> normal_values = to_float(normals);
-  std::vector<uint32_t> indices(static_cast<size_t>(mesh.triangles.size()));
-  for (int f = 0; f < mesh.face_count(); ++f)
-    for (int k = 0; k < 3; ++k)
-      indices[static_cast<size_t>(f) * 3 + k] = static_cast<uint32_t>(mesh.triangles(f, k));
-  primitive.attributes["POSITION"] = glb.add_accessor(
-      glb.add_view(positions.data(), positions.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-      TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n, min, max);
-  primitive.attributes["NORMAL"] = glb.add_accessor(
-      glb.add_view(normal_values.data(), normal_values.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-      TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n);
-  if (colored) {
-    const std::vector<float> color_values = to_float(colors);
-    primitive.attributes["COLOR_0"] = glb.add_accessor(
-        glb.add_view(color_values.data(), color_values.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n);
-  }
-  primitive.indices = glb.add_accessor(
-      glb.add_view(indices.data(), indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
-      TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, indices.size());
-  return glb.finish(std::move(primitive));
+Mesh read_gltf(std::string_view bytes, bool binary) {
+  const char* what = binary ? "GLB" : "glTF";
+  tinygltf::Model model;
+  std::vector<std::string> images;
+  load_gltf_model(bytes, binary, what, model, images);
+  return GltfReader(model, images, what).read();
 }
 
 }  // namespace lapmesh::io

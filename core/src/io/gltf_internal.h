@@ -1,0 +1,110 @@
+#pragma once
+// What the glTF reader (gltf_read.cpp), writer (gltf_write.cpp) and Draco patching
+// (gltf_draco.cpp) share.
+#include <tiny_gltf.h>
+
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "lapmesh/error.h"
+
+namespace lapmesh::io {
+
+inline constexpr const char* kDracoExtension = "KHR_draco_mesh_compression";
+
+// tinygltf 2.7 rejects an indices accessor without a bufferView, which is exactly how
+// KHR_draco_mesh_compression primitives are written (the indices come from the Draco payload).
+// Returns the bytes with such primitives' "indices" dropped: the input itself when nothing changes.
+std::string without_draco_indices(std::string_view bytes, bool binary);
+
+// Parses glTF (binary = false) or GLB bytes into model without opening any file and without
+// decoding images: each image's encoded bytes are returned in images (by image index; empty for
+// an image without data). Throws InputError naming `what` for anything unreadable.
+void load_gltf_model(std::string_view bytes, bool binary, const char* what, tinygltf::Model& model,
+                     std::vector<std::string>& images);
+
+// The model as GLB bytes (its buffer 0 becomes the BIN chunk).
+inline std::string write_model(tinygltf::Model& model) {
+  std::ostringstream out;
+  tinygltf::TinyGLTF writer;
+  if (!writer.WriteGltfSceneToStream(&model, out, false, true))
+    throw ParameterError("GLB: writing failed");
+  return std::move(out).str();
+}
+
+// Appends bytes to buffer 0 as a new bufferView (4-byte aligned, as accessors require); returns
+// its index.
+inline int append_view(tinygltf::Model& model, const void* data, size_t size, int target) {
+  std::vector<unsigned char>& bytes = model.buffers[0].data;
+  bytes.resize((bytes.size() + 3) / 4 * 4, 0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = bytes.size();
+  view.byteLength = size;
+  view.target = target;
+  const auto* begin = static_cast<const unsigned char*>(data);
+  bytes.insert(bytes.end(), begin, begin + size);
+  model.bufferViews.push_back(view);
+  return static_cast<int>(model.bufferViews.size() - 1);
+}
+
+inline int append_accessor(tinygltf::Model& model, int view, int component_type, int type,
+                           size_t count, std::vector<double> min = {},
+                           std::vector<double> max = {}) {
+  tinygltf::Accessor accessor;
+  accessor.bufferView = view;
+  accessor.componentType = component_type;
+  accessor.type = type;
+  accessor.count = count;
+  accessor.minValues = std::move(min);
+  accessor.maxValues = std::move(max);
+  model.accessors.push_back(accessor);
+  return static_cast<int>(model.accessors.size() - 1);
+}
+
+// Builds a GLB of one node and one mesh.
+class GlbBuilder {
+ public:
+  GlbBuilder() {
+    model_.asset.version = "2.0";
+    model_.asset.generator = "lapmesh";
+    model_.buffers.emplace_back();
+  }
+
+  int add_view(const void* data, size_t size, int target) {
+    return append_view(model_, data, size, target);
+  }
+  int add_accessor(int view, int component_type, int type, size_t count,
+                   std::vector<double> min = {}, std::vector<double> max = {}) {
+    return append_accessor(model_, view, component_type, type, count, std::move(min),
+                           std::move(max));
+  }
+
+  // The GLB of one node holding one mesh of these triangle primitives.
+  std::string finish(std::vector<tinygltf::Primitive> primitives) {
+    tinygltf::Mesh mesh;
+    for (tinygltf::Primitive& primitive : primitives) {
+      primitive.mode = TINYGLTF_MODE_TRIANGLES;
+      mesh.primitives.push_back(std::move(primitive));
+    }
+    model_.meshes.push_back(std::move(mesh));
+    tinygltf::Node node;
+    node.mesh = 0;
+    model_.nodes.push_back(node);
+    tinygltf::Scene scene;
+    scene.nodes.push_back(0);
+    model_.scenes.push_back(scene);
+    model_.defaultScene = 0;
+    model_.buffers[0].data.resize((model_.buffers[0].data.size() + 3) / 4 * 4, 0);
+    return write_model(model_);
+  }
+
+  tinygltf::Model& model() { return model_; }
+
+ private:
+  tinygltf::Model model_;
+};
+
+}  // namespace lapmesh::io

@@ -1,0 +1,203 @@
+// The input's vertex layout and attributes survive a round trip (lapmesh/io/layout.h): a textured
+// GLB keeps its UVs, material and image, every split copy of a welded vertex gets that vertex's new
+// position; an OBJ keeps its vt indices.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "io_support.h"
+#include "lapmesh/clean.h"
+#include "lapmesh/io/layout.h"
+#include "lapmesh/io/write_mesh.h"
+
+namespace lapmesh {
+namespace {
+
+const std::string kTextured =
+    std::string(LAPMESH_TEST_DATA_DIR) + "/textured/icosphere_textured.glb";
+
+// A GLB's JSON and BIN chunks.
+struct Glb {
+  nlohmann::json json;
+  std::string bin;
+};
+
+Glb split(const std::string& bytes) {
+  uint32_t json_length = 0, bin_length = 0;
+  std::memcpy(&json_length, bytes.data() + 12, 4);
+  std::memcpy(&bin_length, bytes.data() + 20 + json_length, 4);
+  return {nlohmann::json::parse(bytes.substr(20, json_length)),
+          bytes.substr(28 + json_length, bin_length)};
+}
+
+// The float values of a (tightly packed, float) accessor.
+std::vector<float> floats_of(const Glb& glb, int accessor) {
+  const auto& a = glb.json["accessors"][accessor];
+  const auto& view = glb.json["bufferViews"][a["bufferView"].get<int>()];
+  const size_t offset = view.value("byteOffset", 0) + a.value("byteOffset", 0);
+  static const std::map<std::string, int> components{{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}};
+  std::vector<float> out(a["count"].get<size_t>() * components.at(a["type"]));
+  std::memcpy(out.data(), glb.bin.data() + offset, out.size() * 4);
+  return out;
+}
+
+std::string image_bytes(const Glb& glb) {
+  const auto& view = glb.json["bufferViews"][glb.json["images"][0]["bufferView"].get<int>()];
+  return glb.bin.substr(view.value("byteOffset", 0), view["byteLength"].get<size_t>());
+}
+
+TEST(Layout, TexturedGlbKeepsUvsMaterialImageAndSplitCopiesMoveTogether) {
+  const std::string input = read_file_bytes(kTextured);
+  const Mesh raw = read_mesh(input, "in.glb");
+  ASSERT_EQ(raw.vertex_count(), 240);  // flat-shaded: every corner its own vertex
+  ASSERT_TRUE(raw.layout);
+  const Mesh welded = clean_mesh(raw);
+  ASSERT_EQ(welded.vertex_count(), 42);  // the icosphere's vertices
+  ASSERT_TRUE(welded.layout);
+
+  // New positions per welded vertex, each one different.
+  Mesh moved = welded;
+  for (int v = 0; v < moved.vertex_count(); ++v) moved.positions.row(v) *= 1.5 + 0.01 * v;
+  const std::string output = write_mesh(moved, MeshFormat::glb);
+
+  const Glb in = split(input), out = split(output);
+  ASSERT_EQ(out.json["meshes"][0]["primitives"].size(), 1u);
+  const auto& primitive = out.json["meshes"][0]["primitives"][0];
+  EXPECT_EQ(primitive["material"], 0);
+  EXPECT_EQ(out.json["materials"][0]["name"], "checker");
+  EXPECT_EQ(out.json["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"], 0);
+  EXPECT_EQ(out.json["textures"][0]["source"], 0);
+  EXPECT_EQ(out.json["samplers"][0]["magFilter"], 9728);
+  EXPECT_EQ(out.json["images"][0]["mimeType"], "image/png");
+  EXPECT_EQ(image_bytes(out), image_bytes(in));
+  const auto& in_primitive = in.json["meshes"][0]["primitives"][0];
+  EXPECT_EQ(floats_of(out, primitive["attributes"]["TEXCOORD_0"]),
+            floats_of(in, in_primitive["attributes"]["TEXCOORD_0"]));
+
+  // Every split copy has its welded vertex's new position, and says which vertex that is.
+  const std::vector<float> positions = floats_of(out, primitive["attributes"]["POSITION"]);
+  const std::vector<float> ids = floats_of(out, primitive["attributes"]["_WELDED_ID"]);
+  ASSERT_EQ(positions.size(), 3u * 240);
+  ASSERT_EQ(ids.size(), 240u);
+  for (int v = 0; v < 240; ++v) {
+    const int id = welded.input_vertex_ids[v];
+    EXPECT_EQ(ids[v], static_cast<float>(id));
+    for (int k = 0; k < 3; ++k)
+      EXPECT_EQ(positions[3 * v + k], static_cast<float>(moved.positions(id, k))) << v;
+  }
+
+  // Read back, the result welds to the same mesh at the new positions.
+  const Mesh back = clean_mesh(read_mesh(output, "out.glb"));
+  ASSERT_EQ(back.vertex_count(), 42);
+  EXPECT_EQ(back.triangles, welded.triangles);
+  EXPECT_EQ(back.positions, moved.positions.cast<float>().cast<double>());
+
+  // The Khronos validator finds nothing wrong.
+  test::TempDir dir;
+  std::ofstream(dir / "textured.glb", std::ios::binary) << output;
+  const auto result = test::validate_gltf(dir / "textured.glb");
+  EXPECT_EQ(result.status, 0) << result.output;
+  EXPECT_TRUE(test::contains(result.output, "0 errors, 0 warnings")) << result.output;
+
+  // A mesh of another vertex count (another topology) is written alone, as before.
+  Mesh other = moved;
+  other.input_vertex_ids.resize(0);
+  EXPECT_EQ(layout_vertex_ids(other).size(), 0);
+  EXPECT_FALSE(split(write_mesh(other, MeshFormat::glb)).json.contains("materials"));
+}
+
+TEST(Layout, PlainGeometryHasNoLayout) {
+  Mesh plain = test::colored_sample();
+  EXPECT_TRUE(read_mesh(write_mesh(plain, MeshFormat::glb)).layout);  // COLOR_0 is kept
+  plain.colors.resize(0, 3);
+  EXPECT_FALSE(read_mesh(write_mesh(plain, MeshFormat::glb)).layout);
+  EXPECT_FALSE(read_mesh_file(test::test_mesh("hand_lowres.obj")).layout);  // no vt
+}
+
+// The textured GLB with its JSON changed by edit (lengths kept consistent).
+std::string edited(const std::string& bytes, const std::function<void(nlohmann::json&)>& edit) {
+  Glb glb = split(bytes);
+  edit(glb.json);
+  std::string text = glb.json.dump();
+  text.resize((text.size() + 3) / 4 * 4, ' ');
+  std::string out = "glTF";
+  auto u32 = [&](uint32_t value) { out.append(reinterpret_cast<const char*>(&value), 4); };
+  u32(2);
+  u32(static_cast<uint32_t>(12 + 8 + text.size() + 8 + glb.bin.size()));
+  u32(static_cast<uint32_t>(text.size()));
+  out += "JSON" + text;
+  u32(static_cast<uint32_t>(glb.bin.size()));
+  out += std::string("BIN\0", 4) + glb.bin;
+  return out;
+}
+
+TEST(Layout, HostileAttributesAreRefusedWithAReason) {
+  const std::string input = read_file_bytes(kTextured);
+  auto refused = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& words) {
+    try {
+      read_mesh(edited(input, edit), "in.glb");
+      ADD_FAILURE() << "accepted; expected: " << words;
+    } catch (const InputError& e) {
+      EXPECT_TRUE(test::contains(e.what(), words)) << e.what();
+    }
+  };
+  refused(
+      [](auto& j) { j["materials"][0]["pbrMetallicRoughness"]["baseColorTexture"]["index"] = 7; },
+      "texture 7 out of range");
+  refused([](auto& j) { j["textures"][0]["source"] = 3; }, "image 3 out of range");
+  refused([](auto& j) { j["meshes"][0]["primitives"][0]["material"] = 2; },
+          "material 2 out of range");
+  refused([](auto& j) { j["accessors"][1]["count"] = 3; }, "TEXCOORD_0 must be VEC2");
+  // Not an image: the JSON's bytes as the image's view.
+  refused([](auto& j) { j["bufferViews"][3]["byteOffset"] = 0; }, "neither PNG nor JPEG");
+  // The edit leaves the file readable: the check above fails for its reason only.
+  EXPECT_NO_THROW(read_mesh(edited(input, [](auto&) {}), "in.glb"));
+}
+
+TEST(Layout, HugeImagesAreRefusedUndecoded) {
+  std::string input = read_file_bytes(kTextured);
+  const size_t png = input.find("\x89PNG");
+  ASSERT_NE(png, std::string::npos);
+  const char width[4] = {0, 1, 0, 0};  // 65536 pixels wide
+  std::memcpy(input.data() + png + 16, width, 4);
+  EXPECT_THROW(
+      {
+        try {
+          read_mesh(input, "in.glb");
+        } catch (const InputError& e) {
+          EXPECT_TRUE(test::contains(e.what(), "65536 x 2 pixels")) << e.what();
+          throw;
+        }
+      },
+      InputError);
+}
+
+TEST(Layout, ObjKeepsTexcoordIndices) {
+  // Two triangles of a square, split along the diagonal as a UV seam writes them: vertices 3 and 4
+  // repeat 0 and 2; vt per corner.
+  const std::string obj =
+      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 0 0\nv 1 1 0\nv 0 1 0\n"
+      "vt 0 0\nvt 1 0\nvt 1 1\nvt 0.5 0.5\nvt 0.25 0.75\nvt 0 1\n"
+      "vn 0 0 1\n"
+      "f 1/1/1 2/2/1 3/3/1\nf 4/4/1 5/5/1 6/6/1\n";
+  const Mesh welded = clean_mesh(read_mesh(obj, "in.obj"));
+  ASSERT_EQ(welded.vertex_count(), 4);
+  Mesh moved = welded;
+  moved.positions.col(2).setConstant(2.0);
+  const std::string out = write_mesh(moved, MeshFormat::obj);
+  EXPECT_TRUE(test::contains(out, "vt 0.5 0.5\nvt 0.25 0.75\n")) << out;
+  EXPECT_FALSE(test::contains(out, "vn")) << out;  // normals are the viewer's to recompute
+  // Welded vertex ids are 1 2 3 4 in the order first seen; the seam copies became 1 and 3.
+  EXPECT_TRUE(test::contains(out, "f 1/1 2/2 3/3\nf 1/4 3/5 4/6\n")) << out;
+  const Mesh back = read_mesh(out, "out.obj");
+  EXPECT_EQ(back.positions, moved.positions);
+  EXPECT_EQ(back.triangles, welded.triangles);
+  // The output keeps its layout in turn.
+  ASSERT_TRUE(back.layout);
+  EXPECT_EQ(back.layout->corner_texcoords, welded.layout->corner_texcoords);
+}
+
+}  // namespace
+}  // namespace lapmesh

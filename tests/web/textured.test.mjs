@@ -1,0 +1,87 @@
+// A flat-shaded, textured GLB (tests/data/textured/icosphere_textured.glb: 240 split corners, 42
+// welded vertices, a red/blue checker PNG) uploaded in the page shows its texture, is one
+// component, and filters without tearing at its seams.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import path from 'node:path';
+import { testDataDir, waitForJob } from '../server/harness.mjs';
+import {
+  openPage,
+  waitForState,
+  screenshot,
+  uploadThroughInput,
+  assertNoProblems,
+  viewPixels,
+} from './browser.mjs';
+
+let ctx;
+before(async () => {
+  ctx = await openPage();
+});
+after(async () => {
+  await ctx?.close();
+});
+
+// Pixels of the view that are the checker's red and blue, and the default material's grey.
+async function colours(page) {
+  const { data } = await viewPixels(page);
+  let red = 0,
+    blue = 0,
+    grey = 0;
+  for (let i = 0; i < data.length; i += 4) {
+    const [r, g, b] = [data[i], data[i + 1], data[i + 2]];
+    if (r > 90 && g < 40 && b < 40) ++red;
+    else if (b > 90 && r < 40 && g < 40) ++blue;
+    else if (r > 90 && Math.abs(r - g) < 20 && Math.abs(r - b) < 30) ++grey;
+  }
+  return { red, blue, grey };
+}
+
+test('a textured GLB shows its texture, one component, and filters without tearing', async () => {
+  const { page, server } = ctx;
+  await uploadThroughInput(page, path.join(testDataDir, 'textured', 'icosphere_textured.glb'));
+  const s = await waitForState(page, (s) => s.meshId && s.vertexCount > 0, { what: 'the mesh' });
+  assert.equal(s.vertexCount, 42); // welded, not 240 corners
+  assert.equal(s.report.components, 1);
+  await page.waitForFunction(() => window.lapmesh.skins()?.visible === true);
+  const skins = await page.evaluate(() => window.lapmesh.skins());
+  assert.equal(skins.vertices, 240);
+  assert.equal(skins.gap, 0);
+  await page.waitForTimeout(300); // the texture decodes asynchronously
+  const seen = await colours(page);
+  await screenshot(page, 'textured');
+  assert.ok(seen.red > 500 && seen.blue > 500, JSON.stringify(seen));
+  assert.ok(seen.grey < (seen.red + seen.blue) / 10, JSON.stringify(seen));
+
+  // A low-pass filter through the page: the skins follow the welded positions exactly.
+  const api = (route, init = {}) =>
+    fetch(server.url + route, {
+      ...init,
+      headers: { Connection: 'close', ...(init.headers ?? {}) },
+    });
+  const job = await (
+    await api(`/api/meshes/${s.meshId}/spectra`, {
+      method: 'POST',
+      body: JSON.stringify({ laplacian: 'cotan', k: 20 }),
+      headers: { 'Content-Type': 'application/json' },
+    })
+  ).json();
+  if (job.job) await waitForJob((route) => api(route), job.job.url);
+  await page.goto(`${server.url}/#mesh=${s.meshId}&panel=filter`);
+  await waitForState(page, (t) => t.meshId === s.meshId && t.spectrum?.count >= 20, {
+    what: 'the spectrum',
+  });
+  await page.locator('#lowpass-slider').fill('4');
+  const filtered = await waitForState(page, (t) => !t.busy && t.appliedFilter?.k === 4, {
+    what: 'the low-pass filter',
+  });
+  const moved = filtered.positions.some((x, i) => Math.abs(x - s.positions[i]) > 1e-3);
+  assert.ok(moved, 'the filter moved the vertices');
+  const after = await page.evaluate(() => window.lapmesh.skins());
+  assert.equal(after.gap, 0, 'every split copy sits on its welded vertex');
+  assert.equal(after.visible, true);
+  const still = await colours(page);
+  await screenshot(page, 'textured-filtered');
+  assert.ok(still.red > 300 && still.blue > 300, JSON.stringify(still));
+  assertNoProblems(ctx.problems);
+});
