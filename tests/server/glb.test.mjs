@@ -189,16 +189,13 @@ test('a textured GLB keeps its layout, UVs, material and image: mesh.glb and fil
     const image = gltf.bufferViews[gltf.images[0].bufferView];
     const sourceImage = source.bufferViews[source.images[0].bufferView];
     const bin = (b) => 20 + b.readUInt32LE(12) + 8;
-    assert.deepEqual(
-      bytes.subarray(
-        bin(bytes) + image.byteOffset,
-        bin(bytes) + image.byteOffset + image.byteLength,
-      ),
-      input.subarray(
-        bin(input) + sourceImage.byteOffset,
-        bin(input) + sourceImage.byteOffset + sourceImage.byteLength,
-      ),
-    );
+    const viewBytes = (b, view) =>
+      b.subarray(
+        bin(b) + (view.byteOffset ?? 0),
+        bin(b) + (view.byteOffset ?? 0) + view.byteLength,
+      );
+    assert.ok(viewBytes(input, sourceImage).length > 0);
+    assert.deepEqual(viewBytes(bytes, image), viewBytes(input, sourceImage));
     assert.deepEqual(accessorFloats(bytes, gltf, primitive.attributes.TEXCOORD_0), sourceUv);
     // Every split copy of a welded vertex has that vertex's position (the filter's, at float32).
     const positions = accessorFloats(bytes, gltf, primitive.attributes.POSITION);

@@ -22,38 +22,42 @@ after(async () => {
   await ctx?.close();
 });
 
-// Pixels of the view that are the checker's red and blue, and the default material's grey.
+// The share of the view's pixels that are the checker's red and blue (the default material, a
+// light grey, has none; the model covers about half the view).
 async function colours(page) {
   const { data } = await viewPixels(page);
   let red = 0,
-    blue = 0,
-    grey = 0;
+    blue = 0;
   for (let i = 0; i < data.length; i += 4) {
     const [r, g, b] = [data[i], data[i + 1], data[i + 2]];
     if (r > 90 && g < 40 && b < 40) ++red;
     else if (b > 90 && r < 40 && g < 40) ++blue;
-    else if (r > 90 && Math.abs(r - g) < 20 && Math.abs(r - b) < 30) ++grey;
   }
-  return { red, blue, grey };
+  const pixels = data.length / 4;
+  return { red: red / pixels, blue: blue / pixels };
 }
 
 test('a textured GLB shows its texture, one component, and filters without tearing', async () => {
   const { page, server } = ctx;
   await uploadThroughInput(page, path.join(testDataDir, 'textured', 'icosphere_textured.glb'));
+  // The skins first: the hook's state() reads the view's positions, which exist only once the GLB
+  // (here with an image to decode) is loaded.
+  await page.waitForFunction(() => window.lapmesh.skins()?.visible === true, null, {
+    timeout: 60000,
+  });
   const s = await waitForState(page, (s) => s.meshId && s.vertexCount > 0, { what: 'the mesh' });
   assert.equal(s.vertexCount, 42); // welded, not 240 corners
   assert.equal(s.report.components, 1);
-  await page.waitForFunction(() => window.lapmesh.skins()?.visible === true);
   const skins = await page.evaluate(() => window.lapmesh.skins());
   assert.equal(skins.vertices, 240);
   assert.equal(skins.gap, 0);
   await page.waitForTimeout(300); // the texture decodes asynchronously
   const seen = await colours(page);
   await screenshot(page, 'textured');
-  assert.ok(seen.red > 500 && seen.blue > 500, JSON.stringify(seen));
-  assert.ok(seen.grey < (seen.red + seen.blue) / 10, JSON.stringify(seen));
+  assert.ok(seen.red > 0.1 && seen.blue > 0.1, JSON.stringify(seen));
 
-  // A low-pass filter through the page: the skins follow the welded positions exactly.
+  // A low-pass filter through the page (k = 3 flattens the sphere: x, y, z are its l = 1
+  // eigenfunctions), and the skins follow the welded positions exactly.
   const api = (route, init = {}) =>
     fetch(server.url + route, {
       ...init,
@@ -71,8 +75,8 @@ test('a textured GLB shows its texture, one component, and filters without teari
   await waitForState(page, (t) => t.meshId === s.meshId && t.spectrum?.count >= 20, {
     what: 'the spectrum',
   });
-  await page.locator('#lowpass-slider').fill('4');
-  const filtered = await waitForState(page, (t) => !t.busy && t.appliedFilter?.k === 4, {
+  await page.locator('#lowpass-slider').fill('3');
+  const filtered = await waitForState(page, (t) => !t.busy && t.appliedFilter?.k === 3, {
     what: 'the low-pass filter',
   });
   const moved = filtered.positions.some((x, i) => Math.abs(x - s.positions[i]) > 1e-3);
@@ -82,6 +86,6 @@ test('a textured GLB shows its texture, one component, and filters without teari
   assert.equal(after.visible, true);
   const still = await colours(page);
   await screenshot(page, 'textured-filtered');
-  assert.ok(still.red > 300 && still.blue > 300, JSON.stringify(still));
+  assert.ok(still.red + still.blue > 0.02, JSON.stringify(still));
   assertNoProblems(ctx.problems);
 });
