@@ -210,3 +210,27 @@ test('a textured GLB keeps its layout, UVs, material and image: mesh.glb and fil
       );
   }
 });
+
+test('an OBJ with vt keeps its vt indices in mesh.obj; a textured GLB with a dangling texture is a 400', async () => {
+  const obj =
+    'v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 0 0\nv 1 1 0\nv 0 1 0\n' +
+    'vt 0 0\nvt 1 0\nvt 1 1\nvt 0.5 0.5\nvt 0.25 0.75\nvt 0 1\n' +
+    'f 1/1 2/2 3/3\nf 4/4 5/5 6/6\n';
+  const square = await upload(api, 'square.obj', obj);
+  assert.equal(square.vertices, 4);
+  const back = await (await api(`/api/meshes/${square.id}/mesh.obj`)).text();
+  assert.match(back, /vt 0\.25 0\.75\n/);
+  assert.match(back, /f 1\/1 2\/2 3\/3\nf 1\/4 3\/5 4\/6\n/);
+
+  const input = fs.readFileSync(
+    new URL('../data/textured/icosphere_textured.glb', import.meta.url),
+  );
+  const length = input.readUInt32LE(12);
+  const text = input.subarray(20, 20 + length).toString('utf8');
+  const hostile = Buffer.from(input);
+  // Same length: the texture's image index 0 becomes 9.
+  hostile.write(text.replace('"textures":[{"source":0', '"textures":[{"source":9'), 20, 'utf8');
+  const answer = await api('/api/meshes?name=hostile.glb', { method: 'POST', body: hostile });
+  assert.equal(answer.status, 400);
+  assert.match((await answer.json()).error.message, /image 9 out of range/);
+});
