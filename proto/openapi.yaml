@@ -158,6 +158,10 @@ paths:
       - $ref: "#/components/parameters/QuantisationBits"
     get:
       summary: The cleaned mesh as binary glTF (POSITION, NORMAL, COLOR_0 when coloured, indices).
+      description: >-
+        For a glTF/GLB upload with materials, TEXCOORD_n or COLOR_n, the upload's own vertex layout
+        (every split copy at its welded vertex's position) with its attributes, materials and images,
+        and _WELDED_ID (float) naming each vertex's welded id; Draco answers are the welded mesh alone.
       responses:
         "200":
           description: GLB.
