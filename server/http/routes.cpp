@@ -254,6 +254,7 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
                                                                           Response& res) {
     const auto spectrum = find_spectrum(s, req);
     Mesh coloured = *s.mesh(req.matches[1]);
+    coloured.layout = nullptr;  // the eigenvector's colours, not the input's attributes
     coloured.colors = eigenvector_colors(spectrum->basis, eigenvector_index(req, *spectrum)).colors;
     send_glb(req, res, std::move(coloured));
   });
