@@ -18,18 +18,6 @@ namespace {
 using lapmesh::Mesh;
 using lapmesh::MeshFormat;
 
-Mesh split(const Mesh& mesh) {
-  Mesh out;
-  out.positions.resize(3 * mesh.face_count(), 3);
-  out.triangles.resize(mesh.face_count(), 3);
-  for (int f = 0; f < mesh.face_count(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      out.positions.row(3 * f + k) = mesh.positions.row(mesh.triangles(f, k));
-      out.triangles(f, k) = 3 * f + k;
-    }
-  return out;
-}
-
 Mesh source(const std::string& name) {
   const bool split_it = name.ends_with("_split");
   const std::string base = split_it ? name.substr(0, name.size() - 6) : name;
@@ -37,7 +25,7 @@ Mesh source(const std::string& name) {
                   ? lapmesh::icosphere(8)
                   : lapmesh::clean_mesh(lapmesh::read_mesh_file(std::string(LAPMESH_TEST_DATA_DIR) +
                                                                 "/meshes/" + base + ".obj"));
-  return split_it ? split(mesh) : mesh;
+  return split_it ? split_corners(mesh) : mesh;
 }
 
 const std::string& file_bytes(const std::string& name, MeshFormat format) {

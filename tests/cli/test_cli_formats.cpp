@@ -3,6 +3,7 @@
 #include "cli_support.h"
 #include "io/io_support.h"
 #include "lapmesh/io/write_mesh.h"
+#include "lapmesh/primitives.h"
 
 namespace lapmesh {
 namespace {
@@ -40,14 +41,7 @@ TEST(CliConvert, EveryReadableToEveryWritableFormat) {
 TEST(CliWeld, EveryCommandWeldsUnlessTold) {
   test::TempDir dir;
   const Mesh hand = test::clean_test_mesh("hand_lowres.obj");
-  Mesh split;
-  split.positions.resize(3 * hand.face_count(), 3);
-  split.triangles.resize(hand.face_count(), 3);
-  for (int f = 0; f < hand.face_count(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      split.positions.row(3 * f + k) = hand.positions.row(hand.triangles(f, k));
-      split.triangles(f, k) = 3 * f + k;
-    }
+  const Mesh split = split_corners(hand);
   const std::string in = dir / "split.obj";
   write_mesh_file(split, in);
   auto info = [&](const std::string& options) {

@@ -7,23 +7,11 @@
 
 #include "io_support.h"
 #include "lapmesh/io/write_mesh.h"
+#include "lapmesh/primitives.h"
 #include "lapmesh/report.h"
 
 namespace lapmesh {
 namespace {
-
-// A flat-shaded export: every triangle its own three vertices, in face order.
-Mesh split(const Mesh& mesh) {
-  Mesh out;
-  out.positions.resize(3 * mesh.face_count(), 3);
-  out.triangles.resize(mesh.face_count(), 3);
-  for (int f = 0; f < mesh.face_count(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      out.positions.row(3 * f + k) = mesh.positions.row(mesh.triangles(f, k));
-      out.triangles(f, k) = 3 * f + k;
-    }
-  return out;
-}
 
 // `welded`'s faces in `reference`'s vertex ids, matched by exact position.
 Eigen::MatrixX3i faces_in_ids_of(const Mesh& welded, const Mesh& reference) {
@@ -64,7 +52,7 @@ Eigen::VectorXd* WeldSplitSpot::spot_values_ = nullptr;
 
 TEST_F(WeldSplitSpot, ObjReadsAsSpotWithItsSpectrum) {
   const Mesh& spot = *spot_;
-  const Mesh raw = read_mesh(write_mesh(split(spot), MeshFormat::obj), "split.obj");
+  const Mesh raw = read_mesh(write_mesh(split_corners(spot), MeshFormat::obj), "split.obj");
   ASSERT_EQ(raw.vertex_count(), 3 * spot.face_count());  // 69,186: the split export
   CleaningStats stats;
   const Mesh welded = clean_mesh(raw, &stats);
@@ -92,7 +80,7 @@ TEST_F(WeldSplitSpot, ObjReadsAsSpotWithItsSpectrum) {
 TEST_F(WeldSplitSpot, GlbReadsAsSpotWithItsSpectrum) {
   // GLB stores float32: the reference is spot through GLB unsplit.
   const Mesh spot = clean_mesh(read_mesh(write_mesh(*spot_, MeshFormat::glb)));
-  const Mesh welded = clean_mesh(read_mesh(write_mesh(split(*spot_), MeshFormat::glb)));
+  const Mesh welded = clean_mesh(read_mesh(write_mesh(split_corners(*spot_), MeshFormat::glb)));
   EXPECT_EQ(welded.vertex_count(), spot.vertex_count());
   EXPECT_EQ(faces_in_ids_of(welded, spot), spot.triangles);
   const Eigen::VectorXd expected = eigenvalues(spot, 10), values = eigenvalues(welded, 10);
@@ -103,7 +91,7 @@ TEST_F(WeldSplitSpot, GlbReadsAsSpotWithItsSpectrum) {
 }
 
 TEST_F(WeldSplitSpot, OffKeepsTheSplit) {
-  const Mesh raw = read_mesh(write_mesh(split(*spot_), MeshFormat::obj));
+  const Mesh raw = read_mesh(write_mesh(split_corners(*spot_), MeshFormat::obj));
   CleaningStats stats;
   const Mesh kept = clean_mesh(raw, &stats, {WeldOptions::Mode::off, 0});
   EXPECT_EQ(kept.vertex_count(), 3 * spot_->face_count());
@@ -112,7 +100,7 @@ TEST_F(WeldSplitSpot, OffKeepsTheSplit) {
 }
 
 TEST_F(WeldSplitSpot, ToleranceMergesNearlyCoincidentCopies) {
-  Mesh jittered = split(*spot_);
+  Mesh jittered = split_corners(*spot_);
   const double diagonal =
       (spot_->positions.colwise().maxCoeff() - spot_->positions.colwise().minCoeff()).norm();
   std::mt19937 random(3);
@@ -203,7 +191,7 @@ TEST(Weld, EveryReadableFormatIsWelded) {
   const Mesh hand = test::clean_test_mesh("hand_lowres.obj");
   for (MeshFormat format : {MeshFormat::obj, MeshFormat::ply, MeshFormat::off, MeshFormat::stl,
                             MeshFormat::glb, MeshFormat::drc}) {
-    const Mesh back = clean_mesh(read_mesh(write_mesh(split(hand), format)));
+    const Mesh back = clean_mesh(read_mesh(write_mesh(split_corners(hand), format)));
     EXPECT_EQ(back.vertex_count(), hand.vertex_count()) << to_string(format);
     EXPECT_EQ(back.face_count(), hand.face_count()) << to_string(format);
   }

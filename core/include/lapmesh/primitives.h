@@ -17,4 +17,8 @@ Mesh planar_grid(int nx, int ny, double jitter = 0.0, unsigned seed = 1);
 // edge midpoints. Used to make large meshes from real ones.
 Mesh subdivide_midpoint(const Mesh& mesh);
 
+// The mesh as a flat-shaded export writes it: every triangle its own three vertices, in face
+// order (vertex 3f + k is corner k of face f). Welding on read undoes it.
+Mesh split_corners(const Mesh& mesh);
+
 }  // namespace lapmesh

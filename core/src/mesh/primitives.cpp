@@ -80,4 +80,16 @@ Mesh planar_grid(int nx, int ny, double jitter, unsigned seed) {
   return mesh;
 }
 
+Mesh split_corners(const Mesh& mesh) {
+  Mesh out;
+  out.positions.resize(3 * mesh.face_count(), 3);
+  out.triangles.resize(mesh.face_count(), 3);
+  for (int f = 0; f < mesh.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      out.positions.row(3 * f + k) = mesh.positions.row(mesh.triangles(f, k));
+      out.triangles(f, k) = 3 * f + k;
+    }
+  return out;
+}
+
 }  // namespace lapmesh
