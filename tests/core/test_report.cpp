@@ -15,7 +15,9 @@ MeshReport report_of_file(const std::string& name) {
 }
 
 MeshReport report_of(const Eigen::MatrixX3d& positions, const Eigen::MatrixX3i& triangles) {
-  Mesh raw{positions, triangles, {}, {}, {}};
+  Mesh raw;
+  raw.positions = positions;
+  raw.triangles = triangles;
   CleaningStats stats;
   const Mesh mesh = clean_mesh(raw, &stats);
   return mesh_report(mesh, stats);
@@ -77,7 +79,10 @@ TEST(MeshReport, CleaningDropsRepeatedIndexFacesAndUnusedVerticesKeepingOrder) {
   Eigen::MatrixX3i t(3, 3);
   t << 1, 2, 3, 2, 5, 3, 4, 4, 1;  // the last one repeats vertex 4
   CleaningStats stats;
-  const Mesh cleaned = clean_mesh(Mesh{p, t, {}, {}, {}}, &stats);
+  Mesh input;
+  input.positions = p;
+  input.triangles = t;
+  const Mesh cleaned = clean_mesh(input, &stats);
   EXPECT_EQ(stats.removed_unreferenced_vertices, 2);
   EXPECT_EQ(stats.removed_repeated_index_faces, 1);
   ASSERT_EQ(cleaned.vertex_count(), 4);
