@@ -1,11 +1,12 @@
 #pragma once
-// What the glTF reader (gltf_read.cpp), writer (gltf_write.cpp) and Draco patching
-// (gltf_draco.cpp) share.
+// What the glTF reader (gltf_read.cpp), its layout writer (gltf_layout.cpp), the writer
+// (gltf_write.cpp) and Draco patching (gltf_draco.cpp) share.
 #include <tiny_gltf.h>
 
 #include <sstream>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "lapmesh/error.h"
@@ -24,6 +25,45 @@ std::string without_draco_indices(std::string_view bytes, bool binary);
 // an image without data). Throws InputError naming `what` for anything unreadable.
 void load_gltf_model(std::string_view bytes, bool binary, const char* what, tinygltf::Model& model,
                      std::vector<std::string>& images);
+
+// The bytes and layout behind an accessor, checked to lie inside its buffer.
+struct AccessorView {
+  const unsigned char* data = nullptr;
+  size_t stride = 0;
+  size_t count = 0;
+  int components = 0;
+  int component_type = 0;
+  bool normalized = false;
+};
+
+// Accessor `index` of model (`role`, e.g. "POSITION", names it in messages), checked: in range,
+// not sparse, of a valid type, inside its bufferView and buffer. Throws InputError naming `what`.
+AccessorView accessor_view(const tinygltf::Model& model, int index, const char* role,
+                           const char* what);
+
+// Component k of an element as a double (normalized integers mapped to [0, 1] or [-1, 1]).
+double accessor_component(const AccessorView& view, size_t element, int k);
+
+// One triangle primitive as read: its material, its vertices [base, base + vertex_count) and
+// triangles (index_count ints of the mesh's triangles from first_index), its TEXCOORD_n and
+// COLOR_n accessors.
+struct LayoutPrimitive {
+  int material;
+  int base;
+  int vertex_count;
+  size_t first_index;
+  size_t index_count;
+  std::vector<std::pair<std::string, int>> attributes;
+};
+
+// The input's layout (lapmesh/io/layout.h) as one GLB: model's materials, textures, samplers and
+// images (`images`: their encoded bytes by index), one primitive per entry of `primitives` with
+// its positions from `positions` (3 doubles per vertex, in scene coordinates) and its triangles
+// from `triangles`. Checks every reference, attribute and image; throws InputError naming `what`.
+std::string layout_glb(const tinygltf::Model& model, const std::vector<std::string>& images,
+                       const std::vector<LayoutPrimitive>& primitives,
+                       const std::vector<double>& positions, const std::vector<int>& triangles,
+                       const char* what);
 
 // The model as GLB bytes (its buffer 0 becomes the BIN chunk).
 inline std::string write_model(tinygltf::Model& model) {

@@ -1,4 +1,6 @@
-// glTF 2.0 (JSON and GLB) reading through tinygltf; KHR_draco_mesh_compression through Draco.
+// glTF 2.0 (JSON and GLB) reading through tinygltf: the file loaded without opening any other, the
+// scene walked into one mesh, accessors read and checked; KHR_draco_mesh_compression through
+// Draco. The input's layout (materials, textures, images, UVs) is written by gltf_layout.cpp.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -77,6 +79,10 @@ void check_json_depth(std::string_view json, const char* what) {
   }
 }
 
+[[noreturn]] void fail(const char* what, const std::string& message) {
+  throw InputError(std::string(what) + ": " + message);
+}
+
 class GltfReader {
  public:
   GltfReader(const tinygltf::Model& model, const std::vector<std::string>& images, const char* what)
@@ -108,7 +114,7 @@ class GltfReader {
           colors_.data(), n, 3);
     if (worth_a_layout_) {
       auto layout = std::make_shared<SourceLayout>();
-      layout->glb = layout_glb();
+      layout->glb = layout_glb(model_, images_, layout_, positions_, triangles_, what_);
       layout->vertex_count = mesh.vertex_count();
       mesh.layout = std::move(layout);
     }
@@ -167,91 +173,6 @@ class GltfReader {
       add_primitive(primitive, transform);
   }
 
-  // The bytes and layout behind an accessor, checked to lie inside its buffer.
-  struct View {
-    const unsigned char* data = nullptr;
-    size_t stride = 0;
-    size_t count = 0;
-    int components = 0;
-    int component_type = 0;
-    bool normalized = false;
-  };
-
-  View accessor_view(int index, const char* role) const {
-    if (index < 0 || index >= static_cast<int>(model_.accessors.size()))
-      fail(std::string(role) + " accessor " + std::to_string(index) + " out of range");
-    const tinygltf::Accessor& accessor = model_.accessors[index];
-    const std::string name = std::string(role) + " accessor " + std::to_string(index);
-    if (accessor.sparse.isSparse) fail(name + " is sparse, which is not supported");
-    View view;
-    view.count = accessor.count;
-    view.component_type = accessor.componentType;
-    view.normalized = accessor.normalized;
-    view.components = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(accessor.type));
-    const int component_size =
-        tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(accessor.componentType));
-    if (view.components <= 0 || component_size <= 0) fail(name + " has an invalid type");
-    if (accessor.bufferView < 0 ||
-        accessor.bufferView >= static_cast<int>(model_.bufferViews.size()))
-      fail(name + " has no valid bufferView");
-    const tinygltf::BufferView& buffer_view = model_.bufferViews[accessor.bufferView];
-    if (buffer_view.buffer < 0 || buffer_view.buffer >= static_cast<int>(model_.buffers.size()))
-      fail(name + ": its bufferView refers to a missing buffer");
-    const std::vector<unsigned char>& buffer = model_.buffers[buffer_view.buffer].data;
-    const size_t element_size = static_cast<size_t>(view.components) * component_size;
-    view.stride = buffer_view.byteStride ? buffer_view.byteStride : element_size;
-    if (buffer_view.byteOffset > buffer.size() ||
-        buffer_view.byteLength > buffer.size() - buffer_view.byteOffset)
-      fail(name + ": bufferView lies outside its buffer (file truncated?)");
-    const size_t offset = accessor.byteOffset;
-    if (view.count > 0) {
-      // Compared without overflow: count <= length keeps count * stride far below 2^64.
-      const size_t length = buffer_view.byteLength;
-      if (offset > length || view.count > length ||
-          offset + (view.count - 1) * view.stride + element_size > length)
-        fail(name + " needs more data than its bufferView holds (" + std::to_string(view.count) +
-             " elements, " + std::to_string(length) + " bytes): file truncated?");
-    }
-    view.data = buffer.data() + buffer_view.byteOffset + offset;
-    return view;
-  }
-
-  static double component(const View& view, size_t element, int k) {
-    const unsigned char* p = view.data + element * view.stride;
-    switch (view.component_type) {
-      case TINYGLTF_COMPONENT_TYPE_FLOAT: {
-        float value;
-        std::memcpy(&value, p + 4 * k, 4);
-        return value;
-      }
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
-        const double value = p[k];
-        return view.normalized ? value / 255.0 : value;
-      }
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
-        uint16_t value;
-        std::memcpy(&value, p + 2 * k, 2);
-        return view.normalized ? value / 65535.0 : value;
-      }
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
-        uint32_t value;
-        std::memcpy(&value, p + 4 * k, 4);
-        return value;
-      }
-      case TINYGLTF_COMPONENT_TYPE_BYTE: {
-        int8_t value;
-        std::memcpy(&value, p + k, 1);
-        return view.normalized ? std::max(value / 127.0, -1.0) : value;
-      }
-      case TINYGLTF_COMPONENT_TYPE_SHORT: {
-        int16_t value;
-        std::memcpy(&value, p + 2 * k, 2);
-        return view.normalized ? std::max(value / 32767.0, -1.0) : value;
-      }
-    }
-    return 0.0;
-  }
-
   void add_primitive(const tinygltf::Primitive& primitive, const Eigen::Matrix4d& transform) {
     ++primitives_seen_;
     const int mode = primitive.mode < 0 ? TINYGLTF_MODE_TRIANGLES : primitive.mode;
@@ -270,25 +191,25 @@ class GltfReader {
     } else {
       auto position = primitive.attributes.find("POSITION");
       if (position == primitive.attributes.end()) fail("a primitive has no POSITION attribute");
-      const View positions = accessor_view(position->second, "POSITION");
+      const AccessorView positions = accessor_view(model_, position->second, "POSITION", what_);
       if (positions.components != 3 || positions.component_type != TINYGLTF_COMPONENT_TYPE_FLOAT)
         fail("POSITION must be float VEC3");
       part.positions.resize(static_cast<Eigen::Index>(positions.count), 3);
       for (size_t v = 0; v < positions.count; ++v)
         for (int k = 0; k < 3; ++k)
-          part.positions(static_cast<Eigen::Index>(v), k) = component(positions, v, k);
+          part.positions(static_cast<Eigen::Index>(v), k) = accessor_component(positions, v, k);
       auto color = primitive.attributes.find("COLOR_0");
       if (color != primitive.attributes.end()) {
-        const View colors = accessor_view(color->second, "COLOR_0");
+        const AccessorView colors = accessor_view(model_, color->second, "COLOR_0", what_);
         if (colors.components < 3 || colors.count != positions.count)
           fail("COLOR_0 must be VEC3 or VEC4 with one entry per vertex");
         part.colors.resize(part.positions.rows(), 3);
         for (size_t v = 0; v < colors.count; ++v)
           for (int k = 0; k < 3; ++k)
-            part.colors(static_cast<Eigen::Index>(v), k) = component(colors, v, k);
+            part.colors(static_cast<Eigen::Index>(v), k) = accessor_component(colors, v, k);
       }
       if (primitive.indices >= 0) {
-        const View view = accessor_view(primitive.indices, "indices");
+        const AccessorView view = accessor_view(model_, primitive.indices, "indices", what_);
         if (view.components != 1 ||
             (view.component_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE &&
              view.component_type != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
@@ -296,8 +217,9 @@ class GltfReader {
           fail("indices must be unsigned byte, short or int scalars");
         indices.resize(view.count);
         for (size_t i = 0; i < view.count; ++i)
-          indices[i] = static_cast<uint64_t>(component(
-              View{view.data, view.stride, view.count, 1, view.component_type, false}, i, 0));
+          indices[i] = static_cast<uint64_t>(accessor_component(
+              AccessorView{view.data, view.stride, view.count, 1, view.component_type, false}, i,
+              0));
       } else {
         indices.resize(positions.count);
         for (size_t i = 0; i < positions.count; ++i) indices[i] = i;
@@ -400,158 +322,6 @@ class GltfReader {
     }
   }
 
-  // ---- the layout: the input flattened into one GLB (lapmesh/io/layout.h) ----
-
-  // One triangle primitive as read: its material, its vertices [base, base + vertex_count) and
-  // triangles (index_count ints of triangles_ from first_index), its TEXCOORD_n and COLOR_n.
-  struct LayoutPrimitive {
-    int material;
-    int base;
-    int vertex_count;
-    size_t first_index;
-    size_t index_count;
-    std::vector<std::pair<std::string, int>> attributes;
-  };
-
-  // An attribute of a layout primitive as float32 values (components per vertex), checked.
-  std::vector<float> attribute_values(const LayoutPrimitive& primitive, const std::string& name,
-                                      int accessor, int& components) const {
-    const View view = accessor_view(accessor, name.c_str());
-    const bool color = name.rfind("COLOR_", 0) == 0;
-    if (view.count != static_cast<size_t>(primitive.vertex_count) ||
-        (color ? view.components != 3 && view.components != 4 : view.components != 2))
-      fail(name + " must be " + (color ? "VEC3 or VEC4" : "VEC2") + " with one entry per vertex");
-    components = view.components;
-    std::vector<float> values(view.count * static_cast<size_t>(components));
-    for (size_t v = 0; v < view.count; ++v)
-      for (int k = 0; k < components; ++k) {
-        double value = component(view, v, k);
-        if (!std::isfinite(value))
-          fail(name + " has a non-finite value at vertex " + std::to_string(v));
-        if (color) value = std::clamp(value, 0.0, 1.0);
-        values[v * components + k] = static_cast<float>(value);
-      }
-    return values;
-  }
-
-  void check_index(int index, size_t count, const std::string& what) const {
-    if (index < -1 || index >= static_cast<int>(count))
-      fail(what + " " + std::to_string(index) + " out of range (" + std::to_string(count) + ")");
-  }
-
-  // Materials refer to textures, textures to images and samplers: every reference is checked
-  // here, so that the layout never holds one a viewer would follow out of range.
-  void check_references() const {
-    for (const tinygltf::Material& material : model_.materials) {
-      const auto& pbr = material.pbrMetallicRoughness;
-      for (int texture : {pbr.baseColorTexture.index, pbr.metallicRoughnessTexture.index,
-                          material.normalTexture.index, material.occlusionTexture.index,
-                          material.emissiveTexture.index})
-        check_index(texture, model_.textures.size(), "a material's texture");
-    }
-    for (const tinygltf::Texture& texture : model_.textures) {
-      check_index(texture.source, model_.images.size(), "a texture's image");
-      check_index(texture.sampler, model_.samplers.size(), "a texture's sampler");
-    }
-  }
-
-  std::string layout_glb() const {
-    check_references();
-    GlbBuilder glb;
-    tinygltf::Model& out = glb.model();
-    out.materials = model_.materials;
-    out.textures = model_.textures;
-    out.samplers = model_.samplers;
-    for (const std::string& name : model_.extensionsUsed)
-      if (name != kDracoExtension) out.extensionsUsed.push_back(name);
-    for (const std::string& name : model_.extensionsRequired)
-      if (name != kDracoExtension) out.extensionsRequired.push_back(name);
-    for (size_t i = 0; i < model_.images.size(); ++i) {
-      const std::string bytes = i < images_.size() ? images_[i] : std::string();
-      tinygltf::Image image;
-      image.name = model_.images[i].name;
-      image.mimeType = image_type(bytes, i);
-      image.bufferView = glb.add_view(bytes.data(), bytes.size(), 0);
-      out.images.push_back(std::move(image));
-    }
-    std::vector<tinygltf::Primitive> primitives;
-    for (const LayoutPrimitive& kept : layout_) {
-      tinygltf::Primitive primitive;
-      check_index(kept.material, model_.materials.size(), "a primitive's material");
-      primitive.material = kept.material;
-      const size_t n = static_cast<size_t>(kept.vertex_count);
-      std::vector<float> positions(3 * n);
-      std::vector<double> min(3, std::numeric_limits<double>::infinity());
-      std::vector<double> max(3, -std::numeric_limits<double>::infinity());
-      for (size_t i = 0; i < 3 * n; ++i) {
-        positions[i] = static_cast<float>(positions_[3 * static_cast<size_t>(kept.base) + i]);
-        min[i % 3] = std::min(min[i % 3], static_cast<double>(positions[i]));
-        max[i % 3] = std::max(max[i % 3], static_cast<double>(positions[i]));
-      }
-      primitive.attributes["POSITION"] = glb.add_accessor(
-          glb.add_view(positions.data(), positions.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-          TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n, min, max);
-      for (const auto& [name, accessor] : kept.attributes) {
-        int components = 0;
-        const std::vector<float> values = attribute_values(kept, name, accessor, components);
-        primitive.attributes[name] = glb.add_accessor(
-            glb.add_view(values.data(), values.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-            TINYGLTF_COMPONENT_TYPE_FLOAT,
-            components == 2   ? TINYGLTF_TYPE_VEC2
-            : components == 3 ? TINYGLTF_TYPE_VEC3
-                              : TINYGLTF_TYPE_VEC4,
-            n);
-      }
-      std::vector<uint32_t> indices(kept.index_count);
-      for (size_t i = 0; i < kept.index_count; ++i)
-        indices[i] = static_cast<uint32_t>(triangles_[kept.first_index + i] - kept.base);
-      if (indices.empty()) continue;  // a strip or fan of fewer than three indices
-      primitive.indices = glb.add_accessor(
-          glb.add_view(indices.data(), indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
-          TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, indices.size());
-      primitives.push_back(std::move(primitive));
-    }
-    return glb.finish(std::move(primitives));
-  }
-
-  // The MIME type of image i, PNG or JPEG (what glTF 2.0 allows without extensions), from its
-  // bytes; refuses other data and images larger than a viewer should be asked to decode.
-  std::string image_type(const std::string& bytes, size_t i) const {
-    const std::string name = "image " + std::to_string(i);
-    auto u8 = [&](size_t at) {
-      return static_cast<unsigned>(static_cast<unsigned char>(bytes[at]));
-    };
-    auto check_size = [&](unsigned width, unsigned height) {
-      if (width == 0 || height == 0 || width > kMaxImageSide || height > kMaxImageSide)
-        fail(name + " is " + std::to_string(width) + " x " + std::to_string(height) +
-             " pixels; images may have at most " + std::to_string(kMaxImageSide) +
-             " pixels a side");
-    };
-    if (bytes.size() >= 24 && bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0) {
-      check_size(u8(16) << 24 | u8(17) << 16 | u8(18) << 8 | u8(19),
-                 u8(20) << 24 | u8(21) << 16 | u8(22) << 8 | u8(23));
-      return "image/png";
-    }
-    if (bytes.size() >= 4 && u8(0) == 0xFF && u8(1) == 0xD8) {
-      // The frame header (SOFn, n != 4, 8, 12) holds the size; segments before it are skipped.
-      for (size_t at = 2; at + 9 < bytes.size();) {
-        if (u8(at) != 0xFF) break;
-        const unsigned marker = u8(at + 1);
-        const size_t length = u8(at + 2) << 8 | u8(at + 3);
-        if (marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 &&
-            marker != 0xCC) {
-          check_size(u8(at + 7) << 8 | u8(at + 8), u8(at + 5) << 8 | u8(at + 6));
-          return "image/jpeg";
-        }
-        at += 2 + length;
-      }
-      fail(name + " is a JPEG without a frame header");
-    }
-    fail(name + (bytes.empty() ? " has no data" : " is neither PNG nor JPEG"));
-  }
-
-  static constexpr unsigned kMaxImageSide = 16384;
-
   const tinygltf::Model& model_;
   const std::vector<std::string>& images_;
   const char* what_;
@@ -564,6 +334,82 @@ class GltfReader {
 };
 
 }  // namespace
+
+AccessorView accessor_view(const tinygltf::Model& model, int index, const char* role,
+                           const char* what) {
+  if (index < 0 || index >= static_cast<int>(model.accessors.size()))
+    fail(what, std::string(role) + " accessor " + std::to_string(index) + " out of range");
+  const tinygltf::Accessor& accessor = model.accessors[index];
+  const std::string name = std::string(role) + " accessor " + std::to_string(index);
+  if (accessor.sparse.isSparse) fail(what, name + " is sparse, which is not supported");
+  AccessorView view;
+  view.count = accessor.count;
+  view.component_type = accessor.componentType;
+  view.normalized = accessor.normalized;
+  view.components = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(accessor.type));
+  const int component_size =
+      tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(accessor.componentType));
+  if (view.components <= 0 || component_size <= 0) fail(what, name + " has an invalid type");
+  if (accessor.bufferView < 0 || accessor.bufferView >= static_cast<int>(model.bufferViews.size()))
+    fail(what, name + " has no valid bufferView");
+  const tinygltf::BufferView& buffer_view = model.bufferViews[accessor.bufferView];
+  if (buffer_view.buffer < 0 || buffer_view.buffer >= static_cast<int>(model.buffers.size()))
+    fail(what, name + ": its bufferView refers to a missing buffer");
+  const std::vector<unsigned char>& buffer = model.buffers[buffer_view.buffer].data;
+  const size_t element_size = static_cast<size_t>(view.components) * component_size;
+  view.stride = buffer_view.byteStride ? buffer_view.byteStride : element_size;
+  if (buffer_view.byteOffset > buffer.size() ||
+      buffer_view.byteLength > buffer.size() - buffer_view.byteOffset)
+    fail(what, name + ": bufferView lies outside its buffer (file truncated?)");
+  const size_t offset = accessor.byteOffset;
+  if (view.count > 0) {
+    // Compared without overflow: count <= length keeps count * stride far below 2^64.
+    const size_t length = buffer_view.byteLength;
+    if (offset > length || view.count > length ||
+        offset + (view.count - 1) * view.stride + element_size > length)
+      fail(what, name + " needs more data than its bufferView holds (" +
+                     std::to_string(view.count) + " elements, " + std::to_string(length) +
+                     " bytes): file truncated?");
+  }
+  view.data = buffer.data() + buffer_view.byteOffset + offset;
+  return view;
+}
+
+double accessor_component(const AccessorView& view, size_t element, int k) {
+  const unsigned char* p = view.data + element * view.stride;
+  switch (view.component_type) {
+    case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+      float value;
+      std::memcpy(&value, p + 4 * k, 4);
+      return value;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: {
+      const double value = p[k];
+      return view.normalized ? value / 255.0 : value;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+      uint16_t value;
+      std::memcpy(&value, p + 2 * k, 2);
+      return view.normalized ? value / 65535.0 : value;
+    }
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+      uint32_t value;
+      std::memcpy(&value, p + 4 * k, 4);
+      return value;
+    }
+    case TINYGLTF_COMPONENT_TYPE_BYTE: {
+      int8_t value;
+      std::memcpy(&value, p + k, 1);
+      return view.normalized ? std::max(value / 127.0, -1.0) : value;
+    }
+    case TINYGLTF_COMPONENT_TYPE_SHORT: {
+      int16_t value;
+      std::memcpy(&value, p + 2 * k, 2);
+      return view.normalized ? std::max(value / 32767.0, -1.0) : value;
+    }
+  }
+  return 0.0;
+}
 
 void load_gltf_model(std::string_view bytes, bool binary, const char* what, tinygltf::Model& model,
                      std::vector<std::string>& images) {
