@@ -41,6 +41,7 @@ paths:
   /api/health:
     get:
       summary: Liveness and version; needs no token, so that load balancers and Docker healthchecks can probe a server started with --token.
+      description: Answered by threads reserved for it and /metrics, so at once even while every worker thread is held by requests waiting for a slot or for their body.
       security: []
       responses:
         "200":
@@ -448,6 +449,7 @@ paths:
   /metrics:
     get:
       summary: Prometheus text metrics (requests by route and status, latency histograms, cache bytes and hit rate, jobs by state).
+      description: Answered by the threads reserved for it and /api/health (see there).
       security: []
       responses:
         "200":
@@ -747,7 +749,7 @@ components:
         state: {type: string, enum: [queued, running, done, failed, cancelled]}
         progress: {type: number, minimum: 0, maximum: 1}
         pairs: {type: integer, minimum: 0, description: "eigenpairs readable at result_url now: those locked so far while it runs (block method), k once done, 0 if it failed or was cancelled"}
-        message: {type: string}
+        message: {type: string, description: "why it waits, failed or was cancelled, or a note on its result: e.g. \"waiting for job memory (--job-memory-mb)\" while queued, \"the mesh … was deleted while the job ran; nothing was stored\" when another server on the data dir deleted its mesh (failed)"}
         result_url: {type: string, description: where the result is once the job is done}
         url: {type: string}
     JobAccepted:

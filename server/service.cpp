@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <optional>
+#include <stdexcept>
 #include <tuple>
 
 #include "lapmesh/clean.h"
@@ -52,6 +53,13 @@ std::string compact_number(double value) {
 
 [[noreturn]] void no_mesh(const std::string& id) {
   throw ApiError(api_errors::not_found, "no mesh with id '" + id + "'");
+}
+
+// A job whose mesh was deleted while it ran (by this server, whose DELETE cancels the mesh's
+// jobs, or by another on the data dir, which cannot): it fails, and nothing is stored for it.
+// Ending `done` with a result URL that is a 404 told the client the work had succeeded.
+[[noreturn]] void mesh_deleted_during_job(const std::string& id) {
+  throw std::runtime_error("the mesh " + id + " was deleted while the job ran; nothing was stored");
 }
 
 // The pairs of the basis file at `path` if it is one of the mesh with this content hash, else 0.
@@ -457,7 +465,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   FileStamp file;
   try {
     const MeshLock lock(store_, id);
-    if (!store_.find(id)) return;  // deleted while the job ran: nothing is written
+    if (!store_.find(id)) mesh_deleted_during_job(id);
     if (stored_pairs(path, hash) >= pairs) {
       control.pairs(pairs);  // loaded from the file on request
       return;
@@ -474,7 +482,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     std::filesystem::remove(sidecar, ec);
     std::fprintf(stderr, "lapmesh serve: spectrum %s/%s kept in memory only: %s\n", id.c_str(),
                  name.c_str(), e.what());
-    if (!store_.find(id)) return;
+    if (!store_.find(id)) mesh_deleted_during_job(id);
     remember_spectrum(id, std::move(basis), seconds, FileStamp{}, false, k);
     control.note(
         "computed, but not saved: the server's disk is full; it is served from memory "

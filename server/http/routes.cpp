@@ -288,6 +288,9 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
       },
       Cost::cheap);
 
+  // What a monitor probes is answered on threads of its own (net/http_server.h), so that it is
+  // answered while every other thread is held by requests waiting for a slot or a client.
+  http.reserve_threads_for({"/api/health", "/metrics"});
   install_hooks(http, router, metrics, {options.token, service.options().max_upload_bytes});
   mount_static_files(http, options);
 }

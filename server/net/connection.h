@@ -22,7 +22,10 @@ struct ConnectionLimits {
   std::size_t max_threads = 256;      // requests being handled at once, waiting ones included
   std::size_t max_working = 16;       // requests computing their answer at once; more wait
   std::size_t max_large_bodies = 16;  // bodies over 64 KiB read at once (http/framing.cpp)
-  int read_timeout_seconds = 3;       // longest wait for the next bytes of a request's body
+  // More threads that answer only the probes (HttpServer::reserve_threads_for), so that those
+  // are answered while all max_threads are held (requests waiting for a slot or for their body).
+  std::size_t reserved_threads = 2;
+  int read_timeout_seconds = 3;  // longest wait for the next bytes of a request's body
   // An answer is sent as long as the client takes it at a minimum rate: at least
   // min_send_rate bytes/s over every send_window_seconds it has bytes waiting. Not a fixed time
   // per write: Linux reports a socket writable only once a third of its send buffer (MBs) has

@@ -4,18 +4,27 @@
 
 namespace lapmesh::server::net {
 
-void ConnectionThreads::enqueue(std::function<void()> task) {
+void ConnectionThreads::enqueue_request(std::function<void()> task) {
+  push(queues_[0], std::move(task));
+}
+
+void ConnectionThreads::enqueue_probe(std::function<void()> task) {
+  push(queues_[1], std::move(task));
+}
+
+void ConnectionThreads::push(Queue& queue, std::function<void()> task) {
   std::lock_guard lock(mutex_);
-  tasks_.push_back(std::move(task));
-  if (idle_ < tasks_.size() && threads_.size() < max_threads_) {
+  queue.tasks.push_back(std::move(task));
+  if (queue.idle < queue.tasks.size() && queue.threads < queue.max_threads) {
     try {
-      threads_.emplace_back([this] { work(); });
-      ++idle_;
+      threads_.emplace_back([this, &queue] { work(queue); });
+      ++queue.threads;
+      ++queue.idle;
     } catch (const std::system_error&) {
       // No more threads from the system: the task waits for one of the running threads.
     }
   }
-  ready_.notify_one();
+  queue.ready.notify_one();
 }
 
 void ConnectionThreads::shutdown() {
@@ -24,7 +33,7 @@ void ConnectionThreads::shutdown() {
     std::lock_guard lock(mutex_);
     stopping_ = true;
   }
-  ready_.notify_all();
+  for (Queue& queue : queues_) queue.ready.notify_all();
   slot_free_.notify_all();
   // httplib enqueues nothing after calling shutdown, nor the poller once detached: threads_ no
   // longer changes.
@@ -51,18 +60,18 @@ void ConnectionThreads::release(Slot slot) {
   slot_free_.notify_all();  // waiters of both kinds share the condition
 }
 
-void ConnectionThreads::work() {
+void ConnectionThreads::work(Queue& queue) {
   std::unique_lock lock(mutex_);
   for (;;) {
-    ready_.wait(lock, [this] { return stopping_ || !tasks_.empty(); });
-    if (tasks_.empty()) return;  // stopping, and every accepted connection was served
-    std::function<void()> task = std::move(tasks_.front());
-    tasks_.pop_front();
-    --idle_;
+    queue.ready.wait(lock, [this, &queue] { return stopping_ || !queue.tasks.empty(); });
+    if (queue.tasks.empty()) return;  // stopping, and every accepted connection was served
+    std::function<void()> task = std::move(queue.tasks.front());
+    queue.tasks.pop_front();
+    --queue.idle;
     lock.unlock();
     task();  // a request's RequestContext gives back its slots when the request ends
     lock.lock();
-    ++idle_;
+    ++queue.idle;
   }
 }
 

@@ -150,10 +150,14 @@ HttpServer::HttpServer(const ConnectionLimits& limits)
     : limits_(limits),
       poller_(std::make_unique<ConnectionPoller>(
           limits_,
-          [this](Connection& connection, ConnectionThreads& pool) { serve(connection, pool); })) {
+          [this](Connection& connection, ConnectionThreads& pool, bool reserved) {
+            serve(connection, pool, reserved);
+          },
+          [this](std::string_view header) { return is_probe(header); })) {
   new_task_queue = [this] {
-    auto* pool = new ConnectionThreads(limits_.max_threads, limits_.max_working,
-                                       limits_.max_large_bodies, [this] { poller_->detach(); });
+    auto* pool =
+        new ConnectionThreads(limits_.max_threads, limits_.reserved_threads, limits_.max_working,
+                              limits_.max_large_bodies, [this] { poller_->detach(); });
     poller_->attach(pool);
     return pool;
   };
@@ -176,13 +180,30 @@ bool HttpServer::set_backlog(int backlog) {
   return socket >= 0 && ::listen(socket, backlog) == 0;
 }
 
-// httplib's accept loop hands each new socket here, on a pool thread: the poller takes it.
+void HttpServer::reserve_threads_for(std::vector<std::string> paths) {
+  probe_paths_ = std::move(paths);
+}
+
+bool HttpServer::is_probe(std::string_view header) const {
+  const std::string_view line = header.substr(0, header.find("\r\n"));
+  const std::size_t method_end = line.find(' ');
+  if (method_end == std::string_view::npos) return false;
+  const std::string_view method = line.substr(0, method_end);
+  if (method != "GET" && method != "HEAD") return false;
+  std::string_view target = line.substr(method_end + 1);
+  target = target.substr(0, target.find(' '));
+  const std::string_view path = target.substr(0, target.find('?'));
+  return std::find(probe_paths_.begin(), probe_paths_.end(), path) != probe_paths_.end();
+}
+
+// httplib's accept loop hands each new socket here, on its own thread (ConnectionThreads::enqueue):
+// the poller takes it.
 bool HttpServer::process_and_close_socket(socket_t sock) {
   poller_->adopt(sock);
   return true;
 }
 
-void HttpServer::serve(Connection& connection, ConnectionThreads& pool) {
+void HttpServer::serve(Connection& connection, ConnectionThreads& pool, bool reserved) {
   ConnectionStream stream(connection, limits_);
   for (;;) {
     const bool last = ++connection.requests >= keep_alive_max_count_ || svr_sock_ == INVALID_SOCKET;
@@ -193,7 +214,8 @@ void HttpServer::serve(Connection& connection, ConnectionThreads& pool) {
       ok = process_request(stream, last, connection_closed, nullptr);
     }
     if (!ok || connection_closed || last) connection.close = true;
-    if (connection.close) break;
+    // A request pipelined after a probe may take long: the poller hands it to an ordinary thread.
+    if (connection.close || reserved) break;
     connection.next_request();
     // Not whole, too large or malformed: the poller waits for the rest, or answers 431 or 400.
     if (header_state(connection, limits_) != HeaderState::complete) break;

@@ -12,6 +12,9 @@
 // rule), poller.h, connection_threads.h (the worker threads and their slots),
 // request_context.h (what a request's routing sees of it), client_watch.h.
 #include <memory>
+#include <string>
+#include <string_view>
+#include <vector>
 
 #include "server/net/connection.h"
 #include "server/net/httplib.h"
@@ -32,13 +35,23 @@ class HttpServer : public httplib::Server {
   // Call after bind_to_port / bind_to_any_port. Linux applies a second listen() to the bound
   // socket as a new queue length.
   bool set_backlog(int backlog);
+  // GET and HEAD of these paths (whatever their query) are answered on the reserved threads
+  // (ConnectionLimits::reserved_threads), which take nothing else, so that they are answered while
+  // every other thread is held: for the routes a monitor probes, which answer at once, need no
+  // slot and read no body (a body sent to them is refused unread). A request pipelined after
+  // one goes to the ordinary threads. Call before listening.
+  void reserve_threads_for(std::vector<std::string> paths);
 
  private:
   bool process_and_close_socket(socket_t sock) override;
   // Answers the requests of a connection whose header is complete; the poller's dispatch.
-  void serve(Connection& connection, ConnectionThreads& pool);
+  // `reserved`: on a reserved thread, which answers this one request only.
+  void serve(Connection& connection, ConnectionThreads& pool, bool reserved);
+  // Whether a whole request header asks for one of the paths of reserve_threads_for.
+  bool is_probe(std::string_view header) const;
 
   ConnectionLimits limits_;
+  std::vector<std::string> probe_paths_;
   std::unique_ptr<ConnectionPoller> poller_;
 };
 

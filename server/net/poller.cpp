@@ -16,9 +16,11 @@
 
 namespace lapmesh::server::net {
 
-ConnectionPoller::ConnectionPoller(const ConnectionLimits& limits,
-                                   std::function<void(Connection&, ConnectionThreads&)> serve)
-    : limits_(limits), serve_(std::move(serve)) {
+ConnectionPoller::ConnectionPoller(
+    const ConnectionLimits& limits,
+    std::function<void(Connection&, ConnectionThreads&, bool reserved)> serve,
+    std::function<bool(std::string_view header)> reserved)
+    : limits_(limits), serve_(std::move(serve)), reserved_(std::move(reserved)) {
   epoll_ = ::epoll_create1(EPOLL_CLOEXEC);
   wake_fd_ = ::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK);
   if (epoll_ < 0 || wake_fd_ < 0)
@@ -228,7 +230,10 @@ void ConnectionPoller::dispatch(Connection& c) {
   }
   // After a FIN before the request, only a reset (HUP, ERR) means the client has gone.
   watch(c, (c.peer_closed ? 0u : std::uint32_t{EPOLLRDHUP}) | EPOLLONESHOT);
-  pool_->enqueue([this, &c, pool = pool_] { serve_(c, *pool); });
+  if (reserved_(std::string_view(c.buffer.data() + c.begin, c.header_length())))
+    pool_->enqueue_probe([this, &c, pool = pool_] { serve_(c, *pool, true); });
+  else
+    pool_->enqueue_request([this, &c, pool = pool_] { serve_(c, *pool, false); });
 }
 
 void ConnectionPoller::after_answer(Connection& c, bool stopping) {

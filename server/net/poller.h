@@ -6,6 +6,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <unordered_map>
 #include <vector>
@@ -26,8 +27,12 @@ class ConnectionThreads;
 // client closing, a closing one for what it still sends.
 class ConnectionPoller {
  public:
+  // `serve` answers a connection whose request header is complete, on a worker thread; on a
+  // reserved one (its last argument true) for a request `reserved` says is a probe (given the
+  // whole request header).
   ConnectionPoller(const ConnectionLimits& limits,
-                   std::function<void(Connection&, ConnectionThreads&)> serve);
+                   std::function<void(Connection&, ConnectionThreads&, bool reserved)> serve,
+                   std::function<bool(std::string_view header)> reserved);
   // Closes every connection left; no worker may hold one (the pool has shut down).
   ~ConnectionPoller();
 
@@ -85,7 +90,8 @@ class ConnectionPoller {
   void expire(Clock::time_point now, bool stopping);
 
   const ConnectionLimits limits_;
-  const std::function<void(Connection&, ConnectionThreads&)> serve_;
+  const std::function<void(Connection&, ConnectionThreads&, bool reserved)> serve_;
+  const std::function<bool(std::string_view header)> reserved_;
   int epoll_ = -1, wake_fd_ = -1;
   // The poller thread's alone.
   std::unordered_map<Connection*, std::unique_ptr<Connection>> connections_;

@@ -398,6 +398,43 @@ test('health and metrics need no work slot; frames waiting for their drag hold n
   for (const f of frames) f.close();
 });
 
+test('health and metrics are answered while every worker thread is held', async (t) => {
+  const server = await serverFor(t);
+  const api = client(server);
+  const { hostname, port } = new URL(server.url);
+  // 270 small bodies trickling in (a byte each 0.5 s, cut off after 5 s): each holds one of the
+  // 256 worker threads, so a request to an ordinary route waits for one to come free.
+  const drips = Array.from({ length: 270 }, () => {
+    const socket = net.connect({ host: hostname, port: Number(port) }, () => {
+      socket.write('POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 1000\r\n\r\n');
+    });
+    const timer = setInterval(() => socket.write('x'), 500);
+    socket.on('error', () => {});
+    socket.on('close', () => clearInterval(timer));
+    socket.resume();
+    return () => {
+      clearInterval(timer);
+      socket.destroy();
+    };
+  });
+  t.after(() => drips.forEach((close) => close()));
+  await new Promise((r) => setTimeout(r, 1000));
+  for (const route of ['/api/health', '/metrics']) {
+    const { status, ms } = await timed(() => api(route));
+    assert.equal(status, 200, route);
+    assert.ok(ms < 1500, `${route} answered after ${ms} ms with every worker thread held`);
+  }
+  drips.forEach((close) => close());
+  // A request pipelined after a probe is answered too (by an ordinary thread).
+  const { answer } = await raw(
+    server,
+    'GET /api/health HTTP/1.1\r\nHost: x\r\n\r\nGET /api/meshes HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n',
+  );
+  const statuses = [...answer.matchAll(/HTTP\/1\.1 (\d{3}) /g)].map((m) => Number(m[1]));
+  assert.deepEqual(statuses, [200, 200], answer);
+  assert.match(answer, /"meshes"/);
+});
+
 test('a body sent where no route reads one is refused before it is read, after auth', async (t) => {
   const token = 'round2-token';
   const server = await serverFor(t, { args: ['--token', token, '--max-upload-mb', '1'] });

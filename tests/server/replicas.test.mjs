@@ -1,8 +1,8 @@
 // Several `lapmesh serve` processes over one data dir (replicas behind a proxy on one volume):
 // an upload acknowledged by one is readable from the other, a spectrum computed by one is found
 // on disk by the other instead of recomputed, a DELETE on one is a 404 on the other, two
-// processes computing the same spectrum at once leave one valid basis file, and kill -9 of one
-// during a job loses nothing.
+// processes computing the same spectrum at once leave one valid basis file, a job whose mesh the
+// other deleted fails and stores nothing, and kill -9 of one during a job loses nothing.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
@@ -141,6 +141,30 @@ test('a DELETE on one process is a 404 on the other, cached data included', asyn
   await upload(apiB, 'spot_low_resolution.obj');
   await json(await apiA(`/api/meshes/${id}`), 200);
   await expectError(await apiA(`/api/meshes/${id}/spectra/graph`), 404, 'not_computed');
+  await a.stop();
+  await b.stop();
+});
+
+test('a job whose mesh the other process deleted fails saying so, and stores nothing', async () => {
+  const { dataDir, a, b, apiA, apiB } = await pair();
+  const { id } = await upload(apiA, 'stanford-bunny.obj');
+  const { job } = await json(
+    await apiA(`/api/meshes/${id}/spectra`, post({ laplacian: 'cotan', k: 100 })),
+    202,
+  );
+  for (let i = 0; i < 200; ++i) {
+    if ((await json(await apiA(job.url), 200)).state === 'running') break;
+    await new Promise((r) => setTimeout(r, 20));
+  }
+  // B cannot cancel A's job: A finds the mesh gone when it comes to store the spectrum.
+  assert.equal((await apiB(`/api/meshes/${id}`, { method: 'DELETE' })).status, 204);
+  const ended = await waitForJob(apiA, job.url);
+  assert.equal(ended.state, 'failed', JSON.stringify(ended));
+  assert.match(ended.message, /deleted/);
+  assert.equal(ended.pairs, 0);
+  await expectError(await apiA(job.result_url), 404);
+  assert.deepEqual(spectraFiles(dataDir), []);
+  assert.deepEqual(tmpFiles(dataDir), []);
   await a.stop();
   await b.stop();
 });
