@@ -145,8 +145,9 @@ test('a DELETE on one process is a 404 on the other, cached data included', asyn
   await b.stop();
 });
 
-test('a job whose mesh the other process deleted fails saying so, and stores nothing', async () => {
+test('a job whose mesh the other process deleted fails saying so, and stores nothing', async (t) => {
   const { dataDir, a, b, apiA, apiB } = await pair();
+  t.after(() => Promise.all([a, b].map((s) => s.child.exitCode === null && s.kill9())));
   const { id } = await upload(apiA, 'stanford-bunny.obj');
   const { job } = await json(
     await apiA(`/api/meshes/${id}/spectra`, post({ laplacian: 'cotan', k: 100 })),
