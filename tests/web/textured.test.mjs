@@ -56,8 +56,9 @@ test('a textured GLB shows its texture, one component, and filters without teari
   await screenshot(page, 'textured');
   assert.ok(seen.red > 0.1 && seen.blue > 0.1, JSON.stringify(seen));
 
-  // A low-pass filter through the page (k = 3 flattens the sphere: x, y, z are its l = 1
-  // eigenfunctions), and the skins follow the welded positions exactly.
+  // A heat-kernel filter through the page (t = 0.1 shrinks the sphere about its centre by
+  // e^(−0.1 λ₁): x, y, z lie in its l = 1 eigenspace; a low-pass with k = 3 would flatten it into
+  // a disc that the view may see edge-on), and the skins follow the welded positions exactly.
   const api = (route, init = {}) =>
     fetch(server.url + route, {
       ...init,
@@ -75,9 +76,9 @@ test('a textured GLB shows its texture, one component, and filters without teari
   await waitForState(page, (t) => t.meshId === s.meshId && t.spectrum?.count >= 20, {
     what: 'the spectrum',
   });
-  await page.locator('#lowpass-slider').fill('3');
-  const filtered = await waitForState(page, (t) => !t.busy && t.appliedFilter?.k === 3, {
-    what: 'the low-pass filter',
+  await page.locator('#heat-slider').fill('-1');
+  const filtered = await waitForState(page, (t) => !t.busy && t.appliedFilter?.type === 'heat', {
+    what: 'the heat kernel',
   });
   const moved = filtered.positions.some((x, i) => Math.abs(x - s.positions[i]) > 1e-3);
   assert.ok(moved, 'the filter moved the vertices');
@@ -86,6 +87,6 @@ test('a textured GLB shows its texture, one component, and filters without teari
   assert.equal(after.visible, true);
   const still = await colours(page);
   await screenshot(page, 'textured-filtered');
-  assert.ok(still.red + still.blue > 0.02, JSON.stringify(still));
+  assert.ok(still.red > 0.05 && still.blue > 0.05, JSON.stringify(still));
   assertNoProblems(ctx.problems);
 });
