@@ -5,7 +5,7 @@ import fs from 'node:fs';
 import path from 'node:path';
 import assert from 'node:assert/strict';
 import { chromium } from 'playwright-core';
-import { startServer, sourceDir } from '../server/harness.mjs';
+import { startServer, sourceDir, meshBytes, waitForJob } from '../server/harness.mjs';
 
 export const outputDir =
   process.env.LAPMESH_WEB_TEST_OUTPUT ?? path.join(sourceDir, 'build', 'web-test-output');
@@ -196,4 +196,31 @@ export function separateTriangles(count = 600) {
     lines.push(`f ${3 * t + 1} ${3 * t + 2} ${3 * t + 3}`);
   }
   return lines.join('\n') + '\n';
+}
+
+// Requests to `server`, each on a connection of its own.
+export const apiOf =
+  (server) =>
+  (route, init = {}) =>
+    fetch(server.url + route, {
+      ...init,
+      headers: { Connection: 'close', ...(init.headers ?? {}) },
+    });
+
+// Uploads `bytes` (a test mesh's, by default) as `name` and computes its cotan spectrum of `k`
+// pairs, waiting for the job; answers the mesh id.
+export async function uploadWithSpectrum(server, name, { bytes = meshBytes(name), k = 16 } = {}) {
+  const api = apiOf(server);
+  const upload = await api(`/api/meshes?name=${name}`, { method: 'POST', body: bytes });
+  assert.ok(upload.ok, `upload of ${name}: ${upload.status}`);
+  const { id } = await upload.json();
+  const job = await (
+    await api(`/api/meshes/${id}/spectra`, {
+      method: 'POST',
+      body: JSON.stringify({ k }),
+      headers: { 'Content-Type': 'application/json' },
+    })
+  ).json();
+  if (job.job) await waitForJob((route) => api(route), job.job.url);
+  return id;
 }

@@ -3,8 +3,16 @@
 // ROI are explained; the φ_i colours hidden by the ROI's tint are said to be.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { meshBytes, waitForJob } from '../server/harness.mjs';
-import { openPage, waitForState, settled, screenshot, assertNoProblems } from './browser.mjs';
+import { meshBytes } from '../server/harness.mjs';
+import {
+  openPage,
+  waitForState,
+  settled,
+  screenshot,
+  assertNoProblems,
+  apiOf,
+  uploadWithSpectrum,
+} from './browser.mjs';
 
 // spot_low_resolution.obj ten times larger.
 const scaled = () =>
@@ -26,23 +34,11 @@ test('ROI radius as a fraction of the mesh, anchors outside the ROI explained, h
   const ctx = await openPage();
   try {
     const { page, server } = ctx;
-    const api = (route, init = {}) =>
-      fetch(server.url + route, {
-        ...init,
-        headers: { Connection: 'close', ...(init.headers ?? {}) },
-      });
+    const api = apiOf(server);
     const up = async (name, body) =>
       (await (await api(`/api/meshes?name=${name}`, { method: 'POST', body })).json()).id;
-    const id = await up('spot_low_resolution.obj', meshBytes('spot_low_resolution.obj'));
+    const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
     const big = await up('spot_x10.obj', scaled());
-    const job = await (
-      await api(`/api/meshes/${id}/spectra`, {
-        method: 'POST',
-        body: JSON.stringify({ k: 16 }),
-        headers: { 'Content-Type': 'application/json' },
-      })
-    ).json();
-    if (job.job) await waitForJob((route) => api(route), job.job.url);
     await page.goto(`${server.url}/#mesh=${id}&panel=eigen&eig=3`);
     await waitForState(page, (s) => s.meshId === id && s.colorbar !== null && !s.busy, {
       what: 'φ_3 shown',

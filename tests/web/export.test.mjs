@@ -5,7 +5,6 @@
 import fs from 'node:fs';
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { meshBytes, waitForJob } from '../server/harness.mjs';
 import {
   openPage,
   waitForState,
@@ -13,6 +12,8 @@ import {
   screenshot,
   outputDir,
   assertNoProblems,
+  apiOf,
+  uploadWithSpectrum,
 } from './browser.mjs';
 import { validateGlb } from '../tools/validate_gltf.mjs';
 
@@ -54,24 +55,7 @@ test('PNG export: opaque, the colour legend drawn in, markers only when asked', 
   const ctx = await openPage();
   try {
     const { page, server } = ctx;
-    const api = (route, init = {}) =>
-      fetch(server.url + route, {
-        ...init,
-        headers: { Connection: 'close', ...(init.headers ?? {}) },
-      });
-    const upload = await api('/api/meshes?name=spot_low_resolution.obj', {
-      method: 'POST',
-      body: meshBytes('spot_low_resolution.obj'),
-    });
-    const id = (await upload.json()).id;
-    const job = await (
-      await api(`/api/meshes/${id}/spectra`, {
-        method: 'POST',
-        body: JSON.stringify({ k: 16 }),
-        headers: { 'Content-Type': 'application/json' },
-      })
-    ).json();
-    if (job.job) await waitForJob((route) => api(route), job.job.url);
+    const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
     await page.goto(`${server.url}/#mesh=${id}&panel=edit`);
     await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === 16 && !s.busy, {
       what: 'the mesh and its spectrum',
@@ -135,24 +119,8 @@ test('GLB and OBJ downloads carry the φ_i colours as vertex colours when asked,
   const ctx = await openPage();
   try {
     const { page, server } = ctx;
-    const api = (route, init = {}) =>
-      fetch(server.url + route, {
-        ...init,
-        headers: { Connection: 'close', ...(init.headers ?? {}) },
-      });
-    const upload = await api('/api/meshes?name=spot_low_resolution.obj', {
-      method: 'POST',
-      body: meshBytes('spot_low_resolution.obj'),
-    });
-    const id = (await upload.json()).id;
-    const job = await (
-      await api(`/api/meshes/${id}/spectra`, {
-        method: 'POST',
-        body: JSON.stringify({ k: 16 }),
-        headers: { 'Content-Type': 'application/json' },
-      })
-    ).json();
-    if (job.job) await waitForJob((route) => api(route), job.job.url);
+    const api = apiOf(server);
+    const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
     await page.goto(`${server.url}/#mesh=${id}&panel=eigen`);
     await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === 16 && !s.busy, {
       what: 'the mesh and its spectrum',

@@ -3,8 +3,13 @@
 // panel header is on top where it is drawn (a click reaches it); nothing runs off to the side.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { meshBytes, waitForJob } from '../server/harness.mjs';
-import { openPage, waitForState, screenshot, assertNoProblems } from './browser.mjs';
+import {
+  openPage,
+  waitForState,
+  screenshot,
+  assertNoProblems,
+  uploadWithSpectrum,
+} from './browser.mjs';
 
 // Boxes of the elements shown, page coordinates (scroll included).
 const boxes = (page, selector) =>
@@ -54,24 +59,7 @@ for (const [width, height] of [
     const ctx = await openPage({ viewport: { width, height } });
     try {
       const { page, server } = ctx;
-      const api = (route, init = {}) =>
-        fetch(server.url + route, {
-          ...init,
-          headers: { Connection: 'close', ...(init.headers ?? {}) },
-        });
-      const upload = await api('/api/meshes?name=spot_low_resolution.obj', {
-        method: 'POST',
-        body: meshBytes('spot_low_resolution.obj'),
-      });
-      const id = (await upload.json()).id;
-      const job = await (
-        await api(`/api/meshes/${id}/spectra`, {
-          method: 'POST',
-          body: JSON.stringify({ k: 16 }),
-          headers: { 'Content-Type': 'application/json' },
-        })
-      ).json();
-      if (job.job) await waitForJob((route) => api(route), job.job.url);
+      const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
       await page.goto(`${server.url}/#mesh=${id}&panel=filter&eig=3`);
       await waitForState(page, (s) => s.meshId === id && s.colorbar !== null && !s.busy, {
         what: 'φ_3 shown',

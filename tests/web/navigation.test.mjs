@@ -3,8 +3,15 @@
 // earlier JSON links still read).
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
-import { meshBytes, waitForJob } from '../server/harness.mjs';
-import { openPage, waitForState, settled, screenshot, assertNoProblems } from './browser.mjs';
+import { meshBytes } from '../server/harness.mjs';
+import {
+  openPage,
+  waitForState,
+  settled,
+  screenshot,
+  assertNoProblems,
+  uploadWithSpectrum,
+} from './browser.mjs';
 
 // hand_lowres.obj turned so that its Y (its longest extent) is Z: a Z-up file.
 const zUpHand = () =>
@@ -25,31 +32,12 @@ const unit = (a) => a.map((v) => v / norm(a));
 const cameraUp = (s) => s.camera.matrixWorld.slice(4, 7);
 const fromTarget = (s) => unit(sub(s.camera.position, s.camera.target));
 
-async function uploadWithSpectrum(ctx, name, bytes) {
-  const api = (route, init = {}) =>
-    fetch(ctx.server.url + route, {
-      ...init,
-      headers: { Connection: 'close', ...(init.headers ?? {}) },
-    });
-  const id = (await (await api(`/api/meshes?name=${name}`, { method: 'POST', body: bytes })).json())
-    .id;
-  const job = await (
-    await api(`/api/meshes/${id}/spectra`, {
-      method: 'POST',
-      body: JSON.stringify({ k: 16 }),
-      headers: { 'Content-Type': 'application/json' },
-    })
-  ).json();
-  if (job.job) await waitForJob((route) => api(route), job.job.url);
-  return id;
-}
-
 test('the up axis from the mesh, with a choice; view presets; double-click focuses and orbit turns about that point', async () => {
   const ctx = await openPage();
   try {
     const { page } = ctx;
-    const yUp = await uploadWithSpectrum(ctx, 'hand_lowres.obj', meshBytes('hand_lowres.obj'));
-    const zUp = await uploadWithSpectrum(ctx, 'hand_z_up.obj', zUpHand());
+    const yUp = await uploadWithSpectrum(ctx.server, 'hand_lowres.obj');
+    const zUp = await uploadWithSpectrum(ctx.server, 'hand_z_up.obj', { bytes: zUpHand() });
 
     await page.goto(`${ctx.server.url}/#mesh=${yUp}`);
     let s = await waitForState(page, (s) => s.meshId === yUp && !s.busy, { what: 'the Y-up hand' });
@@ -149,7 +137,7 @@ test('the link: a readable hash with the camera and up axis, Copy link, the earl
   try {
     const { page, browser } = ctx;
     await page.context().grantPermissions(['clipboard-read', 'clipboard-write']);
-    const id = await uploadWithSpectrum(ctx, 'hand_z_up.obj', zUpHand());
+    const id = await uploadWithSpectrum(ctx.server, 'hand_z_up.obj', { bytes: zUpHand() });
     await page.goto(`${ctx.server.url}/#mesh=${id}&panel=filter`);
     await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === 16 && !s.busy, {
       what: 'the mesh and its spectrum',

@@ -12,6 +12,7 @@ import {
   uploadThroughInput,
   assertNoProblems,
   viewPixels,
+  apiOf,
 } from './browser.mjs';
 
 let ctx;
@@ -59,11 +60,7 @@ test('a textured GLB shows its texture, one component, and filters without teari
   // A heat-kernel filter through the page (t = 0.1 shrinks the sphere about its centre by
   // e^(−0.1 λ₁): x, y, z lie in its l = 1 eigenspace; a low-pass with k = 3 would flatten it into
   // a disc that the view may see edge-on), and the skins follow the welded positions exactly.
-  const api = (route, init = {}) =>
-    fetch(server.url + route, {
-      ...init,
-      headers: { Connection: 'close', ...(init.headers ?? {}) },
-    });
+  const api = apiOf(server);
   const job = await (
     await api(`/api/meshes/${s.meshId}/spectra`, {
       method: 'POST',
