@@ -15,50 +15,17 @@
 #include "lapmesh/error.h"
 #include "lapmesh/filters.h"
 #include "lapmesh/io/basis_file.h"
-#include "lapmesh/io/format.h"
-#include "lapmesh/io/layout.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/mesh_hash.h"
-#include "lapmesh/report.h"
 #include "requests/json_encode.h"
 #include "requests/requests.h"
 #include "server/api_error.h"
 #include "server/cache_keys.h"
+#include "server/held_bytes.h"
 #include "server/net/client_watch.h"
 
 namespace lapmesh::server {
 namespace {
-
-// What a mesh's kept input layout holds in memory (lapmesh/io/layout.h).
-std::size_t layout_bytes(const SourceLayout* layout) {
-  if (!layout) return 0;
-  return layout->glb.size() + sizeof(double) * layout->texcoords.size() +
-         sizeof(int) * (layout->corners.size() + layout->corner_texcoords.size());
-}
-
-std::size_t mesh_bytes(const Mesh& mesh) {
-  return sizeof(double) * 3 * (mesh.positions.rows() + mesh.colors.rows() + mesh.normals.rows()) +
-         sizeof(int) * (3 * mesh.triangles.rows() + mesh.input_vertex_ids.rows()) +
-         layout_bytes(mesh.layout.get());
-}
-
-std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
-  return (sizeof(double) + sizeof(int)) * matrix.nonZeros() +
-         sizeof(int) * (matrix.outerSize() + 1);
-}
-
-std::string compact_number(double value) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.3g", value);
-  return text;
-}
-
-[[noreturn]] void too_many_faces(std::uint64_t faces, int max_vertices) {
-  throw ApiError(api_errors::too_large,
-                 "the mesh has " + std::to_string(faces) + " faces; this server accepts at most " +
-                     std::to_string(2 * static_cast<std::uint64_t>(max_vertices)) +
-                     " (2 x --max-vertices " + std::to_string(max_vertices) + ")");
-}
 
 [[noreturn]] void no_mesh(const std::string& id) {
   throw ApiError(api_errors::not_found, "no mesh with id '" + id + "'");
@@ -121,83 +88,6 @@ Service::Service(ServiceOptions options)
       cache_(options_.cache_bytes),
       work_limit_(options_.max_request_seconds),
       jobs_(options_.workers, options_.max_queued_jobs) {}
-
-Service::Upload Service::upload(std::string_view bytes, std::string name, const WeldOptions& weld) {
-  name = printable_utf8(name);  // a label: stored and answered as JSON text
-  const std::string weld_name = requests::weld_text(weld);
-  const std::string id = mesh_id(bytes, weld_name);
-  if (auto stored = store_.find(id)) return {*stored, false};
-  // Given back to the system once the request is over (serve.cpp's MemoryTrimmer), refused or
-  // not: a refused upload's parse left hundreds of MB resident with an idle cache.
-  struct Counted {
-    std::atomic<std::uint64_t>& count;
-    bool large;
-    ~Counted() {
-      if (large) ++count;
-    }
-  } counted{large_uploads_, bytes.size() >= kLargeUpload};
-  Mesh raw;
-  MeshFormat format;
-  // A triangle mesh has about two faces per vertex: more than twice the vertex limit cannot be
-  // one within it. Declared counts are checked before parsing, which costs many times the body
-  // (a 225 MB binary STL of 4.5M triangles peaked at 1.9 GB before its 413).
-  const std::uint64_t max_faces = 2 * static_cast<std::uint64_t>(options_.max_vertices);
-  try {
-    format = detect_format(bytes, name);
-    if (const auto declared = declared_face_count(bytes, format); declared && *declared > max_faces)
-      too_many_faces(*declared, options_.max_vertices);
-    // Large uploads parse one at a time: each costs several times its size while it does.
-    std::unique_lock parsing(large_parse_mutex_, std::defer_lock);
-    if (bytes.size() >= kLargeUpload) {
-      const WorkSlotYield yield;  // waiting, it keeps no work slot from other requests
-      parsing.lock();
-    }
-    raw = read_mesh(bytes, name);
-  } catch (const InputError& e) {
-    throw ApiError(api_errors::invalid_mesh, e.what());
-  }
-  if (static_cast<std::uint64_t>(raw.triangles.rows()) > max_faces)
-    too_many_faces(raw.triangles.rows(), options_.max_vertices);
-  CleaningStats stats;
-  auto cleaned = std::make_shared<Mesh>(clean_mesh(raw, &stats, weld));
-  raw = Mesh{};  // the parsed copy is not needed past cleaning: large uploads peak lower
-  if (cleaned->vertex_count() > options_.max_vertices)
-    throw ApiError(api_errors::too_large,
-                   "the mesh has " + std::to_string(cleaned->vertex_count()) +
-                       " vertices; this server accepts at most " +
-                       std::to_string(options_.max_vertices) + " (--max-vertices)");
-  // Faces out of proportion to the vertices (10^7 copies of one triangle) are repeats, not a
-  // surface: refused rather than stored at gigabytes.
-  if (cleaned->triangles.rows() > 8 * cleaned->vertex_count() + 1024)
-    throw ApiError(api_errors::invalid_mesh,
-                   "the mesh has " + std::to_string(cleaned->triangles.rows()) + " faces on " +
-                       std::to_string(cleaned->vertex_count()) +
-                       " vertices: more than 8 per vertex (a surface has about 2), so most repeat "
-                       "others");
-  // Operators, spectra and filters square coordinates and divide by areas: far beyond any real
-  // scale, or without one triangle of non-zero area, they fail long after the upload (NaN
-  // answers, "k must be between 1 and -1").
-  for (int v = 0; v < cleaned->vertex_count(); ++v)
-    if (cleaned->positions.row(v).cwiseAbs().maxCoeff() > kMaxCoordinate)
-      throw ApiError(api_errors::invalid_mesh,
-                     "vertex " + std::to_string(v) + " has a coordinate beyond ±1e15 (" +
-                         compact_number(cleaned->positions.row(v).cwiseAbs().maxCoeff()) +
-                         "); scale the mesh down");
-  const MeshReport report = mesh_report(*cleaned, stats);
-  if (report.faces == report.degenerate_faces)
-    throw ApiError(api_errors::invalid_mesh,
-                   "the mesh has no usable triangle: none of its " + std::to_string(report.faces) +
-                       " faces has a non-zero area (and " +
-                       std::to_string(stats.removed_repeated_index_faces) +
-                       " were dropped for repeating a vertex)");
-  // The API names formats by extension; the stored one also decides how the bytes are read back
-  // (an OBJ that only its ".obj" name told apart from other text must stay readable).
-  StoredMesh meta{id, name, extension(format), bytes.size(), to_json(report)};
-  meta.weld = weld_name;
-  auto [stored, created] = store_.put(meta, bytes);
-  cache_.put<Mesh>(keys::mesh(id), cleaned, mesh_bytes(*cleaned));
-  return {std::move(stored), created};
-}
 
 StoredMesh Service::info(const std::string& id) const {
   if (!is_valid_id(id)) no_mesh(id);

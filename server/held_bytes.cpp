@@ -1,0 +1,29 @@
+// What the service's cached objects hold in memory, charged to the cache's budget.
+#include "server/held_bytes.h"
+
+#include "lapmesh/io/layout.h"
+
+namespace lapmesh::server {
+namespace {
+
+// What a mesh's kept input layout holds in memory (lapmesh/io/layout.h).
+std::size_t layout_bytes(const SourceLayout* layout) {
+  if (!layout) return 0;
+  return layout->glb.size() + sizeof(double) * layout->texcoords.size() +
+         sizeof(int) * (layout->corners.size() + layout->corner_texcoords.size());
+}
+
+}  // namespace
+
+std::size_t mesh_bytes(const Mesh& mesh) {
+  return sizeof(double) * 3 * (mesh.positions.rows() + mesh.colors.rows() + mesh.normals.rows()) +
+         sizeof(int) * (3 * mesh.triangles.rows() + mesh.input_vertex_ids.rows()) +
+         layout_bytes(mesh.layout.get());
+}
+
+std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
+  return (sizeof(double) + sizeof(int)) * matrix.nonZeros() +
+         sizeof(int) * (matrix.outerSize() + 1);
+}
+
+}  // namespace lapmesh::server
