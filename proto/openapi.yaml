@@ -13,10 +13,11 @@ info:
     after which the connection is closed), 401
     missing or wrong token, 404 unknown id or route, 405 a method the path does not have (with
     `Allow`; not listed per route below), 408 a request header not complete within 10 s or a
-    request body arriving too slowly (under 8 KiB/s after 5 s), 409 state conflict, 413 too
-    large (also a body sent to a route that reads none, refused unread), 422 invalid parameter, 431 a request header over 64 KiB, 500 internal error (any
-    operation; the message names no internals, the server's log has the details), 501 not
-    available in this build, 503 overloaded, 507 the server's disk is full. Messages quote what the request sent with every
+    request body arriving too slowly (under 16 KiB/s after 5 s), 409 state conflict, 413 too
+    large (also a body sent to a route that reads none, refused unread), 422 invalid parameter,
+    431 a request header over 64 KiB, 500 internal error (any operation; the message names no
+    internals, the server's log has the details), 503 overloaded, 507 the server's disk is full.
+    Messages quote what the request sent with every
     byte that is not printable UTF-8 written as `\xNN`. A smoothing or ARAP request whose
     client closes the connection before the answer stops computing; the server records it as
     499 `client_closed` (no one receives that answer).
@@ -323,7 +324,6 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
-        "501": {$ref: "#/components/responses/NotImplemented"}
         "503": {$ref: "#/components/responses/Unavailable"}
   /api/jobs/{id}:
     parameters:
@@ -372,7 +372,6 @@ paths:
         "404": {$ref: "#/components/responses/NotFound"}
         "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
-        "501": {$ref: "#/components/responses/NotImplemented"}
         "503": {$ref: "#/components/responses/Unavailable"}
   /api/meshes/{id}/roi:
     parameters:
@@ -448,7 +447,6 @@ paths:
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
         "422": {$ref: "#/components/responses/Invalid"}
-        "501": {$ref: "#/components/responses/NotImplemented"}
         "503": {$ref: "#/components/responses/Unavailable"}
   /metrics:
     get:
@@ -609,11 +607,6 @@ components:
         A parameter is out of range or of the wrong type, or a filter's or edit's result has a
         coordinate that is not finite or beyond ±1e15 (what an upload may hold; float32 and GLB
         hold no more): the same 422 in every answer format.
-      content:
-        application/json:
-          schema: {$ref: "#/components/schemas/Error"}
-    NotImplemented:
-      description: This build lacks the capability.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

@@ -292,7 +292,7 @@ test('every answer matches the spec: status, content type and fields', async () 
       for (const [url, init] of cases[key]) {
         const response = await api(url, init);
         assert.ok(
-          response.status < 500 || response.status === 501 || response.status === 503,
+          response.status < 500 || response.status === 503,
           `${key} ${url}: ${response.status}`,
         );
         requestConforms(method.toUpperCase(), specPath, init, response);

@@ -29,10 +29,18 @@ const tmpFiles = (dataDir) =>
     .flatMap((d) => fs.readdirSync(path.join(dataDir, d)))
     .filter((f) => f.endsWith('.tmp'));
 
-async function pair() {
+// A server that is killed when its test ends, whether or not the test got as far as stop(): a
+// failed assertion must not leave processes running on the data dir.
+async function serve(t, options) {
+  const server = await startServer(options);
+  t.after(() => server.kill9());
+  return server;
+}
+
+async function pair(t) {
   const dataDir = tempDir();
-  const a = await startServer({ dataDir });
-  const b = await startServer({ dataDir });
+  const a = await serve(t, { dataDir });
+  const b = await serve(t, { dataDir });
   return { dataDir, a, b, apiA: client(a), apiB: client(b) };
 }
 
@@ -46,8 +54,8 @@ async function computed(api, id, body) {
   return json(await api(done.result_url), 200);
 }
 
-test('an upload on one process is found, listed and deduplicated on the other', async () => {
-  const { a, b, apiA, apiB } = await pair();
+test('an upload on one process is found, listed and deduplicated on the other', async (t) => {
+  const { a, b, apiA, apiB } = await pair(t);
   const first = await upload(apiA, 'spot_low_resolution.obj');
   assert.deepEqual(await json(await apiB(`/api/meshes/${first.id}`), 200), first);
   const second = await upload(apiB, 'hand_lowres.obj');
@@ -70,8 +78,8 @@ test('an upload on one process is found, listed and deduplicated on the other', 
   await b.stop();
 });
 
-test('a spectrum computed by one process is served by the other from disk; a larger one replaces it', async () => {
-  const { dataDir, a, b, apiA, apiB } = await pair();
+test('a spectrum computed by one process is served by the other from disk; a larger one replaces it', async (t) => {
+  const { dataDir, a, b, apiA, apiB } = await pair(t);
   const { id } = await upload(apiA, 'spot_low_resolution.obj');
   const small = await computed(apiA, id, { laplacian: 'cotan', k: 10 });
   // Stored: the other process answers at once (200, no job) with the same values.
@@ -106,8 +114,8 @@ test('a spectrum computed by one process is served by the other from disk; a lar
   await b.stop();
 });
 
-test('a DELETE on one process is a 404 on the other, cached data included', async () => {
-  const { dataDir, a, b, apiA, apiB } = await pair();
+test('a DELETE on one process is a 404 on the other, cached data included', async (t) => {
+  const { dataDir, a, b, apiA, apiB } = await pair(t);
   const kept = await upload(apiB, 'hand_lowres.obj');
   const { id } = await upload(apiA, 'spot_low_resolution.obj');
   await computed(apiA, id, { laplacian: 'graph', k: 6 });
@@ -146,8 +154,7 @@ test('a DELETE on one process is a 404 on the other, cached data included', asyn
 });
 
 test('a job whose mesh the other process deleted fails saying so, and stores nothing', async (t) => {
-  const { dataDir, a, b, apiA, apiB } = await pair();
-  t.after(() => Promise.all([a, b].map((s) => s.child.exitCode === null && s.kill9())));
+  const { dataDir, a, b, apiA, apiB } = await pair(t);
   const { id } = await upload(apiA, 'stanford-bunny.obj');
   const { job } = await json(
     await apiA(`/api/meshes/${id}/spectra`, post({ laplacian: 'cotan', k: 100 })),
@@ -170,8 +177,8 @@ test('a job whose mesh the other process deleted fails saying so, and stores not
   await b.stop();
 });
 
-test('the same spectrum on both processes at once: one valid basis file, the same answers', async () => {
-  const { dataDir, a, b, apiA, apiB } = await pair();
+test('the same spectrum on both processes at once: one valid basis file, the same answers', async (t) => {
+  const { dataDir, a, b, apiA, apiB } = await pair(t);
   const { id } = await upload(apiA, 'fandisk.obj');
   await json(await apiB(`/api/meshes/${id}`), 200);
   const request = { laplacian: 'cotan', k: 60 };
@@ -193,7 +200,7 @@ test('the same spectrum on both processes at once: one valid basis file, the sam
   await a.stop();
   await b.stop();
   // A fresh process reads the file (it is valid and complete) and serves both answers' values.
-  const c = await startServer({ dataDir });
+  const c = await serve(t, { dataDir });
   const stored = await json(await client(c)(`/api/meshes/${id}/spectra/cotan`), 200);
   assert.equal(stored.k, 60);
   assert.ok(
@@ -204,8 +211,8 @@ test('the same spectrum on both processes at once: one valid basis file, the sam
   await c.stop();
 });
 
-test('driven concurrently, with kill -9 of one during a job: no 5xx, nothing lost, the same answers', async () => {
-  const { dataDir, a, b, apiA, apiB } = await pair();
+test('driven concurrently, with kill -9 of one during a job: no 5xx, nothing lost, the same answers', async (t) => {
+  const { dataDir, a, b, apiA, apiB } = await pair(t);
   const names = ['spot_low_resolution.obj', 'hand_lowres.obj', 'fandisk.obj'];
   const statuses = [];
   const track = async (promise) => {
@@ -246,7 +253,7 @@ test('driven concurrently, with kill -9 of one during a job: no 5xx, nothing los
     }),
   );
   await track(apiB(`/api/meshes/${ids[2]}`, { method: 'DELETE' }));
-  const restarted = await startServer({ dataDir });
+  const restarted = await serve(t, { dataDir });
   const apiC = client(restarted);
   await expectError(await apiC(`/api/meshes/${ids[2]}`), 404, 'not_found');
   await expectError(await apiC(`/api/meshes/${big.id}/spectra/cotan`), 404, 'not_computed'); // never finished
