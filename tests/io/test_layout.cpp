@@ -43,6 +43,23 @@ std::vector<float> floats_of(const Glb& glb, int accessor) {
   return out;
 }
 
+// _WELDED_ID's ids (VEC2 of UNSIGNED_SHORT: low half, high half; 0xFFFF 0xFFFF is none, -1).
+std::vector<int64_t> welded_ids_of(const Glb& glb, int accessor) {
+  const auto& a = glb.json["accessors"][accessor];
+  EXPECT_EQ(a["componentType"], 5123);
+  EXPECT_EQ(a["type"], "VEC2");
+  const auto& view = glb.json["bufferViews"][a["bufferView"].get<int>()];
+  const size_t offset = view.value("byteOffset", 0) + a.value("byteOffset", 0);
+  std::vector<uint16_t> halves(2 * a["count"].get<size_t>());
+  std::memcpy(halves.data(), glb.bin.data() + offset, halves.size() * 2);
+  std::vector<int64_t> out(halves.size() / 2);
+  for (size_t v = 0; v < out.size(); ++v) {
+    const int64_t id = halves[2 * v] + (int64_t{halves[2 * v + 1]} << 16);
+    out[v] = id == 0xFFFFFFFF ? -1 : id;
+  }
+  return out;
+}
+
 std::string image_bytes(const Glb& glb) {
   const auto& view = glb.json["bufferViews"][glb.json["images"][0]["bufferView"].get<int>()];
   return glb.bin.substr(view.value("byteOffset", 0), view["byteLength"].get<size_t>());
@@ -78,12 +95,12 @@ TEST(Layout, TexturedGlbKeepsUvsMaterialImageAndSplitCopiesMoveTogether) {
 
   // Every split copy has its welded vertex's new position, and says which vertex that is.
   const std::vector<float> positions = floats_of(out, primitive["attributes"]["POSITION"]);
-  const std::vector<float> ids = floats_of(out, primitive["attributes"]["_WELDED_ID"]);
+  const std::vector<int64_t> ids = welded_ids_of(out, primitive["attributes"]["_WELDED_ID"]);
   ASSERT_EQ(positions.size(), 3u * 240);
   ASSERT_EQ(ids.size(), 240u);
   for (int v = 0; v < 240; ++v) {
     const int id = welded.input_vertex_ids[v];
-    EXPECT_EQ(ids[v], static_cast<float>(id));
+    EXPECT_EQ(ids[v], id);
     for (int k = 0; k < 3; ++k)
       EXPECT_EQ(positions[3 * v + k], static_cast<float>(moved.positions(id, k))) << v;
   }
@@ -106,6 +123,18 @@ TEST(Layout, TexturedGlbKeepsUvsMaterialImageAndSplitCopiesMoveTogether) {
   other.input_vertex_ids.resize(0);
   EXPECT_EQ(layout_vertex_ids(other).size(), 0);
   EXPECT_FALSE(split(write_mesh(other, MeshFormat::glb)).json.contains("materials"));
+}
+
+// Welded ids beyond float32's exact integers (2^24 + 1 rounds to 2^24 there) survive: each is its
+// low and high 16 bits, and none (-1) is all ones.
+TEST(Layout, WeldedIdsAreExactBeyondFloat32) {
+  Eigen::VectorXi ids(7);
+  ids << 0, 65535, 65536, (1 << 24) + 1, 0x12345679, std::numeric_limits<int>::max(), -1;
+  ASSERT_NE(static_cast<int>(static_cast<float>(ids[3])), ids[3]);  // what the float lost
+  const std::vector<uint16_t> pairs = welded_id_pairs(ids);
+  const std::vector<uint16_t> expected{0,      0,      0xFFFF, 0,      0,      1,      1,
+                                       0x0100, 0x5679, 0x1234, 0xFFFF, 0x7FFF, 0xFFFF, 0xFFFF};
+  EXPECT_EQ(pairs, expected);
 }
 
 TEST(Layout, PlainGeometryHasNoLayout) {

@@ -150,6 +150,19 @@ function accessorFloats(bytes, gltf, index) {
   return Array.from({ length: accessor.count * width }, (_, i) => bytes.readFloatLE(start + 4 * i));
 }
 
+// _WELDED_ID's ids: VEC2 of UNSIGNED_SHORT, each id's low 16 bits then its high 16 bits.
+function weldedIdsOf(bytes, gltf, index) {
+  const accessor = gltf.accessors[index];
+  assert.deepEqual([accessor.componentType, accessor.type], [5123, 'VEC2']);
+  const view = gltf.bufferViews[accessor.bufferView];
+  const start =
+    20 + bytes.readUInt32LE(12) + 8 + (view.byteOffset ?? 0) + (accessor.byteOffset ?? 0);
+  return Array.from(
+    { length: accessor.count },
+    (_, v) => bytes.readUInt16LE(start + 4 * v) + 65536 * bytes.readUInt16LE(start + 4 * v + 2),
+  );
+}
+
 test('a textured GLB keeps its layout, UVs, material and image: mesh.glb and filter answers', async () => {
   const input = fs.readFileSync(
     new URL('../data/textured/icosphere_textured.glb', import.meta.url),
@@ -199,7 +212,7 @@ test('a textured GLB keeps its layout, UVs, material and image: mesh.glb and fil
     assert.deepEqual(accessorFloats(bytes, gltf, primitive.attributes.TEXCOORD_0), sourceUv);
     // Every split copy of a welded vertex has that vertex's position (the filter's, at float32).
     const positions = accessorFloats(bytes, gltf, primitive.attributes.POSITION);
-    const welded = accessorFloats(bytes, gltf, primitive.attributes._WELDED_ID);
+    const welded = weldedIdsOf(bytes, gltf, primitive.attributes._WELDED_ID);
     assert.equal(welded.length, 240);
     assert.equal(new Set(welded).size, 42);
     if (url.endsWith('filter'))

@@ -117,9 +117,9 @@ export class Viewer {
     for (const [x, width, original] of halves) {
       this.renderer.setViewport(x, 0, width, size.y);
       this.renderer.setScissor(x, 0, width, size.y);
-      this.compareMesh.visible = original;
+      this.showMeshes({ original });
       this.compareWire.visible = original && this.wire.visible;
-      this.mesh.visible = this.markers.visible = !original;
+      this.markers.visible = !original;
       const wire = this.wire.visible;
       if (original) this.wire.visible = false;
       this.renderer.render(this.scene, this.camera);
@@ -127,13 +127,14 @@ export class Viewer {
     }
     this.renderer.setScissorTest(false);
     this.renderer.setViewport(0, 0, size.x, size.y);
-    this.compareMesh.visible = this.compareWire.visible = false;
+    this.showMeshes();
+    this.compareWire.visible = false;
     ++this.frames;
   }
 
   // Side by side with `original` (positions of every vertex, fixed per mesh), or back to one view
   // (null). The left mesh, built once per mesh, shares the index and the colours; its normals are
-  // its own.
+  // its own. A textured input's skins get their left-half copies too (setSkinsCompare).
   setCompare(original) {
     const was = this.comparing;
     this.comparing = Boolean(original && this.mesh);
@@ -160,6 +161,7 @@ export class Viewer {
       this.compareMesh.visible = this.compareWire.visible = false;
       this.scene.add(this.compareMesh, this.compareWire);
     }
+    if (this.comparing) this.setSkinsCompare(original);
     if (was === this.comparing) return;
     // Half the width each: move the camera along its line of sight so that what fitted still fits.
     const before = this.fitDistance();
@@ -183,7 +185,7 @@ export class Viewer {
     if (meshes[0].geometry.getAttribute('_welded_id')) {
       const welded = weldedFromLayout(meshes);
       this.setGeometry(welded.positions, welded.index);
-      this.setSkins(meshes);
+      this.setSkins(meshes, welded.ids);
       return this.vertexCount;
     }
     const source = meshes[0].geometry;
@@ -225,7 +227,7 @@ export class Viewer {
     this.vertexCount = n;
     this.mesh = new THREE.Mesh(geometry, this.material);
     this.incidence = null;
-    this.around = null;
+    this.nearby = null;
     this.normalSums = null;
     this.bvhStale = false;
     this.computeNormals(null);

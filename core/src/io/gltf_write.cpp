@@ -36,8 +36,8 @@ Eigen::MatrixX3d normals_to_write(const Mesh& mesh) {
 // The layout GLB (lapmesh/io/layout.h) with each layout vertex moved to the position of its mesh
 // vertex (ids: layout vertex -> mesh vertex, -1 keeps the position as read), normals recomputed
 // from the layout's own triangles (so flat-shaded input stays flat-shaded), and _WELDED_ID: the
-// mesh vertex of every layout vertex as a float scalar (exact below 2^24), which a viewer
-// needs to put per-vertex results (float32 per mesh vertex) onto the vertices it draws.
+// mesh vertex of every layout vertex (welded_id_pairs), which a viewer needs to put per-vertex
+// results (float32 per mesh vertex) onto the vertices it draws.
 std::string write_glb_in_layout(const Mesh& mesh, const Eigen::VectorXi& ids) {
   tinygltf::Model model;
   std::vector<std::string> images;
@@ -53,14 +53,12 @@ std::string write_glb_in_layout(const Mesh& mesh, const Eigen::VectorXi& ids) {
     const Eigen::Index n = static_cast<Eigen::Index>(accessor.count);
     if (base + n > ids.size()) throw ParameterError("GLB: the stored layout is damaged");
     Eigen::MatrixX3d positions(n, 3);
-    std::vector<float> welded(static_cast<size_t>(n), -1.0f);
     for (Eigen::Index v = 0; v < n; ++v) {
       const int id = ids[base + v];
       for (int k = 0; k < 3; ++k) {
         if (id >= 0) data[3 * v + k] = static_cast<float>(mesh.positions(id, k));
         positions(v, k) = data[3 * v + k];
       }
-      welded[static_cast<size_t>(v)] = static_cast<float>(id);
     }
     for (int k = 0; k < 3; ++k) {
       accessor.minValues[k] = positions.col(k).minCoeff();
@@ -77,9 +75,10 @@ std::string write_glb_in_layout(const Mesh& mesh, const Eigen::VectorXi& ids) {
     primitive.attributes["NORMAL"] = append_accessor(
         model, append_view(model, normals.data(), normals.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
         TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, static_cast<size_t>(n));
+    const std::vector<uint16_t> welded = welded_id_pairs(ids.segment(base, n));
     primitive.attributes["_WELDED_ID"] = append_accessor(
-        model, append_view(model, welded.data(), welded.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
-        TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, static_cast<size_t>(n));
+        model, append_view(model, welded.data(), welded.size() * 2, TINYGLTF_TARGET_ARRAY_BUFFER),
+        TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC2, static_cast<size_t>(n));
     base += n;
   }
   model.buffers[0].data.resize((model.buffers[0].data.size() + 3) / 4 * 4, 0);

@@ -2,7 +2,9 @@
 // What of an input file a result keeps besides its geometry: the vertex layout as written (every
 // split copy of a welded vertex), texture coordinates, colours, materials and images.
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "lapmesh/mesh.h"
 
@@ -28,5 +30,13 @@ struct SourceLayout {
 // identity for an uncleaned mesh of the layout's size. Empty when the mesh does not fit its layout
 // (another topology, e.g. after subdivision): writers then write the mesh alone.
 Eigen::VectorXi layout_vertex_ids(const Mesh& mesh);
+
+// The values of _WELDED_ID, the attribute by which a GLB written in its input's layout names each
+// vertex's welded vertex (what a viewer needs to put per-vertex results on the vertices it draws):
+// VEC2 of UNSIGNED_SHORT, an id's low 16 bits then its high 16 bits, so that every id up to
+// 2^32 - 2 is exact; none (-1) is 0xFFFF, 0xFFFF. glTF forbids UNSIGNED_INT in application-specific
+// attributes and float32 is exact only up to 2^24. Input: ids (layout vertex -> mesh vertex, or
+// -1). Output: 2 * ids.size() values.
+std::vector<uint16_t> welded_id_pairs(const Eigen::Ref<const Eigen::VectorXi>& ids);
 
 }  // namespace lapmesh
