@@ -224,3 +224,39 @@ export async function uploadWithSpectrum(server, name, { bytes = meshBytes(name)
   if (job.job) await waitForJob((route) => api(route), job.job.url);
   return id;
 }
+
+// A GLB's JSON chunk.
+export const glbJson = (bytes) =>
+  JSON.parse(bytes.toString('utf8', 20, 20 + bytes.readUInt32LE(12)));
+
+// Rows of a GLB's float accessor (`index`; the BIN chunk holds it).
+export function glbFloats(bytes, index) {
+  const gltf = glbJson(bytes);
+  const accessor = gltf.accessors[index];
+  const view = gltf.bufferViews[accessor.bufferView];
+  assert.equal(accessor.componentType, 5126, `accessor ${index} is float`);
+  const size = { SCALAR: 1, VEC2: 2, VEC3: 3, VEC4: 4 }[accessor.type];
+  const start =
+    20 + bytes.readUInt32LE(12) + 8 + (view.byteOffset ?? 0) + (accessor.byteOffset ?? 0);
+  const stride = view.byteStride ?? 4 * size;
+  return Array.from({ length: accessor.count }, (_, j) =>
+    Array.from({ length: size }, (_, c) => bytes.readFloatLE(start + j * stride + 4 * c)),
+  );
+}
+
+// The bytes of a GLB's image `index`.
+export function glbImage(bytes, index = 0) {
+  const gltf = glbJson(bytes);
+  const view = gltf.bufferViews[gltf.images[index].bufferView];
+  const start = 20 + bytes.readUInt32LE(12) + 8 + (view.byteOffset ?? 0);
+  return bytes.subarray(start, start + view.byteLength);
+}
+
+// Clicks a download button; answers the file's suggested name and bytes (also saved under
+// outputDir).
+export async function download(page, button) {
+  const [file] = await Promise.all([page.waitForEvent('download'), page.locator(button).click()]);
+  const bytes = fs.readFileSync(await file.path());
+  fs.writeFileSync(path.join(outputDir, file.suggestedFilename()), bytes);
+  return { name: file.suggestedFilename(), bytes };
+}

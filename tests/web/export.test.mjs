@@ -14,6 +14,9 @@ import {
   assertNoProblems,
   apiOf,
   uploadWithSpectrum,
+  glbJson,
+  glbFloats,
+  download,
 } from './browser.mjs';
 import { validateGlb } from '../tools/validate_gltf.mjs';
 
@@ -97,21 +100,9 @@ test('PNG export: opaque, the colour legend drawn in, markers only when asked', 
   }
 });
 
-// A GLB's accessor as floats (the JSON chunk names it, the BIN chunk holds it).
-function glbAccessor(bytes, name) {
-  const jsonLength = bytes.readUInt32LE(12);
-  const gltf = JSON.parse(bytes.toString('utf8', 20, 20 + jsonLength));
-  const bin = 20 + jsonLength + 8;
-  const accessor = gltf.accessors[gltf.meshes[0].primitives[0].attributes[name]];
-  const view = gltf.bufferViews[accessor.bufferView];
-  assert.equal(accessor.componentType, 5126, `${name} is float`);
-  const size = { VEC3: 3, VEC4: 4 }[accessor.type];
-  const start = bin + (view.byteOffset ?? 0) + (accessor.byteOffset ?? 0);
-  const stride = view.byteStride ?? 4 * size;
-  return Array.from({ length: accessor.count }, (_, j) =>
-    Array.from({ length: size }, (_, c) => bytes.readFloatLE(start + j * stride + 4 * c)),
-  );
-}
+// A GLB's accessor of the first primitive, by attribute name.
+const glbAccessor = (bytes, name) =>
+  glbFloats(bytes, glbJson(bytes).meshes[0].primitives[0].attributes[name]);
 
 const srgbToLinear = (c) => (c <= 0.04045 ? c / 12.92 : Math.pow((c + 0.055) / 1.055, 2.4));
 
@@ -125,17 +116,8 @@ test('GLB and OBJ downloads carry the φ_i colours as vertex colours when asked,
     await waitForState(page, (s) => s.meshId === id && s.spectrum?.count === 16 && !s.busy, {
       what: 'the mesh and its spectrum',
     });
-    const download = async (button) => {
-      const [file] = await Promise.all([
-        page.waitForEvent('download'),
-        page.locator(button).click(),
-      ]);
-      const bytes = fs.readFileSync(await file.path());
-      fs.writeFileSync(`${outputDir}/${file.suggestedFilename()}`, bytes);
-      return { name: file.suggestedFilename(), bytes };
-    };
     assert.ok(await page.locator('#export-colors').isDisabled(), 'no colours to write yet');
-    const plainGlb = await download('#download-glb');
+    const plainGlb = await download(page, '#download-glb');
     assert.doesNotMatch(plainGlb.bytes.toString('latin1', 20, 2000), /COLOR_0/);
 
     await page.locator('#eig-on').check();
@@ -145,7 +127,7 @@ test('GLB and OBJ downloads carry the φ_i colours as vertex colours when asked,
       what: 'φ_3',
     });
     await page.locator('#export-colors').check();
-    const glb = await download('#download-glb');
+    const glb = await download(page, '#download-glb');
     assert.equal(glb.name, 'spot_low_resolution-phi3.glb');
     const report = await validateGlb(glb.bytes);
     assert.equal(report.issues.numErrors, 0, JSON.stringify(report.issues.messages));
@@ -178,7 +160,7 @@ test('GLB and OBJ downloads carry the φ_i colours as vertex colours when asked,
     assert.ok(worst < 1e-5, `COLOR_0 is φ_3's colouring (linear): worst ${worst}`);
 
     // OBJ: "v x y z r g b", the colours in sRGB.
-    const obj = await download('#download-obj');
+    const obj = await download(page, '#download-obj');
     const rows = obj.bytes
       .toString()
       .split('\n')
@@ -196,7 +178,7 @@ test('GLB and OBJ downloads carry the φ_i colours as vertex colours when asked,
     await page.locator('#color-map').selectOption('viridis');
     await page.waitForTimeout(100);
     await screenshot(page, 'export-viridis');
-    const viridis = (await download('#download-obj')).bytes
+    const viridis = (await download(page, '#download-obj')).bytes
       .toString()
       .split('\n')
       .filter((l) => l.startsWith('v '))
@@ -213,7 +195,7 @@ test('GLB and OBJ downloads carry the φ_i colours as vertex colours when asked,
 
     // Unticked, no colours.
     await page.locator('#export-colors').uncheck();
-    const again = await download('#download-obj');
+    const again = await download(page, '#download-obj');
     assert.equal(
       again.bytes
         .toString()

@@ -59,7 +59,8 @@ window.lapmesh = {
   // The view's own pixels (no overlays) as a PNG data URL.
   canvasPng: () => viewer.screenshot(),
   // A textured input's skins (viewer.setSkins): how many layout vertices they draw, whether they
-  // show, and the largest distance of a layout vertex from its welded vertex (0: no tearing).
+  // show, the largest distance of a layout vertex from its welded vertex (0: no tearing), the
+  // welded ids.
   skins() {
     if (!viewer.skins) return null;
     const p = viewer.positions;
@@ -72,7 +73,13 @@ window.lapmesh = {
         for (let k = 0; k < 3; ++k) gap = Math.max(gap, Math.abs(q[3 * v + k] - p[3 * id + k]));
       });
     }
-    return { count: viewer.skins.length, vertices, gap, visible: viewer.skins[0].mesh.visible };
+    return {
+      count: viewer.skins.length,
+      vertices,
+      gap,
+      visible: viewer.skins[0].mesh.visible,
+      ids: viewer.skins.flatMap(({ ids }) => Array.from(ids)), // each layout vertex's welded id
+    };
   },
   // Times n picks at points spread over the view (the raycast alone).
   benchPick(n) {

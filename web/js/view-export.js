@@ -1,32 +1,96 @@
-// What the view hands out: the mesh shown (GLB, OBJ, with vertex colours) and the view as a
-// picture. Methods of Viewer (viewer.js mixes them in).
+// What the view hands out: the mesh shown (GLB, OBJ, with vertex colours; a textured input in its
+// layout, with its UVs, materials and images) and the view as a picture. Methods of Viewer
+// (viewer.js mixes them in).
 import * as THREE from 'three';
 import { GLTFExporter } from 'three/addons/exporters/GLTFExporter.js';
-import { OBJExporter } from 'three/addons/exporters/OBJExporter.js';
+
+// A geometry of the same attributes and index (not copied), `color` replaced by `colors` if given.
+function sharing(source, colors) {
+  const geometry = new THREE.BufferGeometry();
+  for (const [name, attribute] of Object.entries(source.attributes))
+    if (name !== 'color' || !colors) geometry.setAttribute(name, attribute);
+  if (colors) geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
+  geometry.setIndex(source.index);
+  return geometry;
+}
+
+// Per layout vertex, the colour of its welded vertex (white for one cleaning dropped).
+function layoutColors(colors, ids) {
+  const out = new Float32Array(3 * ids.length).fill(1);
+  ids.forEach((id, v) => id >= 0 && out.set(colors.subarray(3 * id, 3 * id + 3), 3 * v));
+  return out;
+}
 
 export const viewExport = {
-  // The shape shown as a mesh to export; `colors` (linear RGB per vertex, or null) become its
-  // vertex colours (glTF's COLOR_0, OBJ's "v x y z r g b" in sRGB).
-  exportMesh(colors = null) {
-    const geometry = new THREE.BufferGeometry();
-    geometry.setAttribute('position', this.mesh.geometry.getAttribute('position').clone());
-    geometry.setAttribute('normal', this.mesh.geometry.getAttribute('normal').clone());
-    if (colors) geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
-    geometry.setIndex(this.mesh.geometry.index.clone());
-    return new THREE.Mesh(
-      geometry,
+  // The shape shown as meshes to export: the welded mesh, or a textured input's skins (its layout
+  // at the current positions, with its UVs, materials and images). `colors` (linear RGB per
+  // vertex, or null) become their vertex colours (glTF's COLOR_0); a skin's texture then gives
+  // way to them, as in the view (glTF multiplies COLOR_0 by the base colour texture).
+  exportMeshes(colors = null) {
+    const plain = () =>
       colors
         ? new THREE.MeshStandardMaterial({ vertexColors: true })
-        : new THREE.MeshStandardMaterial({ color: 0xdddddd }),
-    );
+        : new THREE.MeshStandardMaterial({ color: 0xdddddd });
+    if (this.skins)
+      return this.skins.map(({ mesh, ids }) => {
+        const copy = new THREE.Mesh(
+          sharing(mesh.geometry, colors && layoutColors(colors, ids)),
+          colors ? plain() : mesh.material,
+        );
+        copy.name = mesh.name;
+        return copy;
+      });
+    const geometry = sharing(this.mesh.geometry, colors);
+    if (!colors) geometry.deleteAttribute('color'); // the base colour is the material's
+    return [new THREE.Mesh(geometry, plain())];
   },
 
   async glb(colors = null) {
-    return new GLTFExporter().parseAsync(this.exportMesh(colors), { binary: true });
+    const scene = new THREE.Scene();
+    scene.add(...this.exportMeshes(colors));
+    return new GLTFExporter().parseAsync(scene, { binary: true });
   },
 
+  // OBJ: the welded vertices ("v x y z", with colours "v x y z r g b" in sRGB) and the faces of
+  // the welded mesh; a textured input's faces are those of its layout, each corner naming its
+  // layout vertex's UV (vt, v up as OBJ has it: glTF's v runs down) and normal (vn: a flat-shaded
+  // input stays flat-shaded), its faces that cleaning dropped left out. No .mtl: a material and
+  // its image would be files beside the OBJ; the GLB carries them.
   obj(colors = null) {
-    return new OBJExporter().parse(this.exportMesh(colors));
+    const p = this.positions;
+    const lines = ['# lapmesh'];
+    const color = new THREE.Color();
+    for (let v = 0; v < p.length; v += 3) {
+      let line = `v ${p[v]} ${p[v + 1]} ${p[v + 2]}`;
+      if (colors) {
+        color.fromArray(colors, v);
+        THREE.ColorManagement.workingToColorSpace(color, THREE.SRGBColorSpace);
+        line += ` ${color.r} ${color.g} ${color.b}`;
+      }
+      lines.push(line);
+    }
+    const layouts = this.skins ?? [
+      { mesh: this.mesh, ids: Array.from({ length: this.vertexCount }, (_, v) => v) },
+    ];
+    let first = 1; // the OBJ number of a layout's first vt and vn
+    for (const { mesh, ids } of layouts) {
+      const uv = this.skins && mesh.geometry.getAttribute('uv');
+      const normal = mesh.geometry.getAttribute('normal').array;
+      for (let v = 0; v < ids.length; ++v) {
+        if (uv) lines.push(`vt ${uv.getX(v)} ${1 - uv.getY(v)}`);
+        lines.push(`vn ${normal[3 * v]} ${normal[3 * v + 1]} ${normal[3 * v + 2]}`);
+      }
+      const index = mesh.geometry.index.array;
+      const corner = (v) => `${ids[v] + 1}/${uv ? first + v : ''}/${first + v}`;
+      for (let f = 0; f + 2 < index.length; f += 3) {
+        const [a, b, c] = [index[f], index[f + 1], index[f + 2]];
+        const [x, y, z] = [ids[a], ids[b], ids[c]];
+        if (x < 0 || y < 0 || z < 0 || x === y || y === z || x === z) continue;
+        lines.push(`f ${corner(a)} ${corner(b)} ${corner(c)}`);
+      }
+      first += ids.length;
+    }
+    return lines.join('\n') + '\n';
   },
 
   screenshot() {
