@@ -1,6 +1,7 @@
 // The page's features the other browser tests leave out, each checked against the REST API's
 // own answer for the same request: the Sample menu, colouring and low-pass on a partial spectrum,
-// drag-and-drop, upload progress, the report's warnings; the heat-kernel, band-gain, typed
+// drag-and-drop, upload progress, the weld of an upload ("Join vertices"), the report's warnings;
+// the heat-kernel, band-gain, typed
 // band-reject and explicit/implicit smoothing filters; the log line; the PNG/GLB/OBJ downloads;
 // the Original toggle, Reset view and the eigenvector number field.
 import { test, before, after } from 'node:test';
@@ -18,6 +19,7 @@ import {
   closeTo,
   postFloat32,
   assertSamePositions,
+  download,
 } from './browser.mjs';
 
 const K = 30;
@@ -51,6 +53,7 @@ const COUNTS = {
   non_manifold_edges: 'non-manifold edges',
   non_manifold_vertices: 'non-manifold vertices',
   negative_cotan_weights: 'negative cotan weights',
+  welded_vertices: 'welded vertices',
 };
 async function assertReport(page, s, report) {
   for (const field of Object.keys(COUNTS)) assert.equal(s.report[field], report[field], field);
@@ -254,6 +257,59 @@ test('upload progress: the bar rises to 100 % while a large file goes up', async
   const report = await json(`/api/meshes/${s.meshId}`);
   assert.equal(report.name, 'stanford-bunny.obj');
   await assertReport(page, s, report);
+});
+
+test("Join vertices: an upload welded exactly, not at all or within a tolerance has the API's counts", async () => {
+  const { page } = ctx;
+  if ((await page.locator('#panel-mesh').getAttribute('open')) === null)
+    await page.locator('#panel-mesh summary').click();
+  // Each choice, then an upload through the file input; the same bytes and weld through the API
+  // name the same mesh (the weld is part of the id) with the same report.
+  const through = async (weld, name, buffer) => {
+    if (typeof weld === 'string') await page.locator('#weld').selectOption(weld);
+    else {
+      await page.locator('#weld').selectOption('tolerance');
+      await page.locator('#weld-tolerance').fill(String(weld));
+    }
+    await page.locator('#file-input').setInputFiles({ name, mimeType: 'text/plain', buffer });
+    const s = await waitForState(
+      page,
+      // (the report writes a tolerance as the shortest text of its double: 0.00001 as 1e-05)
+      (s) =>
+        s.report?.name === name && [s.report.weld, Number(s.report.weld)].includes(weld) && !s.busy,
+      { what: `${name} welded ${weld}` },
+    );
+    const report = await json(`/api/meshes?name=${name}&weld=${weld}`, {
+      method: 'POST',
+      body: buffer,
+    });
+    assert.equal(s.meshId, report.id, `${name}, weld ${weld}`);
+    await assertReport(page, s, report);
+    assert.equal(await page.locator('#report td[data-field="weld"]').textContent(), report.weld);
+    return report;
+  };
+  // The flat-shaded icosphere: every triangle its own three vertices (240), 42 where they meet.
+  const icosphere = fs.readFileSync(
+    path.join(process.env.LAPMESH_TEST_DATA_DIR, 'textured', 'icosphere_textured.glb'),
+  );
+  const off = await through('off', 'icosphere_textured.glb', icosphere);
+  assert.deepEqual([off.vertices, off.welded_vertices, off.components], [240, 0, 80]);
+  const exact = await through('exact', 'icosphere_textured.glb', icosphere);
+  assert.deepEqual([exact.vertices, exact.welded_vertices, exact.components], [42, 198, 1]);
+  // A square's two triangles whose seam copies lie 1e-7 apart (a file's rounding): apart when
+  // welded exactly, one vertex each within 1e-5 of the diagonal.
+  const square = Buffer.from(
+    'v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0.0000001 0 0\nv 1 1.0000001 0\nv 0 1 0\n' + 'f 1 2 3\nf 4 5 6\n',
+  );
+  assert.equal((await through('exact', 'seam.obj', square)).vertices, 6);
+  const near = await through(0.00001, 'seam.obj', square);
+  assert.deepEqual([near.vertices, near.welded_vertices, near.components], [4, 2, 1]);
+  await page.locator('#weld').scrollIntoViewIfNeeded();
+  await screenshot(page, 'features-weld');
+  // The next uploads as by default.
+  await page.locator('#weld').selectOption('exact');
+  assert.ok(await page.locator('#weld-tolerance').isHidden());
+  assertNoProblems(ctx.problems);
 });
 
 test("the report's warnings: the page shows the API's warnings for a mesh with flaws", async () => {
@@ -470,11 +526,6 @@ test("log: the filter request's line holds its status, the Server-Timing time an
 
 // ---------------------------------------------------------------------------------------------
 // Downloads (of the low-pass result above)
-
-async function download(page, button) {
-  const [file] = await Promise.all([page.waitForEvent('download'), page.locator(button).click()]);
-  return { name: file.suggestedFilename(), bytes: fs.readFileSync(await file.path()) };
-}
 
 test("downloads: the PNG has the canvas size, the GLB and the OBJ hold the result's positions", async () => {
   const { page } = ctx;

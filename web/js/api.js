@@ -107,9 +107,10 @@ export class Api {
     throw new ApiError(401, 'unauthorized', 'no valid token');
   }
 
-  // Uploads a file with progress (fetch has no upload progress, XMLHttpRequest does).
-  upload(file, name, onProgress) {
-    const path = `/api/meshes?name=${encodeURIComponent(name)}`;
+  // Uploads a file with progress (fetch has no upload progress, XMLHttpRequest does), welded as
+  // `weld` says ('exact', 'off' or a tolerance; the upload's weld parameter).
+  upload(file, name, onProgress, weld = 'exact') {
+    const path = `/api/meshes?name=${encodeURIComponent(name)}&weld=${encodeURIComponent(weld)}`;
     const send = () =>
       new Promise((resolve, reject) => {
         const xhr = new XMLHttpRequest();

@@ -1,5 +1,6 @@
-// The Mesh panel and the header: upload (file picker, drop, samples), the stored meshes, opening
-// a mesh (its report, GLB and stored spectrum) with every panel reset for it (resetState).
+// The Mesh panel and the header: upload (file picker, drop, samples; welded as the panel's "Join
+// vertices" says), the stored meshes, opening a mesh (its report, GLB and stored spectrum) with
+// every panel reset for it (resetState).
 import { api, viewer, filterChannel, editChannel, eigChannel } from './services.js';
 import { loadStoredSpectrum, stopJob } from './spectrum-panel.js';
 import { updateRoiLabel, updateEditInfo } from './edit-panel.js';
@@ -41,17 +42,30 @@ export async function refreshStored(selectId) {
   }
 }
 
+// The weld of the next upload (the Mesh panel's "Join vertices"): 'exact', 'off' or the
+// tolerance typed. A setting for uploads, not of the mesh shown: a fresh start keeps it.
+const weldChoice = () =>
+  $('weld').value === 'tolerance' ? $('weld-tolerance').value.trim() : $('weld').value;
+$('weld').addEventListener('change', () => {
+  $('weld-tolerance-label').hidden = $('weld').value !== 'tolerance';
+});
+
 async function uploadFile(file, name = file.name) {
   clearError();
   const progress = $('upload-progress');
   progress.hidden = false;
   progress.value = 0;
   try {
-    const report = await api.upload(file, name, (fraction) => {
-      progress.value = fraction;
-    });
+    const report = await api.upload(
+      file,
+      name,
+      (fraction) => {
+        progress.value = fraction;
+      },
+      weldChoice(),
+    );
     progress.value = 1;
-    note(`uploaded ${name}: ${report.vertices} vertices`);
+    note(`uploaded ${name}: ${report.vertices} vertices (${report.welded_vertices} welded)`);
     await openMesh(report.id);
     refreshStored(report.id);
   } catch (error) {
@@ -136,6 +150,7 @@ function renderReport(report) {
     ['non-manifold vertices', report.non_manifold_vertices],
     ['degenerate faces', report.degenerate_faces],
     ['negative cotan weights', report.negative_cotan_weights ?? '–'],
+    ['weld', report.weld ?? '–'],
     ['welded vertices', report.welded_vertices ?? '–'],
     ['unreferenced vertices removed', report.removed_unreferenced_vertices],
     ['area', report.area.toPrecision(5)],
