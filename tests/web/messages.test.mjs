@@ -1,6 +1,7 @@
 // Plain language: the controls that need a spectrum are disabled until it exists, with the
-// reason in their tooltip; a failed job shows as failed (red, what to try); and what the page
-// says (text, tooltips, the banner) names no API route, no NaN and no prefix twice.
+// reason in their tooltip; a failed job shows as failed (red, what to try); a filter needing more
+// pairs than the spectrum has says how many; and what the page says (text, tooltips, the banner)
+// names no API route, no NaN and no prefix twice.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes } from '../server/harness.mjs';
@@ -96,6 +97,15 @@ test('messages: disabled with a reason, a failed job in red, no API routes or Na
     assert.match(refusal, /0 to 11/);
     assertPlain(await said(page), 'bad indices');
     await screenshot(page, 'messages-bad-indices');
+
+    // A link's low-pass that needs more pairs than the spectrum has: what to do, not "Compute".
+    await page.locator('#banner-close').click();
+    await page.goto(`${server.url}/#mesh=${hand}&panel=filter&filter=lowpass;k=30`);
+    await waitForState(page, (s) => s.banner?.includes('eigenpairs'), { what: 'the refusal' });
+    const tooFew = await page.locator('#banner-text').textContent();
+    assert.match(tooFew, /needs 30 eigenpairs and the spectrum has 12 — set k to 30 or more/);
+    assertPlain(await said(page), 'too few pairs');
+    await screenshot(page, 'messages-too-few-pairs');
     assertNoProblems(ctx.problems);
   } finally {
     await ctx.close();

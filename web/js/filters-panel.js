@@ -1,7 +1,7 @@
 // The Filters panel: low-pass, band-reject (typed or clicked on the plot), heat kernel, band
 // gains, classical smoothing, reset to the original. One request in flight (filterChannel).
 import { viewer, filterChannel, editChannel, meshPath, postFloat32 } from './services.js';
-import { drawPlot, updateSpectrumUi, spectrumNeeded } from './spectrum-panel.js';
+import { drawPlot, updateSpectrumUi, spectrumNeeded, pairsNeeded } from './spectrum-panel.js';
 import { showError, plain } from './log.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
@@ -27,9 +27,7 @@ export function submitFilter(filter) {
     fail: (error) =>
       showError(
         `The ${filterName(body)} failed: ${
-          error.code === 'spectrum_required'
-            ? 'it needs the spectrum of this mesh — press Compute in the Spectrum panel, then try again'
-            : plain(error.message)
+          error.code === 'spectrum_required' ? pairsNeeded(error) : plain(error.message)
         }`,
       ),
   });

@@ -67,6 +67,19 @@ export const spectrumNeeded = () =>
       ? 'waiting for the first eigenvectors of the spectrum being computed'
       : 'compute the spectrum first (Compute, in the Spectrum panel)';
 
+// What a filter the server refused for want of eigenpairs (spectrum_required) needs, in the
+// page's words: the spectrum computed; or, when the spectrum shown has too few pairs (its answer
+// says how many it needs), to wait for the job computing them or a larger k.
+export function pairsNeeded(error) {
+  const counts = /needs (\d+) eigenpairs but (\d+)/.exec(error.message);
+  if (!state.spectrum || !counts)
+    return 'it needs the spectrum of this mesh — press Compute in the Spectrum panel, then try again';
+  const [needed, available] = [Number(counts[1]), Number(counts[2])];
+  if (state.job && state.requestedK >= needed)
+    return `it needs ${needed} eigenpairs and ${available} are computed so far — try again when the spectrum being computed has them`;
+  return `it needs ${needed} eigenpairs and the spectrum has ${available} — set k to ${needed} or more in the Spectrum panel and press Compute`;
+}
+
 export function drawPlot(requested) {
   const lowpass = state.filter?.type === 'lowpass' ? state.filter.k : null;
   plot.set({
