@@ -3,11 +3,13 @@
 // vertex-face incidence they use. Methods of Viewer (viewer.js mixes them in).
 import * as THREE from 'three';
 
-// Area-weighted vertex normals of a whole mesh into `normals`; `sum` is a Float64Array scratch of
-// the positions' length.
-export function wholeMeshNormals(p, index, normals, sum) {
-  sum.fill(0);
-  for (let f = 0; f < index.length; f += 3) {
+// Adds each face's cross product (b − a) × (c − a) of its corners (its normal times twice its
+// area) to the sums of its three corners: every face of `index`, or the faces listed (ascending).
+// A vertex whose faces are all added gets the same sum, bit for bit, either way.
+function sumFaceNormals(p, index, sum, faces = null) {
+  const count = faces ? faces.length : index.length / 3;
+  for (let j = 0; j < count; ++j) {
+    const f = 3 * (faces ? faces[j] : j);
     const a = 3 * index[f],
       b = 3 * index[f + 1],
       c = 3 * index[f + 2];
@@ -30,57 +32,46 @@ export function wholeMeshNormals(p, index, normals, sum) {
     sum[c + 1] += y;
     sum[c + 2] += z;
   }
-  for (let v = 0; v < p.length; v += 3) {
-    const x = sum[v],
-      y = sum[v + 1],
-      z = sum[v + 2];
-    const length = Math.sqrt(x * x + y * y + z * z) || 1;
-    normals[v] = x / length;
-    normals[v + 1] = y / length;
-    normals[v + 2] = z / length;
-  }
+}
+
+// Row v of `normals` as the unit vector of row v of `sum` (zero stays zero).
+function normalise(sum, normals, v) {
+  const x = sum[v],
+    y = sum[v + 1],
+    z = sum[v + 2];
+  const length = Math.sqrt(x * x + y * y + z * z) || 1;
+  normals[v] = x / length;
+  normals[v + 1] = y / length;
+  normals[v + 2] = z / length;
+}
+
+// Area-weighted vertex normals of a whole mesh into `normals`; `sum` is a Float64Array scratch of
+// the positions' length.
+export function wholeMeshNormals(p, index, normals, sum) {
+  sum.fill(0);
+  sumFaceNormals(p, index, sum);
+  for (let v = 0; v < p.length; v += 3) normalise(sum, normals, v);
 }
 
 export const surface = {
   // Area-weighted vertex normals from the position and index arrays (typed-array loops, written
-  // out: three's computeVertexNormals, or a helper per face, is several times slower). With
-  // `ids`, only the vertices of the faces around them, each summing its faces in face order with
-  // the same arithmetic as the whole-mesh pass, so both give the same normals.
+  // out: three's computeVertexNormals is several times slower). With `ids`, only the vertices of
+  // the faces around them, from the faces around those (each face's cross product once, added in
+  // face order as the whole-mesh pass adds it, so both give the same normals).
   computeNormals(ids) {
     const geometry = this.mesh.geometry;
     const p = this.positions;
     const index = geometry.index.array;
     const normals = geometry.getAttribute('normal').array;
+    const sum = (this.normalSums ??= new Float64Array(p.length));
     if (!ids) {
-      wholeMeshNormals(p, index, normals, (this.normalSums ??= new Float64Array(p.length)));
+      wholeMeshNormals(p, index, normals, sum);
       return;
     }
-    const { first, faces } = this.vertexFaces();
-    for (const vertex of this.aroundVertices(ids)) {
-      let x = 0,
-        y = 0,
-        z = 0;
-      for (let j = first[vertex]; j < first[vertex + 1]; ++j) {
-        const f = 3 * faces[j];
-        const a = 3 * index[f],
-          b = 3 * index[f + 1],
-          c = 3 * index[f + 2];
-        const ux = p[b] - p[a],
-          uy = p[b + 1] - p[a + 1],
-          uz = p[b + 2] - p[a + 2];
-        const wx = p[c] - p[a],
-          wy = p[c + 1] - p[a + 1],
-          wz = p[c + 2] - p[a + 2];
-        x += uy * wz - uz * wy;
-        y += uz * wx - ux * wz;
-        z += ux * wy - uy * wx;
-      }
-      const v = 3 * vertex;
-      const length = Math.sqrt(x * x + y * y + z * z) || 1;
-      normals[v] = x / length;
-      normals[v + 1] = y / length;
-      normals[v + 2] = z / length;
-    }
+    const { vertices, faces, corners } = this.around(ids);
+    for (const v of corners) sum[v] = sum[v + 1] = sum[v + 2] = 0;
+    sumFaceNormals(p, index, sum, faces);
+    for (const v of vertices) normalise(sum, normals, 3 * v);
   },
 
   // The bounding sphere three would compute (centre of the box, radius to the farthest vertex),
@@ -146,22 +137,42 @@ export const surface = {
     return this.incidence;
   },
 
-  // The vertices whose normals depend on `ids`' positions: those of the faces around them. Kept
-  // for the last `ids` array (a drag's frames share their ROI).
-  aroundVertices(ids) {
-    if (this.around?.ids === ids) return this.around.vertices;
+  // What a normals update around `ids` (a drag's ROI) touches: `vertices`, those whose normals
+  // depend on ids' positions (the corners of the faces around ids); `faces`, the faces around
+  // those (ascending), whose cross products their normals sum; `corners`, those faces' corners
+  // (3 × vertex), whose sums start at zero. Kept for the last `ids` array (a drag's frames share
+  // their ROI).
+  around(ids) {
+    if (this.nearby?.ids === ids) return this.nearby;
     const index = this.mesh.geometry.index.array;
     const { first, faces } = this.vertexFaces();
-    const mark = new Uint8Array(this.vertexCount);
-    for (const v of ids) {
-      for (let j = first[v]; j < first[v + 1]; ++j) {
-        const f = 3 * faces[j];
-        mark[index[f]] = mark[index[f + 1]] = mark[index[f + 2]] = 1;
-      }
-    }
-    const vertices = [];
-    for (let v = 0; v < this.vertexCount; ++v) if (mark[v]) vertices.push(v);
-    this.around = { ids, vertices: Uint32Array.from(vertices) };
-    return this.around.vertices;
+    const n = this.vertexCount;
+    const listed = (marked, scale = 1) => {
+      const list = [];
+      for (let v = 0; v < marked.length; ++v) if (marked[v]) list.push(scale * v);
+      return Uint32Array.from(list);
+    };
+    // The faces around the vertices `marked`, ascending; their corners marked in `corners`.
+    const facesAround = (marked, corners) => {
+      const face = new Uint8Array(index.length / 3);
+      for (let v = 0; v < n; ++v)
+        if (marked[v]) for (let j = first[v]; j < first[v + 1]; ++j) face[faces[j]] = 1;
+      for (let f = 0; f < face.length; ++f)
+        if (face[f])
+          corners[index[3 * f]] = corners[index[3 * f + 1]] = corners[index[3 * f + 2]] = 1;
+      return listed(face);
+    };
+    const moved = new Uint8Array(n);
+    for (const v of ids) moved[v] = 1;
+    const changed = new Uint8Array(n);
+    facesAround(moved, changed);
+    const summed = new Uint8Array(n);
+    this.nearby = {
+      ids,
+      vertices: listed(changed),
+      faces: facesAround(changed, summed),
+      corners: listed(summed, 3),
+    };
+    return this.nearby;
   },
 };
