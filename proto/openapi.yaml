@@ -165,7 +165,8 @@ paths:
       description: >-
         For a glTF/GLB upload with materials, TEXCOORD_n or COLOR_n, the upload's own vertex layout
         (every split copy at its welded vertex's position) with its attributes, materials and images,
-        and _WELDED_ID (float) naming each vertex's welded id; Draco answers are the welded mesh alone.
+        and _WELDED_ID naming each vertex's welded id (VEC2 of UNSIGNED_SHORT: the id's low 16 bits,
+        then its high 16 bits; 0xFFFF, 0xFFFF for none); Draco answers are the welded mesh alone.
       responses:
         "200":
           description: GLB.
