@@ -26,10 +26,23 @@ void Cache::insert(const std::string& key, std::shared_ptr<const void> value, st
   lru_.push_front(Entry{key, std::move(value), bytes});
   by_key_[key] = lru_.begin();
   bytes_ += bytes;
+  evict_over_budget();
+}
+
+void Cache::evict_over_budget() {
   while (bytes_ > budget_ && lru_.size() > 1) {
     erase(std::prev(lru_.end()));
     ++evictions_;
   }
+}
+
+void Cache::update(const std::string& key, const void* value, std::size_t bytes) {
+  std::lock_guard lock(mutex_);
+  auto it = by_key_.find(key);
+  if (it == by_key_.end() || it->second->value.get() != value) return;
+  bytes_ = bytes_ - it->second->bytes + bytes;
+  it->second->bytes = bytes;
+  evict_over_budget();
 }
 
 void Cache::erase_prefix(const std::string& prefix) {

@@ -31,6 +31,12 @@ class Cache {
   void put(const std::string& key, std::shared_ptr<const T> value, std::size_t bytes) {
     insert(key, std::static_pointer_cast<const void>(std::move(value)), bytes);
   }
+  // Charges `bytes` for the entry under `key` while it still holds `value` (what a value holds
+  // once used: a session's solve workspaces), evicting as an insert does.
+  template <class T>
+  void recharge(const std::string& key, const std::shared_ptr<const T>& value, std::size_t bytes) {
+    update(key, value.get(), bytes);
+  }
   // Drops every entry whose key starts with the prefix (a deleted mesh's data).
   void erase_prefix(const std::string& prefix);
   CacheStats stats() const;
@@ -43,7 +49,9 @@ class Cache {
   };
   std::shared_ptr<const void> find(const std::string& key);
   void insert(const std::string& key, std::shared_ptr<const void> value, std::size_t bytes);
+  void update(const std::string& key, const void* value, std::size_t bytes);
   void erase(std::list<Entry>::iterator it);
+  void evict_over_budget();  // with mutex_ held
 
   mutable std::mutex mutex_;
   std::size_t budget_;

@@ -125,7 +125,11 @@ std::string Metrics::render(const CacheStats& cache, const std::map<JobState, in
   out += family("lapmesh_job_memory_reserved_bytes", "gauge",
                 "Working memory reserved by running spectrum jobs.",
                 std::to_string(memory.job_reserved_bytes));
-  out += family("lapmesh_job_memory_limit_bytes", "gauge", "The limit on it (--job-memory-mb).",
+  out += family("lapmesh_upload_memory_reserved_bytes", "gauge",
+                "Working memory reserved by uploads being parsed (their estimated peak).",
+                std::to_string(memory.upload_reserved_bytes));
+  out += family("lapmesh_job_memory_limit_bytes", "gauge",
+                "The limit on both together (--job-memory-mb).",
                 std::to_string(memory.job_limit_bytes));
   out += "# HELP lapmesh_jobs Jobs known to the server by state.\n# TYPE lapmesh_jobs gauge\n";
   for (const auto& [state, count] : jobs)

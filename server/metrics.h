@@ -13,9 +13,10 @@
 
 namespace lapmesh::server {
 
-// Memory gauges beside the cache's: the process's resident set, the jobs' reserved memory.
+// Memory gauges beside the cache's: the process's resident set, the working memory reserved by
+// running jobs and by uploads being parsed, and its limit (memory_budget.h).
 struct MemoryGauges {
-  std::size_t job_reserved_bytes = 0, job_limit_bytes = 0;
+  std::size_t job_reserved_bytes = 0, upload_reserved_bytes = 0, job_limit_bytes = 0;
 };
 
 class Metrics {

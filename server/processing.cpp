@@ -173,10 +173,17 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
     // held 1.5 GB under a 64 MB budget.
     service.cache().put<requests::EditSession>(key, session, session->memory_bytes() + key.size());
   }
+  // A session's first solve adds what it keeps for the next (solve workspaces, ARAP's own
+  // state), charged once it is known.
+  const auto recharge = [&] {
+    if (!result.reused_factorization)
+      service.cache().recharge(key, session, session->memory_bytes() + key.size());
+  };
   if (!arap || !request.drag) {
     result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
       return session->solve(spec, targets, cancel).positions;
     });
+    recharge();
     return result;
   }
   // An ARAP drag's state lives in the cache under the session's key (so a deleted mesh takes it
@@ -199,6 +206,7 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
   result.positions = within_work_limit(service, [&](const std::atomic<bool>* cancel) {
     return session->solve(spec, targets, cancel, &state->warm).positions;
   });
+  recharge();
   return result;
 }
 

@@ -65,11 +65,6 @@ std::size_t spectrum_job_bytes(int vertices, int k) {
   return sizeof(double) * n * columns;
 }
 
-std::size_t Service::job_memory_reserved() const {
-  std::lock_guard lock(job_memory_mutex_);
-  return job_memory_reserved_;
-}
-
 FileStamp file_stamp(const std::filesystem::path& path) {
   struct stat status {};
   if (::stat(path.c_str(), &status) != 0) return {};
@@ -87,6 +82,7 @@ Service::Service(ServiceOptions options)
       store_(options_.data_dir),
       cache_(options_.cache_bytes),
       work_limit_(options_.max_request_seconds),
+      memory_(options_.job_memory_bytes),
       jobs_(options_.workers, options_.max_queued_jobs) {}
 
 StoredMesh Service::info(const std::string& id) const {
@@ -289,29 +285,14 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
                                JobControl& control) {
   auto shape = mesh(id);
   // The job's working memory, reserved while it runs: it waits (cancellable) until the running
-  // jobs leave room. One alone always runs: a job larger than the limit was refused at POST.
+  // jobs and the uploads being parsed leave room. One alone always runs: a job larger than the limit was refused at POST.
   const std::size_t need = spectrum_job_bytes(shape->vertex_count(), k);
-  {
-    std::unique_lock lock(job_memory_mutex_);
-    while (job_memory_reserved_ > 0 && job_memory_reserved_ + need > options_.job_memory_bytes) {
-      control.waiting(true);  // reported queued, not running
-      if (control.cancel_flag()) throw Cancelled();
-      job_memory_freed_.wait_for(lock, std::chrono::milliseconds(100));
-    }
-    job_memory_reserved_ += need;
-    control.waiting(false);
-  }
-  struct Release {
-    Service& service;
-    std::size_t bytes;
-    ~Release() {
-      {
-        std::lock_guard lock(service.job_memory_mutex_);
-        service.job_memory_reserved_ -= bytes;
-      }
-      service.job_memory_freed_.notify_all();
-    }
-  } release{*this, need};
+  const auto reserved = memory_.reserve(MemoryBudget::Use::job, need, [&control] {
+    control.waiting(true);  // reported queued, not running
+    if (control.cancel_flag()) throw Cancelled();
+    return true;
+  });
+  control.waiting(false);
   const std::string name = operator_name(laplacian, mass);
   SpectrumOptions options;
   options.progress = [&control](double fraction) { control.progress(fraction); };

@@ -26,6 +26,7 @@
 #include "lapmesh/spectrum.h"
 #include "server/cache.h"
 #include "server/jobs.h"
+#include "server/memory_budget.h"
 #include "server/store.h"
 #include "server/work_limit.h"
 
@@ -40,8 +41,10 @@ struct ServiceOptions {
   int max_k = 500;
   std::size_t max_queued_jobs = 16;
   double max_request_seconds = 30;  // compute time of one synchronous request (work_limit.h)
-  // Working memory of the running spectrum jobs together (spectrum_job_bytes each): a job that
-  // alone needs more is refused (422), one that does not fit beside the running ones waits.
+  // Working memory of what runs now together (memory_budget.h): the running spectrum jobs
+  // (spectrum_job_bytes each) and the uploads being parsed (upload.cpp estimates each from its body and face count). A job or an
+  // upload that alone needs more is refused (422, 413); one that does not fit beside the running
+  // ones waits (an upload 10 s at most, then a 503).
   std::size_t job_memory_bytes = std::size_t{8192} << 20;
 };
 
@@ -125,8 +128,8 @@ class Service {
   Cache& cache() { return cache_; }
   JobQueue& jobs() { return jobs_; }
   WorkLimit& work_limit() { return work_limit_; }
-  // Bytes reserved by the running spectrum jobs (spectrum_job_bytes each).
-  std::size_t job_memory_reserved() const;
+  // The working memory reserved by running jobs and parsing uploads (--job-memory-mb).
+  const MemoryBudget& memory() const { return memory_; }
   // Uploads of at least kLargeUpload bytes handled so far, stored or refused (the memory trimmer
   // gives their memory back after them).
   std::uint64_t large_uploads() const { return large_uploads_; }
@@ -153,12 +156,9 @@ class Service {
   MeshStore store_;
   Cache cache_;
   WorkLimit work_limit_;
-  mutable std::mutex job_memory_mutex_;
-  std::condition_variable job_memory_freed_;
-  std::size_t job_memory_reserved_ = 0;
+  MemoryBudget memory_;
   mutable std::mutex partial_mutex_;
   std::map<std::string, Partial> partial_;
-  std::mutex large_parse_mutex_;  // one large upload parses at a time
   std::atomic<std::uint64_t> large_uploads_{0};
   JobQueue jobs_;  // last: its destructor joins the workers, which use the members above
 };

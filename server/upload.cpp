@@ -1,9 +1,10 @@
 // Service::upload: an upload parsed, welded, validated against the server's limits and stored.
 // Every limit is checked on what is decoded, and as early as it can be: declared counts before
 // the parse, vertices and faces after cleaning.
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
-#include <mutex>
 
 #include "lapmesh/clean.h"
 #include "lapmesh/error.h"
@@ -35,6 +36,38 @@ std::string compact_number(double value) {
                      " (2 x --max-vertices " + std::to_string(max_vertices) + ")");
 }
 
+// An upload's peak memory while it is parsed, cleaned and checked, over the server's memory before
+// it: measured 200-220 bytes a face above its body in every format (docs/http-api.md,
+// "Reliability"), most of it the cleaning's and the report's tables.
+constexpr std::uint64_t kBytesPerFace = 256;
+
+// The fewest bytes a face takes where a format declares no count: an ASCII STL facet's keywords
+// and three vertex lines, a glTF triangle's three one-byte indices. A Draco body's faces are not
+// bounded by its size (it is compressed): those, and any more than the server accepts, count
+// as the most it accepts.
+std::uint64_t most_faces(std::size_t body, MeshFormat format, std::uint64_t max_faces) {
+  switch (format) {
+    case MeshFormat::stl: return std::min<std::uint64_t>(max_faces, body / 64);
+    case MeshFormat::gltf:
+    case MeshFormat::glb: return std::min<std::uint64_t>(max_faces, body / 3);
+    default: return max_faces;
+  }
+}
+
+// The working memory an upload reserves before it is parsed (Service::memory).
+std::uint64_t upload_parse_bytes(std::string_view bytes, MeshFormat format,
+                                 std::optional<std::uint64_t> declared_faces,
+                                 std::uint64_t max_faces) {
+  const std::uint64_t faces =
+      declared_faces ? *declared_faces : most_faces(bytes.size(), format, max_faces);
+  return bytes.size() + kBytesPerFace * faces;
+}
+
+// How long an upload waits for working memory before it is a 503 (with Retry-After).
+constexpr auto kUploadMemoryPatience = std::chrono::seconds(10);
+
+std::string megabytes(std::uint64_t bytes) { return std::to_string((bytes + (1 << 20) - 1) >> 20); }
+
 }  // namespace
 
 Service::Upload Service::upload(std::string_view bytes, std::string name, const WeldOptions& weld) {
@@ -57,16 +90,32 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
   // one within it. Declared counts are checked before parsing, which costs many times the body
   // (a 225 MB binary STL of 4.5M triangles peaked at 1.9 GB before its 413).
   const std::uint64_t max_faces = 2 * static_cast<std::uint64_t>(options_.max_vertices);
+  std::optional<MemoryBudget::Reservation> reserved;
   try {
     format = detect_format(bytes, name);
-    if (const auto declared = declared_face_count(bytes, format); declared && *declared > max_faces)
-      too_many_faces(*declared, options_.max_vertices);
-    // Large uploads parse one at a time: each costs several times its size while it does.
-    std::unique_lock parsing(large_parse_mutex_, std::defer_lock);
-    if (bytes.size() >= kLargeUpload) {
+    const auto declared = declared_face_count(bytes, format);
+    if (declared && *declared > max_faces) too_many_faces(*declared, options_.max_vertices);
+    // Its parse's peak is reserved before the parse, beside the running jobs and the other
+    // uploads being parsed: as many uploads parse at once as that memory allows.
+    const std::uint64_t need = upload_parse_bytes(bytes, format, declared, max_faces);
+    if (need > options_.job_memory_bytes)
+      throw ApiError(api_errors::too_large,
+                     "parsing this upload needs about " + megabytes(need) +
+                         " MB of working memory; this server has " +
+                         megabytes(options_.job_memory_bytes) +
+                         " MB for jobs and uploads together (--job-memory-mb)");
+    {
+      const auto deadline = std::chrono::steady_clock::now() + kUploadMemoryPatience;
       const WorkSlotYield yield;  // waiting, it keeps no work slot from other requests
-      parsing.lock();
+      reserved = memory_.reserve(MemoryBudget::Use::upload, need, [&deadline] {
+        return std::chrono::steady_clock::now() < deadline;
+      });
     }
+    if (!reserved)
+      throw ApiError(api_errors::busy,
+                     "the server is busy: the memory to parse this upload (about " +
+                         megabytes(need) +
+                         " MB) did not come free in time beside the running jobs and uploads");
     raw = read_mesh(bytes, name);
   } catch (const InputError& e) {
     throw ApiError(api_errors::invalid_mesh, e.what());

@@ -14,6 +14,11 @@ namespace lapmesh::server::http {
 
 using nlohmann::json;
 
+namespace {
+// What a 503 busy's Retry-After asks: a slot or memory is held by requests that take seconds.
+constexpr const char* kRetryAfterSeconds = "5";
+}  // namespace
+
 void send_error(Response& res, int status, const ErrorCode& error, const std::string& message) {
   send_json(res, status,
             {{"error", {{"code", std::string(error.code)}, {"message", printable_utf8(message)}}}});
@@ -39,6 +44,9 @@ void send_exception(const Request& req, Response& res, std::exception_ptr error)
     try {
       std::rethrow_exception(error);
     } catch (const ApiError& e) {
+      // Every 503 busy says when to come back, whichever layer found no room.
+      if (&e.error() == &api_errors::busy && !res.has_header("Retry-After"))
+        res.set_header("Retry-After", kRetryAfterSeconds);
       send_error(res, e.error(), e.what());
     } catch (const InputError& e) {
       send_error(res, api_errors::invalid_input, e.what());
@@ -74,7 +82,6 @@ void send_exception(const Request& req, Response& res, std::exception_ptr error)
 }
 
 ApiError server_busy(Response& res, const char* what) {
-  constexpr const char* kRetryAfterSeconds = "5";
   res.set_header("Retry-After", kRetryAfterSeconds);
   return ApiError(api_errors::busy, std::string("the server is busy: no slot for ") + what +
                                         " came free in time; try again in " + kRetryAfterSeconds +

@@ -284,7 +284,9 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
       "/metrics",
       [&s, &metrics](const Request&, Response& res) {
         res.set_content(metrics.render(s.cache().stats(), s.jobs().counts(),
-                                       {s.job_memory_reserved(), s.options().job_memory_bytes}),
+                                       {s.memory().reserved(MemoryBudget::Use::job),
+                                        s.memory().reserved(MemoryBudget::Use::upload),
+                                        s.options().job_memory_bytes}),
                         "text/plain; version=0.0.4");
       },
       Cost::cheap);

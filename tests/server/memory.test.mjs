@@ -12,6 +12,7 @@ import {
   upload,
   waitForJob,
   sanitized,
+  meshBytes,
 } from './harness.mjs';
 
 const gauge = (text, name) => {
@@ -142,4 +143,94 @@ test('RSS comes back near the cache budget after many edit sessions from many cl
   } finally {
     await server.stop();
   }
+});
+
+test('an upload whose parse cannot fit in --job-memory-mb is a 413 naming it, before its parse', async () => {
+  // nefertiti: 3.6 MB of OBJ declaring 100k faces, about 29 MB to parse at 256 bytes a face.
+  const server = await startServer({ args: ['--job-memory-mb', '16'] });
+  try {
+    const api = client(server);
+    const error = await expectError(
+      await api('/api/meshes?name=nefertiti.obj', {
+        method: 'POST',
+        body: meshBytes('nefertiti.obj'),
+      }),
+      413,
+      'too_large',
+    );
+    assert.match(
+      error.message,
+      /parsing this upload needs about \d+ MB of working memory; this server has 16 MB for jobs and uploads together \(--job-memory-mb\)/,
+    );
+    assert.equal((await json(await api('/api/meshes'), 200)).meshes.length, 0);
+    // A small one fits.
+    await upload(api, 'hand_lowres.obj');
+    assert.equal(
+      gauge(await (await api('/metrics')).text(), 'lapmesh_upload_memory_reserved_bytes'),
+      0,
+    );
+  } finally {
+    await server.stop();
+  }
+});
+
+test('an upload waits for the working memory a running job holds: 503 busy with Retry-After, or after the job', async (t) => {
+  // The job's reservation is read from a first server, and the second's limit leaves less than
+  // an upload of fandisk (380 KB, 13k faces: about 3.7 MB) beside the same job.
+  const job = { laplacian: 'cotan', k: 500 };
+  const reservation = async (server) => {
+    const api = client(server);
+    const mesh = await upload(api, 'nefertiti.obj');
+    const posted = await json(
+      await api(`/api/meshes/${mesh.id}/spectra`, { method: 'POST', body: JSON.stringify(job) }),
+      202,
+    );
+    for (let i = 0; i < 600; ++i) {
+      const reserved = gauge(
+        await (await api('/metrics')).text(),
+        'lapmesh_job_memory_reserved_bytes',
+      );
+      if (reserved > 0) return { api, url: posted.job.url, reserved };
+      await new Promise((r) => setTimeout(r, 50));
+    }
+    assert.fail('the job reserved no memory');
+  };
+  let reserved;
+  {
+    const server = await startServer({ args: ['--max-k', '500'] });
+    try {
+      const first = await reservation(server);
+      reserved = first.reserved;
+      await first.api(first.url, { method: 'DELETE' });
+    } finally {
+      await server.stop();
+    }
+  }
+  const limitMb = Math.ceil(reserved / 2 ** 20 + 0.5);
+  const server = await startServer({ args: ['--max-k', '500', '--job-memory-mb', `${limitMb}`] });
+  t.after(() => server.stop());
+  const { api, url } = await reservation(server);
+  const start = Date.now();
+  const response = await api('/api/meshes?name=fandisk.obj', {
+    method: 'POST',
+    body: meshBytes('fandisk.obj'),
+  });
+  const seconds = (Date.now() - start) / 1000;
+  const state = (await json(await api(url), 200)).state;
+  if (response.status === 503) {
+    const error = await expectError(response, 503, 'busy');
+    assert.match(error.message, /memory to parse this upload \(about \d+ MB\) did not come free/);
+    assert.equal(response.headers.get('retry-after'), '5');
+    assert.ok(seconds > 9 && seconds < 30, `refused after ${seconds} s`);
+    assert.equal(state, 'running', 'refused although the job had ended');
+  } else {
+    // A machine fast enough to finish the job within the wait: the upload parsed after it.
+    await json(response, 201);
+    assert.notEqual(state, 'running', `stored in ${seconds} s beside the running job`);
+  }
+  await api(url, { method: 'DELETE' });
+  assert.equal(
+    gauge(await (await api('/metrics')).text(), 'lapmesh_upload_memory_reserved_bytes'),
+    0,
+  );
 });
