@@ -452,7 +452,7 @@ paths:
         "503": {$ref: "#/components/responses/Unavailable"}
   /metrics:
     get:
-      summary: Prometheus text metrics (requests by route and status, latency histograms, cache bytes and hit rate, jobs by state).
+      summary: Prometheus text metrics (requests by route and status, latency histograms, cache bytes and hit rate, resident memory, working memory reserved by jobs and by uploads being parsed and its limit, jobs by state).
       description: Answered by the threads reserved for it and /api/health (see there).
       security: []
       responses:
@@ -600,7 +600,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     TooLarge:
-      description: Over --max-upload-mb or --max-vertices.
+      description: Over --max-upload-mb or --max-vertices, or an upload whose parse needs more working memory than --job-memory-mb.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
@@ -625,8 +625,9 @@ components:
     Unavailable:
       description: >-
         busy: no slot came free in time (every large-body slot, for bodies over 64 KiB, stayed
-        busy 10 s, or every work slot 30 s: any route that computes may answer it), with
-        Retry-After; overloaded: too many queued jobs (--max-queued-jobs); over_time_limit: the
+        busy 10 s, or every work slot 30 s: any route that computes may answer it; or, for an
+        upload, the working memory its parse needs stayed reserved by jobs and other uploads
+        10 s), with Retry-After; overloaded: too many queued jobs (--max-queued-jobs); over_time_limit: the
         request took longer than --max-request-seconds; out_of_memory. Retry later.
       headers:
         Retry-After: {description: Seconds to wait before retrying., schema: {type: integer}}

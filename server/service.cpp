@@ -285,7 +285,8 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
                                JobControl& control) {
   auto shape = mesh(id);
   // The job's working memory, reserved while it runs: it waits (cancellable) until the running
-  // jobs and the uploads being parsed leave room. One alone always runs: a job larger than the limit was refused at POST.
+  // jobs and the uploads being parsed leave room. One alone always runs: a job larger than the
+  // limit was refused at POST.
   const std::size_t need = spectrum_job_bytes(shape->vertex_count(), k);
   const auto reserved = memory_.reserve(MemoryBudget::Use::job, need, [&control] {
     control.waiting(true);  // reported queued, not running

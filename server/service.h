@@ -42,9 +42,9 @@ struct ServiceOptions {
   std::size_t max_queued_jobs = 16;
   double max_request_seconds = 30;  // compute time of one synchronous request (work_limit.h)
   // Working memory of what runs now together (memory_budget.h): the running spectrum jobs
-  // (spectrum_job_bytes each) and the uploads being parsed (upload.cpp estimates each from its body and face count). A job or an
-  // upload that alone needs more is refused (422, 413); one that does not fit beside the running
-  // ones waits (an upload 10 s at most, then a 503).
+  // (spectrum_job_bytes each) and the uploads being parsed (upload.cpp estimates each from its body
+  // and face count). A job or an upload that alone needs more is refused (422, 413); one that does
+  // not fit beside the running ones waits (an upload 10 s at most, then a 503).
   std::size_t job_memory_bytes = std::size_t{8192} << 20;
 };
 

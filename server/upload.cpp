@@ -47,10 +47,13 @@ constexpr std::uint64_t kBytesPerFace = 256;
 // as the most it accepts.
 std::uint64_t most_faces(std::size_t body, MeshFormat format, std::uint64_t max_faces) {
   switch (format) {
-    case MeshFormat::stl: return std::min<std::uint64_t>(max_faces, body / 64);
+    case MeshFormat::stl:
+      return std::min<std::uint64_t>(max_faces, body / 64);
     case MeshFormat::gltf:
-    case MeshFormat::glb: return std::min<std::uint64_t>(max_faces, body / 3);
-    default: return max_faces;
+    case MeshFormat::glb:
+      return std::min<std::uint64_t>(max_faces, body / 3);
+    default:
+      return max_faces;
   }
 }
 

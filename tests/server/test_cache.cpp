@@ -88,5 +88,21 @@ TEST(Cache, CountsHitsAndMisses) {
   EXPECT_EQ(cache.stats().misses, 1u);
 }
 
+TEST(Cache, RechargesAnEntryStillHoldingItsValueAndEvictsToTheBudget) {
+  Cache cache(100);
+  const auto session = value(1);
+  cache.put<int>("old", value(2), 30);
+  cache.put<int>("session", session, 30);
+  cache.recharge<int>("session", session, 60);  // what it holds after its first solve
+  EXPECT_EQ(cache.stats().bytes, 90u);
+  cache.recharge<int>("session", session, 80);  // 110 > 100: the older entry goes
+  EXPECT_EQ(cache.get<int>("old"), nullptr);
+  EXPECT_EQ(cache.stats().bytes, 80u);
+  // Replaced under its key since: the new value's charge stays.
+  cache.put<int>("session", value(3), 20);
+  cache.recharge<int>("session", session, 70);
+  EXPECT_EQ(cache.stats().bytes, 20u);
+}
+
 }  // namespace
 }  // namespace lapmesh::server
