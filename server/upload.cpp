@@ -98,6 +98,16 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
     format = detect_format(bytes, name);
     const auto declared = declared_face_count(bytes, format);
     if (declared && *declared > max_faces) too_many_faces(*declared, options_.max_vertices);
+    // Before cleaning a mesh may hold every corner apart (a flat-shaded export: three vertices a
+    // triangle), so up to 3 x max_faces vertices can still weld to one within the limit.
+    if (const auto vertices = declared_vertex_count(bytes, format);
+        vertices && *vertices > 3 * max_faces)
+      throw ApiError(
+          api_errors::too_large,
+          "the file's scene declares " + std::to_string(*vertices) +
+              " vertices (each node naming a mesh adds a copy of it); this server reads at most " +
+              std::to_string(3 * max_faces) + " before cleaning (6 x --max-vertices " +
+              std::to_string(options_.max_vertices) + ")");
     // Its parse's peak is reserved before the parse, beside the running jobs and the other
     // uploads being parsed: as many uploads parse at once as that memory allows.
     const std::uint64_t need = upload_parse_bytes(bytes, format, declared, max_faces);

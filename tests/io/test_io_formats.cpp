@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <nlohmann/json.hpp>
+
 #include "io_support.h"
 #include "lapmesh/io/write_mesh.h"
 
@@ -51,10 +54,65 @@ TEST(DeclaredFaceCount, EqualsTheFacesWrittenAndReadsHeadersOnly) {
                                 MeshFormat::ply),
             7u);
   // Nothing declared, or a header the reader will refuse with its reason.
-  EXPECT_EQ(declared_face_count(write_mesh(mesh, MeshFormat::glb), MeshFormat::glb), std::nullopt);
+  EXPECT_EQ(declared_face_count(write_mesh(mesh, MeshFormat::glb), MeshFormat::glb), faces);
   EXPECT_EQ(declared_face_count("solid t\nendsolid t\n", MeshFormat::stl), std::nullopt);
   EXPECT_EQ(declared_face_count("OFF\n3 -1 0\n", MeshFormat::off), std::nullopt);
   EXPECT_EQ(declared_face_count("ply\nformat ascii 1.0\nelement face 3\n", MeshFormat::ply),
+            std::nullopt);
+}
+
+// GLB bytes whose scene has `instances` nodes naming the file's one mesh: the reader flattens
+// each node into its own copy.
+std::string instanced_glb(const std::string& glb, int instances) {
+  std::uint32_t json_length = 0;
+  std::memcpy(&json_length, glb.data() + 12, 4);
+  nlohmann::json gltf = nlohmann::json::parse(glb.substr(20, json_length));
+  gltf["nodes"] = nlohmann::json::array();
+  gltf["scenes"] = {{{"nodes", nlohmann::json::array()}}};
+  gltf["scene"] = 0;
+  for (int i = 0; i < instances; ++i) {
+    gltf["nodes"].push_back({{"mesh", 0}, {"translation", {i, 0, 0}}});
+    gltf["scenes"][0]["nodes"].push_back(i);
+  }
+  std::string text = gltf.dump();
+  text.resize((text.size() + 3) / 4 * 4, ' ');
+  const std::string rest = glb.substr(20 + json_length);
+  std::string out = glb.substr(0, 12);
+  const auto put32 = [&out](std::uint32_t value) {
+    out.append(reinterpret_cast<const char*>(&value), 4);
+  };
+  put32(static_cast<std::uint32_t>(text.size()));
+  put32(0x4E4F534Au);  // "JSON"
+  out += text + rest;
+  const auto total = static_cast<std::uint32_t>(out.size());
+  std::memcpy(out.data() + 8, &total, 4);
+  return out;
+}
+
+// A mesh named by many nodes is read once per node: the declared counts say so before the parse,
+// which is what lets a server refuse a small file that would flatten to gigabytes.
+TEST(DeclaredFaceCount, GltfCountsEveryInstanceAsTheReaderFlattensThem) {
+  const Mesh mesh = thirds_sample();
+  const std::string glb = write_mesh(mesh, MeshFormat::glb);
+  const std::string seven = instanced_glb(glb, 7);
+  const Mesh read = read_mesh(seven);  // the reader is the truth the counts must agree with
+  ASSERT_EQ(read.face_count(), 7 * mesh.face_count());
+  EXPECT_EQ(declared_face_count(seven, MeshFormat::glb),
+            static_cast<std::uint64_t>(read.face_count()));
+  EXPECT_EQ(declared_vertex_count(seven, MeshFormat::glb),
+            static_cast<std::uint64_t>(read.vertex_count()));
+  // Counted from the JSON alone: a hundred thousand instances cost no parse.
+  const std::string many = instanced_glb(glb, 100000);
+  EXPECT_EQ(declared_vertex_count(many, MeshFormat::glb),
+            100000u * static_cast<std::uint64_t>(mesh.vertex_count()));
+  // A text glTF; unreadable JSON declares nothing; other formats declare no vertex count here.
+  EXPECT_EQ(
+      declared_face_count(
+          R"({"accessors":[{"count":30}],"meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}]})",
+          MeshFormat::gltf),
+      10u);
+  EXPECT_EQ(declared_vertex_count("{not json", MeshFormat::gltf), std::nullopt);
+  EXPECT_EQ(declared_vertex_count(write_mesh(mesh, MeshFormat::obj), MeshFormat::obj),
             std::nullopt);
 }
 

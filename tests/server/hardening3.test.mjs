@@ -375,6 +375,56 @@ test('uploads are bounded before they are parsed, and faces out of proportion ar
     'invalid_mesh',
   );
   assert.match(repeated.message, /1500 faces on 3 vertices: more than 8 per vertex/);
+  // glTF instancing: every node naming a mesh adds a copy of it, so a small file can declare a
+  // mesh many times its size. The flattened scene's vertex count is read from the JSON and
+  // refused before the parse when it is over 6 x --max-vertices (three corners a triangle, the
+  // most that can still weld to a mesh within the limit).
+  const instanced = (nodes) => {
+    const positions = new Float32Array(3 * 3000);
+    positions.set([1, 0, 0, 0, 1, 0], 3); // a triangle on vertices 0, 1, 2; the rest unused
+    const indices = new Uint16Array([0, 1, 2, 0]); // padded to 4 bytes
+    const buffer = Buffer.concat([Buffer.from(positions.buffer), Buffer.from(indices.buffer)]);
+    return JSON.stringify({
+      asset: { version: '2.0' },
+      buffers: [
+        {
+          byteLength: buffer.length,
+          uri: `data:application/octet-stream;base64,${buffer.toString('base64')}`,
+        },
+      ],
+      bufferViews: [
+        { buffer: 0, byteOffset: 0, byteLength: positions.byteLength },
+        { buffer: 0, byteOffset: positions.byteLength, byteLength: 6 },
+      ],
+      accessors: [
+        {
+          bufferView: 0,
+          componentType: 5126,
+          count: 3000,
+          type: 'VEC3',
+          min: [0, 0, 0],
+          max: [1, 1, 0],
+        },
+        { bufferView: 1, componentType: 5123, count: 3, type: 'SCALAR' },
+      ],
+      meshes: [{ primitives: [{ attributes: { POSITION: 0 }, indices: 1 }] }],
+      nodes: Array.from({ length: nodes }, (_, i) => ({ mesh: 0, translation: [2 * i, 0, 0] })),
+      scenes: [{ nodes: Array.from({ length: nodes }, (_, i) => i) }],
+      scene: 0,
+    });
+  };
+  const flattened = await expectError(
+    await api('/api/meshes?name=instanced.gltf', { method: 'POST', body: instanced(3) }),
+    413,
+    'too_large',
+  );
+  assert.match(flattened.message, /declares 9000 vertices .* at most 6000 before cleaning/);
+  // Within it, the same file with fewer nodes is read (its unused vertices cleaned away).
+  const within = await json(
+    await api('/api/meshes?name=instanced.gltf', { method: 'POST', body: instanced(2) }),
+    201,
+  );
+  assert.equal(within.vertices, 6);
 });
 
 test('memory is given back after a large upload is refused', async (t) => {

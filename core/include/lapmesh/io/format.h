@@ -23,10 +23,16 @@ const char* to_string(MeshFormat format);
 
 // The faces a file declares, read without parsing it, so that a limit can refuse a file before
 // its parse costs many times its size: binary STL's triangle count (when the file's size agrees
-// with it), OBJ's face lines, OFF's and PLY's header counts. Each face is at least one triangle,
-// so this is a lower bound on the triangles read. nullopt where nothing is declared cheaply
-// (ASCII STL, glTF, whose data lies in the file, and Draco) or the header is malformed (the
-// reader then says what is wrong).
+// with it), OBJ's face lines, OFF's and PLY's header counts, and glTF/GLB's triangles of the
+// default scene flattened as the reader flattens it (a mesh named by many nodes counts once per
+// node). Each face is at least one triangle, so this is a lower bound on the triangles read.
+// nullopt where nothing is declared cheaply (ASCII STL and Draco) or the header is malformed
+// (the reader then says what is wrong).
 std::optional<std::uint64_t> declared_face_count(std::string_view bytes, MeshFormat format);
+
+// The vertices a glTF/GLB's default scene declares before cleaning, flattened as above: a few
+// nodes naming one large mesh declare far more than the file holds. nullopt for other formats
+// (their vertices cost bytes of the file each) and for JSON that is not readable.
+std::optional<std::uint64_t> declared_vertex_count(std::string_view bytes, MeshFormat format);
 
 }  // namespace lapmesh
