@@ -41,6 +41,7 @@ endforeach()
 target_include_directories(test_linear_algebra PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_permutation PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_io_fuzz PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
+target_include_directories(test_parallel_read PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # Node's test runner on the real `lapmesh serve` binary: one CTest entry PREFIX_NAME per
 # FOLDER/NAME.test.mjs, with the paths the tests read in the environment (plus EXTRA_ENV).

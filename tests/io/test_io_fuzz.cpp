@@ -21,7 +21,7 @@ struct Reader {
 const std::vector<Reader>& every_reader() {
   static const std::vector<Reader> readers = {
       {"read_mesh", [](std::string_view b) { return read_mesh(b); }},
-      {"obj", io::read_obj},
+      {"obj", [](std::string_view b) { return io::read_obj(b); }},
       {"off", io::read_off},
       {"ply", io::read_ply},
       {"stl", io::read_stl},

@@ -9,7 +9,9 @@
 
 namespace lapmesh::io {
 
-Mesh read_obj(std::string_view bytes);
+// chunks: how many runs of lines are parsed in parallel (0: one per thread for a large file);
+// the result is the same for any count.
+Mesh read_obj(std::string_view bytes, int chunks = 0);
 std::string write_obj(const Mesh& mesh);
 
 Mesh read_off(std::string_view bytes);

@@ -1,5 +1,13 @@
+// Wavefront OBJ: v (with an optional colour), vt and f statements; the others are skipped. A
+// large file is split at line boundaries into chunks parsed on every core, then stitched.
+#include <omp.h>
+
+#include <algorithm>
 #include <charconv>
 #include <cstdio>
+#include <cstring>
+#include <exception>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -10,160 +18,303 @@
 namespace lapmesh::io {
 namespace {
 
-class LineCursor {
+// Token separators within a line, as OBJ writers use them ('\r' for CRLF files).
+bool is_separator(char c) { return c == ' ' || c == '\t' || c == '\r'; }
+
+// What one run of whole lines gives on its own. A chunk does not know how many vertices and vt
+// lines come before it, so indices are kept as far as it can resolve them: positive ones are
+// absolute, negative ones count from the chunk's first vertex (their slots are listed, and
+// stitching adds the vertices before the chunk), and the fewest vertices / vt lines that must
+// come before the chunk for every index to have been in range are recorded.
+struct Chunk {
+  std::vector<double> positions, colors, texcoords;  // colors: none until one appears
+  std::vector<int> triangles;
+  std::vector<int> corner_texcoords;  // kept once a corner has a vt index (-1 where absent)
+  bool any_color = false, any_corner_texcoord = false;
+  std::vector<std::size_t> relative_vertices, relative_texcoords;  // slots of the above
+  long long vertices_needed = 0, texcoords_needed = 0;
+};
+
+// Parses the lines of `text`. `first` says the chunk starts the file: nothing comes before it,
+// so an index out of range is reported at once, and line numbers are the file's. (A later
+// chunk's problems are reported by parsing the whole file again: see read_obj.)
+class ChunkParser {
  public:
-  LineCursor(std::string_view line, size_t line_number) : rest_(line), line_(line_number) {}
+  ChunkParser(std::string_view text, bool first) : text_(text), first_(first) {}
 
-  std::string_view next_token() {
-    size_t begin = rest_.find_first_not_of(" \t\r");
-    if (begin == std::string_view::npos) return {};
-    size_t end = rest_.find_first_of(" \t\r", begin);
-    if (end == std::string_view::npos) end = rest_.size();
-    std::string_view token = rest_.substr(begin, end - begin);
-    rest_.remove_prefix(end);
-    return token;
+  Chunk parse() {
+    const char* p = text_.data();
+    const char* const end = p + text_.size();
+    while (p < end) {
+      ++line_;
+      const char* eol = static_cast<const char*>(std::memchr(p, '\n', end - p));
+      if (!eol) eol = end;
+      line_end_ = eol;
+      while (p < eol && is_separator(*p)) ++p;
+      const char* keyword = p;
+      while (p < eol && !is_separator(*p)) ++p;
+      const std::string_view word(keyword, p - keyword);
+      if (word == "v")
+        vertex(p);
+      else if (word == "vt")
+        texcoord(p);
+      else if (word == "f")
+        face(p);
+      // Other statements (vn, g, o, s, usemtl, mtllib, comments) carry nothing we use: normals
+      // of results are recomputed by whoever draws them.
+      if (eol == end) break;
+      p = eol + 1;
+    }
+    return std::move(out_);
   }
 
-  double next_double(const char* what) {
-    std::string_view token = next_token();
-    double value = 0.0;
-    auto [end, ec] = std::from_chars(token.data(), token.data() + token.size(), value);
-    if (token.empty() || ec != std::errc() || end != token.data() + token.size())
-      fail(std::string("expected a number for ") + what + ", found '" + std::string(token) + "'");
-    return value;
-  }
-
+ private:
   [[noreturn]] void fail(const std::string& message) const {
     throw InputError("OBJ line " + std::to_string(line_) + ": " + message);
   }
 
- private:
-  std::string_view rest_;
-  size_t line_;
+  const char* skip(const char* p) const {
+    while (p < line_end_ && is_separator(*p)) ++p;
+    return p;
+  }
+  const char* token_end(const char* p) const {
+    while (p < line_end_ && !is_separator(*p)) ++p;
+    return p;
+  }
+  bool ends_token(const char* p) const { return p == line_end_ || is_separator(*p); }
+
+  // The number that is the whole next token.
+  double number(const char*& p, const char* what) {
+    p = skip(p);
+    double value = 0.0;
+    auto [stop, ec] = std::from_chars(p, line_end_, value);
+    if (stop == p || ec != std::errc() || !ends_token(stop))
+      fail(std::string("expected a number for ") + what + ", found '" +
+           std::string(p, token_end(p)) + "'");
+    p = stop;
+    return value;
+  }
+
+  void vertex(const char* p) {
+    for (const char* axis : {"x", "y", "z"}) out_.positions.push_back(number(p, axis));
+    // Optional per-vertex colour "v x y z r g b" (a common extension); colours are kept only
+    // once one appears (white before it).
+    p = skip(p);
+    if (p < line_end_) {
+      if (!out_.any_color) out_.colors.assign(out_.positions.size() - 3, 1.0);
+      out_.any_color = true;
+      for (const char* channel : {"red", "green", "blue"})
+        out_.colors.push_back(number(p, channel));
+    } else if (out_.any_color) {
+      out_.colors.insert(out_.colors.end(), {1.0, 1.0, 1.0});
+    }
+  }
+
+  void texcoord(const char* p) {
+    out_.texcoords.push_back(number(p, "u"));
+    p = skip(p);
+    double value = 0.0;
+    if (p < line_end_) {
+      auto [stop, ec] = std::from_chars(p, line_end_, value);
+      if (stop == p || ec != std::errc() || !ends_token(stop))
+        fail("expected a number for v, found '" + std::string(p, token_end(p)) + "'");
+    }
+    out_.texcoords.push_back(value);
+  }
+
+  // An OBJ index (1-based, or negative: back from the last one read so far) among `count` read
+  // so far in this chunk: the value to store, with `relative` set when it counts from the
+  // chunk's start; `needed` grows to what the lines before the chunk must hold. False when it is
+  // out of range for a chunk that starts the file.
+  bool resolve(long long index, long long count, long long& needed, int& value, bool& relative) {
+    if (index == 0) return false;
+    relative = index < 0;
+    value = static_cast<int>(relative ? count + index : index - 1);
+    needed = std::max(needed, relative ? -(count + index) : index - count);
+    return !first_ || needed <= 0;
+  }
+
+  void face(const char* p) {
+    polygon_.clear();
+    bool any_texcoord = false;
+    const long long vertex_count = static_cast<long long>(out_.positions.size() / 3);
+    const long long texcoord_count = static_cast<long long>(out_.texcoords.size() / 2);
+    for (p = skip(p); p < line_end_; p = skip(p)) {
+      // v, v/vt, v//vn or v/vt/vn.
+      const char* token = p;
+      long long index = 0;
+      auto [stop, ec] = std::from_chars(p, line_end_, index);
+      if (stop == p || ec != std::errc() || !(ends_token(stop) || *stop == '/'))
+        fail("malformed face index '" + std::string(token, token_end(token)) + "'");
+      Corner corner;
+      if (!resolve(index, vertex_count, out_.vertices_needed, corner.vertex, corner.relative))
+        fail("face index " + std::to_string(index) + " out of range (" +
+             std::to_string(vertex_count) + " vertices)");
+      p = stop;
+      if (p < line_end_ && *p == '/') {
+        const char* vt = ++p;
+        if (p < line_end_ && *p != '/' && !is_separator(*p)) {
+          long long value = 0;
+          auto [vt_stop, vt_ec] = std::from_chars(p, line_end_, value);
+          if (vt_stop == p || vt_ec != std::errc() || !(ends_token(vt_stop) || *vt_stop == '/') ||
+              !resolve(value, texcoord_count, out_.texcoords_needed, corner.texcoord,
+                       corner.texcoord_relative)) {
+            const char* vt_end = vt;
+            while (vt_end < line_end_ && *vt_end != '/' && !is_separator(*vt_end)) ++vt_end;
+            fail("texture coordinate index '" + std::string(vt, vt_end) + "' out of range (" +
+                 std::to_string(texcoord_count) + " vt lines)");
+          }
+          any_texcoord = true;
+        }
+        p = token_end(p);  // the normal index, if any, is not used
+      }
+      polygon_.push_back(corner);
+    }
+    if (polygon_.size() < 3)
+      fail("a face needs at least 3 vertices, found " + std::to_string(polygon_.size()));
+    if (any_texcoord && !out_.any_corner_texcoord) {
+      out_.corner_texcoords.assign(out_.triangles.size(), -1);
+      out_.any_corner_texcoord = true;
+    }
+    const bool texcoords = out_.any_corner_texcoord;
+    for (std::size_t k = 1; k + 1 < polygon_.size(); ++k)
+      for (const Corner& c : {polygon_[0], polygon_[k], polygon_[k + 1]}) {
+        if (c.relative) out_.relative_vertices.push_back(out_.triangles.size());
+        out_.triangles.push_back(c.vertex);
+        if (!texcoords) continue;
+        if (c.texcoord_relative) out_.relative_texcoords.push_back(out_.corner_texcoords.size());
+        out_.corner_texcoords.push_back(c.texcoord);
+      }
+  }
+
+  struct Corner {
+    int vertex = 0;
+    int texcoord = -1;
+    bool relative = false;
+    bool texcoord_relative = false;
+  };
+
+  std::string_view text_;
+  bool first_;
+  std::size_t line_ = 0;
+  const char* line_end_ = nullptr;
+  Chunk out_;
+  std::vector<Corner> polygon_;
 };
+
+// Offsets that split `bytes` into `count` runs of whole lines of about equal size.
+std::vector<std::size_t> chunk_starts(std::string_view bytes, int count) {
+  std::vector<std::size_t> starts{0};
+  for (int i = 1; i < count; ++i) {
+    std::size_t at = std::max(starts.back(), bytes.size() * i / count);
+    const std::size_t newline = bytes.find('\n', at == 0 ? 0 : at - 1);
+    at = newline == std::string_view::npos ? bytes.size() : newline + 1;
+    starts.push_back(at);
+  }
+  starts.push_back(bytes.size());
+  return starts;
+}
+
+// Below this a file is parsed on one thread: starting threads would cost more than they save.
+constexpr std::size_t kBytesPerChunk = std::size_t{1} << 20;
 
 }  // namespace
 
-Mesh read_obj(std::string_view bytes) {
-  std::vector<double> positions, colors, texcoords;
-  std::vector<int> triangles, corner_texcoords;
-  std::vector<long> polygon, polygon_texcoords;
-  // Sized by a counting pass (cheap next to parsing): grown by doubling, the vectors held up to
-  // twice their final size, and the bytes are in memory too.
-  std::size_t vertex_lines = 0, face_lines = 0;
-  for (std::size_t at = 0; at < bytes.size();) {
-    const std::string_view start = bytes.substr(at, 2);
-    if (start == "v " || start == "v\t") ++vertex_lines;
-    if (start == "f " || start == "f\t") ++face_lines;
-    const std::size_t next = bytes.find('\n', at);
-    at = next == std::string_view::npos ? bytes.size() : next + 1;
-  }
-  positions.reserve(3 * vertex_lines);
-  triangles.reserve(3 * face_lines);
-  size_t line_number = 0;
-  bool any_color = false;  // colours are kept only once one appears (white before it)
-  while (!bytes.empty()) {
-    ++line_number;
-    size_t end = bytes.find('\n');
-    std::string_view line = bytes.substr(0, end);
-    bytes.remove_prefix(end == std::string_view::npos ? bytes.size() : end + 1);
-    LineCursor cursor(line, line_number);
-    std::string_view keyword = cursor.next_token();
-    if (keyword == "v") {
-      for (const char* axis : {"x", "y", "z"}) positions.push_back(cursor.next_double(axis));
-      // Optional per-vertex colour "v x y z r g b" (a common extension).
-      if (!cursor.next_token().empty()) {
-        if (!any_color) colors.assign(positions.size() - 3, 1.0);
-        cursor = LineCursor(line, line_number);
-        for (int i = 0; i < 4; ++i) cursor.next_token();
-        for (const char* channel : {"red", "green", "blue"})
-          colors.push_back(cursor.next_double(channel));
-        any_color = true;
-      } else if (any_color) {
-        colors.insert(colors.end(), {1.0, 1.0, 1.0});
-      }
-    } else if (keyword == "vt") {
-      texcoords.push_back(cursor.next_double("u"));
-      const std::string_view v = cursor.next_token();
-      double value = 0.0;
-      if (!v.empty()) {
-        auto [stop, ec] = std::from_chars(v.data(), v.data() + v.size(), value);
-        if (ec != std::errc() || stop != v.data() + v.size())
-          cursor.fail("expected a number for v, found '" + std::string(v) + "'");
-      }
-      texcoords.push_back(value);
-    } else if (keyword == "f") {
-      polygon.clear();
-      polygon_texcoords.clear();
-      const long vertex_count = static_cast<long>(positions.size() / 3);
-      const long texcoord_count = static_cast<long>(texcoords.size() / 2);
-      for (std::string_view token = cursor.next_token(); !token.empty();
-           token = cursor.next_token()) {
-        std::string_view index_text = token.substr(0, token.find('/'));
-        long index = 0;
-        auto [stop, ec] =
-            std::from_chars(index_text.data(), index_text.data() + index_text.size(), index);
-        if (index_text.empty() || ec != std::errc() ||
-            stop != index_text.data() + index_text.size())
-          cursor.fail("malformed face index '" + std::string(token) + "'");
-        // OBJ indices are 1-based; negative ones count back from the last vertex read so far.
-        const long resolved = index > 0 ? index - 1 : vertex_count + index;
-        if (index == 0 || resolved < 0 || resolved >= vertex_count)
-          cursor.fail("face index " + std::to_string(index) + " out of range (" +
-                      std::to_string(vertex_count) + " vertices)");
-        polygon.push_back(resolved);
-        // v/vt, v/vt/vn: the vt index, resolved like the vertex index; -1 when absent.
-        long texcoord = -1;
-        const size_t slash = token.find('/');
-        if (slash != std::string_view::npos) {
-          std::string_view vt = token.substr(slash + 1);
-          vt = vt.substr(0, vt.find('/'));
-          if (!vt.empty()) {
-            long value = 0;
-            auto [vt_stop, vt_ec] = std::from_chars(vt.data(), vt.data() + vt.size(), value);
-            texcoord = value > 0 ? value - 1 : texcoord_count + value;
-            if (vt_ec != std::errc() || vt_stop != vt.data() + vt.size() || value == 0 ||
-                texcoord < 0 || texcoord >= texcoord_count)
-              cursor.fail("texture coordinate index '" + std::string(vt) + "' out of range (" +
-                          std::to_string(texcoord_count) + " vt lines)");
-          }
-        }
-        polygon_texcoords.push_back(texcoord);
-      }
-      if (polygon.size() < 3)
-        cursor.fail("a face needs at least 3 vertices, found " + std::to_string(polygon.size()));
-      for (size_t k = 1; k + 1 < polygon.size(); ++k)
-        triangles.insert(triangles.end(),
-                         {static_cast<int>(polygon[0]), static_cast<int>(polygon[k]),
-                          static_cast<int>(polygon[k + 1])});
-      for (size_t k = 1; k + 1 < polygon.size(); ++k)
-        corner_texcoords.insert(
-            corner_texcoords.end(),
-            {static_cast<int>(polygon_texcoords[0]), static_cast<int>(polygon_texcoords[k]),
-             static_cast<int>(polygon_texcoords[k + 1])});
+Mesh read_obj(std::string_view bytes, int chunks) {
+  if (chunks <= 0)
+    chunks = static_cast<int>(std::clamp<std::size_t>(
+        bytes.size() / kBytesPerChunk, 1, static_cast<std::size_t>(omp_get_max_threads())));
+  const std::vector<std::size_t> starts = chunk_starts(bytes, chunks);
+  std::vector<Chunk> parts(chunks);
+  std::vector<std::exception_ptr> errors(chunks);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
+  for (int c = 0; c < chunks; ++c) {
+    try {
+      parts[c] = ChunkParser(bytes.substr(starts[c], starts[c + 1] - starts[c]), c == 0).parse();
+    } catch (...) {
+      errors[c] = std::current_exception();
     }
-    // Other statements (vn, g, o, s, usemtl, mtllib, comments) carry nothing we use: normals
-    // of results are recomputed by whoever draws them.
   }
+  // Where each chunk's vertices, vt lines and triangles go among all of them.
+  std::vector<long long> vertex_at(chunks + 1, 0), texcoord_at(chunks + 1, 0),
+      triangle_at(chunks + 1, 0);
+  bool stitchable = true, any_color = false;
+  for (int c = 0; c < chunks; ++c) {
+    if (errors[c]) {
+      // Not an InputError (out of memory): nothing to report by line.
+      try {
+        std::rethrow_exception(errors[c]);
+      } catch (const InputError&) {
+      }
+      stitchable = false;
+      break;
+    }
+    const Chunk& part = parts[c];
+    if (part.vertices_needed > vertex_at[c] || part.texcoords_needed > texcoord_at[c])
+      stitchable = false;
+    vertex_at[c + 1] = vertex_at[c] + static_cast<long long>(part.positions.size() / 3);
+    texcoord_at[c + 1] = texcoord_at[c] + static_cast<long long>(part.texcoords.size() / 2);
+    triangle_at[c + 1] = triangle_at[c] + static_cast<long long>(part.triangles.size() / 3);
+    any_color |= part.any_color;
+  }
+  // A chunk after the first that failed, or whose indices reach past the vertices before it:
+  // the whole file again on one thread, which reports the file's first problem with its line.
+  if (!stitchable) {
+    if (errors[0]) std::rethrow_exception(errors[0]);
+    return read_obj(bytes, 1);
+  }
+  if (vertex_at[chunks] > std::numeric_limits<int>::max() ||
+      texcoord_at[chunks] > std::numeric_limits<int>::max())
+    throw InputError("OBJ: too many vertices (" + std::to_string(vertex_at[chunks]) + ")");
 
   Mesh mesh;
-  const Eigen::Index n = static_cast<Eigen::Index>(positions.size() / 3);
-  mesh.positions =
-      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(positions.data(), n, 3);
-  mesh.triangles = Eigen::Map<Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-      triangles.data(), static_cast<Eigen::Index>(triangles.size() / 3), 3);
-  if (any_color)
-    mesh.colors =
-        Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(colors.data(), n, 3);
-  if (!texcoords.empty()) {
-    auto layout = std::make_shared<SourceLayout>();
-    layout->vertex_count = mesh.vertex_count();
-    layout->texcoords = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(
-        texcoords.data(), static_cast<Eigen::Index>(texcoords.size() / 2), 2);
-    layout->corners = mesh.triangles;
-    layout->corner_texcoords = Eigen::Map<Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>>(
-        corner_texcoords.data(), mesh.face_count(), 3);
-    mesh.layout = std::move(layout);
+  const Eigen::Index n = vertex_at[chunks], m = triangle_at[chunks];
+  mesh.positions.resize(n, 3);
+  mesh.triangles.resize(m, 3);
+  if (any_color) mesh.colors.resize(n, 3);
+  const bool layout = texcoord_at[chunks] > 0;
+  Eigen::MatrixX2d texcoords(layout ? texcoord_at[chunks] : 0, 2);
+  Eigen::MatrixX3i corner_texcoords(layout ? m : 0, 3);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
+  for (int c = 0; c < chunks; ++c) {
+    Chunk& part = parts[c];
+    for (std::size_t slot : part.relative_vertices) part.triangles[slot] += vertex_at[c];
+    for (std::size_t slot : part.relative_texcoords) part.corner_texcoords[slot] += texcoord_at[c];
+    using Rows3d = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+    using Rows3i = Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>;
+    const Eigen::Index rows = vertex_at[c + 1] - vertex_at[c];
+    const Eigen::Index faces = triangle_at[c + 1] - triangle_at[c];
+    mesh.positions.middleRows(vertex_at[c], rows) =
+        Eigen::Map<Rows3d>(part.positions.data(), rows, 3);
+    mesh.triangles.middleRows(triangle_at[c], faces) =
+        Eigen::Map<Rows3i>(part.triangles.data(), faces, 3);
+    if (any_color) {
+      if (!part.any_color)
+        mesh.colors.middleRows(vertex_at[c], rows).setOnes();
+      else
+        mesh.colors.middleRows(vertex_at[c], rows) =
+            Eigen::Map<Rows3d>(part.colors.data(), rows, 3);
+    }
+    if (layout) {
+      const Eigen::Index vt = texcoord_at[c + 1] - texcoord_at[c];
+      texcoords.middleRows(texcoord_at[c], vt) =
+          Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(
+              part.texcoords.data(), vt, 2);
+      if (!part.any_corner_texcoord)
+        corner_texcoords.middleRows(triangle_at[c], faces).setConstant(-1);
+      else
+        corner_texcoords.middleRows(triangle_at[c], faces) =
+            Eigen::Map<Rows3i>(part.corner_texcoords.data(), faces, 3);
+    }
+    part = Chunk();  // its memory back before the next chunk's copy
+  }
+  if (layout) {
+    auto source = std::make_shared<SourceLayout>();
+    source->vertex_count = mesh.vertex_count();
+    source->texcoords = std::move(texcoords);
+    source->corners = mesh.triangles;
+    source->corner_texcoords = std::move(corner_texcoords);
+    mesh.layout = std::move(source);
   }
   return mesh;
 }

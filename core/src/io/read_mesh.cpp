@@ -1,5 +1,11 @@
 #include "lapmesh/io/read_mesh.h"
 
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -17,6 +23,11 @@ void validate(const Mesh& mesh, MeshFormat format) {
   if (mesh.face_count() == 0)
     throw InputError(what + ": the file contains no faces (" + std::to_string(mesh.vertex_count()) +
                      " vertices but no triangles)");
+  // Whole-array checks first (one pass each); the element loops below only name the culprit.
+  const bool finite = mesh.positions.allFinite();
+  const bool in_range =
+      mesh.triangles.minCoeff() >= 0 && mesh.triangles.maxCoeff() < mesh.vertex_count();
+  if (finite && in_range) return;
   for (int v = 0; v < mesh.vertex_count(); ++v)
     for (int k = 0; k < 3; ++k)
       if (!std::isfinite(mesh.positions(v, k)))
@@ -65,6 +76,24 @@ Mesh read_mesh(std::string_view bytes, std::string_view file_name) {
 }
 
 std::string read_file_bytes(const std::string& path) {
+  // A regular file in one read into a string of its size; anything else (a pipe, a device)
+  // through a stream.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  struct stat info;
+  if (fd >= 0 && ::fstat(fd, &info) == 0 && S_ISREG(info.st_mode) && info.st_size > 0) {
+    std::string bytes(static_cast<std::size_t>(info.st_size), '\0');
+    std::size_t done = 0;
+    while (done < bytes.size()) {
+      const ssize_t got = ::read(fd, bytes.data() + done, bytes.size() - done);
+      if (got < 0 && errno == EINTR) continue;
+      if (got <= 0) break;
+      done += static_cast<std::size_t>(got);
+    }
+    ::close(fd);
+    if (done != bytes.size()) throw InputError("cannot read '" + path + "'");
+    return bytes;
+  }
+  if (fd >= 0) ::close(fd);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot open '" + path + "'");
   std::ostringstream buffer;
@@ -73,10 +102,48 @@ std::string read_file_bytes(const std::string& path) {
   return std::move(buffer).str();
 }
 
+namespace {
+
+// A regular file's bytes mapped read-only: no copy, and the pages are read in as the parser
+// reaches them. Empty when the file cannot be mapped (the caller then reads it).
+class MappedFile {
+ public:
+  explicit MappedFile(const std::string& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return;
+    struct stat info;
+    if (::fstat(fd, &info) == 0 && S_ISREG(info.st_mode) && info.st_size > 0) {
+      void* data = ::mmap(nullptr, static_cast<std::size_t>(info.st_size), PROT_READ,
+                          MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      if (data != MAP_FAILED) {
+        data_ = static_cast<const char*>(data);
+        size_ = static_cast<std::size_t>(info.st_size);
+      }
+    }
+    ::close(fd);
+  }
+  ~MappedFile() {
+    if (data_) ::munmap(const_cast<char*>(data_), size_);
+  }
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+
+  bool mapped() const { return data_ != nullptr; }
+  std::string_view bytes() const { return {data_, size_}; }
+
+ private:
+  const char* data_ = nullptr;
+  std::size_t size_ = 0;
+};
+
+}  // namespace
+
 Mesh read_mesh_file(const std::string& path) {
-  const std::string bytes = read_file_bytes(path);
+  const MappedFile mapped(path);
+  std::string read;
+  if (!mapped.mapped()) read = read_file_bytes(path);
   try {
-    return read_mesh(bytes, path);
+    return read_mesh(mapped.mapped() ? mapped.bytes() : std::string_view(read), path);
   } catch (const InputError& e) {
     throw InputError(path + ": " + e.what());
   }
