@@ -14,6 +14,7 @@
 #include "io/formats_internal.h"
 #include "lapmesh/error.h"
 #include "lapmesh/io/layout.h"
+#include "platform/memory.h"
 
 namespace lapmesh::io {
 namespace {
@@ -27,9 +28,9 @@ bool is_separator(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 // stitching adds the vertices before the chunk), and the fewest vertices / vt lines that must
 // come before the chunk for every index to have been in range are recorded.
 struct Chunk {
-  std::vector<double> positions, colors, texcoords;  // colors: none until one appears
-  std::vector<int> triangles;
-  std::vector<int> corner_texcoords;  // kept once a corner has a vt index (-1 where absent)
+  ScratchVector<double> positions, colors, texcoords;  // colors: none until one appears
+  ScratchVector<int> triangles;
+  ScratchVector<int> corner_texcoords;  // kept once a corner has a vt index (-1 where absent)
   bool any_color = false, any_corner_texcoord = false;
   std::vector<std::size_t> relative_vertices, relative_texcoords;  // slots of the above
   long long vertices_needed = 0, texcoords_needed = 0;
@@ -272,6 +273,9 @@ Mesh read_obj(std::string_view bytes, int chunks) {
   mesh.positions.resize(n, 3);
   mesh.triangles.resize(m, 3);
   if (any_color) mesh.colors.resize(n, 3);
+  advise_huge_pages(mesh.positions.data(), sizeof(double) * 3 * n);
+  advise_huge_pages(mesh.triangles.data(), sizeof(int) * 3 * m);
+  advise_huge_pages(mesh.colors.data(), sizeof(double) * mesh.colors.size());
   const bool layout = texcoord_at[chunks] > 0;
   Eigen::MatrixX2d texcoords(layout ? texcoord_at[chunks] : 0, 2);
   Eigen::MatrixX3i corner_texcoords(layout ? m : 0, 3);

@@ -6,6 +6,7 @@
 
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
+#include "operators/laplacian_assembly.h"
 
 namespace lapmesh {
 namespace {
@@ -13,14 +14,14 @@ namespace {
 class UnionFind {
  public:
   explicit UnionFind(size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), 0); }
-  size_t find(size_t x) {
+  int find(int x) {
     while (parent_[x] != x) x = parent_[x] = parent_[parent_[x]];
     return x;
   }
-  void unite(size_t a, size_t b) { parent_[find(a)] = find(b); }
+  void unite(int a, int b) { parent_[find(a)] = find(b); }
 
  private:
-  std::vector<size_t> parent_;
+  ScratchVector<int> parent_;  // large for the corners of a big mesh: huge pages
 };
 
 // A weight counts as negative below this (weights are dimensionless; rounding of a right angle's
@@ -46,77 +47,101 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
     r.bbox_max = mesh.positions.colwise().maxCoeff().transpose();
   }
   r.area = surface_area(mesh.positions, mesh.triangles);
+  const Eigen::MatrixX3i& t = mesh.triangles;
 
   UnionFind vertex_sets(n);
+  int degenerate = 0;
+#pragma omp parallel for schedule(static, 8192) reduction(+ : degenerate)
+  for (int f = 0; f < m; ++f)
+    degenerate += is_degenerate_triangle(mesh.positions.row(t(f, 0)), mesh.positions.row(t(f, 1)),
+                                         mesh.positions.row(t(f, 2)));
+  r.degenerate_faces = degenerate;
   for (int f = 0; f < m; ++f) {
-    vertex_sets.unite(mesh.triangles(f, 0), mesh.triangles(f, 1));
-    vertex_sets.unite(mesh.triangles(f, 0), mesh.triangles(f, 2));
-    if (is_degenerate_triangle(mesh.positions.row(mesh.triangles(f, 0)),
-                               mesh.positions.row(mesh.triangles(f, 1)),
-                               mesh.positions.row(mesh.triangles(f, 2))))
-      ++r.degenerate_faces;
+    vertex_sets.unite(t(f, 0), t(f, 1));
+    vertex_sets.unite(t(f, 0), t(f, 2));
   }
-  // L_ij = -w_ij: a negative weight is a positive off-diagonal entry (each edge counted once).
-  const Eigen::SparseMatrix<double> L = cotan_laplacian(mesh.positions, mesh.triangles);
-  for (int c = 0; c < L.outerSize(); ++c)
-    for (Eigen::SparseMatrix<double>::InnerIterator it(L, c); it; ++it)
-      if (it.row() < it.col() && it.value() > kNegativeWeight) ++r.negative_cotan_weights;
-
   std::vector<char> is_root(n, 0);
   for (int v = 0; v < n; ++v) is_root[vertex_sets.find(v)] = 1;
   r.components = static_cast<int>(std::count(is_root.begin(), is_root.end(), 1));
 
-  // Undirected edges with the face and corner slots that use them; sorted so equal edges meet.
-  std::vector<std::tuple<int, int, int>> edges;  // (low, high, face)
-  edges.reserve(static_cast<size_t>(m) * 3);
-  for (int f = 0; f < m; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int a = mesh.triangles(f, k), b = mesh.triangles(f, (k + 1) % 3);
-      edges.emplace_back(std::min(a, b), std::max(a, b), f);
+  // The undirected edges, grouped by their lower end (a counting sort) and within it by the
+  // higher end: each face's edge opposite corner k is the slot 3 f + k. One group per edge.
+  struct Use {
+    int high, slot;
+  };
+  std::vector<int> start(static_cast<size_t>(n) + 1, 0);
+  auto ends = [&](int slot) {
+    const int f = slot / 3, k = slot % 3;
+    return std::minmax(t(f, (k + 1) % 3), t(f, (k + 2) % 3));
+  };
+  for (int slot = 0; slot < 3 * m; ++slot) ++start[ends(slot).first + 1];
+  for (int v = 0; v < n; ++v) start[v + 1] += start[v];
+  ScratchVector<Use> uses(static_cast<size_t>(3) * m);
+  {
+    std::vector<int> cursor(start.begin(), start.end() - 1);
+    for (int slot = 0; slot < 3 * m; ++slot) {
+      const auto [low, high] = ends(slot);
+      uses[cursor[low]++] = {high, slot};
     }
-  std::sort(edges.begin(), edges.end());
+  }
+  // A negative weight is a positive off-diagonal entry L_ij = -w_ij of the cotangent Laplacian:
+  // the edge's faces' half cotangents summed as its assembly sums them.
+  const Eigen::MatrixX3d half_cot = detail::half_cotangents(mesh.positions, t);
+  int negative = 0;
+#pragma omp parallel for schedule(static, 4096) reduction(+ : negative)
+  for (int v = 0; v < n; ++v) {
+    Use* first = uses.data() + start[v];
+    Use* last = uses.data() + start[v + 1];
+    std::sort(first, last, [](const Use& a, const Use& b) {
+      return std::tie(a.high, a.slot) < std::tie(b.high, b.slot);
+    });
+    for (Use* e = first; e != last;) {
+      double weight = 0.0;
+      const int high = e->high;
+      for (; e != last && e->high == high; ++e) weight += half_cot(e->slot / 3, e->slot % 3);
+      if (high != v && -weight > kNegativeWeight) ++negative;
+    }
+  }
+  r.negative_cotan_weights = negative;
 
-  auto corner = [&](int face, int vertex) -> size_t {
+  auto corner = [&](int face, int vertex) -> int {
     for (int k = 0; k < 3; ++k)
-      if (mesh.triangles(face, k) == vertex) return static_cast<size_t>(face) * 3 + k;
+      if (t(face, k) == vertex) return face * 3 + k;
     return 0;
   };
   UnionFind corner_sets(static_cast<size_t>(m) * 3);
   UnionFind boundary_sets(n);
   std::vector<char> on_boundary(n, 0);
-  for (size_t i = 0; i < edges.size();) {
-    size_t j = i;
-    while (j < edges.size() && std::get<0>(edges[j]) == std::get<0>(edges[i]) &&
-           std::get<1>(edges[j]) == std::get<1>(edges[i]))
-      ++j;
-    const int a = std::get<0>(edges[i]), b = std::get<1>(edges[i]);
-    const size_t uses = j - i;
-    if (uses == 1) {
-      boundary_sets.unite(a, b);
-      on_boundary[a] = on_boundary[b] = 1;
-    } else if (uses > 2) {
-      ++r.non_manifold_edges;
+  for (int a = 0; a < n; ++a)
+    for (int i = start[a], j; i < start[a + 1]; i = j) {
+      const int b = uses[i].high;
+      for (j = i; j < start[a + 1] && uses[j].high == b; ++j) {
+      }
+      if (j - i == 1) {
+        boundary_sets.unite(a, b);
+        on_boundary[a] = on_boundary[b] = 1;
+      } else if (j - i > 2) {
+        ++r.non_manifold_edges;
+      }
+      for (int e = i + 1; e < j; ++e) {
+        const int f0 = uses[i].slot / 3, f1 = uses[e].slot / 3;
+        corner_sets.unite(corner(f0, a), corner(f1, a));
+        corner_sets.unite(corner(f0, b), corner(f1, b));
+      }
     }
-    for (size_t e = i + 1; e < j; ++e) {
-      const int f0 = std::get<2>(edges[i]), f1 = std::get<2>(edges[e]);
-      corner_sets.unite(corner(f0, a), corner(f1, a));
-      corner_sets.unite(corner(f0, b), corner(f1, b));
-    }
-    i = j;
-  }
   std::vector<char> boundary_root(n, 0);
   for (int v = 0; v < n; ++v)
     if (on_boundary[v]) boundary_root[boundary_sets.find(v)] = 1;
   r.boundary_loops = static_cast<int>(std::count(boundary_root.begin(), boundary_root.end(), 1));
 
   // A vertex is non-manifold when its corners fall into more than one fan.
-  std::vector<size_t> first_fan(n, SIZE_MAX);
+  std::vector<int> first_fan(n, -1);
   std::vector<char> counted(n, 0);
   for (int f = 0; f < m; ++f)
     for (int k = 0; k < 3; ++k) {
-      const int v = mesh.triangles(f, k);
-      const size_t fan = corner_sets.find(static_cast<size_t>(f) * 3 + k);
-      if (first_fan[v] == SIZE_MAX) {
+      const int v = t(f, k);
+      const int fan = corner_sets.find(f * 3 + k);
+      if (first_fan[v] < 0) {
         first_fan[v] = fan;
       } else if (first_fan[v] != fan && !counted[v]) {
         counted[v] = 1;

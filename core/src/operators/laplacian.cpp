@@ -46,11 +46,13 @@ Eigen::SparseMatrix<double> graph_laplacian(const Eigen::MatrixX3i& triangles, i
       triangles, vertex_count, [](Eigen::Index, int) { return 1.0; }, true);
 }
 
-Eigen::SparseMatrix<double> cotan_laplacian(const Eigen::MatrixX3d& positions,
-                                            const Eigen::MatrixX3i& triangles) {
+namespace detail {
+
+Eigen::MatrixX3d half_cotangents(const Eigen::MatrixX3d& positions,
+                                 const Eigen::MatrixX3i& triangles) {
   const Eigen::Index m = triangles.rows();
-  // Half-cotangent of the angle at corner k of face f, computed once per face in parallel.
   Eigen::MatrixX3d half_cot(m, 3);
+  advise_huge_pages(half_cot.data(), sizeof(double) * 3 * m);
 #pragma omp parallel for schedule(static, 8192)
   for (Eigen::Index f = 0; f < m; ++f) {
     const Eigen::Vector3d p[3] = {positions.row(triangles(f, 0)), positions.row(triangles(f, 1)),
@@ -65,6 +67,14 @@ Eigen::SparseMatrix<double> cotan_laplacian(const Eigen::MatrixX3d& positions,
       half_cot(f, k) = 0.5 * u.dot(w) / doubled_area;
     }
   }
+  return half_cot;
+}
+
+}  // namespace detail
+
+Eigen::SparseMatrix<double> cotan_laplacian(const Eigen::MatrixX3d& positions,
+                                            const Eigen::MatrixX3i& triangles) {
+  const Eigen::MatrixX3d half_cot = detail::half_cotangents(positions, triangles);
   return detail::assemble_laplacian(
       triangles, static_cast<int>(positions.rows()),
       [&](Eigen::Index f, int k) { return half_cot(f, k); }, false);

@@ -13,6 +13,11 @@ namespace lapmesh::detail {
 
 using lapmesh::ScratchVector;
 
+// Half the cotangent of the angle at corner k of face f (0 for a degenerate face): the weight
+// the face gives its edge opposite k in the cotangent Laplacian. Computed in parallel over faces.
+Eigen::MatrixX3d half_cotangents(const Eigen::MatrixX3d& positions,
+                                 const Eigen::MatrixX3i& triangles);
+
 // An edge of the assembly: endpoints and weight.
 struct WeightedEdge {
   int i, j;
