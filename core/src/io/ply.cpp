@@ -147,11 +147,50 @@ class BodyReader {
 
   double value(Type type, const std::string& what) {
     if (encoding_ == Encoding::ascii) return tokens_.number(what);
-    const int size = size_of(type);
-    if (body_.size() - pos_ < static_cast<size_t>(size)) throw Truncated{};
-    unsigned char raw[8];
-    std::memcpy(raw, body_.data() + pos_, size);
+    const size_t size = static_cast<size_t>(size_of(type));
+    if (body_.size() - pos_ < size) throw Truncated{};
+    const double value = at(pos_, type);
     pos_ += size;
+    return value;
+  }
+
+  // A binary list of exactly three vertex indices, each in [0, vertex_count), read at once: the
+  // common face. False, with nothing consumed, for any other item (value() then reads it, and
+  // reports what is wrong with it).
+  bool triangle(Type count_type, Type index_type, uint64_t vertex_count, int* out) {
+    if (encoding_ == Encoding::ascii) return false;
+    const size_t count_size = static_cast<size_t>(size_of(count_type));
+    const size_t index_size = static_cast<size_t>(size_of(index_type));
+    if (body_.size() - pos_ < count_size + 3 * index_size || at(pos_, count_type) != 3)
+      return false;
+    for (int k = 0; k < 3; ++k) {
+      const double index = at(pos_ + count_size + k * index_size, index_type);
+      if (!(index >= 0 && index < static_cast<double>(vertex_count)) ||
+          static_cast<double>(static_cast<long long>(index)) != index)
+        return false;
+      out[k] = static_cast<int>(index);
+    }
+    pos_ += count_size + 3 * index_size;
+    return true;
+  }
+
+  bool at_end() { return encoding_ == Encoding::ascii ? tokens_.at_end() : pos_ >= body_.size(); }
+  size_t remaining_bytes() const {
+    return encoding_ == Encoding::ascii ? tokens_.remaining_bytes() : body_.size() - pos_;
+  }
+  [[noreturn]] void fail(const std::string& message) const {
+    if (encoding_ == Encoding::ascii) tokens_.fail(message);
+    throw InputError("PLY: " + message);
+  }
+
+  struct Truncated {};
+
+ private:
+  // The binary value of `type` at `offset` (in bounds) as a double.
+  double at(size_t offset, Type type) const {
+    const int size = size_of(type);
+    unsigned char raw[8];
+    std::memcpy(raw, body_.data() + offset, size);
     const bool swap =
         (encoding_ == Encoding::big_endian) == (std::endian::native == std::endian::little);
     if (swap)
@@ -177,18 +216,6 @@ class BodyReader {
     return 0.0;
   }
 
-  bool at_end() { return encoding_ == Encoding::ascii ? tokens_.at_end() : pos_ >= body_.size(); }
-  size_t remaining_bytes() const {
-    return encoding_ == Encoding::ascii ? tokens_.remaining_bytes() : body_.size() - pos_;
-  }
-  [[noreturn]] void fail(const std::string& message) const {
-    if (encoding_ == Encoding::ascii) tokens_.fail(message);
-    throw InputError("PLY: " + message);
-  }
-
-  struct Truncated {};
-
- private:
   template <typename T>
   static double load(const unsigned char* raw) {
     T value;
@@ -300,7 +327,23 @@ Mesh read_ply(std::string_view bytes) {
       labels.push_back(property.is_list ? "list '" + property.name + "'"
                                         : "property '" + property.name + "'");
     double vertex[9] = {0, 0, 0, 1, 1, 1, 0, 0, 0};
+    // Faces that are one list of vertex indices: triangles are read at once (BodyReader::triangle).
+    const bool index_list_only =
+        is_face && element.properties.size() == 1 && element.properties[0].is_list && slot[0] == 0;
+    if (index_list_only && binary) {
+      const size_t triangle_bytes = static_cast<size_t>(size_of(element.properties[0].count_type) +
+                                                        3 * size_of(element.properties[0].type));
+      triangles.reserve(
+          3 * std::min<uint64_t>(element.count, reader.remaining_bytes() / triangle_bytes));
+    }
     for (uint64_t item = 0; item < element.count; ++item) {
+      int triangle[3];
+      if (index_list_only && has_vertices &&
+          reader.triangle(element.properties[0].count_type, element.properties[0].type,
+                          vertex_count, triangle)) {
+        triangles.insert(triangles.end(), triangle, triangle + 3);
+        continue;
+      }
       try {
         if (reader.at_end()) throw BodyReader::Truncated{};
         for (size_t p = 0; p < element.properties.size(); ++p) {
