@@ -1,9 +1,14 @@
 // Where `lapmesh info` spends its time: reading the file's bytes, parsing them (read_mesh, with
 // its validation), cleaning (clean_mesh: weld and drop) and the report (mesh_report), each the
-// best of REPEATS runs, printed as one JSON line with the parse rate in MB/s and the load average
-// before and after. bench/run_read_bench.sh runs it beside `lapmesh info` of two builds.
+// best of REPEATS runs in wall seconds and in the process's CPU seconds (all threads; on a
+// shared machine the wall time of a one-thread step is nearer its CPU time than its quiet wall
+// time), printed as one JSON line with the parse rate in MB/s and the load average before and
+// after. bench/run_read_bench.sh runs it beside `lapmesh info` of two builds.
 //
 //   build/bench/bench_read MESH [REPEATS]
+#include <time.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -24,14 +29,26 @@ double load_average() {
   return load;
 }
 
+double cpu_seconds() {
+  timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+struct Best {
+  double wall = 1e300, cpu = 1e300;
+};
+
 template <typename F>
-double best_seconds(int repeats, F&& work) {
-  double best = 1e300;
+Best best_seconds(int repeats, F&& work) {
+  Best best;
   for (int i = 0; i < repeats; ++i) {
     const auto start = std::chrono::steady_clock::now();
+    const double cpu_start = cpu_seconds();
     work();
-    best = std::min(
-        best, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    best.cpu = std::min(best.cpu, cpu_seconds() - cpu_start);
+    best.wall = std::min(
+        best.wall, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   }
   return best;
 }
@@ -48,24 +65,23 @@ int main(int argc, char** argv) {
   const int repeats = argc > 2 ? std::max(1, std::atoi(argv[2])) : 5;
   const double load_before = load_average();
   std::string bytes;
-  const double file_s = best_seconds(repeats, [&] { bytes = lapmesh::read_file_bytes(path); });
+  const Best file = best_seconds(repeats, [&] { bytes = lapmesh::read_file_bytes(path); });
   lapmesh::Mesh raw;
-  const double parse_s = best_seconds(repeats, [&] { raw = lapmesh::read_mesh(bytes, path); });
+  const Best parse = best_seconds(repeats, [&] { raw = lapmesh::read_mesh(bytes, path); });
   lapmesh::Mesh cleaned;
   lapmesh::CleaningStats stats;
-  const double clean_s =
-      best_seconds(repeats, [&] { cleaned = lapmesh::clean_mesh(raw, &stats, {}); });
+  const Best clean = best_seconds(repeats, [&] { cleaned = lapmesh::clean_mesh(raw, &stats, {}); });
   lapmesh::MeshReport report;
-  const double report_s =
+  const Best report_time =
       best_seconds(repeats, [&] { report = lapmesh::mesh_report(cleaned, stats); });
   const double mb = static_cast<double>(bytes.size()) / 1e6;
   std::printf(
       "{\"mesh\": \"%s\", \"megabytes\": %.1f, \"vertices\": %d, \"faces\": %d, "
-      "\"file_s\": %.4f, \"parse_s\": %.4f, \"parse_mb_per_s\": %.0f, \"clean_s\": %.4f, "
-      "\"report_s\": %.4f, \"total_s\": %.4f, \"repeats\": %d, \"load_before\": %.2f, "
-      "\"load_after\": %.2f}\n",
-      path.c_str(), mb, raw.vertex_count(), raw.face_count(), file_s, parse_s, mb / parse_s,
-      clean_s, report_s, file_s + parse_s + clean_s + report_s, repeats, load_before,
-      load_average());
+      "\"file_s\": %.4f, \"parse_s\": %.4f, \"parse_cpu_s\": %.4f, \"parse_mb_per_s\": %.0f, "
+      "\"clean_s\": %.4f, \"clean_cpu_s\": %.4f, \"report_s\": %.4f, \"report_cpu_s\": %.4f, "
+      "\"repeats\": %d, \"load_before\": %.2f, \"load_after\": %.2f}\n",
+      path.c_str(), mb, raw.vertex_count(), raw.face_count(), file.wall, parse.wall, parse.cpu,
+      mb / parse.wall, clean.wall, clean.cpu, report_time.wall, report_time.cpu, repeats,
+      load_before, load_average());
   return 0;
 }

@@ -53,7 +53,7 @@ best_info() {
   echo "$best_wall $best_cpu"
 }
 
-echo "| file | MB | build | info wall s | info CPU s | info MB/s | parse s | parse MB/s | clean s | report s | load |"
+echo "| file | MB | build | info wall s | info CPU s | info MB/s | parse s (CPU) | parse MB/s | clean s (CPU) | report s (CPU) | load |"
 echo "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---|"
 for file in "$work/$mesh.obj" "$work/$mesh.ply"; do
   mb=$(awk -v b="$(stat -c %s "$file")" 'BEGIN { printf "%.1f", b / 1e6 }')
@@ -69,7 +69,8 @@ for file in "$work/$mesh.obj" "$work/$mesh.ply"; do
       json=$(run "$split" "$file" "$repeat")
       split_cols=$(echo "$json" | "$python" -c 'import json, sys
 j = json.load(sys.stdin)
-print("%.3f | %.0f | %.3f | %.3f" % (j["parse_s"], j["parse_mb_per_s"], j["clean_s"], j["report_s"]))')
+print("%.3f (%.3f) | %.0f | %.3f (%.3f) | %.3f (%.3f)" % (j["parse_s"], j["parse_cpu_s"], j["parse_mb_per_s"],
+      j["clean_s"], j["clean_cpu_s"], j["report_s"], j["report_cpu_s"]))')
     fi
     rate=$(awk -v mb="$mb" -v s="$wall" 'BEGIN { printf "%.0f", mb / s }')
     echo "| $(basename "$file") | $mb | $build | $wall | $cpu | $rate | $split_cols | $before–$(load) |"
