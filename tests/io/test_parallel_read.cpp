@@ -156,6 +156,15 @@ TEST(ObjParallelRead, IndicesAreInRangeOnlyForTheVerticesReadBeforeTheirLine) {
   back += "f -1 -2 -4\n";
   for (int chunks : {1, 2, 6})
     EXPECT_EQ(error_of(back, chunks), "OBJ line 3004: face index -4 out of range (3 vertices)");
+  // The extremes of a 64-bit index, in the first chunk and in a later one.
+  for (const char* extreme : {"-9223372036854775808", "9223372036854775807"}) {
+    const std::string line = std::string("f 1 2 ") + extreme + "\n";
+    EXPECT_EQ(error_of("v 0 0 0\nv 1 0 0\nv 0 1 0\n" + line, 1),
+              std::string("OBJ line 4: face index ") + extreme + " out of range (3 vertices)");
+    for (int chunks : {2, 6})
+      EXPECT_EQ(error_of(back.substr(0, back.size() - 11) + line, chunks),
+                std::string("OBJ line 3004: face index ") + extreme + " out of range (3 vertices)");
+  }
   // A texcoord index likewise.
   std::string vt = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\n";
   for (int k = 0; k < 3000; ++k) vt += "f 1/1 2/1 3/1\n";
@@ -170,7 +179,8 @@ TEST(ObjParallelRead, AFaceUsesVerticesOfEveryEarlierChunk) {
   // negative index: with several chunks they were read by different threads.
   std::string text;
   const int n = 5000;
-  for (int v = 0; v < n; ++v) text += "v " + std::to_string(v) + " " + std::to_string(v % 7) + " 1\n";
+  for (int v = 0; v < n; ++v)
+    text += "v " + std::to_string(v) + " " + std::to_string(v % 7) + " 1\n";
   for (int v = 0; v + 2 < n; v += 2)
     text += "f " + std::to_string(v + 1) + " " + std::to_string(v + 2) + " -" +
             std::to_string(n - v - 2) + "\n";

@@ -130,8 +130,15 @@ class ChunkParser {
   bool resolve(long long index, long long count, long long& needed, int& value, bool& relative) {
     if (index == 0) return false;
     relative = index < 0;
-    value = static_cast<int>(relative ? count + index : index - 1);
-    needed = std::max(needed, relative ? -(count + index) : index - count);
+    const long long resolved = relative ? count + index : index - 1;  // no overflow: count >= 0
+    value = static_cast<int>(resolved);
+    // Before the chunk there must be more than index - 1 - count (positive) or at least
+    // -resolved (negative) vertices; saturated for the most negative long long.
+    const long long before = !relative ? index - count
+                                       : (resolved == std::numeric_limits<long long>::min()
+                                              ? std::numeric_limits<long long>::max()
+                                              : -resolved);
+    needed = std::max(needed, before);
     return !first_ || needed <= 0;
   }
 
