@@ -3,6 +3,7 @@
 #include "lapmesh/error.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/operators.h"
+#include "platform/memory.h"
 
 namespace lapmesh {
 
@@ -60,12 +61,17 @@ Eigen::SparseMatrix<double> mass_matrix(MassKind kind, const Eigen::MatrixX3d& p
 }
 
 double surface_area(const Eigen::MatrixX3d& positions, const Eigen::MatrixX3i& triangles) {
-  double area = 0.0;
-  for (Eigen::Index f = 0; f < triangles.rows(); ++f) {
+  // Each face's area on every thread, then one sum in face order: the same bits for any count.
+  const Eigen::Index m = triangles.rows();
+  ScratchVector<double> areas(static_cast<std::size_t>(m));
+#pragma omp parallel for schedule(static, 8192)
+  for (Eigen::Index f = 0; f < m; ++f) {
     const Eigen::Vector3d a = positions.row(triangles(f, 0)), b = positions.row(triangles(f, 1)),
                           c = positions.row(triangles(f, 2));
-    if (!is_degenerate_triangle(a, b, c)) area += 0.5 * (b - a).cross(c - a).norm();
+    areas[f] = is_degenerate_triangle(a, b, c) ? 0.0 : 0.5 * (b - a).cross(c - a).norm();
   }
+  double area = 0.0;
+  for (const double face : areas) area += face;
   return area;
 }
 
