@@ -359,12 +359,14 @@ paths:
       - $ref: "#/components/parameters/Draco"
       - $ref: "#/components/parameters/QuantisationBits"
     post:
-      summary: Filter the mesh's positions (spectral filters need a computed spectrum; 409 if absent).
+      summary: Filter the mesh's positions, or the positions sent (spectral filters need a computed spectrum; 409 if absent).
       requestBody:
         required: true
         content:
           application/json:
             schema: {$ref: "#/components/schemas/FilterRequest"}
+          multipart/form-data:
+            schema: {$ref: "#/components/schemas/StartForm"}
       responses:
         "200": {$ref: "#/components/responses/Positions"}
         "400": {$ref: "#/components/responses/BadRequest"}
@@ -424,6 +426,8 @@ paths:
         content:
           application/json:
             schema: {$ref: "#/components/schemas/EditRequest"}
+          multipart/form-data:
+            schema: {$ref: "#/components/schemas/StartForm"}
       responses:
         "200":
           description: The edited positions (cleaned vertex order), by Accept.
@@ -799,14 +803,18 @@ components:
         One filter: `type` and that type's fields, nothing else (any other field is a 422). The
         spectral filters run on the stored spectrum that `laplacian` and `mass` name (409 if it is
         not computed, or has fewer pairs than the filter reads); the classical smoothing filters
-        need no spectrum. `lapmesh filter --type TYPE`
-        takes the same fields under the same names, defaults and ranges (`--k 30`).
+        need no spectrum. `positions` (or a form's `positions` part) is the shape to filter instead
+        of the stored mesh's: the spectral filters project it onto the stored basis (the stored
+        mesh's mass), smoothing runs on the mesh with those positions. `lapmesh filter --type TYPE`
+        takes the same fields under the same names, defaults and ranges (`--k 30`; the CLI filters
+        the mesh file it is given, so it has no `positions`).
       oneOf:
         - type: object
           additionalProperties: false
           required: [type, k]
           properties:
             type: {type: string, enum: [lowpass]}
+            positions: {$ref: "#/components/schemas/StartPositions"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             k: {type: integer, minimum: 1, description: "keep the k lowest frequencies (409 when the spectrum has fewer pairs)"}
@@ -815,6 +823,7 @@ components:
           required: [type, frequencies]
           properties:
             type: {type: string, enum: [bandreject]}
+            positions: {$ref: "#/components/schemas/StartPositions"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k (409 otherwise); at most the largest k the mesh may have (see the spectra request) of them"}
@@ -823,6 +832,7 @@ components:
           required: [type, gains]
           properties:
             type: {type: string, enum: [transfer]}
+            positions: {$ref: "#/components/schemas/StartPositions"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1; at most the spectrum's k of them (409 beyond)"}
@@ -831,6 +841,7 @@ components:
           required: [type, t]
           properties:
             type: {type: string, enum: [heat]}
+            positions: {$ref: "#/components/schemas/StartPositions"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             t: {type: number, minimum: 0, description: "diffusion time: gains e^(-t λ_i)"}
@@ -840,6 +851,7 @@ components:
           description: "x ← x − λ D⁻¹ L x per iteration"
           properties:
             type: {type: string, enum: [laplacian_explicit]}
+            positions: {$ref: "#/components/schemas/StartPositions"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
@@ -849,6 +861,7 @@ components:
           description: "(M + t L) x' = M x per iteration; M = I for uniform weights, the lumped mass for cotan, the robust Laplacian's own for robust"
           properties:
             type: {type: string, enum: [laplacian_implicit]}
+            positions: {$ref: "#/components/schemas/StartPositions"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             t: {type: number, minimum: 0, description: "time step; default 1 for uniform weights (dimensionless), 0.001 × surface area for cotan (an area)"}
@@ -859,17 +872,41 @@ components:
           description: "a λ step then a μ step per iteration"
           properties:
             type: {type: string, enum: [taubin]}
+            positions: {$ref: "#/components/schemas/StartPositions"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
             mu: {type: number, minimum: -1, default: -0.53, description: "−1 ≤ μ < −λ"}
+    StartPositions:
+      description: >-
+        The shape a filter or an edit starts from instead of the stored mesh's positions (a result
+        shown before, so that operations build on each other): x, y, z of each vertex in the
+        cleaned vertex order, exactly 3 × vertices numbers, each finite with |x| ≤ 1e15 (a 422
+        naming the field otherwise; a longer list is refused by its length). As float32, send a
+        `multipart/form-data` body instead (StartForm).
+      type: array
+      items: {type: number}
+    StartForm:
+      description: >-
+        A filter or edit request with float32 start positions: the part `request` holds the JSON
+        fields (without `positions`), the part `positions` little-endian float32 x, y, z per vertex
+        (12 bytes each). Any other part, a part given twice or no `request` is a 400; positions
+        also in `request`, a wrong length or a non-finite value a 422.
+      type: object
+      required: [request]
+      properties:
+        request: {type: string, description: "the JSON request (FilterRequest or EditRequest)"}
+        positions: {type: string, format: binary}
     EditRequest:
       description: >-
         Each method takes its own fields only (any other is a 422): laplacian `roi`, `anchors`,
         `handles`; arap those and `iterations`; stretch `axis` and `rate`; every method `laplacian`,
         `answer` and `drag`. `lapmesh edit` takes the same fields under the same names
         (`--roi I,J,...|@FILE`, `--roi-center`, `--roi-radius`, `--anchors`, one `--handle V:X,Y,Z`
-        per handle; `answer` and `drag` are HTTP only).
+        per handle; `answer`, `drag` and `positions` are HTTP only). With `positions` (or a form's
+        `positions` part) the edit is of the mesh with those positions: its rest shape, operators
+        and stretch extents; an ROI ball is measured along the stored mesh's edges, as
+        `POST .../roi` measures it.
       type: object
       additionalProperties: false
       properties:
@@ -897,6 +934,7 @@ components:
               position: {$ref: "#/components/schemas/Vector3"}
         iterations: {type: integer, minimum: 1, default: 100, description: "arap only: most local/global iterations per request (it stops earlier once converged); a drag frame should ask for a few"}
         answer: {type: string, enum: [all, roi], default: all, description: "roi: only the ROI's rows (JSON or float32 answers only)"}
+        positions: {$ref: "#/components/schemas/StartPositions"}
         drag: {type: string, minLength: 1, maxLength: 64, pattern: "^[ -~]+$", description: "arap: a client's name for one drag; frames with the same drag and the same ROI, anchors and handle vertices continue from the previous frame instead of the rest state (ignored by the other methods)"}
         axis: {type: string, enum: [x, y, z], default: y, description: "stretch only"}
         rate: {type: number, default: 0.3, description: "stretch only: the highest vertex moves by rate × the extent along the axis"}

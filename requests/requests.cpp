@@ -1,8 +1,12 @@
 #include "requests/requests.h"
 
 #include <algorithm>
+#include <bit>
 #include <charconv>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <limits>
 #include <set>
 #include <utility>
 #include <variant>
@@ -174,6 +178,61 @@ const std::vector<std::string> kEditMethods = {"laplacian", "arap", "stretch"};
 }  // namespace
 
 // ---- spectrum -----------------------------------------------------------------------------------
+
+// ---- positions ----------------------------------------------------------------------------------
+
+namespace {
+// Every coordinate finite and within kMaxCoordinate.
+void check_positions(const Eigen::MatrixX3d& positions, const std::string& what) {
+  for (Eigen::Index v = 0; v < positions.rows(); ++v)
+    for (int c = 0; c < 3; ++c)
+      if (!(std::abs(positions(v, c)) <= kMaxCoordinate))
+        throw ParameterError(what + ": coordinate " + std::to_string(c) + " of vertex " +
+                             std::to_string(v) + " is " + number(positions(v, c)) +
+                             "; each must be a finite number of magnitude at most 1e15");
+}
+
+void check_position_count(std::size_t count, const Limits& limits, const std::string& what) {
+  const std::size_t expected = 3 * static_cast<std::size_t>(limits.vertices);
+  if (count != expected)
+    throw ParameterError(what + " must hold 3 numbers (x, y, z) for each of the mesh's " +
+                         std::to_string(limits.vertices) + " vertices, " +
+                         std::to_string(expected) + " in all; got " + std::to_string(count));
+}
+}  // namespace
+
+std::optional<Eigen::MatrixX3d> parse_positions(Fields& fields, const Limits& limits) {
+  if (!fields.has("positions")) return std::nullopt;
+  const std::string what = fields.label("positions");
+  // A longer list is refused by its length, before it is built.
+  const int most =
+      static_cast<int>(std::min<long long>(3LL * limits.vertices, std::numeric_limits<int>::max()));
+  const auto values = fields.numbers("positions", most);
+  check_position_count(values->size(), limits, what);
+  Eigen::MatrixX3d positions(limits.vertices, 3);
+  for (int v = 0; v < limits.vertices; ++v)
+    for (int c = 0; c < 3; ++c) positions(v, c) = (*values)[3 * v + c];
+  check_positions(positions, what);
+  return positions;
+}
+
+Eigen::MatrixX3d positions_from_float32(std::string_view bytes, const Limits& limits,
+                                        const std::string& what) {
+  if (bytes.size() % 4 != 0)
+    throw ParameterError(what + " must be float32 values (4 bytes each), got " +
+                         std::to_string(bytes.size()) + " bytes");
+  check_position_count(bytes.size() / 4, limits, what);
+  Eigen::MatrixX3d positions(limits.vertices, 3);
+  for (int v = 0; v < limits.vertices; ++v)
+    for (int c = 0; c < 3; ++c) {
+      std::uint32_t bits = 0;
+      for (int b = 0; b < 4; ++b)
+        bits |= std::uint32_t{static_cast<unsigned char>(bytes[4 * (3 * v + c) + b])} << (8 * b);
+      positions(v, c) = std::bit_cast<float>(bits);
+    }
+  check_positions(positions, what);
+  return positions;
+}
 
 // ---- weld ---------------------------------------------------------------------------------------
 

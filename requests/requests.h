@@ -7,6 +7,7 @@
 #include <atomic>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <variant>
 #include <vector>
 
@@ -37,6 +38,22 @@ std::string weld_text(const WeldOptions& weld);
 // Beyond a hundredth of the diagonal a weld no longer closes seams but collapses features, and
 // the grid's cells hold so many points that welding costs more than reading.
 constexpr double kMaxWeldTolerance = 0.01;
+
+// ---- positions: the shape a filter or an edit starts from
+// ----------------------------------------
+
+// The largest |coordinate| a mesh, start positions or an answer may have: beyond any real scale
+// operators and filters fail (areas and squares overflow), and float32 and GLB cannot hold it.
+constexpr double kMaxCoordinate = 1e15;
+
+// "positions": the shape a filter or an edit starts from instead of the mesh's own positions (a
+// result shown before, so that operations build on each other), x, y, z of each vertex in turn:
+// exactly 3 x limits.vertices numbers, each finite with |x| <= kMaxCoordinate. nullopt when absent;
+// ParameterError naming the field otherwise (a longer list is refused before it is built).
+std::optional<Eigen::MatrixX3d> parse_positions(Fields& fields, const Limits& limits);
+// The same as little-endian float32 bytes (12 per vertex); `what` names them in messages.
+Eigen::MatrixX3d positions_from_float32(std::string_view bytes, const Limits& limits,
+                                        const std::string& what);
 
 // ---- spectrum: {"laplacian", "mass", "k"} -------------------------------------------------------
 

@@ -98,13 +98,40 @@ requests::Limits request_limits(Service& service, const std::string& id) {
   return limits;
 }
 
+std::optional<Eigen::MatrixX3d> start_positions(requests::JsonFields& fields,
+                                                const requests::Limits& limits,
+                                                const std::string* float32_part) {
+  if (!float32_part) return requests::parse_positions(fields, limits);
+  if (fields.has("positions"))
+    throw ParameterError(
+        "the positions are given twice, as the form's \"positions\" part and in its "
+        "\"request\": send them once");
+  return requests::positions_from_float32(*float32_part, limits, "the form's \"positions\" part");
+}
+
+FilterRequest parse_filter_request(const nlohmann::json& body, const requests::Limits& limits,
+                                   const std::string* float32_part) {
+  requests::JsonFields fields(body);
+  fields.also_takes({"positions"});
+  FilterRequest request;
+  request.spec = requests::parse_filter(fields, limits);
+  request.positions = start_positions(fields, limits, float32_part);
+  return request;
+}
+
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
-                                  const requests::FilterSpec& spec) {
+                                  const FilterRequest& request) {
+  const requests::FilterSpec& spec = request.spec;
   auto mesh = service.mesh(id);
+  const Eigen::MatrixX3d& start = request.positions ? *request.positions : mesh->positions;
   const auto* spectral = std::get_if<requests::SpectralFilter>(&spec);
   if (!spectral)
     return within_work_limit(service, [&](const std::atomic<bool>* cancel) {
-      return requests::apply_smoothing(std::get<requests::Smoothing>(spec), *mesh, cancel);
+      const auto& smoothing = std::get<requests::Smoothing>(spec);
+      if (!request.positions) return requests::apply_smoothing(smoothing, *mesh, cancel);
+      Mesh moved = *mesh;
+      moved.positions = start;
+      return requests::apply_smoothing(smoothing, moved, cancel);
     });
   const std::string type = requests::type_name(spec);
   auto spectrum = service.spectrum(id, spectral->laplacian, spectral->mass);
@@ -116,8 +143,11 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                        " spectrum of this mesh: POST " + spectra_url +
                        " first, then retry when its job is done");
   try {
-    return requests::apply_spectral_filter(*spectral, spectrum->basis, spectrum->coefficients,
-                                           mesh->positions);
+    if (!request.positions)
+      return requests::apply_spectral_filter(*spectral, spectrum->basis, spectrum->coefficients,
+                                             mesh->positions);
+    return requests::apply_spectral_filter(*spectral, spectrum->basis,
+                                           spectral_coefficients(spectrum->basis, start), start);
   } catch (const requests::TooFewPairs& e) {  // a larger spectrum can be computed: state, not input
     throw ApiError(api_errors::spectrum_required,
                    "a " + type + " filter needs " + std::to_string(e.needed) + " eigenpairs but " +
@@ -126,11 +156,19 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
   }
 }
 
-EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits) {
+EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits,
+                               const std::string* float32_part) {
   requests::JsonFields fields(body);
-  fields.also_takes({"answer", "drag"});
+  fields.also_takes({"answer", "drag", "positions"});
   EditRequest request;
   request.spec = requests::parse_edit(fields, limits);
+  request.positions = start_positions(fields, limits, float32_part);
+  if (request.positions) {
+    const Eigen::MatrixX3d& p = *request.positions;
+    request.positions_digest =
+        content_id(std::string_view(reinterpret_cast<const char*>(p.data()),
+                                    sizeof(double) * static_cast<std::size_t>(p.size())));
+  }
   request.roi_answer = requests::choice(fields, "answer", "all", {"all", "roi"}, "an edit") == 1;
   if (const auto drag = fields.text("drag")) {
     if (drag->empty() || drag->size() > 64 ||
@@ -144,7 +182,12 @@ EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limit
 
 EditResult edit_positions(Service& service, const std::string& id, const EditRequest& request) {
   const requests::EditSpec& spec = request.spec;
-  auto mesh = service.mesh(id);
+  std::shared_ptr<const Mesh> mesh = service.mesh(id);
+  if (request.positions) {
+    auto moved = std::make_shared<Mesh>(*mesh);
+    moved->positions = *request.positions;
+    mesh = std::move(moved);
+  }
   std::shared_ptr<const CachedRoi> ball;
   requests::EditProblem problem;
   if (spec.roi_ball) {
@@ -162,8 +205,11 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
   EditResult result;
   result.roi = roi.ids;
   const bool arap = spec.method == requests::EditMethod::arap;
-  const std::string key = keys::edit_session(id, arap ? "arap" : to_string(spec.laplacian),
-                                             roi.digest, region.anchors, region.handles);
+  // Another rest shape is another system: its digest joins the ROI's in the key.
+  const std::string key = keys::edit_session(
+      id, arap ? "arap" : to_string(spec.laplacian),
+      request.positions ? roi.digest + "/" + request.positions_digest : roi.digest, region.anchors,
+      region.handles);
   auto session = service.cache().get<requests::EditSession>(key);
   result.reused_factorization = session != nullptr;
   if (!session) {

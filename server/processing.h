@@ -24,24 +24,50 @@ requests::Limits request_limits(Service& service, const std::string& id);
 std::shared_ptr<const std::vector<int>> roi_vertices(Service& service, const std::string& id,
                                                      const requests::RoiBall& ball);
 
-// New positions (cleaned vertex order) for POST /api/meshes/{id}/filter. Spectral filters need a
-// computed spectrum with at least requests::pairs_needed pairs (409 otherwise); classical
-// smoothing does not, and runs under the service's time limit (503).
+// The positions a filter or an edit starts from (requests::parse_positions): the JSON body's
+// "positions", or `float32_part`, a multipart form's "positions" part (little-endian float32);
+// nullopt for neither (the stored mesh's own), 422 for both or for malformed positions.
+std::optional<Eigen::MatrixX3d> start_positions(requests::JsonFields& fields,
+                                                const requests::Limits& limits,
+                                                const std::string* float32_part);
+
+// A filter request of the HTTP API: the request layer's filter and the positions it starts from.
+struct FilterRequest {
+  requests::FilterSpec spec;
+  std::optional<Eigen::MatrixX3d> positions;  // null: the stored mesh's
+};
+// The filter request in an HTTP body (422 for a malformed one); `float32_part` as in
+// start_positions.
+FilterRequest parse_filter_request(const nlohmann::json& body, const requests::Limits& limits,
+                                   const std::string* float32_part = nullptr);
+
+// New positions (cleaned vertex order) for POST /api/meshes/{id}/filter, from the request's start
+// positions or the stored mesh's. Spectral filters project those onto the cached basis of the
+// stored mesh (its mass) and need a computed spectrum with at least requests::pairs_needed pairs
+// (409 otherwise); classical smoothing runs on the mesh with those positions, without a spectrum,
+// under the service's time limit (503).
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
-                                  const requests::FilterSpec& spec);
+                                  const FilterRequest& request);
 
 // An edit request of the HTTP API: the request layer's edit and what only HTTP has.
 struct EditRequest {
   requests::EditSpec spec;
   bool roi_answer = false;          // "answer": "roi": only the ROI's rows in the answer
   std::optional<std::string> drag;  // "drag": the drag a frame belongs to (ARAP)
+  // The rest shape the edit starts from (null: the stored mesh's), and its digest (session keys).
+  std::optional<Eigen::MatrixX3d> positions;
+  std::string positions_digest;
 };
-// The edit request in an HTTP body: the request layer's fields and the two above (422 for
-// either malformed).
-EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits);
+// The edit request in an HTTP body: the request layer's fields and the ones above (422 for
+// any malformed); `float32_part` as in start_positions.
+EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits,
+                               const std::string* float32_part = nullptr);
 
 // New positions for POST /api/meshes/{id}/edit. The editing session (its factorisation) is cached
-// per mesh, Laplacian, ROI, anchors and handle vertices, so dragging a handle costs one solve.
+// per mesh, start positions, Laplacian, ROI, anchors and handle vertices, so dragging a handle
+// costs one solve. With start positions the edit is of the mesh with those positions (its rest
+// shape, operators and stretch extents); an ROI ball is measured along the stored mesh's edges,
+// as POST .../roi measures it, so that both name the same vertices.
 // ARAP solves start from the rest state unless the request names a "drag": then they continue
 // from that drag's previous frame (same session), so an answer depends only on its request and
 // the drag's own earlier frames, never on other clients.

@@ -24,6 +24,7 @@
 #include "lapmesh/mesh.h"
 #include "lapmesh/operators.h"
 #include "lapmesh/spectrum.h"
+#include "requests/requests.h"
 #include "server/cache.h"
 #include "server/jobs.h"
 #include "server/store.h"
@@ -45,9 +46,8 @@ struct ServiceOptions {
   std::size_t job_memory_bytes = std::size_t{8192} << 20;
 };
 
-// The largest |coordinate| an upload may have, and an answer's positions: beyond any real scale
-// operators and filters fail (areas and squares overflow), and float32 and GLB cannot hold it.
-constexpr double kMaxCoordinate = 1e15;
+// The largest |coordinate| an upload, start positions or an answer may have (requests.h).
+using requests::kMaxCoordinate;
 
 // An estimate of a spectrum job's peak working memory for n vertices and k pairs, from the
 // solver's shapes: n doubles for each of the block method's locked pairs and Krylov workspace

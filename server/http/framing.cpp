@@ -165,20 +165,21 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
 // (docs/http-api.md, "Options and limits", has the figure), hence their own, smaller cap.
 constexpr std::size_t kMaxJsonBody = std::size_t{16} << 20;
 
-json body_object(const Request& req) {
-  if (req.body.size() > kMaxJsonBody)
+json json_object(std::string_view text, const std::string& what) {
+  if (text.size() > kMaxJsonBody)
     throw ApiError(api_errors::too_large, "a JSON body may have at most 16 MiB");
   json parsed;
   try {
-    parsed = json::parse(req.body);
+    parsed = json::parse(text);
   } catch (const json::parse_error& e) {
-    throw ApiError(api_errors::invalid_json,
-                   std::string("the body is not valid JSON: ") + e.what());
+    throw ApiError(api_errors::invalid_json, what + " is not valid JSON: " + e.what());
   }
   if (!parsed.is_object())
-    throw ApiError(api_errors::invalid_json, "the body must be a JSON object");
+    throw ApiError(api_errors::invalid_json, what + " must be a JSON object");
   return parsed;
 }
+
+json body_object(const Request& req) { return json_object(req.body, "the body"); }
 
 int query_int(const Request& req, const char* name, int fallback, int lo, int hi) {
   if (!req.has_param(name)) return fallback;

@@ -35,6 +35,8 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
 
 // The body as a JSON object: a 413 over 16 MiB, a 400 if it is not one.
 nlohmann::json body_object(const Request& req);
+// The same for `text` (a form's part); `what` names it in messages ("the body").
+nlohmann::json json_object(std::string_view text, const std::string& what);
 
 // Query parameter `name` as an integer in [lo, hi] (422 otherwise), `fallback` without it.
 int query_int(const Request& req, const char* name, int fallback, int lo, int hi);

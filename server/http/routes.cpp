@@ -46,6 +46,32 @@ Spec parse_spec(Service& service, const Request& req,
   return parse(fields, limits);
 }
 
+// The body of a request that may start from given positions (filter, edit): a JSON object, or a
+// multipart form of two parts, "request" (that object) and "positions" (float32, the start
+// positions). The form's positions part, if any, stays in `req`.
+struct StartBody {
+  json object;
+  const std::string* positions = nullptr;
+};
+StartBody start_body(const Request& req) {
+  if (!req.is_multipart_form_data()) return {body_object(req)};
+  for (const auto& [name, part] : req.files)
+    if ((name != "request" && name != "positions") || req.files.count(name) > 1)
+      throw ApiError(api_errors::invalid_request,
+                     std::string("the multipart form has ") +
+                         (req.files.count(name) > 1 ? "more than one part \"" : "a part \"") +
+                         name.substr(0, 40) +
+                         "\": it takes one \"request\" (the JSON fields) and at most one "
+                         "\"positions\" (float32)");
+  if (!req.has_file("request"))
+    throw ApiError(api_errors::invalid_request,
+                   "the multipart form has no \"request\" part (the JSON fields)");
+  StartBody body{
+      json_object(req.files.find("request")->second.content, "the form's \"request\" part")};
+  if (req.has_file("positions")) body.positions = &req.files.find("positions")->second.content;
+  return body;
+}
+
 // GET /api/meshes pages: `limit` meshes (default 100, at most 1000) after `cursor`, which is
 // opaque to clients: the last mesh's upload time (the bits of the double) and id, in hex. A
 // position rather than an index, so pages stay consistent while meshes come and go.
@@ -149,7 +175,8 @@ void list_meshes(Service& service, const Request& req, Response& res) {
 void edit(Service& service, const Request& req, Response& res) {
   const std::string id = req.matches[1];
   const requests::Limits limits = request_limits(service, id);  // a 404 before the body
-  const EditRequest spec = parse_edit_request(body_object(req), limits);
+  const StartBody body = start_body(req);
+  const EditRequest spec = parse_edit_request(body.object, limits, body.positions);
   const bool wants_rows =
       accepts(req, "application/json") || accepts(req, "application/octet-stream");
   if (spec.roi_answer && !wants_rows)
@@ -269,8 +296,11 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
 
   // ---- processing ----
   r.post("/api/meshes/{id}/filter", [&s](const Request& req, Response& res) {
-    const auto spec = parse_spec(s, req, requests::parse_filter);
-    send_positions(req, res, *s.mesh(req.matches[1]), filter_positions(s, req.matches[1], spec));
+    const std::string id = req.matches[1];
+    const requests::Limits limits = request_limits(s, id);  // a 404 before the body
+    const StartBody body = start_body(req);
+    const FilterRequest filter = parse_filter_request(body.object, limits, body.positions);
+    send_positions(req, res, *s.mesh(id), filter_positions(s, id, filter));
   });
   r.post("/api/meshes/{id}/edit", [&s](const Request& req, Response& res) { edit(s, req, res); });
   r.post("/api/meshes/{id}/roi", [&s](const Request& req, Response& res) {
