@@ -61,7 +61,8 @@ const form = (route, body, positions, parts = {}) => {
     headers: { Accept: 'application/json' },
   });
 };
-const worst = (a, b) => Math.max(...a.map((p, i) => Math.max(...p.map((x, c) => Math.abs(x - b[i][c])))));
+const worst = (a, b) =>
+  Math.max(...a.map((p, i) => Math.max(...p.map((x, c) => Math.abs(x - b[i][c])))));
 
 // The eigenvectors (n x k) and the lumped mass (its diagonal), as the API gives them.
 async function basisAndMass() {
@@ -96,7 +97,10 @@ function spectral(phi, mass, X, gain) {
 const writeObj = (file, positions) =>
   fs.writeFileSync(
     file,
-    positions.map((p) => `v ${p.join(' ')}`).join('\n') + '\n' + faces.map((f) => `f ${f}`).join('\n') + '\n',
+    positions.map((p) => `v ${p.join(' ')}`).join('\n') +
+      '\n' +
+      faces.map((f) => `f ${f}`).join('\n') +
+      '\n',
   );
 const readObj = (file) =>
   fs
@@ -107,8 +111,9 @@ const readObj = (file) =>
 
 test('a spectral filter of given positions is their projection onto the mesh basis', async () => {
   const { phi, mass } = await basisAndMass();
-  const lowpass = (await json(await post('filter', { type: 'lowpass', k: 6, positions: flat(base) }), 200))
-    .positions;
+  const lowpass = (
+    await json(await post('filter', { type: 'lowpass', k: 6, positions: flat(base) }), 200)
+  ).positions;
   // The low-pass keeps only the first 6 frequencies: Φ_6 Φ_6ᵀ M base (not X + ..., which keeps
   // what lies beyond the basis).
   const kept = base.map(() => [0, 0, 0]);
@@ -121,17 +126,20 @@ test('a spectral filter of given positions is their projection onto the mesh bas
   const stored = (await json(await post('filter', { type: 'lowpass', k: 6 }), 200)).positions;
   assert.ok(worst(stored, kept) > 1e-3);
 
-  const reject = (await json(
-    await post('filter', { type: 'bandreject', frequencies: [2, 5], positions: flat(base) }),
-    200,
-  )).positions;
+  const reject = (
+    await json(
+      await post('filter', { type: 'bandreject', frequencies: [2, 5], positions: flat(base) }),
+      200,
+    )
+  ).positions;
   const expected = spectral(phi, mass, base, (i) => (i === 2 || i === 5 ? 0 : 1));
   assert.ok(worst(reject, expected) < 1e-9, `band-reject of base: ${worst(reject, expected)}`);
 
   // The same as float32 in a form: the projection of the float32 values.
   const base32 = base.map((p) => p.map(Math.fround));
-  const viaForm = (await json(await form('filter', { type: 'bandreject', frequencies: [2, 5] }, base), 200))
-    .positions;
+  const viaForm = (
+    await json(await form('filter', { type: 'bandreject', frequencies: [2, 5] }, base), 200)
+  ).positions;
   const expected32 = spectral(phi, mass, base32, (i) => (i === 2 || i === 5 ? 0 : 1));
   assert.ok(worst(viaForm, expected32) < 1e-9, `float32 form: ${worst(viaForm, expected32)}`);
 });
@@ -140,17 +148,40 @@ test('smoothing and edits of given positions are the CLI on a mesh with those po
   const file = path.join(dir, 'base.obj');
   const out = path.join(dir, 'out.obj');
   writeObj(file, base);
-  const smooth = (await json(
-    await post('filter', { type: 'taubin', iterations: 4, weights: 'cotan', positions: flat(base) }),
-    200,
-  )).positions;
-  execFileSync(binary, ['filter', file, '--type', 'taubin', '--iterations', '4', '--weights', 'cotan', '--out', out]);
+  const smooth = (
+    await json(
+      await post('filter', {
+        type: 'taubin',
+        iterations: 4,
+        weights: 'cotan',
+        positions: flat(base),
+      }),
+      200,
+    )
+  ).positions;
+  execFileSync(binary, [
+    'filter',
+    file,
+    '--type',
+    'taubin',
+    '--iterations',
+    '4',
+    '--weights',
+    'cotan',
+    '--out',
+    out,
+  ]);
   assert.ok(worst(smooth, readObj(out)) < 1e-12, `taubin: ${worst(smooth, readObj(out))}`);
 
   // A Laplacian edit whose rest shape is base: ROI, anchors and handle as ids.
   const roi = Array.from({ length: 60 }, (_, i) => 100 + i);
   const target = base[130].map((x, c) => x + (c === 1 ? 0.05 : 0));
-  const body = { method: 'laplacian', roi, anchors: [100, 101], handles: [{ vertex: 130, position: target }] };
+  const body = {
+    method: 'laplacian',
+    roi,
+    anchors: [100, 101],
+    handles: [{ vertex: 130, position: target }],
+  };
   const first = await post('edit', { ...body, positions: flat(base) });
   assert.equal(first.headers.get('x-factorization'), 'computed');
   const edited = (await json(first, 200)).positions;
@@ -185,14 +216,32 @@ test('smoothing and edits of given positions are the CLI on a mesh with those po
 test('start positions that do not fit the mesh are a 4xx naming them', async () => {
   const n = rest.length;
   const cases = [
-    [{ positions: flat(base).slice(3) }, new RegExp(`"positions" must hold 3 numbers .* ${n} vertices, ${3 * n} in all; got ${3 * n - 3}`)],
-    [{ positions: [...flat(base), 1, 2, 3] }, new RegExp(`"positions" has ${3 * n + 3} items, more than the ${3 * n}`)],
-    [{ positions: [1e300, ...flat(base).slice(1)] }, /"positions": coordinate 0 of vertex 0 is 1e\+300/],
-    [{ positions: flat(base).map((x, i) => (i === 7 ? 'x' : x)) }, /"positions" must be an array of finite numbers/],
+    [
+      { positions: flat(base).slice(3) },
+      new RegExp(
+        `"positions" must hold 3 numbers .* ${n} vertices, ${3 * n} in all; got ${3 * n - 3}`,
+      ),
+    ],
+    [
+      { positions: [...flat(base), 1, 2, 3] },
+      new RegExp(`"positions" has ${3 * n + 3} items, more than the ${3 * n}`),
+    ],
+    [
+      { positions: [1e300, ...flat(base).slice(1)] },
+      /"positions": coordinate 0 of vertex 0 is 1e\+300/,
+    ],
+    [
+      { positions: flat(base).map((x, i) => (i === 7 ? 'x' : x)) },
+      /"positions" must be an array of finite numbers/,
+    ],
     [{ positions: 'here' }, /"positions" must be an array of numbers/],
   ];
   for (const [extra, message] of cases) {
-    const error = await expectError(await post('filter', { type: 'lowpass', k: 3, ...extra }), 422, 'invalid_parameter');
+    const error = await expectError(
+      await post('filter', { type: 'lowpass', k: 3, ...extra }),
+      422,
+      'invalid_parameter',
+    );
     assert.match(error.message, message);
     const edit = await expectError(
       await post('edit', { method: 'stretch', ...extra }),
@@ -206,7 +255,13 @@ test('start positions that do not fit the mesh are a 4xx naming them', async () 
   const nan = base.map((p) => [...p]);
   nan[5][2] = NaN;
   assert.match(
-    (await expectError(await form('filter', { type: 'heat', t: 0.1 }, nan), 422, 'invalid_parameter')).message,
+    (
+      await expectError(
+        await form('filter', { type: 'heat', t: 0.1 }, nan),
+        422,
+        'invalid_parameter',
+      )
+    ).message,
     /the form's "positions" part: coordinate 2 of vertex 5 is nan/i,
   );
   assert.match(
@@ -217,21 +272,37 @@ test('start positions that do not fit the mesh are a 4xx naming them', async () 
   data.append('request', new Blob(['{"type": "heat", "t": 0.1}']));
   data.append('positions', new Blob([new Uint8Array(12 * n + 2)]));
   assert.match(
-    (await expectError(await api(`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: data }), 422)).message,
+    (
+      await expectError(
+        await api(`/api/meshes/${mesh.id}/filter`, { method: 'POST', body: data }),
+        422,
+      )
+    ).message,
     /must be float32 values \(4 bytes each\), got \d+ bytes/,
   );
   assert.match(
-    (await expectError(await form('filter', { type: 'heat', t: 0.1, positions: flat(base) }, base), 422)).message,
+    (
+      await expectError(
+        await form('filter', { type: 'heat', t: 0.1, positions: flat(base) }, base),
+        422,
+      )
+    ).message,
     /given twice/,
   );
   assert.match(
-    (await expectError(await form('filter', { type: 'heat', t: 0.1 }, base, { weld: 'off' }), 400)).message,
+    (await expectError(await form('filter', { type: 'heat', t: 0.1 }, base, { weld: 'off' }), 400))
+      .message,
     /a part "weld": it takes one "request"/,
   );
   const noRequest = new FormData();
   noRequest.append('positions', new Blob([new Float32Array(flat(base))]));
   assert.match(
-    (await expectError(await api(`/api/meshes/${mesh.id}/edit`, { method: 'POST', body: noRequest }), 400)).message,
+    (
+      await expectError(
+        await api(`/api/meshes/${mesh.id}/edit`, { method: 'POST', body: noRequest }),
+        400,
+      )
+    ).message,
     /no "request" part/,
   );
 });

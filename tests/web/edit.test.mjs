@@ -44,10 +44,26 @@ function onViewPlane(camera, x, y, point) {
   return origin.map((o, i) => o + t * direction[i]);
 }
 
-// The page's positions equal the API's edit for the same request (float32 answers: to 1e-5) and
-// moved away from `original`; answers the API's positions.
-async function expectApiEdit(positions, body, original) {
-  const expected = await postFloat32(ctx.server, `/api/meshes/${id}/edit`, body);
+// The API's edit for `body` of `start` (a form with the float32 positions), as float32.
+async function apiEditOf(start, body) {
+  const form = new FormData();
+  form.append('request', new Blob([JSON.stringify(body)], { type: 'application/json' }));
+  form.append('positions', new Blob([new Float32Array(start)]));
+  const answer = await api(`/api/meshes/${id}/edit`, {
+    method: 'POST',
+    body: form,
+    headers: { Accept: 'application/octet-stream' },
+  });
+  assert.equal(answer.status, 200);
+  return Array.from(new Float32Array(await answer.arrayBuffer()));
+}
+
+// The page's positions equal the API's edit for the same request (of `start`'s shape when given;
+// float32 answers: to 1e-5) and moved away from `original`; answers the API's positions.
+async function expectApiEdit(positions, body, original, start = null) {
+  const expected = start
+    ? await apiEditOf(start, body)
+    : await postFloat32(ctx.server, `/api/meshes/${id}/edit`, body);
   let worst = 0,
     moved = 0;
   for (let j = 0; j < expected.length; ++j) {
@@ -235,20 +251,17 @@ test('side by side, a click on the right half picks on the result', async () => 
   assertNoProblems(ctx.problems);
 });
 
-test('stretch preset is one button and undoable', async () => {
+test('stretch preset is one button, stretches the shape shown and is undoable', async () => {
   const { page } = ctx;
   const s0 = await state(page);
   const before = s0.positions;
+  assert.equal(s0.resultKind, 'edit', 'the ARAP edit is shown');
   await page.locator('#stretch').click();
-  const s = await waitForState(page, (s) => s.history.length === s0.history.length + 1 && !s.busy, {
+  const s = await waitForState(page, (s) => s.history.length === s0.history.index + 2 && !s.busy, {
     what: 'the stretch',
   });
-  const answer = await api(`/api/meshes/${id}/edit`, {
-    method: 'POST',
-    body: JSON.stringify({ method: 'stretch', axis: 'y', rate: 0.3, laplacian: 'cotan' }),
-    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' },
-  });
-  assert.deepEqual(s.positions, Array.from(new Float32Array(await answer.arrayBuffer())));
+  const body = { method: 'stretch', axis: 'y', rate: 0.3, laplacian: 'cotan' };
+  assert.deepEqual(s.positions, await apiEditOf(before, body));
   await page.locator('#undo').click();
   const undone = await waitForState(page, (s) => s.history.index === s.history.length - 2, {
     what: 'undo',
@@ -256,7 +269,7 @@ test('stretch preset is one button and undoable', async () => {
   assert.deepEqual(undone.positions, before);
 });
 
-test("an edit after the stretch starts from the original shape: no tear at the ROI's border", async () => {
+test("an edit after the stretch starts from the stretched shape: no tear at the ROI's border", async () => {
   const { page } = ctx;
   await page.locator('#clear-edit').click();
   const s0 = await waitForState(page, (s) => s.handle === null && !s.busy, {
@@ -266,7 +279,7 @@ test("an edit after the stretch starts from the original shape: no tear at the R
   await page.locator('#stretch').click();
   const stretched = await waitForState(
     page,
-    (s) => s.history.length === s0.history.length + 1 && !s.busy,
+    (s) => s.history.index === s0.history.index + 1 && s.resultKind === 'stretch' && !s.busy,
     { what: 'the stretch' },
   );
   assert.equal(stretched.resultKind, 'stretch');
@@ -285,23 +298,22 @@ test("an edit after the stretch starts from the original shape: no tear at the R
   let s = await waitForState(page, (s) => s.handle === best && s.roiCount > 0, {
     what: 'the handle',
   });
-  // The stretched surface gave way to the one edits change, and the log says so.
-  assert.equal(s.resultKind, 'original');
-  assert.deepEqual(s.positions, original);
-  assert.match(await page.locator('#log').textContent(), /Editing the original shape/);
-  const from = project(camera, original.slice(3 * best, 3 * best + 3));
-  await page.mouse.move(from.x, from.y);
+  // The stretched surface stays: the edit starts from it.
+  assert.equal(s.resultKind, 'stretch');
+  assert.deepEqual(s.positions, stretched.positions);
+  await page.mouse.move(at.x, at.y);
   await page.mouse.down();
-  await page.mouse.move(from.x + 30, from.y - 40, { steps: 4 });
+  await page.mouse.move(at.x + 30, at.y - 40, { steps: 4 });
   await page.mouse.up();
   s = await waitForState(
     page,
     (s) => !s.busy && s.history.length === stretched.history.length + 1,
     { what: 'the drag' },
   );
-  // Everywhere, inside the ROI and out, the page holds the API's edit of the same request.
+  // Everywhere, inside the ROI and out, the page holds the API's edit of the stretched shape.
   const { answer: _answer, drag: _drag, ...body } = s.lastEdit;
-  await expectApiEdit(s.positions, body, original);
+  await expectApiEdit(s.positions, body, stretched.positions, stretched.positions);
+  assert.notDeepEqual(s.positions.slice(0, 3 * 50), original.slice(0, 3 * 50));
   // Undo brings the stretch back.
   await page.locator('#undo').click();
   s = await waitForState(page, (s) => s.history.index === stretched.history.index, {

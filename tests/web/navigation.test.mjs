@@ -159,7 +159,7 @@ test('the link: a readable hash with the camera and up axis, Copy link, the earl
     assert.equal(link, page.url(), 'Copy link copies the page as it is');
     const hash = new URL(link).hash;
     assert.doesNotMatch(hash, /%7B|%22|%2C|%3B/i, `readable: ${hash}`);
-    assert.match(hash, /filter=lowpass;k=6(&|$)/);
+    assert.match(hash, /step=lowpass;k=6(&|$)/);
     assert.match(hash, /up=-x/);
     assert.match(hash, /cam=[-\d.e,]+;[-\d.e,]+/);
     await screenshot(page, 'navigation-link-before');
@@ -189,7 +189,7 @@ test('the link: a readable hash with the camera and up axis, Copy link, the earl
       { what: 'the earlier link restored' },
     );
     assert.equal(restored.appliedFilter.type, 'lowpass');
-    assert.match(old.url(), /filter=lowpass;k=5/, 'rewritten in the readable form');
+    assert.match(old.url(), /step=lowpass;k=5/, 'rewritten in the readable form (a step)');
     assertNoProblems(ctx.problems);
   } finally {
     await ctx.close();

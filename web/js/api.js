@@ -39,7 +39,12 @@ export class Api {
     for (let attempt = 0; attempt < 5; ++attempt) {
       const headers = this.headers(accept ? { Accept: accept } : {});
       let payload = body;
-      if (body !== undefined && !(body instanceof Blob) && !(body instanceof ArrayBuffer)) {
+      if (
+        body !== undefined &&
+        !(body instanceof Blob) &&
+        !(body instanceof ArrayBuffer) &&
+        !(body instanceof FormData)
+      ) {
         headers['Content-Type'] = 'application/json';
         payload = JSON.stringify(body);
       }

@@ -1,7 +1,7 @@
 // The pointer on the 3D view in the Edit panel: a click picks the handle or an anchor, a drag of
-// the handle (yellow) sends an edit per move and adds an undo step when it ends.
+// the handle (yellow) sends an edit per move and adds a step to the operation stack when it ends.
 import { viewer, editChannel } from './services.js';
-import { pickVertex, submitEdit, pushHistory, currentPositions } from './edit-panel.js';
+import { pickVertex, submitEdit, addEditStep, currentPositions } from './edit-panel.js';
 import { state } from './state.js';
 import { $ } from './dom.js';
 
@@ -65,7 +65,7 @@ async function end(event) {
     if (canvas.hasPointerCapture(event.pointerId)) canvas.releasePointerCapture(event.pointerId);
     if (!drag.moved) return;
     await editChannel.idle();
-    pushHistory(currentPositions());
+    addEditStep(currentPositions());
     viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
     return;
   }

@@ -1,11 +1,13 @@
 // The Edit panel: the handle and anchors picked on the surface (edit-drag.js), each handle's ROI
-// (the server's POST .../roi, tinted), the edit requests of a drag, undo/redo (history.js), the
-// stretch preset.
-import { api, viewer, editChannel, meshPath, postFloat32 } from './services.js';
-import { forgetFilter } from './filters-panel.js';
-import { showError, note, plain } from './log.js';
+// (the server's POST .../roi, tinted), the edit requests of a drag, undo/redo of the operation
+// stack (history.js, steps.js), the stretch preset. An edit starts from the shape shown when its
+// first handle is picked (state.editBase) and becomes a step on it when a drag ends.
+import { api, viewer, editChannel, filterChannel, meshPath } from './services.js';
+import { stepPositions, addStep, goToStep } from './steps.js';
+import { showError, plain } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
+import { signals } from './signals.js';
 import { state, freshEdit, onReset } from './state.js';
 import { cloneEdit } from './history.js';
 import { $, resetControls, showFieldsFor } from './dom.js';
@@ -75,7 +77,7 @@ function prepareEdit() {
     prepareTimer = null;
     const body = { ...editRequest(), answer: 'roi' };
     ++preparesOut;
-    preparing = postFloat32(meshPath('/edit'), body)
+    preparing = stepPositions('/edit', body, editBase())
       .then(
         () => {},
         () => {},
@@ -118,8 +120,6 @@ export function updateEditInfo() {
   $('anchor-note').textContent = outside
     ? `${outside === 1 ? '1 anchor is' : `${outside} anchors are`} outside the ROI (orange): everything outside it stays where it is anyway, so ${outside === 1 ? 'it changes' : 'they change'} nothing. Anchors hold vertices inside the ROI.`
     : '';
-  $('undo').disabled = !state.history.canUndo;
-  $('redo').disabled = !state.history.canRedo;
 }
 
 export const currentPositions = () => state.result ?? state.original;
@@ -129,19 +129,20 @@ const vertexPosition = (positions, v) => [
   positions[3 * v + 2],
 ];
 
-// A click on the surface: the handle, or with shift an anchor added or removed.
+// A click on the surface: the handle, or with shift an anchor added or removed. The first pick
+// of an edit makes the shape shown its base.
 export function pickVertex(event) {
   const hit = viewer.pick(event);
   if (!hit) return;
   const v = hit.vertex;
   const e = state.edit;
-  showEditBase();
+  if (e.handle === null && !e.anchors.size) state.editBase = state.history.current;
   if (event.shiftKey) {
     if (e.anchors.has(v)) e.anchors.delete(v);
     else e.anchors.add(v);
   } else {
     e.handle = v;
-    if (!e.handles.has(v)) e.handles.set(v, vertexPosition(editBase(), v));
+    if (!e.handles.has(v)) e.handles.set(v, vertexPosition(currentPositions(), v));
     if (!e.rois.has(v)) e.rois.set(v, roiRadius());
     state.handleTarget = e.handles.get(v);
   }
@@ -149,35 +150,44 @@ export function pickVertex(event) {
   refreshRoi();
 }
 
-// A filter's or the stretch's result on the screen gives way to what edits change before the
-// first pick, so that the handle starts where it is shown and the answers fit the surface around.
-function showEditBase() {
-  if (state.resultKind === 'original' || state.resultKind === 'edit') return;
-  const base = editBase();
-  const fromOriginal = base === state.original;
-  note(
-    `Editing ${fromOriginal ? 'the original shape' : 'the last edit'}: the ${state.resultKind} result gives way (${
-      state.resultKind === 'stretch'
-        ? 'undo brings it back'
-        : 'apply the filter again after editing'
-    }).`,
-  );
-  forgetFilter();
-  state.result = fromOriginal ? null : new Float32Array(base);
-  state.resultKind = fromOriginal ? 'original' : 'edit';
-  if (!state.showOriginal) viewer.setPositions(base);
-  writeHash();
-}
-// What an edit changes: the server edits the stored (rest) mesh, so an edit's answer fits the
-// original or an earlier edit of it, not a preset's result (the stretch is an edit of its own,
-// with every vertex in its ROI): after a preset, edits start from the original shape again.
-const editBase = () =>
-  state.history.current.preset ? state.original : state.history.current.positions;
+// The step the edit under way starts from.
+const editBase = () => state.editBase ?? state.history.current;
+
+// The step shown changed: an edit step brings its handles, anchors and ROIs back (the next drag
+// continues it, from its base); any other step keeps the vertices picked, their markers on its
+// surface and their targets where they now are, for an edit that starts from it.
+signals.stepShown.add((step) => {
+  editChannel.cancel();
+  if (step.kind === 'edit') {
+    state.edit = cloneEdit(step.edit);
+    state.editBase = step.base;
+  } else {
+    const e = state.edit;
+    state.edit = {
+      handle: e.handle,
+      anchors: new Set(e.anchors),
+      handles: new Map([...e.handles.keys()].map((v) => [v, vertexPosition(step.positions, v)])),
+      rois: new Map(e.rois),
+    };
+    state.editBase = step;
+  }
+  state.handleTarget =
+    state.edit.handle !== null ? state.edit.handles.get(state.edit.handle) : null;
+  viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
+  refreshRoi();
+  updateEditInfo();
+});
 
 // The edit's request body; one handle's ROI goes as the ball the server finds itself.
 function editRequest() {
-  const e = state.edit;
-  const method = $('edit-method').value;
+  return editBody(state.edit, {
+    method: $('edit-method').value,
+    laplacian: state.laplacian,
+    iterations: Number($('arap-iterations').value),
+    roiIds: state.roiIds,
+  });
+}
+function editBody(e, { method, laplacian, iterations, roiIds }) {
   const body = {
     method,
     anchors: [...e.anchors].sort((a, b) => a - b),
@@ -186,10 +196,35 @@ function editRequest() {
   if (e.rois.size === 1) {
     const [[center, radius]] = [...e.rois];
     body.roi = { center, radius };
-  } else body.roi = state.roiIds;
-  if (method === 'laplacian') body.laplacian = state.laplacian;
-  if (method === 'arap') body.iterations = Number($('arap-iterations').value);
+  } else body.roi = roiIds;
+  if (method === 'laplacian') body.laplacian = laplacian;
+  if (method === 'arap') body.iterations = iterations;
   return body;
+}
+
+// An edit step of a link (url-hash.js's stepToText, read back): its edit and request, the union
+// of several handles' ROIs found as the page finds them.
+export async function editFromLink(fields) {
+  const edit = freshEdit();
+  const h = fields.handles ?? [];
+  for (let j = 0; j + 3 < h.length; j += 4) edit.handles.set(h[j], [h[j + 1], h[j + 2], h[j + 3]]);
+  const r = fields.rois ?? [];
+  for (let j = 0; j + 1 < r.length; j += 2) edit.rois.set(r[j], r[j + 1]);
+  for (const v of fields.anchors ?? []) edit.anchors.add(v);
+  edit.handle = edit.handles.has(fields.handle)
+    ? fields.handle
+    : ([...edit.handles.keys()].at(-1) ?? null);
+  const union = new Set();
+  if (edit.rois.size > 1)
+    for (const [center, radius] of edit.rois)
+      for (const v of await roiVertices(center, radius)) union.add(v);
+  const request = editBody(edit, {
+    method: fields.method === 'arap' ? 'arap' : 'laplacian',
+    laplacian: fields.laplacian ?? state.laplacian,
+    iterations: fields.iterations ?? Number($('arap-iterations').value),
+    roiIds: [...union].sort((a, b) => a - b),
+  });
+  return { edit, request };
 }
 
 // Sends the edit to the current targets (a drag's frame); the answer is the ROI's rows.
@@ -202,7 +237,8 @@ export function submitEdit() {
     body.drag = state.dragging?.id ?? 'none';
   }
   state.lastEdit = body;
-  const base = editBase();
+  const baseStep = editBase();
+  const base = baseStep.positions;
   const roi = state.roiIds;
   const meshId = state.mesh.id;
   // A drag starting before its factorisation was asked for factorises itself.
@@ -213,7 +249,7 @@ export function submitEdit() {
   editChannel.submit({
     run: async () => {
       await preparing;
-      return postFloat32(meshPath('/edit'), body);
+      return stepPositions('/edit', body, baseStep);
     },
     apply: (answer) => {
       if (state.mesh?.id !== meshId) return;
@@ -251,60 +287,56 @@ export function submitEdit() {
 // ---------------------------------------------------------------------------------------------
 // Undo/redo, clear, stretch
 
-export function pushHistory(positions, options) {
-  state.history.push(positions, state.edit, options);
-  updateEditInfo();
+// A drag has ended: its shape is a step on the edit's base (a later drag of the same edit is
+// another step on the same base, with every handle so far).
+export function addEditStep(positions) {
+  const { answer: _answer, drag: _drag, ...request } = state.lastEdit;
+  addStep({
+    kind: 'edit',
+    request,
+    edit: cloneEdit(state.edit),
+    positions: new Float32Array(positions),
+    base: editBase(),
+  });
+  writeHash();
 }
 
-function restoreHistory(index) {
-  const entry = state.history.go(index);
-  if (!entry) return;
-  editChannel.cancel();
-  state.edit = cloneEdit(entry.edit);
-  state.result = index === 0 ? null : new Float32Array(entry.positions);
-  state.resultKind = index === 0 ? 'original' : entry.preset ? 'stretch' : 'edit';
-  viewer.setPositions(entry.positions);
-  viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
-  state.handleTarget =
-    state.edit.handle !== null ? state.edit.handles.get(state.edit.handle) : null;
-  refreshRoi();
-  updateEditInfo();
-}
-export const undo = () => restoreHistory(state.history.index - 1);
-export const redo = () => restoreHistory(state.history.index + 1);
+export const undo = () => goToStep(state.history.index - 1);
+export const redo = () => goToStep(state.history.index + 1);
 $('undo').addEventListener('click', undo);
 $('redo').addEventListener('click', redo);
 
+// Forgets the handles and anchors; the shape shown stays, and the next edit starts from it.
 $('clear-edit').addEventListener('click', () => {
+  editChannel.cancel();
   state.edit = freshEdit();
+  state.editBase = state.history.current;
   state.roiIds = [];
   state.handleTarget = null;
   viewer.setMarkers(null, []);
-  pushHistory(state.original);
-  state.result = null;
-  viewer.setPositions(state.original);
   updateColors();
   updateEditInfo();
 });
 
 $('stretch').addEventListener('click', async () => {
   if (!state.mesh) return;
-  const body = {
+  const request = {
     method: 'stretch',
     axis: $('stretch-axis').value,
     rate: Number($('stretch-rate').value),
     laplacian: state.laplacian,
   };
+  const base = state.history.current;
+  filterChannel.cancel();
+  editChannel.cancel();
   try {
-    const positions = await postFloat32(meshPath('/edit'), body);
+    const positions = await stepPositions('/edit', request, base);
+    if (state.history.current !== base) return; // another step meanwhile
     state.edit = freshEdit();
     state.roiIds = [];
-    viewer.setMarkers(null, []);
-    state.result = positions;
-    state.resultKind = 'stretch';
-    viewer.setPositions(state.result);
-    pushHistory(state.result, { preset: true });
+    addStep({ kind: 'stretch', request, edit: null, positions, base });
     updateColors();
+    writeHash();
   } catch (error) {
     showError(`The stretch failed: ${plain(error.message)}`);
   }

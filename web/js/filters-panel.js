@@ -1,6 +1,8 @@
 // The Filters panel: low-pass, band-reject (typed or clicked on the plot), heat kernel, band
-// gains, classical smoothing, reset to the original. One request in flight (filterChannel).
-import { viewer, filterChannel, editChannel, meshPath, postFloat32 } from './services.js';
+// gains, classical smoothing, reset to the original; each filter is a step of the operation stack
+// on the shape shown (steps.js). One request in flight (filterChannel).
+import { filterChannel, editChannel } from './services.js';
+import { stepPositions, addStep, goToStep } from './steps.js';
 import { drawPlot, updateSpectrumUi, spectrumNeeded } from './spectrum-panel.js';
 import { showError, plain } from './log.js';
 import { writeHash } from './url-hash.js';
@@ -8,21 +10,36 @@ import { signals } from './signals.js';
 import { state, onReset } from './state.js';
 import { $, resetControls, enable, showFieldsFor } from './dom.js';
 
+const SPECTRAL = ['lowpass', 'bandreject', 'transfer', 'heat'];
+
+// Applies a filter to the shape shown: a new step on top of it, or, when the step shown is a
+// spectral filter of the same type (a slider moved, another bar clicked), that step with the new
+// values in its place, from the same base.
 export function submitFilter(filter) {
   if (!state.mesh) return;
-  const spectral = ['lowpass', 'bandreject', 'transfer', 'heat'].includes(filter.type);
+  const spectral = SPECTRAL.includes(filter.type);
   const body = spectral ? { ...filter, laplacian: state.laplacian, mass: state.mass } : filter;
+  const shown = state.history.current;
+  const replaces =
+    spectral && shown.kind === 'filter' && shown.request.type === filter.type ? shown : null;
+  const base = replaces ? replaces.base : shown;
   state.filter = body;
   writeHash();
   drawPlot();
   const meshId = state.mesh.id;
   filterChannel.submit({
-    run: () => postFloat32(meshPath('/filter'), body),
+    run: () => stepPositions('/filter', body, base),
     apply: (positions) => {
       if (state.mesh?.id !== meshId) return;
-      state.appliedFilter = body;
-      showResult(positions, 'filter');
-      $('filter-info').textContent = `shown: ${describeFilter(body)}`;
+      // The step shown is the base, or a filter of this type on it (the one replaced, or one an
+      // earlier answer of this control added meanwhile): anything else (undone, another
+      // operation since) no longer fits what is shown, and the answer is dropped.
+      const current = state.history.current;
+      const same =
+        current.kind === 'filter' && current.request.type === body.type && current.base === base;
+      if (current !== base && !same) return;
+      addStep({ kind: 'filter', request: body, edit: null, positions, base }, { replace: same });
+      writeHash();
     },
     fail: (error) =>
       showError(
@@ -46,50 +63,24 @@ const filterName = (f) =>
     taubin: 'Taubin smoothing',
   })[f.type] ?? f.type;
 
-function describeFilter(f) {
-  switch (f.type) {
-    case 'lowpass':
-      return `low-pass, first ${f.k} frequencies`;
-    case 'bandreject':
-      return `band-reject ${f.frequencies.join(', ')}`;
-    case 'heat':
-      return `heat kernel t = ${f.t.toExponential(2)}`;
-    case 'transfer':
-      return 'band gains';
-    default:
-      return `${f.type}, ${f.iterations} iterations`;
-  }
-}
-
-function showResult(positions, kind) {
-  state.result = positions;
-  state.resultKind = kind;
-  if (!state.showOriginal) viewer.setPositions(positions);
-  if (state.edit.handle !== null || state.edit.anchors.size)
-    viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
-}
-
-// Forgets the filter and its controls' request (another mesh opened, or an edit starts from the
-// original).
-export function forgetFilter() {
-  filterChannel.cancel();
-  state.filter = null;
-  state.appliedFilter = null;
-  $('filter-info').textContent = '';
-}
-
+// Back to the original: the first step shown (redo brings the others back).
 function resetToOriginal() {
-  forgetFilter();
+  filterChannel.cancel();
   editChannel.cancel();
-  state.rejected = new Set();
-  $('reject-text').value = '';
-  state.result = null;
-  state.resultKind = 'original';
-  viewer.setPositions(state.original);
-  updateSpectrumUi();
+  state.filter = null;
+  goToStep(0);
   writeHash();
 }
 $('reset-original').addEventListener('click', resetToOriginal);
+
+// The controls show the values of the step shown: its filter's, and the page's defaults for the
+// other filters (no red bars under a heat kernel, the low-pass keeping everything under an edit).
+signals.stepShown.add((step) => {
+  const filter = step.kind === 'filter' ? step.request : null;
+  state.filter = filter;
+  showFilterControls(filter);
+  updateSpectrumUi();
+});
 
 // Another mesh: every control as the page starts with it, the gains rebuilt for its spectrum.
 onReset(() => {
@@ -126,7 +117,12 @@ function applyReject() {
   const frequencies = [...state.rejected].sort((a, b) => a - b);
   $('reject-text').value = frequencies.join(', ');
   if (!frequencies.length) {
-    resetToOriginal();
+    // No frequency left: the band-reject shown gives way to its base.
+    const shown = state.history.current;
+    if (shown.kind === 'filter' && shown.request.type === 'bandreject') {
+      filterChannel.cancel();
+      goToStep(state.history.entries.indexOf(shown.base));
+    }
     return;
   }
   submitFilter({ type: 'bandreject', frequencies });
@@ -256,43 +252,42 @@ const showSmoothingFields = () => showFieldsFor($('panel-filter'), $('smooth-typ
 $('smooth-type').addEventListener('change', showSmoothingFields);
 showSmoothingFields();
 
-// Sets the controls to a filter request's values (a restored link): what the page shows is what
-// it asks for.
+// Sets the controls to a filter request's values (the step shown, a restored link), and the
+// other filters' controls to the page's defaults (null: every control so): what the page shows is
+// what it asks for.
 export function showFilterControls(filter) {
+  const type = filter?.type;
+  const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
   const set = (id, value) => {
     if (value !== undefined) $(id).value = value;
   };
-  switch (filter.type) {
-    case 'lowpass':
-      set('lowpass-slider', filter.k);
-      set('lowpass-number', filter.k);
-      break;
-    case 'bandreject':
-      state.rejected = new Set(filter.frequencies);
-      $('reject-text').value = [...state.rejected].sort((a, b) => a - b).join(', ');
-      break;
-    case 'heat':
-      set('heat-slider', Math.log10(filter.t));
-      $('heat-value').textContent = Number(filter.t).toExponential(1);
-      break;
-    case 'transfer': {
-      const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
-      buildGains(count);
-      for (let b = 0; b < BANDS && count; ++b) {
-        const gain = filter.gains?.[Math.floor((b * count) / BANDS)];
-        if (gain === undefined || !$(`gain-${b}`)) continue;
-        $(`gain-${b}`).value = gain;
-        $(`gain-${b}`).nextElementSibling.textContent = Number(gain).toFixed(2);
-      }
-      break;
-    }
-    default:
-      set('smooth-type', filter.type);
-      set('smooth-weights', filter.weights);
-      set('smooth-iterations', filter.iterations);
-      set('smooth-lambda', filter.lambda);
-      set('smooth-mu', filter.mu);
-      $('smooth-t').value = filter.t ?? '';
-      showSmoothingFields();
+  const k = type === 'lowpass' ? filter.k : Math.max(1, count);
+  set('lowpass-slider', k);
+  set('lowpass-number', k);
+  state.rejected = new Set(type === 'bandreject' ? filter.frequencies : []);
+  $('reject-text').value = [...state.rejected].sort((a, b) => a - b).join(', ');
+  if (type === 'heat') {
+    set('heat-slider', Math.log10(filter.t));
+    $('heat-value').textContent = Number(filter.t).toExponential(1);
+  } else {
+    $('heat-slider').value = $('heat-slider').defaultValue;
+    $('heat-value').textContent = heatT().toExponential(1);
   }
+  buildGains(count);
+  for (let b = 0; b < BANDS && count; ++b) {
+    const gain = type === 'transfer' ? filter.gains?.[Math.floor((b * count) / BANDS)] : 1;
+    if (gain === undefined || !$(`gain-${b}`)) continue;
+    $(`gain-${b}`).value = gain;
+    $(`gain-${b}`).nextElementSibling.textContent = Number(gain).toFixed(2);
+  }
+  if (type && !SPECTRAL.includes(type)) {
+    set('smooth-type', filter.type);
+    set('smooth-weights', filter.weights);
+    set('smooth-iterations', filter.iterations);
+    set('smooth-lambda', filter.lambda);
+    set('smooth-mu', filter.mu);
+    $('smooth-t').value = filter.t ?? '';
+    showSmoothingFields();
+  }
+  drawPlot();
 }

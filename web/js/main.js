@@ -10,19 +10,66 @@ import {
   afterOperatorChange,
   updateSpectrumUi,
 } from './spectrum-panel.js';
-import { submitFilter, showFilterControls } from './filters-panel.js';
-import { updateRoiLabel, updateEditInfo } from './edit-panel.js';
+import './filters-panel.js';
+import { updateRoiLabel, updateEditInfo, editFromLink } from './edit-panel.js';
+import { stepPositions, showStep } from './steps.js';
+import { showError, plain } from './log.js';
 import './edit-drag.js';
 import { openPanel, setUpAxis } from './view-controls.js';
 import { openMesh, refreshStored } from './mesh-panel.js';
-import { readHash, writeHash } from './url-hash.js';
+import { readHash, writeHash, stepToText } from './url-hash.js';
+import { chainOf } from './history.js';
 import { viewer } from './services.js';
 import { $ } from './dom.js';
 
 const testHook = window.lapmeshTestHook ? await import('./test-hook.js') : null;
 
+const SPECTRAL = ['lowpass', 'bandreject', 'transfer', 'heat'];
+
+// Recomputes a link's steps, each on the shape of the one before, from the original: they become
+// the operation stack (the link carries the chain of the shape shown, not the steps undone).
+// ARAP edits are solved from rest, as one edit; a drag warm-starts each frame from the one
+// before, so the shape can differ from the dragged one by what the iterations had left.
+async function replaySteps(steps) {
+  state.history.go(0);
+  let base = state.history.current;
+  try {
+    for (const fields of steps) {
+      let step;
+      if (fields.type === 'edit') {
+        const { edit, request } = await editFromLink(fields);
+        step = { kind: 'edit', request, edit, base };
+      } else if (fields.type === 'stretch') {
+        const request = {
+          method: 'stretch',
+          axis: fields.axis,
+          rate: fields.rate,
+          laplacian: fields.laplacian ?? state.laplacian,
+        };
+        step = { kind: 'stretch', request, edit: null, base };
+      } else {
+        const { laplacian: _l, mass: _m, ...filter } = fields;
+        const request = SPECTRAL.includes(filter.type)
+          ? { ...filter, laplacian: state.laplacian, mass: state.mass }
+          : filter;
+        step = { kind: 'filter', request, edit: null, base };
+      }
+      step.positions = await stepPositions(
+        step.kind === 'filter' ? '/filter' : '/edit',
+        step.request,
+        base,
+      );
+      state.history.push(step);
+      base = step;
+    }
+  } catch (error) {
+    showError(`The link's steps could not all be made again: ${plain(error.message)}`);
+  }
+  showStep();
+}
+
 // Sets what a URL hash names beyond the mesh and operator: panel, up axis, camera, eigenvector,
-// filter.
+// the steps of the shape shown.
 async function applyRestore(restore) {
   state.restoring = true;
   try {
@@ -30,12 +77,10 @@ async function applyRestore(restore) {
     if (restore.up && restore.up !== state.upAxis) setUpAxis(restore.up);
     if (restore.camera) viewer.setCameraPose(restore.camera);
     if (restore.eig !== null && state.spectrum) setEigen(restore.eig);
-    if (restore.filter?.type) {
-      showFilterControls(restore.filter);
-      const { laplacian, mass, ...filter } = restore.filter;
-      state.restoring = false;
-      submitFilter(filter);
-    }
+    const shown = chainOf(state.history.current).map(stepToText);
+    // The link's own text (written by stepToText): unchanged steps are not made again.
+    if (restore.steps.length && JSON.stringify(shown) !== JSON.stringify(restore.stepTexts))
+      await replaySteps(restore.steps);
   } finally {
     state.restoring = false;
   }

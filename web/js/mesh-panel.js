@@ -97,7 +97,7 @@ export async function openMesh(id, restore = null) {
     if (count !== report.vertices)
       note(`warning: the GLB has ${count} vertices, the report ${report.vertices}`, true);
     state.original = new Float32Array(viewer.positions);
-    state.history.reset(state.original, state.edit);
+    state.history.reset(state.original);
     updateCompare();
     $('drop-hint').hidden = true;
     renderReport(report);

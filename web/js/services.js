@@ -26,10 +26,18 @@ export const meshPath = (suffix = '') => `/api/meshes/${state.mesh.id}${suffix}`
 export const spectrumPath = (suffix = '') =>
   `${meshPath(`/spectra/${state.laplacian}`)}${suffix}?mass=${state.mass}`;
 
-// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows).
-export async function postFloat32(path, body) {
+// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows). With
+// `positions` (a Float32Array) the request starts from that shape rather than the stored mesh's:
+// a form of the JSON fields ("request") and the positions as float32 ("positions").
+export async function postFloat32(path, body, positions = null) {
+  let payload = body;
+  if (positions) {
+    payload = new FormData();
+    payload.append('request', new Blob([JSON.stringify(body)], { type: 'application/json' }));
+    payload.append('positions', new Blob([positions]));
+  }
   const { body: buffer } = await api.request('POST', path, {
-    body,
+    body: payload,
     accept: 'application/octet-stream',
     as: 'arraybuffer',
   });

@@ -20,4 +20,6 @@ export const signals = {
   plotAction: new Signal(),
   // (i) the bar under the pointer (null: none).
   plotHover: new Signal(),
+  // (step) the view shows another step of the operation stack (steps.js), or the same one again.
+  stepShown: new Signal(),
 };

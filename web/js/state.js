@@ -20,8 +20,8 @@ const freshMeshState = () => ({
   openTimings: null, // {reportMs, glbMs, glbBytes, parseAndBvhMs, firstRenderMs}, for bench/bench_page.mjs
   framesAtOpen: 0, // the viewer's frame count when the mesh opened
   // What the view shows
-  result: null, // Float32Array, the last filter/edit answer (null: the original)
-  resultKind: 'original', // 'original', 'filter', 'edit' or 'stretch'
+  result: null, // Float32Array, the shown step's shape (null: the original)
+  resultKind: 'original', // the shown step's kind: 'original', 'filter', 'edit' or 'stretch'
   showOriginal: false, // the Original toggle: the original shape shown instead of the result
   upAxis: 'auto', // the Up menu: 'auto', '+y', '-z', ...
   // Spectrum panel
@@ -38,11 +38,12 @@ const freshMeshState = () => ({
   colorMap: 'diverging', // the colour map (plot.js's COLOR_MAPS)
   // Filters panel
   filter: null, // the last filter request body
-  appliedFilter: null, // the request whose answer is shown
+  appliedFilter: null, // the filter of the step shown (null when it is no filter)
   rejected: new Set(), // band-reject frequencies
   // Edit panel
   edit: freshEdit(),
-  history: new History(), // undo/redo snapshots of edits
+  history: new History(), // the operation stack: every step shown, undo/redo walk it
+  editBase: null, // the step whose shape the edit under way starts from
   lastEdit: null, // the last edit request body
   lastEditAnswer: null, // 'roi' (the ROI's rows) or 'full'
   roiIds: [], // the ROI's vertices, ascending (the server's POST .../roi)

@@ -147,6 +147,8 @@ window.lapmesh = {
       camera: { ...viewer.cameraState(), target: viewer.controls.target.toArray() },
       upAxis: viewer.upAxis,
       handleScreen: handleScreen(),
+      markers: viewer.markers.children.map((m) => m.position.toArray()),
+      steps: state.history.entries.map((step) => ({ kind: step.kind, request: step.request })),
     };
   },
 };

@@ -1,9 +1,14 @@
-// The URL hash: mesh, operator, open panel, eigenvector, filter, up axis and camera, so that a
-// reload or a shared link shows the same view (main.js restores it). Readable as it stands:
-//   #mesh=ID&L=cotan&panel=filter&eig=4&filter=lowpass;k=6&up=+z&cam=1.2,0.3,-2;0,0.1,0
-// (a filter is its type then key=value pairs, lists comma-separated; the camera its position,
-// then its target). Links of the earlier form, the filter as URL-encoded JSON, still read.
+// The URL hash: mesh, operator, open panel, eigenvector, the steps of the shape shown, up axis and
+// camera, so that a reload or a shared link shows the same view (main.js restores it). Readable
+// as it stands:
+//   #mesh=ID&L=cotan&panel=filter&eig=4&step=edit;method=laplacian;laplacian=cotan;anchors=;
+//   handles=12,0.1,0.2,0.3;rois=12,0.4&step=lowpass;k=6&up=+z&cam=1.2,0.3,-2;0,0.1,0
+// (one `step` per step of the chain that makes the shape shown, from the original up: its type
+// then key=value pairs, lists comma-separated; an edit's handles are vertex, x, y, z each and its
+// ROIs centre, radius each; the camera its position, then its target). Links of the earlier form,
+// one `filter` (also as URL-encoded JSON), still read.
 import { viewer } from './services.js';
+import { chainOf } from './history.js';
 import { state } from './state.js';
 
 // Characters a fragment may hold as they are (RFC 3986 pchar), beyond encodeURIComponent's;
@@ -14,13 +19,18 @@ const encode = (value) =>
   );
 const number = (v) => Number(v.toPrecision(6));
 
-// Filter request ↔ "type;key=value;key=a,b,c".
-const LIST_KEYS = new Set(['frequencies', 'gains']);
-export function filterToText({ type, laplacian, mass, ...fields }) {
-  const parts = [type];
-  for (const [key, value] of Object.entries(fields))
-    parts.push(`${key}=${Array.isArray(value) ? value.join(',') : value}`);
-  return parts.join(';');
+// A request ↔ "type;key=value;key=a,b,c". A filter's Laplacian and mass are the link's own (L,
+// mass); an edit keeps its Laplacian.
+const LIST_KEYS = new Set(['frequencies', 'gains', 'anchors', 'handles', 'rois']);
+const fieldsToText = (type, fields) =>
+  [
+    type,
+    ...Object.entries(fields).map(
+      ([key, value]) => `${key}=${Array.isArray(value) ? value.join(',') : value}`,
+    ),
+  ].join(';');
+export function filterToText({ type, laplacian: _l, mass: _m, ...fields }) {
+  return fieldsToText(type, fields);
 }
 export function filterFromText(text) {
   if (text.startsWith('{')) return JSON.parse(text); // the earlier links
@@ -34,6 +44,25 @@ export function filterFromText(text) {
   return filter;
 }
 
+// A step of the operation stack as the link writes it: a filter as above; an edit its method,
+// Laplacian, iterations (ARAP), anchors, handles (vertex, x, y, z) and ROIs (centre, radius); the
+// stretch its axis, rate and Laplacian.
+export function stepToText(step) {
+  const r = step.request;
+  if (step.kind === 'filter') return filterToText(r);
+  if (step.kind === 'stretch')
+    return fieldsToText('stretch', { axis: r.axis, rate: r.rate, laplacian: r.laplacian });
+  const e = step.edit;
+  const fields = { method: r.method };
+  if (r.laplacian) fields.laplacian = r.laplacian;
+  if (r.iterations) fields.iterations = r.iterations;
+  fields.anchors = [...e.anchors].sort((a, b) => a - b);
+  fields.handles = [...e.handles].flatMap(([v, p]) => [v, ...p]);
+  fields.rois = [...e.rois].flatMap(([v, radius]) => [v, radius]);
+  if (e.handle !== null) fields.handle = e.handle;
+  return fieldsToText('edit', fields);
+}
+
 // The hash's text for the page as it is.
 export function hashText() {
   const fields = [];
@@ -43,7 +72,7 @@ export function hashText() {
   if (state.mass !== 'voronoi') add('mass', state.mass);
   add('panel', state.panel);
   if (state.eig.on) add('eig', state.eig.i);
-  if (state.filter) add('filter', filterToText(state.filter));
+  for (const step of chainOf(state.history.current)) add('step', stepToText(step));
   if (state.mesh && state.upAxis !== 'auto') add('up', state.upAxis);
   if (state.mesh) {
     const { position, target } = viewer.cameraPose();
@@ -65,14 +94,18 @@ viewer.controls.addEventListener('change', () => {
   cameraTimer = setTimeout(writeHash, 250);
 });
 
-// {mesh, laplacian, mass, panel, eig, filter, up, camera} from the hash (null where absent).
+// {mesh, laplacian, mass, panel, eig, steps, stepTexts, up, camera} from the hash (null where
+// absent; steps the requests stepToText wrote, [] for none, and stepTexts their text).
 export function readHash() {
   const params = new Map();
+  const stepTexts = [];
   for (const field of location.hash.slice(1).split('&')) {
     const at = field.indexOf('=');
     if (at <= 0) continue;
     try {
-      params.set(field.slice(0, at), decodeURIComponent(field.slice(at + 1)));
+      const [key, value] = [field.slice(0, at), decodeURIComponent(field.slice(at + 1))];
+      if (key === 'step') stepTexts.push(value);
+      else params.set(key, value);
     } catch {
       /* a malformed field is ignored */
     }
@@ -83,14 +116,16 @@ export function readHash() {
     mass: params.get('mass') ?? 'voronoi',
     panel: params.get('panel') ?? null,
     eig: params.has('eig') ? Number(params.get('eig')) : null,
-    filter: null,
+    steps: [],
+    stepTexts,
     up: params.get('up') ?? null,
     camera: null,
   };
+  if (!stepTexts.length && params.get('filter')) stepTexts.push(params.get('filter'));
   try {
-    if (params.get('filter')) restore.filter = filterFromText(params.get('filter'));
+    restore.steps = stepTexts.map(filterFromText).filter((step) => step.type);
   } catch {
-    /* ignore */
+    /* a malformed step: none is restored */
   }
   const cam = (params.get('cam') ?? '').split(';').map((v) => v.split(',').map(Number));
   if (cam.length === 2 && cam.every((v) => v.length === 3 && v.every(Number.isFinite)))
