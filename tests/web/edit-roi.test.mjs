@@ -12,6 +12,7 @@ import {
   assertNoProblems,
   apiOf,
   uploadWithSpectrum,
+  project,
 } from './browser.mjs';
 
 // spot_low_resolution.obj ten times larger.
@@ -106,7 +107,13 @@ test('ROI radius as a fraction of the mesh, anchors outside the ROI explained, h
     await page.keyboard.press('r');
     await page.locator('#panel-edit summary').click();
     await page.locator('#clear-edit').click();
-    await page.mouse.click(...centre);
+    // The shape shown stays the low-pass's (flattened by k = 3): pick its vertex nearest the
+    // camera.
+    s = await waitForState(page, (s) => s.handle === null && !s.busy, { what: 'cleared' });
+    const nearest = [...Array(s.vertexCount).keys()]
+      .map((v) => project(s.camera, s.positions.slice(3 * v, 3 * v + 3)))
+      .reduce((a, b) => (b.depth < a.depth ? b : a));
+    await page.mouse.click(nearest.x, nearest.y);
     s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0 && !s.busy, {
       what: 'a handle after the low-pass',
     });

@@ -1,7 +1,7 @@
 // The lapmesh page: loads the panels (each module registers its own controls), restores the
 // view the URL hash names and opens the first mesh. The modules, lowest first:
 //   dom, state (history), log, signals → services (api, viewer, plot, channels) → colors,
-//   url-hash → spectrum-panel → filters-panel → edit-panel (edit-drag) → view-controls →
+//   url-hash, steps → spectrum-panel → filters-panel → edit-panel (edit-drag) → view-controls →
 //   mesh-panel → main; test-hook only under the browser tests.
 import { state } from './state.js';
 import {
