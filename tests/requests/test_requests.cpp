@@ -2,6 +2,7 @@
 // same spec, the defaults both front ends share, and every range error naming its field.
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <variant>
@@ -419,6 +420,46 @@ TEST(Requests, EveryRangeErrorNamesItsFieldAndRange) {
   expect_errors(roi, {{"center", 1}}, "an ROI needs \"center\" and \"radius\"", "", "");
   expect_errors(roi, {{"center", 1}, {"radius", -1}},
                 "\"radius\" must be a finite number >= 0, got -1", "", "", small);
+}
+
+TEST(Requests, StartPositionsAreThreePerVertexFiniteAndTheSameAsJsonOrFloat32) {
+  const Limits two{.vertices = 2};
+  requests::JsonFields none(json::object());
+  EXPECT_FALSE(requests::parse_positions(none, two).has_value());
+  const json body = {{"positions", {1.5, -2, 3, 0.25, 5, -6}}};
+  requests::JsonFields fields(body);
+  const Eigen::MatrixX3d positions = *requests::parse_positions(fields, two);
+  ASSERT_EQ(positions.rows(), 2);
+  EXPECT_EQ(positions(0, 1), -2);
+  EXPECT_EQ(positions(1, 0), 0.25);
+  // The same values as little-endian float32 (exact in float32).
+  const float values[] = {1.5f, -2, 3, 0.25f, 5, -6};
+  const std::string bytes(reinterpret_cast<const char*>(values), sizeof values);
+  EXPECT_EQ(requests::positions_from_float32(bytes, two, "the part"), positions);
+  const auto throws = [](const std::function<void()>& parse, const std::string& message) {
+    try {
+      parse();
+      ADD_FAILURE() << "parsed: " << message;
+    } catch (const ParameterError& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  };
+  const auto refused = [&](const json& list, const std::string& message) {
+    const json bad = {{"positions", list}};
+    requests::JsonFields f(bad);
+    throws([&] { requests::parse_positions(f, two); }, message);
+  };
+  refused({1, 2, 3},
+          "\"positions\" must hold 3 numbers (x, y, z) for each of the mesh's 2 vertices, 6 in "
+          "all; got 3");
+  refused({1, 2, 3, 4, 5, 6, 7}, "\"positions\" has 7 items, more than the 6 it may have");
+  refused({1, 2, 3, 4, 5e300, 6}, "\"positions\": coordinate 1 of vertex 1 is 5e+300");
+  const float nan[] = {1, 2, 3, 4, std::numeric_limits<float>::quiet_NaN(), 6};
+  const std::string nan_bytes(reinterpret_cast<const char*>(nan), sizeof nan);
+  throws([&] { requests::positions_from_float32(nan_bytes, two, "the part"); },
+         "the part: coordinate 1 of vertex 1 is");
+  throws([&] { requests::positions_from_float32(bytes.substr(1), two, "the part"); },
+         "the part must be float32 values (4 bytes each), got 23 bytes");
 }
 
 TEST(Requests, WeldIsExactOffOrABoundedTolerance) {
