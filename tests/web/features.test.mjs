@@ -317,8 +317,16 @@ test("heat kernel: the t slider sends e^(−tλ) with t = 10^slider and the page
   assert.notDeepEqual(s.positions, originalPositions);
 });
 
+// Filters stack (each applies to the shape shown): a test of one filter starts from the
+// original, so that the API's filter of the stored mesh is what the page must hold.
+async function fromOriginal(page) {
+  await page.locator('#reset-original').click();
+  await waitForState(page, (s) => s.resultKind === 'original' && !s.busy, { what: 'the original' });
+}
+
 test("band gains: each band's slider sets the gains of its frequencies", async () => {
   const { page } = ctx;
+  await fromOriginal(page);
   // K = 30 in four bands: 0–6, 7–14, 15–21, 22–29.
   assert.deepEqual(await page.locator('#gains label').allTextContents(), [
     '0–6',
@@ -345,6 +353,7 @@ test("band gains: each band's slider sets the gains of its frequencies", async (
 
 test('band-reject typed in the text field: Apply and Enter send those frequencies; a bad index is refused', async () => {
   const { page } = ctx;
+  await fromOriginal(page);
   await page.locator('#reject-text').fill('9 2,5');
   await page.locator('#reject-apply').click();
   let s = await waitForState(page, (s) => !s.busy && s.appliedFilter?.type === 'bandreject', {
@@ -392,6 +401,7 @@ async function smooth(page, { type, weights, iterations, lambda, t }) {
 
 test("explicit smoothing: the page holds the API's answer for its parameters", async () => {
   const { page } = ctx;
+  await fromOriginal(page);
   const s = await smooth(page, {
     type: 'laplacian_explicit',
     weights: 'cotan',
@@ -405,6 +415,7 @@ test("explicit smoothing: the page holds the API's answer for its parameters", a
 
 test("implicit smoothing: the page holds the API's answer for its parameters", async () => {
   const { page } = ctx;
+  await fromOriginal(page);
   const s = await smooth(page, {
     type: 'laplacian_implicit',
     weights: 'uniform',
@@ -429,6 +440,7 @@ test("implicit smoothing: the page holds the API's answer for its parameters", a
 
 test("log: the filter request's line holds its status, the Server-Timing time and the total time", async () => {
   const { page } = ctx;
+  await fromOriginal(page);
   const timings = [];
   const listener = (r) => {
     if (r.url().endsWith('/filter')) timings.push(r.headers()['server-timing']);

@@ -41,16 +41,17 @@ export function submitFilter(filter) {
       addStep({ kind: 'filter', request: body, edit: null, positions, base }, { replace: same });
       writeHash();
     },
-    fail: (error) =>
-      showError(
-        `The ${filterName(body)} failed: ${
-          error.code === 'spectrum_required'
-            ? 'it needs the spectrum of this mesh — press Compute in the Spectrum panel, then try again'
-            : plain(error.message)
-        }`,
-      ),
+    fail: (error) => showError(filterFailure(body, error)),
   });
 }
+
+// What the banner says when a filter fails: in the page's words, with the next step.
+export const filterFailure = (body, error) =>
+  `The ${filterName(body)} failed: ${
+    error.code === 'spectrum_required'
+      ? 'it needs the spectrum of this mesh — press Compute in the Spectrum panel, then try again'
+      : plain(error.message)
+  }`;
 
 const filterName = (f) =>
   ({

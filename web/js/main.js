@@ -10,7 +10,7 @@ import {
   afterOperatorChange,
   updateSpectrumUi,
 } from './spectrum-panel.js';
-import './filters-panel.js';
+import { filterFailure } from './filters-panel.js';
 import { updateRoiLabel, updateEditInfo, editFromLink } from './edit-panel.js';
 import { stepPositions, showStep } from './steps.js';
 import { showError, plain } from './log.js';
@@ -33,9 +33,9 @@ const SPECTRAL = ['lowpass', 'bandreject', 'transfer', 'heat'];
 async function replaySteps(steps) {
   state.history.go(0);
   let base = state.history.current;
+  let step = null;
   try {
     for (const fields of steps) {
-      let step;
       if (fields.type === 'edit') {
         const { edit, request } = await editFromLink(fields);
         step = { kind: 'edit', request, edit, base };
@@ -63,7 +63,11 @@ async function replaySteps(steps) {
       base = step;
     }
   } catch (error) {
-    showError(`The link's steps could not all be made again: ${plain(error.message)}`);
+    showError(
+      step?.kind === 'filter'
+        ? filterFailure(step.request, error)
+        : `The link's edit could not be made again: ${plain(error.message)}`,
+    );
   }
   showStep();
 }
