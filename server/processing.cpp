@@ -182,12 +182,23 @@ EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limit
 
 EditResult edit_positions(Service& service, const std::string& id, const EditRequest& request) {
   const requests::EditSpec& spec = request.spec;
-  std::shared_ptr<const Mesh> mesh = service.mesh(id);
-  if (request.positions) {
-    auto moved = std::make_shared<Mesh>(*mesh);
-    moved->positions = *request.positions;
-    mesh = std::move(moved);
-  }
+  const std::shared_ptr<const Mesh> stored = service.mesh(id);
+  // The mesh with the start positions, made only when something reads its geometry (the stretch's
+  // extents, a new session): a drag's frames on a cached session copy nothing.
+  std::shared_ptr<const Mesh> moved;
+  const auto rest = [&]() -> const Mesh& {
+    if (!request.positions) return *stored;
+    if (!moved) {
+      auto copy = std::make_shared<Mesh>(*stored);
+      copy->positions = *request.positions;
+      moved = std::move(copy);
+    }
+    return *moved;
+  };
+  // Without the stretch the problem reads ids and targets only.
+  const auto problem_mesh = [&]() -> const Mesh& {
+    return spec.method == requests::EditMethod::stretch ? rest() : *stored;
+  };
   std::shared_ptr<const CachedRoi> ball;
   requests::EditProblem problem;
   if (spec.roi_ball) {
@@ -195,9 +206,9 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
     requests::EditSpec with_ids = spec;
     with_ids.roi_ball.reset();
     with_ids.roi = ball->roi.ids;
-    problem = requests::edit_problem(with_ids, *mesh);
+    problem = requests::edit_problem(with_ids, problem_mesh());
   } else {
-    problem = requests::edit_problem(spec, *mesh);
+    problem = requests::edit_problem(spec, problem_mesh());
   }
   EditRegion& region = problem.region;
   const Eigen::MatrixX3d& targets = problem.targets;
@@ -213,7 +224,7 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
   auto session = service.cache().get<requests::EditSession>(key);
   result.reused_factorization = session != nullptr;
   if (!session) {
-    session = std::make_shared<const requests::EditSession>(spec, *mesh, region);
+    session = std::make_shared<const requests::EditSession>(spec, rest(), region);
     // Charged what it holds, measured: an estimate from its free vertices alone (576 bytes
     // each) missed its copies sized by the whole mesh, and 325 one-vertex edits of a 134k mesh
     // held 1.5 GB under a 64 MB budget.
