@@ -98,13 +98,40 @@ requests::Limits request_limits(Service& service, const std::string& id) {
   return limits;
 }
 
+std::optional<Eigen::MatrixX3d> start_positions(requests::JsonFields& fields,
+                                                const requests::Limits& limits,
+                                                const std::string* float32_part) {
+  if (!float32_part) return requests::parse_positions(fields, limits);
+  if (fields.has("positions"))
+    throw ParameterError(
+        "the positions are given twice, as the form's \"positions\" part and in its "
+        "\"request\": send them once");
+  return requests::positions_from_float32(*float32_part, limits, "the form's \"positions\" part");
+}
+
+FilterRequest parse_filter_request(const nlohmann::json& body, const requests::Limits& limits,
+                                   const std::string* float32_part) {
+  requests::JsonFields fields(body);
+  fields.also_takes({"positions"});
+  FilterRequest request;
+  request.spec = requests::parse_filter(fields, limits);
+  request.positions = start_positions(fields, limits, float32_part);
+  return request;
+}
+
 Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
-                                  const requests::FilterSpec& spec) {
+                                  const FilterRequest& request) {
+  const requests::FilterSpec& spec = request.spec;
   auto mesh = service.mesh(id);
+  const Eigen::MatrixX3d& start = request.positions ? *request.positions : mesh->positions;
   const auto* spectral = std::get_if<requests::SpectralFilter>(&spec);
   if (!spectral)
     return within_work_limit(service, [&](const std::atomic<bool>* cancel) {
-      return requests::apply_smoothing(std::get<requests::Smoothing>(spec), *mesh, cancel);
+      const auto& smoothing = std::get<requests::Smoothing>(spec);
+      if (!request.positions) return requests::apply_smoothing(smoothing, *mesh, cancel);
+      Mesh moved = *mesh;
+      moved.positions = start;
+      return requests::apply_smoothing(smoothing, moved, cancel);
     });
   const std::string type = requests::type_name(spec);
   auto spectrum = service.spectrum(id, spectral->laplacian, spectral->mass);
@@ -116,8 +143,11 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                        " spectrum of this mesh: POST " + spectra_url +
                        " first, then retry when its job is done");
   try {
-    return requests::apply_spectral_filter(*spectral, spectrum->basis, spectrum->coefficients,
-                                           mesh->positions);
+    if (!request.positions)
+      return requests::apply_spectral_filter(*spectral, spectrum->basis, spectrum->coefficients,
+                                             mesh->positions);
+    return requests::apply_spectral_filter(*spectral, spectrum->basis,
+                                           spectral_coefficients(spectrum->basis, start), start);
   } catch (const requests::TooFewPairs& e) {  // a larger spectrum can be computed: state, not input
     throw ApiError(api_errors::spectrum_required,
                    "a " + type + " filter needs " + std::to_string(e.needed) + " eigenpairs but " +
@@ -126,11 +156,19 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
   }
 }
 
-EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits) {
+EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits,
+                               const std::string* float32_part) {
   requests::JsonFields fields(body);
-  fields.also_takes({"answer", "drag"});
+  fields.also_takes({"answer", "drag", "positions"});
   EditRequest request;
   request.spec = requests::parse_edit(fields, limits);
+  request.positions = start_positions(fields, limits, float32_part);
+  if (request.positions) {
+    const Eigen::MatrixX3d& p = *request.positions;
+    request.positions_digest =
+        content_id(std::string_view(reinterpret_cast<const char*>(p.data()),
+                                    sizeof(double) * static_cast<std::size_t>(p.size())));
+  }
   request.roi_answer = requests::choice(fields, "answer", "all", {"all", "roi"}, "an edit") == 1;
   if (const auto drag = fields.text("drag")) {
     if (drag->empty() || drag->size() > 64 ||
@@ -144,7 +182,23 @@ EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limit
 
 EditResult edit_positions(Service& service, const std::string& id, const EditRequest& request) {
   const requests::EditSpec& spec = request.spec;
-  auto mesh = service.mesh(id);
+  const std::shared_ptr<const Mesh> stored = service.mesh(id);
+  // The mesh with the start positions, made only when something reads its geometry (the stretch's
+  // extents, a new session): a drag's frames on a cached session copy nothing.
+  std::shared_ptr<const Mesh> moved;
+  const auto rest = [&]() -> const Mesh& {
+    if (!request.positions) return *stored;
+    if (!moved) {
+      auto copy = std::make_shared<Mesh>(*stored);
+      copy->positions = *request.positions;
+      moved = std::move(copy);
+    }
+    return *moved;
+  };
+  // Without the stretch the problem reads ids and targets only.
+  const auto problem_mesh = [&]() -> const Mesh& {
+    return spec.method == requests::EditMethod::stretch ? rest() : *stored;
+  };
   std::shared_ptr<const CachedRoi> ball;
   requests::EditProblem problem;
   if (spec.roi_ball) {
@@ -152,9 +206,9 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
     requests::EditSpec with_ids = spec;
     with_ids.roi_ball.reset();
     with_ids.roi = ball->roi.ids;
-    problem = requests::edit_problem(with_ids, *mesh);
+    problem = requests::edit_problem(with_ids, problem_mesh());
   } else {
-    problem = requests::edit_problem(spec, *mesh);
+    problem = requests::edit_problem(spec, problem_mesh());
   }
   EditRegion& region = problem.region;
   const Eigen::MatrixX3d& targets = problem.targets;
@@ -162,12 +216,15 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
   EditResult result;
   result.roi = roi.ids;
   const bool arap = spec.method == requests::EditMethod::arap;
-  const std::string key = keys::edit_session(id, arap ? "arap" : to_string(spec.laplacian),
-                                             roi.digest, region.anchors, region.handles);
+  // Another rest shape is another system: its digest joins the ROI's in the key.
+  const std::string key = keys::edit_session(
+      id, arap ? "arap" : to_string(spec.laplacian),
+      request.positions ? roi.digest + "/" + request.positions_digest : roi.digest, region.anchors,
+      region.handles);
   auto session = service.cache().get<requests::EditSession>(key);
   result.reused_factorization = session != nullptr;
   if (!session) {
-    session = std::make_shared<const requests::EditSession>(spec, *mesh, region);
+    session = std::make_shared<const requests::EditSession>(spec, rest(), region);
     // Charged what it holds, measured: an estimate from its free vertices alone (576 bytes
     // each) missed its copies sized by the whole mesh, and 325 one-vertex edits of a 134k mesh
     // held 1.5 GB under a 64 MB budget.
