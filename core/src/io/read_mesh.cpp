@@ -1,7 +1,6 @@
 #include "lapmesh/io/read_mesh.h"
 
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -102,48 +101,13 @@ std::string read_file_bytes(const std::string& path) {
   return std::move(buffer).str();
 }
 
-namespace {
-
-// A regular file's bytes mapped read-only: no copy, and the pages are read in as the parser
-// reaches them. Empty when the file cannot be mapped (the caller then reads it).
-class MappedFile {
- public:
-  explicit MappedFile(const std::string& path) {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return;
-    struct stat info;
-    if (::fstat(fd, &info) == 0 && S_ISREG(info.st_mode) && info.st_size > 0) {
-      void* data = ::mmap(nullptr, static_cast<std::size_t>(info.st_size), PROT_READ,
-                          MAP_PRIVATE | MAP_POPULATE, fd, 0);
-      if (data != MAP_FAILED) {
-        data_ = static_cast<const char*>(data);
-        size_ = static_cast<std::size_t>(info.st_size);
-      }
-    }
-    ::close(fd);
-  }
-  ~MappedFile() {
-    if (data_) ::munmap(const_cast<char*>(data_), size_);
-  }
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-
-  bool mapped() const { return data_ != nullptr; }
-  std::string_view bytes() const { return {data_, size_}; }
-
- private:
-  const char* data_ = nullptr;
-  std::size_t size_ = 0;
-};
-
-}  // namespace
-
+// The file is read, not mapped: a mapped file that another process cuts short while it is parsed
+// kills the reader with SIGBUS (a CLI run, a Python notebook), where a read either has the bytes
+// or reports the error.
 Mesh read_mesh_file(const std::string& path) {
-  const MappedFile mapped(path);
-  std::string read;
-  if (!mapped.mapped()) read = read_file_bytes(path);
+  const std::string bytes = read_file_bytes(path);
   try {
-    return read_mesh(mapped.mapped() ? mapped.bytes() : std::string_view(read), path);
+    return read_mesh(bytes, path);
   } catch (const InputError& e) {
     throw InputError(path + ": " + e.what());
   }
