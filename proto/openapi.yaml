@@ -165,7 +165,8 @@ paths:
       description: >-
         For a glTF/GLB upload with materials, TEXCOORD_n or COLOR_n, the upload's own vertex layout
         (every split copy at its welded vertex's position) with its attributes, materials and images,
-        and _WELDED_ID (float) naming each vertex's welded id; Draco answers are the welded mesh alone.
+        and _WELDED_ID (float) naming each vertex's welded id; with draco=1 that layout is
+        Draco-compressed (POSITION, NORMAL, TEXCOORD_n, COLOR_n) and _WELDED_ID stays uncompressed.
       responses:
         "200":
           description: GLB.
@@ -181,6 +182,9 @@ paths:
       - $ref: "#/components/parameters/MeshId"
     get:
       summary: The cleaned mesh as Wavefront OBJ.
+      description: >-
+        With the upload's texture coordinates as vt where it had them: an OBJ's vt indices, or a
+        glTF/GLB's TEXCOORD_0 per corner with v flipped (OBJ's v = 1 - glTF's v).
       responses:
         "200":
           description: OBJ text.

@@ -3,6 +3,8 @@
 // position; an OBJ keeps its vt indices.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -106,6 +108,104 @@ TEST(Layout, TexturedGlbKeepsUvsMaterialImageAndSplitCopiesMoveTogether) {
   other.input_vertex_ids.resize(0);
   EXPECT_EQ(layout_vertex_ids(other).size(), 0);
   EXPECT_FALSE(split(write_mesh(other, MeshFormat::glb)).json.contains("materials"));
+}
+
+// The largest extent of a primitive's texture coordinates over both axes: Draco quantises
+// them on one grid of 2^12 - 1 steps of that extent (kDracoTexcoordBits, formats.md).
+float uv_extent(const std::vector<float>& uv) {
+  float extent = 0;
+  for (int k = 0; k < 2; ++k) {
+    float lo = uv[k], hi = uv[k];
+    for (size_t i = k; i < uv.size(); i += 2) lo = std::min(lo, uv[i]), hi = std::max(hi, uv[i]);
+    extent = std::max(extent, hi - lo);
+  }
+  return extent;
+}
+
+TEST(Layout, DracoGlbKeepsUvsMaterialImageBothWays) {
+  const std::string input = read_file_bytes(kTextured);
+  const Mesh welded = clean_mesh(read_mesh(input, "in.glb"));
+  Mesh moved = welded;
+  for (int v = 0; v < moved.vertex_count(); ++v) moved.positions.row(v) *= 1.5 + 0.01 * v;
+  WriteOptions draco;
+  draco.draco = true;
+  const std::string output = write_mesh(moved, MeshFormat::glb, draco);
+
+  // The layout, compressed: material, image and the welded ids (uncompressed) as without Draco.
+  const Glb in = split(input), out = split(output);
+  ASSERT_EQ(out.json["meshes"][0]["primitives"].size(), 1u);
+  const auto& primitive = out.json["meshes"][0]["primitives"][0];
+  const auto& compressed = primitive["extensions"]["KHR_draco_mesh_compression"]["attributes"];
+  for (const char* name : {"POSITION", "NORMAL", "TEXCOORD_0"})
+    EXPECT_TRUE(compressed.contains(name)) << name << ": " << compressed;
+  EXPECT_FALSE(compressed.contains("_WELDED_ID"));
+  EXPECT_FALSE(out.json["accessors"][primitive["attributes"]["TEXCOORD_0"].get<int>()].contains(
+      "bufferView"));
+  EXPECT_EQ(primitive["material"], 0);
+  EXPECT_EQ(out.json["materials"][0]["name"], "checker");
+  EXPECT_EQ(image_bytes(out), image_bytes(in));
+  const std::vector<float> ids = floats_of(out, primitive["attributes"]["_WELDED_ID"]);
+  ASSERT_EQ(ids.size(), 240u);
+  for (int v = 0; v < 240; ++v) EXPECT_EQ(ids[v], static_cast<float>(welded.input_vertex_ids[v]));
+  test::TempDir dir;
+  std::ofstream(dir / "draco.glb", std::ios::binary) << output;
+  const auto result = test::validate_gltf(dir / "draco.glb");
+  EXPECT_EQ(result.status, 0) << result.output;
+  EXPECT_TRUE(test::contains(result.output, "0 errors, 0 warnings")) << result.output;
+
+  // Read back, the Draco GLB keeps its UVs in its layout: each within half a quantisation step
+  // of the input's, in the input's vertex order; the positions within half of theirs.
+  const Mesh raw = read_mesh(output, "draco.glb");
+  ASSERT_EQ(raw.vertex_count(), 240);
+  ASSERT_TRUE(raw.layout);
+  const Mesh back = clean_mesh(raw);
+  ASSERT_EQ(back.vertex_count(), 42);
+  EXPECT_EQ(back.triangles, welded.triangles);
+  const double position_step = moved.positions.maxCoeff() - moved.positions.minCoeff();
+  EXPECT_LT((back.positions - moved.positions).cwiseAbs().maxCoeff(),
+            0.5 * position_step / ((1 << draco.position_bits) - 1) + 1e-6);
+  const Glb again = split(write_mesh(back, MeshFormat::glb));
+  const auto& uncompressed = again.json["meshes"][0]["primitives"][0];
+  EXPECT_EQ(uncompressed["material"], 0);
+  EXPECT_EQ(image_bytes(again), image_bytes(in));
+  const std::vector<float> uv =
+      floats_of(in, in.json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"]);
+  const std::vector<float> uv_back = floats_of(again, uncompressed["attributes"]["TEXCOORD_0"]);
+  ASSERT_EQ(uv_back.size(), uv.size());
+  const float bound = 0.5f * uv_extent(uv) / ((1 << 12) - 1) + 1e-7f;
+  float worst = 0;
+  for (size_t i = 0; i < uv.size(); ++i) worst = std::max(worst, std::abs(uv_back[i] - uv[i]));
+  EXPECT_LE(worst, bound);
+  EXPECT_GT(worst, 0.0f);  // quantised indeed: the values came through Draco
+}
+
+TEST(Layout, GltfUvsBecomeObjVtAndReadBackTheSame) {
+  const std::string input = read_file_bytes(kTextured);
+  const Mesh raw = read_mesh(input, "in.glb");
+  const Mesh welded = clean_mesh(raw);
+  Mesh moved = welded;
+  moved.positions *= 2.0;
+  const std::string obj = write_mesh(moved, MeshFormat::obj);
+  EXPECT_TRUE(test::contains(obj, "\nvt ")) << obj.substr(0, 2000);
+
+  // The OBJ read back: the welded mesh at its new positions, and per corner the input's UV with
+  // v flipped (OBJ's v = 1 - glTF's v).
+  const Mesh back = read_mesh(obj, "out.obj");
+  EXPECT_EQ(back.positions, moved.positions);
+  EXPECT_EQ(back.triangles, welded.triangles);
+  ASSERT_TRUE(back.layout);
+  const SourceLayout& layout = *back.layout;
+  ASSERT_EQ(layout.corner_texcoords.rows(), raw.face_count());
+  const Glb in = split(input);
+  const std::vector<float> uv =
+      floats_of(in, in.json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"]);
+  for (int f = 0; f < raw.face_count(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int corner = raw.triangles(f, k), vt = layout.corner_texcoords(f, k);
+      ASSERT_GE(vt, 0);
+      EXPECT_EQ(static_cast<float>(layout.texcoords(vt, 0)), uv[2 * corner]) << f;
+      EXPECT_EQ(static_cast<float>(1.0 - layout.texcoords(vt, 1)), uv[2 * corner + 1]) << f;
+    }
 }
 
 TEST(Layout, PlainGeometryHasNoLayout) {

@@ -209,6 +209,40 @@ test('a textured GLB keeps its layout, UVs, material and image: mesh.glb and fil
         ),
       );
   }
+
+  // Draco: the same layout compressed, _WELDED_ID beside it uncompressed. Decoded by the C++
+  // reader and written as OBJ (lapmesh convert), vt per layout vertex in order with v flipped,
+  // each UV lies within half of Draco's 12-bit step over the UVs' extent.
+  const drc = await fetchGlb(`/api/meshes/${textured.id}/mesh.glb?draco=1`);
+  const report = await validateGlb(drc);
+  assert.equal(report.issues.numErrors, 0, JSON.stringify(report.issues.messages));
+  assert.equal(report.issues.numWarnings, 0, JSON.stringify(report.issues.messages));
+  const gltf = gltfJson(drc);
+  const primitive = gltf.meshes[0].primitives[0];
+  assert.equal(primitive.material, 0);
+  assert.ok('TEXCOORD_0' in primitive.extensions.KHR_draco_mesh_compression.attributes);
+  assert.equal(accessorFloats(drc, gltf, primitive.attributes._WELDED_ID).length, 240);
+  const glb = path.join(scratch, 'textured-draco.glb');
+  const obj = path.join(scratch, 'textured-draco.obj');
+  fs.writeFileSync(glb, drc);
+  execFileSync(binary, ['convert', glb, obj]);
+  const vt = fs
+    .readFileSync(obj, 'utf8')
+    .split('\n')
+    .filter((l) => l.startsWith('vt '))
+    .map((l) => l.split(' ').slice(1).map(Number));
+  assert.equal(vt.length, 240);
+  const extent = Math.max(
+    ...[0, 1].map((k) => {
+      const values = sourceUv.filter((_, i) => i % 2 === k);
+      return Math.max(...values) - Math.min(...values);
+    }),
+  );
+  const bound = (0.5 * extent) / 4095 + 1e-6;
+  vt.forEach(([u, v], i) => {
+    assert.ok(Math.abs(u - sourceUv[2 * i]) <= bound, `u of vertex ${i}`);
+    assert.ok(Math.abs(1 - v - sourceUv[2 * i + 1]) <= bound, `v of vertex ${i}`);
+  });
 });
 
 test('an OBJ with vt keeps its vt indices in mesh.obj; a textured GLB with a dangling texture is a 400', async () => {

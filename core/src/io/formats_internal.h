@@ -3,14 +3,22 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <vector>
 
+#include "lapmesh/io/layout.h"
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/mesh.h"
 
 namespace lapmesh::io {
 
 Mesh read_obj(std::string_view bytes);
+// With the mesh's layout (lapmesh/io/layout.h): an OBJ's vt, or a glTF's TEXCOORD_0, per corner.
 std::string write_obj(const Mesh& mesh);
+// A glTF layout (SourceLayout::glb) as an OBJ's: TEXCOORD_0 of every layout vertex as vt, v
+// flipped (glTF's texture origin is its top-left corner, OBJ's its bottom-left), the layout's
+// triangles as corners and each corner's vt (-1 in a primitive without TEXCOORD_0). No vt (0
+// rows) when the layout has none or its primitives do not cover its vertices.
+SourceLayout gltf_layout_as_obj(const SourceLayout& layout);
 
 Mesh read_off(std::string_view bytes);
 // The face count of an OFF header; throws InputError where read_off would.
@@ -38,10 +46,26 @@ struct DracoAttributeIds {
   int normal = -1;
   int color = -1;
 };
-// Encodes positions, the given normals (if n rows) and colours (if present), keeping vertex and
-// face order. Throws ParameterError for bad quantisation.
+// A glTF attribute besides position and normal (TEXCOORD_n, COLOR_n): its glTF name, its Draco
+// unique id (in a Draco payload; -1 elsewhere), `components` float values per vertex.
+struct VertexAttribute {
+  std::string name;
+  int id = -1;
+  int components = 0;
+  std::vector<float> values;
+};
+// Draco's quantisation of texture coordinates: a decoded coordinate is within half of
+// 1 / (2^bits - 1) of the largest extent of its primitive's coordinates (both axes share one
+// step).
+inline constexpr int kDracoTexcoordBits = 12;
+// Encodes positions, the given normals (if n rows), colours (if present) and `attributes` (their
+// ids are set), keeping vertex and face order. Throws ParameterError for bad quantisation.
 std::string encode_draco(const Mesh& mesh, const Eigen::MatrixX3d& normals, int position_bits,
-                         DracoAttributeIds* ids);
-Mesh decode_draco(std::string_view bytes, const DracoAttributeIds& ids = {});
+                         DracoAttributeIds* ids,
+                         std::vector<VertexAttribute>* attributes = nullptr);
+// Decodes a Draco mesh; `attributes` (by name and id) get their components and values. Throws
+// InputError for bytes it cannot decode or an attribute id it does not hold.
+Mesh decode_draco(std::string_view bytes, const DracoAttributeIds& ids = {},
+                  std::vector<VertexAttribute>* attributes = nullptr);
 
 }  // namespace lapmesh::io

@@ -9,6 +9,7 @@
 #include <utility>
 #include <vector>
 
+#include "io/formats_internal.h"
 #include "lapmesh/error.h"
 
 namespace lapmesh::io {
@@ -19,6 +20,12 @@ inline constexpr const char* kDracoExtension = "KHR_draco_mesh_compression";
 // KHR_draco_mesh_compression primitives are written (the indices come from the Draco payload).
 // Returns the bytes with such primitives' "indices" dropped: the input itself when nothing changes.
 std::string without_draco_indices(std::string_view bytes, bool binary);
+
+// Compresses every primitive of model (uint32 indices, float attributes) with Draco:
+// POSITION (position_bits), NORMAL, TEXCOORD_n and COLOR_n go into the extension's payload, other
+// attributes stay as they are (uncompressed, as the extension allows), and buffer 0 keeps only
+// the bufferViews still referred to.
+void compress_with_draco(tinygltf::Model& model, int position_bits);
 
 // Parses glTF (binary = false) or GLB bytes into model without opening any file and without
 // decoding images: each image's encoded bytes are returned in images (by image index; empty for
@@ -46,7 +53,7 @@ double accessor_component(const AccessorView& view, size_t element, int k);
 
 // One triangle primitive as read: its material, its vertices [base, base + vertex_count) and
 // triangles (index_count ints of the mesh's triangles from first_index), its TEXCOORD_n and
-// COLOR_n accessors.
+// COLOR_n accessors, or for a Draco primitive their decoded values.
 struct LayoutPrimitive {
   int material;
   int base;
@@ -54,6 +61,7 @@ struct LayoutPrimitive {
   size_t first_index;
   size_t index_count;
   std::vector<std::pair<std::string, int>> attributes;
+  std::vector<VertexAttribute> decoded;
 };
 
 // The input's layout (lapmesh/io/layout.h) as one GLB: model's materials, textures, samplers and

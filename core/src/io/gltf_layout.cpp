@@ -63,15 +63,18 @@ class LayoutWriter {
       primitive.attributes["POSITION"] = glb.add_accessor(
           glb.add_view(positions.data(), positions.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
           TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n, min, max);
-      for (const auto& [name, accessor] : kept.attributes) {
-        int components = 0;
-        const std::vector<float> values = attribute_values(kept, name, accessor, components);
-        primitive.attributes[name] = glb.add_accessor(
+      std::vector<VertexAttribute> attributes = kept.decoded;
+      for (const auto& [name, accessor] : kept.attributes)
+        attributes.push_back(attribute_values(name, accessor));
+      for (VertexAttribute& attribute : attributes) {
+        check_values(kept, attribute);
+        const std::vector<float>& values = attribute.values;
+        primitive.attributes[attribute.name] = glb.add_accessor(
             glb.add_view(values.data(), values.size() * 4, TINYGLTF_TARGET_ARRAY_BUFFER),
             TINYGLTF_COMPONENT_TYPE_FLOAT,
-            components == 2   ? TINYGLTF_TYPE_VEC2
-            : components == 3 ? TINYGLTF_TYPE_VEC3
-                              : TINYGLTF_TYPE_VEC4,
+            attribute.components == 2   ? TINYGLTF_TYPE_VEC2
+            : attribute.components == 3 ? TINYGLTF_TYPE_VEC3
+                                        : TINYGLTF_TYPE_VEC4,
             n);
       }
       std::vector<uint32_t> indices(kept.index_count);
@@ -87,25 +90,32 @@ class LayoutWriter {
   }
 
  private:
-  // An attribute of a layout primitive as float32 values (components per vertex), checked.
-  std::vector<float> attribute_values(const LayoutPrimitive& primitive, const std::string& name,
-                                      int accessor, int& components) const {
+  // An attribute's accessor as float32 values.
+  VertexAttribute attribute_values(const std::string& name, int accessor) const {
     const AccessorView view = accessor_view(model_, accessor, name.c_str(), what_);
-    const bool color = name.rfind("COLOR_", 0) == 0;
-    if (view.count != static_cast<size_t>(primitive.vertex_count) ||
-        (color ? view.components != 3 && view.components != 4 : view.components != 2))
-      fail(name + " must be " + (color ? "VEC3 or VEC4" : "VEC2") + " with one entry per vertex");
-    components = view.components;
-    std::vector<float> values(view.count * static_cast<size_t>(components));
+    VertexAttribute out{name, -1, view.components, {}};
+    out.values.resize(view.count * static_cast<size_t>(view.components));
     for (size_t v = 0; v < view.count; ++v)
-      for (int k = 0; k < components; ++k) {
-        double value = accessor_component(view, v, k);
-        if (!std::isfinite(value))
-          fail(name + " has a non-finite value at vertex " + std::to_string(v));
-        if (color) value = std::clamp(value, 0.0, 1.0);
-        values[v * components + k] = static_cast<float>(value);
-      }
-    return values;
+      for (int k = 0; k < view.components; ++k)
+        out.values[v * view.components + k] = static_cast<float>(accessor_component(view, v, k));
+    return out;
+  }
+
+  // An attribute of a layout primitive checked (VEC2 texture coordinates, VEC3 or VEC4 colours,
+  // one per vertex, finite), colours clamped to [0, 1].
+  void check_values(const LayoutPrimitive& primitive, VertexAttribute& attribute) const {
+    const std::string& name = attribute.name;
+    const bool color = name.rfind("COLOR_", 0) == 0;
+    const int components = attribute.components;
+    if (attribute.values.size() != static_cast<size_t>(primitive.vertex_count) * components ||
+        (color ? components != 3 && components != 4 : components != 2))
+      fail(name + " must be " + (color ? "VEC3 or VEC4" : "VEC2") + " with one entry per vertex");
+    for (size_t i = 0; i < attribute.values.size(); ++i) {
+      float& value = attribute.values[i];
+      if (!std::isfinite(value))
+        fail(name + " has a non-finite value at vertex " + std::to_string(i / components));
+      if (color) value = std::clamp(value, 0.0f, 1.0f);
+    }
   }
 
   void check_index(int index, size_t count, const std::string& what) const {

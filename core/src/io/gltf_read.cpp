@@ -182,9 +182,10 @@ class GltfReader {
 
     Mesh part;
     std::vector<uint64_t> indices;
+    std::vector<VertexAttribute> decoded;  // a Draco primitive's TEXCOORD_n and COLOR_n
     auto draco = primitive.extensions.find(kDracoExtension);
     if (draco != primitive.extensions.end()) {
-      part = draco_part(draco->second);
+      part = draco_part(draco->second, decoded);
       indices.reserve(static_cast<size_t>(part.triangles.size()));
       for (int f = 0; f < part.face_count(); ++f)
         for (int k = 0; k < 3; ++k) indices.push_back(static_cast<uint64_t>(part.triangles(f, k)));
@@ -277,16 +278,24 @@ class GltfReader {
                          static_cast<int>(vertex_count),
                          first_index,
                          triangles_.size() - first_index,
-                         {}};
-    if (draco == primitive.extensions.end())
-      for (const auto& [name, accessor] : primitive.attributes)
-        if (name.rfind("TEXCOORD_", 0) == 0 || name.rfind("COLOR_", 0) == 0)
-          kept.attributes.emplace_back(name, accessor);
-    if (kept.material >= 0 || !kept.attributes.empty()) worth_a_layout_ = true;
+                         {},
+                         std::move(decoded)};
+    // A Draco primitive's attributes that its payload does not hold are stored as usual.
+    auto in_payload = [&](const std::string& name) {
+      return std::any_of(kept.decoded.begin(), kept.decoded.end(),
+                         [&](const VertexAttribute& a) { return a.name == name; });
+    };
+    for (const auto& [name, accessor] : primitive.attributes)
+      if ((name.rfind("TEXCOORD_", 0) == 0 || name.rfind("COLOR_", 0) == 0) && !in_payload(name))
+        kept.attributes.emplace_back(name, accessor);
+    if (kept.material >= 0 || !kept.attributes.empty() || !kept.decoded.empty())
+      worth_a_layout_ = true;
     layout_.push_back(std::move(kept));
   }
 
-  Mesh draco_part(const tinygltf::Value& extension) const {
+  // The primitive's geometry from its Draco payload, and in `decoded` the TEXCOORD_n and
+  // COLOR_n the extension names.
+  Mesh draco_part(const tinygltf::Value& extension, std::vector<VertexAttribute>& decoded) const {
     if (!extension.IsObject() || !extension.Has("bufferView") ||
         !extension.Get("bufferView").IsInt())
       fail(std::string(kDracoExtension) + " without a bufferView");
@@ -310,11 +319,18 @@ class GltfReader {
     ids.normal = id_of("NORMAL");
     ids.color = id_of("COLOR_0");
     if (ids.position < 0) fail(std::string(kDracoExtension) + " has no POSITION attribute");
+    if (attributes.IsObject())
+      for (const std::string& name : attributes.Keys())
+        if (name.rfind("TEXCOORD_", 0) == 0 || name.rfind("COLOR_", 0) == 0) {
+          if (id_of(name.c_str()) < 0)
+            fail(std::string(kDracoExtension) + " attribute " + name + " has no valid id");
+          decoded.push_back({name, id_of(name.c_str()), 0, {}});
+        }
     try {
       Mesh part = decode_draco(
           std::string_view(reinterpret_cast<const char*>(buffer.data()) + view.byteOffset,
                            view.byteLength),
-          ids);
+          ids, &decoded);
       if (ids.color < 0) part.colors.resize(0, 3);
       return part;
     } catch (const InputError& e) {

@@ -37,8 +37,10 @@ Eigen::MatrixX3d normals_to_write(const Mesh& mesh) {
 // vertex (ids: layout vertex -> mesh vertex, -1 keeps the position as read), normals recomputed
 // from the layout's own triangles (so flat-shaded input stays flat-shaded), and _WELDED_ID: the
 // mesh vertex of every layout vertex as a float scalar (exact below 2^24), which a viewer
-// needs to put per-vertex results (float32 per mesh vertex) onto the vertices it draws.
-std::string write_glb_in_layout(const Mesh& mesh, const Eigen::VectorXi& ids) {
+// needs to put per-vertex results (float32 per mesh vertex) onto the vertices it draws. With
+// options.draco, every primitive but _WELDED_ID is then Draco-compressed (compress_with_draco).
+std::string write_glb_in_layout(const Mesh& mesh, const Eigen::VectorXi& ids,
+                                const WriteOptions& options) {
   tinygltf::Model model;
   std::vector<std::string> images;
   load_gltf_model(mesh.layout->glb, true, "layout", model, images);
@@ -82,6 +84,7 @@ std::string write_glb_in_layout(const Mesh& mesh, const Eigen::VectorXi& ids) {
         TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, static_cast<size_t>(n));
     base += n;
   }
+  if (options.draco) compress_with_draco(model, options.position_bits);
   model.buffers[0].data.resize((model.buffers[0].data.size() + 3) / 4 * 4, 0);
   return write_model(model);
 }
@@ -96,9 +99,9 @@ std::string write_glb(const Mesh& mesh, const WriteOptions& options) {
       if (!(std::abs(mesh.positions(v, k)) <= FLT_MAX))
         throw ParameterError("GLB: vertex " + std::to_string(v) + " has coordinate " +
                              std::to_string(mesh.positions(v, k)) + " outside float32's range");
-  if (mesh.layout && !mesh.layout->glb.empty() && !options.draco) {
+  if (mesh.layout && !mesh.layout->glb.empty()) {
     const Eigen::VectorXi ids = layout_vertex_ids(mesh);
-    if (ids.size() > 0) return write_glb_in_layout(mesh, ids);
+    if (ids.size() > 0) return write_glb_in_layout(mesh, ids, options);
   }
   const Eigen::MatrixX3d normals = normals_to_write(mesh);
   const bool colored = mesh.colors.rows() == mesh.vertex_count();

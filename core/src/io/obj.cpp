@@ -182,9 +182,12 @@ std::string write_obj(const Mesh& mesh) {
                                   mesh.positions(v, 0), mesh.positions(v, 1), mesh.positions(v, 2));
     out.append(buffer, static_cast<size_t>(len));
   }
-  const Eigen::VectorXi ids = mesh.layout && mesh.layout->texcoords.rows() > 0
-                                  ? layout_vertex_ids(mesh)
-                                  : Eigen::VectorXi();
+  // An OBJ layout as read; a glTF layout's TEXCOORD_0 as vt (gltf_layout_as_obj).
+  Eigen::VectorXi ids = mesh.layout ? layout_vertex_ids(mesh) : Eigen::VectorXi();
+  SourceLayout from_gltf;
+  const SourceLayout* layout = mesh.layout.get();
+  if (ids.size() > 0 && !layout->glb.empty()) layout = &(from_gltf = gltf_layout_as_obj(*layout));
+  if (ids.size() > 0 && layout->texcoords.rows() == 0) ids.resize(0);
   if (ids.size() == 0) {
     for (int f = 0; f < mesh.face_count(); ++f) {
       int len = std::snprintf(buffer, sizeof buffer, "f %d %d %d\n", mesh.triangles(f, 0) + 1,
@@ -195,19 +198,18 @@ std::string write_obj(const Mesh& mesh) {
   }
   // The input's vt and its faces' corners, on the mesh's vertices: a face that welding or
   // cleaning collapsed is left out, as the mesh leaves it out.
-  const SourceLayout& layout = *mesh.layout;
-  for (Eigen::Index t = 0; t < layout.texcoords.rows(); ++t) {
-    int len = std::snprintf(buffer, sizeof buffer, "vt %.17g %.17g\n", layout.texcoords(t, 0),
-                            layout.texcoords(t, 1));
+  for (Eigen::Index t = 0; t < layout->texcoords.rows(); ++t) {
+    int len = std::snprintf(buffer, sizeof buffer, "vt %.17g %.17g\n", layout->texcoords(t, 0),
+                            layout->texcoords(t, 1));
     out.append(buffer, static_cast<size_t>(len));
   }
-  for (Eigen::Index f = 0; f < layout.corners.rows(); ++f) {
+  for (Eigen::Index f = 0; f < layout->corners.rows(); ++f) {
     int v[3];
-    for (int k = 0; k < 3; ++k) v[k] = ids[layout.corners(f, k)];
+    for (int k = 0; k < 3; ++k) v[k] = ids[layout->corners(f, k)];
     if (v[0] < 0 || v[1] < 0 || v[2] < 0 || v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) continue;
     out += 'f';
     for (int k = 0; k < 3; ++k) {
-      const int t = layout.corner_texcoords(f, k);
+      const int t = layout->corner_texcoords(f, k);
       int len = t >= 0 ? std::snprintf(buffer, sizeof buffer, " %d/%d", v[k] + 1, t + 1)
                        : std::snprintf(buffer, sizeof buffer, " %d", v[k] + 1);
       out.append(buffer, static_cast<size_t>(len));
