@@ -149,6 +149,29 @@ TEST(Weld, FacesMadeDegenerateAreDroppedAndCounted) {
   EXPECT_EQ(off.face_count(), 2);
 }
 
+// The exact weld's table is sized for a surface (about half as many positions as triangles) and
+// doubles when there are more: a soup of 1,000 separate triangles (3,000 positions for 2,000
+// faces), every triangle written twice, and grid points (coordinates that differ only in their
+// top bits) all weld to their first copy.
+TEST(Weld, ExactWeldOfMorePositionsThanASurfaceHas) {
+  const int triangles = 1000, copies = 2, n = 3 * triangles * copies;
+  Mesh mesh;
+  mesh.positions.resize(n, 3);
+  mesh.triangles.resize(triangles * copies, 3);
+  for (int c = 0; c < copies; ++c)
+    for (int t = 0; t < triangles; ++t)
+      for (int k = 0; k < 3; ++k) {
+        const int v = 3 * triangles * c + 3 * t + k;
+        mesh.positions.row(v) << 4 * (t % 10) + (k == 1), 4 * ((t / 10) % 10) + (k == 2),
+            4 * (t / 100);
+        mesh.triangles(triangles * c + t, k) = v;
+      }
+  const Eigen::VectorXi target = weld_targets(mesh, {});
+  for (int v = 0; v < n; ++v) ASSERT_EQ(target[v], v % (3 * triangles)) << v;
+  const Mesh out = clean_mesh(mesh);
+  EXPECT_EQ(out.vertex_count(), 3 * triangles);
+}
+
 // The grid hash against every pair: groups of near points, chained transitively, each mapped to
 // its lowest id.
 TEST(Weld, ToleranceEqualsTheBruteForceUnionOfNearPairs) {

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "lapmesh/error.h"
+#include "platform/memory.h"
 
 namespace lapmesh {
 namespace {
@@ -36,34 +37,70 @@ std::vector<char> used_vertices(const Mesh& mesh) {
   return used;
 }
 
+// One finaliser over the coordinates' bits rotated apart: where coordinates vary only in their
+// top bits (small integers, a grid), the three ranges land on different bits and stay distinct,
+// at a third of the multiplications of one finaliser per coordinate. Collisions cost a probe,
+// never a wrong weld: positions are compared.
+inline uint64_t position_hash(const double* x, const double* y, const double* z, Eigen::Index v) {
+  return mix(bits(x[v]) ^ std::rotl(bits(y[v]), 21) ^ std::rotl(bits(z[v]), 42));
+}
+
 // Open addressing on a power-of-two table of (hash tag, vertex) slots, at most half full: about
 // one probe per vertex, and positions compared only when the tags agree (a weld, or one in 2^32
 // collisions). std::unordered_map's node per entry would cost several times the reading of a
-// binary mesh.
+// binary mesh. The table holds distinct positions only: it is sized for a surface's (about half
+// its triangle count, at most its used vertices) and doubles if there are more, so a split mesh
+// (each position repeated ~6 times) gets a table a sixth the size of one per vertex, and the
+// table is allocated once, written before it is read, on huge pages when large.
 void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi& target) {
   const Eigen::Index n = mesh.positions.rows();
   const double *x = mesh.positions.col(0).data(), *y = mesh.positions.col(1).data(),
                *z = mesh.positions.col(2).data();
-  const size_t size = std::bit_ceil(static_cast<size_t>(2 * n + 16));
-  const size_t mask = size - 1;
+  const size_t used_count = static_cast<size_t>(std::count(used.begin(), used.end(), char{1}));
+  const size_t surface = static_cast<size_t>(mesh.face_count()) / 2 + 16;
+  size_t size = std::bit_ceil(2 * std::min(used_count, surface) + 16), mask = size - 1;
   struct Slot {
     uint32_t tag;
     int32_t vertex;  // -1: empty
   };
-  std::vector<Slot> table(size, Slot{0, -1});
-  auto hash = [&](Eigen::Index v) { return mix(bits(x[v]) ^ mix(bits(y[v]) ^ mix(bits(z[v])))); };
-  // The table is far larger than the cache: a vertex's slot is fetched a few vertices ahead, so
-  // the misses overlap instead of following one another.
+  ScratchVector<Slot> table;
+  table.assign(size, Slot{0, -1});
+  size_t filled = 0;
+  // Doubles the table: each slot's hash is recomputed from its vertex's position.
+  auto grow = [&] {
+    ScratchVector<Slot> bigger;
+    bigger.assign(2 * size, Slot{0, -1});
+    size *= 2;
+    mask = size - 1;
+    for (const Slot& slot : table) {
+      if (slot.vertex < 0) continue;
+      size_t i = position_hash(x, y, z, slot.vertex) & mask;
+      while (bigger[i].vertex >= 0) i = (i + 1) & mask;
+      bigger[i] = slot;
+    }
+    table.swap(bigger);
+  };
+  // The table is larger than the cache for large meshes: a vertex's slot is fetched a few
+  // vertices ahead, so the misses overlap instead of following one another; each hash is
+  // computed once, when its slot is fetched.
   constexpr Eigen::Index kAhead = 16;
+  uint64_t ahead[kAhead];
+  for (Eigen::Index v = 0; v < std::min(n, kAhead); ++v) ahead[v] = position_hash(x, y, z, v);
   for (Eigen::Index v = 0; v < n; ++v) {
-    if (v + kAhead < n) __builtin_prefetch(&table[hash(v + kAhead) & mask]);
+    const uint64_t h = ahead[v % kAhead];
+    if (v + kAhead < n) {
+      const uint64_t next = position_hash(x, y, z, v + kAhead);
+      ahead[v % kAhead] = next;
+      __builtin_prefetch(&table[next & mask]);
+    }
     if (!used[v]) continue;
-    const uint64_t bx = bits(x[v]), by = bits(y[v]), bz = bits(z[v]), h = hash(v);
+    const uint64_t bx = bits(x[v]), by = bits(y[v]), bz = bits(z[v]);
     const auto tag = static_cast<uint32_t>(h >> 32);
     for (size_t i = h & mask;; i = (i + 1) & mask) {
       Slot& slot = table[i];
       if (slot.vertex < 0) {
         slot = {tag, static_cast<int32_t>(v)};
+        if (2 * ++filled > size) grow();
         break;
       }
       const int32_t u = slot.vertex;
