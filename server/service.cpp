@@ -52,9 +52,12 @@ int stored_pairs(const std::filesystem::path& path, std::uint64_t mesh_hash) {
 
 }  // namespace
 
-std::size_t spectrum_job_bytes(int vertices, int k) {
+std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian) {
+  const std::size_t assembly =
+      laplacian == LaplacianKind::robust ? kRobustBytesPerFace * static_cast<std::size_t>(faces) : 0;
   const auto n = static_cast<std::size_t>(vertices);
-  if (vertices <= 1000) return sizeof(double) * n * (4 * n + 2 * static_cast<std::size_t>(k));
+  if (vertices <= 1000)
+    return std::max(assembly, sizeof(double) * n * (4 * n + 2 * static_cast<std::size_t>(k)));
   const std::size_t pairs = static_cast<std::size_t>(k);
   const std::size_t block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
   const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
@@ -62,7 +65,7 @@ std::size_t spectrum_job_bytes(int vertices, int k) {
   // spectrum's copy (k), and 64 columns' worth for L, M and the factorisation.
   const std::size_t columns =
       (pairs + 2 * block) + (basis + block) + basis + 2 * block + pairs + 64;
-  return sizeof(double) * n * columns;
+  return std::max(assembly, sizeof(double) * n * columns);
 }
 
 std::size_t Service::job_memory_reserved() const {
@@ -236,15 +239,16 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
 std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spectrum(
     const std::string& id, LaplacianKind laplacian, MassKind mass, int k) {
   const StoredMesh stored = info(id);
-  const int vertices = stored.report.at("vertices");
+  const int vertices = stored.report.at("vertices"), faces = stored.report.at("faces");
   // k was checked against this mesh and --max-k when the request was parsed (requests/).
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
     return cached;
-  if (const std::size_t need = spectrum_job_bytes(vertices, k); need > options_.job_memory_bytes) {
+  if (const std::size_t need = spectrum_job_bytes(vertices, faces, k, laplacian);
+      need > options_.job_memory_bytes) {
     int fits = 0;  // the largest k that would
     for (int lo = 1, hi = k - 1; lo <= hi;) {
       const int mid = lo + (hi - lo) / 2;
-      if (spectrum_job_bytes(vertices, mid) <= options_.job_memory_bytes)
+      if (spectrum_job_bytes(vertices, faces, mid, laplacian) <= options_.job_memory_bytes)
         fits = mid, lo = mid + 1;
       else
         hi = mid - 1;
@@ -290,7 +294,8 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   auto shape = mesh(id);
   // The job's working memory, reserved while it runs: it waits (cancellable) until the running
   // jobs leave room. One alone always runs: a job larger than the limit was refused at POST.
-  const std::size_t need = spectrum_job_bytes(shape->vertex_count(), k);
+  const std::size_t need =
+      spectrum_job_bytes(shape->vertex_count(), shape->face_count(), k, laplacian);
   {
     std::unique_lock lock(job_memory_mutex_);
     while (job_memory_reserved_ > 0 && job_memory_reserved_ + need > options_.job_memory_bytes) {

@@ -49,11 +49,19 @@ struct ServiceOptions {
 // operators and filters fail (areas and squares overflow), and float32 and GLB cannot hold it.
 constexpr double kMaxCoordinate = 1e15;
 
-// An estimate of a spectrum job's peak working memory for n vertices and k pairs, from the
-// solver's shapes: n doubles for each of the block method's locked pairs and Krylov workspace
+// An estimate of a spectrum job's peak working memory for n vertices, m faces and k pairs, from
+// the solver's shapes: n doubles for each of the block method's locked pairs and Krylov workspace
 // (block_krylov_schur.cpp, krylov_shape), the partial spectrum's copy of the locked pairs, and the
-// operators and factorisation; n x n matrices for the dense solve of small meshes.
-std::size_t spectrum_job_bytes(int vertices, int k);
+// operators and factorisation; n x n matrices for the dense solve of small meshes. The robust
+// Laplacian's assembly comes first and is freed before the solve: its job needs the larger of the
+// two, and its assembly's temporaries scale with the faces (kRobustBytesPerFace).
+std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian);
+
+// The robust Laplacian's temporaries per face (robust_laplacian.cpp): the tufted cover's six
+// halfedges (next, tail, twin, edge), its three edges' lengths and halfedges, the flip queue and
+// the weighted edges assembled into L. Measured peak RSS over the mesh held: 189 bytes a face
+// (docs/http-api.md, job memory).
+inline constexpr std::size_t kRobustBytesPerFace = 200;
 
 // A mesh's L and the diagonal of M (ones for the graph Laplacian), cached together: the spectrum
 // jobs and the operators routes share them, and the robust Laplacian is built once for both.
