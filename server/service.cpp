@@ -53,8 +53,9 @@ int stored_pairs(const std::filesystem::path& path, std::uint64_t mesh_hash) {
 }  // namespace
 
 std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian) {
-  const std::size_t assembly =
-      laplacian == LaplacianKind::robust ? kRobustBytesPerFace * static_cast<std::size_t>(faces) : 0;
+  const std::size_t assembly = laplacian == LaplacianKind::robust
+                                   ? kRobustBytesPerFace * static_cast<std::size_t>(faces)
+                                   : 0;
   const auto n = static_cast<std::size_t>(vertices);
   if (vertices <= 1000)
     return std::max(assembly, sizeof(double) * n * (4 * n + 2 * static_cast<std::size_t>(k)));

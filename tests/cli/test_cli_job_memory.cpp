@@ -60,17 +60,17 @@ TEST(JobMemory, RobustEstimateIsWithinAFifthOfTheMeasuredPeak) {
     for (int copy = 0; copy < 10; ++copy) out << faces;
   }
   const long long held = peak_bytes({"info", path});
-  const long long job =
-      peak_bytes({"spectrum", path, "--laplacian", "robust", "--k", "10", "--json",
-                  dir / "robust.json"}) -
-      held;
+  const long long job = peak_bytes({"spectrum", path, "--laplacian", "robust", "--k", "10",
+                                    "--json", dir / "robust.json"}) -
+                        held;
   const auto estimate =
       static_cast<long long>(server::spectrum_job_bytes(11533, 230620, 10, LaplacianKind::robust));
   EXPECT_GE(estimate, 0.8 * job) << "estimate " << estimate << ", measured " << job;
   EXPECT_LE(estimate, 1.2 * job) << "estimate " << estimate << ", measured " << job;
   // Without the assembly term the estimate is the solve's alone, about half of what was used.
-  EXPECT_LT(static_cast<long long>(server::spectrum_job_bytes(11533, 230620, 10, LaplacianKind::cotan)),
-            0.8 * job);
+  EXPECT_LT(
+      static_cast<long long>(server::spectrum_job_bytes(11533, 230620, 10, LaplacianKind::cotan)),
+      0.8 * job);
 }
 
 }  // namespace
