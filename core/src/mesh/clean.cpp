@@ -83,7 +83,7 @@ void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi
   // The table is larger than the cache for large meshes: a vertex's slot is fetched a few
   // vertices ahead, so the misses overlap instead of following one another; each hash is
   // computed once, when its slot is fetched.
-  constexpr Eigen::Index kAhead = 16;
+  constexpr Eigen::Index kAhead = 32;
   uint64_t ahead[kAhead];
   for (Eigen::Index v = 0; v < std::min(n, kAhead); ++v) ahead[v] = position_hash(x, y, z, v);
   for (Eigen::Index v = 0; v < n; ++v) {
