@@ -167,7 +167,8 @@ paths:
         For a glTF/GLB upload with materials, TEXCOORD_n or COLOR_n, the upload's own vertex layout
         (every split copy at its welded vertex's position) with its attributes, materials and images,
         and _WELDED_ID naming each vertex's welded id (VEC2 of UNSIGNED_SHORT: the id's low 16 bits,
-        then its high 16 bits; 0xFFFF, 0xFFFF for none); Draco answers are the welded mesh alone.
+        then its high 16 bits; 0xFFFF, 0xFFFF for none); with draco=1 that layout is
+        Draco-compressed (POSITION, NORMAL, TEXCOORD_n, COLOR_n) and _WELDED_ID stays uncompressed.
       responses:
         "200":
           description: GLB.
@@ -183,6 +184,9 @@ paths:
       - $ref: "#/components/parameters/MeshId"
     get:
       summary: The cleaned mesh as Wavefront OBJ.
+      description: >-
+        With the upload's texture coordinates as vt where it had them: an OBJ's vt indices, or a
+        glTF/GLB's TEXCOORD_0 per corner with v flipped (OBJ's v = 1 - glTF's v).
       responses:
         "200":
           description: OBJ text.
