@@ -173,9 +173,9 @@ TEST(Layout, DracoGlbKeepsUvsMaterialImageBothWays) {
   EXPECT_EQ(primitive["material"], 0);
   EXPECT_EQ(out.json["materials"][0]["name"], "checker");
   EXPECT_EQ(image_bytes(out), image_bytes(in));
-  const std::vector<float> ids = floats_of(out, primitive["attributes"]["_WELDED_ID"]);
+  const std::vector<int64_t> ids = welded_ids_of(out, primitive["attributes"]["_WELDED_ID"]);
   ASSERT_EQ(ids.size(), 240u);
-  for (int v = 0; v < 240; ++v) EXPECT_EQ(ids[v], static_cast<float>(welded.input_vertex_ids[v]));
+  for (int v = 0; v < 240; ++v) EXPECT_EQ(ids[v], welded.input_vertex_ids[v]);
   test::TempDir dir;
   std::ofstream(dir / "draco.glb", std::ios::binary) << output;
   const auto result = test::validate_gltf(dir / "draco.glb");

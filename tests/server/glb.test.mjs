@@ -234,7 +234,7 @@ test('a textured GLB keeps its layout, UVs, material and image: mesh.glb and fil
   const primitive = gltf.meshes[0].primitives[0];
   assert.equal(primitive.material, 0);
   assert.ok('TEXCOORD_0' in primitive.extensions.KHR_draco_mesh_compression.attributes);
-  assert.equal(accessorFloats(drc, gltf, primitive.attributes._WELDED_ID).length, 240);
+  assert.equal(weldedIdsOf(drc, gltf, primitive.attributes._WELDED_ID).length, 240);
   const glb = path.join(scratch, 'textured-draco.glb');
   const obj = path.join(scratch, 'textured-draco.obj');
   fs.writeFileSync(glb, drc);
