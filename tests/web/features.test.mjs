@@ -266,23 +266,25 @@ test("Join vertices: an upload welded exactly, not at all or within a tolerance 
   // Each choice, then an upload through the file input; the same bytes and weld through the API
   // name the same mesh (the weld is part of the id) with the same report.
   const through = async (weld, name, buffer) => {
+    // The API first: the page's upload of the same bytes and weld must name this mesh.
+    const report = await json(`/api/meshes?name=${name}&weld=${weld}`, {
+      method: 'POST',
+      body: buffer,
+    });
     if (typeof weld === 'string') await page.locator('#weld').selectOption(weld);
     else {
       await page.locator('#weld').selectOption('tolerance');
       await page.locator('#weld-tolerance').fill(String(weld));
     }
     await page.locator('#file-input').setInputFiles({ name, mimeType: 'text/plain', buffer });
+    // Opened once the view holds it too (the report is shown before its GLB has loaded).
     const s = await waitForState(
       page,
-      // (the report writes a tolerance as the shortest text of its double: 0.00001 as 1e-05)
-      (s) =>
-        s.report?.name === name && [s.report.weld, Number(s.report.weld)].includes(weld) && !s.busy,
+      (s) => s.meshId === report.id && s.vertexCount === report.vertices && !s.busy,
       { what: `${name} welded ${weld}` },
     );
-    const report = await json(`/api/meshes?name=${name}&weld=${weld}`, {
-      method: 'POST',
-      body: buffer,
-    });
+    // (the report writes a tolerance as the shortest text of its double: 0.00001 as 1e-05)
+    assert.ok([s.report.weld, Number(s.report.weld)].includes(weld), `weld ${s.report.weld}`);
     assert.equal(s.meshId, report.id, `${name}, weld ${weld}`);
     await assertReport(page, s, report);
     assert.equal(await page.locator('#report td[data-field="weld"]').textContent(), report.weld);
