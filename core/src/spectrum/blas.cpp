@@ -1,6 +1,7 @@
 #include "spectrum/blas.h"
 
 #include <algorithm>
+#include <stdexcept>
 #include <vector>
 
 #include <omp.h>
@@ -16,6 +17,8 @@ namespace {
 // Below twice this many rows one call is cheaper than a parallel region; well above it the split
 // pays (it already does on an 11k-vertex mesh's eigenbasis: docs/performance.md).
 constexpr Eigen::Index kSplitRows = 2048;
+// multiply_in_place's rows per block: the block's product (rows x C.cols()) stays in cache.
+constexpr Eigen::Index kInPlaceRows = 512;
 
 void call_gemm(bool transpose_a, int m, int n, int k, double alpha, const double* a, int lda,
                const double* b, int ldb, double beta, double* c, int ldc) {
@@ -87,6 +90,33 @@ Eigen::MatrixXd product_nn(const Eigen::Ref<const Eigen::MatrixXd>& A,
   Eigen::MatrixXd C(A.rows(), B.cols());
   gemm(false, A, B, 1.0, 0.0, C);
   return C;
+}
+
+void multiply_in_place(Eigen::Ref<Eigen::MatrixXd> X, const Eigen::Ref<const Eigen::MatrixXd>& C) {
+  const Eigen::Index n = X.rows(), inner = C.rows(), columns = C.cols();
+  if (columns == 0 || n == 0) return;
+  if (columns > X.cols() || inner > X.cols())
+    throw std::invalid_argument("multiply_in_place: C does not fit X");
+  if (inner == 0) {
+    X.leftCols(columns).setZero();
+    return;
+  }
+  const Eigen::Index blocks = (n + kInPlaceRows - 1) / kInPlaceRows;
+  const int ldx = static_cast<int>(X.outerStride()), ldc = static_cast<int>(C.outerStride());
+  const int threads =
+      static_cast<int>(std::clamp<Eigen::Index>(blocks, 1, std::max(1, omp_get_max_threads())));
+#pragma omp parallel num_threads(threads)
+  {
+    Eigen::MatrixXd product(kInPlaceRows, columns);
+#pragma omp for schedule(static)
+    for (Eigen::Index block = 0; block < blocks; ++block) {
+      const Eigen::Index begin = block * kInPlaceRows, rows = std::min(kInPlaceRows, n - begin);
+      call_gemm(false, static_cast<int>(rows), static_cast<int>(columns), static_cast<int>(inner),
+                1.0, X.data() + begin, ldx, C.data(), ldc, 0.0, product.data(),
+                static_cast<int>(kInPlaceRows));
+      X.block(begin, 0, rows, columns) = product.topRows(rows);
+    }
+  }
 }
 
 }  // namespace lapmesh

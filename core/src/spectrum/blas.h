@@ -18,4 +18,9 @@ Eigen::MatrixXd product_tn(const Eigen::Ref<const Eigen::MatrixXd>& A,
 Eigen::MatrixXd product_nn(const Eigen::Ref<const Eigen::MatrixXd>& A,
                            const Eigen::Ref<const Eigen::MatrixXd>& B);
 
+// X.leftCols(C.cols()) = X.leftCols(C.rows()) C in place, block of rows by block of rows (each
+// row of the product needs only the same row of X), so no second n-row matrix is held;
+// C.cols() <= X.cols(). Blocks run on the OpenMP threads.
+void multiply_in_place(Eigen::Ref<Eigen::MatrixXd> X, const Eigen::Ref<const Eigen::MatrixXd>& C);
+
 }  // namespace lapmesh

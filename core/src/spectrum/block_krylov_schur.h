@@ -2,6 +2,8 @@
 // Block Krylov-Schur (thick-restart block Lanczos) on the shift-invert operator T with locking:
 // SpectrumMethod::block. The method and the reasons for its choices are in the notes at the top
 // of spectrum.cpp; the iteration's invariants are stated on the class.
+#include <memory>
+#include <optional>
 #include <random>
 #include <utility>
 
@@ -36,11 +38,21 @@ KrylovShape krylov_shape(int k, int basis_size, Eigen::Index n);
 // couplings; choose_group() the converged group to lock; then restart_vectors() forms the kept
 // Ritz vectors and the group's T u in one product, lock() locks the group, and restart() makes
 // the kept vectors the new V.
+//
+// Bands (spectrum slicing): once a band of kBandPairs pairs is locked past the last shift and as
+// many are still to find, next_band() moves the shift into a gap just below the top of the locked
+// pairs (T is then an LDL^T solve of the indefinite L - sigma M) and the Krylov space starts
+// afresh from the best kept Ritz vectors. Locked pairs well below the shift have small |nu| under
+// the new T, so new blocks are orthogonalised only against the locked columns from deflated_from_
+// on (those near or above the shift, sorted by value), and a locked group once against the rest.
+// The LDL^T's inertia must count exactly the locked pairs below the shift: otherwise one was
+// missed, and the run goes back to the first shift, deflating all locked pairs again.
 class BlockKrylovSchur {
  public:
-  BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& inv_sqrt_mass,
-                   const ShiftInvert& op, double sigma, const ResidualTolerance& tolerance, int k,
-                   const NullSpace& null, const SpectrumOptions& options);
+  BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass,
+                   const Eigen::VectorXd& inv_sqrt_mass, const ShiftInvert& op, double sigma,
+                   const ResidualTolerance& tolerance, int k, const NullSpace& null,
+                   const SpectrumOptions& options);
   BlockKrylovSchur(const BlockKrylovSchur&) = delete;
   BlockKrylovSchur& operator=(const BlockKrylovSchur&) = delete;
 
@@ -74,22 +86,30 @@ class BlockKrylovSchur {
   void lock(const RitzPairs& ritz, Eigen::Index accepted);
   void restart(const RitzPairs& ritz, Eigen::Index accepted, Eigen::Index keep);
   bool done() const;
+  std::optional<double> next_band() const;
+  void start_band(double sigma, Eigen::Index accepted, Eigen::Index keep);
+  void project_out_undeflated(Eigen::Ref<Eigen::MatrixXd> X) const;
   void grow_capacity();
   void publish_locked();
   ScaledPairs sorted_result();
 
   const Eigen::SparseMatrix<double>& L_;
+  const Eigen::VectorXd& mass_;
   const Eigen::VectorXd& inv_sqrt_mass_;
-  const ShiftInvert& op_;
+  const ShiftInvert& first_op_;           // the shift below the spectrum
+  std::unique_ptr<ShiftInvert> band_op_;  // an interior shift, once a band has moved it
+  const ShiftInvert* op_;                 // the one in use
   const SpectrumOptions& options_;
   const NullSpace& null_;  // its vectors are the first locked pairs
   const int k_;
   const Eigen::Index n_;
   const KrylovShape shape_;
   const Eigen::Index b_, m_;
-  Eigen::Index capacity_;     // columns for locked pairs: k and a cluster past it
-  const double nu_max_;       // ||T||: the eigenvalues lambda are >= 0
-  const double scale_floor_;  // the spectrum's scale, for telling equal eigenvalues apart
+  Eigen::Index capacity_;           // columns for locked pairs: k and a cluster past it
+  double nu_max_;                   // ||T||, for the solves' noise
+  bool bands_ = true;               // whether the shift may move (no longer after a missed pair)
+  Eigen::Index deflated_from_ = 0;  // locked columns from here on are deflated from each block
+  const double scale_floor_;        // the spectrum's scale, for telling equal eigenvalues apart
 
   Eigen::MatrixXd locked_;  // n x capacity; the first nlocked_ columns are locked pairs
   Eigen::VectorXd locked_values_;
@@ -97,13 +117,12 @@ class BlockKrylovSchur {
 
   std::mt19937 random_;
   std::normal_distribution<double> normal_;
-  Eigen::MatrixXd basis_;                  // n x (m + b): V and V_next
+  Eigen::MatrixXd basis_;  // n x (m + b): V and V_next; at a restart, T u and V y first
   Eigen::MatrixXd block_, block_scratch_;  // n x b: the block being orthonormalised, its scratch
-  Eigen::MatrixXd restarted_;         // n x m, reused: fresh memory is slow (see advise_huge_pages)
-  Eigen::MatrixXd H_;                 // (m + b) x (m + b): H and E
-  Eigen::MatrixXd coefficients_;      // V coefficients of the last block orthonormalised
-  Eigen::Index cols_ = 0;             // basis columns in V; the next block follows them
-  Eigen::Index restart_columns_ = 0;  // kept Ritz vectors: the first new block couples to all
+  Eigen::MatrixXd H_;                      // (m + b) x (m + b): H and E
+  Eigen::MatrixXd coefficients_;           // V coefficients of the last block orthonormalised
+  Eigen::Index cols_ = 0;                  // basis columns in V; the next block follows them
+  Eigen::Index restart_columns_ = 0;       // kept Ritz vectors: the first new block couples to all
   int stalled_cycles_ = 0;
   SpectrumTimings split_;
 

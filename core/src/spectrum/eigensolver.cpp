@@ -53,27 +53,48 @@ void apply_scaled_laplacian(const SparseMatrix& L, const VectorXd& inv_sqrt_mass
   }
 }
 
-ShiftInvert::ShiftInvert(const SparseMatrix& L, const VectorXd& mass, double sigma)
-    : sqrt_mass_(mass.cwiseSqrt()) {
+namespace {
+
+SparseMatrix shifted_matrix(const SparseMatrix& L, const VectorXd& mass, double sigma) {
   SparseMatrix shifted = L;
   for (Index i = 0; i < L.rows(); ++i) shifted.coeffRef(i, i) -= sigma * mass[i];
   shifted.makeCompressed();
-  try {
-    cholesky_ = std::make_unique<SparseCholesky>(shifted);
-  } catch (const NotPositiveDefinite&) {
-    // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.
-    ldlt_.compute(shifted);
-    if (ldlt_.info() != Eigen::Success)
-      throw SolverError("spectrum: factorising L - sigma M failed");
+  return shifted;
+}
+
+}  // namespace
+
+ShiftInvert::ShiftInvert(const SparseMatrix& L, const VectorXd& mass, double sigma, bool interior)
+    : sqrt_mass_(mass.cwiseSqrt()), sigma_(sigma) {
+  const SparseMatrix shifted = shifted_matrix(L, mass, sigma);
+  if (!interior) {
+    try {
+      cholesky_ = std::make_unique<SparseCholesky>(shifted);
+      return;
+    } catch (const NotPositiveDefinite&) {
+      // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.
+    }
   }
+  try {
+    cholesky_ = std::make_unique<SparseCholesky>(shifted, CholeskySolves::parallel_columns,
+                                                 CholeskyForm::indefinite);
+  } catch (const SolverError&) {
+    throw SolverError("spectrum: factorising L - sigma M failed");
+  }
+}
+
+void ShiftInvert::reshift(const SparseMatrix& L, const VectorXd& mass, double sigma) {
+  try {
+    cholesky_->refactorize(shifted_matrix(L, mass, sigma));
+  } catch (const SolverError&) {
+    throw SolverError("spectrum: factorising L - sigma M failed");
+  }
+  sigma_ = sigma;
 }
 
 void ShiftInvert::apply(const Eigen::Ref<const MatrixXd>& X, Eigen::Ref<MatrixXd> Y) const {
   Y = sqrt_mass_.asDiagonal() * X;
-  if (cholesky_)
-    cholesky_->solve_in_place(Y);
-  else
-    Y = ldlt_.solve(MatrixXd(Y));
+  cholesky_->solve_in_place(Y);
   Y = sqrt_mass_.asDiagonal() * Y;
 }
 
@@ -146,14 +167,13 @@ Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R,
   return rank;
 }
 
-VectorXd rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
-                       const Eigen::Ref<const MatrixXd>& W, Eigen::Ref<MatrixXd> scratch,
-                       Eigen::Ref<MatrixXd> vectors) {
+VectorXd rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, Eigen::Ref<MatrixXd> W,
+                       Eigen::Ref<MatrixXd> scratch) {
   apply_scaled_laplacian(L, inv_sqrt_mass, W, scratch);
   MatrixXd projected = product_tn(W, scratch);
   projected = 0.5 * (projected + projected.transpose()).eval();
   Eigen::SelfAdjointEigenSolver<MatrixXd> eig(projected);
-  gemm(false, W, eig.eigenvectors(), 1.0, 0.0, vectors);
+  multiply_in_place(W, eig.eigenvectors());
   return eig.eigenvalues();
 }
 

@@ -11,7 +11,6 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
 #include "lapmesh/error.h"
@@ -60,11 +59,13 @@ void apply_scaled_laplacian(const Eigen::SparseMatrix<double>& L,
                             const Eigen::Ref<const Eigen::MatrixXd>& X,
                             Eigen::Ref<Eigen::MatrixXd> Y);
 
-// T = M^(1/2) (L - sigma M)^(-1) M^(1/2), factorised once (CHOLMOD LL^T; Eigen's SimplicialLDLT
-// when CHOLMOD finds a pivot <= 0). Throws SolverError when neither factorises.
+// T = M^(1/2) (L - sigma M)^(-1) M^(1/2), factorised once: CHOLMOD LL^T for a shift below the
+// spectrum (LDL^T when a pivot rounds to <= 0 on a nearly singular shift), LDL^T for a shift
+// inside it (`interior`). Throws SolverError when L - sigma M does not factorise.
 class ShiftInvert {
  public:
-  ShiftInvert(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass, double sigma);
+  ShiftInvert(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass, double sigma,
+              bool interior = false);
   ShiftInvert(const ShiftInvert&) = delete;
   ShiftInvert& operator=(const ShiftInvert&) = delete;
 
@@ -76,11 +77,17 @@ class ShiftInvert {
     return Y;
   }
   Eigen::Index size() const { return sqrt_mass_.size(); }
+  double sigma() const { return sigma_; }
+  // Moves an interior shift to `sigma` (the same L and mass), reusing the factor's analysis.
+  void reshift(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass, double sigma);
+  // How many eigenvalues of L phi = lambda M phi lie below sigma (inertia of the LDL^T factor;
+  // interior shifts only).
+  Eigen::Index eigenvalues_below() const { return cholesky_->negative_pivots(); }
 
  private:
   Eigen::VectorXd sqrt_mass_;
+  double sigma_;
   std::unique_ptr<SparseCholesky> cholesky_;
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt_;
 };
 
 // The null space of L, known in closed form: L 1_c = 0 for the indicator 1_c of each connected
@@ -134,12 +141,10 @@ Eigen::Index orthonormal_range(Eigen::Ref<Eigen::MatrixXd> W, double floor, Eige
                                Eigen::Ref<Eigen::MatrixXd> scratch);
 
 // Rayleigh-Ritz with A on span(W), W orthonormal and close to an invariant subspace: the Ritz
-// values ascending, and the Ritz vectors (rotated within clusters as A wants) in `vectors`.
-// `scratch` is as large as W; neither may alias W.
+// values ascending, and the Ritz vectors (rotated within clusters as A wants) in place of W.
+// `scratch` is as large as W and may not alias it.
 Eigen::VectorXd rayleigh_ritz(const Eigen::SparseMatrix<double>& L,
-                              const Eigen::VectorXd& inv_sqrt_mass,
-                              const Eigen::Ref<const Eigen::MatrixXd>& W,
-                              Eigen::Ref<Eigen::MatrixXd> scratch,
-                              Eigen::Ref<Eigen::MatrixXd> vectors);
+                              const Eigen::VectorXd& inv_sqrt_mass, Eigen::Ref<Eigen::MatrixXd> W,
+                              Eigen::Ref<Eigen::MatrixXd> scratch);
 
 }  // namespace lapmesh

@@ -191,8 +191,8 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   null.write(pairs.vectors.leftCols(zeros));
   pairs.values.resize(zeros + count);
   pairs.values.head(zeros).setZero();
-  pairs.values.tail(count) =
-      rayleigh_ritz(L, inv_sqrt_mass, W, scratch, pairs.vectors.rightCols(count));
+  pairs.values.tail(count) = rayleigh_ritz(L, inv_sqrt_mass, W, scratch);
+  pairs.vectors.rightCols(count) = W;
   return pairs;
 }
 
@@ -296,7 +296,7 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
       pairs.values.conservativeResize(count);
       pairs.vectors.conservativeResize(Eigen::NoChange, count);
     } else {
-      BlockKrylovSchur solver(L, inv_sqrt_mass, op, sigma, tolerance, k, null, options);
+      BlockKrylovSchur solver(L, mass, inv_sqrt_mass, op, sigma, tolerance, k, null, options);
       pairs = solver.run();
       const SpectrumTimings& split = solver.split();
       local.solve_seconds = split.solve_seconds;
@@ -304,6 +304,8 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
       local.ritz_seconds = split.ritz_seconds;
       local.lock_seconds = split.lock_seconds;
       local.restart_seconds = split.restart_seconds;
+      local.bands = split.bands;
+      local.band_seconds = split.band_seconds;
     }
   }
   check_pairs(L, inv_sqrt_mass, pairs, tolerance);
