@@ -105,18 +105,18 @@ KrylovShape krylov_shape(int k, int basis_size, Index n) {
 }
 
 BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const VectorXd& mass,
-                                   const VectorXd& inv_sqrt_mass, const ShiftInvert& op,
+                                   const VectorXd& inv_sqrt_mass, std::unique_ptr<ShiftInvert> op,
                                    double sigma, const ResidualTolerance& tolerance, int k,
                                    const NullSpace& null, const SpectrumOptions& options)
     : L_(L),
       mass_(mass),
       inv_sqrt_mass_(inv_sqrt_mass),
-      first_op_(op),
-      op_(&op),
+      op_(std::move(op)),
+      first_sigma_(sigma),
       options_(options),
       null_(null),
       k_(k),
-      n_(op.size()),
+      n_(op_->size()),
       shape_(krylov_shape(k, options.basis_size, n_)),
       b_(shape_.block),
       m_(shape_.basis),
@@ -371,12 +371,14 @@ void BlockKrylovSchur::start_band(double sigma, Index accepted, Index keep) {
                      locked_.leftCols(nlocked_));
     Index below = 0;
     while (below < nlocked_ && locked_values_[below] < sigma) ++below;
-    if (band_op_)
-      band_op_->reshift(L_, mass_, sigma);
-    else
-      band_op_ = std::make_unique<ShiftInvert>(L_, mass_, sigma, /*interior=*/true);
-    if (band_op_->eigenvalues_below() == below) {
-      op_ = band_op_.get();
+    if (interior_) {
+      op_->reshift(L_, mass_, sigma);
+    } else {
+      op_.reset();  // first, so that two factors are never held
+      op_ = std::make_unique<ShiftInvert>(L_, mass_, sigma, /*interior=*/true);
+      interior_ = true;
+    }
+    if (op_->eigenvalues_below() == below) {
       deflated_from_ = std::max<Index>(0, below - kDeflatedBelow * b_);
       nu_max_ = 1.0 / std::min(sigma - locked_values_[below - 1], locked_values_[below] - sigma);
       ++split_.bands;
@@ -384,10 +386,9 @@ void BlockKrylovSchur::start_band(double sigma, Index accepted, Index keep) {
       // An eigenvalue below sigma was never locked: back to the first shift, under which it is
       // among the largest nu, with every locked pair deflated again.
       bands_ = false;
-      band_op_.reset();
-      op_ = &first_op_;
+      op_->reshift(L_, mass_, first_sigma_);
       deflated_from_ = 0;
-      nu_max_ = 1.0 / -first_op_.sigma();
+      nu_max_ = 1.0 / -first_sigma_;
     }
   }
   const Index count = std::min(keep, b_);

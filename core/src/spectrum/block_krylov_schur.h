@@ -46,12 +46,13 @@ KrylovShape krylov_shape(int k, int basis_size, Eigen::Index n);
 // the new T, so new blocks are orthogonalised only against the locked columns from deflated_from_
 // on (those near or above the shift, sorted by value), and a locked group once against the rest.
 // The LDL^T's inertia must count exactly the locked pairs below the shift: otherwise one was
-// missed, and the run goes back to the first shift, deflating all locked pairs again.
+// missed, and the run goes back to the first shift (the LDL^T factor moved there), deflating all
+// locked pairs again.
 class BlockKrylovSchur {
  public:
   BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass,
-                   const Eigen::VectorXd& inv_sqrt_mass, const ShiftInvert& op, double sigma,
-                   const ResidualTolerance& tolerance, int k, const NullSpace& null,
+                   const Eigen::VectorXd& inv_sqrt_mass, std::unique_ptr<ShiftInvert> op,
+                   double sigma, const ResidualTolerance& tolerance, int k, const NullSpace& null,
                    const SpectrumOptions& options);
   BlockKrylovSchur(const BlockKrylovSchur&) = delete;
   BlockKrylovSchur& operator=(const BlockKrylovSchur&) = delete;
@@ -96,9 +97,11 @@ class BlockKrylovSchur {
   const Eigen::SparseMatrix<double>& L_;
   const Eigen::VectorXd& mass_;
   const Eigen::VectorXd& inv_sqrt_mass_;
-  const ShiftInvert& first_op_;           // the shift below the spectrum
-  std::unique_ptr<ShiftInvert> band_op_;  // an interior shift, once a band has moved it
-  const ShiftInvert* op_;                 // the one in use
+  // T: first the definite factor at the shift below the spectrum, replaced by one LDL^T factor
+  // (moved from band to band) at the first band, so that only one factor is held.
+  std::unique_ptr<ShiftInvert> op_;
+  const double first_sigma_;
+  bool interior_ = false;  // whether op_ is the LDL^T factor
   const SpectrumOptions& options_;
   const NullSpace& null_;  // its vectors are the first locked pairs
   const int k_;
