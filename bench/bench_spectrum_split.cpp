@@ -48,16 +48,15 @@ int main(int argc, char** argv) {
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
   const double rest = t.iteration_seconds - t.solve_seconds - t.orthogonalization_seconds -
-                      t.ritz_seconds - t.lock_seconds - t.restart_seconds - t.band_seconds;
+                      t.ritz_seconds - t.lock_seconds - t.restart_seconds;
   std::printf(
       "{\"vertices\": %d, \"k\": %d, \"pairs\": %d, \"assembly\": %.3f, \"factorization\": %.3f, "
       "\"iterations\": %.3f, \"solves\": %.3f, \"orthogonalization\": %.3f, \"ritz\": %.3f, "
-      "\"locking\": %.3f, \"restarts\": %.3f, \"bands\": %d, \"band_factorizations\": %.3f, "
-      "\"rest\": %.3f, \"peak_memory_mb\": %.0f, "
+      "\"locking\": %.3f, \"restarts\": %.3f, \"rest\": %.3f, \"peak_memory_mb\": %.0f, "
       "\"load_before\": %.2f, \"load_after\": %.2f}\n",
       mesh.vertex_count(), options.k, basis.size(), t.assembly_seconds, t.factorization_seconds,
       t.iteration_seconds, t.solve_seconds, t.orthogonalization_seconds, t.ritz_seconds,
-      t.lock_seconds, t.restart_seconds, t.bands, t.band_seconds, rest,
-      static_cast<double>(usage.ru_maxrss) / 1024.0, load_before, load_average());
+      t.lock_seconds, t.restart_seconds, rest, static_cast<double>(usage.ru_maxrss) / 1024.0,
+      load_before, load_average());
   return 0;
 }

@@ -59,8 +59,8 @@ std::size_t spectrum_job_bytes(int vertices, int k) {
   const std::size_t block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
   const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
   // locked pairs (k + 2b), Krylov basis (m + b; the restart forms its product in place), two
-  // blocks (2b), the partial spectrum's copy (k), and 64 columns' worth for L, M and the one
-  // factorisation held at a time (the definite one, or a band's LDL^T).
+  // blocks (2b), the partial spectrum's copy (k), and 64 columns' worth for L, M and the
+  // factorisation.
   const std::size_t columns = (pairs + 2 * block) + (basis + block) + 2 * block + pairs + 64;
   return sizeof(double) * n * columns;
 }

@@ -84,31 +84,22 @@ INSTANTIATE_TEST_SUITE_P(BothLayouts, CholeskySolveTest,
                                                                            : "parallel_columns";
                          });
 
-// L - sigma M of the unit sphere with sigma between the l = 2 and l = 3 eigenvalues (6 and 12 on
-// the exact sphere, multiplicities 1, 3, 5 up to l = 2), then between l = 1 and l = 2: the
-// indefinite LDL^T solves, and its negative pivots count the eigenvalues below sigma.
-TEST(IndefiniteCholesky, SolvesAndCountsTheEigenvaluesBelowTheShift) {
-  const Mesh sphere = icosphere(4);
-  const Eigen::SparseMatrix<double> L = cotan_laplacian(sphere.positions, sphere.triangles);
-  const Eigen::VectorXd mass = vertex_areas(MassKind::voronoi, sphere.positions, sphere.triangles);
-  const auto shifted = [&](double sigma) {
-    Eigen::SparseMatrix<double> A = L;
-    A.diagonal() -= sigma * mass;
-    A.makeCompressed();
-    return A;
-  };
-  const Eigen::SparseMatrix<double> A = shifted(9.0);
-  SparseCholesky ldlt(A, CholeskySolves::parallel_columns, CholeskyForm::indefinite);
-  EXPECT_EQ(ldlt.negative_pivots(), 9);
-  const Eigen::MatrixXd rhs = random_matrix(A.rows(), 3, 4);
-  EXPECT_LT((A * ldlt.solve(rhs) - rhs).norm() / rhs.norm(), 1e-10);
-  const Eigen::SparseMatrix<double> B = shifted(3.0);
-  ldlt.refactorize(B);
-  EXPECT_EQ(ldlt.negative_pivots(), 4);
-  EXPECT_LT((B * ldlt.solve(rhs) - rhs).norm() / rhs.norm(), 1e-10);
-  // A definite factor has no inertia to report, and is not refactorised.
-  const SparseCholesky llt(shifted(-1.0));
-  EXPECT_THROW(static_cast<void>(llt.negative_pivots()), std::invalid_argument);
+// The restart's product in place: rows beyond one block of rows (and a short last block), a
+// block with an outer stride, C narrower and wider than X's columns it replaces.
+TEST(MultiplyInPlace, MatchesTheProductFormedApart) {
+  const Eigen::Index n = 1500;  // three blocks of rows, the last one short
+  Eigen::MatrixXd storage = random_matrix(n + 4, 12, 5);
+  auto X = storage.block(2, 1, n, 10);
+  const Eigen::MatrixXd before = storage;
+  const Eigen::MatrixXd C = random_matrix(9, 7, 6);
+  const Eigen::MatrixXd expected = Eigen::MatrixXd(X.leftCols(9)) * C;
+  multiply_in_place(X, C);
+  EXPECT_LT((Eigen::MatrixXd(X.leftCols(7)) - expected).cwiseAbs().maxCoeff(),
+            1e-12 * expected.cwiseAbs().maxCoeff());
+  EXPECT_EQ(X.rightCols(3), before.block(2, 8, n, 3));  // the columns past C's are kept
+  EXPECT_EQ(storage.topRows(2), before.topRows(2));
+  EXPECT_EQ(storage.bottomRows(2), before.bottomRows(2));
+  EXPECT_THROW(multiply_in_place(X, random_matrix(11, 2, 7)), std::invalid_argument);
 }
 
 // Tall enough to be split over the threads, through blocks with outer strides, with beta != 0.

@@ -262,29 +262,6 @@ TEST(Spectrum, BlockMethodStaysOrthonormalWhenKIsALargeFractionOfN) {
   EXPECT_LT(worst_residual(cotan_laplacian(mesh.positions, mesh.triangles), basis), 1e-6);
 }
 
-// k = 300 on 810 vertices runs in bands (the shift moves into the spectrum, LDL^T factors): the
-// answer still matches SciPy's dense eigh, each band's inertia check passed (or the run would
-// have gone back to one shift: bands == 0), and the same request gives the same bytes.
-TEST(Spectrum, BandsWithInteriorShiftsMatchTheReferenceAndRepeatExactly) {
-  const Mesh mesh = load_clean("hand_lowres.obj");
-  const std::vector<double> values = nlohmann::json::parse(read_file_bytes(
-      test::reference_file("hand_lowres.cotan.voronoi.eigenvalues.json")))["eigenvalues"]
-                                         .get<std::vector<double>>();
-  SpectrumTimings timings;
-  const Eigenbasis basis = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi,
-                                              with(300, SpectrumMethod::block), &timings);
-  EXPECT_GE(timings.bands, 1);
-  ASSERT_GE(basis.size(), 300);
-  for (int i = 0; i < basis.size(); ++i)
-    EXPECT_NEAR(basis.eigenvalues[i], values[i], 1e-10 * std::max(std::abs(values[i]), values[1]))
-        << i;
-  EXPECT_LT(orthonormality_defect(basis), 1e-10);
-  const Eigenbasis again = compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi,
-                                              with(300, SpectrumMethod::block));
-  EXPECT_EQ(basis.eigenvalues, again.eigenvalues);
-  EXPECT_EQ(basis.vectors, again.vectors);
-}
-
 TEST(Spectrum, BlockKrylovWithManyRestartsEqualsOneLanczosRun) {
   const Mesh mesh = load_clean("fandisk.obj");
   const Eigen::SparseMatrix<double> L = cotan_laplacian(mesh.positions, mesh.triangles);

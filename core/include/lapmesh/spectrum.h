@@ -62,10 +62,6 @@ struct SpectrumTimings {
   // orthonormalisation and its Rayleigh-Ritz step with A), and forming the restart vectors.
   double solve_seconds = 0, orthogonalization_seconds = 0, ritz_seconds = 0, lock_seconds = 0,
          restart_seconds = 0;
-  // The block method's bands past the first (spectrum slicing: the shift moved into the
-  // spectrum), and the time their LDL^T factorisations and inertia checks took.
-  int bands = 0;
-  double band_seconds = 0;
 };
 
 // Builds L (and M; M = I for graph) of the mesh and returns its k smallest eigenpairs.

@@ -63,17 +63,6 @@ constexpr Index kGapWindow = 4;
 // Publishing the locked pairs (a copy of n x count and the caller's work) waits at least this
 // many times as long as the last publication took, so it stays a small fraction of the run.
 constexpr double kPublishCostFactor = 10;
-// Bands: the shift moves once this many pairs were locked past it and as many are still to find
-// (a band must save more orthogonalisation than its LDL^T factorisation costs).
-constexpr Index kBandPairs = 128;
-// The new shift lies in the widest relative gap among the top kBandWindow blocks' worth of
-// locked values, if it is at least kMinBandGap wide (a shift close to an eigenvalue would make
-// the factor nearly singular).
-constexpr Index kBandWindow = 2;
-constexpr double kMinBandGap = 1e-3;
-// Locked pairs this many blocks below the shift are still deflated from each block: they are
-// the ones whose |nu| under the new T is comparable to the wanted pairs'.
-constexpr Index kDeflatedBelow = 2;
 // The random start: fixed, so a run is reproducible.
 constexpr unsigned kRandomSeed = 12345;
 
@@ -104,19 +93,17 @@ KrylovShape krylov_shape(int k, int basis_size, Index n) {
   return shape;
 }
 
-BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const VectorXd& mass,
-                                   const VectorXd& inv_sqrt_mass, std::unique_ptr<ShiftInvert> op,
+BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L,
+                                   const VectorXd& inv_sqrt_mass, const ShiftInvert& op,
                                    double sigma, const ResidualTolerance& tolerance, int k,
                                    const NullSpace& null, const SpectrumOptions& options)
     : L_(L),
-      mass_(mass),
       inv_sqrt_mass_(inv_sqrt_mass),
-      op_(std::move(op)),
-      first_sigma_(sigma),
+      op_(op),
       options_(options),
       null_(null),
       k_(k),
-      n_(op_->size()),
+      n_(op.size()),
       shape_(krylov_shape(k, options.basis_size, n_)),
       b_(shape_.block),
       m_(shape_.basis),
@@ -185,10 +172,9 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
     // pass first nothing removed them, and they grew from block to block like a Lanczos
     // recurrence evaluated at nu = 0 (fastest when k is a large fraction of n) until the locked
     // pairs lost orthogonality (spot.obj at k = 400).
-    if (nlocked_ > deflated_from_ && pass == 0) {
-      const auto deflated = locked_.middleCols(deflated_from_, nlocked_ - deflated_from_);
-      gemm(false, deflated, product_tn(deflated, current), -1.0, 1.0, current);
-    }
+    if (nlocked_ > 0 && pass == 0)
+      gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
+           1.0, current);
     // The null space is T's top (nu = 1 / -sigma): what rounding leaves along it after the first
     // pass grows most when a later pass shrinks the block, so it goes in both (O(n) a column).
     if (pass == 1) null_.project_out(current);
@@ -217,8 +203,8 @@ MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coe
     const Index missing = b_ - rank;
     {
       const AddSeconds timer(split_.solve_seconds);
-      block_.leftCols(missing) = op_->apply(
-          op_->apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
+      block_.leftCols(missing) = op_.apply(
+          op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
     }
     MatrixXd unused;
     rank += orthonormalize_into_basis(cols + rank, missing, unused, 0).first;
@@ -234,7 +220,7 @@ void BlockKrylovSchur::extend() {
     check_cancel(options_);
     {
       const AddSeconds timer(split_.solve_seconds);
-      op_->apply(basis_.middleCols(cols_, b_), block_);
+      op_.apply(basis_.middleCols(cols_, b_), block_);
     }
     const MatrixXd coupling =
         set_next_block(cols_ + b_, b_, coefficients_, cols_ == restart_columns_ ? 0 : cols_ - b_);
@@ -302,16 +288,14 @@ void BlockKrylovSchur::restart_vectors(const RitzPairs& ritz, Index accepted, In
   multiply_in_place(basis_.leftCols(cols_ + b_), coefficients);
 }
 
-// Locks the group basis_.leftCols(accepted). T u is orthogonal to the deflated locked pairs and
-// the kept vectors already (so are u and V_next), and is made orthogonal to the other locked
-// pairs; orthonormalised within the group and rotated by a Rayleigh-Ritz step with A, it is
-// locked. The locked pairs' free columns are the scratch.
+// Locks the group basis_.leftCols(accepted). T u is orthogonal to the locked pairs and the kept
+// vectors already (so are u and V_next); orthonormalised within the group and rotated by a
+// Rayleigh-Ritz step with A, it is locked. The locked pairs' free columns are the scratch.
 void BlockKrylovSchur::lock(const RitzPairs& ritz, Index accepted) {
   const VectorXd& nu = ritz.nu;
   MatrixXd unused;
   auto group = basis_.leftCols(accepted);
   auto scratch = locked_.middleCols(nlocked_, accepted);
-  project_out_undeflated(group);
   if (orthonormal_range(group, kLockDrop * nu[accepted - 1] * nu[accepted - 1], unused, scratch) !=
       accepted)
     throw SolverError("spectrum: converged vectors collapsed");
@@ -332,71 +316,6 @@ void BlockKrylovSchur::restart(const RitzPairs& ritz, Index accepted, Index keep
   H_.topLeftCorner(keep, keep) = ritz.nu.segment(accepted, keep).asDiagonal();
   H_.block(keep, 0, b_, keep) = R * ritz.coupling.middleCols(accepted, keep);
   H_.block(0, keep, keep, b_) = H_.block(keep, 0, b_, keep).transpose();
-}
-
-// X -= U U^T X for the locked pairs U that new blocks are not orthogonalised against (those below
-// the shift's band), twice: a locked group's components along them are its residuals divided by
-// the gap, ~1e-8, and one pass leaves their rounding errors.
-void BlockKrylovSchur::project_out_undeflated(Eigen::Ref<MatrixXd> X) const {
-  if (deflated_from_ == 0) return;
-  const auto undeflated = locked_.leftCols(deflated_from_);
-  for (int pass = 0; pass < 2; ++pass)
-    gemm(false, undeflated, product_tn(undeflated, X), -1.0, 1.0, X);
-}
-
-// The next band's shift, when one is due (see the class notes): the middle of the widest relative
-// gap among the top kBandWindow blocks of locked values.
-std::optional<double> BlockKrylovSchur::next_band() const {
-  if (!bands_ || nlocked_ - deflated_from_ < kBandPairs || k_ - nlocked_ < kBandPairs)
-    return std::nullopt;
-  const std::vector<Index> order = ascending_order(locked_values_, nlocked_);
-  const auto value = [&](Index i) { return locked_values_[order[static_cast<size_t>(i)]]; };
-  const Index lowest = std::max<Index>(null_.count(), nlocked_ - 1 - kBandWindow * b_);
-  double widest = 0;
-  Index best = -1;
-  for (Index i = lowest; i + 1 < nlocked_; ++i) {
-    const double gap = (value(i + 1) - value(i)) / value(i + 1);
-    if (gap > widest) widest = gap, best = i;
-  }
-  if (best < 0 || widest < kMinBandGap) return std::nullopt;
-  return 0.5 * (value(best) + value(best + 1));
-}
-
-// Moves the shift to sigma (see the class notes) and starts the Krylov space afresh from the
-// first kept Ritz vectors (basis_'s columns after the locked group).
-void BlockKrylovSchur::start_band(double sigma, Index accepted, Index keep) {
-  {
-    const AddSeconds timer(split_.band_seconds);
-    permute_in_place(ascending_order(locked_values_, nlocked_), locked_values_.head(nlocked_),
-                     locked_.leftCols(nlocked_));
-    Index below = 0;
-    while (below < nlocked_ && locked_values_[below] < sigma) ++below;
-    if (interior_) {
-      op_->reshift(L_, mass_, sigma);
-    } else {
-      op_.reset();  // first, so that two factors are never held
-      op_ = std::make_unique<ShiftInvert>(L_, mass_, sigma, /*interior=*/true);
-      interior_ = true;
-    }
-    if (op_->eigenvalues_below() == below) {
-      deflated_from_ = std::max<Index>(0, below - kDeflatedBelow * b_);
-      nu_max_ = 1.0 / std::min(sigma - locked_values_[below - 1], locked_values_[below] - sigma);
-      ++split_.bands;
-    } else {
-      // An eigenvalue below sigma was never locked: back to the first shift, under which it is
-      // among the largest nu, with every locked pair deflated again.
-      bands_ = false;
-      op_->reshift(L_, mass_, first_sigma_);
-      deflated_from_ = 0;
-      nu_max_ = 1.0 / -first_sigma_;
-    }
-  }
-  const Index count = std::min(keep, b_);
-  block_.leftCols(count) = basis_.middleCols(accepted, count);
-  cols_ = 0;
-  restart_columns_ = 0;
-  H_.setZero();
-  set_next_block(0, count, coefficients_, 0);
 }
 
 // Whether the locked pairs hold k and go strictly past the k-th eigenvalue (so a cluster cut
@@ -466,10 +385,6 @@ ScaledPairs BlockKrylovSchur::run() {
     report_progress(options_, static_cast<double>(std::min<Index>(nlocked_, k_)) / k_);
     if (done()) break;
     publish_locked();
-    if (const std::optional<double> sigma = next_band()) {
-      start_band(*sigma, accepted, keep);
-      continue;
-    }
     // restart() orthogonalises V_next again: that part counts as orthogonalisation.
     const double orthogonalization_before = split_.orthogonalization_seconds;
     const auto restart_start = SpectrumClock::now();

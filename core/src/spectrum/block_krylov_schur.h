@@ -2,8 +2,6 @@
 // Block Krylov-Schur (thick-restart block Lanczos) on the shift-invert operator T with locking:
 // SpectrumMethod::block. The method and the reasons for its choices are in the notes at the top
 // of spectrum.cpp; the iteration's invariants are stated on the class.
-#include <memory>
-#include <optional>
 #include <random>
 #include <utility>
 
@@ -38,22 +36,11 @@ KrylovShape krylov_shape(int k, int basis_size, Eigen::Index n);
 // couplings; choose_group() the converged group to lock; then restart_vectors() forms the kept
 // Ritz vectors and the group's T u in one product, lock() locks the group, and restart() makes
 // the kept vectors the new V.
-//
-// Bands (spectrum slicing): once a band of kBandPairs pairs is locked past the last shift and as
-// many are still to find, next_band() moves the shift into a gap just below the top of the locked
-// pairs (T is then an LDL^T solve of the indefinite L - sigma M) and the Krylov space starts
-// afresh from the best kept Ritz vectors. Locked pairs well below the shift have small |nu| under
-// the new T, so new blocks are orthogonalised only against the locked columns from deflated_from_
-// on (those near or above the shift, sorted by value), and a locked group once against the rest.
-// The LDL^T's inertia must count exactly the locked pairs below the shift: otherwise one was
-// missed, and the run goes back to the first shift (the LDL^T factor moved there), deflating all
-// locked pairs again.
 class BlockKrylovSchur {
  public:
-  BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass,
-                   const Eigen::VectorXd& inv_sqrt_mass, std::unique_ptr<ShiftInvert> op,
-                   double sigma, const ResidualTolerance& tolerance, int k, const NullSpace& null,
-                   const SpectrumOptions& options);
+  BlockKrylovSchur(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& inv_sqrt_mass,
+                   const ShiftInvert& op, double sigma, const ResidualTolerance& tolerance, int k,
+                   const NullSpace& null, const SpectrumOptions& options);
   BlockKrylovSchur(const BlockKrylovSchur&) = delete;
   BlockKrylovSchur& operator=(const BlockKrylovSchur&) = delete;
 
@@ -87,32 +74,22 @@ class BlockKrylovSchur {
   void lock(const RitzPairs& ritz, Eigen::Index accepted);
   void restart(const RitzPairs& ritz, Eigen::Index accepted, Eigen::Index keep);
   bool done() const;
-  std::optional<double> next_band() const;
-  void start_band(double sigma, Eigen::Index accepted, Eigen::Index keep);
-  void project_out_undeflated(Eigen::Ref<Eigen::MatrixXd> X) const;
   void grow_capacity();
   void publish_locked();
   ScaledPairs sorted_result();
 
   const Eigen::SparseMatrix<double>& L_;
-  const Eigen::VectorXd& mass_;
   const Eigen::VectorXd& inv_sqrt_mass_;
-  // T: first the definite factor at the shift below the spectrum, replaced by one LDL^T factor
-  // (moved from band to band) at the first band, so that only one factor is held.
-  std::unique_ptr<ShiftInvert> op_;
-  const double first_sigma_;
-  bool interior_ = false;  // whether op_ is the LDL^T factor
+  const ShiftInvert& op_;
   const SpectrumOptions& options_;
   const NullSpace& null_;  // its vectors are the first locked pairs
   const int k_;
   const Eigen::Index n_;
   const KrylovShape shape_;
   const Eigen::Index b_, m_;
-  Eigen::Index capacity_;           // columns for locked pairs: k and a cluster past it
-  double nu_max_;                   // ||T||, for the solves' noise
-  bool bands_ = true;               // whether the shift may move (no longer after a missed pair)
-  Eigen::Index deflated_from_ = 0;  // locked columns from here on are deflated from each block
-  const double scale_floor_;        // the spectrum's scale, for telling equal eigenvalues apart
+  Eigen::Index capacity_;     // columns for locked pairs: k and a cluster past it
+  const double nu_max_;       // ||T||: the eigenvalues lambda are >= 0
+  const double scale_floor_;  // the spectrum's scale, for telling equal eigenvalues apart
 
   Eigen::MatrixXd locked_;  // n x capacity; the first nlocked_ columns are locked pairs
   Eigen::VectorXd locked_values_;

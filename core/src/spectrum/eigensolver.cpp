@@ -53,48 +53,27 @@ void apply_scaled_laplacian(const SparseMatrix& L, const VectorXd& inv_sqrt_mass
   }
 }
 
-namespace {
-
-SparseMatrix shifted_matrix(const SparseMatrix& L, const VectorXd& mass, double sigma) {
+ShiftInvert::ShiftInvert(const SparseMatrix& L, const VectorXd& mass, double sigma)
+    : sqrt_mass_(mass.cwiseSqrt()) {
   SparseMatrix shifted = L;
   for (Index i = 0; i < L.rows(); ++i) shifted.coeffRef(i, i) -= sigma * mass[i];
   shifted.makeCompressed();
-  return shifted;
-}
-
-}  // namespace
-
-ShiftInvert::ShiftInvert(const SparseMatrix& L, const VectorXd& mass, double sigma, bool interior)
-    : sqrt_mass_(mass.cwiseSqrt()), sigma_(sigma) {
-  const SparseMatrix shifted = shifted_matrix(L, mass, sigma);
-  if (!interior) {
-    try {
-      cholesky_ = std::make_unique<SparseCholesky>(shifted);
-      return;
-    } catch (const NotPositiveDefinite&) {
-      // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.
-    }
-  }
   try {
-    cholesky_ = std::make_unique<SparseCholesky>(shifted, CholeskySolves::parallel_columns,
-                                                 CholeskyForm::indefinite);
-  } catch (const SolverError&) {
-    throw SolverError("spectrum: factorising L - sigma M failed");
+    cholesky_ = std::make_unique<SparseCholesky>(shifted);
+  } catch (const NotPositiveDefinite&) {
+    // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.
+    ldlt_.compute(shifted);
+    if (ldlt_.info() != Eigen::Success)
+      throw SolverError("spectrum: factorising L - sigma M failed");
   }
-}
-
-void ShiftInvert::reshift(const SparseMatrix& L, const VectorXd& mass, double sigma) {
-  try {
-    cholesky_->refactorize(shifted_matrix(L, mass, sigma));
-  } catch (const SolverError&) {
-    throw SolverError("spectrum: factorising L - sigma M failed");
-  }
-  sigma_ = sigma;
 }
 
 void ShiftInvert::apply(const Eigen::Ref<const MatrixXd>& X, Eigen::Ref<MatrixXd> Y) const {
   Y = sqrt_mass_.asDiagonal() * X;
-  cholesky_->solve_in_place(Y);
+  if (cholesky_)
+    cholesky_->solve_in_place(Y);
+  else
+    Y = ldlt_.solve(MatrixXd(Y));
   Y = sqrt_mass_.asDiagonal() * Y;
 }
 

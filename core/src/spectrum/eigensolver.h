@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
 #include "lapmesh/error.h"
@@ -59,13 +60,11 @@ void apply_scaled_laplacian(const Eigen::SparseMatrix<double>& L,
                             const Eigen::Ref<const Eigen::MatrixXd>& X,
                             Eigen::Ref<Eigen::MatrixXd> Y);
 
-// T = M^(1/2) (L - sigma M)^(-1) M^(1/2), factorised once: CHOLMOD LL^T for a shift below the
-// spectrum (LDL^T when a pivot rounds to <= 0 on a nearly singular shift), LDL^T for a shift
-// inside it (`interior`). Throws SolverError when L - sigma M does not factorise.
+// T = M^(1/2) (L - sigma M)^(-1) M^(1/2), factorised once (CHOLMOD LL^T; Eigen's SimplicialLDLT
+// when CHOLMOD finds a pivot <= 0). Throws SolverError when neither factorises.
 class ShiftInvert {
  public:
-  ShiftInvert(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass, double sigma,
-              bool interior = false);
+  ShiftInvert(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass, double sigma);
   ShiftInvert(const ShiftInvert&) = delete;
   ShiftInvert& operator=(const ShiftInvert&) = delete;
 
@@ -77,17 +76,11 @@ class ShiftInvert {
     return Y;
   }
   Eigen::Index size() const { return sqrt_mass_.size(); }
-  double sigma() const { return sigma_; }
-  // Moves an interior shift to `sigma` (the same L and mass), reusing the factor's analysis.
-  void reshift(const Eigen::SparseMatrix<double>& L, const Eigen::VectorXd& mass, double sigma);
-  // How many eigenvalues of L phi = lambda M phi lie below sigma (inertia of the LDL^T factor;
-  // interior shifts only).
-  Eigen::Index eigenvalues_below() const { return cholesky_->negative_pivots(); }
 
  private:
   Eigen::VectorXd sqrt_mass_;
-  double sigma_;
   std::unique_ptr<SparseCholesky> cholesky_;
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>, Eigen::Lower> ldlt_;
 };
 
 // The null space of L, known in closed form: L 1_c = 0 for the indicator 1_c of each connected

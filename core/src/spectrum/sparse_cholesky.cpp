@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <mutex>
-#include <stdexcept>
 #include <vector>
 
 #include <omp.h>
@@ -48,32 +47,8 @@ struct SparseCholesky::State {
   }
 };
 
-namespace {
-
-// A read-only CHOLMOD view of a compressed matrix (CHOLMOD's API is not const-correct); stype -1:
-// the lower triangle is read.
-cholmod_sparse view_of(const Eigen::SparseMatrix<double>& matrix) {
-  cholmod_sparse view{};
-  view.nrow = static_cast<size_t>(matrix.rows());
-  view.ncol = static_cast<size_t>(matrix.cols());
-  view.nzmax = static_cast<size_t>(matrix.nonZeros());
-  view.p = const_cast<int*>(matrix.outerIndexPtr());
-  view.i = const_cast<int*>(matrix.innerIndexPtr());
-  view.x = const_cast<double*>(matrix.valuePtr());
-  view.stype = -1;
-  view.itype = CHOLMOD_INT;
-  view.xtype = CHOLMOD_REAL;
-  view.dtype = CHOLMOD_DOUBLE;
-  view.sorted = 1;
-  view.packed = 1;
-  return view;
-}
-
-}  // namespace
-
-SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, CholeskySolves solves,
-                               CholeskyForm form)
-    : state_(std::make_unique<State>()), size_(matrix.rows()), form_(form) {
+SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, CholeskySolves solves)
+    : state_(std::make_unique<State>()), size_(matrix.rows()) {
   Eigen::SparseMatrix<double> compressed;
   const Eigen::SparseMatrix<double>* source = &matrix;
   if (!matrix.isCompressed()) {
@@ -81,62 +56,38 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
     compressed.makeCompressed();
     source = &compressed;
   }
-  cholmod_sparse view = view_of(*source);
+  // A read-only view (CHOLMOD's API is not const-correct); stype -1: the lower triangle is read.
+  cholmod_sparse view{};
+  view.nrow = static_cast<size_t>(source->rows());
+  view.ncol = static_cast<size_t>(source->cols());
+  view.nzmax = static_cast<size_t>(source->nonZeros());
+  view.p = const_cast<int*>(source->outerIndexPtr());
+  view.i = const_cast<int*>(source->innerIndexPtr());
+  view.x = const_cast<double*>(source->valuePtr());
+  view.stype = -1;
+  view.itype = CHOLMOD_INT;
+  view.xtype = CHOLMOD_REAL;
+  view.dtype = CHOLMOD_DOUBLE;
+  view.sorted = 1;
+  view.packed = 1;
+
   cholmod_common& common = state_->common;
-  if (form == CholeskyForm::indefinite) {
-    common.supernodal = CHOLMOD_SIMPLICIAL;
-    common.final_ll = 0;
-    solves = CholeskySolves::parallel_columns;
-  } else {
-    common.supernodal = CHOLMOD_SUPERNODAL;
-  }
+  common.supernodal = CHOLMOD_SUPERNODAL;
   state_->factor = cholmod_analyze(&view, &common);
   if (!state_->factor) throw SolverError("sparse Cholesky: analysis failed (out of memory?)");
-  factorize(*source);
+  cholmod_factorize(&view, state_->factor, &common);
+  if (common.status == CHOLMOD_NOT_POSDEF || state_->factor->minor < state_->factor->n)
+    throw NotPositiveDefinite("sparse Cholesky: the matrix is not positive definite");
+  if (common.status != CHOLMOD_OK) throw SolverError("sparse Cholesky: factorisation failed");
   int solvers = 1;
   if (solves == CholeskySolves::parallel_columns) {
-    if (form == CholeskyForm::definite &&
-        !cholmod_change_factor(CHOLMOD_REAL, /*to_ll=*/1, /*to_super=*/0, /*to_packed=*/1,
+    if (!cholmod_change_factor(CHOLMOD_REAL, /*to_ll=*/1, /*to_super=*/0, /*to_packed=*/1,
                                /*to_monotonic=*/1, state_->factor, &common))
       throw SolverError("sparse Cholesky: converting the factor failed (out of memory?)");
     solvers = std::max(1, omp_get_max_threads());
   }
   for (int t = 0; t < solvers; ++t)
     state_->workspaces.push_back(std::make_unique<SolveWorkspace>());
-}
-
-void SparseCholesky::factorize(const Eigen::SparseMatrix<double>& matrix) {
-  cholmod_sparse view = view_of(matrix);
-  cholmod_common& common = state_->common;
-  cholmod_factorize(&view, state_->factor, &common);
-  const bool singular =
-      common.status == CHOLMOD_NOT_POSDEF || state_->factor->minor < state_->factor->n;
-  if (singular && form_ == CholeskyForm::definite)
-    throw NotPositiveDefinite("sparse Cholesky: the matrix is not positive definite");
-  if (singular) throw SolverError("sparse Cholesky: the matrix has a zero pivot");
-  if (common.status != CHOLMOD_OK) throw SolverError("sparse Cholesky: factorisation failed");
-}
-
-void SparseCholesky::refactorize(const Eigen::SparseMatrix<double>& matrix) {
-  if (form_ != CholeskyForm::indefinite || !matrix.isCompressed() || matrix.rows() != size_)
-    throw std::invalid_argument(
-        "sparse Cholesky: refactorize needs a compressed matrix of the "
-        "same size and an indefinite factor");
-  std::lock_guard<std::mutex> lock(mutex_);
-  factorize(matrix);
-}
-
-Eigen::Index SparseCholesky::negative_pivots() const {
-  if (form_ != CholeskyForm::indefinite)
-    throw std::invalid_argument("sparse Cholesky: pivots are counted for indefinite factors only");
-  std::lock_guard<std::mutex> lock(mutex_);
-  // Simplicial LDL^T: each column starts with its diagonal entry, D's.
-  const cholmod_factor& factor = *state_->factor;
-  const auto* p = static_cast<const int*>(factor.p);
-  const auto* x = static_cast<const double*>(factor.x);
-  Eigen::Index negative = 0;
-  for (size_t j = 0; j < factor.n; ++j) negative += x[p[j]] < 0 ? 1 : 0;
-  return negative;
 }
 
 SparseCholesky::~SparseCholesky() = default;

@@ -1,7 +1,6 @@
 #pragma once
-// Sparse Cholesky factor of a symmetric matrix (CHOLMOD), factorised once and solved many times
-// with blocks of right-hand sides: LL^T of a positive definite matrix, or LDL^T of an indefinite
-// one.
+// Sparse Cholesky factor of a symmetric positive definite matrix (CHOLMOD), factorised once and
+// solved many times with blocks of right-hand sides.
 #include <memory>
 #include <mutex>
 
@@ -24,21 +23,11 @@ namespace lapmesh {
 //    beats streaming it per thread, as for the bi-Laplacian editing system (docs/performance.md).
 enum class CholeskySolves { parallel_columns, supernodal };
 
-// The factorisation.
-//  - definite: LL^T, computed supernodal; NotPositiveDefinite when a pivot is <= 0.
-//  - indefinite: simplicial LDL^T without pivoting (CHOLMOD has no supernodal LDL^T), for a
-//    symmetric matrix whose leading minors are non-singular, such as L - sigma M with sigma
-//    inside the spectrum; its negative pivots count the matrix's negative eigenvalues
-//    (Sylvester's law of inertia). Solves are always parallel_columns.
-enum class CholeskyForm { definite, indefinite };
-
 class SparseCholesky {
  public:
-  // Factorises `matrix` (its lower triangle is read). Throws NotPositiveDefinite (definite), or
-  // SolverError for a zero pivot (indefinite).
+  // Factorises `matrix` (its lower triangle is read). Throws NotPositiveDefinite.
   explicit SparseCholesky(const Eigen::SparseMatrix<double>& matrix,
-                          CholeskySolves solves = CholeskySolves::parallel_columns,
-                          CholeskyForm form = CholeskyForm::definite);
+                          CholeskySolves solves = CholeskySolves::parallel_columns);
   ~SparseCholesky();
   SparseCholesky(const SparseCholesky&) = delete;
   SparseCholesky& operator=(const SparseCholesky&) = delete;
@@ -50,21 +39,13 @@ class SparseCholesky {
   void solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threads = 0) const;
   Eigen::MatrixXd solve(const Eigen::MatrixXd& rhs) const;
   Eigen::Index size() const { return size_; }
-  // Factorises a matrix of the same sparsity pattern again, reusing the ordering and the
-  // symbolic analysis (indefinite factors only). Throws as the constructor does.
-  void refactorize(const Eigen::SparseMatrix<double>& matrix);
-  // The number of negative pivots of an indefinite factor: the matrix's negative eigenvalues.
-  Eigen::Index negative_pivots() const;
   // Bytes CHOLMOD holds for it now: the factor and the solve workspaces.
   std::size_t memory_bytes() const;
 
  private:
   struct State;
-  void factorize(const Eigen::SparseMatrix<double>& matrix);
-
   std::unique_ptr<State> state_;
   Eigen::Index size_ = 0;
-  CholeskyForm form_;
   mutable std::mutex mutex_;
 };
 

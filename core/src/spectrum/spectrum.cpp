@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <memory>
 #include <numbers>
 #include <random>
 #include <string>
@@ -22,8 +21,8 @@
 // A = M^(-1/2) L M^(-1/2), and Phi^T M Phi = I becomes Psi^T Psi = I (plain BLAS-3 products).
 // The shift-invert operator T = (A - sigma I)^(-1) = M^(1/2) (L - sigma M)^(-1) M^(1/2) has the
 // wanted eigenvalues at the top, 1 / (lambda - sigma); L - sigma M is symmetric positive definite
-// for sigma < 0 and is factorised once (CHOLMOD supernodal LL^T, its simplicial LDL^T when a
-// pivot rounds to <= 0). The operators and subspace steps the methods share are in eigensolver.h.
+// for sigma < 0 and is factorised once (CHOLMOD supernodal LL^T, Eigen's SimplicialLDLT when
+// CHOLMOD fails). The operators and subspace steps the methods share are in eigensolver.h.
 //
 // The shift: sigma = -2 pi / area, half of Weyl's estimate 4 pi / area of the first non-zero
 // eigenvalue (area = sum of M; for the graph Laplacian it is n). A fixed tiny shift makes
@@ -53,14 +52,15 @@
 // Against one Spectra run (SpectrumMethod::lanczos, kept for comparison): its Krylov space must
 // hold all k wanted vectors at once, and each Lanczos step re-orthogonalises against it one vector
 // at a time (BLAS-2, bound by memory), which makes it several times slower than the block method
-// once k is in the hundreds (docs/eigenbasis.md). For large k the block method moves its shift
-// band by band into the spectrum (Vallet & Levy's spectrum slicing, with LDL^T factors of the
-// indefinite L - sigma M and Sylvester's inertia checking each band edge: block_krylov_schur.h),
-// so that new blocks are orthogonalised against a band's locked pairs rather than all of them.
+// once k is in the hundreds (docs/eigenbasis.md). Both use the one definite shift; moving the
+// shift band by band (Vallet & Levy) would need indefinite factorisations of L - sigma M
+// (simplicial LDL^T, no BLAS-3) and pays off only once the orthogonalisation against thousands
+// of locked vectors dominates.
 // Dense: meshes up to kDenseLimit vertices get the exact dense eigendecomposition.
 // Crossovers: dense up to 1,000 vertices (O(n^3), still cheap there), block above it at every k;
 // the block method beat one Spectra run at every k measured, so Spectra is never chosen
-// automatically.
+// automatically. Bands with moving shifts would be the next method once k reaches the thousands
+// (with one shift, k = 1000 on 100k vertices is within its target: docs/eigenbasis.md).
 
 namespace lapmesh {
 namespace {
@@ -280,7 +280,7 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
   } else if (method == SpectrumMethod::dense) {
     pairs = dense_pairs(L, inv_sqrt_mass, k, null, tolerance.spectrum_scale());
   } else {
-    auto op = std::make_unique<ShiftInvert>(L, mass, sigma);
+    const ShiftInvert op(L, mass, sigma);
     local.factorization_seconds = seconds_since(start);
     check_cancel(options);
     start = Clock::now();
@@ -290,14 +290,13 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
       const int wanted =
           std::min<int>(static_cast<int>(n / 2),
                         nonzero + std::max(kLanczosMinMargin, nonzero / kLanczosMarginDivisor));
-      pairs = lanczos_pairs(L, inv_sqrt_mass, *op, sigma, wanted, null, options);
+      pairs = lanczos_pairs(L, inv_sqrt_mass, op, sigma, wanted, null, options);
       const Index count =
           cluster_end(pairs.values, k, pairs.values.size() - 1, tolerance.spectrum_scale());
       pairs.values.conservativeResize(count);
       pairs.vectors.conservativeResize(Eigen::NoChange, count);
     } else {
-      BlockKrylovSchur solver(L, mass, inv_sqrt_mass, std::move(op), sigma, tolerance, k, null,
-                              options);
+      BlockKrylovSchur solver(L, inv_sqrt_mass, op, sigma, tolerance, k, null, options);
       pairs = solver.run();
       const SpectrumTimings& split = solver.split();
       local.solve_seconds = split.solve_seconds;
@@ -305,8 +304,6 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
       local.ritz_seconds = split.ritz_seconds;
       local.lock_seconds = split.lock_seconds;
       local.restart_seconds = split.restart_seconds;
-      local.bands = split.bands;
-      local.band_seconds = split.band_seconds;
     }
   }
   check_pairs(L, inv_sqrt_mass, pairs, tolerance);
