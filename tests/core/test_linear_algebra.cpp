@@ -84,6 +84,24 @@ INSTANTIATE_TEST_SUITE_P(BothLayouts, CholeskySolveTest,
                                                                            : "parallel_columns";
                          });
 
+// The restart's product in place: rows beyond one block of rows (and a short last block), a
+// block with an outer stride, C narrower and wider than X's columns it replaces.
+TEST(MultiplyInPlace, MatchesTheProductFormedApart) {
+  const Eigen::Index n = 1500;  // three blocks of rows, the last one short
+  Eigen::MatrixXd storage = random_matrix(n + 4, 12, 5);
+  auto X = storage.block(2, 1, n, 10);
+  const Eigen::MatrixXd before = storage;
+  const Eigen::MatrixXd C = random_matrix(9, 7, 6);
+  const Eigen::MatrixXd expected = Eigen::MatrixXd(X.leftCols(9)) * C;
+  multiply_in_place(X, C);
+  EXPECT_LT((Eigen::MatrixXd(X.leftCols(7)) - expected).cwiseAbs().maxCoeff(),
+            1e-12 * expected.cwiseAbs().maxCoeff());
+  EXPECT_EQ(X.rightCols(3), before.block(2, 8, n, 3));  // the columns past C's are kept
+  EXPECT_EQ(storage.topRows(2), before.topRows(2));
+  EXPECT_EQ(storage.bottomRows(2), before.bottomRows(2));
+  EXPECT_THROW(multiply_in_place(X, random_matrix(11, 2, 7)), std::invalid_argument);
+}
+
 // Tall enough to be split over the threads, through blocks with outer strides, with beta != 0.
 TEST(RowSplitGemm, MatchesEigenForBothShapes) {
   const Eigen::Index n = 40001;

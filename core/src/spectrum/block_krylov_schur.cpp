@@ -117,9 +117,7 @@ BlockKrylovSchur::BlockKrylovSchur(const Eigen::SparseMatrix<double>& L,
   basis_.resize(n_, m_ + b_);
   block_.resize(n_, b_);
   block_scratch_.resize(n_, b_);
-  restarted_.resize(n_, m_);
   advise_huge_pages(basis_);
-  advise_huge_pages(restarted_);
   H_ = MatrixXd::Zero(m_ + b_, m_ + b_);
   // The null space is known: locked from the start, the Krylov space is kept orthogonal to it.
   nlocked_ = std::min<Index>(null.count(), capacity_);
@@ -276,34 +274,33 @@ Index BlockKrylovSchur::choose_group(const RitzPairs& ritz) const {
   return accepted;
 }
 
-// One product with [V V_next] gives, in restarted_, the group smoothed once more, T u = nu u +
-// V_next E y (Krylov relation: no solve), followed by the kept Ritz vectors V y. T u has far
-// smaller residuals than u, which matters: each locked pair's residual leaks into the later,
-// smaller Ritz values, amplified by the ratio of their nu.
+// One product with [V V_next] gives, in place of V's first columns, the group smoothed once
+// more, T u = nu u + V_next E y (Krylov relation: no solve), followed by the kept Ritz vectors
+// V y (V_next stays: accepted + keep <= m - b). T u has far smaller residuals than u, which
+// matters: each locked pair's residual leaks into the later, smaller Ritz values, amplified by
+// the ratio of their nu.
 void BlockKrylovSchur::restart_vectors(const RitzPairs& ritz, Index accepted, Index keep) {
   MatrixXd coefficients = MatrixXd::Zero(cols_ + b_, accepted + keep);
   coefficients.topLeftCorner(cols_, accepted) =
       ritz.Y.leftCols(accepted) * ritz.nu.head(accepted).asDiagonal();
   coefficients.bottomLeftCorner(b_, accepted) = ritz.coupling.leftCols(accepted);
   coefficients.block(0, accepted, cols_, keep) = ritz.Y.middleCols(accepted, keep);
-  gemm(false, basis_.leftCols(cols_ + b_), coefficients, 1.0, 0.0,
-       restarted_.leftCols(accepted + keep));
+  multiply_in_place(basis_.leftCols(cols_ + b_), coefficients);
 }
 
-// Locks the group restarted_.leftCols(accepted). T u is orthogonal to the locked pairs and the
-// kept vectors already (so are u and V_next); orthonormalised within the group and rotated by a
-// Rayleigh-Ritz step with A, it is locked. V's columns are free now (restart() reads restarted_
-// and V_next only): scratch.
+// Locks the group basis_.leftCols(accepted). T u is orthogonal to the locked pairs and the kept
+// vectors already (so are u and V_next); orthonormalised within the group and rotated by a
+// Rayleigh-Ritz step with A, it is locked. The locked pairs' free columns are the scratch.
 void BlockKrylovSchur::lock(const RitzPairs& ritz, Index accepted) {
   const VectorXd& nu = ritz.nu;
   MatrixXd unused;
-  auto group = restarted_.leftCols(accepted);
-  auto scratch = basis_.leftCols(accepted);
+  auto group = basis_.leftCols(accepted);
+  auto scratch = locked_.middleCols(nlocked_, accepted);
   if (orthonormal_range(group, kLockDrop * nu[accepted - 1] * nu[accepted - 1], unused, scratch) !=
       accepted)
     throw SolverError("spectrum: converged vectors collapsed");
-  locked_values_.segment(nlocked_, accepted) =
-      rayleigh_ritz(L_, inv_sqrt_mass_, group, scratch, locked_.middleCols(nlocked_, accepted));
+  locked_values_.segment(nlocked_, accepted) = rayleigh_ritz(L_, inv_sqrt_mass_, group, scratch);
+  locked_.middleCols(nlocked_, accepted) = group;
   nlocked_ += accepted;
 }
 
@@ -311,7 +308,7 @@ void BlockKrylovSchur::lock(const RitzPairs& ritz, Index accepted) {
 // the new locked T u (it is off by their residual, ~1e-8), so E becomes R E Y.
 void BlockKrylovSchur::restart(const RitzPairs& ritz, Index accepted, Index keep) {
   block_ = basis_.middleCols(cols_, b_);
-  basis_.leftCols(keep) = restarted_.middleCols(accepted, keep);
+  for (Index j = 0; j < keep; ++j) basis_.col(j) = basis_.col(accepted + j);  // left: no overlap
   cols_ = keep;
   restart_columns_ = keep;
   const MatrixXd R = set_next_block(cols_, b_, coefficients_, 0);

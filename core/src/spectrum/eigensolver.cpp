@@ -146,14 +146,13 @@ Index orthonormal_range(Eigen::Ref<MatrixXd> W, double floor, MatrixXd& R,
   return rank;
 }
 
-VectorXd rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
-                       const Eigen::Ref<const MatrixXd>& W, Eigen::Ref<MatrixXd> scratch,
-                       Eigen::Ref<MatrixXd> vectors) {
+VectorXd rayleigh_ritz(const SparseMatrix& L, const VectorXd& inv_sqrt_mass, Eigen::Ref<MatrixXd> W,
+                       Eigen::Ref<MatrixXd> scratch) {
   apply_scaled_laplacian(L, inv_sqrt_mass, W, scratch);
   MatrixXd projected = product_tn(W, scratch);
   projected = 0.5 * (projected + projected.transpose()).eval();
   Eigen::SelfAdjointEigenSolver<MatrixXd> eig(projected);
-  gemm(false, W, eig.eigenvectors(), 1.0, 0.0, vectors);
+  multiply_in_place(W, eig.eigenvectors());
   return eig.eigenvalues();
 }
 

@@ -134,12 +134,10 @@ Eigen::Index orthonormal_range(Eigen::Ref<Eigen::MatrixXd> W, double floor, Eige
                                Eigen::Ref<Eigen::MatrixXd> scratch);
 
 // Rayleigh-Ritz with A on span(W), W orthonormal and close to an invariant subspace: the Ritz
-// values ascending, and the Ritz vectors (rotated within clusters as A wants) in `vectors`.
-// `scratch` is as large as W; neither may alias W.
+// values ascending, and the Ritz vectors (rotated within clusters as A wants) in place of W.
+// `scratch` is as large as W and may not alias it.
 Eigen::VectorXd rayleigh_ritz(const Eigen::SparseMatrix<double>& L,
-                              const Eigen::VectorXd& inv_sqrt_mass,
-                              const Eigen::Ref<const Eigen::MatrixXd>& W,
-                              Eigen::Ref<Eigen::MatrixXd> scratch,
-                              Eigen::Ref<Eigen::MatrixXd> vectors);
+                              const Eigen::VectorXd& inv_sqrt_mass, Eigen::Ref<Eigen::MatrixXd> W,
+                              Eigen::Ref<Eigen::MatrixXd> scratch);
 
 }  // namespace lapmesh

@@ -191,8 +191,8 @@ ScaledPairs lanczos_pairs(const SparseMatrix& L, const VectorXd& inv_sqrt_mass,
   null.write(pairs.vectors.leftCols(zeros));
   pairs.values.resize(zeros + count);
   pairs.values.head(zeros).setZero();
-  pairs.values.tail(count) =
-      rayleigh_ritz(L, inv_sqrt_mass, W, scratch, pairs.vectors.rightCols(count));
+  pairs.values.tail(count) = rayleigh_ritz(L, inv_sqrt_mass, W, scratch);
+  pairs.vectors.rightCols(count) = W;
   return pairs;
 }
 
