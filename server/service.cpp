@@ -63,9 +63,9 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   const std::size_t block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
   const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
   // locked pairs (k + 2b), Krylov basis (m + b; the restart forms its product in place), two
-  // blocks (2b), the partial spectrum's copy (k), and 96 columns' worth for L, M and the
+  // blocks (2b), the partial spectrum's copy (k), and 80 columns' worth for L, M and the
   // factorisation (what keeps small k from being underestimated: docs/http-api.md#memory).
-  const std::size_t columns = (pairs + 2 * block) + (basis + block) + 2 * block + pairs + 96;
+  const std::size_t columns = (pairs + 2 * block) + (basis + block) + 2 * block + pairs + 80;
   return std::max(assembly, sizeof(double) * n * columns);
 }
 
