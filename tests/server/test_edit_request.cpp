@@ -55,7 +55,7 @@ TEST(EditRequest, RefusesAMalformedAnswerOrDrag) {
   // Listed among the fields an edit takes when another is unknown.
   EXPECT_EQ(error_of({{"method", "stretch"}, {"roi", {1}}}),
             "unknown field \"roi\" for a stretch edit (it takes \"answer\", \"axis\", \"drag\", "
-            "\"laplacian\", \"method\", \"rate\")");
+            "\"laplacian\", \"method\", \"positions\", \"rate\")");
 }
 
 }  // namespace
