@@ -245,7 +245,11 @@ test('listing takes O(page) with thousands of meshes, and follows what another s
     times.push(performance.now() - start);
   }
   times.sort((a, b) => a - b);
-  assert.ok(times[2] < 40, `listing took ${times.map((ms) => ms.toFixed(1)).join(', ')} ms`);
+  // The sanitizer's build runs this code several times slower (a median of 46 ms was seen there on
+  // a loaded 2-core machine); the quadratic listing took 0.80 s at 16k meshes in Release, about
+  // 0.1 s at this count if it grows as n², so each build gets its own bound.
+  const bound = sanitized(server) ? 150 : 40;
+  assert.ok(times[2] < bound, `listing took ${times.map((ms) => ms.toFixed(1)).join(', ')} ms`);
   // The other server deletes one: gone from the next listing.
   fs.rmSync(path.join(meshes, `${ids[0]}.mesh`));
   fs.rmSync(path.join(meshes, `${ids[0]}.json`));
