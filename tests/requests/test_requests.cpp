@@ -424,7 +424,8 @@ TEST(Requests, EveryRangeErrorNamesItsFieldAndRange) {
 
 TEST(Requests, StartPositionsAreThreePerVertexFiniteAndTheSameAsJsonOrFloat32) {
   const Limits two{.vertices = 2};
-  requests::JsonFields none(json::object());
+  const json empty = json::object();  // JsonFields keeps a reference: not a temporary
+  requests::JsonFields none(empty);
   EXPECT_FALSE(requests::parse_positions(none, two).has_value());
   const json body = {{"positions", {1.5, -2, 3, 0.25, 5, -6}}};
   requests::JsonFields fields(body);
