@@ -7,7 +7,9 @@
 //     node bench/bench_page.mjs [MESH.obj | bunny]
 //
 // Without MESH, fandisk.obj subdivided twice at edge midpoints (103,570 vertices, the targets'
-// 100k) is made in a temporary folder; `bunny` makes stanford-bunny.obj subdivided once (139k).
+// 100k) is made in a temporary folder; `bunny` makes stanford-bunny.obj subdivided once (139k),
+// `bunny2` twice (556k) and `nefertiti2` nefertiti.obj twice (799k: the engine's scale, where the
+// issue's targets are 3 s to the first view and 300 ms for a low-pass step).
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
@@ -15,8 +17,14 @@ import { openPage, waitForState, project } from '../tests/web/browser.mjs';
 import { testDataDir, waitForJob } from '../tests/server/harness.mjs';
 
 let mesh = process.argv[2];
-if (!mesh || mesh === 'bunny') {
-  const [source, times] = mesh === 'bunny' ? ['stanford-bunny.obj', 1] : ['fandisk.obj', 2];
+const MADE = {
+  undefined: ['fandisk.obj', 2],
+  bunny: ['stanford-bunny.obj', 1],
+  bunny2: ['stanford-bunny.obj', 2],
+  nefertiti2: ['nefertiti.obj', 2],
+};
+if (!mesh || MADE[mesh]) {
+  const [source, times] = MADE[mesh];
   mesh = path.join(
     os.tmpdir(),
     `lapmesh-bench-${path.basename(source, '.obj')}-x${4 ** times}.obj`,

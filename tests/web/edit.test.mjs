@@ -107,6 +107,8 @@ test("pick, drag, the API's edit for the same drag, undo", async () => {
   }
   const vertex = original.slice(3 * best, 3 * best + 3);
   const at = project(camera, vertex);
+  // The handle vertex alone (no handle region: edit-region.test.mjs has that).
+  await page.locator('#region-slider').fill('0');
   await page.mouse.click(at.x, at.y);
   let s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0, {
     what: 'the handle',

@@ -12,19 +12,38 @@ import { state, freshEdit, onReset } from './state.js';
 import { cloneEdit } from './history.js';
 import { $, resetControls, showFieldsFor } from './dom.js';
 
-// The ROI radius: the slider is a fraction of the mesh's radius as opened (the same on every
-// mesh, whatever its units, and after filters or edits have changed its size).
+// The ROI radius and the handle region's: each slider is a fraction of the mesh's radius as
+// opened (the same on every mesh, whatever its units, and after filters or edits have changed its
+// size). The handle region is the disc (along edges) around each handle that moves with it, as
+// one piece: a drag of one vertex alone pulls a spike. It never reaches past the handle's ROI.
 const roiRadius = () => Number($('roi-slider').value) * (viewer.meshRadius || 1);
+const regionRadius = () =>
+  Math.min(Number($('region-slider').value), Number($('roi-slider').value)) *
+  (viewer.meshRadius || 1);
+const percentOf = (id) => Math.round(Number($(id).value) * 100);
 export function updateRoiLabel() {
-  const percent = Math.round(Number($('roi-slider').value) * 100);
+  const percent = percentOf('roi-slider');
   $('roi-value').textContent = viewer.meshRadius
     ? `${percent} % of the mesh's radius (${roiRadius().toPrecision(3)} in its units)`
     : `${percent} % of the mesh's radius`;
+  const region = percentOf('region-slider');
+  const count = state.edit.handle !== null ? state.regionIds.length : 0;
+  $('region-value').textContent = !region
+    ? 'one vertex'
+    : `${region} % of the mesh's radius${viewer.meshRadius ? ` (${regionRadius().toPrecision(3)})` : ''}${count ? `, ${count} vertices` : ''}`;
 }
 $('roi-slider').addEventListener('input', () => {
   updateRoiLabel();
   if (state.edit.handle !== null) {
     state.edit.rois.set(state.edit.handle, roiRadius());
+    state.edit.regions.set(state.edit.handle, regionRadius());
+    refreshRoi();
+  }
+});
+$('region-slider').addEventListener('input', () => {
+  updateRoiLabel();
+  if (state.edit.handle !== null) {
+    state.edit.regions.set(state.edit.handle, regionRadius());
     refreshRoi();
   }
 });
@@ -40,24 +59,50 @@ async function roiVertices(center, radius) {
   return serverRois.get(key);
 }
 
-// state.roiIds: the union of the handles' ROIs; tints it and has the server factorise for it.
+// state.roiIds: the union of the handles' ROIs; state.regions: each handle's region (the ball of
+// its region radius, without anchors and other handles; a radius of 0 is the handle alone), and
+// state.regionIds their union. Tints both and has the server factorise for them.
 let roiSeq = 0;
 export async function refreshRoi() {
   const seq = ++roiSeq;
   const union = new Set();
+  let regions;
   try {
     for (const [center, radius] of state.edit.rois)
       for (const v of await roiVertices(center, radius)) union.add(v);
+    regions = await handleRegions(state.edit);
   } catch (error) {
     showError(error.message);
     return;
   }
   if (seq !== roiSeq) return;
   state.roiIds = [...union].sort((a, b) => a - b);
+  state.regions = regions;
+  state.regionIds = [...new Set([...regions.values()].flat())].sort((a, b) => a - b);
   ++state.roiUpdates;
   updateColors();
   updateEditInfo();
+  updateRoiLabel();
   prepareEdit();
+}
+
+// Each handle's region: handle → the vertices that move with it (the handle first). A vertex in
+// two regions goes with the handle picked first; anchors and other handles stay themselves.
+async function handleRegions(edit) {
+  const regions = new Map();
+  const taken = new Set([...edit.anchors, ...edit.handles.keys()]);
+  for (const h of edit.handles.keys()) {
+    const radius = edit.regions.get(h) ?? 0;
+    const ball = radius > 0 ? await roiVertices(h, radius) : [];
+    const region = [h];
+    for (const v of ball)
+      if (!taken.has(v)) {
+        taken.add(v);
+        region.push(v);
+      }
+    regions.set(h, region);
+  }
+  return regions;
 }
 
 // A linear edit's factorisation depends on its ROI, anchors and handle vertices, not on the
@@ -76,17 +121,26 @@ function prepareEdit() {
   prepareTimer = setTimeout(() => {
     prepareTimer = null;
     const body = { ...editRequest(), answer: 'roi' };
+    const seq = ++prepareSeq;
     ++preparesOut;
     preparing = stepPositions('/edit', body, editBase())
       .then(
         () => {},
-        () => {},
-      ) // a failure shows on the drag's own request
+        // The shape shown cannot be edited (say, a low-pass that collapsed it): said now, not
+        // only when a drag that may never come (the shape may not be pickable) fails.
+        (error) => {
+          if (seq === prepareSeq) showError(cannotEdit(error));
+        },
+      )
       .finally(() => {
         --preparesOut;
       });
   }, 150);
 }
+let prepareSeq = 0;
+const cannotEdit = (error) =>
+  `The shape shown cannot be edited with these handles: ${plain(error.message).replace(/\s*\(laplacian "robust"\)/, ' (Laplacian: robust, in the Spectrum panel)')}. Or undo the last step (Ctrl+Z) and edit the shape before it, or clear the handles and pick others.`;
+
 // Only the fields the chosen method reads (ARAP's iterations).
 const showMethodFields = () => showFieldsFor($('panel-edit'), $('edit-method').value);
 $('edit-method').addEventListener('change', () => {
@@ -100,6 +154,7 @@ showMethodFields();
 onReset(() => {
   editChannel.cancel();
   ++roiSeq;
+  ++prepareSeq;
   clearTimeout(prepareTimer);
   prepareTimer = null;
   editRows = { base: null, roi: null, positions: null };
@@ -115,7 +170,7 @@ export function updateEditInfo() {
   $('edit-info').textContent =
     e.handle === null
       ? 'No handle yet: click the surface.'
-      : `handle ${e.handle} · ROI ${state.roiIds.length} vertices · ${e.anchors.size} anchors · ${e.handles.size} handles`;
+      : `handle ${e.handle} · ROI ${state.roiIds.length} vertices · ${e.anchors.size} anchors · ${e.handles.size} handles (${state.regionIds.length} vertices moving with them)`;
   // Anchors outside the ROI hold what holds anyway: say so rather than let them seem to work.
   $('anchor-note').textContent = outside
     ? `${outside === 1 ? '1 anchor is' : `${outside} anchors are`} outside the ROI (orange): everything outside it stays where it is anyway, so ${outside === 1 ? 'it changes' : 'they change'} nothing. Anchors hold vertices inside the ROI.`
@@ -144,6 +199,7 @@ export function pickVertex(event) {
     e.handle = v;
     if (!e.handles.has(v)) e.handles.set(v, vertexPosition(currentPositions(), v));
     if (!e.rois.has(v)) e.rois.set(v, roiRadius());
+    if (!e.regions.has(v)) e.regions.set(v, regionRadius());
     state.handleTarget = e.handles.get(v);
   }
   viewer.setMarkers(e.handle, [...e.anchors]);
@@ -168,6 +224,7 @@ signals.stepShown.add((step) => {
       anchors: new Set(e.anchors),
       handles: new Map([...e.handles.keys()].map((v) => [v, vertexPosition(step.positions, v)])),
       rois: new Map(e.rois),
+      regions: new Map(e.regions),
     };
     state.editBase = step;
   }
@@ -185,14 +242,23 @@ function editRequest() {
     laplacian: state.laplacian,
     iterations: Number($('arap-iterations').value),
     roiIds: state.roiIds,
+    regions: state.regions,
+    rest: editBase().positions,
   });
 }
-function editBody(e, { method, laplacian, iterations, roiIds }) {
-  const body = {
-    method,
-    anchors: [...e.anchors].sort((a, b) => a - b),
-    handles: [...e.handles].map(([vertex, position]) => ({ vertex, position: [...position] })),
-  };
+// Every vertex of a handle's region goes where the handle goes, by the handle's displacement from
+// `rest` (the edit's base shape): the region moves as one piece.
+function editBody(e, { method, laplacian, iterations, roiIds, regions, rest }) {
+  const handles = [];
+  for (const [h, target] of e.handles) {
+    const d = [0, 1, 2].map((k) => target[k] - rest[3 * h + k]);
+    for (const v of regions?.get(h) ?? [h])
+      handles.push({
+        vertex: v,
+        position: v === h ? [...target] : [0, 1, 2].map((k) => rest[3 * v + k] + d[k]),
+      });
+  }
+  const body = { method, anchors: [...e.anchors].sort((a, b) => a - b), handles };
   if (e.rois.size === 1) {
     const [[center, radius]] = [...e.rois];
     body.roi = { center, radius };
@@ -204,12 +270,14 @@ function editBody(e, { method, laplacian, iterations, roiIds }) {
 
 // An edit step of a link (url-hash.js's stepToText, read back): its edit and request, the union
 // of several handles' ROIs found as the page finds them.
-export async function editFromLink(fields) {
+export async function editFromLink(fields, base) {
   const edit = freshEdit();
   const h = fields.handles ?? [];
   for (let j = 0; j + 3 < h.length; j += 4) edit.handles.set(h[j], [h[j + 1], h[j + 2], h[j + 3]]);
   const r = fields.rois ?? [];
   for (let j = 0; j + 1 < r.length; j += 2) edit.rois.set(r[j], r[j + 1]);
+  const g = fields.regions ?? [];
+  for (let j = 0; j + 1 < g.length; j += 2) edit.regions.set(g[j], g[j + 1]);
   for (const v of fields.anchors ?? []) edit.anchors.add(v);
   edit.handle = edit.handles.has(fields.handle)
     ? fields.handle
@@ -223,6 +291,8 @@ export async function editFromLink(fields) {
     laplacian: fields.laplacian ?? state.laplacian,
     iterations: fields.iterations ?? Number($('arap-iterations').value),
     roiIds: [...union].sort((a, b) => a - b),
+    regions: await handleRegions(edit),
+    rest: base.positions,
   });
   return { edit, request };
 }
@@ -312,6 +382,8 @@ $('clear-edit').addEventListener('click', () => {
   state.edit = freshEdit();
   state.editBase = state.history.current;
   state.roiIds = [];
+  state.regions = new Map();
+  state.regionIds = [];
   state.handleTarget = null;
   viewer.setMarkers(null, []);
   updateColors();
@@ -334,6 +406,8 @@ $('stretch').addEventListener('click', async () => {
     if (state.history.current !== base) return; // another step meanwhile
     state.edit = freshEdit();
     state.roiIds = [];
+    state.regions = new Map();
+    state.regionIds = [];
     addStep({ kind: 'stretch', request, edit: null, positions, base });
     updateColors();
     writeHash();

@@ -72,6 +72,9 @@ function resetToOriginal() {
 }
 $('reset-original').addEventListener('click', resetToOriginal);
 
+// Whether the band-reject box holds indices typed since it last showed the step's (Apply, Enter
+// or Clear sends them; a bar clicked replaces them).
+let rejectTyped = false;
 // The controls show the values of the step shown: its filter's, and the page's defaults for the
 // other filters (no red bars under a heat kernel, the low-pass keeping everything under an edit).
 signals.stepShown.add((step) => {
@@ -83,6 +86,7 @@ signals.stepShown.add((step) => {
 
 // Another mesh: every control as the page starts with it, the gains rebuilt for its spectrum.
 onReset(() => {
+  rejectTyped = false;
   resetControls($('panel-filter'));
   showSmoothingFields();
   $('filter-info').textContent = '';
@@ -112,7 +116,11 @@ signals.plotAction.add((i, action) => {
   else state.rejected.add(i);
   applyReject();
 });
+$('reject-text').addEventListener('input', () => {
+  rejectTyped = true;
+});
 function applyReject() {
+  rejectTyped = false;
   const frequencies = [...state.rejected].sort((a, b) => a - b);
   $('reject-text').value = frequencies.join(', ');
   if (!frequencies.length) {
@@ -264,7 +272,8 @@ export function showFilterControls(filter) {
   set('lowpass-slider', k);
   set('lowpass-number', k);
   state.rejected = new Set(type === 'bandreject' ? filter.frequencies : []);
-  $('reject-text').value = [...state.rejected].sort((a, b) => a - b).join(', ');
+  // Indices typed and not yet applied stay: an answer arriving meanwhile does not take them.
+  if (!rejectTyped) $('reject-text').value = [...state.rejected].sort((a, b) => a - b).join(', ');
   if (type === 'heat') {
     set('heat-slider', Math.log10(filter.t));
     $('heat-value').textContent = Number(filter.t).toExponential(1);

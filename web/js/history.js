@@ -11,6 +11,7 @@ export function cloneEdit(edit) {
     anchors: new Set(edit.anchors),
     handles: new Map([...edit.handles].map(([v, p]) => [v, [...p]])),
     rois: new Map(edit.rois),
+    regions: new Map(edit.regions),
   };
 }
 

@@ -9,13 +9,15 @@ import {
   loadStoredSpectrum,
   afterOperatorChange,
   updateSpectrumUi,
+  setColorRange,
 } from './spectrum-panel.js';
 import { filterFailure } from './filters-panel.js';
 import { updateRoiLabel, updateEditInfo, editFromLink } from './edit-panel.js';
 import { stepPositions, showStep } from './steps.js';
 import { showError, plain } from './log.js';
 import './edit-drag.js';
-import { openPanel, setUpAxis } from './view-controls.js';
+import { openPanel, setUpAxis, setLighting } from './view-controls.js';
+import { COLOR_MAPS } from './plot.js';
 import { openMesh, refreshStored } from './mesh-panel.js';
 import { readHash, writeHash, stepToText } from './url-hash.js';
 import { chainOf } from './history.js';
@@ -37,7 +39,7 @@ async function replaySteps(steps) {
   try {
     for (const fields of steps) {
       if (fields.type === 'edit') {
-        const { edit, request } = await editFromLink(fields);
+        const { edit, request } = await editFromLink(fields, base);
         step = { kind: 'edit', request, edit, base };
       } else if (fields.type === 'stretch') {
         const request = {
@@ -72,14 +74,20 @@ async function replaySteps(steps) {
   showStep();
 }
 
-// Sets what a URL hash names beyond the mesh and operator: panel, up axis, camera, eigenvector,
-// the steps of the shape shown.
+// Sets what a URL hash names beyond the mesh and operator: panel, up axis, camera, lighting,
+// colour map and range, eigenvector, the steps of the shape shown.
 async function applyRestore(restore) {
   state.restoring = true;
   try {
     if (restore.panel) openPanel(restore.panel);
     if (restore.up && restore.up !== state.upAxis) setUpAxis(restore.up);
     if (restore.camera) viewer.setCameraPose(restore.camera);
+    setLighting(restore.light ?? 'lit');
+    if (restore.map && COLOR_MAPS[restore.map]) {
+      state.colorMap = restore.map;
+      $('color-map').value = restore.map;
+    }
+    if (restore.range) setColorRange(restore.range);
     if (restore.eig !== null && state.spectrum) setEigen(restore.eig);
     const shown = chainOf(state.history.current).map(stepToText);
     // The link's own text (written by stepToText): unchanged steps are not made again.

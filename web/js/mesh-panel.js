@@ -56,6 +56,7 @@ async function uploadFile(file, name = file.name) {
   progress.hidden = false;
   progress.value = 0;
   try {
+    const t0 = performance.now();
     const report = await api.upload(
       file,
       name,
@@ -66,6 +67,7 @@ async function uploadFile(file, name = file.name) {
     );
     progress.value = 1;
     note(`uploaded ${name}: ${report.vertices} vertices (${report.welded_vertices} welded)`);
+    uploadMs = performance.now() - t0;
     await openMesh(report.id);
     refreshStored(report.id);
   } catch (error) {
@@ -78,6 +80,7 @@ async function uploadFile(file, name = file.name) {
 // Opens a stored mesh, with the operator of `restore` (a URL hash) if given. Answers whether it
 // is the mesh shown now (not replaced by a later open, no error), its spectrum looked up.
 let openSeq = 0;
+let uploadMs = null; // the upload's time, the open after it (for bench/bench_page.mjs)
 export async function openMesh(id, restore = null) {
   const seq = ++openSeq;
   clearError();
@@ -101,10 +104,11 @@ export async function openMesh(id, restore = null) {
     const t3 = performance.now();
     viewer.render(); // the first frame uploads the geometry to the GPU
     state.openTimings = {
+      uploadMs,
       reportMs: t1 - t0,
       glbMs: t2 - t1,
       glbBytes: glb.byteLength,
-      parseAndBvhMs: t3 - t2,
+      parseMs: t3 - t2, // the GLB parsed into the view (the BVH is built later, in idle time)
       firstRenderMs: performance.now() - t3,
     };
     state.framesAtOpen = viewer.frames;
@@ -115,6 +119,8 @@ export async function openMesh(id, restore = null) {
     updateCompare();
     $('drop-hint').hidden = true;
     renderReport(report);
+    state.openTimings.reportShownMs = performance.now() - t0;
+    uploadMs = null;
     updateRoiLabel();
     writeHash();
     $('k').max = Math.min(500, report.vertices - 1);

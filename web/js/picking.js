@@ -1,4 +1,4 @@
-// The pointer on the surface: picking through three-mesh-bvh (refitted lazily), screen and view
+// The pointer on the surface: picking through three-mesh-bvh (built and refitted lazily), screen and view
 // plane coordinates, the handle and anchor markers. Methods of Viewer (viewer.js mixes them in).
 import * as THREE from 'three';
 import { computeBoundsTree, disposeBoundsTree, acceleratedRaycast } from 'three-mesh-bvh';
@@ -8,8 +8,20 @@ THREE.BufferGeometry.prototype.disposeBoundsTree = disposeBoundsTree;
 THREE.Mesh.prototype.raycast = acceleratedRaycast;
 
 export const picking = {
+  // The BVH is built once the first frame is drawn, in idle time (or by the first pick that
+  // needs it): at 800k vertices the build is a second, which the first view need not wait for.
+  // Afterwards it is refitted to the positions shown.
   refitBvh() {
-    if (!this.bvhStale || !this.mesh) return;
+    if (!this.mesh) return;
+    const geometry = this.mesh.geometry;
+    if (!geometry.boundsTree) {
+      const t0 = performance.now();
+      geometry.computeBoundsTree();
+      this.bvhStale = false;
+      this.lastBvhBuildMs = performance.now() - t0;
+      return;
+    }
+    if (!this.bvhStale) return;
     const t0 = performance.now();
     this.mesh.geometry.boundsTree.refit();
     this.bvhStale = false;

@@ -6,7 +6,7 @@ import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, onReset } from './state.js';
-import { $, resetControls, enable } from './dom.js';
+import { $, resetControls, enable, showFieldsFor } from './dom.js';
 
 // The stored spectrum of the open mesh and operator, if any; joins the job still computing it.
 export async function loadStoredSpectrum() {
@@ -234,6 +234,7 @@ onReset(() => {
   eigCache.clear();
   resetControls($('panel-spectrum'));
   resetControls($('panel-eigen'));
+  showFieldsFor($('panel-eigen'), 'auto');
   setJobEnded('', false);
   $('job-progress').hidden = false;
 });
@@ -298,5 +299,35 @@ $('eig-number').addEventListener('change', () => setEigen(Number($('eig-number')
 $('color-map').addEventListener('change', () => {
   state.colorMap = $('color-map').value;
   updateColors();
+  writeHash();
 });
+// The colours' range: the menu, and the typed range's two fields (shown for 'typed' only).
+export function setColorRange({ mode, lo = null, hi = null }) {
+  state.colorRange = { mode, lo, hi };
+  $('color-range').value = mode;
+  if (mode === 'typed') {
+    $('range-min').value = lo ?? '';
+    $('range-max').value = hi ?? '';
+  }
+  showFieldsFor($('panel-eigen'), mode);
+  updateColors();
+  writeHash();
+}
+$('color-range').addEventListener('change', () => {
+  const mode = $('color-range').value;
+  // A typed range starts from the range shown.
+  const [lo, hi] = state.eig.range ?? [null, null];
+  if (mode === 'typed')
+    setColorRange({ mode, lo: Number(lo?.toPrecision(3)), hi: Number(hi?.toPrecision(3)) });
+  else setColorRange({ mode });
+});
+for (const id of ['range-min', 'range-max'])
+  $(id).addEventListener('change', () =>
+    setColorRange({
+      mode: 'typed',
+      lo: Number($('range-min').value),
+      hi: Number($('range-max').value),
+    }),
+  );
+showFieldsFor($('panel-eigen'), 'auto');
 $('eig-on').addEventListener('change', () => setEigen(state.eig.i, { on: $('eig-on').checked }));

@@ -56,6 +56,8 @@ window.lapmesh = {
     };
   },
   normalsDeviation: () => viewer.normalsDeviation(),
+  // The surface's vertex colours (linear RGB, 3 per vertex).
+  vertexColors: () => Array.from(viewer.mesh.geometry.getAttribute('color').array),
   // The view's own pixels (no overlays) as a PNG data URL.
   canvasPng: () => viewer.screenshot(),
   // A textured input's skins (viewer.setSkins): how many layout vertices they draw, whether they
@@ -122,7 +124,12 @@ window.lapmesh = {
         x: plotRect.left + b.x + b.w / 2,
         y: plotRect.top + b.y + b.h / 2,
       })),
-      eig: { on: eig.on, i: eig.i, min: eig.min, max: eig.max },
+      eig: { on: eig.on, i: eig.i, min: eig.min, max: eig.max, range: eig.range },
+      histogram: eig.histogram ? { ...eig.histogram, bins: Array.from(eig.histogram.bins) } : null,
+      colorRange: { ...state.colorRange },
+      colorMap: state.colorMap,
+      lighting: state.lighting,
+      material: viewer.mesh?.material.type ?? null,
       colorbar: $('colorbar').hidden
         ? null
         : {
@@ -141,6 +148,9 @@ window.lapmesh = {
       handleTarget: state.handleTarget,
       roiCount: state.roiIds.length,
       roiRadii: [...edit.rois.values()],
+      regionRadii: [...edit.regions.values()],
+      regionIds: [...state.regionIds],
+      roiIds: [...state.roiIds],
       lastEdit: state.lastEdit,
       lastEditAnswer: state.lastEditAnswer,
       history: { index: state.history.index, length: state.history.length },

@@ -1,7 +1,7 @@
 // The URL hash: mesh, operator, open panel, eigenvector, the steps of the shape shown, up axis and
 // camera, so that a reload or a shared link shows the same view (main.js restores it). Readable
 // as it stands:
-//   #mesh=ID&L=cotan&panel=filter&eig=4&step=edit;method=laplacian;laplacian=cotan;anchors=;
+//   #mesh=ID&L=cotan&panel=filter&eig=4&map=viridis&range=-0.02,0.02&light=matcap&step=edit;method=laplacian;laplacian=cotan;anchors=;
 //   handles=12,0.1,0.2,0.3;rois=12,0.4&step=lowpass;k=6&up=+z&cam=1.2,0.3,-2;0,0.1,0
 // (one `step` per step of the chain that makes the shape shown, from the original up: its type
 // then key=value pairs, lists comma-separated; an edit's handles are vertex, x, y, z each and its
@@ -21,7 +21,7 @@ const number = (v) => Number(v.toPrecision(6));
 
 // A request ↔ "type;key=value;key=a,b,c". A filter's Laplacian and mass are the link's own (L,
 // mass); an edit keeps its Laplacian.
-const LIST_KEYS = new Set(['frequencies', 'gains', 'anchors', 'handles', 'rois']);
+const LIST_KEYS = new Set(['frequencies', 'gains', 'anchors', 'handles', 'rois', 'regions']);
 const fieldsToText = (type, fields) =>
   [
     type,
@@ -59,6 +59,7 @@ export function stepToText(step) {
   fields.anchors = [...e.anchors].sort((a, b) => a - b);
   fields.handles = [...e.handles].flatMap(([v, p]) => [v, ...p]);
   fields.rois = [...e.rois].flatMap(([v, radius]) => [v, radius]);
+  fields.regions = [...e.regions].flatMap(([v, radius]) => [v, radius]);
   if (e.handle !== null) fields.handle = e.handle;
   return fieldsToText('edit', fields);
 }
@@ -72,6 +73,11 @@ export function hashText() {
   if (state.mass !== 'voronoi') add('mass', state.mass);
   add('panel', state.panel);
   if (state.eig.on) add('eig', state.eig.i);
+  if (state.colorMap !== 'diverging') add('map', state.colorMap);
+  const range = state.colorRange;
+  if (range.mode === 'typed') add('range', `${number(range.lo)},${number(range.hi)}`);
+  else if (range.mode !== 'auto') add('range', range.mode);
+  if (state.lighting !== 'lit') add('light', state.lighting);
   for (const step of chainOf(state.history.current)) add('step', stepToText(step));
   if (state.mesh && state.upAxis !== 'auto') add('up', state.upAxis);
   if (state.mesh) {
@@ -94,8 +100,8 @@ viewer.controls.addEventListener('change', () => {
   cameraTimer = setTimeout(writeHash, 250);
 });
 
-// {mesh, laplacian, mass, panel, eig, steps, stepTexts, up, camera} from the hash (null where
-// absent; steps the requests stepToText wrote, [] for none, and stepTexts their text).
+// {mesh, laplacian, mass, panel, eig, steps, stepTexts, up, camera, map, range, light} from the
+// hash (null where absent; steps the requests stepToText wrote, [] for none, and stepTexts their text).
 export function readHash() {
   const params = new Map();
   const stepTexts = [];
@@ -120,7 +126,15 @@ export function readHash() {
     stepTexts,
     up: params.get('up') ?? null,
     camera: null,
+    map: params.get('map') ?? null,
+    range: null,
+    light: params.get('light') ?? null,
   };
+  const range = params.get('range');
+  if (range) {
+    const [lo, hi] = range.split(',').map(Number);
+    restore.range = range.includes(',') ? { mode: 'typed', lo, hi } : { mode: range };
+  }
   if (!stepTexts.length && params.get('filter')) stepTexts.push(params.get('filter'));
   try {
     restore.steps = stepTexts.map(filterFromText).filter((step) => step.type);

@@ -14,6 +14,15 @@ const toggle = (id, value) => {
   $(id).dispatchEvent(new Event('change'));
 };
 $('wireframe').addEventListener('change', () => viewer.setWireframe($('wireframe').checked));
+// The Light menu (a page setting, kept from mesh to mesh; the link carries it).
+export function setLighting(mode) {
+  if (!['lit', 'matcap', 'unlit'].includes(mode)) return;
+  state.lighting = mode;
+  $('lighting').value = mode;
+  viewer.setLighting(mode);
+  writeHash();
+}
+$('lighting').addEventListener('change', () => setLighting($('lighting').value));
 $('flat').addEventListener('change', () => viewer.setFlat($('flat').checked));
 $('show-original').addEventListener('change', () => {
   state.showOriginal = $('show-original').checked;

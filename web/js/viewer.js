@@ -26,6 +26,36 @@ function softwareRenderer() {
   return /SwiftShader|llvmpipe|softpipe|Software Rasterizer|Basic Render/i.test(name);
 }
 
+// A matcap: a lit sphere drawn once (a soft key light from the upper left, a rim, a darker
+// bottom), which MeshMatcapMaterial looks up by the view-space normal.
+function studioMatcap() {
+  const size = 256;
+  const canvas = document.createElement('canvas');
+  canvas.width = canvas.height = size;
+  const g = canvas.getContext('2d');
+  g.fillStyle = '#3a3a3a';
+  g.fillRect(0, 0, size, size);
+  const body = g.createRadialGradient(
+    size * 0.36,
+    size * 0.32,
+    size * 0.02,
+    size / 2,
+    size / 2,
+    size / 2,
+  );
+  body.addColorStop(0, '#ffffff');
+  body.addColorStop(0.45, '#c8c8c8');
+  body.addColorStop(0.85, '#6e6e6e');
+  body.addColorStop(1, '#9a9a9a');
+  g.fillStyle = body;
+  g.beginPath();
+  g.arc(size / 2, size / 2, size / 2, 0, 2 * Math.PI);
+  g.fill();
+  const texture = new THREE.CanvasTexture(canvas);
+  texture.colorSpace = THREE.SRGBColorSpace;
+  return texture;
+}
+
 export class Viewer {
   constructor(canvas) {
     this.canvas = canvas;
@@ -56,6 +86,26 @@ export class Viewer {
       polygonOffsetUnits: 1,
       side: THREE.DoubleSide,
     });
+    // The Light menu's materials (setLighting): lit, matcap, unlit; this.material is the one
+    // shown. All draw the vertex colours, offset behind the wireframe.
+    this.materials = {
+      lit: this.material,
+      matcap: new THREE.MeshMatcapMaterial({
+        vertexColors: true,
+        matcap: studioMatcap(),
+        polygonOffset: true,
+        polygonOffsetFactor: 1,
+        polygonOffsetUnits: 1,
+        side: THREE.DoubleSide,
+      }),
+      unlit: new THREE.MeshBasicMaterial({
+        vertexColors: true,
+        polygonOffset: true,
+        polygonOffsetFactor: 1,
+        polygonOffsetUnits: 1,
+        side: THREE.DoubleSide,
+      }),
+    };
     this.wireMaterial = new THREE.MeshBasicMaterial({
       color: 0x202020,
       wireframe: true,
@@ -223,7 +273,6 @@ export class Viewer {
     geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(n * 3), 3));
     geometry.computeBoundingBox();
     geometry.computeBoundingSphere();
-    geometry.computeBoundsTree();
     this.vertexCount = n;
     this.mesh = new THREE.Mesh(geometry, this.material);
     this.incidence = null;
@@ -241,6 +290,10 @@ export class Viewer {
     // The mesh's size as opened (its bounding sphere's radius), which edits and filters leave be.
     this.meshRadius = geometry.boundingSphere.radius || 1;
     this.resetView();
+    // The BVH after the first frame (picking.js's refitBvh builds it).
+    requestIdleCallback(() => this.mesh?.geometry === geometry && this.refitBvh(), {
+      timeout: 2000,
+    });
   }
 
   get positions() {
@@ -321,8 +374,19 @@ export class Viewer {
   }
 
   setFlat(on) {
-    this.material.flatShading = on;
-    this.material.needsUpdate = true;
+    for (const material of Object.values(this.materials)) {
+      material.flatShading = on;
+      material.needsUpdate = true;
+    }
+    this.requestRender();
+  }
+
+  // 'lit' (the key light and the sky fill), 'matcap' (a studio sphere's shading, fixed to the
+  // view) or 'unlit' (the vertex colours as they are).
+  setLighting(mode) {
+    this.material = this.materials[mode] ?? this.materials.lit;
+    if (this.mesh) this.mesh.material = this.material;
+    if (this.compareMesh) this.compareMesh.material = this.material;
     this.requestRender();
   }
 }

@@ -1,0 +1,91 @@
+// Two small defects: band-reject indices typed while an earlier step's answer is on its way stay
+// in the box (and Apply sends them); an edit that cannot be prepared on the shape shown (a
+// low-pass that collapsed it) says so in words, naming what to do, rather than failing silently.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import {
+  openPage,
+  waitForState,
+  settled,
+  screenshot,
+  assertNoProblems,
+  uploadWithSpectrum,
+} from './browser.mjs';
+
+test('band-reject indices typed before Apply survive an answer arriving meanwhile', async () => {
+  const ctx = await openPage();
+  try {
+    const { page, server } = ctx;
+    const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
+    await page.goto(`${server.url}/#mesh=${id}&panel=filter`);
+    await waitForState(page, (s) => s.meshId === id && s.spectrum?.complete && !s.busy, {
+      what: 'the mesh and its spectrum',
+    });
+    // The low-pass's answer comes from the real server, a second late: time to type.
+    await page.route('**/filter', async (route) => {
+      await new Promise((resolve) => setTimeout(resolve, 1000));
+      await route.continue();
+    });
+    await page.locator('#lowpass-slider').fill('6');
+    await page.locator('#reject-text').fill('3, 5');
+    let s = await waitForState(page, (s) => s.appliedFilter?.k === 6 && !s.busy, {
+      what: 'the low-pass answer',
+    });
+    assert.equal(s.history.length, 2);
+    assert.equal(await page.locator('#reject-text').inputValue(), '3, 5', 'the typed indices stay');
+    await page.locator('#reject-apply').click();
+    s = await waitForState(page, (s) => s.appliedFilter?.type === 'bandreject' && !s.busy, {
+      what: 'the band-reject',
+    });
+    assert.deepEqual(s.appliedFilter.frequencies, [3, 5]);
+    assert.deepEqual(s.rejected, [3, 5]);
+    assert.equal(await page.locator('#reject-text').inputValue(), '3, 5');
+    // Another step shown (undo) shows its own values again: nothing typed is pending.
+    await page.locator('#panel-edit summary').click();
+    await page.locator('#undo').click();
+    await waitForState(page, (s) => s.appliedFilter?.type === 'lowpass', { what: 'undo' });
+    assert.equal(await page.locator('#reject-text').inputValue(), '');
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
+
+test('an edit on a collapsed shape says what to do', async () => {
+  const ctx = await openPage();
+  try {
+    const { page, server } = ctx;
+    const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
+    await page.goto(`${server.url}/#mesh=${id}&panel=edit`);
+    await waitForState(page, (s) => s.meshId === id && s.spectrum?.complete && !s.busy, {
+      what: 'the mesh and its spectrum',
+    });
+    const box = await page.locator('#view').boundingBox();
+    await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+    let s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0 && !s.busy, {
+      what: 'a handle',
+    });
+    assert.equal(s.banner, null);
+    // A low-pass keeping only the constant frequency: every vertex at the centroid, no area.
+    await page.locator('#panel-filter summary').click();
+    await page.locator('#lowpass-slider').fill('1');
+    s = await waitForState(page, (s) => s.appliedFilter?.k === 1 && !s.busy && s.banner, {
+      what: 'the message',
+    });
+    assert.match(s.banner, /^The shape shown cannot be edited with these handles: /);
+    assert.match(s.banner, /zero area/);
+    assert.match(s.banner, /robust Laplacian \(Laplacian: robust, in the Spectrum panel\)/);
+    assert.match(s.banner, /undo the last step \(Ctrl\+Z\)/);
+    assert.doesNotMatch(s.banner, /\/api|laplacian "|^\w+: /);
+    await screenshot(page, 'edit-collapsed-message');
+    // Undo: the shape before it edits as ever.
+    await page.keyboard.press('Control+z');
+    await page.locator('#banner-close').click();
+    s = await waitForState(page, (s) => s.history.index === 0, { what: 'undo' });
+    await settled(page);
+    assert.equal((await page.evaluate(() => window.lapmesh.state())).banner, null);
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
