@@ -82,8 +82,10 @@ test('opening another mesh: nothing of the previous mesh survives', async () => 
     await waitForState(page, (s) => !s.busy && s.eig.i === 4 && s.colorbar !== null, {
       what: 'φ_4',
     });
+    await page.locator('#color-range').selectOption('symmetric');
     await page.locator('#panel-edit summary').click();
     await page.locator('#roi-slider').fill('0.5');
+    await page.locator('#region-slider').fill('0.12');
     const box = await page.locator('#view').boundingBox();
     await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
     await waitForState(page, (s) => s.handle !== null && s.handleScreen !== null && !s.busy, {
@@ -104,7 +106,9 @@ test('opening another mesh: nothing of the previous mesh survives', async () => 
     assert.equal(s.roiCount, 0);
     assert.equal(s.filter, null);
     assert.deepEqual(s.rejected, []);
-    assert.deepEqual(s.eig, { on: false, i: 0, min: null, max: null });
+    assert.deepEqual(s.eig, { on: false, i: 0, min: null, max: null, range: null });
+    assert.deepEqual(s.colorRange, { mode: 'auto', lo: null, hi: null });
+    assert.deepEqual(s.regionIds, []);
     assert.equal(s.colorbar, null);
     assert.equal(s.job, null);
     assert.equal(s.progress, 0);

@@ -92,6 +92,15 @@ export async function openMesh(id, restore = null) {
     const t0 = performance.now();
     const { body: report } = await api.request('GET', `/api/meshes/${id}`);
     const t1 = performance.now();
+    // The report at once: a large mesh's surface takes seconds to arrive and parse.
+    if (seq === openSeq) {
+      renderReport(report);
+      const loading = document.createElement('p');
+      loading.className = 'muted small';
+      loading.textContent = 'Loading the surface…';
+      $('report').append(loading);
+    }
+    const reportShownMs = performance.now() - t0;
     const { body: glb } = await api.request('GET', `/api/meshes/${id}/mesh.glb`, {
       as: 'arraybuffer',
     });
@@ -109,6 +118,7 @@ export async function openMesh(id, restore = null) {
       glbMs: t2 - t1,
       glbBytes: glb.byteLength,
       parseMs: t3 - t2, // the GLB parsed into the view (the BVH is built later, in idle time)
+      ...viewer.loadTimings,
       firstRenderMs: performance.now() - t3,
     };
     state.framesAtOpen = viewer.frames;
@@ -119,7 +129,7 @@ export async function openMesh(id, restore = null) {
     updateCompare();
     $('drop-hint').hidden = true;
     renderReport(report);
-    state.openTimings.reportShownMs = performance.now() - t0;
+    state.openTimings.reportShownMs = reportShownMs;
     uploadMs = null;
     updateRoiLabel();
     writeHash();

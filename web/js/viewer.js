@@ -226,7 +226,10 @@ export class Viewer {
 
   // Parses a GLB (the server's mesh.glb) into the view; answers the vertex count.
   async loadGlb(arrayBuffer) {
+    const t0 = performance.now();
     const gltf = await this.gltfLoader.parseAsync(arrayBuffer, '');
+    // For bench/bench_page.mjs: the glTF parse, then the geometry's setup (normals, bounds).
+    this.loadTimings = { gltfMs: performance.now() - t0 };
     const meshes = [];
     gltf.scene.traverse((object) => {
       if (object.isMesh) meshes.push(object);
@@ -239,10 +242,12 @@ export class Viewer {
       return this.vertexCount;
     }
     const source = meshes[0].geometry;
+    const t1 = performance.now();
     this.setGeometry(
       new Float32Array(source.getAttribute('position').array),
       source.index ? source.index.array : null,
     );
+    this.loadTimings.setGeometryMs = performance.now() - t1;
     return this.vertexCount;
   }
 
@@ -272,9 +277,9 @@ export class Viewer {
     if (index) geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(index), 1));
     geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(n * 3), 3));
     geometry.computeBoundingBox();
-    geometry.computeBoundingSphere();
     this.vertexCount = n;
     this.mesh = new THREE.Mesh(geometry, this.material);
+    this.computeBoundingSphere(); // surface.js's two plain passes, as three's but faster
     this.incidence = null;
     this.nearby = null;
     this.normalSums = null;
