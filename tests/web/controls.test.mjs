@@ -84,7 +84,7 @@ test('controls: Compute in view, panels together, help, tooltips, only the field
       const fields = (await shownFields(page, '#panel-edit')).filter(
         (f) => !f.startsWith('stretch'),
       );
-      assert.deepEqual(fields, ['edit-method', ...own, 'roi-slider'], method);
+      assert.deepEqual(fields, ['edit-method', ...own, 'roi-slider', 'region-slider'], method);
     }
     await screenshot(page, 'controls-panels-together');
 
