@@ -120,6 +120,7 @@ function prepareEdit() {
     return;
   prepareTimer = setTimeout(() => {
     prepareTimer = null;
+    if (state.edit.handle === null) return; // cleared meanwhile
     const body = { ...editRequest(), answer: 'roi' };
     const seq = ++prepareSeq;
     ++preparesOut;
@@ -379,6 +380,10 @@ $('redo').addEventListener('click', redo);
 // Forgets the handles and anchors; the shape shown stays, and the next edit starts from it.
 $('clear-edit').addEventListener('click', () => {
   editChannel.cancel();
+  // A factorisation asked for the handles forgotten is not waited for, nor its failure shown.
+  clearTimeout(prepareTimer);
+  prepareTimer = null;
+  ++prepareSeq;
   state.edit = freshEdit();
   state.editBase = state.history.current;
   state.roiIds = [];
