@@ -364,7 +364,7 @@ paths:
       - $ref: "#/components/parameters/Draco"
       - $ref: "#/components/parameters/QuantisationBits"
     post:
-      summary: Filter the mesh's positions, or the positions sent (spectral filters need a computed spectrum; 409 if absent).
+      summary: Filter the mesh's positions, the positions sent or a result held (spectral filters need a computed spectrum; 409 if absent).
       requestBody:
         required: true
         content:
@@ -442,6 +442,9 @@ paths:
             X-ROI-Count:
               description: "The number of vertices in the edit's ROI (the rows of an `answer: roi`)."
               schema: {type: integer}
+            X-Result-Id:
+              description: "With `\"keep\": true`: the id of the edited positions (every vertex) the server now holds, for a later request's `base`."
+              schema: {type: string, pattern: "^[0-9a-f]{32}$"}
           content:
             model/gltf-binary:
               schema: {type: string, format: binary}
@@ -455,6 +458,7 @@ paths:
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
+        "409": {$ref: "#/components/responses/Conflict"}
         "422": {$ref: "#/components/responses/Invalid"}
         "503": {$ref: "#/components/responses/Unavailable"}
   /metrics:
@@ -529,6 +533,7 @@ components:
     - {code: method_not_allowed, status: 405, meaning: "the path has no such method (Allow lists its own)"}
     - {code: request_timeout, status: 408, meaning: "the request header or body arrived too slowly"}
     - {code: spectrum_required, status: 409, meaning: "a spectral filter needs a computed spectrum with enough pairs"}
+    - {code: base_unavailable, status: 409, meaning: "the result named as base is no longer held: send its positions instead"}
     - {code: too_large, status: 413, meaning: "the body is over a limit, or sent to a route that reads none"}
     - {code: invalid_parameter, status: 422, meaning: "a parameter is out of its range, or the result would be"}
     - {code: solver_failed, status: 422, meaning: "a numerical method failed on this input"}
@@ -579,6 +584,10 @@ components:
   responses:
     Positions:
       description: The new positions (cleaned vertex order), by Accept.
+      headers:
+        X-Result-Id:
+          description: "With `\"keep\": true`: the id of the positions the server now holds, for a later request's `base`."
+          schema: {type: string, pattern: "^[0-9a-f]{32}$"}
       content:
         model/gltf-binary:
           schema: {type: string, format: binary}
@@ -602,7 +611,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     Conflict:
-      description: The request needs state that does not exist yet (for example a spectrum).
+      description: The request needs state that does not exist (yet), for example a spectrum, or a result named as `base` that is no longer held.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
@@ -814,6 +823,8 @@ components:
           properties:
             type: {type: string, enum: [lowpass]}
             positions: {$ref: "#/components/schemas/StartPositions"}
+            base: {$ref: "#/components/schemas/StartBase"}
+            keep: {$ref: "#/components/schemas/KeepResult"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             k: {type: integer, minimum: 1, description: "keep the k lowest frequencies (409 when the spectrum has fewer pairs)"}
@@ -823,6 +834,8 @@ components:
           properties:
             type: {type: string, enum: [bandreject]}
             positions: {$ref: "#/components/schemas/StartPositions"}
+            base: {$ref: "#/components/schemas/StartBase"}
+            keep: {$ref: "#/components/schemas/KeepResult"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k (409 otherwise); at most the largest k the mesh may have (see the spectra request) of them"}
@@ -832,6 +845,8 @@ components:
           properties:
             type: {type: string, enum: [transfer]}
             positions: {$ref: "#/components/schemas/StartPositions"}
+            base: {$ref: "#/components/schemas/StartBase"}
+            keep: {$ref: "#/components/schemas/KeepResult"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1; at most the spectrum's k of them (409 beyond)"}
@@ -841,6 +856,8 @@ components:
           properties:
             type: {type: string, enum: [heat]}
             positions: {$ref: "#/components/schemas/StartPositions"}
+            base: {$ref: "#/components/schemas/StartBase"}
+            keep: {$ref: "#/components/schemas/KeepResult"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             t: {type: number, minimum: 0, description: "diffusion time: gains e^(-t λ_i)"}
@@ -851,6 +868,8 @@ components:
           properties:
             type: {type: string, enum: [laplacian_explicit]}
             positions: {$ref: "#/components/schemas/StartPositions"}
+            base: {$ref: "#/components/schemas/StartBase"}
+            keep: {$ref: "#/components/schemas/KeepResult"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
@@ -861,6 +880,8 @@ components:
           properties:
             type: {type: string, enum: [laplacian_implicit]}
             positions: {$ref: "#/components/schemas/StartPositions"}
+            base: {$ref: "#/components/schemas/StartBase"}
+            keep: {$ref: "#/components/schemas/KeepResult"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             t: {type: number, minimum: 0, description: "time step; default 1 for uniform weights (dimensionless), 0.001 × surface area for cotan (an area)"}
@@ -872,6 +893,8 @@ components:
           properties:
             type: {type: string, enum: [taubin]}
             positions: {$ref: "#/components/schemas/StartPositions"}
+            base: {$ref: "#/components/schemas/StartBase"}
+            keep: {$ref: "#/components/schemas/KeepResult"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
@@ -885,6 +908,24 @@ components:
         `multipart/form-data` body instead (StartForm).
       type: array
       items: {type: number}
+    StartBase:
+      description: >-
+        A result the server holds, named instead of sending its positions: the `X-Result-Id` of an
+        answer to a request of this mesh with `"keep": true`. The same start, bit for bit, as those
+        positions sent as float32 (the edit's factorisation is shared with them too). Malformed, or
+        given with `positions` (or a form's `positions` part), a 422; no longer held (held results
+        are evicted as the cache fills, and go with their mesh), a 409 `base_unavailable`: send the
+        positions instead.
+      type: string
+      pattern: "^[0-9a-f]{32}$"
+    KeepResult:
+      description: >-
+        true: the server holds the answer's positions (every vertex, also under `"answer": "roi"`),
+        charged to its cache like any cached value, and names them in the answer's `X-Result-Id`
+        for a later request's `base`; the positions answered and held are rounded to float32 (as
+        the float32 and GLB answers carry them).
+      type: boolean
+      default: false
     StartForm:
       description: >-
         A filter or edit request with float32 start positions: the part `request` holds the JSON
@@ -934,6 +975,8 @@ components:
         iterations: {type: integer, minimum: 1, default: 100, description: "arap only: most local/global iterations per request (it stops earlier once converged); a drag frame should ask for a few"}
         answer: {type: string, enum: [all, roi], default: all, description: "roi: only the ROI's rows (JSON or float32 answers only)"}
         positions: {$ref: "#/components/schemas/StartPositions"}
+        base: {$ref: "#/components/schemas/StartBase"}
+        keep: {$ref: "#/components/schemas/KeepResult"}
         drag: {type: string, minLength: 1, maxLength: 64, pattern: "^[ -~]+$", description: "arap: a client's name for one drag; frames with the same drag and the same ROI, anchors and handle vertices continue from the previous frame instead of the rest state (ignored by the other methods)"}
         axis: {type: string, enum: [x, y, z], default: y, description: "stretch only"}
         rate: {type: number, default: 0.3, description: "stretch only: the highest vertex moves by rate × the extent along the axis"}

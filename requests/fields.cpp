@@ -77,6 +77,13 @@ std::optional<std::string> JsonFields::text(std::string_view name) {
   return v->get<std::string>();
 }
 
+std::optional<bool> JsonFields::flag(std::string_view name) {
+  const json* v = value(name);
+  if (!v) return std::nullopt;
+  if (!v->is_boolean()) invalid(label(name), "true or false");
+  return v->get<bool>();
+}
+
 std::optional<int> JsonFields::integer(std::string_view name) {
   const json* v = value(name);
   if (!v) return std::nullopt;

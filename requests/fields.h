@@ -85,6 +85,8 @@ class JsonFields : public Fields {
   std::string example(std::string_view name, Shape shape) const override;
   bool has(std::string_view name) const override;
   std::optional<std::string> text(std::string_view name) override;
+  // true or false (JSON only: the HTTP-only "keep" has no option).
+  std::optional<bool> flag(std::string_view name);
   std::optional<int> integer(std::string_view name) override;
   std::optional<double> number(std::string_view name) override;
   std::optional<std::vector<int>> integers(std::string_view name, int max_count) override;

@@ -234,6 +234,23 @@ Eigen::MatrixX3d positions_from_float32(std::string_view bytes, const Limits& li
   return positions;
 }
 
+std::optional<std::string> parse_base(Fields& fields) {
+  auto base = fields.text("base");
+  if (!base) return std::nullopt;
+  const bool hex = base->size() == 32 && std::all_of(base->begin(), base->end(), [](char c) {
+                     return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
+                   });
+  if (!hex)
+    throw ParameterError(fields.label("base") +
+                         " must be the id of a result the server answered (32 hex digits, its "
+                         "X-Result-Id header), got " +
+                         fields.quote(base->substr(0, 40)));
+  if (fields.has("positions"))
+    throw ParameterError("the start shape is given twice, as " + fields.label("base") + " and as " +
+                         fields.label("positions") + ": send one");
+  return base;
+}
+
 // ---- weld ---------------------------------------------------------------------------------------
 
 WeldOptions parse_weld(std::string_view text, std::string_view what) {

@@ -55,6 +55,12 @@ std::optional<Eigen::MatrixX3d> parse_positions(Fields& fields, const Limits& li
 Eigen::MatrixX3d positions_from_float32(std::string_view bytes, const Limits& limits,
                                         const std::string& what);
 
+// "base": a result the service holds (the id an answer to a request with "keep" named), the shape
+// a filter or an edit starts from instead of positions sent: 32 lowercase hex digits, the
+// SHA-256 prefix of its positions as float32-rounded doubles. nullopt when absent;
+// ParameterError naming the field when malformed or given with "positions".
+std::optional<std::string> parse_base(Fields& fields);
+
 // ---- spectrum: {"laplacian", "mass", "k"} -------------------------------------------------------
 
 struct SpectrumSpec {

@@ -37,6 +37,9 @@ inline constexpr ErrorCode request_timeout{408, "request_timeout",
                                            "the request header or body arrived too slowly"};
 inline constexpr ErrorCode spectrum_required{
     409, "spectrum_required", "a spectral filter needs a computed spectrum with enough pairs"};
+inline constexpr ErrorCode base_unavailable{
+    409, "base_unavailable",
+    "the result named as base is no longer held: send its positions instead"};
 inline constexpr ErrorCode too_large{
     413, "too_large", "the body is over a limit, or sent to a route that reads none"};
 inline constexpr ErrorCode invalid_parameter{
@@ -62,18 +65,29 @@ inline constexpr ErrorCode insufficient_storage{507, "insufficient_storage",
 }  // namespace api_errors
 
 // Every code above, in the order proto/openapi.yaml lists them.
-inline constexpr const ErrorCode* kApiErrors[] = {
-    &api_errors::invalid_request, &api_errors::invalid_json,
-    &api_errors::invalid_mesh,    &api_errors::invalid_input,
-    &api_errors::unauthorized,    &api_errors::not_found,
-    &api_errors::not_computed,    &api_errors::method_not_allowed,
-    &api_errors::request_timeout, &api_errors::spectrum_required,
-    &api_errors::too_large,       &api_errors::invalid_parameter,
-    &api_errors::solver_failed,   &api_errors::header_too_large,
-    &api_errors::client_closed,   &api_errors::internal,
-    &api_errors::storage_error,   &api_errors::busy,
-    &api_errors::overloaded,      &api_errors::over_time_limit,
-    &api_errors::out_of_memory,   &api_errors::insufficient_storage};
+inline constexpr const ErrorCode* kApiErrors[] = {&api_errors::invalid_request,
+                                                  &api_errors::invalid_json,
+                                                  &api_errors::invalid_mesh,
+                                                  &api_errors::invalid_input,
+                                                  &api_errors::unauthorized,
+                                                  &api_errors::not_found,
+                                                  &api_errors::not_computed,
+                                                  &api_errors::method_not_allowed,
+                                                  &api_errors::request_timeout,
+                                                  &api_errors::spectrum_required,
+                                                  &api_errors::base_unavailable,
+                                                  &api_errors::too_large,
+                                                  &api_errors::invalid_parameter,
+                                                  &api_errors::solver_failed,
+                                                  &api_errors::header_too_large,
+                                                  &api_errors::client_closed,
+                                                  &api_errors::internal,
+                                                  &api_errors::storage_error,
+                                                  &api_errors::busy,
+                                                  &api_errors::overloaded,
+                                                  &api_errors::over_time_limit,
+                                                  &api_errors::out_of_memory,
+                                                  &api_errors::insufficient_storage};
 
 class ApiError : public std::runtime_error {
  public:

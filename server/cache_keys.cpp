@@ -47,10 +47,14 @@ std::string drag(const std::string& session, const std::string& name) {
   return session + "/drag/" + content_id(name);
 }
 
+std::string result(const std::string& id, const std::string& result) {
+  return "result/" + id + "/" + result;
+}
+
 std::vector<std::string> prefixes_of(const std::string& id) {
   // "/" ends the id in every key but the mesh's, and ids have one length: no other mesh's
   // entries share a prefix.
-  return {mesh(id), "ops/" + id, "spectrum/" + id, "edit/" + id};
+  return {mesh(id), "ops/" + id, "spectrum/" + id, "edit/" + id, "result/" + id};
 }
 
 std::string jobs_prefix(const std::string& id) { return "spectrum/" + id + "/"; }

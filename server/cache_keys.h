@@ -36,7 +36,11 @@ std::string edit_session(const std::string& id, const std::string& solver,
 // mesh takes it along).
 std::string drag(const std::string& session, const std::string& name);
 
-// The prefixes of every cache key of mesh ID: "mesh/ID", "ops/ID", "spectrum/ID", "edit/ID".
+// "result/ID/RESULT": positions held as a result later requests can name ("keep", "base").
+std::string result(const std::string& id, const std::string& result);
+
+// The prefixes of every cache key of mesh ID: "mesh/ID", "ops/ID", "spectrum/ID", "edit/ID",
+// "result/ID".
 std::vector<std::string> prefixes_of(const std::string& id);
 // "spectrum/ID/": the prefix of mesh ID's spectrum jobs.
 std::string jobs_prefix(const std::string& id);

@@ -98,24 +98,55 @@ requests::Limits request_limits(Service& service, const std::string& id) {
   return limits;
 }
 
-std::optional<Eigen::MatrixX3d> start_positions(requests::JsonFields& fields,
-                                                const requests::Limits& limits,
-                                                const std::string* float32_part) {
-  if (!float32_part) return requests::parse_positions(fields, limits);
-  if (fields.has("positions"))
-    throw ParameterError(
-        "the positions are given twice, as the form's \"positions\" part and in its "
-        "\"request\": send them once");
-  return requests::positions_from_float32(*float32_part, limits, "the form's \"positions\" part");
+StartShape parse_start(requests::JsonFields& fields, const requests::Limits& limits,
+                       const std::string* float32_part) {
+  StartShape start;
+  start.base = requests::parse_base(fields);
+  if (float32_part) {
+    if (fields.has("positions") || start.base)
+      throw ParameterError(std::string("the start shape is given twice, as the form's "
+                                       "\"positions\" part and in its \"request\" (") +
+                           (start.base ? "\"base\"" : "\"positions\"") + "): send it once");
+    start.positions =
+        requests::positions_from_float32(*float32_part, limits, "the form's \"positions\" part");
+  } else {
+    start.positions = requests::parse_positions(fields, limits);
+  }
+  if (const auto keep = fields.flag("keep")) start.keep = *keep;
+  return start;
+}
+
+std::shared_ptr<const Eigen::MatrixX3d> held_result(Service& service, const std::string& id,
+                                                    const std::string& base) {
+  auto held = service.cache().get<Eigen::MatrixX3d>(keys::result(id, base));
+  if (!held)
+    throw ApiError(api_errors::base_unavailable,
+                   "the result \"" + base +
+                       "\" named as \"base\" is not held for this mesh (held results are "
+                       "dropped as the server's cache fills): send its positions instead");
+  return held;
+}
+
+std::string keep_result(Service& service, const std::string& id, Eigen::MatrixX3d& positions) {
+  positions = positions.cast<float>().cast<double>();
+  const std::string result =
+      content_id(std::string_view(reinterpret_cast<const char*>(positions.data()),
+                                  sizeof(double) * static_cast<std::size_t>(positions.size())));
+  const std::string key = keys::result(id, result);
+  if (!service.cache().get<Eigen::MatrixX3d>(key))
+    service.cache().put<Eigen::MatrixX3d>(
+        key, std::make_shared<const Eigen::MatrixX3d>(positions),
+        sizeof(double) * static_cast<std::size_t>(positions.size()) + key.size());
+  return result;
 }
 
 FilterRequest parse_filter_request(const nlohmann::json& body, const requests::Limits& limits,
                                    const std::string* float32_part) {
   requests::JsonFields fields(body);
-  fields.also_takes({"positions"});
+  fields.also_takes({"positions", "base", "keep"});
   FilterRequest request;
   request.spec = requests::parse_filter(fields, limits);
-  request.positions = start_positions(fields, limits, float32_part);
+  request.start = parse_start(fields, limits, float32_part);
   return request;
 }
 
@@ -123,12 +154,16 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                                   const FilterRequest& request) {
   const requests::FilterSpec& spec = request.spec;
   auto mesh = service.mesh(id);
-  const Eigen::MatrixX3d& start = request.positions ? *request.positions : mesh->positions;
+  const auto held = request.start.base ? held_result(service, id, *request.start.base) : nullptr;
+  const Eigen::MatrixX3d* given = held                      ? held.get()
+                                  : request.start.positions ? &*request.start.positions
+                                                            : nullptr;
+  const Eigen::MatrixX3d& start = given ? *given : mesh->positions;
   const auto* spectral = std::get_if<requests::SpectralFilter>(&spec);
   if (!spectral)
     return within_work_limit(service, [&](const std::atomic<bool>* cancel) {
       const auto& smoothing = std::get<requests::Smoothing>(spec);
-      if (!request.positions) return requests::apply_smoothing(smoothing, *mesh, cancel);
+      if (!given) return requests::apply_smoothing(smoothing, *mesh, cancel);
       Mesh moved = *mesh;
       moved.positions = start;
       return requests::apply_smoothing(smoothing, moved, cancel);
@@ -143,7 +178,7 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
                        " spectrum of this mesh: POST " + spectra_url +
                        " first, then retry when its job is done");
   try {
-    if (!request.positions)
+    if (!given)
       return requests::apply_spectral_filter(*spectral, spectrum->basis, spectrum->coefficients,
                                              mesh->positions);
     return requests::apply_spectral_filter(*spectral, spectrum->basis,
@@ -159,12 +194,12 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
 EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits,
                                const std::string* float32_part) {
   requests::JsonFields fields(body);
-  fields.also_takes({"answer", "drag", "positions"});
+  fields.also_takes({"answer", "drag", "positions", "base", "keep"});
   EditRequest request;
   request.spec = requests::parse_edit(fields, limits);
-  request.positions = start_positions(fields, limits, float32_part);
-  if (request.positions) {
-    const Eigen::MatrixX3d& p = *request.positions;
+  request.start = parse_start(fields, limits, float32_part);
+  if (request.start.positions) {
+    const Eigen::MatrixX3d& p = *request.start.positions;
     request.positions_digest =
         content_id(std::string_view(reinterpret_cast<const char*>(p.data()),
                                     sizeof(double) * static_cast<std::size_t>(p.size())));
@@ -183,14 +218,19 @@ EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limit
 EditResult edit_positions(Service& service, const std::string& id, const EditRequest& request) {
   const requests::EditSpec& spec = request.spec;
   const std::shared_ptr<const Mesh> stored = service.mesh(id);
+  const StartShape& start = request.start;
+  const auto held = start.base ? held_result(service, id, *start.base) : nullptr;
+  const Eigen::MatrixX3d* given = held ? held.get() : start.positions ? &*start.positions : nullptr;
+  // A held result's id is the digest of its positions, as positions_digest is of those sent.
+  const std::string& digest = start.base ? *start.base : request.positions_digest;
   // The mesh with the start positions, made only when something reads its geometry (the stretch's
   // extents, a new session): a drag's frames on a cached session copy nothing.
   std::shared_ptr<const Mesh> moved;
   const auto rest = [&]() -> const Mesh& {
-    if (!request.positions) return *stored;
+    if (!given) return *stored;
     if (!moved) {
       auto copy = std::make_shared<Mesh>(*stored);
-      copy->positions = *request.positions;
+      copy->positions = *given;
       moved = std::move(copy);
     }
     return *moved;
@@ -217,10 +257,9 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
   result.roi = roi.ids;
   const bool arap = spec.method == requests::EditMethod::arap;
   // Another rest shape is another system: its digest joins the ROI's in the key.
-  const std::string key = keys::edit_session(
-      id, arap ? "arap" : to_string(spec.laplacian),
-      request.positions ? roi.digest + "/" + request.positions_digest : roi.digest, region.anchors,
-      region.handles);
+  const std::string key = keys::edit_session(id, arap ? "arap" : to_string(spec.laplacian),
+                                             given ? roi.digest + "/" + digest : roi.digest,
+                                             region.anchors, region.handles);
   auto session = service.cache().get<requests::EditSession>(key);
   result.reused_factorization = session != nullptr;
   if (!session) {

@@ -24,20 +24,36 @@ requests::Limits request_limits(Service& service, const std::string& id);
 std::shared_ptr<const std::vector<int>> roi_vertices(Service& service, const std::string& id,
                                                      const requests::RoiBall& ball);
 
-// The positions a filter or an edit starts from (requests::parse_positions): the JSON body's
-// "positions", or `float32_part`, a multipart form's "positions" part (little-endian float32);
-// nullopt for neither (the stored mesh's own), 422 for both or for malformed positions.
-std::optional<Eigen::MatrixX3d> start_positions(requests::JsonFields& fields,
-                                                const requests::Limits& limits,
-                                                const std::string* float32_part);
+// The shape a filter or an edit starts from, as a request names it: positions sent
+// (requests::parse_positions: the JSON body's "positions", or `float32_part`, a multipart form's
+// "positions" part, little-endian float32), a result the service holds (requests::parse_base),
+// or neither (the stored mesh's own); 422 for two of them or for malformed positions. "keep":
+// whether the answer's positions are to be held as a result a later request can name.
+struct StartShape {
+  std::optional<Eigen::MatrixX3d> positions;
+  std::optional<std::string> base;
+  bool keep = false;
+};
+StartShape parse_start(requests::JsonFields& fields, const requests::Limits& limits,
+                       const std::string* float32_part);
 
-// A filter request of the HTTP API: the request layer's filter and the positions it starts from.
+// The positions of result `base` of mesh `id` (held by keep_result); 409 base_unavailable, saying
+// to send the positions instead, once it is evicted or was never answered.
+std::shared_ptr<const Eigen::MatrixX3d> held_result(Service& service, const std::string& id,
+                                                    const std::string& base);
+// Holds `positions` (an answer of mesh `id`, rounded here to float32 as the octet-stream and GLB
+// answers carry them, so that naming it as a base and sending those positions start alike) in the
+// service's cache, charged its bytes and evicted like any cached value; answers its id
+// (content_id of the rounded doubles: the same as an edit session's digest of those positions).
+std::string keep_result(Service& service, const std::string& id, Eigen::MatrixX3d& positions);
+
+// A filter request of the HTTP API: the request layer's filter and the shape it starts from.
 struct FilterRequest {
   requests::FilterSpec spec;
-  std::optional<Eigen::MatrixX3d> positions;  // null: the stored mesh's
+  StartShape start;
 };
 // The filter request in an HTTP body (422 for a malformed one); `float32_part` as in
-// start_positions.
+// parse_start.
 FilterRequest parse_filter_request(const nlohmann::json& body, const requests::Limits& limits,
                                    const std::string* float32_part = nullptr);
 
@@ -54,12 +70,12 @@ struct EditRequest {
   requests::EditSpec spec;
   bool roi_answer = false;          // "answer": "roi": only the ROI's rows in the answer
   std::optional<std::string> drag;  // "drag": the drag a frame belongs to (ARAP)
-  // The rest shape the edit starts from (null: the stored mesh's), and its digest (session keys).
-  std::optional<Eigen::MatrixX3d> positions;
+  // The rest shape the edit starts from, and the digest of positions sent (session keys).
+  StartShape start;
   std::string positions_digest;
 };
 // The edit request in an HTTP body: the request layer's fields and the ones above (422 for
-// any malformed); `float32_part` as in start_positions.
+// any malformed); `float32_part` as in parse_start.
 EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits,
                                const std::string* float32_part = nullptr);
 

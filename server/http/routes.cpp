@@ -172,6 +172,14 @@ void list_meshes(Service& service, const Request& req, Response& res) {
   send_json(res, 200, {{"meshes", meshes}, {"next_cursor", next}});
 }
 
+// "keep": the answer's positions held (rounded to float32, keep_result) and named by X-Result-Id
+// for a later request's "base"; an answer out of range is refused before it is held.
+void keep_answer(Service& service, const std::string& id, Eigen::MatrixX3d& positions,
+                 Response& res) {
+  check_answer_range(positions);
+  res.set_header("X-Result-Id", keep_result(service, id, positions));
+}
+
 void edit(Service& service, const Request& req, Response& res) {
   const std::string id = req.matches[1];
   const requests::Limits limits = request_limits(service, id);  // a 404 before the body
@@ -183,7 +191,8 @@ void edit(Service& service, const Request& req, Response& res) {
     throw ApiError(api_errors::invalid_parameter,
                    "\"answer\": \"roi\" gives positions only: send Accept: application/json or "
                    "application/octet-stream (a GLB holds the whole mesh)");
-  const EditResult edit = edit_positions(service, id, spec);
+  EditResult edit = edit_positions(service, id, spec);
+  if (spec.start.keep) keep_answer(service, id, edit.positions, res);
   res.set_header("X-Factorization", edit.reused_factorization ? "reused" : "computed");
   res.set_header("X-ROI-Count", std::to_string(edit.roi.size()));
   if (!spec.roi_answer) return send_positions(req, res, *service.mesh(id), edit.positions);
@@ -300,7 +309,9 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
     const requests::Limits limits = request_limits(s, id);  // a 404 before the body
     const StartBody body = start_body(req);
     const FilterRequest filter = parse_filter_request(body.object, limits, body.positions);
-    send_positions(req, res, *s.mesh(id), filter_positions(s, id, filter));
+    Eigen::MatrixX3d positions = filter_positions(s, id, filter);
+    if (filter.start.keep) keep_answer(s, id, positions, res);
+    send_positions(req, res, *s.mesh(id), positions);
   });
   r.post("/api/meshes/{id}/edit", [&s](const Request& req, Response& res) { edit(s, req, res); });
   r.post("/api/meshes/{id}/roi", [&s](const Request& req, Response& res) {
