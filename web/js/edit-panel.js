@@ -3,13 +3,13 @@
 // stack (history.js, steps.js), the stretch preset. An edit starts from the shape shown when its
 // first handle is picked (state.editBase) and becomes a step on it when a drag ends.
 import { api, viewer, editChannel, filterChannel, meshPath } from './services.js';
-import { stepPositions, addStep, goToStep } from './steps.js';
+import { stepPositions, addStep, changeStep, goToState } from './steps.js';
 import { showError, plain } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, freshEdit, onReset } from './state.js';
-import { cloneEdit } from './history.js';
+import { cloneEdit, makeStep } from './history.js';
 import { $, resetControls, showFieldsFor } from './dom.js';
 
 // The ROI radius: the slider is a fraction of the mesh's radius as opened (the same on every
@@ -77,7 +77,7 @@ function prepareEdit() {
     prepareTimer = null;
     const body = { ...editRequest(), answer: 'roi' };
     ++preparesOut;
-    preparing = stepPositions('/edit', body, editBase())
+    preparing = stepPositions('/edit', body, editBase(), { keep: false })
       .then(
         () => {},
         () => {},
@@ -158,15 +158,25 @@ const editBase = () => state.editBase ?? state.history.current;
 // surface and their targets where they now are, for an edit that starts from it.
 signals.stepShown.add((step) => {
   editChannel.cancel();
+  if (step.kind === 'stretch') {
+    $('stretch-axis').value = step.request.axis;
+    $('stretch-rate').value = step.request.rate;
+  }
   if (step.kind === 'edit') {
     state.edit = cloneEdit(step.edit);
     state.editBase = step.base;
+    $('edit-method').value = step.request.method;
+    if (step.request.iterations) $('arap-iterations').value = step.request.iterations;
+    showMethodFields();
   } else {
     const e = state.edit;
     state.edit = {
       handle: e.handle,
       anchors: new Set(e.anchors),
-      handles: new Map([...e.handles.keys()].map((v) => [v, vertexPosition(step.positions, v)])),
+      // A step still being recomputed leaves the targets where they are.
+      handles: new Map(
+        [...e.handles].map(([v, p]) => [v, step.positions ? vertexPosition(step.positions, v) : p]),
+      ),
       rois: new Map(e.rois),
     };
     state.editBase = step;
@@ -249,7 +259,8 @@ export function submitEdit() {
   editChannel.submit({
     run: async () => {
       await preparing;
-      return stepPositions('/edit', body, baseStep);
+      // A frame names the base the server holds (no positions sent) and asks it to keep nothing.
+      return (await stepPositions('/edit', body, baseStep, { keep: false })).positions;
     },
     apply: (answer) => {
       if (state.mesh?.id !== meshId) return;
@@ -287,22 +298,32 @@ export function submitEdit() {
 // ---------------------------------------------------------------------------------------------
 // Undo/redo, clear, stretch
 
-// A drag has ended: its shape is a step on the edit's base (a later drag of the same edit is
-// another step on the same base, with every handle so far).
-export function addEditStep(positions) {
-  const { answer: _answer, drag: _drag, ...request } = state.lastEdit;
-  addStep({
-    kind: 'edit',
-    request,
-    edit: cloneEdit(state.edit),
-    positions: new Float32Array(positions),
-    base: editBase(),
+// A drag has ended: the edit to its last targets, asked for once more as a step the server keeps
+// (every vertex), is a step on the edit's base: in the place of the edit step shown when the drag
+// continued it (with every handle so far), else after the step shown.
+export function addEditStep() {
+  const { answer: _answer, drag, ...request } = state.lastEdit;
+  const base = editBase();
+  const edit = cloneEdit(state.edit);
+  const body = drag && drag !== 'none' ? { ...request, drag } : request;
+  const meshId = state.mesh.id;
+  editChannel.submit({
+    run: () => stepPositions('/edit', body, base),
+    apply: ({ positions, resultId }) => {
+      if (state.mesh?.id !== meshId) return;
+      const shown = state.history.current;
+      const step = makeStep({ kind: 'edit', request, edit, positions, resultId });
+      if (shown.kind === 'edit' && shown.base === base) changeStep(step);
+      else if (shown === base) addStep(step);
+      else return; // another step shown meanwhile
+      writeHash();
+    },
+    fail: (error) => showError(`The edit failed: ${plain(error.message)}`),
   });
-  writeHash();
 }
 
-export const undo = () => goToStep(state.history.index - 1);
-export const redo = () => goToStep(state.history.index + 1);
+export const undo = () => goToState(state.history.index - 1);
+export const redo = () => goToState(state.history.index + 1);
 $('undo').addEventListener('click', undo);
 $('redo').addEventListener('click', redo);
 
@@ -330,11 +351,11 @@ $('stretch').addEventListener('click', async () => {
   filterChannel.cancel();
   editChannel.cancel();
   try {
-    const positions = await stepPositions('/edit', request, base);
+    const { positions, resultId } = await stepPositions('/edit', request, base);
     if (state.history.current !== base) return; // another step meanwhile
     state.edit = freshEdit();
     state.roiIds = [];
-    addStep({ kind: 'stretch', request, edit: null, positions, base });
+    addStep(makeStep({ kind: 'stretch', request, positions, resultId }));
     updateColors();
     writeHash();
   } catch (error) {

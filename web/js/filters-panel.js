@@ -2,7 +2,8 @@
 // gains, classical smoothing, reset to the original; each filter is a step of the operation stack
 // on the shape shown (steps.js). One request in flight (filterChannel).
 import { filterChannel, editChannel } from './services.js';
-import { stepPositions, addStep, goToStep } from './steps.js';
+import { stepPositions, addStep, changeStep, removeStep, clearSteps } from './steps.js';
+import { makeStep } from './history.js';
 import { drawPlot, updateSpectrumUi, spectrumNeeded, pairsNeeded } from './spectrum-panel.js';
 import { showError, plain } from './log.js';
 import { writeHash } from './url-hash.js';
@@ -12,16 +13,21 @@ import { $, resetControls, enable, showFieldsFor } from './dom.js';
 
 const SPECTRAL = ['lowpass', 'bandreject', 'transfer', 'heat'];
 
-// Applies a filter to the shape shown: a new step on top of it, or, when the step shown is a
-// spectral filter of the same type (a slider moved, another bar clicked), that step with the new
-// values in its place, from the same base.
-export function submitFilter(filter) {
+// Applies a filter to the shape shown: a new step after it, or, when the step shown is a spectral
+// filter of the same type (a slider moved, another bar clicked) or `change` asks (Change step, a
+// smoothing step shown), that step with the new values in its place, from the same base; the later
+// steps are recomputed on it (steps.js).
+export function submitFilter(filter, { change = false } = {}) {
   if (!state.mesh) return;
   const spectral = SPECTRAL.includes(filter.type);
   const body = spectral ? { ...filter, laplacian: state.laplacian, mass: state.mass } : filter;
   const shown = state.history.current;
+  const smoothingShown = shown.kind === 'filter' && !SPECTRAL.includes(shown.request.type);
   const replaces =
-    spectral && shown.kind === 'filter' && shown.request.type === filter.type ? shown : null;
+    (spectral && shown.kind === 'filter' && shown.request.type === filter.type) ||
+    (change && smoothingShown)
+      ? shown
+      : null;
   const base = replaces ? replaces.base : shown;
   state.filter = body;
   writeHash();
@@ -29,16 +35,21 @@ export function submitFilter(filter) {
   const meshId = state.mesh.id;
   filterChannel.submit({
     run: () => stepPositions('/filter', body, base),
-    apply: (positions) => {
+    apply: ({ positions, resultId }) => {
       if (state.mesh?.id !== meshId) return;
       // The step shown is the base, or a filter of this type on it (the one replaced, or one an
-      // earlier answer of this control added meanwhile): anything else (undone, another
+      // earlier answer of this control made meanwhile): anything else (undone, another
       // operation since) no longer fits what is shown, and the answer is dropped.
       const current = state.history.current;
       const same =
-        current.kind === 'filter' && current.request.type === body.type && current.base === base;
+        current === replaces ||
+        (current.kind === 'filter' && current.request.type === body.type && current.base === base);
       if (current !== base && !same) return;
-      addStep({ kind: 'filter', request: body, edit: null, positions, base }, { replace: same });
+      const step = makeStep({ kind: 'filter', request: body, positions, resultId });
+      // A slider's moves are one undo step; Change step and Smooth are one each.
+      const key = spectral ? `filter:${body.type}` : null;
+      if (same) changeStep(step, { key });
+      else addStep(step, { key });
       writeHash();
     },
     fail: (error) => showError(filterFailure(body, error)),
@@ -62,12 +73,12 @@ const filterName = (f) =>
     taubin: 'Taubin smoothing',
   })[f.type] ?? f.type;
 
-// Back to the original: the first step shown (redo brings the others back).
+// Back to the original: a stack of the original alone (undo brings the steps back).
 function resetToOriginal() {
   filterChannel.cancel();
   editChannel.cancel();
   state.filter = null;
-  goToStep(0);
+  clearSteps();
   writeHash();
 }
 $('reset-original').addEventListener('click', resetToOriginal);
@@ -79,6 +90,10 @@ signals.stepShown.add((step) => {
   state.filter = filter;
   showFilterControls(filter);
   updateSpectrumUi();
+  // Change step: the smoothing step shown with the controls' values (of its own type).
+  const smoothing = filter && !SPECTRAL.includes(filter.type);
+  $('smooth-change').hidden = !smoothing;
+  if (smoothing) $('smooth-change').textContent = `Change step ${state.history.shown}`;
 });
 
 // Another mesh: every control as the page starts with it, the gains rebuilt for its spectrum.
@@ -116,11 +131,12 @@ function applyReject() {
   const frequencies = [...state.rejected].sort((a, b) => a - b);
   $('reject-text').value = frequencies.join(', ');
   if (!frequencies.length) {
-    // No frequency left: the band-reject shown gives way to its base.
+    // No frequency left: the band-reject shown is removed (undo brings it back).
     const shown = state.history.current;
     if (shown.kind === 'filter' && shown.request.type === 'bandreject') {
       filterChannel.cancel();
-      goToStep(state.history.entries.indexOf(shown.base));
+      removeStep(state.history.shown);
+      writeHash();
     }
     return;
   }
@@ -246,6 +262,9 @@ function smoothingRequest() {
   return body;
 }
 $('smooth-apply').addEventListener('click', () => submitFilter(smoothingRequest()));
+$('smooth-change').addEventListener('click', () =>
+  submitFilter(smoothingRequest(), { change: true }),
+);
 // Only the fields the chosen smoothing reads.
 const showSmoothingFields = () => showFieldsFor($('panel-filter'), $('smooth-type').value);
 $('smooth-type').addEventListener('change', showSmoothingFields);

@@ -12,13 +12,14 @@ import {
 } from './spectrum-panel.js';
 import { filterFailure } from './filters-panel.js';
 import { updateRoiLabel, updateEditInfo, editFromLink } from './edit-panel.js';
-import { stepPositions, showStep } from './steps.js';
+import { stepPositions, showStep, addStep, clearSteps, selectStep } from './steps.js';
+import './step-list.js';
 import { showError, plain } from './log.js';
 import './edit-drag.js';
 import { openPanel, setUpAxis } from './view-controls.js';
 import { openMesh, refreshStored } from './mesh-panel.js';
 import { readHash, writeHash, stepToText } from './url-hash.js';
-import { chainOf } from './history.js';
+import { makeStep } from './history.js';
 import { viewer } from './services.js';
 import { $ } from './dom.js';
 
@@ -27,18 +28,18 @@ const testHook = window.lapmeshTestHook ? await import('./test-hook.js') : null;
 const SPECTRAL = ['lowpass', 'bandreject', 'transfer', 'heat'];
 
 // Recomputes a link's steps, each on the shape of the one before, from the original: they become
-// the operation stack (the link carries the chain of the shape shown, not the steps undone).
+// the operation stack, one undo step each, and the step the link shows is shown.
 // ARAP edits are solved from rest, as one edit; a drag warm-starts each frame from the one
 // before, so the shape can differ from the dragged one by what the iterations had left.
-async function replaySteps(steps) {
-  state.history.go(0);
-  let base = state.history.current;
+async function replaySteps(steps, shown) {
+  clearSteps();
   let step = null;
   try {
     for (const fields of steps) {
+      const base = state.history.current;
       if (fields.type === 'edit') {
         const { edit, request } = await editFromLink(fields);
-        step = { kind: 'edit', request, edit, base };
+        step = makeStep({ kind: 'edit', request, edit });
       } else if (fields.type === 'stretch') {
         const request = {
           method: 'stretch',
@@ -46,21 +47,19 @@ async function replaySteps(steps) {
           rate: fields.rate,
           laplacian: fields.laplacian ?? state.laplacian,
         };
-        step = { kind: 'stretch', request, edit: null, base };
+        step = makeStep({ kind: 'stretch', request });
       } else {
         const { laplacian: _l, mass: _m, ...filter } = fields;
         const request = SPECTRAL.includes(filter.type)
           ? { ...filter, laplacian: state.laplacian, mass: state.mass }
           : filter;
-        step = { kind: 'filter', request, edit: null, base };
+        step = makeStep({ kind: 'filter', request });
       }
-      step.positions = await stepPositions(
-        step.kind === 'filter' ? '/filter' : '/edit',
-        step.request,
-        base,
+      Object.assign(
+        step,
+        await stepPositions(step.kind === 'filter' ? '/filter' : '/edit', step.request, base),
       );
-      state.history.push(step);
-      base = step;
+      addStep(step);
     }
   } catch (error) {
     showError(
@@ -69,7 +68,8 @@ async function replaySteps(steps) {
         : `The link's edit could not be made again: ${plain(error.message)}`,
     );
   }
-  showStep();
+  if (shown !== null) selectStep(Math.min(shown, state.history.stack.length - 1));
+  else showStep();
 }
 
 // Sets what a URL hash names beyond the mesh and operator: panel, up axis, camera, eigenvector,
@@ -81,10 +81,12 @@ async function applyRestore(restore) {
     if (restore.up && restore.up !== state.upAxis) setUpAxis(restore.up);
     if (restore.camera) viewer.setCameraPose(restore.camera);
     if (restore.eig !== null && state.spectrum) setEigen(restore.eig);
-    const shown = chainOf(state.history.current).map(stepToText);
+    const stack = state.history.stack.slice(1).map(stepToText);
     // The link's own text (written by stepToText): unchanged steps are not made again.
-    if (restore.steps.length && JSON.stringify(shown) !== JSON.stringify(restore.stepTexts))
-      await replaySteps(restore.steps);
+    if (restore.steps.length && JSON.stringify(stack) !== JSON.stringify(restore.stepTexts))
+      await replaySteps(restore.steps, restore.shown);
+    else if (restore.shown !== null && restore.shown !== state.history.shown)
+      selectStep(restore.shown);
   } finally {
     state.restoring = false;
   }

@@ -26,7 +26,8 @@ export const meshPath = (suffix = '') => `/api/meshes/${state.mesh.id}${suffix}`
 export const spectrumPath = (suffix = '') =>
   `${meshPath(`/spectra/${state.laplacian}`)}${suffix}?mass=${state.mass}`;
 
-// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows). With
+// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows), and the
+// server's id of the result when the body asks it to keep it ("keep"; X-Result-Id). With
 // `positions` (a Float32Array) the request starts from that shape rather than the stored mesh's:
 // a form of the JSON fields ("request") and the positions as float32 ("positions").
 export async function postFloat32(path, body, positions = null) {
@@ -36,10 +37,13 @@ export async function postFloat32(path, body, positions = null) {
     payload.append('request', new Blob([JSON.stringify(body)], { type: 'application/json' }));
     payload.append('positions', new Blob([positions]));
   }
-  const { body: buffer } = await api.request('POST', path, {
+  const { response, body: buffer } = await api.request('POST', path, {
     body: payload,
     accept: 'application/octet-stream',
     as: 'arraybuffer',
   });
-  return new Float32Array(buffer);
+  return {
+    positions: new Float32Array(buffer),
+    resultId: response.headers.get('X-Result-Id'),
+  };
 }

@@ -22,4 +22,6 @@ export const signals = {
   plotHover: new Signal(),
   // (step) the view shows another step of the operation stack (steps.js), or the same one again.
   stepShown: new Signal(),
+  // () the stack changed: a step added, changed, removed or recomputed, another one shown.
+  stackChanged: new Signal(),
 };

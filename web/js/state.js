@@ -42,7 +42,7 @@ const freshMeshState = () => ({
   rejected: new Set(), // band-reject frequencies
   // Edit panel
   edit: freshEdit(),
-  history: new History(), // the operation stack: every step shown, undo/redo walk it
+  history: new History(), // the operation stack and its states, which undo/redo walk
   editBase: null, // the step whose shape the edit under way starts from
   lastEdit: null, // the last edit request body
   lastEditAnswer: null, // 'roi' (the ROI's rows) or 'full'

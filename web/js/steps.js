@@ -1,17 +1,38 @@
-// The step of the operation stack (history.js) that the view shows: its shape, the status that
-// names its chain, and the panels told (signals.stepShown: the Filters panel's controls take the
-// step's values, the Edit panel's handles follow the surface). Every filter and edit is asked for
-// on the shape of a step, its base (stepPositions).
+// The operation stack (history.js) as the page changes and shows it: a step added after the one
+// shown, a step changed or removed (the later steps recomputed on the new result, in order), the
+// step shown, its status, and the panels told (signals.stepShown: the Filters panel's controls
+// take the step's values, the Edit panel's handles follow the surface; signals.stackChanged: the
+// Steps panel redraws). Every filter and edit is asked for on the shape of a step, its base
+// (stepPositions), named by the server's id of that result when it holds it.
 import { viewer, meshPath, postFloat32 } from './services.js';
-import { chainOf } from './history.js';
+import { chainOf, makeStep } from './history.js';
 import { signals } from './signals.js';
+import { plain } from './log.js';
 import { state, onReset } from './state.js';
 import { $ } from './dom.js';
 
-// The positions a step of `route` ('/filter' or '/edit') with `body` gives on `base`'s shape:
-// the server's own positions for the original (no positions sent), else `base`'s.
-export const stepPositions = (route, body, base) =>
-  postFloat32(meshPath(route), body, base && base.kind !== 'original' ? base.positions : null);
+// The positions a step of `route` ('/filter' or '/edit') with `body` gives on `base`'s shape, and
+// the server's id of the result (`keep`: the server holds it for later steps; a drag's frames
+// need not). The base goes as the server's id of its result, as its positions when the server no
+// longer holds it (or never did), or not at all for the original (the stored mesh's own).
+export async function stepPositions(route, body, base, { keep = true } = {}) {
+  const path = meshPath(route);
+  const fields = keep ? { ...body, keep: true } : body;
+  if (!base || base.kind === 'original') return postFloat32(path, fields);
+  if (!base.positions) throw new Error('the step below it is not computed yet');
+  if (base.resultId) {
+    try {
+      return await postFloat32(path, { ...fields, base: base.resultId });
+    } catch (error) {
+      if (error.code !== 'base_unavailable') throw error;
+      base.resultId = null; // dropped from the server's cache: the positions go from now on
+    }
+  }
+  return postFloat32(path, fields, base.positions);
+}
+
+// The route a step's request goes to.
+const routeOf = (step) => (step.kind === 'filter' ? '/filter' : '/edit');
 
 const SMOOTHING = {
   laplacian_explicit: 'explicit smoothing',
@@ -55,6 +76,9 @@ export function chainText(step = state.history.current) {
   return shown.join(' → ');
 }
 
+// The recomputation under way: {at, of} (step `at` of the `of` after the original), or null.
+export let recomputing = null;
+
 function writeStatus() {
   const step = state.history.current;
   const text = `shown: ${chainText(step)}`;
@@ -62,33 +86,125 @@ function writeStatus() {
   $('steps-info').textContent = text;
   $('undo').disabled = !state.history.canUndo;
   $('redo').disabled = !state.history.canRedo;
+  signals.stackChanged.dispatch();
 }
 
-// Shows the history's current step: its shape (unless the Original toggle shows the original),
-// the status, and every panel told.
+// Shows the current step: its shape (unless the Original toggle shows the original, or it is
+// still being recomputed: the view keeps the shape it has until it is in), the status, and every
+// panel told.
 export function showStep() {
   const step = state.history.current;
-  state.result = step.kind === 'original' ? null : step.positions;
-  state.resultKind = step.kind;
+  if (step.positions) {
+    state.result = step.kind === 'original' ? null : step.positions;
+    state.resultKind = step.kind;
+    if (!state.showOriginal) viewer.setPositions(step.positions);
+  }
   state.appliedFilter = step.kind === 'filter' ? step.request : null;
-  if (!state.showOriginal) viewer.setPositions(step.positions);
   writeStatus();
   signals.stepShown.dispatch(step);
 }
 
-// Adds a step after the one shown (or in its place, `replace`) and shows it.
-export function addStep(step, { replace = false } = {}) {
-  if (replace) state.history.replace(step);
-  else state.history.push(step);
+// `steps` made again, each on the one before, from `base` on: new steps with the same requests,
+// their shapes to be recomputed.
+const rebased = (steps, base) =>
+  steps.map((step) => {
+    base = makeStep({ kind: step.kind, request: step.request, edit: step.edit, base });
+    return base;
+  });
+
+// A new state of the stack: `head` (the steps kept as they are), then `steps` (computed), then
+// `later` made again on them; step `shown` shown, the later steps recomputed.
+function commit(head, steps, later, shown, made) {
+  const stack = [...head, ...steps];
+  stack.push(...rebased(later, stack.at(-1)));
+  state.history.commit(stack, shown, made);
+  showStep();
+  recompute();
+}
+
+// Adds `step` (computed on the step shown, its base) after the one shown and shows it; the steps
+// that were after it are recomputed on it. `key`: a later change of it with the same key (the
+// same slider moved again) is the same undo step.
+export function addStep(step, { key = null } = {}) {
+  const { stack, shown } = state.history;
+  step.base = stack[shown];
+  commit(stack.slice(0, shown + 1), [step], stack.slice(shown + 1), shown + 1, {
+    at: shown + 1,
+    key,
+  });
+}
+
+// Puts `step` (computed on the base of the step shown) in the place of the one shown; the later
+// steps are recomputed on it.
+export function changeStep(step, { key = null } = {}) {
+  const { stack, shown } = state.history;
+  if (shown === 0) return;
+  step.base = stack[shown - 1];
+  commit(stack.slice(0, shown), [step], stack.slice(shown + 1), shown, { at: shown, key });
+}
+
+// Removes step `i` (not the original); the later steps are recomputed on the one before it, the
+// step shown stays shown (the one before it when it is the one removed).
+export function removeStep(i) {
+  const { stack, shown } = state.history;
+  if (i <= 0 || i >= stack.length) return;
+  commit(stack.slice(0, i), [], stack.slice(i + 1), shown >= i ? Math.max(shown - 1, 0) : shown);
+}
+
+// Starts again from the original (undo brings the steps back).
+export function clearSteps() {
+  const { stack } = state.history;
+  if (stack.length === 1) return;
+  commit(stack.slice(0, 1), [], [], 0);
+}
+
+// Shows step `i` of the stack (a selected row of the Steps panel).
+export function selectStep(i) {
+  if (!state.history.show(i)) return;
   showStep();
 }
 
-// Undo and redo: the step before or after the one shown.
-export function goToStep(index) {
+// Undo and redo: the state of the stack before or after this one.
+export function goToState(index) {
   if (!state.history.go(index)) return;
   showStep();
+  recompute();
+}
+
+// Computes the steps of the stack not yet computed, in order, each on the one before; the status
+// says which ("recomputing 3 of 5"), a failure stays on its step (and the steps after it wait). A
+// change of the stack meanwhile starts its own run: this one stops after the request it waits
+// for (whose result stays with its step, which never changes).
+let run = 0;
+export async function recompute() {
+  const mine = ++run;
+  const stack = state.history.stack;
+  const meshId = state.mesh?.id;
+  for (let i = 1; i < stack.length; ++i) {
+    const step = stack[i];
+    if (step.positions) continue;
+    if (step.error || step.base.error || !step.base.positions) break;
+    recomputing = { at: i, of: stack.length - 1 };
+    signals.stackChanged.dispatch();
+    try {
+      const { positions, resultId } = await stepPositions(routeOf(step), step.request, step.base);
+      step.positions = positions;
+      step.resultId = resultId;
+    } catch (error) {
+      step.error = plain(error.message);
+    }
+    if (mine !== run || state.mesh?.id !== meshId) return;
+    if (step === state.history.current) showStep();
+    if (step.error) break;
+  }
+  recomputing = null;
+  signals.stackChanged.dispatch();
 }
 
 // Another mesh: its original is what is shown.
-onReset(writeStatus);
+onReset(() => {
+  ++run;
+  recomputing = null;
+  writeStatus();
+});
 writeStatus();

@@ -4,6 +4,7 @@
 import { api, viewer, plot, filterChannel, editChannel, eigChannel } from './services.js';
 import { logStats, lastLine } from './log.js';
 import { preparingEdit } from './edit-panel.js';
+import { recomputing } from './steps.js';
 import { state } from './state.js';
 import { $ } from './dom.js';
 
@@ -21,6 +22,7 @@ const busy = () =>
   editChannel.busy ||
   eigChannel.busy ||
   state.job !== null ||
+  recomputing !== null ||
   preparingEdit();
 const handleScreen = () =>
   viewer.handleMarker ? viewer.toScreen(viewer.handleMarker.position) : null;
@@ -155,7 +157,21 @@ window.lapmesh = {
       upAxis: viewer.upAxis,
       handleScreen: handleScreen(),
       markers: viewer.markers.children.map((m) => m.position.toArray()),
-      steps: state.history.entries.map((step) => ({ kind: step.kind, request: step.request })),
+      // The stack: each step's kind, request, server id of its result and error.
+      steps: state.history.stack.map((step) => ({
+        kind: step.kind,
+        request: step.request,
+        resultId: step.resultId,
+        computed: step.positions !== null,
+        error: step.error,
+      })),
+      shownStep: state.history.shown,
+      stepRows: [...document.querySelectorAll('#step-list > li')].map((li) => ({
+        text: li.querySelector('.step-name').textContent,
+        note: li.querySelector('.step-note').textContent,
+        shown: li.classList.contains('shown'),
+      })),
+      stepsStatus: $('steps-status').textContent,
     };
   },
 };

@@ -3,12 +3,12 @@
 // as it stands:
 //   #mesh=ID&L=cotan&panel=filter&eig=4&step=edit;method=laplacian;laplacian=cotan;anchors=;
 //   handles=12,0.1,0.2,0.3;rois=12,0.4&step=lowpass;k=6&up=+z&cam=1.2,0.3,-2;0,0.1,0
-// (one `step` per step of the chain that makes the shape shown, from the original up: its type
-// then key=value pairs, lists comma-separated; an edit's handles are vertex, x, y, z each and its
-// ROIs centre, radius each; the camera its position, then its target). Links of the earlier form,
+// (one `step` per step of the operation stack after the original, in order: its type then
+// key=value pairs, lists comma-separated; an edit's handles are vertex, x, y, z each and its ROIs
+// centre, radius each; `shown=N` the step shown when it is not the last; the camera its position,
+// then its target). Links of the earlier form,
 // one `filter` (also as URL-encoded JSON), still read.
 import { viewer } from './services.js';
-import { chainOf } from './history.js';
 import { state } from './state.js';
 
 // Characters a fragment may hold as they are (RFC 3986 pchar), beyond encodeURIComponent's;
@@ -72,7 +72,9 @@ export function hashText() {
   if (state.mass !== 'voronoi') add('mass', state.mass);
   add('panel', state.panel);
   if (state.eig.on) add('eig', state.eig.i);
-  for (const step of chainOf(state.history.current)) add('step', stepToText(step));
+  const { stack, shown } = state.history;
+  for (const step of stack.slice(1)) add('step', stepToText(step));
+  if (shown < stack.length - 1) add('shown', shown);
   if (state.mesh && state.upAxis !== 'auto') add('up', state.upAxis);
   if (state.mesh) {
     const { position, target } = viewer.cameraPose();
@@ -94,8 +96,8 @@ viewer.controls.addEventListener('change', () => {
   cameraTimer = setTimeout(writeHash, 250);
 });
 
-// {mesh, laplacian, mass, panel, eig, steps, stepTexts, up, camera} from the hash (null where
-// absent; steps the requests stepToText wrote, [] for none, and stepTexts their text).
+// {mesh, laplacian, mass, panel, eig, steps, stepTexts, shown, up, camera} from the hash (null
+// where absent; steps the requests stepToText wrote, [] for none, and stepTexts their text).
 export function readHash() {
   const params = new Map();
   const stepTexts = [];
@@ -120,7 +122,10 @@ export function readHash() {
     stepTexts,
     up: params.get('up') ?? null,
     camera: null,
+    shown: null,
   };
+  const shown = Number(params.get('shown'));
+  if (params.has('shown') && Number.isInteger(shown) && shown >= 0) restore.shown = shown;
   if (!stepTexts.length && params.get('filter')) stepTexts.push(params.get('filter'));
   try {
     restore.steps = stepTexts.map(filterFromText).filter((step) => step.type);
