@@ -70,7 +70,10 @@ test('a filter, smoothing, an edit and the stretch on a held base answer as on i
   assert.equal(unkept.result, null, 'no id without keep');
   same(lowpass.positions, unkept.positions, 'a kept answer is the answer');
   // The same positions kept again are the same result (the id is their digest).
-  assert.equal((await post('filter', { type: 'lowpass', k: 6, keep: true })).result, lowpass.result);
+  assert.equal(
+    (await post('filter', { type: 'lowpass', k: 6, keep: true })).result,
+    lowpass.result,
+  );
 
   const cases = [
     ['filter', { type: 'bandreject', frequencies: [2, 5] }],
@@ -84,7 +87,10 @@ test('a filter, smoothing, an edit and the stretch on a held base answer as on i
     const sent = await withPositions(route, body, lowpass.positions);
     same(byBase.positions, sent.positions, `${JSON.stringify(body)} on the base`);
     const ofStored = await post(route, body);
-    assert.ok(differs(byBase.positions, ofStored.positions), `${body.type ?? body.method}: the base was used`);
+    assert.ok(
+      differs(byBase.positions, ofStored.positions),
+      `${body.type ?? body.method}: the base was used`,
+    );
   }
 
   // An edit on the base: the same answer as with its positions sent, and the same factorisation
@@ -143,7 +149,10 @@ test('a kept JSON answer is the held positions, rounded to float32', async () =>
     200,
   );
   const flat = answer.positions.flat();
-  assert.ok(flat.every((x) => Math.fround(x) === x), 'every coordinate is a float32 value');
+  assert.ok(
+    flat.every((x) => Math.fround(x) === x),
+    'every coordinate is a float32 value',
+  );
   const octetAnswer = await post('filter', { type: 'heat', t: 0.003, keep: true });
   same(Float32Array.from(flat), octetAnswer.positions, 'JSON and float32 answers');
 });
@@ -162,7 +171,11 @@ test('a malformed base, a base given twice, of another mesh or no longer held is
     'invalid_parameter',
   );
   assert.match(error.message, /"base" must be the id of a result/);
-  error = await expectError(await send({ type: 'lowpass', k: 4, base: 7 }), 422, 'invalid_parameter');
+  error = await expectError(
+    await send({ type: 'lowpass', k: 4, base: 7 }),
+    422,
+    'invalid_parameter',
+  );
   error = await expectError(
     await send({ type: 'lowpass', k: 4, base: result, positions: [] }),
     422,
