@@ -176,6 +176,7 @@ test('a malformed base, a base given twice, of another mesh or no longer held is
     422,
     'invalid_parameter',
   );
+  assert.match(error.message, /"base" must be a string/);
   error = await expectError(
     await send({ type: 'lowpass', k: 4, base: result, positions: [] }),
     422,

@@ -58,6 +58,11 @@ window.lapmesh = {
     };
   },
   normalsDeviation: () => viewer.normalsDeviation(),
+  // The shape of step i of the stack (null until computed).
+  stepShape: (i) => {
+    const p = state.history.stack[i]?.positions;
+    return p ? Array.from(p) : null;
+  },
   // The view's own pixels (no overlays) as a PNG data URL.
   canvasPng: () => viewer.screenshot(),
   // A textured input's skins (viewer.setSkins): how many layout vertices they draw, whether they
