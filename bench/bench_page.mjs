@@ -1,7 +1,8 @@
 // The page's speed in headless Chromium (SwiftShader) against the real `lapmesh serve`:
 // first view of a freshly uploaded mesh, low-pass and eigenvector slider steps (input event to
-// new positions/colours in the geometry), pick, and drag frames with a ~10k-vertex ROI (linear),
-// with where the time goes (server, request, client update).
+// new positions/colours in the geometry), pick, drag frames with a ~10k-vertex ROI (linear) on a
+// low-pass result, with where the time goes (server, request, client update), and a stack of five
+// steps recomputed after its first one changed.
 //
 //   LAPMESH_BINARY=build/cli/lapmesh LAPMESH_SOURCE_DIR=$PWD LAPMESH_TEST_DATA_DIR=$PWD/tests/data \
 //     node bench/bench_page.mjs [MESH.obj | bunny]
@@ -271,6 +272,70 @@ try {
   const free = d.latency.edit.slice(applied0);
   console.log(
     `free-running drag, 30 moves 16 ms apart: ${free.length} answers applied, ${fmt(free.slice(1))}`,
+  );
+
+  // Five steps on top of each other (the low-pass and the edit above, then smoothing, a
+  // band-reject and a heat kernel), then the first changed: input to every step after it
+  // recomputed in order, each on the server's copy of the one before ("base").
+  const untilIdle = (length) =>
+    page.waitForFunction(
+      (n) => {
+        const s = window.lapmesh.light();
+        return !s.busy && s.stack.length === n && s.stack.computed === n;
+      },
+      length,
+      { timeout: 120000 },
+    );
+  const click = (selector) => page.evaluate((sel) => document.querySelector(sel).click(), selector);
+  await click('#smooth-apply');
+  await untilIdle(4);
+  await page.evaluate(() => {
+    document.querySelector('#reject-text').value = '3, 5';
+    document.querySelector('#reject-apply').click();
+  });
+  await untilIdle(5);
+  await page.evaluate(() => {
+    const heat = document.querySelector('#heat-slider');
+    heat.value = '-3';
+    heat.dispatchEvent(new Event('input'));
+  });
+  await untilIdle(6);
+  const kinds = (await light()).stack.requests.map((r) => r?.type ?? r?.method ?? 'original');
+  console.log(`stack: ${kinds.join(' → ')}`);
+  await click('#step-list > li:nth-child(2) .step-select');
+  let sent = 0;
+  const count = (request) => {
+    if (request.method() === 'POST' && /\/(filter|edit)$/.test(request.url()))
+      sent += request.postDataBuffer()?.length ?? 0;
+  };
+  page.on('request', count);
+  const recomputes = [];
+  const before = await light();
+  const serverBefore = { filter: before.serverMs.filter.length, edit: before.serverMs.edit.length };
+  for (let r = 0; r < 6; ++r) {
+    const k = r % 2 ? 12 : 20;
+    recomputes.push(
+      await page.evaluate(async (k) => {
+        const t0 = performance.now();
+        const input = document.querySelector('#lowpass-number');
+        input.value = k;
+        input.dispatchEvent(new Event('change'));
+        for (let i = 0; i < 60000; ++i) {
+          const s = window.lapmesh.light();
+          if (s.stack.requests[1]?.k === k && s.stack.computed === s.stack.length && !s.busy) break;
+          await new Promise((resolve) => setTimeout(resolve, 0));
+        }
+        return performance.now() - t0;
+      }, k),
+    );
+  }
+  page.off('request', count);
+  d = await light();
+  console.log(
+    `five-step recompute (step 1 changed, steps 1–5 made again in order): ${fmt(recomputes)}; request bodies ${(sent / 6 / 1024).toFixed(1)} kB a recompute`,
+  );
+  console.log(
+    `  server (Server-Timing): filters ${fmt(d.serverMs.filter.slice(serverBefore.filter))}; edit ${fmt(d.serverMs.edit.slice(serverBefore.edit))}`,
   );
 } finally {
   await ctx.close();

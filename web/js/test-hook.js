@@ -41,6 +41,12 @@ window.lapmesh = {
       eigApplied: state.eigApplied,
       roiCount: state.roiIds.length,
       roiUpdates: state.roiUpdates,
+      stack: {
+        length: state.history.stack.length,
+        computed: state.history.stack.filter((step) => step.positions).length,
+        shown: state.history.shown,
+        requests: state.history.stack.map((step) => step.request),
+      },
       handle: state.edit.handle,
       camera: viewer.cameraState(),
       handleScreen: handleScreen(),
