@@ -463,6 +463,30 @@ TEST(Requests, StartPositionsAreThreePerVertexFiniteAndTheSameAsJsonOrFloat32) {
          "the part must be float32 values (4 bytes each), got 23 bytes");
 }
 
+TEST(Requests, ABaseIsAResultIdAndNotGivenWithPositions) {
+  const json empty = json::object();
+  requests::JsonFields none(empty);
+  EXPECT_FALSE(requests::parse_base(none).has_value());
+  const std::string id = "0123456789abcdef0123456789abcdef";
+  const json body = {{"base", id}};
+  requests::JsonFields fields(body);
+  EXPECT_EQ(requests::parse_base(fields), id);
+  const auto message = [](const json& bad) {
+    requests::JsonFields f(bad);
+    try {
+      requests::parse_base(f);
+    } catch (const ParameterError& e) {
+      return std::string(e.what());
+    }
+    return std::string("parsed");
+  };
+  for (const json& bad : {json(id.substr(1)), json("0123456789ABCDEF0123456789ABCDEF"), json("x")})
+    EXPECT_EQ(message({{"base", bad}}).find("\"base\" must be the id of a result"), 0u) << bad;
+  EXPECT_EQ(message({{"base", 7}}), "\"base\" must be a string");
+  EXPECT_EQ(message({{"base", id}, {"positions", {1, 2, 3}}}),
+            "the start shape is given twice, as \"base\" and as \"positions\": send one");
+}
+
 TEST(Requests, WeldIsExactOffOrABoundedTolerance) {
   using Mode = WeldOptions::Mode;
   EXPECT_EQ(requests::parse_weld("exact", "weld").mode, Mode::exact);

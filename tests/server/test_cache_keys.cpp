@@ -46,7 +46,8 @@ TEST(CacheKeys, EveryKeyOfAMeshHasOneOfItsPrefixes) {
   for (const std::string& key :
        {keys::mesh(kId), keys::operators(kId, LaplacianKind::graph, MassKind::voronoi),
         keys::spectrum(kId, LaplacianKind::cotan, MassKind::voronoi),
-        keys::roi_ball(kId, {.center = 1, .radius = 2}), session, keys::drag(session, "d")}) {
+        keys::roi_ball(kId, {.center = 1, .radius = 2}), session, keys::drag(session, "d"),
+        keys::result(kId, kId)}) {
     int matches = 0;
     for (const std::string& prefix : prefixes) matches += key.rfind(prefix, 0) == 0;
     EXPECT_EQ(matches, 1) << key;

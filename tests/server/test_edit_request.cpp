@@ -54,8 +54,8 @@ TEST(EditRequest, RefusesAMalformedAnswerOrDrag) {
         << drag.dump();
   // Listed among the fields an edit takes when another is unknown.
   EXPECT_EQ(error_of({{"method", "stretch"}, {"roi", {1}}}),
-            "unknown field \"roi\" for a stretch edit (it takes \"answer\", \"axis\", \"drag\", "
-            "\"laplacian\", \"method\", \"positions\", \"rate\")");
+            "unknown field \"roi\" for a stretch edit (it takes \"answer\", \"axis\", \"base\", "
+            "\"drag\", \"keep\", \"laplacian\", \"method\", \"positions\", \"rate\")");
 }
 
 }  // namespace
