@@ -207,6 +207,7 @@ test('the Steps panel: rows, select, change in the middle, remove, undo, a failu
   s = await waitForState(page, (s) => allComputed(s) && s.stepRows[1]?.text === 'low-pass k = 8', {
     what: 'undo of the change',
   });
+  assert.deepEqual(rows(s), names);
   assertSamePositions(
     await page.evaluate(() => window.lapmesh.stepShape(5)),
     built.positions,
@@ -237,7 +238,7 @@ test('the Steps panel: rows, select, change in the middle, remove, undo, a failu
   // Back to 12: every step made again.
   await page.locator('#lowpass-number').fill('12');
   await page.locator('#lowpass-number').dispatchEvent('change');
-  s = await waitForState(
+  await waitForState(
     page,
     (s) =>
       allComputed(s) &&
@@ -247,7 +248,7 @@ test('the Steps panel: rows, select, change in the middle, remove, undo, a failu
   );
   const final = await assertChain(page, 'repaired');
 
-  // The link carries the stack and the step shown: a new tab makes the same steps, shows step 1.
+  // The link carries the stack and the step shown: a new tab makes the same steps, shows step 3.
   await page.locator('#step-list > li').nth(3).locator('.step-select').click();
   await waitForState(page, (s) => s.shownStep === 3, { what: 'step 3 selected' });
   await settled(page);

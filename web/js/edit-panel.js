@@ -3,7 +3,7 @@
 // stack (history.js, steps.js), the stretch preset. An edit starts from the shape shown when its
 // first handle is picked (state.editBase) and becomes a step on it when a drag ends.
 import { api, viewer, editChannel, filterChannel, meshPath } from './services.js';
-import { stepPositions, addStep, changeStep, goToState } from './steps.js';
+import { stepPositions, addStep, changeStep, goToState, recomputing } from './steps.js';
 import { showError, plain } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
@@ -75,6 +75,8 @@ function prepareEdit() {
     return;
   prepareTimer = setTimeout(() => {
     prepareTimer = null;
+    // While later steps are recomputed, an edit step among them factorises the system itself.
+    if (recomputing) return;
     const body = { ...editRequest(), answer: 'roi' };
     ++preparesOut;
     preparing = stepPositions('/edit', body, editBase(), { keep: false })
@@ -299,16 +301,17 @@ export function submitEdit() {
 // Undo/redo, clear, stretch
 
 // A drag has ended: the edit to its last targets, asked for once more as a step the server keeps
-// (every vertex), is a step on the edit's base: in the place of the edit step shown when the drag
-// continued it (with every handle so far), else after the step shown.
+// (every vertex; ARAP from rest, as the link and a recomputation make it, so that a step's shape
+// is its request's answer whatever the drag's frames were), is a step on the edit's base: in the
+// place of the edit step shown when the drag continued it (with every handle so far), else
+// after the step shown.
 export function addEditStep() {
-  const { answer: _answer, drag, ...request } = state.lastEdit;
+  const { answer: _answer, drag: _drag, ...request } = state.lastEdit;
   const base = editBase();
   const edit = cloneEdit(state.edit);
-  const body = drag && drag !== 'none' ? { ...request, drag } : request;
   const meshId = state.mesh.id;
   editChannel.submit({
-    run: () => stepPositions('/edit', body, base),
+    run: () => stepPositions('/edit', request, base),
     apply: ({ positions, resultId }) => {
       if (state.mesh?.id !== meshId) return;
       const shown = state.history.current;
