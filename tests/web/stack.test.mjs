@@ -71,6 +71,8 @@ const allComputed = (s) => !s.busy && s.steps.every((step) => step.computed || s
 
 test('the Steps panel: rows, select, change in the middle, remove, undo, a failure, the link; drag frames carry no positions', async () => {
   const { page } = ctx;
+  // A fresh mesh: one row, the original, shown.
+  assert.deepEqual((await state(page)).stepRows, [{ text: 'original', note: '', shown: true }]);
   // A low-pass, then a drag on its result.
   await page.locator('#lowpass-slider').fill('8');
   let s = await waitForState(page, (s) => !s.busy && s.steps.length === 2 && s.steps[1].computed, {

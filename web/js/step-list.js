@@ -15,7 +15,7 @@ const list = $('step-list');
 // What a row says beside its name: why it failed, that it is being computed or waits.
 function noteOf(step, i) {
   if (step.error) return `failed: ${step.error}`;
-  if (step.positions) return '';
+  if (step.positions || i === 0) return '';
   if (recomputing?.at === i) return 'recomputing…';
   return 'waits for the steps above';
 }
@@ -26,7 +26,7 @@ function render() {
     const li = document.createElement('li');
     li.classList.toggle('shown', i === shown);
     li.classList.toggle('failed', step.error !== null);
-    li.classList.toggle('pending', !step.positions && !step.error);
+    li.classList.toggle('pending', i > 0 && !step.positions && !step.error);
     const select = Object.assign(document.createElement('button'), {
       type: 'button',
       className: 'step-select',
