@@ -4,6 +4,7 @@
 import { api, viewer, plot, filterChannel, editChannel, eigChannel } from './services.js';
 import { logStats, lastLine } from './log.js';
 import { preparingEdit } from './edit-panel.js';
+import { recomputing } from './steps.js';
 import { state } from './state.js';
 import { $ } from './dom.js';
 
@@ -21,6 +22,7 @@ const busy = () =>
   editChannel.busy ||
   eigChannel.busy ||
   state.job !== null ||
+  recomputing !== null ||
   preparingEdit();
 const handleScreen = () =>
   viewer.handleMarker ? viewer.toScreen(viewer.handleMarker.position) : null;
@@ -39,6 +41,12 @@ window.lapmesh = {
       eigApplied: state.eigApplied,
       roiCount: state.roiIds.length,
       roiUpdates: state.roiUpdates,
+      stack: {
+        length: state.history.stack.length,
+        computed: state.history.stack.filter((step) => step.positions).length,
+        shown: state.history.shown,
+        requests: state.history.stack.map((step) => step.request),
+      },
       handle: state.edit.handle,
       camera: viewer.cameraState(),
       handleScreen: handleScreen(),
@@ -58,6 +66,11 @@ window.lapmesh = {
   normalsDeviation: () => viewer.normalsDeviation(),
   // The surface's vertex colours (linear RGB, 3 per vertex).
   vertexColors: () => Array.from(viewer.mesh.geometry.getAttribute('color').array),
+  // The shape of step i of the stack (null until computed).
+  stepShape: (i) => {
+    const p = state.history.stack[i]?.positions;
+    return p ? Array.from(p) : null;
+  },
   // The view's own pixels (no overlays) as a PNG data URL.
   canvasPng: () => viewer.screenshot(),
   // A textured input's skins (viewer.setSkins): how many layout vertices they draw, whether they
@@ -165,7 +178,21 @@ window.lapmesh = {
       upAxis: viewer.upAxis,
       handleScreen: handleScreen(),
       markers: viewer.markers.children.map((m) => m.position.toArray()),
-      steps: state.history.entries.map((step) => ({ kind: step.kind, request: step.request })),
+      // The stack: each step's kind, request, server id of its result and error.
+      steps: state.history.stack.map((step) => ({
+        kind: step.kind,
+        request: step.request,
+        resultId: step.resultId,
+        computed: step.positions !== null,
+        error: step.error,
+      })),
+      shownStep: state.history.shown,
+      stepRows: [...document.querySelectorAll('#step-list > li')].map((li) => ({
+        text: li.querySelector('.step-name').textContent,
+        note: li.querySelector('.step-note').textContent,
+        shown: li.classList.contains('shown'),
+      })),
+      stepsStatus: $('steps-status').textContent,
     };
   },
 };

@@ -3,12 +3,12 @@
 // as it stands:
 //   #mesh=ID&L=cotan&panel=filter&eig=4&map=viridis&range=-0.02,0.02&light=matcap&step=edit;method=laplacian;laplacian=cotan;anchors=;
 //   handles=12,0.1,0.2,0.3;rois=12,0.4&step=lowpass;k=6&up=+z&cam=1.2,0.3,-2;0,0.1,0
-// (one `step` per step of the chain that makes the shape shown, from the original up: its type
-// then key=value pairs, lists comma-separated; an edit's handles are vertex, x, y, z each and its
-// ROIs centre, radius each; the camera its position, then its target). Links of the earlier form,
+// (one `step` per step of the operation stack after the original, in order: its type then
+// key=value pairs, lists comma-separated; an edit's handles are vertex, x, y, z each and its ROIs
+// centre, radius each; `shown=N` the step shown when it is not the last; the camera its position,
+// then its target). Links of the earlier form,
 // one `filter` (also as URL-encoded JSON), still read.
 import { viewer } from './services.js';
-import { chainOf } from './history.js';
 import { state } from './state.js';
 
 // Characters a fragment may hold as they are (RFC 3986 pchar), beyond encodeURIComponent's;
@@ -78,7 +78,9 @@ export function hashText() {
   if (range.mode === 'typed') add('range', `${number(range.lo)},${number(range.hi)}`);
   else if (range.mode !== 'auto') add('range', range.mode);
   if (state.lighting !== 'lit') add('light', state.lighting);
-  for (const step of chainOf(state.history.current)) add('step', stepToText(step));
+  const { stack, shown } = state.history;
+  for (const step of stack.slice(1)) add('step', stepToText(step));
+  if (shown < stack.length - 1) add('shown', shown);
   if (state.mesh && state.upAxis !== 'auto') add('up', state.upAxis);
   if (state.mesh) {
     const { position, target } = viewer.cameraPose();
@@ -100,8 +102,9 @@ viewer.controls.addEventListener('change', () => {
   cameraTimer = setTimeout(writeHash, 250);
 });
 
-// {mesh, laplacian, mass, panel, eig, steps, stepTexts, up, camera, map, range, light} from the
-// hash (null where absent; steps the requests stepToText wrote, [] for none, and stepTexts their text).
+// {mesh, laplacian, mass, panel, eig, steps, stepTexts, shown, up, camera, map, range, light}
+// from the hash (null where absent; steps the requests stepToText wrote, [] for none, and
+// stepTexts their text).
 export function readHash() {
   const params = new Map();
   const stepTexts = [];
@@ -129,12 +132,15 @@ export function readHash() {
     map: params.get('map') ?? null,
     range: null,
     light: params.get('light') ?? null,
+    shown: null,
   };
   const range = params.get('range');
   if (range) {
     const [lo, hi] = range.split(',').map(Number);
     restore.range = range.includes(',') ? { mode: 'typed', lo, hi } : { mode: range };
   }
+  const shown = Number(params.get('shown'));
+  if (params.has('shown') && Number.isInteger(shown) && shown >= 0) restore.shown = shown;
   if (!stepTexts.length && params.get('filter')) stepTexts.push(params.get('filter'));
   try {
     restore.steps = stepTexts.map(filterFromText).filter((step) => step.type);
