@@ -1,6 +1,15 @@
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <functional>
+#include <map>
+#include <random>
+#include <set>
+#include <utility>
+#include <vector>
+
 #include "lapmesh/clean.h"
+#include "lapmesh/laplacian.h"
 #include "lapmesh/primitives.h"
 #include "lapmesh/report.h"
 #include "support.h"
@@ -21,6 +30,147 @@ MeshReport report_of(const Eigen::MatrixX3d& positions, const Eigen::MatrixX3i& 
   CleaningStats stats;
   const Mesh mesh = clean_mesh(raw, &stats);
   return mesh_report(mesh, stats);
+}
+
+// The report's counts the plain way, from their definitions: maps of edges, breadth-first
+// searches, cotangents from the angle formula. Slow, and independent of report.cpp's method.
+MeshReport reference_report(const Mesh& mesh) {
+  const int n = mesh.vertex_count(), m = mesh.face_count();
+  const auto& t = mesh.triangles;
+  MeshReport r;
+  auto count_pieces = [](const std::set<int>& nodes,
+                         const std::function<std::vector<int>(int)>& neighbours) {
+    std::set<int> seen;
+    int pieces = 0;
+    for (int start : nodes) {
+      if (!seen.insert(start).second) continue;
+      ++pieces;
+      std::vector<int> stack{start};
+      while (!stack.empty()) {
+        const int x = stack.back();
+        stack.pop_back();
+        for (int y : neighbours(x))
+          if (seen.insert(y).second) stack.push_back(y);
+      }
+    }
+    return pieces;
+  };
+  std::map<std::pair<int, int>, std::vector<double>> edges;  // half cotangents, face order
+  std::vector<std::vector<int>> vertex_faces(n);
+  for (int f = 0; f < m; ++f) {
+    const Eigen::Vector3d p[3] = {mesh.positions.row(t(f, 0)), mesh.positions.row(t(f, 1)),
+                                  mesh.positions.row(t(f, 2))};
+    const bool flat = is_degenerate_triangle(p[0], p[1], p[2]);
+    r.degenerate_faces += flat;
+    for (int k = 0; k < 3; ++k) {
+      vertex_faces[t(f, k)].push_back(f);
+      const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], w = p[(k + 2) % 3] - p[k];
+      const double half_cot = flat ? 0.0 : 0.5 * u.dot(w) / u.cross(w).norm();
+      edges[std::minmax(t(f, (k + 1) % 3), t(f, (k + 2) % 3))].push_back(half_cot);
+    }
+  }
+  std::map<int, std::vector<int>> graph, boundary;
+  for (const auto& [edge, cots] : edges) {
+    graph[edge.first].push_back(edge.second);
+    graph[edge.second].push_back(edge.first);
+    if (cots.size() == 1) {
+      boundary[edge.first].push_back(edge.second);
+      boundary[edge.second].push_back(edge.first);
+    }
+    r.non_manifold_edges += cots.size() > 2;
+    double weight = 0.0;
+    for (double c : cots) weight += c;
+    r.negative_cotan_weights += weight < -1e-12;
+  }
+  std::set<int> all, rim;
+  for (int v = 0; v < n; ++v) all.insert(v);
+  for (const auto& entry : boundary) rim.insert(entry.first);
+  r.components = count_pieces(all, [&](int v) { return graph[v]; });
+  r.boundary_loops = count_pieces(rim, [&](int v) { return boundary[v]; });
+  for (int v = 0; v < n; ++v) {
+    const std::vector<int>& faces = vertex_faces[v];
+    auto shares_edge_at_v = [&](int f, int g) {
+      int shared = 0;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) shared += t(f, a) == t(g, b) && t(f, a) != v;
+      return shared > 0;
+    };
+    std::set<int> corners(faces.begin(), faces.end());
+    const int fans = count_pieces(corners, [&](int f) {
+      std::vector<int> out;
+      for (int g : faces)
+        if (g != f && shares_edge_at_v(f, g)) out.push_back(g);
+      return out;
+    });
+    r.non_manifold_vertices += fans > 1;
+  }
+  return r;
+}
+
+// Pieces of icospheres with random faces left out (boundaries, bow ties, several components),
+// fins (extra faces on existing edges: non-manifold edges), flat faces and two spheres touching
+// at a vertex.
+Mesh awkward_mesh(unsigned seed) {
+  std::mt19937 random(seed);
+  const Mesh sphere = icosphere(2);
+  Mesh out;
+  std::vector<Eigen::RowVector3d> points;
+  std::vector<Eigen::RowVector3i> faces;
+  for (int copy = 0; copy < 3; ++copy) {
+    const int base = static_cast<int>(points.size());
+    for (int v = 0; v < sphere.vertex_count(); ++v)
+      points.push_back(sphere.positions.row(v) + Eigen::RowVector3d(3.0 * copy, 0, 0));
+    for (int f = 0; f < sphere.face_count(); ++f)
+      if (copy == 0 || random() % 5 != 0) faces.push_back(sphere.triangles.row(f).array() + base);
+  }
+  for (int fin = 0; fin < 6; ++fin) {  // a new vertex on an existing face's edge
+    const Eigen::RowVector3i face = faces[random() % faces.size()];
+    points.push_back(points[face[0]] + Eigen::RowVector3d(0.1, 0.2, 0.3));
+    faces.push_back({face[1], face[0], static_cast<int>(points.size()) - 1});
+  }
+  for (int flat = 0; flat < 3; ++flat) {  // a zero-area face on three collinear new points
+    const int first = static_cast<int>(points.size());
+    for (int i = 0; i < 3; ++i) points.push_back(Eigen::RowVector3d(10 + flat, i, 0));
+    faces.push_back({first, first + 1, first + 2});
+  }
+  // A sphere touching the first at vertex 0 (its vertex 0 replaced by it).
+  const int base = static_cast<int>(points.size());
+  for (int v = 0; v < sphere.vertex_count(); ++v)
+    points.push_back(2.0 * sphere.positions.row(v) - 3.0 * sphere.positions.row(0));
+  for (int f = 0; f < sphere.face_count(); ++f) {
+    Eigen::RowVector3i face = sphere.triangles.row(f).array() + base;
+    for (int k = 0; k < 3; ++k)
+      if (face[k] == base) face[k] = 0;
+    faces.push_back(face);
+  }
+  std::shuffle(faces.begin(), faces.end(), random);
+  out.positions.resize(static_cast<Eigen::Index>(points.size()), 3);
+  for (size_t v = 0; v < points.size(); ++v) out.positions.row(v) = points[v];
+  out.triangles.resize(static_cast<Eigen::Index>(faces.size()), 3);
+  for (size_t f = 0; f < faces.size(); ++f) out.triangles.row(f) = faces[f];
+  return out;
+}
+
+TEST(MeshReport, EveryCountAgreesWithAPlainReferenceOnSharedAndAwkwardMeshes) {
+  std::vector<std::pair<std::string, Mesh>> meshes;
+  for (const char* name : {"hand_lowres.obj", "spot_low_resolution.obj", "fandisk.obj"})
+    meshes.emplace_back(name, clean_mesh(read_mesh_file(test::test_mesh(name))));
+  for (unsigned seed = 1; seed <= 4; ++seed)
+    meshes.emplace_back("awkward " + std::to_string(seed), clean_mesh(awkward_mesh(seed)));
+  int non_manifold_seen = 0, multi_component_seen = 0;
+  for (const auto& [name, mesh] : meshes) {
+    const MeshReport got = mesh_report(mesh), want = reference_report(mesh);
+    EXPECT_EQ(got.components, want.components) << name;
+    EXPECT_EQ(got.boundary_loops, want.boundary_loops) << name;
+    EXPECT_EQ(got.non_manifold_edges, want.non_manifold_edges) << name;
+    EXPECT_EQ(got.non_manifold_vertices, want.non_manifold_vertices) << name;
+    EXPECT_EQ(got.degenerate_faces, want.degenerate_faces) << name;
+    EXPECT_EQ(got.negative_cotan_weights, want.negative_cotan_weights) << name;
+    non_manifold_seen += want.non_manifold_edges > 0 && want.non_manifold_vertices > 0;
+    multi_component_seen += want.components > 1 && want.boundary_loops > 1;
+  }
+  EXPECT_EQ(non_manifold_seen, 4);  // the awkward meshes are what they are meant to be
+  EXPECT_EQ(multi_component_seen, 4);
 }
 
 TEST(MeshReport, SharedMeshesMatchTheirDocumentedFacts) {

@@ -61,11 +61,9 @@ Eigen::MatrixX3d half_cotangents(const Eigen::MatrixX3d& positions,
       half_cot.row(f).setZero();
       continue;
     }
-    const double doubled_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
-    for (int k = 0; k < 3; ++k) {
-      const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], w = p[(k + 2) % 3] - p[k];
-      half_cot(f, k) = 0.5 * u.dot(w) / doubled_area;
-    }
+    double face[3];
+    face_half_cotangents(p, (p[1] - p[0]).cross(p[2] - p[0]).norm(), face);
+    for (int k = 0; k < 3; ++k) half_cot(f, k) = face[k];
   }
   return half_cot;
 }

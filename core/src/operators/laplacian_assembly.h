@@ -18,6 +18,16 @@ using lapmesh::ScratchVector;
 Eigen::MatrixX3d half_cotangents(const Eigen::MatrixX3d& positions,
                                  const Eigen::MatrixX3i& triangles);
 
+// The same for one face with corners p[0..2] that is not degenerate (is_degenerate_triangle),
+// given its doubled area |(p1 - p0) x (p2 - p0)|; callers that also need the area compute it once.
+inline void face_half_cotangents(const Eigen::Vector3d p[3], double doubled_area,
+                                 double half_cot[3]) {
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d u = p[(k + 1) % 3] - p[k], w = p[(k + 2) % 3] - p[k];
+    half_cot[k] = 0.5 * u.dot(w) / doubled_area;
+  }
+}
+
 // An edge of the assembly: endpoints and weight.
 struct WeightedEdge {
   int i, j;
