@@ -60,7 +60,7 @@ constexpr Command kCommands[] = {
      "spectrum MESH [--laplacian cotan|graph|robust] [--mass voronoi|barycentric] [--k 100] "
      "[--json "
      "OUT.json] "
-     "[--basis OUT.bin] [--method auto|block|lanczos|dense]",
+     "[--basis OUT.bin [--basis-precision float64|float32]] [--method auto|block|lanczos|dense]",
      lapmesh::commands::spectrum},
 };
 

@@ -236,6 +236,13 @@ Eigen::MatrixX3d positions_from_float32(std::string_view bytes, const Limits& li
 
 // ---- weld ---------------------------------------------------------------------------------------
 
+BasisPrecision parse_basis_precision(std::string_view text, std::string_view what) {
+  if (text == "float64") return BasisPrecision::float64;
+  if (text == "float32") return BasisPrecision::float32;
+  throw ParameterError(std::string(what) + " must be \"float64\" or \"float32\", got '" +
+                       std::string(text.substr(0, 40)) + "'");
+}
+
 WeldOptions parse_weld(std::string_view text, std::string_view what) {
   if (text == "exact") return {};
   if (text == "off") return {WeldOptions::Mode::off, 0.0};

@@ -17,6 +17,7 @@
 #include "lapmesh/clean.h"
 #include "lapmesh/editing.h"
 #include "lapmesh/error.h"
+#include "lapmesh/io/basis_file.h"
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "lapmesh/mesh.h"
@@ -38,6 +39,12 @@ std::string weld_text(const WeldOptions& weld);
 // Beyond a hundredth of the diagonal a weld no longer closes seams but collapses features, and
 // the grid's cells hold so many points that welding costs more than reading.
 constexpr double kMaxWeldTolerance = 0.01;
+
+// ---- basis_precision: how a basis file stores Phi (`lapmesh spectrum --basis-precision`) -------
+
+// "float64" (the default: bit-exact) or "float32" (half the bytes; docs/eigenbasis.md states the
+// error). `what` names the field in errors.
+BasisPrecision parse_basis_precision(std::string_view text, std::string_view what);
 
 // ---- positions: the shape a filter or an edit starts from
 // ----------------------------------------

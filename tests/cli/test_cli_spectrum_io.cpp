@@ -54,6 +54,35 @@ TEST(SpectrumCli, PrintsEigenvaluesAndWritesABasis) {
   EXPECT_EQ(basis.eigenvalues[5], json["eigenvalues"][5].get<double>());
 }
 
+TEST(SpectrumCli, BasisPrecisionFloat32WritesHalfTheBytesThatFilterReads) {
+  test::TempDir dir;
+  const std::string mesh = test::test_mesh("spot_low_resolution.obj");
+  for (const char* precision : {"float64", "float32"}) {
+    const auto result = test::run_lapmesh(
+        "spectrum " + mesh + " --k 10 --json " + dir / "out.json" + " --basis " +
+        dir / (std::string(precision) + ".bin") + " --basis-precision " + precision);
+    ASSERT_EQ(result.status, 0) << result.output;
+  }
+  const std::string wide = read_file_bytes(dir / "float64.bin"),
+                    narrow = read_file_bytes(dir / "float32.bin");
+  EXPECT_EQ(wide.size() - narrow.size(), 829u * 10 * 4);
+  BasisPrecision precision = BasisPrecision::float64;
+  read_basis_file(narrow, nullptr, &precision);
+  EXPECT_EQ(precision, BasisPrecision::float32);
+  const auto filtered = test::run_lapmesh("filter " + mesh + " --type lowpass --k 5 --basis " +
+                                          dir / "float32.bin" + " --out " + dir / "smooth.obj");
+  EXPECT_EQ(filtered.status, 0) << filtered.output;
+  test::expect_cli_errors(
+      "spectrum " + mesh + " --k 10",
+      {
+          {"--basis " + dir / "b.bin" + " --basis-precision float16",
+           "--basis-precision must be \"float64\" or \"float32\", got "
+           "'float16'"},
+          {"--basis-precision float32",
+           "--basis-precision applies to the file --basis writes; give --basis"},
+      });
+}
+
 TEST(SpectrumCli, KDefaultsTo100AndItsRangeIsNamed) {
   test::TempDir dir;
   const std::string mesh = test::test_mesh("spot_low_resolution.obj");

@@ -1,3 +1,4 @@
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <string>
@@ -7,6 +8,7 @@
 
 #include "lapmesh/clean.h"
 #include "lapmesh/error.h"
+#include "lapmesh/filters.h"
 #include "lapmesh/io/basis_file.h"
 #include "lapmesh/mesh_hash.h"
 #include "lapmesh/primitives.h"
@@ -54,6 +56,48 @@ TEST(BasisFile, CorruptionIsRejectedByTheChecksum) {
   }
 }
 
+TEST(BasisFile, Float32IsHalfTheBytesWithinItsStatedErrorAndFloat64StaysVersion1) {
+  // 829 vertices x 31 pairs: an odd count of floats, so the padding is exercised.
+  const Mesh mesh = clean_mesh(read_mesh_file(test::test_mesh("spot_low_resolution.obj")));
+  SpectrumOptions options;
+  options.k = 31;
+  const Eigenbasis basis =
+      compute_eigenbasis(mesh, LaplacianKind::cotan, MassKind::voronoi, options);
+  const size_t n = static_cast<size_t>(basis.vertex_count()), k = basis.size();
+  ASSERT_EQ(n * k % 2, 1u);
+  const std::string wide = write_basis_file(basis, 7);
+  const std::string narrow = write_basis_file(basis, 7, BasisPrecision::float32);
+  EXPECT_EQ(wide[8], 1);  // what lapmesh wrote and read before float32 existed
+  EXPECT_EQ(narrow[8], 2);
+  EXPECT_EQ(wide.size() - narrow.size(), n * k * 4 - 4);  // 4 bytes of padding
+  BasisPrecision precision = BasisPrecision::float64;
+  std::uint64_t hash = 0;
+  const Eigenbasis back = read_basis_file(narrow, &hash, &precision);
+  EXPECT_EQ(precision, BasisPrecision::float32);
+  EXPECT_EQ(hash, 7u);
+  EXPECT_TRUE(bit_equal(back.eigenvalues, basis.eigenvalues));
+  EXPECT_TRUE(bit_equal(back.mass, basis.mass));
+  EXPECT_FALSE(bit_equal(back.vectors, basis.vectors));
+  // Each eigenvector within 2^-24 relative (rounding to nearest), as docs/eigenbasis.md states.
+  for (Eigen::Index j = 0; j < basis.vectors.cols(); ++j)
+    EXPECT_LE((back.vectors.col(j) - basis.vectors.col(j)).norm(),
+              std::ldexp(1.0, -24) * basis.vectors.col(j).norm())
+        << j;
+  // A low-pass of the positions through either basis, accumulated in float64, differs by less
+  // than 1e-6 of the bounding box's diagonal.
+  const double diagonal =
+      (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
+  const Eigen::MatrixX3d exact =
+      lowpass_filter(basis, spectral_coefficients(basis, mesh.positions), 20);
+  const Eigen::MatrixX3d rounded =
+      lowpass_filter(back, spectral_coefficients(back, mesh.positions), 20);
+  EXPECT_LT((rounded - exact).cwiseAbs().maxCoeff(), 1e-6 * diagonal);
+  EXPECT_GT((rounded - exact).cwiseAbs().maxCoeff(), 0.0);
+  std::string unknown = narrow;
+  unknown[20] = 2;  // no such precision
+  EXPECT_THROW(read_basis_file(unknown), InputError);
+}
+
 TEST(BasisFile, TruncatedOrForeignBytesAreInputErrors) {
   const std::string bytes = write_basis_file(small_basis(), 42);
   EXPECT_THROW(read_basis_file(bytes.substr(0, bytes.size() - 8)), InputError);
@@ -61,7 +105,7 @@ TEST(BasisFile, TruncatedOrForeignBytesAreInputErrors) {
   EXPECT_THROW(read_basis_file(bytes + "x"), InputError);
   EXPECT_THROW(read_basis_file("v 0 0 0\nf 1 2 3\n"), InputError);
   std::string future = bytes;
-  future[8] = 2;  // version 2
+  future[8] = 3;  // version 3
   EXPECT_THROW(read_basis_file(future), InputError);
   std::string huge = bytes;
   std::memset(huge.data() + 24, 0xff, 8);  // n = 2^64 - 1 must not overflow the size check
