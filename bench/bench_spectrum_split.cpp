@@ -1,7 +1,9 @@
 // Where the block eigensolver's time goes: one compute_eigenbasis run (cotan L, Voronoi M,
 // the default method) on a mesh, printed as one JSON line: the split of the iterations
 // (SpectrumTimings: solves, orthogonalisation, Rayleigh-Ritz, locking, restarts, and the rest:
-// the final checks and the unscaling), the peak memory and the load average before and after.
+// the final checks and the unscaling), the peak memory, the process's CPU time (user + system,
+// all threads; nearer a quiet run's time than the wall time on a shared machine) and the load
+// average before and after.
 //
 //   build/bench/bench_spectrum_split MESH.obj K [SUBDIVISIONS]
 // SUBDIVISIONS midpoint-subdivides the mesh that many times first (stanford-bunny once:
@@ -53,10 +55,12 @@ int main(int argc, char** argv) {
       "{\"vertices\": %d, \"k\": %d, \"pairs\": %d, \"assembly\": %.3f, \"factorization\": %.3f, "
       "\"iterations\": %.3f, \"solves\": %.3f, \"orthogonalization\": %.3f, \"ritz\": %.3f, "
       "\"locking\": %.3f, \"restarts\": %.3f, \"rest\": %.3f, \"peak_memory_mb\": %.0f, "
-      "\"load_before\": %.2f, \"load_after\": %.2f}\n",
+      "\"cpu\": %.3f, \"load_before\": %.2f, \"load_after\": %.2f}\n",
       mesh.vertex_count(), options.k, basis.size(), t.assembly_seconds, t.factorization_seconds,
       t.iteration_seconds, t.solve_seconds, t.orthogonalization_seconds, t.ritz_seconds,
       t.lock_seconds, t.restart_seconds, rest, static_cast<double>(usage.ru_maxrss) / 1024.0,
+      static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
+          1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec),
       load_before, load_average());
   return 0;
 }

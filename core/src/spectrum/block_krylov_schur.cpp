@@ -58,6 +58,10 @@ constexpr double kLockDrop = 1e-4;
 // pairs past the 100th at ~1.5e-8 nu (nu is ~200 times below ||T|| there). The A-residuals stay
 // well inside the final check: ~(1e-8 + 1e-10 ||T|| / nu), 1e-7 at the 1000th pair.
 constexpr double kSolveNoise = 1e-10;
+// A new block is orthogonalised against the locked pairs and the whole basis once in this many
+// blocks (and always at a restart, for random fill directions and the group to lock); the
+// others only against the last blocks (orthonormalize_into_basis).
+constexpr Index kLockedPassInterval = 2;
 // A group ends at the widest relative gap among its last 1 / kGapWindow (see choose_group).
 constexpr Index kGapWindow = 4;
 // Publishing the locked pairs (a copy of n x count and the caller's work) waits at least this
@@ -148,9 +152,16 @@ void BlockKrylovSchur::grow_capacity() {
 // removes): half the flops of two full passes, as accurate. The locked pairs are eigenvectors:
 // T v for v orthogonal to them has only residual-sized components along them, no
 // cancellation, so one pass suffices for them, provided it comes after the first basis pass.
+// Without `full` (every second Lanczos block) the locked pass is left out and the second basis
+// pass is restricted like the first. T v for v orthogonal to the locked pairs U has only U's
+// residual couplings R_U^T v along them (T U = U N + R_U), and along V's older blocks only
+// rounding errors, so such a block carries components of those sizes, and the next block, T of
+// it, takes them back out in its own full passes (the Krylov relation holds for the vectors as
+// they are). That halves the passes over the locked pairs and the whole basis, most of the
+// orthogonalisation.
 std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index cols, Index count,
                                                                        MatrixXd& coefficients,
-                                                                       Index first) {
+                                                                       Index first, bool full) {
   const AddSeconds timer(split_.orthogonalization_seconds);
   auto target = block_.leftCols(count);
   // No columns (the first block is all fresh directions): nothing to scale by.
@@ -160,7 +171,7 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
   Index rank = count;
   for (int pass = 0; pass < 2 && rank > 0; ++pass) {
     auto current = block_.leftCols(rank);
-    const Index from = pass == 0 ? first : 0;
+    const Index from = pass == 0 || !full ? first : 0;
     if (cols > from) {
       const auto against = basis_.middleCols(from, cols - from);
       const MatrixXd c = product_tn(against, current);
@@ -172,7 +183,7 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
     // pass first nothing removed them, and they grew from block to block like a Lanczos
     // recurrence evaluated at nu = 0 (fastest when k is a large fraction of n) until the locked
     // pairs lost orthogonality (spot.obj at k = 400).
-    if (nlocked_ > 0 && pass == 0)
+    if (full && nlocked_ > 0 && pass == 0)
       gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
            1.0, current);
     // The null space is T's top (nu = 1 / -sigma): what rounding leaves along it after the first
@@ -193,8 +204,8 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
 // spoil the A-residuals of the Ritz vectors built from it, which are locked as they are.
 // Returns R: block_ = V C + V_next R.
 MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coefficients,
-                                          Index first) {
-  auto [rank, R] = orthonormalize_into_basis(cols, count, coefficients, first);
+                                          Index first, bool full) {
+  auto [rank, R] = orthonormalize_into_basis(cols, count, coefficients, first, full);
   MatrixXd coupling = MatrixXd::Zero(b_, count);
   coupling.topRows(rank) = R;
   for (int attempt = 0; rank < b_; ++attempt) {
@@ -207,7 +218,7 @@ MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coe
           op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
     }
     MatrixXd unused;
-    rank += orthonormalize_into_basis(cols + rank, missing, unused, 0).first;
+    rank += orthonormalize_into_basis(cols + rank, missing, unused, 0, true).first;
   }
   return coupling;
 }
@@ -222,8 +233,10 @@ void BlockKrylovSchur::extend() {
       const AddSeconds timer(split_.solve_seconds);
       op_.apply(basis_.middleCols(cols_, b_), block_);
     }
+    const Index block_in_cycle = (cols_ - restart_columns_) / b_;
     const MatrixXd coupling =
-        set_next_block(cols_ + b_, b_, coefficients_, cols_ == restart_columns_ ? 0 : cols_ - b_);
+        set_next_block(cols_ + b_, b_, coefficients_, cols_ == restart_columns_ ? 0 : cols_ - b_,
+                       block_in_cycle % kLockedPassInterval == kLockedPassInterval - 1);
     H_.block(0, cols_, cols_ + b_, b_) = coefficients_;
     H_.block(cols_, 0, b_, cols_ + b_) = coefficients_.transpose();
     H_.block(cols_, cols_, b_, b_) =
@@ -288,14 +301,21 @@ void BlockKrylovSchur::restart_vectors(const RitzPairs& ritz, Index accepted, In
   multiply_in_place(basis_.leftCols(cols_ + b_), coefficients);
 }
 
-// Locks the group basis_.leftCols(accepted). T u is orthogonal to the locked pairs and the kept
-// vectors already (so are u and V_next); orthonormalised within the group and rotated by a
-// Rayleigh-Ritz step with A, it is locked. The locked pairs' free columns are the scratch.
+// Locks the group basis_.leftCols(accepted). T u is orthogonal to the kept vectors already (so
+// are u and V_next); it carries the small components along the locked pairs that the blocks
+// without a locked pass left in V, which one pass removes; orthonormalised within the group and
+// rotated by a Rayleigh-Ritz step with A, it is locked. The locked pairs' free columns are the
+// scratch.
 void BlockKrylovSchur::lock(const RitzPairs& ritz, Index accepted) {
   const VectorXd& nu = ritz.nu;
   MatrixXd unused;
   auto group = basis_.leftCols(accepted);
   auto scratch = locked_.middleCols(nlocked_, accepted);
+  {
+    const AddSeconds timer(split_.orthogonalization_seconds);
+    gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), group), -1.0,
+         1.0, group);
+  }
   if (orthonormal_range(group, kLockDrop * nu[accepted - 1] * nu[accepted - 1], unused, scratch) !=
       accepted)
     throw SolverError("spectrum: converged vectors collapsed");
@@ -311,7 +331,7 @@ void BlockKrylovSchur::restart(const RitzPairs& ritz, Index accepted, Index keep
   for (Index j = 0; j < keep; ++j) basis_.col(j) = basis_.col(accepted + j);  // left: no overlap
   cols_ = keep;
   restart_columns_ = keep;
-  const MatrixXd R = set_next_block(cols_, b_, coefficients_, 0);
+  const MatrixXd R = set_next_block(cols_, b_, coefficients_, 0, true);
   H_.setZero();
   H_.topLeftCorner(keep, keep) = ritz.nu.segment(accepted, keep).asDiagonal();
   H_.block(keep, 0, b_, keep) = R * ritz.coupling.middleCols(accepted, keep);
@@ -362,7 +382,7 @@ ScaledPairs BlockKrylovSchur::sorted_result() {
 
 ScaledPairs BlockKrylovSchur::run() {
   last_published_ = SpectrumClock::now();
-  set_next_block(0, 0, coefficients_, 0);
+  set_next_block(0, 0, coefficients_, 0, true);
   while (!done()) {
     extend();
     const auto ritz_start = SpectrumClock::now();

@@ -27,10 +27,13 @@ KrylovShape krylov_shape(int k, int basis_size, Eigen::Index n);
 // scaled coordinates. One object per computation: construct, then run() once.
 //
 // Invariant of the iteration: T V = V H + V_next E, with V = basis_.leftCols(cols_) orthonormal
-// and orthogonal to the locked pairs, H = V^T T V (H_.topLeftCorner(cols_, cols_)), and the next
-// block V_next = the b columns after V, E = H_.block(cols_, 0, b, cols_); E couples V_next to
-// V's last block only (after a new block) or to all of V (after a restart). The locked pairs
-// (locked_.leftCols(nlocked_)) are orthonormal Ritz vectors of A, in groups of ascending values.
+// to rounding and orthogonal to the locked pairs up to their residual couplings (every second
+// block skips the passes over the locked pairs and the older blocks; V_next after a restart and
+// the group to lock do not), H = V^T T V
+// (H_.topLeftCorner(cols_, cols_)), and the next block V_next = the b columns after V, E =
+// H_.block(cols_, 0, b, cols_); E couples V_next to V's last block only (after a new block) or to
+// all of V (after a restart). The locked pairs (locked_.leftCols(nlocked_)) are orthonormal Ritz
+// vectors of A, in groups of ascending values.
 //
 // One cycle: extend() grows V to m columns; ritz() gives the Ritz pairs of H and their residual
 // couplings; choose_group() the converged group to lock; then restart_vectors() forms the kept
@@ -64,9 +67,9 @@ class BlockKrylovSchur {
   std::pair<Eigen::Index, Eigen::MatrixXd> orthonormalize_into_basis(Eigen::Index cols,
                                                                      Eigen::Index count,
                                                                      Eigen::MatrixXd& coefficients,
-                                                                     Eigen::Index first);
+                                                                     Eigen::Index first, bool full);
   Eigen::MatrixXd set_next_block(Eigen::Index cols, Eigen::Index count,
-                                 Eigen::MatrixXd& coefficients, Eigen::Index first);
+                                 Eigen::MatrixXd& coefficients, Eigen::Index first, bool full);
   void extend();
   RitzPairs ritz() const;
   Eigen::Index choose_group(const RitzPairs& ritz) const;
