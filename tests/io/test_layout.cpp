@@ -237,6 +237,103 @@ TEST(Layout, GltfUvsBecomeObjVtAndReadBackTheSame) {
     }
 }
 
+// A glTF whose triangle primitives include some without triangles: a strip of two indices first,
+// then a square (TRIANGLES), a strip of joins only (0 0 1 1), a fan sharing two of the square's
+// positions, and a fan of two indices. The empty ones carry no surface; the layout written back
+// must still put every layout vertex at its own mesh vertex, its triangles on the mesh's faces.
+TEST(Layout, StripsAndFansWithoutTrianglesKeepTheLayoutAligned) {
+  struct Part {
+    int mode;
+    std::vector<float> positions;
+    std::vector<uint32_t> indices;
+  };
+  const std::vector<Part> parts{
+      {5, {5, 5, 5, 6, 5, 5}, {0, 1}},
+      {4, {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0}, {0, 1, 2, 0, 2, 3}},
+      {5, {7, 7, 7, 8, 7, 7, 7, 8, 7}, {0, 0, 1, 1}},
+      {6, {1, 0, 0, 2, 0.5f, 0, 1, 1, 0}, {0, 1, 2}},
+      {6, {9, 9, 9, 9, 8, 9}, {1, 0}},
+  };
+  nlohmann::json json = {{"asset", {{"version", "2.0"}}},
+                         {"scene", 0},
+                         {"scenes", {{{"nodes", {0}}}}},
+                         {"nodes", {{{"mesh", 0}}}},
+                         {"materials", {{{"name", "plain"}}}},
+                         {"meshes", {{{"primitives", nlohmann::json::array()}}}}};
+  std::string bin;
+  auto add_accessor = [&](const void* data, size_t bytes, int type, size_t count,
+                          const char* kind) {
+    json["bufferViews"].push_back(
+        {{"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", bytes}});
+    bin.append(static_cast<const char*>(data), bytes);
+    json["accessors"].push_back({{"bufferView", json["bufferViews"].size() - 1},
+                                 {"componentType", type},
+                                 {"count", count},
+                                 {"type", kind}});
+    return json["accessors"].size() - 1;
+  };
+  for (const Part& part : parts) {
+    const size_t position = add_accessor(part.positions.data(), part.positions.size() * 4, 5126,
+                                         part.positions.size() / 3, "VEC3");
+    const size_t index = add_accessor(part.indices.data(), part.indices.size() * 4, 5125,
+                                      part.indices.size(), "SCALAR");
+    json["meshes"][0]["primitives"].push_back({{"attributes", {{"POSITION", position}}},
+                                               {"indices", index},
+                                               {"mode", part.mode},
+                                               {"material", 0}});
+  }
+  json["buffers"] = {{{"byteLength", bin.size()}}};
+  const Mesh raw = read_mesh(test::make_glb(json.dump(), bin), "parts.glb");
+  ASSERT_TRUE(raw.layout);
+  EXPECT_EQ(raw.face_count(), 3);    // the joins are dropped as read
+  EXPECT_EQ(raw.vertex_count(), 7);  // the primitives without triangles add no vertices
+  const Mesh welded = clean_mesh(raw);
+  ASSERT_EQ(welded.face_count(), 3);  // the square's two triangles and the fan's one
+  ASSERT_EQ(welded.vertex_count(), 5);
+  Mesh moved = welded;
+  for (int v = 0; v < moved.vertex_count(); ++v) moved.positions.row(v) *= 1.5 + 0.25 * v;
+  const std::string output = write_mesh(moved, MeshFormat::glb);
+
+  // Each layout vertex is at its welded vertex's new position, and the layout's triangles, named
+  // by _WELDED_ID, are the mesh's faces in order.
+  const Glb out = split(output);
+  std::vector<Eigen::RowVector3i> faces;
+  size_t layout_vertices = 0;
+  for (const auto& primitive : out.json["meshes"][0]["primitives"]) {
+    const std::vector<float> positions = floats_of(out, primitive["attributes"]["POSITION"]);
+    const std::vector<int64_t> ids = welded_ids_of(out, primitive["attributes"]["_WELDED_ID"]);
+    ASSERT_EQ(positions.size(), 3 * ids.size());
+    layout_vertices += ids.size();
+    for (size_t v = 0; v < ids.size(); ++v) {
+      ASSERT_GE(ids[v], 0);
+      for (int k = 0; k < 3; ++k)
+        EXPECT_EQ(positions[3 * v + k], static_cast<float>(moved.positions(ids[v], k))) << v;
+    }
+    const auto& a = out.json["accessors"][primitive["indices"].get<int>()];
+    ASSERT_EQ(a["componentType"], 5125);
+    const auto& view = out.json["bufferViews"][a["bufferView"].get<int>()];
+    std::vector<uint32_t> indices(a["count"].get<size_t>());
+    std::memcpy(indices.data(),
+                out.bin.data() + view.value("byteOffset", 0) + a.value("byteOffset", 0),
+                indices.size() * 4);
+    for (size_t i = 0; i + 2 < indices.size(); i += 3)
+      faces.emplace_back(ids.at(indices[i]), ids.at(indices[i + 1]), ids.at(indices[i + 2]));
+  }
+  EXPECT_EQ(layout_vertices, static_cast<size_t>(raw.vertex_count()));
+  ASSERT_EQ(faces.size(), 3u);
+  for (int f = 0; f < 3; ++f) EXPECT_EQ(faces[f], welded.triangles.row(f)) << f;
+
+  // Read back: the same mesh at the new positions; the validator finds nothing wrong.
+  const Mesh back = clean_mesh(read_mesh(output, "out.glb"));
+  EXPECT_EQ(back.triangles, welded.triangles);
+  EXPECT_EQ(back.positions, moved.positions.cast<float>().cast<double>());
+  test::TempDir dir;
+  std::ofstream(dir / "parts.glb", std::ios::binary) << output;
+  const auto result = test::validate_gltf(dir / "parts.glb");
+  EXPECT_EQ(result.status, 0) << result.output;
+  EXPECT_TRUE(test::contains(result.output, "0 errors, 0 warnings")) << result.output;
+}
+
 TEST(Layout, PlainGeometryHasNoLayout) {
   Mesh plain = test::colored_sample();
   EXPECT_TRUE(read_mesh(write_mesh(plain, MeshFormat::glb)).layout);  // COLOR_0 is kept

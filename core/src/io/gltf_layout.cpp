@@ -80,7 +80,6 @@ class LayoutWriter {
       std::vector<uint32_t> indices(kept.index_count);
       for (size_t i = 0; i < kept.index_count; ++i)
         indices[i] = static_cast<uint32_t>(triangles_[kept.first_index + i] - kept.base);
-      if (indices.empty()) continue;  // a strip or fan of fewer than three indices
       primitive.indices = glb.add_accessor(
           glb.add_view(indices.data(), indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
           TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, indices.size());

@@ -236,26 +236,15 @@ class GltfReader {
         static_cast<uint64_t>(std::numeric_limits<int>::max()))
       fail("too many vertices");
 
-    const int base = static_cast<int>(positions_.size() / 3);
-    for (Eigen::Index v = 0; v < part.positions.rows(); ++v) {
-      const Eigen::Vector4d p(part.positions(v, 0), part.positions(v, 1), part.positions(v, 2),
-                              1.0);
-      const Eigen::Vector4d q = transform * p;
-      positions_.insert(positions_.end(), {q[0], q[1], q[2]});
-    }
-    if (part.colors.rows() == part.positions.rows()) {
-      if (!any_color_) colors_.assign(static_cast<size_t>(base) * 3, 1.0);
-      any_color_ = true;
-      for (Eigen::Index v = 0; v < part.colors.rows(); ++v)
-        colors_.insert(colors_.end(), {part.colors(v, 0), part.colors(v, 1), part.colors(v, 2)});
-    } else if (any_color_) {
-      colors_.insert(colors_.end(), static_cast<size_t>(part.positions.rows()) * 3, 1.0);
-    }
-
-    const size_t first_index = triangles_.size();
-    // A mirroring transform turns counter-clockwise faces clockwise: swap two corners back.
+    // The primitive's triangles, on the vertices it adds after the mesh's. A mirroring transform
+    // turns counter-clockwise faces clockwise: two corners are swapped back. In strips and fans a
+    // triangle with a repeated index is the zero-area join between runs, not a face: dropped, as
+    // PLY's tristrips are.
     const bool mirrored = transform.topLeftCorner<3, 3>().determinant() < 0;
+    const int base = static_cast<int>(positions_.size() / 3);
+    const size_t first_index = triangles_.size();
     auto add_triangle = [&](uint64_t a, uint64_t b, uint64_t c) {
+      if (mode != TINYGLTF_MODE_TRIANGLES && (a == b || b == c || a == c)) return;
       if (mirrored) std::swap(b, c);
       triangles_.insert(triangles_.end(), {base + static_cast<int>(a), base + static_cast<int>(b),
                                            base + static_cast<int>(c)});
@@ -272,6 +261,25 @@ class GltfReader {
     } else {
       for (size_t i = 1; i + 1 < indices.size(); ++i)
         add_triangle(indices[0], indices[i], indices[i + 1]);
+    }
+    // A primitive without triangles (a strip or fan of fewer than three indices, or of joins
+    // only) carries no surface, as points and lines do: none of its vertices is read, so that the
+    // mesh's vertices and the layout's (gltf_layout.cpp) stay one list.
+    if (triangles_.size() == first_index) return;
+
+    for (Eigen::Index v = 0; v < part.positions.rows(); ++v) {
+      const Eigen::Vector4d p(part.positions(v, 0), part.positions(v, 1), part.positions(v, 2),
+                              1.0);
+      const Eigen::Vector4d q = transform * p;
+      positions_.insert(positions_.end(), {q[0], q[1], q[2]});
+    }
+    if (part.colors.rows() == part.positions.rows()) {
+      if (!any_color_) colors_.assign(static_cast<size_t>(base) * 3, 1.0);
+      any_color_ = true;
+      for (Eigen::Index v = 0; v < part.colors.rows(); ++v)
+        colors_.insert(colors_.end(), {part.colors(v, 0), part.colors(v, 1), part.colors(v, 2)});
+    } else if (any_color_) {
+      colors_.insert(colors_.end(), static_cast<size_t>(part.positions.rows()) * 3, 1.0);
     }
     LayoutPrimitive kept{primitive.material,
                          base,

@@ -65,8 +65,8 @@ SourceLayout gltf_layout_as_obj(const SourceLayout& layout) {
     }
     base += static_cast<int>(positions.count);
   }
-  // A strip or fan of fewer than three indices has no primitive in the layout (gltf_layout.cpp),
-  // and its vertices none either: vt ids would not line up, so the mesh is written alone.
+  // The layout's primitives hold every vertex the reader read (a primitive without triangles adds
+  // none, gltf_read.cpp); where they do not, vt ids would not line up: the mesh is written alone.
   if (base != layout.vertex_count) return {};
   out.texcoords = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(
       texcoords.data(), static_cast<Eigen::Index>(texcoords.size() / 2), 2);
