@@ -32,26 +32,30 @@ uint64_t mix(uint64_t h) {  // the splitmix64 finaliser
 
 std::vector<char> used_vertices(const Mesh& mesh) {
   std::vector<char> used(mesh.vertex_count(), 0);
-  for (Eigen::Index f = 0; f < mesh.triangles.rows(); ++f)
-    for (int k = 0; k < 3; ++k) used[mesh.triangles(f, k)] = 1;
+  const int* corner = mesh.triangles.data();  // one pass over the corners, in memory order
+  for (Eigen::Index i = 0; i < mesh.triangles.size(); ++i) used[corner[i]] = 1;
   return used;
 }
 
-// One finaliser over the coordinates' bits rotated apart: where coordinates vary only in their
-// top bits (small integers, a grid), the three ranges land on different bits and stay distinct,
-// at a third of the multiplications of one finaliser per coordinate. Collisions cost a probe,
-// never a wrong weld: positions are compared.
+// The coordinates' bits rotated apart and folded into one word (where coordinates vary only in
+// their top bits, small integers or a grid, the three ranges land on different bits and stay
+// distinct), times 2^64 / golden ratio: Fibonacci hashing, whose top bits (the table slot, then
+// the tag) depend on every bit of the word, at one multiplication a vertex. Collisions cost a
+// probe, never a wrong weld: positions are compared.
 inline uint64_t position_hash(const double* x, const double* y, const double* z, Eigen::Index v) {
-  return mix(bits(x[v]) ^ std::rotl(bits(y[v]), 21) ^ std::rotl(bits(z[v]), 42));
+  return (bits(x[v]) ^ std::rotl(bits(y[v]), 21) ^ std::rotl(bits(z[v]), 42)) *
+         0x9E3779B97F4A7C15ull;
 }
 
-// Open addressing on a power-of-two table of (hash tag, vertex) slots, at most half full: about
-// one probe per vertex, and positions compared only when the tags agree (a weld, or one in 2^32
-// collisions). std::unordered_map's node per entry would cost several times the reading of a
-// binary mesh. The table holds distinct positions only: it is sized for a surface's (about half
-// its triangle count, at most its used vertices) and doubles if there are more, so a split mesh
-// (each position repeated ~6 times) gets a table a sixth the size of one per vertex, and the
-// table is allocated once, written before it is read, on huge pages when large.
+// Open addressing on a power-of-two table, at most half full: about one probe per vertex. A slot
+// is 32 bits, vertex + 1 in its low bits (0: empty) and the top of the position's hash in the
+// bits the vertex ids leave free (16 for a mesh of 50k vertices, 10 for 4M), so positions are
+// compared only when those agree (a weld, or one probe in 2^(free bits)); one slot per 4 bytes
+// keeps a small mesh's table in the core's cache. std::unordered_map's node per entry would cost
+// several times the reading of a binary mesh. The table holds distinct positions only: it is
+// sized for a surface's (about half its triangle count, at most its used vertices) and doubles
+// if there are more, so a split mesh (each position repeated ~6 times) gets a table a sixth the
+// size of one per vertex; it is allocated once, on huge pages when large.
 void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi& target) {
   const Eigen::Index n = mesh.positions.rows();
   const double *x = mesh.positions.col(0).data(), *y = mesh.positions.col(1).data(),
@@ -59,24 +63,31 @@ void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi
   const size_t used_count = static_cast<size_t>(std::count(used.begin(), used.end(), char{1}));
   const size_t surface = static_cast<size_t>(mesh.face_count()) / 2 + 16;
   size_t size = std::bit_ceil(2 * std::min(used_count, surface) + 16), mask = size - 1;
-  struct Slot {
-    uint32_t tag;
-    int32_t vertex;  // -1: empty
+  int size_bits = std::countr_zero(size);
+  const int id_bits = std::bit_width(static_cast<uint32_t>(n));  // n <= INT_MAX: at most 31
+  const uint32_t tag_mask = ~((uint32_t{1} << id_bits) - 1);
+  // Fibonacci hashing: the slot is the product's top bits, the tag the 32 bits below them.
+  auto slot_of = [&](uint64_t h) { return static_cast<size_t>(h >> (64 - size_bits)); };
+  auto tag_of = [&](uint64_t h) {
+    return static_cast<uint32_t>((h << size_bits) >> 32) & tag_mask;
   };
-  ScratchVector<Slot> table;
-  table.assign(size, Slot{0, -1});
+  ScratchVector<uint32_t> table;
+  table.assign(size, 0);
   size_t filled = 0;
   // Doubles the table: each slot's hash is recomputed from its vertex's position.
   auto grow = [&] {
-    ScratchVector<Slot> bigger;
-    bigger.assign(2 * size, Slot{0, -1});
+    ScratchVector<uint32_t> bigger;
+    bigger.assign(2 * size, 0);
     size *= 2;
     mask = size - 1;
-    for (const Slot& slot : table) {
-      if (slot.vertex < 0) continue;
-      size_t i = position_hash(x, y, z, slot.vertex) & mask;
-      while (bigger[i].vertex >= 0) i = (i + 1) & mask;
-      bigger[i] = slot;
+    ++size_bits;
+    for (const uint32_t slot : table) {
+      if (slot == 0) continue;
+      const uint32_t id = slot & ~tag_mask;
+      const uint64_t h = position_hash(x, y, z, id - 1);
+      size_t i = slot_of(h);
+      while (bigger[i] != 0) i = (i + 1) & mask;
+      bigger[i] = tag_of(h) | id;
     }
     table.swap(bigger);
   };
@@ -91,20 +102,20 @@ void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi
     if (v + kAhead < n) {
       const uint64_t next = position_hash(x, y, z, v + kAhead);
       ahead[v % kAhead] = next;
-      __builtin_prefetch(&table[next & mask]);
+      __builtin_prefetch(&table[slot_of(next)]);
     }
     if (!used[v]) continue;
     const uint64_t bx = bits(x[v]), by = bits(y[v]), bz = bits(z[v]);
-    const auto tag = static_cast<uint32_t>(h >> 32);
-    for (size_t i = h & mask;; i = (i + 1) & mask) {
-      Slot& slot = table[i];
-      if (slot.vertex < 0) {
-        slot = {tag, static_cast<int32_t>(v)};
+    const uint32_t tag = tag_of(h);
+    for (size_t i = slot_of(h);; i = (i + 1) & mask) {
+      const uint32_t slot = table[i];
+      if (slot == 0) {
+        table[i] = tag | static_cast<uint32_t>(v + 1);
         if (2 * ++filled > size) grow();
         break;
       }
-      const int32_t u = slot.vertex;
-      if (slot.tag == tag && bits(x[u]) == bx && bits(y[u]) == by && bits(z[u]) == bz) {
+      const auto u = static_cast<int32_t>((slot & ~tag_mask) - 1);
+      if ((slot & tag_mask) == tag && bits(x[u]) == bx && bits(y[u]) == by && bits(z[u]) == bz) {
         target[v] = u;
         break;
       }
