@@ -40,6 +40,22 @@ TEST(FormatRoundTrip, ObjPlyOffAreBitExact) {
   }
 }
 
+// OBJ's declared count is the triangles the reader makes: a quad is two, a pentagon three (a
+// count of f lines said 3 where 6 are read, and the server reserved memory for half of them).
+TEST(DeclaredFaceCount, ObjCountsTheTrianglesOfItsPolygons) {
+  const std::string obj =
+      "# a triangle, a quad and a pentagon\n"
+      "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv -1 0.5 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+      "f 1 2 3\n"
+      "  f\t1/1 2/2  3/3 4/4\r\n"
+      "f 1//1 2//1 3//1 4//1 5//1 \n"
+      "fo 1 2 3\n";  // another keyword, not a face (the reader skips it)
+  const Mesh mesh = read_mesh(obj, "polygons.obj");
+  ASSERT_EQ(mesh.face_count(), 6);
+  EXPECT_EQ(declared_face_count(obj, MeshFormat::obj), 6u);
+  EXPECT_EQ(declared_face_count("f 1 2 3 4 5 6 7 8", MeshFormat::obj), 6u);  // no final newline
+}
+
 // The declared counts equal the faces each writer wrote (a triangle is one face), and a header
 // is believed without its data: the check runs before the parse.
 TEST(DeclaredFaceCount, EqualsTheFacesWrittenAndReadsHeadersOnly) {

@@ -22,21 +22,6 @@ std::optional<std::uint64_t> stl_declared_triangles(std::string_view bytes) {
   return count;
 }
 
-// The face lines of an OBJ ("f ..."), counted without parsing: each is one face or more.
-std::uint64_t obj_face_lines(std::string_view bytes) {
-  std::uint64_t faces = 0;
-  for (std::size_t at = 0; at < bytes.size();) {
-    while (at < bytes.size() && (bytes[at] == ' ' || bytes[at] == '\t')) ++at;
-    if (at + 1 < bytes.size() && bytes[at] == 'f' &&
-        (bytes[at + 1] == ' ' || bytes[at + 1] == '\t'))
-      ++faces;
-    const void* end = std::memchr(bytes.data() + at, '\n', bytes.size() - at);
-    if (!end) break;
-    at = static_cast<std::size_t>(static_cast<const char*>(end) - bytes.data()) + 1;
-  }
-  return faces;
-}
-
 std::uint64_t saturating_add(std::uint64_t a, std::uint64_t b) {
   return a > std::numeric_limits<std::uint64_t>::max() - b
              ? std::numeric_limits<std::uint64_t>::max()
@@ -155,7 +140,7 @@ std::optional<std::uint64_t> declared_face_count(std::string_view bytes, MeshFor
       case MeshFormat::stl:
         return stl_declared_triangles(bytes);
       case MeshFormat::obj:
-        return obj_face_lines(bytes);
+        return io::obj_declared_triangles(bytes);
       case MeshFormat::off:
         return io::off_declared_faces(bytes);
       case MeshFormat::ply:

@@ -14,6 +14,9 @@ namespace lapmesh::io {
 // chunks: how many runs of lines are parsed in parallel (0: one per thread for a large file);
 // the result is the same for any count.
 Mesh read_obj(std::string_view bytes, int chunks = 0);
+// The triangles read_obj makes of the f lines, counted without parsing them: corners - 2 per line
+// (a polygon is fan-triangulated), 0 for a line of fewer than 3 corners (which read_obj refuses).
+std::uint64_t obj_declared_triangles(std::string_view bytes);
 // With the mesh's layout (lapmesh/io/layout.h): an OBJ's vt, or a glTF's TEXCOORD_0, per corner.
 std::string write_obj(const Mesh& mesh);
 // A glTF layout (SourceLayout::glb) as an OBJ's: TEXCOORD_0 of every layout vertex as vt, v

@@ -228,6 +228,26 @@ constexpr std::size_t kBytesPerChunk = std::size_t{1} << 20;
 
 }  // namespace
 
+std::uint64_t obj_declared_triangles(std::string_view bytes) {
+  std::uint64_t triangles = 0;
+  const char* p = bytes.data();
+  const char* const end = p + bytes.size();
+  while (p < end) {
+    const char* eol = static_cast<const char*>(std::memchr(p, '\n', end - p));
+    if (!eol) eol = end;
+    while (p < eol && is_separator(*p)) ++p;
+    // The keyword as ChunkParser reads it: "f" then a separator or the line's end.
+    if (p < eol && *p == 'f' && (p + 1 == eol || is_separator(p[1]))) {
+      std::uint64_t corners = 0;
+      for (++p; p < eol; ++p)
+        if (!is_separator(*p) && is_separator(p[-1])) ++corners;
+      if (corners >= 3) triangles += corners - 2;
+    }
+    p = eol + 1;
+  }
+  return triangles;
+}
+
 Mesh read_obj(std::string_view bytes, int chunks) {
   if (chunks <= 0)
     chunks = static_cast<int>(std::clamp<std::size_t>(

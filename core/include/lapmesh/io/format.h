@@ -23,9 +23,10 @@ const char* to_string(MeshFormat format);
 
 // The faces a file declares, read without parsing it, so that a limit can refuse a file before
 // its parse costs many times its size: binary STL's triangle count (when the file's size agrees
-// with it), OBJ's face lines, OFF's and PLY's header counts, and glTF/GLB's triangles of the
-// default scene flattened as the reader flattens it (a mesh named by many nodes counts once per
-// node). Each face is at least one triangle, so this is a lower bound on the triangles read.
+// with it), OBJ's triangles (corners - 2 per f line, as the reader fan-triangulates them),
+// OFF's and PLY's header counts, and glTF/GLB's triangles of the default scene flattened as the
+// reader flattens it (a mesh named by many nodes counts once per node). Exact for STL, OBJ and
+// glTF/GLB; for OFF and PLY a lower bound (a header counts polygons, each one triangle or more).
 // nullopt where nothing is declared cheaply (ASCII STL and Draco) or the header is malformed
 // (the reader then says what is wrong).
 std::optional<std::uint64_t> declared_face_count(std::string_view bytes, MeshFormat format);
