@@ -1,15 +1,29 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Test data paths and shared helpers (support.h); tests link what they test and nothing more.
+# Shared helpers (support.h); tests link what they test and nothing more. The paths tests read
+# come from the environment at run time (lapmesh_test_environment), not compile definitions: an
+# object naming no checkout path is the same in every worktree and clone, so ccache shares it.
 add_library(lapmesh_test_support INTERFACE)
 target_include_directories(lapmesh_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
-target_compile_definitions(lapmesh_test_support INTERFACE
-  LAPMESH_TEST_DATA_DIR="${LAPMESH_TEST_DATA_DIR}"
-  LAPMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 target_link_libraries(lapmesh_test_support INTERFACE nlohmann_json::nlohmann_json GTest::gtest)
 add_library(lapmesh_test_main STATIC test_main.cpp)
 target_link_libraries(lapmesh_test_main PUBLIC lapmesh::core GTest::gtest)
+
+# What every test finds in its environment (support.h: test_data_dir(), source_dir()).
+set(LAPMESH_TEST_ENVIRONMENT
+    "LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR}" "LAPMESH_TEST_DATA_DIR=${LAPMESH_TEST_DATA_DIR}")
+
+# Sets ENVIRONMENT (LAPMESH_TEST_ENVIRONMENT and the given VAR=value entries) on every CTest entry
+# gtest_discover_tests found in executable NAME. Through a file CTest includes after the list of
+# discovered tests (NAME_TESTS), because gtest_discover_tests' PROPERTIES cannot carry a list.
+function(lapmesh_test_environment name)
+  set(environment ${LAPMESH_TEST_ENVIRONMENT} ${ARGN})
+  set(script ${CMAKE_CURRENT_BINARY_DIR}/${name}_environment.cmake)
+  file(GENERATE OUTPUT ${script} CONTENT
+       "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES ENVIRONMENT \"${environment}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${script})
+endfunction()
 
 # One executable per FOLDER/test_*.cpp linked with the given libraries; every TEST becomes its
 # own CTest entry.
@@ -29,12 +43,15 @@ lapmesh_gtests(core lapmesh::core)
 lapmesh_gtests(io lapmesh::core)
 lapmesh_gtests(server lapmesh_server)
 lapmesh_gtests(requests lapmesh_requests lapmesh_cli)
+foreach(name ${LAPMESH_GTESTS})
+  lapmesh_test_environment(${name})
+endforeach()
 set(LAPMESH_GTESTS "")
 lapmesh_gtests(cli lapmesh_server)
-foreach(name ${LAPMESH_GTESTS})  # these run the binary
+foreach(name ${LAPMESH_GTESTS})  # these run the binary (cli_support.h: lapmesh_binary())
   add_dependencies(${name} lapmesh)
   target_include_directories(${name} PRIVATE cli)
-  target_compile_definitions(${name} PRIVATE LAPMESH_BINARY="$<TARGET_FILE:lapmesh>")
+  lapmesh_test_environment(${name} "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>")
 endforeach()
 # White-box tests of core's internals (the BLAS split, the Cholesky solves, the eigensolver's
 # in-place sort, the format readers).
@@ -51,7 +68,7 @@ function(lapmesh_node_tests prefix folder extra_env)
     get_filename_component(name ${script} NAME_WE)
     add_test(NAME ${prefix}_${name} COMMAND node --test --test-reporter=spec ${script})
     set_tests_properties(${prefix}_${name} PROPERTIES TIMEOUT 600 ENVIRONMENT
-      "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;LAPMESH_SOURCE_DIR=${CMAKE_SOURCE_DIR};LAPMESH_TEST_DATA_DIR=${LAPMESH_TEST_DATA_DIR}${extra_env}")
+      "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>;${LAPMESH_TEST_ENVIRONMENT}${extra_env}")
   endforeach()
 endfunction()
 

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -28,8 +29,25 @@
 
 namespace lapmesh::test {
 
+// A path the test run passes in the environment (tests/CMakeLists.txt sets LAPMESH_SOURCE_DIR,
+// LAPMESH_TEST_DATA_DIR and, for the CLI tests, LAPMESH_BINARY on every CTest entry), rather
+// than compiled in: objects that name no checkout path are shared through ccache by every
+// worktree and clone. Throws, naming the variable, when it is not set.
+inline std::string environment_path(const char* name) {
+  const char* value = std::getenv(name);
+  if (value == nullptr || *value == '\0')
+    throw std::runtime_error(std::string(name) +
+                             " is not set: run the tests through ctest (ctest --test-dir build), "
+                             "or set it as tests/CMakeLists.txt does");
+  return value;
+}
+
+// The repository's tests/data and the repository itself.
+inline std::string test_data_dir() { return environment_path("LAPMESH_TEST_DATA_DIR"); }
+inline std::string source_dir() { return environment_path("LAPMESH_SOURCE_DIR"); }
+
 inline std::string test_mesh(const std::string& name) {
-  return std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name;
+  return test_data_dir() + "/meshes/" + name;
 }
 
 // A test mesh read and cleaned (the vertex ids the service and the CLI work in).
@@ -61,7 +79,7 @@ inline Eigenbasis dense_eigenbasis(const Mesh& mesh, LaplacianKind kind, int k) 
 }
 
 inline std::string reference_file(const std::string& name) {
-  return std::string(LAPMESH_TEST_DATA_DIR) + "/reference/" + name;
+  return test_data_dir() + "/reference/" + name;
 }
 
 inline const nlohmann::json& reference_json() {

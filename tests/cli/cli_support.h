@@ -10,9 +10,12 @@
 
 namespace lapmesh::test {
 
+// The lapmesh binary the tests run (LAPMESH_BINARY, set by tests/CMakeLists.txt).
+inline std::string lapmesh_binary() { return environment_path("LAPMESH_BINARY"); }
+
 // Runs the lapmesh binary with the given arguments (a shell-quoted string).
 inline CommandResult run_lapmesh(const std::string& arguments) {
-  return run_command(std::string(LAPMESH_BINARY) + " " + arguments);
+  return run_command(lapmesh_binary() + " " + arguments);
 }
 
 // For each (options, message): `lapmesh COMMAND OPTIONS` must exit 2 and print the message.

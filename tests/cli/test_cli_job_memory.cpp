@@ -21,7 +21,7 @@ namespace {
 
 // The peak resident set of `lapmesh ARGS` in bytes (its rusage), its output discarded.
 long long peak_bytes(std::vector<std::string> args) {
-  args.insert(args.begin(), LAPMESH_BINARY);
+  args.insert(args.begin(), test::lapmesh_binary());
   const pid_t child = fork();
   if (child == 0) {
     const int null = open("/dev/null", O_WRONLY);

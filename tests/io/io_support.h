@@ -81,8 +81,7 @@ inline std::string floats(std::initializer_list<float> values) {
 
 // Runs the glTF-Validator script on files; returns its exit status and output.
 inline CommandResult validate_gltf(const std::string& files) {
-  return run_command("node " + std::string(LAPMESH_SOURCE_DIR) + "/tests/tools/validate_gltf.mjs " +
-                     files);
+  return run_command("node " + source_dir() + "/tests/tools/validate_gltf.mjs " + files);
 }
 
 }  // namespace lapmesh::test

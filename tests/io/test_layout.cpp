@@ -17,8 +17,8 @@
 namespace lapmesh {
 namespace {
 
-const std::string kTextured =
-    std::string(LAPMESH_TEST_DATA_DIR) + "/textured/icosphere_textured.glb";
+// The textured, flat-shaded GLB of tests/data/textured.
+std::string textured_glb() { return test::test_data_dir() + "/textured/icosphere_textured.glb"; }
 
 // A GLB's JSON and BIN chunks.
 struct Glb {
@@ -68,7 +68,7 @@ std::string image_bytes(const Glb& glb) {
 }
 
 TEST(Layout, TexturedGlbKeepsUvsMaterialImageAndSplitCopiesMoveTogether) {
-  const std::string input = read_file_bytes(kTextured);
+  const std::string input = read_file_bytes(textured_glb());
   const Mesh raw = read_mesh(input, "in.glb");
   ASSERT_EQ(raw.vertex_count(), 240);  // flat-shaded: every corner its own vertex
   ASSERT_TRUE(raw.layout);
@@ -152,7 +152,7 @@ float uv_extent(const std::vector<float>& uv) {
 }
 
 TEST(Layout, DracoGlbKeepsUvsMaterialImageBothWays) {
-  const std::string input = read_file_bytes(kTextured);
+  const std::string input = read_file_bytes(textured_glb());
   const Mesh welded = clean_mesh(read_mesh(input, "in.glb"));
   Mesh moved = welded;
   for (int v = 0; v < moved.vertex_count(); ++v) moved.positions.row(v) *= 1.5 + 0.01 * v;
@@ -209,7 +209,7 @@ TEST(Layout, DracoGlbKeepsUvsMaterialImageBothWays) {
 }
 
 TEST(Layout, GltfUvsBecomeObjVtAndReadBackTheSame) {
-  const std::string input = read_file_bytes(kTextured);
+  const std::string input = read_file_bytes(textured_glb());
   const Mesh raw = read_mesh(input, "in.glb");
   const Mesh welded = clean_mesh(raw);
   Mesh moved = welded;
@@ -360,7 +360,7 @@ std::string edited(const std::string& bytes, const std::function<void(nlohmann::
 }
 
 TEST(Layout, HostileAttributesAreRefusedWithAReason) {
-  const std::string input = read_file_bytes(kTextured);
+  const std::string input = read_file_bytes(textured_glb());
   auto refused = [&](const std::function<void(nlohmann::json&)>& edit, const std::string& words) {
     try {
       read_mesh(edited(input, edit), "in.glb");
@@ -383,7 +383,7 @@ TEST(Layout, HostileAttributesAreRefusedWithAReason) {
 }
 
 TEST(Layout, HugeImagesAreRefusedUndecoded) {
-  std::string input = read_file_bytes(kTextured);
+  std::string input = read_file_bytes(textured_glb());
   const size_t png = input.find("\x89PNG");
   ASSERT_NE(png, std::string::npos);
   const char width[4] = {0, 1, 0, 0};  // 65536 pixels wide
