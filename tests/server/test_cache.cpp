@@ -41,7 +41,9 @@ TEST(Cache, NeverHoldsMoreThanItsBudgetExceptOneLargeEntryAlone) {
   EXPECT_EQ(cache.get<int>("huge"), nullptr);
   EXPECT_EQ(cache.stats().bytes, 10u);
   for (int i = 0; i < 50; ++i) {
-    cache.put<int>("k" + std::to_string(i), value(i), 7);
+    std::string key = "k";  // appended: GCC 12 warns -Wrestrict (falsely) on "k" + std::string
+    key += std::to_string(i);
+    cache.put<int>(key, value(i), 7);
     EXPECT_LE(cache.stats().bytes, 100u);
   }
 }
