@@ -165,7 +165,8 @@ test('the Steps panel: rows, select, change in the middle, remove, undo, a failu
   // held back a little, so that the state in between is seen).
   await page.route('**/filter', async (route) => {
     await new Promise((r) => setTimeout(r, 250));
-    await route.continue();
+    // Unrouting while a request is held hands it on already; its continue then only throws.
+    await route.continue().catch(() => {});
   });
   await page.locator('#lowpass-number').fill('12');
   await page.locator('#lowpass-number').dispatchEvent('change');
