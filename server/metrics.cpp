@@ -131,6 +131,12 @@ std::string Metrics::render(const CacheStats& cache, const std::map<JobState, in
   out += family("lapmesh_job_memory_limit_bytes", "gauge",
                 "The limit on both together (--job-memory-mb).",
                 std::to_string(memory.job_limit_bytes));
+  out += family("lapmesh_small_upload_memory_reserved_bytes", "gauge",
+                "Memory reserved by small uploads being parsed, from their own allowance.",
+                std::to_string(memory.small_upload_reserved_bytes));
+  out += family("lapmesh_small_upload_memory_limit_bytes", "gauge",
+                "The small uploads' allowance, inside the server's fixed constant.",
+                std::to_string(memory.small_upload_limit_bytes));
   out += "# HELP lapmesh_jobs Jobs known to the server by state.\n# TYPE lapmesh_jobs gauge\n";
   for (const auto& [state, count] : jobs)
     out += std::string("lapmesh_jobs{state=\"") + to_string(state) + "\"} " +

@@ -14,9 +14,11 @@
 namespace lapmesh::server {
 
 // Memory gauges beside the cache's: the process's resident set, the working memory reserved by
-// running jobs and by uploads being parsed, and its limit (memory_budget.h).
+// running jobs and by uploads being parsed, and its limit (memory_budget.h); the small uploads'
+// allowance apart (service.h, kSmallUploadAllowance).
 struct MemoryGauges {
   std::size_t job_reserved_bytes = 0, upload_reserved_bytes = 0, job_limit_bytes = 0;
+  std::size_t small_upload_reserved_bytes = 0, small_upload_limit_bytes = 0;
 };
 
 class Metrics {

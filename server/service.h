@@ -49,6 +49,14 @@ struct ServiceOptions {
   std::size_t job_memory_bytes = std::size_t{8192} << 20;
 };
 
+// Uploads whose parse needs at most kSmallUploadBytes (the estimate of upload.cpp: body + 256 bytes
+// a face) do not reserve --job-memory-mb: they take their memory from an allowance of
+// kSmallUploadAllowance inside the server's fixed constant, so that a small upload never waits
+// behind the spectrum jobs filling --job-memory-mb. The allowance bounds their sum (at most four
+// of the largest parse at once); the arithmetic is docs/http-api.md's, "The memory account".
+inline constexpr std::size_t kSmallUploadBytes = std::size_t{16} << 20;
+inline constexpr std::size_t kSmallUploadAllowance = std::size_t{64} << 20;
+
 // The largest |coordinate| an upload, start positions or an answer may have (requests.h).
 using requests::kMaxCoordinate;
 
@@ -138,6 +146,8 @@ class Service {
   WorkLimit& work_limit() { return work_limit_; }
   // The working memory reserved by running jobs and parsing uploads (--job-memory-mb).
   const MemoryBudget& memory() const { return memory_; }
+  // The small uploads' allowance (kSmallUploadAllowance), apart from memory().
+  const MemoryBudget& small_upload_memory() const { return small_upload_memory_; }
   // Uploads of at least kLargeUpload bytes handled so far, stored or refused (the memory trimmer
   // gives their memory back after them).
   std::uint64_t large_uploads() const { return large_uploads_; }
@@ -165,6 +175,7 @@ class Service {
   Cache cache_;
   WorkLimit work_limit_;
   MemoryBudget memory_;
+  MemoryBudget small_upload_memory_{kSmallUploadAllowance};
   mutable std::mutex partial_mutex_;
   std::map<std::string, Partial> partial_;
   std::atomic<std::uint64_t> large_uploads_{0};

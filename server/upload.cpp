@@ -109,9 +109,11 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
               std::to_string(3 * max_faces) + " before cleaning (6 x --max-vertices " +
               std::to_string(options_.max_vertices) + ")");
     // Its parse's peak is reserved before the parse, beside the running jobs and the other
-    // uploads being parsed: as many uploads parse at once as that memory allows.
+    // uploads being parsed: as many uploads parse at once as that memory allows. A small one
+    // takes it from its own allowance (kSmallUploadBytes), never behind the jobs.
     const std::uint64_t need = upload_parse_bytes(bytes, format, declared, max_faces);
-    if (need > options_.job_memory_bytes)
+    const bool small = need <= kSmallUploadBytes;
+    if (!small && need > options_.job_memory_bytes)
       throw ApiError(api_errors::too_large,
                      "parsing this upload needs about " + megabytes(need) +
                          " MB of working memory; this server has " +
@@ -120,9 +122,9 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
     {
       const auto deadline = std::chrono::steady_clock::now() + kUploadMemoryPatience;
       const WorkSlotYield yield;  // waiting, it keeps no work slot from other requests
-      reserved = memory_.reserve(MemoryBudget::Use::upload, need, [&deadline] {
-        return std::chrono::steady_clock::now() < deadline;
-      });
+      reserved = (small ? small_upload_memory_ : memory_)
+                     .reserve(MemoryBudget::Use::upload, need,
+                              [&deadline] { return std::chrono::steady_clock::now() < deadline; });
     }
     if (!reserved)
       throw ApiError(api_errors::busy,

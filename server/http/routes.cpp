@@ -313,11 +313,13 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
   r.get(
       "/metrics",
       [&s, &metrics](const Request&, Response& res) {
-        res.set_content(metrics.render(s.cache().stats(), s.jobs().counts(),
-                                       {s.memory().reserved(MemoryBudget::Use::job),
-                                        s.memory().reserved(MemoryBudget::Use::upload),
-                                        s.options().job_memory_bytes}),
-                        "text/plain; version=0.0.4");
+        res.set_content(
+            metrics.render(
+                s.cache().stats(), s.jobs().counts(),
+                {s.memory().reserved(MemoryBudget::Use::job),
+                 s.memory().reserved(MemoryBudget::Use::upload), s.options().job_memory_bytes,
+                 s.small_upload_memory().reserved(), s.small_upload_memory().limit()}),
+            "text/plain; version=0.0.4");
       },
       Cost::cheap);
 

@@ -174,9 +174,9 @@ test('an upload whose parse cannot fit in --job-memory-mb is a 413 naming it, be
   }
 });
 
-test('an upload waits for the working memory a running job holds: 503 busy with Retry-After, or after the job', async (t) => {
-  // The job's reservation is read from a first server, and the second's limit leaves less than
-  // an upload of fandisk (380 KB, 13k faces: about 3.7 MB) beside the same job.
+// A server whose --job-memory-mb a running spectrum job (nefertiti, k = 500) fills but for half a
+// MB. The job's reservation is read from a first server, started once for the tests below.
+const jobFillingTheBudget = (() => {
   const job = { laplacian: 'cotan', k: 500 };
   const reservation = async (server) => {
     const api = client(server);
@@ -196,24 +196,53 @@ test('an upload waits for the working memory a running job holds: 503 busy with 
     assert.fail('the job reserved no memory');
   };
   let reserved;
-  {
-    const server = await startServer({ args: ['--max-k', '500'] });
-    try {
-      const first = await reservation(server);
-      reserved = first.reserved;
-      await first.api(first.url, { method: 'DELETE' });
-    } finally {
-      await server.stop();
+  return async (t) => {
+    if (reserved === undefined) {
+      const server = await startServer({ args: ['--max-k', '500'] });
+      try {
+        const first = await reservation(server);
+        reserved = first.reserved;
+        await first.api(first.url, { method: 'DELETE' });
+      } finally {
+        await server.stop();
+      }
     }
-  }
-  const limitMb = Math.ceil(reserved / 2 ** 20 + 0.5);
-  const server = await startServer({ args: ['--max-k', '500', '--job-memory-mb', `${limitMb}`] });
-  t.after(() => server.stop());
-  const { api, url } = await reservation(server);
+    const limitMb = Math.ceil(reserved / 2 ** 20 + 0.5);
+    const server = await startServer({
+      args: ['--max-k', '500', '--job-memory-mb', `${limitMb}`],
+    });
+    t.after(() => server.stop());
+    return reservation(server);
+  };
+})();
+
+test('a small upload parses at once beside a running job that holds all of --job-memory-mb', async (t) => {
+  // fandisk (380 KB, 13k faces: about 3.7 MB to parse) is within the small uploads' allowance.
+  const { api, url } = await jobFillingTheBudget(t);
   const start = Date.now();
   const response = await api('/api/meshes?name=fandisk.obj', {
     method: 'POST',
     body: meshBytes('fandisk.obj'),
+  });
+  const seconds = (Date.now() - start) / 1000;
+  const state = (await json(await api(url), 200)).state;
+  await json(response, 201);
+  assert.ok(seconds < 5, `stored after ${seconds} s`);
+  if (state !== 'running') t.diagnostic(`the job ended (${state}) before the upload was answered`);
+  const text = await (await api('/metrics')).text();
+  assert.equal(gauge(text, 'lapmesh_small_upload_memory_reserved_bytes'), 0);
+  assert.equal(gauge(text, 'lapmesh_small_upload_memory_limit_bytes'), 64 << 20);
+  await api(url, { method: 'DELETE' });
+});
+
+test('a large upload waits for the working memory a running job holds: 503 busy with Retry-After, or after the job', async (t) => {
+  // nefertiti again with a comment added (other bytes, so not the stored mesh): 3.6 MB and 100k
+  // faces, about 29 MB to parse, over the small uploads' 16 MB and more than the job leaves.
+  const { api, url } = await jobFillingTheBudget(t);
+  const start = Date.now();
+  const response = await api('/api/meshes?name=nefertiti.obj', {
+    method: 'POST',
+    body: Buffer.concat([meshBytes('nefertiti.obj'), Buffer.from('\n# another copy\n')]),
   });
   const seconds = (Date.now() - start) / 1000;
   const state = (await json(await api(url), 200)).state;
