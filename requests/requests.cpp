@@ -476,14 +476,18 @@ EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh) {
 
 namespace {
 std::variant<LaplacianEditor, ArapEditor> make_editor(const EditSpec& spec, const Mesh& mesh,
-                                                      const EditRegion& region) {
-  if (spec.method == EditMethod::arap) return ArapEditor(mesh, region);
-  return LaplacianEditor(mesh, spec.laplacian, region);
+                                                      const EditRegion& region,
+                                                      const EditShared& shared) {
+  if (spec.method == EditMethod::arap)
+    return shared.arap ? ArapEditor(mesh, *shared.arap, region) : ArapEditor(mesh, region);
+  return shared.operators ? LaplacianEditor(mesh, *shared.operators, spec.laplacian, region)
+                          : LaplacianEditor(mesh, spec.laplacian, region);
 }
 }  // namespace
 
-EditSession::EditSession(const EditSpec& spec, const Mesh& mesh, const EditRegion& region)
-    : editor_(make_editor(spec, mesh, region)) {}
+EditSession::EditSession(const EditSpec& spec, const Mesh& mesh, const EditRegion& region,
+                         const EditShared& shared)
+    : editor_(make_editor(spec, mesh, region, shared)) {}
 
 EditOutcome EditSession::solve(const EditSpec& spec, const Eigen::MatrixX3d& targets,
                                const std::atomic<bool>* cancel, ArapWarmStart* warm) const {

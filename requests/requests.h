@@ -207,9 +207,18 @@ struct EditOutcome {
 // Laplacian for laplacian and stretch, ARAP for arap), with its factorisation: built once, then
 // solved per set of targets. The CLI solves once (apply_edit); the HTTP API caches sessions, so
 // that a drag costs one solve per frame. Throws what the editor's constructor throws.
+// What the editing sessions of one mesh (its stored positions) may share, built once per mesh
+// by a front end that keeps them (the HTTP API's cache); null: the session builds its own.
+struct EditShared {
+  // laplace_operators(spec.laplacian, MassKind::voronoi, ...) of the mesh (laplacian, stretch).
+  const LaplaceOperators* operators = nullptr;
+  const ArapWeights* arap = nullptr;  // arap_weights(mesh) (arap)
+};
+
 class EditSession {
  public:
-  EditSession(const EditSpec& spec, const Mesh& mesh, const EditRegion& region);
+  EditSession(const EditSpec& spec, const Mesh& mesh, const EditRegion& region,
+              const EditShared& shared = {});
   // Positions for the handle targets of a spec of the same session (its per-solve fields: ARAP's
   // iterations). ARAP stops once `cancel` is set (Cancelled) and continues from `warm` when given
   // (a drag); the Laplacian editor ignores both. Thread-safe as the editors are.

@@ -16,6 +16,8 @@ std::string operators(const std::string& id, LaplacianKind laplacian, MassKind m
   return "ops/" + id + "/" + operator_name(laplacian, mass);
 }
 
+std::string arap_weights(const std::string& id) { return "ops/" + id + "/arap"; }
+
 std::string spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass) {
   return "spectrum/" + id + "/" + operator_name(laplacian, mass);
 }

@@ -17,6 +17,8 @@ namespace lapmesh::server::keys {
 std::string mesh(const std::string& id);
 // "ops/ID/cotan.voronoi" (operator_name): L and M.
 std::string operators(const std::string& id, LaplacianKind laplacian, MassKind mass);
+// "ops/ID/arap": the weights every ARAP editing session of the mesh reads (lapmesh/arap.h).
+std::string arap_weights(const std::string& id);
 // "spectrum/ID/cotan.voronoi": the largest complete spectrum.
 std::string spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass);
 // "spectrum/ID/cotan.voronoi/20": the job computing k pairs.

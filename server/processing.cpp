@@ -17,6 +17,7 @@
 #include "lapmesh/filters.h"
 #include "server/api_error.h"
 #include "server/cache_keys.h"
+#include "server/held_bytes.h"
 #include "server/net/client_watch.h"
 #include "server/store.h"
 
@@ -81,6 +82,15 @@ std::shared_ptr<const CachedRoi> cached_roi(Service& service, const std::string&
       CachedRoi{roi_ids(requests::apply_roi(ball, *service.mesh(id)))});
   service.cache().put<CachedRoi>(key, roi, sizeof(int) * roi->roi.ids.size() + key.size());
   return roi;
+}
+
+// The weights every ARAP session of the stored mesh reads, cached beside its operators.
+std::shared_ptr<const ArapWeights> arap_weights(Service& service, const std::string& id) {
+  const std::string key = keys::arap_weights(id);
+  if (auto hit = service.cache().get<ArapWeights>(key)) return hit;
+  auto weights = std::make_shared<const ArapWeights>(lapmesh::arap_weights(*service.mesh(id)));
+  service.cache().put<ArapWeights>(key, weights, sparse_bytes(weights->weights) + key.size());
+  return weights;
 }
 
 }  // namespace
@@ -224,7 +234,19 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
   auto session = service.cache().get<requests::EditSession>(key);
   result.reused_factorization = session != nullptr;
   if (!session) {
-    session = std::make_shared<const requests::EditSession>(spec, rest(), region);
+    // On the stored positions a session reads the mesh's cached operator or ARAP weights, built
+    // once for all its sessions: a small ROI's session then costs what the ROI reads.
+    requests::EditShared shared;
+    std::shared_ptr<const Operators> operators;
+    std::shared_ptr<const ArapWeights> weights;
+    if (!request.positions) {
+      if (arap)
+        shared.arap = (weights = arap_weights(service, id)).get();
+      else
+        shared.operators =
+            (operators = service.operators(id, spec.laplacian, MassKind::voronoi)).get();
+    }
+    session = std::make_shared<const requests::EditSession>(spec, rest(), region, shared);
     // Charged what it holds, measured: an estimate from its free vertices alone (576 bytes
     // each) missed its copies sized by the whole mesh, and 325 one-vertex edits of a 134k mesh
     // held 1.5 GB under a 64 MB budget.

@@ -539,6 +539,52 @@ TEST(Arap, DefaultOptionsConvergeToARigidRotationOfTheWholeMesh) {
             10 * error);
 }
 
+// Sessions built on the mesh's operators (or ARAP weights) kept by a front end give the answers of
+// sessions that build their own, and the floating-part rule holds through them; operators of
+// another mesh are refused.
+TEST(Editing, SessionsOnSharedOperatorsAnswerAsSessionsThatBuildTheirOwn) {
+  const SphereCase c;
+  for (const LaplacianKind kind :
+       {LaplacianKind::cotan, LaplacianKind::graph, LaplacianKind::robust}) {
+    const LaplaceOperators ops =
+        laplace_operators(kind, MassKind::voronoi, c.mesh.positions, c.mesh.triangles);
+    EXPECT_EQ(LaplacianEditor(c.mesh, ops, kind, c.region).solve(c.targets),
+              LaplacianEditor(c.mesh, kind, c.region).solve(c.targets));
+  }
+  const ArapWeights weights = arap_weights(c.mesh);
+  ArapOptions options;
+  options.max_iterations = 5;
+  EXPECT_EQ(ArapEditor(c.mesh, weights, c.region).solve(c.targets, options, nullptr).positions,
+            ArapEditor(c.mesh, c.region).solve(c.targets, options, nullptr).positions);
+
+  Mesh two = c.mesh;  // two spheres, the second all ROI without a constraint
+  two.positions.conservativeResize(2 * c.mesh.vertex_count(), 3);
+  two.positions.bottomRows(c.mesh.vertex_count()) =
+      c.mesh.positions.rowwise() + Eigen::RowVector3d(3, 0, 0);
+  two.triangles.conservativeResize(2 * c.mesh.face_count(), 3);
+  two.triangles.bottomRows(c.mesh.face_count()) = c.mesh.triangles.array() + c.mesh.vertex_count();
+  EditRegion floating = c.region;
+  floating.roi = all_vertices(two);
+  const LaplaceOperators two_ops =
+      laplace_operators(LaplacianKind::cotan, MassKind::voronoi, two.positions, two.triangles);
+  expect_parameter_error([&] { LaplacianEditor(two, two_ops, LaplacianKind::cotan, floating); },
+                         "containing vertex 162 lies entirely in the ROI with no anchor or handle");
+  expect_parameter_error([&] { ArapEditor(two, arap_weights(two), floating); },
+                         "containing vertex 162 lies entirely in the ROI with no anchor or handle");
+  // The first sphere's vertices alone, one anchor on the second: held.
+  floating.anchors.push_back(200);
+  EXPECT_NO_THROW(ArapEditor(two, arap_weights(two), floating));
+  expect_parameter_error(
+      [&] {
+        LaplacianEditor(two,
+                        laplace_operators(LaplacianKind::cotan, MassKind::voronoi, c.mesh.positions,
+                                          c.mesh.triangles),
+                        LaplacianKind::cotan, c.region);
+      },
+      "of another mesh");
+  expect_parameter_error([&] { ArapEditor(two, weights, c.region); }, "of another mesh");
+}
+
 TEST(Arap, BadInputIsAClearParameterError) {
   const SphereCase c;
   EditRegion r = c.region;

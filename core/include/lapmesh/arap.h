@@ -30,6 +30,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/SparseCore>
 
 #include "lapmesh/editing.h"
 #include "lapmesh/mesh.h"
@@ -71,12 +72,24 @@ struct ArapWarmStart {
   bool empty() const { return rotations.empty(); }
 };
 
+// What every ARAP session of one mesh reads: the floored cotangent weights above (w_ij off the
+// diagonal, as an n x n matrix of the Laplacian's pattern) and the bounding-box diagonal (the
+// tolerance's scale). Built once per mesh by a front end that keeps them.
+struct ArapWeights {
+  Eigen::SparseMatrix<double> weights;
+  double scale = 1;
+};
+ArapWeights arap_weights(const Mesh& mesh);
+
 // An ARAP editing session. The constructor validates the region exactly as LaplacianEditor does
 // (same ParameterErrors) and factorises the global matrix once; each solve() runs iterations
 // from a warm start, so a drag keeps converging over successive frames.
 class ArapEditor {
  public:
   ArapEditor(const Mesh& mesh, const EditRegion& region);
+  // The same on the mesh's arap_weights built beforehand: a session then costs what its ROI and
+  // its one-ring read of them. Throws ParameterError for weights of another size.
+  ArapEditor(const Mesh& mesh, const ArapWeights& weights, const EditRegion& region);
   ~ArapEditor();
   ArapEditor(ArapEditor&&) noexcept;
   ArapEditor& operator=(ArapEditor&&) noexcept;

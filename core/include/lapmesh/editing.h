@@ -21,6 +21,7 @@
 
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mesh.h"
+#include "lapmesh/operators.h"
 
 namespace lapmesh {
 
@@ -55,6 +56,12 @@ StretchSetup stretch_setup(const Mesh& mesh, int axis, double rate);
 class LaplacianEditor {
  public:
   LaplacianEditor(const Mesh& mesh, LaplacianKind kind, const EditRegion& region);
+  // The same on the mesh's operators built beforehand (laplace_operators(kind, MassKind::voronoi,
+  // mesh.positions, mesh.triangles)), for a front end that keeps them per mesh: a session then
+  // costs what its ROI reads of them, not a new operator. Throws ParameterError for operators
+  // of another size.
+  LaplacianEditor(const Mesh& mesh, const LaplaceOperators& operators, LaplacianKind kind,
+                  const EditRegion& region);
   ~LaplacianEditor();
   LaplacianEditor(LaplacianEditor&&) noexcept;
   LaplacianEditor& operator=(LaplacianEditor&&) noexcept;
@@ -72,6 +79,8 @@ class LaplacianEditor {
   std::size_t memory_bytes() const;
 
  private:
+  LaplacianEditor(const Mesh& mesh, const LaplaceOperators* operators, LaplacianKind kind,
+                  const EditRegion& region);
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

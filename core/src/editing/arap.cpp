@@ -221,8 +221,8 @@ class AndersonHistory {
 //            = (R_i a_i + sum_j R_j w_ij (p_i - p_j)) / 2  -  a_i  -  L_FH d_H,
 // with a_i = sum_j w_ij (p_i - p_j) computed once.
 struct ArapEditor::Impl {
-  Eigen::MatrixX3d rest;
-  Eigen::Matrix3Xd rest_columns;  // the same, one column per vertex (the loops read vertices)
+  Eigen::Matrix3Xd
+      rest_columns;  // the rest positions, one column per vertex (the loops read vertices)
   detail::VertexRoles roles;
   double scale = 1;  // bounding-box diagonal, for the tolerance
 
@@ -254,17 +254,12 @@ struct ArapEditor::Impl {
                   Eigen::MatrixXd& rhs, int threads) const;
 };
 
-ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
-    : impl_(std::make_unique<Impl>()) {
-  Impl& s = *impl_;
-  s.rest = mesh.positions;
-  s.rest_columns = mesh.positions.transpose();
-  s.roles = detail::vertex_roles(mesh, region);
-  const int n = mesh.vertex_count();
-  s.scale = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
-
+ArapWeights arap_weights(const Mesh& mesh) {
+  ArapWeights out;
+  out.scale = (mesh.positions.colwise().maxCoeff() - mesh.positions.colwise().minCoeff()).norm();
   // Weights from the cotangent Laplacian's off-diagonal (w_ij = -L_ij), floored.
-  Eigen::SparseMatrix<double> W = cotan_laplacian(mesh.positions, mesh.triangles);
+  Eigen::SparseMatrix<double>& W = out.weights;
+  W = cotan_laplacian(mesh.positions, mesh.triangles);
   double total = 0;
   long count = 0;
   for (int k = 0; k < W.outerSize(); ++k)
@@ -274,6 +269,23 @@ ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
   for (int k = 0; k < W.outerSize(); ++k)
     for (Eigen::SparseMatrix<double>::InnerIterator it(W, k); it; ++it)
       if (it.row() != it.col()) it.valueRef() = std::max(-it.value(), floor);
+  return out;
+}
+
+ArapEditor::ArapEditor(const Mesh& mesh, const EditRegion& region)
+    : ArapEditor(mesh, arap_weights(mesh), region) {}
+
+ArapEditor::ArapEditor(const Mesh& mesh, const ArapWeights& weights, const EditRegion& region)
+    : impl_(std::make_unique<Impl>()) {
+  Impl& s = *impl_;
+  s.roles = detail::vertex_roles(mesh, region);
+  const int n = mesh.vertex_count();
+  if (weights.weights.rows() != n || weights.weights.cols() != n)
+    throw ParameterError("the ARAP weights given to the editor are of another mesh");
+  const Eigen::SparseMatrix<double>& W = weights.weights;
+  detail::check_every_part_is_held(W, s.roles);
+  s.rest_columns = mesh.positions.transpose();
+  s.scale = weights.scale;
 
   s.cell_index.assign(n, -1);
   auto add_cell = [&](int v) {
@@ -412,7 +424,8 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
   Eigen::MatrixX3d handle_displacement(handle_targets.rows(), 3);
   for (size_t i = 0; i < roles.handles.size(); ++i) {
     const Eigen::Index row = static_cast<Eigen::Index>(i);
-    handle_displacement.row(row) = handle_targets.row(row) - s.rest.row(roles.handles[i]);
+    handle_displacement.row(row) =
+        handle_targets.row(row) - s.rest_columns.col(roles.handles[i]).transpose();
     x.col(roles.handles[i]) = handle_targets.row(row).transpose();
   }
   const int free_count = static_cast<int>(roles.free.size());
@@ -435,7 +448,7 @@ ArapResult ArapEditor::solve(const Eigen::MatrixX3d& handle_targets, const ArapO
   Eigen::MatrixXd u = Eigen::MatrixXd::Zero(free_count, 3);
   if (warm_given)
     for (int f = 0; f < free_count; ++f)
-      u.row(f) = warm->free_positions.row(f) - s.rest.row(roles.free[f]);
+      u.row(f) = warm->free_positions.row(f) - s.rest_columns.col(roles.free[f]).transpose();
   auto place = [&](const Eigen::MatrixXd& d) {
     for (int f = 0; f < free_count; ++f)
       x.col(roles.free[f]) = s.rest_columns.col(roles.free[f]) + d.row(f).transpose();
@@ -500,8 +513,8 @@ const std::vector<int>& ArapEditor::handles() const { return impl_->roles.handle
 std::size_t ArapEditor::memory_bytes() const {
   using detail::bytes_of;
   const Impl& s = *impl_;
-  std::size_t bytes = sizeof(Impl) + sizeof(double) * static_cast<std::size_t>(
-                                                          s.rest.size() + s.rest_columns.size());
+  std::size_t bytes =
+      sizeof(Impl) + sizeof(double) * static_cast<std::size_t>(s.rest_columns.size());
   bytes += bytes_of(s.roles) + bytes_of(s.cells) + bytes_of(s.cell_index) + bytes_of(s.first) +
            bytes_of(s.neighbour) + bytes_of(s.neighbour_cell) + bytes_of(s.weight) +
            bytes_of(s.rest_edge) + bytes_of(s.rest_norm) + bytes_of(s.free_cell) +

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <queue>
 #include <string>
 
@@ -21,33 +22,6 @@ void check_vertex_id(int v, int vertex_count, const char* role) {
     throw ParameterError(std::string(role) + " vertex " + std::to_string(v) +
                          " does not exist (the mesh has " + std::to_string(vertex_count) +
                          " vertices)");
-}
-
-int find_root(std::vector<int>& parent, int v) {
-  while (parent[v] != v) v = parent[v] = parent[parent[v]];
-  return v;
-}
-
-// A linear system on the free vertices is singular exactly when some connected part of the
-// mesh holds free vertices but no constrained one: that part could translate freely.
-void check_every_part_is_held(const Mesh& mesh, const std::vector<int>& free_index) {
-  const int n = mesh.vertex_count();
-  std::vector<int> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
-  for (int f = 0; f < mesh.face_count(); ++f)
-    for (int k = 1; k < 3; ++k) {
-      const int a = find_root(parent, mesh.triangles(f, 0)),
-                b = find_root(parent, mesh.triangles(f, k));
-      if (a != b) parent[a] = b;
-    }
-  std::vector<char> held(n, 0);
-  for (int v = 0; v < n; ++v)
-    if (free_index[v] < 0) held[find_root(parent, v)] = 1;
-  for (int v = 0; v < n; ++v)
-    if (free_index[v] >= 0 && !held[find_root(parent, v)])
-      throw ParameterError("the connected part of the mesh containing vertex " + std::to_string(v) +
-                           " lies entirely in the ROI with no anchor or handle, so its position is "
-                           "undetermined: add an anchor or a handle there, or shrink the ROI");
 }
 
 }  // namespace
@@ -87,8 +61,42 @@ VertexRoles vertex_roles(const Mesh& mesh, const EditRegion& region) {
       roles.free_index[v] = static_cast<int>(roles.free.size());
       roles.free.push_back(v);
     }
-  check_every_part_is_held(mesh, roles.free_index);
   return roles;
+}
+
+// A part is free exactly when a search from one of its free vertices along the free vertices
+// meets no other vertex: then it is closed under adjacency, a whole connected part of the mesh.
+// The free vertices are started from in ascending order, so the vertex named is the smallest of
+// its part.
+void check_every_part_is_held(const Eigen::SparseMatrix<double>& adjacency,
+                              const VertexRoles& roles) {
+  std::vector<char> seen(roles.free.size(), 0);
+  std::vector<int> stack;
+  for (size_t start = 0; start < roles.free.size(); ++start) {
+    if (seen[start]) continue;
+    seen[start] = 1;
+    stack.assign(1, roles.free[start]);
+    bool held = false;
+    while (!stack.empty()) {
+      const int v = stack.back();
+      stack.pop_back();
+      for (Eigen::SparseMatrix<double>::InnerIterator it(adjacency, v); it; ++it) {
+        const int w = static_cast<int>(it.row());
+        const int f = roles.free_index[w];
+        if (f < 0) {
+          held = true;
+        } else if (!seen[f]) {
+          seen[f] = 1;
+          stack.push_back(w);
+        }
+      }
+    }
+    if (!held)
+      throw ParameterError("the connected part of the mesh containing vertex " +
+                           std::to_string(roles.free[start]) +
+                           " lies entirely in the ROI with no anchor or handle, so its position is "
+                           "undetermined: add an anchor or a handle there, or shrink the ROI");
+  }
 }
 
 void check_handle_targets(const Eigen::MatrixX3d& targets, size_t handle_count) {
@@ -193,15 +201,30 @@ struct LaplacianEditor::Impl {
 };
 
 LaplacianEditor::LaplacianEditor(const Mesh& mesh, LaplacianKind kind, const EditRegion& region)
+    : LaplacianEditor(mesh, nullptr, kind, region) {}
+
+LaplacianEditor::LaplacianEditor(const Mesh& mesh, const LaplaceOperators& operators,
+                                 LaplacianKind kind, const EditRegion& region)
+    : LaplacianEditor(mesh, &operators, kind, region) {}
+
+LaplacianEditor::LaplacianEditor(const Mesh& mesh, const LaplaceOperators* operators,
+                                 LaplacianKind kind, const EditRegion& region)
     : impl_(std::make_unique<Impl>()) {
   impl_->rest = mesh.positions;
   impl_->roles = detail::vertex_roles(mesh, region);
   const detail::VertexRoles& roles = impl_->roles;
   if (roles.free.empty()) return;
 
-  // The robust Laplacian's L and areas come from one intrinsic triangulation, built once.
-  const LaplaceOperators ops =
-      laplace_operators(kind, MassKind::voronoi, mesh.positions, mesh.triangles);
+  // The robust Laplacian's L and areas come from one intrinsic triangulation, built once (here,
+  // or by the caller for every session of the mesh).
+  std::optional<LaplaceOperators> built;
+  if (!operators)
+    operators =
+        &built.emplace(laplace_operators(kind, MassKind::voronoi, mesh.positions, mesh.triangles));
+  const LaplaceOperators& ops = *operators;
+  if (ops.laplacian.rows() != mesh.vertex_count() || ops.mass.size() != mesh.vertex_count())
+    throw ParameterError("the Laplacian given to the editor is of another mesh");
+  detail::check_every_part_is_held(ops.laplacian, roles);
   const Eigen::SparseMatrix<double>& L = ops.laplacian;
   Eigen::VectorXd row_weight = Eigen::VectorXd::Ones(static_cast<Eigen::Index>(roles.roi.size()));
   if (kind != LaplacianKind::graph) {

@@ -22,8 +22,15 @@ struct VertexRoles {
   std::vector<int> handle_index;  // per mesh vertex: position in handles, or -1
 };
 
-// Validates the region (see LaplacianEditor's constructor for the rules) and indexes it.
+// Validates the region (see LaplacianEditor's constructor for the rules) and indexes it; the
+// rule that every free vertex is held is check_every_part_is_held's, once an operator is built.
 VertexRoles vertex_roles(const Mesh& mesh, const EditRegion& region);
+
+// Throws ParameterError when a connected part of the mesh holds free vertices but no constrained
+// one (it could float). `adjacency`: an n x n operator whose pattern has every mesh edge (a
+// Laplacian, explicit zeros kept); the search walks the free vertices and their neighbours only.
+void check_every_part_is_held(const Eigen::SparseMatrix<double>& adjacency,
+                              const VertexRoles& roles);
 
 // Throws ParameterError unless `targets` has one finite row per handle.
 void check_handle_targets(const Eigen::MatrixX3d& targets, size_t handle_count);
