@@ -627,9 +627,10 @@ components:
     Unavailable:
       description: >-
         busy: no slot came free in time (every large-body slot, for bodies over 64 KiB, stayed
-        busy 10 s, or every work slot 30 s: any route that computes may answer it; or, for an
+        busy 10 s, or the memory such a body reserves stayed held by the bodies being received
+        10 s, or every work slot 30 s: any route that computes may answer it; or, for an
         upload, the working memory its parse needs stayed reserved by jobs and other uploads
-        10 s), with Retry-After; overloaded: too many queued jobs (--max-queued-jobs); over_time_limit: the
+        10 s, or by other small uploads for one of at most 16 MB), with Retry-After; overloaded: too many queued jobs (--max-queued-jobs); over_time_limit: the
         request took longer than --max-request-seconds; out_of_memory. Retry later.
       headers:
         Retry-After: {description: Seconds to wait before retrying., schema: {type: integer}}

@@ -122,21 +122,33 @@ std::string Metrics::render(const CacheStats& cache, const std::map<JobState, in
                 number(lookups > 0 ? cache.hits / lookups : 0.0));
   out += family("lapmesh_process_resident_bytes", "gauge", "The server's resident memory (VmRSS).",
                 std::to_string(resident_bytes()));
-  out += family("lapmesh_job_memory_reserved_bytes", "gauge",
-                "Working memory reserved by running spectrum jobs.",
-                std::to_string(memory.job_reserved_bytes));
-  out += family("lapmesh_upload_memory_reserved_bytes", "gauge",
-                "Working memory reserved by uploads being parsed (their estimated peak).",
-                std::to_string(memory.upload_reserved_bytes));
-  out += family("lapmesh_job_memory_limit_bytes", "gauge",
-                "The limit on both together (--job-memory-mb).",
-                std::to_string(memory.job_limit_bytes));
-  out += family("lapmesh_small_upload_memory_reserved_bytes", "gauge",
-                "Memory reserved by small uploads being parsed, from their own allowance.",
-                std::to_string(memory.small_upload_reserved_bytes));
-  out += family("lapmesh_small_upload_memory_limit_bytes", "gauge",
-                "The small uploads' allowance, inside the server's fixed constant.",
-                std::to_string(memory.small_upload_limit_bytes));
+  // The memory account's gauges (docs/http-api.md, "The memory account").
+  const struct {
+    const char* name;
+    const char* help;
+    std::size_t bytes;
+  } memory_gauges[] = {
+      {"lapmesh_job_memory_reserved_bytes", "Working memory reserved by running spectrum jobs.",
+       memory.job_reserved_bytes},
+      {"lapmesh_upload_memory_reserved_bytes",
+       "Working memory reserved by uploads being parsed (their estimated peak).",
+       memory.upload_reserved_bytes},
+      {"lapmesh_job_memory_limit_bytes", "The limit on both together (--job-memory-mb).",
+       memory.job_limit_bytes},
+      {"lapmesh_small_upload_memory_reserved_bytes",
+       "Memory reserved by small uploads being parsed, from their own allowance.",
+       memory.small_upload_reserved_bytes},
+      {"lapmesh_small_upload_memory_limit_bytes",
+       "The small uploads' allowance, inside the server's fixed constant.",
+       memory.small_upload_limit_bytes},
+      {"lapmesh_body_memory_reserved_bytes",
+       "Memory reserved by request bodies over 64 KiB being received.", memory.body_reserved_bytes},
+      {"lapmesh_body_memory_limit_bytes",
+       "The limit on them together (twice --max-upload-mb, at least 64 MB).",
+       memory.body_limit_bytes},
+  };
+  for (const auto& gauge : memory_gauges)
+    out += family(gauge.name, "gauge", gauge.help, std::to_string(gauge.bytes));
   out += "# HELP lapmesh_jobs Jobs known to the server by state.\n# TYPE lapmesh_jobs gauge\n";
   for (const auto& [state, count] : jobs)
     out += std::string("lapmesh_jobs{state=\"") + to_string(state) + "\"} " +

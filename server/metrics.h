@@ -19,6 +19,7 @@ namespace lapmesh::server {
 struct MemoryGauges {
   std::size_t job_reserved_bytes = 0, upload_reserved_bytes = 0, job_limit_bytes = 0;
   std::size_t small_upload_reserved_bytes = 0, small_upload_limit_bytes = 0;
+  std::size_t body_reserved_bytes = 0, body_limit_bytes = 0;  // bodies being received
 };
 
 class Metrics {

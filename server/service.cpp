@@ -87,6 +87,7 @@ Service::Service(ServiceOptions options)
       cache_(options_.cache_bytes),
       work_limit_(options_.max_request_seconds),
       memory_(options_.job_memory_bytes),
+      body_memory_(body_memory_limit(options_.max_upload_bytes)),
       jobs_(options_.workers, options_.max_queued_jobs) {}
 
 StoredMesh Service::info(const std::string& id) const {

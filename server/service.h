@@ -2,6 +2,7 @@
 // The server's state behind the HTTP handlers: the mesh store, the cache of everything derived
 // from a mesh, and the job queue. Handlers parse and encode; this owns what lives across requests.
 // Every method throws ApiError for a request that cannot be served (unknown id, limit exceeded).
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <cstddef>
@@ -56,6 +57,14 @@ struct ServiceOptions {
 // of the largest parse at once); the arithmetic is docs/http-api.md's, "The memory account".
 inline constexpr std::size_t kSmallUploadBytes = std::size_t{16} << 20;
 inline constexpr std::size_t kSmallUploadAllowance = std::size_t{64} << 20;
+
+// The request bodies over 64 KiB being received reserve their size (a body of unknown length:
+// the most it may decode to, --max-upload-mb) against one limit of their own, so that what
+// bodies hold together is bounded, not 16 x --max-upload-mb: twice the upload limit, at least
+// 64 MB (docs/http-api.md, "The memory account").
+inline std::size_t body_memory_limit(std::size_t max_upload_bytes) {
+  return std::max(std::size_t{64} << 20, 2 * max_upload_bytes);
+}
 
 // The largest |coordinate| an upload, start positions or an answer may have (requests.h).
 using requests::kMaxCoordinate;
@@ -148,6 +157,8 @@ class Service {
   const MemoryBudget& memory() const { return memory_; }
   // The small uploads' allowance (kSmallUploadAllowance), apart from memory().
   const MemoryBudget& small_upload_memory() const { return small_upload_memory_; }
+  // What request bodies being received reserve (body_memory_limit), apart from both.
+  MemoryBudget& body_memory() { return body_memory_; }
   // Uploads of at least kLargeUpload bytes handled so far, stored or refused (the memory trimmer
   // gives their memory back after them).
   std::uint64_t large_uploads() const { return large_uploads_; }
@@ -176,6 +187,7 @@ class Service {
   WorkLimit work_limit_;
   MemoryBudget memory_;
   MemoryBudget small_upload_memory_{kSmallUploadAllowance};
+  MemoryBudget body_memory_;
   mutable std::mutex partial_mutex_;
   std::map<std::string, Partial> partial_;
   std::atomic<std::uint64_t> large_uploads_{0};

@@ -116,16 +116,31 @@ std::optional<std::size_t> content_length(const Request& req) {
   return announced;
 }
 
-void read_body(Request& req, Response& res, const httplib::ContentReader& content_reader,
-               std::size_t max_bytes, net::RequestContext& context) {
-  // A body that may be large (announced so, chunked, or encoded) waits for a slot of its own.
+std::optional<MemoryBudget::Reservation> read_body(Request& req, Response& res,
+                                                   const httplib::ContentReader& content_reader,
+                                                   std::size_t max_bytes, MemoryBudget& bodies,
+                                                   net::RequestContext& context) {
+  // A body that may be large (announced so, chunked, or encoded) waits for a slot of its own,
+  // then for the memory it may take.
   const std::optional<std::size_t> announced = content_length(req);
-  if (!announced || *announced > kSmallBodyBytes || req.has_header("Transfer-Encoding") ||
-      req.has_header("Content-Encoding"))
+  const bool encoded = req.has_header("Transfer-Encoding") || req.has_header("Content-Encoding");
+  std::optional<MemoryBudget::Reservation> charged;
+  if (!announced || *announced > kSmallBodyBytes || encoded) {
+    const auto deadline = std::chrono::steady_clock::now() + kBodySlotPatience;
     if (!context.acquire(net::Slot::large_body, kBodySlotPatience)) {
       context.close_after_answer();  // the body is not read
       throw server_busy(res, "reading a large request body");
     }
+    // A multipart form's parts are copied out of the body (read_multipart_form): twice its size.
+    const std::size_t size = (announced && !encoded ? std::min(*announced, max_bytes) : max_bytes) *
+                             (req.is_multipart_form_data() ? 2 : 1);
+    charged = bodies.reserve(MemoryBudget::Use::upload, size,
+                             [&deadline] { return std::chrono::steady_clock::now() < deadline; });
+    if (!charged) {
+      context.close_after_answer();
+      throw server_busy(res, "the memory of a large request body");
+    }
+  }
   const auto start = std::chrono::steady_clock::now();
   std::size_t received = 0;
   bool too_slow = false, too_large = false;
@@ -153,7 +168,7 @@ void read_body(Request& req, Response& res, const httplib::ContentReader& conten
   context.release(net::Slot::large_body);
   if (complete) {
     if (req.is_multipart_form_data()) read_multipart_form(req);
-    return;
+    return charged;
   }
   context.close_after_answer();  // the rest of the body is not a request
   if (res.status == 413 || too_large) throw ApiError(api_errors::too_large, kOverUploadLimit);

@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "server/memory_budget.h"
 #include "server/net/httplib.h"
 #include "server/net/request_context.h"
 
@@ -29,9 +30,13 @@ std::optional<std::size_t> content_length(const Request& req);
 // (deflate packs up to about 1,000:1, so a 1 MB body may inflate to 1 GB). A body that may be
 // large waits for a large-body slot of `context` (a 503 if none comes free in time); a body that
 // stops arriving at a minimum rate is a 408. Either way, or over the limit (413), the
-// connection closes after the answer.
-void read_body(Request& req, Response& res, const httplib::ContentReader& content_reader,
-               std::size_t max_bytes, net::RequestContext& context);
+// connection closes after the answer. Such a body reserves, before it is read, its size from
+// `bodies` (of unknown length, chunked or encoded: `max_bytes`), waiting as for the slot (then a
+// 503); the reservation returned is to be held as long as the body.
+std::optional<MemoryBudget::Reservation> read_body(Request& req, Response& res,
+                                                   const httplib::ContentReader& content_reader,
+                                                   std::size_t max_bytes, MemoryBudget& bodies,
+                                                   net::RequestContext& context);
 
 // The body as a JSON object: a 413 over 16 MiB, a 400 if it is not one.
 nlohmann::json body_object(const Request& req);

@@ -117,7 +117,7 @@ void Router::add(const std::string& method, const std::string& path, Handler han
   } else if (method == "POST") {
     // Bodies are read here rather than by httplib, which caps form-encoded bodies (curl's
     // default for --data-binary) at 8 KiB and parses them as a query string.
-    http_.Post(pattern, [timed, working, max_body = max_body_](
+    http_.Post(pattern, [timed, working, max_body = max_body_, &bodies = bodies_](
                             const Request& req, Response& res,
                             const httplib::ContentReader& content_reader) {
       Request with_body = req;
@@ -125,7 +125,9 @@ void Router::add(const std::string& method, const std::string& path, Handler han
       // it knows the whole body is within the limit).
       if (req.is_multipart_form_data()) const_cast<Request&>(req).headers.erase("Content-Type");
       timed(with_body, res, [&](const Request&, Response& r) {
-        read_body(with_body, r, content_reader, max_body, this_request());
+        // Held until the answer is made: the body lives as long.
+        const auto charged =
+            read_body(with_body, r, content_reader, max_body, bodies, this_request());
         working(with_body, r);
       });
     });

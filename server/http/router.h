@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "server/memory_budget.h"
 #include "server/metrics.h"
 #include "server/net/httplib.h"
 #include "server/net/request_context.h"
@@ -28,9 +29,10 @@ void set_server_timing(Response& res, double seconds);
 
 class Router {
  public:
-  // `max_body`: the largest body a POST route reads (--max-upload-mb).
-  Router(httplib::Server& http, Metrics& metrics, std::size_t max_body)
-      : http_(http), metrics_(metrics), max_body_(max_body) {}
+  // `max_body`: the largest body a POST route reads (--max-upload-mb); `bodies`: what the bodies
+  // being received reserve (read_body).
+  Router(httplib::Server& http, Metrics& metrics, std::size_t max_body, MemoryBudget& bodies)
+      : http_(http), metrics_(metrics), max_body_(max_body), bodies_(bodies) {}
 
   // Whether a route computes with a work slot (net/connection_threads.h), taken once its body
   // is read and given back once its answer is made (sending it, at the client's pace, needs
@@ -57,6 +59,7 @@ class Router {
   httplib::Server& http_;
   Metrics& metrics_;
   std::size_t max_body_;
+  MemoryBudget& bodies_;
   std::vector<Route> routes_;
 };
 

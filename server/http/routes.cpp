@@ -202,7 +202,8 @@ void edit(Service& service, const Request& req, Response& res) {
 
 void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
                     const HttpOptions& options) {
-  auto router = std::make_shared<Router>(http, metrics, service.options().max_upload_bytes);
+  auto router = std::make_shared<Router>(http, metrics, service.options().max_upload_bytes,
+                                         service.body_memory());
   Router& r = *router;
   Service& s = service;
   using Cost = Router::Cost;
@@ -318,7 +319,8 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
                 s.cache().stats(), s.jobs().counts(),
                 {s.memory().reserved(MemoryBudget::Use::job),
                  s.memory().reserved(MemoryBudget::Use::upload), s.options().job_memory_bytes,
-                 s.small_upload_memory().reserved(), s.small_upload_memory().limit()}),
+                 s.small_upload_memory().reserved(), s.small_upload_memory().limit(),
+                 s.body_memory().reserved(), s.body_memory().limit()}),
             "text/plain; version=0.0.4");
       },
       Cost::cheap);

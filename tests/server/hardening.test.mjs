@@ -347,7 +347,8 @@ test('idle and slowly-sent connections do not take the server offline', async ()
 
 test('bodies sent a byte at a time are cut off, and the server answers again', async () => {
   // More slow uploads than connections are served at once (16): they used to hold them for as
-  // long as their Content-Length promised. After 5 s a body must average 8 KiB/s.
+  // long as their Content-Length promised. After 5 s a body must average 8 KiB/s. Each announces
+  // 20 MB, so that 16 fit in the memory bodies may reserve together (512 MB by default).
   const slow = [];
   const answers = [];
   try {
@@ -359,7 +360,7 @@ test('bodies sent a byte at a time are cut off, and the server answers again', a
         answer += chunk;
       });
       answers.push(() => answer);
-      socket.write('POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 100000000\r\n\r\n');
+      socket.write('POST /api/meshes HTTP/1.1\r\nHost: x\r\nContent-Length: 20000000\r\n\r\n');
       slow.push(socket);
     }
     const trickle = setInterval(() => {

@@ -4,6 +4,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
+import net from 'node:net';
 import {
   startServer,
   client,
@@ -262,4 +263,57 @@ test('a large upload waits for the working memory a running job holds: 503 busy 
     gauge(await (await api('/metrics')).text(), 'lapmesh_upload_memory_reserved_bytes'),
     0,
   );
+});
+
+test('large bodies being received reserve their size: one that does not fit beside the others is a 503', async (t) => {
+  // --max-upload-mb 40: bodies hold at most 80 MB together. Two 30 MB uploads trickle in (above
+  // the minimum rate); a third does not fit beside them and is refused unread.
+  const server = await startServer({ args: ['--max-upload-mb', '40'] });
+  const api = client(server);
+  const { hostname, port } = new URL(server.url);
+  const announced = 30_000_000;
+  const head = `POST /api/meshes?name=big.obj HTTP/1.1\r\nHost: x\r\nContent-Length: ${announced}\r\n\r\n`;
+  const sockets = [];
+  // The trickling uploads end before the server stops (it waits for requests in flight).
+  t.after(async () => {
+    sockets.forEach((s) => s.destroy());
+    await server.stop();
+  });
+  const trickle = () => {
+    const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(head));
+    socket.on('error', () => {});
+    const timer = setInterval(() => socket.write(Buffer.alloc(32 * 1024, 0x20)), 500);
+    socket.on('close', () => clearInterval(timer));
+    t.after(() => clearInterval(timer));
+    sockets.push(socket);
+  };
+  trickle();
+  trickle();
+  let text;
+  for (let i = 0; i < 100; ++i) {
+    text = await (await api('/metrics')).text();
+    if (gauge(text, 'lapmesh_body_memory_reserved_bytes') >= 2 * announced) break;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  assert.equal(gauge(text, 'lapmesh_body_memory_reserved_bytes'), 2 * announced);
+  assert.equal(gauge(text, 'lapmesh_body_memory_limit_bytes'), 80 << 20);
+  const start = Date.now();
+  const answer = await new Promise((resolve, reject) => {
+    const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(head));
+    sockets.push(socket);
+    let received = '';
+    socket.on('data', (chunk) => {
+      received += chunk;
+      if (received.includes('\r\n\r\n') && received.includes('}')) resolve(received);
+    });
+    socket.on('error', reject);
+    socket.on('close', () => resolve(received));
+  });
+  const seconds = (Date.now() - start) / 1000;
+  assert.match(answer, /^HTTP\/1\.1 503/);
+  assert.match(answer, /Retry-After: 5/i);
+  assert.match(answer, /the memory of a large request body came free in time/);
+  assert.ok(seconds > 9 && seconds < 20, `refused after ${seconds} s`);
+  // A small upload is still stored meanwhile.
+  await upload(api, 'hand_lowres.obj');
 });
