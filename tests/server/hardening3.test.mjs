@@ -95,7 +95,7 @@ async function trickleUploads(server, count, rate) {
     socket.on('error', () => {});
     await new Promise((resolve) => socket.once('connect', resolve));
     socket.write(
-      `POST /api/meshes?name=slow${i}.obj HTTP/1.1\r\nHost: x\r\nContent-Length: 200000000\r\n\r\n`,
+      `POST /api/meshes?name=slow${i}.obj HTTP/1.1\r\nHost: x\r\nContent-Length: 20000000\r\n\r\n`,
     );
     sockets.push(socket);
   }
@@ -135,7 +135,8 @@ test('large-body slots are held only at 16 KiB/s, and a request waiting for one 
   const server = await serverFor(t);
   const api = client(server);
   const mesh = meshBytes('spot_low_resolution.obj'); // over 64 KiB: it needs a large-body slot
-  // 16 uploads at 12 KB/s each held every slot for as long as their 200 MB would take.
+  // 16 uploads at 12 KB/s each held every slot for as long as their 200 MB would take (20 MB
+  // here, so that 16 fit in the memory bodies may reserve together, 512 MB by default).
   const stopSlow = await trickleUploads(server, 16, 12000);
   t.after(stopSlow);
   await new Promise((r) => setTimeout(r, 6500));
