@@ -4,6 +4,7 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
+import net from 'node:net';
 import {
   startServer,
   client,
@@ -174,9 +175,9 @@ test('an upload whose parse cannot fit in --job-memory-mb is a 413 naming it, be
   }
 });
 
-test('an upload waits for the working memory a running job holds: 503 busy with Retry-After, or after the job', async (t) => {
-  // The job's reservation is read from a first server, and the second's limit leaves less than
-  // an upload of fandisk (380 KB, 13k faces: about 3.7 MB) beside the same job.
+// A server whose --job-memory-mb a running spectrum job (nefertiti, k = 500) fills but for half a
+// MB. The job's reservation is read from a first server, started once for the tests below.
+const jobFillingTheBudget = (() => {
   const job = { laplacian: 'cotan', k: 500 };
   const reservation = async (server) => {
     const api = client(server);
@@ -196,24 +197,53 @@ test('an upload waits for the working memory a running job holds: 503 busy with 
     assert.fail('the job reserved no memory');
   };
   let reserved;
-  {
-    const server = await startServer({ args: ['--max-k', '500'] });
-    try {
-      const first = await reservation(server);
-      reserved = first.reserved;
-      await first.api(first.url, { method: 'DELETE' });
-    } finally {
-      await server.stop();
+  return async (t) => {
+    if (reserved === undefined) {
+      const server = await startServer({ args: ['--max-k', '500'] });
+      try {
+        const first = await reservation(server);
+        reserved = first.reserved;
+        await first.api(first.url, { method: 'DELETE' });
+      } finally {
+        await server.stop();
+      }
     }
-  }
-  const limitMb = Math.ceil(reserved / 2 ** 20 + 0.5);
-  const server = await startServer({ args: ['--max-k', '500', '--job-memory-mb', `${limitMb}`] });
-  t.after(() => server.stop());
-  const { api, url } = await reservation(server);
+    const limitMb = Math.ceil(reserved / 2 ** 20 + 0.5);
+    const server = await startServer({
+      args: ['--max-k', '500', '--job-memory-mb', `${limitMb}`],
+    });
+    t.after(() => server.stop());
+    return reservation(server);
+  };
+})();
+
+test('a small upload parses at once beside a running job that holds all of --job-memory-mb', async (t) => {
+  // fandisk (380 KB, 13k faces: about 3.7 MB to parse) is within the small uploads' allowance.
+  const { api, url } = await jobFillingTheBudget(t);
   const start = Date.now();
   const response = await api('/api/meshes?name=fandisk.obj', {
     method: 'POST',
     body: meshBytes('fandisk.obj'),
+  });
+  const seconds = (Date.now() - start) / 1000;
+  const state = (await json(await api(url), 200)).state;
+  await json(response, 201);
+  assert.ok(seconds < 5, `stored after ${seconds} s`);
+  if (state !== 'running') t.diagnostic(`the job ended (${state}) before the upload was answered`);
+  const text = await (await api('/metrics')).text();
+  assert.equal(gauge(text, 'lapmesh_small_upload_memory_reserved_bytes'), 0);
+  assert.equal(gauge(text, 'lapmesh_small_upload_memory_limit_bytes'), 64 << 20);
+  await api(url, { method: 'DELETE' });
+});
+
+test('a large upload waits for the working memory a running job holds: 503 busy with Retry-After, or after the job', async (t) => {
+  // nefertiti again with a comment added (other bytes, so not the stored mesh): 3.6 MB and 100k
+  // faces, about 29 MB to parse, over the small uploads' 16 MB and more than the job leaves.
+  const { api, url } = await jobFillingTheBudget(t);
+  const start = Date.now();
+  const response = await api('/api/meshes?name=nefertiti.obj', {
+    method: 'POST',
+    body: Buffer.concat([meshBytes('nefertiti.obj'), Buffer.from('\n# another copy\n')]),
   });
   const seconds = (Date.now() - start) / 1000;
   const state = (await json(await api(url), 200)).state;
@@ -233,4 +263,57 @@ test('an upload waits for the working memory a running job holds: 503 busy with 
     gauge(await (await api('/metrics')).text(), 'lapmesh_upload_memory_reserved_bytes'),
     0,
   );
+});
+
+test('large bodies being received reserve their size: one that does not fit beside the others is a 503', async (t) => {
+  // --max-upload-mb 40: bodies hold at most 80 MB together. Two 30 MB uploads trickle in (above
+  // the minimum rate); a third does not fit beside them and is refused unread.
+  const server = await startServer({ args: ['--max-upload-mb', '40'] });
+  const api = client(server);
+  const { hostname, port } = new URL(server.url);
+  const announced = 30_000_000;
+  const head = `POST /api/meshes?name=big.obj HTTP/1.1\r\nHost: x\r\nContent-Length: ${announced}\r\n\r\n`;
+  const sockets = [];
+  // The trickling uploads end before the server stops (it waits for requests in flight).
+  t.after(async () => {
+    sockets.forEach((s) => s.destroy());
+    await server.stop();
+  });
+  const trickle = () => {
+    const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(head));
+    socket.on('error', () => {});
+    const timer = setInterval(() => socket.write(Buffer.alloc(32 * 1024, 0x20)), 500);
+    socket.on('close', () => clearInterval(timer));
+    t.after(() => clearInterval(timer));
+    sockets.push(socket);
+  };
+  trickle();
+  trickle();
+  let text;
+  for (let i = 0; i < 100; ++i) {
+    text = await (await api('/metrics')).text();
+    if (gauge(text, 'lapmesh_body_memory_reserved_bytes') >= 2 * announced) break;
+    await new Promise((r) => setTimeout(r, 50));
+  }
+  assert.equal(gauge(text, 'lapmesh_body_memory_reserved_bytes'), 2 * announced);
+  assert.equal(gauge(text, 'lapmesh_body_memory_limit_bytes'), 80 << 20);
+  const start = Date.now();
+  const answer = await new Promise((resolve, reject) => {
+    const socket = net.connect({ host: hostname, port: Number(port) }, () => socket.write(head));
+    sockets.push(socket);
+    let received = '';
+    socket.on('data', (chunk) => {
+      received += chunk;
+      if (received.includes('\r\n\r\n') && received.includes('}')) resolve(received);
+    });
+    socket.on('error', reject);
+    socket.on('close', () => resolve(received));
+  });
+  const seconds = (Date.now() - start) / 1000;
+  assert.match(answer, /^HTTP\/1\.1 503/);
+  assert.match(answer, /Retry-After: 5/i);
+  assert.match(answer, /the memory of a large request body came free in time/);
+  assert.ok(seconds > 9 && seconds < 20, `refused after ${seconds} s`);
+  // A small upload is still stored meanwhile.
+  await upload(api, 'hand_lowres.obj');
 });
