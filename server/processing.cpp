@@ -278,7 +278,7 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
     requests::EditShared shared;
     std::shared_ptr<const Operators> operators;
     std::shared_ptr<const ArapWeights> weights;
-    if (!request.positions) {
+    if (!given) {
       if (arap)
         shared.arap = (weights = arap_weights(service, id)).get();
       else
