@@ -160,19 +160,24 @@ export function project(camera, p) {
   };
 }
 
-// POSTs a JSON body to the page's server and answers the float32 positions it sends back
-// (Accept: application/octet-stream); asserts a 200.
-export async function postFloat32(server, route, body) {
-  const answer = await fetch(server.url + route, {
-    method: 'POST',
-    body: JSON.stringify(body),
-    headers: {
-      Connection: 'close',
-      'Content-Type': 'application/json',
-      Accept: 'application/octet-stream',
-    },
-  });
-  assert.equal(answer.status, 200, `${route} ${JSON.stringify(body)}`);
+// POSTs `body` to the page's server and answers the float32 positions it sends back
+// (Accept: application/octet-stream); asserts a 200. With `positions` (numbers) the request starts
+// from that shape: a form of the JSON body ("request") and the positions as float32
+// ("positions"), as the page sends a step's base; without, the body goes as JSON.
+export async function postFloat32(server, route, body, positions = null) {
+  let payload = JSON.stringify(body);
+  const headers = { Connection: 'close', Accept: 'application/octet-stream' };
+  if (positions) {
+    payload = new FormData();
+    payload.append('request', new Blob([JSON.stringify(body)], { type: 'application/json' }));
+    payload.append('positions', new Blob([new Float32Array(positions)]));
+  } else headers['Content-Type'] = 'application/json';
+  const answer = await fetch(server.url + route, { method: 'POST', body: payload, headers });
+  assert.equal(
+    answer.status,
+    200,
+    `${route} ${JSON.stringify(body)}: ${await answer.clone().text()}`,
+  );
   return Array.from(new Float32Array(await answer.arrayBuffer()));
 }
 
@@ -260,3 +265,46 @@ export async function download(page, button) {
   fs.writeFileSync(path.join(outputDir, file.suggestedFilename()), bytes);
   return { name: file.suggestedFilename(), bytes };
 }
+
+// The vertex of `s` (a state()) nearest the camera and where it is on the page.
+export function nearestVertex(s) {
+  let best = -1,
+    bestDepth = Infinity;
+  for (let v = 0; v < s.vertexCount; ++v) {
+    const p = project(s.camera, s.positions.slice(3 * v, 3 * v + 3));
+    if (p.depth < bestDepth) [best, bestDepth] = [v, p.depth];
+  }
+  return { vertex: best, at: project(s.camera, s.positions.slice(3 * best, 3 * best + 3)) };
+}
+
+// The API's chain of the page's stack on mesh `id`: each step's request on the answer to the one
+// before, from the stored mesh; every shape the page holds equal to it. Answers the state.
+export async function assertChain(page, server, id, what) {
+  const s = await state(page);
+  let positions = null;
+  for (let i = 1; i < s.steps.length; ++i) {
+    const step = s.steps[i];
+    assert.ok(step.computed, `${what}: step ${i} computed`);
+    const route = `/api/meshes/${id}${step.kind === 'filter' ? '/filter' : '/edit'}`;
+    positions = await postFloat32(server, route, step.request, positions);
+    const shape = await page.evaluate((j) => window.lapmesh.stepShape(j), i);
+    assertSamePositions(shape, positions, `${what}: step ${i} (${step.kind})`);
+  }
+  return s;
+}
+
+// A page (openPage) showing spot_low_resolution.obj with its cotan spectrum of `k` pairs and
+// `panel` open; answers openPage's answer and the mesh id.
+export async function openSpotWithSpectrum({ k = 16, panel = 'filter' } = {}) {
+  const ctx = await openPage();
+  const id = await uploadWithSpectrum(ctx.server, 'spot_low_resolution.obj', { k });
+  await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=${panel}`);
+  await waitForState(ctx.page, (s) => s.meshId === id && s.spectrum?.count === k, {
+    what: 'the mesh and its spectrum',
+  });
+  return { ctx, id };
+}
+
+// The Steps panel's row names, and whether every step is made (or failed) with nothing in flight.
+export const stepNames = (s) => s.stepRows.map((r) => r.text);
+export const allComputed = (s) => !s.busy && s.steps.every((step) => step.computed || step.error);

@@ -45,25 +45,12 @@ function onViewPlane(camera, x, y, point) {
 }
 
 // The API's edit for `body` of `start` (a form with the float32 positions), as float32.
-async function apiEditOf(start, body) {
-  const form = new FormData();
-  form.append('request', new Blob([JSON.stringify(body)], { type: 'application/json' }));
-  form.append('positions', new Blob([new Float32Array(start)]));
-  const answer = await api(`/api/meshes/${id}/edit`, {
-    method: 'POST',
-    body: form,
-    headers: { Accept: 'application/octet-stream' },
-  });
-  assert.equal(answer.status, 200);
-  return Array.from(new Float32Array(await answer.arrayBuffer()));
-}
+const apiEditOf = (start, body) => postFloat32(ctx.server, `/api/meshes/${id}/edit`, body, start);
 
 // The page's positions equal the API's edit for the same request (of `start`'s shape when given;
 // float32 answers: to 1e-5) and moved away from `original`; answers the API's positions.
 async function expectApiEdit(positions, body, original, start = null) {
-  const expected = start
-    ? await apiEditOf(start, body)
-    : await postFloat32(ctx.server, `/api/meshes/${id}/edit`, body);
+  const expected = await postFloat32(ctx.server, `/api/meshes/${id}/edit`, body, start);
   let worst = 0,
     moved = 0;
   for (let j = 0; j < expected.length; ++j) {

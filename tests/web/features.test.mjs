@@ -170,15 +170,9 @@ test("a partial spectrum: colouring and low-pass with the pairs locked so far eq
     await jobRunning(),
     'the job is still running (else this machine is too fast for the test: raise k)',
   );
-  const answer = await api(`/api/meshes/${mesh}/filter`, {
-    method: 'POST',
-    body: JSON.stringify({ type: 'lowpass', k: count }),
-    headers: { 'Content-Type': 'application/json', Accept: 'application/octet-stream' },
-  });
-  assert.equal(answer.status, 200);
   assertSamePositions(
     s.positions,
-    Array.from(new Float32Array(await answer.arrayBuffer())),
+    await postFloat32(ctx.server, `/api/meshes/${mesh}/filter`, { type: 'lowpass', k: count }),
     `low-pass ${count} of a partial spectrum`,
   );
   await api(`/api/jobs/${partial.job.id}`, { method: 'DELETE' });

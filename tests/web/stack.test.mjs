@@ -7,67 +7,32 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import {
-  openPage,
+  openSpotWithSpectrum,
   state,
   waitForState,
   settled,
   screenshot,
   assertNoProblems,
   assertSamePositions,
-  project,
-  uploadWithSpectrum,
-  apiOf,
+  nearestVertex,
+  assertChain as assertChainOf,
+  allComputed,
+  stepNames,
 } from './browser.mjs';
 
 const K = 16;
 let ctx, id;
 before(async () => {
-  ctx = await openPage();
-  id = await uploadWithSpectrum(ctx.server, 'spot_low_resolution.obj', { k: K });
-  await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=filter`);
-  await waitForState(ctx.page, (s) => s.meshId === id && s.spectrum?.count === K, {
-    what: 'the mesh and its spectrum',
-  });
+  ({ ctx, id } = await openSpotWithSpectrum({ k: K, panel: 'filter' }));
 });
 after(async () => {
   await ctx?.close();
 });
 
-// The API's answer to `body` on `route` with `positions` sent as float32 (null: the stored mesh's).
-async function apiStep(route, body, positions) {
-  const form = new FormData();
-  form.append('request', new Blob([JSON.stringify(body)], { type: 'application/json' }));
-  if (positions) form.append('positions', new Blob([new Float32Array(positions)]));
-  const answer = await apiOf(ctx.server)(`/api/meshes/${id}${route}`, {
-    method: 'POST',
-    body: form,
-    headers: { Accept: 'application/octet-stream' },
-  });
-  assert.equal(answer.status, 200, await answer.clone().text());
-  return Array.from(new Float32Array(await answer.arrayBuffer()));
-}
-// The API's chain of the page's stack: each step's request on the answer to the one before, from
-// the stored mesh; every shape the page holds equal to it.
-async function assertChain(page, what) {
-  const s = await state(page);
-  let positions = null;
-  for (let i = 1; i < s.steps.length; ++i) {
-    const step = s.steps[i];
-    assert.ok(step.computed, `${what}: step ${i} computed`);
-    positions = await apiStep(
-      step.kind === 'filter' ? '/filter' : '/edit',
-      step.request,
-      positions,
-    );
-    const shape = await page.evaluate((j) => window.lapmesh.stepShape(j), i);
-    assertSamePositions(shape, positions, `${what}: step ${i} (${step.kind})`);
-  }
-  return s;
-}
-const rows = (s) => s.stepRows.map((r) => r.text);
+const assertChain = (page, what) => assertChainOf(page, ctx.server, id, what);
+const rows = stepNames;
 const shownRow = (s) => s.stepRows.findIndex((r) => r.shown);
 const value = (page, selector) => page.locator(selector).inputValue();
-const allComputed = (s) => !s.busy && s.steps.every((step) => step.computed || step.error);
 
 test('the Steps panel: rows, select, change in the middle, remove, undo, a failure, the link; drag frames carry no positions', async () => {
   const { page } = ctx;
@@ -87,13 +52,7 @@ test('the Steps panel: rows, select, change in the middle, remove, undo, a failu
       frames.push({ bytes: request.postDataBuffer()?.length ?? 0, body: request.postData() });
   });
   s = await state(page);
-  let best = -1,
-    bestDepth = Infinity;
-  for (let v = 0; v < s.vertexCount; ++v) {
-    const p = project(s.camera, s.positions.slice(3 * v, 3 * v + 3));
-    if (p.depth < bestDepth) [best, bestDepth] = [v, p.depth];
-  }
-  const at = project(s.camera, s.positions.slice(3 * best, 3 * best + 3));
+  const { vertex: best, at } = nearestVertex(s);
   await page.mouse.click(at.x, at.y);
   await waitForState(page, (s) => s.handle === best && s.roiCount > 0 && !s.busy, {
     what: 'the handle',

@@ -5,7 +5,7 @@
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import {
-  openPage,
+  openSpotWithSpectrum,
   state,
   waitForState,
   settled,
@@ -13,38 +13,21 @@ import {
   assertNoProblems,
   assertSamePositions,
   postFloat32,
-  project,
-  uploadWithSpectrum,
-  apiOf,
+  nearestVertex,
 } from './browser.mjs';
 
 const K = 16;
 let ctx, id;
 before(async () => {
-  ctx = await openPage();
-  id = await uploadWithSpectrum(ctx.server, 'spot_low_resolution.obj', { k: K });
-  await ctx.page.goto(`${ctx.server.url}/#mesh=${id}&panel=edit`);
-  await waitForState(ctx.page, (s) => s.meshId === id && s.spectrum?.count === K, {
-    what: 'the mesh and its spectrum',
-  });
+  ({ ctx, id } = await openSpotWithSpectrum({ k: K, panel: 'edit' }));
 });
 after(async () => {
   await ctx?.close();
 });
 
 // The API's filter of `positions` (float32, sent as a form's "positions" part), as float32.
-async function apiFilterOf(positions, body) {
-  const form = new FormData();
-  form.append('request', new Blob([JSON.stringify(body)], { type: 'application/json' }));
-  form.append('positions', new Blob([new Float32Array(positions)]));
-  const answer = await apiOf(ctx.server)(`/api/meshes/${id}/filter`, {
-    method: 'POST',
-    body: form,
-    headers: { Accept: 'application/octet-stream' },
-  });
-  assert.equal(answer.status, 200, await answer.clone().text());
-  return Array.from(new Float32Array(await answer.arrayBuffer()));
-}
+const apiFilterOf = (positions, body) =>
+  postFloat32(ctx.server, `/api/meshes/${id}/filter`, body, positions);
 const text = (page, selector) => page.locator(selector).textContent();
 const value = (page, selector) => page.locator(selector).inputValue();
 const spectral = { laplacian: 'cotan', mass: 'voronoi' };
@@ -52,15 +35,8 @@ const spectral = { laplacian: 'cotan', mass: 'voronoi' };
 test('filters after an edit keep it; undo and redo walk the steps; the controls and the status follow; the link carries them', async () => {
   const { page } = ctx;
   const s0 = await state(page);
-  const original = s0.positions;
   // Drag the vertex nearest the camera: an edit step.
-  let best = -1,
-    bestDepth = Infinity;
-  for (let v = 0; v < s0.vertexCount; ++v) {
-    const p = project(s0.camera, original.slice(3 * v, 3 * v + 3));
-    if (p.depth < bestDepth) [best, bestDepth] = [v, p.depth];
-  }
-  const at = project(s0.camera, original.slice(3 * best, 3 * best + 3));
+  const { vertex: best, at } = nearestVertex(s0);
   await page.mouse.click(at.x, at.y);
   await waitForState(page, (s) => s.handle === best && s.roiCount > 0 && !s.busy, {
     what: 'the handle',

@@ -109,13 +109,20 @@ async function handleRegions(edit) {
 // targets: once those are chosen, one edit to the current targets (answer unused) has the server
 // factorise, so that a drag's first frame is a solve like the others. The drag's first request
 // waits for it rather than factorising the same system beside it.
+// A step shown again, or another step on the same shape, asks for nothing new: the systems asked
+// for are remembered per rest shape (the base step's positions, which a step keeps) by what they
+// depend on.
 let prepareTimer = null;
 let preparing = Promise.resolve();
 let preparesOut = 0;
+let prepared = new WeakMap(); // rest positions → Set of factorisationKey()s asked for
 // Whether a factorisation is asked for or about to be.
 export const preparingEdit = () => prepareTimer !== null || preparesOut > 0;
+const factorisationKey = (body) =>
+  JSON.stringify([body.laplacian, body.roi, body.anchors, body.handles.map((h) => h.vertex)]);
 function prepareEdit() {
   clearTimeout(prepareTimer);
+  prepareTimer = null;
   if (state.edit.handle === null || !state.roiIds.length || $('edit-method').value !== 'laplacian')
     return;
   prepareTimer = setTimeout(() => {
@@ -124,6 +131,11 @@ function prepareEdit() {
     // While later steps are recomputed, an edit step among them factorises the system itself.
     if (recomputing) return;
     const body = { ...editRequest(), answer: 'roi' };
+    const rest = editBase().positions;
+    const key = factorisationKey(body);
+    if (!prepared.has(rest)) prepared.set(rest, new Set());
+    if (prepared.get(rest).has(key)) return;
+    prepared.get(rest).add(key);
     const seq = ++prepareSeq;
     ++preparesOut;
     preparing = stepPositions('/edit', body, editBase(), { keep: false })
@@ -160,6 +172,8 @@ onReset(() => {
   ++prepareSeq;
   clearTimeout(prepareTimer);
   prepareTimer = null;
+  prepared = new WeakMap();
+  pickedAt = null;
   editRows = { base: null, roi: null, positions: null };
   resetControls($('panel-edit'));
   showMethodFields();
@@ -195,6 +209,7 @@ export function pickVertex(event) {
   const v = hit.vertex;
   const e = state.edit;
   if (e.handle === null && !e.anchors.size) state.editBase = state.history.current;
+  pickedAt = state.history.shown;
   if (event.shiftKey) {
     if (e.anchors.has(v)) e.anchors.delete(v);
     else e.anchors.add(v);
@@ -212,23 +227,41 @@ export function pickVertex(event) {
 // The step the edit under way starts from.
 const editBase = () => state.editBase ?? state.history.current;
 
+// Handles or anchors picked and not yet dragged (no step holds them): the index of the step they
+// were picked on, or null. They show on that step and the later ones.
+let pickedAt = null;
+
+// The handles of step `shown` of the stack (not an edit): those picked on it or below it and not
+// yet dragged, else the last edit step's below it, else none: an edit's markers and ROI tint show
+// only with that edit step or a later one (a step below it, which the edit has not touched yet,
+// shows none).
+function handlesBelow(shown) {
+  if (pickedAt !== null && pickedAt <= shown) return state.edit;
+  pickedAt = null;
+  const edit = state.history.stack.slice(1, shown).findLast((step) => step.kind === 'edit');
+  return edit ? edit.edit : freshEdit();
+}
+
 // The step shown changed: an edit step brings its handles, anchors and ROIs back (the next drag
-// continues it, from its base); any other step keeps the vertices picked, their markers on its
-// surface and their targets where they now are, for an edit that starts from it.
+// continues it, from its base); any other step the handles of the edit below it (handlesBelow),
+// their markers on its surface and their targets where they now are, for an edit that starts
+// from it.
 signals.stepShown.add((step) => {
   editChannel.cancel();
+  const shown = state.history.shown;
   if (step.kind === 'stretch') {
     $('stretch-axis').value = step.request.axis;
     $('stretch-rate').value = step.request.rate;
   }
   if (step.kind === 'edit') {
-    state.edit = cloneEdit(step.edit);
+    // Handles picked on it since it was shown stay (the next drag changes the edit with them).
+    if (pickedAt !== shown) state.edit = cloneEdit(step.edit);
     state.editBase = step.base;
     $('edit-method').value = step.request.method;
     if (step.request.iterations) $('arap-iterations').value = step.request.iterations;
     showMethodFields();
   } else {
-    const e = state.edit;
+    const e = handlesBelow(shown);
     state.edit = {
       handle: e.handle,
       anchors: new Set(e.anchors),
@@ -387,9 +420,11 @@ export function addEditStep() {
       if (state.mesh?.id !== meshId) return;
       const shown = state.history.current;
       const step = makeStep({ kind: 'edit', request, edit, positions, resultId });
-      if (shown.kind === 'edit' && shown.base === base) changeStep(step);
-      else if (shown === base) addStep(step);
-      else return; // another step shown meanwhile
+      const changes = shown.kind === 'edit' && shown.base === base;
+      if (!changes && shown !== base) return; // another step shown meanwhile
+      pickedAt = null; // the handles are the step's now
+      if (changes) changeStep(step);
+      else addStep(step);
       writeHash();
     },
     fail: (error) => showError(`The edit failed: ${plain(error.message)}`),
@@ -408,6 +443,8 @@ $('clear-edit').addEventListener('click', () => {
   clearTimeout(prepareTimer);
   prepareTimer = null;
   ++prepareSeq;
+  // None on this step and the later ones (until some are picked), even below an edit step.
+  pickedAt = state.history.shown;
   state.edit = freshEdit();
   state.editBase = state.history.current;
   state.roiIds = [];
@@ -419,7 +456,10 @@ $('clear-edit').addEventListener('click', () => {
   updateEditInfo();
 });
 
-$('stretch').addEventListener('click', async () => {
+// The stretch: a step after the one shown (the button), or, with a stretch step shown, a change
+// of its axis or rate that step with the new values in its place, from the same base (the later
+// steps recomputed on it), as a filter's control changes the filter step shown.
+function submitStretch({ change = false } = {}) {
   if (!state.mesh) return;
   const request = {
     method: 'stretch',
@@ -427,20 +467,29 @@ $('stretch').addEventListener('click', async () => {
     rate: Number($('stretch-rate').value),
     laplacian: state.laplacian,
   };
-  const base = state.history.current;
+  const shown = state.history.current;
+  const replaces = change && shown.kind === 'stretch' ? shown : null;
+  if (change && !replaces) return; // the fields set for the next Stretch
+  const base = replaces ? replaces.base : shown;
+  const meshId = state.mesh.id;
   filterChannel.cancel();
-  editChannel.cancel();
-  try {
-    const { positions, resultId } = await stepPositions('/edit', request, base);
-    if (state.history.current !== base) return; // another step meanwhile
-    state.edit = freshEdit();
-    state.roiIds = [];
-    state.regions = new Map();
-    state.regionIds = [];
-    addStep(makeStep({ kind: 'stretch', request, positions, resultId }));
-    updateColors();
-    writeHash();
-  } catch (error) {
-    showError(`The stretch failed: ${plain(error.message)}`);
-  }
-});
+  editChannel.submit({
+    run: () => stepPositions('/edit', request, base),
+    apply: ({ positions, resultId }) => {
+      if (state.mesh?.id !== meshId) return;
+      // The step shown is the base, or the stretch on it this changes (or an earlier answer of
+      // this made meanwhile); anything else no longer fits what is shown.
+      const current = state.history.current;
+      const same = replaces && current.kind === 'stretch' && current.base === base;
+      if (!same && current !== base) return;
+      const step = makeStep({ kind: 'stretch', request, positions, resultId });
+      if (same) changeStep(step, { key: 'stretch' });
+      else addStep(step);
+      writeHash();
+    },
+    fail: (error) => showError(`The stretch failed: ${plain(error.message)}`),
+  });
+}
+$('stretch').addEventListener('click', () => submitStretch());
+for (const id of ['stretch-axis', 'stretch-rate'])
+  $(id).addEventListener('change', () => submitStretch({ change: true }));

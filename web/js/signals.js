@@ -22,6 +22,9 @@ export const signals = {
   plotHover: new Signal(),
   // (step) the view shows another step of the operation stack (steps.js), or the same one again.
   stepShown: new Signal(),
+  // ({laplacian, mass}) undo or redo went to a stack made with another operator (mass null: any):
+  // the Spectrum panel switches to it.
+  stackOperator: new Signal(),
   // () the stack changed: a step added, changed, removed or recomputed, another one shown.
   stackChanged: new Signal(),
 };

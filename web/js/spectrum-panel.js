@@ -3,6 +3,7 @@
 import { api, eigChannel, plot, meshPath, spectrumPath } from './services.js';
 import { showError, clearError, plain } from './log.js';
 import { updateColors } from './colors.js';
+import { usesSpectrum, useOperator } from './steps.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, onReset } from './state.js';
@@ -212,16 +213,44 @@ $('mass').addEventListener('change', () => {
   afterOperatorChange();
 });
 
-// Shows the operator's stored spectrum (state.laplacian and state.mass are the new ones).
+// Shows the operator's stored spectrum (state.laplacian and state.mass are the new ones) and has
+// the steps made with another operator made again with this one (steps.js's useOperator): the
+// picture is always of the operator the panel names. When a spectral filter among them needs a
+// spectrum the server does not store, it is computed now, with as many pairs as the one before
+// (its progress here; those steps wait for it).
 export async function afterOperatorChange() {
+  const pairs = state.spectrum?.eigenvalues.length ?? 0;
   stopJob();
   eigCache.clear();
   state.eig.on = false;
   $('eig-on').checked = false;
   updateColors();
   writeHash();
-  if (state.mesh) await loadStoredSpectrum();
+  if (!state.mesh) return;
+  await loadStoredSpectrum();
+  const operator = { laplacian: state.laplacian, mass: state.mass };
+  const spectralToMake = state.history.stack.some(
+    (step) =>
+      usesSpectrum(step) &&
+      (!step.positions ||
+        step.request.laplacian !== operator.laplacian ||
+        step.request.mass !== operator.mass),
+  );
+  if (spectralToMake && !state.spectrum && !state.job) {
+    if (pairs) $('k').value = pairs;
+    await computeSpectrum();
+  }
+  // The operator changed again meanwhile: that change makes the steps.
+  if (state.laplacian === operator.laplacian && state.mass === operator.mass) useOperator(operator);
 }
+
+// Undo or redo went to steps made with another operator: the panel shows that one (its steps are
+// as they were made, nothing is recomputed).
+signals.stackOperator.add(({ laplacian, mass }) => {
+  state.laplacian = $('laplacian').value = laplacian;
+  if (mass) state.mass = $('mass').value = mass;
+  afterOperatorChange();
+});
 
 // ---------------------------------------------------------------------------------------------
 // Eigenvectors

@@ -16,9 +16,12 @@ const list = $('step-list');
 function noteOf(step, i) {
   if (step.error) return `failed: ${step.error}`;
   if (step.positions || i === 0) return '';
-  if (recomputing?.at === i) return 'recomputing…';
+  if (recomputing?.at === i)
+    return recomputing.waiting ? 'waits for the spectrum being computed' : 'recomputing…';
   return 'waits for the steps above';
 }
+
+const WAITING = ": waiting for the new operator's spectrum (its progress in the Spectrum panel)";
 
 function render() {
   const { stack, shown } = state.history;
@@ -69,7 +72,7 @@ function render() {
   list.replaceChildren(...rows);
   const failed = stack.findIndex((step) => step.error);
   $('steps-status').textContent = recomputing
-    ? `recomputing ${recomputing.at} of ${recomputing.of}`
+    ? `recomputing ${recomputing.at} of ${recomputing.of}${recomputing.waiting ? WAITING : ''}`
     : failed > 0
       ? `step ${failed} failed (its row says why): change or remove it`
       : '';

@@ -34,6 +34,32 @@ export async function stepPositions(route, body, base, { keep = true } = {}) {
 // The route a step's request goes to.
 const routeOf = (step) => (step.kind === 'filter' ? '/filter' : '/edit');
 
+// Whether a step is a spectral filter (on the basis of its request's Laplacian and mass).
+export const usesSpectrum = (step) =>
+  step.kind === 'filter' && step.request.laplacian !== undefined;
+
+// The operator (the Spectrum panel's Laplacian and mass) a stack was made with: its spectral
+// filters', else its linear edits' or stretch's Laplacian (mass null); null when no step uses one
+// (smoothing has its own weights, ARAP the cotangent ones).
+export function operatorOf(stack) {
+  const spectral = stack.find(usesSpectrum);
+  if (spectral) return { laplacian: spectral.request.laplacian, mass: spectral.request.mass };
+  const edit = stack.find((step) => step.kind !== 'filter' && step.request?.laplacian);
+  return edit ? { laplacian: edit.request.laplacian, mass: null } : null;
+}
+
+// Whether `step` was made with another operator than {laplacian, mass}; its request with them.
+const otherOperator = (step, { laplacian, mass }) =>
+  step.kind !== 'original' &&
+  step.request.laplacian !== undefined &&
+  (step.request.laplacian !== laplacian || (usesSpectrum(step) && step.request.mass !== mass));
+const withOperator = (step, { laplacian, mass }) =>
+  usesSpectrum(step)
+    ? { ...step.request, laplacian, mass }
+    : step.request.laplacian !== undefined
+      ? { ...step.request, laplacian }
+      : step.request;
+
 const SMOOTHING = {
   laplacian_explicit: 'explicit smoothing',
   laplacian_implicit: 'implicit smoothing',
@@ -81,7 +107,13 @@ export let recomputing = null;
 
 function writeStatus() {
   const step = state.history.current;
-  const text = `shown: ${chainText(step)}`;
+  // A step not computed (yet) is not what the view shows: said so.
+  const pending = step.positions
+    ? ''
+    : step.error
+      ? ' (failed: the view still shows the shape before)'
+      : ' (being recomputed: the view still shows the shape before)';
+  const text = `shown: ${chainText(step)}${pending}`;
   $('filter-info').textContent = step && step.kind !== 'original' ? text : '';
   $('steps-info').textContent = text;
   $('undo').disabled = !state.history.canUndo;
@@ -164,11 +196,32 @@ export function selectStep(i) {
   showStep();
 }
 
-// Undo and redo: the state of the stack before or after this one.
+// Undo and redo: the state of the stack before or after this one (made with another operator:
+// the Spectrum panel switches to it, signals.stackOperator).
 export function goToState(index) {
   if (!state.history.go(index)) return;
+  const operator = operatorOf(state.history.stack);
+  if (
+    operator &&
+    (operator.laplacian !== state.laplacian || (operator.mass && operator.mass !== state.mass))
+  )
+    signals.stackOperator.dispatch(operator);
   showStep();
   recompute();
+}
+
+// The Spectrum panel's operator is now {laplacian, mass}: the steps made with another one are
+// made again with it, from the first of them on (the later ones on their new bases), in order, as
+// one change of the stack (undo brings the steps of the other operator back, and the operator).
+// A spectral filter waits for the new operator's spectrum while a job computes it.
+export function useOperator(operator) {
+  const { stack, shown } = state.history;
+  const first = stack.findIndex((step) => otherOperator(step, operator));
+  if (first < 0) return;
+  const later = stack
+    .slice(first)
+    .map((step) => ({ ...step, request: withOperator(step, operator) }));
+  commit(stack.slice(0, first), [], later, shown, { at: first, key: null });
 }
 
 // Computes the steps of the stack not yet computed, in order, each on the one before; the status
@@ -184,8 +237,20 @@ export async function recompute() {
     const step = stack[i];
     if (step.positions) continue;
     if (step.error || step.base.error || !step.base.positions) break;
-    recomputing = { at: i, of: stack.length - 1 };
+    recomputing = { at: i, of: stack.length - 1, waiting: false };
+    if (usesSpectrum(step) && state.job) {
+      // The operator's spectrum is being computed: this run ends here, the spectrum shown resumes
+      // it (below).
+      recomputing.waiting = true;
+      signals.stackChanged.dispatch();
+      return;
+    }
     signals.stackChanged.dispatch();
+    if (usesSpectrum(step) && !state.spectrum) {
+      step.error = NO_SPECTRUM;
+      if (step === state.history.current) showStep();
+      break;
+    }
     try {
       const { positions, resultId } = await stepPositions(routeOf(step), step.request, step.base);
       step.positions = positions;
@@ -200,6 +265,18 @@ export async function recompute() {
   recomputing = null;
   signals.stackChanged.dispatch();
 }
+
+// A spectrum in (its job done, or computed by Compute): the steps that waited for it, or failed
+// for want of it, are made.
+const NO_SPECTRUM = 'it needs the spectrum of this Laplacian: press Compute in the Spectrum panel';
+signals.spectrumShown.add((count) => {
+  if (!count || state.job) return;
+  const stack = state.history.stack;
+  const unspectral = stack.filter((step) => step.error === NO_SPECTRUM);
+  if (!recomputing?.waiting && !unspectral.length) return;
+  for (const step of unspectral) step.error = null;
+  recompute();
+});
 
 // Another mesh: its original is what is shown.
 onReset(() => {
