@@ -3,7 +3,7 @@
 import { api, eigChannel, plot, meshPath, spectrumPath } from './services.js';
 import { showError, clearError, plain } from './log.js';
 import { updateColors } from './colors.js';
-import { usesSpectrum, useOperator } from './steps.js';
+import { usesSpectrum, useOperator, spectrumSettled } from './steps.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, onReset } from './state.js';
@@ -24,6 +24,8 @@ export async function loadStoredSpectrum() {
     }
   } catch (error) {
     showError(error.message);
+  } finally {
+    spectrumSettled();
   }
 }
 
@@ -115,6 +117,7 @@ async function computeSpectrum() {
     if (response.status === 200) {
       setJobProgress(1, 'stored');
       setSpectrum(body);
+      spectrumSettled();
       return;
     }
     state.job = {

@@ -266,17 +266,19 @@ export async function recompute() {
   signals.stackChanged.dispatch();
 }
 
-// A spectrum in (its job done, or computed by Compute): the steps that waited for it, or failed
-// for want of it, are made.
+// The spectrum of the operator is settled (no job computing it; state.spectrum is what the server
+// holds, or null): the steps that waited for it, or failed for want of it, are made (or, without
+// a spectrum, fail in words).
 const NO_SPECTRUM = 'it needs the spectrum of this Laplacian: press Compute in the Spectrum panel';
-signals.spectrumShown.add((count) => {
-  if (!count || state.job) return;
-  const stack = state.history.stack;
-  const unspectral = stack.filter((step) => step.error === NO_SPECTRUM);
+export function spectrumSettled() {
+  if (state.job) return;
+  const unspectral = state.spectrum
+    ? state.history.stack.filter((step) => step.error === NO_SPECTRUM)
+    : [];
   if (!recomputing?.waiting && !unspectral.length) return;
   for (const step of unspectral) step.error = null;
   recompute();
-});
+}
 
 // Another mesh: its original is what is shown.
 onReset(() => {
