@@ -107,12 +107,14 @@ export let recomputing = null;
 
 function writeStatus() {
   const step = state.history.current;
-  // A step not computed (yet) is not what the view shows: said so.
-  const pending = step.positions
-    ? ''
-    : step.error
-      ? ' (failed: the view still shows the shape before)'
-      : ' (being recomputed: the view still shows the shape before)';
+  // A step not computed (yet) is not what the view shows: said so (the original is the mesh's own,
+  // there before its positions are).
+  const pending =
+    step.positions || step.kind === 'original'
+      ? ''
+      : step.error
+        ? ' (failed: the view still shows the shape before)'
+        : ' (being recomputed: the view still shows the shape before)';
   const text = `shown: ${chainText(step)}${pending}`;
   $('filter-info').textContent = step && step.kind !== 'original' ? text : '';
   $('steps-info').textContent = text;
