@@ -173,7 +173,7 @@ onReset(() => {
   clearTimeout(prepareTimer);
   prepareTimer = null;
   prepared = new WeakMap();
-  pickedAt = null;
+  pickedAt = pickedOn = null;
   editRows = { base: null, roi: null, positions: null };
   resetControls($('panel-edit'));
   showMethodFields();
@@ -210,6 +210,7 @@ export function pickVertex(event) {
   const e = state.edit;
   if (e.handle === null && !e.anchors.size) state.editBase = state.history.current;
   pickedAt = state.history.shown;
+  pickedOn = state.history.current;
   if (event.shiftKey) {
     if (e.anchors.has(v)) e.anchors.delete(v);
     else e.anchors.add(v);
@@ -230,6 +231,7 @@ const editBase = () => state.editBase ?? state.history.current;
 // Handles or anchors picked and not yet dragged (no step holds them): the index of the step they
 // were picked on, or null. They show on that step and the later ones.
 let pickedAt = null;
+let pickedOn = null; // and that step
 
 // The handles of step `shown` of the stack (not an edit): those picked on it or below it and not
 // yet dragged, else the last edit step's below it, else none: an edit's markers and ROI tint show
@@ -237,7 +239,7 @@ let pickedAt = null;
 // shows none).
 function handlesBelow(shown) {
   if (pickedAt !== null && pickedAt <= shown) return state.edit;
-  pickedAt = null;
+  pickedAt = pickedOn = null;
   const edit = state.history.stack.slice(1, shown).findLast((step) => step.kind === 'edit');
   return edit ? edit.edit : freshEdit();
 }
@@ -255,7 +257,10 @@ signals.stepShown.add((step) => {
   }
   if (step.kind === 'edit') {
     // Handles picked on it since it was shown stay (the next drag changes the edit with them).
-    if (pickedAt !== shown) state.edit = cloneEdit(step.edit);
+    if (pickedOn !== step) {
+      state.edit = cloneEdit(step.edit);
+      pickedAt = pickedOn = null;
+    }
     state.editBase = step.base;
     $('edit-method').value = step.request.method;
     if (step.request.iterations) $('arap-iterations').value = step.request.iterations;
@@ -422,7 +427,7 @@ export function addEditStep() {
       const step = makeStep({ kind: 'edit', request, edit, positions, resultId });
       const changes = shown.kind === 'edit' && shown.base === base;
       if (!changes && shown !== base) return; // another step shown meanwhile
-      pickedAt = null; // the handles are the step's now
+      pickedAt = pickedOn = null; // the handles are the step's now
       if (changes) changeStep(step);
       else addStep(step);
       writeHash();
@@ -445,6 +450,7 @@ $('clear-edit').addEventListener('click', () => {
   ++prepareSeq;
   // None on this step and the later ones (until some are picked), even below an edit step.
   pickedAt = state.history.shown;
+  pickedOn = state.history.current;
   state.edit = freshEdit();
   state.editBase = state.history.current;
   state.roiIds = [];
@@ -472,8 +478,10 @@ function submitStretch({ change = false } = {}) {
   if (change && !replaces) return; // the fields set for the next Stretch
   const base = replaces ? replaces.base : shown;
   const meshId = state.mesh.id;
-  filterChannel.cancel();
-  editChannel.submit({
+  // On the filters' channel, as the other controls that make a step: an earlier answer's step
+  // shown (which cancels the edit channel's frames) leaves the newest value waiting.
+  editChannel.cancel();
+  filterChannel.submit({
     run: () => stepPositions('/edit', request, base),
     apply: ({ positions, resultId }) => {
       if (state.mesh?.id !== meshId) return;
