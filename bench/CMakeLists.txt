@@ -6,3 +6,5 @@ foreach(source ${LAPMESH_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE lapmesh::core benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE LAPMESH_TEST_DATA_DIR="${LAPMESH_TEST_DATA_DIR}")
 endforeach()
+# bench_cholesky_solve times core's own SparseCholesky (a private header).
+target_include_directories(bench_cholesky_solve PRIVATE ${PROJECT_SOURCE_DIR}/core/src)

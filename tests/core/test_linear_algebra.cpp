@@ -1,6 +1,8 @@
 // The dense and sparse kernels under the eigensolver and the editors: the threaded sparse
 // Cholesky solves and the row-split BLAS products, against plain Eigen arithmetic.
 #include <random>
+#include <string>
+#include <tuple>
 
 #include <gtest/gtest.h>
 
@@ -28,11 +30,18 @@ Eigen::SparseMatrix<double> shifted_laplacian() {
   return A;
 }
 
-class CholeskySolveTest : public ::testing::TestWithParam<CholeskySolves> {};
+// Every layout of the solves with every ordering.
+class CholeskySolveTest
+    : public ::testing::TestWithParam<std::tuple<CholeskySolves, CholeskyOrdering>> {
+ protected:
+  static SparseCholesky factorise(const Eigen::SparseMatrix<double>& A) {
+    return SparseCholesky(A, std::get<0>(GetParam()), std::get<1>(GetParam()));
+  }
+};
 
 TEST_P(CholeskySolveTest, SolvesEveryColumnCountAsSingleColumnSolvesDo) {
   const Eigen::SparseMatrix<double> A = shifted_laplacian();
-  const SparseCholesky cholesky(A, GetParam());
+  const SparseCholesky cholesky(A, std::get<0>(GetParam()), std::get<1>(GetParam()));
   for (const int columns : {1, 2, 3, 5, 8}) {
     const Eigen::MatrixXd rhs =
         random_matrix(A.rows(), columns, 10u + static_cast<unsigned>(columns));
@@ -51,7 +60,7 @@ TEST_P(CholeskySolveTest, SolvesEveryColumnCountAsSingleColumnSolvesDo) {
 
 TEST_P(CholeskySolveTest, SolvesInPlaceThroughABlockOfALargerMatrix) {
   const Eigen::SparseMatrix<double> A = shifted_laplacian();
-  const SparseCholesky cholesky(A, GetParam());
+  const SparseCholesky cholesky(A, std::get<0>(GetParam()), std::get<1>(GetParam()));
   Eigen::MatrixXd storage = random_matrix(A.rows() + 7, 6, 3);
   const Eigen::MatrixXd before = storage;
   auto block = storage.block(0, 1, A.rows(), 4);  // outer stride n + 7
@@ -66,23 +75,47 @@ TEST_P(CholeskySolveTest, SolvesInPlaceThroughABlockOfALargerMatrix) {
 TEST_P(CholeskySolveTest, RefusesAnIndefiniteMatrix) {
   Eigen::SparseMatrix<double> A = shifted_laplacian();
   A.coeffRef(17, 17) = -1.0;
-  EXPECT_THROW(SparseCholesky(A, GetParam()), NotPositiveDefinite);
-  EXPECT_THROW(SparseCholesky(A, GetParam()),
-               SolverError);  // one error kind for every solver failure
+  EXPECT_THROW(factorise(A), NotPositiveDefinite);
+  EXPECT_THROW(factorise(A), SolverError);  // one error kind for every solver failure
 }
 
 TEST_P(CholeskySolveTest, RefusesARightHandSideOfTheWrongSize) {
-  const SparseCholesky cholesky(shifted_laplacian(), GetParam());
+  const SparseCholesky cholesky(shifted_laplacian(), std::get<0>(GetParam()),
+                                std::get<1>(GetParam()));
   EXPECT_THROW(cholesky.solve(Eigen::MatrixXd::Ones(5, 1)), std::invalid_argument);
 }
 
-INSTANTIATE_TEST_SUITE_P(BothLayouts, CholeskySolveTest,
-                         ::testing::Values(CholeskySolves::parallel_columns,
-                                           CholeskySolves::supernodal),
+INSTANTIATE_TEST_SUITE_P(BothLayoutsAndOrderings, CholeskySolveTest,
+                         ::testing::Combine(::testing::Values(CholeskySolves::parallel_columns,
+                                                              CholeskySolves::supernodal),
+                                            ::testing::Values(CholeskyOrdering::minimum_degree,
+                                                              CholeskyOrdering::nested_dissection)),
                          [](const auto& info) {
-                           return info.param == CholeskySolves::supernodal ? "supernodal"
-                                                                           : "parallel_columns";
+                           return std::string(std::get<0>(info.param) == CholeskySolves::supernodal
+                                                  ? "supernodal"
+                                                  : "parallel_columns") +
+                                  (std::get<1>(info.param) == CholeskyOrdering::nested_dissection
+                                       ? "_metis"
+                                       : "_amd");
                          });
+
+// Nested dissection is really used when asked for: on a mesh its factor is smaller than
+// minimum degree's (fewer non-zeros: CHOLMOD's memory for it), and both solve the system to
+// rounding, each the same on every run (METIS is seeded by a constant).
+TEST(CholeskyOrdering, NestedDissectionLeavesASmallerFactorThatSolvesTheSameSystem) {
+  const Eigen::SparseMatrix<double> A = shifted_laplacian();
+  const SparseCholesky amd(A, CholeskySolves::parallel_columns, CholeskyOrdering::minimum_degree);
+  const SparseCholesky metis(A, CholeskySolves::parallel_columns,
+                             CholeskyOrdering::nested_dissection);
+  EXPECT_LT(metis.memory_bytes(), amd.memory_bytes());
+  const Eigen::MatrixXd rhs = random_matrix(A.rows(), 4, 21);
+  const Eigen::MatrixXd x_amd = amd.solve(rhs), x_metis = metis.solve(rhs);
+  EXPECT_LT((A * x_metis - rhs).norm() / rhs.norm(), 1e-12);
+  EXPECT_LT((x_metis - x_amd).norm() / x_amd.norm(), 1e-12);
+  const SparseCholesky again(A, CholeskySolves::parallel_columns,
+                             CholeskyOrdering::nested_dissection);
+  EXPECT_EQ(again.solve(rhs), x_metis);
+}
 
 // The restart's product in place: rows beyond one block of rows (and a short last block), a
 // block with an outer stride, C narrower and wider than X's columns it replaces.

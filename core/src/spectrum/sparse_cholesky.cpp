@@ -47,7 +47,8 @@ struct SparseCholesky::State {
   }
 };
 
-SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, CholeskySolves solves)
+SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, CholeskySolves solves,
+                               CholeskyOrdering ordering)
     : state_(std::make_unique<State>()), size_(matrix.rows()) {
   Eigen::SparseMatrix<double> compressed;
   const Eigen::SparseMatrix<double>* source = &matrix;
@@ -73,7 +74,18 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
 
   cholmod_common& common = state_->common;
   common.supernodal = CHOLMOD_SUPERNODAL;
+  if (ordering == CholeskyOrdering::nested_dissection) {
+    // Only METIS (the default would try AMD and METIS only for far denser factors). METIS is
+    // seeded by a constant, so the ordering, and the factor, are the same on every run.
+    common.nmethods = 1;
+    common.method[0].ordering = CHOLMOD_METIS;
+  }
   state_->factor = cholmod_analyze(&view, &common);
+  if (!state_->factor && common.status == CHOLMOD_NOT_INSTALLED) {  // CHOLMOD built without METIS
+    common.nmethods = 0;
+    common.status = CHOLMOD_OK;
+    state_->factor = cholmod_analyze(&view, &common);
+  }
   if (!state_->factor) throw SolverError("sparse Cholesky: analysis failed (out of memory?)");
   cholmod_factorize(&view, state_->factor, &common);
   if (common.status == CHOLMOD_NOT_POSDEF || state_->factor->minor < state_->factor->n)

@@ -23,11 +23,21 @@ namespace lapmesh {
 //    beats streaming it per thread, as for the bi-Laplacian editing system (docs/performance.md).
 enum class CholeskySolves { parallel_columns, supernodal };
 
+// The fill-reducing ordering of the factor.
+//  - minimum_degree: AMD, CHOLMOD's default: cheap to compute, and on meshes of up to some tens
+//    of thousands of vertices its factor is about as small as any.
+//  - nested_dissection: METIS (graph bisection by separators). On larger 2-manifold meshes it
+//    leaves markedly fewer non-zeros in the factor (so the memory-bound solves read fewer bytes)
+//    and needs far fewer factorisation flops, for an ordering that costs more than AMD's
+//    (serial, about linear in the mesh). CHOLMOD without METIS falls back to AMD.
+enum class CholeskyOrdering { minimum_degree, nested_dissection };
+
 class SparseCholesky {
  public:
   // Factorises `matrix` (its lower triangle is read). Throws NotPositiveDefinite.
   explicit SparseCholesky(const Eigen::SparseMatrix<double>& matrix,
-                          CholeskySolves solves = CholeskySolves::parallel_columns);
+                          CholeskySolves solves = CholeskySolves::parallel_columns,
+                          CholeskyOrdering ordering = CholeskyOrdering::minimum_degree);
   ~SparseCholesky();
   SparseCholesky(const SparseCholesky&) = delete;
   SparseCholesky& operator=(const SparseCholesky&) = delete;

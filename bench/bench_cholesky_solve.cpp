@@ -1,0 +1,67 @@
+// CPU and wall time of the eigensolver's factorisation of L - sigma M (cotan L, Voronoi M, the
+// shift compute_eigenbasis uses) and of its block solves, for one fill-reducing ordering: the
+// measurement behind the ordering's choice (docs/eigenbasis.md). CPU time is user + system of
+// all threads, what stays comparable on a shared machine.
+//
+//   build/bench/bench_cholesky_solve MESH.obj SUBDIVISIONS BLOCK SOLVES [amd|metis]
+// SUBDIVISIONS midpoint subdivisions first; SOLVES solves of BLOCK random columns each.
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include "lapmesh/clean.h"
+#include "lapmesh/io/read_mesh.h"
+#include "lapmesh/operators.h"
+#include "lapmesh/primitives.h"
+#include "lapmesh/tuning.h"
+#include "spectrum/sparse_cholesky.h"
+
+namespace {
+double cpu() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+double wall() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  lapmesh::tune_process();
+  if (argc < 5) {
+    std::fprintf(stderr, "usage: %s MESH.obj SUBDIVISIONS BLOCK SOLVES [amd|metis]\n", argv[0]);
+    return 2;
+  }
+  const bool metis = argc > 5 && std::string(argv[5]) == "metis";
+  lapmesh::Mesh mesh = lapmesh::clean_mesh(lapmesh::read_mesh_file(argv[1]));
+  for (int i = 0; i < std::atoi(argv[2]); ++i) mesh = lapmesh::subdivide_midpoint(mesh);
+  const int block = std::atoi(argv[3]), solves = std::atoi(argv[4]);
+  const auto ops = lapmesh::laplace_operators(lapmesh::LaplacianKind::cotan,
+                                              lapmesh::MassKind::voronoi, mesh.positions,
+                                              mesh.triangles);
+  const double sigma = -2 * M_PI / ops.mass.sum();
+  Eigen::SparseMatrix<double> shifted = ops.laplacian;
+  for (Eigen::Index i = 0; i < shifted.rows(); ++i) shifted.coeffRef(i, i) -= sigma * ops.mass[i];
+  shifted.makeCompressed();
+  double c0 = cpu(), w0 = wall();
+  lapmesh::SparseCholesky chol(shifted, lapmesh::CholeskySolves::parallel_columns, metis ? lapmesh::CholeskyOrdering::nested_dissection : lapmesh::CholeskyOrdering::minimum_degree);
+  double c1 = cpu(), w1 = wall();
+  Eigen::MatrixXd B = Eigen::MatrixXd::Random(shifted.rows(), block);
+  for (int s = 0; s < solves; ++s) {
+    chol.solve_in_place(B);
+    B.colwise().normalize();
+  }
+  double c2 = cpu(), w2 = wall();
+  std::printf(
+      "{\"vertices\": %ld, \"ordering\": \"%s\", \"factor_bytes\": %zu, \"factor_cpu\": %.3f, "
+      "\"factor_wall\": %.3f, \"block\": %d, \"solves\": %d, \"solve_cpu_ms\": %.2f, "
+      "\"solve_wall_ms\": %.2f}\n",
+      static_cast<long>(shifted.rows()), metis ? "metis" : "amd", chol.memory_bytes(), c1 - c0,
+      w1 - w0, block, solves, 1e3 * (c2 - c1) / solves, 1e3 * (w2 - w1) / solves);
+}
