@@ -42,15 +42,16 @@ int main(int argc, char** argv) {
   lapmesh::Mesh mesh = lapmesh::clean_mesh(lapmesh::read_mesh_file(argv[1]));
   for (int i = 0; i < std::atoi(argv[2]); ++i) mesh = lapmesh::subdivide_midpoint(mesh);
   const int block = std::atoi(argv[3]), solves = std::atoi(argv[4]);
-  const auto ops = lapmesh::laplace_operators(lapmesh::LaplacianKind::cotan,
-                                              lapmesh::MassKind::voronoi, mesh.positions,
-                                              mesh.triangles);
+  const auto ops = lapmesh::laplace_operators(
+      lapmesh::LaplacianKind::cotan, lapmesh::MassKind::voronoi, mesh.positions, mesh.triangles);
   const double sigma = -2 * M_PI / ops.mass.sum();
   Eigen::SparseMatrix<double> shifted = ops.laplacian;
   for (Eigen::Index i = 0; i < shifted.rows(); ++i) shifted.coeffRef(i, i) -= sigma * ops.mass[i];
   shifted.makeCompressed();
   double c0 = cpu(), w0 = wall();
-  lapmesh::SparseCholesky chol(shifted, lapmesh::CholeskySolves::parallel_columns, metis ? lapmesh::CholeskyOrdering::nested_dissection : lapmesh::CholeskyOrdering::minimum_degree);
+  lapmesh::SparseCholesky chol(shifted, lapmesh::CholeskySolves::parallel_columns,
+                               metis ? lapmesh::CholeskyOrdering::nested_dissection
+                                     : lapmesh::CholeskyOrdering::minimum_degree);
   double c1 = cpu(), w1 = wall();
   Eigen::MatrixXd B = Eigen::MatrixXd::Random(shifted.rows(), block);
   for (int s = 0; s < solves; ++s) {

@@ -19,11 +19,6 @@ using SparseMatrix = Eigen::SparseMatrix<double>;
 // The rounding floor of a residual, in units of eps ||A||: a margin for the rounding a sparse
 // product accumulates over its terms and for the errors the vectors it is applied to carry.
 constexpr double kRoundingMargin = 1e3;
-// From this many vertices on, L - sigma M is ordered by nested dissection (METIS) instead of
-// minimum degree (AMD): there its factor is a quarter smaller and the block solves take that
-// much less, far more than the ordering costs; on smaller meshes the two factors are within a
-// tenth of each other and METIS' ordering costs more than it saves (docs/eigenbasis.md).
-constexpr Index kNestedDissectionMinSize = 100'000;
 
 }  // namespace
 
@@ -64,10 +59,10 @@ ShiftInvert::ShiftInvert(const SparseMatrix& L, const VectorXd& mass, double sig
   for (Index i = 0; i < L.rows(); ++i) shifted.coeffRef(i, i) -= sigma * mass[i];
   shifted.makeCompressed();
   try {
-    cholesky_ = std::make_unique<SparseCholesky>(shifted, CholeskySolves::parallel_columns,
-                                                 L.rows() >= kNestedDissectionMinSize
-                                                     ? CholeskyOrdering::nested_dissection
-                                                     : CholeskyOrdering::minimum_degree);
+    // Minimum degree (AMD), not nested dissection: on the 139k bunny METIS' factor is a quarter
+    // smaller and the solves that much cheaper, but its serial ordering costs as much as they
+    // save at k <= 200 (docs/eigenbasis.md).
+    cholesky_ = std::make_unique<SparseCholesky>(shifted);
   } catch (const NotPositiveDefinite&) {
     // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.
     ldlt_.compute(shifted);

@@ -24,12 +24,13 @@ namespace lapmesh {
 enum class CholeskySolves { parallel_columns, supernodal };
 
 // The fill-reducing ordering of the factor.
-//  - minimum_degree: AMD, CHOLMOD's default: cheap to compute, and on meshes of up to some tens
-//    of thousands of vertices its factor is about as small as any.
-//  - nested_dissection: METIS (graph bisection by separators). On larger 2-manifold meshes it
-//    leaves markedly fewer non-zeros in the factor (so the memory-bound solves read fewer bytes)
-//    and needs far fewer factorisation flops, for an ordering that costs more than AMD's
-//    (serial, about linear in the mesh). CHOLMOD without METIS falls back to AMD.
+//  - minimum_degree: AMD, CHOLMOD's default, cheap to compute; what the eigensolver and the
+//    editors use.
+//  - nested_dissection: METIS (graph bisection by separators). On large 2-manifold meshes it
+//    leaves fewer non-zeros in the factor (the memory-bound solves read fewer bytes) and needs
+//    fewer factorisation flops, for a serial ordering that costs more than AMD's; at the sizes
+//    measured so far that cost ate the gain (docs/eigenbasis.md). CHOLMOD without METIS, or
+//    when its METIS interface declines (as on a 556k-vertex mesh), orders by AMD instead.
 enum class CholeskyOrdering { minimum_degree, nested_dissection };
 
 class SparseCholesky {
