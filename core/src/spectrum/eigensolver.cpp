@@ -59,6 +59,9 @@ ShiftInvert::ShiftInvert(const SparseMatrix& L, const VectorXd& mass, double sig
   for (Index i = 0; i < L.rows(); ++i) shifted.coeffRef(i, i) -= sigma * mass[i];
   shifted.makeCompressed();
   try {
+    // Minimum degree (AMD), not nested dissection: on the 139k bunny METIS' factor is a quarter
+    // smaller and the solves that much cheaper, but its serial ordering costs as much as they
+    // save at k <= 200 (docs/eigenbasis.md).
     cholesky_ = std::make_unique<SparseCholesky>(shifted);
   } catch (const NotPositiveDefinite&) {
     // A pivot rounded to <= 0 on a nearly singular shift: LDL^T does not need it positive.

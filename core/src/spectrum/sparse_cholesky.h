@@ -23,11 +23,22 @@ namespace lapmesh {
 //    beats streaming it per thread, as for the bi-Laplacian editing system (docs/performance.md).
 enum class CholeskySolves { parallel_columns, supernodal };
 
+// The fill-reducing ordering of the factor.
+//  - minimum_degree: AMD, CHOLMOD's default, cheap to compute; what the eigensolver and the
+//    editors use.
+//  - nested_dissection: METIS (graph bisection by separators). On large 2-manifold meshes it
+//    leaves fewer non-zeros in the factor (the memory-bound solves read fewer bytes) and needs
+//    fewer factorisation flops, for a serial ordering that costs more than AMD's; at the sizes
+//    measured so far that cost ate the gain (docs/eigenbasis.md). CHOLMOD without METIS, or
+//    when its METIS interface declines (as on a 556k-vertex mesh), orders by AMD instead.
+enum class CholeskyOrdering { minimum_degree, nested_dissection };
+
 class SparseCholesky {
  public:
   // Factorises `matrix` (its lower triangle is read). Throws NotPositiveDefinite.
   explicit SparseCholesky(const Eigen::SparseMatrix<double>& matrix,
-                          CholeskySolves solves = CholeskySolves::parallel_columns);
+                          CholeskySolves solves = CholeskySolves::parallel_columns,
+                          CholeskyOrdering ordering = CholeskyOrdering::minimum_degree);
   ~SparseCholesky();
   SparseCholesky(const SparseCholesky&) = delete;
   SparseCholesky& operator=(const SparseCholesky&) = delete;
