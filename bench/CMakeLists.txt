@@ -6,3 +6,5 @@ foreach(source ${LAPMESH_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE lapmesh::core benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE LAPMESH_TEST_DATA_DIR="${LAPMESH_TEST_DATA_DIR}")
 endforeach()
+# bench_read times the file's read as read_mesh_file does it (io/formats_internal.h).
+target_include_directories(bench_read PRIVATE ${CMAKE_SOURCE_DIR}/core/src)

@@ -15,6 +15,7 @@
 #include <fstream>
 #include <string>
 
+#include "io/formats_internal.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/report.h"
@@ -64,8 +65,10 @@ int main(int argc, char** argv) {
   const std::string path = argv[1];
   const int repeats = argc > 2 ? std::max(1, std::atoi(argv[2])) : 5;
   const double load_before = load_average();
-  std::string bytes;
-  const Best file = best_seconds(repeats, [&] { bytes = lapmesh::read_file_bytes(path); });
+  lapmesh::io::FileBuffer file_buffer;  // as read_mesh_file reads it
+  const Best file =
+      best_seconds(repeats, [&] { file_buffer = lapmesh::io::read_file_buffer(path); });
+  const std::string_view bytes = file_buffer.bytes();
   lapmesh::Mesh raw;
   const Best parse = best_seconds(repeats, [&] { raw = lapmesh::read_mesh(bytes, path); });
   lapmesh::Mesh cleaned;

@@ -1,6 +1,8 @@
 #pragma once
 // One reader and writer per format; read_mesh.cpp and write_mesh.cpp dispatch to them.
 #include <cstdint>
+#include <cstdlib>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -10,6 +12,20 @@
 #include "lapmesh/mesh.h"
 
 namespace lapmesh::io {
+
+// A file's bytes as read_mesh_file parses them: a regular file's in uncleared memory on huge
+// pages (platform/memory.h), anything else's (a pipe) as read_file_bytes reads them.
+struct FileBuffer {
+  struct Free {
+    void operator()(char* data) const { std::free(data); }
+  };
+  std::unique_ptr<char, Free> held;
+  std::size_t size = 0;
+  std::string streamed;
+  std::string_view bytes() const { return held ? std::string_view(held.get(), size) : streamed; }
+};
+// Throws InputError as read_file_bytes does.
+FileBuffer read_file_buffer(const std::string& path);
 
 // chunks: how many runs of lines are parsed in parallel (0: one per thread for a large file);
 // the result is the same for any count.

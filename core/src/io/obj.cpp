@@ -44,6 +44,12 @@ class ChunkParser {
   ChunkParser(std::string_view text, bool first) : text_(text), first_(first) {}
 
   Chunk parse() {
+    // Room for as many coordinates and corners as the chunk has bytes, reserved before the
+    // first line: typical lines need about half of it, and reserved pages cost nothing until
+    // written (huge pages, platform/memory.h), where growing from empty would copy each array
+    // through every smaller size, the smallest in small pages, each a first touch.
+    out_.positions.reserve(text_.size() / sizeof(double));
+    out_.triangles.reserve(text_.size() / sizeof(int));
     const char* p = text_.data();
     const char* const end = p + text_.size();
     while (p < end) {

@@ -7,10 +7,12 @@
 #include <cerrno>
 #include <cmath>
 #include <fstream>
+#include <new>
 #include <sstream>
 
 #include "io/formats_internal.h"
 #include "lapmesh/error.h"
+#include "platform/memory.h"
 
 namespace lapmesh {
 namespace {
@@ -74,25 +76,43 @@ Mesh read_mesh(std::string_view bytes, std::string_view file_name) {
   return mesh;
 }
 
-std::string read_file_bytes(const std::string& path) {
-  // A regular file in one read into a string of its size; anything else (a pipe, a device)
-  // through a stream.
+namespace {
+
+// A regular, non-empty file in one read of its size into the memory make(size) returns: true.
+// False, nothing read, for anything else (a pipe, a device, a file that cannot be opened), which
+// the caller reads through a stream.
+template <class Make>
+bool read_regular_file(const std::string& path, Make make) {
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
   struct stat info;
-  if (fd >= 0 && ::fstat(fd, &info) == 0 && S_ISREG(info.st_mode) && info.st_size > 0) {
-    std::string bytes(static_cast<std::size_t>(info.st_size), '\0');
-    std::size_t done = 0;
-    while (done < bytes.size()) {
-      const ssize_t got = ::read(fd, bytes.data() + done, bytes.size() - done);
-      if (got < 0 && errno == EINTR) continue;
-      if (got <= 0) break;
-      done += static_cast<std::size_t>(got);
-    }
+  if (::fstat(fd, &info) != 0 || !S_ISREG(info.st_mode) || info.st_size <= 0) {
     ::close(fd);
-    if (done != bytes.size()) throw InputError("cannot read '" + path + "'");
-    return bytes;
+    return false;
   }
-  if (fd >= 0) ::close(fd);
+  const auto size = static_cast<std::size_t>(info.st_size);
+  char* const data = make(size);
+  std::size_t done = 0;
+  while (done < size) {
+    const ssize_t got = ::read(fd, data + done, size - done);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) break;
+    done += static_cast<std::size_t>(got);
+  }
+  ::close(fd);
+  if (done != size) throw InputError("cannot read '" + path + "'");
+  return true;
+}
+
+}  // namespace
+
+std::string read_file_bytes(const std::string& path) {
+  std::string bytes;
+  if (read_regular_file(path, [&](std::size_t size) {
+        bytes.resize(size);
+        return bytes.data();
+      }))
+    return bytes;
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError("cannot open '" + path + "'");
   std::ostringstream buffer;
@@ -101,13 +121,33 @@ std::string read_file_bytes(const std::string& path) {
   return std::move(buffer).str();
 }
 
+namespace io {
+
+// Not read_file_bytes' string: a string of the file's size is cleared before the read overwrites
+// it, and its small pages are each a first touch (platform/memory.h); these bytes go straight
+// into untouched huge pages.
+FileBuffer read_file_buffer(const std::string& path) {
+  FileBuffer file;
+  if (!read_regular_file(path, [&](std::size_t size) {
+        file.held.reset(static_cast<char*>(huge_page_malloc(size)));
+        if (!file.held) throw std::bad_alloc();
+        file.size = size;
+        return file.held.get();
+      })) {
+    file.streamed = read_file_bytes(path);
+  }
+  return file;
+}
+
+}  // namespace io
+
 // The file is read, not mapped: a mapped file that another process cuts short while it is parsed
 // kills the reader with SIGBUS (a CLI run, a Python notebook), where a read either has the bytes
 // or reports the error.
 Mesh read_mesh_file(const std::string& path) {
-  const std::string bytes = read_file_bytes(path);
+  const io::FileBuffer file = io::read_file_buffer(path);
   try {
-    return read_mesh(bytes, path);
+    return read_mesh(file.bytes(), path);
   } catch (const InputError& e) {
     throw InputError(path + ": " + e.what());
   }

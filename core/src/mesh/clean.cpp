@@ -225,9 +225,12 @@ Eigen::VectorXi weld_targets(const Mesh& mesh, const WeldOptions& weld) {
 Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld) {
   const int n = mesh.vertex_count();
   const Eigen::VectorXi target = weld_targets(mesh, weld);
-  std::vector<int> kept_faces;
+  // Large arrays on huge pages (platform/memory.h): on a mesh of a million faces their small
+  // pages' first touches cost more than the loops over them.
+  ScratchVector<int> kept_faces;
   kept_faces.reserve(mesh.face_count());
-  std::vector<char> used(n, 0);
+  ScratchVector<char> used;
+  used.assign(n, 0);
   for (int f = 0; f < mesh.face_count(); ++f) {
     const int a = target[mesh.triangles(f, 0)], b = target[mesh.triangles(f, 1)],
               c = target[mesh.triangles(f, 2)];
@@ -235,7 +238,8 @@ Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld)
     kept_faces.push_back(f);
     used[a] = used[b] = used[c] = 1;
   }
-  std::vector<int> new_id(n, -1);
+  ScratchVector<int> new_id;
+  new_id.assign(n, -1);
   int next = 0;
   for (int v = 0; v < n; ++v)
     if (used[v]) new_id[v] = next++;
@@ -244,6 +248,8 @@ Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld)
   out.positions.resize(next, 3);
   if (mesh.colors.rows() == n) out.colors.resize(next, 3);
   if (mesh.normals.rows() == n) out.normals.resize(next, 3);
+  for (Eigen::MatrixX3d* m : {&out.positions, &out.colors, &out.normals})
+    advise_huge_pages(m->data(), sizeof(double) * m->size());
   for (int v = 0; v < n; ++v) {
     if (new_id[v] < 0) continue;
     out.positions.row(new_id[v]) = mesh.positions.row(v);
@@ -251,6 +257,7 @@ Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld)
     if (out.normals.rows()) out.normals.row(new_id[v]) = mesh.normals.row(v);
   }
   out.triangles.resize(static_cast<Eigen::Index>(kept_faces.size()), 3);
+  advise_huge_pages(out.triangles.data(), sizeof(int) * out.triangles.size());
   for (size_t i = 0; i < kept_faces.size(); ++i)
     for (int k = 0; k < 3; ++k)
       out.triangles(i, k) = new_id[target[mesh.triangles(kept_faces[i], k)]];

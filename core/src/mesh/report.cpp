@@ -10,6 +10,7 @@
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
 #include "operators/laplacian_assembly.h"
+#include "platform/memory.h"
 
 namespace lapmesh {
 namespace {
@@ -85,7 +86,9 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
   // angle: a face has at most one). Positions are read through a row-major copy, one cache line
   // per corner rather than three, fetched a few faces ahead since faces name vertices all over
   // the mesh.
-  const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor> points = mesh.positions;
+  ScratchVector<double> xyz(static_cast<size_t>(3) * n);
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> points(xyz.data(), n, 3);
+  points = mesh.positions;
   ScratchVector<double> face_area(static_cast<size_t>(m));
   ScratchVector<double> half_cot(static_cast<size_t>(3) * m);  // 3 f + k: the corner k of f
   ScratchVector<std::uint8_t> obtuse(static_cast<size_t>(m));  // that corner, or 3
@@ -117,14 +120,15 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
   // are read in order so that the per-vertex work below reads its lists in order. All that
   // follows is local to one vertex and its corners, so it runs over the vertices in parallel; an
   // edge is seen from both ends and counted at its lower one.
-  std::vector<int> start(static_cast<size_t>(n) + 1, 0);
+  ScratchVector<int> start;
+  start.assign(static_cast<size_t>(n) + 1, 0);
   for (int k = 0; k < 3; ++k)
     for (int f = 0; f < m; ++f) ++start[t(f, k) + 1];
   for (int v = 0; v < n; ++v) start[v + 1] += start[v];
   ScratchVector<int> corners(static_cast<size_t>(3) * m);
   ScratchVector<std::array<int, 2>> others(static_cast<size_t>(3) * m);
   {
-    std::vector<int> cursor(start.begin(), start.end() - 1);
+    ScratchVector<int> cursor(start.begin(), start.end() - 1);
     for (int f = 0; f < m; ++f) {
       const int a = t(f, 0), b = t(f, 1), c = t(f, 2);
       const int ia = cursor[a]++, ib = cursor[b]++, ic = cursor[c]++;
@@ -138,7 +142,8 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
   }
 
   SharedUnionFind vertex_sets(n), boundary_sets(n);
-  std::vector<char> on_boundary(n, 0);
+  ScratchVector<char> on_boundary;
+  on_boundary.assign(n, 0);
   int negative = 0, non_manifold_edges = 0, non_manifold_vertices = 0;
 #pragma omp parallel reduction(+ : negative, non_manifold_edges, non_manifold_vertices)
   {

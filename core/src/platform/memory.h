@@ -24,6 +24,9 @@ inline void advise_huge_pages(Eigen::MatrixXd& matrix) {
 // the blocks are freed and reallocated with the C library's free and realloc.
 void* huge_page_malloc(std::size_t bytes);
 void* huge_page_calloc(std::size_t count, std::size_t size);
+// A block for ScratchAllocator: from 2 MiB up on a huge-page boundary and rounded up to whole huge
+// pages (the last one partly unused), so none of it is left in small pages; freed with free().
+void* whole_huge_pages(std::size_t bytes);
 
 // A std::vector allocator for large scratch arrays that are written before they are read: blocks
 // come from huge_page_malloc, and resize() leaves new elements uninitialised (no zeroing pass;
@@ -35,7 +38,8 @@ struct ScratchAllocator {
   template <class U>
   ScratchAllocator(const ScratchAllocator<U>&) noexcept {}
   T* allocate(std::size_t n) {
-    if (void* block = huge_page_malloc(n * sizeof(T))) return static_cast<T*>(block);
+    if (n > SIZE_MAX / sizeof(T)) throw std::bad_alloc();
+    if (void* block = whole_huge_pages(n * sizeof(T))) return static_cast<T*>(block);
     throw std::bad_alloc();
   }
   void deallocate(T* block, std::size_t) noexcept { std::free(block); }
