@@ -129,7 +129,10 @@ namespace io {
 FileBuffer read_file_buffer(const std::string& path) {
   FileBuffer file;
   if (!read_regular_file(path, [&](std::size_t size) {
-        file.held.reset(static_cast<char*>(huge_page_malloc(size)));
+        // Whole huge pages: the last one's unused rest is held only while the file is parsed.
+        constexpr std::size_t kHugePage = std::size_t{2} << 20;
+        file.held.reset(static_cast<char*>(
+            whole_huge_pages(size + (kHugePage - size % kHugePage) % kHugePage)));
         if (!file.held) throw std::bad_alloc();
         file.size = size;
         return file.held.get();

@@ -262,6 +262,7 @@ Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld)
     for (int k = 0; k < 3; ++k)
       out.triangles(i, k) = new_id[target[mesh.triangles(kept_faces[i], k)]];
   out.input_vertex_ids.resize(n);
+  advise_huge_pages(out.input_vertex_ids.data(), sizeof(int) * n);
   out.layout = mesh.layout;
   int welded = 0;
   for (int v = 0; v < n; ++v) {
