@@ -12,6 +12,7 @@
 #include "io/formats_internal.h"
 #include "io/text_tokens.h"
 #include "lapmesh/error.h"
+#include "platform/memory.h"
 
 namespace lapmesh::io {
 namespace {
@@ -261,8 +262,9 @@ Mesh read_ply(std::string_view bytes) {
   const Header header = parse_header(bytes);
   BodyReader reader(bytes.substr(header.body_offset), header.encoding, header.body_line);
 
-  std::vector<double> positions, colors, normals;
-  std::vector<int> triangles;
+  // On huge pages (platform/memory.h): a binary file's are reserved at their full size at once.
+  ScratchVector<double> positions, colors, normals;
+  ScratchVector<int> triangles;
   std::vector<long long> list;
   bool has_vertices = false, has_colors = false, has_normals = false;
   uint64_t vertex_count = 0;
@@ -413,9 +415,13 @@ Mesh read_ply(std::string_view bytes) {
   Mesh mesh;
   const Eigen::Index n = static_cast<Eigen::Index>(positions.size() / 3);
   using RowMajor3d = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
+  mesh.positions.resize(n, 3);
+  advise_huge_pages(mesh.positions.data(), sizeof(double) * 3 * n);
   mesh.positions = Eigen::Map<RowMajor3d>(positions.data(), n, 3);
   if (has_colors) mesh.colors = Eigen::Map<RowMajor3d>(colors.data(), n, 3);
   if (has_normals) mesh.normals = Eigen::Map<RowMajor3d>(normals.data(), n, 3);
+  mesh.triangles.resize(static_cast<Eigen::Index>(triangles.size() / 3), 3);
+  advise_huge_pages(mesh.triangles.data(), sizeof(int) * triangles.size());
   mesh.triangles = Eigen::Map<Eigen::Matrix<int, Eigen::Dynamic, 3, Eigen::RowMajor>>(
       triangles.data(), static_cast<Eigen::Index>(triangles.size() / 3), 3);
   return mesh;
