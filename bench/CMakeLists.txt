@@ -6,5 +6,7 @@ foreach(source ${LAPMESH_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE lapmesh::core benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE LAPMESH_TEST_DATA_DIR="${LAPMESH_TEST_DATA_DIR}")
 endforeach()
-# bench_cholesky_solve times core's own SparseCholesky (a private header).
+# bench_cholesky_solve times core's own SparseCholesky (a private header); bench_read times the
+# file's read as read_mesh_file does it (io/formats_internal.h).
 target_include_directories(bench_cholesky_solve PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
+target_include_directories(bench_read PRIVATE ${PROJECT_SOURCE_DIR}/core/src)
