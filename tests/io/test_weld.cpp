@@ -172,6 +172,53 @@ TEST(Weld, ExactWeldOfMorePositionsThanASurfaceHas) {
   EXPECT_EQ(out.vertex_count(), 3 * triangles);
 }
 
+// Only the vertices a face uses weld, each to the lowest used vertex at its position; unused
+// vertices stay themselves and take no used one. Against a map of positions, where the first
+// repeated position comes before any unused vertex, after one (whose position a later used
+// vertex shares, or not), or never (unused vertices but every position distinct).
+TEST(Weld, ExactWeldTakesOnlyUsedVerticesWhereverTheFirstRepeatIs) {
+  std::mt19937 random(11);
+  for (int trial = 0; trial < 40; ++trial) {
+    const int n = 200, distinct = trial % 4 == 3 ? n : 60, unused_from = trial % 4 == 0 ? 150 : 0;
+    Mesh mesh;
+    mesh.positions.resize(n, 3);
+    for (int v = 0; v < n; ++v) {
+      const int point = distinct == n ? v : static_cast<int>(random() % distinct);
+      mesh.positions.row(v) << point % 5, (point / 5) % 4, point / 20;
+    }
+    std::vector<char> used(n, 0);
+    std::vector<int> corners;
+    for (int v = 0; v < n; ++v)
+      if (v < unused_from || random() % 3 != 0) {
+        used[v] = 1;
+        corners.push_back(v);
+      }
+    while (corners.size() % 3 != 0) corners.push_back(corners.back());
+    mesh.triangles.resize(static_cast<Eigen::Index>(corners.size() / 3), 3);
+    for (size_t i = 0; i < corners.size(); ++i) mesh.triangles(i / 3, i % 3) = corners[i];
+    std::map<std::tuple<double, double, double>, int> first_used;
+    const Eigen::VectorXi target = weld_targets(mesh, {});
+    int welded = 0;
+    for (int v = 0; v < n; ++v) {
+      const std::tuple key{mesh.positions(v, 0), mesh.positions(v, 1), mesh.positions(v, 2)};
+      const int expected = used[v] ? first_used.emplace(key, v).first->second : v;
+      ASSERT_EQ(target[v], expected) << "trial " << trial << ", vertex " << v;
+      welded += expected != v;
+    }
+    if (distinct < n) {
+      EXPECT_GT(welded, 50) << trial;  // the trial welds something
+    }
+  }
+  // The first repeat is at an unused vertex (3, at 0's position) after used ones only.
+  Mesh mesh;
+  mesh.positions.resize(7, 3);
+  mesh.positions << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 5, 5, 5, 5, 5, 5;
+  mesh.triangles.resize(2, 3);
+  mesh.triangles << 0, 1, 2, 4, 6, 1;  // 3 and 5 unused
+  EXPECT_EQ(weld_targets(mesh, {}),
+            Eigen::VectorXi((Eigen::VectorXi(7) << 0, 1, 2, 3, 0, 5, 6).finished()));
+}
+
 // The grid hash against every pair: groups of near points, chained transitively, each mapped to
 // its lowest id.
 TEST(Weld, ToleranceEqualsTheBruteForceUnionOfNearPairs) {

@@ -32,8 +32,17 @@ uint64_t mix(uint64_t h) {  // the splitmix64 finaliser
 
 std::vector<char> used_vertices(const Mesh& mesh) {
   std::vector<char> used(mesh.vertex_count(), 0);
+  char* mark = used.data();
   const int* corner = mesh.triangles.data();  // one pass over the corners, in memory order
-  for (Eigen::Index i = 0; i < mesh.triangles.size(); ++i) used[corner[i]] = 1;
+  const Eigen::Index corners = mesh.triangles.size();
+  Eigen::Index i = 0;
+  // Four ids loaded before their four stores: a char store may alias the ids, so a plain loop
+  // keeps each load behind the previous store.
+  for (; i + 4 <= corners; i += 4) {
+    const int a = corner[i], b = corner[i + 1], c = corner[i + 2], d = corner[i + 3];
+    mark[a] = mark[b] = mark[c] = mark[d] = 1;
+  }
+  for (; i < corners; ++i) mark[corner[i]] = 1;
   return used;
 }
 
@@ -53,16 +62,21 @@ inline uint64_t position_hash(const double* x, const double* y, const double* z,
 // compared only when those agree (a weld, or one probe in 2^(free bits)); one slot per 4 bytes
 // keeps a small mesh's table in the core's cache. std::unordered_map's node per entry would cost
 // several times the reading of a binary mesh. The table holds distinct positions only: it is
-// sized for a surface's (about half its triangle count, at most its used vertices) and doubles
-// if there are more, so a split mesh (each position repeated ~6 times) gets a table a sixth the
+// sized for a surface's (about half its triangle count, at most its vertices) and doubles if
+// there are more, so a split mesh (each position repeated ~6 times) gets a table a sixth the
 // size of one per vertex; it is allocated once, on huge pages when large.
-void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi& target) {
+// Only vertices a face uses take part, but which those are is looked up (used_vertices, a pass
+// over every corner) only when a first repeated position is met: with no repeated position among
+// all vertices every target is the vertex itself whoever uses it, which is what an indexed mesh
+// (a glTF with shared vertices) comes to. `used` is empty until then, or given by the caller.
+// If the vertices already in the table were all used, the pass goes on as if it had known;
+// otherwise it starts again without the unused ones.
+void weld_exact(const Mesh& mesh, std::vector<char> used, Eigen::VectorXi& target) {
   const Eigen::Index n = mesh.positions.rows();
   const double *x = mesh.positions.col(0).data(), *y = mesh.positions.col(1).data(),
                *z = mesh.positions.col(2).data();
-  const size_t used_count = static_cast<size_t>(std::count(used.begin(), used.end(), char{1}));
   const size_t surface = static_cast<size_t>(mesh.face_count()) / 2 + 16;
-  size_t size = std::bit_ceil(2 * std::min(used_count, surface) + 16), mask = size - 1;
+  size_t size = std::bit_ceil(2 * std::min(static_cast<size_t>(n), surface) + 16), mask = size - 1;
   int size_bits = std::countr_zero(size);
   const int id_bits = std::bit_width(static_cast<uint32_t>(n));  // n <= INT_MAX: at most 31
   const uint32_t tag_mask = ~((uint32_t{1} << id_bits) - 1);
@@ -96,7 +110,10 @@ void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi
   // computed once, when its slot is fetched.
   constexpr Eigen::Index kAhead = 32;
   uint64_t ahead[kAhead];
-  for (Eigen::Index v = 0; v < std::min(n, kAhead); ++v) ahead[v] = position_hash(x, y, z, v);
+  auto start = [&] {
+    for (Eigen::Index v = 0; v < std::min(n, kAhead); ++v) ahead[v] = position_hash(x, y, z, v);
+  };
+  start();
   for (Eigen::Index v = 0; v < n; ++v) {
     const uint64_t h = ahead[v % kAhead];
     if (v + kAhead < n) {
@@ -104,7 +121,7 @@ void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi
       ahead[v % kAhead] = next;
       __builtin_prefetch(&table[slot_of(next)]);
     }
-    if (!used[v]) continue;
+    if (!used.empty() && !used[v]) continue;
     const uint64_t bx = bits(x[v]), by = bits(y[v]), bz = bits(z[v]);
     const uint32_t tag = tag_of(h);
     for (size_t i = slot_of(h);; i = (i + 1) & mask) {
@@ -116,6 +133,17 @@ void weld_exact(const Mesh& mesh, const std::vector<char>& used, Eigen::VectorXi
       }
       const auto u = static_cast<int32_t>((slot & ~tag_mask) - 1);
       if ((slot & tag_mask) == tag && bits(x[u]) == bx && bits(y[u]) == by && bits(z[u]) == bz) {
+        if (used.empty()) {  // the first repeated position
+          used = used_vertices(mesh);
+          if (std::find(used.begin(), used.begin() + v, char{0}) != used.begin() + v) {
+            std::fill(table.begin(), table.end(), 0);
+            filled = 0;
+            start();
+            v = -1;
+            break;
+          }
+          if (!used[v]) break;
+        }
         target[v] = u;
         break;
       }
@@ -214,11 +242,10 @@ Eigen::VectorXi weld_targets(const Mesh& mesh, const WeldOptions& weld) {
   if (weld.mode == WeldOptions::Mode::tolerance && !(weld.tolerance >= 0))
     throw ParameterError("the weld tolerance must be a number >= 0");
   if (weld.mode == WeldOptions::Mode::off || n == 0) return target;
-  const std::vector<char> used = used_vertices(mesh);
   if (weld.mode == WeldOptions::Mode::exact || weld.tolerance == 0)
-    weld_exact(mesh, used, target);
+    weld_exact(mesh, {}, target);
   else
-    weld_near(mesh, used, weld.tolerance, target);
+    weld_near(mesh, used_vertices(mesh), weld.tolerance, target);
   return target;
 }
 
