@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "bench_data.h"
 #include "lapmesh/arap.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/editing.h"
@@ -16,7 +17,7 @@ namespace lapmesh {
 namespace {
 
 Mesh load(const std::string& name) {
-  return clean_mesh(read_mesh_file(std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name));
+  return clean_mesh(read_mesh_file(lapmesh::bench::test_data_dir() + "/meshes/" + name));
 }
 
 // The geodesic disc around vertex 0 holding about `size` vertices (radius by bisection).

@@ -8,6 +8,7 @@
 
 #include <Eigen/QR>
 
+#include "bench_data.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/filters.h"
 #include "lapmesh/io/read_mesh.h"
@@ -91,7 +92,7 @@ const lapmesh::Mesh& mesh_named(const std::string& name) {
   if (it == cache.end())
     it = cache
              .emplace(name, lapmesh::clean_mesh(lapmesh::read_mesh_file(
-                                std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + name + ".obj")))
+                                lapmesh::bench::test_data_dir() + "/meshes/" + name + ".obj")))
              .first;
   return it->second;
 }

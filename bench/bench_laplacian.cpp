@@ -5,6 +5,7 @@
 
 #include <map>
 
+#include "bench_data.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/laplacian.h"
@@ -21,7 +22,7 @@ const lapmesh::Mesh& mesh_named(const std::string& name) {
   if (it == cache.end()) {
     auto read = [](const std::string& file) {
       return lapmesh::clean_mesh(
-          lapmesh::read_mesh_file(std::string(LAPMESH_TEST_DATA_DIR) + "/meshes/" + file + ".obj"));
+          lapmesh::read_mesh_file(lapmesh::bench::test_data_dir() + "/meshes/" + file + ".obj"));
     };
     lapmesh::Mesh mesh;
     if (name == "icosphere8")

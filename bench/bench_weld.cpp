@@ -7,6 +7,7 @@
 #include <map>
 #include <string>
 
+#include "bench_data.h"
 #include "lapmesh/clean.h"
 #include "lapmesh/io/read_mesh.h"
 #include "lapmesh/io/write_mesh.h"
@@ -23,7 +24,7 @@ Mesh source(const std::string& name) {
   const std::string base = split_it ? name.substr(0, name.size() - 6) : name;
   Mesh mesh = base == "icosphere8"
                   ? lapmesh::icosphere(8)
-                  : lapmesh::clean_mesh(lapmesh::read_mesh_file(std::string(LAPMESH_TEST_DATA_DIR) +
+                  : lapmesh::clean_mesh(lapmesh::read_mesh_file(lapmesh::bench::test_data_dir() +
                                                                 "/meshes/" + base + ".obj"));
   return split_it ? split_corners(mesh) : mesh;
 }

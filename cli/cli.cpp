@@ -100,4 +100,18 @@ void print_progress(const char* what, double fraction) {
   std::fprintf(stderr, "%s: %3.0f%%\n", what, 100.0 * fraction);
 }
 
+std::filesystem::path binary_dir() {
+  std::error_code error;
+  const std::filesystem::path binary = std::filesystem::read_symlink("/proc/self/exe", error);
+  return error ? std::filesystem::current_path() : binary.parent_path();
+}
+
+std::optional<std::filesystem::path> checkout_root(std::string_view marker) {
+  std::error_code error;
+  for (std::filesystem::path dir = binary_dir();; dir = dir.parent_path()) {
+    if (std::filesystem::exists(dir / marker, error)) return dir;
+    if (dir == dir.parent_path()) return std::nullopt;
+  }
+}
+
 }  // namespace lapmesh::cli

@@ -1,5 +1,6 @@
 #pragma once
 // Command-line plumbing shared by the lapmesh subcommands.
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -48,5 +49,14 @@ WeldOptions weld_option(Args& args);
 
 // Progress lines on stderr ("spectrum: 40%"), for long commands.
 void print_progress(const char* what, double fraction);
+
+// The nearest directory above the running binary (its own directory first) that holds `marker`,
+// such as "web/index.html": the checkout whose build directory the binary is in (build/cli,
+// build-asan/bench). Looked up at run time rather than compiled in, so no object names a
+// checkout's path and ccache shares them across worktrees and clones. nullopt when none does.
+std::optional<std::filesystem::path> checkout_root(std::string_view marker);
+
+// The running binary's directory, for messages.
+std::filesystem::path binary_dir();
 
 }  // namespace lapmesh::cli

@@ -44,6 +44,20 @@ std::string string_setting(cli::Args& args, std::string_view option, std::string
   return value ? value->value : fallback;
 }
 
+// A folder of the checkout (web/, data/, node_modules/) unless the option or its variable names
+// one: the checkout is the one around the binary (cli::checkout_root), found when first needed.
+std::string checkout_setting(cli::Args& args, std::string_view option, const char* folder) {
+  if (auto value = setting(args, option)) return value->value;
+  static const std::optional<std::filesystem::path> root = cli::checkout_root("web/index.html");
+  if (!root)
+    throw ParameterError(std::string(option) + " (or " + environment_name(option) +
+                         ") is needed: the binary is not in a lapmesh checkout's build directory "
+                         "(no directory above " +
+                         cli::binary_dir().string() + " holds web/index.html) to take " + folder +
+                         "/ from");
+  return (*root / folder).string();
+}
+
 int int_setting(cli::Args& args, std::string_view option, int fallback, int low) {
   const auto value = setting(args, option);
   if (!value) return fallback;
@@ -120,9 +134,9 @@ int serve(cli::Args& args) {
   options.max_request_seconds = int_setting(args, "--max-request-seconds", 30, 1);
   serve.shutdown_seconds = int_setting(args, "--shutdown-seconds", serve.shutdown_seconds, 1);
   serve.token = token_setting(args);
-  serve.web_dir = string_setting(args, "--web-dir", LAPMESH_SOURCE_ROOT "/web");
-  serve.samples_dir = string_setting(args, "--samples-dir", LAPMESH_SOURCE_ROOT "/data");
-  serve.vendor_dir = string_setting(args, "--vendor-dir", LAPMESH_SOURCE_ROOT "/node_modules");
+  serve.web_dir = checkout_setting(args, "--web-dir", "web");
+  serve.samples_dir = checkout_setting(args, "--samples-dir", "data");
+  serve.vendor_dir = checkout_setting(args, "--vendor-dir", "node_modules");
   if (const auto preload = setting(args, "--preload")) serve.preload = preload->value;
   args.positionals({});
   return server::run(serve);

@@ -13,8 +13,6 @@ FROM ${BASE} AS build
 RUN apt-get update -qq \
     && apt-get install -y -qq --no-install-recommends ca-certificates ccache \
     && rm -rf /var/lib/apt/lists/*
-# The source root is the path the binary's defaults point at (--web-dir, the npm files): the
-# runtime stage puts the page at the same place.
 WORKDIR /opt/lapmesh
 ENV LAPMESH_TESTS=0
 # Each step copies only what it needs, so a source edit reuses the package and npm layers.
@@ -61,8 +59,12 @@ COPY --from=build /opt/lapmesh/data /opt/lapmesh/data
 COPY docker/healthcheck.sh /usr/local/bin/lapmesh-healthcheck
 COPY scripts/batch_item.sh /usr/local/bin/lapmesh-batch-item
 
-# Inside the container the server listens on every interface, for -p to reach it.
-ENV LAPMESH_HOST=0.0.0.0 LAPMESH_PORT=8080 LAPMESH_DATA_DIR=/data
+# Inside the container the server listens on every interface, for -p to reach it. The page, its
+# npm packages and the samples are under /opt/lapmesh, not around the binary (whose defaults are
+# the folders of the checkout it was built in).
+ENV LAPMESH_HOST=0.0.0.0 LAPMESH_PORT=8080 LAPMESH_DATA_DIR=/data \
+    LAPMESH_WEB_DIR=/opt/lapmesh/web LAPMESH_SAMPLES_DIR=/opt/lapmesh/data \
+    LAPMESH_VENDOR_DIR=/opt/lapmesh/node_modules
 USER lapmesh
 WORKDIR /data
 VOLUME /data
