@@ -3,8 +3,8 @@ file(GLOB LAPMESH_BENCH_SOURCES CONFIGURE_DEPENDS bench_*.cpp)
 foreach(source ${LAPMESH_BENCH_SOURCES})
   get_filename_component(name ${source} NAME_WE)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE lapmesh::core benchmark::benchmark)
-  target_compile_definitions(${name} PRIVATE LAPMESH_TEST_DATA_DIR="${LAPMESH_TEST_DATA_DIR}")
+  # lapmesh_cli for cli::checkout_root (bench_data.h: the test meshes are found at run time)
+  target_link_libraries(${name} PRIVATE lapmesh::core lapmesh_cli benchmark::benchmark)
 endforeach()
 # bench_cholesky_solve times core's own SparseCholesky (a private header); bench_read times the
 # file's read as read_mesh_file does it (io/formats_internal.h).
