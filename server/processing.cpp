@@ -137,17 +137,19 @@ std::shared_ptr<const Eigen::MatrixX3d> held_result(Service& service, const std:
   return held;
 }
 
-std::string keep_result(Service& service, const std::string& id, Eigen::MatrixX3d& positions) {
+KeptResult keep_result(Service& service, const std::string& id, Eigen::MatrixX3d positions) {
   positions = positions.cast<float>().cast<double>();
-  const std::string result =
-      content_id(std::string_view(reinterpret_cast<const char*>(positions.data()),
-                                  sizeof(double) * static_cast<std::size_t>(positions.size())));
-  const std::string key = keys::result(id, result);
-  if (!service.cache().get<Eigen::MatrixX3d>(key))
-    service.cache().put<Eigen::MatrixX3d>(
-        key, std::make_shared<const Eigen::MatrixX3d>(positions),
-        sizeof(double) * static_cast<std::size_t>(positions.size()) + key.size());
-  return result;
+  const std::size_t bytes = sizeof(double) * static_cast<std::size_t>(positions.size());
+  KeptResult kept{
+      content_id(std::string_view(reinterpret_cast<const char*>(positions.data()), bytes)),
+      nullptr};
+  const std::string key = keys::result(id, kept.id);
+  kept.positions = service.cache().get<Eigen::MatrixX3d>(key);
+  if (!kept.positions) {
+    kept.positions = std::make_shared<const Eigen::MatrixX3d>(std::move(positions));
+    service.cache().put<Eigen::MatrixX3d>(key, kept.positions, bytes + key.size());
+  }
+  return kept;
 }
 
 FilterRequest parse_filter_request(const nlohmann::json& body, const requests::Limits& limits,

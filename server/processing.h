@@ -44,8 +44,13 @@ std::shared_ptr<const Eigen::MatrixX3d> held_result(Service& service, const std:
 // Holds `positions` (an answer of mesh `id`, rounded here to float32 as the octet-stream and GLB
 // answers carry them, so that naming it as a base and sending those positions start alike) in the
 // service's cache, charged its bytes and evicted like any cached value; answers its id
-// (content_id of the rounded doubles: the same as an edit session's digest of those positions).
-std::string keep_result(Service& service, const std::string& id, Eigen::MatrixX3d& positions);
+// (content_id of the rounded doubles: the same as an edit session's digest of those positions) and
+// the rounded positions as held (moved there, not copied: the answer is sent from them).
+struct KeptResult {
+  std::string id;
+  std::shared_ptr<const Eigen::MatrixX3d> positions;
+};
+KeptResult keep_result(Service& service, const std::string& id, Eigen::MatrixX3d positions);
 
 // A filter request of the HTTP API: the request layer's filter and the shape it starts from.
 struct FilterRequest {

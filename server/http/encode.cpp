@@ -21,19 +21,24 @@ void send_json(Response& res, int status, const json& body) {
   res.status = status;
   // Strings are meant to be UTF-8 already (send_error escapes messages); replacing whatever is
   // not keeps a stray byte from turning an answer into an exception.
-  res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+  set_body(res, body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+}
+
+void set_body(Response& res, std::string&& body, const char* type) {
+  res.set_content("", 0, type);
+  res.body = std::move(body);
 }
 
 bool accepts(const Request& req, const char* type) {
   return req.get_header_value("Accept").find(type) != std::string::npos;
 }
 
-void send_float32(Response& res, const Eigen::MatrixXd& values) {
+void send_float32(Response& res, const Eigen::Ref<const Eigen::MatrixXd>& values) {
   std::string bytes(sizeof(float) * values.size(), '\0');
   float* out = reinterpret_cast<float*>(bytes.data());
   for (Eigen::Index i = 0; i < values.rows(); ++i)
     for (Eigen::Index j = 0; j < values.cols(); ++j) *out++ = static_cast<float>(values(i, j));
-  res.set_content(bytes, "application/octet-stream");
+  set_body(res, std::move(bytes), "application/octet-stream");
 }
 
 void send_uint32(Response& res, const std::vector<int>& ids) {
@@ -42,7 +47,7 @@ void send_uint32(Response& res, const std::vector<int>& ids) {
     const auto v = static_cast<std::uint32_t>(ids[i]);
     std::memcpy(bytes.data() + sizeof v * i, &v, sizeof v);
   }
-  res.set_content(bytes, "application/octet-stream");
+  set_body(res, std::move(bytes), "application/octet-stream");
 }
 
 void send_glb(const Request& req, Response& res, Mesh mesh) {
@@ -50,7 +55,7 @@ void send_glb(const Request& req, Response& res, Mesh mesh) {
   WriteOptions options;
   options.draco = query_flag(req, "draco");
   options.position_bits = query_int(req, "qp", options.position_bits, 8, 30);
-  res.set_content(write_mesh(mesh, MeshFormat::glb, options), "model/gltf-binary");
+  set_body(res, write_mesh(mesh, MeshFormat::glb, options), "model/gltf-binary");
 }
 
 // In-range parameters can still overflow (a stretch rate of 1e300, a handle at 1e308), and a

@@ -19,11 +19,15 @@ using Response = httplib::Response;
 
 void send_json(Response& res, int status, const nlohmann::json& body);
 
+// The answer's body (moved, where httplib's set_content would copy megabytes) and its type.
+void set_body(Response& res, std::string&& body, const char* type);
+
 // Whether the request's Accept names `type`.
 bool accepts(const Request& req, const char* type);
 
-// Row-major float32 (application/octet-stream).
-void send_float32(Response& res, const Eigen::MatrixXd& values);
+// Row-major float32 (application/octet-stream). A Ref, so that n x 3 positions are read where they
+// are rather than copied into a MatrixXd first.
+void send_float32(Response& res, const Eigen::Ref<const Eigen::MatrixXd>& values);
 // uint32 ids (application/octet-stream).
 void send_uint32(Response& res, const std::vector<int>& ids);
 

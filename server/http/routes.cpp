@@ -173,11 +173,14 @@ void list_meshes(Service& service, const Request& req, Response& res) {
 }
 
 // "keep": the answer's positions held (rounded to float32, keep_result) and named by X-Result-Id
-// for a later request's "base"; an answer out of range is refused before it is held.
-void keep_answer(Service& service, const std::string& id, Eigen::MatrixX3d& positions,
-                 Response& res) {
+// for a later request's "base"; an answer out of range is refused before it is held. Answers the
+// held positions, which the answer is sent from.
+std::shared_ptr<const Eigen::MatrixX3d> keep_answer(Service& service, const std::string& id,
+                                                    Eigen::MatrixX3d positions, Response& res) {
   check_answer_range(positions);
-  res.set_header("X-Result-Id", keep_result(service, id, positions));
+  KeptResult kept = keep_result(service, id, std::move(positions));
+  res.set_header("X-Result-Id", kept.id);
+  return std::move(kept.positions);
 }
 
 void edit(Service& service, const Request& req, Response& res) {
@@ -192,14 +195,16 @@ void edit(Service& service, const Request& req, Response& res) {
                    "\"answer\": \"roi\" gives positions only: send Accept: application/json or "
                    "application/octet-stream (a GLB holds the whole mesh)");
   EditResult edit = edit_positions(service, id, spec);
-  if (spec.start.keep) keep_answer(service, id, edit.positions, res);
+  const auto kept =
+      spec.start.keep ? keep_answer(service, id, std::move(edit.positions), res) : nullptr;
+  const Eigen::MatrixX3d& positions = kept ? *kept : edit.positions;
   res.set_header("X-Factorization", edit.reused_factorization ? "reused" : "computed");
   res.set_header("X-ROI-Count", std::to_string(edit.roi.size()));
-  if (!spec.roi_answer) return send_positions(req, res, *service.mesh(id), edit.positions);
+  if (!spec.roi_answer) return send_positions(req, res, *service.mesh(id), positions);
   // Only the ROI's rows, in ascending id order: what a drag needs to update its copy.
   Eigen::MatrixX3d rows(static_cast<Eigen::Index>(edit.roi.size()), 3);
   for (std::size_t i = 0; i < edit.roi.size(); ++i)
-    rows.row(static_cast<Eigen::Index>(i)) = edit.positions.row(edit.roi[i]);
+    rows.row(static_cast<Eigen::Index>(i)) = positions.row(edit.roi[i]);
   check_answer_range(rows);
   if (accepts(req, "application/json"))
     send_json(res, 200, {{"vertices", edit.roi}, {"positions", json_rows(rows)}});
@@ -311,8 +316,8 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
     const StartBody body = start_body(req);
     const FilterRequest filter = parse_filter_request(body.object, limits, body.positions);
     Eigen::MatrixX3d positions = filter_positions(s, id, filter);
-    if (filter.start.keep) keep_answer(s, id, positions, res);
-    send_positions(req, res, *s.mesh(id), positions);
+    if (!filter.start.keep) return send_positions(req, res, *s.mesh(id), positions);
+    send_positions(req, res, *s.mesh(id), *keep_answer(s, id, std::move(positions), res));
   });
   r.post("/api/meshes/{id}/edit", [&s](const Request& req, Response& res) { edit(s, req, res); });
   r.post("/api/meshes/{id}/roi", [&s](const Request& req, Response& res) {

@@ -63,6 +63,24 @@ TEST(SpectralFilters, BlockedProductsMatchPlainProducts) {
   EXPECT_LT(max_abs(transfer_filter(basis, x, c, gains) - expected), 1e-9);
 }
 
+// The low-pass's own product kernel sums every entry as Eigen's GEMM does, so its answers (and
+// the float32 the server sends) are the same bits as those of the plain product.
+TEST(SpectralFilters, LowpassIsBitIdenticalToEigensProduct) {
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  const int n = 20000, k = 50;  // three row blocks, the last a partial one
+  Eigenbasis basis;
+  basis.eigenvalues = Eigen::VectorXd::LinSpaced(k, 0.0, 6.0);
+  basis.vectors = Eigen::MatrixXd::NullaryExpr(n, k, [&] { return 1e-2 * uniform(random); });
+  basis.mass = Eigen::VectorXd::Ones(n);
+  const Eigen::MatrixX3d c =
+      Eigen::MatrixX3d::NullaryExpr(k, 3, [&] { return 1e2 * uniform(random); });
+  for (int keep : {1, 2, 9, 31, 50}) {
+    const Eigen::MatrixX3d plain = basis.vectors.leftCols(keep) * c.topRows(keep);
+    EXPECT_EQ(max_abs(lowpass_filter(basis, c, keep) - plain), 0.0) << "keep " << keep;
+  }
+}
+
 TEST(SpectralFilters, BandrejectThenAddingTheComponentBackIsTheOriginal) {
   const Mesh mesh = bumpy_sphere();
   const Eigenbasis basis = dense_eigenbasis(mesh, LaplacianKind::cotan, 30);

@@ -28,6 +28,32 @@ void for_each_row_block(Eigen::Index rows, BlockWork work) {
   }
 }
 
+// Rows [first, first + rows) of `out` = those rows of Phi's first `keep` columns times the first
+// `keep` rows of `weights`. Eigen's GEMM packs that block of Phi into a buffer first, a second
+// pass over the largest data of the product; here each column of Phi is read once and adds its
+// share to all three coordinates while the block's output stays in cache. Each entry is summed
+// over the columns in order from zero, as Eigen's GEMM kernel sums it (without FMA, as this build
+// is), so the answers keep their bits (tests/core/test_filters.cpp compares the two; only a block
+// of one row, n = 1 mod 8192, which Eigen multiplies as a vector, may differ in a last bit).
+void basis_product(const Eigen::MatrixXd& vectors, Eigen::Index first, Eigen::Index rows,
+                   Eigen::Index keep, const Eigen::MatrixX3d& weights, Eigen::MatrixX3d& out) {
+  double* __restrict x = out.col(0).data() + first;
+  double* __restrict y = out.col(1).data() + first;
+  double* __restrict z = out.col(2).data() + first;
+  std::fill(x, x + rows, 0.0);
+  std::fill(y, y + rows, 0.0);
+  std::fill(z, z + rows, 0.0);
+  for (Eigen::Index j = 0; j < keep; ++j) {
+    const double* __restrict phi = vectors.col(j).data() + first;
+    const double wx = weights(j, 0), wy = weights(j, 1), wz = weights(j, 2);
+    for (Eigen::Index r = 0; r < rows; ++r) {
+      x[r] += phi[r] * wx;
+      y[r] += phi[r] * wy;
+      z[r] += phi[r] * wz;
+    }
+  }
+}
+
 void check_basis(const Eigenbasis& basis) {
   if (basis.size() < 1 || basis.vectors.cols() != basis.size() ||
       basis.mass.size() != basis.vectors.rows())
@@ -86,8 +112,7 @@ Eigen::MatrixX3d lowpass_filter(const Eigenbasis& basis, const Eigen::MatrixX3d&
         std::to_string(basis.size()) + ", got " + std::to_string(keep));
   Eigen::MatrixX3d filtered(basis.vertex_count(), 3);
   for_each_row_block(filtered.rows(), [&](Eigen::Index, Eigen::Index first, Eigen::Index rows) {
-    filtered.middleRows(first, rows).noalias() =
-        basis.vectors.block(first, 0, rows, keep) * coefficients.topRows(keep);
+    basis_product(basis.vectors, first, rows, keep, coefficients, filtered);
   });
   return filtered;
 }
