@@ -52,7 +52,8 @@ export class Api {
       ++this.requests;
       let response;
       try {
-        response = await fetch(path, { method, headers, body: payload });
+        const init = { method, headers, body: payload };
+        response = await (as === 'arraybuffer' ? fetchWhole(path, init) : fetch(path, init));
       } catch (error) {
         this.log({
           method,
@@ -179,6 +180,29 @@ export class Api {
       throw new ApiError(401, 'unauthorized', 'no valid token');
     })();
   }
+}
+
+// fetch() for an answer read whole as an ArrayBuffer (a GLB, float32 positions, an eigenvector):
+// XMLHttpRequest, whose arraybuffer answers Chromium hands over several times faster than fetch's
+// arrayBuffer() (docs/web.md has the figures: most of a large answer's time was there). Answers
+// what request() reads of a Response: status, ok, headers.get, arrayBuffer() and text().
+function fetchWhole(path, { method, headers, body }) {
+  return new Promise((resolve, reject) => {
+    const xhr = new XMLHttpRequest();
+    xhr.open(method, path);
+    for (const [name, value] of Object.entries(headers)) xhr.setRequestHeader(name, value);
+    xhr.responseType = 'arraybuffer';
+    xhr.onerror = () => reject(new TypeError('the connection failed'));
+    xhr.onload = () =>
+      resolve({
+        status: xhr.status,
+        ok: xhr.status >= 200 && xhr.status < 300,
+        headers: { get: (name) => xhr.getResponseHeader(name) },
+        arrayBuffer: async () => xhr.response,
+        text: async () => new TextDecoder().decode(xhr.response),
+      });
+    xhr.send(body ?? null);
+  });
 }
 
 function serverTiming(response) {
