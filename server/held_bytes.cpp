@@ -26,4 +26,19 @@ std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
          sizeof(int) * (matrix.outerSize() + 1);
 }
 
+std::size_t string_heap_bytes(const std::string& text) {
+  return text.capacity() > std::string().capacity() ? allocation_bytes(text.capacity() + 1) : 0;
+}
+
+std::string capped_utf8(std::string text, std::size_t limit) {
+  if (text.size() <= limit) return text;
+  const std::string ellipsis = "\u2026";
+  std::size_t end = limit - ellipsis.size();
+  while (end > 0 && (static_cast<unsigned char>(text[end]) & 0xc0) == 0x80) --end;
+  text.resize(end);
+  text += ellipsis;
+  text.shrink_to_fit();
+  return text;
+}
+
 }  // namespace lapmesh::server

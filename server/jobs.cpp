@@ -5,12 +5,10 @@
 
 #include "lapmesh/error.h"
 #include "server/api_error.h"
+#include "server/held_bytes.h"
 
 namespace lapmesh::server {
 namespace {
-
-// Finished jobs stay visible to pollers, up to this many.
-constexpr std::size_t kFinishedJobsKept = 1000;
 
 bool is_live(JobState state) { return state == JobState::queued || state == JobState::running; }
 
@@ -109,8 +107,7 @@ bool JobQueue::cancel(const std::string& id) {
     job.state = JobState::cancelled;
     job.message = "cancelled before it started";
     std::erase(queue_, it->second);
-    finished_order_.push_back(job.id);
-    forget_old_jobs();  // no worker ends this one: the bound holds here too
+    finish(it->second);  // no worker ends this one: the bounds hold here too
   }
   return true;
 }
@@ -135,9 +132,36 @@ std::map<JobState, int> JobQueue::counts() const {
   return counts;
 }
 
-void JobQueue::forget_old_jobs() {
-  while (finished_order_.size() > kFinishedJobsKept) {
-    jobs_.erase(finished_order_.front());
+std::size_t JobQueue::record_bytes(const Job& job) {
+  // The record with the shared_ptr's control block (make_shared), its entry in jobs_ (a tree
+  // node keyed by the id) and its id in finished_order_.
+  constexpr std::size_t kBlocks =
+      allocation_bytes(2 * sizeof(long) + sizeof(Job)) +
+      allocation_bytes(4 * sizeof(void*) + sizeof(std::string) + sizeof(std::shared_ptr<Job>)) +
+      sizeof(std::string);
+  return kBlocks + 3 * string_heap_bytes(job.id) + string_heap_bytes(job.key) +
+         string_heap_bytes(job.result_url) + string_heap_bytes(job.message) +
+         string_heap_bytes(job.control.note_);
+}
+
+std::size_t JobQueue::table_bytes() const {
+  std::lock_guard lock(mutex_);
+  std::size_t bytes = 0;
+  for (const auto& [id, job] : jobs_) bytes += record_bytes(*job);
+  return bytes;
+}
+
+void JobQueue::finish(const std::shared_ptr<Job>& job) {
+  job->message = capped_utf8(std::move(job->message), kMessageBytes);
+  job->control.note_.clear();
+  job->control.note_.shrink_to_fit();
+  finished_order_.push_back(job->id);
+  finished_bytes_ += record_bytes(*job);
+  while (finished_order_.size() > kFinishedKept ||
+         (finished_bytes_ > kFinishedBytes && finished_order_.size() > 1)) {
+    const auto oldest = jobs_.find(finished_order_.front());
+    finished_bytes_ -= record_bytes(*oldest->second);
+    jobs_.erase(oldest);
     finished_order_.pop_front();
   }
 }
@@ -173,8 +197,7 @@ void JobQueue::run_worker() {
     job->state = outcome;
     job->message = message;
     job->work = nullptr;  // release what the work captured
-    finished_order_.push_back(job->id);
-    forget_old_jobs();
+    finish(job);
   }
 }
 

@@ -69,6 +69,16 @@ class JobQueue {
   // Cancels every live job whose key starts with the prefix (a deleted mesh's jobs).
   void cancel_prefix(const std::string& key_prefix);
   std::map<JobState, int> counts() const;
+  // The bytes the table holds: every job's record (queued, running and finished), its strings
+  // included; the work a live job captured is its own (its reservation, service.cpp).
+  std::size_t table_bytes() const;
+
+  // Finished jobs kept for pollers: at most this many, and at most this many bytes of records;
+  // the oldest is forgotten first when either is reached.
+  static constexpr std::size_t kFinishedKept = 1000;
+  static constexpr std::size_t kFinishedBytes = 1 << 20;
+  // A job's message (an exception's text, a note) is cut to this many bytes when it is set.
+  static constexpr std::size_t kMessageBytes = 1024;
 
  private:
   struct Job {
@@ -78,8 +88,10 @@ class JobQueue {
     JobControl control;
   };
   JobSnapshot snapshot(const Job& job) const;
+  static std::size_t record_bytes(const Job& job);
   void run_worker();
-  void forget_old_jobs();
+  // Moves the job to the finished records (mutex_ held) and forgets the oldest beyond the bounds.
+  void finish(const std::shared_ptr<Job>& job);
 
   mutable std::mutex mutex_;
   std::condition_variable wake_;
@@ -88,6 +100,7 @@ class JobQueue {
   std::deque<std::shared_ptr<Job>> queue_;
   std::map<std::string, std::shared_ptr<Job>> jobs_;  // by id, finished ones kept for a while
   std::deque<std::string> finished_order_;
+  std::size_t finished_bytes_ = 0;  // record_bytes of the jobs in finished_order_
   std::vector<std::thread> workers_;
 };
 

@@ -175,5 +175,33 @@ TEST(JobQueue, KeepsAtMostAThousandFinishedJobsWhileOneRunsOldestFirst) {
   jobs.cancel(running.id);
 }
 
+TEST(JobQueue, FinishedJobsAreBoundedInBytesTooTheirMessagesCut) {
+  // A failure's message is whatever its exception said: 64 KiB each would have held 64 MB in
+  // the thousand records kept.
+  JobQueue jobs(1, 4);
+  const std::string huge(64 * 1024, 'x');
+  std::vector<std::string> ids;
+  for (int i = 0; i < 1000; ++i) {
+    ids.push_back(jobs.submit("fails/" + std::to_string(i), "/r",
+                              [&huge](JobControl&) { throw std::runtime_error("é" + huge); })
+                      .id);
+    wait_for_state(jobs, ids.back(), JobState::failed);
+    ASSERT_LE(jobs.table_bytes(), JobQueue::kFinishedBytes) << "after " << i + 1 << " jobs";
+  }
+  const JobSnapshot last = *jobs.find(ids.back());
+  EXPECT_LE(last.message.size(), JobQueue::kMessageBytes);
+  EXPECT_EQ(last.message.rfind("éxxx", 0), 0u);  // cut at its end, a character kept whole
+  EXPECT_EQ(last.message.substr(last.message.size() - 3), "\u2026");
+  // The byte bound, reached before the count, forgot the oldest first.
+  EXPECT_FALSE(jobs.find(ids.front()));
+  EXPECT_TRUE(jobs.find(ids.back()));
+  const int kept = jobs.counts().at(JobState::failed);
+  EXPECT_LT(kept, 1000);
+  EXPECT_GT(kept, 500);  // each record holds about its message: the bound is not far below
+  EXPECT_TRUE(jobs.find(ids[ids.size() - static_cast<std::size_t>(kept)]));
+  EXPECT_FALSE(jobs.find(ids[ids.size() - static_cast<std::size_t>(kept) - 1]));
+  EXPECT_GT(jobs.table_bytes(), static_cast<std::size_t>(kept) * JobQueue::kMessageBytes);
+}
+
 }  // namespace
 }  // namespace lapmesh::server
