@@ -115,6 +115,7 @@ int serve(cli::Args& args) {
   options.max_vertices = int_setting(args, "--max-vertices", options.max_vertices, 1);
   options.max_k = int_setting(args, "--max-k", options.max_k, 1);
   options.job_memory_bytes = megabytes(args, "--job-memory-mb", options.job_memory_bytes);
+  options.max_index_bytes = megabytes(args, "--max-index-mb", options.max_index_bytes);
   options.max_queued_jobs =
       int_setting(args, "--max-queued-jobs", static_cast<int>(options.max_queued_jobs), 1);
   options.max_request_seconds = int_setting(args, "--max-request-seconds", 30, 1);

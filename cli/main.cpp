@@ -43,7 +43,8 @@ constexpr Command kCommands[] = {
     {"serve",
      "serve [--host 127.0.0.1] [--port 8080 (0: any)] [--data-dir ./var] [--cache-mb 1024] "
      "[--workers 1] [--token T | --token-file FILE] [--max-upload-mb 256] [--max-vertices 2000000] "
-     "[--max-k 500] [--job-memory-mb 8192] [--max-queued-jobs 16] [--web-dir DIR] [--samples-dir "
+     "[--max-k 500] [--job-memory-mb 8192] [--max-index-mb 128] [--max-queued-jobs 16] [--web-dir "
+     "DIR] [--samples-dir "
      "DIR] [--vendor-dir DIR] "
      "[--preload MESH] [--max-request-seconds 30] [--shutdown-seconds 8]\n"
      "     every option also from the environment: --cache-mb from LAPMESH_CACHE_MB, ...",

@@ -16,7 +16,7 @@ info:
     request body arriving too slowly (under 16 KiB/s after 5 s), 409 state conflict, 413 too
     large (also a body sent to a route that reads none, refused unread), 422 invalid parameter,
     431 a request header over 64 KiB, 500 internal error (any operation; the message names no
-    internals, the server's log has the details), 503 overloaded, 507 the server's disk is full.
+    internals, the server's log has the details), 503 overloaded, 507 the server's disk or the store's index (--max-index-mb) is full.
     Messages quote what the request sent with every
     byte that is not printable UTF-8 written as `\xNN`. A smoothing or ARAP request whose
     client closes the connection before the answer stops computing; the server records it as
@@ -545,7 +545,7 @@ components:
     - {code: overloaded, status: 503, meaning: "too many jobs are queued"}
     - {code: over_time_limit, status: 503, meaning: "the request took longer than --max-request-seconds"}
     - {code: out_of_memory, status: 503, meaning: "the server ran out of memory for this request"}
-    - {code: insufficient_storage, status: 507, meaning: "the data dir's disk is full; nothing was stored"}
+    - {code: insufficient_storage, status: 507, meaning: "the data dir's disk is full, or the store's index (--max-index-mb); nothing was stored"}
   securitySchemes:
     bearer: {type: http, scheme: bearer}
   parameters:
@@ -629,7 +629,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
     InsufficientStorage:
-      description: The data dir's disk (or quota) is full; nothing was stored and nothing is left behind.
+      description: The data dir's disk (or quota) is full, or an upload would take the store's index past --max-index-mb; nothing was stored and nothing is left behind.
       content:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}

@@ -60,8 +60,9 @@ inline constexpr ErrorCode over_time_limit{503, "over_time_limit",
                                            "the request took longer than --max-request-seconds"};
 inline constexpr ErrorCode out_of_memory{503, "out_of_memory",
                                          "the server ran out of memory for this request"};
-inline constexpr ErrorCode insufficient_storage{507, "insufficient_storage",
-                                                "the data dir's disk is full; nothing was stored"};
+inline constexpr ErrorCode insufficient_storage{
+    507, "insufficient_storage",
+    "the data dir's disk is full, or the store's index (--max-index-mb); nothing was stored"};
 }  // namespace api_errors
 
 // Every code above, in the order proto/openapi.yaml lists them.

@@ -146,6 +146,13 @@ std::string Metrics::render(const CacheStats& cache, const std::map<JobState, in
       {"lapmesh_body_memory_limit_bytes",
        "The limit on them together (twice --max-upload-mb, at least 64 MB).",
        memory.body_limit_bytes},
+      {"lapmesh_jobs_table_bytes",
+       "Bytes of the jobs' records: queued, running and the finished ones kept.",
+       memory.jobs_table_bytes},
+      {"lapmesh_store_index_bytes", "Bytes of the store's index of stored meshes.",
+       memory.store_index_bytes},
+      {"lapmesh_store_index_limit_bytes", "The limit on the store's index (--max-index-mb).",
+       memory.store_index_limit_bytes},
   };
   for (const auto& gauge : memory_gauges)
     out += family(gauge.name, "gauge", gauge.help, std::to_string(gauge.bytes));

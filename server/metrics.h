@@ -20,6 +20,8 @@ struct MemoryGauges {
   std::size_t job_reserved_bytes = 0, upload_reserved_bytes = 0, job_limit_bytes = 0;
   std::size_t small_upload_reserved_bytes = 0, small_upload_limit_bytes = 0;
   std::size_t body_reserved_bytes = 0, body_limit_bytes = 0;  // bodies being received
+  // The bounded tables outside the cache: the jobs' records and the store's index.
+  std::size_t jobs_table_bytes = 0, store_index_bytes = 0, store_index_limit_bytes = 0;
 };
 
 class Metrics {

@@ -103,7 +103,7 @@ std::shared_ptr<const std::vector<int>> roi_vertices(Service& service, const std
 
 requests::Limits request_limits(Service& service, const std::string& id) {
   requests::Limits limits;
-  limits.vertices = service.info(id).report.at("vertices");
+  limits.vertices = service.info(id).report.vertices;
   limits.max_k = service.options().max_k;
   return limits;
 }

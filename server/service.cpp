@@ -63,9 +63,11 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   const std::size_t block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
   const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
   // locked pairs (k + 2b), Krylov basis (m + b; the restart forms its product in place), two
-  // blocks (2b), the partial spectrum's copy (k), and 80 columns' worth for L, M and the
-  // factorisation (what keeps small k from being underestimated: docs/http-api.md#memory).
-  const std::size_t columns = (pairs + 2 * block) + (basis + block) + 2 * block + pairs + 80;
+  // blocks (2b), the partial spectrum twice (k each: the one published, held until the job ends,
+  // and the next, which the solver copies out while the published one is still read), and 80
+  // columns' worth for L, M and the factorisation (what keeps small k from being
+  // underestimated: docs/http-api.md#memory).
+  const std::size_t columns = (pairs + 2 * block) + (basis + block) + 2 * block + 2 * pairs + 80;
   return std::max(assembly, sizeof(double) * n * columns);
 }
 
@@ -83,7 +85,7 @@ std::string operator_name(LaplacianKind laplacian, MassKind mass) {
 
 Service::Service(ServiceOptions options)
     : options_(std::move(options)),
-      store_(options_.data_dir),
+      store_(options_.data_dir, options_.max_index_bytes),
       cache_(options_.cache_bytes),
       work_limit_(options_.max_request_seconds),
       memory_(options_.job_memory_bytes),
@@ -237,7 +239,7 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
 std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spectrum(
     const std::string& id, LaplacianKind laplacian, MassKind mass, int k) {
   const StoredMesh stored = info(id);
-  const int vertices = stored.report.at("vertices"), faces = stored.report.at("faces");
+  const int vertices = stored.report.vertices, faces = stored.report.faces;
   // k was checked against this mesh and --max-k when the request was parsed (requests/).
   if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
     return cached;

@@ -48,6 +48,7 @@ struct ServiceOptions {
   // and face count). A job or an upload that alone needs more is refused (422, 413); one that does
   // not fit beside the running ones waits (an upload 10 s at most, then a 503).
   std::size_t job_memory_bytes = std::size_t{8192} << 20;
+  std::size_t max_index_bytes = std::size_t{128} << 20;  // the store's index (store.h)
 };
 
 // Uploads whose parse needs at most kSmallUploadBytes (the estimate of upload.cpp: body + 256 bytes
@@ -152,6 +153,7 @@ class Service {
 
   Cache& cache() { return cache_; }
   JobQueue& jobs() { return jobs_; }
+  const MeshStore& store() const { return store_; }
   WorkLimit& work_limit() { return work_limit_; }
   // The working memory reserved by running jobs and parsing uploads (--job-memory-mb).
   const MemoryBudget& memory() const { return memory_; }

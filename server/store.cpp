@@ -19,6 +19,9 @@
 
 #include "lapmesh/error.h"
 #include "lapmesh/io/read_mesh.h"
+#include "requests/json_encode.h"
+#include "server/api_error.h"
+#include "server/held_bytes.h"
 
 namespace lapmesh::server {
 namespace fs = std::filesystem;
@@ -72,16 +75,44 @@ bool is_stale(const fs::path& path) {
   return !ec && fs::file_time_type::clock::now() - written > kStaleAfter;
 }
 
+// A sidecar's JSON, refused past kMaxSidecarBytes before it is read and past a nesting no
+// sidecar has (a report is three levels deep) while it is parsed.
+nlohmann::json parse_sidecar(const fs::path& path) {
+  std::error_code ec;
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw IoError("cannot read its size: " + ec.message());
+  if (size > kMaxSidecarBytes)
+    throw InputError(std::to_string(size) + " bytes, more than a sidecar's " +
+                     std::to_string(kMaxSidecarBytes));
+  constexpr int kMaxDepth = 4;
+  return nlohmann::json::parse(read_file_bytes(path.string()),
+                               [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+                                 if (depth > kMaxDepth)
+                                   throw InputError("nested deeper than a sidecar");
+                                 return true;
+                               });
+}
+
+// A text field of a sidecar: a string of at most `limit` bytes, else the sidecar is refused.
+std::string short_text(const nlohmann::json& meta, const char* key, std::size_t limit,
+                       const char* fallback = nullptr) {
+  if (fallback && !meta.contains(key)) return fallback;
+  const std::string text = meta.at(key).get<std::string>();
+  if (text.size() > limit) throw InputError(std::string(key) + " is too long");
+  return text;
+}
+
 std::optional<StoredMesh> read_sidecar(const std::string& id, const fs::path& path) {
   try {
-    const nlohmann::json meta = nlohmann::json::parse(read_file_bytes(path.string()));
+    const nlohmann::json meta = parse_sidecar(path);
     StoredMesh mesh{id,
-                    meta.at("name"),
-                    meta.at("format"),
-                    meta.at("bytes"),
-                    meta.at("report"),
+                    capped_utf8(meta.at("name").get<std::string>(), kMaxNameBytes),
+                    short_text(meta, "format", 16),
+                    meta.at("bytes").get<std::uint64_t>(),
+                    report_from_json(meta.at("report")),
                     meta.value("created", 0.0)};
-    mesh.weld = meta.value("weld", "exact");  // sidecars written before welding was chosen
+    // Sidecars written before welding was chosen name none.
+    mesh.weld = short_text(meta, "weld", 64, "exact");
     return mesh;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "lapmesh serve: skipping %s: %s\n", path.c_str(), e.what());
@@ -125,6 +156,58 @@ std::string mesh_id(std::string_view bytes, const std::string& weld) {
   return hex_id(digest);
 }
 
+MeshReport bounded_report(MeshReport report) {
+  if (report.warnings.size() > kMaxWarnings) report.warnings.resize(kMaxWarnings);
+  for (std::string& warning : report.warnings) warning = capped_utf8(warning, kMaxWarningBytes);
+  return report;
+}
+
+MeshReport report_from_json(const nlohmann::json& json) {
+  if (!json.is_object()) throw std::invalid_argument("the report is not an object");
+  MeshReport report;
+  const auto count = [&json](const char* key, int& field) {
+    if (json.contains(key)) field = json[key].get<int>();
+  };
+  count("vertices", report.vertices);
+  count("faces", report.faces);
+  count("components", report.components);
+  count("boundary_loops", report.boundary_loops);
+  count("non_manifold_edges", report.non_manifold_edges);
+  count("non_manifold_vertices", report.non_manifold_vertices);
+  count("degenerate_faces", report.degenerate_faces);
+  count("negative_cotan_weights", report.negative_cotan_weights);
+  count("welded_vertices", report.welded_vertices);
+  count("removed_unreferenced_vertices", report.removed_unreferenced_vertices);
+  count("removed_repeated_index_faces", report.removed_repeated_index_faces);
+  report.area = json.value("area", 0.0);
+  if (json.contains("bbox")) {
+    for (const auto& [corner, point] :
+         {std::pair{"min", &report.bbox_min}, {"max", &report.bbox_max}}) {
+      const auto xyz = json["bbox"].at(corner).get<std::vector<double>>();
+      if (xyz.size() != 3) throw std::invalid_argument("a bbox corner is not three numbers");
+      *point = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+    }
+  }
+  for (const nlohmann::json& warning : json.value("warnings", nlohmann::json::array())) {
+    if (report.warnings.size() == kMaxWarnings) break;
+    report.warnings.push_back(warning.get<std::string>());
+  }
+  return bounded_report(std::move(report));
+}
+
+std::size_t index_entry_bytes(const StoredMesh& mesh) {
+  // by_id_'s node (a link, its key and value, the hash) and bucket, order_'s tree node.
+  constexpr std::size_t kNodes =
+      allocation_bytes(2 * sizeof(void*) + sizeof(std::pair<const std::string, StoredMesh>)) +
+      sizeof(void*) + allocation_bytes(4 * sizeof(void*) + sizeof(std::pair<double, std::string>));
+  std::size_t bytes = kNodes + 2 * string_heap_bytes(mesh.id) + string_heap_bytes(mesh.name) +
+                      string_heap_bytes(mesh.format) + string_heap_bytes(mesh.weld);
+  if (mesh.report.warnings.capacity() > 0)
+    bytes += allocation_bytes(sizeof(std::string) * mesh.report.warnings.capacity());
+  for (const std::string& warning : mesh.report.warnings) bytes += string_heap_bytes(warning);
+  return bytes;
+}
+
 bool is_valid_id(std::string_view id) {
   return id.size() == 32 && std::all_of(id.begin(), id.end(), [](char c) {
            return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f');
@@ -148,11 +231,12 @@ MeshLock::MeshLock(const MeshStore& store, const std::string& id) : thread_lock_
 
 MeshLock::~MeshLock() { ::close(fd_); }  // closing the descriptor releases its flock
 
-MeshStore::MeshStore(fs::path data_dir)
+MeshStore::MeshStore(fs::path data_dir, std::size_t index_limit)
     : data_dir_(std::move(data_dir)),
       meshes_dir_(data_dir_ / "meshes"),
       spectra_dir_(data_dir_ / "spectra"),
-      locks_dir_(data_dir_ / "locks") {
+      locks_dir_(data_dir_ / "locks"),
+      index_limit_(index_limit) {
   // Replicas in containers all run as pid 1: the pid alone would not keep temporary names apart.
   temp_tag_ = std::to_string(::getpid()) + "-" + std::to_string(std::random_device{}()) + "-";
   std::error_code ec;
@@ -182,18 +266,28 @@ MeshStore::MeshStore(fs::path data_dir)
   }
 }
 
-void MeshStore::add_to_index(StoredMesh mesh) const {
-  if (by_id_.count(mesh.id)) return;
+bool MeshStore::add_to_index(StoredMesh mesh) const {
+  if (by_id_.count(mesh.id)) return true;
+  const std::size_t bytes = index_entry_bytes(mesh);
+  if (index_bytes_ + bytes > index_limit_) return false;
+  index_bytes_ += bytes;
   order_.emplace(mesh.created, mesh.id);
   std::string id = mesh.id;
   by_id_.emplace(std::move(id), std::move(mesh));
+  return true;
 }
 
 void MeshStore::drop_from_index(const std::string& id) const {
   const auto it = by_id_.find(id);
   if (it == by_id_.end()) return;
+  index_bytes_ -= index_entry_bytes(it->second);
   order_.erase({it->second.created, id});
   by_id_.erase(it);
+}
+
+std::size_t MeshStore::index_bytes() const {
+  std::lock_guard lock(mutex_);
+  return index_bytes_;
 }
 
 fs::path MeshStore::mesh_path(const std::string& id, const char* extension) const {
@@ -247,11 +341,25 @@ std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_v
   // step; they are rare next to reads, which take no part in this lock.
   const MeshLock mesh_lock(*this, meta.id);
   if (auto stored = find(meta.id)) return {std::move(*stored), false};
-  const double created =
+  StoredMesh stored = meta;  // with the bounds a sidecar is read with
+  stored.name = capped_utf8(meta.name, kMaxNameBytes);
+  stored.report = bounded_report(meta.report);
+  stored.created =
       std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-  const nlohmann::json sidecar = {{"name", meta.name},   {"format", meta.format},
-                                  {"bytes", meta.bytes}, {"report", meta.report},
-                                  {"weld", meta.weld},   {"created", created}};
+  {
+    std::lock_guard lock(mutex_);
+    if (index_bytes_ + index_entry_bytes(stored) > index_limit_) {
+      const auto mb = [](std::size_t bytes) { return std::to_string(bytes >> 20); };
+      throw ApiError(api_errors::insufficient_storage,
+                     "the store's index is full: its " + std::to_string(by_id_.size()) +
+                         " meshes hold " + mb(index_bytes_) + " MB of the " + mb(index_limit_) +
+                         " MB it may (--max-index-mb); nothing was stored: delete meshes or "
+                         "raise the limit");
+    }
+  }
+  const nlohmann::json sidecar = {{"name", stored.name},   {"format", stored.format},
+                                  {"bytes", stored.bytes}, {"report", to_json(stored.report)},
+                                  {"weld", stored.weld},   {"created", stored.created}};
   // Sidecar first: the .mesh file's appearance is the commit point.
   write_bytes(mesh_path(meta.id, ".json"), sidecar.dump());
   try {
@@ -261,19 +369,17 @@ std::pair<StoredMesh, bool> MeshStore::put(const StoredMesh& meta, std::string_v
     fs::remove(mesh_path(meta.id, ".json"), ec);  // a sidecar without its mesh is no upload
     throw;
   }
-  StoredMesh stored = meta;
-  stored.created = created;
   std::lock_guard lock(mutex_);
   add_to_index(stored);  // unless a find() meanwhile indexed it from the disk
   return {stored, true};
 }
 
-bool MeshStore::index_from_disk(const std::string& id) const {
+std::optional<StoredMesh> MeshStore::index_from_disk(const std::string& id) const {
   auto found = read_sidecar(id, mesh_path(id, ".json"));
-  if (!found) return false;
+  if (!found) return std::nullopt;
   std::lock_guard lock(mutex_);
-  add_to_index(std::move(*found));
-  return true;
+  add_to_index(*found);  // when full, found by reading its sidecar again on each request
+  return found;
 }
 
 std::optional<StoredMesh> MeshStore::find(const std::string& id) const {
@@ -281,17 +387,14 @@ std::optional<StoredMesh> MeshStore::find(const std::string& id) const {
   // The .mesh file is the commit point, for this process and every other sharing the folder.
   std::error_code ec;
   const bool stored = fs::exists(mesh_path(id, ".mesh"), ec);
-  for (int attempt = 0; attempt < 2; ++attempt) {
-    {
-      std::lock_guard lock(mutex_);
-      const auto it = by_id_.find(id);
-      if (it != by_id_.end() && stored) return it->second;
-      drop_from_index(id);  // deleted by another process, if indexed
-      if (!stored) return std::nullopt;
-    }
-    if (attempt == 0 && !index_from_disk(id)) return std::nullopt;  // stored by another process
+  {
+    std::lock_guard lock(mutex_);
+    const auto it = by_id_.find(id);
+    if (it != by_id_.end() && stored) return it->second;
+    drop_from_index(id);  // deleted by another process, if indexed
+    if (!stored) return std::nullopt;
   }
-  return std::nullopt;
+  return index_from_disk(id);  // stored by another process
 }
 
 namespace {
@@ -401,10 +504,9 @@ void MeshStore::quarantine(const std::string& id) {
 
 bool MeshStore::remove(const std::string& id) {
   const MeshLock mesh_lock(*this, id);
-  find(id);  // indexes a mesh another process stored
+  if (!find(id)) return false;  // (a mesh another process stored is read from its sidecar)
   {
     std::lock_guard lock(mutex_);
-    if (!by_id_.count(id)) return false;
     drop_from_index(id);
   }
   std::error_code ec;

@@ -32,6 +32,7 @@
 #include <nlohmann/json.hpp>
 
 #include "lapmesh/error.h"
+#include "lapmesh/report.h"
 
 namespace lapmesh::server {
 
@@ -53,10 +54,32 @@ struct StoredMesh {
   std::string name;
   std::string format;
   std::uint64_t bytes = 0;
-  nlohmann::json report;       // to_json(MeshReport)
+  MeshReport report;           // as stored: at most kMaxWarnings warnings (bounded_report)
   double created = 0;          // upload time (the sidecar's): with the id, the listing's order
   std::string weld = "exact";  // how it is welded when read (requests::weld_text)
 };
+
+// The bounds of a stored mesh's entry in the index, on what an upload makes and on what a
+// sidecar (perhaps another process's, perhaps damaged or hostile) is decoded from: a sidecar over
+// kMaxSidecarBytes is not read, a name is cut to kMaxNameBytes, a report is decoded into its
+// fields with at most kMaxWarnings warnings of kMaxWarningBytes each. An entry then holds at most
+// about 5 KiB (index_entry_bytes), a tiny mesh's about 0.5 KiB.
+inline constexpr std::size_t kMaxSidecarBytes = 16 * 1024;
+inline constexpr std::size_t kMaxNameBytes = 200;
+inline constexpr std::size_t kMaxWarnings = 16;
+inline constexpr std::size_t kMaxWarningBytes = 256;
+
+// Inputs: a mesh's report.
+// Outputs: the report with its warnings bounded as above.
+MeshReport bounded_report(MeshReport report);
+// Inputs: a report as a sidecar holds it (to_json(MeshReport); older versions lack some fields,
+// read as 0).
+// Outputs: the report, bounded. Throws nlohmann::json::exception when a field has the wrong type.
+MeshReport report_from_json(const nlohmann::json& report);
+
+// What a stored mesh's entry holds in the index (its strings, its report, the nodes of the
+// index's two tables).
+std::size_t index_entry_bytes(const StoredMesh& mesh);
 
 class MeshStore;
 
@@ -79,7 +102,11 @@ class MeshLock {
 class MeshStore {
  public:
   // Creates the folders, removes temporary files left by a crash and indexes what is stored.
-  explicit MeshStore(std::filesystem::path data_dir);
+  // The index holds at most `index_limit` bytes (index_entry_bytes summed): an upload that would
+  // pass it is an ApiError 507 naming --max-index-mb, and nothing is stored; meshes other processes
+  // stored beyond it are found (their sidecar read on each request) but not listed.
+  explicit MeshStore(std::filesystem::path data_dir,
+                     std::size_t index_limit = std::size_t{128} << 20);
 
   // Stores the mesh unless present. Returns what is stored under the id (an earlier upload's
   // entry when the same bytes were stored before) and whether this call stored it.
@@ -110,6 +137,9 @@ class MeshStore {
   void write_bytes(const std::filesystem::path& final_path, std::string_view bytes);
 
   const std::filesystem::path& data_dir() const { return data_dir_; }
+  // The index's bytes now and their limit.
+  std::size_t index_bytes() const;
+  std::size_t index_limit() const { return index_limit_; }
 
  private:
   std::filesystem::path mesh_path(const std::string& id, const char* extension) const;
@@ -117,12 +147,12 @@ class MeshStore {
 
   friend class MeshLock;
 
-  // Adds a mesh another process stored (its sidecar) to the index; false if it has none.
-  bool index_from_disk(const std::string& id) const;
+  // Reads the sidecar of a mesh another process stored and adds it to the index if it fits.
+  std::optional<StoredMesh> index_from_disk(const std::string& id) const;
   // Makes the index agree with the folder if the folder changed since it last did.
   void refresh_index() const;
-  // The index's entries (mutex_ held).
-  void add_to_index(StoredMesh mesh) const;
+  // The index's entries (mutex_ held). False when the mesh does not fit within index_limit_.
+  bool add_to_index(StoredMesh mesh) const;
   void drop_from_index(const std::string& id) const;
 
   std::filesystem::path data_dir_, meshes_dir_, spectra_dir_, locks_dir_;
@@ -132,6 +162,8 @@ class MeshStore {
   mutable std::mutex mutex_;  // the index, seen_change_ and temp_counter_
   mutable std::unordered_map<std::string, StoredMesh> by_id_;
   mutable std::set<std::pair<double, std::string>> order_;  // (created, id): upload order
+  mutable std::size_t index_bytes_ = 0;                     // index_entry_bytes summed
+  std::size_t index_limit_;
   mutable std::optional<timespec> seen_change_;  // the folder's time the index agrees with
   mutable std::chrono::steady_clock::time_point scanned_at_;  // when the folder was last read
   std::uint64_t temp_counter_ = 0;

@@ -171,7 +171,7 @@ Service::Upload Service::upload(std::string_view bytes, std::string name, const 
                        " were dropped for repeating a vertex)");
   // The API names formats by extension; the stored one also decides how the bytes are read back
   // (an OBJ that only its ".obj" name told apart from other text must stay readable).
-  StoredMesh meta{id, name, extension(format), bytes.size(), to_json(report)};
+  StoredMesh meta{id, name, extension(format), bytes.size(), report};
   meta.weld = weld_name;
   auto [stored, created] = store_.put(meta, bytes);
   cache_.put<Mesh>(keys::mesh(id), cleaned, mesh_bytes(*cleaned));

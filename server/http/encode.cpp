@@ -7,6 +7,7 @@
 
 #include "lapmesh/io/write_mesh.h"
 #include "lapmesh/normals.h"
+#include "requests/json_encode.h"
 #include "server/api_error.h"
 #include "server/http/framing.h"
 
@@ -94,13 +95,12 @@ void send_positions(const Request& req, Response& res, const Mesh& base,
 }
 
 json mesh_json(const StoredMesh& mesh) {
-  json body = mesh.report;
+  json body = to_json(mesh.report);
   body["id"] = mesh.id;
   body["name"] = mesh.name;
   body["format"] = mesh.format;
   body["bytes"] = mesh.bytes;
   body["weld"] = mesh.weld;
-  if (!body.contains("welded_vertices")) body["welded_vertices"] = 0;  // stored before welding
   body["url"] = "/api/meshes/" + mesh.id;
   return body;
 }

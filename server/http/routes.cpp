@@ -149,8 +149,9 @@ void upload_mesh(Service& service, const Request& req, Response& res) {
       weld = req.files.find("weld")->second.content;
   }
   if (bytes.empty()) throw ApiError(api_errors::invalid_mesh, "the upload is empty");
-  if (name.size() > 200)
-    throw ApiError(api_errors::invalid_parameter, "name is longer than 200 bytes");
+  if (name.size() > kMaxNameBytes)
+    throw ApiError(api_errors::invalid_parameter,
+                   "name is longer than " + std::to_string(kMaxNameBytes) + " bytes");
   const Service::Upload upload = service.upload(bytes, name, requests::parse_weld(weld, "weld"));
   res.set_header("Location", "/api/meshes/" + upload.mesh.id);
   send_json(res, upload.created ? 201 : 200, mesh_json(upload.mesh));
@@ -331,7 +332,8 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
                 {s.memory().reserved(MemoryBudget::Use::job),
                  s.memory().reserved(MemoryBudget::Use::upload), s.options().job_memory_bytes,
                  s.small_upload_memory().reserved(), s.small_upload_memory().limit(),
-                 s.body_memory().reserved(), s.body_memory().limit()}),
+                 s.body_memory().reserved(), s.body_memory().limit(), s.jobs().table_bytes(),
+                 s.store().index_bytes(), s.store().index_limit()}),
             "text/plain; version=0.0.4");
       },
       Cost::cheap);
