@@ -37,6 +37,18 @@ std::vector<int> all_vertices(const Mesh& mesh) {
   return ids;
 }
 
+// The mesh and a copy of it moved 3 along x, as one mesh of two components (the copy's ids
+// follow the original's).
+Mesh with_shifted_copy(const Mesh& mesh) {
+  Mesh two = mesh;
+  two.positions.conservativeResize(2 * mesh.vertex_count(), 3);
+  two.positions.bottomRows(mesh.vertex_count()) =
+      mesh.positions.rowwise() + Eigen::RowVector3d(3, 0, 0);
+  two.triangles.conservativeResize(2 * mesh.face_count(), 3);
+  two.triangles.bottomRows(mesh.face_count()) = mesh.triangles.array() + mesh.vertex_count();
+  return two;
+}
+
 // The stated energy, computed here from the operators alone: sum over ROI of
 // |(L x)_i - (L x0)_i|^2 / M_ii (M = I for the graph Laplacian).
 double editing_energy(const Mesh& mesh, LaplacianKind kind, const std::vector<int>& roi,
@@ -261,12 +273,7 @@ TEST(Editing, BadInputIsAClearParameterError) {
                          "expected 2 handle target(s), got 1");
 
   // Two spheres, the ROI covering all of the second with no constraint there: it could float.
-  Mesh two = c.mesh;
-  two.positions.conservativeResize(2 * c.mesh.vertex_count(), 3);
-  two.positions.bottomRows(c.mesh.vertex_count()) =
-      c.mesh.positions.rowwise() + Eigen::RowVector3d(3, 0, 0);
-  two.triangles.conservativeResize(2 * c.mesh.face_count(), 3);
-  two.triangles.bottomRows(c.mesh.face_count()) = c.mesh.triangles.array() + c.mesh.vertex_count();
+  const Mesh two = with_shifted_copy(c.mesh);
   EditRegion floating = c.region;
   floating.roi = all_vertices(two);
   expect_parameter_error([&] { LaplacianEditor(two, LaplacianKind::cotan, floating); },
@@ -557,12 +564,7 @@ TEST(Editing, SessionsOnSharedOperatorsAnswerAsSessionsThatBuildTheirOwn) {
   EXPECT_EQ(ArapEditor(c.mesh, weights, c.region).solve(c.targets, options, nullptr).positions,
             ArapEditor(c.mesh, c.region).solve(c.targets, options, nullptr).positions);
 
-  Mesh two = c.mesh;  // two spheres, the second all ROI without a constraint
-  two.positions.conservativeResize(2 * c.mesh.vertex_count(), 3);
-  two.positions.bottomRows(c.mesh.vertex_count()) =
-      c.mesh.positions.rowwise() + Eigen::RowVector3d(3, 0, 0);
-  two.triangles.conservativeResize(2 * c.mesh.face_count(), 3);
-  two.triangles.bottomRows(c.mesh.face_count()) = c.mesh.triangles.array() + c.mesh.vertex_count();
+  const Mesh two = with_shifted_copy(c.mesh);  // the second sphere all ROI, no constraint
   EditRegion floating = c.region;
   floating.roi = all_vertices(two);
   const LaplaceOperators two_ops =
