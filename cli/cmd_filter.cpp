@@ -91,8 +91,7 @@ Eigen::MatrixX3d spectral_filter(const Mesh& mesh, const FilterCommand& command,
                            std::to_string(basis.size()) + " eigenpairs");
     // Its first k pairs; only the heat kernel notices, the other filters read just the
     // frequencies they change.
-    basis.eigenvalues.conservativeResize(*command.basis_k);
-    basis.vectors.conservativeResize(Eigen::NoChange, *command.basis_k);
+    keep_first_pairs(basis, *command.basis_k);
   }
   return requests::apply_spectral_filter(spec, basis, spectral_coefficients(basis, mesh.positions),
                                          mesh.positions);

@@ -81,6 +81,48 @@ TEST(SpectralFilters, LowpassIsBitIdenticalToEigensProduct) {
   }
 }
 
+// A basis held as float32 (the service's basis_precision) is read entry by entry widened, so every
+// filter and colouring answers what its widened float64 copy answers, bit for bit; and the
+// difference from the float64 basis it was rounded from is the rounding's (docs/eigenbasis.md
+// states it on the test meshes).
+TEST(SpectralFilters, Float32BasisFiltersAsItsWidenedCopyWithinTheRoundingOfTheFloat64One) {
+  std::mt19937 random(9);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  const int n = 20000, k = 12;  // three row blocks, the last a partial one
+  Eigenbasis exact;
+  exact.eigenvalues = Eigen::VectorXd::LinSpaced(k, 0.0, 6.0);
+  exact.vectors = Eigen::MatrixXd::NullaryExpr(n, k, [&] { return 1e-2 * uniform(random); });
+  exact.mass = Eigen::VectorXd::NullaryExpr(n, [&] { return 1.5 + uniform(random); });
+  const Eigen::MatrixX3d x = Eigen::MatrixX3d::NullaryExpr(n, 3, [&] { return uniform(random); });
+  const Eigenbasis single = with_precision(exact, BasisPrecision::float32);
+  ASSERT_EQ(single.precision(), BasisPrecision::float32);
+  EXPECT_EQ(single.vectors.size(), 0);  // the doubles are freed
+  EXPECT_EQ(single.vertex_count(), n);
+  EXPECT_EQ(single.vector_count(), k);
+  const Eigenbasis widened = with_precision(single, BasisPrecision::float64);
+  EXPECT_TRUE(with_precision(widened, BasisPrecision::float32).vectors_float32 ==
+              single.vectors_float32);  // the round trip is exact
+
+  const Eigen::MatrixX3d c = spectral_coefficients(single, x);
+  EXPECT_TRUE(c == spectral_coefficients(widened, x));
+  EXPECT_TRUE(lowpass_filter(single, c, 7) == lowpass_filter(widened, c, 7));
+  Eigen::VectorXd gains(6);
+  gains << 0.0, 1.0, 2.5, 2.5, 1.0, -1.0;
+  EXPECT_TRUE(transfer_filter(single, x, c, gains) == transfer_filter(widened, x, c, gains));
+  EXPECT_TRUE(eigenvector_colors(single, 3).colors == eigenvector_colors(widened, 3).colors);
+  EXPECT_THROW(eigenvector_colors(single, k), ParameterError);
+
+  // Against the float64 basis: each entry within 2^-24 relative, so a product over k columns
+  // within k 2^-24 of the sum of magnitudes; the rounding shows (the test can fail).
+  const Eigen::MatrixX3d c_exact = spectral_coefficients(exact, x);
+  const Eigen::MatrixX3d low = lowpass_filter(single, c_exact, k);
+  const Eigen::MatrixX3d low_exact = lowpass_filter(exact, c_exact, k);
+  const double bound =
+      std::ldexp(1.0, -24) * max_abs(exact.vectors.cwiseAbs() * c_exact.cwiseAbs());
+  EXPECT_LE(max_abs(low - low_exact), bound);
+  EXPECT_GT(max_abs(low - low_exact), 0.0);
+}
+
 TEST(SpectralFilters, BandrejectThenAddingTheComponentBackIsTheOriginal) {
   const Mesh mesh = bumpy_sphere();
   const Eigenbasis basis = dense_eigenbasis(mesh, LaplacianKind::cotan, 30);

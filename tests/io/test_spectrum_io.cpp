@@ -72,8 +72,14 @@ TEST(BasisFile, Float32IsHalfTheBytesWithinItsStatedErrorAndFloat64StaysVersion1
   EXPECT_EQ(wide.size() - narrow.size(), n * k * 4 - 4);  // 4 bytes of padding
   BasisPrecision precision = BasisPrecision::float64;
   std::uint64_t hash = 0;
-  const Eigenbasis back = read_basis_file(narrow, &hash, &precision);
+  const Eigenbasis held = read_basis_file(narrow, &hash, &precision);
   EXPECT_EQ(precision, BasisPrecision::float32);
+  EXPECT_EQ(held.precision(), BasisPrecision::float32);  // held as stored: half the memory
+  EXPECT_EQ(held.vectors.size(), 0);
+  // Widening is exact, and writing the float32 basis again gives the same bytes.
+  const Eigenbasis back = with_precision(held, BasisPrecision::float64);
+  EXPECT_EQ(write_basis_file(held, 7, BasisPrecision::float32), narrow);
+  EXPECT_EQ(write_basis_file(held, 7), write_basis_file(back, 7));
   EXPECT_EQ(hash, 7u);
   EXPECT_TRUE(bit_equal(back.eigenvalues, basis.eigenvalues));
   EXPECT_TRUE(bit_equal(back.mass, basis.mass));
@@ -93,6 +99,8 @@ TEST(BasisFile, Float32IsHalfTheBytesWithinItsStatedErrorAndFloat64StaysVersion1
       lowpass_filter(back, spectral_coefficients(back, mesh.positions), 20);
   EXPECT_LT((rounded - exact).cwiseAbs().maxCoeff(), 1e-6 * diagonal);
   EXPECT_GT((rounded - exact).cwiseAbs().maxCoeff(), 0.0);
+  // Filtering the float32 basis as held computes what its widened copy does, bit for bit.
+  EXPECT_TRUE(lowpass_filter(held, spectral_coefficients(held, mesh.positions), 20) == rounded);
   std::string unknown = narrow;
   unknown[20] = 2;  // no such precision
   EXPECT_THROW(read_basis_file(unknown), InputError);

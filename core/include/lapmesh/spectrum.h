@@ -14,16 +14,44 @@
 
 namespace lapmesh {
 
+// How a basis holds Phi: float64, or float32 (half the memory and the bytes a filter streams,
+// each entry the double rounded to nearest, so within 2^-24 of it relative; docs/eigenbasis.md
+// states what that costs a filter). Eigenvalues and mass stay doubles either way.
+enum class BasisPrecision { float64, float32 };
+
 struct Eigenbasis {
   LaplacianKind laplacian = LaplacianKind::cotan;
   MassKind mass_kind = MassKind::voronoi;  // meaningless for the graph Laplacian (M = I)
   Eigen::VectorXd eigenvalues;             // k, ascending
-  Eigen::MatrixXd vectors;                 // n x k; columns M-orthonormal: Phi^T M Phi = I
-  Eigen::VectorXd mass;                    // n, the diagonal of M (all ones for graph)
+  Eigen::MatrixXd vectors;          // n x k; columns M-orthonormal: Phi^T M Phi = I (or empty)
+  Eigen::MatrixXf vectors_float32;  // n x k: Phi held as float32 instead (with_precision), or empty
+  Eigen::VectorXd mass;             // n, the diagonal of M (all ones for graph)
 
-  int vertex_count() const { return static_cast<int>(vectors.rows()); }
+  BasisPrecision precision() const {
+    return vectors_float32.size() > 0 ? BasisPrecision::float32 : BasisPrecision::float64;
+  }
+  // Rows and columns of Phi as held, at either precision.
+  int vertex_count() const {
+    return static_cast<int>(precision() == BasisPrecision::float32 ? vectors_float32.rows()
+                                                                   : vectors.rows());
+  }
+  int vector_count() const {
+    return static_cast<int>(precision() == BasisPrecision::float32 ? vectors_float32.cols()
+                                                                   : vectors.cols());
+  }
   int size() const { return static_cast<int>(eigenvalues.size()); }
+  // phi_i as doubles (a float32 entry widened exactly). Input: 0 <= i < vector_count().
+  Eigen::VectorXd vector(int i) const;
 };
+
+// The basis with Phi held at `precision`: float32 rounds each entry to nearest and frees the
+// doubles; float64 widens a float32 basis back (exactly, so its entries stay the rounded ones).
+// Inputs: basis (moved from), precision. Output: the basis, eigenvalues and mass unchanged.
+Eigenbasis with_precision(Eigenbasis basis, BasisPrecision precision);
+
+// Keeps the first `pairs` eigenpairs (eigenvalues and columns of Phi at its precision).
+// Input: 1 <= pairs <= basis.size().
+void keep_first_pairs(Eigenbasis& basis, int pairs);
 
 // How the eigenpairs are found (see spectrum.cpp for the method and the crossover).
 enum class SpectrumMethod {

@@ -31,12 +31,12 @@ ScalarColors diverging_colors(const Eigen::VectorXd& values) {
 }
 
 ScalarColors eigenvector_colors(const Eigenbasis& basis, int index) {
-  if (index < 0 || index >= basis.vectors.cols())
+  const int count = basis.vector_count();
+  if (index < 0 || index >= count)
     throw ParameterError("eigenvector " + std::to_string(index) +
-                         " is out of range; the eigenbasis has " +
-                         std::to_string(basis.vectors.cols()) + " (0 to " +
-                         std::to_string(basis.vectors.cols() - 1) + ")");
-  return diverging_colors(basis.vectors.col(index));
+                         " is out of range; the eigenbasis has " + std::to_string(count) +
+                         " (0 to " + std::to_string(count - 1) + ")");
+  return diverging_colors(basis.vector(index));
 }
 
 }  // namespace lapmesh

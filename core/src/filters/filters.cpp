@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "lapmesh/error.h"
@@ -35,8 +36,12 @@ void for_each_row_block(Eigen::Index rows, BlockWork work) {
 // over the columns in order from zero, as Eigen's GEMM kernel sums it (without FMA, as this build
 // is), so the answers keep their bits (tests/core/test_filters.cpp compares the two; only a block
 // of one row, n = 1 mod 8192, which Eigen multiplies as a vector, may differ in a last bit).
-void basis_product(const Eigen::MatrixXd& vectors, Eigen::Index first, Eigen::Index rows,
-                   Eigen::Index keep, const Eigen::MatrixX3d& weights, Eigen::MatrixX3d& out) {
+// A float32 Phi (Scalar float) is widened entry by entry (exactly: float * double is a double
+// product), so the sums are those of its widened copy.
+template <class Scalar>
+void basis_product(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& vectors,
+                   Eigen::Index first, Eigen::Index rows, Eigen::Index keep,
+                   const Eigen::MatrixX3d& weights, Eigen::MatrixX3d& out) {
   double* __restrict x = out.col(0).data() + first;
   double* __restrict y = out.col(1).data() + first;
   double* __restrict z = out.col(2).data() + first;
@@ -44,7 +49,7 @@ void basis_product(const Eigen::MatrixXd& vectors, Eigen::Index first, Eigen::In
   std::fill(y, y + rows, 0.0);
   std::fill(z, z + rows, 0.0);
   for (Eigen::Index j = 0; j < keep; ++j) {
-    const double* __restrict phi = vectors.col(j).data() + first;
+    const Scalar* __restrict phi = vectors.col(j).data() + first;
     const double wx = weights(j, 0), wy = weights(j, 1), wz = weights(j, 2);
     for (Eigen::Index r = 0; r < rows; ++r) {
       x[r] += phi[r] * wx;
@@ -54,12 +59,29 @@ void basis_product(const Eigen::MatrixXd& vectors, Eigen::Index first, Eigen::In
   }
 }
 
+// Calls work(Phi) on the basis's vectors as held, float64 or float32 (Eigenbasis::precision).
+template <class Work>
+decltype(auto) on_vectors(const Eigenbasis& basis, Work&& work) {
+  if (basis.precision() == BasisPrecision::float32) return work(basis.vectors_float32);
+  return work(basis.vectors);
+}
+
+// A block of Phi as a double expression for Eigen's products: float32 entries widened as they are
+// read (a temporary of the block's size, not of Phi).
+template <class Block>
+auto as_double(const Block& block) {
+  if constexpr (std::is_same_v<typename Block::Scalar, double>)
+    return block;
+  else
+    return block.template cast<double>();
+}
+
 void check_basis(const Eigenbasis& basis) {
-  if (basis.size() < 1 || basis.vectors.cols() != basis.size() ||
-      basis.mass.size() != basis.vectors.rows())
+  if (basis.size() < 1 || basis.vector_count() != basis.size() ||
+      basis.mass.size() != basis.vertex_count())
     throw ParameterError(
-        "the eigenbasis is empty or inconsistent (" + std::to_string(basis.vectors.rows()) + " x " +
-        std::to_string(basis.vectors.cols()) + " vectors, " + std::to_string(basis.size()) +
+        "the eigenbasis is empty or inconsistent (" + std::to_string(basis.vertex_count()) + " x " +
+        std::to_string(basis.vector_count()) + " vectors, " + std::to_string(basis.size()) +
         " eigenvalues, " + std::to_string(basis.mass.size()) + " masses)");
 }
 
@@ -94,7 +116,9 @@ Eigen::MatrixX3d spectral_coefficients(const Eigenbasis& basis, const Eigen::Mat
   for_each_row_block(n, [&](Eigen::Index b, Eigen::Index first, Eigen::Index rows) {
     const Eigen::MatrixX3d weighted =
         basis.mass.segment(first, rows).asDiagonal() * positions.middleRows(first, rows);
-    partial[b].noalias() = basis.vectors.middleRows(first, rows).transpose() * weighted;
+    on_vectors(basis, [&](const auto& phi) {
+      partial[b].noalias() = as_double(phi.middleRows(first, rows)).transpose() * weighted;
+    });
   });
   Eigen::MatrixX3d coefficients = Eigen::MatrixX3d::Zero(k, 3);
   for (const Eigen::MatrixX3d& part : partial) coefficients += part;
@@ -112,7 +136,9 @@ Eigen::MatrixX3d lowpass_filter(const Eigenbasis& basis, const Eigen::MatrixX3d&
         std::to_string(basis.size()) + ", got " + std::to_string(keep));
   Eigen::MatrixX3d filtered(basis.vertex_count(), 3);
   for_each_row_block(filtered.rows(), [&](Eigen::Index, Eigen::Index first, Eigen::Index rows) {
-    basis_product(basis.vectors, first, rows, keep, coefficients, filtered);
+    on_vectors(basis, [&](const auto& phi) {
+      basis_product(phi, first, rows, keep, coefficients, filtered);
+    });
   });
   return filtered;
 }
@@ -151,10 +177,12 @@ Eigen::MatrixX3d transfer_filter(const Eigenbasis& basis, const Eigen::MatrixX3d
   Eigen::MatrixX3d filtered = positions;
   if (runs.empty()) return filtered;
   for_each_row_block(filtered.rows(), [&](Eigen::Index, Eigen::Index first, Eigen::Index rows) {
-    for (const Run& run : runs)
-      filtered.middleRows(first, rows).noalias() +=
-          basis.vectors.block(first, run.first, rows, run.count) *
-          change.middleRows(run.first, run.count);
+    on_vectors(basis, [&](const auto& phi) {
+      for (const Run& run : runs)
+        filtered.middleRows(first, rows).noalias() +=
+            as_double(phi.block(first, run.first, rows, run.count)) *
+            change.middleRows(run.first, run.count);
+    });
   });
   return filtered;
 }

@@ -65,9 +65,9 @@ std::uint64_t vector_bytes(std::uint64_t n, std::uint64_t k, BasisPrecision prec
 
 std::string write_basis_file(const Eigenbasis& basis, std::uint64_t mesh_hash,
                              BasisPrecision precision) {
-  const size_t n = static_cast<size_t>(basis.vectors.rows());
+  const size_t n = static_cast<size_t>(basis.vertex_count());
   const size_t k = static_cast<size_t>(basis.eigenvalues.size());
-  if (static_cast<size_t>(basis.vectors.cols()) != k || static_cast<size_t>(basis.mass.size()) != n)
+  if (static_cast<size_t>(basis.vector_count()) != k || static_cast<size_t>(basis.mass.size()) != n)
     throw ParameterError("basis file: eigenvalues, vectors and mass do not match in size");
   const bool single = precision == BasisPrecision::float32;
   std::string out(kHeaderBytes + (k + n + 1) * 8 + vector_bytes(n, k, precision), '\0');
@@ -83,10 +83,18 @@ std::string write_basis_file(const Eigenbasis& basis, std::uint64_t mesh_hash,
   put<std::uint64_t>(out, offset, k);
   put<std::uint64_t>(out, offset, mesh_hash);
   put_doubles(out, offset, basis.eigenvalues.data(), k);
+  const bool held_single = basis.precision() == BasisPrecision::float32;
   if (single) {
-    const double* phi = basis.vectors.data();
-    for (size_t i = 0; i < n * k; ++i) put<float>(out, offset, static_cast<float>(phi[i]));
+    if (held_single) {
+      std::memcpy(out.data() + offset, basis.vectors_float32.data(), n * k * 4);
+    } else {
+      const double* phi = basis.vectors.data();
+      for (size_t i = 0; i < n * k; ++i) put<float>(out, offset, static_cast<float>(phi[i]));
+    }
     offset = kHeaderBytes + k * 8 + vector_bytes(n, k, precision);  // past the zero padding
+  } else if (held_single) {
+    const float* phi = basis.vectors_float32.data();
+    for (size_t i = 0; i < n * k; ++i) put<double>(out, offset, phi[i]);
   } else {
     put_doubles(out, offset, basis.vectors.data(), n * k);
   }
@@ -130,15 +138,15 @@ Eigenbasis read_basis_file(std::string_view bytes, std::uint64_t* mesh_hash,
   basis.laplacian = kLaplacianCodes[laplacian];
   basis.mass_kind = mass == 0 ? MassKind::voronoi : MassKind::barycentric;
   basis.eigenvalues.resize(static_cast<Eigen::Index>(k));
-  basis.vectors.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(k));
   basis.mass.resize(static_cast<Eigen::Index>(n));
   size_t offset = kHeaderBytes;
   std::memcpy(basis.eigenvalues.data(), bytes.data() + offset, k * 8);
   offset += k * 8;
   if (kind == BasisPrecision::float32) {
-    double* phi = basis.vectors.data();
-    for (size_t i = 0; i < n * k; ++i) phi[i] = get<float>(bytes, offset + 4 * i);
+    basis.vectors_float32.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(k));
+    std::memcpy(basis.vectors_float32.data(), bytes.data() + offset, n * k * 4);
   } else {
+    basis.vectors.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(k));
     std::memcpy(basis.vectors.data(), bytes.data() + offset, n * k * 8);
   }
   offset += vector_bytes(n, k, kind);

@@ -343,4 +343,29 @@ Eigenbasis compute_eigenbasis(const Mesh& mesh, LaplacianKind laplacian_kind, Ma
   return basis;
 }
 
+Eigen::VectorXd Eigenbasis::vector(int i) const {
+  if (precision() == BasisPrecision::float32) return vectors_float32.col(i).cast<double>();
+  return vectors.col(i);
+}
+
+Eigenbasis with_precision(Eigenbasis basis, BasisPrecision precision) {
+  if (basis.precision() == precision) return basis;
+  if (precision == BasisPrecision::float32) {
+    basis.vectors_float32 = basis.vectors.cast<float>();
+    basis.vectors = Eigen::MatrixXd();
+  } else {
+    basis.vectors = basis.vectors_float32.cast<double>();
+    basis.vectors_float32 = Eigen::MatrixXf();
+  }
+  return basis;
+}
+
+void keep_first_pairs(Eigenbasis& basis, int pairs) {
+  basis.eigenvalues.conservativeResize(pairs);
+  if (basis.precision() == BasisPrecision::float32)
+    basis.vectors_float32.conservativeResize(Eigen::NoChange, pairs);
+  else
+    basis.vectors.conservativeResize(Eigen::NoChange, pairs);
+}
+
 }  // namespace lapmesh

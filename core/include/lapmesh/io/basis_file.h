@@ -24,17 +24,16 @@
 
 namespace lapmesh {
 
-// How Phi is stored in a basis file: float64 bit-exact (a version 1 file, which readers before
-// version 2 also read), or float32, half the bytes, each entry within 2^-24 of its value
-// relative (docs/eigenbasis.md: what that costs a filter).
-enum class BasisPrecision { float64, float32 };
+// How Phi is stored in a basis file (BasisPrecision, lapmesh/spectrum.h): float64 bit-exact (a
+// version 1 file, which readers before version 2 also read), or float32, half the bytes.
 
 // Serialises the basis with the hash of the mesh it belongs to; eigenvalues and mass are always
-// bit-exact doubles, Phi at `precision`.
+// bit-exact doubles, Phi at `precision` (from a basis held at either precision).
 std::string write_basis_file(const Eigenbasis& basis, std::uint64_t mesh_hash,
                              BasisPrecision precision = BasisPrecision::float64);
 
-// Parses a basis file of version 1 or 2 (a float32 Phi is widened to doubles); stores the mesh
+// Parses a basis file of version 1 or 2 (a float32 Phi is held as float32: vectors_float32, so
+// with_precision to widen it); stores the mesh
 // hash in *mesh_hash and Phi's stored precision in *precision when given. Throws InputError on
 // a wrong magic or version, a truncated or oversized file, unknown kinds or precision, or a
 // checksum mismatch.
