@@ -32,7 +32,6 @@ struct SpectrumCommand {
   requests::SpectrumSpec spec;
   SpectrumMethod method;
   std::optional<std::string> json_path, basis_path;
-  BasisPrecision basis_precision = BasisPrecision::float64;
   std::string mesh_path;
   WeldOptions weld;
 };
@@ -44,11 +43,9 @@ SpectrumCommand parse_command(cli::Args args, const requests::Limits& limits) {
   command.method = parse_method(args.option("--method").value_or("auto"));
   command.json_path = args.option("--json");
   command.basis_path = args.option("--basis");
-  if (const auto precision = args.option("--basis-precision")) {
-    if (!command.basis_path)
-      throw ParameterError("--basis-precision applies to the file --basis writes; give --basis");
-    command.basis_precision = requests::parse_basis_precision(*precision, "--basis-precision");
-  }
+  // The spectrum's --basis-precision (requests::SpectrumSpec) is how the --basis file stores Phi.
+  if (command.spec.basis_precision != BasisPrecision::float64 && !command.basis_path)
+    throw ParameterError("--basis-precision applies to the file --basis writes; give --basis");
   command.weld = cli::weld_option(args);
   command.mesh_path = args.positionals({"MESH"})[0];
   return command;
@@ -95,7 +92,7 @@ int spectrum(cli::Args& args) {
   json["peak_memory_mb"] = static_cast<double>(usage.ru_maxrss) / 1024.0;
   if (basis_path)
     write_file_bytes(*basis_path,
-                     write_basis_file(basis, mesh_content_hash(mesh), command.basis_precision));
+                     write_basis_file(basis, mesh_content_hash(mesh), basis.precision()));
   const std::string text = json.dump(2) + "\n";
   if (json_path)
     write_file_bytes(*json_path, text);

@@ -74,10 +74,10 @@ const std::vector<std::string> kFilterTypes =
     names_of<Lowpass, Bandreject, Transfer, Heat, LaplacianExplicit, LaplacianImplicit, Taubin>();
 constexpr int kSpectralTypes = std::variant_size_v<decltype(SpectralFilter::type)>;
 const std::set<std::string> kFilterFields[] = {
-    {"laplacian", "mass", "k"},
-    {"laplacian", "mass", "frequencies"},
-    {"laplacian", "mass", "gains"},
-    {"laplacian", "mass", "t"},
+    {"laplacian", "mass", "basis_precision", "k"},
+    {"laplacian", "mass", "basis_precision", "frequencies"},
+    {"laplacian", "mass", "basis_precision", "gains"},
+    {"laplacian", "mass", "basis_precision", "t"},
     {"weights", "iterations", "lambda"},
     {"weights", "iterations", "t", "mass"},
     {"weights", "iterations", "lambda", "mu"},
@@ -112,6 +112,7 @@ SpectralFilter parse_spectral(Fields& fields, int type, const std::string& what,
   SpectralFilter spec;
   spec.laplacian = laplacian_field(fields);
   spec.mass = mass_field(fields, spec.laplacian);
+  spec.basis_precision = basis_precision_field(fields);
   spec.type = alternative<decltype(spec.type)>(type);
   std::visit(Overloaded{
                  [&](Lowpass& f) {
@@ -260,6 +261,22 @@ BasisPrecision parse_basis_precision(std::string_view text, std::string_view wha
                        std::string(text.substr(0, 40)) + "'");
 }
 
+BasisPrecision basis_precision_field(Fields& fields) {
+  const auto text = fields.text("basis_precision");
+  return text ? parse_basis_precision(*text, fields.label("basis_precision"))
+              : BasisPrecision::float64;
+}
+
+const char* to_string(BasisPrecision precision) {
+  return precision == BasisPrecision::float32 ? "float32" : "float64";
+}
+
+std::string precision_note(BasisPrecision precision) {
+  return precision == BasisPrecision::float64
+             ? std::string()
+             : std::string(" (basis_precision ") + to_string(precision) + ")";
+}
+
 WeldOptions parse_weld(std::string_view text, std::string_view what) {
   if (text == "exact") return {};
   if (text == "off") return {WeldOptions::Mode::off, 0.0};
@@ -294,10 +311,11 @@ std::string weld_text(const WeldOptions& weld) {
 }
 
 SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits) {
-  fields.only({"laplacian", "mass", "k"}, "a spectrum request");
+  fields.only({"laplacian", "mass", "k", "basis_precision"}, "a spectrum request");
   SpectrumSpec spec;
   spec.laplacian = laplacian_field(fields);
   spec.mass = mass_field(fields, spec.laplacian);
+  spec.basis_precision = basis_precision_field(fields);
   spec.k = fields.integer("k").value_or(spec.k);
   if (spec.k < 1 && limits.largest_k() == Limits{}.largest_k())  // no mesh to bound it yet
     throw ParameterError(fields.label("k") + " must be at least 1, got " + std::to_string(spec.k));
@@ -356,7 +374,8 @@ int pairs_needed(const SpectralFilter& spec) {
 
 SpectrumSpec spectrum_for(const SpectralFilter& spec) {
   return {spec.laplacian, spec.mass,
-          std::holds_alternative<Heat>(spec.type) ? SpectrumSpec{}.k : pairs_needed(spec)};
+          std::holds_alternative<Heat>(spec.type) ? SpectrumSpec{}.k : pairs_needed(spec),
+          spec.basis_precision};
 }
 
 TooFewPairs::TooFewPairs(const SpectralFilter& spec, int available)
@@ -549,13 +568,15 @@ EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh, const std::atomic
 Eigenbasis apply_spectrum(const SpectrumSpec& spec, const Mesh& mesh, SpectrumOptions options,
                           SpectrumTimings* timings) {
   options.k = spec.k;
-  return compute_eigenbasis(mesh, spec.laplacian, spec.mass, options, timings);
+  return with_precision(compute_eigenbasis(mesh, spec.laplacian, spec.mass, options, timings),
+                        spec.basis_precision);
 }
 
 Eigenbasis apply_spectrum(const SpectrumSpec& spec, const LaplaceOperators& operators,
                           SpectrumOptions options, SpectrumTimings* timings) {
   options.k = spec.k;
-  return compute_eigenbasis(operators, spec.laplacian, spec.mass, options, timings);
+  return with_precision(compute_eigenbasis(operators, spec.laplacian, spec.mass, options, timings),
+                        spec.basis_precision);
 }
 
 }  // namespace lapmesh::requests

@@ -40,11 +40,18 @@ std::string weld_text(const WeldOptions& weld);
 // the grid's cells hold so many points that welding costs more than reading.
 constexpr double kMaxWeldTolerance = 0.01;
 
-// ---- basis_precision: how a basis file stores Phi (`lapmesh spectrum --basis-precision`) -------
+// ---- basis_precision: how a basis holds Phi (in memory, in the service's cache, in files) ------
 
 // "float64" (the default: bit-exact) or "float32" (half the bytes; docs/eigenbasis.md states the
 // error). `what` names the field in errors.
 BasisPrecision parse_basis_precision(std::string_view text, std::string_view what);
+// The field "basis_precision" of a spectrum or spectral filter request (float64 when absent).
+BasisPrecision basis_precision_field(Fields& fields);
+// "float64" or "float32", as parse_basis_precision reads it.
+const char* to_string(BasisPrecision precision);
+// What a message adds to a spectrum's name for its precision: "" for float64, else
+// " (basis_precision float32)".
+std::string precision_note(BasisPrecision precision);
 
 // ---- positions: the shape a filter or an edit starts from
 // ----------------------------------------
@@ -68,13 +75,15 @@ Eigen::MatrixX3d positions_from_float32(std::string_view bytes, const Limits& li
 // ParameterError naming the field when malformed or given with "positions".
 std::optional<std::string> parse_base(Fields& fields);
 
-// ---- spectrum: {"laplacian", "mass", "k"} -------------------------------------------------------
+// ---- spectrum: {"laplacian", "mass", "k", "basis_precision"} ----------------------------------
 
 struct SpectrumSpec {
   LaplacianKind laplacian = LaplacianKind::cotan;
   // Ignored for graph, whose M is the identity; always barycentric for robust (mass_kind_used).
   MassKind mass = MassKind::voronoi;
   int k = SpectrumOptions{}.k;  // 1 <= k <= limits.largest_k()
+  // How the answer holds Phi: solved in doubles either way, then rounded for float32.
+  BasisPrecision basis_precision = BasisPrecision::float64;
 };
 SpectrumSpec parse_spectrum(Fields& fields, const Limits& limits);
 // What the answer says when k cut a cluster of equal eigenvalues (compute_eigenbasis returns it
@@ -127,6 +136,7 @@ struct Taubin {
 struct SpectralFilter {
   LaplacianKind laplacian = LaplacianKind::cotan;
   MassKind mass = MassKind::voronoi;
+  BasisPrecision basis_precision = BasisPrecision::float64;
   std::variant<Lowpass, Bandreject, Transfer, Heat> type;
   bool operator==(const SpectralFilter&) const = default;
 };
@@ -251,9 +261,9 @@ EditOutcome apply_edit(const EditSpec& spec, const Mesh& mesh,
 
 // ---- spectrum, applied ----------------------------------------------------------------------
 
-// The spectrum a spec asks for: core's compute_eigenbasis on the spec's operator with its k.
-// `options` carries what the front end adds (method, progress, cancel, locked pairs); its k is
-// the spec's.
+// The spectrum a spec asks for: core's compute_eigenbasis on the spec's operator with its k, Phi
+// held at its basis_precision (with_precision). `options` carries what the front end adds (method,
+// progress, cancel, locked pairs); its k is the spec's.
 Eigenbasis apply_spectrum(const SpectrumSpec& spec, const Mesh& mesh, SpectrumOptions options = {},
                           SpectrumTimings* timings = nullptr);
 // The same on the spec's operators built beforehand (laplace_operators of its kinds), for a

@@ -18,16 +18,19 @@ std::string operators(const std::string& id, LaplacianKind laplacian, MassKind m
 
 std::string arap_weights(const std::string& id) { return "ops/" + id + "/arap"; }
 
-std::string spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass) {
-  return "spectrum/" + id + "/" + operator_name(laplacian, mass);
+std::string spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
+                     BasisPrecision precision) {
+  return "spectrum/" + id + "/" + spectrum_name(laplacian, mass, precision);
 }
 
-std::string spectrum_job(const std::string& id, LaplacianKind laplacian, MassKind mass, int k) {
-  return spectrum(id, laplacian, mass) + "/" + std::to_string(k);
+std::string spectrum_job(const std::string& id, LaplacianKind laplacian, MassKind mass,
+                         BasisPrecision precision, int k) {
+  return spectrum(id, laplacian, mass, precision) + "/" + std::to_string(k);
 }
 
-std::string partial_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass) {
-  return id + "/" + operator_name(laplacian, mass);
+std::string partial_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
+                             BasisPrecision precision) {
+  return id + "/" + spectrum_name(laplacian, mass, precision);
 }
 
 std::string roi_ball(const std::string& id, const requests::RoiBall& ball) {

@@ -19,12 +19,18 @@ std::string mesh(const std::string& id);
 std::string operators(const std::string& id, LaplacianKind laplacian, MassKind mass);
 // "ops/ID/arap": the weights every ARAP editing session of the mesh reads (lapmesh/arap.h).
 std::string arap_weights(const std::string& id);
+// Spectra are named by spectrum_name (service.h): "cotan.voronoi" for a float64 basis, and
+// "float32.cotan.voronoi" for a float32 one (basis_precision), so that the two are cached, computed
+// and stored apart and neither name is a prefix of the other's keys.
 // "spectrum/ID/cotan.voronoi": the largest complete spectrum.
-std::string spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass);
+std::string spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
+                     BasisPrecision precision = BasisPrecision::float64);
 // "spectrum/ID/cotan.voronoi/20": the job computing k pairs.
-std::string spectrum_job(const std::string& id, LaplacianKind laplacian, MassKind mass, int k);
+std::string spectrum_job(const std::string& id, LaplacianKind laplacian, MassKind mass,
+                         BasisPrecision precision, int k);
 // "ID/cotan.voronoi": the pairs a running job has locked (the service's partial spectra).
-std::string partial_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass);
+std::string partial_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass,
+                             BasisPrecision precision = BasisPrecision::float64);
 // "edit/ID/roi/CENTER/RADIUS": an ROI ball's vertices, the radius in hexadecimal (exact, unlike
 // a decimal).
 std::string roi_ball(const std::string& id, const requests::RoiBall& ball);

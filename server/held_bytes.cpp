@@ -21,6 +21,11 @@ std::size_t mesh_bytes(const Mesh& mesh) {
          layout_bytes(mesh.layout.get());
 }
 
+std::size_t basis_bytes(const Eigenbasis& basis) {
+  return sizeof(double) * (basis.vectors.size() + basis.eigenvalues.size() + basis.mass.size()) +
+         sizeof(float) * basis.vectors_float32.size();
+}
+
 std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix) {
   return (sizeof(double) + sizeof(int)) * matrix.nonZeros() +
          sizeof(int) * (matrix.outerSize() + 1);

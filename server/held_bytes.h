@@ -6,11 +6,16 @@
 #include <Eigen/SparseCore>
 
 #include "lapmesh/mesh.h"
+#include "lapmesh/spectrum.h"
 
 namespace lapmesh::server {
 
 // A mesh's arrays and its kept input layout (lapmesh/io/layout.h), in bytes.
 std::size_t mesh_bytes(const Mesh& mesh);
+
+// An eigenbasis's eigenvalues, mass and Phi at the precision it is held (a float32 one: half), in
+// bytes.
+std::size_t basis_bytes(const Eigenbasis& basis);
 
 // A sparse matrix's values, inner and outer indices, in bytes.
 std::size_t sparse_bytes(const Eigen::SparseMatrix<double>& matrix);

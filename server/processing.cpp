@@ -181,14 +181,15 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
       return requests::apply_smoothing(smoothing, moved, cancel);
     });
   const std::string type = requests::type_name(spec);
-  auto spectrum = service.spectrum(id, spectral->laplacian, spectral->mass);
+  auto spectrum =
+      service.spectrum(id, spectral->laplacian, spectral->mass, spectral->basis_precision);
   const std::string spectra_url = "/api/meshes/" + id + "/spectra";
   if (!spectrum)
-    throw ApiError(api_errors::spectrum_required,
-                   "a " + type + " filter needs the " +
-                       operator_name(spectral->laplacian, spectral->mass) +
-                       " spectrum of this mesh: POST " + spectra_url +
-                       " first, then retry when its job is done");
+    throw ApiError(
+        api_errors::spectrum_required,
+        "a " + type + " filter needs the " + operator_name(spectral->laplacian, spectral->mass) +
+            " spectrum" + requests::precision_note(spectral->basis_precision) +
+            " of this mesh: POST " + spectra_url + " first, then retry when its job is done");
   try {
     if (!given)
       return requests::apply_spectral_filter(*spectral, spectrum->basis, spectrum->coefficients,

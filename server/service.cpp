@@ -64,8 +64,9 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
   // locked pairs (k + 2b), Krylov basis (m + b; the restart forms its product in place), two
   // blocks (2b), the partial spectrum twice (k each: the one published, held until the job ends,
-  // and the next, which the solver copies out while the published one is still read), and 80
-  // columns' worth for L, M and the factorisation (what keeps small k from being
+  // and the next, which the solver copies out while the published one is still read; a float32
+  // job's published ones are half that, but the next arrives in doubles before it is rounded),
+  // and 80 columns' worth for L, M and the factorisation (what keeps small k from being
   // underestimated: docs/http-api.md#memory).
   const std::size_t columns = (pairs + 2 * block) + (basis + block) + 2 * block + 2 * pairs + 80;
   return std::max(assembly, sizeof(double) * n * columns);
@@ -81,6 +82,10 @@ FileStamp file_stamp(const std::filesystem::path& path) {
 std::string operator_name(LaplacianKind laplacian, MassKind mass) {
   if (laplacian == LaplacianKind::graph) return "graph";
   return std::string(to_string(laplacian)) + "." + to_string(mass_kind_used(laplacian, mass));
+}
+
+std::string spectrum_name(LaplacianKind laplacian, MassKind mass, BasisPrecision precision) {
+  return (precision == BasisPrecision::float32 ? "float32." : "") + operator_name(laplacian, mass);
 }
 
 Service::Service(ServiceOptions options)
@@ -151,9 +156,9 @@ std::shared_ptr<const Operators> Service::operators(const std::string& id, Lapla
 }
 
 std::shared_ptr<const Spectrum> Service::spectrum(const std::string& id, LaplacianKind laplacian,
-                                                  MassKind mass) {
-  auto complete = complete_spectrum(id, laplacian, mass);
-  auto partial = partial_spectrum(keys::partial_spectrum(id, laplacian, mass));
+                                                  MassKind mass, BasisPrecision precision) {
+  auto complete = complete_spectrum(id, laplacian, mass, precision);
+  auto partial = partial_spectrum(keys::partial_spectrum(id, laplacian, mass, precision));
   if (partial && (!complete || partial->basis.size() > complete->basis.size())) return partial;
   return complete;
 }
@@ -181,10 +186,11 @@ void Service::drop_partial(const std::string& key, const JobControl& owner) {
 }
 
 std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id,
-                                                           LaplacianKind laplacian, MassKind mass) {
+                                                           LaplacianKind laplacian, MassKind mass,
+                                                           BasisPrecision precision) {
   info(id);
-  const std::string name = operator_name(laplacian, mass);
-  const std::string key = keys::spectrum(id, laplacian, mass);
+  const std::string name = spectrum_name(laplacian, mass, precision);
+  const std::string key = keys::spectrum(id, laplacian, mass, precision);
   const std::filesystem::path path = store_.spectrum_path(id, name, ".basis");
   const FileStamp file = file_stamp(path);
   if (auto cached = cache_.get<Spectrum>(key); cached && cached->file == file) return cached;
@@ -204,8 +210,9 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
       std::uint64_t saved_hash = 0;
       Eigenbasis basis = read_basis_file(read_file_bytes(path.string()), &saved_hash);
       if (saved_hash != hash || basis.laplacian != laplacian ||
-          (laplacian == LaplacianKind::cotan && basis.mass_kind != mass))
-        throw InputError("it belongs to another mesh or operator");
+          (laplacian == LaplacianKind::cotan && basis.mass_kind != mass) ||
+          basis.precision() != precision)
+        throw InputError("it belongs to another mesh, operator or basis precision");
       std::optional<nlohmann::json> meta;
       try {  // a garbled sidecar loses only the time the basis took, never the basis
         if (std::filesystem::exists(sidecar))
@@ -237,11 +244,13 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
 }
 
 std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spectrum(
-    const std::string& id, LaplacianKind laplacian, MassKind mass, int k) {
+    const std::string& id, const requests::SpectrumSpec& spec) {
   const StoredMesh stored = info(id);
   const int vertices = stored.report.vertices, faces = stored.report.faces;
+  const auto [laplacian, mass, k, precision] = spec;
   // k was checked against this mesh and --max-k when the request was parsed (requests/).
-  if (auto cached = complete_spectrum(id, laplacian, mass); cached && cached->basis.size() >= k)
+  if (auto cached = complete_spectrum(id, laplacian, mass, precision);
+      cached && cached->basis.size() >= k)
     return cached;
   if (const std::size_t need = spectrum_job_bytes(vertices, faces, k, laplacian);
       need > options_.job_memory_bytes) {
@@ -262,12 +271,16 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
                        (fits > 0 ? "ask for at most k = " + std::to_string(fits)
                                  : std::string("this mesh is too large for any k here")));
   }
-  const std::string key = keys::spectrum_job(id, laplacian, mass, k);
-  const std::string result_url =
-      "/api/meshes/" + id + "/spectra/" + to_string(laplacian) +
-      (laplacian == LaplacianKind::cotan ? std::string("?mass=") + to_string(mass) : std::string());
-  return jobs_.submit(key, result_url, [this, id, laplacian, mass, k](JobControl& control) {
-    compute_spectrum(id, laplacian, mass, k, control);
+  const std::string key = keys::spectrum_job(id, laplacian, mass, precision, k);
+  std::string query;
+  if (laplacian == LaplacianKind::cotan) query += std::string("mass=") + to_string(mass);
+  if (precision != BasisPrecision::float64)
+    query += (query.empty() ? "" : "&") + std::string("basis_precision=") +
+             requests::to_string(precision);
+  const std::string result_url = "/api/meshes/" + id + "/spectra/" + to_string(laplacian) +
+                                 (query.empty() ? std::string() : "?" + query);
+  return jobs_.submit(key, result_url, [this, id, spec](JobControl& control) {
+    compute_spectrum(id, spec, control);
   });
 }
 
@@ -283,14 +296,14 @@ std::shared_ptr<const Spectrum> Service::remember_spectrum(const std::string& id
   spectrum->file = file;
   spectrum->persisted = persisted;
   const Eigenbasis& b = spectrum->basis;
-  cache_.put<Spectrum>(keys::spectrum(id, b.laplacian, b.mass_kind), spectrum,
-                       sizeof(double) * (b.vectors.size() + b.mass.size() + b.eigenvalues.size() +
-                                         spectrum->coefficients.size()));
+  cache_.put<Spectrum>(keys::spectrum(id, b.laplacian, b.mass_kind, b.precision()), spectrum,
+                       basis_bytes(b) + sizeof(double) * spectrum->coefficients.size());
   return spectrum;
 }
 
-void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
+void Service::compute_spectrum(const std::string& id, const requests::SpectrumSpec& spec,
                                JobControl& control) {
+  const auto [laplacian, mass, k, precision] = spec;
   auto shape = mesh(id);
   // The job's working memory, reserved while it runs: it waits (cancellable) until the running
   // jobs and the uploads being parsed leave room. One alone always runs: a job larger than the
@@ -303,7 +316,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     return true;
   });
   control.waiting(false);
-  const std::string name = operator_name(laplacian, mass);
+  const std::string name = spectrum_name(laplacian, mass, precision);
   SpectrumOptions options;
   options.progress = [&control](double fraction) { control.progress(fraction); };
   options.cancel = &control.cancel_flag();
@@ -314,7 +327,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
   // The pairs locked so far (block method) are readable while the job runs, as a partial
   // spectrum with its own coefficients; the core throttles the calls. It goes away when the job
   // ends, however it ends, after the complete spectrum (if any) has been remembered.
-  const std::string partial_key = keys::partial_spectrum(id, laplacian, mass);
+  const std::string partial_key = keys::partial_spectrum(id, laplacian, mass, precision);
   struct DropPartial {
     Service& service;
     const std::string& key;
@@ -331,6 +344,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     partial->basis.eigenvalues = std::move(eigenvalues);
     partial->basis.vectors = std::move(vectors);
     partial->basis.mass = mass_diagonal;
+    partial->basis = with_precision(std::move(partial->basis), precision);
     partial->coefficients = spectral_coefficients(partial->basis, shape->positions);
     partial->computed_seconds = elapsed();
     partial->complete = false;
@@ -340,7 +354,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     publish_partial(partial_key, control, std::move(partial));
     control.pairs(pairs);
   };
-  Eigenbasis basis = requests::apply_spectrum({laplacian, mass, k}, *ops, std::move(options));
+  Eigenbasis basis = requests::apply_spectrum(spec, *ops, std::move(options));
   const double seconds = elapsed();
   const int pairs = basis.size();
   if (pairs > k) control.note(requests::cluster_note(k, pairs));
@@ -363,7 +377,7 @@ void Service::compute_spectrum(const std::string& id, LaplacianKind laplacian, M
     store_.write_bytes(
         sidecar,
         nlohmann::json({{"computed_seconds", seconds}, {"k", pairs}, {"requested_k", k}}).dump());
-    store_.write_bytes(path, write_basis_file(basis, hash));
+    store_.write_bytes(path, write_basis_file(basis, hash, precision));
     file = file_stamp(path);
   } catch (const StorageFull& e) {
     // Minutes of work are not thrown away for want of disk: served from memory (not persisted:

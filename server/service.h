@@ -75,7 +75,9 @@ using requests::kMaxCoordinate;
 // (block_krylov_schur.cpp, krylov_shape), the partial spectrum's copy of the locked pairs, and the
 // operators and factorisation; n x n matrices for the dense solve of small meshes. The robust
 // Laplacian's assembly comes first and is freed before the solve: its job needs the larger of the
-// two, and its assembly's temporaries scale with the faces (kRobustBytesPerFace).
+// two, and its assembly's temporaries scale with the faces (kRobustBytesPerFace). A float32 job
+// (basis_precision) needs as much: it solves in doubles, and the solver hands each partial
+// spectrum over in doubles before it is rounded (docs/http-api.md#memory: the measured peaks).
 std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian);
 
 // The robust Laplacian's temporaries per face (robust_laplacian.cpp): the tufted cover's six
@@ -139,17 +141,19 @@ class Service {
   std::shared_ptr<const Operators> operators(const std::string& id, LaplacianKind laplacian,
                                              MassKind mass);
 
-  // What can be read now for this mesh and operator: the largest complete eigenbasis (memory,
-  // then disk), or the pairs a running job has locked when those are more; null if neither.
+  // What can be read now for this mesh, operator and basis precision (a float32 spectrum is
+  // another spectrum, computed, cached and stored apart): the largest complete eigenbasis
+  // (memory, then disk), or the pairs a running job has locked when those are more; null if
+  // neither.
   std::shared_ptr<const Spectrum> spectrum(const std::string& id, LaplacianKind laplacian,
-                                           MassKind mass);
+                                           MassKind mass, BasisPrecision precision);
   // Only the largest complete eigenbasis, or null.
   std::shared_ptr<const Spectrum> complete_spectrum(const std::string& id, LaplacianKind laplacian,
-                                                    MassKind mass);
-  // A cached spectrum with at least k pairs, or the job computing one (shared with any
+                                                    MassKind mass, BasisPrecision precision);
+  // A cached spectrum with at least spec.k pairs, or the job computing one (shared with any
   // identical request in flight). 422 for k out of range, 503 when the queue is full.
   std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> request_spectrum(
-      const std::string& id, LaplacianKind laplacian, MassKind mass, int k);
+      const std::string& id, const requests::SpectrumSpec& spec);
 
   Cache& cache() { return cache_; }
   JobQueue& jobs() { return jobs_; }
@@ -167,7 +171,7 @@ class Service {
   static constexpr std::size_t kLargeUpload = std::size_t{16} << 20;
 
  private:
-  void compute_spectrum(const std::string& id, LaplacianKind laplacian, MassKind mass, int k,
+  void compute_spectrum(const std::string& id, const requests::SpectrumSpec& spec,
                         JobControl& control);
   std::shared_ptr<const Spectrum> remember_spectrum(const std::string& id, Eigenbasis basis,
                                                     double computed_seconds, FileStamp file,
@@ -197,7 +201,10 @@ class Service {
 };
 
 // "cotan.voronoi", "graph", "robust.barycentric" (either mass: mass_kind_used): how operators
-// and spectra are named in keys and file names.
+// are named in keys, and float64 spectra in keys and file names.
 std::string operator_name(LaplacianKind laplacian, MassKind mass);
+// A spectrum's name in keys and file names: operator_name for a float64 basis, "float32." before
+// it for a float32 one (cache_keys.h).
+std::string spectrum_name(LaplacianKind laplacian, MassKind mass, BasisPrecision precision);
 
 }  // namespace lapmesh::server

@@ -131,6 +131,7 @@ json spectrum_json(const Spectrum& spectrum) {
                {"persisted", spectrum.persisted},
                {"requested_k", spectrum.requested_k}};
   body["mass"] = basis.laplacian == LaplacianKind::graph ? "none" : to_string(basis.mass_kind);
+  body["basis_precision"] = requests::to_string(basis.precision());
   return body;
 }
 

@@ -105,13 +105,20 @@ std::pair<LaplacianKind, MassKind> operator_of(Service& service, const Request& 
           parse_mass_kind(req.has_param("mass") ? req.get_param_value("mass") : "voronoi")};
 }
 
+// The spectrum named by /spectra/{laplacian}, ?mass= and ?basis_precision= (float64 when absent).
 std::shared_ptr<const Spectrum> find_spectrum(Service& service, const Request& req) {
   const std::string id = req.matches[1];
   const auto [laplacian, mass] = operator_of(service, req);
-  auto spectrum = service.spectrum(id, laplacian, mass);
+  const BasisPrecision precision =
+      req.has_param("basis_precision")
+          ? requests::parse_basis_precision(req.get_param_value("basis_precision"),
+                                            "query parameter basis_precision")
+          : BasisPrecision::float64;
+  auto spectrum = service.spectrum(id, laplacian, mass, precision);
   if (!spectrum)
     throw ApiError(api_errors::not_computed,
-                   "no " + operator_name(laplacian, mass) + " spectrum is computed for mesh " + id +
+                   "no " + operator_name(laplacian, mass) + " spectrum" +
+                       requests::precision_note(precision) + " is computed for mesh " + id +
                        "; POST /api/meshes/" + id + "/spectra to start one");
   return spectrum;
 }
@@ -275,7 +282,7 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
   // ---- spectra and jobs ----
   r.post("/api/meshes/{id}/spectra", [&s](const Request& req, Response& res) {
     const auto spec = parse_spec(s, req, requests::parse_spectrum);
-    auto outcome = s.request_spectrum(req.matches[1], spec.laplacian, spec.mass, spec.k);
+    auto outcome = s.request_spectrum(req.matches[1], spec);
     if (auto* cached = std::get_if<std::shared_ptr<const Spectrum>>(&outcome))
       return send_json(res, 200, spectrum_json(**cached));
     const JobSnapshot& job = std::get<JobSnapshot>(outcome);
@@ -288,7 +295,7 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
   r.get("/api/meshes/{id}/spectra/{laplacian}/eigenvectors/{i}", [&s](const Request& req,
                                                                       Response& res) {
     const auto spectrum = find_spectrum(s, req);
-    const Eigen::VectorXd values = spectrum->basis.vectors.col(eigenvector_index(req, *spectrum));
+    const Eigen::VectorXd values = spectrum->basis.vector(eigenvector_index(req, *spectrum));
     if (accepts(req, "application/octet-stream")) return send_float32(res, values);
     send_json(res, 200,
               {{"values", std::vector<double>(values.data(), values.data() + values.size())}});

@@ -22,10 +22,23 @@ TEST(CacheKeys, AreTheStringsTheServiceHasAlwaysUsed) {
             "ops/" + kId + "/robust.barycentric");
   EXPECT_EQ(keys::spectrum(kId, LaplacianKind::cotan, MassKind::barycentric),
             "spectrum/" + kId + "/cotan.barycentric");
-  EXPECT_EQ(keys::spectrum_job(kId, LaplacianKind::graph, MassKind::barycentric, 20),
+  EXPECT_EQ(keys::spectrum_job(kId, LaplacianKind::graph, MassKind::barycentric,
+                               BasisPrecision::float64, 20),
             "spectrum/" + kId + "/graph/20");
   EXPECT_EQ(keys::partial_spectrum(kId, LaplacianKind::cotan, MassKind::voronoi),
             kId + "/cotan.voronoi");
+  // A float32 basis (basis_precision) is another entry, job and partial spectrum, and no key of
+  // one precision is a prefix of the other's (complete_spectrum erases by prefix).
+  const std::string single =
+      keys::spectrum(kId, LaplacianKind::cotan, MassKind::voronoi, BasisPrecision::float32);
+  EXPECT_EQ(single, "spectrum/" + kId + "/float32.cotan.voronoi");
+  EXPECT_NE(single.rfind(keys::spectrum(kId, LaplacianKind::cotan, MassKind::voronoi), 0), 0u);
+  EXPECT_EQ(
+      keys::spectrum_job(kId, LaplacianKind::graph, MassKind::voronoi, BasisPrecision::float32, 20),
+      "spectrum/" + kId + "/float32.graph/20");
+  EXPECT_EQ(keys::partial_spectrum(kId, LaplacianKind::robust, MassKind::voronoi,
+                                   BasisPrecision::float32),
+            kId + "/float32.robust.barycentric");
   EXPECT_EQ(keys::roi_ball(kId, {.center = 12, .radius = 0.1}),
             "edit/" + kId + "/roi/12/0x1.999999999999ap-4");
   EXPECT_EQ(keys::roi_ball(kId, {.center = 0, .radius = 0}), "edit/" + kId + "/roi/0/0x0p+0");
@@ -46,6 +59,7 @@ TEST(CacheKeys, EveryKeyOfAMeshHasOneOfItsPrefixes) {
   for (const std::string& key :
        {keys::mesh(kId), keys::operators(kId, LaplacianKind::graph, MassKind::voronoi),
         keys::spectrum(kId, LaplacianKind::cotan, MassKind::voronoi),
+        keys::spectrum(kId, LaplacianKind::cotan, MassKind::voronoi, BasisPrecision::float32),
         keys::roi_ball(kId, {.center = 1, .radius = 2}), session, keys::drag(session, "d"),
         keys::result(kId, kId)}) {
     int matches = 0;
@@ -58,9 +72,10 @@ TEST(CacheKeys, EveryKeyOfAMeshHasOneOfItsPrefixes) {
     EXPECT_NE(keys::spectrum(other, LaplacianKind::graph, MassKind::voronoi).rfind(prefix, 0), 0u);
   }
   EXPECT_EQ(keys::jobs_prefix(kId), "spectrum/" + kId + "/");
-  EXPECT_EQ(keys::spectrum_job(kId, LaplacianKind::graph, MassKind::voronoi, 3)
-                .rfind(keys::jobs_prefix(kId), 0),
-            0u);
+  EXPECT_EQ(
+      keys::spectrum_job(kId, LaplacianKind::graph, MassKind::voronoi, BasisPrecision::float32, 3)
+          .rfind(keys::jobs_prefix(kId), 0),
+      0u);
 }
 
 }  // namespace
