@@ -16,6 +16,7 @@ Handles = Union[Mapping[int, Sequence[float]], Sequence[Tuple[int, Sequence[floa
 Roi = Union[Sequence[int], npt.NDArray[np.integer], Mapping[str, float]]
 LaplacianName = Literal["cotan", "graph", "robust"] | str
 MassName = Literal["voronoi", "barycentric"] | str
+BasisPrecisionName = Literal["float64", "float32"] | str
 
 class Error(Exception): ...
 class InputError(Error, ValueError): ...
@@ -43,14 +44,17 @@ def mass(V: npt.ArrayLike, F: npt.ArrayLike,
          kind: MassName = "voronoi") -> scipy.sparse.csr_matrix: ...
 def eigs(V: npt.ArrayLike, F: npt.ArrayLike, k: Optional[int] = None,
          laplacian: Optional[LaplacianName] = None, mass: Optional[MassName] = None,
-         progress: Progress = None) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+         progress: Progress = None,
+         basis_precision: Optional[BasisPrecisionName] = None
+         ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[Union[np.float64, np.float32]]]: ...
 def filter(V: npt.ArrayLike, F: npt.ArrayLike,
            type: Literal["lowpass", "bandreject", "transfer", "heat"], *,
            k: Optional[int] = None, frequencies: Optional[Sequence[int]] = None,
            gains: Optional[Sequence[float]] = None, t: Optional[float] = None,
            laplacian: Optional[LaplacianName] = None, mass: Optional[MassName] = None,
            basis: Optional[Tuple[npt.ArrayLike, npt.ArrayLike]] = None,
-           progress: Progress = None) -> npt.NDArray[np.float64]: ...
+           progress: Progress = None,
+           basis_precision: Optional[BasisPrecisionName] = None) -> npt.NDArray[np.float64]: ...
 def smooth(V: npt.ArrayLike, F: npt.ArrayLike,
            type: Literal["laplacian_explicit", "laplacian_implicit", "taubin"], *,
            iterations: Optional[int] = None, weights: Optional[Literal["uniform", "cotan", "robust"]] = None,
@@ -107,18 +111,24 @@ class RemoteMesh:
     def vertices(self) -> int: ...
     def spectrum(self, k: Optional[int] = None, laplacian: Optional[LaplacianName] = None,
                  mass: Optional[MassName] = None, wait: bool = True,
-                 progress: Progress = True) -> Union[dict, Job]: ...
+                 progress: Progress = True,
+                 basis_precision: Optional[BasisPrecisionName] = None) -> Union[dict, Job]: ...
     def eigenvalues(self, laplacian: Optional[LaplacianName] = None,
-                    mass: Optional[MassName] = None) -> npt.NDArray[np.float64]: ...
+                    mass: Optional[MassName] = None,
+                    basis_precision: Optional[BasisPrecisionName] = None
+                    ) -> npt.NDArray[np.float64]: ...
     def eigenvector(self, i: int, laplacian: Optional[LaplacianName] = None,
-                    mass: Optional[MassName] = None) -> npt.NDArray[np.float32]: ...
+                    mass: Optional[MassName] = None,
+                    basis_precision: Optional[BasisPrecisionName] = None
+                    ) -> npt.NDArray[np.float32]: ...
     def filter(self, type: str, *, k: Optional[int] = None,
                frequencies: Optional[Sequence[int]] = None,
                gains: Optional[Sequence[float]] = None, t: Optional[float] = None,
                laplacian: Optional[LaplacianName] = None, mass: Optional[MassName] = None,
                iterations: Optional[int] = None, weights: Optional[str] = None,
                lambda_: Optional[float] = None,
-               mu: Optional[float] = None) -> npt.NDArray[np.float32]: ...
+               mu: Optional[float] = None,
+               basis_precision: Optional[BasisPrecisionName] = None) -> npt.NDArray[np.float32]: ...
     def edit(self, *, roi: Optional[Roi] = None, handles: Optional[Handles] = None,
              anchors: Optional[Sequence[int]] = None, method: Optional[str] = None,
              laplacian: Optional[LaplacianName] = None, iterations: Optional[int] = None,

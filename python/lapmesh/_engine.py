@@ -94,13 +94,15 @@ def _run(work, progress, description):
         _progress.close(bar)
 
 
-def eigs(V, F, k=None, laplacian=None, mass=None, progress=None):
+def eigs(V, F, k=None, laplacian=None, mass=None, progress=None, basis_precision=None):
     """The k smallest eigenpairs of L phi = lambda M phi, as `lapmesh spectrum` computes them:
     (eigenvalues (k, ascending), vectors (n x k, Fortran order, M-orthonormal)). Defaults are the
-    spectrum request's (k 100, laplacian "cotan", mass "voronoi"). progress: a callable taking
-    the fraction done, or True for a bar on a terminal. Ctrl-C (KeyboardInterrupt) stops it."""
+    spectrum request's (k 100, laplacian "cotan", mass "voronoi"). basis_precision "float32"
+    returns the vectors as float32 (half the memory; docs/eigenbasis.md states the error), the
+    eigenvalues stay float64. progress: a callable taking the fraction done, or True for a bar on
+    a terminal. Ctrl-C (KeyboardInterrupt) stops it."""
     V, F = _arrays(V, F)
-    spec = _fields.fields(k=k, laplacian=laplacian, mass=mass)
+    spec = _fields.fields(k=k, laplacian=laplacian, mass=mass, basis_precision=basis_precision)
     return _run(lambda bar: _lapmesh.eigs(V, F, spec, bar), progress, "spectrum")
 
 
@@ -112,7 +114,9 @@ def _basis(basis):
     except (TypeError, ValueError):
         raise InputError("basis must be (eigenvalues, vectors) as lapmesh.eigs returns") from None
     eigenvalues = np.asarray(eigenvalues, dtype=np.float64)
-    vectors = np.asarray(vectors, dtype=np.float64)
+    vectors = np.asarray(vectors)
+    if vectors.dtype != np.float32:  # float32 vectors (eigs' basis_precision) stay float32
+        vectors = np.asarray(vectors, dtype=np.float64)
     if eigenvalues.ndim != 1 or vectors.ndim != 2:
         raise InputError("basis must be (eigenvalues of length k, an n x k array)")
     if not (np.isfinite(eigenvalues).all() and np.isfinite(vectors).all()):
@@ -121,16 +125,20 @@ def _basis(basis):
 
 
 def filter(V, F, type, *, k=None, frequencies=None, gains=None, t=None, laplacian=None,
-           mass=None, basis=None, progress=None):
+           mass=None, basis=None, progress=None, basis_precision=None):
     """A spectral filter (lowpass k, bandreject frequencies, transfer gains, heat t) as
     `lapmesh filter` applies it: returns the new n x 3 positions. basis: (eigenvalues, vectors)
-    from lapmesh.eigs with the same laplacian and mass, reused across calls; without it the
-    pairs the filter reads are computed (heat: the spectrum's default k)."""
+    from lapmesh.eigs with the same laplacian and mass, reused across calls (float32 vectors are
+    read as they are); without it the pairs the filter reads are computed (heat: the spectrum's
+    default k). basis_precision "float32" runs the filter on a float32 basis (the given one
+    rounded, or the one computed)."""
     V, F = _arrays(V, F)
     spec = _fields.fields(type=type, k=k, frequencies=frequencies, gains=gains, t=t,
-                          laplacian=laplacian, mass=mass)
+                          laplacian=laplacian, mass=mass, basis_precision=basis_precision)
     eigenvalues, vectors = _basis(basis)
-    return _run(lambda bar: _lapmesh.filter(V, F, spec, True, eigenvalues, vectors, bar),
+    single = vectors is not None and vectors.dtype == np.float32
+    wide, narrow = (None, vectors) if single else (vectors, None)
+    return _run(lambda bar: _lapmesh.filter(V, F, spec, True, eigenvalues, wide, narrow, bar),
                 progress, "spectrum")
 
 
@@ -142,7 +150,7 @@ def smooth(V, F, type, *, iterations=None, weights=None, lambda_=None, mu=None, 
     V, F = _arrays(V, F)
     spec = _fields.fields(type=type, iterations=iterations, weights=weights, lambda_=lambda_,
                           mu=mu, t=t, mass=mass)
-    return _lapmesh.filter(V, F, spec, False, None, None, None)
+    return _lapmesh.filter(V, F, spec, False, None, None, None, None)
 
 
 def roi(V, F, center, radius):

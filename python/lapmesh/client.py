@@ -243,35 +243,41 @@ class RemoteMesh:
         _, answer = self.client.http.json("POST", self._path("/spectra"), request, ok=(200, 202))
         return answer
 
-    def spectrum(self, k=None, laplacian=None, mass=None, wait=True, progress=True):
+    def spectrum(self, k=None, laplacian=None, mass=None, wait=True, progress=True,
+                 basis_precision=None):
         """Asks for the k smallest eigenpairs (defaults as the server's: k 100, cotan, voronoi).
+        basis_precision "float32": a basis the server holds and stores as float32 (half the
+        memory), apart from the float64 one; the filters and eigenvectors calls name it too.
         wait=True: returns the spectrum (the server's answer: eigenvalues, k, complete, ...) once
         computed, with progress as Job.wait; wait=False: the Job (or the spectrum when one is
         stored already)."""
-        request = _fields.fields(laplacian=laplacian, mass=mass, k=k)
+        request = _fields.fields(laplacian=laplacian, mass=mass, k=k,
+                                 basis_precision=basis_precision)
         answer = self._post_spectrum(request)
         if "job" not in answer:
             return answer
         job = Job(self, request, answer["job"])
         return job.wait(progress) if wait else job
 
-    def _query(self, laplacian, mass):
-        query = urllib.parse.urlencode({"mass": mass} if mass else {})
+    def _query(self, laplacian, mass, basis_precision=None):
+        given = {"mass": mass, "basis_precision": basis_precision}
+        query = urllib.parse.urlencode({name: value for name, value in given.items() if value})
         return f"/spectra/{laplacian or 'cotan'}" + (f"?{query}" if query else "")
 
-    def eigenvalues(self, laplacian=None, mass=None):
+    def eigenvalues(self, laplacian=None, mass=None, basis_precision=None):
         """The stored spectrum's eigenvalues (NumPy float64), those found so far while a job
         runs."""
         import numpy as np
 
-        _, spectrum = self.client.http.json("GET", self._path(self._query(laplacian, mass)))
+        _, spectrum = self.client.http.json(
+            "GET", self._path(self._query(laplacian, mass, basis_precision)))
         return np.asarray(spectrum["eigenvalues"], dtype=np.float64)
 
-    def eigenvector(self, i, laplacian=None, mass=None):
+    def eigenvector(self, i, laplacian=None, mass=None, basis_precision=None):
         """phi_i of the stored spectrum (NumPy float32, n values)."""
         import numpy as np
 
-        path = self._query(laplacian, mass)
+        path = self._query(laplacian, mass, basis_precision)
         path = path.replace("?", f"/eigenvectors/{int(i)}?") if "?" in path else \
             f"{path}/eigenvectors/{int(i)}"
         _, _, data = self.client.http.request("GET", self._path(path),
@@ -285,12 +291,15 @@ class RemoteMesh:
         return _float32_rows(data)
 
     def filter(self, type, *, k=None, frequencies=None, gains=None, t=None, laplacian=None,
-               mass=None, iterations=None, weights=None, lambda_=None, mu=None):
+               mass=None, iterations=None, weights=None, lambda_=None, mu=None,
+               basis_precision=None):
         """POST …/filter: the filtered positions (n x 3 float32, the server's answer). Spectral
-        filters need the spectrum stored (spectrum() first); `lambda_` is "lambda"."""
+        filters need the spectrum stored (spectrum() first, with the same basis_precision);
+        `lambda_` is "lambda"."""
         return self._positions("/filter", _fields.fields(
             type=type, k=k, frequencies=frequencies, gains=gains, t=t, laplacian=laplacian,
-            mass=mass, iterations=iterations, weights=weights, lambda_=lambda_, mu=mu))
+            mass=mass, iterations=iterations, weights=weights, lambda_=lambda_, mu=mu,
+            basis_precision=basis_precision))
 
     def edit(self, *, roi=None, handles=None, anchors=None, method=None, laplacian=None,
              iterations=None, axis=None, rate=None, drag=None):

@@ -90,13 +90,15 @@ requests::Limits limits_of(const Mesh& mesh) { return {.vertices = mesh.vertex_c
 
 // An n x k column-major matrix handed to NumPy without a copy: the array (Fortran order) owns
 // the Eigen matrix through a capsule.
-py::array fortran_array(Eigen::MatrixXd&& matrix) {
-  auto* owned = new Eigen::MatrixXd(std::move(matrix));
-  py::capsule owner(owned, [](void* p) { delete static_cast<Eigen::MatrixXd*>(p); });
+template <class Scalar>
+py::array fortran_array(Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>&& matrix) {
+  using Matrix = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>;
+  auto* owned = new Matrix(std::move(matrix));
+  py::capsule owner(owned, [](void* p) { delete static_cast<Matrix*>(p); });
   const auto rows = static_cast<py::ssize_t>(owned->rows());
   const auto cols = static_cast<py::ssize_t>(owned->cols());
-  const auto size = static_cast<py::ssize_t>(sizeof(double));
-  return py::array_t<double>({rows, cols}, {size, size * rows}, owned->data(), owner);
+  const auto size = static_cast<py::ssize_t>(sizeof(Scalar));
+  return py::array_t<Scalar>({rows, cols}, {size, size * rows}, owned->data(), owner);
 }
 
 // n x 3 positions as a C-ordered float64 array (rows are points, as V).
@@ -250,7 +252,8 @@ py::array_t<double> mass_diagonal(const RowPositions& V, const RowTriangles& F,
   return vector_array(vertex_areas(parsed, mesh.positions, mesh.triangles));
 }
 
-// The spectrum request {"laplacian", "mass", "k"}: (eigenvalues, n x k vectors in Fortran order).
+// The spectrum request {"laplacian", "mass", "k", "basis_precision"}: (eigenvalues, n x k vectors
+// in Fortran order, float64 or float32 as basis_precision asks).
 py::tuple eigs(const RowPositions& V, const RowTriangles& F, const std::string& fields,
                const py::object& progress) {
   const Mesh mesh = mesh_of(V, F);
@@ -265,16 +268,22 @@ py::tuple eigs(const RowPositions& V, const RowTriangles& F, const std::string& 
         return requests::apply_spectrum(spec, mesh, options);
       },
       progress);
-  return py::make_tuple(vector_array(basis.eigenvalues), fortran_array(std::move(basis.vectors)));
+  py::array vectors = basis.precision() == BasisPrecision::float32
+                          ? fortran_array(std::move(basis.vectors_float32))
+                          : fortran_array(std::move(basis.vectors));
+  return py::make_tuple(vector_array(basis.eigenvalues), std::move(vectors));
 }
 
 // A filter request {"type", ...}: spectral on the given basis (eigenvalues, n x k vectors of the
 // request's Laplacian and mass) or on one computed as `lapmesh filter` computes it
 // (requests::spectrum_for), or classical smoothing.
-// `spectral` says which of the two the caller offers (lapmesh.filter or lapmesh.smooth).
+// `spectral` says which of the two the caller offers (lapmesh.filter or lapmesh.smooth). The
+// vectors come as float64 (`vectors`) or float32 (`vectors_float32`, held as they are).
 py::array_t<double> filter(const RowPositions& V, const RowTriangles& F, const std::string& fields,
                            bool spectral, std::optional<Eigen::VectorXd> eigenvalues,
-                           std::optional<Eigen::MatrixXd> vectors, const py::object& progress) {
+                           std::optional<Eigen::MatrixXd> vectors,
+                           std::optional<Eigen::MatrixXf> vectors_float32,
+                           const py::object& progress) {
   const Mesh mesh = mesh_of(V, F);
   const nlohmann::json body = fields_json(fields);
   requests::JsonFields parsed(body);
@@ -292,21 +301,25 @@ py::array_t<double> filter(const RowPositions& V, const RowTriangles& F, const s
         },
         progress));
   Eigenbasis basis;
-  if (vectors) {
-    if (!eigenvalues || vectors->rows() != mesh.vertex_count() ||
-        vectors->cols() != eigenvalues->size())
+  const bool given = vectors || vectors_float32;
+  if (given) {
+    if (vectors) basis.vectors = std::move(*vectors);
+    if (vectors_float32) basis.vectors_float32 = std::move(*vectors_float32);
+    if (!eigenvalues || basis.vertex_count() != mesh.vertex_count() ||
+        basis.vector_count() != eigenvalues->size())
       throw ParameterError("basis must be (eigenvalues of length k, an n x k array of vectors)");
     basis.laplacian = spec->laplacian;
     basis.mass_kind = spec->mass;
     basis.eigenvalues = std::move(*eigenvalues);
-    basis.vectors = std::move(*vectors);
     // The mass the basis is orthonormal in (the robust Laplacian's is its own).
     basis.mass =
         laplace_operators(spec->laplacian, spec->mass, mesh.positions, mesh.triangles).mass;
+    // Held at the request's basis_precision, as the service holds it.
+    basis = with_precision(std::move(basis), spec->basis_precision);
   }
   return positions_array(run_released(
       [&](const std::atomic<bool>* cancel, std::atomic<double>* fraction) {
-        if (!vectors) {
+        if (!given) {
           SpectrumOptions options;
           options.cancel = cancel;
           options.progress = [fraction](double f) { fraction->store(f); };
@@ -442,7 +455,8 @@ PYBIND11_MODULE(_lapmesh, m) {
   m.def("mass_diagonal", &mass_diagonal, py::arg("V"), py::arg("F"), py::arg("kind"));
   m.def("eigs", &eigs, py::arg("V"), py::arg("F"), py::arg("fields"), py::arg("progress"));
   m.def("filter", &filter, py::arg("V"), py::arg("F"), py::arg("fields"), py::arg("spectral"),
-        py::arg("eigenvalues"), py::arg("vectors"), py::arg("progress"));
+        py::arg("eigenvalues"), py::arg("vectors"), py::arg("vectors_float32"),
+        py::arg("progress"));
   m.def("roi", &roi, py::arg("V"), py::arg("F"), py::arg("fields"));
   m.def("edit", &edit, py::arg("V"), py::arg("F"), py::arg("fields"));
   m.def("tune_process", [] { tune_process(); });

@@ -82,6 +82,22 @@ def test_upload_spectrum_filter_edit_download(server, hand, tmp_path):
     assert error.value.status == 404 and error.value.code == "not_found"
 
 
+def test_a_float32_spectrum_passes_through(server, hand):
+    mesh = lapmesh.Client(server.url).upload(mesh_path("hand_lowres.obj"))
+    spectrum = mesh.spectrum(k=20, basis_precision="float32", progress=False)
+    assert spectrum["basis_precision"] == "float32" and spectrum["k"] == 20
+    values, vectors = lapmesh.eigs(hand.V, hand.F, k=20, basis_precision="float32")
+    assert np.array_equal(mesh.eigenvalues(basis_precision="float32"), values)
+    assert np.array_equal(mesh.eigenvector(3, basis_precision="float32"), vectors[:, 3])
+    low = mesh.filter("lowpass", k=10, basis_precision="float32")
+    expected = lapmesh.filter(hand.V, hand.F, "lowpass", k=10, basis=(values, vectors))
+    assert np.array_equal(low, expected.astype(np.float32))
+    with pytest.raises(lapmesh.ApiError) as error:  # the float64 one is another spectrum
+        mesh.filter("lowpass", k=10)
+    assert error.value.status == 409
+    mesh.delete()
+
+
 def test_api_errors_carry_status_code_and_message(server):
     client = lapmesh.Client(server.url)
     with pytest.raises(lapmesh.ApiError) as error:

@@ -228,6 +228,26 @@ def test_a_filter_on_a_given_basis_equals_lapmesh_filter_basis(tmp_path, fandisk
     assert np.abs(low - fandisk.V).max() > 0
 
 
+def test_a_float32_basis_is_the_rounded_one_and_filters_within_its_stated_error(hand):
+    values, vectors = lapmesh.eigs(hand.V, hand.F, k=20)
+    values32, vectors32 = lapmesh.eigs(hand.V, hand.F, k=20, basis_precision="float32")
+    assert vectors32.dtype == np.float32 and vectors32.flags.f_contiguous
+    assert np.array_equal(values32, values)  # the same solve, eigenvalues stay float64
+    assert np.array_equal(vectors32, vectors.astype(np.float32))  # each rounded to nearest
+    # The float32 basis given, computed for the filter, or given widened: the same doubles.
+    low = lapmesh.filter(hand.V, hand.F, "lowpass", k=10, basis=(values32, vectors32))
+    computed = lapmesh.filter(hand.V, hand.F, "lowpass", k=10, basis_precision="float32")
+    widened = lapmesh.filter(hand.V, hand.F, "lowpass", k=10,
+                             basis=(values32, vectors32.astype(np.float64)))
+    assert np.array_equal(low, computed) and np.array_equal(low, widened)
+    # Within 1e-6 of the bounding-box diagonal of the float64 answer (docs/eigenbasis.md).
+    exact = lapmesh.filter(hand.V, hand.F, "lowpass", k=10, basis=(values, vectors))
+    diagonal = np.linalg.norm(exact.max(axis=0) - exact.min(axis=0))
+    assert 0 < np.abs(low - exact).max() < 1e-6 * diagonal
+    with pytest.raises(lapmesh.ParameterError, match='basis_precision" must be "float64" or'):
+        lapmesh.eigs(hand.V, hand.F, k=5, basis_precision="float16")
+
+
 SMOOTHING = [
     ({"type": "taubin", "iterations": 5}, ["--type", "taubin", "--iterations", "5"]),
     ({"type": "laplacian_explicit", "lambda_": 0.3, "weights": "cotan"},
