@@ -86,6 +86,44 @@ void BM_Heat(benchmark::State& state) {
   label_basis(state);
 }
 
+// The same basis held as float32 (basis_precision), read by the filters as it is held, against
+// converting it per use: the columns a low-pass reads widened into a float64 copy first.
+const lapmesh::Eigenbasis& float32_basis() {
+  static const lapmesh::Eigenbasis basis =
+      lapmesh::with_precision(cached_basis().basis, lapmesh::BasisPrecision::float32);
+  return basis;
+}
+
+void BM_LowpassFloat32(benchmark::State& state) {
+  const CachedBasis& c = cached_basis();
+  const int keep = static_cast<int>(state.range(0));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(lapmesh::lowpass_filter(float32_basis(), c.coefficients, keep));
+  label_basis(state);
+}
+
+void BM_LowpassFloat32Converted(benchmark::State& state) {
+  const CachedBasis& c = cached_basis();
+  const int keep = static_cast<int>(state.range(0));
+  for (auto _ : state) {
+    lapmesh::Eigenbasis widened;
+    widened.eigenvalues = float32_basis().eigenvalues.head(keep);
+    widened.mass = float32_basis().mass;
+    widened.vectors = float32_basis().vectors_float32.leftCols(keep).cast<double>();
+    benchmark::DoNotOptimize(lapmesh::lowpass_filter(widened, c.coefficients.topRows(keep), keep));
+  }
+  label_basis(state);
+}
+
+void BM_HeatFloat32(benchmark::State& state) {
+  const CachedBasis& c = cached_basis();
+  for (auto _ : state)
+    benchmark::DoNotOptimize(
+        lapmesh::transfer_filter(float32_basis(), c.positions, c.coefficients,
+                                 lapmesh::heat_gains(c.basis.eigenvalues, 1e-3)));
+  label_basis(state);
+}
+
 const lapmesh::Mesh& mesh_named(const std::string& name) {
   static std::map<std::string, lapmesh::Mesh> cache;
   auto it = cache.find(name);
@@ -135,7 +173,15 @@ void register_all() {
        {benchmark::RegisterBenchmark("spectral_coefficients/100k x 200", BM_SpectralCoefficients),
         benchmark::RegisterBenchmark("lowpass/100k x 200", BM_Lowpass)->Arg(50)->Arg(200),
         benchmark::RegisterBenchmark("bandreject_3/100k x 200", BM_Bandreject),
-        benchmark::RegisterBenchmark("heat/100k x 200", BM_Heat)})
+        benchmark::RegisterBenchmark("heat/100k x 200", BM_Heat),
+        benchmark::RegisterBenchmark("lowpass_float32/100k x 200", BM_LowpassFloat32)
+            ->Arg(50)
+            ->Arg(200),
+        benchmark::RegisterBenchmark("lowpass_float32_converted/100k x 200",
+                                     BM_LowpassFloat32Converted)
+            ->Arg(50)
+            ->Arg(200),
+        benchmark::RegisterBenchmark("heat_float32/100k x 200", BM_HeatFloat32)})
     b->Unit(benchmark::kMillisecond)->UseRealTime()->MeasureProcessCPUTime();
   const std::pair<const char*, Smoother> smoothers[] = {
       {"explicit_uniform", Smoother::explicit_uniform},

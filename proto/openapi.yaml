@@ -268,6 +268,7 @@ paths:
       - $ref: "#/components/parameters/MeshId"
       - $ref: "#/components/parameters/Laplacian"
       - $ref: "#/components/parameters/Mass"
+      - $ref: "#/components/parameters/BasisPrecision"
     get:
       summary: The computed eigenvalues, or those a running job has found so far (404 while none is).
       description: |
@@ -295,6 +296,7 @@ paths:
       - $ref: "#/components/parameters/MeshId"
       - $ref: "#/components/parameters/Laplacian"
       - $ref: "#/components/parameters/Mass"
+      - $ref: "#/components/parameters/BasisPrecision"
       - $ref: "#/components/parameters/EigenIndex"
     get:
       summary: Eigenvector phi_i, one value per vertex (M-orthonormal).
@@ -315,6 +317,7 @@ paths:
       - $ref: "#/components/parameters/MeshId"
       - $ref: "#/components/parameters/Laplacian"
       - $ref: "#/components/parameters/Mass"
+      - $ref: "#/components/parameters/BasisPrecision"
       - $ref: "#/components/parameters/EigenIndex"
       - $ref: "#/components/parameters/Draco"
       - $ref: "#/components/parameters/QuantisationBits"
@@ -565,6 +568,11 @@ components:
       in: query
       description: "Mass matrix for the cotan Laplacian (ignored for graph, whose M is the identity; for robust both names mean its one mass, the barycentric areas of its intrinsic triangulation)."
       schema: {type: string, enum: [voronoi, barycentric], default: voronoi}
+    BasisPrecision:
+      name: basis_precision
+      in: query
+      description: "Which basis: the float64 one (the default) or the float32 one computed with basis_precision float32, another spectrum."
+      schema: {type: string, enum: [float64, float32], default: float64}
     EigenIndex:
       name: i
       in: path
@@ -738,13 +746,15 @@ components:
         laplacian: {type: string, enum: [graph, cotan, robust], default: cotan, description: "robust: the cotangent Laplacian of the intrinsic Delaunay triangulation of the tufted cover (Sharp and Crane 2020), for non-manifold, degenerate and obtuse triangles"}
         mass: {type: string, enum: [voronoi, barycentric], default: voronoi, description: "ignored for graph; for robust either name is its barycentric intrinsic mass, answered as barycentric"}
         k: {type: integer, minimum: 1, default: 100, description: "at most the eigenpairs the mesh can have (vertices - 1 up to 1,000 vertices, vertices / 2 above) and --max-k"}
+        basis_precision: {type: string, enum: [float64, float32], default: float64, description: "how the server holds and stores the eigenvectors: float32 is half the memory and disk, each entry rounded to nearest, solved in doubles as float64 is (eigenvalues unchanged); a spectrum apart from the float64 one, with its own job, cache entry and basis file; the error it costs filters is in docs/eigenbasis.md"}
     Spectrum:
       type: object
       additionalProperties: false
-      required: [laplacian, mass, k, eigenvalues, computed_seconds, complete, requested_k, persisted]
+      required: [laplacian, mass, basis_precision, k, eigenvalues, computed_seconds, complete, requested_k, persisted]
       properties:
         laplacian: {type: string, enum: [graph, cotan, robust]}
         mass: {type: string, enum: [voronoi, barycentric, none]}
+        basis_precision: {type: string, enum: [float64, float32]}
         k: {type: integer, description: "the eigenpairs available now; when complete, more than requested_k if k cut a cluster of equal eigenvalues (returned whole)"}
         eigenvalues: {type: array, items: {type: number}, description: ascending}
         computed_seconds: {type: number, description: "the job's run time; for a partial spectrum, its time so far"}
@@ -828,6 +838,7 @@ components:
             keep: {$ref: "#/components/schemas/KeepResult"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+            basis_precision: {type: string, enum: [float64, float32], default: float64, description: "the spectrum filtered with: the float32 one must be computed with the same basis_precision"}
             k: {type: integer, minimum: 1, description: "keep the k lowest frequencies (409 when the spectrum has fewer pairs)"}
         - type: object
           additionalProperties: false
@@ -839,6 +850,7 @@ components:
             keep: {$ref: "#/components/schemas/KeepResult"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+            basis_precision: {type: string, enum: [float64, float32], default: float64, description: "the spectrum filtered with: the float32 one must be computed with the same basis_precision"}
             frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k (409 otherwise); at most the largest k the mesh may have (see the spectra request) of them"}
         - type: object
           additionalProperties: false
@@ -850,6 +862,7 @@ components:
             keep: {$ref: "#/components/schemas/KeepResult"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+            basis_precision: {type: string, enum: [float64, float32], default: float64, description: "the spectrum filtered with: the float32 one must be computed with the same basis_precision"}
             gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1; at most the spectrum's k of them (409 beyond)"}
         - type: object
           additionalProperties: false
@@ -861,6 +874,7 @@ components:
             keep: {$ref: "#/components/schemas/KeepResult"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
+            basis_precision: {type: string, enum: [float64, float32], default: float64, description: "the spectrum filtered with: the float32 one must be computed with the same basis_precision"}
             t: {type: number, minimum: 0, description: "diffusion time: gains e^(-t λ_i)"}
         - type: object
           additionalProperties: false

@@ -72,7 +72,10 @@ test('a float32 spectrum is cached apart at about half the bytes, its low-pass w
       200,
     );
     assert.equal(again.basis_precision, 'float32');
-    assert.equal((await json(await api(`/api/meshes/${id}/spectra/cotan`), 200)).basis_precision, 'float64');
+    assert.equal(
+      (await json(await api(`/api/meshes/${id}/spectra/cotan`), 200)).basis_precision,
+      'float64',
+    );
 
     // The low-pass through either basis (JSON: the doubles) within 1e-6 of the bounding-box
     // diagonal (docs/eigenbasis.md), and not equal: the float32 basis is what was read.
@@ -88,7 +91,8 @@ test('a float32 spectrum is cached apart at about half the bytes, its low-pass w
     const lo = [Infinity, Infinity, Infinity];
     const hi = [-Infinity, -Infinity, -Infinity];
     for (const p of exact)
-      for (let c = 0; c < 3; ++c) (lo[c] = Math.min(lo[c], p[c])), (hi[c] = Math.max(hi[c], p[c]));
+      for (let c = 0; c < 3; ++c)
+        ((lo[c] = Math.min(lo[c], p[c])), (hi[c] = Math.max(hi[c], p[c])));
     const diagonal = Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]);
     let worst = 0;
     exact.forEach((p, v) => {
@@ -122,14 +126,20 @@ test('an unknown basis_precision is refused with a message naming the field', as
   const api = client(server);
   try {
     const { id } = await upload(api, 'spot_low_resolution.obj');
-    const message = async (response) => (await expectError(response, 422, 'invalid_parameter')).message;
+    const message = async (response) =>
+      (await expectError(response, 422, 'invalid_parameter')).message;
     assert.match(
-      await message(await api(`/api/meshes/${id}/spectra`, post({ k: 10, basis_precision: 'float16' }))),
+      await message(
+        await api(`/api/meshes/${id}/spectra`, post({ k: 10, basis_precision: 'float16' })),
+      ),
       /^"basis_precision" must be "float64" or "float32", got 'float16'$/,
     );
     assert.match(
       await message(
-        await api(`/api/meshes/${id}/filter`, post({ type: 'lowpass', k: 5, basis_precision: 'half' })),
+        await api(
+          `/api/meshes/${id}/filter`,
+          post({ type: 'lowpass', k: 5, basis_precision: 'half' }),
+        ),
       ),
       /"basis_precision" must be "float64" or "float32", got 'half'/,
     );
@@ -139,7 +149,10 @@ test('an unknown basis_precision is refused with a message naming the field', as
     );
     // A filter on a float32 basis not computed yet says which one to compute.
     const missing = await expectError(
-      await api(`/api/meshes/${id}/filter`, post({ type: 'lowpass', k: 5, basis_precision: 'float32' })),
+      await api(
+        `/api/meshes/${id}/filter`,
+        post({ type: 'lowpass', k: 5, basis_precision: 'float32' }),
+      ),
       409,
       'spectrum_required',
     );
