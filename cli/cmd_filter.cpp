@@ -93,6 +93,9 @@ Eigen::MatrixX3d spectral_filter(const Mesh& mesh, const FilterCommand& command,
     // frequencies they change.
     keep_first_pairs(basis, *command.basis_k);
   }
+  // A float32 file is used as stored; the request's float32 rounds a float64 basis first.
+  if (spec.basis_precision == BasisPrecision::float32)
+    basis = with_precision(std::move(basis), BasisPrecision::float32);
   return requests::apply_spectral_filter(spec, basis, spectral_coefficients(basis, mesh.positions),
                                          mesh.positions);
 }

@@ -32,7 +32,7 @@ constexpr Command kCommands[] = {
      "       lowpass --k K | bandreject --frequencies I,J,... | transfer --gains G0,G1,... | heat "
      "--t T,\n"
      "         each [--laplacian cotan|graph|robust] [--mass voronoi|barycentric] [--basis IN.bin] "
-     "[--basis-k K]\n"
+     "[--basis-k K] [--basis-precision float64|float32]\n"
      "       laplacian_explicit [--lambda 0.5] | laplacian_implicit [--t T] [--mass "
      "voronoi|barycentric] |\n"
      "         taubin [--lambda 0.5] [--mu -0.53], each [--weights uniform|cotan|robust] "

@@ -72,6 +72,16 @@ TEST(SpectrumCli, BasisPrecisionFloat32WritesHalfTheBytesThatFilterReads) {
   const auto filtered = test::run_lapmesh("filter " + mesh + " --type lowpass --k 5 --basis " +
                                           dir / "float32.bin" + " --out " + dir / "smooth.obj");
   EXPECT_EQ(filtered.status, 0) << filtered.output;
+  // --basis-precision float32 on a filter rounds the float64 basis to what the float32 file holds.
+  const auto rounded =
+      test::run_lapmesh("filter " + mesh + " --type lowpass --k 5 --basis " + dir / "float64.bin" +
+                        " --basis-precision float32" + " --out " + dir / "rounded.obj");
+  EXPECT_EQ(rounded.status, 0) << rounded.output;
+  const auto exact = test::run_lapmesh("filter " + mesh + " --type lowpass --k 5 --basis " +
+                                       dir / "float64.bin" + " --out " + dir / "exact.obj");
+  EXPECT_EQ(exact.status, 0) << exact.output;
+  EXPECT_EQ(read_file_bytes(dir / "rounded.obj"), read_file_bytes(dir / "smooth.obj"));
+  EXPECT_NE(read_file_bytes(dir / "exact.obj"), read_file_bytes(dir / "smooth.obj"));
   test::expect_cli_errors(
       "spectrum " + mesh + " --k 10",
       {

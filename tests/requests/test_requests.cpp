@@ -80,6 +80,36 @@ TEST(Requests, SpectrumFromJsonAndFromFlagsIsTheSame) {
   EXPECT_EQ(b.k, a.k);
 }
 
+TEST(Requests, BasisPrecisionIsParsedOnceForSpectraAndSpectralFilters) {
+  const auto [a, b] = both<requests::SpectrumSpec>(requests::parse_spectrum,
+                                                   {{"k", 20}, {"basis_precision", "float32"}},
+                                                   "--k 20 --basis-precision float32");
+  EXPECT_EQ(a.basis_precision, BasisPrecision::float32);
+  EXPECT_EQ(b.basis_precision, BasisPrecision::float32);
+  const auto [d, e] = both<requests::SpectrumSpec>(requests::parse_spectrum, json::object(), "");
+  EXPECT_EQ(d.basis_precision, BasisPrecision::float64);
+  const auto [f, g] = both<requests::FilterSpec>(
+      requests::parse_filter, {{"type", "lowpass"}, {"k", 5}, {"basis_precision", "float32"}},
+      "--type lowpass --k 5 --basis-precision float32", {.vertices = 100});
+  expect_same(f, g);
+  const auto& spectral = std::get<requests::SpectralFilter>(f);
+  EXPECT_EQ(spectral.basis_precision, BasisPrecision::float32);
+  // The spectrum a filter computes for itself (lapmesh filter, Python) is held as it asks.
+  EXPECT_EQ(requests::spectrum_for(spectral).basis_precision, BasisPrecision::float32);
+  json body = {{"basis_precision", "float16"}};
+  requests::JsonFields fields(body);
+  try {
+    requests::parse_spectrum(fields, {});
+    ADD_FAILURE() << "float16 was accepted";
+  } catch (const ParameterError& e) {
+    EXPECT_STREQ(e.what(), "\"basis_precision\" must be \"float64\" or \"float32\", got 'float16'");
+  }
+  // Smoothing runs on no basis: it does not take the field.
+  json smoothing = {{"type", "taubin"}, {"basis_precision", "float32"}};
+  requests::JsonFields smoothing_fields(smoothing);
+  EXPECT_THROW(requests::parse_filter(smoothing_fields, {.vertices = 100}), ParameterError);
+}
+
 TEST(Requests, RobustHasOneMassWhicheverIsNamed) {
   for (const char* mass : {"voronoi", "barycentric"}) {
     const auto [a, b] = both<requests::SpectrumSpec>(
