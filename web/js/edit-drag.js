@@ -1,7 +1,13 @@
 // The pointer on the 3D view in the Edit panel: a click picks the handle or an anchor, a drag of
 // the handle (yellow) sends an edit per move and adds a step to the operation stack when it ends.
 import { viewer, editChannel } from './services.js';
-import { pickVertex, submitEdit, addEditStep, currentPositions } from './edit-panel.js';
+import {
+  pickVertex,
+  submitEdit,
+  addEditStep,
+  currentPositions,
+  showDragStatus,
+} from './edit-panel.js';
 import { state } from './state.js';
 import { $ } from './dom.js';
 
@@ -49,10 +55,12 @@ canvas.addEventListener(
     const target = viewer.onViewPlane(event, drag.point);
     if (!target) return;
     viewer.moveHandleMarker(target);
+    const first = !drag.moved;
     drag.moved = true;
     state.handleTarget = target.toArray();
     state.edit.handles.set(state.edit.handle, state.handleTarget);
     submitEdit();
+    if (first) showDragStatus();
   },
   capture,
 );

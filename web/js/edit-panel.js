@@ -3,7 +3,14 @@
 // stack (history.js, steps.js), the stretch preset. An edit starts from the shape shown when its
 // first handle is picked (state.editBase) and becomes a step on it when a drag ends.
 import { api, viewer, editChannel, filterChannel, meshPath } from './services.js';
-import { stepPositions, addStep, changeStep, goToState, recomputing } from './steps.js';
+import {
+  stepPositions,
+  addStep,
+  changeStep,
+  goToState,
+  recomputing,
+  writeStatus,
+} from './steps.js';
 import { showError, plain } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
@@ -348,6 +355,11 @@ export async function editFromLink(fields, base) {
   return { edit, request };
 }
 
+// A drag has started moving the surface: the status names the edit being made on its base, not
+// the step shown before it (until the drag's step is made, addEditStep).
+export const showDragStatus = () =>
+  writeStatus({ base: editBase(), method: $('edit-method').value, edit: state.edit });
+
 // Sends the edit to the current targets (a drag's frame); the answer is the ROI's rows.
 let editRows = { base: null, roi: null, positions: null };
 export function submitEdit() {
@@ -426,13 +438,16 @@ export function addEditStep() {
       const shown = state.history.current;
       const step = makeStep({ kind: 'edit', request, edit, positions, resultId });
       const changes = shown.kind === 'edit' && shown.base === base;
-      if (!changes && shown !== base) return; // another step shown meanwhile
+      if (!changes && shown !== base) return writeStatus(); // another step shown meanwhile
       pickedAt = pickedOn = null; // the handles are the step's now
       if (changes) changeStep(step);
       else addStep(step);
       writeHash();
     },
-    fail: (error) => showError(`The edit failed: ${plain(error.message)}`),
+    fail: (error) => {
+      writeStatus();
+      showError(`The edit failed: ${plain(error.message)}`);
+    },
   });
 }
 

@@ -19,6 +19,7 @@ export class SpectrumPlot {
     this.hover = null; // the bar under the pointer
     this.mode = 'show'; // what a plain click does (PLOT_ACTIONS)
     this.bars = [];
+    this.texts = []; // what the last draw wrote, in order (the tests read it)
     this.listen(onAction, onHover);
     new ResizeObserver(() => this.draw()).observe(canvas);
   }
@@ -95,17 +96,23 @@ export class SpectrumPlot {
     const values = this.eigenvalues;
     const count = Math.max(values.length, this.requested);
     this.bars = [];
-    if (!count) {
+    this.texts = [];
+    const write = (text, x, y) => {
+      g.fillText(text, x, y);
+      this.texts.push(text);
+    };
+    // Nothing to scale an axis by yet (no spectrum, or a job with no pairs so far): words only.
+    if (!values.length) {
       g.fillStyle = '#888';
       g.font = '12px sans-serif';
-      g.fillText('No spectrum yet.', 8, height / 2);
+      write(count ? 'waiting for the first eigenvalues…' : 'No spectrum yet.', 8, height / 2);
       return;
     }
     const left = 40,
       right = 6,
       top = 8,
       bottom = 18;
-    const max = Math.max(...values, 1e-12);
+    const max = Math.max(...values, 1e-12); // λ_0 = 0 alone: no division by zero
     const step = (width - left - right) / count;
     const barWidth = Math.max(1, step * 0.8);
     g.strokeStyle = '#bbb';
@@ -117,12 +124,12 @@ export class SpectrumPlot {
     g.fillStyle = '#555';
     g.font = '10px sans-serif';
     g.textAlign = 'right';
-    g.fillText(max.toPrecision(3), left - 3, top + 8);
-    g.fillText('0', left - 3, height - bottom);
+    write(max.toPrecision(3), left - 3, top + 8);
+    write('0', left - 3, height - bottom);
     g.textAlign = 'center';
-    g.fillText('i', width - right - 4, height - 4);
+    write('i', width - right - 4, height - 4);
     for (let i = 0; i < count; i += Math.max(1, Math.ceil(count / 8)))
-      g.fillText(String(i), left + step * (i + 0.5), height - 5);
+      write(String(i), left + step * (i + 0.5), height - 5);
     for (let i = 0; i < count; ++i) {
       const x = left + step * i + (step - barWidth) / 2;
       const plotHeight = height - top - bottom;

@@ -10,7 +10,8 @@ import { state, onReset } from './state.js';
 import { $, resetControls, enable, showFieldsFor } from './dom.js';
 
 // The stored spectrum of the open mesh and operator, if any; joins the job still computing it.
-export async function loadStoredSpectrum() {
+// `ended`: why the job that was computing it ended without it (spectrumSettled's).
+export async function loadStoredSpectrum({ ended = null } = {}) {
   state.spectrum = null;
   updateSpectrumUi();
   try {
@@ -25,7 +26,7 @@ export async function loadStoredSpectrum() {
   } catch (error) {
     showError(error.message);
   } finally {
-    spectrumSettled();
+    spectrumSettled({ ended });
   }
 }
 
@@ -168,13 +169,16 @@ async function pollJob(job, meshId) {
     }
     if (body.state === 'failed' || body.state === 'cancelled') {
       stopJob();
+      let ended = 'was cancelled';
       if (body.state === 'failed') {
         const reason = plain(body.message) || 'the solver gave up';
         setJobEnded(`failed: ${reason} — ${JOB_ADVICE}`, true);
         showError(`Computing the spectrum failed: ${reason} — ${JOB_ADVICE}.`);
+        ended = `failed (${reason})`;
       } else setJobEnded('cancelled — press Compute to start again', false);
-      // The pairs shown while it ran are gone with the job: show what the server has now.
-      await loadStoredSpectrum();
+      // The pairs shown while it ran are gone with the job: show what the server has now (the
+      // steps waiting for them say why they cannot be made).
+      await loadStoredSpectrum({ ended });
       return;
     }
     setJobProgress(body.progress, `${body.state}${body.message ? ` — ${body.message}` : ''}`);

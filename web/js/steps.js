@@ -95,9 +95,10 @@ export function describeStep(step) {
 }
 
 // The chain of the step shown, short: "original → edit (1 handle) → low-pass k = 6"; past four
-// steps the earliest are an ellipsis.
-export function chainText(step = state.history.current) {
-  const chain = chainOf(step).map(describeStep);
+// steps the earliest are an ellipsis. `then`: a step not in the stack yet after it (a drag's
+// edit).
+export function chainText(step = state.history.current, then = null) {
+  const chain = [...chainOf(step), ...(then ? [then] : [])].map(describeStep);
   const shown = chain.length > 4 ? ['…', ...chain.slice(-4)] : ['original', ...chain];
   return shown.join(' → ');
 }
@@ -105,18 +106,22 @@ export function chainText(step = state.history.current) {
 // The recomputation under way: {at, of} (step `at` of the `of` after the original), or null.
 export let recomputing = null;
 
-function writeStatus() {
+// The status line: the chain of what the view shows. While a drag moves the surface that is the
+// edit being made on its base (`drag`: {base, method, edit}, edit-panel.js), not yet a step.
+export function writeStatus(drag = null) {
   const step = state.history.current;
   // A step not computed (yet) is not what the view shows: said so (the original is the mesh's own,
   // there before its positions are).
   const pending =
-    step.positions || step.kind === 'original'
+    drag || step.positions || step.kind === 'original'
       ? ''
       : step.error
         ? ' (failed: the view still shows the shape before)'
         : ' (being recomputed: the view still shows the shape before)';
-  const text = `shown: ${chainText(step)}${pending}`;
-  $('filter-info').textContent = step && step.kind !== 'original' ? text : '';
+  const text = drag
+    ? `shown: ${chainText(drag.base, { kind: 'edit', request: { method: drag.method }, edit: drag.edit })} (being dragged)`
+    : `shown: ${chainText(step)}${pending}`;
+  $('filter-info').textContent = drag || step.kind !== 'original' ? text : '';
   $('steps-info').textContent = text;
   $('undo').disabled = !state.history.canUndo;
   $('redo').disabled = !state.history.canRedo;
@@ -249,7 +254,8 @@ export async function recompute() {
     }
     signals.stackChanged.dispatch();
     if (usesSpectrum(step) && !state.spectrum) {
-      step.error = NO_SPECTRUM;
+      step.error = noSpectrum();
+      wantsSpectrum.add(step);
       if (step === state.history.current) showStep();
       break;
     }
@@ -270,12 +276,19 @@ export async function recompute() {
 
 // The spectrum of the operator is settled (no job computing it; state.spectrum is what the server
 // holds, or null): the steps that waited for it, or failed for want of it, are made (or, without
-// a spectrum, fail in words).
-const NO_SPECTRUM = 'it needs the spectrum of this Laplacian: press Compute in the Spectrum panel';
-export function spectrumSettled() {
+// a spectrum, fail in words: what happened to its job, when one ended without it, and what to do).
+// `ended`: why the job that was to compute it ended without it ("was cancelled", "failed: …").
+const wantsSpectrum = new WeakSet(); // steps that failed for want of the spectrum
+let jobEnded = null;
+const noSpectrum = () =>
+  jobEnded
+    ? `it needs the spectrum of this Laplacian, whose job ${jobEnded}: press Compute in the Spectrum panel to compute it again, or undo (Ctrl+Z) to go back to the steps before`
+    : 'it needs the spectrum of this Laplacian: press Compute in the Spectrum panel';
+export function spectrumSettled({ ended = null } = {}) {
   if (state.job) return;
+  jobEnded = ended;
   const unspectral = state.spectrum
-    ? state.history.stack.filter((step) => step.error === NO_SPECTRUM)
+    ? state.history.stack.filter((step) => step.error && wantsSpectrum.has(step))
     : [];
   if (!recomputing?.waiting && !unspectral.length) return;
   for (const step of unspectral) step.error = null;

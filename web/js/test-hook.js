@@ -137,6 +137,7 @@ window.lapmesh = {
         x: plotRect.left + b.x + b.w / 2,
         y: plotRect.top + b.y + b.h / 2,
       })),
+      plotTexts: [...plot.texts],
       eig: { on: eig.on, i: eig.i, min: eig.min, max: eig.max, range: eig.range },
       histogram: eig.histogram ? { ...eig.histogram, bins: Array.from(eig.histogram.bins) } : null,
       colorRange: { ...state.colorRange },
