@@ -135,12 +135,17 @@ std::optional<std::vector<Handle>> JsonFields::handles(std::string_view name, in
   for (const json& item : *v) {
     if (!item.is_object()) throw ParameterError("each handle must be an object");
     JsonFields handle(item, prefix_ + std::string(name) + "[].");
-    handle.only({"vertex", "position"}, "a handle");
+    handle.only({"vertex", "position", "region"}, "a handle");
     const auto vertex = handle.integer("vertex");
     const auto position = handle.numbers("position", 3);
     if (!vertex || !position || position->size() != 3)
       throw ParameterError("each handle needs \"vertex\" (an id) and \"position\" ([x, y, z])");
-    out.push_back({*vertex, Eigen::RowVector3d((*position)[0], (*position)[1], (*position)[2])});
+    const double region = handle.number("region").value_or(0.0);
+    if (region < 0)
+      throw ParameterError(handle.label("region") + " must be a radius >= 0, got " +
+                           std::to_string(region));
+    out.push_back(
+        {*vertex, Eigen::RowVector3d((*position)[0], (*position)[1], (*position)[2]), region});
   }
   return out;
 }
@@ -190,7 +195,7 @@ std::string OptionFields::example(std::string_view name, Shape shape) const {
     case Shape::handles:
       break;
   }
-  return prefix_ + "handle V:X,Y,Z";
+  return prefix_ + "handle V:X,Y,Z[:R]";
 }
 
 bool OptionFields::has(std::string_view name) const { return options_.given(label(name)); }
@@ -262,25 +267,33 @@ std::optional<std::vector<double>> OptionFields::numbers(std::string_view name, 
   return out;
 }
 
-// One `--handle V:X,Y,Z` per handle.
+// One `--handle V:X,Y,Z` per handle; `V:X,Y,Z:R` gives it a region of radius R.
 std::optional<std::vector<Handle>> OptionFields::handles(std::string_view, int max_count) {
   const std::string option = prefix_ + "handle";
   const std::vector<std::string> texts = options_.repeated_option(option);
   if (texts.empty()) return std::nullopt;
   check_count(option, texts.size(), max_count);
   std::vector<Handle> out;
-  for (const std::string& text : texts) {
+  for (const std::string& given : texts) {
+    const std::size_t region = given.find(':', given.find(':') + 1);
+    const std::string text = given.substr(0, region);
     const std::size_t colon = text.find(':');
     const std::size_t comma1 = text.find(',', colon + 1);
     const std::size_t comma2 = comma1 == std::string::npos ? comma1 : text.find(',', comma1 + 1);
     if (colon == std::string::npos || comma2 == std::string::npos ||
         text.find(',', comma2 + 1) != std::string::npos)
-      throw ParameterError(option + ": expected V:X,Y,Z, got '" + text + "'");
+      throw ParameterError(option + ": expected V:X,Y,Z or V:X,Y,Z:R, got '" + given + "'");
     Handle handle;
     handle.vertex = parse_int(text.substr(0, colon), option + " vertex id");
     handle.position = {parse_double(text.substr(colon + 1, comma1 - colon - 1), option + " X"),
                        parse_double(text.substr(comma1 + 1, comma2 - comma1 - 1), option + " Y"),
                        parse_double(text.substr(comma2 + 1), option + " Z")};
+    if (region != std::string::npos) {
+      handle.region = parse_double(given.substr(region + 1), option + " region radius R");
+      if (!(handle.region >= 0))
+        throw ParameterError(option + ": the region radius R must be >= 0, got '" +
+                             given.substr(region + 1) + "'");
+    }
     out.push_back(handle);
   }
   return out;

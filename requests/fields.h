@@ -3,12 +3,12 @@
 // Both spell a field by its JSON name; on the command line field `name` is `--name VALUE`, a
 // list is comma-separated (`--frequencies 3,4`) or `@FILE` (whitespace-separated values in a
 // file), an object's fields are `--name-field` (`--roi-center V --roi-radius R`) and each item of
-// `handles` is one `--handle V:X,Y,Z`. A request kind's parser (requests.h) reads its fields
-// through this interface only, so both front ends share every default, range and message.
-// Every failure is a ParameterError whose message names the field as its source spells it
-// (label()): HTTP answers it 422, the CLI exits with status 2. A parser never asks which source it
-// reads: what differs between them (how a value or a missing field is written in a message, the
-// command line's two spellings of one field) is the source's to say.
+// `handles` is one `--handle V:X,Y,Z` (`V:X,Y,Z:R` with a region radius). A request kind's parser
+// (requests.h) reads its fields through this interface only, so both front ends share every
+// default, range and message. Every failure is a ParameterError whose message names the field as
+// its source spells it (label()): HTTP answers it 422, the CLI exits with status 2. A parser never
+// asks which source it reads: what differs between them (how a value or a missing field is written
+// in a message, the command line's two spellings of one field) is the source's to say.
 #include <limits>
 #include <memory>
 #include <optional>
@@ -34,10 +34,13 @@ struct Limits {
   int largest_k() const { return std::min(max_k, eigenpairs_for_mesh()); }
 };
 
-// One handle of an edit: a vertex and where it goes.
+// One handle of an edit: a vertex and where it goes, and the radius (along edges, on the mesh's
+// stored shape, as an ROI ball's) of its region, the vertices that move with it as one piece
+// (edit_problem); 0: the vertex alone.
 struct Handle {
   int vertex = 0;
   Eigen::RowVector3d position = Eigen::RowVector3d::Zero();
+  double region = 0;
 };
 
 class Fields {
@@ -50,7 +53,7 @@ class Fields {
   // How the source writes field `name` of a shape, for a message that says what is missing:
   // ids "ids" or "I,J,... or @FILE"; a ball "{\"center\", \"radius\"}" or
   // "--roi-center V --roi-radius R"; handles "\"handles\": [{\"vertex\": i, ...}, ...]" or
-  // "--handle V:X,Y,Z".
+  // "--handle V:X,Y,Z[:R]".
   enum class Shape { ids, ball, handles };
   virtual std::string example(std::string_view name, Shape shape) const = 0;
   virtual bool has(std::string_view name) const = 0;

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <limits>
 #include <set>
+#include <unordered_set>
 #include <utility>
 #include <variant>
 
@@ -476,11 +477,17 @@ EditSpec parse_edit(Fields& fields, const Limits& limits) {
   if (!handles || handles->empty())
     throw ParameterError(
         what + " needs at least one handle: " + fields.example("handles", Fields::Shape::handles));
+  // A region is found around its handle: that vertex must exist before anything reads it.
+  std::vector<int> centres;
+  for (const Handle& h : *handles)
+    if (h.region > 0) centres.push_back(h.vertex);
+  check_ids(fields, "handles", centres, limits);
   spec.handles = std::move(*handles);
   return spec;
 }
 
-EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh) {
+EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh, const Eigen::MatrixX3d* rest,
+                         const FindBall& find_ball) {
   EditProblem problem;
   if (spec.method == EditMethod::stretch) {
     StretchSetup setup = stretch_setup(mesh, spec.axis, spec.rate);
@@ -488,13 +495,30 @@ EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh) {
     problem.targets = setup.handle_targets;
     return problem;
   }
-  problem.region.roi = spec.roi_ball ? apply_roi(*spec.roi_ball, mesh) : spec.roi;
+  const auto ball = [&](const RoiBall& b) { return find_ball ? find_ball(b) : apply_roi(b, mesh); };
+  problem.region.roi = spec.roi_ball ? ball(*spec.roi_ball) : spec.roi;
   problem.region.anchors = spec.anchors;
-  problem.targets.resize(static_cast<Eigen::Index>(spec.handles.size()), 3);
-  for (std::size_t i = 0; i < spec.handles.size(); ++i) {
-    problem.region.handles.push_back(spec.handles[i].vertex);
-    problem.targets.row(static_cast<Eigen::Index>(i)) = spec.handles[i].position;
+  // A vertex moves with one handle at most: anchors and handles stay themselves, and a vertex in
+  // two regions goes with the handle given first.
+  std::unordered_set<int> taken(spec.anchors.begin(), spec.anchors.end());
+  for (const Handle& h : spec.handles) taken.insert(h.vertex);
+  const Eigen::MatrixX3d& from = rest ? *rest : mesh.positions;
+  std::vector<Eigen::RowVector3d> targets;
+  for (const Handle& h : spec.handles) {
+    problem.region.handles.push_back(h.vertex);
+    targets.push_back(h.position);
+    if (h.region <= 0) continue;
+    const Eigen::RowVector3d moved = h.position - from.row(h.vertex);
+    for (const int v : ball({h.vertex, h.region}))
+      if (taken.insert(v).second) {
+        problem.region.handles.push_back(v);
+        // As the page wrote it: rest + (target - rest of the handle), per coordinate.
+        targets.push_back(from.row(v) + moved);
+      }
   }
+  problem.targets.resize(static_cast<Eigen::Index>(targets.size()), 3);
+  for (std::size_t i = 0; i < targets.size(); ++i)
+    problem.targets.row(static_cast<Eigen::Index>(i)) = targets[i];
   return problem;
 }
 

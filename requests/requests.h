@@ -5,6 +5,7 @@
 // encode; proto/openapi.yaml and docs/http-api.md document the fields, `lapmesh CMD --help` the
 // same names as options. Every error is a ParameterError naming the field and its range.
 #include <atomic>
+#include <functional>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -199,13 +200,22 @@ struct EditSpec {
 };
 EditSpec parse_edit(Fields& fields, const Limits& limits);
 
-// What an edit solves for: its region and its handles' targets (the ROI ball and the stretch
-// preset resolved on the mesh).
+// What an edit solves for: its region and its handles' targets (the ROI ball, the handles'
+// regions and the stretch preset resolved on the mesh).
 struct EditProblem {
   EditRegion region;
   Eigen::MatrixX3d targets;  // one row per handle
 };
-EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh);
+// The vertices of a ball as a front end finds them (the HTTP API from its cache); unset:
+// apply_roi on the edit's mesh.
+using FindBall = std::function<std::vector<int>(const RoiBall&)>;
+// Inputs: spec; mesh (its stored shape: ids and the distances of balls); rest, the positions the
+// edit starts from (null: mesh.positions; the stretch reads mesh's). Each handle with a region
+// (Handle::region > 0) brings, after it, the vertices of the ball {vertex, region} that are
+// neither anchors nor handles nor taken by an earlier handle's region (ascending ids), each moved
+// by its handle's displacement from rest: the same vertices and targets as those listed.
+EditProblem edit_problem(const EditSpec& spec, const Mesh& mesh,
+                         const Eigen::MatrixX3d* rest = nullptr, const FindBall& find_ball = {});
 
 // What an edit's solve gives.
 struct EditOutcome {

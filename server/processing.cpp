@@ -253,14 +253,19 @@ EditResult edit_positions(Service& service, const std::string& id, const EditReq
   };
   std::shared_ptr<const CachedRoi> ball;
   requests::EditProblem problem;
+  // The handles' regions are balls of the stored mesh as /roi finds them (cached, one per ball:
+  // the same vertices the page tints), their targets from the start shape.
+  const requests::FindBall find_ball = [&](const requests::RoiBall& b) {
+    return cached_roi(service, id, b)->roi.ids;
+  };
   if (spec.roi_ball) {
     ball = cached_roi(service, id, *spec.roi_ball);
     requests::EditSpec with_ids = spec;
     with_ids.roi_ball.reset();
     with_ids.roi = ball->roi.ids;
-    problem = requests::edit_problem(with_ids, problem_mesh());
+    problem = requests::edit_problem(with_ids, problem_mesh(), given, find_ball);
   } else {
-    problem = requests::edit_problem(spec, problem_mesh());
+    problem = requests::edit_problem(spec, problem_mesh(), given, find_ball);
   }
   EditRegion& region = problem.region;
   const Eigen::MatrixX3d& targets = problem.targets;

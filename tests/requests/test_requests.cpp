@@ -1,8 +1,10 @@
 // The request layer: a request given as a JSON body and as command-line options parses to the
 // same spec, the defaults both front ends share, and every range error naming its field.
+#include <algorithm>
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <set>
 #include <sstream>
 #include <string>
 #include <variant>
@@ -62,6 +64,7 @@ void expect_same(const requests::EditSpec& a, const requests::EditSpec& b) {
   for (std::size_t i = 0; i < a.handles.size(); ++i) {
     EXPECT_EQ(a.handles[i].vertex, b.handles[i].vertex);
     EXPECT_EQ(a.handles[i].position, b.handles[i].position);
+    EXPECT_EQ(a.handles[i].region, b.handles[i].region);
   }
   EXPECT_EQ(a.iterations, b.iterations);
   EXPECT_EQ(a.axis, b.axis);
@@ -214,6 +217,10 @@ TEST(Requests, EveryEditFromJsonAndFromFlagsIsTheSame) {
         {"iterations", 4}},
        "--method arap --roi-center 2 --roi-radius 0.5 --handle 2:0.5,1,-2 --handle 3:0,0,1e-3 "
        "--iterations 4"},
+      {{{"roi", {1, 2, 3, 4}},
+        {"handles", json::array({{{"vertex", 2}, {"position", {0.5, 1, -2}}, {"region", 0.25}},
+                                 {{"vertex", 3}, {"position", {0, 0, 1e-3}}}})}},
+       "--roi 1,2,3,4 --handle 2:0.5,1,-2:0.25 --handle 3:0,0,1e-3"},
       {{{"method", "stretch"}, {"axis", "z"}, {"rate", -0.2}},
        "--method stretch --axis z --rate -0.2"},
   };
@@ -222,6 +229,48 @@ TEST(Requests, EveryEditFromJsonAndFromFlagsIsTheSame) {
     const auto [a, b] = both<requests::EditSpec>(requests::parse_edit, body, flags, limits);
     expect_same(a, b);
   }
+}
+
+TEST(Requests, AHandlesRegionBringsItsBallLessAnchorsHandlesAndEarlierRegions) {
+  const Mesh mesh = test::clean_test_mesh("hand_lowres.obj");
+  const std::vector<int> first = requests::apply_roi({100, 0.07}, mesh);
+  ASSERT_GT(first.size(), 4u);
+  const int second = first.back(), anchor = first.front();
+  requests::EditSpec spec;
+  spec.roi = requests::apply_roi({100, 0.2}, mesh);
+  spec.anchors = {anchor};
+  spec.handles = {{100, {1, 2, 3}, 0.07}, {second, {-1, 0, 0.5}, 0.06}};
+  // Another rest shape than the mesh's: the targets follow it, the balls the mesh's.
+  const Eigen::MatrixX3d rest = mesh.positions * 1.5;
+  const requests::EditProblem problem = requests::edit_problem(spec, mesh, &rest);
+  std::vector<int> handles;
+  std::vector<Eigen::RowVector3d> targets;
+  std::set<int> taken = {anchor, 100, second};
+  for (const auto& h : spec.handles) {
+    handles.push_back(h.vertex);
+    targets.push_back(h.position);
+    for (int v : requests::apply_roi({h.vertex, h.region}, mesh))
+      if (taken.insert(v).second) {
+        handles.push_back(v);
+        targets.push_back(rest.row(v) + (h.position - rest.row(h.vertex)));
+      }
+  }
+  EXPECT_EQ(problem.region.handles, handles);
+  EXPECT_EQ(problem.region.anchors, spec.anchors);
+  ASSERT_EQ(problem.targets.rows(), static_cast<Eigen::Index>(targets.size()));
+  for (std::size_t i = 0; i < targets.size(); ++i)
+    EXPECT_EQ(Eigen::RowVector3d(problem.targets.row(static_cast<Eigen::Index>(i))), targets[i]);
+  // Each vertex moves with one handle at most, and the regions overlapped (the second one lost
+  // what the first took).
+  EXPECT_EQ(std::set<int>(handles.begin(), handles.end()).size(), handles.size());
+  const std::vector<int> ball2 = requests::apply_roi({second, 0.06}, mesh);
+  EXPECT_TRUE(std::any_of(ball2.begin(), ball2.end(), [&](int v) {
+    return v != second && std::find(first.begin(), first.end(), v) != first.end();
+  }));
+  // Without regions the handles are themselves only.
+  for (auto& h : spec.handles) h.region = 0;
+  EXPECT_EQ(requests::edit_problem(spec, mesh, &rest).region.handles,
+            (std::vector<int>{100, second}));
 }
 
 TEST(Requests, DefaultsAreTheSameForBothFrontEnds) {

@@ -220,3 +220,122 @@ test('filter lists are capped before they are built: gains and frequencies at mo
     assert.match(error.message, message);
   }
 });
+
+test("a handle's region named by its radius moves the same vertices to the same places as those listed", async () => {
+  // Two handles whose regions overlap, an anchor inside the first one's: the page's rules (the
+  // region's vertices less anchors and handles, a vertex in both with the handle given first,
+  // each moved by its handle's displacement from the start shape), listed as the page sent them
+  // before, against the compact form the server resolves.
+  const roi = { center: 100, radius: 0.2 };
+  const ball = async (center, radius) =>
+    (
+      await json(
+        await api(`/api/meshes/${mesh.id}/roi`, {
+          method: 'POST',
+          body: JSON.stringify({ center, radius }),
+        }),
+        200,
+      )
+    ).vertices;
+  const [h1, r1] = [100, 0.07];
+  const near = (await ball(h1, r1)).filter((v) => v !== h1);
+  const h2 = near.at(-1); // inside the first region: both regions overlap
+  const r2 = 0.06;
+  const anchor = near[0];
+  // A start shape of its own (float32, as the page sends a step's base), so that both forms read
+  // the same rest positions to the bit.
+  const start = new Float32Array(rest.flat().map((x, j) => x * (1 + 0.01 * ((j % 7) - 3))));
+  const targets = new Map([
+    [h1, [start[3 * h1], start[3 * h1 + 1] + 0.01, start[3 * h1 + 2] - 0.004]],
+    [h2, [start[3 * h2] - 0.006, start[3 * h2 + 1], start[3 * h2 + 2] + 0.008]],
+  ]);
+  const taken = new Set([anchor, h1, h2]);
+  const listed = [];
+  for (const [h, radius] of [
+    [h1, r1],
+    [h2, r2],
+  ]) {
+    const target = targets.get(h);
+    const d = [0, 1, 2].map((k) => target[k] - start[3 * h + k]);
+    listed.push({ vertex: h, position: target });
+    for (const v of await ball(h, radius))
+      if (!taken.has(v)) {
+        taken.add(v);
+        listed.push({ vertex: v, position: [0, 1, 2].map((k) => start[3 * v + k] + d[k]) });
+      }
+  }
+  assert.ok(listed.length >= 8, `${listed.length} handles listed`);
+  const compact = [
+    { vertex: h1, position: targets.get(h1), region: r1 },
+    { vertex: h2, position: targets.get(h2), region: r2 },
+  ];
+  const solve = async (handles, positions) => {
+    const request = { method: 'laplacian', roi, anchors: [anchor], handles };
+    let body = JSON.stringify(request);
+    if (positions) {
+      body = new FormData();
+      body.append('request', new Blob([JSON.stringify(request)], { type: 'application/json' }));
+      body.append('positions', new Blob([positions]));
+    }
+    const answer = await api(`/api/meshes/${mesh.id}/edit`, {
+      method: 'POST',
+      body,
+      headers: { Accept: 'application/octet-stream' },
+    });
+    assert.equal(answer.status, 200, await answer.clone().text());
+    return {
+      positions: new Float32Array(await answer.arrayBuffer()),
+      factorization: answer.headers.get('x-factorization'),
+    };
+  };
+  const fromListed = await solve(listed, start);
+  const fromCompact = await solve(compact, start);
+  // The session's key holds the handle vertices in order: the same system, factorised once.
+  assert.equal(fromListed.factorization, 'computed');
+  assert.equal(fromCompact.factorization, 'reused', 'the same handle vertices, in the same order');
+  assert.deepEqual(fromCompact.positions, fromListed.positions, 'the same answer to the bit');
+  assert.ok(
+    fromListed.positions.some((x, j) => x !== start[j]),
+    'the edit moves the start shape',
+  );
+  // On the stored shape (no start sent): the same vertices, from the stored positions (the
+  // listed ones here from the OBJ's text of them, to its digits).
+  const onStored = compact.map((h) => ({ ...h, position: h.position.map((x) => x + 0.001) }));
+  const relisted = listed.map(({ vertex }) => {
+    const h = onStored.find((c) => c.vertex === vertex) ?? null;
+    return { vertex, h };
+  });
+  let owner = null;
+  const listedOnStored = relisted.map(({ vertex, h }) => {
+    if (h) owner = h;
+    const d = [0, 1, 2].map((k) => owner.position[k] - rest[owner.vertex][k]);
+    return { vertex, position: h ? h.position : [0, 1, 2].map((k) => rest[vertex][k] + d[k]) };
+  });
+  const a = await solve(onStored, null);
+  const b = await solve(listedOnStored, null);
+  assert.equal(a.factorization, 'computed');
+  assert.equal(b.factorization, 'reused', 'the same handle vertices on the stored shape');
+  let worst = 0;
+  for (let j = 0; j < a.positions.length; ++j)
+    worst = Math.max(worst, Math.abs(a.positions[j] - b.positions[j]));
+  assert.ok(worst < 1e-6, `largest difference on the stored shape ${worst}`);
+
+  // Malformed regions are refused in words.
+  const bad = async (handle) =>
+    (
+      await expectError(
+        await edit({ method: 'laplacian', roi, handles: [handle] }),
+        422,
+        'invalid_parameter',
+      )
+    ).message;
+  assert.match(
+    await bad({ vertex: h1, position: [0, 0, 0], region: -1 }),
+    /"handles\[\]\.region" must be a radius >= 0/,
+  );
+  assert.match(
+    await bad({ vertex: 1e6, position: [0, 0, 0], region: 0.01 }),
+    /vertex 1000000 does not exist/,
+  );
+  assert.match(await bad({ vertex: h1, position: [0, 0, 0], region: 'wide' }), /region/);
+});
