@@ -124,18 +124,14 @@ test('a handle region moves as one piece, shown and explained, and raises a bump
     await page.waitForTimeout(100);
     await screenshot(page, 'edit-region-dragged');
 
-    // Every region vertex is a handle of the request, moved by the handle's displacement.
+    // The request names the region by its radius (one handle, not one per region vertex); the
+    // server moves the vertices the page tints by the handle's displacement.
     const d = [0, 1, 2].map((k) => s.handleTarget[k] - original[3 * best + k]);
     assert.ok(Math.hypot(...d) > 0.05, `the drag moved the handle: ${d}`);
-    const handles = s.lastEdit.handles;
-    assert.deepEqual(
-      handles.map((h) => h.vertex).sort((a, b) => a - b),
-      region,
-    );
-    for (const { vertex, position } of handles)
-      for (let k = 0; k < 3; ++k)
-        closeTo(position[k] - original[3 * vertex + k], d[k], 1e-6, `request, vertex ${vertex}`);
-    // The API's answer to the same request, and the page's surface, move them so too.
+    assert.deepEqual(s.lastEdit.handles, [
+      { vertex: best, position: s.handleTarget, region: s.regionRadii[0] },
+    ]);
+    // The API's answer to the same request, and the page's surface, move them so.
     const { answer: _a, drag: _d, ...body } = s.lastEdit;
     const expected = await postFloat32(server, `/api/meshes/${id}/edit`, body);
     let worst = 0;

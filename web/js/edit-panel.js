@@ -126,7 +126,12 @@ let prepared = new WeakMap(); // rest positions → Set of factorisationKey()s a
 // Whether a factorisation is asked for or about to be.
 export const preparingEdit = () => prepareTimer !== null || preparesOut > 0;
 const factorisationKey = (body) =>
-  JSON.stringify([body.laplacian, body.roi, body.anchors, body.handles.map((h) => h.vertex)]);
+  JSON.stringify([
+    body.laplacian,
+    body.roi,
+    body.anchors,
+    body.handles.map((h) => [h.vertex, h.region ?? 0]),
+  ]);
 function prepareEdit() {
   clearTimeout(prepareTimer);
   prepareTimer = null;
@@ -300,21 +305,16 @@ function editRequest() {
     laplacian: state.laplacian,
     iterations: Number($('arap-iterations').value),
     roiIds: state.roiIds,
-    regions: state.regions,
-    rest: editBase().positions,
   });
 }
-// Every vertex of a handle's region goes where the handle goes, by the handle's displacement from
-// `rest` (the edit's base shape): the region moves as one piece.
-function editBody(e, { method, laplacian, iterations, roiIds, regions, rest }) {
+// Each handle's region goes as its radius ("region"): the server finds the same vertices as the
+// tint (state.regions, from the same balls) and moves each by the handle's displacement from the
+// edit's base shape, so that the region moves as one piece, without a handle per vertex sent.
+function editBody(e, { method, laplacian, iterations, roiIds }) {
   const handles = [];
   for (const [h, target] of e.handles) {
-    const d = [0, 1, 2].map((k) => target[k] - rest[3 * h + k]);
-    for (const v of regions?.get(h) ?? [h])
-      handles.push({
-        vertex: v,
-        position: v === h ? [...target] : [0, 1, 2].map((k) => rest[3 * v + k] + d[k]),
-      });
+    const region = e.regions.get(h) ?? 0;
+    handles.push({ vertex: h, position: [...target], ...(region > 0 ? { region } : {}) });
   }
   const body = { method, anchors: [...e.anchors].sort((a, b) => a - b), handles };
   if (e.rois.size === 1) {
@@ -328,7 +328,7 @@ function editBody(e, { method, laplacian, iterations, roiIds, regions, rest }) {
 
 // An edit step of a link (url-hash.js's stepToText, read back): its edit and request, the union
 // of several handles' ROIs found as the page finds them.
-export async function editFromLink(fields, base) {
+export async function editFromLink(fields) {
   const edit = freshEdit();
   const h = fields.handles ?? [];
   for (let j = 0; j + 3 < h.length; j += 4) edit.handles.set(h[j], [h[j + 1], h[j + 2], h[j + 3]]);
@@ -349,8 +349,6 @@ export async function editFromLink(fields, base) {
     laplacian: fields.laplacian ?? state.laplacian,
     iterations: fields.iterations ?? Number($('arap-iterations').value),
     roiIds: [...union].sort((a, b) => a - b),
-    regions: await handleRegions(edit),
-    rest: base.positions,
   });
   return { edit, request };
 }

@@ -40,7 +40,7 @@ async function replaySteps(steps, shown) {
     for (const fields of steps) {
       const base = state.history.current;
       if (fields.type === 'edit') {
-        const { edit, request } = await editFromLink(fields, base);
+        const { edit, request } = await editFromLink(fields);
         step = makeStep({ kind: 'edit', request, edit });
       } else if (fields.type === 'stretch') {
         const request = {
