@@ -944,7 +944,7 @@ components:
         `handles`; arap those and `iterations`; stretch `axis` and `rate`; every method `laplacian`,
         `answer` and `drag`. `lapmesh edit` takes the same fields under the same names
         (`--roi I,J,...|@FILE`, `--roi-center`, `--roi-radius`, `--anchors`, one `--handle V:X,Y,Z`
-        per handle; `answer`, `drag` and `positions` are HTTP only). With `positions` (or a form's
+        per handle, `V:X,Y,Z:R` with a region; `answer`, `drag` and `positions` are HTTP only). With `positions` (or a form's
         `positions` part) the edit is of the mesh with those positions: its rest shape, operators
         and stretch extents; an ROI ball is measured along the stored mesh's edges, as
         `POST .../roi` measures it.
@@ -973,6 +973,7 @@ components:
             properties:
               vertex: {type: integer, minimum: 0}
               position: {$ref: "#/components/schemas/Vector3"}
+              region: {type: number, minimum: 0, default: 0, description: "the radius (along the stored mesh's edges, as an ROI ball's) of the vertices that move with this handle as one piece, each by the handle's displacement from the start shape: the ball's vertices that are neither anchors nor handles nor in an earlier handle's region, in ascending id order after the handle; the same as listing each as a handle. 0: the handle alone"}
         iterations: {type: integer, minimum: 1, default: 100, description: "arap only: most local/global iterations per request (it stops earlier once converged); a drag frame should ask for a few"}
         answer: {type: string, enum: [all, roi], default: all, description: "roi: only the ROI's rows (JSON or float32 answers only)"}
         positions: {$ref: "#/components/schemas/StartPositions"}
