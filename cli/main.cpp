@@ -52,7 +52,8 @@ constexpr Command kCommands[] = {
     {"edit",
      "edit MESH [--method laplacian|arap] [--laplacian cotan|graph|robust] (--roi I,J,...|@IDS.txt "
      "| "
-     "--roi-center V --roi-radius R) [--anchors I,J,...|@IDS.txt] --handle V:X,Y,Z [--handle ...] "
+     "--roi-center V --roi-radius R) [--anchors I,J,...|@IDS.txt] --handle V:X,Y,Z[:R] [--handle "
+     "...] "
      "[--iterations 100 (arap)] --out OUT\n"
      "     or: lapmesh edit MESH --method stretch [--axis x|y|z (y)] [--rate 0.3] "
      "[--laplacian cotan|graph|robust] --out OUT",
