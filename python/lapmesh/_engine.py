@@ -156,7 +156,9 @@ def edit(V, F, *, roi=None, handles=None, anchors=None, method=None, laplacian=N
          iterations=None, axis=None, rate=None):
     """Laplacian or ARAP editing (method "laplacian", "arap") or the "stretch" preset, solved once
     as `lapmesh edit` does: returns the new n x 3 positions. roi: vertex ids or
-    {"center": v, "radius": r}; handles: {vertex: (x, y, z)} or pairs (vertex, (x, y, z))."""
+    {"center": v, "radius": r}; handles: {vertex: (x, y, z)}, pairs (vertex, (x, y, z)) or
+    triples (vertex, (x, y, z), region), region the radius along edges of the vertices that move
+    with the handle."""
     V, F = _arrays(V, F)
     spec = _fields.fields(method=method, laplacian=laplacian, roi=roi, anchors=anchors,
                           handles=_fields.handles(handles), iterations=iterations, axis=axis,

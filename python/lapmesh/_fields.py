@@ -35,8 +35,9 @@ def fields(**given):
 
 
 def handles(items, rest_positions=None):
-    """Edit handles as the request takes them, [{"vertex", "position"}], from a mapping
-    {vertex: (x, y, z)}, pairs (vertex, (x, y, z)), or bare vertex ids (then at their rest
+    """Edit handles as the request takes them, [{"vertex", "position"[, "region"]}], from a
+    mapping {vertex: (x, y, z)}, pairs (vertex, (x, y, z)), triples (vertex, (x, y, z), region:
+    the radius of the vertices that move with it), or bare vertex ids (then at their rest
     position, rest_positions[vertex], for an Editor that is given targets per move)."""
     if items is None:
         return None
@@ -44,8 +45,11 @@ def handles(items, rest_positions=None):
         items = items.items()
     out = []
     for item in items:
+        region = None
         if isinstance(item, (list, tuple)) and len(item) == 2:
             vertex, position = item
+        elif isinstance(item, (list, tuple)) and len(item) == 3:
+            vertex, position, region = item
         elif rest_positions is not None and not isinstance(item, (list, tuple, dict, str)):
             vertex = item
             index = _plain(vertex) if hasattr(vertex, "tolist") else vertex
@@ -56,7 +60,8 @@ def handles(items, rest_positions=None):
                                      f"{len(rest_positions)} vertices)")
             position = rest_positions[index]
         else:
-            raise ParameterError("handles must be {vertex: (x, y, z)}, pairs (vertex, (x, y, z))"
-                                 f" or vertex ids; got {item!r}")
-        out.append({"vertex": vertex, "position": position})
+            raise ParameterError("handles must be {vertex: (x, y, z)}, pairs (vertex, (x, y, z)),"
+                                 f" triples (vertex, (x, y, z), region) or vertex ids; got {item!r}")
+        out.append({"vertex": vertex, "position": position,
+                    **({} if region is None else {"region": region})})
     return out

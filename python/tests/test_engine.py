@@ -251,6 +251,12 @@ EDITS = [
       "handles": [(150, (0.01, 0.02, 0.03))], "iterations": 20},
      ["--method", "arap", "--roi", ",".join(map(str, range(300))), "--anchors", "0,1,2",
       "--handle", "150:0.01,0.02,0.03", "--iterations", "20"]),
+    # Handles with regions (the vertices within 0.07 and 0.05 of them move with them; the anchor
+    # and what the first region took stay out of the second).
+    ({"roi": {"center": 100, "radius": 0.2}, "anchors": [101],
+      "handles": [(100, (0.0, 0.1, 0.0), 0.07), (117, (0.01, 0.0, 0.0), 0.05)]},
+     ["--roi-center", "100", "--roi-radius", "0.2", "--anchors", "101", "--handle",
+      "100:0,0.1,0:0.07", "--handle", "117:0.01,0,0:0.05"]),
     ({"method": "stretch", "axis": "x", "rate": 0.2}, ["--method", "stretch", "--axis", "x",
                                                        "--rate", "0.2"]),
 ]
