@@ -3,7 +3,14 @@
 // stack (history.js, steps.js), the stretch preset. An edit starts from the shape shown when its
 // first handle is picked (state.editBase) and becomes a step on it when a drag ends.
 import { api, viewer, editChannel, filterChannel, meshPath } from './services.js';
-import { stepPositions, addStep, changeStep, goToState, recomputing } from './steps.js';
+import {
+  stepPositions,
+  addStep,
+  changeStep,
+  goToState,
+  recomputing,
+  writeStatus,
+} from './steps.js';
 import { showError, plain } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
@@ -119,7 +126,12 @@ let prepared = new WeakMap(); // rest positions → Set of factorisationKey()s a
 // Whether a factorisation is asked for or about to be.
 export const preparingEdit = () => prepareTimer !== null || preparesOut > 0;
 const factorisationKey = (body) =>
-  JSON.stringify([body.laplacian, body.roi, body.anchors, body.handles.map((h) => h.vertex)]);
+  JSON.stringify([
+    body.laplacian,
+    body.roi,
+    body.anchors,
+    body.handles.map((h) => [h.vertex, h.region ?? 0]),
+  ]);
 function prepareEdit() {
   clearTimeout(prepareTimer);
   prepareTimer = null;
@@ -293,21 +305,16 @@ function editRequest() {
     laplacian: state.laplacian,
     iterations: Number($('arap-iterations').value),
     roiIds: state.roiIds,
-    regions: state.regions,
-    rest: editBase().positions,
   });
 }
-// Every vertex of a handle's region goes where the handle goes, by the handle's displacement from
-// `rest` (the edit's base shape): the region moves as one piece.
-function editBody(e, { method, laplacian, iterations, roiIds, regions, rest }) {
+// Each handle's region goes as its radius ("region"): the server finds the same vertices as the
+// tint (state.regions, from the same balls) and moves each by the handle's displacement from the
+// edit's base shape, so that the region moves as one piece, without a handle per vertex sent.
+function editBody(e, { method, laplacian, iterations, roiIds }) {
   const handles = [];
   for (const [h, target] of e.handles) {
-    const d = [0, 1, 2].map((k) => target[k] - rest[3 * h + k]);
-    for (const v of regions?.get(h) ?? [h])
-      handles.push({
-        vertex: v,
-        position: v === h ? [...target] : [0, 1, 2].map((k) => rest[3 * v + k] + d[k]),
-      });
+    const region = e.regions.get(h) ?? 0;
+    handles.push({ vertex: h, position: [...target], ...(region > 0 ? { region } : {}) });
   }
   const body = { method, anchors: [...e.anchors].sort((a, b) => a - b), handles };
   if (e.rois.size === 1) {
@@ -321,7 +328,7 @@ function editBody(e, { method, laplacian, iterations, roiIds, regions, rest }) {
 
 // An edit step of a link (url-hash.js's stepToText, read back): its edit and request, the union
 // of several handles' ROIs found as the page finds them.
-export async function editFromLink(fields, base) {
+export async function editFromLink(fields) {
   const edit = freshEdit();
   const h = fields.handles ?? [];
   for (let j = 0; j + 3 < h.length; j += 4) edit.handles.set(h[j], [h[j + 1], h[j + 2], h[j + 3]]);
@@ -342,11 +349,14 @@ export async function editFromLink(fields, base) {
     laplacian: fields.laplacian ?? state.laplacian,
     iterations: fields.iterations ?? Number($('arap-iterations').value),
     roiIds: [...union].sort((a, b) => a - b),
-    regions: await handleRegions(edit),
-    rest: base.positions,
   });
   return { edit, request };
 }
+
+// A drag has started moving the surface: the status names the edit being made on its base, not
+// the step shown before it (until the drag's step is made, addEditStep).
+export const showDragStatus = () =>
+  writeStatus({ base: editBase(), method: $('edit-method').value, edit: state.edit });
 
 // Sends the edit to the current targets (a drag's frame); the answer is the ROI's rows.
 let editRows = { base: null, roi: null, positions: null };
@@ -426,13 +436,16 @@ export function addEditStep() {
       const shown = state.history.current;
       const step = makeStep({ kind: 'edit', request, edit, positions, resultId });
       const changes = shown.kind === 'edit' && shown.base === base;
-      if (!changes && shown !== base) return; // another step shown meanwhile
+      if (!changes && shown !== base) return writeStatus(); // another step shown meanwhile
       pickedAt = pickedOn = null; // the handles are the step's now
       if (changes) changeStep(step);
       else addStep(step);
       writeHash();
     },
-    fail: (error) => showError(`The edit failed: ${plain(error.message)}`),
+    fail: (error) => {
+      writeStatus();
+      showError(`The edit failed: ${plain(error.message)}`);
+    },
   });
 }
 
