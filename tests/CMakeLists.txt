@@ -54,11 +54,12 @@ foreach(name ${LAPMESH_GTESTS})  # these run the binary (cli_support.h: lapmesh_
   lapmesh_test_environment(${name} "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>")
 endforeach()
 # White-box tests of core's internals (the BLAS split, the Cholesky solves, the eigensolver's
-# in-place sort, the format readers).
+# in-place sort, the format readers, the report split in parts).
 target_include_directories(test_linear_algebra PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_permutation PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_io_fuzz PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_parallel_read PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
+target_include_directories(test_report PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 
 # Node's test runner on the real `lapmesh serve` binary: one CTest entry PREFIX_NAME per
 # FOLDER/NAME.test.mjs, with the paths the tests read in the environment (plus EXTRA_ENV).

@@ -12,6 +12,7 @@
 #include "lapmesh/laplacian.h"
 #include "lapmesh/primitives.h"
 #include "lapmesh/report.h"
+#include "mesh/report_parts.h"
 #include "support.h"
 
 namespace lapmesh {
@@ -110,9 +111,9 @@ MeshReport reference_report(const Mesh& mesh) {
 // Pieces of icospheres with random faces left out (boundaries, bow ties, several components),
 // fins (extra faces on existing edges: non-manifold edges), flat faces and two spheres touching
 // at a vertex.
-Mesh awkward_mesh(unsigned seed) {
+Mesh awkward_mesh(unsigned seed, int subdivisions = 2) {
   std::mt19937 random(seed);
-  const Mesh sphere = icosphere(2);
+  const Mesh sphere = icosphere(subdivisions);
   Mesh out;
   std::vector<Eigen::RowVector3d> points;
   std::vector<Eigen::RowVector3i> faces;
@@ -151,6 +152,15 @@ Mesh awkward_mesh(unsigned seed) {
   return out;
 }
 
+void expect_counts(const MeshReport& got, const MeshReport& want, const std::string& name) {
+  EXPECT_EQ(got.components, want.components) << name;
+  EXPECT_EQ(got.boundary_loops, want.boundary_loops) << name;
+  EXPECT_EQ(got.non_manifold_edges, want.non_manifold_edges) << name;
+  EXPECT_EQ(got.non_manifold_vertices, want.non_manifold_vertices) << name;
+  EXPECT_EQ(got.degenerate_faces, want.degenerate_faces) << name;
+  EXPECT_EQ(got.negative_cotan_weights, want.negative_cotan_weights) << name;
+}
+
 TEST(MeshReport, EveryCountAgreesWithAPlainReferenceOnSharedAndAwkwardMeshes) {
   std::vector<std::pair<std::string, Mesh>> meshes;
   for (const char* name : {"hand_lowres.obj", "spot_low_resolution.obj", "fandisk.obj"})
@@ -159,18 +169,59 @@ TEST(MeshReport, EveryCountAgreesWithAPlainReferenceOnSharedAndAwkwardMeshes) {
     meshes.emplace_back("awkward " + std::to_string(seed), clean_mesh(awkward_mesh(seed)));
   int non_manifold_seen = 0, multi_component_seen = 0;
   for (const auto& [name, mesh] : meshes) {
-    const MeshReport got = mesh_report(mesh), want = reference_report(mesh);
-    EXPECT_EQ(got.components, want.components) << name;
-    EXPECT_EQ(got.boundary_loops, want.boundary_loops) << name;
-    EXPECT_EQ(got.non_manifold_edges, want.non_manifold_edges) << name;
-    EXPECT_EQ(got.non_manifold_vertices, want.non_manifold_vertices) << name;
-    EXPECT_EQ(got.degenerate_faces, want.degenerate_faces) << name;
-    EXPECT_EQ(got.negative_cotan_weights, want.negative_cotan_weights) << name;
+    const MeshReport want = reference_report(mesh);
+    expect_counts(mesh_report(mesh), want, name);
     non_manifold_seen += want.non_manifold_edges > 0 && want.non_manifold_vertices > 0;
     multi_component_seen += want.components > 1 && want.boundary_loops > 1;
   }
   EXPECT_EQ(non_manifold_seen, 4);  // the awkward meshes are what they are meant to be
   EXPECT_EQ(multi_component_seen, 4);
+}
+
+// The face passes split into 1 to 7 runs of faces, on meshes whose faces are shuffled (every
+// run names vertices all over the mesh and ends anywhere): the same counts as the plain
+// reference and the same area, bit for bit, as one run; a run may be empty.
+TEST(MeshReport, EverySplitOfTheFacesGivesTheReferenceCounts) {
+  std::vector<std::pair<std::string, Mesh>> meshes;
+  meshes.emplace_back("awkward 5, subdivided", clean_mesh(awkward_mesh(5, 3)));
+  meshes.emplace_back("fandisk.obj", clean_mesh(read_mesh_file(test::test_mesh("fandisk.obj"))));
+  Mesh two;  // two faces: more parts than faces
+  two.positions.resize(4, 3);
+  two.positions << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  two.triangles.resize(2, 3);
+  two.triangles << 0, 1, 2, 0, 3, 1;
+  meshes.emplace_back("two faces", two);
+  for (const auto& [name, mesh] : meshes) {
+    const MeshReport want = reference_report(mesh), whole = detail::mesh_report(mesh, {}, 1);
+    for (int parts = 1; parts <= 7; ++parts) {
+      const MeshReport got = detail::mesh_report(mesh, {}, parts);
+      const std::string label = name + ", " + std::to_string(parts) + " parts";
+      expect_counts(got, want, label);
+      EXPECT_EQ(got.area, whole.area) << label;
+    }
+  }
+}
+
+// A vertex whose faces include two copies of one face (cleaning keeps them): its five corners
+// form two fans, one of them through an edge with three faces met after the corners were
+// already joined through another edge; a count that lowers the number of fans once per face
+// rather than once per join says one fan.
+TEST(MeshReport, CountsFansJoinedThroughAnEdgeWithThreeFaces) {
+  Eigen::MatrixX3d p(7, 3);
+  p << 0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0, -1, 0, 0, 0, -1, 1, 0, -1, -1;
+  Eigen::MatrixX3i t(5, 3);
+  //  v = 0, w = 1, u = 2, x = 3, y = 4; faces B (0, 5, 6) is a fan of its own.
+  t << 0, 1, 3,  // corner 0 at v: edges v-w, v-x
+      0, 5, 6,   // corner 1: alone
+      0, 2, 4,   // corner 2: edges v-u, v-y
+      0, 1, 2,   // corners 3 and 4: the same face twice, edges v-w and v-u
+      0, 1, 2;
+  Mesh mesh;
+  mesh.positions = p;
+  mesh.triangles = t;
+  const MeshReport want = reference_report(mesh);
+  EXPECT_EQ(want.non_manifold_vertices, 1);
+  expect_counts(mesh_report(mesh), want, "duplicate face");
 }
 
 TEST(MeshReport, SharedMeshesMatchTheirDocumentedFacts) {

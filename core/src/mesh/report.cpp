@@ -3,12 +3,17 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <bit>
 #include <cstdint>
 #include <numeric>
+#include <utility>
 #include <vector>
+
+#include <omp.h>
 
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
+#include "mesh/report_parts.h"
 #include "operators/laplacian_assembly.h"
 #include "platform/memory.h"
 
@@ -60,6 +65,11 @@ class SharedUnionFind {
 // zero cotangent stays far above it).
 constexpr double kNegativeWeight = 1e-12;
 
+// mesh_report splits the faces into parts of at least this many faces, at most one per thread
+// and at most kMaxParts (each part keeps a count per vertex).
+constexpr long kFacesPerPart = 32768;
+constexpr int kMaxParts = 8;
+
 std::string plural(int count, const std::string& one, const std::string& many) {
   return std::to_string(count) + " " + (count == 1 ? one : many);
 }
@@ -67,6 +77,14 @@ std::string plural(int count, const std::string& one, const std::string& many) {
 }  // namespace
 
 MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
+  const long threads = std::min(omp_get_max_threads(), kMaxParts);
+  return detail::mesh_report(
+      mesh, cleaning, static_cast<int>(std::clamp(mesh.face_count() / kFacesPerPart, 1L, threads)));
+}
+
+namespace detail {
+
+MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning, int parts) {
   MeshReport r;
   const int n = mesh.vertex_count(), m = mesh.face_count();
   r.vertices = n;
@@ -80,66 +98,100 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
   }
   const Eigen::MatrixX3i& t = mesh.triangles;
 
-  // One pass over the faces for what the report needs of their geometry: degenerate or not, the
-  // area (summed in face order, as surface_area sums it), the half cotangents (as the cotangent
-  // Laplacian's assembly has them) and which corner, if any, has a negative one (an obtuse
-  // angle: a face has at most one). Positions are read through a row-major copy, one cache line
-  // per corner rather than three, fetched a few faces ahead since faces name vertices all over
-  // the mesh.
+  // Positions are read through a row-major copy, one cache line per corner rather than three,
+  // fetched a few faces ahead since faces name vertices all over the mesh.
   ScratchVector<double> xyz(static_cast<size_t>(3) * n);
-  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>> points(xyz.data(), n, 3);
-  points = mesh.positions;
+#pragma omp parallel for schedule(static, 16384)
+  for (int v = 0; v < n; ++v)
+    for (int k = 0; k < 3; ++k) xyz[3 * static_cast<size_t>(v) + k] = mesh.positions(v, k);
+  auto point = [&](int v) { return Eigen::Map<const Eigen::Vector3d>(xyz.data() + 3 * size_t(v)); };
+
+  // The faces in parts, runs of whole faces in face order, one per thread: each part counts
+  // its corners per vertex and later writes them into the vertex's list after the parts
+  // before it, so every list is in face order whatever the number of parts.
+  auto part_begin = [&](int p) { return static_cast<int>(static_cast<long>(m) * p / parts); };
+  ScratchVector<int> cursors;  // parts × n: a part's corner count, then where its next goes
+  cursors.assign(static_cast<size_t>(parts) * n, 0);
+
+  // One pass over the faces for what the report needs of their geometry: degenerate or not, the
+  // area (summed in face order below, as surface_area sums it) and which corner, if any, has a
+  // negative half cotangent (an obtuse angle: a face has at most one), with the corner counts.
   ScratchVector<double> face_area(static_cast<size_t>(m));
-  ScratchVector<double> half_cot(static_cast<size_t>(3) * m);  // 3 f + k: the corner k of f
   ScratchVector<std::uint8_t> obtuse(static_cast<size_t>(m));  // that corner, or 3
   constexpr int kAhead = 16;
   int degenerate = 0;
-#pragma omp parallel for schedule(static, 8192) reduction(+ : degenerate)
-  for (int f = 0; f < m; ++f) {
-    if (f + kAhead < m)
-      for (int k = 0; k < 3; ++k) __builtin_prefetch(points.row(t(f + kAhead, k)).data());
-    const Eigen::Vector3d p[3] = {points.row(t(f, 0)), points.row(t(f, 1)), points.row(t(f, 2))};
-    double* face = half_cot.data() + 3 * static_cast<size_t>(f);
-    obtuse[f] = 3;
-    if (is_degenerate_triangle(p[0], p[1], p[2])) {
-      ++degenerate;
-      face_area[f] = face[0] = face[1] = face[2] = 0.0;
-      continue;
+#pragma omp parallel for schedule(static, 1) num_threads(parts) reduction(+ : degenerate)
+  for (int part = 0; part < parts; ++part) {
+    int* count = cursors.data() + static_cast<size_t>(part) * n;
+    const int end = part_begin(part + 1);
+    for (int f = part_begin(part); f < end; ++f) {
+      if (f + kAhead < end)
+        for (int k = 0; k < 3; ++k) __builtin_prefetch(xyz.data() + 3 * size_t(t(f + kAhead, k)));
+      const Eigen::Vector3d p[3] = {point(t(f, 0)), point(t(f, 1)), point(t(f, 2))};
+      for (int k = 0; k < 3; ++k) ++count[t(f, k)];
+      obtuse[f] = 3;
+      if (is_degenerate_triangle(p[0], p[1], p[2])) {
+        ++degenerate;
+        face_area[f] = 0.0;
+        continue;
+      }
+      const double doubled_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
+      face_area[f] = 0.5 * doubled_area;
+      double face[3];
+      detail::face_half_cotangents(p, doubled_area, face);
+      for (int k = 0; k < 3; ++k)
+        if (face[k] < 0) obtuse[f] = static_cast<std::uint8_t>(k);
     }
-    const double doubled_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
-    face_area[f] = 0.5 * doubled_area;
-    detail::face_half_cotangents(p, doubled_area, face);
-    for (int k = 0; k < 3; ++k)
-      if (face[k] < 0) obtuse[f] = static_cast<std::uint8_t>(k);
   }
   r.degenerate_faces = degenerate;
   for (const double area : face_area) r.area += area;
 
-  // Each vertex's corners in face order, by a counting sort: the corner (3 f + k for t(f, k) = v)
-  // and the corner's two other vertices t(f, k + 1), t(f, k + 2), written here while the faces
-  // are read in order so that the per-vertex work below reads its lists in order. All that
-  // follows is local to one vertex and its corners, so it runs over the vertices in parallel; an
-  // edge is seen from both ends and counted at its lower one.
-  ScratchVector<int> start;
-  start.assign(static_cast<size_t>(n) + 1, 0);
-  for (int k = 0; k < 3; ++k)
-    for (int f = 0; f < m; ++f) ++start[t(f, k) + 1];
-  for (int v = 0; v < n; ++v) start[v + 1] += start[v];
-  ScratchVector<int> corners(static_cast<size_t>(3) * m);
-  ScratchVector<std::array<int, 2>> others(static_cast<size_t>(3) * m);
+  // Each vertex's corners in face order, by a counting sort: for the corner k of f at v, its
+  // two other vertices t(f, k + 1), t(f, k + 2), and in a byte k and whether the edge to each
+  // is opposite the face's obtuse corner (k + 2 and k + 1). All that follows is local to one
+  // vertex and its corners, so it runs over the vertices in parallel; an edge is seen from
+  // both ends and counted at its lower one.
+  ScratchVector<int> start(static_cast<size_t>(n) + 1);
   {
-    ScratchVector<int> cursor(start.begin(), start.end() - 1);
-    for (int f = 0; f < m; ++f) {
-      const int a = t(f, 0), b = t(f, 1), c = t(f, 2);
-      const int ia = cursor[a]++, ib = cursor[b]++, ic = cursor[c]++;
-      corners[ia] = 3 * f;
-      others[ia] = {b, c};
-      corners[ib] = 3 * f + 1;
-      others[ib] = {c, a};
-      corners[ic] = 3 * f + 2;
-      others[ic] = {a, b};
+    int total = 0;
+    for (int v = 0; v < n; ++v) {
+      start[v] = total;
+      for (int part = 0; part < parts; ++part) {
+        int& slot = cursors[static_cast<size_t>(part) * n + v];
+        total += std::exchange(slot, total);
+      }
+    }
+    start[n] = total;
+  }
+  ScratchVector<std::array<int, 2>> others(static_cast<size_t>(3) * m);
+  ScratchVector<std::uint8_t> corner_bits(static_cast<size_t>(3) * m);
+#pragma omp parallel for schedule(static, 1) num_threads(parts)
+  for (int part = 0; part < parts; ++part) {
+    int* cursor = cursors.data() + static_cast<size_t>(part) * n;
+    const int end = part_begin(part + 1);
+    for (int f = part_begin(part); f < end; ++f) {
+      const int o = obtuse[f];
+      for (int k = 0; k < 3; ++k) {
+        const int next = (k + 1) % 3, last = (k + 2) % 3, at = cursor[t(f, k)]++;
+        others[at] = {t(f, next), t(f, last)};
+        corner_bits[at] = static_cast<std::uint8_t>(k | (o == last) << 2 | (o == next) << 3);
+      }
     }
   }
+  // The half cotangent a corner's face gives its edge to others[at][e], recomputed from the
+  // face's corners in their order (as the first pass had them): only for an edge with an obtuse
+  // corner opposite it, so few are.
+  auto half_cot = [&](int v, size_t at, int e) {
+    const int k = corner_bits[at] & 3;
+    Eigen::Vector3d p[3];
+    p[k] = point(v);
+    p[(k + 1) % 3] = point(others[at][0]);
+    p[(k + 2) % 3] = point(others[at][1]);
+    if (is_degenerate_triangle(p[0], p[1], p[2])) return 0.0;
+    double face[3];
+    detail::face_half_cotangents(p, (p[1] - p[0]).cross(p[2] - p[0]).norm(), face);
+    return face[(k + (e == 0 ? 2 : 1)) % 3];
+  };
 
   SharedUnionFind vertex_sets(n), boundary_sets(n);
   ScratchVector<char> on_boundary;
@@ -147,10 +199,15 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
   int negative = 0, non_manifold_edges = 0, non_manifold_vertices = 0;
 #pragma omp parallel reduction(+ : negative, non_manifold_edges, non_manifold_vertices)
   {
-    // The two edges at v of each of its corners, as (other end << 32 | corner index << 1 | which
-    // edge), sorted: by other end, then by corner, which is face order, so an edge's faces come
-    // in the order of their slots and its weight is summed as the assembly sums it.
-    std::vector<std::uint64_t> uses;
+    // v's edges, in the order first met: the other end, how many of v's corners use it, the
+    // first of them, and whether one is opposite an obtuse corner; found through a small
+    // open-addressing table of their indices, so a vertex's work grows with its degree only.
+    struct Edge {
+      int other, uses, first_corner;
+      bool maybe_negative;
+    };
+    std::vector<Edge> edges;
+    std::vector<int> table;
     std::vector<int> fans;  // a union-find over v's corners: faces sharing an edge at v
     auto fan_root = [&](int x) {
       while (fans[x] != x) x = fans[x] = fans[fans[x]];
@@ -158,54 +215,55 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
     };
 #pragma omp for schedule(dynamic, 2048)
     for (int v = 0; v < n; ++v) {
-      const int* own = corners.data() + start[v];
-      const std::array<int, 2>* ends = others.data() + start[v];
+      const size_t first = start[v];
       const int degree = start[v + 1] - start[v];
-      uses.resize(2 * static_cast<size_t>(degree));
-      for (int i = 0; i < degree; ++i)
-        for (int e = 0; e < 2; ++e)
-          uses[2 * i + e] = static_cast<std::uint64_t>(ends[i][e]) << 32 | (2u * i + e);
-      // Insertion sort: a vertex has a handful of edges.
-      for (size_t i = 1; i < uses.size(); ++i)
-        for (size_t j = i; j > 0 && uses[j - 1] > uses[j]; --j) std::swap(uses[j - 1], uses[j]);
+      const int bits = std::bit_width(static_cast<unsigned>(4 * degree) | 7u);
+      const unsigned mask = (1u << bits) - 1;
+      table.assign(mask + 1, -1);
+      edges.clear();
       fans.resize(degree);
       std::iota(fans.begin(), fans.end(), 0);
       int fan_count = degree;
-      for (size_t i = 0, j; i < uses.size(); i = j) {
-        const int u = static_cast<int>(uses[i] >> 32);
-        const int first_fan = fan_root(static_cast<int>(uses[i] & 0xffffffffu) >> 1);
-        // The edge to t(f, k + 1) is opposite corner k + 2, the one to t(f, k + 2) corner k + 1.
-        auto opposite = [&](size_t use) {
-          const int low = static_cast<int>(uses[use] & 0xffffffffu), c = own[low >> 1];
-          return 3 * (c / 3) + (c % 3 + ((low & 1) ? 1 : 2)) % 3;
-        };
-        bool maybe_negative = false;
-        for (j = i; j < uses.size() && static_cast<int>(uses[j] >> 32) == u; ++j) {
-          const int fan = fan_root(static_cast<int>(uses[j] & 0xffffffffu) >> 1);
-          if (fan != first_fan) {
-            fans[std::max(fan, first_fan)] = std::min(fan, first_fan);
+      for (int i = 0; i < degree; ++i) {
+        const std::uint8_t flags = corner_bits[first + i];
+        for (int e = 0; e < 2; ++e) {
+          const int u = others[first + i][e];
+          const bool opposite_obtuse = (flags >> (2 + e)) & 1;
+          unsigned slot = (static_cast<unsigned>(u) * 0x9E3779B1u) >> (32 - bits);
+          while (table[slot] >= 0 && edges[table[slot]].other != u) slot = (slot + 1) & mask;
+          if (table[slot] < 0) {
+            table[slot] = static_cast<int>(edges.size());
+            edges.push_back({u, 1, i, opposite_obtuse});
+            continue;
+          }
+          Edge& edge = edges[table[slot]];
+          ++edge.uses;
+          edge.maybe_negative |= opposite_obtuse;
+          const int a = fan_root(edge.first_corner), b = fan_root(i);
+          if (a != b) {
+            fans[std::max(a, b)] = std::min(a, b);
             --fan_count;
           }
-          if (u > v) {
-            const int slot = opposite(j);
-            maybe_negative |= obtuse[slot / 3] == slot % 3;
-          }
-        }
-        const size_t faces = j - i;
-        if (faces == 1) on_boundary[v] = 1;
-        if (u < v) continue;  // the edge is counted at its lower end
-        vertex_sets.unite(v, u);
-        if (faces == 1) boundary_sets.unite(v, u);
-        if (faces > 2) ++non_manifold_edges;
-        // A negative weight is a positive off-diagonal entry L_ij = -w_ij of the cotangent
-        // Laplacian; a sum with no negative half cotangent in it is not negative.
-        if (maybe_negative) {
-          double weight = 0.0;
-          for (size_t e = i; e < j; ++e) weight += half_cot[opposite(e)];
-          if (-weight > kNegativeWeight) ++negative;
         }
       }
       if (fan_count > 1) ++non_manifold_vertices;
+      for (const Edge& edge : edges) {
+        if (edge.uses == 1) on_boundary[v] = 1;
+        if (edge.other < v) continue;  // the edge is counted at its lower end
+        vertex_sets.unite(v, edge.other);
+        if (edge.uses == 1) boundary_sets.unite(v, edge.other);
+        if (edge.uses > 2) ++non_manifold_edges;
+        // A negative weight is a positive off-diagonal entry L_ij = -w_ij of the cotangent
+        // Laplacian; a sum with no negative half cotangent in it is not negative. Summed in
+        // face order, as the assembly sums it.
+        if (edge.maybe_negative) {
+          double weight = 0.0;
+          for (int i = edge.first_corner; i < degree; ++i)
+            for (int e = 0; e < 2; ++e)
+              if (others[first + i][e] == edge.other) weight += half_cot(v, first + i, e);
+          if (-weight > kNegativeWeight) ++negative;
+        }
+      }
     }
   }
   r.negative_cotan_weights = negative;
@@ -238,4 +296,5 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning) {
   return r;
 }
 
+}  // namespace detail
 }  // namespace lapmesh
