@@ -114,10 +114,11 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning, int part
   cursors.assign(static_cast<size_t>(parts) * n, 0);
 
   // One pass over the faces for what the report needs of their geometry: degenerate or not, the
-  // area (summed in face order below, as surface_area sums it) and which corner, if any, has a
-  // negative half cotangent (an obtuse angle: a face has at most one), with the corner counts.
+  // area (summed in face order below, as surface_area sums it) and which corners are obtuse
+  // (u · w < 0 for the corner's edges u, w: every corner whose half cotangent is negative, the
+  // only ones that can make an edge's weight negative), with the corner counts.
   ScratchVector<double> face_area(static_cast<size_t>(m));
-  ScratchVector<std::uint8_t> obtuse(static_cast<size_t>(m));  // that corner, or 3
+  ScratchVector<std::uint8_t> obtuse(static_cast<size_t>(m));  // bit k: corner k
   constexpr int kAhead = 16;
   int degenerate = 0;
 #pragma omp parallel for schedule(static, 1) num_threads(parts) reduction(+ : degenerate)
@@ -126,21 +127,24 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning, int part
     const int end = part_begin(part + 1);
     for (int f = part_begin(part); f < end; ++f) {
       if (f + kAhead < end)
-        for (int k = 0; k < 3; ++k) __builtin_prefetch(xyz.data() + 3 * size_t(t(f + kAhead, k)));
+        for (int k = 0; k < 3; ++k) {
+          __builtin_prefetch(xyz.data() + 3 * size_t(t(f + kAhead, k)));
+          __builtin_prefetch(count + t(f + kAhead, k), 1);
+        }
       const Eigen::Vector3d p[3] = {point(t(f, 0)), point(t(f, 1)), point(t(f, 2))};
       for (int k = 0; k < 3; ++k) ++count[t(f, k)];
-      obtuse[f] = 3;
-      if (is_degenerate_triangle(p[0], p[1], p[2])) {
+      const double doubled_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
+      if (detail::is_degenerate_face(p, doubled_area)) {
         ++degenerate;
         face_area[f] = 0.0;
+        obtuse[f] = 0;
         continue;
       }
-      const double doubled_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
       face_area[f] = 0.5 * doubled_area;
-      double face[3];
-      detail::face_half_cotangents(p, doubled_area, face);
+      int corners = 0;
       for (int k = 0; k < 3; ++k)
-        if (face[k] < 0) obtuse[f] = static_cast<std::uint8_t>(k);
+        corners |= ((p[(k + 1) % 3] - p[k]).dot(p[(k + 2) % 3] - p[k]) < 0) << k;
+      obtuse[f] = static_cast<std::uint8_t>(corners);
     }
   }
   r.degenerate_faces = degenerate;
@@ -148,7 +152,7 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning, int part
 
   // Each vertex's corners in face order, by a counting sort: for the corner k of f at v, its
   // two other vertices t(f, k + 1), t(f, k + 2), and in a byte k and whether the edge to each
-  // is opposite the face's obtuse corner (k + 2 and k + 1). All that follows is local to one
+  // is opposite an obtuse corner (k + 2 and k + 1). All that follows is local to one
   // vertex and its corners, so it runs over the vertices in parallel; an edge is seen from
   // both ends and counted at its lower one.
   ScratchVector<int> start(static_cast<size_t>(n) + 1);
@@ -170,11 +174,14 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning, int part
     int* cursor = cursors.data() + static_cast<size_t>(part) * n;
     const int end = part_begin(part + 1);
     for (int f = part_begin(part); f < end; ++f) {
+      if (f + kAhead < end)
+        for (int k = 0; k < 3; ++k) __builtin_prefetch(cursor + t(f + kAhead, k), 1);
       const int o = obtuse[f];
       for (int k = 0; k < 3; ++k) {
         const int next = (k + 1) % 3, last = (k + 2) % 3, at = cursor[t(f, k)]++;
         others[at] = {t(f, next), t(f, last)};
-        corner_bits[at] = static_cast<std::uint8_t>(k | (o == last) << 2 | (o == next) << 3);
+        corner_bits[at] =
+            static_cast<std::uint8_t>(k | (o >> last & 1) << 2 | (o >> next & 1) << 3);
       }
     }
   }
@@ -187,9 +194,10 @@ MeshReport mesh_report(const Mesh& mesh, const CleaningStats& cleaning, int part
     p[k] = point(v);
     p[(k + 1) % 3] = point(others[at][0]);
     p[(k + 2) % 3] = point(others[at][1]);
-    if (is_degenerate_triangle(p[0], p[1], p[2])) return 0.0;
+    const double doubled_area = (p[1] - p[0]).cross(p[2] - p[0]).norm();
+    if (detail::is_degenerate_face(p, doubled_area)) return 0.0;
     double face[3];
-    detail::face_half_cotangents(p, (p[1] - p[0]).cross(p[2] - p[0]).norm(), face);
+    detail::face_half_cotangents(p, doubled_area, face);
     return face[(k + (e == 0 ? 2 : 1)) % 3];
   };
 

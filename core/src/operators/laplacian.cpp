@@ -8,12 +8,6 @@
 #include "operators/laplacian_assembly.h"
 
 namespace lapmesh {
-namespace {
-
-constexpr double kDegenerateSine = 1e-12;
-
-}  // namespace
-
 LaplacianKind parse_laplacian_kind(std::string_view name) {
   if (name == "graph") return LaplacianKind::graph;
   if (name == "cotan") return LaplacianKind::cotan;
@@ -36,9 +30,8 @@ const char* to_string(LaplacianKind kind) {
 
 bool is_degenerate_triangle(const Eigen::Vector3d& a, const Eigen::Vector3d& b,
                             const Eigen::Vector3d& c) {
-  const double longest =
-      std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
-  return (b - a).cross(c - a).norm() <= kDegenerateSine * longest;
+  const Eigen::Vector3d p[3] = {a, b, c};
+  return detail::is_degenerate_face(p, (b - a).cross(c - a).norm());
 }
 
 Eigen::SparseMatrix<double> graph_laplacian(const Eigen::MatrixX3i& triangles, int vertex_count) {

@@ -13,6 +13,18 @@ namespace lapmesh::detail {
 
 using lapmesh::ScratchVector;
 
+// A face is degenerate when |(p1 - p0) x (p2 - p0)| <= kDegenerateSine × its longest edge²:
+// zero area up to rounding (laplacian.h's is_degenerate_triangle).
+constexpr double kDegenerateSine = 1e-12;
+
+// is_degenerate_triangle(p[0], p[1], p[2]) given the doubled area |(p1 - p0) x (p2 - p0)|,
+// for callers that need the area too and compute it once.
+inline bool is_degenerate_face(const Eigen::Vector3d p[3], double doubled_area) {
+  const double longest = std::max(
+      {(p[1] - p[0]).squaredNorm(), (p[2] - p[1]).squaredNorm(), (p[0] - p[2]).squaredNorm()});
+  return doubled_area <= kDegenerateSine * longest;
+}
+
 // Half the cotangent of the angle at corner k of face f (0 for a degenerate face): the weight
 // the face gives its edge opposite k in the cotangent Laplacian. Computed in parallel over faces.
 Eigen::MatrixX3d half_cotangents(const Eigen::MatrixX3d& positions,
