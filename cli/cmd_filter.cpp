@@ -57,7 +57,7 @@ Eigenbasis load_basis(const FilterCommand& command, const requests::SpectralFilt
                       const Mesh& mesh) {
   const std::string& path = *command.basis_path;
   std::uint64_t hash = 0;
-  Eigenbasis basis = read_basis_file(read_file_bytes(path), &hash);
+  Eigenbasis basis = read_basis_path(path, &hash);
   if (hash != mesh_content_hash(mesh) || basis.vertex_count() != mesh.vertex_count())
     throw InputError("the basis in '" + path +
                      "' was computed for another mesh (its mesh hash "

@@ -43,7 +43,7 @@ int stored_pairs(const std::filesystem::path& path, std::uint64_t mesh_hash) {
   if (file_stamp(path).size < 0) return 0;
   try {
     std::uint64_t saved_hash = 0;
-    const Eigenbasis basis = read_basis_file(read_file_bytes(path.string()), &saved_hash);
+    const Eigenbasis basis = read_basis_path(path.string(), &saved_hash);
     return saved_hash == mesh_hash ? basis.size() : 0;
   } catch (const std::exception&) {
     return 0;  // unreadable: replaced
@@ -202,7 +202,7 @@ std::shared_ptr<const Spectrum> Service::complete_spectrum(const std::string& id
     const auto read_published = [&](FileStamp& stamp) {
       stamp = file_stamp(path);
       std::uint64_t saved_hash = 0;
-      Eigenbasis basis = read_basis_file(read_file_bytes(path.string()), &saved_hash);
+      Eigenbasis basis = read_basis_path(path.string(), &saved_hash);
       if (saved_hash != hash || basis.laplacian != laplacian ||
           (laplacian == LaplacianKind::cotan && basis.mass_kind != mass))
         throw InputError("it belongs to another mesh or operator");

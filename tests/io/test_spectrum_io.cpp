@@ -42,6 +42,34 @@ TEST(BasisFile, RoundTripIsBitExact) {
   EXPECT_TRUE(bit_equal(back.mass, basis.mass));
 }
 
+// A basis file read from its path (into a huge-page buffer, several huge pages and a partial
+// one here) is the basis written, bit for bit; a missing file is an InputError naming it.
+TEST(BasisFile, ReadFromAPathIsTheBasisWritten) {
+  Eigenbasis basis;
+  const int n = 70001, k = 9;  // 5.0 MB of Phi
+  basis.eigenvalues = Eigen::VectorXd::LinSpaced(k, 0.0, 8.0);
+  basis.vectors = Eigen::MatrixXd::Random(n, k);
+  basis.mass = Eigen::VectorXd::Random(n).cwiseAbs();
+  const test::TempDir dir;
+  {
+    std::ofstream out(dir / "basis.bin", std::ios::binary);
+    const std::string bytes = write_basis_file(basis, 99);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  }
+  std::uint64_t hash = 0;
+  const Eigenbasis back = read_basis_path(dir / "basis.bin", &hash);
+  EXPECT_EQ(hash, 99u);
+  EXPECT_TRUE(bit_equal(back.eigenvalues, basis.eigenvalues));
+  EXPECT_TRUE(bit_equal(back.vectors, basis.vectors));
+  EXPECT_TRUE(bit_equal(back.mass, basis.mass));
+  try {
+    read_basis_path(dir / "missing.bin");
+    FAIL() << "a missing file was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.bin"), std::string::npos) << e.what();
+  }
+}
+
 TEST(BasisFile, CorruptionIsRejectedByTheChecksum) {
   const std::string bytes = write_basis_file(small_basis(), 42);
   for (const size_t offset : {size_t{60}, bytes.size() / 2, bytes.size() - 9}) {

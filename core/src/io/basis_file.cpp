@@ -5,6 +5,7 @@
 #include <cstring>
 #include <iterator>
 
+#include "io/formats_internal.h"
 #include "lapmesh/error.h"
 
 namespace lapmesh {
@@ -146,6 +147,12 @@ Eigenbasis read_basis_file(std::string_view bytes, std::uint64_t* mesh_hash,
   if (mesh_hash) *mesh_hash = get<std::uint64_t>(bytes, 40);
   if (precision) *precision = kind;
   return basis;
+}
+
+Eigenbasis read_basis_path(const std::string& path, std::uint64_t* mesh_hash,
+                           BasisPrecision* precision) {
+  const io::FileBuffer file = io::read_file_buffer(path);
+  return read_basis_file(file.bytes(), mesh_hash, precision);
 }
 
 }  // namespace lapmesh

@@ -41,4 +41,10 @@ std::string write_basis_file(const Eigenbasis& basis, std::uint64_t mesh_hash,
 Eigenbasis read_basis_file(std::string_view bytes, std::uint64_t* mesh_hash = nullptr,
                            BasisPrecision* precision = nullptr);
 
+// read_basis_file on the contents of the file at `path`, read as read_mesh_file reads a mesh
+// (into memory that is not cleared first, on huge pages: a basis file is large); a missing or
+// unreadable file is an InputError too.
+Eigenbasis read_basis_path(const std::string& path, std::uint64_t* mesh_hash = nullptr,
+                           BasisPrecision* precision = nullptr);
+
 }  // namespace lapmesh
