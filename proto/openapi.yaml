@@ -454,7 +454,7 @@ paths:
                   - {$ref: "#/components/schemas/Positions"}
                   - {$ref: "#/components/schemas/RoiPositions"}
             application/octet-stream:
-              schema: {type: string, format: binary, description: "float32 little-endian x, y, z per vertex (every vertex, or the ROI's in ascending id order)"}
+              schema: {type: string, format: binary, description: "float32 little-endian x, y, z per vertex (every vertex, or the ROI's in ascending id order), or the request's `encoding` for every vertex (AnswerEncoding)"}
         "400": {$ref: "#/components/responses/BadRequest"}
         "401": {$ref: "#/components/responses/Unauthorized"}
         "404": {$ref: "#/components/responses/NotFound"}
@@ -594,7 +594,7 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Positions"}
         application/octet-stream:
-          schema: {type: string, format: binary, description: "float32 little-endian x, y, z per vertex"}
+          schema: {type: string, format: binary, description: "float32 little-endian x, y, z per vertex, or the request's `encoding` (AnswerEncoding)"}
     BadRequest:
       description: Malformed request (unreadable body, invalid JSON, not a mesh).
       content:
@@ -826,6 +826,7 @@ components:
             positions: {$ref: "#/components/schemas/StartPositions"}
             base: {$ref: "#/components/schemas/StartBase"}
             keep: {$ref: "#/components/schemas/KeepResult"}
+            encoding: {$ref: "#/components/schemas/AnswerEncoding"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             k: {type: integer, minimum: 1, description: "keep the k lowest frequencies (409 when the spectrum has fewer pairs)"}
@@ -837,6 +838,7 @@ components:
             positions: {$ref: "#/components/schemas/StartPositions"}
             base: {$ref: "#/components/schemas/StartBase"}
             keep: {$ref: "#/components/schemas/KeepResult"}
+            encoding: {$ref: "#/components/schemas/AnswerEncoding"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             frequencies: {type: array, items: {type: integer, minimum: 0}, description: "eigenvalue indices removed, each below the spectrum's k (409 otherwise); at most the largest k the mesh may have (see the spectra request) of them"}
@@ -848,6 +850,7 @@ components:
             positions: {$ref: "#/components/schemas/StartPositions"}
             base: {$ref: "#/components/schemas/StartBase"}
             keep: {$ref: "#/components/schemas/KeepResult"}
+            encoding: {$ref: "#/components/schemas/AnswerEncoding"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             gains: {type: array, items: {type: number}, description: "gain per eigenvalue index; missing = 1; at most the spectrum's k of them (409 beyond)"}
@@ -859,6 +862,7 @@ components:
             positions: {$ref: "#/components/schemas/StartPositions"}
             base: {$ref: "#/components/schemas/StartBase"}
             keep: {$ref: "#/components/schemas/KeepResult"}
+            encoding: {$ref: "#/components/schemas/AnswerEncoding"}
             laplacian: {type: string, enum: [graph, cotan, robust], default: cotan}
             mass: {type: string, enum: [voronoi, barycentric], default: voronoi}
             t: {type: number, minimum: 0, description: "diffusion time: gains e^(-t λ_i)"}
@@ -871,6 +875,7 @@ components:
             positions: {$ref: "#/components/schemas/StartPositions"}
             base: {$ref: "#/components/schemas/StartBase"}
             keep: {$ref: "#/components/schemas/KeepResult"}
+            encoding: {$ref: "#/components/schemas/AnswerEncoding"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
@@ -883,6 +888,7 @@ components:
             positions: {$ref: "#/components/schemas/StartPositions"}
             base: {$ref: "#/components/schemas/StartBase"}
             keep: {$ref: "#/components/schemas/KeepResult"}
+            encoding: {$ref: "#/components/schemas/AnswerEncoding"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             t: {type: number, minimum: 0, description: "time step; default 1 for uniform weights (dimensionless), 0.001 × surface area for cotan (an area)"}
@@ -896,6 +902,7 @@ components:
             positions: {$ref: "#/components/schemas/StartPositions"}
             base: {$ref: "#/components/schemas/StartBase"}
             keep: {$ref: "#/components/schemas/KeepResult"}
+            encoding: {$ref: "#/components/schemas/AnswerEncoding"}
             weights: {type: string, enum: [uniform, cotan, robust], default: uniform, description: "the graph, the cotangent or the robust Laplacian"}
             iterations: {type: integer, minimum: 1, maximum: 10000, default: 10}
             lambda: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.5}
@@ -927,6 +934,20 @@ components:
         the float32 and GLB answers carry them).
       type: boolean
       default: false
+    AnswerEncoding:
+      description: >-
+        How a whole-mesh `application/octet-stream` answer carries the positions (JSON and GLB
+        answers, and `"answer": "roi"`, carry float32 only: a 422 otherwise). `float32`: x, y, z
+        per vertex as float32. `quantized` (half the bytes): six little-endian float64, the
+        bounding box's minimum x, y, z and the quantisation step per axis (extent / 65535; 0 for a
+        flat axis), then per vertex three uint16 q, each coordinate = minimum + q × step, rounded
+        to the nearest step (within half a step of the float32 answer). `quantized_normals`: those,
+        then per vertex two int8, its area-weighted unit normal's octahedral map (x, y) × 127
+        (within about a degree), so that a display needs no normals pass. The result held by
+        `keep` is the float32 one whatever the encoding. Another value is a 422.
+      type: string
+      enum: [float32, quantized, quantized_normals]
+      default: float32
     StartForm:
       description: >-
         A filter or edit request with float32 start positions: the part `request` holds the JSON
@@ -978,6 +999,7 @@ components:
         positions: {$ref: "#/components/schemas/StartPositions"}
         base: {$ref: "#/components/schemas/StartBase"}
         keep: {$ref: "#/components/schemas/KeepResult"}
+        encoding: {$ref: "#/components/schemas/AnswerEncoding"}
         drag: {type: string, minLength: 1, maxLength: 64, pattern: "^[ -~]+$", description: "arap: a client's name for one drag; frames with the same drag and the same ROI, anchors and handle vertices continue from the previous frame instead of the rest state (ignored by the other methods)"}
         axis: {type: string, enum: [x, y, z], default: y, description: "stretch only"}
         rate: {type: number, default: 0.3, description: "stretch only: the highest vertex moves by rate × the extent along the axis"}

@@ -251,6 +251,12 @@ std::optional<std::string> parse_base(Fields& fields) {
   return base;
 }
 
+PositionsEncoding parse_positions_encoding(Fields& fields) {
+  return static_cast<PositionsEncoding>(choice(fields, "encoding", "float32",
+                                               {"float32", "quantized", "quantized_normals"},
+                                               "a filter or an edit"));
+}
+
 // ---- weld ---------------------------------------------------------------------------------------
 
 BasisPrecision parse_basis_precision(std::string_view text, std::string_view what) {

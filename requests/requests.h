@@ -68,6 +68,18 @@ Eigen::MatrixX3d positions_from_float32(std::string_view bytes, const Limits& li
 // ParameterError naming the field when malformed or given with "positions".
 std::optional<std::string> parse_base(Fields& fields);
 
+// ---- encoding: how a filter's or an edit's answer carries the positions ------------------------
+
+// "encoding" of a whole-mesh octet-stream answer: "float32" (the default: x, y, z per vertex as
+// float32), "quantized" (each coordinate as a uint16 over the positions' bounding box, half the
+// bytes: within half a step, extent / 65535 per axis, of the float32 answer) or
+// "quantized_normals" (those, then each vertex's area-weighted unit normal as two int8 of its
+// octahedral map, for a display that needs no normals pass). The held result of "keep" stays
+// float32 whatever the answer's encoding. ParameterError naming the choices when it is none of
+// them.
+enum class PositionsEncoding { float32, quantized, quantized_normals };
+PositionsEncoding parse_positions_encoding(Fields& fields);
+
 // ---- spectrum: {"laplacian", "mass", "k"} -------------------------------------------------------
 
 struct SpectrumSpec {

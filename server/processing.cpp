@@ -155,10 +155,11 @@ KeptResult keep_result(Service& service, const std::string& id, Eigen::MatrixX3d
 FilterRequest parse_filter_request(const nlohmann::json& body, const requests::Limits& limits,
                                    const std::string* float32_part) {
   requests::JsonFields fields(body);
-  fields.also_takes({"positions", "base", "keep"});
+  fields.also_takes({"positions", "base", "keep", "encoding"});
   FilterRequest request;
   request.spec = requests::parse_filter(fields, limits);
   request.start = parse_start(fields, limits, float32_part);
+  request.encoding = requests::parse_positions_encoding(fields);
   return request;
 }
 
@@ -206,7 +207,7 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
 EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limits& limits,
                                const std::string* float32_part) {
   requests::JsonFields fields(body);
-  fields.also_takes({"answer", "drag", "positions", "base", "keep"});
+  fields.also_takes({"answer", "drag", "positions", "base", "keep", "encoding"});
   EditRequest request;
   request.spec = requests::parse_edit(fields, limits);
   request.start = parse_start(fields, limits, float32_part);
@@ -217,6 +218,11 @@ EditRequest parse_edit_request(const nlohmann::json& body, const requests::Limit
                                     sizeof(double) * static_cast<std::size_t>(p.size())));
   }
   request.roi_answer = requests::choice(fields, "answer", "all", {"all", "roi"}, "an edit") == 1;
+  request.encoding = requests::parse_positions_encoding(fields);
+  if (request.roi_answer && request.encoding != requests::PositionsEncoding::float32)
+    throw ParameterError(fields.label("encoding") +
+                         " other than \"float32\" is for whole-mesh answers; \"answer\": \"roi\" "
+                         "answers float32 rows");
   if (const auto drag = fields.text("drag")) {
     if (drag->empty() || drag->size() > 64 ||
         !std::all_of(drag->begin(), drag->end(), [](char c) { return c >= 0x20 && c <= 0x7e; }))

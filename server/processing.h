@@ -56,6 +56,7 @@ KeptResult keep_result(Service& service, const std::string& id, Eigen::MatrixX3d
 struct FilterRequest {
   requests::FilterSpec spec;
   StartShape start;
+  requests::PositionsEncoding encoding = requests::PositionsEncoding::float32;  // "encoding"
 };
 // The filter request in an HTTP body (422 for a malformed one); `float32_part` as in
 // parse_start.
@@ -73,7 +74,8 @@ Eigen::MatrixX3d filter_positions(Service& service, const std::string& id,
 // An edit request of the HTTP API: the request layer's edit and what only HTTP has.
 struct EditRequest {
   requests::EditSpec spec;
-  bool roi_answer = false;          // "answer": "roi": only the ROI's rows in the answer
+  bool roi_answer = false;  // "answer": "roi": only the ROI's rows in the answer
+  requests::PositionsEncoding encoding = requests::PositionsEncoding::float32;  // "encoding"
   std::optional<std::string> drag;  // "drag": the drag a frame belongs to (ARAP)
   // The rest shape the edit starts from, and the digest of positions sent (session keys).
   StartShape start;

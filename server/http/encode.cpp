@@ -1,6 +1,8 @@
 #include "server/http/encode.h"
 
+#include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -85,10 +87,72 @@ json json_rows(const Eigen::MatrixX3d& positions) {
   return rows;
 }
 
+void check_encoding(const Request& req, requests::PositionsEncoding encoding) {
+  if (encoding != requests::PositionsEncoding::float32 &&
+      (accepts(req, "application/json") || !accepts(req, "application/octet-stream")))
+    throw ApiError(
+        api_errors::invalid_parameter,
+        "\"encoding\" other than \"float32\" is for raw answers: send Accept: "
+        "application/octet-stream (JSON and GLB answers carry the positions as they are)");
+}
+
+namespace {
+
+// The octahedral map of unit vector n (x, y in [-1, 1]) as two int8 (times 127, rounded).
+void octahedral(double x, double y, double z, std::int8_t* out) {
+  const double l1 = std::abs(x) + std::abs(y) + std::abs(z);
+  double u = x / l1, v = y / l1;
+  if (z < 0) {
+    const double fu = (1 - std::abs(v)) * (u >= 0 ? 1 : -1);
+    v = (1 - std::abs(u)) * (v >= 0 ? 1 : -1);
+    u = fu;
+  }
+  out[0] = static_cast<std::int8_t>(std::lround(std::clamp(u, -1.0, 1.0) * 127));
+  out[1] = static_cast<std::int8_t>(std::lround(std::clamp(v, -1.0, 1.0) * 127));
+}
+
+}  // namespace
+
+void send_quantized(Response& res, const Eigen::MatrixX3d& positions,
+                    const Eigen::MatrixX3i* triangles) {
+  const Eigen::Index n = positions.rows();
+  const std::size_t header = 6 * sizeof(double);
+  const std::size_t position_bytes = 3 * sizeof(std::uint16_t) * static_cast<std::size_t>(n);
+  std::string bytes(header + position_bytes + (triangles ? 2 * static_cast<std::size_t>(n) : 0),
+                    '\0');
+  double box[6] = {0, 0, 0, 0, 0, 0};
+  double scale[3] = {0, 0, 0};
+  if (n > 0)
+    for (int c = 0; c < 3; ++c) {
+      const double low = positions.col(c).minCoeff(), high = positions.col(c).maxCoeff();
+      box[c] = low;
+      box[3 + c] = (high - low) / 65535.0;
+      scale[c] = high > low ? 65535.0 / (high - low) : 0.0;
+    }
+  std::memcpy(bytes.data(), box, header);
+  auto* q = reinterpret_cast<std::uint16_t*>(bytes.data() + header);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c)
+      *q++ = static_cast<std::uint16_t>(
+          std::min(65535.0, std::nearbyint((positions(i, c) - box[c]) * scale[c])));
+  if (triangles) {
+    const Eigen::MatrixX3d normals = vertex_normals(positions, *triangles);
+    auto* out = reinterpret_cast<std::int8_t*>(bytes.data() + header + position_bytes);
+    for (Eigen::Index i = 0; i < n; ++i, out += 2)
+      octahedral(normals(i, 0), normals(i, 1), normals(i, 2), out);
+  }
+  set_body(res, std::move(bytes), "application/octet-stream");
+}
+
 void send_positions(const Request& req, Response& res, const Mesh& base,
-                    const Eigen::MatrixX3d& positions) {
+                    const Eigen::MatrixX3d& positions, requests::PositionsEncoding encoding) {
   check_answer_range(positions);
-  if (accepts(req, "application/json")) {
+  check_encoding(req, encoding);
+  if (encoding != requests::PositionsEncoding::float32) {
+    send_quantized(
+        res, positions,
+        encoding == requests::PositionsEncoding::quantized_normals ? &base.triangles : nullptr);
+  } else if (accepts(req, "application/json")) {
     send_json(res, 200, {{"positions", json_rows(positions)}});
   } else if (accepts(req, "application/octet-stream")) {
     send_float32(res, positions);

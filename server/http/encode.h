@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "lapmesh/mesh.h"
+#include "requests/requests.h"
 #include "server/net/httplib.h"
 #include "server/service.h"
 
@@ -39,10 +40,23 @@ void send_glb(const Request& req, Response& res, Mesh mesh);
 // coordinate beyond what an upload may hold (±1e15) is a 422, never a 200.
 void check_answer_range(const Eigen::MatrixX3d& positions);
 
-// `positions` (checked) as JSON rows, raw float32, or the mesh `base` moved there as GLB (the
-// default), as the client accepts.
+// Whether the client takes the answer `encoding` asks for: anything but "float32" is an
+// octet-stream answer only (422 for a JSON or GLB Accept), refused before any work.
+void check_encoding(const Request& req, requests::PositionsEncoding encoding);
+
+// `positions` (checked) as JSON rows, raw float32 (or `encoding`'s compact form: send_quantized),
+// or the mesh `base` moved there as GLB (the default), as the client accepts.
 void send_positions(const Request& req, Response& res, const Mesh& base,
-                    const Eigen::MatrixX3d& positions);
+                    const Eigen::MatrixX3d& positions,
+                    requests::PositionsEncoding encoding = requests::PositionsEncoding::float32);
+
+// The "quantized" answer (application/octet-stream, little-endian): six float64, the bounding
+// box's minimum x, y, z and the step per axis (extent / 65535; 0 for a flat axis), then per
+// vertex three uint16 q with coordinate = minimum + q * step (rounded to nearest: within half a
+// step). With `normals` (unit rows of `mesh`'s area-weighted normals at `positions`, for
+// "quantized_normals") two int8 per vertex follow: the normal's octahedral map (x, y) times 127.
+void send_quantized(Response& res, const Eigen::MatrixX3d& positions,
+                    const Eigen::MatrixX3i* triangles);
 
 // Rows of three numbers.
 nlohmann::json json_rows(const Eigen::MatrixX3d& positions);

@@ -195,13 +195,15 @@ void edit(Service& service, const Request& req, Response& res) {
     throw ApiError(api_errors::invalid_parameter,
                    "\"answer\": \"roi\" gives positions only: send Accept: application/json or "
                    "application/octet-stream (a GLB holds the whole mesh)");
+  check_encoding(req, spec.encoding);
   EditResult edit = edit_positions(service, id, spec);
   const auto kept =
       spec.start.keep ? keep_answer(service, id, std::move(edit.positions), res) : nullptr;
   const Eigen::MatrixX3d& positions = kept ? *kept : edit.positions;
   res.set_header("X-Factorization", edit.reused_factorization ? "reused" : "computed");
   res.set_header("X-ROI-Count", std::to_string(edit.roi.size()));
-  if (!spec.roi_answer) return send_positions(req, res, *service.mesh(id), positions);
+  if (!spec.roi_answer)
+    return send_positions(req, res, *service.mesh(id), positions, spec.encoding);
   // Only the ROI's rows, in ascending id order: what a drag needs to update its copy.
   Eigen::MatrixX3d rows(static_cast<Eigen::Index>(edit.roi.size()), 3);
   for (std::size_t i = 0; i < edit.roi.size(); ++i)
@@ -316,9 +318,12 @@ void install_routes(net::HttpServer& http, Service& service, Metrics& metrics,
     const requests::Limits limits = request_limits(s, id);  // a 404 before the body
     const StartBody body = start_body(req);
     const FilterRequest filter = parse_filter_request(body.object, limits, body.positions);
+    check_encoding(req, filter.encoding);
     Eigen::MatrixX3d positions = filter_positions(s, id, filter);
-    if (!filter.start.keep) return send_positions(req, res, *s.mesh(id), positions);
-    send_positions(req, res, *s.mesh(id), *keep_answer(s, id, std::move(positions), res));
+    if (!filter.start.keep)
+      return send_positions(req, res, *s.mesh(id), positions, filter.encoding);
+    send_positions(req, res, *s.mesh(id), *keep_answer(s, id, std::move(positions), res),
+                   filter.encoding);
   });
   r.post("/api/meshes/{id}/edit", [&s](const Request& req, Response& res) { edit(s, req, res); });
   r.post("/api/meshes/{id}/roi", [&s](const Request& req, Response& res) {

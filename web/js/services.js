@@ -26,15 +26,38 @@ export const meshPath = (suffix = '') => `/api/meshes/${state.mesh.id}${suffix}`
 export const spectrumPath = (suffix = '') =>
   `${meshPath(`/spectra/${state.laplacian}`)}${suffix}?mass=${state.mass}`;
 
-// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows), and the
-// server's id of the result when the body asks it to keep it ("keep"; X-Result-Id). With
-// `positions` (a Float32Array) the request starts from that shape rather than the stored mesh's:
-// a form of the JSON fields ("request") and the positions as float32 ("positions").
-export async function postFloat32(path, body, positions = null) {
-  let payload = body;
+// Whole-mesh filter and edit answers of a mesh of at least `compactFrom` vertices come quantised
+// ("encoding": "quantized": half the bytes, which is what Chromium's reading of a large answer
+// costs; within extent / 131070 per axis of the float32 answer); smaller meshes' as float32.
+// The server holds the result (keep) as float32 either way. The tests set it.
+export const answers = { compactFrom: 250000 };
+
+// A "quantized" answer (server/http/encode.h): six float64, the box's minimum and the step per
+// axis, then three uint16 per vertex; as float32 positions.
+export function dequantize(buffer) {
+  const box = new Float64Array(buffer, 0, 6);
+  const q = new Uint16Array(buffer, 48);
+  const positions = new Float32Array(q.length);
+  const [x0, y0, z0, dx, dy, dz] = box;
+  for (let j = 0; j < q.length; j += 3) {
+    positions[j] = x0 + q[j] * dx;
+    positions[j + 1] = y0 + q[j + 1] * dy;
+    positions[j + 2] = z0 + q[j + 2] * dz;
+  }
+  return positions;
+}
+
+// Filter and edit answers: positions as float32 (the whole mesh, or an ROI's rows; with
+// `compact`, a whole-mesh answer quantised, decoded here), and the server's id of the result when
+// the body asks it to keep it ("keep"; X-Result-Id). With `positions` (a Float32Array) the
+// request starts from that shape rather than the stored mesh's: a form of the JSON fields
+// ("request") and the positions as float32 ("positions").
+export async function postFloat32(path, body, positions = null, { compact = false } = {}) {
+  let payload = compact ? { ...body, encoding: 'quantized' } : body;
   if (positions) {
+    const fields = payload;
     payload = new FormData();
-    payload.append('request', new Blob([JSON.stringify(body)], { type: 'application/json' }));
+    payload.append('request', new Blob([JSON.stringify(fields)], { type: 'application/json' }));
     payload.append('positions', new Blob([positions]));
   }
   const { response, body: buffer } = await api.request('POST', path, {
@@ -43,7 +66,7 @@ export async function postFloat32(path, body, positions = null) {
     as: 'arraybuffer',
   });
   return {
-    positions: new Float32Array(buffer),
+    positions: compact ? dequantize(buffer) : new Float32Array(buffer),
     resultId: response.headers.get('X-Result-Id'),
   };
 }

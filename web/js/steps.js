@@ -4,7 +4,7 @@
 // take the step's values, the Edit panel's handles follow the surface; signals.stackChanged: the
 // Steps panel redraws). Every filter and edit is asked for on the shape of a step, its base
 // (stepPositions), named by the server's id of that result when it holds it.
-import { viewer, meshPath, postFloat32 } from './services.js';
+import { viewer, meshPath, postFloat32, answers } from './services.js';
 import { chainOf, makeStep } from './history.js';
 import { signals } from './signals.js';
 import { plain } from './log.js';
@@ -15,20 +15,22 @@ import { $ } from './dom.js';
 // the server's id of the result (`keep`: the server holds it for later steps; a drag's frames
 // need not). The base goes as the server's id of its result, as its positions when the server no
 // longer holds it (or never did), or not at all for the original (the stored mesh's own).
+// A large mesh's whole-mesh answers come quantised (services.js's `answers`).
 export async function stepPositions(route, body, base, { keep = true } = {}) {
   const path = meshPath(route);
   const fields = keep ? { ...body, keep: true } : body;
-  if (!base || base.kind === 'original') return postFloat32(path, fields);
+  const options = { compact: !body.answer && viewer.vertexCount >= answers.compactFrom };
+  if (!base || base.kind === 'original') return postFloat32(path, fields, null, options);
   if (!base.positions) throw new Error('the step below it is not computed yet');
   if (base.resultId) {
     try {
-      return await postFloat32(path, { ...fields, base: base.resultId });
+      return await postFloat32(path, { ...fields, base: base.resultId }, null, options);
     } catch (error) {
       if (error.code !== 'base_unavailable') throw error;
       base.resultId = null; // dropped from the server's cache: the positions go from now on
     }
   }
-  return postFloat32(path, fields, base.positions);
+  return postFloat32(path, fields, base.positions, options);
 }
 
 // The route a step's request goes to.

@@ -1,7 +1,7 @@
 // window.lapmesh: what the browser tests (tests/web/) and bench/bench_page.mjs read of the page.
 // Loaded by main.js only when the page is opened by them (window.lapmeshTestHook, set by
 // tests/web/browser.mjs before the page's scripts run): the page itself never needs it.
-import { api, viewer, plot, filterChannel, editChannel, eigChannel } from './services.js';
+import { api, viewer, plot, filterChannel, editChannel, eigChannel, answers } from './services.js';
 import { logStats, lastLine } from './log.js';
 import { preparingEdit } from './edit-panel.js';
 import { recomputing } from './steps.js';
@@ -64,6 +64,8 @@ window.lapmesh = {
     };
   },
   normalsDeviation: () => viewer.normalsDeviation(),
+  // From how many vertices whole-mesh answers come quantised (services.js), for a test to set.
+  answers,
   // The surface's vertex colours (linear RGB, 3 per vertex).
   vertexColors: () => Array.from(viewer.mesh.geometry.getAttribute('color').array),
   // The shape of step i of the stack (null until computed).
