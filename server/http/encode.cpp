@@ -65,19 +65,22 @@ void send_glb(const Request& req, Response& res, Mesh mesh) {
 // result beyond what an upload may hold is beyond float32 and GLB too (or would be a 200 with
 // infinities there).
 void check_answer_range(const Eigen::MatrixX3d& positions) {
+  // One pass that every answer within range passes at once (NaN fails the comparison too); the
+  // message's details only for one that does not.
+  const double* p = positions.data();
+  bool within = true;
+  for (Eigen::Index i = 0; i < positions.size(); ++i) within &= std::abs(p[i]) <= kMaxCoordinate;
+  if (within) return;
   if (!positions.allFinite())
     throw ApiError(api_errors::invalid_parameter,
                    "the result is not finite: the parameters move vertices beyond the range of "
                    "double precision; use smaller values");
-  const double largest = positions.size() > 0 ? positions.cwiseAbs().maxCoeff() : 0.0;
-  if (largest > kMaxCoordinate) {
-    char text[32];
-    std::snprintf(text, sizeof text, "%.6g", largest);
-    throw ApiError(api_errors::invalid_parameter,
-                   std::string("the result has a coordinate of ") + text +
-                       ", beyond ±1e15 (the range an upload may have): the parameters move "
-                       "vertices too far; use smaller values");
-  }
+  char text[32];
+  std::snprintf(text, sizeof text, "%.6g", positions.cwiseAbs().maxCoeff());
+  throw ApiError(api_errors::invalid_parameter,
+                 std::string("the result has a coordinate of ") + text +
+                     ", beyond ±1e15 (the range an upload may have): the parameters move "
+                     "vertices too far; use smaller values");
 }
 
 json json_rows(const Eigen::MatrixX3d& positions) {
@@ -134,7 +137,7 @@ void send_quantized(Response& res, const Eigen::MatrixX3d& positions,
   for (Eigen::Index i = 0; i < n; ++i)
     for (int c = 0; c < 3; ++c)
       *q++ = static_cast<std::uint16_t>(
-          std::min(65535.0, std::nearbyint((positions(i, c) - box[c]) * scale[c])));
+          std::min(65535.0, (positions(i, c) - box[c]) * scale[c] + 0.5));  // >= 0: rounded
   if (triangles) {
     const Eigen::MatrixX3d normals = vertex_normals(positions, *triangles);
     auto* out = reinterpret_cast<std::int8_t*>(bytes.data() + header + position_bytes);

@@ -107,7 +107,10 @@ test('"quantized" decodes to the float32 answer within half a step and holds the
   const editFloat = new Float32Array((await answer('edit', edit)).bytes);
   const editCompact = decode((await answer('edit', { ...edit, encoding: 'quantized' })).bytes, n);
   for (let j = 0; j < 3 * n; ++j)
-    assert.ok(Math.abs(editCompact.positions[j] - editFloat[j]) <= 0.5 * editCompact.step[j % 3] * (1 + 1e-6) + 1e-7);
+    assert.ok(
+      Math.abs(editCompact.positions[j] - editFloat[j]) <=
+        0.5 * editCompact.step[j % 3] * (1 + 1e-6) + 1e-7,
+    );
 });
 
 test('"quantized_normals" carries the area-weighted normals of the answer', async () => {

@@ -43,7 +43,40 @@ void basis_product(const Eigen::MatrixXd& vectors, Eigen::Index first, Eigen::In
   std::fill(x, x + rows, 0.0);
   std::fill(y, y + rows, 0.0);
   std::fill(z, z + rows, 0.0);
-  for (Eigen::Index j = 0; j < keep; ++j) {
+  // Four columns at a time: each entry is read and written once per four columns, the four
+  // products still added one after the other in column order (the same bits).
+  Eigen::Index j = 0;
+  for (; j + 4 <= keep; j += 4) {
+    const double* __restrict p0 = vectors.col(j).data() + first;
+    const double* __restrict p1 = vectors.col(j + 1).data() + first;
+    const double* __restrict p2 = vectors.col(j + 2).data() + first;
+    const double* __restrict p3 = vectors.col(j + 3).data() + first;
+    const double x0 = weights(j, 0), x1 = weights(j + 1, 0), x2 = weights(j + 2, 0),
+                 x3 = weights(j + 3, 0);
+    const double y0 = weights(j, 1), y1 = weights(j + 1, 1), y2 = weights(j + 2, 1),
+                 y3 = weights(j + 3, 1);
+    const double z0 = weights(j, 2), z1 = weights(j + 1, 2), z2 = weights(j + 2, 2),
+                 z3 = weights(j + 3, 2);
+    for (Eigen::Index r = 0; r < rows; ++r) {
+      double sx = x[r], sy = y[r], sz = z[r];
+      sx += p0[r] * x0;
+      sy += p0[r] * y0;
+      sz += p0[r] * z0;
+      sx += p1[r] * x1;
+      sy += p1[r] * y1;
+      sz += p1[r] * z1;
+      sx += p2[r] * x2;
+      sy += p2[r] * y2;
+      sz += p2[r] * z2;
+      sx += p3[r] * x3;
+      sy += p3[r] * y3;
+      sz += p3[r] * z3;
+      x[r] = sx;
+      y[r] = sy;
+      z[r] = sz;
+    }
+  }
+  for (; j < keep; ++j) {
     const double* __restrict phi = vectors.col(j).data() + first;
     const double wx = weights(j, 0), wy = weights(j, 1), wz = weights(j, 2);
     for (Eigen::Index r = 0; r < rows; ++r) {
