@@ -33,11 +33,12 @@ export const spectrumPath = (suffix = '') =>
 export const answers = { compactFrom: 250000 };
 
 // A "quantized" answer (server/http/encode.h): six float64, the box's minimum and the step per
-// axis, then three uint16 per vertex; as float32 positions.
-export function dequantize(buffer) {
+// axis, then three uint16 per vertex; as float32 positions, into `positions` when it has their
+// length.
+export function dequantize(buffer, positions = null) {
   const box = new Float64Array(buffer, 0, 6);
   const q = new Uint16Array(buffer, 48);
-  const positions = new Float32Array(q.length);
+  if (positions?.length !== q.length) positions = new Float32Array(q.length);
   const [x0, y0, z0, dx, dy, dz] = box;
   for (let j = 0; j < q.length; j += 3) {
     positions[j] = x0 + q[j] * dx;
@@ -60,13 +61,17 @@ export async function postFloat32(path, body, positions = null, { compact = fals
     payload.append('request', new Blob([JSON.stringify(fields)], { type: 'application/json' }));
     payload.append('positions', new Blob([positions]));
   }
-  const { response, body: buffer } = await api.request('POST', path, {
+  const answer = api.request('POST', path, {
     body: payload,
     accept: 'application/octet-stream',
     as: 'arraybuffer',
   });
+  // The decoded positions' array made (and its pages touched) while the server works: a fresh
+  // array of a large mesh costs its page faults when first written, several times the decoding.
+  const decoded = compact ? new Float32Array(3 * viewer.vertexCount).fill(0) : null;
+  const { response, body: buffer } = await answer;
   return {
-    positions: compact ? dequantize(buffer) : new Float32Array(buffer),
+    positions: compact ? dequantize(buffer, decoded) : new Float32Array(buffer),
     resultId: response.headers.get('X-Result-Id'),
   };
 }
