@@ -138,7 +138,8 @@ std::shared_ptr<const Eigen::MatrixX3d> held_result(Service& service, const std:
 }
 
 KeptResult keep_result(Service& service, const std::string& id, Eigen::MatrixX3d positions) {
-  positions = positions.cast<float>().cast<double>();
+  // In place: a cast expression would be evaluated into a fresh n x 3 matrix first.
+  for (double& x : positions.reshaped()) x = static_cast<double>(static_cast<float>(x));
   const std::size_t bytes = sizeof(double) * static_cast<std::size_t>(positions.size());
   KeptResult kept{
       content_id(std::string_view(reinterpret_cast<const char*>(positions.data()), bytes)),
