@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <random>
+
 #include "lapmesh/normals.h"
 #include "lapmesh/primitives.h"
 
@@ -41,6 +43,27 @@ TEST(VertexNormals, IsolatedAndDegenerateVerticesGetAFiniteUnitNormal) {
   // Coordinates so large that cross products overflow still give a unit vector.
   positions.topRows(3) *= 1e300;
   EXPECT_TRUE(vertex_normals(positions, triangles).allFinite());
+}
+
+// The column loops sum what the row-wise Eigen formulation sums, in the same order: the same bits
+// (GLB answers keep their normals).
+TEST(VertexNormals, SameBitsAsTheRowwiseSums) {
+  Mesh mesh = icosphere(3);
+  std::mt19937 random(3);
+  std::uniform_real_distribution<double> jitter(-0.05, 0.05);
+  for (Eigen::Index i = 0; i < mesh.positions.size(); ++i)
+    mesh.positions.data()[i] += jitter(random);
+  Eigen::MatrixX3d sums = Eigen::MatrixX3d::Zero(mesh.positions.rows(), 3);
+  for (Eigen::Index f = 0; f < mesh.triangles.rows(); ++f) {
+    const Eigen::Vector3d a = mesh.positions.row(mesh.triangles(f, 0));
+    const Eigen::Vector3d b = mesh.positions.row(mesh.triangles(f, 1));
+    const Eigen::Vector3d c = mesh.positions.row(mesh.triangles(f, 2));
+    const Eigen::RowVector3d weighted = (b - a).cross(c - a).transpose();
+    for (int k = 0; k < 3; ++k) sums.row(mesh.triangles(f, k)) += weighted;
+  }
+  for (Eigen::Index v = 0; v < sums.rows(); ++v) sums.row(v) /= sums.row(v).norm();
+  const Eigen::MatrixX3d normals = vertex_normals(mesh.positions, mesh.triangles);
+  EXPECT_EQ((normals - sums).cwiseAbs().maxCoeff(), 0.0);
 }
 
 }  // namespace
