@@ -55,7 +55,12 @@ TEST(EditRequest, RefusesAMalformedAnswerOrDrag) {
   // Listed among the fields an edit takes when another is unknown.
   EXPECT_EQ(error_of({{"method", "stretch"}, {"roi", {1}}}),
             "unknown field \"roi\" for a stretch edit (it takes \"answer\", \"axis\", \"base\", "
-            "\"drag\", \"keep\", \"laplacian\", \"method\", \"positions\", \"rate\")");
+            "\"drag\", \"encoding\", \"keep\", \"laplacian\", \"method\", \"positions\", "
+            "\"rate\")");
+  // A compact encoding is for whole-mesh answers.
+  json roi = with("answer", "roi");
+  roi["encoding"] = "quantized";
+  EXPECT_NE(error_of(roi).find("is for whole-mesh answers"), std::string::npos) << error_of(roi);
 }
 
 }  // namespace
