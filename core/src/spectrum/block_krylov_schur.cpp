@@ -49,6 +49,12 @@ constexpr int kMaxFillAttempts = 4;
 // loses all but 1e-2 of its length again was (the first pass left only rounding errors).
 constexpr double kFirstPassDrop = 1e-20;
 constexpr double kSecondPassDrop = 1e-4;
+// A block without the full passes (only the last two blocks) takes a single pass when no column
+// fell below this fraction of its length in it (the test of Daniel, Gragg, Kaufman and Stewart,
+// looser than their 1/sqrt(2)): one classical Gram-Schmidt pass leaves about eps times the
+// length ratio along the columns it projected on, at most 10 eps, far below the
+// residual-sized components such a block keeps along older blocks anyway.
+constexpr double kOnePassRatio = 0.1;
 // A group to lock is T u ~ nu u for orthonormal Ritz vectors u, so its Gram matrix has
 // eigenvalues ~ nu^2 >= nu_min^2 (nu_min the group's smallest): one below kLockDrop nu_min^2 (a
 // direction under 1e-2 nu_min) means the group collapsed.
@@ -158,7 +164,9 @@ void BlockKrylovSchur::grow_capacity() {
 // rounding errors, so such a block carries components of those sizes, and the next block, T of
 // it, takes them back out in its own full passes (the Krylov relation holds for the vectors as
 // they are). That halves the passes over the locked pairs and the whole basis, most of the
-// orthogonalisation.
+// orthogonalisation. Such a block also skips its second pass when the first removed less than
+// kOnePassRatio of any column: the block is T v less its large Lanczos terms, with no
+// cancellation to repair.
 std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index cols, Index count,
                                                                        MatrixXd& coefficients,
                                                                        Index first, bool full) {
@@ -172,6 +180,8 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
   for (int pass = 0; pass < 2 && rank > 0; ++pass) {
     auto current = block_.leftCols(rank);
     const Index from = pass == 0 || !full ? first : 0;
+    const bool may_stop = !full && pass == 0;
+    const Eigen::RowVectorXd before = may_stop ? current.colwise().norm() : Eigen::RowVectorXd();
     if (cols > from) {
       const auto against = basis_.middleCols(from, cols - from);
       const MatrixXd c = product_tn(against, current);
@@ -187,12 +197,17 @@ std::pair<Index, MatrixXd> BlockKrylovSchur::orthonormalize_into_basis(Index col
       gemm(false, locked_.leftCols(nlocked_), product_tn(locked_.leftCols(nlocked_), current), -1.0,
            1.0, current);
     // The null space is T's top (nu = 1 / -sigma): what rounding leaves along it after the first
-    // pass grows most when a later pass shrinks the block, so it goes in both (O(n) a column).
-    if (pass == 1) null_.project_out(current);
+    // pass grows most when a later pass shrinks the block, so it is projected out in the last
+    // pass, whichever that is (O(n) a column).
+    const bool last =
+        pass == 1 ||
+        (may_stop && (current.colwise().norm().array() >= kOnePassRatio * before.array()).all());
+    if (last) null_.project_out(current);
     MatrixXd R;
     rank = orthonormal_range(current, pass == 0 ? kFirstPassDrop * scale : kSecondPassDrop, R,
                              block_scratch_.leftCols(rank));
     total_R = (R * total_R).eval();
+    if (last) break;
   }
   basis_.middleCols(cols, rank) = block_.leftCols(rank);
   return {rank, total_R};
