@@ -82,9 +82,9 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
 
 // The robust Laplacian's temporaries per face (robust_laplacian.cpp): the tufted cover's six
 // halfedges (next, tail, twin, edge), its three edges' lengths and halfedges, the flip queue and
-// the weighted edges assembled into L. Measured peak RSS over the mesh held: 189 bytes a face
+// the weighted edges assembled into L. Measured peak RSS over the mesh held: 263 bytes a face
 // (docs/http-api.md, job memory).
-inline constexpr std::size_t kRobustBytesPerFace = 200;
+inline constexpr std::size_t kRobustBytesPerFace = 270;
 
 // A mesh's L and the diagonal of M (ones for the graph Laplacian), cached together: the spectrum
 // jobs and the operators routes share them, and the robust Laplacian is built once for both.

@@ -99,7 +99,7 @@ TEST(EditCli, BadInputExitsWithStatus2AndAMessage) {
   const std::pair<std::string, std::string> cases[] = {
       {ids + " --handle 500:0,0,0", "handle vertex 500 is outside the ROI"},
       {ids + " --handle 1:0,nan,0", "--handle Y: expected a finite number, got 'nan'"},
-      {ids + " --handle 1:0,0", "--handle: expected V:X,Y,Z, got '1:0,0'"},
+      {ids + " --handle 1:0,0", "--handle: expected V:X,Y,Z or V:X,Y,Z:R, got '1:0,0'"},
       {"--roi @" + (dir / "bad.txt") + " --handle 1:0,0,0", "--roi: expected an integer, got 'x3'"},
       {"--roi @" + (dir / "missing.txt") + " --handle 1:0,0,0", "cannot open"},
       {"--roi 1,2,9999 --handle 1:0,0,0",
