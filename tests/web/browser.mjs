@@ -308,3 +308,26 @@ export async function openSpotWithSpectrum({ k = 16, panel = 'filter' } = {}) {
 // The Steps panel's row names, and whether every step is made (or failed) with nothing in flight.
 export const stepNames = (s) => s.stepRows.map((r) => r.text);
 export const allComputed = (s) => !s.busy && s.steps.every((step) => step.computed || step.error);
+
+// Holds the page's requests to `pattern` for which `hold(request)` says so until release() (the
+// others go on at once); `held` counts those held so far.
+export async function holdRequests(page, pattern, hold = () => true) {
+  let release;
+  const gate = new Promise((resolve) => (release = resolve));
+  const holder = { held: 0, release: () => release() };
+  await page.route(pattern, async (route) => {
+    if (hold(route.request())) {
+      ++holder.held;
+      await gate;
+    }
+    await route.continue().catch(() => {}); // the page may have moved on
+  });
+  return holder;
+}
+// Waits (30 s at most) until predicate() holds.
+export const until = async (predicate, what) => {
+  for (const start = Date.now(); !predicate();) {
+    if (Date.now() - start > 30000) throw new Error(`timed out waiting for ${what}`);
+    await new Promise((r) => setTimeout(r, 20));
+  }
+};

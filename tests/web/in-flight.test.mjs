@@ -19,6 +19,8 @@ import {
   stepNames,
   separateTriangles,
   apiOf,
+  holdRequests,
+  until,
 } from './browser.mjs';
 
 const K = 16;
@@ -37,28 +39,6 @@ const select = async (page, i) => {
 };
 const shape = (page, i) => page.evaluate((j) => window.lapmesh.stepShape(j), i);
 const statusText = (page) => page.locator('#steps-info').textContent();
-// Holds the page's requests to `pattern` for which `hold(request)` says so until release() (the
-// others go on at once); `held` counts those held so far.
-async function holdRequests(page, pattern, hold = () => true) {
-  let release;
-  const gate = new Promise((resolve) => (release = resolve));
-  const holder = { held: 0, release: () => release() };
-  await page.route(pattern, async (route) => {
-    if (hold(route.request())) {
-      ++holder.held;
-      await gate;
-    }
-    await route.continue().catch(() => {}); // the page may have moved on
-  });
-  return holder;
-}
-const until = async (predicate, what) => {
-  for (const start = Date.now(); !predicate();) {
-    if (Date.now() - start > 30000) throw new Error(`timed out waiting for ${what}`);
-    await new Promise((r) => setTimeout(r, 20));
-  }
-};
-
 test('during a drag the status names the edit being made, not the step it started from', async () => {
   const { page } = ctx;
   await page.locator('#lowpass-slider').fill('8');

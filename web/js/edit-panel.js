@@ -188,6 +188,7 @@ onReset(() => {
   pickedAt = pickedOn = null;
   editRows = { base: null, roi: null, positions: null };
   resetControls($('panel-edit'));
+  followUp = false;
   showMethodFields();
   viewer.setMarkers(null, []);
 });
@@ -263,10 +264,7 @@ function handlesBelow(shown) {
 signals.stepShown.add((step) => {
   editChannel.cancel();
   const shown = state.history.shown;
-  if (step.kind === 'stretch') {
-    $('stretch-axis').value = step.request.axis;
-    $('stretch-rate').value = step.request.rate;
-  }
+  if (step.kind === 'stretch') showStretchFields(step.request);
   if (step.kind === 'edit') {
     // Handles picked on it since it was shown stay (the next drag changes the edit with them).
     if (pickedOn !== step) {
@@ -478,19 +476,41 @@ $('clear-edit').addEventListener('click', () => {
 // The stretch: a step after the one shown (the button), or, with a stretch step shown, a change
 // of its axis or rate that step with the new values in its place, from the same base (the later
 // steps recomputed on it), as a filter's control changes the filter step shown.
+// What the user types wins over an answer that arrives meanwhile: the answer's step shown leaves
+// a field that has focus, or was changed since that request went out, as typed
+// (showStretchFields); a value committed (Enter, Tab) while no stretch step was shown yet, only
+// the request for one out, changes that step once its answer has made it (followUp).
+const STRETCH_FIELDS = { axis: 'stretch-axis', rate: 'stretch-rate' };
+let stretchSeq = 0; // requests submitted
+let answering = null; // the fields' texts the answer being applied was asked with
+let followUp = false;
+const changedSince = (sent) =>
+  Object.keys(STRETCH_FIELDS).filter((key) => $(STRETCH_FIELDS[key]).value !== sent[key]);
+function showStretchFields(request) {
+  const typed = answering ? changedSince(answering) : [];
+  for (const [key, id] of Object.entries(STRETCH_FIELDS))
+    if (document.activeElement !== $(id) && !typed.includes(key)) $(id).value = request[key];
+}
 function submitStretch({ change = false } = {}) {
   if (!state.mesh) return;
+  const sent = { axis: $('stretch-axis').value, rate: $('stretch-rate').value };
   const request = {
     method: 'stretch',
-    axis: $('stretch-axis').value,
-    rate: Number($('stretch-rate').value),
+    axis: sent.axis,
+    rate: Number(sent.rate),
     laplacian: state.laplacian,
   };
   const shown = state.history.current;
   const replaces = change && shown.kind === 'stretch' ? shown : null;
-  if (change && !replaces) return; // the fields set for the next Stretch
+  if (change && !replaces) {
+    // The fields set for the next Stretch; or, with one's answer on its way, for that one.
+    followUp = true;
+    return;
+  }
   const base = replaces ? replaces.base : shown;
   const meshId = state.mesh.id;
+  const seq = ++stretchSeq;
+  followUp = false; // this request carries the fields' values
   // On the filters' channel, as the other controls that make a step: an earlier answer's step
   // shown (which cancels the edit channel's frames) leaves the newest value waiting.
   editChannel.cancel();
@@ -504,13 +524,25 @@ function submitStretch({ change = false } = {}) {
       const same = replaces && current.kind === 'stretch' && current.base === base;
       if (!same && current !== base) return;
       const step = makeStep({ kind: 'stretch', request, positions, resultId });
-      if (same) changeStep(step, { key: 'stretch' });
-      else addStep(step);
+      answering = sent;
+      try {
+        if (same) changeStep(step, { key: 'stretch' });
+        else addStep(step);
+      } finally {
+        answering = null;
+      }
       writeHash();
+      if (followUp && seq === stretchSeq) {
+        followUp = false;
+        if (changedSince(sent).length) submitStretch({ change: true });
+      }
     },
-    fail: (error) => showError(`The stretch failed: ${plain(error.message)}`),
+    fail: (error) => {
+      followUp = false;
+      showError(`The stretch failed: ${plain(error.message)}`);
+    },
   });
 }
 $('stretch').addEventListener('click', () => submitStretch());
-for (const id of ['stretch-axis', 'stretch-rate'])
+for (const id of Object.values(STRETCH_FIELDS))
   $(id).addEventListener('change', () => submitStretch({ change: true }));
