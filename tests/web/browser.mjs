@@ -190,13 +190,15 @@ export function assertSamePositions(actual, expected, what) {
   assert.ok(worst === 0, `${what}: largest difference ${worst}`);
 }
 
-// 600 separate triangles, the last one flat (its corners on a line): its vertices have no area, so
-// a job for the cotangent spectrum fails ("vertex … has no area"; the robust Laplacian would not).
-export function separateTriangles(count = 600) {
+// 600 separate triangles (`count`, 30 a row), the last one flat (its corners on a line): its
+// vertices have no area, so a job for the cotangent spectrum fails ("vertex … has no area"; the
+// robust Laplacian would not). With `flatLast` false every triangle is the right isosceles one
+// with legs 1, and the mesh has a cotangent spectrum: `count` zeros first.
+export function separateTriangles(count = 600, { flatLast = true } = {}) {
   const lines = [];
   for (let t = 0; t < count; ++t) {
     const [x, y] = [(t % 30) * 3, Math.floor(t / 30) * 3];
-    const third = t === count - 1 ? `v ${x + 2} ${y} 0` : `v ${x} ${y + 1} 0`;
+    const third = t === count - 1 && flatLast ? `v ${x + 2} ${y} 0` : `v ${x} ${y + 1} 0`;
     lines.push(`v ${x} ${y} 0`, `v ${x + 1} ${y} 0`, third);
     lines.push(`f ${3 * t + 1} ${3 * t + 2} ${3 * t + 3}`);
   }

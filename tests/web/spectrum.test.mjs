@@ -1,15 +1,19 @@
 // Computing the spectrum from the page (progress to 100 %, k bars) and colouring by φ_i: the
-// canvas changes and the colour bar's ends are φ_i's min and max from the API.
+// canvas changes and the colour bar's ends are φ_i's min and max from the API. A spectrum of
+// zeros only (more components than k) is said in words, with no scale made of rounding.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { meshBytes } from '../server/harness.mjs';
 import {
   openPage,
+  state,
   waitForState,
   screenshot,
   viewPixels,
   assertNoProblems,
   closeTo,
+  separateTriangles,
+  uploadWithSpectrum,
 } from './browser.mjs';
 
 const K = 24;
@@ -143,6 +147,70 @@ test('a stored spectrum is used at once when the page opens the mesh again', asy
     what: 'the stored spectrum',
   });
   assert.equal(s.plotBars.length, K);
+});
+
+test('a spectrum of zeros only is said in words, with no scale of rounding', async () => {
+  const { page, server } = ctx;
+  // The bar under the pointer and what the tip under the plot says of it.
+  const tipOf = async (i) => {
+    const bar = (await state(page)).plotBars[i];
+    await page.mouse.move(bar.x, bar.y);
+    await page.waitForFunction(
+      (i) => /^i = (\d+)/.exec(document.querySelector('#plot-tip').textContent)?.[1] === String(i),
+      i,
+    );
+    return page.locator('#plot-tip').textContent();
+  };
+  const open = async (count, k) => {
+    const bytes = separateTriangles(count, { flatLast: false });
+    const mesh = await uploadWithSpectrum(server, `triangles-${count}.obj`, { bytes, k });
+    await page.goto(`${server.url}/#mesh=${mesh}&panel=spectrum`);
+    const s = await waitForState(page, (s) => s.meshId === mesh && s.spectrum?.count >= k, {
+      what: `${count} triangles and their spectrum`,
+    });
+    return { s, api: await (await get(`/api/meshes/${mesh}/spectra/cotan`)).json() };
+  };
+  // The note under "All k eigenvalues are 0" (in lines as the plot's width needs).
+  const note = (texts) => texts.slice(texts.findIndex((t) => /^All /.test(t)) + 1).join(' ');
+  const noScale = (texts) => texts.filter((t) => /e-|\d\.\d/.test(t));
+
+  // 40 triangles, k = 24: 24 zeros (the components' indicators), and a k above 40 shows more.
+  let { s, api } = await open(40, 24);
+  assert.deepEqual(api.eigenvalues, Array(24).fill(0));
+  assert.ok(s.plotTexts.includes('All 24 eigenvalues are 0'), JSON.stringify(s.plotTexts));
+  assert.equal(note(s.plotTexts), 'one per component (the mesh has 40): a k above 40 shows more');
+  assert.deepEqual(noScale(s.plotTexts), [], 'no axis label of rounding');
+  assert.equal(s.plotBars.length, 24, 'the bars are there to hover and click');
+  assert.equal(await tipOf(5), 'i = 5, λ = 0');
+  assert.match(await page.locator('#eig-info').textContent(), /^λ_0 = 0 \(24 pairs\)/);
+  await screenshot(page, 'spectrum-all-zero');
+
+  // 600 triangles: more components than the page's largest k (500).
+  ({ s } = await open(600, 16));
+  assert.ok(s.plotTexts.includes('All 16 eigenvalues are 0'), JSON.stringify(s.plotTexts));
+  assert.equal(
+    note(s.plotTexts),
+    'one per component: the mesh has 600, more than the largest k (500)',
+  );
+  assert.deepEqual(noScale(s.plotTexts), []);
+
+  // 10 triangles, k = 24: ten zeros, then each triangle's two frequencies; the axis goes to the
+  // largest eigenvalue, and the zero bars say 0. By hand: the right isosceles triangle with legs
+  // 1 has the cotangent weights 1/2 on its legs, 0 on the hypotenuse and the Voronoi masses 1/4 at
+  // the right angle and 1/8 at the others, so L φ = λ M φ has λ = 0, 4 (φ = (0, 1, −1)) and
+  // 8 (φ = (1, −1, −1)), each once per triangle (the clusters returned whole: 30 pairs).
+  ({ s, api } = await open(10, 24));
+  const values = api.eigenvalues;
+  assert.equal(values.length, 30);
+  values.forEach((v, i) => closeTo(v, [0, 4, 8][Math.floor(i / 10)], 1e-9, `λ_${i}`));
+  assert.equal(values.filter((v) => v === 0).length, 10, 'one zero per triangle, exactly');
+  const largest = Math.max(...values);
+  assert.ok(s.plotTexts.includes(largest.toPrecision(3)), JSON.stringify(s.plotTexts));
+  assert.ok(!s.plotTexts.some((t) => /^All /.test(t)));
+  assert.equal(await tipOf(9), 'i = 9, λ = 0');
+  assert.equal(await tipOf(10), `i = 10, λ = ${values[10].toPrecision(4)}`);
+  await screenshot(page, 'spectrum-ten-components');
+  assertNoProblems(ctx.problems);
 });
 
 test('a long job: its first pairs are shown while it runs (complete: false), Cancel ends it and the page stays usable', async () => {

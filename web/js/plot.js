@@ -16,6 +16,8 @@ export class SpectrumPlot {
     this.lowpass = null; // bars at or above this index are drawn as removed
     this.current = null; // the eigenvector shown
     this.requested = 0; // k asked for (bars not computed yet are outlined)
+    this.zero = 0; // eigenvalues at most this (in absolute value) are 0: rounding, not a scale
+    this.zeroNote = ''; // what says why every eigenvalue is 0 (under "All N eigenvalues are 0")
     this.hover = null; // the bar under the pointer
     this.mode = 'show'; // what a plain click does (PLOT_ACTIONS)
     this.bars = [];
@@ -112,7 +114,10 @@ export class SpectrumPlot {
       right = 6,
       top = 8,
       bottom = 18;
-    const max = Math.max(...values, 1e-12); // λ_0 = 0 alone: no division by zero
+    // Every eigenvalue 0 (a mesh of more components than k: one 0 each): an axis up to the largest
+    // would be a scale of rounding (or none at all); the plot says so in words instead.
+    const max = Math.max(...values);
+    const allZero = max <= this.zero;
     const step = (width - left - right) / count;
     const barWidth = Math.max(1, step * 0.8);
     g.strokeStyle = '#bbb';
@@ -124,7 +129,7 @@ export class SpectrumPlot {
     g.fillStyle = '#555';
     g.font = '10px sans-serif';
     g.textAlign = 'right';
-    write(max.toPrecision(3), left - 3, top + 8);
+    if (!allZero) write(max.toPrecision(3), left - 3, top + 8);
     write('0', left - 3, height - bottom);
     g.textAlign = 'center';
     write('i', width - right - 4, height - 4);
@@ -138,7 +143,7 @@ export class SpectrumPlot {
         g.strokeRect(x, height - bottom - 3, barWidth, 2);
         continue;
       }
-      const h = Math.max(2, (values[i] / max) * plotHeight);
+      const h = allZero ? 2 : Math.max(2, (values[i] / max) * plotHeight);
       const y = height - bottom - h;
       let color = '#2f6db5';
       if (this.lowpass !== null && i >= this.lowpass) color = '#c8cbd0';
@@ -153,6 +158,23 @@ export class SpectrumPlot {
         g.lineWidth = 1;
       }
       this.bars.push({ i, x, y, w: barWidth, h });
+    }
+    if (allZero) {
+      g.fillStyle = '#333';
+      g.font = '12px sans-serif';
+      const middle = (left + width - right) / 2;
+      write(`All ${values.length} eigenvalues are 0`, middle, top + 28);
+      // The note under it, in as many lines as the plot's width needs.
+      g.fillStyle = '#555';
+      g.font = '11px sans-serif';
+      const room = width - left - right - 8;
+      const lines = [];
+      for (const word of this.zeroNote.split(' ').filter(Boolean)) {
+        const line = lines.length ? `${lines.at(-1)} ${word}` : word;
+        if (lines.length && g.measureText(line).width <= room) lines[lines.length - 1] = line;
+        else lines.push(word);
+      }
+      lines.forEach((line, j) => write(line, middle, top + 46 + 14 * j));
     }
   }
 }

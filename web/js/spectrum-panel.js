@@ -51,7 +51,7 @@ export function updateSpectrumUi() {
   for (const id of ['eig-on', 'eig-slider', 'eig-number'])
     enable($(id), count > 0, spectrumNeeded());
   $('eig-info').textContent = count
-    ? `λ_${state.eig.i} = ${state.spectrum.eigenvalues[state.eig.i]?.toPrecision(6) ?? '…'}` +
+    ? `λ_${state.eig.i} = ${eigenvalue(state.eig.i, 6)}` +
       ` (${count}${state.spectrum.complete ? '' : ` of ${state.spectrum.requested}, computing`} pairs)`
     : `No spectrum yet: ${spectrumNeeded()}.`;
   // The primary action in view: without a spectrum (nor a job), the plot gives way to a Compute
@@ -84,10 +84,40 @@ export function pairsNeeded(error) {
   return `it needs ${needed} eigenpairs and the spectrum has ${available} — set k to ${needed} or more in the Spectrum panel and press Compute`;
 }
 
+// The size of rounding noise on a zero eigenvalue of the spectrum shown: the solver gives the
+// components' zeros exactly, and any component's first non-zero eigenvalue is far above this
+// (about 1/R² and more for the cotangent and robust Laplacians with their mass, R the mesh's
+// radius; π²/n² for the graph Laplacian of a path of n vertices, the least connected graph).
+function zeroEigenvalue() {
+  if (state.laplacian === 'graph') return 1e-12;
+  const { min, max } = state.mesh?.bbox ?? { min: [0, 0, 0], max: [1, 1, 1] };
+  const radius2 = min.reduce((sum, m, a) => sum + ((max[a] - m) / 2) ** 2, 0) || 1;
+  return 1e-10 / radius2;
+}
+// λ_i to `digits` digits, 0 when it is rounding noise on 0 ('…' while it is not computed yet).
+function eigenvalue(i, digits) {
+  const value = state.spectrum.eigenvalues[i];
+  if (value === undefined) return '…';
+  return Math.abs(value) <= zeroEigenvalue() ? '0' : Number(value).toPrecision(digits);
+}
+
+// Why every eigenvalue shown is 0, and what shows the others: one 0 per component.
+function zeroNote(count) {
+  const components = state.mesh?.components ?? 0;
+  if (components < count) return 'one per separate piece of the mesh';
+  const kMax = Number($('k').max);
+  return components < kMax
+    ? `one per component (the mesh has ${components}): a k above ${components} shows more`
+    : `one per component: the mesh has ${components}, more than the largest k (${kMax})`;
+}
+
 export function drawPlot(requested) {
   const lowpass = state.filter?.type === 'lowpass' ? state.filter.k : null;
+  const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
   plot.set({
     eigenvalues: state.spectrum ? state.spectrum.eigenvalues : [],
+    zero: zeroEigenvalue(),
+    zeroNote: zeroNote(count),
     rejected: state.rejected,
     lowpass,
     current: state.eig.on ? state.eig.i : null,
@@ -322,9 +352,8 @@ signals.plotAction.add((i, action) => {
   if (action === 'show') setEigen(i);
 });
 signals.plotHover.add((i) => {
-  const value = i === null ? undefined : state.spectrum?.eigenvalues[i];
-  $('plot-tip').textContent =
-    value === undefined ? '' : `i = ${i}, λ = ${Number(value).toPrecision(4)}`;
+  const known = i !== null && state.spectrum?.eigenvalues[i] !== undefined;
+  $('plot-tip').textContent = known ? `i = ${i}, λ = ${eigenvalue(i, 4)}` : '';
 });
 $('plot-mode').addEventListener('change', () => {
   plot.mode = $('plot-mode').value;
