@@ -14,7 +14,7 @@
 import fs from 'node:fs';
 import os from 'node:os';
 import path from 'node:path';
-import { openPage, waitForState, project } from '../tests/web/browser.mjs';
+import { openPage, pageReady, waitForState, project } from '../tests/web/browser.mjs';
 import { testDataDir, waitForJob } from '../tests/server/harness.mjs';
 
 let mesh = process.argv[2];
@@ -115,8 +115,12 @@ try {
     })
   ).json();
   if (job.job) await waitForJob((route) => api(route), job.job.url, 600000);
+  // The page loaded afresh on the mesh and its stored spectrum (the hash alone changes nothing
+  // but the hash: the reload loads the page again). Its test hook comes a moment after the load
+  // event: wait for it before polling window.lapmesh.
   await page.goto(`${server.url}/#mesh=${id}&panel=filter`);
   await page.reload();
+  await pageReady(page);
   await page.waitForFunction((k) => window.lapmesh.light().spectrumCount === k, K, {
     timeout: 120000,
   });

@@ -56,8 +56,7 @@ export async function openPage({
   // Until the page has listed the stored meshes it may still open "the only stored mesh" by
   // itself: wait, so that what a test uploads next is opened only when the test says so. (With
   // --token the page first waits for the token the test types.)
-  if (!args.includes('--token'))
-    await page.waitForFunction(() => window.lapmesh?.ready === true, null, { timeout: 120000 });
+  if (!args.includes('--token')) await pageReady(page);
   return {
     server,
     browser,
@@ -69,6 +68,14 @@ export async function openPage({
     },
   };
 }
+
+// Waits until the page has its test hook and has opened what its URL names (lapmesh.ready). After
+// a load or reload, wait for it before reading window.lapmesh: main.js imports the hook in its
+// top-level await, which the load event (where page.goto and page.reload resolve) does not wait
+// for, so the hook may be missing for a moment; and page.waitForFunction rejects at once when
+// its predicate throws ("window.lapmesh is undefined") rather than trying again.
+export const pageReady = (page) =>
+  page.waitForFunction(() => window.lapmesh?.ready === true, null, { timeout: 120000 });
 
 export const state = (page) => page.evaluate(() => window.lapmesh.state());
 

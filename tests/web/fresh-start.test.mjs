@@ -10,6 +10,7 @@ import {
   screenshot,
   assertNoProblems,
   separateTriangles,
+  pageReady,
 } from './browser.mjs';
 
 // The controls a test compares between meshes: value (or checked) by id.
@@ -46,7 +47,7 @@ test('opening another mesh: nothing of the previous mesh survives', async () => 
     ).json();
     if (job.job) await waitForJob((route) => api(route), job.job.url);
     await page.reload();
-    await page.waitForFunction(() => window.lapmesh?.ready === true);
+    await pageReady(page);
     // What the page looks like on a mesh with nothing done to it yet.
     await page.locator('#stored-select').selectOption(spot);
     await settled(page);
