@@ -1,8 +1,8 @@
 // The page's features the other browser tests leave out, each checked against the REST API's
 // own answer for the same request: the Sample menu, colouring and low-pass on a partial spectrum,
-// drag-and-drop, upload progress, the weld of an upload ("Join vertices"), the report's warnings;
-// the heat-kernel, band-gain, typed
-// band-reject and explicit/implicit smoothing filters; the log line; the PNG/GLB/OBJ downloads;
+// drag-and-drop (on the view or beside it), upload progress, the weld of an upload ("Join
+// vertices"), the report's warnings; the heat-kernel, band-gain, typed band-reject and
+// explicit/implicit smoothing filters; the log line; the PNG/GLB/OBJ downloads;
 // the Original toggle, Reset view and the eigenvector number field.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -20,6 +20,7 @@ import {
   postFloat32,
   assertSamePositions,
   download,
+  separateTriangles,
 } from './browser.mjs';
 
 const K = 30;
@@ -180,17 +181,21 @@ test("a partial spectrum: colouring and low-pass with the pairs locked so far eq
   assertNoProblems(ctx.problems);
 });
 
-test('drag-and-drop: a file dropped on the view is uploaded and opened', async () => {
-  const { page } = ctx;
-  const bytes = meshBytes('hand_lowres.obj');
-  const dataTransfer = await page.evaluateHandle(
+// A DataTransfer in the page holding the file `name` with `bytes`, as a drag from the desktop.
+const fileTransfer = (page, name, bytes) =>
+  page.evaluateHandle(
     ({ base64, name }) => {
       const transfer = new DataTransfer();
       transfer.items.add(new File([Uint8Array.from(atob(base64), (c) => c.charCodeAt(0))], name));
       return transfer;
     },
-    { base64: bytes.toString('base64'), name: 'hand_lowres.obj' },
+    { base64: bytes.toString('base64'), name },
   );
+
+test('drag-and-drop: a file dropped on the view is uploaded and opened', async () => {
+  const { page } = ctx;
+  const bytes = meshBytes('hand_lowres.obj');
+  const dataTransfer = await fileTransfer(page, 'hand_lowres.obj', bytes);
   await page.dispatchEvent('#viewport', 'dragover', { dataTransfer });
   assert.equal(await page.locator('#viewport').getAttribute('class'), 'drop');
   await page.dispatchEvent('#viewport', 'drop', { dataTransfer });
@@ -200,6 +205,31 @@ test('drag-and-drop: a file dropped on the view is uploaded and opened', async (
   const report = await upload('hand_lowres.obj', bytes);
   assert.equal(s.meshId, report.id);
   await assertReport(page, s, report);
+  assert.equal(await page.locator('#viewport').getAttribute('class'), '');
+});
+
+test('drag-and-drop: a file dropped beside the view opens too, never replacing the page', async () => {
+  const { page } = ctx;
+  const bytes = Buffer.from(separateTriangles(20, { flatLast: false }));
+  const dataTransfer = await fileTransfer(page, 'triangles.obj', bytes);
+  // Dropped on the panels: the page takes the drop (the browser's own would open the file in
+  // place of the page) and opens the mesh.
+  const taken = await page.evaluate((transfer) => {
+    const panels = document.getElementById('panels');
+    const over = new DragEvent('dragover', {
+      dataTransfer: transfer,
+      bubbles: true,
+      cancelable: true,
+    });
+    const drop = new DragEvent('drop', { dataTransfer: transfer, bubbles: true, cancelable: true });
+    return { over: !panels.dispatchEvent(over), drop: !panels.dispatchEvent(drop) };
+  }, dataTransfer);
+  assert.deepEqual(taken, { over: true, drop: true }, 'the page takes the dragover and the drop');
+  const s = await waitForState(page, (s) => s.report?.name === 'triangles.obj' && !s.busy, {
+    what: 'the mesh dropped on the panels',
+    timeoutMs: 30000,
+  });
+  assert.equal(s.meshId, (await upload('triangles.obj', bytes)).id);
   assert.equal(await page.locator('#viewport').getAttribute('class'), '');
 });
 

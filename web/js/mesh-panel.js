@@ -211,15 +211,23 @@ $('stored-select').addEventListener('focus', () => refreshStored(state.mesh?.id)
 $('stored-select').addEventListener('change', (event) => {
   if (event.target.value) openMesh(event.target.value);
 });
+// A file dropped anywhere on the page is opened (the view shows it goes there): the browser's own
+// drop of a file beside the view would replace the page with the file. Text dragged into a field
+// is left to the browser.
 const viewport = $('viewport');
-viewport.addEventListener('dragover', (event) => {
+const carriesFiles = (event) => [...(event.dataTransfer?.types ?? [])].includes('Files');
+document.addEventListener('dragover', (event) => {
+  if (!carriesFiles(event)) return;
   event.preventDefault();
   viewport.classList.add('drop');
 });
-viewport.addEventListener('dragleave', () => viewport.classList.remove('drop'));
-viewport.addEventListener('drop', (event) => {
-  event.preventDefault();
+document.addEventListener('dragleave', (event) => {
+  if (!event.relatedTarget) viewport.classList.remove('drop'); // the pointer left the window
+});
+document.addEventListener('drop', (event) => {
   viewport.classList.remove('drop');
+  if (!carriesFiles(event)) return;
+  event.preventDefault();
   const file = event.dataTransfer.files[0];
   if (file) uploadFile(file);
 });
