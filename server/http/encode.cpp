@@ -8,6 +8,7 @@
 #include <cstring>
 
 #include "lapmesh/io/write_mesh.h"
+#include "lapmesh/memory.h"
 #include "lapmesh/normals.h"
 #include "requests/json_encode.h"
 #include "server/api_error.h"
@@ -36,8 +37,23 @@ bool accepts(const Request& req, const char* type) {
   return req.get_header_value("Accept").find(type) != std::string::npos;
 }
 
+namespace {
+
+// A zeroed body of `size` bytes, on huge pages before its first touch (lapmesh/memory.h): a large
+// answer is written once into fresh memory, whose first touch of small pages costs more than the
+// writing.
+std::string fresh_body(std::size_t size) {
+  std::string bytes;
+  bytes.reserve(size);
+  advise_huge_pages(bytes.data(), size);
+  bytes.resize(size);
+  return bytes;
+}
+
+}  // namespace
+
 void send_float32(Response& res, const Eigen::Ref<const Eigen::MatrixXd>& values) {
-  std::string bytes(sizeof(float) * values.size(), '\0');
+  std::string bytes = fresh_body(sizeof(float) * static_cast<std::size_t>(values.size()));
   float* out = reinterpret_cast<float*>(bytes.data());
   for (Eigen::Index i = 0; i < values.rows(); ++i)
     for (Eigen::Index j = 0; j < values.cols(); ++j) *out++ = static_cast<float>(values(i, j));
@@ -121,8 +137,8 @@ void send_quantized(Response& res, const Eigen::MatrixX3d& positions,
   const Eigen::Index n = positions.rows();
   const std::size_t header = 6 * sizeof(double);
   const std::size_t position_bytes = 3 * sizeof(std::uint16_t) * static_cast<std::size_t>(n);
-  std::string bytes(header + position_bytes + (triangles ? 2 * static_cast<std::size_t>(n) : 0),
-                    '\0');
+  std::string bytes =
+      fresh_body(header + position_bytes + (triangles ? 2 * static_cast<std::size_t>(n) : 0));
   double box[6] = {0, 0, 0, 0, 0, 0};
   double scale[3] = {0, 0, 0};
   if (n > 0)

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "lapmesh/error.h"
+#include "platform/memory.h"
 
 namespace lapmesh {
 namespace {
@@ -37,7 +38,8 @@ void for_each_row_block(Eigen::Index rows, BlockWork work) {
 // is), so the answers keep their bits (tests/core/test_filters.cpp compares the two; only a block
 // of one row, n = 1 mod 8192, which Eigen multiplies as a vector, may differ in a last bit).
 // A float32 Phi (Scalar float) is widened entry by entry (exactly: float * double is a double
-// product), so the sums are those of its widened copy.
+// product), so the sums are those of its widened copy. `out` need not be initialised: the first
+// column writes each entry (0 + its product, the sum's first step) instead of a zero fill first.
 template <class Scalar>
 void basis_product(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& vectors,
                    Eigen::Index first, Eigen::Index rows, Eigen::Index keep,
@@ -45,12 +47,20 @@ void basis_product(const Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic>& 
   double* __restrict x = out.col(0).data() + first;
   double* __restrict y = out.col(1).data() + first;
   double* __restrict z = out.col(2).data() + first;
-  std::fill(x, x + rows, 0.0);
-  std::fill(y, y + rows, 0.0);
-  std::fill(z, z + rows, 0.0);
-  // Four columns at a time: each entry is read and written once per four columns, the four
+  {
+    // keep >= 1 (lowpass_filter checks it). 0.0 + p: the same bits as the sum from zero (a
+    // product of -0 becomes +0 there too).
+    const Scalar* __restrict phi = vectors.col(0).data() + first;
+    const double wx = weights(0, 0), wy = weights(0, 1), wz = weights(0, 2);
+    for (Eigen::Index r = 0; r < rows; ++r) {
+      x[r] = 0.0 + phi[r] * wx;
+      y[r] = 0.0 + phi[r] * wy;
+      z[r] = 0.0 + phi[r] * wz;
+    }
+  }
+  // Then four columns at a time: each entry is read and written once per four columns, the four
   // products still added one after the other in column order (the same bits).
-  Eigen::Index j = 0;
+  Eigen::Index j = 1;
   for (; j + 4 <= keep; j += 4) {
     const Scalar* __restrict p0 = vectors.col(j).data() + first;
     const Scalar* __restrict p1 = vectors.col(j + 1).data() + first;
@@ -167,7 +177,10 @@ Eigen::MatrixX3d lowpass_filter(const Eigenbasis& basis, const Eigen::MatrixX3d&
         "low-pass: the number of frequencies kept must be between 1 and the "
         "basis size " +
         std::to_string(basis.size()) + ", got " + std::to_string(keep));
+  // Fresh and written once: on huge pages before its first touch (platform/memory.h), where the
+  // first touch of small pages costs more than the product itself.
   Eigen::MatrixX3d filtered(basis.vertex_count(), 3);
+  advise_huge_pages(filtered.data(), sizeof(double) * static_cast<std::size_t>(filtered.size()));
   for_each_row_block(filtered.rows(), [&](Eigen::Index, Eigen::Index first, Eigen::Index rows) {
     on_vectors(basis, [&](const auto& phi) {
       basis_product(phi, first, rows, keep, coefficients, filtered);
@@ -207,7 +220,10 @@ Eigen::MatrixX3d transfer_filter(const Eigenbasis& basis, const Eigen::MatrixX3d
       runs.push_back({i, 1});
   }
 
-  Eigen::MatrixX3d filtered = positions;
+  // Allocated, advised onto huge pages (as lowpass_filter's), then written.
+  Eigen::MatrixX3d filtered(positions.rows(), 3);
+  advise_huge_pages(filtered.data(), sizeof(double) * static_cast<std::size_t>(filtered.size()));
+  filtered = positions;
   if (runs.empty()) return filtered;
   for_each_row_block(filtered.rows(), [&](Eigen::Index, Eigen::Index first, Eigen::Index rows) {
     on_vectors(basis, [&](const auto& phi) {
