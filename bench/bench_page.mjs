@@ -160,6 +160,32 @@ try {
   console.log(
     `  client update: ${fmt(f.phases.filter.map((x) => x.apply))}; of which copy ${fmt(f.updates.map((x) => x.copy))}, normals ${fmt(f.updates.map((x) => x.normals))}, bounds ${fmt(f.updates.map((x) => x.bounds))}`,
   );
+  // The request's parts as Chromium's resource timing has them (each filter POST): sent to the
+  // answer's first byte (the server's work and the upload of the request), first to last byte
+  // (the body's transfer); the rest of a step: input to the request sent, and what is neither
+  // the request nor the page's update (the events, the status, the bench's polling).
+  const resources = await page.evaluate(() =>
+    performance
+      .getEntriesByType('resource')
+      .filter((r) => /\/filter$/.test(r.name))
+      .slice(-20)
+      .map((r) => ({
+        first: r.responseStart - r.requestStart,
+        body: r.responseEnd - r.responseStart,
+        bytes: r.encodedBodySize,
+      })),
+  );
+  const filterPhases = f.phases.filter.slice(-20);
+  console.log(
+    `  of the request: sent to first byte ${fmt(resources.map((x) => x.first))}, the body (${(resources.at(-1).bytes / 1e6).toFixed(2)} MB) ${fmt(resources.map((x) => x.body))}`,
+  );
+  console.log(
+    `  input to the request sent ${fmt(filterPhases.map((x) => x.wait))}; the rest of the step ${fmt(lowpass.map((x, i) => x.applied - filterPhases[i].wait - filterPhases[i].request - filterPhases[i].apply))}`,
+  );
+  if (process.env.LAPMESH_BENCH_ONLY === 'lowpass') {
+    await ctx.close();
+    process.exit(0);
+  }
   // The refit runs 250 ms after the last change, when the page is idle: wait for it.
   await page.waitForFunction(() => window.lapmesh.light().lastRefitMs !== null, null, {
     timeout: 5000,
