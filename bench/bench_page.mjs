@@ -7,6 +7,8 @@
 //   LAPMESH_BINARY=build/cli/lapmesh LAPMESH_SOURCE_DIR=$PWD LAPMESH_TEST_DATA_DIR=$PWD/tests/data \
 //     node bench/bench_page.mjs [MESH.obj | bunny]
 //
+// LAPMESH_BENCH_ONLY=lowpass stops after the low-pass steps (for alternated runs of two builds).
+//
 // Without MESH, fandisk.obj subdivided twice at edge midpoints (103,570 vertices, the targets'
 // 100k) is made in a temporary folder; `bunny` makes stanford-bunny.obj subdivided once (139k),
 // `bunny2` twice (556k) and `nefertiti2` nefertiti.obj twice (799k: the engine's scale, where the
