@@ -99,6 +99,32 @@ INSTANTIATE_TEST_SUITE_P(BothLayoutsAndOrderings, CholeskySolveTest,
                                        : "_amd");
                          });
 
+// The parallel solves' columns come out the same bytes however they are grouped and threaded:
+// alone, in passes of 8, 4, 2 and 1 columns (13 = 8 + 4 + 1), on one thread or two, and on
+// every run, so the eigensolver's answers do not depend on the thread count. The solve also
+// reads the factor's every non-zero: it agrees with the supernodal one to rounding.
+TEST(CholeskyParallelColumns, EachColumnIsTheSameBytesAloneOrInAnyGroupOnAnyThreadCount) {
+  const Eigen::SparseMatrix<double> A = shifted_laplacian();
+  const SparseCholesky cholesky(A, CholeskySolves::parallel_columns);
+  const SparseCholesky supernodal(A, CholeskySolves::supernodal);
+  const Eigen::MatrixXd rhs = random_matrix(A.rows(), 13, 31);
+  Eigen::MatrixXd one_thread = rhs, two_threads = rhs;
+  cholesky.solve_in_place(one_thread, 1);
+  cholesky.solve_in_place(two_threads, 2);
+  EXPECT_TRUE(one_thread == two_threads);
+  for (int c = 0; c < rhs.cols(); ++c) {
+    Eigen::MatrixXd alone = rhs.col(c);
+    cholesky.solve_in_place(alone, 2);
+    EXPECT_TRUE(alone.col(0) == one_thread.col(c)) << "column " << c;
+  }
+  const Eigen::MatrixXd pairs = cholesky.solve(rhs.leftCols(2));
+  EXPECT_TRUE(pairs == one_thread.leftCols(2));
+  EXPECT_TRUE(cholesky.solve(rhs) == one_thread);
+  const Eigen::MatrixXd reference = supernodal.solve(rhs);
+  EXPECT_LT((one_thread - reference).cwiseAbs().maxCoeff(),
+            1e-12 * reference.cwiseAbs().maxCoeff());
+}
+
 // Nested dissection is really used when asked for: on a mesh its factor is smaller than
 // minimum degree's (fewer non-zeros: CHOLMOD's memory for it), and both solve the system to
 // rounding, each the same on every run (METIS is seeded by a constant).

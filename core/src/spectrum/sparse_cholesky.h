@@ -13,12 +13,15 @@ namespace lapmesh {
 
 // How the solves run. The factor is always computed supernodal (BLAS-3, the fast way to
 // factorise).
-//  - parallel_columns: the factor is then converted to simplicial form, whose solve calls no
-//    BLAS, so groups of right-hand-side columns are solved on separate threads at once.
+//  - parallel_columns: the factor is then copied into simplicial form (column by column, the
+//    supernodes' zero padding left out) and solved by lapmesh's own kernel, which calls no BLAS,
+//    so groups of right-hand-side columns are solved on separate threads at once; each group's
+//    columns are interleaved row by row, so one pass over the factor serves up to 8 of them.
 //    Supernodal solves cannot be run so: their many small BLAS calls serialise inside OpenBLAS
 //    (two concurrent solves take several times as long as one). For the eigensolver's shifted
 //    Laplacian, two concurrent simplicial solves of half the columns each are much faster than
-//    one supernodal solve of the whole block (docs/performance.md).
+//    one supernodal solve of the whole block (docs/performance.md, docs/eigenbasis.md). Each
+//    column comes out the same bytes whichever group, pass and thread solves it.
 //  - supernodal: one solve through the BLAS, for denser factors, where streaming the factor once
 //    beats streaming it per thread, as for the bi-Laplacian editing system (docs/performance.md).
 enum class CholeskySolves { parallel_columns, supernodal };
@@ -44,7 +47,8 @@ class SparseCholesky {
   SparseCholesky& operator=(const SparseCholesky&) = delete;
 
   // B <- A^-1 B. Calls are serialised (the solve workspaces are the factor's own). With
-  // parallel_columns, at most `max_threads` threads (0 = as many as there are workspaces).
+  // parallel_columns, at most `max_threads` threads (0 = as many as there are workspaces, one
+  // per OpenMP thread at construction); the result does not depend on it.
   // B must have size() rows: std::invalid_argument otherwise, a programming error (every caller
   // sizes B from the matrix it factorised; no input reaches this unchecked), not a lapmesh::Error.
   void solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threads = 0) const;

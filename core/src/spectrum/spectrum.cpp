@@ -32,10 +32,10 @@
 //
 // Block Krylov-Schur (SpectrumMethod::block, the default past the dense limit; the class
 // BlockKrylovSchur in block_krylov_schur.h): thick-restart block Lanczos on T with locking. The
-// basis V (m columns) grows by blocks of b vectors, each one CHOLMOD solve with b right-hand
-// sides, and keeps the Krylov relation T V = V H + V_next E, so every Ritz residual is ||E y||
-// and costs no vector operation. At a restart the best half of the Ritz vectors is kept (H
-// becomes diagonal), and the converged ones at the top are locked: they leave V, so V stays m
+// basis V (m columns) grows by blocks of b vectors, each one solve with b right-hand sides
+// (sparse_cholesky.h), and keeps the Krylov relation T V = V H + V_next E, so every Ritz residual
+// is ||E y|| and costs no vector operation. At a restart the best half of the Ritz vectors is kept
+// (H becomes diagonal), and the converged ones at the top are locked: they leave V, so V stays m
 // wide however large k is, and the new blocks are kept orthogonal to them.
 // A locked vector is T u rather than u (one more smoothing step, read off the Krylov relation:
 // no solve), whose residual is smaller by about the ratio of nu's; its leftover residual leaks
