@@ -14,8 +14,8 @@
 
 namespace lapmesh {
 
-// One per thread that solves: CHOLMOD's solve workspace lives in its cholmod_common and in the
-// dense buffers it keeps between calls (reused, so no fresh pages per solve).
+// The supernodal solve's: CHOLMOD's solve workspace lives in its cholmod_common and in the dense
+// buffers it keeps between calls (reused, so no fresh pages per solve).
 struct SolveWorkspace {
   cholmod_common common;
   cholmod_dense* x = nullptr;
@@ -41,9 +41,9 @@ constexpr int kSolveWidth = 8;
 
 // The factor as parallel_columns solves it: simplicial L (column by column, rows ascending,
 // the diagonal apart), read by lapmesh's own kernel rather than CHOLMOD's. The right-hand sides
-// of a pass are interleaved row by row (work: n x kSolveWidth per thread), so each entry of L is
-// read once for up to kSolveWidth columns and each update touches one cache line (CHOLMOD's
-// simplicial solve reads its columns from separate arrays, four at a time). Every column of B
+// of a pass are interleaved row by row (work: n x the pass width per thread), so each entry of
+// L is read once for up to kSolveWidth columns and each update touches one cache line (CHOLMOD's
+// simplicial solve keeps the columns apart and takes a few at a time). Every column of B
 // goes through the same operations in the same order whichever pass, group and thread it is
 // solved in (forward: a row's updates in ascending column order, then the division by the
 // diagonal; backward: descending), so a solve gives the same bytes for any thread count.
@@ -54,7 +54,9 @@ struct SimplicialFactor {
   ScratchVector<std::int64_t> col_ptr;  // column j's off-diagonal non-zeros: [col_ptr[j] ..)
   ScratchVector<int> row;
   ScratchVector<double> value;
-  mutable std::vector<ScratchVector<double>> work;  // one per thread that solves
+  // One per thread that solves, n x (the widest pass so far), grown on demand and kept (no fresh
+  // pages per solve).
+  mutable std::vector<ScratchVector<double>> work;
 
   std::size_t bytes() const {
     std::size_t bytes = sizeof(int) * (perm.size() + row.size()) +
@@ -118,7 +120,6 @@ SimplicialFactor make_simplicial(const cholmod_factor& L, int threads) {
       }
   });
   f.work.resize(static_cast<size_t>(threads));
-  for (auto& w : f.work) w.resize(static_cast<size_t>(n) * kSolveWidth);
   return f;
 }
 
@@ -259,9 +260,14 @@ void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threa
     if (max_threads > 0) solvers = std::min<Eigen::Index>(solvers, max_threads);
     const int groups = static_cast<int>(std::min<Eigen::Index>(columns, solvers));
 #pragma omp parallel for num_threads(std::max(groups, 1)) schedule(static, 1)
-    for (int group = 0; group < groups; ++group)
-      simplicial_solve(f, B, columns * group / groups, columns * (group + 1) / groups,
-                       f.work[static_cast<size_t>(group)].data());
+    for (int group = 0; group < groups; ++group) {
+      const Eigen::Index begin = columns * group / groups, end = columns * (group + 1) / groups;
+      auto& work = f.work[static_cast<size_t>(group)];
+      const auto need =
+          static_cast<size_t>(size_ * std::min<Eigen::Index>(end - begin, kSolveWidth));
+      if (work.size() < need) work.resize(need);
+      simplicial_solve(f, B, begin, end, work.data());
+    }
     return;
   }
   SolveWorkspace& workspace = *state_->workspaces.front();
