@@ -12,6 +12,12 @@ target_include_directories(lapmesh_core
 # SuiteSparse 5 ships no CMake package: CHOLMOD and SuiteSparse_config (whose allocator hooks
 # tune_process sets) by path.
 target_include_directories(lapmesh_core SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
+# Eigen's own OpenMP split of its dense products chooses its blocking, and so its sums, by the
+# thread count: off, so that every result is the same bits on any number of threads
+# (docs/eigenbasis.md, "Determinism"). Public, so that every translation unit instantiates
+# Eigen's products alike. The products that pay for threads are lapmesh's own (spectrum/blas.h,
+# filters.cpp), cut into parts fixed by their shapes.
+target_compile_definitions(lapmesh_core PUBLIC EIGEN_DONT_PARALLELIZE)
 target_link_libraries(lapmesh_core
   PUBLIC Eigen3::Eigen
   PRIVATE OpenMP::OpenMP_CXX Spectra::Spectra ${CHOLMOD_LIBRARY} ${SUITESPARSE_CONFIG_LIBRARY}

@@ -5,6 +5,7 @@
 #include <tuple>
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include "lapmesh/laplacian.h"
 #include "lapmesh/mass.h"
@@ -166,6 +167,45 @@ TEST(RowSplitGemm, MatchesEigenForBothShapes) {
 
   EXPECT_LT((product_tn(A, B) - A.transpose() * B).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_LT((product_nn(A, small) - A * small).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+// The thread count never changes the arithmetic (docs/eigenbasis.md, "Determinism"): the same
+// products and solves, bit for bit, on one thread and on two. Sizes past several parts of the
+// BLAS split (kSplitRows rows each), and CHOLMOD's column groups of every size the eigensolver
+// uses.
+TEST(ThreadCount, ProductsAndSolvesAreTheSameBitsOnOneAndTwoThreads) {
+  const int threads_before = omp_get_max_threads();
+  const Eigen::Index n = 40001;
+  const Eigen::MatrixXd A = random_matrix(n, 9, 1), B = random_matrix(n, 5, 2),
+                        small = random_matrix(9, 4, 3);
+  const Eigen::SparseMatrix<double> L = shifted_laplacian();
+  const SparseCholesky cholesky(L);
+  const Eigen::MatrixXd rhs = random_matrix(L.rows(), 8, 4);
+  struct Results {
+    Eigen::MatrixXd tn, nn, in_place, gram, solved4, solved8;
+  };
+  auto compute = [&](int threads) {
+    omp_set_num_threads(threads);
+    Results r;
+    r.tn = product_tn(A, B);
+    r.nn = product_nn(A, small);
+    r.in_place = A;
+    multiply_in_place(r.in_place, small);
+    r.gram = A.transpose() * A;  // Eigen's own product
+    r.solved4 = rhs.leftCols(4);
+    cholesky.solve_in_place(r.solved4, threads);
+    r.solved8 = rhs;
+    cholesky.solve_in_place(r.solved8, threads);
+    return r;
+  };
+  const Results one = compute(1), two = compute(2);
+  omp_set_num_threads(threads_before);
+  EXPECT_TRUE(one.tn == two.tn);
+  EXPECT_TRUE(one.nn == two.nn);
+  EXPECT_TRUE(one.in_place == two.in_place);
+  EXPECT_TRUE(one.gram == two.gram);
+  EXPECT_TRUE(one.solved4 == two.solved4);
+  EXPECT_TRUE(one.solved8 == two.solved8);
 }
 
 TEST(HugePages, AdviceLeavesTheContents) {

@@ -178,13 +178,15 @@ Triangulation tufted_cover(const Eigen::MatrixX3d& positions, const Eigen::Matri
   const InputEdges input = input_edges(t.tail, t.next, back, static_cast<int>(positions.rows()));
   const Index input_edge_count = input.count();
   ScratchVector<double> length(static_cast<size_t>(input_edge_count));
-  double sum = 0.0;
-#pragma omp parallel for schedule(static, 16384) reduction(+ : sum)
+#pragma omp parallel for schedule(static, 16384)
   for (Index e = 0; e < input_edge_count; ++e) {
     const Index h = *input.begin(e);
     length[e] = (positions.row(t.tail[h]) - positions.row(t.tail[t.next[h]])).norm();
-    sum += length[e];
   }
+  // Summed in edge order on one thread: a reduction over the threads would round differently
+  // for each thread count, and delta scales every weight.
+  double sum = 0.0;
+  for (Index e = 0; e < input_edge_count; ++e) sum += length[e];
   const double delta = input_edge_count ? mollify_factor * sum / double(input_edge_count) : 0.0;
   double epsilon = 0.0;
 #pragma omp parallel for schedule(static, 16384) reduction(max : epsilon)

@@ -14,15 +14,32 @@ extern "C" void dgemm_(const char* transa, const char* transb, const int* m, con
 namespace lapmesh {
 namespace {
 
-// Below twice this many rows one call is cheaper than a parallel region; well above it the split
-// pays (it already does on an 11k-vertex mesh's eigenbasis: docs/performance.md).
+// The long side is cut into parts of at least this many rows (one call below twice as many:
+// cheaper than a parallel region; well above it the split pays, as it already does on an
+// 11k-vertex mesh's eigenbasis: docs/performance.md).
 constexpr Eigen::Index kSplitRows = 2048;
+// At most this many parts. The parts, and so every sum, depend on the shapes alone, never on the
+// thread count (docs/eigenbasis.md, "Determinism"): threads take whole parts. A power of two, so
+// 1, 2, 4, 8 or 16 threads share them evenly; more threads than parts wait.
+constexpr Eigen::Index kMaxParts = 16;
 // multiply_in_place's rows per block: the block's product (rows x C.cols()) stays in cache.
 constexpr Eigen::Index kInPlaceRows = 512;
 
 void call_gemm(bool transpose_a, int m, int n, int k, double alpha, const double* a, int lda,
                const double* b, int ldb, double beta, double* c, int ldc) {
   dgemm_(transpose_a ? "T" : "N", "N", &m, &n, &k, &alpha, a, &lda, b, &ldb, &beta, c, &ldc);
+}
+
+// How many parts a product whose long side has `rows` rows is cut into: the largest power of two
+// with at least kSplitRows rows a part, at most kMaxParts.
+Eigen::Index part_count(Eigen::Index rows) {
+  Eigen::Index parts = 1;
+  while (parts < kMaxParts && rows / (2 * parts) >= kSplitRows) parts *= 2;
+  return parts;
+}
+
+int threads_for(Eigen::Index parts) {
+  return static_cast<int>(std::min<Eigen::Index>(parts, std::max(1, omp_get_max_threads())));
 }
 
 }  // namespace
@@ -39,37 +56,35 @@ void gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
   }
   const int lda = static_cast<int>(A.outerStride()), ldb = static_cast<int>(B.outerStride());
   const int ldc = static_cast<int>(C.outerStride());
-  const Eigen::Index long_side = transpose_a ? inner : m;  // the dimension split over threads
-  const int threads = static_cast<int>(
-      std::clamp<Eigen::Index>(long_side / kSplitRows, 1, std::max(1, omp_get_max_threads())));
-  if (threads == 1) {
+  const Eigen::Index long_side = transpose_a ? inner : m;  // the dimension cut into parts
+  const Eigen::Index parts = part_count(long_side);
+  if (parts == 1) {
     call_gemm(transpose_a, m, n, static_cast<int>(inner), alpha, A.data(), lda, B.data(), ldb, beta,
               C.data(), ldc);
     return;
   }
   if (!transpose_a) {
     // Row blocks of A and C are independent products.
-#pragma omp parallel num_threads(threads)
-    {
-      const int t = omp_get_thread_num();
-      const int begin = static_cast<int>(m * static_cast<Eigen::Index>(t) / threads);
-      const int end = static_cast<int>(m * static_cast<Eigen::Index>(t + 1) / threads);
+#pragma omp parallel for schedule(static) num_threads(threads_for(parts))
+    for (Eigen::Index part = 0; part < parts; ++part) {
+      const int begin = static_cast<int>(m * part / parts);
+      const int end = static_cast<int>(m * (part + 1) / parts);
       call_gemm(false, end - begin, n, static_cast<int>(inner), alpha, A.data() + begin, lda,
                 B.data(), ldb, beta, C.data() + begin, ldc);
     }
     return;
   }
-  // A^T B: each thread takes a block of the inner dimension; the partial sums are added.
-  std::vector<Eigen::MatrixXd> partial(static_cast<size_t>(threads - 1));
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const Eigen::Index begin = inner * t / threads, end = inner * (t + 1) / threads;
+  // A^T B: each part is a block of the inner dimension; the first goes into C, the others' sums
+  // are added to it in part order.
+  std::vector<Eigen::MatrixXd> partial(static_cast<size_t>(parts - 1));
+#pragma omp parallel for schedule(static) num_threads(threads_for(parts))
+  for (Eigen::Index part = 0; part < parts; ++part) {
+    const Eigen::Index begin = inner * part / parts, end = inner * (part + 1) / parts;
     const int length = static_cast<int>(end - begin);
-    if (t == 0) {
+    if (part == 0) {
       call_gemm(true, m, n, length, alpha, A.data(), lda, B.data(), ldb, beta, C.data(), ldc);
     } else {
-      Eigen::MatrixXd& sum = partial[static_cast<size_t>(t - 1)];
+      Eigen::MatrixXd& sum = partial[static_cast<size_t>(part - 1)];
       sum.resize(m, n);
       call_gemm(true, m, n, length, alpha, A.col(0).data() + begin, lda, B.data() + begin, ldb, 0.0,
                 sum.data(), m);
@@ -103,9 +118,7 @@ void multiply_in_place(Eigen::Ref<Eigen::MatrixXd> X, const Eigen::Ref<const Eig
   }
   const Eigen::Index blocks = (n + kInPlaceRows - 1) / kInPlaceRows;
   const int ldx = static_cast<int>(X.outerStride()), ldc = static_cast<int>(C.outerStride());
-  const int threads =
-      static_cast<int>(std::clamp<Eigen::Index>(blocks, 1, std::max(1, omp_get_max_threads())));
-#pragma omp parallel num_threads(threads)
+#pragma omp parallel num_threads(threads_for(blocks))
   {
     Eigen::MatrixXd product(kInPlaceRows, columns);
 #pragma omp for schedule(static)

@@ -1,8 +1,9 @@
 #pragma once
-// Dense products of tall-skinny matrices (n x p with n >> p) through the BLAS, split over the
-// OpenMP threads by rows. (Eigen's own GEMM, built without -march, runs these shapes far slower
-// than OpenBLAS: docs/performance.md.)
-// With OpenBLAS these run fastest on one BLAS thread each (lapmesh/tuning.h).
+// Dense products of tall-skinny matrices (n x p with n >> p) through the BLAS, cut by rows into
+// parts fixed by the shapes (never by the thread count, so the result is the same bits on any
+// number of threads) that run on the OpenMP threads. (Eigen's own GEMM, built without -march, runs
+// these shapes far slower than OpenBLAS: docs/performance.md.) With OpenBLAS these run fastest on
+// one BLAS thread each (lapmesh/tuning.h).
 #include <Eigen/Core>
 
 namespace lapmesh {

@@ -104,38 +104,60 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
 
 SparseCholesky::~SparseCholesky() = default;
 
+namespace {
+
+// CHOLMOD's simplicial solve takes a call's columns four at a time, and its kernels for one, two,
+// three and four columns round differently: a column's bits depend on the group it is solved in.
+// So the groups are fixed by the column count alone, never by the threads (docs/eigenbasis.md,
+// "Determinism"): runs of kGroupColumns (CHOLMOD's own chunks), except that a block of at most
+// kGroupColumns is cut in two halves, so that two cores share the eigensolver's blocks of four.
+// Threads take whole groups.
+constexpr Eigen::Index kGroupColumns = 4;
+
+Eigen::Index column_group_width(Eigen::Index columns) {
+  return columns <= kGroupColumns ? (columns + 1) / 2 : kGroupColumns;
+}
+
+}  // namespace
+
 void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threads) const {
   if (B.rows() != size_)
     throw std::invalid_argument("sparse Cholesky: right-hand side has the wrong size");
   std::lock_guard<std::mutex> lock(mutex_);
   const Eigen::Index columns = B.cols();
+  if (columns == 0) return;
+  // A supernodal factor has one workspace: one call, which takes the columns four at a time.
+  const Eigen::Index width = state_->factor->is_super ? columns : column_group_width(columns);
+  const Eigen::Index groups = (columns + width - 1) / width;
   Eigen::Index solvers = static_cast<Eigen::Index>(state_->workspaces.size());
   if (max_threads > 0) solvers = std::min<Eigen::Index>(solvers, max_threads);
-  const int groups = static_cast<int>(std::min<Eigen::Index>(columns, solvers));
-  if (groups == 0) return;
+  const int threads = static_cast<int>(std::min(groups, solvers));
   bool failed = false;
-#pragma omp parallel for num_threads(groups) schedule(static, 1)
-  for (int group = 0; group < groups; ++group) {
-    const Eigen::Index begin = columns * group / groups, end = columns * (group + 1) / groups;
-    SolveWorkspace& workspace = *state_->workspaces[static_cast<size_t>(group)];
-    cholmod_dense rhs{};
-    rhs.nrow = static_cast<size_t>(size_);
-    rhs.ncol = static_cast<size_t>(end - begin);
-    rhs.d = static_cast<size_t>(B.outerStride());
-    rhs.nzmax = rhs.d * rhs.ncol;
-    rhs.x = B.col(begin).data();
-    rhs.xtype = CHOLMOD_REAL;
-    rhs.dtype = CHOLMOD_DOUBLE;
-    if (!cholmod_solve2(CHOLMOD_A, state_->factor, &rhs, nullptr, &workspace.x, nullptr,
-                        &workspace.y, &workspace.e, &workspace.common)) {
+#pragma omp parallel num_threads(threads)
+  {
+    SolveWorkspace& workspace = *state_->workspaces[static_cast<size_t>(omp_get_thread_num())];
+#pragma omp for schedule(static, 1)
+    for (Eigen::Index group = 0; group < groups; ++group) {
+      const Eigen::Index begin = group * width, end = std::min(columns, begin + width);
+      cholmod_dense rhs{};
+      rhs.nrow = static_cast<size_t>(size_);
+      rhs.ncol = static_cast<size_t>(end - begin);
+      rhs.d = static_cast<size_t>(B.outerStride());
+      rhs.nzmax = rhs.d * rhs.ncol;
+      rhs.x = B.col(begin).data();
+      rhs.xtype = CHOLMOD_REAL;
+      rhs.dtype = CHOLMOD_DOUBLE;
+      if (!cholmod_solve2(CHOLMOD_A, state_->factor, &rhs, nullptr, &workspace.x, nullptr,
+                          &workspace.y, &workspace.e, &workspace.common)) {
 #pragma omp atomic write
-      failed = true;
-      continue;
+        failed = true;
+        continue;
+      }
+      const auto* solved = static_cast<const double*>(workspace.x->x);
+      for (Eigen::Index c = begin; c < end; ++c)
+        std::copy_n(solved + (c - begin) * static_cast<Eigen::Index>(workspace.x->d), size_,
+                    B.col(c).data());
     }
-    const auto* solved = static_cast<const double*>(workspace.x->x);
-    for (Eigen::Index c = begin; c < end; ++c)
-      std::copy_n(solved + (c - begin) * static_cast<Eigen::Index>(workspace.x->d), size_,
-                  B.col(c).data());
   }
   if (failed) throw SolverError("sparse Cholesky: solve failed (out of memory?)");
 }

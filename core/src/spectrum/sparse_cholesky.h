@@ -44,7 +44,8 @@ class SparseCholesky {
   SparseCholesky& operator=(const SparseCholesky&) = delete;
 
   // B <- A^-1 B. Calls are serialised (the solve workspaces are the factor's own). With
-  // parallel_columns, at most `max_threads` threads (0 = as many as there are workspaces).
+  // parallel_columns, groups of columns fixed by B's column count (so the same bits on any
+  // number of threads) on at most `max_threads` threads (0 = as many as there are workspaces).
   // B must have size() rows: std::invalid_argument otherwise, a programming error (every caller
   // sizes B from the matrix it factorised; no input reaches this unchecked), not a lapmesh::Error.
   void solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threads = 0) const;
