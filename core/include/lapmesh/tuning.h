@@ -2,7 +2,9 @@
 // Process-wide settings lapmesh's solvers run fastest with. They change state that belongs to
 // the whole program (the BLAS's threads, SuiteSparse's allocator), so core never makes them on
 // its own: a program that wants them calls tune_process() once, first thing in main, before it
-// starts threads. Results are the same without it; only the speed differs (docs/performance.md).
+// starts threads. With it, results are the same bits on any number of OpenMP threads
+// (docs/eigenbasis.md#determinism); without it OpenBLAS splits CHOLMOD's factorisation by its own
+// thread count, which may change the last bits, and runs slower (docs/performance.md).
 namespace lapmesh {
 
 struct ProcessTuning {
