@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <optional>
@@ -59,17 +60,22 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   const auto n = static_cast<std::size_t>(vertices);
   if (vertices <= 1000)
     return std::max(assembly, sizeof(double) * n * (4 * n + 2 * static_cast<std::size_t>(k)));
-  const std::size_t pairs = static_cast<std::size_t>(k);
-  const std::size_t block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
-  const std::size_t basis = std::clamp<std::size_t>(pairs + pairs / 4, 64, 256);
-  // locked pairs (k + 2b), Krylov basis (m + b; the restart forms its product in place), two
-  // blocks (2b), the partial spectrum twice (k each: the one published, held until the job ends,
-  // and the next, which the solver copies out while the published one is still read; a float32
-  // job's published ones are half that, but the next arrives in doubles before it is rounded),
-  // and 80 columns' worth for L, M and the factorisation (what keeps small k from being
-  // underestimated: docs/http-api.md#memory).
-  const std::size_t columns = (pairs + 2 * block) + (basis + block) + 2 * block + 2 * pairs + 80;
-  return std::max(assembly, sizeof(double) * n * columns);
+  const double pairs = k;
+  const double block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
+  const double basis = std::clamp(pairs + std::floor(pairs / 4), 64.0, 256.0);
+  // Columns of n doubles: locked pairs (k + 2b), Krylov basis (m + b; the restart forms its
+  // product in place), the block and its scratch (2b), the solves' CHOLMOD buffers (3b), the
+  // partial spectra (1.6 k: the one published and the next, which the solver copies out while
+  // the published one is still read, the last publish before the end holding fewer than k), and
+  // L, M and the factor: their fill per vertex grows with the mesh (AMD on a surface mesh,
+  // nnz ~ n log n), 32 columns more for each doubling of n past 50,000. kJobFixedBytes: what a
+  // job costs whatever its size. Fitted to the service's measured peaks at 50k-800k vertices,
+  // never below them (docs/http-api.md#memory).
+  const double growth = n > 50'000 ? 32 * std::log2(static_cast<double>(n) / 50'000) : 0.0;
+  const double columns =
+      (pairs + 2 * block) + (basis + block) + 2 * block + 3 * block + 1.6 * pairs + growth;
+  const auto solve = static_cast<std::size_t>(sizeof(double) * static_cast<double>(n) * columns);
+  return std::max(assembly, kJobFixedBytes + solve);
 }
 
 FileStamp file_stamp(const std::filesystem::path& path) {

@@ -86,6 +86,10 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
 // (docs/http-api.md, job memory).
 inline constexpr std::size_t kRobustBytesPerFace = 270;
 
+// What a spectrum job's solve costs beyond its n-sized arrays (CHOLMOD's and the threads'
+// buffers): part of spectrum_job_bytes.
+inline constexpr std::size_t kJobFixedBytes = std::size_t{6} << 20;
+
 // A mesh's L and the diagonal of M (ones for the graph Laplacian), cached together: the spectrum
 // jobs and the operators routes share them, and the robust Laplacian is built once for both.
 using Operators = LaplaceOperators;
