@@ -44,7 +44,7 @@ job_url=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["job"]["url
 reserved=0
 while :; do
   state=$(curl -sf "$url$job_url" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
-  r=$(curl -sf "$url/metrics" | awk '$1 == "lapmesh_job_memory_reserved_bytes" { printf "%d", $2 }')
+  r=$(curl -sf "$url/metrics" | awk '$1 == "lapmesh_job_memory_reserved_bytes" { printf "%.0f", $2 }')
   [ "${r:-0}" -gt "$reserved" ] && reserved=$r
   case "$state" in done) break ;; failed|cancelled) echo "job $state" >&2; exit 1 ;; esac
   sleep 0.2

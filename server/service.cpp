@@ -64,16 +64,15 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   const double block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
   const double basis = std::clamp(pairs + std::floor(pairs / 4), 64.0, 256.0);
   // Columns of n doubles: locked pairs (k + 2b), Krylov basis (m + b; the restart forms its
-  // product in place), the block and its scratch (2b), the solves' CHOLMOD buffers (3b), the
-  // partial spectra (1.6 k: the one published and the next, which the solver copies out while
-  // the published one is still read, the last publish before the end holding fewer than k), and
-  // L, M and the factor: their fill per vertex grows with the mesh (AMD on a surface mesh,
-  // nnz ~ n log n), 32 columns more for each doubling of n past 50,000. kJobFixedBytes: what a
-  // job costs whatever its size. Fitted to the service's measured peaks at 50k-800k vertices,
-  // never below them (docs/http-api.md#memory).
-  const double growth = n > 50'000 ? 32 * std::log2(static_cast<double>(n) / 50'000) : 0.0;
+  // product in place), two blocks (2b), the partial spectrum twice (k each: the one published,
+  // held until the job ends, and the next, which the solver copies out while the published one
+  // is still read), and 20 columns' worth for L, M and the factorisation, 8 more for each
+  // doubling of n past 50,000 (the factor's fill per vertex grows with the mesh); kJobFixedBytes
+  // what a job costs whatever its size. Checked against the service's measured peaks at
+  // 11k-800k vertices, never below them (docs/http-api.md#memory).
+  const double growth = n > 50'000 ? 8 * std::log2(static_cast<double>(n) / 50'000) : 0.0;
   const double columns =
-      (pairs + 2 * block) + (basis + block) + 2 * block + 3 * block + 1.6 * pairs + growth;
+      (pairs + 2 * block) + (basis + block) + 2 * block + 2 * pairs + 20 + growth;
   const auto solve = static_cast<std::size_t>(sizeof(double) * static_cast<double>(n) * columns);
   return std::max(assembly, kJobFixedBytes + solve);
 }
