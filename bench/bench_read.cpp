@@ -36,8 +36,12 @@ double cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
+// The best of the runs, and the first: the first run's blocks are all fresh pages, each cleared
+// by the kernel on its first touch, as in a `lapmesh info` process; later runs may reuse blocks
+// the C library kept from the runs before.
 struct Best {
   double wall = 1e300, cpu = 1e300;
+  double first_wall = 0, first_cpu = 0;
 };
 
 template <typename F>
@@ -47,9 +51,15 @@ Best best_seconds(int repeats, F&& work) {
     const auto start = std::chrono::steady_clock::now();
     const double cpu_start = cpu_seconds();
     work();
-    best.cpu = std::min(best.cpu, cpu_seconds() - cpu_start);
-    best.wall = std::min(
-        best.wall, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    const double cpu = cpu_seconds() - cpu_start;
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (i == 0) {
+      best.first_wall = wall;
+      best.first_cpu = cpu;
+    }
+    best.cpu = std::min(best.cpu, cpu);
+    best.wall = std::min(best.wall, wall);
   }
   return best;
 }
@@ -82,9 +92,13 @@ int main(int argc, char** argv) {
       "{\"mesh\": \"%s\", \"megabytes\": %.1f, \"vertices\": %d, \"faces\": %d, "
       "\"file_s\": %.4f, \"parse_s\": %.4f, \"parse_cpu_s\": %.4f, \"parse_mb_per_s\": %.0f, "
       "\"clean_s\": %.4f, \"clean_cpu_s\": %.4f, \"report_s\": %.4f, \"report_cpu_s\": %.4f, "
+      "\"first\": {\"file_s\": %.4f, \"file_cpu_s\": %.4f, \"parse_s\": %.4f, \"parse_cpu_s\": "
+      "%.4f, "
+      "\"clean_s\": %.4f, \"clean_cpu_s\": %.4f, \"report_s\": %.4f, \"report_cpu_s\": %.4f}, "
       "\"repeats\": %d, \"load_before\": %.2f, \"load_after\": %.2f}\n",
       path.c_str(), mb, raw.vertex_count(), raw.face_count(), file.wall, parse.wall, parse.cpu,
-      mb / parse.wall, clean.wall, clean.cpu, report_time.wall, report_time.cpu, repeats,
-      load_before, load_average());
+      mb / parse.wall, clean.wall, clean.cpu, report_time.wall, report_time.cpu, file.first_wall,
+      file.first_cpu, parse.first_wall, parse.first_cpu, clean.first_wall, clean.first_cpu,
+      report_time.first_wall, report_time.first_cpu, repeats, load_before, load_average());
   return 0;
 }

@@ -1,15 +1,23 @@
 // The OBJ reader's split of a file into runs of lines parsed in parallel (io::read_obj's chunks):
 // every split gives the mesh the file describes, whatever line a boundary falls in, and a
-// problem anywhere is reported with its line in the file, as one thread reports it.
+// problem anywhere is reported with its line in the file, as one thread reports it. A file on
+// disk is read by each chunk's thread through a small buffer (io::read_obj_file): the same mesh
+// as read_obj of its bytes, bit for bit.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cstring>
+#include <fstream>
+#include <optional>
 #include <string>
 
 #include "io/formats_internal.h"
 #include "lapmesh/error.h"
 #include "lapmesh/io/layout.h"
 #include "lapmesh/io/read_mesh.h"
+#include "support.h"
 
 namespace lapmesh {
 namespace {
@@ -196,6 +204,111 @@ TEST(ObjParallelRead, AFaceUsesVerticesOfEveryEarlierChunk) {
     EXPECT_EQ(split.colors.rows(), 0) << chunks;
     EXPECT_FALSE(split.layout) << chunks;
   }
+}
+
+std::string written(const test::TempDir& dir, const std::string& name, const std::string& bytes) {
+  const std::string path = dir / name;
+  std::ofstream(path, std::ios::binary) << bytes;
+  return path;
+}
+
+// read_obj_file of the file at `path`, or nothing.
+std::optional<Mesh> read_file(const std::string& path, int chunks, std::size_t window) {
+  const int fd = ::open(path.c_str(), O_RDONLY);
+  EXPECT_GE(fd, 0) << path;
+  const auto size = static_cast<std::size_t>(::lseek(fd, 0, SEEK_END));
+  std::optional<Mesh> mesh = io::read_obj_file(fd, size, chunks, window);
+  ::close(fd);
+  return mesh;
+}
+
+void expect_same(const Mesh& a, const Mesh& b, const std::string& what) {
+  SCOPED_TRACE(what);
+  // Bit for bit: the coordinates' bytes, not their values (0.0 and -0.0 differ).
+  ASSERT_EQ(a.positions.rows(), b.positions.rows());
+  EXPECT_EQ(
+      std::memcmp(a.positions.data(), b.positions.data(), sizeof(double) * a.positions.size()), 0);
+  EXPECT_EQ(a.triangles, b.triangles);
+  EXPECT_EQ(a.colors, b.colors);
+  ASSERT_EQ(static_cast<bool>(a.layout), static_cast<bool>(b.layout));
+  if (!a.layout) return;
+  EXPECT_EQ(a.layout->texcoords, b.layout->texcoords);
+  EXPECT_EQ(a.layout->corners, b.layout->corners);
+  EXPECT_EQ(a.layout->corner_texcoords, b.layout->corner_texcoords);
+  EXPECT_EQ(a.layout->vertex_count, b.layout->vertex_count);
+}
+
+TEST(ObjFileRead, EveryChunkAndBufferSizeReadsTheFileAsItsBytesAre) {
+  const test::TempDir dir;
+  const Strip s = strip(2000);
+  const std::string path = written(dir, "strip.obj", s.text);
+  // Buffers of 1 byte (grown for every line), a few bytes (a boundary in most lines), a line or
+  // two, and the default: lines carried across reads, boundaries between CR and LF.
+  for (int chunks : {1, 2, 3, 8})
+    for (std::size_t window :
+         {std::size_t{1}, std::size_t{7}, std::size_t{64}, std::size_t{4096}, io::kObjFileWindow}) {
+      const std::string what = std::to_string(chunks) + " chunks, " + std::to_string(window) + " B";
+      const std::optional<Mesh> mesh = read_file(path, chunks, window);
+      ASSERT_TRUE(mesh) << what;
+      expect_same(*mesh, io::read_obj(s.text, chunks), what);
+      expect_strip(*mesh, s, what);
+    }
+}
+
+TEST(ObjFileRead, ALargeFileIsReadByEveryThreadAsItsBytesAre) {
+  const test::TempDir dir;
+  const Strip s = strip(40000);  // a few MB: several chunks by default (on two or more cores)
+  ASSERT_GT(s.text.size(), std::size_t{3} << 20);
+  const std::string path = written(dir, "strip.obj", s.text);
+  const std::optional<Mesh> streamed = read_file(path, 0, io::kObjFileWindow);
+  ASSERT_TRUE(streamed);  // read_mesh_file's path: no problem to leave to read_obj
+  expect_same(*streamed, read_mesh(s.text, "strip.obj"), "read_obj_file");
+  const Mesh mesh = read_mesh_file(path);
+  expect_same(mesh, read_mesh(s.text, "strip.obj"), "read_mesh_file");
+  expect_strip(mesh, s, "read_mesh_file");
+}
+
+TEST(ObjFileRead, AProblemInAnyChunkIsReportedByItsLineAsForTheBytes) {
+  const test::TempDir dir;
+  const Strip s = strip(40000);
+  const int lines = static_cast<int>(std::count(s.text.begin(), s.text.end(), '\n')) + 1;
+  const int bad = lines - 40;  // in the last chunk
+  const std::string broken = with_line(s.text, bad, "f 1 2 zero");
+  const std::string path = written(dir, "broken.obj", broken);
+  for (int chunks : {1, 3}) EXPECT_FALSE(read_file(path, chunks, 4096)) << chunks;
+  try {
+    read_mesh_file(path);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              path + ": OBJ line " + std::to_string(bad) + ": malformed face index 'zero'");
+  }
+}
+
+TEST(ObjFileRead, AFileThatOnlyBeginsLikeAnObjIsReadAsWhatItIs) {
+  // A binary STL whose 80-byte header reads as an OBJ comment, longer than the start the reader
+  // looks at: its size says STL, as it does for its bytes.
+  const test::TempDir dir;
+  std::string stl(84 + 50 * 200, '\0');
+  const std::string header = "# not an OBJ";
+  std::memcpy(stl.data(), header.data(), header.size());
+  const std::uint32_t count = 200;
+  std::memcpy(stl.data() + 80, &count, 4);
+  for (std::uint32_t f = 0; f < count; ++f) {
+    const float corners[9] = {static_cast<float>(f), 0, 0, static_cast<float>(f) + 1, 0, 0,
+                              static_cast<float>(f), 1, 0};
+    std::memcpy(stl.data() + 84 + 50 * f + 12, corners, sizeof corners);
+  }
+  ASSERT_TRUE(io::starts_as_obj(std::string_view(stl).substr(0, 84), 84, "a.obj"));
+  EXPECT_FALSE(io::starts_as_obj(std::string_view(stl).substr(0, 84), stl.size(), "a.obj"));
+  const Mesh mesh = read_mesh_file(written(dir, "a.obj", stl));
+  expect_same(mesh, read_mesh(stl, "a.obj"), "STL");
+  EXPECT_EQ(mesh.face_count(), 200);
+  // Likewise a glTF (its "asset" may come later) and an ASCII STL (its "facet").
+  EXPECT_FALSE(io::starts_as_obj("{ \"accessors\": [", 1 << 20, "a.obj"));
+  EXPECT_FALSE(io::starts_as_obj("solid a\n", 1 << 20, "a.obj"));
+  EXPECT_FALSE(io::starts_as_obj("    ", 1 << 20, "a.obj"));
+  EXPECT_TRUE(io::starts_as_obj("# an OBJ\nv 0 0 0\n", 1 << 20, "a.obj"));
 }
 
 }  // namespace

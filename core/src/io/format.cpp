@@ -6,6 +6,7 @@
 #include <cstring>
 #include <string>
 
+#include "io/formats_internal.h"
 #include "lapmesh/error.h"
 
 namespace lapmesh {
@@ -68,6 +69,28 @@ MeshFormat detect_format(std::string_view bytes, std::string_view file_name) {
   throw InputError(
       "unrecognised mesh format: expected OBJ, OFF, PLY, STL, glTF, GLB or Draco content");
 }
+
+namespace io {
+
+bool starts_as_obj(std::string_view start, std::uint64_t size, std::string_view file_name) {
+  try {
+    if (start.size() == size) return detect_format(start, file_name) == MeshFormat::obj;
+    // What detect_format looks for past the start: binary STL's size, a glTF's "asset", an ASCII
+    // STL's "facet".
+    if (size >= 84 && start.size() >= 84) {
+      std::uint32_t count = 0;
+      std::memcpy(&count, start.data() + 80, 4);
+      if (84 + 50 * static_cast<std::uint64_t>(count) == size) return false;
+    }
+    const std::string_view text = skip_space(start);
+    if (text.empty() || text[0] == '{' || starts_with_word(text, "solid")) return false;
+    return detect_format(start, file_name) == MeshFormat::obj;
+  } catch (const InputError&) {
+    return false;  // unrecognised: the whole file's read says so
+  }
+}
+
+}  // namespace io
 
 MeshFormat format_from_extension(std::string_view file_name) {
   const std::string ext = lower_extension(file_name);

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -27,9 +28,21 @@ struct FileBuffer {
 // Throws InputError as read_file_bytes does.
 FileBuffer read_file_buffer(const std::string& path);
 
+// Whether detect_format of a whole file of `size` bytes that begins with `start` says OBJ: false
+// also when the start cannot tell (a format recognised by what comes later, or all spaces).
+bool starts_as_obj(std::string_view start, std::uint64_t size, std::string_view file_name);
+// One huge page (platform/memory.h): read_obj_file's buffer per thread, whose bytes are still in
+// the core's cache when they are parsed.
+inline constexpr std::size_t kObjFileWindow = std::size_t{2} << 20;
 // chunks: how many runs of lines are parsed in parallel (0: one per thread for a large file);
 // the result is the same for any count.
 Mesh read_obj(std::string_view bytes, int chunks = 0);
+// read_obj of a regular file's `size` bytes, read from `fd` by each chunk's thread through a
+// buffer of `window` bytes (grown for a longer line) rather than into memory of the file's size:
+// the same mesh, bit for bit. Nothing when a chunk has a problem (which read_obj of the whole
+// file reports by its line) or the file cannot be read to `size` bytes.
+std::optional<Mesh> read_obj_file(int fd, std::size_t size, int chunks = 0,
+                                  std::size_t window = kObjFileWindow);
 // The triangles read_obj makes of the f lines, counted without parsing them: corners - 2 per line
 // (a polygon is fan-triangulated), 0 for a line of fewer than 3 corners (which read_obj refuses).
 std::uint64_t obj_declared_triangles(std::string_view bytes);

@@ -1,6 +1,9 @@
 // Wavefront OBJ: v (with an optional colour), vt and f statements; the others are skipped. A
 // large file is split at line boundaries into chunks parsed on every core, then stitched.
+#include <errno.h>
 #include <omp.h>
+#include <string.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <charconv>
@@ -8,6 +11,8 @@
 #include <cstring>
 #include <exception>
 #include <limits>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,17 +46,26 @@ struct Chunk {
 // chunk's problems are reported by parsing the whole file again: see read_obj.)
 class ChunkParser {
  public:
-  ChunkParser(std::string_view text, bool first) : text_(text), first_(first) {}
-
-  Chunk parse() {
+  // `bytes`: the chunk's length, whose lines lines() is then given in one or more pieces.
+  ChunkParser(std::size_t bytes, bool first) : first_(first) {
     // Room for as many coordinates and corners as the chunk has bytes, reserved before the
     // first line: typical lines need about half of it, and reserved pages cost nothing until
     // written (huge pages, platform/memory.h), where growing from empty would copy each array
     // through every smaller size, the smallest in small pages, each a first touch.
-    out_.positions.reserve(text_.size() / sizeof(double));
-    out_.triangles.reserve(text_.size() / sizeof(int));
-    const char* p = text_.data();
-    const char* const end = p + text_.size();
+    out_.positions.reserve(bytes / sizeof(double));
+    out_.triangles.reserve(bytes / sizeof(int));
+  }
+
+  // The chunk's lines in one piece.
+  Chunk parse(std::string_view text) {
+    lines(text);
+    return take();
+  }
+
+  // The next whole lines of the chunk (the last without its newline only at the chunk's end).
+  void lines(std::string_view text) {
+    const char* p = text.data();
+    const char* const end = p + text.size();
     while (p < end) {
       ++line_;
       const char* eol = static_cast<const char*>(std::memchr(p, '\n', end - p));
@@ -72,8 +86,9 @@ class ChunkParser {
       if (eol == end) break;
       p = eol + 1;
     }
-    return std::move(out_);
   }
+
+  Chunk take() { return std::move(out_); }
 
  private:
   [[noreturn]] void fail(const std::string& message) const {
@@ -208,7 +223,6 @@ class ChunkParser {
     bool texcoord_relative = false;
   };
 
-  std::string_view text_;
   bool first_;
   std::size_t line_ = 0;
   const char* line_end_ = nullptr;
@@ -254,21 +268,15 @@ std::uint64_t obj_declared_triangles(std::string_view bytes) {
   return triangles;
 }
 
-Mesh read_obj(std::string_view bytes, int chunks) {
-  if (chunks <= 0)
-    chunks = static_cast<int>(std::clamp<std::size_t>(
-        bytes.size() / kBytesPerChunk, 1, static_cast<std::size_t>(omp_get_max_threads())));
-  const std::vector<std::size_t> starts = chunk_starts(bytes, chunks);
-  std::vector<Chunk> parts(chunks);
-  std::vector<std::exception_ptr> errors(chunks);
-#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
-  for (int c = 0; c < chunks; ++c) {
-    try {
-      parts[c] = ChunkParser(bytes.substr(starts[c], starts[c + 1] - starts[c]), c == 0).parse();
-    } catch (...) {
-      errors[c] = std::current_exception();
-    }
-  }
+namespace {
+
+// The chunks as one mesh, each chunk's arrays freed once copied. Nothing (the chunks left as they
+// are) when one failed with an InputError or has indices that reach past the vertices or vt
+// lines before it: those are reported by parsing the whole file on one thread. Other errors
+// (out of memory) are thrown.
+std::optional<Mesh> stitch(std::vector<Chunk>& parts,
+                           const std::vector<std::exception_ptr>& errors) {
+  const int chunks = static_cast<int>(parts.size());
   // Where each chunk's vertices, vt lines and triangles go among all of them.
   std::vector<long long> vertex_at(chunks + 1, 0), texcoord_at(chunks + 1, 0),
       triangle_at(chunks + 1, 0);
@@ -291,12 +299,7 @@ Mesh read_obj(std::string_view bytes, int chunks) {
     triangle_at[c + 1] = triangle_at[c] + static_cast<long long>(part.triangles.size() / 3);
     any_color |= part.any_color;
   }
-  // A chunk after the first that failed, or whose indices reach past the vertices before it:
-  // the whole file again on one thread, which reports the file's first problem with its line.
-  if (!stitchable) {
-    if (errors[0]) std::rethrow_exception(errors[0]);
-    return read_obj(bytes, 1);
-  }
+  if (!stitchable) return std::nullopt;
   if (vertex_at[chunks] > std::numeric_limits<int>::max() ||
       texcoord_at[chunks] > std::numeric_limits<int>::max())
     throw InputError("OBJ: too many vertices (" + std::to_string(vertex_at[chunks]) + ")");
@@ -353,7 +356,118 @@ Mesh read_obj(std::string_view bytes, int chunks) {
     source->corner_texcoords = std::move(corner_texcoords);
     mesh.layout = std::move(source);
   }
-  return mesh;
+  return std::optional<Mesh>(std::move(mesh));
+}
+
+// Where the line that holds byte `at - 1` of the file ends (the file's size if it does not): the
+// file's counterpart of chunk_starts' search. Nothing when the file cannot be read there.
+std::optional<std::size_t> next_line_start(int fd, std::size_t size, std::size_t at) {
+  char probe[4096];
+  for (std::size_t from = at == 0 ? 0 : at - 1; from < size;) {
+    const ssize_t got =
+        ::pread(fd, probe, std::min(sizeof probe, size - from), static_cast<off_t>(from));
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) return std::nullopt;
+    if (const void* newline = std::memchr(probe, '\n', static_cast<std::size_t>(got)))
+      return from + static_cast<std::size_t>(static_cast<const char*>(newline) - probe) + 1;
+    from += static_cast<std::size_t>(got);
+  }
+  return size;
+}
+
+// Parses bytes [begin, end) of the file (whole lines) through a buffer of `window` bytes, grown
+// only for a line longer than it. False when the file ends or fails before `end`.
+bool parse_file_lines(int fd, std::size_t begin, std::size_t end, std::size_t window,
+                      ChunkParser& parser) {
+  std::size_t capacity = std::max<std::size_t>(window, 1);
+  std::unique_ptr<char, FileBuffer::Free> buffer(static_cast<char*>(whole_huge_pages(capacity)));
+  if (!buffer) throw std::bad_alloc();
+  std::size_t have = 0;
+  for (std::size_t at = begin; at < end || have > 0;) {
+    if (at < end) {
+      if (have == capacity) {  // a line longer than the buffer
+        std::unique_ptr<char, FileBuffer::Free> larger(
+            static_cast<char*>(whole_huge_pages(2 * capacity)));
+        if (!larger) throw std::bad_alloc();
+        std::memcpy(larger.get(), buffer.get(), have);
+        buffer = std::move(larger);
+        capacity *= 2;
+      }
+      const ssize_t got = ::pread(fd, buffer.get() + have, std::min(capacity - have, end - at),
+                                  static_cast<off_t>(at));
+      if (got < 0 && errno == EINTR) continue;
+      if (got <= 0) return false;
+      have += static_cast<std::size_t>(got);
+      at += static_cast<std::size_t>(got);
+    }
+    std::size_t whole = have;  // all of it at the run's end, else up to its last newline
+    if (at < end) {
+      const void* last = ::memrchr(buffer.get(), '\n', have);
+      if (!last) continue;
+      whole = static_cast<std::size_t>(static_cast<const char*>(last) - buffer.get()) + 1;
+    }
+    parser.lines(std::string_view(buffer.get(), whole));
+    std::memmove(buffer.get(), buffer.get() + whole, have - whole);
+    have -= whole;
+  }
+  return true;
+}
+
+// A file of this size is parsed in chunks of about this many bytes or more, one per thread.
+int chunk_count(std::size_t bytes, int chunks) {
+  if (chunks > 0) return chunks;
+  return static_cast<int>(std::clamp<std::size_t>(bytes / kBytesPerChunk, 1,
+                                                  static_cast<std::size_t>(omp_get_max_threads())));
+}
+
+}  // namespace
+
+Mesh read_obj(std::string_view bytes, int chunks) {
+  chunks = chunk_count(bytes.size(), chunks);
+  const std::vector<std::size_t> starts = chunk_starts(bytes, chunks);
+  std::vector<Chunk> parts(chunks);
+  std::vector<std::exception_ptr> errors(chunks);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
+  for (int c = 0; c < chunks; ++c) {
+    try {
+      const std::string_view text = bytes.substr(starts[c], starts[c + 1] - starts[c]);
+      parts[c] = ChunkParser(text.size(), c == 0).parse(text);
+    } catch (...) {
+      errors[c] = std::current_exception();
+    }
+  }
+  if (std::optional<Mesh> mesh = stitch(parts, errors)) return std::move(*mesh);
+  // A chunk after the first that failed, or whose indices reach past the vertices before it:
+  // the whole file again on one thread, which reports the file's first problem with its line.
+  if (errors[0]) std::rethrow_exception(errors[0]);
+  return read_obj(bytes, 1);
+}
+
+std::optional<Mesh> read_obj_file(int fd, std::size_t size, int chunks, std::size_t window) {
+  chunks = chunk_count(size, chunks);
+  std::vector<std::size_t> starts{0};
+  for (int i = 1; i < chunks; ++i) {
+    const std::optional<std::size_t> at = next_line_start(
+        fd, size, std::max(starts.back(), size * static_cast<std::size_t>(i) / chunks));
+    if (!at) return std::nullopt;
+    starts.push_back(*at);
+  }
+  starts.push_back(size);
+  std::vector<Chunk> parts(chunks);
+  std::vector<std::exception_ptr> errors(chunks);
+  std::vector<char> read(chunks, 1);
+#pragma omp parallel for schedule(static, 1) num_threads(chunks) if (chunks > 1)
+  for (int c = 0; c < chunks; ++c) {
+    try {
+      ChunkParser parser(starts[c + 1] - starts[c], c == 0);
+      read[c] = parse_file_lines(fd, starts[c], starts[c + 1], window, parser);
+      parts[c] = parser.take();
+    } catch (...) {
+      errors[c] = std::current_exception();
+    }
+  }
+  if (std::find(read.begin(), read.end(), 0) != read.end()) return std::nullopt;
+  return stitch(parts, errors);
 }
 
 std::string write_obj(const Mesh& mesh) {

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <new>
+#include <optional>
 #include <sstream>
 
 #include "io/formats_internal.h"
@@ -144,16 +145,55 @@ FileBuffer read_file_buffer(const std::string& path) {
 
 }  // namespace io
 
+namespace {
+
+// An OBJ file read by read_obj_file: nothing for another format, anything but a regular file,
+// or a file read_obj_file leaves to read_obj (a problem to report by its line, a file cut short).
+std::optional<Mesh> read_obj_path(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return std::nullopt;
+  struct Close {
+    int fd;
+    ~Close() { ::close(fd); }
+  } close{fd};
+  struct stat info;
+  if (::fstat(fd, &info) != 0 || !S_ISREG(info.st_mode) || info.st_size <= 0) return std::nullopt;
+  const auto size = static_cast<std::size_t>(info.st_size);
+  char start[4096];
+  std::size_t got = 0;
+  while (got < std::min(size, sizeof start)) {
+    const ssize_t n =
+        ::pread(fd, start + got, std::min(size, sizeof start) - got, static_cast<off_t>(got));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return std::nullopt;
+    got += static_cast<std::size_t>(n);
+  }
+  if (!io::starts_as_obj(std::string_view(start, got), size, path)) return std::nullopt;
+  std::optional<Mesh> mesh = io::read_obj_file(fd, size);
+  if (mesh) validate(*mesh, MeshFormat::obj);
+  return mesh;
+}
+
+}  // namespace
+
 // The file is read, not mapped: a mapped file that another process cuts short while it is parsed
 // kills the reader with SIGBUS (a CLI run, a Python notebook), where a read either has the bytes
-// or reports the error.
+// or reports the error. An OBJ file is read a window at a time by each parsing thread: the
+// bytes of the whole file would be fresh pages, each cleared by the kernel before the read
+// overwrites it, and would leave the cache before they are parsed.
 Mesh read_mesh_file(const std::string& path) {
+  // A problem with the contents is named with the file; one opening or reading it names it itself.
+  const auto parsed = [&](auto parse) {
+    try {
+      return parse();
+    } catch (const InputError& e) {
+      throw InputError(path + ": " + e.what());
+    }
+  };
+  if (std::optional<Mesh> mesh = parsed([&] { return read_obj_path(path); }))
+    return std::move(*mesh);
   const io::FileBuffer file = io::read_file_buffer(path);
-  try {
-    return read_mesh(file.bytes(), path);
-  } catch (const InputError& e) {
-    throw InputError(path + ": " + e.what());
-  }
+  return parsed([&] { return read_mesh(file.bytes(), path); });
 }
 
 }  // namespace lapmesh
