@@ -1,9 +1,10 @@
 // Where `lapmesh info` spends its time: reading the file's bytes, parsing them (read_mesh, with
-// its validation), cleaning (clean_mesh: weld and drop) and the report (mesh_report), each the
-// best of REPEATS runs in wall seconds and in the process's CPU seconds (all threads; on a
-// shared machine the wall time of a one-thread step is nearer its CPU time than its quiet wall
-// time), printed as one JSON line with the parse rate in MB/s and the load average before and
-// after. bench/run_read_bench.sh runs it beside `lapmesh info` of two builds.
+// its validation), both as read_mesh_file does them (for an OBJ, together), cleaning (clean_mesh:
+// weld and drop) and the report (mesh_report), each the best of REPEATS runs in wall seconds and in
+// the process's CPU seconds (all threads; on a shared machine the wall time of a one-thread step is
+// nearer its CPU time than its quiet wall time), printed as one JSON line with the parse rate in
+// MB/s and the load average before and after. bench/run_read_bench.sh runs it beside `lapmesh info`
+// of two builds.
 //
 //   build/bench/bench_read MESH [REPEATS]
 #include <time.h>
@@ -82,6 +83,9 @@ int main(int argc, char** argv) {
   lapmesh::Mesh raw;
   const Best parse = best_seconds(repeats, [&] { raw = lapmesh::read_mesh(bytes, path); });
   lapmesh::Mesh cleaned;
+  // read_mesh_file as `lapmesh info` calls it (an OBJ read a window at a time by each thread, other
+  // formats as the two steps above).
+  const Best read = best_seconds(repeats, [&] { raw = lapmesh::read_mesh_file(path); });
   lapmesh::CleaningStats stats;
   const Best clean = best_seconds(repeats, [&] { cleaned = lapmesh::clean_mesh(raw, &stats, {}); });
   lapmesh::MeshReport report;
@@ -91,14 +95,16 @@ int main(int argc, char** argv) {
   std::printf(
       "{\"mesh\": \"%s\", \"megabytes\": %.1f, \"vertices\": %d, \"faces\": %d, "
       "\"file_s\": %.4f, \"parse_s\": %.4f, \"parse_cpu_s\": %.4f, \"parse_mb_per_s\": %.0f, "
+      "\"read_s\": %.4f, \"read_cpu_s\": %.4f, "
       "\"clean_s\": %.4f, \"clean_cpu_s\": %.4f, \"report_s\": %.4f, \"report_cpu_s\": %.4f, "
       "\"first\": {\"file_s\": %.4f, \"file_cpu_s\": %.4f, \"parse_s\": %.4f, \"parse_cpu_s\": "
-      "%.4f, "
+      "%.4f, \"read_s\": %.4f, \"read_cpu_s\": %.4f, "
       "\"clean_s\": %.4f, \"clean_cpu_s\": %.4f, \"report_s\": %.4f, \"report_cpu_s\": %.4f}, "
       "\"repeats\": %d, \"load_before\": %.2f, \"load_after\": %.2f}\n",
       path.c_str(), mb, raw.vertex_count(), raw.face_count(), file.wall, parse.wall, parse.cpu,
-      mb / parse.wall, clean.wall, clean.cpu, report_time.wall, report_time.cpu, file.first_wall,
-      file.first_cpu, parse.first_wall, parse.first_cpu, clean.first_wall, clean.first_cpu,
-      report_time.first_wall, report_time.first_cpu, repeats, load_before, load_average());
+      mb / parse.wall, read.wall, read.cpu, clean.wall, clean.cpu, report_time.wall,
+      report_time.cpu, file.first_wall, file.first_cpu, parse.first_wall, parse.first_cpu,
+      read.first_wall, read.first_cpu, clean.first_wall, clean.first_cpu, report_time.first_wall,
+      report_time.first_cpu, repeats, load_before, load_average());
   return 0;
 }

@@ -1,6 +1,7 @@
 #include "cli/cli.h"
 
 #include <cstdio>
+#include <utility>
 
 #include "lapmesh/clean.h"
 #include "lapmesh/error.h"
@@ -87,7 +88,7 @@ LoadedMesh load_mesh(const std::string& path, const WeldOptions& weld) {
   Mesh raw = read_mesh_file(path);
   CleaningStats stats;
   LoadedMesh loaded;
-  loaded.mesh = clean_mesh(raw, &stats, weld);
+  loaded.mesh = clean_mesh(std::move(raw), &stats, weld);
   loaded.report = mesh_report(loaded.mesh, stats);
   return loaded;
 }

@@ -149,6 +149,40 @@ TEST(Weld, FacesMadeDegenerateAreDroppedAndCounted) {
   EXPECT_EQ(off.face_count(), 2);
 }
 
+// clean_mesh of a mesh it may take (an rvalue) gives what it gives for a copy: the input's own
+// arrays when nothing changes (colours and normals kept only with one a vertex), a cleaned copy
+// otherwise.
+TEST(Clean, AMovedMeshIsCleanedAsACopyIs) {
+  Mesh whole = icosphere(2);
+  whole.colors = Eigen::MatrixX3d::Constant(whole.vertex_count(), 3, 0.5);
+  whole.normals.resize(1, 3);  // not one a vertex: dropped
+  Mesh welds = split_corners(icosphere(1));
+  welds.colors = Eigen::MatrixX3d::Random(welds.vertex_count(), 3);
+  Mesh unused = icosphere(1);
+  unused.positions.conservativeResize(unused.vertex_count() + 1, 3);
+  unused.positions.bottomRows(1).setConstant(9);
+  for (const Mesh* mesh : {&whole, &welds, &unused}) {
+    CleaningStats copied_stats, moved_stats;
+    const Mesh copied = clean_mesh(*mesh, &copied_stats);
+    Mesh input = *mesh;
+    const double* arrays = input.positions.data();
+    const Mesh moved = clean_mesh(std::move(input), &moved_stats);
+    EXPECT_EQ(moved.positions, copied.positions);
+    EXPECT_EQ(moved.triangles, copied.triangles);
+    EXPECT_EQ(moved.colors, copied.colors);
+    EXPECT_EQ(moved.normals.rows(), copied.normals.rows());
+    EXPECT_EQ(moved.input_vertex_ids, copied.input_vertex_ids);
+    EXPECT_EQ(moved.layout, copied.layout);
+    EXPECT_EQ(moved_stats.welded_vertices, copied_stats.welded_vertices);
+    EXPECT_EQ(moved_stats.removed_unreferenced_vertices,
+              copied_stats.removed_unreferenced_vertices);
+    EXPECT_EQ(moved_stats.removed_repeated_index_faces, copied_stats.removed_repeated_index_faces);
+    // Taken as it is exactly when nothing was to be cleaned.
+    EXPECT_EQ(moved.positions.data() == arrays, mesh == &whole);
+  }
+  EXPECT_EQ(clean_mesh(Mesh(whole)).normals.rows(), 0);
+}
+
 // The exact weld's table is sized for a surface (about half as many positions as triangles) and
 // doubles when there are more: a soup of 1,000 separate triangles (3,000 positions for 2,000
 // faces), every triangle written twice, and grid points (coordinates that differ only in their

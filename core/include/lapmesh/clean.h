@@ -37,5 +37,8 @@ Eigen::VectorXi weld_targets(const Mesh& mesh, const WeldOptions& weld);
 // its cleaned id.
 // Input: mesh with valid indices. Output: cleaned mesh; stats if non-null.
 Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats = nullptr, const WeldOptions& weld = {});
+// The same, taking the mesh's arrays as they are when nothing is welded, dropped or unused (a
+// large scan's usual case) instead of copying them.
+Mesh clean_mesh(Mesh&& mesh, CleaningStats* stats = nullptr, const WeldOptions& weld = {});
 
 }  // namespace lapmesh

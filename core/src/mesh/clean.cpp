@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <cstring>
 #include <numeric>
+#include <utility>
 #include <vector>
 
 #include "lapmesh/error.h"
@@ -249,32 +250,59 @@ Eigen::VectorXi weld_targets(const Mesh& mesh, const WeldOptions& weld) {
   return target;
 }
 
-Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld) {
+namespace {
+
+// What cleaning keeps: each input vertex's weld target, the faces without a repeated vertex id
+// (in order) and each input vertex's cleaned id (-1: unused), `next` of them.
+struct Kept {
+  Eigen::VectorXi target;
+  ScratchVector<int> faces, new_id;
+  int next = 0, welded = 0;
+  // Nothing welded, dropped or unused: the cleaned mesh is the input.
+  bool everything(const Mesh& mesh) const {
+    return welded == 0 && next == mesh.vertex_count() &&
+           faces.size() == static_cast<std::size_t>(mesh.face_count());
+  }
+};
+
+Kept kept_of(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld) {
   const int n = mesh.vertex_count();
-  const Eigen::VectorXi target = weld_targets(mesh, weld);
+  Kept kept;
+  kept.target = weld_targets(mesh, weld);
+  const Eigen::VectorXi& target = kept.target;
   // Large arrays on huge pages (platform/memory.h): on a mesh of a million faces their small
   // pages' first touches cost more than the loops over them.
-  ScratchVector<int> kept_faces;
-  kept_faces.reserve(mesh.face_count());
+  kept.faces.reserve(mesh.face_count());
   ScratchVector<char> used;
   used.assign(n, 0);
   for (int f = 0; f < mesh.face_count(); ++f) {
     const int a = target[mesh.triangles(f, 0)], b = target[mesh.triangles(f, 1)],
               c = target[mesh.triangles(f, 2)];
     if (a == b || b == c || a == c) continue;
-    kept_faces.push_back(f);
+    kept.faces.push_back(f);
     used[a] = used[b] = used[c] = 1;
   }
-  ScratchVector<int> new_id;
-  new_id.assign(n, -1);
-  int next = 0;
-  for (int v = 0; v < n; ++v)
-    if (used[v]) new_id[v] = next++;
+  kept.new_id.assign(n, -1);
+  for (int v = 0; v < n; ++v) {
+    if (used[v]) kept.new_id[v] = kept.next++;
+    if (target[v] != v) ++kept.welded;
+  }
+  if (stats) {
+    stats->welded_vertices = kept.welded;
+    stats->removed_unreferenced_vertices = n - kept.welded - kept.next;
+    stats->removed_repeated_index_faces = mesh.face_count() - static_cast<int>(kept.faces.size());
+  }
+  return kept;
+}
 
+Mesh cleaned_copy(const Mesh& mesh, const Kept& kept) {
+  const int n = mesh.vertex_count();
+  const Eigen::VectorXi& target = kept.target;
+  const ScratchVector<int>& new_id = kept.new_id;
   Mesh out;
-  out.positions.resize(next, 3);
-  if (mesh.colors.rows() == n) out.colors.resize(next, 3);
-  if (mesh.normals.rows() == n) out.normals.resize(next, 3);
+  out.positions.resize(kept.next, 3);
+  if (mesh.colors.rows() == n) out.colors.resize(kept.next, 3);
+  if (mesh.normals.rows() == n) out.normals.resize(kept.next, 3);
   for (Eigen::MatrixX3d* m : {&out.positions, &out.colors, &out.normals})
     advise_huge_pages(m->data(), sizeof(double) * m->size());
   for (int v = 0; v < n; ++v) {
@@ -283,26 +311,33 @@ Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld)
     if (out.colors.rows()) out.colors.row(new_id[v]) = mesh.colors.row(v);
     if (out.normals.rows()) out.normals.row(new_id[v]) = mesh.normals.row(v);
   }
-  out.triangles.resize(static_cast<Eigen::Index>(kept_faces.size()), 3);
+  out.triangles.resize(static_cast<Eigen::Index>(kept.faces.size()), 3);
   advise_huge_pages(out.triangles.data(), sizeof(int) * out.triangles.size());
-  for (size_t i = 0; i < kept_faces.size(); ++i)
+  for (size_t i = 0; i < kept.faces.size(); ++i)
     for (int k = 0; k < 3; ++k)
-      out.triangles(i, k) = new_id[target[mesh.triangles(kept_faces[i], k)]];
+      out.triangles(i, k) = new_id[target[mesh.triangles(kept.faces[i], k)]];
   out.input_vertex_ids.resize(n);
   advise_huge_pages(out.input_vertex_ids.data(), sizeof(int) * n);
   out.layout = mesh.layout;
-  int welded = 0;
-  for (int v = 0; v < n; ++v) {
-    out.input_vertex_ids[v] = new_id[target[v]];
-    if (target[v] != v) ++welded;
-  }
-
-  if (stats) {
-    stats->welded_vertices = welded;
-    stats->removed_unreferenced_vertices = n - welded - next;
-    stats->removed_repeated_index_faces = mesh.face_count() - static_cast<int>(kept_faces.size());
-  }
+  for (int v = 0; v < n; ++v) out.input_vertex_ids[v] = new_id[target[v]];
   return out;
+}
+
+}  // namespace
+
+Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld) {
+  return cleaned_copy(mesh, kept_of(mesh, stats, weld));
+}
+
+Mesh clean_mesh(Mesh&& mesh, CleaningStats* stats, const WeldOptions& weld) {
+  const Kept kept = kept_of(mesh, stats, weld);
+  if (!kept.everything(mesh)) return cleaned_copy(mesh, kept);
+  // The copy would be the input, colours and normals kept only where there is one a vertex.
+  const int n = mesh.vertex_count();
+  if (mesh.colors.rows() != n) mesh.colors.resize(0, 3);
+  if (mesh.normals.rows() != n) mesh.normals.resize(0, 3);
+  mesh.input_vertex_ids = Eigen::VectorXi::LinSpaced(n, 0, n - 1);
+  return std::move(mesh);
 }
 
 }  // namespace lapmesh
