@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # Reading benchmark: `lapmesh info` (read, clean, report) on a large OBJ and on the same mesh as
-# binary PLY, for this build and, with --old, another build's binary in the same run; and
-# bench_read's split of this build's time (bytes, parse, clean, report). Prints a markdown table
-# with MB/s of the file and the load average before and after each row.
+# binary PLY, for this build and, with --old, another build's binary, alternating one run of each
+# per round so both see the same load; and bench_read's split of this build's first (cold) run
+# (read_mesh_file, clean, report, as one `lapmesh info` process does them). Prints a markdown
+# table with wall and CPU (user + system) seconds, best and median, MB/s of the file, peak RSS
+# and the load average before and after each file's rounds.
 #
 #   bench/run_read_bench.sh [--mesh NAME-x16] [--old OTHER/build/cli/lapmesh] [--repeat N]
 # NAME is a mesh of tests/data/meshes, midpoint-subdivided twice at benchmark time (-x16) or once
-# (-x4); the default stanford-bunny-x16 is 557,164 vertices in a 58 MB OBJ. Each time is the
-# best of N runs (default 5), taken because the 2-core VM is shared and its runs drift; OpenBLAS
-# overrides (OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE) are unset on both sides.
+# (-x4); the default stanford-bunny-x16 is 557,164 vertices in a 58 MB OBJ. N rounds (default 5):
+# the 2-core VM is shared and its runs drift; OpenBLAS overrides (OPENBLAS_CORETYPE /
+# OPENBLAS_L2_SIZE) are unset on both sides.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 mesh=stanford-bunny-x16
@@ -40,39 +42,48 @@ esac
 "$python" bench/subdivide_obj.py "tests/data/meshes/$base.obj" "$work/$mesh.obj" "$times"
 run "$lapmesh" convert "$work/$mesh.obj" "$work/$mesh.ply" >/dev/null 2>&1
 
-# Best wall and CPU (user + system) seconds of N runs of `BINARY info FILE`.
-best_info() {
-  local binary=$1 file=$2 best_wall=1e9 best_cpu=1e9 wall cpu
-  for _ in $(seq "$repeat"); do
-    read -r wall cpu < <( { /usr/bin/time -f "%e %U %S" env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE \
-      "$binary" info "$file" >/dev/null; } 2>&1 |
-      awk '{ print $1, $2 + $3 }')
-    best_wall=$(awk -v a="$best_wall" -v b="$wall" 'BEGIN { print (b < a ? b : a) }')
-    best_cpu=$(awk -v a="$best_cpu" -v b="$cpu" 'BEGIN { print (b < a ? b : a) }')
-  done
-  echo "$best_wall $best_cpu"
+# Wall and CPU (user + system) seconds and peak RSS (MB) of one run of `BINARY info FILE`.
+one_info() {
+  { /usr/bin/time -f "%e %U %S %M" env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE \
+    "$1" info "$2" >/dev/null; } 2>&1 | awk '{ printf "%s %.2f %.0f\n", $1, $2 + $3, $4 / 1024 }'
+}
+# "best median" of a column of numbers.
+best_median() {
+  sort -g | awk '{ v[NR] = $1 } END { m = NR % 2 ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2;
+    printf "%s %s\n", v[1], m }'
 }
 
-echo "| file | MB | build | info wall s | info CPU s | info MB/s | parse s (CPU) | parse MB/s | clean s (CPU) | report s (CPU) | load |"
+echo "| file | MB | build | info wall s best (median) | info CPU s best (median) | info MB/s (best) | peak MB | read s (CPU) | clean s (CPU) | report s (CPU) | load |"
 echo "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---|"
+builds="this"
+[ -n "$old" ] && builds="old this"
 for file in "$work/$mesh.obj" "$work/$mesh.ply"; do
   mb=$(awk -v b="$(stat -c %s "$file")" 'BEGIN { printf "%.1f", b / 1e6 }')
-  builds="this"
-  [ -n "$old" ] && builds="old this"
+  before=$(load)
+  # The builds alternate, one run each per round, so both see the same load.
+  for _ in $(seq "$repeat"); do
+    for build in $builds; do
+      binary=$lapmesh
+      [ "$build" = old ] && binary=$old
+      one_info "$binary" "$file" >>"$work/$build.times"
+    done
+  done
+  after=$(load)
   for build in $builds; do
-    binary=$lapmesh
-    [ "$build" = old ] && binary=$old
-    before=$(load)
-    read -r wall cpu < <(best_info "$binary" "$file")
-    split_cols="– | – | – | –"
+    read -r wall_best wall_median < <(awk '{ print $1 }' "$work/$build.times" | best_median)
+    read -r cpu_best cpu_median < <(awk '{ print $2 }' "$work/$build.times" | best_median)
+    read -r _ peak < <(awk '{ print $3 }' "$work/$build.times" | best_median)
+    rm "$work/$build.times"
+    split_cols="– | – | –"
     if [ "$build" = this ]; then
-      json=$(run "$split" "$file" "$repeat")
+      # bench_read's first (cold) run of each step, as in one `lapmesh info` process.
+      json=$(run "$split" "$file" 1)
       split_cols=$(echo "$json" | "$python" -c 'import json, sys
-j = json.load(sys.stdin)
-print("%.3f (%.3f) | %.0f | %.3f (%.3f) | %.3f (%.3f)" % (j["parse_s"], j["parse_cpu_s"], j["parse_mb_per_s"],
+j = json.load(sys.stdin)["first"]
+print("%.3f (%.3f) | %.3f (%.3f) | %.3f (%.3f)" % (j["read_s"], j["read_cpu_s"],
       j["clean_s"], j["clean_cpu_s"], j["report_s"], j["report_cpu_s"]))')
     fi
-    rate=$(awk -v mb="$mb" -v s="$wall" 'BEGIN { printf "%.0f", mb / s }')
-    echo "| $(basename "$file") | $mb | $build | $wall | $cpu | $rate | $split_cols | $before–$(load) |"
+    rate=$(awk -v mb="$mb" -v s="$wall_best" 'BEGIN { printf "%.0f", mb / s }')
+    echo "| $(basename "$file") | $mb | $build | $wall_best ($wall_median) | $cpu_best ($cpu_median) | $rate | $peak | $split_cols | $before–$after |"
   done
 done

@@ -150,22 +150,32 @@ TEST(Weld, FacesMadeDegenerateAreDroppedAndCounted) {
 }
 
 // clean_mesh of a mesh it may take (an rvalue) gives what it gives for a copy: the input's own
-// arrays when nothing changes (colours and normals kept only with one a vertex), a cleaned copy
-// otherwise.
+// vertex arrays when every vertex stays (colours and normals kept only with one a vertex), its
+// own faces, renumbered in place, when every face stays, cleaned copies otherwise.
 TEST(Clean, AMovedMeshIsCleanedAsACopyIs) {
-  Mesh whole = icosphere(2);
+  const Mesh sphere = icosphere(3);
+  Mesh whole = sphere;
   whole.colors = Eigen::MatrixX3d::Constant(whole.vertex_count(), 3, 0.5);
   whole.normals.resize(1, 3);  // not one a vertex: dropped
-  Mesh welds = split_corners(icosphere(1));
+  Mesh welds = split_corners(sphere);
   welds.colors = Eigen::MatrixX3d::Random(welds.vertex_count(), 3);
-  Mesh unused = icosphere(1);
+  Mesh unused = sphere;
   unused.positions.conservativeResize(unused.vertex_count() + 1, 3);
   unused.positions.bottomRows(1).setConstant(9);
-  for (const Mesh* mesh : {&whole, &welds, &unused}) {
+  Mesh dropped = welds;  // a face of three copies of one position: dropped once welded
+  dropped.positions.row(dropped.triangles(7, 1)) = dropped.positions.row(dropped.triangles(7, 0));
+  dropped.positions.row(dropped.triangles(7, 2)) = dropped.positions.row(dropped.triangles(7, 0));
+  struct Case {
+    const Mesh* mesh;
+    bool vertices_taken, faces_taken;
+  };
+  for (const Case& c : {Case{&whole, true, true}, Case{&welds, false, true},
+                        Case{&unused, false, true}, Case{&dropped, false, false}}) {
     CleaningStats copied_stats, moved_stats;
-    const Mesh copied = clean_mesh(*mesh, &copied_stats);
-    Mesh input = *mesh;
-    const double* arrays = input.positions.data();
+    const Mesh copied = clean_mesh(*c.mesh, &copied_stats);
+    Mesh input = *c.mesh;
+    const double* positions = input.positions.data();
+    const int* triangles = input.triangles.data();
     const Mesh moved = clean_mesh(std::move(input), &moved_stats);
     EXPECT_EQ(moved.positions, copied.positions);
     EXPECT_EQ(moved.triangles, copied.triangles);
@@ -177,10 +187,13 @@ TEST(Clean, AMovedMeshIsCleanedAsACopyIs) {
     EXPECT_EQ(moved_stats.removed_unreferenced_vertices,
               copied_stats.removed_unreferenced_vertices);
     EXPECT_EQ(moved_stats.removed_repeated_index_faces, copied_stats.removed_repeated_index_faces);
-    // Taken as it is exactly when nothing was to be cleaned.
-    EXPECT_EQ(moved.positions.data() == arrays, mesh == &whole);
+    EXPECT_EQ(moved.positions.data() == positions, c.vertices_taken);
+    EXPECT_EQ(moved.triangles.data() == triangles, c.faces_taken);
   }
   EXPECT_EQ(clean_mesh(Mesh(whole)).normals.rows(), 0);
+  CleaningStats stats;
+  clean_mesh(Mesh(dropped), &stats);
+  EXPECT_EQ(stats.removed_repeated_index_faces, 1);
 }
 
 // The exact weld's table is sized for a surface (about half as many positions as triangles) and

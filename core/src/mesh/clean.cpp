@@ -258,11 +258,6 @@ struct Kept {
   Eigen::VectorXi target;
   ScratchVector<int> faces, new_id;
   int next = 0, welded = 0;
-  // Nothing welded, dropped or unused: the cleaned mesh is the input.
-  bool everything(const Mesh& mesh) const {
-    return welded == 0 && next == mesh.vertex_count() &&
-           faces.size() == static_cast<std::size_t>(mesh.face_count());
-  }
 };
 
 Kept kept_of(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld) {
@@ -295,49 +290,91 @@ Kept kept_of(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld) {
   return kept;
 }
 
-Mesh cleaned_copy(const Mesh& mesh, const Kept& kept) {
+// The kept vertices' positions, colours and normals (colours and normals only where the input has
+// one a vertex), in input order, column by column.
+void copy_vertices(const Mesh& mesh, const Kept& kept, Mesh& out) {
   const int n = mesh.vertex_count();
-  const Eigen::VectorXi& target = kept.target;
   const ScratchVector<int>& new_id = kept.new_id;
-  Mesh out;
   out.positions.resize(kept.next, 3);
   if (mesh.colors.rows() == n) out.colors.resize(kept.next, 3);
   if (mesh.normals.rows() == n) out.normals.resize(kept.next, 3);
   for (Eigen::MatrixX3d* m : {&out.positions, &out.colors, &out.normals})
     advise_huge_pages(m->data(), sizeof(double) * m->size());
-  for (int v = 0; v < n; ++v) {
-    if (new_id[v] < 0) continue;
-    out.positions.row(new_id[v]) = mesh.positions.row(v);
-    if (out.colors.rows()) out.colors.row(new_id[v]) = mesh.colors.row(v);
-    if (out.normals.rows()) out.normals.row(new_id[v]) = mesh.normals.row(v);
+  const std::pair<const Eigen::MatrixX3d*, Eigen::MatrixX3d*> arrays[] = {
+      {&mesh.positions, &out.positions},
+      {&mesh.colors, &out.colors},
+      {&mesh.normals, &out.normals}};
+  for (const auto& [from, to] : arrays) {
+    if (to->rows() == 0) continue;
+    for (int k = 0; k < 3; ++k) {
+      const double* source = from->col(k).data();
+      double* target = to->col(k).data();
+      for (int v = 0; v < n; ++v)
+        if (new_id[v] >= 0) target[new_id[v]] = source[v];
+    }
   }
-  out.triangles.resize(static_cast<Eigen::Index>(kept.faces.size()), 3);
-  advise_huge_pages(out.triangles.data(), sizeof(int) * out.triangles.size());
-  for (size_t i = 0; i < kept.faces.size(); ++i)
-    for (int k = 0; k < 3; ++k)
-      out.triangles(i, k) = new_id[target[mesh.triangles(kept.faces[i], k)]];
+}
+
+// The kept faces in cleaned vertex ids, into `out` (which may be `faces` itself when every face is
+// kept: each corner is read before it is written).
+void copy_faces(const Eigen::MatrixX3i& faces, const Kept& kept, Eigen::MatrixX3i& out) {
+  const Eigen::VectorXi& target = kept.target;
+  const ScratchVector<int>& new_id = kept.new_id;
+  const auto count = static_cast<Eigen::Index>(kept.faces.size());
+  if (&out != &faces) {
+    out.resize(count, 3);
+    advise_huge_pages(out.data(), sizeof(int) * out.size());
+  }
+  for (int k = 0; k < 3; ++k) {
+    const int* from = faces.col(k).data();
+    int* to = out.col(k).data();
+    for (Eigen::Index i = 0; i < count; ++i) to[i] = new_id[target[from[kept.faces[i]]]];
+  }
+}
+
+void set_input_vertex_ids(const Kept& kept, Mesh& out) {
+  const auto n = static_cast<int>(kept.new_id.size());
   out.input_vertex_ids.resize(n);
   advise_huge_pages(out.input_vertex_ids.data(), sizeof(int) * n);
-  out.layout = mesh.layout;
-  for (int v = 0; v < n; ++v) out.input_vertex_ids[v] = new_id[target[v]];
-  return out;
+  for (int v = 0; v < n; ++v) out.input_vertex_ids[v] = kept.new_id[kept.target[v]];
 }
 
 }  // namespace
 
 Mesh clean_mesh(const Mesh& mesh, CleaningStats* stats, const WeldOptions& weld) {
-  return cleaned_copy(mesh, kept_of(mesh, stats, weld));
+  const Kept kept = kept_of(mesh, stats, weld);
+  Mesh out;
+  copy_vertices(mesh, kept, out);
+  copy_faces(mesh.triangles, kept, out.triangles);
+  set_input_vertex_ids(kept, out);
+  out.layout = mesh.layout;
+  return out;
 }
 
 Mesh clean_mesh(Mesh&& mesh, CleaningStats* stats, const WeldOptions& weld) {
   const Kept kept = kept_of(mesh, stats, weld);
-  if (!kept.everything(mesh)) return cleaned_copy(mesh, kept);
-  // The copy would be the input, colours and normals kept only where there is one a vertex.
   const int n = mesh.vertex_count();
-  if (mesh.colors.rows() != n) mesh.colors.resize(0, 3);
-  if (mesh.normals.rows() != n) mesh.normals.resize(0, 3);
-  mesh.input_vertex_ids = Eigen::VectorXi::LinSpaced(n, 0, n - 1);
-  return std::move(mesh);
+  // What the copy would be, taken from the mesh where it is the input's: the vertex arrays when
+  // every vertex stays where it is, the faces (renumbered in place) when every face is kept.
+  const bool same_vertices = kept.welded == 0 && kept.next == n;
+  const bool every_face = kept.faces.size() == static_cast<std::size_t>(mesh.face_count());
+  Mesh out;
+  if (same_vertices) {
+    out.positions = std::move(mesh.positions);
+    if (mesh.colors.rows() == n) out.colors = std::move(mesh.colors);
+    if (mesh.normals.rows() == n) out.normals = std::move(mesh.normals);
+  } else {
+    copy_vertices(mesh, kept, out);
+  }
+  if (every_face) {
+    if (!same_vertices) copy_faces(mesh.triangles, kept, mesh.triangles);
+    out.triangles = std::move(mesh.triangles);
+  } else {
+    copy_faces(mesh.triangles, kept, out.triangles);
+  }
+  set_input_vertex_ids(kept, out);
+  out.layout = std::move(mesh.layout);
+  return out;
 }
 
 }  // namespace lapmesh
