@@ -149,6 +149,53 @@ TEST(Weld, FacesMadeDegenerateAreDroppedAndCounted) {
   EXPECT_EQ(off.face_count(), 2);
 }
 
+// clean_mesh of a mesh it may take (an rvalue) gives what it gives for a copy: the input's own
+// vertex arrays when every vertex stays (colours and normals kept only with one a vertex), its
+// own faces, renumbered in place, when every face stays, cleaned copies otherwise.
+TEST(Clean, AMovedMeshIsCleanedAsACopyIs) {
+  const Mesh sphere = icosphere(3);
+  Mesh whole = sphere;
+  whole.colors = Eigen::MatrixX3d::Constant(whole.vertex_count(), 3, 0.5);
+  whole.normals.resize(1, 3);  // not one a vertex: dropped
+  Mesh welds = split_corners(sphere);
+  welds.colors = Eigen::MatrixX3d::Random(welds.vertex_count(), 3);
+  Mesh unused = sphere;
+  unused.positions.conservativeResize(unused.vertex_count() + 1, 3);
+  unused.positions.bottomRows(1).setConstant(9);
+  Mesh dropped = welds;  // a face of three copies of one position: dropped once welded
+  dropped.positions.row(dropped.triangles(7, 1)) = dropped.positions.row(dropped.triangles(7, 0));
+  dropped.positions.row(dropped.triangles(7, 2)) = dropped.positions.row(dropped.triangles(7, 0));
+  struct Case {
+    const Mesh* mesh;
+    bool vertices_taken, faces_taken;
+  };
+  for (const Case& c : {Case{&whole, true, true}, Case{&welds, false, true},
+                        Case{&unused, false, true}, Case{&dropped, false, false}}) {
+    CleaningStats copied_stats, moved_stats;
+    const Mesh copied = clean_mesh(*c.mesh, &copied_stats);
+    Mesh input = *c.mesh;
+    const double* positions = input.positions.data();
+    const int* triangles = input.triangles.data();
+    const Mesh moved = clean_mesh(std::move(input), &moved_stats);
+    EXPECT_EQ(moved.positions, copied.positions);
+    EXPECT_EQ(moved.triangles, copied.triangles);
+    EXPECT_EQ(moved.colors, copied.colors);
+    EXPECT_EQ(moved.normals.rows(), copied.normals.rows());
+    EXPECT_EQ(moved.input_vertex_ids, copied.input_vertex_ids);
+    EXPECT_EQ(moved.layout, copied.layout);
+    EXPECT_EQ(moved_stats.welded_vertices, copied_stats.welded_vertices);
+    EXPECT_EQ(moved_stats.removed_unreferenced_vertices,
+              copied_stats.removed_unreferenced_vertices);
+    EXPECT_EQ(moved_stats.removed_repeated_index_faces, copied_stats.removed_repeated_index_faces);
+    EXPECT_EQ(moved.positions.data() == positions, c.vertices_taken);
+    EXPECT_EQ(moved.triangles.data() == triangles, c.faces_taken);
+  }
+  EXPECT_EQ(clean_mesh(Mesh(whole)).normals.rows(), 0);
+  CleaningStats stats;
+  clean_mesh(Mesh(dropped), &stats);
+  EXPECT_EQ(stats.removed_repeated_index_faces, 1);
+}
+
 // The exact weld's table is sized for a surface (about half as many positions as triangles) and
 // doubles when there are more: a soup of 1,000 separate triangles (3,000 positions for 2,000
 // faces), every triangle written twice, and grid points (coordinates that differ only in their
