@@ -6,12 +6,11 @@
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import {
-  openPage,
+  openSpotWithSpectrum,
   waitForState,
   settled,
   screenshot,
   assertNoProblems,
-  uploadWithSpectrum,
   holdRequests,
   until,
   allComputed,
@@ -20,14 +19,10 @@ import {
 } from './browser.mjs';
 
 test('band-reject indices typed before Apply survive an answer arriving meanwhile', async () => {
-  const ctx = await openPage();
+  const { ctx } = await openSpotWithSpectrum({ panel: 'filter' });
   try {
-    const { page, server } = ctx;
-    const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
-    await page.goto(`${server.url}/#mesh=${id}&panel=filter`);
-    await waitForState(page, (s) => s.meshId === id && s.spectrum?.complete && !s.busy, {
-      what: 'the mesh and its spectrum',
-    });
+    const { page } = ctx;
+    await waitForState(page, (s) => !s.busy, { what: 'the page idle' });
     // The low-pass's answer comes from the real server, a second late: time to type.
     await page.route('**/filter', async (route) => {
       await new Promise((resolve) => setTimeout(resolve, 1000));
@@ -59,14 +54,10 @@ test('band-reject indices typed before Apply survive an answer arriving meanwhil
 });
 
 test('a stretch rate typed while its answer is on its way stays, and the step follows it', async () => {
-  const ctx = await openPage();
+  const { ctx, id } = await openSpotWithSpectrum({ panel: 'edit' });
   try {
     const { page, server } = ctx;
-    const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
-    await page.goto(`${server.url}/#mesh=${id}&panel=edit`);
-    await waitForState(page, (s) => s.meshId === id && s.spectrum?.complete && !s.busy, {
-      what: 'the mesh and its spectrum',
-    });
+    await waitForState(page, (s) => !s.busy, { what: 'the page idle' });
     const isStretch = (request) => JSON.parse(request.postData() ?? '{}').method === 'stretch';
     const field = (id) => page.locator(id).inputValue();
 
@@ -139,14 +130,10 @@ test('a stretch rate typed while its answer is on its way stays, and the step fo
 });
 
 test('an edit on a collapsed shape says what to do', async () => {
-  const ctx = await openPage();
+  const { ctx } = await openSpotWithSpectrum({ panel: 'edit' });
   try {
-    const { page, server } = ctx;
-    const id = await uploadWithSpectrum(server, 'spot_low_resolution.obj');
-    await page.goto(`${server.url}/#mesh=${id}&panel=edit`);
-    await waitForState(page, (s) => s.meshId === id && s.spectrum?.complete && !s.busy, {
-      what: 'the mesh and its spectrum',
-    });
+    const { page } = ctx;
+    await waitForState(page, (s) => !s.busy, { what: 'the page idle' });
     const box = await page.locator('#view').boundingBox();
     await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
     let s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0 && !s.busy, {
