@@ -21,6 +21,8 @@ import {
   assertSamePositions,
   download,
   separateTriangles,
+  holdRequests,
+  until,
 } from './browser.mjs';
 
 const K = 30;
@@ -235,13 +237,21 @@ test('drag-and-drop: a file dropped beside the view opens too, never replacing t
 
 test('upload progress: the bar rises to 100 % while a large file goes up', async () => {
   const { page } = ctx;
-  // Every value the bar takes (the page sets the reflected `value` attribute) and its visibility.
+  // Every value the bar takes (the page sets the reflected `value` attribute) and its visibility,
+  // from the mutation records' old values: exact whenever the observer's callbacks run.
   await page.evaluate(() => {
     const bar = document.getElementById('upload-progress');
-    window.progressSeen = [];
-    new MutationObserver(() =>
-      window.progressSeen.push({ value: bar.value, hidden: bar.hidden }),
-    ).observe(bar, { attributes: true, attributeFilter: ['value', 'hidden'] });
+    window.progressStart = { value: bar.getAttribute('value'), hidden: bar.getAttribute('hidden') };
+    window.progressRecords = [];
+    window.progressObserver = new MutationObserver((records) => {
+      for (const r of records)
+        window.progressRecords.push({ name: r.attributeName, old: r.oldValue });
+    });
+    window.progressObserver.observe(bar, {
+      attributes: true,
+      attributeOldValue: true,
+      attributeFilter: ['value', 'hidden'],
+    });
   });
   // Throttled uploads, so the upload's progress events come during the upload, not all at its end.
   const cdp = await page.context().newCDPSession(page);
@@ -264,11 +274,32 @@ test('upload progress: the bar rises to 100 % while a large file goes up', async
     uploadThroughput: -1,
   });
   await cdp.detach();
-  const seen = await page.evaluate(() => window.progressSeen);
+  // The bar's state after each change: a record's new value is the next record's old value of
+  // the same attribute, or the attribute as it is now.
+  const seen = await page.evaluate(() => {
+    const bar = document.getElementById('upload-progress');
+    const records = [
+      ...window.progressRecords,
+      ...window.progressObserver
+        .takeRecords()
+        .map((r) => ({ name: r.attributeName, old: r.oldValue })),
+    ];
+    window.progressObserver.disconnect();
+    const now = { value: bar.getAttribute('value'), hidden: bar.getAttribute('hidden') };
+    const attributes = { ...window.progressStart };
+    return records.map((r, i) => {
+      const next = records.slice(i + 1).find((q) => q.name === r.name);
+      attributes[r.name] = next ? next.old : now[r.name];
+      return { value: Number(attributes.value), hidden: attributes.hidden !== null };
+    });
+  });
+  const log = (await page.evaluate(() => window.lapmesh.state().log)).filter(
+    (e) => e.method === 'POST',
+  );
   const values = seen.filter((e) => !e.hidden).map((e) => e.value);
   assert.ok(
     values.some((v) => v > 0 && v < 1),
-    `a value between 0 and 1: ${JSON.stringify(values)}`,
+    `a value between 0 and 1: ${JSON.stringify(values)}; the uploads: ${JSON.stringify(log.slice(0, 2))}`,
   );
   assert.equal(Math.max(...values), 1);
   for (let j = 1; j < values.length; ++j)
@@ -281,6 +312,57 @@ test('upload progress: the bar rises to 100 % while a large file goes up', async
   const report = await json(`/api/meshes/${s.meshId}`);
   assert.equal(report.name, 'stanford-bunny.obj');
   await assertReport(page, s, report);
+});
+
+test("upload progress: an earlier upload's end neither hides nor moves a later upload's bar", async () => {
+  const { page } = ctx;
+  const meshes = path.join(process.env.LAPMESH_TEST_DATA_DIR, 'meshes');
+  // The first upload's request is held until the second is well under way, then goes on: its
+  // mesh opens while the second still goes up (throttled), as when a user drops two files.
+  const first = await holdRequests(page, '**/api/meshes?name=spot_low_resolution.obj*');
+  const cdp = await page.context().newCDPSession(page);
+  await cdp.send('Network.enable');
+  await cdp.send('Network.emulateNetworkConditions', {
+    offline: false,
+    latency: 0,
+    downloadThroughput: -1,
+    uploadThroughput: 4e5,
+  });
+  const bar = async () =>
+    page.evaluate(() => {
+      const el = document.getElementById('upload-progress');
+      return { value: el.value, hidden: el.hidden };
+    });
+  try {
+    await uploadThroughInput(page, path.join(meshes, 'spot_low_resolution.obj'));
+    await until(() => first.held === 1, 'the first upload held');
+    await uploadThroughInput(page, path.join(meshes, 'stanford-bunny.obj'));
+    for (let b = await bar(); b.value < 0.1; b = await bar())
+      await new Promise((r) => setTimeout(r, 20));
+    first.release();
+    await waitForState(page, (s) => s.report?.name === 'spot_low_resolution.obj', {
+      what: 'the first mesh opened',
+    });
+    // The first upload's end (its open done) has run: the bar is the second's, still shown.
+    await new Promise((r) => setTimeout(r, 300));
+    const during = await bar();
+    const s = await waitForState(page, (s) => s.report?.name === 'stanford-bunny.obj' && !s.busy, {
+      what: 'the second mesh',
+    });
+    assert.ok(s.report.name === 'stanford-bunny.obj');
+    assert.equal(during.hidden, false, 'shown while the second upload goes on');
+    assert.ok(during.value >= 0.1, `the second upload's fraction: ${during.value}`);
+    assert.equal((await bar()).hidden, true, 'hidden once the second mesh is open');
+  } finally {
+    await page.unroute('**/api/meshes?name=spot_low_resolution.obj*');
+    await cdp.send('Network.emulateNetworkConditions', {
+      offline: false,
+      latency: 0,
+      downloadThroughput: -1,
+      uploadThroughput: -1,
+    });
+    await cdp.detach();
+  }
 });
 
 test("Join vertices: an upload welded exactly, not at all or within a tolerance has the API's counts", async () => {

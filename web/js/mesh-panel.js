@@ -50,22 +50,22 @@ $('weld').addEventListener('change', () => {
   $('weld-tolerance-label').hidden = $('weld').value !== 'tolerance';
 });
 
+// The bar shows the latest upload: an earlier upload still going (or still opening its mesh)
+// neither moves nor hides it.
+let uploadSeq = 0;
 async function uploadFile(file, name = file.name) {
   clearError();
+  const seq = ++uploadSeq;
   const progress = $('upload-progress');
+  const show = (fraction) => {
+    if (seq === uploadSeq) progress.value = fraction;
+  };
   progress.hidden = false;
-  progress.value = 0;
+  show(0);
   try {
     const t0 = performance.now();
-    const report = await api.upload(
-      file,
-      name,
-      (fraction) => {
-        progress.value = fraction;
-      },
-      weldChoice(),
-    );
-    progress.value = 1;
+    const report = await api.upload(file, name, show, weldChoice());
+    show(1);
     note(`uploaded ${name}: ${report.vertices} vertices (${report.welded_vertices} welded)`);
     uploadMs = performance.now() - t0;
     await openMesh(report.id);
@@ -73,7 +73,7 @@ async function uploadFile(file, name = file.name) {
   } catch (error) {
     showError(`${name}: ${error.message}`);
   } finally {
-    progress.hidden = true;
+    if (seq === uploadSeq) progress.hidden = true;
   }
 }
 
