@@ -235,6 +235,25 @@ test('drag-and-drop: a file dropped beside the view opens too, never replacing t
   assert.equal(await page.locator('#viewport').getAttribute('class'), '');
 });
 
+// Throttles the page's uploads to `bytesPerSecond` (Chromium's network emulation); answers the
+// function that lifts the throttle.
+async function throttleUploads(page, bytesPerSecond) {
+  const cdp = await page.context().newCDPSession(page);
+  await cdp.send('Network.enable');
+  const emulate = (uploadThroughput) =>
+    cdp.send('Network.emulateNetworkConditions', {
+      offline: false,
+      latency: 0,
+      downloadThroughput: -1,
+      uploadThroughput,
+    });
+  await emulate(bytesPerSecond);
+  return async () => {
+    await emulate(-1);
+    await cdp.detach();
+  };
+}
+
 test('upload progress: the bar rises to 100 % while a large file goes up', async () => {
   const { page } = ctx;
   // Every value the bar takes (the page sets the reflected `value` attribute) and its visibility,
@@ -254,26 +273,13 @@ test('upload progress: the bar rises to 100 % while a large file goes up', async
     });
   });
   // Throttled uploads, so the upload's progress events come during the upload, not all at its end.
-  const cdp = await page.context().newCDPSession(page);
-  await cdp.send('Network.enable');
-  await cdp.send('Network.emulateNetworkConditions', {
-    offline: false,
-    latency: 0,
-    downloadThroughput: -1,
-    uploadThroughput: 3e6,
-  });
+  const unthrottle = await throttleUploads(page, 3e6);
   const file = path.join(process.env.LAPMESH_TEST_DATA_DIR, 'meshes', 'stanford-bunny.obj');
   await uploadThroughInput(page, file);
   const s = await waitForState(page, (s) => s.report?.name === 'stanford-bunny.obj' && !s.busy, {
     what: 'the bunny',
   });
-  await cdp.send('Network.emulateNetworkConditions', {
-    offline: false,
-    latency: 0,
-    downloadThroughput: -1,
-    uploadThroughput: -1,
-  });
-  await cdp.detach();
+  await unthrottle();
   // The bar's state after each change: a record's new value is the next record's old value of
   // the same attribute, or the attribute as it is now.
   const seen = await page.evaluate(() => {
@@ -320,14 +326,7 @@ test("upload progress: an earlier upload's end neither hides nor moves a later u
   // The first upload's request is held until the second is well under way, then goes on: its
   // mesh opens while the second still goes up (throttled), as when a user drops two files.
   const first = await holdRequests(page, '**/api/meshes?name=spot_low_resolution.obj*');
-  const cdp = await page.context().newCDPSession(page);
-  await cdp.send('Network.enable');
-  await cdp.send('Network.emulateNetworkConditions', {
-    offline: false,
-    latency: 0,
-    downloadThroughput: -1,
-    uploadThroughput: 4e5,
-  });
+  const unthrottle = await throttleUploads(page, 4e5);
   const bar = async () =>
     page.evaluate(() => {
       const el = document.getElementById('upload-progress');
@@ -355,13 +354,7 @@ test("upload progress: an earlier upload's end neither hides nor moves a later u
     assert.equal((await bar()).hidden, true, 'hidden once the second mesh is open');
   } finally {
     await page.unroute('**/api/meshes?name=spot_low_resolution.obj*');
-    await cdp.send('Network.emulateNetworkConditions', {
-      offline: false,
-      latency: 0,
-      downloadThroughput: -1,
-      uploadThroughput: -1,
-    });
-    await cdp.detach();
+    await unthrottle();
   }
 });
 
