@@ -5,13 +5,17 @@
 # resident memory before it (mesh uploaded and cached, nothing else), and the reservation read
 # from /metrics while the job runs. Memory is not affected by the machine's load; time is.
 #
-#   bench/job_memory.sh MESH.obj K [float64|float32] [SUBDIVISIONS]
+#   bench/job_memory.sh MESH.obj K [float64|float32] [SUBDIVISIONS] [FIRST_PAIRS]
 #
 # SUBDIVISIONS midpoint-subdivides the mesh first (bench/subdivide_obj.py). Prints one markdown
-# row: mesh, vertices, k, precision, measured MiB, reserved MiB, reserved vs measured, seconds.
+# row: mesh, vertices, k, precision, measured MiB, reserved MiB, reserved vs measured, seconds,
+# seconds until FIRST_PAIRS (default 50, at most K) pairs are served, load. The job is polled as
+# the page polls it (web/js/spectrum-panel.js): its record every 0.2 s and, when its `pairs`
+# grew, the (partial) spectrum; the pairs count as served when that answer has them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-mesh=$1 k=$2 precision=${3:-float64} subdivisions=${4:-0}
+mesh=$1 k=$2 precision=${3:-float64} subdivisions=${4:-0} first_pairs=${5:-50}
+[ "$first_pairs" -gt "$k" ] && first_pairs=$k
 lapmesh=${LAPMESH_BINARY:-build/cli/lapmesh}  # another build: LAPMESH_BINARY=PATH
 [ -x "$lapmesh" ] || { echo "build lapmesh first (scripts/setup.sh)" >&2; exit 2; }
 work=$(mktemp -d /tmp/lapmesh-job-memory-XXXXXX)
@@ -37,27 +41,44 @@ sleep 2  # the server trims freed memory at most once a second after the cache w
 kib() { awk -v key="$1:" '$1 == key { print $2 }' "/proc/$server/status"; }
 before=$(kib VmRSS)
 echo 5 > "/proc/$server/clear_refs"  # VmHWM := VmRSS
-start=$(date +%s.%N)
-job=$(curl -sf -d "{\"laplacian\": \"cotan\", \"k\": $k, \"basis_precision\": \"$precision\"}" \
-  "$url/api/meshes/$id/spectra")
-job_url=$(python3 -c 'import json,sys; print(json.loads(sys.argv[1])["job"]["url"])' "$job")
-reserved=0
-while :; do
-  state=$(curl -sf "$url$job_url" | python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')
-  r=$(curl -sf "$url/metrics" | awk '$1 == "lapmesh_job_memory_reserved_bytes" { printf "%.0f", $2 }')
-  [ "${r:-0}" -gt "$reserved" ] && reserved=$r
-  case "$state" in done) break ;; failed|cancelled) echo "job $state" >&2; exit 1 ;; esac
-  sleep 0.2
-done
-seconds=$(python3 -c "import time; print(f'{time.time() - $start:.0f}')")
+# One process posts the job and polls it (a shell loop spawning curl and python per poll missed
+# jobs of a second and added its own start-up to the first pairs' time): prints the largest
+# reservation seen in /metrics, the job's seconds and those until the first pairs were served.
+read -r reserved seconds first_seconds < <(python3 - "$url" "$id" "$k" "$precision" "$first_pairs" <<'PY'
+import json, sys, time, urllib.request
+url, mesh_id, k, precision, first_pairs = sys.argv[1:]
+get = lambda path: urllib.request.urlopen(url + path).read()
+start = time.time()
+body = json.dumps({"laplacian": "cotan", "k": int(k), "basis_precision": precision}).encode()
+job = json.loads(urllib.request.urlopen(url + f"/api/meshes/{mesh_id}/spectra", body).read())["job"]
+reserved, first, pairs_seen = 0, None, 0
+while True:
+    record = json.loads(get(job["url"]))
+    for line in get("/metrics").decode().splitlines():
+        if line.startswith("lapmesh_job_memory_reserved_bytes "):
+            reserved = max(reserved, int(float(line.split()[1])))
+    state, pairs = record["state"], record.get("pairs") or 0
+    if first is None and (pairs > pairs_seen or state == "done"):  # as the page asks for them
+        pairs_seen = pairs
+        served = json.loads(get(f"/api/meshes/{mesh_id}/spectra/cotan?basis_precision={precision}"))
+        if served["k"] >= int(first_pairs):
+            first = time.time() - start
+    if state == "done":
+        break
+    if state in ("failed", "cancelled"):
+        sys.exit(f"job {state}: {record.get('message')}")
+    time.sleep(0.2)
+print(reserved, f"{time.time() - start:.0f}", "" if first is None else f"{first:.2f}")
+PY
+)
 peak=$(kib VmHWM)
 python3 - "$(basename "$mesh" .obj)" "$subdivisions" "$vertices" "$k" "$precision" "$before" \
-  "$peak" "$reserved" "$seconds" "$(cut -d' ' -f1 /proc/loadavg)" <<'PY'
+  "$peak" "$reserved" "$seconds" "$first_seconds" "$(cut -d' ' -f1 /proc/loadavg)" <<'PY'
 import sys
-name, subdivisions, n, k, precision, before, peak, reserved, seconds, load = sys.argv[1:]
+name, subdivisions, n, k, precision, before, peak, reserved, seconds, first, load = sys.argv[1:]
 measured = (int(peak) - int(before)) / 1024  # MiB
 reserved_mib = int(reserved) / 2**20
 label = name + (f" subdivided {subdivisions}x" if subdivisions != "0" else "")
 print(f"| {label} | {int(n):,} | {k} | {precision} | {measured:,.0f} | {reserved_mib:,.0f} | "
-      f"{100 * (reserved_mib / measured - 1):+.1f} % | {seconds} s | {load} |")
+      f"{100 * (reserved_mib / measured - 1):+.1f} % | {seconds} s | {first + ' s' if first else '–'} | {load} |")
 PY
