@@ -53,7 +53,8 @@ int stored_pairs(const std::filesystem::path& path, std::uint64_t mesh_hash) {
 
 }  // namespace
 
-std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian) {
+std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian,
+                               BasisPrecision precision) {
   const std::size_t assembly = laplacian == LaplacianKind::robust
                                    ? kRobustBytesPerFace * static_cast<std::size_t>(faces)
                                    : 0;
@@ -66,13 +67,15 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   // Columns of n doubles: locked pairs (k + 2b), Krylov basis (m + b; the restart forms its
   // product in place), two blocks (2b), the partial spectrum twice (k each: the one published,
   // held until the job ends, and the next, which the solver copies out while the published one
-  // is still read), and 20 columns' worth for L, M and the factorisation, 8 more for each
-  // doubling of n past 50,000 (the factor's fill per vertex grows with the mesh); kJobFixedBytes
-  // what a job costs whatever its size. Checked against the service's measured peaks at
-  // 11k-800k vertices, never below them (docs/http-api.md#memory).
+  // is still read; k/2 each as a float32 job holds them), and 20 columns' worth for L, M and the
+  // factorisation, 8 more for each doubling of n past 50,000 (the factor's fill per vertex grows
+  // with the mesh); kJobFixedBytes what a job costs whatever its size. Checked against the
+  // service's measured peaks at 11k-800k vertices: within 20 %, and never below a float64 one
+  // (docs/http-api.md#memory).
   const double growth = n > 50'000 ? 8 * std::log2(static_cast<double>(n) / 50'000) : 0.0;
+  const double partial_copies = precision == BasisPrecision::float32 ? pairs : 2 * pairs;
   const double columns =
-      (pairs + 2 * block) + (basis + block) + 2 * block + 2 * pairs + 20 + growth;
+      (pairs + 2 * block) + (basis + block) + 2 * block + partial_copies + 20 + growth;
   const auto solve = static_cast<std::size_t>(sizeof(double) * static_cast<double>(n) * columns);
   return std::max(assembly, kJobFixedBytes + solve);
 }
@@ -257,12 +260,13 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
   if (auto cached = complete_spectrum(id, laplacian, mass, precision);
       cached && cached->basis.size() >= k)
     return cached;
-  if (const std::size_t need = spectrum_job_bytes(vertices, faces, k, laplacian);
+  if (const std::size_t need = spectrum_job_bytes(vertices, faces, k, laplacian, precision);
       need > options_.job_memory_bytes) {
     int fits = 0;  // the largest k that would
     for (int lo = 1, hi = k - 1; lo <= hi;) {
       const int mid = lo + (hi - lo) / 2;
-      if (spectrum_job_bytes(vertices, faces, mid, laplacian) <= options_.job_memory_bytes)
+      if (spectrum_job_bytes(vertices, faces, mid, laplacian, precision) <=
+          options_.job_memory_bytes)
         fits = mid, lo = mid + 1;
       else
         hi = mid - 1;
@@ -314,7 +318,7 @@ void Service::compute_spectrum(const std::string& id, const requests::SpectrumSp
   // jobs and the uploads being parsed leave room. One alone always runs: a job larger than the
   // limit was refused at POST.
   const std::size_t need =
-      spectrum_job_bytes(shape->vertex_count(), shape->face_count(), k, laplacian);
+      spectrum_job_bytes(shape->vertex_count(), shape->face_count(), k, laplacian, precision);
   const auto reserved = memory_.reserve(MemoryBudget::Use::job, need, [&control] {
     control.waiting(true);  // reported queued, not running
     if (control.cancel_flag()) throw Cancelled();

@@ -72,13 +72,14 @@ using requests::kMaxCoordinate;
 
 // An estimate of a spectrum job's peak working memory for n vertices, m faces and k pairs, from
 // the solver's shapes: n doubles for each of the block method's locked pairs and Krylov workspace
-// (block_krylov_schur.cpp, krylov_shape), the partial spectrum's copy of the locked pairs, and the
-// operators and factorisation; n x n matrices for the dense solve of small meshes. The robust
+// (block_krylov_schur.cpp, krylov_shape), the partial spectrum's copies of the locked pairs, and
+// the operators and factorisation; n x n matrices for the dense solve of small meshes. The robust
 // Laplacian's assembly comes first and is freed before the solve: its job needs the larger of the
 // two, and its assembly's temporaries scale with the faces (kRobustBytesPerFace). A float32 job
-// (basis_precision) needs as much: it solves in doubles, and the solver hands each partial
-// spectrum over in doubles before it is rounded (docs/http-api.md#memory: the measured peaks).
-std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian);
+// (basis_precision) solves in doubles as a float64 one does, but its partial spectra are held in
+// float32: k columns of n doubles less (docs/http-api.md#memory: the measured peaks).
+std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian,
+                               BasisPrecision precision);
 
 // The robust Laplacian's temporaries per face (robust_laplacian.cpp): the tufted cover's six
 // halfedges (next, tail, twin, edge), its three edges' lengths and halfedges, the flip queue and

@@ -63,14 +63,33 @@ TEST(JobMemory, RobustEstimateIsWithinAFifthOfTheMeasuredPeak) {
   const long long job = peak_bytes({"spectrum", path, "--laplacian", "robust", "--k", "10",
                                     "--json", dir / "robust.json"}) -
                         held;
-  const auto estimate =
-      static_cast<long long>(server::spectrum_job_bytes(11533, 230620, 10, LaplacianKind::robust));
+  const auto estimate = static_cast<long long>(server::spectrum_job_bytes(
+      11533, 230620, 10, LaplacianKind::robust, BasisPrecision::float64));
   EXPECT_GE(estimate, 0.8 * job) << "estimate " << estimate << ", measured " << job;
   EXPECT_LE(estimate, 1.2 * job) << "estimate " << estimate << ", measured " << job;
   // Without the assembly term the estimate is the solve's alone, about half of what was used.
-  EXPECT_LT(
-      static_cast<long long>(server::spectrum_job_bytes(11533, 230620, 10, LaplacianKind::cotan)),
-      0.8 * job);
+  EXPECT_LT(static_cast<long long>(server::spectrum_job_bytes(
+                11533, 230620, 10, LaplacianKind::cotan, BasisPrecision::float64)),
+            0.8 * job);
+}
+
+// The formula of docs/http-api.md#memory worked by hand for n = 100,000 (one doubling past 50,000:
+// 8 growth columns), k = 100 (b = 4, m = 125): 6 MiB + 8 n (k + 2b + m + b + 2b + 20 + 8) bytes and
+// the partial spectrum's copies, two of k columns of doubles in float64, two of k float32 columns
+// (k columns of doubles) in float32.
+TEST(JobMemory, Float32PartialSpectraCountHalf) {
+  const std::size_t fixed = std::size_t{6} << 20, n = 100'000, k = 100;
+  const std::size_t solve = 8 * n * (108 + 129 + 8 + 20 + 8);
+  EXPECT_EQ(server::spectrum_job_bytes(100'000, 199'996, 100, LaplacianKind::cotan,
+                                       BasisPrecision::float64),
+            fixed + solve + 8 * n * 2 * k);
+  EXPECT_EQ(server::spectrum_job_bytes(100'000, 199'996, 100, LaplacianKind::cotan,
+                                       BasisPrecision::float32),
+            fixed + solve + 8 * n * k);
+  // The dense solve of small meshes holds no partial spectrum: the same for both.
+  EXPECT_EQ(
+      server::spectrum_job_bytes(1000, 1996, 50, LaplacianKind::cotan, BasisPrecision::float32),
+      server::spectrum_job_bytes(1000, 1996, 50, LaplacianKind::cotan, BasisPrecision::float64));
 }
 
 }  // namespace

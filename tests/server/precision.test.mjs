@@ -1,7 +1,8 @@
 // basis_precision: a float32 spectrum is another spectrum (its own job, cache entry and basis
 // file), charged to the cache at about half the float64 one, and its filters and eigenvectors
-// are within the rounding docs/eigenbasis.md states of the float64 ones; an unknown precision is
-// refused with a message naming the field.
+// are within the rounding docs/eigenbasis.md states of the float64 ones, and its job reserves
+// less memory (its partial spectra are float32); an unknown precision is refused with a message
+// naming the field.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
@@ -116,6 +117,28 @@ test('a float32 spectrum is cached apart at about half the bytes, its low-pass w
     assert.equal(file32.readUInt32LE(8), 2);
     assert.equal(file32.readUInt32LE(20), 1);
     assert.equal(file64.length - file32.length, 4 * n * k);
+  } finally {
+    await server.stop();
+  }
+});
+
+// spectrum_job_bytes (docs/http-api.md#memory) worked by hand for fandisk (6,475 vertices), k = 100:
+// 6 MiB + 8 bytes x n x 465 columns = 28.97 MiB in float64, whose partial spectra are two copies of
+// k columns of doubles, and 100 columns less, 24.03 MiB, in float32, whose copies are float32.
+test('a float32 job reserves its partial spectra at half: it fits where the float64 one is refused', async () => {
+  const server = await startServer({ args: ['--job-memory-mb', '27'] });
+  const api = client(server);
+  try {
+    const { id } = await upload(api, 'fandisk.obj');
+    const error = await expectError(
+      await api(`/api/meshes/${id}/spectra`, post({ k: 100 })),
+      422,
+      'invalid_parameter',
+    );
+    assert.match(error.message, /^k = 100 on 6475 vertices needs about 29 MB of working memory/);
+    const spectrum = await computeSpectrum(api, id, { k: 100, basis_precision: 'float32' });
+    assert.equal(spectrum.k, 100);
+    assert.equal(spectrum.basis_precision, 'float32');
   } finally {
     await server.stop();
   }
