@@ -21,12 +21,15 @@ inline void advise_huge_pages(Eigen::MatrixXd& matrix) {
 // the blocks are freed and reallocated with the C library's free and realloc.
 void* huge_page_malloc(std::size_t bytes);
 void* huge_page_calloc(std::size_t count, std::size_t size);
-// A block for ScratchAllocator: from 2 MiB up on a huge-page boundary and rounded up to whole huge
-// pages (the last one partly unused), so none of it is left in small pages; freed with free().
+// A block for ScratchAllocator, freed with free(). From 2 MiB up it starts on a huge-page boundary
+// and is advised (below advise_huge_pages' 4 MiB too), so each whole 2 MiB of it can be one huge
+// page; its size is not rounded up, so the tail past its last huge-page boundary stays in small
+// pages (a huge page there would mostly hold memory the block does not use). Under 2 MiB it is
+// plain malloc.
 void* whole_huge_pages(std::size_t bytes);
 
 // A std::vector allocator for large scratch arrays that are written before they are read: blocks
-// come from huge_page_malloc, and resize() leaves new elements uninitialised (no zeroing pass;
+// come from whole_huge_pages, and resize() leaves new elements uninitialised (no zeroing pass;
 // value-initialise explicitly, assign(n, value), where zeros are needed).
 template <class T>
 struct ScratchAllocator {
