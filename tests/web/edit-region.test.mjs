@@ -74,7 +74,7 @@ test('a handle region moves as one piece, shown and explained, and raises a bump
     const camera = s.camera;
 
     // The panel explains the handle region, the ROI and anchors before anything is picked.
-    const explanation = await page.locator('#panel-edit > p.muted').first().textContent();
+    const explanation = await page.locator('#panel-edit > p.muted').first().innerText();
     assert.match(explanation, /handle region \(yellow disc\) moves with it as one piece/);
     assert.match(
       explanation,
