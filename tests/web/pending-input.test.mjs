@@ -1,8 +1,12 @@
-// Small defects: band-reject indices typed while an earlier step's answer is on its way stay in
-// the box (and Apply sends them); a stretch rate or axis typed while the stretch's answer is on its
-// way stays in its field, and the step follows it; an edit that cannot be prepared on the shape
-// shown (a low-pass that collapsed it) says so in words, naming what to do, rather than failing
-// silently.
+// Small defects: what the user types stays in its field while answers arrive, a step is selected
+// or the spectrum streams in (web/js/dom.js's showValue), and goes with the action that applies
+// it: band-reject indices typed while an earlier step's answer is on its way (Apply sends them);
+// smoothing settings typed while the smoothing's answer is on its way, and a step selected
+// meanwhile (Change step sends them); the low-pass number typed while a heat kernel's answer
+// arrives (Enter sends it); ARAP iterations typed while the drag's step is made (the next drag
+// uses them); a stretch rate or axis typed while the stretch's answer is on its way (the step
+// follows it, in the same undo step); an edit that cannot be prepared on the shape shown (a
+// low-pass that collapsed it) says so in words, naming what to do, rather than failing silently.
 import { test } from 'node:test';
 import assert from 'node:assert/strict';
 import {
@@ -47,6 +51,157 @@ test('band-reject indices typed before Apply survive an answer arriving meanwhil
     await page.locator('#undo').click();
     await waitForState(page, (s) => s.appliedFilter?.type === 'lowpass', { what: 'undo' });
     assert.equal(await page.locator('#reject-text').inputValue(), '');
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
+
+// A request body the page sent as JSON (a step on the original), or null (a form: its base's
+// positions beside it).
+const jsonBody = (request) => {
+  try {
+    return JSON.parse(request.postData() ?? '');
+  } catch {
+    return null;
+  }
+};
+
+test('smoothing settings typed while the smoothing is made, and a step selected meanwhile, stay until Change step', async () => {
+  const { ctx, id } = await openSpotWithSpectrum({ panel: 'filter' });
+  try {
+    const { page, server } = ctx;
+    await waitForState(page, (s) => !s.busy, { what: 'the page idle' });
+    const field = (id) => page.locator(id).inputValue();
+    const hold = await holdRequests(
+      page,
+      '**/filter',
+      (request) => jsonBody(request)?.type === 'laplacian_explicit',
+    );
+    await page.locator('#smooth-apply').click();
+    await until(() => hold.held === 1, 'the smoothing request');
+    // Typed while its answer is on its way: the iterations left (not focused), λ being typed.
+    await page.locator('#smooth-iterations').fill('20');
+    await page.locator('#smooth-lambda').fill('0.3');
+    hold.release();
+    await page.unroute('**/filter');
+    let s = await waitForState(page, (s) => allComputed(s) && s.steps.length === 2, {
+      what: 'the smoothing step',
+    });
+    assert.deepEqual(stepNames(s), ['original', 'explicit smoothing ×10 λ = 0.5']);
+    assert.equal(await field('#smooth-iterations'), '20', 'the iterations typed stay');
+    assert.equal(await field('#smooth-lambda'), '0.3', 'the λ being typed stays');
+    // The original shown, then the smoothing step again: what is typed and not applied stays.
+    await page.locator('#step-list li').nth(0).locator('.step-select').click();
+    await waitForState(page, (s) => s.shownStep === 0, { what: 'the original shown' });
+    await page.locator('#step-list li').nth(1).locator('.step-select').click();
+    s = await waitForState(page, (s) => s.shownStep === 1 && !s.busy, { what: 'the step shown' });
+    assert.equal(await field('#smooth-iterations'), '20');
+    assert.equal(await field('#smooth-lambda'), '0.3');
+    // Change step sends them: the step is the API's smoothing with them.
+    await page.locator('#smooth-change').click();
+    s = await waitForState(page, (s) => allComputed(s) && s.steps[1].request.iterations === 20, {
+      what: 'the step changed to the typed settings',
+    });
+    assert.equal(s.steps[1].request.lambda, 0.3);
+    assert.deepEqual(stepNames(s), ['original', 'explicit smoothing ×20 λ = 0.3']);
+    await assertChain(page, server, id, 'the changed smoothing');
+    await screenshot(page, 'pending-input-smoothing');
+    // Undo: the smoothing as first made, and nothing typed is pending: the fields show its values.
+    await page.locator('#panel-edit summary').click();
+    await page.locator('#undo').click();
+    s = await waitForState(page, (s) => allComputed(s) && s.steps[1]?.request.iterations === 10, {
+      what: 'undo of the change',
+    });
+    assert.equal(await field('#smooth-iterations'), '10');
+    assert.equal(await field('#smooth-lambda'), '0.5');
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
+
+test('the low-pass number being typed when a heat kernel is shown stays, and Enter applies it', async () => {
+  const { ctx, id } = await openSpotWithSpectrum({ panel: 'filter' });
+  try {
+    const { page, server } = ctx;
+    await waitForState(page, (s) => !s.busy, { what: 'the page idle' });
+    const hold = await holdRequests(
+      page,
+      '**/filter',
+      (request) => jsonBody(request)?.type === 'heat',
+    );
+    await page.locator('#heat-slider').fill('-3');
+    await until(() => hold.held === 1, 'the heat request');
+    await page.locator('#lowpass-number').fill('6');
+    hold.release();
+    await page.unroute('**/filter');
+    let s = await waitForState(page, (s) => allComputed(s) && s.appliedFilter?.type === 'heat', {
+      what: 'the heat kernel shown',
+    });
+    // The heat step shown sets the low-pass controls to its default (all 16 kept), but not the
+    // number being typed.
+    assert.equal(await page.locator('#lowpass-slider').inputValue(), '16');
+    assert.equal(await page.locator('#lowpass-number').inputValue(), '6', 'the number typed stays');
+    await page.locator('#lowpass-number').press('Enter');
+    s = await waitForState(page, (s) => allComputed(s) && s.steps.length === 3, {
+      what: 'the low-pass on the heat kernel',
+    });
+    assert.deepEqual(stepNames(s), ['original', 'heat kernel t = 1.0e-3', 'low-pass k = 6']);
+    assert.equal(await page.locator('#lowpass-slider').inputValue(), '6');
+    await assertChain(page, server, id, 'heat then low-pass');
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});
+
+test('ARAP iterations typed while the drag’s step is made stay, and the next drag uses them', async () => {
+  const { ctx } = await openSpotWithSpectrum({ panel: 'edit' });
+  try {
+    const { page } = ctx;
+    await waitForState(page, (s) => !s.busy, { what: 'the page idle' });
+    await page.locator('#edit-method').selectOption('arap');
+    const box = await page.locator('#view').boundingBox();
+    await page.mouse.click(box.x + box.width / 2, box.y + box.height / 2);
+    let s = await waitForState(page, (s) => s.handle !== null && s.roiCount > 0 && !s.busy, {
+      what: 'a handle',
+    });
+    // The step a drag ends with (every vertex, no "answer": "roi") is held.
+    const isStep = (request) => {
+      const body = jsonBody(request);
+      return body?.method === 'arap' && body.answer === undefined;
+    };
+    const hold = await holdRequests(page, '**/api/meshes/*/edit', isStep);
+    const drag = async (dx, dy) => {
+      // The handle marker, in the view's pixels.
+      const at = (await page.evaluate(() => window.lapmesh.state())).handleScreen;
+      const [x, y] = [box.x + at.x, box.y + at.y];
+      await page.mouse.move(x, y);
+      await page.mouse.down();
+      await page.mouse.move(x + dx, y + dy, { steps: 3 });
+      await page.mouse.up();
+    };
+    await drag(20, -15);
+    await until(() => hold.held === 1, 'the edit step request');
+    await page.locator('#arap-iterations').fill('9');
+    hold.release();
+    await page.unroute('**/api/meshes/*/edit');
+    s = await waitForState(page, (s) => allComputed(s) && s.steps.length === 2, {
+      what: 'the edit step',
+    });
+    assert.equal(s.steps[1].request.iterations, 5, 'the step is the drag as made');
+    assert.equal(await page.locator('#arap-iterations').inputValue(), '9', 'the typed value stays');
+    await page.locator('#arap-iterations').scrollIntoViewIfNeeded();
+    await screenshot(page, 'pending-input-arap');
+    // The next drag continues the edit with the typed iterations.
+    await drag(10, -10);
+    s = await waitForState(
+      page,
+      (s) => allComputed(s) && s.steps.length === 2 && s.steps[1].request.iterations === 9,
+      { what: 'the edit continued with 9 iterations' },
+    );
+    assert.equal(await page.locator('#arap-iterations').inputValue(), '9');
     assertNoProblems(ctx.problems);
   } finally {
     await ctx.close();
@@ -113,13 +268,34 @@ test('a stretch rate typed while its answer is on its way stays, and the step fo
     // What the page shows is the API's stretch of the original with the typed values.
     await assertChain(page, server, id, 'the followed stretch');
     await screenshot(page, 'pending-input-stretch');
-    // Undo: the stretch as the button made it, before it followed the fields; with nothing typed
-    // pending the fields show its values again.
+    // One change (a stretch with the values typed) is one undo step: undo goes back to the
+    // original, before the Stretch, and redo brings the stretch the fields asked for; the fields
+    // show the step shown (nothing typed is pending).
+    await page.locator('#undo').click();
+    s = await waitForState(page, (s) => allComputed(s) && s.shownStep === 0, {
+      what: 'undo of the stretch',
+      timeoutMs: 20000,
+    });
+    assert.deepEqual(stepNames(s), ['original'], 'undo goes back to before the Stretch');
+    assert.deepEqual(s.positions, await page.evaluate(() => window.lapmesh.stepShape(0)));
+    await page.locator('#redo').click();
+    s = await waitForState(page, (s) => allComputed(s) && s.steps.length === 2, {
+      what: 'redo of the stretch',
+      timeoutMs: 20000,
+    });
+    assert.deepEqual(stepNames(s), ['original', 'stretch z ×1.45']);
+    assert.equal(s.shownStep, 1);
+    assert.equal(s.history.index, s.history.length - 1, 'nothing left to redo');
+    assert.equal(await field('#stretch-axis'), 'z');
+    assert.equal(await field('#stretch-rate'), '0.45');
+    await assertChain(page, server, id, 'the stretch redone');
+    // Undo twice: the stretch y ×1.6 of the first part (its own undo step), then the one before.
+    await page.locator('#undo').click();
     await page.locator('#undo').click();
     s = await waitForState(
       page,
       (s) => allComputed(s) && stepNames(s).join() === 'original,stretch y ×1.6',
-      { what: 'undo of the change', timeoutMs: 20000 },
+      { what: 'undo past the reset', timeoutMs: 20000 },
     );
     assert.equal(await field('#stretch-axis'), 'y');
     assert.equal(await field('#stretch-rate'), '0.6');

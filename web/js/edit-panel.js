@@ -17,7 +17,16 @@ import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, freshEdit, onReset } from './state.js';
 import { cloneEdit, makeStep } from './history.js';
-import { $, resetControls, showFieldsFor } from './dom.js';
+import {
+  $,
+  resetControls,
+  showFieldsFor,
+  showValue,
+  readField,
+  userChanges,
+  changedSince,
+  answering,
+} from './dom.js';
 
 // The ROI radius and the handle region's: each slider is a fraction of the mesh's radius as
 // opened (the same on every mesh, whatever its units, and after filters or edits have changed its
@@ -264,7 +273,10 @@ function handlesBelow(shown) {
 signals.stepShown.add((step) => {
   editChannel.cancel();
   const shown = state.history.shown;
-  if (step.kind === 'stretch') showStretchFields(step.request);
+  if (step.kind === 'stretch') {
+    showValue($('stretch-axis'), step.request.axis);
+    showValue($('stretch-rate'), step.request.rate);
+  }
   if (step.kind === 'edit') {
     // Handles picked on it since it was shown stay (the next drag changes the edit with them).
     if (pickedOn !== step) {
@@ -272,8 +284,8 @@ signals.stepShown.add((step) => {
       pickedAt = pickedOn = null;
     }
     state.editBase = step.base;
-    $('edit-method').value = step.request.method;
-    if (step.request.iterations) $('arap-iterations').value = step.request.iterations;
+    showValue($('edit-method'), step.request.method);
+    if (step.request.iterations) showValue($('arap-iterations'), step.request.iterations);
     showMethodFields();
   } else {
     const e = handlesBelow(shown);
@@ -298,10 +310,11 @@ signals.stepShown.add((step) => {
 
 // The edit's request body; one handle's ROI goes as the ball the server finds itself.
 function editRequest() {
+  const method = $('edit-method').value;
   return editBody(state.edit, {
-    method: $('edit-method').value,
+    method,
     laplacian: state.laplacian,
-    iterations: Number($('arap-iterations').value),
+    iterations: method === 'arap' ? Number(readField($('arap-iterations'))) : null,
     roiIds: state.roiIds,
   });
 }
@@ -427,6 +440,7 @@ export function addEditStep() {
   const base = editBase();
   const edit = cloneEdit(state.edit);
   const meshId = state.mesh.id;
+  const at = userChanges();
   editChannel.submit({
     run: () => stepPositions('/edit', request, base),
     apply: ({ positions, resultId }) => {
@@ -436,8 +450,8 @@ export function addEditStep() {
       const changes = shown.kind === 'edit' && shown.base === base;
       if (!changes && shown !== base) return writeStatus(); // another step shown meanwhile
       pickedAt = pickedOn = null; // the handles are the step's now
-      if (changes) changeStep(step);
-      else addStep(step);
+      // The method or iterations changed since the drag ended stay (dom.js's showValue).
+      answering(at, () => (changes ? changeStep(step) : addStep(step)));
       writeHash();
     },
     fail: (error) => {
@@ -476,28 +490,19 @@ $('clear-edit').addEventListener('click', () => {
 // The stretch: a step after the one shown (the button), or, with a stretch step shown, a change
 // of its axis or rate that step with the new values in its place, from the same base (the later
 // steps recomputed on it), as a filter's control changes the filter step shown.
-// What the user types wins over an answer that arrives meanwhile: the answer's step shown leaves
-// a field that has focus, or was changed since that request went out, as typed
-// (showStretchFields); a value committed (Enter, Tab) while no stretch step was shown yet, only
-// the request for one out, changes that step once its answer has made it (followUp).
-const STRETCH_FIELDS = { axis: 'stretch-axis', rate: 'stretch-rate' };
+// What the user types wins over an answer that arrives meanwhile (dom.js's showValue); a value
+// committed (Enter, Tab) while no stretch step was shown yet, only the request for one out,
+// changes that step once its answer has made it (followUp), in the same undo step: the user made
+// one change, a stretch with these values.
+const STRETCH_FIELDS = ['stretch-axis', 'stretch-rate'];
 let stretchSeq = 0; // requests submitted
-let answering = null; // the fields' texts the answer being applied was asked with
 let followUp = false;
-const changedSince = (sent) =>
-  Object.keys(STRETCH_FIELDS).filter((key) => $(STRETCH_FIELDS[key]).value !== sent[key]);
-function showStretchFields(request) {
-  const typed = answering ? changedSince(answering) : [];
-  for (const [key, id] of Object.entries(STRETCH_FIELDS))
-    if (document.activeElement !== $(id) && !typed.includes(key)) $(id).value = request[key];
-}
-function submitStretch({ change = false } = {}) {
+function submitStretch({ change = false, key = 'stretch' } = {}) {
   if (!state.mesh) return;
-  const sent = { axis: $('stretch-axis').value, rate: $('stretch-rate').value };
   const request = {
     method: 'stretch',
-    axis: sent.axis,
-    rate: Number(sent.rate),
+    axis: $('stretch-axis').value,
+    rate: Number(readField($('stretch-rate'))),
     laplacian: state.laplacian,
   };
   const shown = state.history.current;
@@ -510,6 +515,7 @@ function submitStretch({ change = false } = {}) {
   const base = replaces ? replaces.base : shown;
   const meshId = state.mesh.id;
   const seq = ++stretchSeq;
+  const at = userChanges();
   followUp = false; // this request carries the fields' values
   // On the filters' channel, as the other controls that make a step: an earlier answer's step
   // shown (which cancels the edit channel's frames) leaves the newest value waiting.
@@ -524,17 +530,14 @@ function submitStretch({ change = false } = {}) {
       const same = replaces && current.kind === 'stretch' && current.base === base;
       if (!same && current !== base) return;
       const step = makeStep({ kind: 'stretch', request, positions, resultId });
-      answering = sent;
-      try {
-        if (same) changeStep(step, { key: 'stretch' });
-        else addStep(step);
-      } finally {
-        answering = null;
-      }
+      // A new stretch's undo step is its own (its key), which the follow-up joins.
+      const made = same ? key : `stretch ${seq}`;
+      answering(at, () => (same ? changeStep(step, { key: made }) : addStep(step, { key: made })));
       writeHash();
       if (followUp && seq === stretchSeq) {
         followUp = false;
-        if (changedSince(sent).length) submitStretch({ change: true });
+        if (STRETCH_FIELDS.some((id) => changedSince($(id), at)))
+          submitStretch({ change: true, key: made });
       }
     },
     fail: (error) => {
@@ -544,5 +547,5 @@ function submitStretch({ change = false } = {}) {
   });
 }
 $('stretch').addEventListener('click', () => submitStretch());
-for (const id of Object.values(STRETCH_FIELDS))
+for (const id of STRETCH_FIELDS)
   $(id).addEventListener('change', () => submitStretch({ change: true }));

@@ -9,7 +9,17 @@ import { showError, plain } from './log.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, onReset } from './state.js';
-import { $, resetControls, enable, showFieldsFor } from './dom.js';
+import {
+  $,
+  resetControls,
+  enable,
+  showFieldsFor,
+  showValue,
+  readField,
+  setByUser,
+  userChanges,
+  answering,
+} from './dom.js';
 
 const SPECTRAL = ['lowpass', 'bandreject', 'transfer', 'heat'];
 
@@ -29,6 +39,7 @@ export function submitFilter(filter, { change = false } = {}) {
       ? shown
       : null;
   const base = replaces ? replaces.base : shown;
+  const at = userChanges(); // the controls as this request has them
   state.filter = body;
   writeHash();
   drawPlot();
@@ -48,8 +59,8 @@ export function submitFilter(filter, { change = false } = {}) {
       const step = makeStep({ kind: 'filter', request: body, positions, resultId });
       // A slider's moves are one undo step; Change step and Smooth are one each.
       const key = spectral ? `filter:${body.type}` : null;
-      if (same) changeStep(step, { key });
-      else addStep(step, { key });
+      // What the user changed since this request stays in the controls (dom.js's showValue).
+      answering(at, () => (same ? changeStep(step, { key }) : addStep(step, { key })));
       writeHash();
     },
     fail: (error) => showError(filterFailure(body, error)),
@@ -83,9 +94,6 @@ function resetToOriginal() {
 }
 $('reset-original').addEventListener('click', resetToOriginal);
 
-// Whether the band-reject box holds indices typed since it last showed the step's (Apply, Enter
-// or Clear sends them; a bar clicked replaces them).
-let rejectTyped = false;
 // The controls show the values of the step shown: its filter's, and the page's defaults for the
 // other filters (no red bars under a heat kernel, the low-pass keeping everything under an edit).
 signals.stepShown.add((step) => {
@@ -101,7 +109,6 @@ signals.stepShown.add((step) => {
 
 // Another mesh: every control as the page starts with it, the gains rebuilt for its spectrum.
 onReset(() => {
-  rejectTyped = false;
   resetControls($('panel-filter'));
   showSmoothingFields();
   $('filter-info').textContent = '';
@@ -114,12 +121,12 @@ onReset(() => {
 // Low-pass, band-reject, heat kernel
 
 const lowpass = (k) => {
-  $('lowpass-slider').value = k;
-  $('lowpass-number').value = k;
+  setByUser($('lowpass-slider'), k);
+  setByUser($('lowpass-number'), k);
   submitFilter({ type: 'lowpass', k: Number(k) });
 };
 $('lowpass-slider').addEventListener('input', () => lowpass($('lowpass-slider').value));
-$('lowpass-number').addEventListener('change', () => lowpass($('lowpass-number').value));
+$('lowpass-number').addEventListener('change', () => lowpass(readField($('lowpass-number'))));
 
 signals.plotAction.add((i, action) => {
   if (!state.spectrum || action === 'show') return;
@@ -131,13 +138,10 @@ signals.plotAction.add((i, action) => {
   else state.rejected.add(i);
   applyReject();
 });
-$('reject-text').addEventListener('input', () => {
-  rejectTyped = true;
-});
+// The indices typed go with Apply, Enter or Clear; a bar clicked replaces them.
 function applyReject() {
-  rejectTyped = false;
   const frequencies = [...state.rejected].sort((a, b) => a - b);
-  $('reject-text').value = frequencies.join(', ');
+  setByUser($('reject-text'), frequencies.join(', '));
   if (!frequencies.length) {
     // No frequency left: the band-reject shown is removed (undo brings it back).
     const shown = state.history.current;
@@ -152,8 +156,8 @@ function applyReject() {
 }
 function rejectFromText() {
   const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
-  const typed = $('reject-text')
-    .value.split(/[\s,;]+/)
+  const typed = readField($('reject-text'))
+    .split(/[\s,;]+/)
     .filter(Boolean);
   const ids = typed.map(Number);
   const bad = typed.filter((_, j) => !Number.isInteger(ids[j]) || ids[j] < 0 || ids[j] >= count);
@@ -247,8 +251,8 @@ signals.spectrumShown.add((count) => {
   for (const id of ['lowpass-slider', 'lowpass-number']) $(id).max = Math.max(1, count);
   for (const id of SPECTRAL_CONTROLS) enable($(id), count > 0, spectrumNeeded());
   if (count && !state.filter) {
-    $('lowpass-slider').value = count;
-    $('lowpass-number').value = count;
+    showValue($('lowpass-slider'), count);
+    showValue($('lowpass-number'), count);
   }
   buildGains(count);
 });
@@ -261,12 +265,12 @@ function smoothingRequest() {
   const body = {
     type,
     weights: $('smooth-weights').value,
-    iterations: Number($('smooth-iterations').value),
+    iterations: Number(readField($('smooth-iterations'))),
   };
-  if (type !== 'laplacian_implicit') body.lambda = Number($('smooth-lambda').value);
-  if (type === 'taubin') body.mu = Number($('smooth-mu').value);
-  if (type === 'laplacian_implicit' && $('smooth-t').value !== '')
-    body.t = Number($('smooth-t').value);
+  if (type !== 'laplacian_implicit') body.lambda = Number(readField($('smooth-lambda')));
+  if (type === 'taubin') body.mu = Number(readField($('smooth-mu')));
+  const t = readField($('smooth-t'));
+  if (type === 'laplacian_implicit' && t !== '') body.t = Number(t);
   return body;
 }
 $('smooth-apply').addEventListener('click', () => submitFilter(smoothingRequest()));
@@ -280,32 +284,26 @@ showSmoothingFields();
 
 // Sets the controls to a filter request's values (the step shown, a restored link), and the
 // other filters' controls to the page's defaults (null: every control so): what the page shows is
-// what it asks for.
+// what it asks for. What the user is typing or has changed since the answer's request stays
+// (dom.js's showValue).
 export function showFilterControls(filter) {
   const type = filter?.type;
   const count = state.spectrum ? state.spectrum.eigenvalues.length : 0;
-  const set = (id, value) => {
-    if (value !== undefined) $(id).value = value;
-  };
+  const set = (id, value) => value !== undefined && showValue($(id), value);
   const k = type === 'lowpass' ? filter.k : Math.max(1, count);
   set('lowpass-slider', k);
   set('lowpass-number', k);
   state.rejected = new Set(type === 'bandreject' ? filter.frequencies : []);
-  // Indices typed and not yet applied stay: an answer arriving meanwhile does not take them.
-  if (!rejectTyped) $('reject-text').value = [...state.rejected].sort((a, b) => a - b).join(', ');
-  if (type === 'heat') {
-    set('heat-slider', Math.log10(filter.t));
-    $('heat-value').textContent = Number(filter.t).toExponential(1);
-  } else {
-    $('heat-slider').value = $('heat-slider').defaultValue;
-    $('heat-value').textContent = heatT().toExponential(1);
-  }
+  set('reject-text', [...state.rejected].sort((a, b) => a - b).join(', '));
+  const heat = type === 'heat';
+  if (set('heat-slider', heat ? Math.log10(filter.t) : $('heat-slider').defaultValue))
+    $('heat-value').textContent = (heat ? Number(filter.t) : heatT()).toExponential(1);
   buildGains(count);
   for (let b = 0; b < BANDS && count; ++b) {
     const gain = type === 'transfer' ? filter.gains?.[Math.floor((b * count) / BANDS)] : 1;
     if (gain === undefined || !$(`gain-${b}`)) continue;
-    $(`gain-${b}`).value = gain;
-    $(`gain-${b}`).nextElementSibling.textContent = Number(gain).toFixed(2);
+    if (set(`gain-${b}`, gain))
+      $(`gain-${b}`).nextElementSibling.textContent = Number(gain).toFixed(2);
   }
   if (type && !SPECTRAL.includes(type)) {
     set('smooth-type', filter.type);
@@ -313,7 +311,7 @@ export function showFilterControls(filter) {
     set('smooth-iterations', filter.iterations);
     set('smooth-lambda', filter.lambda);
     set('smooth-mu', filter.mu);
-    $('smooth-t').value = filter.t ?? '';
+    set('smooth-t', filter.t ?? '');
     showSmoothingFields();
   }
   drawPlot();

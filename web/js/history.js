@@ -71,16 +71,17 @@ export class History {
     return this.index < this.states.length - 1;
   }
 
-  // A new state of the stack, `steps` with step `shown` shown, after the current one (dropping
-  // the states undone), or in its place when `made` repeats the change that made it.
+  // A new state of the stack, `steps` with step `shown` shown, after the current one, or in its
+  // place when `made` repeats the change that made it; either way the states undone are dropped
+  // (redo would bring back steps made on what this change replaced).
   commit(steps, shown, made = null) {
     const state = { steps, shown, made };
     const last = this.state.made;
+    this.states.splice(this.index + 1);
     if (made?.key && last && last.at === made.at && last.key === made.key) {
       this.states[this.index] = state;
       return;
     }
-    this.states.splice(this.index + 1);
     this.states.push(state);
     if (this.states.length > this.limit) this.states.shift();
     this.index = this.states.length - 1;

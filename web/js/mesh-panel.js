@@ -9,7 +9,7 @@ import { note, showError, clearError } from './log.js';
 import { updateColors } from './colors.js';
 import { writeHash } from './url-hash.js';
 import { state, resetState } from './state.js';
-import { $, enable } from './dom.js';
+import { $, enable, readField } from './dom.js';
 
 // The actions that need an open mesh, disabled (the reason in their tooltip) until there is one.
 const MESH_ACTIONS = [
@@ -45,7 +45,7 @@ export async function refreshStored(selectId) {
 // The weld of the next upload (the Mesh panel's "Join vertices"): 'exact', 'off' or the
 // tolerance typed. A setting for uploads, not of the mesh shown: a fresh start keeps it.
 const weldChoice = () =>
-  $('weld').value === 'tolerance' ? $('weld-tolerance').value.trim() : $('weld').value;
+  $('weld').value === 'tolerance' ? readField($('weld-tolerance')).trim() : $('weld').value;
 $('weld').addEventListener('change', () => {
   $('weld-tolerance-label').hidden = $('weld').value !== 'tolerance';
 });

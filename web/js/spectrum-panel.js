@@ -7,7 +7,7 @@ import { usesSpectrum, useOperator, spectrumSettled } from './steps.js';
 import { writeHash } from './url-hash.js';
 import { signals } from './signals.js';
 import { state, onReset } from './state.js';
-import { $, resetControls, enable, showFieldsFor } from './dom.js';
+import { $, resetControls, enable, showFieldsFor, showValue, readField } from './dom.js';
 
 // The stored spectrum of the open mesh and operator, if any; joins the job still computing it.
 // `ended`: why the job that was computing it ended without it (spectrumSettled's).
@@ -20,7 +20,7 @@ export async function loadStoredSpectrum({ ended = null } = {}) {
     setSpectrum(body);
     // A job is still computing it (progressive spectra): join that job to follow its progress.
     if (body.complete === false && !state.job) {
-      $('k').value = body.requested_k ?? body.k;
+      showValue($('k'), body.requested_k ?? body.k);
       await computeSpectrum();
     }
   } catch (error) {
@@ -139,7 +139,7 @@ export function stopJob() {
 async function computeSpectrum() {
   if (!state.mesh) return;
   clearError();
-  const k = Number($('k').value);
+  const k = Number(readField($('k')));
   state.requestedK = k;
   try {
     const { response, body } = await api.request('POST', meshPath('/spectra'), {
@@ -274,7 +274,7 @@ export async function afterOperatorChange() {
         step.request.mass !== operator.mass),
   );
   if (spectralToMake && !state.spectrum && !state.job) {
-    if (pairs) $('k').value = pairs;
+    if (pairs) showValue($('k'), pairs);
     await computeSpectrum();
   }
   // The operator changed again meanwhile: that change makes the steps.
@@ -325,8 +325,8 @@ export function setEigen(i, { on = true } = {}) {
   state.eig.i = i;
   state.eig.on = on;
   $('eig-on').checked = on;
-  $('eig-slider').value = i;
-  $('eig-number').value = i;
+  showValue($('eig-slider'), i);
+  showValue($('eig-number'), i);
   updateSpectrumUi();
   writeHash();
   if (!on) {
@@ -360,7 +360,7 @@ $('plot-mode').addEventListener('change', () => {
 });
 
 $('eig-slider').addEventListener('input', () => setEigen(Number($('eig-slider').value)));
-$('eig-number').addEventListener('change', () => setEigen(Number($('eig-number').value)));
+$('eig-number').addEventListener('change', () => setEigen(Number(readField($('eig-number')))));
 $('color-map').addEventListener('change', () => {
   state.colorMap = $('color-map').value;
   updateColors();
@@ -371,8 +371,8 @@ export function setColorRange({ mode, lo = null, hi = null }) {
   state.colorRange = { mode, lo, hi };
   $('color-range').value = mode;
   if (mode === 'typed') {
-    $('range-min').value = lo ?? '';
-    $('range-max').value = hi ?? '';
+    showValue($('range-min'), lo ?? '');
+    showValue($('range-max'), hi ?? '');
   }
   showFieldsFor($('panel-eigen'), mode);
   updateColors();
@@ -390,8 +390,8 @@ for (const id of ['range-min', 'range-max'])
   $(id).addEventListener('change', () =>
     setColorRange({
       mode: 'typed',
-      lo: Number($('range-min').value),
-      hi: Number($('range-max').value),
+      lo: Number(readField($('range-min'))),
+      hi: Number(readField($('range-max'))),
     }),
   );
 showFieldsFor($('panel-eigen'), 'auto');

@@ -9,7 +9,7 @@ import { chainOf, makeStep } from './history.js';
 import { signals } from './signals.js';
 import { plain } from './log.js';
 import { state, onReset } from './state.js';
-import { $ } from './dom.js';
+import { $, userChanges, answering } from './dom.js';
 
 // The positions a step of `route` ('/filter' or '/edit') with `body` gives on `base`'s shape, and
 // the server's id of the result (`keep`: the server holds it for later steps; a drag's frames
@@ -240,6 +240,7 @@ export function useOperator(operator) {
 let run = 0;
 export async function recompute() {
   const mine = ++run;
+  const at = userChanges(); // what the user changes meanwhile stays in the controls
   const stack = state.history.stack;
   const meshId = state.mesh?.id;
   for (let i = 1; i < stack.length; ++i) {
@@ -269,7 +270,7 @@ export async function recompute() {
       step.error = plain(error.message);
     }
     if (mine !== run || state.mesh?.id !== meshId) return;
-    if (step === state.history.current) showStep();
+    if (step === state.history.current) answering(at, showStep);
     if (step.error) break;
   }
   recomputing = null;
