@@ -150,6 +150,19 @@ test('the low-pass number being typed when a heat kernel is shown stays, and Ent
     assert.deepEqual(stepNames(s), ['original', 'heat kernel t = 1.0e-3', 'low-pass k = 6']);
     assert.equal(await page.locator('#lowpass-slider').inputValue(), '6');
     await assertChain(page, server, id, 'heat then low-pass');
+    // Undo, then the heat slider moved again: that change of the step shown joins the heat's own
+    // undo step (a slider's moves are one), and like any change it drops the low-pass undone:
+    // redo would bring back a low-pass made on the heat kernel it replaced.
+    await page.locator('#heat-slider').focus();
+    await page.keyboard.press('Control+z');
+    await waitForState(page, (s) => s.shownStep === 1 && s.history.index === 1, { what: 'undo' });
+    await page.locator('#heat-slider').fill('-2');
+    s = await waitForState(page, (s) => allComputed(s) && s.appliedFilter?.t === 0.01, {
+      what: 'the heat kernel changed',
+    });
+    assert.deepEqual(stepNames(s), ['original', 'heat kernel t = 1.0e-2']);
+    assert.deepEqual(s.history, { index: 1, length: 2 }, 'nothing to redo');
+    assert.ok(await page.locator('#redo').isDisabled());
     assertNoProblems(ctx.problems);
   } finally {
     await ctx.close();
