@@ -1,4 +1,4 @@
-// The page's elements by id (index.html).
+// The page's elements by id (index.html), and how the page writes and reads its controls.
 export const $ = (id) => document.getElementById(id);
 
 // Sets the inputs and selects inside `container` back to the values index.html gives them
