@@ -257,3 +257,45 @@ test('a job that fails while steps wait for it: the steps say why and what to do
   assertSamePositions(undone.positions, graphShape, 'and shown');
   assertNoProblems(ctx.problems.filter((p) => !/spectrum/i.test(p)));
 });
+
+test('no BVH refit while the next answer is on its way: it comes once the positions stop changing', async () => {
+  const { page } = ctx;
+  const refits = async () => (await page.evaluate(() => window.lapmesh.light())).refits;
+  // Low-pass k applied; then at once (in the same task as the answer's check) the slider on `next`.
+  const lowpass = (k, next = null) =>
+    page.evaluate(
+      async ({ k, next }) => {
+        const input = document.querySelector('#lowpass-slider');
+        const set = (value) => {
+          input.value = String(value);
+          input.dispatchEvent(new Event('input'));
+        };
+        set(k);
+        while (window.lapmesh.light().appliedFilter?.k !== k)
+          await new Promise((r) => setTimeout(r, 0));
+        if (next !== null) set(next);
+      },
+      { k, next },
+    );
+  // A step whose positions stay: refitted once, 250 ms after they came.
+  const before = await refits();
+  await lowpass(11);
+  await page.waitForFunction((n) => window.lapmesh.light().refits > n, before, { timeout: 10000 });
+  const settled = await refits();
+  // A step applied and the next one's answer held: no refit while it is held (its answer would
+  // wait for it); one after it came.
+  const hold = await holdRequests(page, '**/api/meshes/*/filter', (r) =>
+    /"k":13\b/.test(r.postData() ?? ''),
+  );
+  await lowpass(12, 13);
+  await until(() => hold.held === 1, 'the held low-pass request');
+  await page.waitForTimeout(1500);
+  assert.equal(await refits(), settled, 'no refit while an answer is on its way');
+  hold.release();
+  await page.unroute('**/api/meshes/*/filter');
+  await waitForState(page, (s) => !s.busy && s.appliedFilter?.k === 13, { what: 'low-pass 13' });
+  await page.waitForFunction((n) => window.lapmesh.light().refits === n + 1, settled, {
+    timeout: 10000,
+  });
+  assertNoProblems(ctx.problems);
+});

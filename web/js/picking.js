@@ -26,6 +26,7 @@ export const picking = {
     this.mesh.geometry.boundsTree.refit();
     this.bvhStale = false;
     this.lastRefitMs = performance.now() - t0;
+    this.refits = (this.refits ?? 0) + 1;
   },
 
   // The part of the canvas (CSS pixels, page coordinates) showing the current positions: the right

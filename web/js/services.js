@@ -16,7 +16,15 @@ export const filterChannel = new Channel(positionsGate);
 export const editChannel = new Channel(positionsGate);
 export const eigChannel = new Channel();
 
-export const viewer = new Viewer($('view'));
+// Whole-mesh filter and edit answers of a mesh of at least `compactFrom` vertices come quantised
+// ("encoding": "quantized": half the bytes, which is what Chromium's reading of a large answer
+// costs; within extent / 131070 per axis of the float32 answer); smaller meshes' as float32.
+// The server holds the result (keep) as float32 either way. The view's normals are compact from
+// the same size (surface.js's normalAttribute). The tests set it.
+export const answers = { compactFrom: 250000 };
+
+export const viewer = new Viewer($('view'), answers);
+viewer.positionsComing = () => filterChannel.inflight || editChannel.inflight;
 export const plot = new SpectrumPlot($('plot'), {
   onAction: (i, action) => signals.plotAction.dispatch(i, action),
   onHover: (i) => signals.plotHover.dispatch(i),
@@ -25,12 +33,6 @@ export const plot = new SpectrumPlot($('plot'), {
 export const meshPath = (suffix = '') => `/api/meshes/${state.mesh.id}${suffix}`;
 export const spectrumPath = (suffix = '') =>
   `${meshPath(`/spectra/${state.laplacian}`)}${suffix}?mass=${state.mass}`;
-
-// Whole-mesh filter and edit answers of a mesh of at least `compactFrom` vertices come quantised
-// ("encoding": "quantized": half the bytes, which is what Chromium's reading of a large answer
-// costs; within extent / 131070 per axis of the float32 answer); smaller meshes' as float32.
-// The server holds the result (keep) as float32 either way. The tests set it.
-export const answers = { compactFrom: 250000 };
 
 // A "quantized" answer (server/http/encode.h): six float64, the box's minimum and the step per
 // axis, then three uint16 per vertex; as float32 positions, into `positions` when it has their

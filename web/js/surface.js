@@ -34,23 +34,51 @@ function sumFaceNormals(p, index, sum, faces = null) {
   }
 }
 
-// Row v of `normals` as the unit vector of row v of `sum` (zero stays zero).
-function normalise(sum, normals, v) {
-  const x = sum[v],
-    y = sum[v + 1],
-    z = sum[v + 2];
-  const length = Math.sqrt(x * x + y * y + z * z) || 1;
-  normals[v] = x / length;
-  normals[v + 1] = y / length;
-  normals[v + 2] = z / length;
+// The view's normals attribute of `n` vertices: float32 rows of three, or on a mesh of
+// `compactFrom` vertices or more (services.js's `answers`, as the compact answers) four
+// normalised int8 per vertex (the fourth unused: a row of four keeps each vertex's bytes aligned
+// for the GPU), a third of the positions' and normals' bytes that every whole-mesh step uploads.
+export function normalAttribute(n, compact) {
+  return compact
+    ? new THREE.BufferAttribute(new Int8Array(4 * n), 4, true)
+    : new THREE.BufferAttribute(new Float32Array(3 * n), 3);
 }
 
-// Area-weighted vertex normals of a whole mesh into `normals`; `sum` is a Float64Array scratch of
-// the positions' length.
+// Vertex v of `normals` (float32 rows of three) as the unit vector of row v of `sum` (zero stays
+// zero).
+function normalise(sum, normals, v) {
+  const x = sum[3 * v],
+    y = sum[3 * v + 1],
+    z = sum[3 * v + 2];
+  const length = Math.sqrt(x * x + y * y + z * z) || 1;
+  normals[3 * v] = x / length;
+  normals[3 * v + 1] = y / length;
+  normals[3 * v + 2] = z / length;
+}
+
+// The same into int8 rows of four: 127 times the unit vector, rounded (half up: V8's Math.round
+// is several times slower than floor).
+function normalisePacked(sum, normals, v) {
+  const x = sum[3 * v],
+    y = sum[3 * v + 1],
+    z = sum[3 * v + 2];
+  const scale = 127 / (Math.sqrt(x * x + y * y + z * z) || 1);
+  normals[4 * v] = Math.floor(x * scale + 0.5);
+  normals[4 * v + 1] = Math.floor(y * scale + 0.5);
+  normals[4 * v + 2] = Math.floor(z * scale + 0.5);
+}
+
+// The writer of a normalAttribute's array.
+const normaliser = (normals) => (normals instanceof Int8Array ? normalisePacked : normalise);
+
+// Area-weighted vertex normals of a whole mesh into `normals` (a normalAttribute's array); `sum`
+// is a Float64Array scratch of the positions' length.
 export function wholeMeshNormals(p, index, normals, sum) {
   sum.fill(0);
   sumFaceNormals(p, index, sum);
-  for (let v = 0; v < p.length; v += 3) normalise(sum, normals, v);
+  const write = normaliser(normals);
+  const n = p.length / 3;
+  for (let v = 0; v < n; ++v) write(sum, normals, v);
 }
 
 export const surface = {
@@ -71,7 +99,8 @@ export const surface = {
     const { vertices, faces, corners } = this.around(ids);
     for (const v of corners) sum[v] = sum[v + 1] = sum[v + 2] = 0;
     sumFaceNormals(p, index, sum, faces);
-    for (const v of vertices) normalise(sum, normals, 3 * v);
+    const write = normaliser(normals);
+    for (const v of vertices) write(sum, normals, v);
   },
 
   // The bounding sphere three would compute (centre of the box, radius to the farthest vertex),
@@ -113,14 +142,24 @@ export const surface = {
   },
 
   // For the tests: the largest difference between the normals held and a whole-mesh pass (which
-  // then replaces them).
+  // then replaces them), in the attribute's units (1/127 for int8 normals).
   normalsDeviation() {
-    const held = new Float32Array(this.mesh.geometry.getAttribute('normal').array);
+    const attribute = this.mesh.geometry.getAttribute('normal');
+    const held = attribute.array.slice();
     this.computeNormals(null);
-    const fresh = this.mesh.geometry.getAttribute('normal').array;
     let worst = 0;
-    for (let j = 0; j < held.length; ++j) worst = Math.max(worst, Math.abs(held[j] - fresh[j]));
-    return worst;
+    for (let j = 0; j < held.length; ++j)
+      worst = Math.max(worst, Math.abs(held[j] - attribute.array[j]));
+    return attribute.normalized ? worst / 127 : worst;
+  },
+
+  // Unit float32 normals (three per vertex) of the positions shown, as a whole-mesh pass makes
+  // them: what an export writes, whatever the view holds.
+  floatNormals() {
+    const p = this.positions;
+    const normals = new Float32Array(p.length);
+    wholeMeshNormals(p, this.mesh.geometry.index.array, normals, new Float64Array(p.length));
+    return normals;
   },
 
   // Each vertex's faces in ascending order (CSR), built once per mesh.

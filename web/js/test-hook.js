@@ -27,6 +27,25 @@ const busy = () =>
 const handleScreen = () =>
   viewer.handleMarker ? viewer.toScreen(viewer.handleMarker.position) : null;
 
+// Bytes the view hands to WebGL's buffers (bufferData and bufferSubData) since the hook loaded:
+// what its frames upload.
+const uploads = { bytes: 0 };
+const gl = viewer.renderer.getContext();
+const bytesOf = (data, srcOffset = 0, length = undefined) =>
+  ArrayBuffer.isView(data)
+    ? (length ?? data.length - srcOffset) * (data.BYTES_PER_ELEMENT ?? 1)
+    : (data?.byteLength ?? 0);
+const bufferData = gl.bufferData.bind(gl);
+const bufferSubData = gl.bufferSubData.bind(gl);
+gl.bufferData = (target, data, usage, ...rest) => {
+  uploads.bytes += bytesOf(data, ...rest);
+  return bufferData(target, data, usage, ...rest);
+};
+gl.bufferSubData = (target, offset, data, ...rest) => {
+  uploads.bytes += bytesOf(data, ...rest);
+  return bufferSubData(target, offset, data, ...rest);
+};
+
 window.lapmesh = {
   ready: false, // set once the page has opened what its URL names (main.js)
   // What bench/bench_page.mjs polls: no positions copy.
@@ -60,10 +79,28 @@ window.lapmesh = {
       phases: { filter: filterChannel.phases, edit: editChannel.phases, eig: eigChannel.phases },
       updates: viewer.updateTimings,
       lastRefitMs: viewer.lastRefitMs ?? null,
+      refits: viewer.refits ?? 0,
       software: viewer.software,
     };
   },
   normalsDeviation: () => viewer.normalsDeviation(),
+  uploadedBytes: () => uploads.bytes,
+  // How the view holds its normals, and the largest difference of a component from unit float32
+  // normals of the shape shown (a whole-mesh pass: what the exports write).
+  normals() {
+    const held = viewer.mesh.geometry.getAttribute('normal');
+    const exact = viewer.floatNormals();
+    let error = 0;
+    for (let v = 0; v < held.count; ++v)
+      for (let k = 0; k < 3; ++k)
+        error = Math.max(error, Math.abs(held.getComponent(v, k) - exact[3 * v + k]));
+    return {
+      type: held.array.constructor.name,
+      itemSize: held.itemSize,
+      normalized: held.normalized,
+      error,
+    };
+  },
   // From how many vertices whole-mesh answers come quantised (services.js), for a test to set.
   answers,
   // The surface's vertex colours (linear RGB, 3 per vertex).

@@ -42,6 +42,8 @@ export const viewExport = {
       });
     const geometry = sharing(this.mesh.geometry, colors);
     if (!colors) geometry.deleteAttribute('color'); // the base colour is the material's
+    // float32 normals, as glTF's NORMAL is, however compact the view holds them.
+    geometry.setAttribute('normal', new THREE.BufferAttribute(this.floatNormals(), 3));
     return [new THREE.Mesh(geometry, plain())];
   },
 
@@ -75,7 +77,7 @@ export const viewExport = {
     let first = 1; // the OBJ number of a layout's first vt and vn
     for (const { mesh, ids } of layouts) {
       const uv = this.skins && mesh.geometry.getAttribute('uv');
-      const normal = mesh.geometry.getAttribute('normal').array;
+      const normal = this.skins ? mesh.geometry.getAttribute('normal').array : this.floatNormals();
       for (let v = 0; v < ids.length; ++v) {
         if (uv) lines.push(`vt ${uv.getX(v)} ${1 - uv.getY(v)}`);
         lines.push(`vn ${normal[3 * v]} ${normal[3 * v + 1]} ${normal[3 * v + 2]}`);

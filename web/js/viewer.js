@@ -10,7 +10,7 @@ import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
 import { navigation } from './navigation.js';
 import { picking } from './picking.js';
 import { skins, weldedFromLayout } from './skins.js';
-import { surface, wholeMeshNormals } from './surface.js';
+import { surface, normalAttribute, wholeMeshNormals } from './surface.js';
 import { viewExport } from './view-export.js';
 
 // The surface's own colour (sRGB), for vertices not coloured by a map.
@@ -57,8 +57,11 @@ function studioMatcap() {
 }
 
 export class Viewer {
-  constructor(canvas) {
+  // `answers.compactFrom`: from how many vertices the normals are held compact (surface.js's
+  // normalAttribute), read when a mesh opens.
+  constructor(canvas, answers) {
     this.canvas = canvas;
+    this.answers = answers;
     // Multisampling on a software rasteriser (SwiftShader, llvmpipe: no GPU, or a blocked one)
     // makes every frame several times slower, and the CPU it takes slows everything else.
     this.software = softwareRenderer();
@@ -192,10 +195,8 @@ export class Viewer {
       const source = this.mesh.geometry;
       const geometry = new THREE.BufferGeometry();
       geometry.setAttribute('position', new THREE.BufferAttribute(new Float32Array(original), 3));
-      geometry.setAttribute(
-        'normal',
-        new THREE.BufferAttribute(new Float32Array(original.length), 3),
-      );
+      const normal = source.getAttribute('normal');
+      geometry.setAttribute('normal', normalAttribute(normal.count, normal.normalized));
       geometry.setAttribute('color', source.getAttribute('color'));
       geometry.setIndex(source.index);
       wholeMeshNormals(
@@ -275,7 +276,7 @@ export class Viewer {
     const colors = new Float32Array(n * 3);
     geometry.setAttribute('color', new THREE.BufferAttribute(colors, 3));
     if (index) geometry.setIndex(new THREE.BufferAttribute(new Uint32Array(index), 1));
-    geometry.setAttribute('normal', new THREE.BufferAttribute(new Float32Array(n * 3), 3));
+    geometry.setAttribute('normal', normalAttribute(n, n >= this.answers.compactFrom));
     geometry.computeBoundingBox();
     this.vertexCount = n;
     this.mesh = new THREE.Mesh(geometry, this.material);
@@ -337,7 +338,9 @@ export class Viewer {
   }
 
   // The BVH is refitted when a pick needs it, or once the positions have stopped changing: a
-  // refit walks the whole mesh, more than a drag frame's own update.
+  // refit walks the whole mesh, more than a drag frame's own update. Not while new positions are
+  // on their way (`positionsComing`, services.js: a filter or edit request in flight, whose answer
+  // comes here again): their answer would wait for it, and the server for the core it takes.
   positionsChanged(timings) {
     const geometry = this.mesh.geometry;
     geometry.getAttribute('position').needsUpdate = true;
@@ -345,7 +348,8 @@ export class Viewer {
     this.bvhStale = true;
     clearTimeout(this.refitTimer);
     this.refitTimer = setTimeout(
-      () => requestIdleCallback(() => this.refitBvh(), { timeout: 1000 }),
+      () =>
+        requestIdleCallback(() => this.positionsComing?.() || this.refitBvh(), { timeout: 1000 }),
       250,
     );
     this.updateSkins();
@@ -355,20 +359,34 @@ export class Viewer {
     this.requestRender();
   }
 
+  // Every vertex in `color`. Colours the surface already has are not written or uploaded again
+  // (every step shown asks for the colours of the moment: on a large mesh they would be a third
+  // of its frame's upload).
   fillColor(color) {
     this.showSkins(color === BASE_COLOR);
     const colors = this.mesh.geometry.getAttribute('color');
-    for (let i = 0; i < colors.count; ++i) colors.setXYZ(i, color.r, color.g, color.b);
-    colors.needsUpdate = true;
+    const a = colors.array;
+    const [r, g, b] = [color.r, color.g, color.b].map(Math.fround);
+    let j = 0;
+    while (j < a.length && a[j] === r && a[j + 1] === g && a[j + 2] === b) j += 3;
+    if (j < a.length) {
+      for (let i = 0; i < colors.count; ++i) colors.setXYZ(i, color.r, color.g, color.b);
+      colors.needsUpdate = true;
+    }
     this.requestRender();
   }
 
-  // colors: Float32Array of linear RGB per vertex.
+  // colors: Float32Array of linear RGB per vertex (uploaded only if they differ from those held).
   setColors(colors) {
     this.showSkins(false);
     const attribute = this.mesh.geometry.getAttribute('color');
-    attribute.array.set(colors);
-    attribute.needsUpdate = true;
+    const a = attribute.array;
+    let j = 0;
+    while (j < a.length && a[j] === colors[j]) ++j;
+    if (j < a.length) {
+      a.set(colors);
+      attribute.needsUpdate = true;
+    }
     this.requestRender();
   }
 
