@@ -74,7 +74,11 @@ for row in $rows; do
   read -r target_seconds target_gb target_first < <(targets "$row")
   load_before=$(load)
   start=$(date +%s.%N)
-  run "$lapmesh" spectrum "$obj" --k "$k" --json "$work/ours.json" 2>/dev/null
+  # Its progress lines go to stderr; a failed run's last line is its error, printed in the row.
+  if ! run "$lapmesh" spectrum "$obj" --k "$k" --json "$work/ours.json" 2>"$work/ours.err"; then
+    echo "| $name | – | $k | failed: $(tail -n 1 "$work/ours.err") | | | | | | | | | | $load_before–$(load) |"
+    continue
+  fi
   wall=$(python3 -c "import time; print(time.time() - $start)")
   job_row="| – | – | – | – | – | – | – | – | – |"
   if [ "$job" = 1 ]; then
