@@ -79,6 +79,15 @@ export const pageReady = (page) =>
 
 export const state = (page) => page.evaluate(() => window.lapmesh.state());
 
+// A state for a failure's message: what says why a wait did not end first (busy and its parts,
+// the stack, the steps' rows and status, the last log lines), then the rest, bounded.
+function dump(s) {
+  if (!s) return 'no page state (the page is not ready)';
+  const { positions, busy, busyParts, steps, stepRows, stepsStatus, shownStep, log, ...rest } = s;
+  const first = { busy, busyParts, steps, stepRows, stepsStatus, shownStep, log: log?.slice(0, 5) };
+  return `${JSON.stringify(first).slice(0, 3000)} … ${JSON.stringify(rest).slice(0, 1500)}`;
+}
+
 // Polls the page's state until predicate(state) holds (bounded); answers that state.
 export async function waitForState(page, predicate, { timeoutMs = 60000, what = 'state' } = {}) {
   const start = Date.now();
@@ -86,10 +95,8 @@ export async function waitForState(page, predicate, { timeoutMs = 60000, what = 
   for (;;) {
     last = await page.evaluate(() => (window.lapmesh?.ready ? window.lapmesh.state() : null));
     if (last && predicate(last)) return last;
-    if (Date.now() - start > timeoutMs) {
-      const { positions, ...rest } = last ?? {};
-      throw new Error(`timed out waiting for ${what}: ${JSON.stringify(rest).slice(0, 1500)}`);
-    }
+    if (Date.now() - start > timeoutMs)
+      throw new Error(`timed out waiting for ${what}: ${dump(last)}`);
     await new Promise((r) => setTimeout(r, 50));
   }
 }
