@@ -48,6 +48,30 @@ export function updateRoiLabel() {
     ? 'one vertex'
     : `${region} % of the mesh's radius${viewer.meshRadius ? ` (${regionRadius().toPrecision(3)})` : ''}${count ? `, ${count} vertices` : ''}`;
 }
+// The sliders show the current handle's ROI and region radii (state.edit's, as the fractions of
+// the mesh's radius they are), so that they say what the tint shows and what a move of them
+// changes; with no handle (or no mesh drawn yet) they stay. A slider within half a step of its
+// radius shows it already, as does a region slider past the ROI slider (regionRadius clamps it):
+// those stay too. A value the user set while the answer being applied was on its way stays
+// (dom.js's showValue) and becomes the handle's, as that move made it before the answer brought
+// the step's handles back.
+function showHandleRadii() {
+  const e = state.edit;
+  const h = e.handle;
+  if (h === null || !e.rois.has(h) || !viewer.meshRadius) return;
+  const roi = e.rois.get(h) / viewer.meshRadius;
+  const region = (e.regions.get(h) ?? 0) / viewer.meshRadius;
+  const differs = (a, b) => Math.abs(a - b) > 0.005;
+  const [roiSlider, regionSlider] = [$('roi-slider'), $('region-slider')];
+  const keptRoi = differs(Number(roiSlider.value), roi) && !showValue(roiSlider, roi);
+  const keptRegion =
+    differs(Math.min(Number(regionSlider.value), Number(roiSlider.value)), region) &&
+    !showValue(regionSlider, region);
+  // As the sliders' input handlers (below) set them.
+  if (keptRoi) e.rois.set(h, roiRadius());
+  if (keptRoi || keptRegion) e.regions.set(h, regionRadius());
+  updateRoiLabel();
+}
 $('roi-slider').addEventListener('input', () => {
   updateRoiLabel();
   if (state.edit.handle !== null) {
@@ -242,6 +266,7 @@ export function pickVertex(event) {
     if (!e.rois.has(v)) e.rois.set(v, roiRadius());
     if (!e.regions.has(v)) e.regions.set(v, regionRadius());
     state.handleTarget = e.handles.get(v);
+    showHandleRadii(); // another handle of the edit picked: its own
   }
   viewer.setMarkers(e.handle, [...e.anchors]);
   refreshRoi();
@@ -269,7 +294,7 @@ function handlesBelow(shown) {
 // The step shown changed: an edit step brings its handles, anchors and ROIs back (the next drag
 // continues it, from its base); any other step the handles of the edit below it (handlesBelow),
 // their markers on its surface and their targets where they now are, for an edit that starts
-// from it.
+// from it. Either way the sliders show the current handle's radii.
 signals.stepShown.add((step) => {
   editChannel.cancel();
   const shown = state.history.shown;
@@ -303,6 +328,7 @@ signals.stepShown.add((step) => {
   }
   state.handleTarget =
     state.edit.handle !== null ? state.edit.handles.get(state.edit.handle) : null;
+  showHandleRadii();
   viewer.setMarkers(state.edit.handle, [...state.edit.anchors]);
   refreshRoi();
   updateEditInfo();
