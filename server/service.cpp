@@ -54,7 +54,7 @@ int stored_pairs(const std::filesystem::path& path, std::uint64_t mesh_hash) {
 }  // namespace
 
 std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian,
-                               BasisPrecision precision) {
+                               BasisPrecision /*precision: both are counted alike (service.h)*/) {
   const std::size_t assembly = laplacian == LaplacianKind::robust
                                    ? kRobustBytesPerFace * static_cast<std::size_t>(faces)
                                    : 0;
@@ -64,18 +64,26 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   const double pairs = k;
   const double block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
   const double basis = std::clamp(pairs + std::floor(pairs / 4), 64.0, 256.0);
-  // Columns of n doubles: locked pairs (k + 2b), Krylov basis (m + b; the restart forms its
-  // product in place), two blocks (2b), the partial spectrum twice (k each: the one published,
-  // held until the job ends, and the next, which the solver copies out while the published one
-  // is still read; k/2 each as a float32 job holds them), and 20 columns' worth for L, M and the
-  // factorisation, 8 more for each doubling of n past 50,000 (the factor's fill per vertex grows
-  // with the mesh); kJobFixedBytes what a job costs whatever its size. Checked against the
-  // service's measured peaks at 11k-800k vertices: within 20 %, and never below a float64 one
+  // Columns of n doubles at the job's peak, which comes at one of its last publishes of the
+  // partial spectrum or at its end.
+  // - The locked pairs and the partial spectrum: at the end, all k + 2b locked (room for a
+  //   cluster) beside the last copy published (under k pairs): 2k + 2b. At a publish, the p pairs
+  //   locked, the fresh copy of them, and the copy published before (p' pairs), which is held
+  //   until the new one replaces it: 2p + p', with p < k and p' at least one group fewer, a group
+  //   being about a quarter of the basis: at most about 3k - m/4. A float32 job is counted alike:
+  //   its copy is made in doubles and cast, and the doubles are held beside their cast and the
+  //   previous float32 copy.
+  // - The Krylov basis (m + b; the restart forms its product in place), two blocks (2b) and the
+  //   solves' work arrays (b, split over the threads).
+  // - 69 for L (7 non-zeros a vertex, 12 bytes each: 10.5), M's vectors and the factor at about
+  //   38 non-zeros a vertex (12 bytes each). The factor's fill depends on the mesh's shape, not on
+  //   its size (AMD: 26-54 non-zeros a vertex from 3k to 2.2M vertices, docs/http-api.md#memory);
+  //   a mesh of higher fill is covered by the slack of the bound on the partial copies, which the
+  //   measured jobs at k = 100 stayed under by about 35 columns or more.
+  // Checked against the service's measured peaks from 3k to 2.2M vertices
   // (docs/http-api.md#memory).
-  const double growth = n > 50'000 ? 8 * std::log2(static_cast<double>(n) / 50'000) : 0.0;
-  const double partial_copies = precision == BasisPrecision::float32 ? pairs : 2 * pairs;
-  const double columns =
-      (pairs + 2 * block) + (basis + block) + 2 * block + partial_copies + 20 + growth;
+  const double partial = std::max(2 * pairs + 2 * block, 3 * pairs - basis / 4);
+  const double columns = partial + (basis + block) + 2 * block + block + 69;
   const auto solve = static_cast<std::size_t>(sizeof(double) * static_cast<double>(n) * columns);
   return std::max(assembly, kJobFixedBytes + solve);
 }

@@ -76,8 +76,9 @@ using requests::kMaxCoordinate;
 // the operators and factorisation; n x n matrices for the dense solve of small meshes. The robust
 // Laplacian's assembly comes first and is freed before the solve: its job needs the larger of the
 // two, and its assembly's temporaries scale with the faces (kRobustBytesPerFace). A float32 job
-// (basis_precision) solves in doubles as a float64 one does, but its partial spectra are held in
-// float32: k columns of n doubles less (docs/http-api.md#memory: the measured peaks).
+// (basis_precision) is estimated as a float64 one: it solves in doubles, and each partial
+// spectrum is made in doubles before it is cast, beside the float32 copy published before it
+// (docs/http-api.md#memory: the measured peaks).
 std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian,
                                BasisPrecision precision);
 
@@ -88,8 +89,9 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
 inline constexpr std::size_t kRobustBytesPerFace = 270;
 
 // What a spectrum job's solve costs beyond its n-sized arrays (CHOLMOD's and the threads'
-// buffers): part of spectrum_job_bytes.
-inline constexpr std::size_t kJobFixedBytes = std::size_t{6} << 20;
+// buffers): part of spectrum_job_bytes. Measured as what the jobs of meshes of 3k-6k vertices
+// used beyond their columns: about 2 MiB.
+inline constexpr std::size_t kJobFixedBytes = std::size_t{2} << 20;
 
 // A mesh's L and the diagonal of M (ones for the graph Laplacian), cached together: the spectrum
 // jobs and the operators routes share them, and the robust Laplacian is built once for both.

@@ -73,20 +73,32 @@ TEST(JobMemory, RobustEstimateIsWithinAFifthOfTheMeasuredPeak) {
             0.8 * job);
 }
 
-// The formula of docs/http-api.md#memory worked by hand for n = 100,000 (one doubling past 50,000:
-// 8 growth columns), k = 100 (b = 4, m = 125): 6 MiB + 8 n (k + 2b + m + b + 2b + 20 + 8) bytes and
-// the partial spectrum's copies, two of k columns of doubles in float64, two of k float32 columns
-// (k columns of doubles) in float32.
-TEST(JobMemory, Float32PartialSpectraCountHalf) {
-  const std::size_t fixed = std::size_t{6} << 20, n = 100'000, k = 100;
-  const std::size_t solve = 8 * n * (108 + 129 + 8 + 20 + 8);
-  EXPECT_EQ(server::spectrum_job_bytes(100'000, 199'996, 100, LaplacianKind::cotan,
-                                       BasisPrecision::float64),
-            fixed + solve + 8 * n * 2 * k);
-  EXPECT_EQ(server::spectrum_job_bytes(100'000, 199'996, 100, LaplacianKind::cotan,
-                                       BasisPrecision::float32),
-            fixed + solve + 8 * n * k);
-  // The dense solve of small meshes holds no partial spectrum: the same for both.
+// The formula of docs/http-api.md#memory worked by hand for n = 100,000: 2 MiB + 8 n bytes x
+// (the locked pairs and partial copies, max(2k + 2b, 3k - m/4), + m + b + 2b + b + 69), m =
+// clamp(1.25 k, 64, 256). k = 10 (b = 4, m = 64): the end's 2k + 2b = 28; k = 100 (b = 4, m = 125):
+// the last publish's 3k - m/4 = 268.75; k = 1000 (b = 8, m = 256): 3k - m/4 = 2936.
+TEST(JobMemory, EstimateByHand) {
+  const std::size_t fixed = std::size_t{2} << 20;
+  const auto estimate = [](int k, BasisPrecision precision) {
+    return server::spectrum_job_bytes(100'000, 199'996, k, LaplacianKind::cotan, precision);
+  };
+  EXPECT_EQ(estimate(10, BasisPrecision::float64), fixed + 800'000 * (28 + 68 + 8 + 4 + 69));
+  EXPECT_EQ(estimate(100, BasisPrecision::float64),
+            fixed + 800'000 * (268 + 129 + 8 + 4 + 69) + 600'000);  // 0.75 of a column
+  EXPECT_EQ(estimate(1000, BasisPrecision::float64),
+            fixed + std::size_t{800'000} * (2936 + 264 + 16 + 8 + 69));
+}
+
+// A float32 job reserves as much as a float64 one: each partial spectrum is made in doubles and
+// cast, and the doubles are held beside their cast and the float32 copy published before, so its
+// measured peaks were those of float64 jobs or higher (docs/http-api.md#memory).
+TEST(JobMemory, Float32JobsReserveAsFloat64Ones) {
+  for (const int k : {10, 100, 1000})
+    EXPECT_EQ(server::spectrum_job_bytes(100'000, 199'996, k, LaplacianKind::cotan,
+                                         BasisPrecision::float32),
+              server::spectrum_job_bytes(100'000, 199'996, k, LaplacianKind::cotan,
+                                         BasisPrecision::float64))
+        << "k = " << k;
   EXPECT_EQ(
       server::spectrum_job_bytes(1000, 1996, 50, LaplacianKind::cotan, BasisPrecision::float32),
       server::spectrum_job_bytes(1000, 1996, 50, LaplacianKind::cotan, BasisPrecision::float64));

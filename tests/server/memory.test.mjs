@@ -93,6 +93,61 @@ test('a spectrum job over --job-memory-mb is refused at POST; jobs that do not f
   }
 });
 
+// The reservation against the job's measured peak, as bench/job_memory.sh measures it: the
+// server's peak resident memory during the job (VmHWM, reset through clear_refs just before it)
+// over its resident memory before it, the mesh uploaded. spot (11,533 vertices), k = 50, in both
+// precisions: the estimate was 15 % under a float32 job's peak when it counted its partial copies
+// at half (docs/http-api.md#memory). The bounds leave room for the peaks' spread between runs
+// (when the partial spectrum is published): −10 % to +35 %.
+test("a spectrum job's reservation is near its measured peak in both precisions", async (t) => {
+  // A server each: the memory a first job freed would be reused by the second unmeasured.
+  for (const basis_precision of ['float64', 'float32']) {
+    const server = await startServer();
+    t.after(() => server.stop());
+    if (sanitized(server)) {
+      t.skip("the sanitizers' shadow memory and quarantine change what a job holds");
+      return;
+    }
+    const pid = server.child.pid;
+    const kib = (key) =>
+      Number(
+        fs.readFileSync(`/proc/${pid}/status`, 'utf8').match(new RegExp(`${key}:\\s+(\\d+)`))[1],
+      );
+    const api = client(server);
+    const mesh = await upload(api, 'spot.obj');
+    await new Promise((r) => setTimeout(r, 2000)); // the server trims freed memory once a second
+    const before = kib('VmRSS');
+    try {
+      fs.writeFileSync(`/proc/${pid}/clear_refs`, '5'); // VmHWM := VmRSS
+    } catch {
+      t.skip('cannot reset the peak resident memory (/proc/PID/clear_refs)');
+      return;
+    }
+    const { job } = await json(
+      await api(`/api/meshes/${mesh.id}/spectra`, {
+        method: 'POST',
+        body: JSON.stringify({ laplacian: 'cotan', k: 50, basis_precision }),
+      }),
+      202,
+    );
+    let reserved = 0;
+    for (let i = 0; i < 3000; ++i) {
+      const metrics = await (await api('/metrics')).text();
+      reserved = Math.max(reserved, gauge(metrics, 'lapmesh_job_memory_reserved_bytes'));
+      const { state } = await json(await api(job.url), 200);
+      if (!['queued', 'running'].includes(state)) break;
+      await new Promise((r) => setTimeout(r, 20));
+    }
+    assert.equal((await waitForJob(api, job.url)).state, 'done');
+    const peak = (kib('VmHWM') - before) * 1024;
+    const ratio = reserved / peak;
+    assert.ok(
+      ratio >= 0.9 && ratio <= 1.35,
+      `${basis_precision}: reserved ${reserved} bytes, peak ${peak} (${ratio.toFixed(3)})`,
+    );
+  }
+});
+
 test('RSS comes back near the cache budget after many edit sessions from many clients', async (t) => {
   // With a thread per connection, glibc's per-thread arenas and the freed middles of their heaps
   // kept the memory of evicted factorisations resident (770 MB with a 64 MB budget).

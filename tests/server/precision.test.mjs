@@ -123,21 +123,28 @@ test('a float32 spectrum is cached apart at about half the bytes, its low-pass w
 });
 
 // spectrum_job_bytes (docs/http-api.md#memory) worked by hand for fandisk (6,475 vertices), k = 100:
-// 6 MiB + 8 bytes x n x 465 columns = 28.97 MiB in float64, whose partial spectra are two copies of
-// k columns of doubles, and 100 columns less, 24.03 MiB, in float32, whose copies are float32.
-test('a float32 job reserves its partial spectra at half: it fits where the float64 one is refused', async () => {
-  const server = await startServer({ args: ['--job-memory-mb', '27'] });
+// 2 MiB + 8 bytes x n x 478.75 columns = 25.65 MiB, in float32 as in float64: a float32 job's
+// partial spectra are made in doubles and cast, beside the float32 copy published before, and its
+// measured peaks were those of float64 jobs or higher.
+test('a float32 job reserves as much as a float64 one: both are refused where one does not fit', async () => {
+  const server = await startServer({ args: ['--job-memory-mb', '25'] });
   const api = client(server);
   try {
     const { id } = await upload(api, 'fandisk.obj');
-    const error = await expectError(
-      await api(`/api/meshes/${id}/spectra`, post({ k: 100 })),
-      422,
-      'invalid_parameter',
-    );
-    assert.match(error.message, /^k = 100 on 6475 vertices needs about 29 MB of working memory/);
-    const spectrum = await computeSpectrum(api, id, { k: 100, basis_precision: 'float32' });
-    assert.equal(spectrum.k, 100);
+    for (const basis_precision of ['float64', 'float32']) {
+      const error = await expectError(
+        await api(`/api/meshes/${id}/spectra`, post({ k: 100, basis_precision })),
+        422,
+        'invalid_parameter',
+      );
+      assert.match(
+        error.message,
+        /^k = 100 on 6475 vertices needs about 26 MB of working memory; a job may have 25 MB/,
+        basis_precision,
+      );
+    }
+    const spectrum = await computeSpectrum(api, id, { k: 90, basis_precision: 'float32' });
+    assert.equal(spectrum.k, 90);
     assert.equal(spectrum.basis_precision, 'float32');
   } finally {
     await server.stop();
