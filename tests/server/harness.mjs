@@ -60,6 +60,12 @@ export async function startServer({ dataDir = tempDir(), args = [], openFiles } 
     dataDir,
     child,
     stderr: () => stderr,
+    // Whether it is still running, else how it ended and the end of what it printed (for a
+    // failure's message: a server that died mid-test fails every later request).
+    status: () =>
+      child.exitCode === null && child.signalCode === null
+        ? 'the server is running'
+        : `the server has exited (code ${child.exitCode}, signal ${child.signalCode}): ${stderr.slice(-2000)}`,
     // Clean stop: SIGTERM, and the server must exit 0 (under ASan that also checks for leaks).
     async stop() {
       child.kill('SIGTERM');

@@ -41,6 +41,7 @@ export async function openPage({
   const newPage = browser.newPage.bind(browser);
   browser.newPage = async (options) => {
     const page = await newPage(options);
+    page.lapmeshServer = server; // for waitForState's message
     await page.addInitScript(loadTestHook);
     return page;
   };
@@ -96,7 +97,9 @@ export async function waitForState(page, predicate, { timeoutMs = 60000, what = 
     last = await page.evaluate(() => (window.lapmesh?.ready ? window.lapmesh.state() : null));
     if (last && predicate(last)) return last;
     if (Date.now() - start > timeoutMs)
-      throw new Error(`timed out waiting for ${what}: ${dump(last)}`);
+      throw new Error(
+        `timed out waiting for ${what}: ${dump(last)}; ${page.lapmeshServer?.status() ?? ''}`,
+      );
     await new Promise((r) => setTimeout(r, 50));
   }
 }
