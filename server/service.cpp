@@ -53,8 +53,7 @@ int stored_pairs(const std::filesystem::path& path, std::uint64_t mesh_hash) {
 
 }  // namespace
 
-std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian,
-                               BasisPrecision /*precision: both are counted alike (service.h)*/) {
+std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian) {
   const std::size_t assembly = laplacian == LaplacianKind::robust
                                    ? kRobustBytesPerFace * static_cast<std::size_t>(faces)
                                    : 0;
@@ -268,12 +267,12 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
   if (auto cached = complete_spectrum(id, laplacian, mass, precision);
       cached && cached->basis.size() >= k)
     return cached;
-  if (const std::size_t need = spectrum_job_bytes(vertices, faces, k, laplacian, precision);
+  if (const std::size_t need = spectrum_job_bytes(vertices, faces, k, laplacian);
       need > options_.job_memory_bytes) {
     int fits = 0;  // the largest k that would
     for (int lo = 1, hi = k - 1; lo <= hi;) {
       const int mid = lo + (hi - lo) / 2;
-      if (spectrum_job_bytes(vertices, faces, mid, laplacian, precision) <=
+      if (spectrum_job_bytes(vertices, faces, mid, laplacian) <=
           options_.job_memory_bytes)
         fits = mid, lo = mid + 1;
       else
@@ -326,7 +325,7 @@ void Service::compute_spectrum(const std::string& id, const requests::SpectrumSp
   // jobs and the uploads being parsed leave room. One alone always runs: a job larger than the
   // limit was refused at POST.
   const std::size_t need =
-      spectrum_job_bytes(shape->vertex_count(), shape->face_count(), k, laplacian, precision);
+      spectrum_job_bytes(shape->vertex_count(), shape->face_count(), k, laplacian);
   const auto reserved = memory_.reserve(MemoryBudget::Use::job, need, [&control] {
     control.waiting(true);  // reported queued, not running
     if (control.cancel_flag()) throw Cancelled();

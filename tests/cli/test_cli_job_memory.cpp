@@ -64,12 +64,12 @@ TEST(JobMemory, RobustEstimateIsWithinAFifthOfTheMeasuredPeak) {
                                     "--json", dir / "robust.json"}) -
                         held;
   const auto estimate = static_cast<long long>(server::spectrum_job_bytes(
-      11533, 230620, 10, LaplacianKind::robust, BasisPrecision::float64));
+      11533, 230620, 10, LaplacianKind::robust));
   EXPECT_GE(estimate, 0.8 * job) << "estimate " << estimate << ", measured " << job;
   EXPECT_LE(estimate, 1.2 * job) << "estimate " << estimate << ", measured " << job;
   // Without the assembly term the estimate is the solve's alone, about half of what was used.
   EXPECT_LT(static_cast<long long>(server::spectrum_job_bytes(
-                11533, 230620, 10, LaplacianKind::cotan, BasisPrecision::float64)),
+                11533, 230620, 10, LaplacianKind::cotan)),
             0.8 * job);
 }
 
@@ -79,29 +79,14 @@ TEST(JobMemory, RobustEstimateIsWithinAFifthOfTheMeasuredPeak) {
 // the last publish's 3k - m/4 = 268.75; k = 1000 (b = 8, m = 256): 3k - m/4 = 2936.
 TEST(JobMemory, EstimateByHand) {
   const std::size_t fixed = std::size_t{2} << 20;
-  const auto estimate = [](int k, BasisPrecision precision) {
-    return server::spectrum_job_bytes(100'000, 199'996, k, LaplacianKind::cotan, precision);
+  const auto estimate = [](int k) {
+    return server::spectrum_job_bytes(100'000, 199'996, k, LaplacianKind::cotan);
   };
-  EXPECT_EQ(estimate(10, BasisPrecision::float64), fixed + 800'000 * (28 + 68 + 8 + 4 + 69));
-  EXPECT_EQ(estimate(100, BasisPrecision::float64),
+  EXPECT_EQ(estimate(10), fixed + 800'000 * (28 + 68 + 8 + 4 + 69));
+  EXPECT_EQ(estimate(100),
             fixed + 800'000 * (268 + 129 + 8 + 4 + 69) + 600'000);  // 0.75 of a column
-  EXPECT_EQ(estimate(1000, BasisPrecision::float64),
+  EXPECT_EQ(estimate(1000),
             fixed + std::size_t{800'000} * (2936 + 264 + 16 + 8 + 69));
-}
-
-// A float32 job reserves as much as a float64 one: each partial spectrum is made in doubles and
-// cast, and the doubles are held beside their cast and the float32 copy published before, so its
-// measured peaks were those of float64 jobs or higher (docs/http-api.md#memory).
-TEST(JobMemory, Float32JobsReserveAsFloat64Ones) {
-  for (const int k : {10, 100, 1000})
-    EXPECT_EQ(server::spectrum_job_bytes(100'000, 199'996, k, LaplacianKind::cotan,
-                                         BasisPrecision::float32),
-              server::spectrum_job_bytes(100'000, 199'996, k, LaplacianKind::cotan,
-                                         BasisPrecision::float64))
-        << "k = " << k;
-  EXPECT_EQ(
-      server::spectrum_job_bytes(1000, 1996, 50, LaplacianKind::cotan, BasisPrecision::float32),
-      server::spectrum_job_bytes(1000, 1996, 50, LaplacianKind::cotan, BasisPrecision::float64));
 }
 
 }  // namespace
