@@ -272,8 +272,7 @@ std::variant<std::shared_ptr<const Spectrum>, JobSnapshot> Service::request_spec
     int fits = 0;  // the largest k that would
     for (int lo = 1, hi = k - 1; lo <= hi;) {
       const int mid = lo + (hi - lo) / 2;
-      if (spectrum_job_bytes(vertices, faces, mid, laplacian) <=
-          options_.job_memory_bytes)
+      if (spectrum_job_bytes(vertices, faces, mid, laplacian) <= options_.job_memory_bytes)
         fits = mid, lo = mid + 1;
       else
         hi = mid - 1;

@@ -76,9 +76,9 @@ using requests::kMaxCoordinate;
 // the operators and factorisation; n x n matrices for the dense solve of small meshes. The robust
 // Laplacian's assembly comes first and is freed before the solve: its job needs the larger of the
 // two, and its assembly's temporaries scale with the faces (kRobustBytesPerFace). A float32 job
-// (basis_precision) needs as much as a float64 one, so the estimate does not ask which: it solves in doubles, and each partial
-// spectrum is made in doubles before it is cast, beside the float32 copy published before it
-// (docs/http-api.md#memory: the measured peaks).
+// (basis_precision) needs as much as a float64 one, so the estimate does not ask which: it solves
+// in doubles, and each partial spectrum is made in doubles before it is cast, beside the float32
+// copy published before it (docs/http-api.md#memory: the measured peaks).
 std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind laplacian);
 
 // The robust Laplacian's temporaries per face (robust_laplacian.cpp): the tufted cover's six

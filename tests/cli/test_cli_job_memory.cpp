@@ -63,14 +63,14 @@ TEST(JobMemory, RobustEstimateIsWithinAFifthOfTheMeasuredPeak) {
   const long long job = peak_bytes({"spectrum", path, "--laplacian", "robust", "--k", "10",
                                     "--json", dir / "robust.json"}) -
                         held;
-  const auto estimate = static_cast<long long>(server::spectrum_job_bytes(
-      11533, 230620, 10, LaplacianKind::robust));
+  const auto estimate =
+      static_cast<long long>(server::spectrum_job_bytes(11533, 230620, 10, LaplacianKind::robust));
   EXPECT_GE(estimate, 0.8 * job) << "estimate " << estimate << ", measured " << job;
   EXPECT_LE(estimate, 1.2 * job) << "estimate " << estimate << ", measured " << job;
   // Without the assembly term the estimate is the solve's alone, about half of what was used.
-  EXPECT_LT(static_cast<long long>(server::spectrum_job_bytes(
-                11533, 230620, 10, LaplacianKind::cotan)),
-            0.8 * job);
+  EXPECT_LT(
+      static_cast<long long>(server::spectrum_job_bytes(11533, 230620, 10, LaplacianKind::cotan)),
+      0.8 * job);
 }
 
 // The formula of docs/http-api.md#memory worked by hand for n = 100,000: 2 MiB + 8 n bytes x
@@ -85,8 +85,7 @@ TEST(JobMemory, EstimateByHand) {
   EXPECT_EQ(estimate(10), fixed + 800'000 * (28 + 68 + 8 + 4 + 69));
   EXPECT_EQ(estimate(100),
             fixed + 800'000 * (268 + 129 + 8 + 4 + 69) + 600'000);  // 0.75 of a column
-  EXPECT_EQ(estimate(1000),
-            fixed + std::size_t{800'000} * (2936 + 264 + 16 + 8 + 69));
+  EXPECT_EQ(estimate(1000), fixed + std::size_t{800'000} * (2936 + 264 + 16 + 8 + 69));
 }
 
 }  // namespace
