@@ -3,6 +3,7 @@
 #include <random>
 #include <string>
 #include <tuple>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <omp.h>
@@ -142,6 +143,56 @@ TEST(CholeskyOrdering, NestedDissectionLeavesASmallerFactorThatSolvesTheSameSyst
   const SparseCholesky again(A, CholeskySolves::parallel_columns,
                              CholeskyOrdering::nested_dissection);
   EXPECT_EQ(again.solve(rhs), x_metis);
+}
+
+// The 5-point Laplacian of a nx x ny grid plus the identity: SPD, with the pattern of a planar
+// mesh. A strip (small ny) has a factor with little fill whatever the ordering.
+Eigen::SparseMatrix<double> grid_matrix(int nx, int ny) {
+  std::vector<Eigen::Triplet<double>> entries;
+  const auto id = [nx](int x, int y) { return y * nx + x; };
+  for (int y = 0; y < ny; ++y)
+    for (int x = 0; x < nx; ++x) {
+      double degree = 0;
+      if (x + 1 < nx) {
+        entries.emplace_back(id(x + 1, y), id(x, y), -1.0);
+        entries.emplace_back(id(x, y), id(x + 1, y), -1.0);
+      }
+      if (y + 1 < ny) {
+        entries.emplace_back(id(x, y + 1), id(x, y), -1.0);
+        entries.emplace_back(id(x, y), id(x, y + 1), -1.0);
+      }
+      degree += (x > 0) + (x + 1 < nx) + (y > 0) + (y + 1 < ny);
+      entries.emplace_back(id(x, y), id(x, y), degree + 1.0);
+    }
+  Eigen::SparseMatrix<double> A(nx * ny, nx * ny);
+  A.setFromTriplets(entries.begin(), entries.end());
+  return A;
+}
+
+// The default ordering's rule: from kNestedDissectionVertices rows on, METIS alone (the factor
+// CHOLMOD's default kept on the large meshes measured, without AMD's ordering first), below it
+// CHOLMOD's default. On a 250k-row strip CHOLMOD's default keeps AMD's factor (its fill is
+// small), so this tells the rule from the default; the factor, and so the solve, must be the
+// very bytes of the explicit request's.
+TEST(CholeskyOrdering, LargeMatricesAreOrderedByNestedDissectionAloneByDefault) {
+  const Eigen::SparseMatrix<double> A = grid_matrix(50'000, 5);
+  ASSERT_GE(A.rows(), kNestedDissectionVertices);
+  const Eigen::MatrixXd rhs = random_matrix(A.rows(), 2, 41);
+  const SparseCholesky chosen(A);
+  const SparseCholesky metis(A, CholeskySolves::parallel_columns,
+                             CholeskyOrdering::nested_dissection);
+  EXPECT_TRUE(chosen.solve(rhs) == metis.solve(rhs));
+  EXPECT_EQ(chosen.memory_bytes(), metis.memory_bytes());
+  EXPECT_EQ(chosen.stats().ordering, CholeskyOrdering::nested_dissection);
+  EXPECT_LT((A * chosen.solve(rhs) - rhs).norm() / rhs.norm(), 1e-12);
+  // Below the threshold the default is CHOLMOD's, which for this strip is AMD.
+  const Eigen::SparseMatrix<double> small = grid_matrix(20'000, 5);
+  ASSERT_LT(small.rows(), kNestedDissectionVertices);
+  const SparseCholesky small_chosen(small),
+      small_amd(small, CholeskySolves::parallel_columns, CholeskyOrdering::minimum_degree);
+  EXPECT_EQ(small_chosen.stats().ordering, CholeskyOrdering::minimum_degree);
+  const Eigen::MatrixXd small_rhs = random_matrix(small.rows(), 2, 42);
+  EXPECT_TRUE(small_chosen.solve(small_rhs) == small_amd.solve(small_rhs));
 }
 
 // The restart's product in place: rows beyond one block of rows (and a short last block), a

@@ -1,6 +1,9 @@
 #include "spectrum/sparse_cholesky.h"
 
+#include <time.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <mutex>
 #include <vector>
@@ -67,6 +70,15 @@ struct SimplicialFactor {
 };
 
 namespace {
+
+double wall_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 // Column j of CHOLMOD's supernodal factor, for j = 0, 1, ..: supernode s (columns k1 .. k2 - 1)
 // holds rows s_rows[j - k1 ..] of column j, the diagonal first, and their values.
@@ -220,12 +232,18 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
 
   cholmod_common& common = state_->common;
   common.supernodal = CHOLMOD_SUPERNODAL;
+  if (ordering == CholeskyOrdering::automatic && size_ >= kNestedDissectionVertices)
+    ordering = CholeskyOrdering::nested_dissection;
   if (ordering == CholeskyOrdering::nested_dissection) {
-    // Only METIS (the default would try AMD and METIS only for far denser factors). METIS is
-    // seeded by a constant, so the ordering, and the factor, are the same on every run.
+    // Only METIS. It is seeded by a constant, so the ordering, and the factor, are the same on
+    // every run.
     common.nmethods = 1;
     common.method[0].ordering = CHOLMOD_METIS;
-  }
+  } else if (ordering == CholeskyOrdering::minimum_degree) {
+    common.nmethods = 1;
+    common.method[0].ordering = CHOLMOD_AMD;
+  }  // automatic below the threshold: CHOLMOD's default (nmethods 0)
+  const double wall0 = wall_seconds(), cpu0 = thread_cpu_seconds();
   state_->factor = cholmod_analyze(&view, &common);
   if (!state_->factor && common.status == CHOLMOD_NOT_INSTALLED) {  // CHOLMOD built without METIS
     common.nmethods = 0;
@@ -233,7 +251,16 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
     state_->factor = cholmod_analyze(&view, &common);
   }
   if (!state_->factor) throw SolverError("sparse Cholesky: analysis failed (out of memory?)");
+  const double wall1 = wall_seconds(), cpu1 = thread_cpu_seconds();
+  stats_.ordering = state_->factor->ordering == CHOLMOD_METIS ? CholeskyOrdering::nested_dissection
+                                                              : CholeskyOrdering::minimum_degree;
+  stats_.factor_nonzeros = common.lnz;
+  stats_.flops = common.fl;
+  stats_.analysis_seconds = wall1 - wall0;
+  stats_.analysis_cpu_seconds = cpu1 - cpu0;
   cholmod_factorize(&view, state_->factor, &common);
+  stats_.factorization_seconds = wall_seconds() - wall1;
+  stats_.factorization_cpu_seconds = thread_cpu_seconds() - cpu1;
   if (common.status == CHOLMOD_NOT_POSDEF || state_->factor->minor < state_->factor->n)
     throw NotPositiveDefinite("sparse Cholesky: the matrix is not positive definite");
   if (common.status != CHOLMOD_OK) throw SolverError("sparse Cholesky: factorisation failed");

@@ -27,21 +27,40 @@ namespace lapmesh {
 enum class CholeskySolves { parallel_columns, supernodal };
 
 // The fill-reducing ordering of the factor.
-//  - minimum_degree: AMD, CHOLMOD's default, cheap to compute; what the eigensolver and the
-//    editors use.
-//  - nested_dissection: METIS (graph bisection by separators). On large 2-manifold meshes it
-//    leaves fewer non-zeros in the factor (the memory-bound solves read fewer bytes) and needs
-//    fewer factorisation flops, for a serial ordering that costs more than AMD's; at the sizes
-//    measured so far that cost ate the gain (docs/eigenbasis.md). CHOLMOD without METIS, or
-//    when its METIS interface declines (as on a 556k-vertex mesh), orders by AMD instead.
-enum class CholeskyOrdering { minimum_degree, nested_dissection };
+//  - automatic: nested_dissection from kNestedDissectionVertices rows on, below that CHOLMOD's
+//    default (AMD, then METIS as well when AMD's factor is dense, the smaller factor kept). On
+//    the meshes measured, the default kept AMD's factor up to 200k vertices and METIS's from
+//    556k on, after paying for both orderings; from the threshold on, METIS alone gives that
+//    same factor without AMD's ordering (docs/eigenbasis.md). What the eigensolver, the
+//    editors and the filters use.
+//  - minimum_degree: AMD alone, cheap to compute.
+//  - nested_dissection: METIS alone (graph bisection by separators). On large 2-manifold meshes
+//    it leaves fewer non-zeros in the factor (the memory-bound solves read fewer bytes) and
+//    needs fewer factorisation flops, for a serial ordering that costs more than AMD's; below
+//    a few hundred thousand vertices that cost ate the gain. CHOLMOD without METIS orders by
+//    AMD instead.
+enum class CholeskyOrdering { automatic, minimum_degree, nested_dissection };
+
+// Rows from which `automatic` orders by METIS alone.
+constexpr long kNestedDissectionVertices = 250'000;
+
+// What the construction did: the ordering CHOLMOD used, the factor's size and work (from the
+// symbolic analysis, so independent of the machine) and the seconds of the analysis (the
+// ordering, on one thread) and of the numeric factorisation, wall and this thread's CPU.
+struct CholeskyStats {
+  CholeskyOrdering ordering = CholeskyOrdering::minimum_degree;  // never automatic
+  double factor_nonzeros = 0;  // of L, the diagonal included (CHOLMOD's lnz)
+  double flops = 0;            // of the factorisation (CHOLMOD's fl)
+  double analysis_seconds = 0, analysis_cpu_seconds = 0;
+  double factorization_seconds = 0, factorization_cpu_seconds = 0;
+};
 
 class SparseCholesky {
  public:
   // Factorises `matrix` (its lower triangle is read). Throws NotPositiveDefinite.
   explicit SparseCholesky(const Eigen::SparseMatrix<double>& matrix,
                           CholeskySolves solves = CholeskySolves::parallel_columns,
-                          CholeskyOrdering ordering = CholeskyOrdering::minimum_degree);
+                          CholeskyOrdering ordering = CholeskyOrdering::automatic);
   ~SparseCholesky();
   SparseCholesky(const SparseCholesky&) = delete;
   SparseCholesky& operator=(const SparseCholesky&) = delete;
@@ -56,11 +75,13 @@ class SparseCholesky {
   Eigen::Index size() const { return size_; }
   // Bytes CHOLMOD holds for it now: the factor and the solve workspaces.
   std::size_t memory_bytes() const;
+  const CholeskyStats& stats() const { return stats_; }
 
  private:
   struct State;
   std::unique_ptr<State> state_;
   Eigen::Index size_ = 0;
+  CholeskyStats stats_;
   mutable std::mutex mutex_;
 };
 
