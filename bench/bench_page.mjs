@@ -147,7 +147,13 @@ try {
         }
         const applied = performance.now() - t0;
         await new Promise(requestAnimationFrame); // the frame that draws it
-        return { applied, drawn: performance.now() - t0 };
+        const drawn = performance.now() - t0;
+        // The picture: one pixel read back from the view's context waits until the frame's
+        // drawing is done (on a software rasteriser, most of a large mesh's step).
+        const gl = document.getElementById('view').getContext('webgl2');
+        gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, new Uint8Array(4));
+        const picture = performance.now() - t0;
+        return { applied, drawn, picture, surface: window.lapmesh.light().drawn ?? 'full' };
       },
       { selector, value, done },
     );
@@ -158,6 +164,17 @@ try {
   console.log(
     `low-pass step, input to positions in the geometry: ${fmt(lowpass.map((x) => x.applied))}; to the next frame: ${fmt(lowpass.map((x) => x.drawn))}`,
   );
+  // Large meshes draw a coarser surface while sliders move (web/js/coarse.js): which the steps'
+  // frames drew, and one frame's drawing of each on its own (pages that have it).
+  const surfaces = lowpass.map((x) => x.surface);
+  console.log(
+    `  input to the changed picture (its frame drawn): ${fmt(lowpass.map((x) => x.picture))}; drawn coarse ${surfaces.filter((x) => x === 'coarse').length} of ${surfaces.length}`,
+  );
+  const draws = await page.evaluate(() => window.lapmesh.drawTimes?.({ frames: 3 }) ?? null);
+  if (draws)
+    console.log(
+      `  one frame drawn: whole mesh ${fmt(draws['full@page'])}, coarse (${draws.coarseIndexCount / 3} triangles, at the page's pixel ratio) ${fmt(draws['coarse@page'])}`,
+    );
   const f = await light();
   console.log(`  server (Server-Timing): ${fmt(f.serverMs.filter)}`);
   console.log(

@@ -125,6 +125,15 @@ window.addEventListener('hashchange', () => {
   }
 });
 
+// Any slider's move (before its panel's own handler): a large mesh draws coarse until input stops.
+document.addEventListener(
+  'input',
+  (event) => event.target.type === 'range' && viewer.interacting(),
+  {
+    capture: true,
+  },
+);
+
 updateRoiLabel();
 updateSpectrumUi();
 updateEditInfo();

@@ -7,6 +7,7 @@ import { preparingEdit } from './edit-panel.js';
 import { recomputing } from './steps.js';
 import { state } from './state.js';
 import { $ } from './dom.js';
+import { coarseDrawing } from './coarse.js';
 
 // The log's last entries (newest first) and the line each wrote.
 const logEntries = [];
@@ -46,6 +47,35 @@ gl.bufferSubData = (target, offset, data, ...rest) => {
   return bufferSubData(target, offset, data, ...rest);
 };
 
+// The index counts of the triangle draws of the last frame rendered (drawElements with TRIANGLES):
+// which surface it drew, coarse or whole (coarse.js).
+const drawn = { frame: -1, counts: [] };
+const drawElements = gl.drawElements.bind(gl);
+gl.drawElements = (mode, count, ...rest) => {
+  if (drawn.frame !== viewer.frames) Object.assign(drawn, { frame: viewer.frames, counts: [] });
+  if (mode === gl.TRIANGLES) drawn.counts.push(count);
+  return drawElements(mode, count, ...rest);
+};
+
+// Milliseconds the view takes to draw one frame (rendered, then one pixel read back: WebGL's
+// reading waits for the drawing), the coarse surface's or the whole mesh's: as the view draws
+// them, or both at `pixelRatio`.
+function timeDraw({ coarse = false, pixelRatio = null } = {}) {
+  const [ratio, fraction] = [viewer.pixelRatio, coarseDrawing.pixelRatio];
+  if (pixelRatio !== null) [viewer.pixelRatio, coarseDrawing.pixelRatio] = [pixelRatio, 1];
+  const was = viewer.coarseNow;
+  viewer.coarseNow = coarse;
+  const pixel = new Uint8Array(4);
+  gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
+  const t0 = performance.now();
+  viewer.renderSingle();
+  gl.readPixels(0, 0, 1, 1, gl.RGBA, gl.UNSIGNED_BYTE, pixel);
+  const ms = performance.now() - t0;
+  viewer.coarseNow = was;
+  [viewer.pixelRatio, coarseDrawing.pixelRatio] = [ratio, fraction];
+  return ms;
+}
+
 window.lapmesh = {
   ready: false, // set once the page has opened what its URL names (main.js)
   // What bench/bench_page.mjs polls: no positions copy.
@@ -81,7 +111,72 @@ window.lapmesh = {
       lastRefitMs: viewer.lastRefitMs ?? null,
       refits: viewer.refits ?? 0,
       software: viewer.software,
+      drawn: viewer.lastDrawn ?? null,
     };
+  },
+  // From how many vertices the view draws coarse while sliders move, and how long after input
+  // it draws the whole mesh again (coarse.js), for a test to set.
+  coarseDrawing,
+  // The coarse surface (coarse.js): its index count and the whole mesh's, whether it is drawn now
+  // and what the last frame drew (drawElements' counts), its triangles with a repeated corner,
+  // the box of the vertices it uses and the whole mesh's.
+  coarse() {
+    const full = viewer.mesh.geometry.index.array;
+    const index = viewer.coarseMesh?.geometry.index.array ?? null;
+    const box = (ids) => {
+      const p = viewer.positions;
+      const lo = [Infinity, Infinity, Infinity],
+        hi = [-Infinity, -Infinity, -Infinity];
+      for (const v of ids)
+        for (let k = 0; k < 3; ++k) {
+          lo[k] = Math.min(lo[k], p[3 * v + k]);
+          hi[k] = Math.max(hi[k], p[3 * v + k]);
+        }
+      return { lo, hi };
+    };
+    let repeated = 0;
+    if (index)
+      for (let f = 0; f < index.length; f += 3)
+        if (index[f] === index[f + 1] || index[f + 1] === index[f + 2] || index[f] === index[f + 2])
+          ++repeated;
+    return {
+      indexCount: index?.length ?? null,
+      fullCount: full.length,
+      coarseNow: Boolean(viewer.coarseNow),
+      lastDrawn: viewer.lastDrawn ?? null,
+      drawnCounts: [...drawn.counts],
+      repeated,
+      box: index ? box(index) : null,
+      fullBox: box(full),
+      buildMs: viewer.coarseBuildMs ?? null,
+    };
+  },
+  // Draw times (timeDraw) of the whole mesh and the coarse surface, `frames` each, alternated, as
+  // the view draws them ('page') and at each of `pixelRatios` (after `vertices`: the coarse
+  // surface made again for that many).
+  drawTimes({ frames = 3, pixelRatios = [null], vertices = null } = {}) {
+    if (vertices !== null && vertices !== coarseDrawing.vertices) {
+      viewer.dropCoarse();
+      coarseDrawing.vertices = vertices;
+    }
+    viewer.buildCoarse();
+    if (!viewer.coarseMesh) return null;
+    for (const coarse of [false, true]) timeDraw({ coarse }); // uploads
+    const out = {
+      coarseIndexCount: viewer.coarseMesh.geometry.index.count,
+      buildMs: viewer.coarseBuildMs,
+    };
+    for (const pixelRatio of pixelRatios)
+      for (const coarse of [false, true])
+        out[`${coarse ? 'coarse' : 'full'}@${pixelRatio ?? 'page'}`] = [];
+    for (let i = 0; i < frames; ++i)
+      for (const pixelRatio of pixelRatios)
+        for (const coarse of [false, true])
+          out[`${coarse ? 'coarse' : 'full'}@${pixelRatio ?? 'page'}`].push(
+            timeDraw({ coarse, pixelRatio }),
+          );
+    viewer.requestRender();
+    return out;
   },
   normalsDeviation: () => viewer.normalsDeviation(),
   uploadedBytes: () => uploads.bytes,

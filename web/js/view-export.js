@@ -96,7 +96,7 @@ export const viewExport = {
   },
 
   screenshot() {
-    this.render();
+    this.render({ full: true });
     return this.canvas.toDataURL('image/png');
   },
 
@@ -104,7 +104,7 @@ export const viewExport = {
   // behind the mesh (the WebGL canvas is transparent), the markers only if asked.
   picture({ markers = false } = {}) {
     if (!markers) this.scene.remove(this.markers);
-    this.render();
+    this.render({ full: true });
     const out = document.createElement('canvas');
     out.width = this.canvas.width;
     out.height = this.canvas.height;

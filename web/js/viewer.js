@@ -2,11 +2,13 @@
 // sharing that geometry, the side-by-side comparison, colours. Its other concerns live beside it
 // and are mixed into Viewer (one object the panels talk to): surface.js (normals, bounds),
 // skins.js (textured inputs), navigation.js (up axis, presets, camera, focus), picking.js (BVH
-// picking, screen mapping, markers), view-export.js (GLB/OBJ, picture).
+// picking, screen mapping, markers), view-export.js (GLB/OBJ, picture), coarse.js (a coarser
+// surface drawn while sliders move).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 import { DRACOLoader } from 'three/addons/loaders/DRACOLoader.js';
+import { coarse, coarseDrawing } from './coarse.js';
 import { navigation } from './navigation.js';
 import { picking } from './picking.js';
 import { skins, weldedFromLayout } from './skins.js';
@@ -67,7 +69,8 @@ export class Viewer {
     this.software = softwareRenderer();
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: !this.software, alpha: true });
     this.renderer.setClearColor(0x000000, 0);
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
+    this.pixelRatio = Math.min(window.devicePixelRatio, 2);
+    this.renderer.setPixelRatio(this.pixelRatio);
     this.renderer.outputColorSpace = THREE.SRGBColorSpace;
     this.scene = new THREE.Scene();
     this.camera = new THREE.PerspectiveCamera(35, 1, 0.01, 100);
@@ -142,6 +145,7 @@ export class Viewer {
   }
 
   requestRender() {
+    if (this.coarseNow) this.settleLater();
     if (this.renderPending) return;
     this.renderPending = true;
     requestAnimationFrame(() => {
@@ -152,14 +156,17 @@ export class Viewer {
     });
   }
 
-  render() {
+  // `full`: the whole mesh even while sliders move (coarse.js).
+  render({ full = false } = {}) {
     if (!this.comparing) {
-      this.renderer.render(this.scene, this.camera);
+      this.renderSingle({ full });
       ++this.frames;
       return;
     }
     // Side by side, one camera: the original in the left half, the current positions (and the
-    // markers) in the right one.
+    // markers) in the right one; the whole meshes, at the page's pixel ratio.
+    if (this.renderer.getPixelRatio() !== this.pixelRatio)
+      this.renderer.setPixelRatio(this.pixelRatio);
     const size = this.renderer.getSize(new THREE.Vector2());
     const half = Math.floor(size.x / 2);
     const halves = [
@@ -254,6 +261,7 @@ export class Viewer {
 
   setGeometry(positions, index) {
     this.clearSkins();
+    this.dropCoarse();
     if (this.mesh) {
       this.scene.remove(this.mesh);
       this.scene.remove(this.wire);
@@ -300,6 +308,11 @@ export class Viewer {
     requestIdleCallback(() => this.mesh?.geometry === geometry && this.refitBvh(), {
       timeout: 2000,
     });
+    // The coarse surface too, on a large mesh (else the first slider move builds it).
+    if (n >= coarseDrawing.from)
+      requestIdleCallback(() => this.mesh?.geometry === geometry && this.buildCoarse(), {
+        timeout: 4000,
+      });
   }
 
   get positions() {
@@ -414,4 +427,4 @@ export class Viewer {
   }
 }
 
-Object.assign(Viewer.prototype, surface, skins, navigation, picking, viewExport);
+Object.assign(Viewer.prototype, surface, skins, navigation, picking, viewExport, coarse);
