@@ -168,7 +168,7 @@ try {
   // frames drew, and one frame's drawing of each on its own (pages that have it).
   const surfaces = lowpass.map((x) => x.surface);
   console.log(
-    `  input to the changed picture (its frame drawn): ${fmt(lowpass.map((x) => x.picture))}; drawn coarse ${surfaces.filter((x) => x === 'coarse').length} of ${surfaces.length}`,
+    `  input to the changed picture (its frame drawn): ${fmt(lowpass.map((x) => x.picture))}; drawn coarse ${surfaces.filter((x) => x === 'coarse').length} of ${surfaces.length} (whole: steps ${surfaces.flatMap((x, i) => (x === 'coarse' ? [] : [i + 1])).join(', ') || 'none'})`,
   );
   const draws = await page.evaluate(() => window.lapmesh.drawTimes?.({ frames: 3 }) ?? null);
   if (draws)

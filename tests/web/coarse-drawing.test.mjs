@@ -3,12 +3,7 @@
 // input has stopped. Forced here on a small mesh (coarseDrawing.from lowered before it opens).
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
-import {
-  openPage,
-  waitForState,
-  assertNoProblems,
-  uploadWithSpectrum,
-} from './browser.mjs';
+import { openPage, waitForState, assertNoProblems, uploadWithSpectrum } from './browser.mjs';
 
 let ctx;
 before(async () => {
@@ -30,6 +25,10 @@ const coarse = () => ctx.page.evaluate(() => window.lapmesh.coarse());
 
 test('while a slider moves the view draws the coarse surface, the whole mesh once input stops', async () => {
   const { page } = ctx;
+  // Built in a worker once the mesh is open.
+  await page.waitForFunction(() => window.lapmesh.coarse().indexCount !== null, null, {
+    timeout: 10000,
+  });
   const rest = await coarse();
   assert.equal(rest.lastDrawn, 'full');
   assert.ok(rest.drawnCounts.includes(rest.fullCount), `drew ${rest.drawnCounts}`);

@@ -98,6 +98,7 @@ test('controls: Compute in view, panels together, help, tooltips, only the field
       'band gains',
       'The plot',
       'click a bar',
+      'draws a coarser',
     ])
       assert.ok(help.includes(words), `the help says "${words}"`);
     await screenshot(page, 'controls-help');

@@ -8,6 +8,7 @@ import { recomputing } from './steps.js';
 import { state } from './state.js';
 import { $ } from './dom.js';
 import { coarseDrawing } from './coarse.js';
+import { clusterIndex } from './cluster.js';
 
 // The log's last entries (newest first) and the line each wrote.
 const logEntries = [];
@@ -155,12 +156,15 @@ window.lapmesh = {
   // the view draws them ('page') and at each of `pixelRatios` (after `vertices`: the coarse
   // surface made again for that many).
   drawTimes({ frames = 3, pixelRatios = [null], vertices = null } = {}) {
-    if (vertices !== null && vertices !== coarseDrawing.vertices) {
-      viewer.dropCoarse();
-      coarseDrawing.vertices = vertices;
+    if (viewer.vertexCount < coarseDrawing.from) return null;
+    if (vertices !== null && vertices !== coarseDrawing.vertices) coarseDrawing.vertices = vertices;
+    if (vertices !== null || !viewer.coarseMesh) {
+      const t0 = performance.now();
+      viewer.setCoarse(
+        clusterIndex(viewer.positions, viewer.mesh.geometry.index.array, coarseDrawing.vertices),
+      );
+      viewer.coarseBuildMs = performance.now() - t0;
     }
-    viewer.buildCoarse();
-    if (!viewer.coarseMesh) return null;
     for (const coarse of [false, true]) timeDraw({ coarse }); // uploads
     const out = {
       coarseIndexCount: viewer.coarseMesh.geometry.index.count,

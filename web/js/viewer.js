@@ -359,17 +359,25 @@ export class Viewer {
     geometry.getAttribute('position').needsUpdate = true;
     geometry.getAttribute('normal').needsUpdate = true;
     this.bvhStale = true;
-    clearTimeout(this.refitTimer);
-    this.refitTimer = setTimeout(
-      () =>
-        requestIdleCallback(() => this.positionsComing?.() || this.refitBvh(), { timeout: 1000 }),
-      250,
-    );
+    this.refitLater();
     this.updateSkins();
     // For bench/bench_page.mjs: where a positions update spends its time.
     this.updateTimings.push(timings);
     if (this.updateTimings.length > 1000) this.updateTimings.shift();
     this.requestRender();
+  }
+
+  // The refit, 250 ms after the last change when the page is idle; not while a large mesh is drawn
+  // coarse (sliders moving: coarse.js refits once they stop).
+  refitLater() {
+    clearTimeout(this.refitTimer);
+    this.refitTimer = setTimeout(
+      () =>
+        requestIdleCallback(() => this.positionsComing?.() || this.coarseNow || this.refitBvh(), {
+          timeout: 1000,
+        }),
+      250,
+    );
   }
 
   // Every vertex in `color`. Colours the surface already has are not written or uploaded again
