@@ -122,7 +122,8 @@ export function clusterIndex(p, index, wanted) {
     // Turned so that the smallest comes first: one form per triangle and winding.
     if (b < a && b < c) [a, b, c] = [b, c, a];
     else if (c < a && c < b) [a, b, c] = [c, a, b];
-    let s = (Math.imul(a, 0x9e3779b1) ^ Math.imul(b, 0x85ebca6b) ^ Math.imul(c, 0xc2b2ae35)) & faceMask;
+    let s =
+      (Math.imul(a, 0x9e3779b1) ^ Math.imul(b, 0x85ebca6b) ^ Math.imul(c, 0xc2b2ae35)) & faceMask;
     for (;;) {
       const t = faces[s];
       if (t < 0) {

@@ -84,14 +84,15 @@ export const coarse = {
     this.settleLater();
   },
 
-  // The whole mesh again once nothing has changed for a while and no positions are on their way
-  // (positionsComing, services.js); then the BVH refit that waited for it (viewer.js's
-  // positionsChanged: a refit between two steps would hold the next one's input, long enough for
-  // the whole mesh to be drawn in between).
+  // The whole mesh again once nothing has changed for a while, no positions are on their way
+  // (positionsComing, services.js) and no frame waits to be drawn (counted from the last coarse
+  // frame: on a busy machine a frame can wait longer than settleMs, and the whole mesh drawn in
+  // its place would hold the next step's frame); then the BVH refit that waited for it
+  // (viewer.js's refitLater: a refit between two steps would hold the next one's input).
   settleLater() {
     clearTimeout(this.settleTimer);
     this.settleTimer = setTimeout(() => {
-      if (this.positionsComing?.()) return this.settleLater();
+      if (this.positionsComing?.() || this.renderPending) return this.settleLater();
       this.coarseNow = false;
       this.requestRender();
       if (this.bvhStale) this.refitLater();
@@ -117,5 +118,6 @@ export const coarse = {
       this.coarseMesh.visible = this.coarseWire.visible = false;
     }
     this.lastDrawn = coarse ? 'coarse' : 'full';
+    if (coarse) this.settleLater();
   },
 };

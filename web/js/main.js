@@ -126,13 +126,8 @@ window.addEventListener('hashchange', () => {
 });
 
 // Any slider's move (before its panel's own handler): a large mesh draws coarse until input stops.
-document.addEventListener(
-  'input',
-  (event) => event.target.type === 'range' && viewer.interacting(),
-  {
-    capture: true,
-  },
-);
+const onSlider = (event) => event.target.type === 'range' && viewer.interacting();
+document.addEventListener('input', onSlider, true);
 
 updateRoiLabel();
 updateSpectrumUi();
