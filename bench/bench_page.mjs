@@ -158,6 +158,7 @@ try {
       { selector, value, done },
     );
 
+  const framesBefore = (await light()).drawnFrames;
   const lowpass = [];
   for (let r = 0; r < 20; ++r)
     lowpass.push(await step('#lowpass-slider', String(10 + ((r * 7) % 40)), 'filter'));
@@ -170,6 +171,12 @@ try {
   console.log(
     `  input to the changed picture (its frame drawn): ${fmt(lowpass.map((x) => x.picture))}; drawn coarse ${surfaces.filter((x) => x === 'coarse').length} of ${surfaces.length} (whole: steps ${surfaces.flatMap((x, i) => (x === 'coarse' ? [] : [i + 1])).join(', ') || 'none'})`,
   );
+  const framesAfter = (await light()).drawnFrames;
+  if (framesAfter.full !== undefined)
+    console.log(
+      `  frames drawn during the steps: coarse ${framesAfter.coarse - (framesBefore.coarse ?? 0)}, whole mesh ${framesAfter.full - (framesBefore.full ?? 0)}`,
+    );
+  console.log(`  each step's picture (ms): ${lowpass.map((x) => x.picture.toFixed(0)).join(' ')}`);
   const draws = await page.evaluate(() => window.lapmesh.drawTimes?.({ frames: 3 }) ?? null);
   if (draws)
     console.log(

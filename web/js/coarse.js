@@ -118,6 +118,9 @@ export const coarse = {
       this.coarseMesh.visible = this.coarseWire.visible = false;
     }
     this.lastDrawn = coarse ? 'coarse' : 'full';
+    // For bench/bench_page.mjs: how many frames drew which.
+    this.drawnFrames ??= { coarse: 0, full: 0 };
+    ++this.drawnFrames[this.lastDrawn];
     if (coarse) this.settleLater();
   },
 };

@@ -113,6 +113,7 @@ window.lapmesh = {
       refits: viewer.refits ?? 0,
       software: viewer.software,
       drawn: viewer.lastDrawn ?? null,
+      drawnFrames: { ...(viewer.drawnFrames ?? {}) },
     };
   },
   // From how many vertices the view draws coarse while sliders move, and how long after input
