@@ -125,6 +125,10 @@ window.addEventListener('hashchange', () => {
   }
 });
 
+// Any slider's move (before its panel's own handler): a large mesh draws coarse until input stops.
+const onSlider = (event) => event.target.type === 'range' && viewer.interacting();
+document.addEventListener('input', onSlider, true);
+
 updateRoiLabel();
 updateSpectrumUi();
 updateEditInfo();
