@@ -54,11 +54,13 @@ int main(int argc, char** argv) {
   std::printf(
       "{\"vertices\": %d, \"k\": %d, \"pairs\": %d, \"assembly\": %.3f, \"factorization\": %.3f, "
       "\"iterations\": %.3f, \"solves\": %.3f, \"orthogonalization\": %.3f, \"ritz\": %.3f, "
-      "\"locking\": %.3f, \"restarts\": %.3f, \"rest\": %.3f, \"peak_memory_mb\": %.0f, "
+      "\"locking\": %.3f, \"restarts\": %.3f, \"rest\": %.3f, \"vectors_solved\": %lld, "
+      "\"cycles\": %d, \"peak_memory_mb\": %.0f, "
       "\"cpu\": %.3f, \"load_before\": %.2f, \"load_after\": %.2f}\n",
       mesh.vertex_count(), options.k, basis.size(), t.assembly_seconds, t.factorization_seconds,
       t.iteration_seconds, t.solve_seconds, t.orthogonalization_seconds, t.ritz_seconds,
-      t.lock_seconds, t.restart_seconds, rest, static_cast<double>(usage.ru_maxrss) / 1024.0,
+      t.lock_seconds, t.restart_seconds, rest, t.vectors_solved, t.cycles,
+      static_cast<double>(usage.ru_maxrss) / 1024.0,
       static_cast<double>(usage.ru_utime.tv_sec + usage.ru_stime.tv_sec) +
           1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec),
       load_before, load_average());

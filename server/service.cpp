@@ -61,7 +61,7 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   if (vertices <= 1000)
     return std::max(assembly, sizeof(double) * n * (4 * n + 2 * static_cast<std::size_t>(k)));
   const double pairs = k;
-  const double block = k <= 100 ? 4 : 8;  // as krylov_shape chooses them
+  const double block = k <= 100 && vertices < 100'000 ? 4 : 8;  // as krylov_shape chooses them
   const double basis = std::clamp(pairs + std::floor(pairs / 4), 64.0, 256.0);
   // Columns of n doubles at the job's peak, which comes at one of its last publishes of the
   // partial spectrum or at its end.

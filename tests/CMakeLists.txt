@@ -54,9 +54,10 @@ foreach(name ${LAPMESH_GTESTS})  # these run the binary (cli_support.h: lapmesh_
   lapmesh_test_environment(${name} "LAPMESH_BINARY=$<TARGET_FILE:lapmesh>")
 endforeach()
 # White-box tests of core's internals (the BLAS split, the Cholesky solves, the eigensolver's
-# in-place sort, the format readers, the report split in parts).
+# in-place sort and its schedule, the format readers, the report split in parts).
 target_include_directories(test_linear_algebra PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_permutation PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
+target_include_directories(test_block_krylov_schur PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_io_fuzz PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_parallel_read PRIVATE ${CMAKE_SOURCE_DIR}/core/src)
 target_include_directories(test_report PRIVATE ${CMAKE_SOURCE_DIR}/core/src)

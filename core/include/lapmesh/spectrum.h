@@ -90,6 +90,10 @@ struct SpectrumTimings {
   // orthonormalisation and its Rayleigh-Ritz step with A), and forming the restart vectors.
   double solve_seconds = 0, orthogonalization_seconds = 0, ritz_seconds = 0, lock_seconds = 0,
          restart_seconds = 0;
+  // The block method's work in counts, which the machine's load does not change: vectors solved
+  // with the factor (Krylov blocks and fresh fill directions) and restart cycles.
+  long long vectors_solved = 0;
+  int cycles = 0;
 };
 
 // Builds L (and M; M = I for graph) of the mesh and returns its k smallest eigenpairs.

@@ -19,12 +19,18 @@ using Eigen::Index;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
 
-// Block sizes: kSmallBlock vectors per solve up to k = kSmallBlockMaxK, kLargeBlock above. A
-// bigger block makes the solves cheaper per vector (the factor is streamed once per block) but
-// the Krylov space converges more slowly per solve; these were the fastest in a sweep of b over
+// Block sizes: kSmallBlock vectors per solve up to k = kSmallBlockMaxK on meshes of fewer than
+// kLargeBlockMinVertices vertices, kLargeBlock otherwise. A bigger block makes the solves and the
+// passes over the basis cheaper per vector (each streams its matrix once per block) but the
+// Krylov space converges more slowly per solve; these were the fastest in a sweep of b over
 // 4..16 on a 50k-vertex test mesh (docs/performance.md), also once the solves ran in parallel.
+// On larger meshes the factor and the basis no longer fit in the caches and both streams are
+// memory-bound, so a block of 8 costs about what a block of 4 does and the extra vectors are paid
+// for (docs/eigenbasis.md: the block size on large meshes). The rule goes by n, not by the
+// factor's size, so the service can size a job's memory before it runs (spectrum_job_bytes).
 constexpr Index kSmallBlock = 4, kLargeBlock = 8;
 constexpr int kSmallBlockMaxK = 100;
+constexpr Index kLargeBlockMinVertices = 100'000;
 // The basis: m = k + k / 4 columns, within [kMinBasis, kMaxBasis]. A smaller basis costs less
 // per cycle and needs more cycles; a quarter more than k was the fastest in a sweep of m over
 // 48..320 (docs/performance.md). The cap keeps a cycle's dense work bounded at large k: the
@@ -93,7 +99,7 @@ class AddSeconds {
 
 KrylovShape krylov_shape(int k, int basis_size, Index n) {
   KrylovShape shape;
-  shape.block = k <= kSmallBlockMaxK ? kSmallBlock : kLargeBlock;
+  shape.block = k <= kSmallBlockMaxK && n < kLargeBlockMinVertices ? kSmallBlock : kLargeBlock;
   Index m = basis_size > 0 ? basis_size : std::clamp<Index>(k + k / 4, kMinBasis, kMaxBasis);
   // The basis, the next block and the locked pairs (k and a cluster past it) must fit in R^n.
   m = std::min(m, n - k - (kClusterBlocks + 1) * shape.block);
@@ -232,6 +238,7 @@ MatrixXd BlockKrylovSchur::set_next_block(Index cols, Index count, MatrixXd& coe
       block_.leftCols(missing) = op_.apply(
           op_.apply(MatrixXd::NullaryExpr(n_, missing, [&]() { return normal_(random_); })));
     }
+    split_.vectors_solved += 2 * missing;
     MatrixXd unused;
     rank += orthonormalize_into_basis(cols + rank, missing, unused, 0, true).first;
   }
@@ -248,6 +255,7 @@ void BlockKrylovSchur::extend() {
       const AddSeconds timer(split_.solve_seconds);
       op_.apply(basis_.middleCols(cols_, b_), block_);
     }
+    split_.vectors_solved += b_;
     const Index block_in_cycle = (cols_ - restart_columns_) / b_;
     const MatrixXd coupling =
         set_next_block(cols_ + b_, b_, coefficients_, cols_ == restart_columns_ ? 0 : cols_ - b_,
@@ -403,6 +411,7 @@ ScaledPairs BlockKrylovSchur::run() {
     const auto ritz_start = SpectrumClock::now();
     const RitzPairs pairs = ritz();
     const Index accepted = choose_group(pairs);
+    ++split_.cycles;
     split_.ritz_seconds += seconds_since(ritz_start);
     const Index keep = std::min(shape_.kept, m_ - b_ - accepted);
     {

@@ -21,6 +21,8 @@ struct KrylovShape {
 };
 
 // The shape for k pairs on n vertices; basis_size > 0 asks for m (SpectrumOptions::basis_size).
+// b is 4 for k <= 100 below 100,000 vertices, 8 otherwise (server/service.cpp's
+// spectrum_job_bytes counts the same).
 KrylovShape krylov_shape(int k, int basis_size, Eigen::Index n);
 
 // The k smallest eigenpairs of A, found as the largest of T (nu = 1 / (lambda - sigma)), in

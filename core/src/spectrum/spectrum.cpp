@@ -304,6 +304,8 @@ Eigenbasis compute_eigenbasis(const SparseMatrix& L, const VectorXd& mass,
       local.ritz_seconds = split.ritz_seconds;
       local.lock_seconds = split.lock_seconds;
       local.restart_seconds = split.restart_seconds;
+      local.vectors_solved = split.vectors_solved;
+      local.cycles = split.cycles;
     }
   }
   check_pairs(L, inv_sqrt_mass, pairs, tolerance);
