@@ -45,7 +45,9 @@
 // (Lanczos' large terms), then a full pass against V. b = 4 for k <= 100 and 8 above, m ~ 1.25 k
 // (64..256): the fastest in a sweep of b over 4..16 and m over 48..320 on a 50k-vertex mesh, also
 // once the solves ran two column groups in parallel (docs/eigenbasis.md). Bigger b makes the
-// solves cheaper per vector but the Krylov space converges more slowly per solve.
+// solves cheaper per vector but the Krylov space converges more slowly per solve. From 100,000
+// vertices on b = 8 at every k: there the solves and the passes over the basis are memory-bound,
+// so a block of 8 costs about what a block of 4 does (krylov_shape).
 // Clusters: a Ritz pair is only locked when all above it (in nu) converged too and it is not
 // among the last b (whose space is the least complete), and the run goes on past k until a
 // strictly larger eigenvalue is locked, so a cluster cut by k is complete.
