@@ -419,8 +419,13 @@ ScaledPairs BlockKrylovSchur::run() {
       restart_vectors(pairs, accepted, keep);
     }
     if (accepted > 0) {
-      const AddSeconds timer(split_.lock_seconds);
+      // lock() orthogonalises the group against the locked pairs: that part counts as
+      // orthogonalisation, so the split's parts add up to the iterations.
+      const double orthogonalization_before = split_.orthogonalization_seconds;
+      const auto lock_start = SpectrumClock::now();
       lock(pairs, accepted);
+      split_.lock_seconds +=
+          seconds_since(lock_start) - (split_.orthogonalization_seconds - orthogonalization_before);
       stalled_cycles_ = 0;
     } else if (++stalled_cycles_ > kMaxStalledCycles) {
       throw SolverError("spectrum: block Krylov iteration did not converge");
