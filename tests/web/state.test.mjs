@@ -246,3 +246,35 @@ test('a link to a mesh the page opened before its spectrum existed shows the spe
     await ctx.close();
   }
 });
+
+test('a link pasted while the page writes its own state into the hash is opened, not overwritten', async () => {
+  const ctx = await pageWithHand();
+  try {
+    const { page, id, api } = ctx;
+    const other = (
+      await (
+        await api('/api/meshes?name=spot_low_resolution.obj', {
+          method: 'POST',
+          body: meshBytes('spot_low_resolution.obj'),
+        })
+      ).json()
+    ).id;
+    await page.goto(`${ctx.server.url}/#mesh=${id}&panel=mesh`);
+    await page.reload();
+    await waitForState(page, (s) => s.meshId === id && !s.busy, { what: 'the hand, opened' });
+    // The new hash is set and, before its hashchange is handled, the page writes its state (as a
+    // camera coming to rest does): before, the hand's hash replaced the link and it was lost.
+    await page.evaluate((other) => {
+      location.hash = `#mesh=${other}&panel=mesh`;
+      window.lapmesh.writeHash();
+    }, other);
+    await waitForState(page, (s) => s.meshId === other && !s.busy, {
+      what: 'the pasted link’s mesh',
+      timeoutMs: 20000,
+    });
+    assert.match(await page.evaluate(() => location.hash), new RegExp(`mesh=${other}`));
+    assertNoProblems(ctx.problems);
+  } finally {
+    await ctx.close();
+  }
+});

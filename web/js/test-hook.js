@@ -9,6 +9,7 @@ import { state } from './state.js';
 import { $ } from './dom.js';
 import { coarseDrawing } from './coarse.js';
 import { clusterIndex } from './cluster.js';
+import { writeHash } from './url-hash.js';
 
 // The log's last entries (newest first) and the line each wrote.
 const logEntries = [];
@@ -183,6 +184,8 @@ window.lapmesh = {
     viewer.requestRender();
     return out;
   },
+  // The page writing its state into the hash now (as a camera at rest or a control does).
+  writeHash: () => writeHash(),
   normalsDeviation: () => viewer.normalsDeviation(),
   uploadedBytes: () => uploads.bytes,
   // How the view holds its normals, and the largest difference of a component from unit float32

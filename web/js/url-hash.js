@@ -89,10 +89,16 @@ export function hashText() {
   return `#${fields.join('&')}`;
 }
 
+// The hash as the page last wrote or read it. One that differs was set from outside (a pasted
+// link, a navigation) and its hashchange is still queued: the page's state written over it would
+// lose it, and the handler would then see no change, so writeHash leaves it to the handler.
+let knownHash = location.hash;
+
 export function writeHash() {
-  if (state.restoring) return;
+  if (state.restoring || location.hash !== knownHash) return;
   const hash = hashText();
   if (location.hash !== hash) window.history.replaceState(null, '', hash);
+  knownHash = location.hash;
 }
 
 // The camera moves often: its hash is written once it rests.
@@ -106,6 +112,7 @@ viewer.controls.addEventListener('change', () => {
 // from the hash (null where absent; steps the requests stepToText wrote, [] for none, and
 // stepTexts their text).
 export function readHash() {
+  knownHash = location.hash;
   const params = new Map();
   const stepTexts = [];
   for (const field of location.hash.slice(1).split('&')) {
