@@ -6,8 +6,8 @@ import { meshBytes, waitForJob } from '../server/harness.mjs';
 import { openPage, state, waitForState, screenshot, assertNoProblems } from './browser.mjs';
 
 // A page on a fresh server with hand_lowres.obj stored (uploaded through the API); answers the
-// page's context with `api` (loopback fetch, no keep-alive), `id` and `spectrum(laplacian, k)`
-// (computes one through the API and waits for it).
+// page's context with `api` (loopback fetch, no keep-alive), `upload(name)` (stores a test mesh,
+// answers its id), `id` and `spectrum(laplacian, k)` (computes one through the API and waits).
 async function pageWithHand() {
   const ctx = await openPage();
   const api = (route, init = {}) =>
@@ -15,16 +15,15 @@ async function pageWithHand() {
       ...init,
       headers: { Connection: 'close', ...(init.headers ?? {}) },
     });
-  let id;
-  try {
-    id = (
+  const upload = async (name) =>
+    (
       await (
-        await api('/api/meshes?name=hand_lowres.obj', {
-          method: 'POST',
-          body: meshBytes('hand_lowres.obj'),
-        })
+        await api(`/api/meshes?name=${name}`, { method: 'POST', body: meshBytes(name) })
       ).json()
     ).id;
+  let id;
+  try {
+    id = await upload('hand_lowres.obj');
   } catch (error) {
     await ctx.close();
     throw error;
@@ -39,7 +38,7 @@ async function pageWithHand() {
     ).json();
     if (job.job) await waitForJob((route) => api(route), job.job.url);
   };
-  return { ...ctx, close: () => ctx.close(), api, id, spectrum };
+  return { ...ctx, close: () => ctx.close(), api, upload, id, spectrum };
 }
 
 test('reload with the URL hash: the same mesh, operator, panel, eigenvector and filter', async () => {
@@ -250,15 +249,8 @@ test('a link to a mesh the page opened before its spectrum existed shows the spe
 test('a link pasted while the page writes its own state into the hash is opened, not overwritten', async () => {
   const ctx = await pageWithHand();
   try {
-    const { page, id, api } = ctx;
-    const other = (
-      await (
-        await api('/api/meshes?name=spot_low_resolution.obj', {
-          method: 'POST',
-          body: meshBytes('spot_low_resolution.obj'),
-        })
-      ).json()
-    ).id;
+    const { page, id } = ctx;
+    const other = await ctx.upload('spot_low_resolution.obj');
     await page.goto(`${ctx.server.url}/#mesh=${id}&panel=mesh`);
     await page.reload();
     await waitForState(page, (s) => s.meshId === id && !s.busy, { what: 'the hand, opened' });
