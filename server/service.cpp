@@ -61,8 +61,9 @@ std::size_t spectrum_job_bytes(int vertices, int faces, int k, LaplacianKind lap
   if (vertices <= 1000)
     return std::max(assembly, sizeof(double) * n * (4 * n + 2 * static_cast<std::size_t>(k)));
   const double pairs = k;
-  const double block = k <= 100 && vertices < 100'000 ? 4 : 8;  // as krylov_shape chooses them
-  const double basis = std::clamp(pairs + std::floor(pairs / 4), 64.0, 256.0);
+  const KrylovShape shape = krylov_shape(k, 0, vertices);  // the solver's own
+  const auto block = static_cast<double>(shape.block);
+  const auto basis = static_cast<double>(shape.basis);
   // Columns of n doubles at the job's peak, which comes at one of its last publishes of the
   // partial spectrum or at its end.
   // - The locked pairs and the partial spectrum: at the end, all k + 2b locked (room for a

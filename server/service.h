@@ -72,7 +72,7 @@ using requests::kMaxCoordinate;
 
 // An estimate of a spectrum job's peak working memory for n vertices, m faces and k pairs, from
 // the solver's shapes: n doubles for each of the block method's locked pairs and Krylov workspace
-// (block_krylov_schur.cpp, krylov_shape), the partial spectrum's copies of the locked pairs, and
+// (krylov_shape, lapmesh/spectrum.h), the partial spectrum's copies of the locked pairs, and
 // the operators and factorisation; n x n matrices for the dense solve of small meshes. The robust
 // Laplacian's assembly comes first and is freed before the solve: its job needs the larger of the
 // two, and its assembly's temporaries scale with the faces (kRobustBytesPerFace). A float32 job

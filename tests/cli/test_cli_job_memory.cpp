@@ -74,18 +74,17 @@ TEST(JobMemory, RobustEstimateIsWithinAFifthOfTheMeasuredPeak) {
 }
 
 // The formula of docs/http-api.md#memory worked by hand for n = 100,000: 2 MiB + 8 n bytes x
-// (the locked pairs and partial copies, max(2k + 2b, 3k - m/4), + m + b + 2b + b + 69), m =
-// clamp(1.25 k, 64, 256), b = 8 (from 100,000 vertices at every k). k = 10 (m = 64): the end's
-// 2k + 2b = 36; k = 100 (m = 125): the last publish's 3k - m/4 = 268.75; k = 1000 (m = 256):
-// 3k - m/4 = 2936.
+// (the locked pairs and partial copies, max(2k + 2b, 3k - m/4), + m + b + 2b + b + 69), with the
+// solver's shape: b = 8 (from 100,000 vertices at every k), m = 1.25 k within [64, 256] rounded
+// down to a multiple of b. k = 10 (m = 64): the end's 2k + 2b = 36; k = 100 (m = 120): the last
+// publish's 3k - m/4 = 270; k = 1000 (m = 256): 3k - m/4 = 2936.
 TEST(JobMemory, EstimateByHand) {
   const std::size_t fixed = std::size_t{2} << 20;
   const auto estimate = [](int k) {
     return server::spectrum_job_bytes(100'000, 199'996, k, LaplacianKind::cotan);
   };
   EXPECT_EQ(estimate(10), fixed + 800'000 * (36 + 72 + 16 + 8 + 69));
-  EXPECT_EQ(estimate(100),
-            fixed + 800'000 * (268 + 133 + 16 + 8 + 69) + 600'000);  // 0.75 of a column
+  EXPECT_EQ(estimate(100), fixed + 800'000 * (270 + 128 + 16 + 8 + 69));
   EXPECT_EQ(estimate(1000), fixed + std::size_t{800'000} * (2936 + 264 + 16 + 8 + 69));
 }
 

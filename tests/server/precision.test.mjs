@@ -123,7 +123,7 @@ test('a float32 spectrum is cached apart at about half the bytes, its low-pass w
 });
 
 // spectrum_job_bytes (docs/http-api.md#memory) worked by hand for fandisk (6,475 vertices), k = 100:
-// 2 MiB + 8 bytes x n x 478.75 columns = 25.65 MiB, in float32 as in float64: a float32 job's
+// 2 MiB + 8 bytes x n x 478 columns (m = 124, b = 4) = 25.61 MiB, in float32 as in float64: a float32 job's
 // partial spectra are made in doubles and cast, beside the float32 copy published before, and its
 // measured peaks were those of float64 jobs or higher.
 test('a float32 job reserves as much as a float64 one: both are refused where one does not fit', async () => {

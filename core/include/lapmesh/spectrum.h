@@ -82,6 +82,20 @@ struct SpectrumOptions {
   double locked_pairs_interval = 0.3;
 };
 
+// The block method's Krylov basis: b vectors per block (solved together), m basis columns at a
+// restart (a multiple of b) and the Ritz vectors kept at a thick restart.
+struct KrylovShape {
+  Eigen::Index block;
+  Eigen::Index basis;
+  Eigen::Index kept;
+};
+
+// The shape the block method uses for k pairs on n vertices (basis_size > 0 asks for m:
+// SpectrumOptions::basis_size). b is 4 for k <= 100 below 100,000 vertices and 8 otherwise, m a
+// quarter more than k within [64, 256] (docs/eigenbasis.md says why). The one rule: the solver
+// runs with it, and the service sizes a job's memory from it before the job runs.
+KrylovShape krylov_shape(int k, int basis_size, Eigen::Index n);
+
 struct SpectrumTimings {
   double assembly_seconds = 0, factorization_seconds = 0, iteration_seconds = 0;
   // Where the block method's iterations go (0 for the other methods; the rest of

@@ -13,18 +13,6 @@
 
 namespace lapmesh {
 
-// The shape of the Krylov basis.
-struct KrylovShape {
-  Eigen::Index block;  // b: vectors per Krylov block, solved together
-  Eigen::Index basis;  // m: columns of the Krylov basis at a restart (a multiple of b)
-  Eigen::Index kept;   // Ritz vectors kept at a thick restart
-};
-
-// The shape for k pairs on n vertices; basis_size > 0 asks for m (SpectrumOptions::basis_size).
-// b is 4 for k <= 100 below 100,000 vertices, 8 otherwise (server/service.cpp's
-// spectrum_job_bytes counts the same).
-KrylovShape krylov_shape(int k, int basis_size, Eigen::Index n);
-
 // The k smallest eigenpairs of A, found as the largest of T (nu = 1 / (lambda - sigma)), in
 // scaled coordinates. One object per computation: construct, then run() once.
 //
