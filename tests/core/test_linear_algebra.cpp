@@ -1,5 +1,6 @@
 // The dense and sparse kernels under the eigensolver and the editors: the threaded sparse
 // Cholesky solves and the row-split BLAS products, against plain Eigen arithmetic.
+#include <cstdio>
 #include <random>
 #include <string>
 #include <tuple>
@@ -125,6 +126,42 @@ TEST(CholeskyParallelColumns, EachColumnIsTheSameBytesAloneOrInAnyGroupOnAnyThre
   const Eigen::MatrixXd reference = supernodal.solve(rhs);
   EXPECT_LT((one_thread - reference).cwiseAbs().maxCoeff(),
             1e-12 * reference.cwiseAbs().maxCoeff());
+}
+
+// Both kernels of the parallel solves (the portable one, and AVX2 with fused multiply-adds where
+// the CPU has them) keep that contract, each solve the system to rounding, and they are really
+// two: fused multiply-adds round differently.
+TEST(CholeskyParallelColumns, BothKernelsGiveEachColumnTheSameBytesInAnyGroupOnAnyThreadCount) {
+  const Eigen::SparseMatrix<double> A = shifted_laplacian();
+  SparseCholesky cholesky(A, CholeskySolves::parallel_columns);
+  const Eigen::MatrixXd rhs = random_matrix(A.rows(), 13, 37);
+  const Eigen::MatrixXd reference = SparseCholesky(A, CholeskySolves::supernodal).solve(rhs);
+  std::vector<Eigen::MatrixXd> results;
+  for (const CholeskyKernel kernel : {CholeskyKernel::portable, CholeskyKernel::fused}) {
+    if (!cholesky.use_kernel(kernel)) {
+      ASSERT_EQ(kernel, CholeskyKernel::fused);
+      std::printf("this CPU has no AVX2 and FMA: the fused kernel is not tested\n");
+      continue;
+    }
+    Eigen::MatrixXd one_thread = rhs, two_threads = rhs;
+    cholesky.solve_in_place(one_thread, 1);
+    cholesky.solve_in_place(two_threads, 2);
+    EXPECT_TRUE(one_thread == two_threads);
+    for (int c = 0; c < rhs.cols(); ++c) {
+      Eigen::MatrixXd alone = rhs.col(c);
+      cholesky.solve_in_place(alone, 2);
+      EXPECT_TRUE(alone.col(0) == one_thread.col(c)) << "column " << c;
+    }
+    EXPECT_TRUE(cholesky.solve(rhs.leftCols(6)) == one_thread.leftCols(6));
+    EXPECT_LT((one_thread - reference).cwiseAbs().maxCoeff(),
+              1e-12 * reference.cwiseAbs().maxCoeff());
+    results.push_back(one_thread);
+  }
+  if (results.size() == 2) {
+    EXPECT_FALSE(results[0] == results[1]);
+  }
+  EXPECT_TRUE(cholesky.use_kernel(CholeskyKernel::automatic));
+  EXPECT_FALSE(SparseCholesky(A, CholeskySolves::supernodal).use_kernel(CholeskyKernel::fused));
 }
 
 // Nested dissection is really used when asked for: on a mesh its factor is smaller than

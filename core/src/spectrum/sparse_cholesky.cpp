@@ -5,9 +5,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstring>
 #include <mutex>
+#include <type_traits>
 #include <vector>
 
+#include <immintrin.h>
 #include <omp.h>
 
 #include "platform/memory.h"
@@ -37,34 +40,45 @@ struct SolveWorkspace {
   SolveWorkspace& operator=(const SolveWorkspace&) = delete;
 };
 
-// Right-hand sides per pass of the simplicial solve: one 64-byte line of each row of its work
+// Right-hand sides per pass of the parallel solve: one 64-byte line of each row of its work
 // array.
 constexpr int kSolveWidth = 8;
 
-// The factor as parallel_columns solves it: simplicial L (column by column, rows ascending,
-// the diagonal apart), read by lapmesh's own kernel rather than CHOLMOD's. The right-hand sides
-// of a pass are interleaved row by row (work: n x the pass width per thread), so each entry of
-// L is read once for up to kSolveWidth columns and each update touches one cache line (CHOLMOD's
-// simplicial solve keeps the columns apart and takes a few at a time). Every column of B
-// goes through the same operations in the same order whichever pass, group and thread it is
-// solved in (forward: a row's updates in ascending column order, then the division by the
-// diagonal; backward: descending), so a solve gives the same bytes for any thread count.
-struct SimplicialFactor {
-  Eigen::Index n = 0;
-  std::vector<int> perm;                // factor row k is matrix row perm[k]
-  ScratchVector<double> diag;           // L(k, k)
-  ScratchVector<std::int64_t> col_ptr;  // column j's off-diagonal non-zeros: [col_ptr[j] ..)
-  ScratchVector<int> row;
-  ScratchVector<double> value;
-  // One per thread that solves, n x (the widest pass so far), grown on demand and kept (no fresh
+// Columns of a supernode taken together by the gathered products: independent sums, so the
+// additions overlap, with few enough registers for 8 right-hand sides.
+constexpr int kColumnBlock = 4;
+
+// What parallel_columns solves with: CHOLMOD's supernodal factor itself, read by lapmesh's own
+// kernel (no BLAS, so groups of columns are solved on separate threads at once). The right-hand
+// sides of a pass are interleaved row by row (work: n x the pass width per thread), so each entry
+// of L is read once for up to kSolveWidth columns. A supernode holds columns k1 .. k2 - 1 and
+// their rows (the diagonal block's k1 .. k2 - 1 first, then the rows below), its values
+// column-major. Forward, per supernode: the small triangular solve of its own rows, then the
+// rows below receive one product (their block of L times the supernode's solved rows), summed
+// into a contiguous buffer and subtracted from each row once. Backward: the rows below are
+// gathered into the buffer once, each column's sum over them is a dot product with a
+// contiguous column of L, then the triangular solve of the diagonal block. The scattered
+// accesses are one per row of a supernode, not one per entry. Every sum runs in an order fixed
+// by the factor alone (over a supernode's columns ascending, or its rows below ascending, then
+// the diagonal block), the same for every right-hand side of a pass, so a column comes out the
+// same bytes whichever pass width, group and thread solves it. The supernodes' padding zeros
+// are read and change nothing (x - 0 y = x).
+struct SupernodalSolver {
+  const cholmod_factor* factor = nullptr;
+  int max_rows_below = 0, max_columns = 0;
+  bool fused = false;  // the AVX2 and FMA kernel, else the portable one
+  // One per thread that solves: the work array (n x the widest pass so far) and the buffers
+  // (rows below, and a supernode's columns, x the pass width), grown on demand and kept (no fresh
   // pages per solve).
-  mutable std::vector<ScratchVector<double>> work;
+  struct Work {
+    ScratchVector<double> y, below, sums;
+  };
+  mutable std::vector<Work> work;
 
   std::size_t bytes() const {
-    std::size_t bytes = sizeof(int) * (perm.size() + row.size()) +
-                        sizeof(std::int64_t) * col_ptr.size() +
-                        sizeof(double) * (diag.size() + value.size());
-    for (const auto& w : work) bytes += sizeof(double) * w.size();
+    std::size_t bytes = 0;
+    for (const auto& w : work)
+      bytes += sizeof(double) * (w.y.size() + w.below.size() + w.sums.size());
     return bytes;
   }
 };
@@ -80,120 +94,117 @@ double thread_cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-// Column j of CHOLMOD's supernodal factor, for j = 0, 1, ..: supernode s (columns k1 .. k2 - 1)
-// holds rows s_rows[j - k1 ..] of column j, the diagonal first, and their values.
-template <class Visit>
-void for_each_column(const cholmod_factor& L, Visit&& visit) {
-  const auto* super = static_cast<const int*>(L.super);
-  const auto* pi = static_cast<const int*>(L.pi);
-  const auto* px = static_cast<const int*>(L.px);
-  const auto* rows = static_cast<const int*>(L.s);
-  const auto* x = static_cast<const double*>(L.x);
-  for (size_t s = 0; s < L.nsuper; ++s) {
-    const int k1 = super[s], k2 = super[s + 1], nsrow = pi[s + 1] - pi[s];
-    for (int j = k1; j < k2; ++j) {
-      const int offset = j - k1;
-      visit(j, rows + pi[s] + offset,
-            x + px[s] + static_cast<std::int64_t>(offset) * nsrow + offset, nsrow - offset);
-    }
-  }
+bool fused_kernel_available() {
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 }
 
-// The simplicial form of a supernodal LL^T factor, for `threads` threads. The supernodes'
-// padding (explicit zeros, a quarter of the entries on the 139k-vertex bunny) is left out:
-// subtracting 0 y changes nothing.
-SimplicialFactor make_simplicial(const cholmod_factor& L, int threads) {
-  SimplicialFactor f;
-  const int n = static_cast<int>(L.n);
-  f.n = n;
-  f.perm.assign(static_cast<const int*>(L.Perm), static_cast<const int*>(L.Perm) + n);
-  f.col_ptr.assign(static_cast<size_t>(n) + 1, 0);
-  bool sorted = true;
-  for_each_column(L, [&](int j, const int* rows, const double* values, int count) {
-    if (rows[0] != j) sorted = false;
-    for (int e = 1; e < count; ++e) {
-      if (rows[e] <= rows[e - 1]) sorted = false;
-      if (values[e] != 0.0) ++f.col_ptr[j + 1];
-    }
-  });
-  if (!sorted) throw SolverError("sparse Cholesky: unexpected factor layout");
-  for (int j = 0; j < n; ++j) f.col_ptr[j + 1] += f.col_ptr[j];
-  f.diag.resize(static_cast<size_t>(n));
-  f.row.resize(static_cast<size_t>(f.col_ptr[n]));
-  f.value.resize(static_cast<size_t>(f.col_ptr[n]));
-  for_each_column(L, [&](int j, const int* rows, const double* values, int count) {
-    f.diag[j] = values[0];
-    std::int64_t at = f.col_ptr[j];
-    for (int e = 1; e < count; ++e)
-      if (values[e] != 0.0) {
-        f.row[at] = rows[e];
-        f.value[at++] = values[e];
-      }
-  });
+// The solver over CHOLMOD's supernodal LL^T factor, for `threads` threads; checks the layout
+// the kernel relies on (each supernode's own rows first, in order).
+SupernodalSolver make_solver(const cholmod_factor& L, int threads) {
+  if (!L.is_super || !L.is_ll || L.xtype != CHOLMOD_REAL || L.itype != CHOLMOD_INT)
+    throw SolverError("sparse Cholesky: unexpected factor layout");
+  SupernodalSolver f;
+  f.factor = &L;
+  const auto* super = static_cast<const int*>(L.super);
+  const auto* pi = static_cast<const int*>(L.pi);
+  const auto* rows = static_cast<const int*>(L.s);
+  for (size_t s = 0; s < L.nsuper; ++s) {
+    const int k1 = super[s], k2 = super[s + 1], nsrow = pi[s + 1] - pi[s];
+    if (nsrow < k2 - k1) throw SolverError("sparse Cholesky: unexpected factor layout");
+    for (int j = k1; j < k2; ++j)
+      if (rows[pi[s] + j - k1] != j) throw SolverError("sparse Cholesky: unexpected factor layout");
+    f.max_rows_below = std::max(f.max_rows_below, nsrow - (k2 - k1));
+    f.max_columns = std::max(f.max_columns, k2 - k1);
+  }
   f.work.resize(static_cast<size_t>(threads));
+  f.fused = fused_kernel_available();
   return f;
 }
 
-// B's columns [first, first + W) <- A^-1 of them, in the work array Y (n x W).
-template <int W>
-void simplicial_solve(const SimplicialFactor& f, Eigen::Ref<Eigen::MatrixXd> B, Eigen::Index first,
-                      double* Y) {
-  const std::int64_t n = f.n;
-  for (std::int64_t k = 0; k < n; ++k)
-    for (int w = 0; w < W; ++w) Y[k * W + w] = B(f.perm[k], first + w);
-  for (std::int64_t j = 0; j < n; ++j) {  // L y = b, column by column
-    double* y = Y + j * W;
-    const double d = f.diag[j];
-    for (int w = 0; w < W; ++w) y[w] /= d;
-    for (std::int64_t e = f.col_ptr[j]; e < f.col_ptr[j + 1]; ++e) {
-      double* target = Y + static_cast<std::int64_t>(f.row[e]) * W;
-      const double v = f.value[e];
-      for (int w = 0; w < W; ++w) target[w] -= v * y[w];
-    }
+using v2d = double __attribute__((vector_size(16)));
+using v4d = double __attribute__((vector_size(32)));
+
+// The two ways to compute t + a x and t - a x: rounded product then sum, or fused (one rounding).
+// A solve uses one of them for every column, so either is the same bytes on any grouping.
+struct Unfused {
+  static constexpr bool wide = false;
+  template <class C>
+  static C madd(C t, double a, C x) {
+    return t + a * x;
   }
-  for (std::int64_t j = n; j-- > 0;) {  // L^T x = y, row by row of L^T
-    double* x = Y + j * W;
-    double acc[W];
-    for (int w = 0; w < W; ++w) acc[w] = x[w];
-    for (std::int64_t e = f.col_ptr[j + 1]; e-- > f.col_ptr[j];) {
-      const double* source = Y + static_cast<std::int64_t>(f.row[e]) * W;
-      const double v = f.value[e];
-      for (int w = 0; w < W; ++w) acc[w] -= v * source[w];
-    }
-    const double d = f.diag[j];
-    for (int w = 0; w < W; ++w) x[w] = acc[w] / d;
+  template <class C>
+  static C nmadd(C t, double a, C x) {
+    return t - a * x;
   }
-  for (std::int64_t k = 0; k < n; ++k)
-    for (int w = 0; w < W; ++w) B(f.perm[k], first + w) = Y[k * W + w];
+};
+
+// The CPU's fused multiply-add, in AVX registers for 4 and 8 right-hand sides.
+struct Fused {
+  static constexpr bool wide = true;
+  __attribute__((target("avx2,fma"))) static double madd(double t, double a, double x) {
+    return __builtin_fma(a, x, t);
+  }
+  __attribute__((target("avx2,fma"))) static double nmadd(double t, double a, double x) {
+    return __builtin_fma(-a, x, t);
+  }
+  __attribute__((target("avx2,fma"))) static v2d madd(v2d t, double a, v2d x) {
+    return _mm_fmadd_pd(_mm_set1_pd(a), x, t);
+  }
+  __attribute__((target("avx2,fma"))) static v2d nmadd(v2d t, double a, v2d x) {
+    return _mm_fnmadd_pd(_mm_set1_pd(a), x, t);
+  }
+  __attribute__((target("avx2,fma"))) static v4d madd(v4d t, double a, v4d x) {
+    return _mm256_fmadd_pd(_mm256_set1_pd(a), x, t);
+  }
+  __attribute__((target("avx2,fma"))) static v4d nmadd(v4d t, double a, v4d x) {
+    return _mm256_fnmadd_pd(_mm256_set1_pd(a), x, t);
+  }
+};
+
+namespace portable {
+#include "spectrum/supernodal_kernel.inc"
+}  // namespace portable
+
+// The same kernel compiled for AVX2 and FMA, run when the CPU has them.
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+namespace fused {
+#include "spectrum/supernodal_kernel.inc"
+}  // namespace fused
+#pragma GCC pop_options
+
+void solve_passes_portable(const SupernodalSolver& f, Eigen::Ref<Eigen::MatrixXd> B,
+                           Eigen::Index first, Eigen::Index last, double* Y, double* below,
+                           double* sums) {
+  portable::solve_passes<Unfused>(f, B, first, last, Y, below, sums);
 }
 
-// B's columns [first, last) in passes of up to kSolveWidth columns, in the work array Y.
-void simplicial_solve(const SimplicialFactor& f, Eigen::Ref<Eigen::MatrixXd> B, Eigen::Index first,
-                      Eigen::Index last, double* Y) {
-  while (first < last) {
-    const Eigen::Index left = last - first;
-    if (left >= 8) {
-      simplicial_solve<8>(f, B, first, Y);
-      first += 8;
-    } else if (left >= 4) {
-      simplicial_solve<4>(f, B, first, Y);
-      first += 4;
-    } else if (left >= 2) {
-      simplicial_solve<2>(f, B, first, Y);
-      first += 2;
-    } else {
-      simplicial_solve<1>(f, B, first, Y);
-      first += 1;
-    }
-  }
+__attribute__((target("avx2,fma"))) void solve_passes_fused(const SupernodalSolver& f,
+                                                            Eigen::Ref<Eigen::MatrixXd> B,
+                                                            Eigen::Index first, Eigen::Index last,
+                                                            double* Y, double* below,
+                                                            double* sums) {
+  fused::solve_passes<Fused>(f, B, first, last, Y, below, sums);
+}
+
+void supernodal_solve(const SupernodalSolver& f, Eigen::Ref<Eigen::MatrixXd> B, Eigen::Index first,
+                      Eigen::Index last, SupernodalSolver::Work& work) {
+  const auto width = static_cast<size_t>(std::min<Eigen::Index>(last - first, kSolveWidth));
+  if (work.y.size() < f.factor->n * width) work.y.resize(f.factor->n * width);
+  if (work.below.size() < static_cast<size_t>(f.max_rows_below) * width)
+    work.below.resize(static_cast<size_t>(f.max_rows_below) * width);
+  if (work.sums.size() < static_cast<size_t>(f.max_columns) * width)
+    work.sums.resize(static_cast<size_t>(f.max_columns) * width);
+  (f.fused ? solve_passes_fused : solve_passes_portable)(f, B, first, last, work.y.data(),
+                                                         work.below.data(), work.sums.data());
 }
 
 }  // namespace
 
 struct SparseCholesky::State {
   cholmod_common common;
-  cholmod_factor* factor = nullptr;  // supernodal only: parallel_columns keeps `simplicial`
-  std::unique_ptr<SimplicialFactor> simplicial;
+  cholmod_factor* factor = nullptr;
+  std::unique_ptr<SupernodalSolver> parallel;  // parallel_columns: lapmesh's kernel on `factor`
   std::vector<std::unique_ptr<SolveWorkspace>> workspaces;
   State() {
     cholmod_start(&common);
@@ -265,9 +276,8 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
     throw NotPositiveDefinite("sparse Cholesky: the matrix is not positive definite");
   if (common.status != CHOLMOD_OK) throw SolverError("sparse Cholesky: factorisation failed");
   if (solves == CholeskySolves::parallel_columns) {
-    state_->simplicial = std::make_unique<SimplicialFactor>(
-        make_simplicial(*state_->factor, std::max(1, omp_get_max_threads())));
-    cholmod_free_factor(&state_->factor, &common);
+    state_->parallel = std::make_unique<SupernodalSolver>(
+        make_solver(*state_->factor, std::max(1, omp_get_max_threads())));
   } else {
     state_->workspaces.push_back(std::make_unique<SolveWorkspace>());
   }
@@ -280,19 +290,15 @@ void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threa
     throw std::invalid_argument("sparse Cholesky: right-hand side has the wrong size");
   std::lock_guard<std::mutex> lock(mutex_);
   const Eigen::Index columns = B.cols();
-  if (state_->simplicial) {
-    const SimplicialFactor& f = *state_->simplicial;
+  if (state_->parallel) {
+    const SupernodalSolver& f = *state_->parallel;
     Eigen::Index solvers = static_cast<Eigen::Index>(f.work.size());
     if (max_threads > 0) solvers = std::min<Eigen::Index>(solvers, max_threads);
     const int groups = static_cast<int>(std::min<Eigen::Index>(columns, solvers));
 #pragma omp parallel for num_threads(std::max(groups, 1)) schedule(static, 1)
     for (int group = 0; group < groups; ++group) {
       const Eigen::Index begin = columns * group / groups, end = columns * (group + 1) / groups;
-      auto& work = f.work[static_cast<size_t>(group)];
-      const auto need =
-          static_cast<size_t>(size_ * std::min<Eigen::Index>(end - begin, kSolveWidth));
-      if (work.size() < need) work.resize(need);
-      simplicial_solve(f, B, begin, end, work.data());
+      supernodal_solve(f, B, begin, end, f.work[static_cast<size_t>(group)]);
     }
     return;
   }
@@ -314,10 +320,20 @@ void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threa
     std::copy_n(solved + c * static_cast<Eigen::Index>(workspace.x->d), size_, B.col(c).data());
 }
 
+bool SparseCholesky::use_kernel(CholeskyKernel kernel) {
+  std::lock_guard lock(mutex_);
+  if (!state_->parallel) return kernel != CholeskyKernel::fused;
+  const bool available = fused_kernel_available();
+  if (kernel == CholeskyKernel::fused && !available) return false;
+  state_->parallel->fused =
+      kernel == CholeskyKernel::fused || (kernel == CholeskyKernel::automatic && available);
+  return true;
+}
+
 std::size_t SparseCholesky::memory_bytes() const {
   std::lock_guard lock(mutex_);
   std::size_t bytes = sizeof(State) + state_->common.memory_inuse;
-  if (state_->simplicial) bytes += sizeof(SimplicialFactor) + state_->simplicial->bytes();
+  if (state_->parallel) bytes += sizeof(SupernodalSolver) + state_->parallel->bytes();
   for (const auto& workspace : state_->workspaces)
     bytes += sizeof(SolveWorkspace) + workspace->common.memory_inuse;
   return bytes;

@@ -13,10 +13,11 @@ namespace lapmesh {
 
 // How the solves run. The factor is always computed supernodal (BLAS-3, the fast way to
 // factorise).
-//  - parallel_columns: the factor is then copied into simplicial form (column by column, the
-//    supernodes' zero padding left out) and solved by lapmesh's own kernel, which calls no BLAS,
-//    so groups of right-hand-side columns are solved on separate threads at once; each group's
-//    columns are interleaved row by row, so one pass over the factor serves up to 8 of them.
+//  - parallel_columns: CHOLMOD's supernodal factor is solved by lapmesh's own kernel, which calls
+//    no BLAS, so groups of right-hand-side columns are solved on separate threads at once; each
+//    group's columns are interleaved row by row, so one pass over the factor serves up to 8 of
+//    them, and a supernode's rows below are updated (forward) or read (backward) once for all
+//    its columns.
 //    Supernodal solves cannot be run so: their many small BLAS calls serialise inside OpenBLAS
 //    (two concurrent solves take several times as long as one). For the eigensolver's shifted
 //    Laplacian, two concurrent simplicial solves of half the columns each are much faster than
@@ -40,6 +41,14 @@ enum class CholeskySolves { parallel_columns, supernodal };
 //    a few hundred thousand vertices that cost ate the gain. CHOLMOD without METIS orders by
 //    AMD instead.
 enum class CholeskyOrdering { automatic, minimum_degree, nested_dissection };
+
+// The kernel of the parallel_columns solves: the same code compiled twice.
+//  - automatic: fused when the CPU has AVX2 and FMA, portable otherwise (what every caller gets).
+//  - portable: SSE2 (x86-64's baseline), a multiply then an add.
+//  - fused: AVX2 registers and fused multiply-adds (one rounding instead of two).
+// The two round differently; each gives a column the same bytes whichever group, pass and
+// thread solves it, so a machine's answers do not depend on the thread count.
+enum class CholeskyKernel { automatic, portable, fused };
 
 // Rows from which `automatic` orders by METIS alone.
 constexpr long kNestedDissectionVertices = 250'000;
@@ -76,6 +85,9 @@ class SparseCholesky {
   // Bytes CHOLMOD holds for it now: the factor and the solve workspaces.
   std::size_t memory_bytes() const;
   const CholeskyStats& stats() const { return stats_; }
+  // Switches the parallel_columns solves' kernel (for tests). False if the CPU lacks it (fused)
+  // or the solves are supernodal (fused or portable).
+  bool use_kernel(CholeskyKernel kernel);
 
  private:
   struct State;
