@@ -23,7 +23,8 @@ inline void store(double* p, C c) {
 // rows below (column j's at L + j * stride), then Y[rows[r]] -= below[r].
 template <int W, class Op>
 inline void forward_below(const double* L, int stride, int columns, const double* y, int count,
-                          double* below, const int* rows, double* Y) {
+                          double* below, const int* rows, double* Y, const int* rest_index,
+                          double* rest_sums) {
   using P = Pack<W, Op::wide>;
   using C = typename P::C;
   std::fill_n(below, static_cast<std::int64_t>(count) * W, 0.0);
@@ -64,147 +65,170 @@ inline void forward_below(const double* L, int stride, int columns, const double
     }
   }
   for (int r = 0; r < count; ++r) {
-    double* target = Y + static_cast<std::int64_t>(rows[r]) * W;
     const double* b = below + static_cast<std::int64_t>(r) * W;
-    for (int h = 0; h < P::n; ++h)
-      store(target + h * P::step, load<C>(target + h * P::step) - load<C>(b + h * P::step));
+    if (rest_sums && rest_index[rows[r]] >= 0) {  // a row of the rest: the part's own sum
+      double* target = rest_sums + static_cast<std::int64_t>(rest_index[rows[r]]) * W;
+      for (int h = 0; h < P::n; ++h)
+        store(target + h * P::step, load<C>(target + h * P::step) + load<C>(b + h * P::step));
+    } else {
+      double* target = Y + static_cast<std::int64_t>(rows[r]) * W;
+      for (int h = 0; h < P::n; ++h)
+        store(target + h * P::step, load<C>(target + h * P::step) - load<C>(b + h * P::step));
+    }
   }
 }
 
-// sums[j] = sum over the rows below r ascending of L(r, j) x_r, for the supernode's columns j.
+// sums[j .. j + K) = the sums over the rows below r ascending of L(r, j) x_r.
+template <int K, int W, class Op>
+inline void backward_columns(const double* L, int stride, int j, const double* below, int count,
+                             double* sums) {
+  using P = Pack<W, Op::wide>;
+  using C = typename P::C;
+  const double* c[K];
+  for (int k = 0; k < K; ++k) c[k] = L + static_cast<std::int64_t>(j + k) * stride;
+  C t[K][P::n];
+  for (int k = 0; k < K; ++k)
+    for (int h = 0; h < P::n; ++h) t[k][h] = C{};
+  for (int r = 0; r < count; ++r) {
+    const double* x = below + static_cast<std::int64_t>(r) * W;
+    for (int h = 0; h < P::n; ++h) {
+      const C xh = load<C>(x + h * P::step);
+      for (int k = 0; k < K; ++k) t[k][h] = Op::madd(t[k][h], c[k][r], xh);
+    }
+  }
+  for (int k = 0; k < K; ++k)
+    for (int h = 0; h < P::n; ++h) store(sums + (j + k) * W + h * P::step, t[k][h]);
+}
+
+// sums[j] = sum over the rows below r ascending of L(r, j) x_r, for the supernode's columns j:
+// 8 independent sums at a time (4 columns of two or more registers, or 8 of one), enough to
+// hide the additions' latency. The grouping does not change any column's sum.
 template <int W, class Op>
 inline void backward_below(const double* L, int stride, int columns, const double* below, int count,
                            double* sums) {
-  using P = Pack<W, Op::wide>;
-  using C = typename P::C;
+  constexpr int K = Pack<W, Op::wide>::n >= 2 ? 4 : 8;
   int j = 0;
-  for (; j + kColumnBlock <= columns; j += kColumnBlock) {
-    const double* c0 = L + static_cast<std::int64_t>(j) * stride;
-    const double* c1 = c0 + stride;
-    const double* c2 = c1 + stride;
-    const double* c3 = c2 + stride;
-    C t0[P::n], t1[P::n], t2[P::n], t3[P::n];
-    for (int h = 0; h < P::n; ++h) t0[h] = t1[h] = t2[h] = t3[h] = C{};
-    for (int r = 0; r < count; ++r) {
-      const double* x = below + static_cast<std::int64_t>(r) * W;
-      const double a0 = c0[r], a1 = c1[r], a2 = c2[r], a3 = c3[r];
-      for (int h = 0; h < P::n; ++h) {
-        const C xh = load<C>(x + h * P::step);
-        t0[h] = Op::madd(t0[h], a0, xh);
-        t1[h] = Op::madd(t1[h], a1, xh);
-        t2[h] = Op::madd(t2[h], a2, xh);
-        t3[h] = Op::madd(t3[h], a3, xh);
-      }
+  for (; j + K <= columns; j += K) backward_columns<K, W, Op>(L, stride, j, below, count, sums);
+  if constexpr (K == 8)
+    if (j + 4 <= columns) {
+      backward_columns<4, W, Op>(L, stride, j, below, count, sums);
+      j += 4;
     }
-    for (int h = 0; h < P::n; ++h) {
-      store(sums + j * W + h * P::step, t0[h]);
-      store(sums + (j + 1) * W + h * P::step, t1[h]);
-      store(sums + (j + 2) * W + h * P::step, t2[h]);
-      store(sums + (j + 3) * W + h * P::step, t3[h]);
-    }
-  }
-  for (; j < columns; ++j) {
-    const double* c = L + static_cast<std::int64_t>(j) * stride;
-    C t[P::n];
-    for (int h = 0; h < P::n; ++h) t[h] = C{};
-    for (int r = 0; r < count; ++r) {
-      const double* x = below + static_cast<std::int64_t>(r) * W;
-      for (int h = 0; h < P::n; ++h) t[h] = Op::madd(t[h], c[r], load<C>(x + h * P::step));
-    }
-    for (int h = 0; h < P::n; ++h) store(sums + j * W + h * P::step, t[h]);
-  }
+  for (; j < columns; ++j) backward_columns<1, W, Op>(L, stride, j, below, count, sums);
 }
 
-// B's columns [first, first + W) <- A^-1 of them, in the work array Y (n x W) and the buffers.
+// L y = b over the supernodes list[0 .. count) (ascending), in Y (n x W). With rest_sums, the
+// products for the rest's rows (rest_index >= 0) are added there instead of subtracted from Y.
 template <int W, class Op>
-inline void supernodal_solve(const SupernodalSolver& f, Eigen::Ref<Eigen::MatrixXd> B,
-                             Eigen::Index first, double* Y, double* below, double* sums) {
+void forward_run(const SupernodalSolver& f, const int* list, std::int64_t count, double* Y,
+                 double* below, double* rest_sums) {
   using P = Pack<W, Op::wide>;
   using C = typename P::C;
   const cholmod_factor& L = *f.factor;
-  const std::int64_t n = static_cast<std::int64_t>(L.n);
-  const auto* perm = static_cast<const int*>(L.Perm);
   const auto* super = static_cast<const int*>(L.super);
   const auto* pi = static_cast<const int*>(L.pi);
   const auto* px = static_cast<const int*>(L.px);
   const auto* s_rows = static_cast<const int*>(L.s);
   const auto* x = static_cast<const double*>(L.x);
-  const auto nsuper = static_cast<std::int64_t>(L.nsuper);
-  for (std::int64_t k = 0; k < n; ++k)
-    for (int w = 0; w < W; ++w) Y[k * W + w] = B(perm[k], first + w);
-  for (std::int64_t s = 0; s < nsuper; ++s) {  // L y = b
+  for (std::int64_t e = 0; e < count; ++e) {
+    const int s = list[e];
     const int k1 = super[s], nscol = super[s + 1] - k1, nsrow = pi[s + 1] - pi[s];
     // The rows below are scattered over Y: fetched while the diagonal block is solved.
-    for (int e = pi[s] + nscol; e < pi[s + 1]; ++e)
-      __builtin_prefetch(Y + static_cast<std::int64_t>(s_rows[e]) * W, 1);
+    for (int i = pi[s] + nscol; i < pi[s + 1]; ++i)
+      __builtin_prefetch(Y + static_cast<std::int64_t>(s_rows[i]) * W, 1);
     const double* Ls = x + px[s];
+    const double* inverse = f.inverse_diagonal.data() + k1;
     double* ys = Y + static_cast<std::int64_t>(k1) * W;
-    for (int j = 0; j < nscol; ++j) {  // the diagonal block, column by column
-      const double* c = Ls + static_cast<std::int64_t>(j) * nsrow;
-      C yj[P::n];
-      for (int h = 0; h < P::n; ++h) {
-        yj[h] = load<C>(ys + j * W + h * P::step) / c[j];
-        store(ys + j * W + h * P::step, yj[h]);
+    // The diagonal block in blocks of kColumnBlock columns: each block's own triangle column by
+    // column, then the rows under it in the block, each updated once for the block's columns (in
+    // ascending column order, as column by column would).
+    for (int b = 0; b < nscol; b += kColumnBlock) {
+      const int e = std::min(b + kColumnBlock, nscol);
+      for (int j = b; j < e; ++j) {
+        const double* c = Ls + static_cast<std::int64_t>(j) * nsrow;
+        C yj[P::n];
+        for (int h = 0; h < P::n; ++h) {
+          yj[h] = load<C>(ys + j * W + h * P::step) * inverse[j];
+          store(ys + j * W + h * P::step, yj[h]);
+        }
+        for (int i = j + 1; i < e; ++i)
+          for (int h = 0; h < P::n; ++h) {
+            double* yi = ys + i * W + h * P::step;
+            store(yi, Op::nmadd(load<C>(yi), c[i], yj[h]));
+          }
       }
-      for (int i = j + 1; i < nscol; ++i)
+      if (e == nscol) break;
+      const double* cb = Ls + static_cast<std::int64_t>(b) * nsrow;
+      for (int i = e; i < nscol; ++i)
         for (int h = 0; h < P::n; ++h) {
           double* yi = ys + i * W + h * P::step;
-          store(yi, Op::nmadd(load<C>(yi), c[i], yj[h]));
+          C t = load<C>(yi);
+          for (int j = b; j < e; ++j)
+            t = Op::nmadd(t, cb[static_cast<std::int64_t>(j - b) * nsrow + i],
+                          load<C>(ys + j * W + h * P::step));
+          store(yi, t);
         }
     }
     if (nsrow > nscol)
       forward_below<W, Op>(Ls + nscol, nsrow, nscol, ys, nsrow - nscol, below,
-                           s_rows + pi[s] + nscol, Y);
+                           s_rows + pi[s] + nscol, Y, f.rest_index.data(), rest_sums);
   }
-  for (std::int64_t s = nsuper; s-- > 0;) {  // L^T x = y
+}
+
+// L^T x = y over the supernodes list[0 .. count), descending, in Y.
+template <int W, class Op>
+void backward_run(const SupernodalSolver& f, const int* list, std::int64_t count, double* Y,
+                  double* below, double* sums) {
+  using P = Pack<W, Op::wide>;
+  using C = typename P::C;
+  const cholmod_factor& L = *f.factor;
+  const auto* super = static_cast<const int*>(L.super);
+  const auto* pi = static_cast<const int*>(L.pi);
+  const auto* px = static_cast<const int*>(L.px);
+  const auto* s_rows = static_cast<const int*>(L.s);
+  const auto* x = static_cast<const double*>(L.x);
+  for (std::int64_t e = count; e-- > 0;) {
+    const int s = list[e];
     const int k1 = super[s], nscol = super[s + 1] - k1, nsrow = pi[s + 1] - pi[s];
-    const int count = nsrow - nscol;
+    const int rows_below = nsrow - nscol;
     const double* Ls = x + px[s];
+    const double* inverse = f.inverse_diagonal.data() + k1;
     double* ys = Y + static_cast<std::int64_t>(k1) * W;
     const int* rows = s_rows + pi[s] + nscol;
-    if (s > 0)  // the next supernode's rows below, fetched while this one is solved
-      for (int e = pi[s - 1] + (super[s] - super[s - 1]); e < pi[s]; ++e)
-        __builtin_prefetch(Y + static_cast<std::int64_t>(s_rows[e]) * W);
-    for (int r = 0; r < count; ++r) {
+    if (e > 0) {  // the next supernode's rows below, fetched while this one is solved
+      const int t = list[e - 1];
+      for (int i = pi[t] + (super[t + 1] - super[t]); i < pi[t + 1]; ++i)
+        __builtin_prefetch(Y + static_cast<std::int64_t>(s_rows[i]) * W);
+    }
+    for (int r = 0; r < rows_below; ++r) {
       const double* source = Y + static_cast<std::int64_t>(rows[r]) * W;
       double* b = below + static_cast<std::int64_t>(r) * W;
       for (int h = 0; h < P::n; ++h) store(b + h * P::step, load<C>(source + h * P::step));
     }
-    backward_below<W, Op>(Ls + nscol, nsrow, nscol, below, count, sums);
-    for (int j = nscol; j-- > 0;) {  // the diagonal block, row by row of its transpose
-      const double* c = Ls + static_cast<std::int64_t>(j) * nsrow;
-      C acc[P::n];
-      for (int h = 0; h < P::n; ++h)
-        acc[h] = load<C>(ys + j * W + h * P::step) - load<C>(sums + j * W + h * P::step);
-      for (int i = nscol; --i > j;)
+    backward_below<W, Op>(Ls + nscol, nsrow, nscol, below, rows_below, sums);
+    // The diagonal block in blocks of kColumnBlock columns, the last first: each block's own
+    // triangle row by row of its transpose, then the block's solved rows are added into the sums
+    // of the columns before it (in ascending row order).
+    for (int b = (nscol - 1) / kColumnBlock * kColumnBlock; b >= 0; b -= kColumnBlock) {
+      const int e = std::min(b + kColumnBlock, nscol);
+      for (int j = e; j-- > b;) {
+        const double* c = Ls + static_cast<std::int64_t>(j) * nsrow;
+        C acc[P::n];
         for (int h = 0; h < P::n; ++h)
-          acc[h] = Op::nmadd(acc[h], c[i], load<C>(ys + i * W + h * P::step));
-      for (int h = 0; h < P::n; ++h) store(ys + j * W + h * P::step, acc[h] / c[j]);
-    }
-  }
-  for (std::int64_t k = 0; k < n; ++k)
-    for (int w = 0; w < W; ++w) B(perm[k], first + w) = Y[k * W + w];
-}
-
-// B's columns [first, last) in passes of up to kSolveWidth columns, with a thread's work arrays.
-template <class Op>
-inline void solve_passes(const SupernodalSolver& f, Eigen::Ref<Eigen::MatrixXd> B,
-                         Eigen::Index first, Eigen::Index last, double* Y, double* below,
-                         double* sums) {
-  while (first < last) {
-    const Eigen::Index left = last - first;
-    if (left >= 8) {
-      supernodal_solve<8, Op>(f, B, first, Y, below, sums);
-      first += 8;
-    } else if (left >= 4) {
-      supernodal_solve<4, Op>(f, B, first, Y, below, sums);
-      first += 4;
-    } else if (left >= 2) {
-      supernodal_solve<2, Op>(f, B, first, Y, below, sums);
-      first += 2;
-    } else {
-      supernodal_solve<1, Op>(f, B, first, Y, below, sums);
-      first += 1;
+          acc[h] = load<C>(ys + j * W + h * P::step) - load<C>(sums + j * W + h * P::step);
+        for (int i = e; --i > j;)
+          for (int h = 0; h < P::n; ++h)
+            acc[h] = Op::nmadd(acc[h], c[i], load<C>(ys + i * W + h * P::step));
+        for (int h = 0; h < P::n; ++h) store(ys + j * W + h * P::step, acc[h] * inverse[j]);
+      }
+      for (int j = 0; j < b; ++j) {
+        const double* c = Ls + static_cast<std::int64_t>(j) * nsrow;
+        for (int h = 0; h < P::n; ++h) {
+          C t = load<C>(sums + j * W + h * P::step);
+          for (int i = b; i < e; ++i) t = Op::madd(t, c[i], load<C>(ys + i * W + h * P::step));
+          store(sums + j * W + h * P::step, t);
+        }
+      }
     }
   }
 }
