@@ -18,13 +18,15 @@ namespace lapmesh {
 //    group's columns are interleaved row by row, so one pass over the factor serves up to 8 of
 //    them, and a supernode's rows below are updated (forward) or read (backward) once for all
 //    its columns.
-//    Supernodal solves cannot be run so: their many small BLAS calls serialise inside OpenBLAS
-//    (two concurrent solves take several times as long as one). For the eigensolver's shifted
-//    Laplacian, two concurrent simplicial solves of half the columns each are much faster than
-//    one supernodal solve of the whole block (docs/performance.md, docs/eigenbasis.md). Each
-//    column comes out the same bytes whichever group, pass and thread solves it.
-//  - supernodal: one solve through the BLAS, for denser factors, where streaming the factor once
-//    beats streaming it per thread, as for the bi-Laplacian editing system (docs/performance.md).
+//    CHOLMOD's own supernodal solves cannot be run so: their many small BLAS calls serialise
+//    inside OpenBLAS (two concurrent solves take several times as long as one). For the
+//    eigensolver's shifted Laplacian, two concurrent solves of half the columns each in
+//    lapmesh's kernel are much faster than one CHOLMOD solve of the whole block
+//    (docs/performance.md, docs/eigenbasis.md). Each column comes out the same bytes whichever
+//    group, pass and thread solves it.
+//  - supernodal: one CHOLMOD solve through the BLAS, for denser factors, where streaming the
+//    factor once beats streaming it per thread, as for the bi-Laplacian editing system
+//    (docs/performance.md).
 enum class CholeskySolves { parallel_columns, supernodal };
 
 // The fill-reducing ordering of the factor.

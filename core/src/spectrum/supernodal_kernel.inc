@@ -23,8 +23,7 @@ inline void store(double* p, C c) {
 // rows below (column j's at L + j * stride), then Y[rows[r]] -= below[r].
 template <int W, class Op>
 inline void forward_below(const double* L, int stride, int columns, const double* y, int count,
-                          double* below, const int* rows, double* Y, const int* rest_index,
-                          double* rest_sums) {
+                          double* below, const int* rows, double* Y) {
   using P = Pack<W, Op::wide>;
   using C = typename P::C;
   std::fill_n(below, static_cast<std::int64_t>(count) * W, 0.0);
@@ -66,15 +65,9 @@ inline void forward_below(const double* L, int stride, int columns, const double
   }
   for (int r = 0; r < count; ++r) {
     const double* b = below + static_cast<std::int64_t>(r) * W;
-    if (rest_sums && rest_index[rows[r]] >= 0) {  // a row of the rest: the part's own sum
-      double* target = rest_sums + static_cast<std::int64_t>(rest_index[rows[r]]) * W;
-      for (int h = 0; h < P::n; ++h)
-        store(target + h * P::step, load<C>(target + h * P::step) + load<C>(b + h * P::step));
-    } else {
-      double* target = Y + static_cast<std::int64_t>(rows[r]) * W;
-      for (int h = 0; h < P::n; ++h)
-        store(target + h * P::step, load<C>(target + h * P::step) - load<C>(b + h * P::step));
-    }
+    double* target = Y + static_cast<std::int64_t>(rows[r]) * W;
+    for (int h = 0; h < P::n; ++h)
+      store(target + h * P::step, load<C>(target + h * P::step) - load<C>(b + h * P::step));
   }
 }
 
@@ -117,11 +110,9 @@ inline void backward_below(const double* L, int stride, int columns, const doubl
   for (; j < columns; ++j) backward_columns<1, W, Op>(L, stride, j, below, count, sums);
 }
 
-// L y = b over the supernodes list[0 .. count) (ascending), in Y (n x W). With rest_sums, the
-// products for the rest's rows (rest_index >= 0) are added there instead of subtracted from Y.
+// L y = b, supernode by supernode, in Y (n x W).
 template <int W, class Op>
-void forward_run(const SupernodalSolver& f, const int* list, std::int64_t count, double* Y,
-                 double* below, double* rest_sums) {
+void forward_run(const SupernodalSolver& f, double* Y, double* below) {
   using P = Pack<W, Op::wide>;
   using C = typename P::C;
   const cholmod_factor& L = *f.factor;
@@ -130,8 +121,8 @@ void forward_run(const SupernodalSolver& f, const int* list, std::int64_t count,
   const auto* px = static_cast<const int*>(L.px);
   const auto* s_rows = static_cast<const int*>(L.s);
   const auto* x = static_cast<const double*>(L.x);
-  for (std::int64_t e = 0; e < count; ++e) {
-    const int s = list[e];
+  const auto nsuper = static_cast<std::int64_t>(L.nsuper);
+  for (std::int64_t s = 0; s < nsuper; ++s) {
     const int k1 = super[s], nscol = super[s + 1] - k1, nsrow = pi[s + 1] - pi[s];
     // The rows below are scattered over Y: fetched while the diagonal block is solved.
     for (int i = pi[s] + nscol; i < pi[s + 1]; ++i)
@@ -171,14 +162,13 @@ void forward_run(const SupernodalSolver& f, const int* list, std::int64_t count,
     }
     if (nsrow > nscol)
       forward_below<W, Op>(Ls + nscol, nsrow, nscol, ys, nsrow - nscol, below,
-                           s_rows + pi[s] + nscol, Y, f.rest_index.data(), rest_sums);
+                           s_rows + pi[s] + nscol, Y);
   }
 }
 
-// L^T x = y over the supernodes list[0 .. count), descending, in Y.
+// L^T x = y, supernode by supernode from the last, in Y.
 template <int W, class Op>
-void backward_run(const SupernodalSolver& f, const int* list, std::int64_t count, double* Y,
-                  double* below, double* sums) {
+void backward_run(const SupernodalSolver& f, double* Y, double* below, double* sums) {
   using P = Pack<W, Op::wide>;
   using C = typename P::C;
   const cholmod_factor& L = *f.factor;
@@ -187,16 +177,15 @@ void backward_run(const SupernodalSolver& f, const int* list, std::int64_t count
   const auto* px = static_cast<const int*>(L.px);
   const auto* s_rows = static_cast<const int*>(L.s);
   const auto* x = static_cast<const double*>(L.x);
-  for (std::int64_t e = count; e-- > 0;) {
-    const int s = list[e];
+  for (std::int64_t s = static_cast<std::int64_t>(L.nsuper); s-- > 0;) {
     const int k1 = super[s], nscol = super[s + 1] - k1, nsrow = pi[s + 1] - pi[s];
     const int rows_below = nsrow - nscol;
     const double* Ls = x + px[s];
     const double* inverse = f.inverse_diagonal.data() + k1;
     double* ys = Y + static_cast<std::int64_t>(k1) * W;
     const int* rows = s_rows + pi[s] + nscol;
-    if (e > 0) {  // the next supernode's rows below, fetched while this one is solved
-      const int t = list[e - 1];
+    if (s > 0) {  // the next supernode's rows below, fetched while this one is solved
+      const std::int64_t t = s - 1;
       for (int i = pi[t] + (super[t + 1] - super[t]); i < pi[t + 1]; ++i)
         __builtin_prefetch(Y + static_cast<std::int64_t>(s_rows[i]) * W);
     }
