@@ -11,8 +11,13 @@
 #include <type_traits>
 #include <vector>
 
-#include <immintrin.h>
 #include <omp.h>
+
+// The AVX2/FMA copy of the solve kernel: x86-64 only (elsewhere the portable one runs).
+#if defined(__x86_64__)
+#define LAPMESH_FUSED_KERNEL 1
+#include <immintrin.h>
+#endif
 
 #include "platform/memory.h"
 
@@ -100,7 +105,11 @@ double thread_cpu_seconds() {
 }
 
 bool fused_kernel_available() {
+#ifdef LAPMESH_FUSED_KERNEL
   return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  return false;
+#endif
 }
 
 // The solver over CHOLMOD's supernodal LL^T factor, for `threads` threads; checks the layout
@@ -153,6 +162,11 @@ struct Unfused {
   }
 };
 
+namespace portable {
+#include "spectrum/supernodal_kernel.inc"
+}  // namespace portable
+
+#ifdef LAPMESH_FUSED_KERNEL
 // The CPU's fused multiply-add, in AVX registers for 4 and 8 right-hand sides.
 struct Fused {
   static constexpr bool wide = true;
@@ -176,10 +190,6 @@ struct Fused {
   }
 };
 
-namespace portable {
-#include "spectrum/supernodal_kernel.inc"
-}  // namespace portable
-
 // The same kernel compiled for AVX2 and FMA, run when the CPU has them.
 #pragma GCC push_options
 #pragma GCC target("avx2,fma")
@@ -187,6 +197,7 @@ namespace fused {
 #include "spectrum/supernodal_kernel.inc"
 }  // namespace fused
 #pragma GCC pop_options
+#endif
 
 // The kernel's passes for a width, portable or fused.
 using Forward = void (*)(const SupernodalSolver&, double*, double*);
@@ -203,6 +214,7 @@ template <int W>
 void backward_portable(const SupernodalSolver& f, double* Y, double* below, double* sums) {
   portable::backward_run<W, Unfused>(f, Y, below, sums);
 }
+#ifdef LAPMESH_FUSED_KERNEL
 template <int W>
 __attribute__((target("avx2,fma"))) void forward_fused(const SupernodalSolver& f, double* Y,
                                                        double* below) {
@@ -213,10 +225,13 @@ __attribute__((target("avx2,fma"))) void backward_fused(const SupernodalSolver& 
                                                         double* below, double* sums) {
   fused::backward_run<W, Fused>(f, Y, below, sums);
 }
+#endif
 template <int W>
-Kernel kernel_for(bool fused) {
-  return fused ? Kernel{forward_fused<W>, backward_fused<W>}
-               : Kernel{forward_portable<W>, backward_portable<W>};
+Kernel kernel_for([[maybe_unused]] bool fused) {
+#ifdef LAPMESH_FUSED_KERNEL
+  if (fused) return Kernel{forward_fused<W>, backward_fused<W>};
+#endif
+  return Kernel{forward_portable<W>, backward_portable<W>};
 }
 // The widest pass for `left` columns: 8, 4, 2 or 1.
 int pass_width(Eigen::Index left) { return left >= 8 ? 8 : left >= 4 ? 4 : left >= 2 ? 2 : 1; }
