@@ -161,7 +161,10 @@ TEST(CholeskyParallelColumns, BothKernelsGiveEachColumnTheSameBytesInAnyGroupOnA
     EXPECT_FALSE(results[0] == results[1]);
   }
   EXPECT_TRUE(cholesky.use_kernel(CholeskyKernel::automatic));
-  EXPECT_FALSE(SparseCholesky(A, CholeskySolves::supernodal).use_kernel(CholeskyKernel::fused));
+  SparseCholesky supernodal(A, CholeskySolves::supernodal);
+  EXPECT_FALSE(supernodal.use_kernel(CholeskyKernel::fused));
+  EXPECT_FALSE(supernodal.use_kernel(CholeskyKernel::portable));
+  EXPECT_TRUE(supernodal.use_kernel(CholeskyKernel::automatic));
 }
 
 // Nested dissection is really used when asked for: on a mesh its factor is smaller than

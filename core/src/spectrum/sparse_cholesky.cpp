@@ -409,7 +409,7 @@ void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threa
 
 bool SparseCholesky::use_kernel(CholeskyKernel kernel) {
   std::lock_guard lock(mutex_);
-  if (!state_->parallel) return kernel != CholeskyKernel::fused;
+  if (!state_->parallel) return kernel == CholeskyKernel::automatic;
   const bool available = fused_kernel_available();
   if (kernel == CholeskyKernel::fused && !available) return false;
   state_->parallel->fused =
