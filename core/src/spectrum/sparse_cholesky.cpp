@@ -5,10 +5,19 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdint>
+#include <cstdlib>
+#include <cstring>
 #include <mutex>
+#include <type_traits>
 #include <vector>
 
 #include <omp.h>
+
+// The AVX2/FMA copy of the solve kernel: x86-64 only (elsewhere the portable one runs).
+#if defined(__x86_64__)
+#define LAPMESH_FUSED_KERNEL 1
+#include <immintrin.h>
+#endif
 
 #include "platform/memory.h"
 
@@ -37,34 +46,49 @@ struct SolveWorkspace {
   SolveWorkspace& operator=(const SolveWorkspace&) = delete;
 };
 
-// Right-hand sides per pass of the simplicial solve: one 64-byte line of each row of its work
+// Right-hand sides per pass of the parallel solve: one 64-byte line of each row of its work
 // array.
 constexpr int kSolveWidth = 8;
 
-// The factor as parallel_columns solves it: simplicial L (column by column, rows ascending,
-// the diagonal apart), read by lapmesh's own kernel rather than CHOLMOD's. The right-hand sides
-// of a pass are interleaved row by row (work: n x the pass width per thread), so each entry of
-// L is read once for up to kSolveWidth columns and each update touches one cache line (CHOLMOD's
-// simplicial solve keeps the columns apart and takes a few at a time). Every column of B
-// goes through the same operations in the same order whichever pass, group and thread it is
-// solved in (forward: a row's updates in ascending column order, then the division by the
-// diagonal; backward: descending), so a solve gives the same bytes for any thread count.
-struct SimplicialFactor {
-  Eigen::Index n = 0;
-  std::vector<int> perm;                // factor row k is matrix row perm[k]
-  ScratchVector<double> diag;           // L(k, k)
-  ScratchVector<std::int64_t> col_ptr;  // column j's off-diagonal non-zeros: [col_ptr[j] ..)
-  ScratchVector<int> row;
-  ScratchVector<double> value;
-  // One per thread that solves, n x (the widest pass so far), grown on demand and kept (no fresh
-  // pages per solve).
-  mutable std::vector<ScratchVector<double>> work;
+// Columns of a supernode taken together where one row of Y is updated for several: its
+// diagonal block's blocks, and the forward product for its rows below.
+constexpr int kColumnBlock = 4;
+
+// What parallel_columns solves with: CHOLMOD's supernodal factor itself (no copy), read by
+// lapmesh's own kernel (no BLAS, so groups of columns are solved on separate threads at once).
+// The right-hand sides of a pass are interleaved row by row (work: n x the pass width per
+// thread), so each entry of L is read once for up to kSolveWidth columns. A supernode holds
+// columns k1 .. k2 - 1 and their rows (the diagonal block's k1 .. k2 - 1 first, then the rows
+// below), its values column-major, padding zeros included (x - 0 y = x).
+//  - Forward, per supernode: the triangular solve of its diagonal block, then one product for
+//    its rows below (their block of L times the supernode's solved rows), summed into a
+//    contiguous buffer and subtracted from each row of Y once.
+//  - Backward: the rows below are gathered into the buffer once, each column's sum over them is
+//    a dot product with a contiguous column of L, then the diagonal block is solved, its blocks
+//    of kColumnBlock columns from the last.
+// The scattered accesses to Y are one per row of a supernode, not one per entry. Every sum runs
+// in an order fixed by the factor alone, the same for every right-hand side of a pass, so a
+// column comes out the same bytes whichever pass width, group and thread solves it (the kernels
+// group columns or rows by the width only where that leaves each sum's order as it is).
+struct SupernodalSolver {
+  const cholmod_factor* factor = nullptr;
+  int max_rows_below = 0, max_columns = 0;
+  bool fused = false;      // the AVX2 and FMA kernel, else the portable one
+  int threads = 1;         // that solve at once (OpenMP's at construction)
+  std::vector<int> iperm;  // matrix row i is factor row iperm[i]
+  // 1 / L(j, j): a multiplication where a division would hold up the rows that wait on it.
+  std::vector<double> inverse_diagonal;
+  struct Work {
+    ScratchVector<double> y, below, sums;
+  };
+  mutable std::vector<Work> work;
 
   std::size_t bytes() const {
-    std::size_t bytes = sizeof(int) * (perm.size() + row.size()) +
-                        sizeof(std::int64_t) * col_ptr.size() +
-                        sizeof(double) * (diag.size() + value.size());
-    for (const auto& w : work) bytes += sizeof(double) * w.size();
+    std::size_t bytes = 0;
+    for (const auto& w : work)
+      bytes += sizeof(double) * (w.y.size() + w.below.size() + w.sums.size());
+    bytes += sizeof(double) * inverse_diagonal.size();
+    bytes += sizeof(int) * iperm.size();
     return bytes;
   }
 };
@@ -80,111 +104,184 @@ double thread_cpu_seconds() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
-// Column j of CHOLMOD's supernodal factor, for j = 0, 1, ..: supernode s (columns k1 .. k2 - 1)
-// holds rows s_rows[j - k1 ..] of column j, the diagonal first, and their values.
-template <class Visit>
-void for_each_column(const cholmod_factor& L, Visit&& visit) {
+bool fused_kernel_available() {
+#ifdef LAPMESH_FUSED_KERNEL
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+  return false;
+#endif
+}
+
+// The solver over CHOLMOD's supernodal LL^T factor, for `threads` threads; checks the layout
+// the kernel relies on (each supernode's own rows first, in order).
+SupernodalSolver make_solver(const cholmod_factor& L, int threads) {
+  if (!L.is_super || !L.is_ll || L.xtype != CHOLMOD_REAL || L.itype != CHOLMOD_INT)
+    throw SolverError("sparse Cholesky: unexpected factor layout");
+  SupernodalSolver f;
+  f.factor = &L;
   const auto* super = static_cast<const int*>(L.super);
   const auto* pi = static_cast<const int*>(L.pi);
   const auto* px = static_cast<const int*>(L.px);
   const auto* rows = static_cast<const int*>(L.s);
   const auto* x = static_cast<const double*>(L.x);
+  const auto* perm = static_cast<const int*>(L.Perm);
+  f.iperm.resize(L.n);
+  for (size_t k = 0; k < L.n; ++k) f.iperm[static_cast<size_t>(perm[k])] = static_cast<int>(k);
+  f.inverse_diagonal.resize(L.n);
   for (size_t s = 0; s < L.nsuper; ++s) {
     const int k1 = super[s], k2 = super[s + 1], nsrow = pi[s + 1] - pi[s];
-    for (int j = k1; j < k2; ++j) {
-      const int offset = j - k1;
-      visit(j, rows + pi[s] + offset,
-            x + px[s] + static_cast<std::int64_t>(offset) * nsrow + offset, nsrow - offset);
-    }
+    if (nsrow < k2 - k1) throw SolverError("sparse Cholesky: unexpected factor layout");
+    for (int j = k1; j < k2; ++j)
+      if (rows[pi[s] + j - k1] != j) throw SolverError("sparse Cholesky: unexpected factor layout");
+    f.max_rows_below = std::max(f.max_rows_below, nsrow - (k2 - k1));
+    f.max_columns = std::max(f.max_columns, k2 - k1);
+    for (int j = k1; j < k2; ++j)
+      f.inverse_diagonal[static_cast<size_t>(j)] =
+          1.0 / x[px[s] + std::int64_t{j - k1} * nsrow + (j - k1)];
   }
-}
-
-// The simplicial form of a supernodal LL^T factor, for `threads` threads. The supernodes'
-// padding (explicit zeros, a quarter of the entries on the 139k-vertex bunny) is left out:
-// subtracting 0 y changes nothing.
-SimplicialFactor make_simplicial(const cholmod_factor& L, int threads) {
-  SimplicialFactor f;
-  const int n = static_cast<int>(L.n);
-  f.n = n;
-  f.perm.assign(static_cast<const int*>(L.Perm), static_cast<const int*>(L.Perm) + n);
-  f.col_ptr.assign(static_cast<size_t>(n) + 1, 0);
-  bool sorted = true;
-  for_each_column(L, [&](int j, const int* rows, const double* values, int count) {
-    if (rows[0] != j) sorted = false;
-    for (int e = 1; e < count; ++e) {
-      if (rows[e] <= rows[e - 1]) sorted = false;
-      if (values[e] != 0.0) ++f.col_ptr[j + 1];
-    }
-  });
-  if (!sorted) throw SolverError("sparse Cholesky: unexpected factor layout");
-  for (int j = 0; j < n; ++j) f.col_ptr[j + 1] += f.col_ptr[j];
-  f.diag.resize(static_cast<size_t>(n));
-  f.row.resize(static_cast<size_t>(f.col_ptr[n]));
-  f.value.resize(static_cast<size_t>(f.col_ptr[n]));
-  for_each_column(L, [&](int j, const int* rows, const double* values, int count) {
-    f.diag[j] = values[0];
-    std::int64_t at = f.col_ptr[j];
-    for (int e = 1; e < count; ++e)
-      if (values[e] != 0.0) {
-        f.row[at] = rows[e];
-        f.value[at++] = values[e];
-      }
-  });
+  f.threads = threads;
   f.work.resize(static_cast<size_t>(threads));
+  f.fused = fused_kernel_available();
   return f;
 }
 
-// B's columns [first, first + W) <- A^-1 of them, in the work array Y (n x W).
+using v2d = double __attribute__((vector_size(16)));
+using v4d = double __attribute__((vector_size(32)));
+
+// The two ways to compute t + a x and t - a x: rounded product then sum, or fused (one rounding).
+// A solve uses one of them for every column, so either is the same bytes on any grouping.
+struct Unfused {
+  static constexpr bool wide = false;
+  template <class C>
+  static C madd(C t, double a, C x) {
+    return t + a * x;
+  }
+  template <class C>
+  static C nmadd(C t, double a, C x) {
+    return t - a * x;
+  }
+};
+
+namespace portable {
+#include "spectrum/supernodal_kernel.inc"
+}  // namespace portable
+
+#ifdef LAPMESH_FUSED_KERNEL
+// The CPU's fused multiply-add, in AVX registers for 4 and 8 right-hand sides.
+struct Fused {
+  static constexpr bool wide = true;
+  __attribute__((target("avx2,fma"))) static double madd(double t, double a, double x) {
+    return __builtin_fma(a, x, t);
+  }
+  __attribute__((target("avx2,fma"))) static double nmadd(double t, double a, double x) {
+    return __builtin_fma(-a, x, t);
+  }
+  __attribute__((target("avx2,fma"))) static v2d madd(v2d t, double a, v2d x) {
+    return _mm_fmadd_pd(_mm_set1_pd(a), x, t);
+  }
+  __attribute__((target("avx2,fma"))) static v2d nmadd(v2d t, double a, v2d x) {
+    return _mm_fnmadd_pd(_mm_set1_pd(a), x, t);
+  }
+  __attribute__((target("avx2,fma"))) static v4d madd(v4d t, double a, v4d x) {
+    return _mm256_fmadd_pd(_mm256_set1_pd(a), x, t);
+  }
+  __attribute__((target("avx2,fma"))) static v4d nmadd(v4d t, double a, v4d x) {
+    return _mm256_fnmadd_pd(_mm256_set1_pd(a), x, t);
+  }
+};
+
+// The same kernel compiled for AVX2 and FMA, run when the CPU has them.
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+namespace fused {
+#include "spectrum/supernodal_kernel.inc"
+}  // namespace fused
+#pragma GCC pop_options
+#endif
+
+// The kernel's passes for a width, portable or fused.
+using Forward = void (*)(const SupernodalSolver&, double*, double*);
+using Backward = void (*)(const SupernodalSolver&, double*, double*, double*);
+struct Kernel {
+  Forward forward;
+  Backward backward;
+};
 template <int W>
-void simplicial_solve(const SimplicialFactor& f, Eigen::Ref<Eigen::MatrixXd> B, Eigen::Index first,
-                      double* Y) {
-  const std::int64_t n = f.n;
-  for (std::int64_t k = 0; k < n; ++k)
-    for (int w = 0; w < W; ++w) Y[k * W + w] = B(f.perm[k], first + w);
-  for (std::int64_t j = 0; j < n; ++j) {  // L y = b, column by column
-    double* y = Y + j * W;
-    const double d = f.diag[j];
-    for (int w = 0; w < W; ++w) y[w] /= d;
-    for (std::int64_t e = f.col_ptr[j]; e < f.col_ptr[j + 1]; ++e) {
-      double* target = Y + static_cast<std::int64_t>(f.row[e]) * W;
-      const double v = f.value[e];
-      for (int w = 0; w < W; ++w) target[w] -= v * y[w];
-    }
+void forward_portable(const SupernodalSolver& f, double* Y, double* below) {
+  portable::forward_run<W, Unfused>(f, Y, below);
+}
+template <int W>
+void backward_portable(const SupernodalSolver& f, double* Y, double* below, double* sums) {
+  portable::backward_run<W, Unfused>(f, Y, below, sums);
+}
+#ifdef LAPMESH_FUSED_KERNEL
+template <int W>
+__attribute__((target("avx2,fma"))) void forward_fused(const SupernodalSolver& f, double* Y,
+                                                       double* below) {
+  fused::forward_run<W, Fused>(f, Y, below);
+}
+template <int W>
+__attribute__((target("avx2,fma"))) void backward_fused(const SupernodalSolver& f, double* Y,
+                                                        double* below, double* sums) {
+  fused::backward_run<W, Fused>(f, Y, below, sums);
+}
+#endif
+template <int W>
+Kernel kernel_for([[maybe_unused]] bool fused) {
+#ifdef LAPMESH_FUSED_KERNEL
+  if (fused) return Kernel{forward_fused<W>, backward_fused<W>};
+#endif
+  return Kernel{forward_portable<W>, backward_portable<W>};
+}
+// The widest pass for `left` columns: 8, 4, 2 or 1.
+int pass_width(Eigen::Index left) { return left >= 8 ? 8 : left >= 4 ? 4 : left >= 2 ? 2 : 1; }
+Kernel kernel(int width, bool fused) {
+  switch (width) {
+    case 8:
+      return kernel_for<8>(fused);
+    case 4:
+      return kernel_for<4>(fused);
+    case 2:
+      return kernel_for<2>(fused);
+    default:
+      return kernel_for<1>(fused);
   }
-  for (std::int64_t j = n; j-- > 0;) {  // L^T x = y, row by row of L^T
-    double* x = Y + j * W;
-    double acc[W];
-    for (int w = 0; w < W; ++w) acc[w] = x[w];
-    for (std::int64_t e = f.col_ptr[j + 1]; e-- > f.col_ptr[j];) {
-      const double* source = Y + static_cast<std::int64_t>(f.row[e]) * W;
-      const double v = f.value[e];
-      for (int w = 0; w < W; ++w) acc[w] -= v * source[w];
-    }
-    const double d = f.diag[j];
-    for (int w = 0; w < W; ++w) x[w] = acc[w] / d;
-  }
-  for (std::int64_t k = 0; k < n; ++k)
-    for (int w = 0; w < W; ++w) B(f.perm[k], first + w) = Y[k * W + w];
 }
 
-// B's columns [first, last) in passes of up to kSolveWidth columns, in the work array Y.
-void simplicial_solve(const SimplicialFactor& f, Eigen::Ref<Eigen::MatrixXd> B, Eigen::Index first,
-                      Eigen::Index last, double* Y) {
+void grow(ScratchVector<double>& v, std::size_t size) {
+  if (v.size() < size) v.resize(size);
+}
+
+// B's rows [i0, i1) of columns [first, first + width) -> Y (n x width, factor row iperm[i]), and
+// back. B's columns are read in order (one row of Y per row of B).
+void gather_rows(const int* iperm, const Eigen::Ref<Eigen::MatrixXd>& B, Eigen::Index first,
+                 int width, double* Y, std::int64_t i0, std::int64_t i1) {
+  for (std::int64_t i = i0; i < i1; ++i)
+    for (int w = 0; w < width; ++w) Y[std::int64_t{iperm[i]} * width + w] = B(i, first + w);
+}
+void scatter_rows(const int* iperm, Eigen::Ref<Eigen::MatrixXd> B, Eigen::Index first, int width,
+                  const double* Y, std::int64_t i0, std::int64_t i1) {
+  for (std::int64_t i = i0; i < i1; ++i)
+    for (int w = 0; w < width; ++w) B(i, first + w) = Y[std::int64_t{iperm[i]} * width + w];
+}
+
+// B's columns [first, last) in passes of up to kSolveWidth columns, on this thread, with its work.
+void solve_columns(const SupernodalSolver& f, Eigen::Ref<Eigen::MatrixXd> B, Eigen::Index first,
+                   Eigen::Index last, SupernodalSolver::Work& work) {
+  const auto n = static_cast<std::int64_t>(f.factor->n);
+  const int* perm = f.iperm.data();
+  const auto width = static_cast<std::size_t>(pass_width(last - first));
+  grow(work.y, static_cast<std::size_t>(n) * width);
+  grow(work.below, static_cast<std::size_t>(f.max_rows_below) * width);
+  grow(work.sums, static_cast<std::size_t>(f.max_columns) * width);
   while (first < last) {
-    const Eigen::Index left = last - first;
-    if (left >= 8) {
-      simplicial_solve<8>(f, B, first, Y);
-      first += 8;
-    } else if (left >= 4) {
-      simplicial_solve<4>(f, B, first, Y);
-      first += 4;
-    } else if (left >= 2) {
-      simplicial_solve<2>(f, B, first, Y);
-      first += 2;
-    } else {
-      simplicial_solve<1>(f, B, first, Y);
-      first += 1;
-    }
+    const int w = pass_width(last - first);
+    const Kernel k = kernel(w, f.fused);
+    gather_rows(perm, B, first, w, work.y.data(), 0, n);
+    k.forward(f, work.y.data(), work.below.data());
+    k.backward(f, work.y.data(), work.below.data(), work.sums.data());
+    scatter_rows(perm, B, first, w, work.y.data(), 0, n);
+    first += w;
   }
 }
 
@@ -192,8 +289,8 @@ void simplicial_solve(const SimplicialFactor& f, Eigen::Ref<Eigen::MatrixXd> B, 
 
 struct SparseCholesky::State {
   cholmod_common common;
-  cholmod_factor* factor = nullptr;  // supernodal only: parallel_columns keeps `simplicial`
-  std::unique_ptr<SimplicialFactor> simplicial;
+  cholmod_factor* factor = nullptr;
+  std::unique_ptr<SupernodalSolver> parallel;  // parallel_columns: lapmesh's kernel on `factor`
   std::vector<std::unique_ptr<SolveWorkspace>> workspaces;
   State() {
     cholmod_start(&common);
@@ -265,9 +362,8 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
     throw NotPositiveDefinite("sparse Cholesky: the matrix is not positive definite");
   if (common.status != CHOLMOD_OK) throw SolverError("sparse Cholesky: factorisation failed");
   if (solves == CholeskySolves::parallel_columns) {
-    state_->simplicial = std::make_unique<SimplicialFactor>(
-        make_simplicial(*state_->factor, std::max(1, omp_get_max_threads())));
-    cholmod_free_factor(&state_->factor, &common);
+    state_->parallel = std::make_unique<SupernodalSolver>(
+        make_solver(*state_->factor, std::max(1, omp_get_max_threads())));
   } else {
     state_->workspaces.push_back(std::make_unique<SolveWorkspace>());
   }
@@ -280,19 +376,16 @@ void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threa
     throw std::invalid_argument("sparse Cholesky: right-hand side has the wrong size");
   std::lock_guard<std::mutex> lock(mutex_);
   const Eigen::Index columns = B.cols();
-  if (state_->simplicial) {
-    const SimplicialFactor& f = *state_->simplicial;
-    Eigen::Index solvers = static_cast<Eigen::Index>(f.work.size());
-    if (max_threads > 0) solvers = std::min<Eigen::Index>(solvers, max_threads);
+  if (state_->parallel) {
+    const SupernodalSolver& f = *state_->parallel;
+    int solvers = f.threads;
+    if (max_threads > 0) solvers = std::min(solvers, max_threads);
+    if (columns == 0) return;
     const int groups = static_cast<int>(std::min<Eigen::Index>(columns, solvers));
 #pragma omp parallel for num_threads(std::max(groups, 1)) schedule(static, 1)
     for (int group = 0; group < groups; ++group) {
       const Eigen::Index begin = columns * group / groups, end = columns * (group + 1) / groups;
-      auto& work = f.work[static_cast<size_t>(group)];
-      const auto need =
-          static_cast<size_t>(size_ * std::min<Eigen::Index>(end - begin, kSolveWidth));
-      if (work.size() < need) work.resize(need);
-      simplicial_solve(f, B, begin, end, work.data());
+      solve_columns(f, B, begin, end, f.work[static_cast<size_t>(group)]);
     }
     return;
   }
@@ -314,10 +407,20 @@ void SparseCholesky::solve_in_place(Eigen::Ref<Eigen::MatrixXd> B, int max_threa
     std::copy_n(solved + c * static_cast<Eigen::Index>(workspace.x->d), size_, B.col(c).data());
 }
 
+bool SparseCholesky::use_kernel(CholeskyKernel kernel) {
+  std::lock_guard lock(mutex_);
+  if (!state_->parallel) return kernel == CholeskyKernel::automatic;
+  const bool available = fused_kernel_available();
+  if (kernel == CholeskyKernel::fused && !available) return false;
+  state_->parallel->fused =
+      kernel == CholeskyKernel::fused || (kernel == CholeskyKernel::automatic && available);
+  return true;
+}
+
 std::size_t SparseCholesky::memory_bytes() const {
   std::lock_guard lock(mutex_);
   std::size_t bytes = sizeof(State) + state_->common.memory_inuse;
-  if (state_->simplicial) bytes += sizeof(SimplicialFactor) + state_->simplicial->bytes();
+  if (state_->parallel) bytes += sizeof(SupernodalSolver) + state_->parallel->bytes();
   for (const auto& workspace : state_->workspaces)
     bytes += sizeof(SolveWorkspace) + workspace->common.memory_inuse;
   return bytes;
