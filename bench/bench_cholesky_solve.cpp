@@ -3,7 +3,7 @@
 // measurement behind the ordering's choice (docs/eigenbasis.md). CPU time is user + system of
 // all threads, what stays comparable on a shared machine.
 //
-//   build/bench/bench_cholesky_solve MESH.obj SUBDIVISIONS BLOCK SOLVES [auto|amd|metis]
+//   build/bench/bench_cholesky_solve MESH.obj SUBDIVISIONS BLOCK SOLVES [auto|amd|metis|split]
 // SUBDIVISIONS midpoint subdivisions first; SOLVES solves of BLOCK random columns each.
 #include <sys/resource.h>
 
@@ -41,14 +41,15 @@ double wall() {
 int main(int argc, char** argv) {
   lapmesh::tune_process();
   if (argc < 5) {
-    std::fprintf(stderr, "usage: %s MESH.obj SUBDIVISIONS BLOCK SOLVES [auto|amd|metis]\n",
+    std::fprintf(stderr, "usage: %s MESH.obj SUBDIVISIONS BLOCK SOLVES [auto|amd|metis|split]\n",
                  argv[0]);
     return 2;
   }
   const std::string mode = argc > 5 ? argv[5] : "auto";
-  const auto ordering = mode == "metis" ? lapmesh::CholeskyOrdering::nested_dissection
-                        : mode == "amd" ? lapmesh::CholeskyOrdering::minimum_degree
-                                        : lapmesh::CholeskyOrdering::automatic;
+  const auto ordering = mode == "metis"   ? lapmesh::CholeskyOrdering::nested_dissection
+                        : mode == "split" ? lapmesh::CholeskyOrdering::split_nested_dissection
+                        : mode == "amd"   ? lapmesh::CholeskyOrdering::minimum_degree
+                                          : lapmesh::CholeskyOrdering::automatic;
   lapmesh::Mesh mesh = lapmesh::clean_mesh(lapmesh::read_mesh_file(argv[1]));
   for (int i = 0; i < std::atoi(argv[2]); ++i) mesh = lapmesh::subdivide_midpoint(mesh);
   const int block = std::atoi(argv[3]), solves = std::atoi(argv[4]);
@@ -79,13 +80,15 @@ int main(int argc, char** argv) {
       "{\"vertices\": %ld, \"ordering\": \"%s\", \"factor_bytes\": %zu, \"factor_cpu\": %.3f, "
       "\"factor_wall\": %.3f, \"block\": %d, \"solves\": %d, \"solve_cpu_ms\": %.2f, "
       "\"solve_wall_ms\": %.2f, \"ordering_used\": \"%s\", \"factor_nonzeros\": %.0f, "
-      "\"flops\": %.4g, \"analysis_cpu\": %.3f, \"analysis_wall\": %.3f, "
+      "\"flops\": %.4g, \"analysis_cpu\": %.3f, \"analysis_wall\": %.3f, \"ordering_wall\": %.3f, "
       "\"numeric_cpu\": %.3f, \"numeric_wall\": %.3f, \"peak_mb\": %.0f, \"solution_fnv\": "
       "\"%016llx\"}\n",
       static_cast<long>(shifted.rows()), mode.c_str(), chol.memory_bytes(), c1 - c0, w1 - w0, block,
       solves, 1e3 * (c2 - c1s) / solves, 1e3 * (w2 - w1s) / solves,
-      st.ordering == lapmesh::CholeskyOrdering::nested_dissection ? "metis" : "amd",
+      st.ordering == lapmesh::CholeskyOrdering::nested_dissection         ? "metis"
+      : st.ordering == lapmesh::CholeskyOrdering::split_nested_dissection ? "split"
+                                                                          : "amd",
       st.factor_nonzeros, st.flops, st.analysis_cpu_seconds, st.analysis_seconds,
-      st.factorization_cpu_seconds, st.factorization_seconds, peak_mb(),
+      st.ordering_seconds, st.factorization_cpu_seconds, st.factorization_seconds, peak_mb(),
       static_cast<unsigned long long>(hash));
 }

@@ -5,6 +5,8 @@
 #include <tuple>
 #include <vector>
 
+#include <signal.h>
+
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -13,6 +15,7 @@
 #include "lapmesh/primitives.h"
 #include "platform/memory.h"
 #include "spectrum/blas.h"
+#include "spectrum/ordering.h"
 #include "spectrum/sparse_cholesky.h"
 
 namespace lapmesh {
@@ -169,21 +172,25 @@ Eigen::SparseMatrix<double> grid_matrix(int nx, int ny) {
   return A;
 }
 
-// The default ordering's rule: from kNestedDissectionVertices rows on, METIS alone (the factor
-// CHOLMOD's default kept on the large meshes measured, without AMD's ordering first), below it
-// CHOLMOD's default. On a 250k-row strip CHOLMOD's default keeps AMD's factor (its fill is
-// small), so this tells the rule from the default; the factor, and so the solve, must be the
-// very bytes of the explicit request's.
-TEST(CholeskyOrdering, LargeMatricesAreOrderedByNestedDissectionAloneByDefault) {
+// The default ordering's rule: from kNestedDissectionVertices rows on, nested dissection alone
+// on both cores (split_nested_dissection: no AMD ordering first), below it CHOLMOD's default. On
+// a 250k-row strip CHOLMOD's default keeps AMD's factor (its fill is small), so this tells the
+// rule from the default; the factor, and so the solve, must be the very bytes of the explicit
+// request's, and not those of METIS alone (the split path is taken).
+TEST(CholeskyOrdering, LargeMatricesAreOrderedBySplitNestedDissectionByDefault) {
   const Eigen::SparseMatrix<double> A = grid_matrix(50'000, 5);
   ASSERT_GE(A.rows(), kNestedDissectionVertices);
   const Eigen::MatrixXd rhs = random_matrix(A.rows(), 2, 41);
   const SparseCholesky chosen(A);
+  const SparseCholesky split(A, CholeskySolves::parallel_columns,
+                             CholeskyOrdering::split_nested_dissection);
   const SparseCholesky metis(A, CholeskySolves::parallel_columns,
                              CholeskyOrdering::nested_dissection);
-  EXPECT_TRUE(chosen.solve(rhs) == metis.solve(rhs));
-  EXPECT_EQ(chosen.memory_bytes(), metis.memory_bytes());
-  EXPECT_EQ(chosen.stats().ordering, CholeskyOrdering::nested_dissection);
+  EXPECT_TRUE(chosen.solve(rhs) == split.solve(rhs));
+  EXPECT_EQ(chosen.memory_bytes(), split.memory_bytes());
+  EXPECT_EQ(chosen.stats().ordering, CholeskyOrdering::split_nested_dissection);
+  EXPECT_EQ(metis.stats().ordering, CholeskyOrdering::nested_dissection);
+  EXPECT_FALSE(chosen.solve(rhs) == metis.solve(rhs));
   EXPECT_LT((A * chosen.solve(rhs) - rhs).norm() / rhs.norm(), 1e-12);
   // Below the threshold the default is CHOLMOD's, which for this strip is AMD.
   const Eigen::SparseMatrix<double> small = grid_matrix(20'000, 5);
@@ -193,6 +200,64 @@ TEST(CholeskyOrdering, LargeMatricesAreOrderedByNestedDissectionAloneByDefault) 
   EXPECT_EQ(small_chosen.stats().ordering, CholeskyOrdering::minimum_degree);
   const Eigen::MatrixXd small_rhs = random_matrix(small.rows(), 2, 42);
   EXPECT_TRUE(small_chosen.solve(small_rhs) == small_amd.solve(small_rhs));
+}
+
+bool is_permutation(const std::vector<int>& perm, int n) {
+  if (perm.size() != static_cast<size_t>(n)) return false;
+  std::vector<char> seen(static_cast<size_t>(n), 0);
+  for (const int v : perm) {
+    if (v < 0 || v >= n || seen[static_cast<size_t>(v)]) return false;
+    seen[static_cast<size_t>(v)] = 1;
+  }
+  return true;
+}
+
+void ignore_signal(int) {}
+
+// The split ordering is fixed by the matrix: its parts are ordered by METIS one after the other
+// on one thread and at once on two (each METIS call with its own random stream, ordering.cpp),
+// to the same permutation every time; its factor is about as small as METIS alone's and solves
+// the system; and the process's SIGTERM handler is still its own, flags and all, after either
+// nested dissection (METIS_NodeND swaps it while it runs).
+TEST(CholeskyOrdering, SplitNestedDissectionIsTheSameOnOneAndTwoThreads) {
+  EXPECT_TRUE(concurrent_metis_is_safe());
+  const Eigen::SparseMatrix<double> A = grid_matrix(250, 250);
+  const int n = static_cast<int>(A.rows());
+  struct sigaction handler {};
+  handler.sa_handler = ignore_signal;
+  handler.sa_flags = SA_RESTART;
+  struct sigaction before {};
+  sigaction(SIGTERM, &handler, &before);
+  for (const int levels : {1, 2}) {
+    const std::vector<int> one =
+        split_nested_dissection(n, A.outerIndexPtr(), A.innerIndexPtr(), levels, 1);
+    ASSERT_TRUE(is_permutation(one, n)) << levels << " levels";
+    for (int repeat = 0; repeat < 3; ++repeat)
+      EXPECT_EQ(split_nested_dissection(n, A.outerIndexPtr(), A.innerIndexPtr(), levels, 2), one)
+          << levels << " levels, repeat " << repeat;
+  }
+
+  const int threads_before = omp_get_max_threads();
+  const Eigen::MatrixXd rhs = random_matrix(n, 3, 43);
+  omp_set_num_threads(1);
+  const SparseCholesky on_one(A, CholeskySolves::parallel_columns,
+                              CholeskyOrdering::split_nested_dissection);
+  omp_set_num_threads(2);
+  const SparseCholesky on_two(A, CholeskySolves::parallel_columns,
+                              CholeskyOrdering::split_nested_dissection);
+  omp_set_num_threads(threads_before);
+  const SparseCholesky metis(A, CholeskySolves::parallel_columns,
+                             CholeskyOrdering::nested_dissection);
+  EXPECT_EQ(on_one.stats().ordering, CholeskyOrdering::split_nested_dissection);
+  EXPECT_TRUE(on_one.solve(rhs) == on_two.solve(rhs));
+  EXPECT_EQ(on_one.stats().factor_nonzeros, on_two.stats().factor_nonzeros);
+  EXPECT_LT(on_one.stats().factor_nonzeros, 1.05 * metis.stats().factor_nonzeros);
+  EXPECT_LT(on_one.stats().flops, 1.10 * metis.stats().flops);
+  EXPECT_LT((A * on_one.solve(rhs) - rhs).norm() / rhs.norm(), 1e-12);
+  struct sigaction after {};
+  sigaction(SIGTERM, &before, &after);
+  EXPECT_EQ(after.sa_handler, &ignore_signal);
+  EXPECT_EQ(after.sa_flags & (SA_RESETHAND | SA_NODEFER | SA_RESTART), SA_RESTART);
 }
 
 // The restart's product in place: rows beyond one block of rows (and a short last block), a

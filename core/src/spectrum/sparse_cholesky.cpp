@@ -6,11 +6,13 @@
 #include <chrono>
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <vector>
 
 #include <omp.h>
 
 #include "platform/memory.h"
+#include "spectrum/ordering.h"
 
 #include <cholmod.h>
 
@@ -233,8 +235,22 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
   cholmod_common& common = state_->common;
   common.supernodal = CHOLMOD_SUPERNODAL;
   if (ordering == CholeskyOrdering::automatic && size_ >= kNestedDissectionVertices)
-    ordering = CholeskyOrdering::nested_dissection;
-  if (ordering == CholeskyOrdering::nested_dissection) {
+    ordering = CholeskyOrdering::split_nested_dissection;
+  const double wall0 = wall_seconds(), cpu0 = thread_cpu_seconds();
+  std::optional<MetisSignalGuard> signals;
+  if (ordering != CholeskyOrdering::minimum_degree) signals.emplace();
+  std::vector<int> permutation;
+  if (ordering == CholeskyOrdering::split_nested_dissection) {
+    permutation = split_nested_dissection(static_cast<int>(size_), source->outerIndexPtr(),
+                                          source->innerIndexPtr());
+    stats_.ordering_seconds = wall_seconds() - wall0;
+    if (permutation.empty()) ordering = CholeskyOrdering::nested_dissection;  // CHOLMOD decides
+  }
+  if (!permutation.empty()) {
+    // CHOLMOD still postorders it (Common->postorder), as it does METIS's own.
+    common.nmethods = 1;
+    common.method[0].ordering = CHOLMOD_GIVEN;
+  } else if (ordering == CholeskyOrdering::nested_dissection) {
     // Only METIS. It is seeded by a constant, so the ordering, and the factor, are the same on
     // every run.
     common.nmethods = 1;
@@ -243,17 +259,20 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
     common.nmethods = 1;
     common.method[0].ordering = CHOLMOD_AMD;
   }  // automatic below the threshold: CHOLMOD's default (nmethods 0)
-  const double wall0 = wall_seconds(), cpu0 = thread_cpu_seconds();
-  state_->factor = cholmod_analyze(&view, &common);
+  state_->factor = cholmod_analyze_p(&view, permutation.empty() ? nullptr : permutation.data(),
+                                     nullptr, 0, &common);
   if (!state_->factor && common.status == CHOLMOD_NOT_INSTALLED) {  // CHOLMOD built without METIS
     common.nmethods = 0;
     common.status = CHOLMOD_OK;
     state_->factor = cholmod_analyze(&view, &common);
   }
+  signals.reset();
   if (!state_->factor) throw SolverError("sparse Cholesky: analysis failed (out of memory?)");
   const double wall1 = wall_seconds(), cpu1 = thread_cpu_seconds();
-  stats_.ordering = state_->factor->ordering == CHOLMOD_METIS ? CholeskyOrdering::nested_dissection
-                                                              : CholeskyOrdering::minimum_degree;
+  stats_.ordering =
+      state_->factor->ordering == CHOLMOD_GIVEN   ? CholeskyOrdering::split_nested_dissection
+      : state_->factor->ordering == CHOLMOD_METIS ? CholeskyOrdering::nested_dissection
+                                                  : CholeskyOrdering::minimum_degree;
   stats_.factor_nonzeros = common.lnz;
   stats_.flops = common.fl;
   stats_.analysis_seconds = wall1 - wall0;

@@ -27,31 +27,45 @@ namespace lapmesh {
 enum class CholeskySolves { parallel_columns, supernodal };
 
 // The fill-reducing ordering of the factor.
-//  - automatic: nested_dissection from kNestedDissectionVertices rows on, below that CHOLMOD's
-//    default (AMD, then METIS as well when AMD's factor is dense, the smaller factor kept). On
-//    the meshes measured, the default kept AMD's factor up to 200k vertices and METIS's from
-//    556k on, after paying for both orderings; from the threshold on, METIS alone gives that
-//    same factor without AMD's ordering (docs/eigenbasis.md). What the eigensolver, the
-//    editors and the filters use.
+//  - automatic: split_nested_dissection from kNestedDissectionVertices rows on, below that
+//    CHOLMOD's default (AMD, then METIS as well when AMD's factor is dense, the smaller factor
+//    kept). On the meshes measured, the default kept AMD's factor up to 200k vertices and
+//    METIS's from 556k on, after paying for both orderings; from the threshold on, nested
+//    dissection alone gives a factor as small without AMD's ordering, and the split one
+//    computes it on both cores (docs/eigenbasis.md). What the eigensolver, the editors and the
+//    filters use.
 //  - minimum_degree: AMD alone, cheap to compute.
-//  - nested_dissection: METIS alone (graph bisection by separators). On large 2-manifold meshes
-//    it leaves fewer non-zeros in the factor (the memory-bound solves read fewer bytes) and
-//    needs fewer factorisation flops, for a serial ordering that costs more than AMD's; below
-//    a few hundred thousand vertices that cost ate the gain. CHOLMOD without METIS orders by
-//    AMD instead.
-enum class CholeskyOrdering { automatic, minimum_degree, nested_dissection };
+//  - nested_dissection: METIS alone (graph bisection by separators), on one thread. On large
+//    2-manifold meshes it leaves fewer non-zeros in the factor (the memory-bound solves read
+//    fewer bytes) and needs fewer factorisation flops, for a serial ordering that costs more
+//    than AMD's; below a few hundred thousand vertices that cost ate the gain. CHOLMOD without
+//    METIS orders by AMD instead.
+//  - split_nested_dissection: the same method with its first separator computed alone and the
+//    two parts it leaves ordered by METIS at once on two threads (spectrum/ordering.h): a
+//    different permutation from nested_dissection's (METIS's random choices differ), of the
+//    same quality, fixed by the matrix whatever the thread count. Without METIS, AMD.
+enum class CholeskyOrdering {
+  automatic,
+  minimum_degree,
+  nested_dissection,
+  split_nested_dissection
+};
 
-// Rows from which `automatic` orders by METIS alone.
+// Rows from which `automatic` orders by nested dissection alone (split_nested_dissection).
 constexpr long kNestedDissectionVertices = 250'000;
 
 // What the construction did: the ordering CHOLMOD used, the factor's size and work (from the
 // symbolic analysis, so independent of the machine) and the seconds of the analysis (the
-// ordering, on one thread) and of the numeric factorisation, wall and this thread's CPU.
+// ordering and CHOLMOD's symbolic analysis) and of the numeric factorisation, wall and this
+// thread's CPU (so the split ordering's other thread is not in analysis_cpu_seconds).
 struct CholeskyStats {
   CholeskyOrdering ordering = CholeskyOrdering::minimum_degree;  // never automatic
   double factor_nonzeros = 0;  // of L, the diagonal included (CHOLMOD's lnz)
   double flops = 0;            // of the factorisation (CHOLMOD's fl)
   double analysis_seconds = 0, analysis_cpu_seconds = 0;
+  // split_nested_dissection only: the part of the analysis that computed the permutation
+  // (the rest is CHOLMOD's etree, postorder, column counts and supernodal symbolic analysis).
+  double ordering_seconds = 0;
   double factorization_seconds = 0, factorization_cpu_seconds = 0;
 };
 
