@@ -90,19 +90,20 @@ TEST_P(CholeskySolveTest, RefusesARightHandSideOfTheWrongSize) {
   EXPECT_THROW(cholesky.solve(Eigen::MatrixXd::Ones(5, 1)), std::invalid_argument);
 }
 
-INSTANTIATE_TEST_SUITE_P(BothLayoutsAndOrderings, CholeskySolveTest,
-                         ::testing::Combine(::testing::Values(CholeskySolves::parallel_columns,
-                                                              CholeskySolves::supernodal),
-                                            ::testing::Values(CholeskyOrdering::minimum_degree,
-                                                              CholeskyOrdering::nested_dissection)),
-                         [](const auto& info) {
-                           return std::string(std::get<0>(info.param) == CholeskySolves::supernodal
-                                                  ? "supernodal"
-                                                  : "parallel_columns") +
-                                  (std::get<1>(info.param) == CholeskyOrdering::nested_dissection
-                                       ? "_metis"
-                                       : "_amd");
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    BothLayoutsAndOrderings, CholeskySolveTest,
+    ::testing::Combine(
+        ::testing::Values(CholeskySolves::parallel_columns, CholeskySolves::supernodal),
+        ::testing::Values(CholeskyOrdering::minimum_degree, CholeskyOrdering::nested_dissection,
+                          CholeskyOrdering::split_nested_dissection)),
+    [](const auto& info) {
+      return std::string(std::get<0>(info.param) == CholeskySolves::supernodal
+                             ? "supernodal"
+                             : "parallel_columns") +
+             (std::get<1>(info.param) == CholeskyOrdering::nested_dissection         ? "_metis"
+              : std::get<1>(info.param) == CholeskyOrdering::split_nested_dissection ? "_split"
+                                                                                     : "_amd");
+    });
 
 // The parallel solves' columns come out the same bytes however they are grouped and threaded:
 // alone, in passes of 8, 4, 2 and 1 columns (13 = 8 + 4 + 1), on one thread or two, and on
