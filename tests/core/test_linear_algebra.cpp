@@ -2,6 +2,7 @@
 // Cholesky solves and the row-split BLAS products, against plain Eigen arithmetic.
 #include <random>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
 
@@ -255,6 +256,40 @@ TEST(CholeskyOrdering, SplitNestedDissectionIsTheSameOnOneAndTwoThreads) {
   EXPECT_LT(on_one.stats().factor_nonzeros, 1.05 * metis.stats().factor_nonzeros);
   EXPECT_LT(on_one.stats().flops, 1.10 * metis.stats().flops);
   EXPECT_LT((A * on_one.solve(rhs) - rhs).norm() / rhs.norm(), 1e-12);
+  struct sigaction after {};
+  sigaction(SIGTERM, &before, &after);
+  EXPECT_EQ(after.sa_handler, &ignore_signal);
+  EXPECT_EQ(after.sa_flags & (SA_RESETHAND | SA_NODEFER | SA_RESTART), SA_RESTART);
+}
+
+// Two factorisations at once on two threads, as two service jobs run them, each ordered by
+// METIS (through CHOLMOD, or split): each gives the very factor it gives alone, and the
+// process's SIGTERM handler is still its own after them.
+TEST(CholeskyOrdering, FactorisationsOnTwoThreadsAtOnceAreTheSameAsAlone) {
+  const Eigen::SparseMatrix<double> A = grid_matrix(200, 200), B = grid_matrix(150, 260);
+  const Eigen::MatrixXd rhs_a = random_matrix(A.rows(), 2, 44),
+                        rhs_b = random_matrix(B.rows(), 2, 45);
+  struct sigaction handler {};
+  handler.sa_handler = ignore_signal;
+  handler.sa_flags = SA_RESTART;
+  struct sigaction before {};
+  sigaction(SIGTERM, &handler, &before);
+  for (const CholeskyOrdering ordering :
+       {CholeskyOrdering::nested_dissection, CholeskyOrdering::split_nested_dissection}) {
+    const auto solve = [&](const Eigen::SparseMatrix<double>& M, const Eigen::MatrixXd& rhs) {
+      return SparseCholesky(M, CholeskySolves::parallel_columns, ordering).solve(rhs);
+    };
+    const Eigen::MatrixXd alone_a = solve(A, rhs_a), alone_b = solve(B, rhs_b);
+    for (int round = 0; round < 3; ++round) {
+      Eigen::MatrixXd at_once_a, at_once_b;
+      std::thread first([&] { at_once_a = solve(A, rhs_a); });
+      std::thread second([&] { at_once_b = solve(B, rhs_b); });
+      first.join();
+      second.join();
+      EXPECT_TRUE(at_once_a == alone_a) << static_cast<int>(ordering) << ", round " << round;
+      EXPECT_TRUE(at_once_b == alone_b) << static_cast<int>(ordering) << ", round " << round;
+    }
+  }
   struct sigaction after {};
   sigaction(SIGTERM, &before, &after);
   EXPECT_EQ(after.sa_handler, &ignore_signal);

@@ -1,12 +1,14 @@
 #include "spectrum/ordering.h"
 
 #include <dlfcn.h>
+#include <signal.h>
 #include <stdlib.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 
 #include <omp.h>
 
@@ -21,7 +23,7 @@ namespace {
 // call seeds it first (SetupCtrl: srand(4321)), so one call alone is fixed by its input. The
 // definitions of rand and srand below, in the executable, take precedence over the C library's
 // for every shared library (libmetis calls them through its PLT): on a thread inside a
-// PrivateRandomStream they use that thread's own stream, the same generator as the C library's
+// MetisRandomStream they use that thread's own stream, the same generator as the C library's
 // (random_r on a TYPE_3 state of 128 bytes, as random() keeps), elsewhere they are the C
 // library's rand and srand (which are random and srandom), unchanged for every other caller.
 struct RandomStream {
@@ -31,17 +33,11 @@ struct RandomStream {
 };
 thread_local RandomStream random_stream;
 
-class PrivateRandomStream {
- public:
-  PrivateRandomStream() {
-    random_stream.data = random_data{};
-    initstate_r(1, random_stream.state, sizeof random_stream.state, &random_stream.data);
-    random_stream.active = true;
-  }
-  ~PrivateRandomStream() { random_stream.active = false; }
-  PrivateRandomStream(const PrivateRandomStream&) = delete;
-  PrivateRandomStream& operator=(const PrivateRandomStream&) = delete;
-};
+// The process's SIGABRT and SIGTERM dispositions while any MetisSignalGuard is held.
+std::mutex signal_mutex;
+int signal_holders = 0;
+struct sigaction saved_abort {};
+struct sigaction saved_terminate {};
 
 }  // namespace
 }  // namespace lapmesh
@@ -65,14 +61,26 @@ extern "C" void srand(unsigned seed) noexcept {
 
 namespace lapmesh {
 
+MetisRandomStream::MetisRandomStream() : was_active_(random_stream.active) {
+  random_stream.data = random_data{};
+  initstate_r(1, random_stream.state, sizeof random_stream.state, &random_stream.data);
+  random_stream.active = true;
+}
+
+MetisRandomStream::~MetisRandomStream() { random_stream.active = was_active_; }
+
 MetisSignalGuard::MetisSignalGuard() {
-  sigaction(SIGABRT, nullptr, &abort_);
-  sigaction(SIGTERM, nullptr, &terminate_);
+  const std::lock_guard lock(signal_mutex);
+  if (signal_holders++ > 0) return;
+  sigaction(SIGABRT, nullptr, &saved_abort);
+  sigaction(SIGTERM, nullptr, &saved_terminate);
 }
 
 MetisSignalGuard::~MetisSignalGuard() {
-  sigaction(SIGABRT, &abort_, nullptr);
-  sigaction(SIGTERM, &terminate_, nullptr);
+  const std::lock_guard lock(signal_mutex);
+  if (--signal_holders > 0) return;
+  sigaction(SIGABRT, &saved_abort, nullptr);
+  sigaction(SIGTERM, &saved_terminate, nullptr);
 }
 
 bool concurrent_metis_is_safe() {
@@ -154,7 +162,7 @@ bool bisect(Node& node) {
   std::vector<int> part(static_cast<size_t>(g.size()));
   cholmod_sparse view = pattern_view(g, 0);
   {
-    PrivateRandomStream stream;
+    MetisRandomStream stream;
     if (cholmod_metis_bisector(&view, nullptr, nullptr, part.data(), &common.common) < 0)
       return false;
   }
@@ -180,7 +188,7 @@ bool order_leaf(Node& node) {
     Common common;
     // stype -1: CHOLMOD reads the lower triangle and builds METIS's graph from it.
     cholmod_sparse view = pattern_view(g, -1);
-    PrivateRandomStream stream;
+    MetisRandomStream stream;
     if (!cholmod_metis(&view, nullptr, 0, /*postorder=*/0, perm.data(), &common.common))
       return false;
   }

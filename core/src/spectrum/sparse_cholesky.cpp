@@ -237,8 +237,14 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
   if (ordering == CholeskyOrdering::automatic && size_ >= kNestedDissectionVertices)
     ordering = CholeskyOrdering::split_nested_dissection;
   const double wall0 = wall_seconds(), cpu0 = thread_cpu_seconds();
+  // Every ordering but AMD alone may call METIS (CHOLMOD's default does when AMD's factor is
+  // dense): on this thread's own random stream, the process's signal handlers kept.
   std::optional<MetisSignalGuard> signals;
-  if (ordering != CholeskyOrdering::minimum_degree) signals.emplace();
+  std::optional<MetisRandomStream> stream;
+  if (ordering != CholeskyOrdering::minimum_degree) {
+    signals.emplace();
+    stream.emplace();
+  }
   std::vector<int> permutation;
   if (ordering == CholeskyOrdering::split_nested_dissection) {
     permutation = split_nested_dissection(static_cast<int>(size_), source->outerIndexPtr(),
@@ -266,6 +272,7 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
     common.status = CHOLMOD_OK;
     state_->factor = cholmod_analyze(&view, &common);
   }
+  stream.reset();
   signals.reset();
   if (!state_->factor) throw SolverError("sparse Cholesky: analysis failed (out of memory?)");
   const double wall1 = wall_seconds(), cpu1 = thread_cpu_seconds();
