@@ -266,7 +266,7 @@ TEST(CholeskyOrdering, SplitNestedDissectionIsTheSameOnOneAndTwoThreads) {
 // METIS (through CHOLMOD, or split): each gives the very factor it gives alone, and the
 // process's SIGTERM handler is still its own after them.
 TEST(CholeskyOrdering, FactorisationsOnTwoThreadsAtOnceAreTheSameAsAlone) {
-  const Eigen::SparseMatrix<double> A = grid_matrix(200, 200), B = grid_matrix(150, 260);
+  const Eigen::SparseMatrix<double> A = grid_matrix(160, 160), B = grid_matrix(120, 220);
   const Eigen::MatrixXd rhs_a = random_matrix(A.rows(), 2, 44),
                         rhs_b = random_matrix(B.rows(), 2, 45);
   struct sigaction handler {};
