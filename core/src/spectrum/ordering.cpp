@@ -59,6 +59,12 @@ extern "C" void srand(unsigned seed) noexcept {
   srandom_r(seed, &stream.data);
 }
 
+// These very definitions, by names no other object can take over (in a shared library, &rand
+// is whatever rand the process binds first: the C library's, if this library came later).
+extern "C" int lapmesh_own_rand() noexcept __attribute__((alias("rand"), visibility("hidden")));
+extern "C" void lapmesh_own_srand(unsigned) noexcept
+    __attribute__((alias("srand"), visibility("hidden")));
+
 namespace lapmesh {
 
 MetisRandomStream::MetisRandomStream() : was_active_(random_stream.active) {
@@ -84,9 +90,12 @@ MetisSignalGuard::~MetisSignalGuard() {
 }
 
 bool concurrent_metis_is_safe() {
-  // libmetis binds rand and srand by the global lookup, as dlsym(RTLD_DEFAULT) does.
-  static const bool safe = dlsym(RTLD_DEFAULT, "rand") == reinterpret_cast<void*>(&::rand) &&
-                           dlsym(RTLD_DEFAULT, "srand") == reinterpret_cast<void*>(&::srand);
+  // libmetis binds rand and srand by the global lookup, as dlsym(RTLD_DEFAULT) does: in an
+  // executable that finds these definitions; in a library loaded later (the Python module) the C
+  // library's, and then every METIS call shares its stream.
+  static const bool safe =
+      dlsym(RTLD_DEFAULT, "rand") == reinterpret_cast<void*>(&lapmesh_own_rand) &&
+      dlsym(RTLD_DEFAULT, "srand") == reinterpret_cast<void*>(&lapmesh_own_srand);
   return safe;
 }
 
