@@ -3,8 +3,11 @@
 #include <cstdio>
 #include <random>
 #include <string>
+#include <thread>
 #include <tuple>
 #include <vector>
+
+#include <signal.h>
 
 #include <gtest/gtest.h>
 #include <omp.h>
@@ -14,6 +17,7 @@
 #include "lapmesh/primitives.h"
 #include "platform/memory.h"
 #include "spectrum/blas.h"
+#include "spectrum/ordering.h"
 #include "spectrum/sparse_cholesky.h"
 
 namespace lapmesh {
@@ -88,19 +92,20 @@ TEST_P(CholeskySolveTest, RefusesARightHandSideOfTheWrongSize) {
   EXPECT_THROW(cholesky.solve(Eigen::MatrixXd::Ones(5, 1)), std::invalid_argument);
 }
 
-INSTANTIATE_TEST_SUITE_P(BothLayoutsAndOrderings, CholeskySolveTest,
-                         ::testing::Combine(::testing::Values(CholeskySolves::parallel_columns,
-                                                              CholeskySolves::supernodal),
-                                            ::testing::Values(CholeskyOrdering::minimum_degree,
-                                                              CholeskyOrdering::nested_dissection)),
-                         [](const auto& info) {
-                           return std::string(std::get<0>(info.param) == CholeskySolves::supernodal
-                                                  ? "supernodal"
-                                                  : "parallel_columns") +
-                                  (std::get<1>(info.param) == CholeskyOrdering::nested_dissection
-                                       ? "_metis"
-                                       : "_amd");
-                         });
+INSTANTIATE_TEST_SUITE_P(
+    BothLayoutsAndOrderings, CholeskySolveTest,
+    ::testing::Combine(
+        ::testing::Values(CholeskySolves::parallel_columns, CholeskySolves::supernodal),
+        ::testing::Values(CholeskyOrdering::minimum_degree, CholeskyOrdering::nested_dissection,
+                          CholeskyOrdering::split_nested_dissection)),
+    [](const auto& info) {
+      return std::string(std::get<0>(info.param) == CholeskySolves::supernodal
+                             ? "supernodal"
+                             : "parallel_columns") +
+             (std::get<1>(info.param) == CholeskyOrdering::nested_dissection         ? "_metis"
+              : std::get<1>(info.param) == CholeskyOrdering::split_nested_dissection ? "_split"
+                                                                                     : "_amd");
+    });
 
 // The parallel solves' columns come out the same bytes however they are grouped and threaded:
 // alone, in passes of 8, 4, 2 and 1 columns (13 = 8 + 4 + 1), on one thread or two, and on
@@ -209,21 +214,25 @@ Eigen::SparseMatrix<double> grid_matrix(int nx, int ny) {
   return A;
 }
 
-// The default ordering's rule: from kNestedDissectionVertices rows on, METIS alone (the factor
-// CHOLMOD's default kept on the large meshes measured, without AMD's ordering first), below it
-// CHOLMOD's default. On a 250k-row strip CHOLMOD's default keeps AMD's factor (its fill is
-// small), so this tells the rule from the default; the factor, and so the solve, must be the
-// very bytes of the explicit request's.
-TEST(CholeskyOrdering, LargeMatricesAreOrderedByNestedDissectionAloneByDefault) {
+// The default ordering's rule: from kNestedDissectionVertices rows on, nested dissection alone
+// on both cores (split_nested_dissection: no AMD ordering first), below it CHOLMOD's default. On
+// a 250k-row strip CHOLMOD's default keeps AMD's factor (its fill is small), so this tells the
+// rule from the default; the factor, and so the solve, must be the very bytes of the explicit
+// request's, and not those of METIS alone (the split path is taken).
+TEST(CholeskyOrdering, LargeMatricesAreOrderedBySplitNestedDissectionByDefault) {
   const Eigen::SparseMatrix<double> A = grid_matrix(50'000, 5);
   ASSERT_GE(A.rows(), kNestedDissectionVertices);
   const Eigen::MatrixXd rhs = random_matrix(A.rows(), 2, 41);
   const SparseCholesky chosen(A);
+  const SparseCholesky split(A, CholeskySolves::parallel_columns,
+                             CholeskyOrdering::split_nested_dissection);
   const SparseCholesky metis(A, CholeskySolves::parallel_columns,
                              CholeskyOrdering::nested_dissection);
-  EXPECT_TRUE(chosen.solve(rhs) == metis.solve(rhs));
-  EXPECT_EQ(chosen.memory_bytes(), metis.memory_bytes());
-  EXPECT_EQ(chosen.stats().ordering, CholeskyOrdering::nested_dissection);
+  EXPECT_TRUE(chosen.solve(rhs) == split.solve(rhs));
+  EXPECT_EQ(chosen.memory_bytes(), split.memory_bytes());
+  EXPECT_EQ(chosen.stats().ordering, CholeskyOrdering::split_nested_dissection);
+  EXPECT_EQ(metis.stats().ordering, CholeskyOrdering::nested_dissection);
+  EXPECT_FALSE(chosen.solve(rhs) == metis.solve(rhs));
   EXPECT_LT((A * chosen.solve(rhs) - rhs).norm() / rhs.norm(), 1e-12);
   // Below the threshold the default is CHOLMOD's, which for this strip is AMD.
   const Eigen::SparseMatrix<double> small = grid_matrix(20'000, 5);
@@ -233,6 +242,98 @@ TEST(CholeskyOrdering, LargeMatricesAreOrderedByNestedDissectionAloneByDefault) 
   EXPECT_EQ(small_chosen.stats().ordering, CholeskyOrdering::minimum_degree);
   const Eigen::MatrixXd small_rhs = random_matrix(small.rows(), 2, 42);
   EXPECT_TRUE(small_chosen.solve(small_rhs) == small_amd.solve(small_rhs));
+}
+
+bool is_permutation(const std::vector<int>& perm, int n) {
+  if (perm.size() != static_cast<size_t>(n)) return false;
+  std::vector<char> seen(static_cast<size_t>(n), 0);
+  for (const int v : perm) {
+    if (v < 0 || v >= n || seen[static_cast<size_t>(v)]) return false;
+    seen[static_cast<size_t>(v)] = 1;
+  }
+  return true;
+}
+
+void ignore_signal(int) {}
+
+// The split ordering is fixed by the matrix: its parts are ordered by METIS one after the other
+// on one thread and at once on two (each METIS call with its own random stream, ordering.cpp),
+// to the same permutation every time; its factor is about as small as METIS alone's and solves
+// the system; and the process's SIGTERM handler is still its own, flags and all, after either
+// nested dissection (METIS_NodeND swaps it while it runs).
+TEST(CholeskyOrdering, SplitNestedDissectionIsTheSameOnOneAndTwoThreads) {
+  EXPECT_TRUE(concurrent_metis_is_safe());
+  const Eigen::SparseMatrix<double> A = grid_matrix(250, 250);
+  const int n = static_cast<int>(A.rows());
+  struct sigaction handler {};
+  handler.sa_handler = ignore_signal;
+  handler.sa_flags = SA_RESTART;
+  struct sigaction before {};
+  sigaction(SIGTERM, &handler, &before);
+  for (const int levels : {1, 2}) {
+    const std::vector<int> one =
+        split_nested_dissection(n, A.outerIndexPtr(), A.innerIndexPtr(), levels, 1);
+    ASSERT_TRUE(is_permutation(one, n)) << levels << " levels";
+    for (int repeat = 0; repeat < 3; ++repeat)
+      EXPECT_EQ(split_nested_dissection(n, A.outerIndexPtr(), A.innerIndexPtr(), levels, 2), one)
+          << levels << " levels, repeat " << repeat;
+  }
+
+  const int threads_before = omp_get_max_threads();
+  const Eigen::MatrixXd rhs = random_matrix(n, 3, 43);
+  omp_set_num_threads(1);
+  const SparseCholesky on_one(A, CholeskySolves::parallel_columns,
+                              CholeskyOrdering::split_nested_dissection);
+  omp_set_num_threads(2);
+  const SparseCholesky on_two(A, CholeskySolves::parallel_columns,
+                              CholeskyOrdering::split_nested_dissection);
+  omp_set_num_threads(threads_before);
+  const SparseCholesky metis(A, CholeskySolves::parallel_columns,
+                             CholeskyOrdering::nested_dissection);
+  EXPECT_EQ(on_one.stats().ordering, CholeskyOrdering::split_nested_dissection);
+  EXPECT_TRUE(on_one.solve(rhs) == on_two.solve(rhs));
+  EXPECT_EQ(on_one.stats().factor_nonzeros, on_two.stats().factor_nonzeros);
+  EXPECT_LT(on_one.stats().factor_nonzeros, 1.05 * metis.stats().factor_nonzeros);
+  EXPECT_LT(on_one.stats().flops, 1.10 * metis.stats().flops);
+  EXPECT_LT((A * on_one.solve(rhs) - rhs).norm() / rhs.norm(), 1e-12);
+  struct sigaction after {};
+  sigaction(SIGTERM, &before, &after);
+  EXPECT_EQ(after.sa_handler, &ignore_signal);
+  EXPECT_EQ(after.sa_flags & (SA_RESETHAND | SA_NODEFER | SA_RESTART), SA_RESTART);
+}
+
+// Two factorisations at once on two threads, as two service jobs run them, each ordered by
+// METIS (through CHOLMOD, or split): each gives the very factor it gives alone, and the
+// process's SIGTERM handler is still its own after them.
+TEST(CholeskyOrdering, FactorisationsOnTwoThreadsAtOnceAreTheSameAsAlone) {
+  const Eigen::SparseMatrix<double> A = grid_matrix(160, 160), B = grid_matrix(120, 220);
+  const Eigen::MatrixXd rhs_a = random_matrix(A.rows(), 2, 44),
+                        rhs_b = random_matrix(B.rows(), 2, 45);
+  struct sigaction handler {};
+  handler.sa_handler = ignore_signal;
+  handler.sa_flags = SA_RESTART;
+  struct sigaction before {};
+  sigaction(SIGTERM, &handler, &before);
+  for (const CholeskyOrdering ordering :
+       {CholeskyOrdering::nested_dissection, CholeskyOrdering::split_nested_dissection}) {
+    const auto solve = [&](const Eigen::SparseMatrix<double>& M, const Eigen::MatrixXd& rhs) {
+      return SparseCholesky(M, CholeskySolves::parallel_columns, ordering).solve(rhs);
+    };
+    const Eigen::MatrixXd alone_a = solve(A, rhs_a), alone_b = solve(B, rhs_b);
+    for (int round = 0; round < 3; ++round) {
+      Eigen::MatrixXd at_once_a, at_once_b;
+      std::thread first([&] { at_once_a = solve(A, rhs_a); });
+      std::thread second([&] { at_once_b = solve(B, rhs_b); });
+      first.join();
+      second.join();
+      EXPECT_TRUE(at_once_a == alone_a) << static_cast<int>(ordering) << ", round " << round;
+      EXPECT_TRUE(at_once_b == alone_b) << static_cast<int>(ordering) << ", round " << round;
+    }
+  }
+  struct sigaction after {};
+  sigaction(SIGTERM, &before, &after);
+  EXPECT_EQ(after.sa_handler, &ignore_signal);
+  EXPECT_EQ(after.sa_flags & (SA_RESETHAND | SA_NODEFER | SA_RESTART), SA_RESTART);
 }
 
 // The restart's product in place: rows beyond one block of rows (and a short last block), a

@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
+#include <optional>
 #include <type_traits>
 #include <vector>
 
@@ -20,6 +21,7 @@
 #endif
 
 #include "platform/memory.h"
+#include "spectrum/ordering.h"
 
 #include <cholmod.h>
 
@@ -330,8 +332,28 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
   cholmod_common& common = state_->common;
   common.supernodal = CHOLMOD_SUPERNODAL;
   if (ordering == CholeskyOrdering::automatic && size_ >= kNestedDissectionVertices)
-    ordering = CholeskyOrdering::nested_dissection;
-  if (ordering == CholeskyOrdering::nested_dissection) {
+    ordering = CholeskyOrdering::split_nested_dissection;
+  const double wall0 = wall_seconds(), cpu0 = thread_cpu_seconds();
+  // Every ordering but AMD alone may call METIS (CHOLMOD's default does when AMD's factor is
+  // dense): on this thread's own random stream, the process's signal handlers kept.
+  std::optional<MetisSignalGuard> signals;
+  std::optional<MetisRandomStream> stream;
+  if (ordering != CholeskyOrdering::minimum_degree) {
+    signals.emplace();
+    stream.emplace();
+  }
+  std::vector<int> permutation;
+  if (ordering == CholeskyOrdering::split_nested_dissection) {
+    permutation = split_nested_dissection(static_cast<int>(size_), source->outerIndexPtr(),
+                                          source->innerIndexPtr());
+    stats_.ordering_seconds = wall_seconds() - wall0;
+    if (permutation.empty()) ordering = CholeskyOrdering::nested_dissection;  // CHOLMOD decides
+  }
+  if (!permutation.empty()) {
+    // CHOLMOD still postorders it (Common->postorder), as it does METIS's own.
+    common.nmethods = 1;
+    common.method[0].ordering = CHOLMOD_GIVEN;
+  } else if (ordering == CholeskyOrdering::nested_dissection) {
     // Only METIS. It is seeded by a constant, so the ordering, and the factor, are the same on
     // every run.
     common.nmethods = 1;
@@ -340,17 +362,21 @@ SparseCholesky::SparseCholesky(const Eigen::SparseMatrix<double>& matrix, Choles
     common.nmethods = 1;
     common.method[0].ordering = CHOLMOD_AMD;
   }  // automatic below the threshold: CHOLMOD's default (nmethods 0)
-  const double wall0 = wall_seconds(), cpu0 = thread_cpu_seconds();
-  state_->factor = cholmod_analyze(&view, &common);
+  state_->factor = cholmod_analyze_p(&view, permutation.empty() ? nullptr : permutation.data(),
+                                     nullptr, 0, &common);
   if (!state_->factor && common.status == CHOLMOD_NOT_INSTALLED) {  // CHOLMOD built without METIS
     common.nmethods = 0;
     common.status = CHOLMOD_OK;
     state_->factor = cholmod_analyze(&view, &common);
   }
+  stream.reset();
+  signals.reset();
   if (!state_->factor) throw SolverError("sparse Cholesky: analysis failed (out of memory?)");
   const double wall1 = wall_seconds(), cpu1 = thread_cpu_seconds();
-  stats_.ordering = state_->factor->ordering == CHOLMOD_METIS ? CholeskyOrdering::nested_dissection
-                                                              : CholeskyOrdering::minimum_degree;
+  stats_.ordering =
+      state_->factor->ordering == CHOLMOD_GIVEN   ? CholeskyOrdering::split_nested_dissection
+      : state_->factor->ordering == CHOLMOD_METIS ? CholeskyOrdering::nested_dissection
+                                                  : CholeskyOrdering::minimum_degree;
   stats_.factor_nonzeros = common.lnz;
   stats_.flops = common.fl;
   stats_.analysis_seconds = wall1 - wall0;
