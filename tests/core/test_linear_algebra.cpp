@@ -1,6 +1,8 @@
 // The dense and sparse kernels under the eigensolver and the editors: the threaded sparse
 // Cholesky solves and the row-split BLAS products, against plain Eigen arithmetic.
+#include <cmath>
 #include <random>
+#include <utility>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -246,6 +248,87 @@ TEST(RowSplitGemm, MatchesEigenForBothShapes) {
   EXPECT_LT((product_nn(A, small) - A * small).cwiseAbs().maxCoeff(), 1e-12);
 }
 
+// Both ways of running the narrow products (lapmesh's own AVX2 kernels and OpenBLAS) against a
+// product summed in long double, to rounding: every column-group and row-tile remainder of the
+// kernels (m and w from 1 up, past kNarrowColumns where the BLAS takes over), row counts with
+// every remainder, one part and many, outer strides, alpha and beta.
+TEST(NarrowKernels, BothPathsMatchAReferenceProductToRounding) {
+  if (!(__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")))
+    GTEST_SKIP() << "no AVX2 and FMA: only the BLAS runs";
+  auto reference = [](const Eigen::MatrixXd& left, const Eigen::MatrixXd& right) {
+    Eigen::MatrixXd product(left.rows(), right.cols()), bound(left.rows(), right.cols());
+    for (Eigen::Index i = 0; i < left.rows(); ++i)
+      for (Eigen::Index j = 0; j < right.cols(); ++j) {
+        long double sum = 0, magnitude = 0;
+        for (Eigen::Index k = 0; k < left.cols(); ++k) {
+          sum += static_cast<long double>(left(i, k)) * right(k, j);
+          magnitude += std::abs(static_cast<long double>(left(i, k)) * right(k, j));
+        }
+        product(i, j) = static_cast<double>(sum);
+        bound(i, j) = static_cast<double>(magnitude);
+      }
+    return std::pair{product, bound};
+  };
+  // |error| <= a few (inner length) eps |A| |B| would do; this is tighter on the sums' tree.
+  auto expect_close = [](const Eigen::MatrixXd& got, const Eigen::MatrixXd& expected,
+                         const Eigen::MatrixXd& bound, Eigen::Index inner) {
+    const double tolerance = 4.0 * std::sqrt(static_cast<double>(inner) + 1.0) * 2.3e-16;
+    EXPECT_TRUE(((got - expected).array().abs() <= tolerance * bound.array() + 1e-300).all())
+        << (got - expected).cwiseAbs().maxCoeff();
+  };
+  unsigned seed = 10;
+  for (const NarrowKernels kernels : {NarrowKernels::own, NarrowKernels::blas}) {
+    set_narrow_kernels(kernels);
+    EXPECT_EQ(own_narrow_kernels_active(), kernels == NarrowKernels::own);
+    for (const Eigen::Index n : {Eigen::Index{1}, Eigen::Index{7}, Eigen::Index{23},
+                                 Eigen::Index{1001}, Eigen::Index{9000 * 4 + 3}}) {
+      for (const auto& [m, w] : std::vector<std::pair<Eigen::Index, Eigen::Index>>{
+               {1, 1}, {2, 3}, {3, 4}, {4, 5}, {5, 8}, {9, 7}, {13, 16}, {6, 17}, {31, 2}}) {
+        const Eigen::MatrixXd A_storage = random_matrix(n + 3, m + 2, ++seed);
+        const Eigen::MatrixXd B_storage = random_matrix(n + 2, w + 1, ++seed);
+        const auto A = A_storage.block(1, 2, n, m);
+        const auto B = B_storage.block(2, 1, n, w);
+        const Eigen::MatrixXd At = Eigen::MatrixXd(A).transpose();
+        const auto [tn, tn_bound] = reference(At, Eigen::MatrixXd(B));
+        expect_close(product_tn(A, B), tn, tn_bound, n);
+
+        Eigen::MatrixXd C_storage = random_matrix(m + 2, w + 3, ++seed);
+        const Eigen::MatrixXd C_before = C_storage;
+        auto C = C_storage.block(1, 2, m, w);
+        gemm(true, A, B, 0.5, -2.0, C);
+        expect_close(C, 0.5 * tn - 2.0 * C_before.block(1, 2, m, w),
+                     0.5 * tn_bound + 2.0 * C_before.block(1, 2, m, w).cwiseAbs(), n);
+        EXPECT_EQ(C_storage.col(0), C_before.col(0));
+        EXPECT_EQ(C_storage.row(m + 1), C_before.row(m + 1));
+
+        const Eigen::MatrixXd small = random_matrix(m, w, ++seed);
+        const auto [nn, nn_bound] = reference(Eigen::MatrixXd(A), small);
+        expect_close(product_nn(A, small), nn, nn_bound, m);
+        Eigen::MatrixXd D_storage = random_matrix(n + 4, w + 2, ++seed);
+        const Eigen::MatrixXd D_before = D_storage;
+        auto D = D_storage.block(3, 1, n, w);
+        gemm(false, A, small, -1.0, 1.0, D);
+        expect_close(D, D_before.block(3, 1, n, w) - nn,
+                     D_before.block(3, 1, n, w).cwiseAbs() + nn_bound, m);
+        EXPECT_EQ(D_storage.topRows(3), D_before.topRows(3));
+        EXPECT_EQ(D_storage.bottomRows(1), D_before.bottomRows(1));
+        EXPECT_EQ(D_storage.col(0), D_before.col(0));
+
+        if (w <= m) {
+          Eigen::MatrixXd X_storage = A_storage;
+          auto X = X_storage.block(1, 2, n, m);
+          const Eigen::MatrixXd square = random_matrix(m, w, ++seed);
+          const auto [in_place, in_place_bound] = reference(Eigen::MatrixXd(A), square);
+          multiply_in_place(X, square);
+          expect_close(X.leftCols(w), in_place, in_place_bound, m);
+          EXPECT_EQ(X.rightCols(m - w), A.rightCols(m - w));
+        }
+      }
+    }
+  }
+  set_narrow_kernels(NarrowKernels::own);
+}
+
 // The thread count never changes the arithmetic (docs/eigenbasis.md, "Determinism"): the same
 // products and solves, bit for bit, on one thread and on two. Sizes past several parts of the
 // BLAS split (kSplitRows rows each), and CHOLMOD's column groups of every size the eigensolver
@@ -275,14 +358,19 @@ TEST(ThreadCount, ProductsAndSolvesAreTheSameBitsOnOneAndTwoThreads) {
     cholesky.solve_in_place(r.solved8, threads);
     return r;
   };
-  const Results one = compute(1), two = compute(2);
+  // Both ways of running the narrow products (the own kernels where the CPU has them).
+  for (const NarrowKernels kernels : {NarrowKernels::own, NarrowKernels::blas}) {
+    set_narrow_kernels(kernels);
+    const Results one = compute(1), two = compute(2);
+    EXPECT_TRUE(one.tn == two.tn);
+    EXPECT_TRUE(one.nn == two.nn);
+    EXPECT_TRUE(one.in_place == two.in_place);
+    EXPECT_TRUE(one.gram == two.gram);
+    EXPECT_TRUE(one.solved4 == two.solved4);
+    EXPECT_TRUE(one.solved8 == two.solved8);
+  }
+  set_narrow_kernels(NarrowKernels::own);
   omp_set_num_threads(threads_before);
-  EXPECT_TRUE(one.tn == two.tn);
-  EXPECT_TRUE(one.nn == two.nn);
-  EXPECT_TRUE(one.in_place == two.in_place);
-  EXPECT_TRUE(one.gram == two.gram);
-  EXPECT_TRUE(one.solved4 == two.solved4);
-  EXPECT_TRUE(one.solved8 == two.solved8);
 }
 
 TEST(HugePages, AdviceLeavesTheContents) {

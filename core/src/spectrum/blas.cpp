@@ -1,6 +1,9 @@
 #include "spectrum/blas.h"
 
+#include <immintrin.h>
+
 #include <algorithm>
+#include <atomic>
 #include <stdexcept>
 #include <vector>
 
@@ -25,6 +28,165 @@ constexpr Eigen::Index kMaxParts = 16;
 // multiply_in_place's rows per block: the block's product (rows x C.cols()) stays in cache.
 constexpr Eigen::Index kInPlaceRows = 512;
 
+// lapmesh's own kernels for the narrow products (docs/eigenbasis.md, "The orthogonalisation's own
+// kernels"): A^T B and A B with A tall (n x m, any m) and B or C narrow (at most
+// kNarrowColumns columns). A general GEMM packs both operands and runs its edge kernels on
+// shapes like these; here A is read once, straight from where it lies, and only B (small) is
+// packed. Built for AVX2 and FMA whatever the build's -march; used only where the CPU has both.
+#define LAPMESH_AVX2 __attribute__((target("avx2,fma")))
+
+// Rows of A^T B's kernel per block: the block of B's columns it reads (at most 16 x 256
+// doubles) stays in L1 while every column group of A passes over it.
+constexpr Eigen::Index kTnBlockRows = 256;
+
+LAPMESH_AVX2 inline __m256i tail_mask(Eigen::Index left) {  // the first `left` (1..3) lanes
+  return _mm256_set_epi64x(0, left > 2 ? -1 : 0, left > 1 ? -1 : 0, -1);
+}
+
+// acc[(i * w + j) * 4 + lane] += sum over the block's rows r == lane (mod 4) of
+// A(r, i) B(r, j), for I columns of A and J of B (w = acc's row length).
+template <int I, int J>
+LAPMESH_AVX2 void tn_tile(Eigen::Index rows, const double* a, Eigen::Index lda, const double* b,
+                          Eigen::Index ldb, double* acc, Eigen::Index w) {
+  __m256d s[I][J];
+  for (int i = 0; i < I; ++i)
+    for (int j = 0; j < J; ++j) s[i][j] = _mm256_setzero_pd();
+  Eigen::Index r = 0;
+  for (; r + 4 <= rows; r += 4) {
+    __m256d av[I];
+    for (int i = 0; i < I; ++i) av[i] = _mm256_loadu_pd(a + i * lda + r);
+    for (int j = 0; j < J; ++j) {
+      const __m256d bv = _mm256_loadu_pd(b + j * ldb + r);
+      for (int i = 0; i < I; ++i) s[i][j] = _mm256_fmadd_pd(av[i], bv, s[i][j]);
+    }
+  }
+  if (r < rows) {
+    const __m256i mask = tail_mask(rows - r);
+    __m256d av[I];
+    for (int i = 0; i < I; ++i) av[i] = _mm256_maskload_pd(a + i * lda + r, mask);
+    for (int j = 0; j < J; ++j) {
+      const __m256d bv = _mm256_maskload_pd(b + j * ldb + r, mask);
+      for (int i = 0; i < I; ++i) s[i][j] = _mm256_fmadd_pd(av[i], bv, s[i][j]);
+    }
+  }
+  for (int i = 0; i < I; ++i)
+    for (int j = 0; j < J; ++j) {
+      double* target = acc + (i * w + j) * 4;
+      _mm256_storeu_pd(target, _mm256_add_pd(_mm256_loadu_pd(target), s[i][j]));
+    }
+}
+
+using TnTile = void (*)(Eigen::Index, const double*, Eigen::Index, const double*, Eigen::Index,
+                        double*, Eigen::Index);
+constexpr TnTile kTnTiles[3][4] = {
+    {tn_tile<1, 1>, tn_tile<1, 2>, tn_tile<1, 3>, tn_tile<1, 4>},
+    {tn_tile<2, 1>, tn_tile<2, 2>, tn_tile<2, 3>, tn_tile<2, 4>},
+    {tn_tile<3, 1>, tn_tile<3, 2>, tn_tile<3, 3>, tn_tile<3, 4>},
+};
+
+// S (m x w, leading dimension m) = A^T B over `rows` rows; acc: 4 m w doubles of scratch. The
+// order of every sum is fixed by rows, m and w alone.
+LAPMESH_AVX2 void tn_part(Eigen::Index rows, Eigen::Index m, Eigen::Index w, const double* a,
+                          Eigen::Index lda, const double* b, Eigen::Index ldb, double* acc,
+                          double* S) {
+  std::fill(acc, acc + 4 * m * w, 0.0);
+  for (Eigen::Index begin = 0; begin < rows; begin += kTnBlockRows) {
+    const Eigen::Index length = std::min(kTnBlockRows, rows - begin);
+    for (Eigen::Index i = 0; i < m; i += 3) {
+      const Eigen::Index I = std::min<Eigen::Index>(3, m - i);
+      for (Eigen::Index j = 0; j < w; j += 4) {
+        const Eigen::Index J = std::min<Eigen::Index>(4, w - j);
+        kTnTiles[I - 1][J - 1](length, a + i * lda + begin, lda, b + j * ldb + begin, ldb,
+                               acc + (i * w + j) * 4, w);
+      }
+    }
+  }
+  for (Eigen::Index i = 0; i < m; ++i)
+    for (Eigen::Index j = 0; j < w; ++j) {
+      const double* lanes = acc + (i * w + j) * 4;
+      S[i + j * m] = (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]);
+    }
+}
+
+// A B's rows per block: the block of the result, packed by rows, holds at most this many doubles
+// (16 KiB), so it stays in L1 while every column group of A passes over it.
+constexpr Eigen::Index kNnBlockDoubles = 2048;
+
+// block (rows x 4 V, packed by rows) += A(rows, I columns) bp(I rows), bp packed by rows of 4 V
+// doubles. I x V vectors of B stay in registers; A's I columns are read as I sequential
+// streams. Each row's sum runs in two chains (even and odd columns), which hides the FMA's
+// latency where the chains would be long.
+template <int I, int V>
+LAPMESH_AVX2 void nn_tile(Eigen::Index rows, const double* a, Eigen::Index lda, const double* bp,
+                          double* block) {
+  __m256d b[I][V];
+  for (int i = 0; i < I; ++i)
+    for (int v = 0; v < V; ++v) b[i][v] = _mm256_loadu_pd(bp + (i * V + v) * 4);
+  for (Eigen::Index r = 0; r < rows; ++r) {
+    double* row = block + r * 4 * V;
+    __m256d s[V], t[V];
+    for (int v = 0; v < V; ++v) {
+      s[v] = _mm256_loadu_pd(row + 4 * v);
+      t[v] = _mm256_setzero_pd();
+    }
+    for (int i = 0; i < I; ++i) {
+      const __m256d x = _mm256_broadcast_sd(a + i * lda + r);
+      for (int v = 0; v < V; ++v) {
+        if (i % 2 == 0)
+          s[v] = _mm256_fmadd_pd(x, b[i][v], s[v]);
+        else
+          t[v] = _mm256_fmadd_pd(x, b[i][v], t[v]);
+      }
+    }
+    for (int v = 0; v < V; ++v) _mm256_storeu_pd(row + 4 * v, _mm256_add_pd(s[v], t[v]));
+  }
+}
+
+using NnTile = void (*)(Eigen::Index, const double*, Eigen::Index, const double*, double*);
+// [V - 1]: A's columns a tile takes (12 vectors of B in registers), and the tile.
+constexpr Eigen::Index kNnColumns[4] = {12, 6, 4, 3};
+constexpr NnTile kNnTiles[4] = {nn_tile<12, 1>, nn_tile<6, 2>, nn_tile<4, 3>, nn_tile<3, 4>};
+constexpr NnTile kNnSingle[4] = {nn_tile<1, 1>, nn_tile<1, 2>, nn_tile<1, 3>, nn_tile<1, 4>};
+
+// C (rows x w) = A B + beta C over `rows` rows of A and C; bp: alpha B (inner x w) packed by
+// rows of 4 V doubles (V = w / 4 rounded up, zeros past w); block: kNnBlockDoubles of scratch.
+LAPMESH_AVX2 void nn_part(Eigen::Index rows, Eigen::Index inner, Eigen::Index w, const double* a,
+                          Eigen::Index lda, const double* bp, double beta, double* c,
+                          Eigen::Index ldc, double* block) {
+  const Eigen::Index V = (w + 3) / 4, width = 4 * V, block_rows = kNnBlockDoubles / width;
+  const Eigen::Index group = kNnColumns[V - 1];
+  for (Eigen::Index begin = 0; begin < rows; begin += block_rows) {
+    const Eigen::Index length = std::min(block_rows, rows - begin);
+    for (Eigen::Index r = 0; r < length; ++r)
+      for (Eigen::Index j = 0; j < width; ++j)
+        block[r * width + j] = j < w && beta != 0.0 ? beta * c[begin + r + j * ldc] : 0.0;
+    Eigen::Index i = 0;
+    for (; i + group <= inner; i += group)
+      kNnTiles[V - 1](length, a + i * lda + begin, lda, bp + i * width, block);
+    for (; i < inner; ++i) kNnSingle[V - 1](length, a + i * lda + begin, lda, bp + i * width, block);
+    for (Eigen::Index j = 0; j < w; ++j)
+      for (Eigen::Index r = 0; r < length; ++r) c[begin + r + j * ldc] = block[r * width + j];
+  }
+}
+
+// bp for nn_part: alpha B packed by rows of 4 V doubles.
+std::vector<double> pack_rows(const Eigen::Ref<const Eigen::MatrixXd>& B, double alpha) {
+  const Eigen::Index width = 4 * ((B.cols() + 3) / 4);
+  std::vector<double> packed(static_cast<std::size_t>(B.rows() * width), 0.0);
+  for (Eigen::Index k = 0; k < B.rows(); ++k)
+    for (Eigen::Index j = 0; j < B.cols(); ++j)
+      packed[static_cast<std::size_t>(k * width + j)] = alpha * B(k, j);
+  return packed;
+}
+
+
+std::atomic<NarrowKernels> requested_kernels{NarrowKernels::own};
+
+bool cpu_has_avx2_fma() {
+  static const bool has = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  return has;
+}
+
 void call_gemm(bool transpose_a, int m, int n, int k, double alpha, const double* a, int lda,
                const double* b, int ldb, double beta, double* c, int ldc) {
   dgemm_(transpose_a ? "T" : "N", "N", &m, &n, &k, &alpha, a, &lda, b, &ldb, &beta, c, &ldc);
@@ -42,7 +204,54 @@ int threads_for(Eigen::Index parts) {
   return static_cast<int>(std::min<Eigen::Index>(parts, std::max(1, omp_get_max_threads())));
 }
 
+// Scratch a thread reuses from call to call: A^T B's lane sums and the packed B.
+std::vector<double>& thread_scratch(std::size_t size) {
+  thread_local std::vector<double> scratch;
+  if (scratch.size() < size) scratch.resize(size);
+  return scratch;
+}
+
+// gemm through the kernels above: the same parts as through the BLAS.
+void own_gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
+              const Eigen::Ref<const Eigen::MatrixXd>& B, double alpha, double beta,
+              Eigen::Ref<Eigen::MatrixXd> C, Eigen::Index parts) {
+  const Eigen::Index m = C.rows(), w = C.cols(), inner = B.rows();
+  const Eigen::Index lda = A.outerStride(), ldb = B.outerStride(), ldc = C.outerStride();
+  if (!transpose_a) {
+    const std::vector<double> packed = pack_rows(B, alpha);
+#pragma omp parallel for schedule(static) num_threads(threads_for(parts))
+    for (Eigen::Index part = 0; part < parts; ++part) {
+      const Eigen::Index begin = m * part / parts, end = m * (part + 1) / parts;
+      nn_part(end - begin, inner, w, A.data() + begin, lda, packed.data(), beta, C.data() + begin,
+              ldc, thread_scratch(kNnBlockDoubles).data());
+    }
+    return;
+  }
+  // A^T B: every part's sum apart, then added in part order.
+  std::vector<double> sums(static_cast<std::size_t>(parts * m * w));
+#pragma omp parallel for schedule(static) num_threads(threads_for(parts))
+  for (Eigen::Index part = 0; part < parts; ++part) {
+    const Eigen::Index begin = inner * part / parts, end = inner * (part + 1) / parts;
+    std::vector<double>& acc = thread_scratch(static_cast<std::size_t>(4 * m * w));
+    tn_part(end - begin, m, w, A.data() + begin, lda, B.data() + begin, ldb, acc.data(),
+            sums.data() + part * m * w);
+  }
+  for (Eigen::Index j = 0; j < w; ++j)
+    for (Eigen::Index i = 0; i < m; ++i) {
+      double sum = sums[static_cast<std::size_t>(i + j * m)];
+      for (Eigen::Index part = 1; part < parts; ++part)
+        sum += sums[static_cast<std::size_t>(part * m * w + i + j * m)];
+      C(i, j) = beta == 0.0 ? alpha * sum : alpha * sum + beta * C(i, j);
+    }
+}
+
 }  // namespace
+
+void set_narrow_kernels(NarrowKernels kernels) { requested_kernels.store(kernels); }
+
+bool own_narrow_kernels_active() {
+  return requested_kernels.load() == NarrowKernels::own && cpu_has_avx2_fma();
+}
 
 void gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
           const Eigen::Ref<const Eigen::MatrixXd>& B, double alpha, double beta,
@@ -58,6 +267,10 @@ void gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
   const int ldc = static_cast<int>(C.outerStride());
   const Eigen::Index long_side = transpose_a ? inner : m;  // the dimension cut into parts
   const Eigen::Index parts = part_count(long_side);
+  if (n <= kNarrowColumns && own_narrow_kernels_active()) {
+    own_gemm(transpose_a, A, B, alpha, beta, C, parts);
+    return;
+  }
   if (parts == 1) {
     call_gemm(transpose_a, m, n, static_cast<int>(inner), alpha, A.data(), lda, B.data(), ldb, beta,
               C.data(), ldc);
@@ -118,15 +331,22 @@ void multiply_in_place(Eigen::Ref<Eigen::MatrixXd> X, const Eigen::Ref<const Eig
   }
   const Eigen::Index blocks = (n + kInPlaceRows - 1) / kInPlaceRows;
   const int ldx = static_cast<int>(X.outerStride()), ldc = static_cast<int>(C.outerStride());
+  // C packed by rows for the own kernel, which takes the narrow ones; empty: through the BLAS.
+  std::vector<double> packed;
+  if (columns <= kNarrowColumns && own_narrow_kernels_active()) packed = pack_rows(C, 1.0);
 #pragma omp parallel num_threads(threads_for(blocks))
   {
     Eigen::MatrixXd product(kInPlaceRows, columns);
 #pragma omp for schedule(static)
     for (Eigen::Index block = 0; block < blocks; ++block) {
       const Eigen::Index begin = block * kInPlaceRows, rows = std::min(kInPlaceRows, n - begin);
-      call_gemm(false, static_cast<int>(rows), static_cast<int>(columns), static_cast<int>(inner),
-                1.0, X.data() + begin, ldx, C.data(), ldc, 0.0, product.data(),
-                static_cast<int>(kInPlaceRows));
+      if (packed.empty())
+        call_gemm(false, static_cast<int>(rows), static_cast<int>(columns),
+                  static_cast<int>(inner), 1.0, X.data() + begin, ldx, C.data(), ldc, 0.0,
+                  product.data(), static_cast<int>(kInPlaceRows));
+      else
+        nn_part(rows, inner, columns, X.data() + begin, ldx, packed.data(), 0.0, product.data(),
+                kInPlaceRows, thread_scratch(kNnBlockDoubles).data());
       X.block(begin, 0, rows, columns) = product.topRows(rows);
     }
   }

@@ -8,6 +8,19 @@
 
 namespace lapmesh {
 
+// Products whose B (A B) or whose result (A^T B) has at most this many columns, the eigensolver's
+// blocks, run in lapmesh's own kernels where the CPU has AVX2 and FMA: OpenBLAS's general GEMM
+// runs these tall-skinny shapes far from the memory's speed (docs/eigenbasis.md). The others,
+// and every product on a CPU without AVX2 and FMA, go through the BLAS.
+constexpr Eigen::Index kNarrowColumns = 16;
+
+enum class NarrowKernels { own, blas };
+// Which code runs the narrow products (default: own, where the CPU allows). For tests and
+// benchmarks, which compare both; not thread-safe against products running meanwhile.
+void set_narrow_kernels(NarrowKernels kernels);
+// Whether the narrow products run in the own kernels now.
+bool own_narrow_kernels_active();
+
 // C = alpha op(A) B + beta C, with op(A) = A^T when transpose_a.
 void gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
           const Eigen::Ref<const Eigen::MatrixXd>& B, double alpha, double beta,
