@@ -1,7 +1,8 @@
 // The orthogonalisation's tall-skinny products, C = V^T W and W -= V C (V: n x m, W: n x w),
 // through OpenBLAS and through lapmesh's own kernels (spectrum/blas.h), each shape's two runs
-// next to each other: the measurement behind the own kernels (docs/eigenbasis.md). Shapes: the
-// basis (m = 64 ... 256) and the locked pairs at k = 1000 against blocks of 4 and 8 columns, on
+// next to each other: the measurement behind the own kernels (docs/eigenbasis.md). Shapes: a block
+// (m = 8: the orthonormalisation's Gram matrix), the last two blocks (m = 16), the basis
+// (m = 64 ... 256) and the locked pairs at k = 1000 against blocks of 4 and 8 columns, on
 // 50k and 139k rows (nefertiti's and the subdivided bunny's vertex counts). Real time, on
 // OpenMP's default threads; counters: GFlop/s and the GB/s of V read.
 //
@@ -46,7 +47,7 @@ void BM_Narrow(benchmark::State& state, bool transpose, lapmesh::NarrowKernels k
 void register_all() {
   for (const bool transpose : {true, false})
     for (const long n : {49971L, 139122L})
-      for (const long m : {64L, 128L, 192L, 256L, 1000L})
+      for (const long m : {8L, 16L, 64L, 128L, 192L, 256L, 1000L})
         for (const long w : {4L, 8L})
           for (const auto& [name, kernels] :
                {std::pair{"blas", lapmesh::NarrowKernels::blas},

@@ -3,8 +3,10 @@
 #include <immintrin.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include <omp.h>
@@ -34,10 +36,14 @@ constexpr Eigen::Index kInPlaceRows = 512;
 // shapes like these; here A is read once, straight from where it lies, and only B (small) is
 // packed. Built for AVX2 and FMA whatever the build's -march; used only where the CPU has both.
 #define LAPMESH_AVX2 __attribute__((target("avx2,fma")))
+// On the kernels' loops over registers: unrolled early, GCC keeps the accumulators in registers;
+// unrolled late, it stores every one of them to the stack on every step.
+#define LAPMESH_UNROLL _Pragma("GCC unroll 16")
 
-// Rows of A^T B's kernel per block: the block of B's columns it reads (at most 16 x 256
-// doubles) stays in L1 while every column group of A passes over it.
-constexpr Eigen::Index kTnBlockRows = 256;
+// Rows of A^T B's kernel per block: the block of B it reads (at most 16 x 1024 doubles) stays in
+// L2 while every column group of A passes over it, and A's columns are read in long runs; the
+// lane sums (4 m w doubles) are updated once a block.
+constexpr Eigen::Index kTnBlockRows = 1024;
 
 LAPMESH_AVX2 inline __m256i tail_mask(Eigen::Index left) {  // the first `left` (1..3) lanes
   return _mm256_set_epi64x(0, left > 2 ? -1 : 0, left > 1 ? -1 : 0, -1);
@@ -49,27 +55,37 @@ template <int I, int J>
 LAPMESH_AVX2 void tn_tile(Eigen::Index rows, const double* a, Eigen::Index lda, const double* b,
                           Eigen::Index ldb, double* acc, Eigen::Index w) {
   __m256d s[I][J];
+  LAPMESH_UNROLL
   for (int i = 0; i < I; ++i)
+    LAPMESH_UNROLL
     for (int j = 0; j < J; ++j) s[i][j] = _mm256_setzero_pd();
   Eigen::Index r = 0;
   for (; r + 4 <= rows; r += 4) {
     __m256d av[I];
+    LAPMESH_UNROLL
     for (int i = 0; i < I; ++i) av[i] = _mm256_loadu_pd(a + i * lda + r);
+    LAPMESH_UNROLL
     for (int j = 0; j < J; ++j) {
       const __m256d bv = _mm256_loadu_pd(b + j * ldb + r);
+      LAPMESH_UNROLL
       for (int i = 0; i < I; ++i) s[i][j] = _mm256_fmadd_pd(av[i], bv, s[i][j]);
     }
   }
   if (r < rows) {
     const __m256i mask = tail_mask(rows - r);
     __m256d av[I];
+    LAPMESH_UNROLL
     for (int i = 0; i < I; ++i) av[i] = _mm256_maskload_pd(a + i * lda + r, mask);
+    LAPMESH_UNROLL
     for (int j = 0; j < J; ++j) {
       const __m256d bv = _mm256_maskload_pd(b + j * ldb + r, mask);
+      LAPMESH_UNROLL
       for (int i = 0; i < I; ++i) s[i][j] = _mm256_fmadd_pd(av[i], bv, s[i][j]);
     }
   }
+  LAPMESH_UNROLL
   for (int i = 0; i < I; ++i)
+    LAPMESH_UNROLL
     for (int j = 0; j < J; ++j) {
       double* target = acc + (i * w + j) * 4;
       _mm256_storeu_pd(target, _mm256_add_pd(_mm256_loadu_pd(target), s[i][j]));
@@ -108,45 +124,163 @@ LAPMESH_AVX2 void tn_part(Eigen::Index rows, Eigen::Index m, Eigen::Index w, con
     }
 }
 
+// Rows of nn_part_columns' register tile: three vectors of four, against four columns of B.
+constexpr Eigen::Index kNnTileRows = 12;
+// Up to this inner length A B runs in nn_part_columns: the result's block, packed by rows
+// (nn_part), costs more than A's few column streams read in place; beyond it those streams
+// are too many for the hardware prefetcher and the TLB.
+constexpr Eigen::Index kNnColumnsInner = 16;
+
+// C(rows, J columns) = alpha A(rows, :) B(:, J columns) + beta C over a tile of at most 12 rows
+// (V vectors, the last one masked when Masked). bp: B packed by rows (w doubles a row, offset
+// to the tile's first column). Prefetch: A's next tile of rows, column by column (A's columns
+// are too many streams for the hardware prefetcher to follow).
+template <int V, int J, bool Masked, bool Prefetch>
+LAPMESH_AVX2 void nn_column_tile(const double* a, Eigen::Index lda, Eigen::Index inner, const double* bp,
+                          Eigen::Index w, double alpha, double beta, double* c, Eigen::Index ldc,
+                          __m256i mask) {
+  __m256d s[V][J];
+  LAPMESH_UNROLL
+  for (int v = 0; v < V; ++v)
+    LAPMESH_UNROLL
+    for (int j = 0; j < J; ++j) s[v][j] = _mm256_setzero_pd();
+  for (Eigen::Index k = 0; k < inner; ++k) {
+    const double* column = a + k * lda;
+    if (Prefetch) {
+      _mm_prefetch(reinterpret_cast<const char*>(column + kNnTileRows), _MM_HINT_T0);
+      _mm_prefetch(reinterpret_cast<const char*>(column + 2 * kNnTileRows - 1), _MM_HINT_T0);
+    }
+    __m256d av[V];
+    LAPMESH_UNROLL
+    for (int v = 0; v < V; ++v)
+      av[v] = Masked && v == V - 1 ? _mm256_maskload_pd(column + 4 * v, mask)
+                                   : _mm256_loadu_pd(column + 4 * v);
+    LAPMESH_UNROLL
+    for (int j = 0; j < J; ++j) {
+      const __m256d bv = _mm256_broadcast_sd(bp + k * w + j);
+      LAPMESH_UNROLL
+      for (int v = 0; v < V; ++v) s[v][j] = _mm256_fmadd_pd(av[v], bv, s[v][j]);
+    }
+  }
+  const __m256d alphas = _mm256_set1_pd(alpha), betas = _mm256_set1_pd(beta);
+  LAPMESH_UNROLL
+  for (int j = 0; j < J; ++j)
+    LAPMESH_UNROLL
+    for (int v = 0; v < V; ++v) {
+      double* target = c + j * ldc + 4 * v;
+      const bool partial = Masked && v == V - 1;
+      __m256d result = _mm256_mul_pd(alphas, s[v][j]);
+      if (beta != 0.0) {
+        const __m256d old =
+            partial ? _mm256_maskload_pd(target, mask) : _mm256_loadu_pd(target);
+        result = beta == 1.0 ? _mm256_fmadd_pd(alphas, s[v][j], old)
+                             : _mm256_fmadd_pd(alphas, s[v][j], _mm256_mul_pd(betas, old));
+      }
+      if (partial)
+        _mm256_maskstore_pd(target, mask, result);
+      else
+        _mm256_storeu_pd(target, result);
+    }
+}
+
+using NnColumnTile = void (*)(const double*, Eigen::Index, Eigen::Index, const double*, Eigen::Index,
+                        double, double, double*, Eigen::Index, __m256i);
+// [prefetch][J - 1]: full tiles of 12 rows.
+constexpr NnColumnTile kNnColumnFull[2][4] = {
+    {nn_column_tile<3, 1, false, false>, nn_column_tile<3, 2, false, false>, nn_column_tile<3, 3, false, false>,
+     nn_column_tile<3, 4, false, false>},
+    {nn_column_tile<3, 1, false, true>, nn_column_tile<3, 2, false, true>, nn_column_tile<3, 3, false, true>,
+     nn_column_tile<3, 4, false, true>},
+};
+// [V - 1][J - 1]: the last, short tile (1 to 11 rows).
+constexpr NnColumnTile kNnColumnShort[3][4] = {
+    {nn_column_tile<1, 1, true, false>, nn_column_tile<1, 2, true, false>, nn_column_tile<1, 3, true, false>,
+     nn_column_tile<1, 4, true, false>},
+    {nn_column_tile<2, 1, true, false>, nn_column_tile<2, 2, true, false>, nn_column_tile<2, 3, true, false>,
+     nn_column_tile<2, 4, true, false>},
+    {nn_column_tile<3, 1, true, false>, nn_column_tile<3, 2, true, false>, nn_column_tile<3, 3, true, false>,
+     nn_column_tile<3, 4, true, false>},
+};
+
+// nn_part for a short inner dimension: C's tiles in registers, A's few columns read in place.
+LAPMESH_AVX2 void nn_part_columns(Eigen::Index rows, Eigen::Index inner, Eigen::Index w,
+                                  const double* a, Eigen::Index lda, const double* bp,
+                                  Eigen::Index width, double beta, double* c, Eigen::Index ldc) {
+  const double alpha = 1.0;
+  const __m256i all = _mm256_set1_epi64x(-1);
+  Eigen::Index r = 0;
+  for (; r + kNnTileRows <= rows; r += kNnTileRows)
+    for (Eigen::Index j = 0; j < w; j += 4) {
+      const Eigen::Index J = std::min<Eigen::Index>(4, w - j);
+      kNnColumnFull[j == 0 ? 1 : 0][J - 1](a + r, lda, inner, bp + j, width, alpha, beta, c + r + j * ldc,
+                                     ldc, all);
+    }
+  if (r < rows) {
+    const Eigen::Index left = rows - r, V = (left + 3) / 4;
+    const __m256i mask = left % 4 == 0 ? all : tail_mask(left % 4);
+    for (Eigen::Index j = 0; j < w; j += 4) {
+      const Eigen::Index J = std::min<Eigen::Index>(4, w - j);
+      kNnColumnShort[V - 1][J - 1](a + r, lda, inner, bp + j, width, alpha, beta, c + r + j * ldc, ldc,
+                             mask);
+    }
+  }
+}
+
 // A B's rows per block: the block of the result, packed by rows, holds at most this many doubles
 // (16 KiB), so it stays in L1 while every column group of A passes over it.
 constexpr Eigen::Index kNnBlockDoubles = 2048;
 
 // block (rows x 4 V, packed by rows) += A(rows, I columns) bp(I rows), bp packed by rows of 4 V
 // doubles. I x V vectors of B stay in registers; A's I columns are read as I sequential
-// streams. Each row's sum runs in two chains (even and odd columns), which hides the FMA's
-// latency where the chains would be long.
+// streams. For V = 1 each row's sum runs in two chains (even and odd columns), which hides
+// the FMA's latency where the chain would be long.
 template <int I, int V>
 LAPMESH_AVX2 void nn_tile(Eigen::Index rows, const double* a, Eigen::Index lda, const double* bp,
                           double* block) {
   __m256d b[I][V];
+  LAPMESH_UNROLL
   for (int i = 0; i < I; ++i)
+    LAPMESH_UNROLL
     for (int v = 0; v < V; ++v) b[i][v] = _mm256_loadu_pd(bp + (i * V + v) * 4);
   for (Eigen::Index r = 0; r < rows; ++r) {
     double* row = block + r * 4 * V;
     __m256d s[V], t[V];
+    LAPMESH_UNROLL
     for (int v = 0; v < V; ++v) {
       s[v] = _mm256_loadu_pd(row + 4 * v);
       t[v] = _mm256_setzero_pd();
     }
+    LAPMESH_UNROLL
     for (int i = 0; i < I; ++i) {
       const __m256d x = _mm256_broadcast_sd(a + i * lda + r);
+      LAPMESH_UNROLL
       for (int v = 0; v < V; ++v) {
-        if (i % 2 == 0)
+        if (i % 2 == 0 || V > 1)
           s[v] = _mm256_fmadd_pd(x, b[i][v], s[v]);
         else
           t[v] = _mm256_fmadd_pd(x, b[i][v], t[v]);
       }
     }
+    LAPMESH_UNROLL
     for (int v = 0; v < V; ++v) _mm256_storeu_pd(row + 4 * v, _mm256_add_pd(s[v], t[v]));
   }
 }
 
 using NnTile = void (*)(Eigen::Index, const double*, Eigen::Index, const double*, double*);
-// [V - 1]: A's columns a tile takes (12 vectors of B in registers), and the tile.
-constexpr Eigen::Index kNnColumns[4] = {12, 6, 4, 3};
-constexpr NnTile kNnTiles[4] = {nn_tile<12, 1>, nn_tile<6, 2>, nn_tile<4, 3>, nn_tile<3, 4>};
-constexpr NnTile kNnSingle[4] = {nn_tile<1, 1>, nn_tile<1, 2>, nn_tile<1, 3>, nn_tile<1, 4>};
+// A's columns a tile takes at most: up to 12 vectors of B in registers, with the row's
+// chains and A's broadcast within the 16 registers.
+constexpr Eigen::Index kNnColumns[4] = {12, 6, 4, 2};
+template <int V, int... I>
+constexpr std::array<NnTile, 12> nn_tiles(std::integer_sequence<int, I...>) {
+  return {{nn_tile<I + 1, V>...}};
+}
+// [V - 1][I - 1], I <= kNnColumns[V - 1].
+constexpr std::array<NnTile, 12> kNnTiles[4] = {
+    nn_tiles<1>(std::make_integer_sequence<int, 12>()),
+    nn_tiles<2>(std::make_integer_sequence<int, 6>()),
+    nn_tiles<3>(std::make_integer_sequence<int, 4>()),
+    nn_tiles<4>(std::make_integer_sequence<int, 2>()),
+};
 
 // C (rows x w) = A B + beta C over `rows` rows of A and C; bp: alpha B (inner x w) packed by
 // rows of 4 V doubles (V = w / 4 rounded up, zeros past w); block: kNnBlockDoubles of scratch.
@@ -154,16 +288,19 @@ LAPMESH_AVX2 void nn_part(Eigen::Index rows, Eigen::Index inner, Eigen::Index w,
                           Eigen::Index lda, const double* bp, double beta, double* c,
                           Eigen::Index ldc, double* block) {
   const Eigen::Index V = (w + 3) / 4, width = 4 * V, block_rows = kNnBlockDoubles / width;
+  if (inner <= kNnColumnsInner) {
+    nn_part_columns(rows, inner, w, a, lda, bp, width, beta, c, ldc);
+    return;
+  }
   const Eigen::Index group = kNnColumns[V - 1];
   for (Eigen::Index begin = 0; begin < rows; begin += block_rows) {
     const Eigen::Index length = std::min(block_rows, rows - begin);
     for (Eigen::Index r = 0; r < length; ++r)
       for (Eigen::Index j = 0; j < width; ++j)
         block[r * width + j] = j < w && beta != 0.0 ? beta * c[begin + r + j * ldc] : 0.0;
-    Eigen::Index i = 0;
-    for (; i + group <= inner; i += group)
-      kNnTiles[V - 1](length, a + i * lda + begin, lda, bp + i * width, block);
-    for (; i < inner; ++i) kNnSingle[V - 1](length, a + i * lda + begin, lda, bp + i * width, block);
+    for (Eigen::Index i = 0; i < inner; i += group)
+      kNnTiles[V - 1][std::min(group, inner - i) - 1](length, a + i * lda + begin, lda,
+                                                       bp + i * width, block);
     for (Eigen::Index j = 0; j < w; ++j)
       for (Eigen::Index r = 0; r < length; ++r) c[begin + r + j * ldc] = block[r * width + j];
   }
