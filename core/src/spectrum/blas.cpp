@@ -36,9 +36,9 @@ constexpr Eigen::Index kInPlaceRows = 512;
 // shapes like these; here A is read once, straight from where it lies, and only B (small) is
 // packed. Built for AVX2 and FMA whatever the build's -march; used only where the CPU has both.
 #define LAPMESH_AVX2 __attribute__((target("avx2,fma")))
-// On the kernels' loops over registers: unrolled early, GCC keeps the accumulators in registers;
-// unrolled late, it stores every one of them to the stack on every step.
-#define LAPMESH_UNROLL _Pragma("GCC unroll 16")
+// The kernels' loops over registers carry "#pragma GCC unroll": unrolled early, GCC keeps the
+// accumulators in registers; unrolled late, it stores every one of them to the stack on every
+// step.
 
 // Rows of A^T B's kernel per block: the block of B it reads (at most 16 x 1024 doubles) stays in
 // L2 while every column group of A passes over it, and A's columns are read in long runs; the
@@ -55,37 +55,37 @@ template <int I, int J>
 LAPMESH_AVX2 void tn_tile(Eigen::Index rows, const double* a, Eigen::Index lda, const double* b,
                           Eigen::Index ldb, double* acc, Eigen::Index w) {
   __m256d s[I][J];
-  LAPMESH_UNROLL
+#pragma GCC unroll 16
   for (int i = 0; i < I; ++i)
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int j = 0; j < J; ++j) s[i][j] = _mm256_setzero_pd();
   Eigen::Index r = 0;
   for (; r + 4 <= rows; r += 4) {
     __m256d av[I];
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int i = 0; i < I; ++i) av[i] = _mm256_loadu_pd(a + i * lda + r);
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int j = 0; j < J; ++j) {
       const __m256d bv = _mm256_loadu_pd(b + j * ldb + r);
-      LAPMESH_UNROLL
+#pragma GCC unroll 16
       for (int i = 0; i < I; ++i) s[i][j] = _mm256_fmadd_pd(av[i], bv, s[i][j]);
     }
   }
   if (r < rows) {
     const __m256i mask = tail_mask(rows - r);
     __m256d av[I];
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int i = 0; i < I; ++i) av[i] = _mm256_maskload_pd(a + i * lda + r, mask);
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int j = 0; j < J; ++j) {
       const __m256d bv = _mm256_maskload_pd(b + j * ldb + r, mask);
-      LAPMESH_UNROLL
+#pragma GCC unroll 16
       for (int i = 0; i < I; ++i) s[i][j] = _mm256_fmadd_pd(av[i], bv, s[i][j]);
     }
   }
-  LAPMESH_UNROLL
+#pragma GCC unroll 16
   for (int i = 0; i < I; ++i)
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int j = 0; j < J; ++j) {
       double* target = acc + (i * w + j) * 4;
       _mm256_storeu_pd(target, _mm256_add_pd(_mm256_loadu_pd(target), s[i][j]));
@@ -136,13 +136,13 @@ constexpr Eigen::Index kNnColumnsInner = 16;
 // to the tile's first column). Prefetch: A's next tile of rows, column by column (A's columns
 // are too many streams for the hardware prefetcher to follow).
 template <int V, int J, bool Masked, bool Prefetch>
-LAPMESH_AVX2 void nn_column_tile(const double* a, Eigen::Index lda, Eigen::Index inner, const double* bp,
-                          Eigen::Index w, double alpha, double beta, double* c, Eigen::Index ldc,
-                          __m256i mask) {
+LAPMESH_AVX2 void nn_column_tile(const double* a, Eigen::Index lda, Eigen::Index inner,
+                                 const double* bp, Eigen::Index w, double alpha, double beta,
+                                 double* c, Eigen::Index ldc, __m256i mask) {
   __m256d s[V][J];
-  LAPMESH_UNROLL
+#pragma GCC unroll 16
   for (int v = 0; v < V; ++v)
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int j = 0; j < J; ++j) s[v][j] = _mm256_setzero_pd();
   for (Eigen::Index k = 0; k < inner; ++k) {
     const double* column = a + k * lda;
@@ -151,28 +151,27 @@ LAPMESH_AVX2 void nn_column_tile(const double* a, Eigen::Index lda, Eigen::Index
       _mm_prefetch(reinterpret_cast<const char*>(column + 2 * kNnTileRows - 1), _MM_HINT_T0);
     }
     __m256d av[V];
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int v = 0; v < V; ++v)
       av[v] = Masked && v == V - 1 ? _mm256_maskload_pd(column + 4 * v, mask)
                                    : _mm256_loadu_pd(column + 4 * v);
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int j = 0; j < J; ++j) {
       const __m256d bv = _mm256_broadcast_sd(bp + k * w + j);
-      LAPMESH_UNROLL
+#pragma GCC unroll 16
       for (int v = 0; v < V; ++v) s[v][j] = _mm256_fmadd_pd(av[v], bv, s[v][j]);
     }
   }
   const __m256d alphas = _mm256_set1_pd(alpha), betas = _mm256_set1_pd(beta);
-  LAPMESH_UNROLL
+#pragma GCC unroll 16
   for (int j = 0; j < J; ++j)
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int v = 0; v < V; ++v) {
       double* target = c + j * ldc + 4 * v;
       const bool partial = Masked && v == V - 1;
       __m256d result = _mm256_mul_pd(alphas, s[v][j]);
       if (beta != 0.0) {
-        const __m256d old =
-            partial ? _mm256_maskload_pd(target, mask) : _mm256_loadu_pd(target);
+        const __m256d old = partial ? _mm256_maskload_pd(target, mask) : _mm256_loadu_pd(target);
         result = beta == 1.0 ? _mm256_fmadd_pd(alphas, s[v][j], old)
                              : _mm256_fmadd_pd(alphas, s[v][j], _mm256_mul_pd(betas, old));
       }
@@ -183,23 +182,23 @@ LAPMESH_AVX2 void nn_column_tile(const double* a, Eigen::Index lda, Eigen::Index
     }
 }
 
-using NnColumnTile = void (*)(const double*, Eigen::Index, Eigen::Index, const double*, Eigen::Index,
-                        double, double, double*, Eigen::Index, __m256i);
+using NnColumnTile = void (*)(const double*, Eigen::Index, Eigen::Index, const double*,
+                              Eigen::Index, double, double, double*, Eigen::Index, __m256i);
 // [prefetch][J - 1]: full tiles of 12 rows.
 constexpr NnColumnTile kNnColumnFull[2][4] = {
-    {nn_column_tile<3, 1, false, false>, nn_column_tile<3, 2, false, false>, nn_column_tile<3, 3, false, false>,
-     nn_column_tile<3, 4, false, false>},
-    {nn_column_tile<3, 1, false, true>, nn_column_tile<3, 2, false, true>, nn_column_tile<3, 3, false, true>,
-     nn_column_tile<3, 4, false, true>},
+    {nn_column_tile<3, 1, false, false>, nn_column_tile<3, 2, false, false>,
+     nn_column_tile<3, 3, false, false>, nn_column_tile<3, 4, false, false>},
+    {nn_column_tile<3, 1, false, true>, nn_column_tile<3, 2, false, true>,
+     nn_column_tile<3, 3, false, true>, nn_column_tile<3, 4, false, true>},
 };
 // [V - 1][J - 1]: the last, short tile (1 to 11 rows).
 constexpr NnColumnTile kNnColumnShort[3][4] = {
-    {nn_column_tile<1, 1, true, false>, nn_column_tile<1, 2, true, false>, nn_column_tile<1, 3, true, false>,
-     nn_column_tile<1, 4, true, false>},
-    {nn_column_tile<2, 1, true, false>, nn_column_tile<2, 2, true, false>, nn_column_tile<2, 3, true, false>,
-     nn_column_tile<2, 4, true, false>},
-    {nn_column_tile<3, 1, true, false>, nn_column_tile<3, 2, true, false>, nn_column_tile<3, 3, true, false>,
-     nn_column_tile<3, 4, true, false>},
+    {nn_column_tile<1, 1, true, false>, nn_column_tile<1, 2, true, false>,
+     nn_column_tile<1, 3, true, false>, nn_column_tile<1, 4, true, false>},
+    {nn_column_tile<2, 1, true, false>, nn_column_tile<2, 2, true, false>,
+     nn_column_tile<2, 3, true, false>, nn_column_tile<2, 4, true, false>},
+    {nn_column_tile<3, 1, true, false>, nn_column_tile<3, 2, true, false>,
+     nn_column_tile<3, 3, true, false>, nn_column_tile<3, 4, true, false>},
 };
 
 // nn_part for a short inner dimension: C's tiles in registers, A's few columns read in place.
@@ -212,16 +211,16 @@ LAPMESH_AVX2 void nn_part_columns(Eigen::Index rows, Eigen::Index inner, Eigen::
   for (; r + kNnTileRows <= rows; r += kNnTileRows)
     for (Eigen::Index j = 0; j < w; j += 4) {
       const Eigen::Index J = std::min<Eigen::Index>(4, w - j);
-      kNnColumnFull[j == 0 ? 1 : 0][J - 1](a + r, lda, inner, bp + j, width, alpha, beta, c + r + j * ldc,
-                                     ldc, all);
+      kNnColumnFull[j == 0 ? 1 : 0][J - 1](a + r, lda, inner, bp + j, width, alpha, beta,
+                                           c + r + j * ldc, ldc, all);
     }
   if (r < rows) {
     const Eigen::Index left = rows - r, V = (left + 3) / 4;
     const __m256i mask = left % 4 == 0 ? all : tail_mask(left % 4);
     for (Eigen::Index j = 0; j < w; j += 4) {
       const Eigen::Index J = std::min<Eigen::Index>(4, w - j);
-      kNnColumnShort[V - 1][J - 1](a + r, lda, inner, bp + j, width, alpha, beta, c + r + j * ldc, ldc,
-                             mask);
+      kNnColumnShort[V - 1][J - 1](a + r, lda, inner, bp + j, width, alpha, beta, c + r + j * ldc,
+                                   ldc, mask);
     }
   }
 }
@@ -238,22 +237,22 @@ template <int I, int V>
 LAPMESH_AVX2 void nn_tile(Eigen::Index rows, const double* a, Eigen::Index lda, const double* bp,
                           double* block) {
   __m256d b[I][V];
-  LAPMESH_UNROLL
+#pragma GCC unroll 16
   for (int i = 0; i < I; ++i)
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int v = 0; v < V; ++v) b[i][v] = _mm256_loadu_pd(bp + (i * V + v) * 4);
   for (Eigen::Index r = 0; r < rows; ++r) {
     double* row = block + r * 4 * V;
     __m256d s[V], t[V];
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int v = 0; v < V; ++v) {
       s[v] = _mm256_loadu_pd(row + 4 * v);
       t[v] = _mm256_setzero_pd();
     }
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int i = 0; i < I; ++i) {
       const __m256d x = _mm256_broadcast_sd(a + i * lda + r);
-      LAPMESH_UNROLL
+#pragma GCC unroll 16
       for (int v = 0; v < V; ++v) {
         if (i % 2 == 0 || V > 1)
           s[v] = _mm256_fmadd_pd(x, b[i][v], s[v]);
@@ -261,7 +260,7 @@ LAPMESH_AVX2 void nn_tile(Eigen::Index rows, const double* a, Eigen::Index lda, 
           t[v] = _mm256_fmadd_pd(x, b[i][v], t[v]);
       }
     }
-    LAPMESH_UNROLL
+#pragma GCC unroll 16
     for (int v = 0; v < V; ++v) _mm256_storeu_pd(row + 4 * v, _mm256_add_pd(s[v], t[v]));
   }
 }
@@ -300,7 +299,7 @@ LAPMESH_AVX2 void nn_part(Eigen::Index rows, Eigen::Index inner, Eigen::Index w,
         block[r * width + j] = j < w && beta != 0.0 ? beta * c[begin + r + j * ldc] : 0.0;
     for (Eigen::Index i = 0; i < inner; i += group)
       kNnTiles[V - 1][std::min(group, inner - i) - 1](length, a + i * lda + begin, lda,
-                                                       bp + i * width, block);
+                                                      bp + i * width, block);
     for (Eigen::Index j = 0; j < w; ++j)
       for (Eigen::Index r = 0; r < length; ++r) c[begin + r + j * ldc] = block[r * width + j];
   }
@@ -315,7 +314,6 @@ std::vector<double> pack_rows(const Eigen::Ref<const Eigen::MatrixXd>& B, double
       packed[static_cast<std::size_t>(k * width + j)] = alpha * B(k, j);
   return packed;
 }
-
 
 std::atomic<NarrowKernels> requested_kernels{NarrowKernels::own};
 
@@ -478,9 +476,9 @@ void multiply_in_place(Eigen::Ref<Eigen::MatrixXd> X, const Eigen::Ref<const Eig
     for (Eigen::Index block = 0; block < blocks; ++block) {
       const Eigen::Index begin = block * kInPlaceRows, rows = std::min(kInPlaceRows, n - begin);
       if (packed.empty())
-        call_gemm(false, static_cast<int>(rows), static_cast<int>(columns),
-                  static_cast<int>(inner), 1.0, X.data() + begin, ldx, C.data(), ldc, 0.0,
-                  product.data(), static_cast<int>(kInPlaceRows));
+        call_gemm(false, static_cast<int>(rows), static_cast<int>(columns), static_cast<int>(inner),
+                  1.0, X.data() + begin, ldx, C.data(), ldc, 0.0, product.data(),
+                  static_cast<int>(kInPlaceRows));
       else
         nn_part(rows, inner, columns, X.data() + begin, ldx, packed.data(), 0.0, product.data(),
                 kInPlaceRows, thread_scratch(kNnBlockDoubles).data());
