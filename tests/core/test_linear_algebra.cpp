@@ -2,9 +2,9 @@
 // Cholesky solves and the row-split BLAS products, against plain Eigen arithmetic.
 #include <cmath>
 #include <random>
-#include <utility>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -282,8 +282,17 @@ TEST(NarrowKernels, BothPathsMatchAReferenceProductToRounding) {
     EXPECT_EQ(own_narrow_kernels_active(), kernels == NarrowKernels::own);
     for (const Eigen::Index n : {Eigen::Index{1}, Eigen::Index{7}, Eigen::Index{23},
                                  Eigen::Index{1001}, Eigen::Index{9000 * 4 + 3}}) {
-      for (const auto& [m, w] : std::vector<std::pair<Eigen::Index, Eigen::Index>>{
-               {1, 1}, {2, 3}, {3, 4}, {4, 5}, {5, 8}, {9, 7}, {13, 16}, {6, 17}, {31, 2}}) {
+      for (const auto& [m, w] : std::vector<std::pair<Eigen::Index, Eigen::Index>>{{1, 1},
+                                                                                   {2, 3},
+                                                                                   {3, 4},
+                                                                                   {4, 5},
+                                                                                   {5, 8},
+                                                                                   {9, 7},
+                                                                                   {13, 16},
+                                                                                   {6, 17},
+                                                                                   {31, 2},
+                                                                                   {20, 8},
+                                                                                   {40, 13}}) {
         const Eigen::MatrixXd A_storage = random_matrix(n + 3, m + 2, ++seed);
         const Eigen::MatrixXd B_storage = random_matrix(n + 2, w + 1, ++seed);
         const auto A = A_storage.block(1, 2, n, m);

@@ -402,7 +402,10 @@ void gemm(bool transpose_a, const Eigen::Ref<const Eigen::MatrixXd>& A,
   const int ldc = static_cast<int>(C.outerStride());
   const Eigen::Index long_side = transpose_a ? inner : m;  // the dimension cut into parts
   const Eigen::Index parts = part_count(long_side);
-  if (n <= kNarrowColumns && own_narrow_kernels_active()) {
+  // A B with more than 4 columns of B over 9 to 16 inner columns (a block against the last two)
+  // is the one narrow shape measured where OpenBLAS is faster than either own kernel.
+  const bool blas_shape = !transpose_a && n > 4 && inner > 8 && inner <= 16;
+  if (n <= kNarrowColumns && !blas_shape && own_narrow_kernels_active()) {
     own_gemm(transpose_a, A, B, alpha, beta, C, parts);
     return;
   }
