@@ -49,11 +49,9 @@ void register_all() {
     for (const long n : {49971L, 139122L})
       for (const long m : {8L, 16L, 64L, 128L, 192L, 256L, 1000L})
         for (const long w : {4L, 8L})
-          for (const auto& [name, kernels] :
-               {std::pair{"blas", lapmesh::NarrowKernels::blas},
-                std::pair{"own", lapmesh::NarrowKernels::own}}) {
-            const std::string label =
-                std::string(transpose ? "VtW/" : "W-=VC/") + name;
+          for (const auto& [name, kernels] : {std::pair{"blas", lapmesh::NarrowKernels::blas},
+                                              std::pair{"own", lapmesh::NarrowKernels::own}}) {
+            const std::string label = std::string(transpose ? "VtW/" : "W-=VC/") + name;
             benchmark::RegisterBenchmark(label.c_str(), BM_Narrow, transpose, kernels)
                 ->Args({n, m, w})
                 ->ArgNames({"n", "m", "w"})

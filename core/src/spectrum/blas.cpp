@@ -30,8 +30,8 @@ constexpr Eigen::Index kMaxParts = 16;
 // multiply_in_place's rows per block: the block's product (rows x C.cols()) stays in cache.
 constexpr Eigen::Index kInPlaceRows = 512;
 
-// lapmesh's own kernels for the narrow products (docs/eigenbasis.md, "The orthogonalisation's own
-// kernels"): A^T B and A B with A tall (n x m, any m) and B or C narrow (at most
+// lapmesh's own kernels for the narrow products (docs/eigenbasis.md, "The orthogonalisation's
+// own kernels"): A^T B and A B with A tall (n x m, any m) and B or C narrow (at most
 // kNarrowColumns columns). A general GEMM packs both operands and runs its edge kernels on
 // shapes like these; here A is read once, straight from where it lies, and only B (small) is
 // packed. Built for AVX2 and FMA whatever the build's -march; used only where the CPU has both.
@@ -261,7 +261,8 @@ LAPMESH_AVX2 void nn_tile(Eigen::Index rows, const double* a, Eigen::Index lda, 
       }
     }
 #pragma GCC unroll 16
-    for (int v = 0; v < V; ++v) _mm256_storeu_pd(row + 4 * v, _mm256_add_pd(s[v], t[v]));
+    for (int v = 0; v < V; ++v)
+      _mm256_storeu_pd(row + 4 * v, V == 1 ? _mm256_add_pd(s[v], t[v]) : s[v]);
   }
 }
 

@@ -1,7 +1,8 @@
 #pragma once
-// Dense products of tall-skinny matrices (n x p with n >> p) through the BLAS, cut by rows into
-// parts fixed by the shapes (never by the thread count, so the result is the same bits on any
-// number of threads) that run on the OpenMP threads. (Eigen's own GEMM, built without -march, runs
+// Dense products of tall-skinny matrices (n x p with n >> p), through lapmesh's own kernels for
+// the narrow ones (below) and the BLAS for the others, cut by rows into parts fixed by the
+// shapes (never by the thread count, so the result is the same bits on any number of threads)
+// that run on the OpenMP threads. (Eigen's own GEMM, built without -march, runs
 // these shapes far slower than OpenBLAS: docs/performance.md.) With OpenBLAS these run fastest on
 // one BLAS thread each (lapmesh/tuning.h).
 #include <Eigen/Core>
@@ -10,8 +11,9 @@ namespace lapmesh {
 
 // Products whose B (A B) or whose result (A^T B) has at most this many columns, the eigensolver's
 // blocks, run in lapmesh's own kernels where the CPU has AVX2 and FMA: OpenBLAS's general GEMM
-// runs these tall-skinny shapes far from the memory's speed (docs/eigenbasis.md). The others,
-// and every product on a CPU without AVX2 and FMA, go through the BLAS.
+// runs these tall-skinny shapes well below the memory's speed (docs/eigenbasis.md, "The
+// orthogonalisation's own kernels"). The others, one narrow shape where OpenBLAS measured
+// faster, and every product on a CPU without AVX2 and FMA go through the BLAS.
 constexpr Eigen::Index kNarrowColumns = 16;
 
 enum class NarrowKernels { own, blas };
