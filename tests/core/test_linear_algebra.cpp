@@ -109,15 +109,14 @@ INSTANTIATE_TEST_SUITE_P(
                                                                                      : "_amd");
     });
 
-// The parallel solves' columns come out the same bytes however they are grouped and threaded:
-// alone, in passes of 8, 4, 2 and 1 columns (13 = 8 + 4 + 1), on one thread or two, and on
-// every run, so the eigensolver's answers do not depend on the thread count. The solve also
-// reads the factor's every non-zero: it agrees with the supernodal one to rounding.
-TEST(CholeskyParallelColumns, EachColumnIsTheSameBytesAloneOrInAnyGroupOnAnyThreadCount) {
-  const Eigen::SparseMatrix<double> A = shifted_laplacian();
-  const SparseCholesky cholesky(A, CholeskySolves::parallel_columns);
-  const SparseCholesky supernodal(A, CholeskySolves::supernodal);
-  const Eigen::MatrixXd rhs = random_matrix(A.rows(), 13, 31);
+// The parallel solves' contract, for the kernel `cholesky` uses: each column of rhs comes out the
+// same bytes however it is grouped and threaded (alone, in passes of 8, 4, 2 and 1 columns: 13 =
+// 8 + 4 + 1; on one thread or two; on every run), so the eigensolver's answers do not depend on the
+// thread count, and the solve agrees with `reference` (the supernodal one) to rounding: it reads
+// the factor's every non-zero. Returns the solution.
+Eigen::MatrixXd expect_each_column_the_same_bytes(const SparseCholesky& cholesky,
+                                                  const Eigen::MatrixXd& rhs,
+                                                  const Eigen::MatrixXd& reference) {
   Eigen::MatrixXd one_thread = rhs, two_threads = rhs;
   cholesky.solve_in_place(one_thread, 1);
   cholesky.solve_in_place(two_threads, 2);
@@ -127,17 +126,24 @@ TEST(CholeskyParallelColumns, EachColumnIsTheSameBytesAloneOrInAnyGroupOnAnyThre
     cholesky.solve_in_place(alone, 2);
     EXPECT_TRUE(alone.col(0) == one_thread.col(c)) << "column " << c;
   }
-  const Eigen::MatrixXd pairs = cholesky.solve(rhs.leftCols(2));
-  EXPECT_TRUE(pairs == one_thread.leftCols(2));
+  EXPECT_TRUE(cholesky.solve(rhs.leftCols(2)) == one_thread.leftCols(2));
+  EXPECT_TRUE(cholesky.solve(rhs.leftCols(6)) == one_thread.leftCols(6));
   EXPECT_TRUE(cholesky.solve(rhs) == one_thread);
-  const Eigen::MatrixXd reference = supernodal.solve(rhs);
   EXPECT_LT((one_thread - reference).cwiseAbs().maxCoeff(),
             1e-12 * reference.cwiseAbs().maxCoeff());
+  return one_thread;
+}
+
+TEST(CholeskyParallelColumns, EachColumnIsTheSameBytesAloneOrInAnyGroupOnAnyThreadCount) {
+  const Eigen::SparseMatrix<double> A = shifted_laplacian();
+  const Eigen::MatrixXd rhs = random_matrix(A.rows(), 13, 31);
+  expect_each_column_the_same_bytes(SparseCholesky(A, CholeskySolves::parallel_columns), rhs,
+                                    SparseCholesky(A, CholeskySolves::supernodal).solve(rhs));
 }
 
 // Both kernels of the parallel solves (the portable one, and AVX2 with fused multiply-adds where
-// the CPU has them) keep that contract, each solve the system to rounding, and they are really
-// two: fused multiply-adds round differently.
+// the CPU has them) keep that contract, and they are really two: fused multiply-adds round
+// differently.
 TEST(CholeskyParallelColumns, BothKernelsGiveEachColumnTheSameBytesInAnyGroupOnAnyThreadCount) {
   const Eigen::SparseMatrix<double> A = shifted_laplacian();
   SparseCholesky cholesky(A, CholeskySolves::parallel_columns);
@@ -150,19 +156,7 @@ TEST(CholeskyParallelColumns, BothKernelsGiveEachColumnTheSameBytesInAnyGroupOnA
       std::printf("this CPU has no AVX2 and FMA: the fused kernel is not tested\n");
       continue;
     }
-    Eigen::MatrixXd one_thread = rhs, two_threads = rhs;
-    cholesky.solve_in_place(one_thread, 1);
-    cholesky.solve_in_place(two_threads, 2);
-    EXPECT_TRUE(one_thread == two_threads);
-    for (int c = 0; c < rhs.cols(); ++c) {
-      Eigen::MatrixXd alone = rhs.col(c);
-      cholesky.solve_in_place(alone, 2);
-      EXPECT_TRUE(alone.col(0) == one_thread.col(c)) << "column " << c;
-    }
-    EXPECT_TRUE(cholesky.solve(rhs.leftCols(6)) == one_thread.leftCols(6));
-    EXPECT_LT((one_thread - reference).cwiseAbs().maxCoeff(),
-              1e-12 * reference.cwiseAbs().maxCoeff());
-    results.push_back(one_thread);
+    results.push_back(expect_each_column_the_same_bytes(cholesky, rhs, reference));
   }
   if (results.size() == 2) {
     EXPECT_FALSE(results[0] == results[1]);
